@@ -1,0 +1,46 @@
+"""morphq: multiresolution Q-learning on quasi-random grids for a morphing airfoil.
+
+An implementation of Lampton, Valasek & Kumar (2011), "Multiresolution state-space
+discretization for Q-Learning with pseudorandomized discretization", J. Control Theory Appl.
+9(3):431-439, with a constant-strength doublet panel method (Katz & Plotkin 2001) as the
+environment. The project's definition of the algorithm is ``shared/METHOD.md``, restated in
+``docs/theory.md``.
+
+The public names below are imported lazily, so that ``import morphq`` (and the command line)
+stays fast and does not load numba, scipy or matplotlib until they are used.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    # grids and neighbours (issue 3)
+    "sample_nodes": "morphq.grids",
+    "directional_neighbors": "morphq.neighbors",
+    "nearest_nodes": "morphq.neighbors",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
+    from morphq.grids import sample_nodes
+    from morphq.neighbors import directional_neighbors, nearest_nodes
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'morphq' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

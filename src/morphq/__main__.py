@@ -1,0 +1,5 @@
+"""``python -m morphq`` runs the command-line interface."""
+
+from morphq.cli import main
+
+raise SystemExit(main())

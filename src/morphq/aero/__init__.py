@@ -1,0 +1,1 @@
+"""Aerodynamic models: NACA 4-digit geometry, the constant-strength doublet panel method, XFOIL."""
