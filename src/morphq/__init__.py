@@ -25,11 +25,19 @@ _EXPORTS: dict[str, str] = {
     "nearest_nodes": "morphq.neighbors",
 }
 
-__all__ = ["__version__", *sorted(_EXPORTS)]
+__all__ = [
+    "__version__",
+    "directional_neighbors",
+    "nearest_nodes",
+    "sample_nodes",
+]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.grids import sample_nodes
     from morphq.neighbors import directional_neighbors, nearest_nodes
+
+
+assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"
 
 
 def __getattr__(name: str) -> Any:

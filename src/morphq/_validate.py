@@ -63,9 +63,8 @@ def check_range(
         Whether the bound itself is excluded.
     """
     x = check_finite(name, value)
-    bad = (
-        (low is not None and (x < low or (low_open and x == low)))
-        or (high is not None and (x > high or (high_open and x == high)))
+    bad = (low is not None and (x < low or (low_open and x == low))) or (
+        high is not None and (x > high or (high_open and x == high))
     )
     if bad:
         raise ValueError(
@@ -96,5 +95,7 @@ def check_finite_array(name: str, value: ArrayLike, ndim: int | None = None) -> 
         raise ValueError(f"{name} must be a {ndim}-D array, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
-        raise ValueError(f"{name} must contain only finite numbers, got {bad} NaN or infinite value(s)")
+        raise ValueError(
+            f"{name} must contain only finite numbers, got {bad} NaN or infinite value(s)"
+        )
     return arr

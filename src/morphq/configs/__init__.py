@@ -1,0 +1,1 @@
+"""Configurations shipped with the package (TOML files; the first line describes each)."""
