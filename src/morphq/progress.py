@@ -1,0 +1,227 @@
+"""Observers of a learning run: a live progress display, and checkpointing at every pause.
+
+:func:`morphq.multires.run_experiment` calls an observer's ``level_started``, ``paused`` and
+``level_finished`` methods (the Observer protocol of ``notes/LEARN_API.md``). The classes here
+implement it for the command line:
+
+- :class:`ProgressDisplay` draws a live tqdm bar per level on stderr (episodes used of the
+  level's budget, with the greedy success rate and the policy change delta_pi at the last pause)
+  when stderr is a terminal, and one plain line per level otherwise (logs, pipes);
+- :class:`CheckpointObserver` saves the learning state atomically at every pause through a
+  :class:`~morphq.runio.RunWriter`, and each finished level's arrays, so an interrupted run loses
+  at most the work since its last pause;
+- :class:`ObserverGroup` forwards every call to several observers in order.
+
+They hold no numerics and never change the learning: a run gives the same result with or without
+them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any, TextIO
+
+from morphq.config import ExperimentConfig
+from morphq.runio import RunWriter
+
+__all__ = [
+    "PAUSE_DELAY_ENV",
+    "CheckpointObserver",
+    "NullObserver",
+    "ObserverGroup",
+    "ProgressDisplay",
+]
+
+#: Environment variable: seconds to sleep after each checkpoint (a testing aid that makes a run
+#: slow enough to be interrupted between pauses; it does not change any result).
+PAUSE_DELAY_ENV = "MORPHQ_DEBUG_PAUSE_DELAY"
+
+
+class NullObserver:
+    """An observer that does nothing (the base of the ones below)."""
+
+    def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None:
+        """A level begins: ``nodes`` nodes, an episode budget ``budget``, goal range."""
+
+    def paused(self, state: Any, record: Any) -> None:
+        """Learning paused after ``record.episode`` episodes; ``state`` can resume from here."""
+
+    def level_finished(self, result: Any) -> None:
+        """A level stopped; ``result`` is its LevelResult."""
+
+
+class ObserverGroup(NullObserver):
+    """Forward every call to each of ``observers``, in order."""
+
+    def __init__(self, observers: Sequence[Any]) -> None:
+        self.observers = tuple(observers)
+
+    def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None:
+        """Forward to every observer."""
+        for obs in self.observers:
+            obs.level_started(level, nodes, budget, goal_range)
+
+    def paused(self, state: Any, record: Any) -> None:
+        """Forward to every observer."""
+        for obs in self.observers:
+            obs.paused(state, record)
+
+    def level_finished(self, result: Any) -> None:
+        """Forward to every observer."""
+        for obs in self.observers:
+            obs.level_finished(result)
+
+
+def _pct(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{100 * x:.1f}%"
+
+
+class ProgressDisplay(NullObserver):
+    """Show a run's progress on ``stream`` (stderr by default).
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The run's configuration (for the number of levels and the episode budget).
+    stream : text file or None
+        Where to draw; ``sys.stderr`` by default.
+    live : bool or None
+        Draw live tqdm bars (True), one line per level start and end (False), or decide by
+        whether ``stream`` is a terminal (None).
+    """
+
+    def __init__(
+        self,
+        config: ExperimentConfig,
+        stream: TextIO | None = None,
+        live: bool | None = None,
+    ) -> None:
+        self.config = config
+        self.stream = sys.stderr if stream is None else stream
+        if live is None:
+            isatty = getattr(self.stream, "isatty", None)
+            live = bool(isatty and isatty())
+        self.live = live
+        self.bar: Any = None
+        self.level = 0
+
+    def _desc(self, level: int, nodes: int | None, goal_range: float) -> str:
+        m = self.config.multiresolution.levels
+        size = f", {nodes} nodes" if nodes is not None else ""
+        return f"level {level}/{m}{size}, gr {goal_range:g}"
+
+    def _open(self, level: int, nodes: int | None, budget: int, goal_range: float) -> None:
+        self.close()
+        self.level = level
+        if self.live:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=budget,
+                desc=self._desc(level, nodes, goal_range),
+                unit="ep",
+                file=self.stream,
+                leave=True,
+                dynamic_ncols=True,
+                mininterval=0.1,
+            )
+        else:
+            print(
+                f"{self._desc(level, nodes, goal_range)}: learning (budget {budget} episodes)",
+                file=self.stream,
+                flush=True,
+            )
+
+    def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None:
+        """Open the level's bar."""
+        self._open(level, nodes, budget, goal_range)
+
+    def paused(self, state: Any, record: Any) -> None:
+        """Advance the bar to the pause's episode and show its success and delta_pi."""
+        if int(record.level) != self.level:  # resumed mid-level: no level_started was seen
+            level = int(record.level)
+            goal_range = self.config.goal_ranges()[level - 1]
+            self._open(level, None, self.config.learning.episodes, goal_range)
+        if self.bar is not None:
+            self.bar.update(max(0, int(record.episode) - self.bar.n))
+            self.bar.set_postfix_str(
+                f"success {_pct(float(record.success))}, "
+                f"delta_pi {_pct(float(record.policy_change))}",
+                refresh=False,
+            )
+
+    def level_finished(self, result: Any) -> None:
+        """Complete the level's bar with its final figures and stop reason."""
+        text = (
+            f"success {_pct(float(result.success))}, "
+            f"delta_pi {_pct(float(result.policy_change))}, {result.stop_reason}"
+        )
+        if self.bar is not None:
+            self.bar.update(max(0, int(result.episodes) - self.bar.n))
+            self.bar.set_postfix_str(text, refresh=True)
+            self.close()
+        else:
+            nodes = int(result.nodes.shape[0])
+            desc = self._desc(int(result.level), nodes, float(result.goal_range))
+            print(f"{desc}: {int(result.episodes)} episodes, {text}", file=self.stream, flush=True)
+        self.level = 0
+
+    def close(self) -> None:
+        """Close an open bar (call on interruption so the terminal line is left clean)."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+class CheckpointObserver(NullObserver):
+    """Checkpoint the run at every pause and write each finished level's arrays.
+
+    Parameters
+    ----------
+    writer : RunWriter
+        The run directory's writer (it creates the directory at the first pause).
+    records : sequence of dict
+        Pauses already recorded (from the checkpoint, when resuming).
+    level_episodes : dict of int to int
+        Episodes of the levels already finished (from the checkpoint, when resuming).
+
+    Notes
+    -----
+    The checkpoint is written before history.csv, each atomically; a kill between the two
+    leaves history.csv one pause behind the checkpoint, and both are rewritten from the final
+    result when the run finishes. If the environment variable ``MORPHQ_DEBUG_PAUSE_DELAY`` holds
+    a number of seconds, each checkpoint is followed by that sleep (a testing aid only).
+    """
+
+    def __init__(
+        self,
+        writer: RunWriter,
+        records: Sequence[Any] = (),
+        level_episodes: dict[int, int] | None = None,
+    ) -> None:
+        self.writer = writer
+        self.records: list[Any] = list(records)
+        self.level_episodes: dict[int, int] = dict(level_episodes or {})
+        self.checkpoints = 0
+        delay = os.environ.get(PAUSE_DELAY_ENV, "")
+        try:
+            self.delay = max(0.0, float(delay)) if delay else 0.0
+        except ValueError:
+            self.delay = 0.0
+
+    def paused(self, state: Any, record: Any) -> None:
+        """Save ``state`` with every pause so far."""
+        self.records.append(record)
+        self.writer.checkpoint(state, self.records, self.level_episodes)
+        self.checkpoints += 1
+        if self.delay:
+            time.sleep(self.delay)
+
+    def level_finished(self, result: Any) -> None:
+        """Write the level's arrays (level_<j>.npz)."""
+        self.level_episodes[int(result.level)] = int(result.episodes)
+        self.writer.level(result)
