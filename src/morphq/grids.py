@@ -1,0 +1,581 @@
+"""Node generators for a box of R^N, scaling to and from the unit cube, regions and diagnostics.
+
+Each level j of the multiresolution learner has a box region R_j and v_j nodes from a point
+generator scaled into it (Lampton, Valasek & Kumar 2011, Sec. 3; METHOD.md section 3). This
+module makes those nodes and measures how well they cover their box.
+
+Generators (``method``)
+-----------------------
+``"halton"``
+    The paper's unscrambled Halton sequence (``scipy.stats.qmc.Halton(scramble=False)``), bases
+    2, 3, 5, 7, 11, 13, ... (the first N primes), one per axis. It is deterministic: ``seed`` is
+    ignored. **Start index**: point 0 of the sequence is the radical inverse of the integer 0,
+    i.e. the origin corner ``lower`` itself; ``skip`` drops the first ``skip`` points, so row r
+    of the result is sequence point ``skip + r`` (base 2: 0, 1/2, 1/4, 3/4, ...; base 3: 0, 1/3,
+    2/3, 1/9, ...). This matches MATLAB's ``haltonset`` with its default ``Skip = 0``.
+``"scrambled_halton"``
+    Halton with scipy's random permutation scrambling, seeded by ``seed``; it does not start
+    at the origin.
+``"sobol"``
+    Scrambled Sobol' (``scipy.stats.qmc.Sobol(scramble=True)``: linear matrix scrambling plus a
+    digital shift), seeded by ``seed``. The balance properties of Sobol' points hold for powers
+    of 2; scipy's warning about other counts is suppressed here, since level sizes are given.
+``"random"``
+    Independent uniform points (Monte Carlo): ``np.random.default_rng(seed).random((n, N))``.
+``"lattice"``
+    The regular lattice of the earlier uniform method (the paper's ref. [6]): m nodes per axis,
+    equally spaced including both faces, so the spacing along axis k is (upper_k - lower_k)/(m - 1),
+    proportional to the box's extent; m is chosen so that m**N is closest to n (see
+    :func:`lattice_counts`). **The count m**N may differ from n**: the caller reads it from the
+    result's shape (or asks :func:`lattice_counts` first). Deterministic; ``seed`` is ignored and
+    ``skip`` must be 0.
+
+Extending a level
+-----------------
+For every sequence method, ``sample_nodes(method, n, ..., seed=s)`` followed by
+``sample_nodes(method, m, ..., seed=s, skip=n)`` equals the first n + m rows of
+``sample_nodes(method, n + m, ..., seed=s)`` exactly (for ``"random"`` too, given an integer
+seed; a ``Generator`` passed as ``seed`` is consumed by the call, so pass a fresh one). So a
+level's node set can be grown without moving the nodes it already has. The lattice cannot be
+extended this way.
+
+Duplicates
+----------
+None of the generators repeats a point (the sequences are injective on their first 2**32 or
+more points, the lattice by construction, and random points coincide with probability zero).
+:func:`morphq.neighbors.directional_neighbors` rejects coincident nodes unless asked not to.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011. Halton, Numer. Math. 2,
+1960. Owen, "Randomly permuted (t,m,s)-nets and (t,s)-sequences", 1995 (scrambling).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array, check_int
+
+__all__ = [
+    "METHODS",
+    "Coverage",
+    "Method",
+    "check_box",
+    "coverage",
+    "denormalize",
+    "discrepancy",
+    "equivalent_full_domain_nodes",
+    "lattice_counts",
+    "lattice_nodes",
+    "min_spacing",
+    "node_spacing",
+    "normalize",
+    "region_around",
+    "sample_nodes",
+    "unit_nodes",
+]
+
+Method = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
+
+#: The generator names accepted by :func:`sample_nodes`.
+METHODS: tuple[str, ...] = ("halton", "scrambled_halton", "sobol", "random", "lattice")
+
+#: Largest dimension accepted (scipy's Halton has bases for far more; this is a sanity bound).
+MAX_NDIM = 64
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def check_box(
+    lower: ArrayLike,
+    upper: ArrayLike,
+    ndim: int | None = None,
+    *,
+    names: tuple[str, str] = ("lower", "upper"),
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validate a box ``[lower, upper]`` of R^N and return both bounds as float64 (N,) arrays.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (N,)
+        Bounds of the box; a scalar is taken as a 1-D box.
+    ndim : int, optional
+        Required N (for instance the number of columns of a point array).
+    names : (str, str)
+        Parameter names used in error messages.
+
+    Raises
+    ------
+    ValueError
+        If the bounds are not finite, have different or wrong lengths, or ``lower >= upper`` on
+        some axis.
+    """
+    lo = np.atleast_1d(check_finite_array(names[0], lower))
+    hi = np.atleast_1d(check_finite_array(names[1], upper))
+    if lo.ndim != 1 or hi.ndim != 1:
+        raise ValueError(
+            f"{names[0]} and {names[1]} must be 1-D arrays, got shapes {lo.shape} and {hi.shape}"
+        )
+    if lo.size == 0:
+        raise ValueError(f"{names[0]} must have at least one axis, got an empty array")
+    if lo.shape != hi.shape:
+        raise ValueError(
+            f"{names[0]} and {names[1]} must have the same length, got {lo.size} and {hi.size}"
+        )
+    if ndim is not None and lo.size != ndim:
+        raise ValueError(
+            f"{names[0]} and {names[1]} must have one value per axis ({ndim}), got {lo.size}"
+        )
+    if lo.size > MAX_NDIM:
+        raise ValueError(f"the box must have at most {MAX_NDIM} axes, got {lo.size}")
+    bad = np.flatnonzero(~(lo < hi))
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(
+            f"{names[0]} must be below {names[1]} on every axis, got "
+            f"{names[0]}[{k}] = {lo[k]:g} >= {names[1]}[{k}] = {hi[k]:g}"
+        )
+    extent = hi - lo
+    if not np.all(np.isfinite(extent)):
+        raise ValueError(f"the box [{names[0]}, {names[1]}] is too large: its extent overflows")
+    return lo, hi
+
+
+def _check_points(name: str, points: ArrayLike, ndim: int | None = None) -> NDArray[np.float64]:
+    """Validate an (n, N) point array (a 1-D array is taken as n points of a 1-D box)."""
+    arr = check_finite_array(name, points)
+    if arr.ndim == 1 and ndim in (None, 1):
+        arr = arr[:, None]
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be an (n, N) array, got shape {arr.shape}")
+    if ndim is not None and arr.shape[1] != ndim:
+        raise ValueError(
+            f"{name} must have one column per axis of the box ({ndim}), got {arr.shape[1]}"
+        )
+    return arr
+
+
+def _as_seed(seed: Any) -> int | np.random.Generator | None:
+    if seed is None or isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise TypeError(
+            f"seed must be an int, a numpy.random.Generator or None, got {seed!r} "
+            f"({type(seed).__name__})"
+        )
+    return check_int("seed", seed, 0, None)
+
+
+# --------------------------------------------------------------------------- scaling
+
+
+def normalize(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """Map points of the box ``[lower, upper]`` to the unit cube: ``(x - lower) / (upper - lower)``.
+
+    This is the normalisation of METHOD.md section 4 (coordinates scaled by the domain's
+    extents). It is computed in exactly this order, once, by every function that compares
+    normalised coordinates, so that exact ties stay exact.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+    lower, upper : array_like, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (n, N), float64
+    """
+    lo, hi = check_box(lower, upper)
+    x = _check_points("points", points, lo.size)
+    return (x - lo) / (hi - lo)
+
+
+def denormalize(unit: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """Map unit-cube points into the box: ``lower + u * (upper - lower)``, clipped to the box.
+
+    The clip only removes rounding: for u in [0, 1], ``lower + u * (upper - lower)`` can exceed
+    ``upper`` by one unit in the last place. ``normalize(denormalize(u))`` equals u to within a
+    few ulps (it is not exact in floating point).
+    """
+    lo, hi = check_box(lower, upper)
+    u = _check_points("unit", unit, lo.size)
+    return np.clip(lo + u * (hi - lo), lo, hi)
+
+
+# --------------------------------------------------------------------------- generators
+
+
+def lattice_counts(n: int, lower: ArrayLike, upper: ArrayLike) -> tuple[int, ...]:
+    """Nodes per axis of the regular lattice closest to ``n`` nodes in the box.
+
+    The spacing is proportional to the box's extents (equal in normalised coordinates), so every
+    axis gets the same count m >= 2, and the lattice has m**N nodes. m is the integer, among
+    ``floor(n**(1/N))`` and ``ceil(n**(1/N))`` (and at least 2), whose m**N is closest to n; a
+    tie goes to the larger m.
+
+    Examples: n = 181 in 2-D gives m = 13 (169 nodes; 14**2 = 196 is farther), n = 2003 in 2-D
+    gives m = 45 (2025 nodes), n = 20000 in 4-D gives m = 12 (20736 nodes).
+
+    Returns
+    -------
+    tuple of int, length N
+        The count along each axis (all equal).
+    """
+    lo, _hi = check_box(lower, upper)
+    n = check_int("n", n, 2, None)
+    ndim = lo.size
+    root = n ** (1.0 / ndim)
+    best: tuple[int, int] | None = None  # (|m**N - n|, -m)
+    for m in {max(2, math.floor(root) + d) for d in (-1, 0, 1, 2)}:
+        key = (abs(m**ndim - n), -m)
+        if best is None or key < best:
+            best = key
+    assert best is not None
+    return (-best[1],) * ndim
+
+
+def lattice_nodes(counts: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """The regular lattice with ``counts[k]`` equally spaced nodes along axis k, faces included.
+
+    Node coordinates along axis k are ``lower_k + i * (upper_k - lower_k) / (counts[k] - 1)``,
+    i = 0..counts[k]-1 (the last one is exactly ``upper_k``). Rows are in C order: the last axis
+    varies fastest.
+
+    Returns
+    -------
+    ndarray, shape (prod(counts), N)
+    """
+    lo, hi = check_box(lower, upper)
+    c = np.atleast_1d(np.asarray(counts))
+    if c.shape != lo.shape:
+        raise ValueError(f"counts must have one entry per axis ({lo.size}), got shape {c.shape}")
+    ms = [check_int(f"counts[{k}]", v, 2, None) for k, v in enumerate(c.tolist())]
+    axes = [
+        np.concatenate([lo[k] + np.arange(m - 1) * ((hi[k] - lo[k]) / (m - 1)), [hi[k]]])
+        for k, m in enumerate(ms)
+    ]
+    grids = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def unit_nodes(
+    method: Method,
+    n: int,
+    ndim: int,
+    *,
+    seed: int | np.random.Generator | None = None,
+    skip: int = 0,
+) -> NDArray[np.float64]:
+    """Points of a generator in the unit cube [0, 1)^N (the lattice: [0, 1]^N).
+
+    See :func:`sample_nodes`, which scales these into a box, for the parameters.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got {method!r}")
+    n = check_int("n", n, 2, None)
+    ndim = check_int("ndim", ndim, 1, MAX_NDIM)
+    skip = check_int("skip", skip, 0, None)
+    rng = _as_seed(seed)
+    if method == "lattice":
+        if skip:
+            raise ValueError(f"skip must be 0 for the lattice (it cannot be extended), got {skip}")
+        ones = np.ones(ndim)
+        return lattice_nodes(lattice_counts(n, 0 * ones, ones), 0 * ones, ones)
+    if method == "random":
+        gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        chunk = max(1, 1_000_000 // ndim)
+        left = skip
+        while left > 0:  # discard the first `skip` points, in bounded memory
+            gen.random((min(left, chunk), ndim))
+            left -= chunk
+        return gen.random((n, ndim))
+    if method in ("halton", "scrambled_halton"):
+        engine: Any = _qmc().Halton(ndim, scramble=method == "scrambled_halton", rng=rng)
+    else:
+        engine = _qmc().Sobol(ndim, scramble=True, rng=rng)
+    if skip:
+        engine.fast_forward(skip)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
+        out: NDArray[np.float64] = engine.random(n)
+    return out
+
+
+def _qmc() -> Any:
+    from scipy.stats import qmc
+
+    return qmc
+
+
+def sample_nodes(
+    method: Method,
+    n: int,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    seed: int | np.random.Generator | None = None,
+    skip: int = 0,
+) -> NDArray[np.float64]:
+    """Generate n nodes of a point generator scaled into the box ``[lower, upper]``.
+
+    Parameters
+    ----------
+    method : {"halton", "scrambled_halton", "sobol", "random", "lattice"}
+        The generator (see the module docstring for each one's definition and start index).
+    n : int
+        Number of nodes, >= 2. For ``"lattice"`` the lattice closest to n nodes is made, which
+        may have a different count (:func:`lattice_counts`); read it from the result's shape.
+    lower, upper : array_like, shape (N,)
+        The box; ``lower < upper`` on every axis. N is the dimension.
+    seed : int, numpy.random.Generator or None
+        Seed of the randomised generators (``"scrambled_halton"``, ``"sobol"``, ``"random"``);
+        ignored by ``"halton"`` and ``"lattice"``. The same int seed gives the same nodes. None
+        draws fresh entropy (not reproducible).
+    skip : int
+        Number of leading points of the sequence to drop, >= 0: row r is sequence point
+        ``skip + r``. ``skip=n`` continues a set of n nodes (same seed). Must be 0 for the
+        lattice.
+
+    Returns
+    -------
+    ndarray, shape (n, N), float64
+        Nodes in ``[lower, upper]`` (closed: scaled with :func:`denormalize`). Unscrambled Halton
+        with ``skip=0`` starts at ``lower`` exactly.
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, n < 2, skip < 0 (or != 0 for the lattice), or a bad box.
+    TypeError
+        For a seed that is neither an int, a Generator nor None.
+
+    Notes
+    -----
+    Lampton, Valasek & Kumar (2011), Sec. 3 use Halton's sequence; METHOD.md section 3 adds the
+    other generators.
+    """
+    lo, hi = check_box(lower, upper)
+    unit = unit_nodes(method, n, lo.size, seed=seed, skip=skip)  # validates every argument
+    if method == "lattice":  # built in the box, so that spacings and faces are exact
+        return lattice_nodes(lattice_counts(n, lo, hi), lo, hi)
+    return np.clip(lo + unit * (hi - lo), lo, hi)
+
+
+# --------------------------------------------------------------------------- regions
+
+
+def node_spacing(n: int, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """Typical spacing of n nodes spread evenly over the box, per axis.
+
+    Each of n evenly spread nodes owns a cell of volume vol/n; with sides proportional to the
+    box's extents, the cell's side along axis k is ``(upper_k - lower_k) * n**(-1/N)``. That is
+    the spacing returned (a lattice of m**N = n nodes with cell-centred nodes has exactly this
+    spacing; one with nodes on both faces has ``extent / (m - 1)``, slightly more).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Spacing along each axis, in the box's units. Used for the margin of the next region,
+        "about one node spacing" (METHOD.md section 6).
+    """
+    lo, hi = check_box(lower, upper)
+    n = check_int("n", n, 1, None)
+    spacing: NDArray[np.float64] = (hi - lo) * float(n) ** (-1.0 / lo.size)
+    return spacing
+
+
+def region_around(
+    points: ArrayLike, lower: ArrayLike, upper: ArrayLike, margin: ArrayLike
+) -> NDArray[np.float64]:
+    """The bounding box of the points, widened by ``margin`` and clipped to ``[lower, upper]``.
+
+    Parameters
+    ----------
+    points : array_like, shape (m, N)
+        At least one point (for instance a level's pseudogoals); they must lie in the domain.
+    lower, upper : array_like, shape (N,)
+        The domain D.
+    margin : float or array_like, shape (N,)
+        Widening on each side, absolute (in the domain's units), >= 0; a scalar applies to every
+        axis. ``node_spacing(n_level, *region_of_level)`` gives "one node spacing".
+
+    Returns
+    -------
+    ndarray, shape (2, N)
+        ``[new_lower, new_upper]`` with ``lower <= new_lower < new_upper <= upper``.
+
+    Raises
+    ------
+    ValueError
+        If there are no points, a point lies outside the domain, the margin is negative, or the
+        region would have zero width on some axis (all points share a coordinate and the margin
+        is 0): such a box cannot hold a node set.
+
+    Notes
+    -----
+    METHOD.md section 6: R_{j+1} is the bounding box of level j's pseudogoals widened by about
+    one node spacing and clipped to D (Lampton, Valasek & Kumar 2011, Sec. 4).
+    """
+    lo, hi = check_box(lower, upper)
+    x = _check_points("points", points, lo.size)
+    if x.shape[0] == 0:
+        raise ValueError("points must hold at least one point to bound, got none")
+    outside = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
+    if outside.size:
+        raise ValueError(
+            f"points must lie in the domain [lower, upper], got {outside.size} outside "
+            f"(first: row {int(outside[0])}, {x[outside[0]].tolist()})"
+        )
+    marg = np.broadcast_to(check_finite_array("margin", margin), lo.shape).astype(np.float64)
+    if np.any(marg < 0):
+        raise ValueError(f"margin must be >= 0 on every axis, got {marg.tolist()}")
+    new_lo = np.maximum(x.min(axis=0) - marg, lo)
+    new_hi = np.minimum(x.max(axis=0) + marg, hi)
+    flat = np.flatnonzero(~(new_lo < new_hi))
+    if flat.size:
+        k = int(flat[0])
+        raise ValueError(
+            f"the region has zero width along axis {k} (all points at {new_lo[k]:g} and "
+            f"margin {marg[k]:g}); use a margin > 0"
+        )
+    return np.stack([new_lo, new_hi])
+
+
+def equivalent_full_domain_nodes(n_region: int, region: ArrayLike, domain: ArrayLike) -> float:
+    """Nodes a set of the same density as ``n_region`` nodes in ``region`` needs over ``domain``.
+
+    ``n_region * vol(domain) / vol(region)``: the count of a lattice or quasi-random set with
+    the local density of the region spread over the whole domain. This is the paper's
+    comparison "discretizing the entire domain to the density in this area would result in ...
+    over 19000 nodes" (Lampton, Valasek & Kumar 2011, Sec. 7.1). Returned unrounded.
+
+    Parameters
+    ----------
+    n_region : int
+        Nodes in the region, >= 1.
+    region, domain : array_like, shape (2, N)
+        ``[lower, upper]`` of each box; the region must lie inside the domain.
+    """
+    n_region = check_int("n_region", n_region, 1, None)
+    d = check_finite_array("domain", domain, ndim=2)
+    r = check_finite_array("region", region, ndim=2)
+    if d.shape[0] != 2 or r.shape != d.shape:
+        raise ValueError(
+            f"region and domain must both be (2, N) [lower, upper] arrays, got shapes "
+            f"{r.shape} and {d.shape}"
+        )
+    dlo, dhi = check_box(d[0], d[1], names=("domain lower", "domain upper"))
+    rlo, rhi = check_box(r[0], r[1], names=("region lower", "region upper"))
+    if np.any(rlo < dlo) or np.any(rhi > dhi):
+        raise ValueError(
+            f"region must lie inside the domain, got region {r.tolist()} and domain {d.tolist()}"
+        )
+    return float(n_region * np.prod((dhi - dlo) / (rhi - rlo)))
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+
+def discrepancy(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    method: Literal["CD", "WD", "MD", "L2-star"] = "CD",
+) -> float:
+    """Discrepancy of the points after scaling the box to the unit cube (lower is more uniform).
+
+    ``scipy.stats.qmc.discrepancy`` (centred L2 discrepancy by default) of
+    :func:`normalize`'s output, clipped to [0, 1] against rounding. Its cost is O(n**2 N).
+    """
+    z = np.clip(normalize(points, lower, upper), 0.0, 1.0)
+    return float(_qmc().discrepancy(z, method=method))
+
+
+def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """Distance from each node to its nearest other node, in normalised coordinates.
+
+    Euclidean distance in :func:`normalize`'s coordinates (the metric of
+    :func:`morphq.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
+    give 0.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    z = normalize(points, lower, upper)
+    if z.shape[0] < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {z.shape[0]}")
+    from scipy.spatial import cKDTree
+
+    dist, _ = cKDTree(z).query(z, k=2)
+    out: NDArray[np.float64] = dist[:, 1]
+    return out
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Coverage diagnostics of a node set in its box (all distances normalised by the extents)."""
+
+    n: int  # number of nodes
+    ndim: int  # dimension N
+    discrepancy: float  # centred L2 discrepancy in the unit cube (nan when skipped for large n)
+    min_spacing: float  # smallest distance between two nodes
+    mean_spacing: float  # mean distance from a node to its nearest other node
+    max_spacing: float  # largest nearest-node distance
+    ideal_spacing: float  # n**(-1/N), the side of the cell each node owns when evenly spread
+    duplicates: int  # number of nodes that coincide with an earlier node
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The diagnostics as a plain dict (JSON serialisable)."""
+        return asdict(self)
+
+
+def coverage(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    discrepancy_max_n: int = 20_000,
+) -> Coverage:
+    """Coverage diagnostics of a node set in ``[lower, upper]``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+    lower, upper : array_like, shape (N,)
+    discrepancy_max_n : int
+        The discrepancy costs O(n**2 N); above this n it is skipped and reported as nan.
+
+    Returns
+    -------
+    Coverage
+    """
+    z = normalize(points, lower, upper)
+    n, ndim = z.shape
+    if n < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {n}")
+    discrepancy_max_n = check_int("discrepancy_max_n", discrepancy_max_n, 0, None)
+    from scipy.spatial import cKDTree
+
+    nn = cKDTree(z).query(z, k=2)[0][:, 1]
+    disc = float(_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
+    dup = n - np.unique(z, axis=0).shape[0]
+    return Coverage(
+        n=int(n),
+        ndim=int(ndim),
+        discrepancy=disc,
+        min_spacing=float(nn.min()),
+        mean_spacing=float(nn.mean()),
+        max_spacing=float(nn.max()),
+        ideal_spacing=float(n ** (-1.0 / ndim)),
+        duplicates=int(dup),
+    )

@@ -1,0 +1,391 @@
+"""Directional neighbours (the learner's actions) and the nearest-node lookup.
+
+Definition (METHOD.md section 4; Lampton, Valasek & Kumar 2011, Eqs. (2)-(3))
+------------------------------------------------------------------------------
+Work in coordinates normalised by the domain's extents, ``z = (x - lower) / (upper - lower)``
+(:func:`morphq.grids.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
+neighbour of i **to the right along axis k** when, among all q != i with
+
+* ``u^k > 0`` and
+* ``u^k >= |u^n|`` for every axis n (axis k carries the displacement's largest component;
+  points on the cone's boundary ``|u^n| == u^k`` count),
+
+j has the smallest ``u^k``; ties go to the smaller Euclidean distance ``|u|`` (normalised), then
+the smaller index. The **left** neighbour is the same with ``u^k < 0``, ``-u^k >= |u^n|`` and
+the largest (closest to zero) ``u^k``. A node without a candidate has no neighbour in that
+direction: a boundary, marked -1.
+
+The table has shape (n, 2N): column 2k is the left neighbour along axis k, column 2k+1 the right
+one. The two directions of one axis are disjoint cones, so j is never both the left and the right
+neighbour of i along the same axis; it can be a neighbour along two axes only when it lies on
+both cones' boundary (``|u^k| == |u^n|``), which the definition allows.
+
+Floating point: ``u`` is computed as ``z[q] - z[i]`` from the normalised array computed once,
+the cone test compares those computed differences, and the distance is
+``sum(u[m] * u[m] for m in 0..N-1)`` in that order; the reference in the tests does the same, so
+exact ties (lattices, cone-boundary points) resolve identically.
+
+Duplicates: coincident nodes (equal normalised coordinates) have ``u = 0``, which lies in no
+cone, and the second copy could never be reached (it always loses the index tie to the first), so
+by default :func:`directional_neighbors` raises. With ``allow_duplicates=True`` the definition is
+applied as stated: twins are not neighbours of each other, have identical rows, and every other
+node picks the copy with the smaller index.
+
+Algorithm: for each axis k the nodes are sorted by z^k; node i scans forward (right) in that
+order. The computed ``u^k`` is non-decreasing along the scan (floating-point subtraction is
+monotone), so the first cone member has the minimal ``u^k`` and the scan continues only through
+candidates with that same ``u^k`` (the ties). The cone test is equivalent to
+``z_q^k - z_q^n >= z_i^k - z_i^n`` and ``z_q^k + z_q^n >= z_i^k + z_i^n`` for every n != k;
+suffix maxima of those rotated coordinates, with a tolerance of 1e-12 far above the rounding
+error, end a scan as soon as no later node can be in the cone (boundary nodes stop at once). The
+left scan is the mirror image. Cost: O(n log n + n * s * N) per axis, s the nodes passed over,
+about n**(1-1/N) for evenly spread nodes (worst case, e.g. nodes packed along a line just off an
+axis, O(n) per node); memory O(n N). The kernel is compiled with numba (``cache=True``, parallel
+over nodes); the same source runs as plain Python (``numba.prange`` is ``range`` there) with
+``engine="python"``.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 3, Eqs. (2)-(3).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array
+from morphq.grids import _check_points, check_box
+
+__all__ = [
+    "boundary_counts",
+    "directional_neighbors",
+    "find_duplicates",
+    "nearest_nodes",
+]
+
+#: Slack of the rotated-coordinate exit test. The rounding error of the rotated coordinates
+#: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
+#: lets a scan run a little longer, never changes the result.
+_EXIT_SLACK = 1e-12
+
+
+def _scan_axis(
+    zs: NDArray[np.float64],
+    order: NDArray[np.int64],
+    k: int,
+    smax_a: NDArray[np.float64],
+    smax_b: NDArray[np.float64],
+    pmin_a: NDArray[np.float64],
+    pmin_b: NDArray[np.float64],
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill columns 2k, 2k+1 of ``out`` (in place) for nodes sorted along axis k.
+
+    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``smax_a[p, c]``
+    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``smax_b`` the same for
+    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``pmin_a``/``pmin_b`` are the
+    minima over positions <= p. Returns None.
+    """
+    n, ndim = zs.shape
+    inf = np.inf
+    for p in prange(n):
+        zk = zs[p, k]
+        # ---- right along k: smallest u^k > 0 in the cone
+        best = -1
+        bu = inf
+        bd = inf
+        for s in range(p + 1, n):
+            uk = zs[s, k] - zk
+            if uk > bu:
+                break
+            if best == -1 and (s - p - 1) % 32 == 0:
+                stop = False
+                c = 0
+                for m in range(ndim):
+                    if m == k:
+                        continue
+                    if smax_a[s, c] < zk - zs[p, m] - _EXIT_SLACK:
+                        stop = True
+                    if smax_b[s, c] < zk + zs[p, m] - _EXIT_SLACK:
+                        stop = True
+                    c += 1
+                if stop:
+                    break
+            if uk <= 0.0:
+                continue
+            inside = True
+            for m in range(ndim):
+                if m != k and abs(zs[s, m] - zs[p, m]) > uk:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            d = 0.0
+            for m in range(ndim):
+                um = zs[s, m] - zs[p, m]
+                d += um * um
+            q = order[s]
+            if uk < bu or d < bd or (d == bd and q < best):
+                best = q
+                bu = uk
+                bd = d
+        out[order[p], 2 * k + 1] = best
+        # ---- left along k: largest u^k < 0 in the cone
+        best = -1
+        bu = -inf
+        bd = inf
+        for s in range(p - 1, -1, -1):
+            uk = zs[s, k] - zk
+            if uk < bu:
+                break
+            if best == -1 and (p - 1 - s) % 32 == 0:
+                stop = False
+                c = 0
+                for m in range(ndim):
+                    if m == k:
+                        continue
+                    if pmin_a[s, c] > zk - zs[p, m] + _EXIT_SLACK:
+                        stop = True
+                    if pmin_b[s, c] > zk + zs[p, m] + _EXIT_SLACK:
+                        stop = True
+                    c += 1
+                if stop:
+                    break
+            if uk >= 0.0:
+                continue
+            inside = True
+            for m in range(ndim):
+                if m != k and abs(zs[s, m] - zs[p, m]) > -uk:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            d = 0.0
+            for m in range(ndim):
+                um = zs[s, m] - zs[p, m]
+                d += um * um
+            q = order[s]
+            if uk > bu or d < bd or (d == bd and q < best):
+                best = q
+                bu = uk
+                bd = d
+        out[order[p], 2 * k] = best
+
+
+# The tie test above relies on the scan order: a candidate reaching the update has u^k equal to
+# bu or better (a worse one has ended the scan), so "uk < bu or d < bd or ..." is the
+# lexicographic (u^k, distance, index) comparison.
+
+
+_scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
+
+
+def _kernel(engine: str) -> Any:
+    if engine == "numba":
+        return _scan_axis_jit
+    if engine == "python":
+        return _scan_axis
+    raise ValueError(f"engine must be 'numba' or 'python', got {engine!r}")
+
+
+def find_duplicates(z: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Pairs (first, later) of rows of ``z`` that are exactly equal; shape (m, 2), sorted."""
+    n = z.shape[0]
+    if n < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    order = np.lexsort(z.T[::-1])
+    zs = z[order]
+    same = np.all(zs[1:] == zs[:-1], axis=1)
+    pairs: list[tuple[int, int]] = []
+    start = 0
+    for p in range(1, n + 1):
+        if p == n or not same[p - 1]:
+            group = np.sort(order[start:p])
+            pairs.extend((int(group[0]), int(j)) for j in group[1:])
+            start = p
+    return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
+
+
+def _table(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
+    n, ndim = z.shape
+    kernel = _kernel(engine)
+    out = np.full((n, 2 * ndim), -1, dtype=np.int64)
+    for k in range(ndim):
+        order = np.argsort(z[:, k], kind="stable").astype(np.int64)
+        zs = np.ascontiguousarray(z[order])
+        others = [m for m in range(ndim) if m != k]
+        if others:
+            a = zs[:, [k]] - zs[:, others]
+            b = zs[:, [k]] + zs[:, others]
+        else:
+            a = np.zeros((n, 1))
+            b = np.zeros((n, 1))
+        smax_a = np.ascontiguousarray(np.maximum.accumulate(a[::-1], axis=0)[::-1])
+        smax_b = np.ascontiguousarray(np.maximum.accumulate(b[::-1], axis=0)[::-1])
+        pmin_a = np.minimum.accumulate(a, axis=0)
+        pmin_b = np.minimum.accumulate(b, axis=0)
+        kernel(zs, order, k, smax_a, smax_b, pmin_a, pmin_b, out)
+    return out
+
+
+def directional_neighbors(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    allow_duplicates: bool = False,
+    engine: Literal["numba", "python"] = "numba",
+) -> NDArray[np.int64]:
+    """The directional-neighbour table of a node set (the learner's 2N actions per node).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+        The nodes, n >= 2, inside the domain.
+    lower, upper : array_like, shape (N,)
+        The domain D whose extents normalise the coordinates (METHOD.md section 4); for a
+        refined level this is still D, not the level's region.
+    allow_duplicates : bool
+        If False (default), coincident nodes are an error. If True, the definition is applied
+        as is (see the module docstring).
+    engine : {"numba", "python"}
+        The compiled kernel or the same code run by the Python interpreter (slow; for tests).
+
+    Returns
+    -------
+    ndarray, shape (n, 2N), int64
+        ``table[i, 2k]`` is the left and ``table[i, 2k + 1]`` the right neighbour of node i
+        along axis k, or -1 when there is none.
+
+    Raises
+    ------
+    ValueError
+        For fewer than 2 nodes, NaN or infinite coordinates, a dimension mismatch with the box,
+        a bad box, nodes outside the box, or (unless allowed) coincident nodes.
+
+    Notes
+    -----
+    Lampton, Valasek & Kumar (2011), Eqs. (2)-(3), as settled by METHOD.md section 4 (the
+    normalisation, the non-strict cone boundary and the tie-breaking are the project's).
+    """
+    lo, hi = check_box(lower, upper)
+    x = _check_points("points", points, lo.size)
+    if x.shape[0] < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {x.shape[0]}")
+    if not isinstance(allow_duplicates, bool):
+        raise TypeError(f"allow_duplicates must be True or False, got {allow_duplicates!r}")
+    outside = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
+    if outside.size:
+        raise ValueError(
+            f"points must lie in the domain [lower, upper], got {outside.size} outside "
+            f"(first: row {int(outside[0])}, {x[outside[0]].tolist()})"
+        )
+    z = (x - lo) / (hi - lo)
+    if not allow_duplicates:
+        dup = find_duplicates(z)
+        if dup.size:
+            raise ValueError(
+                f"points must be distinct, got {dup.shape[0]} duplicate node(s) (first: nodes "
+                f"{int(dup[0, 0])} and {int(dup[0, 1])} at {x[dup[0, 0]].tolist()}); remove them "
+                "or pass allow_duplicates=True"
+            )
+    return _table(np.ascontiguousarray(z), engine)
+
+
+def boundary_counts(table: ArrayLike) -> NDArray[np.int64]:
+    """Number of nodes without a neighbour in each of the 2N directions (columns of the table)."""
+    t = np.asarray(table)
+    if t.ndim != 2 or t.shape[1] % 2:
+        raise ValueError(f"table must be an (n, 2N) array, got shape {t.shape}")
+    counts: NDArray[np.int64] = np.count_nonzero(t < 0, axis=0).astype(np.int64)
+    return counts
+
+
+def nearest_nodes(
+    points: ArrayLike,
+    query: ArrayLike,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+) -> NDArray[np.int64]:
+    """Index of the node nearest to each query point.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+        The nodes, n >= 1.
+    query : array_like, shape (m, N), or (N,) for one point
+        Points anywhere in R^N (inside the domain or not). For N = 1 a 1-D query holds m
+        points.
+    lower, upper : array_like, shape (N,), optional
+        The domain whose extents normalise the coordinates. Give them (both) to measure
+        distance as :func:`directional_neighbors` does; without them the distance is measured
+        in the raw coordinates.
+
+    Returns
+    -------
+    ndarray of int64, shape (m,), or shape () for a single (N,) query (N > 1)
+
+    Notes
+    -----
+    Metric: Euclidean, on ``(x - lower) / (upper - lower)`` when the domain is given. Ties (two
+    nodes exactly equally far, as the centre of a lattice cell is from its corners) go to the
+    smaller node index; the candidate set comes from ``scipy.spatial.cKDTree`` and the final
+    comparison is exact, on squared distances summed over the axes in order.
+    """
+    if (lower is None) != (upper is None):
+        raise ValueError("nearest_nodes needs both lower and upper, or neither")
+    if lower is not None and upper is not None:
+        lo, hi = check_box(lower, upper)
+        x = _check_points("points", points, lo.size)
+    else:
+        x = _check_points("points", points)
+    n, ndim = x.shape
+    if n < 1:
+        raise ValueError("points must hold at least 1 node, got none")
+    q = check_finite_array("query", query)
+    single = q.ndim == 1 and ndim > 1
+    qq = _check_points("query", q[None, :] if single else q, ndim)
+    if lower is not None and upper is not None:
+        x = (x - lo) / (hi - lo)
+        qq = (qq - lo) / (hi - lo)
+    from scipy.spatial import cKDTree
+
+    m = qq.shape[0]
+    rows = np.arange(m)
+    kk = min(n, 4)
+    tree = cKDTree(x)
+    dist, idx = tree.query(qq, k=kk)
+    dist = np.asarray(dist, dtype=np.float64).reshape(m, kk)
+    idx = np.asarray(idx, dtype=np.int64).reshape(m, kk)
+    d2 = _sqdist(x[idx], qq[:, None, :])
+    best = _lexmin(d2, idx)
+    result = idx[rows, best]
+    bestd = np.sqrt(d2[rows, best])
+    if kk < n:
+        # a node beyond the kk returned could tie with (or, by rounding, beat) the best one
+        tol = bestd * (1 + 1e-9) + 1e-300
+        for r in np.flatnonzero(dist[:, -1] <= tol):
+            cand = np.asarray(tree.query_ball_point(qq[r], tol[r]), dtype=np.int64)
+            cd2 = _sqdist(x[cand], qq[r][None, :])
+            result[r] = cand[_lexmin(cd2[None, :], cand[None, :])[0]]
+    return result[0] if single else result
+
+
+def _sqdist(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Squared distance summed over the last axis in axis order (a - b broadcast)."""
+    u = a - b
+    d = u[..., 0] * u[..., 0]
+    for m in range(1, u.shape[-1]):
+        d = d + u[..., m] * u[..., m]
+    return d
+
+
+def _lexmin(d2: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Per row, the column with the smallest d2, ties to the smallest idx."""
+    order = np.lexsort((idx, d2), axis=-1)
+    out: NDArray[np.int64] = order[..., 0].astype(np.int64)
+    return out

@@ -1,0 +1,309 @@
+"""Tests of morphq.neighbors against a brute-force reference written from METHOD.md section 4.
+
+The reference below loops over every pair (O(n**2)) and applies the definition literally:
+u = z_q - z_i in coordinates normalised by the domain's extents (computed once), right along k
+when u^k > 0 and u^k >= |u^m| for all m, minimal u^k, ties by smaller squared Euclidean distance
+(summed over the axes in order, as the module does), then smaller index; left mirrored.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+
+from morphq.grids import lattice_nodes, sample_nodes
+from morphq.neighbors import (
+    boundary_counts,
+    directional_neighbors,
+    find_duplicates,
+    nearest_nodes,
+)
+
+
+def reference_neighbors(
+    points: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]
+) -> NDArray[np.int64]:
+    """Brute force straight from the definition (slow; for small n)."""
+    z = (np.asarray(points, float) - lower) / (upper - lower)
+    n, ndim = z.shape
+    out = np.full((n, 2 * ndim), -1, dtype=np.int64)
+    for i in range(n):
+        for k in range(ndim):
+            for side, col in ((-1, 2 * k), (+1, 2 * k + 1)):
+                best: tuple[float, float, int] | None = None
+                for q in range(n):
+                    if q == i:
+                        continue
+                    u = [float(z[q, m] - z[i, m]) for m in range(ndim)]
+                    along = side * u[k]  # > 0 on the stated side
+                    if not along > 0:
+                        continue
+                    if any(abs(u[m]) > along for m in range(ndim)):
+                        continue
+                    d2 = 0.0
+                    for m in range(ndim):
+                        d2 += u[m] * u[m]
+                    key = (along, d2, q)  # nearest along k, then Euclidean, then index
+                    if best is None or key < best:
+                        best = key
+                out[i, col] = -1 if best is None else best[2]
+    return out
+
+
+def unit_box(ndim: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    return np.zeros(ndim), np.ones(ndim)
+
+
+# --------------------------------------------------------------------------- reference checks
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3, 4])
+@pytest.mark.parametrize("method", ["random", "halton", "sobol", "scrambled_halton"])
+def test_matches_reference_on_generated_sets(method: str, ndim: int) -> None:
+    lower, upper = np.arange(ndim) - 1.0, np.arange(ndim) * 3.0 + 2.0  # unequal extents
+    pts = sample_nodes(method, 60, lower, upper, seed=7)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(
+        directional_neighbors(pts, lower, upper), reference_neighbors(pts, lower, upper)
+    )
+
+
+@pytest.mark.parametrize("counts", [(7,), (5, 4), (4, 3, 5), (3, 3, 3, 3)])
+def test_matches_reference_on_lattices(counts: tuple[int, ...]) -> None:
+    # Lattices are full of exact ties and of points on the cone's boundary.
+    ndim = len(counts)
+    lower, upper = -np.ones(ndim), np.linspace(2.0, 5.0, ndim)
+    pts = lattice_nodes(counts, lower, upper)
+    table = directional_neighbors(pts, lower, upper)
+    np.testing.assert_array_equal(table, reference_neighbors(pts, lower, upper))
+
+
+def test_lattice_neighbours_are_the_grid_steps() -> None:
+    # An independent check: on a 4 x 3 lattice (C order, last axis fastest) the neighbours are
+    # the adjacent lattice nodes, -1 on the faces.
+    pts = lattice_nodes((4, 3), [0, 0], [3, 2])
+    table = directional_neighbors(pts, [0, 0], [3, 2])
+    for a, b in itertools.product(range(4), range(3)):
+        i = 3 * a + b
+        assert table[i, 0] == (3 * (a - 1) + b if a > 0 else -1)
+        assert table[i, 1] == (3 * (a + 1) + b if a < 3 else -1)
+        assert table[i, 2] == (i - 1 if b > 0 else -1)
+        assert table[i, 3] == (i + 1 if b < 2 else -1)
+
+
+def test_worked_example_from_docs() -> None:
+    # docs/grids.md: node 0 at the centre; node 1 is nearer along x but lies on the cone
+    # boundary of both x and y (|u^x| == |u^y|), node 2 is straight up.
+    pts = np.array([[0.5, 0.5], [0.6, 0.6], [0.5, 0.8], [0.9, 0.5], [0.2, 0.45]])
+    table = directional_neighbors(pts, [0, 0], [1, 1])
+    np.testing.assert_array_equal(table[0], [4, 1, -1, 1])
+    np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(2), np.ones(2)))
+
+
+def test_normalisation_by_extents_changes_the_axis() -> None:
+    # u = (1, 3) in raw units is "along y"; in a box 10 wide and 5 tall it is (0.1, 0.6) -> y,
+    # but in a box 1 wide and 10 tall it is (1, 0.3) -> x.
+    pts = np.array([[0.0, 0.0], [1.0, 3.0]])
+    t1 = directional_neighbors(pts, [0, 0], [10, 5])
+    t2 = directional_neighbors(pts, [0, 0], [1, 10])
+    assert t1[0].tolist() == [-1, -1, -1, 1]
+    assert t2[0].tolist() == [-1, 1, -1, -1]
+
+
+def test_ties_by_distance_then_index() -> None:
+    # Nodes 1, 2, 3 share u^x = 0.5; 2 and 3 are nearer than 1 (|u^y| = 0.125 against 0.375)
+    # and tie exactly with each other (dyadic values): the smaller index, 2, wins.
+    pts = np.array([[0.0, 0.5], [0.5, 0.875], [0.5, 0.375], [0.5, 0.625]])
+    table = directional_neighbors(pts, [0, 0], [1, 1])
+    assert table[0, 1] == 2
+    np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(2), np.ones(2)))
+
+
+def test_collinear_points() -> None:
+    # On a line along x, the neighbours are the sorted predecessor and successor; nothing along y.
+    x = np.array([0.3, 0.1, 0.9, 0.5, 0.0])
+    pts = np.stack([x, np.full_like(x, 0.5)], axis=1)
+    table = directional_neighbors(pts, [0, 0], [1, 1])
+    assert table[:, 0].tolist() == [1, 4, 3, 0, -1]
+    assert table[:, 1].tolist() == [3, 0, -1, 2, 1]
+    assert (table[:, 2:] == -1).all()
+    # on the diagonal, every step lies on the cone boundary of both axes
+    d = np.linspace(0, 1, 6)
+    diag = np.stack([d, d], axis=1)
+    np.testing.assert_array_equal(
+        directional_neighbors(diag, [0, 0], [1, 1]),
+        reference_neighbors(diag, np.zeros(2), np.ones(2)),
+    )
+
+
+def test_adversarial_line_just_off_an_axis() -> None:
+    # nodes along y with x drifting by less than the spacing: no x neighbours at all (the
+    # scan's early exit must not skip real ones).
+    n = 80
+    i = np.arange(n)
+    pts = np.stack([i * 0.5 / n**2, i / n], axis=1)
+    np.testing.assert_array_equal(
+        directional_neighbors(pts, [0, 0], [1, 1]),
+        reference_neighbors(pts, np.zeros(2), np.ones(2)),
+    )
+
+
+def test_duplicates_rejected_by_default() -> None:
+    pts = np.array([[0.1, 0.2], [0.5, 0.5], [0.1, 0.2], [0.9, 0.9]])
+    with pytest.raises(ValueError, match=r"distinct.*nodes 0 and 2"):
+        directional_neighbors(pts, [0, 0], [1, 1])
+
+
+def test_duplicates_allowed_follow_the_definition() -> None:
+    rng = np.random.default_rng(3)
+    base = rng.random((25, 3))
+    pts = np.concatenate([base, base[[4, 9, 9]]])  # a twin and a triplet
+    table = directional_neighbors(pts, np.zeros(3), np.ones(3), allow_duplicates=True)
+    np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(3), np.ones(3)))
+    np.testing.assert_array_equal(table[25], table[4])  # twins have the same row
+    assert 25 not in table and 26 not in table and 27 not in table  # later copies unreachable
+    np.testing.assert_array_equal(find_duplicates(pts), [[4, 25], [9, 26], [9, 27]])
+
+
+def test_exact_ties_from_quantised_coordinates() -> None:
+    # Coordinates on a coarse dyadic grid with random gaps: many equal u^k and equal distances.
+    rng = np.random.default_rng(11)
+    for ndim in (2, 3, 4):
+        pts = np.unique(rng.integers(0, 5, size=(70, ndim)) / 4.0, axis=0)
+        lower, upper = np.zeros(ndim), np.ones(ndim)
+        np.testing.assert_array_equal(
+            directional_neighbors(pts, lower, upper), reference_neighbors(pts, lower, upper)
+        )
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3, 5])
+def test_numba_and_python_engines_agree(ndim: int) -> None:
+    pts = sample_nodes("halton", 150, np.zeros(ndim), np.ones(ndim))
+    fast = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim))
+    slow = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="python")
+    np.testing.assert_array_equal(fast, slow)
+
+
+def test_larger_set_against_vectorised_reference() -> None:
+    # A vectorised form of the same definition, for n = 1500 in 2-D and 600 in 4-D.
+    for n, ndim in ((1500, 2), (600, 4)):
+        pts = sample_nodes("random", n, np.zeros(ndim), np.ones(ndim), seed=5)
+        z = pts.copy()
+        want = np.full((n, 2 * ndim), -1, dtype=np.int64)
+        for i in range(n):
+            u = z - z[i]
+            d2 = u[:, 0] * u[:, 0]
+            for m in range(1, ndim):
+                d2 = d2 + u[:, m] * u[:, m]
+            for k in range(ndim):
+                for side, col in ((-1, 2 * k), (1, 2 * k + 1)):
+                    along = side * u[:, k]
+                    ok = (along > 0) & np.all(np.abs(u) <= along[:, None], axis=1)
+                    q = np.flatnonzero(ok)
+                    if q.size:
+                        want[i, col] = q[np.lexsort((q, d2[q], along[q]))[0]]
+        got = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim))
+        np.testing.assert_array_equal(got, want)
+
+
+# --------------------------------------------------------------------------- properties
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 40),
+    ndim=st.integers(1, 4),
+    grid=st.sampled_from([0, 3, 8]),
+)
+def test_property_table_is_valid_and_optimal(seed: int, n: int, ndim: int, grid: int) -> None:
+    rng = np.random.default_rng(seed)
+    pts = rng.random((n, ndim))
+    if grid:  # quantise to force ties and cone-boundary cases
+        pts = np.round(pts * grid) / grid
+    lower, upper = np.zeros(ndim), np.ones(ndim)
+    table = directional_neighbors(pts, lower, upper, allow_duplicates=True)
+    assert table.shape == (n, 2 * ndim)
+    assert table.dtype == np.int64
+    assert np.all((table == -1) | ((table >= 0) & (table < n)))
+    assert not np.any(table == np.arange(n)[:, None])  # never the node itself
+    for i, c in zip(*np.nonzero(table >= 0), strict=True):
+        k, side = divmod(int(c), 2)
+        u = pts[table[i, c]] - pts[i]
+        along = u[k] if side else -u[k]
+        assert along > 0  # on the stated side
+        assert np.all(np.abs(u) <= along)  # along the stated axis
+        # no node satisfying the conditions is nearer along k
+        v = pts - pts[i]
+        a = v[:, k] if side else -v[:, k]
+        ok = (a > 0) & np.all(np.abs(v) <= a[:, None], axis=1)
+        assert a[ok].min() == along
+    np.testing.assert_array_equal(table, reference_neighbors(pts, lower, upper))
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_bad_input_messages() -> None:
+    good = np.array([[0.1, 0.2], [0.3, 0.4]])
+    with pytest.raises(ValueError, match="at least 2 nodes"):
+        directional_neighbors(good[:1], [0, 0], [1, 1])
+    with pytest.raises(ValueError, match=r"lower must be below upper.*lower\[1\] = 1"):
+        directional_neighbors(good, [0, 1], [1, 1])
+    with pytest.raises(ValueError, match="one column per axis of the box \\(3\\), got 2"):
+        directional_neighbors(good, [0, 0, 0], [1, 1, 1])
+    with pytest.raises(ValueError, match="finite numbers, got 1 NaN"):
+        directional_neighbors(np.array([[0.1, np.nan], [0.3, 0.4]]), [0, 0], [1, 1])
+    with pytest.raises(ValueError, match=r"lie in the domain.*row 1"):
+        directional_neighbors(np.array([[0.1, 0.2], [1.3, 0.4]]), [0, 0], [1, 1])
+    with pytest.raises(ValueError, match="engine must be"):
+        directional_neighbors(good, [0, 0], [1, 1], engine="fortran")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="same length"):
+        directional_neighbors(good, [0, 0], [1, 1, 1])
+
+
+def test_boundary_counts() -> None:
+    pts = lattice_nodes((4, 3), [0, 0], [1, 1])
+    table = directional_neighbors(pts, [0, 0], [1, 1])
+    assert boundary_counts(table).tolist() == [3, 3, 4, 4]
+
+
+# --------------------------------------------------------------------------- nearest nodes
+
+
+def test_nearest_nodes_against_distance_matrix() -> None:
+    rng = np.random.default_rng(2)
+    lower, upper = np.array([10.0, 0.0, -5.0]), np.array([18.0, 5.0, 5.0])
+    pts = sample_nodes("halton", 200, lower, upper)
+    query = lower + rng.random((300, 3)) * (upper - lower) * 1.2 - 0.1  # some outside D
+    got = nearest_nodes(pts, query, lower, upper)
+    zp, zq = (pts - lower) / (upper - lower), (query - lower) / (upper - lower)
+    d = ((zq[:, None, :] - zp[None, :, :]) ** 2).sum(axis=2)
+    np.testing.assert_array_equal(got, d.argmin(axis=1))
+    # raw metric without the box
+    d_raw = ((query[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
+    np.testing.assert_array_equal(nearest_nodes(pts, query), d_raw.argmin(axis=1))
+
+
+def test_nearest_nodes_ties_go_to_smaller_index() -> None:
+    # the centre of a lattice cell is equally far from its 2**N corners (16 in 4-D)
+    pts = lattice_nodes((3, 3, 3, 3), np.zeros(4), np.ones(4))[::-1].copy()
+    centre = np.full(4, 0.25)
+    corners = np.flatnonzero(np.all(np.isin(pts, [0.0, 0.5]), axis=1))
+    assert int(nearest_nodes(pts, centre, np.zeros(4), np.ones(4))) == corners.min()
+    assert nearest_nodes(pts, centre).shape == ()
+    assert nearest_nodes(pts, centre[None, :]).tolist() == [corners.min()]
+
+
+def test_nearest_nodes_bad_input() -> None:
+    pts = np.array([[0.0, 0.0], [1.0, 1.0]])
+    with pytest.raises(ValueError, match="both lower and upper"):
+        nearest_nodes(pts, [0.2, 0.2], [0, 0])
+    with pytest.raises(ValueError, match="query must have one column per axis"):
+        nearest_nodes(pts, [[0.2, 0.2, 0.1]])
+    with pytest.raises(ValueError, match="query must contain only finite"):
+        nearest_nodes(pts, [np.nan, 0.2])
