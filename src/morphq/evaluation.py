@@ -1,0 +1,270 @@
+"""Using what was learned: greedy policy, value function, per-level success, and the
+hierarchical controller over all levels with its end-to-end success (METHOD.md section 7).
+
+- :func:`greedy_policy` and :func:`value_function` are eqs. (6) and (7) of Lampton, Valasek &
+  Kumar (2011): ``pi(s) = argmax_a Q(s, a)`` (lowest action index on ties, moves noted as
+  boundaries excluded) and ``V(s) = max_a Q(s, a)`` over the same moves (0 at a pseudogoal).
+- :class:`HierarchicalController` is the controller METHOD.md section 7 defines: from a shape
+  x in D, go to the nearest level-1 node and follow level 1's greedy policy to a level-1
+  pseudogoal; hand over to the nearest level-2 node (that pseudogoal lies in R_2) and follow
+  level 2; and so on. It succeeds when it stops at a node with ``|c - g| <= gr_M``, the final
+  goal range. Any level's greedy rollout that chooses a move without a neighbour, finds every
+  move noted, or exceeds the step limit fails the whole run.
+- :func:`end_to_end_success` is that controller's success rate from shapes drawn uniformly in
+  D, the figure a user of the method cares about (the paper reports only per-level success).
+
+Details the method leaves open, settled here:
+
+- "Nearest" is Euclidean in coordinates normalised by D's extents
+  (:func:`morphq.neighbors.nearest_nodes`, ties to the smaller index), like the neighbours.
+- A node already within the final range ends the run with success wherever it is met (every
+  such node is a pseudogoal of every level, since ``gr_M <= gr_j``, so a level's rollout stops
+  there). A hand-over to a node that is a pseudogoal of its level hands over again at once.
+- The whole controller is deterministic given the start's nearest level-1 node, so its outcome
+  is computed once per level-1 node (backwards from the last level) and a drawn shape looks
+  its nearest level-1 node up.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array, check_int, check_range
+from morphq.qlearning import SUCCESS, rollout_outcomes
+from morphq.qlearning import greedy_policy as _greedy_policy
+from morphq.stopping import SuccessEstimate, wilson_interval
+
+__all__ = [
+    "HierarchicalController",
+    "LevelData",
+    "end_to_end_success",
+    "greedy_policy",
+    "level_success",
+    "value_function",
+]
+
+
+class LevelData(Protocol):
+    """What the evaluation reads from a learned level (a :class:`morphq.multires.LevelResult`)."""
+
+    @property
+    def nodes(self) -> NDArray[np.float64]: ...  # (n, N) node coordinates
+    @property
+    def values(self) -> NDArray[np.float64]: ...  # (n,) goal coefficient
+    @property
+    def neighbors(self) -> NDArray[np.int64]: ...  # (n, 2N), -1 for a boundary
+    @property
+    def q(self) -> NDArray[np.float64]: ...  # (n, 2N) action values
+    @property
+    def noted(self) -> NDArray[np.bool_]: ...  # (n, 2N) boundaries noted while learning
+    @property
+    def goal(self) -> NDArray[np.bool_]: ...  # (n,) pseudogoal mask
+
+
+def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
+    if noted is None:
+        return np.zeros(q.shape, dtype=np.bool_)
+    if noted.shape != q.shape:
+        raise ValueError(f"noted must have the shape of q {q.shape}, got {noted.shape}")
+    return np.ascontiguousarray(noted, dtype=np.bool_)
+
+
+def greedy_policy(
+    q: NDArray[np.float64], noted: NDArray[np.bool_] | None = None
+) -> NDArray[np.int64]:
+    """Greedy policy pi(s) = argmax_a Q(s, a), eq. (6).
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 2N)
+    noted : ndarray of bool, shape (n, 2N), optional
+        Moves excluded as noted boundaries (none when omitted).
+
+    Returns
+    -------
+    ndarray of int64, shape (n,)
+        The action of largest Q among the moves not noted, the lowest index on ties; -1 when
+        every move at a node is noted.
+    """
+    q = np.ascontiguousarray(check_finite_array("q", q, ndim=2))
+    return _greedy_policy(q, _noted_or_none(q, noted))
+
+
+def value_function(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_] | None = None,
+    goal: NDArray[np.bool_] | None = None,
+) -> NDArray[np.float64]:
+    """Value function V(s) = max_a Q(s, a), eq. (7), over the moves not noted; 0 at pseudogoals.
+
+    A node whose every move is noted gets NaN.
+    """
+    q = check_finite_array("q", q, ndim=2)
+    mask = _noted_or_none(q, noted)
+    v = np.where(mask, -np.inf, q).max(axis=1)
+    v = np.where(np.isfinite(v), v, np.nan)
+    if goal is not None:
+        v = np.where(goal, 0.0, v)
+    return v
+
+
+def level_success(level: LevelData, max_steps: int) -> SuccessEstimate:
+    """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.stopping`)."""
+    from morphq.stopping import exact_success
+
+    nongoal = np.flatnonzero(~level.goal).astype(np.int64)
+    return exact_success(
+        level.q,
+        level.noted,
+        level.neighbors,
+        level.goal,
+        nongoal,
+        check_int("max_steps", max_steps, 1),
+    )
+
+
+class HierarchicalController:
+    """The greedy controller over all levels (METHOD.md section 7).
+
+    Parameters
+    ----------
+    levels : sequence of LevelData
+        The learned levels, coarsest first (at least one).
+    lower, upper : array_like, shape (N,)
+        The domain D (normalises the nearest-node metric).
+    target : float
+        Goal value g.
+    final_range : float
+        Final goal range gr_M (success when ``|c - g| <= final_range``).
+    max_steps : int
+        Step limit of each level's greedy rollout.
+    """
+
+    def __init__(
+        self,
+        levels: Sequence[LevelData],
+        lower: ArrayLike,
+        upper: ArrayLike,
+        target: float,
+        final_range: float,
+        max_steps: int,
+    ) -> None:
+        from morphq.neighbors import nearest_nodes
+
+        if len(levels) == 0:
+            raise ValueError("levels must hold at least one learned level, got none")
+        self.levels = tuple(levels)
+        self.lower = check_finite_array("lower", lower, ndim=1)
+        self.upper = check_finite_array("upper", upper, ndim=1)
+        self.target = check_range("target", target)
+        self.final_range = check_range("final_range", final_range, 0.0, None)
+        self.max_steps = check_int("max_steps", max_steps, 1)
+        self._nearest = nearest_nodes
+        # per level: rollout outcome and end node from every node of the level
+        self._ends: list[NDArray[np.int64]] = []
+        self._ok: list[NDArray[np.bool_]] = []
+        for lev in self.levels:
+            starts = np.arange(lev.nodes.shape[0], dtype=np.int64)
+            outcome, _, end = rollout_outcomes(
+                np.ascontiguousarray(lev.q),
+                np.ascontiguousarray(lev.noted),
+                lev.neighbors,
+                lev.goal,
+                starts,
+                self.max_steps,
+            )
+            self._ok.append(outcome == SUCCESS)
+            self._ends.append(end)
+        # hand-over maps: level j node -> nearest level j+1 node
+        self._handover = [
+            np.asarray(
+                nearest_nodes(b.nodes, a.nodes, self.lower, self.upper), dtype=np.int64
+            ).reshape(-1)
+            for a, b in zip(self.levels[:-1], self.levels[1:], strict=True)
+        ]
+        # success of the whole chain from every node of every level, backwards from the last
+        self._chain: list[NDArray[np.bool_]] = [np.zeros(0, dtype=np.bool_)] * len(self.levels)
+        for j in range(len(self.levels) - 1, -1, -1):
+            lev = self.levels[j]
+            end = self._ends[j]
+            final = np.abs(lev.values[end] - self.target) <= self.final_range
+            ok = self._ok[j] & final
+            if j + 1 < len(self.levels):
+                nxt = self._chain[j + 1][self._handover[j][end]]
+                ok = ok | (self._ok[j] & ~final & nxt)
+            self._chain[j] = ok
+
+    @property
+    def node_success(self) -> NDArray[np.bool_]:
+        """Whether the controller succeeds from each level-1 node, shape (v_1,)."""
+        return self._chain[0].copy()
+
+    def start_nodes(self, points: ArrayLike) -> NDArray[np.int64]:
+        """Nearest level-1 node of each shape (m, N)."""
+        x = check_finite_array("points", points, ndim=2)
+        return np.asarray(
+            self._nearest(self.levels[0].nodes, x, self.lower, self.upper), dtype=np.int64
+        ).reshape(-1)
+
+    def succeeds(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether the controller reaches the final goal range from each shape (m, N)."""
+        return self._chain[0][self.start_nodes(points)]
+
+    def trajectory(self, point: ArrayLike) -> list[tuple[int, int]]:
+        """The (level, node) pairs the controller visits from one shape, levels 1-based.
+
+        Follows the greedy policies step by step (for inspection and plotting); it stops where
+        the controller stops (success or failure).
+        """
+        x = check_finite_array("point", point, ndim=1)
+        s = int(self.start_nodes(x[None, :])[0])
+        path: list[tuple[int, int]] = []
+        for j, lev in enumerate(self.levels):
+            pi = _greedy_policy(np.ascontiguousarray(lev.q), np.ascontiguousarray(lev.noted))
+            path.append((j + 1, s))
+            steps = 0
+            while not lev.goal[s] and steps < self.max_steps:
+                a = int(pi[s])
+                if a < 0 or lev.neighbors[s, a] < 0:
+                    return path
+                s = int(lev.neighbors[s, a])
+                path.append((j + 1, s))
+                steps += 1
+            if not lev.goal[s] or abs(lev.values[s] - self.target) <= self.final_range:
+                return path
+            if j + 1 < len(self.levels):
+                s = int(self._handover[j][s])
+        return path
+
+
+def end_to_end_success(
+    controller: HierarchicalController, trials: int, rng: np.random.Generator
+) -> SuccessEstimate:
+    """Success of the hierarchical controller from ``trials`` shapes drawn uniformly in D.
+
+    Parameters
+    ----------
+    controller : HierarchicalController
+    trials : int
+        Number of shapes, >= 1, drawn as ``lower + rng.random((trials, N)) * (upper - lower)``.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    SuccessEstimate
+        With its 95 % Wilson interval, method ``"monte_carlo"``.
+    """
+    trials = check_int("trials", trials, 1, None)
+    lo, hi = controller.lower, controller.upper
+    points = lo + rng.random((trials, lo.size)) * (hi - lo)
+    wins = int(np.count_nonzero(controller.succeeds(points)))
+    low, high = wilson_interval(wins, trials)
+    return SuccessEstimate(wins / trials, low, high, trials, "monte_carlo")
