@@ -9,6 +9,7 @@ when u^k > 0 and u^k >= |u^m| for all m, minimal u^k, ties by smaller squared Eu
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -55,8 +56,13 @@ def reference_neighbors(
     return out
 
 
-def unit_box(ndim: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    return np.zeros(ndim), np.ones(ndim)
+def both_algorithms(points: NDArray[np.float64], *args: Any, **kw: Any) -> NDArray[np.int64]:
+    """The table from the "cells" algorithm, after checking that "scan" gives the same."""
+    cells = directional_neighbors(points, *args, algorithm="cells", **kw)
+    np.testing.assert_array_equal(
+        directional_neighbors(points, *args, algorithm="scan", **kw), cells
+    )
+    return cells
 
 
 # --------------------------------------------------------------------------- reference checks
@@ -68,7 +74,7 @@ def test_matches_reference_on_generated_sets(method: str, ndim: int) -> None:
     lower, upper = np.arange(ndim) - 1.0, np.arange(ndim) * 3.0 + 2.0  # unequal extents
     pts = sample_nodes(method, 60, lower, upper, seed=7)  # type: ignore[arg-type]
     np.testing.assert_array_equal(
-        directional_neighbors(pts, lower, upper), reference_neighbors(pts, lower, upper)
+        both_algorithms(pts, lower, upper), reference_neighbors(pts, lower, upper)
     )
 
 
@@ -78,7 +84,7 @@ def test_matches_reference_on_lattices(counts: tuple[int, ...]) -> None:
     ndim = len(counts)
     lower, upper = -np.ones(ndim), np.linspace(2.0, 5.0, ndim)
     pts = lattice_nodes(counts, lower, upper)
-    table = directional_neighbors(pts, lower, upper)
+    table = both_algorithms(pts, lower, upper)
     np.testing.assert_array_equal(table, reference_neighbors(pts, lower, upper))
 
 
@@ -86,7 +92,7 @@ def test_lattice_neighbours_are_the_grid_steps() -> None:
     # An independent check: on a 4 x 3 lattice (C order, last axis fastest) the neighbours are
     # the adjacent lattice nodes, -1 on the faces.
     pts = lattice_nodes((4, 3), [0, 0], [3, 2])
-    table = directional_neighbors(pts, [0, 0], [3, 2])
+    table = both_algorithms(pts, [0, 0], [3, 2])
     for a, b in itertools.product(range(4), range(3)):
         i = 3 * a + b
         assert table[i, 0] == (3 * (a - 1) + b if a > 0 else -1)
@@ -99,7 +105,7 @@ def test_worked_example_from_docs() -> None:
     # docs/grids.md: node 0 at the centre; node 1 is nearer along x but lies on the cone
     # boundary of both x and y (|u^x| == |u^y|), node 2 is straight up.
     pts = np.array([[0.5, 0.5], [0.6, 0.6], [0.5, 0.8], [0.9, 0.5], [0.2, 0.45]])
-    table = directional_neighbors(pts, [0, 0], [1, 1])
+    table = both_algorithms(pts, [0, 0], [1, 1])
     np.testing.assert_array_equal(table[0], [4, 1, -1, 1])
     np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(2), np.ones(2)))
 
@@ -108,8 +114,8 @@ def test_normalisation_by_extents_changes_the_axis() -> None:
     # u = (1, 3) in raw units is "along y"; in a box 10 wide and 5 tall it is (0.1, 0.6) -> y,
     # but in a box 1 wide and 10 tall it is (1, 0.3) -> x.
     pts = np.array([[0.0, 0.0], [1.0, 3.0]])
-    t1 = directional_neighbors(pts, [0, 0], [10, 5])
-    t2 = directional_neighbors(pts, [0, 0], [1, 10])
+    t1 = both_algorithms(pts, [0, 0], [10, 5])
+    t2 = both_algorithms(pts, [0, 0], [1, 10])
     assert t1[0].tolist() == [-1, -1, -1, 1]
     assert t2[0].tolist() == [-1, 1, -1, -1]
 
@@ -118,7 +124,7 @@ def test_ties_by_distance_then_index() -> None:
     # Nodes 1, 2, 3 share u^x = 0.5; 2 and 3 are nearer than 1 (|u^y| = 0.125 against 0.375)
     # and tie exactly with each other (dyadic values): the smaller index, 2, wins.
     pts = np.array([[0.0, 0.5], [0.5, 0.875], [0.5, 0.375], [0.5, 0.625]])
-    table = directional_neighbors(pts, [0, 0], [1, 1])
+    table = both_algorithms(pts, [0, 0], [1, 1])
     assert table[0, 1] == 2
     np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(2), np.ones(2)))
 
@@ -127,7 +133,7 @@ def test_collinear_points() -> None:
     # On a line along x, the neighbours are the sorted predecessor and successor; nothing along y.
     x = np.array([0.3, 0.1, 0.9, 0.5, 0.0])
     pts = np.stack([x, np.full_like(x, 0.5)], axis=1)
-    table = directional_neighbors(pts, [0, 0], [1, 1])
+    table = both_algorithms(pts, [0, 0], [1, 1])
     assert table[:, 0].tolist() == [1, 4, 3, 0, -1]
     assert table[:, 1].tolist() == [3, 0, -1, 2, 1]
     assert (table[:, 2:] == -1).all()
@@ -135,7 +141,7 @@ def test_collinear_points() -> None:
     d = np.linspace(0, 1, 6)
     diag = np.stack([d, d], axis=1)
     np.testing.assert_array_equal(
-        directional_neighbors(diag, [0, 0], [1, 1]),
+        both_algorithms(diag, [0, 0], [1, 1]),
         reference_neighbors(diag, np.zeros(2), np.ones(2)),
     )
 
@@ -147,7 +153,7 @@ def test_adversarial_line_just_off_an_axis() -> None:
     i = np.arange(n)
     pts = np.stack([i * 0.5 / n**2, i / n], axis=1)
     np.testing.assert_array_equal(
-        directional_neighbors(pts, [0, 0], [1, 1]),
+        both_algorithms(pts, [0, 0], [1, 1]),
         reference_neighbors(pts, np.zeros(2), np.ones(2)),
     )
 
@@ -155,14 +161,14 @@ def test_adversarial_line_just_off_an_axis() -> None:
 def test_duplicates_rejected_by_default() -> None:
     pts = np.array([[0.1, 0.2], [0.5, 0.5], [0.1, 0.2], [0.9, 0.9]])
     with pytest.raises(ValueError, match=r"distinct.*nodes 0 and 2"):
-        directional_neighbors(pts, [0, 0], [1, 1])
+        both_algorithms(pts, [0, 0], [1, 1])
 
 
 def test_duplicates_allowed_follow_the_definition() -> None:
     rng = np.random.default_rng(3)
     base = rng.random((25, 3))
     pts = np.concatenate([base, base[[4, 9, 9]]])  # a twin and a triplet
-    table = directional_neighbors(pts, np.zeros(3), np.ones(3), allow_duplicates=True)
+    table = both_algorithms(pts, np.zeros(3), np.ones(3), allow_duplicates=True)
     np.testing.assert_array_equal(table, reference_neighbors(pts, np.zeros(3), np.ones(3)))
     np.testing.assert_array_equal(table[25], table[4])  # twins have the same row
     assert 25 not in table and 26 not in table and 27 not in table  # later copies unreachable
@@ -176,19 +182,42 @@ def test_exact_ties_from_quantised_coordinates() -> None:
         pts = np.unique(rng.integers(0, 5, size=(70, ndim)) / 4.0, axis=0)
         lower, upper = np.zeros(ndim), np.ones(ndim)
         np.testing.assert_array_equal(
-            directional_neighbors(pts, lower, upper), reference_neighbors(pts, lower, upper)
+            both_algorithms(pts, lower, upper), reference_neighbors(pts, lower, upper)
         )
 
 
+@pytest.mark.parametrize("algorithm", ["cells", "scan"])
 @pytest.mark.parametrize("ndim", [1, 2, 3, 5])
-def test_numba_and_python_engines_agree(ndim: int) -> None:
-    pts = sample_nodes("halton", 150, np.zeros(ndim), np.ones(ndim))
-    fast = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim))
-    slow = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="python")
+def test_numba_and_python_engines_agree(ndim: int, algorithm: str) -> None:
+    # Halton nodes plus a lattice (exact ties, cone-boundary points; its corner 0 is Halton's)
+    pts = sample_nodes("halton", 150 if ndim < 5 else 60, np.zeros(ndim), np.ones(ndim))
+    side = 3 if ndim < 5 else 2
+    pts = np.concatenate([pts, lattice_nodes((side,) * ndim, np.zeros(ndim), np.ones(ndim))[1:]])
+    kw: dict[str, Any] = {"algorithm": algorithm, "allow_duplicates": True}
+    fast = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), **kw)
+    slow = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="python", **kw)
     np.testing.assert_array_equal(fast, slow)
+    np.testing.assert_array_equal(fast, reference_neighbors(pts, np.zeros(ndim), np.ones(ndim)))
 
 
-def test_larger_set_against_vectorised_reference() -> None:
+@pytest.mark.parametrize(("n", "ndim"), [(5000, 2), (3000, 3), (3000, 4), (1500, 6)])
+def test_cells_and_scan_agree_on_larger_sets(n: int, ndim: int) -> None:
+    # two independent fast algorithms, on Halton nodes plus a lattice (ties) and a clustered set
+    lower, upper = np.zeros(ndim), np.ones(ndim)
+    rng = np.random.default_rng(n + ndim)
+    sets = [
+        sample_nodes("halton", n, lower, upper),
+        lattice_nodes((4,) * ndim, lower, upper),
+        np.clip(0.5 + 0.05 * rng.standard_normal((n, ndim)), 0, 1),
+    ]
+    for pts in sets:
+        a = directional_neighbors(pts, lower, upper, algorithm="cells")
+        b = directional_neighbors(pts, lower, upper, algorithm="scan")
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("algorithm", ["cells", "scan"])
+def test_larger_set_against_vectorised_reference(algorithm: str) -> None:
     # A vectorised form of the same definition, for n = 1500 in 2-D and 600 in 4-D.
     for n, ndim in ((1500, 2), (600, 4)):
         pts = sample_nodes("random", n, np.zeros(ndim), np.ones(ndim), seed=5)
@@ -206,7 +235,7 @@ def test_larger_set_against_vectorised_reference() -> None:
                     q = np.flatnonzero(ok)
                     if q.size:
                         want[i, col] = q[np.lexsort((q, d2[q], along[q]))[0]]
-        got = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim))
+        got = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), algorithm=algorithm)  # type: ignore[arg-type]
         np.testing.assert_array_equal(got, want)
 
 
@@ -226,7 +255,7 @@ def test_property_table_is_valid_and_optimal(seed: int, n: int, ndim: int, grid:
     if grid:  # quantise to force ties and cone-boundary cases
         pts = np.round(pts * grid) / grid
     lower, upper = np.zeros(ndim), np.ones(ndim)
-    table = directional_neighbors(pts, lower, upper, allow_duplicates=True)
+    table = both_algorithms(pts, lower, upper, allow_duplicates=True)
     assert table.shape == (n, 2 * ndim)
     assert table.dtype == np.int64
     assert np.all((table == -1) | ((table >= 0) & (table < n)))
@@ -262,13 +291,15 @@ def test_bad_input_messages() -> None:
         directional_neighbors(np.array([[0.1, 0.2], [1.3, 0.4]]), [0, 0], [1, 1])
     with pytest.raises(ValueError, match="engine must be"):
         directional_neighbors(good, [0, 0], [1, 1], engine="fortran")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="algorithm must be 'cells' or 'scan', got 'tree'"):
+        directional_neighbors(good, [0, 0], [1, 1], algorithm="tree")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="same length"):
         directional_neighbors(good, [0, 0], [1, 1, 1])
 
 
 def test_boundary_counts() -> None:
     pts = lattice_nodes((4, 3), [0, 0], [1, 1])
-    table = directional_neighbors(pts, [0, 0], [1, 1])
+    table = both_algorithms(pts, [0, 0], [1, 1])
     assert boundary_counts(table).tolist() == [3, 3, 4, 4]
 
 

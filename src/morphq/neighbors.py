@@ -31,18 +31,32 @@ by default :func:`directional_neighbors` raises. With ``allow_duplicates=True`` 
 applied as stated: twins are not neighbours of each other, have identical rows, and every other
 node picks the copy with the smaller index.
 
-Algorithm: for each axis k the nodes are sorted by z^k; node i scans forward (right) in that
-order. The computed ``u^k`` is non-decreasing along the scan (floating-point subtraction is
-monotone), so the first cone member has the minimal ``u^k`` and the scan continues only through
-candidates with that same ``u^k`` (the ties). The cone test is equivalent to
+Algorithms (both exact, tested equal to each other and to a brute-force reference)
+---------------------------------------------------------------------------------
+``algorithm="cells"`` (default): the unit cube is cut into g**N equal cells, g about n**(1/N)
+(one node per cell on average, so g**N <= n and memory stays O(n N)), and the nodes are
+bucketed by cell. For node i and a direction (k, side) the cells are visited layer by layer
+along axis k (layer L: cell coordinate k shifted by L to that side), each layer restricted on the
+other axes to the cells the cone ``|u^n| <= |u^k|`` can reach with ``|u^k|`` below the best
+found so far. The search stops when a layer's nearest possible ``|u^k|`` exceeds the best found
+(a tolerance of 1e-12, far above the rounding error of the cell bounds, keeps the pruning safe:
+it can only make the search visit more cells) or the layer leaves the grid. Every node examined
+is compared by the full key (``|u^k|``, squared distance, index), so the visiting order does not
+matter. Cost for evenly spread nodes: O(n N) to bucket plus O(n N 3**(N-1)) cells visited, about
+linear in n; for a boundary node (no neighbour) the search runs to the face, a few layers.
+
+``algorithm="scan"``: for each axis k the nodes are sorted by z^k and node i scans forward
+(right) in that order. The computed ``u^k`` is non-decreasing along the scan (floating-point
+subtraction is monotone), so the first cone member has the minimal ``u^k`` and the scan goes on
+only through the candidates with that same ``u^k`` (the ties). The cone test is equivalent to
 ``z_q^k - z_q^n >= z_i^k - z_i^n`` and ``z_q^k + z_q^n >= z_i^k + z_i^n`` for every n != k;
-suffix maxima of those rotated coordinates, with a tolerance of 1e-12 far above the rounding
-error, end a scan as soon as no later node can be in the cone (boundary nodes stop at once). The
-left scan is the mirror image. Cost: O(n log n + n * s * N) per axis, s the nodes passed over,
-about n**(1-1/N) for evenly spread nodes (worst case, e.g. nodes packed along a line just off an
-axis, O(n) per node); memory O(n N). The kernel is compiled with numba (``cache=True``, parallel
-over nodes); the same source runs as plain Python (``numba.prange`` is ``range`` there) with
-``engine="python"``.
+suffix maxima of those rotated coordinates (same 1e-12 tolerance) end a scan as soon as no later
+node can be in the cone, so boundary nodes stop at once. The left scan is the mirror image. Cost:
+O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for evenly spread nodes
+(worst case, e.g. nodes packed along a line just off an axis, O(n)); memory O(n N).
+
+Both kernels are compiled with numba (``cache=True``, parallel over nodes); the same source runs
+as plain Python (``numba.prange`` is ``range`` there) with ``engine="python"``.
 
 References
 ----------
@@ -51,7 +65,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 3, Eq
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numba import njit, prange
@@ -181,38 +195,171 @@ def _scan_axis(
 # lexicographic (u^k, distance, index) comparison.
 
 
+def _cell_kernel(
+    zc: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    cells: NDArray[np.int64],
+    start: NDArray[np.int64],
+    g: int,
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
+
+    ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
+    last axis fastest); ``cells[s]`` its integer cell coordinates; the nodes of cell c are rows
+    ``start[c]:start[c + 1]``. For each node and direction the cells are visited layer by layer
+    along the axis (layer L: cell coordinate k shifted by L to that side), each layer restricted
+    on the other axes to the cells the cone can reach; the search ends when a layer cannot hold
+    a node as near as the best found (or leaves the grid). Every node examined is compared by
+    the full key (u^k along the side, squared distance, index), so the visiting order is
+    irrelevant to the result.
+    """
+    n, ndim = zc.shape
+    inf = np.inf
+    last = ndim - 1
+    for p in prange(n):
+        i = idx[p]
+        lo_c = np.empty(ndim, dtype=np.int64)
+        hi_c = np.empty(ndim, dtype=np.int64)
+        cur = np.empty(ndim, dtype=np.int64)
+        for k in range(ndim):
+            zk = zc[p, k]
+            for side in (-1, 1):
+                best = -1
+                ba = inf  # best distance along the side, |u^k|
+                bd = inf
+                layer = 0
+                while True:
+                    ck = cells[p, k] + side * layer
+                    if ck < 0 or ck >= g:
+                        break
+                    if side > 0:
+                        amin = ck / g - zk
+                        amax = (ck + 1) / g - zk
+                    else:
+                        amin = zk - (ck + 1) / g
+                        amax = zk - ck / g
+                    if layer > 0 and amin - _EXIT_SLACK > ba:
+                        break
+                    t = min(amax, ba) + _EXIT_SLACK
+                    for m in range(ndim):
+                        if m == k:
+                            lo_c[m] = ck
+                            hi_c[m] = ck
+                        else:
+                            lo_c[m] = max(0, int(np.floor((zc[p, m] - t) * g)))
+                            hi_c[m] = min(g - 1, int(np.floor((zc[p, m] + t) * g)))
+                        cur[m] = lo_c[m]
+                    while True:
+                        base = 0
+                        for m in range(last):
+                            base = base * g + cur[m]
+                        base = base * g
+                        for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
+                            uk = zc[s, k] - zk
+                            along = uk if side > 0 else -uk
+                            if not along > 0.0 or along > ba:
+                                continue
+                            inside = True
+                            for m in range(ndim):
+                                if m != k and abs(zc[s, m] - zc[p, m]) > along:
+                                    inside = False
+                                    break
+                            if not inside:
+                                continue
+                            d = 0.0
+                            for m in range(ndim):
+                                um = zc[s, m] - zc[p, m]
+                                d += um * um
+                            q = idx[s]
+                            if along < ba or d < bd or (d == bd and q < best):
+                                best = q
+                                ba = along
+                                bd = d
+                        # next cell row: odometer over axes 0..N-2 (the last axis is a span)
+                        m = last - 1
+                        while m >= 0:
+                            cur[m] += 1
+                            if cur[m] <= hi_c[m]:
+                                break
+                            cur[m] = lo_c[m]
+                            m -= 1
+                        if m < 0:
+                            break
+                    layer += 1
+                out[i, 2 * k + (1 if side > 0 else 0)] = best
+
+
+#: Target mean number of nodes per cell of the grid used by the "cells" algorithm.
+_NODES_PER_CELL = 1.0
+
 _scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
+_cell_kernel_jit = njit(cache=True, parallel=True)(_cell_kernel)
 
 
-def _kernel(engine: str) -> Any:
-    if engine == "numba":
-        return _scan_axis_jit
-    if engine == "python":
-        return _scan_axis
-    raise ValueError(f"engine must be 'numba' or 'python', got {engine!r}")
+def _check_engine(engine: str, algorithm: str) -> None:
+    if engine not in ("numba", "python"):
+        raise ValueError(f"engine must be 'numba' or 'python', got {engine!r}")
+    if algorithm not in ("cells", "scan"):
+        raise ValueError(f"algorithm must be 'cells' or 'scan', got {algorithm!r}")
+
+
+def cell_count(n: int, ndim: int) -> int:
+    """Cells per axis of the bucketing grid: about one node per cell (g**N <= n), g >= 1."""
+    g = max(1, int((n / _NODES_PER_CELL) ** (1.0 / ndim)))
+    while g > 1 and g**ndim > n:
+        g -= 1
+    return g
+
+
+def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
+    n, ndim = z.shape
+    g = cell_count(n, ndim)
+    cells = np.clip(np.floor(z * g).astype(np.int64), 0, g - 1)
+    cid = np.zeros(n, dtype=np.int64)
+    for m in range(ndim):
+        cid = cid * g + cells[:, m]
+    order = np.argsort(cid, kind="stable").astype(np.int64)
+    start = np.zeros(g**ndim + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cid, minlength=g**ndim), out=start[1:])
+    out = np.full((n, 2 * ndim), -1, dtype=np.int64)
+    kernel = _cell_kernel_jit if engine == "numba" else _cell_kernel
+    kernel(
+        np.ascontiguousarray(z[order]),
+        order,
+        np.ascontiguousarray(cells[order]),
+        start,
+        g,
+        out,
+    )
+    return out
 
 
 def find_duplicates(z: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Pairs (first, later) of rows of ``z`` that are exactly equal; shape (m, 2), sorted."""
+    """Pairs (first, later) of exactly equal rows of ``z``, shape (m, 2), sorted by row.
+
+    ``first`` is the smallest index of its group of equal rows; every other member of the group
+    appears once as ``later``.
+    """
     n = z.shape[0]
     if n < 2:
         return np.empty((0, 2), dtype=np.int64)
     order = np.lexsort(z.T[::-1])
     zs = z[order]
     same = np.all(zs[1:] == zs[:-1], axis=1)
-    pairs: list[tuple[int, int]] = []
-    start = 0
-    for p in range(1, n + 1):
-        if p == n or not same[p - 1]:
-            group = np.sort(order[start:p])
-            pairs.extend((int(group[0]), int(j)) for j in group[1:])
-            start = p
-    return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
+    if not same.any():
+        return np.empty((0, 2), dtype=np.int64)
+    group = np.concatenate([[0], np.cumsum(~same)])  # group number of each sorted row
+    starts = np.flatnonzero(np.concatenate([[True], ~same]))
+    first = np.minimum.reduceat(order, starts)[group]
+    later = order != first
+    pairs = np.stack([first[later], order[later]], axis=1).astype(np.int64)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
-def _table(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
+def _table_scan(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
     n, ndim = z.shape
-    kernel = _kernel(engine)
+    kernel = _scan_axis_jit if engine == "numba" else _scan_axis
     out = np.full((n, 2 * ndim), -1, dtype=np.int64)
     for k in range(ndim):
         order = np.argsort(z[:, k], kind="stable").astype(np.int64)
@@ -239,6 +386,7 @@ def directional_neighbors(
     *,
     allow_duplicates: bool = False,
     engine: Literal["numba", "python"] = "numba",
+    algorithm: Literal["cells", "scan"] = "cells",
 ) -> NDArray[np.int64]:
     """The directional-neighbour table of a node set (the learner's 2N actions per node).
 
@@ -254,6 +402,9 @@ def directional_neighbors(
         as is (see the module docstring).
     engine : {"numba", "python"}
         The compiled kernel or the same code run by the Python interpreter (slow; for tests).
+    algorithm : {"cells", "scan"}
+        Cell-grid search (default, fastest) or per-axis sorted scan; both give the same table
+        (module docstring).
 
     Returns
     -------
@@ -272,6 +423,7 @@ def directional_neighbors(
     Lampton, Valasek & Kumar (2011), Eqs. (2)-(3), as settled by METHOD.md section 4 (the
     normalisation, the non-strict cone boundary and the tie-breaking are the project's).
     """
+    _check_engine(engine, algorithm)
     lo, hi = check_box(lower, upper)
     x = _check_points("points", points, lo.size)
     if x.shape[0] < 2:
@@ -293,7 +445,8 @@ def directional_neighbors(
                 f"{int(dup[0, 0])} and {int(dup[0, 1])} at {x[dup[0, 0]].tolist()}); remove them "
                 "or pass allow_duplicates=True"
             )
-    return _table(np.ascontiguousarray(z), engine)
+    z = np.ascontiguousarray(z)
+    return _table_cells(z, engine) if algorithm == "cells" else _table_scan(z, engine)
 
 
 def boundary_counts(table: ArrayLike) -> NDArray[np.int64]:
