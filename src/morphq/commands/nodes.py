@@ -1,0 +1,169 @@
+"""``morphq nodes``: generate one node set, print its coverage diagnostics, optionally save it.
+
+The node set is :func:`morphq.grids.sample_nodes` of ``--method`` with ``--n`` nodes in the box
+``--lower``/``--upper`` (default: the configuration's problem box, method and level-1 count).
+The diagnostics are :func:`morphq.grids.coverage` and the number of boundary nodes in each of
+the 2N directions of :func:`morphq.neighbors.directional_neighbors`. ``--out FILE.npz`` saves
+the nodes, the neighbour table and the provenance; ``--json`` prints the report as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_EPILOG = """\
+examples:
+  morphq nodes                                   level 1 of the paper: 181 Halton nodes in D
+  morphq nodes --method sobol --n 2048 --seed 3  another generator, same box
+  morphq nodes --n 500 --lower 0 0 0 --upper 1 2 3 --method random --json
+  morphq nodes --n 359 --skip 181 --out level1_more.npz   continue the Halton sequence
+
+Distances are in coordinates normalised by the box's extents. The .npz file holds points (n, N),
+lower, upper, neighbors (n, 2N; column 2k left, 2k+1 right along axis k, -1 none) and
+provenance (a JSON string: method, n, seed, skip, version). Docs: docs/grids.md.
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``nodes`` subcommand."""
+    p = subparsers.add_parser(
+        "nodes",
+        help="generate a node set and print its coverage diagnostics",
+        description=(
+            "Generate a node set (Halton, scrambled Halton, Sobol, random or lattice) in a box, "
+            "print its discrepancy, spacing and boundary counts, and optionally save it."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--method",
+        choices=("halton", "scrambled_halton", "sobol", "random", "lattice"),
+        default=None,
+        help="point generator (default: the configuration's grid.method)",
+    )
+    p.add_argument(
+        "--n", type=int, default=None, help="number of nodes, >= 2 (default: grid.nodes[0])"
+    )
+    p.add_argument(
+        "--lower", type=float, nargs="+", default=None, metavar="X", help="lower corner of the box"
+    )
+    p.add_argument(
+        "--upper", type=float, nargs="+", default=None, metavar="X", help="upper corner of the box"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the randomised generators (0)")
+    p.add_argument("--skip", type=int, default=0, help="leading sequence points to drop (0)")
+    p.add_argument(
+        "--config",
+        metavar="FILE|NAME",
+        default=None,
+        help="configuration giving the defaults (default: paper)",
+    )
+    p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
+    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.4g}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate, describe and optionally save the node set of ``args``."""
+    import numpy as np
+
+    from morphq import __version__
+    from morphq.config import load_config
+    from morphq.grids import check_box, coverage, sample_nodes
+    from morphq.neighbors import boundary_counts, directional_neighbors
+
+    config = load_config(args.config)
+    method = args.method if args.method is not None else config.grid.method
+    n = args.n if args.n is not None else config.grid.nodes[0]
+    if (args.lower is None) != (args.upper is None):
+        raise ValueError("--lower and --upper must be given together")
+    if args.lower is None:
+        lower, upper = config.problem.lower, config.problem.upper
+        axes = list(config.problem.state)
+    else:
+        lower, upper = args.lower, args.upper
+        axes = [f"x{k}" for k in range(len(lower))]
+    lo, hi = check_box(lower, upper, names=("--lower", "--upper"))
+    out = Path(args.out) if args.out is not None else None
+    if out is not None and out.suffix != ".npz":
+        raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+
+    points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
+    cov = coverage(points, lo, hi)
+    t0 = time.perf_counter()
+    table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
+    build_s = time.perf_counter() - t0
+    missing = boundary_counts(table)
+    directions = [f"{s}{a}" for a in axes for s in ("-", "+")]
+    randomised = method in ("scrambled_halton", "sobol", "random")
+    report: dict[str, Any] = {
+        "method": method,
+        "n_requested": int(n),
+        "n": int(points.shape[0]),
+        "ndim": int(points.shape[1]),
+        "axes": axes,
+        "lower": lo.tolist(),
+        "upper": hi.tolist(),
+        "seed": int(args.seed) if randomised else None,
+        "skip": int(args.skip),
+        "coverage": {  # nan (a skipped discrepancy) as null
+            k: None if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in cov.as_dict().items()
+        },
+        "boundary_nodes": dict(zip(directions, (int(c) for c in missing), strict=True)),
+        "neighbor_build_s": build_s,
+        "version": __version__,
+        "out": str(out) if out is not None else None,
+    }
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
+        np.savez(
+            out,
+            points=points,
+            lower=lo,
+            upper=hi,
+            neighbors=table,
+            provenance=np.array(json.dumps(provenance)),
+        )
+    if args.json:
+        json.dump(report, sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(_text(report))
+    if out is not None:
+        print(f"wrote {out}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _text(r: dict[str, Any]) -> str:
+    cov = r["coverage"]
+    box = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(r["lower"], r["upper"], strict=True))
+    made = "" if r["n"] == r["n_requested"] else f" (the lattice closest to {r['n_requested']})"
+    seed = f", seed {r['seed']}" if r["seed"] is not None else ""
+    skip = f", skip {r['skip']}" if r["skip"] else ""
+    lines = [
+        f"{r['method']}: {r['n']} nodes{made} in {box} ({', '.join(r['axes'])}){seed}{skip}",
+        f"  discrepancy (centred L2, unit cube)   {_fmt(cov['discrepancy'])}",
+        "  nearest-node distance (normalised)    "
+        f"min {_fmt(cov['min_spacing'])}, mean {_fmt(cov['mean_spacing'])}, "
+        f"max {_fmt(cov['max_spacing'])}; even spread n^(-1/N) = {_fmt(cov['ideal_spacing'])}",
+        f"  duplicate nodes                       {cov['duplicates']}",
+        "  boundary nodes per direction          "
+        + ", ".join(f"{d} {c}" for d, c in r["boundary_nodes"].items()),
+        f"  neighbour table built in              {r['neighbor_build_s'] * 1e3:.1f} ms",
+    ]
+    return "\n".join(lines)
