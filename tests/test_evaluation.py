@@ -1,0 +1,121 @@
+"""Tests of morphq.evaluation: greedy policy, value function and the hierarchical controller on
+a hand-made two-level case (METHOD.md section 7)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from morphq.evaluation import (
+    HierarchicalController,
+    end_to_end_success,
+    greedy_policy,
+    level_success,
+    value_function,
+)
+
+L, R = 0, 1  # the two actions of a 1-D state: left, right
+
+
+@dataclass
+class Level:
+    nodes: np.ndarray
+    values: np.ndarray
+    neighbors: np.ndarray
+    q: np.ndarray
+    noted: np.ndarray
+    goal: np.ndarray
+
+
+def chain_level(xs: list[float], greedy: list[int], goal_range: float, target: float) -> Level:
+    """Nodes on a line with c = x, neighbours along the line, Q making ``greedy`` the policy."""
+    n = len(xs)
+    nb = np.array([[i - 1 if i > 0 else -1, i + 1 if i < n - 1 else -1] for i in range(n)])
+    q = np.zeros((n, 2))
+    q[np.arange(n), greedy] = 1.0
+    values = np.array(xs, dtype=float)
+    return Level(
+        nodes=values[:, None],
+        values=values,
+        neighbors=nb.astype(np.int64),
+        q=q,
+        noted=np.zeros((n, 2), dtype=bool),
+        goal=np.abs(values - target) <= goal_range,
+    )
+
+
+def two_levels() -> tuple[Level, Level]:
+    g = 0.6
+    # level 1 on D = [0, 1]: goal band 0.6 +- 0.2 holds 0.5 and 0.75
+    lev1 = chain_level([0.0, 0.25, 0.5, 0.75, 1.0], [R, R, R, L, L], 0.2, g)
+    # level 2 in [0.45, 0.8]: final band 0.6 +- 0.02 holds 0.6 only; 0.75 and 0.8 walk right,
+    # and the right move at 0.8 has no neighbour: a failure
+    xs2 = [0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8]
+    lev2 = chain_level(xs2, [R, R, R, L, L, L, R, R], 0.02, g)
+    return lev1, lev2
+
+
+def test_greedy_policy_and_value_function_by_hand() -> None:
+    q = np.array([[0.5, 0.5, -1.0, 2.0], [3.0, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
+    noted = np.zeros((3, 4), bool)
+    noted[0, 3] = True
+    noted[2] = True
+    assert greedy_policy(q, noted).tolist() == [0, 0, -1]
+    assert greedy_policy(q).tolist() == [3, 0, 0]
+    v = value_function(q, noted, goal=np.array([False, True, False]))
+    assert v[0] == 0.5 and v[1] == 0.0 and np.isnan(v[2])
+
+
+def test_controller_on_two_levels_by_hand() -> None:
+    lev1, lev2 = two_levels()
+    ctl = HierarchicalController([lev1, lev2], [0.0], [1.0], 0.6, 0.02, max_steps=10)
+    # level-1 starts 0, 0.25, 0.5 end at 0.5 -> level-2 node 0.5 -> 0.55 -> 0.6: success;
+    # starts 0.75 and 1.0 end at 0.75 -> level-2 node 0.75 -> 0.8 -> boundary: failure
+    assert ctl.node_success.tolist() == [True, True, True, False, False]
+    assert ctl.trajectory([0.1]) == [(1, 0), (1, 1), (1, 2), (2, 1), (2, 2), (2, 3)]
+    assert ctl.trajectory([0.95]) == [(1, 4), (1, 3), (2, 6), (2, 7)]
+    assert ctl.succeeds(np.array([[0.1], [0.62], [0.63], [0.9]])).tolist() == [
+        True,
+        True,
+        False,  # nearest level-1 node of 0.63 is 0.75
+        False,
+    ]
+    # shapes in [0, 0.625) start at a successful level-1 node: the success is 0.625
+    est = end_to_end_success(ctl, 20_000, np.random.default_rng(0))
+    assert est.low <= 0.625 <= est.high and abs(est.success - 0.625) < 0.015
+    assert est.trials == 20_000 and est.method == "monte_carlo"
+
+
+def test_controller_step_limit_and_noted_boundaries() -> None:
+    lev1, lev2 = two_levels()
+    # with 1 step per level, the start at 0 cannot reach 0.5
+    ctl = HierarchicalController([lev1, lev2], [0.0], [1.0], 0.6, 0.02, max_steps=1)
+    assert ctl.node_success.tolist() == [False, False, False, False, False]
+    # once the boundary at 0.8 is noted, 0.8 goes left and starts near 1 succeed too
+    lev2.noted[7, R] = True
+    lev2.q[6] = [1.0, 0.0]
+    ctl = HierarchicalController([lev1, lev2], [0.0], [1.0], 0.6, 0.02, max_steps=10)
+    assert ctl.node_success.tolist() == [True] * 5
+
+
+def test_node_within_final_range_ends_the_run() -> None:
+    lev1, lev2 = two_levels()
+    lev1.values[2] = 0.6  # the level-1 pseudogoal 0.5 now has c = g exactly
+    lev1.goal = np.abs(lev1.values - 0.6) <= 0.2
+    lev2.q[:] = 0.0
+    lev2.q[:, R] = 1.0  # level 2 would now fail from everywhere
+    ctl = HierarchicalController([lev1, lev2], [0.0], [1.0], 0.6, 0.02, max_steps=10)
+    assert ctl.node_success.tolist() == [True, True, True, False, False]
+
+
+def test_level_success_and_errors() -> None:
+    lev1, lev2 = two_levels()
+    assert level_success(lev1, 10).success == 1.0
+    # level 2: 0.45, 0.5, 0.55, 0.65, 0.7 succeed; 0.75, 0.8 fail: 5 of 7 non-goal nodes
+    assert level_success(lev2, 10).success == pytest.approx(5 / 7)
+    with pytest.raises(ValueError, match="at least one learned level"):
+        HierarchicalController([], [0.0], [1.0], 0.6, 0.02, 10)
+    with pytest.raises(ValueError, match="noted must have the shape of q"):
+        greedy_policy(np.zeros((3, 2)), np.zeros((2, 2), bool))
