@@ -19,6 +19,10 @@ __version__ = "0.1.0"
 
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
+    # aerodynamic model (issue 2)
+    "AeroModel": "morphq.aero.model",
+    "Coefficients": "morphq.aero.model",
+    "make_model": "morphq.aero.model",
     # grids and neighbours (issue 3)
     "sample_nodes": "morphq.grids",
     "directional_neighbors": "morphq.neighbors",
@@ -26,13 +30,17 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = [
+    "AeroModel",
+    "Coefficients",
     "__version__",
     "directional_neighbors",
+    "make_model",
     "nearest_nodes",
     "sample_nodes",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
+    from morphq.aero.model import AeroModel, Coefficients, make_model
     from morphq.grids import sample_nodes
     from morphq.neighbors import directional_neighbors, nearest_nodes
 

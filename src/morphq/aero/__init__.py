@@ -1,1 +1,52 @@
-"""Aerodynamic models: NACA 4-digit geometry, the constant-strength doublet panel method, XFOIL."""
+"""Aerodynamic models: NACA 4-digit geometry, the constant-strength doublet panel method, XFOIL.
+
+The learner's interface is :func:`make_model`, :class:`AeroModel` and :class:`Coefficients`
+(:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca` and :mod:`morphq.aero.coords`
+(Selig/Lednicer files), the doublet method :mod:`morphq.aero.panels`, the XFOIL driver
+:mod:`morphq.aero.xfoil`. Names are imported lazily so that ``import morphq.aero`` is cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "AeroModel": "morphq.aero.model",
+    "Coefficients": "morphq.aero.model",
+    "make_model": "morphq.aero.model",
+    "validate_params": "morphq.aero.model",
+    "naca4_coordinates": "morphq.aero.naca",
+    "solve_doublet": "morphq.aero.panels",
+    "PanelSolution": "morphq.aero.panels",
+}
+
+__all__ = [
+    "AeroModel",
+    "Coefficients",
+    "PanelSolution",
+    "make_model",
+    "naca4_coordinates",
+    "solve_doublet",
+    "validate_params",
+]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.aero.model import AeroModel, Coefficients, make_model, validate_params
+    from morphq.aero.naca import naca4_coordinates
+    from morphq.aero.panels import PanelSolution, solve_doublet
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'morphq.aero' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

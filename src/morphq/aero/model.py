@@ -1,0 +1,255 @@
+"""AeroModel: the cached shell from airfoil states (t, m, p, incidence) to coefficients.
+
+The learner asks for the coefficients of each node of a grid, often in large batches, and
+asks again for nodes it has seen; :class:`AeroModel` validates the states once at this
+boundary, converts the paper's units (percent of chord, degrees) to the panel code's
+(fractions of chord, radians), solves only what its cache does not hold, and groups the
+work so that every distinct geometry is factorised once, whatever its number of incidences.
+It contains no formulas of its own: geometry is :mod:`morphq.aero.naca`, the doublet method
+:mod:`morphq.aero.panels`, XFOIL :mod:`morphq.aero.xfoil`.
+
+The cache is keyed by the inputs rounded to ``decimals`` (9 by default) decimal places, with
+the camber position dropped from the key of uncambered sections (it has no effect there); the
+coefficients are computed from the rounded inputs, so a key always maps to the same numbers
+whatever else was in the batch. The model is picklable, cache included, so it can be shipped
+to Dask or multiprocessing workers.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 6.1 (the
+environment); METHOD.md Sec. 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array, check_int, check_range
+from morphq.aero.naca import naca4_nodes
+from morphq.aero.panels import solve_unit_batch, surface_loads
+from morphq.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
+
+__all__ = ["AeroModel", "Coefficients", "make_model", "validate_params"]
+
+_Key = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Aerodynamic coefficients of a batch of states, one entry per row of the input.
+
+    Attributes
+    ----------
+    cl : ndarray, shape (n,)
+        Lift coefficient. Doublet model: from the circulation, -2 mu_w / (V c). XFOIL: its CL.
+    cl_pressure : ndarray, shape (n,)
+        Lift coefficient from integrating Cp (doublet); XFOIL's CL, which is itself integrated
+        from its surface pressure.
+    cm : ndarray, shape (n,)
+        Pitching-moment coefficient about the quarter chord, nose up positive.
+    cd : ndarray, shape (n,) or None
+        Drag coefficient, only from viscous XFOIL (``reynolds > 0``); None otherwise. NaN where
+        XFOIL's viscous iteration did not converge (as are the other coefficients there).
+    """
+
+    cl: NDArray[np.float64]
+    cl_pressure: NDArray[np.float64]
+    cm: NDArray[np.float64]
+    cd: NDArray[np.float64] | None = None
+
+    def __len__(self) -> int:
+        return int(self.cl.shape[0])
+
+
+def validate_params(params: ArrayLike) -> NDArray[np.float64]:
+    """Check a batch of states and return it as an ``(n, 4)`` float array.
+
+    Parameters
+    ----------
+    params : array_like, shape (n, 4) or (4,)
+        Rows (thickness % chord, max camber % chord, camber position % chord, incidence deg).
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+
+    Raises
+    ------
+    ValueError
+        For NaN/inf, a wrong shape, or a value outside its range (thickness in (0, 40],
+        camber in [0, 9.5], camber position in [10, 90] where camber > 0, incidence in
+        [-30, 30]; :data:`morphq.config.PARAMETER_LIMITS`), naming the parameter, the range,
+        the value and its row.
+    TypeError
+        If ``params`` is not numeric.
+    """
+    arr = check_finite_array("params", params)
+    if arr.ndim == 1 and arr.shape[0] == len(PARAMETERS):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != len(PARAMETERS):
+        raise ValueError(
+            f"params must have shape (n, 4) with columns ({', '.join(PARAMETERS)}), "
+            f"got shape {arr.shape}"
+        )
+    for col, name in enumerate(PARAMETERS):
+        low, high, low_open = PARAMETER_LIMITS[name]
+        v = arr[:, col]
+        bad = (v < low) | (v > high) | ((v == low) if low_open else False)
+        if name == "camber_pos":
+            bad &= arr[:, 1] > 0
+        if np.any(bad):
+            row = int(np.flatnonzero(bad)[0])
+            try:
+                check_range(name, float(v[row]), low, high, low_open=low_open)
+            except ValueError as exc:
+                raise ValueError(f"{exc} (params row {row})") from None
+    return arr
+
+
+class AeroModel:
+    """Coefficients of NACA 4-digit states from the doublet panel method or XFOIL, cached.
+
+    Parameters
+    ----------
+    config : AeroConfig
+        The model ("doublet" or "xfoil"), panel count, trailing edge, Reynolds number.
+    decimals : int
+        Inputs are rounded to this many decimal places for the cache key and the computation.
+
+    Attributes
+    ----------
+    evaluations : int
+        Number of distinct aerodynamic evaluations actually computed (cache misses).
+
+    Notes
+    -----
+    Use :func:`make_model` to build one. ``coefficients`` takes a batch; rows that share
+    a geometry (t, m, p) share one factorisation (doublet) or one XFOIL session.
+    """
+
+    def __init__(self, config: AeroConfig | None = None, *, decimals: int = 9) -> None:
+        self.config = AeroConfig() if config is None else config
+        if not isinstance(self.config, AeroConfig):
+            raise TypeError(f"config must be an AeroConfig, got {type(self.config).__name__}")
+        self.decimals = check_int("decimals", decimals, 0, 15)
+        self.evaluations = 0
+        self._cache: dict[_Key, tuple[float, float, float, float]] = {}
+
+    def __repr__(self) -> str:
+        return (
+            f"AeroModel(model={self.config.model!r}, panels={self.config.panels}, "
+            f"evaluations={self.evaluations}, cached={len(self._cache)})"
+        )
+
+    @property
+    def cache_size(self) -> int:
+        """Number of cached states."""
+        return len(self._cache)
+
+    def clear_cache(self) -> None:
+        """Forget every cached result (``evaluations`` keeps counting)."""
+        self._cache.clear()
+
+    def _keys(self, params: NDArray[np.float64]) -> NDArray[np.float64]:
+        keys = np.round(params, self.decimals) + 0.0  # + 0.0 turns -0.0 into 0.0
+        keys[keys[:, 1] == 0.0, 2] = 0.0  # camber position is irrelevant without camber
+        return keys
+
+    def coefficients(self, params: ArrayLike) -> Coefficients:
+        """Coefficients of a batch of states.
+
+        Parameters
+        ----------
+        params : array_like, shape (n, 4) or (4,)
+            Rows (thickness % chord, max camber % chord, camber position % chord,
+            incidence deg); see :func:`validate_params` for the ranges.
+
+        Returns
+        -------
+        Coefficients
+            Arrays of shape (n,), in the order of the rows.
+
+        Raises
+        ------
+        ValueError, TypeError
+            See :func:`validate_params`.
+        """
+        arr = validate_params(params)
+        keys = self._keys(arr)
+        tuples: list[_Key] = [tuple(row) for row in keys.tolist()]
+        missing = list(dict.fromkeys(k for k in tuples if k not in self._cache))
+        if missing:
+            values = self._compute(np.asarray(missing, dtype=np.float64))
+            for key, value in zip(missing, values.tolist(), strict=True):
+                self._cache[key] = tuple(value)
+            self.evaluations += len(missing)
+        out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 4)
+        viscous = self.config.model == "xfoil" and self.config.reynolds > 0
+        return Coefficients(
+            cl=out[:, 0].copy(),
+            cl_pressure=out[:, 1].copy(),
+            cm=out[:, 2].copy(),
+            cd=out[:, 3].copy() if viscous else None,
+        )
+
+    def _compute(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Columns (cl, cl_pressure, cm, cd) of distinct, validated rows."""
+        if self.config.model == "xfoil":
+            from morphq.aero.xfoil import xfoil_coefficients
+
+            return xfoil_coefficients(rows, self.config)
+        return doublet_coefficients(
+            rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
+        )
+
+
+def doublet_coefficients(
+    rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
+) -> NDArray[np.float64]:
+    """Doublet-method coefficients of validated states, grouped by geometry.
+
+    Parameters
+    ----------
+    rows : array_like, shape (n, 4)
+        Validated states (% chord, % chord, % chord, deg).
+    panels : int
+        Panels per section.
+    closed_trailing_edge : bool
+        NACA trailing-edge coefficient -0.1036 instead of -0.1015.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
+    """
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    out = np.full((r.shape[0], 4), np.nan)
+    if r.shape[0] == 0:
+        return out
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    unit = solve_unit_batch(nodes)  # (G, n, 2): one factorisation per geometry
+    alpha = np.deg2rad(r[:, 3])
+    mu = np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
+    cl, cl_p, cm, _ = surface_loads(nodes[which], mu, alpha)
+    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
+    return out
+
+
+def make_model(config: AeroConfig | None = None) -> AeroModel:
+    """Build the aerodynamic model an experiment uses.
+
+    Parameters
+    ----------
+    config : AeroConfig or None
+        None gives the default: the doublet panel method, 160 panels, open trailing edge.
+
+    Returns
+    -------
+    AeroModel
+    """
+    return AeroModel(config)

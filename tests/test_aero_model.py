@@ -1,0 +1,102 @@
+"""AeroModel: validation at the boundary, caching, batching, pickling."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from morphq.aero import AeroModel, Coefficients, make_model
+from morphq.aero.naca import naca4_coordinates
+from morphq.aero.panels import solve_doublet
+from morphq.config import AeroConfig
+
+
+def test_batch_matches_single_geometry_solves() -> None:
+    params = np.array(
+        [[12, 2, 40, 2], [12, 2, 40, -4], [15, 0, 40, 3], [10, 4.5, 25, 8], [12, 2, 40, 6]],
+        dtype=float,
+    )
+    c = make_model().coefficients(params)
+    assert isinstance(c, Coefficients) and len(c) == 5 and c.cd is None
+    for row, cl, clp, cm in zip(params, c.cl, c.cl_pressure, c.cm, strict=True):
+        s = solve_doublet(naca4_coordinates(*row[:3], panels=160), row[3], kernel="numpy")
+        assert cl == pytest.approx(s.cl[0], rel=1e-10)
+        assert clp == pytest.approx(s.cl_pressure[0], rel=1e-10)
+        assert cm == pytest.approx(s.cm[0], rel=1e-9)
+
+
+def test_cache_counts_distinct_evaluations() -> None:
+    model = make_model()
+    model.coefficients([[12, 1, 40, 2], [12, 1, 40, 2], [12, 1, 40, 3]])
+    assert model.evaluations == 2
+    model.coefficients([[12, 1, 40, 2], [12, 1 + 1e-12, 40, 2]])  # same key after rounding
+    assert model.evaluations == 2
+    # camber position does not matter without camber: one key for both
+    model.coefficients([[12, 0, 20, 2], [12, 0, 70, 2]])
+    assert model.evaluations == 3
+    assert model.cache_size == 3
+
+
+def test_cached_values_independent_of_batch_composition() -> None:
+    a = make_model().coefficients([[11, 3, 35, 1.5]]).cl
+    b = make_model().coefficients([[14, 1, 60, 4], [11, 3, 35, 1.5], [11, 3, 35, 7]]).cl
+    assert a[0] == b[1]
+
+
+def test_model_pickles_with_its_cache() -> None:
+    model = make_model(AeroConfig(panels=80))
+    first = model.coefficients([[12, 2, 40, 2]])
+    clone = pickle.loads(pickle.dumps(model))
+    assert clone.evaluations == 1 and clone.config == model.config
+    again = clone.coefficients([[12, 2, 40, 2]])
+    assert clone.evaluations == 1
+    assert again.cl[0] == first.cl[0]
+
+
+def test_panel_count_and_trailing_edge_from_config() -> None:
+    open_ = make_model(AeroConfig(panels=80)).coefficients([12, 2, 40, 2])
+    closed = make_model(AeroConfig(panels=80, closed_trailing_edge=True)).coefficients(
+        [12, 2, 40, 2]
+    )
+    ref = solve_doublet(naca4_coordinates(12, 2, 40, panels=80, closed_trailing_edge=True), 2.0)
+    assert closed.cl[0] == pytest.approx(ref.cl[0], rel=1e-10)
+    assert open_.cl[0] != pytest.approx(closed.cl[0], rel=1e-4)
+
+
+def test_empty_batch() -> None:
+    c = make_model().coefficients(np.empty((0, 4)))
+    assert c.cl.shape == (0,)
+
+
+@pytest.mark.parametrize(
+    ("row", "match"),
+    [
+        ([0, 2, 40, 2], r"thickness must be in \(0, 40\], got 0 \(params row 1\)"),
+        ([40.5, 2, 40, 2], r"thickness must be in \(0, 40\], got 40.5"),
+        ([12, 9.6, 40, 2], r"camber must be in \[0, 9.5\], got 9.6"),
+        ([12, -0.1, 40, 2], r"camber must be in \[0, 9.5\], got -0.1"),
+        ([12, 2, 95, 2], r"camber_pos must be in \[10, 90\], got 95"),
+        ([12, 2, 40, 31], r"incidence must be in \[-30, 30\], got 31"),
+        ([12, np.nan, 40, 2], "params must contain only finite numbers, got 1 NaN"),
+        ([12, 2, np.inf, 2], "params must contain only finite numbers"),
+    ],
+)
+def test_bad_params_name_parameter_range_and_value(row: list[float], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        make_model().coefficients([[12, 2, 40, 2], row])
+
+
+def test_camber_position_free_without_camber() -> None:
+    c = make_model().coefficients([[12, 0, 0, 2], [12, 0, 40, 2]])
+    assert c.cl[0] == c.cl[1]
+
+
+def test_bad_shape_and_type() -> None:
+    with pytest.raises(ValueError, match=r"params must have shape \(n, 4\).*got shape \(2, 3\)"):
+        make_model().coefficients(np.ones((2, 3)))
+    with pytest.raises(TypeError, match="params must be an array of real numbers"):
+        make_model().coefficients([["a", 1, 2, 3]])
+    with pytest.raises(TypeError, match="config must be an AeroConfig"):
+        AeroModel({"model": "doublet"})  # type: ignore[arg-type]
