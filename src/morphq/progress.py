@@ -23,10 +23,13 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.config import ExperimentConfig
 from morphq.runio import RunWriter
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.multires import LevelResult, PauseRecord, RunState
 
 __all__ = [
     "PAUSE_DELAY_ENV",
@@ -47,10 +50,10 @@ class NullObserver:
     def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None:
         """A level begins: ``nodes`` nodes, an episode budget ``budget``, goal range."""
 
-    def paused(self, state: Any, record: Any) -> None:
+    def paused(self, state: RunState, record: PauseRecord) -> None:
         """Learning paused after ``record.episode`` episodes; ``state`` can resume from here."""
 
-    def level_finished(self, result: Any) -> None:
+    def level_finished(self, result: LevelResult) -> None:
         """A level stopped; ``result`` is its LevelResult."""
 
 
@@ -65,12 +68,12 @@ class ObserverGroup(NullObserver):
         for obs in self.observers:
             obs.level_started(level, nodes, budget, goal_range)
 
-    def paused(self, state: Any, record: Any) -> None:
+    def paused(self, state: RunState, record: PauseRecord) -> None:
         """Forward to every observer."""
         for obs in self.observers:
             obs.paused(state, record)
 
-    def level_finished(self, result: Any) -> None:
+    def level_finished(self, result: LevelResult) -> None:
         """Forward to every observer."""
         for obs in self.observers:
             obs.level_finished(result)
@@ -140,7 +143,7 @@ class ProgressDisplay(NullObserver):
         """Open the level's bar."""
         self._open(level, nodes, budget, goal_range)
 
-    def paused(self, state: Any, record: Any) -> None:
+    def paused(self, state: RunState, record: PauseRecord) -> None:
         """Advance the bar to the pause's episode and show its success and delta_pi."""
         if int(record.level) != self.level:  # resumed mid-level: no level_started was seen
             level = int(record.level)
@@ -154,7 +157,7 @@ class ProgressDisplay(NullObserver):
                 refresh=False,
             )
 
-    def level_finished(self, result: Any) -> None:
+    def level_finished(self, result: LevelResult) -> None:
         """Complete the level's bar with its final figures and stop reason."""
         text = (
             f"success {_pct(float(result.success))}, "
@@ -213,7 +216,7 @@ class CheckpointObserver(NullObserver):
         except ValueError:
             self.delay = 0.0
 
-    def paused(self, state: Any, record: Any) -> None:
+    def paused(self, state: RunState, record: PauseRecord) -> None:
         """Save ``state`` with every pause so far."""
         self.records.append(record)
         self.writer.checkpoint(state, self.records, self.level_episodes)
@@ -221,7 +224,7 @@ class CheckpointObserver(NullObserver):
         if self.delay:
             time.sleep(self.delay)
 
-    def level_finished(self, result: Any) -> None:
+    def level_finished(self, result: LevelResult) -> None:
         """Write the level's arrays (level_<j>.npz)."""
         self.level_episodes[int(result.level)] = int(result.episodes)
         self.writer.level(result)

@@ -42,7 +42,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 import tomli_w
@@ -50,6 +50,9 @@ from numpy.typing import NDArray
 
 from morphq import __version__
 from morphq.config import ExperimentConfig, config_from_dict, config_to_dict
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -213,14 +216,14 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _level_entry(result: Any) -> dict[str, Any]:
+def _level_entry(result: LevelResult) -> dict[str, Any]:
     entry: dict[str, Any] = {}
     for name, value in _fields(result).items():
-        if name in _LEVEL_ARRAY_FIELDS:
-            continue
         if name == "region":
             region = np.asarray(value, dtype=np.float64)
             entry["region"] = {"lower": json_safe(region[0]), "upper": json_safe(region[1])}
+        elif name in _LEVEL_ARRAY_FIELDS or isinstance(value, np.ndarray):
+            continue  # arrays go to level_<j>.npz, the history to history.csv
         else:
             entry[name] = json_safe(value)
     entry["state_action_pairs"] = int(np.asarray(result.q).size)
@@ -230,7 +233,7 @@ def _level_entry(result: Any) -> dict[str, Any]:
     return entry
 
 
-def summary_dict(result: Any) -> dict[str, Any]:
+def summary_dict(result: ExperimentResult) -> dict[str, Any]:
     """The content of summary.json for an :class:`~morphq.multires.ExperimentResult`.
 
     Every field of the result except the configuration object and the per-level arrays, plus
@@ -267,7 +270,8 @@ def summary_dict(result: Any) -> dict[str, Any]:
 
 
 def history_rows(
-    records: Iterable[Any], level_episodes: Mapping[int, int] | None = None
+    records: Iterable[PauseRecord | Mapping[str, Any]],
+    level_episodes: Mapping[int, int] | None = None,
 ) -> list[dict[str, Any]]:
     """Rows of history.csv from pause records (PauseRecord objects or dicts of their fields).
 
@@ -275,10 +279,14 @@ def history_rows(
     episodes used in the levels before it, taken from ``level_episodes`` (level -> episodes) or,
     for a level missing there, from its last record.
     """
-    records = [r if isinstance(r, Mapping) else _fields(r) for r in records]
+    names = ("level", "episode", "policy_change", "success", "success_low", "success_high",
+             "q_updates")  # fmt: skip
+    rows_in: list[Mapping[str, Any]] = [
+        r if isinstance(r, Mapping) else {k: getattr(r, k) for k in names} for r in records
+    ]
     episodes = dict(level_episodes or {})
     last: dict[int, int] = {}
-    for r in records:
+    for r in rows_in:
         last[int(r["level"])] = max(last.get(int(r["level"]), 0), int(r["episode"]))
     offsets: dict[int, int] = {}
     total = 0
@@ -286,7 +294,7 @@ def history_rows(
         offsets[level] = total
         total += int(episodes.get(level, last.get(level, 0)))
     rows = []
-    for r in records:
+    for r in rows_in:
         level = int(r["level"])
         rows.append(
             {
@@ -324,7 +332,7 @@ def write_config(run_dir: str | Path, config: ExperimentConfig) -> Path:
     return path
 
 
-def write_summary(run_dir: str | Path, result: Any) -> Path:
+def write_summary(run_dir: str | Path, result: ExperimentResult) -> Path:
     """Write ``run_dir/summary.json`` (see :func:`summary_dict`); return its path."""
     path = Path(run_dir) / SUMMARY_NAME
     text = json.dumps(summary_dict(result), indent=2, allow_nan=False) + "\n"
@@ -346,7 +354,7 @@ def write_history(
     return path
 
 
-def write_level(run_dir: str | Path, result: Any) -> Path:
+def write_level(run_dir: str | Path, result: LevelResult) -> Path:
     """Write level ``result.level``'s arrays to ``run_dir/level_<j>.npz`` (uncompressed)."""
     path = Path(run_dir) / level_name(int(result.level))
     arrays: dict[str, Any] = {
@@ -356,16 +364,19 @@ def write_level(run_dir: str | Path, result: Any) -> Path:
         "q": np.asarray(result.q, dtype=np.float64),
         "goal": np.asarray(result.goal, dtype=bool),
         "region": np.asarray(result.region, dtype=np.float64),
-        "level": np.int64(result.level),
-        "goal_range": np.float64(result.goal_range),
     }
+    for name, value in _fields(result).items():  # further arrays of the result, e.g. noted
+        if isinstance(value, np.ndarray) and name not in arrays:
+            arrays[name] = value
+    arrays["level"] = np.int64(result.level)
+    arrays["goal_range"] = np.float64(result.goal_range)
     with atomic_write(path) as handle:
         np.savez(handle, **arrays)
     return path
 
 
 def write_run(
-    run_dir: str | Path, result: Any, *, remove_checkpoint: bool = True
+    run_dir: str | Path, result: ExperimentResult, *, remove_checkpoint: bool = True
 ) -> dict[str, Path]:
     """Write a finished run: config, every level, history, then summary.json last.
 
@@ -402,18 +413,18 @@ def write_run(
 class Checkpoint:
     """A checkpoint read back: the core's RunState and what the run layer stored around it."""
 
-    state: Any  # morphq.multires.RunState at the pause
+    state: RunState  # the learning core's snapshot at the pause
     config: ExperimentConfig  # the run's configuration
     seed: int  # the run's seed
     version: str  # morphq version that wrote it
-    records: tuple[dict[str, Any], ...] = ()  # every pause so far, as history.csv rows
+    records: tuple[Any, ...] = ()  # every pause so far (PauseRecord objects)
     level_episodes: dict[int, int] = field(default_factory=dict)  # finished level -> episodes
     extra: dict[str, Any] = field(default_factory=dict)  # anything else the writer stored
 
 
 def save_checkpoint(
     run_dir: str | Path,
-    state: Any,
+    state: RunState,
     config: ExperimentConfig,
     seed: int,
     *,
@@ -450,7 +461,7 @@ def save_checkpoint(
         "version": __version__,
         "config": config_to_dict(config),
         "seed": int(seed),
-        "records": [dict(r) if isinstance(r, Mapping) else _fields(r) for r in records],
+        "records": list(records),  # PauseRecord objects (or dicts of their fields)
         "level_episodes": {int(k): int(v) for k, v in (level_episodes or {}).items()},
         "state": state,
     }
@@ -656,7 +667,7 @@ class RunWriter:
 
     def checkpoint(
         self,
-        state: Any,
+        state: RunState,
         records: Sequence[Any],
         level_episodes: Mapping[int, int],
     ) -> Path:
@@ -674,12 +685,12 @@ class RunWriter:
         write_history(self.path, records, level_episodes)
         return path
 
-    def level(self, result: Any) -> Path:
+    def level(self, result: LevelResult) -> Path:
         """Write a finished level's arrays."""
         self.open()
         return write_level(self.path, result)
 
-    def finish(self, result: Any) -> dict[str, Path]:
+    def finish(self, result: ExperimentResult) -> dict[str, Path]:
         """Write the finished run (see :func:`write_run`) and remove the checkpoint."""
         self.open()
         return write_run(self.path, result)
