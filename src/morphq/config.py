@@ -420,7 +420,12 @@ def _parse_value(text: str) -> Any:
 
 
 def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) -> ExperimentConfig:
-    """Apply ``"section.key=value"`` overrides (see the module docstring)."""
+    """Apply ``"section.key=value"`` overrides (see the module docstring).
+
+    All overrides are applied together (a later one for the same key wins), so keys that must
+    agree, such as ``grid.nodes`` and ``multiresolution.levels``, can be changed in one call.
+    """
+    data: dict[str, Any] = {}
     for item in overrides:
         key, sep, raw = item.partition("=")
         key = key.strip()
@@ -428,13 +433,15 @@ def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) ->
             raise ValueError(f"--set takes section.key=value, got {item!r}")
         value = _parse_value(raw.strip())
         if key == "name":
-            data: dict[str, Any] = {"name": value}
-        else:
-            section, dot, sub = key.partition(".")
-            if not dot or not sub:
-                raise ValueError(
-                    f"--set key must be section.key (sections: {', '.join(_SECTIONS)}), got {key!r}"
-                )
-            data = {section: {sub: value}}
-        config = config_from_dict(data, base=config)
-    return config
+            data["name"] = value
+            continue
+        section, dot, sub = key.partition(".")
+        if not dot or not sub or "." in sub:
+            raise ValueError(
+                f"--set key must be section.key (sections: {', '.join(_SECTIONS)}), got {key!r}"
+            )
+        table = data.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise ValueError(f"--set key must be section.key, got {key!r}")
+        table[sub] = value
+    return config_from_dict(data, base=config) if data else config

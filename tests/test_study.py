@@ -1,0 +1,106 @@
+"""Tests of morphq.study: seed parsing, aggregation, and parallel runs equal serial ones."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from morphq.config import load_config
+from morphq.study import aggregate, format_table, parse_seeds, run_study
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [("0-3", (0, 1, 2, 3)), ("5", (5,)), ("1,4,7", (1, 4, 7)), ("0-1, 9", (0, 1, 9))],
+)
+def test_parse_seeds(text: str, expected: tuple[int, ...]) -> None:
+    assert parse_seeds(text) == expected
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "-2", "1,1", "0-2,2"])
+def test_parse_seeds_rejects(text: str) -> None:
+    with pytest.raises(ValueError, match="seeds"):
+        parse_seeds(text)
+
+
+def _summary(seed: int, episodes: list[int], first: list[int | None], e2e: float) -> dict:
+    return {
+        "seed": seed,
+        "total_nodes": 100,
+        "total_state_action_pairs": 400,
+        "total_episodes": sum(episodes),
+        "aero_evaluations": 100,
+        "q_updates": 1000,
+        "end_to_end_success": e2e,
+        "wall_time_s": 1.0,
+        "final_goal_range": 0.001,
+        "levels": [
+            {
+                "nodes": 50,
+                "pseudogoals": 5,
+                "episodes": e,
+                "first_success_episode": f,
+                "success": 0.99,
+                "policy_change": 0.01,
+                "stop_reason": "converged" if e < 5000 else "budget",
+                "goal_range": 0.025,
+            }
+            for e, f in zip(episodes, first, strict=True)
+        ],
+    }
+
+
+def test_aggregate_matches_numpy() -> None:
+    rng = np.random.default_rng(1)
+    eps = rng.integers(100, 5000, size=(7, 2))
+    firsts: list[list[int | None]] = [
+        [int(a), None if i == 3 else int(b)] for i, (a, b) in enumerate(eps)
+    ]
+    sums = [_summary(i, [int(x) for x in eps[i]], firsts[i], 0.9 + 0.01 * i) for i in range(7)]
+    agg = aggregate(sums)
+    lv1, lv2 = agg["levels"]
+    assert lv1["episodes"]["median"] == float(np.median(eps[:, 0]))
+    assert lv1["episodes"]["min"] == eps[:, 0].min()
+    assert lv2["episodes"]["max"] == eps[:, 1].max()
+    # the missing first-success episode is counted as missing, not as a number
+    present = [b for i, b in enumerate(eps[:, 1]) if i != 3]
+    assert lv2["first_success_episode"]["missing"] == 1
+    assert lv2["first_success_episode"]["median"] == float(np.median(present))
+    assert agg["totals"]["end_to_end_success"]["min"] == pytest.approx(0.9)
+    assert sum(lv1["stop_reasons"].values()) == 7
+    table = format_table(agg)
+    assert "(1 never)" in table and "end-to-end success" in table
+
+
+TINY = [
+    "grid.nodes=[40, 40]",
+    "multiresolution.levels=2",
+    "learning.episodes=300",
+    "aero.panels=40",
+]
+
+
+def test_parallel_equals_serial_and_reuses_runs(tmp_path) -> None:
+    config = load_config(None, TINY)
+    serial = run_study(config, (0, 1), jobs=1, out=tmp_path / "a")
+    parallel = run_study(config, (0, 1), jobs=2, out=tmp_path / "b")
+
+    def strip(s: dict) -> dict:
+        s = dict(s)
+        for key in ("wall_time_s", "versions"):
+            s.pop(key, None)
+        s["levels"] = [{k: v for k, v in lv.items() if k != "wall_time_s"} for lv in s["levels"]]
+        return s
+
+    assert [strip(s) for s in serial.summaries] == [strip(s) for s in parallel.summaries]
+    assert serial.summaries[0] != serial.summaries[1]  # different seeds, different runs
+    study = json.loads((tmp_path / "a" / "study.json").read_text())
+    assert study["seeds"] == [0, 1]
+    assert (tmp_path / "a" / "seed1" / "summary.json").is_file()
+    # a second call reuses the finished run directories instead of running again
+    mtime = (tmp_path / "a" / "seed0" / "summary.json").stat().st_mtime_ns
+    again = run_study(config, (0, 1), jobs=1, out=tmp_path / "a")
+    assert (tmp_path / "a" / "seed0" / "summary.json").stat().st_mtime_ns == mtime
+    assert again.summaries[0] == serial.summaries[0]
