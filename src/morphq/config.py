@@ -257,9 +257,13 @@ class ExperimentConfig:
 
 
 _SECTIONS: dict[str, type] = {
-    f.name: f.type if isinstance(f.type, type) else type(f.default_factory())  # type: ignore[misc]
-    for f in dataclasses.fields(ExperimentConfig)
-    if f.name != "name"
+    "problem": ProblemConfig,
+    "goal": GoalConfig,
+    "grid": GridConfig,
+    "multiresolution": MultiresConfig,
+    "learning": LearningConfig,
+    "stopping": StoppingConfig,
+    "aero": AeroConfig,
 }
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from morphq._validate import check_int
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``study`` subcommand."""
     p = sub.add_parser(
         "study",
