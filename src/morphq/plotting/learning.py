@@ -268,12 +268,15 @@ def plot_policy_change(run: RunData, ax: Axes | None = None) -> Figure:
 # Fig. 5 (b): nodes by level
 
 
-def plot_nodes(run: RunData, ax: Axes | None = None, pair: tuple[int, int] = (0, 1)) -> Figure:
+def plot_nodes(
+    run: RunData, ax: Axes | None = None, pair: tuple[int, int] = (0, 1), legend: bool = True
+) -> Figure:
     """Fig. 5 (b): every level's nodes coloured by level, its region, and its pseudogoals.
 
     With two or more state axes, the projection on the axes ``pair``; a black line is the goal
     contour c = g interpolated between all nodes' values (two axes only). With one state axis,
-    the nodes of each level on a row of their own.
+    the nodes of each level on a row of their own. ``legend`` False leaves the legend out (a
+    figure of several projections draws one for all).
     """
     fig, ax = _axes(ax)
     _, symbol, target = _coef(run)
@@ -323,10 +326,12 @@ def plot_nodes(run: RunData, ax: Axes | None = None, pair: tuple[int, int] = (0,
             handles.append(Line2D([], [], color="k", lw=1, label=f"{symbol} = {target:g}"))
     _domain_limits(ax, run, pair)
     _label_axes(ax, run, pair)
-    ax.legend(handles=handles, fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.11),
-              ncols=2)  # fmt: skip
+    if legend:
+        ax.legend(handles=handles, fontsize="small", loc="upper center",
+                  bbox_to_anchor=(0.5, -0.11), ncols=2)  # fmt: skip
     total = sum(lv.nodes.shape[0] for lv in run.levels)
     ax.set_title(f"(b) final distribution of nodes ({total} in all)")
+    ax._morphq_handles = handles  # type: ignore[attr-defined]  # for a shared figure legend
     return fig
 
 
@@ -467,20 +472,20 @@ def plot_policy(
             act = lv.greedy_action()
             ok = (act >= 0) & ~lv.goal
             x = lv.nodes[ok, 0]
-            sign = np.where(act[ok] % 2 == 1, 1.0, -1.0)
-            ax.scatter(x, sign * 0 + lv.level, c=np.where(sign > 0, "C3", "C0"), s=25,
-                       marker="o", lw=0)  # fmt: skip
-            for xi, si in zip(x, sign, strict=True):
-                ax.annotate("", (xi + 0.01 * si * np.ptp(run.domain), lv.level), (xi, lv.level),
-                            arrowprops={"arrowstyle": "->", "lw": 0.6})  # fmt: skip
+            right = act[ok] % 2 == 1
+            y = np.full(x.shape, float(lv.level))
+            ax.scatter(x[right], y[right], marker=">", color="C3", s=30, lw=0)
+            ax.scatter(x[~right], y[~right], marker="<", color="C0", s=30, lw=0)
             ax.plot(lv.nodes[lv.goal, 0], np.full(lv.goal.sum(), lv.level), "x", color="k")
         ax.set_yticks([run.levels[i].level for i in indices])
+        ax.set_ylim(min(indices) + 0.5, max(indices) + 1.5)
+        ax.invert_yaxis()
         ax.set_ylabel("level")
         ax.set_xlabel(axis_label(run.state[0]))
         ax.legend(
             handles=[
-                Line2D([], [], ls="", marker="o", color="C0", label=f"{names[0]} (left)"),
-                Line2D([], [], ls="", marker="o", color="C3", label=f"{names[1]} (right)"),
+                Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
+                Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
                 Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"),
             ],
             fontsize="small",
@@ -536,7 +541,10 @@ def plot_policy(
                 ax.scatter(lv.nodes[sel, a], lv.nodes[sel, b], s=8, color=colors[k], lw=0)
             ax.scatter(lv.nodes[lv.goal, a], lv.nodes[lv.goal, b], s=10, marker="x", color="k")
         _label_axes(ax, run, pair)
-        _domain_limits(ax, run, pair)
+        if level is None:
+            _domain_limits(ax, run, pair)
+        else:
+            _region_limits(ax, run.levels[level - 1], pair)
         handles = [Line2D([], [], ls="", marker="o", color=colors[k], label=f"move {names[k]}")
                    for k in range(2 * ndim)]  # fmt: skip
         handles.append(Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"))
@@ -643,10 +651,21 @@ def figure_nodes(run: RunData) -> Figure:
         plot_nodes(run, ax=b)
         return fig
     pairs = _pairs(ndim)
-    fig, axes = _grid(len(pairs) + 1)
-    plot_success_history(run, ax=axes[0])
-    for ax, pair in zip(axes[1:], pairs, strict=True):
-        plot_nodes(run, ax=ax, pair=pair)
+    cols = min(len(pairs), 3)
+    rows = math.ceil(len(pairs) / cols)
+    fig = Figure(figsize=(4.6 * cols + 1, 4.4 * (rows + 1) + 0.8), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1, rows])
+    plot_success_history(run, ax=top.add_subplot())
+    axes = bottom.subplots(rows, cols, squeeze=False).ravel()
+    for ax, pair in zip(axes, pairs, strict=False):
+        plot_nodes(run, ax=ax, pair=pair, legend=False)
+        ax.set_title("")
+    for ax in axes[len(pairs) :]:
+        ax.set_axis_off()
+    total = sum(lv.nodes.shape[0] for lv in run.levels)
+    bottom.suptitle(f"(b) final distribution of nodes ({total} in all), pairwise projections")
+    bottom.legend(handles=axes[0]._morphq_handles, loc="outside lower center", ncols=3,
+                  fontsize="small")  # fmt: skip
     return fig
 
 
