@@ -47,13 +47,13 @@ from numpy.typing import NDArray
 from morphq._validate import check_finite_array, check_int
 from morphq.config import ExperimentConfig
 from morphq.env import full_parameters, make_mdp
-from morphq.qlearning import greedy_policy, run_episodes
+from morphq.qlearning import run_batch
 from morphq.stopping import (
     SuccessEstimate,
     exact_success,
     level_converged,
-    monte_carlo_success,
     policy_change,
+    success_from_wins,
     success_met,
 )
 
@@ -538,19 +538,24 @@ def _finish(work: _Level, goal: NDArray[np.bool_], goal_range: float) -> LevelRe
 
 
 def _pause(
-    work: _Level, mdp: Any, config: ExperimentConfig, rng: np.random.Generator
+    work: _Level,
+    mdp: Any,
+    config: ExperimentConfig,
+    policy: NDArray[np.int64],
+    wins: int,
 ) -> PauseRecord:
-    """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``."""
+    """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
+
+    ``policy`` and ``wins`` come from :func:`morphq.qlearning.run_batch` (the greedy policy
+    after the batch and the Monte Carlo successes, drawn from the learning generator).
+    """
     st, lc = config.stopping, config.learning
-    policy = greedy_policy(work.q, work.noted)
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
     work.policy = policy  # the first pause only stores pi_1
     if st.exact:
         est = exact_success(work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, lc.max_steps)
     else:
-        est = monte_carlo_success(
-            work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
-        )
+        est = success_from_wins(wins, st.rollouts)
     work.last_success = est
     if work.first_success_episode is None and success_met(est.success, st.success):
         work.first_success_episode = work.episodes
@@ -696,7 +701,7 @@ def run_experiment(
         notify("level_started", level, mdp.n, lc.episodes, goal_range)
         while work.stop_reason is None:
             batch = min(st.pause_every, lc.episodes - work.episodes)
-            work.q_updates += run_episodes(
+            updates, policy, wins = run_batch(
                 work.q,
                 work.noted,
                 mdp.neighbors,
@@ -708,10 +713,12 @@ def run_experiment(
                 lc.discount,
                 lc.epsilon,
                 lc.max_steps,
+                0 if st.exact else st.rollouts,
                 rng,
             )
+            work.q_updates += updates
             work.episodes += batch
-            record = _pause(work, mdp, config, rng)
+            record = _pause(work, mdp, config, policy, wins)
             work.wall_time_s = base_wall + time.perf_counter() - t_level
             elapsed = elapsed0 + time.perf_counter() - t_start
             notify("paused", _snapshot(work, config, seed, finished, rng, elapsed), record)

@@ -65,6 +65,8 @@ __all__ = [
     "q_update",
     "rollout_outcomes",
     "rollout_outcomes_py",
+    "run_batch",
+    "run_batch_py",
     "run_episodes",
     "run_episodes_py",
     "td_target",
@@ -269,6 +271,43 @@ def _rollout_outcomes(
 
 
 @numba.njit(cache=True, nogil=True)
+def _policy_successes(
+    policy: NDArray,
+    neighbors: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    rollouts: int,
+    max_steps: int,
+    rng: np.random.Generator,
+) -> int:  # pragma: no cover - compiled
+    # Greedy rollouts of a fixed policy. A rollout that comes back to a node it has visited is
+    # in a cycle without a pseudogoal (the policy is deterministic), so it would only end at
+    # the step limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
+    stamp = np.full(policy.shape[0], -1, dtype=np.int64)
+    wins = 0
+    for i in range(rollouts):
+        s = starts[_draw(rng, starts.shape[0])]
+        if goal[s]:
+            wins += 1
+            continue
+        for _step in range(max_steps):
+            stamp[s] = i
+            a = policy[s]
+            if a < 0:
+                break
+            s2 = neighbors[s, a]
+            if s2 < 0:
+                break
+            s = s2
+            if goal[s]:
+                wins += 1
+                break
+            if stamp[s] == i:
+                break
+    return wins
+
+
+@numba.njit(cache=True, nogil=True)
 def _monte_carlo_successes(
     q: NDArray,
     noted: NDArray,
@@ -279,13 +318,36 @@ def _monte_carlo_successes(
     max_steps: int,
     rng: np.random.Generator,
 ) -> int:  # pragma: no cover - compiled
+    return _policy_successes(
+        _greedy_policy(q, noted), neighbors, goal, starts, rollouts, max_steps, rng
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _run_batch(
+    q: NDArray,
+    noted: NDArray,
+    neighbors: NDArray,
+    rewards: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    episodes: int,
+    learning_rate: float,
+    discount: float,
+    epsilon: float,
+    max_steps: int,
+    rollouts: int,
+    rng: np.random.Generator,
+) -> tuple[int, NDArray, int]:  # pragma: no cover - compiled
+    updates = _run_episodes(
+        q, noted, neighbors, rewards, goal, starts, episodes, learning_rate, discount, epsilon,
+        max_steps, rng,
+    )  # fmt: skip
+    policy = _greedy_policy(q, noted)
     wins = 0
-    for _ in range(rollouts):
-        s = starts[_draw(rng, starts.shape[0])]
-        o, _k, _e = _rollout(q, noted, neighbors, goal, s, max_steps)
-        if o == 1:
-            wins += 1
-    return wins
+    if rollouts > 0:
+        wins = _policy_successes(policy, neighbors, goal, starts, rollouts, max_steps, rng)
+    return updates, policy, wins
 
 
 # --------------------------------------------------------------------------- public wrappers
@@ -353,6 +415,71 @@ def run_episodes(
     )
 
 
+def run_batch(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_],
+    neighbors: NDArray[np.int64],
+    rewards: NDArray[np.float64],
+    goal: NDArray[np.bool_],
+    starts: NDArray[np.int64],
+    episodes: int,
+    learning_rate: float,
+    discount: float,
+    epsilon: float,
+    max_steps: int,
+    rollouts: int,
+    rng: np.random.Generator,
+) -> tuple[int, NDArray[np.int64], int]:
+    """Episodes up to a pause and the pause's work, in one kernel call (numba).
+
+    :func:`run_episodes`, then :func:`greedy_policy`, then (if ``rollouts > 0``)
+    :func:`monte_carlo_successes` from the same ``starts`` with the same generator. Fusing them
+    saves a Python-to-numba call per pause: unboxing a Generator costs about 30 us a call.
+    ``q`` and ``noted`` are updated in place.
+
+    Returns
+    -------
+    updates : int
+        Q updates made.
+    policy : ndarray of int64, shape (n,)
+        Greedy policy after the episodes.
+    wins : int
+        Successful rollouts (0 when ``rollouts == 0``).
+    """
+    updates, policy, wins = _run_batch(
+        q, noted, neighbors, rewards, goal, starts, int(episodes), float(learning_rate),
+        float(discount), float(epsilon), int(max_steps), int(rollouts), rng,
+    )  # fmt: skip
+    return int(updates), policy, int(wins)
+
+
+def run_batch_py(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_],
+    neighbors: NDArray[np.int64],
+    rewards: NDArray[np.float64],
+    goal: NDArray[np.bool_],
+    starts: NDArray[np.int64],
+    episodes: int,
+    learning_rate: float,
+    discount: float,
+    epsilon: float,
+    max_steps: int,
+    rollouts: int,
+    rng: np.random.Generator,
+) -> tuple[int, NDArray[np.int64], int]:
+    """Plain-Python twin of :func:`run_batch`."""
+    updates = run_episodes_py(
+        q, noted, neighbors, rewards, goal, starts, episodes, learning_rate, discount, epsilon,
+        max_steps, rng,
+    )  # fmt: skip
+    policy = greedy_policy_py(q, noted)
+    wins = 0
+    if rollouts > 0:
+        wins = monte_carlo_successes_py(q, noted, neighbors, goal, starts, rollouts, max_steps, rng)
+    return updates, policy, wins
+
+
 def greedy_policy(q: NDArray[np.float64], noted: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Greedy action of every node (eq. 6), lowest index on ties, -1 if every move is noted."""
     out: NDArray[np.int64] = _greedy_policy(q, noted)
@@ -397,7 +524,10 @@ def monte_carlo_successes(
 
     Each rollout draws its start uniformly from ``starts`` (one ``rng.random()``, none for
     one start) and counts as a success when :func:`rollout_outcomes` gives ``SUCCESS``
-    (Lampton, Valasek & Kumar 2011, Sec. 5.2, eq. (8)).
+    (Lampton, Valasek & Kumar 2011, Sec. 5.2, eq. (8)). The kernel follows the greedy policy
+    extracted once, and stops a rollout that revisits a node (a cycle of a deterministic
+    policy never reaches a pseudogoal) instead of walking it to the step limit: the outcome
+    is the same, the twin walks every step.
     """
     return int(
         _monte_carlo_successes(

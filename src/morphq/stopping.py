@@ -41,9 +41,13 @@ __all__ = [
     "monte_carlo_success",
     "policy_change",
     "policy_change_met",
+    "success_from_wins",
     "success_met",
     "wilson_interval",
 ]
+
+
+_Z95 = NormalDist().inv_cdf(0.975)  # 1.959963984540054
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,7 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     n = check_int("trials", trials, 1, None)
     k = check_int("successes", successes, 0, n)
     check_range("confidence", confidence, 0.0, 1.0, low_open=True, high_open=True)
-    z = NormalDist().inv_cdf(0.5 + confidence / 2.0)
+    z = _Z95 if confidence == 0.95 else NormalDist().inv_cdf(0.5 + confidence / 2.0)
     p = k / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
@@ -127,6 +131,12 @@ def monte_carlo_success(
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "monte_carlo")
     wins = monte_carlo_successes(q, noted, neighbors, goal, nongoal, rollouts, max_steps, rng)
+    low, high = wilson_interval(wins, rollouts)
+    return SuccessEstimate(wins / rollouts, low, high, rollouts, "monte_carlo")
+
+
+def success_from_wins(wins: int, rollouts: int) -> SuccessEstimate:
+    """The Monte Carlo estimate from a count of successful rollouts, with its Wilson interval."""
     low, high = wilson_interval(wins, rollouts)
     return SuccessEstimate(wins / rollouts, low, high, rollouts, "monte_carlo")
 
