@@ -17,6 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from morphq import neighbors
 from morphq.grids import lattice_nodes, sample_nodes
 from morphq.neighbors import (
     boundary_counts,
@@ -86,6 +87,20 @@ def test_matches_reference_on_lattices(counts: tuple[int, ...]) -> None:
     pts = lattice_nodes(counts, lower, upper)
     table = both_algorithms(pts, lower, upper)
     np.testing.assert_array_equal(table, reference_neighbors(pts, lower, upper))
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3, 4])
+def test_matches_reference_in_a_small_region_of_the_domain(ndim: int) -> None:
+    # a refined level: nodes in a small sub-box, normalised by the whole domain's extents
+    lower, upper = np.zeros(ndim), np.full(ndim, 10.0)
+    sub_lo = np.full(ndim, 3.0)
+    sub_hi = sub_lo + np.linspace(1e-3, 2e-3, ndim)
+    halton = sample_nodes("halton", 50, sub_lo, sub_hi)
+    lattice = lattice_nodes((3,) * ndim, sub_lo, sub_hi)  # shares nodes with Halton's
+    pts = np.unique(np.concatenate([halton, lattice]), axis=0)
+    np.testing.assert_array_equal(
+        both_algorithms(pts, lower, upper), reference_neighbors(pts, lower, upper)
+    )
 
 
 def test_lattice_neighbours_are_the_grid_steps() -> None:
@@ -200,15 +215,21 @@ def test_numba_and_python_engines_agree(ndim: int, algorithm: str) -> None:
     np.testing.assert_array_equal(fast, reference_neighbors(pts, np.zeros(ndim), np.ones(ndim)))
 
 
+@pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize(("n", "ndim"), [(5000, 2), (3000, 3), (3000, 4), (1500, 6)])
-def test_cells_and_scan_agree_on_larger_sets(n: int, ndim: int) -> None:
+def test_cells_and_scan_agree_on_larger_sets(
+    n: int, ndim: int, parallel: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the cell kernel's serial and parallel builds, against the (parallel) scan
+    monkeypatch.setattr(neighbors, "_PARALLEL_MIN_NODES", 0 if parallel else 10**9)
     # two independent fast algorithms, on Halton nodes plus a lattice (ties) and a clustered set
     lower, upper = np.zeros(ndim), np.ones(ndim)
     rng = np.random.default_rng(n + ndim)
     sets = [
         sample_nodes("halton", n, lower, upper),
         lattice_nodes((4,) * ndim, lower, upper),
-        np.clip(0.5 + 0.05 * rng.standard_normal((n, ndim)), 0, 1),
+        np.clip(0.5 + 0.05 * rng.standard_normal((n, ndim)), 0, 1),  # clustered
+        sample_nodes("halton", n, lower + 0.2, lower + 0.2 + 1e-3),  # a tiny region of D
     ]
     for pts in sets:
         a = directional_neighbors(pts, lower, upper, algorithm="cells")

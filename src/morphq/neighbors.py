@@ -33,9 +33,11 @@ node picks the copy with the smaller index.
 
 Algorithms (both exact, tested equal to each other and to a brute-force reference)
 ---------------------------------------------------------------------------------
-``algorithm="cells"`` (default): the unit cube is cut into g**N equal cells, g about n**(1/N)
-(one node per cell on average, so g**N <= n and memory stays O(n N)), and the nodes are
-bucketed by cell. For node i and a direction (k, side) the cells are visited layer by layer
+``algorithm="cells"`` (default): the nodes' bounding box (in normalised coordinates) is cut
+into g**N equal cells, g about n**(1/N) (one node per cell on average, so g**N <= n and memory
+stays O(n N)), and the nodes are bucketed by cell. Using the bounding box rather than the unit
+cube keeps the cells filled when the nodes occupy a small region of the domain (a refined
+level). For node i and a direction (k, side) the cells are visited layer by layer
 along axis k (layer L: cell coordinate k shifted by L to that side), each layer restricted on the
 other axes to the cells the cone ``|u^n| <= |u^k|`` can reach with ``|u^k|`` below the best
 found so far. The search stops when a layer's nearest possible ``|u^k|`` exceeds the best found
@@ -55,8 +57,9 @@ node can be in the cone, so boundary nodes stop at once. The left scan is the mi
 O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for evenly spread nodes
 (worst case, e.g. nodes packed along a line just off an axis, O(n)); memory O(n N).
 
-Both kernels are compiled with numba (``cache=True``, parallel over nodes); the same source runs
-as plain Python (``numba.prange`` is ``range`` there) with ``engine="python"``.
+Both kernels are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
+on one thread below 10,000 nodes); the same source runs as plain Python (``numba.prange`` is
+``range`` there) with ``engine="python"``.
 
 References
 ----------
@@ -201,13 +204,16 @@ def _cell_kernel(
     cells: NDArray[np.int64],
     start: NDArray[np.int64],
     g: int,
+    origin: NDArray[np.float64],
+    width: NDArray[np.float64],
     out: NDArray[np.int64],
 ) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
     """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
 
     ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
-    last axis fastest); ``cells[s]`` its integer cell coordinates; the nodes of cell c are rows
-    ``start[c]:start[c + 1]``. For each node and direction the cells are visited layer by layer
+    last axis fastest); ``cells[s]`` its integer cell coordinates, cell c spanning
+    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
+    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``. For each node and direction the cells are visited layer by layer
     along the axis (layer L: cell coordinate k shifted by L to that side), each layer restricted
     on the other axes to the cells the cone can reach; the search ends when a layer cannot hold
     a node as near as the best found (or leaves the grid). Every node examined is compared by
@@ -233,12 +239,14 @@ def _cell_kernel(
                     ck = cells[p, k] + side * layer
                     if ck < 0 or ck >= g:
                         break
+                    c_lo = origin[k] + ck * width[k]
+                    c_hi = origin[k] + (ck + 1) * width[k]
                     if side > 0:
-                        amin = ck / g - zk
-                        amax = (ck + 1) / g - zk
+                        amin = c_lo - zk
+                        amax = c_hi - zk
                     else:
-                        amin = zk - (ck + 1) / g
-                        amax = zk - ck / g
+                        amin = zk - c_hi
+                        amax = zk - c_lo
                     if layer > 0 and amin - _EXIT_SLACK > ba:
                         break
                     t = min(amax, ba) + _EXIT_SLACK
@@ -247,8 +255,10 @@ def _cell_kernel(
                             lo_c[m] = ck
                             hi_c[m] = ck
                         else:
-                            lo_c[m] = max(0, int(np.floor((zc[p, m] - t) * g)))
-                            hi_c[m] = min(g - 1, int(np.floor((zc[p, m] + t) * g)))
+                            lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
+                            hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
+                            lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
+                            hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
                         cur[m] = lo_c[m]
                     while True:
                         base = 0
@@ -293,8 +303,13 @@ def _cell_kernel(
 #: Target mean number of nodes per cell of the grid used by the "cells" algorithm.
 _NODES_PER_CELL = 1.0
 
+#: Below this many nodes the cell kernel runs on one thread: the table takes about a
+#: millisecond, and waking a thread team (on a machine shared with other work) costs more.
+_PARALLEL_MIN_NODES = 10_000
+
 _scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
 _cell_kernel_jit = njit(cache=True, parallel=True)(_cell_kernel)
+_cell_kernel_serial = njit(cache=True)(_cell_kernel)
 
 
 def _check_engine(engine: str, algorithm: str) -> None:
@@ -315,7 +330,10 @@ def cell_count(n: int, ndim: int) -> int:
 def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
     n, ndim = z.shape
     g = cell_count(n, ndim)
-    cells = np.clip(np.floor(z * g).astype(np.int64), 0, g - 1)
+    origin = z.min(axis=0)
+    span = z.max(axis=0) - origin
+    width = np.where(span > 0, span / g, 1.0)  # a flat axis: one cell
+    cells = np.clip(np.floor((z - origin) / width), 0, g - 1).astype(np.int64)
     cid = np.zeros(n, dtype=np.int64)
     for m in range(ndim):
         cid = cid * g + cells[:, m]
@@ -323,13 +341,18 @@ def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
     start = np.zeros(g**ndim + 1, dtype=np.int64)
     np.cumsum(np.bincount(cid, minlength=g**ndim), out=start[1:])
     out = np.full((n, 2 * ndim), -1, dtype=np.int64)
-    kernel = _cell_kernel_jit if engine == "numba" else _cell_kernel
+    if engine == "python":
+        kernel = _cell_kernel
+    else:
+        kernel = _cell_kernel_jit if n >= _PARALLEL_MIN_NODES else _cell_kernel_serial
     kernel(
         np.ascontiguousarray(z[order]),
         order,
         np.ascontiguousarray(cells[order]),
         start,
         g,
+        origin,
+        width,
         out,
     )
     return out
@@ -441,7 +464,8 @@ def directional_neighbors(
         dup = find_duplicates(z)
         if dup.size:
             raise ValueError(
-                f"points must be distinct, got {dup.shape[0]} duplicate node(s) (first: nodes "
+                "points must be distinct (in coordinates normalised by the domain's extents), "
+                f"got {dup.shape[0]} duplicate node(s) (first: nodes "
                 f"{int(dup[0, 0])} and {int(dup[0, 1])} at {x[dup[0, 0]].tolist()}); remove them "
                 "or pass allow_duplicates=True"
             )
