@@ -27,21 +27,39 @@ _EXPORTS: dict[str, str] = {
     "sample_nodes": "morphq.grids",
     "directional_neighbors": "morphq.neighbors",
     "nearest_nodes": "morphq.neighbors",
+    # learning core (issue 4)
+    "ExperimentResult": "morphq.multires",
+    "HierarchicalController": "morphq.evaluation",
+    "LevelResult": "morphq.multires",
+    "PauseRecord": "morphq.multires",
+    "RunState": "morphq.multires",
+    "run_experiment": "morphq.multires",
+    "value_iteration": "morphq.dp",
 }
 
 __all__ = [
     "AeroModel",
     "Coefficients",
+    "ExperimentResult",
+    "HierarchicalController",
+    "LevelResult",
+    "PauseRecord",
+    "RunState",
     "__version__",
     "directional_neighbors",
     "make_model",
     "nearest_nodes",
+    "run_experiment",
     "sample_nodes",
+    "value_iteration",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.aero.model import AeroModel, Coefficients, make_model
+    from morphq.dp import value_iteration
+    from morphq.evaluation import HierarchicalController
     from morphq.grids import sample_nodes
+    from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState, run_experiment
     from morphq.neighbors import directional_neighbors, nearest_nodes
 
 
