@@ -104,3 +104,37 @@ def test_parallel_equals_serial_and_reuses_runs(tmp_path) -> None:
     again = run_study(config, (0, 1), jobs=1, out=tmp_path / "a")
     assert (tmp_path / "a" / "seed0" / "summary.json").stat().st_mtime_ns == mtime
     assert again.summaries[0] == serial.summaries[0]
+
+
+def test_dask_executor_equals_serial(tmp_path) -> None:
+    """The same study on a (local, in-process) Dask cluster gives the serial summaries."""
+    distributed = pytest.importorskip("distributed")
+    config = load_config(None, TINY)
+    serial = run_study(config, (3,), jobs=1)
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        on_dask = run_study(config, (3,), executor=client.get_executor(), out=tmp_path)
+    a, b = serial.summaries[0], on_dask.summaries[0]
+    assert a["levels"][-1]["episodes"] == b["levels"][-1]["episodes"]
+    assert a["end_to_end_success"] == b["end_to_end_success"]
+    assert a["total_episodes"] == b["total_episodes"]
+    assert (tmp_path / "seed3" / "summary.json").is_file()
+
+
+def test_cli_study(tmp_path, capsys) -> None:
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    out = tmp_path / "s"
+    assert main(["study", "--seeds", "0-1", "--out", str(out), "--quiet", *sets]) == 0
+    printed = capsys.readouterr().out
+    assert "end-to-end success" in printed and str(out / "study.json") in printed
+    rows = (out / "study.csv").read_text().splitlines()
+    assert rows[0].startswith("seed,") and len(rows) == 3
+    assert main(["study", "--seeds", "x", "--out", str(tmp_path / "t"), *sets]) == 2
+    assert "seeds must be" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+    assert main(["study", "--seeds", "0", "--set", "grid.nodes=[5]", "--quiet"]) == 2
+    assert "one node count per level" in capsys.readouterr().err

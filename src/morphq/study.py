@@ -143,6 +143,7 @@ def run_study(
     jobs: int = 1,
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
+    executor: cf.Executor | None = None,
 ) -> StudyResult:
     """Run ``config`` once per seed, ``jobs`` runs at a time, and aggregate the summaries.
 
@@ -159,10 +160,21 @@ def run_study(
         ``<out>/study.json`` and ``<out>/study.csv``.
     on_done : callable, optional
         Called as ``on_done(seed, summary)`` when each run finishes (for progress display).
+    executor : concurrent.futures.Executor, optional
+        Where to run; overrides ``jobs``. A Dask cluster's executor
+        (``distributed.Client(address).get_executor()``) runs the study on the cluster; the run
+        directories are then written by the workers, so ``out`` must be on storage they share.
     """
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
-    if jobs <= 1:
+    if executor is not None:
+        futures = {executor.submit(run_one, config, s, out_s): s for s in seeds}
+        for fut in cf.as_completed(futures):
+            seed = futures[fut]
+            results[seed] = fut.result()
+            if on_done is not None:
+                on_done(seed, results[seed])
+    elif jobs <= 1:
         for seed in seeds:
             results[seed] = run_one(config, seed, out_s)
             if on_done is not None:
@@ -241,7 +253,7 @@ def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 def _fmt(entry: dict[str, Any], digits: int = 0, pct: bool = False) -> str:
     if entry.get("median") is None:
-        return "-"
+        return f"never ({entry['missing']} runs)" if entry.get("missing") else "-"
     scale = 100.0 if pct else 1.0
     f = f"{{:.{digits}f}}"
     med, lo, hi = (f.format(entry[k] * scale) for k in ("median", "min", "max"))

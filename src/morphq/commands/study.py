@@ -33,6 +33,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-9 or 1,3,5 (default: 0-9)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask cluster at ADDRESS (e.g. tcp://host:8786; needs morphq[dask]); "
+        "--out must then be on storage the workers share",
+    )
     p.add_argument("--out", default=None, help="study directory (default: runs/study-<name>)")
     p.add_argument("--json", action="store_true", help="print the aggregate as JSON on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -63,7 +70,19 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done)
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError(
+                "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
+            ) from None
+        with Client(args.scheduler) as client:
+            study = run_study(
+                config, seeds, out=out.resolve(), on_done=on_done, executor=client.get_executor()
+            )
+    else:
+        study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done)
     if args.json:
         print(json.dumps(study.aggregate, indent=2))
     else:
