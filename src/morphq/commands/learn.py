@@ -38,7 +38,7 @@ _EPILOG = """\
 examples:
   morphq learn                                 the paper's experiment (Table 3), seed 0
   morphq learn --seed 3 --out runs/p3          another seed, chosen directory
-  morphq learn --config ours --set learning.episodes=2000
+  morphq learn --set learning.discount=0.9 --set learning.episodes=2000
   morphq learn --config my.toml --quiet --json > summary.json
   morphq learn --resume runs/paper-seed0       finish an interrupted run
   morphq learn --list-configs
