@@ -1,15 +1,414 @@
-"""XFOIL backend (work in progress: see issue 2)."""
+"""XFOIL as a second aerodynamic backend, driven in batch mode with graphics off.
+
+XFOIL (Drela 1989) is run as a subprocess on the *same coordinates* the doublet solver uses:
+the nodes are written to a labelled coordinate file in XFOIL's order (counter-clockwise from
+the upper trailing edge, the reverse of morphq's), loaded with ``LOAD`` (which sets XFOIL's
+panel nodes directly from the file, without repanelling), and solved in ``OPER`` at several
+angles of attack in one session, inviscid or viscous (``VISC`` with the Reynolds number,
+which gives cd). With graphics off (``PLOP``, ``G F``) XFOIL prints no CL line, so the results
+are read from its polar accumulation (``PACC``) file. Each session runs in its own temporary
+directory with a timeout; several sessions run side by side, one per core.
+
+Debian's XFOIL 6.99 is built with floating-point traps on and dies with SIGFPE at its first
+``ALFA`` (a harmless division inside its own solver). A one-line shared library that makes
+``_gfortran_set_fpe`` a no-op, preloaded with ``LD_PRELOAD``, lets the unmodified program run
+normally. Its C source is :data:`NOFPE_SOURCE`; it is compiled once with the system's C
+compiler (``gcc`` or ``cc``) into the user cache directory (``$XDG_CACHE_HOME/morphq`` or
+``~/.cache/morphq``, or ``$MORPHQ_CACHE_DIR``) and reused; nothing is fetched from the network.
+
+Coefficient conventions are XFOIL's, which match morphq's: angle of attack to the x axis of
+the coordinates (the chord line for normalised sections), cm about (0.25, 0), nose up positive.
+XFOIL's CL integrates its surface pressure (its vorticity is the surface speed), so it stands
+for both ``cl`` and ``cl_pressure``. Viscous points that do not converge are missing from
+XFOIL's polar and come back as NaN.
+
+References
+----------
+Drela, "XFOIL: An Analysis and Design System for Low Reynolds Number Airfoils", in *Low
+Reynolds Number Aerodynamics*, Lecture Notes in Engineering 54, Springer, 1989.
+"""
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import NDArray
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
 
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_int, check_range
+from morphq.aero.naca import naca4_nodes
 from morphq.config import AeroConfig
 
-__all__ = ["xfoil_coefficients"]
+__all__ = [
+    "NOFPE_SOURCE",
+    "XfoilError",
+    "XfoilPolar",
+    "find_xfoil",
+    "nofpe_library",
+    "run_xfoil",
+    "xfoil_coefficients",
+]
+
+#: C source of the preloaded library that disables gfortran's floating-point traps.
+NOFPE_SOURCE = "void _gfortran_set_fpe(int flags) { (void)flags; }\n"
+
+#: Airfoils per XFOIL session (one process loads them one after another).
+SESSION_AIRFOILS = 40
 
 
-def xfoil_coefficients(rows: NDArray[np.float64], config: AeroConfig) -> NDArray[np.float64]:
-    """Coefficients (cl, cl, cm, cd) of validated states from XFOIL (not yet available)."""
-    raise FileNotFoundError("the xfoil backend is not available yet in this version of morphq")
+class XfoilError(ValueError):
+    """XFOIL could not be run or gave no usable output.
+
+    A ``ValueError`` so that the command line reports it in one line (exit status 2).
+    """
+
+
+@dataclass(frozen=True)
+class XfoilPolar:
+    """XFOIL's results for one airfoil at several angles of attack.
+
+    Attributes
+    ----------
+    alpha : ndarray, shape (k,)
+        Angles of attack requested, degrees.
+    cl, cd, cm : ndarray, shape (k,)
+        XFOIL's coefficients (cd is 0 when inviscid); NaN where XFOIL gave no point.
+    """
+
+    alpha: NDArray[np.float64]
+    cl: NDArray[np.float64]
+    cd: NDArray[np.float64]
+    cm: NDArray[np.float64]
+
+
+def find_xfoil(executable: str | None = None) -> str:
+    """Path of the ``xfoil`` program.
+
+    Raises
+    ------
+    FileNotFoundError
+        If it is not installed (with the command that installs it).
+    """
+    name = executable or os.environ.get("MORPHQ_XFOIL", "xfoil")
+    path = shutil.which(name)
+    if path is None:
+        raise FileNotFoundError(
+            f"the xfoil program ({name!r}) is not installed or not on PATH; on Debian or Ubuntu: "
+            "apt-get install xfoil"
+        )
+    return path
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("MORPHQ_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "morphq"
+
+
+def nofpe_library() -> Path:
+    """Path of the compiled no-op ``_gfortran_set_fpe`` library, building it if needed.
+
+    Returns
+    -------
+    Path
+        ``<cache>/libmorphq_nofpe-<hash of the source>.so``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If no prebuilt copy is cached and neither ``gcc`` nor ``cc`` is available.
+    XfoilError
+        If the compiler fails.
+    """
+    digest = hashlib.sha256(NOFPE_SOURCE.encode()).hexdigest()[:12]
+    target = _cache_dir() / f"libmorphq_nofpe-{digest}.so"
+    if target.is_file():
+        return target
+    compiler = shutil.which("gcc") or shutil.which("cc")
+    if compiler is None:
+        raise FileNotFoundError(
+            f"running Debian's xfoil needs a small preloaded library ({target}) that is built "
+            "with a C compiler, and neither gcc nor cc is installed (apt-get install gcc)"
+        )
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        src = Path(tmp) / "nofpe.c"
+        src.write_text(NOFPE_SOURCE, encoding="ascii")
+        out = Path(tmp) / target.name
+        proc = subprocess.run(
+            [compiler, "-shared", "-fPIC", "-O2", "-o", str(out), str(src)],
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=60,
+        )
+        if proc.returncode != 0:
+            raise XfoilError(
+                f"building {target.name} with {compiler} failed: {proc.stderr.strip()[:300]}"
+            )
+        os.replace(out, target)  # atomic: concurrent builders race harmlessly
+    return target
+
+
+def _coordinate_file(nodes: NDArray[np.float64]) -> str:
+    # XFOIL's order: counter-clockwise from the upper trailing edge (reverse of morphq's)
+    lines = ["morphq"] + [f"{x:.12f} {z:.12f}" for x, z in nodes[::-1]]
+    return "\n".join(lines) + "\n"
+
+
+def _viscous_sequence(
+    alphas: NDArray[np.float64], max_step: float = 1.0, round_trip: bool = False
+) -> list[str]:
+    """ALFA commands that march from 0 deg through every requested angle in small steps.
+
+    XFOIL's viscous Newton iteration converges far more reliably from a nearby solution
+    than from a cold start, so the march goes from 0 deg up to the largest requested angle,
+    then back down to the smallest, in steps of at most ``max_step``; the points in between
+    are computed but ignored. With ``round_trip`` the march always comes back down to 0 deg
+    (the second chance for a cold start at 0 deg that failed). (``INIT`` before the first
+    solution makes XFOIL 6.99 loop on NaNs, so the march never re-initialises.)
+    """
+    path = [0.0]
+    top, bottom = float(max(alphas.max(), 0.0)), float(min(alphas.min(), 0.0))
+    if round_trip:
+        top = max(top, 1.0)
+    for target in [top] + ([bottom] if bottom < 0 or round_trip else []):
+        start = path[-1]
+        steps = max(1, int(np.ceil(abs(target - start) / max_step - 1e-9)))
+        path += list(np.linspace(start, target, steps + 1)[1:])
+    return [f"ALFA {a:.6f}" for a in path]
+
+
+def _script(
+    alphas: Sequence[NDArray[np.float64]], reynolds: float, iterations: int, retry: bool
+) -> str:
+    cmd = ["PLOP", "G F", ""]
+    for k, alpha in enumerate(alphas):
+        cmd += [f"LOAD a{k}.dat", "OPER"]
+        if reynolds > 0:
+            # VISC toggles viscous mode on the first airfoil; later ones keep it and set Re
+            cmd += [f"VISC {reynolds:.6g}" if k == 0 else f"RE {reynolds:.6g}"]
+            cmd += [f"ITER {iterations}"]
+        cmd += ["PACC", f"p{k}.txt", ""]
+        if reynolds > 0 and not retry:
+            cmd += _viscous_sequence(alpha)
+        elif reynolds > 0:  # second chance: a finer march
+            cmd += _viscous_sequence(alpha, max_step=0.25, round_trip=True)
+        else:
+            cmd += [f"ALFA {a:.6f}" for a in alpha]
+        # XFOIL holds at most a dozen polars in memory: delete them all before the next airfoil
+        cmd += ["PACC", "PDEL 0", ""]
+    cmd += ["QUIT", ""]
+    return "\n".join(cmd)
+
+
+def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
+    cl = np.full(alphas.shape, np.nan)
+    cd = np.full(alphas.shape, np.nan)
+    cm = np.full(alphas.shape, np.nan)
+    if path.is_file():
+        rows = []
+        body = False
+        for line in path.read_text(errors="replace").splitlines():
+            if line.strip().startswith("------"):
+                body = True
+                continue
+            if body and line.strip():
+                try:
+                    rows.append([float(v) + 0.0 for v in line.split()[:5]])
+                except ValueError:
+                    continue
+        for a, c_l, c_d, _cdp, c_m in rows:
+            # XFOIL prints alpha to 3 decimals: match the nearest requested angle
+            k = int(np.argmin(np.abs(alphas - a)))
+            if abs(alphas[k] - a) <= 6e-4:
+                cl[k], cd[k], cm[k] = c_l, c_d, c_m
+    return XfoilPolar(alpha=alphas.copy(), cl=cl, cd=cd, cm=cm)
+
+
+def _merge(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
+    """``first`` with its NaN points filled from ``extra`` (same airfoil, fewer angles)."""
+    cl, cd, cm = first.cl.copy(), first.cd.copy(), first.cm.copy()
+    for a, c_l, c_d, c_m in zip(extra.alpha, extra.cl, extra.cd, extra.cm, strict=True):
+        k = int(np.argmin(np.abs(first.alpha - a)))
+        if np.isnan(cl[k]):
+            cl[k], cd[k], cm[k] = c_l, c_d, c_m
+    return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm)
+
+
+def _session(
+    xfoil: str,
+    library: Path,
+    jobs: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    reynolds: float,
+    iterations: int,
+    timeout: float,
+    retry: bool = False,
+) -> list[XfoilPolar]:
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = " ".join(filter(None, [str(library), env.get("LD_PRELOAD", "")]))
+    with tempfile.TemporaryDirectory(prefix="morphq-xfoil-") as tmp:
+        work = Path(tmp)
+        for k, (nodes, _) in enumerate(jobs):
+            (work / f"a{k}.dat").write_text(_coordinate_file(nodes), encoding="ascii")
+        script = _script([a for _, a in jobs], reynolds, iterations, retry)
+        try:
+            proc = subprocess.run(
+                [xfoil],
+                input=script,
+                capture_output=True,
+                text=True,
+                cwd=work,
+                env=env,
+                timeout=timeout,
+                check=False,
+            )
+        except subprocess.TimeoutExpired:
+            raise XfoilError(
+                f"xfoil did not finish {len(jobs)} airfoil(s) within the timeout of {timeout:g} s"
+            ) from None
+        polars = [_read_polar(work / f"p{k}.txt", a) for k, (_, a) in enumerate(jobs)]
+        if proc.returncode != 0 and all(np.all(np.isnan(p.cl)) for p in polars):
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
+            raise XfoilError(f"xfoil exited with status {proc.returncode}: {tail[0][:200]}")
+        return polars
+
+
+def run_xfoil(
+    jobs: Sequence[tuple[ArrayLike, ArrayLike]],
+    *,
+    reynolds: float = 0.0,
+    iterations: int = 200,
+    timeout: float | None = None,
+    workers: int | None = None,
+    session_airfoils: int = SESSION_AIRFOILS,
+    executable: str | None = None,
+) -> list[XfoilPolar]:
+    """Run XFOIL on many airfoils, each at several angles of attack.
+
+    Parameters
+    ----------
+    jobs : sequence of (nodes, alphas)
+        ``nodes`` (n + 1, 2) in morphq's order (clockwise from the lower trailing edge, unit
+        chord), ``alphas`` the angles of attack in degrees.
+    reynolds : float
+        Reynolds number for a viscous analysis; 0 for inviscid.
+    iterations : int
+        XFOIL's viscous iteration limit (``ITER``).
+    timeout : float or None
+        Seconds allowed per session; None: 30 s + 1 s per point (5 s when viscous).
+    workers : int or None
+        XFOIL processes running at once (None: the number of CPUs).
+    session_airfoils : int
+        Airfoils loaded one after another in one XFOIL process.
+    executable : str or None
+        The program (default ``$MORPHQ_XFOIL`` or ``xfoil``).
+
+    Returns
+    -------
+    list of XfoilPolar
+        One per job, in order.
+
+    Raises
+    ------
+    FileNotFoundError
+        If xfoil is not installed, or the preload library cannot be built.
+    XfoilError
+        On a timeout, or a session that produced nothing.
+    """
+    check_range("reynolds", reynolds, 0.0, 1e9)
+    check_int("iterations", iterations, 1, 100_000)
+    check_int("session_airfoils", session_airfoils, 1, 10_000)
+    xfoil = find_xfoil(executable)
+    library = nofpe_library()
+    prepared = [
+        (np.asarray(n, dtype=np.float64), np.atleast_1d(np.asarray(a, dtype=np.float64)))
+        for n, a in jobs
+    ]
+    if not prepared:
+        return []
+    batches = [
+        prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
+    ]
+    per_point = 5.0 if reynolds > 0 else 1.0
+
+    def attempt(
+        batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]], retry: bool = False
+    ) -> list[XfoilPolar]:
+        limit = timeout
+        if limit is None:
+            limit = 30.0 + per_point * sum(a.size for _, a in batch)
+        try:
+            return _session(xfoil, library, batch, reynolds, iterations, limit, retry)
+        except XfoilError as exc:
+            if "timeout" not in str(exc) or reynolds == 0:
+                raise
+            if len(batch) > 1:  # isolate the airfoil that hangs
+                return [p for job in batch for p in attempt([job], retry)]
+            warnings.warn(f"{exc}; its points are reported as NaN", stacklevel=4)
+            nan = np.full(batch[0][1].shape, np.nan)
+            return [XfoilPolar(alpha=batch[0][1].copy(), cl=nan, cd=nan.copy(), cm=nan.copy())]
+
+    def run(batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> list[XfoilPolar]:
+        polars = attempt(batch)
+        if reynolds > 0:  # retry the viscous points that did not converge, once
+            missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any()]
+            if missing:
+                again = [(batch[k][0], polars[k].alpha[np.isnan(polars[k].cl)]) for k in missing]
+                for k, extra in zip(missing, attempt(again, retry=True), strict=True):
+                    polars[k] = _merge(polars[k], extra)
+        return polars
+
+    n_workers = min(len(batches), workers or os.cpu_count() or 1)
+    if n_workers == 1:
+        results = [run(b) for b in batches]
+    else:
+        with ThreadPoolExecutor(n_workers) as pool:
+            results = list(pool.map(run, batches))
+    return [p for batch in results for p in batch]
+
+
+def xfoil_coefficients(rows: ArrayLike, config: AeroConfig) -> NDArray[np.float64]:
+    """XFOIL coefficients of validated NACA states, one session per group of geometries.
+
+    Parameters
+    ----------
+    rows : array_like, shape (n, 4)
+        Validated states (thickness %, camber %, camber position %, incidence deg).
+    config : AeroConfig
+        Panel count, trailing edge and Reynolds number (0: inviscid).
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Columns cl, cl_pressure (= XFOIL's CL), cm, cd (NaN when inviscid).
+    """
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    out = np.full((r.shape[0], 4), np.nan)
+    if r.shape[0] == 0:
+        return out
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    nodes = naca4_nodes(geoms / 100.0, config.panels, config.closed_trailing_edge)
+    members = [np.flatnonzero(which == g) for g in range(geoms.shape[0])]
+    polars = run_xfoil(
+        [(nodes[g], r[idx, 3]) for g, idx in enumerate(members)], reynolds=config.reynolds
+    )
+    for idx, polar in zip(members, polars, strict=True):
+        out[idx, 0] = polar.cl
+        out[idx, 1] = polar.cl
+        out[idx, 2] = polar.cm
+        if config.reynolds > 0:
+            out[idx, 3] = polar.cd
+    return out
