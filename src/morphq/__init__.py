@@ -35,6 +35,9 @@ _EXPORTS: dict[str, str] = {
     "RunState": "morphq.multires",
     "run_experiment": "morphq.multires",
     "value_iteration": "morphq.dp",
+    # run directory (issue 4)
+    "load_run": "morphq.runio",
+    "write_run": "morphq.runio",
 }
 
 __all__ = [
@@ -47,11 +50,13 @@ __all__ = [
     "RunState",
     "__version__",
     "directional_neighbors",
+    "load_run",
     "make_model",
     "nearest_nodes",
     "run_experiment",
     "sample_nodes",
     "value_iteration",
+    "write_run",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
@@ -61,6 +66,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.grids import sample_nodes
     from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState, run_experiment
     from morphq.neighbors import directional_neighbors, nearest_nodes
+    from morphq.runio import load_run, write_run
 
 
 assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"
