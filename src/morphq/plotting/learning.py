@@ -654,7 +654,8 @@ def figure_nodes(run: RunData) -> Figure:
     cols = min(len(pairs), 3)
     rows = math.ceil(len(pairs) / cols)
     fig = Figure(figsize=(4.6 * cols + 1, 4.4 * (rows + 1) + 0.8), layout="constrained")
-    top, bottom = fig.subfigures(2, 1, height_ratios=[1, rows])
+    subfigures: Any = fig.subfigures(2, 1, height_ratios=[1, rows])
+    top, bottom = subfigures
     plot_success_history(run, ax=top.add_subplot())
     axes = bottom.subplots(rows, cols, squeeze=False).ravel()
     for ax, pair in zip(axes, pairs, strict=False):
