@@ -20,6 +20,7 @@ Prints medians over the repeats. Sections:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import statistics
@@ -88,11 +89,43 @@ def numba_level(mdp, q0, cfg, seed):  # type: ignore[no-untyped-def]
     return q, noted, updates, history
 
 
+def study(seeds: int) -> None:
+    """Per-level results of the paper's configuration for each carry-over scheme."""
+    base = load_config()
+    aero = make_model(base.aero)
+    print("scheme  seed | level: episodes, first >= 98 %, final success, delta_pi, stop | e2e")
+    for scheme in ("idw", "zero", "scaled"):
+        cfg = dataclasses.replace(
+            base, multiresolution=dataclasses.replace(base.multiresolution, carry_over=scheme)
+        )
+        for seed in range(seeds):
+            res = run_experiment(cfg, seed, aero=aero)
+            cells = [
+                f"L{lev.level}: {lev.episodes}, {lev.first_success_episode}, "
+                f"{lev.success:.3f}, {lev.policy_change:.4f}, {lev.stop_reason}"
+                for lev in res.levels
+            ]
+            print(
+                f"{scheme:6s} {seed:4d} | " + " | ".join(cells) + f" | {res.end_to_end_success:.4f}"
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument(
+        "--study",
+        type=int,
+        metavar="SEEDS",
+        default=0,
+        help="instead of timing, print the paper configuration's per-level results for seeds "
+        "0..SEEDS-1 and each carry-over scheme (docs/theory.md section 7)",
+    )
     args = parser.parse_args()
     reps = args.repeats
+    if args.study:
+        study(args.study)
+        return
     print(
         f"morphq {morphq.__version__}, numpy {np.__version__}, numba {numba.__version__}, "
         f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cpu(s)"

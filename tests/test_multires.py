@@ -321,3 +321,15 @@ def test_cm_goal_and_other_state_axes() -> None:
     res = run_experiment(cfg, 0, aero=LinearAero())
     for lev in res.levels:
         assert np.allclose(lev.values, -0.025 * lev.nodes[:, 0])  # cm depends on camber only
+
+
+@pytest.mark.slow
+def test_paper_configuration_level_one_as_method_section_9() -> None:
+    # METHOD.md section 9: with Table 3, level 1 stops within 200-300 episodes at 100 %
+    cfg = load_config()
+    res = run_experiment(cfg, 0)
+    lev1 = res.levels[0]
+    assert lev1.stop_reason == "converged" and lev1.episodes <= 300 and lev1.success == 1.0
+    assert [lev.nodes.shape[0] for lev in res.levels] == [181, 359, 2003]
+    assert res.total_state_action_pairs == 4 * 2543
+    assert all(lev.episodes <= 5000 for lev in res.levels)
