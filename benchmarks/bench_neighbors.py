@@ -9,7 +9,8 @@ call in this process), then for each dimension N and node count n the median wal
 the duplicate check included), the peak Python-heap memory of one call (tracemalloc; numpy's
 arrays are traced, numba's few per-node scratch arrays are not) per node, and the growth
 exponent b of t ~ n**b fitted over each N's sizes. Nodes: unscrambled Halton in the unit cube
-(also random nodes at the three target sizes). The targets of issue 3 are checked at the end.
+(also random nodes at the three target sizes). The targets of issue 3 are checked at the end,
+then nodes filling a small region of the domain (a refined level).
 """
 
 from __future__ import annotations
@@ -44,16 +45,19 @@ QUICK = {1: [1000, 10000], 2: [500, 2000, 20000], 3: [1000, 5000], 4: [1000, 500
 
 _COMPILE_SNIPPET = """
 import time, numpy as np
-from morphq.neighbors import directional_neighbors
+from morphq import neighbors
 z = np.random.default_rng(0).random((50, 2))
-t = time.perf_counter(); directional_neighbors(z, [0, 0], [1, 1])
-t1 = time.perf_counter(); directional_neighbors(z, [0, 0], [1, 1], algorithm="scan")
-t2 = time.perf_counter(); print(t1 - t, t2 - t1)
+t0 = time.perf_counter(); neighbors.directional_neighbors(z, [0, 0], [1, 1])
+t1 = time.perf_counter(); neighbors._PARALLEL_MIN_NODES = 0
+neighbors.directional_neighbors(z, [0, 0], [1, 1])
+t2 = time.perf_counter(); neighbors.directional_neighbors(z, [0, 0], [1, 1], algorithm="scan")
+t3 = time.perf_counter(); print(t1 - t0, t2 - t1, t3 - t2)
 """
 
 
-def compile_times() -> tuple[float, float]:
-    """Seconds to compile the cells and scan kernels, in a fresh process with an empty cache."""
+def compile_times() -> tuple[float, float, float]:
+    """Seconds to compile the cell kernel (serial, parallel) and the scan kernel, in a fresh
+    process with an empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         out = subprocess.run(
@@ -63,7 +67,7 @@ def compile_times() -> tuple[float, float]:
             text=True,
             check=True,
         ).stdout.split()
-    return float(out[0]), float(out[1])
+    return float(out[0]), float(out[1]), float(out[2])
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:
@@ -104,14 +108,15 @@ def main() -> int:
         f"{os.cpu_count()} CPUs, numba threads {numba.get_num_threads()}; "
         f"algorithm {args.algorithm}"
     )
-    c_cells, c_scan = compile_times()
+    c_serial, c_parallel, c_scan = compile_times()
     z = np.random.default_rng(0).random((50, 2))
     t0 = time.perf_counter()
     directional_neighbors(z, [0, 0], [1, 1], algorithm=args.algorithm)
     load = time.perf_counter() - t0
     print(
-        f"compile (empty cache, fresh process): cells {c_cells:.2f} s, scan {c_scan:.2f} s; "
-        f"first call here (cache load): {load * 1e3:.0f} ms"
+        f"compile (empty cache, fresh process): cells serial {c_serial:.2f} s, cells parallel "
+        f"{c_parallel:.2f} s, scan {c_scan:.2f} s; first call here (cache load, serial "
+        f"kernel): {load * 1e3:.0f} ms"
     )
     print()
     print(f"{'N':>2} {'n':>7} {'median ms':>10} {'repeats':>7} {'peak MB':>8} {'B/node':>7}")
@@ -156,6 +161,18 @@ def main() -> int:
             f"  n = {n:>6}, N = {ndim}: halton {row[0] * 1e3:8.2f} ms, random "
             f"{row[1] * 1e3:8.2f} ms, target < {limit * 1e3:.0f} ms: {ok}"
         )
+    print()
+    print("refined levels: Halton nodes in a small cube of D = [0, 1]^N, normalised by D")
+    for n, ndim, frac in ((2003, 2, 0.01), (20000, 4, 1e-4)):
+        lower = np.zeros(ndim)
+        sub = sample_nodes("halton", n, lower + 0.3, lower + 0.3 + frac ** (1 / ndim))
+
+        def call(pts: np.ndarray = sub, lower: np.ndarray = lower) -> object:
+            return directional_neighbors(pts, lower, lower + 1.0, algorithm=args.algorithm)
+
+        call()
+        t = median_time(call, 5)
+        print(f"  n = {n:>6}, N = {ndim}, region {frac:g} of D's volume: {t * 1e3:8.2f} ms")
     return 0
 
 

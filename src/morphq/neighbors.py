@@ -44,8 +44,10 @@ found so far. The search stops when a layer's nearest possible ``|u^k|`` exceeds
 (a tolerance of 1e-12, far above the rounding error of the cell bounds, keeps the pruning safe:
 it can only make the search visit more cells) or the layer leaves the grid. Every node examined
 is compared by the full key (``|u^k|``, squared distance, index), so the visiting order does not
-matter. Cost for evenly spread nodes: O(n N) to bucket plus O(n N 3**(N-1)) cells visited, about
-linear in n; for a boundary node (no neighbour) the search runs to the face, a few layers.
+matter. Cost for evenly spread nodes: O(n N) to bucket plus about O(n N 3**(N-1)) cells
+visited, linear in n; for a boundary node (no neighbour) the search runs to the face, a few
+layers. Worst case (a few tight clusters far apart, so that most nodes share a few cells): O(n)
+per node.
 
 ``algorithm="scan"``: for each axis k the nodes are sorted by z^k and node i scans forward
 (right) in that order. The computed ``u^k`` is non-decreasing along the scan (floating-point
@@ -55,7 +57,7 @@ only through the candidates with that same ``u^k`` (the ties). The cone test is 
 suffix maxima of those rotated coordinates (same 1e-12 tolerance) end a scan as soon as no later
 node can be in the cone, so boundary nodes stop at once. The left scan is the mirror image. Cost:
 O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for evenly spread nodes
-(worst case, e.g. nodes packed along a line just off an axis, O(n)); memory O(n N).
+(worst case O(n) per node, when many nodes lie in the slab but outside the cone); memory O(n N).
 
 Both kernels are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
 on one thread below 10,000 nodes); the same source runs as plain Python (``numba.prange`` is
@@ -68,7 +70,8 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 3, Eq
 
 from __future__ import annotations
 
-from typing import Literal
+import types
+from typing import Any, Literal
 
 import numpy as np
 from numba import njit, prange
@@ -307,8 +310,19 @@ _NODES_PER_CELL = 1.0
 #: millisecond, and waking a thread team (on a machine shared with other work) costs more.
 _PARALLEL_MIN_NODES = 10_000
 
+
+def _renamed(fn: Any, name: str) -> Any:
+    """A copy of ``fn`` under another name: numba's on-disk cache is keyed by the function's
+    qualified name and source line, not by the compile options, so a serial and a parallel
+    build of one function would load each other's machine code."""
+    copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = name
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
 _scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
-_cell_kernel_jit = njit(cache=True, parallel=True)(_cell_kernel)
+_cell_kernel_jit = njit(cache=True, parallel=True)(_renamed(_cell_kernel, "_cell_kernel_parallel"))
 _cell_kernel_serial = njit(cache=True)(_cell_kernel)
 
 
