@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -123,13 +124,17 @@ class ProgressDisplay(NullObserver):
         if self.live:
             from tqdm import tqdm
 
+            # a pty reporting a 0 x 0 size would make tqdm hide the bar: fall back to 100 x 24
+            size = shutil.get_terminal_size((100, 24))
             self.bar = tqdm(
                 total=budget,
                 desc=self._desc(level, nodes, goal_range),
                 unit="ep",
                 file=self.stream,
                 leave=True,
-                dynamic_ncols=True,
+                ncols=max(size.columns, 60),
+                bar_format="{desc} {bar:10} {n_fmt}/{total_fmt}{postfix}",
+                nrows=max(size.lines, 3),
                 mininterval=0.1,
             )
         else:
@@ -152,20 +157,20 @@ class ProgressDisplay(NullObserver):
         if self.bar is not None:
             self.bar.update(max(0, int(record.episode) - self.bar.n))
             self.bar.set_postfix_str(
-                f"success {_pct(float(record.success))}, "
-                f"delta_pi {_pct(float(record.policy_change))}",
+                f"success {_pct(float(record.success))}, δπ {_pct(float(record.policy_change))}",
                 refresh=False,
             )
 
     def level_finished(self, result: LevelResult) -> None:
         """Complete the level's bar with its final figures and stop reason."""
-        text = (
-            f"success {_pct(float(result.success))}, "
-            f"delta_pi {_pct(float(result.policy_change))}, {result.stop_reason}"
-        )
+        success = _pct(float(result.success))
+        change = _pct(float(result.policy_change))
+        text = f"success {success}, delta_pi {change}, {result.stop_reason}"
         if self.bar is not None:
             self.bar.update(max(0, int(result.episodes) - self.bar.n))
-            self.bar.set_postfix_str(text, refresh=True)
+            self.bar.set_postfix_str(
+                f"success {success}, δπ {change}, {result.stop_reason}", refresh=True
+            )
             self.close()
         else:
             nodes = int(result.nodes.shape[0])
