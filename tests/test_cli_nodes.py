@@ -50,6 +50,14 @@ def test_out_file_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert prov["method"] == "halton" and prov["skip"] == 7 and prov["seed"] is None
 
 
+def test_config_overrides_give_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["nodes", "--set", "grid.nodes=[50, 60, 70]", "--set", "grid.method=sobol"]
+    assert main([*argv, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert (report["method"], report["n"], report["seed"]) == ("sobol", 50, 0)
+    assert report["axes"] == ["thickness", "camber"] and report["upper"] == [18.0, 5.0]
+
+
 def test_lattice_reports_the_count_made(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["nodes", "--method", "lattice", "--n", "181"]) == 0
     assert "169 nodes (the lattice closest to 181)" in capsys.readouterr().out

@@ -67,6 +67,14 @@ def register(subparsers: Any) -> None:
         default=None,
         help="configuration giving the defaults (default: paper)",
     )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration key, e.g. grid.method=sobol (repeatable)",
+    )
     p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     p.set_defaults(func=run)
@@ -85,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     from morphq.grids import check_box, coverage, sample_nodes
     from morphq.neighbors import boundary_counts, directional_neighbors
 
-    config = load_config(args.config)
+    config = load_config(args.config, args.overrides)
     method = args.method if args.method is not None else config.grid.method
     n = args.n if args.n is not None else config.grid.nodes[0]
     if (args.lower is None) != (args.upper is None):
