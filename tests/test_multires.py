@@ -277,6 +277,24 @@ def test_snapshots_are_independent_copies(reference: tuple) -> None:
     assert a.rng_state != b.rng_state
 
 
+def test_partial_observer_and_exact_mode() -> None:
+    class OnlyPauses:
+        def __init__(self) -> None:
+            self.n = 0
+
+        def paused(self, state: RunState, record: PauseRecord) -> None:
+            self.n += 1
+
+    obs = OnlyPauses()
+    cfg = small_config(**{"stopping.exact": "true"})
+    res = run_experiment(cfg, 2, observer=obs, aero=LinearAero())  # type: ignore[arg-type]
+    assert obs.n == sum(len(lev.history) for lev in res.levels)
+    for lev in res.levels:
+        assert lev.success_method == "exact"
+        for rec in lev.history:
+            assert rec.success_low == rec.success == rec.success_high
+
+
 def test_no_pseudogoal_past_level_one_stops_with_reason() -> None:
     cfg = small_config(**{"multiresolution.shrink": 1e-6})
     res = run_experiment(cfg, 0, aero=LinearAero())

@@ -202,6 +202,21 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     assert k1 == k2 and r1.bit_generator.state == r2.bit_generator.state
 
 
+@pytest.mark.parametrize("seed", [0, 2, 3])
+def test_cycle_aware_rollouts_agree_with_full_walks(seed: int) -> None:
+    # random Q on a random graph: greedy policies full of cycles and boundary picks
+    values, nb = random_graph(60, 4, seed)
+    mdp = make_mdp(values, nb, float(np.median(values)), 0.03)
+    q = np.random.default_rng(seed).normal(size=nb.shape)
+    noted = (nb < 0) & (np.random.default_rng(seed + 1).random(nb.shape) < 0.9)
+    o, _, _ = ql.rollout_outcomes_py(q, noted, nb, mdp.goal, mdp.nongoal, 30)
+    assert np.any(o == ql.STEP_LIMIT) and np.any(o == ql.SUCCESS)  # both kinds occur
+    r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
+    k1 = ql.monte_carlo_successes(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r1)
+    k2 = ql.monte_carlo_successes_py(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r2)
+    assert k1 == k2
+
+
 def test_fused_batch_equals_its_parts_and_twin() -> None:
     values, nb = random_graph(30, 4, 9)
     mdp = make_mdp(values, nb, 0.5, 0.03)
