@@ -4,9 +4,10 @@ Run:  python benchmarks/bench_neighbors.py            (about a minute on 2 cores
       python benchmarks/bench_neighbors.py --quick    (smaller sizes, a few seconds)
 
 Prints the numba compile time (a fresh process with an empty cache), the cache-load time (first
-call in this process), then for each dimension N and node count n the median wall time of
-``morphq.neighbors.directional_neighbors`` over repeats (first call excluded; validation and
-the duplicate check included), the peak Python-heap memory of one call (tracemalloc; numpy's
+call in this process), then for each dimension N and node count n the median (and minimum) wall
+time of ``morphq.neighbors.directional_neighbors`` over repeats (first call excluded; validation
+and the duplicate check included; the minimum is the better estimate on a loaded machine), the
+peak Python-heap memory of one call (tracemalloc; numpy's
 arrays are traced, numba's few per-node scratch arrays are not) per node, and the growth
 exponent b of t ~ n**b fitted over each N's sizes. Nodes: unscrambled Halton in the unit cube
 (also random nodes at the three target sizes). The targets of issue 3 are checked at the end,
@@ -70,13 +71,18 @@ def compile_times() -> tuple[float, float, float]:
     return float(out[0]), float(out[1]), float(out[2])
 
 
-def median_time(fn: Callable[[], object], repeats: int) -> float:
+def timings(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """(median, min) wall time over ``repeats`` calls."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return statistics.median(times), min(times)
+
+
+def median_time(fn: Callable[[], object], repeats: int) -> float:
+    return timings(fn, repeats)[0]
 
 
 def peak_bytes(fn: Callable[[], object]) -> int:
@@ -119,7 +125,10 @@ def main() -> int:
         f"kernel): {load * 1e3:.0f} ms"
     )
     print()
-    print(f"{'N':>2} {'n':>7} {'median ms':>10} {'repeats':>7} {'peak MB':>8} {'B/node':>7}")
+    print(
+        f"{'N':>2} {'n':>7} {'median ms':>10} {'min ms':>8} {'repeats':>7} {'peak MB':>8} "
+        f"{'B/node':>7}"
+    )
     results: dict[tuple[int, int], float] = {}
     for ndim, ns in sizes.items():
         lower, upper = np.zeros(ndim), np.ones(ndim)
@@ -131,12 +140,12 @@ def main() -> int:
                 return directional_neighbors(pts, lower, lower + 1.0, algorithm=args.algorithm)
 
             first = median_time(call, 1)
-            t = median_time(call, repeats_for(first))
+            t, tmin = timings(call, repeats_for(first))
             mem = peak_bytes(call)
             results[(n, ndim)] = t
             logs.append((np.log(n), np.log(t)))
             print(
-                f"{ndim:>2} {n:>7} {t * 1e3:>10.2f} {repeats_for(first):>7} "
+                f"{ndim:>2} {n:>7} {t * 1e3:>10.2f} {tmin * 1e3:>8.2f} {repeats_for(first):>7} "
                 f"{mem / 1e6:>8.1f} {mem / n:>7.0f}"
             )
         if len(logs) >= 2:
@@ -173,6 +182,7 @@ def main() -> int:
         call()
         t = median_time(call, 5)
         print(f"  n = {n:>6}, N = {ndim}, region {frac:g} of D's volume: {t * 1e3:8.2f} ms")
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
 
