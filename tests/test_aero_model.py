@@ -100,3 +100,32 @@ def test_bad_shape_and_type() -> None:
         make_model().coefficients([["a", 1, 2, 3]])
     with pytest.raises(TypeError, match="config must be an AeroConfig"):
         AeroModel({"model": "doublet"})  # type: ignore[arg-type]
+
+
+def test_section_polar_doublet() -> None:
+    from morphq.aero import section_polar
+
+    p = section_polar([4.0, -2.0, 4.0], section=(12, 2, 40))
+    ref = solve_doublet(naca4_coordinates(12, 2, 40), [4.0, -2.0])
+    np.testing.assert_allclose(p.cl, [ref.cl[0], ref.cl[1], ref.cl[0]], rtol=1e-12)
+    assert p.cp.shape == (3, 160) and p.cp_x.shape == (160,) and p.cd is None
+    assert p.name == "NACA 4-digit t=12% m=2% p=40%" and p.panels == 160
+    with pytest.raises(ValueError, match="give either a NACA section"):
+        section_polar([2.0])
+    with pytest.raises(ValueError, match=r"alpha must be in \[-30, 30\], got 31"):
+        section_polar([31.0], section=(12, 0, 40))
+
+
+@pytest.mark.xfoil
+def test_section_polar_xfoil_cp_matches_doublet_on_closed_te() -> None:
+    from morphq.aero import section_polar
+
+    cfg = AeroConfig(model="xfoil", closed_trailing_edge=True)
+    xf = section_polar([3.0], cfg, section=(12, 2, 40))
+    db = section_polar([3.0], AeroConfig(closed_trailing_edge=True), section=(12, 2, 40))
+    assert xf.cp.shape == (1, 161)
+    # XFOIL gives Cp at the nodes, the doublet method at panel midpoints: compare midpoints
+    mid = 0.5 * (xf.cp[0, :-1] + xf.cp[0, 1:])
+    err = np.abs(mid - db.cp[0])
+    # 0.03 near the suction peak, where averaging two nodes is cruder than the panels
+    assert err.max() < 0.05 and np.median(err) < 0.005

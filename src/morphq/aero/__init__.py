@@ -16,6 +16,10 @@ _EXPORTS: dict[str, str] = {
     "AeroModel": "morphq.aero.model",
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
+    "section_polar": "morphq.aero.model",
+    "SectionPolar": "morphq.aero.model",
+    "read_coordinates": "morphq.aero.coords",
+    "Airfoil": "morphq.aero.coords",
     "validate_params": "morphq.aero.model",
     "naca4_coordinates": "morphq.aero.naca",
     "solve_doublet": "morphq.aero.panels",
@@ -24,16 +28,28 @@ _EXPORTS: dict[str, str] = {
 
 __all__ = [
     "AeroModel",
+    "Airfoil",
     "Coefficients",
     "PanelSolution",
+    "SectionPolar",
     "make_model",
     "naca4_coordinates",
+    "read_coordinates",
+    "section_polar",
     "solve_doublet",
     "validate_params",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.aero.model import AeroModel, Coefficients, make_model, validate_params
+    from morphq.aero.coords import Airfoil, read_coordinates
+    from morphq.aero.model import (
+        AeroModel,
+        Coefficients,
+        SectionPolar,
+        make_model,
+        section_polar,
+        validate_params,
+    )
     from morphq.aero.naca import naca4_coordinates
     from morphq.aero.panels import PanelSolution, solve_doublet
 

@@ -32,7 +32,14 @@ from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
 from morphq.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 
-__all__ = ["AeroModel", "Coefficients", "make_model", "validate_params"]
+__all__ = [
+    "AeroModel",
+    "Coefficients",
+    "SectionPolar",
+    "make_model",
+    "section_polar",
+    "validate_params",
+]
 
 _Key = tuple[float, float, float, float]
 
@@ -253,3 +260,132 @@ def make_model(config: AeroConfig | None = None) -> AeroModel:
     AeroModel
     """
     return AeroModel(config)
+
+
+@dataclass(frozen=True)
+class SectionPolar:
+    """One airfoil analysed at several angles of attack (what ``morphq aero`` reports).
+
+    Attributes
+    ----------
+    name : str
+        "NACA t/m/p" label, or the coordinate file's name.
+    model : str
+        "doublet" or "xfoil".
+    panels : int
+    reynolds : float
+        0 for inviscid.
+    nodes : ndarray, shape (n + 1, 2)
+        The coordinates solved (clockwise from the lower trailing edge, unit chord).
+    alpha : ndarray, shape (k,)
+        Angles of attack, degrees.
+    cl, cl_pressure, cm : ndarray, shape (k,)
+        See :class:`Coefficients`.
+    cd : ndarray, shape (k,) or None
+        Viscous XFOIL only.
+    cp_x : ndarray, shape (m,)
+        Chordwise position of each Cp value (doublet: collocation points, m = n; XFOIL: nodes,
+        m = n + 1).
+    cp : ndarray, shape (k, m)
+        Pressure coefficient along the surface, in node order.
+    """
+
+    name: str
+    model: str
+    panels: int
+    reynolds: float
+    nodes: NDArray[np.float64]
+    alpha: NDArray[np.float64]
+    cl: NDArray[np.float64]
+    cl_pressure: NDArray[np.float64]
+    cm: NDArray[np.float64]
+    cd: NDArray[np.float64] | None
+    cp_x: NDArray[np.float64]
+    cp: NDArray[np.float64]
+
+
+def section_polar(
+    alphas: ArrayLike,
+    config: AeroConfig | None = None,
+    *,
+    section: tuple[float, float, float] | None = None,
+    nodes: ArrayLike | None = None,
+    name: str | None = None,
+) -> SectionPolar:
+    """Analyse one airfoil at several angles of attack, with its Cp distributions.
+
+    Parameters
+    ----------
+    alphas : array_like, shape (k,)
+        Angles of attack, degrees, in [-30, 30].
+    config : AeroConfig or None
+        Model, panel count (NACA only), trailing edge (NACA only), Reynolds number.
+    section : (thickness %, camber %, camber position %) or None
+        A NACA 4-digit section; or give ``nodes``.
+    nodes : array_like, shape (n + 1, 2) or None
+        Coordinates (e.g. :func:`morphq.aero.coords.read_coordinates`), clockwise from the
+        lower trailing edge with unit chord; they are used as given.
+    name : str or None
+        Label for the result.
+
+    Returns
+    -------
+    SectionPolar
+
+    Raises
+    ------
+    ValueError
+        For parameters out of range, or neither/both of ``section`` and ``nodes``.
+    FileNotFoundError
+        For the XFOIL model when xfoil is not installed.
+    """
+    from morphq.aero.naca import check_section_pct, naca4_coordinates
+    from morphq.aero.panels import collocation_points, solve_doublet
+
+    cfg = AeroConfig() if config is None else config
+    a = check_finite_array("alpha", alphas)
+    a = np.atleast_1d(a).reshape(-1)
+    if a.size == 0:
+        raise ValueError("alpha must list at least one angle of attack")
+    low, high, _ = PARAMETER_LIMITS["incidence"]
+    for value in a:
+        check_range("alpha", float(value), low, high)
+    if (section is None) == (nodes is None):
+        raise ValueError("give either a NACA section (thickness, camber, camber_pos) or nodes")
+    if section is not None:
+        t, m, p = check_section_pct(*section, PARAMETER_LIMITS)
+        xy: NDArray[np.float64] = naca4_coordinates(
+            t, m, p, panels=cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+        )
+        label = name or f"NACA 4-digit t={t:g}% m={m:g}%" + (f" p={p:g}%" if m > 0 else "")
+    elif nodes is not None:
+        xy = check_finite_array("nodes", nodes, ndim=2)
+        label = name or "airfoil"
+    unique, back = np.unique(a, return_inverse=True)
+    back = back.reshape(-1)
+    if cfg.model == "xfoil":
+        from morphq.aero.xfoil import run_xfoil
+
+        polar = run_xfoil([(xy, unique)], reynolds=cfg.reynolds, cp=True)[0]
+        assert polar.cp is not None
+        cl, cl_p, cm = polar.cl, polar.cl, polar.cm
+        cd = polar.cd if cfg.reynolds > 0 else None
+        cp_x, cp = xy[:, 0].copy(), polar.cp
+    else:
+        sol = solve_doublet(xy, unique)
+        cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
+        cp_x, cp = collocation_points(xy)[:, 0], sol.cp
+    return SectionPolar(
+        name=label,
+        model=cfg.model,
+        panels=int(xy.shape[0] - 1),
+        reynolds=cfg.reynolds,
+        nodes=xy,
+        alpha=a,
+        cl=cl[back],
+        cl_pressure=cl_p[back],
+        cm=cm[back],
+        cd=None if cd is None else cd[back],
+        cp_x=cp_x,
+        cp=cp[back],
+    )

@@ -82,12 +82,16 @@ class XfoilPolar:
         Angles of attack requested, degrees.
     cl, cd, cm : ndarray, shape (k,)
         XFOIL's coefficients (cd is 0 when inviscid); NaN where XFOIL gave no point.
+    cp : ndarray, shape (k, n + 1) or None
+        Cp at the nodes, in morphq's order (clockwise from the lower trailing edge), when
+        asked for (XFOIL's ``CPWR``); NaN rows where XFOIL gave no point.
     """
 
     alpha: NDArray[np.float64]
     cl: NDArray[np.float64]
     cd: NDArray[np.float64]
     cm: NDArray[np.float64]
+    cp: NDArray[np.float64] | None = None
 
 
 def find_xfoil(executable: str | None = None) -> str:
@@ -190,8 +194,26 @@ def _viscous_sequence(
     return [f"ALFA {a:.6f}" for a in path]
 
 
+def _with_cp(k: int, alpha: NDArray[np.float64], commands: list[str]) -> list[str]:
+    """Add ``CPWR`` after the first ALFA that reaches each requested angle."""
+    out: list[str] = []
+    done: set[int] = set()
+    for c in commands:
+        out.append(c)
+        a = float(c.split()[1])
+        j = int(np.argmin(np.abs(alpha - a)))
+        if abs(alpha[j] - a) < 1e-6 and j not in done:
+            done.add(j)
+            out.append(f"CPWR c{k}_{j}.txt")
+    return out
+
+
 def _script(
-    alphas: Sequence[NDArray[np.float64]], reynolds: float, iterations: int, retry: bool
+    alphas: Sequence[NDArray[np.float64]],
+    reynolds: float,
+    iterations: int,
+    retry: bool,
+    cp: bool = False,
 ) -> str:
     cmd = ["PLOP", "G F", ""]
     for k, alpha in enumerate(alphas):
@@ -202,15 +224,28 @@ def _script(
             cmd += [f"ITER {iterations}"]
         cmd += ["PACC", f"p{k}.txt", ""]
         if reynolds > 0 and not retry:
-            cmd += _viscous_sequence(alpha)
+            seq = _viscous_sequence(alpha)
         elif reynolds > 0:  # second chance: a finer march
-            cmd += _viscous_sequence(alpha, max_step=0.25, round_trip=True)
+            seq = _viscous_sequence(alpha, max_step=0.25, round_trip=True)
         else:
-            cmd += [f"ALFA {a:.6f}" for a in alpha]
+            seq = [f"ALFA {a:.6f}" for a in alpha]
+        cmd += _with_cp(k, alpha, seq) if cp else seq
         # XFOIL holds at most a dozen polars in memory: delete them all before the next airfoil
         cmd += ["PACC", "PDEL 0", ""]
     cmd += ["QUIT", ""]
     return "\n".join(cmd)
+
+
+def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
+    cp = np.full((polar.alpha.size, n_nodes), np.nan)
+    for j in range(polar.alpha.size):
+        path = work / f"c{k}_{j}.txt"
+        if np.isnan(polar.cl[j]) or not path.is_file():
+            continue
+        data = np.loadtxt(path, comments="#", ndmin=2)
+        if data.shape[0] == n_nodes:
+            cp[j] = data[::-1, -1]  # XFOIL's order is the reverse of morphq's
+    return XfoilPolar(alpha=polar.alpha, cl=polar.cl, cd=polar.cd, cm=polar.cm, cp=cp)
 
 
 def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
@@ -240,11 +275,14 @@ def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
 def _merge(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
     """``first`` with its NaN points filled from ``extra`` (same airfoil, fewer angles)."""
     cl, cd, cm = first.cl.copy(), first.cd.copy(), first.cm.copy()
-    for a, c_l, c_d, c_m in zip(extra.alpha, extra.cl, extra.cd, extra.cm, strict=True):
+    cp = None if first.cp is None else first.cp.copy()
+    for j, a in enumerate(extra.alpha):
         k = int(np.argmin(np.abs(first.alpha - a)))
         if np.isnan(cl[k]):
-            cl[k], cd[k], cm[k] = c_l, c_d, c_m
-    return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm)
+            cl[k], cd[k], cm[k] = extra.cl[j], extra.cd[j], extra.cm[j]
+            if cp is not None and extra.cp is not None:
+                cp[k] = extra.cp[j]
+    return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm, cp=cp)
 
 
 def _session(
@@ -255,6 +293,7 @@ def _session(
     iterations: int,
     timeout: float,
     retry: bool = False,
+    cp: bool = False,
 ) -> list[XfoilPolar]:
     env = dict(os.environ)
     env["LD_PRELOAD"] = " ".join(filter(None, [str(library), env.get("LD_PRELOAD", "")]))
@@ -262,7 +301,7 @@ def _session(
         work = Path(tmp)
         for k, (nodes, _) in enumerate(jobs):
             (work / f"a{k}.dat").write_text(_coordinate_file(nodes), encoding="ascii")
-        script = _script([a for _, a in jobs], reynolds, iterations, retry)
+        script = _script([a for _, a in jobs], reynolds, iterations, retry, cp)
         try:
             proc = subprocess.run(
                 [xfoil],
@@ -279,6 +318,11 @@ def _session(
                 f"xfoil did not finish {len(jobs)} airfoil(s) within the timeout of {timeout:g} s"
             ) from None
         polars = [_read_polar(work / f"p{k}.txt", a) for k, (_, a) in enumerate(jobs)]
+        if cp:
+            polars = [
+                _read_cp(work, k, p, len(n))
+                for k, (p, (n, _)) in enumerate(zip(polars, jobs, strict=True))
+            ]
         if proc.returncode != 0 and all(np.all(np.isnan(p.cl)) for p in polars):
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
             raise XfoilError(f"xfoil exited with status {proc.returncode}: {tail[0][:200]}")
@@ -294,6 +338,7 @@ def run_xfoil(
     workers: int | None = None,
     session_airfoils: int = SESSION_AIRFOILS,
     executable: str | None = None,
+    cp: bool = False,
 ) -> list[XfoilPolar]:
     """Run XFOIL on many airfoils, each at several angles of attack.
 
@@ -314,6 +359,8 @@ def run_xfoil(
         Airfoils loaded one after another in one XFOIL process.
     executable : str or None
         The program (default ``$MORPHQ_XFOIL`` or ``xfoil``).
+    cp : bool
+        Also return the Cp distributions (``XfoilPolar.cp``).
 
     Returns
     -------
@@ -350,7 +397,7 @@ def run_xfoil(
         if limit is None:
             limit = 30.0 + per_point * sum(a.size for _, a in batch)
         try:
-            return _session(xfoil, library, batch, reynolds, iterations, limit, retry)
+            return _session(xfoil, library, batch, reynolds, iterations, limit, retry, cp)
         except XfoilError as exc:
             if "timeout" not in str(exc) or reynolds == 0:
                 raise
@@ -358,7 +405,10 @@ def run_xfoil(
                 return [p for job in batch for p in attempt([job], retry)]
             warnings.warn(f"{exc}; its points are reported as NaN", stacklevel=4)
             nan = np.full(batch[0][1].shape, np.nan)
-            return [XfoilPolar(alpha=batch[0][1].copy(), cl=nan, cd=nan.copy(), cm=nan.copy())]
+            cps = np.full((nan.size, len(batch[0][0])), np.nan) if cp else None
+            return [
+                XfoilPolar(alpha=batch[0][1].copy(), cl=nan, cd=nan.copy(), cm=nan.copy(), cp=cps)
+            ]
 
     def run(batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> list[XfoilPolar]:
         polars = attempt(batch)

@@ -1,0 +1,189 @@
+"""``morphq aero``: the coefficients of one airfoil at one or more angles of attack.
+
+The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
+chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``, used
+as given: its points are the panel nodes). The model is the doublet panel method (default) or
+XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd). The result
+is :func:`morphq.aero.model.section_polar`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from typing import Any
+
+__all__ = ["parse_alpha", "register", "run"]
+
+_EPILOG = """\
+examples:
+  morphq aero --thickness 12 --camber 2 --camber-pos 40 --alpha 2
+  morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
+  morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
+  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png
+
+--alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
+(STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
+8. Angles are in degrees, in [-30, 30]. Default: 2 deg (the paper's). Docs: docs/aero.md.
+"""
+
+#: argparse treats "-4:8:2" as an option unless told it is a (negative-number-like) value
+_NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.eE+-]*:[-\d.:eE+]*$")
+
+
+def parse_alpha(spec: str) -> list[float]:
+    """Angles of attack from one ``--alpha`` value: a number or START:STOP[:STEP], inclusive.
+
+    Raises
+    ------
+    ValueError
+        For text that is neither, a zero step, a step of the wrong sign or over 1000 angles.
+    """
+    parts = spec.split(":")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}") from None
+    if not all(math.isfinite(v) for v in values) or len(values) > 3:
+        raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}")
+    if len(values) == 1:
+        return values
+    start, stop = values[0], values[1]
+    step = values[2] if len(values) == 3 else (1.0 if stop >= start else -1.0)
+    if step == 0 or (stop - start) * step < 0:
+        raise ValueError(
+            f"--alpha range {spec!r}: STEP must be nonzero and go from START towards STOP"
+        )
+    count = math.floor((stop - start) / step + 1e-9) + 1
+    if count > 1000:
+        raise ValueError(f"--alpha range {spec!r} gives {count} angles, at most 1000 allowed")
+    return [round(start + k * step, 10) for k in range(count)]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``aero`` subcommand."""
+    p = subparsers.add_parser(
+        "aero",
+        help="coefficients of one airfoil (NACA 4-digit or coordinate file)",
+        description=(
+            "Lift (from the circulation and from the integrated Cp), moment about c/4 "
+            "(and drag with viscous XFOIL) of one airfoil at one or more angles of attack."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p._negative_number_matcher = _NEGATIVE_VALUE  # let "--alpha -4:8:2" through
+    g = p.add_argument_group("airfoil")
+    g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in (0, 40]")
+    g.add_argument(
+        "--camber", type=float, default=0.0, help="maximum camber, %% chord, [0, 9.5] (0)"
+    )
+    g.add_argument(
+        "--camber-pos",
+        type=float,
+        default=40.0,
+        help="location of maximum camber, %% chord, [10, 90] (40)",
+    )
+    g.add_argument("--panels", type=int, help="panels of the NACA section, [20, 2000] (160)")
+    g.add_argument(
+        "--closed-te",
+        action="store_true",
+        help="closed trailing edge (-0.1036) instead of the standard open one (-0.1015)",
+    )
+    g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
+    p.add_argument(
+        "--alpha",
+        action="append",
+        metavar="DEG|START:STOP[:STEP]",
+        help="angle of attack, degrees; repeatable (default 2)",
+    )
+    p.add_argument("--model", choices=("doublet", "xfoil"), default="doublet")
+    p.add_argument(
+        "--reynolds", type=float, default=0.0, help="Reynolds number for viscous XFOIL (0)"
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="FILE", help="save the geometry and Cp figure to FILE")
+    p.set_defaults(func=run)
+
+
+def _number(x: float) -> float | None:
+    return None if math.isnan(x) else float(x)
+
+
+def _fmt(x: float, width: int, decimals: int) -> str:
+    """Fixed-point text without a '-0.0000' for values that round to zero."""
+    return f"{round(float(x), decimals) + 0.0:{width}.{decimals}f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``morphq aero``."""
+    from morphq.aero.coords import read_coordinates
+    from morphq.aero.model import section_polar
+    from morphq.config import AeroConfig
+
+    alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
+    if args.coords is not None:
+        for flag, given in (
+            ("--thickness", args.thickness is not None),
+            ("--panels", args.panels is not None),
+            ("--closed-te", args.closed_te),
+        ):
+            if given:
+                raise ValueError(
+                    f"{flag} cannot be used with --coords (the file's points are the panels)"
+                )
+    elif args.thickness is None:
+        raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
+    config = AeroConfig(
+        model=args.model,
+        panels=160 if args.panels is None else args.panels,
+        closed_trailing_edge=args.closed_te,
+        reynolds=args.reynolds,
+    )
+    if args.coords is not None:
+        airfoil = read_coordinates(args.coords)
+        polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
+    else:
+        section = (args.thickness, args.camber, args.camber_pos)
+        polar = section_polar(alphas, config, section=section)
+    if args.plot:
+        from morphq.plotting.aero import plot_section
+
+        plot_section(polar).savefig(args.plot, dpi=150)
+    if args.json:
+        results = []
+        for k, a in enumerate(polar.alpha):
+            row: dict[str, float | None] = {
+                "alpha": float(a),
+                "cl": _number(polar.cl[k]),
+                "cl_pressure": _number(polar.cl_pressure[k]),
+                "cm": _number(polar.cm[k]),
+            }
+            if polar.cd is not None:
+                row["cd"] = _number(polar.cd[k])
+            results.append(row)
+        out = {"model": polar.model, "panels": polar.panels, "results": results}
+        print(json.dumps(out, indent=2))
+    else:
+        viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
+        print(f"{polar.name}: {polar.model}, {polar.panels} panels{viscous}")
+        head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
+        print(head + (f" {'cd':>9}" if polar.cd is not None else ""))
+        for k, a in enumerate(polar.alpha):
+            line = " ".join(
+                [
+                    _fmt(a, 8, 3),
+                    _fmt(polar.cl[k], 9, 4),
+                    _fmt(polar.cl_pressure[k], 12, 4),
+                    _fmt(polar.cm[k], 9, 4),
+                ]
+            )
+            if polar.cd is not None:
+                line += " " + _fmt(polar.cd[k], 9, 5)
+            print(line)
+    if args.plot:
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0

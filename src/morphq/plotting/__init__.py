@@ -1,0 +1,1 @@
+"""Figures; the only package that imports matplotlib. One module per topic (aero, learning)."""

@@ -1,0 +1,52 @@
+"""Geometry and pressure-distribution figure of an analysed airfoil (``morphq aero --plot``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
+    from morphq.aero.model import SectionPolar
+
+__all__ = ["plot_section"]
+
+
+def plot_section(polar: SectionPolar) -> Figure:
+    """Cp along the chord (suction up) above the section's panel geometry.
+
+    Parameters
+    ----------
+    polar : SectionPolar
+        From :func:`morphq.aero.model.section_polar`; one Cp curve per angle of attack.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two axes: Cp against x/c (the y axis inverted, so suction is up) with cl and cm in the
+        legend, and the nodes (x, z) at equal scale.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+    ax_cp, ax_geo = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    for k, alpha in enumerate(polar.alpha):
+        label = f"alpha = {alpha:g} deg: cl = {polar.cl[k]:.4f}, cm = {polar.cm[k]:.4f}"
+        if polar.cd is not None:
+            label += f", cd = {polar.cd[k]:.5f}"
+        ax_cp.plot(polar.cp_x, polar.cp[k], lw=1.2, label=label)
+    ax_cp.invert_yaxis()
+    ax_cp.axhline(0.0, color="0.6", lw=0.6)
+    ax_cp.set_ylabel("Cp")
+    viscous = f", Re = {polar.reynolds:.3g}" if polar.reynolds > 0 else ", inviscid"
+    ax_cp.set_title(f"{polar.name} ({polar.model}, {polar.panels} panels{viscous})")
+    ax_cp.legend(fontsize="small")
+    nodes = np.asarray(polar.nodes)
+    ax_geo.plot(nodes[:, 0], nodes[:, 1], "-", color="k", lw=0.8)
+    ax_geo.plot(nodes[:, 0], nodes[:, 1], ".", color="C0", ms=2)
+    ax_geo.set_aspect("equal", adjustable="datalim")
+    ax_geo.set_xlabel("x / c")
+    ax_geo.set_ylabel("z / c")
+    return fig

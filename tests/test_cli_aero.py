@@ -1,0 +1,187 @@
+"""``morphq aero`` through morphq.cli.main, and once as ``python -m morphq aero``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphq.aero.naca import naca4_coordinates
+from morphq.aero.panels import solve_doublet
+from morphq.cli import main
+from morphq.commands.aero import parse_alpha
+
+DATA = Path(__file__).parent / "data"
+
+
+def _json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
+    assert main(["aero", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)  # type: ignore[no-any-return]
+
+
+def test_table_output(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["aero", "--thickness", "12", "--camber", "2", "--camber-pos", "40"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "NACA 4-digit t=12% m=2% p=40%: doublet, 160 panels, inviscid"
+    assert out[1].split() == ["alpha", "cl", "cl_pressure", "cm"]
+    ref = solve_doublet(naca4_coordinates(12, 2, 40), 2.0)  # default alpha: 2 deg
+    values = [float(v) for v in out[2].split()]
+    assert values == pytest.approx([2.0, ref.cl[0], ref.cl_pressure[0], ref.cm[0]], abs=5e-5)
+
+
+def test_json_keys_and_values(capsys: pytest.CaptureFixture[str]) -> None:
+    data = _json(capsys, "--thickness", "12", "--camber", "2", "--alpha", "-4:8:4", "--alpha", "1")
+    assert set(data) == {"model", "panels", "results"}
+    assert data["model"] == "doublet" and data["panels"] == 160
+    results = data["results"]
+    assert isinstance(results, list)
+    assert [r["alpha"] for r in results] == [-4.0, 0.0, 4.0, 8.0, 1.0]
+    assert all(set(r) == {"alpha", "cl", "cl_pressure", "cm"} for r in results)
+    ref = solve_doublet(naca4_coordinates(12, 2, 40), [-4.0, 0.0, 4.0, 8.0, 1.0])
+    np.testing.assert_allclose([r["cl"] for r in results], ref.cl, rtol=1e-12)
+    np.testing.assert_allclose([r["cm"] for r in results], ref.cm, rtol=1e-10)
+
+
+def test_panels_closed_te_and_coords(capsys: pytest.CaptureFixture[str]) -> None:
+    data = _json(capsys, "--thickness", "10", "--panels", "80", "--closed-te", "--alpha", "3")
+    ref = solve_doublet(naca4_coordinates(10, 0, 40, panels=80, closed_trailing_edge=True), 3.0)
+    assert data["panels"] == 80
+    assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)  # type: ignore[index]
+    data = _json(capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3")
+    assert data["panels"] == 60
+    ref = solve_doublet(naca4_coordinates(12, 2, 40, panels=60), 3.0)
+    assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], abs=5e-5)  # type: ignore[index]
+
+
+def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cp.png"
+    assert (
+        main(["aero", "--thickness", "12", "--alpha", "0", "--alpha", "4", "--plot", str(out)]) == 0
+    )
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"wrote {out}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--thickness", "45"], "thickness must be in (0, 40], got 45"),
+        (["--thickness", "12", "--camber", "10"], "camber must be in [0, 9.5], got 10"),
+        (
+            ["--thickness", "12", "--camber", "2", "--camber-pos", "95"],
+            "camber_pos must be in [10, 90], got 95",
+        ),
+        (["--thickness", "nan"], "thickness must be a finite number, got nan"),
+        (["--thickness", "12", "--alpha", "45"], "alpha must be in [-30, 30], got 45"),
+        (
+            ["--thickness", "12", "--alpha", "2:x"],
+            "--alpha takes a number or START:STOP[:STEP], got '2:x'",
+        ),
+        (
+            ["--thickness", "12", "--alpha", "8:-4:2"],
+            "STEP must be nonzero and go from START towards STOP",
+        ),
+        (
+            ["--thickness", "12", "--panels", "10"],
+            "aero.panels must be an integer in [20, 2000], got 10",
+        ),
+        (["--thickness", "12", "--reynolds", "1e6"], "needs aero.model = 'xfoil'"),
+        (["--camber", "2"], "give --thickness (a NACA 4-digit section) or --coords FILE"),
+        (["--coords", "nope.dat"], "coordinate file 'nope.dat' not found"),
+        (["--coords", "x.dat", "--thickness", "12"], "--thickness cannot be used with --coords"),
+    ],
+)
+def test_errors_are_one_line_exit_2(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["aero", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("morphq aero: error: ") and message in err
+
+
+def test_bad_coordinate_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.dat"
+    bad.write_text("name\n1.0 0.0\n0.5 oops\n")
+    assert main(["aero", "--coords", str(bad)]) == 2
+    assert "line 3: expected two numbers 'x y', got '0.5 oops'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ("2", [2.0]),
+        ("-4:8:4", [-4.0, 0.0, 4.0, 8.0]),
+        ("0:1:0.25", [0.0, 0.25, 0.5, 0.75, 1.0]),
+        ("3:0", [3.0, 2.0, 1.0, 0.0]),
+        ("1:2", [1.0, 2.0]),
+        ("0:1:0.3", [0.0, 0.3, 0.6, 0.9]),
+    ],
+)
+def test_parse_alpha(spec: str, expected: list[float]) -> None:
+    assert parse_alpha(spec) == pytest.approx(expected)
+
+
+def test_parse_alpha_limits() -> None:
+    with pytest.raises(ValueError, match="at most 1000"):
+        parse_alpha("-30:30:0.01")
+    with pytest.raises(ValueError, match="STEP must be nonzero"):
+        parse_alpha("0:1:0")
+
+
+@pytest.mark.xfoil
+def test_xfoil_viscous_json_has_cd(capsys: pytest.CaptureFixture[str]) -> None:
+    data = _json(
+        capsys,
+        "--thickness",
+        "12",
+        "--camber",
+        "2",
+        "--alpha",
+        "2",
+        "--model",
+        "xfoil",
+        "--reynolds",
+        "1e6",
+    )
+    assert data["model"] == "xfoil"
+    (row,) = data["results"]  # type: ignore[misc]
+    assert set(row) == {"alpha", "cl", "cl_pressure", "cm", "cd"}
+    assert 0.004 < row["cd"] < 0.01 and 0.4 < row["cl"] < 0.5
+
+
+def test_python_dash_m_subprocess() -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "morphq",
+            "aero",
+            "--thickness",
+            "12",
+            "--alpha",
+            "-4:4:4",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    cl = [r["cl"] for r in data["results"]]
+    assert cl[1] == pytest.approx(0.0, abs=1e-12) and cl[0] == pytest.approx(-cl[2], rel=1e-10)
+    bad = subprocess.run(
+        [sys.executable, "-m", "morphq", "aero", "--thickness", "0"],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert bad.returncode == 2
+    assert bad.stderr == "morphq aero: error: thickness must be in (0, 40], got 0\n"
