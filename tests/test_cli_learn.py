@@ -283,8 +283,11 @@ def test_interrupt_in_process_then_resume(
     err = capsys.readouterr().err
     assert err == f"morphq learn: interrupted; resume with: morphq learn --resume {out}\n"
     assert (out / "checkpoint.pkl").is_file() and not (out / "summary.json").exists()
-    rows = (out / "history.csv").read_text().splitlines()
-    assert len(rows) == 1 + stop_after  # every pause up to the interruption
+    # the checkpoint holds every pause up to the interruption; history.csv every finished level's
+    assert len(load_checkpoint(out).records) == stop_after
+    if where == "level 2":
+        rows = (out / "history.csv").read_text().splitlines()
+        assert len(rows) == 1 + pauses_level_1  # the header and level 1
     seen: list[Any] = []
 
     class Count:

@@ -344,7 +344,7 @@ def test_run_writer_creates_nothing_until_first_write(tmp_path: Path) -> None:
     writer = RunWriter(out, CONFIG, 0)
     assert not (tmp_path / "a").exists()
     writer.checkpoint(_State(1), [], {})
-    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl", "config.toml", "history.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl", "config.toml"]
     assert writer.created
     writer.discard()
     assert not out.exists()

@@ -186,7 +186,7 @@ class ProgressDisplay(NullObserver):
 
 
 class CheckpointObserver(NullObserver):
-    """Checkpoint the run at every pause and write each finished level's arrays.
+    """Checkpoint the run at every pause; write each finished level's arrays and the history.
 
     Parameters
     ----------
@@ -199,10 +199,11 @@ class CheckpointObserver(NullObserver):
 
     Notes
     -----
-    The checkpoint is written before history.csv, each atomically; a kill between the two
-    leaves history.csv one pause behind the checkpoint, and both are rewritten from the final
-    result when the run finishes. If the environment variable ``MORPHQ_DEBUG_PAUSE_DELAY`` holds
-    a number of seconds, each checkpoint is followed by that sleep (a testing aid only).
+    Each file is written atomically. history.csv is rewritten when a level finishes (not at every
+    pause, which would double the cost of a pause; the checkpoint holds every pause record), and
+    every file is rewritten from the final result when the run finishes. If the environment
+    variable ``MORPHQ_DEBUG_PAUSE_DELAY`` holds a number of seconds, each checkpoint is followed
+    by that sleep (a testing aid only).
     """
 
     def __init__(
@@ -230,6 +231,6 @@ class CheckpointObserver(NullObserver):
             time.sleep(self.delay)
 
     def level_finished(self, result: LevelResult) -> None:
-        """Write the level's arrays (level_<j>.npz)."""
+        """Write the level's arrays (level_<j>.npz) and history.csv so far."""
         self.level_episodes[int(result.level)] = int(result.episodes)
-        self.writer.level(result)
+        self.writer.level(result, self.records, self.level_episodes)

@@ -671,7 +671,7 @@ class RunWriter:
         records: Sequence[Any],
         level_episodes: Mapping[int, int],
     ) -> Path:
-        """Save the checkpoint, then history.csv with the pauses so far."""
+        """Save the checkpoint (with the pauses so far, from which history.csv is rebuilt)."""
         self.open()
         path = save_checkpoint(
             self.path,
@@ -682,13 +682,16 @@ class RunWriter:
             level_episodes=level_episodes,
             fsync=self.fsync,
         )
-        write_history(self.path, records, level_episodes)
         return path
 
-    def level(self, result: LevelResult) -> Path:
-        """Write a finished level's arrays."""
+    def level(
+        self, result: LevelResult, records: Sequence[Any], level_episodes: Mapping[int, int]
+    ) -> Path:
+        """Write a finished level's arrays, and history.csv with the pauses so far."""
         self.open()
-        return write_level(self.path, result)
+        path = write_level(self.path, result)
+        write_history(self.path, records, level_episodes)
+        return path
 
     def finish(self, result: ExperimentResult) -> dict[str, Path]:
         """Write the finished run (see :func:`write_run`) and remove the checkpoint."""
