@@ -72,6 +72,18 @@ def run2(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _run(tmp_path_factory.mktemp("plot"), "two")
 
 
+def _moves(lv: LevelData) -> np.ndarray:
+    """Non-goal nodes whose greedy move (over moves not noted) leads to a neighbour, by a loop."""
+    out = np.zeros(lv.nodes.shape[0], dtype=bool)
+    for s in range(lv.nodes.shape[0]):
+        allowed = [a for a in range(lv.q.shape[1]) if not lv.noted[s, a]]
+        if lv.goal[s] or not allowed:
+            continue
+        best = max(allowed, key=lambda a: (lv.q[s, a], -a))  # lowest index on ties
+        out[s] = lv.neighbors[s, best] >= 0
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # the drawn data against the files
 
@@ -107,7 +119,7 @@ def test_policy_arrows_one_per_non_goal_node(run2: Path) -> None:
         ax = plot_policy(run, level=j).axes[0]
         (quiver,) = [c for c in ax.collections if isinstance(c, Quiver)]
         arrows = quiver.N
-        assert arrows == int(np.sum(~lv.goal & (lv.greedy_action() >= 0)))
+        assert arrows == _moves(lv).sum()
         _, angles = move_angles(run, lv)
         np.testing.assert_allclose(quiver.get_array(), angles)
     # all levels: a coarse level's arrows only outside the next level's region
@@ -117,7 +129,7 @@ def test_policy_arrows_one_per_non_goal_node(run2: Path) -> None:
     lo, hi = lv2.region
     outside = ~np.all((lv1.nodes >= lo) & (lv1.nodes <= hi), axis=1)
     arrows = quivers[0].N
-    assert arrows == int(np.sum(outside & ~lv1.goal & (lv1.greedy_action() >= 0)))
+    assert arrows == (outside & _moves(lv1)).sum()
 
 
 def test_value_function_colour_range(run2: Path) -> None:
@@ -145,6 +157,7 @@ def test_move_angles_by_hand() -> None:
         q=np.array([[9.0, 1.0, 0.5, 0.0], [2.0, 0.0, 0.0, 1.0], [0.0] * 4]),
         goal=np.array([False, False, True]),
         region=np.array([[10.0, 0.0], [18.0, 5.0]]),
+        noted=np.array([[True, False, False, True], [False, True, True, False], [True] * 4]),
         info={},
     )
     run = RunData(Path("."), {"seed": 0}, config, {}, (level,))
@@ -210,7 +223,9 @@ def test_other_dimensions(tmp_path: Path, extra: str, ndim: int) -> None:
         ax = plot_policy(run).axes[0]
         assert ax.get_xlabel() == "maximum camber m (% chord)"
         markers = [c for c in ax.collections if isinstance(c, PathCollection)]
-        # right and left moves of every non-goal node with an action, both levels
+        # right and left moves of every non-goal node with an action, both levels, and a square
+        # on those whose greedy move has no neighbour
         drawn = sum(len(c.get_offsets()) for c in markers)
         want = sum(int(np.sum(~lv.goal & (lv.greedy_action() >= 0))) for lv in run.levels)
-        assert drawn == want
+        squares = sum(int(lv.greedy_into_boundary().sum()) for lv in run.levels)
+        assert drawn == want + squares

@@ -250,19 +250,33 @@ def test_load_run_errors(tmp_path: Path) -> None:
         load_run(tmp_path)
 
 
-def test_level_value_function_and_policy_mask_boundaries(tmp_path: Path) -> None:
+def test_level_value_function_and_policy_skip_noted_moves(tmp_path: Path) -> None:
     result = make_result()
+    neighbors = np.array([[-1, 0, 2, -1]] * 5 + [[-1, -1, -1, -1]], dtype=np.int64)
+    noted = neighbors < 0
+    noted[1, 3] = False  # a boundary never tried while learning: not noted, so it can be greedy
     level = dataclasses.replace(
         result.levels[0],
-        q=np.array([[5.0, 1.0, 2.0, 0.5]] * 6),
-        neighbors=np.array([[-1, 0, 2, -1]] * 5 + [[-1, -1, -1, -1]], dtype=np.int64),
+        q=np.array([[5.0, 1.0, 2.0, 0.5]] * 4 + [[5.0, 1.0, 2.0, 7.0]] * 2),
+        neighbors=neighbors,
+        noted=noted,
+        goal=np.zeros(6, dtype=bool),
     )
     write_run(tmp_path, dataclasses.replace(result, levels=(level, result.levels[1])))
     lv = load_run(tmp_path).levels[0]
-    # action 0 has the largest Q but no neighbour: V and pi come from actions 1 and 2
-    np.testing.assert_array_equal(lv.value_function()[:5], 2.0)
+    np.testing.assert_array_equal(lv.noted, noted)
+    # action 0 has the largest Q but is noted: V and pi come from actions 1 and 2 (node 1 may
+    # also use its un-noted action 3, Q 0.5; node 4's action 3, Q 7, is noted)
+    np.testing.assert_array_equal(lv.value_function()[:5], [2.0, 2.0, 2.0, 2.0, 2.0])
     np.testing.assert_array_equal(lv.greedy_action(), [2, 2, 2, 2, 2, -1])
     assert math.isnan(lv.value_function()[5])
+    assert not lv.greedy_into_boundary().any()
+    # make the un-noted boundary of node 1 the best move: greedy, and a boundary
+    q = lv.q.copy()
+    q[1, 3] = 9.0
+    lv2 = dataclasses.replace(lv, q=q)
+    assert lv2.greedy_action()[1] == 3 and lv2.value_function()[1] == 9.0
+    np.testing.assert_array_equal(np.flatnonzero(lv2.greedy_into_boundary()), [1])
 
 
 # ---------------------------------------------------------------------------------------------

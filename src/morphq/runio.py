@@ -725,6 +725,7 @@ class LevelData:
     q: NDArray[np.float64]  # (n, 2N) action values
     goal: NDArray[np.bool_]  # (n,) pseudogoal mask
     region: NDArray[np.float64]  # (2, N) lower and upper bounds of the level's region
+    noted: NDArray[np.bool_]  # (n, 2N) boundary moves noted while learning (never chosen again)
     info: dict[str, Any]  # the level's entry of summary.json ({} if unknown)
 
     @property
@@ -733,24 +734,32 @@ class LevelData:
         return float(self.info.get("goal_range", math.nan))
 
     def value_function(self) -> NDArray[np.float64]:
-        """V(s) = max over the node's existing actions of Q(s, a) (paper eq. (7)); NaN if none.
+        """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
 
-        Pseudogoals (terminal) have V = 0 by definition of the terminal target, but the stored
-        Q row is returned as learned (METHOD.md section 5).
+        NaN where every move is noted. The stored Q rows of pseudogoals are returned as stored
+        (they are terminal and never updated; METHOD.md section 5).
         """
-        q = np.where(self.neighbors >= 0, self.q, -np.inf)
+        q = np.where(self.noted, -np.inf, self.q)
         v = q.max(axis=1)
         return np.where(np.isfinite(v), v, np.nan)
 
     def greedy_action(self) -> NDArray[np.int64]:
-        """pi(s) = argmax over existing actions of Q(s, a) (paper eq. (6)); -1 where none exists.
+        """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
 
-        Ties go to the lowest action index (NumPy's argmax).
+        The same rule as the learning core's greedy policy (lowest index on ties): a move into
+        a boundary that was never tried while learning is not noted and can be greedy; such a
+        greedy rollout fails there (:meth:`greedy_into_boundary`).
         """
-        valid = self.neighbors >= 0
-        q = np.where(valid, self.q, -np.inf)
+        q = np.where(self.noted, -np.inf, self.q)
         action = np.argmax(q, axis=1).astype(np.int64)
-        return np.where(valid.any(axis=1), action, -1)
+        return np.where((~self.noted).any(axis=1), action, -1)
+
+    def greedy_into_boundary(self) -> NDArray[np.bool_]:
+        """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""
+        action = self.greedy_action()
+        rows = np.arange(action.size)
+        target = np.where(action >= 0, self.neighbors[rows, np.maximum(action, 0)], -1)
+        return (action >= 0) & (target < 0) & ~self.goal
 
 
 @dataclass(frozen=True)
@@ -847,6 +856,11 @@ def load_run(path: str | Path) -> RunData:
                     q=np.asarray(data["q"], dtype=np.float64),
                     goal=np.asarray(data["goal"], dtype=bool),
                     region=np.asarray(data["region"], dtype=np.float64),
+                    noted=(
+                        np.asarray(data["noted"], dtype=bool)
+                        if "noted" in data.files
+                        else np.asarray(data["neighbors"]) < 0
+                    ),
                     info=dict(entry),
                 )
             )

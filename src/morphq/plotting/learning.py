@@ -121,18 +121,20 @@ def move_angles(run: RunData, level: LevelData) -> tuple[NDArray[np.int64], NDAr
 
     The angle is that of the line from node s to its greedy neighbour s' against the first
     state axis, in coordinates normalised by the domain's extents (the paper's Fig. 6 (b)
-    colouring). Pseudogoals and nodes without any neighbour are left out.
+    colouring). Pseudogoals, nodes whose moves are all noted, and nodes whose greedy move has
+    no neighbour (:meth:`~morphq.runio.LevelData.greedy_into_boundary`) are left out.
 
     Returns
     -------
     index : (k,) int64 array
-        The nodes that have a greedy move.
+        The nodes whose greedy move leads to a neighbour.
     angle : (k,) float64 array
         The move's angle, degrees, counter-clockwise from the first axis (needs N >= 2).
     """
     action = level.greedy_action()
     index = np.flatnonzero((action >= 0) & ~level.goal)
     target = level.neighbors[index, action[index]]
+    index, target = index[target >= 0], target[target >= 0]
     extent = run.domain[1] - run.domain[0]
     d = (level.nodes[target] - level.nodes[index]) / extent
     angle = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 360.0 if d.shape[1] >= 2 else d[:, 0]
@@ -443,6 +445,29 @@ def _region_limits(ax: Axes, level: LevelData, pair: tuple[int, int]) -> None:
     ax.set_ylim(lo[pair[1]] - pad[pair[1]], hi[pair[1]] + pad[pair[1]])
 
 
+_BOUNDARY_STYLE: dict[str, Any] = {
+    "marker": "s",
+    "facecolors": "none",
+    "edgecolors": "r",
+    "lw": 0.9,
+}
+_BOUNDARY_LABEL = "greedy move into a boundary (a greedy rollout fails)"
+
+
+def _boundary_markers(
+    ax: Axes, lv: LevelData, mask: NDArray[np.bool_], x: NDArray[np.float64], y: NDArray[np.float64]
+) -> int:
+    """Mark the nodes of ``mask`` whose greedy move has no neighbour; return how many."""
+    bad = lv.greedy_into_boundary() & mask
+    if bad.any():
+        ax.scatter(x[bad], y[bad], s=30, zorder=21, **_BOUNDARY_STYLE)
+    return int(bad.sum())
+
+
+def _boundary_handle() -> Line2D:
+    return Line2D([], [], ls="", marker="s", mfc="none", mec="r", label=_BOUNDARY_LABEL)
+
+
 def _action_names(run: RunData) -> list[str]:
     return [f"{s}{_SHORT.get(p, p)}" for p in run.state for s in ("-", "+")]
 
@@ -461,11 +486,14 @@ def plot_policy(
     None draws every level, each one only outside the region of the next finer level. For three
     or more state axes, the projection on ``pair`` shows each node coloured by its greedy action
     (one colour per axis and sign); for one state axis, the action (left/right) against the axis.
+    Red squares mark nodes whose greedy move has no neighbour (never tried while learning, so
+    not noted): a greedy rollout from there fails.
     """
     fig, ax = _axes(ax)
     indices = range(len(run.levels)) if level is None else [level - 1]
     ndim = len(run.state)
     names = _action_names(run)
+    boundary = 0
     if ndim == 1:
         for i in indices:
             lv = run.levels[i]
@@ -477,6 +505,8 @@ def plot_policy(
             ax.scatter(x[right], y[right], marker=">", color="C3", s=30, lw=0)
             ax.scatter(x[~right], y[~right], marker="<", color="C0", s=30, lw=0)
             ax.plot(lv.nodes[lv.goal, 0], np.full(lv.goal.sum(), lv.level), "x", color="k")
+            level_y = np.full(lv.nodes.shape[0], float(lv.level))
+            boundary += _boundary_markers(ax, lv, ~lv.goal, lv.nodes[:, 0], level_y)
         ax.set_yticks([run.levels[i].level for i in indices])
         ax.set_ylim(min(indices) + 0.5, max(indices) + 1.5)
         ax.invert_yaxis()
@@ -487,6 +517,7 @@ def plot_policy(
                 Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
                 Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
                 Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"),
+                *([_boundary_handle()] if boundary else []),
             ],
             fontsize="small",
         )
@@ -511,6 +542,8 @@ def plot_policy(
                                  pivot="tail")  # fmt: skip
             g = lv.goal
             ax.scatter(lv.nodes[g, a], lv.nodes[g, b], s=8, color="k", zorder=20)
+            shown = _finest_mask(run, i) if level is None else np.ones(g.shape, dtype=bool)
+            boundary += _boundary_markers(ax, lv, shown, lv.nodes[:, a], lv.nodes[:, b])
             if level is None:
                 lo, hi = lv.region
                 ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False,
@@ -526,6 +559,8 @@ def plot_policy(
             cb.ax.set_yticklabels([f"0 ({names[1]})", f"90 ({names[3]})", f"180 ({names[0]})",
                                    f"270 ({names[2]})", "360"])  # fmt: skip
         ax.plot([], [], "o", color="k", ms=3, label="pseudogoals")
+        if boundary:
+            ax.scatter([], [], s=30, label=_BOUNDARY_LABEL, **_BOUNDARY_STYLE)
         ax.legend(fontsize="small", loc="upper right")
     else:
         a, b = pair
@@ -540,6 +575,8 @@ def plot_policy(
                 sel = ok & (act == k)
                 ax.scatter(lv.nodes[sel, a], lv.nodes[sel, b], s=8, color=colors[k], lw=0)
             ax.scatter(lv.nodes[lv.goal, a], lv.nodes[lv.goal, b], s=10, marker="x", color="k")
+            shown = _finest_mask(run, i) if level is None else np.ones(lv.goal.shape, dtype=bool)
+            boundary += _boundary_markers(ax, lv, shown, lv.nodes[:, a], lv.nodes[:, b])
         _label_axes(ax, run, pair)
         if level is None:
             _domain_limits(ax, run, pair)
@@ -548,6 +585,8 @@ def plot_policy(
         handles = [Line2D([], [], ls="", marker="o", color=colors[k], label=f"move {names[k]}")
                    for k in range(2 * ndim)]  # fmt: skip
         handles.append(Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"))
+        if boundary:
+            handles.append(_boundary_handle())
         ax.legend(handles=handles, fontsize="x-small", ncols=2)
     which = "all levels" if level is None else f"level {level}"
     ax.set_title(f"(b) greedy policy, {which}")
