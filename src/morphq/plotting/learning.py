@@ -433,9 +433,15 @@ def plot_value_function(
             fig.colorbar(mappable, ax=ax, label="value V = max_a Q(s, a)")
         ax.plot([], [], "x", color="r", label="pseudogoals (terminal, V = 0)")
         ax.legend(fontsize="small", loc="upper right")
-    which = "all levels" if level is None else f"level {level}"
+    which = "all levels" if level is None else _level_name(run, level)
     ax.set_title(f"(a) value function, {which}")
     return fig
+
+
+def _level_name(run: RunData, level: int) -> str:
+    reason = run.levels[level - 1].info.get("stop_reason")
+    unlearned = {"no_pseudogoals": "no pseudogoals, not learned", "all_goal": "all pseudogoals"}
+    return f"level {level}" + (f" ({unlearned[reason]})" if reason in unlearned else "")
 
 
 def _region_limits(ax: Axes, level: LevelData, pair: tuple[int, int]) -> None:
@@ -588,7 +594,7 @@ def plot_policy(
         if boundary:
             handles.append(_boundary_handle())
         ax.legend(handles=handles, fontsize="x-small", ncols=2)
-    which = "all levels" if level is None else f"level {level}"
+    which = "all levels" if level is None else _level_name(run, level)
     ax.set_title(f"(b) greedy policy, {which}")
     return fig
 
