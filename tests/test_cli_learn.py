@@ -423,3 +423,18 @@ def test_progress_display_live_and_plain(tiny_config: Path) -> None:
         assert f"{result.levels[-1].episodes}" in text
     # a non-terminal stream gets plain lines by default
     assert ProgressDisplay(config, stream=io.StringIO()).live is False
+
+
+def test_no_pseudogoals_past_level_1_is_a_stop_reason(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    # gf so small that level 2's goal range (2.5e-7) holds no node: a summary, not a crash
+    argv = ["learn", "--config", str(tiny_config), "--out", str(out), "--json", "-q"]
+    assert main([*argv, "--set", "multiresolution.shrink=1e-5"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    lv2 = summary["levels"][1]
+    assert lv2["stop_reason"] == "no_pseudogoals" and lv2["pseudogoals"] == 0
+    assert lv2["episodes"] == 0 and lv2["policy_change"] is None and lv2["pauses"] == 0
+    assert summary["end_to_end_success"] == 0.0
+    assert main(["plot", str(out), "--dpi", "30"]) == 0
