@@ -394,7 +394,7 @@ def test_killed_subprocess_resumes_to_the_same_result(
         assert "Traceback" not in err
     else:
         assert proc.returncode == -signal.SIGKILL
-    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]  # no torn temp files left
+    (out / ".level_1.npz.x1y2.tmp").write_bytes(b"torn")  # as a kill mid-write would leave
     last = load_checkpoint(out).records[-1]
     resumed = subprocess.run(
         [sys.executable, "-m", "morphq", "learn", "--resume", str(out)],
@@ -404,6 +404,7 @@ def test_killed_subprocess_resumes_to_the_same_result(
     # it continued from the checkpoint (its last pause), not from the start
     assert f"resuming {out} at level {last.level}, episode {last.episode}" in resumed.stderr
     assert_same_run(out, reference)
+    assert not list(out.glob(".*.tmp"))  # the resume removed the torn temporary file
 
 
 # ---------------------------------------------------------------------------------------------

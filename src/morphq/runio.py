@@ -115,6 +115,9 @@ HISTORY_COLUMNS: tuple[str, ...] = (
 _LEVEL_ARRAY_FIELDS = frozenset({"nodes", "values", "neighbors", "q", "goal", "history"})
 
 _LEVEL_FILE = re.compile(r"^level_(\d+)\.npz$")
+_TEMP_FILE = re.compile(
+    r"^\.(summary\.json|history\.csv|config\.toml|checkpoint\.pkl|level_\d+\.npz)\..+\.tmp$"
+)
 _CHECKPOINT_MAGIC = "morphq-checkpoint"
 
 
@@ -662,6 +665,9 @@ class RunWriter:
             for stale in run_files(self.path):
                 stale.unlink()
                 self.removed.append(stale)
+        for torn in self.path.glob(".*.tmp"):  # a killed process's unfinished atomic writes
+            if _TEMP_FILE.match(torn.name):
+                torn.unlink()
         write_config(self.path, self.config)
         self.opened = True
 
