@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from morphq import __version__
 from morphq.config import ExperimentConfig, config_from_dict, load_config, with_overrides
@@ -31,9 +33,11 @@ from morphq.runio import (
     json_safe,
     load_checkpoint,
     load_run,
+    read_history,
     run_files,
     save_checkpoint,
     summary_dict,
+    write_history,
     write_run,
 )
 
@@ -377,3 +381,68 @@ def test_run_writer_force_replaces_only_run_files(tmp_path: Path) -> None:
     assert {p.name for p in writer.removed} >= {"summary.json", "level_1.npz"}
     writer.discard()  # it did not create the directory: keeps it
     assert (tmp_path / "notes.txt").is_file()
+
+
+# ---------------------------------------------------------------------------------------------
+# invariants
+
+
+_floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
+_leaf = st.one_of(st.none(), st.booleans(), st.integers(-(2**62), 2**62), _floats, st.text())
+_nested = st.recursive(
+    _leaf,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4),
+        st.tuples(inner, inner),
+        st.dictionaries(st.text(max_size=5), inner, max_size=4),
+    ),
+    max_leaves=20,
+)
+
+
+def _expected(value: Any) -> Any:
+    """json_safe's result written independently: non-finite floats -> None, tuples -> lists."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, list | tuple):
+        return [_expected(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _expected(v) for k, v in value.items()}
+    return value
+
+
+@given(_nested)
+def test_json_safe_is_strict_json_and_keeps_finite_values(value: Any) -> None:
+    safe = json_safe(value)
+    text = json.dumps(safe, allow_nan=False)  # never raises: no NaN or infinity left
+    assert json.loads(text) == _expected(value)
+
+
+_prob = st.floats(0.0, 1.0)
+
+
+@settings(deadline=None, max_examples=30)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(1, 3),
+            st.integers(1, 10_000),
+            st.one_of(st.just(math.nan), _prob),
+            _prob,
+            _prob,
+            _prob,
+            st.integers(0, 2**40),
+        ),
+        max_size=12,
+    )
+)
+def test_history_csv_round_trips(tmp_path_factory: pytest.TempPathFactory, rows: list) -> None:
+    records = [PauseRecord(*r) for r in sorted(rows, key=lambda r: r[0])]
+    path = tmp_path_factory.mktemp("h")
+    write_history(path, records)
+    h = read_history(path / "history.csv")
+    assert list(h["level"]) == [r.level for r in records]
+    assert list(h["episode"]) == [r.episode for r in records]
+    assert list(h["q_updates"]) == [r.q_updates for r in records]
+    for name in ("policy_change", "success", "success_low", "success_high"):
+        np.testing.assert_array_equal(h[name], [getattr(r, name) for r in records])  # exact
