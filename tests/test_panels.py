@@ -46,9 +46,10 @@ def test_influence_rows_of_closed_body_sum_to_one() -> None:
 @pytest.mark.parametrize("closed", [False, True])
 def test_symmetric_section_zero_incidence_has_no_lift(closed: bool) -> None:
     s = solve_doublet(naca4_coordinates(15, 0, 40, closed_trailing_edge=closed), 0.0)
-    assert abs(s.cl[0]) < 1e-12
-    assert abs(s.cl_pressure[0]) < 1e-12
-    assert abs(s.cm[0]) < 1e-12
+    # zero up to rounding: the condition number (~1e3) times a few ulps of the mu's
+    assert abs(s.cl[0]) < 1e-11
+    assert abs(s.cl_pressure[0]) < 1e-11
+    assert abs(s.cm[0]) < 1e-11
 
 
 @settings(max_examples=20, deadline=None)

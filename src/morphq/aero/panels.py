@@ -64,12 +64,18 @@ Katz & Plotkin, *Low-Speed Aerodynamics*, 2nd ed., Cambridge University Press, 2
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
 import math
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numba
 import numpy as np
+import scipy.linalg.cython_lapack  # noqa: F401 - numba's LAPACK; loaded before its threads are set
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
@@ -152,16 +158,64 @@ def influence_matrix(nodes: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
+# Cephes' atan (Moshier, Cephes Mathematical Library, atan.c): a rational approximation
+# x + x z P(z)/Q(z), z = x^2, on |x| <= 0.66 after reduction, accurate to a few 1e-16
+_ATAN_P = (
+    -8.750608600031904122785e-1,
+    -1.615753718733365076637e1,
+    -7.500855792314704667340e1,
+    -1.228866684490136173410e2,
+    -6.485021904942025371773e1,
+)
+_ATAN_Q = (
+    2.485846490142306297962e1,
+    1.650270098316988542046e2,
+    4.328810604912902668951e2,
+    4.853903996359136964868e2,
+    1.945506571482613964425e2,
+)
+_MOREBITS = 6.123233995736765886130e-17
+
+
+@numba.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+def _atan2(y: float, x: float) -> float:  # pragma: no cover - compiled; tested against NumPy
+    """atan2 without branches (so the panel loop vectorises), within 5e-16 of libm's.
+
+    Reduction: a = min(|x|, |y|) / max(|x|, |y|) in [0, 1]; above 0.66 use
+    atan(a) = pi/4 + atan((a - 1)/(a + 1)); then the octant and quadrant by reflection.
+    (y = -0 with x < 0 gives +pi, not -pi: that case is a point on its own panel, whose
+    self-influence is set apart.)
+    """
+    ax = abs(x)
+    ay = abs(y)
+    mx = max(ax, ay)
+    mn = min(ax, ay)
+    big = mn > 0.66 * mx
+    num = mn - mx if big else mn
+    den = mn + mx if big else mx
+    t = num / den if den > 0 else 0.0
+    z = t * t
+    p0, p1, p2, p3, p4 = _ATAN_P
+    q0, q1, q2, q3, q4 = _ATAN_Q
+    p = (((p0 * z + p1) * z + p2) * z + p3) * z + p4
+    q = ((((z + q0) * z + q1) * z + q2) * z + q3) * z + q4
+    r = t + t * (z * p / q)
+    r = 0.7853981633974483 + (r + 0.5 * _MOREBITS) if big else r
+    r = 1.5707963267948966 - r + _MOREBITS if ay > ax else r
+    r = 3.141592653589793 - r + 2.0 * _MOREBITS if x < 0 else r
+    return -r if y < 0 else r
+
+
 @numba.njit(cache=True, inline="always")
 def _angle(
     px: float, pz: float, ax: float, az: float, bx: float, bz: float
 ) -> float:  # pragma: no cover
     dax, daz = ax - px, az - pz
     dbx, dbz = bx - px, bz - pz
-    return math.atan2(dax * dbz - daz * dbx, dax * dbx + daz * dbz)
+    return _atan2(dax * dbz - daz * dbx, dax * dbx + daz * dbz)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _influence_one(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
     """Influence matrix of one geometry, nodes (n + 1, 2): the loop twin of influence_matrix."""
     n = nodes.shape[0] - 1
@@ -179,12 +233,12 @@ def _influence_one(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma
         for j in range(n):
             cross = dx[j] * dz[j + 1] - dz[j] * dx[j + 1]
             dot = dx[j] * dx[j + 1] + dz[j] * dz[j + 1]
-            out[i, j] = -math.atan2(cross, dot) * _INV_2PI
+            out[i, j] = -_atan2(cross, dot) * _INV_2PI
         out[i, i] = 0.5
         # half-base segments w -> node 0 (column 0) and node n -> w (column n - 1)
         low = _angle(cx, cz, wx, wz, nodes[0, 0], nodes[0, 1])
         up = _angle(cx, cz, nodes[n, 0], nodes[n, 1], wx, wz)
-        aw = -math.atan2(cz - wz, wx - cx) * _INV_2PI  # the wake
+        aw = -_atan2(cz - wz, wx - cx) * _INV_2PI  # the wake
         out[i, 0] -= low * _INV_2PI + aw
         out[i, n - 1] += aw - up * _INV_2PI
     return out
@@ -233,6 +287,64 @@ def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(_influence_kernel(x))
 
 
+def _openblas_thread_controls() -> tuple[tuple[Any, Any], ...]:
+    """(get, set) thread-count functions of every OpenBLAS loaded in this process (Linux)."""
+    if not sys.platform.startswith("linux"):
+        return ()
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as maps:
+            paths = tuple(
+                sorted({ln.split()[-1] for ln in maps if "openblas" in ln and ".so" in ln})
+            )
+    except OSError:
+        return ()
+    return _controls_of(paths)
+
+
+@functools.cache
+def _controls_of(paths: tuple[str, ...]) -> tuple[tuple[Any, Any], ...]:
+    names = (
+        ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+        ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+        ("openblas_get_num_threads", "openblas_set_num_threads"),
+        ("openblas_get_num_threads64_", "openblas_set_num_threads64_"),
+    )
+    controls = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for get_name, set_name in names:
+            if hasattr(lib, get_name) and hasattr(lib, set_name):
+                get, set_ = getattr(lib, get_name), getattr(lib, set_name)
+                get.restype, get.argtypes = ctypes.c_int, []
+                set_.restype, set_.argtypes = None, [ctypes.c_int]
+                controls.append((get, set_))
+                break
+    return tuple(controls)
+
+
+@contextlib.contextmanager
+def _single_threaded_blas() -> Iterator[None]:
+    """Run the block with OpenBLAS on one thread, then restore its thread count.
+
+    The batched solver already runs one geometry per core; letting OpenBLAS also split each
+    160 x 160 factorisation over the cores oversubscribes them (measured: the stacked NumPy
+    solve 8x slower on a loaded 2-core machine). This is what threadpoolctl does, without
+    the dependency; where no OpenBLAS is found it does nothing.
+    """
+    controls = _openblas_thread_controls()
+    saved = [get() for get, _ in controls]
+    for _, set_ in controls:
+        set_(1)
+    try:
+        yield
+    finally:
+        for (_, set_), n in zip(controls, saved, strict=True):
+            set_(n)
+
+
 def solve_unit_batch(
     nodes: ArrayLike, kernel: Kernel = "numba", chunk: int = CHUNK
 ) -> NDArray[np.float64]:
@@ -256,15 +368,16 @@ def solve_unit_batch(
         at incidence a are cos(a) mu[..., 0] + sin(a) mu[..., 1].
     """
     x = np.ascontiguousarray(nodes, dtype=np.float64)
-    if kernel == "numba":
-        # one compiled loop: each thread builds and factorises its own geometries
-        return np.asarray(_solve_kernel(x))
-    out = np.empty((x.shape[0], x.shape[1] - 1, 2))
-    for start in range(0, x.shape[0], chunk):
-        part = x[start : start + chunk]
-        rhs = -collocation_points(part)  # columns: -x_i, -z_i
-        out[start : start + chunk] = np.linalg.solve(influence_matrix(part), rhs)
-    return out
+    with _single_threaded_blas():
+        if kernel == "numba":
+            # one compiled loop: each thread builds and factorises its own geometries
+            return np.asarray(_solve_kernel(x))
+        out = np.empty((x.shape[0], x.shape[1] - 1, 2))
+        for start in range(0, x.shape[0], chunk):
+            part = x[start : start + chunk]
+            rhs = -collocation_points(part)  # columns: -x_i, -z_i
+            out[start : start + chunk] = np.linalg.solve(influence_matrix(part), rhs)
+        return out
 
 
 def _arc_derivative(s: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
