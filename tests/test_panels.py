@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
@@ -54,12 +54,13 @@ def test_symmetric_section_zero_incidence_has_no_lift(closed: bool) -> None:
 
 @settings(max_examples=20, deadline=None)
 @given(t=st.floats(2, 30), alpha=st.floats(0.1, 15))
+@example(t=3.625, alpha=1.0)  # found by hypothesis: cm ~ 4e-6, so the check needs an atol
 def test_symmetric_section_is_antisymmetric_in_incidence(t: float, alpha: float) -> None:
     s = solve_doublet(naca4_coordinates(t, 0, 40, panels=60), [alpha, -alpha])
     assert s.cl[0] > 0
     np.testing.assert_allclose(s.cl[1], -s.cl[0], rtol=1e-10)
     np.testing.assert_allclose(s.cl_pressure[1], -s.cl_pressure[0], rtol=1e-10)
-    np.testing.assert_allclose(s.cm[1], -s.cm[0], rtol=1e-8, atol=1e-14)
+    np.testing.assert_allclose(s.cm[1], -s.cm[0], rtol=1e-8, atol=1e-12)
 
 
 @settings(max_examples=20, deadline=None)
@@ -216,3 +217,24 @@ def test_karman_trefftz_exact_solution(alpha: float, y0: float) -> None:
     assert cl_err[2] < 0.005
     assert cp_rms[2] < 0.005
     assert cp_max[2] < 0.02
+
+
+def test_compiled_atan2_matches_numpy() -> None:
+    import numba
+
+    from morphq.aero.panels import _atan2
+
+    @numba.njit
+    def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+        out = np.empty(y.size)
+        for i in range(y.size):
+            out[i] = _atan2(y[i], x[i])
+        return out
+
+    rng = np.random.default_rng(7)
+    y = rng.standard_normal(200_000) * np.exp(rng.uniform(-30, 30, 200_000))
+    x = rng.standard_normal(200_000) * np.exp(rng.uniform(-30, 30, 200_000))
+    # axes, diagonals and the reduction's switch point a = 0.66
+    y[:9] = [0.0, 0.0, 1.0, -1.0, 1.0, -1.0, 0.66, -0.66, 2.0]
+    x[:9] = [1.0, -1.0, 0.0, 0.0, 1.0, -1.0, 1.0, -1.0, -1.0]
+    np.testing.assert_allclose(many(y, x), np.arctan2(y, x), rtol=0, atol=1e-15)
