@@ -79,6 +79,21 @@ def test_matches_reference_on_generated_sets(method: str, ndim: int) -> None:
     )
 
 
+def test_matches_reference_in_six_dimensions() -> None:
+    lower, upper = np.zeros(6), np.arange(1.0, 7.0)
+    rng = np.random.default_rng(6)
+    pts = np.concatenate(
+        [
+            sample_nodes("scrambled_halton", 40, lower, upper, seed=1),
+            np.round(rng.random((30, 6)) * 2) / 2 * upper,  # ties and cone-boundary points
+        ]
+    )
+    pts = np.unique(pts, axis=0)
+    np.testing.assert_array_equal(
+        both_algorithms(pts, lower, upper), reference_neighbors(pts, lower, upper)
+    )
+
+
 @pytest.mark.parametrize("counts", [(7,), (5, 4), (4, 3, 5), (3, 3, 3, 3)])
 def test_matches_reference_on_lattices(counts: tuple[int, ...]) -> None:
     # Lattices are full of exact ties and of points on the cone's boundary.
