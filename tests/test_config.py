@@ -82,6 +82,7 @@ def test_overrides_apply_together() -> None:
         (["grid.method=grid"], ValueError, "grid.method must be one of"),
         (["multiresolution.shrink=1.0"], ValueError, r"shrink must be in \(0, 1\), got 1"),
         (["multiresolution.shrink=0"], ValueError, r"shrink must be in \(0, 1\), got 0"),
+        (["multiresolution.margin=0"], ValueError, r"margin must be in \(0, 100\], got 0"),
         (["goal.coefficient='cd'"], ValueError, "goal.coefficient must be one of"),
         (["goal.target=nan"], ValueError, "goal.target must be a finite number"),
         (["goal.initial_range=-1"], ValueError, "goal.initial_range"),

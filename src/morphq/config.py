@@ -157,14 +157,16 @@ class MultiresConfig:
 
     levels: int = 3  # number of levels M; must equal len(grid.nodes)
     shrink: float = 0.2  # goal-range factor gf: gr_{j+1} = gf * gr_j, in (0, 1)
-    margin: float = 1.0  # widening of the next region, in node spacings of the current level, >= 0
+    margin: float = 1.0  # widening of the next region, in node spacings of level j, in (0, 100]
     carry_over: CarryOver = "idw"  # Q carried to new nodes: idw, zero, or scaled (by spacing)
     idw_neighbors: int = 4  # old nodes used by inverse-distance weighting, >= 1
 
     def __post_init__(self) -> None:
         check_int("multiresolution.levels", self.levels, 1, 20)
         check_range("multiresolution.shrink", self.shrink, 0.0, 1.0, low_open=True, high_open=True)
-        check_range("multiresolution.margin", self.margin, 0.0, 100.0)
+        # > 0: with no margin, pseudogoals sharing a coordinate (a lattice row, or a single
+        # pseudogoal) would bound a region of zero width
+        check_range("multiresolution.margin", self.margin, 0.0, 100.0, low_open=True)
         _check_choice("multiresolution.carry_over", self.carry_over, ("idw", "zero", "scaled"))
         check_int("multiresolution.idw_neighbors", self.idw_neighbors, 1, 64)
 
