@@ -138,8 +138,10 @@ def _table(summary: dict[str, Any]) -> str:
         f"{summary.get('total_state_action_pairs', '-')} state-action pairs, "
         f"{summary['total_episodes']} of {summary['episode_budget']} episodes, "
         f"{summary.get('aero_evaluations', '-')} aerodynamic evaluations; "
-        f"end-to-end success {_fmt(summary['end_to_end_success'])} "
-        f"[{_fmt(summary.get('end_to_end_low'))}, {_fmt(summary.get('end_to_end_high'))}]; "
+        f"end-to-end success {_fmt(summary['end_to_end_success'], '.2%')} "
+        f"(95 % interval [{_fmt(summary.get('end_to_end_low'), '.2%')}, "
+        f"{_fmt(summary.get('end_to_end_high'), '.2%')}] over "
+        f"{summary.get('end_to_end_trials', '-')} shapes); "
         f"{_fmt(summary.get('wall_time_s'), '.2f')} s"
     )
     return "\n".join(lines)
