@@ -36,6 +36,18 @@ def test_numba_kernel_agrees_with_numpy_reference() -> None:
         )
 
 
+def test_direct_lapack_kernel_agrees_with_numpy_solve_kernel() -> None:
+    from morphq.aero.panels import _solve_kernel_dgesv, _solve_kernel_np
+
+    rng = np.random.default_rng(2)
+    sections = rng.uniform([0.05, 0.0, 0.2], [0.3, 0.08, 0.8], size=(13, 3))
+    nodes = naca4_nodes(sections, 48)
+    # chunk counts that do and do not divide the batch
+    np.testing.assert_allclose(
+        _solve_kernel_dgesv(nodes, 5), _solve_kernel_np(nodes, 2), atol=1e-13
+    )
+
+
 def test_influence_rows_of_closed_body_sum_to_one() -> None:
     # a closed doublet sheet of unit strength has potential 1 inside it (theta sums to -2 pi);
     # the wake columns cancel in the row sum
@@ -238,3 +250,17 @@ def test_compiled_atan2_matches_numpy() -> None:
     y[:9] = [0.0, 0.0, 1.0, -1.0, 1.0, -1.0, 0.66, -0.66, 2.0]
     x[:9] = [1.0, -1.0, 0.0, 0.0, 1.0, -1.0, 1.0, -1.0, -1.0]
     np.testing.assert_allclose(many(y, x), np.arctan2(y, x), rtol=0, atol=1e-15)
+
+
+if __name__ == "__main__":  # the convergence table of docs/aero.md: python tests/test_panels.py
+    print("| case | panels | cl exact | cl (circulation) | error | cl (pressure) | Cp rms error |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for alpha, y0 in [(4.0, 0.1), (8.0, 0.05), (4.0, 0.0)]:
+        for panels in (50, 100, 200, 400, 800):
+            nodes, a_chord, cl_exact, cp_exact = _karman_trefftz(panels, alpha, y0=y0)
+            s = solve_doublet(nodes, a_chord)
+            rms = float(np.sqrt(np.mean((s.cp[0] - cp_exact) ** 2)))
+            print(
+                f"| a={alpha:g}, y0={y0:g} | {panels} | {cl_exact:.5f} | {s.cl[0]:.5f} | "
+                f"{100 * (s.cl[0] / cl_exact - 1):+.3f} % | {s.cl_pressure[0]:.5f} | {rms:.4f} |"
+            )

@@ -216,32 +216,39 @@ def _angle(
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def _influence_one(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
-    """Influence matrix of one geometry, nodes (n + 1, 2): the loop twin of influence_matrix."""
+def _influence_t_into(
+    nodes: NDArray[np.float64],
+    cx: NDArray[np.float64],
+    cz: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested against influence_matrix
+    """Write the *transpose* of influence_matrix(nodes) into ``out`` (n, n), in place.
+
+    Row j of ``out`` is panel j's influence on every collocation point, so the inner loop runs
+    over contiguous memory and vectorises; ``out`` in C order is the matrix in the Fortran
+    order LAPACK wants. ``cx``, ``cz`` (n,) receive the collocation points. Returns None.
+    """
     n = nodes.shape[0] - 1
-    out = np.empty((n, n))
+    for i in range(n):
+        cx[i] = 0.5 * (nodes[i, 0] + nodes[i + 1, 0])
+        cz[i] = 0.5 * (nodes[i, 1] + nodes[i + 1, 1])
+    for j in range(n):
+        x1, z1 = nodes[j, 0], nodes[j, 1]
+        x2, z2 = nodes[j + 1, 0], nodes[j + 1, 1]
+        for i in range(n):
+            ax, az = x1 - cx[i], z1 - cz[i]
+            bx, bz = x2 - cx[i], z2 - cz[i]
+            out[j, i] = -_atan2(ax * bz - az * bx, ax * bx + az * bz) * _INV_2PI
+        out[j, j] = 0.5
     wx = 0.5 * (nodes[0, 0] + nodes[n, 0])
     wz = 0.5 * (nodes[0, 1] + nodes[n, 1])
-    dx = np.empty(n + 1)
-    dz = np.empty(n + 1)
     for i in range(n):
-        cx = 0.5 * (nodes[i, 0] + nodes[i + 1, 0])
-        cz = 0.5 * (nodes[i, 1] + nodes[i + 1, 1])
-        for k in range(n + 1):
-            dx[k] = nodes[k, 0] - cx
-            dz[k] = nodes[k, 1] - cz
-        for j in range(n):
-            cross = dx[j] * dz[j + 1] - dz[j] * dx[j + 1]
-            dot = dx[j] * dx[j + 1] + dz[j] * dz[j + 1]
-            out[i, j] = -_atan2(cross, dot) * _INV_2PI
-        out[i, i] = 0.5
-        # half-base segments w -> node 0 (column 0) and node n -> w (column n - 1)
-        low = _angle(cx, cz, wx, wz, nodes[0, 0], nodes[0, 1])
-        up = _angle(cx, cz, nodes[n, 0], nodes[n, 1], wx, wz)
-        aw = -_atan2(cz - wz, wx - cx) * _INV_2PI  # the wake
-        out[i, 0] -= low * _INV_2PI + aw
-        out[i, n - 1] += aw - up * _INV_2PI
-    return out
+        # half-base segments w -> node 0 (panel 0) and node n -> w (panel n - 1), and the wake
+        low = _angle(cx[i], cz[i], wx, wz, nodes[0, 0], nodes[0, 1])
+        up = _angle(cx[i], cz[i], nodes[n, 0], nodes[n, 1], wx, wz)
+        aw = -_atan2(cz[i] - wz, wx - cx[i]) * _INV_2PI
+        out[0, i] -= low * _INV_2PI + aw
+        out[n - 1, i] += aw - up * _INV_2PI
 
 
 @numba.njit(parallel=True, cache=True)
@@ -250,24 +257,73 @@ def _influence_kernel(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pra
     n = nodes.shape[1] - 1
     out = np.empty((nb, n, n))
     for b in numba.prange(nb):
-        out[b] = _influence_one(nodes[b])
+        at = np.empty((n, n))
+        _influence_t_into(nodes[b], np.empty(n), np.empty(n), at)
+        out[b] = at.T
+    return out
+
+
+try:  # numba's own binding of LAPACK's dgesv (what np.linalg.solve uses inside numba)
+    from numba.np.linalg import _LAPACK, ensure_lapack
+
+    ensure_lapack()
+    _dgesv = _LAPACK().numba_xgesv(numba.float64)
+    _HAVE_DGESV = True
+except Exception:  # pragma: no cover - a numba without it: fall back to np.linalg.solve
+    _HAVE_DGESV = False
+_KIND_DOUBLE = ord("d")
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _solve_kernel_dgesv(
+    nodes: NDArray[np.float64], chunks: int
+) -> NDArray[np.float64]:  # pragma: no cover
+    """Unit-free-stream strengths (B, n, 2): each thread builds and LU-solves its geometries."""
+    nb = nodes.shape[0]
+    n = nodes.shape[1] - 1
+    out = np.empty((nb, n, 2))
+    for c in numba.prange(chunks):
+        # one work matrix per chunk of geometries, reused: no allocation per geometry
+        at = np.empty((n, n))
+        rhs = np.empty((2, n))
+        cx = np.empty(n)
+        cz = np.empty(n)
+        ipiv = np.empty(n, dtype=np.int32)
+        for b in range(c * nb // chunks, (c + 1) * nb // chunks):
+            _influence_t_into(nodes[b], cx, cz, at)
+            for i in range(n):
+                rhs[0, i] = -cx[i]
+                rhs[1, i] = -cz[i]
+            # at (C order) is A in Fortran order, and rhs (C order) is B (n x 2) likewise
+            _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
+            for i in range(n):
+                out[b, i, 0] = rhs[0, i]
+                out[b, i, 1] = rhs[1, i]
     return out
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)
-def _solve_kernel(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
-    """Unit-free-stream strengths (B, n, 2): build and LU-solve each geometry in its thread."""
+def _solve_kernel_np(
+    nodes: NDArray[np.float64], chunks: int
+) -> NDArray[np.float64]:  # pragma: no cover
+    """The same through numba's np.linalg.solve (copies; the fallback and its test twin)."""
     nb = nodes.shape[0]
     n = nodes.shape[1] - 1
     out = np.empty((nb, n, 2))
-    for b in numba.prange(nb):
-        a = _influence_one(nodes[b])
-        rhs = np.empty((n, 2))
-        for i in range(n):
-            rhs[i, 0] = -0.5 * (nodes[b, i, 0] + nodes[b, i + 1, 0])
-            rhs[i, 1] = -0.5 * (nodes[b, i, 1] + nodes[b, i + 1, 1])
-        out[b] = np.linalg.solve(a, rhs)
+    for c in numba.prange(chunks):
+        at = np.empty((n, n))
+        cx = np.empty(n)
+        cz = np.empty(n)
+        for b in range(c * nb // chunks, (c + 1) * nb // chunks):
+            _influence_t_into(nodes[b], cx, cz, at)
+            rhs = np.empty((n, 2))
+            rhs[:, 0] = -cx
+            rhs[:, 1] = -cz
+            out[b] = np.linalg.solve(at.T, rhs)
     return out
+
+
+_solve_kernel = _solve_kernel_dgesv if _HAVE_DGESV else _solve_kernel_np
 
 
 def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
@@ -371,7 +427,8 @@ def solve_unit_batch(
     with _single_threaded_blas():
         if kernel == "numba":
             # one compiled loop: each thread builds and factorises its own geometries
-            return np.asarray(_solve_kernel(x))
+            chunks = min(x.shape[0], 8 * numba.get_num_threads())
+            return np.asarray(_solve_kernel(x, max(chunks, 1)))
         out = np.empty((x.shape[0], x.shape[1] - 1, 2))
         for start in range(0, x.shape[0], chunk):
             part = x[start : start + chunk]
