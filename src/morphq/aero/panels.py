@@ -52,10 +52,15 @@ Conventions (what a reader cannot guess)
   right-hand side is cos(a) (-x) + sin(a) (-z): each geometry is solved once for the two unit
   right-hand sides, and mu(a) = cos(a) mu_x + sin(a) mu_z for any number of incidences.
 
-Two implementations of the influence matrix agree to rounding (tested): the NumPy reference
-:func:`influence_matrix` (broadcast over collocation points and panels) and the numba kernel
-:func:`influence_matrix_numba` (``parallel=True`` over geometries, ``cache=True``), which is what
-the batched solver uses.
+Implementations (their agreement is tested): the NumPy reference :func:`influence_matrix`
+(broadcast over collocation points and panels, ``np.arctan2``) with NumPy's stacked
+``np.linalg.solve``; and the compiled path of :func:`solve_unit_batch`, one numba loop
+(``parallel=True`` over chunks of geometries, ``cache=True``) in which each thread fills a reused
+work matrix row by row with panel j's influence on all collocation points (the transpose, i.e.
+the matrix in LAPACK's Fortran order; the loop vectorises thanks to a branch-free ``atan2``,
+:func:`_atan2`) and factorises it with LAPACK's ``dgesv`` through numba's own binding (falling
+back to numba's ``np.linalg.solve`` if that binding is missing). OpenBLAS is held to one thread
+during the call, since the geometries already occupy the cores.
 
 References
 ----------
