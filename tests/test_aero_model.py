@@ -79,8 +79,10 @@ def test_empty_batch() -> None:
         ([12, -0.1, 40, 2], r"camber must be in \[0, 9.5\], got -0.1"),
         ([12, 2, 95, 2], r"camber_pos must be in \[10, 90\], got 95"),
         ([12, 2, 40, 31], r"incidence must be in \[-30, 30\], got 31"),
-        ([12, np.nan, 40, 2], "params must contain only finite numbers, got 1 NaN"),
-        ([12, 2, np.inf, 2], "params must contain only finite numbers"),
+        ([12, np.nan, 40, 2], r"camber must be a finite number in \[0, 9.5\], got nan"),
+        ([12, 2, np.inf, 2], r"camber_pos must be a finite number in \[10, 90\], got inf"),
+        ([12, 0, np.nan, 2], r"camber_pos must be a finite number in \[10, 90\], got nan"),
+        ([-np.inf, 2, 40, 2], r"thickness must be a finite number in \(0, 40\], got -inf"),
     ],
 )
 def test_bad_params_name_parameter_range_and_value(row: list[float], match: str) -> None:

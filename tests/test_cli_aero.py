@@ -75,7 +75,7 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
             ["--thickness", "12", "--camber", "2", "--camber-pos", "95"],
             "camber_pos must be in [10, 90], got 95",
         ),
-        (["--thickness", "nan"], "thickness must be a finite number, got nan"),
+        (["--thickness", "nan"], "thickness must be a finite number in (0, 40], got nan"),
         (["--thickness", "12", "--alpha", "45"], "alpha must be in [-30, 30], got 45"),
         (
             ["--thickness", "12", "--alpha", "2:x"],

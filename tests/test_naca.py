@@ -80,7 +80,8 @@ def test_panel_count(panels: int) -> None:
         ((41, 2, 40), r"thickness must be in \(0, 40\], got 41"),
         ((12, -1, 40), r"camber must be in \[0, 9.5\], got -1"),
         ((12, 2, 5), r"camber_pos must be in \[10, 90\], got 5"),
-        ((float("nan"), 2, 40), "thickness must be a finite number"),
+        ((float("nan"), 2, 40), r"thickness must be a finite number in \(0, 40\], got nan"),
+        ((12, 2, float("inf")), r"camber_pos must be a finite number in \[10, 90\], got inf"),
     ],
 )
 def test_bad_parameters(args: tuple[float, float, float], match: str) -> None:
@@ -115,3 +116,30 @@ def test_polygon_is_simple_and_clockwise(t: float, m: float, p: float, panels: i
     C, D = a[None, :], b[None, :]
     cross = (orient(A, B, C) * orient(A, B, D) < 0) & (orient(C, D, A) * orient(C, D, B) < 0)
     assert not cross.any()
+
+
+def _inside(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Even-odd ray casting (towards +x) of points against a closed polygon."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    px, pz = pts[:, None, 0], pts[:, None, 1]
+    straddle = (a[None, :, 1] > pz) != (b[None, :, 1] > pz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[None, :, 0] + (pz - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return np.asarray((straddle & (x_cross > px)).sum(axis=1) % 2 == 1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(t=st.floats(2, 40), m=st.floats(0, 9.5), p=st.floats(10, 90))
+def test_panel_normals_point_outward(t: float, m: float, p: float) -> None:
+    # n = (-t_z, t_x) for the clockwise order (morphq.aero.panels): a small step along it from
+    # each panel midpoint leaves the body, a step against it enters
+    nodes = naca4_nodes(np.array([[t, m, p]]) / 100, 80, closed_trailing_edge=True)[0]
+    d = np.diff(nodes, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) / length[:, None]
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    step = 1e-3 * length[:, None]
+    assert not _inside(nodes[:-1], mid + step * normal).any()
+    assert _inside(nodes[:-1], mid - step * normal).all()

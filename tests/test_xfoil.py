@@ -192,3 +192,8 @@ def test_run_xfoil_several_airfoils_one_session() -> None:
 def test_xfoil_timeout_is_a_clear_error() -> None:
     with pytest.raises(XfoilError, match="within the timeout"):
         run_xfoil([(naca4_coordinates(12, 2, 40), np.arange(-8, 12, 0.5))], timeout=1e-3)
+
+
+def test_too_many_nodes_for_xfoil() -> None:
+    with pytest.raises(ValueError, match=r"xfoil takes at most 365 nodes \(364 panels\), got 401"):
+        run_xfoil([(naca4_coordinates(12, 2, 40, panels=400), [2.0])])

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq._validate import check_finite_array, check_int, check_range
+from morphq._validate import check_finite_array, check_int, check_range, fmt_interval
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
 from morphq.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
@@ -93,7 +93,10 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
     TypeError
         If ``params`` is not numeric.
     """
-    arr = check_finite_array("params", params)
+    try:
+        arr = np.asarray(params, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"params must be an array of real numbers: {exc}") from None
     if arr.ndim == 1 and arr.shape[0] == len(PARAMETERS):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != len(PARAMETERS):
@@ -104,13 +107,20 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
     for col, name in enumerate(PARAMETERS):
         low, high, low_open = PARAMETER_LIMITS[name]
         v = arr[:, col]
-        bad = (v < low) | (v > high) | ((v == low) if low_open else False)
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(v) | (v < low) | (v > high) | ((v == low) if low_open else False)
         if name == "camber_pos":
-            bad &= arr[:, 1] > 0
+            bad &= ~(arr[:, 1] == 0) | ~np.isfinite(v)  # only finite is asked without camber
         if np.any(bad):
             row = int(np.flatnonzero(bad)[0])
+            value = float(v[row])
+            if not np.isfinite(value):
+                raise ValueError(
+                    f"{name} must be a finite number in "
+                    f"{fmt_interval(low, high, low_open, False)}, got {value} (params row {row})"
+                )
             try:
-                check_range(name, float(v[row]), low, high, low_open=low_open)
+                check_range(name, value, low, high, low_open=low_open)
             except ValueError as exc:
                 raise ValueError(f"{exc} (params row {row})") from None
     return arr

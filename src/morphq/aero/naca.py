@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq._validate import check_finite_array, check_int, check_range
+from morphq._validate import check_finite, check_int, check_range, fmt_interval
 
 __all__ = [
     "MIN_PANELS",
@@ -202,20 +202,44 @@ def check_panels(panels: object) -> int:
     return check_int("panels", panels, MIN_PANELS, MAX_PANELS)
 
 
+def check_parameter(
+    name: str, value: object, limits: dict[str, tuple[float, float, bool]]
+) -> float:
+    """``value`` as a float if it is finite and within ``limits[name]``, else raise.
+
+    The message names the parameter, the range and the value, also for NaN and infinity
+    (``"camber must be a finite number in [0, 9.5], got nan"``).
+    """
+    low, high, low_open = limits[name]
+    x = check_finite_or_nan(name, value)
+    if not np.isfinite(x):
+        raise ValueError(
+            f"{name} must be a finite number in {fmt_interval(low, high, low_open, False)}, got {x}"
+        )
+    return check_range(name, x, low, high, low_open=low_open)
+
+
+def check_finite_or_nan(name: str, value: object) -> float:
+    """``value`` as a float (NaN and infinities included); TypeError if it is not a number."""
+    try:
+        return check_finite(name, value)
+    except ValueError:
+        return float(value)  # type: ignore[arg-type]
+
+
 def check_section_pct(
     thickness_pct: float,
     camber_pct: float,
     camber_pos_pct: float,
     limits: dict[str, tuple[float, float, bool]],
 ) -> tuple[float, float, float]:
-    """Check one (t, m, p) in percent against ``limits``; p is only checked when m > 0."""
-    lo, hi, lo_open = limits["thickness"]
-    t = check_range("thickness", thickness_pct, lo, hi, low_open=lo_open)
-    lo, hi, lo_open = limits["camber"]
-    m = check_range("camber", camber_pct, lo, hi, low_open=lo_open)
-    lo, hi, lo_open = limits["camber_pos"]
+    """Check one (t, m, p) in percent against ``limits``; p is only range-checked when m > 0."""
+    t = check_parameter("thickness", thickness_pct, limits)
+    m = check_parameter("camber", camber_pct, limits)
     if m > 0:
-        p = check_range("camber_pos", camber_pos_pct, lo, hi, low_open=lo_open)
+        p = check_parameter("camber_pos", camber_pos_pct, limits)
     else:
-        p = float(check_finite_array("camber_pos", camber_pos_pct, ndim=0))
+        p = check_finite_or_nan("camber_pos", camber_pos_pct)
+        if not np.isfinite(p):
+            raise ValueError(f"camber_pos must be a finite number, got {p}")
     return t, m, p

@@ -64,6 +64,9 @@ NOFPE_SOURCE = "void _gfortran_set_fpe(int flags) { (void)flags; }\n"
 #: Airfoils per XFOIL session (one process loads them one after another).
 SESSION_AIRFOILS = 40
 
+#: Most panel nodes Debian's XFOIL 6.99 accepts (its array size IQX; it says so and skips).
+XFOIL_MAX_NODES = 365
+
 
 class XfoilError(ValueError):
     """XFOIL could not be run or gave no usable output.
@@ -326,6 +329,14 @@ def _session(
         if proc.returncode != 0 and all(np.all(np.isnan(p.cl)) for p in polars):
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
             raise XfoilError(f"xfoil exited with status {proc.returncode}: {tail[0][:200]}")
+        if reynolds == 0:  # the inviscid solve does not fail on a sane airfoil: say so
+            for k, p in enumerate(polars):
+                if np.isnan(p.cl).any():
+                    bad = ", ".join(f"{a:g}" for a in p.alpha[np.isnan(p.cl)])
+                    raise XfoilError(
+                        f"xfoil gave no inviscid result for airfoil {k} of the session at "
+                        f"alpha = {bad} deg"
+                    )
         return polars
 
 
@@ -385,6 +396,12 @@ def run_xfoil(
     ]
     if not prepared:
         return []
+    for k, (nodes, _) in enumerate(prepared):
+        if not 3 <= len(nodes) <= XFOIL_MAX_NODES:
+            raise ValueError(
+                f"xfoil takes at most {XFOIL_MAX_NODES} nodes ({XFOIL_MAX_NODES - 1} panels), "
+                f"got {len(nodes)} (airfoil {k})"
+            )
     batches = [
         prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
     ]
