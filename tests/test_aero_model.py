@@ -131,3 +131,44 @@ def test_section_polar_xfoil_cp_matches_doublet_on_closed_te() -> None:
     err = np.abs(mid - db.cp[0])
     # 0.03 near the suction peak, where averaging two nodes is cruder than the panels
     assert err.max() < 0.05 and np.median(err) < 0.005
+
+
+def test_validation_comparison_logic() -> None:
+    from morphq.aero.validate import Comparison, validation_grid
+
+    grid = validation_grid()
+    assert grid.shape == (910, 4)  # 5 thicknesses x (1 + 5 cambers x 5 positions) x 7 angles
+    params = np.array([[12, 2, 40, 0], [12, 2, 40, 4], [12, 0, 40, 0.5]], dtype=float)
+    comp = Comparison(
+        params=params,
+        cl_doublet=np.array([0.2600, 0.7500, 0.0600]),
+        cl_xfoil=np.array([0.2609, 0.7400, 0.0601]),
+        panels=160,
+        closed_trailing_edge=False,
+    )
+    # 0.0009 < 0.005 (absolute floor); 0.01 > 1 % of 0.74; 0.0001 near cl = 0
+    assert comp.agrees.tolist() == [True, False, True]
+    table = comp.markdown()
+    assert "| all | 3 |" in table and "2/3 |" in table
+
+
+@pytest.mark.xfoil
+def test_validate_command_on_a_small_grid(capsys: pytest.CaptureFixture[str]) -> None:
+    from morphq.aero.validate import compare_with_xfoil, validation_grid
+
+    grid = validation_grid(thickness=(12,), camber=(0, 3), camber_pos=(30,), incidence=(-4, 6))
+    comp = compare_with_xfoil(grid)
+    assert comp.agrees.all() and len(comp.params) == 4
+
+
+def test_section_figure() -> None:
+    from morphq.aero import section_polar
+    from morphq.plotting.aero import plot_section
+
+    polar = section_polar([0.0, 4.0], section=(12, 2, 40))
+    fig = plot_section(polar)
+    cp_ax, geo_ax = fig.axes
+    assert len(cp_ax.get_lines()) == 2 + 1  # two Cp curves and the zero line
+    assert cp_ax.yaxis_inverted()  # suction up
+    np.testing.assert_array_equal(cp_ax.get_lines()[1].get_ydata(), polar.cp[1])
+    np.testing.assert_array_equal(geo_ax.get_lines()[0].get_xdata(), polar.nodes[:, 0])
