@@ -3,9 +3,8 @@
 Run ``python -m morphq.aero.validate`` (options: ``--panels``, ``--closed-te``, ``--csv FILE``,
 ``--reference FILE``) to print, as a Markdown table, the comparison over the grid of issue 2:
 thickness 10-18 %, camber 0-5 %, camber position 20-60 %, incidence -4 to 8 deg. A point agrees
-when
-|cl_doublet - cl_xfoil| <= max(1 % of |cl_xfoil|, 0.005) (the 0.005 covers cl near zero, where a
-relative tolerance means nothing and XFOIL prints cl to four decimals).
+when |cl_doublet - cl_xfoil| <= max(1 % of |cl_xfoil|, 0.005) (the 0.005 covers cl near zero,
+where a relative tolerance means nothing and XFOIL prints cl to four decimals).
 """
 
 from __future__ import annotations
