@@ -192,6 +192,8 @@ def _viscous_sequence(
         top = max(top, 1.0)
     for target in [top] + ([bottom] if bottom < 0 or round_trip else []):
         start = path[-1]
+        if target == start:
+            continue
         steps = max(1, int(np.ceil(abs(target - start) / max_step - 1e-9)))
         path += list(np.linspace(start, target, steps + 1)[1:])
     return [f"ALFA {a:.6f}" for a in path]
