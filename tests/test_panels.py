@@ -37,7 +37,7 @@ def test_numba_kernel_agrees_with_numpy_reference() -> None:
 
 
 def test_direct_lapack_kernel_agrees_with_numpy_solve_kernel() -> None:
-    from morphq.aero.panels import _solve_kernel_dgesv, _solve_kernel_np
+    from morphq.aero.panels import _solve_kernel_dgesv, _solve_kernel_np, _solve_range
 
     rng = np.random.default_rng(2)
     sections = rng.uniform([0.05, 0.0, 0.2], [0.3, 0.08, 0.8], size=(13, 3))
@@ -46,6 +46,9 @@ def test_direct_lapack_kernel_agrees_with_numpy_solve_kernel() -> None:
     np.testing.assert_allclose(
         _solve_kernel_dgesv(nodes, 5), _solve_kernel_np(nodes, 2), atol=1e-13
     )
+    serial = np.full((13, 48, 2), np.nan)
+    _solve_range(nodes, 0, 13, serial)  # the small-batch path, on the calling thread
+    np.testing.assert_array_equal(serial, _solve_kernel_dgesv(nodes, 3))
 
 
 def test_influence_rows_of_closed_body_sum_to_one() -> None:

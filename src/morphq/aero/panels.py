@@ -279,31 +279,58 @@ except Exception:  # pragma: no cover - a numba without it: fall back to np.lina
 _KIND_DOUBLE = ord("d")
 
 
+@numba.njit(cache=True, nogil=True)
+def _solve_range_dgesv(
+    nodes: NDArray[np.float64], lo: int, hi: int, out: NDArray[np.float64]
+) -> None:  # pragma: no cover - compiled; tested against the NumPy reference
+    """Solve geometries lo..hi-1 into ``out[lo:hi]`` (B, n, 2), in place; returns None.
+
+    One work matrix for the whole range, reused: no allocation per geometry.
+    """
+    n = nodes.shape[1] - 1
+    at = np.empty((n, n))
+    rhs = np.empty((2, n))
+    cx = np.empty(n)
+    cz = np.empty(n)
+    ipiv = np.empty(n, dtype=np.int32)
+    for b in range(lo, hi):
+        _influence_t_into(nodes[b], cx, cz, at)
+        for i in range(n):
+            rhs[0, i] = -cx[i]
+            rhs[1, i] = -cz[i]
+        # at (C order) is A in Fortran order, and rhs (C order) is B (n x 2) likewise
+        _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
+        for i in range(n):
+            out[b, i, 0] = rhs[0, i]
+            out[b, i, 1] = rhs[1, i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_range_np(
+    nodes: NDArray[np.float64], lo: int, hi: int, out: NDArray[np.float64]
+) -> None:  # pragma: no cover - compiled; tested against _solve_range_dgesv
+    """The same through numba's np.linalg.solve (it copies; the fallback and the twin)."""
+    n = nodes.shape[1] - 1
+    at = np.empty((n, n))
+    cx = np.empty(n)
+    cz = np.empty(n)
+    rhs = np.empty((n, 2))
+    for b in range(lo, hi):
+        _influence_t_into(nodes[b], cx, cz, at)
+        rhs[:, 0] = -cx
+        rhs[:, 1] = -cz
+        out[b] = np.linalg.solve(at.T, rhs)
+
+
 @numba.njit(parallel=True, cache=True, nogil=True)
 def _solve_kernel_dgesv(
     nodes: NDArray[np.float64], chunks: int
 ) -> NDArray[np.float64]:  # pragma: no cover
-    """Unit-free-stream strengths (B, n, 2): each thread builds and LU-solves its geometries."""
+    """Unit-free-stream strengths (B, n, 2), chunks of geometries in parallel."""
     nb = nodes.shape[0]
-    n = nodes.shape[1] - 1
-    out = np.empty((nb, n, 2))
+    out = np.empty((nb, nodes.shape[1] - 1, 2))
     for c in numba.prange(chunks):
-        # one work matrix per chunk of geometries, reused: no allocation per geometry
-        at = np.empty((n, n))
-        rhs = np.empty((2, n))
-        cx = np.empty(n)
-        cz = np.empty(n)
-        ipiv = np.empty(n, dtype=np.int32)
-        for b in range(c * nb // chunks, (c + 1) * nb // chunks):
-            _influence_t_into(nodes[b], cx, cz, at)
-            for i in range(n):
-                rhs[0, i] = -cx[i]
-                rhs[1, i] = -cz[i]
-            # at (C order) is A in Fortran order, and rhs (C order) is B (n x 2) likewise
-            _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
-            for i in range(n):
-                out[b, i, 0] = rhs[0, i]
-                out[b, i, 1] = rhs[1, i]
+        _solve_range_dgesv(nodes, c * nb // chunks, (c + 1) * nb // chunks, out)
     return out
 
 
@@ -311,24 +338,20 @@ def _solve_kernel_dgesv(
 def _solve_kernel_np(
     nodes: NDArray[np.float64], chunks: int
 ) -> NDArray[np.float64]:  # pragma: no cover
-    """The same through numba's np.linalg.solve (copies; the fallback and its test twin)."""
+    """As :func:`_solve_kernel_dgesv`, through np.linalg.solve."""
     nb = nodes.shape[0]
-    n = nodes.shape[1] - 1
-    out = np.empty((nb, n, 2))
+    out = np.empty((nb, nodes.shape[1] - 1, 2))
     for c in numba.prange(chunks):
-        at = np.empty((n, n))
-        cx = np.empty(n)
-        cz = np.empty(n)
-        for b in range(c * nb // chunks, (c + 1) * nb // chunks):
-            _influence_t_into(nodes[b], cx, cz, at)
-            rhs = np.empty((n, 2))
-            rhs[:, 0] = -cx
-            rhs[:, 1] = -cz
-            out[b] = np.linalg.solve(at.T, rhs)
+        _solve_range_np(nodes, c * nb // chunks, (c + 1) * nb // chunks, out)
     return out
 
 
 _solve_kernel = _solve_kernel_dgesv if _HAVE_DGESV else _solve_kernel_np
+_solve_range = _solve_range_dgesv if _HAVE_DGESV else _solve_range_np
+
+#: Below this many geometries the solve runs on the calling thread: waking the worker threads
+#: (which then spin-wait while Python carries on) costs more than it saves.
+PARALLEL_MIN = 8
 
 
 def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
@@ -348,8 +371,12 @@ def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(_influence_kernel(x))
 
 
+@functools.cache
 def _openblas_thread_controls() -> tuple[tuple[Any, Any], ...]:
-    """(get, set) thread-count functions of every OpenBLAS loaded in this process (Linux)."""
+    """(get, set) thread-count functions of every OpenBLAS loaded in this process (Linux).
+
+    Found once: NumPy's and SciPy's (numba's LAPACK) are both loaded when this module is.
+    """
     if not sys.platform.startswith("linux"):
         return ()
     try:
@@ -362,7 +389,6 @@ def _openblas_thread_controls() -> tuple[tuple[Any, Any], ...]:
     return _controls_of(paths)
 
 
-@functools.cache
 def _controls_of(paths: tuple[str, ...]) -> tuple[tuple[Any, Any], ...]:
     names = (
         ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
@@ -431,9 +457,13 @@ def solve_unit_batch(
     x = np.ascontiguousarray(nodes, dtype=np.float64)
     with _single_threaded_blas():
         if kernel == "numba":
+            if x.shape[0] < PARALLEL_MIN:
+                out = np.empty((x.shape[0], x.shape[1] - 1, 2))
+                _solve_range(x, 0, x.shape[0], out)
+                return out
             # one compiled loop: each thread builds and factorises its own geometries
             chunks = min(x.shape[0], 8 * numba.get_num_threads())
-            return np.asarray(_solve_kernel(x, max(chunks, 1)))
+            return np.asarray(_solve_kernel(x, chunks))
         out = np.empty((x.shape[0], x.shape[1] - 1, 2))
         for start in range(0, x.shape[0], chunk):
             part = x[start : start + chunk]
