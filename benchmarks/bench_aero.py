@@ -2,15 +2,15 @@
 
 Run::
 
-    python benchmarks/bench_aero.py                 # 2000 airfoils, 300 of them through XFOIL
+    python benchmarks/bench_aero.py                 # the same 2000 airfoils through both (~40 s)
     python benchmarks/bench_aero.py --n 4000 --xfoil-n 500 --repeats 7
 
 The airfoils are NACA 4-digit sections drawn with a fixed seed (thickness 10-18 %, camber 0-5 %,
 camber position 20-60 %, one angle of attack each in -4..8 deg), 160 panels, open trailing
 edge. The doublet solver gets the whole batch in one call of a fresh (cache-free)
 :class:`morphq.aero.AeroModel`; XFOIL (inviscid, the same coordinates, one process per core,
-40 airfoils per process) gets the first ``--xfoil-n`` of them, and its throughput is
-extrapolated per airfoil. Both are medians over ``--repeats`` runs. The cl agreement on the
+40 airfoils per process) gets the same airfoils (or the first ``--xfoil-n`` of them, to save
+time). Both are medians over ``--repeats`` runs (at most 3 for XFOIL). The cl agreement on the
 XFOIL subset is printed beside the ratio, and the NumPy reference of the influence matrix is
 timed against the numba kernel.
 """
@@ -78,7 +78,9 @@ def xfoil_version() -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n", type=int, default=2000, help="airfoils for the doublet solver")
-    parser.add_argument("--xfoil-n", type=int, default=300, help="airfoils for XFOIL")
+    parser.add_argument(
+        "--xfoil-n", type=int, default=None, help="airfoils for XFOIL (default: all --n)"
+    )
     parser.add_argument("--panels", type=int, default=160)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
@@ -121,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     if shutil.which("xfoil") is None:
         print("\nxfoil is not installed: no comparison (apt-get install xfoil)")
         return 0
-    sub = params[: args.xfoil_n]
+    sub = params[: args.n if args.xfoil_n is None else args.xfoil_n]
     xconfig = AeroConfig(model="xfoil", panels=args.panels)
     AeroModel(xconfig).coefficients(sub[:2])  # builds the preload library once
     x_repeats = max(1, min(3, args.repeats))
