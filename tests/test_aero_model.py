@@ -172,3 +172,15 @@ def test_section_figure() -> None:
     assert cp_ax.yaxis_inverted()  # suction up
     np.testing.assert_array_equal(cp_ax.get_lines()[1].get_ydata(), polar.cp[1])
     np.testing.assert_array_equal(geo_ax.get_lines()[0].get_xdata(), polar.nodes[:, 0])
+
+
+def test_section_figure_into_given_axes() -> None:
+    from matplotlib.figure import Figure
+
+    from morphq.aero import section_polar
+    from morphq.plotting.aero import plot_section
+
+    fig = Figure()
+    a, b = fig.subplots(1, 2)
+    assert plot_section(section_polar([2.0], section=(10, 0, 40)), axes=(a, b)) is fig
+    assert len(a.get_lines()) == 2 and len(b.get_lines()) == 2

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from morphq.aero.model import SectionPolar
@@ -14,13 +15,15 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_section"]
 
 
-def plot_section(polar: SectionPolar) -> Figure:
+def plot_section(polar: SectionPolar, axes: tuple[Axes, Axes] | None = None) -> Figure:
     """Cp along the chord (suction up) above the section's panel geometry.
 
     Parameters
     ----------
     polar : SectionPolar
         From :func:`morphq.aero.model.section_polar`; one Cp curve per angle of attack.
+    axes : (Axes, Axes) or None
+        Where to draw the Cp curves and the geometry; None makes a new figure with both.
 
     Returns
     -------
@@ -30,8 +33,12 @@ def plot_section(polar: SectionPolar) -> Figure:
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 6.0), layout="constrained")
-    ax_cp, ax_geo = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    if axes is None:
+        fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+        ax_cp, ax_geo = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    else:
+        ax_cp, ax_geo = axes
+        fig = ax_cp.get_figure()  # type: ignore[assignment]
     for k, alpha in enumerate(polar.alpha):
         label = f"alpha = {alpha:g} deg: cl = {polar.cl[k]:.4f}, cm = {polar.cm[k]:.4f}"
         if polar.cd is not None:
