@@ -213,8 +213,8 @@ def _karman_trefftz(
 
 @pytest.mark.parametrize(("alpha", "y0"), [(4.0, 0.1), (8.0, 0.05), (4.0, 0.0)])
 def test_karman_trefftz_exact_solution(alpha: float, y0: float) -> None:
-    # y0 = 0.1 and 0.05 are cambered (about 5 % and 2.5 %), y0 = 0 symmetric; x0 = -0.1 gives
-    # about 12 % thickness, tau = 10 deg a finite trailing-edge angle
+    # y0 = 0.1 and 0.05 are cambered (about 4.4 % and 2.2 %), y0 = 0 symmetric; x0 = -0.1 gives
+    # about 15 % thickness, tau = 10 deg a finite trailing-edge angle
     cl_err, cp_rms, cp_max = [], [], []
     for panels in (100, 200, 400):
         nodes, alpha_chord, cl_exact, cp_exact = _karman_trefftz(panels, alpha, y0=y0)
