@@ -6,6 +6,8 @@ import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from morphq.aero import AeroModel, Coefficients, make_model
 from morphq.aero.naca import naca4_coordinates
@@ -184,3 +186,16 @@ def test_section_figure_into_given_axes() -> None:
     a, b = fig.subplots(1, 2)
     assert plot_section(section_polar([2.0], section=(10, 0, 40)), axes=(a, b)) is fig
     assert len(a.get_lines()) == 2 and len(b.get_lines()) == 2
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_results_follow_rows_whatever_the_order(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    geoms = np.column_stack([rng.uniform(5, 30, 4), rng.uniform(0, 6, 4), rng.uniform(15, 80, 4)])
+    rows = np.column_stack([geoms[rng.integers(0, 4, 12)], rng.uniform(-10, 10, 12)])
+    perm = rng.permutation(12)
+    a = AeroModel(AeroConfig(panels=40)).coefficients(rows)
+    b = AeroModel(AeroConfig(panels=40)).coefficients(rows[perm])
+    np.testing.assert_array_equal(a.cl[perm], b.cl)
+    np.testing.assert_array_equal(a.cm[perm], b.cm)
