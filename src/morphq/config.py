@@ -63,6 +63,7 @@ Generator = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
 CarryOver = Literal["idw", "zero", "scaled"]
 Coefficient = Literal["cl", "cm"]
 AeroModelName = Literal["doublet", "xfoil"]
+ProblemKind = Literal["airfoil", "objective"]
 
 
 def _check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
@@ -77,7 +78,13 @@ def _check_parameter(name: str, param: str, value: float) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class ProblemConfig:
-    """Which parameters form the state, their box D, and the values of the others."""
+    """Which parameters form the state, their box D, and the values of the others.
+
+    With ``kind = "objective"`` the state is not the airfoil's: the axes are any distinct
+    names, D is any finite box, and the level values come from a user objective function
+    (``run_experiment(config, objective=...)``, :func:`morphq.objective.learn_objective`); the
+    fixed airfoil parameters below, ``goal.coefficient`` and ``[aero]`` are then unused.
+    """
 
     state: tuple[str, ...] = ("thickness", "camber")  # state axes, a subset of PARAMETERS
     lower: tuple[float, ...] = (10.0, 0.0)  # lower bounds of D, one per state axis (units of each)
@@ -86,12 +93,24 @@ class ProblemConfig:
     camber: float = 2.0  # fixed maximum camber when not in the state, % chord, in [0, 9.5]
     camber_pos: float = 40.0  # fixed location of max camber (paper: not given), % chord, [10, 90]
     incidence: float = 2.0  # fixed angle of attack when not in the state, degrees, [-30, 30]
+    kind: ProblemKind = "airfoil"  # "airfoil" (axes from PARAMETERS) or "objective" (free axes)
 
     def __post_init__(self) -> None:
+        _check_choice("problem.kind", self.kind, ("airfoil", "objective"))
+        airfoil = self.kind == "airfoil"
         if len(self.state) == 0:
-            raise ValueError("problem.state must name at least one of " + ", ".join(PARAMETERS))
+            raise ValueError(
+                "problem.state must name at least one "
+                + ("of " + ", ".join(PARAMETERS) if airfoil else "axis")
+            )
         for axis in self.state:
-            _check_choice("problem.state entries", axis, PARAMETERS)
+            if airfoil:
+                _check_choice("problem.state entries", axis, PARAMETERS)
+            elif not isinstance(axis, str) or not axis.strip():
+                raise ValueError(
+                    f"problem.state entries must be non-empty names (problem.kind = 'objective'), "
+                    f"got {axis!r}"
+                )
         if len(set(self.state)) != len(self.state):
             raise ValueError(f"problem.state must not repeat an axis, got {list(self.state)}")
         for name, bounds in (("problem.lower", self.lower), ("problem.upper", self.upper)):
@@ -101,8 +120,12 @@ class ProblemConfig:
                     f"got {len(bounds)}"
                 )
         for axis, lo, hi in zip(self.state, self.lower, self.upper, strict=True):
-            _check_parameter(f"problem.lower for {axis}", axis, lo)
-            _check_parameter(f"problem.upper for {axis}", axis, hi)
+            if airfoil:
+                _check_parameter(f"problem.lower for {axis}", axis, lo)
+                _check_parameter(f"problem.upper for {axis}", axis, hi)
+            else:  # any finite box
+                check_range(f"problem.lower for {axis}", lo)
+                check_range(f"problem.upper for {axis}", hi)
             if not lo < hi:
                 raise ValueError(
                     f"problem.lower must be below problem.upper for {axis}, got {lo:g} >= {hi:g}"

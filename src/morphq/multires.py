@@ -5,7 +5,8 @@
 
 1. Level j has a box region R_j (R_1 = D), ``grid.nodes[j-1]`` nodes from the point generator
    scaled into R_j (:func:`morphq.grids.sample_nodes`), the goal coefficient at each node from
-   the aerodynamic model, the directional-neighbour table normalised by D
+   the aerodynamic model (or the value of a user objective, ``objective=``; see
+   :mod:`morphq.objective`), the directional-neighbour table normalised by D
    (:func:`morphq.neighbors.directional_neighbors`) and the goal range
    ``gr_j = gr_1 * gf**(j-1)``.
 2. It learns by one-step Q-learning (:mod:`morphq.qlearning`) in batches of ``pause_every``
@@ -38,11 +39,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
 from morphq.config import ExperimentConfig
@@ -409,6 +411,7 @@ def _build_level(
     aero: Any,
     node_rng: np.random.Generator,
     previous: LevelResult | None,
+    objective: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
 ) -> _Level:
     from morphq.grids import sample_nodes
     from morphq.neighbors import directional_neighbors
@@ -418,7 +421,12 @@ def _build_level(
     nodes = sample_nodes(
         config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
     )
-    values, evals = _coefficients(aero, nodes, config)
+    if objective is None:
+        values, evals = _coefficients(aero, nodes, config)
+    else:
+        from morphq.objective import evaluate_objective
+
+        values, evals = evaluate_objective(objective, nodes), int(nodes.shape[0])
     neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
     n_act = neighbors.shape[1]
     if previous is None:
@@ -584,6 +592,7 @@ def run_experiment(
     resume: RunState | None = None,
     aero: AeroModel | None = None,
     end_to_end_trials: int = END_TO_END_TRIALS,
+    objective: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
 ) -> ExperimentResult:
     """Run the multiresolution Q-learning experiment (Lampton, Valasek & Kumar 2011).
 
@@ -605,6 +614,16 @@ def run_experiment(
         with ``coefficients(params (n, 4)) -> (.cl, .cm)`` and an ``evaluations`` count works.
     end_to_end_trials : int
         Shapes drawn uniformly in D for the end-to-end success.
+    objective : callable, optional
+        Any objective function of the state, ``objective(points (n, N)) -> (n,)`` finite
+        values, evaluated once per level on that level's nodes (in the units of D, columns in
+        the order of ``problem.state``; it receives a copy). When given it replaces the
+        aerodynamic model as the level values c(x): pseudogoals, rewards (eq. 10),
+        carry-over, stopping, checkpoints and the result are as for the airfoil, and
+        ``aero_evaluations`` counts the states it evaluated. Required when
+        ``config.problem.kind == "objective"``; pass the same one again to resume. To run in
+        other processes (a process pool, Dask) it must be picklable: a module-level function
+        or a ``functools.partial`` of one is, a lambda or a nested function is not.
 
     Returns
     -------
@@ -613,10 +632,13 @@ def run_experiment(
     Raises
     ------
     TypeError
-        If ``config`` is not an ExperimentConfig or ``resume`` not a RunState.
+        If ``config`` is not an ExperimentConfig, ``resume`` not a RunState, ``objective`` not
+        callable or its output not real numbers.
     ValueError
-        For a bad seed, a resume state of another config or seed, or a goal that no level-1
-        node reaches (naming goal.target, goal.initial_range and the coefficient range seen).
+        For a bad seed, a resume state of another config or seed, both ``aero`` and
+        ``objective``, no ``objective`` for a problem of kind "objective", an objective whose
+        output is not one finite value per state, or a goal that no level-1 node reaches
+        (naming goal.target, goal.initial_range and the range of values seen).
     """
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
@@ -631,6 +653,21 @@ def run_experiment(
                 f"a state of seed {resume.seed} and config {resume.config.name!r}"
                 + ("" if resume.config == config else " with different settings")
             )
+    if objective is not None:
+        if not callable(objective):
+            raise TypeError(
+                f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
+            )
+        if aero is not None:
+            raise ValueError(
+                "pass either aero or objective to run_experiment, not both (an objective "
+                "replaces the aerodynamic model)"
+            )
+    elif config.problem.kind == "objective":
+        raise ValueError(
+            "problem.kind = 'objective' needs an objective function: pass "
+            "run_experiment(config, objective=...) (or use morphq.objective.learn_objective)"
+        )
     obs: Any = observer if observer is not None else NullObserver()
 
     def notify(name: str, *args: Any) -> None:
@@ -639,7 +676,7 @@ def run_experiment(
             fn(*args)
 
     t_start = time.perf_counter()
-    if aero is None:
+    if aero is None and objective is None:
         from morphq.aero import make_model
 
         aero = make_model(config.aero)
@@ -679,7 +716,13 @@ def run_experiment(
                     config.multiresolution.margin,
                 )
             work = _build_level(
-                config, level, region, aero, np.random.default_rng(children[1 + level]), previous
+                config,
+                level,
+                region,
+                aero,
+                np.random.default_rng(children[1 + level]),
+                previous,
+                objective,
             )
             base_wall = 0.0
         else:
@@ -687,10 +730,17 @@ def run_experiment(
         mdp = make_mdp(work.values, work.neighbors, config.goal.target, goal_range)
         if not mdp.goal.any():
             if level == 1:
+                what: str
+                if objective is None:
+                    what = config.goal.coefficient
+                else:
+                    from morphq.objective import objective_name
+
+                    what = f"the objective {objective_name(objective)}"
                 raise ValueError(
                     f"no level-1 node reaches the goal: goal.target = {config.goal.target:g} "
                     f"+- goal.initial_range = {config.goal.initial_range:g}, but "
-                    f"{config.goal.coefficient} on the {mdp.n} level-1 nodes spans "
+                    f"{what} on the {mdp.n} level-1 nodes spans "
                     f"[{work.values.min():.6g}, {work.values.max():.6g}]"
                 )
             work.stop_reason = "no_pseudogoals"
