@@ -118,7 +118,7 @@ def evaluate_objective(objective: Objective, points: ArrayLike) -> NDArray[np.fl
         )
     x = np.array(check_finite_array("points", points, ndim=2), dtype=np.float64, order="C")
     name = objective_name(objective)
-    out = objective(x.copy())
+    out = objective(x)
     raw = np.asarray(out)
     if raw.dtype.kind not in "biuf":
         raise TypeError(
