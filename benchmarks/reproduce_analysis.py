@@ -242,11 +242,11 @@ def main(argv: list[str] | None = None) -> int:
             )
     print()
     for j, rows in summary_rows.items():
-        a = np.array(rows)
+        arr = np.array(rows)
         print(
-            f"- level {j}: success from all non-goal starts median {100 * np.median(a[:, 0]):.1f} % "
-            f"[{100 * a[:, 0].min():.1f}, {100 * a[:, 0].max():.1f}]; from entry nodes median "
-            f"{100 * np.median(a[:, 1]):.1f} % [{100 * a[:, 1].min():.1f}, {100 * a[:, 1].max():.1f}]"
+            f"- level {j}: success from all non-goal starts median {100 * np.median(arr[:, 0]):.1f} % "
+            f"[{100 * arr[:, 0].min():.1f}, {100 * arr[:, 0].max():.1f}]; from entry nodes median "
+            f"{100 * np.median(arr[:, 1]):.1f} % [{100 * arr[:, 1].min():.1f}, {100 * arr[:, 1].max():.1f}]"
         )
     # distance to the goal of failing uniform starts vs entry nodes, last level
     lev = first.levels[-1]

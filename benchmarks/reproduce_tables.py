@@ -36,7 +36,7 @@ import numpy as np
 from morphq.config import ExperimentConfig, config_to_dict, load_config, with_overrides
 from morphq.study import parse_seeds, run_study
 
-PAPER_REPORTED = {
+PAPER_REPORTED: dict[str, Any] = {
     "episodes": ["800", "within 800", "within 1400 (a)"],
     "first": ["within 200", "within 800 (b)", "within 1400"],
     "total_episodes": "about 3000 of 15000",
