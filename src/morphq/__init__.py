@@ -38,6 +38,9 @@ _EXPORTS: dict[str, str] = {
     # run directory (issue 4)
     "load_run": "morphq.runio",
     "write_run": "morphq.runio",
+    # extensions: any objective, Gymnasium environment (morphq.gym needs gymnasium)
+    "learn_objective": "morphq.objective",
+    "MorphingAirfoilEnv": "morphq.gym",
 }
 
 __all__ = [
@@ -46,10 +49,12 @@ __all__ = [
     "ExperimentResult",
     "HierarchicalController",
     "LevelResult",
+    "MorphingAirfoilEnv",
     "PauseRecord",
     "RunState",
     "__version__",
     "directional_neighbors",
+    "learn_objective",
     "load_run",
     "make_model",
     "nearest_nodes",
@@ -64,8 +69,10 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.dp import value_iteration
     from morphq.evaluation import HierarchicalController
     from morphq.grids import sample_nodes
+    from morphq.gym import MorphingAirfoilEnv
     from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState, run_experiment
     from morphq.neighbors import directional_neighbors, nearest_nodes
+    from morphq.objective import learn_objective
     from morphq.runio import load_run, write_run
 
 
