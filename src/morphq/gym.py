@@ -55,10 +55,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    raise ImportError(
+        "morphq.gym needs the optional dependency gymnasium: pip install 'morphq[gym]'"
+    ) from exc
 
 from morphq._validate import check_finite_array, check_int
 from morphq.config import ExperimentConfig
