@@ -329,6 +329,20 @@ def test_objective_config_any_finite_box_round_trips(lo: list[float], width: lis
     assert config_from_dict(config_to_dict(cfg)) == cfg  # TOML/JSON serialisable
 
 
+def test_airfoil_configs_serialise_as_before() -> None:
+    """problem.kind is left out at its default: files of airfoil runs (config.toml, summary.json,
+    checkpoints) keep exactly the keys of the shipped paper.toml, so old checkpoints resume."""
+    import tomllib
+    from importlib import resources
+
+    shipped = tomllib.loads(
+        resources.files("morphq.configs").joinpath("paper.toml").read_text("utf-8")
+    )
+    assert config_to_dict(load_config()) == shipped
+    general = objective_config([0], [1], 0.5, initial_range=0.1, nodes=(10,))
+    assert config_to_dict(general)["problem"]["kind"] == "objective"
+
+
 def test_config_kind_from_overrides_and_airfoil_checks_kept() -> None:
     c = with_overrides(
         load_config(),

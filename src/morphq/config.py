@@ -372,7 +372,10 @@ def config_from_dict(
 
 
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
-    """The configuration as nested plain dicts and lists (TOML/JSON serialisable)."""
+    """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
+
+    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``.
+    """
 
     def plain(value: Any) -> Any:
         if isinstance(value, tuple):
@@ -383,6 +386,10 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     for section in _SECTIONS:
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
+    if config.problem.kind == "airfoil":
+        # the default is left out, so that an airfoil configuration serialises (config.toml,
+        # summary.json, checkpoints, study reuse checks) exactly as before the field existed
+        del out["problem"]["kind"]
     return out
 
 
