@@ -85,10 +85,9 @@ def checked(env: object) -> list[str]:
 
 def test_env_checker_passes_on_the_papers_level_1() -> None:
     env = MorphingAirfoilEnv()  # the paper's Table 3 and the doublet panel method
-    assert checked(env) == [
-        "\x1b[33mWARN: Not able to test alternative render modes due to the environment not "
-        "having a spec. Try instantiating the environment through `gymnasium.make`\x1b[0m"
-    ]
+    # its only remark: without a spec (gymnasium.make) it cannot try the other render modes
+    notes = checked(env)
+    assert len(notes) == 1 and "Not able to test alternative render modes" in notes[0]
     assert env.action_space == gymnasium.spaces.Discrete(4)
     assert env.observation_space.shape == (2,)
     assert env.mdp.n == 181 and 0 < env.mdp.goal.sum() < 181
@@ -228,9 +227,8 @@ def test_from_run_reads_the_saved_level(tmp_path, learned: ExperimentResult) -> 
         np.testing.assert_array_equal(env.q, lev.q)
         np.testing.assert_array_equal(env.region, lev.region)
         assert env.observation_space.contains(env.reset(seed=j)[0])
-    assert checked(MorphingAirfoilEnv.from_run(tmp_path / "run", 3))[0].endswith(
-        "through `gymnasium.make`\x1b[0m"
-    )
+    notes = checked(MorphingAirfoilEnv.from_run(tmp_path / "run", 3))
+    assert len(notes) == 1 and "Not able to test alternative render modes" in notes[0]
 
 
 # --------------------------------------------------------------------------- episodes

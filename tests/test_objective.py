@@ -433,7 +433,11 @@ def test_unreachable_goal_names_the_objective() -> None:
         (dict(nodes=()), ValueError, r"nodes must list the node count of every level, got \[\]"),
         (dict(nodes=(50, 1)), ValueError, r"nodes entries must be an integer in \[2, "),
         (dict(nodes=50), TypeError, "nodes must be a sequence of node counts"),
-        (dict(method="grid"), ValueError, "grid.method must be one of 'halton'"),
+        (
+            dict(method="grid"),
+            ValueError,
+            r"method must be one of 'halton', .*'lattice', got 'grid'",
+        ),
         (dict(axis_names=("a",)), ValueError, r"axis_names must give one name per axis .*\(2\)"),
         (dict(axis_names="ab"), TypeError, "axis_names must be a sequence of names"),
         (dict(axis_names=("a", 1)), TypeError, "axis_names entries must be strings, got 1"),

@@ -35,6 +35,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 import functools
+import typing
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -223,6 +224,9 @@ def objective_config(
             f"lower must be below upper on every axis, got {lo[k]:g} >= {hi[k]:g} on axis {k}"
         )
     axes = _axis_names(axis_names, lo.size)
+    methods = typing.get_args(Generator)
+    if method not in methods:
+        raise ValueError(f"method must be one of {', '.join(map(repr, methods))}, got {method!r}")
     check_range("target", target)
     check_range("initial_range", initial_range, 0.0, None, low_open=True)
     check_range("shrink", shrink, 0.0, 1.0, low_open=True, high_open=True)
