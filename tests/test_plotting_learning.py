@@ -229,3 +229,20 @@ def test_other_dimensions(tmp_path: Path, extra: str, ndim: int) -> None:
         want = sum(int(np.sum(~lv.goal & (lv.greedy_action() >= 0))) for lv in run.levels)
         squares = sum(int(lv.greedy_into_boundary().sum()) for lv in run.levels)
         assert drawn == want + squares
+
+
+def test_objective_run_labels(tmp_path) -> None:
+    """A run of a user's objective is labelled as such, not as an airfoil coefficient."""
+    from morphq.objective import learn_objective
+    from morphq.plotting.learning import plot_coefficient
+    from morphq.runio import load_run, write_run
+
+    result = learn_objective(_plane, [0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(40, 40), seed=0)
+    write_run(tmp_path, result)
+    fig = plot_coefficient(load_run(tmp_path))
+    title = fig.axes[0].get_title()
+    assert title.startswith("objective value") and "t =" not in title
+
+
+def _plane(x):  # module level: picklable objectives only
+    return x[:, 0] + x[:, 1]

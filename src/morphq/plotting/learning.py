@@ -107,6 +107,8 @@ def _axes(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> tuple[F
 
 
 def _coef(run: RunData) -> tuple[str, str, float]:
+    if run.config.problem.kind == "objective":  # a user's objective, not an airfoil coefficient
+        return "objective value $c$", "$c$", float(run.config.goal.target)
     c = run.config.goal.coefficient
     return _COEFFICIENT.get(c, c), _COEF_SYMBOL.get(c, c), float(run.config.goal.target)
 
@@ -657,6 +659,8 @@ def plot_coefficient(
         _domain_limits(ax, run, pair)
         _label_axes(ax, run, pair)
     fixed = [p for p in ("thickness", "camber", "camber_pos", "incidence") if p not in run.state]
+    if run.config.problem.kind == "objective":
+        fixed = []  # no airfoil parameters are held constant
     where = ", ".join(
         f"{_SHORT[p]} = {getattr(run.config.problem, p):g}" for p in fixed
     )  # the parameters held constant
