@@ -118,3 +118,116 @@ def test_frozen() -> None:
     c = load_config()
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.learning.discount = 0.9  # type: ignore[misc]
+
+
+# --- per-level learning values ------------------------------------------------------------
+
+
+def test_per_level_lists_from_toml_and_overrides(tmp_path) -> None:
+    f = tmp_path / "pl.toml"
+    f.write_text("[learning]\ndiscount = [0.9, 0.9, 0.97]\nmax_steps = [50, 100, 200]\n")
+    c = load_config(f)
+    assert c.learning.discount == (0.9, 0.9, 0.97)
+    assert c.learning.max_steps == (50, 100, 200)
+    assert c.learning.per_level == ("discount", "max_steps")
+    o = with_overrides(load_config(), ["learning.discount=[0.9,0.9,0.97]", "learning.episodes=7"])
+    assert o.learning.discount == (0.9, 0.9, 0.97) and o.learning.episodes == 7
+    # ints in a float list become floats, as a scalar does
+    assert with_overrides(load_config(), ["learning.learning_rate=[1, 1, 0.5]"]).learning.at(
+        1
+    ).learning_rate == pytest.approx(1.0)
+    assert hash(c) == hash(load_config(f))  # still hashable (tuples)
+    assert pickle.loads(pickle.dumps(c)) == c
+
+
+def test_level_learning_picks_entries_and_scalars() -> None:
+    c = with_overrides(
+        load_config(), ["learning.discount=[0.5, 0.6, 0.8]", "learning.episodes=[10, 20, 30]"]
+    )
+    got = [
+        (c.level_learning(j).discount, c.level_learning(j).episodes, c.level_learning(j).max_steps)
+        for j in (1, 2, 3)
+    ]
+    assert got == [(0.5, 10, 200), (0.6, 20, 200), (0.8, 30, 200)]
+    assert c.level_learning(2).learning_rate == 0.01 and c.level_learning(2).epsilon == 1.0
+    assert c.episode_budget() == 60
+    assert load_config().episode_budget() == 3 * 5000  # scalar: budget times levels, as before
+    p = load_config().level_learning(3)
+    assert (p.learning_rate, p.discount, p.max_steps, p.episodes) == (0.01, 0.7, 200, 5000)
+    with pytest.raises(ValueError, match=r"level must be an integer in \[1, 3\], got 4"):
+        c.level_learning(4)
+    with pytest.raises(ValueError, match=r"level must be in \[1, 3\].*discount has 3 values"):
+        c.learning.at(4)
+
+
+def test_per_level_serialises_as_list_and_scalars_as_before(tmp_path) -> None:
+    c = with_overrides(load_config(), ["learning.discount=[0.9, 0.9, 0.97]"])
+    d = config_to_dict(c)
+    assert d["learning"]["discount"] == [0.9, 0.9, 0.97]
+    assert config_from_dict(d) == c
+    paper = config_to_dict(load_config())
+    assert paper["learning"]["discount"] == 0.7 and isinstance(paper["learning"]["episodes"], int)
+    # an identical list is a different configuration (it serialises differently) with the
+    # same per-level values
+    same = with_overrides(load_config(), ["learning.discount=[0.7, 0.7, 0.7]"])
+    assert same != load_config()
+    assert all(same.level_learning(j) == load_config().level_learning(j) for j in (1, 2, 3))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "exc", "match"),
+    [
+        (
+            ["learning.discount=[0.9, 1.0, 0.97]"],
+            ValueError,
+            r"learning.discount\[1\] must be in \[0, 1\), got 1",
+        ),
+        (
+            ["learning.learning_rate=[0, 1, 1]"],
+            ValueError,
+            r"learning.learning_rate\[0\] must be in \(0, 1\], got 0",
+        ),
+        (
+            ["learning.episodes=[10, 0, 10]"],
+            ValueError,
+            r"learning.episodes\[1\] must be an integer in \[1, 100000000\], got 0",
+        ),
+        (
+            ["learning.max_steps=[10, 10, 1.5]"],
+            TypeError,
+            r"learning.max_steps\[2\] must be an integer",
+        ),
+        (
+            ["learning.discount=[0.9, 'x', 0.9]"],
+            TypeError,
+            r"learning.discount\[1\] must be a number",
+        ),
+        (["learning.discount=[]"], ValueError, r"learning.discount must be a value or a list"),
+        (
+            ["learning.discount=[0.9, 0.97]"],
+            ValueError,
+            r"learning.discount must list one value per level \(multiresolution.levels = 3\), "
+            r"got 2: \[0.9, 0.97\]",
+        ),
+        (
+            ["learning.episodes=[1, 2, 3, 4]"],
+            ValueError,
+            r"learning.episodes must list one value per level \(multiresolution.levels = 3\)",
+        ),
+    ],
+)
+def test_bad_per_level_values_are_named(overrides: list[str], exc: type, match: str) -> None:
+    with pytest.raises(exc, match=match):
+        with_overrides(load_config(), overrides)
+
+
+def test_per_level_list_length_follows_levels() -> None:
+    c = with_overrides(
+        load_config(),
+        ["multiresolution.levels=2", "grid.nodes=[50, 100]", "learning.discount=[0.8, 0.9]"],
+    )
+    assert c.level_learning(2).discount == 0.9
+    from morphq.config import LearningConfig
+
+    lc = LearningConfig(discount=[0.8, 0.9])  # type: ignore[arg-type]
+    assert lc.discount == (0.8, 0.9)  # a Python list is stored as a tuple

@@ -351,3 +351,86 @@ def test_paper_configuration_level_one_as_method_section_9() -> None:
     assert [lev.nodes.shape[0] for lev in res.levels] == [181, 359, 2003]
     assert res.total_state_action_pairs == 4 * 2543
     assert all(lev.episodes <= 5000 for lev in res.levels)
+
+
+# --------------------------------------------------------------------------- per-level learning
+
+
+def test_identical_per_level_lists_give_exactly_the_scalar_run(reference: tuple) -> None:
+    result, rec = reference
+    lists = small_config(
+        **{
+            "learning.learning_rate": "[0.2, 0.2, 0.2]",
+            "learning.discount": "[0.7, 0.7, 0.7]",
+            "learning.episodes": "[300, 300, 300]",
+            "learning.max_steps": "[60, 60, 60]",
+        }
+    )
+    rec2 = Recorder()
+    again = run_experiment(lists, 3, observer=rec2, aero=LinearAero())
+    same_levels(result.levels, again.levels)
+    assert again.end_to_end_success == result.end_to_end_success
+    assert again.q_updates == result.q_updates and again.total_episodes == result.total_episodes
+    assert rec2.started == rec.started
+
+
+def test_per_level_discount_changes_only_its_level() -> None:
+    base = run_experiment(small_config(), 5, aero=LinearAero())
+    # only level 3's discount differs: levels 1 and 2 are bit-identical, level 3 is not
+    only3 = run_experiment(
+        small_config(**{"learning.discount": "[0.7, 0.7, 0.95]"}), 5, aero=LinearAero()
+    )
+    same_levels(base.levels[:2], only3.levels[:2])
+    assert not np.array_equal(base.levels[2].q, only3.levels[2].q)
+    # only level 2's: level 1 identical, level 2 learned differently; level 3's nodes (set by
+    # level 2's pseudogoals, not by its learning) are the same
+    only2 = run_experiment(
+        small_config(**{"learning.discount": "[0.7, 0.95, 0.7]"}), 5, aero=LinearAero()
+    )
+    same_levels(base.levels[:1], only2.levels[:1])
+    assert not np.array_equal(base.levels[1].q, only2.levels[1].q)
+    assert np.array_equal(base.levels[2].nodes, only2.levels[2].nodes)
+
+
+def test_per_level_budgets_and_step_limits_are_used() -> None:
+    from morphq.runio import summary_dict
+
+    cfg = small_config(
+        **{
+            "learning.episodes": "[40, 60, 80]",
+            "learning.max_steps": "[60, 1, 60]",
+            "stopping.policy_change": "1e-9",  # never met: every level runs its budget
+        }
+    )
+    rec = Recorder()
+    res = run_experiment(cfg, 1, observer=rec, aero=LinearAero())
+    assert [s[2] for s in rec.started] == [40, 60, 80]  # the budget passed to observers
+    assert [lev.episodes for lev in res.levels] == [40, 60, 80]
+    assert all(lev.stop_reason == "budget" for lev in res.levels)
+    assert summary_dict(res)["episode_budget"] == 180
+    # with a step limit of 1 at level 2 an episode makes at most one update (the learner
+    # notes a boundary and chooses again, so each episode is at most one move)
+    assert res.levels[1].q_updates <= 60
+    assert res.levels[0].q_updates > 40
+
+
+def test_controller_takes_per_level_step_limits() -> None:
+    from morphq.evaluation import HierarchicalController
+
+    sets = {"learning.learning_rate": "1.0", "learning.discount": "0.97"}
+    result = run_experiment(
+        small_config(**sets, **{"multiresolution.carry_over": "'zero'"}), 3, aero=LinearAero()
+    )
+    assert result.end_to_end_success > 0.9
+    cfg = result.config
+    args = (result.levels, cfg.problem.lower, cfg.problem.upper, 0.3, cfg.goal_ranges()[-1])
+    scalar = HierarchicalController(*args, 60)
+    per = HierarchicalController(*args, [60, 60, 60])
+    assert np.array_equal(scalar.node_success, per.node_success)
+    assert per.level_max_steps == (60, 60, 60) == scalar.level_max_steps
+    # one move at level 1 reaches a pseudogoal from fewer nodes, never from more
+    short = HierarchicalController(*args, [1, 60, 60])
+    assert short.node_success.sum() < scalar.node_success.sum()
+    assert not np.any(short.node_success & ~scalar.node_success)
+    with pytest.raises(ValueError, match=r"max_steps must be one int or one per level \(3\)"):
+        HierarchicalController(*args, [60, 60])

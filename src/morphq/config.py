@@ -11,6 +11,11 @@ Overrides ``"section.key=value"`` (the command line's ``--set``) parse ``value``
 (``learning.discount=0.9``, ``grid.nodes=[200, 400, 2000]``), falling back to a bare string
 (``grid.method=sobol``).
 
+``learning.learning_rate``, ``learning.discount``, ``learning.max_steps`` and
+``learning.episodes`` may each be one value for every level or a list with one value per level
+(``discount = [0.9, 0.9, 0.97]``); :meth:`ExperimentConfig.level_learning` resolves them for a
+level. A scalar serialises as a scalar, a list as a list.
+
 Every field is validated in ``__post_init__``; variants are made with ``dataclasses.replace``
 or :func:`with_overrides`, so a configuration object is always valid, hashable and picklable.
 """
@@ -31,11 +36,13 @@ from morphq._validate import check_int, check_range
 __all__ = [
     "PARAMETERS",
     "PARAMETER_LIMITS",
+    "PER_LEVEL_LEARNING",
     "AeroConfig",
     "ExperimentConfig",
     "GoalConfig",
     "GridConfig",
     "LearningConfig",
+    "LevelLearning",
     "MultiresConfig",
     "ProblemConfig",
     "StoppingConfig",
@@ -194,22 +201,92 @@ class MultiresConfig:
         check_int("multiresolution.idw_neighbors", self.idw_neighbors, 1, 64)
 
 
+#: The fields of :class:`LearningConfig` that may be given per level (a list, one per level).
+PER_LEVEL_LEARNING: tuple[str, ...] = ("learning_rate", "discount", "max_steps", "episodes")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LevelLearning:
+    """The learning settings of one level, every value a scalar (:meth:`LearningConfig.at`)."""
+
+    learning_rate: float  # step size of the Q update
+    discount: float  # discount factor gamma
+    epsilon: float  # exploration probability
+    max_steps: int  # step limit of an episode and of a greedy rollout
+    episodes: int  # episode budget of the level
+
+
 @dataclass(frozen=True, kw_only=True)
 class LearningConfig:
-    """One-step Q-learning within a level (paper section 2, eq. (1))."""
+    """One-step Q-learning within a level (paper section 2, eq. (1)).
 
-    learning_rate: float = 0.01  # step size of the Q update, in (0, 1]
-    discount: float = 0.7  # discount factor gamma, in [0, 1)
+    ``learning_rate``, ``discount``, ``max_steps`` and ``episodes`` are each either one value
+    for every level (the paper's form) or a list with one value per level, coarsest first
+    (TOML ``discount = [0.9, 0.9, 0.97]``); :meth:`at` gives the scalar settings of one level.
+    """
+
+    learning_rate: float | tuple[float, ...] = 0.01  # step size of the Q update, in (0, 1]
+    discount: float | tuple[float, ...] = 0.7  # discount factor gamma, in [0, 1)
     epsilon: float = 1.0  # exploration probability of the epsilon-greedy behaviour, in [0, 1]
-    max_steps: int = 200  # step limit of an episode and of a greedy rollout, >= 1
-    episodes: int = 5000  # episode budget of each level, >= 1
+    max_steps: int | tuple[int, ...] = 200  # step limit of an episode and a greedy rollout, >= 1
+    episodes: int | tuple[int, ...] = 5000  # episode budget of each level, >= 1
 
     def __post_init__(self) -> None:
-        check_range("learning.learning_rate", self.learning_rate, 0.0, 1.0, low_open=True)
-        check_range("learning.discount", self.discount, 0.0, 1.0, high_open=True)
+        for name in PER_LEVEL_LEARNING:
+            value = getattr(self, name)
+            if isinstance(value, list):  # built in Python with a list: store a (hashable) tuple
+                value = tuple(value)
+                object.__setattr__(self, name, value)
+            if isinstance(value, tuple):
+                if len(value) == 0:
+                    raise ValueError(
+                        f"learning.{name} must be a value or a list of one value per level, got []"
+                    )
+                for i, v in enumerate(value):
+                    self._check(name, f"learning.{name}[{i}]", v)
+            else:
+                self._check(name, f"learning.{name}", value)
         check_range("learning.epsilon", self.epsilon, 0.0, 1.0)
-        check_int("learning.max_steps", self.max_steps, 1, 1_000_000)
-        check_int("learning.episodes", self.episodes, 1, 100_000_000)
+
+    @staticmethod
+    def _check(field_name: str, name: str, value: Any) -> None:
+        if field_name == "learning_rate":
+            check_range(name, value, 0.0, 1.0, low_open=True)
+        elif field_name == "discount":
+            check_range(name, value, 0.0, 1.0, high_open=True)
+        elif field_name == "max_steps":
+            check_int(name, value, 1, 1_000_000)
+        else:
+            check_int(name, value, 1, 100_000_000)
+
+    @property
+    def per_level(self) -> tuple[str, ...]:
+        """Names of the fields given as a list (one value per level)."""
+        return tuple(n for n in PER_LEVEL_LEARNING if isinstance(getattr(self, n), tuple))
+
+    def at(self, level: int) -> LevelLearning:
+        """The settings of level ``level`` (1-based, coarsest first), every value a scalar.
+
+        A scalar field applies to every level; a list gives its entry ``level - 1``.
+
+        Raises
+        ------
+        ValueError
+            If ``level`` is below 1 or beyond the length of a list.
+        """
+        check_int("level", level, 1, None)
+        values: dict[str, Any] = {"epsilon": self.epsilon}
+        for name in PER_LEVEL_LEARNING:
+            value = getattr(self, name)
+            if isinstance(value, tuple):
+                if level > len(value):
+                    raise ValueError(
+                        f"level must be in [1, {len(value)}] (learning.{name} has "
+                        f"{len(value)} values), got {level}"
+                    )
+                value = value[level - 1]
+            values[name] = value
+        return LevelLearning(**values)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -274,6 +351,30 @@ class ExperimentConfig:
                 f"(multiresolution.levels = {self.multiresolution.levels}), "
                 f"got {len(self.grid.nodes)}: {list(self.grid.nodes)}"
             )
+        for name in self.learning.per_level:
+            seq = getattr(self.learning, name)
+            if len(seq) != self.multiresolution.levels:
+                raise ValueError(
+                    f"learning.{name} must list one value per level "
+                    f"(multiresolution.levels = {self.multiresolution.levels}), "
+                    f"got {len(seq)}: {list(seq)}"
+                )
+
+    def level_learning(self, level: int) -> LevelLearning:
+        """The learning settings of level ``level`` (1-based), per-level lists resolved.
+
+        Raises
+        ------
+        ValueError
+            If ``level`` is not in [1, multiresolution.levels].
+        """
+        check_int("level", level, 1, self.multiresolution.levels)
+        return self.learning.at(level)
+
+    def episode_budget(self) -> int:
+        """Episode budget of the whole run: the sum of every level's ``learning.episodes``."""
+        levels = range(1, self.multiresolution.levels + 1)
+        return sum(self.level_learning(j).episodes for j in levels)
 
     def goal_ranges(self) -> tuple[float, ...]:
         """Goal range gr_j of every level: gr_1 * gf**(j-1)."""
@@ -304,6 +405,16 @@ def _coerce(section: str, key: str, hint: Any, value: Any) -> Any:
         (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
         return tuple(_coerce(section, key, item, v) for v in value)
     if origin in (typing.Union, types.UnionType):
+        # a scalar or a list of them (LearningConfig's per-level fields): coerce by the arm
+        # the value's shape selects, so errors name the scalar type as before
+        arms = [a for a in typing.get_args(hint) if a is not type(None)]
+        seq = [a for a in arms if typing.get_origin(a) is tuple]
+        scalar = [a for a in arms if typing.get_origin(a) is not tuple]
+        if isinstance(value, list | tuple) and seq:
+            (item,) = {a for a in typing.get_args(seq[0]) if a is not Ellipsis}
+            return tuple(_coerce(section, f"{key}[{i}]", item, v) for i, v in enumerate(value))
+        if len(scalar) == 1:
+            return _coerce(section, key, scalar[0], value)
         return value
     if hint is bool:
         if not isinstance(value, bool):

@@ -144,8 +144,9 @@ class HierarchicalController:
         Goal value g.
     final_range : float
         Final goal range gr_M (success when ``|c - g| <= final_range``).
-    max_steps : int
-        Step limit of each level's greedy rollout.
+    max_steps : int or sequence of int
+        Step limit of each level's greedy rollout: one for every level, or one per level
+        (``learning.max_steps`` given per level).
     """
 
     def __init__(
@@ -155,7 +156,7 @@ class HierarchicalController:
         upper: ArrayLike,
         target: float,
         final_range: float,
-        max_steps: int,
+        max_steps: int | Sequence[int],
     ) -> None:
         from morphq.neighbors import nearest_nodes
 
@@ -166,12 +167,24 @@ class HierarchicalController:
         self.upper = check_finite_array("upper", upper, ndim=1)
         self.target = check_range("target", target)
         self.final_range = check_range("final_range", final_range, 0.0, None)
-        self.max_steps = check_int("max_steps", max_steps, 1)
+        if isinstance(max_steps, Sequence) and not isinstance(max_steps, str):
+            if len(max_steps) != len(self.levels):
+                raise ValueError(
+                    f"max_steps must be one int or one per level ({len(self.levels)}), "
+                    f"got {len(max_steps)}: {list(max_steps)}"
+                )
+            self.level_max_steps = tuple(
+                check_int(f"max_steps[{j}]", m, 1) for j, m in enumerate(max_steps)
+            )
+            self.max_steps: int | tuple[int, ...] = self.level_max_steps
+        else:
+            self.max_steps = check_int("max_steps", max_steps, 1)
+            self.level_max_steps = (self.max_steps,) * len(self.levels)
         self._nearest = nearest_nodes
         # per level: rollout outcome and end node from every node of the level
         self._ends: list[NDArray[np.int64]] = []
         self._ok: list[NDArray[np.bool_]] = []
-        for lev in self.levels:
+        for lev, limit in zip(self.levels, self.level_max_steps, strict=True):
             starts = np.arange(lev.nodes.shape[0], dtype=np.int64)
             outcome, _, end = rollout_outcomes(
                 np.ascontiguousarray(lev.q),
@@ -179,7 +192,7 @@ class HierarchicalController:
                 lev.neighbors,
                 lev.goal,
                 starts,
-                self.max_steps,
+                limit,
             )
             self._ok.append(outcome == SUCCESS)
             self._ends.append(end)
@@ -231,7 +244,7 @@ class HierarchicalController:
             pi = _greedy_policy(np.ascontiguousarray(lev.q), np.ascontiguousarray(lev.noted))
             path.append((j + 1, s))
             steps = 0
-            while not lev.goal[s] and steps < self.max_steps:
+            while not lev.goal[s] and steps < self.level_max_steps[j]:
                 a = int(pi[s])
                 if a < 0 or lev.neighbors[s, a] < 0:
                     return path

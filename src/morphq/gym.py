@@ -18,7 +18,7 @@ goals that the paper's tabular learner sees.
 - An episode starts at a non-goal node drawn uniformly with the env's ``np_random`` (``reset``;
   ``options={"node": i}`` starts at node i instead); it is **terminated** on reaching a
   pseudogoal (``|c - g| <= gr_j``, :func:`morphq.env.pseudogoal_mask`) and **truncated** after
-  ``learning.max_steps`` calls of ``step``.
+  ``learning.max_steps`` calls of ``step`` (the level's entry when it is a per-level list).
 - A **boundary** move (no neighbour in that direction) leaves the state unchanged, with
   reward 0 and ``info["boundary"] = True``, and counts as a step. The paper's learner
   (:mod:`morphq.qlearning`) instead *notes* the boundary and chooses again, at no step's cost;
@@ -89,7 +89,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     config : ExperimentConfig, optional
         The experiment (default: the paper's Table 3, :func:`morphq.config.load_config`).
         Level 1's nodes, goal range ``goal.initial_range``, target and step limit
-        ``learning.max_steps`` come from it.
+        ``learning.max_steps`` (level 1's entry if a list) come from it.
     level : int
         Must be 1 here (see :meth:`from_run` and :meth:`from_result` for refined levels).
     aero : AeroModel, optional
@@ -338,7 +338,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         self.region = np.asarray(region, dtype=np.float64)
         self.target = mdp.target
         self.goal_range = mdp.goal_range
-        self.max_steps = config.learning.max_steps
+        self.max_steps = config.level_learning(level).max_steps
         self.q = None if q is None else np.asarray(q, dtype=np.float64)
         self.noted = None if noted is None else np.asarray(noted, dtype=np.bool_)
         self.render_mode = render_mode

@@ -557,7 +557,7 @@ def _pause(
     ``policy`` and ``wins`` come from :func:`morphq.qlearning.run_batch` (the greedy policy
     after the batch and the Monte Carlo successes, drawn from the learning generator).
     """
-    st, lc = config.stopping, config.learning
+    st, lc = config.stopping, config.level_learning(work.level)
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
     work.policy = policy  # the first pause only stores pi_1
     if st.exact:
@@ -687,7 +687,7 @@ def run_experiment(
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
     ranges = config.goal_ranges()
-    lc, st = config.learning, config.stopping
+    st = config.stopping
 
     finished: list[LevelResult] = []
     work: _Level | None = None
@@ -748,6 +748,7 @@ def run_experiment(
         elif mdp.nongoal.size == 0:
             work.stop_reason = "all_goal"
             work.last_success = SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
+        lc = config.level_learning(level)  # this level's learning rate, discount, limits
         notify("level_started", level, mdp.n, lc.episodes, goal_range)
         while work.stop_reason is None:
             batch = min(st.pause_every, lc.episodes - work.episodes)
@@ -784,8 +785,14 @@ def run_experiment(
     from morphq.evaluation import HierarchicalController, end_to_end_success
 
     levels = tuple(finished)
+    steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
     controller = HierarchicalController(
-        levels, lower, upper, config.goal.target, ranges[-1], lc.max_steps
+        levels,
+        lower,
+        upper,
+        config.goal.target,
+        ranges[-1],
+        steps[0] if len(set(steps)) == 1 else steps,
     )
     e2e = end_to_end_success(controller, end_to_end_trials, np.random.default_rng(children[1]))
     total_nodes = sum(int(lev.nodes.shape[0]) for lev in levels)

@@ -153,7 +153,7 @@ class ProgressDisplay(NullObserver):
         if int(record.level) != self.level:  # resumed mid-level: no level_started was seen
             level = int(record.level)
             goal_range = self.config.goal_ranges()[level - 1]
-            self._open(level, None, self.config.learning.episodes, goal_range)
+            self._open(level, None, self.config.level_learning(level).episodes, goal_range)
         if self.bar is not None:
             self.bar.update(max(0, int(record.episode) - self.bar.n))
             self.bar.set_postfix_str(

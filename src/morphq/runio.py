@@ -260,7 +260,7 @@ def summary_dict(result: ExperimentResult) -> dict[str, Any]:
     out["levels"] = levels
     out["levels_run"] = len(levels)
     out["final_goal_range"] = levels[-1]["goal_range"] if levels else None
-    out["episode_budget"] = config.learning.episodes * config.multiresolution.levels
+    out["episode_budget"] = config.episode_budget()  # sum of the per-level budgets
     out.setdefault("version", __version__)
     out["versions"] = _versions()
     out["config"] = config_to_dict(config)
