@@ -1,0 +1,546 @@
+"""Tuning the nodes per level with Optuna: fewest episodes and evaluations that still converge.
+
+:func:`tune_nodes` searches the node count of every level (``grid.nodes``) for the
+configuration that reaches the goal at the lowest cost. Each Optuna trial suggests one node
+count per level (an integer drawn log-uniformly within that level's bounds), runs the
+configuration once per seed with :func:`morphq.study.run_one` (in this process or a process
+pool; the runs are pure, so the pool changes nothing but the wall time), and scores the
+*median over seeds* of the per-seed cost
+
+.. math:: c(s) = \\sum_k w_k \\, F_k(s),
+
+where :math:`F_k(s)` are whole-run figures of seed :math:`s`'s summary (``total_episodes``,
+``aero_evaluations``, ...) and :math:`w_k` their weights; the default objective
+``"episodes+evaluations"`` is ``total_episodes + aero_evaluations``, the two costs
+docs/reproduction.md weighs a configuration by.
+
+Feasibility (what docs/reproduction.md calls a good configuration): a trial is feasible when,
+on every seed, every configured level ran and stopped with ``stop_reason == "converged"``
+(both stopping criteria met, not the episode budget) and the end-to-end success is at least
+``min_success``. Infeasible trials are handled with Optuna's constraints API (the
+``constraints_func`` of :class:`optuna.samplers.TPESampler`), not with a penalty: each trial
+records two constraint values, the shortfall ``min_success - min over seeds of end-to-end
+success`` and the fraction of (seed, level) pairs that did not converge; the trial is feasible
+when both are <= 0. TPE then ranks every feasible trial above every infeasible one and
+infeasible ones by their total violation, while the recorded cost stays the real, finite cost
+(a penalty would hide it and flatten what the sampler learns from failures). The best trial
+is the feasible trial of least cost (the lowest trial number among ties), computed here from
+the recorded trials.
+
+Determinism: the trials are a function of ``sampler_seed``, the seeds, the bounds and the
+configuration. Before each trial a fresh ``TPESampler`` is seeded from ``(sampler_seed, k)``,
+``k`` the number of complete trials so far; since TPE otherwise depends only on the complete
+trials' parameters, values and constraints, a study interrupted and resumed from its storage
+suggests exactly the trials an uninterrupted one would. Trials run one at a time; running
+several ``tune_nodes`` processes on one storage (Optuna's distributed optimisation) runs trials
+in parallel, and then each suggestion depends on which trials happened to finish first, so the
+result is no longer reproducible. ``jobs`` parallelises the seeds *within* a trial and keeps
+determinism.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from morphq._validate import check_int, check_range
+from morphq.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.study import run_one
+
+if TYPE_CHECKING:
+    import optuna
+
+__all__ = [
+    "COST_FIGURES",
+    "OBJECTIVES",
+    "TrialRecord",
+    "TuningResult",
+    "format_trials",
+    "objective_weights",
+    "parse_bounds",
+    "tune_nodes",
+]
+
+#: Whole-run summary figures a cost may weigh (deterministic ones only: no wall time).
+COST_FIGURES: tuple[str, ...] = (
+    "total_episodes",
+    "aero_evaluations",
+    "total_nodes",
+    "total_state_action_pairs",
+    "q_updates",
+)
+
+#: Named objectives and their weights on :data:`COST_FIGURES`.
+OBJECTIVES: dict[str, dict[str, float]] = {
+    "episodes+evaluations": {"total_episodes": 1.0, "aero_evaluations": 1.0},
+    "episodes": {"total_episodes": 1.0},
+    "evaluations": {"aero_evaluations": 1.0},
+}
+
+#: Key of the study user attribute that records what a study tunes (checked on resume).
+_STUDY_ATTR = "morphq_tuning"
+
+
+def _import_optuna() -> Any:
+    try:
+        import optuna
+    except ImportError:
+        raise ImportError(
+            "tuning needs Optuna, which is not installed: pip install 'morphq[tune]'"
+        ) from None
+    return optuna
+
+
+def objective_weights(objective: str | Mapping[str, float]) -> dict[str, float]:
+    """The weights ``{figure: w}`` of an objective name or mapping (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or figure, a non-finite or negative weight, or all weights zero.
+    """
+    if isinstance(objective, str):
+        if objective not in OBJECTIVES:
+            raise ValueError(
+                f"objective must be one of {', '.join(OBJECTIVES)} or a mapping "
+                f"{{figure: weight}}, got {objective!r}"
+            )
+        return dict(OBJECTIVES[objective])
+    if not isinstance(objective, Mapping):
+        raise TypeError(
+            f"objective must be a name or a mapping {{figure: weight}}, got "
+            f"{type(objective).__name__}"
+        )
+    weights: dict[str, float] = {}
+    for key, w in objective.items():
+        if key not in COST_FIGURES:
+            raise ValueError(
+                f"objective figures must be among {', '.join(COST_FIGURES)}, got {key!r}"
+            )
+        weights[key] = check_range(f"objective weight of {key}", w, 0.0, None)
+    if not weights or all(w == 0.0 for w in weights.values()):
+        raise ValueError(f"objective needs at least one positive weight, got {dict(objective)}")
+    return weights
+
+
+def parse_bounds(text: str) -> tuple[tuple[int, int], ...]:
+    """Parse ``"50:400,100:800,200:3000"`` into ``((50, 400), (100, 800), (200, 3000))``.
+
+    Raises
+    ------
+    ValueError
+        If an item is not ``lo:hi`` with integers ``2 <= lo <= hi``.
+    """
+    out: list[tuple[int, int]] = []
+    for item in text.split(","):
+        lo_s, sep, hi_s = item.strip().partition(":")
+        try:
+            if not sep:
+                raise ValueError
+            lo, hi = int(lo_s), int(hi_s)
+        except ValueError:
+            raise ValueError(
+                f"bounds must be lo:hi node counts per level, separated by commas "
+                f"(e.g. 50:400,100:800,200:3000), got {text!r}"
+            ) from None
+        out.append((lo, hi))
+    return _check_bounds(out)
+
+
+def _check_bounds(
+    bounds: Sequence[Sequence[int]], levels: int | None = None
+) -> tuple[tuple[int, int], ...]:
+    checked: list[tuple[int, int]] = []
+    for j, pair in enumerate(bounds):
+        if len(pair) != 2:
+            raise ValueError(f"bounds of level {j + 1} must be (lo, hi), got {pair!r}")
+        lo = check_int(f"bounds of level {j + 1} (lo)", pair[0], 2, 10_000_000)
+        hi = check_int(f"bounds of level {j + 1} (hi)", pair[1], 2, 10_000_000)
+        if hi < lo:
+            raise ValueError(f"bounds of level {j + 1} must have lo <= hi, got {lo}:{hi}")
+        checked.append((lo, hi))
+    if not checked:
+        raise ValueError("bounds must give (lo, hi) for every level, got none")
+    if levels is not None and len(checked) != levels:
+        raise ValueError(
+            f"bounds must give one (lo, hi) per level: the configuration has {levels} "
+            f"levels, got {len(checked)}"
+        )
+    return tuple(checked)
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One tuning trial: the nodes it tried, its cost and why it is (in)feasible.
+
+    ``costs``, ``end_to_end`` and ``stop_reasons`` are per seed, in the order of the seeds;
+    ``cost``, ``episodes`` and ``evaluations`` are medians over seeds.
+    """
+
+    number: int
+    nodes: tuple[int, ...]
+    cost: float
+    feasible: bool
+    costs: tuple[float, ...]
+    end_to_end: tuple[float | None, ...]
+    stop_reasons: tuple[tuple[str, ...], ...]
+    episodes: float
+    evaluations: float
+    success_shortfall: float
+    unconverged_fraction: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """The record as plain JSON-serialisable values."""
+        return {
+            "number": self.number,
+            "nodes": list(self.nodes),
+            "cost": self.cost,
+            "feasible": self.feasible,
+            "episodes": self.episodes,
+            "evaluations": self.evaluations,
+            "success_shortfall": self.success_shortfall,
+            "unconverged_fraction": self.unconverged_fraction,
+            "costs": list(self.costs),
+            "end_to_end": list(self.end_to_end),
+            "stop_reasons": [list(r) for r in self.stop_reasons],
+        }
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """The outcome of :func:`tune_nodes`.
+
+    ``trials`` holds every complete trial of the study (including those of earlier sessions
+    on the same storage), in trial-number order. ``best_*`` are None when no trial is
+    feasible.
+    """
+
+    config: ExperimentConfig
+    seeds: tuple[int, ...]
+    bounds: tuple[tuple[int, int], ...]
+    weights: dict[str, float]
+    min_success: float
+    sampler_seed: int
+    study_name: str
+    storage: str | None
+    trials: tuple[TrialRecord, ...]
+    best_number: int | None
+    best_nodes: tuple[int, ...] | None
+    best_cost: float | None
+    best_config: ExperimentConfig | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """Everything as plain JSON-serialisable values (the content of tuning.json)."""
+        return {
+            "study_name": self.study_name,
+            "storage": self.storage,
+            "seeds": list(self.seeds),
+            "bounds": [list(b) for b in self.bounds],
+            "objective": dict(self.weights),
+            "min_success": self.min_success,
+            "sampler_seed": self.sampler_seed,
+            "config": config_to_dict(self.config),
+            "best": None
+            if self.best_number is None
+            else {
+                "number": self.best_number,
+                "nodes": list(self.best_nodes or ()),
+                "cost": self.best_cost,
+            },
+            "trials": [t.as_dict() for t in self.trials],
+        }
+
+
+def _nodes_config(config: ExperimentConfig, nodes: Sequence[int]) -> ExperimentConfig:
+    return with_overrides(config, [f"grid.nodes=[{', '.join(str(int(n)) for n in nodes)}]"])
+
+
+def _evaluate(
+    summaries: Sequence[Mapping[str, Any]], levels: int, weights: Mapping[str, float]
+) -> dict[str, Any]:
+    """Per-seed cost, end-to-end success and stop reasons of one trial's summaries."""
+    costs = [float(sum(w * float(s[k]) for k, w in weights.items())) for s in summaries]
+    e2e = [s.get("end_to_end_success") for s in summaries]
+    reasons = [[str(lv.get("stop_reason")) for lv in s["levels"]] for s in summaries]
+    unconverged = sum(levels - sum(1 for r in rs[:levels] if r == "converged") for rs in reasons)
+    return {
+        "costs": costs,
+        "end_to_end": [None if v is None else float(v) for v in e2e],
+        "stop_reasons": reasons,
+        "episodes": [float(s["total_episodes"]) for s in summaries],
+        "evaluations": [float(s["aero_evaluations"]) for s in summaries],
+        "unconverged_fraction": unconverged / (levels * len(summaries)),
+    }
+
+
+def _constraints(trial: optuna.trial.FrozenTrial) -> tuple[float, float]:
+    """Optuna constraint values of a trial (feasible when both are <= 0)."""
+    return (
+        float(trial.user_attrs["success_shortfall"]),
+        float(trial.user_attrs["unconverged_fraction"]),
+    )
+
+
+def _record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
+    ua = trial.user_attrs
+    shortfall = float(ua["success_shortfall"])
+    unconverged = float(ua["unconverged_fraction"])
+    return TrialRecord(
+        number=int(trial.number),
+        nodes=tuple(int(n) for n in ua["nodes"]),
+        cost=float(trial.values[0]),
+        feasible=shortfall <= 0.0 and unconverged <= 0.0,
+        costs=tuple(float(c) for c in ua["costs"]),
+        end_to_end=tuple(None if v is None else float(v) for v in ua["end_to_end"]),
+        stop_reasons=tuple(tuple(str(r) for r in rs) for rs in ua["stop_reasons"]),
+        episodes=float(np.median(ua["episodes"])),
+        evaluations=float(np.median(ua["evaluations"])),
+        success_shortfall=shortfall,
+        unconverged_fraction=unconverged,
+    )
+
+
+def _has_set_constraint(optuna: Any) -> bool:
+    return hasattr(optuna.trial.Trial, "set_constraint")
+
+
+def _sampler(optuna: Any, sampler_seed: int, k: int, startup_trials: int) -> Any:
+    seed = int(np.random.SeedSequence([sampler_seed, k]).generate_state(1)[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.samplers.TPESampler(
+            seed=seed,
+            n_startup_trials=startup_trials,
+            multivariate=True,
+            constant_liar=False,  # a stale RUNNING trial must not change the suggestions
+            # Optuna >= 5 takes constraints from Trial.set_constraint (constraints_func is
+            # deprecated there); older versions only through constraints_func
+            constraints_func=None if _has_set_constraint(optuna) else _constraints,
+        )
+
+
+def tune_nodes(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    trials: int,
+    bounds: Sequence[Sequence[int]],
+    objective: str | Mapping[str, float] = "episodes+evaluations",
+    min_success: float = 0.98,
+    jobs: int = 1,
+    sampler_seed: int = 0,
+    storage: str | None = None,
+    study_name: str | None = None,
+    startup_trials: int = 10,
+    on_trial: Callable[[TrialRecord, TuningResult], None] | None = None,
+) -> TuningResult:
+    """Search the nodes per level that minimise the median cost over ``seeds``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The configuration tuned; every trial is this configuration with other ``grid.nodes``.
+    seeds : sequence of int
+        Every trial runs once per seed; its cost is the median over seeds.
+    trials : int
+        Number of complete trials the study should hold, >= 1. A study resumed from
+        ``storage`` runs only the trials it is missing (none if it has enough).
+    bounds : sequence of (lo, hi)
+        Inclusive node-count bounds per level (one pair per level, ``2 <= lo <= hi``); a
+        level's count is drawn log-uniformly between them (``lo == hi`` fixes it).
+    objective : str or mapping
+        ``"episodes+evaluations"`` (default: ``total_episodes + aero_evaluations``),
+        ``"episodes"``, ``"evaluations"``, or weights ``{figure: w >= 0}`` on
+        :data:`COST_FIGURES` (the cost of a seed is the weighted sum of its figures).
+    min_success : float
+        Least end-to-end success, in [0, 1], every seed must reach for a feasible trial.
+    jobs : int
+        Worker processes running a trial's seeds (1: in this process). Results do not depend
+        on it.
+    sampler_seed : int
+        Seed of the TPE sampler (>= 0); same seed, seeds, bounds and configuration give the
+        same trials.
+    storage : str, optional
+        An Optuna storage URL (``"sqlite:///study.db"``) keeping the study, so it can be
+        interrupted and resumed; None keeps it in memory.
+    study_name : str, optional
+        Name of the study in ``storage`` (default ``"morphq-tune-<config.name>"``).
+    startup_trials : int
+        Trials drawn at random before TPE starts modelling (TPE's ``n_startup_trials``).
+    on_trial : callable, optional
+        Called as ``on_trial(record, result_so_far)`` after each trial run in this call.
+
+    Returns
+    -------
+    TuningResult
+        Every complete trial and the best feasible one (None if none is feasible).
+
+    Raises
+    ------
+    ValueError
+        For bad bounds, seeds, trials, objective, or a stored study of the same name that
+        tunes something else (another configuration, seeds, bounds, objective, min_success
+        or sampler seed).
+    ImportError
+        If Optuna is not installed (``pip install 'morphq[tune]'``).
+    """
+    levels = config.multiresolution.levels
+    bounds_t = _check_bounds(bounds, levels)
+    seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
+    if not seeds_t:
+        raise ValueError("seeds must list at least one seed, got none")
+    if len(set(seeds_t)) != len(seeds_t):
+        raise ValueError(f"seeds must not repeat, got {list(seeds_t)}")
+    n_trials = check_int("trials", trials, 1, 1_000_000)
+    weights = objective_weights(objective)
+    min_success = check_range("min_success", min_success, 0.0, 1.0)
+    jobs = check_int("jobs", jobs, 1, 256)
+    sampler_seed = check_int("sampler_seed", sampler_seed, 0, 2**63 - 1)
+    startup_trials = check_int("startup_trials", startup_trials, 0, 1_000_000)
+    name = study_name if study_name is not None else f"morphq-tune-{config.name}"
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"study_name must be a non-empty string, got {study_name!r}")
+
+    optuna = _import_optuna()
+    from optuna.trial import TrialState
+
+    spec = {
+        "config": config_to_dict(config),
+        "seeds": list(seeds_t),
+        "bounds": [list(b) for b in bounds_t],
+        "objective": weights,
+        "min_success": min_success,
+        "sampler_seed": sampler_seed,
+    }
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    pool: cf.ProcessPoolExecutor | None = None
+    try:
+        study = optuna.create_study(
+            storage=storage,
+            study_name=name,
+            direction="minimize",
+            sampler=_sampler(optuna, sampler_seed, 0, startup_trials),
+            load_if_exists=True,
+        )
+        stored = study.user_attrs.get(_STUDY_ATTR)
+        if stored is None:
+            if study.get_trials(deepcopy=False):
+                raise ValueError(
+                    f"study {name!r} in {storage} holds trials not made by morphq tune; "
+                    f"choose another study_name"
+                )
+            study.set_user_attr(_STUDY_ATTR, spec)
+        elif stored != spec:
+            diff = [k for k in spec if stored.get(k) != spec[k]]
+            raise ValueError(
+                f"study {name!r} in {storage} tunes a different {', '.join(diff)}; "
+                f"resume it with the same settings or choose another study_name"
+            )
+
+        def complete() -> list[Any]:
+            return list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+
+        def result() -> TuningResult:
+            records = tuple(_record(t) for t in sorted(complete(), key=lambda t: t.number))
+            feasible = [r for r in records if r.feasible]
+            best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
+            return TuningResult(
+                config=config,
+                seeds=seeds_t,
+                bounds=bounds_t,
+                weights=weights,
+                min_success=min_success,
+                sampler_seed=sampler_seed,
+                study_name=name,
+                storage=storage,
+                trials=records,
+                best_number=None if best is None else best.number,
+                best_nodes=None if best is None else best.nodes,
+                best_cost=None if best is None else best.cost,
+                best_config=None if best is None else _nodes_config(config, best.nodes),
+            )
+
+        if jobs > 1:
+            ctx = multiprocessing.get_context("spawn")
+            pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+        while (k := len(complete())) < n_trials:
+            study.sampler = _sampler(optuna, sampler_seed, k, startup_trials)
+            trial = study.ask()
+            try:
+                nodes = [
+                    trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
+                    for j, (lo, hi) in enumerate(bounds_t)
+                ]
+                attrs = _trial_attrs(
+                    config, nodes, seeds_t, levels, weights, min_success, pool, complete()
+                )
+                for key, value in attrs.items():
+                    trial.set_user_attr(key, value)
+                if _has_set_constraint(optuna):
+                    trial.set_constraint("success_shortfall", attrs["success_shortfall"])
+                    trial.set_constraint("unconverged_fraction", attrs["unconverged_fraction"])
+                frozen = study.tell(trial, float(np.median(attrs["costs"])))
+            except BaseException:
+                study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
+                raise
+            if on_trial is not None:
+                on_trial(_record(frozen), result())
+        return result()
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+        optuna.logging.set_verbosity(verbosity)
+
+
+def _trial_attrs(
+    config: ExperimentConfig,
+    nodes: Sequence[int],
+    seeds: Sequence[int],
+    levels: int,
+    weights: Mapping[str, float],
+    min_success: float,
+    pool: cf.Executor | None,
+    done: Sequence[Any],
+) -> dict[str, Any]:
+    """User attributes of a trial: reused from a complete trial of the same nodes, else run."""
+    for t in done:
+        if list(t.user_attrs.get("nodes", ())) == list(nodes):
+            return dict(t.user_attrs)  # runs are deterministic: the same nodes, the same runs
+    cfg = _nodes_config(config, nodes)
+    if pool is None:
+        summaries = [run_one(cfg, s) for s in seeds]
+    else:
+        summaries = list(pool.map(run_one, [cfg] * len(seeds), seeds))
+    ev = _evaluate(summaries, levels, weights)
+    e2e = [0.0 if v is None else v for v in ev["end_to_end"]]
+    ev["nodes"] = [int(n) for n in nodes]
+    ev["success_shortfall"] = float(min_success - min(e2e))
+    if not all(math.isfinite(c) for c in ev["costs"]):
+        raise ValueError(f"the cost of nodes {list(nodes)} is not finite: {ev['costs']}")
+    return ev
+
+
+def format_trials(result: TuningResult) -> str:
+    """A plain-text table of the trials, the best marked with ``*``."""
+    lines = [
+        f"{'trial':>5}  {'nodes':<22}  {'cost':>9}  {'episodes':>9}  {'evaluations':>11}  "
+        f"{'worst e2e':>9}  {'unconverged':>11}  feasible"
+    ]
+    for r in result.trials:
+        e2e = [v for v in r.end_to_end if v is not None]
+        worst = f"{100 * min(e2e):.1f} %" if len(e2e) == len(r.end_to_end) else "-"
+        mark = "*" if r.number == result.best_number else " "
+        lines.append(
+            f"{r.number:>4}{mark}  {list(r.nodes)!s:<22}  {r.cost:>9.0f}  {r.episodes:>9.0f}  "
+            f"{r.evaluations:>11.0f}  {worst:>9}  {100 * r.unconverged_fraction:>9.1f} %  "
+            f"{'yes' if r.feasible else 'no'}"
+        )
+    return "\n".join(lines)
