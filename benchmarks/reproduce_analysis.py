@@ -115,12 +115,16 @@ def policy(level: LevelData, q: NDArray[np.float64]) -> NDArray[np.int64]:
 def entry_nodes(run: RunData) -> list[NDArray[np.int64]]:
     """For each level, the distinct nodes the hierarchical controller enters it at."""
     lo, hi = run.domain
-    steps = run.config.learning.max_steps
     entries = [np.arange(run.levels[0].nodes.shape[0], dtype=np.int64)]
     for a, b in zip(run.levels[:-1], run.levels[1:], strict=True):
         noted = np.ascontiguousarray(a.neighbors < 0)
         out, _, end = rollout_outcomes(
-            np.ascontiguousarray(a.q), noted, a.neighbors, a.goal, entries[-1], steps
+            np.ascontiguousarray(a.q),
+            noted,
+            a.neighbors,
+            a.goal,
+            entries[-1],
+            run.config.level_learning(a.level).max_steps,
         )
         ends = end[out == 1]
         nxt = np.asarray(nearest_nodes(b.nodes, a.nodes[ends], lo, hi), dtype=np.int64)
@@ -146,12 +150,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     gammas = [float(g) for g in args.gammas.split(",")]
     cfg = runs[0].config
-    g, steps, lr, gamma0 = (
-        cfg.goal.target,
-        cfg.learning.max_steps,
-        cfg.learning.learning_rate,
-        cfg.learning.discount,
-    )
+    g = cfg.goal.target
+
+    # learning settings of each level (a per-level list is resolved; scalars apply to all)
+    def steps_of(level: int) -> int:
+        return cfg.level_learning(level).max_steps
+
+    def gamma_of(level: int) -> float:
+        return cfg.level_learning(level).discount
+
+    def lr_of(level: int) -> float:
+        return cfg.level_learning(level).learning_rate
+
+    def shown(value: object) -> str:
+        return f"{value:g}" if isinstance(value, float) else str(list(value))  # type: ignore[call-overload]
+
+    gamma0_text = shown(cfg.learning.discount)
+    lr_text = shown(cfg.learning.learning_rate)
     same = all(
         np.array_equal(r.levels[j].nodes, runs[0].levels[j].nodes)
         for r in runs
@@ -172,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         cells = []
         for gm in gammas:
             qs = q_star(lev, g, gm)
-            cells.append(f"{100 * success(lev, qs, nongoal, steps):.2f} %")
+            cells.append(f"{100 * success(lev, qs, nongoal, steps_of(lev.level)):.2f} %")
         print(
             f"| {lev.level} | {lev.nodes.shape[0]} | {int(lev.goal.sum())} | "
             + " | ".join(cells)
@@ -191,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
                 g,
                 lev.goal_range,
                 nongoal,
-                steps,
+                steps_of(lev.level),
             )
             if sum(v for k, v in kinds.items() if k != "success"):
                 ex = ", ".join(
@@ -211,13 +226,13 @@ def main(argv: list[str] | None = None) -> int:
 
     # 2. learned Q per seed
     print(
-        f"### 2. Learned greedy policies (exact, all non-goal nodes vs entry nodes; Q* at gamma {gamma0:g})\n"
+        f"### 2. Learned greedy policies (exact, all non-goal nodes vs entry nodes; Q* at gamma {gamma0_text})\n"
     )
     print(
         "| seed | level | stop | exact success, all non-goal starts | failures (all starts) | entry nodes | success from entry nodes | same action as Q* |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    qstars = {lev.level: q_star(lev, g, gamma0) for lev in first.levels}
+    qstars = {lev.level: q_star(lev, g, gamma_of(lev.level)) for lev in first.levels}
     summary_rows: dict[int, list[tuple[float, float]]] = {}
     for run in runs:
         entries = entry_nodes(run)
@@ -225,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
             nongoal = np.flatnonzero(~lev.goal).astype(np.int64)
             ent_ng = ent[~lev.goal[ent]]
             pi = policy(lev, lev.q)
+            steps = steps_of(lev.level)
             kinds, _ = classify(
                 pi, lev.neighbors, lev.goal, lev.values, g, lev.goal_range, nongoal, steps
             )
@@ -254,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     nongoal = np.flatnonzero(~lev.goal).astype(np.int64)
     noted = np.ascontiguousarray(lev.neighbors < 0)
     out, _, _ = rollout_outcomes(
-        np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal, nongoal, steps
+        np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal, nongoal, steps_of(lev.level)
     )
     fail = nongoal[out != 1]
     d = np.abs(lev.values - g)
@@ -267,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
 
     # 3. updates per state-action pair
-    print(f"### 3. Q updates per non-goal state-action pair (learning rate {lr:g})\n")
+    print(f"### 3. Q updates per non-goal state-action pair (learning rate {lr_text})\n")
     print(
         "| level | pairs | updates per pair, median [min, max] | (1 - lr)^k left of an initial error |"
     )
@@ -279,13 +295,14 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(
             f"| {lev.level} | {pairs} | {np.median(k):.1f} [{k.min():.1f}, {k.max():.1f}] | "
-            f"{(1 - lr) ** np.median(k):.2f} |"
+            f"{(1 - lr_of(lev.level)) ** np.median(k):.2f} |"
         )
     print()
 
     # 4. carry-over into the last level
     if len(first.levels) >= 2:
         a, b = first.levels[-2], first.levels[-1]
+        gamma0, steps = gamma_of(b.level), steps_of(b.level)
         lo, hi = first.domain
         ratio = spacing_ratio(a.nodes.shape[0], a.region, b.nodes.shape[0], b.region)
         print(

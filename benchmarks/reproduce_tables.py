@@ -110,7 +110,7 @@ def exact_level_success(run_dir: Path) -> list[float]:
             lev.neighbors,
             lev.goal,
             ng,
-            run.config.learning.max_steps,
+            run.config.level_learning(lev.level).max_steps,
         )
         out.append(float(np.mean(o == 1)))
     return out
@@ -307,8 +307,11 @@ ROBUSTNESS = (
 )
 
 
-def worst_vi_success(run_dir: Path, gamma: float) -> float:
-    """Smallest, over the levels, greedy success of Q* (value iteration) from every non-goal node."""
+def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
+    """Smallest, over the levels, greedy success of Q* (value iteration) from every non-goal node.
+
+    ``gamma`` None takes each level's own discount from the run's configuration.
+    """
     from morphq.dp import value_iteration
     from morphq.env import make_mdp
     from morphq.qlearning import rollout_outcomes
@@ -318,7 +321,9 @@ def worst_vi_success(run_dir: Path, gamma: float) -> float:
     worst = 1.0
     for lev in run.levels:
         mdp = make_mdp(lev.values, lev.neighbors, run.config.goal.target, lev.goal_range)
-        q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-13, max_iter=10**6)
+        ll = run.config.level_learning(lev.level)
+        gm = ll.discount if gamma is None else gamma
+        q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gm, tol=1e-13, max_iter=10**6)
         q = np.ascontiguousarray(np.where(lev.neighbors < 0, -1e300, q))
         if mdp.nongoal.size:
             o, _, _ = rollout_outcomes(
@@ -327,7 +332,7 @@ def worst_vi_success(run_dir: Path, gamma: float) -> float:
                 mdp.neighbors,
                 mdp.goal,
                 mdp.nongoal,
-                run.config.learning.max_steps,
+                ll.max_steps,
             )
             worst = min(worst, float(np.mean(o == 1)))
     return worst
@@ -355,10 +360,7 @@ def robustness_table(tuned: ExperimentConfig, root: Path, seeds: tuple[int, ...]
                 )
                 for j in range(max(len(s["levels"]) for s in sums))
             )
-            vi = min(
-                worst_vi_success(root / tag / f"seed{s['seed']}", cfg.learning.discount)
-                for s in sums
-            )
+            vi = min(worst_vi_success(root / tag / f"seed{s['seed']}") for s in sums)
             lines.append(
                 f"| {label} | {method} | {stat([s['total_episodes'] for s in sums])} | {conv} "
                 f"(of {len(sums)}) | {stat([s['aero_evaluations'] for s in sums])} | "
