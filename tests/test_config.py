@@ -6,6 +6,8 @@ import dataclasses
 import pickle
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from morphq.config import (
     ExperimentConfig,
@@ -231,3 +233,23 @@ def test_per_level_list_length_follows_levels() -> None:
 
     lc = LearningConfig(discount=[0.8, 0.9])  # type: ignore[arg-type]
     assert lc.discount == (0.8, 0.9)  # a Python list is stored as a tuple
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    discount=st.lists(st.floats(0.0, 0.999), min_size=3, max_size=3),
+    episodes=st.lists(st.integers(1, 10_000), min_size=3, max_size=3),
+)
+def test_per_level_round_trip_and_entries(discount: list[float], episodes: list[int]) -> None:
+    c = dataclasses.replace(
+        load_config(),
+        learning=dataclasses.replace(
+            load_config().learning, discount=tuple(discount), episodes=tuple(episodes)
+        ),
+    )
+    assert config_from_dict(config_to_dict(c)) == c
+    for j in (1, 2, 3):
+        ll = c.level_learning(j)
+        assert (ll.discount, ll.episodes) == (discount[j - 1], episodes[j - 1])
+        assert ll.max_steps == 200 and ll.learning_rate == 0.01
+    assert c.episode_budget() == sum(episodes)
