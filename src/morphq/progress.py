@@ -80,8 +80,8 @@ class ObserverGroup(NullObserver):
             obs.level_finished(result)
 
 
-def _pct(x: float) -> str:
-    return "-" if not math.isfinite(x) else f"{100 * x:.1f}%"
+def _pct(x: float, digits: int = 1) -> str:
+    return "-" if not math.isfinite(x) else f"{100 * x:.{digits}f}%"
 
 
 class ProgressDisplay(NullObserver):
@@ -157,14 +157,14 @@ class ProgressDisplay(NullObserver):
         if self.bar is not None:
             self.bar.update(max(0, int(record.episode) - self.bar.n))
             self.bar.set_postfix_str(
-                f"success {_pct(float(record.success))}, δπ {_pct(float(record.policy_change))}",
+                f"success {_pct(float(record.success))}, δπ {_pct(float(record.policy_change), 2)}",
                 refresh=False,
             )
 
     def level_finished(self, result: LevelResult) -> None:
         """Complete the level's bar with its final figures and stop reason."""
         success = _pct(float(result.success))
-        change = _pct(float(result.policy_change))
+        change = _pct(float(result.policy_change), 2)  # 4.99 % passes, 5.00 % does not
         text = f"success {success}, delta_pi {change}, {result.stop_reason}"
         if self.bar is not None:
             self.bar.update(max(0, int(result.episodes) - self.bar.n))

@@ -131,7 +131,7 @@ def _table(summary: dict[str, Any]) -> str:
             f"{lv['level']:>5} {lv['nodes']:>6} {lv['goal_range']:>10.4g} "
             f"{lv.get('pseudogoals', '-'):>6} {lv['episodes']:>8} "
             f"{first if first is not None else '-':>10} {_fmt(lv['success']):>8} "
-            f"{_fmt(lv['policy_change']):>8}  {lv['stop_reason']}"
+            f"{_fmt(lv['policy_change'], '.2%'):>8}  {lv['stop_reason']}"
         )
     lines.append(
         f"total: {summary['total_nodes']} nodes, "
