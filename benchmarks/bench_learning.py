@@ -67,8 +67,8 @@ def cli_run(env: dict[str, str]) -> float:
         return time.perf_counter() - t
 
 
-def numba_level(mdp, q0, cfg, seed):  # type: ignore[no-untyped-def]
-    lc, st = cfg.learning, cfg.stopping
+def numba_level(mdp, q0, cfg, seed, level):  # type: ignore[no-untyped-def]
+    lc, st = cfg.learning.at(level), cfg.stopping
     q, noted = q0.copy(), np.zeros(q0.shape, dtype=bool)
     rng = np.random.default_rng(seed)
     done, updates, policy, history = 0, 0, None, []
@@ -157,7 +157,7 @@ def main() -> None:
 
     # 3. the learning loop on level 3's graph
     lev3 = res.levels[2]  # type: ignore[attr-defined]
-    lc = cfg.learning
+    lc = cfg.learning.at(3)
     mdp3 = make_mdp(lev3.values, lev3.neighbors, cfg.goal.target, lev3.goal_range)
     rates = []
     for r in range(reps):
@@ -180,8 +180,9 @@ def main() -> None:
     for lev in res.levels[1:]:  # type: ignore[attr-defined]
         mdp = make_mdp(lev.values, lev.neighbors, cfg.goal.target, lev.goal_range)
         q0 = np.zeros(lev.q.shape)
+        lc = cfg.learning.at(lev.level)
         t_nb, (q_nb, _, upd, hist) = median_time(  # type: ignore[misc]
-            partial(numba_level, mdp, q0, cfg, 7), reps
+            partial(numba_level, mdp, q0, cfg, 7, lev.level), reps
         )
         baseline = partial(
             learn_level,
