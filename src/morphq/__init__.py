@@ -41,6 +41,8 @@ _EXPORTS: dict[str, str] = {
     # extensions: any objective, Gymnasium environment (morphq.gym needs gymnasium)
     "learn_objective": "morphq.objective",
     "MorphingAirfoilEnv": "morphq.gym",
+    # tuning the nodes per level (morphq.tuning needs optuna to run, not to import)
+    "tune_nodes": "morphq.tuning",
 }
 
 __all__ = [
@@ -60,6 +62,7 @@ __all__ = [
     "nearest_nodes",
     "run_experiment",
     "sample_nodes",
+    "tune_nodes",
     "value_iteration",
     "write_run",
 ]
@@ -74,6 +77,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.neighbors import directional_neighbors, nearest_nodes
     from morphq.objective import learn_objective
     from morphq.runio import load_run, write_run
+    from morphq.tuning import tune_nodes
 
 
 assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"
