@@ -183,6 +183,14 @@ def test_interrupted_trial_is_failed_and_rerun(
     assert [t.cost for t in resumed.trials] == [t.cost for t in study4.trials]
 
 
+def test_foreign_study_is_refused(tiny: ExperimentConfig, tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 'foreign.db'}"
+    foreign = optuna.create_study(storage=storage, study_name="mine")
+    foreign.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=1)
+    with pytest.raises(ValueError, match=r"'mine' in sqlite.* holds trials not made by morphq"):
+        tune_nodes(tiny, seeds=SEEDS, trials=1, bounds=BOUNDS, storage=storage, study_name="mine")
+
+
 @pytest.mark.parametrize(
     ("kwargs", "exc", "match"),
     [

@@ -65,6 +65,7 @@ __all__ = [
     "format_trials",
     "objective_weights",
     "parse_bounds",
+    "require_optuna",
     "tune_nodes",
 ]
 
@@ -88,7 +89,14 @@ OBJECTIVES: dict[str, dict[str, float]] = {
 _STUDY_ATTR = "morphq_tuning"
 
 
-def _import_optuna() -> Any:
+def require_optuna() -> Any:
+    """Import and return the ``optuna`` module.
+
+    Raises
+    ------
+    ImportError
+        If Optuna is not installed, naming the install command ``pip install 'morphq[tune]'``.
+    """
     try:
         import optuna
     except ImportError:
@@ -408,7 +416,7 @@ def tune_nodes(
     if not isinstance(name, str) or not name:
         raise ValueError(f"study_name must be a non-empty string, got {study_name!r}")
 
-    optuna = _import_optuna()
+    optuna = require_optuna()
     from optuna.trial import TrialState
 
     spec = {
@@ -434,14 +442,14 @@ def tune_nodes(
         if stored is None:
             if study.get_trials(deepcopy=False):
                 raise ValueError(
-                    f"study {name!r} in {storage} holds trials not made by morphq tune; "
-                    f"choose another study_name"
+                    f"study {name!r} in {storage or 'memory'} holds trials not made by "
+                    f"morphq tune; choose another study_name"
                 )
             study.set_user_attr(_STUDY_ATTR, spec)
         elif stored != spec:
             diff = [k for k in spec if stored.get(k) != spec[k]]
             raise ValueError(
-                f"study {name!r} in {storage} tunes a different {', '.join(diff)}; "
+                f"study {name!r} in {storage or 'memory'} tunes a different {', '.join(diff)}; "
                 f"resume it with the same settings or choose another study_name"
             )
 

@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         from morphq import tuning
         from morphq.tuning import TrialRecord, TuningResult
 
-        tuning._import_optuna()
+        tuning.require_optuna()
     except ImportError as exc:
         raise ValueError(str(exc)) from None
 
