@@ -183,6 +183,66 @@ def test_interrupted_trial_is_failed_and_rerun(
     assert [t.cost for t in resumed.trials] == [t.cost for t in study4.trials]
 
 
+def test_knobs_are_searched_with_the_nodes(tiny: ExperimentConfig, tmp_path: Path) -> None:
+    knobs = {"learning.discount": (0.9, 0.99), "learning.max_steps": (50, 200)}
+    res = tune_nodes(tiny, seeds=(0,), trials=3, bounds=BOUNDS, knobs=knobs)
+    for t in res.trials:
+        values = dict(t.knobs)
+        assert 0.9 <= values["learning.discount"] <= 0.99
+        assert isinstance(values["learning.max_steps"], int)
+        assert 50 <= values["learning.max_steps"] <= 200
+        cfg = with_overrides(
+            tiny,
+            [
+                f"grid.nodes={list(t.nodes)}",
+                f"learning.discount={values['learning.discount']!r}",
+                f"learning.max_steps={values['learning.max_steps']}",
+            ],
+        )
+        run = run_one(cfg, 0)
+        assert t.cost == run["total_episodes"] + run["aero_evaluations"]
+    assert res.best_config is not None and res.best_knobs is not None
+    assert res.best_config.learning.discount == res.best_knobs["learning.discount"]
+    assert res.best_config.learning.max_steps == res.best_knobs["learning.max_steps"]
+    assert "learning.discount" in format_trials(res).splitlines()[0]
+    # the knobs are part of what a stored study tunes
+    storage = f"sqlite:///{tmp_path / 'k.db'}"
+    tune_nodes(tiny, seeds=(0,), trials=1, bounds=BOUNDS, knobs=knobs, storage=storage)
+    with pytest.raises(ValueError, match="tunes a different knobs"):
+        tune_nodes(tiny, seeds=(0,), trials=2, bounds=BOUNDS, storage=storage)
+
+
+@pytest.mark.parametrize(
+    ("knobs", "exc", "match"),
+    [
+        ({"grid.nodes": (2, 3)}, ValueError, "other than grid.nodes .* got 'grid.nodes'"),
+        ({"multiresolution.levels": (2, 3)}, ValueError, "got 'multiresolution.levels'"),
+        ({"learning.nope": (1, 2)}, ValueError, "scalar numeric settings .* 'learning.nope'"),
+        ({"grid.method": (1, 2)}, ValueError, r"got 'grid.method' \(value 'halton'\)"),
+        ({"learning.discount": (0.99, 0.9)}, ValueError, "lo <= hi, got 0.99:0.9"),
+        ({"learning.discount": (0.9, 1.5)}, ValueError, r"learning.discount must be in \[0, 1\)"),
+        ({"learning.max_steps": (1.5, 3)}, TypeError, r"knob learning.max_steps \(lo\) must be"),
+        ({"learning.discount": (0.9,)}, ValueError, "must be \\(lo, hi\\)"),
+    ],
+)
+def test_bad_knobs(tiny: ExperimentConfig, knobs: dict, exc: type[Exception], match: str) -> None:
+    with pytest.raises(exc, match=match):
+        tune_nodes(tiny, seeds=SEEDS, trials=1, bounds=BOUNDS, knobs=knobs)
+
+
+def test_parse_knobs() -> None:
+    from morphq.commands.tune import parse_knobs
+
+    assert parse_knobs(["learning.discount=0.9:0.99", "learning.max_steps=50:200"]) == {
+        "learning.discount": (0.9, 0.99),
+        "learning.max_steps": (50, 200),
+    }
+    assert isinstance(parse_knobs(["learning.max_steps=50:200"])["learning.max_steps"][0], int)
+    for bad in ["learning.discount", "learning.discount=0.9", "=1:2", "x=a:b"]:
+        with pytest.raises(ValueError, match=r"--knob takes section\.key=lo:hi"):
+            parse_knobs([bad])
+
+
 def test_foreign_study_is_refused(tiny: ExperimentConfig, tmp_path: Path) -> None:
     storage = f"sqlite:///{tmp_path / 'foreign.db'}"
     foreign = optuna.create_study(storage=storage, study_name="mine")
@@ -247,6 +307,7 @@ def test_cli_writes_tuning_json_and_loadable_best_toml(
     assert doc["best"] == {
         "number": study4.best_number,
         "nodes": list(study4.best_nodes or ()),
+        "knobs": {},
         "cost": study4.best_cost,
     }
     best = load_config(tmp_path / "out" / "best.toml")

@@ -27,6 +27,10 @@ infeasible ones by their total violation, while the recorded cost stays the real
 is the feasible trial of least cost (the lowest trial number among ties), computed here from
 the recorded trials.
 
+Other numeric settings can be searched along with the nodes (``knobs``): a scalar
+``section.key`` of the configuration, drawn uniformly within given bounds (an integer for an
+integer setting, a float for a float one).
+
 Determinism: the trials are a function of ``sampler_seed``, the seeds, the bounds and the
 configuration. Before each trial a fresh ``TPESampler`` is seeded from ``(sampler_seed, k)``,
 ``k`` the number of complete trials so far; since TPE otherwise depends only on the complete
@@ -194,6 +198,7 @@ class TrialRecord:
 
     number: int
     nodes: tuple[int, ...]
+    knobs: tuple[tuple[str, float | int], ...]
     cost: float
     feasible: bool
     costs: tuple[float, ...]
@@ -209,6 +214,7 @@ class TrialRecord:
         return {
             "number": self.number,
             "nodes": list(self.nodes),
+            "knobs": dict(self.knobs),
             "cost": self.cost,
             "feasible": self.feasible,
             "episodes": self.episodes,
@@ -233,6 +239,7 @@ class TuningResult:
     config: ExperimentConfig
     seeds: tuple[int, ...]
     bounds: tuple[tuple[int, int], ...]
+    knobs: dict[str, tuple[float, float]]
     weights: dict[str, float]
     min_success: float
     sampler_seed: int
@@ -241,6 +248,7 @@ class TuningResult:
     trials: tuple[TrialRecord, ...]
     best_number: int | None
     best_nodes: tuple[int, ...] | None
+    best_knobs: dict[str, float | int] | None
     best_cost: float | None
     best_config: ExperimentConfig | None
 
@@ -251,6 +259,7 @@ class TuningResult:
             "storage": self.storage,
             "seeds": list(self.seeds),
             "bounds": [list(b) for b in self.bounds],
+            "knobs": {k: list(v) for k, v in self.knobs.items()},
             "objective": dict(self.weights),
             "min_success": self.min_success,
             "sampler_seed": self.sampler_seed,
@@ -260,14 +269,55 @@ class TuningResult:
             else {
                 "number": self.best_number,
                 "nodes": list(self.best_nodes or ()),
+                "knobs": dict(self.best_knobs or {}),
                 "cost": self.best_cost,
             },
             "trials": [t.as_dict() for t in self.trials],
         }
 
 
-def _nodes_config(config: ExperimentConfig, nodes: Sequence[int]) -> ExperimentConfig:
-    return with_overrides(config, [f"grid.nodes=[{', '.join(str(int(n)) for n in nodes)}]"])
+def _trial_config(
+    config: ExperimentConfig,
+    nodes: Sequence[int],
+    knobs: Mapping[str, float | int] | Sequence[tuple[str, float | int]] = (),
+) -> ExperimentConfig:
+    items = knobs.items() if isinstance(knobs, Mapping) else knobs
+    overrides = [f"grid.nodes=[{', '.join(str(int(n)) for n in nodes)}]"]
+    overrides += [f"{key}={value!r}" for key, value in items]
+    return with_overrides(config, overrides)
+
+
+#: Settings that cannot be knobs: the nodes are tuned anyway, the level count fixes the bounds.
+_NOT_KNOBS = ("grid.nodes", "multiresolution.levels")
+
+
+def _check_knobs(
+    config: ExperimentConfig, knobs: Mapping[str, Sequence[float]] | None
+) -> dict[str, tuple[float, float]]:
+    """Validate ``{"section.key": (lo, hi)}``: scalar numeric settings, bounds valid for them."""
+    out: dict[str, tuple[float, float]] = {}
+    for key, pair in (knobs or {}).items():
+        section, dot, sub = str(key).partition(".")
+        value = getattr(getattr(config, section, None), sub, None) if dot else None
+        if key in _NOT_KNOBS or isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(
+                f"knobs must be scalar numeric settings section.key other than "
+                f"{' and '.join(_NOT_KNOBS)}, got {key!r} (value {value!r})"
+            )
+        if len(pair) != 2:
+            raise ValueError(f"knob {key} bounds must be (lo, hi), got {pair!r}")
+        if isinstance(value, int):
+            lo: float = check_int(f"knob {key} (lo)", pair[0])
+            hi: float = check_int(f"knob {key} (hi)", pair[1])
+        else:
+            lo = check_range(f"knob {key} (lo)", pair[0])
+            hi = check_range(f"knob {key} (hi)", pair[1])
+        if hi < lo:
+            raise ValueError(f"knob {key} bounds must have lo <= hi, got {lo}:{hi}")
+        for v in (lo, hi):
+            with_overrides(config, [f"{key}={v!r}"])  # out of the setting's range: its error
+        out[str(key)] = (lo, hi)
+    return out
 
 
 def _evaluate(
@@ -303,6 +353,7 @@ def _record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
     return TrialRecord(
         number=int(trial.number),
         nodes=tuple(int(n) for n in ua["nodes"]),
+        knobs=tuple((str(k), v) for k, v in ua.get("knobs", {}).items()),
         cost=float(trial.values[0]),
         feasible=shortfall <= 0.0 and unconverged <= 0.0,
         costs=tuple(float(c) for c in ua["costs"]),
@@ -340,6 +391,7 @@ def tune_nodes(
     seeds: Sequence[int],
     trials: int,
     bounds: Sequence[Sequence[int]],
+    knobs: Mapping[str, Sequence[float]] | None = None,
     objective: str | Mapping[str, float] = "episodes+evaluations",
     min_success: float = 0.98,
     jobs: int = 1,
@@ -363,6 +415,11 @@ def tune_nodes(
     bounds : sequence of (lo, hi)
         Inclusive node-count bounds per level (one pair per level, ``2 <= lo <= hi``); a
         level's count is drawn log-uniformly between them (``lo == hi`` fixes it).
+    knobs : mapping, optional
+        Other settings searched with the nodes, ``{"section.key": (lo, hi)}``: scalar numeric
+        settings of ``config`` (not ``grid.nodes`` or ``multiresolution.levels``), drawn
+        uniformly in ``[lo, hi]``, as integers for an integer setting
+        (``{"learning.discount": (0.9, 0.99)}``).
     objective : str or mapping
         ``"episodes+evaluations"`` (default: ``total_episodes + aero_evaluations``),
         ``"episodes"``, ``"evaluations"``, or weights ``{figure: w >= 0}`` on
@@ -401,6 +458,7 @@ def tune_nodes(
     """
     levels = config.multiresolution.levels
     bounds_t = _check_bounds(bounds, levels)
+    knobs_t = _check_knobs(config, knobs)
     seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
     if not seeds_t:
         raise ValueError("seeds must list at least one seed, got none")
@@ -423,6 +481,7 @@ def tune_nodes(
         "config": config_to_dict(config),
         "seeds": list(seeds_t),
         "bounds": [list(b) for b in bounds_t],
+        "knobs": {k: list(v) for k, v in knobs_t.items()},
         "objective": weights,
         "min_success": min_success,
         "sampler_seed": sampler_seed,
@@ -464,6 +523,7 @@ def tune_nodes(
                 config=config,
                 seeds=seeds_t,
                 bounds=bounds_t,
+                knobs=knobs_t,
                 weights=weights,
                 min_success=min_success,
                 sampler_seed=sampler_seed,
@@ -472,8 +532,9 @@ def tune_nodes(
                 trials=records,
                 best_number=None if best is None else best.number,
                 best_nodes=None if best is None else best.nodes,
+                best_knobs=None if best is None else dict(best.knobs),
                 best_cost=None if best is None else best.cost,
-                best_config=None if best is None else _nodes_config(config, best.nodes),
+                best_config=None if best is None else _trial_config(config, best.nodes, best.knobs),
             )
 
         if jobs > 1:
@@ -487,8 +548,16 @@ def tune_nodes(
                     trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
                     for j, (lo, hi) in enumerate(bounds_t)
                 ]
+                values: dict[str, float | int] = {
+                    key: (
+                        trial.suggest_int(key, int(lo), int(hi))
+                        if isinstance(lo, int)
+                        else trial.suggest_float(key, lo, hi)
+                    )
+                    for key, (lo, hi) in knobs_t.items()
+                }
                 attrs = _trial_attrs(
-                    config, nodes, seeds_t, levels, weights, min_success, pool, complete()
+                    config, nodes, values, seeds_t, levels, weights, min_success, pool, complete()
                 )
                 for key, value in attrs.items():
                     trial.set_user_attr(key, value)
@@ -511,6 +580,7 @@ def tune_nodes(
 def _trial_attrs(
     config: ExperimentConfig,
     nodes: Sequence[int],
+    knobs: Mapping[str, float | int],
     seeds: Sequence[int],
     levels: int,
     weights: Mapping[str, float],
@@ -518,11 +588,12 @@ def _trial_attrs(
     pool: cf.Executor | None,
     done: Sequence[Any],
 ) -> dict[str, Any]:
-    """User attributes of a trial: reused from a complete trial of the same nodes, else run."""
+    """User attributes of a trial: reused from a complete trial of the same values, else run."""
     for t in done:
-        if list(t.user_attrs.get("nodes", ())) == list(nodes):
-            return dict(t.user_attrs)  # runs are deterministic: the same nodes, the same runs
-    cfg = _nodes_config(config, nodes)
+        ua = t.user_attrs
+        if list(ua.get("nodes", ())) == list(nodes) and ua.get("knobs", {}) == dict(knobs):
+            return dict(ua)  # runs are deterministic: the same settings, the same runs
+    cfg = _trial_config(config, nodes, knobs)
     if pool is None:
         summaries = [run_one(cfg, s) for s in seeds]
     else:
@@ -530,6 +601,7 @@ def _trial_attrs(
     ev = _evaluate(summaries, levels, weights)
     e2e = [0.0 if v is None else v for v in ev["end_to_end"]]
     ev["nodes"] = [int(n) for n in nodes]
+    ev["knobs"] = dict(knobs)
     ev["success_shortfall"] = float(min_success - min(e2e))
     if not all(math.isfinite(c) for c in ev["costs"]):
         raise ValueError(f"the cost of nodes {list(nodes)} is not finite: {ev['costs']}")
@@ -538,17 +610,24 @@ def _trial_attrs(
 
 def format_trials(result: TuningResult) -> str:
     """A plain-text table of the trials, the best marked with ``*``."""
+    names = list(result.knobs)
     lines = [
         f"{'trial':>5}  {'nodes':<22}  {'cost':>9}  {'episodes':>9}  {'evaluations':>11}  "
-        f"{'worst e2e':>9}  {'unconverged':>11}  feasible"
+        f"{'worst e2e':>9}  {'unconverged':>11}  feasible" + "".join(f"  {k:>12}" for k in names)
     ]
     for r in result.trials:
         e2e = [v for v in r.end_to_end if v is not None]
         worst = f"{100 * min(e2e):.1f} %" if len(e2e) == len(r.end_to_end) else "-"
         mark = "*" if r.number == result.best_number else " "
+        values = dict(r.knobs)
+        knob_cells = "".join(f"  {float(values.get(k, math.nan)):>12.6g}" for k in names)
         lines.append(
             f"{r.number:>4}{mark}  {list(r.nodes)!s:<22}  {r.cost:>9.0f}  {r.episodes:>9.0f}  "
             f"{r.evaluations:>11.0f}  {worst:>9}  {100 * r.unconverged_fraction:>9.1f} %  "
-            f"{'yes' if r.feasible else 'no'}"
+            + (
+                f"{'yes' if r.feasible else 'no':<8}{knob_cells}"
+                if names
+                else ("yes" if r.feasible else "no")
+            )
         )
     return "\n".join(lines)

@@ -47,6 +47,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "(default: a quarter to twice each level's configured nodes)",
     )
     p.add_argument(
+        "--knob",
+        dest="knobs",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI",
+        help="also search a scalar numeric setting, e.g. learning.discount=0.9:0.99 "
+        "(uniform; integers for an integer setting; repeatable)",
+    )
+    p.add_argument(
         "--objective",
         default="episodes+evaluations",
         help="episodes+evaluations (default), episodes, evaluations, or weights like "
@@ -93,6 +102,29 @@ def parse_objective(text: str) -> str | dict[str, float]:
                 f"--objective weights must be figure=number separated by commas, got {text!r}"
             ) from None
     return weights
+
+
+def parse_knobs(items: list[str]) -> dict[str, tuple[float, float]]:
+    """``["learning.discount=0.9:0.99"]`` -> ``{"learning.discount": (0.9, 0.99)}``.
+
+    Bounds written as integers (``learning.max_steps=100:300``) stay integers.
+    """
+    knobs: dict[str, tuple[float, float]] = {}
+    for item in items:
+        key, _, rng = item.partition("=")
+        lo_s, sep, hi_s = rng.partition(":")
+        try:
+            if not key.strip() or not sep:
+                raise ValueError
+            pair = tuple(
+                int(v) if v.strip().lstrip("-").isdigit() else float(v) for v in (lo_s, hi_s)
+            )
+        except ValueError:
+            raise ValueError(
+                f"--knob takes section.key=lo:hi (e.g. learning.discount=0.9:0.99), got {item!r}"
+            ) from None
+        knobs[key.strip()] = (pair[0], pair[1])
+    return knobs
 
 
 def default_bounds(nodes: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
@@ -153,8 +185,9 @@ def run(args: argparse.Namespace) -> int:
             if res.best_number is None
             else (f"best {res.best_cost:g} (trial {res.best_number})")
         )
+        knobs = "".join(f", {k} {v:.6g}" for k, v in rec.knobs)
         print(
-            f"[{len(res.trials)}/{trials}] trial {rec.number}: nodes {list(rec.nodes)}, "
+            f"[{len(res.trials)}/{trials}] trial {rec.number}: nodes {list(rec.nodes)}{knobs}, "
             f"cost {rec.cost:g} (episodes {rec.episodes:g}, evaluations {rec.evaluations:g}), "
             f"{why}; {best}",
             file=sys.stderr,
@@ -166,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
         seeds=seeds,
         trials=trials,
         bounds=bounds,
+        knobs=parse_knobs(args.knobs),
         objective=parse_objective(args.objective),
         min_success=args.min_success,
         jobs=jobs,
@@ -189,14 +223,17 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_NO_FEASIBLE
     header = (
         f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
-        f"nodes {list(result.best_nodes or ())}, median cost {result.best_cost:g} over seeds "
+        f"nodes {list(result.best_nodes or ())}"
+        + "".join(f", {k} = {v!r}" for k, v in (result.best_knobs or {}).items())
+        + f", median cost {result.best_cost:g} over seeds "
         f"{list(result.seeds)}.\n"
     )
     with atomic_write(out / "best.toml") as fh:
         fh.write((header + tomli_w.dumps(config_to_dict(result.best_config))).encode("utf-8"))
     print(
-        f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}, "
-        f"cost {result.best_cost:g}\nwrote {out / 'tuning.json'} and {out / 'best.toml'} "
+        f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
+        + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())
+        + f", cost {result.best_cost:g}\nwrote {out / 'tuning.json'} and {out / 'best.toml'} "
         f"(morphq learn --config {out / 'best.toml'})"
     )
     return 0
