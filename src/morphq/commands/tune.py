@@ -38,7 +38,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="override a configuration key, e.g. learning.discount=0.9 (repeatable)",
     )
     p.add_argument("--seeds", default="0-4", help="seeds every trial runs (default: 0-4)")
-    p.add_argument("--trials", type=int, default=30, help="trials in the study (default: 30)")
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=30,
+        help="complete trials the study should hold; a resumed study runs only the missing "
+        "ones (default: 30)",
+    )
     p.add_argument(
         "--bounds",
         default=None,
