@@ -450,9 +450,9 @@ def tune_nodes(
     Raises
     ------
     ValueError
-        For bad bounds, seeds, trials, objective, or a stored study of the same name that
-        tunes something else (another configuration, seeds, bounds, objective, min_success
-        or sampler seed).
+        For bad bounds, knobs, seeds, trials, objective, or a stored study of the same name
+        that tunes something else (another configuration, seeds, bounds, knobs, objective,
+        min_success or sampler seed).
     ImportError
         If Optuna is not installed (``pip install 'morphq[tune]'``).
     """
