@@ -90,7 +90,36 @@ def main() -> None:
             for j in range(len(ok[0]["levels"]))
         )
         print(f"| {label} | [{reg[0][1]:.3f}, {reg[1][1]:.3f}] (seed 0) | {pg} |")
-    path = save(args.out, "beyond_goals", {"runs": res})
+    fixes = {
+        "cl = 0.5, discount 0.99": ["learning.discount=0.99"],
+        "cl = 0.5, discount 0.995": ["learning.discount=0.995"],
+        "cl = 0.5, scrambled_halton": ["grid.method=scrambled_halton"],
+        "cl = 0.5, nodes [100, 200, 800]": ["grid.nodes=[100, 200, 800]"],
+        "cl = 0.5, nodes [181, 359, 600]": ["grid.nodes=[181, 359, 600]"],
+    }
+    fres = run_cases(
+        {k: with_overrides(tuned, ["goal.target=0.5", *v]) for k, v in fixes.items()},
+        seeds,
+        args.jobs,
+    )
+    print("\n## cl = 0.5: what must change\n")
+    print(HEADER.replace("| case |", "| variant |"))
+    for label, runs in fres.items():
+        print(row(label, runs))
+    gres = run_cases(
+        {
+            f"{k}, discount 0.99": with_overrides(cfg, ["learning.discount=0.99"])
+            for k, cfg in cases.items()
+            if k != "cl = 0.1"
+        },
+        seeds,
+        args.jobs,
+    )
+    print("\n## Discount 0.99 on every goal\n")
+    print(HEADER.replace("| case |", "| goal |"))
+    for label, runs in gres.items():
+        print(row(label, runs))
+    path = save(args.out, "beyond_goals", {"runs": res, "fixes": fres, "discount_0.99": gres})
     print(f"\nraw results: {path}")
 
 
