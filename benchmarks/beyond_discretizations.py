@@ -12,12 +12,43 @@ every level with end-to-end success >= 98 % (a coarse search over n).
 from __future__ import annotations
 
 import statistics
+from typing import Any
 
 from beyond_common import HEADER, parser, passes, row, run_cases, save, spread, versions
 from morphq.config import load_config, with_overrides
 
 METHODS = ("halton", "scrambled_halton", "sobol", "random", "lattice")
 SEARCH = (30, 40, 50, 60, 80, 100, 120, 150, 200)
+
+
+def failure_table(sres: dict[str, list[dict[str, Any]]]) -> None:
+    """Print the coverage and pseudogoals of the search runs that failed beside those that passed."""
+    print("\n## Search runs that failed vs passed (randomised generators, all n pooled)\n")
+    print(
+        "| generator | runs failed / passed | n of the failures | level-1 CD, failed vs passed "
+        "| level-1 max NN spacing / ideal | level-1 pseudogoals | last-level pseudogoals |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for m in ("scrambled_halton", "sobol", "random"):
+        groups: dict[bool, list[tuple[int, dict[str, Any]]]] = {True: [], False: []}
+        for n in SEARCH:
+            for r in sres[f"{m} n={n}"]:
+                if "error" not in r:
+                    groups[passes([r])].append((n, r))
+        fail, ok = groups[False], groups[True]
+
+        def med(runs: list[tuple[int, dict[str, Any]]], f: object) -> str:
+            return f"{statistics.median(f(r) for _, r in runs):.3g}" if runs else "-"  # type: ignore[operator]
+
+        cells = [
+            (lambda r: r["l1_coverage"]["discrepancy"]),
+            (lambda r: r["l1_coverage"]["max_spacing"] / r["l1_coverage"]["ideal_spacing"]),
+            (lambda r: r["levels"][0]["pseudogoals"]),
+            (lambda r: r["levels"][-1]["pseudogoals"]),
+        ]
+        text = " | ".join(f"{med(fail, f)} vs {med(ok, f)}" for f in cells)
+        ns = sorted({n for n, _ in fail})
+        print(f"| {m} | {len(fail)} / {len(ok)} | {ns} | {text} |")
 
 
 def main() -> None:
@@ -108,6 +139,7 @@ def main() -> None:
         runs = sres[f"{m} n={n}"]
         total = statistics.median(r["total_nodes"] for r in runs)
         print(row(f"{m}, n={n} ({total:g})", runs))
+    failure_table(sres)
     path = save(args.out, "beyond_discretizations", {"same": res, "search": sres})
     print(f"\nraw results: {path}")
 
