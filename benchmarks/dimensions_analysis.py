@@ -5,7 +5,8 @@ Reads the run directories of studies (``<study>/seed<N>/``, written by ``morphq 
 its first run:
 
 - nodes, pseudogoals and goal range gr_j;
-- the region R_j: its width per state axis as a fraction of D's, and its volume fraction;
+- the region R_j: its width per state axis as a fraction of D's (first run), and its volume
+  fraction (median over the runs);
 - **reachable**: the share of non-goal nodes from which some pseudogoal can be reached at all
   on the directional-neighbour graph (a backwards breadth-first search from the pseudogoals,
   any number of steps): what the graph itself allows;
@@ -17,7 +18,9 @@ its first run:
   the runs, from every non-goal node and from the entry nodes only (the nodes the
   hierarchical controller enters the level at).
 
-Boundaries are treated as noted (as in benchmarks/reproduce_analysis.py).
+With a randomised generator (scrambled Halton) every run has its own node sets, and every
+column is a median [min, max] over the runs' graphs; with one graph for all runs the graph
+columns come from it. Boundaries are treated as noted (as in benchmarks/reproduce_analysis.py).
 
 Usage::
 
@@ -121,11 +124,19 @@ def analyse(study: Path, gammas: list[float]) -> None:
     g = cfg.goal.target
     lo, hi = first.domain
     width = hi - lo
+    same_graphs = all(
+        len(r.levels) == len(first.levels)
+        and all(
+            np.array_equal(a.nodes, b.nodes) for a, b in zip(r.levels, first.levels, strict=False)
+        )
+        for r in runs[1:]
+    )
     print(
         f"\n#### {study.name}: {len(runs)} runs, state {list(cfg.problem.state)}, "
         f"nodes {list(cfg.grid.nodes)}, grid {cfg.grid.method}, learning rate "
         f"{cfg.learning.learning_rate}, discount {cfg.learning.discount}, carry-over "
-        f"{cfg.multiresolution.carry_over}\n"
+        f"{cfg.multiresolution.carry_over}, margin {cfg.multiresolution.margin}; "
+        f"{'one graph for all runs' if same_graphs else 'a graph per run'}\n"
     )
     print(
         "| level | nodes | pseudogoals | gr_j | region width / D per axis | region volume / D | "
@@ -137,30 +148,44 @@ def analyse(study: Path, gammas: list[float]) -> None:
     entries = [entry_nodes(r) for r in runs]
     for j, lev in enumerate(first.levels):
         steps = cfg.level_learning(lev.level).max_steps
-        nongoal = np.flatnonzero(~lev.goal).astype(np.int64)
         frac = (lev.region[1] - lev.region[0]) / width
-        n_goal = int(lev.goal.sum())
-        if n_goal:
-            reach = float(np.mean(reachable(lev.neighbors, lev.goal)[nongoal]))
-            vi = [exact_success(lev, q_star(lev, g, gm), nongoal, steps) for gm in gammas]
-        else:
-            reach, vi = 0.0, [0.0] * len(gammas)
-        all_s: list[float] = []
-        ent_s: list[float] = []
+        cols: dict[str, list[float]] = {k: [] for k in ("pg", "vol", "reach", "all", "ent")}
+        vi: list[list[float]] = [[] for _ in gammas]
         for run, ent in zip(runs, entries, strict=True):
-            if j >= len(run.levels) or not run.levels[j].goal.any():
+            if j >= len(run.levels):
                 continue
             rl = run.levels[j]
             ng = np.flatnonzero(~rl.goal).astype(np.int64)
-            all_s.append(exact_success(rl, rl.q, ng, steps))
+            cols["pg"].append(float(rl.goal.sum()))
+            cols["vol"].append(float(np.prod((rl.region[1] - rl.region[0]) / width)))
+            if not rl.goal.any():  # no pseudogoal: nothing can succeed
+                for k in ("reach", "all", "ent"):
+                    cols[k].append(0.0)
+                for lst in vi:
+                    lst.append(0.0)
+                continue
+            if same_graphs and run is not first:
+                pass  # one graph: the graph columns come from the first run only
+            else:
+                cols["reach"].append(float(np.mean(reachable(rl.neighbors, rl.goal)[ng])))
+                for lst, gm in zip(vi, gammas, strict=True):
+                    lst.append(exact_success(rl, q_star(rl, g, gm), ng, steps))
+            cols["all"].append(exact_success(rl, rl.q, ng, steps))
             e = ent[j][~rl.goal[ent[j]]]
-            ent_s.append(exact_success(rl, rl.q, e, steps) if e.size else 1.0)
+            cols["ent"].append(exact_success(rl, rl.q, e, steps) if e.size else 1.0)
+        pg = np.asarray(cols["pg"])
+        vol = np.asarray(cols["vol"])
+        pg_text = (
+            f"{np.median(pg):.0f}"
+            if pg.min() == pg.max()
+            else f"{np.median(pg):.0f} [{pg.min():.0f}, {pg.max():.0f}]"
+        )
         print(
-            f"| {lev.level} | {lev.nodes.shape[0]} | {n_goal} | {lev.goal_range:.4g} | "
+            f"| {lev.level} | {lev.nodes.shape[0]} | {pg_text} | {lev.goal_range:.4g} | "
             + ", ".join(f"{f:.2f}" for f in frac)
-            + f" | {np.prod(frac):.3f} | {100 * reach:.1f} % | "
-            + " | ".join(f"{100 * s:.1f} %" for s in vi)
-            + f" | {_mmm(all_s)} % | {_mmm(ent_s)} % |"
+            + f" | {np.median(vol):.3f} | {_mmm(cols['reach'])} % | "
+            + " | ".join(f"{_mmm(lst)} %" for lst in vi)
+            + f" | {_mmm(cols['all'])} % | {_mmm(cols['ent'])} % |"
         )
 
 
