@@ -6,9 +6,13 @@ Needs Debian's ``xfoil``. (1) On the paper's box, seed 0: the run stops at level
 level-1 nodes where viscous XFOIL does not converge (NaN); the error and those nodes are
 printed. (2) On the box with camber limited to [0, 2] % (the cl = 0.3 ridge lies at 0.68-0.74 %
 camber in viscous XFOIL; the non-converging nodes at > 2.4 %), tuned with each model as the
-environment over the seeds. The runs are serial and share one model per case (one cache), so
-XFOIL analyses each node once over all seeds: with unscrambled Halton every seed has the same
-nodes. "aero evaluations" is therefore the seed-0 run's count (later seeds hit the cache).
+environment over the seeds (viscous XFOIL fails there too: its non-converged points are
+scattered, not confined to high camber). (3) On the paper's box, viscous XFOIL wrapped in
+NaNFilled, a declared benchmark-side workaround that gives each non-converged point the
+inverse-distance-weighted coefficients of its 4 nearest converged nodes. The runs are serial
+and share one model per case (one cache), so XFOIL analyses each node once over all seeds:
+with unscrambled Halton every seed has the same nodes. "aero evaluations" is therefore the
+seed-0 run's count (later seeds hit the cache), and wall times after seed 0 are cache hits.
 """
 
 from __future__ import annotations
@@ -25,6 +29,44 @@ from morphq.config import load_config, with_overrides
 from morphq.grids import coverage, sample_nodes
 from morphq.multires import run_experiment
 from morphq.runio import summary_dict
+
+
+class NaNFilled:
+    """A benchmark-side workaround, not physics: an aerodynamic model whose non-converged
+    (NaN) points get the inverse-distance-weighted coefficients of the 4 nearest converged
+    points of the same call (one level's nodes), in coordinates scaled by the box D.
+
+    It has the two members run_experiment uses (``coefficients``, ``evaluations``) and counts
+    the filled points in ``filled``.
+    """
+
+    def __init__(self, model: Any, lower: Any, upper: Any) -> None:
+        self.model = model
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.filled: list[list[float]] = []
+
+    @property
+    def evaluations(self) -> int:
+        return int(self.model.evaluations)
+
+    def coefficients(self, params: Any) -> Any:
+        c = self.model.coefficients(params)
+        bad = ~np.isfinite(c.cl)
+        if not bad.any():
+            return c
+        x = (np.asarray(params)[:, :2] - self.lower) / (self.upper - self.lower)
+        good = np.flatnonzero(~bad)
+        new = {k: np.array(getattr(c, k), dtype=float) for k in ("cl", "cl_pressure", "cm")}
+        for i in np.flatnonzero(bad):
+            d = np.linalg.norm(x[good] - x[i], axis=1)
+            near = good[np.argsort(d)[:4]]
+            w = 1.0 / np.maximum(d[np.argsort(d)[:4]], 1e-12)
+            for v in new.values():
+                v[i] = float(np.sum(w * v[near]) / np.sum(w))
+            self.filled.append([float(params[i][0]), float(params[i][1])])
+        return dataclasses.replace(c, **new)
+
 
 MODELS = {
     "doublet": [],
@@ -99,6 +141,33 @@ def main() -> None:
             f"| {label} | [{reg[0][1]:.3f}, {reg[1][1]:.3f}] "
             f"| {np.median(cam):.3f} [{min(cam):.3f}, {max(cam):.3f}] |"
         )
+    print("\n## Paper's box, viscous XFOIL with non-converged points filled (workaround)\n")
+    filled = NaNFilled(make_model(viscous.aero), p.lower, p.upper)
+    fruns = []
+    for s in seeds:
+        t0 = time.perf_counter()
+        result = run_experiment(viscous, s, aero=filled)
+        summary = summary_dict(result)
+        summary["wall_time_s"] = time.perf_counter() - t0
+        if fruns:
+            summary["aero_evaluations"] = fruns[0]["aero_evaluations"]
+        last = result.levels[-1]
+        summary["last_goal_nodes"] = np.asarray(last.nodes)[np.asarray(last.goal)].tolist()
+        summary["regions"] = [np.asarray(lv.region).tolist() for lv in result.levels]
+        fruns.append(summary)
+    res["xfoil viscous Re 1e6, NaN filled"] = fruns
+    print(HEADER.replace("| case |", "| model |"))
+    print(row("xfoil viscous Re 1e6, NaN filled", fruns))
+    cam = [q[1] for r in fruns for q in r["last_goal_nodes"]]
+    reg = fruns[0]["regions"]
+    print(f"\nnon-converged points filled (distinct, all levels): {len(filled.filled)}")
+    for q in filled.filled:
+        print(f"  t = {q[0]:.4f} %, m = {q[1]:.4f} %")
+    print(
+        f"level-2 region camber (seed 0): [{reg[1][0][1]:.3f}, {reg[1][1][1]:.3f}]; "
+        f"level-3: [{reg[-1][0][1]:.3f}, {reg[-1][1][1]:.3f}]"
+    )
+    print(f"level-3 pseudogoals, camber %: {np.median(cam):.3f} [{min(cam):.3f}, {max(cam):.3f}]")
     path = save(args.out, "beyond_viscous", {"runs": res})
     print(f"\nraw results: {path}")
 
