@@ -44,7 +44,7 @@ class NaNFilled:
         self.model = model
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
-        self.filled: list[list[float]] = []
+        self.filled: dict[tuple[float, float], int] = {}  # (t, m) -> times filled
 
     @property
     def evaluations(self) -> int:
@@ -64,7 +64,8 @@ class NaNFilled:
             w = 1.0 / np.maximum(d[np.argsort(d)[:4]], 1e-12)
             for v in new.values():
                 v[i] = float(np.sum(w * v[near]) / np.sum(w))
-            self.filled.append([float(params[i][0]), float(params[i][1])])
+            key = (round(float(params[i][0]), 6), round(float(params[i][1]), 6))
+            self.filled[key] = self.filled.get(key, 0) + 1
         return dataclasses.replace(c, **new)
 
 
@@ -160,9 +161,9 @@ def main() -> None:
     print(row("xfoil viscous Re 1e6, NaN filled", fruns))
     cam = [q[1] for r in fruns for q in r["last_goal_nodes"]]
     reg = fruns[0]["regions"]
-    print(f"\nnon-converged points filled (distinct, all levels): {len(filled.filled)}")
-    for q in filled.filled:
-        print(f"  t = {q[0]:.4f} %, m = {q[1]:.4f} %")
+    print(f"\nnon-converged points filled (distinct, all levels, all seeds): {len(filled.filled)}")
+    for (t, m), times in sorted(filled.filled.items(), key=lambda kv: kv[0][1]):
+        print(f"  t = {t:.4f} %, m = {m:.4f} % (in {times} runs)")
     print(
         f"level-2 region camber (seed 0): [{reg[1][0][1]:.3f}, {reg[1][1][1]:.3f}]; "
         f"level-3: [{reg[-1][0][1]:.3f}, {reg[-1][1][1]:.3f}]"
