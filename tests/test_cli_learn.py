@@ -232,7 +232,8 @@ def test_unknown_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert (
         main(["learn", "--config", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "r")]) == 2
     )
-    assert "not found (shipped configurations: paper" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "not found (shipped configurations:" in err and "paper" in err and "tuned" in err
     assert not (tmp_path / "r").exists()
 
 

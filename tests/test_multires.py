@@ -434,3 +434,26 @@ def test_controller_takes_per_level_step_limits() -> None:
     assert not np.any(short.node_success & ~scalar.node_success)
     with pytest.raises(ValueError, match=r"max_steps must be one int or one per level \(3\)"):
         HierarchicalController(*args, [60, 60])
+
+
+def test_non_finite_coefficient_names_the_node() -> None:
+    """A model that gives NaN at a node (say, unconverged viscous XFOIL) is a clear error."""
+    from types import SimpleNamespace
+
+    from morphq.config import load_config
+    from morphq.multires import run_experiment
+
+    class HalfBroken:
+        evaluations = 0
+
+        def coefficients(self, params):  # type: ignore[no-untyped-def]
+            cl = 0.1 * params[:, 1] + 0.01 * params[:, 0]
+            cl[3] = np.nan
+            self.evaluations += len(params)
+            return SimpleNamespace(cl=cl, cm=0 * cl)
+
+    config = load_config(None, ["grid.nodes=[30, 30]", "multiresolution.levels=2"])
+    with pytest.raises(
+        ValueError, match=r"no finite cl at 1 of 30 nodes \(first: node 3, thickness"
+    ):
+        run_experiment(config, 0, aero=HalfBroken())

@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
-from morphq.config import ExperimentConfig
+from morphq.config import PARAMETERS, ExperimentConfig
 from morphq.env import full_parameters, make_mdp
 from morphq.qlearning import run_batch
 from morphq.stopping import (
@@ -397,10 +397,20 @@ def _coefficients(
     aero: Any, points: NDArray[np.float64], config: ExperimentConfig
 ) -> tuple[NDArray[np.float64], int]:
     before = int(aero.evaluations)
-    coeffs = aero.coefficients(full_parameters(points, config.problem))
-    values = check_finite_array(
-        f"aerodynamic {config.goal.coefficient}", getattr(coeffs, config.goal.coefficient), ndim=1
-    )
+    params = full_parameters(points, config.problem)
+    coeffs = aero.coefficients(params)
+    name = config.goal.coefficient
+    raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(raw))
+    if bad.size:  # e.g. viscous XFOIL points that did not converge
+        i = int(bad[0])
+        shape = ", ".join(f"{p} {v:g}" for p, v in zip(PARAMETERS, params[i], strict=True))
+        raise ValueError(
+            f"the {config.aero.model} model gave no finite {name} at {bad.size} of "
+            f"{raw.size} nodes (first: node {i}, {shape}); the learner needs a value at "
+            f"every node"
+        )
+    values = check_finite_array(f"aerodynamic {name}", raw, ndim=1)
     return values, int(aero.evaluations) - before
 
 
