@@ -162,6 +162,28 @@ VARIANTS: dict[str, tuple[str, list[str], str]] = {
     "t4_200_2000_scr_g99": ("tuned", S4 + nodes(200, 400, 2000) + SCR + G99, "4-D"),
     "t3_150_900_scr_g99": ("tuned", S3 + nodes(150, 300, 900) + SCR + G99, "3-D"),
     "t3_100_800_scr_g99": ("tuned", S3 + nodes(100, 200, 800) + SCR + G99, "3-D"),
+    # --- the shipped settings with fewer nodes (last level, or all levels)
+    "four_params_600": ("four_params", nodes(300, 600, 600), "four_params, last level 600"),
+    "four_params_900": ("four_params", nodes(300, 600, 900), "four_params, last level 900"),
+    "four_params_300": ("four_params", nodes(300, 600, 1200), "four_params, [300, 600, 1200]"),
+    "three_params_450": ("three_params", nodes(150, 300, 450), "three_params, last level 450"),
+    "three_params_150": ("three_params", nodes(150, 300, 600), "three_params, [150, 300, 600]"),
+    "four_params_g995": (
+        "four_params",
+        [*nodes(300, 600, 1200), "learning.discount=0.995"],
+        "four_params, [300, 600, 1200], discount 0.995",
+    ),
+    "four_params_200_g995": (
+        "four_params",
+        [*nodes(200, 400, 800), "learning.discount=0.995"],
+        "four_params, [200, 400, 800], discount 0.995",
+    ),
+    "three_params_g995": (
+        "three_params",
+        [*nodes(150, 300, 600), "learning.discount=0.995"],
+        "three_params, [150, 300, 600], discount 0.995",
+    ),
+    "three_params_100": ("three_params", nodes(100, 200, 400), "three_params, [100, 200, 400]"),
     # --- the shipped configurations
     "three_params": ("three_params", [], "shipped three_params.toml"),
     "four_params": ("four_params", [], "shipped four_params.toml"),

@@ -37,8 +37,8 @@ _COMMON = {
 }
 #: the keys in which each differs from ``paper`` (state axes aside), each measured in the docs
 DOCUMENTED_CHANGES = {
-    "three_params": {**_COMMON, "grid.nodes": [150, 300, 600]},
-    "four_params": {**_COMMON, "grid.nodes": [300, 600, 1200]},
+    "three_params": {**_COMMON, "grid.nodes": [200, 400, 800]},
+    "four_params": {**_COMMON, "grid.nodes": [200, 400, 800]},
 }
 _STATE_KEYS = {"problem.state", "problem.lower", "problem.upper"}
 
