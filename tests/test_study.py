@@ -138,3 +138,38 @@ def test_cli_study(tmp_path, capsys) -> None:
     assert not (tmp_path / "t").exists()
     assert main(["study", "--seeds", "0", "--set", "grid.nodes=[5]", "--quiet"]) == 2
     assert "one node count per level" in capsys.readouterr().err
+
+
+def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
+    """A seed whose node set misses the goal is listed as failed; the other seeds go on."""
+    import csv
+
+    # with random nodes, a narrow goal is reached by some seeds' level-1 nodes and not others
+    config = load_config(
+        None,
+        [*TINY, "grid.method=random", "grid.nodes=[8, 40]", "goal.initial_range=0.004"],
+    )
+    outcomes = {}
+    for seed in range(12):
+        try:
+            from morphq.multires import run_experiment
+
+            run_experiment(config, seed, end_to_end_trials=10)
+            outcomes[seed] = True
+        except ValueError:
+            outcomes[seed] = False
+    ok = [s for s, v in outcomes.items() if v][:1]
+    bad = [s for s, v in outcomes.items() if not v][:1]
+    assert ok and bad, outcomes  # the premise of the test
+    study = run_study(config, (*ok, *bad), out=tmp_path)
+    agg = study.aggregate
+    assert agg["runs"] == 1 and agg["seeds"] == ok
+    assert [f["seed"] for f in agg["failed"]] == bad
+    assert "no level-1 node reaches the goal" in agg["failed"][0]["error"]
+    assert f"failed: seed {bad[0]}" in format_table(agg)
+    with open(tmp_path / "study.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["failed"] != "" for r in rows] == [False, True]
+    assert not (tmp_path / f"seed{bad[0]}").exists()
+    with pytest.raises(ValueError, match="every run of the study failed"):
+        run_study(config, tuple(bad), out=tmp_path / "all-bad")

@@ -17,6 +17,8 @@ aerodynamic evaluations, final goal range and end-to-end success.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import csv
+import io
 import json
 import math
 import multiprocessing
@@ -111,6 +113,9 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
     Pure apart from writing ``<out>/seed<N>`` when ``out`` is given; picklable, so it can be
     mapped over a process pool or a Dask cluster. If that directory already holds a complete
     run of the same configuration and seed, its summary is returned without running again.
+    A run that stops with a ValueError (a goal no level-1 node of this seed's node set reaches,
+    a model that gives no finite value at a node) returns ``{"seed", "failed": message,
+    "levels": []}`` instead, and writes nothing.
     """
     from morphq.multires import run_experiment
     from morphq.runio import summary_dict, write_run
@@ -120,7 +125,12 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
         done = _reusable(run_dir, config, seed)
         if done is not None:
             return done
-    result = run_experiment(config, seed)
+    try:
+        result = run_experiment(config, seed)
+    except ValueError as exc:
+        # a failure of this seed's run (e.g. its node set has no level-1 pseudogoal): recorded,
+        # so one seed does not end the study; run_study raises if every seed fails
+        return {"seed": seed, "failed": str(exc), "levels": []}
     if run_dir is not None:
         write_run(run_dir, result)
     return summary_dict(result)
@@ -189,6 +199,10 @@ def run_study(
                 if on_done is not None:
                     on_done(seed, results[seed])
     summaries = tuple(results[s] for s in seeds)
+    if summaries and all("failed" in s for s in summaries):
+        raise ValueError(
+            f"every run of the study failed; seed {seeds[0]}: {summaries[0]['failed']}"
+        )
     study = StudyResult(config, tuple(seeds), summaries, aggregate(summaries))
     if out is not None:
         _write_study(Path(out), study)
@@ -222,8 +236,11 @@ def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Median and spread over runs of every figure in :data:`LEVEL_FIGURES` and :data:`RUN_FIGURES`.
 
     A level that some runs did not reach, or a first-success episode that never came, counts
-    as missing (``missing`` in its entry) rather than as a number.
+    as missing (``missing`` in its entry) rather than as a number. Runs that failed (see
+    :func:`run_one`) are left out of every figure and listed under ``failed``.
     """
+    failed = [{"seed": s.get("seed"), "error": s["failed"]} for s in summaries if "failed" in s]
+    summaries = [s for s in summaries if "failed" not in s]
     n_levels = max((len(s["levels"]) for s in summaries), default=0)
     levels = []
     for j in range(n_levels):
@@ -244,6 +261,7 @@ def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {
         "runs": len(summaries),
         "seeds": [s.get("seed") for s in summaries],
+        "failed": failed,
         "levels": levels,
         "totals": runs,
         "final_goal_range": summaries[0].get("final_goal_range") if summaries else None,
@@ -265,7 +283,10 @@ def _fmt(entry: dict[str, Any], digits: int = 0, pct: bool = False) -> str:
 
 def format_table(agg: dict[str, Any]) -> str:
     """A plain-text table of the aggregate: median [min, max] over runs."""
-    lines = [f"runs: {agg['runs']}   (median [min, max] over seeds {agg['seeds']})", ""]
+    lines = [f"runs: {agg['runs']}   (median [min, max] over seeds {agg['seeds']})"]
+    for f in agg.get("failed", []):
+        lines.append(f"failed: seed {f['seed']}: {f['error']}")
+    lines.append("")
     lines.append(
         f"{'level':>5}  {'nodes':>14}  {'pseudogoals':>14}  {'episodes':>20}  "
         f"{'first >= threshold':>20}  {'success':>22}  stop reasons"
@@ -308,15 +329,19 @@ def _write_study(out: Path, study: StudyResult) -> None:
     header = ["seed", *RUN_FIGURES]
     for j in range(1, n_levels + 1):
         header += [f"l{j}_{key}" for key in (*LEVEL_FIGURES, "stop_reason")]
-    rows = [",".join(header)]
+    header.append("failed")  # the error of a run that failed, else empty
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
     for s in study.summaries:
         row = [str(s.get("seed"))] + [_cell(s.get(k)) for k in RUN_FIGURES]
         for j in range(n_levels):
             lv = s["levels"][j] if j < len(s["levels"]) else {}
             row += [_cell(lv.get(k)) for k in (*LEVEL_FIGURES, "stop_reason")]
-        rows.append(",".join(row))
+        row.append(str(s.get("failed", "")))
+        writer.writerow(row)
     with atomic_write(out / "study.csv") as fh:
-        fh.write(("\n".join(rows) + "\n").encode("utf-8"))
+        fh.write(buf.getvalue().encode("utf-8"))
 
 
 def _cell(v: Any) -> str:
