@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
+from doubles import LinearAero  # noqa: E402
 from morphq.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
 from morphq.env import make_mdp  # noqa: E402
 from morphq.evaluation import HierarchicalController, greedy_policy  # noqa: E402
@@ -27,27 +27,6 @@ from morphq.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rollout_o
 from morphq.runio import write_run  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)
-
-
-@dataclass
-class _Coefs:
-    cl: np.ndarray
-    cl_pressure: np.ndarray
-    cm: np.ndarray
-
-
-class LinearAero:
-    """Test double of AeroModel (as in test_multires): cl linear in camber and incidence."""
-
-    def __init__(self) -> None:
-        self.evaluations = 0
-
-    def coefficients(self, params: np.ndarray) -> _Coefs:
-        p = np.asarray(params)
-        self.evaluations += len(p)
-        t, m, _pos, a = p.T
-        cl = 2 * np.pi * np.radians(a + 1.65 * m) * (1 + 0.8 * t / 100)
-        return _Coefs(cl, cl, -0.025 * m)
 
 
 def small_config(*sets: str) -> ExperimentConfig:

@@ -6,13 +6,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import pickle
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from doubles import LinearAero
 from morphq.config import ExperimentConfig, GoalConfig, ProblemConfig, load_config, with_overrides
 from morphq.grids import node_spacing
 from morphq.multires import (
@@ -26,27 +26,6 @@ from morphq.multires import (
     run_experiment,
     spacing_ratio,
 )
-
-
-@dataclass
-class Coefs:
-    cl: np.ndarray
-    cl_pressure: np.ndarray
-    cm: np.ndarray
-
-
-class LinearAero:
-    """Test double of AeroModel: thin-airfoil-like cl, linear in camber, weakly in thickness."""
-
-    def __init__(self) -> None:
-        self.evaluations = 0
-
-    def coefficients(self, params: np.ndarray) -> Coefs:
-        p = np.asarray(params)
-        self.evaluations += len(p)
-        t, m, _pos, a = p.T
-        cl = 2 * np.pi * np.radians(a + 1.65 * m) * (1 + 0.8 * t / 100)
-        return Coefs(cl, cl, -0.025 * m)
 
 
 def small_config(**sets: object) -> ExperimentConfig:

@@ -9,13 +9,13 @@ import dataclasses
 import functools
 import math
 import multiprocessing
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from doubles import LinearAero, linear_cl
 from morphq.config import (
     ExperimentConfig,
     LearningConfig,
@@ -166,30 +166,6 @@ def test_monotone_1d_greedy_policy_points_to_the_goal() -> None:
 
 
 # --------------------------------------------------------------------------- same machinery
-
-
-@dataclass
-class _Coefs:
-    cl: np.ndarray
-    cl_pressure: np.ndarray
-    cm: np.ndarray
-
-
-class LinearAero:
-    """Test double of AeroModel (as in test_multires)."""
-
-    def __init__(self) -> None:
-        self.evaluations = 0
-
-    def coefficients(self, params: np.ndarray) -> _Coefs:
-        p = np.asarray(params)
-        self.evaluations += len(p)
-        return _Coefs(linear_cl(p), linear_cl(p), -0.025 * p[:, 1])
-
-
-def linear_cl(p: np.ndarray) -> np.ndarray:
-    t, m, _pos, a = p.T
-    return 2 * np.pi * np.radians(a + 1.65 * m) * (1 + 0.8 * t / 100)
 
 
 def small_config(*sets: str) -> ExperimentConfig:

@@ -1,0 +1,35 @@
+"""Test doubles shared by several test modules (imported as ``from doubles import ...``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Coefs:
+    """The fields of morphq.aero.Coefficients that the learner reads."""
+
+    cl: np.ndarray
+    cl_pressure: np.ndarray
+    cm: np.ndarray
+
+
+def linear_cl(p: np.ndarray) -> np.ndarray:
+    """Thin-airfoil-like cl of (n, 4) parameters: linear in camber and incidence, weakly in t."""
+    t, m, _pos, a = np.asarray(p, dtype=np.float64).T
+    return 2 * np.pi * np.radians(a + 1.65 * m) * (1 + 0.8 * t / 100)
+
+
+class LinearAero:
+    """Test double of AeroModel: cl = :func:`linear_cl`, cm = -0.025 m; counts evaluations."""
+
+    def __init__(self) -> None:
+        self.evaluations = 0
+
+    def coefficients(self, params: np.ndarray) -> Coefs:
+        p = np.asarray(params)
+        self.evaluations += len(p)
+        cl = linear_cl(p)
+        return Coefs(cl, cl, -0.025 * p[:, 1])
