@@ -412,7 +412,10 @@ def test_killed_subprocess_resumes_to_the_same_result(
 # the progress display
 
 
-def test_progress_display_live_and_plain(tiny_config: Path) -> None:
+def test_progress_display_live_and_plain(
+    tiny_config: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("COLUMNS", "120")  # the live bar is cut to the terminal's width
     config = load_config(tiny_config)
     for live, expect in ((True, "success"), (False, "episodes, success")):
         stream = io.StringIO()
