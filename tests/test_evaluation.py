@@ -119,3 +119,41 @@ def test_level_success_and_errors() -> None:
         HierarchicalController([], [0.0], [1.0], 0.6, 0.02, 10)
     with pytest.raises(ValueError, match="noted must have the shape of q"):
         greedy_policy(np.zeros((3, 2)), np.zeros((2, 2), bool))
+
+
+def test_last_level_share_counts_only_successes_of_the_last_policy() -> None:
+    """On a hand-made two-level chain: a start whose level-1 pseudogoal already lies within the
+    final range succeeds without level 2; only the others count as reached by level 2."""
+    from types import SimpleNamespace
+
+    from morphq.evaluation import HierarchicalController
+
+    def level(nodes, values, neighbors, goal):  # type: ignore[no-untyped-def]
+        n = len(nodes)
+        q = np.zeros((n, 2))
+        for i, row in enumerate(neighbors):  # greedy: move right (action 1) where possible
+            q[i, 1] = 1.0 if row[1] >= 0 else 0.0
+            q[i, 0] = -1.0
+        return SimpleNamespace(
+            nodes=np.asarray(nodes, float)[:, None],
+            values=np.asarray(values, float),
+            neighbors=np.asarray(neighbors, np.int64),
+            q=q,
+            noted=np.zeros((n, 2), bool),
+            goal=np.asarray(goal, bool),
+        )
+
+    # level 1 on [0, 1]: nodes 0, 0.5, 1; node 2 is the pseudogoal, its value within gr_M
+    l1 = level([0.0, 0.5, 1.0], [0.0, 0.5, 1.0], [[-1, 1], [0, 2], [1, -1]], [0, 0, 1])
+    # level 2: nodes 0.9, 1.0; node 1 is the pseudogoal
+    l2 = level([0.9, 1.0], [0.9, 1.0], [[-1, 1], [0, -1]], [0, 1])
+    ctl = HierarchicalController([l1, l2], [0.0], [1.0], 1.0, 0.01, 10)
+    pts = np.array([[0.0], [0.5], [1.0]])
+    assert ctl.succeeds(pts).tolist() == [True, True, True]
+    # every start ends at level-1 node 2 (value 1.0, within the final range): no level-2 credit
+    assert ctl.succeeds_at_last_level(pts).tolist() == [False, False, False]
+    # with a final range that node 2 misses, the chain hands over to level 2 and succeeds there
+    l1_far = level([0.0, 0.5, 1.0], [0.0, 0.5, 0.97], [[-1, 1], [0, 2], [1, -1]], [0, 0, 1])
+    ctl = HierarchicalController([l1_far, l2], [0.0], [1.0], 1.0, 0.01, 10)
+    assert ctl.succeeds(pts).tolist() == [True, True, True]
+    assert ctl.succeeds_at_last_level(pts).tolist() == [True, True, True]

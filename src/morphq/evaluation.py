@@ -204,16 +204,21 @@ class HierarchicalController:
             for a, b in zip(self.levels[:-1], self.levels[1:], strict=True)
         ]
         # success of the whole chain from every node of every level, backwards from the last
+        # and (_deep) success whose final node lies on the last level, reached by its own policy
         self._chain: list[NDArray[np.bool_]] = [np.zeros(0, dtype=np.bool_)] * len(self.levels)
+        self._deep: list[NDArray[np.bool_]] = [np.zeros(0, dtype=np.bool_)] * len(self.levels)
         for j in range(len(self.levels) - 1, -1, -1):
             lev = self.levels[j]
             end = self._ends[j]
             final = np.abs(lev.values[end] - self.target) <= self.final_range
             ok = self._ok[j] & final
+            deep = ok.copy() if j + 1 == len(self.levels) else np.zeros_like(ok)
             if j + 1 < len(self.levels):
                 nxt = self._chain[j + 1][self._handover[j][end]]
                 ok = ok | (self._ok[j] & ~final & nxt)
+                deep = self._ok[j] & ~final & self._deep[j + 1][self._handover[j][end]]
             self._chain[j] = ok
+            self._deep[j] = deep
 
     @property
     def node_success(self) -> NDArray[np.bool_]:
@@ -230,6 +235,15 @@ class HierarchicalController:
     def succeeds(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether the controller reaches the final goal range from each shape (m, N)."""
         return self._chain[0][self.start_nodes(points)]
+
+    def succeeds_at_last_level(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether it succeeds from each shape with the last level's own policy.
+
+        False where it succeeds earlier, at a coarser level's node that happens to lie within
+        the final range (or fails): the share of these tells how much of the end-to-end
+        success the last level's learning earned.
+        """
+        return self._deep[0][self.start_nodes(points)]
 
     def trajectory(self, point: ArrayLike) -> list[tuple[int, int]]:
         """The (level, node) pairs the controller visits from one shape, levels 1-based.
@@ -256,6 +270,23 @@ class HierarchicalController:
             if j + 1 < len(self.levels):
                 s = int(self._handover[j][s])
         return path
+
+
+def end_to_end_breakdown(
+    controller: HierarchicalController, trials: int, rng: np.random.Generator
+) -> tuple[SuccessEstimate, float]:
+    """:func:`end_to_end_success`, and the share of the shapes whose success came through the
+    last level's own policy (:meth:`HierarchicalController.succeeds_at_last_level`).
+
+    It draws the same shapes as :func:`end_to_end_success` with the same generator.
+    """
+    trials = check_int("trials", trials, 1, None)
+    lo, hi = controller.lower, controller.upper
+    points = lo + rng.random((trials, lo.size)) * (hi - lo)
+    wins = int(np.count_nonzero(controller.succeeds(points)))
+    deep = int(np.count_nonzero(controller.succeeds_at_last_level(points)))
+    low, high = wilson_interval(wins, trials)
+    return SuccessEstimate(wins / trials, low, high, trials, "monte_carlo"), deep / trials
 
 
 def end_to_end_success(

@@ -144,6 +144,9 @@ class ExperimentResult:
     q_updates: int
     wall_time_s: float
     version: str  # morphq.__version__
+    # share of the shapes that reached the final range through the last level's own policy
+    # (the rest of the successes ended at a coarser level's node already within it)
+    end_to_end_last_level: float = math.nan
 
 
 @dataclass(frozen=True, eq=False)
@@ -792,7 +795,7 @@ def run_experiment(
             break
 
     from morphq import __version__
-    from morphq.evaluation import HierarchicalController, end_to_end_success
+    from morphq.evaluation import HierarchicalController, end_to_end_breakdown
 
     levels = tuple(finished)
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
@@ -804,7 +807,9 @@ def run_experiment(
         ranges[-1],
         steps[0] if len(set(steps)) == 1 else steps,
     )
-    e2e = end_to_end_success(controller, end_to_end_trials, np.random.default_rng(children[1]))
+    e2e, e2e_last = end_to_end_breakdown(
+        controller, end_to_end_trials, np.random.default_rng(children[1])
+    )
     total_nodes = sum(int(lev.nodes.shape[0]) for lev in levels)
     return ExperimentResult(
         config=config,
@@ -821,4 +826,5 @@ def run_experiment(
         q_updates=sum(lev.q_updates for lev in levels),
         wall_time_s=elapsed0 + time.perf_counter() - t_start,
         version=__version__,
+        end_to_end_last_level=e2e_last,
     )

@@ -57,6 +57,7 @@ RUN_FIGURES: tuple[str, ...] = (
     "aero_evaluations",
     "q_updates",
     "end_to_end_success",
+    "end_to_end_last_level",
     "wall_time_s",
 )
 
@@ -309,6 +310,7 @@ def format_table(agg: dict[str, Any]) -> str:
         if agg["final_goal_range"] is not None
         else "final goal range       -",
         f"end-to-end success     {_fmt(t['end_to_end_success'], 1, pct=True)}",
+        f"  by the last level    {_fmt(t['end_to_end_last_level'], 1, pct=True)}",
         f"wall time per run (s)  {_fmt(t['wall_time_s'], 2)}",
     ]
     return "\n".join(lines)

@@ -141,7 +141,8 @@ def _table(summary: dict[str, Any]) -> str:
         f"end-to-end success {_fmt(summary['end_to_end_success'], '.2%')} "
         f"(95 % interval [{_fmt(summary.get('end_to_end_low'), '.2%')}, "
         f"{_fmt(summary.get('end_to_end_high'), '.2%')}] over "
-        f"{summary.get('end_to_end_trials', '-')} shapes); "
+        f"{summary.get('end_to_end_trials', '-')} shapes, "
+        f"{_fmt(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
         f"{_fmt(summary.get('wall_time_s'), '.2f')} s"
     )
     return "\n".join(lines)
