@@ -212,8 +212,9 @@ def test_history_csv_text(tmp_path: Path) -> None:
     with (tmp_path / "history.csv").open() as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == HISTORY_COLUMNS
-    assert rows[1] == ["1", "100", "100", "nan", "0.4", "0.39", "0.4", "700"]
-    assert rows[5][:4] == ["2", "200", "500", repr(0.5 / 200)]
+    assert rows[1] == ["1", "100", "100", "nan", "nan", "0.4", "0.39", "0.4", "700"]
+    # delta_pi repeats policy_change under the paper's name
+    assert rows[5][:5] == ["2", "200", "500", repr(0.5 / 200), repr(0.5 / 200)]
 
 
 def test_history_rows_offsets_from_level_episodes() -> None:

@@ -105,6 +105,7 @@ HISTORY_COLUMNS: tuple[str, ...] = (
     "episode",
     "total_episode",
     "policy_change",
+    "delta_pi",  # the same value under the paper's name (issue 4's column list)
     "success",
     "success_low",
     "success_high",
@@ -305,6 +306,7 @@ def history_rows(
                 "episode": int(r["episode"]),
                 "total_episode": offsets[level] + int(r["episode"]),
                 "policy_change": float(r["policy_change"]),
+                "delta_pi": float(r["policy_change"]),
                 "success": float(r["success"]),
                 "success_low": float(r["success_low"]),
                 "success_high": float(r["success_high"]),
