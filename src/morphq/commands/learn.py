@@ -18,6 +18,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from morphq.commands import add_config_arguments
 from morphq.config import ExperimentConfig, load_config, shipped_configs
 from morphq.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
 from morphq.runio import (
@@ -61,18 +62,9 @@ def register(subparsers: Any) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "--config",
-        metavar="FILE|NAME",
-        help="a TOML configuration file, or the name of a shipped one (default: paper)",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one setting, e.g. learning.discount=0.9 or grid.nodes=[100,200,800] "
+    add_config_arguments(
+        p,
+        set_help="override one setting, e.g. learning.discount=0.9 or grid.nodes=[100,200,800] "
         "(repeatable, applied in order after --config)",
     )
     p.add_argument(

@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_config_arguments
+
 __all__ = ["register", "run"]
 
 _EPILOG = """\
@@ -61,19 +63,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the randomised generators (0)")
     p.add_argument("--skip", type=int, default=0, help="leading sequence points to drop (0)")
-    p.add_argument(
-        "--config",
-        metavar="FILE|NAME",
-        default=None,
-        help="configuration giving the defaults (default: paper)",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a configuration key, e.g. grid.method=sobol (repeatable)",
+    add_config_arguments(
+        p,
+        config_help="configuration giving the defaults (default: paper)",
+        set_help="override a configuration key, e.g. grid.method=sobol (repeatable)",
     )
     p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")

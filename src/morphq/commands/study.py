@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from morphq._validate import check_int
+from morphq.commands import add_config_arguments
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -22,15 +23,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "an interrupted study resumes."
         ),
     )
-    p.add_argument("--config", default=None, help="TOML file or shipped name (default: paper)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a configuration key, e.g. learning.discount=0.9 (repeatable)",
-    )
+    add_config_arguments(p)
     p.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-9 or 1,3,5 (default: 0-9)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument(

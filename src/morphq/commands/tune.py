@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from morphq._validate import check_int
+from morphq.commands import add_config_arguments
 
 EXIT_NO_FEASIBLE = 1
 
@@ -28,15 +29,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "loadable with --config). See docs/tuning.md."
         ),
     )
-    p.add_argument("--config", default=None, help="TOML file or shipped name (default: paper)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a configuration key, e.g. learning.discount=0.9 (repeatable)",
-    )
+    add_config_arguments(p)
     p.add_argument("--seeds", default="0-4", help="seeds every trial runs (default: 0-4)")
     p.add_argument(
         "--trials",
