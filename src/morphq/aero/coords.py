@@ -17,8 +17,13 @@ What is done to the points
 1. Consecutive repeated points are an error except the Lednicer leading edge, which both
    surfaces list and which is kept once.
 2. The contour must be *closed*: it starts and ends at the trailing edge, whose gap may be at
-   most :data:`MAX_GAP` of the chord; and *simple*: no two of its edges (including the one
-   across the trailing-edge gap) cross.
+   most :data:`MAX_GAP` of the chord; *simple*: no two of its edges (including the one
+   across the trailing-edge gap) cross, and no two non-adjacent edges touch or overlap
+   (closer than :data:`TOUCH_TOL` of their length: a contour listed twice, a repeated point),
+   except the two surfaces within :data:`TE_REGION` of a cusped trailing edge; and free of
+   spikes (a point off the curve through its neighbours, or a fold-back). Its chord must be
+   in :data:`CHORD_RANGE` file units; every check is made after scaling to unit chord, so
+   no scale underflows or overflows them.
 3. It is put in morphq's order, clockwise from the lower trailing edge (the reverse of the
    Selig order), see :mod:`morphq.aero.naca`.
 4. Unless it already has unit chord along +x (a point at (0, 0) and the trailing-edge
@@ -38,7 +43,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq.aero.naca import MAX_PANELS, MIN_PANELS
 
-__all__ = ["MAX_GAP", "Airfoil", "normalise_contour", "parse_coordinates", "read_coordinates"]
+__all__ = [
+    "CHORD_RANGE",
+    "MAX_GAP",
+    "MAX_TURN_DEG",
+    "SPIKE_RATIO",
+    "TOUCH_TOL",
+    "Airfoil",
+    "normalise_contour",
+    "parse_coordinates",
+    "read_coordinates",
+]
 
 #: Largest trailing-edge gap accepted, as a fraction of the chord.
 MAX_GAP = 0.02
@@ -164,21 +179,133 @@ def parse_coordinates(text: str, source: str = "coordinates") -> Airfoil:
     return Airfoil(name=name or Path(source).name, nodes=nodes, format=fmt, normalised=normalised)
 
 
-def _segments_cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Matrix of proper crossings between segments a[i]-b[i] and a[j]-b[j]."""
+def _orient(
+    p: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    return np.asarray(
+        (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+    )
 
-    def orient(
-        p: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
-            r[..., 0] - p[..., 0]
-        )
 
-    pa, pb = a[:, None], b[:, None]
-    qa, qb = a[None, :], b[None, :]
-    d1, d2 = orient(pa, pb, qa), orient(pa, pb, qb)
-    d3, d4 = orient(qa, qb, pa), orient(qa, qb, pb)
-    return np.asarray((d1 * d2 < 0) & (d3 * d4 < 0))
+def _point_segment_distance(
+    p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Distance from each point p[k] to the segment a[k]-b[k]."""
+    ab = b - a
+    ap = p - a
+    den = np.maximum(np.sum(ab * ab, axis=1), np.finfo(np.float64).tiny)
+    t = np.clip(np.sum(ap * ab, axis=1) / den, 0.0, 1.0)
+    d = ap - t[:, None] * ab
+    return np.asarray(np.hypot(d[:, 0], d[:, 1]))
+
+
+def _candidate_pairs(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Pairs (i, j), i < j, of segments a-b that may meet: midpoints within the longest length.
+
+    Two segments that cross or touch have midpoints at most (l_i + l_j) / 2 apart, so a k-d
+    tree over the midpoints finds every such pair in O(n log n) instead of testing all n^2.
+    """
+    from scipy.spatial import cKDTree
+
+    mid = 0.5 * (a + b)
+    reach = float(np.max(np.hypot(*(b - a).T))) * (1.0 + 1e-9) + 1e-15
+    pairs = cKDTree(mid).query_pairs(reach, output_type="ndarray")
+    return np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+
+
+def _crossing_edges(closed: NDArray[np.float64]) -> tuple[int, int] | None:
+    """First pair of non-adjacent edges of the closed polygon that properly cross."""
+    a, b = closed[:-1], closed[1:]
+    m = a.shape[0]
+    pairs = _candidate_pairs(a, b)
+    i, j = pairs[:, 0], pairs[:, 1]
+    keep = (j - i > 1) & (j - i != m - 1)
+    i, j = i[keep], j[keep]
+    d1, d2 = _orient(a[i], b[i], a[j]), _orient(a[i], b[i], b[j])
+    d3, d4 = _orient(a[j], b[j], a[i]), _orient(a[j], b[j], b[i])
+    hit = np.flatnonzero((d1 * d2 < 0) & (d3 * d4 < 0))
+    if hit.size == 0:
+        return None
+    k = hit[np.lexsort((j[hit], i[hit]))[0]]
+    return int(i[k]), int(j[k])
+
+
+def _touching_edges(u: NDArray[np.float64], rel_tol: float) -> tuple[int, int, float] | None:
+    """First pair of non-adjacent edges of the open polyline ``u`` that touch or overlap.
+
+    Edges i and j (i < j - 1) touch when their distance (for segments that do not cross, the
+    least distance from an end of one to the other) is below ``rel_tol`` times the shorter of
+    the two. Not tested: the first and last edges, which meet across the trailing-edge gap, and
+    pairs that both lie within :data:`TE_REGION` chords (along the contour) of the trailing
+    edge, since the two surfaces of a cusped trailing edge approach each other faster than the
+    panels shrink (the crossing test still covers them). Returns (i, j, distance / shorter
+    length) or None.
+    """
+    a, b = u[:-1], u[1:]
+    m = a.shape[0]
+    length = np.hypot(*(b - a).T)
+    arc = np.concatenate([[0.0], np.cumsum(length)])
+    near_start = arc[1:] <= TE_REGION
+    near_end = arc[-1] - arc[:-1] <= TE_REGION
+    pairs = _candidate_pairs(a, b)
+    i, j = pairs[:, 0], pairs[:, 1]
+    keep = (j - i > 1) & ~((i == 0) & (j == m - 1)) & ~(near_start[i] & near_end[j])
+    i, j = i[keep], j[keep]
+    dist = np.minimum(
+        np.minimum(
+            _point_segment_distance(a[i], a[j], b[j]), _point_segment_distance(b[i], a[j], b[j])
+        ),
+        np.minimum(
+            _point_segment_distance(a[j], a[i], b[i]), _point_segment_distance(b[j], a[i], b[i])
+        ),
+    )
+    ratio = dist / np.minimum(length[i], length[j])
+    hit = np.flatnonzero(ratio < rel_tol)
+    if hit.size == 0:
+        return None
+    k = hit[np.lexsort((j[hit], i[hit]))[0]]
+    return int(i[k]), int(j[k]), float(ratio[k])
+
+
+def _spike(u: NDArray[np.float64]) -> tuple[int, float, bool] | None:
+    """First node (not a trailing-edge node) where the contour spikes or folds back.
+
+    A spike: the contour turns by more than 90 deg at a node whose two edges are both more than
+    :data:`SPIKE_RATIO` times longer than the edges next to them (a point far off the curve
+    through its neighbours), or it turns back by more than :data:`MAX_TURN_DEG` (folds back
+    on itself). Returns (node index, turn in degrees, whether it folds back) or None.
+    """
+    d = np.diff(u, axis=0)
+    length = np.hypot(*d.T)
+    d1, d2 = d[:-1], d[1:]
+    cos = np.sum(d1 * d2, axis=1) / (length[:-1] * length[1:])
+    turn = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))  # turn[k] at node k + 1
+    before = np.concatenate([[0.0], length[:-2]])  # edge before the node's incoming edge
+    after = np.concatenate([length[2:], [0.0]])  # edge after its outgoing edge
+    long_edges = np.minimum(length[:-1], length[1:]) > SPIKE_RATIO * np.maximum(before, after)
+    bad = np.flatnonzero((turn > MAX_TURN_DEG) | ((turn > 90.0) & long_edges))
+    if bad.size == 0:
+        return None
+    k = int(bad[0])
+    return k + 1, float(turn[k]), bool(turn[k] > MAX_TURN_DEG)
+
+
+#: Accepted chord length, in the file's units (a file in metres, millimetres or inches passes;
+#: one scaled by 1e-200 or 1e160 is a degenerate file, not an airfoil).
+CHORD_RANGE = (1e-6, 1e6)
+#: Non-adjacent edges closer than this fraction of the shorter one touch (a contour listed
+#: twice, a repeated point, a spike that comes back along itself).
+TOUCH_TOL = 1e-4
+#: Arc length from the trailing edge, in chords, within which the two surfaces may come
+#: arbitrarily close (cusped trailing edges); see :func:`_touching_edges`.
+TE_REGION = 0.02
+#: Largest turn of the contour at one node, degrees, away from the trailing edge (a fold-back).
+MAX_TURN_DEG = 179.9
+#: A node where the contour turns by more than 90 deg is a spike when both its edges are this
+#: many times longer than the edges beyond them.
+SPIKE_RATIO = 4.0
+#: Consecutive points closer than this (chords) are repeated points.
+MIN_STEP = 1e-10
 
 
 def normalise_contour(
@@ -205,58 +332,92 @@ def normalise_contour(
     Raises
     ------
     ValueError
-        Too few or too many points, repeated consecutive points, an open contour (gap above
-        :data:`MAX_GAP` chords), a self-intersecting one, or one without area.
+        Too few or too many points; a chord outside :data:`CHORD_RANGE`; repeated
+        consecutive points; an open contour (gap above :data:`MAX_GAP` chords); one that
+        crosses itself, touches itself (non-adjacent edges closer than :data:`TOUCH_TOL` of
+        their length: a contour listed twice, a repeated point) or spikes (see
+        :func:`_spike`); or one without area. All checks are made on
+        the contour scaled to unit chord, so the file's scale cannot underflow or overflow
+        them.
     """
     pts = np.asarray(points, dtype=np.float64)
     where = lines if lines is not None else list(range(1, len(pts) + 1))
-    n = pts.shape[0]
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"{source}: points must have shape (N, 2), got {pts.shape}")
+    n = pts.shape[0]
     if not MIN_PANELS + 1 <= n <= MAX_PANELS + 1:
         raise ValueError(
             f"{source} has {n} points; panels (points - 1) must be in "
             f"[{MIN_PANELS}, {MAX_PANELS}], got {n - 1}"
         )
-    step = np.hypot(*np.diff(pts, axis=0).T)
-    if np.any(step == 0):
-        k = int(np.flatnonzero(step == 0)[0])
-        raise ValueError(f"{source} line {where[k + 1]}: repeats the point of the line before")
-    te_mid = 0.5 * (pts[0] + pts[-1])
-    dist = np.hypot(*(pts - te_mid).T)
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{source}: coordinates must be finite")
+    # scale to O(1) before any arithmetic: differences and products cannot overflow/underflow
+    size = float(np.max(np.abs(pts)))
+    if size == 0.0:
+        raise ValueError(f"{source}: every point is (0, 0)")
+    sp = pts / size
+    te_mid = 0.5 * sp[0] + 0.5 * sp[-1]
+    dist = np.hypot(*(sp - te_mid).T)
     le = int(np.argmax(dist))
     chord = float(dist[le])
-    gap = float(np.hypot(*(pts[-1] - pts[0])))
-    if chord == 0 or gap > MAX_GAP * chord:
+    file_chord = chord * size
+    low, high = CHORD_RANGE
+    if not low <= file_chord <= high:
+        raise ValueError(
+            f"{source} has a chord of {file_chord:.3g} (file units), outside the accepted "
+            f"[{low:g}, {high:g}]: a degenerate scale"
+        )
+    u = (sp - te_mid) / chord  # unit chord, trailing-edge midpoint at the origin
+    step = np.hypot(*np.diff(u, axis=0).T)
+    if np.any(step < MIN_STEP):
+        k = int(np.flatnonzero(step < MIN_STEP)[0])
+        raise ValueError(f"{source} line {where[k + 1]}: repeats the point of the line before")
+    gap = float(np.hypot(*(u[-1] - u[0])))
+    if gap > MAX_GAP:
         raise ValueError(
             f"{source} is open: its first and last points (lines {where[0]} and {where[-1]}) "
-            f"are {gap / chord if chord else np.inf:.3g} chords apart, at most {MAX_GAP:g} "
-            "allowed (the contour must run from the trailing edge round the leading edge "
-            "back to the trailing edge)"
+            f"are {gap:.3g} chords apart, at most {MAX_GAP:g} allowed (the contour must run "
+            "from the trailing edge round the leading edge back to the trailing edge)"
         )
     # simple polygon: no crossing between non-adjacent edges, the TE-gap edge included
-    closed = np.concatenate([pts, pts[:1]])
-    cross = _segments_cross(closed[:-1], closed[1:])
-    idx = np.arange(n)
-    adjacent = (np.abs(idx[:, None] - idx[None, :]) <= 1) | (
-        np.abs(idx[:, None] - idx[None, :]) == n - 1
-    )
-    cross &= ~adjacent
-    if cross.any():
-        i, j = (int(v) for v in np.argwhere(cross)[0])
+    crossing = _crossing_edges(np.concatenate([u, u[:1]]))
+    if crossing is not None:
+        i, j = crossing
         raise ValueError(
             f"{source} is self-intersecting: the edge from line {where[i]} crosses the edge "
-            f"from line {where[j]}"
+            f"from line {where[j % n]}"
         )
-    x, z = pts[:, 0], pts[:, 1]
+    touch = _touching_edges(u, TOUCH_TOL)
+    if touch is not None:
+        i, j, ratio = touch
+        raise ValueError(
+            f"{source} touches itself: the edge from line {where[i]} to {where[i + 1]} and the "
+            f"edge from line {where[j]} to {where[j + 1]} are {ratio:.2g} of their length apart "
+            f"(at least {TOUCH_TOL:g} allowed; a contour listed twice, a repeated point or a "
+            "spike)"
+        )
+    spike = _spike(u)
+    if spike is not None:
+        k, turn, folds = spike
+        what = (
+            f"folds back on itself (turns by {turn:.3f} deg, at most {MAX_TURN_DEG:g} allowed)"
+            if folds
+            else f"turns by {turn:.1f} deg to and from a point off the curve through its "
+            f"neighbours (a turn above 90 deg only between edges at most {SPIKE_RATIO:g} times "
+            "longer than the ones beyond)"
+        )
+        raise ValueError(f"{source} line {where[k]}: a spike, the contour {what}")
+    x, z = u[:, 0], u[:, 1]
     area = 0.5 * float(np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z))
-    if abs(area) < 1e-9 * chord**2:
-        raise ValueError(f"{source} encloses no area")
+    if abs(area) < 1e-9:
+        raise ValueError(f"{source} encloses no area ({abs(area):.2g} chords squared)")
     nodes = pts[::-1].copy() if area > 0 else pts.copy()  # clockwise
     has_origin = np.min(np.hypot(*nodes.T)) < _TOL
-    if has_origin and np.allclose(te_mid, [1.0, 0.0], atol=_TOL, rtol=0):
+    if has_origin and np.allclose(0.5 * (pts[0] + pts[-1]), [1.0, 0.0], atol=_TOL, rtol=0):
         return nodes, False
-    lead = pts[le]
+    su = sp[::-1] if area > 0 else sp
+    lead = sp[le]
     axis = (te_mid - lead) / chord
     rot = np.array([[axis[0], axis[1]], [-axis[1], axis[0]]])
-    return ((nodes - lead) @ rot.T) / chord, True
+    return ((su - lead) @ rot.T) / chord, True
