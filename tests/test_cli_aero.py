@@ -69,13 +69,13 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--thickness", "45"], "thickness must be in (0, 40], got 45"),
+        (["--thickness", "45"], "thickness must be in [0.01, 40], got 45"),
         (["--thickness", "12", "--camber", "10"], "camber must be in [0, 9.5], got 10"),
         (
             ["--thickness", "12", "--camber", "2", "--camber-pos", "95"],
             "camber_pos must be in [10, 90], got 95",
         ),
-        (["--thickness", "nan"], "thickness must be a finite number in (0, 40], got nan"),
+        (["--thickness", "nan"], "thickness must be a finite number in [0.01, 40], got nan"),
         (["--thickness", "12", "--alpha", "45"], "alpha must be in [-30, 30], got 45"),
         (
             ["--thickness", "12", "--alpha", "2:x"],
@@ -184,4 +184,4 @@ def test_python_dash_m_subprocess() -> None:
         timeout=120,
     )
     assert bad.returncode == 2
-    assert bad.stderr == "morphq aero: error: thickness must be in (0, 40], got 0\n"
+    assert bad.stderr == "morphq aero: error: thickness must be in [0.01, 40], got 0\n"

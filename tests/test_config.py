@@ -89,7 +89,7 @@ def test_overrides_apply_together() -> None:
         (["goal.target=nan"], ValueError, "goal.target must be a finite number"),
         (["goal.initial_range=-1"], ValueError, "goal.initial_range"),
         (["problem.lower=[20, 0]"], ValueError, "problem.lower must be below problem.upper"),
-        (["problem.upper=[50, 5]"], ValueError, r"thickness must be in \(0, 40\], got 50"),
+        (["problem.upper=[50, 5]"], ValueError, r"thickness must be in \[0.01, 40\], got 50"),
         (["problem.state=['thickness', 'span']"], ValueError, "problem.state entries"),
         (["problem.state=['camber']"], ValueError, "one value per state axis"),
         (["stopping.exact=1"], TypeError, "stopping.exact must be true or false"),

@@ -57,10 +57,12 @@ __all__ = [
 #: ``(thickness %c, max camber %c, location of max camber %c, angle of attack deg)``.
 PARAMETERS: tuple[str, ...] = ("thickness", "camber", "camber_pos", "incidence")
 
-#: Allowed range of each parameter (low, high, low_open): thickness in (0, 40] % chord,
+#: Allowed range of each parameter (low, high, low_open): thickness in [0.01, 40] % chord,
 #: camber in [0, 9.5] % chord, camber position in [10, 90] % chord, incidence in [-30, 30] deg.
+#: Thinner sections are refused: the panel solvers lose their digits to rounding below about
+#: 1e-7 % (cl = 1.16 instead of 0.22 at 1e-12 %), and 0.01 % keeps a 10^5 margin (docs/aero.md).
 PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
-    "thickness": (0.0, 40.0, True),
+    "thickness": (0.01, 40.0, False),
     "camber": (0.0, 9.5, False),
     "camber_pos": (10.0, 90.0, False),
     "incidence": (-30.0, 30.0, False),
@@ -96,7 +98,7 @@ class ProblemConfig:
     state: tuple[str, ...] = ("thickness", "camber")  # state axes, a subset of PARAMETERS
     lower: tuple[float, ...] = (10.0, 0.0)  # lower bounds of D, one per state axis (units of each)
     upper: tuple[float, ...] = (18.0, 5.0)  # upper bounds of D, one per state axis
-    thickness: float = 12.0  # fixed thickness when not in the state, % chord, in (0, 40]
+    thickness: float = 12.0  # fixed thickness when not in the state, % chord, in [0.01, 40]
     camber: float = 2.0  # fixed maximum camber when not in the state, % chord, in [0, 9.5]
     camber_pos: float = 40.0  # fixed location of max camber (paper: not given), % chord, [10, 90]
     incidence: float = 2.0  # fixed angle of attack when not in the state, degrees, [-30, 30]

@@ -86,7 +86,7 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
     Raises
     ------
     ValueError
-        For NaN/inf, a wrong shape, or a value outside its range (thickness in (0, 40],
+        For NaN/inf, a wrong shape, or a value outside its range (thickness in [0.01, 40],
         camber in [0, 9.5], camber position in [10, 90] where camber > 0, incidence in
         [-30, 30]; :data:`morphq.config.PARAMETER_LIMITS`), naming the parameter, the range,
         the value and its row.

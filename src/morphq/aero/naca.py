@@ -169,7 +169,7 @@ def naca4_coordinates(
     Parameters
     ----------
     thickness_pct : float
-        Maximum thickness, % chord, in (0, 40].
+        Maximum thickness, % chord, in [0.01, 40].
     camber_pct : float
         Maximum camber, % chord, in [0, 9.5].
     camber_pos_pct : float

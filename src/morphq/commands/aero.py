@@ -77,7 +77,7 @@ def register(subparsers: Any) -> None:
     )
     p._negative_number_matcher = _NEGATIVE_VALUE  # let "--alpha -4:8:2" through
     g = p.add_argument_group("airfoil")
-    g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in (0, 40]")
+    g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in [0.01, 40]")
     g.add_argument(
         "--camber", type=float, default=0.0, help="maximum camber, %% chord, [0, 9.5] (0)"
     )
