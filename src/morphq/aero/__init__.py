@@ -2,7 +2,7 @@
 
 The learner's interface is :func:`make_model`, :class:`AeroModel` and :class:`Coefficients`
 (:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca` and :mod:`morphq.aero.coords`
-(Selig/Lednicer files), the doublet method :mod:`morphq.aero.panels`, the XFOIL driver
+(Selig/Lednicer files, checked) with :mod:`morphq.aero.repanel` (resplining), the doublet method :mod:`morphq.aero.panels`, the XFOIL driver
 :mod:`morphq.aero.xfoil`. Names are imported lazily so that ``import morphq.aero`` is cheap.
 """
 
@@ -19,6 +19,7 @@ _EXPORTS: dict[str, str] = {
     "section_polar": "morphq.aero.model",
     "SectionPolar": "morphq.aero.model",
     "read_coordinates": "morphq.aero.coords",
+    "repanel": "morphq.aero.repanel",
     "Airfoil": "morphq.aero.coords",
     "validate_params": "morphq.aero.model",
     "naca4_coordinates": "morphq.aero.naca",
@@ -35,6 +36,7 @@ __all__ = [
     "make_model",
     "naca4_coordinates",
     "read_coordinates",
+    "repanel",
     "section_polar",
     "solve_doublet",
     "validate_params",
@@ -52,6 +54,7 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from morphq.aero.naca import naca4_coordinates
     from morphq.aero.panels import PanelSolution, solve_doublet
+    from morphq.aero.repanel import repanel
 
 
 def __getattr__(name: str) -> Any:

@@ -35,7 +35,7 @@ What is done to the points
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -75,17 +75,39 @@ class Airfoil:
         "selig" or "lednicer".
     normalised : bool
         Whether the points were translated/rotated/scaled to unit chord.
+    repanelled : bool
+        Whether ``nodes`` are the file's points (False) or a respline (:meth:`repanel`).
     """
 
     name: str
     nodes: NDArray[np.float64]
     format: str
     normalised: bool
+    repanelled: bool = False
 
     @property
     def panels(self) -> int:
         """Number of panels (points - 1)."""
         return int(self.nodes.shape[0] - 1)
+
+    def repanel(self, panels: int = 160) -> Airfoil:
+        """The same airfoil resplined with ``panels`` panels (:func:`morphq.aero.repanel.repanel`).
+
+        Raises
+        ------
+        ValueError
+            If ``panels`` is not an integer in [20, 2000].
+
+        Examples
+        --------
+        >>> from morphq.aero.naca import naca4_coordinates
+        >>> text = "".join(f"{x} {z}\\n" for x, z in naca4_coordinates(12, panels=40)[::-1])
+        >>> parse_coordinates(text, source="x.dat").repanel(120).panels
+        120
+        """
+        from morphq.aero.repanel import repanel
+
+        return replace(self, nodes=repanel(self.nodes, panels), repanelled=True)
 
 
 def read_coordinates(path: str | Path) -> Airfoil:
