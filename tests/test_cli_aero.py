@@ -51,8 +51,10 @@ def test_panels_closed_te_and_coords(capsys: pytest.CaptureFixture[str]) -> None
     ref = solve_doublet(naca4_coordinates(10, 0, 40, panels=80, closed_trailing_edge=True), 3.0)
     assert data["panels"] == 80
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)  # type: ignore[index]
-    data = _json(capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3")
-    assert data["panels"] == 60
+    data = _json(
+        capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3", "--no-repanel"
+    )
+    assert data["panels"] == 60 and data["repanelled"] is False
     ref = solve_doublet(naca4_coordinates(12, 2, 40, panels=60), 3.0)
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], abs=5e-5)  # type: ignore[index]
 

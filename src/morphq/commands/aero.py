@@ -1,8 +1,9 @@
 """``morphq aero``: the coefficients of one airfoil at one or more angles of attack.
 
 The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
-chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``, used
-as given: its points are the panel nodes). The model is the doublet panel method (default) or
+chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``),
+resplined and repanelled to ``--panels`` nodes (:func:`morphq.aero.repanel.repanel`) unless
+``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet panel method (default) or
 XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd). The result
 is :func:`morphq.aero.model.section_polar`.
 """
@@ -23,7 +24,8 @@ examples:
   morphq aero --thickness 12 --camber 2 --camber-pos 40 --alpha 2
   morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
   morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
-  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png
+  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     repanelled to 160 panels
+  morphq aero --coords naca2412.dat --no-repanel                 the file's own points
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -87,13 +89,22 @@ def register(subparsers: Any) -> None:
         default=40.0,
         help="location of maximum camber, %% chord, [10, 90] (40)",
     )
-    g.add_argument("--panels", type=int, help="panels of the NACA section, [20, 2000] (160)")
+    g.add_argument(
+        "--panels",
+        type=int,
+        help="panels of the NACA section or of the repanelled --coords file, [20, 2000] (160)",
+    )
     g.add_argument(
         "--closed-te",
         action="store_true",
         help="closed trailing edge (-0.1036) instead of the standard open one (-0.1015)",
     )
     g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
+    g.add_argument(
+        "--no-repanel",
+        action="store_true",
+        help="use the --coords file's points as the panel nodes instead of repanelling",
+    )
     p.add_argument(
         "--alpha",
         action="append",
@@ -128,23 +139,30 @@ def run(args: argparse.Namespace) -> int:
     if args.coords is not None:
         for flag, given in (
             ("--thickness", args.thickness is not None),
-            ("--panels", args.panels is not None),
             ("--closed-te", args.closed_te),
         ):
             if given:
-                raise ValueError(
-                    f"{flag} cannot be used with --coords (the file's points are the panels)"
-                )
+                raise ValueError(f"{flag} cannot be used with --coords")
+        if args.no_repanel and args.panels is not None:
+            raise ValueError(
+                "--panels cannot be used with --no-repanel (the file's points are the panels)"
+            )
     elif args.thickness is None:
         raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
+    elif args.no_repanel:
+        raise ValueError("--no-repanel applies to --coords files only")
     config = AeroConfig(
         model=args.model,
         panels=160 if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
     )
+    repanelled: bool | None = None
     if args.coords is not None:
         airfoil = read_coordinates(args.coords)
+        if not args.no_repanel:
+            airfoil = airfoil.repanel(config.panels)
+        repanelled = airfoil.repanelled
         polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
     else:
         section = (args.thickness, args.camber, args.camber_pos)
@@ -165,11 +183,15 @@ def run(args: argparse.Namespace) -> int:
             if polar.cd is not None:
                 row["cd"] = _number(polar.cd[k])
             results.append(row)
-        out = {"model": polar.model, "panels": polar.panels, "results": results}
+        out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
+        if repanelled is not None:
+            out["repanelled"] = repanelled
+        out["results"] = results
         print(json.dumps(out, indent=2))
     else:
         viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
-        print(f"{polar.name}: {polar.model}, {polar.panels} panels{viscous}")
+        how = {None: "", True: " (repanelled)", False: " (the file's points)"}[repanelled]
+        print(f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}")
         head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
         print(head + (f" {'cd':>9}" if polar.cd is not None else ""))
         for k, a in enumerate(polar.alpha):
