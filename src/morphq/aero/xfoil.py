@@ -7,7 +7,26 @@ panel nodes directly from the file, without repanelling), and solved in ``OPER``
 angles of attack in one session, inviscid or viscous (``VISC`` with the Reynolds number,
 which gives cd). With graphics off (``PLOP``, ``G F``) XFOIL prints no CL line, so the results
 are read from its polar accumulation (``PACC``) file. Each session runs in its own temporary
-directory with a timeout; several sessions run side by side, one per core.
+directory; several sessions run side by side, one per core.
+
+Failures and timeouts
+---------------------
+* **Absurd output is a failure.** A coefficient that is not finite or outside
+  :data:`PLAUSIBLE` (|cl| <= 10, |cm| <= 5, viscous 0 < cd <= 1) is treated as a point XFOIL
+  did not give: NaN for viscous points (with a warning), an :class:`XfoilError` naming the
+  value for inviscid ones, which never fail on a sane airfoil.
+* **One timeout per airfoil.** A watchdog follows the session's polar files: each airfoil
+  gets ``TIMEOUT_BASE + TIMEOUT_PER_POINT * (ALFA commands it runs)`` seconds (2 s + 3 s per
+  viscous point, 0.5 s per inviscid point; a healthy viscous point takes 0.05-0.5 s on one
+  loaded core) from the moment XFOIL starts it. An airfoil that overruns is killed: its
+  missing points are NaN (not converged, with a warning), the airfoils before it keep their
+  results, and the ones after it run in a fresh session, so a hang costs one airfoil's
+  timeout. ``timeout=`` overrides the allowance (seconds per airfoil).
+* **A budget for the whole run.** Every timeout is charged to an :class:`XfoilBudget`
+  (:data:`DEFAULT_BUDGET` = 120 s per :class:`morphq.aero.model.AeroModel`, i.e. per learning
+  run): once the time lost to hung XFOIL processes exceeds it, the next timeout raises
+  :class:`XfoilError` and the run stops with one line, instead of grinding through thousands
+  of hung points.
 
 Debian's XFOIL 6.99 is built with floating-point traps on and dies with SIGFPE at its first
 ``ALFA`` (a harmless division inside its own solver). A one-line shared library that makes
@@ -35,6 +54,8 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
+import time
 import warnings
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -49,7 +70,10 @@ from morphq.aero.naca import naca4_nodes
 from morphq.config import AeroConfig
 
 __all__ = [
+    "DEFAULT_BUDGET",
     "NOFPE_SOURCE",
+    "PLAUSIBLE",
+    "XfoilBudget",
     "XfoilError",
     "XfoilPolar",
     "find_xfoil",
@@ -68,11 +92,81 @@ SESSION_AIRFOILS = 40
 XFOIL_MAX_NODES = 365
 
 
+#: Seconds every airfoil of a session is allowed on top of its points.
+TIMEOUT_BASE = 2.0
+#: Seconds allowed per ALFA command: (viscous, inviscid).
+TIMEOUT_PER_POINT = (3.0, 0.5)
+#: Seconds of XFOIL timeouts one model (one learning run) may lose before giving up.
+DEFAULT_BUDGET = 120.0
+#: Largest plausible |cl|, |cm| and viscous cd; anything beyond, or not finite, is a failure.
+PLAUSIBLE = {"cl": 10.0, "cm": 5.0, "cd": 1.0}
+
+_POLL = 0.02  # seconds between two looks at a running session
+
+
 class XfoilError(ValueError):
     """XFOIL could not be run or gave no usable output.
 
     A ``ValueError`` so that the command line reports it in one line (exit status 2).
     """
+
+
+class XfoilBudget:
+    """Seconds of XFOIL timeouts a run may lose in total, shared by all its sessions.
+
+    Parameters
+    ----------
+    seconds : float
+        The budget, >= 0 (:data:`DEFAULT_BUDGET` by default).
+
+    Attributes
+    ----------
+    spent : float
+        Seconds lost to timeouts so far.
+    timeouts : int
+        Number of timeouts so far.
+
+    Examples
+    --------
+    >>> b = XfoilBudget(10.0)
+    >>> b.charge(4.0)
+    >>> b.remaining
+    6.0
+    """
+
+    def __init__(self, seconds: float = DEFAULT_BUDGET) -> None:
+        self.seconds = check_range("xfoil budget", seconds, 0.0, 1e7)
+        self.spent = 0.0
+        self.timeouts = 0
+        self._lock = threading.Lock()
+
+    def __getstate__(self) -> dict[str, float]:
+        return {"seconds": self.seconds, "spent": self.spent, "timeouts": self.timeouts}
+
+    def __setstate__(self, state: dict[str, float]) -> None:
+        self.seconds, self.spent = state["seconds"], state["spent"]
+        self.timeouts = int(state["timeouts"])
+        self._lock = threading.Lock()
+
+    def __repr__(self) -> str:
+        return f"XfoilBudget(seconds={self.seconds:g}, spent={self.spent:.3g}, timeouts={self.timeouts})"
+
+    @property
+    def remaining(self) -> float:
+        """Seconds left."""
+        return self.seconds - self.spent
+
+    def charge(self, seconds: float) -> None:
+        """Record a timeout of ``seconds``; XfoilError once the budget is overspent."""
+        with self._lock:
+            self.spent += seconds
+            self.timeouts += 1
+            if self.spent > self.seconds:
+                raise XfoilError(
+                    f"xfoil hung {self.timeouts} time(s), {self.spent:.0f} s lost to timeouts, "
+                    f"over this run's budget of {self.seconds:g} s: giving up (see "
+                    "morphq.aero.xfoil: a sick xfoil installation, or shapes it cannot solve)"
+                )
 
 
 @dataclass(frozen=True)
@@ -219,8 +313,10 @@ def _script(
     iterations: int,
     retry: bool,
     cp: bool = False,
-) -> str:
+) -> tuple[str, list[int]]:
+    """XFOIL's input for one session, and the number of ALFA commands of each airfoil."""
     cmd = ["PLOP", "G F", ""]
+    counts: list[int] = []
     for k, alpha in enumerate(alphas):
         cmd += [f"LOAD a{k}.dat", "OPER"]
         if reynolds > 0:
@@ -234,11 +330,12 @@ def _script(
             seq = _viscous_sequence(alpha, max_step=0.25, round_trip=True)
         else:
             seq = [f"ALFA {a:.6f}" for a in alpha]
+        counts.append(len(seq))
         cmd += _with_cp(k, alpha, seq) if cp else seq
         # XFOIL holds at most a dozen polars in memory: delete them all before the next airfoil
         cmd += ["PACC", "PDEL 0", ""]
     cmd += ["QUIT", ""]
-    return "\n".join(cmd)
+    return "\n".join(cmd), counts
 
 
 def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
@@ -247,8 +344,11 @@ def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
         path = work / f"c{k}_{j}.txt"
         if np.isnan(polar.cl[j]) or not path.is_file():
             continue
-        data = np.loadtxt(path, comments="#", ndmin=2)
-        if data.shape[0] == n_nodes:
+        try:
+            data = np.loadtxt(path, comments="#", ndmin=2)
+        except ValueError:  # unreadable numbers (Fortran's ******): no Cp for this point
+            continue
+        if data.shape[0] == n_nodes and np.all(np.isfinite(data[:, -1])):
             cp[j] = data[::-1, -1]  # XFOIL's order is the reverse of morphq's
     return XfoilPolar(alpha=polar.alpha, cl=polar.cl, cd=polar.cd, cm=polar.cm, cp=cp)
 
@@ -290,56 +390,142 @@ def _merge(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
     return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm, cp=cp)
 
 
+def _implausible(polar: XfoilPolar, viscous: bool) -> tuple[XfoilPolar, list[str]]:
+    """``polar`` with non-finite or implausible points set to NaN, and a description of each."""
+    cl, cd, cm = polar.cl.copy(), polar.cd.copy(), polar.cm.copy()
+    given = ~np.isnan(cl)
+    with np.errstate(invalid="ignore"):
+        bad_cl = given & ~(np.abs(cl) <= PLAUSIBLE["cl"])
+        bad_cm = given & ~(np.abs(cm) <= PLAUSIBLE["cm"])
+        bad_cd = given & (~((cd > 0) & (cd <= PLAUSIBLE["cd"])) if viscous else ~np.isfinite(cd))
+    bad = bad_cl | bad_cm | bad_cd
+    notes = []
+    for j in np.flatnonzero(bad):
+        what = "cl" if bad_cl[j] else "cm" if bad_cm[j] else "cd"
+        value = {"cl": cl, "cm": cm, "cd": cd}[what][j]
+        notes.append(f"{what} = {value:.4g} at alpha = {polar.alpha[j]:g} deg")
+    if not notes:
+        return polar, notes
+    cl[bad], cd[bad], cm[bad] = np.nan, np.nan, np.nan
+    cp = None if polar.cp is None else polar.cp.copy()
+    if cp is not None:
+        cp[bad] = np.nan
+    return XfoilPolar(alpha=polar.alpha, cl=cl, cd=cd, cm=cm, cp=cp), notes
+
+
+@dataclass
+class _Outcome:
+    """One session: a polar per airfoil it finished or stopped (None: not reached)."""
+
+    polars: list[XfoilPolar | None]
+    hung: int | None = None  # the airfoil killed by the watchdog
+
+
+def _allowance(count: int, reynolds: float, timeout: float | None) -> float:
+    if timeout is not None:
+        return timeout
+    return TIMEOUT_BASE + TIMEOUT_PER_POINT[0 if reynolds > 0 else 1] * count
+
+
 def _session(
     xfoil: str,
     library: Path,
     jobs: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
     reynolds: float,
     iterations: int,
-    timeout: float,
+    timeout: float | None,
+    budget: XfoilBudget,
     retry: bool = False,
     cp: bool = False,
-) -> list[XfoilPolar]:
+) -> _Outcome:
+    """Run one XFOIL process over ``jobs``, watching each airfoil's time (module docstring)."""
     env = dict(os.environ)
     env["LD_PRELOAD"] = " ".join(filter(None, [str(library), env.get("LD_PRELOAD", "")]))
     with tempfile.TemporaryDirectory(prefix="morphq-xfoil-") as tmp:
         work = Path(tmp)
         for k, (nodes, _) in enumerate(jobs):
             (work / f"a{k}.dat").write_text(_coordinate_file(nodes), encoding="ascii")
-        script = _script([a for _, a in jobs], reynolds, iterations, retry, cp)
-        try:
-            proc = subprocess.run(
-                [xfoil],
-                input=script,
-                capture_output=True,
-                text=True,
-                cwd=work,
-                env=env,
-                timeout=timeout,
-                check=False,
+        script, counts = _script([a for _, a in jobs], reynolds, iterations, retry, cp)
+        (work / "input.txt").write_text(script, encoding="ascii")
+        hung: int | None = None
+        allowed = 0.0
+        with (
+            open(work / "input.txt", encoding="ascii") as stdin,
+            open(work / "output.txt", "w", encoding="ascii", errors="replace") as stdout,
+        ):
+            proc = subprocess.Popen(
+                [xfoil], stdin=stdin, stdout=stdout, stderr=subprocess.STDOUT, cwd=work, env=env
             )
-        except subprocess.TimeoutExpired:
-            raise XfoilError(
-                f"xfoil did not finish {len(jobs)} airfoil(s) within the timeout of {timeout:g} s"
-            ) from None
-        polars = [_read_polar(work / f"p{k}.txt", a) for k, (_, a) in enumerate(jobs)]
+            try:
+                current, since = 0, time.monotonic()
+                while proc.poll() is None:
+                    # XFOIL creates p{k}.txt when it starts airfoil k
+                    while current + 1 < len(jobs) and (work / f"p{current + 1}.txt").exists():
+                        current, since = current + 1, time.monotonic()
+                    allowed = _allowance(counts[current], reynolds, timeout)
+                    if time.monotonic() - since > allowed:
+                        hung = current
+                        break
+                    time.sleep(_POLL)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                proc.wait()
+        reached = len(jobs) if hung is None else hung + 1
+        polars: list[XfoilPolar | None] = [
+            _read_polar(work / f"p{k}.txt", a) if k < reached else None
+            for k, (_, a) in enumerate(jobs)
+        ]
         if cp:
             polars = [
-                _read_cp(work, k, p, len(n))
+                None if p is None else _read_cp(work, k, p, len(n))
                 for k, (p, (n, _)) in enumerate(zip(polars, jobs, strict=True))
             ]
-        if proc.returncode != 0 and all(np.all(np.isnan(p.cl)) for p in polars):
-            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
-            raise XfoilError(f"xfoil exited with status {proc.returncode}: {tail[0][:200]}")
+        if hung is not None:
+            if reynolds == 0:
+                raise XfoilError(
+                    f"xfoil did not finish airfoil {hung} of the session (inviscid) within the "
+                    f"timeout of {allowed:g} s"
+                )
+            budget.charge(allowed)
+            warnings.warn(
+                f"xfoil did not finish an airfoil within the timeout of {allowed:g} s (viscous, "
+                f"Re = {reynolds:.4g}); its missing points are reported as NaN "
+                f"({budget.spent:.0f} s of this run's {budget.seconds:g} s budget used)",
+                stacklevel=5,
+            )
+        rc = proc.returncode
+        if hung is None and rc != 0 and all(p is None or np.all(np.isnan(p.cl)) for p in polars):
+            text = (work / "output.txt").read_text(errors="replace").strip().splitlines()
+            raise XfoilError(
+                f"xfoil exited with status {rc}: {(text[-1:] or ['no output'])[0][:200]}"
+            )
+        notes: list[str] = []
+        for k, pol in enumerate(polars):
+            if pol is not None:
+                polars[k], found = _implausible(pol, reynolds > 0)
+                notes += [f"airfoil {k}: {n}" for n in found]
+        if notes and reynolds == 0:
+            raise XfoilError(
+                f"xfoil returned an implausible inviscid result, {notes[0]} (expected finite "
+                f"values with |cl| <= {PLAUSIBLE['cl']:g}, |cm| <= {PLAUSIBLE['cm']:g})"
+            )
+        if notes:
+            warnings.warn(
+                f"xfoil returned {len(notes)} implausible viscous point(s) ({notes[0]}; "
+                f"expected 0 < cd <= {PLAUSIBLE['cd']:g}, |cl| <= {PLAUSIBLE['cl']:g}, "
+                f"|cm| <= {PLAUSIBLE['cm']:g}): reported as NaN, like points that did not converge",
+                stacklevel=5,
+            )
         if reynolds == 0:  # the inviscid solve does not fail on a sane airfoil: say so
-            for k, p in enumerate(polars):
-                if np.isnan(p.cl).any():
-                    bad = ", ".join(f"{a:g}" for a in p.alpha[np.isnan(p.cl)])
+            for k, pol in enumerate(polars):
+                if pol is not None and np.isnan(pol.cl).any():
+                    bad = ", ".join(f"{a:g}" for a in pol.alpha[np.isnan(pol.cl)])
                     raise XfoilError(
                         f"xfoil gave no inviscid result for airfoil {k} of the session at "
                         f"alpha = {bad} deg"
                     )
-        return polars
+        return _Outcome(polars=polars, hung=hung)
 
 
 def run_xfoil(
@@ -352,6 +538,7 @@ def run_xfoil(
     session_airfoils: int = SESSION_AIRFOILS,
     executable: str | None = None,
     cp: bool = False,
+    budget: XfoilBudget | None = None,
 ) -> list[XfoilPolar]:
     """Run XFOIL on many airfoils, each at several angles of attack.
 
@@ -365,7 +552,8 @@ def run_xfoil(
     iterations : int
         XFOIL's viscous iteration limit (``ITER``).
     timeout : float or None
-        Seconds allowed per session; None: 30 s + 1 s per point (5 s when viscous).
+        Seconds allowed per airfoil; None: :data:`TIMEOUT_BASE` + :data:`TIMEOUT_PER_POINT`
+        per ALFA command (see the module docstring).
     workers : int or None
         XFOIL processes running at once (None: the number of CPUs).
     session_airfoils : int
@@ -374,22 +562,30 @@ def run_xfoil(
         The program (default ``$MORPHQ_XFOIL`` or ``xfoil``).
     cp : bool
         Also return the Cp distributions (``XfoilPolar.cp``).
+    budget : XfoilBudget or None
+        Charged with every timeout; None: a fresh one of :data:`DEFAULT_BUDGET` seconds for
+        this call. :class:`morphq.aero.model.AeroModel` passes its own, one per run.
 
     Returns
     -------
     list of XfoilPolar
-        One per job, in order.
+        One per job, in order. NaN where a viscous point did not converge, timed out or gave
+        implausible values (a warning says which happened).
 
     Raises
     ------
     FileNotFoundError
         If xfoil is not installed, or the preload library cannot be built.
     XfoilError
-        On a timeout, or a session that produced nothing.
+        On an inviscid timeout or implausible inviscid value, a session that produced
+        nothing, or timeouts over the budget.
     """
     check_range("reynolds", reynolds, 0.0, 1e9)
     check_int("iterations", iterations, 1, 100_000)
     check_int("session_airfoils", session_airfoils, 1, 10_000)
+    if timeout is not None:
+        check_range("timeout", timeout, 0.0, 1e6, low_open=True)
+    spend = XfoilBudget() if budget is None else budget
     xfoil = find_xfoil(executable)
     library = nofpe_library()
     prepared = [
@@ -407,35 +603,42 @@ def run_xfoil(
     batches = [
         prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
     ]
-    per_point = 5.0 if reynolds > 0 else 1.0
 
     def attempt(
         batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]], retry: bool = False
-    ) -> list[XfoilPolar]:
-        limit = timeout
-        if limit is None:
-            limit = 30.0 + per_point * sum(a.size for _, a in batch)
-        try:
-            return _session(xfoil, library, batch, reynolds, iterations, limit, retry, cp)
-        except XfoilError as exc:
-            if "timeout" not in str(exc) or reynolds == 0:
-                raise
-            if len(batch) > 1:  # isolate the airfoil that hangs
-                return [p for job in batch for p in attempt([job], retry)]
-            warnings.warn(f"{exc}; its points are reported as NaN", stacklevel=4)
-            nan = np.full(batch[0][1].shape, np.nan)
-            cps = np.full((nan.size, len(batch[0][0])), np.nan) if cp else None
-            return [
-                XfoilPolar(alpha=batch[0][1].copy(), cl=nan, cd=nan.copy(), cm=nan.copy(), cp=cps)
-            ]
+    ) -> tuple[list[XfoilPolar], set[int]]:
+        """Polars of the batch, continuing after each hung airfoil; and the hung ones."""
+        out: list[XfoilPolar | None] = [None] * len(batch)
+        hung: set[int] = set()
+        todo = list(range(len(batch)))
+        while todo:
+            res = _session(
+                xfoil,
+                library,
+                [batch[i] for i in todo],
+                reynolds,
+                iterations,
+                timeout,
+                spend,
+                retry,
+                cp,
+            )
+            for i, pol in zip(todo, res.polars, strict=True):
+                out[i] = pol
+            if res.hung is None:
+                break
+            hung.add(todo[res.hung])
+            todo = todo[res.hung + 1 :]
+        return [p for p in out if p is not None], hung
 
     def run(batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> list[XfoilPolar]:
-        polars = attempt(batch)
-        if reynolds > 0:  # retry the viscous points that did not converge, once
-            missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any()]
+        polars, hung = attempt(batch)
+        if reynolds > 0:  # retry the viscous points that did not converge, once (not hung ones)
+            missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any() and k not in hung]
             if missing:
                 again = [(batch[k][0], polars[k].alpha[np.isnan(polars[k].cl)]) for k in missing]
-                for k, extra in zip(missing, attempt(again, retry=True), strict=True):
+                extras, _ = attempt(again, retry=True)
+                for k, extra in zip(missing, extras, strict=True):
                     polars[k] = _merge(polars[k], extra)
         return polars
 
@@ -448,7 +651,9 @@ def run_xfoil(
     return [p for batch in results for p in batch]
 
 
-def xfoil_coefficients(rows: ArrayLike, config: AeroConfig) -> NDArray[np.float64]:
+def xfoil_coefficients(
+    rows: ArrayLike, config: AeroConfig, budget: XfoilBudget | None = None
+) -> NDArray[np.float64]:
     """XFOIL coefficients of validated NACA states, one session per group of geometries.
 
     Parameters
@@ -457,6 +662,8 @@ def xfoil_coefficients(rows: ArrayLike, config: AeroConfig) -> NDArray[np.float6
         Validated states (thickness %, camber %, camber position %, incidence deg).
     config : AeroConfig
         Panel count, trailing edge and Reynolds number (0: inviscid).
+    budget : XfoilBudget or None
+        Charged with XFOIL timeouts (see :func:`run_xfoil`).
 
     Returns
     -------
@@ -472,7 +679,9 @@ def xfoil_coefficients(rows: ArrayLike, config: AeroConfig) -> NDArray[np.float6
     nodes = naca4_nodes(geoms / 100.0, config.panels, config.closed_trailing_edge)
     members = [np.flatnonzero(which == g) for g in range(geoms.shape[0])]
     polars = run_xfoil(
-        [(nodes[g], r[idx, 3]) for g, idx in enumerate(members)], reynolds=config.reynolds
+        [(nodes[g], r[idx, 3]) for g, idx in enumerate(members)],
+        reynolds=config.reynolds,
+        budget=budget,
     )
     for idx, polar in zip(members, polars, strict=True):
         out[idx, 0] = polar.cl
