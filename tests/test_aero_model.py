@@ -75,8 +75,8 @@ def test_empty_batch() -> None:
 @pytest.mark.parametrize(
     ("row", "match"),
     [
-        ([0, 2, 40, 2], r"thickness must be in \(0, 40\], got 0 \(params row 1\)"),
-        ([40.5, 2, 40, 2], r"thickness must be in \(0, 40\], got 40.5"),
+        ([0, 2, 40, 2], r"thickness must be in \[0.01, 40\], got 0 \(params row 1\)"),
+        ([40.5, 2, 40, 2], r"thickness must be in \[0.01, 40\], got 40.5"),
         ([12, 9.6, 40, 2], r"camber must be in \[0, 9.5\], got 9.6"),
         ([12, -0.1, 40, 2], r"camber must be in \[0, 9.5\], got -0.1"),
         ([12, 2, 95, 2], r"camber_pos must be in \[10, 90\], got 95"),
@@ -84,7 +84,7 @@ def test_empty_batch() -> None:
         ([12, np.nan, 40, 2], r"camber must be a finite number in \[0, 9.5\], got nan"),
         ([12, 2, np.inf, 2], r"camber_pos must be a finite number in \[10, 90\], got inf"),
         ([12, 0, np.nan, 2], r"camber_pos must be a finite number in \[10, 90\], got nan"),
-        ([-np.inf, 2, 40, 2], r"thickness must be a finite number in \(0, 40\], got -inf"),
+        ([-np.inf, 2, 40, 2], r"thickness must be a finite number in \[0.01, 40\], got -inf"),
     ],
 )
 def test_bad_params_name_parameter_range_and_value(row: list[float], match: str) -> None:

@@ -76,11 +76,11 @@ def test_panel_count(panels: int) -> None:
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        ((0, 2, 40), r"thickness must be in \(0, 40\], got 0"),
-        ((41, 2, 40), r"thickness must be in \(0, 40\], got 41"),
+        ((0, 2, 40), r"thickness must be in \[0.01, 40\], got 0"),
+        ((41, 2, 40), r"thickness must be in \[0.01, 40\], got 41"),
         ((12, -1, 40), r"camber must be in \[0, 9.5\], got -1"),
         ((12, 2, 5), r"camber_pos must be in \[10, 90\], got 5"),
-        ((float("nan"), 2, 40), r"thickness must be a finite number in \(0, 40\], got nan"),
+        ((float("nan"), 2, 40), r"thickness must be a finite number in \[0.01, 40\], got nan"),
         ((12, 2, float("inf")), r"camber_pos must be a finite number in \[10, 90\], got inf"),
     ],
 )

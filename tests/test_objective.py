@@ -331,7 +331,7 @@ def test_config_kind_from_overrides_and_airfoil_checks_kept() -> None:
     )
     assert c.problem.kind == "objective" and c.problem.lower == (-5.0,)
     assert load_config().problem.kind == "airfoil"
-    with pytest.raises(ValueError, match=r"problem.lower for thickness must be in \(0, 40\]"):
+    with pytest.raises(ValueError, match=r"problem.lower for thickness must be in \[0.01, 40\]"):
         with_overrides(load_config(), ["problem.lower=[0, 0]"])
     with pytest.raises(ValueError, match=r"problem.state entries must be one of"):
         with_overrides(load_config(), ["problem.state=['a', 'camber']"])
