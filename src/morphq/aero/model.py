@@ -23,6 +23,7 @@ environment); METHOD.md Sec. 2.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -154,6 +155,7 @@ class AeroModel:
         self.decimals = check_int("decimals", decimals, 0, 15)
         self.evaluations = 0
         self._cache: dict[_Key, tuple[float, float, float, float]] = {}
+        self._xfoil_budget: Any = None  # the run's XfoilBudget, made on first use
 
     def __repr__(self) -> str:
         return (
@@ -215,9 +217,11 @@ class AeroModel:
     def _compute(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
         """Columns (cl, cl_pressure, cm, cd) of distinct, validated rows."""
         if self.config.model == "xfoil":
-            from morphq.aero.xfoil import xfoil_coefficients
+            from morphq.aero.xfoil import XfoilBudget, xfoil_coefficients
 
-            return xfoil_coefficients(rows, self.config)
+            if self._xfoil_budget is None:  # one budget of timeouts for the model's lifetime
+                self._xfoil_budget = XfoilBudget()
+            return xfoil_coefficients(rows, self.config, self._xfoil_budget)
         return doublet_coefficients(
             rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
         )
