@@ -71,7 +71,7 @@ PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
 Generator = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
 CarryOver = Literal["idw", "zero", "scaled"]
 Coefficient = Literal["cl", "cm"]
-AeroModelName = Literal["doublet", "xfoil"]
+AeroModelName = Literal["doublet", "xfoil", "neuralfoil"]
 ProblemKind = Literal["airfoil", "objective"]
 
 
@@ -314,23 +314,33 @@ class StoppingConfig:
 class AeroConfig:
     """The aerodynamic model that computes the coefficients (the environment)."""
 
-    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method) or "xfoil"
+    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method), "xfoil", "neuralfoil"
     panels: int = 160  # number of surface panels, >= 20
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
-    reynolds: float = 0.0  # Reynolds number for viscous XFOIL; 0 means inviscid
+    reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
+    mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
 
     def __post_init__(self) -> None:
-        _check_choice("aero.model", self.model, ("doublet", "xfoil"))
+        _check_choice("aero.model", self.model, ("doublet", "xfoil", "neuralfoil"))
         check_int("aero.panels", self.panels, 20, 2000)
         if not isinstance(self.closed_trailing_edge, bool):
             raise TypeError(
                 f"aero.closed_trailing_edge must be true or false, got {self.closed_trailing_edge!r}"
             )
         check_range("aero.reynolds", self.reynolds, 0.0, 1e9)
-        if self.reynolds > 0 and self.model != "xfoil":
+        if self.reynolds > 0 and self.model not in ("xfoil", "neuralfoil"):
             raise ValueError(
-                f"aero.reynolds > 0 (viscous) needs aero.model = 'xfoil', got {self.model!r}"
+                "aero.reynolds > 0 (viscous) needs aero.model = 'xfoil' or 'neuralfoil', "
+                f"got {self.model!r}"
             )
+        if self.model == "neuralfoil" and self.reynolds <= 0:
+            raise ValueError(
+                "aero.model = 'neuralfoil' is viscous: it needs aero.reynolds > 0 (--re RE), "
+                f"got {self.reynolds:g}"
+            )
+        check_range("aero.mach", self.mach, 0.0, 0.5)
+        if self.mach > 0 and self.model != "neuralfoil":
+            raise ValueError(f"aero.mach > 0 needs aero.model = 'neuralfoil', got {self.model!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
