@@ -59,14 +59,19 @@ class Coefficients:
     cm : ndarray, shape (n,)
         Pitching-moment coefficient about the quarter chord, nose up positive.
     cd : ndarray, shape (n,) or None
-        Drag coefficient, only from viscous XFOIL (``reynolds > 0``); None otherwise. NaN where
-        XFOIL's viscous iteration did not converge (as are the other coefficients there).
+        Drag coefficient, only from viscous XFOIL (``reynolds > 0``) and NeuralFoil; None
+        otherwise. NaN where XFOIL's viscous iteration did not converge (as are the other
+        coefficients there).
+    confidence : ndarray, shape (n,) or None
+        NeuralFoil's ``analysis_confidence`` in [0, 1] (:mod:`morphq.aero.neuralfoil`); None
+        for the other models.
     """
 
     cl: NDArray[np.float64]
     cl_pressure: NDArray[np.float64]
     cm: NDArray[np.float64]
     cd: NDArray[np.float64] | None = None
+    confidence: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return int(self.cl.shape[0])
@@ -154,8 +159,9 @@ class AeroModel:
             raise TypeError(f"config must be an AeroConfig, got {type(self.config).__name__}")
         self.decimals = check_int("decimals", decimals, 0, 15)
         self.evaluations = 0
-        self._cache: dict[_Key, tuple[float, float, float, float]] = {}
+        self._cache: dict[_Key, tuple[float, ...]] = {}
         self._xfoil_budget: Any = None  # the run's XfoilBudget, made on first use
+        self._kulfan: Any = None  # NeuralFoil's Kulfan fits by shape, made on first use
 
     def __repr__(self) -> str:
         return (
@@ -205,26 +211,43 @@ class AeroModel:
             for key, value in zip(missing, values.tolist(), strict=True):
                 self._cache[key] = tuple(value)
             self.evaluations += len(missing)
-        out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 4)
-        viscous = self.config.model == "xfoil" and self.config.reynolds > 0
+        out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 5)
+        viscous = self.config.model in ("xfoil", "neuralfoil") and self.config.reynolds > 0
         return Coefficients(
             cl=out[:, 0].copy(),
             cl_pressure=out[:, 1].copy(),
             cm=out[:, 2].copy(),
             cd=out[:, 3].copy() if viscous else None,
+            confidence=out[:, 4].copy() if self.config.model == "neuralfoil" else None,
         )
 
     def _compute(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Columns (cl, cl_pressure, cm, cd) of distinct, validated rows."""
-        if self.config.model == "xfoil":
+        """Columns (cl, cl_pressure, cm, cd, confidence) of distinct, validated rows."""
+        cfg = self.config
+        if cfg.model == "neuralfoil":
+            from morphq.aero.neuralfoil import KulfanCache, neuralfoil_coefficients
+
+            if self._kulfan is None:
+                self._kulfan = KulfanCache()
+            return neuralfoil_coefficients(
+                rows,
+                cfg.panels,
+                cfg.reynolds,
+                cfg.mach,
+                closed_trailing_edge=cfg.closed_trailing_edge,
+                cache=self._kulfan,
+            )
+        if cfg.model == "xfoil":
             from morphq.aero.xfoil import XfoilBudget, xfoil_coefficients
 
             if self._xfoil_budget is None:  # one budget of timeouts for the model's lifetime
                 self._xfoil_budget = XfoilBudget()
-            return xfoil_coefficients(rows, self.config, self._xfoil_budget)
-        return doublet_coefficients(
-            rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
-        )
+            four = xfoil_coefficients(rows, cfg, self._xfoil_budget)
+        else:
+            four = doublet_coefficients(
+                rows, cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+            )
+        return np.column_stack([four, np.full(four.shape[0], np.nan)])
 
 
 def doublet_coefficients(
@@ -285,7 +308,7 @@ class SectionPolar:
     name : str
         "NACA t/m/p" label, or the coordinate file's name.
     model : str
-        "doublet" or "xfoil".
+        "doublet", "xfoil" or "neuralfoil".
     panels : int
     reynolds : float
         0 for inviscid.
@@ -301,7 +324,10 @@ class SectionPolar:
         Chordwise position of each Cp value (doublet: collocation points, m = n; XFOIL: nodes,
         m = n + 1).
     cp : ndarray, shape (k, m)
-        Pressure coefficient along the surface, in node order.
+        Pressure coefficient along the surface, in node order (m = 0 for NeuralFoil, which
+        gives none).
+    confidence : ndarray, shape (k,) or None
+        NeuralFoil's ``analysis_confidence``; None for the other models.
     """
 
     name: str
@@ -316,6 +342,7 @@ class SectionPolar:
     cd: NDArray[np.float64] | None
     cp_x: NDArray[np.float64]
     cp: NDArray[np.float64]
+    confidence: NDArray[np.float64] | None = None
 
 
 def section_polar(
@@ -377,7 +404,21 @@ def section_polar(
         label = name or "airfoil"
     unique, back = np.unique(a, return_inverse=True)
     back = back.reshape(-1)
-    if cfg.model == "xfoil":
+    conf: NDArray[np.float64] | None = None
+    cd: NDArray[np.float64] | None
+    if cfg.model == "neuralfoil":
+        from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
+
+        nf = neuralfoil_nodes(
+            [KulfanCache().get(xy)],
+            np.zeros(unique.size, dtype=np.intp),
+            unique,
+            cfg.reynolds,
+            cfg.mach,
+        )
+        cl, cl_p, cm, cd, conf = nf[:, 0], nf[:, 1], nf[:, 2], nf[:, 3], nf[:, 4]
+        cp_x, cp = np.zeros(0), np.zeros((unique.size, 0))
+    elif cfg.model == "xfoil":
         from morphq.aero.xfoil import run_xfoil
 
         polar = run_xfoil([(xy, unique)], reynolds=cfg.reynolds, cp=True)[0]
@@ -402,4 +443,5 @@ def section_polar(
         cd=None if cd is None else cd[back],
         cp_x=cp_x,
         cp=cp[back],
+        confidence=None if conf is None else conf[back],
     )
