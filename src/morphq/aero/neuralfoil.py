@@ -53,6 +53,7 @@ __all__ = [
     "MODEL_SIZE",
     "KulfanCache",
     "KulfanFit",
+    "NeuralFoilMissing",
     "fit_kulfan",
     "neuralfoil_coefficients",
     "neuralfoil_nodes",
@@ -69,12 +70,18 @@ FIT_WARN = 5e-3
 _INSTALL = "pip install 'morphq[neuralfoil]'"
 
 
+class NeuralFoilMissing(ModuleNotFoundError, ValueError):
+    """The neuralfoil package is not installed (a ValueError too: one line in the CLI)."""
+
+
 def _neuralfoil() -> Any:
     try:
         import neuralfoil
     except ImportError:
-        raise ModuleNotFoundError(
-            f"the neuralfoil model needs the neuralfoil package, which is not installed: {_INSTALL}"
+        raise NeuralFoilMissing(
+            f"the neuralfoil model needs the neuralfoil package, which is not installed: "
+            f"{_INSTALL}",
+            name="neuralfoil",
         ) from None
     return neuralfoil
 
@@ -147,8 +154,10 @@ def fit_kulfan(nodes: ArrayLike) -> KulfanFit:
 
     Raises
     ------
-    ModuleNotFoundError
+    NeuralFoilMissing
         If neuralfoil (with its aerosandbox) is not installed.
+    ValueError
+        If the least-squares fit fails.
     """
     _neuralfoil()
     import aerosandbox as asb

@@ -3,8 +3,9 @@
 The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
 chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``),
 resplined and repanelled to ``--panels`` nodes (:func:`morphq.aero.repanel.repanel`) unless
-``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet panel method (default) or
-XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd). The result
+``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet panel method (default),
+XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd) or NeuralFoil
+(``--model neuralfoil --re RE [--mach M]``: viscous, adds cd and NeuralFoil's confidence). The result
 is :func:`morphq.aero.model.section_polar`.
 """
 
@@ -24,6 +25,7 @@ examples:
   morphq aero --thickness 12 --camber 2 --camber-pos 40 --alpha 2
   morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
   morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
+  morphq aero --thickness 12 --camber 2 --alpha -4:8:2 --model neuralfoil --re 1e6
   morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     repanelled to 160 panels
   morphq aero --coords naca2412.dat --no-repanel                 the file's own points
 
@@ -111,9 +113,16 @@ def register(subparsers: Any) -> None:
         metavar="DEG|START:STOP[:STEP]",
         help="angle of attack, degrees; repeatable (default 2)",
     )
-    p.add_argument("--model", choices=("doublet", "xfoil"), default="doublet")
+    p.add_argument("--model", choices=("doublet", "xfoil", "neuralfoil"), default="doublet")
     p.add_argument(
-        "--reynolds", type=float, default=0.0, help="Reynolds number for viscous XFOIL (0)"
+        "--reynolds",
+        "--re",
+        type=float,
+        default=0.0,
+        help="Reynolds number for viscous XFOIL (0: inviscid) or NeuralFoil (required)",
+    )
+    p.add_argument(
+        "--mach", type=float, default=0.0, help="Mach number, NeuralFoil only, [0, 0.5] (0)"
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE", help="save the geometry and Cp figure to FILE")
@@ -151,11 +160,16 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
     elif args.no_repanel:
         raise ValueError("--no-repanel applies to --coords files only")
+    if args.model == "neuralfoil" and args.reynolds <= 0:
+        raise ValueError(f"--model neuralfoil is viscous: give --re RE > 0 (got {args.reynolds:g})")
+    if args.model == "neuralfoil" and args.plot:
+        raise ValueError("--plot draws Cp, which NeuralFoil does not give (use another --model)")
     config = AeroConfig(
         model=args.model,
         panels=160 if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
+        mach=args.mach,
     )
     repanelled: bool | None = None
     if args.coords is not None:
@@ -182,6 +196,8 @@ def run(args: argparse.Namespace) -> int:
             }
             if polar.cd is not None:
                 row["cd"] = _number(polar.cd[k])
+            if polar.confidence is not None:
+                row["confidence"] = _number(polar.confidence[k])
             results.append(row)
         out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
         if repanelled is not None:
@@ -190,10 +206,12 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
     else:
         viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
+        viscous += f", M = {config.mach:g}" if config.mach > 0 else ""
         how = {None: "", True: " (repanelled)", False: " (the file's points)"}[repanelled]
         print(f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}")
         head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
-        print(head + (f" {'cd':>9}" if polar.cd is not None else ""))
+        head += f" {'cd':>9}" if polar.cd is not None else ""
+        print(head + (f" {'confidence':>10}" if polar.confidence is not None else ""))
         for k, a in enumerate(polar.alpha):
             line = " ".join(
                 [
@@ -205,6 +223,8 @@ def run(args: argparse.Namespace) -> int:
             )
             if polar.cd is not None:
                 line += " " + _fmt(polar.cd[k], 9, 5)
+            if polar.confidence is not None:
+                line += " " + _fmt(polar.confidence[k], 10, 3)
             print(line)
     if args.plot:
         print(f"wrote {args.plot}", file=sys.stderr)
