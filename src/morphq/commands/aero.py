@@ -35,7 +35,9 @@ examples:
 """
 
 #: argparse treats "-4:8:2" as an option unless told it is a (negative-number-like) value
-_NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.eE+-]*:[-\d.:eE+]*$")
+_NEGATIVE_VALUE = re.compile(
+    r"^-\d+$|^-\d*\.\d+$|^-(\d+\.?\d*|\.\d+)[eE][+-]?\d+$|^-[\d.eE+-]*:[-\d.:eE+]*$"
+)
 
 
 def parse_alpha(spec: str) -> list[float]:
