@@ -15,19 +15,20 @@ and places a chosen number of nodes on it, refined where the solution needs them
    surfaces are split at that point, which stays a node, and the frame is kept, so the angle
    of attack is measured from the same chord line with or without repanelling.
 3. **Spacing.** Each surface gets the node count of :func:`morphq.aero.naca.naca4_nodes`
-   (``panels // 2`` on the lower surface). Along each surface, from the leading edge
-   (tau = 0) to the trailing edge (tau = 1) in arc length, the nodes are uniform in the
-   variable ``Phi(theta) = integral of (1 + w kappa_hat) d theta`` with ``tau = sin(theta)``,
-   theta in [0, pi/2]. With ``w = 0`` the nodes cluster at the trailing edge only, as the
-   cosine spacing in x of the NACA generator does there (panels shrinking quadratically); the
-   curvature term adds nodes where the contour bends, ``kappa_hat = (kappa / kappa_max)**(1/3)``
-   with kappa the curvature of the spline smoothed over half a mean panel length (XFOIL's
-   ``CVPAR`` plays the same part). The cube root gives panels growing as the square root of
-   the distance from a round leading edge, as cosine spacing in x does. The weight
-   (:data:`CURVATURE_WEIGHT` = 4) was chosen on six NACA 4-digit sections repanelled from 60
-   to 160 panels against the 2000-panel analytic solution: mean |cl error| 0.0007 (doublet,
-   alpha -4, 2, 8 deg), against 0.0014 for the analytic cosine-spaced nodes at 160 panels
-   and 0.0021 for cosine spacing in arc length.
+   (``panels // 2`` on the lower surface). Along each surface, from the leading edge to the
+   trailing edge, the nodes are uniform in ``Phi = integral of (1 + w kappa_hat) d theta``
+   where ``xi = (1 - cos theta) / 2`` and ``xi`` is an x-like variable that always grows: 0.8 of
+   the distance travelled in x plus :data:`ARC_BLEND` = 0.2 of the arc length, both as
+   fractions of the surface's. With ``w = 0`` this is close to the cosine spacing in x of the
+   NACA generator (refined at the leading and the trailing edge), and it still places nodes on
+   parts of a contour that do not advance in x (a blunt nose); the curvature term adds nodes
+   where the contour bends, ``kappa_hat = (kappa / kappa_max)**(1/3)`` with kappa the
+   curvature of the spline smoothed over half a mean panel length (XFOIL's ``CVPAR`` plays the
+   same part). The weight (:data:`CURVATURE_WEIGHT` = 2) and the blend were chosen on six NACA
+   4-digit sections repanelled from 60 to 160 panels (``experiments/repanel_accuracy.py``):
+   XFOIL's inviscid cl is then within 3e-5 on average (1e-4 at most) of its 360-panel value,
+   closer than on the generator's own 160 cosine nodes (8e-5), and the doublet cl as close to
+   its converged value as on those nodes.
 4. **Ends.** The two trailing-edge points are kept exactly.
 
 References
@@ -47,10 +48,13 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_range
 from morphq.aero.naca import check_panels
 
-__all__ = ["CURVATURE_WEIGHT", "repanel"]
+__all__ = ["ARC_BLEND", "CURVATURE_WEIGHT", "repanel"]
 
 #: Default weight w of the curvature refinement (see the module docstring).
-CURVATURE_WEIGHT = 4.0
+CURVATURE_WEIGHT = 2.0
+
+#: Share of arc length in the spacing variable (the rest: distance travelled in x).
+ARC_BLEND = 0.2
 
 _FINE = 8000  # samples of the spline per surface for the spacing integral
 
@@ -103,22 +107,18 @@ def _surface_stations(
     """Spline parameters of the n + 1 nodes of one surface, from the LE to the TE."""
     from scipy.ndimage import gaussian_filter1d
 
-    theta = np.linspace(0.0, 0.5 * np.pi, _FINE + 1)
-    tau = np.sin(theta)
-    t = s_le + (s_te - s_le) * tau
-    kappa = _curvature(spline, t)
-    # smooth over ``smooth`` arc length, expressed in samples of theta (uneven in arc length:
-    # use a uniform arc-length resampling for the filter)
-    uniform = np.linspace(0.0, 1.0, _FINE + 1)
-    k_uniform = np.interp(uniform, tau, kappa)
+    arc = np.linspace(0.0, 1.0, _FINE + 1)  # arc-length fraction from the leading edge
+    t = s_le + (s_te - s_le) * arc
+    xy = spline(t)
+    # an x-like variable that always grows: the distance travelled in x, blended with arc length
+    travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(xy[:, 0])))])
+    xi = (1.0 - ARC_BLEND) * travel / max(float(travel[-1]), 1e-300) + ARC_BLEND * arc
+    theta = np.arccos(np.clip(1.0 - 2.0 * xi, -1.0, 1.0))  # xi = (1 - cos theta) / 2
     sigma = max(smooth / abs(s_te - s_le) * _FINE, 1.0)
-    k_uniform = gaussian_filter1d(k_uniform, sigma, mode="nearest")
-    kappa = np.interp(tau, uniform, k_uniform)
+    kappa = gaussian_filter1d(_curvature(spline, t), sigma, mode="nearest")
     density = 1.0 + weight * np.cbrt(np.clip(kappa / kappa_max, 0.0, 1.0))
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(theta))])
-    target = np.linspace(0.0, phi[-1], n + 1)
-    theta_k = np.interp(target, phi, theta)
-    tau_k = np.sin(theta_k)
+    tau_k = np.interp(np.linspace(0.0, phi[-1], n + 1), phi, arc)
     tau_k[0], tau_k[-1] = 0.0, 1.0
     return np.asarray(s_le + (s_te - s_le) * tau_k)
 
@@ -137,8 +137,7 @@ def repanel(
     panels : int
         Panels wanted, in [20, 2000]; ``panels // 2`` on the lower surface.
     curvature_weight : float
-        Weight w of the curvature refinement, in [0, 10]; 0 clusters the nodes at the
-        trailing edge only.
+        Weight w of the curvature refinement, in [0, 10]; 0 gives nearly cosine spacing in x.
 
     Returns
     -------
