@@ -497,7 +497,8 @@ def config_from_dict(
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``.
+    Every field is included except ``problem.kind`` when it has its default ``"airfoil"`` and
+    ``aero.mach`` when it is 0.
     """
 
     def plain(value: Any) -> Any:
@@ -513,6 +514,8 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         # the default is left out, so that an airfoil configuration serialises (config.toml,
         # summary.json, checkpoints, study reuse checks) exactly as before the field existed
         del out["problem"]["kind"]
+    if config.aero.mach == 0.0:
+        del out["aero"]["mach"]  # likewise: incompressible runs serialise as before
     return out
 
 
