@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import morphq.aero.xfoil as xfoil_module
 from morphq.aero.model import AeroModel
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.xfoil import XfoilBudget, XfoilError, run_xfoil
@@ -70,8 +71,9 @@ def fake_xfoil(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     path.chmod(0o755)
     monkeypatch.setenv("MORPHQ_XFOIL", str(path))
     monkeypatch.setenv("FAKE_XFOIL_COUNTER", str(tmp_path / "counter"))
-    # the preload library is built in a private cache (needs a C compiler, as for real xfoil)
-    monkeypatch.setenv("MORPHQ_CACHE_DIR", str(Path.home() / ".cache" / "morphq"))
+    # the fake needs no floating-point-trap library: no compiler, no user cache involved (the
+    # dynamic loader ignores a missing LD_PRELOAD object with a note on the fake's stderr)
+    monkeypatch.setattr(xfoil_module, "nofpe_library", lambda: tmp_path / "no-preload.so")
     return path
 
 
