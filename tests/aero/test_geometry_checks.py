@@ -129,3 +129,16 @@ def test_file_with_too_few_points() -> None:
     text = _selig(naca4_coordinates(12, 0, 40, panels=20)[::2])
     with pytest.raises(ValueError, match=r"has 11 points; panels .* \[20, 2000\], got 10"):
         parse_coordinates(text, source="f.dat")
+
+
+def test_checks_hold_with_very_uneven_edges() -> None:
+    # two long straight edges across the middle of each surface, thousands of tiny ones
+    # elsewhere: still accepted, and a point of the lower surface put on the upper long edge
+    # is still found touching it
+    fine = naca4_coordinates(12, 2, 40, panels=2000)
+    uneven = fine[np.r_[0:300, 700:1300, 1700:2001]]
+    normalise_contour(uneven)
+    a, b = uneven[899], uneven[900]  # the upper long edge
+    bad = np.insert(uneven, 100, 0.5 * (a + b), axis=0)
+    with pytest.raises(ValueError, match=r"touches itself|self-intersecting"):
+        normalise_contour(bad)

@@ -222,17 +222,26 @@ def _point_segment_distance(
 
 
 def _candidate_pairs(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.intp]:
-    """Pairs (i, j), i < j, of segments a-b that may meet: midpoints within the longest length.
+    """Pairs (i, j), i < j, of segments a-b that may cross or touch (a superset).
 
-    Two segments that cross or touch have midpoints at most (l_i + l_j) / 2 apart, so a k-d
-    tree over the midpoints finds every such pair in O(n log n) instead of testing all n^2.
+    Two segments that meet have midpoints at most (l_i + l_j) / 2 <= max(l_i, l_j) apart, so
+    each segment asks a k-d tree of the midpoints for those within its own length: every meeting
+    pair is found by its longer segment, in about O(n log n) (one long edge does not make every
+    pair a candidate, as one search radius for all would).
     """
     from scipy.spatial import cKDTree
 
+    length = np.hypot(*(b - a).T)
     mid = 0.5 * (a + b)
-    reach = float(np.max(np.hypot(*(b - a).T))) * (1.0 + 1e-9) + 1e-15
-    pairs = cKDTree(mid).query_pairs(reach, output_type="ndarray")
-    return np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+    hits = cKDTree(mid).query_ball_point(mid, r=length * (1.0 + 1e-9) + 1e-15)
+    counts = np.array([len(h) for h in hits], dtype=np.intp)
+    if counts.sum() == 0:
+        return np.zeros((0, 2), dtype=np.intp)
+    first = np.repeat(np.arange(len(hits), dtype=np.intp), counts)
+    second = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits])
+    pairs = np.sort(np.column_stack([first, second]), axis=1)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return np.asarray(np.unique(pairs, axis=0), dtype=np.intp).reshape(-1, 2)
 
 
 def _crossing_edges(closed: NDArray[np.float64]) -> tuple[int, int] | None:
