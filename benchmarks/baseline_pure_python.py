@@ -2,7 +2,7 @@
 
 Lists of lists, one Python loop per step, no NumPy in the loop: what a first implementation of
 METHOD.md section 5 looks like. It follows exactly the semantics and the order of random draws
-of :mod:`morphq.qlearning` (start, optional coin, move; a uniform index is
+of :mod:`morphq.learn.qlearning` (start, optional coin, move; a uniform index is
 ``floor(k * rng.random())``), so on the same graph and seed it ends with the *same* Q table as
 the numba kernels, which ``bench_learning.py`` checks before it compares their speeds.
 """

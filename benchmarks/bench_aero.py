@@ -34,7 +34,7 @@ from morphq import __version__
 from morphq.aero.model import AeroModel, doublet_coefficients
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import influence_matrix, influence_matrix_numba
-from morphq.config import AeroConfig
+from morphq.experiment.config import AeroConfig
 
 
 def airfoils(n: int, seed: int = 2011) -> np.ndarray:

@@ -36,11 +36,11 @@ import numpy as np
 
 import morphq
 from morphq.aero import make_model
-from morphq.config import load_config
-from morphq.env import make_mdp
-from morphq.multires import run_experiment
-from morphq.qlearning import run_batch, run_episodes
-from morphq.stopping import level_converged, policy_change, success_from_wins
+from morphq.experiment.config import load_config
+from morphq.learn.driver import run_experiment
+from morphq.learn.mdp import make_mdp
+from morphq.learn.qlearning import run_batch, run_episodes
+from morphq.learn.stopping import level_converged, policy_change, success_from_wins
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baseline_pure_python import learn_level

@@ -5,7 +5,7 @@ Run:  python benchmarks/bench_neighbors.py            (about a minute on 2 cores
 
 Prints the numba compile time (a fresh process with an empty cache), the cache-load time (first
 call in this process), then for each dimension N and node count n the median (and minimum) wall
-time of ``morphq.neighbors.directional_neighbors`` over repeats (first call excluded; validation
+time of ``morphq.grid.neighbors.directional_neighbors`` over repeats (first call excluded; validation
 and the duplicate check included; the minimum is the better estimate on a loaded machine), the
 peak Python-heap memory of one call (tracemalloc; numpy's
 arrays are traced, numba's few per-node scratch arrays are not) per node, and the growth
@@ -30,8 +30,8 @@ from collections.abc import Callable
 import numpy as np
 
 import morphq
-from morphq.grids import sample_nodes
-from morphq.neighbors import directional_neighbors
+from morphq.grid.neighbors import directional_neighbors
+from morphq.grid.points import sample_nodes
 
 TARGETS = {(2000, 2): 0.020, (20000, 4): 1.0, (100000, 2): 5.0}
 
@@ -46,7 +46,7 @@ QUICK = {1: [1000, 10000], 2: [500, 2000, 20000], 3: [1000, 5000], 4: [1000, 500
 
 _COMPILE_SNIPPET = """
 import time, numpy as np
-from morphq import neighbors
+from morphq.grid import neighbors
 z = np.random.default_rng(0).random((50, 2))
 t0 = time.perf_counter(); neighbors.directional_neighbors(z, [0, 0], [1, 1])
 t1 = time.perf_counter(); neighbors._PARALLEL_MIN_NODES = 0

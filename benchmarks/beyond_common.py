@@ -1,6 +1,6 @@
 """Shared helpers of the benchmarks/beyond_*.py scripts (docs/beyond.md).
 
-Each case is one configuration run once per seed (``morphq.multires.run_experiment``, the same
+Each case is one configuration run once per seed (``morphq.learn.driver.run_experiment``, the same
 function ``morphq study`` maps over seeds) in a pool of spawned processes. A run that raises
 is recorded with its error message instead of a summary, so a failing case shows in the table
 rather than stopping the script. The tables print median [min, max] over the seeds.
@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import ExperimentConfig, config_to_dict
 
 HEADER = (
     "| case | total episodes | episodes l1 / l2 / l3 | converged (both criteria) l1/l2/l3 "
@@ -32,9 +32,9 @@ HEADER = (
 
 def run_case(config: ExperimentConfig, seed: int) -> dict[str, Any]:
     """Run one (config, seed); the summary plus level-1 coverage, or {"error": message}."""
-    from morphq.grids import coverage
-    from morphq.multires import run_experiment
-    from morphq.runio import summary_dict
+    from morphq.experiment.rundir import summary_dict
+    from morphq.grid.points import coverage
+    from morphq.learn.driver import run_experiment
 
     try:
         result = run_experiment(config, seed)

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from beyond_common import HEADER, parser, row, run_cases, save, versions
 from morphq.aero import make_model
-from morphq.config import load_config, with_overrides
+from morphq.experiment.config import load_config, with_overrides
 
 CL_TARGETS = (0.1, 0.3, 0.5, 0.8)
 CM_TARGETS = (-0.02, -0.06, -0.10)

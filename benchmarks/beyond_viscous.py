@@ -25,10 +25,10 @@ import numpy as np
 
 from beyond_common import HEADER, parser, row, save, versions
 from morphq.aero import make_model
-from morphq.config import load_config, with_overrides
-from morphq.grids import coverage, sample_nodes
-from morphq.multires import run_experiment
-from morphq.runio import summary_dict
+from morphq.experiment.config import load_config, with_overrides
+from morphq.experiment.rundir import summary_dict
+from morphq.grid.points import coverage, sample_nodes
+from morphq.learn.driver import run_experiment
 
 
 class NaNFilled:

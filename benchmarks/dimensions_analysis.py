@@ -11,7 +11,7 @@ its first run:
   on the directional-neighbour graph (a backwards breadth-first search from the pseudogoals,
   any number of steps): what the graph itself allows;
 - **Q\\* success**: the exact greedy success, from every non-goal node and within the step
-  limit, of the optimal action values by value iteration (:func:`morphq.dp.value_iteration`)
+  limit, of the optimal action values by value iteration (:func:`morphq.learn.value_iteration.value_iteration`)
   on the level's real graph and rewards, for several discounts: what the best policy of
   Q-learning's objective allows;
 - **learned**: the exact greedy success of the learned Q of every run, median [min, max] over
@@ -38,11 +38,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.dp import value_iteration
-from morphq.env import make_mdp
-from morphq.neighbors import nearest_nodes
-from morphq.qlearning import rollout_outcomes
-from morphq.runio import LevelData, RunData, load_run
+from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.grid.neighbors import nearest_nodes
+from morphq.learn.mdp import make_mdp
+from morphq.learn.qlearning import rollout_outcomes
+from morphq.learn.value_iteration import value_iteration
 
 
 def reachable(neighbors: NDArray[np.int64], goal: NDArray[np.bool_]) -> NDArray[np.bool_]:

@@ -3,7 +3,7 @@
 Reads the run directories of a study (``<study>/seed<N>/``, written by ``morphq study``) and
 prints Markdown tables for docs/reproduction.md:
 
-1. The optimum itself: Q* by value iteration (:func:`morphq.dp.value_iteration`) on each
+1. The optimum itself: Q* by value iteration (:func:`morphq.learn.value_iteration.value_iteration`) on each
    level's real graph and rewards, for several discounts, and the exact success of its greedy
    policy from every non-goal node of the level (step limit of the run's config), with the
    failures classified (2-cycles straddling the goal band, longer cycles, boundary moves, step
@@ -37,12 +37,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.dp import value_iteration
-from morphq.env import make_mdp
-from morphq.multires import carry_over, spacing_ratio
-from morphq.neighbors import nearest_nodes
-from morphq.qlearning import greedy_policy, rollout_outcomes
-from morphq.runio import LevelData, RunData, load_run
+from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.grid.neighbors import nearest_nodes
+from morphq.learn.driver import carry_over, spacing_ratio
+from morphq.learn.mdp import make_mdp
+from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.value_iteration import value_iteration
 
 
 def classify(

@@ -21,18 +21,18 @@ from typing import Any
 import numpy as np
 
 from morphq import __version__
-from morphq.config import ExperimentConfig, load_config, with_overrides
-from morphq.multires import ExperimentResult, run_experiment
-from morphq.study import parse_seeds
+from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.experiment.study import parse_seeds
+from morphq.learn.driver import ExperimentResult, run_experiment
 
 SCHEDULES: tuple[tuple[float, ...], ...] = ((0.97, 0.97, 0.97), (0.7, 0.7, 0.97), (0.9, 0.9, 0.97))
 
 
 def vi_success(result: ExperimentResult, config: ExperimentConfig) -> list[float]:
     """Greedy success of Q* at each level's discount, from every non-goal node of the level."""
-    from morphq.dp import value_iteration
-    from morphq.env import make_mdp
-    from morphq.qlearning import rollout_outcomes
+    from morphq.learn.mdp import make_mdp
+    from morphq.learn.qlearning import rollout_outcomes
+    from morphq.learn.value_iteration import value_iteration
 
     out = []
     for lev in result.levels:

@@ -1,6 +1,6 @@
 """Regenerate the tables of docs/reproduction.md: paper vs ours, the ablation, the physics.
 
-Runs (or reuses, see :func:`morphq.study.run_study`) one study per configuration under
+Runs (or reuses, see :func:`morphq.experiment.study.run_study`) one study per configuration under
 ``--root`` and prints Markdown:
 
 - ``compare``: the paper's reported figures beside the shipped ``paper`` and ``tuned``
@@ -8,7 +8,7 @@ Runs (or reuses, see :func:`morphq.study.run_study`) one study per configuration
   each level first passed the success threshold, stop reasons, exact greedy success at the
   stop, nodes, state-action pairs, final goal range, end-to-end success, aerodynamic
   evaluations, wall time, and the nodes a grid of the last level's density over the whole
-  domain would need (:func:`morphq.grids.equivalent_full_domain_nodes`).
+  domain would need (:func:`morphq.grid.points.equivalent_full_domain_nodes`).
 - ``ablation``: ``tuned``, then ``tuned`` with each key that differs from ``paper`` reverted
   to the paper's value, one at a time.
 - ``robustness``: ``tuned`` and neighbouring choices (discount, node counts) on the paper's
@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from morphq.config import ExperimentConfig, config_to_dict, load_config, with_overrides
-from morphq.study import parse_seeds, run_study
+from morphq.experiment.config import ExperimentConfig, config_to_dict, load_config, with_overrides
+from morphq.experiment.study import parse_seeds, run_study
 
 PAPER_REPORTED: dict[str, Any] = {
     "episodes": ["800", "within 800", "within 1400 (a)"],
@@ -94,8 +94,8 @@ def stat(values: list[float | None], digits: int = 0, pct: bool = False) -> str:
 
 def exact_level_success(run_dir: Path) -> list[float]:
     """Exact greedy success from every non-goal node of each level (all boundaries noted)."""
-    from morphq.qlearning import rollout_outcomes
-    from morphq.runio import load_run
+    from morphq.experiment.rundir import load_run
+    from morphq.learn.qlearning import rollout_outcomes
 
     run = load_run(run_dir)
     out = []
@@ -121,7 +121,7 @@ def study(cfg: ExperimentConfig, root: Path, tag: str, seeds: tuple[int, ...], j
 
 
 def compare_table(studies: dict[str, Any], root: Path) -> str:
-    from morphq.grids import equivalent_full_domain_nodes
+    from morphq.grid.points import equivalent_full_domain_nodes
 
     cols = list(studies)
     rows: list[tuple[str, str, list[str]]] = []
@@ -312,10 +312,10 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
 
     ``gamma`` None takes each level's own discount from the run's configuration.
     """
-    from morphq.dp import value_iteration
-    from morphq.env import make_mdp
-    from morphq.qlearning import rollout_outcomes
-    from morphq.runio import load_run
+    from morphq.experiment.rundir import load_run
+    from morphq.learn.mdp import make_mdp
+    from morphq.learn.qlearning import rollout_outcomes
+    from morphq.learn.value_iteration import value_iteration
 
     run = load_run(run_dir)
     worst = 1.0

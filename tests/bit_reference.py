@@ -71,7 +71,7 @@ def fingerprint(result: Any) -> dict[str, Any]:
 def run(name: str, seed: int) -> dict[str, Any]:
     """Run one shipped configuration and return its fingerprint."""
     import morphq
-    from morphq.config import load_config
+    from morphq.experiment.config import load_config
 
     return fingerprint(morphq.run_experiment(load_config(name), seed))
 

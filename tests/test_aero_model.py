@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from morphq.aero import AeroModel, Coefficients, make_model
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.panels import solve_doublet
-from morphq.config import AeroConfig
+from morphq.experiment.config import AeroConfig
 
 
 def test_batch_matches_single_geometry_solves() -> None:

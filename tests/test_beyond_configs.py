@@ -14,7 +14,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from morphq.config import config_to_dict, load_config, shipped_configs, with_overrides
+from morphq.experiment.config import config_to_dict, load_config, shipped_configs, with_overrides
 
 
 def test_pitching_moment_is_shipped_and_loads() -> None:
@@ -63,7 +63,7 @@ def test_pitching_moment_target_is_reachable_in_the_box() -> None:
 
 @pytest.mark.slow
 def test_pitching_moment_learns_on_two_seeds() -> None:
-    from morphq.multires import run_experiment
+    from morphq.learn.driver import run_experiment
 
     cfg = load_config("pitching_moment")
     for seed in (0, 1):

@@ -1,4 +1,4 @@
-"""Tests of morphq.config: the paper's Table 3 as default, TOML loading, overrides, errors."""
+"""Tests of morphq.experiment.config: the paper's Table 3 as default, TOML loading, overrides, errors."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from morphq.config import (
+from morphq.experiment.config import (
     ExperimentConfig,
     config_from_dict,
     config_to_dict,
@@ -229,7 +229,7 @@ def test_per_level_list_length_follows_levels() -> None:
         ["multiresolution.levels=2", "grid.nodes=[50, 100]", "learning.discount=[0.8, 0.9]"],
     )
     assert c.level_learning(2).discount == 0.9
-    from morphq.config import LearningConfig
+    from morphq.experiment.config import LearningConfig
 
     lc = LearningConfig(discount=[0.8, 0.9])  # type: ignore[arg-type]
     assert lc.discount == (0.8, 0.9)  # a Python list is stored as a tuple

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from morphq.config import PARAMETERS, config_to_dict, load_config, shipped_configs
+from morphq.experiment.config import PARAMETERS, config_to_dict, load_config, shipped_configs
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "dimensions.md"
 
@@ -106,7 +106,7 @@ def test_every_change_is_named_in_the_docs(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(AXES))
 def test_reaches_the_final_range_end_to_end(name: str) -> None:
     """docs/dimensions.md: every level converges and end-to-end success >= 98 % per seed."""
-    from morphq.multires import run_experiment
+    from morphq.learn.driver import run_experiment
 
     cfg = load_config(name)
     for seed in (0, 1):

@@ -1,12 +1,12 @@
-"""Tests of morphq.dp: value iteration against a chain solved by hand."""
+"""Tests of morphq.learn.value_iteration: value iteration against a chain solved by hand."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from morphq.dp import bellman_backup, value_iteration
-from morphq.env import make_mdp
+from morphq.learn.mdp import make_mdp
+from morphq.learn.value_iteration import bellman_backup, value_iteration
 
 
 def chain4() -> tuple[np.ndarray, np.ndarray]:

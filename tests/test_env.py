@@ -1,4 +1,4 @@
-"""Tests of morphq.env: reward eq. (10), pseudogoals, the reward table and parameter arrays."""
+"""Tests of morphq.learn.mdp: reward eq. (10), pseudogoals, the reward table and parameter arrays."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from morphq.config import ProblemConfig
-from morphq.env import full_parameters, make_mdp, pseudogoal_mask, reward, reward_table
+from morphq.experiment.config import ProblemConfig
+from morphq.learn.mdp import full_parameters, make_mdp, pseudogoal_mask, reward, reward_table
 
 finite = st.floats(-10, 10, allow_nan=False)
 

@@ -1,4 +1,4 @@
-"""Tests of morphq.evaluation: greedy policy, value function and the hierarchical controller on
+"""Tests of morphq.learn.controller: greedy policy, value function and the hierarchical controller on
 a hand-made two-level case (METHOD.md section 7)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from morphq.evaluation import (
+from morphq.learn.controller import (
     HierarchicalController,
     end_to_end_success,
     greedy_policy,
@@ -126,7 +126,7 @@ def test_last_level_share_counts_only_successes_of_the_last_policy() -> None:
     final range succeeds without level 2; only the others count as reached by level 2."""
     from types import SimpleNamespace
 
-    from morphq.evaluation import HierarchicalController
+    from morphq.learn.controller import HierarchicalController
 
     def level(nodes, values, neighbors, goal):  # type: ignore[no-untyped-def]
         n = len(nodes)

@@ -1,4 +1,4 @@
-"""Tests of morphq.grids: generators, scaling, lattice, regions, spacing and diagnostics."""
+"""Tests of morphq.grid.points: generators, scaling, lattice, regions, spacing and diagnostics."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from morphq.grids import (
+from morphq.grid.points import (
     METHODS,
     check_box,
     coverage,

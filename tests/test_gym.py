@@ -1,7 +1,7 @@
-"""Tests of morphq.gym: the Gymnasium environment over one level's node graph.
+"""Tests of morphq.integrations.gym: the Gymnasium environment over one level's node graph.
 
 References: Gymnasium's own env checker; eq. (10) written out by hand; the learner's MDP tables
-(morphq.env.make_mdp) and its greedy rollouts (morphq.qlearning.rollout_outcomes, the
+(morphq.learn.mdp.make_mdp) and its greedy rollouts (morphq.learn.qlearning.rollout_outcomes, the
 HierarchicalController) on a level learned by run_experiment."""
 
 from __future__ import annotations
@@ -17,14 +17,14 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from doubles import LinearAero  # noqa: E402
-from morphq.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
-from morphq.env import make_mdp  # noqa: E402
-from morphq.evaluation import HierarchicalController, greedy_policy  # noqa: E402
-from morphq.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
-from morphq.multires import ExperimentResult, run_experiment  # noqa: E402
-from morphq.objective import objective_config  # noqa: E402
-from morphq.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rollout_outcomes  # noqa: E402
-from morphq.runio import write_run  # noqa: E402
+from morphq.experiment.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
+from morphq.experiment.rundir import write_run  # noqa: E402
+from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
+from morphq.learn.controller import HierarchicalController, greedy_policy  # noqa: E402
+from morphq.learn.driver import ExperimentResult, run_experiment  # noqa: E402
+from morphq.learn.mdp import make_mdp  # noqa: E402
+from morphq.learn.objective import objective_config  # noqa: E402
+from morphq.learn.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rollout_outcomes  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)
 
@@ -315,7 +315,7 @@ def test_import_morphq_does_not_import_gymnasium() -> None:
 
     code = (
         "import sys, morphq; morphq.learn_objective; "
-        "assert 'gymnasium' not in sys.modules and 'morphq.gym' not in sys.modules; "
+        "assert 'gymnasium' not in sys.modules and 'morphq.integrations.gym' not in sys.modules; "
         "morphq.MorphingAirfoilEnv; assert 'gymnasium' in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -1,4 +1,4 @@
-"""Tests of morphq.multires: regions, carry-over, and run_experiment's contract (determinism,
+"""Tests of morphq.learn.driver: regions, carry-over, and run_experiment's contract (determinism,
 resume, stopping rules, error handling) with an analytic stand-in for the aerodynamic model."""
 
 from __future__ import annotations
@@ -13,9 +13,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero
-from morphq.config import ExperimentConfig, GoalConfig, ProblemConfig, load_config, with_overrides
-from morphq.grids import node_spacing
-from morphq.multires import (
+from morphq.experiment.config import (
+    ExperimentConfig,
+    GoalConfig,
+    ProblemConfig,
+    load_config,
+    with_overrides,
+)
+from morphq.grid.points import node_spacing
+from morphq.learn.driver import (
     LevelResult,
     NullObserver,
     PauseRecord,
@@ -372,7 +378,7 @@ def test_per_level_discount_changes_only_its_level() -> None:
 
 
 def test_per_level_budgets_and_step_limits_are_used() -> None:
-    from morphq.runio import summary_dict
+    from morphq.experiment.rundir import summary_dict
 
     cfg = small_config(
         **{
@@ -394,7 +400,7 @@ def test_per_level_budgets_and_step_limits_are_used() -> None:
 
 
 def test_controller_takes_per_level_step_limits() -> None:
-    from morphq.evaluation import HierarchicalController
+    from morphq.learn.controller import HierarchicalController
 
     sets = {"learning.learning_rate": "1.0", "learning.discount": "0.97"}
     result = run_experiment(
@@ -419,8 +425,8 @@ def test_non_finite_coefficient_names_the_node() -> None:
     """A model that gives NaN at a node (say, unconverged viscous XFOIL) is a clear error."""
     from types import SimpleNamespace
 
-    from morphq.config import load_config
-    from morphq.multires import run_experiment
+    from morphq.experiment.config import load_config
+    from morphq.learn.driver import run_experiment
 
     class HalfBroken:
         evaluations = 0

@@ -1,4 +1,4 @@
-"""Tests of morphq.neighbors against a brute-force reference written from METHOD.md section 4.
+"""Tests of morphq.grid.neighbors against a brute-force reference written from METHOD.md section 4.
 
 The reference below loops over every pair (O(n**2)) and applies the definition literally:
 u = z_q - z_i in coordinates normalised by the domain's extents (computed once), right along k
@@ -17,14 +17,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from morphq import neighbors
-from morphq.grids import lattice_nodes, sample_nodes
-from morphq.neighbors import (
+from morphq.grid import neighbors
+from morphq.grid.neighbors import (
     boundary_counts,
     directional_neighbors,
     find_duplicates,
     nearest_nodes,
 )
+from morphq.grid.points import lattice_nodes, sample_nodes
 
 
 def reference_neighbors(

@@ -1,4 +1,4 @@
-"""Tests of morphq.objective and run_experiment(objective=...): learning against analytic
+"""Tests of morphq.learn.objective and run_experiment(objective=...): learning against analytic
 objectives whose answer is known (pseudogoal bands, value iteration, monotone 1-D policies),
 equality with the aerodynamic path, determinism, resume, run directories, processes, errors."""
 
@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero, linear_cl
-from morphq.config import (
+from morphq.experiment.config import (
     ExperimentConfig,
     LearningConfig,
     ProblemConfig,
@@ -26,16 +26,16 @@ from morphq.config import (
     load_config,
     with_overrides,
 )
-from morphq.dp import value_iteration
-from morphq.env import full_parameters
-from morphq.multires import NullObserver, RunState, run_experiment
-from morphq.objective import (
+from morphq.experiment.rundir import load_run, write_run
+from morphq.learn.driver import NullObserver, RunState, run_experiment
+from morphq.learn.mdp import full_parameters
+from morphq.learn.objective import (
     evaluate_objective,
     learn_objective,
     objective_config,
     objective_name,
 )
-from morphq.runio import load_run, write_run
+from morphq.learn.value_iteration import value_iteration
 
 #: c(x) = x0 + x1 (+ ...): picklable, so it also runs in another process
 coordinate_sum = functools.partial(np.sum, axis=1)
@@ -64,7 +64,7 @@ def halton_2d(n: int) -> np.ndarray:
 
 
 def eq10_rewards(values: np.ndarray, neighbors: np.ndarray, target: float) -> np.ndarray:
-    """Eq. (10) pair by pair, written out independently of morphq.env."""
+    """Eq. (10) pair by pair, written out independently of morphq.learn.mdp."""
     r = np.zeros(neighbors.shape)
     for s in range(neighbors.shape[0]):
         for a in range(neighbors.shape[1]):

@@ -1,4 +1,4 @@
-"""Tests of morphq.qlearning: the Q update against hand computations, boundaries, tie-breaking,
+"""Tests of morphq.learn.qlearning: the Q update against hand computations, boundaries, tie-breaking,
 kernel/twin agreement, and convergence to value iteration's Q* on small deterministic graphs."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from morphq import qlearning as ql
-from morphq.dp import value_iteration
-from morphq.env import make_mdp
+from morphq.learn import qlearning as ql
+from morphq.learn.mdp import make_mdp
+from morphq.learn.value_iteration import value_iteration
 
 
 def chain3() -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Tests of morphq.runio: the run directory's files, atomic writes, checkpoints, load_run.
+"""Tests of morphq.experiment.rundir: the run directory's files, atomic writes, checkpoints, load_run.
 
 The results written here are hand-made LevelResult/ExperimentResult objects with known content,
 so every file can be checked against what was put in, independently of the learning core.
@@ -20,9 +20,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphq import __version__
-from morphq.config import ExperimentConfig, config_from_dict, load_config, with_overrides
-from morphq.multires import ExperimentResult, LevelResult, PauseRecord
-from morphq.runio import (
+from morphq.experiment.config import ExperimentConfig, config_from_dict, load_config, with_overrides
+from morphq.experiment.rundir import (
     CHECKPOINT_NAME,
     HISTORY_COLUMNS,
     RunWriter,
@@ -40,6 +39,7 @@ from morphq.runio import (
     write_history,
     write_run,
 )
+from morphq.learn.driver import ExperimentResult, LevelResult, PauseRecord
 
 CONFIG = config_from_dict(
     {"name": "tiny", "grid": {"nodes": [6, 5]}, "multiresolution": {"levels": 2}},

@@ -1,4 +1,4 @@
-"""Tests of morphq.stopping: delta_pi, the Wilson interval, Monte Carlo and exact success."""
+"""Tests of morphq.learn.stopping: delta_pi, the Wilson interval, Monte Carlo and exact success."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from morphq import qlearning as ql
-from morphq.config import StoppingConfig
-from morphq.env import make_mdp
-from morphq.stopping import (
+from morphq.experiment.config import StoppingConfig
+from morphq.learn import qlearning as ql
+from morphq.learn.mdp import make_mdp
+from morphq.learn.stopping import (
     exact_success,
     level_converged,
     monte_carlo_success,

@@ -1,4 +1,4 @@
-"""Tests of morphq.study: seed parsing, aggregation, and parallel runs equal serial ones."""
+"""Tests of morphq.experiment.study: seed parsing, aggregation, and parallel runs equal serial ones."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from morphq.config import load_config
-from morphq.study import aggregate, format_table, parse_seeds, run_study
+from morphq.experiment.config import load_config
+from morphq.experiment.study import aggregate, format_table, parse_seeds, run_study
 
 
 @pytest.mark.parametrize(
@@ -152,7 +152,7 @@ def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     outcomes = {}
     for seed in range(12):
         try:
-            from morphq.multires import run_experiment
+            from morphq.learn.driver import run_experiment
 
             run_experiment(config, seed, end_to_end_trials=10)
             outcomes[seed] = True

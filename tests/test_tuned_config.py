@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from morphq.config import config_to_dict, load_config, shipped_configs
+from morphq.experiment.config import config_to_dict, load_config, shipped_configs
 
 #: The keys in which ``tuned`` differs from ``paper``, each justified by the ablation table of
 #: docs/reproduction.md. Changing tuned.toml without updating this set (and the docs) fails.
@@ -71,7 +71,7 @@ def test_every_change_is_named_in_the_docs() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 5, 9])
 def test_tuned_reaches_the_final_goal_range(seed: int) -> None:
-    from morphq.multires import run_experiment
+    from morphq.learn.driver import run_experiment
 
     cfg = load_config("tuned")
     result = run_experiment(cfg, seed)

@@ -1,9 +1,9 @@
-"""Tests of morphq.tuning and ``morphq tune``: best trial, determinism, feasibility, resuming.
+"""Tests of morphq.experiment.tuning and ``morphq tune``: best trial, determinism, feasibility, resuming.
 
 Every trial runs a tiny configuration (the tuned settings on two levels of a few tens of
 nodes, 40 panels, 300 episodes per level; ~10 ms a run), so a 4-trial study over two seeds
 takes well under a second. The references are independent of the tuner: costs are recomputed
-from :func:`morphq.study.run_one` summaries, feasibility from their stop reasons and
+from :func:`morphq.experiment.study.run_one` summaries, feasibility from their stop reasons and
 end-to-end successes.
 """
 
@@ -21,11 +21,11 @@ pytest.importorskip("optuna")
 
 import optuna
 
-import morphq.tuning
+import morphq.experiment.tuning
 from morphq.cli import main
-from morphq.config import ExperimentConfig, load_config, with_overrides
-from morphq.study import run_one
-from morphq.tuning import (
+from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.experiment.study import run_one
+from morphq.experiment.tuning import (
     COST_FIGURES,
     TuningResult,
     format_trials,
@@ -172,7 +172,7 @@ def test_interrupted_trial_is_failed_and_rerun(
             raise KeyboardInterrupt
         return run_one(config, seed, out)
 
-    monkeypatch.setattr(morphq.tuning, "run_one", interrupting)
+    monkeypatch.setattr(morphq.experiment.tuning, "run_one", interrupting)
     with pytest.raises(KeyboardInterrupt):
         tune_nodes(tiny, seeds=SEEDS, trials=4, bounds=BOUNDS, storage=storage)
     monkeypatch.undo()

@@ -24,7 +24,7 @@ from morphq.aero.xfoil import (
     nofpe_library,
     run_xfoil,
 )
-from morphq.config import AeroConfig
+from morphq.experiment.config import AeroConfig
 
 DATA = Path(__file__).parent / "data" / "xfoil699_naca4_inviscid_160.csv"
 

@@ -24,25 +24,25 @@ _EXPORTS: dict[str, str] = {
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
     # grids and neighbours (issue 3)
-    "sample_nodes": "morphq.grids",
-    "directional_neighbors": "morphq.neighbors",
-    "nearest_nodes": "morphq.neighbors",
+    "sample_nodes": "morphq.grid.points",
+    "directional_neighbors": "morphq.grid.neighbors",
+    "nearest_nodes": "morphq.grid.neighbors",
     # learning core (issue 4)
-    "ExperimentResult": "morphq.multires",
-    "HierarchicalController": "morphq.evaluation",
-    "LevelResult": "morphq.multires",
-    "PauseRecord": "morphq.multires",
-    "RunState": "morphq.multires",
-    "run_experiment": "morphq.multires",
-    "value_iteration": "morphq.dp",
+    "ExperimentResult": "morphq.learn.driver",
+    "HierarchicalController": "morphq.learn.controller",
+    "LevelResult": "morphq.learn.driver",
+    "PauseRecord": "morphq.learn.driver",
+    "RunState": "morphq.learn.driver",
+    "run_experiment": "morphq.learn.driver",
+    "value_iteration": "morphq.learn.value_iteration",
     # run directory (issue 4)
-    "load_run": "morphq.runio",
-    "write_run": "morphq.runio",
-    # extensions: any objective, Gymnasium environment (morphq.gym needs gymnasium)
-    "learn_objective": "morphq.objective",
-    "MorphingAirfoilEnv": "morphq.gym",
-    # tuning the nodes per level (morphq.tuning needs optuna to run, not to import)
-    "tune_nodes": "morphq.tuning",
+    "load_run": "morphq.experiment.rundir",
+    "write_run": "morphq.experiment.rundir",
+    # extensions: any objective, Gymnasium environment (morphq.integrations.gym needs gymnasium)
+    "learn_objective": "morphq.learn.objective",
+    "MorphingAirfoilEnv": "morphq.integrations.gym",
+    # tuning the nodes per level (morphq.experiment.tuning needs optuna to run, not to import)
+    "tune_nodes": "morphq.experiment.tuning",
 }
 
 __all__ = [
@@ -69,15 +69,21 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.aero.model import AeroModel, Coefficients, make_model
-    from morphq.dp import value_iteration
-    from morphq.evaluation import HierarchicalController
-    from morphq.grids import sample_nodes
-    from morphq.gym import MorphingAirfoilEnv
-    from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState, run_experiment
-    from morphq.neighbors import directional_neighbors, nearest_nodes
-    from morphq.objective import learn_objective
-    from morphq.runio import load_run, write_run
-    from morphq.tuning import tune_nodes
+    from morphq.experiment.rundir import load_run, write_run
+    from morphq.experiment.tuning import tune_nodes
+    from morphq.grid.neighbors import directional_neighbors, nearest_nodes
+    from morphq.grid.points import sample_nodes
+    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.learn.controller import HierarchicalController
+    from morphq.learn.driver import (
+        ExperimentResult,
+        LevelResult,
+        PauseRecord,
+        RunState,
+        run_experiment,
+    )
+    from morphq.learn.objective import learn_objective
+    from morphq.learn.value_iteration import value_iteration
 
 
 assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from bit_reference import CONFIGS, REFERENCE, SEEDS, run
 
 _REFERENCE = json.loads(REFERENCE.read_text())
@@ -27,7 +28,7 @@ def test_bit_identical_to_reference(name: str, seed: int) -> None:
 
 
 def test_reference_covers_every_shipped_config() -> None:
-    from morphq.config import shipped_configs
+    from morphq.experiment.config import shipped_configs
 
     assert set(shipped_configs()) == set(CONFIGS)
     assert set(_REFERENCE) == {f"{n}/{s}" for n in CONFIGS for s in SEEDS}

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_finite_array, check_int, check_range, fmt_interval
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
-from morphq.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
+from morphq.experiment.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 
 __all__ = [
     "AeroModel",
@@ -88,7 +88,7 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
     ValueError
         For NaN/inf, a wrong shape, or a value outside its range (thickness in (0, 40],
         camber in [0, 9.5], camber position in [10, 90] where camber > 0, incidence in
-        [-30, 30]; :data:`morphq.config.PARAMETER_LIMITS`), naming the parameter, the range,
+        [-30, 30]; :data:`morphq.experiment.config.PARAMETER_LIMITS`), naming the parameter, the range,
         the value and its row.
     TypeError
         If ``params`` is not numeric.

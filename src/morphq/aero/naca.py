@@ -17,7 +17,7 @@ Trailing edge
 -------------
 The standard thickness polynomial has the coefficient -0.1015 on x**4 and leaves a small gap at
 x = 1 (2 y_t(1) = 0.021 t, i.e. 0.25 % of chord for t = 12 %); -0.1036 closes it. The default everywhere in morphq is the **standard, open** trailing edge
-(``closed_trailing_edge=False``, :class:`morphq.config.AeroConfig`).
+(``closed_trailing_edge=False``, :class:`morphq.experiment.config.AeroConfig`).
 
 References
 ----------
@@ -42,7 +42,7 @@ __all__ = [
     "naca4_thickness",
 ]
 
-#: Fewest panels a section may have (also :class:`morphq.config.AeroConfig`'s lower bound).
+#: Fewest panels a section may have (also :class:`morphq.experiment.config.AeroConfig`'s lower bound).
 MIN_PANELS = 20
 #: Most panels (the influence matrix is panels x panels per geometry).
 MAX_PANELS = 2000
@@ -190,7 +190,7 @@ def naca4_coordinates(
     ValueError
         Naming the parameter, its range and the value, for any input out of range.
     """
-    from morphq.config import PARAMETER_LIMITS
+    from morphq.experiment.config import PARAMETER_LIMITS
 
     row = check_section_pct(thickness_pct, camber_pct, camber_pos_pct, PARAMETER_LIMITS)
     check_panels(panels)

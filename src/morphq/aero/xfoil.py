@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range
 from morphq.aero.naca import naca4_nodes
-from morphq.config import AeroConfig
+from morphq.experiment.config import AeroConfig
 
 __all__ = [
     "NOFPE_SOURCE",

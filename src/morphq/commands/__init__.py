@@ -14,7 +14,7 @@ def add_config_arguments(
     """Add the ``--config FILE|NAME`` and repeatable ``--set KEY=VALUE`` options.
 
     They land in ``args.config`` (None: the paper's Table 3) and ``args.overrides`` (a list),
-    the two arguments of :func:`morphq.config.load_config`.
+    the two arguments of :func:`morphq.experiment.config.load_config`.
     """
     p.add_argument("--config", metavar="FILE|NAME", default=None, help=config_help)
     p.add_argument(

@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq aero``."""
     from morphq.aero.coords import read_coordinates
     from morphq.aero.model import section_polar
-    from morphq.config import AeroConfig
+    from morphq.experiment.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
     if args.coords is not None:

@@ -1,8 +1,8 @@
 """``morphq learn``: run the multiresolution Q-learning experiment and save its run directory.
 
 Builds the configuration (a shipped one or a TOML file, with ``--set`` overrides), calls
-:func:`morphq.multires.run_experiment` once with a progress display and a checkpointing
-observer, writes the run directory (:mod:`morphq.runio`, schema in ``docs/results.md``) and
+:func:`morphq.learn.driver.run_experiment` once with a progress display and a checkpointing
+observer, writes the run directory (:mod:`morphq.experiment.rundir`, schema in ``docs/results.md``) and
 prints where it went. ``--resume DIR`` continues an interrupted run from its last checkpoint and
 ends with the result the uninterrupted run gives.
 """
@@ -19,9 +19,9 @@ from types import FrameType
 from typing import Any
 
 from morphq.commands import add_config_arguments
-from morphq.config import ExperimentConfig, load_config, shipped_configs
-from morphq.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
-from morphq.runio import (
+from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
+from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
+from morphq.experiment.rundir import (
     CHECKPOINT_NAME,
     SUMMARY_NAME,
     RunWriter,
@@ -167,7 +167,7 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
-    from morphq.multires import run_experiment
+    from morphq.learn.driver import run_experiment
 
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)

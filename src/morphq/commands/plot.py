@@ -1,6 +1,6 @@
 """``morphq plot RUN_DIR``: draw a learning run's figures from its run directory alone.
 
-Reads the run directory (:func:`morphq.runio.load_run`), draws the figures of
+Reads the run directory (:func:`morphq.experiment.rundir.load_run`), draws the figures of
 :mod:`morphq.plotting.learning` (the paper's Figs. 5 and 6, each level's value function and
 policy, the coefficient over the domain, the stopping tests) and writes them, atomically, to
 ``RUN_DIR/figures`` or ``--out``. Nothing is learned or computed aerodynamically.
@@ -46,7 +46,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.runio import atomic_write, load_run
+    from morphq.experiment.rundir import atomic_write, load_run
 
     check_int("--dpi", args.dpi, 20, 1200)
     data = load_run(args.run_dir)

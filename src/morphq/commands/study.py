@@ -41,8 +41,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study described by ``args``."""
-    from morphq.config import load_config
-    from morphq.study import format_table, parse_seeds, run_study
+    from morphq.experiment.config import load_config
+    from morphq.experiment.study import format_table, parse_seeds, run_study
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)

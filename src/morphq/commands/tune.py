@@ -135,13 +135,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
-    from morphq.config import config_to_dict, load_config
-    from morphq.runio import atomic_write, json_safe
-    from morphq.study import parse_seeds
+    from morphq.experiment.config import config_to_dict, load_config
+    from morphq.experiment.rundir import atomic_write, json_safe
+    from morphq.experiment.study import parse_seeds
 
     try:
-        from morphq import tuning
-        from morphq.tuning import TrialRecord, TuningResult
+        from morphq.experiment import tuning
+        from morphq.experiment.tuning import TrialRecord, TuningResult
 
         tuning.require_optuna()
     except ImportError as exc:

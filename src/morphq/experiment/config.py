@@ -89,7 +89,7 @@ class ProblemConfig:
 
     With ``kind = "objective"`` the state is not the airfoil's: the axes are any distinct
     names, D is any finite box, and the level values come from a user objective function
-    (``run_experiment(config, objective=...)``, :func:`morphq.objective.learn_objective`); the
+    (``run_experiment(config, objective=...)``, :func:`morphq.learn.objective.learn_objective`); the
     fixed airfoil parameters below, ``goal.coefficient`` and ``[aero]`` are then unused.
     """
 

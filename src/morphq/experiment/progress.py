@@ -1,6 +1,6 @@
 """Observers of a learning run: a live progress display, and checkpointing at every pause.
 
-:func:`morphq.multires.run_experiment` calls an observer's ``level_started``, ``paused`` and
+:func:`morphq.learn.driver.run_experiment` calls an observer's ``level_started``, ``paused`` and
 ``level_finished`` methods (the Observer protocol of ``notes/LEARN_API.md``). The classes here
 implement it for the command line:
 
@@ -8,7 +8,7 @@ implement it for the command line:
   level's budget, with the greedy success rate and the policy change delta_pi at the last pause)
   when stderr is a terminal, and one plain line per level otherwise (logs, pipes);
 - :class:`CheckpointObserver` saves the learning state atomically at every pause through a
-  :class:`~morphq.runio.RunWriter`, and each finished level's arrays, so an interrupted run loses
+  :class:`~morphq.experiment.rundir.RunWriter`, and each finished level's arrays, so an interrupted run loses
   at most the work since its last pause;
 - :class:`ObserverGroup` forwards every call to several observers in order.
 
@@ -26,11 +26,11 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
-from morphq.config import ExperimentConfig
-from morphq.runio import RunWriter
+from morphq.experiment.config import ExperimentConfig
+from morphq.experiment.rundir import RunWriter
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.multires import LevelResult, PauseRecord, RunState
+    from morphq.learn.driver import LevelResult, PauseRecord, RunState
 
 __all__ = [
     "PAUSE_DELAY_ENV",

@@ -3,7 +3,7 @@
 A run directory (schema: ``docs/results.md``) holds
 
 ``config.toml``
-    the resolved configuration (every key), readable by :func:`morphq.config.load_config`;
+    the resolved configuration (every key), readable by :func:`morphq.experiment.config.load_config`;
 ``summary.json``
     the run's provenance and figures, per level and in total; its presence marks a complete run;
 ``history.csv``
@@ -22,7 +22,7 @@ or the new file, never a torn one. A run directory is therefore always either co
 (``summary.json``) or resumable (``checkpoint.pkl``), or holds nothing but ``config.toml``.
 
 This module has no numerics: it converts the learning core's result objects
-(:mod:`morphq.multires`) to files and files to plain objects (:func:`load_run`).
+(:mod:`morphq.learn.driver`) to files and files to plain objects (:func:`load_run`).
 """
 
 from __future__ import annotations
@@ -49,10 +49,10 @@ import tomli_w
 from numpy.typing import NDArray
 
 from morphq import __version__
-from morphq.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState
+    from morphq.learn.driver import ExperimentResult, LevelResult, PauseRecord, RunState
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -238,7 +238,7 @@ def _level_entry(result: LevelResult) -> dict[str, Any]:
 
 
 def summary_dict(result: ExperimentResult) -> dict[str, Any]:
-    """The content of summary.json for an :class:`~morphq.multires.ExperimentResult`.
+    """The content of summary.json for an :class:`~morphq.learn.driver.ExperimentResult`.
 
     Every field of the result except the configuration object and the per-level arrays, plus
     the resolved configuration as a dict, the schema version, the software versions, and per
@@ -331,7 +331,7 @@ def write_config(run_dir: str | Path, config: ExperimentConfig) -> Path:
     path = Path(run_dir) / CONFIG_NAME
     header = (
         f"# Resolved configuration of a morphq {__version__} learning run "
-        "(every key; load it with `morphq learn --config` or morphq.config.load_config).\n"
+        "(every key; load it with `morphq learn --config` or morphq.experiment.config.load_config).\n"
     )
     _write_text(path, header + tomli_w.dumps(config_to_dict(config)))
     return path
@@ -444,7 +444,7 @@ def save_checkpoint(
     run_dir : str or Path
         The run directory (must exist).
     state : RunState
-        The learning core's snapshot at a pause (:class:`morphq.multires.RunState`).
+        The learning core's snapshot at a pause (:class:`morphq.learn.driver.RunState`).
     config : ExperimentConfig
         The run's resolved configuration, stored as a dict to check a resume against.
     seed : int
@@ -787,7 +787,7 @@ class RunData:
 
     @property
     def state(self) -> tuple[str, ...]:
-        """Names of the state axes (a subset of morphq.config.PARAMETERS)."""
+        """Names of the state axes (a subset of morphq.experiment.config.PARAMETERS)."""
         return self.config.problem.state
 
     @property

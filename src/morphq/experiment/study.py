@@ -4,7 +4,7 @@ A study is a list of independent runs ``(config, seed)``. Each run is
 :func:`run_one`, a pure, picklable top-level function of its arguments, so the same study runs
 in this process, in a local process pool (:func:`run_study` with ``jobs > 1``), or on a Dask
 cluster (``client.map(run_one, configs, seeds)``; see docs/studies.md). Every run writes its
-own run directory ``<out>/seed<N>`` with :func:`morphq.runio.write_run`; a run whose directory
+own run directory ``<out>/seed<N>`` with :func:`morphq.experiment.rundir.write_run`; a run whose directory
 already holds a complete ``summary.json`` for the same configuration and seed is read back, not
 run again, so an interrupted study resumes where it stopped.
 
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import ExperimentConfig, config_to_dict
 
 __all__ = [
     "StudyResult",
@@ -118,8 +118,8 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
     a model that gives no finite value at a node) returns ``{"seed", "failed": message,
     "levels": []}`` instead, and writes nothing.
     """
-    from morphq.multires import run_experiment
-    from morphq.runio import summary_dict, write_run
+    from morphq.experiment.rundir import summary_dict, write_run
+    from morphq.learn.driver import run_experiment
 
     run_dir = None if out is None else Path(out) / f"seed{seed}"
     if run_dir is not None:
@@ -317,7 +317,7 @@ def format_table(agg: dict[str, Any]) -> str:
 
 
 def _write_study(out: Path, study: StudyResult) -> None:
-    from morphq.runio import atomic_write, json_safe
+    from morphq.experiment.rundir import atomic_write, json_safe
 
     out.mkdir(parents=True, exist_ok=True)
     doc = {

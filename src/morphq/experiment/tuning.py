@@ -3,7 +3,7 @@
 :func:`tune_nodes` searches the node count of every level (``grid.nodes``) for the
 configuration that reaches the goal at the lowest cost. Each Optuna trial suggests one node
 count per level (an integer drawn log-uniformly within that level's bounds), runs the
-configuration once per seed with :func:`morphq.study.run_one` (in this process or a process
+configuration once per seed with :func:`morphq.experiment.study.run_one` (in this process or a process
 pool; the runs are pure, so the pool changes nothing but the wall time), and scores the
 *median over seeds* of the per-seed cost
 
@@ -55,8 +55,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from morphq._validate import check_int, check_range
-from morphq.config import ExperimentConfig, config_to_dict, with_overrides
-from morphq.study import run_one
+from morphq.experiment.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.experiment.study import run_one
 
 if TYPE_CHECKING:
     import optuna

@@ -3,7 +3,7 @@
 Definition (METHOD.md section 4; Lampton, Valasek & Kumar 2011, Eqs. (2)-(3))
 ------------------------------------------------------------------------------
 Work in coordinates normalised by the domain's extents, ``z = (x - lower) / (upper - lower)``
-(:func:`morphq.grids.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
+(:func:`morphq.grid.points.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
 neighbour of i **to the right along axis k** when, among all q != i with
 
 * ``u^k > 0`` and
@@ -78,7 +78,7 @@ from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
-from morphq.grids import _check_points, check_box
+from morphq.grid.points import _check_points, check_box
 
 __all__ = [
     "boundary_counts",

@@ -43,7 +43,7 @@ Duplicates
 ----------
 None of the generators repeats a point (the sequences are injective on their first 2**32 or
 more points, the lattice by construction, and random points coincide with probability zero).
-:func:`morphq.neighbors.directional_neighbors` rejects coincident nodes unless asked not to.
+:func:`morphq.grid.neighbors.directional_neighbors` rejects coincident nodes unless asked not to.
 
 References
 ----------
@@ -504,7 +504,7 @@ def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArra
     """Distance from each node to its nearest other node, in normalised coordinates.
 
     Euclidean distance in :func:`normalize`'s coordinates (the metric of
-    :func:`morphq.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
+    :func:`morphq.grid.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
     give 0.
 
     Returns

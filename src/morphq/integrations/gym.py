@@ -1,6 +1,6 @@
 """A Gymnasium environment over one level's node graph: the learner's MDP for any agent.
 
-:class:`MorphingAirfoilEnv` exposes the MDP that :mod:`morphq.env` builds for a level of the
+:class:`MorphingAirfoilEnv` exposes the MDP that :mod:`morphq.learn.mdp` builds for a level of the
 multiresolution learner (Lampton, Valasek & Kumar 2011, Secs. 2-4; METHOD.md sections 1, 4, 5)
 through the Gymnasium API (``reset``/``step``), so that other agents (deep RL libraries,
 hand-written controllers) can be run, compared and trained on exactly the graph, rewards and
@@ -11,28 +11,28 @@ goals that the paper's tabular learner sees.
   ``problem.state``), or with ``observe_node=True`` a ``Dict`` of that vector (``"state"``) and
   the node index (``"node"``, ``Discrete(n)``).
 - **Actions** are ``Discrete(2N)``, the directional moves in the column order of the
-  neighbour table (:func:`morphq.neighbors.directional_neighbors`): ``2k`` left along axis k,
+  neighbour table (:func:`morphq.grid.neighbors.directional_neighbors`): ``2k`` left along axis k,
   ``2k + 1`` right.
 - **Reward** of a move s -> s' is eq. (10), ``|g - c(s)| - |g - c(s')|``, read from
-  :func:`morphq.env.make_mdp`'s reward table; there are no formulas here.
+  :func:`morphq.learn.mdp.make_mdp`'s reward table; there are no formulas here.
 - An episode starts at a non-goal node drawn uniformly with the env's ``np_random`` (``reset``;
   ``options={"node": i}`` starts at node i instead); it is **terminated** on reaching a
-  pseudogoal (``|c - g| <= gr_j``, :func:`morphq.env.pseudogoal_mask`) and **truncated** after
+  pseudogoal (``|c - g| <= gr_j``, :func:`morphq.learn.mdp.pseudogoal_mask`) and **truncated** after
   ``learning.max_steps`` calls of ``step`` (the level's entry when it is a per-level list).
 - A **boundary** move (no neighbour in that direction) leaves the state unchanged, with
   reward 0 and ``info["boundary"] = True``, and counts as a step. The paper's learner
-  (:mod:`morphq.qlearning`) instead *notes* the boundary and chooses again, at no step's cost;
+  (:mod:`morphq.learn.qlearning`) instead *notes* the boundary and chooses again, at no step's cost;
   a greedy rollout that picks an unnoted boundary fails. An agent here learns the same from
   the zero reward and the unchanged state, but its step count includes those calls.
 
 Construction: ``MorphingAirfoilEnv(config)`` builds level 1 exactly as
-:func:`morphq.multires.run_experiment` does (the same nodes for the same ``node_seed``, the
+:func:`morphq.learn.driver.run_experiment` does (the same nodes for the same ``node_seed``, the
 same coefficients and neighbour table); a refined level j > 1 covers a region that learning
 level j-1 found, so it comes from a learned run: :meth:`MorphingAirfoilEnv.from_run` (a run
 directory, ``level_<j>.npz``) or :meth:`MorphingAirfoilEnv.from_result` (an
-:class:`~morphq.multires.ExperimentResult` in memory). Those also carry the learned ``q`` and
+:class:`~morphq.learn.driver.ExperimentResult` in memory). Those also carry the learned ``q`` and
 ``noted`` tables, for a greedy agent. Any objective of the state can replace the airfoil
-(``objective=``, as in :mod:`morphq.objective`).
+(``objective=``, as in :mod:`morphq.learn.objective`).
 
 Seeding: ``reset(seed=s)`` seeds the env's ``np_random``; the same seed and the same actions
 give the same episode. The nodes themselves do not depend on it (``node_seed`` selects them,
@@ -63,15 +63,15 @@ try:
     from gymnasium import spaces
 except ImportError as exc:  # pragma: no cover - depends on the installation
     raise ImportError(
-        "morphq.gym needs the optional dependency gymnasium: pip install 'morphq[gym]'"
+        "morphq.integrations.gym needs the optional dependency gymnasium: pip install 'morphq[gym]'"
     ) from exc
 
 from morphq._validate import check_finite_array, check_int
-from morphq.config import ExperimentConfig
-from morphq.env import GridMDP, full_parameters, make_mdp
+from morphq.experiment.config import ExperimentConfig
+from morphq.learn.mdp import GridMDP, full_parameters, make_mdp
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.multires import ExperimentResult
+    from morphq.learn.driver import ExperimentResult
 
 __all__ = ["ENV_ID", "MorphingAirfoilEnv"]
 
@@ -87,7 +87,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     Parameters
     ----------
     config : ExperimentConfig, optional
-        The experiment (default: the paper's Table 3, :func:`morphq.config.load_config`).
+        The experiment (default: the paper's Table 3, :func:`morphq.experiment.config.load_config`).
         Level 1's nodes, goal range ``goal.initial_range``, target and step limit
         ``learning.max_steps`` (level 1's entry if a list) come from it.
     level : int
@@ -96,7 +96,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         The aerodynamic model (default ``morphq.aero.make_model(config.aero)``).
     objective : callable, optional
         An objective ``(n, N) -> (n,)`` replacing the aerodynamic model
-        (:func:`morphq.objective.evaluate_objective`); required when
+        (:func:`morphq.learn.objective.evaluate_objective`); required when
         ``config.problem.kind == "objective"``.
     render_mode : {None, "ansi"}
         ``"ansi"``: :meth:`render` returns a one-line text description of the state.
@@ -155,8 +155,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         observe_node: bool = False,
         node_seed: int = 0,
     ) -> None:
-        from morphq.grids import sample_nodes
-        from morphq.neighbors import directional_neighbors
+        from morphq.grid.neighbors import directional_neighbors
+        from morphq.grid.points import sample_nodes
 
         config = ExperimentConfig() if config is None else config
         if not isinstance(config, ExperimentConfig):
@@ -182,7 +182,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             )
         lower = np.asarray(config.problem.lower, dtype=np.float64)
         upper = np.asarray(config.problem.upper, dtype=np.float64)
-        # level 1's node generator, as run_experiment seeds it (morphq.multires docstring)
+        # level 1's node generator, as run_experiment seeds it (morphq.learn.driver docstring)
         children = np.random.SeedSequence(node_seed).spawn(2 + config.multiresolution.levels)
         nodes = sample_nodes(
             config.grid.method,
@@ -192,7 +192,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             seed=np.random.default_rng(children[2]),
         )
         if objective is not None:
-            from morphq.objective import evaluate_objective
+            from morphq.learn.objective import evaluate_objective
 
             values = evaluate_objective(objective, nodes)
         else:
@@ -234,7 +234,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a saved run (``level_<j>.npz``).
 
-        Reads the run with :func:`morphq.runio.load_run`; the nodes, coefficients, neighbour
+        Reads the run with :func:`morphq.experiment.rundir.load_run`; the nodes, coefficients, neighbour
         table, region, learned ``q`` and ``noted`` are the stored ones, the goal range the one
         recorded in summary.json (the stored pseudogoal mask must agree with it).
 
@@ -245,7 +245,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         ValueError
             For a level the run does not have, or stored arrays that disagree.
         """
-        from morphq.runio import load_run
+        from morphq.experiment.rundir import load_run
 
         run = load_run(run_dir)
         level = check_int("level", level, 1, len(run.levels))
@@ -279,7 +279,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         render_mode: str | None = None,
         observe_node: bool = False,
     ) -> MorphingAirfoilEnv:
-        """The environment of level ``level`` of a learned :class:`~morphq.multires.ExperimentResult`."""
+        """The environment of level ``level`` of a learned :class:`~morphq.learn.driver.ExperimentResult`."""
         level = check_int("level", level, 1, len(result.levels))
         lev = result.levels[level - 1]
         env = cls.__new__(cls)
@@ -473,4 +473,4 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="morphq.gym:MorphingAirfoilEnv")
+    gymnasium.register(id=ENV_ID, entry_point="morphq.integrations.gym:MorphingAirfoilEnv")

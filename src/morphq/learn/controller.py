@@ -16,7 +16,7 @@ hierarchical controller over all levels with its end-to-end success (METHOD.md s
 Details the method leaves open, settled here:
 
 - "Nearest" is Euclidean in coordinates normalised by D's extents
-  (:func:`morphq.neighbors.nearest_nodes`, ties to the smaller index), like the neighbours.
+  (:func:`morphq.grid.neighbors.nearest_nodes`, ties to the smaller index), like the neighbours.
 - A node already within the final range ends the run with success wherever it is met (every
   such node is a pseudogoal of every level, since ``gr_M <= gr_j``, so a level's rollout stops
   there). A hand-over to a node that is a pseudogoal of its level hands over again at once.
@@ -38,9 +38,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
-from morphq.qlearning import SUCCESS, rollout_outcomes
-from morphq.qlearning import greedy_policy as _greedy_policy
-from morphq.stopping import SuccessEstimate, wilson_interval
+from morphq.learn.qlearning import SUCCESS, rollout_outcomes
+from morphq.learn.qlearning import greedy_policy as _greedy_policy
+from morphq.learn.stopping import SuccessEstimate, wilson_interval
 
 __all__ = [
     "HierarchicalController",
@@ -53,7 +53,7 @@ __all__ = [
 
 
 class LevelData(Protocol):
-    """What the evaluation reads from a learned level (a :class:`morphq.multires.LevelResult`)."""
+    """What the evaluation reads from a learned level (a :class:`morphq.learn.driver.LevelResult`)."""
 
     @property
     def nodes(self) -> NDArray[np.float64]: ...  # (n, N) node coordinates
@@ -117,8 +117,8 @@ def value_function(
 
 
 def level_success(level: LevelData, max_steps: int) -> SuccessEstimate:
-    """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.stopping`)."""
-    from morphq.stopping import exact_success
+    """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.learn.stopping`)."""
+    from morphq.learn.stopping import exact_success
 
     nongoal = np.flatnonzero(~level.goal).astype(np.int64)
     return exact_success(
@@ -158,7 +158,7 @@ class HierarchicalController:
         final_range: float,
         max_steps: int | Sequence[int],
     ) -> None:
-        from morphq.neighbors import nearest_nodes
+        from morphq.grid.neighbors import nearest_nodes
 
         if len(levels) == 0:
             raise ValueError("levels must hold at least one learned level, got none")

@@ -4,20 +4,20 @@
 5 and 7, as restated by METHOD.md sections 5-7:
 
 1. Level j has a box region R_j (R_1 = D), ``grid.nodes[j-1]`` nodes from the point generator
-   scaled into R_j (:func:`morphq.grids.sample_nodes`), the goal coefficient at each node from
+   scaled into R_j (:func:`morphq.grid.points.sample_nodes`), the goal coefficient at each node from
    the aerodynamic model (or the value of a user objective, ``objective=``; see
-   :mod:`morphq.objective`), the directional-neighbour table normalised by D
-   (:func:`morphq.neighbors.directional_neighbors`) and the goal range
+   :mod:`morphq.learn.objective`), the directional-neighbour table normalised by D
+   (:func:`morphq.grid.neighbors.directional_neighbors`) and the goal range
    ``gr_j = gr_1 * gf**(j-1)``.
-2. It learns by one-step Q-learning (:mod:`morphq.qlearning`) in batches of ``pause_every``
-   episodes; at every pause the stopping tests of :mod:`morphq.stopping` run, and the level
+2. It learns by one-step Q-learning (:mod:`morphq.learn.qlearning`) in batches of ``pause_every``
+   episodes; at every pause the stopping tests of :mod:`morphq.learn.stopping` run, and the level
    stops when both are met or after its episode budget.
 3. ``R_{j+1}`` is the bounding box of level j's pseudogoals widened by ``margin`` node spacings
-   of level j (:func:`morphq.grids.node_spacing` of ``v_j`` nodes in R_j, per axis) and clipped
+   of level j (:func:`morphq.grid.points.node_spacing` of ``v_j`` nodes in R_j, per axis) and clipped
    to D (:func:`next_region`); the new nodes' Q values are carried over from level j action
    by action (:func:`carry_over`).
 4. After the last level the hierarchical controller's end-to-end success from uniformly drawn
-   shapes in D is measured (:mod:`morphq.evaluation`).
+   shapes in D is measured (:mod:`morphq.learn.controller`).
 
 Randomness. ``np.random.SeedSequence(seed).spawn(2 + M)`` gives three kinds of children: child
 0 feeds the **learning generator** (episodes, exploration and the Monte Carlo rollouts, in that
@@ -47,10 +47,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
-from morphq.config import PARAMETERS, ExperimentConfig
-from morphq.env import full_parameters, make_mdp
-from morphq.qlearning import run_batch
-from morphq.stopping import (
+from morphq.experiment.config import PARAMETERS, ExperimentConfig
+from morphq.learn.mdp import full_parameters, make_mdp
+from morphq.learn.qlearning import run_batch
+from morphq.learn.stopping import (
     SuccessEstimate,
     exact_success,
     level_converged,
@@ -237,7 +237,7 @@ def next_region(
     Lampton, Valasek & Kumar (2011), Sec. 4; METHOD.md section 6 ("widened by a margin of about
     one node spacing of level j, clipped to D").
     """
-    from morphq.grids import node_spacing, region_around
+    from morphq.grid.points import node_spacing, region_around
 
     spacing = node_spacing(n_nodes, region[0], region[1])
     return region_around(pseudogoal_nodes, lower, upper, margin * spacing)
@@ -248,7 +248,7 @@ def spacing_ratio(
 ) -> float:
     """Ratio of typical node spacings, new over old: ``(vol_new / n_new / (vol_old / n_old))**(1/N)``.
 
-    The geometric mean over the axes of :func:`morphq.grids.node_spacing`'s per-axis ratios.
+    The geometric mean over the axes of :func:`morphq.grid.points.node_spacing`'s per-axis ratios.
     The reward of a move (eq. 10) is about the coefficient's gradient times the move's length,
     so Q values learned on level j are on a reward scale this ratio times larger than level
     j+1's (METHOD.md section 9); ``carry_over="scaled"`` multiplies by it.
@@ -426,8 +426,8 @@ def _build_level(
     previous: LevelResult | None,
     objective: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
 ) -> _Level:
-    from morphq.grids import sample_nodes
-    from morphq.neighbors import directional_neighbors
+    from morphq.grid.neighbors import directional_neighbors
+    from morphq.grid.points import sample_nodes
 
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
@@ -437,7 +437,7 @@ def _build_level(
     if objective is None:
         values, evals = _coefficients(aero, nodes, config)
     else:
-        from morphq.objective import evaluate_objective
+        from morphq.learn.objective import evaluate_objective
 
         values, evals = evaluate_objective(objective, nodes), int(nodes.shape[0])
     neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
@@ -567,7 +567,7 @@ def _pause(
 ) -> PauseRecord:
     """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
 
-    ``policy`` and ``wins`` come from :func:`morphq.qlearning.run_batch` (the greedy policy
+    ``policy`` and ``wins`` come from :func:`morphq.learn.qlearning.run_batch` (the greedy policy
     after the batch and the Monte Carlo successes, drawn from the learning generator).
     """
     st, lc = config.stopping, config.level_learning(work.level)
@@ -612,7 +612,7 @@ def run_experiment(
     Parameters
     ----------
     config : ExperimentConfig
-        The experiment (the paper's Table 3 is ``morphq.config.load_config()``).
+        The experiment (the paper's Table 3 is ``morphq.experiment.config.load_config()``).
     seed : int
         Seed >= 0 of all randomness (see the module docstring).
     observer : Observer, optional
@@ -679,7 +679,7 @@ def run_experiment(
     elif config.problem.kind == "objective":
         raise ValueError(
             "problem.kind = 'objective' needs an objective function: pass "
-            "run_experiment(config, objective=...) (or use morphq.objective.learn_objective)"
+            "run_experiment(config, objective=...) (or use morphq.learn.objective.learn_objective)"
         )
     obs: Any = observer if observer is not None else NullObserver()
 
@@ -747,7 +747,7 @@ def run_experiment(
                 if objective is None:
                     what = config.goal.coefficient
                 else:
-                    from morphq.objective import objective_name
+                    from morphq.learn.objective import objective_name
 
                     what = f"the objective {objective_name(objective)}"
                 raise ValueError(
@@ -795,7 +795,7 @@ def run_experiment(
             break
 
     from morphq import __version__
-    from morphq.evaluation import HierarchicalController, end_to_end_breakdown
+    from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
 
     levels = tuple(finished)
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]

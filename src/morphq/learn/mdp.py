@@ -6,7 +6,7 @@ A level of the multiresolution learner is a finite, deterministic MDP (Lampton, 
 - the states are the level's nodes ``0 .. n-1`` (points of the state box, METHOD.md section 3);
 - the actions are the 2N directional moves (column ``2k``: left along axis k, column ``2k+1``:
   right along axis k, METHOD.md section 4); ``neighbors[s, a]`` is the node reached, or ``-1``
-  when there is none (a *boundary*: the move is never taken, see :mod:`morphq.qlearning`);
+  when there is none (a *boundary*: the move is never taken, see :mod:`morphq.learn.qlearning`);
 - the environment is the aerodynamic model: ``values[s]`` is the goal's coefficient c at node s,
   computed once per node (there are no dynamics, METHOD.md section 1);
 - the reward of the move s -> s' is eq. (10), ``r = |g - c(s)| - |g - c(s')|``;
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_range
-from morphq.config import PARAMETERS, ProblemConfig
+from morphq.experiment.config import PARAMETERS, ProblemConfig
 
 __all__ = [
     "GridMDP",
@@ -112,7 +112,7 @@ def full_parameters(points: ArrayLike, problem: ProblemConfig) -> NDArray[np.flo
     Returns
     -------
     ndarray, shape (n, 4)
-        Columns in the order of :data:`morphq.config.PARAMETERS`: thickness % chord, maximum
+        Columns in the order of :data:`morphq.experiment.config.PARAMETERS`: thickness % chord, maximum
         camber % chord, location of maximum camber % chord, angle of attack in degrees
         (METHOD.md section 1).
     """

@@ -5,13 +5,13 @@ c(x) of the goal's coefficient at each node: pseudogoals are ``|c - g| <= gr`` (
 reward of a move is eq. (10), ``r = |g - c(s)| - |g - c(s')|``, and the grids, the neighbour
 graph, the stopping tests and the multiresolution schedule are all geometric. So the same
 learner drives *any* function ``c: R^N -> R`` to a target value inside a box D, and
-:func:`morphq.multires.run_experiment` takes it as ``objective=``.
+:func:`morphq.learn.driver.run_experiment` takes it as ``objective=``.
 
 - :func:`learn_objective` is the front door: an objective, a box, a target and a goal range in,
-  an :class:`~morphq.multires.ExperimentResult` out.
-- :func:`objective_config` builds the :class:`~morphq.config.ExperimentConfig` it runs (with
+  an :class:`~morphq.learn.driver.ExperimentResult` out.
+- :func:`objective_config` builds the :class:`~morphq.experiment.config.ExperimentConfig` it runs (with
   ``problem.kind = "objective"``: free axis names, any finite box), for use with
-  ``run_experiment`` directly (observers, checkpoints, :func:`morphq.runio.write_run`).
+  ``run_experiment`` directly (observers, checkpoints, :func:`morphq.experiment.rundir.write_run`).
 - :func:`evaluate_objective` calls an objective on a set of states and checks its output (one
   finite real value per state); it is what ``run_experiment`` calls on each level's nodes.
 
@@ -24,7 +24,7 @@ one process. To run experiments in other processes (``concurrent.futures.Process
 a Dask cluster) the objective travels with the task and must be picklable: a module-level
 function, a ``functools.partial`` of one (``functools.partial(np.sum, axis=1)``) or an instance
 of a module-level class is; a ``lambda`` or a function defined inside another function is not.
-:func:`morphq.study.run_study` runs configurations only (the airfoil); map
+:func:`morphq.experiment.study.run_study` runs configurations only (the airfoil); map
 :func:`learn_objective` over an executor yourself for a study of an objective (docs/extending.md).
 
 References
@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
-from morphq.config import (
+from morphq.experiment.config import (
     ExperimentConfig,
     Generator,
     GoalConfig,
@@ -55,7 +55,7 @@ from morphq.config import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.multires import ExperimentResult, Observer, RunState
+    from morphq.learn.driver import ExperimentResult, Observer, RunState
 
 __all__ = [
     "Objective",
@@ -288,7 +288,7 @@ def learn_objective(
     """Learn, by multiresolution Q-learning, to drive ``objective`` to ``target`` within a box.
 
     Builds :func:`objective_config` from the arguments and runs
-    :func:`morphq.multires.run_experiment` with ``objective=objective``: level 1 covers D with
+    :func:`morphq.learn.driver.run_experiment` with ``objective=objective``: level 1 covers D with
     ``nodes[0]`` nodes; level j's pseudogoals are the nodes with
     ``|objective(x) - target| <= initial_range * shrink**(j-1)``; the reward of a move is
     eq. (10) of Lampton, Valasek & Kumar (2011) with the objective as c; the stopping tests,
@@ -305,7 +305,7 @@ multiresolution, axis_names, name
     seed : int
         Seed >= 0 of all randomness; the same seed gives the same result.
     observer, resume, end_to_end_trials
-        Passed to :func:`~morphq.multires.run_experiment` (``resume`` must come from a run of
+        Passed to :func:`~morphq.learn.driver.run_experiment` (``resume`` must come from a run of
         the same arguments and seed).
 
     Returns
@@ -323,11 +323,11 @@ multiresolution, axis_names, name
     Examples
     --------
     >>> import functools, numpy as np
-    >>> from morphq.objective import learn_objective
+    >>> from morphq.learn.objective import learn_objective
     >>> result = learn_objective(functools.partial(np.sum, axis=1), [0, 0], [1, 1], 1.0,
     ...                          initial_range=0.1, nodes=(50, 100))  # doctest: +SKIP
     """
-    from morphq.multires import END_TO_END_TRIALS, run_experiment
+    from morphq.learn.driver import END_TO_END_TRIALS, run_experiment
 
     if not callable(objective):
         raise TypeError(

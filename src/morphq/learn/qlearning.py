@@ -5,7 +5,7 @@ Conventions (METHOD.md section 5; Lampton, Valasek & Kumar 2011, Secs. 2, 5 and 
 ---------------------------------------------------------------------------------
 - ``q`` is the (n, 2N) action-value table, ``neighbors`` the (n, 2N) directional neighbour
   table (``-1``: no neighbour, a *boundary*), ``rewards`` the (n, 2N) table of eq. (10) and
-  ``goal`` the (n,) pseudogoal mask (terminal states), all from :mod:`morphq.env`.
+  ``goal`` the (n,) pseudogoal mask (terminal states), all from :mod:`morphq.learn.mdp`.
 - ``noted`` is the (n, 2N) boolean table of **boundaries the agent has noted**. When the
   behaviour policy picks a move that has no neighbour, the move is noted, not taken, costs no
   step and no update, and the agent picks again (paper Sec. 7: "Should the agent run into a
@@ -378,7 +378,7 @@ def run_episodes(
     neighbors : ndarray, shape (n, 2N), int64
         Neighbour table, -1 for a boundary.
     rewards : ndarray, shape (n, 2N), float64
-        Eq. (10) for each existing move (:func:`morphq.env.reward_table`).
+        Eq. (10) for each existing move (:func:`morphq.learn.mdp.reward_table`).
     goal : ndarray, shape (n,), bool
         Pseudogoal mask.
     starts : ndarray, shape (m,), int64, m >= 1

@@ -31,8 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._validate import check_int, check_range
-from morphq.config import StoppingConfig
-from morphq.qlearning import SUCCESS, monte_carlo_successes, rollout_outcomes
+from morphq.experiment.config import StoppingConfig
+from morphq.learn.qlearning import SUCCESS, monte_carlo_successes, rollout_outcomes
 
 __all__ = [
     "SuccessEstimate",
@@ -69,7 +69,7 @@ def policy_change(
     Parameters
     ----------
     previous, current : ndarray of int64, shape (n,)
-        Greedy actions at two successive pauses (:func:`morphq.qlearning.greedy_policy`).
+        Greedy actions at two successive pauses (:func:`morphq.learn.qlearning.greedy_policy`).
     nongoal : ndarray of int64
         Indices of the non-goal nodes.
 
@@ -123,7 +123,7 @@ def monte_carlo_success(
 ) -> SuccessEstimate:
     """The Monte Carlo performance test (Sec. 5.2, eq. (8)) with its 95 % Wilson interval.
 
-    ``rollouts`` greedy rollouts (:func:`morphq.qlearning.rollout_outcomes`) from non-goal
+    ``rollouts`` greedy rollouts (:func:`morphq.learn.qlearning.rollout_outcomes`) from non-goal
     nodes drawn uniformly with ``rng``; a success reaches a pseudogoal within ``max_steps``
     without choosing a move that has no neighbour.
     """

@@ -1,6 +1,6 @@
 """Value iteration on a level's graph: the optimal action values Q* with the same rewards.
 
-A level is a finite deterministic MDP (:mod:`morphq.env`), so the Bellman optimality equation
+A level is a finite deterministic MDP (:mod:`morphq.learn.mdp`), so the Bellman optimality equation
 
     Q*(s, a) = r(s, a) + gamma * max_{a' existing at s'} Q*(s', a'),   s' = neighbors[s, a],
 

@@ -14,7 +14,7 @@ The figures follow the intent of Lampton, Valasek & Kumar (2011):
 - :func:`plot_coefficient`: contours of the goal's coefficient over the domain, interpolated
   linearly between the nodes' stored values, with the goal band of the first and last levels.
 
-Every function takes a :class:`~morphq.runio.RunData` (``load_run(path)``) and an optional
+Every function takes a :class:`~morphq.experiment.rundir.RunData` (``load_run(path)``) and an optional
 Matplotlib ``ax``, and returns the Figure; nothing calls ``pyplot``, so figures are built
 without a display and without global state. Two-dimensional states get the paper's planar
 figures; a one-dimensional state gets curves against its axis; three or more state axes get
@@ -48,7 +48,7 @@ from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
 
-from morphq.runio import LevelData, RunData
+from morphq.experiment.rundir import LevelData, RunData
 
 __all__ = [
     "AXIS_LABELS",
@@ -124,7 +124,7 @@ def move_angles(run: RunData, level: LevelData) -> tuple[NDArray[np.int64], NDAr
     The angle is that of the line from node s to its greedy neighbour s' against the first
     state axis, in coordinates normalised by the domain's extents (the paper's Fig. 6 (b)
     colouring). Pseudogoals, nodes whose moves are all noted, and nodes whose greedy move has
-    no neighbour (:meth:`~morphq.runio.LevelData.greedy_into_boundary`) are left out.
+    no neighbour (:meth:`~morphq.experiment.rundir.LevelData.greedy_into_boundary`) are left out.
 
     Returns
     -------
