@@ -36,8 +36,8 @@ import numpy as np
 
 import morphq
 from morphq.aero import make_model
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config
-from morphq.learn.driver import run_experiment
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import run_batch, run_episodes
 from morphq.learn.stopping import level_converged, policy_change, success_from_wins

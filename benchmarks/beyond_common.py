@@ -1,6 +1,6 @@
 """Shared helpers of the benchmarks/beyond_*.py scripts (docs/beyond.md).
 
-Each case is one configuration run once per seed (``morphq.learn.driver.run_experiment``, the same
+Each case is one configuration run once per seed (``morphq.airfoil.problem.run_experiment``, the same
 function ``morphq study`` maps over seeds) in a pool of spawned processes. A run that raises
 is recorded with its error message instead of a summary, so a failing case shows in the table
 rather than stopping the script. The tables print median [min, max] over the seeds.
@@ -32,9 +32,9 @@ HEADER = (
 
 def run_case(config: ExperimentConfig, seed: int) -> dict[str, Any]:
     """Run one (config, seed); the summary plus level-1 coverage, or {"error": message}."""
+    from morphq.airfoil.problem import run_experiment
     from morphq.experiment.rundir import summary_dict
     from morphq.grid.points import coverage
-    from morphq.learn.driver import run_experiment
 
     try:
         result = run_experiment(config, seed)

@@ -25,10 +25,10 @@ import numpy as np
 
 from beyond_common import HEADER, parser, row, save, versions
 from morphq.aero import make_model
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.rundir import summary_dict
 from morphq.grid.points import coverage, sample_nodes
-from morphq.learn.driver import run_experiment
 
 
 class NaNFilled:

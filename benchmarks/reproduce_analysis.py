@@ -39,9 +39,9 @@ from numpy.typing import NDArray
 
 from morphq.experiment.rundir import LevelData, RunData, load_run
 from morphq.grid.neighbors import nearest_nodes
-from morphq.learn.driver import carry_over, spacing_ratio
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.refine import carry_over, spacing_ratio
 from morphq.learn.value_iteration import value_iteration
 
 

@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from morphq import __version__
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
 from morphq.experiment.study import parse_seeds
-from morphq.learn.driver import ExperimentResult, run_experiment
+from morphq.learn.records import ExperimentResult
 
 SCHEDULES: tuple[tuple[float, ...], ...] = ((0.97, 0.97, 0.97), (0.7, 0.7, 0.97), (0.9, 0.9, 0.97))
 

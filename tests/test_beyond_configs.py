@@ -63,7 +63,7 @@ def test_pitching_moment_target_is_reachable_in_the_box() -> None:
 
 @pytest.mark.slow
 def test_pitching_moment_learns_on_two_seeds() -> None:
-    from morphq.learn.driver import run_experiment
+    from morphq.airfoil.problem import run_experiment
 
     cfg = load_config("pitching_moment")
     for seed in (0, 1):

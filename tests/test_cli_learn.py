@@ -21,12 +21,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-import morphq.learn.driver
+import morphq.airfoil.problem
+from morphq.airfoil.problem import run_experiment
 from morphq.cli import main
 from morphq.experiment.config import load_config
 from morphq.experiment.progress import PAUSE_DELAY_ENV, ProgressDisplay
 from morphq.experiment.rundir import load_checkpoint, load_run
-from morphq.learn.driver import run_experiment
 
 TINY = """\
 name = "tiny"
@@ -270,7 +270,7 @@ def test_interrupt_in_process_then_resume(
     where: str,
 ) -> None:
     out = tmp_path / "run"
-    real = morphq.learn.driver.run_experiment
+    real = morphq.airfoil.problem.run_experiment
     pauses_level_1 = int(np.sum(load_run(reference).history["level"] == 1))
     # stop at the first pause, or at the second pause of level 2
     stop_after = 1 if where == "level 1" else pauses_level_1 + 2
@@ -278,7 +278,7 @@ def test_interrupt_in_process_then_resume(
     def interrupted(config: Any, seed: int, *, observer: Any, resume: Any) -> Any:
         return real(config, seed, observer=_StopAfter(observer, stop_after), resume=resume)
 
-    monkeypatch.setattr(morphq.learn.driver, "run_experiment", interrupted)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", interrupted)
     argv = ["learn", "--config", str(tiny_config), "--seed", "3", "--out", str(out), "-q"]
     assert main(argv) == 130
     err = capsys.readouterr().err
@@ -306,7 +306,7 @@ def test_interrupt_in_process_then_resume(
         assert resume is not None  # the resume continues from the checkpoint's state
         return real(config, seed, observer=Count(observer), resume=resume)
 
-    monkeypatch.setattr(morphq.learn.driver, "run_experiment", counted)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", counted)
     assert main(["learn", "--resume", str(out), "-q"]) == 0
     assert_same_run(out, reference)
     # only the pauses after the interruption were run again
@@ -327,7 +327,7 @@ def test_interrupt_before_first_pause_leaves_nothing(
     def interrupted(*args: Any, **kwargs: Any) -> Any:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(morphq.learn.driver, "run_experiment", interrupted)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", interrupted)
     out = tmp_path / "run"
     assert main(["learn", "--config", str(tiny_config), "--out", str(out)]) == 130
     assert "before the first pause; nothing saved" in capsys.readouterr().err
@@ -347,12 +347,12 @@ def test_resume_refusals(
     assert main(["learn", "--resume", str(tmp_path / "missing")]) == 2
     assert "not found" in capsys.readouterr().err
     # an interrupted run, resumed with another seed or other settings
-    real = morphq.learn.driver.run_experiment
+    real = morphq.airfoil.problem.run_experiment
 
     def interrupted(config: Any, seed: int, *, observer: Any, resume: Any) -> Any:
         return real(config, seed, observer=_StopAfter(observer, 1), resume=resume)
 
-    monkeypatch.setattr(morphq.learn.driver, "run_experiment", interrupted)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", interrupted)
     out = tmp_path / "run"
     main(["learn", "--config", str(tiny_config), "--seed", "3", "--out", str(out), "-q"])
     capsys.readouterr()

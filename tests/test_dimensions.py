@@ -106,7 +106,7 @@ def test_every_change_is_named_in_the_docs(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(AXES))
 def test_reaches_the_final_range_end_to_end(name: str) -> None:
     """docs/dimensions.md: every level converges and end-to-end success >= 98 % per seed."""
-    from morphq.learn.driver import run_experiment
+    from morphq.airfoil.problem import run_experiment
 
     cfg = load_config(name)
     for seed in (0, 1):

@@ -17,14 +17,15 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from doubles import LinearAero  # noqa: E402
+from morphq.airfoil.problem import run_experiment  # noqa: E402
 from morphq.experiment.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
+from morphq.experiment.objective import objective_config  # noqa: E402
 from morphq.experiment.rundir import write_run  # noqa: E402
 from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
 from morphq.learn.controller import HierarchicalController, greedy_policy  # noqa: E402
-from morphq.learn.driver import ExperimentResult, run_experiment  # noqa: E402
 from morphq.learn.mdp import make_mdp  # noqa: E402
-from morphq.learn.objective import objective_config  # noqa: E402
 from morphq.learn.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rollout_outcomes  # noqa: E402
+from morphq.learn.records import ExperimentResult  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)
 

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import (
     ExperimentConfig,
     GoalConfig,
@@ -21,17 +22,8 @@ from morphq.experiment.config import (
     with_overrides,
 )
 from morphq.grid.points import node_spacing
-from morphq.learn.driver import (
-    LevelResult,
-    NullObserver,
-    PauseRecord,
-    RunState,
-    carry_over,
-    idw_interpolate,
-    next_region,
-    run_experiment,
-    spacing_ratio,
-)
+from morphq.learn.records import LevelResult, NullObserver, PauseRecord, RunState
+from morphq.learn.refine import carry_over, idw_interpolate, next_region, spacing_ratio
 
 
 def small_config(**sets: object) -> ExperimentConfig:
@@ -425,8 +417,8 @@ def test_non_finite_coefficient_names_the_node() -> None:
     """A model that gives NaN at a node (say, unconverged viscous XFOIL) is a clear error."""
     from types import SimpleNamespace
 
+    from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
-    from morphq.learn.driver import run_experiment
 
     class HalfBroken:
         evaluations = 0

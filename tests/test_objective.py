@@ -1,4 +1,4 @@
-"""Tests of morphq.learn.objective and run_experiment(objective=...): learning against analytic
+"""Tests of morphq.experiment.objective and run_experiment(objective=...): learning against analytic
 objectives whose answer is known (pseudogoal bands, value iteration, monotone 1-D policies),
 equality with the aerodynamic path, determinism, resume, run directories, processes, errors."""
 
@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero, linear_cl
+from morphq.airfoil.problem import full_parameters, run_experiment
 from morphq.experiment.config import (
     ExperimentConfig,
     LearningConfig,
@@ -26,15 +27,14 @@ from morphq.experiment.config import (
     load_config,
     with_overrides,
 )
-from morphq.experiment.rundir import load_run, write_run
-from morphq.learn.driver import NullObserver, RunState, run_experiment
-from morphq.learn.mdp import full_parameters
-from morphq.learn.objective import (
+from morphq.experiment.objective import (
     evaluate_objective,
     learn_objective,
     objective_config,
     objective_name,
 )
+from morphq.experiment.rundir import load_run, write_run
+from morphq.learn.records import NullObserver, RunState
 from morphq.learn.value_iteration import value_iteration
 
 #: c(x) = x0 + x1 (+ ...): picklable, so it also runs in another process

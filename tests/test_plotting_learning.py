@@ -17,7 +17,7 @@ from matplotlib.collections import PathCollection
 from matplotlib.quiver import Quiver
 
 import morphq.aero
-import morphq.learn.driver
+import morphq.airfoil.problem
 from morphq.cli import main
 from morphq.experiment.config import ExperimentConfig, config_from_dict
 from morphq.experiment.rundir import LevelData, RunData, load_run
@@ -177,7 +177,7 @@ def test_plot_command_writes_every_figure(
     def forbidden(*args: object, **kwargs: object) -> None:
         raise AssertionError("plotting must not learn or evaluate aerodynamics")
 
-    monkeypatch.setattr(morphq.learn.driver, "run_experiment", forbidden)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", forbidden)
     monkeypatch.setattr(morphq.aero, "make_model", forbidden)
     assert main(["plot", str(run2), "--dpi", "40"]) == 0
     printed = capsys.readouterr().out.splitlines()
@@ -233,8 +233,8 @@ def test_other_dimensions(tmp_path: Path, extra: str, ndim: int) -> None:
 
 def test_objective_run_labels(tmp_path) -> None:
     """A run of a user's objective is labelled as such, not as an airfoil coefficient."""
+    from morphq.experiment.objective import learn_objective
     from morphq.experiment.rundir import load_run, write_run
-    from morphq.learn.objective import learn_objective
     from morphq.plotting.learning import plot_coefficient
 
     result = learn_objective(_plane, [0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(40, 40), seed=0)

@@ -39,7 +39,7 @@ from morphq.experiment.rundir import (
     write_history,
     write_run,
 )
-from morphq.learn.driver import ExperimentResult, LevelResult, PauseRecord
+from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
 CONFIG = config_from_dict(
     {"name": "tiny", "grid": {"nodes": [6, 5]}, "multiresolution": {"levels": 2}},

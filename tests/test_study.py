@@ -152,7 +152,7 @@ def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     outcomes = {}
     for seed in range(12):
         try:
-            from morphq.learn.driver import run_experiment
+            from morphq.airfoil.problem import run_experiment
 
             run_experiment(config, seed, end_to_end_trials=10)
             outcomes[seed] = True

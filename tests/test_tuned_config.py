@@ -71,7 +71,7 @@ def test_every_change_is_named_in_the_docs() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 5, 9])
 def test_tuned_reaches_the_final_goal_range(seed: int) -> None:
-    from morphq.learn.driver import run_experiment
+    from morphq.airfoil.problem import run_experiment
 
     cfg = load_config("tuned")
     result = run_experiment(cfg, seed)

@@ -15,48 +15,52 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from morphq._version import __version__
 
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
-    # aerodynamic model (issue 2)
+    # aerodynamic model (morphq.aero)
     "AeroModel": "morphq.aero.model",
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
-    # grids and neighbours (issue 3)
+    # grids and neighbours (morphq.grid)
     "sample_nodes": "morphq.grid.points",
     "directional_neighbors": "morphq.grid.neighbors",
     "nearest_nodes": "morphq.grid.neighbors",
-    # learning core (issue 4)
-    "ExperimentResult": "morphq.learn.driver",
+    # the generic learner (morphq.learn)
+    "learn": "morphq.learn.driver",
+    "LearnerConfig": "morphq.learn.config",
+    "ExperimentResult": "morphq.learn.records",
+    "LevelResult": "morphq.learn.records",
     "HierarchicalController": "morphq.learn.controller",
-    "LevelResult": "morphq.learn.driver",
-    "PauseRecord": "morphq.learn.driver",
-    "RunState": "morphq.learn.driver",
-    "run_experiment": "morphq.learn.driver",
     "value_iteration": "morphq.learn.value_iteration",
-    # run directory (issue 4)
+    # the paper's problem (morphq.airfoil)
+    "ExperimentConfig": "morphq.airfoil.config",
+    "run_experiment": "morphq.airfoil.problem",
+    # configurations, run directories, any objective, tuning (morphq.experiment)
+    "load_config": "morphq.experiment.config",
     "load_run": "morphq.experiment.rundir",
     "write_run": "morphq.experiment.rundir",
-    # extensions: any objective, Gymnasium environment (morphq.integrations.gym needs gymnasium)
-    "learn_objective": "morphq.learn.objective",
-    "MorphingAirfoilEnv": "morphq.integrations.gym",
-    # tuning the nodes per level (morphq.experiment.tuning needs optuna to run, not to import)
+    "learn_objective": "morphq.experiment.objective",
     "tune_nodes": "morphq.experiment.tuning",
+    # Gymnasium environment (morphq.integrations.gym needs gymnasium)
+    "MorphingAirfoilEnv": "morphq.integrations.gym",
 }
 
 __all__ = [
     "AeroModel",
     "Coefficients",
+    "ExperimentConfig",
     "ExperimentResult",
     "HierarchicalController",
+    "LearnerConfig",
     "LevelResult",
     "MorphingAirfoilEnv",
-    "PauseRecord",
-    "RunState",
     "__version__",
     "directional_neighbors",
+    "learn",
     "learn_objective",
+    "load_config",
     "load_run",
     "make_model",
     "nearest_nodes",
@@ -69,20 +73,19 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.aero.model import AeroModel, Coefficients, make_model
+    from morphq.airfoil.config import ExperimentConfig
+    from morphq.airfoil.problem import run_experiment
+    from morphq.experiment.config import load_config
+    from morphq.experiment.objective import learn_objective
     from morphq.experiment.rundir import load_run, write_run
     from morphq.experiment.tuning import tune_nodes
     from morphq.grid.neighbors import directional_neighbors, nearest_nodes
     from morphq.grid.points import sample_nodes
     from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.learn.config import LearnerConfig
     from morphq.learn.controller import HierarchicalController
-    from morphq.learn.driver import (
-        ExperimentResult,
-        LevelResult,
-        PauseRecord,
-        RunState,
-        run_experiment,
-    )
-    from morphq.learn.objective import learn_objective
+    from morphq.learn.driver import learn
+    from morphq.learn.records import ExperimentResult, LevelResult
     from morphq.learn.value_iteration import value_iteration
 
 

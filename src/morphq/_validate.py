@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "check_choice",
     "check_finite",
     "check_finite_array",
     "check_int",
@@ -99,3 +100,9 @@ def check_finite_array(name: str, value: ArrayLike, ndim: int | None = None) -> 
             f"{name} must contain only finite numbers, got {bad} NaN or infinite value(s)"
         )
     return arr
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    """Raise ValueError unless ``value`` is one of ``choices`` (the message lists them)."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range, fmt_interval
+from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
-from morphq.experiment.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 
 __all__ = [
     "AeroModel",

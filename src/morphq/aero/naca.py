@@ -190,7 +190,7 @@ def naca4_coordinates(
     ValueError
         Naming the parameter, its range and the value, for any input out of range.
     """
-    from morphq.experiment.config import PARAMETER_LIMITS
+    from morphq.aero.config import PARAMETER_LIMITS
 
     row = check_section_pct(thickness_pct, camber_pct, camber_pos_pct, PARAMETER_LIMITS)
     check_panels(panels)

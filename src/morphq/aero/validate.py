@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.config import AeroConfig
+from morphq.aero.config import AeroConfig
 
 __all__ = ["Comparison", "compare_with_xfoil", "validation_grid"]
 

@@ -45,8 +45,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range
+from morphq.aero.config import AeroConfig
 from morphq.aero.naca import naca4_nodes
-from morphq.experiment.config import AeroConfig
 
 __all__ = [
     "NOFPE_SOURCE",

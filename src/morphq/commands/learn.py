@@ -1,7 +1,7 @@
 """``morphq learn``: run the multiresolution Q-learning experiment and save its run directory.
 
 Builds the configuration (a shipped one or a TOML file, with ``--set`` overrides), calls
-:func:`morphq.learn.driver.run_experiment` once with a progress display and a checkpointing
+:func:`morphq.airfoil.problem.run_experiment` once with a progress display and a checkpointing
 observer, writes the run directory (:mod:`morphq.experiment.rundir`, schema in ``docs/results.md``) and
 prints where it went. ``--resume DIR`` continues an interrupted run from its last checkpoint and
 ends with the result the uninterrupted run gives.
@@ -167,7 +167,7 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
-    from morphq.learn.driver import run_experiment
+    from morphq.airfoil.problem import run_experiment
 
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)

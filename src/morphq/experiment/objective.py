@@ -5,10 +5,10 @@ c(x) of the goal's coefficient at each node: pseudogoals are ``|c - g| <= gr`` (
 reward of a move is eq. (10), ``r = |g - c(s)| - |g - c(s')|``, and the grids, the neighbour
 graph, the stopping tests and the multiresolution schedule are all geometric. So the same
 learner drives *any* function ``c: R^N -> R`` to a target value inside a box D, and
-:func:`morphq.learn.driver.run_experiment` takes it as ``objective=``.
+:func:`morphq.learn.learn` takes it (and :func:`morphq.airfoil.run_experiment` as ``objective=``).
 
 - :func:`learn_objective` is the front door: an objective, a box, a target and a goal range in,
-  an :class:`~morphq.learn.driver.ExperimentResult` out.
+  an :class:`~morphq.learn.records.ExperimentResult` out.
 - :func:`objective_config` builds the :class:`~morphq.experiment.config.ExperimentConfig` it runs (with
   ``problem.kind = "objective"``: free axis names, any finite box), for use with
   ``run_experiment`` directly (observers, checkpoints, :func:`morphq.experiment.rundir.write_run`).
@@ -34,18 +34,15 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 
 from __future__ import annotations
 
-import functools
 import typing
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from morphq._validate import check_finite_array, check_int, check_range
 from morphq.experiment.config import (
     ExperimentConfig,
-    Generator,
     GoalConfig,
     GridConfig,
     LearningConfig,
@@ -53,9 +50,10 @@ from morphq.experiment.config import (
     ProblemConfig,
     StoppingConfig,
 )
-
-if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.driver import ExperimentResult, Observer, RunState
+from morphq.learn.config import Generator
+from morphq.learn.driver import learn
+from morphq.learn.objective import Objective, evaluate_objective, objective_name
+from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 __all__ = [
     "Objective",
@@ -64,83 +62,6 @@ __all__ = [
     "objective_config",
     "objective_name",
 ]
-
-#: An objective function of the state: ``(n, N)`` states in, ``(n,)`` finite values out.
-Objective = Callable[[NDArray[np.float64]], ArrayLike]
-
-
-def objective_name(objective: Any) -> str:
-    """A short, quoted name of an objective for messages: ``'f'``, ``'<lambda>'``, ...
-
-    A ``functools.partial`` is named after the function it wraps, a callable instance after its
-    class.
-    """
-    if isinstance(objective, functools.partial):
-        inner = objective_name(objective.func).strip("'")
-        return f"'functools.partial({inner})'"
-    name = getattr(objective, "__qualname__", None) or getattr(objective, "__name__", None)
-    if not isinstance(name, str):
-        name = f"{type(objective).__qualname__} instance"
-    return f"'{name}'"
-
-
-def evaluate_objective(objective: Objective, points: ArrayLike) -> NDArray[np.float64]:
-    """Evaluate an objective on a set of states and check its output.
-
-    Parameters
-    ----------
-    objective : callable
-        ``objective(points (n, N)) -> (n,)`` real values.
-    points : array_like, shape (n, N)
-        The states (finite), in the units of the box D.
-
-    Returns
-    -------
-    ndarray, shape (n,), float64
-        The objective's values, one per row of ``points``.
-
-    Raises
-    ------
-    TypeError
-        If ``objective`` is not callable or returns something other than real numbers.
-    ValueError
-        If ``points`` is not a finite 2-D array, or the output does not have shape (n,) or holds
-        NaN or infinite values (the message names the objective and the first bad state).
-        Exceptions raised by the objective itself propagate unchanged.
-
-    Notes
-    -----
-    The objective receives a fresh C-contiguous float64 copy of ``points``, so it cannot change
-    the caller's nodes.
-    """
-    if not callable(objective):
-        raise TypeError(
-            f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-        )
-    x = np.array(check_finite_array("points", points, ndim=2), dtype=np.float64, order="C")
-    name = objective_name(objective)
-    out = objective(x)
-    raw = np.asarray(out)
-    if raw.dtype.kind not in "biuf":
-        raise TypeError(
-            f"objective {name} must return real numbers, got an array of dtype {raw.dtype} "
-            f"({type(out).__name__})"
-        )
-    n = x.shape[0]
-    if raw.shape != (n,):
-        raise ValueError(
-            f"objective {name} must return one value per state, shape ({n},) for states of "
-            f"shape {x.shape}, got shape {raw.shape}"
-        )
-    values = raw.astype(np.float64)
-    bad = np.flatnonzero(~np.isfinite(values))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(
-            f"objective {name} must return finite values, got {bad.size} NaN or infinite "
-            f"value(s) (first: {values[i]} at state {x[i].tolist()})"
-        )
-    return values
 
 
 def _axis_names(axis_names: Sequence[str] | None, ndim: int) -> tuple[str, ...]:
@@ -284,11 +205,11 @@ def learn_objective(
     observer: Observer | None = None,
     resume: RunState | None = None,
     end_to_end_trials: int | None = None,
-) -> ExperimentResult:
+) -> ExperimentResult[ExperimentConfig]:
     """Learn, by multiresolution Q-learning, to drive ``objective`` to ``target`` within a box.
 
     Builds :func:`objective_config` from the arguments and runs
-    :func:`morphq.learn.driver.run_experiment` with ``objective=objective``: level 1 covers D with
+    :func:`morphq.learn.learn` on ``objective``: level 1 covers D with
     ``nodes[0]`` nodes; level j's pseudogoals are the nodes with
     ``|objective(x) - target| <= initial_range * shrink**(j-1)``; the reward of a move is
     eq. (10) of Lampton, Valasek & Kumar (2011) with the objective as c; the stopping tests,
@@ -305,7 +226,7 @@ multiresolution, axis_names, name
     seed : int
         Seed >= 0 of all randomness; the same seed gives the same result.
     observer, resume, end_to_end_trials
-        Passed to :func:`~morphq.learn.driver.run_experiment` (``resume`` must come from a run of
+        Passed to :func:`~morphq.learn.learn` (``resume`` must come from a run of
         the same arguments and seed).
 
     Returns
@@ -323,12 +244,10 @@ multiresolution, axis_names, name
     Examples
     --------
     >>> import functools, numpy as np
-    >>> from morphq.learn.objective import learn_objective
+    >>> from morphq.experiment.objective import learn_objective
     >>> result = learn_objective(functools.partial(np.sum, axis=1), [0, 0], [1, 1], 1.0,
     ...                          initial_range=0.1, nodes=(50, 100))  # doctest: +SKIP
     """
-    from morphq.learn.driver import END_TO_END_TRIALS, run_experiment
-
     if not callable(objective):
         raise TypeError(
             f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
@@ -347,11 +266,11 @@ multiresolution, axis_names, name
         axis_names=axis_names,
         name=name,
     )
-    return run_experiment(
+    return learn(
+        objective,
         config,
         seed,
         observer=observer,
         resume=resume,
-        objective=objective,
         end_to_end_trials=END_TO_END_TRIALS if end_to_end_trials is None else end_to_end_trials,
     )

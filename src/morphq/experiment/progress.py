@@ -1,6 +1,6 @@
 """Observers of a learning run: a live progress display, and checkpointing at every pause.
 
-:func:`morphq.learn.driver.run_experiment` calls an observer's ``level_started``, ``paused`` and
+:func:`morphq.airfoil.problem.run_experiment` calls an observer's ``level_started``, ``paused`` and
 ``level_finished`` methods (the Observer protocol of ``notes/LEARN_API.md``). The classes here
 implement it for the command line:
 
@@ -30,7 +30,7 @@ from morphq.experiment.config import ExperimentConfig
 from morphq.experiment.rundir import RunWriter
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.driver import LevelResult, PauseRecord, RunState
+    from morphq.learn.records import LevelResult, PauseRecord, RunState
 
 __all__ = [
     "PAUSE_DELAY_ENV",

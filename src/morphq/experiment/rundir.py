@@ -48,11 +48,11 @@ import numpy as np
 import tomli_w
 from numpy.typing import NDArray
 
-from morphq import __version__
+from morphq._version import __version__
 from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.driver import ExperimentResult, LevelResult, PauseRecord, RunState
+    from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord, RunState
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -238,7 +238,7 @@ def _level_entry(result: LevelResult) -> dict[str, Any]:
 
 
 def summary_dict(result: ExperimentResult) -> dict[str, Any]:
-    """The content of summary.json for an :class:`~morphq.learn.driver.ExperimentResult`.
+    """The content of summary.json for an :class:`~morphq.learn.records.ExperimentResult`.
 
     Every field of the result except the configuration object and the per-level arrays, plus
     the resolved configuration as a dict, the schema version, the software versions, and per
@@ -444,7 +444,7 @@ def save_checkpoint(
     run_dir : str or Path
         The run directory (must exist).
     state : RunState
-        The learning core's snapshot at a pause (:class:`morphq.learn.driver.RunState`).
+        The learning core's snapshot at a pause (:class:`morphq.learn.records.RunState`).
     config : ExperimentConfig
         The run's resolved configuration, stored as a dict to check a resume against.
     seed : int

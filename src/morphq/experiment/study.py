@@ -29,7 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.rundir import atomic_write, json_safe, summary_dict, write_run
 
 __all__ = [
     "StudyResult",
@@ -118,9 +120,6 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
     a model that gives no finite value at a node) returns ``{"seed", "failed": message,
     "levels": []}`` instead, and writes nothing.
     """
-    from morphq.experiment.rundir import summary_dict, write_run
-    from morphq.learn.driver import run_experiment
-
     run_dir = None if out is None else Path(out) / f"seed{seed}"
     if run_dir is not None:
         done = _reusable(run_dir, config, seed)
@@ -317,8 +316,6 @@ def format_table(agg: dict[str, Any]) -> str:
 
 
 def _write_study(out: Path, study: StudyResult) -> None:
-    from morphq.experiment.rundir import atomic_write, json_safe
-
     out.mkdir(parents=True, exist_ok=True)
     doc = {
         "config": config_to_dict(study.config),

@@ -26,13 +26,13 @@ goals that the paper's tabular learner sees.
   the zero reward and the unchanged state, but its step count includes those calls.
 
 Construction: ``MorphingAirfoilEnv(config)`` builds level 1 exactly as
-:func:`morphq.learn.driver.run_experiment` does (the same nodes for the same ``node_seed``, the
+:func:`morphq.airfoil.problem.run_experiment` does (the same nodes for the same ``node_seed``, the
 same coefficients and neighbour table); a refined level j > 1 covers a region that learning
 level j-1 found, so it comes from a learned run: :meth:`MorphingAirfoilEnv.from_run` (a run
 directory, ``level_<j>.npz``) or :meth:`MorphingAirfoilEnv.from_result` (an
-:class:`~morphq.learn.driver.ExperimentResult` in memory). Those also carry the learned ``q`` and
+:class:`~morphq.learn.records.ExperimentResult` in memory). Those also carry the learned ``q`` and
 ``noted`` tables, for a greedy agent. Any objective of the state can replace the airfoil
-(``objective=``, as in :mod:`morphq.learn.objective`).
+(``objective=``, as in :mod:`morphq.experiment.objective`).
 
 Seeding: ``reset(seed=s)`` seeds the env's ``np_random``; the same seed and the same actions
 give the same episode. The nodes themselves do not depend on it (``node_seed`` selects them,
@@ -67,11 +67,12 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
     ) from exc
 
 from morphq._validate import check_finite_array, check_int
+from morphq.airfoil.problem import full_parameters
 from morphq.experiment.config import ExperimentConfig
-from morphq.learn.mdp import GridMDP, full_parameters, make_mdp
+from morphq.learn.mdp import GridMDP, make_mdp
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.driver import ExperimentResult
+    from morphq.learn.records import ExperimentResult
 
 __all__ = ["ENV_ID", "MorphingAirfoilEnv"]
 
@@ -96,7 +97,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         The aerodynamic model (default ``morphq.aero.make_model(config.aero)``).
     objective : callable, optional
         An objective ``(n, N) -> (n,)`` replacing the aerodynamic model
-        (:func:`morphq.learn.objective.evaluate_objective`); required when
+        (:func:`morphq.experiment.objective.evaluate_objective`); required when
         ``config.problem.kind == "objective"``.
     render_mode : {None, "ansi"}
         ``"ansi"``: :meth:`render` returns a one-line text description of the state.
@@ -192,7 +193,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             seed=np.random.default_rng(children[2]),
         )
         if objective is not None:
-            from morphq.learn.objective import evaluate_objective
+            from morphq.experiment.objective import evaluate_objective
 
             values = evaluate_objective(objective, nodes)
         else:
@@ -279,7 +280,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         render_mode: str | None = None,
         observe_node: bool = False,
     ) -> MorphingAirfoilEnv:
-        """The environment of level ``level`` of a learned :class:`~morphq.learn.driver.ExperimentResult`."""
+        """The environment of level ``level`` of a learned :class:`~morphq.learn.records.ExperimentResult`."""
         level = check_int("level", level, 1, len(result.levels))
         lev = result.levels[level - 1]
         env = cls.__new__(cls)

@@ -38,9 +38,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
+from morphq.grid.neighbors import nearest_nodes
 from morphq.learn.qlearning import SUCCESS, rollout_outcomes
 from morphq.learn.qlearning import greedy_policy as _greedy_policy
-from morphq.learn.stopping import SuccessEstimate, wilson_interval
+from morphq.learn.stopping import SuccessEstimate, exact_success, wilson_interval
 
 __all__ = [
     "HierarchicalController",
@@ -53,7 +54,7 @@ __all__ = [
 
 
 class LevelData(Protocol):
-    """What the evaluation reads from a learned level (a :class:`morphq.learn.driver.LevelResult`)."""
+    """What the evaluation reads from a learned level (a :class:`morphq.learn.records.LevelResult`)."""
 
     @property
     def nodes(self) -> NDArray[np.float64]: ...  # (n, N) node coordinates
@@ -118,8 +119,6 @@ def value_function(
 
 def level_success(level: LevelData, max_steps: int) -> SuccessEstimate:
     """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.learn.stopping`)."""
-    from morphq.learn.stopping import exact_success
-
     nongoal = np.flatnonzero(~level.goal).astype(np.int64)
     return exact_success(
         level.q,
@@ -158,8 +157,6 @@ class HierarchicalController:
         final_range: float,
         max_steps: int | Sequence[int],
     ) -> None:
-        from morphq.grid.neighbors import nearest_nodes
-
         if len(levels) == 0:
             raise ValueError("levels must hold at least one learned level, got none")
         self.levels = tuple(levels)

@@ -7,13 +7,13 @@ A level of the multiresolution learner is a finite, deterministic MDP (Lampton, 
 - the actions are the 2N directional moves (column ``2k``: left along axis k, column ``2k+1``:
   right along axis k, METHOD.md section 4); ``neighbors[s, a]`` is the node reached, or ``-1``
   when there is none (a *boundary*: the move is never taken, see :mod:`morphq.learn.qlearning`);
-- the environment is the aerodynamic model: ``values[s]`` is the goal's coefficient c at node s,
-  computed once per node (there are no dynamics, METHOD.md section 1);
+- the environment is the objective (for the airfoil, the aerodynamic model): ``values[s]`` is
+  the goal's coefficient c at node s, computed once per node (no dynamics, METHOD.md section 1);
 - the reward of the move s -> s' is eq. (10), ``r = |g - c(s)| - |g - c(s')|``;
 - nodes with ``|c - g| <= gr`` are *pseudogoals*, terminal states.
 
-This module holds the pure functions that build those arrays (the reward table, the pseudogoal
-mask, the full (n, 4) parameter array for the aerodynamic model) and a small frozen container,
+This module holds the pure functions that build those arrays (the reward table and the
+pseudogoal mask) and a small frozen container,
 :class:`GridMDP`, that the learning kernels read. It contains no learning.
 
 References
@@ -29,11 +29,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_range
-from morphq.experiment.config import PARAMETERS, ProblemConfig
 
 __all__ = [
     "GridMDP",
-    "full_parameters",
     "make_mdp",
     "pseudogoal_mask",
     "reward",
@@ -97,37 +95,6 @@ def pseudogoal_mask(values: NDArray[np.float64], target: float, goal_range: floa
     closed at both ends.
     """
     return np.abs(values - target) <= goal_range
-
-
-def full_parameters(points: ArrayLike, problem: ProblemConfig) -> NDArray[np.float64]:
-    """The (n, 4) parameter array of the aerodynamic model for state points.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, N)
-        State points, columns in the order of ``problem.state``.
-    problem : ProblemConfig
-        Which parameters are state axes; the others take their fixed values.
-
-    Returns
-    -------
-    ndarray, shape (n, 4)
-        Columns in the order of :data:`morphq.experiment.config.PARAMETERS`: thickness % chord, maximum
-        camber % chord, location of maximum camber % chord, angle of attack in degrees
-        (METHOD.md section 1).
-    """
-    x = check_finite_array("points", points, ndim=2)
-    if x.shape[1] != problem.ndim:
-        raise ValueError(
-            f"points must have one column per state axis ({problem.ndim}: "
-            f"{', '.join(problem.state)}), got {x.shape[1]}"
-        )
-    out = np.empty((x.shape[0], len(PARAMETERS)))
-    for col, (param, where) in enumerate(
-        zip(PARAMETERS, problem.full_state_columns(), strict=True)
-    ):
-        out[:, col] = float(getattr(problem, param)) if where is None else x[:, where]
-    return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._validate import check_int, check_range
-from morphq.experiment.config import StoppingConfig
+from morphq.learn.config import StoppingConfig
 from morphq.learn.qlearning import SUCCESS, monte_carlo_successes, rollout_outcomes
 
 __all__ = [

@@ -1,0 +1,53 @@
+"""The aerodynamic model's configuration and the airfoil's parameters (the ``[aero]`` table).
+
+The airfoil state is ``(thickness %c, max camber %c, location of max camber %c, angle of
+attack deg)``; :data:`PARAMETER_LIMITS` gives the range the NACA geometry and the panel method
+accept for each.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from morphq._validate import check_choice, check_int, check_range
+
+__all__ = ["PARAMETERS", "PARAMETER_LIMITS", "AeroConfig", "AeroModelName"]
+
+#: The airfoil's four shape/flight parameters, in the canonical order of a full state
+#: ``(thickness %c, max camber %c, location of max camber %c, angle of attack deg)``.
+PARAMETERS: tuple[str, ...] = ("thickness", "camber", "camber_pos", "incidence")
+
+#: Allowed range of each parameter (low, high, low_open): thickness in (0, 40] % chord,
+#: camber in [0, 9.5] % chord, camber position in [10, 90] % chord, incidence in [-30, 30] deg.
+PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
+    "thickness": (0.0, 40.0, True),
+    "camber": (0.0, 9.5, False),
+    "camber_pos": (10.0, 90.0, False),
+    "incidence": (-30.0, 30.0, False),
+}
+
+AeroModelName = Literal["doublet", "xfoil"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class AeroConfig:
+    """The aerodynamic model that computes the coefficients (the environment)."""
+
+    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method) or "xfoil"
+    panels: int = 160  # number of surface panels, >= 20
+    closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
+    reynolds: float = 0.0  # Reynolds number for viscous XFOIL; 0 means inviscid
+
+    def __post_init__(self) -> None:
+        check_choice("aero.model", self.model, ("doublet", "xfoil"))
+        check_int("aero.panels", self.panels, 20, 2000)
+        if not isinstance(self.closed_trailing_edge, bool):
+            raise TypeError(
+                f"aero.closed_trailing_edge must be true or false, got {self.closed_trailing_edge!r}"
+            )
+        check_range("aero.reynolds", self.reynolds, 0.0, 1e9)
+        if self.reynolds > 0 and self.model != "xfoil":
+            raise ValueError(
+                f"aero.reynolds > 0 (viscous) needs aero.model = 'xfoil', got {self.model!r}"
+            )

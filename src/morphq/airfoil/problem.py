@@ -1,0 +1,214 @@
+"""The paper's problem: learn to morph an airfoil to a goal coefficient.
+
+The airfoil is one objective of the generic learner (:func:`morphq.learn.learn`): a state x is
+a point of the box D over some of the airfoil's parameters (thickness, camber, camber position,
+incidence; METHOD.md section 1), the others held fixed (:func:`full_parameters`), and the level
+value c(x) is a coefficient (cl or cm about c/4) of the aerodynamic model at that shape
+(:class:`AirfoilObjective`, METHOD.md section 2). :func:`run_experiment` is the paper's front
+door: an :class:`~morphq.experiment.config.ExperimentConfig` (the paper's Table 3 is
+``load_config("paper")``) and a seed in, an :class:`~morphq.learn.records.ExperimentResult` out.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array
+from morphq.aero.config import PARAMETERS
+from morphq.aero.model import make_model
+from morphq.airfoil.config import ExperimentConfig, ProblemConfig
+from morphq.learn.driver import learn
+from morphq.learn.objective import Objective
+from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.aero import AeroModel
+
+__all__ = ["AirfoilObjective", "full_parameters", "run_experiment"]
+
+
+def full_parameters(points: ArrayLike, problem: ProblemConfig) -> NDArray[np.float64]:
+    """The (n, 4) parameter array of the aerodynamic model for state points.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+        State points, columns in the order of ``problem.state``.
+    problem : ProblemConfig
+        Which parameters are state axes; the others take their fixed values.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Columns in the order of :data:`morphq.aero.config.PARAMETERS`: thickness % chord, maximum
+        camber % chord, location of maximum camber % chord, angle of attack in degrees
+        (METHOD.md section 1).
+    """
+    x = check_finite_array("points", points, ndim=2)
+    if x.shape[1] != problem.ndim:
+        raise ValueError(
+            f"points must have one column per state axis ({problem.ndim}: "
+            f"{', '.join(problem.state)}), got {x.shape[1]}"
+        )
+    out = np.empty((x.shape[0], len(PARAMETERS)))
+    for col, (param, where) in enumerate(
+        zip(PARAMETERS, problem.full_state_columns(), strict=True)
+    ):
+        out[:, col] = float(getattr(problem, param)) if where is None else x[:, where]
+    return out
+
+
+class AirfoilObjective:
+    """The level values of the airfoil problem: a coefficient of the model at each state.
+
+    Parameters
+    ----------
+    aero : AeroModel
+        Anything with ``coefficients(params (n, 4)) -> (.cl, .cm)`` and an ``evaluations``
+        count (cache misses).
+    config : ExperimentConfig
+        Which parameters are state axes (``problem``), the coefficient (``goal.coefficient``)
+        and the model's name for messages (``aero.model``).
+
+    Notes
+    -----
+    ``evaluations`` is the model's count, so the learner reports cache misses as the level's
+    ``aero_evaluations``; ``description`` (the coefficient's name) names the values in messages.
+    """
+
+    def __init__(self, aero: Any, config: ExperimentConfig) -> None:
+        self.aero = aero
+        self.config = config
+        self.description = config.goal.coefficient
+
+    @property
+    def evaluations(self) -> int:
+        """The aerodynamic model's evaluation count."""
+        return int(self.aero.evaluations)
+
+    def __call__(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The goal's coefficient at the states ``points`` (n, N).
+
+        Raises
+        ------
+        ValueError
+            If the model gives no finite coefficient at some state (e.g. viscous XFOIL points
+            that did not converge), naming the first such shape.
+        """
+        config = self.config
+        params = full_parameters(points, config.problem)
+        coeffs = self.aero.coefficients(params)
+        name = config.goal.coefficient
+        raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
+        bad = np.flatnonzero(~np.isfinite(raw))
+        if bad.size:  # e.g. viscous XFOIL points that did not converge
+            i = int(bad[0])
+            shape = ", ".join(f"{p} {v:g}" for p, v in zip(PARAMETERS, params[i], strict=True))
+            raise ValueError(
+                f"the {config.aero.model} model gave no finite {name} at {bad.size} of "
+                f"{raw.size} nodes (first: node {i}, {shape}); the learner needs a value at "
+                f"every node"
+            )
+        return check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    seed: int = 0,
+    *,
+    observer: Observer | None = None,
+    resume: RunState[ExperimentConfig] | None = None,
+    aero: AeroModel | None = None,
+    end_to_end_trials: int = END_TO_END_TRIALS,
+    objective: Objective | None = None,
+) -> ExperimentResult[ExperimentConfig]:
+    """Run the multiresolution Q-learning experiment (Lampton, Valasek & Kumar 2011).
+
+    Builds the objective from the aerodynamic model (:class:`AirfoilObjective`) and runs
+    :func:`morphq.learn.learn` on it.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment (the paper's Table 3 is ``morphq.experiment.config.load_config()``).
+    seed : int
+        Seed >= 0 of all randomness (see :mod:`morphq.learn.driver`).
+    observer : Observer, optional
+        Receives ``level_started``, ``paused`` (with a :class:`RunState` to checkpoint) and
+        ``level_finished``; methods it lacks are skipped.
+    resume : RunState, optional
+        A snapshot from an earlier run with the same config and seed; the run continues from
+        it and ends exactly as the uninterrupted run would (wall times and, if the model's cache
+        is cold, aerodynamic evaluation counts of later levels aside).
+    aero : AeroModel, optional
+        The aerodynamic model; by default ``morphq.aero.make_model(config.aero)``. Anything
+        with ``coefficients(params (n, 4)) -> (.cl, .cm)`` and an ``evaluations`` count works.
+    end_to_end_trials : int
+        Shapes drawn uniformly in D for the end-to-end success.
+    objective : callable, optional
+        Any objective function of the state, ``objective(points (n, N)) -> (n,)`` finite
+        values, evaluated once per level on that level's nodes (in the units of D, columns in
+        the order of ``problem.state``; it receives a copy). When given it replaces the
+        aerodynamic model as the level values c(x): pseudogoals, rewards (eq. 10),
+        carry-over, stopping, checkpoints and the result are as for the airfoil, and
+        ``aero_evaluations`` counts the states it evaluated. Required when
+        ``config.problem.kind == "objective"``; pass the same one again to resume. To run in
+        other processes (a process pool, Dask) it must be picklable: a module-level function
+        or a ``functools.partial`` of one is, a lambda or a nested function is not.
+
+    Returns
+    -------
+    ExperimentResult
+
+    Raises
+    ------
+    TypeError
+        If ``config`` is not an ExperimentConfig, ``resume`` not a RunState, ``objective`` not
+        callable or its output not real numbers.
+    ValueError
+        For a bad seed, a resume state of another config or seed, both ``aero`` and
+        ``objective``, no ``objective`` for a problem of kind "objective", an objective whose
+        output is not one finite value per state, or a goal that no level-1 node reaches
+        (naming goal.target, goal.initial_range and the range of values seen).
+
+    Examples
+    --------
+    >>> from morphq import load_config, run_experiment
+    >>> result = run_experiment(load_config("tuned"), seed=0)  # doctest: +SKIP
+    >>> result.end_to_end_success  # doctest: +SKIP
+    1.0
+    """
+    if not isinstance(config, ExperimentConfig):
+        raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
+    if objective is not None:
+        if not callable(objective):
+            raise TypeError(
+                f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
+            )
+        if aero is not None:
+            raise ValueError(
+                "pass either aero or objective to run_experiment, not both (an objective "
+                "replaces the aerodynamic model)"
+            )
+    elif config.problem.kind == "objective":
+        raise ValueError(
+            "problem.kind = 'objective' needs an objective function: pass "
+            "run_experiment(config, objective=...) (or use morphq.experiment.objective.learn_objective)"
+        )
+    else:
+        objective = AirfoilObjective(make_model(config.aero) if aero is None else aero, config)
+    return learn(
+        objective,
+        config,
+        seed,
+        observer=observer,
+        resume=resume,
+        end_to_end_trials=end_to_end_trials,
+    )

@@ -1,0 +1,159 @@
+"""What a run produces: pause records, level and experiment results, resumable run state, and
+the observer protocol that receives them (:func:`morphq.learn.learn`).
+
+``ExperimentResult`` is the one result type of a run: :func:`morphq.learn.learn` and
+:func:`morphq.airfoil.run_experiment` return it, :func:`morphq.experiment.rundir.load_run` reads
+it back from a run directory, and plots and studies take it. Its ``config`` is whatever
+configuration the run was given (an :class:`~morphq.experiment.config.ExperimentConfig` for the
+airfoil, a :class:`~morphq.learn.config.LearnerConfig` for the generic learner).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Generic, Literal, Protocol, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from morphq.learn.stopping import SuccessEstimate
+
+__all__ = [
+    "END_TO_END_TRIALS",
+    "ExperimentResult",
+    "LevelResult",
+    "NullObserver",
+    "Observer",
+    "PauseRecord",
+    "RunState",
+    "StopReason",
+]
+
+#: Shapes drawn uniformly in D for the end-to-end success (Wilson half-width <= 0.003 at 98 %).
+END_TO_END_TRIALS = 10_000
+
+StopReason = Literal["converged", "budget", "no_pseudogoals", "all_goal"]
+
+#: The configuration type a result carries.
+C = TypeVar("C")
+
+
+# --------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True)
+class PauseRecord:
+    """One pause of a level (one row of history.csv)."""
+
+    level: int  # 1-based level
+    episode: int  # episodes done in this level at this pause
+    policy_change: float  # delta_pi (NaN at the first pause, which only stores pi_1)
+    success: float  # greedy success rate at this pause
+    success_low: float  # 95 % Wilson interval of the success (exact: equal to success)
+    success_high: float
+    q_updates: int  # cumulative Q updates in this level
+
+
+@dataclass(frozen=True, eq=False)
+class LevelResult:
+    """What one level learned and how it stopped."""
+
+    level: int  # 1-based
+    region: NDArray[np.float64]  # (2, N): lower, upper of R_j
+    nodes: NDArray[np.float64]  # (n, N)
+    values: NDArray[np.float64]  # (n,) goal coefficient at each node
+    neighbors: NDArray[np.int64]  # (n, 2N), -1 for a boundary
+    q: NDArray[np.float64]  # (n, 2N)
+    goal: NDArray[np.bool_]  # (n,) pseudogoal mask
+    goal_range: float  # gr_j
+    pseudogoals: int  # number of pseudogoals
+    episodes: int  # episodes used
+    first_success_episode: int | None  # first pause episode whose success >= threshold
+    success: float  # greedy success at the last pause
+    success_low: float
+    success_high: float
+    success_method: str  # "monte_carlo" or "exact"
+    policy_change: float  # delta_pi at the last pause (NaN if there was only one)
+    stop_reason: str  # "converged" | "budget" | "no_pseudogoals" | "all_goal"
+    q_updates: int
+    aero_evaluations: int  # aerodynamic model evaluations (cache misses) for this level
+    wall_time_s: float
+    history: tuple[PauseRecord, ...]
+    noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning (read by the controller)
+
+
+@dataclass(frozen=True, eq=False)
+class ExperimentResult(Generic[C]):
+    """A whole multiresolution experiment."""
+
+    config: C
+    seed: int
+    levels: tuple[LevelResult, ...]
+    end_to_end_success: float  # hierarchical controller from uniform shapes in D
+    end_to_end_low: float  # 95 % Wilson interval
+    end_to_end_high: float
+    end_to_end_trials: int
+    total_nodes: int  # sum of v_j over the levels run, eq. (4)
+    total_state_action_pairs: int  # 2N * sum v_j, eq. (5)
+    total_episodes: int
+    aero_evaluations: int
+    q_updates: int
+    wall_time_s: float
+    version: str  # morphq.__version__
+    # share of the shapes that reached the final range through the last level's own policy
+    # (the rest of the successes ended at a coarser level's node already within it)
+    end_to_end_last_level: float = math.nan
+
+
+@dataclass(frozen=True, eq=False)
+class RunState(Generic[C]):
+    """Picklable snapshot of a run at a pause, from which :func:`run_experiment` resumes.
+
+    ``stop_reason`` is set when the pause stopped the level (the next call finishes it and
+    goes on with the next level). Arrays are copies owned by the snapshot.
+    """
+
+    config: C
+    seed: int
+    level: int  # 1-based level in progress
+    finished: tuple[LevelResult, ...]  # levels already finished
+    region: NDArray[np.float64]
+    nodes: NDArray[np.float64]
+    values: NDArray[np.float64]
+    neighbors: NDArray[np.int64]
+    q: NDArray[np.float64]
+    noted: NDArray[np.bool_]
+    policy: NDArray[np.int64]  # greedy policy stored at this pause
+    episodes: int
+    q_updates: int
+    history: tuple[PauseRecord, ...]
+    first_success_episode: int | None
+    last_success: SuccessEstimate
+    stop_reason: str | None
+    aero_evaluations: int  # of this level so far
+    level_wall_time_s: float  # of this level so far
+    elapsed_s: float  # of the whole run so far
+    rng_state: dict[str, Any] = field(repr=False)  # learning generator's bit_generator.state
+    version: str = ""
+
+
+class Observer(Protocol):
+    """Receives progress; every method is optional in practice (see :class:`NullObserver`)."""
+
+    def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None: ...
+    def paused(self, state: RunState[Any], record: PauseRecord) -> None: ...
+    def level_finished(self, result: LevelResult) -> None: ...
+
+
+class NullObserver:
+    """An observer that does nothing (a base class for partial observers)."""
+
+    def level_started(self, level: int, nodes: int, budget: int, goal_range: float) -> None:
+        """Called when a level starts (or resumes)."""
+
+    def paused(self, state: RunState[Any], record: PauseRecord) -> None:
+        """Called at every pause with a snapshot to checkpoint."""
+
+    def level_finished(self, result: LevelResult) -> None:
+        """Called when a level stops."""

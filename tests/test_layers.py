@@ -1,0 +1,133 @@
+"""The layers of the package import one way only (docs/architecture.md).
+
+Every ``import`` of a ``morphq`` module anywhere in ``src/morphq`` (at module level, inside
+functions, under ``TYPE_CHECKING``) is an arrow from the importing layer to the imported one;
+each layer may import only the layers below it:
+
+    _validate, _version  <-  aero, grid  <-  learn  <-  airfoil  <-  experiment
+        <-  integrations, plotting  <-  commands, cli
+
+``learn`` never imports ``aero``, ``airfoil`` or ``experiment``; ``aero`` and ``grid`` import
+nothing of morphq but ``_validate``.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "morphq"
+
+BASE = {"_validate", "_version"}
+ALLOWED: dict[str, set[str]] = {
+    "_validate": set(),
+    "_version": set(),
+    "aero": BASE | {"aero"},
+    "grid": BASE | {"grid"},
+    "learn": BASE | {"grid", "learn"},
+    "airfoil": BASE | {"aero", "grid", "learn", "airfoil"},
+    "experiment": BASE | {"aero", "grid", "learn", "airfoil", "experiment"},
+    "integrations": BASE | {"aero", "grid", "learn", "airfoil", "experiment", "integrations"},
+    "plotting": BASE | {"aero", "grid", "learn", "airfoil", "experiment", "plotting"},
+}
+#: the top: the package's lazy __init__, the command line; they may import anything
+TOP = {"__init__", "__main__", "cli", "commands", "configs"}
+
+
+def _layer(parts: tuple[str, ...]) -> str:
+    """Layer of the module ``morphq.<parts>`` (``parts`` empty: the package itself)."""
+    if not parts:
+        return "__init__"
+    return parts[0]
+
+
+def _module_parts(path: Path) -> tuple[str, ...]:
+    rel = path.relative_to(SRC).with_suffix("")
+    parts = rel.parts
+    return parts[:-1] if parts[-1] == "__init__" and len(parts) > 1 else parts
+
+
+def _imports(path: Path) -> list[tuple[int, tuple[str, ...]]]:
+    """(line, imported morphq module parts) of every import in the file."""
+    package = _module_parts(path)
+    if path.name != "__init__.py":
+        package = package[:-1]
+    return _imports_of(path.read_text(), package)
+
+
+def _imports_of(source: str, package: tuple[str, ...]) -> list[tuple[int, tuple[str, ...]]]:
+    """(line, imported morphq module parts) of every import in a module of ``package``."""
+    tree = ast.parse(source)
+    out: list[tuple[int, tuple[str, ...]]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name == "morphq" or alias.name.startswith("morphq."):
+                    out.append((node.lineno, tuple(alias.name.split(".")[1:])))
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: resolve against the package
+                base = package[: len(package) - (node.level - 1)]
+                mod = (*base, *(node.module.split(".") if node.module else ()))
+            elif node.module and (node.module == "morphq" or node.module.startswith("morphq.")):
+                mod = tuple(node.module.split(".")[1:])
+            else:
+                continue
+            if mod:
+                out.append((node.lineno, mod))
+            else:  # from morphq import x: x may be a subpackage
+                out.extend((node.lineno, (alias.name,)) for alias in node.names)
+    return out
+
+
+def _violations() -> list[str]:
+    bad = []
+    for path in sorted(SRC.rglob("*.py")):
+        parts = _module_parts(path)
+        layer = _layer(parts) if parts != ("__init__",) else "__init__"
+        if layer in TOP:
+            continue
+        allowed = ALLOWED[layer]
+        for line, target in _imports(path):
+            to = _layer(target) if target else "__init__"
+            if to == "__version__":
+                to = "__init__"
+            if to not in allowed:
+                rel = path.relative_to(SRC.parent)
+                bad.append(f"{rel}:{line}: {layer} imports {'.'.join(('morphq', *target))}")
+    return bad
+
+
+def test_every_layer_imports_only_the_layers_below_it() -> None:
+    bad = _violations()
+    assert not bad, "imports against the layer rule:\n" + "\n".join(bad)
+
+
+def test_every_module_belongs_to_a_layer() -> None:
+    layers = {_layer(_module_parts(p)) for p in SRC.rglob("*.py")}
+    assert layers <= set(ALLOWED) | TOP, layers - set(ALLOWED) - TOP
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        ("from morphq.aero import make_model", ("aero",)),
+        (
+            "def f():\n    from morphq.experiment.config import load_config",
+            ("experiment", "config"),
+        ),
+        ("if TYPE_CHECKING:\n    import morphq.airfoil.problem", ("airfoil", "problem")),
+        ("from morphq import __version__", ("__version__",)),
+        ("from ..aero import model", ("aero",)),
+        ("from . import records", ("learn",)),
+    ],
+)
+def test_the_parser_sees_every_kind_of_import(source: str, expected: tuple[str, ...]) -> None:
+    found = [mod for _, mod in _imports_of(source, ("learn",))]
+    assert found == [expected]
+
+
+def test_a_wrong_arrow_is_caught() -> None:
+    assert "learn" not in ALLOWED["aero"] and "experiment" not in ALLOWED["learn"]
+    assert {"aero", "airfoil", "experiment"}.isdisjoint(ALLOWED["learn"])
