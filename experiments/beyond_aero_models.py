@@ -1,6 +1,6 @@
 """docs/beyond.md, section 3: the same learning against XFOIL, inviscid and viscous.
 
-    python benchmarks/beyond_aero_models.py [--seeds 10] [--jobs 2] [--out DIR]
+    python experiments/beyond_aero_models.py [--seeds 10] [--jobs 2] [--out DIR]
 
 Needs Debian's ``xfoil``. Prints (1) the cl = 0.3 ridge (camber at which cl = 0.3, at
 thickness 10, 12, 18 %) of the doublet model, XFOIL inviscid and XFOIL viscous (Re = 1e6);

@@ -1,6 +1,6 @@
 """docs/beyond.md, section 1: the five node generators on the paper's problem.
 
-    python benchmarks/beyond_discretizations.py [--seeds 10] [--jobs 2] [--out DIR]
+    python experiments/beyond_discretizations.py [--seeds 10] [--jobs 2] [--out DIR]
 
 Prints (1) the five generators at tuned's node counts [100, 200, 400] and at the paper's
 [181, 359, 2003], all other settings tuned's; (2) the level-1 coverage diagnostics

@@ -1,6 +1,6 @@
 """docs/beyond.md, section 2: other cl targets and a cm goal on the paper's state box.
 
-    python benchmarks/beyond_goals.py [--seeds 10] [--jobs 2] [--out DIR]
+    python experiments/beyond_goals.py [--seeds 10] [--jobs 2] [--out DIR]
 
 Prints (1) the range of cl and cm over the paper's box D (thickness 10-18 %, camber 0-5 %,
 camber position 40 %, 2 deg) on a 33 x 51 grid of the doublet model, and where each target's

@@ -1,6 +1,6 @@
 """docs/beyond.md, section 3 (viscous): tuned against viscous XFOIL (Re = 1e6).
 
-    python benchmarks/beyond_viscous.py [--seeds 10] [--out DIR]
+    python experiments/beyond_viscous.py [--seeds 10] [--out DIR]
 
 Needs Debian's ``xfoil``. (1) On the paper's box, seed 0: the run stops at level 1 on the
 level-1 nodes where viscous XFOIL does not converge (NaN); the error and those nodes are

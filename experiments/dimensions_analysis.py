@@ -1,7 +1,7 @@
 """Three- and four-parameter states: is it the graph or the learning? (docs/dimensions.md)
 
 Reads the run directories of studies (``<study>/seed<N>/``, written by ``morphq study`` or
-``benchmarks/dimensions_studies.py``) and prints, for each study, one Markdown row per level of
+``experiments/dimensions_studies.py``) and prints, for each study, one Markdown row per level of
 its first run:
 
 - nodes, pseudogoals and goal range gr_j;
@@ -20,11 +20,11 @@ its first run:
 
 With a randomised generator (scrambled Halton) every run has its own node sets, and every
 column is a median [min, max] over the runs' graphs; with one graph for all runs the graph
-columns come from it. Boundaries are treated as noted (as in benchmarks/reproduce_analysis.py).
+columns come from it. Boundaries are treated as noted (as in experiments/reproduce_analysis.py).
 
 Usage::
 
-    python benchmarks/dimensions_analysis.py /tmp/dim/s/q4 /tmp/dim/s/four_params \
+    python experiments/dimensions_analysis.py /tmp/dim/s/q4 /tmp/dim/s/four_params \
         [--gammas 0.7,0.9,0.97,0.99]
 """
 

@@ -8,9 +8,9 @@ goal range, end-to-end success (median and worst seed) and wall time per run.
 
 Usage::
 
-    python benchmarks/dimensions_studies.py --out /tmp/dim [--seeds 0-9] [--jobs 2] \
+    python experiments/dimensions_studies.py --out /tmp/dim [--seeds 0-9] [--jobs 2] \
         [--only q4,four_params]
-    python benchmarks/dimensions_studies.py --list
+    python experiments/dimensions_studies.py --list
 """
 
 from __future__ import annotations

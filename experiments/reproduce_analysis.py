@@ -24,7 +24,7 @@ episodes nearly every boundary of a visited node is met).
 
 Usage::
 
-    python benchmarks/reproduce_analysis.py /tmp/repro/paper [--gammas 0.5,0.7,0.8,0.9,0.95]
+    python experiments/reproduce_analysis.py /tmp/repro/paper [--gammas 0.5,0.7,0.8,0.9,0.95]
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ the band from every start of that level). The first schedule is ``tuned`` itself
 
 Usage::
 
-    python benchmarks/reproduce_per_level_discount.py [--seeds 0-9]
+    python experiments/reproduce_per_level_discount.py [--seeds 0-9]
         [--methods halton,scrambled_halton]
 """
 

@@ -19,8 +19,8 @@ Runs (or reuses, see :func:`morphq.experiment.study.run_study`) one study per co
 
 Usage::
 
-    python benchmarks/reproduce_tables.py --root /tmp/morphq-repro --seeds 0-9 --jobs 2
-    python benchmarks/reproduce_tables.py --only physics
+    python experiments/reproduce_tables.py --root /tmp/morphq-repro --seeds 0-9 --jobs 2
+    python experiments/reproduce_tables.py --only physics
 """
 
 from __future__ import annotations

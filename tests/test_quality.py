@@ -22,13 +22,13 @@ def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff not installed")
 def test_ruff_lint() -> None:
-    proc = _run("ruff", "check", "src", "tests", "benchmarks")
+    proc = _run("ruff", "check", "src", "tests", "benchmarks", "experiments")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff not installed")
 def test_ruff_format() -> None:
-    proc = _run("ruff", "format", "--check", "src", "tests", "benchmarks")
+    proc = _run("ruff", "format", "--check", "src", "tests", "benchmarks", "experiments")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 

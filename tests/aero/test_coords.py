@@ -13,7 +13,7 @@ from morphq.aero.coords import normalise_contour, parse_coordinates, read_coordi
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.panels import solve_doublet
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _selig_text(nodes: np.ndarray, name: str | None = "test") -> str:

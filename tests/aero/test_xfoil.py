@@ -26,7 +26,7 @@ from morphq.aero.xfoil import (
 )
 from morphq.experiment.config import AeroConfig
 
-DATA = Path(__file__).parent / "data" / "xfoil699_naca4_inviscid_160.csv"
+DATA = Path(__file__).resolve().parents[1] / "data" / "xfoil699_naca4_inviscid_160.csv"
 
 
 def _reference() -> np.ndarray:

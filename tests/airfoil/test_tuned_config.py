@@ -25,7 +25,7 @@ DOCUMENTED_CHANGES = {
     "grid.nodes": [100, 200, 400],
 }
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "reproduction.md"
 
 
 def _diff(a: dict, b: dict) -> dict[str, object]:

@@ -15,7 +15,7 @@ from morphq.aero.panels import solve_doublet
 from morphq.cli import main
 from morphq.commands.aero import parse_alpha
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:

@@ -16,7 +16,7 @@ import pytest
 
 from morphq.experiment.config import PARAMETERS, config_to_dict, load_config, shipped_configs
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "dimensions.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "dimensions.md"
 
 #: name -> (state axes, lower, upper), as documented in docs/dimensions.md
 AXES = {
