@@ -39,8 +39,8 @@ from morphq.aero import make_model
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config
 from morphq.learn.mdp import make_mdp
-from morphq.learn.qlearning import run_batch, run_episodes
-from morphq.learn.stopping import level_converged, policy_change, success_from_wins
+from morphq.learn.qlearning import greedy_policy, run_episodes
+from morphq.learn.stopping import level_converged, monte_carlo_success, policy_change
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baseline_pure_python import learn_level
@@ -74,15 +74,17 @@ def numba_level(mdp, q0, cfg, seed, level):  # type: ignore[no-untyped-def]
     done, updates, policy, history = 0, 0, None, []
     while done < lc.episodes:
         batch = min(st.pause_every, lc.episodes - done)
-        n, new, wins = run_batch(
+        updates += run_episodes(
             q, noted, mdp.neighbors, mdp.rewards, mdp.goal, mdp.nongoal, batch,
-            lc.learning_rate, lc.discount, lc.epsilon, lc.max_steps, st.rollouts, rng,
+            lc.learning_rate, lc.discount, lc.epsilon, lc.max_steps, rng,
         )  # fmt: skip
-        updates += n
         done += batch
+        new = greedy_policy(q, noted)
         delta = float("nan") if policy is None else policy_change(policy, new, mdp.nongoal)
         policy = new
-        est = success_from_wins(wins, st.rollouts)
+        est = monte_carlo_success(
+            q, noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
+        )
         history.append((done, delta, est.success))
         if level_converged(delta, est.success, st):
             break
@@ -176,7 +178,9 @@ def main() -> None:
     # 4. numba level loop vs the pure-Python baseline, same graph, same seed
     st = cfg.stopping
     print("\n4. one level's loop (episodes + pauses with delta_pi and Monte Carlo rollouts),")
-    print("   numba (run_batch, as in run_experiment) vs benchmarks/baseline_pure_python.py")
+    print(
+        "   numba (run_episodes + stopping tests, as in run_experiment) vs benchmarks/baseline_pure_python.py"
+    )
     for lev in res.levels[1:]:  # type: ignore[attr-defined]
         mdp = make_mdp(lev.values, lev.neighbors, cfg.goal.target, lev.goal_range)
         q0 = np.zeros(lev.q.shape)

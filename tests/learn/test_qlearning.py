@@ -217,24 +217,6 @@ def test_cycle_aware_rollouts_agree_with_full_walks(seed: int) -> None:
     assert k1 == k2
 
 
-def test_fused_batch_equals_its_parts_and_twin() -> None:
-    values, nb = random_graph(30, 4, 9)
-    mdp = make_mdp(values, nb, 0.5, 0.03)
-    args = (nb, mdp.rewards, mdp.goal, mdp.nongoal, 40, 0.2, 0.8, 1.0, 25)
-    outs = []
-    for fn in (ql.run_batch, ql.run_batch_py):
-        q, noted, rng = np.zeros(nb.shape), np.zeros(nb.shape, bool), np.random.default_rng(4)
-        n, pi, wins = fn(q, noted, *args, 150, rng)
-        outs.append((q, n, pi, wins, rng.bit_generator.state))
-    q, noted, rng = np.zeros(nb.shape), np.zeros(nb.shape, bool), np.random.default_rng(4)
-    n = ql.run_episodes(q, noted, *args, rng)
-    pi = ql.greedy_policy(q, noted)
-    wins = ql.monte_carlo_successes(q, noted, nb, mdp.goal, mdp.nongoal, 150, 25, rng)
-    for q2, n2, pi2, w2, s2 in outs:
-        assert np.array_equal(q2, q) and n2 == n and np.array_equal(pi2, pi) and w2 == wins
-        assert s2 == rng.bit_generator.state
-
-
 def test_same_seed_same_result_and_rollout_outcomes_by_hand() -> None:
     values, nb = chain3()
     mdp = make_mdp(values, nb, 1.0, 0.1)

@@ -49,7 +49,7 @@ from morphq.learn.config import LearnerSettings
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import Objective, evaluate_objective, objective_name
-from morphq.learn.qlearning import run_batch
+from morphq.learn.qlearning import greedy_policy, run_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
@@ -64,8 +64,8 @@ from morphq.learn.stopping import (
     SuccessEstimate,
     exact_success,
     level_converged,
+    monte_carlo_success,
     policy_change,
-    success_from_wins,
     success_met,
 )
 
@@ -248,21 +248,24 @@ def _pause(
     work: _Level,
     mdp: GridMDP,
     config: LearnerSettings,
-    policy: NDArray[np.int64],
-    wins: int,
+    rng: np.random.Generator,
 ) -> PauseRecord:
     """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
 
-    ``policy`` and ``wins`` come from :func:`morphq.learn.qlearning.run_batch` (the greedy policy
-    after the batch and the Monte Carlo successes, drawn from the learning generator).
+    The greedy policy (eq. 6) after the batch is compared with the previous pause's; the
+    success is :func:`morphq.learn.stopping.monte_carlo_success` (rollouts drawn from the
+    learning generator ``rng``, right after the batch's episodes) or the exact success.
     """
+    policy = greedy_policy(work.q, work.noted)
     st, lc = config.stopping, config.level_learning(work.level)
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
     work.policy = policy  # the first pause only stores pi_1
     if st.exact:
         est = exact_success(work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, lc.max_steps)
     else:
-        est = success_from_wins(wins, st.rollouts)
+        est = monte_carlo_success(
+            work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
+        )
     work.last_success = est
     if work.first_success_episode is None and success_met(est.success, st.success):
         work.first_success_episode = work.episodes
@@ -379,7 +382,7 @@ def _run_level(
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
         batch = min(st.pause_every, lc.episodes - work.episodes)
-        updates, policy, wins = run_batch(
+        work.q_updates += run_episodes(
             work.q,
             work.noted,
             mdp.neighbors,
@@ -391,12 +394,10 @@ def _run_level(
             lc.discount,
             lc.epsilon,
             lc.max_steps,
-            0 if st.exact else st.rollouts,
             run.rng,
         )
-        work.q_updates += updates
         work.episodes += batch
-        record = _pause(work, mdp, config, policy, wins)
+        record = _pause(work, mdp, config, run.rng)
         work.wall_time_s = base_wall + time.perf_counter() - t_level
         elapsed = run.elapsed0 + time.perf_counter() - run.t_start
         state = _snapshot(work, config, run.seed, run.finished, run.rng, elapsed)

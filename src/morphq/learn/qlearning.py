@@ -65,8 +65,6 @@ __all__ = [
     "q_update",
     "rollout_outcomes",
     "rollout_outcomes_py",
-    "run_batch",
-    "run_batch_py",
     "run_episodes",
     "run_episodes_py",
     "td_target",
@@ -323,33 +321,6 @@ def _monte_carlo_successes(
     )
 
 
-@numba.njit(cache=True, nogil=True)
-def _run_batch(
-    q: NDArray,
-    noted: NDArray,
-    neighbors: NDArray,
-    rewards: NDArray,
-    goal: NDArray,
-    starts: NDArray,
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rollouts: int,
-    rng: np.random.Generator,
-) -> tuple[int, NDArray, int]:  # pragma: no cover - compiled
-    updates = _run_episodes(
-        q, noted, neighbors, rewards, goal, starts, episodes, learning_rate, discount, epsilon,
-        max_steps, rng,
-    )  # fmt: skip
-    policy = _greedy_policy(q, noted)
-    wins = 0
-    if rollouts > 0:
-        wins = _policy_successes(policy, neighbors, goal, starts, rollouts, max_steps, rng)
-    return updates, policy, wins
-
-
 # --------------------------------------------------------------------------- public wrappers
 
 
@@ -413,71 +384,6 @@ def run_episodes(
             rng,
         )
     )
-
-
-def run_batch(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rollouts: int,
-    rng: np.random.Generator,
-) -> tuple[int, NDArray[np.int64], int]:
-    """Episodes up to a pause and the pause's work, in one kernel call (numba).
-
-    :func:`run_episodes`, then :func:`greedy_policy`, then (if ``rollouts > 0``)
-    :func:`monte_carlo_successes` from the same ``starts`` with the same generator. Fusing them
-    saves a Python-to-numba call per pause: unboxing a Generator costs about 30 us a call.
-    ``q`` and ``noted`` are updated in place.
-
-    Returns
-    -------
-    updates : int
-        Q updates made.
-    policy : ndarray of int64, shape (n,)
-        Greedy policy after the episodes.
-    wins : int
-        Successful rollouts (0 when ``rollouts == 0``).
-    """
-    updates, policy, wins = _run_batch(
-        q, noted, neighbors, rewards, goal, starts, int(episodes), float(learning_rate),
-        float(discount), float(epsilon), int(max_steps), int(rollouts), rng,
-    )  # fmt: skip
-    return int(updates), policy, int(wins)
-
-
-def run_batch_py(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rollouts: int,
-    rng: np.random.Generator,
-) -> tuple[int, NDArray[np.int64], int]:
-    """Plain-Python twin of :func:`run_batch`."""
-    updates = run_episodes_py(
-        q, noted, neighbors, rewards, goal, starts, episodes, learning_rate, discount, epsilon,
-        max_steps, rng,
-    )  # fmt: skip
-    policy = greedy_policy_py(q, noted)
-    wins = 0
-    if rollouts > 0:
-        wins = monte_carlo_successes_py(q, noted, neighbors, goal, starts, rollouts, max_steps, rng)
-    return updates, policy, wins
 
 
 def greedy_policy(q: NDArray[np.float64], noted: NDArray[np.bool_]) -> NDArray[np.int64]:

@@ -131,8 +131,7 @@ def monte_carlo_success(
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "monte_carlo")
     wins = monte_carlo_successes(q, noted, neighbors, goal, nongoal, rollouts, max_steps, rng)
-    low, high = wilson_interval(wins, rollouts)
-    return SuccessEstimate(wins / rollouts, low, high, rollouts, "monte_carlo")
+    return success_from_wins(wins, rollouts)
 
 
 def success_from_wins(wins: int, rollouts: int) -> SuccessEstimate:
