@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, TypeVar
 
 import numpy as np
@@ -159,6 +159,19 @@ def _build_level(
     )
 
 
+#: _Level field -> RunState field where the names differ (the rest are the same)
+_RENAMED = {"wall_time_s": "level_wall_time_s"}
+
+
+def _copied(value: Any) -> Any:
+    """Arrays copied (C-contiguous), histories as tuples, everything else as it is."""
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
 def _snapshot(
     work: _Level,
     config: Any,
@@ -167,52 +180,25 @@ def _snapshot(
     rng: np.random.Generator,
     elapsed: float,
 ) -> RunState[Any]:
+    """A :class:`RunState` of the level in progress; its arrays are copies."""
     assert work.policy is not None
+    shared = {_RENAMED.get(f.name, f.name): _copied(getattr(work, f.name)) for f in fields(work)}
     return RunState(
         config=config,
         seed=seed,
-        level=work.level,
         finished=tuple(finished),
-        region=work.region.copy(),
-        nodes=work.nodes.copy(),
-        values=work.values.copy(),
-        neighbors=work.neighbors.copy(),
-        q=work.q.copy(),
-        noted=work.noted.copy(),
-        policy=work.policy.copy(),
-        episodes=work.episodes,
-        q_updates=work.q_updates,
-        history=tuple(work.history),
-        first_success_episode=work.first_success_episode,
-        last_success=work.last_success,
-        stop_reason=work.stop_reason,
-        aero_evaluations=work.aero_evaluations,
-        level_wall_time_s=work.wall_time_s,
         elapsed_s=elapsed,
         rng_state=dict(rng.bit_generator.state),
         version=__version__,
+        **shared,
     )
 
 
 def _from_snapshot(state: RunState[Any]) -> _Level:
-    return _Level(
-        level=state.level,
-        region=state.region.copy(),
-        nodes=state.nodes.copy(),
-        values=state.values.copy(),
-        neighbors=state.neighbors.copy(),
-        q=np.ascontiguousarray(state.q.copy()),
-        noted=np.ascontiguousarray(state.noted.copy()),
-        policy=state.policy.copy(),
-        episodes=state.episodes,
-        q_updates=state.q_updates,
-        history=list(state.history),
-        first_success_episode=state.first_success_episode,
-        last_success=state.last_success,
-        stop_reason=state.stop_reason,
-        aero_evaluations=state.aero_evaluations,
-        wall_time_s=state.level_wall_time_s,
-    )
+    """The working state of the level a snapshot was taken in (arrays copied)."""
+    shared = {f.name: _copied(getattr(state, _RENAMED.get(f.name, f.name))) for f in fields(_Level)}
+    shared["history"] = list(state.history)
+    return _Level(**shared)
 
 
 def _finish(work: _Level, goal: NDArray[np.bool_], goal_range: float) -> LevelResult:
