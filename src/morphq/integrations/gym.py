@@ -51,7 +51,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011. Towers et 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
@@ -66,10 +66,15 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
         "morphq.integrations.gym needs the optional dependency gymnasium: pip install 'morphq[gym]'"
     ) from exc
 
-from morphq._validate import check_finite_array, check_int
-from morphq.airfoil.problem import full_parameters
+from morphq._validate import check_int
+from morphq.aero.model import make_model
+from morphq.airfoil.problem import AirfoilObjective
 from morphq.experiment.config import ExperimentConfig
+from morphq.experiment.rundir import load_run
+from morphq.grid.neighbors import directional_neighbors
+from morphq.grid.points import sample_nodes
 from morphq.learn.mdp import GridMDP, make_mdp
+from morphq.learn.objective import evaluate_objective
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
@@ -156,9 +161,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         observe_node: bool = False,
         node_seed: int = 0,
     ) -> None:
-        from morphq.grid.neighbors import directional_neighbors
-        from morphq.grid.points import sample_nodes
-
         config = ExperimentConfig() if config is None else config
         if not isinstance(config, ExperimentConfig):
             raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
@@ -193,20 +195,11 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             seed=np.random.default_rng(children[2]),
         )
         if objective is not None:
-            from morphq.experiment.objective import evaluate_objective
-
             values = evaluate_objective(objective, nodes)
         else:
             if aero is None:
-                from morphq.aero import make_model
-
                 aero = make_model(config.aero)
-            coeffs = aero.coefficients(full_parameters(nodes, config.problem))
-            values = check_finite_array(
-                f"aerodynamic {config.goal.coefficient}",
-                getattr(coeffs, config.goal.coefficient),
-                ndim=1,
-            )
+            values = AirfoilObjective(aero, config)(nodes)
         neighbors = directional_neighbors(nodes, lower, upper)
         self._setup(
             config,
@@ -246,30 +239,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         ValueError
             For a level the run does not have, or stored arrays that disagree.
         """
-        from morphq.experiment.rundir import load_run
-
         run = load_run(run_dir)
-        level = check_int("level", level, 1, len(run.levels))
-        lev = run.levels[level - 1]
-        goal_range = lev.goal_range
-        if not np.isfinite(goal_range):
-            goal_range = run.config.goal_ranges()[level - 1]
-        env = cls.__new__(cls)
-        env._setup(
-            run.config,
-            level,
-            lev.nodes,
-            lev.values,
-            lev.neighbors,
-            lev.region,
-            goal_range,
-            lev.q,
-            lev.noted,
-            render_mode,
-            observe_node,
-            stored_goal=lev.goal,
-        )
-        return env
+        return cls._of_level(run.config, run.levels, level, render_mode, observe_node)
 
     @classmethod
     def from_result(
@@ -281,17 +252,32 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         observe_node: bool = False,
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a learned :class:`~morphq.learn.records.ExperimentResult`."""
-        level = check_int("level", level, 1, len(result.levels))
-        lev = result.levels[level - 1]
+        return cls._of_level(result.config, result.levels, level, render_mode, observe_node)
+
+    @classmethod
+    def _of_level(
+        cls,
+        config: ExperimentConfig,
+        levels: Sequence[Any],
+        level: int,
+        render_mode: str | None,
+        observe_node: bool,
+    ) -> MorphingAirfoilEnv:
+        """The environment of one learned level (a LevelResult, or a run directory's LevelData)."""
+        level = check_int("level", level, 1, len(levels))
+        lev = levels[level - 1]
+        goal_range = lev.goal_range
+        if not np.isfinite(goal_range):  # a run directory whose summary lacks it
+            goal_range = config.goal_ranges()[level - 1]
         env = cls.__new__(cls)
         env._setup(
-            result.config,
+            config,
             level,
             lev.nodes,
             lev.values,
             lev.neighbors,
             lev.region,
-            lev.goal_range,
+            goal_range,
             lev.q,
             lev.noted,
             render_mode,
