@@ -33,243 +33,39 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from morphq._validate import check_int
 from morphq._version import __version__
-from morphq.grid.neighbors import directional_neighbors
-from morphq.grid.points import sample_nodes
 from morphq.learn.config import LearnerSettings
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
-from morphq.learn.mdp import GridMDP, make_mdp
-from morphq.learn.objective import Objective, evaluate_objective, objective_name
-from morphq.learn.qlearning import greedy_policy, run_episodes
+from morphq.learn.level import (
+    LevelWork,
+    finish_level,
+    level_mdp,
+    new_level,
+    pause,
+    restore,
+    snapshot,
+)
+from morphq.learn.objective import Objective
+from morphq.learn.qlearning import run_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
     LevelResult,
     NullObserver,
     Observer,
-    PauseRecord,
     RunState,
-)
-from morphq.learn.refine import carry_over, next_region, spacing_ratio
-from morphq.learn.stopping import (
-    SuccessEstimate,
-    exact_success,
-    level_converged,
-    monte_carlo_success,
-    policy_change,
-    success_met,
 )
 
 __all__ = ["learn"]
 
 C = TypeVar("C", bound=LearnerSettings)
-
-
-def _evaluate(objective: Objective, nodes: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
-    """The objective at the nodes and how many evaluations it cost.
-
-    An objective with an ``evaluations`` count (the airfoil's, whose model caches) reports its
-    own; any other costs one evaluation per node.
-    """
-    before = getattr(objective, "evaluations", None)
-    values = evaluate_objective(objective, nodes)
-    if before is None:
-        return values, int(nodes.shape[0])
-    return values, int(objective.evaluations) - int(before)  # type: ignore[attr-defined]
-
-
-# --------------------------------------------------------------------------- the driver
-
-
-@dataclass
-class _Level:
-    """Mutable working state of the level in progress."""
-
-    level: int
-    region: NDArray[np.float64]
-    nodes: NDArray[np.float64]
-    values: NDArray[np.float64]
-    neighbors: NDArray[np.int64]
-    q: NDArray[np.float64]
-    noted: NDArray[np.bool_]
-    policy: NDArray[np.int64] | None
-    episodes: int = 0
-    q_updates: int = 0
-    history: list[PauseRecord] = field(default_factory=list)
-    first_success_episode: int | None = None
-    last_success: SuccessEstimate = field(
-        default_factory=lambda: SuccessEstimate(math.nan, math.nan, math.nan, 0, "none")
-    )
-    stop_reason: str | None = None
-    aero_evaluations: int = 0
-    wall_time_s: float = 0.0
-
-
-def _build_level(
-    config: LearnerSettings,
-    level: int,
-    region: NDArray[np.float64],
-    objective: Objective,
-    node_rng: np.random.Generator,
-    previous: LevelResult | None,
-) -> _Level:
-    lower = np.asarray(config.problem.lower, dtype=np.float64)
-    upper = np.asarray(config.problem.upper, dtype=np.float64)
-    nodes = sample_nodes(
-        config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
-    )
-    values, evals = _evaluate(objective, nodes)
-    neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
-    n_act = neighbors.shape[1]
-    if previous is None:
-        q = np.zeros((nodes.shape[0], n_act))
-    else:
-        mr = config.multiresolution
-        q = carry_over(
-            mr.carry_over,
-            previous.nodes,
-            previous.q,
-            previous.neighbors,
-            previous.goal,
-            nodes,
-            lower,
-            upper,
-            k=mr.idw_neighbors,
-            ratio=spacing_ratio(previous.nodes.shape[0], previous.region, nodes.shape[0], region),
-        )
-    return _Level(
-        level=level,
-        region=region,
-        nodes=nodes,
-        values=values,
-        neighbors=neighbors,
-        q=q,
-        noted=np.zeros(q.shape, dtype=np.bool_),
-        policy=None,
-        aero_evaluations=evals,
-    )
-
-
-#: _Level field -> RunState field where the names differ (the rest are the same)
-_RENAMED = {"wall_time_s": "level_wall_time_s"}
-
-
-def _copied(value: Any) -> Any:
-    """Arrays copied (C-contiguous), histories as tuples, everything else as it is."""
-    if isinstance(value, np.ndarray):
-        return value.copy()
-    if isinstance(value, list):
-        return tuple(value)
-    return value
-
-
-def _snapshot(
-    work: _Level,
-    config: Any,
-    seed: int,
-    finished: list[LevelResult],
-    rng: np.random.Generator,
-    elapsed: float,
-) -> RunState[Any]:
-    """A :class:`RunState` of the level in progress; its arrays are copies."""
-    assert work.policy is not None
-    shared = {_RENAMED.get(f.name, f.name): _copied(getattr(work, f.name)) for f in fields(work)}
-    return RunState(
-        config=config,
-        seed=seed,
-        finished=tuple(finished),
-        elapsed_s=elapsed,
-        rng_state=dict(rng.bit_generator.state),
-        version=__version__,
-        **shared,
-    )
-
-
-def _from_snapshot(state: RunState[Any]) -> _Level:
-    """The working state of the level a snapshot was taken in (arrays copied)."""
-    shared = {f.name: _copied(getattr(state, _RENAMED.get(f.name, f.name))) for f in fields(_Level)}
-    shared["history"] = list(state.history)
-    return _Level(**shared)
-
-
-def _finish(work: _Level, goal: NDArray[np.bool_], goal_range: float) -> LevelResult:
-    last_delta = work.history[-1].policy_change if work.history else math.nan
-    q = work.q.copy()
-    return LevelResult(
-        level=work.level,
-        region=work.region,
-        nodes=work.nodes,
-        values=work.values,
-        neighbors=work.neighbors,
-        q=q,
-        goal=goal,
-        goal_range=goal_range,
-        pseudogoals=int(np.count_nonzero(goal)),
-        episodes=work.episodes,
-        first_success_episode=work.first_success_episode,
-        success=work.last_success.success,
-        success_low=work.last_success.low,
-        success_high=work.last_success.high,
-        success_method=work.last_success.method,
-        policy_change=last_delta,
-        stop_reason=work.stop_reason or "budget",
-        q_updates=work.q_updates,
-        aero_evaluations=work.aero_evaluations,
-        wall_time_s=work.wall_time_s,
-        history=tuple(work.history),
-        noted=work.noted.copy(),
-    )
-
-
-def _pause(
-    work: _Level,
-    mdp: GridMDP,
-    config: LearnerSettings,
-    rng: np.random.Generator,
-) -> PauseRecord:
-    """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
-
-    The greedy policy (eq. 6) after the batch is compared with the previous pause's; the
-    success is :func:`morphq.learn.stopping.monte_carlo_success` (rollouts drawn from the
-    learning generator ``rng``, right after the batch's episodes) or the exact success.
-    """
-    policy = greedy_policy(work.q, work.noted)
-    st, lc = config.stopping, config.level_learning(work.level)
-    delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
-    work.policy = policy  # the first pause only stores pi_1
-    if st.exact:
-        est = exact_success(work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, lc.max_steps)
-    else:
-        est = monte_carlo_success(
-            work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
-        )
-    work.last_success = est
-    if work.first_success_episode is None and success_met(est.success, st.success):
-        work.first_success_episode = work.episodes
-    record = PauseRecord(
-        level=work.level,
-        episode=work.episodes,
-        policy_change=delta,
-        success=est.success,
-        success_low=est.low,
-        success_high=est.high,
-        q_updates=work.q_updates,
-    )
-    work.history.append(record)
-    if level_converged(delta, est.success, st):
-        work.stop_reason = "converged"
-    elif work.episodes >= lc.episodes:
-        work.stop_reason = "budget"
-    return record
 
 
 def _check_resume(resume: Any, config: Any, seed: int) -> None:
@@ -281,61 +77,6 @@ def _check_resume(resume: Any, config: Any, seed: int) -> None:
             f"a state of seed {resume.seed} and config {resume.config.name!r}"
             + ("" if resume.config == config else " with different settings")
         )
-
-
-def _describe(objective: Objective) -> str:
-    """What the level values are, for messages: the objective's ``description`` (the airfoil's
-    coefficient name) or its name."""
-    description = getattr(objective, "description", None)
-    if isinstance(description, str):
-        return description
-    return f"the objective {objective_name(objective)}"
-
-
-def _new_level(
-    config: LearnerSettings,
-    level: int,
-    finished: list[LevelResult],
-    objective: Objective,
-    node_rng: np.random.Generator,
-) -> _Level:
-    """Build level ``level``: its region from the previous level (D for level 1), its nodes."""
-    lower = np.asarray(config.problem.lower, dtype=np.float64)
-    upper = np.asarray(config.problem.upper, dtype=np.float64)
-    previous = finished[-1] if finished else None
-    if previous is None:
-        region = np.stack([lower, upper])
-    else:
-        region = next_region(
-            previous.nodes[previous.goal],
-            previous.nodes.shape[0],
-            previous.region,
-            lower,
-            upper,
-            config.multiresolution.margin,
-        )
-    return _build_level(config, level, region, objective, node_rng, previous)
-
-
-def _level_mdp(
-    work: _Level, config: LearnerSettings, goal_range: float, objective: Objective
-) -> GridMDP:
-    """The level's MDP; marks a level without pseudogoals or without non-goal nodes stopped."""
-    mdp = make_mdp(work.values, work.neighbors, config.goal.target, goal_range)
-    if not mdp.goal.any():
-        if work.level == 1:
-            raise ValueError(
-                f"no level-1 node reaches the goal: goal.target = {config.goal.target:g} "
-                f"+- goal.initial_range = {config.goal.initial_range:g}, but "
-                f"{_describe(objective)} on the {mdp.n} level-1 nodes spans "
-                f"[{work.values.min():.6g}, {work.values.max():.6g}]"
-            )
-        work.stop_reason = "no_pseudogoals"
-        work.last_success = SuccessEstimate(0.0, 0.0, 0.0, 0, "none")
-    elif mdp.nongoal.size == 0:
-        work.stop_reason = "all_goal"
-        work.last_success = SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
-    return mdp
 
 
 @dataclass
@@ -357,13 +98,13 @@ class _Run:
 
 
 def _run_level(
-    run: _Run, work: _Level, goal_range: float, objective: Objective, t_level: float
+    run: _Run, work: LevelWork, goal_range: float, objective: Objective, t_level: float
 ) -> LevelResult:
     """Learn one level in batches of ``pause_every`` episodes until it stops (the level's wall
     time counts from ``t_level``, on top of what a resumed level had spent)."""
     config, st = run.config, run.config.stopping
     base_wall = work.wall_time_s
-    mdp = _level_mdp(work, config, goal_range, objective)
+    mdp = level_mdp(work, config, goal_range, objective)
     lc = config.level_learning(work.level)  # this level's learning rate, discount, limits
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
@@ -383,13 +124,13 @@ def _run_level(
             run.rng,
         )
         work.episodes += batch
-        record = _pause(work, mdp, config, run.rng)
+        record = pause(work, mdp, config, run.rng)
         work.wall_time_s = base_wall + time.perf_counter() - t_level
         elapsed = run.elapsed0 + time.perf_counter() - run.t_start
-        state = _snapshot(work, config, run.seed, run.finished, run.rng, elapsed)
+        state = snapshot(work, config, run.seed, run.finished, run.rng, elapsed)
         run.notify("paused", state, record)
     work.wall_time_s = base_wall + time.perf_counter() - t_level
-    result = _finish(work, mdp.goal, goal_range)
+    result = finish_level(work, mdp.goal, goal_range)
     run.notify("level_finished", result)
     return result
 
@@ -504,10 +245,10 @@ def learn(
         t_start=time.perf_counter(),
         elapsed0=0.0,
     )
-    work: _Level | None = None
+    work: LevelWork | None = None
     if resume is not None:
         run.finished = list(resume.finished)
-        work = _from_snapshot(resume)
+        work = restore(resume)
         run.rng.bit_generator.state = resume.rng_state
         run.elapsed0 = resume.elapsed_s
     ranges = config.goal_ranges()
@@ -515,7 +256,7 @@ def learn(
         t_level = time.perf_counter()
         if work is None:
             node_rng = np.random.default_rng(children[1 + level])
-            work = _new_level(config, level, run.finished, objective, node_rng)
+            work = new_level(config, level, run.finished, objective, node_rng)
         result = _run_level(run, work, ranges[level - 1], objective, t_level)
         run.finished.append(result)
         work = None
