@@ -34,7 +34,7 @@ def run_case(config: ExperimentConfig, seed: int) -> dict[str, Any]:
     """Run one (config, seed); the summary plus level-1 coverage, or {"error": message}."""
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.rundir import summary_dict
-    from morphq.grid.points import coverage
+    from morphq.grid.coverage import coverage
 
     try:
         result = run_experiment(config, seed)

@@ -4,7 +4,7 @@
 
 Prints (1) the five generators at tuned's node counts [100, 200, 400] and at the paper's
 [181, 359, 2003], all other settings tuned's; (2) the level-1 coverage diagnostics
-(morphq.grid.points.coverage) of each generator's 100 nodes over the seeds, beside the outcome; (3)
+(morphq.grid.coverage.coverage) of each generator's 100 nodes over the seeds, beside the outcome; (3)
 the fewest nodes (n, 2n, 4n) per generator that keep every seed converged by both criteria at
 every level with end-to-end success >= 98 % (a coarse search over n).
 """

@@ -28,7 +28,8 @@ from morphq.aero import make_model
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.rundir import summary_dict
-from morphq.grid.points import coverage, sample_nodes
+from morphq.grid.coverage import coverage
+from morphq.grid.points import sample_nodes
 
 
 class NaNFilled:

@@ -8,7 +8,7 @@ Runs (or reuses, see :func:`morphq.experiment.study.run_study`) one study per co
   each level first passed the success threshold, stop reasons, exact greedy success at the
   stop, nodes, state-action pairs, final goal range, end-to-end success, aerodynamic
   evaluations, wall time, and the nodes a grid of the last level's density over the whole
-  domain would need (:func:`morphq.grid.points.equivalent_full_domain_nodes`).
+  domain would need (:func:`morphq.grid.regions.equivalent_full_domain_nodes`).
 - ``ablation``: ``tuned``, then ``tuned`` with each key that differs from ``paper`` reverted
   to the paper's value, one at a time.
 - ``robustness``: ``tuned`` and neighbouring choices (discount, node counts) on the paper's
@@ -121,7 +121,7 @@ def study(cfg: ExperimentConfig, root: Path, tag: str, seeds: tuple[int, ...], j
 
 
 def compare_table(studies: dict[str, Any], root: Path) -> str:
-    from morphq.grid.points import equivalent_full_domain_nodes
+    from morphq.grid.regions import equivalent_full_domain_nodes
 
     cols = list(studies)
     rows: list[tuple[str, str, list[str]]] = []

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from morphq.cli import main
+from morphq.grid.coverage import coverage
 from morphq.grid.neighbors import directional_neighbors
-from morphq.grid.points import coverage, sample_nodes
+from morphq.grid.points import sample_nodes
 
 
 def test_default_is_level_one_of_the_paper(capsys: pytest.CaptureFixture[str]) -> None:

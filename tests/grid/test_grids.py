@@ -10,22 +10,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from morphq.grid.coverage import coverage, discrepancy, min_spacing
 from morphq.grid.points import (
     METHODS,
     check_box,
-    coverage,
     denormalize,
-    discrepancy,
-    equivalent_full_domain_nodes,
     lattice_counts,
     lattice_nodes,
-    min_spacing,
-    node_spacing,
     normalize,
-    region_around,
     sample_nodes,
     unit_nodes,
 )
+from morphq.grid.regions import equivalent_full_domain_nodes, node_spacing, region_around
 
 
 def radical_inverse(i: int, base: int) -> Fraction:

@@ -21,7 +21,7 @@ from morphq.experiment.config import (
     load_config,
     with_overrides,
 )
-from morphq.grid.points import node_spacing
+from morphq.grid.regions import node_spacing
 from morphq.learn.records import LevelResult, NullObserver, PauseRecord, RunState
 from morphq.learn.refine import carry_over, idw_interpolate, next_region, spacing_ratio
 

@@ -2,7 +2,7 @@
 
 The node set is :func:`morphq.grid.points.sample_nodes` of ``--method`` with ``--n`` nodes in the box
 ``--lower``/``--upper`` (default: the configuration's problem box, method and level-1 count).
-The diagnostics are :func:`morphq.grid.points.coverage` and the number of boundary nodes in each of
+The diagnostics are :func:`morphq.grid.coverage.coverage` and the number of boundary nodes in each of
 the 2N directions of :func:`morphq.grid.neighbors.directional_neighbors`. ``--out FILE.npz`` saves
 the nodes, the neighbour table and the provenance; ``--json`` prints the report as JSON.
 """
@@ -83,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
 
     from morphq import __version__
     from morphq.experiment.config import load_config
+    from morphq.grid.coverage import coverage
     from morphq.grid.neighbors import boundary_counts, directional_neighbors
-    from morphq.grid.points import check_box, coverage, sample_nodes
+    from morphq.grid.points import check_box, sample_nodes
 
     config = load_config(args.config, args.overrides)
     method = args.method if args.method is not None else config.grid.method

@@ -1,8 +1,9 @@
-"""Node generators for a box of R^N, scaling to and from the unit cube, regions and diagnostics.
+"""Node generators for a box of R^N, and scaling to and from the unit cube.
 
 Each level j of the multiresolution learner has a box region R_j and v_j nodes from a point
 generator scaled into it (Lampton, Valasek & Kumar 2011, Sec. 3; METHOD.md section 3). This
-module makes those nodes and measures how well they cover their box.
+module makes those nodes; :mod:`morphq.grid.regions` sizes the regions and
+:mod:`morphq.grid.coverage` measures how well the nodes cover their box.
 
 Generators (``method``)
 -----------------------
@@ -55,7 +56,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -65,19 +65,12 @@ from morphq._validate import check_finite_array, check_int
 
 __all__ = [
     "METHODS",
-    "Coverage",
     "Method",
     "check_box",
-    "coverage",
     "denormalize",
-    "discrepancy",
-    "equivalent_full_domain_nodes",
     "lattice_counts",
     "lattice_nodes",
-    "min_spacing",
-    "node_spacing",
     "normalize",
-    "region_around",
     "sample_nodes",
     "unit_nodes",
 ]
@@ -367,215 +360,3 @@ def sample_nodes(
     if method == "lattice":  # built in the box, so that spacings and faces are exact
         return lattice_nodes(lattice_counts(n, lo, hi), lo, hi)
     return np.clip(lo + unit * (hi - lo), lo, hi)
-
-
-# --------------------------------------------------------------------------- regions
-
-
-def node_spacing(n: int, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
-    """Typical spacing of n nodes spread evenly over the box, per axis.
-
-    Each of n evenly spread nodes owns a cell of volume vol/n; with sides proportional to the
-    box's extents, the cell's side along axis k is ``(upper_k - lower_k) * n**(-1/N)``. That is
-    the spacing returned (a lattice of m**N = n nodes with cell-centred nodes has exactly this
-    spacing; one with nodes on both faces has ``extent / (m - 1)``, slightly more).
-
-    Returns
-    -------
-    ndarray, shape (N,)
-        Spacing along each axis, in the box's units. Used for the margin of the next region,
-        "about one node spacing" (METHOD.md section 6).
-    """
-    lo, hi = check_box(lower, upper)
-    n = check_int("n", n, 1, None)
-    spacing: NDArray[np.float64] = (hi - lo) * float(n) ** (-1.0 / lo.size)
-    return spacing
-
-
-def region_around(
-    points: ArrayLike, lower: ArrayLike, upper: ArrayLike, margin: ArrayLike
-) -> NDArray[np.float64]:
-    """The bounding box of the points, widened by ``margin`` and clipped to ``[lower, upper]``.
-
-    Parameters
-    ----------
-    points : array_like, shape (m, N)
-        At least one point (for instance a level's pseudogoals); they must lie in the domain.
-    lower, upper : array_like, shape (N,)
-        The domain D.
-    margin : float or array_like, shape (N,)
-        Widening on each side, absolute (in the domain's units), >= 0; a scalar applies to every
-        axis. ``node_spacing(n_level, *region_of_level)`` gives "one node spacing".
-
-    Returns
-    -------
-    ndarray, shape (2, N)
-        ``[new_lower, new_upper]`` with ``lower <= new_lower < new_upper <= upper``.
-
-    Raises
-    ------
-    ValueError
-        If there are no points, a point lies outside the domain, the margin is negative, or the
-        region would have zero width on some axis (all points share a coordinate and the margin
-        is 0): such a box cannot hold a node set.
-
-    Notes
-    -----
-    METHOD.md section 6: R_{j+1} is the bounding box of level j's pseudogoals widened by about
-    one node spacing and clipped to D (Lampton, Valasek & Kumar 2011, Sec. 4).
-    """
-    lo, hi = check_box(lower, upper)
-    x = _check_points("points", points, lo.size)
-    if x.shape[0] == 0:
-        raise ValueError("points must hold at least one point to bound, got none")
-    outside = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
-    if outside.size:
-        raise ValueError(
-            f"points must lie in the domain [lower, upper], got {outside.size} outside "
-            f"(first: row {int(outside[0])}, {x[outside[0]].tolist()})"
-        )
-    marg = np.broadcast_to(check_finite_array("margin", margin), lo.shape).astype(np.float64)
-    if np.any(marg < 0):
-        raise ValueError(f"margin must be >= 0 on every axis, got {marg.tolist()}")
-    new_lo = np.maximum(x.min(axis=0) - marg, lo)
-    new_hi = np.minimum(x.max(axis=0) + marg, hi)
-    flat = np.flatnonzero(~(new_lo < new_hi))
-    if flat.size:
-        k = int(flat[0])
-        raise ValueError(
-            f"the region has zero width along axis {k} (all points at {new_lo[k]:g} and "
-            f"margin {marg[k]:g}); use a margin > 0"
-        )
-    return np.stack([new_lo, new_hi])
-
-
-def equivalent_full_domain_nodes(n_region: int, region: ArrayLike, domain: ArrayLike) -> float:
-    """Nodes a set of the same density as ``n_region`` nodes in ``region`` needs over ``domain``.
-
-    ``n_region * vol(domain) / vol(region)``: the count of a lattice or quasi-random set with
-    the local density of the region spread over the whole domain. This is the paper's
-    comparison "discretizing the entire domain to the density in this area would result in ...
-    over 19000 nodes" (Lampton, Valasek & Kumar 2011, Sec. 7.1). Returned unrounded.
-
-    Parameters
-    ----------
-    n_region : int
-        Nodes in the region, >= 1.
-    region, domain : array_like, shape (2, N)
-        ``[lower, upper]`` of each box; the region must lie inside the domain.
-    """
-    n_region = check_int("n_region", n_region, 1, None)
-    d = check_finite_array("domain", domain, ndim=2)
-    r = check_finite_array("region", region, ndim=2)
-    if d.shape[0] != 2 or r.shape != d.shape:
-        raise ValueError(
-            f"region and domain must both be (2, N) [lower, upper] arrays, got shapes "
-            f"{r.shape} and {d.shape}"
-        )
-    dlo, dhi = check_box(d[0], d[1], names=("domain lower", "domain upper"))
-    rlo, rhi = check_box(r[0], r[1], names=("region lower", "region upper"))
-    if np.any(rlo < dlo) or np.any(rhi > dhi):
-        raise ValueError(
-            f"region must lie inside the domain, got region {r.tolist()} and domain {d.tolist()}"
-        )
-    return float(n_region * np.prod((dhi - dlo) / (rhi - rlo)))
-
-
-# --------------------------------------------------------------------------- diagnostics
-
-
-def discrepancy(
-    points: ArrayLike,
-    lower: ArrayLike,
-    upper: ArrayLike,
-    *,
-    method: Literal["CD", "WD", "MD", "L2-star"] = "CD",
-) -> float:
-    """Discrepancy of the points after scaling the box to the unit cube (lower is more uniform).
-
-    ``scipy.stats.qmc.discrepancy`` (centred L2 discrepancy by default) of
-    :func:`normalize`'s output, clipped to [0, 1] against rounding. Its cost is O(n**2 N).
-    """
-    z = np.clip(normalize(points, lower, upper), 0.0, 1.0)
-    return float(_qmc().discrepancy(z, method=method))
-
-
-def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
-    """Distance from each node to its nearest other node, in normalised coordinates.
-
-    Euclidean distance in :func:`normalize`'s coordinates (the metric of
-    :func:`morphq.grid.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
-    give 0.
-
-    Returns
-    -------
-    ndarray, shape (n,)
-    """
-    z = normalize(points, lower, upper)
-    if z.shape[0] < 2:
-        raise ValueError(f"points must hold at least 2 nodes, got {z.shape[0]}")
-    from scipy.spatial import cKDTree
-
-    dist, _ = cKDTree(z).query(z, k=2)
-    out: NDArray[np.float64] = dist[:, 1]
-    return out
-
-
-@dataclass(frozen=True)
-class Coverage:
-    """Coverage diagnostics of a node set in its box (all distances normalised by the extents)."""
-
-    n: int  # number of nodes
-    ndim: int  # dimension N
-    discrepancy: float  # centred L2 discrepancy in the unit cube (nan when skipped for large n)
-    min_spacing: float  # smallest distance between two nodes
-    mean_spacing: float  # mean distance from a node to its nearest other node
-    max_spacing: float  # largest nearest-node distance
-    ideal_spacing: float  # n**(-1/N), the side of the cell each node owns when evenly spread
-    duplicates: int  # number of nodes that coincide with an earlier node
-
-    def as_dict(self) -> dict[str, float | int]:
-        """The diagnostics as a plain dict (JSON serialisable)."""
-        return asdict(self)
-
-
-def coverage(
-    points: ArrayLike,
-    lower: ArrayLike,
-    upper: ArrayLike,
-    *,
-    discrepancy_max_n: int = 20_000,
-) -> Coverage:
-    """Coverage diagnostics of a node set in ``[lower, upper]``.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, N)
-    lower, upper : array_like, shape (N,)
-    discrepancy_max_n : int
-        The discrepancy costs O(n**2 N); above this n it is skipped and reported as nan.
-
-    Returns
-    -------
-    Coverage
-    """
-    z = normalize(points, lower, upper)
-    n, ndim = z.shape
-    if n < 2:
-        raise ValueError(f"points must hold at least 2 nodes, got {n}")
-    discrepancy_max_n = check_int("discrepancy_max_n", discrepancy_max_n, 0, None)
-    from scipy.spatial import cKDTree
-
-    nn = cKDTree(z).query(z, k=2)[0][:, 1]
-    disc = float(_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
-    dup = n - np.unique(z, axis=0).shape[0]
-    return Coverage(
-        n=int(n),
-        ndim=int(ndim),
-        discrepancy=disc,
-        min_spacing=float(nn.min()),
-        mean_spacing=float(nn.mean()),
-        max_spacing=float(nn.max()),
-        ideal_spacing=float(n ** (-1.0 / ndim)),
-        duplicates=int(dup),
-    )

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from morphq._validate import check_int
-from morphq.grid.points import node_spacing, region_around
+from morphq.grid.regions import node_spacing, region_around
 
 __all__ = ["carry_over", "idw_interpolate", "next_region", "spacing_ratio"]
 
@@ -66,7 +66,7 @@ def spacing_ratio(
 ) -> float:
     """Ratio of typical node spacings, new over old: ``(vol_new / n_new / (vol_old / n_old))**(1/N)``.
 
-    The geometric mean over the axes of :func:`morphq.grid.points.node_spacing`'s per-axis ratios.
+    The geometric mean over the axes of :func:`morphq.grid.regions.node_spacing`'s per-axis ratios.
     The reward of a move (eq. 10) is about the coefficient's gradient times the move's length,
     so Q values learned on level j are on a reward scale this ratio times larger than level
     j+1's (METHOD.md section 9); ``carry_over="scaled"`` multiplies by it.

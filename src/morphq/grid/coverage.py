@@ -1,0 +1,111 @@
+"""How well a node set covers its box: discrepancy, nearest-neighbour spacing, and a summary
+(:class:`Coverage`) printed by ``morphq nodes`` and tabled in docs/grids.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from morphq._validate import check_int
+from morphq.grid.points import _qmc, normalize
+
+__all__ = ["Coverage", "coverage", "discrepancy", "min_spacing"]
+
+
+def discrepancy(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    method: Literal["CD", "WD", "MD", "L2-star"] = "CD",
+) -> float:
+    """Discrepancy of the points after scaling the box to the unit cube (lower is more uniform).
+
+    ``scipy.stats.qmc.discrepancy`` (centred L2 discrepancy by default) of
+    :func:`normalize`'s output, clipped to [0, 1] against rounding. Its cost is O(n**2 N).
+    """
+    z = np.clip(normalize(points, lower, upper), 0.0, 1.0)
+    return float(_qmc().discrepancy(z, method=method))
+
+
+def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+    """Distance from each node to its nearest other node, in normalised coordinates.
+
+    Euclidean distance in :func:`normalize`'s coordinates (the metric of
+    :func:`morphq.grid.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
+    give 0.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    z = normalize(points, lower, upper)
+    if z.shape[0] < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {z.shape[0]}")
+    dist, _ = cKDTree(z).query(z, k=2)
+    out: NDArray[np.float64] = dist[:, 1]
+    return out
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Coverage diagnostics of a node set in its box (all distances normalised by the extents)."""
+
+    n: int  # number of nodes
+    ndim: int  # dimension N
+    discrepancy: float  # centred L2 discrepancy in the unit cube (nan when skipped for large n)
+    min_spacing: float  # smallest distance between two nodes
+    mean_spacing: float  # mean distance from a node to its nearest other node
+    max_spacing: float  # largest nearest-node distance
+    ideal_spacing: float  # n**(-1/N), the side of the cell each node owns when evenly spread
+    duplicates: int  # number of nodes that coincide with an earlier node
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The diagnostics as a plain dict (JSON serialisable)."""
+        return asdict(self)
+
+
+def coverage(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    discrepancy_max_n: int = 20_000,
+) -> Coverage:
+    """Coverage diagnostics of a node set in ``[lower, upper]``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+    lower, upper : array_like, shape (N,)
+    discrepancy_max_n : int
+        The discrepancy costs O(n**2 N); above this n it is skipped and reported as nan.
+
+    Returns
+    -------
+    Coverage
+    """
+    z = normalize(points, lower, upper)
+    n, ndim = z.shape
+    if n < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {n}")
+    discrepancy_max_n = check_int("discrepancy_max_n", discrepancy_max_n, 0, None)
+    nn = cKDTree(z).query(z, k=2)[0][:, 1]
+    disc = float(_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
+    dup = n - np.unique(z, axis=0).shape[0]
+    return Coverage(
+        n=int(n),
+        ndim=int(ndim),
+        discrepancy=disc,
+        min_spacing=float(nn.min()),
+        mean_spacing=float(nn.mean()),
+        max_spacing=float(nn.max()),
+        ideal_spacing=float(n ** (-1.0 / ndim)),
+        duplicates=int(dup),
+    )
