@@ -25,7 +25,7 @@ from morphq.aero.config import PARAMETERS
 from morphq.aero.model import make_model
 from morphq.airfoil.config import ExperimentConfig, ProblemConfig
 from morphq.learn.driver import learn
-from morphq.learn.objective import Objective
+from morphq.learn.objective import Objective, check_objective
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -188,10 +188,7 @@ def run_experiment(
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
     if objective is not None:
-        if not callable(objective):
-            raise TypeError(
-                f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-            )
+        check_objective(objective)
         if aero is not None:
             raise ValueError(
                 "pass either aero or objective to run_experiment, not both (an objective "

@@ -52,7 +52,7 @@ from morphq.experiment.config import (
 )
 from morphq.learn.config import Generator
 from morphq.learn.driver import learn
-from morphq.learn.objective import Objective, evaluate_objective, objective_name
+from morphq.learn.objective import Objective, check_objective, evaluate_objective, objective_name
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 __all__ = [
@@ -248,10 +248,7 @@ multiresolution, axis_names, name
     >>> result = learn_objective(functools.partial(np.sum, axis=1), [0, 0], [1, 1], 1.0,
     ...                          initial_range=0.1, nodes=(50, 100))  # doctest: +SKIP
     """
-    if not callable(objective):
-        raise TypeError(
-            f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-        )
+    check_objective(objective)
     config = objective_config(
         lower,
         upper,

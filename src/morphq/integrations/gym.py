@@ -74,7 +74,7 @@ from morphq.experiment.rundir import load_run
 from morphq.grid.neighbors import directional_neighbors
 from morphq.grid.points import sample_nodes
 from morphq.learn.mdp import GridMDP, make_mdp
-from morphq.learn.objective import evaluate_objective
+from morphq.learn.objective import check_objective, evaluate_objective
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
@@ -173,10 +173,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             )
         node_seed = check_int("node_seed", node_seed, 0, None)
         if objective is not None:
-            if not callable(objective):
-                raise TypeError(
-                    f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-                )
+            check_objective(objective)
             if aero is not None:
                 raise ValueError("pass either aero or objective, not both")
         elif config.problem.kind == "objective":

@@ -52,7 +52,7 @@ from morphq.learn.level import (
     restore,
     snapshot,
 )
-from morphq.learn.objective import Objective
+from morphq.learn.objective import Objective, check_objective
 from morphq.learn.qlearning import run_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
@@ -228,10 +228,7 @@ def learn(
     ...                     grid=GridConfig(nodes=(50, 100)), multiresolution=MultiresConfig(levels=2))
     >>> result = learn(functools.partial(np.sum, axis=1), cfg, seed=0)  # doctest: +SKIP
     """
-    if not callable(objective):
-        raise TypeError(
-            f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-        )
+    check_objective(objective)
     seed = check_int("seed", seed, 0, None)
     end_to_end_trials = check_int("end_to_end_trials", end_to_end_trials, 1, None)
     if resume is not None:

@@ -16,10 +16,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
 
-__all__ = ["Objective", "evaluate_objective", "objective_name"]
+__all__ = ["Objective", "check_objective", "evaluate_objective", "objective_name"]
 
 #: An objective function of the state: ``(n, N)`` states in, ``(n,)`` finite values out.
 Objective = Callable[[NDArray[np.float64]], ArrayLike]
+
+
+def check_objective(objective: Any) -> None:
+    """Raise TypeError unless ``objective`` is callable (the message names what it got)."""
+    if not callable(objective):
+        raise TypeError(
+            f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
+        )
 
 
 def objective_name(objective: Any) -> str:
@@ -66,10 +74,7 @@ def evaluate_objective(objective: Objective, points: ArrayLike) -> NDArray[np.fl
     The objective receives a fresh C-contiguous float64 copy of ``points``, so it cannot change
     the caller's nodes.
     """
-    if not callable(objective):
-        raise TypeError(
-            f"objective must be a callable (n, N) -> (n,), got {type(objective).__name__}"
-        )
+    check_objective(objective)
     x = np.array(check_finite_array("points", points, ndim=2), dtype=np.float64, order="C")
     name = objective_name(objective)
     out = objective(x)
