@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 
 from morphq.aero import make_model
-from morphq.config import AeroConfig
+from morphq.aero.config import AeroConfig
 
 
 def box(alpha: float) -> np.ndarray:

@@ -15,48 +15,52 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from morphq._version import __version__
 
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
-    # aerodynamic model (issue 2)
+    # aerodynamic model (morphq.aero)
     "AeroModel": "morphq.aero.model",
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
-    # grids and neighbours (issue 3)
-    "sample_nodes": "morphq.grids",
-    "directional_neighbors": "morphq.neighbors",
-    "nearest_nodes": "morphq.neighbors",
-    # learning core (issue 4)
-    "ExperimentResult": "morphq.multires",
-    "HierarchicalController": "morphq.evaluation",
-    "LevelResult": "morphq.multires",
-    "PauseRecord": "morphq.multires",
-    "RunState": "morphq.multires",
-    "run_experiment": "morphq.multires",
-    "value_iteration": "morphq.dp",
-    # run directory (issue 4)
-    "load_run": "morphq.runio",
-    "write_run": "morphq.runio",
-    # extensions: any objective, Gymnasium environment (morphq.gym needs gymnasium)
-    "learn_objective": "morphq.objective",
-    "MorphingAirfoilEnv": "morphq.gym",
-    # tuning the nodes per level (morphq.tuning needs optuna to run, not to import)
-    "tune_nodes": "morphq.tuning",
+    # grids and neighbours (morphq.grid)
+    "sample_nodes": "morphq.grid.points",
+    "directional_neighbors": "morphq.grid.neighbors",
+    "nearest_nodes": "morphq.grid.neighbors",
+    # the generic learner (morphq.learn)
+    "learn": "morphq.learn.driver",
+    "LearnerConfig": "morphq.learn.config",
+    "ExperimentResult": "morphq.learn.records",
+    "LevelResult": "morphq.learn.records",
+    "HierarchicalController": "morphq.learn.controller",
+    "value_iteration": "morphq.learn.value_iteration",
+    # the paper's problem (morphq.airfoil)
+    "ExperimentConfig": "morphq.airfoil.config",
+    "run_experiment": "morphq.airfoil.problem",
+    # configurations, run directories, any objective, tuning (morphq.experiment)
+    "load_config": "morphq.experiment.config",
+    "load_run": "morphq.experiment.rundir",
+    "write_run": "morphq.experiment.rundir",
+    "learn_objective": "morphq.experiment.objective",
+    "tune_nodes": "morphq.experiment.tuning",
+    # Gymnasium environment (morphq.integrations.gym needs gymnasium)
+    "MorphingAirfoilEnv": "morphq.integrations.gym",
 }
 
 __all__ = [
     "AeroModel",
     "Coefficients",
+    "ExperimentConfig",
     "ExperimentResult",
     "HierarchicalController",
+    "LearnerConfig",
     "LevelResult",
     "MorphingAirfoilEnv",
-    "PauseRecord",
-    "RunState",
     "__version__",
     "directional_neighbors",
+    "learn",
     "learn_objective",
+    "load_config",
     "load_run",
     "make_model",
     "nearest_nodes",
@@ -69,15 +73,20 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.aero.model import AeroModel, Coefficients, make_model
-    from morphq.dp import value_iteration
-    from morphq.evaluation import HierarchicalController
-    from morphq.grids import sample_nodes
-    from morphq.gym import MorphingAirfoilEnv
-    from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState, run_experiment
-    from morphq.neighbors import directional_neighbors, nearest_nodes
-    from morphq.objective import learn_objective
-    from morphq.runio import load_run, write_run
-    from morphq.tuning import tune_nodes
+    from morphq.airfoil.config import ExperimentConfig
+    from morphq.airfoil.problem import run_experiment
+    from morphq.experiment.config import load_config
+    from morphq.experiment.objective import learn_objective
+    from morphq.experiment.rundir import load_run, write_run
+    from morphq.experiment.tuning import tune_nodes
+    from morphq.grid.neighbors import directional_neighbors, nearest_nodes
+    from morphq.grid.points import sample_nodes
+    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.learn.config import LearnerConfig
+    from morphq.learn.controller import HierarchicalController
+    from morphq.learn.driver import learn
+    from morphq.learn.records import ExperimentResult, LevelResult
+    from morphq.learn.value_iteration import value_iteration
 
 
 assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"

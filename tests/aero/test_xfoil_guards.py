@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 import morphq.aero.xfoil as xfoil_module
+from morphq.aero.config import AeroConfig
 from morphq.aero.model import AeroModel
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.xfoil import XfoilBudget, XfoilError, run_xfoil
-from morphq.config import AeroConfig
 
 FAKE = r"""#!{python}
 import math, os, sys, time

@@ -1,0 +1,582 @@
+"""Directional neighbours (the learner's actions) and the nearest-node lookup.
+
+Definition (METHOD.md section 4; Lampton, Valasek & Kumar 2011, Eqs. (2)-(3))
+------------------------------------------------------------------------------
+Work in coordinates normalised by the domain's extents, ``z = (x - lower) / (upper - lower)``
+(:func:`morphq.grid.points.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
+neighbour of i **to the right along axis k** when, among all q != i with
+
+* ``u^k > 0`` and
+* ``u^k >= |u^n|`` for every axis n (axis k carries the displacement's largest component;
+  points on the cone's boundary ``|u^n| == u^k`` count),
+
+j has the smallest ``u^k``; ties go to the smaller Euclidean distance ``|u|`` (normalised), then
+the smaller index. The **left** neighbour is the same with ``u^k < 0``, ``-u^k >= |u^n|`` and
+the largest (closest to zero) ``u^k``. A node without a candidate has no neighbour in that
+direction: a boundary, marked -1.
+
+The table has shape (n, 2N): column 2k is the left neighbour along axis k, column 2k+1 the right
+one. The two directions of one axis are disjoint cones, so j is never both the left and the right
+neighbour of i along the same axis; it can be a neighbour along two axes only when it lies on
+both cones' boundary (``|u^k| == |u^n|``), which the definition allows.
+
+Floating point: ``u`` is computed as ``z[q] - z[i]`` from the normalised array computed once,
+the cone test compares those computed differences, and the distance is
+``sum(u[m] * u[m] for m in 0..N-1)`` in that order; the reference in the tests does the same, so
+exact ties (lattices, cone-boundary points) resolve identically.
+
+Duplicates: coincident nodes (equal normalised coordinates) have ``u = 0``, which lies in no
+cone, and the second copy could never be reached (it always loses the index tie to the first), so
+by default :func:`directional_neighbors` raises. With ``allow_duplicates=True`` the definition is
+applied as stated: twins are not neighbours of each other, have identical rows, and every other
+node picks the copy with the smaller index.
+
+Algorithms (both exact, tested equal to each other and to a brute-force reference)
+---------------------------------------------------------------------------------
+``algorithm="cells"`` (default): the nodes' bounding box (in normalised coordinates) is cut
+into g**N equal cells, g about n**(1/N) (one node per cell on average, so g**N <= n and memory
+stays O(n N)), and the nodes are bucketed by cell. Using the bounding box rather than the unit
+cube keeps the cells filled when the nodes occupy a small region of the domain (a refined
+level). For node i and a direction (k, side) the cells are visited layer by layer
+along axis k (layer L: cell coordinate k shifted by L to that side), each layer restricted on the
+other axes to the cells the cone ``|u^n| <= |u^k|`` can reach with ``|u^k|`` below the best
+found so far. The search stops when a layer's nearest possible ``|u^k|`` exceeds the best found
+(a tolerance of 1e-12, far above the rounding error of the cell bounds, keeps the pruning safe:
+it can only make the search visit more cells) or the layer leaves the grid. Every node examined
+is compared by the full key (``|u^k|``, squared distance, index), so the visiting order does not
+matter. Cost for evenly spread nodes: O(n N) to bucket plus about O(n N 3**(N-1)) cells
+visited, linear in n; for a boundary node (no neighbour) the search runs to the face, a few
+layers. Worst case (a few tight clusters far apart, so that most nodes share a few cells): O(n)
+per node.
+
+``algorithm="scan"``: for each axis k the nodes are sorted by z^k and node i scans forward
+(right) in that order. The computed ``u^k`` is non-decreasing along the scan (floating-point
+subtraction is monotone), so the first cone member has the minimal ``u^k`` and the scan goes on
+only through the candidates with that same ``u^k`` (the ties). The cone test is equivalent to
+``z_q^k - z_q^n >= z_i^k - z_i^n`` and ``z_q^k + z_q^n >= z_i^k + z_i^n`` for every n != k;
+suffix maxima of those rotated coordinates (same 1e-12 tolerance) end a scan as soon as no later
+node can be in the cone, so boundary nodes stop at once. The left scan is the mirror image. Cost:
+O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for evenly spread nodes
+(worst case O(n) per node, when many nodes lie in the slab but outside the cone); memory O(n N).
+
+Both kernels are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
+on one thread below 10,000 nodes); the same source runs as plain Python (``numba.prange`` is
+``range`` there) with ``engine="python"``.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 3, Eqs. (2)-(3).
+"""
+
+from __future__ import annotations
+
+import types
+from typing import Any, Literal
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import check_finite_array
+from morphq.grid.points import _check_points, check_box
+
+__all__ = [
+    "boundary_counts",
+    "directional_neighbors",
+    "find_duplicates",
+    "nearest_nodes",
+]
+
+#: Slack of the rotated-coordinate exit test. The rounding error of the rotated coordinates
+#: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
+#: lets a scan run a little longer, never changes the result.
+_EXIT_SLACK = 1e-12
+
+
+def _scan_axis(
+    zs: NDArray[np.float64],
+    order: NDArray[np.int64],
+    k: int,
+    smax_a: NDArray[np.float64],
+    smax_b: NDArray[np.float64],
+    pmin_a: NDArray[np.float64],
+    pmin_b: NDArray[np.float64],
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill columns 2k, 2k+1 of ``out`` (in place) for nodes sorted along axis k.
+
+    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``smax_a[p, c]``
+    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``smax_b`` the same for
+    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``pmin_a``/``pmin_b`` are the
+    minima over positions <= p. Returns None.
+    """
+    n, ndim = zs.shape
+    inf = np.inf
+    for p in prange(n):
+        zk = zs[p, k]
+        # ---- right along k: smallest u^k > 0 in the cone
+        best = -1
+        bu = inf
+        bd = inf
+        for s in range(p + 1, n):
+            uk = zs[s, k] - zk
+            if uk > bu:
+                break
+            if best == -1 and (s - p - 1) % 32 == 0:
+                stop = False
+                c = 0
+                for m in range(ndim):
+                    if m == k:
+                        continue
+                    if smax_a[s, c] < zk - zs[p, m] - _EXIT_SLACK:
+                        stop = True
+                    if smax_b[s, c] < zk + zs[p, m] - _EXIT_SLACK:
+                        stop = True
+                    c += 1
+                if stop:
+                    break
+            if uk <= 0.0:
+                continue
+            inside = True
+            for m in range(ndim):
+                if m != k and abs(zs[s, m] - zs[p, m]) > uk:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            d = 0.0
+            for m in range(ndim):
+                um = zs[s, m] - zs[p, m]
+                d += um * um
+            q = order[s]
+            if uk < bu or d < bd or (d == bd and q < best):
+                best = q
+                bu = uk
+                bd = d
+        out[order[p], 2 * k + 1] = best
+        # ---- left along k: largest u^k < 0 in the cone
+        best = -1
+        bu = -inf
+        bd = inf
+        for s in range(p - 1, -1, -1):
+            uk = zs[s, k] - zk
+            if uk < bu:
+                break
+            if best == -1 and (p - 1 - s) % 32 == 0:
+                stop = False
+                c = 0
+                for m in range(ndim):
+                    if m == k:
+                        continue
+                    if pmin_a[s, c] > zk - zs[p, m] + _EXIT_SLACK:
+                        stop = True
+                    if pmin_b[s, c] > zk + zs[p, m] + _EXIT_SLACK:
+                        stop = True
+                    c += 1
+                if stop:
+                    break
+            if uk >= 0.0:
+                continue
+            inside = True
+            for m in range(ndim):
+                if m != k and abs(zs[s, m] - zs[p, m]) > -uk:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            d = 0.0
+            for m in range(ndim):
+                um = zs[s, m] - zs[p, m]
+                d += um * um
+            q = order[s]
+            if uk > bu or d < bd or (d == bd and q < best):
+                best = q
+                bu = uk
+                bd = d
+        out[order[p], 2 * k] = best
+
+
+# The tie test above relies on the scan order: a candidate reaching the update has u^k equal to
+# bu or better (a worse one has ended the scan), so "uk < bu or d < bd or ..." is the
+# lexicographic (u^k, distance, index) comparison.
+
+
+def _cell_kernel(
+    zc: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    cells: NDArray[np.int64],
+    start: NDArray[np.int64],
+    g: int,
+    origin: NDArray[np.float64],
+    width: NDArray[np.float64],
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
+
+    ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
+    last axis fastest); ``cells[s]`` its integer cell coordinates, cell c spanning
+    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
+    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``. For each node and direction the cells are visited layer by layer
+    along the axis (layer L: cell coordinate k shifted by L to that side), each layer restricted
+    on the other axes to the cells the cone can reach; the search ends when a layer cannot hold
+    a node as near as the best found (or leaves the grid). Every node examined is compared by
+    the full key (u^k along the side, squared distance, index), so the visiting order is
+    irrelevant to the result.
+    """
+    n, ndim = zc.shape
+    inf = np.inf
+    last = ndim - 1
+    for p in prange(n):
+        i = idx[p]
+        lo_c = np.empty(ndim, dtype=np.int64)
+        hi_c = np.empty(ndim, dtype=np.int64)
+        cur = np.empty(ndim, dtype=np.int64)
+        for k in range(ndim):
+            zk = zc[p, k]
+            for side in (-1, 1):
+                best = -1
+                ba = inf  # best distance along the side, |u^k|
+                bd = inf
+                layer = 0
+                while True:
+                    ck = cells[p, k] + side * layer
+                    if ck < 0 or ck >= g:
+                        break
+                    c_lo = origin[k] + ck * width[k]
+                    c_hi = origin[k] + (ck + 1) * width[k]
+                    if side > 0:
+                        amin = c_lo - zk
+                        amax = c_hi - zk
+                    else:
+                        amin = zk - c_hi
+                        amax = zk - c_lo
+                    if layer > 0 and amin - _EXIT_SLACK > ba:
+                        break
+                    t = min(amax, ba) + _EXIT_SLACK
+                    for m in range(ndim):
+                        if m == k:
+                            lo_c[m] = ck
+                            hi_c[m] = ck
+                        else:
+                            lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
+                            hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
+                            lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
+                            hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
+                        cur[m] = lo_c[m]
+                    while True:
+                        base = 0
+                        for m in range(last):
+                            base = base * g + cur[m]
+                        base = base * g
+                        for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
+                            uk = zc[s, k] - zk
+                            along = uk if side > 0 else -uk
+                            if not along > 0.0 or along > ba:
+                                continue
+                            inside = True
+                            for m in range(ndim):
+                                if m != k and abs(zc[s, m] - zc[p, m]) > along:
+                                    inside = False
+                                    break
+                            if not inside:
+                                continue
+                            d = 0.0
+                            for m in range(ndim):
+                                um = zc[s, m] - zc[p, m]
+                                d += um * um
+                            q = idx[s]
+                            if along < ba or d < bd or (d == bd and q < best):
+                                best = q
+                                ba = along
+                                bd = d
+                        # next cell row: odometer over axes 0..N-2 (the last axis is a span)
+                        m = last - 1
+                        while m >= 0:
+                            cur[m] += 1
+                            if cur[m] <= hi_c[m]:
+                                break
+                            cur[m] = lo_c[m]
+                            m -= 1
+                        if m < 0:
+                            break
+                    layer += 1
+                out[i, 2 * k + (1 if side > 0 else 0)] = best
+
+
+#: Target mean number of nodes per cell of the grid used by the "cells" algorithm.
+_NODES_PER_CELL = 1.0
+
+#: Below this many nodes the cell kernel runs on one thread: the table takes about a
+#: millisecond, and waking a thread team (on a machine shared with other work) costs more.
+_PARALLEL_MIN_NODES = 10_000
+
+
+def _renamed(fn: Any, name: str) -> Any:
+    """A copy of ``fn`` under another name: numba's on-disk cache is keyed by the function's
+    qualified name and source line, not by the compile options, so a serial and a parallel
+    build of one function would load each other's machine code."""
+    copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = name
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
+_scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
+_cell_kernel_jit = njit(cache=True, parallel=True)(_renamed(_cell_kernel, "_cell_kernel_parallel"))
+_cell_kernel_serial = njit(cache=True)(_cell_kernel)
+
+
+def _check_engine(engine: str, algorithm: str) -> None:
+    if engine not in ("numba", "python"):
+        raise ValueError(f"engine must be 'numba' or 'python', got {engine!r}")
+    if algorithm not in ("cells", "scan"):
+        raise ValueError(f"algorithm must be 'cells' or 'scan', got {algorithm!r}")
+
+
+def cell_count(n: int, ndim: int) -> int:
+    """Cells per axis of the bucketing grid: about one node per cell (g**N <= n), g >= 1."""
+    g = max(1, int((n / _NODES_PER_CELL) ** (1.0 / ndim)))
+    while g > 1 and g**ndim > n:
+        g -= 1
+    return g
+
+
+def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
+    n, ndim = z.shape
+    g = cell_count(n, ndim)
+    origin = z.min(axis=0)
+    span = z.max(axis=0) - origin
+    width = np.where(span > 0, span / g, 1.0)  # a flat axis: one cell
+    cells = np.clip(np.floor((z - origin) / width), 0, g - 1).astype(np.int64)
+    cid = np.zeros(n, dtype=np.int64)
+    for m in range(ndim):
+        cid = cid * g + cells[:, m]
+    order = np.argsort(cid, kind="stable").astype(np.int64)
+    start = np.zeros(g**ndim + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cid, minlength=g**ndim), out=start[1:])
+    out = np.full((n, 2 * ndim), -1, dtype=np.int64)
+    if engine == "python":
+        kernel = _cell_kernel
+    else:
+        kernel = _cell_kernel_jit if n >= _PARALLEL_MIN_NODES else _cell_kernel_serial
+    kernel(
+        np.ascontiguousarray(z[order]),
+        order,
+        np.ascontiguousarray(cells[order]),
+        start,
+        g,
+        origin,
+        width,
+        out,
+    )
+    return out
+
+
+def find_duplicates(z: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Pairs (first, later) of exactly equal rows of ``z``, shape (m, 2), sorted by row.
+
+    ``first`` is the smallest index of its group of equal rows; every other member of the group
+    appears once as ``later``.
+    """
+    n = z.shape[0]
+    if n < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    order = np.lexsort(z.T[::-1])
+    zs = z[order]
+    same = np.all(zs[1:] == zs[:-1], axis=1)
+    if not same.any():
+        return np.empty((0, 2), dtype=np.int64)
+    group = np.concatenate([[0], np.cumsum(~same)])  # group number of each sorted row
+    starts = np.flatnonzero(np.concatenate([[True], ~same]))
+    first = np.minimum.reduceat(order, starts)[group]
+    later = order != first
+    pairs = np.stack([first[later], order[later]], axis=1).astype(np.int64)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _table_scan(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
+    n, ndim = z.shape
+    kernel = _scan_axis_jit if engine == "numba" else _scan_axis
+    out = np.full((n, 2 * ndim), -1, dtype=np.int64)
+    for k in range(ndim):
+        order = np.argsort(z[:, k], kind="stable").astype(np.int64)
+        zs = np.ascontiguousarray(z[order])
+        others = [m for m in range(ndim) if m != k]
+        if others:
+            a = zs[:, [k]] - zs[:, others]
+            b = zs[:, [k]] + zs[:, others]
+        else:
+            a = np.zeros((n, 1))
+            b = np.zeros((n, 1))
+        smax_a = np.ascontiguousarray(np.maximum.accumulate(a[::-1], axis=0)[::-1])
+        smax_b = np.ascontiguousarray(np.maximum.accumulate(b[::-1], axis=0)[::-1])
+        pmin_a = np.minimum.accumulate(a, axis=0)
+        pmin_b = np.minimum.accumulate(b, axis=0)
+        kernel(zs, order, k, smax_a, smax_b, pmin_a, pmin_b, out)
+    return out
+
+
+def directional_neighbors(
+    points: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    allow_duplicates: bool = False,
+    engine: Literal["numba", "python"] = "numba",
+    algorithm: Literal["cells", "scan"] = "cells",
+) -> NDArray[np.int64]:
+    """The directional-neighbour table of a node set (the learner's 2N actions per node).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+        The nodes, n >= 2, inside the domain.
+    lower, upper : array_like, shape (N,)
+        The domain D whose extents normalise the coordinates (METHOD.md section 4); for a
+        refined level this is still D, not the level's region.
+    allow_duplicates : bool
+        If False (default), coincident nodes are an error. If True, the definition is applied
+        as is (see the module docstring).
+    engine : {"numba", "python"}
+        The compiled kernel or the same code run by the Python interpreter (slow; for tests).
+    algorithm : {"cells", "scan"}
+        Cell-grid search (default, fastest) or per-axis sorted scan; both give the same table
+        (module docstring).
+
+    Returns
+    -------
+    ndarray, shape (n, 2N), int64
+        ``table[i, 2k]`` is the left and ``table[i, 2k + 1]`` the right neighbour of node i
+        along axis k, or -1 when there is none.
+
+    Raises
+    ------
+    ValueError
+        For fewer than 2 nodes, NaN or infinite coordinates, a dimension mismatch with the box,
+        a bad box, nodes outside the box, or (unless allowed) coincident nodes.
+
+    Notes
+    -----
+    Lampton, Valasek & Kumar (2011), Eqs. (2)-(3), as settled by METHOD.md section 4 (the
+    normalisation, the non-strict cone boundary and the tie-breaking are the project's).
+    """
+    _check_engine(engine, algorithm)
+    lo, hi = check_box(lower, upper)
+    x = _check_points("points", points, lo.size)
+    if x.shape[0] < 2:
+        raise ValueError(f"points must hold at least 2 nodes, got {x.shape[0]}")
+    if not isinstance(allow_duplicates, bool):
+        raise TypeError(f"allow_duplicates must be True or False, got {allow_duplicates!r}")
+    outside = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
+    if outside.size:
+        raise ValueError(
+            f"points must lie in the domain [lower, upper], got {outside.size} outside "
+            f"(first: row {int(outside[0])}, {x[outside[0]].tolist()})"
+        )
+    z = (x - lo) / (hi - lo)
+    if not allow_duplicates:
+        dup = find_duplicates(z)
+        if dup.size:
+            raise ValueError(
+                "points must be distinct (in coordinates normalised by the domain's extents), "
+                f"got {dup.shape[0]} duplicate node(s) (first: nodes "
+                f"{int(dup[0, 0])} and {int(dup[0, 1])} at {x[dup[0, 0]].tolist()}); remove them "
+                "or pass allow_duplicates=True"
+            )
+    z = np.ascontiguousarray(z)
+    return _table_cells(z, engine) if algorithm == "cells" else _table_scan(z, engine)
+
+
+def boundary_counts(table: ArrayLike) -> NDArray[np.int64]:
+    """Number of nodes without a neighbour in each of the 2N directions (columns of the table)."""
+    t = np.asarray(table)
+    if t.ndim != 2 or t.shape[1] % 2:
+        raise ValueError(f"table must be an (n, 2N) array, got shape {t.shape}")
+    counts: NDArray[np.int64] = np.count_nonzero(t < 0, axis=0).astype(np.int64)
+    return counts
+
+
+def nearest_nodes(
+    points: ArrayLike,
+    query: ArrayLike,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+) -> NDArray[np.int64]:
+    """Index of the node nearest to each query point.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, N)
+        The nodes, n >= 1.
+    query : array_like, shape (m, N), or (N,) for one point
+        Points anywhere in R^N (inside the domain or not). For N = 1 a 1-D query holds m
+        points.
+    lower, upper : array_like, shape (N,), optional
+        The domain whose extents normalise the coordinates. Give them (both) to measure
+        distance as :func:`directional_neighbors` does; without them the distance is measured
+        in the raw coordinates.
+
+    Returns
+    -------
+    ndarray of int64, shape (m,), or shape () for a single (N,) query (N > 1)
+
+    Notes
+    -----
+    Metric: Euclidean, on ``(x - lower) / (upper - lower)`` when the domain is given. Ties (two
+    nodes exactly equally far, as the centre of a lattice cell is from its corners) go to the
+    smaller node index; the candidate set comes from ``scipy.spatial.cKDTree`` and the final
+    comparison is exact, on squared distances summed over the axes in order.
+    """
+    if (lower is None) != (upper is None):
+        raise ValueError("nearest_nodes needs both lower and upper, or neither")
+    if lower is not None and upper is not None:
+        lo, hi = check_box(lower, upper)
+        x = _check_points("points", points, lo.size)
+    else:
+        x = _check_points("points", points)
+    n, ndim = x.shape
+    if n < 1:
+        raise ValueError("points must hold at least 1 node, got none")
+    q = check_finite_array("query", query)
+    single = q.ndim == 1 and ndim > 1
+    qq = _check_points("query", q[None, :] if single else q, ndim)
+    if lower is not None and upper is not None:
+        x = (x - lo) / (hi - lo)
+        qq = (qq - lo) / (hi - lo)
+    from scipy.spatial import cKDTree
+
+    m = qq.shape[0]
+    rows = np.arange(m)
+    kk = min(n, 4)
+    tree = cKDTree(x)
+    dist, idx = tree.query(qq, k=kk)
+    dist = np.asarray(dist, dtype=np.float64).reshape(m, kk)
+    idx = np.asarray(idx, dtype=np.int64).reshape(m, kk)
+    d2 = _sqdist(x[idx], qq[:, None, :])
+    best = _lexmin(d2, idx)
+    result = idx[rows, best]
+    bestd = np.sqrt(d2[rows, best])
+    if kk < n:
+        # a node beyond the kk returned could tie with (or, by rounding, beat) the best one
+        tol = bestd * (1 + 1e-9) + 1e-300
+        for r in np.flatnonzero(dist[:, -1] <= tol):
+            cand = np.asarray(tree.query_ball_point(qq[r], tol[r]), dtype=np.int64)
+            cd2 = _sqdist(x[cand], qq[r][None, :])
+            result[r] = cand[_lexmin(cd2[None, :], cand[None, :])[0]]
+    return result[0] if single else result
+
+
+def _sqdist(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Squared distance summed over the last axis in axis order (a - b broadcast)."""
+    u = a - b
+    d = u[..., 0] * u[..., 0]
+    for m in range(1, u.shape[-1]):
+        d = d + u[..., m] * u[..., m]
+    return d
+
+
+def _lexmin(d2: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Per row, the column with the smallest d2, ties to the smallest idx."""
+    order = np.lexsort((idx, d2), axis=-1)
+    out: NDArray[np.int64] = order[..., 0].astype(np.int64)
+    return out
