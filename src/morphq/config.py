@@ -69,7 +69,7 @@ PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
 Generator = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
 CarryOver = Literal["idw", "zero", "scaled"]
 Coefficient = Literal["cl", "cm"]
-AeroModelName = Literal["doublet", "xfoil"]
+AeroModelName = Literal["doublet", "vortex", "xfoil"]
 ProblemKind = Literal["airfoil", "objective"]
 
 
@@ -312,13 +312,13 @@ class StoppingConfig:
 class AeroConfig:
     """The aerodynamic model that computes the coefficients (the environment)."""
 
-    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method) or "xfoil"
+    model: AeroModelName = "doublet"  # "doublet" (the paper's), "vortex" or "xfoil"
     panels: int = 160  # number of surface panels, >= 20
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
     reynolds: float = 0.0  # Reynolds number for viscous XFOIL; 0 means inviscid
 
     def __post_init__(self) -> None:
-        _check_choice("aero.model", self.model, ("doublet", "xfoil"))
+        _check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil"))
         check_int("aero.panels", self.panels, 20, 2000)
         if not isinstance(self.closed_trailing_edge, bool):
             raise TypeError(
