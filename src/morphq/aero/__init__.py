@@ -1,8 +1,10 @@
-"""Aerodynamic models: NACA 4-digit geometry, the constant-strength doublet panel method, XFOIL.
+"""Aerodynamic models: NACA 4-digit geometry, two inviscid panel methods (constant-strength
+doublet, linear-strength vortex), XFOIL.
 
 The learner's interface is :func:`make_model`, :class:`AeroModel` and :class:`Coefficients`
 (:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca` and :mod:`morphq.aero.coords`
-(Selig/Lednicer files), the doublet method :mod:`morphq.aero.panels`, the XFOIL driver
+(Selig/Lednicer files), the doublet method :mod:`morphq.aero.panels`, the vortex method
+:mod:`morphq.aero.vortex`, the XFOIL driver
 :mod:`morphq.aero.xfoil`. Names are imported lazily so that ``import morphq.aero`` is cheap.
 """
 
@@ -14,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
     "AeroModel": "morphq.aero.model",
+    "AeroAccuracyWarning": "morphq.aero.validity",
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
     "section_polar": "morphq.aero.model",
@@ -24,19 +27,24 @@ _EXPORTS: dict[str, str] = {
     "naca4_coordinates": "morphq.aero.naca",
     "solve_doublet": "morphq.aero.panels",
     "PanelSolution": "morphq.aero.panels",
+    "solve_vortex": "morphq.aero.vortex",
+    "VortexSolution": "morphq.aero.vortex",
 }
 
 __all__ = [
+    "AeroAccuracyWarning",
     "AeroModel",
     "Airfoil",
     "Coefficients",
     "PanelSolution",
     "SectionPolar",
+    "VortexSolution",
     "make_model",
     "naca4_coordinates",
     "read_coordinates",
     "section_polar",
     "solve_doublet",
+    "solve_vortex",
     "validate_params",
 ]
 
@@ -52,6 +60,8 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from morphq.aero.naca import naca4_coordinates
     from morphq.aero.panels import PanelSolution, solve_doublet
+    from morphq.aero.validity import AeroAccuracyWarning
+    from morphq.aero.vortex import VortexSolution, solve_vortex
 
 
 def __getattr__(name: str) -> Any:

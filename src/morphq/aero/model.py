@@ -6,7 +6,8 @@ boundary, converts the paper's units (percent of chord, degrees) to the panel co
 (fractions of chord, radians), solves only what its cache does not hold, and groups the
 work so that every distinct geometry is factorised once, whatever its number of incidences.
 It contains no formulas of its own: geometry is :mod:`morphq.aero.naca`, the doublet method
-:mod:`morphq.aero.panels`, XFOIL :mod:`morphq.aero.xfoil`.
+:mod:`morphq.aero.panels`, the vortex method :mod:`morphq.aero.vortex`, XFOIL
+:mod:`morphq.aero.xfoil`.
 
 The cache is keyed by the inputs rounded to ``decimals`` (9 by default) decimal places, with
 the camber position dropped from the key of uncambered sections (it has no effect there); the
@@ -22,6 +23,7 @@ environment); METHOD.md Sec. 2.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_finite_array, check_int, check_range, fmt_interval
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
+from morphq.aero.validity import AeroAccuracyWarning, doublet_geometry_warning
 from morphq.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 
 __all__ = [
@@ -39,7 +42,9 @@ __all__ = [
     "make_model",
     "section_polar",
     "validate_params",
+    "vortex_coefficients",
 ]
+
 
 _Key = tuple[float, float, float, float]
 
@@ -51,10 +56,11 @@ class Coefficients:
     Attributes
     ----------
     cl : ndarray, shape (n,)
-        Lift coefficient. Doublet model: from the circulation, -2 mu_w / (V c). XFOIL: its CL.
+        Lift coefficient. Doublet model: from the circulation, -2 mu_w / (V c); vortex model:
+        from the circulation, -2 Gamma_ccw / (V c). XFOIL: its CL.
     cl_pressure : ndarray, shape (n,)
-        Lift coefficient from integrating Cp (doublet); XFOIL's CL, which is itself integrated
-        from its surface pressure.
+        Lift coefficient from integrating Cp (doublet, vortex); XFOIL's CL, which is itself
+        integrated from its surface pressure.
     cm : ndarray, shape (n,)
         Pitching-moment coefficient about the quarter chord, nose up positive.
     cd : ndarray, shape (n,) or None
@@ -127,12 +133,13 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
 
 
 class AeroModel:
-    """Coefficients of NACA 4-digit states from the doublet panel method or XFOIL, cached.
+    """Coefficients of NACA 4-digit states from a panel method or XFOIL, cached.
 
     Parameters
     ----------
     config : AeroConfig
-        The model ("doublet" or "xfoil"), panel count, trailing edge, Reynolds number.
+        The model ("doublet", "vortex" or "xfoil"), panel count, trailing edge, Reynolds
+        number.
     decimals : int
         Inputs are rounded to this many decimal places for the cache key and the computation.
 
@@ -144,7 +151,7 @@ class AeroModel:
     Notes
     -----
     Use :func:`make_model` to build one. ``coefficients`` takes a batch; rows that share
-    a geometry (t, m, p) share one factorisation (doublet) or one XFOIL session.
+    a geometry (t, m, p) share one factorisation (panel methods) or one XFOIL session.
     """
 
     def __init__(self, config: AeroConfig | None = None, *, decimals: int = 9) -> None:
@@ -218,6 +225,10 @@ class AeroModel:
             from morphq.aero.xfoil import xfoil_coefficients
 
             return xfoil_coefficients(rows, self.config)
+        if self.config.model == "vortex":
+            return vortex_coefficients(
+                rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
+            )
         return doublet_coefficients(
             rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
         )
@@ -257,6 +268,42 @@ def doublet_coefficients(
     return out
 
 
+def vortex_coefficients(
+    rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
+) -> NDArray[np.float64]:
+    """Vortex-method coefficients of validated states, grouped by geometry.
+
+    Parameters
+    ----------
+    rows : array_like, shape (n, 4)
+        Validated states (% chord, % chord, % chord, deg).
+    panels : int
+        Panels per section.
+    closed_trailing_edge : bool
+        NACA trailing-edge coefficient -0.1036 instead of -0.1015.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
+    """
+    from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
+
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    out = np.full((r.shape[0], 4), np.nan)
+    if r.shape[0] == 0:
+        return out
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    unit = solve_vortex_unit_batch(nodes)  # (G, n + 1, 2): one factorisation per geometry
+    alpha = np.deg2rad(r[:, 3])
+    g = np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
+    cl, cl_p, cm, _ = vortex_loads(nodes[which], g, alpha)
+    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
+    return out
+
+
 def make_model(config: AeroConfig | None = None) -> AeroModel:
     """Build the aerodynamic model an experiment uses.
 
@@ -281,7 +328,7 @@ class SectionPolar:
     name : str
         "NACA t/m/p" label, or the coordinate file's name.
     model : str
-        "doublet" or "xfoil".
+        "doublet", "vortex" or "xfoil".
     panels : int
     reynolds : float
         0 for inviscid.
@@ -294,8 +341,8 @@ class SectionPolar:
     cd : ndarray, shape (k,) or None
         Viscous XFOIL only.
     cp_x : ndarray, shape (m,)
-        Chordwise position of each Cp value (doublet: collocation points, m = n; XFOIL: nodes,
-        m = n + 1).
+        Chordwise position of each Cp value (doublet: collocation points, m = n; vortex and
+        XFOIL: nodes, m = n + 1).
     cp : ndarray, shape (k, m)
         Pressure coefficient along the surface, in node order.
     """
@@ -334,7 +381,10 @@ def section_polar(
         A NACA 4-digit section; or give ``nodes``.
     nodes : array_like, shape (n + 1, 2) or None
         Coordinates (e.g. :func:`morphq.aero.coords.read_coordinates`), clockwise from the
-        lower trailing edge with unit chord; they are used as given.
+        lower trailing edge with unit chord; they are used as given. With the doublet model,
+        an :class:`~morphq.aero.validity.AeroAccuracyWarning` is issued when they are outside
+        the range the doublet method has been validated on
+        (:func:`morphq.aero.validity.doublet_geometry_warning`).
     name : str or None
         Label for the result.
 
@@ -348,6 +398,11 @@ def section_polar(
         For parameters out of range, or neither/both of ``section`` and ``nodes``.
     FileNotFoundError
         For the XFOIL model when xfoil is not installed.
+
+    Warns
+    -----
+    AeroAccuracyWarning
+        Doublet model on coordinates outside its validated range.
     """
     from morphq.aero.naca import check_section_pct, naca4_coordinates
     from morphq.aero.panels import collocation_points, solve_doublet
@@ -381,10 +436,20 @@ def section_polar(
         cl, cl_p, cm = polar.cl, polar.cl, polar.cm
         cd = polar.cd if cfg.reynolds > 0 else None
         cp_x, cp = xy[:, 0].copy(), polar.cp
+    elif cfg.model == "vortex":
+        from morphq.aero.vortex import solve_vortex
+
+        vsol = solve_vortex(xy, unique)
+        cl, cl_p, cm, cd = vsol.cl, vsol.cl_pressure, vsol.cm, None
+        cp_x, cp = xy[:, 0].copy(), vsol.cp
     else:
         sol = solve_doublet(xy, unique)
         cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
         cp_x, cp = collocation_points(xy)[:, 0], sol.cp
+        if nodes is not None:
+            message = doublet_geometry_warning(xy, unique, cl)
+            if message is not None:
+                warnings.warn(message, AeroAccuracyWarning, stacklevel=2)
     return SectionPolar(
         name=label,
         model=cfg.model,
