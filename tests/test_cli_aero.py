@@ -12,6 +12,7 @@ import pytest
 
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.panels import solve_doublet
+from morphq.aero.vortex import solve_vortex
 from morphq.cli import main
 from morphq.commands.aero import parse_alpha
 
@@ -51,10 +52,16 @@ def test_panels_closed_te_and_coords(capsys: pytest.CaptureFixture[str]) -> None
     ref = solve_doublet(naca4_coordinates(10, 0, 40, panels=80, closed_trailing_edge=True), 3.0)
     assert data["panels"] == 80
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)  # type: ignore[index]
-    data = _json(capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3")
+    coords = str(DATA / "naca2412_60_lednicer.dat")
+    data = _json(capsys, "--coords", coords, "--alpha", "3", "--model", "doublet")
     assert data["panels"] == 60
     ref = solve_doublet(naca4_coordinates(12, 2, 40, panels=60), 3.0)
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], abs=5e-5)  # type: ignore[index]
+    # --coords defaults to the vortex method (issue 9)
+    data = _json(capsys, "--coords", coords, "--alpha", "3")
+    vortex = solve_vortex(naca4_coordinates(12, 2, 40, panels=60), 3.0)
+    assert data["model"] == "vortex"
+    assert data["results"][0]["cl"] == pytest.approx(vortex.cl[0], abs=5e-5)  # type: ignore[index]
 
 
 def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

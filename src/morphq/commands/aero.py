@@ -2,9 +2,12 @@
 
 The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
 chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``, used
-as given: its points are the panel nodes). The model is the doublet panel method (default) or
-XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd). The result
-is :func:`morphq.aero.model.section_polar`.
+as given: its points are the panel nodes). The model is the doublet panel method (the paper's;
+the default for NACA sections), the linear-strength vortex method (``--model vortex``; the
+default for ``--coords``, since it is right on arbitrary shapes) or XFOIL (``--model xfoil``;
+``--reynolds RE`` for a viscous analysis, which adds cd). The result is
+:func:`morphq.aero.model.section_polar`. A doublet answer on coordinates outside its validated
+range prints one warning line on stderr (:mod:`morphq.aero.validity`).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import json
 import math
 import re
 import sys
+import warnings
 from typing import Any
 
 __all__ = ["parse_alpha", "register", "run"]
@@ -23,7 +27,8 @@ examples:
   morphq aero --thickness 12 --camber 2 --camber-pos 40 --alpha 2
   morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
   morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
-  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png
+  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png      vortex method by default
+  morphq aero --thickness 12 --camber 4 --alpha 4 --model vortex
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -100,7 +105,12 @@ def register(subparsers: Any) -> None:
         metavar="DEG|START:STOP[:STEP]",
         help="angle of attack, degrees; repeatable (default 2)",
     )
-    p.add_argument("--model", choices=("doublet", "xfoil"), default="doublet")
+    p.add_argument(
+        "--model",
+        choices=("doublet", "vortex", "xfoil"),
+        help="doublet (the paper's panel method; default for NACA sections), vortex "
+        "(linear-strength vortex, XFOIL's inviscid method; default with --coords) or xfoil",
+    )
     p.add_argument(
         "--reynolds", type=float, default=0.0, help="Reynolds number for viscous XFOIL (0)"
     )
@@ -122,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq aero``."""
     from morphq.aero.coords import read_coordinates
     from morphq.aero.model import section_polar
-    from morphq.config import AeroConfig
+    from morphq.aero.validity import AeroAccuracyWarning
+    from morphq.config import AeroConfig, AeroModelName
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
     if args.coords is not None:
@@ -137,18 +148,26 @@ def run(args: argparse.Namespace) -> int:
                 )
     elif args.thickness is None:
         raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
+    model: AeroModelName = args.model or ("vortex" if args.coords is not None else "doublet")
     config = AeroConfig(
-        model=args.model,
+        model=model,
         panels=160 if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
     )
-    if args.coords is not None:
-        airfoil = read_coordinates(args.coords)
-        polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
-    else:
-        section = (args.thickness, args.camber, args.camber_pos)
-        polar = section_polar(alphas, config, section=section)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AeroAccuracyWarning)
+        if args.coords is not None:
+            airfoil = read_coordinates(args.coords)
+            polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
+        else:
+            section = (args.thickness, args.camber, args.camber_pos)
+            polar = section_polar(alphas, config, section=section)
+    for w in caught:
+        if issubclass(w.category, AeroAccuracyWarning):
+            print(f"morphq aero: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if args.plot:
         from morphq.plotting.aero import plot_section
 
