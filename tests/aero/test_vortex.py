@@ -124,10 +124,11 @@ def test_symmetric_section_symmetry() -> None:
 def test_vortex_agrees_with_doublet_on_naca_sections(
     t: float, m: float, p: float, alpha: float, closed: bool
 ) -> None:
-    # the doublet method is validated on these sections (docs/aero.md; thinner, aft-cambered
-    # ones at 160 panels differ by up to ~1.1 %, the doublet error): both within 1 % (or
-    # 0.005 near cl = 0) of each other at 160 panels; measured at most 0.6 %
-    x = naca4_coordinates(t, m, p, panels=160, closed_trailing_edge=closed)
+    # where the doublet method is validated against XFOIL (docs/aero.md): 160 panels with the
+    # standard open edge, 320 with a closed one (at 160 its error reaches ~1.1 % on thin,
+    # aft-cambered sections); both methods within 1 % (or 0.005 near cl = 0) of each other
+    panels = 320 if closed else 160
+    x = naca4_coordinates(t, m, p, panels=panels, closed_trailing_edge=closed)
     v = solve_vortex(x, alpha)
     d = solve_doublet(x, alpha)
     assert abs(v.cl[0] - d.cl[0]) <= max(0.01 * abs(v.cl[0]), 0.005)

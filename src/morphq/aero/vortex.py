@@ -64,8 +64,9 @@ of P - S(xi) from -n_b: int = G(x1) - G(x2), G(u) = u atan2(u, -y) + y ln r.
 Implementations (their agreement is tested): the NumPy reference :func:`vortex_system`
 (broadcast over nodes and panels) with ``np.linalg.solve``, and the compiled
 :func:`solve_vortex_unit_batch` (``kernel="numba"``), one numba loop parallel over chunks of
-geometries that fills each transposed matrix (Fortran order) and factorises it with LAPACK's
-``dgesv``, exactly as :mod:`morphq.aero.panels` does for the doublet method.
+geometries that fills each transposed matrix (Fortran order; ln r from a branch-free,
+vectorised log, :func:`_half_log_into`), eliminates Psi_0 and factorises the n x n rest with
+LAPACK's ``dgesv``, as :mod:`morphq.aero.panels` does for the doublet method.
 
 References
 ----------
@@ -280,15 +281,19 @@ def _half_log_into(
     """
     bits = r2.view(np.int64)
     mbits = work.view(np.int64)
+    ebits = out.view(np.int64)
     for k in range(count):
         b = bits[k]
         mbits[k] = (b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000
-        out[k] = float((b >> 52) - 1023)
+        # the exponent as a double without an int-to-float conversion (AVX2 has none for
+        # int64): the bits of 2^52 + e_biased, less 2^52 + 1023
+        ebits[k] = 0x4330000000000000 | (b >> 52)
     for k in range(count):
         mant = work[k]
         big = mant > _SQRT2
         mant = 0.5 * mant if big else mant
-        e = out[k] + 1.0 if big else out[k]
+        e = out[k] - 4503599627371519.0  # 2^52 + 1023
+        e = e + 1.0 if big else e
         f = (mant - 1.0) / (mant + 1.0)
         z = f * f
         p = 1.0 / 21.0
@@ -447,22 +452,46 @@ def _system_t_into(
 def _solve_range(
     nodes: NDArray[np.float64], lo: int, hi: int, out: NDArray[np.float64]
 ) -> None:  # pragma: no cover - compiled; tested against the NumPy reference
-    """Unknowns (gamma_0 .. gamma_n-1, Psi_0) of geometries lo..hi-1 into out[lo:hi], in place."""
+    """gamma_0 .. gamma_n-1 of geometries lo..hi-1 into out[lo:hi, :n], in place; returns None.
+
+    Psi_0 is eliminated before the factorisation by subtracting node 0's equation from the
+    other stream-function equations (not from a sharp edge's bisector row, which has no
+    Psi_0), which leaves n equations in n unknowns (an LU of n, not n + 1). out[:, n] is
+    left for the caller (gamma_n = -gamma_0).
+    """
     m = nodes.shape[1]
+    n = m - 1
     at = np.empty((m, m))
     lr = np.empty((m, m))
     rhs = np.empty((2, m))
     work = np.empty((6, m))
-    ipiv = np.empty(m, dtype=np.int32)
+    red = np.empty((n, n))
+    rr = np.empty((2, n))
+    ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
         _system_t_into(nodes[b], lr, at, rhs, work)
+        last = n if at[n, n] == 0.0 else n + 1  # a bisector row (sharp edge) is kept as is
+        for j in range(n):
+            c0 = at[j, 0]
+            for i in range(n):
+                red[j, i] = at[j, i + 1] - c0
+            if last == n:
+                red[j, n - 1] = at[j, n]
+        for k in range(2):
+            r0 = rhs[k, 0]
+            for i in range(n):
+                rr[k, i] = rhs[k, i + 1] - r0
+            if last == n:
+                rr[k, n - 1] = rhs[k, n]
         if _HAVE_DGESV:
-            _dgesv(_KIND_DOUBLE, m, 2, at.ctypes, m, ipiv.ctypes, rhs.ctypes, m)
-            for i in range(m):
-                out[b, i, 0] = rhs[0, i]
-                out[b, i, 1] = rhs[1, i]
+            _dgesv(_KIND_DOUBLE, n, 2, red.ctypes, n, ipiv.ctypes, rr.ctypes, n)
+            for i in range(n):
+                out[b, i, 0] = rr[0, i]
+                out[b, i, 1] = rr[1, i]
         else:
-            out[b] = np.linalg.solve(at.T, rhs.T.copy())
+            out[b, :n] = np.linalg.solve(red.T, rr.T.copy())
+        out[b, n, 0] = np.nan
+        out[b, n, 1] = np.nan
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)
