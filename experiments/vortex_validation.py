@@ -11,6 +11,8 @@ Run::
 2. The coordinate files of tests/data/airfoils (Clark Y, RAE 2822, S1223, NACA 4412 and
    23012), each on its own nodes, against XFOIL 6.99 inviscid on the same nodes.
 3. NACA sections from morphq's generator: the two methods side by side as the panels double.
+4. The doublet method's error against the trailing-edge angle (Karman-Trefftz sections, 160
+   panels), which sets morphq.aero.validity.DOUBLET_MIN_TE_ANGLE_DEG.
 """
 
 from __future__ import annotations
@@ -110,12 +112,29 @@ def convergence_table() -> None:
                 x = naca4_coordinates(t, m, p, panels=panels, closed_trailing_edge=closed)
                 v = solve_vortex(x, 4.0)
                 d = solve_doublet(x, 4.0)
-                label = f"NACA {m:g}{p / 10:g}{t:02g}"
+                label = f"NACA {m:g}{p / 10 if m else 0:g}{t:02g}"
                 edge = "closed" if closed else "open (standard)"
                 print(
                     f"| {label} | {edge} | {panels} | {v.cl[0]:.5f} | {v.cm[0]:.5f} | "
                     f"{d.cl[0]:.5f} | {d.cm[0]:.5f} |"
                 )
+    print()
+
+
+def threshold_table() -> None:
+    print("## Doublet cl error against the trailing-edge angle (160 panels, alpha = 4 deg)\n")
+    print(
+        "| tau (deg) | measured TE angle (deg) | cambered 4.4 % | cambered 2.2 %, thin | symmetric |"
+    )
+    print("|---:|---:|---:|---:|---:|")
+    for tau in (0.0, 2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0):
+        errs = []
+        for x0, y0 in ((-0.1, 0.1), (-0.05, 0.05), (-0.1, 0.0)):
+            e = karman_trefftz(160, 4.0, x0, y0, tau)
+            d = solve_doublet(e.nodes, e.incidence_deg)
+            errs.append(f"{100 * (d.cl[0] / e.cl - 1):+.2f} %")
+        angle = trailing_edge_angle_deg(karman_trefftz(160, 4.0, -0.1, 0.1, tau).nodes)
+        print(f"| {tau:g} | {angle:.1f} | " + " | ".join(errs) + " |")
     print()
 
 
@@ -136,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     exact_tables()
     if args.exact:
         return 0
+    threshold_table()
     convergence_table()
     file_table(xfoil_reference())
     return 0
