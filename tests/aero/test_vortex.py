@@ -218,6 +218,12 @@ def test_vortex_agrees_with_xfoil_on_a_cusped_section() -> None:
     assert abs(s.cm[0] - polar.cm[0]) <= 0.001
 
 
-def test_bad_shape_is_refused() -> None:
+def test_bad_nodes_are_refused() -> None:
     with pytest.raises(ValueError, match="nodes must have shape"):
         solve_vortex_unit_batch(np.zeros((5, 2)))
+    x = naca4_coordinates(12, 2, 40, panels=40)
+    with pytest.raises(ValueError, match=r"nodes repeat a point \(geometry 0, nodes 7 and 8\)"):
+        solve_vortex(np.insert(x, 8, x[7], axis=0), 2.0)
+    x[3, 1] = np.nan
+    with pytest.raises(ValueError, match="nodes must be finite"):
+        solve_vortex(x, 2.0)

@@ -551,10 +551,22 @@ def solve_vortex_unit_batch(nodes: ArrayLike, kernel: Kernel = "numba") -> NDArr
     ndarray, shape (B, n + 1, 2)
         gamma[..., 0] for the free stream (1, 0) and gamma[..., 1] for (0, 1); at incidence a,
         gamma = cos(a) gamma[..., 0] + sin(a) gamma[..., 1]. gamma_n = -gamma_0 (Kutta).
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, non-finite nodes or a repeated consecutive point (a panel of
+        zero length).
     """
     x = np.asarray(nodes, dtype=np.float64)
     if x.ndim != 3 or x.shape[-1] != 2 or x.shape[1] < 4:
         raise ValueError(f"nodes must have shape (B, n + 1, 2) with n >= 3, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("nodes must be finite")
+    seg = np.diff(x, axis=1)
+    if np.any((seg[..., 0] == 0) & (seg[..., 1] == 0)):
+        b, j = (int(v) for v in np.argwhere((seg[..., 0] == 0) & (seg[..., 1] == 0))[0])
+        raise ValueError(f"nodes repeat a point (geometry {b}, nodes {j} and {j + 1})")
     x = np.ascontiguousarray(close_sharp_edge(x))
     with _single_threaded_blas():
         if kernel == "numpy":
