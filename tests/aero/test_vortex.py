@@ -227,3 +227,17 @@ def test_bad_nodes_are_refused() -> None:
     x[3, 1] = np.nan
     with pytest.raises(ValueError, match="nodes must be finite"):
         solve_vortex(x, 2.0)
+
+
+def test_vortex_model_agrees_with_stored_xfoil_naca_grid() -> None:
+    # issue 2's 910-point grid (tests/data/README.md): XFOIL's CL integrates the same linear Cp
+    # as cl_pressure (measured max |dcl_pressure| 7e-5, XFOIL prints 4 decimals); the lift
+    # from the circulation within 0.0012 and cm within 5e-5
+    from morphq.aero import make_model
+    from morphq.config import AeroConfig
+
+    ref = np.loadtxt(DATA / "xfoil699_naca4_inviscid_160.csv", delimiter=",", skiprows=1)
+    c = make_model(AeroConfig(model="vortex")).coefficients(ref[:, :4])
+    assert np.abs(c.cl_pressure - ref[:, 4]).max() < 2e-4
+    assert np.abs(c.cl - ref[:, 4]).max() < 2e-3
+    assert np.abs(c.cm - ref[:, 5]).max() < 2e-4
