@@ -114,6 +114,7 @@ SHARP_GAP = 1e-4
 BISECTOR_OFFSET = 0.1
 
 _INV_2PI = 1.0 / (2.0 * math.pi)
+_TWO_PI = 2.0 * math.pi
 
 
 def close_sharp_edge(nodes: ArrayLike) -> NDArray[np.float64]:
@@ -314,14 +315,16 @@ def _half_log_into(
 def _system_t_into(
     nodes: NDArray[np.float64],
     lr: NDArray[np.float64],
+    ang: NDArray[np.float64],
     out: NDArray[np.float64],
     rhs: NDArray[np.float64],
     work: NDArray[np.float64],
 ) -> None:  # pragma: no cover - compiled; tested against vortex_system
     """Write the *transpose* of vortex_system(nodes)[0] into ``out`` (n + 1, n + 1), in place.
 
-    ``rhs`` (2, n + 1) receives the right-hand sides; ``lr`` (n + 1, n + 1) is work space for
-    ln |P_i - P_k| and ``work`` (6, n + 1) more. Row j of ``out`` is column j of the matrix
+    ``rhs`` (2, n + 1) receives the right-hand sides; ``lr`` and ``ang`` (n + 1, n + 1) are
+    work space for ln |P_i - P_k| and the direction of P_i - P_k (half of each computed, the
+    other half by symmetry), ``work`` (6, n + 1) more. Row j of ``out`` is column j of the matrix
     (Fortran order), filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j
     part), so that every inner loop writes one row and vectorises. Returns None.
     """
@@ -335,17 +338,23 @@ def _system_t_into(
         px[i] = nodes[i, 0]
         pz[i] = nodes[i, 1]
     half = work[5]
-    for i in range(m):  # the symmetric table of ln r, one row at a time
+    theta = work[2]  # (prev is set up after the tables)
+    for i in range(m):  # the symmetric tables of ln r and of angles, one row at a time
         lr[i, i] = 0.0
+        ang[i, i] = 0.0
         count = m - 1 - i
         for k in range(count):
             dx = px[i] - px[i + 1 + k]
             dz = pz[i] - pz[i + 1 + k]
             r2[k] = dx * dx + dz * dz
+            theta[k] = _atan2(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
         _half_log_into(r2, work[1], half, count)
         for k in range(count):
             lr[i, i + 1 + k] = half[k]
             lr[i + 1 + k, i] = half[k]
+            a = theta[k]
+            ang[i + 1 + k, i] = a
+            ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
     for i in range(m):
         prev[i] = 0.0
     for j in range(n):
@@ -356,6 +365,8 @@ def _system_t_into(
         inv_l = 1.0 / length
         lra = lr[j]
         lrb = lr[j + 1]
+        anga = ang[j]
+        angb = ang[j + 1]
         row = out[j]
         for i in range(m):
             dx = px[i] - ax
@@ -365,7 +376,10 @@ def _system_t_into(
             x2 = x1 - length
             lr1 = lra[i]
             lr2 = lrb[i]
-            dth = _atan2(y * length, x1 * x2 + y * y)
+            # the angle the panel subtends: the difference of the directions to its two ends
+            dth = angb[i] - anga[i]
+            dth = dth - _TWO_PI if dth > math.pi else dth
+            dth = dth + _TWO_PI if dth < -math.pi else dth
             yy = y * y
             r1s = x1 * x1 + yy
             r2s = x2 * x2 + yy
@@ -463,13 +477,14 @@ def _solve_range(
     n = m - 1
     at = np.empty((m, m))
     lr = np.empty((m, m))
+    ang = np.empty((m, m))
     rhs = np.empty((2, m))
     work = np.empty((6, m))
     red = np.empty((n, n))
     rr = np.empty((2, n))
     ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
-        _system_t_into(nodes[b], lr, at, rhs, work)
+        _system_t_into(nodes[b], lr, ang, at, rhs, work)
         last = n if at[n, n] == 0.0 else n + 1  # a bisector row (sharp edge) is kept as is
         for j in range(n):
             c0 = at[j, 0]
@@ -515,7 +530,7 @@ def _system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], np.empty((m, m)), at, r, np.empty((6, m)))
+        _system_t_into(nodes[b], np.empty((m, m)), np.empty((m, m)), at, r, np.empty((6, m)))
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
