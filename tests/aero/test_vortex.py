@@ -234,7 +234,7 @@ def test_vortex_model_agrees_with_stored_xfoil_naca_grid() -> None:
     # as cl_pressure (measured max |dcl_pressure| 7e-5, XFOIL prints 4 decimals); the lift
     # from the circulation within 0.0012 and cm within 5e-5
     from morphq.aero import make_model
-    from morphq.config import AeroConfig
+    from morphq.aero.config import AeroConfig
 
     ref = np.loadtxt(DATA / "xfoil699_naca4_inviscid_160.csv", delimiter=",", skiprows=1)
     c = make_model(AeroConfig(model="vortex")).coefficients(ref[:, :4])
