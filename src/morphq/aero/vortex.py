@@ -470,8 +470,9 @@ def _solve_range(
 
     Psi_0 is eliminated before the factorisation by subtracting node 0's equation from the
     other stream-function equations (not from a sharp edge's bisector row, which has no
-    Psi_0), which leaves n equations in n unknowns (an LU of n, not n + 1). out[:, n] is
-    left for the caller (gamma_n = -gamma_0).
+    Psi_0), which leaves n equations in n unknowns (an LU of n, not n + 1), factorised in
+    place as the sub-matrix of rows 1..n and columns 0..n-1 (leading dimension n + 1).
+    out[:, n] is left for the caller (gamma_n = -gamma_0).
     """
     m = nodes.shape[1]
     n = m - 1
@@ -480,31 +481,27 @@ def _solve_range(
     ang = np.empty((m, m))
     rhs = np.empty((2, m))
     work = np.empty((6, m))
-    red = np.empty((n, n))
-    rr = np.empty((2, n))
     ipiv = np.empty(n, dtype=np.int32)
+    sub = at[:, 1:]  # the reduced matrix in place: rows 1..n of the equations, lda = m
+    sub_rhs = rhs[:, 1:]
     for b in range(lo, hi):
         _system_t_into(nodes[b], lr, ang, at, rhs, work)
-        last = n if at[n, n] == 0.0 else n + 1  # a bisector row (sharp edge) is kept as is
+        keep = n if at[n, n] == 0.0 else m  # a bisector row (sharp edge) has no Psi_0
         for j in range(n):
             c0 = at[j, 0]
-            for i in range(n):
-                red[j, i] = at[j, i + 1] - c0
-            if last == n:
-                red[j, n - 1] = at[j, n]
+            for i in range(1, keep):
+                at[j, i] -= c0
         for k in range(2):
             r0 = rhs[k, 0]
-            for i in range(n):
-                rr[k, i] = rhs[k, i + 1] - r0
-            if last == n:
-                rr[k, n - 1] = rhs[k, n]
+            for i in range(1, keep):
+                rhs[k, i] -= r0
         if _HAVE_DGESV:
-            _dgesv(_KIND_DOUBLE, n, 2, red.ctypes, n, ipiv.ctypes, rr.ctypes, n)
+            _dgesv(_KIND_DOUBLE, n, 2, sub.ctypes, m, ipiv.ctypes, sub_rhs.ctypes, m)
             for i in range(n):
-                out[b, i, 0] = rr[0, i]
-                out[b, i, 1] = rr[1, i]
+                out[b, i, 0] = rhs[0, i + 1]
+                out[b, i, 1] = rhs[1, i + 1]
         else:
-            out[b, :n] = np.linalg.solve(red.T, rr.T.copy())
+            out[b, :n] = np.linalg.solve(at[:n, 1:].T, rhs[:, 1:].T.copy())
         out[b, n, 0] = np.nan
         out[b, n, 1] = np.nan
 
