@@ -708,8 +708,8 @@ def solve_vortex(
     --------
     >>> from morphq.aero.naca import naca4_coordinates
     >>> s = solve_vortex(naca4_coordinates(12, 0, 40, panels=160), [0.0, 4.0])
-    >>> round(float(s.cl[0]), 6), round(float(s.cl[1]), 3)
-    (0.0, 0.483)
+    >>> abs(float(s.cl[0])) < 1e-12, round(float(s.cl[1]), 3)
+    (True, 0.483)
     """
     x = np.asarray(nodes, dtype=np.float64)
     alpha_deg = np.atleast_1d(np.asarray(incidence_deg, dtype=np.float64))
