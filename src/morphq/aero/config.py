@@ -29,21 +29,21 @@ PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
     "incidence": (-30.0, 30.0, False),
 }
 
-AeroModelName = Literal["doublet", "xfoil", "neuralfoil"]
+AeroModelName = Literal["doublet", "vortex", "xfoil", "neuralfoil"]
 
 
 @dataclass(frozen=True, kw_only=True)
 class AeroConfig:
     """The aerodynamic model that computes the coefficients (the environment)."""
 
-    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method), "xfoil", "neuralfoil"
+    model: AeroModelName = "doublet"  # "doublet" (the paper's), "vortex", "xfoil", "neuralfoil"
     panels: int = 160  # number of surface panels, >= 20
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
     reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
     mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
 
     def __post_init__(self) -> None:
-        check_choice("aero.model", self.model, ("doublet", "xfoil", "neuralfoil"))
+        check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
         check_int("aero.panels", self.panels, 20, 2000)
         if not isinstance(self.closed_trailing_edge, bool):
             raise TypeError(

@@ -3,10 +3,13 @@
 The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
 chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``),
 resplined and repanelled to ``--panels`` nodes (:func:`morphq.aero.repanel.repanel`) unless
-``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet panel method (default),
-XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd) or NeuralFoil
-(``--model neuralfoil --re RE [--mach M]``: viscous, adds cd and NeuralFoil's confidence). The result
-is :func:`morphq.aero.model.section_polar`.
+``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet
+panel method (the paper's; the default for NACA sections), the linear-strength vortex method
+(``--model vortex``; the default for ``--coords``, since it is right on arbitrary shapes), XFOIL
+(``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd) or NeuralFoil
+(``--model neuralfoil --re RE [--mach M]``: viscous, adds cd and NeuralFoil's confidence). The
+result is :func:`morphq.aero.model.section_polar`. A doublet answer on coordinates outside its
+validated range prints one warning line on stderr (:mod:`morphq.aero.validity`).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import json
 import math
 import re
 import sys
+import warnings
 from typing import Any
 
 __all__ = ["parse_alpha", "register", "run"]
@@ -26,7 +30,8 @@ examples:
   morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
   morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
   morphq aero --thickness 12 --camber 2 --alpha -4:8:2 --model neuralfoil --re 1e6
-  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     repanelled to 160 panels
+  morphq aero --thickness 12 --camber 4 --alpha 4 --model vortex
+  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     vortex method, 160 panels
   morphq aero --coords naca2412.dat --no-repanel                 the file's own points
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
@@ -115,7 +120,13 @@ def register(subparsers: Any) -> None:
         metavar="DEG|START:STOP[:STEP]",
         help="angle of attack, degrees; repeatable (default 2)",
     )
-    p.add_argument("--model", choices=("doublet", "xfoil", "neuralfoil"), default="doublet")
+    p.add_argument(
+        "--model",
+        choices=("doublet", "vortex", "xfoil", "neuralfoil"),
+        help="doublet (the paper's panel method; default for NACA sections), vortex "
+        "(linear-strength vortex, XFOIL's inviscid method; default with --coords), xfoil "
+        "or neuralfoil (viscous, needs --re)",
+    )
     p.add_argument(
         "--reynolds",
         "--re",
@@ -142,8 +153,10 @@ def _fmt(x: float, width: int, decimals: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq aero``."""
+    from morphq.aero.config import AeroModelName
     from morphq.aero.coords import read_coordinates
     from morphq.aero.model import section_polar
+    from morphq.aero.validity import AeroAccuracyWarning
     from morphq.experiment.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
@@ -162,27 +175,35 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
     elif args.no_repanel:
         raise ValueError("--no-repanel applies to --coords files only")
-    if args.model == "neuralfoil" and args.reynolds <= 0:
+    model: AeroModelName = args.model or ("vortex" if args.coords is not None else "doublet")
+    if model == "neuralfoil" and args.reynolds <= 0:
         raise ValueError(f"--model neuralfoil is viscous: give --re RE > 0 (got {args.reynolds:g})")
-    if args.model == "neuralfoil" and args.plot:
+    if model == "neuralfoil" and args.plot:
         raise ValueError("--plot draws Cp, which NeuralFoil does not give (use another --model)")
     config = AeroConfig(
-        model=args.model,
+        model=model,
         panels=160 if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
         mach=args.mach,
     )
     repanelled: bool | None = None
-    if args.coords is not None:
-        airfoil = read_coordinates(args.coords)
-        if not args.no_repanel:
-            airfoil = airfoil.repanel(config.panels)
-        repanelled = airfoil.repanelled
-        polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
-    else:
-        section = (args.thickness, args.camber, args.camber_pos)
-        polar = section_polar(alphas, config, section=section)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AeroAccuracyWarning)
+        if args.coords is not None:
+            airfoil = read_coordinates(args.coords)
+            if not args.no_repanel:
+                airfoil = airfoil.repanel(config.panels)
+            repanelled = airfoil.repanelled
+            polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
+        else:
+            section = (args.thickness, args.camber, args.camber_pos)
+            polar = section_polar(alphas, config, section=section)
+    for w in caught:
+        if issubclass(w.category, AeroAccuracyWarning):
+            print(f"morphq aero: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if args.plot:
         from morphq.plotting.aero import plot_section
 
