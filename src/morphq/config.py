@@ -157,11 +157,72 @@ class GoalConfig:
     coefficient: Coefficient = "cl"  # "cl" (lift) or "cm" (pitching moment about c/4)
     target: float = 0.3  # goal value g of the coefficient
     initial_range: float = 0.025  # goal range gr_1 of level 1; pseudogoals have |c - g| <= gr
+    # A requirement on a second coefficient (docs/theory.md, "Requirement vectors"): "" for
+    # none (the paper), else the distance to the requirement is
+    # sqrt((c1 - target)**2 + (second_weight * (c2 - second_target))**2), in c1's units.
+    second_coefficient: Literal["", "cl", "cm"] = ""  # "", or the other of "cl" and "cm"
+    second_target: float = 0.0  # goal value of the second coefficient
+    second_weight: float = 1.0  # scale of the second coefficient into the first's units, > 0
+    # A set of requirements learned into one run directory (`morphq learn --goals`): empty
+    # for one goal (the paper), else one target per goal (and second_targets beside them
+    # when a second coefficient is required); `target` and `second_target` are then unused.
+    targets: tuple[float, ...] = ()  # goal values of the first coefficient, one per goal
+    second_targets: tuple[float, ...] = ()  # goal values of the second coefficient, or empty
 
     def __post_init__(self) -> None:
         _check_choice("goal.coefficient", self.coefficient, ("cl", "cm"))
         check_range("goal.target", self.target)
         check_range("goal.initial_range", self.initial_range, 0.0, None, low_open=True)
+        _check_choice("goal.second_coefficient", self.second_coefficient, ("", "cl", "cm"))
+        if self.second_coefficient == self.coefficient:
+            raise ValueError(
+                f"goal.second_coefficient must differ from goal.coefficient "
+                f"({self.coefficient!r}), got {self.second_coefficient!r}"
+            )
+        check_range("goal.second_target", self.second_target)
+        check_range("goal.second_weight", self.second_weight, 0.0, None, low_open=True)
+        for name in ("targets", "second_targets"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+            for i, v in enumerate(getattr(self, name)):
+                check_range(f"goal.{name}[{i}]", v)
+        if self.second_targets and not self.second_coefficient:
+            raise ValueError("goal.second_targets needs goal.second_coefficient ('cl' or 'cm')")
+        if (
+            self.second_coefficient
+            and self.targets
+            and (len(self.second_targets) != len(self.targets))
+        ):
+            raise ValueError(
+                f"goal.second_targets must give one value per goal.targets entry "
+                f"({len(self.targets)}), got {len(self.second_targets)}"
+            )
+        pairs = list(
+            zip(self.targets, self.second_targets or [0.0] * len(self.targets), strict=True)
+        )
+        if len(set(pairs)) != len(pairs):
+            raise ValueError("goal.targets must not repeat a requirement")
+
+    @property
+    def requirement(self) -> dict[str, float]:
+        """The single goal's requirement, e.g. ``{"cl": 0.3}`` or ``{"cl": 0.5, "cm": -0.05}``."""
+        out: dict[str, float] = {self.coefficient: float(self.target)}
+        if self.second_coefficient:
+            out[self.second_coefficient] = float(self.second_target)
+        return out
+
+    def requirements(self) -> tuple[dict[str, float], ...]:
+        """Every requirement of a goal set (``targets``), or the single one."""
+        if not self.targets:
+            return (self.requirement,)
+        out: list[dict[str, float]] = []
+        for i, t in enumerate(self.targets):
+            req: dict[str, float] = {self.coefficient: float(t)}
+            if self.second_coefficient:
+                req[self.second_coefficient] = float(self.second_targets[i])
+            out.append(req)
+        return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -170,11 +231,21 @@ class GridConfig:
 
     method: Generator = "halton"  # halton, scrambled_halton, sobol, random or lattice
     nodes: tuple[int, ...] = (181, 359, 2003)  # nodes v_j of each level, one per level
+    # "region" (the paper): level j's generator scaled into R_j; "domain": the first v_j
+    # points of one sequence over D that fall in R_j (so that runs for nearby goals share
+    # their nodes and aerodynamic evaluations; morphq.grids.domain_nodes)
+    placement: Literal["region", "domain"] = "region"
 
     def __post_init__(self) -> None:
         _check_choice(
             "grid.method", self.method, ("halton", "scrambled_halton", "sobol", "random", "lattice")
         )
+        _check_choice("grid.placement", self.placement, ("region", "domain"))
+        if self.placement == "domain" and self.method == "lattice":
+            raise ValueError(
+                "grid.placement = 'domain' needs a sequence generator (halton, "
+                "scrambled_halton, sobol or random), got grid.method = 'lattice'"
+            )
         if len(self.nodes) == 0:
             raise ValueError("grid.nodes must list the node count of every level, got []")
         for n in self.nodes:
@@ -482,6 +553,18 @@ def config_from_dict(
     return ExperimentConfig(**fields)
 
 
+#: Keys left out of :func:`config_to_dict` while they hold their default (added after runs
+#: had been written; an older run's configuration reads back the same).
+_OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
+    ("grid.placement", "region"),
+    ("goal.second_coefficient", ""),
+    ("goal.second_target", 0.0),
+    ("goal.second_weight", 1.0),
+    ("goal.targets", []),
+    ("goal.second_targets", []),
+)
+
+
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
@@ -497,6 +580,12 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     for section in _SECTIONS:
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
+    for key, default in _OPTIONAL_DEFAULTS:
+        section, name = key.split(".")
+        if out[section][name] == default:
+            # new keys with their default are left out, so that the paper's configuration
+            # serialises exactly as before they existed
+            del out[section][name]
     if config.problem.kind == "airfoil":
         # the default is left out, so that an airfoil configuration serialises (config.toml,
         # summary.json, checkpoints, study reuse checks) exactly as before the field existed

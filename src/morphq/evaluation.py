@@ -31,7 +31,8 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -219,6 +220,69 @@ class HierarchicalController:
                 deep = self._ok[j] & ~final & self._deep[j + 1][self._handover[j][end]]
             self._chain[j] = ok
             self._deep[j] = deep
+
+    @classmethod
+    def from_run(
+        cls, run_dir: str | Path, goal: float | Mapping[str, float] | None = None
+    ) -> HierarchicalController:
+        """The controller a run directory learned (``morphq learn``).
+
+        Parameters
+        ----------
+        run_dir : str or Path
+            A finished run directory, or a goal set's (``morphq learn --goals``).
+        goal : float or mapping, optional
+            For a goal set: the learned requirement whose controller to build (``0.45`` or
+            ``{"cl": 0.45}``, matched to 1e-9). Not needed for a single goal's run.
+
+        Raises
+        ------
+        FileNotFoundError, ValueError
+            For a directory that is not a finished run, or a goal set without ``goal`` or
+            whose goals do not include it (the message lists them).
+        """
+        import json
+
+        from morphq.runio import load_run
+
+        run = Path(run_dir)
+        summary = run / "summary.json"
+        if summary.is_file():
+            try:
+                doc = json.loads(summary.read_text(encoding="utf-8"))
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{str(summary)!r} is not valid JSON: {exc}") from None
+            if doc.get("kind") == "goal_set":
+                if goal is None:
+                    raise ValueError(
+                        f"{str(run)!r} holds a goal set: pass goal= one of its "
+                        f"{len(doc['goals'])} learned requirements"
+                    )
+                want = dict(goal) if isinstance(goal, Mapping) else {doc["requirement"][0]: goal}
+                for entry in doc["goals"]:
+                    req = entry["requirement"]
+                    if set(req) == set(want) and all(
+                        abs(float(req[k]) - float(want[k])) <= 1e-9 for k in req
+                    ):
+                        return cls.from_run(run / str(entry["dir"]))
+                shown = ", ".join(str(e["requirement"]) for e in doc["goals"][:5])
+                raise ValueError(
+                    f"goal {want} was not learned in {str(run)!r} (learned: {shown}"
+                    f"{', ...' if len(doc['goals']) > 5 else ''})"
+                )
+        data = load_run(run)
+        config = data.config
+        ranges = config.goal_ranges()
+        m = len(data.levels)
+        steps = [config.level_learning(j).max_steps for j in range(1, m + 1)]
+        return cls(
+            data.levels,
+            config.problem.lower,
+            config.problem.upper,
+            config.goal.target,
+            ranges[m - 1],
+            steps[0] if len(set(steps)) == 1 else steps,
+        )
 
     @property
     def node_success(self) -> NDArray[np.bool_]:

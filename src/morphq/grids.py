@@ -579,3 +579,64 @@ def coverage(
         ideal_spacing=float(n ** (-1.0 / ndim)),
         duplicates=int(dup),
     )
+
+
+def domain_nodes(
+    method: Method,
+    n: int,
+    region: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    seed: np.random.Generator | int | None = None,
+) -> NDArray[np.float64]:
+    """The first n points of one sequence over the domain D that fall in a region of it.
+
+    Parameters
+    ----------
+    method : {"halton", "scrambled_halton", "sobol", "random"}
+        The generator over D (the lattice cannot be used: it is no sequence).
+    n : int
+        Number of nodes, >= 2.
+    region : array_like, shape (2, N)
+        The region's lower and upper bounds, inside D (closed).
+    lower, upper : array_like, shape (N,)
+        The domain D.
+    seed : int, numpy.random.Generator or None
+        As for :func:`sample_nodes`; a Generator is not consumed (a copy of it is used), so the
+        same generator state gives the same sequence whatever the region.
+
+    Returns
+    -------
+    ndarray, shape (n, N)
+        The points of ``sample_nodes(method, K, lower, upper, seed=seed)`` that lie in the
+        region, in sequence order, for the smallest K that yields n of them.
+
+    Notes
+    -----
+    ``grid.placement = "domain"`` (ours, not the paper's). The points of a low-discrepancy
+    sequence that fall in a sub-box are themselves equidistributed in it, so the node set is
+    as even as the generator scaled into the region; but two regions that overlap share the
+    points of their overlap, so runs for nearby goals (whose regions overlap) evaluate the
+    aerodynamic model once for the nodes they share.
+    """
+    import copy
+
+    if method == "lattice":
+        raise ValueError("domain_nodes needs a sequence generator, got method 'lattice'")
+    lo, hi = check_box(lower, upper)
+    box = np.asarray(region, dtype=np.float64)
+    if box.shape != (2, lo.size):
+        raise ValueError(f"region must have shape (2, {lo.size}), got {box.shape}")
+    n = check_int("n", n, 2, None)
+    fraction = float(np.prod((box[1] - box[0]) / (hi - lo)))
+    if not fraction > 0:
+        raise ValueError(f"region must have a positive extent on every axis, got {box.tolist()}")
+    total = max(2 * n, math.ceil(1.3 * n / fraction) + 16)
+    while True:
+        gen = copy.deepcopy(seed) if isinstance(seed, np.random.Generator) else seed
+        points = sample_nodes(method, total, lo, hi, seed=gen)
+        inside = np.all((points >= box[0]) & (points <= box[1]), axis=1)
+        if np.count_nonzero(inside) >= n:
+            return points[inside][:n]
+        total *= 2

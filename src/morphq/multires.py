@@ -404,6 +404,10 @@ def _coefficients(
     coeffs = aero.coefficients(params)
     name = config.goal.coefficient
     raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
+    if config.goal.second_coefficient:  # a requirement vector (morphq.requirements)
+        from morphq.requirements import requirement_values
+
+        raw = requirement_values(coeffs, config.goal)
     bad = np.flatnonzero(~np.isfinite(raw))
     if bad.size:  # e.g. viscous XFOIL points that did not converge
         i = int(bad[0])
@@ -431,9 +435,16 @@ def _build_level(
 
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
-    nodes = sample_nodes(
-        config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
-    )
+    if config.grid.placement == "domain" and level > 1:
+        from morphq.grids import domain_nodes
+
+        nodes = domain_nodes(
+            config.grid.method, config.grid.nodes[level - 1], region, lower, upper, seed=node_rng
+        )
+    else:
+        nodes = sample_nodes(
+            config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
+        )
     if objective is None:
         values, evals = _coefficients(aero, nodes, config)
     else:

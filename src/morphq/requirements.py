@@ -1,0 +1,128 @@
+"""Aerodynamic requirements: one coefficient's value (the paper), or cl and cm together.
+
+A *requirement* is a mapping from coefficient names to values, ``{"cl": 0.45}`` or the trim
+requirement ``{"cl": 0.5, "cm": -0.05}``. Eq. (10) of Lampton, Valasek & Kumar (2011) rewards
+a move by how much closer it brings the coefficient to its goal, ``|g - c(s)| - |g - c(s')|``.
+For a requirement vector the distance generalises to
+
+    d(s) = sqrt((c1(s) - g1)**2 + (w * (c2(s) - g2))**2),
+
+with the weight w converting the second coefficient into the first one's units (so that the
+goal range gr keeps its meaning: a pseudogoal has d <= gr), and the reward is
+``r = d(s) - d(s')``; with one coefficient d = |c1 - g1| and this is eq. (10) itself
+(docs/theory.md, "Requirement vectors").
+
+The learner (:mod:`morphq.multires`) works on one value per node and a target g. A requirement
+vector is handed to it unchanged in form: the node value is ``g1 + d(s)``, so that
+``|g1 - value| = d(s)``, the pseudogoals are ``d <= gr`` and eq. (10) on these values is the
+reward above. The paper's configuration (one coefficient) never takes this path: its node
+values are the coefficient itself, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "COEFFICIENTS",
+    "parse_requirement",
+    "requirement_distance",
+    "requirement_values",
+]
+
+#: The coefficients a requirement may name.
+COEFFICIENTS: tuple[str, ...] = ("cl", "cm")
+
+
+def requirement_distance(
+    cl: ArrayLike,
+    cm: ArrayLike,
+    requirement: Mapping[str, float],
+    *,
+    first: str = "cl",
+    weight: float = 1.0,
+) -> NDArray[np.float64]:
+    """Distance of coefficients to a requirement, in the first coefficient's units.
+
+    Parameters
+    ----------
+    cl, cm : array_like, shape (n,)
+        Lift and pitching-moment coefficients.
+    requirement : mapping
+        ``{name: value}`` for one or two of ``"cl"``, ``"cm"``.
+    first : {"cl", "cm"}
+        The requirement's first coefficient (the learned goal's ``goal.coefficient``); the
+        other one, if required, is scaled by ``weight``.
+    weight : float
+        Scale of the second coefficient into the first's units, > 0.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``|c1 - g1|`` for one coefficient, ``hypot(c1 - g1, weight * (c2 - g2))`` for two.
+    """
+    coeffs = {"cl": np.asarray(cl, dtype=np.float64), "cm": np.asarray(cm, dtype=np.float64)}
+    d1 = np.abs(coeffs[first] - float(requirement[first]))
+    others = [k for k in requirement if k != first]
+    if not others:
+        return d1
+    (second,) = others
+    out: NDArray[np.float64] = np.hypot(d1, weight * (coeffs[second] - float(requirement[second])))
+    return out
+
+
+def requirement_values(coeffs: Any, goal: Any) -> NDArray[np.float64]:
+    """Node values handed to the learner for a requirement vector: ``g1 + d`` (module docstring).
+
+    Parameters
+    ----------
+    coeffs : Coefficients
+        With ``.cl`` and ``.cm`` arrays, shape (n,).
+    goal : GoalConfig
+        With ``coefficient``, ``target``, ``second_coefficient``, ``second_target`` and
+        ``second_weight``.
+    """
+    d = requirement_distance(
+        coeffs.cl,
+        coeffs.cm,
+        goal.requirement,
+        first=goal.coefficient,
+        weight=goal.second_weight,
+    )
+    out: NDArray[np.float64] = float(goal.target) + d
+    return out
+
+
+def parse_requirement(text: str, *, option: str = "--goal") -> dict[str, float]:
+    """Parse ``"cl=0.45"`` or ``"cl=0.5,cm=-0.05"`` into a requirement.
+
+    Raises
+    ------
+    ValueError
+        For an unknown coefficient name, a repeated one, or a value that is not a finite number.
+    """
+    out: dict[str, float] = {}
+    for item in str(text).split(","):
+        key, sep, raw = item.partition("=")
+        key = key.strip().lower()
+        if not sep or not key:
+            raise ValueError(f"{option} takes NAME=VALUE items such as cl=0.45, got {text!r}")
+        if key not in COEFFICIENTS:
+            raise ValueError(
+                f"{option}: unknown coefficient {key!r}; allowed: {', '.join(COEFFICIENTS)}"
+            )
+        if key in out:
+            raise ValueError(f"{option}: {key} given twice in {text!r}")
+        try:
+            value = float(raw)
+        except ValueError:
+            raise ValueError(f"{option}: {key} must be a number, got {raw.strip()!r}") from None
+        if not math.isfinite(value):
+            raise ValueError(f"{option}: {key} must be a finite number, got {raw.strip()!r}")
+        out[key] = value
+    return out
