@@ -627,6 +627,11 @@ def _control_from(
         s0 = int(goal.nearest(0, x[None, :])[0])
         for j, node, kind in ctl.walk(goal, s0, req, search=search):
             lev = goal.levels[j]
+            if np.array_equal(lev.nodes[node], states[-1]):
+                # the same shape (a hand-over to a node that coincides, or a start on a
+                # node): no move; the entry now belongs to the finer level
+                levels[-1] = j + 1
+                continue
             states.append(lev.nodes[node])
             levels.append(j + 1)
             kinds.append(kind)
@@ -752,3 +757,159 @@ def fly(
         target_cl=tcl,
         target_cm=tcm,
     )
+
+
+def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """Read a flight schedule: a CSV with header ``segment,cl[,cm]`` or a TOML file.
+
+    CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique). TOML:
+    an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and an optional ``name``).
+
+    Parameters
+    ----------
+    path : str or Path
+    names : sequence of str, optional
+        The coefficients the run learned; every segment must give exactly these.
+
+    Returns
+    -------
+    list of dict
+        ``{"segment": label, "requirement": {"cl": ...}}`` per segment.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        For another suffix than .csv or .toml, a bad header, an unknown or missing coefficient,
+        a value that is not a finite number, a repeated label or no segment at all (naming the
+        line or table).
+    """
+    import csv
+    import tomllib
+
+    from morphq.requirements import COEFFICIENTS
+
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"schedule file {str(p)!r} not found")
+    suffix = p.suffix.lower()
+    rows: list[tuple[str, dict[str, Any], str]] = []  # (label, values, where)
+    if suffix == ".csv":
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ValueError(f"schedule {str(p)!r} is not UTF-8 text") from None
+        reader = csv.reader(text.splitlines())
+        header = [h.strip().lower() for h in next(reader, [])]
+        if not header or header[0] != "segment" or len(header) < 2:
+            raise ValueError(
+                f"schedule {str(p)!r} must start with the header segment,cl (or segment,cl,cm, "
+                f"segment,cm), got {','.join(header) or 'an empty file'}"
+            )
+        bad = [h for h in header[1:] if h not in COEFFICIENTS]
+        if bad or len(set(header)) != len(header):
+            raise ValueError(
+                f"schedule {str(p)!r}: header columns after segment must be distinct names of "
+                f"{', '.join(COEFFICIENTS)}, got {','.join(header[1:])}"
+            )
+        for line, cells in enumerate(reader, start=2):
+            if not cells or all(not c.strip() for c in cells):
+                continue
+            if len(cells) != len(header):
+                raise ValueError(
+                    f"schedule {str(p)!r} line {line}: {len(cells)} values for the "
+                    f"{len(header)} columns {','.join(header)}"
+                )
+            rows.append(
+                (cells[0].strip(), dict(zip(header[1:], cells[1:], strict=True)), f"line {line}")
+            )
+    elif suffix == ".toml":
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"schedule {str(p)!r} is not valid TOML: {exc}") from None
+        unknown = sorted(set(data) - {"segment"})
+        segs = data.get("segment")
+        if unknown or not isinstance(segs, list):
+            raise ValueError(
+                f"schedule {str(p)!r} must hold an array of tables [[segment]] with cl and/or "
+                f"cm, got {', '.join(unknown) or 'no [[segment]]'}"
+            )
+        for k, seg in enumerate(segs, start=1):
+            if not isinstance(seg, dict):
+                raise ValueError(f"schedule {str(p)!r}: segment {k} is not a table")
+            extra = sorted(set(seg) - {"name", *COEFFICIENTS})
+            if extra:
+                raise ValueError(
+                    f"schedule {str(p)!r} segment {k}: unknown key(s) {', '.join(extra)}; "
+                    f"allowed: name, {', '.join(COEFFICIENTS)}"
+                )
+            label = str(seg.get("name", k))
+            rows.append((label, {c: seg[c] for c in COEFFICIENTS if c in seg}, f"segment {k}"))
+    else:
+        raise ValueError(
+            f"schedule {str(p)!r} must be a .csv (header segment,cl[,cm]) or a .toml file"
+        )
+    if not rows:
+        raise ValueError(f"schedule {str(p)!r} holds no segment")
+    out: list[dict[str, Any]] = []
+    seen: set[str] = set()
+    for label, values, where in rows:
+        if not label:
+            raise ValueError(f"schedule {str(p)!r} {where}: the segment label is empty")
+        if label in seen:
+            raise ValueError(f"schedule {str(p)!r} {where}: segment {label!r} repeats")
+        seen.add(label)
+        req: dict[str, float] = {}
+        for name, raw in values.items():
+            try:
+                if isinstance(raw, bool):
+                    raise ValueError
+                value = float(raw.strip() if isinstance(raw, str) else raw)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"schedule {str(p)!r} {where}: {name} must be a number, got {raw!r}"
+                ) from None
+            if not math.isfinite(value):
+                raise ValueError(f"schedule {str(p)!r} {where}: {name} must be finite, got {raw!r}")
+            req[name] = value
+        if names is not None and set(req) != set(names):
+            raise ValueError(
+                f"schedule {str(p)!r} {where}: the run learned requirements on "
+                f"{', '.join(names)}, the segment gives {', '.join(req) or 'none'}"
+            )
+        out.append({"segment": label, "requirement": req})
+    return out
+
+
+#: Columns of the path CSV written by ``morphq fly --csv`` (state axes after ``kind``).
+PATH_COLUMNS_HEAD: tuple[str, ...] = ("segment", "move", "level", "kind")
+PATH_COLUMNS_TAIL: tuple[str, ...] = ("cl", "cm", "target_cl", "target_cm", "reached")
+
+
+def flight_rows(flight: Flight, labels: Sequence[str] | None = None) -> list[list[Any]]:
+    """Rows of the path CSV (header first): one per shape of the whole flight."""
+    header = [*PATH_COLUMNS_HEAD, *flight.state_names, *PATH_COLUMNS_TAIL]
+    rows: list[list[Any]] = [header]
+    counts: dict[int, int] = {}
+    for i in range(flight.states.shape[0]):
+        k = int(flight.segment[i])
+        move = counts.get(k, 0 if k == 0 else 1)
+        counts[k] = move + 1
+        label = labels[k] if labels is not None else str(k + 1)
+        rows.append(
+            [
+                label,
+                move,
+                int(flight.level[i]),
+                flight.kinds[i],
+                *(f"{v:.10g}" for v in flight.states[i]),
+                f"{flight.cl[i]:.10g}",
+                f"{flight.cm[i]:.10g}",
+                "" if math.isnan(flight.target_cl[i]) else f"{flight.target_cl[i]:.10g}",
+                "" if math.isnan(flight.target_cm[i]) else f"{flight.target_cm[i]:.10g}",
+                int(flight.segments[k].reached),
+            ]
+        )
+    return rows

@@ -395,7 +395,7 @@ def learn_goals(
     n_workers = 1 if executor is None else max(1, jobs)
     if executor is None and jobs > 1:
         n_workers = jobs
-    chunks = _chunks(todo, 2 * n_workers if n_workers > 1 else 1) if todo else []
+    chunks = _chunks(todo, n_workers) if todo else []
     if executor is not None:
         futures = [executor.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
         for fut in cf.as_completed(futures):

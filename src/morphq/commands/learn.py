@@ -93,6 +93,32 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--list-configs", action="store_true", help="list the shipped configurations and exit"
     )
+    g = p.add_argument_group("a range of requirements (one controller per goal, docs/control.md)")
+    g.add_argument(
+        "--goals",
+        metavar="RANGE",
+        default=None,
+        help="learn every goal of START:STOP:STEP (stop included) or a comma list, e.g. "
+        "0.3:0.9:0.01, of the goal coefficient into one run directory (config key "
+        "goal.targets); for a requirement on cl and cm together give both, "
+        "cl=0.4:0.6:0.1;cm=-0.1:-0.04:0.02 (every pair; goal.second_weight scales cm)",
+    )
+    g.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="worker processes for --goals (default 1)"
+    )
+    g.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run --goals on a Dask cluster at ADDRESS (needs morphq[dask])",
+    )
+    g.add_argument(
+        "--placement",
+        choices=("domain", "region"),
+        default="domain",
+        help="node placement of a goal set's finer levels: domain (default; nearby goals "
+        "share nodes and evaluations) or region (the paper's, each goal its own nodes)",
+    )
     p.set_defaults(func=run)
 
 
@@ -274,6 +300,148 @@ def run(args: argparse.Namespace) -> int:
     if seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {seed}")
     config = load_config(args.config, args.overrides)
+    if args.goals is not None or config.goal.targets:
+        return _learn_goals(config, seed, args)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)
+
+
+def _parse_goals(
+    text: str, config: ExperimentConfig
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``--goals``: a range of the goal coefficient, or ``cl=...;cm=...`` (every pair)."""
+    from morphq.goalset import parse_goal_range
+    from morphq.requirements import COEFFICIENTS
+
+    if "=" not in text:
+        return parse_goal_range(text), ()
+    ranges: dict[str, tuple[float, ...]] = {}
+    for item in text.split(";"):
+        key, _, raw = item.partition("=")
+        key = key.strip().lower()
+        if key not in COEFFICIENTS or key in ranges:
+            raise ValueError(
+                f"--goals takes NAME=RANGE items for {' and '.join(COEFFICIENTS)}, separated by "
+                f"';', each name once, got {text!r}"
+            )
+        ranges[key] = parse_goal_range(raw, option=f"--goals {key}")
+    first = config.goal.coefficient
+    if first not in ranges:
+        raise ValueError(
+            f"--goals must give the goal coefficient goal.coefficient = {first!r}, got {text!r}"
+        )
+    others = [k for k in ranges if k != first]
+    if not others:
+        return ranges[first], ()
+    if config.goal.second_coefficient != others[0]:
+        raise ValueError(
+            f"--goals gives {others[0]} beside {first}: set goal.second_coefficient = "
+            f"{others[0]!r} (and goal.second_weight, its scale) with --set or in the config"
+        )
+    pairs = [(a, b) for a in ranges[first] for b in ranges[others[0]]]
+    return tuple(a for a, _ in pairs), tuple(b for _, b in pairs)
+
+
+def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
+    """``morphq learn --goals``: a controller per requirement, into one run directory."""
+    from morphq._validate import check_int
+    from morphq.goalset import goal_set_config, learn_goals
+
+    if args.resume is not None:
+        raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
+    jobs = check_int("--jobs", args.jobs, 1, 256)
+    if args.goals is not None:
+        targets, second = _parse_goals(args.goals, config)
+    else:
+        targets, second = config.goal.targets, config.goal.second_targets
+    config = goal_set_config(config, targets, second, placement=args.placement)
+    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output directory {str(out)!r} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not (out / "config.toml").is_file():
+        raise ValueError(f"output directory {str(out)!r} is not empty and holds no goal set")
+    if args.force and out.is_dir():  # only a goal set's own files: summary and goal dirs
+        import re
+        import shutil
+
+        for entry in out.iterdir():
+            if entry.is_dir() and re.fullmatch(r"goal_\d{3,}", entry.name):
+                shutil.rmtree(entry)
+        (out / "summary.json").unlink(missing_ok=True)
+    n = len(targets)
+    done = 0
+
+    def on_done(index: int, entry: dict[str, Any]) -> None:
+        nonlocal done
+        done += 1
+        if not args.quiet:
+            req = ", ".join(f"{k} = {v:g}" for k, v in entry["requirement"].items())
+            e2e = entry.get("end_to_end_success")
+            print(
+                f"[{done}/{n}] {req}: {entry['total_episodes']} episodes, end-to-end "
+                f"{_fmt(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError(
+                "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
+            ) from None
+        with Client(args.scheduler) as client:
+            result = learn_goals(
+                config,
+                seed,
+                jobs=jobs,
+                executor=client.get_executor(),
+                out=out.resolve(),
+                on_done=on_done,
+            )
+    else:
+        result = learn_goals(config, seed, jobs=jobs, out=out, on_done=on_done)
+    summary = result.summary
+    if args.json:
+        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+    if not args.quiet:
+        print(goal_set_table(summary), file=sys.stderr if args.json else sys.stdout)
+    print(
+        f"wrote {out}/summary.json, {out}/config.toml and {n} goal directories",
+        file=sys.stderr if args.json else sys.stdout,
+    )
+    return 0
+
+
+def goal_set_table(summary: dict[str, Any]) -> str:
+    """The table printed at the end of ``morphq learn --goals``: one row per goal, totals."""
+    names = summary["requirement"]
+    head = " ".join(f"{k:>8}" for k in names)
+    n_levels = max(len(g["levels"]) for g in summary["goals"])
+    eps = " ".join(f"{'ep l' + str(j + 1):>6}" for j in range(n_levels))
+    lines = [f"{head} {eps} {'end-to-end':>10} {'new evals':>9}"]
+    for g in summary["goals"]:
+        vals = " ".join(f"{g['requirement'][k]:>8.4g}" for k in names)
+        ep = " ".join(
+            f"{g['levels'][j]['episodes'] if j < len(g['levels']) else '-':>6}"
+            for j in range(n_levels)
+        )
+        lines.append(
+            f"{vals} {ep} {_fmt(g['end_to_end_success'], '.2%'):>10} {g['aero_evaluations']:>9}"
+        )
+    lines.append(
+        f"{summary['n_goals']} goals; end-to-end success min {_fmt(summary['end_to_end_min'], '.2%')}, "
+        f"mean {_fmt(summary['end_to_end_mean'], '.2%')}, 100 % for "
+        f"{summary['goals_with_full_success']} goals; final goal range "
+        f"+-{summary['final_goal_range']:g}"
+    )
+    lines.append(
+        f"aerodynamic evaluations: {summary['aero_evaluations']} for the set (shared cache), "
+        f"{summary['separate_runs_aero_evaluations']} for {summary['n_goals']} separate runs "
+        f"of the same nodes, {summary['region_placement_aero_evaluations']} for separate runs "
+        f"with the paper's node placement; {summary['wall_time_s']:.1f} s, "
+        f"{summary['jobs']} worker(s)"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,131 @@
+"""``morphq fly RUN --schedule FILE``: fly a sequence of requirements with a learned controller.
+
+Reads the schedule (CSV with header ``segment,cl[,cm]`` or TOML ``[[segment]]`` tables), morphs
+from each segment's end shape to the next requirement (:func:`morphq.control.fly`), prints a
+table per segment, writes the whole path as CSV (docs/control.md) and, with ``--animate``, an
+animation of the airfoil morphing (:mod:`morphq.plotting.morph`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_EPILOG = """\
+examples:
+  morphq fly runs/goals --schedule flight.csv
+  morphq fly runs/goals --schedule flight.csv --start t=12,m=1 --csv path.csv --animate out.gif
+
+flight.csv:
+  segment,cl
+  takeoff,0.85
+  climb,0.6
+  cruise,0.35
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``fly`` subcommand."""
+    p = subparsers.add_parser(
+        "fly",
+        help="fly a schedule of requirements, morphing from each segment's end to the next",
+        description=(
+            "Fly a schedule of aerodynamic requirements with the controller a run learned; "
+            "print a table per segment, write the path as CSV, optionally an animation."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("run_dir", metavar="RUN", help="a run directory (morphq learn [--goals])")
+    p.add_argument(
+        "--schedule", required=True, metavar="FILE", help="CSV (segment,cl[,cm]) or TOML"
+    )
+    p.add_argument(
+        "--start", default=None, help="start shape, e.g. t=12,m=1.0 (default: the centre of D)"
+    )
+    p.add_argument(
+        "--csv",
+        dest="csv_out",
+        default=None,
+        metavar="OUT",
+        help="where to write the path (default: FILE with suffix .path.csv)",
+    )
+    p.add_argument(
+        "--animate", default=None, metavar="FILE.gif|.mp4", help="write an animation (gif or mp4)"
+    )
+    p.add_argument("--fps", type=int, default=8, help="animation frames per second (default 8)")
+    p.add_argument(
+        "--frames-per-move", type=int, default=3, help="animation frames per move (default 3)"
+    )
+    p.add_argument(
+        "--frame",
+        default=None,
+        metavar="PNG",
+        help="also save the animation's last frame as a PNG (to look at it)",
+    )
+    p.add_argument("--no-search", action="store_true", help="learned policies only")
+    p.add_argument("-q", "--quiet", action="store_true", help="no per-segment tables")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``morphq fly`` with parsed arguments; return the exit status."""
+    from morphq._validate import check_int
+    from morphq.commands.control import format_path
+    from morphq.control import MorphController, flight_rows, fly, parse_start, read_schedule
+    from morphq.runio import atomic_write
+
+    check_int("--fps", args.fps, 1, 60)
+    check_int("--frames-per-move", args.frames_per_move, 1, 30)
+    anim_path = Path(args.animate) if args.animate else None
+    if anim_path is not None:
+        if anim_path.suffix.lower() not in (".gif", ".mp4"):
+            raise ValueError(f"--animate takes a .gif or .mp4 file name, got {args.animate!r}")
+        if anim_path.suffix.lower() == ".mp4":
+            import shutil
+
+            if shutil.which("ffmpeg") is None:
+                raise ValueError(
+                    f"--animate {args.animate!r}: writing .mp4 needs ffmpeg on the PATH, which "
+                    "is not installed; write a .gif instead (needs nothing extra)"
+                )
+        if not anim_path.parent.is_dir():
+            raise FileNotFoundError(f"--animate: directory {str(anim_path.parent)!r} not found")
+    if args.frame and anim_path is None:
+        raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+    ctl = MorphController.from_run(args.run_dir)
+    schedule = read_schedule(args.schedule, ctl.names)
+    start = None if args.start is None else parse_start(args.start, ctl.state_names)
+    flight = fly(ctl, [s["requirement"] for s in schedule], start, search=not args.no_search)
+    labels = [s["segment"] for s in schedule]
+    if not args.quiet:
+        for k, seg in enumerate(flight.segments):
+            req = ", ".join(f"{c} = {v:g}" for c, v in seg.requirement.items())
+            print(format_path(seg, f"segment {labels[k]}: {req}"))
+            print()
+    reached = int(flight.reached.sum())
+    print(
+        f"{reached} of {len(flight.segments)} requirements met within +-{ctl.tolerance:g}; "
+        f"{int(flight.moves.sum())} moves in all"
+    )
+    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(flight_rows(flight, labels))
+    with atomic_write(out) as handle:
+        handle.write(buf.getvalue().encode("utf-8"))
+    print(f"wrote {out}")
+    if anim_path is not None:
+        from morphq.plotting.morph import flight_animation, save_animation
+
+        anim = flight_animation(flight, ctl, labels=labels, frames_per_move=args.frames_per_move)
+        save_animation(anim, anim_path, fps=args.fps)
+        print(f"wrote {anim_path} ({len(anim)} frames)")
+        if args.frame:
+            anim.save_png(args.frame)
+            print(f"wrote {args.frame}")
+    return 0

@@ -1,0 +1,353 @@
+"""The animation of a flight: the airfoil morphing, its coefficients against the requirement,
+and the path on the node graph (``morphq fly --animate``).
+
+Three panels, one frame per shape of the flight (``frames_per_move`` in-between frames blend
+the geometry of two successive shapes):
+
+- **the section** at the current shape, drawn from the real NACA 4-digit geometry
+  (:func:`morphq.aero.naca.naca4_coordinates`) and rotated by its angle of attack, the free
+  stream arriving from the left; the previous shape of the segment is drawn faint;
+- **the node graph** of the learned goal in force: its levels' nodes (level 1 grey, finer
+  levels darker and smaller), level 1's neighbour edges, the path so far (policy moves solid,
+  hand-overs dashed, search moves dotted) and the current shape; for more than two state axes
+  the first two are shown;
+- **the coefficient trace**: cl (and cm, on a second axis, when it is required) at every
+  shape so far, with the requirement in force as a step line and its tolerance band.
+
+Frames are drawn by updating artists, not by redrawing axes, so a 5-segment flight of some
+60 moves renders in a few seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+__all__ = ["FlightAnimation", "flight_animation", "save_animation", "section_outline"]
+
+_LEVEL_COLOURS = ("#b0b0b0", "#5b8cc9", "#1f3f7a", "#0b1f3f")
+
+
+def section_outline(
+    state: dict[str, float], fixed: dict[str, float], panels: int = 100
+) -> NDArray[np.float64]:
+    """The section outline (x, z) in chord units, rotated by the angle of attack about c/4.
+
+    ``state`` and ``fixed`` give thickness, camber, camber_pos and incidence (% chord, deg).
+    """
+    from morphq.aero.naca import naca4_coordinates
+
+    p = {**fixed, **state}
+    xy = naca4_coordinates(p["thickness"], p["camber"], p["camber_pos"], panels=panels)
+    a = -math.radians(p["incidence"])  # nose up: rotate clockwise in the (x, z) plane
+    x, z = xy[:, 0] - 0.25, xy[:, 1]
+    out: NDArray[np.float64] = np.stack(
+        [0.25 + x * math.cos(a) - z * math.sin(a), x * math.sin(a) + z * math.cos(a)], axis=1
+    )
+    return out
+
+
+def flight_animation(
+    flight: Any,
+    controller: Any,
+    *,
+    labels: Sequence[str] | None = None,
+    frames_per_move: int = 3,
+    figsize: tuple[float, float] = (10.0, 6.0),
+    dpi: int = 80,
+) -> FlightAnimation:
+    """Build the animation of a :class:`morphq.control.Flight`.
+
+    Parameters
+    ----------
+    flight : Flight
+    controller : MorphController
+        The controller that flew it (for the node graphs and the fixed parameters).
+    labels : sequence of str, optional
+        Segment labels (default 1, 2, ...).
+    frames_per_move : int
+        Frames per move (>= 1); the in-between frames blend the outline.
+    figsize, dpi
+        Figure size (inches) and resolution.
+
+    Returns
+    -------
+    FlightAnimation
+        Its frames; ``.save(path, fps)`` writes a .gif or .mp4, ``.render(k)`` draws frame k.
+    """
+    names = list(flight.state_names)
+    problem = controller.config.problem
+    fixed = {
+        k: float(getattr(problem, k)) for k in ("thickness", "camber", "camber_pos", "incidence")
+    }
+    m = flight.states.shape[0]
+    labels = (
+        list(labels) if labels is not None else [str(k + 1) for k in range(len(flight.segments))]
+    )
+    seg_goal = [controller.nearest_goal(s.requirement) for s in flight.segments]
+    outlines = [section_outline(dict(zip(names, row, strict=True)), fixed) for row in flight.states]
+    required_cm = bool(np.any(np.isfinite(flight.target_cm)))
+    required_cl = bool(np.any(np.isfinite(flight.target_cl)))
+
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.0], width_ratios=[1.3, 1.0])
+    ax_sec = fig.add_subplot(grid[0, 0])
+    ax_graph = fig.add_subplot(grid[:, 1])
+    ax_tr = fig.add_subplot(grid[1, 0])
+
+    # section panel
+    ax_sec.set_xlim(-0.08, 1.08)
+    ax_sec.set_ylim(-0.22, 0.22)
+    ax_sec.set_aspect("equal")
+    ax_sec.set_xlabel("x / c")
+    ax_sec.set_ylabel("z / c")
+    ax_sec.annotate(
+        "", xy=(-0.02, 0.15), xytext=(-0.07, 0.15), arrowprops={"arrowstyle": "->", "color": "0.4"}
+    )
+    ax_sec.text(-0.07, 0.175, "V", color="0.4", fontsize=8)
+    (prev_line,) = ax_sec.plot([], [], color="0.75", lw=1.0)
+    (sec_line,) = ax_sec.plot([], [], color="#1f3f7a", lw=1.8)
+    sec_fill = ax_sec.fill([0, 0], [0, 0], color="#5b8cc9", alpha=0.25)[0]
+    title = ax_sec.set_title("", fontsize=9, loc="left")
+
+    # graph panel
+    i0, i1 = 0, 1 if len(names) > 1 else 0
+    lo, hi = controller.lower, controller.upper
+    ax_graph.set_xlim(lo[i0], hi[i0])
+    if len(names) > 1:
+        ax_graph.set_ylim(lo[i1], hi[i1])
+    ax_graph.set_xlabel(f"{names[i0]} (% chord)" if names[i0] != "incidence" else "incidence (deg)")
+    if len(names) > 1:
+        ax_graph.set_ylabel(
+            f"{names[i1]} (% chord)" if names[i1] != "incidence" else "incidence (deg)"
+        )
+    graph_artists: list[Any] = []
+
+    def draw_graph(gi: int) -> None:
+        for a in graph_artists:
+            a.remove()
+        graph_artists.clear()
+        goal = controller.goals[gi]
+        lev1 = goal.levels[0]
+        segs = []
+        for s in range(lev1.nodes.shape[0]):
+            for t in lev1.neighbors[s]:
+                if t > s:
+                    segs.append([lev1.nodes[s, [i0, i1]], lev1.nodes[t, [i0, i1]]])
+        from matplotlib.collections import LineCollection
+
+        lc = LineCollection(segs, colors="0.88", linewidths=0.5, zorder=0)
+        ax_graph.add_collection(lc)
+        graph_artists.append(lc)
+        for j, lev in enumerate(goal.levels):
+            size = (10.0, 5.0, 2.5, 1.5)[min(j, 3)]
+            sc = ax_graph.scatter(
+                lev.nodes[:, i0],
+                lev.nodes[:, i1] if len(names) > 1 else np.zeros(lev.nodes.shape[0]),
+                s=size,
+                color=_LEVEL_COLOURS[min(j, 3)],
+                zorder=1 + j,
+                label=f"level {j + 1} ({lev.nodes.shape[0]} nodes)",
+            )
+            graph_artists.append(sc)
+        req = ", ".join(f"{k} = {v:g}" for k, v in goal.requirement.items())
+        graph_artists.append(
+            ax_graph.legend(loc="upper right", fontsize=7, title=f"learned {req}", title_fontsize=7)
+        )
+
+    xs = flight.states[:, i0]
+    ys = flight.states[:, i1] if len(names) > 1 else np.zeros(m)
+    (path_line,) = ax_graph.plot([], [], color="#d9480f", lw=1.4, zorder=10)
+    (cur_pt,) = ax_graph.plot([], [], "o", color="#d9480f", ms=7, mec="k", zorder=11)
+
+    # trace panel
+    idx = np.arange(m)
+    ax_tr.set_xlim(0, max(1, m - 1))
+    ax_tr.set_xlabel("move (whole flight)")
+    first = "cl" if required_cl or not required_cm else "cm"
+    val = flight.cl if first == "cl" else flight.cm
+    tgt = flight.target_cl if first == "cl" else flight.target_cm
+    tol = controller.tolerance
+    span = [np.nanmin([val.min(), np.nanmin(tgt)]), np.nanmax([val.max(), np.nanmax(tgt)])]
+    pad = 0.08 * (span[1] - span[0] + 1e-3)
+    ax_tr.set_ylim(span[0] - pad, span[1] + pad)
+    ax_tr.set_ylabel(first)
+    ax_tr.step(idx, tgt, where="post", color="k", lw=1.0, ls="--", label=f"required {first}")
+    ax_tr.fill_between(idx, tgt - tol, tgt + tol, step="post", color="k", alpha=0.12, lw=0)
+    (tr_line,) = ax_tr.plot([], [], "-o", color="#1f3f7a", ms=2.5, lw=1.2, label=first)
+    tr2_line = None
+    if required_cm and first == "cl":
+        ax_cm = ax_tr.twinx()
+        w = controller.weight
+        ax_cm.set_ylabel("cm")
+        cm_span = [
+            min(flight.cm.min(), np.nanmin(flight.target_cm)),
+            max(flight.cm.max(), np.nanmax(flight.target_cm)),
+        ]
+        cpad = 0.08 * (cm_span[1] - cm_span[0] + 1e-3)
+        ax_cm.set_ylim(cm_span[0] - cpad, cm_span[1] + cpad)
+        ax_cm.step(idx, flight.target_cm, where="post", color="#d9480f", lw=1.0, ls="--")
+        ax_cm.fill_between(
+            idx, flight.target_cm - tol / w, flight.target_cm + tol / w, step="post",
+            color="#d9480f", alpha=0.10, lw=0,
+        )  # fmt: skip
+        (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label="cm")
+    ax_tr.legend(loc="lower right", fontsize=7)
+
+    fpm = max(1, int(frames_per_move))
+    frames = [(0, 1.0)] + [(i, f / fpm) for i in range(1, m) for f in range(1, fpm + 1)]
+    dynamic = [prev_line, sec_line, sec_fill, path_line, cur_pt, tr_line, title]
+    if tr2_line is not None:
+        dynamic.append(tr2_line)
+    for a in dynamic:
+        a.set_animated(True)
+
+    def update(frame: int) -> int:
+        """Set the dynamic artists for ``frame``; return the learned goal shown on the graph."""
+        i, frac = frames[frame]
+        k = int(flight.segment[i])
+        prev = outlines[i - 1] if i > 0 else outlines[i]
+        shape = prev + frac * (outlines[i] - prev)
+        prev_line.set_data(prev[:, 0], prev[:, 1])
+        sec_line.set_data(shape[:, 0], shape[:, 1])
+        sec_fill.set_xy(shape)
+        done = i if frac >= 1.0 else i - 1
+        px = np.append(xs[: done + 1], xs[done] + frac * (xs[i] - xs[done]) if frac < 1 else [])
+        py = np.append(ys[: done + 1], ys[done] + frac * (ys[i] - ys[done]) if frac < 1 else [])
+        path_line.set_data(px, py)
+        cur_pt.set_data([px[-1]], [py[-1]])
+        tr_line.set_data(idx[: i + 1], val[: i + 1])
+        if tr2_line is not None:
+            tr2_line.set_data(idx[: i + 1], flight.cm[: i + 1])
+        st = ", ".join(f"{n} {v:.2f}" for n, v in zip(names, flight.states[i], strict=True))
+        req = ", ".join(f"{c} = {v:g}" for c, v in flight.segments[k].requirement.items())
+        mark = ""
+        if i == m - 1 or (i + 1 < m and flight.segment[i + 1] != k):
+            mark = "  reached" if flight.segments[k].reached else "  NOT reached"
+        title.set_text(
+            f"segment {labels[k]}: {req}   level {flight.level[i]} ({flight.kinds[i]}){mark}\n"
+            f"{st}   cl {flight.cl[i]:.4f}, cm {flight.cm[i]:.4f}"
+        )
+        return seg_goal[k]
+
+    return FlightAnimation(fig, frames, update, draw_graph, dynamic)
+
+
+class FlightAnimation:
+    """Frames of a flight animation, drawn by blitting (static panels drawn once per goal).
+
+    ``render(frame)`` draws one frame onto the figure's Agg canvas; :meth:`save` writes them
+    all through matplotlib's PillowWriter (.gif) or FFMpegWriter (.mp4).
+    """
+
+    def __init__(
+        self, fig: Figure, frames: list[tuple[int, float]], update: Any, draw_graph: Any,
+        dynamic: list[Any],
+    ) -> None:  # fmt: skip
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        self.fig = fig
+        self.frames = frames
+        self._update = update
+        self._draw_graph = draw_graph
+        self._dynamic = dynamic
+        self.canvas = FigureCanvasAgg(fig)
+        self._goal = -1
+        self._background: Any = None
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def render(self, frame: int) -> None:
+        """Draw frame ``frame`` (static parts are redrawn only when the learned goal changes)."""
+        goal = self._update(frame)
+        if goal != self._goal or self._background is None:
+            self._draw_graph(goal)
+            self.canvas.draw()  # lays the figure out (constrained) and draws the static parts
+            if self._background is None:
+                self.fig.set_layout_engine("none")  # keep that layout for every frame
+            self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+            self._goal = goal
+        self.canvas.restore_region(self._background)
+        for artist in self._dynamic:
+            self.fig.draw_artist(artist)
+
+    def rgba(self) -> bytes:
+        """The current frame's pixels (RGBA, row-major)."""
+        return bytes(self.canvas.buffer_rgba())
+
+    def save_png(self, path: str | Path) -> None:
+        """Save the current frame as a PNG (to look at it)."""
+        from PIL import Image
+
+        w, h = self.canvas.get_width_height()
+        Image.frombuffer("RGBA", (w, h), self.rgba(), "raw", "RGBA", 0, 1).save(str(path))
+
+    def save(self, path: str | Path, fps: int = 8) -> Path:
+        """Write every frame to ``path`` (.gif or .mp4); see :func:`save_animation`."""
+        return save_animation(self, path, fps=fps)
+
+
+def save_animation(anim: FlightAnimation, path: str | Path, fps: int = 8) -> Path:
+    """Write an animation to ``.gif`` (matplotlib's PillowWriter) or ``.mp4`` (FFMpegWriter).
+
+    The file is written to a temporary name and moved into place when complete.
+
+    Raises
+    ------
+    ValueError
+        For another suffix, or ``.mp4`` without ffmpeg on the PATH.
+    """
+    import shutil
+
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+    from PIL import Image
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ValueError(
+            f"--animate {str(p)!r}: writing .mp4 needs ffmpeg on the PATH, which is not "
+            "installed; write a .gif instead (needs nothing extra)"
+        )
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--animate takes a .gif or .mp4 file name, got {str(p)!r}")
+    fig = anim.fig
+    anim.render(0)  # lays the figure out before the writer reads its size
+    w, h = anim.canvas.get_width_height()
+    tmp = p.with_name(f".{p.stem}.part{p.suffix}")
+    try:
+        if suffix == ".gif":
+            writer: Any = PillowWriter(fps=fps)
+            writer.setup(fig, str(tmp), dpi=fig.dpi)
+
+            def frame_image() -> Any:
+                return Image.frombuffer("RGBA", (w, h), anim.rgba(), "raw", "RGBA", 0, 1)
+
+            # one palette for every frame, from the last one (which shows every colour used):
+            # remapping to it is ~30 times faster than quantising each frame on its own
+            anim.render(len(anim) - 1)
+            palette = frame_image().convert("RGB").quantize(128, Image.Quantize.FASTOCTREE)
+            for k in range(len(anim)):
+                anim.render(k)
+                rgb = frame_image().convert("RGB")
+                # PillowWriter.grab_frame appends each frame to _frames; finish() writes them
+                writer._frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+            writer.finish()
+        else:
+            writer = FFMpegWriter(fps=fps)
+            writer.frame_format = "rgba"
+            with writer.saving(fig, str(tmp), dpi=fig.dpi):
+                for k in range(len(anim)):
+                    anim.render(k)
+                    writer._proc.stdin.write(anim.rgba())
+        tmp.replace(p)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return p
