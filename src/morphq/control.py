@@ -424,7 +424,8 @@ class MorphController:
         t = self._targets
         d = np.abs(t[:, 0] - float(requirement[self.names[0]]))
         if len(self.names) > 1:
-            d = np.hypot(d, self.weight * (t[:, 1] - float(requirement[self.names[1]])))
+            e = self.weight * (t[:, 1] - float(requirement[self.names[1]]))
+            d = np.sqrt(d * d + e * e)
         return int(np.argmin(d))
 
     def distance(

@@ -64,7 +64,8 @@ def requirement_distance(
     Returns
     -------
     ndarray, shape (n,)
-        ``|c1 - g1|`` for one coefficient, ``hypot(c1 - g1, weight * (c2 - g2))`` for two.
+        ``|c1 - g1|`` for one coefficient, ``sqrt((c1 - g1)**2 + (weight * (c2 - g2))**2)``
+        for two.
     """
     coeffs = {"cl": np.asarray(cl, dtype=np.float64), "cm": np.asarray(cm, dtype=np.float64)}
     d1 = np.abs(coeffs[first] - float(requirement[first]))
@@ -72,7 +73,10 @@ def requirement_distance(
     if not others:
         return d1
     (second,) = others
-    out: NDArray[np.float64] = np.hypot(d1, weight * (coeffs[second] - float(requirement[second])))
+    d2 = weight * (coeffs[second] - float(requirement[second]))
+    # sqrt of the sum of squares, not hypot: plain Python (docs/reference_controller.py)
+    # computes the same floats with math.sqrt
+    out: NDArray[np.float64] = np.sqrt(d1 * d1 + d2 * d2)
     return out
 
 

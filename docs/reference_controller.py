@@ -1,0 +1,163 @@
+"""A dependency-free reference controller for a morphq export (plain Python, no numpy).
+
+Reads the JSON written by ``morphq export RUN --format json`` (schema: docs/control.md) and
+morphs a start shape to a requirement exactly as ``morphq control`` does:
+
+1. take the learned goal nearest to the requirement;
+2. go to the nearest level-1 node, follow each level's greedy action to one of its
+   pseudogoals, hand over to the nearest node of the next level, until a node within the
+   final range of the learned goal (the hierarchical controller, METHOD.md section 7);
+   where a greedy action fails (a boundary, the step limit), search the level breadth-first
+   for the nearest pseudogoal and go on;
+3. from the end, search the finest level reached breadth-first for the nearest node within the
+   final range of the *commanded* requirement.
+
+"Nearest" is Euclidean in coordinates normalised by the domain, ties to the lower index.
+
+Usage::
+
+    python docs/reference_controller.py controller.json 12,1.0 cl=0.45
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections import deque
+
+
+def load(path):
+    with open(path, encoding="utf-8") as handle:
+        doc = json.load(handle)
+    if doc.get("format") != "morphq-controller" or doc.get("format_version") != 1:
+        raise ValueError(f"{path} is not a morphq-controller document of version 1")
+    return doc
+
+
+def nearest(nodes, point, lower, upper):
+    """Index of the node nearest to ``point`` (normalised by the domain; ties: lower index)."""
+    span = [hi - lo for lo, hi in zip(lower, upper, strict=True)]
+    q = [(x - lo) / s for x, lo, s in zip(point, lower, span, strict=True)]
+    best, best_d = -1, math.inf
+    for i, node in enumerate(nodes):
+        d = 0.0
+        for x, lo, s, qk in zip(node, lower, span, q, strict=True):
+            u = (x - lo) / s - qk
+            d = d + u * u
+        if d < best_d:
+            best, best_d = i, d
+    return best
+
+
+def distance(cl, cm, requirement, first, weight):
+    """Distance of (cl, cm) to a requirement, in the first coefficient's units."""
+    c = {"cl": cl, "cm": cm}
+    d1 = abs(c[first] - requirement[first])
+    others = [k for k in requirement if k != first]
+    if not others:
+        return d1
+    d2 = weight * (c[others[0]] - requirement[others[0]])
+    return math.sqrt(d1 * d1 + d2 * d2)
+
+
+def bfs(neighbors, start, is_target):
+    """Shortest route (moves, actions in index order) from ``start`` to a target node."""
+    if is_target(start):
+        return []
+    parent = {start: -1}
+    queue = deque([start])
+    while queue:
+        s = queue.popleft()
+        for t in neighbors[s]:
+            if t < 0 or t in parent:
+                continue
+            parent[t] = s
+            if is_target(t):
+                route = [t]
+                while parent[route[-1]] != start:
+                    route.append(parent[route[-1]])
+                return route[::-1]
+            queue.append(t)
+    return None
+
+
+def nearest_goal(doc, requirement):
+    names, w = doc["requirement"], doc["weight"]
+    best, best_d = 0, math.inf
+    for k, goal in enumerate(doc["goals"]):
+        t = goal["requirement"]
+        d = abs(t[names[0]] - requirement[names[0]])
+        if len(names) > 1:
+            e = w * (t[names[1]] - requirement[names[1]])
+            d = math.sqrt(d * d + e * e)
+        if d < best_d:
+            best, best_d = k, d
+    return best
+
+
+def control(doc, start, requirement, start_cl=None, start_cm=None):
+    """The morph path: a list of (level, state, kind), the start first (level 1, "start").
+
+    ``start_cl`` and ``start_cm`` are the start shape's coefficients if known: a start already
+    within the final range of the requirement is not moved.
+    """
+    lower, upper = doc["domain"]["lower"], doc["domain"]["upper"]
+    first, weight = doc["first"], doc["weight"]
+    goal = doc["goals"][nearest_goal(doc, requirement)]
+    levels, target, final = goal["levels"], goal["target"], goal["final_range"]
+    path = [[1, list(start), "start"]]
+    if start_cl is not None and distance(start_cl, start_cm, requirement, first, weight) <= final:
+        return path
+    steps = []  # (level index, node, kind)
+    s = nearest(levels[0]["nodes"], start, lower, upper)
+    steps.append((0, s, "handover"))
+    for j, lev in enumerate(levels):
+        count = 0
+        while not lev["pseudogoal"][s] and count < lev["max_steps"]:
+            a = lev["greedy"][s]
+            if a < 0 or lev["neighbors"][s][a] < 0:
+                break
+            s = lev["neighbors"][s][a]
+            steps.append((j, s, "policy"))
+            count += 1
+        if not lev["pseudogoal"][s]:
+            route = bfs(lev["neighbors"], s, lambda t, lev=lev: lev["pseudogoal"][t])
+            if route is None:
+                break
+            steps.extend((j, t, "search") for t in route)
+            s = route[-1] if route else s
+        if abs(lev["value"][s] - target) <= final or j == len(levels) - 1:
+            break
+        s = nearest(levels[j + 1]["nodes"], lev["nodes"][s], lower, upper)
+        steps.append((j + 1, s, "handover"))
+    j, s, _ = steps[-1]
+    lev = levels[j]
+
+    def meets(t):
+        return distance(lev["cl"][t], lev["cm"][t], requirement, first, weight) <= final
+
+    route = bfs(lev["neighbors"], s, meets)
+    steps.extend((j, t, "search") for t in route or [])
+    for j, s, kind in steps:
+        state = levels[j]["nodes"][s]
+        if state == path[-1][1]:
+            path[-1][0] = j + 1  # the same shape: no move, now on the finer level
+            continue
+        path.append([j + 1, state, kind])
+    return path
+
+
+def main(argv):
+    doc = load(argv[1])
+    start = [float(v) for v in argv[2].split(",")]
+    requirement = {}
+    for item in argv[3].split(","):
+        key, _, value = item.partition("=")
+        requirement[key.strip()] = float(value)
+    for level, state, kind in control(doc, start, requirement):
+        print(level, kind, " ".join(f"{v:.4f}" for v in state))
+
+
+if __name__ == "__main__":
+    main(sys.argv)

@@ -1,0 +1,450 @@
+"""Tests of goal sets, the morph controller, flights, export and their commands (issue 11).
+
+A tiny goal set (two levels of 40 and 60 nodes, 40 panels) is learned once per module; its
+paths are checked against the hierarchical controller's own trajectory, against a brute-force
+shortest path for the final search, and against the plain-Python reference controller
+(docs/reference_controller.py) on many starts and requirements.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import itertools
+import json
+import sys
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from morphq.cli import main
+from morphq.config import config_to_dict, load_config, with_overrides
+from morphq.control import MorphController, _bfs, control, fly, parse_start, read_schedule
+from morphq.evaluation import HierarchicalController
+from morphq.goalset import goal_set_config, learn_goals, parse_goal_range
+from morphq.grids import domain_nodes, sample_nodes
+from morphq.requirements import parse_requirement, requirement_distance
+
+TINY = """\
+name = "tiny_goals"
+[grid]
+nodes = [40, 60]
+[multiresolution]
+levels = 2
+carry_over = "zero"
+[learning]
+learning_rate = 1.0
+discount = 0.97
+episodes = 400
+[stopping]
+pause_every = 50
+rollouts = 100
+[aero]
+panels = 40
+"""
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _reference() -> Any:
+    spec = importlib.util.spec_from_file_location(
+        "reference_controller", ROOT / "docs" / "reference_controller.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["reference_controller"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def goal_set(tiny_config: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("gs") / "goals"
+    argv = ["learn", "--config", str(tiny_config), "--goals", "0.35:0.55:0.05", "--out", str(out)]
+    assert main([*argv, "-q"]) == 0
+    return out
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def test_parse_goal_range() -> None:
+    assert parse_goal_range("0.3:0.9:0.01")[:3] == (0.3, 0.31, 0.32)
+    assert len(parse_goal_range("0.3:0.9:0.01")) == 61
+    assert parse_goal_range("0.3:0.9:0.01")[-1] == 0.9
+    assert parse_goal_range("0.3,0.5") == (0.3, 0.5)
+    for bad in ("0.3:0.2:0.01", "0.3:0.9:0", "a", "0.3:0.9", "0.3,0.3", "nan"):
+        with pytest.raises(ValueError, match="--goals"):
+            parse_goal_range(bad)
+
+
+def test_parse_requirement_and_start() -> None:
+    assert parse_requirement("cl=0.5, cm=-0.05") == {"cl": 0.5, "cm": -0.05}
+    with pytest.raises(ValueError, match="unknown coefficient 'cd'"):
+        parse_requirement("cd=0.1")
+    with pytest.raises(ValueError, match="given twice"):
+        parse_requirement("cl=0.1,cl=0.2")
+    with pytest.raises(ValueError, match="finite"):
+        parse_requirement("cl=inf")
+    assert parse_start("t=12,m=1.0", ("thickness", "camber")) == {"thickness": 12, "camber": 1}
+    with pytest.raises(ValueError, match="not a state axis"):
+        parse_start("t=12,m=1,alpha=3", ("thickness", "camber"))
+    with pytest.raises(ValueError, match="missing: camber"):
+        parse_start("t=12", ("thickness", "camber"))
+    with pytest.raises(ValueError, match="unknown parameter 'x'"):
+        parse_start("x=1", ("thickness", "camber"))
+
+
+def test_requirement_distance_reduces_to_eq10() -> None:
+    cl, cm = np.array([0.2, 0.5]), np.array([-0.01, -0.07])
+    assert requirement_distance(cl, cm, {"cl": 0.3}).tolist() == [abs(0.2 - 0.3), abs(0.5 - 0.3)]
+    d = requirement_distance(cl, cm, {"cl": 0.3, "cm": -0.05}, weight=4.0)
+    assert d == pytest.approx(np.hypot(cl - 0.3, 4.0 * (cm + 0.05)), rel=1e-15)
+
+
+def test_paper_configuration_serialises_as_before() -> None:
+    d = config_to_dict(load_config())
+    assert set(d["grid"]) == {"method", "nodes"}
+    assert set(d["goal"]) == {"coefficient", "target", "initial_range"}
+    trim = with_overrides(
+        load_config(), ["goal.second_coefficient=cm", "goal.second_target=-0.05"]
+    )
+    assert trim.goal.requirement == {"cl": 0.3, "cm": -0.05}
+    with pytest.raises(ValueError, match="second_coefficient must differ"):
+        with_overrides(load_config(), ["goal.second_coefficient=cl"])
+    with pytest.raises(ValueError, match="lattice"):
+        with_overrides(load_config(), ["grid.method=lattice", "grid.placement=domain"])
+
+
+# --------------------------------------------------------------------------- nodes
+
+
+@pytest.mark.parametrize("method", ["halton", "scrambled_halton", "sobol", "random"])
+def test_domain_nodes_are_the_sequence_restricted_to_the_region(method: str) -> None:
+    lo, hi = np.array([10.0, 0.0]), np.array([18.0, 5.0])
+    region = np.array([[11.0, 1.0], [14.0, 2.0]])
+    got = domain_nodes(method, 30, region, lo, hi, seed=np.random.default_rng(5))
+    every = sample_nodes(method, 4000, lo, hi, seed=np.random.default_rng(5))
+    inside = every[np.all((every >= region[0]) & (every <= region[1]), axis=1)]
+    np.testing.assert_array_equal(got, inside[:30])
+    # a larger region that contains the first shares the first one's points
+    big = np.array([[10.5, 0.5], [15.0, 3.0]])
+    more = domain_nodes(method, 200, big, lo, hi, seed=np.random.default_rng(5))
+    shared = {tuple(r) for r in more} & {tuple(r) for r in got}
+    assert len(shared) >= 25
+
+
+# --------------------------------------------------------------------------- goal sets
+
+
+def test_goal_set_summary(goal_set: Path) -> None:
+    s = json.loads((goal_set / "summary.json").read_text())
+    assert s["kind"] == "goal_set" and s["n_goals"] == 5
+    assert [g["requirement"]["cl"] for g in s["goals"]] == [0.35, 0.4, 0.45, 0.5, 0.55]
+    assert all(len(g["levels"]) == 2 for g in s["goals"])
+    assert s["aero_evaluations"] < s["separate_runs_aero_evaluations"] <= 5 * 100
+    assert s["region_placement_aero_evaluations"] == 500
+    # every goal directory is an ordinary run directory
+    data = json.loads((goal_set / "goal_002" / "summary.json").read_text())
+    assert data["goal"]["target"] == 0.45
+
+
+def test_goal_set_shares_level_one_and_matches_separate_runs(tiny_config: Path) -> None:
+    """A goal of the set gives the run a separate `morphq learn` gives (same placement)."""
+    from morphq.multires import run_experiment
+
+    config = goal_set_config(load_config(tiny_config), (0.4, 0.5))
+    result = learn_goals(config, 0)
+    import dataclasses
+
+    single = dataclasses.replace(
+        config, goal=dataclasses.replace(config.goal, target=0.5, targets=())
+    )
+    alone = run_experiment(single, 0)
+    entry = result.summary["goals"][1]
+    assert entry["end_to_end_success"] == alone.end_to_end_success
+    assert [lv["episodes"] for lv in entry["levels"]] == [lv.episodes for lv in alone.levels]
+    # the 40 level-1 nodes and the 4 corners of D, of which Halton point 0 is one (lower)
+    assert result.summary["level1_evaluations"] == 40 + 4 - 1
+
+
+def test_unreachable_goal_is_refused_before_learning(tiny_config: Path, tmp_path: Path) -> None:
+    out = tmp_path / "never"
+    config = goal_set_config(load_config(tiny_config), (0.5, 1.4))
+    with pytest.raises(ValueError, match=r"out of reach.*cl = 1.4.*cl spans \[0\.2"):
+        learn_goals(config, 0, out=out)
+    assert not out.exists()
+
+
+def test_cli_unreachable_goal_one_line(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "x"
+    status = main(["learn", "--config", str(tiny_config), "--goals", "0.1,0.5", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "\n" not in err and "out of reach" in err
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------- controller
+
+
+def test_walk_without_search_is_the_hierarchical_trajectory(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(0)
+    for g in ctl.goals:
+        hc = HierarchicalController.from_run(goal_set, goal=g.requirement["cl"])
+        for _ in range(60):
+            x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+            s0 = int(g.nearest(0, x[None, :])[0])
+            mine = [(j + 1, n) for j, n, _ in ctl.walk(g, s0, g.requirement, search=False)]
+            assert mine == hc.trajectory(x)
+
+
+def test_from_run_goal_set_needs_a_learned_goal(goal_set: Path) -> None:
+    with pytest.raises(ValueError, match="holds a goal set"):
+        HierarchicalController.from_run(goal_set)
+    with pytest.raises(ValueError, match="was not learned"):
+        HierarchicalController.from_run(goal_set, goal=0.47)
+
+
+def _brute_shortest(neighbors: np.ndarray, start: int, target: np.ndarray) -> int | None:
+    dist = {start: 0}
+    queue = deque([start])
+    while queue:
+        s = queue.popleft()
+        if target[s]:
+            return dist[s]
+        for t in neighbors[s]:
+            if t >= 0 and t not in dist:
+                dist[t] = dist[s] + 1
+                queue.append(t)
+    return None
+
+
+def test_bfs_is_a_shortest_route(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    lev = ctl.goals[0].levels[-1]
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        target = rng.random(lev.nodes.shape[0]) < 0.05
+        start = int(rng.integers(lev.nodes.shape[0]))
+        route = _bfs(lev.neighbors, start, target)
+        best = _brute_shortest(lev.neighbors, start, target)
+        if best is None:
+            assert route is None
+            continue
+        assert route is not None and len(route) == best
+        assert target[route[-1]] if route else target[start]
+        for a, b in itertools.pairwise([start, *route]):
+            assert b in lev.neighbors[a]  # every step is a directional move
+
+
+def test_control_reaches_learned_and_in_between_goals(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(2)
+    reached = 0
+    for _ in range(100):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        g = float(rng.uniform(0.35, 0.55))
+        p = control(ctl, x, {"cl": g})
+        assert p.states[0].tolist() == x.tolist() and p.kinds[0] == "start"
+        assert p.moves == p.states.shape[0] - 1
+        assert p.reached == (abs(p.cl[-1] - g) <= ctl.tolerance)
+        reached += p.reached
+        # the coefficients reported are the model's at the shapes
+        cl, cm = ctl.coefficients(p.states[-1:])
+        assert cl[0] == pytest.approx(p.cl[-1], abs=1e-12)
+    # goals 10 final ranges apart on 60 finest nodes: a commanded value midway can lie outside
+    # the nearest goal's finest region; the shipped sets are measured in docs/control.md
+    assert reached >= 85
+
+
+def test_control_errors(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    with pytest.raises(ValueError, match="outside the domain D"):
+        control(ctl, [9.0, 1.0], {"cl": 0.4})
+    with pytest.raises(ValueError, match="outside the learned range"):
+        control(ctl, [12.0, 1.0], {"cl": 0.7})
+    with pytest.raises(ValueError, match="'cm' was not learned"):
+        control(ctl, [12.0, 1.0], {"cl": 0.4, "cm": -0.05})
+
+
+def test_reference_controller_gives_the_same_paths(goal_set: Path, tmp_path: Path) -> None:
+    ref = _reference()
+    out = tmp_path / "ctl.json"
+    assert main(["export", str(goal_set), "--out", str(out)]) == 0
+    doc = ref.load(out)
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(3)
+    for _ in range(150):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        g = {"cl": float(rng.uniform(0.35, 0.55))}
+        p = control(ctl, x, g)
+        r = ref.control(doc, x.tolist(), g, float(p.cl[0]), float(p.cm[0]))
+        mine = [(int(lv), s.tolist(), k) for lv, s, k in zip(p.levels, p.states, p.kinds)]
+        assert mine == [(lv, list(s), k) for lv, s, k in r]
+
+
+def test_fly_arrays(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    f = fly(ctl, [0.4, {"cl": 0.52}, 0.37], {"thickness": 12.0, "camber": 1.0})
+    assert len(f.segments) == 3
+    m = sum(s.states.shape[0] for s in f.segments) - 2  # later segments share their start
+    assert f.states.shape == (m, 2) and f.cl.shape == (m,) and f.segment.shape == (m,)
+    for k in (1, 2):  # each segment starts where the previous one ended
+        np.testing.assert_array_equal(f.segments[k].states[0], f.segments[k - 1].states[-1])
+    assert np.all(np.isnan(f.target_cm))
+    assert f.target_cl[-1] == 0.37
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def test_cli_control_json(goal_set: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45", "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert list(doc) == ["goal", "reached", "moves", "path"]
+    assert doc["goal"] == {"cl": 0.45} and doc["moves"] == len(doc["path"]) - 1
+    assert doc["path"][0]["state"] == {"thickness": 12.0, "camber": 1.0}
+    assert set(doc["path"][0]) == {"state", "cl", "cm", "level"}
+    assert doc["reached"] == (abs(doc["path"][-1]["cl"] - 0.45) <= 0.025 * 0.2)
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--start", "t=22,m=1", "--goal", "cl=0.4"], "outside the domain"),
+        (["--start", "t=12,m=1", "--goal", "cd=0.4"], "unknown coefficient"),
+        (["--start", "t=12,m=1", "--goal", "cl=0.9"], "outside the learned range"),
+        (["--start", "t=12,m=1,p=40", "--goal", "cl=0.4"], "not a state axis"),
+    ],
+)
+def test_cli_control_bad_input(
+    goal_set: Path, args: list[str], match: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["control", str(goal_set), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and match in err
+
+
+def test_cli_control_not_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["control", str(tmp_path), "--start", "t=12,m=1", "--goal", "cl=0.4"]) == 2
+    assert "no finished run" in capsys.readouterr().err
+
+
+def test_cli_fly_csv_toml_and_animation(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sched = tmp_path / "flight.csv"
+    sched.write_text("segment,cl\ntakeoff,0.5\ncruise,0.38\nland,0.53\n")
+    gif, png, out = tmp_path / "f.gif", tmp_path / "f.png", tmp_path / "p.csv"
+    argv = ["fly", str(goal_set), "--schedule", str(sched), "--start", "t=12,m=1"]
+    assert main([*argv, "--csv", str(out), "--animate", str(gif), "--frame", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "segment takeoff: cl = 0.5" in text and "requirements met" in text
+    rows = list(csv.DictReader(out.open()))
+    assert rows[0]["kind"] == "start" and rows[0]["thickness"] == "12"
+    assert {r["segment"] for r in rows} == {"takeoff", "cruise", "land"}
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 1 + 3 * (len(rows) - 1)
+    assert png.stat().st_size > 1000
+    toml = tmp_path / "flight.toml"
+    toml.write_text('[[segment]]\nname = "a"\ncl = 0.5\n[[segment]]\ncl = 0.4\n')
+    assert main(["fly", str(goal_set), "--schedule", str(toml), "-q"]) == 0
+    assert (tmp_path / "flight.path.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    ("content", "suffix", "match"),
+    [
+        ("cl\n0.4\n", ".csv", "must start with the header segment"),
+        ("segment,cd\n1,0.4\n", ".csv", "distinct names of cl, cm"),
+        ("segment,cl\n1,abc\n", ".csv", "line 2: cl must be a number"),
+        ("segment,cl\n1,0.4\n1,0.5\n", ".csv", "repeats"),
+        ("segment,cl\n", ".csv", "holds no segment"),
+        ("segment,cl\n1,0.4,3\n", ".csv", "3 values"),
+        ("segment,cl,cm\n1,0.4,0\n", ".csv", "learned requirements on cl"),
+        ("[[segment]]\ncd = 1\n", ".toml", "unknown key"),
+        ("x = 1\n", ".toml", "array of tables"),
+        ("[[segment\n", ".toml", "not valid TOML"),
+        ("segment,cl\n1,0.4\n", ".txt", "must be a .csv"),
+    ],
+)
+def test_cli_fly_bad_schedules(
+    goal_set: Path,
+    tmp_path: Path,
+    content: str,
+    suffix: str,
+    match: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    sched = tmp_path / f"s{suffix}"
+    sched.write_text(content)
+    assert main(["fly", str(goal_set), "--schedule", str(sched)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and match in err
+    assert not (tmp_path / "s.path.csv").exists()
+
+
+def test_read_schedule_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="not found"):
+        read_schedule(tmp_path / "none.csv")
+
+
+def test_cli_fly_mp4_without_ffmpeg(
+    goal_set: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    import shutil
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    sched = tmp_path / "f.csv"
+    sched.write_text("segment,cl\n1,0.4\n")
+    argv = ["fly", str(goal_set), "--schedule", str(sched), "--animate", str(tmp_path / "a.mp4")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "ffmpeg" in err
+    assert not (tmp_path / "a.mp4").exists() and not (tmp_path / "f.path.csv").exists()
+
+
+def test_cli_export_csv(goal_set: Path, tmp_path: Path) -> None:
+    out = tmp_path / "tables"
+    assert main(["export", str(goal_set), "--format", "csv", "--out", str(out)]) == 0
+    index = list(csv.DictReader((out / "goals.csv").open()))
+    assert [float(r["cl"]) for r in index] == [0.35, 0.4, 0.45, 0.5, 0.55]
+    ctl = MorphController.from_run(goal_set)
+    rows = list(csv.DictReader((out / "goal_001_level_2.csv").open()))
+    lev = ctl.goals[1].levels[1]
+    assert len(rows) == lev.nodes.shape[0]
+    for s, r in enumerate(rows):
+        assert float(r["camber"]) == lev.nodes[s, 1]
+        assert int(r["camber+"]) == lev.neighbors[s, 3]
+        a = int(lev.greedy[s])
+        assert r["greedy_action"] == ("" if a < 0 else ["thickness-", "thickness+",
+                                                         "camber-", "camber+"][a])  # fmt: skip
+
+
+def test_single_goal_run_controls(tiny_config: Path, tmp_path: Path) -> None:
+    """A plain `morphq learn` run is a controller for its one goal (cl and cm from the model)."""
+    out = tmp_path / "one"
+    assert main(["learn", "--config", str(tiny_config), "--out", str(out), "-q"]) == 0
+    ctl = MorphController.from_run(out)
+    p = control(ctl, [12.0, 1.0], 0.3)
+    assert p.learned == {"cl": 0.3}
+    hc = HierarchicalController.from_run(out)
+    s0 = int(ctl.goals[0].nearest(0, np.array([[12.0, 1.0]]))[0])
+    walk = [(j + 1, n) for j, n, _ in ctl.walk(ctl.goals[0], s0, {"cl": 0.3}, search=False)]
+    assert walk == hc.trajectory(np.array([12.0, 1.0]))
