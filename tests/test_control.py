@@ -116,9 +116,7 @@ def test_paper_configuration_serialises_as_before() -> None:
     d = config_to_dict(load_config())
     assert set(d["grid"]) == {"method", "nodes"}
     assert set(d["goal"]) == {"coefficient", "target", "initial_range"}
-    trim = with_overrides(
-        load_config(), ["goal.second_coefficient=cm", "goal.second_target=-0.05"]
-    )
+    trim = with_overrides(load_config(), ["goal.second_coefficient=cm", "goal.second_target=-0.05"])
     assert trim.goal.requirement == {"cl": 0.3, "cm": -0.05}
     with pytest.raises(ValueError, match="second_coefficient must differ"):
         with_overrides(load_config(), ["goal.second_coefficient=cl"])
@@ -263,7 +261,7 @@ def test_control_reaches_learned_and_in_between_goals(goal_set: Path) -> None:
         assert p.reached == (abs(p.cl[-1] - g) <= ctl.tolerance)
         reached += p.reached
         # the coefficients reported are the model's at the shapes
-        cl, cm = ctl.coefficients(p.states[-1:])
+        cl, _ = ctl.coefficients(p.states[-1:])
         assert cl[0] == pytest.approx(p.cl[-1], abs=1e-12)
     # goals 10 final ranges apart on 60 finest nodes: a commanded value midway can lie outside
     # the nearest goal's finest region; the shipped sets are measured in docs/control.md
@@ -292,7 +290,9 @@ def test_reference_controller_gives_the_same_paths(goal_set: Path, tmp_path: Pat
         g = {"cl": float(rng.uniform(0.35, 0.55))}
         p = control(ctl, x, g)
         r = ref.control(doc, x.tolist(), g, float(p.cl[0]), float(p.cm[0]))
-        mine = [(int(lv), s.tolist(), k) for lv, s, k in zip(p.levels, p.states, p.kinds)]
+        mine = [
+            (int(lv), s.tolist(), k) for lv, s, k in zip(p.levels, p.states, p.kinds, strict=True)
+        ]
         assert mine == [(lv, list(s), k) for lv, s, k in r]
 
 

@@ -33,7 +33,8 @@ def action_names(state: tuple[str, ...]) -> list[str]:
 
 
 def _floats(a: Any) -> list[Any]:
-    return np.asarray(a, dtype=np.float64).tolist()  # type: ignore[no-any-return]
+    out: list[Any] = np.asarray(a, dtype=np.float64).tolist()
+    return out
 
 
 def controller_document(ctl: MorphController) -> dict[str, Any]:
