@@ -114,11 +114,15 @@ def control(doc, start, requirement, start_cl=None, start_cm=None):
     steps.append((0, s, "handover"))
     for j, lev in enumerate(levels):
         count = 0
+        seen = {s}
         while not lev["pseudogoal"][s] and count < lev["max_steps"]:
             a = lev["greedy"][s]
             if a < 0 or lev["neighbors"][s][a] < 0:
                 break
+            if lev["neighbors"][s][a] in seen:
+                break  # a deterministic policy back at a node it visited: a cycle
             s = lev["neighbors"][s][a]
+            seen.add(s)
             steps.append((j, s, "policy"))
             count += 1
         if not lev["pseudogoal"][s]:
@@ -134,8 +138,18 @@ def control(doc, start, requirement, start_cl=None, start_cm=None):
     j, s, _ = steps[-1]
     lev = levels[j]
 
-    def meets(t):
+    def meets(t, lev=lev):
         return distance(lev["cl"][t], lev["cm"][t], requirement, first, weight) <= final
+
+    if not meets(s) and j < len(levels) - 1:
+        # stopped early on a coarser level: search the finest, from its node nearest here
+        point, j = lev["nodes"][s], len(levels) - 1
+        lev = levels[j]
+        s = nearest(lev["nodes"], point, lower, upper)
+        steps.append((j, s, "handover"))
+
+        def meets(t, lev=lev):
+            return distance(lev["cl"][t], lev["cm"][t], requirement, first, weight) <= final
 
     route = bfs(lev["neighbors"], s, meets)
     steps.extend((j, t, "search") for t in route or [])

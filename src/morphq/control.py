@@ -19,15 +19,18 @@ there):
    first learned). With goals spaced a few final ranges apart, its end lies a fraction of the
    spacing from the commanded value, on the finest level, whose region contains the band
    around both.
-2. **Final search on the finest level.** From where the policy ends, a breadth-first search
-   over that level's neighbour graph (the same 2N directional moves) to the nearest node, in
+2. **Final search on the finest level.** From where the policy ends (on the finest level;
+   if it ended early, at a coarser node already within the learned goal's final range, from
+   the finest level's node nearest to it), a breadth-first search over that level's
+   neighbour graph (the same 2N directional moves) to the nearest node, in
    moves, whose coefficients are within gr_M of the *commanded* requirement. The coefficient
    of every node of the level is known (no aerodynamic evaluation, no learning): this is exact
    planning on the learned discretization, and it finds such a node whenever one is connected.
    Ties between equally short paths go to the lowest action index, move by move.
 
 The same search also rescues a learned goal's policy where it fails (a greedy move into a
-boundary, or the step limit): from the node where it stopped, the search goes to the nearest
+boundary, or a return to a node already visited on the level: the greedy policy is
+deterministic, so it would cycle there until the step limit): from the node where it stopped, the search goes to the nearest
 pseudogoal of that level and the hierarchy continues. A path records which moves came from the
 policy, from a hand-over, or from the search, so the learned policy's own share is measured.
 
@@ -453,11 +456,16 @@ class MorphController:
         last = len(goal.levels) - 1
         for j, lev in enumerate(goal.levels):
             count = 0
+            seen = {s}
             while not lev.goal[s] and count < goal.max_steps[j]:
                 a = int(lev.greedy[s])
                 if a < 0 or lev.neighbors[s, a] < 0:
                     break
-                s = int(lev.neighbors[s, a])
+                nxt = int(lev.neighbors[s, a])
+                if search and nxt in seen:
+                    break  # the greedy policy is deterministic: it would cycle until the limit
+                seen.add(nxt)
+                s = nxt
                 steps.append((j, s, "policy"))
                 count += 1
             if not lev.goal[s]:
@@ -477,6 +485,14 @@ class MorphController:
             j, s, _ = steps[-1]
             lev = goal.levels[j]
             ok = self.distance(lev.cl, lev.cm, requirement) <= goal.final_range
+            if not ok[s] and j < last:
+                # stopped early (a coarser node within the learned goal's final range): the
+                # search runs on the finest level, from its node nearest to this shape
+                point = lev.nodes[s][None, :]
+                j, lev = last, goal.levels[last]
+                s = int(goal.nearest(last, point)[0])
+                steps.append((j, s, "handover"))
+                ok = self.distance(lev.cl, lev.cm, requirement) <= goal.final_range
             if not ok[s]:
                 route = _bfs(lev.neighbors, s, ok)
                 for node in route or []:
