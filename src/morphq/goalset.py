@@ -170,6 +170,22 @@ def reachable_ranges(level1: dict[str, Any]) -> dict[str, list[float]]:
     }
 
 
+def reachable_mask(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
+) -> list[bool]:
+    """Whether some level-1 node lies within gr_1 of each requirement (what learning needs)."""
+    from morphq.requirements import requirement_distance
+
+    goal = config.goal
+    out = []
+    for req in requirements:
+        d = requirement_distance(
+            level1["cl"], level1["cm"], req, first=goal.coefficient, weight=goal.second_weight
+        )
+        out.append(bool(np.any(d <= goal.initial_range)))
+    return out
+
+
 def check_reachable(
     config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
 ) -> None:
@@ -181,17 +197,10 @@ def check_reachable(
         Naming the first such goal, the range of its coefficient(s) over the box and the goal
         range gr_1 the learner needs a level-1 node within.
     """
-    from morphq.requirements import requirement_distance
-
     goal = config.goal
     ranges = reachable_ranges(level1)
-    bad = []
-    for req in requirements:
-        d = requirement_distance(
-            level1["cl"], level1["cm"], req, first=goal.coefficient, weight=goal.second_weight
-        )
-        if not np.any(d <= goal.initial_range):
-            bad.append(req)
+    mask = reachable_mask(config, requirements, level1)
+    bad = [req for req, ok in zip(requirements, mask, strict=True) if not ok]
     if bad:
         names = list(bad[0])
         what = ", ".join(f"{k} = {v:g}" for k, v in bad[0].items())
@@ -307,6 +316,7 @@ def learn_goals(
     executor: cf.Executor | None = None,
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
+    skip_unreachable: bool = False,
 ) -> GoalSetResult:
     """Learn a controller for every requirement of ``config.goal.targets``.
 
@@ -325,6 +335,10 @@ def learn_goals(
         The run directory (module docstring); nothing is written without it.
     on_done : callable, optional
         ``on_done(index, entry)`` as each goal finishes (progress display).
+    skip_unreachable : bool
+        Leave out the goals no level-1 node reaches (listed in the summary under
+        ``skipped``) instead of refusing the set; for a grid of (cl, cm) pairs of which the
+        box meets only some.
 
     Returns
     -------
@@ -350,6 +364,25 @@ def learn_goals(
     t0 = time.perf_counter()
     model = make_model(config.aero)
     level1 = _level1_coefficients(config, model, seed)
+    skipped: list[dict[str, float]] = []
+    if skip_unreachable:
+        mask = reachable_mask(config, requirements, level1)
+        skipped = [r for r, ok in zip(requirements, mask, strict=True) if not ok]
+        if len(skipped) == len(requirements):
+            check_reachable(config, requirements[:1], level1)  # raises, naming the ranges
+        kept = [r for r, ok in zip(requirements, mask, strict=True) if ok]
+        goal = config.goal
+        config = dataclasses.replace(
+            config,
+            goal=dataclasses.replace(
+                goal,
+                targets=tuple(r[goal.coefficient] for r in kept),
+                second_targets=tuple(r[goal.second_coefficient] for r in kept)
+                if goal.second_coefficient
+                else (),
+            ),
+        )
+        requirements = tuple(kept)
     check_reachable(config, requirements, level1)
     level1_evals = int(model.evaluations)
     run_dir = None if out is None else Path(out)
@@ -428,6 +461,7 @@ def learn_goals(
             k: [min(r[k] for r in requirements), max(r[k] for r in requirements)] for k in names
         },
         "reachable": reachable_ranges(level1),
+        "skipped": skipped,
         "final_goal_range": config.goal_ranges()[-1],
         "end_to_end_min": min(e2e) if e2e else None,
         "end_to_end_mean": float(np.mean(e2e)) if e2e else None,

@@ -113,6 +113,12 @@ def register(subparsers: Any) -> None:
         help="run --goals on a Dask cluster at ADDRESS (needs morphq[dask])",
     )
     g.add_argument(
+        "--skip-unreachable",
+        action="store_true",
+        help="leave out the goals the box cannot reach (e.g. of a grid of cl, cm pairs) "
+        "instead of refusing the set",
+    )
+    g.add_argument(
         "--placement",
         choices=("domain", "region"),
         default="domain",
@@ -400,10 +406,25 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
                 executor=client.get_executor(),
                 out=out.resolve(),
                 on_done=on_done,
+                skip_unreachable=args.skip_unreachable,
             )
     else:
-        result = learn_goals(config, seed, jobs=jobs, out=out, on_done=on_done)
+        result = learn_goals(
+            config,
+            seed,
+            jobs=jobs,
+            out=out,
+            on_done=on_done,
+            skip_unreachable=args.skip_unreachable,
+        )
     summary = result.summary
+    n = summary["n_goals"]
+    if summary.get("skipped") and not args.quiet:
+        print(
+            f"morphq learn: --skip-unreachable: left out {len(summary['skipped'])} goal(s) the "
+            f"box cannot reach (listed in summary.json under skipped)",
+            file=sys.stderr,
+        )
     if args.json:
         sys.stdout.write(json.dumps(summary, indent=2) + "\n")
     if not args.quiet:
