@@ -448,3 +448,58 @@ def test_single_goal_run_controls(tiny_config: Path, tmp_path: Path) -> None:
     s0 = int(ctl.goals[0].nearest(0, np.array([[12.0, 1.0]]))[0])
     walk = [(j + 1, n) for j, n, _ in ctl.walk(ctl.goals[0], s0, {"cl": 0.3}, search=False)]
     assert walk == hc.trajectory(np.array([12.0, 1.0]))
+
+
+# --------------------------------------------------------------------------- cl and cm
+
+
+def test_requirement_vector_learning_uses_the_distance(tiny_config: Path) -> None:
+    """Node values are g1 + d: pseudogoals are d <= gr and eq. (10) on them is d(s) - d(s')."""
+    from morphq.aero import make_model
+    from morphq.env import full_parameters, make_mdp
+    from morphq.multires import run_experiment
+
+    base = load_config(tiny_config)
+    nodes = sample_nodes("halton", 40, base.problem.lower, base.problem.upper)
+    model = make_model(base.aero)
+    c = model.coefficients(full_parameters(nodes, base.problem))
+    req = {"cl": float(c.cl[7]), "cm": float(c.cm[7])}  # met by level-1 node 7 exactly
+    config = with_overrides(
+        base,
+        [f"goal.target={req['cl']!r}", "goal.second_coefficient=cm",
+         f"goal.second_target={req['cm']!r}", "goal.second_weight=0.25",
+         "multiresolution.levels=1", "grid.nodes=[40]"],
+    )  # fmt: skip
+    result = run_experiment(config, 0, aero=model)
+    lev = result.levels[0]
+    np.testing.assert_array_equal(lev.nodes, nodes)
+    d = requirement_distance(c.cl, c.cm, req, weight=0.25)
+    np.testing.assert_allclose(lev.values - req["cl"], d, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(lev.goal, np.abs(lev.values - req["cl"]) <= 0.025)
+    mdp = make_mdp(lev.values, lev.neighbors, req["cl"], 0.025)
+    valid = lev.neighbors >= 0
+    expect = d[:, None] - d[np.where(valid, lev.neighbors, 0)]
+    np.testing.assert_allclose(mdp.rewards[valid], expect[valid], rtol=0, atol=1e-15)
+
+
+def test_trim_goal_set_and_control(tiny_config: Path, tmp_path: Path) -> None:
+    base = with_overrides(
+        load_config(tiny_config),
+        ["goal.second_coefficient=cm", "goal.second_weight=0.25"],
+    )
+    # a grid of pairs of which the 2-D box meets only some (cm follows camber, like cl)
+    pairs = [(a, b) for a in (0.3, 0.5) for b in (-0.03, -0.05, -0.3)]
+    config = goal_set_config(base, [a for a, _ in pairs], [b for _, b in pairs])
+    with pytest.raises(ValueError, match="out of reach"):
+        learn_goals(config, 0)
+    result = learn_goals(config, 0, out=tmp_path / "trim", skip_unreachable=True)
+    s = result.summary
+    assert s["requirement"] == ["cl", "cm"] and 0 < s["n_goals"] < len(pairs)
+    assert len(s["skipped"]) == len(pairs) - s["n_goals"]
+    ctl = MorphController.from_run(tmp_path / "trim")
+    req = ctl.goals[0].requirement
+    p = control(ctl, [12.0, 1.0], req)
+    d = requirement_distance(p.cl[-1:], p.cm[-1:], req, weight=0.25)[0]
+    assert p.reached == (d <= ctl.tolerance) and p.distance == pytest.approx(d)
+    with pytest.raises(ValueError, match="must give cl, cm"):
+        control(ctl, [12.0, 1.0], {"cl": req["cl"]})
