@@ -82,33 +82,53 @@ def bfs(neighbors, start, is_target):
     return None
 
 
-def nearest_goal(doc, requirement):
+CANDIDATES = 3  # learned goals tried, nearest first
+
+
+def candidate_goals(doc, requirement, k):
+    """Indices of the k learned goals nearest to the requirement (ties: the first learned)."""
     names, w = doc["requirement"], doc["weight"]
-    best, best_d = 0, math.inf
-    for k, goal in enumerate(doc["goals"]):
+    dist = []
+    for i, goal in enumerate(doc["goals"]):
         t = goal["requirement"]
         d = abs(t[names[0]] - requirement[names[0]])
         if len(names) > 1:
             e = w * (t[names[1]] - requirement[names[1]])
             d = math.sqrt(d * d + e * e)
-        if d < best_d:
-            best, best_d = k, d
-    return best
+        dist.append((d, i))
+    return [i for _, i in sorted(dist)[:k]]
 
 
 def control(doc, start, requirement, start_cl=None, start_cm=None):
     """The morph path: a list of (level, state, kind), the start first (level 1, "start").
 
     ``start_cl`` and ``start_cm`` are the start shape's coefficients if known: a start already
-    within the final range of the requirement is not moved.
+    within the final range of the requirement is not moved. The nearest learned goals are
+    tried in turn; the first path that meets the requirement is returned, else the one that
+    ends nearest to it.
     """
+    best, best_d = None, math.inf
+    for k in candidate_goals(doc, requirement, CANDIDATES):
+        path, d, final = plan(doc, doc["goals"][k], start, requirement, start_cl, start_cm)
+        if d <= final:
+            return path
+        if d < best_d:
+            best, best_d = path, d
+    return best
+
+
+def plan(doc, goal, start, requirement, start_cl, start_cm):
+    """One learned goal's path; returns (path, final distance, final range)."""
     lower, upper = doc["domain"]["lower"], doc["domain"]["upper"]
     first, weight = doc["first"], doc["weight"]
-    goal = doc["goals"][nearest_goal(doc, requirement)]
     levels, target, final = goal["levels"], goal["target"], goal["final_range"]
     path = [[1, list(start), "start"]]
-    if start_cl is not None and distance(start_cl, start_cm, requirement, first, weight) <= final:
-        return path
+    if start_cl is not None:
+        d0 = distance(start_cl, start_cm, requirement, first, weight)
+        if d0 <= final:
+            return path, d0, final
+    else:
+        d0 = math.inf
     steps = []  # (level index, node, kind)
     s = nearest(levels[0]["nodes"], start, lower, upper)
     steps.append((0, s, "handover"))
@@ -128,7 +148,7 @@ def control(doc, start, requirement, start_cl=None, start_cm=None):
         if not lev["pseudogoal"][s]:
             route = bfs(lev["neighbors"], s, lambda t, lev=lev: lev["pseudogoal"][t])
             if route is None:
-                break
+                break  # no pseudogoal connected: the final search tries the finest level
             steps.extend((j, t, "search") for t in route)
             s = route[-1] if route else s
         if abs(lev["value"][s] - target) <= final or j == len(levels) - 1:
@@ -159,7 +179,11 @@ def control(doc, start, requirement, start_cl=None, start_cm=None):
             path[-1][0] = j + 1  # the same shape: no move, now on the finer level
             continue
         path.append([j + 1, state, kind])
-    return path
+    j, s, _ = steps[-1]
+    if len(path) == 1:
+        return path, d0, final
+    end = levels[j]
+    return path, distance(end["cl"][s], end["cm"][s], requirement, first, weight), final
 
 
 def main(argv):

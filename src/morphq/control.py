@@ -16,7 +16,10 @@ there):
 
 1. **Nearest learned goal.** Follow the controller of the learned requirement nearest to the
    commanded one (distance of eq. 10 generalised, :mod:`morphq.requirements`; ties to the
-   first learned). With goals spaced a few final ranges apart, its end lies a fraction of the
+   first learned). If the path it plans (step 2 included) does not meet the requirement, the
+   next nearest are tried, up to :data:`CANDIDATES` in all, and the first that meets it is
+   taken (else the one that ends nearest): the path is planned on the learned tables before
+   the airfoil moves, so a try costs no move. With goals spaced a few final ranges apart, its end lies a fraction of the
    spacing from the commanded value, on the finest level, whose region contains the band
    around both.
 2. **Final search on the finest level.** From where the policy ends (on the finest level;
@@ -424,12 +427,17 @@ class MorphController:
 
     def nearest_goal(self, requirement: Mapping[str, float]) -> int:
         """Index of the learned requirement nearest to ``requirement`` (ties: the first)."""
+        return self.candidate_goals(requirement, 1)[0]
+
+    def candidate_goals(self, requirement: Mapping[str, float], k: int) -> list[int]:
+        """Indices of the ``k`` learned requirements nearest to ``requirement``, nearest first
+        (ties: the first learned)."""
         t = self._targets
         d = np.abs(t[:, 0] - float(requirement[self.names[0]]))
         if len(self.names) > 1:
             e = self.weight * (t[:, 1] - float(requirement[self.names[1]]))
             d = np.sqrt(d * d + e * e)
-        return int(np.argmin(d))
+        return [int(i) for i in np.argsort(d, kind="stable")[:k]]
 
     def distance(
         self, cl: ArrayLike, cm: ArrayLike, requirement: Mapping[str, float]
@@ -473,7 +481,7 @@ class MorphController:
                     return steps
                 route = _bfs(lev.neighbors, s, lev.goal)
                 if route is None:
-                    return steps
+                    break  # no pseudogoal connected: the final search below tries the finest
                 for node in route:
                     steps.append((j, node, "search"))
                 s = route[-1] if route else s
@@ -631,10 +639,35 @@ def _control_from(
     *,
     search: bool,
 ) -> MorphPath:
-    gi = ctl.nearest_goal(req)
-    goal = ctl.goals[gi]
-    tol = goal.final_range
     d0 = float(ctl.distance(np.array([cl0]), np.array([cm0]), req)[0])
+    best: MorphPath | None = None
+    for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
+        path = _plan(ctl, ctl.goals[gi], x, cl0, cm0, d0, req, search=search)
+        if path.reached:
+            return path
+        if best is None or path.distance < best.distance:
+            best = path
+    assert best is not None
+    return best
+
+
+#: Learned goals tried, nearest first, before a commanded requirement is given up (module
+#: docstring); the path is planned on the learned tables, so a try costs no move.
+CANDIDATES = 3
+
+
+def _plan(
+    ctl: MorphController,
+    goal: GoalPolicy,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    d0: float,
+    req: dict[str, float],
+    *,
+    search: bool,
+) -> MorphPath:
+    tol = goal.final_range
     states = [x]
     levels = [1]
     kinds = ["start"]
