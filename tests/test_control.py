@@ -503,3 +503,15 @@ def test_trim_goal_set_and_control(tiny_config: Path, tmp_path: Path) -> None:
     assert p.reached == (d <= ctl.tolerance) and p.distance == pytest.approx(d)
     with pytest.raises(ValueError, match="must give cl, cm"):
         control(ctl, [12.0, 1.0], {"cl": req["cl"]})
+
+
+def test_goal_set_rerun_reuses_finished_goals(goal_set: Path, tiny_config: Path) -> None:
+    """An interrupted set resumes: goals complete in --out are read back, not learned again."""
+    before = json.loads((goal_set / "summary.json").read_text())
+    (goal_set / "summary.json").unlink()
+    config = goal_set_config(load_config(tiny_config), parse_goal_range("0.35:0.55:0.05"))
+    again = learn_goals(config, 0, out=goal_set).summary
+    assert all(g.get("reused") for g in again["goals"])
+    for a, b in zip(before["goals"], again["goals"], strict=True):
+        assert a["end_to_end_success"] == b["end_to_end_success"]
+        assert a["distinct_nodes"] == b["distinct_nodes"]
