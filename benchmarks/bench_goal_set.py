@@ -71,8 +71,8 @@ def main() -> int:
               f"(same placement, {separate / shared:.1f}x), {paper} (paper's placement, "
               f"{paper / shared:.1f}x)")  # fmt: skip
         if args.separate:
-            from morphq.config import load_config
-            from morphq.multires import run_experiment
+            from morphq.airfoil.problem import run_experiment
+            from morphq.experiment.config import load_config
 
             base = load_config("tuned")
             t = time.perf_counter()

@@ -2,7 +2,7 @@
 
 For ``--flights`` flights, each from a start shape drawn uniformly in D through ``--segments``
 requirements drawn uniformly from the learned range (continuous values, so almost all lie
-between learned goals), fly with :func:`morphq.control.fly` and count the requirements met
+between learned goals), fly with :func:`morphq.experiment.control.fly` and count the requirements met
 within the final goal range, with the final search (the controller of ``morphq control``) and
 with the learned policies alone (``search=False``, the same draws). Prints the table of
 docs/control.md and writes it as JSON with ``--out``.
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.control import MorphController, fly
+from morphq.experiment.control import MorphController, fly
 
 
 def draw_requirements(

@@ -1,7 +1,7 @@
 """``morphq control RUN --start t=12,m=1.0 --goal cl=0.45``: morph a shape to a requirement.
 
 Reads the run directory (one goal, or a goal set from ``morphq learn --goals``), runs
-:func:`morphq.control.control` and prints the morph path: every move (state, coefficients,
+:func:`morphq.experiment.control.control` and prints the morph path: every move (state, coefficients,
 level, how it was chosen), the final coefficients, reached or not. ``--json`` prints
 ``{"goal", "reached", "moves", "path"}`` (docs/control.md).
 """
@@ -77,8 +77,8 @@ def format_path(path: Any, title: str | None = None) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
-    from morphq.control import MorphController, control, parse_start
-    from morphq.requirements import parse_requirement
+    from morphq.airfoil.requirements import parse_requirement
+    from morphq.experiment.control import MorphController, control, parse_start
 
     goal = parse_requirement(args.goal)
     ctl = MorphController.from_run(args.run_dir)

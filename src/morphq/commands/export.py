@@ -2,7 +2,7 @@
 
 JSON: one self-contained document (schema ``morphq-controller`` 1, docs/control.md) that
 ``docs/reference_controller.py`` runs in plain Python. CSV: ``goals.csv`` and one lookup table
-per goal and level (:func:`morphq.export.write_csv`).
+per goal and level (:func:`morphq.experiment.export.write_csv`).
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq export`` with parsed arguments; return the exit status."""
-    from morphq.control import MorphController
-    from morphq.export import write_csv, write_json
+    from morphq.experiment.control import MorphController
+    from morphq.experiment.export import write_csv, write_json
 
     ctl = MorphController.from_run(args.run_dir)
     if args.fmt == "json":

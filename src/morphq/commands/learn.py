@@ -1,8 +1,8 @@
 """``morphq learn``: run the multiresolution Q-learning experiment and save its run directory.
 
 Builds the configuration (a shipped one or a TOML file, with ``--set`` overrides), calls
-:func:`morphq.multires.run_experiment` once with a progress display and a checkpointing
-observer, writes the run directory (:mod:`morphq.runio`, schema in ``docs/results.md``) and
+:func:`morphq.airfoil.problem.run_experiment` once with a progress display and a checkpointing
+observer, writes the run directory (:mod:`morphq.experiment.rundir`, schema in ``docs/results.md``) and
 prints where it went. ``--resume DIR`` continues an interrupted run from its last checkpoint and
 ends with the result the uninterrupted run gives.
 """
@@ -19,9 +19,9 @@ from types import FrameType
 from typing import Any
 
 from morphq.commands import add_config_arguments
-from morphq.config import ExperimentConfig, load_config, shipped_configs
-from morphq.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
-from morphq.runio import (
+from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
+from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
+from morphq.experiment.rundir import (
     CHECKPOINT_NAME,
     SUMMARY_NAME,
     RunWriter,
@@ -199,7 +199,7 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
-    from morphq.multires import run_experiment
+    from morphq.airfoil.problem import run_experiment
 
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)
@@ -317,8 +317,8 @@ def _parse_goals(
     text: str, config: ExperimentConfig
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """``--goals``: a range of the goal coefficient, or ``cl=...;cm=...`` (every pair)."""
-    from morphq.goalset import parse_goal_range
-    from morphq.requirements import COEFFICIENTS
+    from morphq.airfoil.requirements import COEFFICIENTS
+    from morphq.experiment.goalset import parse_goal_range
 
     if "=" not in text:
         return parse_goal_range(text), ()
@@ -352,7 +352,7 @@ def _parse_goals(
 def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
     from morphq._validate import check_int
-    from morphq.goalset import goal_set_config, learn_goals
+    from morphq.experiment.goalset import goal_set_config, learn_goals
 
     if args.resume is not None:
         raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
