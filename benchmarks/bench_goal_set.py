@@ -35,12 +35,22 @@ import morphq
 SCHEDULE = "segment,cl\ntakeoff,0.85\nclimb,0.62\ncruise,0.355\ndescent,0.47\nlanding,0.8\n"
 
 
+CPU: list[float] = []  # CPU seconds (user + sys) of each _run's process and its children
+
+
 def _run(argv: list[str]) -> float:
+    """Wall time of ``morphq ARGV`` as a new process; its CPU time is appended to CPU."""
+    import resource
+
     env = dict(os.environ)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "morphq", *argv], check=True, env=env,
                    stdout=subprocess.DEVNULL)  # fmt: skip
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    return wall
 
 
 def main() -> int:
@@ -60,9 +70,10 @@ def main() -> int:
             times.append(_run(["learn", "--config", "tuned", "--goals", "0.3:0.9:0.01",
                                "--jobs", str(args.jobs), "--out", str(out), "-q"]))  # fmt: skip
         s = json.loads((root / "goals0" / "summary.json").read_text())
+        cpu_learn = statistics.median(CPU[-len(times) :])
         print(f"\n1. 61 goals cl 0.30-0.90, tuned, --jobs {args.jobs}: median "
               f"{statistics.median(times):.1f} s over {args.repeats} (each: "
-              f"{', '.join(f'{t:.1f}' for t in times)} s)")  # fmt: skip
+              f"{', '.join(f'{t:.1f}' for t in times)} s), CPU {cpu_learn:.1f} s")  # fmt: skip
         print(f"   end-to-end success: min {s['end_to_end_min']:.4f}, 100 % for "
               f"{s['goals_with_full_success']} of {s['n_goals']} goals")  # fmt: skip
         shared, separate = s["aero_evaluations"], s["separate_runs_aero_evaluations"]
@@ -93,9 +104,11 @@ def main() -> int:
 
         with Image.open(root / "o0.gif") as im:
             frames = im.n_frames
+        cpu_fly = statistics.median(CPU[-len(ftimes) :])
         print(f"\n2. morphq fly, 5 segments, --animate out.gif ({frames} frames): median "
               f"{statistics.median(ftimes):.1f} s over {args.repeats} (each: "
-              f"{', '.join(f'{t:.1f}' for t in ftimes)} s)")  # fmt: skip
+              f"{', '.join(f'{t:.1f}' for t in ftimes)} s), CPU {cpu_fly:.1f} s")  # fmt: skip
+        print(f"\nload average at the end: {os.getloadavg()[0]:.1f}")
     return 0
 
 

@@ -528,3 +528,24 @@ def test_goal_set_rerun_reuses_finished_goals(goal_set: Path, tiny_config: Path)
     for a, b in zip(before["goals"], again["goals"], strict=True):
         assert a["end_to_end_success"] == b["end_to_end_success"]
         assert a["distinct_nodes"] == b["distinct_nodes"]
+
+
+def test_damaged_goal_set_is_refused(goal_set: Path, tmp_path: Path) -> None:
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(goal_set, bad)
+    doc = json.loads((bad / "summary.json").read_text())
+    doc["goals"][0]["dir"] = "../../elsewhere"
+    (bad / "summary.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="goal directories are named goal_<k>"):
+        MorphController.from_run(bad)
+    doc["goals"][0]["dir"] = "goal_000"
+    (bad / "summary.json").write_text(json.dumps(doc))
+    npz = bad / "goal_000" / "level_1.npz"
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["neighbors"] = arrays["neighbors"] + 1000
+    np.savez(npz, **arrays)
+    with pytest.raises(ValueError, match="damaged"):
+        MorphController.from_run(bad)

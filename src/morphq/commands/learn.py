@@ -409,14 +409,22 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
                 skip_unreachable=args.skip_unreachable,
             )
     else:
-        result = learn_goals(
-            config,
-            seed,
-            jobs=jobs,
-            out=out,
-            on_done=on_done,
-            skip_unreachable=args.skip_unreachable,
-        )
+        try:
+            result = learn_goals(
+                config,
+                seed,
+                jobs=jobs,
+                out=out,
+                on_done=on_done,
+                skip_unreachable=args.skip_unreachable,
+            )
+        except KeyboardInterrupt:
+            print(
+                f"morphq learn: interrupted after {done} of {n} goals; the same command "
+                f"continues (goals complete in {out} are reused)",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
     summary = result.summary
     n = summary["n_goals"]
     if summary.get("skipped") and not args.quiet:

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -365,13 +366,29 @@ class MorphController:
             summary = json.loads(summary_path.read_text(encoding="utf-8"))
             config = config_from_dict(summary["config"])
             goals = []
-            for entry in summary["goals"]:
-                data = load_run(run / str(entry["dir"]))
-                coeffs = node_coefficients(run / str(entry["dir"]), len(data.levels))
-                goals.append(_goal_policy(data, coeffs, dict(entry["requirement"])))
+            for entry in summary.get("goals", []):
+                name = str(entry.get("dir", ""))
+                if re.fullmatch(r"goal_\d{3,}", name) is None:
+                    raise ValueError(
+                        f"{str(summary_path)!r} lists a goal directory {name!r}; goal "
+                        "directories are named goal_<k> (three digits or more)"
+                    )
+                data = load_run(run / name)
+                try:
+                    coeffs = node_coefficients(run / name, len(data.levels))
+                except (OSError, KeyError, ValueError) as exc:
+                    raise ValueError(
+                        f"{str(run / name)!r}: unreadable coefficients.npz ({exc})"
+                    ) from None
+                req = {str(k): float(v) for k, v in dict(entry["requirement"]).items()}
+                goals.append(_goal_policy(data, coeffs, req, where=str(run / name)))
             return cls(config, goals, path=run)
         data = load_run(run)
-        ctl = cls(data.config, [_goal_policy(data, None, data.config.goal.requirement)], path=run)
+        ctl = cls(
+            data.config,
+            [_goal_policy(data, None, data.config.goal.requirement, where=str(run))],
+            path=run,
+        )
         ctl._fill_coefficients()
         return ctl
 
@@ -576,12 +593,41 @@ def _replace_level(lev: _Level, cl: NDArray[np.float64], cm: NDArray[np.float64]
     )
 
 
+def _check_level(lev: Any, coeffs: dict[str, Any] | None, where: str, j: int) -> None:
+    """Shapes and index ranges of one level's arrays, before any of them is followed."""
+    n = lev.nodes.shape[0] if lev.nodes.ndim == 2 else -1
+    ndim = lev.nodes.shape[1] if lev.nodes.ndim == 2 else -1
+    nb = lev.neighbors
+    ok = (
+        n > 0
+        and nb.shape == (n, 2 * ndim)
+        and lev.q.shape == nb.shape
+        and lev.noted.shape == nb.shape
+        and lev.values.shape == (n,)
+        and lev.goal.shape == (n,)
+        and bool(np.all((nb >= -1) & (nb < n)))
+        and bool(np.all(np.isfinite(lev.nodes)))
+    )
+    if ok and coeffs is not None:
+        ok = coeffs["cl"].shape == (n,) and coeffs["cm"].shape == (n,)
+    if not ok:
+        raise ValueError(
+            f"{where}: level {j + 1}'s arrays are inconsistent (shapes, or neighbour indices "
+            f"outside [-1, n)); the run directory is damaged"
+        )
+
+
 def _goal_policy(
-    data: Any, coeffs: list[dict[str, NDArray[np.float64]]] | None, requirement: dict[str, float]
+    data: Any,
+    coeffs: list[dict[str, NDArray[np.float64]]] | None,
+    requirement: dict[str, float],
+    *,
+    where: str = "run",
 ) -> GoalPolicy:
     config = data.config
     levels = []
     for j, lev in enumerate(data.levels):
+        _check_level(lev, None if coeffs is None else coeffs[j], where, j)
         cl = coeffs[j]["cl"] if coeffs is not None else np.zeros(0)
         cm = coeffs[j]["cm"] if coeffs is not None else np.zeros(0)
         levels.append(
