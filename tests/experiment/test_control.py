@@ -547,5 +547,6 @@ def test_damaged_goal_set_is_refused(goal_set: Path, tmp_path: Path) -> None:
         arrays = {k: data[k] for k in data.files}
     arrays["neighbors"] = arrays["neighbors"] + 1000
     np.savez(npz, **arrays)
+    ctl = MorphController.from_run(bad)  # a goal set's goals are read when first used
     with pytest.raises(ValueError, match="damaged"):
-        MorphController.from_run(bad)
+        control(ctl, [12.0, 1.0], {"cl": 0.35})

@@ -230,6 +230,25 @@ class GoalPolicy:
         return bool(abs(lev.values[node] - self.target) <= self.final_range)
 
 
+class _LazyGoals(Sequence[GoalPolicy]):
+    """The goals of a goal set, each read from its directory the first time it is used."""
+
+    def __init__(self, loaders: Sequence[Any]) -> None:
+        self._loaders = list(loaders)
+        self._loaded: dict[int, GoalPolicy] = {}
+
+    def __len__(self) -> int:
+        return len(self._loaders)
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = range(len(self))[index]
+        if i not in self._loaded:
+            self._loaded[i] = self._loaders[i]()
+        return self._loaded[i]
+
+
 @dataclass(frozen=True, eq=False)
 class MorphPath:
     """A morph from a start shape to a requirement.
@@ -318,23 +337,27 @@ class MorphController:
         goals: Sequence[GoalPolicy],
         *,
         path: Path | None = None,
+        requirements: Sequence[Mapping[str, float]] | None = None,
     ) -> None:
-        if not goals:
+        if len(goals) == 0:
             raise ValueError("a controller needs at least one learned goal")
         self.config = config
-        self.goals = tuple(goals)
+        # a goal set's goals load on first use (_LazyGoals): a flight reads only the few it
+        # follows; `requirements` then gives what was learned without loading them
+        self.goals: Sequence[GoalPolicy] = goals if isinstance(goals, _LazyGoals) else tuple(goals)
         self.path = path
+        reqs = [dict(r) for r in requirements] if requirements is not None else None
         self.state_names: tuple[str, ...] = tuple(config.problem.state)
         self.lower = np.asarray(config.problem.lower, dtype=np.float64)
         self.upper = np.asarray(config.problem.upper, dtype=np.float64)
         goal = config.goal
         self.first = goal.coefficient
         self.weight = float(goal.second_weight)
-        self.names: tuple[str, ...] = tuple(self.goals[0].requirement)
+        if reqs is None:
+            reqs = [dict(g.requirement) for g in self.goals]
+        self.names: tuple[str, ...] = tuple(reqs[0])
         self._aero: Any = None
-        self._targets = np.array(
-            [[g.requirement[k] for k in self.names] for g in self.goals], dtype=np.float64
-        )
+        self._targets = np.array([[r[k] for k in self.names] for r in reqs], dtype=np.float64)
 
     # ---------------------------------------------------------------- construction
 
@@ -365,7 +388,8 @@ class MorphController:
 
             summary = json.loads(summary_path.read_text(encoding="utf-8"))
             config = config_from_dict(summary["config"])
-            goals = []
+            loaders = []
+            reqs = []
             for entry in summary.get("goals", []):
                 name = str(entry.get("dir", ""))
                 if re.fullmatch(r"goal_\d{3,}", name) is None:
@@ -373,16 +397,28 @@ class MorphController:
                         f"{str(summary_path)!r} lists a goal directory {name!r}; goal "
                         "directories are named goal_<k> (three digits or more)"
                     )
-                data = load_run(run / name)
-                try:
-                    coeffs = node_coefficients(run / name, len(data.levels))
-                except (OSError, KeyError, ValueError) as exc:
-                    raise ValueError(
-                        f"{str(run / name)!r}: unreadable coefficients.npz ({exc})"
-                    ) from None
+                if not (run / name / SUMMARY_NAME).is_file():
+                    raise FileNotFoundError(
+                        f"{str(run / name)!r} (listed in {str(summary_path)!r}) holds no "
+                        "finished run"
+                    )
                 req = {str(k): float(v) for k, v in dict(entry["requirement"]).items()}
-                goals.append(_goal_policy(data, coeffs, req, where=str(run / name)))
-            return cls(config, goals, path=run)
+                reqs.append(req)
+
+                def load(goal_dir: Path = run / name, req: dict[str, float] = req) -> GoalPolicy:
+                    data = load_run(goal_dir)
+                    try:
+                        coeffs = node_coefficients(goal_dir, len(data.levels))
+                    except (OSError, KeyError, ValueError) as exc:
+                        raise ValueError(
+                            f"{str(goal_dir)!r}: unreadable coefficients.npz ({exc})"
+                        ) from None
+                    return _goal_policy(data, coeffs, req, where=str(goal_dir))
+
+                loaders.append(load)
+            if not loaders:
+                raise ValueError(f"{str(summary_path)!r} lists no goal")
+            return cls(config, _LazyGoals(loaders), path=run, requirements=reqs)
         data = load_run(run)
         ctl = cls(
             data.config,
