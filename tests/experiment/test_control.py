@@ -550,3 +550,35 @@ def test_damaged_goal_set_is_refused(goal_set: Path, tmp_path: Path) -> None:
     ctl = MorphController.from_run(bad)  # a goal set's goals are read when first used
     with pytest.raises(ValueError, match="damaged"):
         control(ctl, [12.0, 1.0], {"cl": 0.35})
+
+
+def test_goal_set_on_dask_and_in_processes_equals_serial(tiny_config: Path) -> None:
+    """The same goals on a Dask executor, or two worker processes, learn the same controllers."""
+    config = goal_set_config(load_config(tiny_config), (0.4, 0.45, 0.5))
+    serial = learn_goals(config, 0).summary
+    pool = learn_goals(config, 0, jobs=2).summary
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        dask = learn_goals(config, 0, executor=client.get_executor()).summary
+    for other in (pool, dask):
+        for a, b in zip(serial["goals"], other["goals"], strict=True):
+            assert a["end_to_end_success"] == b["end_to_end_success"]
+            assert a["levels"] == b["levels"]
+    # one cache per worker: two workers may evaluate a shared node twice, never fewer
+    assert pool["aero_evaluations"] >= serial["aero_evaluations"]
+
+
+def test_cli_goals_pairs_need_the_second_coefficient(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["learn", "--config", str(tiny_config), "--out", str(tmp_path / "x")]
+    assert main([*argv, "--goals", "cl=0.3:0.5:0.1;cm=-0.05"]) == 2
+    assert "goal.second_coefficient" in capsys.readouterr().err
+    assert main([*argv, "--goals", "cd=0.3"]) == 2
+    assert "NAME=RANGE" in capsys.readouterr().err
+    assert main([*argv, "--goals", "0.3:0.2:0.1"]) == 2
+    assert "start:stop:step" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
