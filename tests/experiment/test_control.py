@@ -582,3 +582,16 @@ def test_cli_goals_pairs_need_the_second_coefficient(
     assert main([*argv, "--goals", "0.3:0.2:0.1"]) == 2
     assert "start:stop:step" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_cli_goal_set_from_the_config_key(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "keyed"
+    argv = ["learn", "--config", str(tiny_config), "--set", "goal.targets=[0.4, 0.5]"]
+    assert main([*argv, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "2 goals; end-to-end success" in text and "aerodynamic evaluations:" in text
+    s = json.loads((out / "summary.json").read_text())
+    assert [g["requirement"] for g in s["goals"]] == [{"cl": 0.4}, {"cl": 0.5}]
+    assert load_config(out / "config.toml").goal.targets == (0.4, 0.5)  # reads back
