@@ -595,3 +595,13 @@ def test_cli_goal_set_from_the_config_key(
     s = json.loads((out / "summary.json").read_text())
     assert [g["requirement"] for g in s["goals"]] == [{"cl": 0.4}, {"cl": 0.5}]
     assert load_config(out / "config.toml").goal.targets == (0.4, 0.5)  # reads back
+
+
+def test_commands_for_one_run_refuse_a_goal_set(
+    goal_set: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plot", str(goal_set)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "holds a goal set" in err
+    assert main(["learn", "--resume", str(goal_set)]) == 2
+    assert "holds a goal set" in capsys.readouterr().err

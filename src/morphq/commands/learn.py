@@ -266,6 +266,15 @@ def _resume(args: argparse.Namespace) -> int:
     if args.force:
         raise ValueError("--force cannot be combined with --resume (a resume keeps the run)")
     if (run_dir / SUMMARY_NAME).is_file():
+        try:
+            kind = json.loads((run_dir / SUMMARY_NAME).read_text(encoding="utf-8")).get("kind")
+        except (json.JSONDecodeError, AttributeError):
+            kind = None
+        if kind == "goal_set":
+            raise ValueError(
+                f"--resume: {str(run_dir)!r} holds a goal set; continue one by running the "
+                "same `morphq learn --goals ... --out` again (finished goals are reused)"
+            )
         print(f"morphq learn: {run_dir} is already complete; nothing to resume", file=sys.stderr)
         _report(run_dir, args)
         return 0

@@ -840,6 +840,14 @@ def load_run(path: str | Path) -> RunData:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+    if isinstance(summary, dict) and summary.get("kind") == "goal_set":
+        raise ValueError(
+            f"{str(run)!r} holds a goal set (morphq learn --goals): each goal's run is one of "
+            f"its directories goal_000, goal_001, ...; use morphq control or morphq fly on the "
+            "set itself"
+        )
+    if not isinstance(summary, dict) or "config" not in summary or "levels" not in summary:
+        raise ValueError(f"{str(summary_path)!r} is not a morphq run summary")
     config = config_from_dict(summary["config"], base=ExperimentConfig())
     history_path = run / HISTORY_NAME
     if not history_path.is_file():
