@@ -104,11 +104,72 @@ class GoalConfig:
     coefficient: Coefficient = "cl"  # "cl" (lift) or "cm" (pitching moment about c/4)
     target: float = 0.3  # goal value g of the coefficient
     initial_range: float = 0.025  # goal range gr_1 of level 1; pseudogoals have |c - g| <= gr
+    # A requirement on a second coefficient (docs/theory.md, "Requirement vectors"): "" for
+    # none (the paper), else the distance to the requirement is
+    # sqrt((c1 - target)**2 + (second_weight * (c2 - second_target))**2), in c1's units.
+    second_coefficient: Literal["", "cl", "cm"] = ""  # "", or the other of "cl" and "cm"
+    second_target: float = 0.0  # goal value of the second coefficient
+    second_weight: float = 1.0  # scale of the second coefficient into the first's units, > 0
+    # A set of requirements learned into one run directory (`morphq learn --goals`): empty
+    # for one goal (the paper), else one target per goal (and second_targets beside them
+    # when a second coefficient is required); `target` and `second_target` are then unused.
+    targets: tuple[float, ...] = ()  # goal values of the first coefficient, one per goal
+    second_targets: tuple[float, ...] = ()  # goal values of the second coefficient, or empty
 
     def __post_init__(self) -> None:
         check_choice("goal.coefficient", self.coefficient, ("cl", "cm"))
         check_range("goal.target", self.target)
         check_range("goal.initial_range", self.initial_range, 0.0, None, low_open=True)
+        check_choice("goal.second_coefficient", self.second_coefficient, ("", "cl", "cm"))
+        if self.second_coefficient == self.coefficient:
+            raise ValueError(
+                f"goal.second_coefficient must differ from goal.coefficient "
+                f"({self.coefficient!r}), got {self.second_coefficient!r}"
+            )
+        check_range("goal.second_target", self.second_target)
+        check_range("goal.second_weight", self.second_weight, 0.0, None, low_open=True)
+        for name in ("targets", "second_targets"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+            for i, v in enumerate(getattr(self, name)):
+                check_range(f"goal.{name}[{i}]", v)
+        if self.second_targets and not self.second_coefficient:
+            raise ValueError("goal.second_targets needs goal.second_coefficient ('cl' or 'cm')")
+        if (
+            self.second_coefficient
+            and self.targets
+            and (len(self.second_targets) != len(self.targets))
+        ):
+            raise ValueError(
+                f"goal.second_targets must give one value per goal.targets entry "
+                f"({len(self.targets)}), got {len(self.second_targets)}"
+            )
+        pairs = list(
+            zip(self.targets, self.second_targets or [0.0] * len(self.targets), strict=True)
+        )
+        if len(set(pairs)) != len(pairs):
+            raise ValueError("goal.targets must not repeat a requirement")
+
+    @property
+    def requirement(self) -> dict[str, float]:
+        """The single goal's requirement, e.g. ``{"cl": 0.3}`` or ``{"cl": 0.5, "cm": -0.05}``."""
+        out: dict[str, float] = {self.coefficient: float(self.target)}
+        if self.second_coefficient:
+            out[self.second_coefficient] = float(self.second_target)
+        return out
+
+    def requirements(self) -> tuple[dict[str, float], ...]:
+        """Every requirement of a goal set (``targets``), or the single one."""
+        if not self.targets:
+            return (self.requirement,)
+        out: list[dict[str, float]] = []
+        for i, t in enumerate(self.targets):
+            req: dict[str, float] = {self.coefficient: float(t)}
+            if self.second_coefficient:
+                req[self.second_coefficient] = float(self.second_targets[i])
+            out.append(req)
+        return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -107,6 +107,10 @@ class AirfoilObjective:
         coeffs = self.aero.coefficients(params)
         name = config.goal.coefficient
         raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
+        if config.goal.second_coefficient:  # a requirement vector (morphq.airfoil.requirements)
+            from morphq.airfoil.requirements import requirement_values
+
+            raw = requirement_values(coeffs, config.goal)
         bad = np.flatnonzero(~np.isfinite(raw))
         if bad.size:  # e.g. viscous XFOIL points that did not converge
             i = int(bad[0])

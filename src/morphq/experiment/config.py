@@ -165,6 +165,18 @@ def config_from_dict(
     return ExperimentConfig(**fields)
 
 
+#: Keys left out of :func:`config_to_dict` while they hold their default (added after runs
+#: had been written; an older run's configuration reads back the same).
+_OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
+    ("grid.placement", "region"),
+    ("goal.second_coefficient", ""),
+    ("goal.second_target", 0.0),
+    ("goal.second_weight", 1.0),
+    ("goal.targets", []),
+    ("goal.second_targets", []),
+)
+
+
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
@@ -181,6 +193,12 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     for section in _SECTIONS:
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
+    for key, default in _OPTIONAL_DEFAULTS:
+        section, name = key.split(".")
+        if out[section][name] == default:
+            # new keys with their default are left out, so that the paper's configuration
+            # serialises exactly as before they existed
+            del out[section][name]
     if config.problem.kind == "airfoil":
         # the default is left out, so that an airfoil configuration serialises (config.toml,
         # summary.json, checkpoints, study reuse checks) exactly as before the field existed

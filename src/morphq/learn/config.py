@@ -40,11 +40,21 @@ class GridConfig:
 
     method: Generator = "halton"  # halton, scrambled_halton, sobol, random or lattice
     nodes: tuple[int, ...] = (181, 359, 2003)  # nodes v_j of each level, one per level
+    # "region" (the paper): level j's generator scaled into R_j; "domain": the first v_j
+    # points of one sequence over D that fall in R_j (so that runs for nearby goals share
+    # their nodes and evaluations; morphq.grid.points.domain_nodes)
+    placement: Literal["region", "domain"] = "region"
 
     def __post_init__(self) -> None:
         check_choice(
             "grid.method", self.method, ("halton", "scrambled_halton", "sobol", "random", "lattice")
         )
+        check_choice("grid.placement", self.placement, ("region", "domain"))
+        if self.placement == "domain" and self.method == "lattice":
+            raise ValueError(
+                "grid.placement = 'domain' needs a sequence generator (halton, "
+                "scrambled_halton, sobol or random), got grid.method = 'lattice'"
+            )
         if len(self.nodes) == 0:
             raise ValueError("grid.nodes must list the node count of every level, got []")
         for n in self.nodes:

@@ -32,7 +32,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -216,6 +216,41 @@ class HierarchicalController:
                 deep = self._ok[j] & ~final & self._deep[j + 1][self._handover[j][end]]
             self._chain[j] = ok
             self._deep[j] = deep
+
+    @classmethod
+    def from_run(cls, run: Any) -> HierarchicalController:
+        """The controller a learning run learned, from its levels and configuration.
+
+        Parameters
+        ----------
+        run : a finished run
+            Anything with ``levels`` (each with the arrays of :class:`LevelData`) and
+            ``config`` (with ``problem.lower``, ``problem.upper``, ``goal.target``,
+            ``goal_ranges()`` and ``level_learning(j)``): an
+            :class:`~morphq.learn.records.ExperimentResult` in memory, or a run directory read
+            back (``morphq.experiment.rundir.load_run(path)``). For a path, or a goal set's
+            directory, use ``morphq.experiment.control.hierarchical_controller(path, goal)``.
+
+        Raises
+        ------
+        ValueError
+            If the run has no level.
+        """
+        levels = tuple(run.levels)
+        if not levels:
+            raise ValueError("the run holds no learned level")
+        config = run.config
+        ranges = config.goal_ranges()
+        m = len(levels)
+        steps = [config.level_learning(j).max_steps for j in range(1, m + 1)]
+        return cls(
+            levels,
+            config.problem.lower,
+            config.problem.upper,
+            config.goal.target,
+            ranges[m - 1],
+            steps[0] if len(set(steps)) == 1 else steps,
+        )
 
     @property
     def node_success(self) -> NDArray[np.bool_]:

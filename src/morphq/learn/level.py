@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from morphq._version import __version__
 from morphq.grid.neighbors import directional_neighbors
-from morphq.grid.points import sample_nodes
+from morphq.grid.points import domain_nodes, sample_nodes
 from morphq.learn.config import LearnerSettings
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import Objective, evaluate_objective, objective_name
@@ -103,9 +103,14 @@ def build_level(
 ) -> LevelWork:
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
-    nodes = sample_nodes(
-        config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
-    )
+    if getattr(config.grid, "placement", "region") == "domain" and level > 1:
+        nodes = domain_nodes(
+            config.grid.method, config.grid.nodes[level - 1], region, lower, upper, seed=node_rng
+        )
+    else:
+        nodes = sample_nodes(
+            config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
+        )
     values, evals = evaluate_values(objective, nodes)
     neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
     n_act = neighbors.shape[1]
