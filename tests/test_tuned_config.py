@@ -8,13 +8,14 @@ test runs it and checks the issue-4 requirement on a few seeds.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from importlib import resources
 from pathlib import Path
 
 import pytest
 
-from morphq.config import config_to_dict, load_config, shipped_configs
+from morphq.config import RefineConfig, config_to_dict, load_config, shipped_configs
 
 #: The keys in which ``tuned`` differs from ``paper``, each justified by the ablation table of
 #: docs/reproduction.md. Changing tuned.toml without updating this set (and the docs) fails.
@@ -23,6 +24,7 @@ DOCUMENTED_CHANGES = {
     "learning.discount": 0.97,
     "multiresolution.carry_over": "zero",
     "grid.nodes": [100, 200, 400],
+    "refine.enabled": True,
 }
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
@@ -50,6 +52,8 @@ def test_tuned_is_shipped_and_loads() -> None:
 
 def test_tuned_differs_from_paper_only_in_documented_keys() -> None:
     tuned, paper = config_to_dict(load_config("tuned")), config_to_dict(load_config("paper"))
+    # the paper serialises without its (default, off) [refine] table
+    paper.setdefault("refine", dataclasses.asdict(RefineConfig()))
     assert _diff(tuned, paper) == DOCUMENTED_CHANGES
 
 

@@ -45,6 +45,7 @@ __all__ = [
     "LevelLearning",
     "MultiresConfig",
     "ProblemConfig",
+    "RefineConfig",
     "StoppingConfig",
     "config_from_dict",
     "config_to_dict",
@@ -309,6 +310,34 @@ class StoppingConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RefineConfig:
+    """Failure-driven refinement after the last level (ours, not the paper's; off by default).
+
+    The whole controller is verified exactly (:mod:`morphq.verify`); while its end-to-end
+    success is below ``target``, nodes are added where it fails, the level's graph is rebuilt
+    and learning continues from the current Q, within the budgets below.
+    """
+
+    enabled: bool = False  # refine at all (the paper's algorithm: false)
+    target: float = 0.995  # exact end-to-end success to reach, in (0, 1]
+    max_nodes: int = 400  # nodes added over all rounds and levels, >= 1
+    nodes_per_round: int = 24  # nodes added to one level in one round, >= 1
+    max_rounds: int = 12  # verification rounds, >= 1
+    episodes: int = 2000  # learning episodes of a refined level per round at most, >= 1
+    max_episodes: int = 20000  # refinement episodes over all rounds, >= 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise TypeError(f"refine.enabled must be true or false, got {self.enabled!r}")
+        check_range("refine.target", self.target, 0.0, 1.0, low_open=True)
+        check_int("refine.max_nodes", self.max_nodes, 1, 10_000_000)
+        check_int("refine.nodes_per_round", self.nodes_per_round, 1, 10_000_000)
+        check_int("refine.max_rounds", self.max_rounds, 1, 10_000)
+        check_int("refine.episodes", self.episodes, 1, 100_000_000)
+        check_int("refine.max_episodes", self.max_episodes, 1, 1_000_000_000)
+
+
+@dataclass(frozen=True, kw_only=True)
 class AeroConfig:
     """The aerodynamic model that computes the coefficients (the environment)."""
 
@@ -343,6 +372,7 @@ class ExperimentConfig:
     learning: LearningConfig = field(default_factory=LearningConfig)
     stopping: StoppingConfig = field(default_factory=StoppingConfig)
     aero: AeroConfig = field(default_factory=AeroConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
 
     def __post_init__(self) -> None:
         if len(self.grid.nodes) != self.multiresolution.levels:
@@ -390,6 +420,7 @@ _SECTIONS: dict[str, type] = {
     "learning": LearningConfig,
     "stopping": StoppingConfig,
     "aero": AeroConfig,
+    "refine": RefineConfig,
 }
 
 
@@ -485,7 +516,8 @@ def config_from_dict(
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``.
+    Every field is included except ``problem.kind`` when it has its default ``"airfoil"`` and
+    the ``refine`` table when it is the default (refinement off).
     """
 
     def plain(value: Any) -> Any:
@@ -501,6 +533,8 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         # the default is left out, so that an airfoil configuration serialises (config.toml,
         # summary.json, checkpoints, study reuse checks) exactly as before the field existed
         del out["problem"]["kind"]
+    if config.refine == RefineConfig():
+        del out["refine"]  # likewise: runs without refinement serialise as before it existed
     return out
 
 

@@ -124,6 +124,10 @@ class LevelResult:
     wall_time_s: float
     history: tuple[PauseRecord, ...]
     noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning (read by the controller)
+    # failure-driven refinement (morphq.refine; None / 0 when it added nothing to this level)
+    added_round: NDArray[np.int64] | None = None  # (n,) 0 for original nodes, r if added in round r
+    refine_episodes: int = 0  # learning episodes of the refinement on this level
+    refine_aero_evaluations: int = 0  # model evaluations of the nodes it added
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,6 +151,11 @@ class ExperimentResult:
     # share of the shapes that reached the final range through the last level's own policy
     # (the rest of the successes ended at a coarser level's node already within it)
     end_to_end_last_level: float = math.nan
+    # exact end-to-end success (morphq.verify: every level-1 start weighted by its D-share)
+    end_to_end_exact: float = math.nan
+    end_to_end_exact_last_level: float = math.nan  # exact share through the last level's policy
+    verification: dict[str, Any] | None = None  # failure classes, shares, where (docs/results.md)
+    refinement: dict[str, Any] | None = None  # morphq.refine record, None when refinement is off
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,6 +209,9 @@ class NullObserver:
 
     def level_finished(self, result: LevelResult) -> None:
         """Called when a level stops."""
+
+    def refined(self, record: Any, before: float) -> None:
+        """Called after each level refined in a round (:class:`morphq.refine.RefineRound`)."""
 
 
 # --------------------------------------------------------------------------- regions and carry-over
@@ -798,6 +810,36 @@ def run_experiment(
     from morphq.evaluation import HierarchicalController, end_to_end_breakdown
 
     levels = tuple(finished)
+    refinement = None
+    if config.refine.enabled:
+        from morphq.refine import refine_levels
+
+        def evaluate(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+            if objective is None:
+                return _coefficients(aero, points, config)
+            from morphq.objective import evaluate_objective
+
+            return evaluate_objective(objective, points), int(points.shape[0])
+
+        def refined(record: Any, before: float) -> None:
+            notify("refined", record, before)
+
+        levels, refine_record, verification = refine_levels(
+            levels, config, lower, upper, evaluate, rng, refined
+        )
+        refinement = refine_record.to_dict()
+    else:
+        from morphq.verify import verify_controller
+
+        verification = verify_controller(
+            levels,
+            lower,
+            upper,
+            config.goal.target,
+            ranges[-1],
+            [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)],
+            goal_ranges=[lev.goal_range for lev in levels],
+        )
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
     controller = HierarchicalController(
         levels,
@@ -821,10 +863,14 @@ def run_experiment(
         end_to_end_trials=e2e.trials,
         total_nodes=total_nodes,
         total_state_action_pairs=2 * config.problem.ndim * total_nodes,
-        total_episodes=sum(lev.episodes for lev in levels),
-        aero_evaluations=sum(lev.aero_evaluations for lev in levels),
+        total_episodes=sum(lev.episodes + lev.refine_episodes for lev in levels),
+        aero_evaluations=sum(lev.aero_evaluations + lev.refine_aero_evaluations for lev in levels),
         q_updates=sum(lev.q_updates for lev in levels),
         wall_time_s=elapsed0 + time.perf_counter() - t_start,
         version=__version__,
         end_to_end_last_level=e2e_last,
+        end_to_end_exact=verification.end_to_end,
+        end_to_end_exact_last_level=verification.last_level,
+        verification=verification.to_dict(levels),
+        refinement=refinement,
     )

@@ -79,6 +79,13 @@ class ObserverGroup(NullObserver):
         for obs in self.observers:
             obs.level_finished(result)
 
+    def refined(self, record: Any, before: float) -> None:
+        """Forward to every observer that has the method."""
+        for obs in self.observers:
+            fn = getattr(obs, "refined", None)
+            if fn is not None:
+                fn(record, before)
+
 
 def _pct(x: float, digits: int = 1) -> str:
     return "-" if not math.isfinite(x) else f"{100 * x:.{digits}f}%"
@@ -177,6 +184,23 @@ class ProgressDisplay(NullObserver):
             desc = self._desc(int(result.level), nodes, float(result.goal_range))
             print(f"{desc}: {int(result.episodes)} episodes, {text}", file=self.stream, flush=True)
         self.level = 0
+
+    def refined(self, record: Any, before: float) -> None:
+        """One line per level refined in a round of failure-driven refinement."""
+        self.close()
+        reasons = sorted(set(record.reasons))
+        print(
+            f"refine round {record.round}: exact end-to-end {_pct(before, 2)}; level "
+            f"{record.level} +{len(record.points)} nodes ({', '.join(reasons)}), "
+            f"{record.episodes} episodes, level success {_pct(record.level_success, 2)}"
+            + (
+                f", the optimal policy misses {record.optimum_misses} nodes"
+                if record.optimum_misses
+                else ""
+            ),
+            file=self.stream,
+            flush=True,
+        )
 
     def close(self) -> None:
         """Close an open bar (call on interruption so the terminal line is left clean)."""

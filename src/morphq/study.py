@@ -58,6 +58,8 @@ RUN_FIGURES: tuple[str, ...] = (
     "q_updates",
     "end_to_end_success",
     "end_to_end_last_level",
+    "end_to_end_exact",
+    "end_to_end_exact_last_level",
     "wall_time_s",
 )
 
@@ -267,6 +269,32 @@ def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "totals": runs,
         "final_goal_range": summaries[0].get("final_goal_range") if summaries else None,
         "end_to_end_min": min((v for v in e2e if v is not None), default=None),
+        "exact": _exact_aggregate(summaries),
+    }
+
+
+def _exact_aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The exact end-to-end figures over runs: worst run, runs below 99 % and 98 %, and per
+    failure kind the runs where it occurs and its largest D-share (summary ``verification``)."""
+    exact = [(s.get("seed"), s.get("end_to_end_exact")) for s in summaries]
+    known = [(seed, v) for seed, v in exact if v is not None]
+    kinds: dict[str, dict[str, Any]] = {}
+    for s in summaries:
+        shares = (s.get("verification") or {}).get("failure_share") or {}
+        for kind, share in shares.items():
+            if share:
+                k = kinds.setdefault(kind, {"runs": 0, "max_share": 0.0})
+                k["runs"] += 1
+                k["max_share"] = max(k["max_share"], float(share))
+    worst = min(known, key=lambda x: x[1], default=(None, None))
+    return {
+        "runs": len(known),
+        "min": worst[1],
+        "worst_seed": worst[0],
+        "below_99": sum(1 for _, v in known if v < 0.99),
+        "below_98": sum(1 for _, v in known if v < 0.98),
+        "refined_runs": sum(1 for s in summaries if (s.get("refinement") or {}).get("nodes_added")),
+        "failure_kinds": kinds,
     }
 
 
@@ -311,9 +339,26 @@ def format_table(agg: dict[str, Any]) -> str:
         else "final goal range       -",
         f"end-to-end success     {_fmt(t['end_to_end_success'], 1, pct=True)}",
         f"  by the last level    {_fmt(t['end_to_end_last_level'], 1, pct=True)}",
+        *_exact_lines(agg),
         f"wall time per run (s)  {_fmt(t['wall_time_s'], 2)}",
     ]
     return "\n".join(lines)
+
+
+def _exact_lines(agg: dict[str, Any]) -> list[str]:
+    t, ex = agg["totals"], agg.get("exact") or {}
+    if not ex.get("runs"):
+        return []
+    kinds = ", ".join(
+        f"{k} in {v['runs']} (up to {100 * v['max_share']:.2f}%)"
+        for k, v in sorted(ex["failure_kinds"].items())
+    )
+    return [
+        f"exact end to end       {_fmt(t['end_to_end_exact'], 2, pct=True)}; worst seed "
+        f"{ex['worst_seed']}; {ex['below_99']} runs below 99 %, {ex['below_98']} below 98 %",
+        f"  by the last level    {_fmt(t['end_to_end_exact_last_level'], 1, pct=True)}",
+        f"  failures             {kinds or 'none'}; {ex['refined_runs']} runs refined",
+    ]
 
 
 def _write_study(out: Path, study: StudyResult) -> None:

@@ -137,7 +137,72 @@ def _table(summary: dict[str, Any]) -> str:
         f"{_fmt(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
         f"{_fmt(summary.get('wall_time_s'), '.2f')} s"
     )
+    lines.extend(_exact_lines(summary))
     return "\n".join(lines)
+
+
+def _exact_lines(summary: dict[str, Any]) -> list[str]:
+    """The exact end-to-end figure, its failures and the refinement (summary.json keys)."""
+    exact = summary.get("end_to_end_exact")
+    if exact is None:
+        return []
+    ver = summary.get("verification") or {}
+    lines = [
+        f"exact end-to-end success {_fmt(exact, '.2%')} (every level-1 start weighted by its "
+        f"share of D; {_fmt(summary.get('end_to_end_exact_last_level'), '.2%')} through the "
+        f"last level's policy)"
+    ]
+    shares = {k: v for k, v in (ver.get("failure_share") or {}).items() if v}
+    if shares:
+        where = []
+        for f in (ver.get("failures") or [])[:3]:
+            vals = ", ".join(f"{v:.4g}" for v in f.get("values", []))
+            where.append(
+                f"level {f['level']} nodes {f['nodes']} ({summary['goal']['coefficient']} {vals}): "
+                f"{f['kind']} {_fmt(f['share'], '.2%')}"
+            )
+        lines.append(
+            "  fails: "
+            + ", ".join(f"{k} {_fmt(v, '.2%')}" for k, v in shares.items())
+            + ("; largest: " + "; ".join(where) if where else "")
+        )
+    ref = summary.get("refinement")
+    if ref:
+        hist = ref.get("end_to_end_history") or []
+        lines.append(
+            f"  refinement: {ref['nodes_added']} nodes added in "
+            f"{len({r['round'] for r in ref['rounds']})} rounds, {ref['episodes']} episodes, "
+            f"exact end to end {' -> '.join(_fmt(h, '.2%') for h in hist)} "
+            f"(stopped: {ref['stop_reason']})"
+        )
+    return lines
+
+
+#: Below this exact (or, in older runs, sampled) end-to-end success a run says so.
+LOW_SUCCESS = 0.98
+
+
+def low_success_note(summary: dict[str, Any]) -> str | None:
+    """One line when the run's end-to-end success is below 98 %, naming what fixes it."""
+    value = summary.get("end_to_end_exact", summary.get("end_to_end_success"))
+    if value is None or not math.isfinite(value) or value >= LOW_SUCCESS:
+        return None
+    refine = (summary.get("config") or {}).get("refine") or {}
+    name = summary.get("name", "?")
+    if refine.get("enabled"):
+        fix = (
+            "failure-driven refinement stopped short "
+            f"({(summary.get('refinement') or {}).get('stop_reason', '?')}): raise "
+            "refine.max_nodes / refine.max_rounds (--set)"
+        )
+    elif summary.get("state") == ["thickness", "camber"] and summary["goal"]["coefficient"] == "cl":
+        fix = "--config tuned reaches it (failure-driven refinement, docs/reproduction.md)"
+    else:
+        fix = "--set refine.enabled=true adds nodes where the controller fails"
+    return (
+        f"note: the controller reaches the goal from only {value:.2%} of D "
+        f"(configuration {name!r}, below {LOW_SUCCESS:.0%}); {fix}"
+    )
 
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
@@ -154,6 +219,9 @@ def _report(run_dir: Path, args: argparse.Namespace) -> None:
         if not args.quiet:
             print(_table(summary))
         print(paths)
+    note = low_success_note(summary)
+    if note is not None and not args.quiet:
+        print(note, file=sys.stderr if args.json else sys.stdout)
     sys.stdout.flush()
 
 
