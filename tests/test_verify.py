@@ -274,3 +274,27 @@ def test_refine_config_defaults_and_serialisation() -> None:
     with pytest.raises(TypeError, match=r"refine\.enabled"):
         RefineConfig(enabled=1)  # type: ignore[arg-type]
     assert ExperimentConfig().refine.max_nodes >= 1
+
+
+def test_propose_nodes_with_the_goal_puts_nodes_where_c_meets_it() -> None:
+    from morphq.verify import Failure
+
+    # a linear c on 2-D nodes: the Newton step lands exactly on c = g
+    rng = np.random.default_rng(3)
+    nodes = rng.random((30, 2)) * np.array([8.0, 5.0]) + np.array([10.0, 0.0])
+    values = 0.02 * (nodes[:, 0] - 10.0) + 0.1 * nodes[:, 1]
+    lev = Level(nodes, values, np.full((30, 4), -1), np.zeros((30, 4)), np.zeros((30, 4), bool),
+                np.zeros(30, bool), 0.01, np.array([[10.0, 0.0], [18.0, 5.0]]))  # fmt: skip
+    lower, upper = np.array([10.0, 0.0]), np.array([18.0, 5.0])
+    g = 0.3
+    (s,) = np.flatnonzero(np.abs(values - g) == np.abs(values - g)[values < g - 0.05].min())[:1]
+    dead = Failure("dead_end", 1, (int(s),), int(s), 0.5, (int(s),))
+    (p, *_) = propose_nodes([dead], [lev], [lev.region], lower, upper, 5, target=g)
+    x = np.array(p.point)
+    assert 0.02 * (x[0] - 10.0) + 0.1 * x[1] == pytest.approx(g, abs=1e-9)
+    # a straddling 2-cycle: the point on the segment where the linear c crosses g
+    a, b = int(np.argmin(values)), int(np.argmax(values))
+    cyc = Failure("straddling_cycle", 1, (a, b), a, 0.5, (a,))
+    (q,) = propose_nodes([cyc], [lev], [lev.region], lower, upper, 5, target=g)
+    y = np.array(q.point)
+    assert 0.02 * (y[0] - 10.0) + 0.1 * y[1] == pytest.approx(g, abs=1e-9)

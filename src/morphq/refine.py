@@ -6,8 +6,10 @@ After the last level, :func:`refine_levels` verifies the whole hierarchical cont
 ``refine.target`` and budget remains, one round:
 
 1. takes the failures, largest D-share first, and asks :func:`morphq.verify.propose_nodes` for
-   new nodes of the failing level (between the two nodes of a cycle, around a dead end, along
-   a path that runs out of steps), at most ``refine.nodes_per_round`` per level;
+   new nodes of the failing level (where c crosses the goal between the two nodes of a
+   straddling cycle; a Newton step onto c = g from the nodes of another cycle, a dead end or
+   a path that runs out of steps; then midpoints and points around a dead end), at most
+   ``refine.nodes_per_round`` per level;
 2. for each such level, coarsest first: evaluates the goal coefficient at the new nodes (the
    driver's ``evaluate``), rebuilds the level's directional-neighbour table over all its nodes,
    gives the new nodes Q values as the carry-over does (``multiresolution.carry_over``, from
@@ -15,7 +17,8 @@ After the last level, :func:`refine_levels` verifies the whole hierarchical cont
    only where the move still has no neighbour, and continues Q-learning with the level's
    settings (from the one learning generator) in batches of ``stopping.pause_every``
    episodes until the level's exact greedy success reaches that of the optimal policy Q* on
-   the new graph and delta_pi < ``stopping.policy_change``, or ``refine.episodes`` are spent;
+   the new graph and the greedy policy no longer changes over a batch, or ``refine.episodes``
+   are spent;
 3. verifies again.
 
 It stops at the target, or when ``refine.max_rounds``, ``refine.max_nodes`` or
@@ -187,7 +190,7 @@ def refine_levels(
             break
         limit = min(rc.nodes_per_round, rc.max_nodes - added_total)
         proposals = propose_nodes(
-            ver.failures, work, [lev.region for lev in work], lower, upper, limit
+            ver.failures, work, [lev.region for lev in work], lower, upper, limit, target=target
         )
         if not proposals:
             stop = "no_proposals"
@@ -252,7 +255,8 @@ def refine_levels(
                     delta = policy_change(policy, new_policy, mdp.nongoal)
                     policy = new_policy
                     success = _exact_level_success(q, noted, mdp, lc.max_steps)
-                    if success >= optimum - 1e-12 and delta < st.policy_change:
+                    # learned as well as the optimum on the new graph, and settled
+                    if success >= optimum - 1e-12 and delta == 0.0:
                         break
             prev_round = getattr(lev, "added_round", None)
             if prev_round is None:

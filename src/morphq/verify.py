@@ -562,6 +562,31 @@ def _around(
     return out
 
 
+def _band_point(
+    u: NDArray[np.float64],
+    values: NDArray[np.float64],
+    s: int,
+    target: float,
+    region_u: NDArray[np.float64],
+) -> NDArray[np.float64] | None:
+    """One Newton step from node s onto the goal c = target, with the local gradient of c fitted
+    by least squares to the node's nearest neighbours (normalised coordinates), in the region."""
+    n, ndim = u.shape
+    k = min(n - 1, 3 * ndim + 1)
+    if k < ndim:
+        return None
+    d = ((u - u[s]) ** 2).sum(axis=1)
+    d[s] = np.inf
+    near = np.argsort(d, kind="stable")[:k]
+    grad, *_ = np.linalg.lstsq(u[near] - u[s], values[near] - values[s], rcond=None)
+    g2 = float(grad @ grad)
+    if not np.isfinite(g2) or g2 <= 0.0:
+        return None
+    p = u[s] - (values[s] - target) * grad / g2
+    out: NDArray[np.float64] = np.clip(p, region_u[0], region_u[1])
+    return out
+
+
 def propose_nodes(
     failures: Sequence[Failure],
     levels: Sequence[Any],
@@ -570,6 +595,7 @@ def propose_nodes(
     upper: ArrayLike,
     limit: int,
     *,
+    target: float | None = None,
     min_distance: float = 1e-6,
 ) -> list[Proposal]:
     """New node positions where the controller fails, largest failure share first.
@@ -586,6 +612,11 @@ def propose_nodes(
         The domain D (distances are measured in its normalised coordinates).
     limit : int
         At most this many proposals per level.
+    target : float, optional
+        The goal value g. With it, a node is also put where the level's values predict the
+        goal: on the segment of a straddling 2-cycle where c crosses g (linear interpolation),
+        and one Newton step onto c = g from each node of another cycle, a dead end or the end
+        of a path that runs out of steps (local gradient fitted to the nearest nodes).
     min_distance : float
         A point closer than this (normalised) to a node of its level or to an earlier
         proposal is dropped.
@@ -613,19 +644,31 @@ def propose_nodes(
         lev = levels[f.level - 1]
         u = _unit(np.asarray(lev.nodes, dtype=np.float64), lo, hi)
         reg = _unit(np.asarray(regions[f.level - 1], dtype=np.float64), lo, hi)
+        vals = np.asarray(lev.values, dtype=np.float64)
         cands: list[tuple[NDArray[np.float64], tuple[int, ...]]] = []
-        if f.kind in ("straddling_cycle", "cycle"):
+
+        def newton(nodes: Sequence[int]) -> list[tuple[NDArray[np.float64], tuple[int, ...]]]:
+            if target is None:
+                return []
+            pts = [(_band_point(u, vals, int(i), target, reg), (int(i),)) for i in nodes]  # noqa: B023
+            return [(p, src) for p, src in pts if p is not None]
+
+        if f.kind == "straddling_cycle" and target is not None:
+            a, b = f.nodes
+            t = float(np.clip((target - vals[a]) / (vals[b] - vals[a]), 0.0, 1.0))
+            cands = [(u[a] + t * (u[b] - u[a]), (a, b))]
+        elif f.kind in ("straddling_cycle", "cycle"):
             cyc = list(f.nodes)
             pairs = [(cyc[i], cyc[(i + 1) % len(cyc)]) for i in range(len(cyc))]
             if len(cyc) == 2:
                 pairs = pairs[:1]
-            cands = [(0.5 * (u[a] + u[b]), (a, b)) for a, b in pairs]
+            cands = newton(cyc) + [(0.5 * (u[a] + u[b]), (a, b)) for a, b in pairs]
         elif f.kind in ("dead_end", "no_action"):
             s = f.nodes[0]
-            cands = [(p, (s,)) for p in _around(u, s, reg)]
+            cands = newton([s]) + [(p, (s,)) for p in _around(u, s, reg)]
         elif f.kind == "step_limit":
             path = list(f.path[-4:])
-            cands = [(0.5 * (u[a] + u[b]), (a, b)) for a, b in pairwise(path)]
+            cands = newton(path[-1:]) + [(0.5 * (u[a] + u[b]), (a, b)) for a, b in pairwise(path)]
         out = per_level.setdefault(f.level, [])
         have = kept.setdefault(f.level, [])
         for p, src in cands:
