@@ -298,3 +298,94 @@ def test_propose_nodes_with_the_goal_puts_nodes_where_c_meets_it() -> None:
     (q,) = propose_nodes([cyc], [lev], [lev.region], lower, upper, 5, target=g)
     y = np.array(q.point)
     assert 0.02 * (y[0] - 10.0) + 0.1 * y[1] == pytest.approx(g, abs=1e-9)
+
+
+# --------------------------------------------------------------------------- driver and CLI
+
+
+def _small(*sets: str) -> ExperimentConfig:
+    from morphq.config import with_overrides
+
+    base = [
+        "grid.method=scrambled_halton",
+        "grid.nodes=[40, 60, 80]",
+        "learning.episodes=400",
+        "learning.max_steps=60",
+        "learning.learning_rate=1.0",
+        "learning.discount=0.97",
+        "multiresolution.carry_over=zero",
+        "stopping.pause_every=50",
+    ]
+    return with_overrides(load_config(), [*base, *sets])
+
+
+def test_driver_reports_exact_success_and_refines_where_it_fails() -> None:
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from doubles import LinearAero
+    from morphq.multires import run_experiment
+    from morphq.runio import summary_dict
+
+    # seed 5 of this small set: a level-3 cycle leaves a quarter of D failing (found by trying)
+    plain = run_experiment(_small(), 5, aero=LinearAero(), end_to_end_trials=20_000)
+    assert plain.refinement is None
+    assert abs(plain.end_to_end_exact - plain.end_to_end_success) <= 0.02
+    assert plain.verification is not None and "failure_share" in plain.verification
+    assert len(plain.verification["optimum_misses"]) == len(plain.levels)
+    refined = run_experiment(
+        _small("refine.enabled=true"), 5, aero=LinearAero(), end_to_end_trials=20_000
+    )
+    # the same learning up to the refinement: the levels start from the same graphs
+    assert [lv.episodes for lv in refined.levels] == [lv.episodes for lv in plain.levels]
+    ref = refined.refinement
+    assert ref is not None
+    assert ref["end_to_end_history"][0] == pytest.approx(plain.end_to_end_exact)
+    assert plain.end_to_end_exact < 0.9 and plain.verification["failure_share"]["cycle"] > 0.1
+    assert ref["nodes_added"] > 0 and ref["stop_reason"] == "target"
+    assert refined.end_to_end_exact >= 0.995 and refined.end_to_end_success >= 0.99
+    added = sum(
+        int((lv.added_round > 0).sum()) for lv in refined.levels if lv.added_round is not None
+    )
+    assert added == ref["nodes_added"]
+    assert refined.aero_evaluations == plain.aero_evaluations + ref["aero_evaluations"]
+    s = summary_dict(refined)
+    assert (
+        s["refinement"]["rounds"] == ref["rounds"]
+        and s["end_to_end_exact"] == refined.end_to_end_exact
+    )
+    assert "refine" not in s["config"] or s["config"]["refine"]["enabled"]
+
+
+def test_learn_names_the_fix_when_success_is_low() -> None:
+    from morphq.commands.learn import _exact_lines, low_success_note
+
+    base = {"name": "paper", "state": ["thickness", "camber"], "goal": {"coefficient": "cl"},
+            "config": {}, "end_to_end_success": 0.70}  # fmt: skip
+    low = {**base, "end_to_end_exact": 0.6997}
+    note = low_success_note(low)
+    assert note is not None and "69.97%" in note and "--config tuned" in note
+    assert "\n" not in note
+    assert low_success_note({**base, "end_to_end_exact": 0.99}) is None
+    other = {**low, "state": ["thickness", "camber", "incidence"], "name": "mine"}
+    assert "refine.enabled=true" in (low_success_note(other) or "")
+    refined = {
+        **other,
+        "config": {"refine": {"enabled": True}},
+        "refinement": {"stop_reason": "nodes"},
+    }
+    assert "refine.max_nodes" in (low_success_note(refined) or "")
+    lines = _exact_lines(
+        {**low, "end_to_end_exact_last_level": 0.5,
+         "verification": {"failure_share": {"straddling_cycle": 0.3, "cycle": 0.0},
+                          "failures": [{"kind": "straddling_cycle", "level": 3, "nodes": [1, 2],
+                                        "values": [0.2964, 0.3026], "share": 0.3}],
+                          "optimum_misses": [0, 0, 10]}}
+    )  # fmt: skip
+    text = "\n".join(lines)
+    assert (
+        "69.97%" in text
+        and "straddling_cycle 30.00%" in text
+        and "10 non-goal nodes of level 3" in text
+    )

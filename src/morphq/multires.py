@@ -609,6 +609,24 @@ def _pause(
     return record
 
 
+def _optimum_misses(levels: tuple[LevelResult, ...], config: ExperimentConfig) -> list[int]:
+    """Per level, the non-goal nodes from which the greedy policy of Q* (value iteration at
+    the level's discount) fails: where it is not 0 the graph itself misses the goal."""
+    from morphq.verify import optimal_misses
+
+    out = []
+    for lev in levels:
+        lc = config.level_learning(lev.level)
+        if not lev.goal.any():
+            out.append(int(np.count_nonzero(~lev.goal)))
+            continue
+        misses = optimal_misses(
+            lev.values, lev.neighbors, lev.goal, config.goal.target, lc.discount, lc.max_steps
+        )
+        out.append(int(misses.size))
+    return out
+
+
 def run_experiment(
     config: ExperimentConfig,
     seed: int = 0,
@@ -841,6 +859,8 @@ def run_experiment(
             goal_ranges=[lev.goal_range for lev in levels],
         )
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
+    verified = verification.to_dict(levels)
+    verified["optimum_misses"] = _optimum_misses(levels, config)
     controller = HierarchicalController(
         levels,
         lower,
@@ -871,6 +891,6 @@ def run_experiment(
         end_to_end_last_level=e2e_last,
         end_to_end_exact=verification.end_to_end,
         end_to_end_exact_last_level=verification.last_level,
-        verification=verification.to_dict(levels),
+        verification=verified,
         refinement=refinement,
     )

@@ -735,6 +735,8 @@ class LevelData:
     region: NDArray[np.float64]  # (2, N) lower and upper bounds of the level's region
     noted: NDArray[np.bool_]  # (n, 2N) boundary moves noted while learning (never chosen again)
     info: dict[str, Any]  # the level's entry of summary.json ({} if unknown)
+    # (n,) 0 for the level's own nodes, r for a node added in refinement round r (None: none)
+    added_round: NDArray[np.int64] | None = None
 
     @property
     def goal_range(self) -> float:
@@ -855,6 +857,11 @@ def load_run(path: str | Path) -> RunData:
             missing = [k for k in LEVEL_ARRAYS if k not in data.files]
             if missing:
                 raise ValueError(f"{str(npz_path)!r} lacks the array(s) {', '.join(missing)}")
+            if "added_round" in data.files and data["added_round"].shape != data["values"].shape:
+                raise ValueError(
+                    f"{str(npz_path)!r}: added_round must have one entry per node "
+                    f"{data['values'].shape}, got shape {data['added_round'].shape}"
+                )
             levels.append(
                 LevelData(
                     level=j,
@@ -870,6 +877,11 @@ def load_run(path: str | Path) -> RunData:
                         else np.asarray(data["neighbors"]) < 0
                     ),
                     info=dict(entry),
+                    added_round=(
+                        np.asarray(data["added_round"], dtype=np.int64)
+                        if "added_round" in data.files
+                        else None
+                    ),
                 )
             )
     return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))

@@ -166,6 +166,16 @@ def _exact_lines(summary: dict[str, Any]) -> list[str]:
             + ", ".join(f"{k} {_fmt(v, '.2%')}" for k, v in shares.items())
             + ("; largest: " + "; ".join(where) if where else "")
         )
+    misses = ver.get("optimum_misses") or []
+    if any(misses):
+        lines.append(
+            "  value iteration: the optimal policy itself fails from "
+            + ", ".join(
+                f"{m} non-goal nodes of level {j}" for j, m in enumerate(misses, 1) if m
+            )
+            + " (the graph misses the goal there; refinement adds nodes, a discount per seed "
+            "would not generalise)"
+        )
     ref = summary.get("refinement")
     if ref:
         hist = ref.get("end_to_end_history") or []
