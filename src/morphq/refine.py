@@ -107,9 +107,22 @@ class Refinement:
         }
 
 
-def _verify(levels: Sequence[Any], config: Any, lower: Any, upper: Any) -> Verification:
+def _verify(
+    levels: Sequence[Any],
+    config: Any,
+    lower: Any,
+    upper: Any,
+    cache: dict[int, NDArray[np.float64]],
+) -> Verification:
+    """Verify; the level-1 shares are kept in ``cache`` by node count (nodes are only added)."""
+    from morphq.verify import cell_shares
+
     ranges = config.goal_ranges()
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
+    n1 = int(levels[0].nodes.shape[0])
+    if n1 not in cache:
+        cache.clear()
+        cache[n1] = cell_shares(levels[0].nodes, lower, upper)
     return verify_controller(
         levels,
         lower,
@@ -118,6 +131,7 @@ def _verify(levels: Sequence[Any], config: Any, lower: Any, upper: Any) -> Verif
         ranges[-1],
         steps,
         goal_ranges=[lev.goal_range for lev in levels],
+        shares=cache[n1],
     )
 
 
@@ -174,7 +188,8 @@ def refine_levels(
     target = config.goal.target
     work = list(levels)
     rounds: list[RefineRound] = []
-    ver = _verify(work, config, lower, upper)
+    shares_cache: dict[int, NDArray[np.float64]] = {}
+    ver = _verify(work, config, lower, upper, shares_cache)
     history = [ver.end_to_end]
     added_total = episodes_total = evals_total = 0
     stop = "rounds"
@@ -296,7 +311,7 @@ def refine_levels(
             evals_total += int(evals)
             if progress is not None:
                 progress(record, before)
-        ver = _verify(work, config, lower, upper)
+        ver = _verify(work, config, lower, upper, shares_cache)
         history.append(ver.end_to_end)
     else:
         stop = "target" if ver.end_to_end >= rc.target else "rounds"

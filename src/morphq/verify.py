@@ -129,7 +129,8 @@ def cell_shares(nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray
     Notes
     -----
     A cell is the intersection of the half-spaces ``(u_j - u_i) . x <= (|u_j|^2 - |u_i|^2)/2``
-    over the other nodes j with the unit cube; Qhull intersects them
+    over the node's Delaunay neighbours j (all other nodes when the triangulation is
+    degenerate) with the unit cube; Qhull intersects them
     (:class:`scipy.spatial.HalfspaceIntersection`) and the convex hull of the vertices gives
     the volume. In 1-D the cells are intervals between midpoints.
 
@@ -170,8 +171,18 @@ def cell_shares(nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray
     box_a = np.vstack([-eye, eye])
     box_b = np.concatenate([np.zeros(ndim), -np.ones(ndim)])
     sq = np.einsum("ij,ij->i", uk, uk)
-    for k in range(uk.shape[0]):
-        others = np.arange(uk.shape[0]) != k
+    m = uk.shape[0]
+    neighbours: list[NDArray[np.int64]] | None = None
+    if m >= ndim + 2:
+        from scipy.spatial import Delaunay
+
+        try:  # a cell is bounded by its Delaunay neighbours' bisectors (and the cube)
+            indptr, indices = Delaunay(uk).vertex_neighbor_vertices
+            neighbours = [indices[indptr[k] : indptr[k + 1]] for k in range(m)]
+        except QhullError:  # degenerate (e.g. every node on one hyperplane): all nodes
+            neighbours = None
+    for k in range(m):
+        others = np.arange(m) != k if neighbours is None else neighbours[k]
         a = np.vstack([uk[others] - uk[k], box_a])
         b = np.concatenate([-(sq[others] - sq[k]) / 2.0, box_b])
         inner = uk[k] + 1e-9 * (0.5 - uk[k])  # inside its own cell and inside the cube
@@ -368,6 +379,7 @@ def verify_controller(
     final_range: float,
     max_steps: int | Sequence[int],
     goal_ranges: Sequence[float] | None = None,
+    shares: NDArray[np.float64] | None = None,
 ) -> Verification:
     """Exact end-to-end success of the hierarchical controller, with its failures.
 
@@ -385,6 +397,9 @@ def verify_controller(
     goal_ranges : sequence of float, optional
         Each level's goal range (to tell a cycle that straddles the level's band); by default
         read from each level's ``goal_range`` attribute.
+    shares : ndarray, optional
+        :func:`cell_shares` of the level-1 nodes, when already known (they depend only on
+        the level-1 nodes and D).
 
     Returns
     -------
@@ -445,7 +460,13 @@ def verify_controller(
                 deep[s] = ok_last[j + 1][t]
                 where[s] = fail_at[j + 1][t]
         ok_any[j], ok_last[j], fail_at[j] = ok, deep, where
-    shares = cell_shares(levels[0].nodes, lo, hi)
+    if shares is None:
+        shares = cell_shares(levels[0].nodes, lo, hi)
+    elif shares.shape != (levels[0].nodes.shape[0],):
+        raise ValueError(
+            f"shares must hold one value per level-1 node ({levels[0].nodes.shape[0]}), "
+            f"got shape {shares.shape}"
+        )
     big = max(int(x.nodes.shape[0]) for x in levels) + 1
     groups: dict[tuple[int, int], list[int]] = {}
     for i in np.flatnonzero(~ok_any[0]):

@@ -170,9 +170,7 @@ def _exact_lines(summary: dict[str, Any]) -> list[str]:
     if any(misses):
         lines.append(
             "  value iteration: the optimal policy itself fails from "
-            + ", ".join(
-                f"{m} non-goal nodes of level {j}" for j, m in enumerate(misses, 1) if m
-            )
+            + ", ".join(f"{m} non-goal nodes of level {j}" for j, m in enumerate(misses, 1) if m)
             + " (the graph misses the goal there; refinement adds nodes, a discount per seed "
             "would not generalise)"
         )
