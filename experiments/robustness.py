@@ -3,7 +3,7 @@
 Convention: settings are chosen on seeds 0-99 ("tuning"); robustness claims come from seeds
 10000 and up ("held out"), never used to choose anything.
 
-Two kinds of study, both with :func:`morphq.study.run_study` (run directories under
+Two kinds of study, both with :func:`morphq.experiment.study.run_study` (run directories under
 ``--out``, reused when complete, so an interrupted study resumes):
 
 - ``seeds``: one configuration over many seeds (e.g. ``tuned`` with scrambled Halton nodes,
@@ -15,7 +15,7 @@ Both print a Markdown table: cases, exact end-to-end success (median, worst case
 how many cases reach the threshold, the sampled figure, the share reached through the last
 level's policy, aerodynamic evaluations (median and maximum), how many runs the refinement
 touched and the failure classes left. A run directory written before the exact verification
-existed is verified from its level files (:func:`morphq.verify.verify_controller`).
+existed is verified from its level files (:func:`morphq.learn.verify.verify_controller`).
 
 Usage (the commands behind the tables in docs/)::
 
@@ -42,16 +42,16 @@ from typing import Any
 
 import numpy as np
 
-from morphq.config import ExperimentConfig, load_config, with_overrides
-from morphq.study import parse_seeds, run_study
+from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.experiment.study import parse_seeds, run_study
 
 
 def _exact_of(summary: dict[str, Any], run_dir: Path) -> tuple[float, float]:
     """(exact end to end, exact share through the last level) of a run."""
     if summary.get("end_to_end_exact") is not None:
         return float(summary["end_to_end_exact"]), float(summary["end_to_end_exact_last_level"])
-    from morphq.runio import load_run
-    from morphq.verify import verify_controller
+    from morphq.experiment.rundir import load_run
+    from morphq.learn.verify import verify_controller
 
     run = load_run(run_dir)
     cfg = run.config
