@@ -8,13 +8,20 @@ two seeds and check the documented end-to-end success and final range.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from importlib import resources
 from pathlib import Path
 
 import pytest
 
-from morphq.experiment.config import PARAMETERS, config_to_dict, load_config, shipped_configs
+from morphq.experiment.config import (
+    PARAMETERS,
+    RefineConfig,
+    config_to_dict,
+    load_config,
+    shipped_configs,
+)
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "dimensions.md"
 
@@ -34,6 +41,7 @@ _COMMON = {
     "multiresolution.carry_over": "zero",
     "multiresolution.margin": 0.5,
     "grid.method": "scrambled_halton",
+    "refine.enabled": True,
 }
 #: the keys in which each differs from ``paper`` (state axes aside), each measured in the docs
 DOCUMENTED_CHANGES = {
@@ -90,7 +98,9 @@ def test_goal_schedule_ends_at_the_papers_final_range(name: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(AXES))
 def test_differs_from_paper_only_in_documented_keys(name: str) -> None:
-    diff = _diff(config_to_dict(load_config(name)), config_to_dict(load_config("paper")))
+    paper = config_to_dict(load_config("paper"))
+    paper.setdefault("refine", dataclasses.asdict(RefineConfig()))  # paper omits its default
+    diff = _diff(config_to_dict(load_config(name)), paper)
     assert {k: v for k, v in diff.items() if k not in _STATE_KEYS} == DOCUMENTED_CHANGES[name]
 
 
