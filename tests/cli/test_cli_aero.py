@@ -51,8 +51,10 @@ def test_panels_closed_te_and_coords(capsys: pytest.CaptureFixture[str]) -> None
     ref = solve_doublet(naca4_coordinates(10, 0, 40, panels=80, closed_trailing_edge=True), 3.0)
     assert data["panels"] == 80
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)  # type: ignore[index]
-    data = _json(capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3")
-    assert data["panels"] == 60
+    data = _json(
+        capsys, "--coords", str(DATA / "naca2412_60_lednicer.dat"), "--alpha", "3", "--no-repanel"
+    )
+    assert data["panels"] == 60 and data["repanelled"] is False
     ref = solve_doublet(naca4_coordinates(12, 2, 40, panels=60), 3.0)
     assert data["results"][0]["cl"] == pytest.approx(ref.cl[0], abs=5e-5)  # type: ignore[index]
 
@@ -69,13 +71,13 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--thickness", "45"], "thickness must be in (0, 40], got 45"),
+        (["--thickness", "45"], "thickness must be in [0.01, 40], got 45"),
         (["--thickness", "12", "--camber", "10"], "camber must be in [0, 9.5], got 10"),
         (
             ["--thickness", "12", "--camber", "2", "--camber-pos", "95"],
             "camber_pos must be in [10, 90], got 95",
         ),
-        (["--thickness", "nan"], "thickness must be a finite number in (0, 40], got nan"),
+        (["--thickness", "nan"], "thickness must be a finite number in [0.01, 40], got nan"),
         (["--thickness", "12", "--alpha", "45"], "alpha must be in [-30, 30], got 45"),
         (
             ["--thickness", "12", "--alpha", "2:x"],
@@ -184,4 +186,4 @@ def test_python_dash_m_subprocess() -> None:
         timeout=120,
     )
     assert bad.returncode == 2
-    assert bad.stderr == "morphq aero: error: thickness must be in (0, 40], got 0\n"
+    assert bad.stderr == "morphq aero: error: thickness must be in [0.01, 40], got 0\n"

@@ -1,9 +1,11 @@
 """``morphq aero``: the coefficients of one airfoil at one or more angles of attack.
 
 The airfoil is a NACA 4-digit section (``--thickness``, ``--camber``, ``--camber-pos``, in %
-chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``, used
-as given: its points are the panel nodes). The model is the doublet panel method (default) or
-XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd). The result
+chord; ``--panels``, ``--closed-te``) or a Selig/Lednicer coordinate file (``--coords``),
+resplined and repanelled to ``--panels`` nodes (:func:`morphq.aero.repanel.repanel`) unless
+``--no-repanel`` asks for the file's own points as the panel nodes. The model is the doublet panel method (default),
+XFOIL (``--model xfoil``; ``--reynolds RE`` for a viscous analysis, which adds cd) or NeuralFoil
+(``--model neuralfoil --re RE [--mach M]``: viscous, adds cd and NeuralFoil's confidence). The result
 is :func:`morphq.aero.model.section_polar`.
 """
 
@@ -23,7 +25,9 @@ examples:
   morphq aero --thickness 12 --camber 2 --camber-pos 40 --alpha 2
   morphq aero --thickness 12 --alpha -4:8:2 --json          a range, START:STOP:STEP
   morphq aero --thickness 15 --camber 3 --alpha 0 --alpha 5 --model xfoil --reynolds 1e6
-  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png
+  morphq aero --thickness 12 --camber 2 --alpha -4:8:2 --model neuralfoil --re 1e6
+  morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     repanelled to 160 panels
+  morphq aero --coords naca2412.dat --no-repanel                 the file's own points
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -31,7 +35,9 @@ examples:
 """
 
 #: argparse treats "-4:8:2" as an option unless told it is a (negative-number-like) value
-_NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.eE+-]*:[-\d.:eE+]*$")
+_NEGATIVE_VALUE = re.compile(
+    r"^-\d+$|^-\d*\.\d+$|^-(\d+\.?\d*|\.\d+)[eE][+-]?\d+$|^-[\d.eE+-]*:[-\d.:eE+]*$"
+)
 
 
 def parse_alpha(spec: str) -> list[float]:
@@ -77,7 +83,7 @@ def register(subparsers: Any) -> None:
     )
     p._negative_number_matcher = _NEGATIVE_VALUE  # let "--alpha -4:8:2" through
     g = p.add_argument_group("airfoil")
-    g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in (0, 40]")
+    g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in [0.01, 40]")
     g.add_argument(
         "--camber", type=float, default=0.0, help="maximum camber, %% chord, [0, 9.5] (0)"
     )
@@ -87,22 +93,38 @@ def register(subparsers: Any) -> None:
         default=40.0,
         help="location of maximum camber, %% chord, [10, 90] (40)",
     )
-    g.add_argument("--panels", type=int, help="panels of the NACA section, [20, 2000] (160)")
+    g.add_argument(
+        "--panels",
+        type=int,
+        help="panels of the NACA section or of the repanelled --coords file, [20, 2000] (160)",
+    )
     g.add_argument(
         "--closed-te",
         action="store_true",
         help="closed trailing edge (-0.1036) instead of the standard open one (-0.1015)",
     )
     g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
+    g.add_argument(
+        "--no-repanel",
+        action="store_true",
+        help="use the --coords file's points as the panel nodes instead of repanelling",
+    )
     p.add_argument(
         "--alpha",
         action="append",
         metavar="DEG|START:STOP[:STEP]",
         help="angle of attack, degrees; repeatable (default 2)",
     )
-    p.add_argument("--model", choices=("doublet", "xfoil"), default="doublet")
+    p.add_argument("--model", choices=("doublet", "xfoil", "neuralfoil"), default="doublet")
     p.add_argument(
-        "--reynolds", type=float, default=0.0, help="Reynolds number for viscous XFOIL (0)"
+        "--reynolds",
+        "--re",
+        type=float,
+        default=0.0,
+        help="Reynolds number for viscous XFOIL (0: inviscid) or NeuralFoil (required)",
+    )
+    p.add_argument(
+        "--mach", type=float, default=0.0, help="Mach number, NeuralFoil only, [0, 0.5] (0)"
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE", help="save the geometry and Cp figure to FILE")
@@ -128,23 +150,35 @@ def run(args: argparse.Namespace) -> int:
     if args.coords is not None:
         for flag, given in (
             ("--thickness", args.thickness is not None),
-            ("--panels", args.panels is not None),
             ("--closed-te", args.closed_te),
         ):
             if given:
-                raise ValueError(
-                    f"{flag} cannot be used with --coords (the file's points are the panels)"
-                )
+                raise ValueError(f"{flag} cannot be used with --coords")
+        if args.no_repanel and args.panels is not None:
+            raise ValueError(
+                "--panels cannot be used with --no-repanel (the file's points are the panels)"
+            )
     elif args.thickness is None:
         raise ValueError("give --thickness (a NACA 4-digit section) or --coords FILE")
+    elif args.no_repanel:
+        raise ValueError("--no-repanel applies to --coords files only")
+    if args.model == "neuralfoil" and args.reynolds <= 0:
+        raise ValueError(f"--model neuralfoil is viscous: give --re RE > 0 (got {args.reynolds:g})")
+    if args.model == "neuralfoil" and args.plot:
+        raise ValueError("--plot draws Cp, which NeuralFoil does not give (use another --model)")
     config = AeroConfig(
         model=args.model,
         panels=160 if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
+        mach=args.mach,
     )
+    repanelled: bool | None = None
     if args.coords is not None:
         airfoil = read_coordinates(args.coords)
+        if not args.no_repanel:
+            airfoil = airfoil.repanel(config.panels)
+        repanelled = airfoil.repanelled
         polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
     else:
         section = (args.thickness, args.camber, args.camber_pos)
@@ -164,14 +198,22 @@ def run(args: argparse.Namespace) -> int:
             }
             if polar.cd is not None:
                 row["cd"] = _number(polar.cd[k])
+            if polar.confidence is not None:
+                row["confidence"] = _number(polar.confidence[k])
             results.append(row)
-        out = {"model": polar.model, "panels": polar.panels, "results": results}
+        out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
+        if repanelled is not None:
+            out["repanelled"] = repanelled
+        out["results"] = results
         print(json.dumps(out, indent=2))
     else:
         viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
-        print(f"{polar.name}: {polar.model}, {polar.panels} panels{viscous}")
+        viscous += f", M = {config.mach:g}" if config.mach > 0 else ""
+        how = {None: "", True: " (repanelled)", False: " (the file's points)"}[repanelled]
+        print(f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}")
         head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
-        print(head + (f" {'cd':>9}" if polar.cd is not None else ""))
+        head += f" {'cd':>9}" if polar.cd is not None else ""
+        print(head + (f" {'confidence':>10}" if polar.confidence is not None else ""))
         for k, a in enumerate(polar.alpha):
             line = " ".join(
                 [
@@ -183,6 +225,8 @@ def run(args: argparse.Namespace) -> int:
             )
             if polar.cd is not None:
                 line += " " + _fmt(polar.cd[k], 9, 5)
+            if polar.confidence is not None:
+                line += " " + _fmt(polar.confidence[k], 10, 3)
             print(line)
     if args.plot:
         print(f"wrote {args.plot}", file=sys.stderr)
