@@ -15,6 +15,7 @@ from morphq.learn.config import (
     LearningConfig,
     LevelLearning,
     MultiresConfig,
+    RefineConfig,
     StoppingConfig,
     goal_ranges,
 )
@@ -184,6 +185,7 @@ class ExperimentConfig:
     learning: LearningConfig = field(default_factory=LearningConfig)
     stopping: StoppingConfig = field(default_factory=StoppingConfig)
     aero: AeroConfig = field(default_factory=AeroConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
 
     def __post_init__(self) -> None:
         if len(self.grid.nodes) != self.multiresolution.levels:

@@ -42,6 +42,7 @@ from morphq.learn.config import (
     LearningConfig,
     LevelLearning,
     MultiresConfig,
+    RefineConfig,
     StoppingConfig,
 )
 
@@ -57,6 +58,7 @@ __all__ = [
     "LevelLearning",
     "MultiresConfig",
     "ProblemConfig",
+    "RefineConfig",
     "StoppingConfig",
     "config_from_dict",
     "config_to_dict",
@@ -73,6 +75,7 @@ _SECTIONS: dict[str, type] = {
     "learning": LearningConfig,
     "stopping": StoppingConfig,
     "aero": AeroConfig,
+    "refine": RefineConfig,
 }
 
 
@@ -180,8 +183,9 @@ _OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"`` and
-    ``aero.mach`` when it is 0.
+    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``,
+    ``aero.mach`` when it is 0, and the ``refine`` table when it is the default (refinement
+    off).
     """
 
     def plain(value: Any) -> Any:
@@ -205,6 +209,8 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         del out["problem"]["kind"]
     if config.aero.mach == 0.0:
         del out["aero"]["mach"]  # likewise: incompressible runs serialise as before
+    if config.refine == RefineConfig():
+        del out["refine"]  # likewise: runs without refinement serialise as before it existed
     return out
 
 
