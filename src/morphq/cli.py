@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from morphq import __version__
 
 #: Subcommand modules, in the order ``morphq --help`` lists them.
-COMMANDS: tuple[str, ...] = ("aero", "learn", "study", "tune", "nodes", "plot")
+COMMANDS: tuple[str, ...] = ("aero", "learn", "study", "tune", "nodes", "plot", "report")
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130

@@ -27,6 +27,8 @@ examples:
   morphq nodes --method sobol --n 2048 --seed 3  another generator, same box
   morphq nodes --n 500 --lower 0 0 0 --upper 1 2 3 --method random --json
   morphq nodes --n 359 --skip 181 --out level1_more.npz   continue the Halton sequence
+  morphq nodes --plot fig1.png                   Fig. 1: lattice, random and Halton, 2-D and 3-D
+  morphq nodes --plot fig2.png --neighbors 17    Fig. 2: node 17's directional neighbours
 
 Distances are in coordinates normalised by the box's extents. The .npz file holds points (n, N),
 lower, upper, neighbors (n, 2N; column 2k left, 2k+1 right along axis k, -1 none) and
@@ -70,6 +72,21 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        default=None,
+        help="draw Fig. 1 (lattice, random, Halton and --method, with --n nodes in the box, 2-D "
+        "and 3-D, titled with their discrepancy) to FILE (.png, .pdf or .svg)",
+    )
+    p.add_argument(
+        "--neighbors",
+        metavar="I",
+        type=int,
+        default=None,
+        help="with --plot: draw Fig. 2 instead, node I's directional neighbours and their cones; "
+        "the neighbours are also printed",
+    )
     p.set_defaults(func=run)
 
 
@@ -101,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else None
     if out is not None and out.suffix != ".npz":
         raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+    plot = _check_plot(args)
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
     cov = coverage(points, lo, hi)
@@ -140,14 +158,67 @@ def run(args: argparse.Namespace) -> int:
             neighbors=table,
             provenance=np.array(json.dumps(provenance)),
         )
+    if args.neighbors is not None:
+        if not 0 <= args.neighbors < points.shape[0]:
+            raise ValueError(
+                f"--neighbors must be a node index in 0..{points.shape[0] - 1}, got {args.neighbors}"
+            )
+        row = table[args.neighbors]
+        report["neighbors_of"] = {
+            "node": int(args.neighbors),
+            **{d: (int(j) if j >= 0 else None) for d, j in zip(directions, row, strict=True)},
+        }
+    if plot is not None:
+        _plot(plot, args, method, points, lo, hi, axes)
+        report["plot"] = str(plot)
     if args.json:
         json.dump(report, sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
     else:
         print(_text(report))
-    if out is not None:
-        print(f"wrote {out}", file=sys.stderr if args.json else sys.stdout)
+    for path in (out, plot):
+        if path is not None:
+            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def _check_plot(args: argparse.Namespace) -> Path | None:
+    if args.plot is None:
+        if args.neighbors is not None:
+            raise ValueError("--neighbors I needs --plot FILE (the figure to draw it in)")
+        return None
+    plot = Path(args.plot)
+    if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ValueError(f"--plot must be a .png, .pdf or .svg file, got {str(plot)!r}")
+    if plot.is_dir():
+        raise ValueError(f"--plot {str(plot)!r} is a directory; give a file name")
+    if not plot.parent.is_dir():
+        raise FileNotFoundError(f"--plot: directory {str(plot.parent)!r} does not exist")
+    return plot
+
+
+def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: Any, hi: Any,
+          axes: list[str]) -> None:  # fmt: skip
+    from morphq.runio import atomic_write
+
+    if args.neighbors is not None:
+        from morphq.plotting.nodes import figure_neighbors
+
+        if points.shape[1] < 2:
+            raise ValueError("--neighbors needs a box of two axes or more")
+        fig = figure_neighbors(points, lo, hi, args.neighbors, axes=axes)
+    else:
+        from morphq.plotting.nodes import figure_generators
+
+        if lo.size < 2:
+            raise ValueError("--plot (Fig. 1) needs a box of two axes or more")
+        methods = ["lattice", "random", "halton"]
+        if method not in methods:
+            methods.append(method)
+        fig = figure_generators(points.shape[0], lo, hi, methods=methods, seed=args.seed,
+                                axes=axes)  # fmt: skip
+    with atomic_write(plot) as handle:
+        fig.savefig(handle, format=plot.suffix[1:].lower(), dpi=120)
 
 
 def _text(r: dict[str, Any]) -> str:
@@ -167,4 +238,9 @@ def _text(r: dict[str, Any]) -> str:
         + ", ".join(f"{d} {c}" for d, c in r["boundary_nodes"].items()),
         f"  neighbour table built in              {r['neighbor_build_s'] * 1e3:.1f} ms",
     ]
+    if "neighbors_of" in r:
+        nb = dict(r["neighbors_of"])
+        node = nb.pop("node")
+        lines.append(f"  neighbours of node {node}                 "
+                     + ", ".join(f"{d} {'-' if j is None else j}" for d, j in nb.items()))  # fmt: skip
     return "\n".join(lines)

@@ -1,14 +1,17 @@
-"""``morphq plot RUN_DIR``: draw a learning run's figures from its run directory alone.
+"""``morphq plot RUN_OR_STUDY_DIR``: draw a run's or a study's figures from its directory alone.
 
-Reads the run directory (:func:`morphq.runio.load_run`), draws the figures of
-:mod:`morphq.plotting.learning` (the paper's Figs. 5 and 6, each level's value function and
-policy, the coefficient over the domain, the stopping tests) and writes them, atomically, to
-``RUN_DIR/figures`` or ``--out``. Nothing is learned or computed aerodynamically.
+A run directory (``morphq learn``) gets every figure of :mod:`morphq.plotting.figures`: the
+paper's Fig. 3 per level transition, Fig. 5, Fig. 6 (and its paper's view), each level's value
+function and policy, the coefficient over the domain and the stopping tests. A study directory
+(``morphq study``, holding study.json) gets the across-seed figures of
+:mod:`morphq.plotting.study`. Figures are written atomically to ``DIR/figures`` or ``--out``.
+Nothing is learned or computed aerodynamically.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -19,17 +22,16 @@ def register(subparsers: Any) -> None:
     """Add the ``plot`` subcommand."""
     p = subparsers.add_parser(
         "plot",
-        help="draw the figures of a finished learning run",
+        help="draw the figures of a finished learning run or study",
         description=(
-            "Draw a learning run's figures (the paper's Figs. 5 and 6, per-level value function "
-            "and policy, the coefficient over the domain, the stopping tests) from its run "
-            "directory alone."
+            "Draw a learning run's figures (the paper's Figs. 3, 5 and 6, per-level value "
+            "function and policy, the coefficient over the domain, the stopping tests), or a "
+            "study's across-seed figures, from its directory alone."
         ),
     )
-    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by morphq learn")
-    p.add_argument(
-        "--out", metavar="DIR", help="where to write the figures (default: RUN_DIR/figures)"
-    )
+    p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
+                   "directory (morphq study)")  # fmt: skip
+    p.add_argument("--out", metavar="DIR", help="where to write the figures (default: DIR/figures)")
     p.add_argument(
         "--format",
         dest="fmt",
@@ -46,17 +48,22 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.runio import atomic_write, load_run
+    from morphq.plotting.source import as_run, is_study, read_study
+    from morphq.runio import atomic_write
 
     check_int("--dpi", args.dpi, 20, 1200)
-    data = load_run(args.run_dir)
-    out = Path(args.out) if args.out is not None else Path(args.run_dir) / "figures"
+    source = Path(args.run_dir)
+    out = Path(args.out) if args.out is not None else source / "figures"
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
+    if is_study(source):
+        from morphq.plotting.study import study_figures
 
-    from morphq.plotting.learning import learning_figures
+        figures = study_figures(read_study(source, progress=sys.stderr.isatty()))
+    else:
+        from morphq.plotting.figures import run_figures
 
-    figures = learning_figures(data)
+        figures = run_figures(as_run(source))
     out.mkdir(parents=True, exist_ok=True)
     for stem, fig in figures.items():
         path = out / f"{stem}.{args.fmt}"

@@ -1,0 +1,82 @@
+"""``morphq report RUN_OR_STUDY_DIR``: one self-contained report.html of a run or a study.
+
+The page (:mod:`morphq.plotting.report`) embeds every figure as a PNG and loads nothing else:
+it can be mailed or archived as one file. It is written atomically to ``DIR/report.html`` or
+``--out``; ``--open`` then shows it in the default web browser, where there is one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "run"]
+
+_EPILOG = """\
+examples:
+  morphq report runs/paper-seed0                 writes runs/paper-seed0/report.html
+  morphq report runs/study-tuned --open          a study: across-seed tables and figures
+  morphq report runs/paper-seed0 --out /tmp/r.html
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``report`` subcommand."""
+    p = subparsers.add_parser(
+        "report",
+        help="write one self-contained HTML report of a run or a study",
+        description=(
+            "Write report.html: configuration, levels table, the paper's Table 3 and reported "
+            "figures beside the run's, end-to-end success, every figure; for a study directory "
+            "the across-seed tables and figures. Figures are embedded; the page loads nothing."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
+                   "directory (morphq study)")  # fmt: skip
+    p.add_argument("--out", metavar="FILE.html", default=None,
+                   help="where to write the report (default: DIR/report.html)")  # fmt: skip
+    p.add_argument("--open", action="store_true", help="open the report in the web browser")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``morphq report`` with parsed arguments; return the exit status."""
+    from morphq.plotting.report import build_report
+    from morphq.runio import atomic_write
+
+    source = Path(args.run_dir)
+    if not source.is_dir():
+        raise FileNotFoundError(f"{str(source)!r} is not a run or study directory")
+    out = Path(args.out) if args.out is not None else source / "report.html"
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"--out must be an .html file, got {str(out)!r}")
+    if out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a directory; give a file name ending in .html")
+    if not out.parent.is_dir():
+        raise FileNotFoundError(f"--out: directory {str(out.parent)!r} does not exist")
+    t0 = time.perf_counter()
+    text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
+    with atomic_write(out) as handle:
+        handle.write(text.encode("utf-8"))
+    size = out.stat().st_size / 1e6
+    print(f"wrote {out} ({size:.1f} MB in {time.perf_counter() - t0:.1f} s)")
+    if args.open:
+        _open(out)
+    return 0
+
+
+def _open(path: Path) -> None:
+    import webbrowser
+
+    try:
+        webbrowser.get()
+    except webbrowser.Error:
+        print(f"no web browser found here; open {path} on a machine with one", file=sys.stderr)
+        return
+    webbrowser.open(path.resolve().as_uri())

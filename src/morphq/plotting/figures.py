@@ -1,0 +1,94 @@
+"""Every figure of one run, by file stem: what ``morphq plot RUN`` writes and the report shows."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from matplotlib.figure import Figure
+
+from morphq.plotting.source import Run
+
+__all__ = ["FIGURES", "run_figures"]
+
+#: Figure file stems written for a run, with what each shows (Fig. 3 has one per transition).
+FIGURES: dict[str, str] = {
+    "fig1_generators": "Fig. 1: lattice, pseudo-random and Halton nodes in the run's box (2-D) "
+    "and a cube (3-D), level 1's count, with their discrepancy",
+    "fig2_neighbors": "Fig. 2: the directional neighbours of level 1's node nearest the "
+    "domain's centre, and the cones of eqs. (2)-(3) that define them",
+    "fig3_refinement_<j>to<j+1>": "Fig. 3: one refinement, level j to j + 1 (pseudogoals, region)",
+    "fig5_learning": "Fig. 5: (a)-(c) success per level, then the final distribution of nodes",
+    "fig6_policy_value": "Fig. 6: V and the greedy policy over all levels, final level zoomed",
+    "fig6_paper_view": "Fig. 6 (a) as the paper reads it: -V and -|g - c|, the goal a ridge",
+    "levels_policy_value": "V and the greedy policy of each level, in its own region",
+    "coefficient": "the goal's coefficient over the domain from the nodes' values",
+    "convergence": "both stopping tests (success and delta_pi) at each pause, per level",
+}
+
+
+def run_figures(run: Run, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:
+    """Every figure of a run, keyed by file stem (see :data:`FIGURES`), in that order.
+
+    ``on_figure(stem)`` is called after each figure is drawn (progress display).
+    """
+    from morphq.plotting.coefficient import figure_coefficient
+    from morphq.plotting.learning import figure_convergence, figure_learning
+    from morphq.plotting.refinement import refinement_figures
+    from morphq.plotting.values import figure_levels, figure_paper_view, figure_values
+
+    out: dict[str, Figure] = {}
+    makers: list[tuple[str, Callable[[Run], Figure]]] = [
+        ("fig1_generators", figure_run_generators),
+        ("fig2_neighbors", figure_run_neighbors),
+        ("fig5_learning", figure_learning),
+        ("fig6_policy_value", figure_values),
+        ("fig6_paper_view", figure_paper_view),
+        ("levels_policy_value", figure_levels),
+        ("coefficient", figure_coefficient),
+        ("convergence", figure_convergence),
+    ]
+    for stem, make in makers[:2]:
+        out[stem] = make(run)
+        if on_figure is not None:
+            on_figure(stem)
+    for stem, fig in refinement_figures(run).items():
+        out[stem] = fig
+        if on_figure is not None:
+            on_figure(stem)
+    for stem, make in makers[2:]:
+        out[stem] = make(run)
+        if on_figure is not None:
+            on_figure(stem)
+    return out
+
+
+def figure_run_generators(run: Run) -> Figure:
+    """Fig. 1 in the run's box with level 1's node count (the run's generator included)."""
+    from morphq.plotting.nodes import figure_generators
+
+    methods = ["lattice", "random", "halton"]
+    if run.config.grid.method not in methods:
+        methods.append(run.config.grid.method)
+    n = int(run.levels[0].nodes.shape[0])
+    lo, hi = run.domain
+    if lo.size < 2:  # a one-axis state: Fig. 1 in the unit square and cube
+        lo, hi = lo.repeat(2) * 0.0, hi.repeat(2) * 0.0 + 1.0
+        return figure_generators(n, lo, hi, methods=methods, seed=run.seed)
+    return figure_generators(n, lo, hi, methods=methods, seed=run.seed, axes=run.state)
+
+
+def figure_run_neighbors(run: Run) -> Figure:
+    """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre."""
+    import numpy as np
+
+    from morphq.plotting.nodes import figure_neighbors
+
+    lo, hi = run.domain
+    nodes = run.levels[0].nodes
+    if lo.size < 2:
+        fig = Figure(figsize=(6, 2), layout="constrained")
+        fig.text(0.5, 0.5, "Fig. 2 needs a state of two axes or more", ha="center")
+        return fig
+    z = (nodes - lo) / (hi - lo)
+    node = int(np.argmin(((z - 0.5) ** 2).sum(axis=1)))
+    return figure_neighbors(nodes, lo, hi, node, axes=run.state)

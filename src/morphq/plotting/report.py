@@ -1,0 +1,246 @@
+"""``morphq report``: one self-contained HTML page of a run or a study.
+
+A run's report holds, in order: the end-to-end success (with the exact figure and the failure
+classes when summary.json has them), the levels table, the paper's Table 3 and its reported
+figures beside the run's, every figure of :func:`morphq.plotting.figures.run_figures`, and the
+resolved configuration. A study's report holds the across-seed tables (the aggregate, the
+paper beside the median and range, one row per seed) and figures
+(:mod:`morphq.plotting.study`), then every figure of its median run (by total episodes).
+
+The page has no script and loads nothing: figures are base64 PNGs, styles inline, and a
+Content-Security-Policy forbids any other source.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from morphq.plotting.html import cell, figure_html, page, pct, table
+from morphq.plotting.paper import PAPER_FIGURES, lookup, table3_rows
+from morphq.plotting.source import Run, StudyRuns, as_run, is_study, read_study
+
+__all__ = ["build_report", "run_sections", "study_sections"]
+
+_FAILURE_KEYS = ("end_to_end_failures", "failure_classes", "end_to_end_failure_classes")
+
+
+def _h(text: str) -> str:
+    return html.escape(text)
+
+
+def _end_to_end(summary: dict[str, Any]) -> str:
+    rows = [("greedy, from sampled non-goal shapes", pct(summary.get("end_to_end_success")),
+             f"[{pct(summary.get('end_to_end_low'))}, {pct(summary.get('end_to_end_high'))}]",
+             cell(summary.get("end_to_end_trials")))]  # fmt: skip
+    if summary.get("end_to_end_exact") is not None:
+        rows.append(("exact, from every non-goal node", pct(summary["end_to_end_exact"], 3),
+                     "exact", "all"))  # fmt: skip
+    if summary.get("end_to_end_last_level") is not None:
+        rows.append(("reached through the last level's own policy",
+                     pct(summary["end_to_end_last_level"]), "-", "-"))  # fmt: skip
+    out = table(("end-to-end success", "value", "95 % interval", "trials"), rows)
+    for key in _FAILURE_KEYS:
+        classes = summary.get(key)
+        if isinstance(classes, dict) and classes:
+            out += "<h3>failure classes</h3>" + table(
+                ("class", "value"), [(k, _failure_value(v)) for k, v in classes.items()]
+            )
+    if not any(isinstance(summary.get(k), dict) for k in _FAILURE_KEYS):
+        out += "<p class=meta>This run's summary.json records no failure classes.</p>"
+    return out
+
+
+def _failure_value(v: Any) -> str:
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {cell(x)}" for k, x in v.items())
+    if isinstance(v, float) and 0 <= v <= 1:
+        return pct(v, 3)
+    return cell(v)
+
+
+def _levels(summary: dict[str, Any]) -> str:
+    header = ("level", "nodes", "pseudogoals", "goal range", "episodes", "first at threshold",
+              "success", "95 % interval", "method", "δπ", "stop", "aero evals", "time (s)")  # fmt: skip
+    rows = [(lv.get("level"), cell(lv.get("nodes")), cell(lv.get("pseudogoals")),
+             f"±{cell(lv.get('goal_range'))}", cell(lv.get("episodes")),
+             cell(lv.get("first_success_episode")) if lv.get("first_success_episode") is not None
+             else "never", pct(lv.get("success")),
+             f"[{pct(lv.get('success_low'))}, {pct(lv.get('success_high'))}]",
+             lv.get("success_method", "-"), pct(lv.get("policy_change")),
+             lv.get("stop_reason", "-"), cell(lv.get("aero_evaluations")),
+             cell(lv.get("wall_time_s"), 3)) for lv in summary.get("levels", [])]  # fmt: skip
+    return table(header, rows)
+
+
+def _paper(summary: dict[str, Any], config: dict[str, Any]) -> str:
+    t3 = table(("Table 3 parameter", "paper", "this run"), table3_rows(config))
+    figs = table(("Fig. 5 figure (section 7.1)", "paper", "this run"),
+                 [(what, paper, cell(lookup(summary, key)) if key else "-")
+                  for what, paper, key in PAPER_FIGURES])  # fmt: skip
+    return t3 + figs
+
+
+def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> str:
+    """The report body of a run (HTML)."""
+    from morphq.plotting.figures import FIGURES, run_figures
+
+    s = run.summary
+    config = dict(s.get("config", {}))
+    parts = [f"<h2 id=e2e>End-to-end success</h2>{_end_to_end(s)}",
+             f"<h2 id=levels>Levels</h2>{_levels(s)}",
+             "<p class=meta>Totals: " + ", ".join(f"{k.replace('_', ' ')} {cell(s.get(k))}" for k in
+             ("total_nodes", "total_state_action_pairs", "total_episodes", "aero_evaluations",
+              "q_updates", "wall_time_s")) + ".</p>",
+             f"<h2 id=paper>The paper beside this run</h2>{_paper(s, config)}",
+             "<h2 id=figures>Figures</h2>"]  # fmt: skip
+    command = f"morphq plot {run.path}"
+    for stem, fig in run_figures(run, on_figure).items():
+        key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
+        parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
+    parts.append(f"<h2 id=config>Configuration</h2><pre>{_h(_config_text(run))}</pre>")
+    return "".join(parts)
+
+
+def _config_text(run: Run) -> str:
+    path = run.path / "config.toml"
+    if path.is_file():
+        return path.read_text(encoding="utf-8")
+    import tomli_w
+
+    from morphq.config import config_to_dict
+
+    return tomli_w.dumps(config_to_dict(run.config))
+
+
+def _study_tables(study: StudyRuns) -> str:
+    from morphq.study import format_table
+
+    agg = study.aggregate
+    parts = [f"<pre>{_h(format_table(agg))}</pre>"]
+    rows = []
+    for what, paper, key in PAPER_FIGURES:
+        st = lookup(agg, _agg_key(key)) if key else None
+        rows.append((what, paper, _stat(st)))
+    parts.append(table(("Fig. 5 figure", "paper", "median [min, max] over seeds"), rows))
+    if study.missing:
+        parts.append(f"<p class=bad>No finished run directory for seeds "
+                     f"{_h(', '.join(map(str, study.missing)))}.</p>")  # fmt: skip
+    return "".join(parts)
+
+
+def _agg_key(key: str) -> str:
+    if key.startswith("levels."):
+        return key
+    return "final_goal_range" if key == "final_goal_range" else f"totals.{key}"
+
+
+def _stat(st: Any) -> str:
+    if isinstance(st, dict):
+        if st.get("median") is None:
+            return f"never ({st.get('missing', 0)} runs)"
+        return f"{cell(st['median'])} [{cell(st['min'])}, {cell(st['max'])}]" + (
+            f" ({st['missing']} never)" if st.get("missing") else "")  # fmt: skip
+    return cell(st)
+
+
+def _seed_rows(study: StudyRuns) -> str:
+    m = max((len(s.get("levels", [])) for s in study.summaries), default=0)
+    header = ["seed", "end to end", "exact", "last level", "total episodes",
+              *[f"l{j} episodes" for j in range(1, m + 1)],
+              *[f"l{j} stop" for j in range(1, m + 1)]]  # fmt: skip
+    rows = []
+    for seed, s in zip(study.seeds, study.summaries, strict=True):
+        lv = s.get("levels", [])
+        rows.append([seed, pct(s.get("end_to_end_success")), pct(s.get("end_to_end_exact")),
+                     pct(s.get("end_to_end_last_level")), cell(s.get("total_episodes")),
+                     *[cell(lv[j].get("episodes")) if j < len(lv) else "-" for j in range(m)],
+                     *[lv[j].get("stop_reason", "-") if j < len(lv) else "-"
+                       for j in range(m)]])  # fmt: skip
+    return f"<div class=scroll>{table(header, rows)}</div>"
+
+
+def median_seed(study: StudyRuns) -> int | None:
+    """The seed whose total episodes is the median (lower median; ties: smallest seed)."""
+    pairs = sorted((float(s.get("total_episodes") or 0), seed)
+                   for seed, s in zip(study.seeds, study.summaries, strict=True))  # fmt: skip
+    return pairs[(len(pairs) - 1) // 2][1] if pairs else None
+
+
+def study_sections(
+    study: StudyRuns, on_figure: Callable[[str], None] | None = None, median_run: bool = True
+) -> str:
+    """The report body of a study (HTML); ``median_run`` adds every figure of its median run."""
+    from morphq.plotting.study import study_figures
+
+    parts = [f"<h2 id=aggregate>Across {len(study.seeds)} seeds</h2>{_study_tables(study)}",
+             "<h2 id=study-figures>Across-seed figures</h2>"]  # fmt: skip
+    command = f"morphq plot {study.path}"
+    captions = {"study_success": "greedy success per level over seeds: median, interquartile "
+                "and min-max bands, share of runs still learning",
+                "study_distributions": "distributions over seeds: end-to-end success, episodes "
+                "per level (paper's as diamonds), first pause at the threshold, total episodes"}  # fmt: skip
+    for stem, fig in study_figures(study).items():
+        parts.append(figure_html(fig, stem, captions[stem], command))
+        if on_figure is not None:
+            on_figure(stem)
+    parts.append(f"<h2 id=seeds>Every seed</h2>{_seed_rows(study)}")
+    seed = median_seed(study)
+    if seed is not None and median_run:
+        run = as_run(study.path / f"seed{seed}")
+        parts.append(f"<h2 id=median-run>The median run: seed {seed}</h2>"
+                     "<p class=meta>The run whose total episodes is the median of the study.</p>")  # fmt: skip
+        parts.append(run_sections(run, on_figure))
+    return "".join(parts)
+
+
+def build_report(path: str | Path, progress: bool = False, median_run: bool = True) -> str:
+    """The report of the run or study directory ``path``, as one HTML page.
+
+    ``progress`` shows bars on stderr; ``median_run`` False leaves a study's median run out.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        If ``path`` is neither a finished run directory nor a study directory.
+    """
+    from morphq import __version__
+
+    root = Path(path)
+    bar, tick = _progress(progress)
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    if is_study(root):
+        study = read_study(root, progress=progress)
+        name = study.doc.get("config", {}).get("name", "study")
+        title = f"morphq study report: {name}, {len(study.seeds)} seeds"
+        body = study_sections(study, tick, median_run)
+    else:
+        run = as_run(root)
+        title = f"morphq run report: {run.summary.get('name', 'run')}, seed {run.seed}"
+        body = run_sections(run, tick)
+    if bar is not None:
+        bar.close()
+    nav = ("<nav>" + "".join(f'<a href="#{a}">{t}</a>' for a, t in
+           (("e2e", "end to end"), ("levels", "levels"), ("paper", "paper"),
+            ("figures", "figures"), ("config", "configuration"))) + "</nav>")  # fmt: skip
+    head = (f"<h1>{_h(title)}</h1><p class=meta>{_h(str(root))}; morphq {_h(__version__)}; "
+            f"generated {now}</p>{nav}")  # fmt: skip
+    return page(title, head + body)
+
+
+def _progress(show: bool) -> tuple[Any, Callable[[str], None] | None]:
+    if not show:
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(desc="drawing figures", unit="fig", file=sys.stderr, leave=False)
+
+    def tick(stem: str) -> None:
+        bar.set_postfix_str(stem)
+        bar.update(1)
+
+    return bar, tick

@@ -1,0 +1,68 @@
+"""Fig. 1 (generators) and Fig. 2 (directional neighbours), against the library and brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.collections import PathCollection
+
+from morphq.grids import coverage, sample_nodes
+from morphq.neighbors import directional_neighbors
+from morphq.plotting.nodes import figure_generators, figure_neighbors
+
+LO, HI = np.array([10.0, 0.0]), np.array([18.0, 5.0])
+
+
+def test_generators_side_by_side_in_2d_and_3d() -> None:
+    fig = figure_generators(50, LO, HI, axes=["thickness", "camber"])
+    axes = fig.get_axes()
+    assert len(axes) == 6
+    for ax, method in zip(axes[:3], ("lattice", "random", "halton"), strict=True):
+        (points,) = [c for c in ax.collections if isinstance(c, PathCollection)]
+        want = sample_nodes(method, 50, LO, HI, seed=0)
+        np.testing.assert_array_equal(points.get_offsets(), want)
+        assert f"{coverage(want, LO, HI).discrepancy:.2e}" in ax.get_title()
+    for ax in axes[3:]:
+        assert ax.name == "3d"
+        assert "discrepancy" in ax.get_title()
+    # Halton is the most even of the three in both dimensions
+    disc = [float(ax.get_title().rsplit(" ", 1)[1]) for ax in axes]
+    assert disc[2] < disc[1] and disc[5] < disc[4]
+
+
+def _cone_members(p: np.ndarray, i: int, col: int) -> np.ndarray:
+    """Brute force: the nodes in the cone of move ``col`` from node i (eqs. (2)-(3))."""
+    z = (p - LO) / (HI - LO)
+    u = z - z[i]
+    k, side = divmod(col, 2)
+    s = 1.0 if side else -1.0
+    inside = (s * u[:, k] > 0) & np.all(np.abs(u) <= s * u[:, [k]], axis=1)
+    inside[i] = False
+    return np.flatnonzero(inside)
+
+
+@pytest.mark.parametrize("node", [0, 17, 40])
+def test_neighbors_marked_are_the_closest_in_their_cone(node: int) -> None:
+    p = sample_nodes("halton", 64, LO, HI)
+    table = directional_neighbors(p, LO, HI)
+    fig = figure_neighbors(p, LO, HI, node, axes=["thickness", "camber"])
+    ax = fig.axes[0]
+    rings = [c for c in ax.collections if isinstance(c, PathCollection)][1:-1]
+    marked = [tuple(np.round(r.get_offsets()[0], 12)) for r in rings]
+    want = [tuple(np.round(p[j], 12)) for j in table[node] if j >= 0]
+    assert marked == want
+    z = (p - LO) / (HI - LO)
+    for col, j in enumerate(table[node]):
+        members = _cone_members(p, node, col)
+        if j < 0:
+            assert members.size == 0
+            continue
+        k = col // 2
+        gaps = np.abs(z[members, k] - z[node, k])
+        assert j in members and gaps.min() == pytest.approx(abs(z[j, k] - z[node, k]))
+
+
+def test_bad_node_index() -> None:
+    p = sample_nodes("halton", 10, LO, HI)
+    with pytest.raises(ValueError, match=r"node index in 0\.\.9"):
+        figure_neighbors(p, LO, HI, 10)
