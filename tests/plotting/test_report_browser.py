@@ -3,20 +3,24 @@ protocol (tests/plotting/chromium_cdp.py). Checks: the page loaded, the screensh
 blank, every image decoded (naturalWidth > 0) at its embedded size, and no request left the
 file. A control page with a remote image and a broken one shows the checks can fail.
 
-Skipped, with the reason, when Debian's ``chromium`` is not installed (``.ci/run`` installs it).
+Skipped, with the reason, when Debian's ``chromium`` is not installed, except under CI
+(``CI=true``), where ``.ci/run`` installs it and its absence fails the test.
 """
 
 from __future__ import annotations
 
 import io
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 from chromium_cdp import chromium, open_page
 
+# under CI (CI=true) a missing chromium is a failure: .ci/run installs it
 pytestmark = pytest.mark.skipif(
-    chromium() is None, reason="chromium not installed (apt-get install chromium)"
+    chromium() is None and os.environ.get("CI", "").lower() != "true",
+    reason="chromium not installed (apt-get install chromium)",
 )
 
 IMAGES = (
