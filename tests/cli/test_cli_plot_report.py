@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import morphq.aero
-import morphq.multires
+import morphq.airfoil.problem
 from morphq.cli import main
 from morphq.plotting.source import as_run
 
@@ -28,7 +28,7 @@ def test_plot_run_writes_every_figure_without_learning(
     def forbidden(*args: object, **kwargs: object) -> None:
         raise AssertionError("plotting must not learn or evaluate aerodynamics")
 
-    monkeypatch.setattr(morphq.multires, "run_experiment", forbidden)
+    monkeypatch.setattr(morphq.airfoil.problem, "run_experiment", forbidden)
     monkeypatch.setattr(morphq.aero, "make_model", forbidden)
     assert main(["plot", str(run_dir), "--dpi", "30"]) == 0
     printed = capsys.readouterr().out.splitlines()

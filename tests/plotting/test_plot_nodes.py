@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from matplotlib.collections import PathCollection
 
-from morphq.grids import coverage, sample_nodes
-from morphq.neighbors import directional_neighbors
+from morphq.grid.coverage import coverage
+from morphq.grid.neighbors import directional_neighbors
+from morphq.grid.points import sample_nodes
 from morphq.plotting.nodes import figure_generators, figure_neighbors
 
 LO, HI = np.array([10.0, 0.0]), np.array([18.0, 5.0])

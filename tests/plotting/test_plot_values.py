@@ -10,7 +10,8 @@ from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
 from matplotlib.quiver import Quiver
 
-from morphq.config import ExperimentConfig, config_from_dict
+from morphq.experiment.config import ExperimentConfig, config_from_dict
+from morphq.experiment.rundir import LevelData, RunData
 from morphq.plotting.source import as_run
 from morphq.plotting.values import (
     arrow_lengths,
@@ -20,7 +21,6 @@ from morphq.plotting.values import (
     plot_policy,
     values_at,
 )
-from morphq.runio import LevelData, RunData
 
 
 def _moves(lv: LevelData) -> int:

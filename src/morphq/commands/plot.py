@@ -48,8 +48,8 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
+    from morphq.experiment.rundir import atomic_write
     from morphq.plotting.source import as_run, is_study, read_study
-    from morphq.runio import atomic_write
 
     check_int("--dpi", args.dpi, 20, 1200)
     source = Path(args.run_dir)

@@ -47,8 +47,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
+    from morphq.experiment.rundir import atomic_write
     from morphq.plotting.report import build_report
-    from morphq.runio import atomic_write
 
     source = Path(args.run_dir)
     if not source.is_dir():

@@ -25,7 +25,7 @@ from morphq.plotting._common import (
     pairs,
 )
 from morphq.plotting.learning import all_nodes
-from morphq.plotting.source import Run
+from morphq.plotting.source import Run, RunLike, as_run
 
 __all__ = ["figure_coefficient", "plot_coefficient", "plot_potential"]
 
@@ -119,8 +119,9 @@ def plot_potential(run: Run, ax: Axes | None = None) -> Figure:
     return fig
 
 
-def figure_coefficient(run: Run) -> Figure:
+def figure_coefficient(run: RunLike) -> Figure:
     """The coefficient over the domain (pairwise projections for N >= 3)."""
+    run = as_run(run)
     if len(run.state) <= 2:
         fig = Figure(figsize=(8.0, 5.8), layout="constrained")
         plot_coefficient(run, ax=fig.add_subplot())

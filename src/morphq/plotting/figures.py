@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 from matplotlib.figure import Figure
 
-from morphq.plotting.source import Run
+from morphq.plotting.source import Run, RunLike, as_run
 
 __all__ = ["FIGURES", "run_figures"]
 
@@ -26,11 +26,12 @@ FIGURES: dict[str, str] = {
 }
 
 
-def run_figures(run: Run, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:
+def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:
     """Every figure of a run, keyed by file stem (see :data:`FIGURES`), in that order.
 
     ``on_figure(stem)`` is called after each figure is drawn (progress display).
     """
+    run = as_run(run)
     from morphq.plotting.coefficient import figure_coefficient
     from morphq.plotting.learning import figure_convergence, figure_learning
     from morphq.plotting.refinement import refinement_figures
@@ -62,8 +63,9 @@ def run_figures(run: Run, on_figure: Callable[[str], None] | None = None) -> dic
     return out
 
 
-def figure_run_generators(run: Run) -> Figure:
+def figure_run_generators(run: RunLike) -> Figure:
     """Fig. 1 in the run's box with level 1's node count (the run's generator included)."""
+    run = as_run(run)
     from morphq.plotting.nodes import figure_generators
 
     methods = ["lattice", "random", "halton"]
@@ -77,8 +79,9 @@ def figure_run_generators(run: Run) -> Figure:
     return figure_generators(n, lo, hi, methods=methods, seed=run.seed, axes=run.state)
 
 
-def figure_run_neighbors(run: Run) -> Figure:
+def figure_run_neighbors(run: RunLike) -> Figure:
     """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre."""
+    run = as_run(run)
     import numpy as np
 
     from morphq.plotting.nodes import figure_neighbors

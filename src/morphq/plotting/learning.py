@@ -40,7 +40,7 @@ from morphq.plotting._common import (
     new_axes,
     pairs,
 )
-from morphq.plotting.source import Level, Run
+from morphq.plotting.source import Level, Run, RunLike, as_run
 
 __all__ = [
     "all_nodes",
@@ -226,11 +226,12 @@ def all_nodes(run: Run) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return pts[keep], vals[keep]
 
 
-def figure_learning(run: Run) -> Figure:
+def figure_learning(run: RunLike) -> Figure:
     """Fig. 5: (a)-(c) success per level, one panel each; then the nodes by level.
 
     For three or more state axes, the nodes are drawn in every pairwise projection.
     """
+    run = as_run(run)
     ndim = len(run.state)
     proj = pairs(ndim) if ndim >= 3 else [(0, 1)]
     cols = min(len(proj), 3)
@@ -261,8 +262,9 @@ def figure_learning(run: Run) -> Figure:
     return fig
 
 
-def figure_convergence(run: Run) -> Figure:
+def figure_convergence(run: RunLike) -> Figure:
     """Both stopping tests at every pause, per level: success (top row), delta_pi (bottom row)."""
+    run = as_run(run)
     fig = Figure(figsize=(max(11.0, 3.6 * len(run.levels)), 6.8), layout="constrained")
     top, bottom = np.asarray(fig.subfigures(2, 1))
     a = _level_row(run, top, plot_level_success, f"greedy success (%), {_method(run)}")

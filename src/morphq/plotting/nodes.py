@@ -2,7 +2,7 @@
 
 - :func:`figure_generators`: a lattice, pseudo-random (Monte Carlo) points and the Halton
   sequence side by side, in two dimensions and in three, each titled with its centred L2
-  discrepancy (:func:`morphq.grids.coverage`; lower is more even).
+  discrepancy (:func:`morphq.grid.coverage.coverage`; lower is more even).
 - :func:`figure_neighbors`: one node's directional neighbours (eqs. (2)-(3)): the 2N cones
   ``|u^n| <= |u^k|`` (in coordinates normalised by the box's extents) that define a move along
   axis k, the neighbour chosen in each (the smallest ``|u^k|`` in the cone), and the line
@@ -33,7 +33,7 @@ _NAMES = {"lattice": "lattice", "random": "pseudo-random (Monte Carlo)", "halton
 
 def _title(method: str, points: NDArray[np.float64], lo: NDArray[np.float64],
            hi: NDArray[np.float64]) -> str:  # fmt: skip
-    from morphq.grids import coverage
+    from morphq.grid.coverage import coverage
 
     d = coverage(points, lo, hi).discrepancy
     return f"{_NAMES.get(method, method)}: {points.shape[0]} nodes\ncentred L2 discrepancy {d:.2e}"
@@ -53,7 +53,7 @@ def figure_generators(
     The 2-D row uses the first two axes of the box ``[lower, upper]``; the 3-D row its first
     three axes, or the unit cube when the box has fewer. ``seed`` drives the random methods.
     """
-    from morphq.grids import sample_nodes
+    from morphq.grid.points import sample_nodes
 
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     if lo.size < 2:
@@ -119,7 +119,7 @@ def plot_neighbors(
     ValueError
         If ``node`` is not an index of ``points``.
     """
-    from morphq.neighbors import directional_neighbors
+    from morphq.grid.neighbors import directional_neighbors
 
     p = np.asarray(points, dtype=np.float64)
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)

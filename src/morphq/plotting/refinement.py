@@ -27,7 +27,7 @@ from morphq.plotting._common import (
     letter_panels,
     level_color,
 )
-from morphq.plotting.source import Level, Run
+from morphq.plotting.source import Level, Run, RunLike, as_run
 
 __all__ = ["figure_refinement", "refinement_figures"]
 
@@ -114,7 +114,7 @@ def _fine_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
                  f"|c - g| ≤ {nxt.goal_range:g}", fontsize="medium")  # fmt: skip
 
 
-def figure_refinement(run: Run, level: int) -> Figure:
+def figure_refinement(run: RunLike, level: int) -> Figure:
     """Fig. 3 for the refinement from ``level`` (1-based) to ``level + 1``.
 
     Raises
@@ -122,6 +122,7 @@ def figure_refinement(run: Run, level: int) -> Figure:
     ValueError
         If the run has no level ``level + 1``.
     """
+    run = as_run(run)
     if not 1 <= level < len(run.levels):
         raise ValueError(
             f"no refinement after level {level}: the run has {len(run.levels)} level(s)"
@@ -136,7 +137,8 @@ def figure_refinement(run: Run, level: int) -> Figure:
     return fig
 
 
-def refinement_figures(run: Run) -> dict[str, Figure]:
+def refinement_figures(run: RunLike) -> dict[str, Figure]:
     """Fig. 3 for every level transition, keyed ``fig3_refinement_<j>to<j+1>``."""
+    run = as_run(run)
     return {f"fig3_refinement_{j}to{j + 1}": figure_refinement(run, j)
             for j in range(1, len(run.levels))}  # fmt: skip

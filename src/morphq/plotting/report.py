@@ -18,11 +18,14 @@ import html
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from morphq.plotting.html import cell, figure_html, page, pct, table
 from morphq.plotting.paper import PAPER_FIGURES, lookup, table3_rows
-from morphq.plotting.source import Run, StudyRuns, as_run, is_study, read_study
+from morphq.plotting.source import IN_MEMORY, Run, StudyRuns, as_run, is_study, read_study
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.learn.records import ExperimentResult
 
 __all__ = ["build_report", "run_sections", "study_sections"]
 
@@ -98,7 +101,8 @@ def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> st
               "q_updates", "wall_time_s")) + ".</p>",
              f"<h2 id=paper>The paper beside this run</h2>{_paper(s, config)}",
              "<h2 id=figures>Figures</h2>"]  # fmt: skip
-    command = f"morphq plot {run.path}"
+    command = (f"morphq plot {run.path}" if run.path != IN_MEMORY
+               else "morphq.plotting.figures.run_figures(result)")  # fmt: skip
     for stem, fig in run_figures(run, on_figure).items():
         key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
         parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
@@ -108,17 +112,17 @@ def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> st
 
 def _config_text(run: Run) -> str:
     path = run.path / "config.toml"
-    if path.is_file():
+    if run.path != IN_MEMORY and path.is_file():
         return path.read_text(encoding="utf-8")
     import tomli_w
 
-    from morphq.config import config_to_dict
+    from morphq.experiment.config import config_to_dict
 
     return tomli_w.dumps(config_to_dict(run.config))
 
 
 def _study_tables(study: StudyRuns) -> str:
-    from morphq.study import format_table
+    from morphq.experiment.study import format_table
 
     agg = study.aggregate
     parts = [f"<pre>{_h(format_table(agg))}</pre>"]
@@ -198,28 +202,35 @@ def study_sections(
     return "".join(parts)
 
 
-def build_report(path: str | Path, progress: bool = False, median_run: bool = True) -> str:
-    """The report of the run or study directory ``path``, as one HTML page.
+def build_report(
+    source: str | Path | Run | ExperimentResult[Any],
+    progress: bool = False,
+    median_run: bool = True,
+) -> str:
+    """The report of a run or study directory, or of a run in memory, as one HTML page.
 
+    ``source`` is a run or study directory's path, a run read back, or an
+    :class:`~morphq.learn.records.ExperimentResult` (``run_experiment``'s result, not saved).
     ``progress`` shows bars on stderr; ``median_run`` False leaves a study's median run out.
 
     Raises
     ------
     FileNotFoundError, ValueError
-        If ``path`` is neither a finished run directory nor a study directory.
+        If ``source`` is a path to neither a finished run directory nor a study directory.
     """
-    from morphq import __version__
+    from morphq._version import __version__
 
-    root = Path(path)
     bar, tick = _progress(progress)
     now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    if is_study(root):
+    if isinstance(source, (str, Path)) and is_study(source):
+        root = Path(source)
         study = read_study(root, progress=progress)
         name = study.doc.get("config", {}).get("name", "study")
         title = f"morphq study report: {name}, {len(study.seeds)} seeds"
         body = study_sections(study, tick, median_run)
     else:
-        run = as_run(root)
+        run = as_run(source)
+        root = run.path
         title = f"morphq run report: {run.summary.get('name', 'run')}, seed {run.seed}"
         body = run_sections(run, tick)
     if bar is not None:

@@ -53,7 +53,7 @@ from morphq.plotting._common import (
     level_name,
     new_axes,
 )
-from morphq.plotting.source import Level, Run
+from morphq.plotting.source import Level, Run, RunLike, as_run
 
 __all__ = [
     "ARROW_MIN",
@@ -321,12 +321,13 @@ def _policy_legend(ax: Axes, dots: int, boundary: int) -> None:
               ncols=len(handles), frameon=False)  # fmt: skip
 
 
-def figure_values(run: Run) -> Figure:
+def figure_values(run: RunLike) -> Figure:
     """Fig. 6: (a) V over all levels, (b) the greedy policy over all levels, and below them
     (c) the final level's policy in its own region, wide enough for its arrows.
 
     Three or more state axes: V and the policy of the final level in each pairwise projection.
     """
+    run = as_run(run)
     if len(run.state) >= 3:
         from morphq.plotting.values_nd import figure_values_nd
 
@@ -351,8 +352,9 @@ def figure_values(run: Run) -> Figure:
     return fig
 
 
-def figure_levels(run: Run) -> Figure:
+def figure_levels(run: RunLike) -> Figure:
     """V (top row) and the greedy policy (bottom row) of each level in its own region."""
+    run = as_run(run)
     m = len(run.levels)
     fig = Figure(figsize=(max(4.0 * m, 9.0), 8.8), layout="constrained")
     axes = fig.subplots(2, m, squeeze=False)
@@ -370,12 +372,13 @@ def figure_levels(run: Run) -> Figure:
     return fig
 
 
-def figure_paper_view(run: Run) -> Figure:
+def figure_paper_view(run: RunLike) -> Figure:
     """The paper's view of Fig. 6 (a): -V and the reward's potential -|g - c(s)|, both ridges.
 
     (a) -V over all levels (V with its sign flipped, nothing else changed); (b) the potential
     phi(s) = -|g - c(s)| at every node, whose increase along a move is the reward (eq. (10)).
     """
+    run = as_run(run)
     from morphq.plotting.coefficient import plot_potential
 
     fig = Figure(figsize=(12, 5.2), layout="constrained")
