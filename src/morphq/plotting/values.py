@@ -280,7 +280,8 @@ def _arrows(run: Run, ax: Axes, moves: list[Any], size: tuple[float, float]) -> 
         u, w = unit[big, 0] * ln[big] * sx, unit[big, 1] * ln[big] * sy
         xy = lv.nodes[idx[big]]
         if big.any():
-            width = float(np.clip(0.12 * np.median(ln[big]) / size[0], 0.0012, 0.003))
+            shaft = float(np.clip(0.1 * np.median(ln[big]), 0.012, 0.03))  # inches
+            width = shaft / size[0]  # quiver widths are fractions of the axes' width
             ax.quiver(xy[:, 0], xy[:, 1], u, w, angle[big], cmap="hsv", norm=norm, angles="xy",
                       scale_units="xy", scale=1, pivot="middle", width=width, headwidth=3.5,
                       headlength=4, headaxislength=3.5, zorder=3 + lv.level)  # fmt: skip
@@ -310,15 +311,17 @@ def _extras(run: Run, ax: Axes, lv: Level, moves: list[Any]) -> int:
 
 
 def _policy_legend(ax: Axes, dots: int, boundary: int) -> None:
-    handles = [Line2D([], [], ls="", marker="o", color="k", ms=3, label="pseudogoals")]
-    if dots:
-        handles.append(Line2D([], [], ls="", marker="o", color="0.5", ms=3,
-                              label=f"{dots} nodes too dense here for arrows: dots"))  # fmt: skip
-    if boundary:
-        handles.append(Line2D([], [], ls="", marker="s", mfc="none", mec="r",
-                              label="greedy move into a boundary (rollout fails)"))  # fmt: skip
-    ax.legend(handles=handles, fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.1),
-              ncols=len(handles), frameon=False)  # fmt: skip
+    """The policy panel's legend below it: always the same three rows, so the layout measured
+    with a placeholder (:func:`_prepare_policy`) is the final one."""
+    handles = [
+        Line2D([], [], ls="", marker="o", color="k", ms=3, label="pseudogoals"),
+        Line2D([], [], ls="", marker="o", color="0.5", ms=3,
+               label=f"dots: {dots} nodes too dense here for arrows"),
+        Line2D([], [], ls="", marker="s", mfc="none", mec="r",
+               label=f"{boundary} greedy moves into a boundary"),
+    ]  # fmt: skip
+    ax.legend(handles=handles, fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12),
+              ncols=1, frameon=False)  # fmt: skip
 
 
 def figure_values(run: RunLike) -> Figure:
@@ -332,8 +335,8 @@ def figure_values(run: RunLike) -> Figure:
         from morphq.plotting.values_nd import figure_values_nd
 
         return figure_values_nd(run)
-    fig = Figure(figsize=(12, 9.6), layout="constrained")
-    top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[5.4, 4.2]))
+    fig = Figure(figsize=(12, 11.5), layout="constrained")
+    top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[5.8, 5.7]))
     a, b = top.subplots(1, 2)
     c = bottom.add_subplot()
     plot_value_function(run, ax=a)
