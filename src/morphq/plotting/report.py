@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -125,7 +126,19 @@ def _study_tables(study: StudyRuns) -> str:
     from morphq.experiment.study import format_table
 
     agg = study.aggregate
-    parts = [f"<pre>{_h(format_table(agg))}</pre>"]
+    text = format_table(agg)
+    if study.seeds:  # the first line lists every seed: a range and a count read better
+        first, _, rest = text.partition("\n")
+        seeds = agg.get("seeds") or list(study.seeds)
+        if sorted(seeds) == list(range(min(seeds), max(seeds) + 1)) and len(seeds) > 3:
+            span = f"{min(seeds)}-{max(seeds)}"
+        elif len(seeds) > 6:
+            span = ", ".join(map(str, seeds[:3])) + f", ... ({len(seeds)} seeds)"
+        else:
+            span = ", ".join(map(str, seeds))
+        first = re.sub(r"over seeds \[[^\]]*\]", f"over seeds {span}", first)
+        text = f"{first}\n{rest}"
+    parts = [f"<pre>{_h(text)}</pre>"]
     rows = []
     for what, paper, key in PAPER_FIGURES:
         st = lookup(agg, _agg_key(key)) if key else None
@@ -235,9 +248,11 @@ def build_report(
         body = run_sections(run, tick)
     if bar is not None:
         bar.close()
-    nav = ("<nav>" + "".join(f'<a href="#{a}">{t}</a>' for a, t in
-           (("e2e", "end to end"), ("levels", "levels"), ("paper", "paper"),
-            ("figures", "figures"), ("config", "configuration"))) + "</nav>")  # fmt: skip
+    links = ((("aggregate", "across seeds"), ("study-figures", "figures"), ("seeds", "every seed"),
+              ("median-run", "median run")) if "id=aggregate" in body else
+             (("e2e", "end to end"), ("levels", "levels"), ("paper", "paper"),
+              ("figures", "figures"), ("config", "configuration")))  # fmt: skip
+    nav = "<nav>" + "".join(f'<a href="#{a}">{t}</a>' for a, t in links) + "</nav>"
     head = (f"<h1>{_h(title)}</h1><p class=meta>{_h(str(root))}; morphq {_h(__version__)}; "
             f"generated {now}</p>{nav}")  # fmt: skip
     return page(title, head + body)

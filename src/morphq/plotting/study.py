@@ -125,7 +125,7 @@ def _e2e_panels(study: StudyRuns, sub: Figure) -> list[Axes]:
         bins = np.linspace(lo - 1e-9, 100, 31) if lo < 100 else np.array([99.9, 100.0])
         ax.hist(v[ok], bins=bins, color=color, alpha=0.75)
         ax.set_xlim(min(lo, 99.9) - 0.02 * (100 - min(lo, 99.9)), 100.0 + 0.02 * (100 - lo + 0.1))
-        ax.set_title(f"{label}: median {np.nanmedian(v):.2f} %, worst {lo:.2f} % (seed {seed})",
+        ax.set_title(f"{label}\nmedian {np.nanmedian(v):.2f} %, worst {lo:.2f} % (seed {seed})",
                      fontsize="small")  # fmt: skip
         ax.set_ylabel("runs")
     axes[-1].set_xlabel("success (%)")
