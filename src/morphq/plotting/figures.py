@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from matplotlib.figure import Figure
 
 from morphq.plotting.source import Run, RunLike, as_run
 
-__all__ = ["FIGURES", "run_figures"]
+__all__ = ["FIGURES", "iter_run_figures", "run_figures"]
 
 #: Figure file stems written for a run, with what each shows (Fig. 3 has one per transition).
 FIGURES: dict[str, str] = {
@@ -31,16 +31,27 @@ def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) ->
 
     ``on_figure(stem)`` is called after each figure is drawn (progress display).
     """
-    run = as_run(run)
+    out: dict[str, Figure] = {}
+    for stem, fig in iter_run_figures(run):
+        out[stem] = fig
+        if on_figure is not None:
+            on_figure(stem)
+    return out
+
+
+def iter_run_figures(run: RunLike) -> Iterator[tuple[str, Figure]]:
+    """The figures of :func:`run_figures` one at a time, each drawn when asked for."""
     from morphq.plotting.coefficient import figure_coefficient
     from morphq.plotting.learning import figure_convergence, figure_learning
-    from morphq.plotting.refinement import refinement_figures
+    from morphq.plotting.refinement import figure_refinement
     from morphq.plotting.values import figure_levels, figure_paper_view, figure_values
 
-    out: dict[str, Figure] = {}
+    run = as_run(run)
+    yield "fig1_generators", figure_run_generators(run)
+    yield "fig2_neighbors", figure_run_neighbors(run)
+    for j in range(1, len(run.levels)):
+        yield f"fig3_refinement_{j}to{j + 1}", figure_refinement(run, j)
     makers: list[tuple[str, Callable[[Run], Figure]]] = [
-        ("fig1_generators", figure_run_generators),
-        ("fig2_neighbors", figure_run_neighbors),
         ("fig5_learning", figure_learning),
         ("fig6_policy_value", figure_values),
         ("fig6_paper_view", figure_paper_view),
@@ -48,19 +59,8 @@ def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) ->
         ("coefficient", figure_coefficient),
         ("convergence", figure_convergence),
     ]
-    for stem, make in makers[:2]:
-        out[stem] = make(run)
-        if on_figure is not None:
-            on_figure(stem)
-    for stem, fig in refinement_figures(run).items():
-        out[stem] = fig
-        if on_figure is not None:
-            on_figure(stem)
-    for stem, make in makers[2:]:
-        out[stem] = make(run)
-        if on_figure is not None:
-            on_figure(stem)
-    return out
+    for stem, make in makers:
+        yield stem, make(run)
 
 
 def figure_run_generators(run: RunLike) -> Figure:

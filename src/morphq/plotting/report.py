@@ -91,7 +91,7 @@ def _paper(summary: dict[str, Any], config: dict[str, Any]) -> str:
 
 def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> str:
     """The report body of a run (HTML)."""
-    from morphq.plotting.figures import FIGURES, run_figures
+    from morphq.plotting.figures import FIGURES, iter_run_figures
 
     s = run.summary
     config = dict(s.get("config", {}))
@@ -104,9 +104,11 @@ def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> st
              "<h2 id=figures>Figures</h2>"]  # fmt: skip
     command = (f"morphq plot {run.path}" if run.path != IN_MEMORY
                else "morphq.plotting.figures.run_figures(result)")  # fmt: skip
-    for stem, fig in run_figures(run, on_figure).items():
+    for stem, fig in iter_run_figures(run):  # one at a time: drawn, embedded, let go
         key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
         parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
+        if on_figure is not None:  # drawn and embedded
+            on_figure(stem)
     parts.append(f"<h2 id=config>Configuration</h2><pre>{_h(_config_text(run))}</pre>")
     return "".join(parts)
 
@@ -238,11 +240,15 @@ def build_report(
     if isinstance(source, (str, Path)) and is_study(source):
         root = Path(source)
         study = read_study(root, progress=progress)
+        seed = median_seed(study) if median_run else None
+        median = study.summaries[study.seeds.index(seed)] if seed is not None else {}
+        _total(bar, 2 + (_n_run_figures(median) if median else 0))
         name = study.doc.get("config", {}).get("name", "study")
         title = f"morphq study report: {name}, {len(study.seeds)} seeds"
         body = study_sections(study, tick, median_run)
     else:
         run = as_run(source)
+        _total(bar, _n_run_figures(run.summary))
         root = run.path
         title = f"morphq run report: {run.summary.get('name', 'run')}, seed {run.seed}"
         body = run_sections(run, tick)
@@ -258,12 +264,28 @@ def build_report(
     return page(title, head + body)
 
 
+def _n_run_figures(summary: dict[str, Any]) -> int:
+    from morphq.plotting.figures import FIGURES
+
+    return len(FIGURES) - 1 + max(len(summary.get("levels", [])) - 1, 0)  # Fig. 3 per transition
+
+
+def _total(bar: Any, total: int) -> None:
+    if bar is not None:
+        bar.total = total
+        bar.refresh()
+
+
 def _progress(show: bool) -> tuple[Any, Callable[[str], None] | None]:
     if not show:
         return None, None
+    import shutil
+
     from tqdm import tqdm
 
-    bar = tqdm(desc="drawing figures", unit="fig", file=sys.stderr, leave=False)
+    size = shutil.get_terminal_size((100, 24))  # a 0 x 0 pty would make tqdm hide the bar
+    bar = tqdm(desc="figures drawn and embedded", unit="fig", file=sys.stderr, leave=False,
+               ncols=max(size.columns, 60), nrows=max(size.lines, 3))  # fmt: skip
 
     def tick(stem: str) -> None:
         bar.set_postfix_str(stem)
