@@ -43,7 +43,7 @@ class ProblemConfig:
     state: tuple[str, ...] = ("thickness", "camber")  # state axes, a subset of PARAMETERS
     lower: tuple[float, ...] = (10.0, 0.0)  # lower bounds of D, one per state axis (units of each)
     upper: tuple[float, ...] = (18.0, 5.0)  # upper bounds of D, one per state axis
-    thickness: float = 12.0  # fixed thickness when not in the state, % chord, in (0, 40]
+    thickness: float = 12.0  # fixed thickness when not in the state, % chord, in [0.01, 40]
     camber: float = 2.0  # fixed maximum camber when not in the state, % chord, in [0, 9.5]
     camber_pos: float = 40.0  # fixed location of max camber (paper: not given), % chord, [10, 90]
     incidence: float = 2.0  # fixed angle of attack when not in the state, degrees, [-30, 30]
