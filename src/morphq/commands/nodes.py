@@ -160,15 +160,7 @@ def run(args: argparse.Namespace) -> int:
             provenance=np.array(json.dumps(provenance)),
         )
     if args.neighbors is not None:
-        if not 0 <= args.neighbors < points.shape[0]:
-            raise ValueError(
-                f"--neighbors must be a node index in 0..{points.shape[0] - 1}, got {args.neighbors}"
-            )
-        row = table[args.neighbors]
-        report["neighbors_of"] = {
-            "node": int(args.neighbors),
-            **{d: (int(j) if j >= 0 else None) for d, j in zip(directions, row, strict=True)},
-        }
+        report["neighbors_of"] = _neighbors_of(args.neighbors, table, directions)
     if plot is not None:
         _plot(plot, args, method, points, lo, hi, axes)
         report["plot"] = str(plot)
@@ -181,6 +173,15 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def _neighbors_of(node: int, table: Any, directions: list[str]) -> dict[str, Any]:
+    """Node ``node``'s neighbour in each direction (None: a boundary)."""
+    if not 0 <= node < table.shape[0]:
+        raise ValueError(f"--neighbors must be a node index in 0..{table.shape[0] - 1}, got {node}")
+    row = table[node]
+    return {"node": int(node),
+            **{d: (int(j) if j >= 0 else None) for d, j in zip(directions, row, strict=True)}}  # fmt: skip
 
 
 def _check_plot(args: argparse.Namespace) -> Path | None:
