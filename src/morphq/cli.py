@@ -20,7 +20,7 @@ from morphq import __version__
 
 #: Subcommand modules, in the order ``morphq --help`` lists them.
 COMMANDS: tuple[str, ...] = (
-    "aero", "learn", "study", "tune", "nodes", "plot", "control", "fly", "export",
+    "aero", "learn", "study", "tune", "nodes", "plot", "report", "control", "fly", "export",
 )  # fmt: skip
 
 EXIT_USAGE = 2
