@@ -30,8 +30,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["build_report", "run_sections", "study_sections"]
 
-_FAILURE_KEYS = ("end_to_end_failures", "failure_classes", "end_to_end_failure_classes")
-
 
 def _h(text: str) -> str:
     return html.escape(text)
@@ -48,14 +46,34 @@ def _end_to_end(summary: dict[str, Any]) -> str:
         rows.append(("reached through the last level's own policy",
                      pct(summary["end_to_end_last_level"]), "-", "-"))  # fmt: skip
     out = table(("end-to-end success", "value", "95 % interval", "trials"), rows)
-    for key in _FAILURE_KEYS:
-        classes = summary.get(key)
-        if isinstance(classes, dict) and classes:
-            out += "<h3>failure classes</h3>" + table(
-                ("class", "value"), [(k, _failure_value(v)) for k, v in classes.items()]
-            )
-    if not any(isinstance(summary.get(k), dict) for k in _FAILURE_KEYS):
-        out += "<p class=meta>This run's summary.json records no failure classes.</p>"
+    return out + _failures(summary.get("verification"))
+
+
+def _failures(verification: Any) -> str:
+    """The exact verification's failure classes and the shapes where they occur."""
+    if not isinstance(verification, dict):
+        return "<p class=meta>This run's summary.json records no exact verification.</p>"
+    shares = verification.get("failure_share") or {}
+    out = "<h3>failure classes (share of D, exact)</h3>" + table(
+        ("class", "share of D"), [(k, _failure_value(v)) for k, v in shares.items()]
+    )
+    failures = verification.get("failures") or []
+    if failures:
+        rows = [(f.get("kind"), f.get("level"), cell(f.get("entry")), _failure_value(f.get("share")),
+                 cell(f.get("starts")), "; ".join("(" + ", ".join(cell(x, 4) for x in c) + ")"
+                                                  for c in f.get("coords") or []),
+                 ", ".join(cell(x, 4) for x in f.get("values") or []))
+                for f in failures]  # fmt: skip
+        out += "<h3>where the controller fails</h3>" + table(
+            ("class", "level", "entry node", "share of D", "level-1 starts", "shapes", "values"),
+            rows,
+        )
+    misses = verification.get("optimum_misses")
+    if misses:
+        out += (
+            "<p class=meta>Nodes per level from which even the discounted optimum (value "
+            f"iteration) misses the goal: {', '.join(cell(m) for m in misses)}.</p>"
+        )
     return out
 
 
