@@ -84,7 +84,7 @@ def assert_same_run(a: Path, b: Path) -> None:
             assert za.files == zb.files
             for name in za.files:
                 np.testing.assert_array_equal(za[name], zb[name], err_msg=f"level {j} {name}")
-    assert not (a / "checkpoint.pkl").exists() and not (b / "checkpoint.pkl").exists()
+    assert not (a / "checkpoint.npz").exists() and not (b / "checkpoint.npz").exists()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -283,7 +283,7 @@ def test_interrupt_in_process_then_resume(
     assert main(argv) == 130
     err = capsys.readouterr().err
     assert err == f"morphq learn: interrupted; resume with: morphq learn --resume {out}\n"
-    assert (out / "checkpoint.pkl").is_file() and not (out / "summary.json").exists()
+    assert (out / "checkpoint.npz").is_file() and not (out / "summary.json").exists()
     # the checkpoint holds every pause up to the interruption; history.csv every finished level's
     assert len(load_checkpoint(out).records) == stop_after
     if where == "level 2":
@@ -343,7 +343,7 @@ def test_resume_refusals(
     empty = tmp_path / "empty"
     empty.mkdir()
     assert main(["learn", "--resume", str(empty)]) == 2
-    assert "holds no checkpoint.pkl" in capsys.readouterr().err
+    assert "holds no checkpoint.npz" in capsys.readouterr().err
     assert main(["learn", "--resume", str(tmp_path / "missing")]) == 2
     assert "not found" in capsys.readouterr().err
     # an interrupted run, resumed with another seed or other settings
@@ -365,7 +365,7 @@ def test_resume_refusals(
     assert "--force cannot be combined with --resume" in capsys.readouterr().err
     assert main(["learn", "--resume", str(out), "--out", str(tmp_path / "x")]) == 2
     assert "a run is resumed in place" in capsys.readouterr().err
-    assert (out / "checkpoint.pkl").is_file()  # none of the refusals touched the run
+    assert (out / "checkpoint.npz").is_file()  # none of the refusals touched the run
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
@@ -380,7 +380,7 @@ def test_killed_subprocess_resumes_to_the_same_result(
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     deadline = time.monotonic() + 60
-    while not (out / "checkpoint.pkl").exists():
+    while not (out / "checkpoint.npz").exists():
         assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint appeared"
         time.sleep(0.01)
     time.sleep(0.3)

@@ -194,7 +194,7 @@ def test_plot_command_writes_every_figure(
 def test_plot_command_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", str(tmp_path / "nope")]) == 2
     assert "run directory" in capsys.readouterr().err
-    (tmp_path / "checkpoint.pkl").write_bytes(b"x")
+    (tmp_path / "checkpoint.npz").write_bytes(b"x")
     assert main(["plot", str(tmp_path)]) == 2
     assert "finish it with `morphq learn --resume" in capsys.readouterr().err
     assert not (tmp_path / "figures").exists()

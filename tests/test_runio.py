@@ -10,7 +10,6 @@ import csv
 import dataclasses
 import json
 import math
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +30,9 @@ from morphq.runio import (
     default_run_dir,
     history_rows,
     json_safe,
-    load_checkpoint,
     load_run,
     read_history,
     run_files,
-    save_checkpoint,
     summary_dict,
     write_history,
     write_run,
@@ -288,50 +285,7 @@ def test_level_value_function_and_policy_skip_noted_moves(tmp_path: Path) -> Non
 # checkpoints
 
 
-class _State:
-    def __init__(self, x: Any) -> None:
-        self.x = x
-
-
-def test_checkpoint_round_trip(tmp_path: Path) -> None:
-    rec = make_result().levels[0].history[0]
-    save_checkpoint(tmp_path, _State([1, 2]), CONFIG, 4, records=[rec], level_episodes={1: 300})
-    ck = load_checkpoint(tmp_path, CONFIG, 4)
-    assert ck.state.x == [1, 2] and ck.seed == 4 and ck.config == CONFIG
-    assert ck.version == __version__ and ck.level_episodes == {1: 300}
-    assert ck.records[0].episode == 100 and math.isnan(ck.records[0].policy_change)
-    assert load_checkpoint(tmp_path / CHECKPOINT_NAME).seed == 4  # file path works too
-
-
-def test_checkpoint_refuses_other_config_or_seed(tmp_path: Path) -> None:
-    save_checkpoint(tmp_path, _State(0), CONFIG, 4)
-    other = with_overrides(CONFIG, ["learning.discount=0.9"])
-    with pytest.raises(ValueError, match=r"different configuration: learning\.discount = 0\.7"):
-        load_checkpoint(tmp_path, other, 4)
-    with pytest.raises(ValueError, match="for seed 4, not the requested seed 5"):
-        load_checkpoint(tmp_path, CONFIG, 5)
-
-
-def test_checkpoint_refuses_other_version_and_garbage(tmp_path: Path) -> None:
-    path = save_checkpoint(tmp_path, _State(0), CONFIG, 0)
-    payload = pickle.loads(path.read_bytes())
-    path.write_bytes(pickle.dumps({**payload, "version": "0.0.1"}))
-    with pytest.raises(
-        ValueError, match=f"written by morphq 0.0.1 .* this is morphq {__version__}"
-    ):
-        load_checkpoint(tmp_path)
-    path.write_bytes(pickle.dumps({**payload, "format": 99}))
-    with pytest.raises(ValueError, match="checkpoint format 99"):
-        load_checkpoint(tmp_path)
-    path.write_bytes(pickle.dumps({"a": 1}))
-    with pytest.raises(ValueError, match="is not a morphq checkpoint"):
-        load_checkpoint(tmp_path)
-    path.write_bytes(pickle.dumps(payload)[:50])
-    with pytest.raises(ValueError, match="not a readable morphq checkpoint"):
-        load_checkpoint(tmp_path)
-    path.unlink()
-    with pytest.raises(FileNotFoundError, match="nothing to resume"):
-        load_checkpoint(tmp_path)
+# The checkpoint format and its checks: tests/test_checkpoint.py.
 
 
 # ---------------------------------------------------------------------------------------------
@@ -362,8 +316,8 @@ def test_run_writer_creates_nothing_until_first_write(tmp_path: Path) -> None:
     out = tmp_path / "a" / "run"
     writer = RunWriter(out, CONFIG, 0)
     assert not (tmp_path / "a").exists()
-    writer.checkpoint(_State(1), [], {})
-    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl", "config.toml"]
+    writer.open()
+    assert sorted(p.name for p in out.iterdir()) == ["config.toml"]
     assert writer.created
     writer.discard()
     assert not out.exists()

@@ -120,7 +120,9 @@ class LevelResult:
     policy_change: float  # delta_pi at the last pause (NaN if there was only one)
     stop_reason: str  # "converged" | "budget" | "no_pseudogoals" | "all_goal"
     q_updates: int
-    aero_evaluations: int  # aerodynamic model evaluations (cache misses) for this level
+    aero_evaluations: (
+        int  # distinct states not evaluated by an earlier level (fresh-model cache misses)
+    )
     wall_time_s: float
     history: tuple[PauseRecord, ...]
     noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning (read by the controller)
@@ -396,11 +398,30 @@ class _Level:
     wall_time_s: float = 0.0
 
 
+def _state_keys(aero: Any, params: NDArray[np.float64]) -> set[tuple[float, ...]] | None:
+    """The model's cache keys of ``params`` (None for a model without ``_keys``)."""
+    keys = getattr(aero, "_keys", None)
+    if keys is None:
+        return None
+    return {tuple(row) for row in np.asarray(keys(params)).tolist()}
+
+
 def _coefficients(
-    aero: Any, points: NDArray[np.float64], config: ExperimentConfig
+    aero: Any,
+    points: NDArray[np.float64],
+    config: ExperimentConfig,
+    seen: set[tuple[float, ...]] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
+    """The goal coefficient at ``points`` and the number of evaluations they cost this run.
+
+    With ``seen`` (the cache keys of the states of this run's earlier levels, updated here),
+    the count is the number of distinct states not evaluated by an earlier level: what a fresh
+    model's cache misses are in an uninterrupted run, whatever the model's cache held before
+    (a resumed run starts with a cold cache and would otherwise count more).
+    """
     before = int(aero.evaluations)
     params = full_parameters(points, config.problem)
+    keys = _state_keys(aero, params) if seen is not None else None
     coeffs = aero.coefficients(params)
     name = config.goal.coefficient
     raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
@@ -414,6 +435,10 @@ def _coefficients(
             f"every node"
         )
     values = check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+    if keys is not None and seen is not None:
+        count = len(keys - seen)
+        seen |= keys
+        return values, count
     return values, int(aero.evaluations) - before
 
 
@@ -425,6 +450,7 @@ def _build_level(
     node_rng: np.random.Generator,
     previous: LevelResult | None,
     objective: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
+    seen: set[tuple[float, ...]] | None = None,
 ) -> _Level:
     from morphq.grids import sample_nodes
     from morphq.neighbors import directional_neighbors
@@ -435,7 +461,7 @@ def _build_level(
         config.grid.method, config.grid.nodes[level - 1], region[0], region[1], seed=node_rng
     )
     if objective is None:
-        values, evals = _coefficients(aero, nodes, config)
+        values, evals = _coefficients(aero, nodes, config, seen)
     else:
         from morphq.objective import evaluate_objective
 
@@ -620,8 +646,8 @@ def run_experiment(
         ``level_finished``; methods it lacks are skipped.
     resume : RunState, optional
         A snapshot from an earlier run with the same config and seed; the run continues from
-        it and ends exactly as the uninterrupted run would (wall times and, if the model's cache
-        is cold, aerodynamic evaluation counts of later levels aside).
+        it and ends exactly as the uninterrupted run would, in every field but wall times
+        (``aero_evaluations`` counts the run's distinct states, whatever the model's cache).
     aero : AeroModel, optional
         The aerodynamic model; by default ``morphq.aero.make_model(config.aero)``. Anything
         with ``coefficients(params (n, 4)) -> (.cl, .cm)`` and an ``evaluations`` count works.
@@ -711,6 +737,18 @@ def run_experiment(
         rng.bit_generator.state = resume.rng_state
         elapsed0 = resume.elapsed_s
     start_level = 1 if work is None else work.level
+    # cache keys of the states evaluated by this run's levels so far, so that the evaluation
+    # count of a level does not depend on what the model's cache held (resume = uninterrupted)
+    seen: set[tuple[float, ...]] | None = None
+    if objective is None:
+        seen = set()
+        done: list[NDArray[np.float64]] = [lev.nodes for lev in finished]
+        for nodes in done + ([work.nodes] if work is not None else []):
+            keys = _state_keys(aero, full_parameters(nodes, config.problem))
+            if keys is None:
+                seen = None
+                break
+            seen |= keys
 
     for level in range(start_level, levels_total + 1):
         goal_range = ranges[level - 1]
@@ -736,6 +774,7 @@ def run_experiment(
                 np.random.default_rng(children[1 + level]),
                 previous,
                 objective,
+                seen,
             )
             base_wall = 0.0
         else:

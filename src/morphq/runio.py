@@ -11,15 +11,16 @@ A run directory (schema: ``docs/results.md``) holds
 ``level_<j>.npz``
     the arrays of level ``j`` (from 1): ``nodes``, ``values``, ``neighbors``, ``q``, ``goal``,
     ``region``;
-``checkpoint.pkl``
-    the learning state at the last pause, present while the run is unfinished (it is removed once
+``checkpoint.npz``
+    the learning state at the last pause (plain arrays and JSON with a checksum, no pickle:
+    :mod:`morphq.checkpoint`), present while the run is unfinished (it is removed once
     ``summary.json`` is written); :func:`load_checkpoint` refuses one written by another morphq
     version or for another configuration or seed.
 
 Every file is written atomically: to a temporary file in the same directory, then moved over the
 target with :func:`os.replace`, so a reader (or a resumed run after a kill) sees either the old
 or the new file, never a torn one. A run directory is therefore always either complete
-(``summary.json``) or resumable (``checkpoint.pkl``), or holds nothing but ``config.toml``.
+(``summary.json``) or resumable (``checkpoint.npz``), or holds nothing but ``config.toml``.
 
 This module has no numerics: it converts the learning core's result objects
 (:mod:`morphq.multires`) to files and files to plain objects (:func:`load_run`).
@@ -34,12 +35,11 @@ import io
 import json
 import math
 import os
-import pickle
 import platform
 import re
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -49,6 +49,15 @@ import tomli_w
 from numpy.typing import NDArray
 
 from morphq import __version__
+from morphq.checkpoint import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_NAME,
+    LEGACY_CHECKPOINT_NAME,
+    Checkpoint,
+    CheckpointError,
+    encode_checkpoint,
+    read_checkpoint,
+)
 from morphq.config import ExperimentConfig, config_from_dict, config_to_dict
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -60,10 +69,12 @@ __all__ = [
     "CONFIG_NAME",
     "HISTORY_COLUMNS",
     "HISTORY_NAME",
+    "LEGACY_CHECKPOINT_NAME",
     "LEVEL_ARRAYS",
     "SCHEMA_VERSION",
     "SUMMARY_NAME",
     "Checkpoint",
+    "CheckpointError",
     "LevelData",
     "RunData",
     "RunWriter",
@@ -88,13 +99,10 @@ __all__ = [
 
 #: Version of the run-directory schema recorded in summary.json (docs/results.md).
 SCHEMA_VERSION = 1
-#: Version of the checkpoint file layout; a checkpoint of another format is refused.
-CHECKPOINT_FORMAT = 1
 
 SUMMARY_NAME = "summary.json"
 HISTORY_NAME = "history.csv"
 CONFIG_NAME = "config.toml"
-CHECKPOINT_NAME = "checkpoint.pkl"
 
 #: Arrays of every level_<j>.npz, in the order written.
 LEVEL_ARRAYS: tuple[str, ...] = ("nodes", "values", "neighbors", "q", "goal", "region")
@@ -117,9 +125,8 @@ _LEVEL_ARRAY_FIELDS = frozenset({"nodes", "values", "neighbors", "q", "goal", "h
 
 _LEVEL_FILE = re.compile(r"^level_(\d+)\.npz$")
 _TEMP_FILE = re.compile(
-    r"^\.(summary\.json|history\.csv|config\.toml|checkpoint\.pkl|level_\d+\.npz)\..+\.tmp$"
+    r"^\.(summary\.json|history\.csv|config\.toml|checkpoint\.npz|level_\d+\.npz)\..+\.tmp$"
 )
-_CHECKPOINT_MAGIC = "morphq-checkpoint"
 
 
 def level_name(level: int) -> str:
@@ -414,19 +421,6 @@ def write_run(
 # checkpoints
 
 
-@dataclass(frozen=True)
-class Checkpoint:
-    """A checkpoint read back: the core's RunState and what the run layer stored around it."""
-
-    state: RunState  # the learning core's snapshot at the pause
-    config: ExperimentConfig  # the run's configuration
-    seed: int  # the run's seed
-    version: str  # morphq version that wrote it
-    records: tuple[Any, ...] = ()  # every pause so far (PauseRecord objects)
-    level_episodes: dict[int, int] = field(default_factory=dict)  # finished level -> episodes
-    extra: dict[str, Any] = field(default_factory=dict)  # anything else the writer stored
-
-
 def save_checkpoint(
     run_dir: str | Path,
     state: RunState,
@@ -437,7 +431,7 @@ def save_checkpoint(
     level_episodes: Mapping[int, int] | None = None,
     fsync: bool = False,
 ) -> Path:
-    """Pickle ``state`` atomically to ``run_dir/checkpoint.pkl``, with the version and config.
+    """Save ``state`` atomically to ``run_dir/checkpoint.npz``, with the version and config.
 
     Parameters
     ----------
@@ -458,21 +452,14 @@ def save_checkpoint(
 
     Notes
     -----
-    A checkpoint is a pickle: load only checkpoints you wrote yourself (unpickling runs code).
+    The format (plain arrays and JSON with a SHA-256 checksum, no pickle) is described in
+    :mod:`morphq.checkpoint` and docs/results.md.
     """
-    payload = {
-        "magic": _CHECKPOINT_MAGIC,
-        "format": CHECKPOINT_FORMAT,
-        "version": __version__,
-        "config": config_to_dict(config),
-        "seed": int(seed),
-        "records": list(records),  # PauseRecord objects (or dicts of their fields)
-        "level_episodes": {int(k): int(v) for k, v in (level_episodes or {}).items()},
-        "state": state,
-    }
     path = Path(run_dir) / CHECKPOINT_NAME
     with atomic_write(path, fsync=fsync) as handle:
-        pickle.dump(payload, handle, protocol=pickle.HIGHEST_PROTOCOL)
+        encode_checkpoint(
+            handle, state, config, seed, records=records, level_episodes=level_episodes
+        )
     return path
 
 
@@ -497,7 +484,7 @@ def load_checkpoint(
     Parameters
     ----------
     path : str or Path
-        ``checkpoint.pkl`` or the run directory holding it.
+        ``checkpoint.npz`` or the run directory holding it.
     config : ExperimentConfig or None
         If given, the checkpoint must be for exactly this configuration.
     seed : int or None
@@ -507,54 +494,29 @@ def load_checkpoint(
     ------
     FileNotFoundError
         If there is no checkpoint.
-    ValueError
-        If the file is not a morphq checkpoint, was written by another checkpoint format or
-        morphq version, or is for another configuration or seed.
+    CheckpointError
+        (a ValueError) If the file is not a valid morphq checkpoint (see
+        :func:`morphq.checkpoint.decode_checkpoint`), is of the old pickled format (never
+        unpickled), or is for another configuration or seed.
     """
     p = Path(path)
     if p.is_dir():
-        p = p / CHECKPOINT_NAME
-    if not p.is_file():
-        raise FileNotFoundError(f"no checkpoint at {str(p)!r}: nothing to resume")
-    try:
-        with p.open("rb") as handle:
-            payload = pickle.load(handle)
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as exc:
-        raise ValueError(
-            f"{str(p)!r} is not a readable morphq checkpoint ({type(exc).__name__}: {exc}); "
-            "it may come from another morphq version"
-        ) from None
-    if not isinstance(payload, dict) or payload.get("magic") != _CHECKPOINT_MAGIC:
-        raise ValueError(f"{str(p)!r} is not a morphq checkpoint")
-    if payload.get("format") != CHECKPOINT_FORMAT or payload.get("version") != __version__:
-        raise ValueError(
-            f"checkpoint {str(p)!r} was written by morphq {payload.get('version')} "
-            f"(checkpoint format {payload.get('format')}); this is morphq {__version__} "
-            f"(format {CHECKPOINT_FORMAT}), which cannot resume it reproducibly: resume with "
-            "that version, or start a new run"
-        )
-    stored = payload["config"]
-    saved_config = config_from_dict(stored, base=ExperimentConfig())
+        if not (p / CHECKPOINT_NAME).is_file() and (p / LEGACY_CHECKPOINT_NAME).is_file():
+            p = p / LEGACY_CHECKPOINT_NAME
+        else:
+            p = p / CHECKPOINT_NAME
+    checkpoint = read_checkpoint(p)  # every check of the file itself, no pickle
     if config is not None:
-        diff = _config_diff(config_to_dict(config), stored)
+        diff = _config_diff(config_to_dict(config), config_to_dict(checkpoint.config))
         if diff:
-            raise ValueError(
+            raise CheckpointError(
                 f"checkpoint {str(p)!r} is for a different configuration: " + "; ".join(diff)
             )
-    if seed is not None and int(seed) != int(payload["seed"]):
-        raise ValueError(
-            f"checkpoint {str(p)!r} is for seed {payload['seed']}, not the requested seed {seed}"
+    if seed is not None and int(seed) != checkpoint.seed:
+        raise CheckpointError(
+            f"checkpoint {str(p)!r} is for seed {checkpoint.seed}, not the requested seed {seed}"
         )
-    known = {"magic", "format", "version", "config", "seed", "records", "level_episodes", "state"}
-    return Checkpoint(
-        state=payload["state"],
-        config=saved_config,
-        seed=int(payload["seed"]),
-        version=str(payload["version"]),
-        records=tuple(payload.get("records", ())),
-        level_episodes={int(k): int(v) for k, v in payload.get("level_episodes", {}).items()},
-        extra={k: v for k, v in payload.items() if k not in known},
-    )
+    return checkpoint
 
 
 # --------------------------------------------------------------------------------------------
@@ -575,7 +537,7 @@ def run_files(run_dir: str | Path) -> list[Path]:
     run = Path(run_dir)
     if not run.is_dir():
         return []
-    names = {SUMMARY_NAME, HISTORY_NAME, CONFIG_NAME, CHECKPOINT_NAME}
+    names = {SUMMARY_NAME, HISTORY_NAME, CONFIG_NAME, CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME}
     return sorted(
         p
         for p in run.iterdir()

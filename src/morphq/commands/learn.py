@@ -23,6 +23,7 @@ from morphq.config import ExperimentConfig, load_config, shipped_configs
 from morphq.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
 from morphq.runio import (
     CHECKPOINT_NAME,
+    LEGACY_CHECKPOINT_NAME,
     SUMMARY_NAME,
     RunWriter,
     default_run_dir,
@@ -45,7 +46,7 @@ examples:
   morphq learn --list-configs
 
 The run directory holds config.toml, summary.json, history.csv, level_<j>.npz and, while the
-run is unfinished, checkpoint.pkl (schema: docs/results.md). Ctrl-C stops at once; at most the
+run is unfinished, checkpoint.npz (schema: docs/results.md). Ctrl-C stops at once; at most the
 work since the last pause (every stopping.pause_every episodes) is lost.
 """
 
@@ -237,7 +238,7 @@ def _resume(args: argparse.Namespace) -> int:
         print(f"morphq learn: {run_dir} is already complete; nothing to resume", file=sys.stderr)
         _report(run_dir, args)
         return 0
-    if not (run_dir / CHECKPOINT_NAME).is_file():
+    if not any((run_dir / name).is_file() for name in (CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME)):
         raise FileNotFoundError(
             f"--resume: {str(run_dir)!r} holds no {CHECKPOINT_NAME} (the run stopped before its "
             "first pause, or this is not a run directory); start it again with --out"
