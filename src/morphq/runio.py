@@ -59,6 +59,7 @@ from morphq.checkpoint import (
     read_checkpoint,
 )
 from morphq.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.runlock import LOCK_NAME, RunLock, check_out_path, claim
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.multires import ExperimentResult, LevelResult, PauseRecord, RunState
@@ -558,7 +559,7 @@ def check_out_dir(path: str | Path, *, force: bool = False) -> None:
         raise ValueError(f"output directory {str(p)!r} exists and is not a directory")
     if force or not p.is_dir():
         return
-    entries = sorted(e.name for e in p.iterdir())
+    entries = sorted(e.name for e in p.iterdir() if e.name != LOCK_NAME)
     if not entries:
         return
     shown = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
@@ -614,8 +615,37 @@ class RunWriter:
         self.created = False  # whether this writer made the directory
         self.removed: list[Path] = []  # a previous run's files removed under force
         self.opened = False
+        self.lock: RunLock | None = None
+        check_out_path(self.path, "--resume" if resume else "--out")
         if not resume:
             check_out_dir(self.path, force=force)
+
+    def claim(self) -> None:
+        """Create the directory and lock it for this process (a second run exits at once).
+
+        Raises
+        ------
+        ValueError
+            If another process holds the directory (:class:`morphq.runlock.DirectoryBusyError`),
+            or, once it is held, it turns out to hold a run after all (a race lost before the
+            lock: refused like a non-empty ``--out``).
+        """
+        if self.lock is not None:
+            return
+        self.lock = claim(self.path, "--resume" if self.resume else "--out")
+        self.created = self.lock.created
+        if not self.resume:
+            try:
+                check_out_dir(self.path, force=self.force)
+            except BaseException:
+                self.discard()
+                raise
+
+    def release(self) -> None:
+        """Drop the directory's lock (the process's end drops it too)."""
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
 
     def open(self) -> None:
         """Create the directory (or clear a previous run under ``force``) and write config.toml."""
@@ -666,14 +696,18 @@ class RunWriter:
     def finish(self, result: ExperimentResult) -> dict[str, Path]:
         """Write the finished run (see :func:`write_run`) and remove the checkpoint."""
         self.open()
-        return write_run(self.path, result)
+        paths = write_run(self.path, result)
+        self.release()
+        return paths
 
     def discard(self) -> None:
         """Remove what this writer created, if it created the directory (after a failed start)."""
         if not self.created:
+            self.release()
             return
         for p in run_files(self.path):
             p.unlink()
+        self.release()
         with contextlib.suppress(OSError):
             self.path.rmdir()
         self.created = False

@@ -17,11 +17,11 @@ aerodynamic evaluations, final goal range and end-to-end success.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import io
 import json
 import math
-import multiprocessing
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,10 +32,14 @@ import numpy as np
 from morphq.config import ExperimentConfig, config_to_dict
 
 __all__ = [
+    "MAX_SEEDS",
+    "RunDirectoryError",
     "StudyResult",
     "aggregate",
+    "check_study_dir",
     "format_table",
     "parse_seeds",
+    "record_study_config",
     "run_one",
     "run_study",
 ]
@@ -62,15 +66,23 @@ RUN_FIGURES: tuple[str, ...] = (
 )
 
 
+#: Most seeds one study or tuning run accepts (a larger list is refused before it is built).
+MAX_SEEDS = 100_000
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
     """Parse a seed list such as ``"0-9"``, ``"1,5,7"`` or ``"0-4,10"``.
 
     Raises
     ------
     ValueError
-        If an item is not a non-negative integer or an ``a-b`` range with a <= b.
+        If an item is not a non-negative integer or an ``a-b`` range with a <= b, or the list
+        holds more than :data:`MAX_SEEDS` seeds (checked before the list is built).
     """
     seeds: list[int] = []
+    shown = repr(text if len(text) <= 60 else text[:57] + "...")
+    if len(text) > 1_000_000:
+        raise ValueError(f"the seed list is {len(text)} characters long; at most 1000000")
     for item in text.split(","):
         part = item.strip()
         lo, dash, hi = part.partition("-")
@@ -79,19 +91,29 @@ def parse_seeds(text: str) -> tuple[int, ...]:
                 a, b = int(lo), int(hi)
                 if a < 0 or b < a:
                     raise ValueError
-                seeds.extend(range(a, b + 1))
+                if len(seeds) + (b - a + 1) > MAX_SEEDS:
+                    raise OverflowError
             else:
                 a = int(part)
                 if a < 0:
                     raise ValueError
+                if len(seeds) + 1 > MAX_SEEDS:
+                    raise OverflowError
                 seeds.append(a)
+                continue
+            seeds.extend(range(a, b + 1))
+        except OverflowError:
+            raise ValueError(
+                f"seeds {shown} make more than {MAX_SEEDS} runs; a study takes at most "
+                f"{MAX_SEEDS} seeds"
+            ) from None
         except ValueError:
             raise ValueError(
                 f"seeds must be non-negative integers or ranges like 0-9, separated by commas, "
-                f"got {text!r}"
+                f"got {shown}"
             ) from None
     if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must not repeat, got {text!r}")
+        raise ValueError(f"seeds must not repeat, got {shown}")
     return tuple(seeds)
 
 
@@ -108,7 +130,9 @@ def _reusable(run_dir: Path, config: ExperimentConfig, seed: int) -> dict[str, A
     return dict(summary)
 
 
-def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict[str, Any]:
+def run_one(
+    config: ExperimentConfig, seed: int, out: str | None = None, force: bool = False
+) -> dict[str, Any]:
     """Run one experiment and return its summary (the content of summary.json).
 
     Pure apart from writing ``<out>/seed<N>`` when ``out`` is given; picklable, so it can be
@@ -117,24 +141,103 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
     A run that stops with a ValueError (a goal no level-1 node of this seed's node set reaches,
     a model that gives no finite value at a node) returns ``{"seed", "failed": message,
     "levels": []}`` instead, and writes nothing.
+
+    The directory is locked while the run writes it (:func:`morphq.runlock.claim`). One that
+    holds another run (another configuration or seed) is refused with a
+    :class:`RunDirectoryError` unless ``force``, never overwritten silently.
     """
     from morphq.multires import run_experiment
-    from morphq.runio import summary_dict, write_run
+    from morphq.runio import run_files, summary_dict, write_run
+    from morphq.runlock import claim
 
     run_dir = None if out is None else Path(out) / f"seed{seed}"
-    if run_dir is not None:
+    if run_dir is None:
+        try:
+            return summary_dict(run_experiment(config, seed))
+        except ValueError as exc:
+            return {"seed": seed, "failed": str(exc), "levels": []}
+    with claim(run_dir, f"seed {seed}") as lock:
         done = _reusable(run_dir, config, seed)
         if done is not None:
             return done
-    try:
-        result = run_experiment(config, seed)
-    except ValueError as exc:
-        # a failure of this seed's run (e.g. its node set has no level-1 pseudogoal): recorded,
-        # so one seed does not end the study; run_study raises if every seed fails
-        return {"seed": seed, "failed": str(exc), "levels": []}
-    if run_dir is not None:
+        if run_files(run_dir) and not force:
+            raise RunDirectoryError(
+                f"{str(run_dir)!r} holds a run of another configuration or seed; choose another "
+                "--out, or pass --force to replace it"
+            )
+        try:
+            result = run_experiment(config, seed)
+        except ValueError as exc:
+            # a failure of this seed's run (e.g. its node set has no level-1 pseudogoal):
+            # recorded, so one seed does not end the study; run_study raises if every seed fails
+            if lock.created:
+                lock.release()
+                with contextlib.suppress(OSError):
+                    run_dir.rmdir()
+            return {"seed": seed, "failed": str(exc), "levels": []}
+        if force:
+            for stale in run_files(run_dir):
+                stale.unlink()
         write_run(run_dir, result)
     return summary_dict(result)
+
+
+class RunDirectoryError(ValueError):
+    """A study's run directory holds another run (refused, not overwritten)."""
+
+
+#: File of a study directory recording the configuration its runs use.
+STUDY_CONFIG = "config.toml"
+
+
+def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = False) -> None:
+    """Refuse a study directory that holds a study of another configuration (unless ``force``).
+
+    The configuration is recorded in ``<out>/config.toml`` (by :func:`record_study_config`);
+    for a directory without one, ``<out>/study.json`` of an earlier study is read.
+
+    Raises
+    ------
+    ValueError
+        Naming the differing keys, if the recorded configuration differs and not ``force``.
+    """
+    from morphq.config import config_from_dict, load_config
+    from morphq.runio import _config_diff
+
+    p = Path(out)
+    recorded: dict[str, Any] | None = None
+    if (p / STUDY_CONFIG).is_file():
+        try:
+            recorded = config_to_dict(load_config(str(p / STUDY_CONFIG)))
+        except (ValueError, TypeError, OSError) as exc:
+            if not force:
+                raise ValueError(
+                    f"{str(p / STUDY_CONFIG)!r} (the study's recorded configuration) is not a "
+                    f"valid configuration ({exc}); pass --force to replace it"
+                ) from None
+    elif (p / "study.json").is_file():
+        try:
+            doc = json.loads((p / "study.json").read_text(encoding="utf-8"))
+            recorded = config_to_dict(config_from_dict(doc["config"]))
+        except (ValueError, TypeError, KeyError, OSError, RecursionError):
+            recorded = None
+    if recorded is None or force:
+        return
+    diff = _config_diff(config_to_dict(config), recorded)
+    if diff:
+        shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
+        raise ValueError(
+            f"study directory {str(p)!r} holds a study of another configuration ({shown}); "
+            "choose another --out, or pass --force to replace its runs"
+        )
+
+
+def record_study_config(out: str | Path, config: ExperimentConfig) -> None:
+    """Write the study's configuration to ``<out>/config.toml`` (atomically)."""
+    from morphq.runio import write_config
+
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_config(out, config)
 
 
 @dataclass(frozen=True)
@@ -155,6 +258,7 @@ def run_study(
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
     executor: cf.Executor | None = None,
+    force: bool = False,
 ) -> StudyResult:
     """Run ``config`` once per seed, ``jobs`` runs at a time, and aggregate the summaries.
 
@@ -175,25 +279,39 @@ def run_study(
         Where to run; overrides ``jobs``. A Dask cluster's executor
         (``distributed.Client(address).get_executor()``) runs the study on the cluster; the run
         directories are then written by the workers, so ``out`` must be on storage they share.
+    force : bool
+        Replace run directories of ``out`` that hold another configuration's run (else such a
+        directory ends the study with a ValueError naming it).
+
+    Notes
+    -----
+    With ``jobs > 1`` the workers die with this process (killed, terminated or interrupted)
+    and are killed when the study stops on an error (:func:`morphq.workers.process_pool`).
     """
+    from morphq.workers import process_pool
+
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
     if executor is not None:
-        futures = {executor.submit(run_one, config, s, out_s): s for s in seeds}
-        for fut in cf.as_completed(futures):
-            seed = futures[fut]
-            results[seed] = fut.result()
-            if on_done is not None:
-                on_done(seed, results[seed])
+        futures = {executor.submit(run_one, config, s, out_s, force): s for s in seeds}
+        try:
+            for fut in cf.as_completed(futures):
+                seed = futures[fut]
+                results[seed] = fut.result()
+                if on_done is not None:
+                    on_done(seed, results[seed])
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
     elif jobs <= 1:
         for seed in seeds:
-            results[seed] = run_one(config, seed, out_s)
+            results[seed] = run_one(config, seed, out_s, force)
             if on_done is not None:
                 on_done(seed, results[seed])
     else:
-        ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(run_one, config, s, out_s): s for s in seeds}
+        with process_pool(jobs) as pool:
+            futures = {pool.submit(run_one, config, s, out_s, force): s for s in seeds}
             for fut in cf.as_completed(futures):
                 seed = futures[fut]
                 results[seed] = fut.result()

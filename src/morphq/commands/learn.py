@@ -187,6 +187,7 @@ def _execute(
         status = EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
         what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
         if (writer.path / CHECKPOINT_NAME).is_file():
+            writer.release()
             print(
                 f"morphq learn: {what}; resume with: morphq learn --resume {writer.path}",
                 file=sys.stderr,
@@ -200,6 +201,7 @@ def _execute(
             display.close()
         if not (writer.path / CHECKPOINT_NAME).is_file():
             writer.discard()  # a failed start leaves no directory behind
+        writer.release()
         raise
     finally:
         if previous is not None:
@@ -250,6 +252,7 @@ def _resume(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     checkpoint = load_checkpoint(run_dir, config=requested, seed=args.seed)
     writer = RunWriter(run_dir, checkpoint.config, checkpoint.seed, resume=True)
+    writer.claim()  # another process resuming or writing this directory: exit 2 at once
     if not args.quiet:
         last = checkpoint.records[-1] if checkpoint.records else None
         where = f" at level {last.level}, episode {last.episode}" if last else ""
@@ -277,4 +280,5 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config, args.overrides)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
+    writer.claim()  # a second run into the same --out exits 2 here, before any work
     return _execute(config, seed, writer, args)

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
+import contextlib
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from morphq._validate import check_int
 from morphq.commands import add_config_arguments
@@ -34,20 +37,113 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--out must then be on storage the workers share",
     )
     p.add_argument("--out", default=None, help="study directory (default: runs/study-<name>)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="use --out although it holds a study of another configuration (its runs are "
+        "replaced as the new ones finish)",
+    )
     p.add_argument("--json", action="store_true", help="print the aggregate as JSON on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
 
+#: Seconds to wait for a Dask scheduler before giving up.
+SCHEDULER_TIMEOUT_S = 10.0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the study described by ``args``."""
     from morphq.config import load_config
-    from morphq.study import format_table, parse_seeds, run_study
+    from morphq.runlock import check_out_path, claim
+    from morphq.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
+    check_out_path(out)
+    check_study_dir(out, config, force=args.force)
+    client = None
+    if args.scheduler:
+        client = _connect(args.scheduler)  # within SCHEDULER_TIMEOUT_S, before any directory
+    try:
+        with claim(out) as lock:  # a second study into --out exits 2 here
+            check_study_dir(out, config, force=args.force)  # again, now that it is ours
+            record_study_config(out, config)
+            try:
+                return _run(args, config, seeds, jobs, out, client)
+            except BaseException as exc:
+                from morphq.workers import Terminated
+
+                done = sum(1 for s in seeds if (out / f"seed{s}" / "summary.json").is_file())
+                if lock.created and done == 0:
+                    lock.release()
+                    _remove_empty_study(out)  # a failed start leaves nothing behind
+                if not isinstance(exc, KeyboardInterrupt):
+                    raise
+                what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+                hint = "run the same command again to resume" if done else "nothing saved"
+                print(
+                    f"morphq study: {what}; {done} of {len(seeds)} runs are complete in {out}; "
+                    f"{hint}",
+                    file=sys.stderr,
+                )
+                return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
+
+
+def _remove_empty_study(out: Path) -> None:
+    """Remove a study directory this command created and that holds no finished run."""
+    for name in ("config.toml",):
+        with contextlib.suppress(OSError):
+            (out / name).unlink()
+    from morphq.runlock import LOCK_NAME
+
+    for child in out.glob("seed*"):
+        if child.is_dir() and {c.name for c in child.iterdir()} <= {LOCK_NAME}:
+            with contextlib.suppress(OSError):
+                (child / LOCK_NAME).unlink()  # left by a worker killed with the study
+            with contextlib.suppress(OSError):
+                child.rmdir()
+    with contextlib.suppress(OSError):
+        out.rmdir()
+
+
+def _connect(address: str) -> Any:
+    """A Dask client of the scheduler at ``address``, or one line saying why not."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError(
+            "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
+        ) from None
+    if "://" not in address and ":" not in address:
+        raise ValueError(f"--scheduler takes an address such as tcp://host:8786, got {address!r}")
+    try:
+        return Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(
+            f"--scheduler: no Dask scheduler answered at {address!r} within "
+            f"{SCHEDULER_TIMEOUT_S:g} s ({reason})"
+        ) from None
+
+
+def _run(
+    args: argparse.Namespace,
+    config: Any,
+    seeds: tuple[int, ...],
+    jobs: int,
+    out: Path,
+    client: Any,
+) -> int:
+    from morphq.study import format_table, run_study
+    from morphq.workers import sigterm_raises
+
     done = 0
 
     def on_done(seed: int, summary: dict[str, object]) -> None:
@@ -63,19 +159,26 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    if args.scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise ValueError(
-                "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
-            ) from None
-        with Client(args.scheduler) as client:
-            study = run_study(
-                config, seeds, out=out.resolve(), on_done=on_done, executor=client.get_executor()
-            )
-    else:
-        study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done)
+    with sigterm_raises():
+        if client is not None:
+            try:
+                study = run_study(
+                    config,
+                    seeds,
+                    out=out.resolve(),
+                    on_done=on_done,
+                    executor=client.get_executor(),
+                    force=args.force,
+                )
+            except (OSError, cf.CancelledError, TimeoutError) as exc:
+                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise ValueError(
+                    f"--scheduler: lost the Dask scheduler at {args.scheduler!r} during the study "
+                    f"({type(exc).__name__}: {reason}); completed runs in {out} are kept: run "
+                    "the same command again to resume"
+                ) from None
+        else:
+            study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done, force=args.force)
     if args.json:
         print(json.dumps(study.aggregate, indent=2))
     else:

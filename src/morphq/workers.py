@@ -1,0 +1,114 @@
+"""Process pools whose workers never outlive the command that started them.
+
+``morphq study`` and ``morphq tune`` run seeds in a :class:`concurrent.futures.ProcessPoolExecutor`.
+Left to itself, such a pool's workers keep computing (and writing run directories) when the
+parent is killed, and a Ctrl-C waits for every running task. :func:`process_pool` gives a pool
+whose workers
+
+- ignore SIGINT (Ctrl-C reaches the whole process group; the parent alone handles it),
+- are killed by the kernel when the parent dies, however it dies (``prctl(PR_SET_PDEATHSIG,
+  SIGKILL)`` on Linux), and otherwise exit within a second of noticing that their parent is
+  gone (a watchdog thread comparing ``os.getppid()``),
+- are terminated when the ``with`` block is left by an exception (Ctrl-C, SIGTERM through
+  :func:`sigterm_raises`, a failed run), instead of being waited for.
+
+Examples
+--------
+>>> with process_pool(2) as pool:
+...     list(pool.map(abs, [-1, -2]))
+[1, 2]
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from types import FrameType
+
+__all__ = ["Terminated", "process_pool", "sigterm_raises", "terminate_pool"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread by SIGTERM under :func:`sigterm_raises` (ends like Ctrl-C)."""
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(0.5)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
+    """Initializer of every worker: ignore SIGINT, die with the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the line above
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel the pending tasks of ``pool`` and kill its worker processes now."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.kill()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(5)
+
+
+@contextlib.contextmanager
+def process_pool(jobs: int) -> Iterator[cf.ProcessPoolExecutor]:
+    """A spawn-context process pool of ``jobs`` workers that die with this process.
+
+    Leaving the block normally waits for the pool; leaving it by an exception (including
+    KeyboardInterrupt) kills the workers at once.
+    """
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
+    pool = cf.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        yield pool
+    except BaseException:
+        terminate_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` in the main thread.
+
+    Outside the main thread (where handlers cannot be set) it does nothing.
+    """
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
