@@ -45,8 +45,8 @@ determinism.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import math
-import multiprocessing
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -57,6 +57,7 @@ import numpy as np
 from morphq._validate import check_int, check_range
 from morphq.config import ExperimentConfig, config_to_dict, with_overrides
 from morphq.study import run_one
+from morphq.workers import process_pool
 
 if TYPE_CHECKING:
     import optuna
@@ -321,10 +322,41 @@ def _check_knobs(
 
 
 def _evaluate(
-    summaries: Sequence[Mapping[str, Any]], levels: int, weights: Mapping[str, float]
+    summaries: Sequence[Mapping[str, Any]],
+    levels: int,
+    weights: Mapping[str, float],
+    ceiling: float = 0.0,
 ) -> dict[str, Any]:
-    """Per-seed cost, end-to-end success and stop reasons of one trial's summaries."""
-    costs = [float(sum(w * float(s[k]) for k, w in weights.items())) for s in summaries]
+    """Per-seed cost, end-to-end success and stop reasons of one trial's summaries.
+
+    A seed whose run failed (``"failed"`` in its summary, see :func:`morphq.study.run_one`)
+    counts as the worst case: every level unconverged, end-to-end success 0 (so the trial is
+    infeasible) and the cost of the successful seeds' worst (or of the figures' ceilings
+    ``ceilings`` when every seed failed).
+    """
+    ok = [s for s in summaries if "failed" not in s]
+    ok_costs = [float(sum(w * float(s[k]) for k, w in weights.items())) for s in ok]
+    worst = max(ok_costs) if ok_costs else float(ceiling)
+    costs = []
+    i = 0
+    for s in summaries:
+        if "failed" in s:
+            costs.append(worst)
+        else:
+            costs.append(ok_costs[i])
+            i += 1
+    summaries = [
+        s
+        if "failed" not in s
+        else {
+            **s,
+            "end_to_end_success": 0.0,
+            "total_episodes": math.nan,
+            "aero_evaluations": math.nan,
+            "levels": [{"stop_reason": "failed"}] * levels,
+        }
+        for s in summaries
+    ]
     e2e = [s.get("end_to_end_success") for s in summaries]
     reasons = [[str(lv.get("stop_reason")) for lv in s["levels"]] for s in summaries]
     unconverged = sum(levels - sum(1 for r in rs[:levels] if r == "converged") for rs in reasons)
@@ -335,7 +367,25 @@ def _evaluate(
         "episodes": [float(s["total_episodes"]) for s in summaries],
         "evaluations": [float(s["aero_evaluations"]) for s in summaries],
         "unconverged_fraction": unconverged / (levels * len(summaries)),
+        "failed": [
+            {"seed": s.get("seed"), "error": str(s["failed"])} for s in summaries if "failed" in s
+        ],
     }
+
+
+def _ceiling(config: ExperimentConfig, weights: Mapping[str, float]) -> float:
+    """The cost of the largest figures a run of ``config`` can report (a failed seed's cost)."""
+    nodes = float(sum(config.grid.nodes))
+    budget = float(config.episode_budget())
+    steps = max(config.level_learning(j).max_steps for j in range(1, len(config.grid.nodes) + 1))
+    top = {
+        "total_episodes": budget,
+        "aero_evaluations": nodes,
+        "total_nodes": nodes,
+        "total_state_action_pairs": 2.0 * config.problem.ndim * nodes,
+        "q_updates": budget * steps,
+    }
+    return float(sum(w * top.get(k, 0.0) for k, w in weights.items()))
 
 
 def _constraints(trial: optuna.trial.FrozenTrial) -> tuple[float, float]:
@@ -489,91 +539,100 @@ def tune_nodes(
     verbosity = optuna.logging.get_verbosity()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     pool: cf.ProcessPoolExecutor | None = None
+    pool_stack = contextlib.ExitStack()  # workers killed when the tuning stops on an exception
     try:
-        study = optuna.create_study(
-            storage=storage,
-            study_name=name,
-            direction="minimize",
-            sampler=_sampler(optuna, sampler_seed, 0, startup_trials),
-            load_if_exists=True,
-        )
-        stored = study.user_attrs.get(_STUDY_ATTR)
-        if stored is None:
-            if study.get_trials(deepcopy=False):
-                raise ValueError(
-                    f"study {name!r} in {storage or 'memory'} holds trials not made by "
-                    f"morphq tune; choose another study_name"
-                )
-            study.set_user_attr(_STUDY_ATTR, spec)
-        elif stored != spec:
-            diff = [k for k in spec if stored.get(k) != spec[k]]
-            raise ValueError(
-                f"study {name!r} in {storage or 'memory'} tunes a different {', '.join(diff)}; "
-                f"resume it with the same settings or choose another study_name"
-            )
-
-        def complete() -> list[Any]:
-            return list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
-
-        def result() -> TuningResult:
-            records = tuple(_record(t) for t in sorted(complete(), key=lambda t: t.number))
-            feasible = [r for r in records if r.feasible]
-            best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
-            return TuningResult(
-                config=config,
-                seeds=seeds_t,
-                bounds=bounds_t,
-                knobs=knobs_t,
-                weights=weights,
-                min_success=min_success,
-                sampler_seed=sampler_seed,
-                study_name=name,
+        with pool_stack:
+            study = optuna.create_study(
                 storage=storage,
-                trials=records,
-                best_number=None if best is None else best.number,
-                best_nodes=None if best is None else best.nodes,
-                best_knobs=None if best is None else dict(best.knobs),
-                best_cost=None if best is None else best.cost,
-                best_config=None if best is None else _trial_config(config, best.nodes, best.knobs),
+                study_name=name,
+                direction="minimize",
+                sampler=_sampler(optuna, sampler_seed, 0, startup_trials),
+                load_if_exists=True,
             )
-
-        if jobs > 1:
-            ctx = multiprocessing.get_context("spawn")
-            pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
-        while (k := len(complete())) < n_trials:
-            study.sampler = _sampler(optuna, sampler_seed, k, startup_trials)
-            trial = study.ask()
-            try:
-                nodes = [
-                    trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
-                    for j, (lo, hi) in enumerate(bounds_t)
-                ]
-                values: dict[str, float | int] = {
-                    key: (
-                        trial.suggest_int(key, int(lo), int(hi))
-                        if isinstance(lo, int)
-                        else trial.suggest_float(key, lo, hi)
+            stored = study.user_attrs.get(_STUDY_ATTR)
+            if stored is None:
+                if study.get_trials(deepcopy=False):
+                    raise ValueError(
+                        f"study {name!r} in {storage or 'memory'} holds trials not made by "
+                        f"morphq tune; choose another study_name"
                     )
-                    for key, (lo, hi) in knobs_t.items()
-                }
-                attrs = _trial_attrs(
-                    config, nodes, values, seeds_t, levels, weights, min_success, pool, complete()
+                study.set_user_attr(_STUDY_ATTR, spec)
+            elif stored != spec:
+                diff = [k for k in spec if stored.get(k) != spec[k]]
+                raise ValueError(
+                    f"study {name!r} in {storage or 'memory'} tunes a different {', '.join(diff)}; "
+                    f"resume it with the same settings or choose another study_name"
                 )
-                for key, value in attrs.items():
-                    trial.set_user_attr(key, value)
-                if _has_set_constraint(optuna):
-                    trial.set_constraint("success_shortfall", attrs["success_shortfall"])
-                    trial.set_constraint("unconverged_fraction", attrs["unconverged_fraction"])
-                frozen = study.tell(trial, float(np.median(attrs["costs"])))
-            except BaseException:
-                study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
-                raise
-            if on_trial is not None:
-                on_trial(_record(frozen), result())
-        return result()
+
+            def complete() -> list[Any]:
+                return list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+
+            def result() -> TuningResult:
+                records = tuple(_record(t) for t in sorted(complete(), key=lambda t: t.number))
+                feasible = [r for r in records if r.feasible]
+                best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
+                return TuningResult(
+                    config=config,
+                    seeds=seeds_t,
+                    bounds=bounds_t,
+                    knobs=knobs_t,
+                    weights=weights,
+                    min_success=min_success,
+                    sampler_seed=sampler_seed,
+                    study_name=name,
+                    storage=storage,
+                    trials=records,
+                    best_number=None if best is None else best.number,
+                    best_nodes=None if best is None else best.nodes,
+                    best_knobs=None if best is None else dict(best.knobs),
+                    best_cost=None if best is None else best.cost,
+                    best_config=None
+                    if best is None
+                    else _trial_config(config, best.nodes, best.knobs),
+                )
+
+            if jobs > 1:
+                pool = pool_stack.enter_context(process_pool(jobs))
+            while (k := len(complete())) < n_trials:
+                study.sampler = _sampler(optuna, sampler_seed, k, startup_trials)
+                trial = study.ask()
+                try:
+                    nodes = [
+                        trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
+                        for j, (lo, hi) in enumerate(bounds_t)
+                    ]
+                    values: dict[str, float | int] = {
+                        key: (
+                            trial.suggest_int(key, int(lo), int(hi))
+                            if isinstance(lo, int)
+                            else trial.suggest_float(key, lo, hi)
+                        )
+                        for key, (lo, hi) in knobs_t.items()
+                    }
+                    attrs = _trial_attrs(
+                        config,
+                        nodes,
+                        values,
+                        seeds_t,
+                        levels,
+                        weights,
+                        min_success,
+                        pool,
+                        complete(),
+                    )
+                    for key, value in attrs.items():
+                        trial.set_user_attr(key, value)
+                    if _has_set_constraint(optuna):
+                        trial.set_constraint("success_shortfall", attrs["success_shortfall"])
+                        trial.set_constraint("unconverged_fraction", attrs["unconverged_fraction"])
+                    frozen = study.tell(trial, float(np.median(attrs["costs"])))
+                except BaseException:
+                    study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
+                    raise
+                if on_trial is not None:
+                    on_trial(_record(frozen), result())
+            return result()
     finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
         optuna.logging.set_verbosity(verbosity)
 
 
@@ -598,7 +657,7 @@ def _trial_attrs(
         summaries = [run_one(cfg, s) for s in seeds]
     else:
         summaries = list(pool.map(run_one, [cfg] * len(seeds), seeds))
-    ev = _evaluate(summaries, levels, weights)
+    ev = _evaluate(summaries, levels, weights, _ceiling(cfg, weights))
     e2e = [0.0 if v is None else v for v in ev["end_to_end"]]
     ev["nodes"] = [int(n) for n in nodes]
     ev["knobs"] = dict(knobs)

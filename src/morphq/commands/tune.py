@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from morphq._validate import check_int
 from morphq.commands import add_config_arguments
+from morphq.runlock import check_out_path
+from morphq.workers import Terminated, sigterm_raises
 
 EXIT_NO_FEASIBLE = 1
 
@@ -126,6 +129,69 @@ def parse_knobs(items: list[str]) -> dict[str, tuple[float, float]]:
     return knobs
 
 
+#: First bytes of every SQLite 3 database file.
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def check_storage(url: str) -> str:
+    """Check an Optuna storage URL before any work: one line saying what is wrong, else ``url``.
+
+    Parses it as an SQLAlchemy URL, loads its dialect and database driver, and for SQLite
+    checks that the file's directory exists and that an existing file is an SQLite database.
+
+    Raises
+    ------
+    ValueError
+        For a malformed URL, an unknown dialect, a missing driver, a missing directory, or a
+        file that is not an SQLite database.
+    """
+    try:
+        from sqlalchemy.engine import make_url
+        from sqlalchemy.exc import ArgumentError, NoSuchModuleError
+    except ImportError:  # pragma: no cover - optuna depends on SQLAlchemy
+        return url
+    try:
+        parsed = make_url(url)
+    except (ArgumentError, ValueError, TypeError):
+        raise ValueError(
+            f"--storage {url!r} is not a database URL; use e.g. sqlite:///tune.db or "
+            "postgresql://user@host/db"
+        ) from None
+    backend = parsed.get_backend_name()
+    try:
+        dialect = parsed.get_dialect()
+    except NoSuchModuleError:
+        raise ValueError(
+            f"--storage: unknown database dialect {backend!r} in {url!r} (known: sqlite, "
+            "postgresql, mysql, ...)"
+        ) from None
+    try:
+        dialect.import_dbapi()
+    except ImportError as exc:
+        name = getattr(exc, "name", None) or str(exc)
+        raise ValueError(
+            f"--storage: the {backend} driver {name!r} is not installed (pip install it, or use "
+            "sqlite:///FILE)"
+        ) from None
+    if backend == "sqlite" and parsed.database not in (None, "", ":memory:"):
+        db = Path(str(parsed.database))
+        if not db.parent.is_dir():
+            raise ValueError(f"--storage: the directory {str(db.parent)!r} does not exist")
+        if db.exists():
+            if not db.is_file():
+                raise ValueError(f"--storage: {str(db)!r} is not a file")
+            try:
+                with db.open("rb") as fh:
+                    head = fh.read(len(_SQLITE_MAGIC))
+            except OSError as exc:
+                raise ValueError(f"--storage: cannot read {str(db)!r}: {exc.strerror}") from None
+            if head and head != _SQLITE_MAGIC:
+                raise ValueError(f"--storage: {str(db)!r} is not an SQLite database")
+        elif not os.access(db.parent, os.W_OK):
+            raise ValueError(f"--storage: the directory {str(db.parent)!r} is not writable")
+    return url
+
+
 def default_bounds(nodes: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
     """A quarter to twice each level's nodes (at least 2)."""
     return tuple((max(2, math.ceil(n / 4)), max(2, 2 * n)) for n in nodes)
@@ -161,8 +227,8 @@ def run(args: argparse.Namespace) -> int:
                 f"{config.multiresolution.levels} levels, got {len(bounds)} ({args.bounds!r})"
             )
     out = Path(args.out) if args.out else Path("runs") / f"tune-{config.name}"
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out must be a directory, got the file {out}")
+    check_out_path(out)  # a bad --out fails now, not after the trials
+    storage = None if args.storage is None else check_storage(args.storage)
 
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
         if args.quiet:
@@ -193,22 +259,68 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    result = tuning.tune_nodes(
-        config,
-        seeds=seeds,
-        trials=trials,
-        bounds=bounds,
-        knobs=parse_knobs(args.knobs),
-        objective=parse_objective(args.objective),
-        min_success=args.min_success,
-        jobs=jobs,
-        sampler_seed=args.sampler_seed,
-        storage=args.storage,
-        study_name=args.study_name,
-        startup_trials=args.startup_trials,
-        on_trial=on_trial,
-    )
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        with sigterm_raises():
+            result = _tune(tuning, config, seeds, trials, bounds, jobs, storage, on_trial, args)
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        hint = (
+            f"; resume with the same command (the trials are in {storage})"
+            if storage is not None
+            else " (an in-memory study is lost: use --storage to resume one)"
+        )
+        print(f"morphq tune: {what}{hint}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    return _write(result, out, tomli_w, config_to_dict, atomic_write, json_safe, tuning)
+
+
+def _tune(
+    tuning: Any,
+    config: Any,
+    seeds: Any,
+    trials: int,
+    bounds: Any,
+    jobs: int,
+    storage: str | None,
+    on_trial: Any,
+    args: argparse.Namespace,
+) -> Any:
+    from sqlalchemy.exc import SQLAlchemyError  # an Optuna dependency
+
+    try:
+        return tuning.tune_nodes(
+            config,
+            seeds=seeds,
+            trials=trials,
+            bounds=bounds,
+            knobs=parse_knobs(args.knobs),
+            objective=parse_objective(args.objective),
+            min_success=args.min_success,
+            jobs=jobs,
+            sampler_seed=args.sampler_seed,
+            storage=storage,
+            study_name=args.study_name,
+            startup_trials=args.startup_trials,
+            on_trial=on_trial,
+        )
+    except SQLAlchemyError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"--storage {storage!r}: the database failed: {first}") from None
+
+
+def _write(
+    result: Any,
+    out: Path,
+    tomli_w: Any,
+    config_to_dict: Any,
+    atomic_write: Any,
+    json_safe: Any,
+    tuning: Any,
+) -> int:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out: cannot create {str(out)!r}: {exc.strerror}") from None
     doc: dict[str, Any] = result.as_dict()
     doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
     with atomic_write(out / "tuning.json") as fh:
