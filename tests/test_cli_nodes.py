@@ -66,7 +66,7 @@ def test_lattice_reports_the_count_made(capsys: pytest.CaptureFixture[str]) -> N
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--n", "1"], r"n must be an integer in \[2, inf\], got 1"),
+        (["--n", "1"], r"--n must be an integer in \[2, 1000000\], got 1"),
         (["--lower", "0", "1", "--upper", "1", "1"], r"--lower\[1\] = 1 >= --upper\[1\] = 1"),
         (["--lower", "0"], "--lower and --upper must be given together"),
         (["--lower", "0", "0", "--upper", "1"], "same length"),

@@ -5,16 +5,23 @@ adds its parser and sets ``func`` to a callable ``(args) -> int``. The subcomman
 configuration, calls one library function, writes its results and prints where they went; it
 contains no numerics.
 
-User errors (``ValueError``, ``TypeError``, ``FileNotFoundError`` and :class:`MorphqError`)
-print one line on stderr and exit with status 2, never a traceback. Ctrl-C exits with 130.
+Every failure a user can cause prints one line on stderr, ``morphq CMD: error: ...``, and
+exits with status 2, never a traceback: usage errors (:class:`OneLineParser`), and the errors
+commands raise for bad values, files, paths and URLs (``ValueError``, ``TypeError``, the
+``OSError`` of a path: missing, not a directory, no permission, no space left, name too long;
+a ``RecursionError`` of a file nested too deep). Anything else is a bug: it keeps its traceback
+and exits 1. Ctrl-C exits with 130 (SIGTERM of ``learn``, ``study``, ``tune``: 143), also when
+it lands inside compiled code that turns it into another exception.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from morphq import __version__
 
@@ -24,10 +31,66 @@ COMMANDS: tuple[str, ...] = ("aero", "learn", "study", "tune", "nodes", "plot")
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
+#: errno values of an OSError that a user's path or device causes (one line, exit 2).
+USER_ERRNOS = frozenset(
+    getattr(errno, name)
+    for name in (
+        "ENOENT", "ENOTDIR", "EISDIR", "EACCES", "EPERM", "EEXIST", "ENOSPC", "EDQUOT",
+        "EROFS", "ENAMETOOLONG", "ELOOP", "EFBIG", "ENXIO", "EINVAL", "ENOTEMPTY", "EXDEV",
+    )
+    if hasattr(errno, name)
+)  # fmt: skip
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line: ``morphq CMD: error: ...`` (exit 2).
+
+    argparse's default prints the usage, then the error, on two or more lines.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print one line naming the command, the problem and where help is; exit 2."""
+        text = " ".join(message.split())
+        sys.stderr.write(f"{self.prog}: error: {text} (see {self.prog} --help)\n")
+        sys.exit(EXIT_USAGE)
+
+
+def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt that caused ``exc`` (itself, or in its cause/context chain).
+
+    A Ctrl-C that lands inside compiled code (numba loading a kernel) can surface as a
+    SystemError whose context is the KeyboardInterrupt.
+    """
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
+def user_error(exc: BaseException) -> str | None:
+    """The one-line message of an error a user caused, or None for a bug."""
+    if isinstance(exc, ValueError | TypeError):
+        text = str(exc)
+    elif isinstance(exc, OSError) and exc.errno in USER_ERRNOS:
+        what = exc.strerror or str(exc)
+        where = f": {exc.filename}" if exc.filename is not None else ""
+        text = f"{what}{where}"
+    elif isinstance(exc, FileNotFoundError | IsADirectoryError | PermissionError):
+        text = str(exc)
+    elif isinstance(exc, RecursionError):
+        text = f"input nested too deeply to read ({exc})"
+    else:
+        return None
+    return " ".join(text.split()) or type(exc).__name__
+
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with one subparser per available command module."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="morphq",
         description=(
             "Multiresolution Q-learning for a morphing airfoil "
@@ -49,18 +112,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("morphq: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("morphq: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except (ValueError, TypeError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"morphq {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
     except BrokenPipeError:
         return 0
+    except BaseException as exc:
+        if isinstance(exc, SystemExit):
+            raise
+        if interrupt_in(exc) is not None:
+            print(f"morphq {args.command}: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        message = user_error(exc)
+        if message is None:
+            raise  # a bug: keep the traceback (exit 1)
+        print(f"morphq {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_USAGE

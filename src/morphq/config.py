@@ -164,6 +164,12 @@ class GoalConfig:
         check_range("goal.initial_range", self.initial_range, 0.0, None, low_open=True)
 
 
+#: Most nodes one level may have (a level of 10^6 nodes takes ~0.4 GB and a minute to build).
+MAX_NODES = 1_000_000
+#: Largest configuration file read (a real one is a few kilobytes).
+MAX_CONFIG_BYTES = 1 << 20
+
+
 @dataclass(frozen=True, kw_only=True)
 class GridConfig:
     """How each level's nodes are generated."""
@@ -178,7 +184,7 @@ class GridConfig:
         if len(self.nodes) == 0:
             raise ValueError("grid.nodes must list the node count of every level, got []")
         for n in self.nodes:
-            check_int("grid.nodes entries", n, 2, 10_000_000)
+            check_int("grid.nodes entries", n, 2, MAX_NODES)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -519,6 +525,8 @@ def _read_toml(text: str, source: str) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{source} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{source} is nested too deeply to be a configuration") from None
 
 
 def load_config(
@@ -546,7 +554,19 @@ def load_config(
     if path is not None:
         p = Path(path)
         if p.is_file():
-            data = _read_toml(p.read_text(encoding="utf-8"), str(p))
+            size = p.stat().st_size
+            if size > MAX_CONFIG_BYTES:
+                raise ValueError(
+                    f"config file {str(p)!r} is {size} bytes; a configuration is at most "
+                    f"{MAX_CONFIG_BYTES} bytes"
+                )
+            try:
+                text = p.read_text(encoding="utf-8")
+            except UnicodeDecodeError as exc:
+                raise ValueError(
+                    f"config file {str(p)!r} is not UTF-8 text ({exc.reason})"
+                ) from None
+            data = _read_toml(text, str(p))
         elif str(path) in shipped_configs():
             text = resources.files("morphq.configs").joinpath(f"{path}.toml").read_text("utf-8")
             data = _read_toml(text, f"the shipped configuration {path!r}")
@@ -564,6 +584,8 @@ def _parse_value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ValueError(f"--set value {text[:40]!r}... is nested too deeply") from None
 
 
 def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) -> ExperimentConfig:

@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
 from morphq.config import (
+    MAX_NODES,
     ExperimentConfig,
     Generator,
     GoalConfig,
@@ -232,7 +233,7 @@ def objective_config(
     check_range("shrink", shrink, 0.0, 1.0, low_open=True, high_open=True)
     if isinstance(nodes, int | np.integer):
         raise TypeError(f"nodes must be a sequence of node counts (one per level), got {nodes!r}")
-    counts = tuple(check_int("nodes entries", n, 2, 10_000_000) for n in nodes)
+    counts = tuple(check_int("nodes entries", n, 2, MAX_NODES) for n in nodes)
     if not counts:
         raise ValueError("nodes must list the node count of every level, got []")
     for label, value, cls in (

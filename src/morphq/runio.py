@@ -702,8 +702,8 @@ class RunWriter:
 
     def discard(self) -> None:
         """Remove what this writer created, if it created the directory (after a failed start)."""
-        if not self.created:
-            self.release()
+        if not self.created or (self.path / SUMMARY_NAME).is_file():
+            self.release()  # never remove a complete run
             return
         for p in run_files(self.path):
             p.unlink()

@@ -55,7 +55,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from morphq._validate import check_int, check_range
-from morphq.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.config import MAX_NODES, ExperimentConfig, config_to_dict, with_overrides
 from morphq.study import run_one
 from morphq.workers import process_pool
 
@@ -174,8 +174,8 @@ def _check_bounds(
     for j, pair in enumerate(bounds):
         if len(pair) != 2:
             raise ValueError(f"bounds of level {j + 1} must be (lo, hi), got {pair!r}")
-        lo = check_int(f"bounds of level {j + 1} (lo)", pair[0], 2, 10_000_000)
-        hi = check_int(f"bounds of level {j + 1} (hi)", pair[1], 2, 10_000_000)
+        lo = check_int(f"bounds of level {j + 1} (lo)", pair[0], 2, MAX_NODES)
+        hi = check_int(f"bounds of level {j + 1} (hi)", pair[1], 2, MAX_NODES)
         if hi < lo:
             raise ValueError(f"bounds of level {j + 1} must have lo <= hi, got {lo}:{hi}")
         checked.append((lo, hi))

@@ -14,6 +14,7 @@ import json
 import math
 import re
 import sys
+from pathlib import Path
 from typing import Any
 
 __all__ = ["parse_alpha", "register", "run"]
@@ -42,6 +43,8 @@ def parse_alpha(spec: str) -> list[float]:
     ValueError
         For text that is neither, a zero step, a step of the wrong sign or over 1000 angles.
     """
+    if not isinstance(spec, str) or not spec.strip() or spec.strip() == "--":
+        raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}")
     parts = spec.split(":")
     try:
         values = [float(p) for p in parts]
@@ -125,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
     from morphq.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
+    plot_path, plot_format = (None, "png") if not args.plot else plot_target(args.plot)
     if args.coords is not None:
         for flag, given in (
             ("--thickness", args.thickness is not None),
@@ -149,10 +153,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         section = (args.thickness, args.camber, args.camber_pos)
         polar = section_polar(alphas, config, section=section)
-    if args.plot:
+    if plot_path is not None:
         from morphq.plotting.aero import plot_section
 
-        plot_section(polar).savefig(args.plot, dpi=150)
+        save_figure(plot_section(polar), plot_path, plot_format)
     if args.json:
         results = []
         for k, a in enumerate(polar.alpha):
@@ -184,6 +188,62 @@ def run(args: argparse.Namespace) -> int:
             if polar.cd is not None:
                 line += " " + _fmt(polar.cd[k], 9, 5)
             print(line)
-    if args.plot:
-        print(f"wrote {args.plot}", file=sys.stderr)
+    if plot_path is not None:
+        print(f"wrote {plot_path}", file=sys.stderr)
     return 0
+
+
+def plot_target(text: str) -> tuple[Path, str]:
+    """The file ``--plot`` writes and its image format, checked before any work.
+
+    A name without a suffix gets ``.png`` (what matplotlib would write, now also what is
+    reported); a suffix matplotlib cannot write, a directory, or a parent that is not a
+    writable directory is refused with one line.
+    """
+    from matplotlib.figure import Figure
+
+    from morphq.runlock import check_out_path
+
+    path = Path(text)
+    if path.is_dir():
+        raise ValueError(f"--plot: {str(path)!r} is a directory; give a file name")
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = path.suffix.lower().lstrip(".")
+    if path.exists() and not path.is_file():  # a device or a pipe: written as it is, in png
+        return path, suffix if suffix in formats else "png"
+    if not suffix:
+        path, suffix = path.with_name(path.name + ".png"), "png"
+        if path.is_dir():
+            raise ValueError(f"--plot: {str(path)!r} is a directory; give a file name")
+    elif suffix not in formats:
+        raise ValueError(
+            f"--plot: unknown image format {path.suffix!r} (known: {', '.join(sorted(formats))})"
+        )
+    if path.is_symlink() and not path.exists():
+        raise ValueError(f"--plot: {str(path)!r} is a dangling symbolic link")
+    if not path.parent.is_dir():
+        raise ValueError(f"--plot: the directory {str(path.parent)!r} does not exist")
+    check_out_path(path.parent, "--plot")
+    return path, suffix
+
+
+def save_figure(fig: Any, path: Path, fmt: str) -> None:
+    """Write ``fig`` to ``path``: atomically for a regular file, directly to a device or pipe.
+
+    Raises
+    ------
+    ValueError
+        One line if the write fails (a full device, no permission, ...); nothing is left half
+        written in place of a regular file.
+    """
+    from morphq.runio import atomic_write
+
+    try:
+        if path.exists() and not path.is_file():  # /dev/stdout, a FIFO, /dev/full: not replaced
+            with path.open("wb") as handle:
+                fig.savefig(handle, format=fmt, dpi=150)
+        else:
+            with atomic_write(path) as handle:
+                fig.savefig(handle, format=fmt, dpi=150)
+    except OSError as exc:
+        raise ValueError(f"--plot: cannot write {str(path)!r}: {exc.strerror or exc}") from None

@@ -18,6 +18,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from morphq.cli import interrupt_in
 from morphq.commands import add_config_arguments
 from morphq.config import ExperimentConfig, load_config, shipped_configs
 from morphq.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
@@ -181,12 +182,21 @@ def _execute(
     try:
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
-    except KeyboardInterrupt as exc:
+    except BaseException as exc:
         if display is not None:
             display.close()
-        status = EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
-        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
-        if (writer.path / CHECKPOINT_NAME).is_file():
+        interrupt = interrupt_in(exc)  # Ctrl-C, also inside compiled code (numba loading)
+        if interrupt is None:
+            if not (writer.path / CHECKPOINT_NAME).is_file():
+                writer.discard()  # a failed start leaves no directory behind
+            writer.release()
+            raise
+        status = EXIT_TERMINATED if isinstance(interrupt, _Terminated) else EXIT_INTERRUPTED
+        what = "terminated" if isinstance(interrupt, _Terminated) else "interrupted"
+        if (writer.path / SUMMARY_NAME).is_file() and not (writer.path / CHECKPOINT_NAME).exists():
+            writer.release()
+            print(f"morphq learn: {what}; the run is complete in {writer.path}", file=sys.stderr)
+        elif (writer.path / CHECKPOINT_NAME).is_file():
             writer.release()
             print(
                 f"morphq learn: {what}; resume with: morphq learn --resume {writer.path}",
@@ -196,13 +206,6 @@ def _execute(
             writer.discard()
             print(f"morphq learn: {what} before the first pause; nothing saved", file=sys.stderr)
         return status
-    except BaseException:
-        if display is not None:
-            display.close()
-        if not (writer.path / CHECKPOINT_NAME).is_file():
-            writer.discard()  # a failed start leaves no directory behind
-        writer.release()
-        raise
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -73,6 +74,10 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+#: Most leading sequence points ``--skip`` drops (they are generated, then dropped).
+MAX_SKIP = 10_000_000
+
+
 def _fmt(x: float | None) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.4g}"
 
@@ -82,13 +87,19 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from morphq import __version__
-    from morphq.config import load_config
+    from morphq._validate import check_int
+    from morphq.config import MAX_NODES, load_config
     from morphq.grids import check_box, coverage, sample_nodes
     from morphq.neighbors import boundary_counts, directional_neighbors
+    from morphq.runio import atomic_write
+    from morphq.runlock import check_out_path
 
     config = load_config(args.config, args.overrides)
     method = args.method if args.method is not None else config.grid.method
     n = args.n if args.n is not None else config.grid.nodes[0]
+    check_int("--n", n, 2, MAX_NODES)
+    check_int("--skip", args.skip, 0, MAX_SKIP)
+    check_int("--seed", args.seed, 0, None)
     if (args.lower is None) != (args.upper is None):
         raise ValueError("--lower and --upper must be given together")
     if args.lower is None:
@@ -99,8 +110,14 @@ def run(args: argparse.Namespace) -> int:
         axes = [f"x{k}" for k in range(len(lower))]
     lo, hi = check_box(lower, upper, names=("--lower", "--upper"))
     out = Path(args.out) if args.out is not None else None
-    if out is not None and out.suffix != ".npz":
-        raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+    if out is not None:
+        if out.suffix != ".npz":
+            raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+        check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
+        if len(os.fsencode(out.name)) > 255:
+            raise ValueError(f"--out: the name {out.name[:20]!r}... is over 255 bytes long")
+        if out.is_dir() or (out.is_symlink() and not out.exists()):
+            raise ValueError(f"--out {str(out)!r} is a directory or a dangling link")
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
     cov = coverage(points, lo, hi)
@@ -132,14 +149,15 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
-        np.savez(
-            out,
-            points=points,
-            lower=lo,
-            upper=hi,
-            neighbors=table,
-            provenance=np.array(json.dumps(provenance)),
-        )
+        with atomic_write(out) as handle:
+            np.savez(
+                handle,
+                points=points,
+                lower=lo,
+                upper=hi,
+                neighbors=table,
+                provenance=np.array(json.dumps(provenance)),
+            )
     if args.json:
         json.dump(report, sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
