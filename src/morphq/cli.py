@@ -83,6 +83,11 @@ def user_error(exc: BaseException) -> str | None:
         text = str(exc)
     elif isinstance(exc, RecursionError):
         text = f"input nested too deeply to read ({exc})"
+    elif isinstance(exc, RuntimeError) and "cannot cache function" in str(exc):
+        text = (
+            f"numba cannot write its cache ({str(exc).splitlines()[0]}); set NUMBA_CACHE_DIR "
+            "to a writable directory"
+        )
     else:
         return None
     return " ".join(text.split()) or type(exc).__name__

@@ -38,6 +38,7 @@ import os
 import platform
 import re
 import tempfile
+import zipfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
@@ -834,38 +835,101 @@ def load_run(path: str | Path) -> RunData:
         raise FileNotFoundError(f"{str(run)!r} holds no finished run: no {SUMMARY_NAME}{hint}")
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
-    config = config_from_dict(summary["config"], base=ExperimentConfig())
+    bad = _summary_problem(summary)
+    if bad:
+        raise ValueError(f"{str(summary_path)!r} is not a morphq summary: {bad}")
+    try:
+        config = config_from_dict(summary["config"], base=ExperimentConfig())
+    except (ValueError, TypeError, KeyError, RecursionError) as exc:
+        raise ValueError(f"{str(summary_path)!r} holds an invalid configuration: {exc}") from None
     history_path = run / HISTORY_NAME
     if not history_path.is_file():
         raise FileNotFoundError(f"{str(history_path)!r} not found")
-    history = read_history(history_path)
+    try:
+        history = read_history(history_path)
+    except (ValueError, KeyError, TypeError, csv.Error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{str(history_path)!r} is not a morphq history: {exc}") from None
     levels = []
     for entry in summary["levels"]:
         j = int(entry["level"])
         npz_path = run / level_name(j)
         if not npz_path.is_file():
             raise FileNotFoundError(f"{str(npz_path)!r} (listed in {SUMMARY_NAME}) not found")
-        with np.load(npz_path, allow_pickle=False) as data:
-            missing = [k for k in LEVEL_ARRAYS if k not in data.files]
-            if missing:
-                raise ValueError(f"{str(npz_path)!r} lacks the array(s) {', '.join(missing)}")
-            levels.append(
-                LevelData(
-                    level=j,
-                    nodes=np.asarray(data["nodes"], dtype=np.float64),
-                    values=np.asarray(data["values"], dtype=np.float64),
-                    neighbors=np.asarray(data["neighbors"], dtype=np.int64),
-                    q=np.asarray(data["q"], dtype=np.float64),
-                    goal=np.asarray(data["goal"], dtype=bool),
-                    region=np.asarray(data["region"], dtype=np.float64),
-                    noted=(
-                        np.asarray(data["noted"], dtype=bool)
-                        if "noted" in data.files
-                        else np.asarray(data["neighbors"]) < 0
-                    ),
-                    info=dict(entry),
-                )
-            )
+        try:
+            level = _read_level(npz_path, j, entry, config)
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
+        levels.append(level)
     return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))
+
+
+def _summary_problem(summary: Any) -> str:
+    """What makes ``summary`` unusable by :func:`load_run` ('' if nothing)."""
+    if not isinstance(summary, dict):
+        return f"a JSON {type(summary).__name__}, not an object"
+    for key, kind in (("config", dict), ("levels", list), ("seed", int)):
+        if key not in summary:
+            return f"no {key!r} field"
+        if not isinstance(summary[key], kind) or isinstance(summary[key], bool):
+            return f"{key!r} is not a {kind.__name__}"
+    for i, entry in enumerate(summary["levels"]):
+        if not isinstance(entry, dict) or not isinstance(entry.get("level"), int):
+            return f"levels[{i}] has no integer 'level'"
+        if entry["level"] != i + 1:
+            return f"levels[{i}] is level {entry['level']}, expected {i + 1}"
+    if not summary["levels"]:
+        return "no levels"
+    return ""
+
+
+def _read_level(
+    npz_path: Path, j: int, entry: dict[str, Any], config: ExperimentConfig
+) -> LevelData:
+    """One level_<j>.npz, with every array's dtype and shape checked against the config."""
+    dim = config.problem.ndim
+    with np.load(npz_path, allow_pickle=False) as data:
+        missing = [k for k in LEVEL_ARRAYS if k not in data.files]
+        if missing:
+            raise ValueError(f"it lacks the array(s) {', '.join(missing)}")
+        arrays = {
+            k: data[k] for k in (*LEVEL_ARRAYS, *(["noted"] if "noted" in data.files else []))
+        }
+    nodes = arrays["nodes"]
+    if nodes.ndim != 2 or nodes.shape[1] != dim or nodes.shape[0] < 1:
+        raise ValueError(f"nodes has shape {nodes.shape}, expected (n, {dim})")
+    n = nodes.shape[0]
+    expected = {
+        "values": (n,),
+        "neighbors": (n, 2 * dim),
+        "q": (n, 2 * dim),
+        "goal": (n,),
+        "region": (2, dim),
+        "noted": (n, 2 * dim),
+    }
+    for name, shape in expected.items():
+        if name in arrays and arrays[name].shape != shape:
+            raise ValueError(f"{name} has shape {arrays[name].shape}, expected {shape}")
+    for name in ("nodes", "values", "neighbors", "q", "region"):
+        if arrays[name].dtype.kind not in "iuf":
+            raise ValueError(f"{name} has dtype {arrays[name].dtype}, expected numbers")
+    nb = arrays["neighbors"]
+    if nb.size and (nb.min() < -1 or nb.max() >= n):
+        raise ValueError(f"neighbors has indices outside [-1, {n - 1}]")
+    return LevelData(
+        level=j,
+        nodes=np.asarray(arrays["nodes"], dtype=np.float64),
+        values=np.asarray(arrays["values"], dtype=np.float64),
+        neighbors=np.asarray(arrays["neighbors"], dtype=np.int64),
+        q=np.asarray(arrays["q"], dtype=np.float64),
+        goal=np.asarray(arrays["goal"], dtype=bool),
+        region=np.asarray(arrays["region"], dtype=np.float64),
+        noted=(
+            np.asarray(arrays["noted"], dtype=bool)
+            if "noted" in arrays
+            else np.asarray(arrays["neighbors"]) < 0
+        ),
+        info=dict(entry),
+    )
