@@ -124,7 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("morphq: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     if getattr(args, "func", None) is None:
-        parser.print_help(sys.stderr)
+        names = ", ".join(COMMANDS)
+        print(f"morphq: error: give a command: {names} (see morphq --help)", file=sys.stderr)
         return EXIT_USAGE
     try:
         return int(args.func(args) or 0)
