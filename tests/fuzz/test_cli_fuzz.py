@@ -49,6 +49,8 @@ from fuzz.harness import (
 LONG = os.environ.get("MORPHQ_FUZZ", "") == "long"
 EXAMPLES = 20 if LONG else 1  # multiplier of every hypothesis test's examples
 REPORT = os.environ.get("MORPHQ_FUZZ_REPORT")
+#: Record the outcomes without failing (to tabulate an older morphq: PYTHONPATH=old/src).
+SURVEY = os.environ.get("MORPHQ_FUZZ_SURVEY", "") == "1"
 
 FUZZ_TOML = """\
 name = "fuzz"
@@ -103,7 +105,7 @@ def _interrupted_run(config_path: Path, out: Path) -> None:
 
     config = load_config(str(config_path))
     writer = RunWriter(out, config, 0)
-    writer.claim()
+    getattr(writer, "claim", lambda: None)()
     saver = CheckpointObserver(writer)
 
     class StopAt(NullObserver):
@@ -116,7 +118,10 @@ def _interrupted_run(config_path: Path, out: Path) -> None:
 
     with contextlib.suppress(_Stop):
         run_experiment(config, 0, observer=ObserverGroup([saver, StopAt()]))
-    writer.release()
+    getattr(writer, "release", lambda: None)()
+    ckpt = out / "checkpoint.pkl"
+    if ckpt.is_file():  # an older morphq (surveyed): give its checkpoint the cases' name
+        ckpt.rename(out / "checkpoint.npz")
     assert (out / "checkpoint.npz").is_file() and not (out / "summary.json").exists()
 
 
@@ -134,6 +139,12 @@ def ws(seeds_dir: Path, tmp_path: Path) -> Path:
 
 def expect(ws: Path, argv: list[str], kind: str | None, command: str, case: str) -> Outcome:
     """Run ``argv`` in ``ws`` and check the promise (and ``kind``: ok or error, if given)."""
+    from morphq import runio
+
+    old = ws / "ckpt" / "checkpoint.npz"
+    legacy = ws / "ckpt" / "checkpoint.pkl"
+    if legacy.name == runio.CHECKPOINT_NAME and old.is_file() and not legacy.exists():
+        old.rename(legacy)  # surveying morphq 0.x, which reads checkpoint.pkl
     before = snapshot(ws)
     outcome = run_cli(argv, ws)
     after = snapshot(ws)
@@ -141,7 +152,8 @@ def expect(ws: Path, argv: list[str], kind: str | None, command: str, case: str)
     if not problem and kind is not None and outcome.kind != kind:
         problem = f"expected {kind}, got {outcome.kind}: {outcome.err.strip()[:200]}"
     _report(command, case, outcome, problem)
-    assert not problem, f"morphq {' '.join(argv)}: {problem}"
+    if not SURVEY:
+        assert not problem, f"morphq {' '.join(argv)}: {problem}"
     return outcome
 
 
@@ -159,6 +171,7 @@ class Case:
     setup: Setup  # prepares files in the workspace, returns argv
     kind: str | None = "error"  # ok, error, or None (either keeps the promise)
     slow: bool = False
+    survey: bool = True  # False: not run against an older morphq (it would exhaust memory)
 
 
 def _write(path: Path, data: bytes | str) -> Path:
@@ -280,6 +293,7 @@ CASES: list[Case] = [
         "learn",
         "grid.nodes 10^7",
         _cfg(FUZZ_TOML.replace("nodes = [30, 30]", "nodes = [10000000, 30]")),
+        survey=False,
     ),
     Case(
         "learn",
@@ -460,7 +474,7 @@ CASES: list[Case] = [
     ),
     # ---------------------------------------------------------------- nodes
     Case("nodes", "--skip 10^20", _argv("nodes", "--skip", "99999999999999999999")),
-    Case("nodes", "--n 10^12", _argv("nodes", "--n", "1000000000000")),
+    Case("nodes", "--n 10^12", _argv("nodes", "--n", "1000000000000"), survey=False),
     Case("nodes", "--n 1", _argv("nodes", "--n", "1")),
     Case("nodes", "--out under a file", _argv("nodes", "--n", "20", "--out", "afile/x.npz")),
     Case("nodes", "--out name 300 bytes", _argv("nodes", "--n", "20", "--out", LONG_NAME + ".npz")),
@@ -576,6 +590,7 @@ CASES: list[Case] = [
         "study",
         "--seeds 0-999999999",
         _argv("study", "--config", "fuzz.toml", "--seeds", "0-999999999", "--out", "s"),
+        survey=False,
     ),
     Case(
         "study",
@@ -710,6 +725,7 @@ CASES: list[Case] = [
         "tune",
         "--seeds 0-999999999",
         _argv("tune", "--config", "fuzz.toml", "--seeds", "0-999999999", "--out", "t"),
+        survey=False,
     ),
 ]
 
@@ -724,8 +740,32 @@ CASES: list[Case] = [
 def test_case(case: Case, ws: Path) -> None:
     if case.slow and not LONG:
         pytest.skip("a slow case: MORPHQ_FUZZ=long")
-    argv = case.setup(ws)
+    if SURVEY and not case.survey:
+        pytest.skip("not surveyed: would exhaust the memory of an older morphq")
+    try:
+        argv = case.setup(ws)
+    except Exception as exc:
+        if not SURVEY:
+            raise
+        if REPORT:
+            with open(REPORT, "a", encoding="utf-8") as fh:
+                fh.write(
+                    json.dumps(
+                        {
+                            "command": case.command,
+                            "case": case.name,
+                            "kind": "n/a",
+                            "problem": repr(exc)[:100],
+                        }
+                    )
+                    + "\n"
+                )
+        return
     outcome = expect(ws, argv, case.kind, case.command, case.name)
+    if (ws / "PWNED").exists():
+        _report(case.command, case.name + " [PICKLE LOADED]", outcome, "a pickle was loaded")
+    if SURVEY:
+        return
     assert not (ws / "PWNED").exists(), "a pickle was loaded"
     if case.name == "--plot out (no suffix)":
         assert (ws / "out.png").is_file() and "wrote out.png" in outcome.err
@@ -799,7 +839,7 @@ def test_damaged_file_keeps_the_promise(
     p = ws / rel
     p.write_bytes(_mutate(p.read_bytes(), *mutation))
     outcome = expect(ws, argv, None, target.split()[0], f"hypothesis {target} {mutation[0]}")
-    if target == "learn --resume":
+    if target == "learn --resume" and not SURVEY:
         # a damaged checkpoint is refused, or (bytes outside the payload) resumes the run
         assert outcome.kind == "error" or (ws / "ckpt" / "summary.json").is_file()
     shutil.rmtree(ws, ignore_errors=True)
