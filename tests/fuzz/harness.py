@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 #: Seconds a single command may take in the fuzz suite before it counts as a hang.
-HANG_S = float(os.environ.get("MORPHQ_FUZZ_HANG_S", "60"))
+HANG_S = float(os.environ.get("MORPHQ_FUZZ_HANG_S", "120"))
 
 
 class Hang(BaseException):

@@ -85,7 +85,8 @@ def _report(command: str, case: str, outcome: Outcome, problem: str) -> None:
 def seeds_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("fuzz-seeds")
     (root / "fuzz.toml").write_text(FUZZ_TOML)
-    out = run_cli(["learn", "--config", "fuzz.toml", "--out", "good", "-q"], root)
+    # the first run compiles the numba kernels (minutes on a cold cache): no hang alarm
+    out = run_cli(["learn", "--config", "fuzz.toml", "--out", "good", "-q"], root, hang_s=3600)
     assert out.rc == 0, out.err
     _interrupted_run(root / "fuzz.toml", root / "ckpt")
     shutil.copy(DATA / "naca2412_60_selig.dat", root / "foil.dat")
