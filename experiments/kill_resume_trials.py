@@ -1,0 +1,174 @@
+"""Kill ``morphq learn`` at random moments (or right after a level), resume, compare.
+
+Each trial starts ``morphq learn`` in a subprocess, sends it a signal (SIGKILL by default) at
+a random moment or just after a level's file appears, then ``morphq learn --resume`` until
+the run is complete (each resume may be killed again), and compares the result with an
+uninterrupted run of the same configuration and seed: every field of summary.json except
+wall times and versions, history.csv, and every array of every level_<j>.npz.
+
+Usage (the figures of issue 7's closing note)::
+
+    python experiments/kill_resume_trials.py --trials 20 --config tests-tiny
+    python experiments/kill_resume_trials.py --trials 6 --config paper --at level-end
+
+``--config tests-tiny`` is a two-level configuration of 30 nodes each that runs in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TINY = """\
+name = "tiny"
+[grid]
+nodes = [30, 30]
+[multiresolution]
+levels = 2
+[learning]
+episodes = 200
+max_steps = 40
+[stopping]
+pause_every = 20
+rollouts = 50
+policy_change = 0.001
+[aero]
+panels = 40
+"""
+IGNORED = {"wall_time_s", "versions", "elapsed_s"}
+
+
+def _strip(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _strip(v) for k, v in x.items() if k not in IGNORED}
+    if isinstance(x, list):
+        return [_strip(v) for v in x]
+    return x
+
+
+def same_run(a: Path, b: Path) -> list[str]:
+    """The differences between two complete run directories (empty: identical)."""
+    out = []
+    sa = _strip(json.loads((a / "summary.json").read_text()))
+    sb = _strip(json.loads((b / "summary.json").read_text()))
+    for key in sorted(set(sa) | set(sb)):
+        if sa.get(key) != sb.get(key):
+            out.append(f"summary.{key}: {sa.get(key)!r:.60} != {sb.get(key)!r:.60}")
+    if (a / "history.csv").read_text() != (b / "history.csv").read_text():
+        out.append("history.csv differs")
+    for f in sorted(a.glob("level_*.npz")):
+        with np.load(f) as za, np.load(b / f.name) as zb:
+            for name in za.files:
+                if not np.array_equal(za[name], zb[name], equal_nan=True):
+                    out.append(f"{f.name}:{name} differs")
+    return out
+
+
+def learn(argv: list[str], cwd: Path, kill_after: float | None, wait_for: str | None,
+          sig: int) -> tuple[int, str]:  # fmt: skip
+    """Run ``morphq learn ARGV``; send ``sig`` after ``kill_after`` s or once ``wait_for`` exists."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "morphq", "learn", *argv, "-q"],
+        cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    t0 = time.monotonic()
+    if kill_after is not None or wait_for is not None:
+        while proc.poll() is None:
+            if wait_for is not None and (cwd / wait_for).exists():
+                break
+            if kill_after is not None and time.monotonic() - t0 >= kill_after:
+                break
+            time.sleep(0.02)
+        if proc.poll() is None:
+            proc.send_signal(sig)
+    rc = proc.wait()
+    return rc, proc.stderr.read() if proc.stderr else ""
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--config", default="tests-tiny", help="tests-tiny, paper, or a TOML file")
+    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0, help="the runs' seed")
+    ap.add_argument("--at", choices=("random", "level-end"), default="random")
+    ap.add_argument("--signal", choices=("KILL", "TERM", "INT"), default="KILL")
+    ap.add_argument("--again", type=float, default=0.3, help="chance that a resume is killed too")
+    ap.add_argument("--workdir", default=None)
+    ap.add_argument("--rng", type=int, default=0, help="seed of the kill times")
+    args = ap.parse_args()
+    work = Path(args.workdir or tempfile.mkdtemp(prefix="morphq-kill-"))
+    work.mkdir(parents=True, exist_ok=True)
+    if args.config == "tests-tiny":
+        (work / "tiny.toml").write_text(TINY)
+        config = ["--config", "tiny.toml"]
+    elif args.config == "paper":
+        config = []
+    else:
+        config = ["--config", str(Path(args.config).resolve())]
+    sig = getattr(signal, f"SIG{args.signal}")
+    rng = random.Random(args.rng)
+    t0 = time.monotonic()
+    rc, err = learn([*config, "--seed", str(args.seed), "--out", "ref"], work, None, None, sig)
+    assert rc == 0, err
+    duration = time.monotonic() - t0
+    levels = len(list((work / "ref").glob("level_*.npz")))
+    print(f"reference: {duration:.1f} s, {levels} levels, in {work}", flush=True)
+    identical = 0
+    for trial in range(args.trials):
+        out = f"t{trial}"
+        when = rng.uniform(0.1, 1.0) * duration
+        wait_for = None
+        if args.at == "level-end":
+            j = 1 + trial % max(1, levels - 1)
+            wait_for, when = f"{out}/level_{j}.npz", None  # kill right after level j is saved
+        rc, err = learn(
+            [*config, "--seed", str(args.seed), "--out", out], work, when, wait_for, sig
+        )
+        kills, codes = 1, [rc]
+        while not (work / out / "summary.json").exists():
+            if not (work / out / "checkpoint.npz").exists():  # killed before its first pause
+                rc, err = learn([*config, "--seed", str(args.seed), "--out", out, "--force"],
+                                work, None, None, sig)  # fmt: skip
+                codes.append(rc)
+                continue
+            again = rng.random() < args.again
+            rc, err = learn(["--resume", out], work,
+                            rng.uniform(0.1, 0.8) * duration if again else None, None, sig)  # fmt: skip
+            kills += int(again and rc != 0)
+            codes.append(rc)
+            if rc not in (0, -sig, 128 + sig, 130, 143):
+                print(f"trial {trial}: unexpected exit {rc}: {err.strip()[-300:]}", flush=True)
+                break
+        diff = (
+            same_run(work / "ref", work / out)
+            if (work / out / "summary.json").exists()
+            else ["incomplete"]
+        )
+        identical += not diff
+        evals = (
+            json.loads((work / out / "summary.json").read_text()).get("aero_evaluations")
+            if not diff or diff != ["incomplete"]
+            else None
+        )
+        where = wait_for or f"{when:.1f} s"
+        print(
+            f"trial {trial}: killed at {where}, {kills} kill(s), exits {codes}, aero_evaluations "
+            f"{evals}: {'identical' if not diff else 'DIFFERS: ' + '; '.join(diff[:3])}",
+            flush=True,
+        )
+    print(f"{identical} of {args.trials} resumed runs identical to the uninterrupted run")
+    return 0 if identical == args.trials else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
