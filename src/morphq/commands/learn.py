@@ -169,8 +169,6 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
-    from morphq.multires import run_experiment
-
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)
     observers: list[Any] = [checkpointer] if display is None else [checkpointer, display]
@@ -180,6 +178,9 @@ def _execute(
     except ValueError:  # not the main thread (e.g. called from a test thread): no handler
         previous = None
     try:
+        writer.claim()  # a second run into the same directory exits 2 here, before any work
+        from morphq.multires import run_experiment  # loads the numba kernels: interruptible
+
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
     except BaseException as exc:
@@ -255,7 +256,6 @@ def _resume(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     checkpoint = load_checkpoint(run_dir, config=requested, seed=args.seed)
     writer = RunWriter(run_dir, checkpoint.config, checkpoint.seed, resume=True)
-    writer.claim()  # another process resuming or writing this directory: exit 2 at once
     if not args.quiet:
         last = checkpoint.records[-1] if checkpoint.records else None
         where = f" at level {last.level}, episode {last.episode}" if last else ""
@@ -283,5 +283,4 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config, args.overrides)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
-    writer.claim()  # a second run into the same --out exits 2 here, before any work
     return _execute(config, seed, writer, args)
