@@ -367,3 +367,26 @@ def test_process_pool_gives_the_same_trials(tiny: ExperimentConfig, study4: Tuni
     # slow only for the spawned workers' start-up (imports and numba cache loads)
     pooled = tune_nodes(tiny, seeds=SEEDS, trials=4, bounds=BOUNDS, jobs=2)
     assert pooled.trials == study4.trials
+
+
+def test_a_failed_seed_makes_the_trial_infeasible_not_a_key_error() -> None:
+    """One seed's run failing (run_one's {"failed": ...}) gives the worst cost and no success."""
+    from morphq.tuning import _ceiling, _evaluate
+
+    ok = {
+        "seed": 0,
+        "total_episodes": 300,
+        "aero_evaluations": 200,
+        "end_to_end_success": 1.0,
+        "levels": [{"stop_reason": "converged"}] * 2,
+    }
+    failed = {"seed": 1, "failed": "no level-1 node reaches the goal", "levels": []}
+    weights = {"total_episodes": 1.0, "aero_evaluations": 1.0}
+    ev = _evaluate([ok, failed], 2, weights, ceiling=1e6)
+    assert ev["costs"] == [500.0, 500.0]
+    assert ev["end_to_end"] == [1.0, 0.0] and ev["unconverged_fraction"] == 0.5
+    assert ev["failed"] == [{"seed": 1, "error": "no level-1 node reaches the goal"}]
+    every = _evaluate([failed], 2, weights, ceiling=1e6)
+    assert every["costs"] == [1e6] and every["unconverged_fraction"] == 1.0
+    config = load_config()
+    assert _ceiling(config, weights) == config.episode_budget() + sum(config.grid.nodes)
