@@ -134,7 +134,7 @@ def main() -> int:
         rc, err = learn(
             [*config, "--seed", str(args.seed), "--out", out], work, when, wait_for, sig
         )
-        kills, codes = 1, [rc]
+        kills, codes = int(rc != 0), [rc]
         while not (work / out / "summary.json").exists():
             if not (work / out / "checkpoint.npz").exists():  # killed before its first pause
                 rc, err = learn([*config, "--seed", str(args.seed), "--out", out, "--force"],
