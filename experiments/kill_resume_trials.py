@@ -136,7 +136,7 @@ def main() -> int:
         )
         kills, codes = int(rc != 0), [rc]
         while not (work / out / "summary.json").exists():
-            if not (work / out / "checkpoint.npz").exists():  # killed before its first pause
+            if not list((work / out).glob("checkpoint.*")):  # killed before its first pause
                 rc, err = learn([*config, "--seed", str(args.seed), "--out", out, "--force"],
                                 work, None, None, sig)  # fmt: skip
                 codes.append(rc)
