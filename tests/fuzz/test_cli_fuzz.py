@@ -99,10 +99,11 @@ class _Stop(Exception):
 
 def _interrupted_run(config_path: Path, out: Path) -> None:
     """A run directory stopped at its third pause: config.toml and checkpoint.npz."""
-    from morphq.config import load_config
-    from morphq.multires import run_experiment
-    from morphq.progress import CheckpointObserver, NullObserver, ObserverGroup
-    from morphq.runio import RunWriter
+    from morphq.airfoil.problem import run_experiment
+    from morphq.experiment.config import load_config
+    from morphq.experiment.progress import CheckpointObserver, ObserverGroup
+    from morphq.experiment.rundir import RunWriter
+    from morphq.learn.records import NullObserver
 
     config = load_config(str(config_path))
     writer = RunWriter(out, config, 0)
@@ -140,7 +141,10 @@ def ws(seeds_dir: Path, tmp_path: Path) -> Path:
 
 def expect(ws: Path, argv: list[str], kind: str | None, command: str, case: str) -> Outcome:
     """Run ``argv`` in ``ws`` and check the promise (and ``kind``: ok or error, if given)."""
-    from morphq import runio
+    try:
+        from morphq.experiment import rundir as runio
+    except ImportError:  # surveying a morphq from before the layers (0.1.0)
+        from morphq import runio  # type: ignore[no-redef]
 
     old = ws / "ckpt" / "checkpoint.npz"
     legacy = ws / "ckpt" / "checkpoint.pkl"
@@ -212,7 +216,7 @@ def _q_shape(a: dict[str, np.ndarray]) -> None:
 
 def _sign(data: bytes, edit: Callable[[dict[str, np.ndarray], dict[str, Any]], None]) -> bytes:
     """A checkpoint edited and re-signed (valid checksum): only validation can refuse it."""
-    from morphq.checkpoint import _digest
+    from morphq.experiment.checkpoint import _digest
 
     arrays: dict[str, np.ndarray] = {}
 

@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq aero``."""
     from morphq.aero.coords import read_coordinates
     from morphq.aero.model import section_polar
-    from morphq.config import AeroConfig
+    from morphq.experiment.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
     plot_path, plot_format = (None, "png") if not args.plot else plot_target(args.plot)
@@ -202,7 +202,7 @@ def plot_target(text: str) -> tuple[Path, str]:
     """
     from matplotlib.figure import Figure
 
-    from morphq.runlock import check_out_path
+    from morphq.experiment.runlock import check_out_path
 
     path = Path(text)
     if path.is_dir():
@@ -236,7 +236,7 @@ def save_figure(fig: Any, path: Path, fmt: str) -> None:
         One line if the write fails (a full device, no permission, ...); nothing is left half
         written in place of a regular file.
     """
-    from morphq.runio import atomic_write
+    from morphq.experiment.rundir import atomic_write
 
     try:
         if path.exists() and not path.is_file():  # /dev/stdout, a FIFO, /dev/full: not replaced

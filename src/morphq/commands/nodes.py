@@ -1,9 +1,9 @@
 """``morphq nodes``: generate one node set, print its coverage diagnostics, optionally save it.
 
-The node set is :func:`morphq.grids.sample_nodes` of ``--method`` with ``--n`` nodes in the box
+The node set is :func:`morphq.grid.points.sample_nodes` of ``--method`` with ``--n`` nodes in the box
 ``--lower``/``--upper`` (default: the configuration's problem box, method and level-1 count).
-The diagnostics are :func:`morphq.grids.coverage` and the number of boundary nodes in each of
-the 2N directions of :func:`morphq.neighbors.directional_neighbors`. ``--out FILE.npz`` saves
+The diagnostics are :func:`morphq.grid.coverage.coverage` and the number of boundary nodes in each of
+the 2N directions of :func:`morphq.grid.neighbors.directional_neighbors`. ``--out FILE.npz`` saves
 the nodes, the neighbour table and the provenance; ``--json`` prints the report as JSON.
 """
 
@@ -88,11 +88,13 @@ def run(args: argparse.Namespace) -> int:
 
     from morphq import __version__
     from morphq._validate import check_int
-    from morphq.config import MAX_NODES, load_config
-    from morphq.grids import check_box, coverage, sample_nodes
-    from morphq.neighbors import boundary_counts, directional_neighbors
-    from morphq.runio import atomic_write
-    from morphq.runlock import check_out_path
+    from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.runlock import check_out_path
+    from morphq.grid.coverage import coverage
+    from morphq.grid.neighbors import boundary_counts, directional_neighbors
+    from morphq.grid.points import check_box, sample_nodes
+    from morphq.learn.config import MAX_NODES
 
     config = load_config(args.config, args.overrides)
     method = args.method if args.method is not None else config.grid.method

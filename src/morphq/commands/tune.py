@@ -12,8 +12,8 @@ from typing import Any
 
 from morphq._validate import check_int
 from morphq.commands import add_config_arguments
-from morphq.runlock import check_out_path
-from morphq.workers import Terminated, sigterm_raises
+from morphq.experiment.runlock import check_out_path
+from morphq.experiment.workers import Terminated, sigterm_raises
 
 EXIT_NO_FEASIBLE = 1
 
@@ -201,13 +201,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
-    from morphq.config import config_to_dict, load_config
-    from morphq.runio import atomic_write, json_safe
-    from morphq.study import parse_seeds
+    from morphq.experiment.config import config_to_dict, load_config
+    from morphq.experiment.rundir import atomic_write, json_safe
+    from morphq.experiment.study import parse_seeds
 
     try:
-        from morphq import tuning
-        from morphq.tuning import TrialRecord, TuningResult
+        from morphq.experiment import tuning
+        from morphq.experiment.tuning import TrialRecord, TuningResult
 
         tuning.require_optuna()
     except ImportError as exc:
