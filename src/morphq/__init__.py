@@ -39,7 +39,7 @@ _EXPORTS: dict[str, str] = {
     "run_experiment": "morphq.airfoil.problem",
     # configurations, run directories, any objective, tuning (morphq.experiment)
     "load_config": "morphq.experiment.config",
-    "load_run": "morphq.experiment.rundir",
+    "load_run": "morphq.experiment.runload",
     "write_run": "morphq.experiment.rundir",
     "learn_objective": "morphq.experiment.objective",
     "tune_nodes": "morphq.experiment.tuning",
@@ -77,7 +77,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
     from morphq.experiment.objective import learn_objective
-    from morphq.experiment.rundir import load_run, write_run
+    from morphq.experiment.rundir import write_run
+    from morphq.experiment.runload import load_run
     from morphq.experiment.tuning import tune_nodes
     from morphq.grid.neighbors import directional_neighbors, nearest_nodes
     from morphq.grid.points import sample_nodes

@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 from doubles import LinearAero
 from morphq import __version__
 from morphq.aero.model import make_model
+from morphq.airfoil.problem import full_parameters, run_experiment
 from morphq.experiment.checkpoint import (
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
@@ -34,10 +35,9 @@ from morphq.experiment.checkpoint import (
     decode_checkpoint,
     encode_checkpoint,
 )
-from morphq.airfoil.problem import full_parameters, run_experiment
 from morphq.experiment.config import load_config, with_overrides
-from morphq.learn.records import NullObserver, PauseRecord, RunState
 from morphq.experiment.rundir import load_checkpoint, save_checkpoint
+from morphq.learn.records import NullObserver, PauseRecord, RunState
 
 
 def tiny_config() -> Any:

@@ -26,11 +26,11 @@ from morphq.experiment.rundir import (
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
     SUMMARY_NAME,
-    RunWriter,
     default_run_dir,
     load_checkpoint,
     run_files,
 )
+from morphq.experiment.runwriter import RunWriter
 
 __all__ = ["register", "run"]
 

@@ -46,7 +46,8 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.experiment.rundir import atomic_write, load_run
+    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.runload import load_run
 
     check_int("--dpi", args.dpi, 20, 1200)
     data = load_run(args.run_dir)

@@ -244,7 +244,9 @@ def load_config(
             try:
                 text = p.read_text(encoding="utf-8")
             except UnicodeDecodeError as exc:
-                raise ValueError(f"config file {str(p)!r} is not UTF-8 text ({exc.reason})") from None
+                raise ValueError(
+                    f"config file {str(p)!r} is not UTF-8 text ({exc.reason})"
+                ) from None
             data = _read_toml(text, str(p))
         elif str(path) in shipped_configs():
             text = resources.files("morphq.configs").joinpath(f"{path}.toml").read_text("utf-8")

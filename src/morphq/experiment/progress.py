@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.rundir import RunWriter
+from morphq.experiment.runwriter import RunWriter
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import LevelResult, PauseRecord, RunState

@@ -13,7 +13,7 @@ A run directory (schema: ``docs/results.md``) holds
     ``region``;
 ``checkpoint.npz``
     the learning state at the last pause (plain arrays and JSON with a checksum, no pickle:
-    :mod:`morphq.checkpoint`), present while the run is unfinished (it is removed once
+    :mod:`morphq.experiment.checkpoint`), present while the run is unfinished (it is removed once
     ``summary.json`` is written); :func:`load_checkpoint` refuses one written by another morphq
     version or for another configuration or seed.
 
@@ -22,32 +22,28 @@ target with :func:`os.replace`, so a reader (or a resumed run after a kill) sees
 or the new file, never a torn one. A run directory is therefore always either complete
 (``summary.json``) or resumable (``checkpoint.npz``), or holds nothing but ``config.toml``.
 
-This module has no numerics: it converts the learning core's result objects
-(:mod:`morphq.learn.driver`) to files and files to plain objects (:func:`load_run`).
+This module writes the files and checks output directories. The file names and the conversion
+of results to plain data are in :mod:`morphq.experiment.runsummary`, the writer a command
+uses in :mod:`morphq.experiment.runwriter`, reading a run back in
+:mod:`morphq.experiment.runload` (all re-exported here), the checkpoint format in
+:mod:`morphq.experiment.checkpoint`. No numerics.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
-import dataclasses
 import io
 import json
-import math
 import os
-import platform
 import re
 import tempfile
-import zipfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 import tomli_w
-from numpy.typing import NDArray
 
 from morphq._version import __version__
 from morphq.experiment.checkpoint import (
@@ -59,11 +55,26 @@ from morphq.experiment.checkpoint import (
     encode_checkpoint,
     read_checkpoint,
 )
-from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
-from morphq.experiment.runlock import LOCK_NAME, RunLock, check_out_path, claim
+from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.runlock import LOCK_NAME
+from morphq.experiment.runsummary import (
+    _LEVEL_FILE,
+    CONFIG_NAME,
+    HISTORY_COLUMNS,
+    HISTORY_NAME,
+    LEVEL_ARRAYS,
+    SCHEMA_VERSION,
+    SUMMARY_NAME,
+    _fields,
+    _format_cell,
+    history_rows,
+    json_safe,
+    level_name,
+    summary_dict,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord, RunState
+    from morphq.learn.records import ExperimentResult, LevelResult, RunState
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -77,9 +88,6 @@ __all__ = [
     "SUMMARY_NAME",
     "Checkpoint",
     "CheckpointError",
-    "LevelData",
-    "RunData",
-    "RunWriter",
     "atomic_write",
     "check_out_dir",
     "default_run_dir",
@@ -87,8 +95,6 @@ __all__ = [
     "json_safe",
     "level_name",
     "load_checkpoint",
-    "load_run",
-    "read_history",
     "run_files",
     "save_checkpoint",
     "summary_dict",
@@ -99,41 +105,24 @@ __all__ = [
     "write_summary",
 ]
 
-#: Version of the run-directory schema recorded in summary.json (docs/results.md).
-SCHEMA_VERSION = 1
 
-SUMMARY_NAME = "summary.json"
-HISTORY_NAME = "history.csv"
-CONFIG_NAME = "config.toml"
-
-#: Arrays of every level_<j>.npz, in the order written.
-LEVEL_ARRAYS: tuple[str, ...] = ("nodes", "values", "neighbors", "q", "goal", "region")
-
-#: Columns of history.csv.
-HISTORY_COLUMNS: tuple[str, ...] = (
-    "level",
-    "episode",
-    "total_episode",
-    "policy_change",
-    "delta_pi",  # the same value under the paper's name (issue 4's column list)
-    "success",
-    "success_low",
-    "success_high",
-    "q_updates",
-)
-
-#: Fields of a LevelResult that go to level_<j>.npz or history.csv rather than summary.json.
-_LEVEL_ARRAY_FIELDS = frozenset({"nodes", "values", "neighbors", "q", "goal", "history"})
-
-_LEVEL_FILE = re.compile(r"^level_(\d+)\.npz$")
-_TEMP_FILE = re.compile(
-    r"^\.(summary\.json|history\.csv|config\.toml|checkpoint\.npz|level_\d+\.npz)\..+\.tmp$"
-)
+#: Names defined in the modules split off this one, re-exported (imported on first use).
+_MOVED = {
+    "RunWriter": "morphq.experiment.runwriter",
+    "LevelData": "morphq.experiment.runload",
+    "RunData": "morphq.experiment.runload",
+    "load_run": "morphq.experiment.runload",
+    "read_history": "morphq.experiment.runload",
+}
 
 
-def level_name(level: int) -> str:
-    """File name of level ``level``'s arrays (levels count from 1): ``level_<j>.npz``."""
-    return f"level_{level}.npz"
+def __getattr__(name: str) -> Any:
+    """``RunWriter``, ``LevelData``, ``RunData``, ``load_run``, ``read_history`` (moved)."""
+    if name in _MOVED:
+        import importlib
+
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -177,158 +166,6 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
 def _write_text(path: Path, text: str, fsync: bool = False) -> None:
     with atomic_write(path, fsync=fsync) as handle:
         handle.write(text.encode("utf-8"))
-
-
-# --------------------------------------------------------------------------------------------
-# plain-data conversion
-
-
-def json_safe(value: Any) -> Any:
-    """Convert ``value`` to JSON-ready plain data: NaN and infinities become None (JSON null).
-
-    Tuples and NumPy arrays become lists, NumPy scalars Python numbers, dataclasses dicts and
-    paths strings; dict keys become strings.
-    """
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        x = float(value)
-        return x if math.isfinite(x) else None
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, np.ndarray):
-        return [json_safe(v) for v in value.tolist()]
-    if isinstance(value, Mapping):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: json_safe(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    raise TypeError(f"cannot store a value of type {type(value).__name__} in JSON: {value!r}")
-
-
-def _fields(obj: Any) -> dict[str, Any]:
-    """The fields of a result object (a dataclass, or any object with attributes)."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
-    return dict(vars(obj))
-
-
-def _versions() -> dict[str, str]:
-    out = {"morphq": __version__, "python": platform.python_version()}
-    for dist in ("numpy", "scipy", "numba"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover - all are dependencies
-            out[dist] = "not installed"
-    out["platform"] = platform.platform()
-    return out
-
-
-def _level_entry(result: LevelResult) -> dict[str, Any]:
-    entry: dict[str, Any] = {}
-    for name, value in _fields(result).items():
-        if name == "region":
-            region = np.asarray(value, dtype=np.float64)
-            entry["region"] = {"lower": json_safe(region[0]), "upper": json_safe(region[1])}
-        elif name in _LEVEL_ARRAY_FIELDS or isinstance(value, np.ndarray):
-            continue  # arrays go to level_<j>.npz, the history to history.csv
-        else:
-            entry[name] = json_safe(value)
-    entry["state_action_pairs"] = int(np.asarray(result.q).size)
-    entry["nodes"] = int(np.asarray(result.nodes).shape[0])
-    entry["pauses"] = len(result.history)
-    entry["file"] = level_name(int(result.level))
-    return entry
-
-
-def summary_dict(result: ExperimentResult) -> dict[str, Any]:
-    """The content of summary.json for an :class:`~morphq.learn.records.ExperimentResult`.
-
-    Every field of the result except the configuration object and the per-level arrays, plus
-    the resolved configuration as a dict, the schema version, the software versions, and per
-    level the fields of its LevelResult except arrays and history (see docs/results.md).
-    NaN and infinities are stored as null.
-    """
-    config: ExperimentConfig = result.config
-    out: dict[str, Any] = {
-        "schema_version": SCHEMA_VERSION,
-        "name": config.name,
-        "seed": int(result.seed),
-        "state": list(config.problem.state),
-        "goal": {"coefficient": config.goal.coefficient, "target": config.goal.target},
-    }
-    for name, value in _fields(result).items():
-        if name in ("config", "levels", "seed"):
-            continue
-        out[name] = json_safe(value)
-    levels = [_level_entry(level) for level in result.levels]
-    out["levels"] = levels
-    out["levels_run"] = len(levels)
-    out["final_goal_range"] = levels[-1]["goal_range"] if levels else None
-    out["episode_budget"] = config.episode_budget()  # sum of the per-level budgets
-    out.setdefault("version", __version__)
-    out["versions"] = _versions()
-    out["config"] = config_to_dict(config)
-    out["files"] = {
-        "config": CONFIG_NAME,
-        "history": HISTORY_NAME,
-        "levels": [level_name(int(level.level)) for level in result.levels],
-    }
-    return out
-
-
-def history_rows(
-    records: Iterable[PauseRecord | Mapping[str, Any]],
-    level_episodes: Mapping[int, int] | None = None,
-) -> list[dict[str, Any]]:
-    """Rows of history.csv from pause records (PauseRecord objects or dicts of their fields).
-
-    ``total_episode`` counts episodes over all levels: a level's records are offset by the
-    episodes used in the levels before it, taken from ``level_episodes`` (level -> episodes) or,
-    for a level missing there, from its last record.
-    """
-    names = ("level", "episode", "policy_change", "success", "success_low", "success_high",
-             "q_updates")  # fmt: skip
-    rows_in: list[Mapping[str, Any]] = [
-        r if isinstance(r, Mapping) else {k: getattr(r, k) for k in names} for r in records
-    ]
-    episodes = dict(level_episodes or {})
-    last: dict[int, int] = {}
-    for r in rows_in:
-        last[int(r["level"])] = max(last.get(int(r["level"]), 0), int(r["episode"]))
-    offsets: dict[int, int] = {}
-    total = 0
-    for level in sorted(set(episodes) | set(last)):
-        offsets[level] = total
-        total += int(episodes.get(level, last.get(level, 0)))
-    rows = []
-    for r in rows_in:
-        level = int(r["level"])
-        rows.append(
-            {
-                "level": level,
-                "episode": int(r["episode"]),
-                "total_episode": offsets[level] + int(r["episode"]),
-                "policy_change": float(r["policy_change"]),
-                "delta_pi": float(r["policy_change"]),
-                "success": float(r["success"]),
-                "success_low": float(r["success_low"]),
-                "success_high": float(r["success_high"]),
-                "q_updates": int(r["q_updates"]),
-            }
-        )
-    return rows
-
-
-def _format_cell(value: Any) -> str:
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else repr(value)
-    return str(value)
 
 
 # --------------------------------------------------------------------------------------------
@@ -573,363 +410,4 @@ def check_out_dir(path: str | Path, *, force: bool = False) -> None:
     raise ValueError(
         f"output directory {str(p)!r} is not empty ({shown}); {hint}choose another --out, "
         "or pass --force to overwrite it"
-    )
-
-
-class RunWriter:
-    """Writes one run's files into its directory, creating it only at the first write.
-
-    Nothing touches the disk until :meth:`open` (called by every write): a run that fails
-    validation before its first pause leaves no directory behind, and with ``force`` a
-    previous run's files are removed only then.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run directory.
-    config : ExperimentConfig
-        The resolved configuration (written to config.toml on open).
-    seed : int
-        The run's seed.
-    force : bool
-        Remove a previous run's files (:func:`run_files`) on open instead of refusing.
-    resume : bool
-        The directory holds this run's checkpoint already: keep its files.
-    """
-
-    def __init__(
-        self,
-        path: str | Path,
-        config: ExperimentConfig,
-        seed: int,
-        *,
-        force: bool = False,
-        resume: bool = False,
-        fsync: bool = False,
-    ) -> None:
-        self.path = Path(path)
-        self.config = config
-        self.seed = int(seed)
-        self.force = force
-        self.resume = resume
-        self.fsync = fsync
-        self.created = False  # whether this writer made the directory
-        self.removed: list[Path] = []  # a previous run's files removed under force
-        self.opened = False
-        self.lock: RunLock | None = None
-        check_out_path(self.path, "--resume" if resume else "--out")
-        if not resume:
-            check_out_dir(self.path, force=force)
-
-    def claim(self) -> None:
-        """Create the directory and lock it for this process (a second run exits at once).
-
-        Raises
-        ------
-        ValueError
-            If another process holds the directory (:class:`morphq.runlock.DirectoryBusyError`),
-            or, once it is held, it turns out to hold a run after all (a race lost before the
-            lock: refused like a non-empty ``--out``).
-        """
-        if self.lock is not None:
-            return
-        self.lock = claim(self.path, "--resume" if self.resume else "--out")
-        self.created = self.lock.created
-        if not self.resume:
-            try:
-                check_out_dir(self.path, force=self.force)
-            except BaseException:
-                self.discard()
-                raise
-
-    def release(self) -> None:
-        """Drop the directory's lock (the process's end drops it too)."""
-        if self.lock is not None:
-            self.lock.release()
-            self.lock = None
-
-    def open(self) -> None:
-        """Create the directory (or clear a previous run under ``force``) and write config.toml."""
-        if self.opened:
-            return
-        if not self.path.exists():
-            self.path.mkdir(parents=True)
-            self.created = True
-        elif not self.resume:
-            check_out_dir(self.path, force=self.force)
-            for stale in run_files(self.path):
-                stale.unlink()
-                self.removed.append(stale)
-        for torn in self.path.glob(".*.tmp"):  # a killed process's unfinished atomic writes
-            if _TEMP_FILE.match(torn.name):
-                torn.unlink()
-        write_config(self.path, self.config)
-        self.opened = True
-
-    def checkpoint(
-        self,
-        state: RunState,
-        records: Sequence[Any],
-        level_episodes: Mapping[int, int],
-    ) -> Path:
-        """Save the checkpoint (with the pauses so far, from which history.csv is rebuilt)."""
-        self.open()
-        path = save_checkpoint(
-            self.path,
-            state,
-            self.config,
-            self.seed,
-            records=records,
-            level_episodes=level_episodes,
-            fsync=self.fsync,
-        )
-        return path
-
-    def level(
-        self, result: LevelResult, records: Sequence[Any], level_episodes: Mapping[int, int]
-    ) -> Path:
-        """Write a finished level's arrays, and history.csv with the pauses so far."""
-        self.open()
-        path = write_level(self.path, result)
-        write_history(self.path, records, level_episodes)
-        return path
-
-    def finish(self, result: ExperimentResult) -> dict[str, Path]:
-        """Write the finished run (see :func:`write_run`) and remove the checkpoint."""
-        self.open()
-        paths = write_run(self.path, result)
-        self.release()
-        return paths
-
-    def discard(self) -> None:
-        """Remove what this writer created, if it created the directory (after a failed start)."""
-        if not self.created or (self.path / SUMMARY_NAME).is_file():
-            self.release()  # never remove a complete run
-            return
-        for p in run_files(self.path):
-            p.unlink()
-        self.release()
-        with contextlib.suppress(OSError):
-            self.path.rmdir()
-        self.created = False
-        self.opened = False
-
-
-# --------------------------------------------------------------------------------------------
-# reading back
-
-
-@dataclass(frozen=True)
-class LevelData:
-    """One level's arrays from level_<j>.npz and its summary.json entry."""
-
-    level: int  # 1-based
-    nodes: NDArray[np.float64]  # (n, N) node coordinates, in the state's units
-    values: NDArray[np.float64]  # (n,) the goal's coefficient at each node
-    neighbors: NDArray[np.int64]  # (n, 2N) neighbour index per action, -1 = boundary
-    q: NDArray[np.float64]  # (n, 2N) action values
-    goal: NDArray[np.bool_]  # (n,) pseudogoal mask
-    region: NDArray[np.float64]  # (2, N) lower and upper bounds of the level's region
-    noted: NDArray[np.bool_]  # (n, 2N) boundary moves noted while learning (never chosen again)
-    info: dict[str, Any]  # the level's entry of summary.json ({} if unknown)
-
-    @property
-    def goal_range(self) -> float:
-        """The level's goal range (from summary.json)."""
-        return float(self.info.get("goal_range", math.nan))
-
-    def value_function(self) -> NDArray[np.float64]:
-        """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
-
-        NaN where every move is noted. The stored Q rows of pseudogoals are returned as stored
-        (they are terminal and never updated; METHOD.md section 5).
-        """
-        q = np.where(self.noted, -np.inf, self.q)
-        v = q.max(axis=1)
-        return np.where(np.isfinite(v), v, np.nan)
-
-    def greedy_action(self) -> NDArray[np.int64]:
-        """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
-
-        The same rule as the learning core's greedy policy (lowest index on ties): a move into
-        a boundary that was never tried while learning is not noted and can be greedy; such a
-        greedy rollout fails there (:meth:`greedy_into_boundary`).
-        """
-        q = np.where(self.noted, -np.inf, self.q)
-        action = np.argmax(q, axis=1).astype(np.int64)
-        return np.where((~self.noted).any(axis=1), action, -1)
-
-    def greedy_into_boundary(self) -> NDArray[np.bool_]:
-        """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""
-        action = self.greedy_action()
-        rows = np.arange(action.size)
-        target = np.where(action >= 0, self.neighbors[rows, np.maximum(action, 0)], -1)
-        return (action >= 0) & (target < 0) & ~self.goal
-
-
-@dataclass(frozen=True)
-class RunData:
-    """A run directory read back by :func:`load_run`."""
-
-    path: Path
-    summary: dict[str, Any]  # summary.json as loaded
-    config: ExperimentConfig  # the resolved configuration
-    history: dict[str, NDArray[Any]]  # history.csv: column name -> array (one entry per pause)
-    levels: tuple[LevelData, ...]  # level_1.npz, level_2.npz, ...
-
-    @property
-    def seed(self) -> int:
-        """The run's seed."""
-        return int(self.summary["seed"])
-
-    @property
-    def state(self) -> tuple[str, ...]:
-        """Names of the state axes (a subset of morphq.experiment.config.PARAMETERS)."""
-        return self.config.problem.state
-
-    @property
-    def domain(self) -> NDArray[np.float64]:
-        """(2, N) lower and upper bounds of the domain D."""
-        return np.array([self.config.problem.lower, self.config.problem.upper], dtype=np.float64)
-
-
-def read_history(path: str | Path) -> dict[str, NDArray[Any]]:
-    """Read history.csv into column arrays (int64 for counts, float64 otherwise; ``nan`` kept)."""
-    p = Path(path)
-    with p.open(encoding="utf-8", newline="") as handle:
-        reader = csv.DictReader(handle)
-        rows = list(reader)
-        columns = reader.fieldnames or []
-    missing = [c for c in ("level", "episode", "policy_change", "success") if c not in columns]
-    if missing:
-        raise ValueError(f"{str(p)!r} lacks the history column(s) {', '.join(missing)}")
-    ints = {"level", "episode", "total_episode", "q_updates"}
-    out: dict[str, NDArray[Any]] = {}
-    for c in columns:
-        dtype = np.int64 if c in ints else np.float64
-        out[c] = np.array([(int if c in ints else float)(row[c]) for row in rows], dtype=dtype)
-    return out
-
-
-def load_run(path: str | Path) -> RunData:
-    """Read a complete run directory back into plain objects (no learning, no aerodynamics).
-
-    Raises
-    ------
-    FileNotFoundError
-        If ``path`` is not a directory, or lacks summary.json (an unfinished run: resume it
-        first) or one of the files it lists.
-    ValueError
-        If a file is malformed.
-    """
-    run = Path(path)
-    if not run.is_dir():
-        raise FileNotFoundError(f"run directory {str(run)!r} not found")
-    summary_path = run / SUMMARY_NAME
-    if not summary_path.is_file():
-        hint = (
-            f" (it holds a checkpoint: finish it with `morphq learn --resume {run}`)"
-            if (run / CHECKPOINT_NAME).is_file()
-            else ""
-        )
-        raise FileNotFoundError(f"{str(run)!r} holds no finished run: no {SUMMARY_NAME}{hint}")
-    try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
-    bad = _summary_problem(summary)
-    if bad:
-        raise ValueError(f"{str(summary_path)!r} is not a morphq summary: {bad}")
-    try:
-        config = config_from_dict(summary["config"], base=ExperimentConfig())
-    except (ValueError, TypeError, KeyError, RecursionError) as exc:
-        raise ValueError(f"{str(summary_path)!r} holds an invalid configuration: {exc}") from None
-    history_path = run / HISTORY_NAME
-    if not history_path.is_file():
-        raise FileNotFoundError(f"{str(history_path)!r} not found")
-    try:
-        history = read_history(history_path)
-    except (ValueError, KeyError, TypeError, csv.Error, UnicodeDecodeError) as exc:
-        raise ValueError(f"{str(history_path)!r} is not a morphq history: {exc}") from None
-    levels = []
-    for entry in summary["levels"]:
-        j = int(entry["level"])
-        npz_path = run / level_name(j)
-        if not npz_path.is_file():
-            raise FileNotFoundError(f"{str(npz_path)!r} (listed in {SUMMARY_NAME}) not found")
-        try:
-            level = _read_level(npz_path, j, entry, config)
-        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            reason = " ".join(str(exc).split()) or type(exc).__name__
-            raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
-        levels.append(level)
-    return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))
-
-
-def _summary_problem(summary: Any) -> str:
-    """What makes ``summary`` unusable by :func:`load_run` ('' if nothing)."""
-    if not isinstance(summary, dict):
-        return f"a JSON {type(summary).__name__}, not an object"
-    for key, kind in (("config", dict), ("levels", list), ("seed", int)):
-        if key not in summary:
-            return f"no {key!r} field"
-        if not isinstance(summary[key], kind) or isinstance(summary[key], bool):
-            return f"{key!r} is not a {kind.__name__}"
-    for i, entry in enumerate(summary["levels"]):
-        if not isinstance(entry, dict) or not isinstance(entry.get("level"), int):
-            return f"levels[{i}] has no integer 'level'"
-        if entry["level"] != i + 1:
-            return f"levels[{i}] is level {entry['level']}, expected {i + 1}"
-    if not summary["levels"]:
-        return "no levels"
-    return ""
-
-
-def _read_level(
-    npz_path: Path, j: int, entry: dict[str, Any], config: ExperimentConfig
-) -> LevelData:
-    """One level_<j>.npz, with every array's dtype and shape checked against the config."""
-    dim = config.problem.ndim
-    with np.load(npz_path, allow_pickle=False) as data:
-        missing = [k for k in LEVEL_ARRAYS if k not in data.files]
-        if missing:
-            raise ValueError(f"it lacks the array(s) {', '.join(missing)}")
-        arrays = {
-            k: data[k] for k in (*LEVEL_ARRAYS, *(["noted"] if "noted" in data.files else []))
-        }
-    nodes = arrays["nodes"]
-    if nodes.ndim != 2 or nodes.shape[1] != dim or nodes.shape[0] < 1:
-        raise ValueError(f"nodes has shape {nodes.shape}, expected (n, {dim})")
-    n = nodes.shape[0]
-    expected = {
-        "values": (n,),
-        "neighbors": (n, 2 * dim),
-        "q": (n, 2 * dim),
-        "goal": (n,),
-        "region": (2, dim),
-        "noted": (n, 2 * dim),
-    }
-    for name, shape in expected.items():
-        if name in arrays and arrays[name].shape != shape:
-            raise ValueError(f"{name} has shape {arrays[name].shape}, expected {shape}")
-    for name in ("nodes", "values", "neighbors", "q", "region"):
-        if arrays[name].dtype.kind not in "iuf":
-            raise ValueError(f"{name} has dtype {arrays[name].dtype}, expected numbers")
-    nb = arrays["neighbors"]
-    if nb.size and (nb.min() < -1 or nb.max() >= n):
-        raise ValueError(f"neighbors has indices outside [-1, {n - 1}]")
-    return LevelData(
-        level=j,
-        nodes=np.asarray(arrays["nodes"], dtype=np.float64),
-        values=np.asarray(arrays["values"], dtype=np.float64),
-        neighbors=np.asarray(arrays["neighbors"], dtype=np.int64),
-        q=np.asarray(arrays["q"], dtype=np.float64),
-        goal=np.asarray(arrays["goal"], dtype=bool),
-        region=np.asarray(arrays["region"], dtype=np.float64),
-        noted=(
-            np.asarray(arrays["noted"], dtype=bool)
-            if "noted" in arrays
-            else np.asarray(arrays["neighbors"]) < 0
-        ),
-        info=dict(entry),
     )

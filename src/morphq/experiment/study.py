@@ -22,7 +22,7 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -291,35 +291,29 @@ def run_study(
     Notes
     -----
     With ``jobs > 1`` the workers die with this process (killed, terminated or interrupted)
-    and are killed when the study stops on an error (:func:`morphq.workers.process_pool`).
+    and are killed when the study stops on an error (:func:`morphq.experiment.workers.process_pool`).
     """
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
-    if executor is not None:
-        futures = {executor.submit(run_one, config, s, out_s, force): s for s in seeds}
+    with contextlib.ExitStack() as stack:
+        if executor is None and jobs > 1:
+            executor = stack.enter_context(process_pool(jobs))  # workers die with us
+        futures: dict[cf.Future[dict[str, Any]], int] = {}
+        done: Iterator[tuple[int, dict[str, Any]]]
+        if executor is None:  # in this process, in seed order
+            done = ((s, run_one(config, s, out_s, force)) for s in seeds)
+        else:
+            futures = {executor.submit(run_one, config, s, out_s, force): s for s in seeds}
+            done = ((futures[f], f.result()) for f in cf.as_completed(futures))
         try:
-            for fut in cf.as_completed(futures):
-                seed = futures[fut]
-                results[seed] = fut.result()
+            for seed, summary in done:
+                results[seed] = summary
                 if on_done is not None:
-                    on_done(seed, results[seed])
+                    on_done(seed, summary)
         except BaseException:
-            for fut in futures:
+            for fut in futures:  # a Dask cluster's pending runs (a local pool is killed)
                 fut.cancel()
             raise
-    elif jobs <= 1:
-        for seed in seeds:
-            results[seed] = run_one(config, seed, out_s, force)
-            if on_done is not None:
-                on_done(seed, results[seed])
-    else:
-        with process_pool(jobs) as pool:
-            futures = {pool.submit(run_one, config, s, out_s, force): s for s in seeds}
-            for fut in cf.as_completed(futures):
-                seed = futures[fut]
-                results[seed] = fut.result()
-                if on_done is not None:
-                    on_done(seed, results[seed])
     summaries = tuple(results[s] for s in seeds)
     if summaries and all("failed" in s for s in summaries):
         raise ValueError(

@@ -70,7 +70,7 @@ from morphq._validate import check_int
 from morphq.aero.model import make_model
 from morphq.airfoil.problem import AirfoilObjective
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.rundir import load_run
+from morphq.experiment.runload import load_run
 from morphq.grid.neighbors import directional_neighbors
 from morphq.grid.points import sample_nodes
 from morphq.learn.mdp import GridMDP, make_mdp

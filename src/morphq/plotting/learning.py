@@ -48,7 +48,7 @@ from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData
+from morphq.experiment.runload import LevelData, RunData
 
 __all__ = [
     "AXIS_LABELS",

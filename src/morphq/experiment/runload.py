@@ -1,0 +1,242 @@
+"""Reading a complete run directory back into plain objects, every file checked first.
+
+:func:`load_run` reads summary.json, history.csv and every level_<j>.npz (with
+``allow_pickle=False``), checks each against the schema and the recorded configuration
+(fields, dtypes, shapes, neighbour indices), and refuses a damaged one with one line naming the
+file. No learning, no aerodynamics.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from morphq.experiment.checkpoint import CHECKPOINT_NAME
+from morphq.experiment.config import ExperimentConfig, config_from_dict
+from morphq.experiment.runsummary import HISTORY_NAME, LEVEL_ARRAYS, SUMMARY_NAME, level_name
+
+__all__ = ["LevelData", "RunData", "load_run", "read_history"]
+
+
+@dataclass(frozen=True)
+class LevelData:
+    """One level's arrays from level_<j>.npz and its summary.json entry."""
+
+    level: int  # 1-based
+    nodes: NDArray[np.float64]  # (n, N) node coordinates, in the state's units
+    values: NDArray[np.float64]  # (n,) the goal's coefficient at each node
+    neighbors: NDArray[np.int64]  # (n, 2N) neighbour index per action, -1 = boundary
+    q: NDArray[np.float64]  # (n, 2N) action values
+    goal: NDArray[np.bool_]  # (n,) pseudogoal mask
+    region: NDArray[np.float64]  # (2, N) lower and upper bounds of the level's region
+    noted: NDArray[np.bool_]  # (n, 2N) boundary moves noted while learning (never chosen again)
+    info: dict[str, Any]  # the level's entry of summary.json ({} if unknown)
+
+    @property
+    def goal_range(self) -> float:
+        """The level's goal range (from summary.json)."""
+        return float(self.info.get("goal_range", math.nan))
+
+    def value_function(self) -> NDArray[np.float64]:
+        """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
+
+        NaN where every move is noted. The stored Q rows of pseudogoals are returned as stored
+        (they are terminal and never updated; METHOD.md section 5).
+        """
+        q = np.where(self.noted, -np.inf, self.q)
+        v = q.max(axis=1)
+        return np.where(np.isfinite(v), v, np.nan)
+
+    def greedy_action(self) -> NDArray[np.int64]:
+        """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
+
+        The same rule as the learning core's greedy policy (lowest index on ties): a move into
+        a boundary that was never tried while learning is not noted and can be greedy; such a
+        greedy rollout fails there (:meth:`greedy_into_boundary`).
+        """
+        q = np.where(self.noted, -np.inf, self.q)
+        action = np.argmax(q, axis=1).astype(np.int64)
+        return np.where((~self.noted).any(axis=1), action, -1)
+
+    def greedy_into_boundary(self) -> NDArray[np.bool_]:
+        """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""
+        action = self.greedy_action()
+        rows = np.arange(action.size)
+        target = np.where(action >= 0, self.neighbors[rows, np.maximum(action, 0)], -1)
+        return (action >= 0) & (target < 0) & ~self.goal
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A run directory read back by :func:`load_run`."""
+
+    path: Path
+    summary: dict[str, Any]  # summary.json as loaded
+    config: ExperimentConfig  # the resolved configuration
+    history: dict[str, NDArray[Any]]  # history.csv: column name -> array (one entry per pause)
+    levels: tuple[LevelData, ...]  # level_1.npz, level_2.npz, ...
+
+    @property
+    def seed(self) -> int:
+        """The run's seed."""
+        return int(self.summary["seed"])
+
+    @property
+    def state(self) -> tuple[str, ...]:
+        """Names of the state axes (a subset of morphq.experiment.config.PARAMETERS)."""
+        return self.config.problem.state
+
+    @property
+    def domain(self) -> NDArray[np.float64]:
+        """(2, N) lower and upper bounds of the domain D."""
+        return np.array([self.config.problem.lower, self.config.problem.upper], dtype=np.float64)
+
+
+def read_history(path: str | Path) -> dict[str, NDArray[Any]]:
+    """Read history.csv into column arrays (int64 for counts, float64 otherwise; ``nan`` kept)."""
+    p = Path(path)
+    with p.open(encoding="utf-8", newline="") as handle:
+        reader = csv.DictReader(handle)
+        rows = list(reader)
+        columns = reader.fieldnames or []
+    missing = [c for c in ("level", "episode", "policy_change", "success") if c not in columns]
+    if missing:
+        raise ValueError(f"{str(p)!r} lacks the history column(s) {', '.join(missing)}")
+    ints = {"level", "episode", "total_episode", "q_updates"}
+    out: dict[str, NDArray[Any]] = {}
+    for c in columns:
+        dtype = np.int64 if c in ints else np.float64
+        out[c] = np.array([(int if c in ints else float)(row[c]) for row in rows], dtype=dtype)
+    return out
+
+
+def load_run(path: str | Path) -> RunData:
+    """Read a complete run directory back into plain objects (no learning, no aerodynamics).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a directory, or lacks summary.json (an unfinished run: resume it
+        first) or one of the files it lists.
+    ValueError
+        If a file is malformed.
+    """
+    run = Path(path)
+    if not run.is_dir():
+        raise FileNotFoundError(f"run directory {str(run)!r} not found")
+    summary_path = run / SUMMARY_NAME
+    if not summary_path.is_file():
+        hint = (
+            f" (it holds a checkpoint: finish it with `morphq learn --resume {run}`)"
+            if (run / CHECKPOINT_NAME).is_file()
+            else ""
+        )
+        raise FileNotFoundError(f"{str(run)!r} holds no finished run: no {SUMMARY_NAME}{hint}")
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+    bad = _summary_problem(summary)
+    if bad:
+        raise ValueError(f"{str(summary_path)!r} is not a morphq summary: {bad}")
+    try:
+        config = config_from_dict(summary["config"], base=ExperimentConfig())
+    except (ValueError, TypeError, KeyError, RecursionError) as exc:
+        raise ValueError(f"{str(summary_path)!r} holds an invalid configuration: {exc}") from None
+    history_path = run / HISTORY_NAME
+    if not history_path.is_file():
+        raise FileNotFoundError(f"{str(history_path)!r} not found")
+    try:
+        history = read_history(history_path)
+    except (ValueError, KeyError, TypeError, csv.Error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{str(history_path)!r} is not a morphq history: {exc}") from None
+    levels = []
+    for entry in summary["levels"]:
+        j = int(entry["level"])
+        npz_path = run / level_name(j)
+        if not npz_path.is_file():
+            raise FileNotFoundError(f"{str(npz_path)!r} (listed in {SUMMARY_NAME}) not found")
+        try:
+            level = _read_level(npz_path, j, entry, config)
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
+        levels.append(level)
+    return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))
+
+
+def _summary_problem(summary: Any) -> str:
+    """What makes ``summary`` unusable by :func:`load_run` ('' if nothing)."""
+    if not isinstance(summary, dict):
+        return f"a JSON {type(summary).__name__}, not an object"
+    for key, kind in (("config", dict), ("levels", list), ("seed", int)):
+        if key not in summary:
+            return f"no {key!r} field"
+        if not isinstance(summary[key], kind) or isinstance(summary[key], bool):
+            return f"{key!r} is not a {kind.__name__}"
+    for i, entry in enumerate(summary["levels"]):
+        if not isinstance(entry, dict) or not isinstance(entry.get("level"), int):
+            return f"levels[{i}] has no integer 'level'"
+        if entry["level"] != i + 1:
+            return f"levels[{i}] is level {entry['level']}, expected {i + 1}"
+    if not summary["levels"]:
+        return "no levels"
+    return ""
+
+
+def _read_level(
+    npz_path: Path, j: int, entry: dict[str, Any], config: ExperimentConfig
+) -> LevelData:
+    """One level_<j>.npz, with every array's dtype and shape checked against the config."""
+    dim = config.problem.ndim
+    with np.load(npz_path, allow_pickle=False) as data:
+        missing = [k for k in LEVEL_ARRAYS if k not in data.files]
+        if missing:
+            raise ValueError(f"it lacks the array(s) {', '.join(missing)}")
+        arrays = {
+            k: data[k] for k in (*LEVEL_ARRAYS, *(["noted"] if "noted" in data.files else []))
+        }
+    nodes = arrays["nodes"]
+    if nodes.ndim != 2 or nodes.shape[1] != dim or nodes.shape[0] < 1:
+        raise ValueError(f"nodes has shape {nodes.shape}, expected (n, {dim})")
+    n = nodes.shape[0]
+    expected = {
+        "values": (n,),
+        "neighbors": (n, 2 * dim),
+        "q": (n, 2 * dim),
+        "goal": (n,),
+        "region": (2, dim),
+        "noted": (n, 2 * dim),
+    }
+    for name, shape in expected.items():
+        if name in arrays and arrays[name].shape != shape:
+            raise ValueError(f"{name} has shape {arrays[name].shape}, expected {shape}")
+    for name in ("nodes", "values", "neighbors", "q", "region"):
+        if arrays[name].dtype.kind not in "iuf":
+            raise ValueError(f"{name} has dtype {arrays[name].dtype}, expected numbers")
+    nb = arrays["neighbors"]
+    if nb.size and (nb.min() < -1 or nb.max() >= n):
+        raise ValueError(f"neighbors has indices outside [-1, {n - 1}]")
+    return LevelData(
+        level=j,
+        nodes=np.asarray(arrays["nodes"], dtype=np.float64),
+        values=np.asarray(arrays["values"], dtype=np.float64),
+        neighbors=np.asarray(arrays["neighbors"], dtype=np.int64),
+        q=np.asarray(arrays["q"], dtype=np.float64),
+        goal=np.asarray(arrays["goal"], dtype=bool),
+        region=np.asarray(arrays["region"], dtype=np.float64),
+        noted=(
+            np.asarray(arrays["noted"], dtype=bool)
+            if "noted" in arrays
+            else np.asarray(arrays["neighbors"]) < 0
+        ),
+        info=dict(entry),
+    )
