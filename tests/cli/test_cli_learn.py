@@ -443,3 +443,24 @@ def test_no_pseudogoals_past_level_1_is_a_stop_reason(
     assert lv2["episodes"] == 0 and lv2["policy_change"] is None and lv2["pauses"] == 0
     assert summary["end_to_end_success"] == 0.0
     assert main(["plot", str(out), "--dpi", "30"]) == 0
+
+
+def test_a_signal_after_the_results_keeps_the_complete_run(
+    tiny_config: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """SIGTERM (or Ctrl-C) while the results table prints: exit 143, the run stays complete."""
+    import morphq.commands.learn as learn_cmd
+
+    def report(run_dir: Path, args: Any) -> None:
+        raise learn_cmd._Terminated()
+
+    monkeypatch.setattr(learn_cmd, "_report", report)
+    out = tmp_path / "run"
+    argv = ["learn", "--config", str(tiny_config), "--seed", "3", "--out", str(out), "-q"]
+    assert main(argv) == 143
+    err = capsys.readouterr().err
+    assert err == f"morphq learn: terminated; the run is complete in {out}\n"
+    assert (out / "summary.json").is_file() and not (out / "checkpoint.npz").exists()

@@ -177,12 +177,14 @@ def _execute(
         signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (e.g. called from a test thread): no handler
         previous = None
+    completed = False  # the handler stays until the report is printed
     try:
         writer.claim()  # a second run into the same directory exits 2 here, before any work
         from morphq.airfoil.problem import run_experiment  # loads numba kernels: interruptible
 
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
+        completed = True
     except BaseException as exc:
         if display is not None:
             display.close()
@@ -208,17 +210,25 @@ def _execute(
             print(f"morphq learn: {what} before the first pause; nothing saved", file=sys.stderr)
         return status
     finally:
+        if not completed and previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    try:  # the run is complete: a Ctrl-C or SIGTERM now only cuts the report short
+        if display is not None:
+            display.close()
+        if writer.removed and not args.quiet:
+            print(
+                f"morphq learn: --force: replaced the previous run's {len(writer.removed)} "
+                f"file(s) in {writer.path}",
+                file=sys.stderr,
+            )
+        _report(writer.path, args)
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
+        print(f"morphq learn: {what}; the run is complete in {writer.path}", file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
+    finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-    if display is not None:
-        display.close()
-    if writer.removed and not args.quiet:
-        print(
-            f"morphq learn: --force: replaced the previous run's {len(writer.removed)} file(s) "
-            f"in {writer.path}",
-            file=sys.stderr,
-        )
-    _report(writer.path, args)
     return 0
 
 
