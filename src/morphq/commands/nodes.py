@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -90,6 +91,10 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+#: Most leading sequence points ``--skip`` drops (they are generated, then dropped).
+MAX_SKIP = 10_000_000
+
+
 def _fmt(x: float | None) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.4g}"
 
@@ -99,14 +104,21 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from morphq import __version__
+    from morphq._validate import check_int
     from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.runlock import check_out_path
     from morphq.grid.coverage import coverage
     from morphq.grid.neighbors import boundary_counts, directional_neighbors
     from morphq.grid.points import check_box, sample_nodes
+    from morphq.learn.config import MAX_NODES
 
     config = load_config(args.config, args.overrides)
     method = args.method if args.method is not None else config.grid.method
     n = args.n if args.n is not None else config.grid.nodes[0]
+    check_int("--n", n, 2, MAX_NODES)
+    check_int("--skip", args.skip, 0, MAX_SKIP)
+    check_int("--seed", args.seed, 0, None)
     if (args.lower is None) != (args.upper is None):
         raise ValueError("--lower and --upper must be given together")
     if args.lower is None:
@@ -117,8 +129,14 @@ def run(args: argparse.Namespace) -> int:
         axes = [f"x{k}" for k in range(len(lower))]
     lo, hi = check_box(lower, upper, names=("--lower", "--upper"))
     out = Path(args.out) if args.out is not None else None
-    if out is not None and out.suffix != ".npz":
-        raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+    if out is not None:
+        if out.suffix != ".npz":
+            raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+        check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
+        if len(os.fsencode(out.name)) > 255:
+            raise ValueError(f"--out: the name {out.name[:20]!r}... is over 255 bytes long")
+        if out.is_dir() or (out.is_symlink() and not out.exists()):
+            raise ValueError(f"--out {str(out)!r} is a directory or a dangling link")
     plot = _check_plot(args)
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
@@ -151,14 +169,15 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
-        np.savez(
-            out,
-            points=points,
-            lower=lo,
-            upper=hi,
-            neighbors=table,
-            provenance=np.array(json.dumps(provenance)),
-        )
+        with atomic_write(out) as handle:
+            np.savez(
+                handle,
+                points=points,
+                lower=lo,
+                upper=hi,
+                neighbors=table,
+                provenance=np.array(json.dumps(provenance)),
+            )
     if args.neighbors is not None:
         report["neighbors_of"] = _neighbors_of(args.neighbors, table, directions)
     if plot is not None:

@@ -50,7 +50,7 @@ from morphq.experiment.config import (
     ProblemConfig,
     StoppingConfig,
 )
-from morphq.learn.config import Generator
+from morphq.learn.config import MAX_NODES, Generator
 from morphq.learn.driver import learn
 from morphq.learn.objective import Objective, check_objective, evaluate_objective, objective_name
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
@@ -153,7 +153,7 @@ def objective_config(
     check_range("shrink", shrink, 0.0, 1.0, low_open=True, high_open=True)
     if isinstance(nodes, int | np.integer):
         raise TypeError(f"nodes must be a sequence of node counts (one per level), got {nodes!r}")
-    counts = tuple(check_int("nodes entries", n, 2, 10_000_000) for n in nodes)
+    counts = tuple(check_int("nodes entries", n, 2, MAX_NODES) for n in nodes)
     if not counts:
         raise ValueError("nodes must list the node count of every level, got []")
     for label, value, cls in (

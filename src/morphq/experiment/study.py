@@ -17,53 +17,51 @@ aerodynamic evaluations, final goal range and end-to-end success.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import io
 import json
-import math
-import multiprocessing
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, config_to_dict
-from morphq.experiment.rundir import atomic_write, json_safe, summary_dict, write_run
+from morphq.experiment.rundir import (
+    _config_diff,
+    atomic_write,
+    json_safe,
+    run_files,
+    summary_dict,
+    write_config,
+    write_run,
+)
+from morphq.experiment.runlock import claim
+from morphq.experiment.study_report import (
+    LEVEL_FIGURES,
+    RUN_FIGURES,
+    _cell,
+    aggregate,
+    format_table,
+)
+from morphq.experiment.workers import process_pool
 
 __all__ = [
+    "MAX_SEEDS",
+    "RunDirectoryError",
     "StudyResult",
     "aggregate",
+    "check_study_dir",
     "format_table",
     "parse_seeds",
+    "record_study_config",
     "run_one",
     "run_study",
 ]
 
-#: Figures per level that :func:`aggregate` summarises, with their summary.json keys.
-LEVEL_FIGURES: tuple[str, ...] = (
-    "nodes",
-    "pseudogoals",
-    "episodes",
-    "first_success_episode",
-    "success",
-    "policy_change",
-)
-#: Whole-run figures that :func:`aggregate` summarises.
-RUN_FIGURES: tuple[str, ...] = (
-    "total_nodes",
-    "total_state_action_pairs",
-    "total_episodes",
-    "aero_evaluations",
-    "q_updates",
-    "end_to_end_success",
-    "end_to_end_last_level",
-    "end_to_end_exact",
-    "end_to_end_exact_last_level",
-    "wall_time_s",
-)
+#: Most seeds one study or tuning run accepts (a larger list is refused before it is built).
+MAX_SEEDS = 100_000
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -72,9 +70,13 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     Raises
     ------
     ValueError
-        If an item is not a non-negative integer or an ``a-b`` range with a <= b.
+        If an item is not a non-negative integer or an ``a-b`` range with a <= b, or the list
+        holds more than :data:`MAX_SEEDS` seeds (checked before the list is built).
     """
     seeds: list[int] = []
+    shown = repr(text if len(text) <= 60 else text[:57] + "...")
+    if len(text) > 1_000_000:
+        raise ValueError(f"the seed list is {len(text)} characters long; at most 1000000")
     for item in text.split(","):
         part = item.strip()
         lo, dash, hi = part.partition("-")
@@ -83,19 +85,29 @@ def parse_seeds(text: str) -> tuple[int, ...]:
                 a, b = int(lo), int(hi)
                 if a < 0 or b < a:
                     raise ValueError
-                seeds.extend(range(a, b + 1))
+                if len(seeds) + (b - a + 1) > MAX_SEEDS:
+                    raise OverflowError
             else:
                 a = int(part)
                 if a < 0:
                     raise ValueError
+                if len(seeds) + 1 > MAX_SEEDS:
+                    raise OverflowError
                 seeds.append(a)
+                continue
+            seeds.extend(range(a, b + 1))
+        except OverflowError:
+            raise ValueError(
+                f"seeds {shown} make more than {MAX_SEEDS} runs; a study takes at most "
+                f"{MAX_SEEDS} seeds"
+            ) from None
         except ValueError:
             raise ValueError(
                 f"seeds must be non-negative integers or ranges like 0-9, separated by commas, "
-                f"got {text!r}"
+                f"got {shown}"
             ) from None
     if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must not repeat, got {text!r}")
+        raise ValueError(f"seeds must not repeat, got {shown}")
     return tuple(seeds)
 
 
@@ -112,7 +124,9 @@ def _reusable(run_dir: Path, config: ExperimentConfig, seed: int) -> dict[str, A
     return dict(summary)
 
 
-def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict[str, Any]:
+def run_one(
+    config: ExperimentConfig, seed: int, out: str | None = None, force: bool = False
+) -> dict[str, Any]:
     """Run one experiment and return its summary (the content of summary.json).
 
     Pure apart from writing ``<out>/seed<N>`` when ``out`` is given; picklable, so it can be
@@ -121,21 +135,96 @@ def run_one(config: ExperimentConfig, seed: int, out: str | None = None) -> dict
     A run that stops with a ValueError (a goal no level-1 node of this seed's node set reaches,
     a model that gives no finite value at a node) returns ``{"seed", "failed": message,
     "levels": []}`` instead, and writes nothing.
+
+    The directory is locked while the run writes it (:func:`morphq.runlock.claim`). One that
+    holds another run (another configuration or seed) is refused with a
+    :class:`RunDirectoryError` unless ``force``, never overwritten silently.
     """
     run_dir = None if out is None else Path(out) / f"seed{seed}"
-    if run_dir is not None:
+    if run_dir is None:
+        try:
+            return summary_dict(run_experiment(config, seed))
+        except ValueError as exc:
+            return {"seed": seed, "failed": str(exc), "levels": []}
+    with claim(run_dir, f"seed {seed}") as lock:
         done = _reusable(run_dir, config, seed)
         if done is not None:
             return done
-    try:
-        result = run_experiment(config, seed)
-    except ValueError as exc:
-        # a failure of this seed's run (e.g. its node set has no level-1 pseudogoal): recorded,
-        # so one seed does not end the study; run_study raises if every seed fails
-        return {"seed": seed, "failed": str(exc), "levels": []}
-    if run_dir is not None:
+        if run_files(run_dir) and not force:
+            raise RunDirectoryError(
+                f"{str(run_dir)!r} holds a run of another configuration or seed; choose another "
+                "--out, or pass --force to replace it"
+            )
+        try:
+            result = run_experiment(config, seed)
+        except ValueError as exc:
+            # a failure of this seed's run (e.g. its node set has no level-1 pseudogoal):
+            # recorded, so one seed does not end the study; run_study raises if every seed fails
+            if lock.created:
+                lock.release()
+                with contextlib.suppress(OSError):
+                    run_dir.rmdir()
+            return {"seed": seed, "failed": str(exc), "levels": []}
+        if force:
+            for stale in run_files(run_dir):
+                stale.unlink()
         write_run(run_dir, result)
     return summary_dict(result)
+
+
+class RunDirectoryError(ValueError):
+    """A study's run directory holds another run (refused, not overwritten)."""
+
+
+#: File of a study directory recording the configuration its runs use.
+STUDY_CONFIG = "config.toml"
+
+
+def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = False) -> None:
+    """Refuse a study directory that holds a study of another configuration (unless ``force``).
+
+    The configuration is recorded in ``<out>/config.toml`` (by :func:`record_study_config`);
+    for a directory without one, ``<out>/study.json`` of an earlier study is read.
+
+    Raises
+    ------
+    ValueError
+        Naming the differing keys, if the recorded configuration differs and not ``force``.
+    """
+    from morphq.experiment.config import config_from_dict, load_config
+
+    p = Path(out)
+    recorded: dict[str, Any] | None = None
+    if (p / STUDY_CONFIG).is_file():
+        try:
+            recorded = config_to_dict(load_config(str(p / STUDY_CONFIG)))
+        except (ValueError, TypeError, OSError) as exc:
+            if not force:
+                raise ValueError(
+                    f"{str(p / STUDY_CONFIG)!r} (the study's recorded configuration) is not a "
+                    f"valid configuration ({exc}); pass --force to replace it"
+                ) from None
+    elif (p / "study.json").is_file():
+        try:
+            doc = json.loads((p / "study.json").read_text(encoding="utf-8"))
+            recorded = config_to_dict(config_from_dict(doc["config"]))
+        except (ValueError, TypeError, KeyError, OSError, RecursionError):
+            recorded = None
+    if recorded is None or force:
+        return
+    diff = _config_diff(config_to_dict(config), recorded)
+    if diff:
+        shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
+        raise ValueError(
+            f"study directory {str(p)!r} holds a study of another configuration ({shown}); "
+            "choose another --out, or pass --force to replace its runs"
+        )
+
+
+def record_study_config(out: str | Path, config: ExperimentConfig) -> None:
+    """Write the study's configuration to ``<out>/config.toml`` (atomically)."""
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_config(out, config)
 
 
 @dataclass(frozen=True)
@@ -156,6 +245,7 @@ def run_study(
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
     executor: cf.Executor | None = None,
+    force: bool = False,
 ) -> StudyResult:
     """Run ``config`` once per seed, ``jobs`` runs at a time, and aggregate the summaries.
 
@@ -176,30 +266,36 @@ def run_study(
         Where to run; overrides ``jobs``. A Dask cluster's executor
         (``distributed.Client(address).get_executor()``) runs the study on the cluster; the run
         directories are then written by the workers, so ``out`` must be on storage they share.
+    force : bool
+        Replace run directories of ``out`` that hold another configuration's run (else such a
+        directory ends the study with a ValueError naming it).
+
+    Notes
+    -----
+    With ``jobs > 1`` the workers die with this process (killed, terminated or interrupted)
+    and are killed when the study stops on an error (:func:`morphq.experiment.workers.process_pool`).
     """
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
-    if executor is not None:
-        futures = {executor.submit(run_one, config, s, out_s): s for s in seeds}
-        for fut in cf.as_completed(futures):
-            seed = futures[fut]
-            results[seed] = fut.result()
-            if on_done is not None:
-                on_done(seed, results[seed])
-    elif jobs <= 1:
-        for seed in seeds:
-            results[seed] = run_one(config, seed, out_s)
-            if on_done is not None:
-                on_done(seed, results[seed])
-    else:
-        ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(run_one, config, s, out_s): s for s in seeds}
-            for fut in cf.as_completed(futures):
-                seed = futures[fut]
-                results[seed] = fut.result()
+    with contextlib.ExitStack() as stack:
+        if executor is None and jobs > 1:
+            executor = stack.enter_context(process_pool(jobs))  # workers die with us
+        futures: dict[cf.Future[dict[str, Any]], int] = {}
+        done: Iterator[tuple[int, dict[str, Any]]]
+        if executor is None:  # in this process, in seed order
+            done = ((s, run_one(config, s, out_s, force)) for s in seeds)
+        else:
+            futures = {executor.submit(run_one, config, s, out_s, force): s for s in seeds}
+            done = ((futures[f], f.result()) for f in cf.as_completed(futures))
+        try:
+            for seed, summary in done:
+                results[seed] = summary
                 if on_done is not None:
-                    on_done(seed, results[seed])
+                    on_done(seed, summary)
+        except BaseException:
+            for fut in futures:  # a Dask cluster's pending runs (a local pool is killed)
+                fut.cancel()
+            raise
     summaries = tuple(results[s] for s in seeds)
     if summaries and all("failed" in s for s in summaries):
         raise ValueError(
@@ -209,155 +305,6 @@ def run_study(
     if out is not None:
         _write_study(Path(out), study)
     return study
-
-
-def _stats(values: Sequence[float | None]) -> dict[str, Any]:
-    vals = [float(v) for v in values if v is not None and not _isnan(v)]
-    missing = len(values) - len(vals)
-    if not vals:
-        return {"n": 0, "missing": missing, "median": None, "min": None, "max": None}
-    arr = np.asarray(vals)
-    q1, med, q3 = np.percentile(arr, [25, 50, 75])
-    return {
-        "n": len(vals),
-        "missing": missing,
-        "median": float(med),
-        "q1": float(q1),
-        "q3": float(q3),
-        "min": float(arr.min()),
-        "max": float(arr.max()),
-        "mean": float(arr.mean()),
-    }
-
-
-def _isnan(v: Any) -> bool:
-    return isinstance(v, float) and math.isnan(v)
-
-
-def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Median and spread over runs of every figure in :data:`LEVEL_FIGURES` and :data:`RUN_FIGURES`.
-
-    A level that some runs did not reach, or a first-success episode that never came, counts
-    as missing (``missing`` in its entry) rather than as a number. Runs that failed (see
-    :func:`run_one`) are left out of every figure and listed under ``failed``.
-    """
-    failed = [{"seed": s.get("seed"), "error": s["failed"]} for s in summaries if "failed" in s]
-    summaries = [s for s in summaries if "failed" not in s]
-    n_levels = max((len(s["levels"]) for s in summaries), default=0)
-    levels = []
-    for j in range(n_levels):
-        entry: dict[str, Any] = {"level": j + 1}
-        for key in LEVEL_FIGURES:
-            vals = [s["levels"][j].get(key) if j < len(s["levels"]) else None for s in summaries]
-            entry[key] = _stats(vals)
-        reasons: dict[str, int] = {}
-        for s in summaries:
-            if j < len(s["levels"]):
-                r = str(s["levels"][j].get("stop_reason"))
-                reasons[r] = reasons.get(r, 0) + 1
-        entry["stop_reasons"] = reasons
-        entry["goal_range"] = summaries[0]["levels"][j]["goal_range"] if summaries else None
-        levels.append(entry)
-    runs = {key: _stats([s.get(key) for s in summaries]) for key in RUN_FIGURES}
-    e2e = [s.get("end_to_end_success") for s in summaries]
-    return {
-        "runs": len(summaries),
-        "seeds": [s.get("seed") for s in summaries],
-        "failed": failed,
-        "levels": levels,
-        "totals": runs,
-        "final_goal_range": summaries[0].get("final_goal_range") if summaries else None,
-        "end_to_end_min": min((v for v in e2e if v is not None), default=None),
-        "exact": _exact_aggregate(summaries),
-    }
-
-
-def _exact_aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The exact end-to-end figures over runs: worst run, runs below 99 % and 98 %, and per
-    failure kind the runs where it occurs and its largest D-share (summary ``verification``)."""
-    exact = [(s.get("seed"), s.get("end_to_end_exact")) for s in summaries]
-    known = [(seed, v) for seed, v in exact if v is not None]
-    kinds: dict[str, dict[str, Any]] = {}
-    for s in summaries:
-        shares = (s.get("verification") or {}).get("failure_share") or {}
-        for kind, share in shares.items():
-            if share:
-                k = kinds.setdefault(kind, {"runs": 0, "max_share": 0.0})
-                k["runs"] += 1
-                k["max_share"] = max(k["max_share"], float(share))
-    worst = min(known, key=lambda x: x[1], default=(None, None))
-    return {
-        "runs": len(known),
-        "min": worst[1],
-        "worst_seed": worst[0],
-        "below_99": sum(1 for _, v in known if v < 0.99),
-        "below_98": sum(1 for _, v in known if v < 0.98),
-        "refined_runs": sum(1 for s in summaries if (s.get("refinement") or {}).get("nodes_added")),
-        "failure_kinds": kinds,
-    }
-
-
-def _fmt(entry: dict[str, Any], digits: int = 0, pct: bool = False) -> str:
-    if entry.get("median") is None:
-        return f"never ({entry['missing']} runs)" if entry.get("missing") else "-"
-    scale = 100.0 if pct else 1.0
-    f = f"{{:.{digits}f}}"
-    med, lo, hi = (f.format(entry[k] * scale) for k in ("median", "min", "max"))
-    text = med if lo == hi else f"{med} [{lo}, {hi}]"
-    if entry.get("missing"):
-        text += f" ({entry['missing']} never)"
-    return text + ("%" if pct else "")
-
-
-def format_table(agg: dict[str, Any]) -> str:
-    """A plain-text table of the aggregate: median [min, max] over runs."""
-    lines = [f"runs: {agg['runs']}   (median [min, max] over seeds {agg['seeds']})"]
-    for f in agg.get("failed", []):
-        lines.append(f"failed: seed {f['seed']}: {f['error']}")
-    lines.append("")
-    lines.append(
-        f"{'level':>5}  {'nodes':>14}  {'pseudogoals':>14}  {'episodes':>20}  "
-        f"{'first >= threshold':>20}  {'success':>22}  stop reasons"
-    )
-    for lv in agg["levels"]:
-        reasons = ", ".join(f"{k} {v}" for k, v in sorted(lv["stop_reasons"].items()))
-        lines.append(
-            f"{lv['level']:>5}  {_fmt(lv['nodes']):>14}  {_fmt(lv['pseudogoals']):>14}  "
-            f"{_fmt(lv['episodes']):>20}  {_fmt(lv['first_success_episode']):>20}  "
-            f"{_fmt(lv['success'], 1, pct=True):>22}  {reasons}"
-        )
-    t = agg["totals"]
-    lines += [
-        "",
-        f"total nodes            {_fmt(t['total_nodes'])}",
-        f"state-action pairs     {_fmt(t['total_state_action_pairs'])}",
-        f"total episodes         {_fmt(t['total_episodes'])}",
-        f"aero evaluations       {_fmt(t['aero_evaluations'])}",
-        f"final goal range       +-{agg['final_goal_range']:g}"
-        if agg["final_goal_range"] is not None
-        else "final goal range       -",
-        f"end-to-end success     {_fmt(t['end_to_end_success'], 1, pct=True)}",
-        f"  by the last level    {_fmt(t['end_to_end_last_level'], 1, pct=True)}",
-        *_exact_lines(agg),
-        f"wall time per run (s)  {_fmt(t['wall_time_s'], 2)}",
-    ]
-    return "\n".join(lines)
-
-
-def _exact_lines(agg: dict[str, Any]) -> list[str]:
-    t, ex = agg["totals"], agg.get("exact") or {}
-    if not ex.get("runs"):
-        return []
-    kinds = ", ".join(
-        f"{k} in {v['runs']} (up to {100 * v['max_share']:.2f}%)"
-        for k, v in sorted(ex["failure_kinds"].items())
-    )
-    return [
-        f"exact end to end       {_fmt(t['end_to_end_exact'], 2, pct=True)}; worst seed "
-        f"{ex['worst_seed']}; {ex['below_99']} runs below 99 %, {ex['below_98']} below 98 %",
-        f"  by the last level    {_fmt(t['end_to_end_exact_last_level'], 1, pct=True)}",
-        f"  failures             {kinds or 'none'}; {ex['refined_runs']} runs refined",
-    ]
 
 
 def _write_study(out: Path, study: StudyResult) -> None:
@@ -386,11 +333,3 @@ def _write_study(out: Path, study: StudyResult) -> None:
         writer.writerow(row)
     with atomic_write(out / "study.csv") as fh:
         fh.write(buf.getvalue().encode("utf-8"))
-
-
-def _cell(v: Any) -> str:
-    if v is None or _isnan(v):
-        return ""
-    if isinstance(v, float):
-        return f"{v:.10g}"
-    return str(v)

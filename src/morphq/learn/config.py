@@ -16,6 +16,7 @@ from typing import Any, Literal, Protocol
 from morphq._validate import check_choice, check_int, check_range
 
 __all__ = [
+    "MAX_NODES",
     "PER_LEVEL_LEARNING",
     "BoxConfig",
     "CarryOver",
@@ -34,6 +35,10 @@ __all__ = [
 
 Generator = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
 CarryOver = Literal["idw", "zero", "scaled"]
+
+
+#: Most nodes one level may have (a level of 10^6 nodes takes ~0.4 GB and a minute to build).
+MAX_NODES = 1_000_000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,7 +65,7 @@ class GridConfig:
         if len(self.nodes) == 0:
             raise ValueError("grid.nodes must list the node count of every level, got []")
         for n in self.nodes:
-            check_int("grid.nodes entries", n, 2, 10_000_000)
+            check_int("grid.nodes entries", n, 2, MAX_NODES)
 
 
 @dataclass(frozen=True, kw_only=True)

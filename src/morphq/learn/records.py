@@ -77,7 +77,7 @@ class LevelResult:
     policy_change: float  # delta_pi at the last pause (NaN if there was only one)
     stop_reason: str  # "converged" | "budget" | "no_pseudogoals" | "all_goal"
     q_updates: int
-    aero_evaluations: int  # aerodynamic model evaluations (cache misses) for this level
+    aero_evaluations: int  # states no earlier level evaluated (a fresh model's cache misses)
     wall_time_s: float
     history: tuple[PauseRecord, ...]
     noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning (read by the controller)
