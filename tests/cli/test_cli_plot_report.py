@@ -44,7 +44,7 @@ def test_plot_run_writes_every_figure_without_learning(
 def test_plot_and_report_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", str(tmp_path / "nope")]) == 2
     assert "run directory" in capsys.readouterr().err
-    (tmp_path / "checkpoint.pkl").write_bytes(b"x")
+    (tmp_path / "checkpoint.npz").write_bytes(b"x")
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "finish it with `morphq learn --resume" in err

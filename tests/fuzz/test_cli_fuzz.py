@@ -817,9 +817,9 @@ def no_drawing(monkeypatch: pytest.MonkeyPatch) -> None:
     """``morphq plot`` reads and checks everything, then draws nothing (figures take seconds)."""
     if LONG:
         return
-    import morphq.plotting.learning as learning
+    import morphq.plotting.figures as figures
 
-    monkeypatch.setattr(learning, "learning_figures", lambda data: {})
+    monkeypatch.setattr(figures, "run_figures", lambda run, on_figure=None: {})
 
 
 @pytest.mark.parametrize("target", sorted(FILE_TARGETS))

@@ -45,7 +45,7 @@ def test_run_report_tables(run2: Path, run_report: str) -> None:
     assert levels.group(0).count("<tr>") == 1 + len(summary["levels"])
     for name in ("Table 3 parameter", "Fig. 5 figure", "[181 359 2003]", "Configuration"):
         assert name in run_report
-    assert "records no failure classes" in run_report
+    assert "failure classes (share of D, exact)" in run_report
     assert html.escape((run2 / "config.toml").read_text()) in run_report
 
 
@@ -54,11 +54,21 @@ def test_exact_figure_and_failure_classes_rendered_when_present(run2: Path) -> N
 
     summary = json.loads((run2 / "summary.json").read_text())
     summary["end_to_end_exact"] = 0.99875
-    summary["end_to_end_failures"] = {"boundary": 3, "lost": 0.00125, "loop": {"count": 2}}
+    summary["verification"] = {
+        "failure_share": {"dead_end": 0.00125, "straddling_cycle": 0.0},
+        "failures": [
+            {"kind": "dead_end", "level": 2, "entry": 17, "share": 0.00125, "starts": 1,
+             "coords": [[12.5, 1.25]], "values": [0.3125]},
+        ],
+        "optimum_misses": [0, 3],
+    }  # fmt: skip
     text = _end_to_end(summary)
     assert "exact, from every non-goal node" in text and "99.875 %" in text
-    assert "failure classes" in text and "boundary" in text and "count 2" in text
-    assert "0.125 %" in text  # a fraction shown as a percentage
+    assert "failure classes" in text and "dead_end" in text and "0.125 %" in text
+    assert "where the controller fails" in text and "(12.5, 1.25)" in text and ">17<" in text
+    assert "misses the goal: 0, 3" in text
+    del summary["verification"]
+    assert "records no exact verification" in _end_to_end(summary)
 
 
 def test_study_report(study3: Path) -> None:
