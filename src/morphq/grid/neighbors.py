@@ -59,7 +59,7 @@ node can be in the cone, so boundary nodes stop at once. The left scan is the mi
 O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for evenly spread nodes
 (worst case O(n) per node, when many nodes lie in the slab but outside the cone); memory O(n N).
 
-Both kernels are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
+Both kernels (:mod:`morphq.grid.neighbor_kernels`) are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
 on one thread below 10,000 nodes); the same source runs as plain Python (``numba.prange`` is
 ``range`` there) with ``engine="python"``.
 
@@ -70,14 +70,13 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011, Sec. 3, Eq
 
 from __future__ import annotations
 
-import types
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
-from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
+from morphq.grid import neighbor_kernels as _kernels
 from morphq.grid.points import _check_points, check_box
 
 __all__ = [
@@ -87,243 +86,12 @@ __all__ = [
     "nearest_nodes",
 ]
 
-#: Slack of the rotated-coordinate exit test. The rounding error of the rotated coordinates
-#: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
-#: lets a scan run a little longer, never changes the result.
-_EXIT_SLACK = 1e-12
-
-
-def _scan_axis(
-    zs: NDArray[np.float64],
-    order: NDArray[np.int64],
-    k: int,
-    smax_a: NDArray[np.float64],
-    smax_b: NDArray[np.float64],
-    pmin_a: NDArray[np.float64],
-    pmin_b: NDArray[np.float64],
-    out: NDArray[np.int64],
-) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
-    """Fill columns 2k, 2k+1 of ``out`` (in place) for nodes sorted along axis k.
-
-    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``smax_a[p, c]``
-    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``smax_b`` the same for
-    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``pmin_a``/``pmin_b`` are the
-    minima over positions <= p. Returns None.
-    """
-    n, ndim = zs.shape
-    inf = np.inf
-    for p in prange(n):
-        zk = zs[p, k]
-        # ---- right along k: smallest u^k > 0 in the cone
-        best = -1
-        bu = inf
-        bd = inf
-        for s in range(p + 1, n):
-            uk = zs[s, k] - zk
-            if uk > bu:
-                break
-            if best == -1 and (s - p - 1) % 32 == 0:
-                stop = False
-                c = 0
-                for m in range(ndim):
-                    if m == k:
-                        continue
-                    if smax_a[s, c] < zk - zs[p, m] - _EXIT_SLACK:
-                        stop = True
-                    if smax_b[s, c] < zk + zs[p, m] - _EXIT_SLACK:
-                        stop = True
-                    c += 1
-                if stop:
-                    break
-            if uk <= 0.0:
-                continue
-            inside = True
-            for m in range(ndim):
-                if m != k and abs(zs[s, m] - zs[p, m]) > uk:
-                    inside = False
-                    break
-            if not inside:
-                continue
-            d = 0.0
-            for m in range(ndim):
-                um = zs[s, m] - zs[p, m]
-                d += um * um
-            q = order[s]
-            if uk < bu or d < bd or (d == bd and q < best):
-                best = q
-                bu = uk
-                bd = d
-        out[order[p], 2 * k + 1] = best
-        # ---- left along k: largest u^k < 0 in the cone
-        best = -1
-        bu = -inf
-        bd = inf
-        for s in range(p - 1, -1, -1):
-            uk = zs[s, k] - zk
-            if uk < bu:
-                break
-            if best == -1 and (p - 1 - s) % 32 == 0:
-                stop = False
-                c = 0
-                for m in range(ndim):
-                    if m == k:
-                        continue
-                    if pmin_a[s, c] > zk - zs[p, m] + _EXIT_SLACK:
-                        stop = True
-                    if pmin_b[s, c] > zk + zs[p, m] + _EXIT_SLACK:
-                        stop = True
-                    c += 1
-                if stop:
-                    break
-            if uk >= 0.0:
-                continue
-            inside = True
-            for m in range(ndim):
-                if m != k and abs(zs[s, m] - zs[p, m]) > -uk:
-                    inside = False
-                    break
-            if not inside:
-                continue
-            d = 0.0
-            for m in range(ndim):
-                um = zs[s, m] - zs[p, m]
-                d += um * um
-            q = order[s]
-            if uk > bu or d < bd or (d == bd and q < best):
-                best = q
-                bu = uk
-                bd = d
-        out[order[p], 2 * k] = best
-
-
-# The tie test above relies on the scan order: a candidate reaching the update has u^k equal to
-# bu or better (a worse one has ended the scan), so "uk < bu or d < bd or ..." is the
-# lexicographic (u^k, distance, index) comparison.
-
-
-def _cell_kernel(
-    zc: NDArray[np.float64],
-    idx: NDArray[np.int64],
-    cells: NDArray[np.int64],
-    start: NDArray[np.int64],
-    g: int,
-    origin: NDArray[np.float64],
-    width: NDArray[np.float64],
-    out: NDArray[np.int64],
-) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
-    """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
-
-    ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
-    last axis fastest); ``cells[s]`` its integer cell coordinates, cell c spanning
-    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
-    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``. For each node and direction the cells are visited layer by layer
-    along the axis (layer L: cell coordinate k shifted by L to that side), each layer restricted
-    on the other axes to the cells the cone can reach; the search ends when a layer cannot hold
-    a node as near as the best found (or leaves the grid). Every node examined is compared by
-    the full key (u^k along the side, squared distance, index), so the visiting order is
-    irrelevant to the result.
-    """
-    n, ndim = zc.shape
-    inf = np.inf
-    last = ndim - 1
-    for p in prange(n):
-        i = idx[p]
-        lo_c = np.empty(ndim, dtype=np.int64)
-        hi_c = np.empty(ndim, dtype=np.int64)
-        cur = np.empty(ndim, dtype=np.int64)
-        for k in range(ndim):
-            zk = zc[p, k]
-            for side in (-1, 1):
-                best = -1
-                ba = inf  # best distance along the side, |u^k|
-                bd = inf
-                layer = 0
-                while True:
-                    ck = cells[p, k] + side * layer
-                    if ck < 0 or ck >= g:
-                        break
-                    c_lo = origin[k] + ck * width[k]
-                    c_hi = origin[k] + (ck + 1) * width[k]
-                    if side > 0:
-                        amin = c_lo - zk
-                        amax = c_hi - zk
-                    else:
-                        amin = zk - c_hi
-                        amax = zk - c_lo
-                    if layer > 0 and amin - _EXIT_SLACK > ba:
-                        break
-                    t = min(amax, ba) + _EXIT_SLACK
-                    for m in range(ndim):
-                        if m == k:
-                            lo_c[m] = ck
-                            hi_c[m] = ck
-                        else:
-                            lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
-                            hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
-                            lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
-                            hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
-                        cur[m] = lo_c[m]
-                    while True:
-                        base = 0
-                        for m in range(last):
-                            base = base * g + cur[m]
-                        base = base * g
-                        for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
-                            uk = zc[s, k] - zk
-                            along = uk if side > 0 else -uk
-                            if not along > 0.0 or along > ba:
-                                continue
-                            inside = True
-                            for m in range(ndim):
-                                if m != k and abs(zc[s, m] - zc[p, m]) > along:
-                                    inside = False
-                                    break
-                            if not inside:
-                                continue
-                            d = 0.0
-                            for m in range(ndim):
-                                um = zc[s, m] - zc[p, m]
-                                d += um * um
-                            q = idx[s]
-                            if along < ba or d < bd or (d == bd and q < best):
-                                best = q
-                                ba = along
-                                bd = d
-                        # next cell row: odometer over axes 0..N-2 (the last axis is a span)
-                        m = last - 1
-                        while m >= 0:
-                            cur[m] += 1
-                            if cur[m] <= hi_c[m]:
-                                break
-                            cur[m] = lo_c[m]
-                            m -= 1
-                        if m < 0:
-                            break
-                    layer += 1
-                out[i, 2 * k + (1 if side > 0 else 0)] = best
-
-
 #: Target mean number of nodes per cell of the grid used by the "cells" algorithm.
 _NODES_PER_CELL = 1.0
 
 #: Below this many nodes the cell kernel runs on one thread: the table takes about a
 #: millisecond, and waking a thread team (on a machine shared with other work) costs more.
 _PARALLEL_MIN_NODES = 10_000
-
-
-def _renamed(fn: Any, name: str) -> Any:
-    """A copy of ``fn`` under another name: numba's on-disk cache is keyed by the function's
-    qualified name and source line, not by the compile options, so a serial and a parallel
-    build of one function would load each other's machine code."""
-    copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
-    copy.__qualname__ = name
-    copy.__doc__ = fn.__doc__
-    return copy
-
-
-_scan_axis_jit = njit(cache=True, parallel=True)(_scan_axis)
-_cell_kernel_jit = njit(cache=True, parallel=True)(_renamed(_cell_kernel, "_cell_kernel_parallel"))
-_cell_kernel_serial = njit(cache=True)(_cell_kernel)
 
 
 def _check_engine(engine: str, algorithm: str) -> None:
@@ -356,9 +124,11 @@ def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
     np.cumsum(np.bincount(cid, minlength=g**ndim), out=start[1:])
     out = np.full((n, 2 * ndim), -1, dtype=np.int64)
     if engine == "python":
-        kernel = _cell_kernel
+        kernel = _kernels.cell_kernel
+    elif n >= _PARALLEL_MIN_NODES:
+        kernel = _kernels.cell_kernel_jit
     else:
-        kernel = _cell_kernel_jit if n >= _PARALLEL_MIN_NODES else _cell_kernel_serial
+        kernel = _kernels.cell_kernel_serial
     kernel(
         np.ascontiguousarray(z[order]),
         order,
@@ -396,7 +166,7 @@ def find_duplicates(z: NDArray[np.float64]) -> NDArray[np.int64]:
 
 def _table_scan(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
     n, ndim = z.shape
-    kernel = _scan_axis_jit if engine == "numba" else _scan_axis
+    kernel = _kernels.scan_axis_jit if engine == "numba" else _kernels.scan_axis
     out = np.full((n, 2 * ndim), -1, dtype=np.int64)
     for k in range(ndim):
         order = np.argsort(z[:, k], kind="stable").astype(np.int64)

@@ -1,0 +1,319 @@
+"""The two search kernels of the directional-neighbour table, as plain Python and compiled.
+
+The definition, the floating-point conventions and the two algorithms are described in
+:mod:`morphq.grid.neighbors`, which calls these kernels. Every function here is plain Python
+(the ``engine="python"`` twin); :func:`_compiled` builds the numba versions from the same
+source, with the helpers they call compiled too, so the twin and the kernel cannot drift.
+
+The pieces: :func:`_consider` is the one cone test and key comparison of a candidate (used by
+both algorithms); :func:`_scan_side` is one direction of the sorted scan; :func:`_cell_span`
+and :func:`_search_layer` are one layer of the cell search, :func:`_cell_search` one direction.
+"""
+
+from __future__ import annotations
+
+import types
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+#: Slack of the rotated-coordinate exit test. The rounding error of the rotated coordinates
+#: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
+#: lets a scan run a little longer, never changes the result.
+_EXIT_SLACK = 1e-12
+
+
+def _consider(
+    z: NDArray[np.float64],
+    s: int,
+    p: int,
+    k: int,
+    along: float,
+    q: int,
+    best: int,
+    ba: float,
+    bd: float,
+) -> tuple[int, float, float]:  # pragma: no cover - run compiled by numba
+    """The best of (best, ba, bd) and candidate row ``s`` (node ``q``) for row ``p`` along axis k.
+
+    ``along`` is the candidate's displacement along the direction, ``u^k`` to the right and
+    ``-u^k`` to the left, with ``0 < along <= ba`` (the callers skip the others). The candidate
+    is kept when it lies in the cone (``|u^m| <= along`` on every other axis) and wins by the key
+    (``along``, squared distance summed in axis order, node index). Returns the new
+    (best, ba, bd).
+    """
+    ndim = z.shape[1]
+    for m in range(ndim):
+        if m != k and abs(z[s, m] - z[p, m]) > along:
+            return best, ba, bd
+    d = 0.0
+    for m in range(ndim):
+        um = z[s, m] - z[p, m]
+        d += um * um
+    if along < ba or d < bd or (d == bd and q < best):
+        return q, along, d
+    return best, ba, bd
+
+
+def _scan_side(
+    zs: NDArray[np.float64],
+    order: NDArray[np.int64],
+    k: int,
+    p: int,
+    side: int,
+    ext_a: NDArray[np.float64],
+    ext_b: NDArray[np.float64],
+) -> int:  # pragma: no cover - run compiled by numba
+    """Neighbour of sorted row ``p`` along axis k to the ``side`` (+1 right, -1 left), or -1.
+
+    The scan walks the rows sorted by coordinate k away from ``p``. To the right ``ext_a`` and
+    ``ext_b`` are the suffix maxima of the rotated coordinates ``zs[:, k] -/+ zs[:, m]``, to the
+    left their prefix minima; every 32 rows without a candidate the scan ends when no later row
+    can lie in the cone (the comparison multiplied by ``side``, which is exact).
+    """
+    n, ndim = zs.shape
+    zk = zs[p, k]
+    best = -1
+    ba = np.inf
+    bd = np.inf
+    end = n if side > 0 else -1
+    for s in range(p + side, end, side):
+        along = side * (zs[s, k] - zk)
+        if along > ba:
+            break
+        if best == -1 and (side * (s - p) - 1) % 32 == 0:
+            stop = False
+            c = 0
+            for m in range(ndim):
+                if m == k:
+                    continue
+                if side * ext_a[s, c] < side * (zk - zs[p, m]) - _EXIT_SLACK:
+                    stop = True
+                if side * ext_b[s, c] < side * (zk + zs[p, m]) - _EXIT_SLACK:
+                    stop = True
+                c += 1
+            if stop:
+                break
+        if along <= 0.0:
+            continue
+        best, ba, bd = _consider(zs, s, p, k, along, order[s], best, ba, bd)
+    return best
+
+
+# The key comparison in _consider relies on the scan order: a candidate reaching it has an
+# ``along`` equal to ``ba`` or better (a worse one has ended the scan), so "along < ba or d < bd
+# or ..." is the lexicographic (along, distance, index) comparison.
+
+
+def _scan_axis(
+    zs: NDArray[np.float64],
+    order: NDArray[np.int64],
+    k: int,
+    smax_a: NDArray[np.float64],
+    smax_b: NDArray[np.float64],
+    pmin_a: NDArray[np.float64],
+    pmin_b: NDArray[np.float64],
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill columns 2k, 2k+1 of ``out`` (in place) for nodes sorted along axis k.
+
+    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``smax_a[p, c]``
+    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``smax_b`` the same for
+    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``pmin_a``/``pmin_b`` are the
+    minima over positions <= p. Returns None.
+    """
+    n = zs.shape[0]
+    for p in prange(n):
+        out[order[p], 2 * k + 1] = _scan_side(zs, order, k, p, 1, smax_a, smax_b)
+        out[order[p], 2 * k] = _scan_side(zs, order, k, p, -1, pmin_a, pmin_b)
+
+
+def _cell_span(
+    zc: NDArray[np.float64],
+    p: int,
+    k: int,
+    ck: int,
+    t: float,
+    g: int,
+    origin: NDArray[np.float64],
+    width: NDArray[np.float64],
+    lo_c: NDArray[np.int64],
+    hi_c: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba
+    """Set ``lo_c``, ``hi_c`` to the cells of layer ``ck`` within ``t`` of row ``p`` off axis k."""
+    ndim = zc.shape[1]
+    for m in range(ndim):
+        if m == k:
+            lo_c[m] = ck
+            hi_c[m] = ck
+        else:
+            lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
+            hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
+            lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
+            hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
+
+
+def _search_layer(
+    zc: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    start: NDArray[np.int64],
+    g: int,
+    p: int,
+    k: int,
+    side: int,
+    lo_c: NDArray[np.int64],
+    hi_c: NDArray[np.int64],
+    cur: NDArray[np.int64],
+    best: int,
+    ba: float,
+    bd: float,
+) -> tuple[int, float, float]:  # pragma: no cover - run compiled by numba
+    """The best of (best, ba, bd) and the nodes of the cells ``lo_c`` to ``hi_c`` (inclusive).
+
+    The cells are visited row by row: an odometer over axes 0..N-2, the last axis a span of
+    rows ``start[...]`` (cells sorted by linear id, last axis fastest).
+    """
+    ndim = zc.shape[1]
+    last = ndim - 1
+    zk = zc[p, k]
+    for m in range(ndim):
+        cur[m] = lo_c[m]
+    while True:
+        base = 0
+        for m in range(last):
+            base = base * g + cur[m]
+        base = base * g
+        for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
+            along = side * (zc[s, k] - zk)
+            if not along > 0.0 or along > ba:
+                continue
+            best, ba, bd = _consider(zc, s, p, k, along, idx[s], best, ba, bd)
+        m = last - 1
+        while m >= 0:
+            cur[m] += 1
+            if cur[m] <= hi_c[m]:
+                break
+            cur[m] = lo_c[m]
+            m -= 1
+        if m < 0:
+            return best, ba, bd
+
+
+def _cell_search(
+    zc: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    cells: NDArray[np.int64],
+    start: NDArray[np.int64],
+    g: int,
+    origin: NDArray[np.float64],
+    width: NDArray[np.float64],
+    p: int,
+    k: int,
+    side: int,
+    lo_c: NDArray[np.int64],
+    hi_c: NDArray[np.int64],
+    cur: NDArray[np.int64],
+) -> int:  # pragma: no cover - run compiled by numba
+    """Neighbour of row ``p`` along axis k to the ``side`` (+1 right, -1 left), or -1.
+
+    Layer L holds the cells whose coordinate k is shifted by L to the side; each is restricted
+    on the other axes to the cells the cone can reach with ``along`` below the best so far, and
+    the search ends when a layer cannot hold a node as near as the best (or leaves the grid).
+    ``lo_c``, ``hi_c`` and ``cur`` are (N,) int64 work arrays.
+    """
+    zk = zc[p, k]
+    best = -1
+    ba = np.inf  # best distance along the side, |u^k|
+    bd = np.inf
+    layer = 0
+    while True:
+        ck = cells[p, k] + side * layer
+        if ck < 0 or ck >= g:
+            return best
+        c_lo = origin[k] + ck * width[k]
+        c_hi = origin[k] + (ck + 1) * width[k]
+        amin = c_lo - zk if side > 0 else zk - c_hi
+        amax = c_hi - zk if side > 0 else zk - c_lo
+        if layer > 0 and amin - _EXIT_SLACK > ba:
+            return best
+        t = min(amax, ba) + _EXIT_SLACK
+        _cell_span(zc, p, k, ck, t, g, origin, width, lo_c, hi_c)
+        best, ba, bd = _search_layer(zc, idx, start, g, p, k, side, lo_c, hi_c, cur, best, ba, bd)
+        layer += 1
+
+
+def _cell_kernel(
+    zc: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    cells: NDArray[np.int64],
+    start: NDArray[np.int64],
+    g: int,
+    origin: NDArray[np.float64],
+    width: NDArray[np.float64],
+    out: NDArray[np.int64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
+    """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
+
+    ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
+    last axis fastest); ``cells[s]`` its integer cell coordinates, cell c spanning
+    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
+    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``. Every node examined
+    is compared by the full key (along, squared distance, index), so the visiting order of
+    :func:`_cell_search` is irrelevant to the result.
+    """
+    n, ndim = zc.shape
+    for p in prange(n):
+        lo_c = np.empty(ndim, dtype=np.int64)
+        hi_c = np.empty(ndim, dtype=np.int64)
+        cur = np.empty(ndim, dtype=np.int64)
+        for k in range(ndim):
+            for side in (-1, 1):
+                out[idx[p], 2 * k + (1 if side > 0 else 0)] = _cell_search(
+                    zc, idx, cells, start, g, origin, width, p, k, side, lo_c, hi_c, cur
+                )
+
+
+# --------------------------------------------------------------------------- compiled builds
+
+#: The helpers the kernels call, compiled into the namespace of the compiled kernels.
+_HELPERS = (_consider, _scan_side, _cell_span, _search_layer, _cell_search)
+
+
+def _rebind(fn: Any, name: str, namespace: dict[str, Any]) -> Any:
+    """A copy of ``fn`` named ``name`` whose globals are ``namespace``.
+
+    The name matters: numba's on-disk cache is keyed by the function's qualified name and
+    source line, not by the compile options, so a serial and a parallel build of one function
+    need different names or they would load each other's machine code.
+    """
+    copy = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = name
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
+def _compiled_namespace() -> dict[str, Any]:
+    """This module's globals with every helper replaced by its compiled build."""
+    namespace = dict(globals())
+    for helper in _HELPERS:
+        namespace[helper.__name__] = njit(inline="always")(
+            _rebind(helper, helper.__name__, namespace)
+        )
+    return namespace
+
+
+_JIT_NAMESPACE = _compiled_namespace()
+
+
+def _compiled(fn: Any, name: str, **options: Any) -> Any:
+    """The numba build of kernel ``fn`` under ``name``, calling the compiled helpers."""
+    return njit(cache=True, **options)(_rebind(fn, name, _JIT_NAMESPACE))
+
+
+scan_axis_jit = _compiled(_scan_axis, "_scan_axis", parallel=True)
+cell_kernel_jit = _compiled(_cell_kernel, "_cell_kernel_parallel", parallel=True)
+cell_kernel_serial = _compiled(_cell_kernel, "_cell_kernel")
+scan_axis = _scan_axis
+cell_kernel = _cell_kernel
