@@ -1,0 +1,201 @@
+"""The numba kernels of Q-learning: episodes, greedy policies, greedy rollouts and the Monte
+Carlo count of successes (conventions: :mod:`morphq.learn.qlearning`, which wraps them).
+
+Each kernel has a plain-Python twin in :mod:`morphq.learn.qlearning_python`, tested equal.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from morphq.learn.qlearning_python import draw_index
+
+#: The uniform index in [0, k) (:mod:`morphq.learn.qlearning`), compiled from its one definition.
+_draw = numba.njit(cache=True, nogil=True)(draw_index)
+
+
+@numba.njit(cache=True, nogil=True)
+def _greedy(q: NDArray, noted: NDArray, s: int) -> int:  # pragma: no cover - compiled
+    best = -1
+    best_q = -np.inf
+    for a in range(q.shape[1]):
+        if not noted[s, a] and (best < 0 or q[s, a] > best_q):
+            best = a
+            best_q = q[s, a]
+    return best
+
+
+@numba.njit(cache=True, nogil=True)
+def _choose(
+    q: NDArray, noted: NDArray, neighbors: NDArray, s: int, epsilon: float, rng: np.random.Generator
+) -> int:  # pragma: no cover - compiled
+    n_act = q.shape[1]
+    while True:
+        if epsilon >= 1.0:
+            explore = True
+        elif epsilon <= 0.0:
+            explore = False
+        else:
+            explore = rng.random() < epsilon
+        if explore:
+            k = 0
+            for b in range(n_act):
+                if not noted[s, b]:
+                    k += 1
+            if k == 0:
+                return -1
+            j = _draw(rng, k)
+            a = -1
+            for b in range(n_act):
+                if not noted[s, b]:
+                    if j == 0:
+                        a = b
+                        break
+                    j -= 1
+        else:
+            a = _greedy(q, noted, s)
+            if a < 0:
+                return -1
+        if neighbors[s, a] >= 0:
+            return a
+        noted[s, a] = True  # a boundary: note it, take no step, choose again
+
+
+@numba.njit(cache=True, nogil=True)
+def _run_episodes(
+    q: NDArray,
+    noted: NDArray,
+    neighbors: NDArray,
+    rewards: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    episodes: int,
+    learning_rate: float,
+    discount: float,
+    epsilon: float,
+    max_steps: int,
+    rng: np.random.Generator,
+) -> int:  # pragma: no cover - compiled
+    n_act = q.shape[1]
+    updates = 0
+    for _ in range(episodes):
+        s = starts[_draw(rng, starts.shape[0])]
+        for _step in range(max_steps):
+            a = _choose(q, noted, neighbors, s, epsilon, rng)
+            if a < 0:
+                break
+            s2 = neighbors[s, a]
+            if goal[s2]:
+                target = rewards[s, a]
+            else:
+                m = -np.inf
+                for b in range(n_act):
+                    if neighbors[s2, b] >= 0 and q[s2, b] > m:
+                        m = q[s2, b]
+                if m == -np.inf:
+                    m = 0.0
+                target = rewards[s, a] + discount * m
+            q[s, a] += learning_rate * (target - q[s, a])
+            updates += 1
+            s = s2
+            if goal[s]:
+                break
+    return updates
+
+
+@numba.njit(cache=True, nogil=True)
+def _greedy_policy(q: NDArray, noted: NDArray) -> NDArray:  # pragma: no cover - compiled
+    out = np.empty(q.shape[0], dtype=np.int64)
+    for s in range(q.shape[0]):
+        out[s] = _greedy(q, noted, s)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _rollout(
+    q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, s: int, max_steps: int
+) -> tuple[int, int, int]:  # pragma: no cover - compiled
+    if goal[s]:
+        return 1, 0, s
+    for step in range(max_steps):
+        a = _greedy(q, noted, s)
+        if a < 0:
+            return -2, step, s
+        s2 = neighbors[s, a]
+        if s2 < 0:
+            return -1, step, s
+        s = s2
+        if goal[s]:
+            return 1, step + 1, s
+    return 0, max_steps, s
+
+
+@numba.njit(cache=True, nogil=True)
+def _rollout_outcomes(
+    q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, starts: NDArray, max_steps: int
+) -> tuple[NDArray, NDArray, NDArray]:  # pragma: no cover - compiled
+    m = starts.shape[0]
+    outcome = np.empty(m, dtype=np.int64)
+    steps = np.empty(m, dtype=np.int64)
+    end = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        o, k, e = _rollout(q, noted, neighbors, goal, starts[i], max_steps)
+        outcome[i] = o
+        steps[i] = k
+        end[i] = e
+    return outcome, steps, end
+
+
+@numba.njit(cache=True, nogil=True)
+def _policy_successes(
+    policy: NDArray,
+    neighbors: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    rollouts: int,
+    max_steps: int,
+    rng: np.random.Generator,
+) -> int:  # pragma: no cover - compiled
+    # Greedy rollouts of a fixed policy. A rollout that comes back to a node it has visited is
+    # in a cycle without a pseudogoal (the policy is deterministic), so it would only end at
+    # the step limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
+    stamp = np.full(policy.shape[0], -1, dtype=np.int64)
+    wins = 0
+    for i in range(rollouts):
+        s = starts[_draw(rng, starts.shape[0])]
+        if goal[s]:
+            wins += 1
+            continue
+        for _step in range(max_steps):
+            stamp[s] = i
+            a = policy[s]
+            if a < 0:
+                break
+            s2 = neighbors[s, a]
+            if s2 < 0:
+                break
+            s = s2
+            if goal[s]:
+                wins += 1
+                break
+            if stamp[s] == i:
+                break
+    return wins
+
+
+@numba.njit(cache=True, nogil=True)
+def _monte_carlo_successes(
+    q: NDArray,
+    noted: NDArray,
+    neighbors: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    rollouts: int,
+    max_steps: int,
+    rng: np.random.Generator,
+) -> int:  # pragma: no cover - compiled
+    return _policy_successes(
+        _greedy_policy(q, noted), neighbors, goal, starts, rollouts, max_steps, rng
+    )
