@@ -32,6 +32,7 @@ import numpy as np
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, config_to_dict
 from morphq.experiment.rundir import atomic_write, json_safe, summary_dict, write_run
+from morphq.learn.records import ExperimentResult
 
 __all__ = [
     "StudyResult",
@@ -232,13 +233,17 @@ def _isnan(v: Any) -> bool:
     return isinstance(v, float) and math.isnan(v)
 
 
-def aggregate(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def aggregate(results: Sequence[dict[str, Any] | ExperimentResult[Any]]) -> dict[str, Any]:
     """Median and spread over runs of every figure in :data:`LEVEL_FIGURES` and :data:`RUN_FIGURES`.
 
-    A level that some runs did not reach, or a first-success episode that never came, counts
-    as missing (``missing`` in its entry) rather than as a number. Runs that failed (see
-    :func:`run_one`) are left out of every figure and listed under ``failed``.
+    A run is its summary (summary.json's content, as :func:`run_one` returns it) or its
+    :class:`~morphq.learn.records.ExperimentResult`, in memory or loaded from its directory
+    (:func:`morphq.experiment.results.load_result`). A level that some runs did not reach, or a
+    first-success episode that never came, counts as missing (``missing`` in its entry) rather
+    than as a number. Runs that failed (see :func:`run_one`) are left out of every figure and
+    listed under ``failed``.
     """
+    summaries = [summary_dict(s) if isinstance(s, ExperimentResult) else s for s in results]
     failed = [{"seed": s.get("seed"), "error": s["failed"]} for s in summaries if "failed" in s]
     summaries = [s for s in summaries if "failed" not in s]
     n_levels = max((len(s["levels"]) for s in summaries), default=0)
