@@ -40,6 +40,7 @@ _EXPORTS: dict[str, str] = {
     # configurations, run directories, any objective, tuning (morphq.experiment)
     "load_config": "morphq.experiment.config",
     "load_run": "morphq.experiment.rundir",
+    "load_result": "morphq.experiment.results",
     "write_run": "morphq.experiment.rundir",
     "learn_objective": "morphq.experiment.objective",
     "tune_nodes": "morphq.experiment.tuning",
@@ -61,6 +62,7 @@ __all__ = [
     "learn",
     "learn_objective",
     "load_config",
+    "load_result",
     "load_run",
     "make_model",
     "nearest_nodes",
@@ -77,6 +79,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
     from morphq.experiment.objective import learn_objective
+    from morphq.experiment.results import load_result
     from morphq.experiment.rundir import load_run, write_run
     from morphq.experiment.tuning import tune_nodes
     from morphq.grid.neighbors import directional_neighbors, nearest_nodes

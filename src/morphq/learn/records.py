@@ -2,8 +2,8 @@
 the observer protocol that receives them (:func:`morphq.learn.learn`).
 
 ``ExperimentResult`` is the one result type of a run: :func:`morphq.learn.learn` and
-:func:`morphq.airfoil.run_experiment` return it, :func:`morphq.experiment.rundir.load_run` reads
-it back from a run directory, and plots and studies take it. Its ``config`` is whatever
+:func:`morphq.airfoil.run_experiment` return it, :func:`morphq.experiment.results.load_result`
+reads it back from a run directory (equal fields and arrays), and studies take it. Its ``config`` is whatever
 configuration the run was given (an :class:`~morphq.experiment.config.ExperimentConfig` for the
 airfoil, a :class:`~morphq.learn.config.LearnerConfig` for the generic learner).
 """
