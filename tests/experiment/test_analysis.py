@@ -45,7 +45,9 @@ def _run(seed: int, e2e: float | None, episodes: list[int], reasons: list[str]) 
 )
 def test_spread_is_median_min_max(values: list[float], digits: int) -> None:
     text = spread([*values, None, float("nan")], digits)
-    med, lo, hi = (f"{x:.{digits}f}" for x in (np.median(values), min(values), max(values)))
+    s, m = sorted(values), len(values) // 2
+    median = s[m] if len(s) % 2 else (s[m - 1] + s[m]) / 2
+    med, lo, hi = (f"{x:.{digits}f}" for x in (median, min(values), max(values)))
     assert text == (med if lo == hi else f"{med} [{lo}, {hi}]")
 
 

@@ -6,8 +6,8 @@ The definition, the floating-point conventions and the two algorithms are descri
 source, with the helpers they call compiled too, so the twin and the kernel cannot drift.
 
 The pieces: :func:`_consider` is the one cone test and key comparison of a candidate (used by
-both algorithms); :func:`_scan_side` is one direction of the sorted scan; :func:`_cell_span`
-and :func:`_search_layer` are one layer of the cell search, :func:`_cell_search` one direction.
+both algorithms); :func:`_scan_side` is one direction of the sorted scan, :func:`_cell_search`
+one direction of the cell search.
 """
 
 from __future__ import annotations
@@ -130,77 +130,6 @@ def _scan_axis(
         out[order[p], 2 * k] = _scan_side(zs, order, k, p, -1, pmin_a, pmin_b)
 
 
-def _cell_span(
-    zc: NDArray[np.float64],
-    p: int,
-    k: int,
-    ck: int,
-    t: float,
-    g: int,
-    origin: NDArray[np.float64],
-    width: NDArray[np.float64],
-    lo_c: NDArray[np.int64],
-    hi_c: NDArray[np.int64],
-) -> None:  # pragma: no cover - run compiled by numba
-    """Set ``lo_c``, ``hi_c`` to the cells of layer ``ck`` within ``t`` of row ``p`` off axis k."""
-    ndim = zc.shape[1]
-    for m in range(ndim):
-        if m == k:
-            lo_c[m] = ck
-            hi_c[m] = ck
-        else:
-            lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
-            hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
-            lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
-            hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
-
-
-def _search_layer(
-    zc: NDArray[np.float64],
-    idx: NDArray[np.int64],
-    start: NDArray[np.int64],
-    g: int,
-    p: int,
-    k: int,
-    side: int,
-    lo_c: NDArray[np.int64],
-    hi_c: NDArray[np.int64],
-    cur: NDArray[np.int64],
-    best: int,
-    ba: float,
-    bd: float,
-) -> tuple[int, float, float]:  # pragma: no cover - run compiled by numba
-    """The best of (best, ba, bd) and the nodes of the cells ``lo_c`` to ``hi_c`` (inclusive).
-
-    The cells are visited row by row: an odometer over axes 0..N-2, the last axis a span of
-    rows ``start[...]`` (cells sorted by linear id, last axis fastest).
-    """
-    ndim = zc.shape[1]
-    last = ndim - 1
-    zk = zc[p, k]
-    for m in range(ndim):
-        cur[m] = lo_c[m]
-    while True:
-        base = 0
-        for m in range(last):
-            base = base * g + cur[m]
-        base = base * g
-        for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
-            along = side * (zc[s, k] - zk)
-            if not along > 0.0 or along > ba:
-                continue
-            best, ba, bd = _consider(zc, s, p, k, along, idx[s], best, ba, bd)
-        m = last - 1
-        while m >= 0:
-            cur[m] += 1
-            if cur[m] <= hi_c[m]:
-                break
-            cur[m] = lo_c[m]
-            m -= 1
-        if m < 0:
-            return best, ba, bd
-
-
 def _cell_search(
     zc: NDArray[np.float64],
     idx: NDArray[np.int64],
@@ -223,6 +152,8 @@ def _cell_search(
     the search ends when a layer cannot hold a node as near as the best (or leaves the grid).
     ``lo_c``, ``hi_c`` and ``cur`` are (N,) int64 work arrays.
     """
+    ndim = zc.shape[1]
+    last = ndim - 1
     zk = zc[p, k]
     best = -1
     ba = np.inf  # best distance along the side, |u^k|
@@ -239,8 +170,35 @@ def _cell_search(
         if layer > 0 and amin - _EXIT_SLACK > ba:
             return best
         t = min(amax, ba) + _EXIT_SLACK
-        _cell_span(zc, p, k, ck, t, g, origin, width, lo_c, hi_c)
-        best, ba, bd = _search_layer(zc, idx, start, g, p, k, side, lo_c, hi_c, cur, best, ba, bd)
+        for m in range(ndim):  # the cells of the layer the cone can reach
+            if m == k:
+                lo_c[m] = ck
+                hi_c[m] = ck
+            else:
+                lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
+                hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
+                lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
+                hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
+            cur[m] = lo_c[m]
+        while True:  # cell rows: an odometer over axes 0..N-2, the last axis a span of rows
+            base = 0
+            for m in range(last):
+                base = base * g + cur[m]
+            base = base * g
+            for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
+                along = side * (zc[s, k] - zk)
+                if not along > 0.0 or along > ba:
+                    continue
+                best, ba, bd = _consider(zc, s, p, k, along, idx[s], best, ba, bd)
+            m = last - 1
+            while m >= 0:
+                cur[m] += 1
+                if cur[m] <= hi_c[m]:
+                    break
+                cur[m] = lo_c[m]
+                m -= 1
+            if m < 0:
+                break
         layer += 1
 
 
@@ -278,7 +236,7 @@ def _cell_kernel(
 # --------------------------------------------------------------------------- compiled builds
 
 #: The helpers the kernels call, compiled into the namespace of the compiled kernels.
-_HELPERS = (_consider, _scan_side, _cell_span, _search_layer, _cell_search)
+_HELPERS = (_consider, _scan_side, _cell_search)
 
 
 def _rebind(fn: Any, name: str, namespace: dict[str, Any]) -> Any:
