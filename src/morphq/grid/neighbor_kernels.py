@@ -31,12 +31,12 @@ def _consider(
     p: int,
     k: int,
     along: float,
-    q: int,
+    ids: NDArray[np.int64],
     best: int,
     ba: float,
     bd: float,
 ) -> tuple[int, float, float]:  # pragma: no cover - run compiled by numba
-    """The best of (best, ba, bd) and candidate row ``s`` (node ``q``) for row ``p`` along axis k.
+    """The best of (best, ba, bd) and candidate row ``s`` (node ``ids[s]``) for row ``p`` on axis k.
 
     ``along`` is the candidate's displacement along the direction, ``u^k`` to the right and
     ``-u^k`` to the left, with ``0 < along <= ba`` (the callers skip the others). The candidate
@@ -52,6 +52,7 @@ def _consider(
     for m in range(ndim):
         um = z[s, m] - z[p, m]
         d += um * um
+    q = ids[s]
     if along < ba or d < bd or (d == bd and q < best):
         return q, along, d
     return best, ba, bd
@@ -80,7 +81,8 @@ def _scan_side(
     bd = np.inf
     end = n if side > 0 else -1
     for s in range(p + side, end, side):
-        along = side * (zs[s, k] - zk)
+        uk = zs[s, k] - zk
+        along = uk if side > 0 else -uk
         if along > ba:
             break
         if best == -1 and (side * (s - p) - 1) % 32 == 0:
@@ -98,7 +100,7 @@ def _scan_side(
                 break
         if along <= 0.0:
             continue
-        best, ba, bd = _consider(zs, s, p, k, along, order[s], best, ba, bd)
+        best, ba, bd = _consider(zs, s, p, k, along, order, best, ba, bd)
     return best
 
 
@@ -186,10 +188,11 @@ def _cell_search(
                 base = base * g + cur[m]
             base = base * g
             for s in range(start[base + lo_c[last]], start[base + hi_c[last] + 1]):
-                along = side * (zc[s, k] - zk)
+                uk = zc[s, k] - zk
+                along = uk if side > 0 else -uk
                 if not along > 0.0 or along > ba:
                     continue
-                best, ba, bd = _consider(zc, s, p, k, along, idx[s], best, ba, bd)
+                best, ba, bd = _consider(zc, s, p, k, along, idx, best, ba, bd)
             m = last - 1
             while m >= 0:
                 cur[m] += 1
