@@ -30,7 +30,7 @@ from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 __all__ = ["load_result", "result_from_run"]
 
 #: LevelResult fields that come from level_<j>.npz (the rest come from summary.json).
-_LEVEL_ARRAYS = ("region", "nodes", "values", "neighbors", "q", "goal", "noted")
+_LEVEL_ARRAYS = ("region", "nodes", "values", "neighbors", "q", "goal", "noted", "added_round")
 #: Fields that may be None in memory (all other float fields stored as null are NaN).
 _OPTIONAL = frozenset({"first_success_episode"})
 
@@ -41,7 +41,7 @@ def _field_value(name: str, kind: str, stored: Mapping[str, Any], where: str) ->
         raise ValueError(f"{where} lacks the field {name!r}: not a run directory of this morphq")
     value = stored[name]
     if value is None:
-        if name in _OPTIONAL:
+        if name in _OPTIONAL or kind.endswith("| None"):
             return None
         if kind == "float":
             return math.nan
@@ -84,6 +84,8 @@ def _level(data: LevelData, history: Mapping[str, np.ndarray], path: Path) -> Le
             values[f.name] = _history(history, data.level)
         elif f.name == "level":
             values[f.name] = int(data.level)
+        elif f.name not in data.info and f.default is not dataclasses.MISSING:
+            continue  # a figure added after the run was written keeps its default
         else:
             values[f.name] = _field_value(f.name, str(f.type), data.info, where)
     return LevelResult(**values)
