@@ -63,15 +63,35 @@ def _worker_init(parent: int) -> None:
 
 
 def terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
-    """Cancel the pending tasks of ``pool`` and kill its worker processes now."""
+    """Cancel the pending tasks of ``pool`` and kill its worker processes now.
+
+    The pool's manager thread, finding its workers killed, may try to fail futures that the
+    shutdown has just cancelled; CPython 3.11 then raises ``InvalidStateError`` in that thread
+    and prints its traceback. That error is expected here and is kept off stderr while the
+    thread winds down.
+    """
     processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.kill()
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.join(5)
+    manager = getattr(pool, "_executor_manager_thread", None)
+    previous = threading.excepthook
+
+    def quiet(args: threading.ExceptHookArgs) -> None:
+        if args.thread is manager and isinstance(args.exc_value, cf.InvalidStateError):
+            return
+        previous(args)
+
+    threading.excepthook = quiet
+    try:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.kill()
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.join(5)
+        if isinstance(manager, threading.Thread):
+            manager.join(5)
+    finally:
+        threading.excepthook = previous
 
 
 @contextlib.contextmanager
