@@ -77,7 +77,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
 from morphq.grid import neighbor_kernels as _kernels
-from morphq.grid.points import _check_points, check_box
+from morphq.grid.box import _check_points, check_box
 
 __all__ = [
     "boundary_counts",

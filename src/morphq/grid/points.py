@@ -61,7 +61,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq._validate import check_finite_array, check_int
+from morphq._validate import check_int
+from morphq.grid.box import MAX_NDIM, check_box, denormalize, normalize
+from morphq.grid.lattice import lattice_counts, lattice_nodes
 
 __all__ = [
     "METHODS",
@@ -81,80 +83,7 @@ Method = Literal["halton", "scrambled_halton", "sobol", "random", "lattice"]
 #: The generator names accepted by :func:`sample_nodes`.
 METHODS: tuple[str, ...] = ("halton", "scrambled_halton", "sobol", "random", "lattice")
 
-#: Largest dimension accepted (scipy's Halton has bases for far more; this is a sanity bound).
-MAX_NDIM = 64
-
-
-# --------------------------------------------------------------------------- validation
-
-
-def check_box(
-    lower: ArrayLike,
-    upper: ArrayLike,
-    ndim: int | None = None,
-    *,
-    names: tuple[str, str] = ("lower", "upper"),
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Validate a box ``[lower, upper]`` of R^N and return both bounds as float64 (N,) arrays.
-
-    Parameters
-    ----------
-    lower, upper : array_like, shape (N,)
-        Bounds of the box; a scalar is taken as a 1-D box.
-    ndim : int, optional
-        Required N (for instance the number of columns of a point array).
-    names : (str, str)
-        Parameter names used in error messages.
-
-    Raises
-    ------
-    ValueError
-        If the bounds are not finite, have different or wrong lengths, or ``lower >= upper`` on
-        some axis.
-    """
-    lo = np.atleast_1d(check_finite_array(names[0], lower))
-    hi = np.atleast_1d(check_finite_array(names[1], upper))
-    if lo.ndim != 1 or hi.ndim != 1:
-        raise ValueError(
-            f"{names[0]} and {names[1]} must be 1-D arrays, got shapes {lo.shape} and {hi.shape}"
-        )
-    if lo.size == 0:
-        raise ValueError(f"{names[0]} must have at least one axis, got an empty array")
-    if lo.shape != hi.shape:
-        raise ValueError(
-            f"{names[0]} and {names[1]} must have the same length, got {lo.size} and {hi.size}"
-        )
-    if ndim is not None and lo.size != ndim:
-        raise ValueError(
-            f"{names[0]} and {names[1]} must have one value per axis ({ndim}), got {lo.size}"
-        )
-    if lo.size > MAX_NDIM:
-        raise ValueError(f"the box must have at most {MAX_NDIM} axes, got {lo.size}")
-    bad = np.flatnonzero(~(lo < hi))
-    if bad.size:
-        k = int(bad[0])
-        raise ValueError(
-            f"{names[0]} must be below {names[1]} on every axis, got "
-            f"{names[0]}[{k}] = {lo[k]:g} >= {names[1]}[{k}] = {hi[k]:g}"
-        )
-    extent = hi - lo
-    if not np.all(np.isfinite(extent)):
-        raise ValueError(f"the box [{names[0]}, {names[1]}] is too large: its extent overflows")
-    return lo, hi
-
-
-def _check_points(name: str, points: ArrayLike, ndim: int | None = None) -> NDArray[np.float64]:
-    """Validate an (n, N) point array (a 1-D array is taken as n points of a 1-D box)."""
-    arr = check_finite_array(name, points)
-    if arr.ndim == 1 and ndim in (None, 1):
-        arr = arr[:, None]
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be an (n, N) array, got shape {arr.shape}")
-    if ndim is not None and arr.shape[1] != ndim:
-        raise ValueError(
-            f"{name} must have one column per axis of the box ({ndim}), got {arr.shape[1]}"
-        )
-    return arr
+# --------------------------------------------------------------------------- generators
 
 
 def _as_seed(seed: Any) -> int | np.random.Generator | None:
@@ -166,98 +95,6 @@ def _as_seed(seed: Any) -> int | np.random.Generator | None:
             f"({type(seed).__name__})"
         )
     return check_int("seed", seed, 0, None)
-
-
-# --------------------------------------------------------------------------- scaling
-
-
-def normalize(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
-    """Map points of the box ``[lower, upper]`` to the unit cube: ``(x - lower) / (upper - lower)``.
-
-    This is the normalisation of METHOD.md section 4 (coordinates scaled by the domain's
-    extents). It is computed in exactly this order, once, by every function that compares
-    normalised coordinates, so that exact ties stay exact.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, N)
-    lower, upper : array_like, shape (N,)
-
-    Returns
-    -------
-    ndarray, shape (n, N), float64
-    """
-    lo, hi = check_box(lower, upper)
-    x = _check_points("points", points, lo.size)
-    return (x - lo) / (hi - lo)
-
-
-def denormalize(unit: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
-    """Map unit-cube points into the box: ``lower + u * (upper - lower)``, clipped to the box.
-
-    The clip only removes rounding: for u in [0, 1], ``lower + u * (upper - lower)`` can exceed
-    ``upper`` by one unit in the last place. ``normalize(denormalize(u))`` equals u to within a
-    few ulps (it is not exact in floating point).
-    """
-    lo, hi = check_box(lower, upper)
-    u = _check_points("unit", unit, lo.size)
-    return np.clip(lo + u * (hi - lo), lo, hi)
-
-
-# --------------------------------------------------------------------------- generators
-
-
-def lattice_counts(n: int, lower: ArrayLike, upper: ArrayLike) -> tuple[int, ...]:
-    """Nodes per axis of the regular lattice closest to ``n`` nodes in the box.
-
-    The spacing is proportional to the box's extents (equal in normalised coordinates), so every
-    axis gets the same count m >= 2, and the lattice has m**N nodes. m is the integer, among
-    ``floor(n**(1/N))`` and ``ceil(n**(1/N))`` (and at least 2), whose m**N is closest to n; a
-    tie goes to the larger m.
-
-    Examples: n = 181 in 2-D gives m = 13 (169 nodes; 14**2 = 196 is farther), n = 2003 in 2-D
-    gives m = 45 (2025 nodes), n = 20000 in 4-D gives m = 12 (20736 nodes).
-
-    Returns
-    -------
-    tuple of int, length N
-        The count along each axis (all equal).
-    """
-    lo, _hi = check_box(lower, upper)
-    n = check_int("n", n, 2, None)
-    ndim = lo.size
-    root = n ** (1.0 / ndim)
-    best: tuple[int, int] | None = None  # (|m**N - n|, -m)
-    for m in {max(2, math.floor(root) + d) for d in (-1, 0, 1, 2)}:
-        key = (abs(m**ndim - n), -m)
-        if best is None or key < best:
-            best = key
-    assert best is not None
-    return (-best[1],) * ndim
-
-
-def lattice_nodes(counts: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
-    """The regular lattice with ``counts[k]`` equally spaced nodes along axis k, faces included.
-
-    Node coordinates along axis k are ``lower_k + i * (upper_k - lower_k) / (counts[k] - 1)``,
-    i = 0..counts[k]-1 (the last one is exactly ``upper_k``). Rows are in C order: the last axis
-    varies fastest.
-
-    Returns
-    -------
-    ndarray, shape (prod(counts), N)
-    """
-    lo, hi = check_box(lower, upper)
-    c = np.atleast_1d(np.asarray(counts))
-    if c.shape != lo.shape:
-        raise ValueError(f"counts must have one entry per axis ({lo.size}), got shape {c.shape}")
-    ms = [check_int(f"counts[{k}]", v, 2, None) for k, v in enumerate(c.tolist())]
-    axes = [
-        np.concatenate([lo[k] + np.arange(m - 1) * ((hi[k] - lo[k]) / (m - 1)), [hi[k]]])
-        for k, m in enumerate(ms)
-    ]
-    grids = np.meshgrid(*axes, indexing="ij")
-    return np.stack([g.ravel() for g in grids], axis=1)
 
 
 def unit_nodes(

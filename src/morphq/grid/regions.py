@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
-from morphq.grid.points import _check_points, check_box
+from morphq.grid.box import _check_points, check_box
 
 __all__ = ["equivalent_full_domain_nodes", "node_spacing", "region_around"]
 
