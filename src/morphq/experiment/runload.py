@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from morphq.experiment.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.config import ExperimentConfig, config_from_dict
 from morphq.experiment.runsummary import HISTORY_NAME, LEVEL_ARRAYS, SUMMARY_NAME, level_name
+from morphq.learn.controller import greedy_policy, value_function
 
 __all__ = ["LevelData", "RunData", "load_run", "read_history"]
 
@@ -51,22 +52,20 @@ class LevelData:
         """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
 
         NaN where every move is noted. The stored Q rows of pseudogoals are returned as stored
-        (they are terminal and never updated; METHOD.md section 5).
+        (they are terminal and never updated; METHOD.md section 5). The learner's
+        :func:`morphq.learn.controller.value_function`.
         """
-        q = np.where(self.noted, -np.inf, self.q)
-        v = q.max(axis=1)
-        return np.where(np.isfinite(v), v, np.nan)
+        return value_function(self.q, self.noted)
 
     def greedy_action(self) -> NDArray[np.int64]:
         """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
 
         The same rule as the learning core's greedy policy (lowest index on ties): a move into
         a boundary that was never tried while learning is not noted and can be greedy; such a
-        greedy rollout fails there (:meth:`greedy_into_boundary`).
+        greedy rollout fails there (:meth:`greedy_into_boundary`). The learner's
+        :func:`morphq.learn.controller.greedy_policy`.
         """
-        q = np.where(self.noted, -np.inf, self.q)
-        action = np.argmax(q, axis=1).astype(np.int64)
-        return np.where((~self.noted).any(axis=1), action, -1)
+        return greedy_policy(self.q, self.noted)
 
     def greedy_into_boundary(self) -> NDArray[np.bool_]:
         """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""

@@ -57,7 +57,7 @@ from morphq.learn.level import (
     snapshot,
 )
 from morphq.learn.objective import Objective, check_objective
-from morphq.learn.qlearning import run_episodes
+from morphq.learn.qlearning import run_level_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
@@ -115,20 +115,7 @@ def _run_level(
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
         batch = min(st.pause_every, lc.episodes - work.episodes)
-        work.q_updates += run_episodes(
-            work.q,
-            work.noted,
-            mdp.neighbors,
-            mdp.rewards,
-            mdp.goal,
-            mdp.nongoal,
-            batch,
-            lc.learning_rate,
-            lc.discount,
-            lc.epsilon,
-            lc.max_steps,
-            run.rng,
-        )
+        work.q_updates += run_level_episodes(work.q, work.noted, mdp, lc, batch, run.rng)
         work.episodes += batch
         record = pause(work, mdp, config, run.rng)
         work.wall_time_s = base_wall + time.perf_counter() - t_level

@@ -46,6 +46,8 @@ Introduction*, 1998, Sec. 6.5.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -69,6 +71,10 @@ from morphq.learn.qlearning_python import (
     td_target,
 )
 
+if TYPE_CHECKING:
+    from morphq.learn.config import LevelLearning
+    from morphq.learn.mdp import GridMDP
+
 __all__ = [
     "BOUNDARY",
     "NO_ACTION",
@@ -84,6 +90,7 @@ __all__ = [
     "rollout_outcomes_py",
     "run_episodes",
     "run_episodes_py",
+    "run_level_episodes",
     "td_target",
 ]
 
@@ -150,6 +157,35 @@ def run_episodes(
             int(max_steps),
             rng,
         )
+    )
+
+
+def run_level_episodes(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_],
+    mdp: GridMDP,
+    lc: LevelLearning,
+    episodes: int,
+    rng: np.random.Generator,
+) -> int:
+    """:func:`run_episodes` on one level's MDP with its learning settings, from every non-goal node.
+
+    ``lc`` gives the learning rate, discount, epsilon and step limit
+    (:meth:`morphq.learn.config.LearnerSettings.level_learning`); returns the Q updates made.
+    """
+    return run_episodes(
+        q,
+        noted,
+        mdp.neighbors,
+        mdp.rewards,
+        mdp.goal,
+        mdp.nongoal,
+        episodes,
+        lc.learning_rate,
+        lc.discount,
+        lc.epsilon,
+        lc.max_steps,
+        rng,
     )
 
 

@@ -182,7 +182,7 @@ def refine_levels(
     """
     from morphq.grid.neighbors import directional_neighbors
     from morphq.learn.mdp import make_mdp
-    from morphq.learn.qlearning import greedy_policy, run_episodes
+    from morphq.learn.qlearning import greedy_policy, run_level_episodes
     from morphq.learn.refine import carry_over
     from morphq.learn.stopping import policy_change
 
@@ -251,20 +251,7 @@ def refine_levels(
             if mdp.nongoal.size:
                 while episodes < rc.episodes and episodes_total + episodes < rc.max_episodes:
                     batch = min(st.pause_every, rc.episodes - episodes)
-                    run_episodes(
-                        q,
-                        noted,
-                        mdp.neighbors,
-                        mdp.rewards,
-                        mdp.goal,
-                        mdp.nongoal,
-                        batch,
-                        lc.learning_rate,
-                        lc.discount,
-                        lc.epsilon,
-                        lc.max_steps,
-                        rng,
-                    )
+                    run_level_episodes(q, noted, mdp, lc, batch, rng)
                     new_policy = greedy_policy(q, noted)
                     episodes += batch
                     delta = policy_change(policy, new_policy, mdp.nongoal)
