@@ -44,6 +44,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq.grid.neighbors import directional_neighbors
+from morphq.learn.mdp import GridMDP, make_mdp
+from morphq.learn.qlearning import greedy_policy, run_level_episodes
+from morphq.learn.refine import carry_over
+from morphq.learn.stopping import policy_change
 from morphq.learn.verify import Verification, optimal_misses, propose_nodes, verify_controller
 
 __all__ = ["RefineRound", "Refinement", "refine_levels"]
@@ -145,6 +150,75 @@ def _exact_level_success(
     return exact_success(q, noted, mdp.neighbors, mdp.goal, mdp.nongoal, max_steps).success
 
 
+def _grown_arrays(
+    lev: Any,
+    pts: NDArray[np.float64],
+    values_new: NDArray[np.float64],
+    config: Any,
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]:
+    """A level's nodes, values, neighbour table, Q (carried over to ``pts``) and noted moves,
+    with the new nodes ``pts`` appended."""
+    nodes = np.vstack([lev.nodes, pts])
+    values = np.concatenate([lev.values, np.asarray(values_new, dtype=np.float64)])
+    neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
+    q_new = carry_over(
+        config.multiresolution.carry_over,
+        lev.nodes,
+        lev.q,
+        lev.neighbors,
+        lev.goal,
+        pts,
+        lower,
+        upper,
+        k=config.multiresolution.idw_neighbors,
+        ratio=1.0,
+    )
+    q = np.ascontiguousarray(np.vstack([lev.q, q_new]))
+    noted = np.vstack([lev.noted, np.zeros((pts.shape[0], q.shape[1]), dtype=np.bool_)])
+    noted = np.ascontiguousarray(noted & (neighbors < 0))
+    return nodes, values, neighbors, q, noted
+
+
+def _relearn(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_],
+    mdp: GridMDP,
+    lc: Any,
+    config: Any,
+    optimum: float,
+    spent: int,
+    rng: np.random.Generator,
+) -> tuple[int, float]:
+    """Continue learning a grown level (``q``, ``noted`` in place) until its exact greedy
+    success matches ``optimum`` with a settled policy, or the episode budgets run out
+    (``spent`` episodes of the refinement already used); the episodes run and the success."""
+    rc, st = config.refine, config.stopping
+    policy = greedy_policy(q, noted)
+    episodes = 0
+    success = _exact_level_success(q, noted, mdp, lc.max_steps)
+    if mdp.nongoal.size:
+        while episodes < rc.episodes and spent + episodes < rc.max_episodes:
+            batch = min(st.pause_every, rc.episodes - episodes)
+            run_level_episodes(q, noted, mdp, lc, batch, rng)
+            new_policy = greedy_policy(q, noted)
+            episodes += batch
+            delta = policy_change(policy, new_policy, mdp.nongoal)
+            policy = new_policy
+            success = _exact_level_success(q, noted, mdp, lc.max_steps)
+            # learned as well as the optimum on the new graph, and settled
+            if success >= optimum - 1e-12 and delta == 0.0:
+                break
+    return episodes, success
+
+
 def refine_levels(
     levels: Sequence[Any],
     config: Any,
@@ -180,13 +254,7 @@ def refine_levels(
     verification : Verification
         Of the returned levels.
     """
-    from morphq.grid.neighbors import directional_neighbors
-    from morphq.learn.mdp import make_mdp
-    from morphq.learn.qlearning import greedy_policy, run_level_episodes
-    from morphq.learn.refine import carry_over
-    from morphq.learn.stopping import policy_change
-
-    rc, st = config.refine, config.stopping
+    rc = config.refine
     target = config.goal.target
     work = list(levels)
     rounds: list[RefineRound] = []
@@ -222,44 +290,13 @@ def refine_levels(
             pts = np.array([p.point for p in mine], dtype=np.float64)
             values_new, evals = evaluate(pts)
             n_old = lev.nodes.shape[0]
-            nodes = np.vstack([lev.nodes, pts])
-            values = np.concatenate([lev.values, np.asarray(values_new, dtype=np.float64)])
-            neighbors = np.ascontiguousarray(
-                directional_neighbors(nodes, lower, upper), dtype=np.int64
+            nodes, values, neighbors, q, noted = _grown_arrays(
+                lev, pts, values_new, config, lower, upper
             )
-            q_new = carry_over(
-                config.multiresolution.carry_over,
-                lev.nodes,
-                lev.q,
-                lev.neighbors,
-                lev.goal,
-                pts,
-                lower,
-                upper,
-                k=config.multiresolution.idw_neighbors,
-                ratio=1.0,
-            )
-            q = np.ascontiguousarray(np.vstack([lev.q, q_new]))
-            noted = np.vstack([lev.noted, np.zeros((pts.shape[0], q.shape[1]), dtype=np.bool_)])
-            noted = np.ascontiguousarray(noted & (neighbors < 0))
             mdp = make_mdp(values, neighbors, target, lev.goal_range)
             misses = optimal_misses(values, neighbors, mdp.goal, target, lc.discount, lc.max_steps)
             optimum = 1.0 - misses.size / max(int(mdp.nongoal.size), 1)
-            policy = greedy_policy(q, noted)
-            episodes = 0
-            success = _exact_level_success(q, noted, mdp, lc.max_steps)
-            if mdp.nongoal.size:
-                while episodes < rc.episodes and episodes_total + episodes < rc.max_episodes:
-                    batch = min(st.pause_every, rc.episodes - episodes)
-                    run_level_episodes(q, noted, mdp, lc, batch, rng)
-                    new_policy = greedy_policy(q, noted)
-                    episodes += batch
-                    delta = policy_change(policy, new_policy, mdp.nongoal)
-                    policy = new_policy
-                    success = _exact_level_success(q, noted, mdp, lc.max_steps)
-                    # learned as well as the optimum on the new graph, and settled
-                    if success >= optimum - 1e-12 and delta == 0.0:
-                        break
+            episodes, success = _relearn(q, noted, mdp, lc, config, optimum, episodes_total, rng)
             prev_round = getattr(lev, "added_round", None)
             if prev_round is None:
                 prev_round = np.zeros(n_old, dtype=np.int64)
