@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from morphq.grid.neighbors import directional_neighbors
 from morphq.learn.mdp import GridMDP, make_mdp
+from morphq.learn.proposals import Proposal
 from morphq.learn.qlearning import greedy_policy, run_level_episodes
 from morphq.learn.refine import carry_over
 from morphq.learn.stopping import policy_change
@@ -219,6 +220,65 @@ def _relearn(
     return episodes, success
 
 
+def _grow_level(
+    lev: Any,
+    j: int,
+    mine: Sequence[Proposal],
+    rnd: int,
+    before: float,
+    config: Any,
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    evaluate: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], int]],
+    spent: int,
+    rng: np.random.Generator,
+) -> tuple[Any, RefineRound]:
+    """Level ``j`` with the proposed nodes ``mine`` added and learned again, and the round's record."""
+    target = config.goal.target
+    lc = config.level_learning(j)
+    pts = np.array([p.point for p in mine], dtype=np.float64)
+    values_new, evals = evaluate(pts)
+    n_old = lev.nodes.shape[0]
+    nodes, values, neighbors, q, noted = _grown_arrays(lev, pts, values_new, config, lower, upper)
+    mdp = make_mdp(values, neighbors, target, lev.goal_range)
+    misses = optimal_misses(values, neighbors, mdp.goal, target, lc.discount, lc.max_steps)
+    optimum = 1.0 - misses.size / max(int(mdp.nongoal.size), 1)
+    episodes, success = _relearn(q, noted, mdp, lc, config, optimum, spent, rng)
+    prev_round = getattr(lev, "added_round", None)
+    if prev_round is None:
+        prev_round = np.zeros(n_old, dtype=np.int64)
+    added_round = np.concatenate([prev_round, np.full(pts.shape[0], rnd, np.int64)])
+    grown = dataclasses.replace(
+        lev,
+        nodes=nodes,
+        values=values,
+        neighbors=neighbors,
+        q=q.copy(),
+        noted=noted.copy(),
+        goal=mdp.goal.copy(),
+        pseudogoals=int(np.count_nonzero(mdp.goal)),
+        added_round=added_round,
+        refine_episodes=int(getattr(lev, "refine_episodes", 0)) + episodes,
+        refine_aero_evaluations=int(getattr(lev, "refine_aero_evaluations", 0)) + evals,
+    )
+    record = RefineRound(
+        round=rnd,
+        level=j,
+        points=tuple(tuple(float(v) for v in p) for p in pts),
+        reasons=tuple(p.reason for p in mine),
+        sources=tuple(p.source for p in mine),
+        first_index=n_old,
+        nodes_after=int(nodes.shape[0]),
+        pseudogoals_after=int(np.count_nonzero(mdp.goal)),
+        episodes=episodes,
+        aero_evaluations=int(evals),
+        optimum_misses=int(misses.size),
+        level_success=float(success),
+        end_to_end_before=before,
+    )
+    return grown, record
+
+
 def refine_levels(
     levels: Sequence[Any],
     config: Any,
@@ -285,54 +345,23 @@ def refine_levels(
             mine = [p for p in proposals if p.level == j][: rc.max_nodes - added_total]
             if not mine:
                 continue
-            lev = work[j - 1]
-            lc = config.level_learning(j)
-            pts = np.array([p.point for p in mine], dtype=np.float64)
-            values_new, evals = evaluate(pts)
-            n_old = lev.nodes.shape[0]
-            nodes, values, neighbors, q, noted = _grown_arrays(
-                lev, pts, values_new, config, lower, upper
-            )
-            mdp = make_mdp(values, neighbors, target, lev.goal_range)
-            misses = optimal_misses(values, neighbors, mdp.goal, target, lc.discount, lc.max_steps)
-            optimum = 1.0 - misses.size / max(int(mdp.nongoal.size), 1)
-            episodes, success = _relearn(q, noted, mdp, lc, config, optimum, episodes_total, rng)
-            prev_round = getattr(lev, "added_round", None)
-            if prev_round is None:
-                prev_round = np.zeros(n_old, dtype=np.int64)
-            added_round = np.concatenate([prev_round, np.full(pts.shape[0], rnd, np.int64)])
-            work[j - 1] = dataclasses.replace(
-                lev,
-                nodes=nodes,
-                values=values,
-                neighbors=neighbors,
-                q=q.copy(),
-                noted=noted.copy(),
-                goal=mdp.goal.copy(),
-                pseudogoals=int(np.count_nonzero(mdp.goal)),
-                added_round=added_round,
-                refine_episodes=int(getattr(lev, "refine_episodes", 0)) + episodes,
-                refine_aero_evaluations=int(getattr(lev, "refine_aero_evaluations", 0)) + evals,
-            )
-            record = RefineRound(
-                round=rnd,
-                level=j,
-                points=tuple(tuple(float(v) for v in p) for p in pts),
-                reasons=tuple(p.reason for p in mine),
-                sources=tuple(p.source for p in mine),
-                first_index=n_old,
-                nodes_after=int(nodes.shape[0]),
-                pseudogoals_after=int(np.count_nonzero(mdp.goal)),
-                episodes=episodes,
-                aero_evaluations=int(evals),
-                optimum_misses=int(misses.size),
-                level_success=float(success),
-                end_to_end_before=before,
+            work[j - 1], record = _grow_level(
+                work[j - 1],
+                j,
+                mine,
+                rnd,
+                before,
+                config,
+                lower,
+                upper,
+                evaluate,
+                episodes_total,
+                rng,
             )
             rounds.append(record)
-            added_total += pts.shape[0]
-            episodes_total += episodes
-            evals_total += int(evals)
+            added_total += len(mine)
+            episodes_total += record.episodes
+            evals_total += record.aero_evaluations
             if progress is not None:
                 progress(record, before)
         ver = _verify(work, config, lower, upper, shares_cache)
