@@ -1,0 +1,307 @@
+"""The morph itself: a learned goal's walk, the final search on the finest level, the plan.
+
+:func:`control` morphs from a start shape to a commanded requirement (the design is the
+module docstring of :mod:`morphq.experiment.control`): :func:`walk_steps` follows a learned
+goal's greedy policies level by level and, where they fail or end outside the commanded
+requirement, the breadth-first search :func:`_bfs` over the level's neighbour graph finds the
+nearest node that meets it; :func:`_control_from` tries up to :data:`CANDIDATES` learned goals,
+each planned on the learned tables before the airfoil moves.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq.experiment.control_goals import GoalPolicy
+
+if TYPE_CHECKING:
+    from morphq.experiment.control import MorphController
+
+__all__ = ["CANDIDATES", "MorphPath", "control", "walk_steps"]
+
+#: Learned goals tried, nearest first, before a commanded requirement is given up (module
+#: docstring); the path is planned on the learned tables, so a try costs no move.
+CANDIDATES = 3
+
+
+@dataclass(frozen=True, eq=False)
+class MorphPath:
+    """A morph from a start shape to a requirement.
+
+    Attributes
+    ----------
+    requirement : dict
+        The commanded requirement, e.g. ``{"cl": 0.45}``.
+    state_names : tuple of str
+        Names of the state axes.
+    states : ndarray, shape (m, N)
+        The shapes visited, the start first and the final shape last.
+    levels : ndarray of int, shape (m,)
+        The level (1-based) each shape belongs to (the start: 1).
+    kinds : tuple of str
+        How each shape was reached: "start", "policy" (a greedy move, eq. 6), "handover" (to
+        the nearest node of the next level, or from the start to level 1) or "search" (the
+        final search, module docstring).
+    cl, cm : ndarray, shape (m,)
+        The coefficients at each shape.
+    reached : bool
+        Whether the final shape meets the requirement within ``tolerance``.
+    tolerance : float
+        The final goal range gr_M of the learned goal used.
+    learned : dict
+        The learned requirement whose controller was followed.
+    distance : float
+        Distance of the final shape's coefficients to the requirement.
+    """
+
+    requirement: dict[str, float]
+    state_names: tuple[str, ...]
+    states: NDArray[np.float64]
+    levels: NDArray[np.int64]
+    kinds: tuple[str, ...]
+    cl: NDArray[np.float64]
+    cm: NDArray[np.float64]
+    reached: bool
+    tolerance: float
+    learned: dict[str, float]
+    distance: float
+
+    @property
+    def moves(self) -> int:
+        """Number of shape changes (path entries after the start)."""
+        return int(self.states.shape[0]) - 1
+
+    @property
+    def policy_moves(self) -> int:
+        """Moves chosen by a learned greedy policy."""
+        return sum(1 for k in self.kinds if k == "policy")
+
+    @property
+    def search_moves(self) -> int:
+        """Moves chosen by the final search."""
+        return sum(1 for k in self.kinds if k == "search")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form printed by ``morphq control --json`` (docs/control.md)."""
+        return {
+            "goal": dict(self.requirement),
+            "reached": bool(self.reached),
+            "moves": self.moves,
+            "path": [
+                {
+                    "state": {n: float(v) for n, v in zip(self.state_names, row, strict=True)},
+                    "cl": float(cl),
+                    "cm": float(cm),
+                    "level": int(lv),
+                }
+                for row, cl, cm, lv in zip(self.states, self.cl, self.cm, self.levels, strict=True)
+            ],
+        }
+
+
+def walk_steps(
+    ctl: MorphController,
+    goal: GoalPolicy,
+    start_node: int,
+    requirement: Mapping[str, float],
+    *,
+    search: bool = True,
+) -> list[tuple[int, int, str]]:
+    """The (level 0-based, node, kind) steps from a level-1 node (:meth:`MorphController.walk`).
+
+    With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`.
+    """
+    steps: list[tuple[int, int, str]] = [(0, start_node, "handover")]
+    s = start_node
+    last = len(goal.levels) - 1
+    for j, lev in enumerate(goal.levels):
+        count = 0
+        seen = {s}
+        while not lev.goal[s] and count < goal.max_steps[j]:
+            a = int(lev.greedy[s])
+            if a < 0 or lev.neighbors[s, a] < 0:
+                break
+            nxt = int(lev.neighbors[s, a])
+            if search and nxt in seen:
+                break  # the greedy policy is deterministic: it would cycle until the limit
+            seen.add(nxt)
+            s = nxt
+            steps.append((j, s, "policy"))
+            count += 1
+        if not lev.goal[s]:
+            if not search:
+                return steps
+            route = _bfs(lev.neighbors, s, lev.goal)
+            if route is None:
+                break  # no pseudogoal connected: the final search below tries the finest
+            for node in route:
+                steps.append((j, node, "search"))
+            s = route[-1] if route else s
+        if goal.within_final(j, s) or j == last:
+            break
+        s = goal.handover(j, s)
+        steps.append((j + 1, s, "handover"))
+    if search:
+        j, s, _ = steps[-1]
+        lev = goal.levels[j]
+        ok = ctl.distance(lev.cl, lev.cm, requirement) <= goal.final_range
+        if not ok[s] and j < last:
+            # stopped early (a coarser node within the learned goal's final range): the
+            # search runs on the finest level, from its node nearest to this shape
+            point = lev.nodes[s][None, :]
+            j, lev = last, goal.levels[last]
+            s = int(goal.nearest(last, point)[0])
+            steps.append((j, s, "handover"))
+            ok = ctl.distance(lev.cl, lev.cm, requirement) <= goal.final_range
+        if not ok[s]:
+            route = _bfs(lev.neighbors, s, ok)
+            for node in route or []:
+                steps.append((j, node, "search"))
+    return steps
+
+
+def _bfs(neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]) -> list[int] | None:
+    """Shortest route (in moves) from ``start`` to a node where ``target`` holds.
+
+    Breadth-first over the directional moves, actions tried in index order, so that among
+    equally short routes the one whose moves have the lowest action indices, first move first,
+    is returned. The route excludes ``start``; [] if ``start`` itself is a target; None if no
+    target node is connected.
+    """
+    if target[start]:
+        return []
+    parent = {start: -1}
+    queue = deque([start])
+    nb = neighbors.tolist()
+    while queue:
+        s = queue.popleft()
+        for t in nb[s]:
+            if t < 0 or t in parent:
+                continue
+            parent[t] = s
+            if target[t]:
+                route = [t]
+                while parent[route[-1]] != start:
+                    route.append(parent[route[-1]])
+                return route[::-1]
+            queue.append(t)
+    return None
+
+
+def control(
+    controller: MorphController,
+    start: ArrayLike | Mapping[str, float],
+    goal: Mapping[str, float] | float,
+    *,
+    search: bool = True,
+) -> MorphPath:
+    """Morph from ``start`` to the requirement ``goal``.
+
+    Parameters
+    ----------
+    controller : MorphController
+        From :meth:`MorphController.from_run`.
+    start : array_like, shape (N,), or mapping
+        The start shape, in D (e.g. ``{"thickness": 12, "camber": 1}``).
+    goal : mapping or float
+        The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
+    search : bool
+        Use the final search (module docstring); False follows the learned policies only.
+
+    Returns
+    -------
+    MorphPath
+
+    Raises
+    ------
+    ValueError
+        For a start outside D, an unknown goal coefficient, or a goal outside the learned
+        range.
+
+    Examples
+    --------
+    >>> ctl = MorphController.from_run("runs/goals")  # doctest: +SKIP
+    >>> path = control(ctl, {"thickness": 12, "camber": 1}, {"cl": 0.45})  # doctest: +SKIP
+    >>> path.reached, path.moves  # doctest: +SKIP
+    (True, 17)
+    """
+    if not isinstance(goal, Mapping):
+        goal = {controller.first: float(goal)}
+    req = controller.check_requirement(goal)
+    x = controller.check_start(start)
+    cl0, cm0 = controller.coefficients(x[None, :])
+    return _control_from(controller, x, float(cl0[0]), float(cm0[0]), req, search=search)
+
+
+def _control_from(
+    ctl: MorphController,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    req: dict[str, float],
+    *,
+    search: bool,
+) -> MorphPath:
+    d0 = float(ctl.distance(np.array([cl0]), np.array([cm0]), req)[0])
+    best: MorphPath | None = None
+    for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
+        path = _plan(ctl, ctl.goals[gi], x, cl0, cm0, d0, req, search=search)
+        if path.reached:
+            return path
+        if best is None or path.distance < best.distance:
+            best = path
+    assert best is not None
+    return best
+
+
+def _plan(
+    ctl: MorphController,
+    goal: GoalPolicy,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    d0: float,
+    req: dict[str, float],
+    *,
+    search: bool,
+) -> MorphPath:
+    tol = goal.final_range
+    states = [x]
+    levels = [1]
+    kinds = ["start"]
+    cls = [cl0]
+    cms = [cm0]
+    if d0 > tol:
+        s0 = int(goal.nearest(0, x[None, :])[0])
+        for j, node, kind in ctl.walk(goal, s0, req, search=search):
+            lev = goal.levels[j]
+            if np.array_equal(lev.nodes[node], states[-1]):
+                # the same shape (a hand-over to a node that coincides, or a start on a
+                # node): no move; the entry now belongs to the finer level
+                levels[-1] = j + 1
+                continue
+            states.append(lev.nodes[node])
+            levels.append(j + 1)
+            kinds.append(kind)
+            cls.append(float(lev.cl[node]))
+            cms.append(float(lev.cm[node]))
+    d = float(ctl.distance(np.array([cls[-1]]), np.array([cms[-1]]), req)[0])
+    return MorphPath(
+        requirement=dict(req),
+        state_names=ctl.state_names,
+        states=np.array(states, dtype=np.float64),
+        levels=np.array(levels, dtype=np.int64),
+        kinds=tuple(kinds),
+        cl=np.array(cls),
+        cm=np.array(cms),
+        reached=bool(d <= tol),
+        tolerance=tol,
+        learned=dict(goal.requirement),
+        distance=d,
+    )
