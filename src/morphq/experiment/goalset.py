@@ -41,12 +41,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
+from morphq.experiment.goalset_targets import (
+    COEFFICIENTS_NAME,
+    GOAL_SET_KIND,
+    check_reachable,
+    goal_config,
+    goal_dir_name,
+    goal_set_config,
+    node_coefficients,
+    parse_goal_range,
+    reachable_mask,
+    reachable_ranges,
+)
+from morphq.experiment.goalset_targets import _level1_coefficients as _level1_coefficients
 
 __all__ = [
+    "COEFFICIENTS_NAME",
     "GOAL_SET_KIND",
     "GoalSetResult",
     "check_reachable",
@@ -54,163 +67,12 @@ __all__ = [
     "goal_dir_name",
     "goal_set_config",
     "learn_goals",
+    "node_coefficients",
     "parse_goal_range",
+    "reachable_mask",
     "reachable_ranges",
+    "run_goal_chunk",
 ]
-
-GOAL_SET_KIND = "goal_set"
-COEFFICIENTS_NAME = "coefficients.npz"
-
-
-def goal_dir_name(index: int) -> str:
-    """Directory of goal ``index`` (from 0) in a goal-set run: ``goal_<k>`` (3 digits)."""
-    return f"goal_{index:03d}"
-
-
-def parse_goal_range(text: str, *, option: str = "--goals") -> tuple[float, ...]:
-    """Parse ``"0.3:0.9:0.01"`` (start:stop:step, stop included) or ``"0.3,0.45,0.6"``.
-
-    Values are rounded to 10 decimals so that ``0.3 + 7 * 0.01`` is 0.37.
-
-    Raises
-    ------
-    ValueError
-        For a malformed item, a step <= 0, stop < start, or more than 10000 goals.
-    """
-    out: list[float] = []
-    for item in str(text).split(","):
-        part = item.strip()
-        try:
-            if ":" in part:
-                bits = part.split(":")
-                if len(bits) != 3:
-                    raise ValueError
-                a, b, step = (float(x) for x in bits)
-                if not (math.isfinite(a) and math.isfinite(b) and step > 0 and b >= a):
-                    raise ValueError
-                count = math.floor((b - a) / step + 1e-9) + 1
-                if count > 10_000:
-                    raise ValueError(f"{option}: {part!r} gives {count} goals, at most 10000")
-                out.extend(round(a + k * step, 10) for k in range(count))
-            else:
-                v = float(part)
-                if not math.isfinite(v):
-                    raise ValueError
-                out.append(v)
-        except ValueError as exc:
-            if str(exc).startswith(option):
-                raise
-            raise ValueError(
-                f"{option} takes start:stop:step (stop included, step > 0) or values separated "
-                f"by commas, e.g. 0.3:0.9:0.01, got {text!r}"
-            ) from None
-    if len(set(out)) != len(out):
-        raise ValueError(f"{option} must not repeat a goal, got {text!r}")
-    return tuple(out)
-
-
-def goal_set_config(
-    config: ExperimentConfig,
-    targets: Sequence[float],
-    second_targets: Sequence[float] = (),
-    *,
-    placement: str = "domain",
-) -> ExperimentConfig:
-    """``config`` with the goal set ``targets`` (and ``second_targets``) and the node placement."""
-    goal = dataclasses.replace(
-        config.goal, targets=tuple(targets), second_targets=tuple(second_targets)
-    )
-    grid = config.grid
-    if placement != grid.placement and grid.method != "lattice":
-        grid = dataclasses.replace(grid, placement=placement)  # type: ignore[arg-type]
-    return dataclasses.replace(config, goal=goal, grid=grid)
-
-
-def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> ExperimentConfig:
-    """The single-goal configuration of one requirement of a goal set."""
-    goal = config.goal
-    kwargs: dict[str, Any] = {"target": requirement[goal.coefficient], "targets": ()}
-    kwargs["second_targets"] = ()
-    if goal.second_coefficient:
-        kwargs["second_target"] = requirement[goal.second_coefficient]
-    return dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
-
-
-def _level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
-    """cl and cm on the level-1 nodes and D's corners (the nodes are the same for every goal)."""
-    from morphq.airfoil.problem import full_parameters
-    from morphq.grid.points import sample_nodes
-
-    lower = np.asarray(config.problem.lower, dtype=np.float64)
-    upper = np.asarray(config.problem.upper, dtype=np.float64)
-    children = np.random.SeedSequence(seed).spawn(2 + config.multiresolution.levels)
-    nodes = sample_nodes(
-        config.grid.method,
-        config.grid.nodes[0],
-        lower,
-        upper,
-        seed=np.random.default_rng(children[2]),
-    )
-    corners = np.array(np.meshgrid(*zip(lower, upper, strict=True))).reshape(lower.size, -1).T
-    c_nodes = aero.coefficients(full_parameters(nodes, config.problem))
-    c_corners = aero.coefficients(full_parameters(corners, config.problem))
-    return {
-        "nodes": nodes,
-        "cl": np.asarray(c_nodes.cl),
-        "cm": np.asarray(c_nodes.cm),
-        "cl_all": np.concatenate([c_nodes.cl, c_corners.cl]),
-        "cm_all": np.concatenate([c_nodes.cm, c_corners.cm]),
-    }
-
-
-def reachable_ranges(level1: dict[str, Any]) -> dict[str, list[float]]:
-    """Range of cl and cm over the box, from the level-1 nodes and D's corners."""
-    return {
-        name: [float(np.min(level1[f"{name}_all"])), float(np.max(level1[f"{name}_all"]))]
-        for name in ("cl", "cm")
-    }
-
-
-def reachable_mask(
-    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
-) -> list[bool]:
-    """Whether some level-1 node lies within gr_1 of each requirement (what learning needs)."""
-    from morphq.airfoil.requirements import requirement_distance
-
-    goal = config.goal
-    out = []
-    for req in requirements:
-        d = requirement_distance(
-            level1["cl"], level1["cm"], req, first=goal.coefficient, weight=goal.second_weight
-        )
-        out.append(bool(np.any(d <= goal.initial_range)))
-    return out
-
-
-def check_reachable(
-    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
-) -> None:
-    """Refuse a goal that no level-1 node reaches (before anything is learned).
-
-    Raises
-    ------
-    ValueError
-        Naming the first such goal, the range of its coefficient(s) over the box and the goal
-        range gr_1 the learner needs a level-1 node within.
-    """
-    goal = config.goal
-    ranges = reachable_ranges(level1)
-    mask = reachable_mask(config, requirements, level1)
-    bad = [req for req, ok in zip(requirements, mask, strict=True) if not ok]
-    if bad:
-        names = list(bad[0])
-        what = ", ".join(f"{k} = {v:g}" for k, v in bad[0].items())
-        spans = "; ".join(f"{k} spans [{ranges[k][0]:.3f}, {ranges[k][1]:.3f}]" for k in names)
-        raise ValueError(
-            f"{len(bad)} of {len(requirements)} goal(s) out of reach of the box, first: {what}: "
-            f"no level-1 node lies within goal.initial_range = {goal.initial_range:g} of it "
-            f"({spans} over D, from the level-1 nodes and D's corners)"
-        )
 
 
 def _node_coefficients(config: ExperimentConfig, aero: Any, result: Any) -> dict[str, Any]:
@@ -351,15 +213,8 @@ def learn_goals(
         For an empty goal set, or a goal out of reach of the box (:func:`check_reachable`),
         before anything is learned or written.
     """
-    from morphq._version import __version__
     from morphq.aero import make_model
-    from morphq.experiment.rundir import (
-        atomic_write,
-        check_out_dir,
-        json_safe,
-        write_config,
-        write_run,
-    )
+    from morphq.experiment.rundir import check_out_dir, write_config
 
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
@@ -373,23 +228,7 @@ def learn_goals(
     level1 = _level1_coefficients(config, model, seed)
     skipped: list[dict[str, float]] = []
     if skip_unreachable:
-        mask = reachable_mask(config, requirements, level1)
-        skipped = [r for r, ok in zip(requirements, mask, strict=True) if not ok]
-        if len(skipped) == len(requirements):
-            check_reachable(config, requirements[:1], level1)  # raises, naming the ranges
-        kept = [r for r, ok in zip(requirements, mask, strict=True) if ok]
-        goal = config.goal
-        config = dataclasses.replace(
-            config,
-            goal=dataclasses.replace(
-                goal,
-                targets=tuple(r[goal.coefficient] for r in kept),
-                second_targets=tuple(r[goal.second_coefficient] for r in kept)
-                if goal.second_coefficient
-                else (),
-            ),
-        )
-        requirements = tuple(kept)
+        config, requirements, skipped = _keep_reachable(config, requirements, level1)
     check_reachable(config, requirements, level1)
     level1_evals = int(model.evaluations)
     run_dir = None if out is None else Path(out)
@@ -398,7 +237,75 @@ def learn_goals(
             check_out_dir(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, config)
+    entries, todo = _reused_goals(run_dir, config, requirements, seed)
 
+    def finish(chunk_out: list[tuple[int, Any, dict[str, Any], int]]) -> None:
+        _finish_chunk(chunk_out, config, requirements, run_dir, entries, on_done)
+
+    n_workers = 1 if executor is None else max(1, jobs)
+    if executor is None and jobs > 1:
+        n_workers = jobs
+    chunks = _chunks(todo, n_workers) if todo else []
+    _run_chunks(config, seed, chunks, model, executor, n_workers, finish)
+    goals = [entries[i] for i in range(len(requirements))]
+    summary = _set_summary(config, seed, requirements, goals, level1, skipped)
+    summary["aero_evaluations"] = level1_evals + sum(int(g["aero_evaluations"]) for g in goals)
+    summary["level1_evaluations"] = level1_evals
+    summary["separate_runs_aero_evaluations"] = sum(int(g["distinct_nodes"]) for g in goals)
+    summary["region_placement_aero_evaluations"] = len(goals) * sum(config.grid.nodes)
+    summary["jobs"] = n_workers
+    summary["wall_time_s"] = time.perf_counter() - t0
+    summary["version"] = _version()
+    summary["config"] = config_to_dict(config)
+    summary["files"] = {"config": "config.toml", "goals": [g["dir"] for g in goals]}
+    if run_dir is not None:
+        _write_summary(run_dir / "summary.json", summary)
+    return GoalSetResult(summary=summary, path=run_dir)
+
+
+def _version() -> str:
+    from morphq._version import __version__
+
+    return __version__
+
+
+def _write_summary(path: Path, summary: dict[str, Any]) -> None:
+    from morphq.experiment.rundir import atomic_write, json_safe
+
+    with atomic_write(path) as handle:
+        handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))
+
+
+def _keep_reachable(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
+) -> tuple[ExperimentConfig, tuple[dict[str, float], ...], list[dict[str, float]]]:
+    """The set without the goals no level-1 node reaches: its config, goals, and those left out."""
+    mask = reachable_mask(config, requirements, level1)
+    skipped = [r for r, ok in zip(requirements, mask, strict=True) if not ok]
+    if len(skipped) == len(requirements):
+        check_reachable(config, requirements[:1], level1)  # raises, naming the ranges
+    kept = [r for r, ok in zip(requirements, mask, strict=True) if ok]
+    goal = config.goal
+    config = dataclasses.replace(
+        config,
+        goal=dataclasses.replace(
+            goal,
+            targets=tuple(r[goal.coefficient] for r in kept),
+            second_targets=tuple(r[goal.second_coefficient] for r in kept)
+            if goal.second_coefficient
+            else (),
+        ),
+    )
+    return config, tuple(kept), skipped
+
+
+def _reused_goals(
+    run_dir: Path | None,
+    config: ExperimentConfig,
+    requirements: Sequence[dict[str, float]],
+    seed: int,
+) -> tuple[dict[int, dict[str, Any]], list[tuple[int, dict[str, float]]]]:
+    """The entries of the goals already complete in ``run_dir``, and the (index, goal) to learn."""
     entries: dict[int, dict[str, Any]] = {}
     todo: list[tuple[int, dict[str, float]]] = []
     for i, req in enumerate(requirements):
@@ -410,32 +317,48 @@ def learn_goals(
             entries[i]["reused"] = True
         else:
             todo.append((i, req))
+    return entries, todo
 
-    def finish(chunk_out: list[tuple[int, Any, dict[str, Any], int]]) -> None:
-        from morphq.experiment.rundir import summary_dict
 
-        for index, result, coeffs, evals in chunk_out:
-            summary = summary_dict(result)
-            distinct = _distinct_nodes(config, result)
-            summary["distinct_nodes"] = distinct
-            if run_dir is not None:
-                goal_dir = run_dir / goal_dir_name(index)
-                coeff_path = goal_dir / COEFFICIENTS_NAME
-                goal_dir.mkdir(exist_ok=True)
-                with atomic_write(coeff_path) as handle:
-                    np.savez(handle, **coeffs)
-                write_run(goal_dir, result)
-                # distinct nodes kept in the goal's summary for a resumed set's totals
-                with atomic_write(goal_dir / "summary.json") as handle:
-                    handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))
-            entries[index] = _goal_entry(index, requirements[index], summary, evals, distinct)
-            if on_done is not None:
-                on_done(index, entries[index])
+def _finish_chunk(
+    chunk_out: list[tuple[int, Any, dict[str, Any], int]],
+    config: ExperimentConfig,
+    requirements: Sequence[dict[str, float]],
+    run_dir: Path | None,
+    entries: dict[int, dict[str, Any]],
+    on_done: Callable[[int, dict[str, Any]], None] | None,
+) -> None:
+    """Write the goals of one finished chunk and record their entries."""
+    from morphq.experiment.rundir import atomic_write, summary_dict, write_run
 
-    n_workers = 1 if executor is None else max(1, jobs)
-    if executor is None and jobs > 1:
-        n_workers = jobs
-    chunks = _chunks(todo, n_workers) if todo else []
+    for index, result, coeffs, evals in chunk_out:
+        summary = summary_dict(result)
+        distinct = _distinct_nodes(config, result)
+        summary["distinct_nodes"] = distinct
+        if run_dir is not None:
+            goal_dir = run_dir / goal_dir_name(index)
+            coeff_path = goal_dir / COEFFICIENTS_NAME
+            goal_dir.mkdir(exist_ok=True)
+            with atomic_write(coeff_path) as handle:
+                np.savez(handle, **coeffs)
+            write_run(goal_dir, result)
+            # distinct nodes kept in the goal's summary for a resumed set's totals
+            _write_summary(goal_dir / "summary.json", summary)
+        entries[index] = _goal_entry(index, requirements[index], summary, evals, distinct)
+        if on_done is not None:
+            on_done(index, entries[index])
+
+
+def _run_chunks(
+    config: ExperimentConfig,
+    seed: int,
+    chunks: list[list[Any]],
+    model: Any,
+    executor: cf.Executor | None,
+    n_workers: int,
+    finish: Callable[[list[tuple[int, Any, dict[str, Any], int]]], None],
+) -> None:
+    """Learn the chunks on ``executor``, in this process, or on a spawned process pool."""
     if executor is not None:
         futures = [executor.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
         for fut in cf.as_completed(futures):
@@ -450,12 +373,19 @@ def learn_goals(
             for fut in cf.as_completed(futures):
                 finish(fut.result())
 
-    goals = [entries[i] for i in range(len(requirements))]
-    shared = level1_evals + sum(int(g["aero_evaluations"]) for g in goals)
-    separate = sum(int(g["distinct_nodes"]) for g in goals)
+
+def _set_summary(
+    config: ExperimentConfig,
+    seed: int,
+    requirements: Sequence[dict[str, float]],
+    goals: list[dict[str, Any]],
+    level1: dict[str, Any],
+    skipped: list[dict[str, float]],
+) -> dict[str, Any]:
+    """The goal set's summary.json up to its evaluation totals (filled in by :func:`learn_goals`)."""
     e2e = [g["end_to_end_success"] for g in goals if g["end_to_end_success"] is not None]
     names = list(requirements[0])
-    summary: dict[str, Any] = {
+    return {
         "schema_version": 1,
         "kind": GOAL_SET_KIND,
         "name": config.name,
@@ -473,20 +403,7 @@ def learn_goals(
         "end_to_end_min": min(e2e) if e2e else None,
         "end_to_end_mean": float(np.mean(e2e)) if e2e else None,
         "goals_with_full_success": sum(1 for v in e2e if v >= 1.0),
-        "aero_evaluations": shared,
-        "level1_evaluations": level1_evals,
-        "separate_runs_aero_evaluations": separate,
-        "region_placement_aero_evaluations": len(goals) * sum(config.grid.nodes),
-        "jobs": n_workers,
-        "wall_time_s": time.perf_counter() - t0,
-        "version": __version__,
-        "config": config_to_dict(config),
-        "files": {"config": "config.toml", "goals": [g["dir"] for g in goals]},
     }
-    if run_dir is not None:
-        with atomic_write(run_dir / "summary.json") as handle:
-            handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))
-    return GoalSetResult(summary=summary, path=run_dir)
 
 
 def _distinct_from_summary(summary: dict[str, Any]) -> int:
@@ -494,16 +411,3 @@ def _distinct_from_summary(summary: dict[str, Any]) -> int:
     if isinstance(value, int):
         return value
     return int(sum(int(lv.get("nodes", 0)) for lv in summary.get("levels", [])))
-
-
-def node_coefficients(goal_dir: str | Path, levels: int) -> list[dict[str, NDArray[np.float64]]]:
-    """cl and cm at every node of each level of one goal, from its ``coefficients.npz``."""
-    path = Path(goal_dir) / COEFFICIENTS_NAME
-    with np.load(path, allow_pickle=False) as data:
-        return [
-            {
-                "cl": np.asarray(data[f"cl_{j}"], dtype=np.float64),
-                "cm": np.asarray(data[f"cm_{j}"], dtype=np.float64),
-            }
-            for j in range(1, levels + 1)
-        ]

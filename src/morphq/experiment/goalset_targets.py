@@ -1,0 +1,201 @@
+"""What a goal set is: its goals, their directories, and whether the box reaches them.
+
+The goals of ``morphq learn --goals`` (:func:`parse_goal_range`, :func:`goal_set_config`), the
+configuration of each (:func:`goal_config`), the reachability check on the level-1 nodes that
+every goal shares (:func:`check_reachable`) and the files of a goal-set run directory
+(:data:`GOAL_SET_KIND`, :func:`goal_dir_name`, :func:`node_coefficients`). Learning the set is
+:func:`morphq.experiment.goalset.learn_goals`, which re-exports these names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from morphq.airfoil.config import ExperimentConfig
+
+__all__ = [
+    "COEFFICIENTS_NAME",
+    "GOAL_SET_KIND",
+    "check_reachable",
+    "goal_config",
+    "goal_dir_name",
+    "goal_set_config",
+    "node_coefficients",
+    "parse_goal_range",
+    "reachable_mask",
+    "reachable_ranges",
+]
+
+GOAL_SET_KIND = "goal_set"
+COEFFICIENTS_NAME = "coefficients.npz"
+
+
+def goal_dir_name(index: int) -> str:
+    """Directory of goal ``index`` (from 0) in a goal-set run: ``goal_<k>`` (3 digits)."""
+    return f"goal_{index:03d}"
+
+
+def parse_goal_range(text: str, *, option: str = "--goals") -> tuple[float, ...]:
+    """Parse ``"0.3:0.9:0.01"`` (start:stop:step, stop included) or ``"0.3,0.45,0.6"``.
+
+    Values are rounded to 10 decimals so that ``0.3 + 7 * 0.01`` is 0.37.
+
+    Raises
+    ------
+    ValueError
+        For a malformed item, a step <= 0, stop < start, or more than 10000 goals.
+    """
+    out: list[float] = []
+    for item in str(text).split(","):
+        part = item.strip()
+        try:
+            if ":" in part:
+                bits = part.split(":")
+                if len(bits) != 3:
+                    raise ValueError
+                a, b, step = (float(x) for x in bits)
+                if not (math.isfinite(a) and math.isfinite(b) and step > 0 and b >= a):
+                    raise ValueError
+                count = math.floor((b - a) / step + 1e-9) + 1
+                if count > 10_000:
+                    raise ValueError(f"{option}: {part!r} gives {count} goals, at most 10000")
+                out.extend(round(a + k * step, 10) for k in range(count))
+            else:
+                v = float(part)
+                if not math.isfinite(v):
+                    raise ValueError
+                out.append(v)
+        except ValueError as exc:
+            if str(exc).startswith(option):
+                raise
+            raise ValueError(
+                f"{option} takes start:stop:step (stop included, step > 0) or values separated "
+                f"by commas, e.g. 0.3:0.9:0.01, got {text!r}"
+            ) from None
+    if len(set(out)) != len(out):
+        raise ValueError(f"{option} must not repeat a goal, got {text!r}")
+    return tuple(out)
+
+
+def goal_set_config(
+    config: ExperimentConfig,
+    targets: Sequence[float],
+    second_targets: Sequence[float] = (),
+    *,
+    placement: str = "domain",
+) -> ExperimentConfig:
+    """``config`` with the goal set ``targets`` (and ``second_targets``) and the node placement."""
+    goal = dataclasses.replace(
+        config.goal, targets=tuple(targets), second_targets=tuple(second_targets)
+    )
+    grid = config.grid
+    if placement != grid.placement and grid.method != "lattice":
+        grid = dataclasses.replace(grid, placement=placement)  # type: ignore[arg-type]
+    return dataclasses.replace(config, goal=goal, grid=grid)
+
+
+def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> ExperimentConfig:
+    """The single-goal configuration of one requirement of a goal set."""
+    goal = config.goal
+    kwargs: dict[str, Any] = {"target": requirement[goal.coefficient], "targets": ()}
+    kwargs["second_targets"] = ()
+    if goal.second_coefficient:
+        kwargs["second_target"] = requirement[goal.second_coefficient]
+    return dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
+
+
+def _level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
+    """cl and cm on the level-1 nodes and D's corners (the nodes are the same for every goal)."""
+    from morphq.airfoil.problem import full_parameters
+    from morphq.grid.points import sample_nodes
+
+    lower = np.asarray(config.problem.lower, dtype=np.float64)
+    upper = np.asarray(config.problem.upper, dtype=np.float64)
+    children = np.random.SeedSequence(seed).spawn(2 + config.multiresolution.levels)
+    nodes = sample_nodes(
+        config.grid.method,
+        config.grid.nodes[0],
+        lower,
+        upper,
+        seed=np.random.default_rng(children[2]),
+    )
+    corners = np.array(np.meshgrid(*zip(lower, upper, strict=True))).reshape(lower.size, -1).T
+    c_nodes = aero.coefficients(full_parameters(nodes, config.problem))
+    c_corners = aero.coefficients(full_parameters(corners, config.problem))
+    return {
+        "nodes": nodes,
+        "cl": np.asarray(c_nodes.cl),
+        "cm": np.asarray(c_nodes.cm),
+        "cl_all": np.concatenate([c_nodes.cl, c_corners.cl]),
+        "cm_all": np.concatenate([c_nodes.cm, c_corners.cm]),
+    }
+
+
+def reachable_ranges(level1: dict[str, Any]) -> dict[str, list[float]]:
+    """Range of cl and cm over the box, from the level-1 nodes and D's corners."""
+    return {
+        name: [float(np.min(level1[f"{name}_all"])), float(np.max(level1[f"{name}_all"]))]
+        for name in ("cl", "cm")
+    }
+
+
+def reachable_mask(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
+) -> list[bool]:
+    """Whether some level-1 node lies within gr_1 of each requirement (what learning needs)."""
+    from morphq.airfoil.requirements import requirement_distance
+
+    goal = config.goal
+    out = []
+    for req in requirements:
+        d = requirement_distance(
+            level1["cl"], level1["cm"], req, first=goal.coefficient, weight=goal.second_weight
+        )
+        out.append(bool(np.any(d <= goal.initial_range)))
+    return out
+
+
+def check_reachable(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
+) -> None:
+    """Refuse a goal that no level-1 node reaches (before anything is learned).
+
+    Raises
+    ------
+    ValueError
+        Naming the first such goal, the range of its coefficient(s) over the box and the goal
+        range gr_1 the learner needs a level-1 node within.
+    """
+    goal = config.goal
+    ranges = reachable_ranges(level1)
+    mask = reachable_mask(config, requirements, level1)
+    bad = [req for req, ok in zip(requirements, mask, strict=True) if not ok]
+    if bad:
+        names = list(bad[0])
+        what = ", ".join(f"{k} = {v:g}" for k, v in bad[0].items())
+        spans = "; ".join(f"{k} spans [{ranges[k][0]:.3f}, {ranges[k][1]:.3f}]" for k in names)
+        raise ValueError(
+            f"{len(bad)} of {len(requirements)} goal(s) out of reach of the box, first: {what}: "
+            f"no level-1 node lies within goal.initial_range = {goal.initial_range:g} of it "
+            f"({spans} over D, from the level-1 nodes and D's corners)"
+        )
+
+
+def node_coefficients(goal_dir: str | Path, levels: int) -> list[dict[str, NDArray[np.float64]]]:
+    """cl and cm at every node of each level of one goal, from its ``coefficients.npz``."""
+    path = Path(goal_dir) / COEFFICIENTS_NAME
+    with np.load(path, allow_pickle=False) as data:
+        return [
+            {
+                "cl": np.asarray(data[f"cl_{j}"], dtype=np.float64),
+                "cm": np.asarray(data[f"cm_{j}"], dtype=np.float64),
+            }
+            for j in range(1, levels + 1)
+        ]
