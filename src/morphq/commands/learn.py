@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import sys
 from pathlib import Path
@@ -33,6 +32,14 @@ from morphq.experiment.rundir import (
 from morphq.experiment.runwriter import RunWriter
 
 __all__ = ["register", "run"]
+from morphq.commands.learn_goals import _learn_goals as _learn_goals
+from morphq.commands.learn_goals import _parse_goals as _parse_goals
+from morphq.commands.learn_report import LOW_SUCCESS as LOW_SUCCESS
+from morphq.commands.learn_report import _exact_lines as _exact_lines
+from morphq.commands.learn_report import _fmt as _fmt
+from morphq.commands.learn_report import _table as _table
+from morphq.commands.learn_report import goal_set_table as goal_set_table
+from morphq.commands.learn_report import low_success_note as low_success_note
 
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM
@@ -136,115 +143,6 @@ class _Terminated(KeyboardInterrupt):
 
 def _on_sigterm(signum: int, frame: FrameType | None) -> None:
     raise _Terminated()
-
-
-def _fmt(x: Any, spec: str = ".1%") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return format(x, spec)
-
-
-def _table(summary: dict[str, Any]) -> str:
-    """The per-level results table printed at the end of a run."""
-    head = (
-        f"{'level':>5} {'nodes':>6} {'goal range':>10} {'pseudo':>6} {'episodes':>8} "
-        f"{'first>=thr':>10} {'success':>8} {'delta_pi':>8}  stop reason"
-    )
-    lines = [head]
-    for lv in summary["levels"]:
-        first = lv.get("first_success_episode")
-        lines.append(
-            f"{lv['level']:>5} {lv['nodes']:>6} {lv['goal_range']:>10.4g} "
-            f"{lv.get('pseudogoals', '-'):>6} {lv['episodes']:>8} "
-            f"{first if first is not None else '-':>10} {_fmt(lv['success']):>8} "
-            f"{_fmt(lv['policy_change'], '.2%'):>8}  {lv['stop_reason']}"
-        )
-    lines.append(
-        f"total: {summary['total_nodes']} nodes, "
-        f"{summary.get('total_state_action_pairs', '-')} state-action pairs, "
-        f"{summary['total_episodes']} of {summary['episode_budget']} episodes, "
-        f"{summary.get('aero_evaluations', '-')} aerodynamic evaluations; "
-        f"end-to-end success {_fmt(summary['end_to_end_success'], '.2%')} "
-        f"(95 % interval [{_fmt(summary.get('end_to_end_low'), '.2%')}, "
-        f"{_fmt(summary.get('end_to_end_high'), '.2%')}] over "
-        f"{summary.get('end_to_end_trials', '-')} shapes, "
-        f"{_fmt(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
-        f"{_fmt(summary.get('wall_time_s'), '.2f')} s"
-    )
-    lines.extend(_exact_lines(summary))
-    return "\n".join(lines)
-
-
-def _exact_lines(summary: dict[str, Any]) -> list[str]:
-    """The exact end-to-end figure, its failures and the refinement (summary.json keys)."""
-    exact = summary.get("end_to_end_exact")
-    if exact is None:
-        return []
-    ver = summary.get("verification") or {}
-    lines = [
-        f"exact end-to-end success {_fmt(exact, '.2%')} (every level-1 start weighted by its "
-        f"share of D; {_fmt(summary.get('end_to_end_exact_last_level'), '.2%')} through the "
-        f"last level's policy)"
-    ]
-    shares = {k: v for k, v in (ver.get("failure_share") or {}).items() if v}
-    if shares:
-        where = []
-        for f in (ver.get("failures") or [])[:3]:
-            vals = ", ".join(f"{v:.4g}" for v in f.get("values", []))
-            where.append(
-                f"level {f['level']} nodes {f['nodes']} ({summary['goal']['coefficient']} {vals}): "
-                f"{f['kind']} {_fmt(f['share'], '.2%')}"
-            )
-        lines.append(
-            "  fails: "
-            + ", ".join(f"{k} {_fmt(v, '.2%')}" for k, v in shares.items())
-            + ("; largest: " + "; ".join(where) if where else "")
-        )
-    misses = ver.get("optimum_misses") or []
-    if any(misses):
-        lines.append(
-            "  value iteration: the optimal policy itself fails from "
-            + ", ".join(f"{m} non-goal nodes of level {j}" for j, m in enumerate(misses, 1) if m)
-            + " (the graph misses the goal there; refinement adds nodes, a discount per seed "
-            "would not generalise)"
-        )
-    ref = summary.get("refinement")
-    if ref:
-        hist = ref.get("end_to_end_history") or []
-        lines.append(
-            f"  refinement: {ref['nodes_added']} nodes added in "
-            f"{len({r['round'] for r in ref['rounds']})} rounds, {ref['episodes']} episodes, "
-            f"exact end to end {' -> '.join(_fmt(h, '.2%') for h in hist)} "
-            f"(stopped: {ref['stop_reason']})"
-        )
-    return lines
-
-
-#: Below this exact (or, in older runs, sampled) end-to-end success a run says so.
-LOW_SUCCESS = 0.98
-
-
-def low_success_note(summary: dict[str, Any]) -> str | None:
-    """One line when the run's end-to-end success is below 98 %, naming what fixes it."""
-    value = summary.get("end_to_end_exact", summary.get("end_to_end_success"))
-    if value is None or not math.isfinite(value) or value >= LOW_SUCCESS:
-        return None
-    refine = (summary.get("config") or {}).get("refine") or {}
-    name = summary.get("name", "?")
-    if refine.get("enabled"):
-        fix = (
-            "failure-driven refinement stopped short "
-            f"({(summary.get('refinement') or {}).get('stop_reason', '?')}): raise "
-            "refine.max_nodes / refine.max_rounds (--set)"
-        )
-    elif summary.get("state") == ["thickness", "camber"] and summary["goal"]["coefficient"] == "cl":
-        fix = "--config tuned reaches it (failure-driven refinement, docs/reproduction.md)"
-    else:
-        fix = "--set refine.enabled=true adds nodes where the controller fails"
-    return (
-        f"note: the controller reaches the goal from only {value:.2%} of D "
-        f"(configuration {name!r}, below {LOW_SUCCESS:.0%}); {fix}"
-    )
 
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
@@ -413,166 +311,3 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)
-
-
-def _parse_goals(
-    text: str, config: ExperimentConfig
-) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``--goals``: a range of the goal coefficient, or ``cl=...;cm=...`` (every pair)."""
-    from morphq.airfoil.requirements import COEFFICIENTS
-    from morphq.experiment.goalset import parse_goal_range
-
-    if "=" not in text:
-        return parse_goal_range(text), ()
-    ranges: dict[str, tuple[float, ...]] = {}
-    for item in text.split(";"):
-        key, _, raw = item.partition("=")
-        key = key.strip().lower()
-        if key not in COEFFICIENTS or key in ranges:
-            raise ValueError(
-                f"--goals takes NAME=RANGE items for {' and '.join(COEFFICIENTS)}, separated by "
-                f"';', each name once, got {text!r}"
-            )
-        ranges[key] = parse_goal_range(raw, option=f"--goals {key}")
-    first = config.goal.coefficient
-    if first not in ranges:
-        raise ValueError(
-            f"--goals must give the goal coefficient goal.coefficient = {first!r}, got {text!r}"
-        )
-    others = [k for k in ranges if k != first]
-    if not others:
-        return ranges[first], ()
-    if config.goal.second_coefficient != others[0]:
-        raise ValueError(
-            f"--goals gives {others[0]} beside {first}: set goal.second_coefficient = "
-            f"{others[0]!r} (and goal.second_weight, its scale) with --set or in the config"
-        )
-    pairs = [(a, b) for a in ranges[first] for b in ranges[others[0]]]
-    return tuple(a for a, _ in pairs), tuple(b for _, b in pairs)
-
-
-def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
-    """``morphq learn --goals``: a controller per requirement, into one run directory."""
-    from morphq._validate import check_int
-    from morphq.experiment.goalset import goal_set_config, learn_goals
-
-    if args.resume is not None:
-        raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
-    jobs = check_int("--jobs", args.jobs, 1, 256)
-    if args.goals is not None:
-        targets, second = _parse_goals(args.goals, config)
-    else:
-        targets, second = config.goal.targets, config.goal.second_targets
-    config = goal_set_config(config, targets, second, placement=args.placement)
-    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"output directory {str(out)!r} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "config.toml").is_file():
-        raise ValueError(f"output directory {str(out)!r} is not empty and holds no goal set")
-    if args.force and out.is_dir():  # only a goal set's own files: summary and goal dirs
-        import re
-        import shutil
-
-        for entry in out.iterdir():
-            if entry.is_dir() and re.fullmatch(r"goal_\d{3,}", entry.name):
-                shutil.rmtree(entry)
-        (out / "summary.json").unlink(missing_ok=True)
-    n = len(targets)
-    done = 0
-
-    def on_done(index: int, entry: dict[str, Any]) -> None:
-        nonlocal done
-        done += 1
-        if not args.quiet:
-            req = ", ".join(f"{k} = {v:g}" for k, v in entry["requirement"].items())
-            e2e = entry.get("end_to_end_success")
-            print(
-                f"[{done}/{n}] {req}: {entry['total_episodes']} episodes, end-to-end "
-                f"{_fmt(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations",
-                file=sys.stderr,
-                flush=True,
-            )
-
-    if args.scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise ValueError(
-                "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
-            ) from None
-        with Client(args.scheduler) as client:
-            result = learn_goals(
-                config,
-                seed,
-                jobs=jobs,
-                executor=client.get_executor(),
-                out=out.resolve(),
-                on_done=on_done,
-                skip_unreachable=args.skip_unreachable,
-            )
-    else:
-        try:
-            result = learn_goals(
-                config,
-                seed,
-                jobs=jobs,
-                out=out,
-                on_done=on_done,
-                skip_unreachable=args.skip_unreachable,
-            )
-        except KeyboardInterrupt:
-            print(
-                f"morphq learn: interrupted after {done} of {n} goals; the same command "
-                f"continues (goals complete in {out} are reused)",
-                file=sys.stderr,
-            )
-            return EXIT_INTERRUPTED
-    summary = result.summary
-    n = summary["n_goals"]
-    if summary.get("skipped") and not args.quiet:
-        print(
-            f"morphq learn: --skip-unreachable: left out {len(summary['skipped'])} goal(s) the "
-            f"box cannot reach (listed in summary.json under skipped)",
-            file=sys.stderr,
-        )
-    if args.json:
-        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
-    if not args.quiet:
-        print(goal_set_table(summary), file=sys.stderr if args.json else sys.stdout)
-    print(
-        f"wrote {out}/summary.json, {out}/config.toml and {n} goal directories",
-        file=sys.stderr if args.json else sys.stdout,
-    )
-    return 0
-
-
-def goal_set_table(summary: dict[str, Any]) -> str:
-    """The table printed at the end of ``morphq learn --goals``: one row per goal, totals."""
-    names = summary["requirement"]
-    head = " ".join(f"{k:>8}" for k in names)
-    n_levels = max(len(g["levels"]) for g in summary["goals"])
-    eps = " ".join(f"{'ep l' + str(j + 1):>6}" for j in range(n_levels))
-    lines = [f"{head} {eps} {'end-to-end':>10} {'new evals':>9}"]
-    for g in summary["goals"]:
-        vals = " ".join(f"{g['requirement'][k]:>8.4g}" for k in names)
-        ep = " ".join(
-            f"{g['levels'][j]['episodes'] if j < len(g['levels']) else '-':>6}"
-            for j in range(n_levels)
-        )
-        lines.append(
-            f"{vals} {ep} {_fmt(g['end_to_end_success'], '.2%'):>10} {g['aero_evaluations']:>9}"
-        )
-    lines.append(
-        f"{summary['n_goals']} goals; end-to-end success min {_fmt(summary['end_to_end_min'], '.2%')}, "
-        f"mean {_fmt(summary['end_to_end_mean'], '.2%')}, 100 % for "
-        f"{summary['goals_with_full_success']} goals; final goal range "
-        f"+-{summary['final_goal_range']:g}"
-    )
-    lines.append(
-        f"aerodynamic evaluations: {summary['aero_evaluations']} for the set (shared cache), "
-        f"{summary['separate_runs_aero_evaluations']} for {summary['n_goals']} separate runs "
-        f"of the same nodes, {summary['region_placement_aero_evaluations']} for separate runs "
-        f"with the paper's node placement; {summary['wall_time_s']:.1f} s, "
-        f"{summary['jobs']} worker(s)"
-    )
-    return "\n".join(lines)
