@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
-import json
 import math
 import multiprocessing
 import time
@@ -43,7 +42,14 @@ from typing import Any
 import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
-from morphq.experiment.config import config_to_dict
+from morphq.experiment.goalset_summary import (
+    _add_totals,
+    _distinct_from_summary,
+    _goal_entry,
+    _reusable_goal,
+    _set_summary,
+    _write_summary,
+)
 from morphq.experiment.goalset_targets import (
     COEFFICIENTS_NAME,
     GOAL_SET_KIND,
@@ -132,45 +138,6 @@ def _chunks(items: list[Any], n: int) -> list[list[Any]]:
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
-def _goal_entry(
-    index: int, req: dict[str, float], summary: dict[str, Any], evals: int, distinct: int
-) -> dict[str, Any]:
-    return {
-        "index": index,
-        "requirement": req,
-        "dir": goal_dir_name(index),
-        "levels": [
-            {
-                k: lv.get(k)
-                for k in (
-                    "level", "nodes", "goal_range", "pseudogoals", "episodes", "success",
-                    "policy_change", "stop_reason",
-                )
-            }
-            for lv in summary["levels"]
-        ],
-        "end_to_end_success": summary.get("end_to_end_success"),
-        "end_to_end_last_level": summary.get("end_to_end_last_level"),
-        "total_episodes": summary.get("total_episodes"),
-        "aero_evaluations": evals,
-        "distinct_nodes": distinct,
-        "wall_time_s": summary.get("wall_time_s"),
-    }  # fmt: skip
-
-
-def _reusable_goal(goal_dir: Path, config: ExperimentConfig, seed: int) -> dict[str, Any] | None:
-    path = goal_dir / "summary.json"
-    if not path.is_file() or not (goal_dir / COEFFICIENTS_NAME).is_file():
-        return None
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        return None
-    if summary.get("seed") != seed or summary.get("config") != config_to_dict(config):
-        return None
-    return dict(summary)
-
-
 def learn_goals(
     config: ExperimentConfig,
     seed: int = 0,
@@ -249,31 +216,10 @@ def learn_goals(
     _run_chunks(config, seed, chunks, model, executor, n_workers, finish)
     goals = [entries[i] for i in range(len(requirements))]
     summary = _set_summary(config, seed, requirements, goals, level1, skipped)
-    summary["aero_evaluations"] = level1_evals + sum(int(g["aero_evaluations"]) for g in goals)
-    summary["level1_evaluations"] = level1_evals
-    summary["separate_runs_aero_evaluations"] = sum(int(g["distinct_nodes"]) for g in goals)
-    summary["region_placement_aero_evaluations"] = len(goals) * sum(config.grid.nodes)
-    summary["jobs"] = n_workers
-    summary["wall_time_s"] = time.perf_counter() - t0
-    summary["version"] = _version()
-    summary["config"] = config_to_dict(config)
-    summary["files"] = {"config": "config.toml", "goals": [g["dir"] for g in goals]}
+    _add_totals(summary, config, goals, level1_evals, n_workers, t0)
     if run_dir is not None:
         _write_summary(run_dir / "summary.json", summary)
     return GoalSetResult(summary=summary, path=run_dir)
-
-
-def _version() -> str:
-    from morphq._version import __version__
-
-    return __version__
-
-
-def _write_summary(path: Path, summary: dict[str, Any]) -> None:
-    from morphq.experiment.rundir import atomic_write, json_safe
-
-    with atomic_write(path) as handle:
-        handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))
 
 
 def _keep_reachable(
@@ -372,42 +318,3 @@ def _run_chunks(
             futures = [pool.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
             for fut in cf.as_completed(futures):
                 finish(fut.result())
-
-
-def _set_summary(
-    config: ExperimentConfig,
-    seed: int,
-    requirements: Sequence[dict[str, float]],
-    goals: list[dict[str, Any]],
-    level1: dict[str, Any],
-    skipped: list[dict[str, float]],
-) -> dict[str, Any]:
-    """The goal set's summary.json up to its evaluation totals (filled in by :func:`learn_goals`)."""
-    e2e = [g["end_to_end_success"] for g in goals if g["end_to_end_success"] is not None]
-    names = list(requirements[0])
-    return {
-        "schema_version": 1,
-        "kind": GOAL_SET_KIND,
-        "name": config.name,
-        "seed": int(seed),
-        "state": list(config.problem.state),
-        "requirement": names,
-        "goals": goals,
-        "n_goals": len(goals),
-        "learned_range": {
-            k: [min(r[k] for r in requirements), max(r[k] for r in requirements)] for k in names
-        },
-        "reachable": reachable_ranges(level1),
-        "skipped": skipped,
-        "final_goal_range": config.goal_ranges()[-1],
-        "end_to_end_min": min(e2e) if e2e else None,
-        "end_to_end_mean": float(np.mean(e2e)) if e2e else None,
-        "goals_with_full_success": sum(1 for v in e2e if v >= 1.0),
-    }
-
-
-def _distinct_from_summary(summary: dict[str, Any]) -> int:
-    value = summary.get("distinct_nodes")
-    if isinstance(value, int):
-        return value
-    return int(sum(int(lv.get("nodes", 0)) for lv in summary.get("levels", [])))
