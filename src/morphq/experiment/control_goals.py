@@ -34,6 +34,10 @@ class _Level:
     greedy: NDArray[np.int64]  # (n,) greedy action (eq. 6), -1 if every move is noted
 
 
+#: The fields of a :class:`_Level` taken as they are from the run's level.
+_LEVEL_FIELDS = ("nodes", "values", "neighbors", "q", "noted", "goal", "goal_range")
+
+
 def hierarchical_controller(
     run_dir: str | Path, goal: float | Mapping[str, float] | None = None
 ) -> Any:
@@ -183,13 +187,7 @@ def _goal_policy(
         cm = coeffs[j]["cm"] if coeffs is not None else np.zeros(0)
         levels.append(
             _Level(
-                nodes=lev.nodes,
-                values=lev.values,
-                neighbors=lev.neighbors,
-                q=lev.q,
-                noted=lev.noted,
-                goal=lev.goal,
-                goal_range=lev.goal_range,
+                **{name: getattr(lev, name) for name in _LEVEL_FIELDS},
                 cl=cl,
                 cm=cm,
                 greedy=greedy_actions(lev.q, lev.noted),
