@@ -375,16 +375,5 @@ class MorphController:
         """Distance of coefficients to a requirement (:func:`morphq.airfoil.requirements.requirement_distance`)."""
         return requirement_distance(cl, cm, requirement, first=self.first, weight=self.weight)
 
-    def walk(
-        self,
-        goal: GoalPolicy,
-        start_node: int,
-        requirement: Mapping[str, float],
-        *,
-        search: bool = True,
-    ) -> list[tuple[int, int, str]]:
-        """The (level 0-based, node, kind) steps from a level-1 node; see the module docstring.
-
-        With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`.
-        """
-        return walk_steps(self, goal, start_node, requirement, search=search)
+    #: The (level 0-based, node, kind) steps from a level-1 node (:func:`walk_steps`).
+    walk = walk_steps
