@@ -23,18 +23,18 @@ environment); METHOD.md Sec. 2.
 
 from __future__ import annotations
 
-import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq._validate import check_finite_array, check_int, check_range, fmt_interval
+from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
-from morphq.aero.validity import AeroAccuracyWarning, doublet_geometry_warning
+from morphq.aero.polar import SectionPolar, section_polar
 
 __all__ = [
     "AeroModel",
@@ -261,6 +261,36 @@ class AeroModel:
         return np.column_stack([four, np.full(four.shape[0], np.nan)])
 
 
+def _panel_coefficients(
+    rows: ArrayLike,
+    panels: int,
+    closed_trailing_edge: bool,
+    unit_batch: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    loads: Callable[..., tuple[NDArray[np.float64], ...]],
+) -> NDArray[np.float64]:
+    """Coefficients (n, 4) of validated states by a panel method, grouped by geometry.
+
+    ``unit_batch(nodes)`` gives the unit-free-stream strengths (G, ., 2) of the distinct
+    geometries (one factorisation each), ``loads(nodes, strengths, alpha)`` their cl,
+    cl_pressure, cm and Cp; the fourth column (cd) is NaN.
+    """
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    out = np.full((r.shape[0], 4), np.nan)
+    if r.shape[0] == 0:
+        return out
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    unit = unit_batch(nodes)  # (G, ., 2): one factorisation per geometry
+    alpha = np.deg2rad(r[:, 3])
+    strength = (
+        np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
+    )
+    cl, cl_p, cm, _ = loads(nodes[which], strength, alpha)
+    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
+    return out
+
+
 def doublet_coefficients(
     rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
 ) -> NDArray[np.float64]:
@@ -280,19 +310,7 @@ def doublet_coefficients(
     ndarray, shape (n, 4)
         Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
     """
-    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
-    out = np.full((r.shape[0], 4), np.nan)
-    if r.shape[0] == 0:
-        return out
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    which = which.reshape(-1)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
-    unit = solve_unit_batch(nodes)  # (G, n, 2): one factorisation per geometry
-    alpha = np.deg2rad(r[:, 3])
-    mu = np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
-    cl, cl_p, cm, _ = surface_loads(nodes[which], mu, alpha)
-    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
-    return out
+    return _panel_coefficients(rows, panels, closed_trailing_edge, solve_unit_batch, surface_loads)
 
 
 def vortex_coefficients(
@@ -316,19 +334,9 @@ def vortex_coefficients(
     """
     from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
 
-    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
-    out = np.full((r.shape[0], 4), np.nan)
-    if r.shape[0] == 0:
-        return out
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    which = which.reshape(-1)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
-    unit = solve_vortex_unit_batch(nodes)  # (G, n + 1, 2): one factorisation per geometry
-    alpha = np.deg2rad(r[:, 3])
-    g = np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
-    cl, cl_p, cm, _ = vortex_loads(nodes[which], g, alpha)
-    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
-    return out
+    return _panel_coefficients(
+        rows, panels, closed_trailing_edge, solve_vortex_unit_batch, vortex_loads
+    )
 
 
 def make_model(config: AeroConfig | None = None) -> AeroModel:
@@ -344,169 +352,3 @@ def make_model(config: AeroConfig | None = None) -> AeroModel:
     AeroModel
     """
     return AeroModel(config)
-
-
-@dataclass(frozen=True)
-class SectionPolar:
-    """One airfoil analysed at several angles of attack (what ``morphq aero`` reports).
-
-    Attributes
-    ----------
-    name : str
-        "NACA t/m/p" label, or the coordinate file's name.
-    model : str
-        "doublet", "vortex", "xfoil" or "neuralfoil".
-    panels : int
-    reynolds : float
-        0 for inviscid.
-    nodes : ndarray, shape (n + 1, 2)
-        The coordinates solved (clockwise from the lower trailing edge, unit chord).
-    alpha : ndarray, shape (k,)
-        Angles of attack, degrees.
-    cl, cl_pressure, cm : ndarray, shape (k,)
-        See :class:`Coefficients`.
-    cd : ndarray, shape (k,) or None
-        Viscous XFOIL only.
-    cp_x : ndarray, shape (m,)
-        Chordwise position of each Cp value (doublet: collocation points, m = n; vortex and
-        XFOIL: nodes, m = n + 1).
-    cp : ndarray, shape (k, m)
-        Pressure coefficient along the surface, in node order (m = 0 for NeuralFoil, which
-        gives none).
-    confidence : ndarray, shape (k,) or None
-        NeuralFoil's ``analysis_confidence``; None for the other models.
-    """
-
-    name: str
-    model: str
-    panels: int
-    reynolds: float
-    nodes: NDArray[np.float64]
-    alpha: NDArray[np.float64]
-    cl: NDArray[np.float64]
-    cl_pressure: NDArray[np.float64]
-    cm: NDArray[np.float64]
-    cd: NDArray[np.float64] | None
-    cp_x: NDArray[np.float64]
-    cp: NDArray[np.float64]
-    confidence: NDArray[np.float64] | None = None
-
-
-def section_polar(
-    alphas: ArrayLike,
-    config: AeroConfig | None = None,
-    *,
-    section: tuple[float, float, float] | None = None,
-    nodes: ArrayLike | None = None,
-    name: str | None = None,
-) -> SectionPolar:
-    """Analyse one airfoil at several angles of attack, with its Cp distributions.
-
-    Parameters
-    ----------
-    alphas : array_like, shape (k,)
-        Angles of attack, degrees, in [-30, 30].
-    config : AeroConfig or None
-        Model, panel count (NACA only), trailing edge (NACA only), Reynolds number.
-    section : (thickness %, camber %, camber position %) or None
-        A NACA 4-digit section; or give ``nodes``.
-    nodes : array_like, shape (n + 1, 2) or None
-        Coordinates (e.g. :func:`morphq.aero.coords.read_coordinates`), clockwise from the
-        lower trailing edge with unit chord; they are used as given. With the doublet model,
-        an :class:`~morphq.aero.validity.AeroAccuracyWarning` is issued when they are outside
-        the range the doublet method has been validated on
-        (:func:`morphq.aero.validity.doublet_geometry_warning`).
-    name : str or None
-        Label for the result.
-
-    Returns
-    -------
-    SectionPolar
-
-    Raises
-    ------
-    ValueError
-        For parameters out of range, or neither/both of ``section`` and ``nodes``.
-    FileNotFoundError
-        For the XFOIL model when xfoil is not installed.
-
-    Warns
-    -----
-    AeroAccuracyWarning
-        Doublet model on coordinates outside its validated range.
-    """
-    from morphq.aero.naca import check_section_pct, naca4_coordinates
-    from morphq.aero.panels import collocation_points, solve_doublet
-
-    cfg = AeroConfig() if config is None else config
-    a = check_finite_array("alpha", alphas)
-    a = np.atleast_1d(a).reshape(-1)
-    if a.size == 0:
-        raise ValueError("alpha must list at least one angle of attack")
-    low, high, _ = PARAMETER_LIMITS["incidence"]
-    for value in a:
-        check_range("alpha", float(value), low, high)
-    if (section is None) == (nodes is None):
-        raise ValueError("give either a NACA section (thickness, camber, camber_pos) or nodes")
-    if section is not None:
-        t, m, p = check_section_pct(*section, PARAMETER_LIMITS)
-        xy: NDArray[np.float64] = naca4_coordinates(
-            t, m, p, panels=cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
-        )
-        label = name or f"NACA 4-digit t={t:g}% m={m:g}%" + (f" p={p:g}%" if m > 0 else "")
-    elif nodes is not None:
-        xy = check_finite_array("nodes", nodes, ndim=2)
-        label = name or "airfoil"
-    unique, back = np.unique(a, return_inverse=True)
-    back = back.reshape(-1)
-    conf: NDArray[np.float64] | None = None
-    cd: NDArray[np.float64] | None
-    if cfg.model == "neuralfoil":
-        from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
-
-        nf = neuralfoil_nodes(
-            [KulfanCache().get(xy)],
-            np.zeros(unique.size, dtype=np.intp),
-            unique,
-            cfg.reynolds,
-            cfg.mach,
-        )
-        cl, cl_p, cm, cd, conf = nf[:, 0], nf[:, 1], nf[:, 2], nf[:, 3], nf[:, 4]
-        cp_x, cp = np.zeros(0), np.zeros((unique.size, 0))
-    elif cfg.model == "xfoil":
-        from morphq.aero.xfoil import run_xfoil
-
-        polar = run_xfoil([(xy, unique)], reynolds=cfg.reynolds, cp=True)[0]
-        assert polar.cp is not None
-        cl, cl_p, cm = polar.cl, polar.cl, polar.cm
-        cd = polar.cd if cfg.reynolds > 0 else None
-        cp_x, cp = xy[:, 0].copy(), polar.cp
-    elif cfg.model == "vortex":
-        from morphq.aero.vortex import solve_vortex
-
-        vsol = solve_vortex(xy, unique)
-        cl, cl_p, cm, cd = vsol.cl, vsol.cl_pressure, vsol.cm, None
-        cp_x, cp = xy[:, 0].copy(), vsol.cp
-    else:
-        sol = solve_doublet(xy, unique)
-        cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
-        cp_x, cp = collocation_points(xy)[:, 0], sol.cp
-        if nodes is not None:
-            message = doublet_geometry_warning(xy, unique, cl)
-            if message is not None:
-                warnings.warn(message, AeroAccuracyWarning, stacklevel=2)
-    return SectionPolar(
-        name=label,
-        model=cfg.model,
-        panels=int(xy.shape[0] - 1),
-        reynolds=cfg.reynolds,
-        nodes=xy,
-        alpha=a,
-        cl=cl[back],
-        cl_pressure=cl_p[back],
-        cm=cm[back],
-        cd=None if cd is None else cd[back],
-        cp_x=cp_x,
-        cp=cp[back],
-        confidence=None if conf is None else conf[back],
-    )
