@@ -54,7 +54,6 @@ import os
 import shutil
 import subprocess
 import tempfile
-import threading
 import time
 import warnings
 from collections.abc import Sequence
@@ -68,6 +67,24 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_int, check_range
 from morphq.aero.config import AeroConfig
 from morphq.aero.naca import naca4_nodes
+from morphq.aero.xfoil_budget import (
+    DEFAULT_BUDGET,
+    XfoilBudget,
+    XfoilError,
+    _allowance,
+)
+from morphq.aero.xfoil_budget import TIMEOUT_BASE as TIMEOUT_BASE  # re-exported
+from morphq.aero.xfoil_budget import TIMEOUT_PER_POINT as TIMEOUT_PER_POINT  # re-exported
+from morphq.aero.xfoil_output import (
+    PLAUSIBLE,
+    XfoilPolar,
+    _implausible,
+    _merge,
+    _read_cp,
+    _read_polar,
+)
+from morphq.aero.xfoil_script import _coordinate_file, _script
+from morphq.aero.xfoil_script import _viscous_sequence as _viscous_sequence  # re-exported
 
 __all__ = [
     "DEFAULT_BUDGET",
@@ -92,103 +109,7 @@ SESSION_AIRFOILS = 40
 XFOIL_MAX_NODES = 365
 
 
-#: Seconds every airfoil of a session is allowed on top of its points.
-TIMEOUT_BASE = 2.0
-#: Seconds allowed per ALFA command: (viscous, inviscid).
-TIMEOUT_PER_POINT = (3.0, 0.5)
-#: Seconds of XFOIL timeouts one model (one learning run) may lose before giving up.
-DEFAULT_BUDGET = 120.0
-#: Largest plausible |cl|, |cm| and viscous cd; anything beyond, or not finite, is a failure.
-PLAUSIBLE = {"cl": 10.0, "cm": 5.0, "cd": 1.0}
-
 _POLL = 0.02  # seconds between two looks at a running session
-
-
-class XfoilError(ValueError):
-    """XFOIL could not be run or gave no usable output.
-
-    A ``ValueError`` so that the command line reports it in one line (exit status 2).
-    """
-
-
-class XfoilBudget:
-    """Seconds of XFOIL timeouts a run may lose in total, shared by all its sessions.
-
-    Parameters
-    ----------
-    seconds : float
-        The budget, >= 0 (:data:`DEFAULT_BUDGET` by default).
-
-    Attributes
-    ----------
-    spent : float
-        Seconds lost to timeouts so far.
-    timeouts : int
-        Number of timeouts so far.
-
-    Examples
-    --------
-    >>> b = XfoilBudget(10.0)
-    >>> b.charge(4.0)
-    >>> b.remaining
-    6.0
-    """
-
-    def __init__(self, seconds: float = DEFAULT_BUDGET) -> None:
-        self.seconds = check_range("xfoil budget", seconds, 0.0, 1e7)
-        self.spent = 0.0
-        self.timeouts = 0
-        self._lock = threading.Lock()
-
-    def __getstate__(self) -> dict[str, float]:
-        return {"seconds": self.seconds, "spent": self.spent, "timeouts": self.timeouts}
-
-    def __setstate__(self, state: dict[str, float]) -> None:
-        self.seconds, self.spent = state["seconds"], state["spent"]
-        self.timeouts = int(state["timeouts"])
-        self._lock = threading.Lock()
-
-    def __repr__(self) -> str:
-        return f"XfoilBudget(seconds={self.seconds:g}, spent={self.spent:.3g}, timeouts={self.timeouts})"
-
-    @property
-    def remaining(self) -> float:
-        """Seconds left."""
-        return self.seconds - self.spent
-
-    def charge(self, seconds: float) -> None:
-        """Record a timeout of ``seconds``; XfoilError once the budget is overspent."""
-        with self._lock:
-            self.spent += seconds
-            self.timeouts += 1
-            if self.spent > self.seconds:
-                raise XfoilError(
-                    f"xfoil hung {self.timeouts} time(s), {self.spent:.0f} s lost to timeouts, "
-                    f"over this run's budget of {self.seconds:g} s: giving up (see "
-                    "morphq.aero.xfoil: a sick xfoil installation, or shapes it cannot solve)"
-                )
-
-
-@dataclass(frozen=True)
-class XfoilPolar:
-    """XFOIL's results for one airfoil at several angles of attack.
-
-    Attributes
-    ----------
-    alpha : ndarray, shape (k,)
-        Angles of attack requested, degrees.
-    cl, cd, cm : ndarray, shape (k,)
-        XFOIL's coefficients (cd is 0 when inviscid); NaN where XFOIL gave no point.
-    cp : ndarray, shape (k, n + 1) or None
-        Cp at the nodes, in morphq's order (clockwise from the lower trailing edge), when
-        asked for (XFOIL's ``CPWR``); NaN rows where XFOIL gave no point.
-    """
-
-    alpha: NDArray[np.float64]
-    cl: NDArray[np.float64]
-    cd: NDArray[np.float64]
-    cm: NDArray[np.float64]
-    cp: NDArray[np.float64] | None = None
 
 
 def find_xfoil(executable: str | None = None) -> str:
@@ -262,169 +183,12 @@ def nofpe_library() -> Path:
     return target
 
 
-def _coordinate_file(nodes: NDArray[np.float64]) -> str:
-    # XFOIL's order: counter-clockwise from the upper trailing edge (reverse of morphq's)
-    lines = ["morphq"] + [f"{x:.12f} {z:.12f}" for x, z in nodes[::-1]]
-    return "\n".join(lines) + "\n"
-
-
-def _viscous_sequence(
-    alphas: NDArray[np.float64], max_step: float = 1.0, round_trip: bool = False
-) -> list[str]:
-    """ALFA commands that march from 0 deg through every requested angle in small steps.
-
-    XFOIL's viscous Newton iteration converges far more reliably from a nearby solution
-    than from a cold start, so the march goes from 0 deg up to the largest requested angle,
-    then back down to the smallest, in steps of at most ``max_step``; the points in between
-    are computed but ignored. With ``round_trip`` the march always comes back down to 0 deg
-    (the second chance for a cold start at 0 deg that failed). (``INIT`` before the first
-    solution makes XFOIL 6.99 loop on NaNs, so the march never re-initialises.)
-    """
-    path = [0.0]
-    top, bottom = float(max(alphas.max(), 0.0)), float(min(alphas.min(), 0.0))
-    if round_trip:
-        top = max(top, 1.0)
-    for target in [top] + ([bottom] if bottom < 0 or round_trip else []):
-        start = path[-1]
-        if target == start:
-            continue
-        steps = max(1, int(np.ceil(abs(target - start) / max_step - 1e-9)))
-        path += list(np.linspace(start, target, steps + 1)[1:])
-    return [f"ALFA {a:.6f}" for a in path]
-
-
-def _with_cp(k: int, alpha: NDArray[np.float64], commands: list[str]) -> list[str]:
-    """Add ``CPWR`` after the first ALFA that reaches each requested angle."""
-    out: list[str] = []
-    done: set[int] = set()
-    for c in commands:
-        out.append(c)
-        a = float(c.split()[1])
-        j = int(np.argmin(np.abs(alpha - a)))
-        if abs(alpha[j] - a) < 1e-6 and j not in done:
-            done.add(j)
-            out.append(f"CPWR c{k}_{j}.txt")
-    return out
-
-
-def _script(
-    alphas: Sequence[NDArray[np.float64]],
-    reynolds: float,
-    iterations: int,
-    retry: bool,
-    cp: bool = False,
-) -> tuple[str, list[int]]:
-    """XFOIL's input for one session, and the number of ALFA commands of each airfoil."""
-    cmd = ["PLOP", "G F", ""]
-    counts: list[int] = []
-    for k, alpha in enumerate(alphas):
-        cmd += [f"LOAD a{k}.dat", "OPER"]
-        if reynolds > 0:
-            # VISC toggles viscous mode on the first airfoil; later ones keep it and set Re
-            cmd += [f"VISC {reynolds:.6g}" if k == 0 else f"RE {reynolds:.6g}"]
-            cmd += [f"ITER {iterations}"]
-        cmd += ["PACC", f"p{k}.txt", ""]
-        if reynolds > 0 and not retry:
-            seq = _viscous_sequence(alpha)
-        elif reynolds > 0:  # second chance: a finer march
-            seq = _viscous_sequence(alpha, max_step=0.25, round_trip=True)
-        else:
-            seq = [f"ALFA {a:.6f}" for a in alpha]
-        counts.append(len(seq))
-        cmd += _with_cp(k, alpha, seq) if cp else seq
-        # XFOIL holds at most a dozen polars in memory: delete them all before the next airfoil
-        cmd += ["PACC", "PDEL 0", ""]
-    cmd += ["QUIT", ""]
-    return "\n".join(cmd), counts
-
-
-def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
-    cp = np.full((polar.alpha.size, n_nodes), np.nan)
-    for j in range(polar.alpha.size):
-        path = work / f"c{k}_{j}.txt"
-        if np.isnan(polar.cl[j]) or not path.is_file():
-            continue
-        try:
-            data = np.loadtxt(path, comments="#", ndmin=2)
-        except ValueError:  # unreadable numbers (Fortran's ******): no Cp for this point
-            continue
-        if data.shape[0] == n_nodes and np.all(np.isfinite(data[:, -1])):
-            cp[j] = data[::-1, -1]  # XFOIL's order is the reverse of morphq's
-    return XfoilPolar(alpha=polar.alpha, cl=polar.cl, cd=polar.cd, cm=polar.cm, cp=cp)
-
-
-def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
-    cl = np.full(alphas.shape, np.nan)
-    cd = np.full(alphas.shape, np.nan)
-    cm = np.full(alphas.shape, np.nan)
-    if path.is_file():
-        rows = []
-        body = False
-        for line in path.read_text(errors="replace").splitlines():
-            if line.strip().startswith("------"):
-                body = True
-                continue
-            if body and line.strip():
-                try:
-                    rows.append([float(v) + 0.0 for v in line.split()[:5]])
-                except ValueError:
-                    continue
-        for a, c_l, c_d, _cdp, c_m in rows:
-            # XFOIL prints alpha to 3 decimals: match the nearest requested angle
-            k = int(np.argmin(np.abs(alphas - a)))
-            if abs(alphas[k] - a) <= 6e-4:
-                cl[k], cd[k], cm[k] = c_l, c_d, c_m
-    return XfoilPolar(alpha=alphas.copy(), cl=cl, cd=cd, cm=cm)
-
-
-def _merge(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
-    """``first`` with its NaN points filled from ``extra`` (same airfoil, fewer angles)."""
-    cl, cd, cm = first.cl.copy(), first.cd.copy(), first.cm.copy()
-    cp = None if first.cp is None else first.cp.copy()
-    for j, a in enumerate(extra.alpha):
-        k = int(np.argmin(np.abs(first.alpha - a)))
-        if np.isnan(cl[k]):
-            cl[k], cd[k], cm[k] = extra.cl[j], extra.cd[j], extra.cm[j]
-            if cp is not None and extra.cp is not None:
-                cp[k] = extra.cp[j]
-    return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm, cp=cp)
-
-
-def _implausible(polar: XfoilPolar, viscous: bool) -> tuple[XfoilPolar, list[str]]:
-    """``polar`` with non-finite or implausible points set to NaN, and a description of each."""
-    cl, cd, cm = polar.cl.copy(), polar.cd.copy(), polar.cm.copy()
-    given = ~np.isnan(cl)
-    with np.errstate(invalid="ignore"):
-        bad_cl = given & ~(np.abs(cl) <= PLAUSIBLE["cl"])
-        bad_cm = given & ~(np.abs(cm) <= PLAUSIBLE["cm"])
-        bad_cd = given & (~((cd > 0) & (cd <= PLAUSIBLE["cd"])) if viscous else ~np.isfinite(cd))
-    bad = bad_cl | bad_cm | bad_cd
-    notes = []
-    for j in np.flatnonzero(bad):
-        what = "cl" if bad_cl[j] else "cm" if bad_cm[j] else "cd"
-        value = {"cl": cl, "cm": cm, "cd": cd}[what][j]
-        notes.append(f"{what} = {value:.4g} at alpha = {polar.alpha[j]:g} deg")
-    if not notes:
-        return polar, notes
-    cl[bad], cd[bad], cm[bad] = np.nan, np.nan, np.nan
-    cp = None if polar.cp is None else polar.cp.copy()
-    if cp is not None:
-        cp[bad] = np.nan
-    return XfoilPolar(alpha=polar.alpha, cl=cl, cd=cd, cm=cm, cp=cp), notes
-
-
 @dataclass
 class _Outcome:
     """One session: a polar per airfoil it finished or stopped (None: not reached)."""
 
     polars: list[XfoilPolar | None]
     hung: int | None = None  # the airfoil killed by the watchdog
-
-
-def _allowance(count: int, reynolds: float, timeout: float | None) -> float:
-    if timeout is not None:
-        return timeout
-    return TIMEOUT_BASE + TIMEOUT_PER_POINT[0 if reynolds > 0 else 1] * count
 
 
 def _session(
