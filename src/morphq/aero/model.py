@@ -318,19 +318,8 @@ def vortex_coefficients(
 ) -> NDArray[np.float64]:
     """Vortex-method coefficients of validated states, grouped by geometry.
 
-    Parameters
-    ----------
-    rows : array_like, shape (n, 4)
-        Validated states (% chord, % chord, % chord, deg).
-    panels : int
-        Panels per section.
-    closed_trailing_edge : bool
-        NACA trailing-edge coefficient -0.1036 instead of -0.1015.
-
-    Returns
-    -------
-    ndarray, shape (n, 4)
-        Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
+    Parameters and result as :func:`doublet_coefficients` (columns cl from the circulation,
+    cl_pressure, cm about c/4, NaN for cd), by :mod:`morphq.aero.vortex`.
     """
     from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
 
