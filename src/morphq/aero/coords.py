@@ -210,6 +210,20 @@ def parse_coordinates(text: str, source: str = "coordinates") -> Airfoil:
     return Airfoil(name=name or Path(source).name, nodes=nodes, format=fmt, normalised=normalised)
 
 
+def _check_points(pts: NDArray[np.float64], source: str) -> None:
+    """ValueError unless pts is (N, 2), finite, with a panel count morphq accepts."""
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"{source}: points must have shape (N, 2), got {pts.shape}")
+    n = pts.shape[0]
+    if not MIN_PANELS + 1 <= n <= MAX_PANELS + 1:
+        raise ValueError(
+            f"{source} has {n} points; panels (points - 1) must be in "
+            f"[{MIN_PANELS}, {MAX_PANELS}], got {n - 1}"
+        )
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{source}: coordinates must be finite")
+
+
 def normalise_contour(
     points: ArrayLike, source: str = "coordinates", lines: list[int] | None = None
 ) -> tuple[NDArray[np.float64], bool]:
@@ -244,16 +258,7 @@ def normalise_contour(
     """
     pts = np.asarray(points, dtype=np.float64)
     where = lines if lines is not None else list(range(1, len(pts) + 1))
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"{source}: points must have shape (N, 2), got {pts.shape}")
-    n = pts.shape[0]
-    if not MIN_PANELS + 1 <= n <= MAX_PANELS + 1:
-        raise ValueError(
-            f"{source} has {n} points; panels (points - 1) must be in "
-            f"[{MIN_PANELS}, {MAX_PANELS}], got {n - 1}"
-        )
-    if not np.all(np.isfinite(pts)):
-        raise ValueError(f"{source}: coordinates must be finite")
+    _check_points(pts, source)
     # scale to O(1) before any arithmetic: differences and products cannot overflow/underflow
     size = float(np.max(np.abs(pts)))
     if size == 0.0:

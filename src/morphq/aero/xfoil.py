@@ -177,6 +177,23 @@ def nofpe_library() -> Path:
     return target
 
 
+def _prepared_jobs(
+    jobs: Sequence[tuple[ArrayLike, ArrayLike]],
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """The jobs as float arrays (alphas at least 1-d); ValueError for a node count XFOIL refuses."""
+    prepared = [
+        (np.asarray(n, dtype=np.float64), np.atleast_1d(np.asarray(a, dtype=np.float64)))
+        for n, a in jobs
+    ]
+    for k, (nodes, _) in enumerate(prepared):
+        if not 3 <= len(nodes) <= XFOIL_MAX_NODES:
+            raise ValueError(
+                f"xfoil takes at most {XFOIL_MAX_NODES} nodes ({XFOIL_MAX_NODES - 1} panels), "
+                f"got {len(nodes)} (airfoil {k})"
+            )
+    return prepared
+
+
 def run_xfoil(
     jobs: Sequence[tuple[ArrayLike, ArrayLike]],
     *,
@@ -237,18 +254,9 @@ def run_xfoil(
     spend = XfoilBudget() if budget is None else budget
     xfoil = find_xfoil(executable)
     library = nofpe_library()
-    prepared = [
-        (np.asarray(n, dtype=np.float64), np.atleast_1d(np.asarray(a, dtype=np.float64)))
-        for n, a in jobs
-    ]
+    prepared = _prepared_jobs(jobs)
     if not prepared:
         return []
-    for k, (nodes, _) in enumerate(prepared):
-        if not 3 <= len(nodes) <= XFOIL_MAX_NODES:
-            raise ValueError(
-                f"xfoil takes at most {XFOIL_MAX_NODES} nodes ({XFOIL_MAX_NODES - 1} panels), "
-                f"got {len(nodes)} (airfoil {k})"
-            )
     batches = [
         prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
     ]
