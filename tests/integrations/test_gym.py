@@ -287,8 +287,8 @@ def test_errors(learned: ExperimentResult) -> None:
         MorphingAirfoilEnv(
             with_overrides(general, ["goal.initial_range=5"]), objective=coordinate_sum
         )
-    with pytest.raises(ValueError, match="render_mode must be None or 'ansi', got 'human'"):
-        unit_square_env(render_mode="human")
+    with pytest.raises(ValueError, match="render_mode must be None, 'ansi', 'rgb_array' or 'hu"):
+        unit_square_env(render_mode="rgb")
     with pytest.raises(FileNotFoundError, match="not found"):
         MorphingAirfoilEnv.from_run("/nonexistent/run", 1)
     env = unit_square_env()

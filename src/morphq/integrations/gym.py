@@ -38,8 +38,32 @@ Seeding: ``reset(seed=s)`` seeds the env's ``np_random``; the same seed and the 
 give the same episode. The nodes themselves do not depend on it (``node_seed`` selects them,
 for the randomised generators only).
 
-Importing this module registers the environment id ``"morphq/MorphingAirfoil-v0"`` with
-Gymnasium (``gymnasium.make("morphq/MorphingAirfoil-v0", config=...)``). It needs the
+For the deep RL libraries (Stable-Baselines3, sb3-contrib):
+
+- ``info["is_success"]`` is True on the step that reaches a pseudogoal, False otherwise (the
+  key SB3's ``Monitor`` and Gymnasium's wrappers read for goal tasks);
+- :meth:`MorphingAirfoilEnv.action_masks` gives the moves that have a neighbour (sb3-contrib's
+  ``MaskablePPO`` convention), so a masked agent never spends a step on a boundary;
+- ``reward_scale`` multiplies every reward: eq. (10) rewards are differences of |g - c|, about
+  0.01 per move on the paper's grid, too small for DQN's Huber loss and default learning rate
+  to learn from; ``reward_scale=100`` makes them order one (the SB3 example in
+  ``experiments/sb3_baselines.py`` uses it for DQN). It changes no decision of the env;
+- ``render_mode="rgb_array"`` returns a (320, 720, 3) picture of the current airfoil and the
+  level's node graph with the episode's path (:mod:`morphq.integrations.gym_render`), which SB3's
+  ``make_vec_env`` and Gymnasium's video recorder ask for; ``"human"`` draws it in a window;
+- the env is safe in ``gymnasium.vector.AsyncVectorEnv`` with the default start method (fork):
+  importing this module selects numba's fork-safe threading layer (``"forksafe"``: TBB where
+  installed, else numba's own workqueue) unless the program chose one or numba's threads are
+  already running (then it warns; use ``context="spawn"`` or set ``NUMBA_THREADING_LAYER``).
+  GNU OpenMP, numba's default where TBB is missing, aborts a forked child that runs a parallel
+  kernel after its parent has.
+
+Importing this module registers with Gymnasium the id ``"morphq/MorphingAirfoil-v0"`` (this
+class; ``gymnasium.make("morphq/MorphingAirfoil-v0", config=...)``), one id per shipped
+configuration and level such as ``"morphq/Paper-L3-v0"`` (level j of
+``run_experiment(load_config("paper"), seed)``; levels above 1 are learned once per process
+and seed), and ``"morphq/Run-v0"`` for a saved run (``gymnasium.make("morphq/Run-v0",
+run_dir="runs/paper", level=3)``): :mod:`morphq.integrations.gym_registry`. It needs the
 optional dependency ``gymnasium`` (``pip install morphq[gym]``); ``import morphq`` does not
 import it.
 
@@ -51,6 +75,8 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011. Towers et 
 
 from __future__ import annotations
 
+import os
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, SupportsFloat
@@ -66,7 +92,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
         "morphq.integrations.gym needs the optional dependency gymnasium: pip install 'morphq[gym]'"
     ) from exc
 
-from morphq._validate import check_int
+from morphq._validate import check_finite, check_int
 from morphq.aero.model import make_model
 from morphq.airfoil.problem import AirfoilObjective
 from morphq.experiment.config import ExperimentConfig
@@ -79,12 +105,52 @@ from morphq.learn.objective import check_objective, evaluate_objective
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
 
-__all__ = ["ENV_ID", "MorphingAirfoilEnv"]
+__all__ = ["ENV_ID", "MorphingAirfoilEnv", "fork_safe_threading"]
 
 #: Gymnasium id under which this module registers the environment.
 ENV_ID = "morphq/MorphingAirfoil-v0"
 
 Observation = NDArray[np.float64] | dict[str, Any]
+
+RENDER_MODES = ("ansi", "rgb_array", "human")
+
+
+def fork_safe_threading() -> str | None:
+    """Select numba's fork-safe threading layer if numba has not started its threads yet.
+
+    Returns
+    -------
+    str or None
+        The layer requested (``"forksafe"``), or None when the choice was left alone: the
+        program set ``NUMBA_THREADING_LAYER`` / ``numba.config.THREADING_LAYER`` itself, or a
+        parallel kernel already ran (then, if that layer is GNU OpenMP's, a ``UserWarning``
+        says that forked vector envs will abort and what to do).
+    """
+    import numba
+    import numba.core.config
+    from numba.np.ufunc import parallel
+
+    config: Any = numba.core.config
+
+    if parallel._is_initialized:
+        layer = numba.threading_layer()
+        if layer == "omp" and config.THREADING_LAYER not in ("forksafe", "safe"):
+            warnings.warn(
+                "numba's parallel kernels already run on GNU OpenMP, which aborts in forked "
+                "children: for gymnasium.vector.AsyncVectorEnv import morphq.integrations.gym "
+                "before anything of morphq runs, pass context='spawn', or set "
+                "NUMBA_THREADING_LAYER=workqueue",
+                UserWarning,
+                stacklevel=2,
+            )
+        return None
+    if os.environ.get("NUMBA_THREADING_LAYER") or config.THREADING_LAYER != "default":
+        return None
+    config.THREADING_LAYER = "forksafe"
+    return "forksafe"
+
+
+fork_safe_threading()
 
 
 class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
@@ -104,14 +170,18 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         An objective ``(n, N) -> (n,)`` replacing the aerodynamic model
         (:func:`morphq.experiment.objective.evaluate_objective`); required when
         ``config.problem.kind == "objective"``.
-    render_mode : {None, "ansi"}
-        ``"ansi"``: :meth:`render` returns a one-line text description of the state.
+    render_mode : {None, "ansi", "rgb_array", "human"}
+        ``"ansi"``: :meth:`render` returns a one-line text description of the state;
+        ``"rgb_array"``: a (320, 720, 3) uint8 picture of the airfoil and the node graph;
+        ``"human"``: that picture in a window, redrawn at every reset and step.
     observe_node : bool
         Also observe the node index (a ``Dict`` observation ``{"state", "node"}``).
     node_seed : int
         The experiment seed whose level-1 nodes to build (only the randomised generators
         ``scrambled_halton``, ``sobol``, ``random`` depend on it), as ``run_experiment(config,
         node_seed)`` does.
+    reward_scale : float
+        Every reward is eq. (10) times this (default 1; > 0). DQN needs about 100.
 
     Attributes
     ----------
@@ -133,11 +203,19 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         For a config that is not an ExperimentConfig or an objective that is not callable.
     ValueError
         For ``level != 1``, both ``aero`` and ``objective``, a missing objective for a problem
-        of kind "objective", an unknown render mode, or a level whose nodes are all
-        pseudogoals or hold none.
+        of kind "objective", an unknown render mode, a reward scale that is not a positive
+        finite number, or a level whose nodes are all pseudogoals or hold none.
+
+    Examples
+    --------
+    >>> import gymnasium, morphq.integrations.gym
+    >>> env = gymnasium.make("morphq/Paper-L1-v0", reward_scale=100.0)  # doctest: +SKIP
+    >>> obs, info = env.reset(seed=0)  # doctest: +SKIP
+    >>> env.unwrapped.action_masks()  # doctest: +SKIP
+    array([ True,  True,  True,  True])
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012
 
     mdp: GridMDP
     nodes: NDArray[np.float64]
@@ -160,6 +238,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         render_mode: str | None = None,
         observe_node: bool = False,
         node_seed: int = 0,
+        reward_scale: float = 1.0,
     ) -> None:
         config = ExperimentConfig() if config is None else config
         if not isinstance(config, ExperimentConfig):
@@ -210,6 +289,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             None,
             render_mode,
             observe_node,
+            reward_scale,
         )
 
     # ----------------------------------------------------------------------- constructors
@@ -222,6 +302,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         *,
         render_mode: str | None = None,
         observe_node: bool = False,
+        reward_scale: float = 1.0,
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a saved run (``level_<j>.npz``).
 
@@ -237,7 +318,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             For a level the run does not have, or stored arrays that disagree.
         """
         run = load_run(run_dir)
-        return cls._of_level(run.config, run.levels, level, render_mode, observe_node)
+        return cls._of_level(run.config, run.levels, level, render_mode, observe_node, reward_scale)
 
     @classmethod
     def from_result(
@@ -247,9 +328,12 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         *,
         render_mode: str | None = None,
         observe_node: bool = False,
+        reward_scale: float = 1.0,
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a learned :class:`~morphq.learn.records.ExperimentResult`."""
-        return cls._of_level(result.config, result.levels, level, render_mode, observe_node)
+        return cls._of_level(
+            result.config, result.levels, level, render_mode, observe_node, reward_scale
+        )
 
     @classmethod
     def _of_level(
@@ -259,6 +343,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         level: int,
         render_mode: str | None,
         observe_node: bool,
+        reward_scale: float = 1.0,
     ) -> MorphingAirfoilEnv:
         """The environment of one learned level (a LevelResult, or a run directory's LevelData)."""
         level = check_int("level", level, 1, len(levels))
@@ -279,6 +364,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             lev.noted,
             render_mode,
             observe_node,
+            reward_scale,
             stored_goal=lev.goal,
         )
         return env
@@ -296,12 +382,18 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         noted: NDArray[np.bool_] | None,
         render_mode: str | None,
         observe_node: bool,
+        reward_scale: float = 1.0,
         stored_goal: NDArray[np.bool_] | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(
+                f"render_mode must be None, 'ansi', 'rgb_array' or 'human', got {render_mode!r}"
+            )
         if not isinstance(observe_node, bool):
             raise TypeError(f"observe_node must be True or False, got {observe_node!r}")
+        reward_scale = check_finite("reward_scale", reward_scale)
+        if reward_scale <= 0:
+            raise ValueError(f"reward_scale must be a number > 0, got {reward_scale:g}")
         mdp = make_mdp(values, neighbors, config.goal.target, goal_range)
         if stored_goal is not None and not np.array_equal(mdp.goal, stored_goal):
             raise ValueError(
@@ -327,9 +419,12 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         self.noted = None if noted is None else np.asarray(noted, dtype=np.bool_)
         self.render_mode = render_mode
         self.observe_node = observe_node
+        self.reward_scale = reward_scale
         self.node = None
+        self.path: list[int] = []
         self._steps = 0
         self._done = True
+        self._renderer: Any = None
         box = spaces.Box(
             low=np.minimum(self.region[0], self.nodes.min(axis=0)),
             high=np.maximum(self.region[1], self.nodes.max(axis=0)),
@@ -349,13 +444,31 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         return state
 
     def _info(self, node: int, boundary: bool) -> dict[str, Any]:
+        goal = bool(self.mdp.goal[node])
         return {
             "node": node,
             "value": float(self.mdp.values[node]),
-            "goal": bool(self.mdp.goal[node]),
+            "goal": goal,
+            "is_success": goal,
             "boundary": boundary,
             "steps": self._steps,
         }
+
+    @property
+    def steps(self) -> int:
+        """Calls of :meth:`step` in this episode."""
+        return self._steps
+
+    def action_masks(self) -> NDArray[np.bool_]:
+        """The moves that have a neighbour from the current node, shape ``(2N,)``.
+
+        sb3-contrib's ``MaskablePPO`` calls this before each action; a masked move is a
+        boundary (``info["boundary"]``, reward 0, the state unchanged). Before :meth:`reset`
+        every move is allowed.
+        """
+        if self.node is None:
+            return np.ones(self.mdp.n_actions, dtype=np.bool_)
+        return np.asarray(self.mdp.neighbors[self.node] >= 0, dtype=np.bool_)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -372,8 +485,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         Returns
         -------
         observation, info
-            ``info`` holds ``node``, ``value`` (c at the node), ``goal``, ``boundary`` (False)
-            and ``steps`` (0).
+            ``info`` holds ``node``, ``value`` (c at the node), ``goal`` and ``is_success``
+            (False), ``boundary`` (False) and ``steps`` (0).
 
         Raises
         ------
@@ -395,8 +508,11 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             nongoal = self.mdp.nongoal
             node = int(nongoal[self.np_random.integers(0, nongoal.size)])
         self.node = node
+        self.path = [node]
         self._steps = 0
         self._done = False
+        if self.render_mode == "human":
+            self._render_human()
         return self._observation(node), self._info(node, False)
 
     def step(self, action: Any) -> tuple[Observation, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -405,8 +521,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         Returns
         -------
         observation, reward, terminated, truncated, info
-            ``reward`` is eq. (10) of the move (0 at a boundary); ``terminated`` when the node
-            reached is a pseudogoal; ``truncated`` when this was the ``max_steps``-th step of
+            ``reward`` is eq. (10) of the move times ``reward_scale`` (0 at a boundary);
+            ``terminated`` (and ``info["is_success"]``) when the node reached is a pseudogoal; ``truncated`` when this was the ``max_steps``-th step of
             the episode without reaching one; ``info["boundary"]`` when the move had no
             neighbour (the state is unchanged).
 
@@ -430,15 +546,52 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         else:
             node = target
             reward = float(self.mdp.rewards[s, a])
+            if self.reward_scale != 1.0:
+                reward *= self.reward_scale
             terminated = bool(self.mdp.goal[node])
         self._steps += 1
         truncated = not terminated and self._steps >= self.max_steps
         self.node = node
+        if not boundary:
+            self.path.append(node)
         self._done = terminated or truncated
+        if self.render_mode == "human":
+            self._render_human()
         return self._observation(node), reward, terminated, truncated, self._info(node, boundary)
 
-    def render(self) -> str | None:
-        """A one-line description of the current state (``render_mode="ansi"``), else None."""
+    def _render_human(self) -> None:
+        from morphq.integrations.gym_render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self, human=True)
+        self._renderer.show()
+
+    def close(self) -> None:
+        """Release the figure of the ``"rgb_array"`` and ``"human"`` render modes."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def render(self) -> Any:
+        """The current state as the render mode asks.
+
+        Returns
+        -------
+        str, ndarray or None
+            ``"ansi"``: a one-line description; ``"rgb_array"``: a (320, 720, 3) uint8 frame
+            (the airfoil at the current node on the left, the node graph with the episode's
+            path and the current node on the right); ``"human"`` and no render mode: None
+            (``"human"`` draws at every reset and step).
+        """
+        if self.render_mode == "rgb_array":
+            from morphq.integrations.gym_render import Renderer
+
+            if self._renderer is None:
+                self._renderer = Renderer(self)
+            return self._renderer.rgb_array()
+        if self.render_mode == "human":
+            self._render_human()
+            return None
         if self.render_mode != "ansi":
             return None
         if self.node is None:
@@ -458,3 +611,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
 
 if ENV_ID not in gymnasium.registry:
     gymnasium.register(id=ENV_ID, entry_point="morphq.integrations.gym:MorphingAirfoilEnv")
+
+from morphq.integrations.gym_registry import register_envs  # noqa: E402 - after the class
+
+register_envs()
