@@ -45,6 +45,18 @@ def test_halton_first_points_exact() -> None:
     np.testing.assert_allclose(pts[:, 1], [0, 1 / 3, 2 / 3, 1 / 9], rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize("ndim", [1, 2, 4, 6])
+@pytest.mark.parametrize(("skip", "n"), [(0, 5000), (181, 359), (12345, 3000)])
+def test_halton_is_scipys_bit_for_bit(ndim: int, skip: int, n: int) -> None:
+    """Our radical inverse (no scipy.stats import) against scipy.stats.qmc.Halton."""
+    from scipy.stats import qmc
+
+    engine = qmc.Halton(ndim, scramble=False)
+    if skip:
+        engine.fast_forward(skip)
+    np.testing.assert_array_equal(unit_nodes("halton", n, ndim, skip=skip), engine.random(n))
+
+
 def test_halton_bases_are_the_first_primes() -> None:
     pts = unit_nodes("halton", 40, 6, skip=3)
     for col, base in enumerate((2, 3, 5, 7, 11, 13)):

@@ -382,7 +382,8 @@ def section_polar(
         cd = polar.cd if cfg.reynolds > 0 else None
         cp_x, cp = xy[:, 0].copy(), polar.cp
     else:
-        sol = solve_doublet(xy, unique)
+        # one geometry: NumPy's solve (~10 ms at 160 panels) and no compiled kernel to load
+        sol = solve_doublet(xy, unique, kernel="numpy")
         cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
         cp_x, cp = collocation_points(xy)[:, 0], sol.cp
     return SectionPolar(

@@ -59,8 +59,11 @@ Implementations (their agreement is tested): the NumPy reference :func:`influenc
 work matrix row by row with panel j's influence on all collocation points (the transpose, i.e.
 the matrix in LAPACK's Fortran order; the loop vectorises thanks to a branch-free ``atan2``,
 :func:`_atan2`) and factorises it with LAPACK's ``dgesv`` through numba's own binding (falling
-back to numba's ``np.linalg.solve`` if that binding is missing). OpenBLAS is held to one thread
-during the call, since the geometries already occupy the cores.
+back to numba's ``np.linalg.solve`` if that binding is missing), in
+:mod:`morphq.aero.panels_compiled`, which is imported (with numba and SciPy's LAPACK) the first
+time a batch needs it: importing this module, or solving one small geometry with the NumPy
+path as ``morphq aero`` does, loads neither. OpenBLAS is held to one thread during a batch,
+since the geometries already occupy the cores.
 
 References
 ----------
@@ -78,9 +81,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import numba
 import numpy as np
-import scipy.linalg.cython_lapack  # noqa: F401 - numba's LAPACK; loaded before its threads are set
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
@@ -163,195 +164,31 @@ def influence_matrix(nodes: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
-# Cephes' atan (Moshier, Cephes Mathematical Library, atan.c): a rational approximation
-# x + x z P(z)/Q(z), z = x^2, on |x| <= 0.66 after reduction, accurate to a few 1e-16
-_ATAN_P = (
-    -8.750608600031904122785e-1,
-    -1.615753718733365076637e1,
-    -7.500855792314704667340e1,
-    -1.228866684490136173410e2,
-    -6.485021904942025371773e1,
+#: Names of the compiled path, kept importable from this module (loaded on first use).
+_COMPILED = frozenset(
+    {
+        "PARALLEL_MIN",
+        "_HAVE_DGESV",
+        "_angle",
+        "_atan2",
+        "_influence_kernel",
+        "_influence_t_into",
+        "_solve_kernel",
+        "_solve_kernel_dgesv",
+        "_solve_kernel_np",
+        "_solve_range",
+        "_solve_range_dgesv",
+        "_solve_range_np",
+    }
 )
-_ATAN_Q = (
-    2.485846490142306297962e1,
-    1.650270098316988542046e2,
-    4.328810604912902668951e2,
-    4.853903996359136964868e2,
-    1.945506571482613964425e2,
-)
-_MOREBITS = 6.123233995736765886130e-17
 
 
-@numba.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
-def _atan2(y: float, x: float) -> float:  # pragma: no cover - compiled; tested against NumPy
-    """atan2 without branches (so the panel loop vectorises), within 5e-16 of libm's.
+def __getattr__(name: str) -> Any:
+    if name in _COMPILED:
+        from morphq.aero import panels_compiled
 
-    Reduction: a = min(|x|, |y|) / max(|x|, |y|) in [0, 1]; above 0.66 use
-    atan(a) = pi/4 + atan((a - 1)/(a + 1)); then the octant and quadrant by reflection.
-    (y = -0 with x < 0 gives +pi, not -pi: that case is a point on its own panel, whose
-    self-influence is set apart.)
-    """
-    ax = abs(x)
-    ay = abs(y)
-    mx = max(ax, ay)
-    mn = min(ax, ay)
-    big = mn > 0.66 * mx
-    num = mn - mx if big else mn
-    den = mn + mx if big else mx
-    t = num / den if den > 0 else 0.0
-    z = t * t
-    p0, p1, p2, p3, p4 = _ATAN_P
-    q0, q1, q2, q3, q4 = _ATAN_Q
-    p = (((p0 * z + p1) * z + p2) * z + p3) * z + p4
-    q = ((((z + q0) * z + q1) * z + q2) * z + q3) * z + q4
-    r = t + t * (z * p / q)
-    r = 0.7853981633974483 + (r + 0.5 * _MOREBITS) if big else r
-    r = 1.5707963267948966 - r + _MOREBITS if ay > ax else r
-    r = 3.141592653589793 - r + 2.0 * _MOREBITS if x < 0 else r
-    return -r if y < 0 else r
-
-
-@numba.njit(cache=True, inline="always")
-def _angle(
-    px: float, pz: float, ax: float, az: float, bx: float, bz: float
-) -> float:  # pragma: no cover
-    dax, daz = ax - px, az - pz
-    dbx, dbz = bx - px, bz - pz
-    return _atan2(dax * dbz - daz * dbx, dax * dbx + daz * dbz)
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def _influence_t_into(
-    nodes: NDArray[np.float64],
-    cx: NDArray[np.float64],
-    cz: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled; tested against influence_matrix
-    """Write the *transpose* of influence_matrix(nodes) into ``out`` (n, n), in place.
-
-    Row j of ``out`` is panel j's influence on every collocation point, so the inner loop runs
-    over contiguous memory and vectorises; ``out`` in C order is the matrix in the Fortran
-    order LAPACK wants. ``cx``, ``cz`` (n,) receive the collocation points. Returns None.
-    """
-    n = nodes.shape[0] - 1
-    for i in range(n):
-        cx[i] = 0.5 * (nodes[i, 0] + nodes[i + 1, 0])
-        cz[i] = 0.5 * (nodes[i, 1] + nodes[i + 1, 1])
-    for j in range(n):
-        x1, z1 = nodes[j, 0], nodes[j, 1]
-        x2, z2 = nodes[j + 1, 0], nodes[j + 1, 1]
-        for i in range(n):
-            ax, az = x1 - cx[i], z1 - cz[i]
-            bx, bz = x2 - cx[i], z2 - cz[i]
-            out[j, i] = -_atan2(ax * bz - az * bx, ax * bx + az * bz) * _INV_2PI
-        out[j, j] = 0.5
-    wx = 0.5 * (nodes[0, 0] + nodes[n, 0])
-    wz = 0.5 * (nodes[0, 1] + nodes[n, 1])
-    for i in range(n):
-        # half-base segments w -> node 0 (panel 0) and node n -> w (panel n - 1), and the wake
-        low = _angle(cx[i], cz[i], wx, wz, nodes[0, 0], nodes[0, 1])
-        up = _angle(cx[i], cz[i], nodes[n, 0], nodes[n, 1], wx, wz)
-        aw = -_atan2(cz[i] - wz, wx - cx[i]) * _INV_2PI
-        out[0, i] -= low * _INV_2PI + aw
-        out[n - 1, i] += aw - up * _INV_2PI
-
-
-@numba.njit(parallel=True, cache=True)
-def _influence_kernel(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
-    nb = nodes.shape[0]
-    n = nodes.shape[1] - 1
-    out = np.empty((nb, n, n))
-    for b in numba.prange(nb):
-        at = np.empty((n, n))
-        _influence_t_into(nodes[b], np.empty(n), np.empty(n), at)
-        out[b] = at.T
-    return out
-
-
-try:  # numba's own binding of LAPACK's dgesv (what np.linalg.solve uses inside numba)
-    from numba.np.linalg import _LAPACK, ensure_lapack
-
-    ensure_lapack()
-    _dgesv = _LAPACK().numba_xgesv(numba.float64)
-    _HAVE_DGESV = True
-except Exception:  # pragma: no cover - a numba without it: fall back to np.linalg.solve
-    _HAVE_DGESV = False
-_KIND_DOUBLE = ord("d")
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve_range_dgesv(
-    nodes: NDArray[np.float64], lo: int, hi: int, out: NDArray[np.float64]
-) -> None:  # pragma: no cover - compiled; tested against the NumPy reference
-    """Solve geometries lo..hi-1 into ``out[lo:hi]`` (B, n, 2), in place; returns None.
-
-    One work matrix for the whole range, reused: no allocation per geometry.
-    """
-    n = nodes.shape[1] - 1
-    at = np.empty((n, n))
-    rhs = np.empty((2, n))
-    cx = np.empty(n)
-    cz = np.empty(n)
-    ipiv = np.empty(n, dtype=np.int32)
-    for b in range(lo, hi):
-        _influence_t_into(nodes[b], cx, cz, at)
-        for i in range(n):
-            rhs[0, i] = -cx[i]
-            rhs[1, i] = -cz[i]
-        # at (C order) is A in Fortran order, and rhs (C order) is B (n x 2) likewise
-        _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
-        for i in range(n):
-            out[b, i, 0] = rhs[0, i]
-            out[b, i, 1] = rhs[1, i]
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve_range_np(
-    nodes: NDArray[np.float64], lo: int, hi: int, out: NDArray[np.float64]
-) -> None:  # pragma: no cover - compiled; tested against _solve_range_dgesv
-    """The same through numba's np.linalg.solve (it copies; the fallback and the twin)."""
-    n = nodes.shape[1] - 1
-    at = np.empty((n, n))
-    cx = np.empty(n)
-    cz = np.empty(n)
-    rhs = np.empty((n, 2))
-    for b in range(lo, hi):
-        _influence_t_into(nodes[b], cx, cz, at)
-        rhs[:, 0] = -cx
-        rhs[:, 1] = -cz
-        out[b] = np.linalg.solve(at.T, rhs)
-
-
-@numba.njit(parallel=True, cache=True, nogil=True)
-def _solve_kernel_dgesv(
-    nodes: NDArray[np.float64], chunks: int
-) -> NDArray[np.float64]:  # pragma: no cover
-    """Unit-free-stream strengths (B, n, 2), chunks of geometries in parallel."""
-    nb = nodes.shape[0]
-    out = np.empty((nb, nodes.shape[1] - 1, 2))
-    for c in numba.prange(chunks):
-        _solve_range_dgesv(nodes, c * nb // chunks, (c + 1) * nb // chunks, out)
-    return out
-
-
-@numba.njit(parallel=True, cache=True, nogil=True)
-def _solve_kernel_np(
-    nodes: NDArray[np.float64], chunks: int
-) -> NDArray[np.float64]:  # pragma: no cover
-    """As :func:`_solve_kernel_dgesv`, through np.linalg.solve."""
-    nb = nodes.shape[0]
-    out = np.empty((nb, nodes.shape[1] - 1, 2))
-    for c in numba.prange(chunks):
-        _solve_range_np(nodes, c * nb // chunks, (c + 1) * nb // chunks, out)
-    return out
-
-
-_solve_kernel = _solve_kernel_dgesv if _HAVE_DGESV else _solve_kernel_np
-_solve_range = _solve_range_dgesv if _HAVE_DGESV else _solve_range_np
-
-#: Below this many geometries the solve runs on the calling thread: waking the worker threads
-#: (which then spin-wait while Python carries on) costs more than it saves.
-PARALLEL_MIN = 8
+        return getattr(panels_compiled, name)
+    raise AttributeError(f"module 'morphq.aero.panels' has no attribute {name!r}")
 
 
 def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
@@ -365,17 +202,17 @@ def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
     -------
     ndarray, shape (B, n, n) or (n, n)
     """
-    x = np.ascontiguousarray(nodes, dtype=np.float64)
-    if x.ndim == 2:
-        return np.asarray(_influence_kernel(x[None])[0])
-    return np.asarray(_influence_kernel(x))
+    from morphq.aero.panels_compiled import influence_matrix_numba as compiled
+
+    return compiled(nodes)
 
 
 @functools.cache
-def _openblas_thread_controls() -> tuple[tuple[Any, Any], ...]:
+def _openblas_thread_controls(compiled: bool) -> tuple[tuple[Any, Any], ...]:
     """(get, set) thread-count functions of every OpenBLAS loaded in this process (Linux).
 
-    Found once: NumPy's and SciPy's (numba's LAPACK) are both loaded when this module is.
+    Found once per ``compiled``: NumPy's OpenBLAS, and with ``compiled`` (once
+    :mod:`morphq.aero.panels_compiled` is imported) SciPy's, numba's LAPACK, as well.
     """
     if not sys.platform.startswith("linux"):
         return ()
@@ -421,7 +258,7 @@ def _single_threaded_blas() -> Iterator[None]:
     solve 8x slower on a loaded 2-core machine). This is what threadpoolctl does, without
     the dependency; where no OpenBLAS is found it does nothing.
     """
-    controls = _openblas_thread_controls()
+    controls = _openblas_thread_controls("morphq.aero.panels_compiled" in sys.modules)
     saved = [get() for get, _ in controls]
     for _, set_ in controls:
         set_(1)
@@ -455,15 +292,12 @@ def solve_unit_batch(
         at incidence a are cos(a) mu[..., 0] + sin(a) mu[..., 1].
     """
     x = np.ascontiguousarray(nodes, dtype=np.float64)
+    if kernel == "numba":
+        from morphq.aero.panels_compiled import solve_batch
+
+        with _single_threaded_blas():
+            return solve_batch(x)
     with _single_threaded_blas():
-        if kernel == "numba":
-            if x.shape[0] < PARALLEL_MIN:
-                out = np.empty((x.shape[0], x.shape[1] - 1, 2))
-                _solve_range(x, 0, x.shape[0], out)
-                return out
-            # one compiled loop: each thread builds and factorises its own geometries
-            chunks = min(x.shape[0], 8 * numba.get_num_threads())
-            return np.asarray(_solve_kernel(x, chunks))
         out = np.empty((x.shape[0], x.shape[1] - 1, 2))
         for start in range(0, x.shape[0], chunk):
             part = x[start : start + chunk]

@@ -16,19 +16,18 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from morphq.commands import add_config_arguments
-from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
-from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
-from morphq.experiment.rundir import (
-    CHECKPOINT_NAME,
-    SUMMARY_NAME,
-    RunWriter,
-    default_run_dir,
-    load_checkpoint,
-    run_files,
-)
+
+if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
+    from morphq.experiment.config import ExperimentConfig
+    from morphq.experiment.rundir import RunWriter
+
+# the names of the run directory's files (morphq.experiment.rundir), repeated here so that
+# `morphq --help` does not import the library; tests/cli/test_cli_learn.py checks they agree
+CHECKPOINT_NAME = "checkpoint.pkl"
+SUMMARY_NAME = "summary.json"
 
 __all__ = ["register", "run"]
 
@@ -142,6 +141,8 @@ def _table(summary: dict[str, Any]) -> str:
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
+    from morphq.experiment.rundir import run_files
+
     summary_path = run_dir / SUMMARY_NAME
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
     paths = "\n".join(f"wrote {p}" for p in run_files(run_dir))
@@ -168,6 +169,7 @@ def _execute(
     level_episodes: dict[int, int] | None = None,
 ) -> int:
     from morphq.airfoil.problem import run_experiment
+    from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
 
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)
@@ -216,6 +218,8 @@ def _execute(
 
 
 def _list_configs() -> int:
+    from morphq.experiment.config import shipped_configs
+
     configs = shipped_configs()
     width = max(map(len, configs), default=0)
     for name, description in configs.items():
@@ -224,6 +228,9 @@ def _list_configs() -> int:
 
 
 def _resume(args: argparse.Namespace) -> int:
+    from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import RunWriter, load_checkpoint
+
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"--resume: run directory {str(run_dir)!r} not found")
@@ -266,6 +273,9 @@ def _resume(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
+    from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import RunWriter, default_run_dir
+
     if args.list_configs:
         return _list_configs()
     if args.resume is not None:

@@ -7,7 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-from morphq._validate import check_int
 from morphq.commands import add_config_arguments
 
 
@@ -46,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)
+    from morphq._validate import check_int
+
     jobs = check_int("--jobs", args.jobs, 1, 256)
     out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
     done = 0

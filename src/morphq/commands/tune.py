@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq._validate import check_int
 from morphq.commands import add_config_arguments
 
 EXIT_NO_FEASIBLE = 1
@@ -149,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)
+    from morphq._validate import check_int
+
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     if args.bounds is None:

@@ -290,8 +290,10 @@ def unit_nodes(
             gen.random((min(left, chunk), ndim))
             left -= chunk
         return gen.random((n, ndim))
-    if method in ("halton", "scrambled_halton"):
-        engine: Any = _qmc().Halton(ndim, scramble=method == "scrambled_halton", rng=rng)
+    if method == "halton":
+        return halton_unit(n, ndim, skip)
+    if method == "scrambled_halton":
+        engine: Any = _qmc().Halton(ndim, scramble=True, rng=rng)
     else:
         engine = _qmc().Sobol(ndim, scramble=True, rng=rng)
     if skip:
@@ -299,6 +301,38 @@ def unit_nodes(
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
         out: NDArray[np.float64] = engine.random(n)
+    return out
+
+
+def _primes(count: int) -> list[int]:
+    """The first ``count`` primes (the Halton bases)."""
+    out: list[int] = []
+    k = 2
+    while len(out) < count:
+        if all(k % p for p in out if p * p <= k):
+            out.append(k)
+        k += 1
+    return out
+
+
+def halton_unit(n: int, ndim: int, skip: int = 0) -> NDArray[np.float64]:
+    """Points ``skip .. skip + n - 1`` of the unscrambled Halton sequence in [0, 1)^ndim.
+
+    The radical inverse in base p_k (the k-th prime) of the point index, accumulated digit by
+    digit as ``scipy.stats.qmc.Halton(scramble=False)`` does (``x += digit * b; b /= p``), so
+    the points are SciPy's bit for bit (tested) without importing ``scipy.stats``, which costs
+    a command-line start about half a second.
+    """
+    out = np.empty((n, ndim))
+    for k, base in enumerate(_primes(ndim)):
+        q = np.arange(skip, skip + n, dtype=np.int64)
+        x = np.zeros(n)
+        b = 1.0 / base
+        while q.any():
+            x += (q % base) * b
+            b /= base
+            q //= base
+        out[:, k] = x
     return out
 
 

@@ -1,0 +1,107 @@
+"""Benchmark of the command line's start-up: ``morphq --help``, one airfoil, ``morphq learn``.
+
+    python benchmarks/bench_startup.py [--repeats 7]
+
+Every command runs as a new process (``python -m morphq ...``, the interpreter this script runs
+under, the numba cache warm: one untimed run first). For each it prints the median wall time and
+the median CPU time (user + system of the child: less sensitive to a loaded machine than wall
+time). ``morphq learn`` (the paper's configuration, seed 0, ``--quiet``, a fresh run directory)
+is also run in this process, through ``morphq.cli.main`` after one warm-up call, so the two sides
+of the start-up cost, new process minus in-process, are measured in the same run.
+
+Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s; ``morphq --help``
+< 0.2 s; ``morphq learn`` as a new process within 0.5 s of its in-process time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+COMMANDS: dict[str, list[str]] = {
+    "help": ["--help"],
+    "aero": ["aero", "--thickness", "12", "--camber", "2", "--alpha", "2"],
+}
+
+
+def run_child(args: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds of ``python -m morphq args`` as a new process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "morphq", *args], check=True, stdout=subprocess.DEVNULL
+    )
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def median_child(args: list[str], repeats: int) -> tuple[float, float]:
+    run_child(args)  # warm the numba cache and the OS file cache
+    runs = [run_child(args) for _ in range(repeats)]
+    return statistics.median(w for w, _ in runs), statistics.median(c for _, c in runs)
+
+
+def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
+    from morphq.cli import main
+
+    args = ["learn", "--seed", "0", "--out", str(out), "--force", "--quiet"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        main(args)  # warm: imports, compiled kernels loaded
+    walls, cpus = [], []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            main(args)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls), statistics.median(cpus)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    import morphq
+
+    load = os.getloadavg()[0]
+    print(
+        f"morphq {morphq.__version__}, Python {platform.python_version()}, "
+        f"{os.cpu_count()} cores, load average {load:.1f}, {args.repeats} repeats (medians)\n"
+    )
+    print("| command | new process, wall | new process, CPU | target |")
+    print("| --- | --- | --- | --- |")
+    targets = {"help": 0.2, "aero": 0.3}
+    for name, cmd in COMMANDS.items():
+        wall, cpu = median_child(cmd, args.repeats)
+        print(
+            f"| `morphq {' '.join(cmd)}` | {wall:.3f} s | {cpu:.3f} s | < {targets[name]} s |"
+        )
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        cmd = ["learn", "--seed", "0", "--out", str(out), "--force", "--quiet"]
+        wall, cpu = median_child(cmd, args.repeats)
+        in_wall, in_cpu = in_process_learn(Path(tmp) / "run-in", args.repeats)
+    print(f"| `morphq learn --seed 0 -q` | {wall:.3f} s | {cpu:.3f} s | in-process + 0.5 s |")
+    print(f"| the same, in-process (`morphq.cli.main`) | {in_wall:.3f} s | {in_cpu:.3f} s | |")
+    print(
+        f"\nlearn: new process - in-process = {wall - in_wall:+.3f} s wall, "
+        f"{cpu - in_cpu:+.3f} s CPU (target <= 0.5 s)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
