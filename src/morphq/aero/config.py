@@ -18,36 +18,48 @@ __all__ = ["PARAMETERS", "PARAMETER_LIMITS", "AeroConfig", "AeroModelName"]
 #: ``(thickness %c, max camber %c, location of max camber %c, angle of attack deg)``.
 PARAMETERS: tuple[str, ...] = ("thickness", "camber", "camber_pos", "incidence")
 
-#: Allowed range of each parameter (low, high, low_open): thickness in (0, 40] % chord,
+#: Allowed range of each parameter (low, high, low_open): thickness in [0.01, 40] % chord,
 #: camber in [0, 9.5] % chord, camber position in [10, 90] % chord, incidence in [-30, 30] deg.
+#: Thinner sections are refused: the panel solvers lose their digits to rounding below about
+#: 1e-7 % (cl = 1.16 instead of 0.22 at 1e-12 %), and 0.01 % keeps a 10^5 margin (docs/aero.md).
 PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
-    "thickness": (0.0, 40.0, True),
+    "thickness": (0.01, 40.0, False),
     "camber": (0.0, 9.5, False),
     "camber_pos": (10.0, 90.0, False),
     "incidence": (-30.0, 30.0, False),
 }
 
-AeroModelName = Literal["doublet", "xfoil"]
+AeroModelName = Literal["doublet", "vortex", "xfoil", "neuralfoil"]
 
 
 @dataclass(frozen=True, kw_only=True)
 class AeroConfig:
     """The aerodynamic model that computes the coefficients (the environment)."""
 
-    model: AeroModelName = "doublet"  # "doublet" (the paper's panel method) or "xfoil"
+    model: AeroModelName = "doublet"  # "doublet" (the paper's), "vortex", "xfoil", "neuralfoil"
     panels: int = 160  # number of surface panels, >= 20
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
-    reynolds: float = 0.0  # Reynolds number for viscous XFOIL; 0 means inviscid
+    reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
+    mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
 
     def __post_init__(self) -> None:
-        check_choice("aero.model", self.model, ("doublet", "xfoil"))
+        check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
         check_int("aero.panels", self.panels, 20, 2000)
         if not isinstance(self.closed_trailing_edge, bool):
             raise TypeError(
                 f"aero.closed_trailing_edge must be true or false, got {self.closed_trailing_edge!r}"
             )
         check_range("aero.reynolds", self.reynolds, 0.0, 1e9)
-        if self.reynolds > 0 and self.model != "xfoil":
+        if self.reynolds > 0 and self.model not in ("xfoil", "neuralfoil"):
             raise ValueError(
-                f"aero.reynolds > 0 (viscous) needs aero.model = 'xfoil', got {self.model!r}"
+                "aero.reynolds > 0 (viscous) needs aero.model = 'xfoil' or 'neuralfoil', "
+                f"got {self.model!r}"
             )
+        if self.model == "neuralfoil" and self.reynolds <= 0:
+            raise ValueError(
+                "aero.model = 'neuralfoil' is viscous: it needs aero.reynolds > 0 (--re RE), "
+                f"got {self.reynolds:g}"
+            )
+        check_range("aero.mach", self.mach, 0.0, 0.5)
+        if self.mach > 0 and self.model != "neuralfoil":
+            raise ValueError(f"aero.mach > 0 needs aero.model = 'neuralfoil', got {self.model!r}")

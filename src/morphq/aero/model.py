@@ -6,7 +6,8 @@ boundary, converts the paper's units (percent of chord, degrees) to the panel co
 (fractions of chord, radians), solves only what its cache does not hold, and groups the
 work so that every distinct geometry is factorised once, whatever its number of incidences.
 It contains no formulas of its own: geometry is :mod:`morphq.aero.naca`, the doublet method
-:mod:`morphq.aero.panels`, XFOIL :mod:`morphq.aero.xfoil`.
+:mod:`morphq.aero.panels`, the vortex method :mod:`morphq.aero.vortex`, XFOIL
+:mod:`morphq.aero.xfoil`.
 
 The cache is keyed by the inputs rounded to ``decimals`` (9 by default) decimal places, with
 the camber position dropped from the key of uncambered sections (it has no effect there); the
@@ -22,7 +23,9 @@ environment); METHOD.md Sec. 2.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +34,7 @@ from morphq._validate import check_finite_array, check_int, check_range, fmt_int
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import solve_unit_batch, surface_loads
+from morphq.aero.validity import AeroAccuracyWarning, doublet_geometry_warning
 
 __all__ = [
     "AeroModel",
@@ -39,7 +43,9 @@ __all__ = [
     "make_model",
     "section_polar",
     "validate_params",
+    "vortex_coefficients",
 ]
+
 
 _Key = tuple[float, float, float, float]
 
@@ -51,21 +57,27 @@ class Coefficients:
     Attributes
     ----------
     cl : ndarray, shape (n,)
-        Lift coefficient. Doublet model: from the circulation, -2 mu_w / (V c). XFOIL: its CL.
+        Lift coefficient. Doublet model: from the circulation, -2 mu_w / (V c); vortex model:
+        from the circulation, -2 Gamma_ccw / (V c). XFOIL: its CL.
     cl_pressure : ndarray, shape (n,)
-        Lift coefficient from integrating Cp (doublet); XFOIL's CL, which is itself integrated
-        from its surface pressure.
+        Lift coefficient from integrating Cp (doublet, vortex); XFOIL's CL, which is itself
+        integrated from its surface pressure.
     cm : ndarray, shape (n,)
         Pitching-moment coefficient about the quarter chord, nose up positive.
     cd : ndarray, shape (n,) or None
-        Drag coefficient, only from viscous XFOIL (``reynolds > 0``); None otherwise. NaN where
-        XFOIL's viscous iteration did not converge (as are the other coefficients there).
+        Drag coefficient, only from viscous XFOIL (``reynolds > 0``) and NeuralFoil; None
+        otherwise. NaN where XFOIL's viscous iteration did not converge (as are the other
+        coefficients there).
+    confidence : ndarray, shape (n,) or None
+        NeuralFoil's ``analysis_confidence`` in [0, 1] (:mod:`morphq.aero.neuralfoil`); None
+        for the other models.
     """
 
     cl: NDArray[np.float64]
     cl_pressure: NDArray[np.float64]
     cm: NDArray[np.float64]
     cd: NDArray[np.float64] | None = None
+    confidence: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return int(self.cl.shape[0])
@@ -86,7 +98,7 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
     Raises
     ------
     ValueError
-        For NaN/inf, a wrong shape, or a value outside its range (thickness in (0, 40],
+        For NaN/inf, a wrong shape, or a value outside its range (thickness in [0.01, 40],
         camber in [0, 9.5], camber position in [10, 90] where camber > 0, incidence in
         [-30, 30]; :data:`morphq.experiment.config.PARAMETER_LIMITS`), naming the parameter, the range,
         the value and its row.
@@ -127,12 +139,13 @@ def validate_params(params: ArrayLike) -> NDArray[np.float64]:
 
 
 class AeroModel:
-    """Coefficients of NACA 4-digit states from the doublet panel method or XFOIL, cached.
+    """Coefficients of NACA 4-digit states from a panel method or XFOIL, cached.
 
     Parameters
     ----------
     config : AeroConfig
-        The model ("doublet" or "xfoil"), panel count, trailing edge, Reynolds number.
+        The model ("doublet", "vortex" or "xfoil"), panel count, trailing edge, Reynolds
+        number.
     decimals : int
         Inputs are rounded to this many decimal places for the cache key and the computation.
 
@@ -144,7 +157,7 @@ class AeroModel:
     Notes
     -----
     Use :func:`make_model` to build one. ``coefficients`` takes a batch; rows that share
-    a geometry (t, m, p) share one factorisation (doublet) or one XFOIL session.
+    a geometry (t, m, p) share one factorisation (panel methods) or one XFOIL session.
     """
 
     def __init__(self, config: AeroConfig | None = None, *, decimals: int = 9) -> None:
@@ -153,7 +166,9 @@ class AeroModel:
             raise TypeError(f"config must be an AeroConfig, got {type(self.config).__name__}")
         self.decimals = check_int("decimals", decimals, 0, 15)
         self.evaluations = 0
-        self._cache: dict[_Key, tuple[float, float, float, float]] = {}
+        self._cache: dict[_Key, tuple[float, ...]] = {}
+        self._xfoil_budget: Any = None  # the run's XfoilBudget, made on first use
+        self._kulfan: Any = None  # NeuralFoil's Kulfan fits by shape, made on first use
 
     def __repr__(self) -> str:
         return (
@@ -203,24 +218,47 @@ class AeroModel:
             for key, value in zip(missing, values.tolist(), strict=True):
                 self._cache[key] = tuple(value)
             self.evaluations += len(missing)
-        out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 4)
-        viscous = self.config.model == "xfoil" and self.config.reynolds > 0
+        out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 5)
+        viscous = self.config.model in ("xfoil", "neuralfoil") and self.config.reynolds > 0
         return Coefficients(
             cl=out[:, 0].copy(),
             cl_pressure=out[:, 1].copy(),
             cm=out[:, 2].copy(),
             cd=out[:, 3].copy() if viscous else None,
+            confidence=out[:, 4].copy() if self.config.model == "neuralfoil" else None,
         )
 
     def _compute(self, rows: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Columns (cl, cl_pressure, cm, cd) of distinct, validated rows."""
-        if self.config.model == "xfoil":
-            from morphq.aero.xfoil import xfoil_coefficients
+        """Columns (cl, cl_pressure, cm, cd, confidence) of distinct, validated rows."""
+        cfg = self.config
+        if cfg.model == "neuralfoil":
+            from morphq.aero.neuralfoil import KulfanCache, neuralfoil_coefficients
 
-            return xfoil_coefficients(rows, self.config)
-        return doublet_coefficients(
-            rows, self.config.panels, closed_trailing_edge=self.config.closed_trailing_edge
-        )
+            if self._kulfan is None:
+                self._kulfan = KulfanCache()
+            return neuralfoil_coefficients(
+                rows,
+                cfg.panels,
+                cfg.reynolds,
+                cfg.mach,
+                closed_trailing_edge=cfg.closed_trailing_edge,
+                cache=self._kulfan,
+            )
+        if cfg.model == "xfoil":
+            from morphq.aero.xfoil import XfoilBudget, xfoil_coefficients
+
+            if self._xfoil_budget is None:  # one budget of timeouts for the model's lifetime
+                self._xfoil_budget = XfoilBudget()
+            four = xfoil_coefficients(rows, cfg, self._xfoil_budget)
+        elif cfg.model == "vortex":
+            four = vortex_coefficients(
+                rows, cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+            )
+        else:
+            four = doublet_coefficients(
+                rows, cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+            )
+        return np.column_stack([four, np.full(four.shape[0], np.nan)])
 
 
 def doublet_coefficients(
@@ -257,6 +295,42 @@ def doublet_coefficients(
     return out
 
 
+def vortex_coefficients(
+    rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
+) -> NDArray[np.float64]:
+    """Vortex-method coefficients of validated states, grouped by geometry.
+
+    Parameters
+    ----------
+    rows : array_like, shape (n, 4)
+        Validated states (% chord, % chord, % chord, deg).
+    panels : int
+        Panels per section.
+    closed_trailing_edge : bool
+        NACA trailing-edge coefficient -0.1036 instead of -0.1015.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
+    """
+    from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
+
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    out = np.full((r.shape[0], 4), np.nan)
+    if r.shape[0] == 0:
+        return out
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    unit = solve_vortex_unit_batch(nodes)  # (G, n + 1, 2): one factorisation per geometry
+    alpha = np.deg2rad(r[:, 3])
+    g = np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
+    cl, cl_p, cm, _ = vortex_loads(nodes[which], g, alpha)
+    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
+    return out
+
+
 def make_model(config: AeroConfig | None = None) -> AeroModel:
     """Build the aerodynamic model an experiment uses.
 
@@ -281,7 +355,7 @@ class SectionPolar:
     name : str
         "NACA t/m/p" label, or the coordinate file's name.
     model : str
-        "doublet" or "xfoil".
+        "doublet", "vortex", "xfoil" or "neuralfoil".
     panels : int
     reynolds : float
         0 for inviscid.
@@ -294,10 +368,13 @@ class SectionPolar:
     cd : ndarray, shape (k,) or None
         Viscous XFOIL only.
     cp_x : ndarray, shape (m,)
-        Chordwise position of each Cp value (doublet: collocation points, m = n; XFOIL: nodes,
-        m = n + 1).
+        Chordwise position of each Cp value (doublet: collocation points, m = n; vortex and
+        XFOIL: nodes, m = n + 1).
     cp : ndarray, shape (k, m)
-        Pressure coefficient along the surface, in node order.
+        Pressure coefficient along the surface, in node order (m = 0 for NeuralFoil, which
+        gives none).
+    confidence : ndarray, shape (k,) or None
+        NeuralFoil's ``analysis_confidence``; None for the other models.
     """
 
     name: str
@@ -312,6 +389,7 @@ class SectionPolar:
     cd: NDArray[np.float64] | None
     cp_x: NDArray[np.float64]
     cp: NDArray[np.float64]
+    confidence: NDArray[np.float64] | None = None
 
 
 def section_polar(
@@ -334,7 +412,10 @@ def section_polar(
         A NACA 4-digit section; or give ``nodes``.
     nodes : array_like, shape (n + 1, 2) or None
         Coordinates (e.g. :func:`morphq.aero.coords.read_coordinates`), clockwise from the
-        lower trailing edge with unit chord; they are used as given.
+        lower trailing edge with unit chord; they are used as given. With the doublet model,
+        an :class:`~morphq.aero.validity.AeroAccuracyWarning` is issued when they are outside
+        the range the doublet method has been validated on
+        (:func:`morphq.aero.validity.doublet_geometry_warning`).
     name : str or None
         Label for the result.
 
@@ -348,6 +429,11 @@ def section_polar(
         For parameters out of range, or neither/both of ``section`` and ``nodes``.
     FileNotFoundError
         For the XFOIL model when xfoil is not installed.
+
+    Warns
+    -----
+    AeroAccuracyWarning
+        Doublet model on coordinates outside its validated range.
     """
     from morphq.aero.naca import check_section_pct, naca4_coordinates
     from morphq.aero.panels import collocation_points, solve_doublet
@@ -373,7 +459,21 @@ def section_polar(
         label = name or "airfoil"
     unique, back = np.unique(a, return_inverse=True)
     back = back.reshape(-1)
-    if cfg.model == "xfoil":
+    conf: NDArray[np.float64] | None = None
+    cd: NDArray[np.float64] | None
+    if cfg.model == "neuralfoil":
+        from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
+
+        nf = neuralfoil_nodes(
+            [KulfanCache().get(xy)],
+            np.zeros(unique.size, dtype=np.intp),
+            unique,
+            cfg.reynolds,
+            cfg.mach,
+        )
+        cl, cl_p, cm, cd, conf = nf[:, 0], nf[:, 1], nf[:, 2], nf[:, 3], nf[:, 4]
+        cp_x, cp = np.zeros(0), np.zeros((unique.size, 0))
+    elif cfg.model == "xfoil":
         from morphq.aero.xfoil import run_xfoil
 
         polar = run_xfoil([(xy, unique)], reynolds=cfg.reynolds, cp=True)[0]
@@ -381,11 +481,21 @@ def section_polar(
         cl, cl_p, cm = polar.cl, polar.cl, polar.cm
         cd = polar.cd if cfg.reynolds > 0 else None
         cp_x, cp = xy[:, 0].copy(), polar.cp
+    elif cfg.model == "vortex":
+        from morphq.aero.vortex import solve_vortex
+
+        vsol = solve_vortex(xy, unique)
+        cl, cl_p, cm, cd = vsol.cl, vsol.cl_pressure, vsol.cm, None
+        cp_x, cp = xy[:, 0].copy(), vsol.cp
     else:
         # one geometry: NumPy's solve (~10 ms at 160 panels) and no compiled kernel to load
         sol = solve_doublet(xy, unique, kernel="numpy")
         cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
         cp_x, cp = collocation_points(xy)[:, 0], sol.cp
+        if nodes is not None:
+            message = doublet_geometry_warning(xy, unique, cl)
+            if message is not None:
+                warnings.warn(message, AeroAccuracyWarning, stacklevel=2)
     return SectionPolar(
         name=label,
         model=cfg.model,
@@ -399,4 +509,5 @@ def section_polar(
         cd=None if cd is None else cd[back],
         cp_x=cp_x,
         cp=cp[back],
+        confidence=None if conf is None else conf[back],
     )

@@ -42,6 +42,7 @@ from morphq.learn.config import (
     LearningConfig,
     LevelLearning,
     MultiresConfig,
+    RefineConfig,
     StoppingConfig,
 )
 
@@ -57,6 +58,7 @@ __all__ = [
     "LevelLearning",
     "MultiresConfig",
     "ProblemConfig",
+    "RefineConfig",
     "StoppingConfig",
     "config_from_dict",
     "config_to_dict",
@@ -73,6 +75,7 @@ _SECTIONS: dict[str, type] = {
     "learning": LearningConfig,
     "stopping": StoppingConfig,
     "aero": AeroConfig,
+    "refine": RefineConfig,
 }
 
 
@@ -165,10 +168,24 @@ def config_from_dict(
     return ExperimentConfig(**fields)
 
 
+#: Keys left out of :func:`config_to_dict` while they hold their default (added after runs
+#: had been written; an older run's configuration reads back the same).
+_OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
+    ("grid.placement", "region"),
+    ("goal.second_coefficient", ""),
+    ("goal.second_target", 0.0),
+    ("goal.second_weight", 1.0),
+    ("goal.targets", []),
+    ("goal.second_targets", []),
+)
+
+
 def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
 
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``.
+    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``,
+    ``aero.mach`` when it is 0, and the ``refine`` table when it is the default (refinement
+    off).
     """
 
     def plain(value: Any) -> Any:
@@ -180,10 +197,20 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
     for section in _SECTIONS:
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
+    for key, default in _OPTIONAL_DEFAULTS:
+        section, name = key.split(".")
+        if out[section][name] == default:
+            # new keys with their default are left out, so that the paper's configuration
+            # serialises exactly as before they existed
+            del out[section][name]
     if config.problem.kind == "airfoil":
         # the default is left out, so that an airfoil configuration serialises (config.toml,
         # summary.json, checkpoints, study reuse checks) exactly as before the field existed
         del out["problem"]["kind"]
+    if config.aero.mach == 0.0:
+        del out["aero"]["mach"]  # likewise: incompressible runs serialise as before
+    if config.refine == RefineConfig():
+        del out["refine"]  # likewise: runs without refinement serialise as before it existed
     return out
 
 

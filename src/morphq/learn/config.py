@@ -1,5 +1,6 @@
 """The learner's configuration: nodes per level, the multiresolution schedule, Q-learning and
-stopping (the ``[grid]``, ``[multiresolution]``, ``[learning]`` and ``[stopping]`` tables).
+stopping, and the failure-driven refinement after the last level (the ``[grid]``,
+``[multiresolution]``, ``[learning]``, ``[stopping]`` and ``[refine]`` tables).
 
 :class:`LearnerConfig` bundles them with a box D and a goal for :func:`morphq.learn.learn`;
 :class:`morphq.experiment.config.ExperimentConfig` (the airfoil's configuration, with its
@@ -26,6 +27,7 @@ __all__ = [
     "LearningConfig",
     "LevelLearning",
     "MultiresConfig",
+    "RefineConfig",
     "StoppingConfig",
     "goal_ranges",
 ]
@@ -40,11 +42,21 @@ class GridConfig:
 
     method: Generator = "halton"  # halton, scrambled_halton, sobol, random or lattice
     nodes: tuple[int, ...] = (181, 359, 2003)  # nodes v_j of each level, one per level
+    # "region" (the paper): level j's generator scaled into R_j; "domain": the first v_j
+    # points of one sequence over D that fall in R_j (so that runs for nearby goals share
+    # their nodes and evaluations; morphq.grid.points.domain_nodes)
+    placement: Literal["region", "domain"] = "region"
 
     def __post_init__(self) -> None:
         check_choice(
             "grid.method", self.method, ("halton", "scrambled_halton", "sobol", "random", "lattice")
         )
+        check_choice("grid.placement", self.placement, ("region", "domain"))
+        if self.placement == "domain" and self.method == "lattice":
+            raise ValueError(
+                "grid.placement = 'domain' needs a sequence generator (halton, "
+                "scrambled_halton, sobol or random), got grid.method = 'lattice'"
+            )
         if len(self.nodes) == 0:
             raise ValueError("grid.nodes must list the node count of every level, got []")
         for n in self.nodes:
@@ -178,6 +190,35 @@ class StoppingConfig:
             raise TypeError(f"stopping.exact must be true or false, got {self.exact!r}")
 
 
+@dataclass(frozen=True, kw_only=True)
+class RefineConfig:
+    """Failure-driven refinement after the last level (ours, not the paper's; off by default).
+
+    The whole controller is verified exactly (:mod:`morphq.learn.verify`); while its end-to-end
+    success is below ``target``, nodes are added where it fails, the level's graph is rebuilt
+    and learning continues from the current Q, within the budgets below
+    (:mod:`morphq.learn.repair`).
+    """
+
+    enabled: bool = False  # refine at all (the paper's algorithm: false)
+    target: float = 0.995  # exact end-to-end success to reach, in (0, 1]
+    max_nodes: int = 400  # nodes added over all rounds and levels, >= 1
+    nodes_per_round: int = 24  # nodes added to one level in one round, >= 1
+    max_rounds: int = 12  # verification rounds, >= 1
+    episodes: int = 2000  # learning episodes of a refined level per round at most, >= 1
+    max_episodes: int = 20000  # refinement episodes over all rounds, >= 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise TypeError(f"refine.enabled must be true or false, got {self.enabled!r}")
+        check_range("refine.target", self.target, 0.0, 1.0, low_open=True)
+        check_int("refine.max_nodes", self.max_nodes, 1, 10_000_000)
+        check_int("refine.nodes_per_round", self.nodes_per_round, 1, 10_000_000)
+        check_int("refine.max_rounds", self.max_rounds, 1, 10_000)
+        check_int("refine.episodes", self.episodes, 1, 100_000_000)
+        check_int("refine.max_episodes", self.max_episodes, 1, 1_000_000_000)
+
+
 def goal_ranges(initial_range: float, shrink: float, levels: int) -> tuple[float, ...]:
     """Goal range gr_j of every level: ``gr_1 * gf**(j-1)`` (METHOD.md section 6)."""
     return tuple(initial_range * shrink**j for j in range(levels))
@@ -238,6 +279,8 @@ class LearnerSettings(Protocol):
     def multiresolution(self) -> MultiresConfig: ...
     @property
     def stopping(self) -> StoppingConfig: ...
+    @property
+    def refine(self) -> RefineConfig: ...
     def level_learning(self, level: int) -> LevelLearning: ...
     def goal_ranges(self) -> tuple[float, ...]: ...
 
@@ -265,6 +308,7 @@ class LearnerConfig:
     multiresolution: MultiresConfig = field(default_factory=MultiresConfig)
     learning: LearningConfig = field(default_factory=LearningConfig)
     stopping: StoppingConfig = field(default_factory=StoppingConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
 
     def __post_init__(self) -> None:
         levels = self.multiresolution.levels

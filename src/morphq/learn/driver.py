@@ -13,8 +13,11 @@ as restated by METHOD.md sections 5-7, on any objective over a box D:
    ``pause_every`` episodes; at every pause the stopping tests of :mod:`morphq.learn.stopping`
    run, and the level stops when both are met or after its episode budget.
 3. ``R_{j+1}`` and the carry-over of Q to its nodes come from :mod:`morphq.learn.refine`.
-4. After the last level the hierarchical controller's end-to-end success from uniformly drawn
-   states in D is measured (:mod:`morphq.learn.controller`).
+4. After the last level the controller is verified exactly (:mod:`morphq.learn.verify`: every
+   level-1 start weighted by its share of D, with the failure classes); with
+   ``refine.enabled`` nodes are added where it fails and learning continues
+   (:mod:`morphq.learn.repair`); then the hierarchical controller's end-to-end success from
+   uniformly drawn states in D is measured (:mod:`morphq.learn.controller`).
 
 Randomness. ``np.random.SeedSequence(seed).spawn(2 + M)`` gives three kinds of children: child
 0 feeds the **learning generator** (episodes, exploration and the Monte Carlo rollouts, in that
@@ -45,6 +48,7 @@ from morphq.learn.config import LearnerSettings
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
 from morphq.learn.level import (
     LevelWork,
+    evaluate_values,
     finish_level,
     level_mdp,
     new_level,
@@ -62,6 +66,8 @@ from morphq.learn.records import (
     Observer,
     RunState,
 )
+from morphq.learn.repair import refine_levels
+from morphq.learn.verify import Verification, optimal_misses, verify_controller
 
 __all__ = ["learn"]
 
@@ -135,10 +141,66 @@ def _run_level(
     return result
 
 
-def _summarise(run: _Run, eval_rng: np.random.Generator, trials: int) -> ExperimentResult[Any]:
-    """The hierarchical controller's end-to-end success and the run's totals."""
+def _optimum_misses(levels: tuple[LevelResult, ...], config: Any) -> list[int]:
+    """Per level, the non-goal nodes from which the greedy policy of Q* (value iteration at
+    the level's discount) fails: where it is not 0 the graph itself misses the goal."""
+    out = []
+    for lev in levels:
+        lc = config.level_learning(lev.level)
+        if not lev.goal.any():
+            out.append(int(np.count_nonzero(~lev.goal)))
+            continue
+        misses = optimal_misses(
+            lev.values, lev.neighbors, lev.goal, config.goal.target, lc.discount, lc.max_steps
+        )
+        out.append(int(misses.size))
+    return out
+
+
+def _verify_or_refine(
+    run: _Run, objective: Objective
+) -> tuple[tuple[LevelResult, ...], Verification, dict[str, Any] | None]:
+    """The exact verification of the learned controller; with ``refine.enabled``, after the
+    failure-driven refinement (:mod:`morphq.learn.repair`) it ends."""
     config = run.config
     levels = tuple(run.finished)
+    lower = np.asarray(config.problem.lower, dtype=np.float64)
+    upper = np.asarray(config.problem.upper, dtype=np.float64)
+    refine = getattr(config, "refine", None)
+    if refine is not None and refine.enabled:
+
+        def evaluate(points: np.ndarray) -> tuple[np.ndarray, int]:
+            return evaluate_values(objective, points)
+
+        def refined(record: Any, before: float) -> None:
+            run.notify("refined", record, before)
+
+        levels, record, verification = refine_levels(
+            levels, config, lower, upper, evaluate, run.rng, refined
+        )
+        return levels, verification, record.to_dict()
+    steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
+    verification = verify_controller(
+        levels,
+        lower,
+        upper,
+        config.goal.target,
+        config.goal_ranges()[-1],
+        steps,
+        goal_ranges=[lev.goal_range for lev in levels],
+    )
+    return levels, verification, None
+
+
+def _summarise(
+    run: _Run, objective: Objective, eval_rng: np.random.Generator, trials: int
+) -> ExperimentResult[Any]:
+    """The exact verification (and refinement), the hierarchical controller's sampled
+    end-to-end success, and the run's totals."""
+    config = run.config
+    levels, verification, refinement = _verify_or_refine(run, objective)
+    verified = verification.to_dict(levels)
+    verified["optimum_misses"] = _optimum_misses(levels, config)
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
     controller = HierarchicalController(
         levels,
@@ -160,12 +222,16 @@ def _summarise(run: _Run, eval_rng: np.random.Generator, trials: int) -> Experim
         end_to_end_trials=e2e.trials,
         total_nodes=total_nodes,
         total_state_action_pairs=2 * config.problem.ndim * total_nodes,
-        total_episodes=sum(lev.episodes for lev in levels),
-        aero_evaluations=sum(lev.aero_evaluations for lev in levels),
+        total_episodes=sum(lev.episodes + lev.refine_episodes for lev in levels),
+        aero_evaluations=sum(lev.aero_evaluations + lev.refine_aero_evaluations for lev in levels),
         q_updates=sum(lev.q_updates for lev in levels),
         wall_time_s=run.elapsed0 + time.perf_counter() - run.t_start,
         version=__version__,
         end_to_end_last_level=e2e_last,
+        end_to_end_exact=verification.end_to_end,
+        end_to_end_exact_last_level=verification.last_level,
+        verification=verified,
+        refinement=refinement,
     )
 
 
@@ -259,4 +325,4 @@ def learn(
         work = None
         if result.stop_reason == "no_pseudogoals":
             break
-    return _summarise(run, np.random.default_rng(children[1]), end_to_end_trials)
+    return _summarise(run, objective, np.random.default_rng(children[1]), end_to_end_trials)

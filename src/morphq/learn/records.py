@@ -81,6 +81,10 @@ class LevelResult:
     wall_time_s: float
     history: tuple[PauseRecord, ...]
     noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning (read by the controller)
+    # failure-driven refinement (morphq.learn.repair; None / 0 when it added nothing here)
+    added_round: NDArray[np.int64] | None = None  # (n,) 0 for original nodes, r if added in round r
+    refine_episodes: int = 0  # learning episodes of the refinement on this level
+    refine_aero_evaluations: int = 0  # objective evaluations of the nodes it added
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +108,11 @@ class ExperimentResult(Generic[C]):
     # share of the shapes that reached the final range through the last level's own policy
     # (the rest of the successes ended at a coarser level's node already within it)
     end_to_end_last_level: float = math.nan
+    # exact end-to-end success (morphq.learn.verify: every level-1 start weighted by its D-share)
+    end_to_end_exact: float = math.nan
+    end_to_end_exact_last_level: float = math.nan  # exact share through the last level's policy
+    verification: dict[str, Any] | None = None  # failure classes, shares, where (docs/results.md)
+    refinement: dict[str, Any] | None = None  # morphq.learn.repair record; None when it is off
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,3 +166,6 @@ class NullObserver:
 
     def level_finished(self, result: LevelResult) -> None:
         """Called when a level stops."""
+
+    def refined(self, record: Any, before: float) -> None:
+        """Called after each level refined in a round (:class:`morphq.learn.repair.RefineRound`)."""
