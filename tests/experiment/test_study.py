@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pytest
@@ -173,3 +174,74 @@ def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     assert not (tmp_path / f"seed{bad[0]}").exists()
     with pytest.raises(ValueError, match="every run of the study failed"):
         run_study(config, tuple(bad), out=tmp_path / "all-bad")
+
+
+def _without_times(x: Any) -> Any:
+    """A summary with its wall-clock times (which differ between any two runs) left out."""
+    if isinstance(x, dict):
+        return {k: _without_times(v) for k, v in x.items() if "wall_time" not in k}
+    if isinstance(x, list):
+        return [_without_times(v) for v in x]
+    return x
+
+
+def test_a_study_survives_a_worker_killed_mid_run(tmp_path) -> None:
+    """A real LocalCluster on 127.0.0.1 (worker processes under nannies): one worker is killed
+    with SIGKILL while it runs a seed; Dask reruns that seed elsewhere and the study's summaries
+    equal the serial study's (wall times aside)."""
+    distributed = pytest.importorskip("distributed")
+    import os
+    import signal
+
+    config = load_config(None, TINY)
+    seeds = (0, 1, 2, 3)
+    serial = run_study(config, seeds, jobs=1)
+    killed: list[int] = []
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        pids = client.run(os.getpid)  # worker address -> process id
+
+        def kill_a_busy_worker(seed: int, summary: dict[str, Any]) -> None:
+            if killed:
+                return
+            busy = [w for w, tasks in client.processing().items() if tasks and w in pids]
+            assert busy, "no worker is running a seed: the kill would not be mid-run"
+            killed.append(pids[busy[0]])
+            os.kill(pids[busy[0]], signal.SIGKILL)
+
+        on_dask = run_study(
+            config,
+            seeds,
+            executor=client.get_executor(),
+            out=tmp_path,
+            on_done=kill_a_busy_worker,
+        )
+        assert killed and killed[0] not in client.run(os.getpid).values()  # it really died
+    assert [_without_times(s) for s in on_dask.summaries] == [
+        _without_times(s) for s in serial.summaries
+    ]
+    for seed in seeds:
+        assert (tmp_path / f"seed{seed}" / "summary.json").is_file()
+
+
+def test_reused_seeds_are_marked_in_the_progress_lines(tmp_path, capsys) -> None:
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    out = tmp_path / "s"
+    assert main(["study", "--seeds", "0", "--out", str(out), *sets]) == 0
+    first = capsys.readouterr().err
+    assert "[1/1] seed 0:" in first and "reused" not in first
+    assert main(["study", "--seeds", "0-1", "--out", str(out), *sets]) == 0
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("[")]
+    assert lines[0].startswith("[1/2] seed 0:") and lines[0].endswith(f"(reused {out / 'seed0'})")
+    assert lines[1].startswith("[2/2] seed 1:") and "reused" not in lines[1]

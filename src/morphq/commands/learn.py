@@ -448,6 +448,7 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
     from morphq._validate import check_int
     from morphq.experiment.goalset import goal_set_config, learn_goals
+    from morphq.experiment.rundir import default_run_dir
 
     if args.resume is not None:
         raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")

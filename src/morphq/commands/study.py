@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = check_int("--jobs", args.jobs, 1, 256)
     out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
     done = 0
+    reused: set[int] = set()
 
     def on_done(seed: int, summary: dict[str, object]) -> None:
         nonlocal done
@@ -57,9 +58,10 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             e2e = summary.get("end_to_end_success")
             e2e_s = f"{100 * float(e2e):.1f} %" if isinstance(e2e, int | float) else "-"
+            tag = f" (reused {out / f'seed{seed}'})" if seed in reused else ""
             print(
                 f"[{done}/{len(seeds)}] seed {seed}: episodes {summary.get('total_episodes')}, "
-                f"end-to-end success {e2e_s}",
+                f"end-to-end success {e2e_s}{tag}",
                 file=sys.stderr,
                 flush=True,
             )
@@ -73,10 +75,15 @@ def run(args: argparse.Namespace) -> int:
             ) from None
         with Client(args.scheduler) as client:
             study = run_study(
-                config, seeds, out=out.resolve(), on_done=on_done, executor=client.get_executor()
+                config,
+                seeds,
+                out=out.resolve(),
+                on_done=on_done,
+                executor=client.get_executor(),
+                on_reused=reused.add,
             )
     else:
-        study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done)
+        study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done, on_reused=reused.add)
     if args.json:
         print(json.dumps(study.aggregate, indent=2))
     else:

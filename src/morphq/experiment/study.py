@@ -156,6 +156,7 @@ def run_study(
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
     executor: cf.Executor | None = None,
+    on_reused: Callable[[int], None] | None = None,
 ) -> StudyResult:
     """Run ``config`` once per seed, ``jobs`` runs at a time, and aggregate the summaries.
 
@@ -176,25 +177,46 @@ def run_study(
         Where to run; overrides ``jobs``. A Dask cluster's executor
         (``distributed.Client(address).get_executor()``) runs the study on the cluster; the run
         directories are then written by the workers, so ``out`` must be on storage they share.
+        A worker lost mid-run (killed, out of memory) is survived: Dask runs its tasks again
+        elsewhere, and since a run is a pure function of (config, seed), the study's result is
+        the serial one (tested by killing a worker process of a LocalCluster).
+    on_reused : callable, optional
+        Called as ``on_reused(seed)`` just before ``on_done`` for a seed whose complete run
+        directory under ``out`` was read back instead of run (for marking progress lines).
     """
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
+    if out is not None:  # finished runs are read here, not shipped to a pool or a cluster
+        todo = []
+        for seed in seeds:
+            done = _reusable(Path(out) / f"seed{seed}", config, seed)
+            if done is None:
+                todo.append(seed)
+                continue
+            results[seed] = done
+            if on_reused is not None:
+                on_reused(seed)
+            if on_done is not None:
+                on_done(seed, done)
+        seeds_to_run: Sequence[int] = todo
+    else:
+        seeds_to_run = seeds
     if executor is not None:
-        futures = {executor.submit(run_one, config, s, out_s): s for s in seeds}
+        futures = {executor.submit(run_one, config, s, out_s): s for s in seeds_to_run}
         for fut in cf.as_completed(futures):
             seed = futures[fut]
             results[seed] = fut.result()
             if on_done is not None:
                 on_done(seed, results[seed])
     elif jobs <= 1:
-        for seed in seeds:
+        for seed in seeds_to_run:
             results[seed] = run_one(config, seed, out_s)
             if on_done is not None:
                 on_done(seed, results[seed])
     else:
         ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
         with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(run_one, config, s, out_s): s for s in seeds}
+            futures = {pool.submit(run_one, config, s, out_s): s for s in seeds_to_run}
             for fut in cf.as_completed(futures):
                 seed = futures[fut]
                 results[seed] = fut.result()
