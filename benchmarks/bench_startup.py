@@ -38,9 +38,7 @@ def run_child(args: list[str]) -> tuple[float, float]:
     """Wall and CPU seconds of ``python -m morphq args`` as a new process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "morphq", *args], check=True, stdout=subprocess.DEVNULL
-    )
+    subprocess.run([sys.executable, "-m", "morphq", *args], check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -86,9 +84,7 @@ def main() -> int:
     targets = {"help": 0.2, "aero": 0.3}
     for name, cmd in COMMANDS.items():
         wall, cpu = median_child(cmd, args.repeats)
-        print(
-            f"| `morphq {' '.join(cmd)}` | {wall:.3f} s | {cpu:.3f} s | < {targets[name]} s |"
-        )
+        print(f"| `morphq {' '.join(cmd)}` | {wall:.3f} s | {cpu:.3f} s | < {targets[name]} s |")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         cmd = ["learn", "--seed", "0", "--out", str(out), "--force", "--quiet"]
