@@ -9,6 +9,7 @@ end-to-end successes.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import sys
@@ -311,7 +312,10 @@ def test_cli_writes_tuning_json_and_loadable_best_toml(
         "cost": study4.best_cost,
     }
     best = load_config(tmp_path / "out" / "best.toml")
-    assert best == study4.best_config
+    assert study4.best_config is not None
+    # named after the study: `morphq learn --config best.toml` writes runs/morphq-tune-tuned-seed0
+    assert best.name == "morphq-tune-tuned"
+    assert best == dataclasses.replace(study4.best_config, name="morphq-tune-tuned")
     runs = [run_one(best, s) for s in SEEDS]
     assert np.median([r["total_episodes"] + r["aero_evaluations"] for r in runs]) == (
         study4.best_cost
@@ -367,3 +371,27 @@ def test_process_pool_gives_the_same_trials(tiny: ExperimentConfig, study4: Tuni
     # slow only for the spawned workers' start-up (imports and numba cache loads)
     pooled = tune_nodes(tiny, seeds=SEEDS, trials=4, bounds=BOUNDS, jobs=2)
     assert pooled.trials == study4.trials
+
+
+@pytest.mark.parametrize("storage", [None, "sqlite:///tune.db"])
+def test_cli_interrupt_says_how_to_resume(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    storage: str | None,
+) -> None:
+    from morphq.experiment import tuning
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tuning, "tune_nodes", interrupted)
+    extra = [] if storage is None else ["--storage", storage]
+    assert main([*_cli(tmp_path), *extra]) == 130
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("morphq tune: interrupted after 0 of 4")
+    if storage is None:
+        assert "cannot be resumed: pass --storage sqlite:///tune.db" in err
+    else:
+        assert f"resume with the same command: study 'morphq-tune-tuned' in {storage}" in err
+    assert not (tmp_path / "out" / "best.toml").exists()

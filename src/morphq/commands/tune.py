@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -12,6 +13,7 @@ from typing import Any
 from morphq.commands import add_config_arguments
 
 EXIT_NO_FEASIBLE = 1
+EXIT_INTERRUPTED = 130
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -132,10 +134,8 @@ def default_bounds(nodes: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
-    import tomli_w
 
-    from morphq.experiment.config import config_to_dict, load_config
-    from morphq.experiment.rundir import atomic_write, json_safe
+    from morphq.experiment.config import load_config
     from morphq.experiment.study import parse_seeds
 
     try:
@@ -165,7 +165,11 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out must be a directory, got the file {out}")
 
+    finished = 0
+
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
+        nonlocal finished
+        finished = len(res.trials)
         if args.quiet:
             return
         if rec.feasible:
@@ -194,7 +198,47 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    result = tuning.tune_nodes(
+    study_name = args.study_name or f"morphq-tune-{config.name}"
+    try:
+        result = _tune(tuning, config, args, seeds, trials, bounds, jobs, on_trial)
+    except KeyboardInterrupt:
+        if args.storage is None:
+            hint = (
+                "the study was kept in memory, so it cannot be resumed: pass "
+                "--storage sqlite:///tune.db to make it resumable"
+            )
+        else:
+            hint = (
+                f"resume with the same command: study {study_name!r} in {args.storage} keeps "
+                f"its finished trials and runs only the missing ones"
+            )
+        print(
+            f"morphq tune: interrupted after {finished} of {trials} trials; {hint}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    out.mkdir(parents=True, exist_ok=True)
+    # best.toml is named after the study, so that `morphq learn --config best.toml` writes
+    # runs/<study>-seed<N>, not over the runs of the configuration that was tuned
+    best_config = (
+        None
+        if result.best_config is None
+        else dataclasses.replace(result.best_config, name=study_name)
+    )
+    return _write(out, result, best_config)
+
+
+def _tune(
+    tuning: Any,
+    config: Any,
+    args: argparse.Namespace,
+    seeds: Any,
+    trials: int,
+    bounds: Any,
+    jobs: int,
+    on_trial: Any,
+) -> Any:
+    return tuning.tune_nodes(
         config,
         seeds=seeds,
         trials=trials,
@@ -209,13 +253,22 @@ def run(args: argparse.Namespace) -> int:
         startup_trials=args.startup_trials,
         on_trial=on_trial,
     )
-    out.mkdir(parents=True, exist_ok=True)
+
+
+def _write(out: Path, result: Any, best_config: Any) -> int:
+    """Write tuning.json and best.toml (``best_config``), print the table; the exit status."""
+    import tomli_w
+
+    from morphq.experiment import tuning
+    from morphq.experiment.config import config_to_dict
+    from morphq.experiment.rundir import atomic_write, json_safe
+
     doc: dict[str, Any] = result.as_dict()
-    doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
+    doc["best_config"] = None if best_config is None else config_to_dict(best_config)
     with atomic_write(out / "tuning.json") as fh:
         fh.write(json.dumps(json_safe(doc), indent=2).encode("utf-8") + b"\n")
     print(tuning.format_trials(result))
-    if result.best_config is None:
+    if best_config is None:
         print(
             f"\nno feasible trial among {len(result.trials)}; wrote {out / 'tuning.json'} "
             f"(no best.toml)"
@@ -229,7 +282,7 @@ def run(args: argparse.Namespace) -> int:
         f"{list(result.seeds)}.\n"
     )
     with atomic_write(out / "best.toml") as fh:
-        fh.write((header + tomli_w.dumps(config_to_dict(result.best_config))).encode("utf-8"))
+        fh.write((header + tomli_w.dumps(config_to_dict(best_config))).encode("utf-8"))
     print(
         f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
         + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())
