@@ -84,7 +84,7 @@ def assert_same_run(a: Path, b: Path) -> None:
             assert za.files == zb.files
             for name in za.files:
                 np.testing.assert_array_equal(za[name], zb[name], err_msg=f"level {j} {name}")
-    assert not (a / "checkpoint.pkl").exists() and not (b / "checkpoint.pkl").exists()
+    assert not (a / "checkpoint.npz").exists() and not (b / "checkpoint.npz").exists()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -283,7 +283,7 @@ def test_interrupt_in_process_then_resume(
     assert main(argv) == 130
     err = capsys.readouterr().err
     assert err == f"morphq learn: interrupted; resume with: morphq learn --resume {out}\n"
-    assert (out / "checkpoint.pkl").is_file() and not (out / "summary.json").exists()
+    assert (out / "checkpoint.npz").is_file() and not (out / "summary.json").exists()
     # the checkpoint holds every pause up to the interruption; history.csv every finished level's
     assert len(load_checkpoint(out).records) == stop_after
     if where == "level 2":
@@ -343,7 +343,7 @@ def test_resume_refusals(
     empty = tmp_path / "empty"
     empty.mkdir()
     assert main(["learn", "--resume", str(empty)]) == 2
-    assert "holds no checkpoint.pkl" in capsys.readouterr().err
+    assert "holds no checkpoint.npz" in capsys.readouterr().err
     assert main(["learn", "--resume", str(tmp_path / "missing")]) == 2
     assert "not found" in capsys.readouterr().err
     # an interrupted run, resumed with another seed or other settings
@@ -365,7 +365,7 @@ def test_resume_refusals(
     assert "--force cannot be combined with --resume" in capsys.readouterr().err
     assert main(["learn", "--resume", str(out), "--out", str(tmp_path / "x")]) == 2
     assert "a run is resumed in place" in capsys.readouterr().err
-    assert (out / "checkpoint.pkl").is_file()  # none of the refusals touched the run
+    assert (out / "checkpoint.npz").is_file()  # none of the refusals touched the run
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
@@ -380,7 +380,7 @@ def test_killed_subprocess_resumes_to_the_same_result(
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     deadline = time.monotonic() + 60
-    while not (out / "checkpoint.pkl").exists():
+    while not (out / "checkpoint.npz").exists():
         assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint appeared"
         time.sleep(0.01)
     time.sleep(0.3)
@@ -443,3 +443,24 @@ def test_no_pseudogoals_past_level_1_is_a_stop_reason(
     assert lv2["episodes"] == 0 and lv2["policy_change"] is None and lv2["pauses"] == 0
     assert summary["end_to_end_success"] == 0.0
     assert main(["plot", str(out), "--dpi", "30"]) == 0
+
+
+def test_a_signal_after_the_results_keeps_the_complete_run(
+    tiny_config: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """SIGTERM (or Ctrl-C) while the results table prints: exit 143, the run stays complete."""
+    import morphq.commands.learn as learn_cmd
+
+    def report(run_dir: Path, args: Any) -> None:
+        raise learn_cmd._Terminated()
+
+    monkeypatch.setattr(learn_cmd, "_report", report)
+    out = tmp_path / "run"
+    argv = ["learn", "--config", str(tiny_config), "--seed", "3", "--out", str(out), "-q"]
+    assert main(argv) == 143
+    err = capsys.readouterr().err
+    assert err == f"morphq learn: terminated; the run is complete in {out}\n"
+    assert (out / "summary.json").is_file() and not (out / "checkpoint.npz").exists()

@@ -65,4 +65,5 @@ def test_the_run_directory_names_agree() -> None:
     from morphq.experiment import rundir
 
     assert learn.CHECKPOINT_NAME == rundir.CHECKPOINT_NAME
+    assert learn.LEGACY_CHECKPOINT_NAME == rundir.LEGACY_CHECKPOINT_NAME
     assert learn.SUMMARY_NAME == rundir.SUMMARY_NAME

@@ -79,19 +79,38 @@ class AirfoilObjective:
 
     Notes
     -----
-    ``evaluations`` is the model's count, so the learner reports cache misses as the level's
-    ``aero_evaluations``; ``description`` (the coefficient's name) names the values in messages.
+    ``evaluations`` counts the distinct states (as the model rounds them for its cache) this
+    objective has evaluated, so the learner reports as a level's ``aero_evaluations`` the states
+    no earlier level of the run evaluated: the cache misses of a fresh model, whatever the
+    model's cache held before. A resumed run (whose model starts cold) reports the same counts
+    as the uninterrupted run, once :meth:`remember` has been told the states of the levels
+    before the resume. For a model without the cache's key function, ``evaluations`` is the
+    model's own count. ``description`` (the coefficient's name) names the values in messages.
     """
 
     def __init__(self, aero: Any, config: ExperimentConfig) -> None:
         self.aero = aero
         self.config = config
         self.description = config.goal.coefficient
+        self._keys = getattr(aero, "_keys", None)  # the model's cache key of each state
+        self._seen: set[tuple[float, ...]] = set()
+        self._count = 0
 
     @property
     def evaluations(self) -> int:
-        """The aerodynamic model's evaluation count."""
-        return int(self.aero.evaluations)
+        """Distinct states evaluated so far (the model's count for a model without keys)."""
+        if self._keys is None:
+            return int(self.aero.evaluations)
+        return self._count
+
+    def _state_keys(self, points: NDArray[np.float64]) -> set[tuple[float, ...]]:
+        params = full_parameters(points, self.config.problem)
+        return {tuple(row) for row in np.asarray(self._keys(params)).tolist()}  # type: ignore[misc]
+
+    def remember(self, points: ArrayLike) -> None:
+        """Count the states ``points`` (n, N) as evaluated already (the levels before a resume)."""
+        if self._keys is not None:
+            self._seen |= self._state_keys(np.asarray(points, dtype=np.float64))
 
     def __call__(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """The goal's coefficient at the states ``points`` (n, N).
@@ -120,7 +139,12 @@ class AirfoilObjective:
                 f"{raw.size} nodes (first: node {i}, {shape}); the learner needs a value at "
                 f"every node"
             )
-        return check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+        values = check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+        if self._keys is not None:
+            keys = self._state_keys(np.asarray(points, dtype=np.float64))
+            self._count += len(keys - self._seen)
+            self._seen |= keys
+        return values
 
 
 def run_experiment(
@@ -149,8 +173,8 @@ def run_experiment(
         ``level_finished``; methods it lacks are skipped.
     resume : RunState, optional
         A snapshot from an earlier run with the same config and seed; the run continues from
-        it and ends exactly as the uninterrupted run would (wall times and, if the model's cache
-        is cold, aerodynamic evaluation counts of later levels aside).
+        it and ends exactly as the uninterrupted run would, in every field but wall times
+        (``aero_evaluations`` counts the run's distinct states, whatever the model's cache).
     aero : AeroModel, optional
         The aerodynamic model; by default ``morphq.aero.make_model(config.aero)``. Anything
         with ``coefficients(params (n, 4)) -> (.cl, .cm)`` and an ``evaluations`` count works.
@@ -204,7 +228,11 @@ def run_experiment(
             "run_experiment(config, objective=...) (or use morphq.experiment.objective.learn_objective)"
         )
     else:
-        objective = AirfoilObjective(make_model(config.aero) if aero is None else aero, config)
+        airfoil = AirfoilObjective(make_model(config.aero) if aero is None else aero, config)
+        if resume is not None:  # the states the levels before the resume evaluated
+            for nodes in [*(lev.nodes for lev in resume.finished), resume.nodes]:
+                airfoil.remember(nodes)
+        objective = airfoil
     return learn(
         objective,
         config,

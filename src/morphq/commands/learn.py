@@ -18,15 +18,18 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from morphq.cli import interrupt_in
 from morphq.commands import add_config_arguments
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
     from morphq.experiment.config import ExperimentConfig
-    from morphq.experiment.rundir import RunWriter
+    from morphq.experiment.runwriter import RunWriter
 
-# the names of the run directory's files (morphq.experiment.rundir), repeated here so that
-# `morphq --help` does not import the library; tests/cli/test_cli_learn.py checks they agree
-CHECKPOINT_NAME = "checkpoint.pkl"
+# the names of the run directory's files (morphq.experiment.checkpoint, runsummary), repeated
+# here so that `morphq --help` does not import the library; tests/cli/test_cli_startup.py
+# checks that they agree
+CHECKPOINT_NAME = "checkpoint.npz"
+LEGACY_CHECKPOINT_NAME = "checkpoint.pkl"
 SUMMARY_NAME = "summary.json"
 
 __all__ = ["register", "run"]
@@ -44,7 +47,7 @@ examples:
   morphq learn --list-configs
 
 The run directory holds config.toml, summary.json, history.csv, level_<j>.npz and, while the
-run is unfinished, checkpoint.pkl (schema: docs/results.md). Ctrl-C stops at once; at most the
+run is unfinished, checkpoint.npz (schema: docs/results.md). Ctrl-C stops at once; at most the
 work since the last pause (every stopping.pause_every episodes) is lost.
 """
 
@@ -276,7 +279,6 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
-    from morphq.airfoil.problem import run_experiment
     from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
 
     checkpointer = CheckpointObserver(writer, records, level_episodes)
@@ -287,15 +289,30 @@ def _execute(
         signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (e.g. called from a test thread): no handler
         previous = None
+    completed = False  # the handler stays until the report is printed
     try:
+        writer.claim()  # a second run into the same directory exits 2 here, before any work
+        from morphq.airfoil.problem import run_experiment  # loads numba kernels: interruptible
+
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
-    except KeyboardInterrupt as exc:
+        completed = True
+    except BaseException as exc:
         if display is not None:
             display.close()
-        status = EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
-        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
-        if (writer.path / CHECKPOINT_NAME).is_file():
+        interrupt = interrupt_in(exc)  # Ctrl-C, also inside compiled code (numba loading)
+        if interrupt is None:
+            if not (writer.path / CHECKPOINT_NAME).is_file():
+                writer.discard()  # a failed start leaves no directory behind
+            writer.release()
+            raise
+        status = EXIT_TERMINATED if isinstance(interrupt, _Terminated) else EXIT_INTERRUPTED
+        what = "terminated" if isinstance(interrupt, _Terminated) else "interrupted"
+        if (writer.path / SUMMARY_NAME).is_file() and not (writer.path / CHECKPOINT_NAME).exists():
+            writer.release()
+            print(f"morphq learn: {what}; the run is complete in {writer.path}", file=sys.stderr)
+        elif (writer.path / CHECKPOINT_NAME).is_file():
+            writer.release()
             print(
                 f"morphq learn: {what}; resume with: morphq learn --resume {writer.path}",
                 file=sys.stderr,
@@ -304,24 +321,26 @@ def _execute(
             writer.discard()
             print(f"morphq learn: {what} before the first pause; nothing saved", file=sys.stderr)
         return status
-    except BaseException:
+    finally:
+        if not completed and previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    try:  # the run is complete: a Ctrl-C or SIGTERM now only cuts the report short
         if display is not None:
             display.close()
-        if not (writer.path / CHECKPOINT_NAME).is_file():
-            writer.discard()  # a failed start leaves no directory behind
-        raise
+        if writer.removed and not args.quiet:
+            print(
+                f"morphq learn: --force: replaced the previous run's {len(writer.removed)} "
+                f"file(s) in {writer.path}",
+                file=sys.stderr,
+            )
+        _report(writer.path, args)
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
+        print(f"morphq learn: {what}; the run is complete in {writer.path}", file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-    if display is not None:
-        display.close()
-    if writer.removed and not args.quiet:
-        print(
-            f"morphq learn: --force: replaced the previous run's {len(writer.removed)} file(s) "
-            f"in {writer.path}",
-            file=sys.stderr,
-        )
-    _report(writer.path, args)
     return 0
 
 
@@ -337,7 +356,8 @@ def _list_configs() -> int:
 
 def _resume(args: argparse.Namespace) -> int:
     from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import RunWriter, load_checkpoint
+    from morphq.experiment.rundir import load_checkpoint
+    from morphq.experiment.runwriter import RunWriter
 
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
@@ -361,7 +381,7 @@ def _resume(args: argparse.Namespace) -> int:
         print(f"morphq learn: {run_dir} is already complete; nothing to resume", file=sys.stderr)
         _report(run_dir, args)
         return 0
-    if not (run_dir / CHECKPOINT_NAME).is_file():
+    if not any((run_dir / name).is_file() for name in (CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME)):
         raise FileNotFoundError(
             f"--resume: {str(run_dir)!r} holds no {CHECKPOINT_NAME} (the run stopped before its "
             "first pause, or this is not a run directory); start it again with --out"
@@ -391,7 +411,8 @@ def _resume(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import RunWriter, default_run_dir
+    from morphq.experiment.rundir import default_run_dir
+    from morphq.experiment.runwriter import RunWriter
 
     if args.list_configs:
         return _list_configs()
