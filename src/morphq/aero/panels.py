@@ -169,6 +169,8 @@ _COMPILED = frozenset(
     {
         "PARALLEL_MIN",
         "_HAVE_DGESV",
+        "_KIND_DOUBLE",
+        "_dgesv",
         "_angle",
         "_atan2",
         "_influence_kernel",
