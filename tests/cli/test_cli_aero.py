@@ -192,3 +192,53 @@ def test_python_dash_m_subprocess() -> None:
     )
     assert bad.returncode == 2
     assert bad.stderr == "morphq aero: error: thickness must be in [0.01, 40], got 0\n"
+
+
+def test_naca_digits_are_the_section(capsys: pytest.CaptureFixture[str]) -> None:
+    from morphq.commands.aero import parse_naca
+
+    assert parse_naca("2412") == (12.0, 2.0, 40.0)
+    assert parse_naca("NACA 4415") == (15.0, 4.0, 40.0)
+    assert parse_naca("0012") == (12.0, 0.0, 40.0)
+    assert parse_naca("6409") == (9.0, 6.0, 40.0)
+    assert main(["aero", "--naca", "4315", "--alpha", "3", "--json"]) == 0
+    by_digits = json.loads(capsys.readouterr().out)
+    ref = solve_doublet(naca4_coordinates(15, 4, 30), 3.0)
+    assert by_digits["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)
+    for bad, match in [
+        ("23012", "5-digit sections are not supported yet"),
+        ("241", "4 digits of a NACA 4-digit section"),
+        ("24x2", "4 digits of a NACA 4-digit section"),
+        ("2012", "camber position digit"),
+    ]:
+        assert main(["aero", "--naca", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and match in err
+    assert main(["aero", "--naca", "2412", "--thickness", "12"]) == 2
+    assert "--naca cannot be used with --thickness" in capsys.readouterr().err
+
+
+def test_csv_polar_on_stdout_and_to_a_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["aero", "--naca", "2412", "--alpha", "-4:8:4", "--csv"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "alpha,cl,cl_pressure,cm" and len(lines) == 5
+    ref = solve_doublet(naca4_coordinates(12, 2, 40), [-4.0, 0.0, 4.0, 8.0])
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    np.testing.assert_array_equal(rows[:, 0], [-4, 0, 4, 8])
+    np.testing.assert_allclose(rows[:, 1], ref.cl, rtol=1e-12)
+    np.testing.assert_allclose(rows[:, 3], ref.cm, rtol=1e-10)
+    out = tmp_path / "polar.csv"
+    png = tmp_path / "cl.png"
+    argv = ["aero", "--naca", "2412", "--alpha", "-4:8:4", "--csv", str(out)]
+    assert main([*argv, "--plot-polar", str(png)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("NACA 4-digit t=12% m=2% p=40%")  # the table still prints
+    assert f"wrote {out}" in captured.err and f"wrote {png}" in captured.err
+    assert out.read_text().splitlines() == lines
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["aero", "--naca", "2412", "--csv", str(tmp_path / "no" / "p.csv")]) == 2
+    assert "--csv: the directory" in capsys.readouterr().err
+    assert main(["aero", "--naca", "2412", "--csv", "--json"]) == 2
+    assert "--csv and --json" in capsys.readouterr().err

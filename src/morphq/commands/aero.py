@@ -23,7 +23,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-__all__ = ["parse_alpha", "register", "run"]
+__all__ = ["parse_alpha", "parse_naca", "register", "run"]
 
 _EPILOG = """\
 examples:
@@ -34,6 +34,8 @@ examples:
   morphq aero --thickness 12 --camber 4 --alpha 4 --model vortex
   morphq aero --coords naca2412.dat --alpha 4 --plot cp.png     vortex method, 160 panels
   morphq aero --coords naca2412.dat --no-repanel                 the file's own points
+  morphq aero --naca 2412 --alpha -4:10 --csv polar.csv --plot-polar cl.png
+  morphq aero --naca 0012 --alpha -8:8:2 --csv                  the polar as CSV on stdout
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -77,6 +79,35 @@ def parse_alpha(spec: str) -> list[float]:
     return [round(start + k * step, 10) for k in range(count)]
 
 
+def parse_naca(digits: str) -> tuple[float, float, float]:
+    """(thickness %, camber %, camber position %) of a NACA 4-digit designation such as "2412".
+
+    Raises
+    ------
+    ValueError
+        For anything but four digits (a 5-digit designation is named as not supported), or a
+        cambered section whose camber position digit is 0.
+    """
+    text = digits.strip() if isinstance(digits, str) else ""
+    if text.upper().startswith("NACA"):
+        text = text[4:].strip()
+    if len(text) == 5 and text.isdigit():
+        raise ValueError(
+            f"--naca {digits!r}: 5-digit sections are not supported yet; give 4 digits "
+            "(e.g. 2412) or a --coords file"
+        )
+    if len(text) != 4 or not text.isdigit():
+        raise ValueError(
+            f"--naca takes the 4 digits of a NACA 4-digit section, e.g. 2412, got {digits!r}"
+        )
+    m, p, t = int(text[0]), int(text[1]), int(text[2:])
+    if m > 0 and p == 0:
+        raise ValueError(
+            f"--naca {digits!r}: a cambered section needs its camber position digit (1-9)"
+        )
+    return float(t), float(m), float(10 * p) if m > 0 else 40.0
+
+
 def register(subparsers: Any) -> None:
     """Add the ``aero`` subcommand."""
     p = subparsers.add_parser(
@@ -111,6 +142,12 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="closed trailing edge (-0.1036) instead of the standard open one (-0.1015)",
     )
+    g.add_argument(
+        "--naca",
+        metavar="DIGITS",
+        help="a NACA 4-digit section by its designation, e.g. 2412 (= --thickness 12 "
+        "--camber 2 --camber-pos 40)",
+    )
     g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
     g.add_argument(
         "--no-repanel",
@@ -142,6 +179,15 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE", help="save the geometry and Cp figure to FILE")
+    p.add_argument(
+        "--csv",
+        nargs="?",
+        const="-",
+        metavar="FILE",
+        help="write the polar as CSV (alpha, cl, cl_pressure, cm[, cd]) to FILE, or on stdout "
+        "in place of the table when no FILE is given",
+    )
+    p.add_argument("--plot-polar", metavar="FILE", help="save the cl-alpha figure to FILE")
     p.set_defaults(func=run)
 
 
@@ -163,7 +209,25 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
+    if args.naca is not None:
+        if args.thickness is not None or args.coords is not None:
+            raise ValueError("--naca cannot be used with --thickness or --coords")
+        if args.camber != 0.0 or args.camber_pos != 40.0:
+            raise ValueError("--naca gives the camber and its position: drop --camber/--camber-pos")
+        args.thickness, args.camber, args.camber_pos = parse_naca(args.naca)
+    if args.csv is not None and args.json:
+        raise ValueError("--csv and --json both choose the output: give one")
     plot_path, plot_format = (None, "png") if not args.plot else plot_target(args.plot)
+    polar_path, polar_format = (
+        (None, "png") if not args.plot_polar else plot_target(args.plot_polar)
+    )
+    csv_path = None
+    if args.csv not in (None, "-"):
+        csv_path = Path(args.csv)
+        if csv_path.is_dir():
+            raise ValueError(f"--csv: {str(csv_path)!r} is a directory; give a file name")
+        if not csv_path.parent.is_dir():
+            raise ValueError(f"--csv: the directory {str(csv_path.parent)!r} does not exist")
     if args.coords is not None:
         for flag, given in (
             ("--thickness", args.thickness is not None),
@@ -212,7 +276,22 @@ def run(args: argparse.Namespace) -> int:
         from morphq.plotting.aero import plot_section
 
         save_figure(plot_section(polar), plot_path, plot_format)
-    if args.json:
+    if polar_path is not None:
+        from morphq.plotting.aero import plot_polar
+
+        save_figure(plot_polar(polar), polar_path, polar_format)
+    if args.csv is not None:
+        text = polar_csv(polar)
+        if csv_path is None:
+            sys.stdout.write(text)
+        else:
+            from morphq.experiment.rundir import atomic_write
+
+            with atomic_write(csv_path) as fh:
+                fh.write(text.encode("utf-8"))
+    if args.csv == "-":
+        pass
+    elif args.json:
         results = []
         for k, a in enumerate(polar.alpha):
             row: dict[str, float | None] = {
@@ -253,9 +332,26 @@ def run(args: argparse.Namespace) -> int:
             if polar.confidence is not None:
                 line += " " + _fmt(polar.confidence[k], 10, 3)
             print(line)
-    if plot_path is not None:
-        print(f"wrote {plot_path}", file=sys.stderr)
+    for written in (plot_path, polar_path, csv_path):
+        if written is not None:
+            print(f"wrote {written}", file=sys.stderr)
     return 0
+
+
+def polar_csv(polar: Any) -> str:
+    """The polar as CSV text: a header row, then one row per angle in the order given."""
+    cols = ["alpha", "cl", "cl_pressure", "cm"]
+    data = [polar.alpha, polar.cl, polar.cl_pressure, polar.cm]
+    if polar.cd is not None:
+        cols.append("cd")
+        data.append(polar.cd)
+    if polar.confidence is not None:
+        cols.append("confidence")
+        data.append(polar.confidence)
+    rows = [",".join(cols)]
+    for k in range(len(polar.alpha)):
+        rows.append(",".join("" if math.isnan(float(c[k])) else repr(float(c[k])) for c in data))
+    return "\n".join(rows) + "\n"
 
 
 def plot_target(text: str) -> tuple[Path, str]:

@@ -12,7 +12,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from morphq.aero.model import SectionPolar
 
-__all__ = ["plot_section"]
+__all__ = ["plot_polar", "plot_section"]
 
 
 def plot_section(polar: SectionPolar, axes: tuple[Axes, Axes] | None = None) -> Figure:
@@ -56,4 +56,42 @@ def plot_section(polar: SectionPolar, axes: tuple[Axes, Axes] | None = None) -> 
     ax_geo.set_aspect("equal", adjustable="datalim")
     ax_geo.set_xlabel("x / c")
     ax_geo.set_ylabel("z / c")
+    return fig
+
+
+def plot_polar(polar: SectionPolar) -> Figure:
+    """The lift curve of a section polar: cl (circulation) and cl from Cp against alpha.
+
+    The angles are drawn in increasing order (a polar may list them in any order, or twice).
+
+    Examples
+    --------
+    >>> from morphq.aero.model import section_polar
+    >>> fig = plot_polar(section_polar([-4, 0, 4, 8], section=(12, 2, 40)))  # doctest: +SKIP
+    """
+    from matplotlib.figure import Figure
+
+    order = np.argsort(polar.alpha, kind="stable")
+    alpha = np.asarray(polar.alpha)[order]
+    fig = Figure(figsize=(5.0, 3.6))
+    ax = fig.subplots()
+    ax.plot(alpha, np.asarray(polar.cl)[order], "o-", color="tab:blue", ms=3, label="cl")
+    if polar.model in ("doublet", "vortex"):
+        ax.plot(
+            alpha,
+            np.asarray(polar.cl_pressure)[order],
+            "s--",
+            color="tab:orange",
+            ms=3,
+            label="cl from Cp",
+        )
+    ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
+    ax.axvline(0.0, color="0.8", lw=0.6, zorder=0)
+    ax.set_xlabel("angle of attack, deg")
+    ax.set_ylabel("lift coefficient")
+    viscous = f", Re = {polar.reynolds:.3g}" if polar.reynolds > 0 else ", inviscid"
+    ax.set_title(f"{polar.name}: {polar.model}{viscous}", fontsize=9)
+    ax.legend(fontsize=8, frameon=False)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
     return fig
