@@ -84,17 +84,11 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.aero.panels import (
-    _HAVE_DGESV,
-    _KIND_DOUBLE,
-    PARALLEL_MIN,
-    Kernel,
-    _atan2,
-    _single_threaded_blas,
-)
+from morphq.aero.panels import Kernel, _single_threaded_blas
+from morphq.aero.panels_compiled import _HAVE_DGESV, _KIND_DOUBLE, PARALLEL_MIN, _atan2
 
 if _HAVE_DGESV:
-    from morphq.aero.panels import _dgesv
+    from morphq.aero.panels_compiled import _dgesv
 
 __all__ = [
     "SHARP_GAP",
