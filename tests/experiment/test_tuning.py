@@ -9,6 +9,7 @@ end-to-end successes.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import sys
@@ -311,7 +312,10 @@ def test_cli_writes_tuning_json_and_loadable_best_toml(
         "cost": study4.best_cost,
     }
     best = load_config(tmp_path / "out" / "best.toml")
-    assert best == study4.best_config
+    assert study4.best_config is not None
+    # named after the study: `morphq learn --config best.toml` writes runs/morphq-tune-tuned-seed0
+    assert best.name == "morphq-tune-tuned"
+    assert best == dataclasses.replace(study4.best_config, name="morphq-tune-tuned")
     runs = [run_one(best, s) for s in SEEDS]
     assert np.median([r["total_episodes"] + r["aero_evaluations"] for r in runs]) == (
         study4.best_cost

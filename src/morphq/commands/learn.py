@@ -15,31 +15,45 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from morphq.cli import interrupt_in
 from morphq.commands import add_config_arguments
-from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
-from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
-from morphq.experiment.rundir import (
-    CHECKPOINT_NAME,
-    LEGACY_CHECKPOINT_NAME,
-    SUMMARY_NAME,
-    default_run_dir,
-    load_checkpoint,
-    run_files,
-)
-from morphq.experiment.runwriter import RunWriter
+
+if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
+    from morphq.experiment.config import ExperimentConfig
+    from morphq.experiment.runwriter import RunWriter
+
+# the names of the run directory's files (morphq.experiment.checkpoint, runsummary), repeated
+# here so that `morphq --help` does not import the library; tests/cli/test_cli_startup.py
+# checks that they agree
+CHECKPOINT_NAME = "checkpoint.npz"
+LEGACY_CHECKPOINT_NAME = "checkpoint.pkl"
+SUMMARY_NAME = "summary.json"
 
 __all__ = ["register", "run"]
-from morphq.commands.learn_goals import _learn_goals as _learn_goals
-from morphq.commands.learn_goals import _parse_goals as _parse_goals
-from morphq.commands.learn_report import LOW_SUCCESS as LOW_SUCCESS
-from morphq.commands.learn_report import _exact_lines as _exact_lines
-from morphq.commands.learn_report import _fmt as _fmt
-from morphq.commands.learn_report import _table as _table
-from morphq.commands.learn_report import goal_set_table as goal_set_table
-from morphq.commands.learn_report import low_success_note as low_success_note
+
+#: Names of the split-off modules kept importable from here, loaded on first use so that
+#: ``morphq --help`` imports no library code.
+_MOVED = {
+    "_learn_goals": "morphq.commands.learn_goals",
+    "_parse_goals": "morphq.commands.learn_goals",
+    "LOW_SUCCESS": "morphq.commands.learn_report",
+    "_exact_lines": "morphq.commands.learn_report",
+    "_fmt": "morphq.commands.learn_report",
+    "_table": "morphq.commands.learn_report",
+    "goal_set_table": "morphq.commands.learn_report",
+    "low_success_note": "morphq.commands.learn_report",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        import importlib
+
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM
@@ -147,6 +161,9 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
+    from morphq.commands.learn_report import _table, low_success_note
+    from morphq.experiment.rundir import run_files
+
     summary_path = run_dir / SUMMARY_NAME
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
     paths = "\n".join(f"wrote {p}" for p in run_files(run_dir))
@@ -175,6 +192,8 @@ def _execute(
     records: tuple[Any, ...] = (),
     level_episodes: dict[int, int] | None = None,
 ) -> int:
+    from morphq.experiment.progress import CheckpointObserver, ObserverGroup, ProgressDisplay
+
     checkpointer = CheckpointObserver(writer, records, level_episodes)
     display = None if args.quiet else ProgressDisplay(config)
     observers: list[Any] = [checkpointer] if display is None else [checkpointer, display]
@@ -239,6 +258,8 @@ def _execute(
 
 
 def _list_configs() -> int:
+    from morphq.experiment.config import shipped_configs
+
     configs = shipped_configs()
     width = max(map(len, configs), default=0)
     for name, description in configs.items():
@@ -247,6 +268,10 @@ def _list_configs() -> int:
 
 
 def _resume(args: argparse.Namespace) -> int:
+    from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import load_checkpoint
+    from morphq.experiment.runwriter import RunWriter
+
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"--resume: run directory {str(run_dir)!r} not found")
@@ -298,6 +323,10 @@ def _resume(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
+    from morphq.experiment.config import load_config
+    from morphq.experiment.rundir import default_run_dir
+    from morphq.experiment.runwriter import RunWriter
+
     if args.list_configs:
         return _list_configs()
     if args.resume is not None:
@@ -307,6 +336,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {seed}")
     config = load_config(args.config, args.overrides)
     if args.goals is not None or config.goal.targets:
+        from morphq.commands.learn_goals import _learn_goals
+
         return _learn_goals(config, seed, args)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)

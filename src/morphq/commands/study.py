@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq._validate import check_int
 from morphq.commands import add_config_arguments
 
 
@@ -60,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)
+    from morphq._validate import check_int
+
     jobs = check_int("--jobs", args.jobs, 1, 256)
     out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
     check_out_path(out)
@@ -145,6 +146,7 @@ def _run(
     from morphq.experiment.workers import sigterm_raises
 
     done = 0
+    reused: set[int] = set()
 
     def on_done(seed: int, summary: dict[str, object]) -> None:
         nonlocal done
@@ -152,9 +154,10 @@ def _run(
         if not args.quiet:
             e2e = summary.get("end_to_end_success")
             e2e_s = f"{100 * float(e2e):.1f} %" if isinstance(e2e, int | float) else "-"
+            tag = f" (reused {out / f'seed{seed}'})" if seed in reused else ""
             print(
                 f"[{done}/{len(seeds)}] seed {seed}: episodes {summary.get('total_episodes')}, "
-                f"end-to-end success {e2e_s}",
+                f"end-to-end success {e2e_s}{tag}",
                 file=sys.stderr,
                 flush=True,
             )
@@ -169,6 +172,7 @@ def _run(
                     on_done=on_done,
                     executor=client.get_executor(),
                     force=args.force,
+                    on_reused=reused.add,
                 )
             except (OSError, cf.CancelledError, TimeoutError) as exc:
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -178,7 +182,15 @@ def _run(
                     "the same command again to resume"
                 ) from None
         else:
-            study = run_study(config, seeds, jobs=jobs, out=out, on_done=on_done, force=args.force)
+            study = run_study(
+                config,
+                seeds,
+                jobs=jobs,
+                out=out,
+                on_done=on_done,
+                force=args.force,
+                on_reused=reused.add,
+            )
     if args.json:
         print(json.dumps(study.aggregate, indent=2))
     else:

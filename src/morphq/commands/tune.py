@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -10,10 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq._validate import check_int
 from morphq.commands import add_config_arguments
-from morphq.experiment.runlock import check_out_path
-from morphq.experiment.workers import Terminated, sigterm_raises
 
 EXIT_NO_FEASIBLE = 1
 
@@ -201,9 +199,12 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
+    from morphq._validate import check_int
     from morphq.experiment.config import config_to_dict, load_config
     from morphq.experiment.rundir import atomic_write, json_safe
+    from morphq.experiment.runlock import check_out_path
     from morphq.experiment.study import parse_seeds
+    from morphq.experiment.workers import Terminated, sigterm_raises
 
     try:
         from morphq.experiment import tuning
@@ -271,6 +272,13 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"morphq tune: {what}{hint}", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else 130
+    if result.best_config is not None:
+        # best.toml is named after the study, so that `morphq learn --config best.toml` writes
+        # runs/<study>-seed<N>, not over the runs of the configuration that was tuned
+        name = args.study_name or f"morphq-tune-{config.name}"
+        result = dataclasses.replace(
+            result, best_config=dataclasses.replace(result.best_config, name=name)
+        )
     return _write(result, out, tomli_w, config_to_dict, atomic_write, json_safe, tuning)
 
 

@@ -246,6 +246,7 @@ def run_study(
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
     executor: cf.Executor | None = None,
     force: bool = False,
+    on_reused: Callable[[int], None] | None = None,
 ) -> StudyResult:
     """Run ``config`` once per seed, ``jobs`` runs at a time, and aggregate the summaries.
 
@@ -269,23 +270,43 @@ def run_study(
     force : bool
         Replace run directories of ``out`` that hold another configuration's run (else such a
         directory ends the study with a ValueError naming it).
+    on_reused : callable, optional
+        Called as ``on_reused(seed)`` just before ``on_done`` for a seed whose complete run
+        directory under ``out`` was read back here instead of being sent to a pool or cluster
+        (for marking progress lines).
 
     Notes
     -----
     With ``jobs > 1`` the workers die with this process (killed, terminated or interrupted)
     and are killed when the study stops on an error (:func:`morphq.experiment.workers.process_pool`).
+    On a Dask cluster a worker lost mid-run (killed, out of memory) is survived: Dask runs its
+    tasks again elsewhere, and since a run is a pure function of (config, seed), the study's
+    result is the serial one (tested by killing a worker process of a LocalCluster).
     """
     out_s = None if out is None else str(out)
     results: dict[int, dict[str, Any]] = {}
+    to_run: Sequence[int] = seeds
+    if out is not None:  # finished runs are read back here, not shipped to a pool or a cluster
+        to_run = []
+        for seed in seeds:
+            kept = _reusable(Path(out) / f"seed{seed}", config, seed)
+            if kept is None:
+                to_run.append(seed)
+                continue
+            results[seed] = kept
+            if on_reused is not None:
+                on_reused(seed)
+            if on_done is not None:
+                on_done(seed, kept)
     with contextlib.ExitStack() as stack:
         if executor is None and jobs > 1:
             executor = stack.enter_context(process_pool(jobs))  # workers die with us
         futures: dict[cf.Future[dict[str, Any]], int] = {}
         done: Iterator[tuple[int, dict[str, Any]]]
         if executor is None:  # in this process, in seed order
-            done = ((s, run_one(config, s, out_s, force)) for s in seeds)
+            done = ((s, run_one(config, s, out_s, force)) for s in to_run)
         else:
-            futures = {executor.submit(run_one, config, s, out_s, force): s for s in seeds}
+            futures = {executor.submit(run_one, config, s, out_s, force): s for s in to_run}
             done = ((futures[f], f.result()) for f in cf.as_completed(futures))
         try:
             for seed, summary in done:
