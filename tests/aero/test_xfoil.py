@@ -16,7 +16,6 @@ import pytest
 from morphq.aero import make_model
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.xfoil import (
-    XfoilError,
     _coordinate_file,
     _read_polar,
     _viscous_sequence,
@@ -189,9 +188,9 @@ def test_run_xfoil_several_airfoils_one_session() -> None:
 
 
 @pytest.mark.xfoil
-def test_xfoil_timeout_is_a_clear_error() -> None:
-    with pytest.raises(XfoilError, match="within the timeout"):
-        run_xfoil([(naca4_coordinates(12, 2, 40), np.arange(-8, 12, 0.5))], timeout=1e-3)
+# A timeout is tested deterministically with a fake xfoil that hangs
+# (tests/aero/test_xfoil_guards.py::test_inviscid_hang_is_an_error): a 1 ms timeout on the real
+# program raced its speed and passed or failed with the machine's load.
 
 
 def test_too_many_nodes_for_xfoil() -> None:
