@@ -11,8 +11,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[2] / "src"
 
 
@@ -40,11 +38,6 @@ def test_help_loads_no_numpy() -> None:
     assert "numpy" not in mods and "morphq.experiment.config" not in mods
 
 
-@pytest.mark.xfail(
-    reason="the aero split (panel_kernels.py, batch.py) imports the compiled kernels eagerly; "
-    "the lazy loading of the tools branch (panels_compiled.py) is still to be redone on it",
-    strict=True,
-)
 def test_one_airfoil_loads_neither_numba_nor_scipy() -> None:
     mods = modules_after(
         "import contextlib, io\nfrom morphq.cli import main\n"

@@ -60,7 +60,11 @@ work matrix row by row with panel j's influence on all collocation points (the t
 the matrix in LAPACK's Fortran order; the loop vectorises thanks to a branch-free ``atan2``,
 :func:`_atan2`) and factorises it with LAPACK's ``dgesv`` through numba's own binding (falling
 back to numba's ``np.linalg.solve`` if that binding is missing). OpenBLAS is held to one thread
-during the call, since the geometries already occupy the cores.
+during the call, since the geometries already occupy the cores. The compiled kernels (and
+numba, SciPy's LAPACK) are imported on first use: ``kernel="auto"`` (the default of
+:func:`solve_doublet`, one geometry) takes the NumPy path, so that one airfoil loads neither
+(:mod:`morphq.aero.solution`); the learner's :class:`morphq.aero.model.AeroModel` always asks for
+the compiled kernels.
 
 References
 ----------
@@ -75,30 +79,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.aero.batch import (
-    PARALLEL_MIN as PARALLEL_MIN,  # re-exported
-)
-from morphq.aero.batch import (
+from morphq.aero.blas_threads import single_threaded_blas
+from morphq.aero.solution import (
     Kernel,
-    _single_threaded_blas,
-    incidences,
-    run_batched,
-    unit_combination,
+    SectionSolution,
+    choose_kernel,
+    solve_section,
 )
-from morphq.aero.panel_kernels import (  # the compiled kernels, re-exported for their tests
-    _atan2 as _atan2,
-)
-from morphq.aero.panel_kernels import (
-    _influence_kernel,
-    _solve_kernel,
-    _solve_range,
-)
-from morphq.aero.panel_kernels import (
-    _solve_kernel_dgesv as _solve_kernel_dgesv,
-)
-from morphq.aero.panel_kernels import (
-    _solve_kernel_np as _solve_kernel_np,
-)
+
+#: the compiled kernels and the batching constant, loaded on first use (they import numba and
+#: SciPy's LAPACK): name -> module; re-exported for their tests
+_LAZY = {
+    "PARALLEL_MIN": "morphq.aero.batch",
+    "_atan2": "morphq.aero.panel_kernels",
+    "_influence_kernel": "morphq.aero.panel_kernels",
+    "_solve_kernel": "morphq.aero.panel_kernels",
+    "_solve_kernel_dgesv": "morphq.aero.panel_kernels",
+    "_solve_kernel_np": "morphq.aero.panel_kernels",
+    "_solve_range": "morphq.aero.panel_kernels",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(_LAZY[name]), name)
+
 
 __all__ = [
     "PanelSolution",
@@ -189,6 +197,8 @@ def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
     -------
     ndarray, shape (B, n, n) or (n, n)
     """
+    from morphq.aero.panel_kernels import _influence_kernel
+
     x = np.ascontiguousarray(nodes, dtype=np.float64)
     if x.ndim == 2:
         return np.asarray(_influence_kernel(x[None])[0])
@@ -204,10 +214,12 @@ def solve_unit_batch(
     ----------
     nodes : array_like, shape (B, n + 1, 2)
         Surface panel nodes of B geometries with the same panel count.
-    kernel : {"numba", "numpy"}
+    kernel : {"numba", "numpy", "auto"}
         "numba": one compiled loop, parallel over geometries, each thread building its matrix
         and solving it by LU (LAPACK through numba); "numpy": the reference, the broadcast
-        :func:`influence_matrix` and NumPy's stacked ``np.linalg.solve``.
+        :func:`influence_matrix` and NumPy's stacked ``np.linalg.solve``; "auto": "numpy" for
+        fewer than :data:`morphq.aero.solution.NUMPY_MAX_GEOMETRIES` geometries (numba and
+        SciPy are then not loaded), "numba" otherwise.
     chunk : int
         Geometries per stacked solve of the "numpy" path (bounds memory).
 
@@ -218,15 +230,19 @@ def solve_unit_batch(
         at incidence a are cos(a) mu[..., 0] + sin(a) mu[..., 1].
     """
     x = np.ascontiguousarray(nodes, dtype=np.float64)
-    with _single_threaded_blas():
-        if kernel == "numba":
+    if choose_kernel(kernel, x.shape[0]) == "numba":
+        from morphq.aero.batch import _single_threaded_blas, run_batched
+        from morphq.aero.panel_kernels import _solve_kernel, _solve_range
+
+        with _single_threaded_blas():
             return run_batched(x, x.shape[1] - 1, _solve_range, _solve_kernel)
-        out = np.empty((x.shape[0], x.shape[1] - 1, 2))
+    out = np.empty((x.shape[0], x.shape[1] - 1, 2))
+    with single_threaded_blas():
         for start in range(0, x.shape[0], chunk):
             part = x[start : start + chunk]
             rhs = -collocation_points(part)  # columns: -x_i, -z_i
             out[start : start + chunk] = np.linalg.solve(influence_matrix(part), rhs)
-        return out
+    return out
 
 
 def _arc_derivative(s: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -320,35 +336,26 @@ def surface_loads(
 
 
 @dataclass(frozen=True)
-class PanelSolution:
-    """The solution of one geometry at one or more incidences.
+class PanelSolution(SectionSolution):
+    """The doublet method's solution of one geometry at one or more incidences.
+
+    The attributes of :class:`~morphq.aero.solution.SectionSolution` (nodes, incidence_deg,
+    cp at the collocation points, cl, cl_pressure, cm), and:
 
     Attributes
     ----------
-    nodes : ndarray, shape (n + 1, 2)
-        Panel nodes, clockwise from the lower trailing edge.
     collocation : ndarray, shape (n, 2)
         Panel midpoints, where mu and Cp are given.
-    incidence_deg : ndarray, shape (k,)
     mu : ndarray, shape (k, n)
         Doublet strengths (unit free stream, Katz & Plotkin's sign).
-    cp : ndarray, shape (k, n)
-    cl, cl_pressure, cm : ndarray, shape (k,)
-        Lift from the circulation (-2 mu_w), lift from the integrated Cp, moment about c/4.
     """
 
-    nodes: NDArray[np.float64]
     collocation: NDArray[np.float64]
-    incidence_deg: NDArray[np.float64]
     mu: NDArray[np.float64]
-    cp: NDArray[np.float64]
-    cl: NDArray[np.float64]
-    cl_pressure: NDArray[np.float64]
-    cm: NDArray[np.float64]
 
 
 def solve_doublet(
-    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "numba"
+    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "auto"
 ) -> PanelSolution:
     """Solve one geometry at several incidences with one factorisation.
 
@@ -358,24 +365,26 @@ def solve_doublet(
         Unit-chord geometry, clockwise from the lower trailing edge.
     incidence_deg : array_like, shape (k,) or scalar
         Angles of attack, degrees.
-    kernel : {"numba", "numpy"}
-        Influence-matrix implementation.
+    kernel : {"auto", "numba", "numpy"}
+        See :func:`solve_unit_batch`; "auto" is NumPy for one geometry, so that a single
+        airfoil loads neither numba nor SciPy (within 1e-12 of "numba", tested).
 
     Returns
     -------
     PanelSolution
     """
-    x = np.asarray(nodes, dtype=np.float64)
-    alpha_deg, alpha = incidences(incidence_deg)
-    mu = unit_combination(solve_unit_batch(x[None], kernel=kernel)[0], alpha)
-    cl, cl_p, cm, cp = surface_loads(x[None], mu, alpha)
+
+    def unit(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return solve_unit_batch(x, kernel=kernel)
+
+    x, alpha_deg, mu, (cl, cl_p, cm, cp) = solve_section(nodes, incidence_deg, unit, surface_loads)
     return PanelSolution(
         nodes=x,
-        collocation=collocation_points(x),
         incidence_deg=alpha_deg,
-        mu=mu,
         cp=cp,
         cl=cl,
         cl_pressure=cl_p,
         cm=cm,
+        collocation=collocation_points(x),
+        mu=mu,
     )

@@ -66,7 +66,9 @@ Implementations (their agreement is tested): the NumPy reference :func:`vortex_s
 :func:`solve_vortex_unit_batch` (``kernel="numba"``), one numba loop parallel over chunks of
 geometries that fills each transposed matrix (Fortran order; ln r from a branch-free,
 vectorised log, :func:`_half_log_into`), eliminates Psi_0 and factorises the n x n rest with
-LAPACK's ``dgesv``, as :mod:`morphq.aero.panels` does for the doublet method.
+LAPACK's ``dgesv``, as :mod:`morphq.aero.panels` does for the doublet method, imported on first
+use; :func:`solve_vortex` (one geometry) takes the NumPy path by default (``kernel="auto"``,
+:mod:`morphq.aero.solution`).
 
 References
 ----------
@@ -83,15 +85,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.aero.batch import (
+from morphq.aero.blas_threads import single_threaded_blas
+from morphq.aero.solution import (
     Kernel,
-    _single_threaded_blas,
-    incidences,
-    run_batched,
-    unit_combination,
+    SectionSolution,
+    choose_kernel,
+    solve_section,
 )
-from morphq.aero.vortex_kernels import _half_log_into as _half_log_into  # re-exported
-from morphq.aero.vortex_kernels import _solve_kernel, _solve_range, _system_kernel
 from morphq.aero.vortex_numpy import BISECTOR_OFFSET as BISECTOR_OFFSET  # re-exported
 from morphq.aero.vortex_numpy import (
     SHARP_GAP,
@@ -99,6 +99,24 @@ from morphq.aero.vortex_numpy import (
     close_sharp_edge,
     vortex_system,
 )
+
+#: the compiled kernels, loaded on first use (they import numba and SciPy's LAPACK); re-exported
+#: for their tests
+_LAZY = {
+    "_half_log_into": "morphq.aero.vortex_kernels",
+    "_solve_kernel": "morphq.aero.vortex_kernels",
+    "_solve_range": "morphq.aero.vortex_kernels",
+    "_system_kernel": "morphq.aero.vortex_kernels",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(_LAZY[name]), name)
+
 
 __all__ = [
     "SHARP_GAP",
@@ -115,6 +133,8 @@ __all__ = [
 
 def vortex_system_numba(nodes: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The same system as :func:`vortex_system`, from the compiled kernel (shape (B, n + 1, 2))."""
+    from morphq.aero.vortex_kernels import _system_kernel
+
     x = np.ascontiguousarray(close_sharp_edge(nodes))
     mat, rhs = _system_kernel(x)
     return np.asarray(mat), np.asarray(rhs)
@@ -134,9 +154,11 @@ def solve_vortex_unit_batch(nodes: ArrayLike, kernel: Kernel = "numba") -> NDArr
     ----------
     nodes : array_like, shape (B, n + 1, 2)
         B geometries with the same node count, clockwise from the lower trailing edge.
-    kernel : {"numba", "numpy"}
+    kernel : {"numba", "numpy", "auto"}
         "numba": one compiled loop parallel over geometries (LAPACK ``dgesv``); "numpy": the
-        reference :func:`vortex_system` with ``np.linalg.solve``.
+        reference :func:`vortex_system` with ``np.linalg.solve``; "auto": "numpy" for fewer
+        than :data:`morphq.aero.solution.NUMPY_MAX_GEOMETRIES` geometries (numba and SciPy are
+        then not loaded), "numba" otherwise.
 
     Returns
     -------
@@ -160,10 +182,14 @@ def solve_vortex_unit_batch(nodes: ArrayLike, kernel: Kernel = "numba") -> NDArr
         b, j = (int(v) for v in np.argwhere((seg[..., 0] == 0) & (seg[..., 1] == 0))[0])
         raise ValueError(f"nodes repeat a point (geometry {b}, nodes {j} and {j + 1})")
     x = np.ascontiguousarray(close_sharp_edge(x))
-    with _single_threaded_blas():
-        if kernel == "numpy":
+    if choose_kernel(kernel, x.shape[0]) == "numpy":
+        with single_threaded_blas():
             m, rhs = vortex_system(x)
             return _unknowns_to_gamma(np.asarray(np.linalg.solve(m, rhs), dtype=np.float64))
+    from morphq.aero.batch import _single_threaded_blas, run_batched
+    from morphq.aero.vortex_kernels import _solve_kernel, _solve_range
+
+    with _single_threaded_blas():
         out = run_batched(x, x.shape[1], _solve_range, _solve_kernel)
     return _unknowns_to_gamma(out)
 
@@ -235,35 +261,26 @@ def trailing_edge_angle_deg(nodes: ArrayLike, span: float = 0.02) -> NDArray[np.
 
 
 @dataclass(frozen=True)
-class VortexSolution:
-    """The vortex-method solution of one geometry at one or more incidences.
+class VortexSolution(SectionSolution):
+    """The vortex method's solution of one geometry at one or more incidences.
+
+    The attributes of :class:`~morphq.aero.solution.SectionSolution` (nodes, incidence_deg,
+    cp at the nodes, cl, cl_pressure, cm), and:
 
     Attributes
     ----------
-    nodes : ndarray, shape (n + 1, 2)
-        Panel nodes, clockwise from the lower trailing edge; gamma and Cp are given at them.
-    incidence_deg : ndarray, shape (k,)
     gamma : ndarray, shape (k, n + 1)
         Node vorticity (unit free stream); the surface speed is |gamma|.
-    cp : ndarray, shape (k, n + 1)
-    cl, cl_pressure, cm : ndarray, shape (k,)
-        Lift from the circulation, lift from the integrated Cp, moment about c/4 (nose up).
     sharp_trailing_edge : bool
         Whether the gap is below :data:`SHARP_GAP` (bisector condition, no base panel).
     """
 
-    nodes: NDArray[np.float64]
-    incidence_deg: NDArray[np.float64]
     gamma: NDArray[np.float64]
-    cp: NDArray[np.float64]
-    cl: NDArray[np.float64]
-    cl_pressure: NDArray[np.float64]
-    cm: NDArray[np.float64]
     sharp_trailing_edge: bool
 
 
 def solve_vortex(
-    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "numba"
+    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "auto"
 ) -> VortexSolution:
     """Solve one geometry at several incidences with one factorisation.
 
@@ -273,7 +290,9 @@ def solve_vortex(
         Unit-chord geometry, clockwise from the lower trailing edge.
     incidence_deg : array_like, shape (k,) or scalar
         Angles of attack, degrees.
-    kernel : {"numba", "numpy"}
+    kernel : {"auto", "numba", "numpy"}
+        See :func:`solve_vortex_unit_batch`; "auto" is NumPy for one geometry, so that a
+        single airfoil loads neither numba nor SciPy (within 1e-12 of "numba", tested).
 
     Returns
     -------
@@ -286,17 +305,18 @@ def solve_vortex(
     >>> abs(float(s.cl[0])) < 1e-12, round(float(s.cl[1]), 3)
     (True, 0.483)
     """
-    x = np.asarray(nodes, dtype=np.float64)
-    alpha_deg, alpha = incidences(incidence_deg)
-    g = unit_combination(solve_vortex_unit_batch(x[None], kernel=kernel)[0], alpha)
-    cl, cl_p, cm, cp = vortex_loads(x[None], g, alpha)
+
+    def unit(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return solve_vortex_unit_batch(x, kernel=kernel)
+
+    x, alpha_deg, g, (cl, cl_p, cm, cp) = solve_section(nodes, incidence_deg, unit, vortex_loads)
     return VortexSolution(
         nodes=x,
         incidence_deg=alpha_deg,
-        gamma=g,
         cp=cp,
         cl=cl,
         cl_pressure=cl_p,
         cm=cm,
+        gamma=g,
         sharp_trailing_edge=bool(_te_frame(x)["sharp"]),
     )

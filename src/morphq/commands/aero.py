@@ -202,11 +202,10 @@ def _fmt(x: float, width: int, decimals: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq aero``."""
-    from morphq.aero.config import AeroModelName
+    from morphq.aero.config import AeroConfig, AeroModelName
     from morphq.aero.coords import read_coordinates
     from morphq.aero.model import section_polar
     from morphq.aero.validity import AeroAccuracyWarning
-    from morphq.experiment.config import AeroConfig
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
     if args.naca is not None:
