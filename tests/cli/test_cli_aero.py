@@ -97,7 +97,7 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
             "aero.panels must be an integer in [20, 2000], got 10",
         ),
         (["--thickness", "12", "--reynolds", "1e6"], "needs aero.model = 'xfoil'"),
-        (["--camber", "2"], "give --thickness (a NACA 4-digit section) or --coords FILE"),
+        (["--camber", "2"], "give --thickness or --naca DIGITS (a NACA section) or --coords FILE"),
         (["--coords", "nope.dat"], "coordinate file 'nope.dat' not found"),
         (["--coords", "x.dat", "--thickness", "12"], "--thickness cannot be used with --coords"),
     ],
@@ -206,9 +206,10 @@ def test_naca_digits_are_the_section(capsys: pytest.CaptureFixture[str]) -> None
     ref = solve_doublet(naca4_coordinates(15, 4, 30), 3.0)
     assert by_digits["results"][0]["cl"] == pytest.approx(ref.cl[0], rel=1e-12)
     for bad, match in [
-        ("23012", "5-digit sections are not supported yet"),
-        ("241", "4 digits of a NACA 4-digit section"),
-        ("24x2", "4 digits of a NACA 4-digit section"),
+        ("26012", "LPQTT: L = 1-9 (design cl 0.15 L), P = 1-5"),
+        ("21112", "'21112' is not defined"),
+        ("241", "digits of a NACA 4-digit (e.g. 2412) or 5-digit (e.g. 23012"),
+        ("24x2", "digits of a NACA 4-digit (e.g. 2412) or 5-digit (e.g. 23012"),
         ("2012", "camber position digit"),
     ]:
         assert main(["aero", "--naca", bad]) == 2
@@ -242,3 +243,32 @@ def test_csv_polar_on_stdout_and_to_a_file(
     assert "--csv: the directory" in capsys.readouterr().err
     assert main(["aero", "--naca", "2412", "--csv", "--json"]) == 2
     assert "--csv and --json" in capsys.readouterr().err
+
+
+def test_naca_five_digits(capsys: pytest.CaptureFixture[str]) -> None:
+    from morphq.aero.naca5 import naca5_coordinates
+
+    assert main(["aero", "--naca", "23012", "--alpha", "0", "--alpha", "4"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "NACA 23012: doublet, 160 panels, inviscid"
+    ref = solve_doublet(naca5_coordinates("23012"), [0.0, 4.0])
+    assert float(out[3].split()[1]) == pytest.approx(ref.cl[1], abs=5e-5)
+    argv = ["--naca", "NACA 23112", "--model", "vortex", "--panels", "120", "--closed-te"]
+    data = _json(capsys, *argv, "--alpha", "4")
+    x = naca5_coordinates("23112", panels=120, closed_trailing_edge=True)
+    assert data["panels"] == 120
+    assert data["results"][0]["cl"] == pytest.approx(solve_vortex(x, 4.0).cl[0], rel=1e-12)  # type: ignore[index]
+
+
+def test_bad_naca_five_digits_is_one_line_exit_2() -> None:
+    bad = subprocess.run(
+        [sys.executable, "-m", "morphq", "aero", "--naca", "26012"],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.count("\n") == 1
+    assert bad.stderr.startswith("morphq aero: error: --naca: NACA 5-digit designation '26012'")
+    assert "P = 1-5" in bad.stderr and "e.g. 23012, 23112" in bad.stderr

@@ -1,8 +1,8 @@
-"""Aerodynamic models: NACA 4-digit geometry, two inviscid panel methods (constant-strength
+"""Aerodynamic models: NACA 4- and 5-digit geometry, two inviscid panel methods (constant-strength
 doublet, linear-strength vortex), XFOIL.
 
 The learner's interface is :func:`make_model`, :class:`AeroModel` and :class:`Coefficients`
-(:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca` and :mod:`morphq.aero.coords`
+(:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca`, :mod:`morphq.aero.naca5` and :mod:`morphq.aero.coords`
 (Selig/Lednicer files, checked) with :mod:`morphq.aero.repanel` (resplining), the doublet
 method :mod:`morphq.aero.panels`, the vortex method :mod:`morphq.aero.vortex`, the XFOIL driver
 :mod:`morphq.aero.xfoil`. Names are imported lazily so that ``import morphq.aero`` is cheap.
@@ -26,6 +26,8 @@ _EXPORTS: dict[str, str] = {
     "Airfoil": "morphq.aero.coords",
     "validate_params": "morphq.aero.model",
     "naca4_coordinates": "morphq.aero.naca",
+    "naca5_coordinates": "morphq.aero.naca5",
+    "SectionSolution": "morphq.aero.solution",
     "solve_doublet": "morphq.aero.panels",
     "PanelSolution": "morphq.aero.panels",
     "solve_vortex": "morphq.aero.vortex",
@@ -39,9 +41,11 @@ __all__ = [
     "Coefficients",
     "PanelSolution",
     "SectionPolar",
+    "SectionSolution",
     "VortexSolution",
     "make_model",
     "naca4_coordinates",
+    "naca5_coordinates",
     "read_coordinates",
     "repanel",
     "section_polar",
@@ -61,8 +65,10 @@ if TYPE_CHECKING:  # pragma: no cover
         validate_params,
     )
     from morphq.aero.naca import naca4_coordinates
+    from morphq.aero.naca5 import naca5_coordinates
     from morphq.aero.panels import PanelSolution, solve_doublet
     from morphq.aero.repanel import repanel
+    from morphq.aero.solution import SectionSolution
     from morphq.aero.validity import AeroAccuracyWarning
     from morphq.aero.vortex import VortexSolution, solve_vortex
 

@@ -29,6 +29,8 @@ programs).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -40,6 +42,7 @@ __all__ = [
     "naca4_coordinates",
     "naca4_nodes",
     "naca4_thickness",
+    "section_nodes",
 ]
 
 #: Fewest panels a section may have (also :class:`morphq.experiment.config.AeroConfig`'s lower bound).
@@ -137,17 +140,44 @@ def naca4_nodes(
         (x, z) nodes clockwise from the lower trailing edge (see the module docstring).
     """
     sec = np.asarray(sections, dtype=np.float64).reshape(-1, 3)
+    m = sec[:, 1:2]
+    p = sec[:, 2:3]
+    return section_nodes(sec[:, 0:1], lambda x: naca4_camber(x, m, p), panels, closed_trailing_edge)
+
+
+def section_nodes(
+    thickness: NDArray[np.float64],
+    mean_line: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.float64]]],
+    panels: int,
+    closed_trailing_edge: bool = False,
+) -> NDArray[np.float64]:
+    """Cosine-spaced nodes of sections with the NACA thickness about a mean line (no checks).
+
+    Parameters
+    ----------
+    thickness : ndarray, shape (B, 1)
+        Maximum thicknesses, fractions of chord.
+    mean_line : callable
+        ``mean_line(x)`` for stations x of shape (1, k): z_c and dz_c/dx, broadcast to (B, k).
+    panels : int
+        ``panels // 2`` on the lower surface, the rest on the upper.
+    closed_trailing_edge : bool
+        Closed (-0.1036) instead of standard open (-0.1015) trailing edge.
+
+    Returns
+    -------
+    ndarray, shape (B, panels + 1, 2)
+        Clockwise from the lower trailing edge; the thickness is laid off perpendicular to the
+        mean line (Abbott & von Doenhoff 1959, Sec. 6.4).
+    """
     n_low = panels // 2
     n_up = panels - n_low
     x_low = _cosine_stations(n_low)[::-1]  # TE -> LE
     x_up = _cosine_stations(n_up)[1:]  # LE excluded (shared) -> TE
-    t = sec[:, 0:1]
-    m = sec[:, 1:2]
-    p = sec[:, 2:3]
 
     def surface(x: NDArray[np.float64], sign: float) -> NDArray[np.float64]:
-        yt = naca4_thickness(x[None, :], t, closed_trailing_edge)
-        zc, slope = naca4_camber(x[None, :], m, p)
+        yt = naca4_thickness(x[None, :], thickness, closed_trailing_edge)
+        zc, slope = mean_line(x[None, :])
         theta = np.arctan(slope)
         xs = x[None, :] - sign * yt * np.sin(theta)
         zs = zc + sign * yt * np.cos(theta)
