@@ -2,8 +2,8 @@
 doublet, linear-strength vortex), XFOIL.
 
 The learner's interface is :func:`make_model`, :class:`AeroModel` and :class:`Coefficients`
-(:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca`, :mod:`morphq.aero.naca5` and :mod:`morphq.aero.coords`
-(Selig/Lednicer files, checked) with :mod:`morphq.aero.repanel` (resplining), the doublet
+(:mod:`morphq.aero.model`). Geometry is :mod:`morphq.aero.naca`, :mod:`morphq.aero.naca5` and
+:mod:`morphq.aero.coords` (Selig/Lednicer files, checked) with :mod:`morphq.aero.repanel` (resplining), the doublet
 method :mod:`morphq.aero.panels`, the vortex method :mod:`morphq.aero.vortex`, the XFOIL driver
 :mod:`morphq.aero.xfoil`. Names are imported lazily so that ``import morphq.aero`` is cheap.
 """

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
-from morphq.aero.naca import naca4_nodes
+from morphq.aero.naca import naca4_groups
 from morphq.aero.panels import solve_unit_batch, surface_loads
 from morphq.aero.polar import SectionPolar, section_polar
 
@@ -274,13 +274,10 @@ def _panel_coefficients(
     geometries (one factorisation each), ``loads(nodes, strengths, alpha)`` their cl,
     cl_pressure, cm and Cp; the fourth column (cd) is NaN.
     """
-    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    r, which, nodes = naca4_groups(rows, panels, closed_trailing_edge)
     out = np.full((r.shape[0], 4), np.nan)
     if r.shape[0] == 0:
         return out
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    which = which.reshape(-1)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
     unit = unit_batch(nodes)  # (G, ., 2): one factorisation per geometry
     alpha = np.deg2rad(r[:, 3])
     strength = (

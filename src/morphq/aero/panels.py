@@ -84,12 +84,14 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
+    lazy_names,
+    run_compiled,
     solve_section,
 )
 
 #: the compiled kernels and the batching constant, loaded on first use (they import numba and
 #: SciPy's LAPACK): name -> module; re-exported for their tests
-_LAZY = {
+_LAZY: dict[str, str] = {
     "PARALLEL_MIN": "morphq.aero.batch",
     "_atan2": "morphq.aero.panel_kernels",
     "_influence_kernel": "morphq.aero.panel_kernels",
@@ -99,13 +101,7 @@ _LAZY = {
     "_solve_range": "morphq.aero.panel_kernels",
 }
 
-
-def __getattr__(name: str) -> object:
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(_LAZY[name]), name)
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [
@@ -231,11 +227,7 @@ def solve_unit_batch(
     """
     x = np.ascontiguousarray(nodes, dtype=np.float64)
     if choose_kernel(kernel, x.shape[0]) == "numba":
-        from morphq.aero.batch import _single_threaded_blas, run_batched
-        from morphq.aero.panel_kernels import _solve_kernel, _solve_range
-
-        with _single_threaded_blas():
-            return run_batched(x, x.shape[1] - 1, _solve_range, _solve_kernel)
+        return run_compiled(x, x.shape[1] - 1, "morphq.aero.panel_kernels")
     out = np.empty((x.shape[0], x.shape[1] - 1, 2))
     with single_threaded_blas():
         for start in range(0, x.shape[0], chunk):

@@ -36,6 +36,8 @@ __all__ = [
     "SectionSolution",
     "choose_kernel",
     "incidences",
+    "lazy_names",
+    "run_compiled",
     "solve_section",
     "unit_combination",
 ]
@@ -65,6 +67,39 @@ def choose_kernel(kernel: str, count: int) -> Literal["numba", "numpy"]:
     if kernel not in ("numba", "numpy"):
         raise ValueError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
     return "numba" if kernel == "numba" else "numpy"
+
+
+def lazy_names(module: str, names: dict[str, str]) -> Callable[[str], object]:
+    """A module ``__getattr__`` (PEP 562) that imports ``names[name]``'s module on first use.
+
+    How :mod:`morphq.aero.panels` and :mod:`morphq.aero.vortex` re-export their compiled
+    kernels without importing numba when they are imported.
+    """
+
+    def module_getattr(name: str) -> object:
+        if name not in names:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        import importlib
+
+        return getattr(importlib.import_module(names[name]), name)
+
+    return module_getattr
+
+
+def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np.float64]:
+    """Unit solutions (B, width, 2) by the compiled solver of the module ``kernels``.
+
+    Imports it (numba, SciPy's LAPACK) on first use and runs its ``_solve_range`` /
+    ``_solve_kernel`` through :func:`morphq.aero.batch.run_batched`, OpenBLAS held to one
+    thread: the learner's path, unchanged.
+    """
+    import importlib
+
+    from morphq.aero.batch import _single_threaded_blas, run_batched
+
+    module = importlib.import_module(kernels)
+    with _single_threaded_blas():
+        return run_batched(x, width, module._solve_range, module._solve_kernel)
 
 
 def incidences(incidence_deg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

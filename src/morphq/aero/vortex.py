@@ -90,6 +90,8 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
+    lazy_names,
+    run_compiled,
     solve_section,
 )
 from morphq.aero.vortex_numpy import BISECTOR_OFFSET as BISECTOR_OFFSET  # re-exported
@@ -102,20 +104,14 @@ from morphq.aero.vortex_numpy import (
 
 #: the compiled kernels, loaded on first use (they import numba and SciPy's LAPACK); re-exported
 #: for their tests
-_LAZY = {
+_LAZY: dict[str, str] = {
     "_half_log_into": "morphq.aero.vortex_kernels",
     "_solve_kernel": "morphq.aero.vortex_kernels",
     "_solve_range": "morphq.aero.vortex_kernels",
     "_system_kernel": "morphq.aero.vortex_kernels",
 }
 
-
-def __getattr__(name: str) -> object:
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(_LAZY[name]), name)
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [
@@ -186,12 +182,7 @@ def solve_vortex_unit_batch(nodes: ArrayLike, kernel: Kernel = "numba") -> NDArr
         with single_threaded_blas():
             m, rhs = vortex_system(x)
             return _unknowns_to_gamma(np.asarray(np.linalg.solve(m, rhs), dtype=np.float64))
-    from morphq.aero.batch import _single_threaded_blas, run_batched
-    from morphq.aero.vortex_kernels import _solve_kernel, _solve_range
-
-    with _single_threaded_blas():
-        out = run_batched(x, x.shape[1], _solve_range, _solve_kernel)
-    return _unknowns_to_gamma(out)
+    return _unknowns_to_gamma(run_compiled(x, x.shape[1], "morphq.aero.vortex_kernels"))
 
 
 def vortex_loads(

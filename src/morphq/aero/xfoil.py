@@ -63,7 +63,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range
 from morphq.aero.config import AeroConfig
-from morphq.aero.naca import naca4_nodes
+from morphq.aero.naca import naca4_groups
 from morphq.aero.xfoil_budget import (
     DEFAULT_BUDGET,
     XfoilBudget,
@@ -327,14 +327,11 @@ def xfoil_coefficients(
     ndarray, shape (n, 4)
         Columns cl, cl_pressure (= XFOIL's CL), cm, cd (NaN when inviscid).
     """
-    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    r, which, nodes = naca4_groups(rows, config.panels, config.closed_trailing_edge)
     out = np.full((r.shape[0], 4), np.nan)
     if r.shape[0] == 0:
         return out
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    which = which.reshape(-1)
-    nodes = naca4_nodes(geoms / 100.0, config.panels, config.closed_trailing_edge)
-    members = [np.flatnonzero(which == g) for g in range(geoms.shape[0])]
+    members = [np.flatnonzero(which == g) for g in range(nodes.shape[0])]
     polars = run_xfoil(
         [(nodes[g], r[idx, 3]) for g, idx in enumerate(members)],
         reynolds=config.reynolds,
