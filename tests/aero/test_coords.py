@@ -65,8 +65,12 @@ def test_normalisation_undoes_a_similarity_transform(
     c, s = np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle))
     moved = scale * nodes @ np.array([[c, s], [-s, c]]) + [dx, dz]
     back, normalised = normalise_contour(moved[::-1])
-    assert normalised or (scale == 1 and angle == 0 and dx == dz == 0)
-    np.testing.assert_allclose(back, nodes, atol=1e-9)
+    if not normalised:  # already unit chord within the tolerance (hypothesis: scale 0.99999)
+        from morphq.aero.coords import _TOL
+
+        np.testing.assert_allclose(back, nodes, atol=2 * _TOL)
+    else:
+        np.testing.assert_allclose(back, nodes, atol=1e-9)
 
 
 @pytest.mark.parametrize(
