@@ -8,10 +8,10 @@ neither:
 
 * :data:`NUMPY_MAX_GEOMETRIES` and :func:`choose_kernel`, the rule of ``kernel="auto"``: fewer
   geometries than the threshold are solved by NumPy (``np.linalg.solve``), more by the
-  compiled kernels. Loading numba, SciPy's LAPACK and the cached kernels costs about 1.3 s of
-  CPU in a new process, and the NumPy path about 8 ms (doublet) / 21 ms (vortex) more per
-  geometry at 160 panels than the compiled one (docs/aero.md, "One airfoil without numba"),
-  so in a new process NumPy wins up to 60-160 geometries.
+  compiled kernels. Loading numba, SciPy's LAPACK and the cached kernels costs about 1.2 s of
+  CPU in a new process, and the NumPy path 4-10 ms more per geometry at 160 panels than the
+  compiled one, so in a new process NumPy costs less up to 110-290 geometries
+  (``python benchmarks/bench_single_airfoil.py``; docs/aero.md, "One airfoil without numba").
 * :func:`incidences`, :func:`unit_combination` and :func:`solve_section`: one geometry at
   several incidences from one factorisation.
 * :class:`SectionSolution`, the base of :class:`morphq.aero.panels.PanelSolution` and
@@ -47,10 +47,10 @@ __all__ = [
 Kernel = Literal["auto", "numba", "numpy"]
 
 #: ``kernel="auto"`` solves batches of fewer geometries than this with NumPy. Measured at 160
-#: panels (docs/aero.md): loading the compiled path costs about 1.3 s of CPU in a new process,
-#: the NumPy path about 8 ms (doublet) and 21 ms (vortex) more per geometry, so the break-even
-#: in a new process is 60-160 geometries; 16 keeps the loss in a warm process, where the
-#: compiled path is already loaded and NumPy only loses, to a few hundred milliseconds.
+#: panels (``python benchmarks/bench_single_airfoil.py``, docs/aero.md): the first compiled
+#: solve in a new process costs about 1.2 s of CPU, the NumPy path 4-10 ms more per geometry,
+#: so NumPy costs less in a new process up to 110-290 geometries; 16 keeps the loss in a warm
+#: process (compiled path loaded, 8-20x faster) to about 0.1 s.
 NUMPY_MAX_GEOMETRIES = 16
 
 
