@@ -56,6 +56,7 @@ import subprocess
 import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -194,6 +195,59 @@ def _prepared_jobs(
     return prepared
 
 
+_Job = tuple[NDArray[np.float64], NDArray[np.float64]]
+
+
+@dataclass(frozen=True)
+class _Runner:
+    """The XFOIL sessions of one :func:`run_xfoil` call: a batch of jobs per session."""
+
+    xfoil: str
+    library: Path
+    reynolds: float
+    iterations: int
+    timeout: float | None
+    spend: XfoilBudget
+    cp: bool
+
+    def attempt(self, batch: list[_Job], retry: bool = False) -> tuple[list[XfoilPolar], set[int]]:
+        """Polars of the batch, continuing after each hung airfoil; and the hung ones."""
+        out: list[XfoilPolar | None] = [None] * len(batch)
+        hung: set[int] = set()
+        todo = list(range(len(batch)))
+        while todo:
+            res = _session(
+                self.xfoil,
+                self.library,
+                [batch[i] for i in todo],
+                self.reynolds,
+                self.iterations,
+                self.timeout,
+                self.spend,
+                retry,
+                self.cp,
+            )
+            for i, pol in zip(todo, res.polars, strict=True):
+                out[i] = pol
+            if res.hung is None:
+                break
+            hung.add(todo[res.hung])
+            todo = todo[res.hung + 1 :]
+        return [p for p in out if p is not None], hung
+
+    def run(self, batch: list[_Job]) -> list[XfoilPolar]:
+        """Polars of the batch; viscous points that did not converge retried once (not hung)."""
+        polars, hung = self.attempt(batch)
+        if self.reynolds > 0:
+            missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any() and k not in hung]
+            if missing:
+                again = [(batch[k][0], polars[k].alpha[np.isnan(polars[k].cl)]) for k in missing]
+                extras, _ = self.attempt(again, retry=True)
+                for k, extra in zip(missing, extras, strict=True):
+                    polars[k] = _merge(polars[k], extra)
+        return polars
+
+
 def run_xfoil(
     jobs: Sequence[tuple[ArrayLike, ArrayLike]],
     *,
@@ -260,44 +314,7 @@ def run_xfoil(
     batches = [
         prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
     ]
-
-    def attempt(
-        batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]], retry: bool = False
-    ) -> tuple[list[XfoilPolar], set[int]]:
-        """Polars of the batch, continuing after each hung airfoil; and the hung ones."""
-        out: list[XfoilPolar | None] = [None] * len(batch)
-        hung: set[int] = set()
-        todo = list(range(len(batch)))
-        while todo:
-            res = _session(
-                xfoil,
-                library,
-                [batch[i] for i in todo],
-                reynolds,
-                iterations,
-                timeout,
-                spend,
-                retry,
-                cp,
-            )
-            for i, pol in zip(todo, res.polars, strict=True):
-                out[i] = pol
-            if res.hung is None:
-                break
-            hung.add(todo[res.hung])
-            todo = todo[res.hung + 1 :]
-        return [p for p in out if p is not None], hung
-
-    def run(batch: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> list[XfoilPolar]:
-        polars, hung = attempt(batch)
-        if reynolds > 0:  # retry the viscous points that did not converge, once (not hung ones)
-            missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any() and k not in hung]
-            if missing:
-                again = [(batch[k][0], polars[k].alpha[np.isnan(polars[k].cl)]) for k in missing]
-                extras, _ = attempt(again, retry=True)
-                for k, extra in zip(missing, extras, strict=True):
-                    polars[k] = _merge(polars[k], extra)
-        return polars
+    run = _Runner(xfoil, library, reynolds, iterations, timeout, spend, cp).run
 
     n_workers = min(len(batches), workers or os.cpu_count() or 1)
     if n_workers == 1:

@@ -170,6 +170,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--mach", type=float, default=0.0, help="Mach number, NeuralFoil only, [0, 0.5] (0)"
     )
+    _add_outputs(p)
+    return p
+
+
+def _add_outputs(p: argparse.ArgumentParser) -> None:
+    """The output options: --json, --plot, --csv, --plot-polar."""
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE", help="save the geometry and Cp figure to FILE")
     p.add_argument(
@@ -181,4 +187,3 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "in place of the table when no FILE is given",
     )
     p.add_argument("--plot-polar", metavar="FILE", help="save the cl-alpha figure to FILE")
-    return p
