@@ -205,6 +205,11 @@ def _argv(*argv: str) -> Setup:
     return lambda ws: list(argv)
 
 
+def _fuzz(command: str, *argv: str) -> Setup:
+    """``morphq COMMAND --config fuzz.toml ARGV...``: the workspace's small configuration."""
+    return _argv(command, "--config", "fuzz.toml", *argv)
+
+
 def _link(ws: Path) -> list[str]:
     (ws / "dangling").symlink_to(ws / "nowhere" / "x")
     return ["learn", "--config", "fuzz.toml", "--out", "dangling", "-q"]
@@ -258,20 +263,16 @@ CASES: list[Case] = [
     Case("-", "unknown command", _argv("bogus")),
     Case("-", "unknown option", _argv("--bogus")),
     # ---------------------------------------------------------------- learn: paths
-    Case(
-        "learn", "--out under a file", _argv("learn", "--config", "fuzz.toml", "--out", "afile/x")
-    ),
-    Case(
-        "learn", "--out name 300 bytes", _argv("learn", "--config", "fuzz.toml", "--out", LONG_NAME)
-    ),
+    Case("learn", "--out under a file", _fuzz("learn", "--out", "afile/x")),
+    Case("learn", "--out name 300 bytes", _fuzz("learn", "--out", LONG_NAME)),
     Case("learn", "--out dangling link", _link),
     Case(
         "learn",
         "--out holds a finished run",
-        _argv("learn", "--config", "fuzz.toml", "--out", "good"),
+        _fuzz("learn", "--out", "good"),
     ),
-    Case("learn", "--out is a file", _argv("learn", "--config", "fuzz.toml", "--out", "afile")),
-    Case("learn", "--out empty string", _argv("learn", "--config", "fuzz.toml", "--out", "")),
+    Case("learn", "--out is a file", _fuzz("learn", "--out", "afile")),
+    Case("learn", "--out empty string", _fuzz("learn", "--out", "")),
     # ---------------------------------------------------------------- learn: configuration
     Case("learn", "--config missing", _argv("learn", "--config", "nope.toml", "--out", "new")),
     Case("learn", "--config a directory", _argv("learn", "--config", "good", "--out", "new")),
@@ -312,22 +313,18 @@ CASES: list[Case] = [
     Case(
         "learn",
         "--set no =",
-        _argv("learn", "--config", "fuzz.toml", "--set", "nonsense", "--out", "new"),
+        _fuzz("learn", "--set", "nonsense", "--out", "new"),
     ),
     Case(
         "learn",
         "--set grid.nodes huge",
-        _argv(
-            "learn", "--config", "fuzz.toml", "--set", "grid.nodes=[99999999999,2]", "--out", "new"
-        ),
+        _fuzz("learn", "--set", "grid.nodes=[99999999999,2]", "--out", "new"),
     ),
     Case(
         "learn",
         "--set nested deep",
-        _argv(
+        _fuzz(
             "learn",
-            "--config",
-            "fuzz.toml",
             "--set",
             "grid.nodes=" + "[" * 3000 + "]" * 3000,
             "--out",
@@ -337,7 +334,7 @@ CASES: list[Case] = [
     Case(
         "learn",
         "--seed negative",
-        _argv("learn", "--config", "fuzz.toml", "--seed", "-1", "--out", "new"),
+        _fuzz("learn", "--seed", "-1", "--out", "new"),
     ),
     Case("learn", "--seed text", _argv("learn", "--seed", "x")),
     # ---------------------------------------------------------------- learn: resume / checkpoint
@@ -594,38 +591,38 @@ CASES: list[Case] = [
     Case(
         "study",
         "--seeds 0-999999999",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "0-999999999", "--out", "s"),
+        _fuzz("study", "--seeds", "0-999999999", "--out", "s"),
         survey=False,
     ),
     Case(
         "study",
         "--seeds text",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "a-b", "--out", "s"),
+        _fuzz("study", "--seeds", "a-b", "--out", "s"),
     ),
     Case(
         "study",
         "--seeds repeated",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "3,3", "--out", "s"),
+        _fuzz("study", "--seeds", "3,3", "--out", "s"),
     ),
     Case(
         "study",
         "--seeds huge number",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "9" * 5000, "--out", "s"),
+        _fuzz("study", "--seeds", "9" * 5000, "--out", "s"),
     ),
     Case(
         "study",
         "--jobs 0",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "0", "--jobs", "0", "--out", "s"),
+        _fuzz("study", "--seeds", "0", "--jobs", "0", "--out", "s"),
     ),
     Case(
         "study",
         "--out under a file",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "0", "--out", "afile/s"),
+        _fuzz("study", "--seeds", "0", "--out", "afile/s"),
     ),
     Case(
         "study",
         "--out name 300 bytes",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "0", "--out", LONG_NAME),
+        _fuzz("study", "--seeds", "0", "--out", LONG_NAME),
     ),
     Case(
         "study",
@@ -637,10 +634,8 @@ CASES: list[Case] = [
     Case(
         "study",
         "--scheduler not an address",
-        _argv(
+        _fuzz(
             "study",
-            "--config",
-            "fuzz.toml",
             "--seeds",
             "0",
             "--scheduler",
@@ -652,10 +647,8 @@ CASES: list[Case] = [
     Case(
         "study",
         "--scheduler closed port",
-        _argv(
+        _fuzz(
             "study",
-            "--config",
-            "fuzz.toml",
             "--seeds",
             "0",
             "--scheduler",
@@ -669,7 +662,7 @@ CASES: list[Case] = [
     Case(
         "study",
         "one seed",
-        _argv("study", "--config", "fuzz.toml", "--seeds", "0", "--out", "s", "--quiet"),
+        _fuzz("study", "--seeds", "0", "--out", "s", "--quiet"),
         kind="ok",
         slow=True,
     ),
@@ -677,59 +670,55 @@ CASES: list[Case] = [
     Case(
         "tune",
         "--storage malformed",
-        _argv("tune", "--config", "fuzz.toml", "--storage", "::::", "--out", "t"),
+        _fuzz("tune", "--storage", "::::", "--out", "t"),
     ),
     Case(
         "tune",
         "--storage unknown dialect",
-        _argv("tune", "--config", "fuzz.toml", "--storage", "foo://x", "--out", "t"),
+        _fuzz("tune", "--storage", "foo://x", "--out", "t"),
     ),
     Case(
         "tune",
         "--storage missing driver",
-        _argv("tune", "--config", "fuzz.toml", "--storage", "mysql://u@localhost/db", "--out", "t"),
+        _fuzz("tune", "--storage", "mysql://u@localhost/db", "--out", "t"),
     ),
     Case(
         "tune",
         "--storage missing directory",
-        _argv("tune", "--config", "fuzz.toml", "--storage", "sqlite:///nowhere/t.db", "--out", "t"),
+        _fuzz("tune", "--storage", "sqlite:///nowhere/t.db", "--out", "t"),
     ),
     Case(
         "tune",
         "--storage not a database",
-        _argv("tune", "--config", "fuzz.toml", "--storage", "sqlite:///fuzz.toml", "--out", "t"),
+        _fuzz("tune", "--storage", "sqlite:///fuzz.toml", "--out", "t"),
     ),
-    Case("tune", "--out under a file", _argv("tune", "--config", "fuzz.toml", "--out", "afile/t")),
-    Case(
-        "tune", "--out name 300 bytes", _argv("tune", "--config", "fuzz.toml", "--out", LONG_NAME)
-    ),
+    Case("tune", "--out under a file", _fuzz("tune", "--out", "afile/t")),
+    Case("tune", "--out name 300 bytes", _fuzz("tune", "--out", LONG_NAME)),
     Case(
         "tune",
         "--bounds garbage",
-        _argv("tune", "--config", "fuzz.toml", "--bounds", "x:y", "--out", "t"),
+        _fuzz("tune", "--bounds", "x:y", "--out", "t"),
     ),
     Case(
         "tune",
         "--bounds 10^9",
-        _argv("tune", "--config", "fuzz.toml", "--bounds", "2:1000000000,2:5", "--out", "t"),
+        _fuzz("tune", "--bounds", "2:1000000000,2:5", "--out", "t"),
     ),
     Case(
         "tune",
         "--knob garbage",
-        _argv("tune", "--config", "fuzz.toml", "--knob", "zzz", "--out", "t"),
+        _fuzz("tune", "--knob", "zzz", "--out", "t"),
     ),
     Case(
         "tune",
         "--objective garbage",
-        _argv("tune", "--config", "fuzz.toml", "--objective", "a=b", "--out", "t"),
+        _fuzz("tune", "--objective", "a=b", "--out", "t"),
     ),
-    Case(
-        "tune", "--trials 0", _argv("tune", "--config", "fuzz.toml", "--trials", "0", "--out", "t")
-    ),
+    Case("tune", "--trials 0", _fuzz("tune", "--trials", "0", "--out", "t")),
     Case(
         "tune",
         "--seeds 0-999999999",
-        _argv("tune", "--config", "fuzz.toml", "--seeds", "0-999999999", "--out", "t"),
+        _fuzz("tune", "--seeds", "0-999999999", "--out", "t"),
         survey=False,
     ),
 ]
