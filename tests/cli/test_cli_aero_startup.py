@@ -1,9 +1,9 @@
 """What one airfoil through ``morphq aero`` loads: the NumPy path, no numba (issue 13).
 
 The doublet case (neither numba nor SciPy) is in tests/cli/test_cli_startup.py; these are the
-vortex method, a ``--coords`` file (read, checked and repanelled without SciPy,
-:mod:`morphq.aero.spline`) and the doublet method on coordinates (its check against the vortex
-method)."""
+vortex method (neither), a ``--coords`` file (SciPy's spline, filter, k-d tree and minimiser
+are imported for the repanelling and the checks, but not numba) and the doublet method on
+coordinates (its check against the vortex method: not numba either)."""
 
 from __future__ import annotations
 
@@ -29,17 +29,17 @@ def test_vortex_one_airfoil_loads_neither_numba_nor_scipy() -> None:
     assert "morphq.aero.vortex_kernels" not in mods and "morphq.aero.batch" not in mods
 
 
-def test_coords_one_airfoil_loads_neither_numba_nor_scipy() -> None:
-    # Clark Y: its leading edge lands off the origin by rounding, so the bisection runs too
+def test_coords_one_airfoil_loads_no_numba() -> None:
     mods = _aero_modules("--coords", str(DATA / "airfoils" / "clarky.dat"), "--alpha", "2")
     assert "morphq.aero.vortex" in mods and "morphq.aero.repanel" in mods
-    assert "numba" not in mods and "scipy" not in mods and "morphq.aero.batch" not in mods
+    assert "scipy.interpolate" in mods  # the repanelling's spline, imported lazily
+    assert "numba" not in mods and "morphq.aero.batch" not in mods
 
 
-def test_coords_with_the_doublet_method_loads_neither_numba_nor_scipy() -> None:
+def test_coords_with_the_doublet_method_loads_no_numba() -> None:
     # the doublet answer on coordinates is checked against the vortex method's: also NumPy
     mods = _aero_modules(
         "--coords", str(DATA / "airfoils" / "naca4412.dat"), "--model", "doublet", "--alpha", "2"
     )
     assert "morphq.aero.validity" in mods
-    assert "numba" not in mods and "scipy" not in mods
+    assert "numba" not in mods

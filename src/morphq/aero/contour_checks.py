@@ -35,30 +35,22 @@ def _candidate_pairs(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[
     """Pairs (i, j), i < j, of segments a-b that may cross or touch (a superset).
 
     Two segments that meet have midpoints at most (l_i + l_j) / 2 <= max(l_i, l_j) apart, so
-    each segment looks for the midpoints within its own length: every meeting pair is found by
-    its longer segment (one long edge does not make every pair a candidate, as one search
-    radius for all would). The midpoints are sorted by x, so each segment reads only those
-    whose x is within its length of its own (``np.searchsorted``), and the candidates are
-    then checked by their distance: what a k-d tree's ball query gives (tested against
-    SciPy's ``cKDTree``), in NumPy, so that reading a coordinate file loads no SciPy.
+    each segment asks a k-d tree of the midpoints for those within its own length: every meeting
+    pair is found by its longer segment, in about O(n log n) (one long edge does not make every
+    pair a candidate, as one search radius for all would).
     """
+    from scipy.spatial import cKDTree
+
     length = np.hypot(*(b - a).T)
     mid = 0.5 * (a + b)
-    radius = length * (1.0 + 1e-9) + 1e-15
-    order = np.argsort(mid[:, 0], kind="stable")
-    xs = mid[order, 0]
-    lo = np.searchsorted(xs, mid[:, 0] - radius, side="left")
-    hi = np.searchsorted(xs, mid[:, 0] + radius, side="right")
-    counts = hi - lo
-    first = np.repeat(np.arange(mid.shape[0], dtype=np.intp), counts)
-    starts = np.repeat(lo - (np.cumsum(counts) - counts), counts)
-    second = order[starts + np.arange(first.shape[0])]
-    d = mid[first] - mid[second]
-    near = np.hypot(d[:, 0], d[:, 1]) <= radius[first]
-    pairs = np.sort(np.column_stack([first[near], second[near]]), axis=1)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    if pairs.shape[0] == 0:
+    hits = cKDTree(mid).query_ball_point(mid, r=length * (1.0 + 1e-9) + 1e-15)
+    counts = np.array([len(h) for h in hits], dtype=np.intp)
+    if counts.sum() == 0:
         return np.zeros((0, 2), dtype=np.intp)
+    first = np.repeat(np.arange(len(hits), dtype=np.intp), counts)
+    second = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits])
+    pairs = np.sort(np.column_stack([first, second]), axis=1)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     return np.asarray(np.unique(pairs, axis=0), dtype=np.intp).reshape(-1, 2)
 
 

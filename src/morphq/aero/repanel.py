@@ -5,10 +5,9 @@ Coordinate files come with any number of points and any spacing (35 evenly sprea
 on the nodes far more than on the shape's description. :func:`repanel` fits the contour once
 and places a chosen number of nodes on it, refined where the solution needs them:
 
-1. **Spline.** x(s) and z(s) are cubic splines (not-a-knot ends,
-   :class:`morphq.aero.spline.CubicSpline`, SciPy's ``CubicSpline`` in NumPy so that a
-   coordinate file loads no SciPy) in the chord-length parameter s of the given points: the
-   parametric spline of XFOIL (Drela 1989). The trailing-edge points are the two ends, so a blunt or cusped trailing
+1. **Spline.** x(s) and z(s) are cubic splines (``scipy.interpolate.CubicSpline``, not-a-knot
+   ends) in the chord-length parameter s of the given points: the parametric spline of XFOIL
+   (Drela 1989). The trailing-edge points are the two ends, so a blunt or cusped trailing
    edge is kept as it is.
 2. **Leading edge.** The contour is normalised first
    (:func:`morphq.aero.coords.normalise_contour`: the point farthest from the trailing-edge
@@ -48,7 +47,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_range
 from morphq.aero.naca import check_panels
-from morphq.aero.spline import CubicSpline, gaussian_filter1d
 
 __all__ = ["ARC_BLEND", "CURVATURE_WEIGHT", "repanel"]
 
@@ -62,40 +60,33 @@ _FINE = 8000  # samples of the spline per surface for the spacing integral
 
 
 def _spline(nodes: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
+    from scipy.interpolate import CubicSpline
+
     step = np.hypot(*np.diff(nodes, axis=0).T)
     s = np.concatenate([[0.0], np.cumsum(step)])
-    return CubicSpline(s, nodes), s
+    return CubicSpline(s, nodes, axis=0, bc_type="not-a-knot"), s
 
 
 def _leading_edge(spline: Any, s: NDArray[np.float64], nodes: NDArray[np.float64]) -> float:
     """Spline parameter of the leading edge: the point nearest the origin.
 
     The contours morphq repanels are normalised, with their leading edge at (0, 0) (a node of
-    the contour, see :func:`morphq.aero.coords.normalise_contour`), so this is that node, or,
-    where rounding leaves it a little off the origin, the root of d|P(t)|^2/dt / 2 =
-    P(t) . P'(t) between its two neighbours, by bisection to 1e-13 of the contour's length.
+    the contour, see :func:`morphq.aero.coords.normalise_contour`), so this is that node.
     """
+    from scipy.optimize import minimize_scalar
+
     k = int(np.argmin(np.hypot(*nodes.T)))
     if np.hypot(*nodes[k]) == 0.0:
         return float(s[k])
-    lo, hi = float(s[max(k - 1, 0)]), float(s[min(k + 1, len(s) - 1)])
+    lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
 
-    def radial(t: float) -> float:  # P(t) . P'(t)
-        return float(spline(t)[0] @ spline(t, 1)[0])
+    def distance(t: float) -> float:
+        return float(np.hypot(*spline(t)))
 
-    if not radial(lo) < 0.0 < radial(hi):  # no interior minimum: the nearest of the three
-        ends = [lo, float(s[k]), hi]
-        return ends[int(np.argmin([np.hypot(*spline(t)[0]) for t in ends]))]
-    tol = 1e-13 * float(s[-1] - s[0])
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if mid in (lo, hi):
-            break
-        if radial(mid) < 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    res = minimize_scalar(
+        distance, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13 * (s[-1] - s[0])}
+    )
+    return float(res.x)
 
 
 def _curvature(spline: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -114,6 +105,8 @@ def _surface_stations(
     smooth: float,
 ) -> NDArray[np.float64]:
     """Spline parameters of the n + 1 nodes of one surface, from the LE to the TE."""
+    from scipy.ndimage import gaussian_filter1d
+
     arc = np.linspace(0.0, 1.0, _FINE + 1)  # arc-length fraction from the leading edge
     t = s_le + (s_te - s_le) * arc
     xy = spline(t)
@@ -122,7 +115,7 @@ def _surface_stations(
     xi = (1.0 - ARC_BLEND) * travel / max(float(travel[-1]), 1e-300) + ARC_BLEND * arc
     theta = np.arccos(np.clip(1.0 - 2.0 * xi, -1.0, 1.0))  # xi = (1 - cos theta) / 2
     sigma = max(smooth / abs(s_te - s_le) * _FINE, 1.0)
-    kappa = gaussian_filter1d(_curvature(spline, t), sigma)
+    kappa = gaussian_filter1d(_curvature(spline, t), sigma, mode="nearest")
     density = 1.0 + weight * np.cbrt(np.clip(kappa / kappa_max, 0.0, 1.0))
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(theta))])
     tau_k = np.interp(np.linspace(0.0, phi[-1], n + 1), phi, arc)
