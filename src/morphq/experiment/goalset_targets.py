@@ -114,18 +114,11 @@ def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> Expe
 def _level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
     """cl and cm on the level-1 nodes and D's corners (the nodes are the same for every goal)."""
     from morphq.airfoil.problem import full_parameters
-    from morphq.grid.points import sample_nodes
+    from morphq.learn.levels import first_level_nodes
 
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
-    children = np.random.SeedSequence(seed).spawn(2 + config.multiresolution.levels)
-    nodes = sample_nodes(
-        config.grid.method,
-        config.grid.nodes[0],
-        lower,
-        upper,
-        seed=np.random.default_rng(children[2]),
-    )
+    nodes = first_level_nodes(config, seed)
     corners = np.array(np.meshgrid(*zip(lower, upper, strict=True))).reshape(lower.size, -1).T
     c_nodes = aero.coefficients(full_parameters(nodes, config.problem))
     c_corners = aero.coefficients(full_parameters(corners, config.problem))

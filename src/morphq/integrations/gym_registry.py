@@ -38,8 +38,18 @@ if TYPE_CHECKING:  # pragma: no cover
     from morphq.integrations.gym import MorphingAirfoilEnv
     from morphq.learn.records import ExperimentResult
 
-__all__ = ["RUN_ID", "env_id", "make_level_env", "make_run_env", "register_envs", "shipped_ids"]
+__all__ = [
+    "ENV_ID",
+    "RUN_ID",
+    "env_id",
+    "make_level_env",
+    "make_run_env",
+    "register_envs",
+    "shipped_ids",
+]
 
+#: The id of the environment class (``gymnasium.make(ENV_ID, config=...)``).
+ENV_ID = "morphq/MorphingAirfoil-v0"
 #: The id of a saved run's level.
 RUN_ID = "morphq/Run-v0"
 
@@ -142,8 +152,11 @@ def make_run_env(
 
 
 def register_envs() -> None:
-    """Register :func:`shipped_ids` and :data:`RUN_ID` with Gymnasium (once per process)."""
+    """Register :data:`ENV_ID`, :func:`shipped_ids` and :data:`RUN_ID` with Gymnasium (once)."""
     import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="morphq.integrations.gym:MorphingAirfoilEnv")
 
     for gid, (name, level) in shipped_ids().items():
         if gid not in gymnasium.registry:

@@ -1,5 +1,7 @@
 """Pictures of :class:`morphq.integrations.gym.MorphingAirfoilEnv`: the airfoil and the node graph.
 
+:func:`ansi_text` is the ``"ansi"`` mode's one line of text; :class:`Renderer` draws the frames.
+
 One frame has two panels: on the left the current node's airfoil (the NACA 4-digit section of its
 thickness, camber and camber position, drawn at its incidence; the problem of kind "objective"
 has no airfoil and gets a text panel instead), on the right the level's node graph in the first
@@ -27,11 +29,27 @@ from morphq.airfoil.problem import full_parameters
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.integrations.gym import MorphingAirfoilEnv
 
-__all__ = ["Renderer"]
+__all__ = ["Renderer", "ansi_text"]
 
 #: Figure size in inches and resolution: frames are 720 x 320 pixels.
 FIGSIZE = (7.2, 3.2)
 DPI = 100
+
+
+def ansi_text(env: MorphingAirfoilEnv) -> str:
+    """The ``"ansi"`` rendering: one line naming the level, step, node, its state and value."""
+    if env.node is None:
+        return f"level {env.level}: not reset"
+    s = env.node
+    axes = ", ".join(
+        f"{name}={v:.6g}" for name, v in zip(env.config.problem.state, env.nodes[s], strict=True)
+    )
+    what = "c" if env.config.problem.kind == "objective" else env.config.goal.coefficient
+    tag = " (pseudogoal)" if env.mdp.goal[s] else ""
+    return (
+        f"level {env.level} step {env.steps}: node {s} ({axes}) {what} = "
+        f"{env.mdp.values[s]:.6g}, goal {env.target:g} +- {env.goal_range:g}{tag}\n"
+    )
 
 
 def _interactive_backend() -> bool:
