@@ -46,7 +46,6 @@ from morphq.experiment.goalset_summary import (
     _add_totals,
     _distinct_from_summary,
     _goal_entry,
-    _reusable_goal,
     _set_summary,
     _write_summary,
 )
@@ -63,6 +62,7 @@ from morphq.experiment.goalset_targets import (
     reachable_ranges,
 )
 from morphq.experiment.goalset_targets import _level1_coefficients as _level1_coefficients
+from morphq.experiment.runload import reusable_summary
 
 __all__ = [
     "COEFFICIENTS_NAME",
@@ -257,7 +257,12 @@ def _reused_goals(
     for i, req in enumerate(requirements):
         done = None
         if run_dir is not None:
-            done = _reusable_goal(run_dir / goal_dir_name(i), goal_config(config, req), seed)
+            done = reusable_summary(
+                run_dir / goal_dir_name(i),
+                goal_config(config, req),
+                seed,
+                needs=[COEFFICIENTS_NAME],
+            )
         if done is not None:
             entries[i] = _goal_entry(i, req, done, 0, _distinct_from_summary(done))
             entries[i]["reused"] = True

@@ -16,7 +16,6 @@ import numpy as np
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
 from morphq.experiment.goalset_targets import (
-    COEFFICIENTS_NAME,
     GOAL_SET_KIND,
     goal_dir_name,
     reachable_ranges,
@@ -49,19 +48,6 @@ def _goal_entry(
         "distinct_nodes": distinct,
         "wall_time_s": summary.get("wall_time_s"),
     }  # fmt: skip
-
-
-def _reusable_goal(goal_dir: Path, config: ExperimentConfig, seed: int) -> dict[str, Any] | None:
-    path = goal_dir / "summary.json"
-    if not path.is_file() or not (goal_dir / COEFFICIENTS_NAME).is_file():
-        return None
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        return None
-    if summary.get("seed") != seed or summary.get("config") != config_to_dict(config):
-        return None
-    return dict(summary)
 
 
 def _add_totals(

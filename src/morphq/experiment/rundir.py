@@ -22,11 +22,12 @@ target with :func:`os.replace`, so a reader (or a resumed run after a kill) sees
 or the new file, never a torn one. A run directory is therefore always either complete
 (``summary.json``) or resumable (``checkpoint.npz``), or holds nothing but ``config.toml``.
 
-This module writes the files and checks output directories. The file names and the conversion
-of results to plain data are in :mod:`morphq.experiment.runsummary`, the writer a command
-uses in :mod:`morphq.experiment.runwriter`, reading a run back in
-:mod:`morphq.experiment.runload` (all re-exported here), the checkpoint format in
-:mod:`morphq.experiment.checkpoint`. No numerics.
+This module writes the files and checks output directories. The atomic write is
+:mod:`morphq.experiment.atomic`, saving and loading ``checkpoint.npz``
+:mod:`morphq.experiment.runcheckpoint`, the file names and the conversion of results to plain
+data :mod:`morphq.experiment.runsummary`, the writer a command uses
+:mod:`morphq.experiment.runwriter`, reading a run back :mod:`morphq.experiment.runload` (all
+re-exported here); the checkpoint format is :mod:`morphq.experiment.checkpoint`. No numerics.
 """
 
 from __future__ import annotations
@@ -35,27 +36,25 @@ import contextlib
 import csv
 import io
 import json
-import os
 import re
-import tempfile
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import tomli_w
 
 from morphq._version import __version__
+from morphq.experiment.atomic import atomic_write, write_text
 from morphq.experiment.checkpoint import (
     CHECKPOINT_FORMAT,
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
     Checkpoint,
     CheckpointError,
-    encode_checkpoint,
-    read_checkpoint,
 )
 from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.runcheckpoint import config_diff, load_checkpoint, save_checkpoint
 from morphq.experiment.runlock import LOCK_NAME
 from morphq.experiment.runsummary import (
     _LEVEL_FILE,
@@ -74,7 +73,7 @@ from morphq.experiment.runsummary import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.records import ExperimentResult, LevelResult, RunState
+    from morphq.learn.records import ExperimentResult, LevelResult
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -90,6 +89,7 @@ __all__ = [
     "CheckpointError",
     "atomic_write",
     "check_out_dir",
+    "config_diff",
     "default_run_dir",
     "history_rows",
     "json_safe",
@@ -126,49 +126,6 @@ def __getattr__(name: str) -> Any:
 
 
 # --------------------------------------------------------------------------------------------
-# atomic writes
-
-
-@contextlib.contextmanager
-def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]]:
-    """Open a temporary file next to ``path`` for binary writing; move it over ``path`` on success.
-
-    Parameters
-    ----------
-    path : str or Path
-        The target file. Its directory must exist.
-    fsync : bool
-        Flush the file to the disk before the move (survives a power loss, not only a killed
-        process; slower).
-
-    Notes
-    -----
-    The temporary file is created in the target's directory, so :func:`os.replace` is an atomic
-    rename on POSIX and Windows. If the block raises (including KeyboardInterrupt), the temporary
-    file is removed and the target is left as it was.
-    """
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            yield handle
-            handle.flush()
-            if fsync:
-                os.fsync(handle.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def _write_text(path: Path, text: str, fsync: bool = False) -> None:
-    with atomic_write(path, fsync=fsync) as handle:
-        handle.write(text.encode("utf-8"))
-
-
-# --------------------------------------------------------------------------------------------
 # writing
 
 
@@ -179,7 +136,7 @@ def write_config(run_dir: str | Path, config: ExperimentConfig) -> Path:
         f"# Resolved configuration of a morphq {__version__} learning run "
         "(every key; load it with `morphq learn --config` or morphq.experiment.config.load_config).\n"
     )
-    _write_text(path, header + tomli_w.dumps(config_to_dict(config)))
+    write_text(path, header + tomli_w.dumps(config_to_dict(config)))
     return path
 
 
@@ -187,7 +144,7 @@ def write_summary(run_dir: str | Path, result: ExperimentResult) -> Path:
     """Write ``run_dir/summary.json`` (see :func:`summary_dict`); return its path."""
     path = Path(run_dir) / SUMMARY_NAME
     text = json.dumps(summary_dict(result), indent=2, allow_nan=False) + "\n"
-    _write_text(path, text)
+    write_text(path, text)
     return path
 
 
@@ -201,7 +158,7 @@ def write_history(
     writer.writerow(HISTORY_COLUMNS)
     for row in history_rows(records, level_episodes):
         writer.writerow([_format_cell(row[c]) for c in HISTORY_COLUMNS])
-    _write_text(path, buffer.getvalue())
+    write_text(path, buffer.getvalue())
     return path
 
 
@@ -254,108 +211,6 @@ def write_run(
         with contextlib.suppress(FileNotFoundError):
             (run / CHECKPOINT_NAME).unlink()
     return paths
-
-
-# --------------------------------------------------------------------------------------------
-# checkpoints
-
-
-def save_checkpoint(
-    run_dir: str | Path,
-    state: RunState,
-    config: ExperimentConfig,
-    seed: int,
-    *,
-    records: Sequence[Any] = (),
-    level_episodes: Mapping[int, int] | None = None,
-    fsync: bool = False,
-) -> Path:
-    """Save ``state`` atomically to ``run_dir/checkpoint.npz``, with the version and config.
-
-    Parameters
-    ----------
-    run_dir : str or Path
-        The run directory (must exist).
-    state : RunState
-        The learning core's snapshot at a pause (:class:`morphq.learn.records.RunState`).
-    config : ExperimentConfig
-        The run's resolved configuration, stored as a dict to check a resume against.
-    seed : int
-        The run's seed.
-    records : sequence of PauseRecord
-        The pauses so far (stored so that history.csv can be rebuilt on resume).
-    level_episodes : mapping of int to int
-        Episodes used by each finished level.
-    fsync : bool
-        Flush to disk before the move (see :func:`atomic_write`).
-
-    Notes
-    -----
-    The format (plain arrays and JSON with a SHA-256 checksum, no pickle) is described in
-    :mod:`morphq.checkpoint` and docs/results.md.
-    """
-    path = Path(run_dir) / CHECKPOINT_NAME
-    with atomic_write(path, fsync=fsync) as handle:
-        encode_checkpoint(
-            handle, state, config, seed, records=records, level_episodes=level_episodes
-        )
-    return path
-
-
-def _config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
-    keys = sorted(set(a) | set(b))
-    out: list[str] = []
-    for key in keys:
-        name = f"{prefix}{key}"
-        va, vb = a.get(key), b.get(key)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            out.extend(_config_diff(va, vb, f"{name}."))
-        elif va != vb:
-            out.append(f"{name} = {vb!r} in the checkpoint, {va!r} requested")
-    return out
-
-
-def load_checkpoint(
-    path: str | Path, config: ExperimentConfig | None = None, seed: int | None = None
-) -> Checkpoint:
-    """Read a checkpoint written by :func:`save_checkpoint`, refusing an incompatible one.
-
-    Parameters
-    ----------
-    path : str or Path
-        ``checkpoint.npz`` or the run directory holding it.
-    config : ExperimentConfig or None
-        If given, the checkpoint must be for exactly this configuration.
-    seed : int or None
-        If given, the checkpoint must be for this seed.
-
-    Raises
-    ------
-    FileNotFoundError
-        If there is no checkpoint.
-    CheckpointError
-        (a ValueError) If the file is not a valid morphq checkpoint (see
-        :func:`morphq.checkpoint.decode_checkpoint`), is of the old pickled format (never
-        unpickled), or is for another configuration or seed.
-    """
-    p = Path(path)
-    if p.is_dir():
-        if not (p / CHECKPOINT_NAME).is_file() and (p / LEGACY_CHECKPOINT_NAME).is_file():
-            p = p / LEGACY_CHECKPOINT_NAME
-        else:
-            p = p / CHECKPOINT_NAME
-    checkpoint = read_checkpoint(p)  # every check of the file itself, no pickle
-    if config is not None:
-        diff = _config_diff(config_to_dict(config), config_to_dict(checkpoint.config))
-        if diff:
-            raise CheckpointError(
-                f"checkpoint {str(p)!r} is for a different configuration: " + "; ".join(diff)
-            )
-    if seed is not None and int(seed) != checkpoint.seed:
-        raise CheckpointError(
-            f"checkpoint {str(p)!r} is for seed {checkpoint.seed}, not the requested seed {seed}"
-        )
-    return checkpoint
 
 
 # --------------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import zipfile
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,11 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.experiment.checkpoint import CHECKPOINT_NAME
-from morphq.experiment.config import ExperimentConfig, config_from_dict
+from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
 from morphq.experiment.runsummary import HISTORY_NAME, LEVEL_ARRAYS, SUMMARY_NAME, level_name
 from morphq.learn.controller import greedy_policy, value_function
 
-__all__ = ["LevelData", "RunData", "load_run", "read_history"]
+__all__ = ["LevelData", "RunData", "load_run", "read_history", "reusable_summary"]
 
 
 @dataclass(frozen=True)
@@ -178,6 +179,46 @@ def load_run(path: str | Path) -> RunData:
             raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
         levels.append(level)
     return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))
+
+
+def reusable_summary(
+    run_dir: str | Path, config: ExperimentConfig, seed: int, *, needs: Iterable[str] = ()
+) -> dict[str, Any] | None:
+    """The summary of a finished run of exactly ``config`` and ``seed`` in ``run_dir``, or None.
+
+    A study or a goal set reuses such a run instead of learning it again.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run directory.
+    config : ExperimentConfig
+        The configuration the run must have been learned with (all of it, as summary.json
+        records it).
+    seed : int
+        The seed it must have been learned with.
+    needs : iterable of str
+        Names of further files the directory must hold (a goal's ``coefficients.npz``).
+
+    Returns
+    -------
+    dict or None
+        The content of ``summary.json``; None if it is missing or unreadable, records another
+        configuration or seed, or a file of ``needs`` is missing.
+    """
+    run = Path(run_dir)
+    path = run / SUMMARY_NAME
+    if not path.is_file() or not all((run / name).is_file() for name in needs):
+        return None
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(summary, dict):
+        return None
+    if summary.get("seed") != seed or summary.get("config") != config_to_dict(config):
+        return None
+    return dict(summary)
 
 
 def _summary_problem(summary: Any) -> str:

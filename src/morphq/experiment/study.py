@@ -28,8 +28,8 @@ from typing import Any
 
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.runcheckpoint import config_diff
 from morphq.experiment.rundir import (
-    _config_diff,
     atomic_write,
     json_safe,
     run_files,
@@ -37,6 +37,7 @@ from morphq.experiment.rundir import (
     write_config,
     write_run,
 )
+from morphq.experiment.runload import reusable_summary
 from morphq.experiment.runlock import claim
 from morphq.experiment.study_report import (
     LEVEL_FIGURES,
@@ -111,19 +112,6 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     return tuple(seeds)
 
 
-def _reusable(run_dir: Path, config: ExperimentConfig, seed: int) -> dict[str, Any] | None:
-    path = run_dir / "summary.json"
-    if not path.is_file():
-        return None
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        return None
-    if summary.get("seed") != seed or summary.get("config") != config_to_dict(config):
-        return None
-    return dict(summary)
-
-
 def run_one(
     config: ExperimentConfig, seed: int, out: str | None = None, force: bool = False
 ) -> dict[str, Any]:
@@ -147,7 +135,7 @@ def run_one(
         except ValueError as exc:
             return {"seed": seed, "failed": str(exc), "levels": []}
     with claim(run_dir, f"seed {seed}") as lock:
-        done = _reusable(run_dir, config, seed)
+        done = reusable_summary(run_dir, config, seed)
         if done is not None:
             return done
         if run_files(run_dir) and not force:
@@ -212,7 +200,7 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
             recorded = None
     if recorded is None or force:
         return
-    diff = _config_diff(config_to_dict(config), recorded)
+    diff = config_diff(config_to_dict(config), recorded)
     if diff:
         shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
         raise ValueError(
@@ -289,7 +277,7 @@ def run_study(
     if out is not None:  # finished runs are read back here, not shipped to a pool or a cluster
         to_run = []
         for seed in seeds:
-            kept = _reusable(Path(out) / f"seed{seed}", config, seed)
+            kept = reusable_summary(Path(out) / f"seed{seed}", config, seed)
             if kept is None:
                 to_run.append(seed)
                 continue
