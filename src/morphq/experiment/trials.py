@@ -3,7 +3,8 @@
 What :func:`morphq.experiment.tuning.tune_nodes` computes from each trial's summaries and
 stores with Optuna: the cost (:func:`objective_weights`, :data:`OBJECTIVES`), the per-seed
 figures and feasibility (a failed seed makes its trial infeasible), :class:`TrialRecord`,
-:class:`TuningResult` and :func:`format_trials`; and the ``--bounds`` parser.
+:class:`TuningResult` and :func:`format_trials`; the ``--bounds`` parser and the checks of the
+bounds and knobs.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from morphq._validate import check_int, check_range
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import ExperimentConfig, config_to_dict, with_overrides
 from morphq.learn.config import MAX_NODES
 
 if TYPE_CHECKING:
@@ -103,6 +104,39 @@ def parse_bounds(text: str) -> tuple[tuple[int, int], ...]:
             ) from None
         out.append((lo, hi))
     return _check_bounds(out)
+
+
+#: Settings that cannot be knobs: the nodes are tuned anyway, the level count fixes the bounds.
+_NOT_KNOBS = ("grid.nodes", "multiresolution.levels")
+
+
+def _check_knobs(
+    config: ExperimentConfig, knobs: Mapping[str, Sequence[float]] | None
+) -> dict[str, tuple[float, float]]:
+    """Validate ``{"section.key": (lo, hi)}``: scalar numeric settings, bounds valid for them."""
+    out: dict[str, tuple[float, float]] = {}
+    for key, pair in (knobs or {}).items():
+        section, dot, sub = str(key).partition(".")
+        value = getattr(getattr(config, section, None), sub, None) if dot else None
+        if key in _NOT_KNOBS or isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(
+                f"knobs must be scalar numeric settings section.key other than "
+                f"{' and '.join(_NOT_KNOBS)}, got {key!r} (value {value!r})"
+            )
+        if len(pair) != 2:
+            raise ValueError(f"knob {key} bounds must be (lo, hi), got {pair!r}")
+        if isinstance(value, int):
+            lo: float = check_int(f"knob {key} (lo)", pair[0])
+            hi: float = check_int(f"knob {key} (hi)", pair[1])
+        else:
+            lo = check_range(f"knob {key} (lo)", pair[0])
+            hi = check_range(f"knob {key} (hi)", pair[1])
+        if hi < lo:
+            raise ValueError(f"knob {key} bounds must have lo <= hi, got {lo}:{hi}")
+        for v in (lo, hi):
+            with_overrides(config, [f"{key}={v!r}"])  # out of the setting's range: its error
+        out[str(key)] = (lo, hi)
+    return out
 
 
 def _check_bounds(

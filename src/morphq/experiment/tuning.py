@@ -40,6 +40,10 @@ several ``tune_nodes`` processes on one storage (Optuna's distributed optimisati
 in parallel, and then each suggestion depends on which trials happened to finish first, so the
 result is no longer reproducible. ``jobs`` parallelises the seeds *within* a trial and keeps
 determinism.
+
+What this asks of Optuna (the import, the seeded sampler, opening or resuming the study) is
+:mod:`morphq.experiment.tuning_study`; the trial records, costs and checks of the bounds and
+knobs are :mod:`morphq.experiment.trials`.
 """
 
 from __future__ import annotations
@@ -47,9 +51,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import math
-import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -63,17 +67,21 @@ from morphq.experiment.trials import (
     TuningResult,
     _ceiling,
     _check_bounds,
-    _constraints,
+    _check_knobs,
     _evaluate,
     _record,
     format_trials,
     objective_weights,
     parse_bounds,
 )
+from morphq.experiment.tuning_study import (
+    complete_trials,
+    has_set_constraint,
+    open_study,
+    require_optuna,
+    trial_sampler,
+)
 from morphq.experiment.workers import process_pool
-
-if TYPE_CHECKING:
-    pass
 
 __all__ = [
     "COST_FIGURES",
@@ -87,26 +95,6 @@ __all__ = [
     "tune_nodes",
 ]
 
-#: Key of the study user attribute that records what a study tunes (checked on resume).
-_STUDY_ATTR = "morphq_tuning"
-
-
-def require_optuna() -> Any:
-    """Import and return the ``optuna`` module.
-
-    Raises
-    ------
-    ImportError
-        If Optuna is not installed, naming the install command ``pip install 'morphq[tune]'``.
-    """
-    try:
-        import optuna
-    except ImportError:
-        raise ImportError(
-            "tuning needs Optuna, which is not installed: pip install 'morphq[tune]'"
-        ) from None
-    return optuna
-
 
 def _trial_config(
     config: ExperimentConfig,
@@ -117,58 +105,6 @@ def _trial_config(
     overrides = [f"grid.nodes=[{', '.join(str(int(n)) for n in nodes)}]"]
     overrides += [f"{key}={value!r}" for key, value in items]
     return with_overrides(config, overrides)
-
-
-#: Settings that cannot be knobs: the nodes are tuned anyway, the level count fixes the bounds.
-_NOT_KNOBS = ("grid.nodes", "multiresolution.levels")
-
-
-def _check_knobs(
-    config: ExperimentConfig, knobs: Mapping[str, Sequence[float]] | None
-) -> dict[str, tuple[float, float]]:
-    """Validate ``{"section.key": (lo, hi)}``: scalar numeric settings, bounds valid for them."""
-    out: dict[str, tuple[float, float]] = {}
-    for key, pair in (knobs or {}).items():
-        section, dot, sub = str(key).partition(".")
-        value = getattr(getattr(config, section, None), sub, None) if dot else None
-        if key in _NOT_KNOBS or isinstance(value, bool) or not isinstance(value, int | float):
-            raise ValueError(
-                f"knobs must be scalar numeric settings section.key other than "
-                f"{' and '.join(_NOT_KNOBS)}, got {key!r} (value {value!r})"
-            )
-        if len(pair) != 2:
-            raise ValueError(f"knob {key} bounds must be (lo, hi), got {pair!r}")
-        if isinstance(value, int):
-            lo: float = check_int(f"knob {key} (lo)", pair[0])
-            hi: float = check_int(f"knob {key} (hi)", pair[1])
-        else:
-            lo = check_range(f"knob {key} (lo)", pair[0])
-            hi = check_range(f"knob {key} (hi)", pair[1])
-        if hi < lo:
-            raise ValueError(f"knob {key} bounds must have lo <= hi, got {lo}:{hi}")
-        for v in (lo, hi):
-            with_overrides(config, [f"{key}={v!r}"])  # out of the setting's range: its error
-        out[str(key)] = (lo, hi)
-    return out
-
-
-def _has_set_constraint(optuna: Any) -> bool:
-    return hasattr(optuna.trial.Trial, "set_constraint")
-
-
-def _sampler(optuna: Any, sampler_seed: int, k: int, startup_trials: int) -> Any:
-    seed = int(np.random.SeedSequence([sampler_seed, k]).generate_state(1)[0])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return optuna.samplers.TPESampler(
-            seed=seed,
-            n_startup_trials=startup_trials,
-            multivariate=True,
-            constant_liar=False,  # a stale RUNNING trial must not change the suggestions
-            # Optuna >= 5 takes constraints from Trial.set_constraint (constraints_func is
-            # deprecated there); older versions only through constraints_func
-            constraints_func=None if _has_set_constraint(optuna) else _constraints,
-        )
 
 
 def tune_nodes(
@@ -242,134 +178,180 @@ def tune_nodes(
     ImportError
         If Optuna is not installed (``pip install 'morphq[tune]'``).
     """
-    levels = config.multiresolution.levels
-    bounds_t = _check_bounds(bounds, levels)
+    st = _settings(
+        config,
+        seeds=seeds,
+        trials=trials,
+        bounds=bounds,
+        knobs=knobs,
+        objective=objective,
+        min_success=min_success,
+        jobs=jobs,
+        sampler_seed=sampler_seed,
+        storage=storage,
+        study_name=study_name,
+        startup_trials=startup_trials,
+    )
+    optuna = require_optuna()
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        # the workers are killed when the tuning stops on an exception
+        with contextlib.ExitStack() as pool_stack:
+            study = open_study(
+                optuna,
+                storage,
+                st.study_name,
+                st.spec(),
+                trial_sampler(optuna, st.sampler_seed, 0, st.startup_trials),
+            )
+            pool = pool_stack.enter_context(process_pool(st.jobs)) if st.jobs > 1 else None
+            while (k := len(complete_trials(study))) < st.n_trials:
+                study.sampler = trial_sampler(optuna, st.sampler_seed, k, st.startup_trials)
+                frozen = _run_trial(optuna, study, st, pool)
+                if on_trial is not None:
+                    on_trial(_record(frozen), _result(st, complete_trials(study)))
+            return _result(st, complete_trials(study))
+    finally:
+        optuna.logging.set_verbosity(verbosity)
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The checked arguments of one :func:`tune_nodes` call."""
+
+    config: ExperimentConfig
+    seeds: tuple[int, ...]
+    n_trials: int
+    bounds: tuple[tuple[int, int], ...]
+    knobs: dict[str, tuple[float, float]]
+    weights: dict[str, float]
+    min_success: float
+    jobs: int
+    sampler_seed: int
+    storage: str | None
+    study_name: str
+    startup_trials: int
+
+    def spec(self) -> dict[str, Any]:
+        """What the study tunes, stored with it and checked on resume."""
+        return {
+            "config": config_to_dict(self.config),
+            "seeds": list(self.seeds),
+            "bounds": [list(b) for b in self.bounds],
+            "knobs": {k: list(v) for k, v in self.knobs.items()},
+            "objective": self.weights,
+            "min_success": self.min_success,
+            "sampler_seed": self.sampler_seed,
+        }
+
+
+def _settings(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    trials: int,
+    bounds: Sequence[Sequence[int]],
+    knobs: Mapping[str, Sequence[float]] | None,
+    objective: str | Mapping[str, float],
+    min_success: float,
+    jobs: int,
+    sampler_seed: int,
+    storage: str | None,
+    study_name: str | None,
+    startup_trials: int,
+) -> _Settings:
+    """Check :func:`tune_nodes`'s arguments (its Raises: ValueError)."""
+    bounds_t = _check_bounds(bounds, config.multiresolution.levels)
     knobs_t = _check_knobs(config, knobs)
     seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
     if not seeds_t:
         raise ValueError("seeds must list at least one seed, got none")
     if len(set(seeds_t)) != len(seeds_t):
         raise ValueError(f"seeds must not repeat, got {list(seeds_t)}")
-    n_trials = check_int("trials", trials, 1, 1_000_000)
-    weights = objective_weights(objective)
-    min_success = check_range("min_success", min_success, 0.0, 1.0)
-    jobs = check_int("jobs", jobs, 1, 256)
-    sampler_seed = check_int("sampler_seed", sampler_seed, 0, 2**63 - 1)
-    startup_trials = check_int("startup_trials", startup_trials, 0, 1_000_000)
     name = study_name if study_name is not None else f"morphq-tune-{config.name}"
+    settings = _Settings(
+        config=config,
+        seeds=seeds_t,
+        n_trials=check_int("trials", trials, 1, 1_000_000),
+        bounds=bounds_t,
+        knobs=knobs_t,
+        weights=objective_weights(objective),
+        min_success=check_range("min_success", min_success, 0.0, 1.0),
+        jobs=check_int("jobs", jobs, 1, 256),
+        sampler_seed=check_int("sampler_seed", sampler_seed, 0, 2**63 - 1),
+        storage=storage,
+        study_name=name,
+        startup_trials=check_int("startup_trials", startup_trials, 0, 1_000_000),
+    )
     if not isinstance(name, str) or not name:
         raise ValueError(f"study_name must be a non-empty string, got {study_name!r}")
+    return settings
 
-    optuna = require_optuna()
-    from optuna.trial import TrialState
 
-    spec = {
-        "config": config_to_dict(config),
-        "seeds": list(seeds_t),
-        "bounds": [list(b) for b in bounds_t],
-        "knobs": {k: list(v) for k, v in knobs_t.items()},
-        "objective": weights,
-        "min_success": min_success,
-        "sampler_seed": sampler_seed,
-    }
-    verbosity = optuna.logging.get_verbosity()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    pool: cf.ProcessPoolExecutor | None = None
-    pool_stack = contextlib.ExitStack()  # workers killed when the tuning stops on an exception
+def _result(st: _Settings, complete: Sequence[Any]) -> TuningResult:
+    """The tuning result of the complete trials: the best is the feasible one of least cost."""
+    records = tuple(_record(t) for t in sorted(complete, key=lambda t: t.number))
+    feasible = [r for r in records if r.feasible]
+    best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
+    return TuningResult(
+        config=st.config,
+        seeds=st.seeds,
+        bounds=st.bounds,
+        knobs=st.knobs,
+        weights=st.weights,
+        min_success=st.min_success,
+        sampler_seed=st.sampler_seed,
+        study_name=st.study_name,
+        storage=st.storage,
+        trials=records,
+        best_number=None if best is None else best.number,
+        best_nodes=None if best is None else best.nodes,
+        best_knobs=None if best is None else dict(best.knobs),
+        best_cost=None if best is None else best.cost,
+        best_config=None if best is None else _trial_config(st.config, best.nodes, best.knobs),
+    )
+
+
+def _run_trial(optuna: Any, study: Any, st: _Settings, pool: cf.Executor | None) -> Any:
+    """Ask the study for one trial, run it on every seed, tell the cost; the frozen trial.
+
+    A trial interrupted by any exception (KeyboardInterrupt too) is told as failed.
+    """
+    trial = study.ask()
     try:
-        with pool_stack:
-            study = optuna.create_study(
-                storage=storage,
-                study_name=name,
-                direction="minimize",
-                sampler=_sampler(optuna, sampler_seed, 0, startup_trials),
-                load_if_exists=True,
+        nodes = [
+            trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
+            for j, (lo, hi) in enumerate(st.bounds)
+        ]
+        values: dict[str, float | int] = {
+            key: (
+                trial.suggest_int(key, int(lo), int(hi))
+                if isinstance(lo, int)
+                else trial.suggest_float(key, lo, hi)
             )
-            stored = study.user_attrs.get(_STUDY_ATTR)
-            if stored is None:
-                if study.get_trials(deepcopy=False):
-                    raise ValueError(
-                        f"study {name!r} in {storage or 'memory'} holds trials not made by "
-                        f"morphq tune; choose another study_name"
-                    )
-                study.set_user_attr(_STUDY_ATTR, spec)
-            elif stored != spec:
-                diff = [k for k in spec if stored.get(k) != spec[k]]
-                raise ValueError(
-                    f"study {name!r} in {storage or 'memory'} tunes a different {', '.join(diff)}; "
-                    f"resume it with the same settings or choose another study_name"
-                )
-
-            def complete() -> list[Any]:
-                return list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
-
-            def result() -> TuningResult:
-                records = tuple(_record(t) for t in sorted(complete(), key=lambda t: t.number))
-                feasible = [r for r in records if r.feasible]
-                best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
-                return TuningResult(
-                    config=config,
-                    seeds=seeds_t,
-                    bounds=bounds_t,
-                    knobs=knobs_t,
-                    weights=weights,
-                    min_success=min_success,
-                    sampler_seed=sampler_seed,
-                    study_name=name,
-                    storage=storage,
-                    trials=records,
-                    best_number=None if best is None else best.number,
-                    best_nodes=None if best is None else best.nodes,
-                    best_knobs=None if best is None else dict(best.knobs),
-                    best_cost=None if best is None else best.cost,
-                    best_config=None
-                    if best is None
-                    else _trial_config(config, best.nodes, best.knobs),
-                )
-
-            if jobs > 1:
-                pool = pool_stack.enter_context(process_pool(jobs))
-            while (k := len(complete())) < n_trials:
-                study.sampler = _sampler(optuna, sampler_seed, k, startup_trials)
-                trial = study.ask()
-                try:
-                    nodes = [
-                        trial.suggest_int(f"nodes_{j + 1}", lo, hi, log=True)
-                        for j, (lo, hi) in enumerate(bounds_t)
-                    ]
-                    values: dict[str, float | int] = {
-                        key: (
-                            trial.suggest_int(key, int(lo), int(hi))
-                            if isinstance(lo, int)
-                            else trial.suggest_float(key, lo, hi)
-                        )
-                        for key, (lo, hi) in knobs_t.items()
-                    }
-                    attrs = _trial_attrs(
-                        config,
-                        nodes,
-                        values,
-                        seeds_t,
-                        levels,
-                        weights,
-                        min_success,
-                        pool,
-                        complete(),
-                    )
-                    for key, value in attrs.items():
-                        trial.set_user_attr(key, value)
-                    if _has_set_constraint(optuna):
-                        trial.set_constraint("success_shortfall", attrs["success_shortfall"])
-                        trial.set_constraint("unconverged_fraction", attrs["unconverged_fraction"])
-                    frozen = study.tell(trial, float(np.median(attrs["costs"])))
-                except BaseException:
-                    study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
-                    raise
-                if on_trial is not None:
-                    on_trial(_record(frozen), result())
-            return result()
-    finally:
-        optuna.logging.set_verbosity(verbosity)
+            for key, (lo, hi) in st.knobs.items()
+        }
+        attrs = _trial_attrs(
+            st.config,
+            nodes,
+            values,
+            st.seeds,
+            st.config.multiresolution.levels,
+            st.weights,
+            st.min_success,
+            pool,
+            complete_trials(study),
+        )
+        for key, value in attrs.items():
+            trial.set_user_attr(key, value)
+        if has_set_constraint(optuna):
+            trial.set_constraint("success_shortfall", attrs["success_shortfall"])
+            trial.set_constraint("unconverged_fraction", attrs["unconverged_fraction"])
+        return study.tell(trial, float(np.median(attrs["costs"])))
+    except BaseException:
+        study.tell(trial, state=optuna.trial.TrialState.FAIL, skip_if_finished=True)
+        raise
 
 
 def _trial_attrs(
