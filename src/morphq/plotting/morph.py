@@ -92,113 +92,21 @@ def flight_animation(
     )
     seg_goal = [controller.nearest_goal(s.requirement) for s in flight.segments]
     outlines = [section_outline(dict(zip(names, row, strict=True)), fixed) for row in flight.states]
-    required_cm = bool(np.any(np.isfinite(flight.target_cm)))
-    required_cl = bool(np.any(np.isfinite(flight.target_cl)))
 
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
     grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.0], width_ratios=[1.3, 1.0])
     ax_sec = fig.add_subplot(grid[0, 0])
     ax_graph = fig.add_subplot(grid[:, 1])
     ax_tr = fig.add_subplot(grid[1, 0])
-
-    # section panel
-    ax_sec.set_xlim(-0.08, 1.08)
-    ax_sec.set_ylim(-0.22, 0.22)
-    ax_sec.set_aspect("equal")
-    ax_sec.set_xlabel("x / c")
-    ax_sec.set_ylabel("z / c")
-    ax_sec.annotate(
-        "", xy=(-0.02, 0.15), xytext=(-0.07, 0.15), arrowprops={"arrowstyle": "->", "color": "0.4"}
-    )
-    ax_sec.text(-0.07, 0.175, "V", color="0.4", fontsize=8)
-    (prev_line,) = ax_sec.plot([], [], color="0.75", lw=1.0)
-    (sec_line,) = ax_sec.plot([], [], color="#1f3f7a", lw=1.8)
-    sec_fill = ax_sec.fill([0, 0], [0, 0], color="#5b8cc9", alpha=0.25)[0]
-    title = ax_sec.set_title("", fontsize=9, loc="left")
-
-    # graph panel
-    i0, i1 = 0, 1 if len(names) > 1 else 0
-    lo, hi = controller.lower, controller.upper
-    ax_graph.set_xlim(lo[i0], hi[i0])
-    if len(names) > 1:
-        ax_graph.set_ylim(lo[i1], hi[i1])
-    ax_graph.set_xlabel(f"{names[i0]} (% chord)" if names[i0] != "incidence" else "incidence (deg)")
-    if len(names) > 1:
-        ax_graph.set_ylabel(
-            f"{names[i1]} (% chord)" if names[i1] != "incidence" else "incidence (deg)"
-        )
-    graph_artists: list[Any] = []
-
-    def draw_graph(gi: int) -> None:
-        for a in graph_artists:
-            a.remove()
-        graph_artists.clear()
-        goal = controller.goals[gi]
-        lev1 = goal.levels[0]
-        segs = []
-        for s in range(lev1.nodes.shape[0]):
-            for t in lev1.neighbors[s]:
-                if t > s:
-                    segs.append([lev1.nodes[s, [i0, i1]], lev1.nodes[t, [i0, i1]]])
-        from matplotlib.collections import LineCollection
-
-        lc = LineCollection(segs, colors="0.88", linewidths=0.5, zorder=0)
-        ax_graph.add_collection(lc)
-        graph_artists.append(lc)
-        for j, lev in enumerate(goal.levels):
-            size = (10.0, 5.0, 2.5, 1.5)[min(j, 3)]
-            sc = ax_graph.scatter(
-                lev.nodes[:, i0],
-                lev.nodes[:, i1] if len(names) > 1 else np.zeros(lev.nodes.shape[0]),
-                s=size,
-                color=_LEVEL_COLOURS[min(j, 3)],
-                zorder=1 + j,
-                label=f"level {j + 1} ({lev.nodes.shape[0]} nodes)",
-            )
-            graph_artists.append(sc)
-        req = ", ".join(f"{k} = {v:g}" for k, v in goal.requirement.items())
-        graph_artists.append(
-            ax_graph.legend(loc="upper right", fontsize=7, title=f"learned {req}", title_fontsize=7)
-        )
-
+    prev_line, sec_line, sec_fill, title = _section_panel(ax_sec)
+    i0, i1 = _graph_axes(ax_graph, names, controller)
+    draw_graph = _graph_drawer(ax_graph, controller, i0, i1, two_axes=len(names) > 1)
     xs = flight.states[:, i0]
     ys = flight.states[:, i1] if len(names) > 1 else np.zeros(m)
     (path_line,) = ax_graph.plot([], [], color="#d9480f", lw=1.4, zorder=10)
     (cur_pt,) = ax_graph.plot([], [], "o", color="#d9480f", ms=7, mec="k", zorder=11)
-
-    # trace panel
     idx = np.arange(m)
-    ax_tr.set_xlim(0, max(1, m - 1))
-    ax_tr.set_xlabel("move (whole flight)")
-    first = "cl" if required_cl or not required_cm else "cm"
-    val = flight.cl if first == "cl" else flight.cm
-    tgt = flight.target_cl if first == "cl" else flight.target_cm
-    tol = controller.tolerance
-    span = [np.nanmin([val.min(), np.nanmin(tgt)]), np.nanmax([val.max(), np.nanmax(tgt)])]
-    pad = 0.08 * (span[1] - span[0] + 1e-3)
-    ax_tr.set_ylim(span[0] - pad, span[1] + pad)
-    ax_tr.set_ylabel(first)
-    ax_tr.step(idx, tgt, where="post", color="k", lw=1.0, ls="--", label=f"required {first}")
-    ax_tr.fill_between(idx, tgt - tol, tgt + tol, step="post", color="k", alpha=0.12, lw=0)
-    (tr_line,) = ax_tr.plot([], [], "-o", color="#1f3f7a", ms=2.5, lw=1.2, label=first)
-    tr2_line = None
-    if required_cm and first == "cl":
-        ax_cm = ax_tr.twinx()
-        w = controller.weight
-        ax_cm.set_ylabel("cm")
-        cm_span = [
-            min(flight.cm.min(), np.nanmin(flight.target_cm)),
-            max(flight.cm.max(), np.nanmax(flight.target_cm)),
-        ]
-        cpad = 0.08 * (cm_span[1] - cm_span[0] + 1e-3)
-        ax_cm.set_ylim(cm_span[0] - cpad, cm_span[1] + cpad)
-        ax_cm.step(idx, flight.target_cm, where="post", color="#d9480f", lw=1.0, ls="--")
-        ax_cm.fill_between(
-            idx, flight.target_cm - tol / w, flight.target_cm + tol / w, step="post",
-            color="#d9480f", alpha=0.10, lw=0,
-        )  # fmt: skip
-        (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label="cm")
-    ax_tr.legend(loc="lower right", fontsize=7)
+    val, tr_line, tr2_line = _trace_panel(ax_tr, flight, controller, idx)
 
     fpm = max(1, int(frames_per_move))
     frames = [(0, 1.0)] + [(i, f / fpm) for i in range(1, m) for f in range(1, fpm + 1)]
@@ -225,18 +133,137 @@ def flight_animation(
         tr_line.set_data(idx[: i + 1], val[: i + 1])
         if tr2_line is not None:
             tr2_line.set_data(idx[: i + 1], flight.cm[: i + 1])
-        st = ", ".join(f"{n} {v:.2f}" for n, v in zip(names, flight.states[i], strict=True))
-        req = ", ".join(f"{c} = {v:g}" for c, v in flight.segments[k].requirement.items())
-        mark = ""
-        if i == m - 1 or (i + 1 < m and flight.segment[i + 1] != k):
-            mark = "  reached" if flight.segments[k].reached else "  NOT reached"
-        title.set_text(
-            f"segment {labels[k]}: {req}   level {flight.level[i]} ({flight.kinds[i]}){mark}\n"
-            f"{st}   cl {flight.cl[i]:.4f}, cm {flight.cm[i]:.4f}"
-        )
+        title.set_text(_frame_title(flight, names, labels, i, k))
         return seg_goal[k]
 
     return FlightAnimation(fig, frames, update, draw_graph, dynamic)
+
+
+def _frame_title(flight: Any, names: Sequence[str], labels: Sequence[str], i: int, k: int) -> str:
+    """The section panel's title at shape ``i`` of segment ``k``: requirement, level, state."""
+    m = flight.states.shape[0]
+    st = ", ".join(f"{n} {v:.2f}" for n, v in zip(names, flight.states[i], strict=True))
+    req = ", ".join(f"{c} = {v:g}" for c, v in flight.segments[k].requirement.items())
+    mark = ""
+    if i == m - 1 or (i + 1 < m and flight.segment[i + 1] != k):
+        mark = "  reached" if flight.segments[k].reached else "  NOT reached"
+    return (
+        f"segment {labels[k]}: {req}   level {flight.level[i]} ({flight.kinds[i]}){mark}\n"
+        f"{st}   cl {flight.cl[i]:.4f}, cm {flight.cm[i]:.4f}"
+    )
+
+
+def _section_panel(ax: Any) -> tuple[Any, Any, Any, Any]:
+    """Set up the section panel; its previous and current outline, the fill and the title."""
+    ax.set_xlim(-0.08, 1.08)
+    ax.set_ylim(-0.22, 0.22)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x / c")
+    ax.set_ylabel("z / c")
+    ax.annotate(
+        "", xy=(-0.02, 0.15), xytext=(-0.07, 0.15), arrowprops={"arrowstyle": "->", "color": "0.4"}
+    )
+    ax.text(-0.07, 0.175, "V", color="0.4", fontsize=8)
+    (prev_line,) = ax.plot([], [], color="0.75", lw=1.0)
+    (sec_line,) = ax.plot([], [], color="#1f3f7a", lw=1.8)
+    sec_fill = ax.fill([0, 0], [0, 0], color="#5b8cc9", alpha=0.25)[0]
+    title = ax.set_title("", fontsize=9, loc="left")
+    return prev_line, sec_line, sec_fill, title
+
+
+def _graph_axes(ax: Any, names: Sequence[str], controller: Any) -> tuple[int, int]:
+    """Limits and labels of the node-graph panel; the two state axes it shows."""
+    i0, i1 = 0, 1 if len(names) > 1 else 0
+    lo, hi = controller.lower, controller.upper
+    ax.set_xlim(lo[i0], hi[i0])
+    if len(names) > 1:
+        ax.set_ylim(lo[i1], hi[i1])
+    ax.set_xlabel(f"{names[i0]} (% chord)" if names[i0] != "incidence" else "incidence (deg)")
+    if len(names) > 1:
+        ax.set_ylabel(f"{names[i1]} (% chord)" if names[i1] != "incidence" else "incidence (deg)")
+    return i0, i1
+
+
+def _graph_drawer(ax: Any, controller: Any, i0: int, i1: int, *, two_axes: bool) -> Any:
+    """``draw(gi)``: replace the graph panel's nodes and edges by those of learned goal ``gi``."""
+    from matplotlib.collections import LineCollection
+
+    artists: list[Any] = []
+
+    def draw_graph(gi: int) -> None:
+        for a in artists:
+            a.remove()
+        artists.clear()
+        goal = controller.goals[gi]
+        lev1 = goal.levels[0]
+        segs = []
+        for s in range(lev1.nodes.shape[0]):
+            for t in lev1.neighbors[s]:
+                if t > s:
+                    segs.append([lev1.nodes[s, [i0, i1]], lev1.nodes[t, [i0, i1]]])
+        lc = LineCollection(segs, colors="0.88", linewidths=0.5, zorder=0)
+        ax.add_collection(lc)
+        artists.append(lc)
+        for j, lev in enumerate(goal.levels):
+            size = (10.0, 5.0, 2.5, 1.5)[min(j, 3)]
+            sc = ax.scatter(
+                lev.nodes[:, i0],
+                lev.nodes[:, i1] if two_axes else np.zeros(lev.nodes.shape[0]),
+                s=size,
+                color=_LEVEL_COLOURS[min(j, 3)],
+                zorder=1 + j,
+                label=f"level {j + 1} ({lev.nodes.shape[0]} nodes)",
+            )
+            artists.append(sc)
+        req = ", ".join(f"{k} = {v:g}" for k, v in goal.requirement.items())
+        artists.append(
+            ax.legend(loc="upper right", fontsize=7, title=f"learned {req}", title_fontsize=7)
+        )
+
+    return draw_graph
+
+
+def _trace_panel(
+    ax: Any, flight: Any, controller: Any, idx: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], Any, Any]:
+    """The coefficient trace: the first coefficient's values, its line, and cm's line (or None).
+
+    cl is traced (with cm on a second axis when cm is required too), or cm alone.
+    """
+    required_cm = bool(np.any(np.isfinite(flight.target_cm)))
+    required_cl = bool(np.any(np.isfinite(flight.target_cl)))
+    ax.set_xlim(0, max(1, idx.size - 1))
+    ax.set_xlabel("move (whole flight)")
+    first = "cl" if required_cl or not required_cm else "cm"
+    val = flight.cl if first == "cl" else flight.cm
+    tgt = flight.target_cl if first == "cl" else flight.target_cm
+    tol = controller.tolerance
+    span = [np.nanmin([val.min(), np.nanmin(tgt)]), np.nanmax([val.max(), np.nanmax(tgt)])]
+    pad = 0.08 * (span[1] - span[0] + 1e-3)
+    ax.set_ylim(span[0] - pad, span[1] + pad)
+    ax.set_ylabel(first)
+    ax.step(idx, tgt, where="post", color="k", lw=1.0, ls="--", label=f"required {first}")
+    ax.fill_between(idx, tgt - tol, tgt + tol, step="post", color="k", alpha=0.12, lw=0)
+    (tr_line,) = ax.plot([], [], "-o", color="#1f3f7a", ms=2.5, lw=1.2, label=first)
+    tr2_line = None
+    if required_cm and first == "cl":
+        ax_cm = ax.twinx()
+        w = controller.weight
+        ax_cm.set_ylabel("cm")
+        cm_span = [
+            min(flight.cm.min(), np.nanmin(flight.target_cm)),
+            max(flight.cm.max(), np.nanmax(flight.target_cm)),
+        ]
+        cpad = 0.08 * (cm_span[1] - cm_span[0] + 1e-3)
+        ax_cm.set_ylim(cm_span[0] - cpad, cm_span[1] + cpad)
+        ax_cm.step(idx, flight.target_cm, where="post", color="#d9480f", lw=1.0, ls="--")
+        ax_cm.fill_between(
+            idx, flight.target_cm - tol / w, flight.target_cm + tol / w, step="post",
+            color="#d9480f", alpha=0.10, lw=0,
+        )  # fmt: skip
+        (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label="cm")
+    ax.legend(loc="lower right", fontsize=7)
+    return val, tr_line, tr2_line
 
 
 class FlightAnimation:
