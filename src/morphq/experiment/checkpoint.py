@@ -43,14 +43,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._version import __version__
+from morphq.experiment.checkpoint_build import build_checkpoint
 from morphq.experiment.checkpoint_checks import (
     _CURRENT,
     _FINISHED,
     Checkpoint,
     CheckpointError,
-    _build,
-    _dtype_str,
-    _expected_nodes,
+    _check_members,
+    _expected_members,
     _member_headers,
     _read_array,
     _Reader,
@@ -242,25 +242,7 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
         raise rd.fail(f"is not a NumPy archive (truncated or damaged: {exc})") from None
     with zf:
         headers = _member_headers(rd, zf)
-        if _META not in headers:
-            raise rd.fail(f"has no {_META} member (not a morphq checkpoint)")
-        m_dtype, m_shape = headers.pop(_META)
-        if m_dtype != "u1" or len(m_shape) != 1 or m_shape[0] > _MAX_META_BYTES:
-            raise rd.fail(f"its {_META} member is not a byte string of at most 256 MiB")
-        raw = _read_array(rd, zf, _META).tobytes()
-        try:
-            meta = json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-            raise rd.fail(f"its {_META} is not valid JSON ({type(exc).__name__})") from None
-        if not isinstance(meta, dict) or meta.get("magic") != MAGIC:
-            raise rd.fail("is not a morphq checkpoint (no magic string)")
-        fmt, version = meta.get("format"), meta.get("version")
-        if fmt != CHECKPOINT_FORMAT or version != __version__:
-            raise CheckpointError(
-                f"checkpoint {path!r} was written by morphq {version} (checkpoint format "
-                f"{fmt}); this is morphq {__version__} (format {CHECKPOINT_FORMAT}), which "
-                "cannot resume it reproducibly: resume with that version, or start a new run"
-            )
+        meta = _read_meta(rd, zf, headers, path)
         stored_sum = meta.get("sha256")
         try:
             config = config_from_dict(rd.get(meta, "config", "meta"), base=ExperimentConfig())
@@ -270,8 +252,6 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
             raise rd.fail(f"its configuration is invalid ({exc})") from None
         seed = rd.integer(meta, "seed", "meta", 0)
         levels = config.multiresolution.levels
-        n_act = 2 * config.problem.ndim
-        dim = config.problem.ndim
         st = rd.get(meta, "state", "meta")
         level = rd.integer(st, "level", "state", 1, levels)
         finished_meta = rd.items(meta, "finished", "meta")
@@ -281,46 +261,39 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
                 f"stored (expected {level - 1})"
             )
         # every member's dtype and shape, from the headers, before any array is read
-        expected: dict[str, tuple[str, tuple[int, ...]]] = {}
-        for j in range(1, level + 1):
-            n = _expected_nodes(config, j)
-            shapes = {
-                "region": (2, dim),
-                "nodes": (n, dim),
-                "values": (n,),
-                "neighbors": (n, n_act),
-                "q": (n, n_act),
-                "noted": (n, n_act),
-                "policy": (n,),
-                "goal": (n,),
-            }
-            names = _CURRENT if j == level else _FINISHED
-            prefix = "current" if j == level else f"level{j}"
-            for name, kind in names.items():
-                expected[f"{prefix}.{name}"] = (_dtype_str(kind), shapes[name])
-        missing = sorted(set(expected) - set(headers))
-        extra = sorted(set(headers) - set(expected))
-        if missing or extra:
-            what = []
-            if missing:
-                what.append(
-                    "lacks " + ", ".join(missing[:4]) + (" ..." if len(missing) > 4 else "")
-                )
-            if extra:
-                what.append("has unexpected " + ", ".join(extra[:4]))
-            raise rd.fail(f"for level {level} of {levels} it " + " and ".join(what))
-        for key, (dtype, shape) in expected.items():
-            got = headers[key]
-            if got != (dtype, shape):
-                raise rd.fail(
-                    f"array {key} has dtype {got[0]} and shape {got[1]}, expected {dtype} and "
-                    f"{shape} for this configuration"
-                )
+        expected = _expected_members(config, level)
+        _check_members(rd, expected, headers, level, levels)
         arrays = {key: _read_array(rd, zf, key) for key in expected}
     body = {k: v for k, v in meta.items() if k != "sha256"}
     if not isinstance(stored_sum, str) or _digest(body, arrays) != stored_sum:
         raise rd.fail("fails its SHA-256 checksum (the file was changed or damaged)")
-    return _build(rd, meta, config, seed, level, arrays)
+    return build_checkpoint(rd, meta, config, seed, level, arrays)
+
+
+def _read_meta(
+    rd: _Reader, zf: zipfile.ZipFile, headers: dict[str, tuple[str, tuple[int, ...]]], path: str
+) -> dict[str, Any]:
+    """The ``meta.json`` member (removed from ``headers``), refused unless of this format."""
+    if _META not in headers:
+        raise rd.fail(f"has no {_META} member (not a morphq checkpoint)")
+    m_dtype, m_shape = headers.pop(_META)
+    if m_dtype != "u1" or len(m_shape) != 1 or m_shape[0] > _MAX_META_BYTES:
+        raise rd.fail(f"its {_META} member is not a byte string of at most 256 MiB")
+    raw = _read_array(rd, zf, _META).tobytes()
+    try:
+        meta = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise rd.fail(f"its {_META} is not valid JSON ({type(exc).__name__})") from None
+    if not isinstance(meta, dict) or meta.get("magic") != MAGIC:
+        raise rd.fail("is not a morphq checkpoint (no magic string)")
+    fmt, version = meta.get("format"), meta.get("version")
+    if fmt != CHECKPOINT_FORMAT or version != __version__:
+        raise CheckpointError(
+            f"checkpoint {path!r} was written by morphq {version} (checkpoint format "
+            f"{fmt}); this is morphq {__version__} (format {CHECKPOINT_FORMAT}), which "
+            "cannot resume it reproducibly: resume with that version, or start a new run"
+        )
+    return meta
 
 
 def read_checkpoint(path: str | Path, max_bytes: int = 4 * 1024**3) -> Checkpoint:

@@ -4,8 +4,9 @@ Used by :func:`morphq.experiment.checkpoint.decode_checkpoint` (the format is de
 there): a typed reader of the decoded JSON (:class:`_Reader`) that names the file and the field
 in every refusal, the ``.npy`` headers checked before any array is read, then the values
 (finite, inside the domain and the level's region, neighbour and policy indices in range), the
-level and episode counts against the configuration, and the generator state; :func:`_build`
-turns what passed into the learning core's :class:`~morphq.learn.records.RunState`.
+level and episode counts against the configuration, and the generator state.
+:mod:`morphq.experiment.checkpoint_build` turns what passed into the learning core's
+:class:`~morphq.learn.records.RunState`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.experiment.config import ExperimentConfig
-from morphq.learn.records import LevelResult, PauseRecord, RunState
+from morphq.learn.records import PauseRecord
 from morphq.learn.stopping import SuccessEstimate
 
 __all__ = ["Checkpoint", "CheckpointError"]
@@ -259,109 +260,53 @@ def _rng_state(rd: _Reader, st: Any) -> dict[str, Any]:
     return dict(rs)
 
 
-def _build(
+def _expected_members(
+    config: ExperimentConfig, level: int
+) -> dict[str, tuple[str, tuple[int, ...]]]:
+    """Every array member a checkpoint at level ``level`` holds: name -> (dtype, shape)."""
+    n_act = 2 * config.problem.ndim
+    dim = config.problem.ndim
+    expected: dict[str, tuple[str, tuple[int, ...]]] = {}
+    for j in range(1, level + 1):
+        n = _expected_nodes(config, j)
+        shapes = {
+            "region": (2, dim),
+            "nodes": (n, dim),
+            "values": (n,),
+            "neighbors": (n, n_act),
+            "q": (n, n_act),
+            "noted": (n, n_act),
+            "policy": (n,),
+            "goal": (n,),
+        }
+        names = _CURRENT if j == level else _FINISHED
+        prefix = "current" if j == level else f"level{j}"
+        for name, kind in names.items():
+            expected[f"{prefix}.{name}"] = (_dtype_str(kind), shapes[name])
+    return expected
+
+
+def _check_members(
     rd: _Reader,
-    meta: dict[str, Any],
-    config: ExperimentConfig,
-    seed: int,
+    expected: dict[str, tuple[str, tuple[int, ...]]],
+    headers: dict[str, tuple[str, tuple[int, ...]]],
     level: int,
-    arrays: dict[str, NDArray[Any]],
-) -> Checkpoint:
-    levels = config.multiresolution.levels
-    st = meta["state"]
-    finished = []
-    for i, f in enumerate(meta["finished"]):
-        j = i + 1
-        w = f"finished[{i}]"
-        if rd.integer(f, "level", w, 1, levels) != j:
-            raise rd.fail(f"{w}.level is not {j}")
-        a = {name: arrays[f"level{j}.{name}"] for name in _FINISHED}
-        _check_arrays(rd, f"level{j}", a, config)
-        budget = config.level_learning(j).episodes
-        history = _records(rd, rd.items(f, "history", w), f"{w}.history", levels)
-        if any(r.level != j for r in history):
-            raise rd.fail(f"{w}.history holds pauses of another level")
-        reason = rd.text(f, "stop_reason", w, _STOP_REASONS)
-        if reason == "no_pseudogoals" and j < level:
-            raise rd.fail(f"level {j} stopped with no pseudogoals, yet level {level} is stored")
-        finished.append(
-            LevelResult(
-                level=j,
-                region=a["region"],
-                nodes=a["nodes"],
-                values=a["values"],
-                neighbors=a["neighbors"],
-                q=a["q"],
-                goal=a["goal"],
-                goal_range=rd.number(f, "goal_range", w, 0.0),
-                pseudogoals=rd.integer(f, "pseudogoals", w, 0, int(a["goal"].size)),
-                episodes=rd.integer(f, "episodes", w, 0, budget),
-                first_success_episode=rd.opt_int(f, "first_success_episode", w, 0, budget),
-                success=rd.number(f, "success", w, 0.0, 1.0),
-                success_low=rd.number(f, "success_low", w, 0.0, 1.0),
-                success_high=rd.number(f, "success_high", w, 0.0, 1.0),
-                success_method=rd.text(f, "success_method", w, _SUCCESS_METHODS),
-                policy_change=rd.number(f, "policy_change", w, 0.0, 1.0),
-                stop_reason=reason,
-                q_updates=rd.integer(f, "q_updates", w, 0),
-                aero_evaluations=rd.integer(f, "aero_evaluations", w, 0),
-                wall_time_s=rd.number(f, "wall_time_s", w, 0.0),
-                history=history,
-                noted=a["noted"],
+    levels: int,
+) -> None:
+    """Refuse missing or extra members, and members of another dtype or shape (headers only)."""
+    missing = sorted(set(expected) - set(headers))
+    extra = sorted(set(headers) - set(expected))
+    if missing or extra:
+        what = []
+        if missing:
+            what.append("lacks " + ", ".join(missing[:4]) + (" ..." if len(missing) > 4 else ""))
+        if extra:
+            what.append("has unexpected " + ", ".join(extra[:4]))
+        raise rd.fail(f"for level {level} of {levels} it " + " and ".join(what))
+    for key, (dtype, shape) in expected.items():
+        got = headers[key]
+        if got != (dtype, shape):
+            raise rd.fail(
+                f"array {key} has dtype {got[0]} and shape {got[1]}, expected {dtype} and "
+                f"{shape} for this configuration"
             )
-        )
-    cur = {name: arrays[f"current.{name}"] for name in _CURRENT}
-    _check_arrays(rd, "current", cur, config)
-    budget = config.level_learning(level).episodes
-    history = _records(rd, rd.items(st, "history", "state"), "state.history", levels)
-    if any(r.level != level for r in history):
-        raise rd.fail("state.history holds pauses of another level")
-    episodes = rd.integer(st, "episodes", "state", 1, budget)
-    if any(r.episode > episodes for r in history):
-        raise rd.fail("state.history has a pause after the stored episode count")
-    stop: str | None = None
-    if rd.get(st, "stop_reason", "state") is not None:
-        stop = rd.text(st, "stop_reason", "state", _STOP_REASONS)
-    state = RunState(
-        config=config,
-        seed=seed,
-        level=level,
-        finished=tuple(finished),
-        region=cur["region"],
-        nodes=cur["nodes"],
-        values=cur["values"],
-        neighbors=cur["neighbors"],
-        q=cur["q"],
-        noted=cur["noted"],
-        policy=cur["policy"],
-        episodes=episodes,
-        q_updates=rd.integer(st, "q_updates", "state", 0),
-        history=history,
-        first_success_episode=rd.opt_int(st, "first_success_episode", "state", 0, budget),
-        last_success=_success(rd, rd.get(st, "last_success", "state"), "state.last_success"),
-        stop_reason=stop,
-        aero_evaluations=rd.integer(st, "aero_evaluations", "state", 0),
-        level_wall_time_s=rd.number(st, "level_wall_time_s", "state", 0.0),
-        elapsed_s=rd.number(st, "elapsed_s", "state", 0.0),
-        rng_state=_rng_state(rd, st),
-        version=rd.text(st, "version", "state"),
-    )
-    records = _records(rd, rd.items(meta, "records", "meta"), "records", levels)
-    le = rd.get(meta, "level_episodes", "meta")
-    if not isinstance(le, dict):
-        raise rd.fail("level_episodes is not a JSON object")
-    level_episodes: dict[int, int] = {}
-    for k in le:
-        if not (isinstance(k, str) and k.isdigit() and 1 <= int(k) < level):
-            raise rd.fail(f"level_episodes has the key {k!r} (allowed: finished levels)")
-        level_episodes[int(k)] = rd.integer(
-            le, k, "level_episodes", 0, config.level_learning(int(k)).episodes
-        )
-    return Checkpoint(
-        state=state,
-        config=config,
-        seed=seed,
-        version=str(meta["version"]),
-        records=records,
-        level_episodes=level_episodes,
-    )
