@@ -16,9 +16,12 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from morphq.commands import add_config_arguments
+
+if TYPE_CHECKING:  # pragma: no cover
+    from morphq.grid.points import Method
 
 __all__ = ["register", "run"]
 
@@ -101,16 +104,66 @@ def _fmt(x: float | None) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Generate, describe and optionally save the node set of ``args``."""
-    import numpy as np
-
     from morphq import __version__
-    from morphq._validate import check_int
-    from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import atomic_write
-    from morphq.experiment.runlock import check_out_path
     from morphq.grid.coverage import coverage
     from morphq.grid.neighbors import boundary_counts, directional_neighbors
-    from morphq.grid.points import check_box, sample_nodes
+    from morphq.grid.points import sample_nodes
+
+    method, n, lo, hi, axes = _node_set(args)
+    out = _check_out(args.out)
+    plot = _check_plot(args)
+
+    points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
+    cov = coverage(points, lo, hi)
+    t0 = time.perf_counter()
+    table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
+    build_s = time.perf_counter() - t0
+    directions = [f"{s}{a}" for a in axes for s in ("-", "+")]
+    randomised = method in ("scrambled_halton", "sobol", "random")
+    report: dict[str, Any] = {
+        "method": method,
+        "n_requested": int(n),
+        "n": int(points.shape[0]),
+        "ndim": int(points.shape[1]),
+        "axes": axes,
+        "lower": lo.tolist(),
+        "upper": hi.tolist(),
+        "seed": int(args.seed) if randomised else None,
+        "skip": int(args.skip),
+        "coverage": {  # nan (a skipped discrepancy) as null
+            k: None if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in cov.as_dict().items()
+        },
+        "boundary_nodes": dict(
+            zip(directions, (int(c) for c in boundary_counts(table)), strict=True)
+        ),
+        "neighbor_build_s": build_s,
+        "version": __version__,
+        "out": str(out) if out is not None else None,
+    }
+    if out is not None:
+        _save(out, points, lo, hi, table, report)
+    if args.neighbors is not None:
+        report["neighbors_of"] = _neighbors_of(args.neighbors, table, directions)
+    if plot is not None:
+        _plot(plot, args, method, points, lo, hi, axes)
+        report["plot"] = str(plot)
+    if args.json:
+        json.dump(report, sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(_text(report))
+    for path in (out, plot):
+        if path is not None:
+            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _node_set(args: argparse.Namespace) -> tuple[Method, int, Any, Any, list[str]]:
+    """The generator, node count, box (checked) and axis names that ``args`` ask for."""
+    from morphq._validate import check_int
+    from morphq.experiment.config import load_config
+    from morphq.grid.points import check_box
     from morphq.learn.config import MAX_NODES
 
     config = load_config(args.config, args.overrides)
@@ -128,70 +181,43 @@ def run(args: argparse.Namespace) -> int:
         lower, upper = args.lower, args.upper
         axes = [f"x{k}" for k in range(len(lower))]
     lo, hi = check_box(lower, upper, names=("--lower", "--upper"))
-    out = Path(args.out) if args.out is not None else None
-    if out is not None:
-        if out.suffix != ".npz":
-            raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
-        check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
-        if len(os.fsencode(out.name)) > 255:
-            raise ValueError(f"--out: the name {out.name[:20]!r}... is over 255 bytes long")
-        if out.is_dir() or (out.is_symlink() and not out.exists()):
-            raise ValueError(f"--out {str(out)!r} is a directory or a dangling link")
-    plot = _check_plot(args)
+    return method, n, lo, hi, axes
 
-    points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
-    cov = coverage(points, lo, hi)
-    t0 = time.perf_counter()
-    table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
-    build_s = time.perf_counter() - t0
-    missing = boundary_counts(table)
-    directions = [f"{s}{a}" for a in axes for s in ("-", "+")]
-    randomised = method in ("scrambled_halton", "sobol", "random")
-    report: dict[str, Any] = {
-        "method": method,
-        "n_requested": int(n),
-        "n": int(points.shape[0]),
-        "ndim": int(points.shape[1]),
-        "axes": axes,
-        "lower": lo.tolist(),
-        "upper": hi.tolist(),
-        "seed": int(args.seed) if randomised else None,
-        "skip": int(args.skip),
-        "coverage": {  # nan (a skipped discrepancy) as null
-            k: None if isinstance(v, float) and not math.isfinite(v) else v
-            for k, v in cov.as_dict().items()
-        },
-        "boundary_nodes": dict(zip(directions, (int(c) for c in missing), strict=True)),
-        "neighbor_build_s": build_s,
-        "version": __version__,
-        "out": str(out) if out is not None else None,
-    }
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
-        with atomic_write(out) as handle:
-            np.savez(
-                handle,
-                points=points,
-                lower=lo,
-                upper=hi,
-                neighbors=table,
-                provenance=np.array(json.dumps(provenance)),
-            )
-    if args.neighbors is not None:
-        report["neighbors_of"] = _neighbors_of(args.neighbors, table, directions)
-    if plot is not None:
-        _plot(plot, args, method, points, lo, hi, axes)
-        report["plot"] = str(plot)
-    if args.json:
-        json.dump(report, sys.stdout, indent=2, allow_nan=False)
-        sys.stdout.write("\n")
-    else:
-        print(_text(report))
-    for path in (out, plot):
-        if path is not None:
-            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
-    return 0
+
+def _check_out(name: str | None) -> Path | None:
+    """The ``--out`` file, checked before the work (a .npz file name that can be written)."""
+    from morphq.experiment.runlock import check_out_path
+
+    if name is None:
+        return None
+    out = Path(name)
+    if out.suffix != ".npz":
+        raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
+    check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
+    if len(os.fsencode(out.name)) > 255:
+        raise ValueError(f"--out: the name {out.name[:20]!r}... is over 255 bytes long")
+    if out.is_dir() or (out.is_symlink() and not out.exists()):
+        raise ValueError(f"--out {str(out)!r} is a directory or a dangling link")
+    return out
+
+
+def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str, Any]) -> None:
+    """Write the nodes, box, neighbour table and provenance to ``out`` (.npz), atomically."""
+    import numpy as np
+
+    from morphq.experiment.rundir import atomic_write
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
+    with atomic_write(out) as handle:
+        np.savez(
+            handle,
+            points=points,
+            lower=lo,
+            upper=hi,
+            neighbors=table,
+            provenance=np.array(json.dumps(provenance)),
+        )
 
 
 def _neighbors_of(node: int, table: Any, directions: list[str]) -> dict[str, Any]:
