@@ -218,47 +218,14 @@ def run(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
-    if args.bounds is None:
-        bounds = default_bounds(config.grid.nodes)
-    else:
-        bounds = tuning.parse_bounds(args.bounds)
-        if len(bounds) != config.multiresolution.levels:
-            raise ValueError(
-                f"--bounds must give one lo:hi per level: the configuration has "
-                f"{config.multiresolution.levels} levels, got {len(bounds)} ({args.bounds!r})"
-            )
+    bounds = _bounds(tuning, args.bounds, config)
     out = Path(args.out) if args.out else Path("runs") / f"tune-{config.name}"
     check_out_path(out)  # a bad --out fails now, not after the trials
     storage = None if args.storage is None else check_storage(args.storage)
 
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
-        if args.quiet:
-            return
-        if rec.feasible:
-            why = "feasible"
-        else:
-            reasons = []
-            if rec.success_shortfall > 0:
-                worst = args.min_success - rec.success_shortfall
-                reasons.append(
-                    f"worst end-to-end {100 * worst:.1f} % < {100 * args.min_success:g} %"
-                )
-            if rec.unconverged_fraction > 0:
-                reasons.append(f"{100 * rec.unconverged_fraction:.0f} % of levels not converged")
-            why = "infeasible: " + ", ".join(reasons)
-        best = (
-            "none feasible"
-            if res.best_number is None
-            else (f"best {res.best_cost:g} (trial {res.best_number})")
-        )
-        knobs = "".join(f", {k} {v:.6g}" for k, v in rec.knobs)
-        print(
-            f"[{len(res.trials)}/{trials}] trial {rec.number}: nodes {list(rec.nodes)}{knobs}, "
-            f"cost {rec.cost:g} (episodes {rec.episodes:g}, evaluations {rec.evaluations:g}), "
-            f"{why}; {best}",
-            file=sys.stderr,
-            flush=True,
-        )
+        if not args.quiet:
+            print(_trial_line(rec, res, trials, args.min_success), file=sys.stderr, flush=True)
 
     try:
         with sigterm_raises():
@@ -280,6 +247,44 @@ def run(args: argparse.Namespace) -> int:
             result, best_config=dataclasses.replace(result.best_config, name=name)
         )
     return _write(result, out, tomli_w, config_to_dict, atomic_write, json_safe, tuning)
+
+
+def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int], ...]:
+    """The node-count bounds per level: ``--bounds`` (one lo:hi per level) or the defaults."""
+    if text is None:
+        return default_bounds(config.grid.nodes)
+    bounds = tuning.parse_bounds(text)
+    if len(bounds) != config.multiresolution.levels:
+        raise ValueError(
+            f"--bounds must give one lo:hi per level: the configuration has "
+            f"{config.multiresolution.levels} levels, got {len(bounds)} ({text!r})"
+        )
+    return tuple(bounds)
+
+
+def _trial_line(rec: Any, res: Any, trials: int, min_success: float) -> str:
+    """The progress line of one trial: its nodes, knobs and cost, why (in)feasible, the best."""
+    if rec.feasible:
+        why = "feasible"
+    else:
+        reasons = []
+        if rec.success_shortfall > 0:
+            worst = min_success - rec.success_shortfall
+            reasons.append(f"worst end-to-end {100 * worst:.1f} % < {100 * min_success:g} %")
+        if rec.unconverged_fraction > 0:
+            reasons.append(f"{100 * rec.unconverged_fraction:.0f} % of levels not converged")
+        why = "infeasible: " + ", ".join(reasons)
+    best = (
+        "none feasible"
+        if res.best_number is None
+        else (f"best {res.best_cost:g} (trial {res.best_number})")
+    )
+    knobs = "".join(f", {k} {v:.6g}" for k, v in rec.knobs)
+    return (
+        f"[{len(res.trials)}/{trials}] trial {rec.number}: nodes {list(rec.nodes)}{knobs}, "
+        f"cost {rec.cost:g} (episodes {rec.episodes:g}, evaluations {rec.evaluations:g}), "
+        f"{why}; {best}"
+    )
 
 
 def _tune(
