@@ -25,15 +25,11 @@ MODULE_LIMIT = 400
 FUNCTION_LIMIT = 80
 
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
-MODULE_ALLOW: dict[str, str] = {
-    # aero1 (issue 13) is splitting commands/aero.py; remove once merged
-    "commands/aero.py": "being split on branch aero1",
-}
+MODULE_ALLOW: dict[str, str] = {}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {
-    # aerofast (issue 9) and aero1 (issue 13) are splitting these; remove once merged
+    # aerofast (issue 9) is splitting this; remove once merged
     "aero/vortex_kernels.py:_system_t_into": "being split on branch aerofast",
-    "commands/aero.py:run": "being split on branch aero1",
 }
 
 
