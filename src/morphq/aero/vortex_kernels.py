@@ -69,6 +69,181 @@ def _half_log_into(
         out[k] = 0.5 * e * _LN2 + f * p
 
 
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+def _tables_into(
+    px: NDArray[np.float64],
+    pz: NDArray[np.float64],
+    lr: NDArray[np.float64],
+    ang: NDArray[np.float64],
+    work: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested through vortex_system
+    """lr[i, k] = ln |P_i - P_k| and ang[i, k] = the direction of P_i - P_k, in place.
+
+    Each node pair once (ln r is symmetric, the opposite direction differs by pi): half the
+    logarithms and ``atan2`` calls of a panel-by-panel fill. ``work`` (4, m) is scratch
+    space. Returns None.
+    """
+    m = px.shape[0]
+    r2, scratch, theta, half = work[0], work[1], work[2], work[3]
+    for i in range(m):  # one row at a time, contiguous and vectorised
+        lr[i, i] = 0.0
+        ang[i, i] = 0.0
+        count = m - 1 - i
+        for k in range(count):
+            dx = px[i] - px[i + 1 + k]
+            dz = pz[i] - pz[i + 1 + k]
+            r2[k] = dx * dx + dz * dz
+            theta[k] = _atan2(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
+        _half_log_into(r2, scratch, half, count)
+        for k in range(count):
+            lr[i, i + 1 + k] = half[k]
+            lr[i + 1 + k, i] = half[k]
+            a = theta[k]
+            ang[i + 1 + k, i] = a
+            ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+def _panel_row(
+    px: NDArray[np.float64],
+    pz: NDArray[np.float64],
+    j: int,
+    lr: NDArray[np.float64],
+    ang: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    row: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested through vortex_system
+    """Panel j's influence on every node: its gamma_j part plus ``prev`` (panel j - 1's
+    gamma_j part) into ``row``, its gamma_j+1 part into ``prev``; returns None.
+
+    ``lr``, ``ang``: the tables of :func:`_tables_into`.
+    """
+    ax, az = px[j], pz[j]
+    bx, bz = px[j + 1], pz[j + 1]
+    length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
+    tx, tz = (bx - ax) / length, (bz - az) / length
+    inv_l = 1.0 / length
+    lra = lr[j]
+    lrb = lr[j + 1]
+    anga = ang[j]
+    angb = ang[j + 1]
+    for i in range(px.shape[0]):
+        dx = px[i] - ax
+        dz = pz[i] - az
+        x1 = dx * tx + dz * tz
+        y = -dx * tz + dz * tx
+        x2 = x1 - length
+        lr1 = lra[i]
+        lr2 = lrb[i]
+        # the angle the panel subtends: the difference of the directions to its two ends
+        dth = angb[i] - anga[i]
+        dth = dth - _TWO_PI if dth > math.pi else dth
+        dth = dth + _TWO_PI if dth < -math.pi else dth
+        yy = y * y
+        r1s = x1 * x1 + yy
+        r2s = x2 * x2 + yy
+        i0 = x1 * lr1 - x2 * lr2 - length + y * dth
+        i1 = x1 * i0 - 0.5 * (r1s * lr1 - r2s * lr2) + 0.25 * (r1s - r2s)
+        row[i] = prev[i] - (i0 - i1 * inv_l) * _INV_2PI
+        prev[i] = -i1 * inv_l * _INV_2PI
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+def _te_tangents(nodes: NDArray[np.float64]) -> tuple[float, float, float, float]:
+    """(s_x, s_z, l_0, l_n-1): the mean of the two trailing-edge tangents (aft) and the two
+    trailing-edge panel lengths."""
+    n = nodes.shape[0] - 1
+    t0x, t0z = nodes[1, 0] - nodes[0, 0], nodes[1, 1] - nodes[0, 1]
+    l0 = math.sqrt(t0x * t0x + t0z * t0z)
+    tnx, tnz = nodes[n, 0] - nodes[n - 1, 0], nodes[n, 1] - nodes[n - 1, 1]
+    ln_ = math.sqrt(tnx * tnx + tnz * tnz)
+    return 0.5 * (tnx / ln_ - t0x / l0), 0.5 * (tnz / ln_ - t0z / l0), l0, ln_
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+def _base_panel(
+    nodes: NDArray[np.float64],
+    sx: float,
+    sz: float,
+    lr0: NDArray[np.float64],
+    lrn: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested through vortex_system
+    """A blunt trailing edge's base panel P_n -> P_0 (uniform source and vortex set by
+    q = (gamma_0 - gamma_n)/2) into columns 0 and n of ``out``; returns None.
+
+    ``lr0``, ``lrn``: ln |P_i - P_0| and ln |P_i - P_n| for every node i.
+    """
+    n = nodes.shape[0] - 1
+    gx, gz = nodes[0, 0] - nodes[n, 0], nodes[0, 1] - nodes[n, 1]
+    gap = math.sqrt(gx * gx + gz * gz)
+    tbx, tbz = gx / gap, gz / gap
+    c_src = sx * (-tbz) + sz * tbx
+    c_vor = -(sx * tbx + sz * tbz)
+    for i in range(n + 1):
+        dx = nodes[i, 0] - nodes[n, 0]
+        dz = nodes[i, 1] - nodes[n, 1]
+        x1 = dx * tbx + dz * tbz
+        y = -dx * tbz + dz * tbx
+        x2 = x1 - gap
+        lr1 = lrn[i]
+        lr2 = lr0[i]
+        dth = _atan2(y * gap, x1 * x2 + y * y)
+        i0 = x1 * lr1 - x2 * lr2 - gap + y * dth
+        src = x1 * _atan2(x1, -y) - x2 * _atan2(x2, -y) + y * (lr1 - lr2)
+        base = (c_src * src - c_vor * i0) * _INV_2PI
+        out[0, i] += 0.5 * base
+        out[n, i] -= 0.5 * base
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+def _bisector_row(
+    nodes: NDArray[np.float64],
+    sx: float,
+    sz: float,
+    off: float,
+    out: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested through vortex_system
+    """A sharp trailing edge: equation n becomes zero velocity along the bisector at a point
+    ``off`` inside the edge (column n of ``out``, the Kutta condition folded in, and
+    ``rhs[:, n]``); returns None."""
+    n = nodes.shape[0] - 1
+    bl = math.sqrt(sx * sx + sz * sz)
+    bisx, bisz = sx / bl, sz / bl
+    perx, perz = -bisz, bisx
+    cx = 0.5 * (nodes[0, 0] + nodes[n, 0]) - off * bisx
+    cz = 0.5 * (nodes[0, 1] + nodes[n, 1]) - off * bisz
+    for j in range(n + 1):
+        out[j, n] = 0.0
+    last = 0.0  # coefficient of gamma_n, folded into gamma_0 below
+    for j in range(n):
+        ax, az = nodes[j, 0], nodes[j, 1]
+        bx, bz = nodes[j + 1, 0], nodes[j + 1, 1]
+        length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
+        tx, tz = (bx - ax) / length, (bz - az) / length
+        dx, dz = cx - ax, cz - az
+        x1 = dx * tx + dz * tz
+        y = -dx * tz + dz * tx
+        x2 = x1 - length
+        dl = 0.5 * math.log(x1 * x1 + y * y) - 0.5 * math.log(x2 * x2 + y * y)
+        dth = _atan2(y * length, x1 * x2 + y * y)
+        wt = tx * perx + tz * perz
+        wn = -tz * perx + tx * perz
+        d1x = x1 * dl - length + y * dth
+        d1y = x1 * dth - y * dl
+        ca = -((dl - d1x / length) * wt + (dth - d1y / length) * wn) * _INV_2PI
+        cb = -((d1x / length) * wt + (d1y / length) * wn) * _INV_2PI
+        out[j, n] += ca
+        if j + 1 < n:
+            out[j + 1, n] += cb
+        else:
+            last += cb
+    out[0, n] -= last
+    rhs[0, n] = -bisx
+    rhs[1, n] = -bisz
+
+
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _system_t_into(
     nodes: NDArray[np.float64],
@@ -81,143 +256,35 @@ def _system_t_into(
     """Write the *transpose* of vortex_system(nodes)[0] into ``out`` (n + 1, n + 1), in place.
 
     ``rhs`` (2, n + 1) receives the right-hand sides; ``lr`` and ``ang`` (n + 1, n + 1) are
-    work space for ln |P_i - P_k| and the direction of P_i - P_k (half of each computed, the
-    other half by symmetry), ``work`` (6, n + 1) more. Row j of ``out`` is column j of the matrix
-    (Fortran order), filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j
-    part), so that every inner loop writes one row and vectorises. Returns None.
+    work space for ln |P_i - P_k| and the direction of P_i - P_k (:func:`_tables_into`),
+    ``work`` (7, n + 1) more. Row j of ``out`` is column j of the matrix (Fortran order),
+    filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j part), so that every
+    inner loop writes one row and vectorises (:func:`_panel_row`). Returns None.
     """
     m = nodes.shape[0]
     n = m - 1
-    r2 = work[0]
-    prev = work[2]
-    px = work[3]
-    pz = work[4]
+    px, pz, prev = work[0], work[1], work[2]
     for i in range(m):
         px[i] = nodes[i, 0]
         pz[i] = nodes[i, 1]
-    half = work[5]
-    theta = work[2]  # (prev is set up after the tables)
-    for i in range(m):  # the symmetric tables of ln r and of angles, one row at a time
-        lr[i, i] = 0.0
-        ang[i, i] = 0.0
-        count = m - 1 - i
-        for k in range(count):
-            dx = px[i] - px[i + 1 + k]
-            dz = pz[i] - pz[i + 1 + k]
-            r2[k] = dx * dx + dz * dz
-            theta[k] = _atan2(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
-        _half_log_into(r2, work[1], half, count)
-        for k in range(count):
-            lr[i, i + 1 + k] = half[k]
-            lr[i + 1 + k, i] = half[k]
-            a = theta[k]
-            ang[i + 1 + k, i] = a
-            ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
-    for i in range(m):
         prev[i] = 0.0
+    _tables_into(px, pz, lr, ang, work[3:7])
     for j in range(n):
-        ax, az = nodes[j, 0], nodes[j, 1]
-        bx, bz = nodes[j + 1, 0], nodes[j + 1, 1]
-        length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
-        tx, tz = (bx - ax) / length, (bz - az) / length
-        inv_l = 1.0 / length
-        lra = lr[j]
-        lrb = lr[j + 1]
-        anga = ang[j]
-        angb = ang[j + 1]
-        row = out[j]
-        for i in range(m):
-            dx = px[i] - ax
-            dz = pz[i] - az
-            x1 = dx * tx + dz * tz
-            y = -dx * tz + dz * tx
-            x2 = x1 - length
-            lr1 = lra[i]
-            lr2 = lrb[i]
-            # the angle the panel subtends: the difference of the directions to its two ends
-            dth = angb[i] - anga[i]
-            dth = dth - _TWO_PI if dth > math.pi else dth
-            dth = dth + _TWO_PI if dth < -math.pi else dth
-            yy = y * y
-            r1s = x1 * x1 + yy
-            r2s = x2 * x2 + yy
-            i0 = x1 * lr1 - x2 * lr2 - length + y * dth
-            i1 = x1 * i0 - 0.5 * (r1s * lr1 - r2s * lr2) + 0.25 * (r1s - r2s)
-            row[i] = prev[i] - (i0 - i1 * inv_l) * _INV_2PI
-            prev[i] = -i1 * inv_l * _INV_2PI
+        _panel_row(px, pz, j, lr, ang, prev, out[j])
     for i in range(m):
         out[n, i] = prev[i]
-    # trailing edge
-    t0x, t0z = nodes[1, 0] - nodes[0, 0], nodes[1, 1] - nodes[0, 1]
-    l0 = math.sqrt(t0x * t0x + t0z * t0z)
-    t0x, t0z = t0x / l0, t0z / l0
-    tnx, tnz = nodes[n, 0] - nodes[n - 1, 0], nodes[n, 1] - nodes[n - 1, 1]
-    ln_ = math.sqrt(tnx * tnx + tnz * tnz)
-    tnx, tnz = tnx / ln_, tnz / ln_
-    sx, sz = 0.5 * (tnx - t0x), 0.5 * (tnz - t0z)
+    sx, sz, l0, ln_ = _te_tangents(nodes)
     gx, gz = nodes[0, 0] - nodes[n, 0], nodes[0, 1] - nodes[n, 1]
-    gap = math.sqrt(gx * gx + gz * gz)
-    sharp = gap < SHARP_GAP
+    sharp = math.sqrt(gx * gx + gz * gz) < SHARP_GAP
     if not sharp:
-        tbx, tbz = gx / gap, gz / gap
-        c_src = sx * (-tbz) + sz * tbx
-        c_vor = -(sx * tbx + sz * tbz)
-        for i in range(m):
-            dx = nodes[i, 0] - nodes[n, 0]
-            dz = nodes[i, 1] - nodes[n, 1]
-            x1 = dx * tbx + dz * tbz
-            y = -dx * tbz + dz * tbx
-            x2 = x1 - gap
-            lr1 = lr[n, i]
-            lr2 = lr[0, i]
-            dth = _atan2(y * gap, x1 * x2 + y * y)
-            i0 = x1 * lr1 - x2 * lr2 - gap + y * dth
-            src = x1 * _atan2(x1, -y) - x2 * _atan2(x2, -y) + y * (lr1 - lr2)
-            base = (c_src * src - c_vor * i0) * _INV_2PI
-            out[0, i] += 0.5 * base
-            out[n, i] -= 0.5 * base
+        _base_panel(nodes, sx, sz, lr[0], lr[n], out)
     for i in range(m):
         out[0, i] -= out[n, i]  # Kutta: gamma_n = -gamma_0
         out[n, i] = -1.0  # Psi_0
         rhs[0, i] = -nodes[i, 1]
         rhs[1, i] = nodes[i, 0]
     if sharp:
-        bl = math.sqrt(sx * sx + sz * sz)
-        bisx, bisz = sx / bl, sz / bl
-        px, pz = -bisz, bisx
-        off = BISECTOR_OFFSET * min(l0, ln_)
-        cx = 0.5 * (nodes[0, 0] + nodes[n, 0]) - off * bisx
-        cz = 0.5 * (nodes[0, 1] + nodes[n, 1]) - off * bisz
-        for j in range(m):
-            out[j, n] = 0.0
-        last = 0.0  # coefficient of gamma_n, folded into gamma_0 below
-        for j in range(n):
-            ax, az = nodes[j, 0], nodes[j, 1]
-            bx, bz = nodes[j + 1, 0], nodes[j + 1, 1]
-            length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
-            tx, tz = (bx - ax) / length, (bz - az) / length
-            dx, dz = cx - ax, cz - az
-            x1 = dx * tx + dz * tz
-            y = -dx * tz + dz * tx
-            x2 = x1 - length
-            lr1 = 0.5 * math.log(x1 * x1 + y * y)
-            lr2 = 0.5 * math.log(x2 * x2 + y * y)
-            dth = _atan2(y * length, x1 * x2 + y * y)
-            dl = lr1 - lr2
-            wt = tx * px + tz * pz
-            wn = -tz * px + tx * pz
-            d1x = x1 * dl - length + y * dth
-            d1y = x1 * dth - y * dl
-            ca = -((dl - d1x / length) * wt + (dth - d1y / length) * wn) * _INV_2PI
-            cb = -((d1x / length) * wt + (d1y / length) * wn) * _INV_2PI
-            out[j, n] += ca
-            if j + 1 < n:
-                out[j + 1, n] += cb
-            else:
-                last += cb
-        out[0, n] -= last
-        rhs[0, n] = -bisx
-        rhs[1, n] = -bisz
+        _bisector_row(nodes, sx, sz, BISECTOR_OFFSET * min(l0, ln_), out, rhs)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -238,7 +305,7 @@ def _solve_range(
     lr = np.empty((m, m))
     ang = np.empty((m, m))
     rhs = np.empty((2, m))
-    work = np.empty((6, m))
+    work = np.empty((7, m))
     ipiv = np.empty(n, dtype=np.int32)
     sub = at[:, 1:]  # the reduced matrix in place: rows 1..n of the equations, lda = m
     sub_rhs = rhs[:, 1:]
@@ -285,7 +352,7 @@ def _system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], np.empty((m, m)), np.empty((m, m)), at, r, np.empty((6, m)))
+        _system_t_into(nodes[b], np.empty((m, m)), np.empty((m, m)), at, r, np.empty((7, m)))
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
