@@ -2,17 +2,22 @@
 
 Run::
 
-    python benchmarks/bench_aero.py                 # the same 2000 airfoils through all three (~60 s)
-    python benchmarks/bench_aero.py --n 4000 --xfoil-n 500 --repeats 7
+    python benchmarks/bench_aero.py                 # 2000 airfoils, XFOIL on 200 of them (~1 min)
+    python benchmarks/bench_aero.py --n 4000 --xfoil-n 1000 --repeats 7
 
 The airfoils are NACA 4-digit sections drawn with a fixed seed (thickness 10-18 %, camber 0-5 %,
 camber position 20-60 %, one angle of attack each in -4..8 deg), 160 panels, open trailing
 edge. The doublet and the vortex solvers each get the whole batch in one call of a fresh
-(cache-free) :class:`morphq.aero.AeroModel`; XFOIL (inviscid, the same coordinates, one process per core,
-40 airfoils per process) gets the same airfoils (or the first ``--xfoil-n`` of them, to save
-time). All are medians over ``--repeats`` runs (at most 3 for XFOIL), measured in one run. The
-cl agreement of both panel methods on the XFOIL subset is printed beside the ratios, and the
-NumPy references of both matrices are timed against their numba kernels.
+(cache-free) :class:`morphq.aero.AeroModel`, interleaved so that both see the same load;
+XFOIL (inviscid, the same coordinates, one process per core, 40 airfoils per process) gets the
+first ``--xfoil-n`` of them. All are medians over ``--repeats`` runs (at most 3 for XFOIL),
+measured in one run, each printed with its CPU time per airfoil (user + system of all threads,
+which a shared machine's load affects less than the wall time) and the 1-minute load average
+at that moment. The targets (doublet >= 2000 airfoils/s and >= 10x XFOIL, vortex >= 5000
+airfoils/s) are checked on the wall-clock medians. The cl agreement of both panel methods on
+the XFOIL subset is printed beside the ratios, and a breakdown on one thread says where a
+vortex airfoil's time goes: the compiled matrix, the LU of the n x n system (LAPACK ``dgesv``,
+the same for both methods) and the rest.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import shutil
 import statistics
 import subprocess
@@ -52,12 +58,52 @@ def airfoils(n: int, seed: int = 2011) -> np.ndarray:
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return statistics.median(timed(fn)[0] for _ in range(repeats))
+
+
+def timed(fn: Callable[[], object]) -> tuple[float, float, float]:
+    """(wall s, CPU s of all threads and child processes, 1-minute load average) of one call."""
+
+    def cpu() -> float:
+        child = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return time.process_time() + child.ru_utime + child.ru_stime
+
+    t0, c0 = time.perf_counter(), cpu()
+    fn()
+    return time.perf_counter() - t0, cpu() - c0, os.getloadavg()[0]
+
+
+def medians(runs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+    """Medians of (wall, CPU, load) over runs."""
+    return (
+        statistics.median(r[0] for r in runs),
+        statistics.median(r[1] for r in runs),
+        statistics.median(r[2] for r in runs),
+    )
+
+
+def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]:
+    """CPU us per geometry on one thread: the vortex unit solve, and one n x n dgesv in it."""
+    from scipy.linalg import lapack
+
+    from morphq.aero.batch import _single_threaded_blas
+    from morphq.aero.vortex import solve_vortex_unit_batch
+
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        k = nodes.shape[0]
+        solve = min(timed(lambda: solve_vortex_unit_batch(nodes))[1] for _ in range(repeats))
+        mat, rhs = vortex_system_numba(nodes[:1])
+        a = np.asfortranarray(mat[0, 1:, :-1] - mat[0, :1, :-1])  # Psi_0 eliminated: n x n
+        r = np.asfortranarray(rhs[0, 1:] - rhs[0, :1])
+        with _single_threaded_blas():
+            lu = min(
+                timed(lambda: [lapack.dgesv(a, r) for _ in range(k)])[1] for _ in range(repeats)
+            )
+    finally:
+        numba.set_num_threads(saved)
+    return 1e6 * solve / k, 1e6 * lu / k
 
 
 def xfoil_version() -> str:
@@ -76,37 +122,41 @@ def xfoil_version() -> str:
     return "unknown"
 
 
+def row(
+    label: str, count: int, wall: float, cpu: float | None = None, load: float | None = None
+) -> str:
+    extra = "" if cpu is None else f" {1e6 * cpu / count:>12.0f} {load:>5.1f}"
+    return f"{label:<44} {count:>9} {wall:>10.4f} {count / wall:>11.0f}{extra}"
+
+
+def met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n", type=int, default=2000, help="airfoils for the panel methods")
-    parser.add_argument(
-        "--xfoil-n", type=int, default=None, help="airfoils for XFOIL (default: all --n)"
-    )
+    parser.add_argument("--xfoil-n", type=int, default=200, help="airfoils for XFOIL (<= --n)")
     parser.add_argument("--panels", type=int, default=160)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
 
     params = airfoils(args.n)
     config = AeroConfig(panels=args.panels)
-    # compile (or load the cached) kernels outside the timing
-    doublet_coefficients(params[:4], args.panels)
-
-    def doublet() -> object:
-        return AeroModel(config).coefficients(params)
-
     vconfig = AeroConfig(model="vortex", panels=args.panels)
-    AeroModel(vconfig).coefficients(params[:4])
-
-    def vortex() -> object:
-        return AeroModel(vconfig).coefficients(params)
+    # compile (or load the cached) kernels outside the timing, both paths (serial, parallel)
+    doublet_coefficients(params[:4], args.panels)
+    for cfg in (config, vconfig):
+        AeroModel(cfg).coefficients(params[:4])
+        AeroModel(cfg).coefficients(params[:64])
 
     # interleaved, so that both see the same load on a shared machine
-    t_doublet_runs, t_vortex_runs = [], []
+    runs: dict[str, list[tuple[float, float, float]]] = {"doublet": [], "vortex": []}
     for _ in range(args.repeats):
-        t_doublet_runs.append(median_time(doublet, 1))
-        t_vortex_runs.append(median_time(vortex, 1))
-    t_doublet = statistics.median(t_doublet_runs)
-    t_vortex = statistics.median(t_vortex_runs)
+        runs["doublet"].append(timed(lambda: AeroModel(config).coefficients(params)))
+        runs["vortex"].append(timed(lambda: AeroModel(vconfig).coefficients(params)))
+    t_doublet, c_doublet, l_doublet = medians(runs["doublet"])
+    t_vortex, c_vortex, l_vortex = medians(runs["vortex"])
     rate_doublet = args.n / t_doublet
     rate_vortex = args.n / t_vortex
     cl_doublet = AeroModel(config).coefficients(params).cl
@@ -117,50 +167,51 @@ def main(argv: list[str] | None = None) -> int:
     t_numpy = median_time(lambda: influence_matrix(nodes), max(1, args.repeats // 2))
     t_vnumba = median_time(lambda: vortex_system_numba(nodes), args.repeats)
     t_vnumpy = median_time(lambda: vortex_system(nodes), max(1, args.repeats // 2))
+    solve_us, lu_us = one_thread_breakdown(nodes, args.repeats)
 
     print(
         f"morphq {__version__}, Python {platform.python_version()}, NumPy {np.__version__}, "
-        f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads), "
-        f"{os.cpu_count()} CPUs, XFOIL {xfoil_version()}"
+        f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads, "
+        f"{numba.threading_layer()}), {os.cpu_count()} CPUs, XFOIL {xfoil_version()}"
     )
     print(f"{args.panels} panels, one angle of attack per airfoil, median of {args.repeats}\n")
-    print(f"{'what':<44} {'airfoils':>9} {'median s':>10} {'airfoils/s':>11}")
     print(
-        f"{'doublet, AeroModel.coefficients (batched)':<44} {args.n:>9} {t_doublet:>10.4f} "
-        f"{rate_doublet:>11.0f}"
+        f"{'what':<44} {'airfoils':>9} {'median s':>10} {'airfoils/s':>11} "
+        f"{'CPU us/airf.':>12} {'load':>5}"
     )
+    print(row("doublet, AeroModel.coefficients (batched)", args.n, t_doublet, c_doublet, l_doublet))
+    print(row("  influence matrix, numba kernel", 64, t_numba))
+    print(row("  influence matrix, NumPy reference", 64, t_numpy))
+    print(row("vortex, AeroModel.coefficients (batched)", args.n, t_vortex, c_vortex, l_vortex))
+    print(row("  system matrix, numba kernel", 64, t_vnumba))
+    print(row("  system matrix, NumPy reference", 64, t_vnumpy))
     print(
-        f"{'  influence matrix, numba kernel':<44} {64:>9} {t_numba:>10.4f} {64 / t_numba:>11.0f}"
+        f"\nvortex on one thread: {solve_us:.0f} CPU us per airfoil for the unit solve, of which "
+        f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (dgesv, n = {args.panels}; "
+        f"the same for the doublet) and {solve_us - lu_us:.0f} the system matrix and the rest"
     )
-    print(
-        f"{'  influence matrix, NumPy reference':<44} {64:>9} {t_numpy:>10.4f} "
-        f"{64 / t_numpy:>11.0f}"
-    )
-    print(
-        f"{'vortex, AeroModel.coefficients (batched)':<44} {args.n:>9} {t_vortex:>10.4f} "
-        f"{rate_vortex:>11.0f}"
-    )
-    print(f"{'  system matrix, numba kernel':<44} {64:>9} {t_vnumba:>10.4f} {64 / t_vnumba:>11.0f}")
-    print(
-        f"{'  system matrix, NumPy reference':<44} {64:>9} {t_vnumpy:>10.4f} {64 / t_vnumpy:>11.0f}"
-    )
-    vortex_ok = rate_vortex >= 5000
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
+    targets = (
+        f"targets: doublet >= 2000 airfoils/s ({met(rate_doublet >= 2000)}); "
+        f"vortex >= 5000 airfoils/s ({met(rate_vortex >= 5000)})"
+    )
     if shutil.which("xfoil") is None:
         print("\nxfoil is not installed: no comparison (apt-get install xfoil)")
-        print(f"target: vortex >= 5000 airfoils/s ({'met' if vortex_ok else 'NOT met'})")
+        print(targets)
         return 0
-    sub = params[: args.n if args.xfoil_n is None else args.xfoil_n]
+    sub = params[: min(args.n, args.xfoil_n)]
     xconfig = AeroConfig(model="xfoil", panels=args.panels)
     AeroModel(xconfig).coefficients(sub[:2])  # builds the preload library once
     x_repeats = max(1, min(3, args.repeats))
-    t_xfoil = median_time(lambda: AeroModel(xconfig).coefficients(sub), x_repeats)
+    t_xfoil, c_xfoil, l_xfoil = medians(
+        [timed(lambda: AeroModel(xconfig).coefficients(sub)) for _ in range(x_repeats)]
+    )
     rate_xfoil = len(sub) / t_xfoil
     cl_xfoil = AeroModel(xconfig).coefficients(sub).cl
     print(
-        f"{'XFOIL 6.99 inviscid, same coordinates':<44} {len(sub):>9} {t_xfoil:>10.4f} "
-        f"{rate_xfoil:>11.0f}   (median of {x_repeats})"
+        row("XFOIL 6.99 inviscid, same coordinates", len(sub), t_xfoil, c_xfoil, l_xfoil)
+        + f"   (median of {x_repeats}; CPU includes the xfoil processes)"
     )
     ratio = rate_doublet / rate_xfoil
     ok = ~np.isnan(cl_xfoil)
@@ -177,9 +228,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{int(agree.sum())}/{int(ok.sum())}"
         )
     print(
-        f"targets: doublet >= 2000 airfoils/s ({'met' if rate_doublet >= 2000 else 'NOT met'}), "
-        f">= 10x XFOIL ({'met' if ratio >= 10 else 'NOT met'}); "
-        f"vortex >= 5000 airfoils/s ({'met' if vortex_ok else 'NOT met'})"
+        f"targets: doublet >= 2000 airfoils/s ({met(rate_doublet >= 2000)}), "
+        f">= 10x XFOIL ({met(ratio >= 10)}); vortex >= 5000 airfoils/s "
+        f"({met(rate_vortex >= 5000)}), >= 10x XFOIL ({met(rate_vortex / rate_xfoil >= 10)})"
     )
     return 0
 
