@@ -77,7 +77,7 @@ def _tables_into(
     ang: NDArray[np.float64],
     work: NDArray[np.float64],
 ) -> None:  # pragma: no cover - compiled; tested through vortex_system
-    """lr[i, k] = ln |P_i - P_k| and ang[i, k] = the direction of P_i - P_k, in place.
+    """lr[k, i] = ln |P_i - P_k| and ang[k, i] = the direction of P_i - P_k (row k: seen from P_k).
 
     Each node pair once (ln r is symmetric, the opposite direction differs by pi): half the
     logarithms and ``atan2`` calls of a panel-by-panel fill. ``work`` (4, m) is scratch
