@@ -293,11 +293,10 @@ def _solve_range(
 ) -> None:  # pragma: no cover - compiled; tested against the NumPy reference
     """gamma_0 .. gamma_n-1 of geometries lo..hi-1 into out[lo:hi, :n], in place; returns None.
 
-    Psi_0 is eliminated before the factorisation by subtracting node 0's equation from the
-    other stream-function equations (not from a sharp edge's bisector row, which has no
-    Psi_0), which leaves n equations in n unknowns (an LU of n, not n + 1), factorised in
-    place as the sub-matrix of rows 1..n and columns 0..n-1 (leading dimension n + 1).
-    out[:, n] is left for the caller (gamma_n = -gamma_0).
+    Psi_0 is eliminated before the factorisation (:func:`_eliminate_psi0`), which leaves n
+    equations in n unknowns (an LU of n, not n + 1), factorised in place as the leading
+    n x n block of the work matrix (leading dimension n + 1). out[:, n] is left for the
+    caller (gamma_n = -gamma_0).
     """
     m = nodes.shape[1]
     n = m - 1
@@ -307,28 +306,44 @@ def _solve_range(
     rhs = np.empty((2, m))
     work = np.empty((7, m))
     ipiv = np.empty(n, dtype=np.int32)
-    sub = at[:, 1:]  # the reduced matrix in place: rows 1..n of the equations, lda = m
-    sub_rhs = rhs[:, 1:]
     for b in range(lo, hi):
         _system_t_into(nodes[b], lr, ang, at, rhs, work)
-        keep = n if at[n, n] == 0.0 else m  # a bisector row (sharp edge) has no Psi_0
-        for j in range(n):
-            c0 = at[j, 0]
-            for i in range(1, keep):
-                at[j, i] -= c0
-        for k in range(2):
-            r0 = rhs[k, 0]
-            for i in range(1, keep):
-                rhs[k, i] -= r0
+        _eliminate_psi0(at, rhs)
         if _HAVE_DGESV:
-            _dgesv(_KIND_DOUBLE, n, 2, sub.ctypes, m, ipiv.ctypes, sub_rhs.ctypes, m)
+            _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, m, ipiv.ctypes, rhs.ctypes, m)
             for i in range(n):
-                out[b, i, 0] = rhs[0, i + 1]
-                out[b, i, 1] = rhs[1, i + 1]
+                out[b, i, 0] = rhs[0, i]
+                out[b, i, 1] = rhs[1, i]
         else:
-            out[b, :n] = np.linalg.solve(at[:n, 1:].T, rhs[:, 1:].T.copy())
+            out[b, :n] = np.linalg.solve(at[:n, :n].T, rhs[:, :n].T.copy())
         out[b, n, 0] = np.nan
         out[b, n, 1] = np.nan
+
+
+@numba.njit(cache=True, nogil=True)
+def _eliminate_psi0(at: NDArray[np.float64], rhs: NDArray[np.float64]) -> None:  # pragma: no cover
+    """Eliminate Psi_0 from the transposed system ``at`` (n + 1, n + 1) and ``rhs`` in place.
+
+    Node 0's equation is subtracted from the other stream-function equations (not from a
+    sharp edge's bisector row, which has no Psi_0). The n equations left are stored as rows
+    (node n, node 1, ..., node n - 1) of the leading n x n block, node n's in the place of node
+    0's: so ordered, equation k's largest coefficient is nearly always gamma_k's (node n's is
+    gamma_0's, by the Kutta condition), and the partial pivoting of the LU swaps ~12 rows
+    instead of ~159 (each swap is a strided pass over the Fortran-ordered matrix).
+    Returns None.
+    """
+    n = at.shape[0] - 1
+    stream_row_n = at[n, n] != 0.0  # a bisector row (sharp edge) has no Psi_0
+    for j in range(n):
+        c0 = at[j, 0]
+        for i in range(1, n):
+            at[j, i] -= c0
+        at[j, 0] = at[j, n] - c0 if stream_row_n else at[j, n]
+    for k in range(2):
+        r0 = rhs[k, 0]
+        for i in range(1, n):
+            rhs[k, i] -= r0
+        rhs[k, 0] = rhs[k, n] - r0 if stream_row_n else rhs[k, n]
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)
