@@ -1,4 +1,4 @@
-"""Throughput of the two inviscid panel methods (doublet, vortex) against XFOIL on the same airfoils.
+"""Throughput of the two inviscid panel methods (doublet, vortex) and XFOIL on the same airfoils.
 
 Run::
 
@@ -95,8 +95,11 @@ def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]
         k = nodes.shape[0]
         solve = min(timed(lambda: solve_vortex_unit_batch(nodes))[1] for _ in range(repeats))
         mat, rhs = vortex_system_numba(nodes[:1])
-        a = np.asfortranarray(mat[0, 1:, :-1] - mat[0, :1, :-1])  # Psi_0 eliminated: n x n
-        r = np.asfortranarray(rhs[0, 1:] - rhs[0, :1])
+        # Psi_0 eliminated and node n's equation first, as in the kernel (open trailing edge)
+        n = mat.shape[1] - 1
+        order = [n, *range(1, n)]
+        a = np.asfortranarray((mat[0, :, :-1] - mat[0, :1, :-1])[order])
+        r = np.asfortranarray((rhs[0] - rhs[0, :1])[order])
         with _single_threaded_blas():
             lu = min(
                 timed(lambda: [lapack.dgesv(a, r) for _ in range(k)])[1] for _ in range(repeats)
@@ -187,8 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     print(row("  system matrix, NumPy reference", 64, t_vnumpy))
     print(
         f"\nvortex on one thread: {solve_us:.0f} CPU us per airfoil for the unit solve, of which "
-        f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (dgesv, n = {args.panels}; "
-        f"the same for the doublet) and {solve_us - lu_us:.0f} the system matrix and the rest"
+        f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (SciPy's dgesv, "
+        f"n = {args.panels}, with a copy of the matrix) and {solve_us - lu_us:.0f} the system "
+        "matrix and the rest"
     )
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
