@@ -31,8 +31,7 @@ MODULE_ALLOW: dict[str, str] = {
 }
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {
-    # aerofast (issue 9) and aero1 (issue 13) are splitting these; remove once merged
-    "aero/vortex_kernels.py:_system_t_into": "being split on branch aerofast",
+    # aero1 (issue 13) is splitting this; remove once merged
     "commands/aero.py:run": "being split on branch aero1",
 }
 
