@@ -46,3 +46,35 @@ def test_trailing_edge_tangents_match_numpy() -> None:
     )
     assert l0 == np.hypot(*(nodes[1] - nodes[0]))
     assert ln_ == np.hypot(*(nodes[-1] - nodes[-2]))
+
+
+def _eliminated_numpy(mat: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The twin of _eliminate_psi0 on vortex_system's (matrix, rhs) of one geometry."""
+    n = mat.shape[0] - 1
+    stream = mat[n, n] != 0.0  # not a sharp edge's bisector row
+    red, r = mat[:, :n].copy(), rhs.copy()
+    last = n + 1 if stream else n
+    red[1:last] -= red[0]
+    r[1:last] -= r[0]
+    order = [n, *range(1, n)]  # node n's equation in node 0's place
+    return red[order], r[order]
+
+
+def test_psi0_elimination_matches_numpy() -> None:
+    from morphq.aero.vortex import vortex_system, vortex_system_numba
+    from morphq.aero.vortex_kernels import _eliminate_psi0
+
+    blunt = naca4_nodes(np.array([[0.12, 0.02, 0.4]]), 40)
+    sharp = naca4_nodes(np.array([[0.09, 0.03, 0.3]]), 40, closed_trailing_edge=True)
+    for nodes in (blunt, sharp):
+        mat, rhs = vortex_system_numba(nodes)
+        at, r = np.ascontiguousarray(mat[0].T), np.ascontiguousarray(rhs[0].T)
+        _eliminate_psi0(at, r)
+        n = at.shape[0] - 1
+        want_m, want_r = _eliminated_numpy(mat[0], rhs[0])
+        np.testing.assert_array_equal(at[:n, :n].T, want_m)
+        np.testing.assert_array_equal(r[:, :n].T, want_r)
+        # and the reduced system gives the reference solution
+        ref_m, ref_r = vortex_system(nodes)
+        gamma = np.linalg.solve(ref_m[0], ref_r[0])[:n]
+        np.testing.assert_allclose(np.linalg.solve(want_m, want_r), gamma, rtol=0, atol=1e-10)
