@@ -28,8 +28,6 @@ FUNCTION_LIMIT = 80
 MODULE_ALLOW: dict[str, str] = {}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {
-    # aerofast (issue 9) is splitting this; remove once merged
-    "aero/vortex_kernels.py:_system_t_into": "being split on branch aerofast",
 }
 
 
