@@ -27,8 +27,7 @@ FUNCTION_LIMIT = 80
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
 MODULE_ALLOW: dict[str, str] = {}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
-FUNCTION_ALLOW: dict[str, str] = {
-}
+FUNCTION_ALLOW: dict[str, str] = {}
 
 
 def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,8 @@ def _fmt(x: float, width: int, decimals: int) -> str:
 
 def polar_json(polar: Any, repanelled: bool | None) -> str:
     """The polar as JSON text: model, panels, whether repanelled (``--coords``), one row per angle."""
+    import json
+
     results = []
     for k, a in enumerate(polar.alpha):
         row: dict[str, float | None] = {
