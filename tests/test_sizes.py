@@ -25,15 +25,9 @@ MODULE_LIMIT = 400
 FUNCTION_LIMIT = 80
 
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
-MODULE_ALLOW: dict[str, str] = {
-    # aero1 (issue 13) is splitting commands/aero.py; remove once merged
-    "commands/aero.py": "being split on branch aero1",
-}
+MODULE_ALLOW: dict[str, str] = {}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
-FUNCTION_ALLOW: dict[str, str] = {
-    # aero1 (issue 13) is splitting this; remove once merged
-    "commands/aero.py:run": "being split on branch aero1",
-}
+FUNCTION_ALLOW: dict[str, str] = {}
 
 
 def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:

@@ -29,6 +29,8 @@ programs).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -38,8 +40,10 @@ __all__ = [
     "MIN_PANELS",
     "naca4_camber",
     "naca4_coordinates",
+    "naca4_groups",
     "naca4_nodes",
     "naca4_thickness",
+    "section_nodes",
 ]
 
 #: Fewest panels a section may have (also :class:`morphq.experiment.config.AeroConfig`'s lower bound).
@@ -137,17 +141,72 @@ def naca4_nodes(
         (x, z) nodes clockwise from the lower trailing edge (see the module docstring).
     """
     sec = np.asarray(sections, dtype=np.float64).reshape(-1, 3)
+    m = sec[:, 1:2]
+    p = sec[:, 2:3]
+    return section_nodes(sec[:, 0:1], lambda x: naca4_camber(x, m, p), panels, closed_trailing_edge)
+
+
+def naca4_groups(
+    rows: ArrayLike, panels: int, closed_trailing_edge: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
+    """States grouped by geometry, for the models that solve each geometry once.
+
+    Parameters
+    ----------
+    rows : array_like, shape (n, 4)
+        Validated states (thickness %, camber %, camber position %, incidence deg).
+    panels : int
+    closed_trailing_edge : bool
+
+    Returns
+    -------
+    rows : ndarray, shape (n, 4)
+    which : ndarray, shape (n,)
+        The geometry of each row, an index into ``nodes``.
+    nodes : ndarray, shape (G, panels + 1, 2)
+        The distinct geometries' nodes (:func:`naca4_nodes`), in sorted order of (t, m, p).
+    """
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
+    if r.shape[0] == 0:
+        return r, np.zeros(0, dtype=np.intp), np.zeros((0, panels + 1, 2))
+    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
+    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    return r, which.reshape(-1), nodes
+
+
+def section_nodes(
+    thickness: NDArray[np.float64],
+    mean_line: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.float64]]],
+    panels: int,
+    closed_trailing_edge: bool = False,
+) -> NDArray[np.float64]:
+    """Cosine-spaced nodes of sections with the NACA thickness about a mean line (no checks).
+
+    Parameters
+    ----------
+    thickness : ndarray, shape (B, 1)
+        Maximum thicknesses, fractions of chord.
+    mean_line : callable
+        ``mean_line(x)`` for stations x of shape (1, k): z_c and dz_c/dx, broadcast to (B, k).
+    panels : int
+        ``panels // 2`` on the lower surface, the rest on the upper.
+    closed_trailing_edge : bool
+        Closed (-0.1036) instead of standard open (-0.1015) trailing edge.
+
+    Returns
+    -------
+    ndarray, shape (B, panels + 1, 2)
+        Clockwise from the lower trailing edge; the thickness is laid off perpendicular to the
+        mean line (Abbott & von Doenhoff 1959, Sec. 6.4).
+    """
     n_low = panels // 2
     n_up = panels - n_low
     x_low = _cosine_stations(n_low)[::-1]  # TE -> LE
     x_up = _cosine_stations(n_up)[1:]  # LE excluded (shared) -> TE
-    t = sec[:, 0:1]
-    m = sec[:, 1:2]
-    p = sec[:, 2:3]
 
     def surface(x: NDArray[np.float64], sign: float) -> NDArray[np.float64]:
-        yt = naca4_thickness(x[None, :], t, closed_trailing_edge)
-        zc, slope = naca4_camber(x[None, :], m, p)
+        yt = naca4_thickness(x[None, :], thickness, closed_trailing_edge)
+        zc, slope = mean_line(x[None, :])
         theta = np.arctan(slope)
         xs = x[None, :] - sign * yt * np.sin(theta)
         zs = zc + sign * yt * np.cos(theta)
