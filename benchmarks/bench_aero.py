@@ -86,7 +86,7 @@ def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]
     """CPU us per geometry on one thread: the vortex unit solve, and one n x n dgesv in it."""
     from scipy.linalg import lapack
 
-    from morphq.aero.batch import _single_threaded_blas
+    from morphq.aero.blas_threads import single_threaded_blas
     from morphq.aero.vortex import solve_vortex_unit_batch
 
     saved = numba.get_num_threads()
@@ -100,7 +100,7 @@ def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]
         order = [n, *range(1, n)]
         a = np.asfortranarray((mat[0, :, :-1] - mat[0, :1, :-1])[order])
         r = np.asfortranarray((rhs[0] - rhs[0, :1])[order])
-        with _single_threaded_blas():
+        with single_threaded_blas():
             lu = min(
                 timed(lambda: [lapack.dgesv(a, r) for _ in range(k)])[1] for _ in range(repeats)
             )

@@ -31,13 +31,18 @@ _NAMES = (
 )
 
 
+#: Modules whose loading may bring another OpenBLAS into the process (SciPy's LAPACK may be
+#: loaded without the ``scipy.linalg`` package: :mod:`morphq._lapack`).
+_BRINGERS = ("scipy.linalg", "scipy.linalg.cython_lapack", "numba")
+
+
 def _openblas_thread_controls() -> tuple[tuple[Any, Any], ...]:
     """(get, set) thread-count functions of every OpenBLAS loaded in this process (Linux).
 
     Looked up again only when SciPy's LAPACK or numba has been loaded since the last look
     (each may bring its own OpenBLAS), so the common call costs a dictionary lookup.
     """
-    return _controls_when(tuple(name in sys.modules for name in ("scipy.linalg", "numba")))
+    return _controls_when(tuple(name in sys.modules for name in _BRINGERS))
 
 
 @functools.cache

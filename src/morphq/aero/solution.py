@@ -95,10 +95,11 @@ def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np
     """
     import importlib
 
-    from morphq.aero.batch import _single_threaded_blas, run_batched
+    from morphq.aero.batch import run_batched
+    from morphq.aero.blas_threads import single_threaded_blas
 
     module = importlib.import_module(kernels)
-    with _single_threaded_blas():
+    with single_threaded_blas():
         return run_batched(x, width, module._solve_range, module._solve_kernel)
 
 
