@@ -30,6 +30,22 @@ COMMANDS: tuple[str, ...] = (
     "aero", "learn", "study", "tune", "nodes", "plot", "report", "control", "fly", "export",
 )  # fmt: skip
 
+#: Each command's line in ``morphq --help``: the ``help=`` of its module's parser, repeated here
+#: so that ``morphq --help`` imports no command module (``tests/cli/test_cli_startup.py``
+#: checks that they agree).
+SUMMARIES: dict[str, str] = {
+    "aero": "coefficients of one airfoil (NACA 4-digit or coordinate file)",
+    "learn": "run the multiresolution Q-learning experiment and save a run directory",
+    "study": "run a configuration over many seeds and aggregate the results",
+    "tune": "tune the nodes per level with Optuna (needs morphq[tune])",
+    "nodes": "generate a node set and print its coverage diagnostics",
+    "plot": "draw the figures of a finished learning run or study",
+    "report": "write one self-contained HTML report of a run or a study",
+    "control": "morph a start shape to a requirement with a learned controller",
+    "fly": "fly a schedule of requirements, morphing from each segment's end to the next",
+    "export": "write a learned controller as JSON (with a plain-Python reference) or CSV tables",
+}
+
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
@@ -95,8 +111,28 @@ def user_error(exc: BaseException) -> str | None:
     return " ".join(text.split()) or type(exc).__name__
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the top-level parser with one subparser per available command module."""
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names: its first argument that is not an option, or None.
+
+    The top-level parser's only options (``--help``, ``--version``) take no value, so the
+    first other argument is the command (or a misspelling, which argparse then reports).
+    """
+    for arg in argv:
+        if arg != "--" and not arg.startswith("-"):
+            return arg
+    return None
+
+
+def build_parser(
+    argv: Sequence[str] | None = None, *, every: bool = False
+) -> argparse.ArgumentParser:
+    """Build the top-level parser, with the full parser of the command ``argv`` names.
+
+    Only that command's module is imported (``morphq learn ...`` does not import the other
+    nine, ``morphq --help`` none): every other command gets a placeholder subparser carrying
+    its :data:`SUMMARIES` line, which is all ``morphq --help`` shows of it. ``every=True``
+    imports and registers every command module (the parsers the tests inspect).
+    """
     parser = OneLineParser(
         prog="morphq",
         description=(
@@ -106,21 +142,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"morphq {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = chosen_command(sys.argv[1:] if argv is None else argv)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"morphq.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"morphq.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.register(sub)
+        if every or name == chosen:
+            try:
+                module = importlib.import_module(f"morphq.commands.{name}")
+            except ModuleNotFoundError as exc:
+                if exc.name == f"morphq.commands.{name}":
+                    continue  # command not built yet
+                raise
+            module.register(sub)
+        else:
+            sub.add_parser(name, help=SUMMARIES[name], add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit status."""
     try:
-        parser = build_parser()
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
     except KeyboardInterrupt:
         print("morphq: interrupted", file=sys.stderr)

@@ -1,7 +1,8 @@
 """What each command loads: the start-up work that benchmarks/bench_startup.py times.
 
 Not timed here (timings live in benchmarks/); these check the imports that set the times:
-``morphq --help`` loads no NumPy, one airfoil through ``morphq aero`` loads neither numba nor
+``morphq --help`` loads no NumPy and no command module, ``morphq CMD --help`` that command's
+module only, one airfoil through ``morphq aero`` loads neither numba nor
 SciPy, and ``morphq learn`` does not load ``scipy.stats``."""
 
 from __future__ import annotations
@@ -29,15 +30,60 @@ def modules_after(code: str) -> set[str]:
     return set(out.splitlines()[-1].split())
 
 
-def test_help_loads_no_numpy() -> None:
-    mods = modules_after(
-        "import contextlib, io\nfrom morphq.cli import build_parser\n"
+def help_modules(argv: list[str]) -> set[str]:
+    """The modules loaded after ``morphq.cli.main(argv)`` printed a help text (exit 0)."""
+    return modules_after(
+        "import contextlib, io\nfrom morphq.cli import main\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
-        "    try:\n        build_parser().parse_args(['--help'])\n"
-        "    except SystemExit:\n        pass"
+        "    try:\n"
+        f"        main({argv!r})\n"
+        "    except SystemExit as exc:\n"
+        "        assert exc.code == 0, exc.code"
     )
-    assert "morphq.commands.learn" in mods  # every command's parser was built
+
+
+def test_help_loads_no_numpy_and_no_command_module() -> None:
+    mods = help_modules(["--help"])
+    assert "morphq.cli" in mods
+    assert "numpy" not in mods
+    assert not {m for m in mods if m.startswith("morphq.commands")}
+    assert {m for m in mods if m.startswith("morphq")} == {
+        "morphq",
+        "morphq._version",
+        "morphq.cli",
+    }
+
+
+@pytest.mark.parametrize("command", ["learn", "study", "tune", "nodes", "plot", "report", "fly"])
+def test_a_commands_help_loads_that_command_only(command: str) -> None:
+    mods = help_modules([command, "--help"])
+    assert f"morphq.commands.{command}" in mods
+    others = {f"morphq.commands.{c}" for c in ("aero", "learn", "study", "control", "export")}
+    assert not (others - {f"morphq.commands.{command}"}) & mods
     assert "numpy" not in mods and "morphq.experiment.config" not in mods
+
+
+def test_the_help_summaries_are_the_commands_own() -> None:
+    import argparse
+
+    from morphq.cli import COMMANDS, SUMMARIES, build_parser
+
+    parser = build_parser(["--help"], every=True)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    assert set(SUMMARIES) == set(COMMANDS)
+    assert helps == {name: SUMMARIES[name] for name in helps}  # tune's needs its extra
+    assert set(helps) >= set(COMMANDS) - {"tune"}
+
+
+def test_only_the_chosen_command_is_registered() -> None:
+    from morphq.cli import build_parser, chosen_command
+
+    assert chosen_command(["--version"]) is None
+    assert chosen_command(["--", "learn", "--seed", "3"]) == "learn"
+    assert chosen_command(["-h", "nodes"]) == "nodes"
+    args = build_parser(["nodes", "--n", "10"]).parse_args(["nodes", "--n", "10"])
+    assert args.command == "nodes" and callable(args.func)
 
 
 @pytest.mark.xfail(
