@@ -374,3 +374,76 @@ def test_nearest_nodes_bad_input() -> None:
         nearest_nodes(pts, [[0.2, 0.2, 0.1]])
     with pytest.raises(ValueError, match="query must contain only finite"):
         nearest_nodes(pts, [np.nan, 0.2])
+
+
+# --------------------------------------------------------------------------- k nearest nodes
+
+
+def reference_k_nearest(
+    points: NDArray[np.float64], query: NDArray[np.float64], k: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Every pair, squared distances summed in axis order, sorted by (d2, index)."""
+    u = points[None, :, :] - query[:, None, :]
+    d2 = u[..., 0] * u[..., 0]
+    for m in range(1, u.shape[-1]):
+        d2 = d2 + u[..., m] * u[..., m]
+    ids = np.arange(points.shape[0])
+    order = np.array([np.lexsort((ids, row))[:k] for row in d2], dtype=np.int64)
+    return order, np.sqrt(np.take_along_axis(d2, order, axis=1))
+
+
+def k_nearest_both_ways(
+    points: NDArray[np.float64], query: NDArray[np.float64], k: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """k_nearest by the compiled brute force, by the tree and by the plain-Python twin: equal."""
+    idx, dist = neighbors.k_nearest(points, query, k)
+    saved = neighbors._BRUTE_FORCE_PAIRS
+    try:
+        neighbors._BRUTE_FORCE_PAIRS = 0
+        idx_tree, dist_tree = neighbors.k_nearest(points, query, k)
+    finally:
+        neighbors._BRUTE_FORCE_PAIRS = saved
+    np.testing.assert_array_equal(idx_tree, idx)
+    np.testing.assert_array_equal(dist_tree, dist)
+    from morphq.grid import neighbor_kernels
+
+    kk = idx.shape[1]
+    idx_py, d2_py = np.empty((query.shape[0], kk), np.int64), np.empty((query.shape[0], kk))
+    neighbor_kernels.k_nearest_python(points, query, idx_py, d2_py)
+    np.testing.assert_array_equal(idx_py, idx)
+    np.testing.assert_array_equal(np.sqrt(d2_py), dist)
+    return idx, dist
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3, 4])
+def test_k_nearest_distances_are_the_kd_trees_bit_for_bit(ndim: int) -> None:
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(ndim)
+    pts, query = rng.random((120, ndim)), rng.random((90, ndim)) * 1.2 - 0.1
+    for k in (1, 4, 7):
+        idx, dist = k_nearest_both_ways(pts, query, k)
+        ref_idx, ref_dist = reference_k_nearest(pts, query, k)
+        np.testing.assert_array_equal(idx, ref_idx)
+        np.testing.assert_array_equal(dist, ref_dist)
+        tree_dist, tree_idx = cKDTree(pts).query(query, k=k)
+        np.testing.assert_array_equal(dist, np.asarray(tree_dist).reshape(90, k))
+        np.testing.assert_array_equal(idx, np.asarray(tree_idx).reshape(90, k))  # no ties here
+
+
+def test_k_nearest_ties_go_to_the_smaller_index_at_the_cut_too() -> None:
+    # lattice nodes, queried at cell centres, nodes and edge midpoints: many exact ties
+    pts = lattice_nodes((5, 5), np.zeros(2), np.ones(2))[::-1].copy()
+    query = np.vstack([pts[1:] + 0.125, pts, pts[1:] + np.array([0.125, 0.0])])
+    for k in (1, 2, 3, 4, 5, 8, 25, 30):
+        idx, dist = k_nearest_both_ways(pts, query, k)
+        ref_idx, ref_dist = reference_k_nearest(pts, query, min(k, 25))
+        np.testing.assert_array_equal(idx, ref_idx)
+        np.testing.assert_array_equal(dist, ref_dist)
+
+
+def test_k_nearest_bad_input() -> None:
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        neighbors.k_nearest(np.zeros((3, 2)), np.zeros((1, 2)), 0)
+    with pytest.raises(ValueError, match="columns"):
+        neighbors.k_nearest(np.zeros((3, 2)), np.zeros((1, 3)), 1)

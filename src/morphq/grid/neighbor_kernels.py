@@ -5,6 +5,9 @@ The definition, the floating-point conventions and the two algorithms are descri
 (the ``engine="python"`` twin); :func:`_compiled` builds the numba versions from the same
 source, with the helpers they call compiled too, so the twin and the kernel cannot drift.
 
+:func:`_k_nearest_kernel` is the brute-force k-nearest search of
+:func:`morphq.grid.neighbors.k_nearest`.
+
 The pieces: :func:`_consider` is the one cone test and key comparison of a candidate (used by
 both algorithms); :func:`_scan_side` is one direction of the sorted scan, :func:`_cell_search`
 one direction of the cell search.
@@ -236,6 +239,45 @@ def _cell_kernel(
                 )
 
 
+def _k_nearest_kernel(
+    points: NDArray[np.float64],
+    query: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    d2: NDArray[np.float64],
+) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested directly
+    """Fill ``idx`` and ``d2`` (m, k) with each query point's k nearest nodes; returns None.
+
+    Every node is compared (brute force): the squared distance summed in axis order, kept in
+    a list sorted by (squared distance, node index) by insertion. Nodes come in index order
+    and a node only displaces one strictly farther, so ties go to the smaller index.
+    """
+    n, ndim = points.shape
+    k = idx.shape[1]
+    for r in range(query.shape[0]):
+        count = 0
+        worst = np.inf  # the k-th smallest so far (once k are kept)
+        for j in range(n):
+            d = 0.0
+            for a in range(ndim):
+                u = points[j, a] - query[r, a]
+                d += u * u
+            if count == k and not d < worst:
+                continue
+            if count < k:
+                pos = count
+                count += 1
+            else:
+                pos = k - 1
+            while pos > 0 and d2[r, pos - 1] > d:
+                d2[r, pos] = d2[r, pos - 1]
+                idx[r, pos] = idx[r, pos - 1]
+                pos -= 1
+            d2[r, pos] = d
+            idx[r, pos] = j
+            if count == k:
+                worst = d2[r, k - 1]
+
+
 # --------------------------------------------------------------------------- compiled builds
 
 #: The helpers the kernels call, compiled into the namespace of the compiled kernels.
@@ -276,5 +318,7 @@ def _compiled(fn: Any, name: str, **options: Any) -> Any:
 scan_axis_jit = _compiled(_scan_axis, "_scan_axis", parallel=True)
 cell_kernel_jit = _compiled(_cell_kernel, "_cell_kernel_parallel", parallel=True)
 cell_kernel_serial = _compiled(_cell_kernel, "_cell_kernel")
+k_nearest_jit = _compiled(_k_nearest_kernel, "_k_nearest_kernel")
 scan_axis = _scan_axis
 cell_kernel = _cell_kernel
+k_nearest_python = _k_nearest_kernel

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from morphq._validate import check_int
+from morphq.grid.neighbors import k_nearest
 from morphq.grid.regions import node_spacing, region_around
 
 __all__ = ["carry_over", "idw_interpolate", "next_region", "spacing_ratio"]
@@ -109,9 +109,7 @@ def idw_interpolate(
     """
 
     k = min(check_int("k", k, 1, None), old_points.shape[0])
-    dist, idx = cKDTree(old_points).query(new_points, k=k)
-    dist = np.asarray(dist, dtype=np.float64).reshape(new_points.shape[0], k)
-    idx = np.asarray(idx, dtype=np.int64).reshape(new_points.shape[0], k)
+    idx, dist = k_nearest(old_points, new_points, k)
     vals = old_values[idx]  # (m, k, A)
     known = old_mask[idx]  # (m, k, A)
     exact = dist == 0.0
