@@ -17,8 +17,8 @@ import pytest
 SRC = Path(__file__).resolve().parents[2] / "src"
 
 
-def modules_after(code: str) -> set[str]:
-    env = {**os.environ, "PYTHONPATH": str(SRC)}
+def modules_after(code: str, env: dict[str, str] | None = None) -> set[str]:
+    env = {**os.environ, **(env or {}), "PYTHONPATH": str(SRC)}
     out = subprocess.run(
         [sys.executable, "-c", code + "\nimport sys; print(' '.join(sorted(sys.modules)))"],
         env=env,
@@ -111,6 +111,24 @@ def test_learn_loads_no_scipy_stats(tmp_path: Path) -> None:
     )
     assert "morphq.learn.driver" in mods and "numba" in mods
     assert "scipy.stats" not in mods
+
+
+def test_learn_with_its_cell_shares_cached_loads_no_scipy_package(tmp_path: Path) -> None:
+    """numba's BLAS and LAPACK come without ``scipy.linalg`` (morphq._lapack), the nearest
+    nodes without ``scipy.spatial``; Qhull (``scipy.spatial``) runs once per level-1 node set."""
+    env = {"MORPHQ_CACHE_DIR": str(tmp_path / "cache")}
+    code = (
+        "import contextlib, io\nfrom morphq.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['learn', '--out', {str(tmp_path / 'r')!r}, '-q', '--force',"
+        " '--set', 'grid.nodes=[60, 80, 120]', '--set', 'learning.episodes=200']) == 0"
+    )
+    first = modules_after(code, env)
+    assert "scipy.spatial" in first  # the shares computed (Qhull), then cached
+    again = modules_after(code, env)
+    assert "morphq.learn.verify" in again and "scipy.linalg.cython_lapack" in again
+    assert not {"scipy.linalg", "scipy.spatial", "scipy.special", "scipy.sparse"} & again
+    assert "numpy.f2py" not in again and "matplotlib" not in again
 
 
 def test_the_run_directory_names_agree() -> None:

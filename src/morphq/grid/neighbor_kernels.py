@@ -22,6 +22,12 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from morphq._lapack import load_blas_lapack
+
+#: numba's first kernel load imports SciPy's Cython BLAS: load it without ``scipy.linalg``'s
+#: package (a third of a second at each start; :mod:`morphq._lapack`)
+load_blas_lapack()
+
 #: Slack of the rotated-coordinate exit test. The rounding error of the rotated coordinates
 #: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
 #: lets a scan run a little longer, never changes the result.

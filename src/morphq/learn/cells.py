@@ -6,6 +6,15 @@ level-1 node by the fraction of D whose nearest node it is. :func:`cell_shares` 
 fractions exactly (half-space intersection and convex hull with Qhull, any dimension >= 2;
 interval lengths in 1-D); :func:`cell_shares_sampled` is its brute-force reference.
 
+The Qhull shares of a node set are kept in the user cache directory (``$MORPHQ_CACHE_DIR``,
+else ``$XDG_CACHE_HOME/morphq`` or ``~/.cache/morphq``, the directory of
+:mod:`morphq.aero.xfoil`'s helper library), under ``cell_shares/``, keyed by the nodes, the box
+and the versions of morphq, NumPy and SciPy: a second run over the same level-1 nodes (every
+unscrambled-Halton run of a configuration, whatever its seed) reads the same numbers back
+instead of importing ``scipy.spatial`` (about 0.4 s of a command-line start) and running
+Qhull. A file is used only if its checksum matches; one that does not, or a directory that
+cannot be written, just means the shares are computed.
+
 References
 ----------
 Barber, Dobkin & Huhdanpaa, "The Quickhull algorithm for convex hulls", ACM TOMS 22(4):469-483,
@@ -13,6 +22,11 @@ Barber, Dobkin & Huhdanpaa, "The Quickhull algorithm for convex hulls", ACM TOMS
 """
 
 from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -92,7 +106,85 @@ def _cell_volumes(uk: NDArray[np.float64]) -> NDArray[np.float64]:
     return vols
 
 
-def cell_shares(nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
+#: Bumped when the computation of the shares changes (old cache files are then not read).
+_CACHE_FORMAT = 1
+
+
+def cache_dir() -> Path:
+    """The user cache directory of morphq (``$MORPHQ_CACHE_DIR``, ``$XDG_CACHE_HOME/morphq``,
+    ``~/.cache/morphq``), as :mod:`morphq.aero.xfoil` uses it."""
+    env = os.environ.get("MORPHQ_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "morphq"
+
+
+def _shares_key(uk: NDArray[np.float64]) -> str:
+    """Digest of the unit-cube nodes (bytes and shape) and of what the volumes depend on."""
+    import scipy
+
+    from morphq._version import __version__
+
+    h = hashlib.sha256(
+        f"cell_shares {_CACHE_FORMAT} morphq {__version__} numpy {np.__version__} "
+        f"scipy {scipy.__version__} {uk.shape}".encode()
+    )
+    h.update(np.ascontiguousarray(uk, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def _checksum(key: str, vols: NDArray[np.float64]) -> str:
+    return hashlib.sha256(key.encode() + np.ascontiguousarray(vols).tobytes()).hexdigest()
+
+
+def _read_volumes(path: Path, key: str, m: int) -> NDArray[np.float64] | None:
+    """The cached volumes (m,) if the file is there, well formed and its checksum matches."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            vols = np.asarray(data["volumes"])
+            check = str(data["checksum"][()])
+    except Exception:  # not there, not a zip, truncated, other members: not used
+        return None
+    if vols.dtype != np.float64 or vols.shape != (m,) or check != _checksum(key, vols):
+        return None
+    if not (np.all(np.isfinite(vols)) and np.all(vols >= 0.0)):
+        return None
+    return vols
+
+
+def _write_volumes(path: Path, key: str, vols: NDArray[np.float64]) -> None:
+    """Write atomically (a temporary file renamed); a directory that cannot be written: skip."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as out:
+                np.savez(out, volumes=vols, checksum=np.array(_checksum(key, vols)))
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass
+
+
+def _cached_cell_volumes(uk: NDArray[np.float64], cache: bool) -> NDArray[np.float64]:
+    """:func:`_cell_volumes`, read from and written to the cache directory when ``cache``."""
+    if not cache:
+        return _cell_volumes(uk)
+    key = _shares_key(uk)
+    path = cache_dir() / "cell_shares" / f"{key}.npz"
+    vols = _read_volumes(path, key, uk.shape[0])
+    if vols is None:
+        vols = _cell_volumes(uk)
+        _write_volumes(path, key, vols)
+    return vols
+
+
+def cell_shares(
+    nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike, *, cache: bool = True
+) -> NDArray[np.float64]:
     """Fraction of the box D whose nearest node (normalised metric) is each node.
 
     Parameters
@@ -102,6 +194,9 @@ def cell_shares(nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray
     lower, upper : array_like, shape (N,)
         The box D; distances are Euclidean in coordinates scaled to the unit cube, the metric
         of :func:`morphq.grid.neighbors.nearest_nodes`.
+    cache : bool
+        Read and keep the Qhull volumes in the user cache directory (module docstring); the
+        numbers are the same either way, bit for bit.
 
     Returns
     -------
@@ -149,7 +244,7 @@ def cell_shares(nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray
         mids = np.clip(mids, 0.0, 1.0)
         shares[keep[order]] = np.diff(mids)
         return shares
-    shares[keep] = _cell_volumes(uk)
+    shares[keep] = _cached_cell_volumes(uk, cache)
     return shares
 
 

@@ -10,7 +10,12 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._lapack import load_blas_lapack
 from morphq.learn.qlearning_python import draw_index
+
+#: numba's first kernel load imports SciPy's Cython BLAS: load it without ``scipy.linalg``'s
+#: package (a third of a second at each start; :mod:`morphq._lapack`)
+load_blas_lapack()
 
 #: The uniform index in [0, k) (:mod:`morphq.learn.qlearning`), compiled from its one definition.
 _draw = numba.njit(cache=True, nogil=True)(draw_index)
