@@ -3,14 +3,21 @@
     python benchmarks/bench_startup.py [--repeats 7]
 
 Every command runs as a new process (``python -m morphq ...``, the interpreter this script runs
-under, the numba cache warm: one untimed run first). For each it prints the median wall time and
-the median CPU time (user + system of the child: less sensitive to a loaded machine than wall
-time). ``morphq learn`` (the paper's configuration, seed 0, ``--quiet``, a fresh run directory)
+under; numba's cache and morphq's cache of cell shares (docs/startup.md) warm: one untimed run
+first). For each it prints the median wall time and the median CPU time (user + system of the
+child: less sensitive to a loaded machine than wall time). ``morphq learn`` (the paper's configuration, seed 0, ``--quiet``, a fresh run directory)
 is also run in this process, through ``morphq.cli.main`` after one warm-up call, so the two sides
 of the start-up cost, new process minus in-process, are measured in the same run.
 
 Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s; ``morphq --help``
 < 0.2 s; ``morphq learn`` as a new process within 0.5 s of its in-process time.
+
+The second table is the floor under any command that runs a compiled kernel, step by step, each
+row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
+loaded from numba's cache (numba then builds its typing and lowering registries, once per
+process, whichever kernel comes first), and all of the modules ``morphq learn`` imports. The
+start-up cost of ``morphq learn`` above the last row is its per-kernel cache loads and other
+first-call work. ``--no-floor`` skips it. Results and their reading: docs/startup.md.
 """
 
 from __future__ import annotations
@@ -34,21 +41,53 @@ COMMANDS: dict[str, list[str]] = {
 }
 
 
-def run_child(args: list[str]) -> tuple[float, float]:
-    """Wall and CPU seconds of ``python -m morphq args`` as a new process."""
+#: The floor, cumulatively: (what the row adds, the code of a new process).
+FLOOR: tuple[tuple[str, str], ...] = (
+    ("the interpreter (`python -c pass`)", "pass"),
+    ("+ `import numpy`", "import numpy"),
+    ("+ `import numba`", "import numpy, numba"),
+    (
+        "+ one cached kernel's first call (numba's registries)",
+        "import numpy as np\nfrom morphq.learn.qlearning import greedy_policy\n"
+        "greedy_policy(np.zeros((2, 2)), np.zeros((2, 2), dtype=bool))",
+    ),
+    (
+        "+ every module `morphq learn` imports",
+        "import numpy as np\nfrom morphq.learn.qlearning import greedy_policy\n"
+        "greedy_policy(np.zeros((2, 2)), np.zeros((2, 2), dtype=bool))\n"
+        "import morphq.cli, morphq.commands.learn, morphq.airfoil.problem\n"
+        "import morphq.experiment.rundir, morphq.experiment.runwriter, morphq.experiment.progress",
+    ),
+)
+
+
+def run_child(args: list[str], *, module: bool = True) -> tuple[float, float]:
+    """Wall and CPU seconds of ``python -m morphq args`` (``python args``) as a new process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "morphq", *args], check=True, stdout=subprocess.DEVNULL)
+    head = [sys.executable, "-m", "morphq"] if module else [sys.executable]
+    subprocess.run([*head, *args], check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
 
 
-def median_child(args: list[str], repeats: int) -> tuple[float, float]:
-    run_child(args)  # warm the numba cache and the OS file cache
-    runs = [run_child(args) for _ in range(repeats)]
+def median_child(args: list[str], repeats: int, *, module: bool = True) -> tuple[float, float]:
+    run_child(args, module=module)  # warm the numba cache and the OS file cache
+    runs = [run_child(args, module=module) for _ in range(repeats)]
     return statistics.median(w for w, _ in runs), statistics.median(c for _, c in runs)
+
+
+def print_floor(repeats: int) -> None:
+    """The floor table: each step as a new process, medians, and what each row adds."""
+    print("\n| the floor, cumulatively (new processes) | wall | CPU | CPU added |")
+    print("| --- | --- | --- | --- |")
+    last = 0.0
+    for label, code in FLOOR:
+        wall, cpu = median_child(["-c", code], repeats, module=False)
+        print(f"| {label} | {wall:.3f} s | {cpu:.3f} s | {cpu - last:+.3f} s |")
+        last = cpu
 
 
 def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
@@ -71,6 +110,7 @@ def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
     args = ap.parse_args()
     import morphq
 
@@ -96,6 +136,9 @@ def main() -> int:
         f"\nlearn: new process - in-process = {wall - in_wall:+.3f} s wall, "
         f"{cpu - in_cpu:+.3f} s CPU (target <= 0.5 s)"
     )
+    if not args.no_floor:
+        print_floor(args.repeats)
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
 
