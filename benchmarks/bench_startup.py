@@ -17,7 +17,10 @@ row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, 
 loaded from numba's cache (numba then builds its typing and lowering registries, once per
 process, whichever kernel comes first), and all of the modules ``morphq learn`` imports. The
 start-up cost of ``morphq learn`` above the last row is its per-kernel cache loads and other
-first-call work. ``--no-floor`` skips it. Results and their reading: docs/startup.md.
+first-call work. ``--no-floor`` skips it. ``--against SRC`` adds a third table: learn's two sides
+for this tree and another tree's ``src`` folder (say ``git archive main src | tar -x -C /tmp/main``,
+then ``--against /tmp/main/src``), alternating so that both see the same load. Results and their
+reading: docs/startup.md.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import os
 import platform
 import resource
@@ -61,12 +65,29 @@ FLOOR: tuple[tuple[str, str], ...] = (
 )
 
 
-def run_child(args: list[str], *, module: bool = True) -> tuple[float, float]:
-    """Wall and CPU seconds of ``python -m morphq args`` (``python args``) as a new process."""
+#: A child that runs ``morphq learn ARGS`` twice through ``morphq.cli.main`` and prints the wall
+#: and CPU seconds of the second run (the in-process side, for ``--against``).
+_IN_PROCESS = """
+import contextlib, io, json, sys, time
+from morphq.cli import main
+for _ in range(2):
+    c0, t0 = time.process_time(), time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        main(sys.argv[1:])
+print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))
+"""
+
+
+def run_child(
+    args: list[str], *, module: bool = True, src: Path | None = None
+) -> tuple[float, float]:
+    """Wall and CPU seconds of ``python -m morphq args`` (``python args``) as a new process,
+    with ``src`` (a tree's ``src`` folder) as its PYTHONPATH if given."""
+    env = None if src is None else {**os.environ, "PYTHONPATH": str(src)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     head = [sys.executable, "-m", "morphq"] if module else [sys.executable]
-    subprocess.run([*head, *args], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([*head, *args], check=True, stdout=subprocess.DEVNULL, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -90,6 +111,38 @@ def print_floor(repeats: int) -> None:
         last = cpu
 
 
+def compare_learn(other: Path, repeats: int) -> None:
+    """``morphq learn``'s two sides for this tree and ``other``, alternating round by round
+    (so both see the same load), each side a child process; medians."""
+    import morphq
+
+    trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(other): other}
+    results: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats + 1):  # round 0 warms both trees' caches
+            for i, (label, src) in enumerate(trees.items()):
+                out = str(Path(tmp) / f"run-{i}-{r}")
+                cmd = ["learn", "--seed", "0", "--out", out, "--force", "--quiet"]
+                wall, cpu = run_child(cmd, src=src)
+                env = {**os.environ, "PYTHONPATH": str(src)}
+                proc = subprocess.run(
+                    [sys.executable, "-c", _IN_PROCESS, *cmd[:4], out + "-in", *cmd[5:]],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                    env=env,
+                )
+                in_wall, in_cpu = json.loads(proc.stdout.strip().splitlines()[-1])
+                if r:
+                    results[label].append((wall, cpu, in_wall, in_cpu))
+    print("\n| `morphq learn --seed 0 -q`, alternating | new process: wall | CPU |", end="")
+    print(" in-process: wall | CPU | new - in, CPU |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for label, rows in results.items():
+        w, c, iw, ic = (statistics.median(x[k] for x in rows) for k in range(4))
+        print(f"| {label} | {w:.3f} s | {c:.3f} s | {iw:.3f} s | {ic:.3f} s | {c - ic:+.3f} s |")
+
+
 def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
     from morphq.cli import main
 
@@ -111,6 +164,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
+    ap.add_argument(
+        "--against",
+        type=Path,
+        metavar="SRC",
+        help="also run learn's two sides for another tree's src folder (e.g. an export of main), "
+        "alternating with this tree's",
+    )
     args = ap.parse_args()
     import morphq
 
@@ -138,6 +198,8 @@ def main() -> int:
     )
     if not args.no_floor:
         print_floor(args.repeats)
+    if args.against is not None:
+        compare_learn(args.against.resolve(), args.repeats)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
