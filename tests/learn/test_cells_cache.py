@@ -88,3 +88,36 @@ def test_the_cache_directory_follows_the_environment(monkeypatch: pytest.MonkeyP
     assert cells.cache_dir() == Path("/xdg/morphq")
     monkeypatch.delenv("XDG_CACHE_HOME")
     assert cells.cache_dir() == Path.home() / ".cache" / "morphq"
+
+
+def test_the_cache_keeps_the_most_recently_used_files_only(
+    cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import os
+
+    monkeypatch.setattr(cells, "CACHE_FILES", 3)
+    lo, hi = np.zeros(2), np.ones(2)
+    sets = [sample_nodes("scrambled_halton", 12, lo, hi, seed=s) for s in range(6)]
+    for pts in sets[:3]:
+        cell_shares(pts, lo, hi)
+        for path in cache.glob("*.npz"):  # make the order of use unambiguous
+            os.utime(path, ns=(path.stat().st_mtime_ns - 10**9,) * 2)
+    cell_shares(sets[0], lo, hi)  # read: the most recently used now
+    for pts in sets[3:5]:
+        cell_shares(pts, lo, hi)
+    kept = {p.name for p in cache.glob("*.npz")}
+    assert len(kept) == 3
+    key = cells._shares_key
+    names = [f"{key(cells._unit(pts, lo, hi))}.npz" for pts in sets]
+    assert names[0] in kept and names[3] in kept and names[4] in kept
+    assert not list(cache.glob(".tmp-*"))
+
+
+def test_morphq_no_cache_turns_it_off(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pts, lo, hi = nodes()
+    monkeypatch.setenv("MORPHQ_NO_CACHE", "1")
+    first = cell_shares(pts, lo, hi)
+    assert not cache.exists()
+    monkeypatch.setenv("MORPHQ_NO_CACHE", "0")
+    assert cell_shares(pts, lo, hi).tobytes() == first.tobytes()
+    assert len(list(cache.glob("*.npz"))) == 1

@@ -13,7 +13,10 @@ and the versions of morphq, NumPy and SciPy: a second run over the same level-1 
 unscrambled-Halton run of a configuration, whatever its seed) reads the same numbers back
 instead of importing ``scipy.spatial`` (about 0.4 s of a command-line start) and running
 Qhull. A file is used only if its checksum matches; one that does not, or a directory that
-cannot be written, just means the shares are computed.
+cannot be written, just means the shares are computed. The directory is bounded: writing a file
+removes all but the :data:`CACHE_FILES` most recently used ones (a study over thousands of
+scrambled-Halton seeds leaves no more). ``MORPHQ_NO_CACHE=1`` turns the cache off (nothing read
+or written); deleting the directory is always safe.
 
 References
 ----------
@@ -23,6 +26,7 @@ Barber, Dobkin & Huhdanpaa, "The Quickhull algorithm for convex hulls", ACM TOMS
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import tempfile
@@ -109,6 +113,16 @@ def _cell_volumes(uk: NDArray[np.float64]) -> NDArray[np.float64]:
 #: Bumped when the computation of the shares changes (old cache files are then not read).
 _CACHE_FORMAT = 1
 
+#: At most this many cache files are kept (the most recently used; a read refreshes a file's
+#: modification time). The paper's level-1 shares take 2 kB, so the directory stays under 1 MB.
+CACHE_FILES = 256
+
+
+def cache_enabled() -> bool:
+    """False when the environment variable ``MORPHQ_NO_CACHE`` is set (to anything but ``0``
+    or the empty string)."""
+    return os.environ.get("MORPHQ_NO_CACHE", "") in ("", "0")
+
 
 def cache_dir() -> Path:
     """The user cache directory of morphq (``$MORPHQ_CACHE_DIR``, ``$XDG_CACHE_HOME/morphq``,
@@ -165,13 +179,27 @@ def _write_volumes(path: Path, key: str, vols: NDArray[np.float64]) -> None:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        _prune(path.parent, CACHE_FILES)
     except OSError:
         pass
 
 
+def _prune(folder: Path, keep: int) -> None:
+    """Remove all but the ``keep`` most recently used ``*.npz`` files of ``folder``."""
+    entries = []
+    for entry in folder.glob("*.npz"):
+        try:
+            entries.append((entry.stat().st_mtime_ns, entry.name, entry))
+        except OSError:  # removed meanwhile by another process
+            continue
+    entries.sort(reverse=True)
+    for _, _, old in entries[keep:]:
+        old.unlink(missing_ok=True)
+
+
 def _cached_cell_volumes(uk: NDArray[np.float64], cache: bool) -> NDArray[np.float64]:
     """:func:`_cell_volumes`, read from and written to the cache directory when ``cache``."""
-    if not cache:
+    if not (cache and cache_enabled()):
         return _cell_volumes(uk)
     key = _shares_key(uk)
     path = cache_dir() / "cell_shares" / f"{key}.npz"
@@ -179,6 +207,9 @@ def _cached_cell_volumes(uk: NDArray[np.float64], cache: bool) -> NDArray[np.flo
     if vols is None:
         vols = _cell_volumes(uk)
         _write_volumes(path, key, vols)
+    else:
+        with contextlib.suppress(OSError):  # used: the newest for the pruning
+            os.utime(path)
     return vols
 
 
@@ -195,8 +226,8 @@ def cell_shares(
         The box D; distances are Euclidean in coordinates scaled to the unit cube, the metric
         of :func:`morphq.grid.neighbors.nearest_nodes`.
     cache : bool
-        Read and keep the Qhull volumes in the user cache directory (module docstring); the
-        numbers are the same either way, bit for bit.
+        Read and keep the Qhull volumes in the user cache directory (module docstring; also
+        off when ``MORPHQ_NO_CACHE`` is set); the numbers are the same either way, bit for bit.
 
     Returns
     -------
