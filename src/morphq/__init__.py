@@ -26,7 +26,7 @@ _EXPORTS: dict[str, str] = {
     # grids and neighbours (morphq.grid)
     "sample_nodes": "morphq.grid.points",
     "directional_neighbors": "morphq.grid.neighbors",
-    "nearest_nodes": "morphq.grid.neighbors",
+    "nearest_nodes": "morphq.grid.nearest",
     # the generic learner (morphq.learn)
     "learn": "morphq.learn.driver",
     "LearnerConfig": "morphq.learn.config",
@@ -83,7 +83,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.experiment.rundir import write_run
     from morphq.experiment.runload import load_run
     from morphq.experiment.tuning import tune_nodes
-    from morphq.grid.neighbors import directional_neighbors, nearest_nodes
+    from morphq.grid.nearest import nearest_nodes
+    from morphq.grid.neighbors import directional_neighbors
     from morphq.grid.points import sample_nodes
     from morphq.integrations.gym import MorphingAirfoilEnv
     from morphq.learn.config import LearnerConfig

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from morphq.grid import neighbors
+from morphq.grid import nearest, neighbors
 from morphq.grid.neighbors import (
     boundary_counts,
     directional_neighbors,
@@ -396,13 +396,13 @@ def k_nearest_both_ways(
     points: NDArray[np.float64], query: NDArray[np.float64], k: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """k_nearest by the compiled brute force, by the tree and by the plain-Python twin: equal."""
-    idx, dist = neighbors.k_nearest(points, query, k)
-    saved = neighbors._BRUTE_FORCE_PAIRS
+    idx, dist = nearest.k_nearest(points, query, k)
+    saved = nearest._BRUTE_FORCE_PAIRS
     try:
-        neighbors._BRUTE_FORCE_PAIRS = 0
-        idx_tree, dist_tree = neighbors.k_nearest(points, query, k)
+        nearest._BRUTE_FORCE_PAIRS = 0
+        idx_tree, dist_tree = nearest.k_nearest(points, query, k)
     finally:
-        neighbors._BRUTE_FORCE_PAIRS = saved
+        nearest._BRUTE_FORCE_PAIRS = saved
     np.testing.assert_array_equal(idx_tree, idx)
     np.testing.assert_array_equal(dist_tree, dist)
     from morphq.grid import neighbor_kernels
@@ -444,6 +444,6 @@ def test_k_nearest_ties_go_to_the_smaller_index_at_the_cut_too() -> None:
 
 def test_k_nearest_bad_input() -> None:
     with pytest.raises(ValueError, match="k must be >= 1"):
-        neighbors.k_nearest(np.zeros((3, 2)), np.zeros((1, 2)), 0)
+        nearest.k_nearest(np.zeros((3, 2)), np.zeros((1, 2)), 0)
     with pytest.raises(ValueError, match="columns"):
-        neighbors.k_nearest(np.zeros((3, 2)), np.zeros((1, 3)), 1)
+        nearest.k_nearest(np.zeros((3, 2)), np.zeros((1, 3)), 1)

@@ -6,7 +6,7 @@ The definition, the floating-point conventions and the two algorithms are descri
 source, with the helpers they call compiled too, so the twin and the kernel cannot drift.
 
 :func:`_k_nearest_kernel` is the brute-force k-nearest search of
-:func:`morphq.grid.neighbors.k_nearest`.
+:func:`morphq.grid.nearest.k_nearest`.
 
 The pieces: :func:`_consider` is the one cone test and key comparison of a candidate (used by
 both algorithms); :func:`_scan_side` is one direction of the sorted scan, :func:`_cell_search`

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._validate import check_int
-from morphq.grid.neighbors import k_nearest
+from morphq.grid.nearest import k_nearest
 from morphq.grid.regions import node_spacing, region_around
 
 __all__ = ["carry_over", "idw_interpolate", "next_region", "spacing_ratio"]
