@@ -3,14 +3,24 @@
     python benchmarks/bench_startup.py [--repeats 7]
 
 Every command runs as a new process (``python -m morphq ...``, the interpreter this script runs
-under, the numba cache warm: one untimed run first). For each it prints the median wall time and
-the median CPU time (user + system of the child: less sensitive to a loaded machine than wall
-time). ``morphq learn`` (the paper's configuration, seed 0, ``--quiet``, a fresh run directory)
+under; numba's cache and morphq's cache of cell shares (docs/startup.md) warm: one untimed run
+first). For each it prints the median wall time and the median CPU time (user + system of the
+child: less sensitive to a loaded machine than wall time). ``morphq learn`` (the paper's configuration, seed 0, ``--quiet``, a fresh run directory)
 is also run in this process, through ``morphq.cli.main`` after one warm-up call, so the two sides
 of the start-up cost, new process minus in-process, are measured in the same run.
 
 Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s; ``morphq --help``
 < 0.2 s; ``morphq learn`` as a new process within 0.5 s of its in-process time.
+
+The second table is the floor under any command that runs a compiled kernel, step by step, each
+row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
+loaded from numba's cache (numba then builds its typing and lowering registries, once per
+process, whichever kernel comes first), and all of the modules ``morphq learn`` imports. The
+start-up cost of ``morphq learn`` above the last row is its per-kernel cache loads and other
+first-call work. ``--no-floor`` skips it. ``--against SRC`` adds a third table: learn's two sides
+for this tree and another tree's ``src`` folder (say ``git archive main src | tar -x -C /tmp/main``,
+then ``--against /tmp/main/src``), alternating so that both see the same load. Results and their
+reading: docs/startup.md.
 """
 
 from __future__ import annotations
@@ -18,6 +28,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import os
 import platform
 import resource
@@ -34,21 +45,102 @@ COMMANDS: dict[str, list[str]] = {
 }
 
 
-def run_child(args: list[str]) -> tuple[float, float]:
-    """Wall and CPU seconds of ``python -m morphq args`` as a new process."""
+#: The floor, cumulatively: (what the row adds, the code of a new process).
+FLOOR: tuple[tuple[str, str], ...] = (
+    ("the interpreter (`python -c pass`)", "pass"),
+    ("+ `import numpy`", "import numpy"),
+    ("+ `import numba`", "import numpy, numba"),
+    (
+        "+ one cached kernel's first call (numba's registries)",
+        "import numpy as np\nfrom morphq.learn.qlearning import greedy_policy\n"
+        "greedy_policy(np.zeros((2, 2)), np.zeros((2, 2), dtype=bool))",
+    ),
+    (
+        "+ every module `morphq learn` imports",
+        "import numpy as np\nfrom morphq.learn.qlearning import greedy_policy\n"
+        "greedy_policy(np.zeros((2, 2)), np.zeros((2, 2), dtype=bool))\n"
+        "import morphq.cli, morphq.commands.learn, morphq.airfoil.problem\n"
+        "import morphq.experiment.rundir, morphq.experiment.runwriter, morphq.experiment.progress",
+    ),
+)
+
+
+#: A child that runs ``morphq learn ARGS`` twice through ``morphq.cli.main`` and prints the wall
+#: and CPU seconds of the second run (the in-process side, for ``--against``).
+_IN_PROCESS = """
+import contextlib, io, json, sys, time
+from morphq.cli import main
+for _ in range(2):
+    c0, t0 = time.process_time(), time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        main(sys.argv[1:])
+print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))
+"""
+
+
+def run_child(
+    args: list[str], *, module: bool = True, src: Path | None = None
+) -> tuple[float, float]:
+    """Wall and CPU seconds of ``python -m morphq args`` (``python args``) as a new process,
+    with ``src`` (a tree's ``src`` folder) as its PYTHONPATH if given."""
+    env = None if src is None else {**os.environ, "PYTHONPATH": str(src)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "morphq", *args], check=True, stdout=subprocess.DEVNULL)
+    head = [sys.executable, "-m", "morphq"] if module else [sys.executable]
+    subprocess.run([*head, *args], check=True, stdout=subprocess.DEVNULL, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
 
 
-def median_child(args: list[str], repeats: int) -> tuple[float, float]:
-    run_child(args)  # warm the numba cache and the OS file cache
-    runs = [run_child(args) for _ in range(repeats)]
+def median_child(args: list[str], repeats: int, *, module: bool = True) -> tuple[float, float]:
+    run_child(args, module=module)  # warm the numba cache and the OS file cache
+    runs = [run_child(args, module=module) for _ in range(repeats)]
     return statistics.median(w for w, _ in runs), statistics.median(c for _, c in runs)
+
+
+def print_floor(repeats: int) -> None:
+    """The floor table: each step as a new process, medians, and what each row adds."""
+    print("\n| the floor, cumulatively (new processes) | wall | CPU | CPU added |")
+    print("| --- | --- | --- | --- |")
+    last = 0.0
+    for label, code in FLOOR:
+        wall, cpu = median_child(["-c", code], repeats, module=False)
+        print(f"| {label} | {wall:.3f} s | {cpu:.3f} s | {cpu - last:+.3f} s |")
+        last = cpu
+
+
+def compare_learn(other: Path, repeats: int) -> None:
+    """``morphq learn``'s two sides for this tree and ``other``, alternating round by round
+    (so both see the same load), each side a child process; medians."""
+    import morphq
+
+    trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(other): other}
+    results: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats + 1):  # round 0 warms both trees' caches
+            for i, (label, src) in enumerate(trees.items()):
+                out = str(Path(tmp) / f"run-{i}-{r}")
+                cmd = ["learn", "--seed", "0", "--out", out, "--force", "--quiet"]
+                wall, cpu = run_child(cmd, src=src)
+                env = {**os.environ, "PYTHONPATH": str(src)}
+                proc = subprocess.run(
+                    [sys.executable, "-c", _IN_PROCESS, *cmd[:4], out + "-in", *cmd[5:]],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                    env=env,
+                )
+                in_wall, in_cpu = json.loads(proc.stdout.strip().splitlines()[-1])
+                if r:
+                    results[label].append((wall, cpu, in_wall, in_cpu))
+    print("\n| `morphq learn --seed 0 -q`, alternating | new process: wall | CPU |", end="")
+    print(" in-process: wall | CPU | new - in, CPU |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for label, rows in results.items():
+        w, c, iw, ic = (statistics.median(x[k] for x in rows) for k in range(4))
+        print(f"| {label} | {w:.3f} s | {c:.3f} s | {iw:.3f} s | {ic:.3f} s | {c - ic:+.3f} s |")
 
 
 def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
@@ -71,6 +163,14 @@ def in_process_learn(out: Path, repeats: int) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
+    ap.add_argument(
+        "--against",
+        type=Path,
+        metavar="SRC",
+        help="also run learn's two sides for another tree's src folder (e.g. an export of main), "
+        "alternating with this tree's",
+    )
     args = ap.parse_args()
     import morphq
 
@@ -96,6 +196,11 @@ def main() -> int:
         f"\nlearn: new process - in-process = {wall - in_wall:+.3f} s wall, "
         f"{cpu - in_cpu:+.3f} s CPU (target <= 0.5 s)"
     )
+    if not args.no_floor:
+        print_floor(args.repeats)
+    if args.against is not None:
+        compare_learn(args.against.resolve(), args.repeats)
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
 

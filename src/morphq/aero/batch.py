@@ -14,8 +14,13 @@ from typing import Any, Literal
 
 import numba
 import numpy as np
-import scipy.linalg.cython_lapack  # noqa: F401 - numba's LAPACK; loaded before its threads are set
 from numpy.typing import NDArray
+
+from morphq._lapack import load_blas_lapack
+
+# numba's LAPACK (SciPy's cython_lapack) without the scipy.linalg package, loaded before
+# OpenBLAS's threads are looked up (morphq.aero.blas_threads)
+load_blas_lapack()
 
 Kernel = Literal["numba", "numpy"]
 

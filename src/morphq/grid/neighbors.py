@@ -1,4 +1,5 @@
-"""Directional neighbours (the learner's actions) and the nearest-node lookup.
+"""Directional neighbours (the learner's actions); the nearest-node lookup
+(:mod:`morphq.grid.nearest`, also importable from here).
 
 Definition (METHOD.md section 4; Lampton, Valasek & Kumar 2011, Eqs. (2)-(3))
 ------------------------------------------------------------------------------
@@ -75,14 +76,15 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq._validate import check_finite_array
 from morphq.grid import neighbor_kernels as _kernels
 from morphq.grid.box import _check_points, check_box
+from morphq.grid.nearest import k_nearest, nearest_nodes  # here too, where they were first
 
 __all__ = [
     "boundary_counts",
     "directional_neighbors",
     "find_duplicates",
+    "k_nearest",
     "nearest_nodes",
 ]
 
@@ -264,89 +266,3 @@ def boundary_counts(table: ArrayLike) -> NDArray[np.int64]:
         raise ValueError(f"table must be an (n, 2N) array, got shape {t.shape}")
     counts: NDArray[np.int64] = np.count_nonzero(t < 0, axis=0).astype(np.int64)
     return counts
-
-
-def nearest_nodes(
-    points: ArrayLike,
-    query: ArrayLike,
-    lower: ArrayLike | None = None,
-    upper: ArrayLike | None = None,
-) -> NDArray[np.int64]:
-    """Index of the node nearest to each query point.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, N)
-        The nodes, n >= 1.
-    query : array_like, shape (m, N), or (N,) for one point
-        Points anywhere in R^N (inside the domain or not). For N = 1 a 1-D query holds m
-        points.
-    lower, upper : array_like, shape (N,), optional
-        The domain whose extents normalise the coordinates. Give them (both) to measure
-        distance as :func:`directional_neighbors` does; without them the distance is measured
-        in the raw coordinates.
-
-    Returns
-    -------
-    ndarray of int64, shape (m,), or shape () for a single (N,) query (N > 1)
-
-    Notes
-    -----
-    Metric: Euclidean, on ``(x - lower) / (upper - lower)`` when the domain is given. Ties (two
-    nodes exactly equally far, as the centre of a lattice cell is from its corners) go to the
-    smaller node index; the candidate set comes from ``scipy.spatial.cKDTree`` and the final
-    comparison is exact, on squared distances summed over the axes in order.
-    """
-    if (lower is None) != (upper is None):
-        raise ValueError("nearest_nodes needs both lower and upper, or neither")
-    if lower is not None and upper is not None:
-        lo, hi = check_box(lower, upper)
-        x = _check_points("points", points, lo.size)
-    else:
-        x = _check_points("points", points)
-    n, ndim = x.shape
-    if n < 1:
-        raise ValueError("points must hold at least 1 node, got none")
-    q = check_finite_array("query", query)
-    single = q.ndim == 1 and ndim > 1
-    qq = _check_points("query", q[None, :] if single else q, ndim)
-    if lower is not None and upper is not None:
-        x = (x - lo) / (hi - lo)
-        qq = (qq - lo) / (hi - lo)
-    from scipy.spatial import cKDTree
-
-    m = qq.shape[0]
-    rows = np.arange(m)
-    kk = min(n, 4)
-    tree = cKDTree(x)
-    dist, idx = tree.query(qq, k=kk)
-    dist = np.asarray(dist, dtype=np.float64).reshape(m, kk)
-    idx = np.asarray(idx, dtype=np.int64).reshape(m, kk)
-    d2 = _sqdist(x[idx], qq[:, None, :])
-    best = _lexmin(d2, idx)
-    result = idx[rows, best]
-    bestd = np.sqrt(d2[rows, best])
-    if kk < n:
-        # a node beyond the kk returned could tie with (or, by rounding, beat) the best one
-        tol = bestd * (1 + 1e-9) + 1e-300
-        for r in np.flatnonzero(dist[:, -1] <= tol):
-            cand = np.asarray(tree.query_ball_point(qq[r], tol[r]), dtype=np.int64)
-            cd2 = _sqdist(x[cand], qq[r][None, :])
-            result[r] = cand[_lexmin(cd2[None, :], cand[None, :])[0]]
-    return result[0] if single else result
-
-
-def _sqdist(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Squared distance summed over the last axis in axis order (a - b broadcast)."""
-    u = a - b
-    d = u[..., 0] * u[..., 0]
-    for m in range(1, u.shape[-1]):
-        d = d + u[..., m] * u[..., m]
-    return d
-
-
-def _lexmin(d2: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Per row, the column with the smallest d2, ties to the smallest idx."""
-    order = np.lexsort((idx, d2), axis=-1)
-    out: NDArray[np.int64] = order[..., 0].astype(np.int64)
-    return out
