@@ -41,6 +41,27 @@ def check_finite(name: str, value: Any) -> float:
     return x
 
 
+def parse_finite(option: str, key: str, raw: str) -> float:
+    """The text ``raw`` of item ``key`` of a NAME=VALUE option as a finite float.
+
+    Examples
+    --------
+    >>> parse_finite("--goal", "cl", " 0.45")
+    0.45
+    >>> parse_finite("--goal", "cl", "inf")
+    Traceback (most recent call last):
+    ...
+    ValueError: --goal: cl must be a finite number, got 'inf'
+    """
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"{option}: {key} must be a number, got {raw.strip()!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{option}: {key} must be a finite number, got {raw.strip()!r}")
+    return value
+
+
 def check_range(
     name: str,
     value: Any,

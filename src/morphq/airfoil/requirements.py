@@ -21,12 +21,13 @@ values are the coefficient itself, bit for bit.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from morphq._validate import parse_finite
 
 __all__ = [
     "COEFFICIENTS",
@@ -122,11 +123,6 @@ def parse_requirement(text: str, *, option: str = "--goal") -> dict[str, float]:
             )
         if key in out:
             raise ValueError(f"{option}: {key} given twice in {text!r}")
-        try:
-            value = float(raw)
-        except ValueError:
-            raise ValueError(f"{option}: {key} must be a number, got {raw.strip()!r}") from None
-        if not math.isfinite(value):
-            raise ValueError(f"{option}: {key} must be a finite number, got {raw.strip()!r}")
+        value = parse_finite(option, key, raw)
         out[key] = value
     return out

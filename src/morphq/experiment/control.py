@@ -60,6 +60,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from morphq._validate import parse_finite
 from morphq.aero.config import PARAMETERS
 from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.requirements import requirement_distance
@@ -135,12 +136,7 @@ def parse_start(text: str, state: Sequence[str], *, option: str = "--start") -> 
             raise ValueError(
                 f"{option}: {name} is not a state axis of this run (state: {', '.join(state)})"
             )
-        try:
-            value = float(raw)
-        except ValueError:
-            raise ValueError(f"{option}: {key} must be a number, got {raw.strip()!r}") from None
-        if not math.isfinite(value):
-            raise ValueError(f"{option}: {key} must be a finite number, got {raw.strip()!r}")
+        value = parse_finite(option, key, raw)
         out[name] = value
     missing = [a for a in state if a not in out]
     if missing:
