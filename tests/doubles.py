@@ -6,6 +6,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import load_config, with_overrides
+
+#: Three small levels of the paper's configuration (fast), pauses every 20 episodes.
+SMALL = (
+    "grid.nodes=[60, 80, 120]",
+    "learning.episodes=300",
+    "learning.max_steps=60",
+    "stopping.pause_every=20",
+    "stopping.rollouts=200",
+    "learning.learning_rate=0.2",
+)
+
+
+def small_config(*sets: str, **keyed: object) -> ExperimentConfig:
+    """The paper's configuration with :data:`SMALL`, then ``sets`` (``"KEY=VALUE"``), then
+    ``keyed`` (``**{"KEY": VALUE}``) applied."""
+    return with_overrides(load_config(), [*SMALL, *sets, *(f"{k}={v}" for k, v in keyed.items())])
+
 
 @dataclass
 class Coefs:

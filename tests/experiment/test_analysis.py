@@ -10,19 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from doubles import LinearAero
+from doubles import LinearAero, small_config
 from morphq.experiment import analysis
 from morphq.experiment.analysis import CASE_HEADER, case_row, passes, run_case, spread
-from morphq.experiment.config import load_config, with_overrides
-
-SMALL = [
-    "grid.nodes=[60, 80, 120]",
-    "learning.episodes=300",
-    "learning.max_steps=60",
-    "stopping.pause_every=20",
-    "stopping.rollouts=200",
-    "learning.learning_rate=0.2",
-]
+from morphq.experiment.config import load_config
 
 
 def _run(seed: int, e2e: float | None, episodes: list[int], reasons: list[str]) -> dict[str, Any]:
@@ -92,7 +83,7 @@ def test_passes() -> None:
 
 
 def test_run_case_adds_coverage_regions_and_goal_nodes() -> None:
-    config = with_overrides(load_config(), SMALL)
+    config = small_config()
     summary = run_case(config, 0, aero=LinearAero())
     assert "error" not in summary
     assert summary["seed"] == 0 and len(summary["levels"]) == len(summary["regions"])

@@ -15,10 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from doubles import LinearAero, linear_cl
+from doubles import LinearAero, linear_cl, small_config
 from morphq.airfoil.problem import full_parameters, run_experiment
 from morphq.experiment.config import (
-    ExperimentConfig,
     LearningConfig,
     ProblemConfig,
     StoppingConfig,
@@ -166,18 +165,6 @@ def test_monotone_1d_greedy_policy_points_to_the_goal() -> None:
 
 
 # --------------------------------------------------------------------------- same machinery
-
-
-def small_config(*sets: str) -> ExperimentConfig:
-    base = [
-        "grid.nodes=[60, 80, 120]",
-        "learning.episodes=300",
-        "learning.max_steps=60",
-        "stopping.pause_every=20",
-        "stopping.rollouts=200",
-        "learning.learning_rate=0.2",
-    ]
-    return with_overrides(load_config(), [*base, *sets])
 
 
 def test_objective_path_equals_the_aerodynamic_path() -> None:

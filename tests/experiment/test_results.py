@@ -11,27 +11,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-from doubles import LinearAero
+from doubles import LinearAero, small_config
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.results import load_result
 from morphq.experiment.rundir import write_run
 from morphq.experiment.study import aggregate
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
-SMALL = [
-    "grid.nodes=[60, 80, 120]",
-    "learning.episodes=300",
-    "learning.max_steps=60",
-    "stopping.pause_every=20",
-    "stopping.rollouts=200",
-    "learning.learning_rate=0.2",
-]
-
 
 @pytest.fixture(scope="module")
 def result() -> ExperimentResult[Any]:
-    config = with_overrides(load_config(), SMALL)
+    config = small_config()
     return run_experiment(config, 0, aero=LinearAero(), end_to_end_trials=500)
 
 

@@ -16,9 +16,9 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from doubles import LinearAero  # noqa: E402
+from doubles import LinearAero, small_config  # noqa: E402
 from morphq.airfoil.problem import run_experiment  # noqa: E402
-from morphq.experiment.config import ExperimentConfig, load_config, with_overrides  # noqa: E402
+from morphq.experiment.config import with_overrides  # noqa: E402
 from morphq.experiment.objective import objective_config  # noqa: E402
 from morphq.experiment.rundir import write_run  # noqa: E402
 from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
@@ -28,18 +28,6 @@ from morphq.learn.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rol
 from morphq.learn.records import ExperimentResult  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)
-
-
-def small_config(*sets: str) -> ExperimentConfig:
-    base = [
-        "grid.nodes=[60, 80, 120]",
-        "learning.episodes=300",
-        "learning.max_steps=60",
-        "stopping.pause_every=20",
-        "stopping.rollouts=200",
-        "learning.learning_rate=0.2",
-    ]
-    return with_overrides(load_config(), [*base, *sets])
 
 
 @pytest.fixture(scope="module")

@@ -12,31 +12,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from doubles import LinearAero
+from doubles import LinearAero, small_config
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import (
-    ExperimentConfig,
     GoalConfig,
     ProblemConfig,
     load_config,
-    with_overrides,
 )
 from morphq.grid.regions import node_spacing
 from morphq.learn.records import LevelResult, NullObserver, PauseRecord, RunState
 from morphq.learn.refine import carry_over, idw_interpolate, next_region, spacing_ratio
-
-
-def small_config(**sets: object) -> ExperimentConfig:
-    """Three small levels (fast), pauses every 20 episodes."""
-    base = [
-        "grid.nodes=[60, 80, 120]",
-        "learning.episodes=300",
-        "learning.max_steps=60",
-        "stopping.pause_every=20",
-        "stopping.rollouts=200",
-        "learning.learning_rate=0.2",
-    ]
-    return with_overrides(load_config(), base + [f"{k}={v}" for k, v in sets.items()])
 
 
 class Recorder(NullObserver):
@@ -218,7 +203,7 @@ def test_stopping_rules_as_defined(reference: tuple) -> None:
 
 def test_first_pause_never_stops_a_level() -> None:
     # exact success with a generous budget: level 1 succeeds at once but must pause twice
-    cfg = small_config(**{"stopping.exact": "true", "stopping.policy_change": 1.0})
+    cfg = small_config("stopping.exact=true", "stopping.policy_change=1.0")
     res = run_experiment(cfg, 0, aero=LinearAero())
     lev = res.levels[0]
     assert lev.history[0].success >= 0.98 or lev.episodes > 20
@@ -263,7 +248,7 @@ def test_partial_observer_and_exact_mode() -> None:
             self.n += 1
 
     obs = OnlyPauses()
-    cfg = small_config(**{"stopping.exact": "true"})
+    cfg = small_config("stopping.exact=true")
     res = run_experiment(cfg, 2, observer=obs, aero=LinearAero())  # type: ignore[arg-type]
     assert obs.n == sum(len(lev.history) for lev in res.levels)
     for lev in res.levels:
@@ -273,7 +258,7 @@ def test_partial_observer_and_exact_mode() -> None:
 
 
 def test_no_pseudogoal_past_level_one_stops_with_reason() -> None:
-    cfg = small_config(**{"multiresolution.shrink": 1e-6})
+    cfg = small_config("multiresolution.shrink=1e-6")
     res = run_experiment(cfg, 0, aero=LinearAero())
     assert res.levels[-1].stop_reason == "no_pseudogoals"
     assert res.levels[-1].episodes == 0 and len(res.levels) == 2
