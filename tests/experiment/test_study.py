@@ -245,3 +245,99 @@ def test_reused_seeds_are_marked_in_the_progress_lines(tmp_path, capsys) -> None
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("[")]
     assert lines[0].startswith("[1/2] seed 0:") and lines[0].endswith(f"(reused {out / 'seed0'})")
     assert lines[1].startswith("[2/2] seed 1:") and "reused" not in lines[1]
+
+
+# --------------------------------------------------------------------------- --scheduler
+
+
+def _peer(reply: bytes | None) -> tuple[Any, str]:
+    """A TCP server on 127.0.0.1 that answers every connection with ``reply`` (None: silence)."""
+    import contextlib
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    server.settimeout(15)
+
+    def serve() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                conn, _ = server.accept()
+                if reply is not None:
+                    conn.sendall(reply)
+                threading.Timer(12, conn.close).start()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.mark.parametrize(
+    ("reply", "message"),
+    [
+        (b"\xff" * 64, "accepted the connection but is not a Dask scheduler"),  # bogus frame length
+        (b"HTTP/1.0 200 OK\r\n\r\nhello", "is not a Dask scheduler"),
+        (None, "no Dask scheduler answered"),  # accepts and says nothing
+    ],
+)
+def test_scheduler_that_is_not_dask_is_one_line_within_10_s(
+    tmp_path, capsys, reply: bytes | None, message: str
+) -> None:
+    """A wrong peer at --scheduler: one line, exit 2, within 10 s, nothing written."""
+    pytest.importorskip("distributed")
+    import time
+
+    from morphq.cli import main
+
+    server, address = _peer(reply)
+    out = tmp_path / "s"
+    t0 = time.perf_counter()
+    try:
+        assert main(["study", "--seeds", "0", "--scheduler", address, "--out", str(out)]) == 2
+    finally:
+        server.close()
+    assert time.perf_counter() - t0 < 10.0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and address in err
+    assert not out.exists()
+
+
+def test_scheduler_at_a_closed_port_is_one_line_within_10_s(tmp_path, capsys) -> None:
+    pytest.importorskip("distributed")
+    import socket
+    import time
+
+    from morphq.cli import main
+
+    with socket.create_server(("127.0.0.1", 0)) as s:
+        port = s.getsockname()[1]  # free now, closed once the block ends
+    t0 = time.perf_counter()
+    argv = ["study", "--seeds", "0", "--scheduler", f"tcp://127.0.0.1:{port}"]
+    assert main([*argv, "--out", str(tmp_path / "s")]) == 2
+    assert time.perf_counter() - t0 < 10.0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no Dask scheduler answered" in err
+
+
+def test_cli_study_on_a_real_scheduler(tmp_path, capsys) -> None:
+    """`morphq study --scheduler` against a LocalCluster's scheduler: the serial study's result."""
+    distributed = pytest.importorskip("distributed")
+    from morphq.cli import main
+
+    sets = [x for s in TINY for x in ("--set", s)]
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        worker_dashboard_address=None,
+    ) as cluster:
+        argv = ["study", "--seeds", "0-1", "--quiet", "--json", *sets]
+        assert (
+            main([*argv, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "d")])
+            == 0
+        )
+    on_dask = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--out", str(tmp_path / "s")]) == 0
+    serial = json.loads(capsys.readouterr().out)
+    assert _without_times(on_dask) == _without_times(serial)
