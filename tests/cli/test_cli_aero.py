@@ -272,3 +272,25 @@ def test_bad_naca_five_digits_is_one_line_exit_2() -> None:
     assert bad.stderr.count("\n") == 1
     assert bad.stderr.startswith("morphq aero: error: --naca: NACA 5-digit designation '26012'")
     assert "P = 1-5" in bad.stderr and "e.g. 23012, 23112" in bad.stderr
+
+
+@pytest.mark.parametrize("option", ["--plot", "--plot-polar"])
+@pytest.mark.parametrize(
+    ("target", "says"),
+    [
+        ("/dev/full", "cannot write"),
+        ("{tmp}/x.bogus", "unknown image format"),
+        ("{tmp}", "is a directory"),
+    ],
+)
+def test_a_bad_figure_target_names_its_own_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], option: str, target: str, says: str
+) -> None:
+    """Each figure option's errors name that option, in one line, exit 2."""
+    if target == "/dev/full" and not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    path = target.format(tmp=tmp_path)
+    assert main(["aero", "--naca", "2412", option, path]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"morphq aero: error: {option}: ")
+    assert says in err

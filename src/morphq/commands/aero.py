@@ -73,7 +73,7 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
             raise ValueError(f"--csv: the directory {str(csv_path.parent)!r} does not exist")
     return _Outputs(
         plot=plot_target(args.plot) if args.plot else None,
-        polar_plot=plot_target(args.plot_polar) if args.plot_polar else None,
+        polar_plot=plot_target(args.plot_polar, "--plot-polar") if args.plot_polar else None,
         csv=csv_path,
     )
 
@@ -175,7 +175,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
     if outputs.polar_plot is not None:
         from morphq.plotting.aero import plot_polar
 
-        save_figure(plot_polar(polar), *outputs.polar_plot)
+        save_figure(plot_polar(polar), *outputs.polar_plot, "--plot-polar")
     if args.csv is not None:
         csv_text = polar_csv(polar)
         if outputs.csv is None:

@@ -84,8 +84,8 @@ def polar_csv(polar: Any) -> str:
     return "\n".join(rows) + "\n"
 
 
-def plot_target(text: str) -> tuple[Path, str]:
-    """The file ``--plot`` writes and its image format, checked before any work.
+def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
+    """The file ``option`` (``--plot``, ``--plot-polar``) writes and its format, checked first.
 
     A name without a suffix gets ``.png`` (what matplotlib would write, now also what is
     reported); a suffix matplotlib cannot write, a directory, or a parent that is not a
@@ -97,7 +97,7 @@ def plot_target(text: str) -> tuple[Path, str]:
 
     path = Path(text)
     if path.is_dir():
-        raise ValueError(f"--plot: {str(path)!r} is a directory; give a file name")
+        raise ValueError(f"{option}: {str(path)!r} is a directory; give a file name")
     formats = Figure().canvas.get_supported_filetypes()
     suffix = path.suffix.lower().lstrip(".")
     if path.exists() and not path.is_file():  # a device or a pipe: written as it is, in png
@@ -105,20 +105,20 @@ def plot_target(text: str) -> tuple[Path, str]:
     if not suffix:
         path, suffix = path.with_name(path.name + ".png"), "png"
         if path.is_dir():
-            raise ValueError(f"--plot: {str(path)!r} is a directory; give a file name")
+            raise ValueError(f"{option}: {str(path)!r} is a directory; give a file name")
     elif suffix not in formats:
         raise ValueError(
-            f"--plot: unknown image format {path.suffix!r} (known: {', '.join(sorted(formats))})"
+            f"{option}: unknown image format {path.suffix!r} (known: {', '.join(sorted(formats))})"
         )
     if path.is_symlink() and not path.exists():
-        raise ValueError(f"--plot: {str(path)!r} is a dangling symbolic link")
+        raise ValueError(f"{option}: {str(path)!r} is a dangling symbolic link")
     if not path.parent.is_dir():
-        raise ValueError(f"--plot: the directory {str(path.parent)!r} does not exist")
-    check_out_path(path.parent, "--plot")
+        raise ValueError(f"{option}: the directory {str(path.parent)!r} does not exist")
+    check_out_path(path.parent, option)
     return path, suffix
 
 
-def save_figure(fig: Any, path: Path, fmt: str) -> None:
+def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
     """Write ``fig`` to ``path``: atomically for a regular file, directly to a device or pipe.
 
     Raises
@@ -137,4 +137,4 @@ def save_figure(fig: Any, path: Path, fmt: str) -> None:
             with atomic_write(path) as handle:
                 fig.savefig(handle, format=fmt, dpi=150)
     except OSError as exc:
-        raise ValueError(f"--plot: cannot write {str(path)!r}: {exc.strerror or exc}") from None
+        raise ValueError(f"{option}: cannot write {str(path)!r}: {exc.strerror or exc}") from None
