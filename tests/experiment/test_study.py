@@ -203,8 +203,8 @@ def test_a_study_survives_a_worker_killed_mid_run(tmp_path) -> None:
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
-            worker_dashboard_address=None,
+            dashboard_address=":0",
+            worker_dashboard_address=":0",
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
@@ -329,8 +329,8 @@ def test_cli_study_on_a_real_scheduler(tmp_path, capsys) -> None:
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
-        worker_dashboard_address=None,
+        dashboard_address=":0",
+        worker_dashboard_address=":0",
     ) as cluster:
         argv = ["study", "--seeds", "0-1", "--quiet", "--json", *sets]
         assert (
