@@ -401,3 +401,16 @@ def test_history_csv_round_trips(tmp_path_factory: pytest.TempPathFactory, rows:
     assert list(h["q_updates"]) == [r.q_updates for r in records]
     for name in ("policy_change", "success", "success_low", "success_high"):
         np.testing.assert_array_equal(h[name], [getattr(r, name) for r in records])  # exact
+
+
+def test_summary_records_the_versions_its_model_depends_on() -> None:
+    """numpy/scipy/numba always; NeuralFoil's run also neuralfoil's and aerosandbox's."""
+    import dataclasses
+
+    result = make_result()
+    versions = summary_dict(result)["versions"]
+    assert {"morphq", "python", "numpy", "scipy", "numba", "platform"} <= set(versions)
+    assert "neuralfoil" not in versions and "aerosandbox" not in versions
+    nf = with_overrides(CONFIG, ["aero.model=neuralfoil", "aero.reynolds=1e6"])
+    versions = summary_dict(dataclasses.replace(result, config=nf))["versions"]
+    assert {"neuralfoil", "aerosandbox"} <= set(versions)

@@ -109,12 +109,18 @@ def _fields(obj: Any) -> dict[str, Any]:
     return dict(vars(obj))
 
 
-def _versions() -> dict[str, str]:
+#: Distributions whose version decides a run's numbers, beyond morphq's own dependencies, by
+#: the aerodynamic model the run used.
+MODEL_DISTRIBUTIONS: dict[str, tuple[str, ...]] = {"neuralfoil": ("neuralfoil", "aerosandbox")}
+
+
+def _versions(model: str = "doublet") -> dict[str, str]:
+    """Versions of Python, morphq and the distributions the run's numbers depend on."""
     out = {"morphq": __version__, "python": platform.python_version()}
-    for dist in ("numpy", "scipy", "numba"):
+    for dist in ("numpy", "scipy", "numba", *MODEL_DISTRIBUTIONS.get(model, ())):
         try:
             out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover - all are dependencies
+        except metadata.PackageNotFoundError:  # pragma: no cover - installed if the run used it
             out[dist] = "not installed"
     out["platform"] = platform.platform()
     return out
@@ -163,7 +169,7 @@ def summary_dict(result: ExperimentResult) -> dict[str, Any]:
     out["final_goal_range"] = levels[-1]["goal_range"] if levels else None
     out["episode_budget"] = config.episode_budget()  # sum of the per-level budgets
     out.setdefault("version", __version__)
-    out["versions"] = _versions()
+    out["versions"] = _versions(config.aero.model)
     out["config"] = config_to_dict(config)
     out["files"] = {
         "config": CONFIG_NAME,
