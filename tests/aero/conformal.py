@@ -29,7 +29,8 @@ class ExactAirfoil:
 
     nodes: (n + 1, 2) clockwise from the lower trailing edge, unit chord along +x, leading edge
     at the origin; incidence_deg: to that chord line; cl, cm (about (0.25, 0), nose up);
-    cp: exact Cp at the nodes.
+    cp: exact Cp at the nodes; cp_mid: exact Cp at the circle parameter midway between nodes
+    (next to each panel's collocation point).
     """
 
     nodes: np.ndarray
@@ -37,6 +38,7 @@ class ExactAirfoil:
     cl: float
     cm: float
     cp: np.ndarray
+    cp_mid: np.ndarray
 
 
 @functools.lru_cache(maxsize=64)
@@ -106,6 +108,7 @@ def karman_trefftz(
         cl=2 * gamma / chord,
         cm=-moment_ccw,
         cp=cp,
+        cp_mid=cp_at(0.5 * (theta[:-1] + theta[1:])),
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conformal import karman_trefftz
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
@@ -155,70 +156,15 @@ def test_method_md_reference_point() -> None:
     assert s[0] < 0.3 < s[1]
 
 
-def _karman_trefftz(
-    panels: int, alpha_deg: float, x0: float = -0.1, y0: float = 0.1, tau_deg: float = 10.0
-) -> tuple[np.ndarray, float, float, np.ndarray]:
-    """Exact potential flow about a Karman-Trefftz airfoil, from the conformal mapping.
-
-    The circle |zeta - zeta_0| = R through zeta = b = 1 (zeta_0 = x0 + i y0) maps to the
-    airfoil by z = n b [(zeta + b)^n + (zeta - b)^n] / [(zeta + b)^n - (zeta - b)^n],
-    n = 2 - tau / pi, tau the trailing-edge angle (n = 2 is Joukowski's z = zeta + b^2/zeta).
-    The flow about the circle at incidence a with the Kutta condition at zeta = b is
-    dF/dzeta = e^{-ia} - R^2 e^{ia} / (zeta - zeta_0)^2 + i Gamma / (2 pi (zeta - zeta_0)),
-    Gamma = 4 pi R sin(a + beta), b - zeta_0 = R e^{-i beta}; the airfoil's surface speed is
-    |dF/dzeta| / |dz/dzeta| and cl = 2 Gamma / c (Milne-Thomson, Theoretical Aerodynamics,
-    Ch. VII; Katz & Plotkin 2001, Sec. 6.7).
-
-    Returns nodes (clockwise from the lower trailing edge, unit chord along +x, leading
-    edge at the origin), the incidence to that chord line (deg), the exact cl, and the exact
-    Cp at the circle parameter midway between nodes (next to each collocation point).
-    """
-    b = 1.0
-    zc = complex(x0, y0)
-    radius = abs(b - zc)
-    beta = float(np.arcsin(y0 / radius))
-    n = 2.0 - np.deg2rad(tau_deg) / np.pi
-
-    def z(zeta: np.ndarray) -> np.ndarray:
-        p, m = (zeta + b) ** n, (zeta - b) ** n
-        return np.asarray(n * b * (p + m) / (p - m))
-
-    def dz(zeta: np.ndarray) -> np.ndarray:
-        p, m = (zeta + b) ** n, (zeta - b) ** n
-        return np.asarray(
-            4 * n**2 * b**2 * (zeta - b) ** (n - 1) * (zeta + b) ** (n - 1) / (p - m) ** 2
-        )
-
-    te = n * b
-    theta_te = -beta
-    # the leading edge: the surface point farthest from the trailing edge (fine search)
-    dense = z(
-        zc + radius * np.exp(1j * np.linspace(theta_te - 1e-3, theta_te - 2 * np.pi + 1e-3, 400001))
-    )
-    le = dense[np.argmax(np.abs(dense - te))]
-    chord, tilt = abs(te - le), float(np.angle(te - le))
-    # uniform in the circle's angle, clockwise from the trailing edge (lower surface first)
-    theta = theta_te - 2 * np.pi * np.arange(panels + 1) / panels
-    zs = z(zc + radius * np.exp(1j * theta))
-    zs[0] = zs[-1] = te
-    w = (zs - le) / chord * np.exp(-1j * tilt)
-    a = np.deg2rad(alpha_deg)
-    gamma = 4 * np.pi * radius * np.sin(a + beta)
-    zm = zc + radius * np.exp(0.5j * (theta[:-1] + theta[1:]))
-    dfdz = np.exp(-1j * a) - radius**2 * np.exp(1j * a) / (zm - zc) ** 2
-    dfdz += 1j * gamma / (2 * np.pi * (zm - zc))
-    cp = 1 - np.abs(dfdz / dz(zm)) ** 2
-    return np.column_stack([w.real, w.imag]), float(np.rad2deg(a - tilt)), 2 * gamma / chord, cp
-
-
 @pytest.mark.parametrize(("alpha", "y0"), [(4.0, 0.1), (8.0, 0.05), (4.0, 0.0)])
 def test_karman_trefftz_exact_solution(alpha: float, y0: float) -> None:
     # y0 = 0.1 and 0.05 are cambered (about 4.4 % and 2.2 %), y0 = 0 symmetric; x0 = -0.1 gives
     # about 15 % thickness, tau = 10 deg a finite trailing-edge angle
     cl_err, cp_rms, cp_max = [], [], []
     for panels in (100, 200, 400):
-        nodes, alpha_chord, cl_exact, cp_exact = _karman_trefftz(panels, alpha, y0=y0)
-        s = solve_doublet(nodes, alpha_chord)
+        exact = karman_trefftz(panels, alpha, y0=y0)  # tests/aero/conformal.py
+        cl_exact, cp_exact = exact.cl, exact.cp_mid
+        s = solve_doublet(exact.nodes, exact.incidence_deg)
         cl_err.append(abs(s.cl[0] / cl_exact - 1))
         cp_rms.append(float(np.sqrt(np.mean((s.cp[0] - cp_exact) ** 2))))
         cp_max.append(float(np.abs(s.cp[0] - cp_exact)[3:-3].max()))  # off the TE corner
@@ -260,9 +206,10 @@ if __name__ == "__main__":  # the convergence table of docs/aero.md: python test
     print("|---|---:|---:|---:|---:|---:|---:|")
     for alpha, y0 in [(4.0, 0.1), (8.0, 0.05), (4.0, 0.0)]:
         for panels in (50, 100, 200, 400, 800):
-            nodes, a_chord, cl_exact, cp_exact = _karman_trefftz(panels, alpha, y0=y0)
-            s = solve_doublet(nodes, a_chord)
-            rms = float(np.sqrt(np.mean((s.cp[0] - cp_exact) ** 2)))
+            exact = karman_trefftz(panels, alpha, y0=y0)
+            cl_exact = exact.cl
+            s = solve_doublet(exact.nodes, exact.incidence_deg)
+            rms = float(np.sqrt(np.mean((s.cp[0] - exact.cp_mid) ** 2)))
             print(
                 f"| a={alpha:g}, y0={y0:g} | {panels} | {cl_exact:.5f} | {s.cl[0]:.5f} | "
                 f"{100 * (s.cl[0] / cl_exact - 1):+.3f} % | {s.cl_pressure[0]:.5f} | {rms:.4f} |"
