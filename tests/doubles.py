@@ -52,3 +52,36 @@ class LinearAero:
         self.evaluations += len(p)
         cl = linear_cl(p)
         return Coefs(cl, cl, -0.025 * p[:, 1])
+
+
+@dataclass
+class Level:
+    """The fields of one learned level that the controller and its verification read."""
+
+    nodes: np.ndarray
+    values: np.ndarray
+    neighbors: np.ndarray
+    q: np.ndarray
+    noted: np.ndarray
+    goal: np.ndarray
+    goal_range: float = 0.0
+    region: np.ndarray | None = None
+
+
+def chain_level(xs: list[float], greedy: list[int], goal_range: float, target: float) -> Level:
+    """Nodes on a line with c = x, neighbours along the line, Q making ``greedy`` the policy."""
+    n = len(xs)
+    nb = np.array([[i - 1 if i > 0 else -1, i + 1 if i < n - 1 else -1] for i in range(n)])
+    q = np.zeros((n, 2))
+    q[np.arange(n), greedy] = 1.0
+    values = np.array(xs, dtype=float)
+    return Level(
+        nodes=values[:, None],
+        values=values,
+        neighbors=nb.astype(np.int64),
+        q=q,
+        noted=np.zeros((n, 2), dtype=bool),
+        goal=np.abs(values - target) <= goal_range,
+        goal_range=goal_range,
+        region=np.array([[min(xs)], [max(xs)]]),
+    )

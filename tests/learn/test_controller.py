@@ -3,11 +3,10 @@ a hand-made two-level case (METHOD.md section 7)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
+from doubles import Level, chain_level
 from morphq.learn.controller import (
     HierarchicalController,
     end_to_end_success,
@@ -17,33 +16,6 @@ from morphq.learn.controller import (
 )
 
 L, R = 0, 1  # the two actions of a 1-D state: left, right
-
-
-@dataclass
-class Level:
-    nodes: np.ndarray
-    values: np.ndarray
-    neighbors: np.ndarray
-    q: np.ndarray
-    noted: np.ndarray
-    goal: np.ndarray
-
-
-def chain_level(xs: list[float], greedy: list[int], goal_range: float, target: float) -> Level:
-    """Nodes on a line with c = x, neighbours along the line, Q making ``greedy`` the policy."""
-    n = len(xs)
-    nb = np.array([[i - 1 if i > 0 else -1, i + 1 if i < n - 1 else -1] for i in range(n)])
-    q = np.zeros((n, 2))
-    q[np.arange(n), greedy] = 1.0
-    values = np.array(xs, dtype=float)
-    return Level(
-        nodes=values[:, None],
-        values=values,
-        neighbors=nb.astype(np.int64),
-        q=q,
-        noted=np.zeros((n, 2), dtype=bool),
-        goal=np.abs(values - target) <= goal_range,
-    )
 
 
 def two_levels() -> tuple[Level, Level]:
