@@ -414,3 +414,27 @@ def test_summary_records_the_versions_its_model_depends_on() -> None:
     nf = with_overrides(CONFIG, ["aero.model=neuralfoil", "aero.reynolds=1e6"])
     versions = summary_dict(dataclasses.replace(result, config=nf))["versions"]
     assert {"neuralfoil", "aerosandbox"} <= set(versions)
+
+
+def test_write_run_cut_short_leaves_no_run_file(tmp_path: Path, monkeypatch) -> None:
+    """A write stopped before summary.json (here by an error) leaves only the hidden staging
+    folder, which the next write replaces; no run file lands in the directory."""
+    import morphq.experiment.rundir as rundir
+
+    result = make_result()
+    real = rundir.write_summary
+
+    def killed(*args: Any, **kwargs: Any) -> Path:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rundir, "write_summary", killed)
+    with pytest.raises(KeyboardInterrupt):
+        rundir.write_run(tmp_path / "r", result)
+    assert rundir.run_files(tmp_path / "r") == []
+    assert (tmp_path / "r" / rundir.STAGING_NAME).is_dir()
+    monkeypatch.setattr(rundir, "write_summary", real)
+    paths = rundir.write_run(tmp_path / "r", result)
+    assert sorted(p.name for p in (tmp_path / "r").iterdir()) == sorted(
+        p.name for p in paths.values()
+    )
+    assert all(p.parent == tmp_path / "r" for p in paths.values())

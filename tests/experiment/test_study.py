@@ -341,3 +341,26 @@ def test_cli_study_on_a_real_scheduler(tmp_path, capsys) -> None:
     assert main([*argv, "--out", str(tmp_path / "s")]) == 0
     serial = json.loads(capsys.readouterr().out)
     assert _without_times(on_dask) == _without_times(serial)
+
+
+def test_a_seed_directory_cut_short_while_writing_is_redone(tmp_path) -> None:
+    """Run files without summary.json or a checkpoint (a worker killed in write_run) are not
+    'another run': the study writes the seed again instead of refusing it."""
+    from morphq.experiment.rundir import interrupted_write
+
+    config = load_config(None, TINY)
+    first = run_study(config, (0,), jobs=1, out=tmp_path)
+    seed_dir = tmp_path / "seed0"
+    (seed_dir / "summary.json").unlink()
+    assert interrupted_write(seed_dir)
+    again = run_study(config, (0,), jobs=1, out=tmp_path)
+    assert (seed_dir / "summary.json").is_file() and not interrupted_write(seed_dir)
+    assert [_without_times(x) for x in again.summaries] == [
+        _without_times(x) for x in first.summaries
+    ]
+    # another run's checkpoint is not such leftovers: still refused
+    (seed_dir / "summary.json").unlink()
+    (seed_dir / "checkpoint.npz").write_bytes(b"")
+    assert not interrupted_write(seed_dir)
+    with pytest.raises(Exception, match="holds a run of another configuration or seed"):
+        run_study(config, (0,), jobs=1, out=tmp_path)

@@ -90,9 +90,12 @@ def test_study_workers_end_with_the_study(tmp_path: Path, sig: signal.Signals) -
     else:
         assert rc == -signal.SIGKILL
     # no run directory is left half-written: each is complete or holds no run file
+    # (a write cut short leaves at most write_run's hidden staging folder, which is no run file)
+    from morphq.experiment.rundir import STAGING_NAME
+
     for seed_dir in (tmp_path / "S").glob("seed*"):
         names = {p.name for p in seed_dir.iterdir()}
-        assert "summary.json" in names or not (names - {".morphq.lock"}), names
+        assert "summary.json" in names or not (names - {".morphq.lock", STAGING_NAME}), names
 
 
 def test_process_pool_kills_its_workers_on_an_exception() -> None:

@@ -84,6 +84,7 @@ __all__ = [
     "LEGACY_CHECKPOINT_NAME",
     "LEVEL_ARRAYS",
     "SCHEMA_VERSION",
+    "STAGING_NAME",
     "SUMMARY_NAME",
     "Checkpoint",
     "CheckpointError",
@@ -92,6 +93,7 @@ __all__ = [
     "config_diff",
     "default_run_dir",
     "history_rows",
+    "interrupted_write",
     "json_safe",
     "level_name",
     "load_checkpoint",
@@ -183,30 +185,49 @@ def write_level(run_dir: str | Path, result: LevelResult) -> Path:
     return path
 
 
+#: The hidden folder of a run directory where :func:`write_run` writes the files before moving
+#: them into place (left over only by a process killed while writing; removed by the next write).
+STAGING_NAME = ".writing"
+
+
 def write_run(
     run_dir: str | Path, result: ExperimentResult, *, remove_checkpoint: bool = True
 ) -> dict[str, Path]:
     """Write a finished run: config, every level, history, then summary.json last.
 
-    The checkpoint, if any, is removed after summary.json is in place (``remove_checkpoint``).
-    Returns the written paths by kind (``config``, ``history``, ``summary``, ``level_<j>``).
+    The files are written into ``run_dir/.writing`` first and then renamed into place, summary.json
+    last, so a process killed while writing leaves at most a hidden staging folder, not a run
+    directory with some of the run's files. The checkpoint, if any, is removed after
+    summary.json is in place (``remove_checkpoint``). Returns the written paths by kind
+    (``config``, ``history``, ``summary``, ``level_<j>``).
     """
+    import shutil
+
     run = Path(run_dir)
     run.mkdir(parents=True, exist_ok=True)
-    paths: dict[str, Path] = {"config": write_config(run, result.config)}
+    stage = run / STAGING_NAME
+    if stage.is_dir() and not stage.is_symlink():
+        shutil.rmtree(stage)
+    stage.mkdir()
+    staged: dict[str, Path] = {"config": write_config(stage, result.config)}
     records: list[Any] = []
     for level in result.levels:
-        paths[f"level_{int(level.level)}"] = write_level(run, level)
+        staged[f"level_{int(level.level)}"] = write_level(stage, level)
         records.extend(level.history)
     episodes = {int(level.level): int(level.episodes) for level in result.levels}
-    paths["history"] = write_history(run, records, episodes)
+    staged["history"] = write_history(stage, records, episodes)
+    staged["summary"] = write_summary(stage, result)
     # stale level files of an earlier, longer attempt would be misread as part of this run
     written = {int(level.level) for level in result.levels}
     for stale in run.iterdir():
         m = _LEVEL_FILE.match(stale.name)
         if m and int(m.group(1)) not in written:
             stale.unlink()
-    paths["summary"] = write_summary(run, result)
+    paths: dict[str, Path] = {}
+    for kind in [k for k in staged if k != "summary"] + ["summary"]:  # the summary last
+        paths[kind] = run / staged[kind].name
+        staged[kind].replace(paths[kind])
+    stage.rmdir()
     if remove_checkpoint:
         with contextlib.suppress(FileNotFoundError):
             (run / CHECKPOINT_NAME).unlink()
@@ -237,6 +258,18 @@ def run_files(run_dir: str | Path) -> list[Path]:
         for p in run.iterdir()
         if p.is_file() and (p.name in names or _LEVEL_FILE.match(p.name) is not None)
     )
+
+
+def interrupted_write(run_dir: str | Path) -> bool:
+    """Whether ``run_dir`` holds only the leftovers of a :func:`write_run` that was cut short.
+
+    :func:`write_run` writes summary.json last, so run files with neither summary.json nor a
+    checkpoint are neither a finished run nor a resumable one: nothing in them can be read back
+    (:func:`morphq.experiment.runload.load_run` refuses them), and writing the run again loses
+    nothing.
+    """
+    names = {p.name for p in run_files(run_dir)}
+    return bool(names) and not names & {SUMMARY_NAME, CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME}
 
 
 def check_out_dir(path: str | Path, *, force: bool = False) -> None:

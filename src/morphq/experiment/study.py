@@ -31,6 +31,7 @@ from morphq.experiment.config import ExperimentConfig, config_to_dict
 from morphq.experiment.runcheckpoint import config_diff
 from morphq.experiment.rundir import (
     atomic_write,
+    interrupted_write,
     json_safe,
     run_files,
     summary_dict,
@@ -138,7 +139,9 @@ def run_one(
         done = reusable_summary(run_dir, config, seed)
         if done is not None:
             return done
-        if run_files(run_dir) and not force:
+        # a worker killed while writing leaves run files without summary.json: redone
+        replace = force or interrupted_write(run_dir)
+        if run_files(run_dir) and not replace:
             raise RunDirectoryError(
                 f"{str(run_dir)!r} holds a run of another configuration or seed; choose another "
                 "--out, or pass --force to replace it"
@@ -153,7 +156,7 @@ def run_one(
                 with contextlib.suppress(OSError):
                     run_dir.rmdir()
             return {"seed": seed, "failed": str(exc), "levels": []}
-        if force:
+        if replace:
             for stale in run_files(run_dir):
                 stale.unlink()
         write_run(run_dir, result)
