@@ -60,7 +60,7 @@ FLOOR: tuple[tuple[str, str], ...] = (
         "import numpy as np\nfrom morphq.learn.qlearning import greedy_policy\n"
         "greedy_policy(np.zeros((2, 2)), np.zeros((2, 2), dtype=bool))\n"
         "import morphq.cli, morphq.commands.learn, morphq.airfoil.problem\n"
-        "import morphq.experiment.rundir, morphq.experiment.runwriter, morphq.experiment.progress",
+        "import morphq.experiment.store.write, morphq.experiment.store.read, morphq.experiment.progress",
     ),
 )
 

@@ -27,7 +27,7 @@ from beyond_common import HEADER, parser, row, save, versions
 from morphq.aero import make_model
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.rundir import summary_dict
+from morphq.experiment.store.layout import summary_dict
 from morphq.grid.coverage import coverage
 from morphq.grid.points import sample_nodes
 

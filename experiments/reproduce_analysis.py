@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.experiment.store.read import LevelData, RunData, load_run
 from morphq.grid.neighbors import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes

@@ -94,7 +94,7 @@ def stat(values: list[float | None], digits: int = 0, pct: bool = False) -> str:
 
 def exact_level_success(run_dir: Path) -> list[float]:
     """Exact greedy success from every non-goal node of each level (all boundaries noted)."""
-    from morphq.experiment.rundir import load_run
+    from morphq.experiment.store.read import load_run
     from morphq.learn.qlearning import rollout_outcomes
 
     run = load_run(run_dir)
@@ -312,7 +312,7 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
 
     ``gamma`` None takes each level's own discount from the run's configuration.
     """
-    from morphq.experiment.rundir import load_run
+    from morphq.experiment.store.read import load_run
     from morphq.learn.mdp import make_mdp
     from morphq.learn.qlearning import rollout_outcomes
     from morphq.learn.value_iteration import value_iteration

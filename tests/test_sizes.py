@@ -25,7 +25,13 @@ MODULE_LIMIT = 400
 FUNCTION_LIMIT = 80
 
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
-MODULE_ALLOW: dict[str, str] = {}
+MODULE_ALLOW: dict[str, str] = {
+    "experiment/store/checkpoint.py": (
+        "one concept, the checkpoint file: its format, every check of a file read back and the "
+        "run directory's save/load; split only for this gate before (issue 17), with 16 "
+        "private imports between the parts"
+    ),
+}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {}
 

@@ -39,9 +39,9 @@ _EXPORTS: dict[str, str] = {
     "run_experiment": "morphq.airfoil.problem",
     # configurations, run directories, any objective, tuning (morphq.experiment)
     "load_config": "morphq.experiment.config",
-    "load_run": "morphq.experiment.runload",
+    "load_run": "morphq.experiment.store.read",
     "load_result": "morphq.experiment.results",
-    "write_run": "morphq.experiment.rundir",
+    "write_run": "morphq.experiment.store.write",
     "learn_objective": "morphq.experiment.objective",
     "tune_nodes": "morphq.experiment.tuning",
     # Gymnasium environment (morphq.integrations.gym needs gymnasium)
@@ -80,8 +80,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.experiment.config import load_config
     from morphq.experiment.objective import learn_objective
     from morphq.experiment.results import load_result
-    from morphq.experiment.rundir import write_run
-    from morphq.experiment.runload import load_run
+    from morphq.experiment.store.read import load_run
+    from morphq.experiment.store.write import write_run
     from morphq.experiment.tuning import tune_nodes
     from morphq.grid.nearest import nearest_nodes
     from morphq.grid.neighbors import directional_neighbors

@@ -26,7 +26,8 @@ from morphq.airfoil.problem import run_experiment
 from morphq.cli import main
 from morphq.experiment.config import load_config
 from morphq.experiment.progress import PAUSE_DELAY_ENV, ProgressDisplay
-from morphq.experiment.rundir import load_checkpoint, load_run
+from morphq.experiment.store.checkpoint import load_checkpoint
+from morphq.experiment.store.read import load_run
 
 TINY = """\
 name = "tiny"

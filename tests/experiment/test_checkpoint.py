@@ -27,16 +27,17 @@ from doubles import LinearAero
 from morphq import __version__
 from morphq.aero.model import make_model
 from morphq.airfoil.problem import full_parameters, run_experiment
-from morphq.experiment.checkpoint import (
+from morphq.experiment.config import load_config, with_overrides
+from morphq.experiment.store.checkpoint import (
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
     CheckpointError,
     _digest,
     decode_checkpoint,
     encode_checkpoint,
+    load_checkpoint,
+    save_checkpoint,
 )
-from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.rundir import load_checkpoint, save_checkpoint
 from morphq.learn.records import NullObserver, PauseRecord, RunState
 
 
@@ -298,9 +299,11 @@ def test_a_second_level_checkpoint_checks_the_finished_level(reference: Any) -> 
 
 
 def test_no_pickle_module_use_in_the_readers() -> None:
-    """Nothing that reads run directories back imports pickle."""
-    src = Path(__file__).resolve().parents[2] / "src" / "morphq" / "experiment"
-    for name in ("checkpoint.py", "rundir.py"):
+    """Nothing in the run store (which reads run directories back) imports pickle."""
+    src = Path(__file__).resolve().parents[2] / "src" / "morphq" / "experiment" / "store"
+    names = sorted(p.name for p in src.glob("*.py"))
+    assert {"checkpoint.py", "npz.py", "read.py"} <= set(names)
+    for name in names:
         text = (src / name).read_text(encoding="utf-8")
         assert "import pickle" not in text and "allow_pickle=True" not in text, name
     assert os.sep  # keep os imported for platform-neutral paths

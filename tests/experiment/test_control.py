@@ -452,7 +452,7 @@ def test_single_goal_run_controls(tiny_config: Path, tmp_path: Path) -> None:
     ctl = MorphController.from_run(out)
     p = control(ctl, [12.0, 1.0], 0.3)
     assert p.learned == {"cl": 0.3}
-    from morphq.experiment.rundir import load_run
+    from morphq.experiment.store.read import load_run
 
     hc = HierarchicalController.from_run(load_run(out))
     assert hc.trajectory(np.array([12.0, 1.0])) == hierarchical_controller(out).trajectory(

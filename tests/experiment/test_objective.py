@@ -32,7 +32,8 @@ from morphq.experiment.objective import (
     objective_config,
     objective_name,
 )
-from morphq.experiment.rundir import load_run, write_run
+from morphq.experiment.store.read import load_run
+from morphq.experiment.store.write import write_run
 from morphq.learn.records import NullObserver, RunState
 from morphq.learn.value_iteration import value_iteration
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from morphq.experiment.runlock import LOCK_NAME, DirectoryBusyError, check_out_path, claim
+from morphq.experiment.store.lock import LOCK_NAME, DirectoryBusyError, check_out_path, claim
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 
@@ -61,7 +61,7 @@ def test_claim_is_exclusive_and_released(tmp_path: Path) -> None:
 
 def _holder(d: Path) -> subprocess.Popen[str]:
     code = (
-        "import sys, time; from morphq.experiment.runlock import claim; "
+        "import sys, time; from morphq.experiment.store.lock import claim; "
         f"lock = claim({str(d)!r}); print('held', flush=True); time.sleep(60)"
     )
     proc = subprocess.Popen(

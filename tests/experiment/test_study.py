@@ -346,7 +346,7 @@ def test_cli_study_on_a_real_scheduler(tmp_path, capsys) -> None:
 def test_a_seed_directory_cut_short_while_writing_is_redone(tmp_path) -> None:
     """Run files without summary.json or a checkpoint (a worker killed in write_run) are not
     'another run': the study writes the seed again instead of refusing it."""
-    from morphq.experiment.rundir import interrupted_write
+    from morphq.experiment.store.write import interrupted_write
 
     config = load_config(None, TINY)
     first = run_study(config, (0,), jobs=1, out=tmp_path)

@@ -102,7 +102,7 @@ def _interrupted_run(config_path: Path, out: Path) -> None:
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
     from morphq.experiment.progress import CheckpointObserver, ObserverGroup
-    from morphq.experiment.rundir import RunWriter
+    from morphq.experiment.store.write import RunWriter
     from morphq.learn.records import NullObserver
 
     config = load_config(str(config_path))
@@ -221,7 +221,7 @@ def _q_shape(a: dict[str, np.ndarray]) -> None:
 
 def _sign(data: bytes, edit: Callable[[dict[str, np.ndarray], dict[str, Any]], None]) -> bytes:
     """A checkpoint edited and re-signed (valid checksum): only validation can refuse it."""
-    from morphq.experiment.checkpoint import _digest
+    from morphq.experiment.store.checkpoint import _digest
 
     arrays: dict[str, np.ndarray] = {}
 

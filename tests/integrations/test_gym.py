@@ -20,7 +20,7 @@ from doubles import LinearAero, small_config  # noqa: E402
 from morphq.airfoil.problem import run_experiment  # noqa: E402
 from morphq.experiment.config import with_overrides  # noqa: E402
 from morphq.experiment.objective import objective_config  # noqa: E402
-from morphq.experiment.rundir import write_run  # noqa: E402
+from morphq.experiment.store.write import write_run  # noqa: E402
 from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
 from morphq.learn.controller import HierarchicalController, greedy_policy  # noqa: E402
 from morphq.learn.mdp import make_mdp  # noqa: E402

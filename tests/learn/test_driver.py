@@ -355,7 +355,7 @@ def test_per_level_discount_changes_only_its_level() -> None:
 
 
 def test_per_level_budgets_and_step_limits_are_used() -> None:
-    from morphq.experiment.rundir import summary_dict
+    from morphq.experiment.store.layout import summary_dict
 
     cfg = small_config(
         **{

@@ -291,7 +291,7 @@ def _small(*sets: str) -> ExperimentConfig:
 def test_driver_reports_exact_success_and_refines_where_it_fails() -> None:
     from doubles import LinearAero
     from morphq.airfoil.problem import run_experiment
-    from morphq.experiment.rundir import summary_dict
+    from morphq.experiment.store.layout import summary_dict
 
     # seed 5 of this small set: a level-3 cycle leaves a quarter of D failing (found by trying)
     plain = run_experiment(_small(), 5, aero=LinearAero(), end_to_end_trials=20_000)

@@ -60,7 +60,7 @@ def _plane(x):  # type: ignore[no-untyped-def]  # module level: picklable object
 def test_objective_run_labels(tmp_path: Path) -> None:
     """A run of a user's objective is labelled as such, not as an airfoil coefficient."""
     from morphq.experiment.objective import learn_objective
-    from morphq.experiment.rundir import write_run
+    from morphq.experiment.store.write import write_run
     from morphq.plotting.coefficient import plot_coefficient
 
     result = learn_objective(_plane, [0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(40, 40), seed=0)

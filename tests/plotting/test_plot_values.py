@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.quiver import Quiver
 
 from morphq.experiment.config import ExperimentConfig, config_from_dict
-from morphq.experiment.rundir import LevelData, RunData
+from morphq.experiment.store.read import LevelData, RunData
 from morphq.plotting.source import as_run
 from morphq.plotting.values import (
     arrow_lengths,

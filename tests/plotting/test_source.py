@@ -9,7 +9,7 @@ import pytest
 
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config
-from morphq.experiment.rundir import write_run
+from morphq.experiment.store.write import write_run
 from morphq.plotting.learning import figure_learning, level_lines
 from morphq.plotting.report import build_report
 from morphq.plotting.source import IN_MEMORY, as_run

@@ -181,7 +181,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
         if outputs.csv is None:
             sys.stdout.write(csv_text)
         else:
-            from morphq.experiment.rundir import atomic_write
+            from morphq.experiment.store.output import atomic_write
 
             with atomic_write(outputs.csv) as fh:
                 fh.write(csv_text.encode("utf-8"))

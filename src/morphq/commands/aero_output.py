@@ -93,7 +93,7 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     """
     from matplotlib.figure import Figure
 
-    from morphq.experiment.runlock import check_out_path
+    from morphq.experiment.store.lock import check_out_path
 
     path = Path(text)
     if path.is_dir():
@@ -127,7 +127,7 @@ def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
         One line if the write fails (a full device, no permission, ...); nothing is left half
         written in place of a regular file.
     """
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
 
     try:
         if path.exists() and not path.is_file():  # /dev/stdout, a FIFO, /dev/full: not replaced

@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         parse_start,
         read_schedule,
     )
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)

@@ -2,7 +2,7 @@
 
 Builds the configuration (a shipped one or a TOML file, with ``--set`` overrides), calls
 :func:`morphq.airfoil.problem.run_experiment` once with a progress display and a checkpointing
-observer, writes the run directory (:mod:`morphq.experiment.rundir`, schema in ``docs/results.md``) and
+observer, writes the run directory (:mod:`morphq.experiment.store.write`, schema in ``docs/results.md``) and
 prints where it went. ``--resume DIR`` continues an interrupted run from its last checkpoint and
 ends with the result the uninterrupted run gives.
 """
@@ -22,9 +22,9 @@ from morphq.commands import add_config_arguments
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
     from morphq.experiment.config import ExperimentConfig
-    from morphq.experiment.runwriter import RunWriter
+    from morphq.experiment.store.write import RunWriter
 
-# the names of the run directory's files (morphq.experiment.checkpoint, runsummary), repeated
+# the names of the run directory's files (morphq.experiment.store.checkpoint, runsummary), repeated
 # here so that `morphq --help` does not import the library; tests/cli/test_cli_startup.py
 # checks that they agree
 CHECKPOINT_NAME = "checkpoint.npz"
@@ -162,7 +162,7 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
     from morphq.commands.learn_report import _table, low_success_note
-    from morphq.experiment.rundir import run_files
+    from morphq.experiment.store.write import run_files
 
     summary_path = run_dir / SUMMARY_NAME
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
@@ -269,8 +269,8 @@ def _list_configs() -> int:
 
 def _resume(args: argparse.Namespace) -> int:
     from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import load_checkpoint
-    from morphq.experiment.runwriter import RunWriter
+    from morphq.experiment.store.checkpoint import load_checkpoint
+    from morphq.experiment.store.write import RunWriter
 
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
@@ -324,8 +324,7 @@ def _resume(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import default_run_dir
-    from morphq.experiment.runwriter import RunWriter
+    from morphq.experiment.store.write import RunWriter, default_run_dir
 
     if args.list_configs:
         return _list_configs()

@@ -17,7 +17,7 @@ from typing import Any
 from morphq.cli import EXIT_INTERRUPTED
 from morphq.commands.learn_report import _fmt, goal_set_table
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.rundir import default_run_dir
+from morphq.experiment.store.write import default_run_dir
 
 __all__: list[str] = []
 

@@ -48,7 +48,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
     from morphq.plotting.source import as_run, is_study, read_study
 
     check_int("--dpi", args.dpi, 20, 1200)

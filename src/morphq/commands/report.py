@@ -47,7 +47,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
     from morphq.plotting.report import build_report
 
     source = Path(args.run_dir)

@@ -55,7 +55,7 @@ SCHEDULER_TIMEOUT_S = 4.0
 def run(args: argparse.Namespace) -> int:
     """Run the study described by ``args``."""
     from morphq.experiment.config import load_config
-    from morphq.experiment.runlock import check_out_path, claim
+    from morphq.experiment.store.lock import check_out_path, claim
     from morphq.experiment.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
             try:
                 return _run(args, config, seeds, jobs, out, client)
             except BaseException as exc:
-                from morphq.experiment.workers import Terminated
+                from morphq.experiment.pool import Terminated
 
                 done = sum(1 for s in seeds if (out / f"seed{s}" / "summary.json").is_file())
                 if lock.created and done == 0:
@@ -103,7 +103,7 @@ def _remove_empty_study(out: Path) -> None:
     for name in ("config.toml",):
         with contextlib.suppress(OSError):
             (out / name).unlink()
-    from morphq.experiment.runlock import LOCK_NAME
+    from morphq.experiment.store.lock import LOCK_NAME
 
     for child in out.glob("seed*"):
         if child.is_dir() and {c.name for c in child.iterdir()} <= {LOCK_NAME}:
@@ -187,8 +187,8 @@ def _run(
     out: Path,
     client: Any,
 ) -> int:
+    from morphq.experiment.pool import sigterm_raises
     from morphq.experiment.study import format_table, run_study
-    from morphq.experiment.workers import sigterm_raises
 
     done = 0
     reused: set[int] = set()

@@ -201,10 +201,11 @@ def run(args: argparse.Namespace) -> int:
 
     from morphq._validate import check_int
     from morphq.experiment.config import config_to_dict, load_config
-    from morphq.experiment.rundir import atomic_write, json_safe
-    from morphq.experiment.runlock import check_out_path
+    from morphq.experiment.pool import Terminated, sigterm_raises
+    from morphq.experiment.store.layout import json_safe
+    from morphq.experiment.store.lock import check_out_path
+    from morphq.experiment.store.output import atomic_write
     from morphq.experiment.study import parse_seeds
-    from morphq.experiment.workers import Terminated, sigterm_raises
 
     try:
         from morphq.experiment import tuning

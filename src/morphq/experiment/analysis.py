@@ -33,7 +33,7 @@ import numpy as np
 from morphq.aero.model import AeroModel
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.rundir import summary_dict
+from morphq.experiment.store.layout import summary_dict
 from morphq.grid.coverage import coverage
 
 __all__ = ["CASE_HEADER", "case_row", "passes", "run_case", "run_cases", "spread"]
@@ -66,7 +66,7 @@ def run_case(
     Returns
     -------
     dict
-        The run's summary (:func:`morphq.experiment.rundir.summary_dict`) plus
+        The run's summary (:func:`morphq.experiment.store.layout.summary_dict`) plus
         ``l1_coverage`` (:func:`morphq.grid.coverage.coverage` of level 1's nodes in D),
         ``regions`` (each level's region as ``[lower, upper]``) and ``last_goal_nodes`` (the
         last level's pseudogoals); or ``{"seed": seed, "error": "Type: message"}`` if the run

@@ -188,10 +188,11 @@ class MorphController:
         Raises
         ------
         FileNotFoundError, ValueError
-            If the directory is not a finished run (see :func:`morphq.experiment.rundir.load_run`).
+            If the directory is not a finished run (see :func:`morphq.experiment.store.read.load_run`).
         """
         from morphq.experiment.goalset import GOAL_SET_KIND, node_coefficients
-        from morphq.experiment.rundir import SUMMARY_NAME, load_run
+        from morphq.experiment.store.layout import SUMMARY_NAME
+        from morphq.experiment.store.read import load_run
 
         run = Path(run_dir)
         if not run.is_dir():

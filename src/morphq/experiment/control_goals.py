@@ -58,7 +58,8 @@ def hierarchical_controller(
         goals do not include it (the message lists some of them).
     """
     from morphq.experiment.goalset import GOAL_SET_KIND
-    from morphq.experiment.rundir import SUMMARY_NAME, load_run
+    from morphq.experiment.store.layout import SUMMARY_NAME
+    from morphq.experiment.store.read import load_run
     from morphq.learn.controller import HierarchicalController
 
     run = Path(run_dir)

@@ -93,7 +93,7 @@ def controller_document(ctl: MorphController) -> dict[str, Any]:
 
 def write_json(ctl: MorphController, path: str | Path) -> Path:
     """Write :func:`controller_document` to ``path`` atomically."""
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
 
     p = Path(path)
     with atomic_write(p) as handle:
@@ -109,7 +109,7 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
     node it leads to, -1 at a boundary or a pseudogoal), and one column per action with the
     neighbour's node index (-1: none).
     """
-    from morphq.experiment.rundir import atomic_write
+    from morphq.experiment.store.output import atomic_write
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

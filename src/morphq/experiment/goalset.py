@@ -20,7 +20,7 @@ the coefficient over the box (level-1 nodes and the corners of D).
 
 Run directory (docs/results.md, "Goal sets"): ``config.toml`` (the set's configuration),
 ``summary.json`` (``"kind": "goal_set"``, one entry per goal, the evaluation totals), and one
-ordinary run directory per goal, ``goal_<k>/`` (readable by :func:`morphq.experiment.rundir.load_run`),
+ordinary run directory per goal, ``goal_<k>/`` (readable by :func:`morphq.experiment.store.read.load_run`),
 each with ``coefficients.npz`` beside it: cl and cm at every node of every level
 (``cl_<j>``, ``cm_<j>``), which the controller reports along a path. A goal whose directory is
 complete for the same configuration and seed is read back, not learned again, so an interrupted
@@ -62,7 +62,7 @@ from morphq.experiment.goalset_targets import (
     reachable_ranges,
 )
 from morphq.experiment.goalset_targets import _level1_coefficients as _level1_coefficients
-from morphq.experiment.runload import reusable_summary
+from morphq.experiment.store.read import reusable_summary
 
 __all__ = [
     "COEFFICIENTS_NAME",
@@ -181,7 +181,7 @@ def learn_goals(
         before anything is learned or written.
     """
     from morphq.aero import make_model
-    from morphq.experiment.rundir import check_out_dir, write_config
+    from morphq.experiment.store.write import check_out_dir, write_config
 
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
@@ -280,7 +280,9 @@ def _finish_chunk(
     on_done: Callable[[int, dict[str, Any]], None] | None,
 ) -> None:
     """Write the goals of one finished chunk and record their entries."""
-    from morphq.experiment.rundir import atomic_write, summary_dict, write_run
+    from morphq.experiment.store.layout import summary_dict
+    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.write import write_run
 
     for index, result, coeffs, evals in chunk_out:
         summary = summary_dict(result)

@@ -77,7 +77,8 @@ def _version() -> str:
 
 
 def _write_summary(path: Path, summary: dict[str, Any]) -> None:
-    from morphq.experiment.rundir import atomic_write, json_safe
+    from morphq.experiment.store.layout import json_safe
+    from morphq.experiment.store.output import atomic_write
 
     with atomic_write(path) as handle:
         handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))

@@ -11,7 +11,7 @@ learner drives *any* function ``c: R^N -> R`` to a target value inside a box D, 
   an :class:`~morphq.learn.records.ExperimentResult` out.
 - :func:`objective_config` builds the :class:`~morphq.experiment.config.ExperimentConfig` it runs (with
   ``problem.kind = "objective"``: free axis names, any finite box), for use with
-  ``run_experiment`` directly (observers, checkpoints, :func:`morphq.experiment.rundir.write_run`).
+  ``run_experiment`` directly (observers, checkpoints, :func:`morphq.experiment.store.write.write_run`).
 - :func:`evaluate_objective` calls an objective on a set of states and checks its output (one
   finite real value per state); it is what ``run_experiment`` calls on each level's nodes.
 

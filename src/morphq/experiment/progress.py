@@ -8,7 +8,7 @@ implement it for the command line:
   level's budget, with the greedy success rate and the policy change delta_pi at the last pause)
   when stderr is a terminal, and one plain line per level otherwise (logs, pipes);
 - :class:`CheckpointObserver` saves the learning state atomically at every pause through a
-  :class:`~morphq.experiment.rundir.RunWriter`, and each finished level's arrays, so an interrupted run loses
+  :class:`~morphq.experiment.store.write.RunWriter`, and each finished level's arrays, so an interrupted run loses
   at most the work since its last pause;
 - :class:`ObserverGroup` forwards every call to several observers in order.
 
@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.runwriter import RunWriter
+from morphq.experiment.store.write import RunWriter
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import LevelResult, PauseRecord, RunState

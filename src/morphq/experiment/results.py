@@ -2,11 +2,11 @@
 
 A run in memory (:func:`morphq.airfoil.run_experiment`, :func:`morphq.learn.learn`) and a run
 loaded from its directory are the same type, with the same fields: :func:`load_result` reads
-the directory with :func:`morphq.experiment.rundir.load_run` (which checks the files) and
+the directory with :func:`morphq.experiment.store.read.load_run` (which checks the files) and
 :func:`result_from_run` turns what it read into an ``ExperimentResult`` whose levels are
 :class:`~morphq.learn.records.LevelResult` objects with their arrays, their summary figures
 and their pauses (``history``, rebuilt from history.csv). Writing a result with
-:func:`~morphq.experiment.rundir.write_run` and loading it back gives equal fields and arrays
+:func:`~morphq.experiment.store.write.write_run` and loading it back gives equal fields and arrays
 (``tests/experiment/test_results.py``).
 
 Figures stored as JSON null (NaN and infinities, see docs/results.md) come back as NaN, except
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.experiment.store.read import LevelData, RunData, load_run
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
 __all__ = ["load_result", "result_from_run"]
@@ -97,7 +97,7 @@ def result_from_run(run: RunData) -> ExperimentResult[ExperimentConfig]:
     Parameters
     ----------
     run : RunData
-        A run directory read by :func:`morphq.experiment.rundir.load_run`.
+        A run directory read by :func:`morphq.experiment.store.read.load_run`.
 
     Returns
     -------
@@ -126,7 +126,7 @@ def load_result(path: str | Path) -> ExperimentResult[ExperimentConfig]:
     """Read a finished run directory back as an :class:`~morphq.learn.records.ExperimentResult`.
 
     No learning and no aerodynamics: the arrays, figures and pauses are the ones written by
-    :func:`morphq.experiment.rundir.write_run` (and ``morphq learn``).
+    :func:`morphq.experiment.store.write.write_run` (and ``morphq learn``).
 
     Parameters
     ----------
@@ -142,7 +142,7 @@ def load_result(path: str | Path) -> ExperimentResult[ExperimentConfig]:
     ------
     FileNotFoundError
         If ``path`` is not a run directory, or holds no finished run (see
-        :func:`~morphq.experiment.rundir.load_run`).
+        :func:`~morphq.experiment.store.read.load_run`).
     ValueError
         If a file is malformed or lacks a field of the result.
 

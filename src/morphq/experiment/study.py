@@ -4,7 +4,7 @@ A study is a list of independent runs ``(config, seed)``. Each run is
 :func:`run_one`, a pure, picklable top-level function of its arguments, so the same study runs
 in this process, in a local process pool (:func:`run_study` with ``jobs > 1``), or on a Dask
 cluster (``client.map(run_one, configs, seeds)``; see docs/studies.md). Every run writes its
-own run directory ``<out>/seed<N>`` with :func:`morphq.experiment.rundir.write_run`; a run whose directory
+own run directory ``<out>/seed<N>`` with :func:`morphq.experiment.store.write.write_run`; a run whose directory
 already holds a complete ``summary.json`` for the same configuration and seed is read back, not
 run again, so an interrupted study resumes where it stopped.
 
@@ -28,18 +28,13 @@ from typing import Any
 
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import ExperimentConfig, config_to_dict
-from morphq.experiment.runcheckpoint import config_diff
-from morphq.experiment.rundir import (
-    atomic_write,
-    interrupted_write,
-    json_safe,
-    run_files,
-    summary_dict,
-    write_config,
-    write_run,
-)
-from morphq.experiment.runload import reusable_summary
-from morphq.experiment.runlock import claim
+from morphq.experiment.pool import process_pool
+from morphq.experiment.store.checkpoint import config_diff
+from morphq.experiment.store.layout import json_safe, summary_dict
+from morphq.experiment.store.lock import claim
+from morphq.experiment.store.output import atomic_write
+from morphq.experiment.store.read import reusable_summary
+from morphq.experiment.store.write import interrupted_write, run_files, write_config, write_run
 from morphq.experiment.study_report import (
     LEVEL_FIGURES,
     RUN_FIGURES,
@@ -47,7 +42,6 @@ from morphq.experiment.study_report import (
     aggregate,
     format_table,
 )
-from morphq.experiment.workers import process_pool
 
 __all__ = [
     "MAX_SEEDS",
@@ -269,7 +263,7 @@ def run_study(
     Notes
     -----
     With ``jobs > 1`` the workers die with this process (killed, terminated or interrupted)
-    and are killed when the study stops on an error (:func:`morphq.experiment.workers.process_pool`).
+    and are killed when the study stops on an error (:func:`morphq.experiment.pool.process_pool`).
     On a Dask cluster a worker lost mid-run (killed, out of memory) is survived: Dask runs its
     tasks again elsewhere, and since a run is a pure function of (config, seed), the study's
     result is the serial one (tested by killing a worker process of a LocalCluster).

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.runsummary import summary_dict
+from morphq.experiment.store.layout import summary_dict
 from morphq.learn.records import ExperimentResult
 
 __all__ = ["LEVEL_FIGURES", "RUN_FIGURES", "aggregate", "format_table"]

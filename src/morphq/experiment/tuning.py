@@ -59,6 +59,7 @@ import numpy as np
 
 from morphq._validate import check_int, check_range
 from morphq.experiment.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.experiment.pool import process_pool
 from morphq.experiment.study import run_one
 from morphq.experiment.trials import (
     COST_FIGURES,
@@ -81,7 +82,6 @@ from morphq.experiment.tuning_study import (
     require_optuna,
     trial_sampler,
 )
-from morphq.experiment.workers import process_pool
 
 __all__ = [
     "COST_FIGURES",

@@ -31,7 +31,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
 
 from morphq._validate import check_int
 from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.runload import load_run
+from morphq.experiment.store.read import load_run
 from morphq.integrations.gym_build import (
     RENDER_MODES,
     EnvLevel,
@@ -157,7 +157,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a saved run (``level_<j>.npz``).
 
-        Reads the run with :func:`morphq.experiment.rundir.load_run`; the nodes, coefficients, neighbour
+        Reads the run with :func:`morphq.experiment.store.read.load_run`; the nodes, coefficients, neighbour
         table, region, learned ``q`` and ``noted`` are the stored ones, the goal range the one
         recorded in summary.json (the stored pseudogoal mask must agree with it).
 

@@ -228,7 +228,7 @@ class HierarchicalController:
             ``config`` (with ``problem.lower``, ``problem.upper``, ``goal.target``,
             ``goal_ranges()`` and ``level_learning(j)``): an
             :class:`~morphq.learn.records.ExperimentResult` in memory, or a run directory read
-            back (``morphq.experiment.rundir.load_run(path)``). For a path, or a goal set's
+            back (``morphq.experiment.store.read.load_run(path)``). For a path, or a goal set's
             directory, use ``morphq.experiment.control.hierarchical_controller(path, goal)``.
 
         Raises

@@ -1,7 +1,7 @@
 """The one place the figures read a run: :func:`as_run`.
 
 Every figure function takes a :data:`Run` (a run read back from its directory, see
-:func:`morphq.experiment.rundir.load_run`) and uses only its ``config``, ``summary``, ``history``, ``state``,
+:func:`morphq.experiment.store.read.load_run`) and uses only its ``config``, ``summary``, ``history``, ``state``,
 ``domain`` and ``levels`` (each level's ``nodes``, ``values``, ``neighbors``, ``q``, ``goal``,
 ``region``, ``noted``, ``info`` and its greedy-policy helpers). Pointing the figures at another
 result type means changing this module only. Studies are read by :func:`read_study` (the
@@ -18,7 +18,7 @@ from typing import Any, TypeAlias
 
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.experiment.store.read import LevelData, RunData, load_run
 from morphq.learn.records import ExperimentResult
 
 __all__ = ["IN_MEMORY", "Level", "Run", "RunLike", "StudyRuns", "as_run", "is_study", "read_study"]
@@ -36,13 +36,13 @@ def as_run(run: RunLike) -> Run:
     """A run for the figures: a run read back, an in-memory result, or a run directory's path.
 
     An :class:`~morphq.learn.records.ExperimentResult` (what ``run_experiment`` returns) is
-    converted in memory exactly as :func:`~morphq.experiment.rundir.write_run` would store it
+    converted in memory exactly as :func:`~morphq.experiment.store.write.write_run` would store it
     (summary, history rows, level arrays), so its figures equal those of its run directory.
 
     Raises
     ------
     FileNotFoundError, ValueError
-        From :func:`morphq.experiment.rundir.load_run`: not a finished run directory, or a
+        From :func:`morphq.experiment.store.read.load_run`: not a finished run directory, or a
         malformed file.
     """
     if isinstance(run, RunData):
@@ -59,7 +59,7 @@ IN_MEMORY = Path("<in-memory result>")
 def _from_result(result: ExperimentResult[Any]) -> Run:
     import numpy as np
 
-    from morphq.experiment.rundir import history_rows, summary_dict
+    from morphq.experiment.store.layout import history_rows, summary_dict
 
     summary = summary_dict(result)
     records = [r for lv in result.levels for r in lv.history]
@@ -121,7 +121,8 @@ def read_study(path: str | Path, progress: bool = False) -> StudyRuns:
     ValueError
         If study.json is malformed.
     """
-    from morphq.experiment.rundir import HISTORY_NAME, SUMMARY_NAME, read_history
+    from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME
+    from morphq.experiment.store.read import read_history
 
     root = Path(path)
     if not (root / STUDY_NAME).is_file():

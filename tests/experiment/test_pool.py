@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from morphq.experiment.workers import process_pool
+from morphq.experiment.pool import process_pool
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 TOML = (
@@ -91,7 +91,7 @@ def test_study_workers_end_with_the_study(tmp_path: Path, sig: signal.Signals) -
         assert rc == -signal.SIGKILL
     # no run directory is left half-written: each is complete or holds no run file
     # (a write cut short leaves at most write_run's hidden staging folder, which is no run file)
-    from morphq.experiment.rundir import STAGING_NAME
+    from morphq.experiment.store.write import STAGING_NAME
 
     for seed_dir in (tmp_path / "S").glob("seed*"):
         names = {p.name for p in seed_dir.iterdir()}

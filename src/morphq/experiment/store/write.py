@@ -1,4 +1,4 @@
-"""The run directory: writing a learning run's results and checkpoints, and reading them back.
+"""The run directory written: one learning run's files, claimed, staged and renamed into place.
 
 A run directory (schema: ``docs/results.md``) holds
 
@@ -12,22 +12,20 @@ A run directory (schema: ``docs/results.md``) holds
     the arrays of level ``j`` (from 1): ``nodes``, ``values``, ``neighbors``, ``q``, ``goal``,
     ``region``;
 ``checkpoint.npz``
-    the learning state at the last pause (plain arrays and JSON with a checksum, no pickle:
-    :mod:`morphq.experiment.checkpoint`), present while the run is unfinished (it is removed once
-    ``summary.json`` is written); :func:`load_checkpoint` refuses one written by another morphq
-    version or for another configuration or seed.
+    the learning state at the last pause (:mod:`morphq.experiment.store.checkpoint`), present
+    while the run is unfinished (it is removed once ``summary.json`` is written).
 
-Every file is written atomically: to a temporary file in the same directory, then moved over the
-target with :func:`os.replace`, so a reader (or a resumed run after a kill) sees either the old
-or the new file, never a torn one. A run directory is therefore always either complete
-(``summary.json``) or resumable (``checkpoint.npz``), or holds nothing but ``config.toml``.
+Every file is written atomically (:func:`morphq.experiment.store.output.atomic_write`), so a
+reader (or a resumed run after a kill) sees either the old or the new file, never a torn one. A
+run directory is therefore always either complete (``summary.json``) or resumable
+(``checkpoint.npz``), or holds nothing but ``config.toml``.
 
-This module writes the files and checks output directories. The atomic write is
-:mod:`morphq.experiment.atomic`, saving and loading ``checkpoint.npz``
-:mod:`morphq.experiment.runcheckpoint`, the file names and the conversion of results to plain
-data :mod:`morphq.experiment.runsummary`, the writer a command uses
-:mod:`morphq.experiment.runwriter`, reading a run back :mod:`morphq.experiment.runload` (all
-re-exported here); the checkpoint format is :mod:`morphq.experiment.checkpoint`. No numerics.
+:class:`RunWriter` is what a command uses: it claims the directory for its process
+(:func:`morphq.experiment.store.lock.claim`), refuses a directory holding another run unless
+``force`` (:func:`check_out_dir`), creates it only when the run starts, checkpoints at every
+pause, writes each level as it finishes, and writes the finished run with :func:`write_run`;
+after a failed start it removes what it made. The file names and the results as plain data are
+:mod:`morphq.experiment.store.layout`; reading a run back is :mod:`morphq.experiment.store.read`.
 """
 
 from __future__ import annotations
@@ -37,7 +35,7 @@ import csv
 import io
 import json
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -45,86 +43,44 @@ import numpy as np
 import tomli_w
 
 from morphq._version import __version__
-from morphq.experiment.atomic import atomic_write, write_text
-from morphq.experiment.checkpoint import (
-    CHECKPOINT_FORMAT,
+from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.store.checkpoint import (
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
-    Checkpoint,
-    CheckpointError,
+    save_checkpoint,
 )
-from morphq.experiment.config import ExperimentConfig, config_to_dict
-from morphq.experiment.runcheckpoint import config_diff, load_checkpoint, save_checkpoint
-from morphq.experiment.runlock import LOCK_NAME
-from morphq.experiment.runsummary import (
-    _LEVEL_FILE,
+from morphq.experiment.store.layout import (
     CONFIG_NAME,
     HISTORY_COLUMNS,
     HISTORY_NAME,
-    LEVEL_ARRAYS,
-    SCHEMA_VERSION,
+    LEVEL_FILE,
     SUMMARY_NAME,
-    _fields,
-    _format_cell,
+    TEMP_FILE,
+    format_cell,
     history_rows,
-    json_safe,
     level_name,
+    result_fields,
     summary_dict,
 )
+from morphq.experiment.store.lock import LOCK_NAME, RunLock, check_out_path, claim
+from morphq.experiment.store.output import atomic_write, write_text
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.records import ExperimentResult, LevelResult
+    from morphq.learn.records import ExperimentResult, LevelResult, RunState
 
 __all__ = [
-    "CHECKPOINT_FORMAT",
-    "CHECKPOINT_NAME",
-    "CONFIG_NAME",
-    "HISTORY_COLUMNS",
-    "HISTORY_NAME",
-    "LEGACY_CHECKPOINT_NAME",
-    "LEVEL_ARRAYS",
-    "SCHEMA_VERSION",
     "STAGING_NAME",
-    "SUMMARY_NAME",
-    "Checkpoint",
-    "CheckpointError",
-    "atomic_write",
+    "RunWriter",
     "check_out_dir",
-    "config_diff",
     "default_run_dir",
-    "history_rows",
     "interrupted_write",
-    "json_safe",
-    "level_name",
-    "load_checkpoint",
     "run_files",
-    "save_checkpoint",
-    "summary_dict",
     "write_config",
     "write_history",
     "write_level",
     "write_run",
     "write_summary",
 ]
-
-
-#: Names defined in the modules split off this one, re-exported (imported on first use).
-_MOVED = {
-    "RunWriter": "morphq.experiment.runwriter",
-    "LevelData": "morphq.experiment.runload",
-    "RunData": "morphq.experiment.runload",
-    "load_run": "morphq.experiment.runload",
-    "read_history": "morphq.experiment.runload",
-}
-
-
-def __getattr__(name: str) -> Any:
-    """``RunWriter``, ``LevelData``, ``RunData``, ``load_run``, ``read_history`` (moved)."""
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -159,7 +115,7 @@ def write_history(
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(HISTORY_COLUMNS)
     for row in history_rows(records, level_episodes):
-        writer.writerow([_format_cell(row[c]) for c in HISTORY_COLUMNS])
+        writer.writerow([format_cell(row[c]) for c in HISTORY_COLUMNS])
     write_text(path, buffer.getvalue())
     return path
 
@@ -175,7 +131,7 @@ def write_level(run_dir: str | Path, result: LevelResult) -> Path:
         "goal": np.asarray(result.goal, dtype=bool),
         "region": np.asarray(result.region, dtype=np.float64),
     }
-    for name, value in _fields(result).items():  # further arrays of the result, e.g. noted
+    for name, value in result_fields(result).items():  # further arrays of the result, e.g. noted
         if isinstance(value, np.ndarray) and name not in arrays:
             arrays[name] = value
     arrays["level"] = np.int64(result.level)
@@ -220,7 +176,7 @@ def write_run(
     # stale level files of an earlier, longer attempt would be misread as part of this run
     written = {int(level.level) for level in result.levels}
     for stale in run.iterdir():
-        m = _LEVEL_FILE.match(stale.name)
+        m = LEVEL_FILE.match(stale.name)
         if m and int(m.group(1)) not in written:
             stale.unlink()
     paths: dict[str, Path] = {}
@@ -256,7 +212,7 @@ def run_files(run_dir: str | Path) -> list[Path]:
     return sorted(
         p
         for p in run.iterdir()
-        if p.is_file() and (p.name in names or _LEVEL_FILE.match(p.name) is not None)
+        if p.is_file() and (p.name in names or LEVEL_FILE.match(p.name) is not None)
     )
 
 
@@ -265,7 +221,7 @@ def interrupted_write(run_dir: str | Path) -> bool:
 
     :func:`write_run` writes summary.json last, so run files with neither summary.json nor a
     checkpoint are neither a finished run nor a resumable one: nothing in them can be read back
-    (:func:`morphq.experiment.runload.load_run` refuses them), and writing the run again loses
+    (:func:`morphq.experiment.store.read.load_run` refuses them), and writing the run again loses
     nothing.
     """
     names = {p.name for p in run_files(run_dir)}
@@ -299,3 +255,146 @@ def check_out_dir(path: str | Path, *, force: bool = False) -> None:
         f"output directory {str(p)!r} is not empty ({shown}); {hint}choose another --out, "
         "or pass --force to overwrite it"
     )
+
+
+# --------------------------------------------------------------------------------------------
+# the writer of one run
+
+
+class RunWriter:
+    """Writes one run's files into its directory, creating it only at the first write.
+
+    Nothing touches the disk until :meth:`open` (called by every write): a run that fails
+    validation before its first pause leaves no directory behind, and with ``force`` a
+    previous run's files are removed only then.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run directory.
+    config : ExperimentConfig
+        The resolved configuration (written to config.toml on open).
+    seed : int
+        The run's seed.
+    force : bool
+        Remove a previous run's files (:func:`run_files`) on open instead of refusing.
+    resume : bool
+        The directory holds this run's checkpoint already: keep its files.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        config: ExperimentConfig,
+        seed: int,
+        *,
+        force: bool = False,
+        resume: bool = False,
+        fsync: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        self.config = config
+        self.seed = int(seed)
+        self.force = force
+        self.resume = resume
+        self.fsync = fsync
+        self.created = False  # whether this writer made the directory
+        self.removed: list[Path] = []  # a previous run's files removed under force
+        self.opened = False
+        self.lock: RunLock | None = None
+        check_out_path(self.path, "--resume" if resume else "--out")
+        if not resume:
+            check_out_dir(self.path, force=force)
+
+    def claim(self) -> None:
+        """Create the directory and lock it for this process (a second run exits at once).
+
+        Raises
+        ------
+        ValueError
+            If another process holds the directory (:class:`morphq.runlock.DirectoryBusyError`),
+            or, once it is held, it turns out to hold a run after all (a race lost before the
+            lock: refused like a non-empty ``--out``).
+        """
+        if self.lock is not None:
+            return
+        self.lock = claim(self.path, "--resume" if self.resume else "--out")
+        self.created = self.lock.created
+        if not self.resume:
+            try:
+                check_out_dir(self.path, force=self.force)
+            except BaseException:
+                self.discard()
+                raise
+
+    def release(self) -> None:
+        """Drop the directory's lock (the process's end drops it too)."""
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+    def open(self) -> None:
+        """Create the directory (or clear a previous run under ``force``) and write config.toml."""
+        if self.opened:
+            return
+        if not self.path.exists():
+            self.path.mkdir(parents=True)
+            self.created = True
+        elif not self.resume:
+            check_out_dir(self.path, force=self.force)
+            for stale in run_files(self.path):
+                stale.unlink()
+                self.removed.append(stale)
+        for torn in self.path.glob(".*.tmp"):  # a killed process's unfinished atomic writes
+            if TEMP_FILE.match(torn.name):
+                torn.unlink()
+        write_config(self.path, self.config)
+        self.opened = True
+
+    def checkpoint(
+        self,
+        state: RunState,
+        records: Sequence[Any],
+        level_episodes: Mapping[int, int],
+    ) -> Path:
+        """Save the checkpoint (with the pauses so far, from which history.csv is rebuilt)."""
+        self.open()
+        path = save_checkpoint(
+            self.path,
+            state,
+            self.config,
+            self.seed,
+            records=records,
+            level_episodes=level_episodes,
+            fsync=self.fsync,
+        )
+        return path
+
+    def level(
+        self, result: LevelResult, records: Sequence[Any], level_episodes: Mapping[int, int]
+    ) -> Path:
+        """Write a finished level's arrays, and history.csv with the pauses so far."""
+        self.open()
+        path = write_level(self.path, result)
+        write_history(self.path, records, level_episodes)
+        return path
+
+    def finish(self, result: ExperimentResult) -> dict[str, Path]:
+        """Write the finished run (see :func:`write_run`) and remove the checkpoint."""
+        self.open()
+        paths = write_run(self.path, result)
+        self.release()
+        return paths
+
+    def discard(self) -> None:
+        """Remove what this writer created, if it created the directory (after a failed start)."""
+        if not self.created or (self.path / SUMMARY_NAME).is_file():
+            self.release()  # never remove a complete run
+            return
+        for p in run_files(self.path):
+            p.unlink()
+        self.release()
+        with contextlib.suppress(OSError):
+            self.path.rmdir()
+        self.created = False
+        self.opened = False

@@ -1,9 +1,12 @@
-"""Reading a complete run directory back into plain objects, every file checked first.
+"""The checked reader: a complete run directory read back into plain data, every file checked.
 
-:func:`load_run` reads summary.json, history.csv and every level_<j>.npz (with
-``allow_pickle=False``), checks each against the schema and the recorded configuration
-(fields, dtypes, shapes, neighbour indices), and refuses a damaged one with one line naming the
-file. No learning, no aerodynamics.
+:func:`load_run` reads summary.json, history.csv and every level_<j>.npz, checks each against
+the schema and the recorded configuration, and refuses a damaged one with one line naming the
+file. Every ``.npy`` header of a level file is checked (dtype and shape, from the run's own
+configuration and the node count its summary states) before any array is loaded
+(:func:`morphq.experiment.store.npz.read_archive`, never with pickle), and what the summary says
+is cross-checked against the files it points to (file names, node and pseudogoal counts).
+No learning, no aerodynamics.
 """
 
 from __future__ import annotations
@@ -11,7 +14,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,12 +22,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
-from morphq.experiment.runsummary import HISTORY_NAME, LEVEL_ARRAYS, SUMMARY_NAME, level_name
+from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
+from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
+from morphq.experiment.store.npz import ArchiveError, Header, read_archive
 from morphq.learn.controller import greedy_policy, value_function
 
-__all__ = ["LevelData", "RunData", "load_run", "read_history", "reusable_summary"]
+__all__ = [
+    "MAX_LEVEL_NODES",
+    "LevelData",
+    "RunData",
+    "level_headers",
+    "load_run",
+    "read_history",
+    "reusable_summary",
+]
 
 
 @dataclass(frozen=True)
@@ -174,7 +185,7 @@ def load_run(path: str | Path) -> RunData:
             raise FileNotFoundError(f"{str(npz_path)!r} (listed in {SUMMARY_NAME}) not found")
         try:
             level = _read_level(npz_path, j, entry, config)
-        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        except (ValueError, OSError, EOFError, KeyError) as exc:
             reason = " ".join(str(exc).split()) or type(exc).__name__
             raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
         levels.append(level)
@@ -240,53 +251,74 @@ def _summary_problem(summary: Any) -> str:
     return ""
 
 
+#: Most nodes a level file may hold (a level of the paper has at most a few thousand).
+MAX_LEVEL_NODES = 10_000_000
+
+
+def level_headers(n: int, dim: int) -> tuple[dict[str, Header], dict[str, Header]]:
+    """The members a level_<j>.npz of ``n`` nodes in ``dim`` dimensions must and may hold.
+
+    Returns ``(required, optional)``: name -> (dtype code, shape), as
+    :func:`morphq.experiment.store.npz.check_members` takes them (``"*"``: any numeric dtype).
+    """
+    required: dict[str, Header] = {
+        "nodes": ("*", (n, dim)),
+        "values": ("*", (n,)),
+        "neighbors": ("int", (n, 2 * dim)),
+        "q": ("*", (n, 2 * dim)),
+        "goal": ("*", (n,)),
+        "region": ("*", (2, dim)),
+    }
+    optional: dict[str, Header] = {
+        "noted": ("*", (n, 2 * dim)),
+        "added_round": ("int", (n,)),
+        "level": ("int", ()),
+        "goal_range": ("*", ()),
+    }
+    return required, optional
+
+
 def _read_level(
     npz_path: Path, j: int, entry: dict[str, Any], config: ExperimentConfig
 ) -> LevelData:
-    """One level_<j>.npz, with every array's dtype and shape checked against the config."""
+    """One level_<j>.npz: every header checked against the configuration and the summary's
+    node count before any array is loaded, then the values against the summary."""
     dim = config.problem.ndim
-    with np.load(npz_path, allow_pickle=False) as data:
-        missing = [k for k in LEVEL_ARRAYS if k not in data.files]
-        if missing:
-            raise ValueError(f"it lacks the array(s) {', '.join(missing)}")
-        optional = [k for k in ("noted", "added_round") if k in data.files]
-        arrays = {k: data[k] for k in (*LEVEL_ARRAYS, *optional)}
-    nodes = arrays["nodes"]
-    if nodes.ndim != 2 or nodes.shape[1] != dim or nodes.shape[0] < 1:
-        raise ValueError(f"nodes has shape {nodes.shape}, expected (n, {dim})")
-    n = nodes.shape[0]
-    expected = {
-        "values": (n,),
-        "neighbors": (n, 2 * dim),
-        "q": (n, 2 * dim),
-        "goal": (n,),
-        "region": (2, dim),
-        "noted": (n, 2 * dim),
-        "added_round": (n,),
-    }
-    for name, shape in expected.items():
-        if name in arrays and arrays[name].shape != shape:
-            raise ValueError(f"{name} has shape {arrays[name].shape}, expected {shape}")
-    if "added_round" in arrays and arrays["added_round"].dtype.kind not in "iu":
-        raise ValueError(f"added_round has dtype {arrays['added_round'].dtype}, expected integers")
-    for name in ("nodes", "values", "neighbors", "q", "region"):
-        if arrays[name].dtype.kind not in "iuf":
-            raise ValueError(f"{name} has dtype {arrays[name].dtype}, expected numbers")
+    n = entry.get("nodes")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LEVEL_NODES:
+        raise ValueError(
+            f"{SUMMARY_NAME} gives level {j} {n!r} nodes (allowed: an integer in "
+            f"[1, {MAX_LEVEL_NODES}])"
+        )
+    if entry.get("file", level_name(j)) != level_name(j):
+        raise ValueError(f"{SUMMARY_NAME} points level {j} at {entry.get('file')!r}")
+    required, optional = level_headers(n, dim)
+    try:
+        arrays = read_archive(npz_path, required, optional=optional, extra_ok=True)
+    except ArchiveError as exc:
+        raise ValueError(str(exc)) from None
     nb = arrays["neighbors"]
     if nb.size and (nb.min() < -1 or nb.max() >= n):
         raise ValueError(f"neighbors has indices outside [-1, {n - 1}]")
+    for name in ("nodes", "values", "q", "region"):
+        if not np.isfinite(arrays[name]).all():
+            raise ValueError(f"{name} holds non-finite values")
+    if "level" in arrays and int(arrays["level"]) != j:
+        raise ValueError(f"it holds level {int(arrays['level'])}, not level {j}")
+    goal = np.asarray(arrays["goal"], dtype=bool)
+    pseudogoals = entry.get("pseudogoals")
+    if isinstance(pseudogoals, int) and int(goal.sum()) != pseudogoals:
+        raise ValueError(f"it has {int(goal.sum())} pseudogoals, {SUMMARY_NAME} says {pseudogoals}")
     return LevelData(
         level=j,
         nodes=np.asarray(arrays["nodes"], dtype=np.float64),
         values=np.asarray(arrays["values"], dtype=np.float64),
-        neighbors=np.asarray(arrays["neighbors"], dtype=np.int64),
+        neighbors=np.asarray(nb, dtype=np.int64),
         q=np.asarray(arrays["q"], dtype=np.float64),
-        goal=np.asarray(arrays["goal"], dtype=bool),
+        goal=goal,
         region=np.asarray(arrays["region"], dtype=np.float64),
         noted=(
-            np.asarray(arrays["noted"], dtype=bool)
-            if "noted" in arrays
-            else np.asarray(arrays["neighbors"]) < 0
+            np.asarray(arrays["noted"], dtype=bool) if "noted" in arrays else np.asarray(nb) < 0
         ),
         info=dict(entry),
         added_round=(

@@ -29,11 +29,15 @@ __all__ = [
     "HISTORY_COLUMNS",
     "HISTORY_NAME",
     "LEVEL_ARRAYS",
+    "LEVEL_FILE",
     "SCHEMA_VERSION",
     "SUMMARY_NAME",
+    "TEMP_FILE",
+    "format_cell",
     "history_rows",
     "json_safe",
     "level_name",
+    "result_fields",
     "summary_dict",
 ]
 
@@ -63,8 +67,10 @@ HISTORY_COLUMNS: tuple[str, ...] = (
 #: Fields of a LevelResult that go to level_<j>.npz or history.csv rather than summary.json.
 _LEVEL_ARRAY_FIELDS = frozenset({"nodes", "values", "neighbors", "q", "goal", "history"})
 
-_LEVEL_FILE = re.compile(r"^level_(\d+)\.npz$")
-_TEMP_FILE = re.compile(
+#: A level file's name (group 1: the level).
+LEVEL_FILE = re.compile(r"^level_(\d+)\.npz$")
+#: A temporary file of an atomic write into a run directory (left by a killed process).
+TEMP_FILE = re.compile(
     r"^\.(summary\.json|history\.csv|config\.toml|checkpoint\.npz|level_\d+\.npz)\..+\.tmp$"
 )
 
@@ -102,7 +108,7 @@ def json_safe(value: Any) -> Any:
     raise TypeError(f"cannot store a value of type {type(value).__name__} in JSON: {value!r}")
 
 
-def _fields(obj: Any) -> dict[str, Any]:
+def result_fields(obj: Any) -> dict[str, Any]:
     """The fields of a result object (a dataclass, or any object with attributes)."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
@@ -128,7 +134,7 @@ def _versions(model: str = "doublet") -> dict[str, str]:
 
 def _level_entry(result: LevelResult) -> dict[str, Any]:
     entry: dict[str, Any] = {}
-    for name, value in _fields(result).items():
+    for name, value in result_fields(result).items():
         if name == "region":
             region = np.asarray(value, dtype=np.float64)
             entry["region"] = {"lower": json_safe(region[0]), "upper": json_safe(region[1])}
@@ -159,7 +165,7 @@ def summary_dict(result: ExperimentResult) -> dict[str, Any]:
         "state": list(config.problem.state),
         "goal": {"coefficient": config.goal.coefficient, "target": config.goal.target},
     }
-    for name, value in _fields(result).items():
+    for name, value in result_fields(result).items():
         if name in ("config", "levels", "seed"):
             continue
         out[name] = json_safe(value)
@@ -222,7 +228,8 @@ def history_rows(
     return rows
 
 
-def _format_cell(value: Any) -> str:
+def format_cell(value: Any) -> str:
+    """A history.csv cell: ``nan`` for NaN, the shortest exact repr of a float."""
     if isinstance(value, float):
         return "nan" if math.isnan(value) else repr(value)
     return str(value)

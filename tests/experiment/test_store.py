@@ -1,4 +1,4 @@
-"""Tests of morphq.experiment.rundir: the run directory's files, atomic writes, checkpoints, load_run.
+"""Tests of the run store (morphq.experiment.store): the run directory's files, atomic writes, checkpoints, load_run.
 
 The results written here are hand-made LevelResult/ExperimentResult objects with known content,
 so every file can be checked against what was put in, independently of the learning core.
@@ -20,19 +20,15 @@ from hypothesis import strategies as st
 
 from morphq import __version__
 from morphq.experiment.config import ExperimentConfig, config_from_dict, load_config, with_overrides
-from morphq.experiment.rundir import (
-    CHECKPOINT_NAME,
-    HISTORY_COLUMNS,
+from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
+from morphq.experiment.store.layout import HISTORY_COLUMNS, history_rows, json_safe, summary_dict
+from morphq.experiment.store.output import atomic_write
+from morphq.experiment.store.read import load_run, read_history
+from morphq.experiment.store.write import (
     RunWriter,
-    atomic_write,
     check_out_dir,
     default_run_dir,
-    history_rows,
-    json_safe,
-    load_run,
-    read_history,
     run_files,
-    summary_dict,
     write_history,
     write_run,
 )
@@ -263,6 +259,7 @@ def test_level_value_function_and_policy_skip_noted_moves(tmp_path: Path) -> Non
         neighbors=neighbors,
         noted=noted,
         goal=np.zeros(6, dtype=bool),
+        pseudogoals=0,
     )
     write_run(tmp_path, dataclasses.replace(result, levels=(level, result.levels[1])))
     lv = load_run(tmp_path).levels[0]
@@ -419,7 +416,7 @@ def test_summary_records_the_versions_its_model_depends_on() -> None:
 def test_write_run_cut_short_leaves_no_run_file(tmp_path: Path, monkeypatch) -> None:
     """A write stopped before summary.json (here by an error) leaves only the hidden staging
     folder, which the next write replaces; no run file lands in the directory."""
-    import morphq.experiment.rundir as rundir
+    import morphq.experiment.store.write as rundir
 
     result = make_result()
     real = rundir.write_summary
