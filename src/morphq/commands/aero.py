@@ -66,11 +66,9 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
         raise ValueError("--csv and --json both choose the output: give one")
     csv_path = None
     if args.csv not in (None, "-"):
-        csv_path = Path(args.csv)
-        if csv_path.is_dir():
-            raise ValueError(f"--csv: {str(csv_path)!r} is a directory; give a file name")
-        if not csv_path.parent.is_dir():
-            raise ValueError(f"--csv: the directory {str(csv_path.parent)!r} does not exist")
+        from morphq.experiment.store.output import check_output
+
+        csv_path = check_output(args.csv, "--csv")
     return _Outputs(
         plot=plot_target(args.plot) if args.plot else None,
         polar_plot=plot_target(args.plot_polar, "--plot-polar") if args.plot_polar else None,
@@ -181,10 +179,9 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
         if outputs.csv is None:
             sys.stdout.write(csv_text)
         else:
-            from morphq.experiment.store.output import atomic_write
+            from morphq.experiment.store.output import write_text
 
-            with atomic_write(outputs.csv) as fh:
-                fh.write(csv_text.encode("utf-8"))
+            write_text(outputs.csv, csv_text)
     if text is not None:
         print(text)
     for written in (outputs.plot, outputs.polar_plot, (outputs.csv,)):

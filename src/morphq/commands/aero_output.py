@@ -88,38 +88,24 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     """The file ``option`` (``--plot``, ``--plot-polar``) writes and its format, checked first.
 
     A name without a suffix gets ``.png`` (what matplotlib would write, now also what is
-    reported); a suffix matplotlib cannot write, a directory, or a parent that is not a
-    writable directory is refused with one line.
+    reported); a suffix matplotlib cannot write, a path that is not a regular file (device,
+    FIFO, directory, link), or a parent that is not a writable directory is refused with one
+    line (:func:`morphq.experiment.store.output.check_output`).
     """
     from matplotlib.figure import Figure
 
-    from morphq.experiment.store.lock import check_out_path
+    from morphq.experiment.store.output import check_output
 
     path = Path(text)
-    if path.is_dir():
-        raise ValueError(f"{option}: {str(path)!r} is a directory; give a file name")
     formats = Figure().canvas.get_supported_filetypes()
-    suffix = path.suffix.lower().lstrip(".")
-    if path.exists() and not path.is_file():  # a device or a pipe: written as it is, in png
-        return path, suffix if suffix in formats else "png"
-    if not suffix:
-        path, suffix = path.with_name(path.name + ".png"), "png"
-        if path.is_dir():
-            raise ValueError(f"{option}: {str(path)!r} is a directory; give a file name")
-    elif suffix not in formats:
-        raise ValueError(
-            f"{option}: unknown image format {path.suffix!r} (known: {', '.join(sorted(formats))})"
-        )
-    if path.is_symlink() and not path.exists():
-        raise ValueError(f"{option}: {str(path)!r} is a dangling symbolic link")
-    if not path.parent.is_dir():
-        raise ValueError(f"{option}: the directory {str(path.parent)!r} does not exist")
-    check_out_path(path.parent, option)
-    return path, suffix
+    if not path.suffix and not path.is_dir():
+        path = path.with_name(path.name + ".png")
+    path = check_output(path, option, formats=formats)
+    return path, path.suffix.lower().lstrip(".")
 
 
 def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
-    """Write ``fig`` to ``path``: atomically for a regular file, directly to a device or pipe.
+    """Write ``fig`` to ``path`` atomically (:func:`morphq.experiment.store.output.atomic_write`).
 
     Raises
     ------
@@ -130,11 +116,7 @@ def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
     from morphq.experiment.store.output import atomic_write
 
     try:
-        if path.exists() and not path.is_file():  # /dev/stdout, a FIFO, /dev/full: not replaced
-            with path.open("wb") as handle:
-                fig.savefig(handle, format=fmt, dpi=150)
-        else:
-            with atomic_write(path) as handle:
-                fig.savefig(handle, format=fmt, dpi=150)
+        with atomic_write(path) as handle:
+            fig.savefig(handle, format=fmt, dpi=150)
     except OSError as exc:
         raise ValueError(f"{option}: cannot write {str(path)!r}: {exc.strerror or exc}") from None

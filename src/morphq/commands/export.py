@@ -40,19 +40,22 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq export`` with parsed arguments; return the exit status."""
     from morphq.experiment.control import MorphController
     from morphq.experiment.export import write_csv, write_json
+    from morphq.experiment.store.lock import check_out_path
+    from morphq.experiment.store.output import check_output
 
+    if args.fmt == "json":  # the output checked before the run is read
+        out = Path(args.out) if args.out else Path(args.run_dir) / "export" / "controller.json"
+        check_out_path(out.parent, "--out")
+        check_output(out, "--out", formats={"json": "JSON"}, parent_made=True)
+    else:
+        out = Path(args.out) if args.out else Path(args.run_dir) / "export"
+        check_out_path(out, "--out")
     ctl = MorphController.from_run(args.run_dir)
     if args.fmt == "json":
-        out = Path(args.out) if args.out else Path(args.run_dir) / "export" / "controller.json"
-        if out.is_dir():
-            raise ValueError(f"--out {str(out)!r} is a directory; give the JSON file's name")
         out.parent.mkdir(parents=True, exist_ok=True)
         write_json(ctl, out)
         print(f"wrote {out} ({len(ctl.goals)} goal(s))")
     else:
-        out = Path(args.out) if args.out else Path(args.run_dir) / "export"
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"--out {str(out)!r} exists and is not a directory")
         paths = write_csv(ctl, out)
         print(f"wrote {len(paths)} tables in {out} (index: {out / 'goals.csv'})")
     return 0

@@ -9,8 +9,6 @@ animation of the airfoil morphing (:mod:`morphq.plotting.morph`).
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 from pathlib import Path
 from typing import Any
 
@@ -84,14 +82,18 @@ def run(args: argparse.Namespace) -> int:
         parse_start,
         read_schedule,
     )
-    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.output import atomic_path, check_output, csv_text, write_text
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
-    anim_path = Path(args.animate) if args.animate else None
-    if anim_path is not None:
-        if anim_path.suffix.lower() not in (".gif", ".mp4"):
-            raise ValueError(f"--animate takes a .gif or .mp4 file name, got {args.animate!r}")
+    # every output checked before the flight (path kind, directory, format)
+    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
+    check_output(out, "--csv")
+    anim_path = None
+    if args.animate:
+        anim_path = check_output(
+            args.animate, "--animate", formats={"gif": "GIF", "mp4": "MP4 video, needs ffmpeg"}
+        )
         if anim_path.suffix.lower() == ".mp4":
             import shutil
 
@@ -100,8 +102,8 @@ def run(args: argparse.Namespace) -> int:
                     f"--animate {args.animate!r}: writing .mp4 needs ffmpeg on the PATH, which "
                     "is not installed; write a .gif instead (needs nothing extra)"
                 )
-        if not anim_path.parent.is_dir():
-            raise FileNotFoundError(f"--animate: directory {str(anim_path.parent)!r} not found")
+    if args.frame:
+        check_output(args.frame, "--frame", formats={"png": "PNG image"})
     if args.frame and anim_path is None:
         raise ValueError("--frame needs --animate (it saves the animation's last frame)")
     ctl = MorphController.from_run(args.run_dir)
@@ -119,19 +121,17 @@ def run(args: argparse.Namespace) -> int:
         f"{reached} of {len(flight.segments)} requirements met within +-{ctl.tolerance:g}; "
         f"{int(flight.moves.sum())} moves in all"
     )
-    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(flight_rows(flight, labels))
-    with atomic_write(out) as handle:
-        handle.write(buf.getvalue().encode("utf-8"))
+    write_text(out, csv_text(flight_rows(flight, labels)))
     print(f"wrote {out}")
     if anim_path is not None:
         from morphq.plotting.morph import flight_animation, save_animation
 
         anim = flight_animation(flight, ctl, labels=labels, frames_per_move=args.frames_per_move)
-        save_animation(anim, anim_path, fps=args.fps)
+        with atomic_path(anim_path) as staged:
+            save_animation(anim, staged, fps=args.fps)
         print(f"wrote {anim_path} ({len(anim)} frames)")
         if args.frame:
-            anim.save_png(args.frame)
+            with atomic_path(args.frame) as staged:
+                anim.save_png(staged)
             print(f"wrote {args.frame}")
     return 0

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -187,6 +186,7 @@ def _node_set(args: argparse.Namespace) -> tuple[Method, int, Any, Any, list[str
 def _check_out(name: str | None) -> Path | None:
     """The ``--out`` file, checked before the work (a .npz file name that can be written)."""
     from morphq.experiment.store.lock import check_out_path
+    from morphq.experiment.store.output import check_output
 
     if name is None:
         return None
@@ -194,11 +194,7 @@ def _check_out(name: str | None) -> Path | None:
     if out.suffix != ".npz":
         raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
     check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
-    if len(os.fsencode(out.name)) > 255:
-        raise ValueError(f"--out: the name {out.name[:20]!r}... is over 255 bytes long")
-    if out.is_dir() or (out.is_symlink() and not out.exists()):
-        raise ValueError(f"--out {str(out)!r} is a directory or a dangling link")
-    return out
+    return check_output(out, "--out", formats={"npz": "NumPy archive"})
 
 
 def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str, Any]) -> None:
@@ -234,14 +230,9 @@ def _check_plot(args: argparse.Namespace) -> Path | None:
         if args.neighbors is not None:
             raise ValueError("--neighbors I needs --plot FILE (the figure to draw it in)")
         return None
-    plot = Path(args.plot)
-    if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ValueError(f"--plot must be a .png, .pdf or .svg file, got {str(plot)!r}")
-    if plot.is_dir():
-        raise ValueError(f"--plot {str(plot)!r} is a directory; give a file name")
-    if not plot.parent.is_dir():
-        raise FileNotFoundError(f"--plot: directory {str(plot.parent)!r} does not exist")
-    return plot
+    from morphq.experiment.store.output import check_output
+
+    return check_output(args.plot, "--plot", formats={"png": "PNG", "pdf": "PDF", "svg": "SVG"})
 
 
 def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: Any, hi: Any,

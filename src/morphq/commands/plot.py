@@ -48,14 +48,14 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.lock import check_out_path
+    from morphq.experiment.store.output import atomic_write, check_output
     from morphq.plotting.source import as_run, is_study, read_study
 
     check_int("--dpi", args.dpi, 20, 1200)
     source = Path(args.run_dir)
     out = Path(args.out) if args.out is not None else source / "figures"
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a directory")
+    check_out_path(out, "--out")  # a directory, or one that can be made
     if is_study(source):
         from morphq.plotting.study import study_figures
 
@@ -65,8 +65,9 @@ def run(args: argparse.Namespace) -> int:
 
         figures = run_figures(as_run(source))
     out.mkdir(parents=True, exist_ok=True)
+    paths = {stem: check_output(out / f"{stem}.{args.fmt}", "--out") for stem in figures}
     for stem, fig in figures.items():
-        path = out / f"{stem}.{args.fmt}"
+        path = paths[stem]
         with atomic_write(path) as handle:
             fig.savefig(handle, format=args.fmt, dpi=args.dpi)
         print(f"wrote {path}")

@@ -47,23 +47,19 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
-    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.output import check_output, describe_path, write_text
     from morphq.plotting.report import build_report
 
     source = Path(args.run_dir)
     if not source.is_dir():
-        raise FileNotFoundError(f"{str(source)!r} is not a run or study directory")
+        raise FileNotFoundError(
+            f"{str(source)!r} is {describe_path(source)}, not a run or study directory"
+        )
     out = Path(args.out) if args.out is not None else source / "report.html"
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise ValueError(f"--out must be an .html file, got {str(out)!r}")
-    if out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is a directory; give a file name ending in .html")
-    if not out.parent.is_dir():
-        raise FileNotFoundError(f"--out: directory {str(out.parent)!r} does not exist")
+    check_output(out, "--out", formats={"html": "HTML", "htm": "HTML"})
     t0 = time.perf_counter()
     text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
-    with atomic_write(out) as handle:
-        handle.write(text.encode("utf-8"))
+    write_text(out, text)
     size = out.stat().st_size / 1e6
     print(f"wrote {out} ({size:.1f} MB in {time.perf_counter() - t0:.1f} s)")
     if args.open:

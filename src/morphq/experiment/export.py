@@ -11,8 +11,6 @@ runs it in plain Python (no numpy) and gives the same paths as :func:`morphq.exp
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 from typing import Any
@@ -93,11 +91,11 @@ def controller_document(ctl: MorphController) -> dict[str, Any]:
 
 def write_json(ctl: MorphController, path: str | Path) -> Path:
     """Write :func:`controller_document` to ``path`` atomically."""
-    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.layout import json_safe
+    from morphq.experiment.store.output import write_text
 
     p = Path(path)
-    with atomic_write(p) as handle:
-        handle.write(json.dumps(controller_document(ctl), allow_nan=False).encode("utf-8"))
+    write_text(p, json.dumps(json_safe(controller_document(ctl)), allow_nan=False))
     return p
 
 
@@ -109,7 +107,7 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
     node it leads to, -1 at a boundary or a pseudogoal), and one column per action with the
     neighbour's node index (-1: none).
     """
-    from morphq.experiment.store.output import atomic_write
+    from morphq.experiment.store.output import check_output, csv_text, write_text
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -117,10 +115,7 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
     written = []
 
     def put(path: Path, rows: list[list[Any]]) -> None:
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(rows)
-        with atomic_write(path) as handle:
-            handle.write(buf.getvalue().encode("utf-8"))
+        write_text(check_output(path, "--out"), csv_text(rows))
         written.append(path)
 
     index: list[list[Any]] = [["goal", *ctl.names, "final_range", "levels", "files"]]

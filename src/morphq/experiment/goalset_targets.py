@@ -181,14 +181,26 @@ def check_reachable(
         )
 
 
-def node_coefficients(goal_dir: str | Path, levels: int) -> list[dict[str, NDArray[np.float64]]]:
-    """cl and cm at every node of each level of one goal, from its ``coefficients.npz``."""
-    path = Path(goal_dir) / COEFFICIENTS_NAME
-    with np.load(path, allow_pickle=False) as data:
-        return [
-            {
-                "cl": np.asarray(data[f"cl_{j}"], dtype=np.float64),
-                "cm": np.asarray(data[f"cm_{j}"], dtype=np.float64),
-            }
-            for j in range(1, levels + 1)
-        ]
+def node_coefficients(
+    goal_dir: str | Path, levels: int | Sequence[int]
+) -> list[dict[str, NDArray[np.float64]]]:
+    """cl and cm at every node of each level of one goal, from its ``coefficients.npz``.
+
+    ``levels`` is the number of levels, or each level's node count: then every array's header
+    is checked against it before anything is loaded
+    (:func:`morphq.experiment.store.npz.read_archive`).
+    """
+    from morphq.experiment.store.npz import read_archive
+
+    counts = [-1] * levels if isinstance(levels, int) else [int(n) for n in levels]
+    expected = {
+        f"{c}_{j}": ("*", (n,)) for j, n in enumerate(counts, start=1) for c in ("cl", "cm")
+    }
+    data = read_archive(Path(goal_dir) / COEFFICIENTS_NAME, expected, extra_ok=True)
+    return [
+        {
+            "cl": np.asarray(data[f"cl_{j}"], dtype=np.float64),
+            "cm": np.asarray(data[f"cm_{j}"], dtype=np.float64),
+        }
+        for j in range(1, len(counts) + 1)
+    ]

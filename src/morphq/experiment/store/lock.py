@@ -28,9 +28,10 @@ import os
 from pathlib import Path
 from types import TracebackType
 
+from morphq.experiment.store.output import check_path_text
+
 __all__ = [
     "LOCK_NAME",
-    "NAME_MAX",
     "DirectoryBusyError",
     "RunLock",
     "check_out_path",
@@ -39,8 +40,6 @@ __all__ = [
 
 #: The lock file inside a claimed directory (removed on release).
 LOCK_NAME = ".morphq.lock"
-#: Longest file name (bytes) on the common file systems (ext4, xfs, btrfs, APFS, NTFS).
-NAME_MAX = 255
 
 try:  # POSIX
     import fcntl
@@ -74,21 +73,8 @@ def check_out_path(path: str | Path, what: str = "--out") -> Path:
         symbolic link, a file where a directory is needed (the path or one of its parents),
         or a directory that cannot be written.
     """
-    text = os.fspath(path)
-    if not text:
-        raise ValueError(f"{what}: the path is empty")
-    if "\0" in text:
-        raise ValueError(f"{what}: the path contains a NUL character")
-    p = Path(text)
-    for part in p.parts:
-        size = len(os.fsencode(part))
-        if size > NAME_MAX:
-            raise ValueError(
-                f"{what}: the name {part[:20]!r}... is {size} bytes long; a file name is at "
-                f"most {NAME_MAX} bytes"
-            )
-    if len(os.fsencode(text)) > 4000:
-        raise ValueError(f"{what}: the path is over 4000 bytes long")
+    p = check_path_text(path, what)
+    text = str(p)
     if p.is_symlink() and not p.exists():
         raise ValueError(f"{what}: {text!r} is a dangling symbolic link")
     if p.exists():

@@ -1,20 +1,224 @@
-"""Atomic file writes: a reader sees the old file or the new one, never a torn one.
+"""The one output writer: every file a command writes is checked before the work, then written
+atomically.
 
-Every file morphq writes (the run directory's files, checkpoints, studies, figures, exports) goes
-through :func:`atomic_write`: to a temporary file in the target's directory, then moved over
-the target with :func:`os.replace`.
+Every command that writes a file (``fly --csv/--animate/--frame``, ``export --out``, ``report
+--out``, ``nodes --out/--plot``, ``plot``, ``aero --csv/--plot``, the run directories of
+``learn``, ``study`` and ``tune``) goes through this module, so that a command added later
+inherits its guarantees:
+
+- :func:`check_output` runs **before any work**: it refuses, with one line naming what the path
+  really is, an existing path that is not a regular file (a device such as ``/dev/full`` or
+  ``/dev/null``, a FIFO, a directory, a symbolic link, even one to a regular file), a parent
+  that is missing, not a directory or not writable, an over-long name, and a suffix whose format
+  the command cannot write (``fly --frame f.jpg``: the frame is PNG), naming the formats allowed.
+- :func:`atomic_write` writes to a temporary file in the target's directory and moves it over
+  the target with :func:`os.replace` (a reader sees the old file or the new one, never a torn
+  one); it checks the target again just before the move, so that nothing but a regular file is
+  ever replaced (renaming over ``/dev/null`` as root would replace the system's device).
+  :func:`atomic_path` is the same for a library that wants a file name rather than a handle.
+- :func:`csv_text` makes CSV text whose text cells cannot run as spreadsheet formulas
+  (:func:`safe_cell`: a cell starting with ``=``, ``+``, ``-``, ``@``, a tab or a carriage
+  return that is not a number gets a leading ``'``, as OWASP recommends).
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> check_output(d, "--out", formats={"csv": "CSV"})
+Traceback (most recent call last):
+...
+ValueError: --out: ... is a directory; give a file name
+>>> write_text(d / "a.csv", csv_text([["segment", "cl"], ["=1+1", 0.5]]))
+>>> (d / "a.csv").read_text()
+"segment,cl\\n'=1+1,0.5\\n"
 """
 
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import os
+import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
-__all__ = ["atomic_write", "write_text"]
+__all__ = [
+    "NAME_MAX",
+    "PATH_MAX",
+    "atomic_path",
+    "atomic_write",
+    "check_output",
+    "check_path_text",
+    "csv_text",
+    "describe_path",
+    "safe_cell",
+    "write_text",
+]
+
+#: Longest file name (bytes) on the common file systems (ext4, xfs, btrfs, APFS, NTFS).
+NAME_MAX = 255
+#: Longest path accepted (bytes); Linux's PATH_MAX is 4096.
+PATH_MAX = 4000
+
+
+def describe_path(path: str | Path) -> str:
+    """What ``path`` is, in words: ``"a directory"``, ``"a FIFO (named pipe)"``, ``"a device"``,
+    ``"a symbolic link"``, ``"a symbolic link loop"``, ``"a dangling symbolic link"``,
+    ``"a socket"``, ``"a regular file"`` or ``"missing"``.
+
+    For the messages that refuse a path, which must say what the path really is rather than
+    "not found".
+    """
+    p = Path(path)
+    try:
+        st = os.lstat(p)
+    except FileNotFoundError:
+        return "missing"
+    except NotADirectoryError:
+        return "missing (a parent is a file)"
+    except OSError as exc:
+        return f"unreadable ({exc.strerror})"
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            os.stat(p)
+        except FileNotFoundError:
+            return "a dangling symbolic link"
+        except OSError as exc:
+            if exc.errno == 40:  # ELOOP
+                return "a symbolic link loop"
+            return f"a symbolic link that cannot be followed ({exc.strerror})"
+        return "a symbolic link"
+    if stat.S_ISDIR(st.st_mode):
+        return "a directory"
+    if stat.S_ISFIFO(st.st_mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode):
+        return "a device"
+    if stat.S_ISSOCK(st.st_mode):
+        return "a socket"
+    if stat.S_ISREG(st.st_mode):
+        return "a regular file"
+    return "not a regular file"  # pragma: no cover - door, whiteout, ...
+
+
+def check_path_text(path: str | Path, what: str = "--out") -> Path:
+    """``path`` as a Path, refused with one line if it is empty, holds NUL, is over 4000
+    bytes, or has a name over 255 bytes (before anything looks at the disk)."""
+    text = os.fspath(path)
+    if not text:
+        raise ValueError(f"{what}: the path is empty")
+    if "\0" in text:
+        raise ValueError(f"{what}: the path contains a NUL character")
+    if len(os.fsencode(text)) > PATH_MAX:
+        raise ValueError(f"{what}: the path is over {PATH_MAX} bytes long")
+    p = Path(text)
+    for part in p.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise ValueError(
+                f"{what}: the name {part[:20]!r}... is {size} bytes long; a file name is at "
+                f"most {NAME_MAX} bytes"
+            )
+    return p
+
+
+def _refuse_non_regular(p: Path, what: str) -> None:
+    kind = describe_path(p)
+    if kind == "a directory":
+        raise ValueError(f"{what}: {str(p)!r} is a directory; give a file name")
+    if kind not in ("missing", "a regular file"):
+        raise ValueError(
+            f"{what}: {str(p)!r} is {kind}; morphq writes only regular files (it never replaces "
+            "a device, pipe, link or directory): give the path of a new or regular file"
+        )
+
+
+def check_output(
+    path: str | Path,
+    what: str = "--out",
+    *,
+    formats: Mapping[str, str] | None = None,
+    parent_made: bool = False,
+) -> Path:
+    """Check, before any work, that ``path`` can be written as a regular file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    what : str
+        How the messages name it (the option it came from).
+    formats : mapping of str to str, optional
+        The suffixes the command can write (lower case, without the dot) -> their description;
+        another suffix (or none) is refused, naming them.
+    parent_made : bool
+        The caller creates a missing parent directory (having checked that it can, with
+        :func:`morphq.experiment.store.lock.check_out_path`): a missing parent is accepted.
+
+    Returns
+    -------
+    Path
+        ``path`` as a Path.
+
+    Raises
+    ------
+    ValueError
+        One line: an empty path or one holding NUL, a name over 255 bytes, an existing path that
+        is not a regular file (device, FIFO, socket, directory, symbolic link, link loop), a
+        parent directory that is missing, a file, or not writable, or a suffix not in
+        ``formats``.
+    """
+    p = check_path_text(path, what)
+    _refuse_non_regular(p, what)
+    if formats is not None:
+        suffix = p.suffix.lower().lstrip(".")
+        if suffix not in formats:
+            allowed = ", ".join(f".{k} ({v})" for k, v in formats.items())
+            got = f"{p.suffix!r}" if p.suffix else "no suffix"
+            raise ValueError(f"{what}: {str(p)!r} has {got}; the formats written are {allowed}")
+    parent = p.parent
+    kind = describe_path(parent)
+    if kind == "missing" and parent_made:
+        return p
+    if kind == "a symbolic link":
+        kind = "a directory" if parent.is_dir() else kind
+    if kind == "missing":
+        raise ValueError(f"{what}: the directory {str(parent)!r} does not exist (create it first)")
+    if kind != "a directory":
+        raise ValueError(f"{what}: cannot write {str(p)!r}: its directory {str(parent)!r} is {kind}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{what}: cannot write {str(p)!r}: the directory is not writable")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, *, fsync: bool = False) -> Iterator[Path]:
+    """A temporary file name next to ``path`` (same suffix); moved over ``path`` on success.
+
+    For writers that take a file name (Pillow, ffmpeg). The target is refused if it exists and
+    is not a regular file (checked again just before the move).
+    """
+    target = Path(path)
+    _refuse_non_regular(target, "output")
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent
+    )
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        if fsync:
+            with open(tmp, "rb") as handle:
+                os.fsync(handle.fileno())
+        os.chmod(tmp, 0o644)
+        _refuse_non_regular(target, "output")
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
 
 
 @contextlib.contextmanager
@@ -24,10 +228,18 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
     Parameters
     ----------
     path : str or Path
-        The target file. Its directory must exist.
+        The target file. Its directory must exist; if it exists, it must be a regular file.
     fsync : bool
         Flush the file to the disk before the move (survives a power loss, not only a killed
         process; slower).
+
+    Raises
+    ------
+    ValueError
+        If the target exists and is not a regular file (a device, FIFO, directory or symbolic
+        link), before anything is written and again just before the move.
+    OSError
+        If the write fails (a full disk): the target is left as it was.
 
     Notes
     -----
@@ -36,6 +248,7 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
     file is removed and the target is left as it was.
     """
     target = Path(path)
+    _refuse_non_regular(target, "output")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         with os.fdopen(fd, "wb") as handle:
@@ -44,6 +257,7 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
             if fsync:
                 os.fsync(handle.fileno())
         os.chmod(tmp, 0o644)
+        _refuse_non_regular(target, "output")
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -55,3 +269,32 @@ def write_text(path: str | Path, text: str, fsync: bool = False) -> None:
     """Write ``text`` as UTF-8 to ``path`` atomically (:func:`atomic_write`)."""
     with atomic_write(path, fsync=fsync) as handle:
         handle.write(text.encode("utf-8"))
+
+
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def safe_cell(value: Any) -> Any:
+    """``value`` made safe for a spreadsheet: a text cell that would start a formula gets a
+    leading ``'``; numbers (also text like ``-0.5``) and other values are returned unchanged.
+
+    Examples
+    --------
+    >>> [safe_cell(v) for v in ["=cmd|' /C calc'!A0", "+SUM(1)", "-0.5", "cruise", -1.0]]
+    ["'=cmd|' /C calc'!A0", "'+SUM(1)", '-0.5', 'cruise', -1.0]
+    """
+    if not isinstance(value, str) or not value.startswith(_FORMULA_START):
+        return value
+    with contextlib.suppress(ValueError):
+        float(value)
+        return value
+    return "'" + value
+
+
+def csv_text(rows: Iterable[Sequence[Any]]) -> str:
+    """CSV text of ``rows`` (newline ``\\n``), every text cell passed through :func:`safe_cell`."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    for row in rows:
+        writer.writerow([safe_cell(v) for v in row])
+    return buf.getvalue()
