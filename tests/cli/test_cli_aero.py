@@ -278,8 +278,8 @@ def test_bad_naca_five_digits_is_one_line_exit_2() -> None:
 @pytest.mark.parametrize(
     ("target", "says"),
     [
-        ("/dev/full", "cannot write"),
-        ("{tmp}/x.bogus", "unknown image format"),
+        ("/dev/full", "is a device"),
+        ("{tmp}/x.bogus", "unknown format"),
         ("{tmp}", "is a directory"),
     ],
 )

@@ -57,7 +57,7 @@ def test_report_out_checks(
     run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["report", str(run_dir), "--out", str(tmp_path / "r.txt")]) == 2
-    assert "must be an .html file" in capsys.readouterr().err
+    assert "the formats written are .html" in capsys.readouterr().err
     assert main(["report", str(run_dir), "--out", str(tmp_path / "no" / "r.html")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
@@ -106,7 +106,7 @@ def test_nodes_plot_and_neighbors(tmp_path: Path, capsys: pytest.CaptureFixture[
     out = capsys.readouterr().out
     assert "neighbours of node 5" in out and fig2.read_text().lstrip().startswith("<?xml")
     for bad, msg in ((["--neighbors", "3"], "needs --plot"),
-                     (["--plot", str(tmp_path / "x.jpg")], ".png, .pdf or .svg"),
+                     (["--plot", str(tmp_path / "x.jpg")], ".png (PNG), .pdf (PDF), .svg (SVG)"),
                      (["--plot", str(fig1), "--neighbors", "40"], "node index in 0..39")):  # fmt: skip
         assert main(["nodes", "--n", "40", *bad]) == 2
         assert msg in capsys.readouterr().err

@@ -128,8 +128,8 @@ def test_learn_with_its_cell_shares_cached_loads_no_scipy_package(tmp_path: Path
 
 def test_the_run_directory_names_agree() -> None:
     from morphq.commands import learn
-    from morphq.experiment import rundir
+    from morphq.experiment.store import checkpoint, layout
 
-    assert learn.CHECKPOINT_NAME == rundir.CHECKPOINT_NAME
-    assert learn.LEGACY_CHECKPOINT_NAME == rundir.LEGACY_CHECKPOINT_NAME
-    assert learn.SUMMARY_NAME == rundir.SUMMARY_NAME
+    assert learn.CHECKPOINT_NAME == checkpoint.CHECKPOINT_NAME
+    assert learn.LEGACY_CHECKPOINT_NAME == checkpoint.LEGACY_CHECKPOINT_NAME
+    assert learn.SUMMARY_NAME == layout.SUMMARY_NAME

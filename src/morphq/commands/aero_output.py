@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -98,7 +99,7 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
 
     path = Path(text)
     formats = Figure().canvas.get_supported_filetypes()
-    if not path.suffix and not path.is_dir():
+    if not path.suffix and not os.path.lexists(path):
         path = path.with_name(path.name + ".png")
     path = check_output(path, option, formats=formats)
     return path, path.suffix.lower().lstrip(".")

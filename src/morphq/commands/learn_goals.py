@@ -62,6 +62,8 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
     from morphq._validate import check_int
     from morphq.experiment.goalset import goal_set_config
+    from morphq.experiment.pool import Terminated, sigterm_raises
+    from morphq.experiment.store.lock import check_out_path
 
     if args.resume is not None:
         raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
@@ -72,12 +74,7 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
         targets, second = config.goal.targets, config.goal.second_targets
     config = goal_set_config(config, targets, second, placement=args.placement)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"output directory {str(out)!r} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "config.toml").is_file():
-        raise ValueError(f"output directory {str(out)!r} is not empty and holds no goal set")
-    if args.force and out.is_dir():
-        _clear_goal_set(out)
+    check_out_path(out)  # the directory is claimed and checked by learn_goals
     n = len(targets)
     done = 0
 
@@ -87,24 +84,27 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
         if not args.quiet:
             req = ", ".join(f"{k} = {v:g}" for k, v in entry["requirement"].items())
             e2e = entry.get("end_to_end_success")
+            tag = " (reused)" if entry.get("reused") else ""
             print(
                 f"[{done}/{n}] {req}: {entry['total_episodes']} episodes, end-to-end "
-                f"{_fmt(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations",
+                f"{_fmt(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations{tag}",
                 file=sys.stderr,
                 flush=True,
             )
 
     try:
-        result = _run_goal_set(config, seed, jobs, out, args, on_done)
-    except KeyboardInterrupt:
-        if args.scheduler:
-            raise
-        print(
-            f"morphq learn: interrupted after {done} of {n} goals; the same command "
-            f"continues (goals complete in {out} are reused)",
-            file=sys.stderr,
+        with sigterm_raises():
+            result = _run_goal_set(config, seed, jobs, out, args, on_done)
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        hint = (
+            f"run the same command again to resume (the {done} finished goal(s) in {out} are "
+            "kept and reused)"
+            if done
+            else "nothing was finished"
         )
-        return EXIT_INTERRUPTED
+        print(f"morphq learn: {what} after {done} of {n} goals; {hint}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     summary = result.summary
     n = summary["n_goals"]
     if summary.get("skipped") and not args.quiet:
@@ -122,17 +122,6 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
         file=sys.stderr if args.json else sys.stdout,
     )
     return 0
-
-
-def _clear_goal_set(out: Path) -> None:
-    """``--force``: remove only a goal set's own files, its summary and goal directories."""
-    import re
-    import shutil
-
-    for entry in out.iterdir():
-        if entry.is_dir() and re.fullmatch(r"goal_\d{3,}", entry.name):
-            shutil.rmtree(entry)
-    (out / "summary.json").unlink(missing_ok=True)
 
 
 def _run_goal_set(
@@ -154,6 +143,7 @@ def _run_goal_set(
             out=out,
             on_done=on_done,
             skip_unreachable=args.skip_unreachable,
+            force=args.force,
         )
     try:
         from distributed import Client
@@ -170,4 +160,5 @@ def _run_goal_set(
             out=out.resolve(),
             on_done=on_done,
             skip_unreachable=args.skip_unreachable,
+            force=args.force,
         )

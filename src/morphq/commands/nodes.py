@@ -194,7 +194,7 @@ def _check_out(name: str | None) -> Path | None:
     if out.suffix != ".npz":
         raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
     check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
-    return check_output(out, "--out", formats={"npz": "NumPy archive"})
+    return check_output(out, "--out", formats={"npz": "NumPy archive"}, parent_made=True)
 
 
 def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str, Any]) -> None:

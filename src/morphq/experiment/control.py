@@ -52,7 +52,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -196,40 +195,31 @@ class MorphController:
 
         run = Path(run_dir)
         if not run.is_dir():
-            raise FileNotFoundError(f"run directory {str(run)!r} not found")
+            from morphq.experiment.store.output import not_found
+
+            raise FileNotFoundError(f"run directory {str(run)!r} {not_found(run)}")
         summary_path = run / SUMMARY_NAME
         kind = None
         if summary_path.is_file():
             try:
-                kind = json.loads(summary_path.read_text(encoding="utf-8")).get("kind")
-            except json.JSONDecodeError as exc:
+                doc = json.loads(summary_path.read_text(encoding="utf-8"))
+            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
                 raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+            kind = doc.get("kind") if isinstance(doc, dict) else None
         if kind == GOAL_SET_KIND:
-            from morphq.experiment.config import config_from_dict
+            from morphq.experiment.goalset_summary import read_goal_set
 
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-            config = config_from_dict(summary["config"])
+            summary, config, reqs = read_goal_set(run)  # every entry cross-checked
             loaders = []
-            reqs = []
-            for entry in summary.get("goals", []):
-                name = str(entry.get("dir", ""))
-                if re.fullmatch(r"goal_\d{3,}", name) is None:
-                    raise ValueError(
-                        f"{str(summary_path)!r} lists a goal directory {name!r}; goal "
-                        "directories are named goal_<k> (three digits or more)"
-                    )
-                if not (run / name / SUMMARY_NAME).is_file():
-                    raise FileNotFoundError(
-                        f"{str(run / name)!r} (listed in {str(summary_path)!r}) holds no "
-                        "finished run"
-                    )
-                req = {str(k): float(v) for k, v in dict(entry["requirement"]).items()}
-                reqs.append(req)
+            for entry, req in zip(summary["goals"], reqs, strict=True):
 
-                def load(goal_dir: Path = run / name, req: dict[str, float] = req) -> GoalPolicy:
+                def load(
+                    goal_dir: Path = run / str(entry["dir"]), req: dict[str, float] = req
+                ) -> GoalPolicy:
                     data = load_run(goal_dir)
+                    counts = [int(lev.nodes.shape[0]) for lev in data.levels]
                     try:
-                        coeffs = node_coefficients(goal_dir, len(data.levels))
+                        coeffs = node_coefficients(goal_dir, counts)
                     except (OSError, KeyError, ValueError) as exc:
                         raise ValueError(
                             f"{str(goal_dir)!r}: unreadable coefficients.npz ({exc})"

@@ -67,9 +67,12 @@ def hierarchical_controller(
     if summary.is_file():
         try:
             doc = json.loads(summary.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
             raise ValueError(f"{str(summary)!r} is not valid JSON: {exc}") from None
-        if doc.get("kind") == GOAL_SET_KIND:
+        if isinstance(doc, dict) and doc.get("kind") == GOAL_SET_KIND:
+            from morphq.experiment.goalset_summary import read_goal_set
+
+            doc = read_goal_set(run)[0]  # every entry cross-checked
             if goal is None:
                 raise ValueError(
                     f"{str(run)!r} holds a goal set: pass goal= one of its "

@@ -30,10 +30,10 @@ set resumes.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import dataclasses
-import math
-import multiprocessing
 import time
+import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,11 +43,13 @@ import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.goalset_summary import (
-    _add_totals,
-    _distinct_from_summary,
-    _goal_entry,
-    _set_summary,
-    _write_summary,
+    MAX_GOALS,
+    add_totals,
+    distinct_from_summary,
+    goal_entry,
+    open_goal_set,
+    set_summary,
+    write_summary,
 )
 from morphq.experiment.goalset_targets import (
     COEFFICIENTS_NAME,
@@ -56,12 +58,12 @@ from morphq.experiment.goalset_targets import (
     goal_config,
     goal_dir_name,
     goal_set_config,
+    level1_coefficients,
     node_coefficients,
     parse_goal_range,
     reachable_mask,
     reachable_ranges,
 )
-from morphq.experiment.goalset_targets import _level1_coefficients as _level1_coefficients
 from morphq.experiment.store.read import reusable_summary
 
 __all__ = [
@@ -77,7 +79,7 @@ __all__ = [
     "parse_goal_range",
     "reachable_mask",
     "reachable_ranges",
-    "run_goal_chunk",
+    "run_goal",
 ]
 
 
@@ -98,30 +100,45 @@ def _distinct_nodes(config: ExperimentConfig, result: Any) -> int:
     return int(np.unique(rows, axis=0).shape[0])
 
 
-def run_goal_chunk(
+#: The aerodynamic model a worker process keeps between the goals of one set (its cache of
+#: evaluated shapes is what neighbouring goals share), by the set's token.
+_WORKER_MODEL: dict[str, Any] = {}
+
+
+def _worker_model(token: str, aero: Any) -> Any:
+    if token not in _WORKER_MODEL:
+        _WORKER_MODEL.clear()  # one set at a time per worker
+        _WORKER_MODEL[token] = aero
+    return _WORKER_MODEL[token]
+
+
+def run_goal(
     config: ExperimentConfig,
     seed: int,
-    jobs: Sequence[tuple[int, dict[str, float]]],
+    index: int,
+    req: dict[str, float],
     aero: Any = None,
-) -> list[tuple[int, Any, dict[str, Any], int]]:
-    """Learn the goals ``jobs`` (index, requirement) with one shared aerodynamic model.
+    token: str | None = None,
+) -> tuple[int, Any, dict[str, Any], int]:
+    """Learn goal ``index`` (requirement ``req``) of a set: one unit of the worker pool.
 
-    Top-level and picklable, for a process pool or a Dask cluster. Returns, per goal, its
-    index, its :class:`~morphq.learn.records.ExperimentResult`, cl and cm at its nodes, and the
-    model's cache misses during its run (its share of the set's aerodynamic evaluations).
+    Top-level and picklable, for a process pool or a Dask cluster. With a ``token``, a worker
+    process keeps the model ``aero`` (the first it receives for that token) for every further
+    goal of the set, so that neighbouring goals share its cache. Returns the goal's index, its
+    :class:`~morphq.learn.records.ExperimentResult`, cl and cm at its nodes, and the model's
+    cache misses during its run (its share of the set's aerodynamic evaluations).
     """
     from morphq.aero import make_model
     from morphq.airfoil.problem import run_experiment
 
-    model = make_model(config.aero) if aero is None else aero
-    out = []
-    for index, req in jobs:
-        before = int(model.evaluations)
-        cfg = goal_config(config, req)
-        result = run_experiment(cfg, seed, aero=model)
-        coeffs = _node_coefficients(cfg, model, result)
-        out.append((index, result, coeffs, int(model.evaluations) - before))
-    return out
+    if aero is None:
+        aero = make_model(config.aero)
+    model = aero if token is None else _worker_model(token, aero)
+    before = int(model.evaluations)
+    cfg = goal_config(config, req)
+    result = run_experiment(cfg, seed, aero=model)
+    coeffs = _node_coefficients(cfg, model, result)
+    return index, result, coeffs, int(model.evaluations) - before
 
 
 @dataclass(frozen=True)
@@ -130,12 +147,6 @@ class GoalSetResult:
 
     summary: dict[str, Any]
     path: Path | None
-
-
-def _chunks(items: list[Any], n: int) -> list[list[Any]]:
-    n = max(1, min(n, len(items)))
-    size = math.ceil(len(items) / n)
-    return [items[i : i + size] for i in range(0, len(items), size)]
 
 
 def learn_goals(
@@ -147,6 +158,7 @@ def learn_goals(
     out: str | Path | None = None,
     on_done: Callable[[int, dict[str, Any]], None] | None = None,
     skip_unreachable: bool = False,
+    force: bool = False,
 ) -> GoalSetResult:
     """Learn a controller for every requirement of ``config.goal.targets``.
 
@@ -158,17 +170,22 @@ def learn_goals(
     seed : int
         The seed of every goal's run (so that they share their level-1 nodes).
     jobs : int
-        Worker processes (1: this process); goals go to them in contiguous chunks.
+        Worker processes (1: this process), from the one worker pool
+        (:func:`morphq.experiment.pool.run_tasks`: they die with this process; SIGTERM and
+        Ctrl-C stop it, keeping every goal finished so far).
     executor : concurrent.futures.Executor, optional
-        Where to run the chunks instead (e.g. ``distributed.Client(...).get_executor()``).
+        Where to run the goals instead (e.g. ``distributed.Client(...).get_executor()``).
     out : path, optional
-        The run directory (module docstring); nothing is written without it.
+        The run directory (module docstring); nothing is written without it. It is claimed
+        for this process, and each goal's directory is written as soon as the goal finishes.
     on_done : callable, optional
-        ``on_done(index, entry)`` as each goal finishes (progress display).
+        ``on_done(index, entry)`` as each goal finishes or is reused (``entry["reused"]``).
     skip_unreachable : bool
         Leave out the goals no level-1 node reaches (listed in the summary under
         ``skipped``) instead of refusing the set; for a grid of (cl, cm) pairs of which the
         box meets only some.
+    force : bool
+        Replace what another set (or anything else) left in ``out`` instead of refusing it.
 
     Returns
     -------
@@ -177,11 +194,16 @@ def learn_goals(
     Raises
     ------
     ValueError
-        For an empty goal set, or a goal out of reach of the box (:func:`check_reachable`),
-        before anything is learned or written.
+        For an empty goal set, more than :data:`MAX_GOALS` goals, a goal out of reach of the
+        box (:func:`check_reachable`), or an ``out`` that holds another set or another
+        process's run (:func:`~morphq.experiment.goalset_summary.open_goal_set`), before
+        anything is learned or written.
+    KeyboardInterrupt
+        On Ctrl-C (:class:`~morphq.experiment.pool.Terminated` on SIGTERM): the goals finished
+        so far are in ``out``; the same call resumes.
     """
     from morphq.aero import make_model
-    from morphq.experiment.store.write import check_out_dir, write_config
+    from morphq.experiment.pool import run_tasks
 
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
@@ -190,35 +212,40 @@ def learn_goals(
     requirements = config.goal.requirements()
     if not config.goal.targets:
         raise ValueError("a goal set needs goal.targets (e.g. morphq learn --goals 0.3:0.9:0.01)")
+    if len(requirements) > MAX_GOALS:
+        raise ValueError(f"a goal set has at most {MAX_GOALS} goals, got {len(requirements)}")
     t0 = time.perf_counter()
     model = make_model(config.aero)
-    level1 = _level1_coefficients(config, model, seed)
+    level1 = level1_coefficients(config, model, seed)
     skipped: list[dict[str, float]] = []
     if skip_unreachable:
         config, requirements, skipped = _keep_reachable(config, requirements, level1)
     check_reachable(config, requirements, level1)
     level1_evals = int(model.evaluations)
     run_dir = None if out is None else Path(out)
-    if run_dir is not None:
-        if run_dir.is_dir() and not (run_dir / "config.toml").is_file():
-            check_out_dir(run_dir)
-        run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config)
-    entries, todo = _reused_goals(run_dir, config, requirements, seed)
+    with contextlib.ExitStack() as stack:
+        if run_dir is not None:
+            stack.enter_context(open_goal_set(run_dir, config, seed, force=force))
+        entries, todo = _reused_goals(run_dir, config, requirements, seed)
+        if on_done is not None:
+            for i in sorted(entries):
+                on_done(i, entries[i])
 
-    def finish(chunk_out: list[tuple[int, Any, dict[str, Any], int]]) -> None:
-        _finish_chunk(chunk_out, config, requirements, run_dir, entries, on_done)
+        def finish(done: tuple[int, Any, dict[str, Any], int]) -> None:
+            index = done[0]
+            entries[index] = _write_goal(done, config, requirements[index], run_dir)
+            if on_done is not None:
+                on_done(index, entries[index])
 
-    n_workers = 1 if executor is None else max(1, jobs)
-    if executor is None and jobs > 1:
-        n_workers = jobs
-    chunks = _chunks(todo, n_workers) if todo else []
-    _run_chunks(config, seed, chunks, model, executor, n_workers, finish)
-    goals = [entries[i] for i in range(len(requirements))]
-    summary = _set_summary(config, seed, requirements, goals, level1, skipped)
-    _add_totals(summary, config, goals, level1_evals, n_workers, t0)
-    if run_dir is not None:
-        _write_summary(run_dir / "summary.json", summary)
+        n_workers = max(1, jobs)
+        token = None if executor is None and n_workers <= 1 else uuid.uuid4().hex
+        tasks = [(config, seed, i, req, model, token) for i, req in todo]
+        run_tasks(run_goal, tasks, finish, jobs=n_workers, executor=executor)
+        goals = [entries[i] for i in range(len(requirements))]
+        summary = set_summary(config, seed, requirements, goals, level1, skipped)
+        add_totals(summary, config, goals, level1_evals, n_workers, t0)
+        if run_dir is not None:
+            write_summary(run_dir / "summary.json", summary)
     return GoalSetResult(summary=summary, path=run_dir)
 
 
@@ -264,64 +291,33 @@ def _reused_goals(
                 needs=[COEFFICIENTS_NAME],
             )
         if done is not None:
-            entries[i] = _goal_entry(i, req, done, 0, _distinct_from_summary(done))
+            entries[i] = goal_entry(i, req, done, 0, distinct_from_summary(done))
             entries[i]["reused"] = True
         else:
             todo.append((i, req))
     return entries, todo
 
 
-def _finish_chunk(
-    chunk_out: list[tuple[int, Any, dict[str, Any], int]],
+def _write_goal(
+    done: tuple[int, Any, dict[str, Any], int],
     config: ExperimentConfig,
-    requirements: Sequence[dict[str, float]],
+    requirement: dict[str, float],
     run_dir: Path | None,
-    entries: dict[int, dict[str, Any]],
-    on_done: Callable[[int, dict[str, Any]], None] | None,
-) -> None:
-    """Write the goals of one finished chunk and record their entries."""
+) -> dict[str, Any]:
+    """Write one finished goal's directory (coefficients first, its summary last); its entry."""
     from morphq.experiment.store.layout import summary_dict
     from morphq.experiment.store.output import atomic_write
     from morphq.experiment.store.write import write_run
 
-    for index, result, coeffs, evals in chunk_out:
-        summary = summary_dict(result)
-        distinct = _distinct_nodes(config, result)
-        summary["distinct_nodes"] = distinct
-        if run_dir is not None:
-            goal_dir = run_dir / goal_dir_name(index)
-            coeff_path = goal_dir / COEFFICIENTS_NAME
-            goal_dir.mkdir(exist_ok=True)
-            with atomic_write(coeff_path) as handle:
-                np.savez(handle, **coeffs)
-            write_run(goal_dir, result)
-            # distinct nodes kept in the goal's summary for a resumed set's totals
-            _write_summary(goal_dir / "summary.json", summary)
-        entries[index] = _goal_entry(index, requirements[index], summary, evals, distinct)
-        if on_done is not None:
-            on_done(index, entries[index])
-
-
-def _run_chunks(
-    config: ExperimentConfig,
-    seed: int,
-    chunks: list[list[Any]],
-    model: Any,
-    executor: cf.Executor | None,
-    n_workers: int,
-    finish: Callable[[list[tuple[int, Any, dict[str, Any], int]]], None],
-) -> None:
-    """Learn the chunks on ``executor``, in this process, or on a spawned process pool."""
-    if executor is not None:
-        futures = [executor.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
-        for fut in cf.as_completed(futures):
-            finish(fut.result())
-    elif n_workers <= 1:
-        for c in chunks:
-            finish(run_goal_chunk(config, seed, c, model))
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            futures = [pool.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
-            for fut in cf.as_completed(futures):
-                finish(fut.result())
+    index, result, coeffs, evals = done
+    distinct = _distinct_nodes(config, result)
+    if run_dir is not None:
+        goal_dir = run_dir / goal_dir_name(index)
+        goal_dir.mkdir(exist_ok=True)
+        with atomic_write(goal_dir / COEFFICIENTS_NAME) as handle:
+            np.savez(handle, **coeffs)
+        # distinct nodes kept in the goal's summary for a resumed set's totals
+        write_run(goal_dir, result, extra={"distinct_nodes": distinct})
+    summary = summary_dict(result)
+    summary["distinct_nodes"] = distinct
+    return goal_entry(index, requirement, summary, evals, distinct)

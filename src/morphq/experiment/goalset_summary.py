@@ -1,11 +1,23 @@
-"""A goal set's summary.json: one entry per goal, the set's totals, a goal's run read back.
+"""A goal set's directory in the run store: claimed, recorded, summarised, read back checked.
 
-Used by :func:`morphq.experiment.goalset.learn_goals` (docs/results.md, "Goal sets").
+Used by :func:`morphq.experiment.goalset.learn_goals` (docs/results.md, "Goal sets"):
+
+- :func:`open_goal_set` claims the directory for this process (one set at a time), records the
+  set's configuration and seed (``goal_set.json``, beside ``config.toml``) and refuses a
+  directory holding another set, or anything else, unless ``force``, which removes what the
+  other left (every ``goal_<k>`` directory, its summary and record);
+- :func:`goal_entry`, :func:`set_summary`, :func:`add_totals` and :func:`write_summary` make the
+  set's ``summary.json`` (one entry per goal, the set's totals);
+- :func:`read_goal_set` reads the summary back for ``control``, ``fly`` and ``export``, and
+  cross-checks every entry against the directory it points to (the entry of goal k must name
+  ``goal_<k>``, whose own run is of that goal's requirement and the set's configuration and
+  seed), so that an edited summary cannot make a controller use another goal's tables.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,13 +32,30 @@ from morphq.experiment.goalset_targets import (
     goal_dir_name,
     reachable_ranges,
 )
+from morphq.experiment.store.lock import RunLock
 
-__all__: list[str] = []
+__all__ = [
+    "MAX_GOALS",
+    "RECORD_NAME",
+    "add_totals",
+    "distinct_from_summary",
+    "goal_entry",
+    "open_goal_set",
+    "read_goal_set",
+    "set_summary",
+    "write_summary",
+]
+
+#: The record of the set a directory holds, written before any goal is learned.
+RECORD_NAME = "goal_set.json"
+#: Most goals in one set (a range of 0.01 steps over cl in [-2, 3] has 501).
+MAX_GOALS = 10_000
 
 
-def _goal_entry(
+def goal_entry(
     index: int, req: dict[str, float], summary: dict[str, Any], evals: int, distinct: int
 ) -> dict[str, Any]:
+    """The set summary's entry of goal ``index`` from its run's summary."""
     return {
         "index": index,
         "requirement": req,
@@ -50,7 +79,7 @@ def _goal_entry(
     }  # fmt: skip
 
 
-def _add_totals(
+def add_totals(
     summary: dict[str, Any],
     config: ExperimentConfig,
     goals: list[dict[str, Any]],
@@ -76,7 +105,8 @@ def _version() -> str:
     return __version__
 
 
-def _write_summary(path: Path, summary: dict[str, Any]) -> None:
+def write_summary(path: Path, summary: dict[str, Any]) -> None:
+    """Write a summary (NaN as null) atomically."""
     from morphq.experiment.store.layout import json_safe
     from morphq.experiment.store.output import atomic_write
 
@@ -84,7 +114,7 @@ def _write_summary(path: Path, summary: dict[str, Any]) -> None:
         handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))
 
 
-def _set_summary(
+def set_summary(
     config: ExperimentConfig,
     seed: int,
     requirements: Sequence[dict[str, float]],
@@ -116,8 +146,197 @@ def _set_summary(
     }
 
 
-def _distinct_from_summary(summary: dict[str, Any]) -> int:
+def distinct_from_summary(summary: dict[str, Any]) -> int:
+    """Distinct nodes of one goal's run, from its summary (recorded, or the sum of its levels)."""
     value = summary.get("distinct_nodes")
     if isinstance(value, int):
         return value
     return int(sum(int(lv.get("nodes", 0)) for lv in summary.get("levels", [])))
+
+
+def _record(config: ExperimentConfig, seed: int) -> dict[str, Any]:
+    return {"kind": GOAL_SET_KIND, "seed": int(seed), "config": config_to_dict(config)}
+
+
+def _recorded(run_dir: Path) -> dict[str, Any] | None:
+    """The set recorded in ``run_dir`` (its record, or a finished set's summary), else None."""
+    for name in (RECORD_NAME, "summary.json"):
+        path = run_dir / name
+        if path.is_file():
+            try:
+                doc = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+                continue
+            if isinstance(doc, dict) and doc.get("kind") == GOAL_SET_KIND:
+                return {"seed": doc.get("seed"), "config": doc.get("config")}
+    return None
+
+
+def _set_files(run_dir: Path) -> list[Path]:
+    """What a goal set (or a single run) left in ``run_dir``."""
+    from morphq.experiment.store.write import run_files
+
+    names = {RECORD_NAME, "summary.json", "config.toml", "history.csv"}
+    out = [p for p in run_dir.iterdir() if p.name in names and not p.is_dir()]
+    out += [p for p in run_dir.iterdir() if p.is_dir() and re.fullmatch(r"goal_\d{3,}", p.name)]
+    return sorted(set(out) | set(run_files(run_dir)))
+
+
+def open_goal_set(
+    run_dir: str | Path, config: ExperimentConfig, seed: int, *, force: bool = False
+) -> RunLock:
+    """Claim ``run_dir`` for this goal set, record it, and return the lock (held to the end).
+
+    A directory that holds this very set (same configuration and seed, finished or not) is
+    kept: its finished goals are reused. One that holds another set, or other files, is refused
+    unless ``force``, which removes what the other left first.
+
+    Raises
+    ------
+    ValueError
+        If another process holds the directory (:class:`~morphq.experiment.store.lock.
+        DirectoryBusyError`), or it holds something else and ``force`` is false (one line,
+        naming what and how to proceed).
+    """
+    import shutil
+
+    from morphq.experiment.store.lock import LOCK_NAME, claim
+    from morphq.experiment.store.write import write_config
+
+    p = Path(run_dir)
+    lock = claim(p, "--out")
+    try:
+        entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
+        recorded = _recorded(p)
+        mine = _record(config, seed)
+        same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
+        if entries and not same:
+            if not force:
+                what = (
+                    f"another goal set (seed {recorded['seed']}, another configuration or goals)"
+                    if recorded is not None and recorded.get("config") != mine["config"]
+                    else f"another goal set (seed {recorded['seed']})"
+                    if recorded is not None
+                    else "files that are not this goal set ("
+                    + ", ".join(sorted(e.name for e in entries)[:4])
+                    + ")"
+                )
+                raise ValueError(
+                    f"--out: {str(p)!r} holds {what}; choose another --out, or pass --force to "
+                    "replace it"
+                )
+            for stale in _set_files(p):
+                if stale.is_dir() and not stale.is_symlink():
+                    shutil.rmtree(stale)
+                else:
+                    stale.unlink()
+        write_config(p, config)
+        write_summary(p / RECORD_NAME, mine)
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def _problem(summary: Any) -> str:
+    if not isinstance(summary, dict):
+        return "it is not a JSON object"
+    goals = summary.get("goals")
+    if not isinstance(goals, list) or not goals:
+        return "it lists no goal"
+    if len(goals) > MAX_GOALS:
+        return f"it lists {len(goals)} goals (at most {MAX_GOALS})"
+    if not isinstance(summary.get("config"), dict):
+        return "it has no configuration"
+    if isinstance(summary.get("seed"), bool) or not isinstance(summary.get("seed"), int):
+        return "it has no integer seed"
+    return ""
+
+
+def read_goal_set(
+    run_dir: str | Path,
+) -> tuple[dict[str, Any], ExperimentConfig, list[dict[str, float]]]:
+    """A finished goal set's summary, configuration and requirements, each entry cross-checked.
+
+    Every entry k must name the directory ``goal_<k>`` and the k-th requirement of the set's
+    configuration, and that directory must hold a finished run of exactly that goal (the set's
+    configuration with the goal's target, the set's seed) with its ``coefficients.npz``. The
+    goals' arrays are not read here (a controller reads each when it is first used, through the
+    checked reader :func:`morphq.experiment.store.read.load_run`).
+
+    Raises
+    ------
+    ValueError
+        One line naming the summary and the first entry that does not match.
+    """
+    from morphq.experiment.config import config_from_dict
+    from morphq.experiment.goalset_targets import COEFFICIENTS_NAME, goal_config
+    from morphq.experiment.store.read import reusable_summary
+
+    run = Path(run_dir)
+    path = run / "summary.json"
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"{str(path)!r} is not valid JSON ({type(exc).__name__})") from None
+    bad = _problem(summary)
+    if bad:
+        raise ValueError(f"{str(path)!r} is not a goal set's summary: {bad}")
+    try:
+        config = config_from_dict(summary["config"], base=ExperimentConfig())
+    except (ValueError, TypeError, KeyError, RecursionError) as exc:
+        reason = " ".join(str(exc).split())
+        raise ValueError(f"{str(path)!r} holds an invalid configuration: {reason}") from None
+    wanted = config.goal.requirements()
+    if len(wanted) != len(summary["goals"]):
+        raise ValueError(
+            f"{str(path)!r} lists {len(summary['goals'])} goals, its configuration "
+            f"{len(wanted)}; the summary was edited or damaged"
+        )
+    reqs: list[dict[str, float]] = []
+    for k, entry in enumerate(summary["goals"]):
+        name = entry.get("dir") if isinstance(entry, dict) else None
+        if not isinstance(name, str) or re.fullmatch(r"goal_\d{3,}", name) is None:
+            raise ValueError(
+                f"{str(path)!r} lists a goal directory {name!r}; goal directories are named "
+                "goal_<k> (three digits or more)"
+            )
+        if name != goal_dir_name(k):
+            raise ValueError(
+                f"{str(path)!r}: goal {k} points at {name!r}, not {goal_dir_name(k)!r}; the "
+                "summary was edited or damaged"
+            )
+        req = entry.get("requirement")
+        want = wanted[k]
+        if (
+            not isinstance(req, dict)
+            or set(req) != set(want)
+            or any(
+                isinstance(req[c], bool)
+                or not isinstance(req[c], int | float)
+                or abs(float(req[c]) - want[c]) > 1e-12
+                for c in want
+            )
+        ):
+            raise ValueError(
+                f"{str(path)!r}: goal {k}'s requirement {req!r} is not the configuration's "
+                f"{want!r}; the summary was edited or damaged"
+            )
+        goal_dir = run / name
+        if not (goal_dir / "summary.json").is_file():
+            raise FileNotFoundError(
+                f"{str(goal_dir)!r} (listed in {str(path)!r}) holds no finished run"
+            )
+        if (
+            reusable_summary(
+                goal_dir, goal_config(config, want), summary["seed"], needs=[COEFFICIENTS_NAME]
+            )
+            is None
+        ):
+            raise ValueError(
+                f"{str(goal_dir)!r} does not hold goal {k} ({want}) of this set (another "
+                f"configuration, goal or seed, or no {COEFFICIENTS_NAME}); the set was edited "
+                "or damaged"
+            )
+        reqs.append(dict(want))
+    return summary, config, reqs

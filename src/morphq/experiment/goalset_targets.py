@@ -27,6 +27,7 @@ __all__ = [
     "goal_config",
     "goal_dir_name",
     "goal_set_config",
+    "level1_coefficients",
     "node_coefficients",
     "parse_goal_range",
     "reachable_mask",
@@ -111,7 +112,7 @@ def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> Expe
     return dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
 
 
-def _level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
+def level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
     """cl and cm on the level-1 nodes and D's corners (the nodes are the same for every goal)."""
     from morphq.airfoil.problem import full_parameters
     from morphq.learn.levels import first_level_nodes

@@ -1,6 +1,10 @@
-"""Process pools whose workers never outlive the command that started them.
+"""The one worker pool: process pools whose workers never outlive the command that started them.
 
-``morphq study`` and ``morphq tune`` run seeds in a :class:`concurrent.futures.ProcessPoolExecutor`.
+``morphq study``, ``morphq tune`` and ``morphq learn --goals`` run their units (seeds, trials,
+goals) in a :class:`concurrent.futures.ProcessPoolExecutor` from :func:`process_pool`, or through
+:func:`run_tasks`, which also takes a Dask cluster's executor and runs in this process for one
+job, and hands every result back in this process as soon as its unit finishes (so that the
+caller writes each finished unit at once and an interruption keeps it).
 Left to itself, such a pool's workers keep computing (and writing run directories) when the
 parent is killed, and a Ctrl-C waits for every running task. :func:`process_pool` gives a pool
 whose workers
@@ -29,10 +33,14 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from types import FrameType
+from typing import Any, TypeVar
 
-__all__ = ["Terminated", "process_pool", "sigterm_raises", "terminate_pool"]
+R = TypeVar("R")
+
+__all__ = ["Terminated", "process_pool", "run_tasks", "sigterm_raises", "terminate_pool"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -101,6 +109,7 @@ def process_pool(jobs: int) -> Iterator[cf.ProcessPoolExecutor]:
     Leaving the block normally waits for the pool; leaving it by an exception (including
     KeyboardInterrupt) kills the workers at once.
     """
+    _quiet_resource_tracker()
     ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
     pool = cf.ProcessPoolExecutor(
         max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
@@ -111,6 +120,72 @@ def process_pool(jobs: int) -> Iterator[cf.ProcessPoolExecutor]:
         terminate_pool(pool)
         raise
     pool.shutdown(wait=True)
+
+
+#: The resource tracker's warning when its parent was killed before releasing the pool's
+#: semaphores (it removes them itself, so nothing is leaked; the warning is only noise).
+_TRACKER_FILTER = "ignore:resource_tracker:UserWarning"
+
+
+def _quiet_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker without its "leaked semaphore" warning.
+
+    A parent killed by SIGKILL cannot release the pool's semaphores; the tracker, a process of
+    its own, removes them when the parent's pipe closes, and warns "There appear to be N leaked
+    semaphore objects to clean up at shutdown". The tracker takes its warning filters from the
+    parent's ``-W`` options (:data:`sys.warnoptions`), so this adds one before it starts.
+    """
+    if _TRACKER_FILTER not in sys.warnoptions:
+        sys.warnoptions.append(_TRACKER_FILTER)
+        warnings.filterwarnings("ignore", message="resource_tracker", category=UserWarning)
+
+
+def run_tasks(
+    fn: Callable[..., R],
+    tasks: Iterable[Sequence[Any]],
+    on_result: Callable[[R], None],
+    *,
+    jobs: int = 1,
+    executor: cf.Executor | None = None,
+) -> None:
+    """Run ``fn(*task)`` for every task; call ``on_result`` in this process as each finishes.
+
+    Parameters
+    ----------
+    fn : callable
+        Top-level and picklable (it runs in a worker process or on a Dask worker).
+    tasks : iterable of argument tuples
+        One unit of work each (a seed, a goal).
+    on_result : callable
+        Called with each result, in the order the units finish, in this process (it writes the
+        unit's files, so that an interruption keeps every unit finished before it).
+    jobs : int
+        Worker processes (:func:`process_pool`); 1 runs the tasks here, in order.
+    executor : concurrent.futures.Executor, optional
+        Where to run them instead (a Dask cluster's ``client.get_executor()``).
+
+    Notes
+    -----
+    SIGTERM raises :class:`Terminated` meanwhile (:func:`sigterm_raises`); on it, on Ctrl-C or
+    on an error, a local pool's workers are killed at once and an executor's pending tasks are
+    cancelled, and the exception propagates.
+    """
+    tasks = list(tasks)
+    with sigterm_raises():
+        if executor is None and jobs <= 1:
+            for task in tasks:
+                on_result(fn(*task))
+            return
+        with contextlib.ExitStack() as stack:
+            pool = executor if executor is not None else stack.enter_context(process_pool(jobs))
+            futures = [pool.submit(fn, *task) for task in tasks]
+            try:
+                for fut in cf.as_completed(futures):
+                    on_result(fut.result())
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
 
 
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:

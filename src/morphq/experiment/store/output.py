@@ -54,6 +54,7 @@ __all__ = [
     "check_path_text",
     "csv_text",
     "describe_path",
+    "not_found",
     "safe_cell",
     "write_text",
 ]
@@ -125,6 +126,15 @@ def check_path_text(path: str | Path, what: str = "--out") -> Path:
     return p
 
 
+def not_found(path: str | Path, wanted: str = "a directory") -> str:
+    """Why ``path`` is not ``wanted``, for a message: ``"not found"`` if it is missing, else
+    ``"is a FIFO (named pipe), not a directory"`` and the like (:func:`describe_path`)."""
+    kind = describe_path(path)
+    if kind.startswith("missing"):
+        return "not found" + kind[len("missing") :]
+    return f"is {kind}, not {wanted}"
+
+
 def _refuse_non_regular(p: Path, what: str) -> None:
     kind = describe_path(p)
     if kind == "a directory":
@@ -177,7 +187,7 @@ def check_output(
         suffix = p.suffix.lower().lstrip(".")
         if suffix not in formats:
             allowed = ", ".join(f".{k} ({v})" for k, v in formats.items())
-            got = f"{p.suffix!r}" if p.suffix else "no suffix"
+            got = f"unknown format {p.suffix!r}" if p.suffix else "no format suffix"
             raise ValueError(f"{what}: {str(p)!r} has {got}; the formats written are {allowed}")
     parent = p.parent
     kind = describe_path(parent)
@@ -188,7 +198,9 @@ def check_output(
     if kind == "missing":
         raise ValueError(f"{what}: the directory {str(parent)!r} does not exist (create it first)")
     if kind != "a directory":
-        raise ValueError(f"{what}: cannot write {str(p)!r}: its directory {str(parent)!r} is {kind}")
+        raise ValueError(
+            f"{what}: cannot write {str(p)!r}: its directory {str(parent)!r} is {kind}"
+        )
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ValueError(f"{what}: cannot write {str(p)!r}: the directory is not writable")
     return p

@@ -26,6 +26,7 @@ from morphq.experiment.config import ExperimentConfig, config_from_dict, config_
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
 from morphq.experiment.store.npz import ArchiveError, Header, read_archive
+from morphq.experiment.store.output import not_found
 from morphq.learn.controller import greedy_policy, value_function
 
 __all__ = [
@@ -144,7 +145,7 @@ def load_run(path: str | Path) -> RunData:
     """
     run = Path(path)
     if not run.is_dir():
-        raise FileNotFoundError(f"run directory {str(run)!r} not found")
+        raise FileNotFoundError(f"run directory {str(run)!r} {not_found(run)}")
     summary_path = run / SUMMARY_NAME
     if not summary_path.is_file():
         hint = (

@@ -98,10 +98,14 @@ def write_config(run_dir: str | Path, config: ExperimentConfig) -> Path:
     return path
 
 
-def write_summary(run_dir: str | Path, result: ExperimentResult) -> Path:
-    """Write ``run_dir/summary.json`` (see :func:`summary_dict`); return its path."""
+def write_summary(
+    run_dir: str | Path, result: ExperimentResult, extra: Mapping[str, Any] | None = None
+) -> Path:
+    """Write ``run_dir/summary.json`` (see :func:`summary_dict`, plus the fields ``extra``)."""
     path = Path(run_dir) / SUMMARY_NAME
-    text = json.dumps(summary_dict(result), indent=2, allow_nan=False) + "\n"
+    doc = summary_dict(result)
+    doc.update(extra or {})
+    text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
     write_text(path, text)
     return path
 
@@ -147,14 +151,19 @@ STAGING_NAME = ".writing"
 
 
 def write_run(
-    run_dir: str | Path, result: ExperimentResult, *, remove_checkpoint: bool = True
+    run_dir: str | Path,
+    result: ExperimentResult,
+    *,
+    remove_checkpoint: bool = True,
+    extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write a finished run: config, every level, history, then summary.json last.
 
     The files are written into ``run_dir/.writing`` first and then renamed into place, summary.json
     last, so a process killed while writing leaves at most a hidden staging folder, not a run
     directory with some of the run's files. The checkpoint, if any, is removed after
-    summary.json is in place (``remove_checkpoint``). Returns the written paths by kind
+    summary.json is in place (``remove_checkpoint``). ``extra`` fields are added to
+    summary.json (a goal's ``distinct_nodes``). Returns the written paths by kind
     (``config``, ``history``, ``summary``, ``level_<j>``).
     """
     import shutil
@@ -172,7 +181,7 @@ def write_run(
         records.extend(level.history)
     episodes = {int(level.level): int(level.episodes) for level in result.levels}
     staged["history"] = write_history(stage, records, episodes)
-    staged["summary"] = write_summary(stage, result)
+    staged["summary"] = write_summary(stage, result, extra)
     # stale level files of an earlier, longer attempt would be misread as part of this run
     written = {int(level.level) for level in result.levels}
     for stale in run.iterdir():
