@@ -9,6 +9,10 @@ functions), never in inner loops.
 from __future__ import annotations
 
 import math
+import os
+import re
+import stat
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,8 +24,137 @@ __all__ = [
     "check_finite_array",
     "check_int",
     "check_range",
+    "describe_path",
     "fmt_interval",
+    "parse_finite",
+    "parse_number",
+    "read_input_text",
 ]
+
+#: A number as a person types it: ASCII digits, an optional sign, point and exponent (no
+#: ``1_0``, no Arabic-Indic or full-width digits, which :func:`float` would accept), or the
+#: words inf, infinity and nan (refused where a finite number is needed, with their own message).
+_NUMBER = re.compile(
+    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
+    re.ASCII | re.IGNORECASE,
+)
+
+
+def parse_number(raw: str) -> float:
+    """The number ``raw`` (surrounding spaces ignored) as typed by a person, as a float.
+
+    Raises
+    ------
+    ValueError
+        For anything but ASCII digits with an optional sign, decimal point and exponent.
+
+    Examples
+    --------
+    >>> parse_number(" -1.5e3 ")
+    -1500.0
+    >>> parse_number("1_0")
+    Traceback (most recent call last):
+    ...
+    ValueError: not a number: '1_0'
+    """
+    text = str(raw).strip(" \t")
+    if _NUMBER.fullmatch(text) is None:
+        raise ValueError(f"not a number: {text!r}")
+    return float(text)
+
+
+def describe_path(path: str | Path) -> str:
+    """What ``path`` is, in words, for the messages that refuse it (never just "not found").
+
+    One of ``"missing"``, ``"missing (a parent is a file)"``, ``"a regular file"``,
+    ``"a directory"``, ``"a FIFO (named pipe)"``, ``"a device"``, ``"a socket"``,
+    ``"a symbolic link"``, ``"a dangling symbolic link"``, ``"a symbolic link loop"``.
+    """
+    p = Path(path)
+    try:
+        st = os.lstat(p)
+    except FileNotFoundError:
+        return "missing"
+    except NotADirectoryError:
+        return "missing (a parent is a file)"
+    except OSError as exc:
+        return f"unreadable ({exc.strerror})"
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            os.stat(p)
+        except FileNotFoundError:
+            return "a dangling symbolic link"
+        except OSError as exc:
+            if exc.errno == 40:  # ELOOP
+                return "a symbolic link loop"
+            return f"a symbolic link that cannot be followed ({exc.strerror})"
+        return "a symbolic link"
+    if stat.S_ISDIR(st.st_mode):
+        return "a directory"
+    if stat.S_ISFIFO(st.st_mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode):
+        return "a device"
+    if stat.S_ISSOCK(st.st_mode):
+        return "a socket"
+    return "a regular file" if stat.S_ISREG(st.st_mode) else "not a regular file"
+
+
+def read_input_text(
+    path: str | Path,
+    what: str,
+    max_bytes: int,
+    max_lines: int | None = None,
+    *,
+    errors: str = "strict",
+) -> str:
+    """The UTF-8 text of the input file ``path`` (a byte-order mark is accepted), size-checked
+    before it is read.
+
+    ``what`` names the file in the messages (``"schedule file"``). A symbolic link to a regular
+    file is followed. ``errors`` is the UTF-8 decoder's (``"replace"`` to read any bytes).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is missing (or a dangling link).
+    ValueError
+        If it is not a regular file (a directory, FIFO, device, link loop: named), is over
+        ``max_bytes`` bytes or ``max_lines`` lines (the limits stated), or is not UTF-8.
+    """
+    p = Path(path)
+    kind = describe_path(p)
+    if kind == "a symbolic link":
+        kind = (
+            "a regular file" if p.is_file() else f"a symbolic link to {describe_path(p.resolve())}"
+        )
+    if kind.startswith("missing") or kind == "a dangling symbolic link":
+        raise FileNotFoundError(
+            f"{what} {str(p)!r} not found" + ("" if kind == "missing" else f" ({kind})")
+        )
+    if kind != "a regular file":
+        raise ValueError(f"{what} {str(p)!r} is {kind}, not a regular file")
+    size = p.stat().st_size
+    if size > max_bytes:
+        raise ValueError(f"{what} {str(p)!r} is {size} bytes; at most {max_bytes} are read")
+    try:
+        with p.open("rb") as handle:
+            data = handle.read(max_bytes + 1)
+    except OSError as exc:
+        raise ValueError(f"{what} {str(p)!r} cannot be read: {exc.strerror}") from None
+    if len(data) > max_bytes:
+        raise ValueError(
+            f"{what} {str(p)!r} is over {max_bytes} bytes; at most {max_bytes} are read"
+        )
+    try:
+        text = data.decode("utf-8-sig", errors=errors)
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {str(p)!r} is not UTF-8 text") from None
+    if max_lines is not None:
+        lines = text.count("\n") + (0 if text.endswith("\n") or not text else 1)
+        if lines > max_lines:
+            raise ValueError(f"{what} {str(p)!r} has {lines} lines; at most {max_lines} are read")
+    return text
 
 
 def fmt_interval(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
@@ -54,9 +187,11 @@ def parse_finite(option: str, key: str, raw: str) -> float:
     ValueError: --goal: cl must be a finite number, got 'inf'
     """
     try:
-        value = float(raw)
+        value = parse_number(raw)
     except ValueError:
-        raise ValueError(f"{option}: {key} must be a number, got {raw.strip()!r}") from None
+        raise ValueError(
+            f"{option}: {key} must be a number (digits, sign, point, exponent), got {raw.strip()!r}"
+        ) from None
     if not math.isfinite(value):
         raise ValueError(f"{option}: {key} must be a finite number, got {raw.strip()!r}")
     return value

@@ -54,6 +54,8 @@ from morphq.aero.naca import MAX_PANELS, MIN_PANELS
 
 __all__ = [
     "CHORD_RANGE",
+    "COORDS_MAX_BYTES",
+    "COORDS_MAX_LINES",
     "MAX_GAP",
     "MAX_TURN_DEG",
     "SPIKE_RATIO",
@@ -66,6 +68,10 @@ __all__ = [
 
 #: Largest trailing-edge gap accepted, as a fraction of the chord.
 MAX_GAP = 0.02
+#: Largest coordinate file read (lines, bytes): room for MAX_PANELS + 1 points in the Lednicer
+#: layout (two surfaces, a header, blank lines), checked before the file is parsed.
+COORDS_MAX_LINES = 2 * (MAX_PANELS + 1) + 20
+COORDS_MAX_BYTES = 200 * COORDS_MAX_LINES
 
 _TOL = 1e-4
 
@@ -130,10 +136,12 @@ def read_coordinates(path: str | Path) -> Airfoil:
         If it is malformed, has too few points, is open or self-intersecting (the message
         names the file and the line or the measured value).
     """
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"coordinate file {str(p)!r} not found")
-    text = p.read_text(encoding="utf-8", errors="replace")
+    from morphq._validate import read_input_text
+
+    p = Path(path)  # size and kind checked before anything is read (issue 17)
+    text = read_input_text(
+        p, "coordinate file", COORDS_MAX_BYTES, COORDS_MAX_LINES, errors="replace"
+    )
     return parse_coordinates(text, source=str(p))
 
 

@@ -135,8 +135,9 @@ def parse_start(text: str, state: Sequence[str], *, option: str = "--start") -> 
             raise ValueError(
                 f"{option}: {name} is not a state axis of this run (state: {', '.join(state)})"
             )
-        value = parse_finite(option, key, raw)
-        out[name] = value
+        if name in out:
+            raise ValueError(f"{option} gives {name} twice ({text!r}); give each axis once")
+        out[name] = parse_finite(option, key, raw)
     missing = [a for a in state if a not in out]
     if missing:
         raise ValueError(f"{option} must give every state axis; missing: {', '.join(missing)}")

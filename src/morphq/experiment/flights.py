@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from morphq._validate import parse_number
 from morphq.airfoil.requirements import COEFFICIENTS
 from morphq.experiment.control_search import MorphPath, _control_from
 
@@ -26,6 +27,8 @@ if TYPE_CHECKING:
     from morphq.experiment.control import MorphController
 
 __all__ = [
+    "MAX_SCHEDULE_BYTES",
+    "MAX_SEGMENTS",
     "PATH_COLUMNS_HEAD",
     "PATH_COLUMNS_TAIL",
     "Flight",
@@ -33,6 +36,10 @@ __all__ = [
     "fly",
     "read_schedule",
 ]
+
+#: Most segments a schedule may hold, and the largest schedule file read (checked first).
+MAX_SEGMENTS = 10_000
+MAX_SCHEDULE_BYTES = 2 * 1024 * 1024
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,20 +174,23 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
         a value that is not a finite number, a repeated label or no segment at all (naming the
         line or table).
     """
+    from morphq._validate import read_input_text
+
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"schedule file {str(p)!r} not found")
     suffix = p.suffix.lower()
-    if suffix == ".csv":
-        rows = _csv_rows(p)
-    elif suffix == ".toml":
-        rows = _toml_rows(p)
-    else:
+    if suffix not in (".csv", ".toml"):
         raise ValueError(
             f"schedule {str(p)!r} must be a .csv (header segment,cl[,cm]) or a .toml file"
         )
+    # kind and size checked before anything is read or parsed
+    text = read_input_text(p, "schedule file", MAX_SCHEDULE_BYTES)
+    rows = _csv_rows(p, text) if suffix == ".csv" else _toml_rows(p, text)
     if not rows:
         raise ValueError(f"schedule {str(p)!r} holds no segment")
+    if len(rows) > MAX_SEGMENTS:
+        raise ValueError(
+            f"schedule {str(p)!r} has {len(rows)} segments; at most {MAX_SEGMENTS} are flown"
+        )
     out: list[dict[str, Any]] = []
     seen: set[str] = set()
     for label, values, where in rows:
@@ -192,12 +202,13 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
         req: dict[str, float] = {}
         for name, raw in values.items():
             try:
-                if isinstance(raw, bool):
+                if isinstance(raw, bool) or not isinstance(raw, str | int | float):
                     raise ValueError
-                value = float(raw.strip() if isinstance(raw, str) else raw)
+                value = parse_number(raw) if isinstance(raw, str) else float(raw)
             except (TypeError, ValueError):
                 raise ValueError(
-                    f"schedule {str(p)!r} {where}: {name} must be a number, got {raw!r}"
+                    f"schedule {str(p)!r} {where}: {name} must be a number (digits, sign, "
+                    f"point, exponent), got {raw!r}"
                 ) from None
             if not math.isfinite(value):
                 raise ValueError(f"schedule {str(p)!r} {where}: {name} must be finite, got {raw!r}")
@@ -211,13 +222,9 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
     return out
 
 
-def _csv_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
+def _csv_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
     """(label, values, where) of every segment of a CSV schedule, header checked."""
     rows: list[tuple[str, dict[str, Any], str]] = []
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ValueError(f"schedule {str(p)!r} is not UTF-8 text") from None
     reader = csv.reader(text.splitlines())
     header = [h.strip().lower() for h in next(reader, [])]
     if not header or header[0] != "segment" or len(header) < 2:
@@ -232,6 +239,8 @@ def _csv_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
             f"{', '.join(COEFFICIENTS)}, got {','.join(header[1:])}"
         )
     for line, cells in enumerate(reader, start=2):
+        if len(rows) > MAX_SEGMENTS:
+            break  # refused by the caller, before any more is parsed
         if not cells or all(not c.strip() for c in cells):
             continue
         if len(cells) != len(header):
@@ -245,12 +254,12 @@ def _csv_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
     return rows
 
 
-def _toml_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
+def _toml_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
     """(label, values, where) of every ``[[segment]]`` of a TOML schedule."""
     rows: list[tuple[str, dict[str, Any], str]] = []
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise ValueError(f"schedule {str(p)!r} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"segment"})
     segs = data.get("segment")

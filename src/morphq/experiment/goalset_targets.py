@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._validate import parse_number
 from morphq.airfoil.config import ExperimentConfig
 
 __all__ = [
@@ -61,7 +62,7 @@ def parse_goal_range(text: str, *, option: str = "--goals") -> tuple[float, ...]
                 bits = part.split(":")
                 if len(bits) != 3:
                     raise ValueError
-                a, b, step = (float(x) for x in bits)
+                a, b, step = (parse_number(x) for x in bits)
                 if not (math.isfinite(a) and math.isfinite(b) and step > 0 and b >= a):
                     raise ValueError
                 count = math.floor((b - a) / step + 1e-9) + 1
@@ -69,7 +70,7 @@ def parse_goal_range(text: str, *, option: str = "--goals") -> tuple[float, ...]
                     raise ValueError(f"{option}: {part!r} gives {count} goals, at most 10000")
                 out.extend(round(a + k * step, 10) for k in range(count))
             else:
-                v = float(part)
+                v = parse_number(part)
                 if not math.isfinite(v):
                     raise ValueError
                 out.append(v)

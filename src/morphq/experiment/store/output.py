@@ -39,11 +39,12 @@ import contextlib
 import csv
 import io
 import os
-import stat
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
+
+from morphq._validate import describe_path
 
 __all__ = [
     "NAME_MAX",
@@ -63,46 +64,6 @@ __all__ = [
 NAME_MAX = 255
 #: Longest path accepted (bytes); Linux's PATH_MAX is 4096.
 PATH_MAX = 4000
-
-
-def describe_path(path: str | Path) -> str:
-    """What ``path`` is, in words: ``"a directory"``, ``"a FIFO (named pipe)"``, ``"a device"``,
-    ``"a symbolic link"``, ``"a symbolic link loop"``, ``"a dangling symbolic link"``,
-    ``"a socket"``, ``"a regular file"`` or ``"missing"``.
-
-    For the messages that refuse a path, which must say what the path really is rather than
-    "not found".
-    """
-    p = Path(path)
-    try:
-        st = os.lstat(p)
-    except FileNotFoundError:
-        return "missing"
-    except NotADirectoryError:
-        return "missing (a parent is a file)"
-    except OSError as exc:
-        return f"unreadable ({exc.strerror})"
-    if stat.S_ISLNK(st.st_mode):
-        try:
-            os.stat(p)
-        except FileNotFoundError:
-            return "a dangling symbolic link"
-        except OSError as exc:
-            if exc.errno == 40:  # ELOOP
-                return "a symbolic link loop"
-            return f"a symbolic link that cannot be followed ({exc.strerror})"
-        return "a symbolic link"
-    if stat.S_ISDIR(st.st_mode):
-        return "a directory"
-    if stat.S_ISFIFO(st.st_mode):
-        return "a FIFO (named pipe)"
-    if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode):
-        return "a device"
-    if stat.S_ISSOCK(st.st_mode):
-        return "a socket"
-    if stat.S_ISREG(st.st_mode):
-        return "a regular file"
-    return "not a regular file"  # pragma: no cover - door, whiteout, ...
 
 
 def check_path_text(path: str | Path, what: str = "--out") -> Path:
