@@ -32,7 +32,26 @@ def load(path):
         doc = json.load(handle)
     if doc.get("format") != "morphq-controller" or doc.get("format_version") != 1:
         raise ValueError(f"{path} is not a morphq-controller document of version 1")
+    check(doc, path)
     return doc
+
+
+def check(doc, path):
+    """Refuse a document whose tables index outside themselves (an edited or damaged file):
+    every neighbour in [-1, n), every greedy action in [-1, 2N), one row per node."""
+    for k, goal in enumerate(doc["goals"]):
+        for j, lev in enumerate(goal["levels"]):
+            n = len(lev["nodes"])
+            where = f"{path}: goal {k} level {j + 1}"
+            rows = [lev[key] for key in ("neighbors", "greedy", "pseudogoal", "value", "cl", "cm")]
+            if n == 0 or any(len(r) != n for r in rows):
+                raise ValueError(f"{where}: the tables do not have one row per node")
+            moves = len(lev["neighbors"][0])
+            for s in range(n):
+                nb, a = lev["neighbors"][s], lev["greedy"][s]
+                bad_nb = len(nb) != moves or any(type(t) is not int or not -1 <= t < n for t in nb)
+                if bad_nb or type(a) is not int or not -1 <= a < moves:
+                    raise ValueError(f"{where}: node {s} has an index outside the tables")
 
 
 def nearest(nodes, point, lower, upper):

@@ -307,3 +307,23 @@ def test_no_pickle_module_use_in_the_readers() -> None:
         text = (src / name).read_text(encoding="utf-8")
         assert "import pickle" not in text and "allow_pickle=True" not in text, name
     assert os.sep  # keep os imported for platform-neutral paths
+
+
+def test_a_resigned_goal_mask_that_contradicts_the_values_is_refused(reference: Any) -> None:
+    """Issue 17: the checksum has no key, so an edited pseudogoal mask (re-signed) must be
+    refused by consistency with the stored values and the level's goal range."""
+    rec = reference[1]
+    state = next(s for s in rec.states if s.level == 2)
+    arrays, meta = split(encode(state))
+    decode_checkpoint(repack(arrays, meta))  # the untouched file resumes
+    goal = arrays["level1.goal"].copy()
+    k = int(np.flatnonzero(~goal)[0])
+    goal[k] = True  # one more pseudogoal than the values give
+    arrays["level1.goal"] = goal
+    meta["finished"][0]["pseudogoals"] = int(goal.sum())  # the count edited to match
+    with pytest.raises(CheckpointError, match=r"level1\.goal contradicts the values"):
+        decode_checkpoint(repack(arrays, meta))
+    arrays["level1.goal"] = ~goal | goal  # every node a pseudogoal
+    meta["finished"][0]["pseudogoals"] = int(goal.size)
+    with pytest.raises(CheckpointError, match="contradicts"):
+        decode_checkpoint(repack(arrays, meta))

@@ -90,6 +90,10 @@ def seeds_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     assert out.rc == 0, out.err
     _interrupted_run(root / "fuzz.toml", root / "ckpt")
     shutil.copy(DATA / "naca2412_60_selig.dat", root / "foil.dat")
+    argv = ["learn", "--config", "fuzz.toml", "--goals", GOALS, "--out", "gs", "-q"]
+    out = run_cli(argv, root, hang_s=3600)  # a goal set of two goals (issue 17's surfaces)
+    assert out.rc == 0, out.err
+    (root / "sched.csv").write_text("segment,cl\ncruise,0.3\nclimb,0.4\n")
     return root
 
 
@@ -102,8 +106,12 @@ def _interrupted_run(config_path: Path, out: Path) -> None:
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
     from morphq.experiment.progress import CheckpointObserver, ObserverGroup
-    from morphq.experiment.store.write import RunWriter
     from morphq.learn.records import NullObserver
+
+    try:
+        from morphq.experiment.store.write import RunWriter
+    except ImportError:  # surveying a morphq from before the run store (ff43a03)
+        from morphq.experiment.runwriter import RunWriter  # type: ignore[no-redef]
 
     config = load_config(str(config_path))
     writer = RunWriter(out, config, 0)
@@ -142,9 +150,12 @@ def ws(seeds_dir: Path, tmp_path: Path) -> Path:
 def expect(ws: Path, argv: list[str], kind: str | None, command: str, case: str) -> Outcome:
     """Run ``argv`` in ``ws`` and check the promise (and ``kind``: ok or error, if given)."""
     try:
-        from morphq.experiment import rundir as runio
-    except ImportError:  # surveying a morphq from before the layers (0.1.0)
-        from morphq import runio  # type: ignore[no-redef]
+        from morphq.experiment.store import checkpoint as runio
+    except ImportError:  # surveying a morphq from before the run store (ff43a03)
+        try:
+            from morphq.experiment import rundir as runio  # type: ignore[no-redef]
+        except ImportError:  # surveying a morphq from before the layers (0.1.0)
+            from morphq import runio  # type: ignore[no-redef]
 
     old = ws / "ckpt" / "checkpoint.npz"
     legacy = ws / "ckpt" / "checkpoint.pkl"
@@ -221,7 +232,10 @@ def _q_shape(a: dict[str, np.ndarray]) -> None:
 
 def _sign(data: bytes, edit: Callable[[dict[str, np.ndarray], dict[str, Any]], None]) -> bytes:
     """A checkpoint edited and re-signed (valid checksum): only validation can refuse it."""
-    from morphq.experiment.store.checkpoint import _digest
+    try:
+        from morphq.experiment.store.checkpoint import _digest
+    except ImportError:  # surveying a morphq from before the run store (ff43a03)
+        from morphq.experiment.checkpoint import _digest  # type: ignore[no-redef]
 
     arrays: dict[str, np.ndarray] = {}
 
@@ -723,12 +737,259 @@ CASES: list[Case] = [
     ),
 ]
 
+# --------------------------------------------------------------------------------------------
+# goal sets, control, fly, export, report (issue 17)
+
+GOALS = "0.3,0.4"
+CONTROL = ["control", "gs", "--goal", "cl=0.35", "--start", "t=12,m=1"]
+FLY = ["fly", "gs", "--schedule", "sched.csv", "-q"]
+_HELD: list[Any] = []  # directory locks held by this process for the busy-directory cases
+
+
+def _huge_header(data: bytes, member: str = "nodes") -> bytes:
+    """The archive with ``member``'s header declaring a (10^6, 10^6) float array (7.3 TiB),
+    the data a few bytes (compressed, the file is small)."""
+    import zipfile
+
+    src = zipfile.ZipFile(io.BytesIO(data))
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            if info.filename == f"{member}.npy":
+                head = io.BytesIO()
+                np.lib.format.write_array_header_1_0(
+                    head, {"descr": "<f8", "fortran_order": False, "shape": (10**6, 10**6)}
+                )
+                dst.writestr(info.filename, head.getvalue() + b"\0" * 64)
+            else:
+                dst.writestr(info.filename, src.read(info))
+    return buf.getvalue()
+
+
+def _goal_summary(edit: Callable[[dict[str, Any]], None], argv: list[str]) -> Setup:
+    def setup(ws: Path) -> list[str]:
+        p = ws / "gs" / "summary.json"
+        doc = json.loads(p.read_text())
+        edit(doc)
+        p.write_text(json.dumps(doc))
+        return argv
+
+    return setup
+
+
+def _point_goal_1_at_goal_0(doc: dict[str, Any]) -> None:
+    doc["goals"][1]["dir"] = "goal_000"
+
+
+def _out_link(name: str, argv: Callable[[str], list[str]]) -> Setup:
+    """An output path that is a symbolic link to a regular file (must not be replaced)."""
+
+    def setup(ws: Path) -> list[str]:
+        _write(ws / "target.txt", "keep me\n")
+        (ws / name).symlink_to(ws / "target.txt")
+        return argv(name)
+
+    return setup
+
+
+def _fifo(name: str, argv: list[str]) -> Setup:
+    def setup(ws: Path) -> list[str]:
+        os.mkfifo(ws / name)
+        return argv
+
+    return setup
+
+
+def _busy_goal_set(ws: Path) -> list[str]:
+    try:
+        from morphq.experiment.store.lock import claim
+    except ImportError:  # surveying a morphq from before the run store (ff43a03)
+        from morphq.experiment.runlock import claim  # type: ignore[no-redef]
+    _HELD.append(claim(ws / "gs"))  # as if another morphq were writing it
+    return ["learn", "--config", "fuzz.toml", "--goals", GOALS, "--seed", "1", "--out", "gs",
+            "-q"]  # fmt: skip
+
+
+def _schedule(text: str | bytes, *extra: str) -> Setup:
+    def setup(ws: Path) -> list[str]:
+        _write(ws / "s.csv", text)
+        return ["fly", "gs", "--schedule", "s.csv", "-q", *extra]
+
+    return setup
+
+
+def _many_rows(ws: Path) -> list[str]:
+    _write(ws / "s.csv", "segment,cl\n" + "".join(f"s{k},0.3\n" for k in range(10**6)))
+    return ["fly", "gs", "--schedule", "s.csv", "-q"]
+
+
+def _long_coords(ws: Path) -> list[str]:
+    _write(ws / "long.dat", "foil\n" + "1.0 0.0\n" * 10**6)
+    return ["aero", "--coords", "long.dat", "--alpha", "2"]
+
+
+DEV_FULL = "/dev/full"
+# fmt: off
+GOALSET_CASES: list[Case] = [
+    Case("learn --goals", "--goals 1_0", _fuzz("learn", "--goals", "1_0", "--out", "n", "-q")),
+    Case(
+        "learn --goals",
+        "--goals Arabic-Indic digits",
+        _fuzz("learn", "--goals", "\u0660.\u0663", "--out", "n", "-q"),
+    ),
+    Case(
+        "learn --goals",
+        "--goals 10^7 goals",
+        _fuzz("learn", "--goals", "0.3:0.9:0.00000006", "--out", "n", "-q"),
+    ),
+    Case(
+        "learn --goals",
+        "another seed into a finished set, no --force",
+        _fuzz("learn", "--goals", GOALS, "--seed", "1", "--out", "gs", "-q"),
+    ),
+    Case("learn --goals", "a set whose directory another process holds", _busy_goal_set),
+    Case(
+        "learn --goals",
+        "the same set again (reused)",
+        _fuzz("learn", "--goals", GOALS, "--out", "gs", "-q"),
+        kind="ok",
+    ),
+    Case("control", "ok", _argv(*CONTROL), kind="ok"),
+    Case(
+        "control",
+        "--start t=12,m=1,t=13",
+        _argv("control", "gs", "--goal", "cl=0.35", "--start", "t=12,m=1,t=13"),
+    ),
+    Case(
+        "control",
+        "--start t=12,thickness=13",
+        _argv("control", "gs", "--goal", "cl=0.35", "--start", "t=12,thickness=13"),
+    ),
+    Case(
+        "control",
+        "--start Arabic-Indic digits",
+        _argv("control", "gs", "--goal", "cl=0.35", "--start", "t=\u0661\u0662,m=1"),
+    ),
+    Case(
+        "control",
+        "--goal cl=1_0",
+        _argv("control", "gs", "--goal", "cl=0_3", "--start", "t=12,m=1"),
+    ),
+    Case(
+        "control",
+        "summary points goal 1 at goal_000",
+        _goal_summary(
+            _point_goal_1_at_goal_0, ["control", "gs", "--goal", "cl=0.4", "--start", "t=12,m=1"]
+        ),
+    ),
+    Case(
+        "control",
+        "summary goals null",
+        _goal_summary(lambda d: d.__setitem__("goals", None), CONTROL),
+    ),
+    Case(
+        "control",
+        "summary goals a dict",
+        _goal_summary(lambda d: d.__setitem__("goals", {"a": 1}), CONTROL),
+    ),
+    Case(
+        "control",
+        "summary requirement edited",
+        _goal_summary(lambda d: d["goals"][0].__setitem__("requirement", {"cl": 0.9}), CONTROL),
+    ),
+    Case(
+        "control",
+        "level_1.npz header 10^6 x 10^6",
+        _damaged("gs/goal_000/level_1.npz", _huge_header, CONTROL),
+    ),
+    Case(
+        "control",
+        "coefficients.npz header 10^6 x 10^6",
+        _damaged("gs/goal_000/coefficients.npz", lambda b: _huge_header(b, "cl_1"), CONTROL),
+    ),
+    Case("fly", "ok", _argv(*FLY), kind="ok"),
+    Case("fly", "--csv /dev/full", _argv(*FLY, "--csv", DEV_FULL)),
+    Case("fly", "--csv a symbolic link", _out_link("p.csv", lambda n: [*FLY, "--csv", n])),
+    Case("fly", "--csv a directory", _argv(*FLY, "--csv", "gs")),
+    Case("fly", "--csv a FIFO", _fifo("p.csv", [*FLY, "--csv", "p.csv"])),
+    Case("fly", "--frame f.jpg", _argv(*FLY, "--animate", "a.gif", "--frame", "f.jpg")),
+    Case(
+        "fly", "--animate a symbolic link", _out_link("a.gif", lambda n: [*FLY, "--animate", n])
+    ),
+    Case("fly", "--schedule a directory", _argv("fly", "gs", "--schedule", "gs", "-q")),
+    Case("fly", "--schedule a FIFO", _fifo("f.csv", ["fly", "gs", "--schedule", "f.csv"])),
+    Case(
+        "fly",
+        "--schedule with a byte-order mark",
+        _schedule("\ufeffsegment,cl\ncruise,0.3\n"),
+        kind="ok",
+    ),
+    Case("fly", "--schedule cl 0_3", _schedule("segment,cl\ncruise,0_3\n")),
+    Case("fly", "--schedule 10^6 rows", _many_rows, slow=False),
+    Case(
+        "fly",
+        "--schedule segment =cmd|... (text cell)",
+        _schedule("segment,cl\n=cmd|' /C calc'!A0,0.3\n"),
+        kind="ok",
+    ),
+    Case(
+        "fly", "summary points goal 1 at goal_000", _goal_summary(_point_goal_1_at_goal_0, FLY)
+    ),
+    Case("export", "ok", _argv("export", "gs", "--out", "c.json"), kind="ok"),
+    Case("export", "--out /dev/full", _argv("export", "gs", "--out", DEV_FULL)),
+    Case(
+        "export",
+        "--out a symbolic link",
+        _out_link("c.json", lambda n: ["export", "gs", "--out", n]),
+    ),
+    Case(
+        "export",
+        "summary points goal 1 at goal_000",
+        _goal_summary(_point_goal_1_at_goal_0, ["export", "gs", "--out", "c.json"]),
+    ),
+    Case(
+        "export",
+        "level_1.npz header 10^6 x 10^6",
+        _damaged("gs/goal_001/level_1.npz", _huge_header, ["export", "gs", "--out", "c.json"]),
+    ),
+    Case("report", "--out /dev/full", _argv("report", "good", "--out", DEV_FULL)),
+    Case(
+        "report",
+        "--out a symbolic link",
+        _out_link("r.html", lambda n: ["report", "good", "--out", n]),
+    ),
+    Case(
+        "report",
+        "level_1.npz header 10^6 x 10^6",
+        _damaged("good/level_1.npz", _huge_header, ["report", "good", "--out", "r.html"]),
+    ),
+    Case(
+        "plot",
+        "level_1.npz header 10^6 x 10^6",
+        _damaged("good/level_1.npz", _huge_header, ["plot", "good", "--out", "figs"]),
+    ),
+    Case("aero", "--csv /dev/full", _argv("aero", "--naca", "2412", "--csv", DEV_FULL)),
+    Case(
+        "aero",
+        "--csv a symbolic link",
+        _out_link("p.csv", lambda n: ["aero", "--naca", "2412", "--csv", n]),
+    ),
+    Case("aero", "--coords 10^6 lines", _long_coords),
+    Case("aero", "--coords a FIFO", _fifo("f.dat", ["aero", "--coords", "f.dat"])),
+    Case(
+        "nodes",
+        "--out a symbolic link",
+        _out_link("n.npz", lambda n: ["nodes", "--n", "20", "--out", n]),
+    ),
+]
+# fmt: on
+
 
 @pytest.mark.parametrize(
     "case",
     [
         pytest.param(c, id=f"{c.command}: {c.name}", marks=[pytest.mark.slow] if c.slow else [])
-        for c in CASES
+        for c in [*CASES, *GOALSET_CASES]
     ],
 )
 def test_case(case: Case, ws: Path) -> None:
@@ -761,6 +1022,12 @@ def test_case(case: Case, ws: Path) -> None:
     if SURVEY:
         return
     assert not (ws / "PWNED").exists(), "a pickle was loaded"
+    if case.name == "--schedule segment =cmd|... (text cell)":
+        assert (ws / "s.path.csv").read_text().splitlines()[1].startswith("'=cmd")
+    for device in ("/dev/full", "/dev/null"):
+        assert Path(device).is_char_device() and not Path(device + ".png").exists()
+    if (ws / "target.txt").exists():
+        assert (ws / "target.txt").read_text() == "keep me\n"
     if case.name == "--plot out (no suffix)":
         assert (ws / "out.png").is_file() and "wrote out.png" in outcome.err
     if case.name == "resume: finishes":

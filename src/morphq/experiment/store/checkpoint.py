@@ -249,6 +249,24 @@ def _check_arrays(rd: _Reader, prefix: str, a: dict[str, NDArray[Any]], config: 
             raise rd.fail(f"array {prefix}.policy has moves outside [-1, {n_act - 1}]")
 
 
+def _check_goal_mask(
+    rd: _Reader, prefix: str, a: dict[str, NDArray[Any]], target: float, goal_range: float
+) -> None:
+    """The pseudogoal mask must be what the values imply: ``|c - g| <= gr`` (METHOD.md, eq. 9).
+
+    The checksum has no key (anyone can re-sign an edited file), so consistency is the
+    defence: a mask that contradicts the stored values would make a resumed run learn another
+    problem than the one it records.
+    """
+    expected = np.abs(a["values"] - target) <= goal_range
+    if not np.array_equal(np.asarray(a["goal"], dtype=bool), expected):
+        bad = int(np.count_nonzero(np.asarray(a["goal"], dtype=bool) != expected))
+        raise rd.fail(
+            f"array {prefix}.goal contradicts the values: {bad} node(s) marked against "
+            f"|value - {target:g}| <= {goal_range:g} (the file was edited)"
+        )
+
+
 def _rng_state(rd: _Reader, st: Any) -> dict[str, Any]:
     rs = rd.get(st, "rng_state", "state")
     gen = np.random.default_rng(0)
@@ -598,6 +616,10 @@ def finished_level(
     history = _records(rd, rd.items(f, "history", w), f"{w}.history", levels)
     if any(r.level != j for r in history):
         raise rd.fail(f"{w}.history holds pauses of another level")
+    goal_range = rd.number(f, "goal_range", w, 0.0)
+    _check_goal_mask(rd, f"level{j}", a, float(config.goal.target), goal_range)
+    if rd.integer(f, "pseudogoals", w, 0, int(a["goal"].size)) != int(a["goal"].sum()):
+        raise rd.fail(f"{w}.pseudogoals is not the number of pseudogoals in level{j}.goal")
     reason = rd.text(f, "stop_reason", w, _STOP_REASONS)
     if reason == "no_pseudogoals" and j < level:
         raise rd.fail(f"level {j} stopped with no pseudogoals, yet level {level} is stored")
@@ -609,7 +631,7 @@ def finished_level(
         neighbors=a["neighbors"],
         q=a["q"],
         goal=a["goal"],
-        goal_range=rd.number(f, "goal_range", w, 0.0),
+        goal_range=goal_range,
         pseudogoals=rd.integer(f, "pseudogoals", w, 0, int(a["goal"].size)),
         episodes=rd.integer(f, "episodes", w, 0, budget),
         first_success_episode=rd.opt_int(f, "first_success_episode", w, 0, budget),
