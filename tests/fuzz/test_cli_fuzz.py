@@ -24,6 +24,7 @@ import io
 import json
 import os
 import shutil
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -828,7 +829,21 @@ def _long_coords(ws: Path) -> list[str]:
     return ["aero", "--coords", "long.dat", "--alpha", "2"]
 
 
-DEV_FULL = "/dev/full"
+DEV_FULL = "full"  # a private device node like /dev/full (never the system's: a morphq that
+# renames over a device would replace it, as ff43a03 did)
+
+
+def _device(argv: list[str]) -> Setup:
+    def setup(ws: Path) -> list[str]:
+        try:
+            os.mknod(ws / DEV_FULL, 0o666 | stat.S_IFCHR, os.makedev(1, 7))
+        except PermissionError:
+            pytest.skip("creating a device node needs root")
+        return argv
+
+    return setup
+
+
 # fmt: off
 GOALSET_CASES: list[Case] = [
     Case("learn --goals", "--goals 1_0", _fuzz("learn", "--goals", "1_0", "--out", "n", "-q")),
@@ -908,7 +923,7 @@ GOALSET_CASES: list[Case] = [
         _damaged("gs/goal_000/coefficients.npz", lambda b: _huge_header(b, "cl_1"), CONTROL),
     ),
     Case("fly", "ok", _argv(*FLY), kind="ok"),
-    Case("fly", "--csv /dev/full", _argv(*FLY, "--csv", DEV_FULL)),
+    Case("fly", "--csv a device node", _device([*FLY, "--csv", DEV_FULL])),
     Case("fly", "--csv a symbolic link", _out_link("p.csv", lambda n: [*FLY, "--csv", n])),
     Case("fly", "--csv a directory", _argv(*FLY, "--csv", "gs")),
     Case("fly", "--csv a FIFO", _fifo("p.csv", [*FLY, "--csv", "p.csv"])),
@@ -936,7 +951,7 @@ GOALSET_CASES: list[Case] = [
         "fly", "summary points goal 1 at goal_000", _goal_summary(_point_goal_1_at_goal_0, FLY)
     ),
     Case("export", "ok", _argv("export", "gs", "--out", "c.json"), kind="ok"),
-    Case("export", "--out /dev/full", _argv("export", "gs", "--out", DEV_FULL)),
+    Case("export", "--out a device node", _device(["export", "gs", "--out", DEV_FULL])),
     Case(
         "export",
         "--out a symbolic link",
@@ -952,7 +967,7 @@ GOALSET_CASES: list[Case] = [
         "level_1.npz header 10^6 x 10^6",
         _damaged("gs/goal_001/level_1.npz", _huge_header, ["export", "gs", "--out", "c.json"]),
     ),
-    Case("report", "--out /dev/full", _argv("report", "good", "--out", DEV_FULL)),
+    Case("report", "--out a device node", _device(["report", "good", "--out", DEV_FULL])),
     Case(
         "report",
         "--out a symbolic link",
@@ -968,7 +983,7 @@ GOALSET_CASES: list[Case] = [
         "level_1.npz header 10^6 x 10^6",
         _damaged("good/level_1.npz", _huge_header, ["plot", "good", "--out", "figs"]),
     ),
-    Case("aero", "--csv /dev/full", _argv("aero", "--naca", "2412", "--csv", DEV_FULL)),
+    Case("aero", "--csv a device node", _device(["aero", "--naca", "2412", "--csv", DEV_FULL])),
     Case(
         "aero",
         "--csv a symbolic link",
@@ -1024,8 +1039,8 @@ def test_case(case: Case, ws: Path) -> None:
     assert not (ws / "PWNED").exists(), "a pickle was loaded"
     if case.name == "--schedule segment =cmd|... (text cell)":
         assert (ws / "s.path.csv").read_text().splitlines()[1].startswith("'=cmd")
-    for device in ("/dev/full", "/dev/null"):
-        assert Path(device).is_char_device() and not Path(device + ".png").exists()
+    if os.path.lexists(ws / DEV_FULL):
+        assert (ws / DEV_FULL).is_char_device(), "a device node was replaced"
     if (ws / "target.txt").exists():
         assert (ws / "target.txt").read_text() == "keep me\n"
     if case.name == "--plot out (no suffix)":
