@@ -16,7 +16,8 @@ from scipy.optimize import brentq
 
 from beyond_common import HEADER, parser, row, run_cases, save, spread, versions
 from morphq.aero import make_model
-from morphq.experiment.config import AeroConfig, load_config, with_overrides
+from morphq.aero.config import AeroConfig
+from morphq.experiment.config import load_config, with_overrides
 
 MODELS = {
     "doublet": [],

@@ -22,7 +22,8 @@ import numpy as np
 from morphq.experiment.analysis import CASE_HEADER as HEADER
 from morphq.experiment.analysis import case_row as row
 from morphq.experiment.analysis import passes, run_case, run_cases, spread
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict
 
 __all__ = [
     "HEADER",

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 
 import morphq
-from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.study import parse_seeds, run_study
 
 S3 = [

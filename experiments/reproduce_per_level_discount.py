@@ -22,7 +22,8 @@ import numpy as np
 
 from morphq import __version__
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.study import parse_seeds
 from morphq.learn.records import ExperimentResult
 

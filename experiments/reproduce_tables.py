@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.config import ExperimentConfig, config_to_dict, load_config, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict, load_config, with_overrides
 from morphq.experiment.study import parse_seeds, run_study
 
 PAPER_REPORTED: dict[str, Any] = {

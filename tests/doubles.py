@@ -8,6 +8,15 @@ import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import load_config, with_overrides
+from morphq.learn.config import (
+    BoxConfig,
+    GoalConfig,
+    GridConfig,
+    LearnerConfig,
+    LearningConfig,
+    MultiresConfig,
+    StoppingConfig,
+)
 
 #: Three small levels of the paper's configuration (fast), pauses every 20 episodes.
 SMALL = (
@@ -84,4 +93,28 @@ def chain_level(xs: list[float], greedy: list[int], goal_range: float, target: f
         goal=np.abs(values - target) <= goal_range,
         goal_range=goal_range,
         region=np.array([[min(xs)], [max(xs)]]),
+    )
+
+
+def objective_config(
+    lower: list[float],
+    upper: list[float],
+    target: float,
+    *,
+    initial_range: float,
+    nodes: tuple[int, ...] = (181, 359, 2003),
+    method: str = "halton",
+    shrink: float = 0.2,
+    learning: LearningConfig | None = None,
+    stopping: StoppingConfig | None = None,
+    axis_names: tuple[str, ...] = (),
+) -> LearnerConfig:
+    """The LearnerConfig of a test problem (the tables spelled out once, here)."""
+    return LearnerConfig(
+        problem=BoxConfig(state=axis_names, lower=tuple(lower), upper=tuple(upper)),
+        goal=GoalConfig(target=target, initial_range=initial_range),
+        grid=GridConfig(method=method, nodes=nodes),  # type: ignore[arg-type]
+        multiresolution=MultiresConfig(levels=len(nodes), shrink=shrink),
+        learning=LearningConfig() if learning is None else learning,
+        stopping=StoppingConfig() if stopping is None else stopping,
     )

@@ -37,12 +37,11 @@ _EXPORTS: dict[str, str] = {
     # the paper's problem (morphq.airfoil)
     "ExperimentConfig": "morphq.airfoil.config",
     "run_experiment": "morphq.airfoil.problem",
-    # configurations, run directories, any objective, tuning (morphq.experiment)
+    # configurations, run directories, tuning (morphq.experiment)
     "load_config": "morphq.experiment.config",
     "load_run": "morphq.experiment.runload",
     "load_result": "morphq.experiment.results",
     "write_run": "morphq.experiment.rundir",
-    "learn_objective": "morphq.experiment.objective",
     "tune_nodes": "morphq.experiment.tuning",
     # Gymnasium environment (morphq.integrations.gym needs gymnasium)
     "MorphingAirfoilEnv": "morphq.integrations.gym",
@@ -60,7 +59,6 @@ __all__ = [
     "__version__",
     "directional_neighbors",
     "learn",
-    "learn_objective",
     "load_config",
     "load_result",
     "load_run",
@@ -78,7 +76,6 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.airfoil.config import ExperimentConfig
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
-    from morphq.experiment.objective import learn_objective
     from morphq.experiment.results import load_result
     from morphq.experiment.rundir import write_run
     from morphq.experiment.runload import load_run

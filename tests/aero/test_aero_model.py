@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphq.aero import AeroModel, Coefficients, make_model
+from morphq.aero.config import AeroConfig
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.panels import solve_doublet
-from morphq.experiment.config import AeroConfig
 
 
 def test_batch_matches_single_geometry_solves() -> None:

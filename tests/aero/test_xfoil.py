@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from morphq.aero import make_model
+from morphq.aero.config import AeroConfig
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.xfoil import (
     _coordinate_file,
@@ -23,7 +24,6 @@ from morphq.aero.xfoil import (
     nofpe_library,
     run_xfoil,
 )
-from morphq.experiment.config import AeroConfig
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "xfoil699_naca4_inviscid_160.csv"
 

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from morphq.experiment.config import RefineConfig, config_to_dict, load_config, shipped_configs
+from morphq.experiment.config import config_to_dict, load_config, shipped_configs
+from morphq.learn.config import RefineConfig
 
 #: The keys in which ``tuned`` differs from ``paper``, each justified by the ablation table of
 #: docs/reproduction.md. Changing tuned.toml without updating this set (and the docs) fails.

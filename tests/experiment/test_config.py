@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import (
-    ExperimentConfig,
     config_from_dict,
     config_to_dict,
     load_config,
@@ -229,7 +229,7 @@ def test_per_level_list_length_follows_levels() -> None:
         ["multiresolution.levels=2", "grid.nodes=[50, 100]", "learning.discount=[0.8, 0.9]"],
     )
     assert c.level_learning(2).discount == 0.9
-    from morphq.experiment.config import LearningConfig
+    from morphq.learn.config import LearningConfig
 
     lc = LearningConfig(discount=[0.8, 0.9])  # type: ignore[arg-type]
     assert lc.discount == (0.8, 0.9)  # a Python list is stored as a tuple

@@ -120,10 +120,10 @@ def test_requirement_distance_reduces_to_eq10() -> None:
     assert d == pytest.approx(np.hypot(cl - 0.3, 4.0 * (cm + 0.05)), rel=1e-15)
 
 
-def test_paper_configuration_serialises_as_before() -> None:
+def test_paper_configuration_serialises_every_key() -> None:
     d = config_to_dict(load_config())
-    assert set(d["grid"]) == {"method", "nodes"}
-    assert set(d["goal"]) == {"coefficient", "target", "initial_range"}
+    assert set(d["grid"]) == {"method", "nodes", "placement"}
+    assert set(d["goal"]) >= {"coefficient", "target", "initial_range", "second_coefficient"}
     trim = with_overrides(load_config(), ["goal.second_coefficient=cm", "goal.second_target=-0.05"])
     assert trim.goal.requirement == {"cl": 0.3, "cm": -0.05}
     with pytest.raises(ValueError, match="second_coefficient must differ"):

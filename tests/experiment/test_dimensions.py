@@ -15,13 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from morphq.experiment.config import (
-    PARAMETERS,
-    RefineConfig,
-    config_to_dict,
-    load_config,
-    shipped_configs,
-)
+from morphq.aero.config import PARAMETERS
+from morphq.experiment.config import config_to_dict, load_config, shipped_configs
+from morphq.learn.config import RefineConfig
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "dimensions.md"
 

@@ -1,4 +1,4 @@
-"""Tests of morphq.experiment.objective and run_experiment(objective=...): learning against analytic
+"""Tests of learn(objective, LearnerConfig(...)) and run_experiment(objective=...): learning against analytic
 objectives whose answer is known (pseudogoal bands, value iteration, monotone 1-D policies),
 equality with the aerodynamic path, determinism, resume, run directories, processes, errors."""
 
@@ -15,24 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from doubles import LinearAero, linear_cl, small_config
+from doubles import LinearAero, linear_cl, objective_config, small_config
+from morphq.airfoil.config import ProblemConfig
 from morphq.airfoil.problem import full_parameters, run_experiment
-from morphq.experiment.config import (
-    LearningConfig,
-    ProblemConfig,
-    StoppingConfig,
-    config_from_dict,
-    config_to_dict,
-    load_config,
-    with_overrides,
-)
-from morphq.experiment.objective import (
-    evaluate_objective,
-    learn_objective,
-    objective_config,
-    objective_name,
-)
+from morphq.experiment.config import config_from_dict, config_to_dict, load_config, with_overrides
 from morphq.experiment.rundir import load_run, write_run
+from morphq.learn.config import BoxConfig, LearnerConfig, LearningConfig, StoppingConfig
+from morphq.learn.driver import learn
+from morphq.learn.objective import evaluate_objective, objective_name
 from morphq.learn.records import NullObserver, RunState
 from morphq.learn.value_iteration import value_iteration
 
@@ -41,6 +31,14 @@ coordinate_sum = functools.partial(np.sum, axis=1)
 
 FAST = LearningConfig(learning_rate=0.2, discount=0.7, max_steps=60, episodes=600)
 PAUSES = StoppingConfig(pause_every=20, rollouts=200)
+
+
+def learn_objective(objective, lower, upper, target, *, seed=0, observer=None, resume=None,
+                    end_to_end_trials=3000, **tables):  # type: ignore[no-untyped-def]  # fmt: skip
+    """learn() on the problem objective_config(lower, upper, target, **tables) describes."""
+    config = objective_config(lower, upper, target, **tables)
+    return learn(objective, config, seed, observer=observer, resume=resume,
+                 end_to_end_trials=end_to_end_trials)  # fmt: skip
 
 
 def cube(x: np.ndarray) -> np.ndarray:
@@ -89,7 +87,7 @@ def test_diagonal_band_pseudogoals() -> None:
         stopping=PAUSES,
         end_to_end_trials=500,
     )
-    assert res.config.problem.kind == "objective"
+    assert type(res.config) is LearnerConfig
     assert res.config.problem.state == ("x0", "x1")
     # level 1 covers the square with the Halton points themselves (start index 0)
     np.testing.assert_allclose(res.levels[0].nodes, halton_2d(60), rtol=0, atol=1e-15)
@@ -286,38 +284,40 @@ def test_objective_config_any_finite_box_round_trips(lo: list[float], width: lis
     if any(not b > a for a, b in zip(lo, hi, strict=False)):
         return  # the width vanished in rounding
     cfg = objective_config(lo, hi, 0.0, initial_range=1.0, nodes=(10, 20))
-    assert cfg.problem.kind == "objective"
+    assert type(cfg) is LearnerConfig
     assert cfg.problem.lower == tuple(lo) and cfg.problem.upper == tuple(hi)
     assert cfg.multiresolution.levels == 2
     assert config_from_dict(config_to_dict(cfg)) == cfg  # TOML/JSON serialisable
 
 
-def test_airfoil_configs_serialise_as_before() -> None:
-    """problem.kind is left out at its default: files of airfoil runs (config.toml, summary.json,
-    checkpoints) keep exactly the keys of the shipped paper.toml, so old checkpoints resume."""
+def test_configs_serialise_every_key_and_read_back_as_their_class() -> None:
+    """Every key of every table is written (summary.json schema 2); a record with [aero] reads
+    back as the airfoil's ExperimentConfig, one without as a LearnerConfig."""
     import tomllib
     from importlib import resources
 
     shipped = tomllib.loads(
         resources.files("morphq.configs").joinpath("paper.toml").read_text("utf-8")
     )
-    assert config_to_dict(load_config()) == shipped
+    paper = config_to_dict(load_config())
+    for table, keys in shipped.items():
+        if isinstance(keys, dict):
+            assert set(keys) <= set(paper[table])
+    assert config_from_dict(paper) == load_config()
     general = objective_config([0], [1], 0.5, initial_range=0.1, nodes=(10,))
-    assert config_to_dict(general)["problem"]["kind"] == "objective"
+    record = config_to_dict(general)
+    assert "aero" not in record and "kind" not in record["problem"]
+    assert config_from_dict(record) == general
+    old = {**record, "problem": {**record["problem"], "kind": "objective"}, "aero": paper["aero"]}
+    assert config_from_dict(old) == general  # a schema-1 record of an objective
 
 
-def test_config_kind_from_overrides_and_airfoil_checks_kept() -> None:
-    c = with_overrides(
-        load_config(),
-        [
-            "problem.kind=objective",
-            "problem.state=['a']",
-            "problem.lower=[-5]",
-            "problem.upper=[5]",
-        ],
-    )
-    assert c.problem.kind == "objective" and c.problem.lower == (-5.0,)
-    assert load_config().problem.kind == "airfoil"
+def test_overrides_of_a_learner_config_and_airfoil_checks_kept() -> None:
+    general = objective_config([0], [1], 0.5, initial_range=0.1, nodes=(10,))
+    c = with_overrides(general, ["problem.state=['a']", "problem.lower=[-5]", "problem.upper=[5]"])
+    assert type(c) is LearnerConfig and c.problem.lower == (-5.0,)
+    with pytest.raises(ValueError, match=r"unknown table\(s\) in configuration: aero"):
+        with_overrides(general, ["aero.panels=100"])
     with pytest.raises(ValueError, match=r"problem.lower for thickness must be in \[0.01, 40\]"):
         with_overrides(load_config(), ["problem.lower=[0, 0]"])
     with pytest.raises(ValueError, match=r"problem.state entries must be one of"):
@@ -387,26 +387,20 @@ def test_unreachable_goal_names_the_objective() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "exc", "match"),
     [
-        (dict(lower=[0, 0, 0]), ValueError, "lower and upper must have one value per axis"),
-        (dict(lower=[0, 1]), ValueError, r"lower must be below upper on every axis, got 1 >= 1"),
-        (dict(upper=[1, np.inf]), ValueError, "upper must contain only finite numbers"),
-        (dict(target=math.nan), ValueError, "target must be a finite number"),
-        (dict(initial_range=0.0), ValueError, r"initial_range must be in \(0, inf\), got 0"),
-        (dict(shrink=1.0), ValueError, r"shrink must be in \(0, 1\), got 1"),
-        (dict(nodes=()), ValueError, r"nodes must list the node count of every level, got \[\]"),
-        (dict(nodes=(50, 1)), ValueError, r"nodes entries must be an integer in \[2, "),
-        (dict(nodes=50), TypeError, "nodes must be a sequence of node counts"),
-        (
-            dict(method="grid"),
-            ValueError,
-            r"method must be one of 'halton', .*'lattice', got 'grid'",
-        ),
-        (dict(axis_names=("a",)), ValueError, r"axis_names must give one name per axis .*\(2\)"),
-        (dict(axis_names="ab"), TypeError, "axis_names must be a sequence of names"),
-        (dict(axis_names=("a", 1)), TypeError, "axis_names entries must be strings, got 1"),
+        (dict(lower=[0, 0, 0]), ValueError, r"problem.upper must have one value per state axis"),
+        (dict(lower=[0, 1]), ValueError, r"problem.lower must be below problem.upper for x1"),
+        (dict(upper=[1, np.inf]), ValueError, "problem.upper for x1 must be a finite number"),
+        (dict(target=math.nan), ValueError, "goal.target must be a finite number"),
+        (dict(initial_range=0.0), ValueError, r"goal.initial_range must be in \(0, inf\), got 0"),
+        (dict(shrink=1.0), ValueError, r"multiresolution.shrink must be in \(0, 1\), got 1"),
+        (dict(nodes=()), ValueError, r"grid.nodes must list the node count of every level"),
+        (dict(nodes=(50, 1)), ValueError, r"grid.nodes entries must be an integer in \[2, "),
+        (dict(method="grid"), ValueError, r"grid.method must be one of 'halton', .*got 'grid'"),
+        (dict(axis_names=("a",)), ValueError, r"problem.lower must have one value per state axis"),
+        (dict(axis_names="ab"), TypeError, "problem.state must be a list"),
+        (dict(axis_names=("a", 1)), ValueError, "problem.state entries must be a non-empty name"),
         (dict(axis_names=("a", "a")), ValueError, "problem.state must not repeat an axis"),
-        (dict(axis_names=("a", " ")), ValueError, "problem.state entries must be non-empty"),
-        (dict(learning={"discount": 0.9}), TypeError, "learning must be a LearningConfig"),
+        (dict(axis_names=("a", " ")), ValueError, "problem.state entries must be a non-empty"),
         (dict(seed=-1), ValueError, r"seed must be an integer in \[0, inf\], got -1"),
     ],
 )
@@ -414,21 +408,23 @@ def test_bad_arguments(kwargs: dict[str, object], exc: type, match: str) -> None
     args: dict[str, object] = dict(lower=[0, 0], upper=[1, 1], target=1.0, initial_range=0.1)
     args.update(kwargs)
     with pytest.raises(exc, match=match):
-        learn_objective(coordinate_sum, nodes=args.pop("nodes", (50,)), **args)  # type: ignore[arg-type]
+        learn_objective(coordinate_sum, nodes=args.pop("nodes", (50,)), **args)
 
 
 def test_run_experiment_objective_errors() -> None:
     general = objective_config([0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(50,))
-    with pytest.raises(ValueError, match=r"problem.kind = 'objective' needs an objective function"):
+    with pytest.raises(
+        ValueError, match=r"a LearnerConfig \(no airfoil, no \[aero\]\) needs an objective"
+    ):
         run_experiment(general)
     with pytest.raises(ValueError, match="pass either aero or objective to run_experiment"):
         run_experiment(general, aero=LinearAero(), objective=coordinate_sum)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="objective must be a callable"):
         run_experiment(general, objective="x0 + x1")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"problem.kind must be one of 'airfoil', 'objective'"):
-        ProblemConfig(kind="free")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"problem.state entries must be one of"):
+        ProblemConfig(state=("a",), lower=(0,), upper=(1,))
     with pytest.raises(ValueError, match=r"problem.lower for b must be a finite number"):
-        ProblemConfig(kind="objective", state=("a", "b"), lower=(0, math.nan), upper=(1, 1))
+        BoxConfig(state=("a", "b"), lower=(0, math.nan), upper=(1, 1))
 
 
 def test_evaluate_objective_and_names() -> None:

@@ -19,7 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphq import __version__
-from morphq.experiment.config import ExperimentConfig, config_from_dict, load_config, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_from_dict, load_config, with_overrides
 from morphq.experiment.rundir import (
     CHECKPOINT_NAME,
     HISTORY_COLUMNS,

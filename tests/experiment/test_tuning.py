@@ -23,8 +23,9 @@ pytest.importorskip("optuna")
 import optuna
 
 import morphq.experiment.tuning
+from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import main
-from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.study import run_one
 from morphq.experiment.tuning import (
     COST_FIGURES,

@@ -16,10 +16,13 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from doubles import LinearAero, small_config  # noqa: E402
+from doubles import (  # noqa: E402
+    LinearAero,
+    objective_config,
+    small_config,
+)
 from morphq.airfoil.problem import run_experiment  # noqa: E402
 from morphq.experiment.config import with_overrides  # noqa: E402
-from morphq.experiment.objective import objective_config  # noqa: E402
 from morphq.experiment.rundir import write_run  # noqa: E402
 from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
 from morphq.learn.controller import HierarchicalController, greedy_policy  # noqa: E402
@@ -262,12 +265,14 @@ def test_errors(learned: ExperimentResult) -> None:
         MorphingAirfoilEnv(cfg, 4, aero=LinearAero())
     with pytest.raises(ValueError, match=r"level must be an integer in \[1, 3\], got 0"):
         MorphingAirfoilEnv.from_result(learned, 0)
-    with pytest.raises(TypeError, match="config must be an ExperimentConfig, got dict"):
+    with pytest.raises(TypeError, match="config must be an ExperimentConfig or a LearnerConfig, got dict"):
         MorphingAirfoilEnv({})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="pass either aero or objective, not both"):
         MorphingAirfoilEnv(cfg, aero=LinearAero(), objective=coordinate_sum)
     general = objective_config([0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(60,))
-    with pytest.raises(ValueError, match=r"problem.kind = 'objective' needs an objective"):
+    with pytest.raises(
+        ValueError, match=r"a LearnerConfig \(no airfoil, no \[aero\]\) needs an objective"
+    ):
         MorphingAirfoilEnv(general)
     with pytest.raises(ValueError, match="no node of level 1 is a pseudogoal"):
         MorphingAirfoilEnv(with_overrides(general, ["goal.target=5"]), objective=coordinate_sum)
@@ -303,7 +308,7 @@ def test_import_morphq_does_not_import_gymnasium() -> None:
     import sys
 
     code = (
-        "import sys, morphq; morphq.learn_objective; "
+        "import sys, morphq; morphq.learn; "
         "assert 'gymnasium' not in sys.modules and 'morphq.integrations.gym' not in sys.modules; "
         "morphq.MorphingAirfoilEnv; assert 'gymnasium' in sys.modules"
     )

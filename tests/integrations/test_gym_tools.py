@@ -23,10 +23,9 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from doubles import LinearAero  # noqa: E402
+from doubles import LinearAero, objective_config  # noqa: E402
 from morphq.airfoil.problem import run_experiment  # noqa: E402
 from morphq.experiment.config import load_config, with_overrides  # noqa: E402
-from morphq.experiment.objective import objective_config  # noqa: E402
 from morphq.experiment.rundir import write_run  # noqa: E402
 from morphq.integrations.gym import MorphingAirfoilEnv  # noqa: E402
 from morphq.integrations.gym_registry import RUN_ID, env_id, shipped_ids  # noqa: E402

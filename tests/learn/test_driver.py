@@ -13,13 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero, small_config
+from morphq.airfoil.config import ProblemConfig
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import (
-    GoalConfig,
-    ProblemConfig,
-    load_config,
-)
+from morphq.experiment.config import load_config
 from morphq.grid.regions import node_spacing
+from morphq.learn.config import GoalConfig
 from morphq.learn.records import LevelResult, NullObserver, PauseRecord, RunState
 from morphq.learn.refine import carry_over, idw_interpolate, next_region, spacing_ratio
 

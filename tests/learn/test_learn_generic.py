@@ -9,14 +9,14 @@ import sys
 import numpy as np
 import pytest
 
-from morphq.learn import BoxConfig, GoalRange, GridConfig, LearnerConfig, MultiresConfig, learn
+from morphq.learn import BoxConfig, GoalConfig, GridConfig, LearnerConfig, MultiresConfig, learn
 from morphq.learn.config import StoppingConfig
 
 
 def _config() -> LearnerConfig:
     return LearnerConfig(
         problem=BoxConfig(lower=(0.0, 0.0), upper=(1.0, 1.0)),
-        goal=GoalRange(target=1.0, initial_range=0.1),
+        goal=GoalConfig(target=1.0, initial_range=0.1),
         grid=GridConfig(nodes=(60, 120)),
         multiresolution=MultiresConfig(levels=2),
         stopping=StoppingConfig(rollouts=200),
@@ -44,7 +44,7 @@ def test_learn_drives_a_plane_to_its_target_and_is_reproducible() -> None:
 def test_learn_names_an_unreachable_goal_and_a_bad_objective() -> None:
     far = LearnerConfig(
         problem=BoxConfig(lower=(0.0,), upper=(1.0,)),
-        goal=GoalRange(target=5.0, initial_range=0.1),
+        goal=GoalConfig(target=5.0, initial_range=0.1),
         grid=GridConfig(nodes=(20,)),
         multiresolution=MultiresConfig(levels=1),
     )
@@ -60,11 +60,11 @@ def test_learner_config_checks_its_tables() -> None:
     with pytest.raises(ValueError, match=r"grid\.nodes must list one node count per level"):
         LearnerConfig(
             problem=BoxConfig(lower=(0.0,), upper=(1.0,)),
-            goal=GoalRange(target=0.5, initial_range=0.1),
+            goal=GoalConfig(target=0.5, initial_range=0.1),
             grid=GridConfig(nodes=(20, 40)),
             multiresolution=MultiresConfig(levels=3),
         )
-    with pytest.raises(ValueError, match="lower\\[0\\] must be below upper\\[0\\]"):
+    with pytest.raises(ValueError, match=r"problem.lower must be below problem.upper for x0"):
         BoxConfig(lower=(1.0,), upper=(1.0,))
 
 

@@ -7,7 +7,7 @@ import functools
 import numpy as np
 import pytest
 
-from morphq.learn import BoxConfig, GoalRange, GridConfig, LearnerConfig, MultiresConfig, learn
+from morphq.learn import BoxConfig, GoalConfig, GridConfig, LearnerConfig, MultiresConfig, learn
 from morphq.learn.config import StoppingConfig
 from morphq.learn.levels import first_level_nodes, level_node_rng
 
@@ -15,7 +15,7 @@ from morphq.learn.levels import first_level_nodes, level_node_rng
 def _config(method: str) -> LearnerConfig:
     return LearnerConfig(
         problem=BoxConfig(lower=(0.0, -1.0), upper=(1.0, 1.0)),
-        goal=GoalRange(target=0.5, initial_range=0.2),
+        goal=GoalConfig(target=0.5, initial_range=0.2),
         grid=GridConfig(method=method, nodes=(40, 60)),  # type: ignore[arg-type]
         multiresolution=MultiresConfig(levels=2),
         stopping=StoppingConfig(rollouts=50),

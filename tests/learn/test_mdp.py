@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from morphq.airfoil.config import ProblemConfig
 from morphq.airfoil.problem import full_parameters
-from morphq.experiment.config import ProblemConfig
 from morphq.learn.mdp import make_mdp, pseudogoal_mask, reward, reward_table
 
 finite = st.floats(-10, 10, allow_nan=False)

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from morphq.experiment.config import StoppingConfig
 from morphq.learn import qlearning as ql
+from morphq.learn.config import StoppingConfig
 from morphq.learn.mdp import make_mdp
 from morphq.learn.stopping import (
     exact_success,

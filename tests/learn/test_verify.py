@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from doubles import Level, chain_level
-from morphq.experiment.config import ExperimentConfig, RefineConfig, config_to_dict, load_config
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict, load_config
+from morphq.learn.config import BoxConfig, LearnerConfig, RefineConfig
 from morphq.learn.controller import HierarchicalController
 from morphq.learn.verify import (
     FAILURE_KINDS,
@@ -201,12 +203,9 @@ def test_refinement_fills_an_empty_band_and_records_it() -> None:
         ],
     )
     # 1-D objective problem: c(x) = x on [0, 1], band 0.55 +- 0.01 holds no node of 0, 0.1, ..
-    config = dataclasses.replace(
-        base,
-        problem=dataclasses.replace(
-            base.problem, kind="objective", state=("x",), lower=(0.0,), upper=(1.0,)
-        ),
-    )
+    tables = {f.name: getattr(base, f.name) for f in dataclasses.fields(LearnerConfig)}
+    tables["problem"] = BoxConfig(state=("x",), lower=(0.0,), upper=(1.0,))
+    config = LearnerConfig(**tables)
     xs = [i / 10 for i in range(11)]
     lev = _learned_level(xs, 0.55, 0.01)
     calls: list[int] = []
@@ -233,7 +232,7 @@ def test_refinement_fills_an_empty_band_and_records_it() -> None:
 def test_refine_config_defaults_and_serialisation() -> None:
     paper = load_config()
     assert paper.refine == RefineConfig() and not paper.refine.enabled
-    assert "refine" not in config_to_dict(paper)  # the paper's runs serialise as before
+    assert config_to_dict(paper)["refine"]["enabled"] is False
     for name in ("tuned", "three_params", "four_params", "pitching_moment"):
         cfg = load_config(name)
         assert cfg.refine.enabled and cfg.refine.target == 0.995

@@ -59,11 +59,13 @@ def _plane(x):  # type: ignore[no-untyped-def]  # module level: picklable object
 
 def test_objective_run_labels(tmp_path: Path) -> None:
     """A run of a user's objective is labelled as such, not as an airfoil coefficient."""
-    from morphq.experiment.objective import learn_objective
+    from doubles import objective_config
     from morphq.experiment.rundir import write_run
+    from morphq.learn.driver import learn
     from morphq.plotting.coefficient import plot_coefficient
 
-    result = learn_objective(_plane, [0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(40, 40), seed=0)
+    config = objective_config([0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(40, 40))
+    result = learn(_plane, config, seed=0)
     write_run(tmp_path, result)
     fig = plot_coefficient(as_run(tmp_path))
     title = fig.axes[0].get_title()

@@ -10,7 +10,8 @@ from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
 from matplotlib.quiver import Quiver
 
-from morphq.experiment.config import ExperimentConfig, config_from_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_from_dict
 from morphq.experiment.rundir import LevelData, RunData
 from morphq.plotting.source import as_run
 from morphq.plotting.values import (

@@ -15,7 +15,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +24,7 @@ from morphq._validate import check_finite_array
 from morphq.aero.config import PARAMETERS
 from morphq.aero.model import make_model
 from morphq.airfoil.config import ExperimentConfig, ProblemConfig
+from morphq.learn.config import LearnerConfig
 from morphq.learn.driver import learn
 from morphq.learn.objective import Objective, check_objective
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
@@ -147,16 +148,19 @@ class AirfoilObjective:
         return values
 
 
+C = TypeVar("C", bound=LearnerConfig)
+
+
 def run_experiment(
-    config: ExperimentConfig,
+    config: C,
     seed: int = 0,
     *,
     observer: Observer | None = None,
-    resume: RunState[ExperimentConfig] | None = None,
+    resume: RunState[C] | None = None,
     aero: AeroModel | None = None,
     end_to_end_trials: int = END_TO_END_TRIALS,
     objective: Objective | None = None,
-) -> ExperimentResult[ExperimentConfig]:
+) -> ExperimentResult[C]:
     """Run the multiresolution Q-learning experiment (Lampton, Valasek & Kumar 2011).
 
     Builds the objective from the aerodynamic model (:class:`AirfoilObjective`) and runs
@@ -164,8 +168,9 @@ def run_experiment(
 
     Parameters
     ----------
-    config : ExperimentConfig
-        The experiment (the paper's Table 3 is ``morphq.experiment.config.load_config()``).
+    config : ExperimentConfig or LearnerConfig
+        The experiment (the paper's Table 3 is ``morphq.experiment.config.load_config()``), or
+        a learning problem of any objective (then ``objective`` is required).
     seed : int
         Seed >= 0 of all randomness (see :mod:`morphq.learn.driver`).
     observer : Observer, optional
@@ -186,8 +191,8 @@ def run_experiment(
         the order of ``problem.state``; it receives a copy). When given it replaces the
         aerodynamic model as the level values c(x): pseudogoals, rewards (eq. 10),
         carry-over, stopping, checkpoints and the result are as for the airfoil, and
-        ``aero_evaluations`` counts the states it evaluated. Required when
-        ``config.problem.kind == "objective"``; pass the same one again to resume. To run in
+        ``aero_evaluations`` counts the states it evaluated. Required for a
+        :class:`~morphq.learn.config.LearnerConfig`; pass the same one again to resume. To run in
         other processes (a process pool, Dask) it must be picklable: a module-level function
         or a ``functools.partial`` of one is, a lambda or a nested function is not.
 
@@ -202,7 +207,7 @@ def run_experiment(
         callable or its output not real numbers.
     ValueError
         For a bad seed, a resume state of another config or seed, both ``aero`` and
-        ``objective``, no ``objective`` for a problem of kind "objective", an objective whose
+        ``objective``, no ``objective`` for a LearnerConfig, an objective whose
         output is not one finite value per state, or a goal that no level-1 node reaches
         (naming goal.target, goal.initial_range and the range of values seen).
 
@@ -213,8 +218,10 @@ def run_experiment(
     >>> result.end_to_end_success  # doctest: +SKIP
     1.0
     """
-    if not isinstance(config, ExperimentConfig):
-        raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
+    if not isinstance(config, LearnerConfig):
+        raise TypeError(
+            f"config must be an ExperimentConfig or a LearnerConfig, got {type(config).__name__}"
+        )
     if objective is not None:
         check_objective(objective)
         if aero is not None:
@@ -222,10 +229,10 @@ def run_experiment(
                 "pass either aero or objective to run_experiment, not both (an objective "
                 "replaces the aerodynamic model)"
             )
-    elif config.problem.kind == "objective":
+    elif not isinstance(config, ExperimentConfig):
         raise ValueError(
-            "problem.kind = 'objective' needs an objective function: pass "
-            "run_experiment(config, objective=...) (or use morphq.experiment.objective.learn_objective)"
+            "a LearnerConfig (no airfoil, no [aero]) needs an objective function: pass "
+            "run_experiment(config, objective=...) or morphq.learn.learn(objective, config, seed)"
         )
     else:
         airfoil = AirfoilObjective(make_model(config.aero) if aero is None else aero, config)

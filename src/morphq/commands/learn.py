@@ -21,7 +21,7 @@ from morphq.cli import interrupt_in
 from morphq.commands import add_config_arguments
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
-    from morphq.experiment.config import ExperimentConfig
+    from morphq.airfoil.config import ExperimentConfig
     from morphq.experiment.runwriter import RunWriter
 
 # the names of the run directory's files (morphq.experiment.checkpoint, runsummary), repeated

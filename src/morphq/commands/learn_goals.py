@@ -14,9 +14,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import EXIT_INTERRUPTED
 from morphq.commands.learn_report import _fmt, goal_set_table
-from morphq.experiment.config import ExperimentConfig
 from morphq.experiment.rundir import default_run_dir
 
 __all__: list[str] = []

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from morphq.aero.model import AeroModel
+from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import ExperimentConfig
 from morphq.experiment.rundir import summary_dict
 from morphq.grid.coverage import coverage
 

@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._version import __version__
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.checkpoint_build import build_checkpoint
 from morphq.experiment.checkpoint_checks import (
     _CURRENT,
@@ -55,7 +56,7 @@ from morphq.experiment.checkpoint_checks import (
     _read_array,
     _Reader,
 )
-from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.experiment.config import config_from_dict, config_to_dict
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -245,7 +246,7 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
         meta = _read_meta(rd, zf, headers, path)
         stored_sum = meta.get("sha256")
         try:
-            config = config_from_dict(rd.get(meta, "config", "meta"), base=ExperimentConfig())
+            config = config_from_dict(rd.get(meta, "config", "meta"))
         except CheckpointError:
             raise
         except (ValueError, TypeError, KeyError, RecursionError) as exc:

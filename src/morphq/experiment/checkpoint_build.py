@@ -14,6 +14,7 @@ from typing import Any
 
 from numpy.typing import NDArray
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.checkpoint_checks import (
     _CURRENT,
     _FINISHED,
@@ -26,7 +27,6 @@ from morphq.experiment.checkpoint_checks import (
     _rng_state,
     _success,
 )
-from morphq.experiment.config import ExperimentConfig
 from morphq.learn.records import LevelResult, RunState
 
 __all__ = ["build_checkpoint", "current_state", "finished_level"]

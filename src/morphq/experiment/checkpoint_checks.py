@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.config import ExperimentConfig
+from morphq.airfoil.config import ExperimentConfig
 from morphq.learn.records import PauseRecord
 from morphq.learn.stopping import SuccessEstimate
 

@@ -1,13 +1,15 @@
-"""Experiment configuration: the frozen, keyword-only dataclasses, loaded from TOML.
+"""Configurations read from and written to TOML: a :class:`~morphq.learn.config.LearnerConfig`
+(any objective) or an :class:`~morphq.airfoil.config.ExperimentConfig` (the airfoil).
 
-The dataclasses live with what they configure (:mod:`morphq.airfoil.config` for the problem,
-the goal and the whole experiment, :mod:`morphq.learn.config` for the learner,
-:mod:`morphq.aero.config` for the model) and are re-exported here, beside the TOML reading.
+The dataclasses live with what they configure (:mod:`morphq.learn.config` for the learning
+problem and its tables, :mod:`morphq.airfoil.config` for the airfoil's box and the whole
+experiment, :mod:`morphq.aero.config` for the model); this module reads and writes them,
+table by table and key by key, from their fields alone (so a new key needs no edit here).
 
 The paper's Table 3 (Lampton, Valasek & Kumar 2011) ships inside the package as
 ``morphq/configs/paper.toml`` and is what :func:`load_config` returns with no file. A TOML file
-has one table per dataclass below (``[problem]``, ``[goal]``, ``[grid]``,
-``[multiresolution]``, ``[learning]``, ``[stopping]``, ``[aero]``); a file may give any subset
+has one table per field of the configuration (``[problem]``, ``[goal]``, ``[grid]``,
+``[multiresolution]``, ``[learning]``, ``[stopping]``, ``[refine]``, ``[aero]``); a file may give any subset
 of keys, the rest keep the defaults of the configuration it is laid over (the paper's by
 default). Unknown tables or keys, and values of the wrong type, are errors.
 
@@ -34,49 +36,26 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
-from morphq.airfoil.config import ExperimentConfig, GoalConfig, ProblemConfig
-from morphq.learn.config import (
-    PER_LEVEL_LEARNING,
-    GridConfig,
-    LearningConfig,
-    LevelLearning,
-    MultiresConfig,
-    RefineConfig,
-    StoppingConfig,
-)
+from morphq.airfoil.config import ExperimentConfig
+from morphq.learn.config import LearnerConfig
 
 __all__ = [
-    "PARAMETERS",
-    "PARAMETER_LIMITS",
-    "PER_LEVEL_LEARNING",
-    "AeroConfig",
-    "ExperimentConfig",
-    "GoalConfig",
-    "GridConfig",
-    "LearningConfig",
-    "LevelLearning",
-    "MultiresConfig",
-    "ProblemConfig",
-    "RefineConfig",
-    "StoppingConfig",
     "config_from_dict",
     "config_to_dict",
     "load_config",
+    "sections",
     "shipped_configs",
     "with_overrides",
 ]
 
-_SECTIONS: dict[str, type] = {
-    "problem": ProblemConfig,
-    "goal": GoalConfig,
-    "grid": GridConfig,
-    "multiresolution": MultiresConfig,
-    "learning": LearningConfig,
-    "stopping": StoppingConfig,
-    "aero": AeroConfig,
-    "refine": RefineConfig,
-}
+#: The class a configuration record without an ``[aero]`` table reads back as.
+AnyConfig = LearnerConfig | ExperimentConfig
+
+
+def sections(cls: type[LearnerConfig]) -> dict[str, type]:
+    """The tables of a configuration class, in order: ``{"problem": ProblemConfig, ...}``."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.name != "name"}
 
 
 def _coerce(section: str, key: str, hint: Any, value: Any) -> Any:
@@ -132,13 +111,17 @@ def _section_from_dict(section: str, cls: type, data: Any, base: Any) -> Any:
             f"unknown key(s) in [{section}]: {', '.join(unknown)}; allowed: {', '.join(sorted(names))}"
         )
     values = {k: _coerce(section, k, hints[k], v) for k, v in data.items()}
+    if base is None:
+        return cls(**values)
     return dataclasses.replace(base, **values)
 
 
-def config_from_dict(
-    data: dict[str, Any], base: ExperimentConfig | None = None
-) -> ExperimentConfig:
+def config_from_dict(data: dict[str, Any], base: AnyConfig | None = None) -> Any:
     """Build a configuration from nested dicts (as read from TOML), laid over ``base``.
+
+    With no ``base``, a record with an ``[aero]`` table is an airfoil experiment (laid over
+    :class:`ExperimentConfig`'s defaults) and one without is a :class:`LearnerConfig` (whose
+    ``[problem]`` box and ``[goal]`` target and range must then be given).
 
     Raises
     ------
@@ -147,46 +130,49 @@ def config_from_dict(
     TypeError
         For a value of the wrong type.
     """
-    base = ExperimentConfig() if base is None else base
-    unknown = sorted(set(data) - set(_SECTIONS) - {"name"})
+    if not isinstance(data, dict):
+        raise TypeError(f"a configuration must be a table, got {type(data).__name__}")
+    problem = data.get("problem")
+    if isinstance(problem, dict) and "kind" in problem:
+        # a record of schema 1 (summary.json "schema_version" 1) named the problem's kind; an
+        # objective's record carried an unused [aero] table
+        problem = dict(problem)
+        kind = problem.pop("kind")
+        data = {**data, "problem": problem}
+        if kind == "objective":
+            data.pop("aero", None)
+    start: LearnerConfig | None
+    if base is None:
+        cls: type[LearnerConfig] = ExperimentConfig if "aero" in data else LearnerConfig
+        start = ExperimentConfig() if cls is ExperimentConfig else None
+    else:
+        cls, start = type(base), base
+    tables = sections(cls)
+    unknown = sorted(set(data) - set(tables) - {"name"})
     if unknown:
         raise ValueError(
             f"unknown table(s) in configuration: {', '.join(unknown)}; "
-            f"allowed: name, {', '.join(_SECTIONS)}"
+            f"allowed: name, {', '.join(tables)}"
         )
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {} if start is None else {"name": start.name}
     if "name" in data:
         kwargs["name"] = _coerce("config", "name", str, data["name"])
-    for section, cls in _SECTIONS.items():
+    for section, table in tables.items():
+        old = None if start is None else getattr(start, section)
         if section in data:
-            kwargs[section] = _section_from_dict(
-                section, cls, data[section], getattr(base, section)
-            )
-    # ExperimentConfig checks cross-section consistency on construction
-    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-    fields.update(kwargs)
-    return ExperimentConfig(**fields)
+            kwargs[section] = _section_from_dict(section, table, data[section], old)
+        elif old is not None:
+            kwargs[section] = old
+        elif section in ("problem", "goal"):
+            raise ValueError(f"a configuration without [aero] must give its [{section}] table")
+    # the configuration checks cross-table consistency on construction
+    return cls(**kwargs)
 
 
-#: Keys left out of :func:`config_to_dict` while they hold their default (added after runs
-#: had been written; an older run's configuration reads back the same).
-_OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
-    ("grid.placement", "region"),
-    ("goal.second_coefficient", ""),
-    ("goal.second_target", 0.0),
-    ("goal.second_weight", 1.0),
-    ("goal.targets", []),
-    ("goal.second_targets", []),
-)
-
-
-def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
-    """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
-
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``,
-    ``aero.mach`` when it is 0, and the ``refine`` table when it is the default (refinement
-    off).
-    """
+def config_to_dict(config: LearnerConfig) -> dict[str, Any]:
+    """The configuration as nested plain dicts and lists (TOML/JSON serialisable): every key
+    of every table (an :class:`ExperimentConfig` has an ``[aero]`` table, a
+    :class:`LearnerConfig` none)."""
 
     def plain(value: Any) -> Any:
         if isinstance(value, tuple):
@@ -194,23 +180,9 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         return value
 
     out: dict[str, Any] = {"name": config.name}
-    for section in _SECTIONS:
+    for section in sections(type(config)):
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
-    for key, default in _OPTIONAL_DEFAULTS:
-        section, name = key.split(".")
-        if out[section][name] == default:
-            # new keys with their default are left out, so that the paper's configuration
-            # serialises exactly as before they existed
-            del out[section][name]
-    if config.problem.kind == "airfoil":
-        # the default is left out, so that an airfoil configuration serialises (config.toml,
-        # summary.json, checkpoints, study reuse checks) exactly as before the field existed
-        del out["problem"]["kind"]
-    if config.aero.mach == 0.0:
-        del out["aero"]["mach"]  # likewise: incompressible runs serialise as before
-    if config.refine == RefineConfig():
-        del out["refine"]  # likewise: runs without refinement serialise as before it existed
     return out
 
 
@@ -296,7 +268,10 @@ def _parse_value(text: str) -> Any:
         raise ValueError(f"--set value {text[:40]!r}... is nested too deeply") from None
 
 
-def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) -> ExperimentConfig:
+C = typing.TypeVar("C", bound=LearnerConfig)
+
+
+def with_overrides(config: C, overrides: typing.Sequence[str]) -> C:
     """Apply ``"section.key=value"`` overrides (see the module docstring).
 
     All overrides are applied together (a later one for the same key wins), so keys that must
@@ -315,10 +290,12 @@ def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) ->
         section, dot, sub = key.partition(".")
         if not dot or not sub or "." in sub:
             raise ValueError(
-                f"--set key must be section.key (sections: {', '.join(_SECTIONS)}), got {key!r}"
+                f"--set key must be section.key (sections: "
+                f"{', '.join(sections(type(config)))}), got {key!r}"
             )
         table = data.setdefault(section, {})
         if not isinstance(table, dict):
             raise ValueError(f"--set key must be section.key, got {key!r}")
         table[sub] = value
-    return config_from_dict(data, base=config) if data else config
+    out: C = config_from_dict(data, base=config) if data else config
+    return out

@@ -185,8 +185,6 @@ def learn_goals(
 
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
-    if config.problem.kind != "airfoil":
-        raise ValueError("a goal set needs an airfoil problem (problem.kind = 'airfoil')")
     requirements = config.goal.requirements()
     if not config.goal.targets:
         raise ValueError("a goal set needs goal.targets (e.g. morphq learn --goals 0.3:0.9:0.01)")

@@ -26,7 +26,7 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
-from morphq.experiment.config import ExperimentConfig
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.runwriter import RunWriter
 
 if TYPE_CHECKING:  # pragma: no cover

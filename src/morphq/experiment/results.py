@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.config import ExperimentConfig
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.rundir import LevelData, RunData, load_run
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.atomic import atomic_write
 from morphq.experiment.checkpoint import (
     CHECKPOINT_NAME,
@@ -22,7 +23,7 @@ from morphq.experiment.checkpoint import (
     encode_checkpoint,
     read_checkpoint,
 )
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import config_to_dict
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import RunState

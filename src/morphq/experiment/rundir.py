@@ -45,6 +45,7 @@ import numpy as np
 import tomli_w
 
 from morphq._version import __version__
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.atomic import atomic_write, write_text
 from morphq.experiment.checkpoint import (
     CHECKPOINT_FORMAT,
@@ -53,7 +54,7 @@ from morphq.experiment.checkpoint import (
     Checkpoint,
     CheckpointError,
 )
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import config_to_dict
 from morphq.experiment.runcheckpoint import config_diff, load_checkpoint, save_checkpoint
 from morphq.experiment.runlock import LOCK_NAME
 from morphq.experiment.runsummary import (

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.checkpoint import CHECKPOINT_NAME
-from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.experiment.config import config_from_dict, config_to_dict
 from morphq.experiment.runsummary import HISTORY_NAME, LEVEL_ARRAYS, SUMMARY_NAME, level_name
 from morphq.learn.controller import greedy_policy, value_function
 
@@ -156,7 +157,7 @@ def load_run(path: str | Path) -> RunData:
     if bad:
         raise ValueError(f"{str(summary_path)!r} is not a morphq summary: {bad}")
     try:
-        config = config_from_dict(summary["config"], base=ExperimentConfig())
+        config = config_from_dict(summary["config"])
     except (ValueError, TypeError, KeyError, RecursionError) as exc:
         raise ValueError(f"{str(summary_path)!r} holds an invalid configuration: {exc}") from None
     history_path = run / HISTORY_NAME

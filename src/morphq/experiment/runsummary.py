@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from morphq._version import __version__
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
@@ -38,7 +39,7 @@ __all__ = [
 ]
 
 #: Version of the run-directory schema recorded in summary.json (docs/results.md).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: every configuration key written; no problem.kind
 
 SUMMARY_NAME = "summary.json"
 HISTORY_NAME = "history.csv"
@@ -169,7 +170,8 @@ def summary_dict(result: ExperimentResult) -> dict[str, Any]:
     out["final_goal_range"] = levels[-1]["goal_range"] if levels else None
     out["episode_budget"] = config.episode_budget()  # sum of the per-level budgets
     out.setdefault("version", __version__)
-    out["versions"] = _versions(config.aero.model)
+    # an objective's run (a LearnerConfig) has no aerodynamic model
+    out["versions"] = _versions(config.aero.model if isinstance(config, ExperimentConfig) else "")
     out["config"] = config_to_dict(config)
     out["files"] = {
         "config": CONFIG_NAME,

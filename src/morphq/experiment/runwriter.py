@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from morphq.experiment.config import ExperimentConfig
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.rundir import (
     SUMMARY_NAME,
     check_out_dir,

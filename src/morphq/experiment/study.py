@@ -26,8 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import config_to_dict
 from morphq.experiment.runcheckpoint import config_diff
 from morphq.experiment.rundir import (
     atomic_write,

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from morphq._validate import check_int, check_range
-from morphq.experiment.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict, with_overrides
 from morphq.learn.config import MAX_NODES
 
 if TYPE_CHECKING:

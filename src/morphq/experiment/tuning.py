@@ -58,7 +58,8 @@ from typing import Any
 import numpy as np
 
 from morphq._validate import check_int, check_range
-from morphq.experiment.config import ExperimentConfig, config_to_dict, with_overrides
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict, with_overrides
 from morphq.experiment.study import run_one
 from morphq.experiment.trials import (
     COST_FIGURES,

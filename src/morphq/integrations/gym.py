@@ -32,7 +32,7 @@ level j-1 found, so it comes from a learned run: :meth:`MorphingAirfoilEnv.from_
 directory, ``level_<j>.npz``) or :meth:`MorphingAirfoilEnv.from_result` (an
 :class:`~morphq.learn.records.ExperimentResult` in memory). Those also carry the learned ``q`` and
 ``noted`` tables, for a greedy agent. Any objective of the state can replace the airfoil
-(``objective=``, as in :mod:`morphq.experiment.objective`).
+(``objective=`` with a :class:`~morphq.learn.config.LearnerConfig`).
 
 Seeding: ``reset(seed=s)`` seeds the env's ``np_random``; the same seed and the same actions
 give the same episode. The nodes themselves do not depend on it (``node_seed`` selects them,

@@ -24,9 +24,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite, check_int
 from morphq.aero.model import make_model
+from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import AirfoilObjective
-from morphq.experiment.config import ExperimentConfig
 from morphq.grid.neighbors import directional_neighbors
+from morphq.learn.config import LearnerConfig
 from morphq.learn.levels import first_level_nodes
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import check_objective, evaluate_objective
@@ -82,11 +83,13 @@ def config_level(
         For a config that is not an ExperimentConfig or an objective that is not callable.
     ValueError
         For ``level != 1``, both ``aero`` and ``objective``, or a missing objective for a
-        problem of kind "objective".
+        LearnerConfig.
     """
     config = ExperimentConfig() if config is None else config
-    if not isinstance(config, ExperimentConfig):
-        raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
+    if not isinstance(config, LearnerConfig):
+        raise TypeError(
+            f"config must be an ExperimentConfig or a LearnerConfig, got {type(config).__name__}"
+        )
     level = check_int("level", level, 1, config.multiresolution.levels)
     if level != 1:
         raise ValueError(
@@ -99,9 +102,10 @@ def config_level(
         check_objective(objective)
         if aero is not None:
             raise ValueError("pass either aero or objective, not both")
-    elif config.problem.kind == "objective":
+    elif not isinstance(config, ExperimentConfig):
         raise ValueError(
-            "problem.kind = 'objective' needs an objective function: pass objective=..."
+            "a LearnerConfig (no airfoil, no [aero]) needs an objective function: pass "
+            "objective=..."
         )
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)

@@ -30,7 +30,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
     ) from exc
 
 from morphq._validate import check_int
-from morphq.experiment.config import ExperimentConfig
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.runload import load_run
 from morphq.integrations.gym_build import (
     RENDER_MODES,
@@ -68,8 +68,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         The aerodynamic model (default ``morphq.aero.make_model(config.aero)``).
     objective : callable, optional
         An objective ``(n, N) -> (n,)`` replacing the aerodynamic model
-        (:func:`morphq.experiment.objective.evaluate_objective`); required when
-        ``config.problem.kind == "objective"``.
+        (:func:`morphq.learn.objective.evaluate_objective`); required for a
+        :class:`~morphq.learn.config.LearnerConfig` (no airfoil).
     render_mode : {None, "ansi", "rgb_array", "human"}
         ``"ansi"``: :meth:`render` returns a one-line text description of the state;
         ``"rgb_array"``: a (320, 720, 3) uint8 picture of the airfoil and the node graph;

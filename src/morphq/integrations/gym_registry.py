@@ -32,7 +32,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from morphq._validate import check_int
-from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import load_config, shipped_configs
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.integrations.gym import MorphingAirfoilEnv

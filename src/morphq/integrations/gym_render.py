@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.aero.naca import naca4_nodes
+from morphq.airfoil.config import ProblemConfig
 from morphq.airfoil.problem import full_parameters
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -44,7 +45,7 @@ def ansi_text(env: MorphingAirfoilEnv) -> str:
     axes = ", ".join(
         f"{name}={v:.6g}" for name, v in zip(env.config.problem.state, env.nodes[s], strict=True)
     )
-    what = "c" if env.config.problem.kind == "objective" else env.config.goal.coefficient
+    what = env.config.goal.coefficient
     tag = " (pseudogoal)" if env.mdp.goal[s] else ""
     return (
         f"level {env.level} step {env.steps}: node {s} ({axes}) {what} = "
@@ -83,7 +84,7 @@ class Renderer:
 
             self.fig = Figure(figsize=FIGSIZE, dpi=DPI)
             FigureCanvasAgg(self.fig)
-        self._airfoil = env.config.problem.kind != "objective"
+        self._airfoil = isinstance(env.config.problem, ProblemConfig)  # axes an airfoil's
         self.ax_foil, self.ax_graph = self.fig.subplots(1, 2, width_ratios=[1.0, 1.0])
         self._build_graph()
         self._build_foil()
@@ -156,7 +157,7 @@ class Renderer:
         tag = " (pseudogoal)" if env.mdp.goal[node] else ""
         self._title.set_text(f"level {env.level}, step {env.steps}: node {node}{tag}")
         value = float(env.mdp.values[node])
-        what = "c" if not self._airfoil else env.config.goal.coefficient
+        what = env.config.goal.coefficient
         head = f"{what} = {value:.4f}, goal {env.target:g} +- {env.goal_range:g}"
         if self._airfoil:
             t, m, p, alpha = full_parameters(env.nodes[node : node + 1], env.config.problem)[0]

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
     "BoxConfig": "morphq.learn.config",
-    "GoalRange": "morphq.learn.config",
+    "GoalConfig": "morphq.learn.config",
     "GridConfig": "morphq.learn.config",
     "LearnerConfig": "morphq.learn.config",
     "LearningConfig": "morphq.learn.config",
@@ -40,7 +40,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "BoxConfig",
     "ExperimentResult",
-    "GoalRange",
+    "GoalConfig",
     "GridConfig",
     "HierarchicalController",
     "LearnerConfig",
@@ -55,7 +55,7 @@ __all__ = [
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.config import (
         BoxConfig,
-        GoalRange,
+        GoalConfig,
         GridConfig,
         LearnerConfig,
         LearningConfig,

@@ -1,17 +1,18 @@
-"""The learner's configuration: nodes per level, the multiresolution schedule, Q-learning and
-stopping, and the failure-driven refinement after the last level (the ``[grid]``,
-``[multiresolution]``, ``[learning]``, ``[stopping]`` and ``[refine]`` tables).
+"""The description of a learning problem, :class:`LearnerConfig`: the box D and its axes
+(``[problem]``), the goal (``[goal]``), the nodes per level (``[grid]``), the multiresolution
+schedule (``[multiresolution]``), Q-learning (``[learning]``), stopping (``[stopping]``) and the
+failure-driven refinement after the last level (``[refine]``).
 
-:class:`LearnerConfig` bundles them with a box D and a goal for :func:`morphq.learn.learn`;
-:class:`morphq.experiment.config.ExperimentConfig` (the airfoil's configuration, with its
-``[problem]``, ``[goal]`` and ``[aero]`` tables) provides the same attributes
-(:class:`LearnerSettings`), so the learner runs either.
+It is the one configuration :func:`morphq.learn.learn` reads. The airfoil's
+:class:`morphq.airfoil.config.ExperimentConfig` is a LearnerConfig (a subclass) whose box is over
+the airfoil's parameters, plus the aerodynamic model (``[aero]``). Each field carries its
+meaning and range in its comment, which ``morphq config show`` prints.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 from morphq._validate import check_choice, check_int, check_range
 
@@ -21,15 +22,15 @@ __all__ = [
     "BoxConfig",
     "CarryOver",
     "Generator",
-    "GoalRange",
+    "GoalConfig",
     "GridConfig",
     "LearnerConfig",
-    "LearnerSettings",
     "LearningConfig",
     "LevelLearning",
     "MultiresConfig",
     "RefineConfig",
     "StoppingConfig",
+    "check_name",
     "goal_ranges",
 ]
 
@@ -229,86 +230,182 @@ def goal_ranges(initial_range: float, shrink: float, levels: int) -> tuple[float
     return tuple(initial_range * shrink**j for j in range(levels))
 
 
+def check_name(name: str, value: Any) -> str:
+    """A non-empty name (an axis, a coefficient), or raise naming ``name``."""
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{name} must be a non-empty name, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True, kw_only=True)
 class BoxConfig:
-    """The box D of the state space: one (lower, upper) pair per axis, in the axes' units."""
+    """The box D of the state space (the ``[problem]`` table): its axes and their bounds.
 
-    lower: tuple[float, ...]  # lower bounds of D, one per axis, finite
-    upper: tuple[float, ...]  # upper bounds of D, one per axis, each above its lower bound
+    The airfoil's :class:`morphq.airfoil.config.ProblemConfig` is this box with the axes drawn
+    from the airfoil's parameters and the values of the parameters that stay fixed.
+    """
+
+    state: tuple[str, ...] = ()  # names of the state axes, distinct; empty: x0, x1, ...
+    lower: tuple[float, ...]  # lower bounds of D, one per state axis, finite (units of each)
+    upper: tuple[float, ...]  # upper bounds of D, one per state axis, each above its lower
 
     def __post_init__(self) -> None:
+        for name in ("state", "lower", "upper"):
+            value = getattr(self, name)
+            if isinstance(value, str) or not isinstance(value, tuple | list):
+                raise TypeError(f"problem.{name} must be a list, got {value!r}")
         object.__setattr__(self, "lower", tuple(float(x) for x in self.lower))
         object.__setattr__(self, "upper", tuple(float(x) for x in self.upper))
-        if len(self.lower) == 0 or len(self.lower) != len(self.upper):
-            raise ValueError(
-                f"lower and upper must give the same number (>= 1) of bounds, got "
-                f"{len(self.lower)} and {len(self.upper)}"
-            )
-        for k, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
-            check_range(f"lower[{k}]", lo)
-            check_range(f"upper[{k}]", hi)
+        if not self.state:
+            object.__setattr__(self, "state", tuple(f"x{k}" for k in range(len(self.lower))))
+        object.__setattr__(self, "state", tuple(self.state))
+        if len(self.state) == 0:
+            raise ValueError(f"problem.state must name at least one {self.axis_kind()}")
+        for axis in self.state:
+            self.check_axis(axis)
+        if len(set(self.state)) != len(self.state):
+            raise ValueError(f"problem.state must not repeat an axis, got {list(self.state)}")
+        for name, bounds in (("problem.lower", self.lower), ("problem.upper", self.upper)):
+            if len(bounds) != len(self.state):
+                raise ValueError(
+                    f"{name} must have one value per state axis ({len(self.state)}), "
+                    f"got {len(bounds)}"
+                )
+        for axis, lo, hi in zip(self.state, self.lower, self.upper, strict=True):
+            self.check_bound(f"problem.lower for {axis}", axis, lo)
+            self.check_bound(f"problem.upper for {axis}", axis, hi)
             if not lo < hi:
-                raise ValueError(f"lower[{k}] must be below upper[{k}], got {lo:g} >= {hi:g}")
+                raise ValueError(
+                    f"problem.lower must be below problem.upper for {axis}, got {lo:g} >= {hi:g}"
+                )
+
+    def axis_kind(self) -> str:
+        """What an axis is, for messages (the airfoil: one of its parameters)."""
+        return "axis"
+
+    def check_axis(self, axis: Any) -> None:
+        """Raise unless ``axis`` may name a state axis (here: any non-empty name)."""
+        check_name("problem.state entries", axis)
+
+    def check_bound(self, name: str, axis: str, value: float) -> None:
+        """Raise unless ``value`` may bound ``axis`` (here: any finite number)."""
+        check_range(name, value)
+
+    def fixed(self) -> dict[str, float]:
+        """The problem's parameters held fixed beside the state axes (none for a plain box)."""
+        return {}
 
     @property
     def ndim(self) -> int:
         """Number of state axes N."""
-        return len(self.lower)
+        return len(self.state)
 
 
 @dataclass(frozen=True, kw_only=True)
-class GoalRange:
-    """The goal: a target value g of the objective with the level-1 range gr_1."""
+class GoalConfig:
+    """The goal (the ``[goal]`` table): a target value of the objective, with a range.
 
-    target: float  # goal value g of the objective
+    The objective's value is named ``coefficient`` (the airfoil: ``cl`` or ``cm``). A second
+    coefficient makes the goal a requirement vector (docs/theory.md, "Requirement vectors"):
+    the distance to it is ``sqrt((c1 - target)**2 + (second_weight * (c2 - second_target))**2)``
+    in c1's units, and the objective hands the learner ``target + distance``.
+    """
+
+    coefficient: str = "c"  # name of the objective's value (the airfoil: "cl" or "cm")
+    target: float  # goal value g of the coefficient, finite
     initial_range: float  # goal range gr_1 of level 1; pseudogoals have |c - g| <= gr, > 0
+    second_coefficient: str = ""  # "" for one coefficient (the paper), else the second's name
+    second_target: float = 0.0  # goal value of the second coefficient, finite
+    second_weight: float = 1.0  # scale of the second coefficient into the first's units, > 0
+    # A set of requirements learned into one run directory (`morphq learn --goals`): empty
+    # for one goal (the paper), else one target per goal (and second_targets beside them
+    # when a second coefficient is required); `target` and `second_target` are then unused.
+    targets: tuple[float, ...] = ()  # goal values of the first coefficient, one per goal
+    second_targets: tuple[float, ...] = ()  # goal values of the second coefficient, or empty
 
     def __post_init__(self) -> None:
-        check_range("target", self.target)
-        check_range("initial_range", self.initial_range, 0.0, None, low_open=True)
+        check_name("goal.coefficient", self.coefficient)
+        object.__setattr__(self, "target", check_range("goal.target", self.target))
+        initial = check_range("goal.initial_range", self.initial_range, 0.0, None, low_open=True)
+        object.__setattr__(self, "initial_range", initial)
+        if self.second_coefficient:
+            check_name("goal.second_coefficient", self.second_coefficient)
+        if self.second_coefficient == self.coefficient:
+            raise ValueError(
+                f"goal.second_coefficient must differ from goal.coefficient "
+                f"({self.coefficient!r}), got {self.second_coefficient!r}"
+            )
+        check_range("goal.second_target", self.second_target)
+        check_range("goal.second_weight", self.second_weight, 0.0, None, low_open=True)
+        for name in ("targets", "second_targets"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+            for i, v in enumerate(getattr(self, name)):
+                check_range(f"goal.{name}[{i}]", v)
+        if self.second_targets and not self.second_coefficient:
+            raise ValueError("goal.second_targets needs goal.second_coefficient")
+        if (
+            self.second_coefficient
+            and self.targets
+            and len(self.second_targets) != len(self.targets)
+        ):
+            raise ValueError(
+                f"goal.second_targets must give one value per goal.targets entry "
+                f"({len(self.targets)}), got {len(self.second_targets)}"
+            )
+        pairs = list(
+            zip(self.targets, self.second_targets or [0.0] * len(self.targets), strict=True)
+        )
+        if len(set(pairs)) != len(pairs):
+            raise ValueError("goal.targets must not repeat a requirement")
 
+    @property
+    def requirement(self) -> dict[str, float]:
+        """The single goal's requirement, e.g. ``{"cl": 0.3}`` or ``{"cl": 0.5, "cm": -0.05}``."""
+        out: dict[str, float] = {self.coefficient: float(self.target)}
+        if self.second_coefficient:
+            out[self.second_coefficient] = float(self.second_target)
+        return out
 
-class LearnerSettings(Protocol):
-    """What the learner reads of a configuration (:class:`LearnerConfig` and
-    :class:`morphq.experiment.config.ExperimentConfig` both provide it)."""
-
-    @property
-    def name(self) -> str: ...
-    @property
-    def problem(self) -> Any: ...  # .lower, .upper (tuples), .ndim
-    @property
-    def goal(self) -> Any: ...  # .target, .initial_range
-    @property
-    def grid(self) -> GridConfig: ...
-    @property
-    def multiresolution(self) -> MultiresConfig: ...
-    @property
-    def stopping(self) -> StoppingConfig: ...
-    @property
-    def refine(self) -> RefineConfig: ...
-    def level_learning(self, level: int) -> LevelLearning: ...
-    def goal_ranges(self) -> tuple[float, ...]: ...
+    def requirements(self) -> tuple[dict[str, float], ...]:
+        """Every requirement of a goal set (``targets``), or the single one."""
+        if not self.targets:
+            return (self.requirement,)
+        out: list[dict[str, float]] = []
+        for i, t in enumerate(self.targets):
+            req: dict[str, float] = {self.coefficient: float(t)}
+            if self.second_coefficient:
+                req[self.second_coefficient] = float(self.second_targets[i])
+            out.append(req)
+        return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
 class LearnerConfig:
-    """The generic learner's configuration: a box, a goal, and how to learn.
+    """A learning problem: a box, a goal, and how to learn (every table but ``[aero]``).
+
+    The airfoil's :class:`morphq.airfoil.config.ExperimentConfig` is a LearnerConfig whose box
+    is over the airfoil's parameters, plus the aerodynamic model. Variants are made with
+    ``dataclasses.replace``; :mod:`morphq.experiment.config` reads and writes them as TOML.
 
     Examples
     --------
-    >>> from morphq.learn.config import BoxConfig, GoalRange, GridConfig, LearnerConfig
+    >>> from morphq.learn.config import BoxConfig, GoalConfig, GridConfig, LearnerConfig
     >>> from morphq.learn.config import MultiresConfig
     >>> cfg = LearnerConfig(problem=BoxConfig(lower=(0.0,), upper=(1.0,)),
-    ...                     goal=GoalRange(target=0.5, initial_range=0.05),
+    ...                     goal=GoalConfig(target=0.5, initial_range=0.05),
     ...                     grid=GridConfig(nodes=(50, 100)),
     ...                     multiresolution=MultiresConfig(levels=2))
     >>> cfg.goal_ranges()
     (0.05, 0.010000000000000002)
+    >>> cfg.problem.state
+    ('x0',)
     """
 
     name: str = "objective"  # a label recorded in the results
-    problem: BoxConfig  # the box D
-    goal: GoalRange  # target and level-1 range
+    problem: BoxConfig  # the box D: state axes and bounds
+    goal: GoalConfig  # target and level-1 goal range
     grid: GridConfig = field(default_factory=GridConfig)
     multiresolution: MultiresConfig = field(default_factory=MultiresConfig)
     learning: LearningConfig = field(default_factory=LearningConfig)
@@ -316,6 +413,8 @@ class LearnerConfig:
     refine: RefineConfig = field(default_factory=RefineConfig)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {self.name!r}")
         levels = self.multiresolution.levels
         if len(self.grid.nodes) != levels:
             raise ValueError(
@@ -323,16 +422,28 @@ class LearnerConfig:
                 f"{levels}), got {len(self.grid.nodes)}: {list(self.grid.nodes)}"
             )
         for name in self.learning.per_level:
-            if len(getattr(self.learning, name)) != levels:
+            seq = getattr(self.learning, name)
+            if len(seq) != levels:
                 raise ValueError(
                     f"learning.{name} must list one value per level (multiresolution.levels "
-                    f"= {levels}), got {list(getattr(self.learning, name))}"
+                    f"= {levels}), got {len(seq)}: {list(seq)}"
                 )
 
     def level_learning(self, level: int) -> LevelLearning:
-        """The learning settings of level ``level`` (1-based), per-level lists resolved."""
+        """The learning settings of level ``level`` (1-based), per-level lists resolved.
+
+        Raises
+        ------
+        ValueError
+            If ``level`` is not in [1, multiresolution.levels].
+        """
         check_int("level", level, 1, self.multiresolution.levels)
         return self.learning.at(level)
+
+    def episode_budget(self) -> int:
+        """Episode budget of the whole run: the sum of every level's ``learning.episodes``."""
+        levels = range(1, self.multiresolution.levels + 1)
+        return sum(self.level_learning(j).episodes for j in levels)
 
     def goal_ranges(self) -> tuple[float, ...]:
         """Goal range gr_j of every level: gr_1 * gf**(j-1)."""

@@ -44,7 +44,7 @@ import numpy as np
 
 from morphq._validate import check_int
 from morphq._version import __version__
-from morphq.learn.config import LearnerSettings
+from morphq.learn.config import LearnerConfig
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
 from morphq.learn.level import (
     LevelWork,
@@ -71,7 +71,7 @@ from morphq.learn.verify import Verification, optimal_misses, verify_controller
 
 __all__ = ["learn"]
 
-C = TypeVar("C", bound=LearnerSettings)
+C = TypeVar("C", bound=LearnerConfig)
 
 
 def _check_resume(resume: Any, config: Any, seed: int) -> None:
@@ -153,8 +153,7 @@ def _verify_or_refine(
     levels = tuple(run.finished)
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
-    refine = getattr(config, "refine", None)
-    if refine is not None and refine.enabled:
+    if config.refine.enabled:
 
         def evaluate(points: np.ndarray) -> tuple[np.ndarray, int]:
             return evaluate_values(objective, points)
@@ -241,10 +240,10 @@ def learn(
         copy). It may carry an ``evaluations`` count (reported as ``aero_evaluations``; else
         one per node) and a ``description`` for messages. Pass the same one again to resume.
         To run in other processes it must be picklable.
-    config : LearnerConfig or ExperimentConfig
-        The box D (``problem.lower``, ``problem.upper``), the goal (``goal.target``,
-        ``goal.initial_range``) and how to learn (``grid``, ``multiresolution``, ``learning``,
-        ``stopping``): anything with the attributes of :class:`~morphq.learn.config.LearnerSettings`.
+    config : LearnerConfig
+        The box D (``problem``), the goal (``goal.target``, ``goal.initial_range``) and how to
+        learn (``grid``, ``multiresolution``, ``learning``, ``stopping``, ``refine``); the
+        airfoil's :class:`~morphq.airfoil.config.ExperimentConfig` is one.
     seed : int
         Seed >= 0 of all randomness (see the module docstring).
     observer : Observer, optional
@@ -275,9 +274,9 @@ def learn(
     Examples
     --------
     >>> import functools, numpy as np
-    >>> from morphq.learn import BoxConfig, GoalRange, GridConfig, LearnerConfig, MultiresConfig
+    >>> from morphq.learn import BoxConfig, GoalConfig, GridConfig, LearnerConfig, MultiresConfig
     >>> cfg = LearnerConfig(problem=BoxConfig(lower=(0.0, 0.0), upper=(1.0, 1.0)),
-    ...                     goal=GoalRange(target=1.0, initial_range=0.1),
+    ...                     goal=GoalConfig(target=1.0, initial_range=0.1),
     ...                     grid=GridConfig(nodes=(50, 100)), multiresolution=MultiresConfig(levels=2))
     >>> result = learn(functools.partial(np.sum, axis=1), cfg, seed=0)  # doctest: +SKIP
     """

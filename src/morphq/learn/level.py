@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from morphq._version import __version__
 from morphq.grid.neighbors import directional_neighbors
 from morphq.grid.points import domain_nodes, sample_nodes
-from morphq.learn.config import LearnerSettings
+from morphq.learn.config import LearnerConfig
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import Objective, evaluate_objective, objective_name
 from morphq.learn.qlearning import greedy_policy
@@ -94,7 +94,7 @@ class LevelWork:
 
 
 def build_level(
-    config: LearnerSettings,
+    config: LearnerConfig,
     level: int,
     region: NDArray[np.float64],
     objective: Objective,
@@ -103,7 +103,7 @@ def build_level(
 ) -> LevelWork:
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
-    if getattr(config.grid, "placement", "region") == "domain" and level > 1:
+    if config.grid.placement == "domain" and level > 1:
         nodes = domain_nodes(
             config.grid.method, config.grid.nodes[level - 1], region, lower, upper, seed=node_rng
         )
@@ -219,7 +219,7 @@ def finish_level(work: LevelWork, goal: NDArray[np.bool_], goal_range: float) ->
 def pause(
     work: LevelWork,
     mdp: GridMDP,
-    config: LearnerSettings,
+    config: LearnerConfig,
     rng: np.random.Generator,
 ) -> PauseRecord:
     """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
@@ -268,7 +268,7 @@ def describe_values(objective: Objective) -> str:
 
 
 def new_level(
-    config: LearnerSettings,
+    config: LearnerConfig,
     level: int,
     finished: list[LevelResult],
     objective: Objective,
@@ -293,7 +293,7 @@ def new_level(
 
 
 def level_mdp(
-    work: LevelWork, config: LearnerSettings, goal_range: float, objective: Objective
+    work: LevelWork, config: LearnerConfig, goal_range: float, objective: Objective
 ) -> GridMDP:
     """The level's MDP; marks a level without pseudogoals or without non-goal nodes stopped."""
     mdp = make_mdp(work.values, work.neighbors, config.goal.target, goal_range)

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from morphq._validate import check_int
 from morphq.grid.points import sample_nodes
-from morphq.learn.config import LearnerSettings
+from morphq.learn.config import LearnerConfig
 
 __all__ = ["first_level_nodes", "level_node_rng"]
 
@@ -49,12 +49,12 @@ def level_node_rng(seed: int, levels: int, level: int) -> np.random.Generator:
     return np.random.default_rng(children[1 + level])
 
 
-def first_level_nodes(config: LearnerSettings, seed: int) -> NDArray[np.float64]:
+def first_level_nodes(config: LearnerConfig, seed: int) -> NDArray[np.float64]:
     """The ``grid.nodes[0]`` nodes of level 1 of ``learn(objective, config, seed)``.
 
     Parameters
     ----------
-    config : LearnerSettings
+    config : LearnerConfig
         A :class:`~morphq.learn.config.LearnerConfig` or an experiment configuration: its box
         ``problem.lower``/``upper``, ``grid.method``, ``grid.nodes[0]`` and
         ``multiresolution.levels`` are read.
@@ -69,10 +69,10 @@ def first_level_nodes(config: LearnerSettings, seed: int) -> NDArray[np.float64]
 
     Examples
     --------
-    >>> from morphq.learn.config import BoxConfig, GoalRange, GridConfig, LearnerConfig
+    >>> from morphq.learn.config import BoxConfig, GoalConfig, GridConfig, LearnerConfig
     >>> from morphq.learn.config import MultiresConfig
     >>> cfg = LearnerConfig(problem=BoxConfig(lower=(0.0, 0.0), upper=(1.0, 2.0)),
-    ...                     goal=GoalRange(target=1.0, initial_range=0.1),
+    ...                     goal=GoalConfig(target=1.0, initial_range=0.1),
     ...                     grid=GridConfig(nodes=(5, 9)), multiresolution=MultiresConfig(levels=2))
     >>> first_level_nodes(cfg, seed=0).shape
     (5, 2)

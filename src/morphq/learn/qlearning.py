@@ -171,7 +171,7 @@ def run_level_episodes(
     """:func:`run_episodes` on one level's MDP with its learning settings, from every non-goal node.
 
     ``lc`` gives the learning rate, discount, epsilon and step limit
-    (:meth:`morphq.learn.config.LearnerSettings.level_learning`); returns the Q updates made.
+    (:meth:`morphq.learn.config.LearnerConfig.level_learning`); returns the Q updates made.
     """
     return run_episodes(
         q,

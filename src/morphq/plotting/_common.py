@@ -54,10 +54,9 @@ def new_axes(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> tupl
 
 def coefficient_names(run: Run) -> tuple[str, str, float]:
     """(long name, symbol, target) of the run's goal coefficient."""
-    if run.config.problem.kind == "objective":  # a user's objective, not an airfoil coefficient
-        return "objective value $c$", "$c$", float(run.config.goal.target)
-    c = run.config.goal.coefficient
-    return _COEFFICIENT.get(c, c), _COEF_SYMBOL.get(c, c), float(run.config.goal.target)
+    c = run.config.goal.coefficient  # the airfoil's cl or cm, or a user's objective's name
+    symbol = _COEF_SYMBOL.get(c, f"${c}$")
+    return _COEFFICIENT.get(c, f"objective value {symbol}"), symbol, float(run.config.goal.target)
 
 
 def action_names(state: Iterable[str]) -> list[str]:

@@ -31,10 +31,8 @@ __all__ = ["figure_coefficient", "plot_coefficient", "plot_potential"]
 
 
 def _fixed(run: Run) -> str:
-    if run.config.problem.kind == "objective":
-        return ""  # no airfoil parameters are held constant
-    fixed = [p for p in ("thickness", "camber", "camber_pos", "incidence") if p not in run.state]
-    return ", ".join(f"{SHORT[p]} = {getattr(run.config.problem, p):g}" for p in fixed)
+    fixed = run.config.problem.fixed()  # none for a plain box
+    return ", ".join(f"{SHORT.get(p, p)} = {v:g}" for p, v in fixed.items())
 
 
 def _goal_lines(ax: Axes, run: Run, tri: Triangulation, vals: np.ndarray) -> list[Line2D]:
