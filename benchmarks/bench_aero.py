@@ -37,11 +37,11 @@ import numba
 import numpy as np
 
 from morphq import __version__
+from morphq.aero.config import AeroConfig
 from morphq.aero.model import AeroModel, doublet_coefficients
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import influence_matrix, influence_matrix_numba
 from morphq.aero.vortex import vortex_system, vortex_system_numba
-from morphq.aero.config import AeroConfig
 
 
 def airfoils(n: int, seed: int = 2011) -> np.ndarray:

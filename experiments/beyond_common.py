@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.analysis import CASE_HEADER as HEADER
 from morphq.experiment.analysis import case_row as row
 from morphq.experiment.analysis import passes, run_case, run_cases, spread
-from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
 
 __all__ = [

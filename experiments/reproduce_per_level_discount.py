@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from morphq import __version__
-from morphq.airfoil.problem import run_experiment
 from morphq.airfoil.config import ExperimentConfig
+from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.study import parse_seeds
 from morphq.learn.records import ExperimentResult

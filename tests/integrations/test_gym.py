@@ -265,7 +265,9 @@ def test_errors(learned: ExperimentResult) -> None:
         MorphingAirfoilEnv(cfg, 4, aero=LinearAero())
     with pytest.raises(ValueError, match=r"level must be an integer in \[1, 3\], got 0"):
         MorphingAirfoilEnv.from_result(learned, 0)
-    with pytest.raises(TypeError, match="config must be an ExperimentConfig or a LearnerConfig, got dict"):
+    with pytest.raises(
+        TypeError, match="config must be an ExperimentConfig or a LearnerConfig, got dict"
+    ):
         MorphingAirfoilEnv({})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="pass either aero or objective, not both"):
         MorphingAirfoilEnv(cfg, aero=LinearAero(), objective=coordinate_sum)
