@@ -28,6 +28,7 @@ from morphq import __version__
 #: Subcommand modules, in the order ``morphq --help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "aero", "learn", "study", "tune", "nodes", "plot", "report", "control", "fly", "export",
+    "config",
 )  # fmt: skip
 
 #: Each command's line in ``morphq --help``: the ``help=`` of its module's parser, repeated here
@@ -44,6 +45,7 @@ SUMMARIES: dict[str, str] = {
     "control": "morph a start shape to a requirement with a learned controller",
     "fly": "fly a schedule of requirements, morphing from each segment's end to the next",
     "export": "write a learned controller as JSON (with a plain-Python reference) or CSV tables",
+    "config": "print every configuration key with its value, meaning and range (as TOML)",
 }
 
 EXIT_USAGE = 2

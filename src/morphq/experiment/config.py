@@ -29,6 +29,11 @@ or :func:`with_overrides`, so a configuration object is always valid, hashable a
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
+import io
+import textwrap
+import tokenize
 import tomllib
 import types
 import typing
@@ -42,6 +47,8 @@ from morphq.learn.config import LearnerConfig
 __all__ = [
     "config_from_dict",
     "config_to_dict",
+    "config_toml",
+    "key_meanings",
     "load_config",
     "sections",
     "shipped_configs",
@@ -184,6 +191,89 @@ def config_to_dict(config: LearnerConfig) -> dict[str, Any]:
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
     return out
+
+
+@functools.cache
+def _class_comments(cls: type) -> dict[str, str]:
+    """``{field: comment}`` of the fields a class itself declares: the comment ending the
+    field's line, else the comment lines just above it."""
+    try:
+        source = inspect.getsource(cls)
+    except (OSError, TypeError):  # pragma: no cover - no source (a frozen build)
+        return {}
+    out: dict[str, str] = {}
+    above: list[str] = []
+    depth = 0
+    tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
+    for i, tok in enumerate(tokens):
+        if tok.type == tokenize.OP and tok.string in "([{":
+            depth += 1
+        elif tok.type == tokenize.OP and tok.string in ")]}":
+            depth -= 1
+        elif tok.type == tokenize.COMMENT:
+            text = tok.string.lstrip("#").strip()
+            if tok.line.strip().startswith("#"):
+                above.append(text)
+            else:  # a comment ending a line: the field it ends, if any
+                line = tok.line.strip()
+                name = line.split(":", 1)[0].strip()
+                if name.isidentifier() and ":" in line:
+                    out[name] = text  # wins over the lines above
+                above = []
+        elif tok.type == tokenize.NAME and depth == 0 and tok.start[1] == 4:
+            nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+            if nxt is not None and nxt.string == ":" and above:
+                out.setdefault(tok.string, " ".join(above))
+            above = []
+    return out
+
+
+def key_meanings(cls: type) -> dict[str, str]:
+    """The meaning and range of each field of a configuration table, from its comment in the
+    class that declares it (a subclass's own comment first): the one place a key is described.
+
+    Examples
+    --------
+    >>> from morphq.learn.config import StoppingConfig
+    >>> key_meanings(StoppingConfig)["pause_every"]
+    'episodes between pauses, >= 1'
+    """
+    out: dict[str, str] = {}
+    for klass in cls.__mro__:
+        if dataclasses.is_dataclass(klass):
+            for name, text in _class_comments(klass).items():
+                out.setdefault(name, text)
+    return {f.name: out.get(f.name, "") for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    import tomli_w
+
+    return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+
+
+def config_toml(config: LearnerConfig, *, title: str = "") -> str:
+    """The configuration as TOML a user can edit: every key with its value, and its meaning
+    and range as a comment (``morphq config show``); it reads back as ``config``."""
+    record = config_to_dict(config)
+    lines = [f"# {title}" if title else "# a morphq configuration", ""]
+    meanings = key_meanings(type(config))
+    lines.append(f"name = {_toml_value(record['name'])}  # {meanings['name']}")
+    for section, cls in sections(type(config)).items():
+        doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("``", "")
+        lines += ["", f"[{section}]", *textwrap.wrap(doc, 96, initial_indent="# ",
+                                                      subsequent_indent="# ")]  # fmt: skip
+        table = key_meanings(cls)
+        for key, value in record[section].items():
+            text, meaning = f"{key} = {_toml_value(value)}", table[key]
+            if len(text) + len(meaning) + 4 > 100:  # a long meaning goes above its key
+                lines += textwrap.wrap(meaning, 96, initial_indent="# ", subsequent_indent="# ")
+                lines.append(text)
+            else:
+                lines.append(f"{text}  # {meaning}" if meaning else text)
+    return "\n".join(lines) + "\n"
 
 
 def shipped_configs() -> dict[str, str]:
