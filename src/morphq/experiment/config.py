@@ -243,7 +243,7 @@ def key_meanings(cls: type) -> dict[str, str]:
         if dataclasses.is_dataclass(klass):
             for name, text in _class_comments(klass).items():
                 out.setdefault(name, text)
-    return {f.name: out.get(f.name, "") for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    return {f.name: out.get(f.name, "") for f in dataclasses.fields(cls)}
 
 
 def _toml_value(value: Any) -> str:
