@@ -38,10 +38,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.experiment.results import load_result
 from morphq.grid.neighbors import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import rollout_outcomes
+from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.value_iteration import value_iteration
 
 
@@ -65,7 +66,7 @@ def reachable(neighbors: NDArray[np.int64], goal: NDArray[np.bool_]) -> NDArray[
 
 
 def exact_success(
-    level: LevelData, q: NDArray[np.float64], starts: NDArray[np.int64], steps: int
+    level: LevelResult, q: NDArray[np.float64], starts: NDArray[np.int64], steps: int
 ) -> float:
     """Greedy success of ``q`` from ``starts`` (every boundary noted)."""
     if starts.size == 0:
@@ -76,13 +77,13 @@ def exact_success(
     return float(np.mean(out == 1))
 
 
-def q_star(level: LevelData, target: float, gamma: float) -> NDArray[np.float64]:
+def q_star(level: LevelResult, target: float, gamma: float) -> NDArray[np.float64]:
     mdp = make_mdp(level.values, level.neighbors, target, level.goal_range)
     q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-12, max_iter=10**6)
     return np.where(level.neighbors < 0, -np.inf, q)
 
 
-def entry_nodes(run: RunData) -> list[NDArray[np.int64]]:
+def entry_nodes(run: ExperimentResult) -> list[NDArray[np.int64]]:
     """For each level, the distinct nodes the hierarchical controller enters it at."""
     lo, hi = run.domain
     entries = [np.arange(run.levels[0].nodes.shape[0], dtype=np.int64)]
@@ -115,7 +116,7 @@ def _mmm(values: list[float]) -> str:
 
 def analyse(study: Path, gammas: list[float]) -> None:
     dirs = sorted(study.glob("seed*"), key=lambda p: int(p.name[4:]))
-    runs = [load_run(p) for p in dirs]
+    runs = [load_result(p) for p in dirs]
     if not runs:
         print(f"no seed<N> run directories in {study}", file=sys.stderr)
         return

@@ -37,10 +37,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData, load_run
+from morphq.experiment.results import load_result
 from morphq.grid.neighbors import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.refine import carry_over, spacing_ratio
 from morphq.learn.value_iteration import value_iteration
 
@@ -90,14 +91,14 @@ def classify(
     return kinds, cycles
 
 
-def q_star(level: LevelData, target: float, gamma: float) -> NDArray[np.float64]:
+def q_star(level: LevelResult, target: float, gamma: float) -> NDArray[np.float64]:
     mdp = make_mdp(level.values, level.neighbors, target, level.goal_range)
     q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-13, max_iter=10**6)
     return np.ascontiguousarray(np.where(level.neighbors < 0, -np.inf, q))
 
 
 def success(
-    level: LevelData, q: NDArray[np.float64], starts: NDArray[np.int64], steps: int
+    level: LevelResult, q: NDArray[np.float64], starts: NDArray[np.int64], steps: int
 ) -> float:
     if starts.size == 0:
         return float("nan")
@@ -107,12 +108,12 @@ def success(
     return float(np.mean(out == 1))
 
 
-def policy(level: LevelData, q: NDArray[np.float64]) -> NDArray[np.int64]:
+def policy(level: LevelResult, q: NDArray[np.float64]) -> NDArray[np.int64]:
     q = np.ascontiguousarray(np.where(np.isfinite(q), q, -1e300))
     return greedy_policy(q, np.ascontiguousarray(level.neighbors < 0))
 
 
-def entry_nodes(run: RunData) -> list[NDArray[np.int64]]:
+def entry_nodes(run: ExperimentResult) -> list[NDArray[np.int64]]:
     """For each level, the distinct nodes the hierarchical controller enters it at."""
     lo, hi = run.domain
     entries = [np.arange(run.levels[0].nodes.shape[0], dtype=np.int64)]
@@ -143,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gammas", default="0.5,0.7,0.8,0.9,0.95,0.97,0.99")
     args = ap.parse_args(argv)
     runs = [
-        load_run(p) for p in sorted(Path(args.study).glob("seed*"), key=lambda p: int(p.name[4:]))
+        load_result(p)
+        for p in sorted(Path(args.study).glob("seed*"), key=lambda p: int(p.name[4:]))
     ]
     if not runs:
         print(f"no seed<N> run directories in {args.study}", file=sys.stderr)
@@ -253,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             summary_rows.setdefault(lev.level, []).append((s_all, s_ent))
             print(
-                f"| {run.seed} | {lev.level} | {lev.info.get('stop_reason')} | {100 * s_all:.1f} % | "
+                f"| {run.seed} | {lev.level} | {lev.stop_reason} | {100 * s_all:.1f} % | "
                 f"{fmt_kinds(kinds)} | {ent.size} ({ent_ng.size} non-goal) | {100 * s_ent:.1f} % | {100 * agree:.0f} % |"
             )
     print()
@@ -290,9 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|")
     for j, lev in enumerate(first.levels):
         pairs = int(np.count_nonzero((lev.neighbors >= 0) & ~lev.goal[:, None]))
-        k = np.array(
-            [r.summary["levels"][j]["q_updates"] / pairs for r in runs if j < len(r.levels)]
-        )
+        k = np.array([r.levels[j].q_updates / pairs for r in runs if j < len(r.levels)])
         print(
             f"| {lev.level} | {pairs} | {np.median(k):.1f} [{k.min():.1f}, {k.max():.1f}] | "
             f"{(1 - lr_of(lev.level)) ** np.median(k):.2f} |"

@@ -15,7 +15,7 @@ from morphq.plotting.learning import (
     plot_level_success,
     plot_nodes,
 )
-from morphq.plotting.source import as_run
+from morphq.plotting.source import as_run, history
 
 
 def test_one_success_panel_and_line_per_level(run2: Path) -> None:
@@ -23,15 +23,15 @@ def test_one_success_panel_and_line_per_level(run2: Path) -> None:
     fig = figure_learning(run)
     panels = [ax for ax in fig.get_axes() if level_lines(ax)]
     assert len(panels) == len(run.levels)
-    h = run.history
+    h = history(run)
     for ax, lv in zip(panels, run.levels, strict=True):
         (line,) = level_lines(ax)
         x, y = line.get_data()
         m = h["level"] == lv.level
         np.testing.assert_array_equal(x, h["episode"][m])  # the level's own episodes
         np.testing.assert_allclose(y, 100 * h["success"][m])
-        assert ax.get_xlim()[1] >= lv.info["episodes"]
-        assert ax.get_xlim()[1] <= 1.05 * lv.info["episodes"]  # not squeezed into a run axis
+        assert ax.get_xlim()[1] >= lv.episodes
+        assert ax.get_xlim()[1] <= 1.05 * lv.episodes  # not squeezed into a run axis
 
 
 def test_threshold_drawn_above_the_data(run2: Path) -> None:

@@ -12,7 +12,7 @@ from matplotlib.quiver import Quiver
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_from_dict
-from morphq.experiment.rundir import LevelData, RunData
+from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.plotting.source import as_run
 from morphq.plotting.values import (
     arrow_lengths,
@@ -24,7 +24,7 @@ from morphq.plotting.values import (
 )
 
 
-def _moves(lv: LevelData) -> int:
+def _moves(lv: LevelResult) -> int:
     """Non-goal nodes whose greedy move (over moves not noted) leads to a neighbour, by a loop."""
     count = 0
     for s in range(lv.nodes.shape[0]):
@@ -110,7 +110,7 @@ def test_move_angles_by_hand() -> None:
     )
     # domain 8 x 5; node 0 moves to node 1 (+2 t, +5 m), node 1 to node 2 (-4 t, 0 m)
     nodes = np.array([[10.0, 0.0], [12.0, 5.0], [8.0, 5.0]])
-    level = LevelData(
+    level = LevelResult(
         level=1,
         nodes=nodes,
         values=np.zeros(3),
@@ -119,9 +119,17 @@ def test_move_angles_by_hand() -> None:
         goal=np.array([False, False, True]),
         region=np.array([[10.0, 0.0], [18.0, 5.0]]),
         noted=np.array([[True, False, False, True], [False, True, True, False], [True] * 4]),
-        info={},
-    )
-    run = RunData(Path("."), {"seed": 0}, config, {}, (level,))
+        goal_range=0.025, pseudogoals=1, episodes=0, first_success_episode=None,
+        success=math.nan, success_low=math.nan, success_high=math.nan,
+        success_method="exact", policy_change=math.nan, stop_reason="budget", q_updates=0,
+        aero_evaluations=3, wall_time_s=0.0, history=(),
+    )  # fmt: skip
+    run = ExperimentResult(
+        config=config, seed=0, levels=(level,), end_to_end_success=math.nan,
+        end_to_end_low=math.nan, end_to_end_high=math.nan, end_to_end_trials=0, total_nodes=3,
+        total_state_action_pairs=12, total_episodes=0, aero_evaluations=3, q_updates=0,
+        wall_time_s=0.0, version="test",
+    )  # fmt: skip
     index, angle = move_angles(run, level)
     np.testing.assert_array_equal(index, [0, 1])
     np.testing.assert_allclose(angle, [math.degrees(math.atan2(1.0, 0.25)), 180.0])

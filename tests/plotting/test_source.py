@@ -12,7 +12,7 @@ from morphq.experiment.config import load_config
 from morphq.experiment.rundir import write_run
 from morphq.plotting.learning import figure_learning, level_lines
 from morphq.plotting.report import build_report
-from morphq.plotting.source import IN_MEMORY, as_run
+from morphq.plotting.source import as_run, history, summary
 from plotting_runs import BASE
 
 
@@ -29,15 +29,15 @@ def result_and_dir(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no
 def test_in_memory_result_equals_its_run_directory(result_and_dir) -> None:  # type: ignore[no-untyped-def]
     result, run_dir = result_and_dir
     mem, disk = as_run(result), as_run(run_dir)
-    assert mem.path == IN_MEMORY and disk.path == run_dir
-    assert set(mem.history) == set(disk.history)
-    for c in disk.history:
-        np.testing.assert_array_equal(mem.history[c], disk.history[c])
+    assert mem is result and type(disk) is type(result)  # one result type
+    assert set(history(mem)) == set(history(disk))
+    for c in history(disk):
+        np.testing.assert_array_equal(history(mem)[c], history(disk)[c])
     for a, b in zip(mem.levels, disk.levels, strict=True):
         for f in ("nodes", "values", "neighbors", "q", "goal", "region", "noted"):
             np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
-        assert a.info["episodes"] == b.info["episodes"]
-    assert mem.summary["total_episodes"] == disk.summary["total_episodes"]
+        assert a.episodes == b.episodes
+    assert summary(mem)["total_episodes"] == summary(disk)["total_episodes"]
     # the figure builders take the result itself
     lines = [level_lines(ax) for ax in figure_learning(result).get_axes()]
     assert sum(len(x) for x in lines) == len(result.levels)

@@ -2,8 +2,9 @@
 
 A run in memory (:func:`morphq.airfoil.run_experiment`, :func:`morphq.learn.learn`) and a run
 loaded from its directory are the same type, with the same fields: :func:`load_result` reads
-the directory with :func:`morphq.experiment.rundir.load_run` (which checks the files) and
-:func:`result_from_run` turns what it read into an ``ExperimentResult`` whose levels are
+the directory with :func:`morphq.experiment.rundir.load_run` (which checks the files: headers
+before arrays, the summary against the configuration) and turns that checked data into an
+``ExperimentResult`` whose levels are
 :class:`~morphq.learn.records.LevelResult` objects with their arrays, their summary figures
 and their pauses (``history``, rebuilt from history.csv). Writing a result with
 :func:`~morphq.experiment.rundir.write_run` and loading it back gives equal fields and arrays
@@ -23,11 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.rundir import LevelData, RunData, load_run
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
-__all__ = ["load_result", "result_from_run"]
+__all__ = ["load_result"]
 
 #: LevelResult fields that come from level_<j>.npz (the rest come from summary.json).
 _LEVEL_ARRAYS = ("region", "nodes", "values", "neighbors", "q", "goal", "noted", "added_round")
@@ -91,8 +91,8 @@ def _level(data: LevelData, history: Mapping[str, np.ndarray], path: Path) -> Le
     return LevelResult(**values)
 
 
-def result_from_run(run: RunData) -> ExperimentResult[ExperimentConfig]:
-    """The :class:`~morphq.learn.records.ExperimentResult` of a run read by ``load_run``.
+def _result(run: RunData) -> ExperimentResult[Any]:
+    """The :class:`~morphq.learn.records.ExperimentResult` of the checked data ``load_run`` read.
 
     Parameters
     ----------
@@ -122,7 +122,7 @@ def result_from_run(run: RunData) -> ExperimentResult[ExperimentConfig]:
     return ExperimentResult(**values)
 
 
-def load_result(path: str | Path) -> ExperimentResult[ExperimentConfig]:
+def load_result(path: str | Path) -> ExperimentResult[Any]:
     """Read a finished run directory back as an :class:`~morphq.learn.records.ExperimentResult`.
 
     No learning and no aerodynamics: the arrays, figures and pauses are the ones written by
@@ -153,4 +153,4 @@ def load_result(path: str | Path) -> ExperimentResult[ExperimentConfig]:
     >>> [level.episodes for level in result.levels]  # doctest: +SKIP
     [1300, 3900, 1500]
     """
-    return result_from_run(load_run(path))
+    return _result(load_run(path))

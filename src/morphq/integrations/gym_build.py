@@ -128,7 +128,7 @@ def config_level(
 
 
 def learned_level(config: ExperimentConfig, levels: Sequence[Any], level: int) -> EnvLevel:
-    """Level ``level`` (1-based) of a learned run's ``levels`` (LevelResult or LevelData).
+    """Level ``level`` (1-based) of a learned run's ``levels`` (LevelResult).
 
     The goal range is the level's own, or the configuration's gr_j where a run directory's
     summary lacks it (NaN).

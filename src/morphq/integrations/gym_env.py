@@ -31,7 +31,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
 
 from morphq._validate import check_int
 from morphq.airfoil.config import ExperimentConfig
-from morphq.experiment.runload import load_run
+from morphq.experiment.results import load_result
 from morphq.integrations.gym_build import (
     RENDER_MODES,
     EnvLevel,
@@ -157,7 +157,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a saved run (``level_<j>.npz``).
 
-        Reads the run with :func:`morphq.experiment.rundir.load_run`; the nodes, coefficients, neighbour
+        Reads the run with :func:`morphq.experiment.results.load_result`; the nodes, coefficients, neighbour
         table, region, learned ``q`` and ``noted`` are the stored ones, the goal range the one
         recorded in summary.json (the stored pseudogoal mask must agree with it).
 
@@ -168,9 +168,12 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         ValueError
             For a level the run does not have, or stored arrays that disagree.
         """
-        run = load_run(run_dir)
-        return cls._of_level(
-            learned_level(run.config, run.levels, level), render_mode, observe_node, reward_scale
+        return cls.from_result(
+            load_result(run_dir),
+            level,
+            render_mode=render_mode,
+            observe_node=observe_node,
+            reward_scale=reward_scale,
         )
 
     @classmethod

@@ -17,6 +17,7 @@ from typing import Any, Generic, Literal, Protocol, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq.learn.config import LearnerConfig
 from morphq.learn.stopping import SuccessEstimate
 
 __all__ = [
@@ -36,7 +37,7 @@ END_TO_END_TRIALS = 10_000
 StopReason = Literal["converged", "budget", "no_pseudogoals", "all_goal"]
 
 #: The configuration type a result carries.
-C = TypeVar("C")
+C = TypeVar("C", bound=LearnerConfig)
 
 
 # --------------------------------------------------------------------------- records
@@ -86,6 +87,35 @@ class LevelResult:
     refine_episodes: int = 0  # learning episodes of the refinement on this level
     refine_aero_evaluations: int = 0  # objective evaluations of the nodes it added
 
+    def value_function(self) -> NDArray[np.float64]:
+        """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
+
+        NaN where every move is noted; the Q rows of pseudogoals as learned (they are terminal
+        and never updated; METHOD.md section 5).
+        """
+        from morphq.learn.controller import value_function
+
+        return value_function(self.q, self.noted)
+
+    def greedy_action(self) -> NDArray[np.int64]:
+        """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
+
+        The learning core's rule (lowest index on ties): a move into a boundary never tried
+        while learning is not noted and can be greedy; a greedy rollout fails there
+        (:meth:`greedy_into_boundary`).
+        """
+        from morphq.learn.controller import greedy_policy
+
+        return greedy_policy(self.q, self.noted)
+
+    def greedy_into_boundary(self) -> NDArray[np.bool_]:
+        """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""
+        action = self.greedy_action()
+        rows = np.arange(action.size)
+        target = np.where(action >= 0, self.neighbors[rows, np.maximum(action, 0)], -1)
+        out: NDArray[np.bool_] = (action >= 0) & (target < 0) & ~self.goal
+        return out
+
 
 @dataclass(frozen=True, eq=False)
 class ExperimentResult(Generic[C]):
@@ -113,6 +143,17 @@ class ExperimentResult(Generic[C]):
     end_to_end_exact_last_level: float = math.nan  # exact share through the last level's policy
     verification: dict[str, Any] | None = None  # failure classes, shares, where (docs/results.md)
     refinement: dict[str, Any] | None = None  # morphq.learn.repair record; None when it is off
+
+    @property
+    def state(self) -> tuple[str, ...]:
+        """Names of the state axes (``config.problem.state``)."""
+        return tuple(self.config.problem.state)
+
+    @property
+    def domain(self) -> NDArray[np.float64]:
+        """(2, N) lower and upper bounds of the box D."""
+        problem = self.config.problem
+        return np.array([problem.lower, problem.upper], dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)

@@ -98,7 +98,7 @@ def box_limits(ax: Axes, box: NDArray[np.float64], pair: tuple[int, int]) -> Non
 
 def level_name(level: Level) -> str:
     """``level 2``, with a note when the level was not learned."""
-    reason = level.info.get("stop_reason")
+    reason = level.stop_reason
     unlearned = {"no_pseudogoals": "no pseudogoals, not learned", "all_goal": "all pseudogoals"}
     return f"level {level.level}" + (f" ({unlearned[reason]})" if reason in unlearned else "")
 

@@ -40,7 +40,7 @@ from morphq.plotting._common import (
     new_axes,
     pairs,
 )
-from morphq.plotting.source import Level, Run, RunLike, as_run
+from morphq.plotting.source import Level, Run, RunLike, as_run, history
 
 __all__ = [
     "all_nodes",
@@ -54,12 +54,13 @@ __all__ = [
 
 
 def _pauses(run: Run, level: Level) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
-    mask = run.history["level"] == level.level
-    return mask, run.history["episode"][mask]
+    h = history(run)
+    mask = h["level"] == level.level
+    return mask, h["episode"][mask]
 
 
 def _method(run: Run) -> str:
-    methods = {lv.info.get("success_method", "monte_carlo") for lv in run.levels}
+    methods = {lv.success_method for lv in run.levels}
     return "exact, all non-goal nodes" if methods == {"exact"} else "Monte Carlo rollouts"
 
 
@@ -73,14 +74,14 @@ def plot_level_success(
     False keeps only the star's entry (the other panels of a row share the first's legend).
     """
     fig, ax = new_axes(ax, (4.0, 3.2))
-    h = run.history
+    h = history(run)
     m, x = _pauses(run, level)
     c = level_color(level.level)
     ax.fill_between(x, 100 * h["success_low"][m], 100 * h["success_high"][m], color=c, alpha=0.25,
                     lw=0, label="95 % interval")  # fmt: skip
     ax.plot(x, 100 * h["success"][m], "-", color=c, lw=1.4, marker="o", ms=2.5,
             label="greedy success")  # fmt: skip
-    first = level.info.get("first_success_episode")
+    first = level.first_success_episode
     k = np.flatnonzero(x == first) if first is not None else np.array([], dtype=int)
     star = None
     if k.size:
@@ -89,14 +90,12 @@ def plot_level_success(
     threshold = 100 * run.config.stopping.success
     ax.axhline(threshold, color=REFERENCE, ls="--", lw=1.1, zorder=5,
                label=f"threshold {threshold:g} %")  # fmt: skip
-    episodes = run.config.learning.episodes  # one budget, or one per level
-    budget = int(episodes if isinstance(episodes, int) else episodes[level.level - 1])
-    used = int(level.info.get("episodes", int(x.max()) if x.size else budget))
+    used = int(level.episodes)
     ax.set_xlim(0, max(used, 1) * 1.04)
     ax.set_ylim(-2, 103)
     ax.set_xlabel("episodes of this level")
     ax.grid(True, alpha=0.3)
-    stop = _STOPS.get(str(level.info.get("stop_reason")), "")
+    stop = _STOPS.get(str(level.stop_reason), "")
     ax.set_title(f"level {level.level}: {level.nodes.shape[0]} nodes, "
                  f"gr ±{level.goal_range:g}" + (f"\n{stop}" if stop else ""),
                  fontsize="medium")  # fmt: skip
@@ -125,7 +124,7 @@ def plot_level_policy_change(
     fig, ax = new_axes(ax, (4.0, 3.2))
     m, x = _pauses(run, level)
     limit = 100 * run.config.stopping.policy_change
-    change = 100 * run.history["policy_change"]
+    change = 100 * history(run)["policy_change"]
     positive = change[np.isfinite(change) & (change > 0)]
     floor = 0.5 * min(limit / 10, float(positive.min()) if positive.size else limit / 10)
     y = change[m]
@@ -138,7 +137,7 @@ def plot_level_policy_change(
     ax.axhline(limit, color=REFERENCE, ls="--", lw=1.1, zorder=5, label=f"threshold {limit:g} %")
     ax.set_yscale("log")
     ax.set_ylim(0.8 * floor, 150)
-    used = int(level.info.get("episodes", x.max() if x.size else 1))
+    used = int(level.episodes)
     ax.set_xlim(0, max(used, 1) * 1.04)
     ax.set_xlabel("episodes of this level")
     ax.grid(True, which="both", alpha=0.3)

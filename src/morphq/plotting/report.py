@@ -19,14 +19,12 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from morphq.learn.records import ExperimentResult
 from morphq.plotting.html import cell, figure_html, page, pct, table
 from morphq.plotting.paper import PAPER_FIGURES, lookup, table3_rows
-from morphq.plotting.source import IN_MEMORY, Run, StudyRuns, as_run, is_study, read_study
-
-if TYPE_CHECKING:  # pragma: no cover
-    from morphq.learn.records import ExperimentResult
+from morphq.plotting.source import Run, StudyRuns, as_run, is_study, read_study, summary
 
 __all__ = ["build_report", "run_sections", "study_sections"]
 
@@ -107,11 +105,13 @@ def _paper(summary: dict[str, Any], config: dict[str, Any]) -> str:
     return t3 + figs
 
 
-def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> str:
-    """The report body of a run (HTML)."""
+def run_sections(
+    run: Run, on_figure: Callable[[str], None] | None = None, path: Path | None = None
+) -> str:
+    """The report body of a run (HTML); ``path`` is its run directory (None: in memory)."""
     from morphq.plotting.figures import FIGURES, iter_run_figures
 
-    s = run.summary
+    s = summary(run)
     config = dict(s.get("config", {}))
     parts = [f"<h2 id=e2e>End-to-end success</h2>{_end_to_end(s)}",
              f"<h2 id=levels>Levels</h2>{_levels(s)}",
@@ -120,21 +120,20 @@ def run_sections(run: Run, on_figure: Callable[[str], None] | None = None) -> st
               "q_updates", "wall_time_s")) + ".</p>",
              f"<h2 id=paper>The paper beside this run</h2>{_paper(s, config)}",
              "<h2 id=figures>Figures</h2>"]  # fmt: skip
-    command = (f"morphq plot {run.path}" if run.path != IN_MEMORY
+    command = (f"morphq plot {path}" if path is not None
                else "morphq.plotting.figures.run_figures(result)")  # fmt: skip
     for stem, fig in iter_run_figures(run):  # one at a time: drawn, embedded, let go
         key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
         parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
         if on_figure is not None:  # drawn and embedded
             on_figure(stem)
-    parts.append(f"<h2 id=config>Configuration</h2><pre>{_h(_config_text(run))}</pre>")
+    parts.append(f"<h2 id=config>Configuration</h2><pre>{_h(_config_text(run, path))}</pre>")
     return "".join(parts)
 
 
-def _config_text(run: Run) -> str:
-    path = run.path / "config.toml"
-    if run.path != IN_MEMORY and path.is_file():
-        return path.read_text(encoding="utf-8")
+def _config_text(run: Run, root: Path | None) -> str:
+    if root is not None and (root / "config.toml").is_file():
+        return (root / "config.toml").read_text(encoding="utf-8")
     import tomli_w
 
     from morphq.experiment.config import config_to_dict
@@ -231,19 +230,19 @@ def study_sections(
         run = as_run(study.path / f"seed{seed}")
         parts.append(f"<h2 id=median-run>The median run: seed {seed}</h2>"
                      "<p class=meta>The run whose total episodes is the median of the study.</p>")  # fmt: skip
-        parts.append(run_sections(run, on_figure))
+        parts.append(run_sections(run, on_figure, study.path / f"seed{seed}"))
     return "".join(parts)
 
 
 def build_report(
-    source: str | Path | Run | ExperimentResult[Any],
+    source: str | Path | ExperimentResult[Any],
     progress: bool = False,
     median_run: bool = True,
 ) -> str:
     """The report of a run or study directory, or of a run in memory, as one HTML page.
 
-    ``source`` is a run or study directory's path, a run read back, or an
-    :class:`~morphq.learn.records.ExperimentResult` (``run_experiment``'s result, not saved).
+    ``source`` is a run or study directory's path, or an
+    :class:`~morphq.learn.records.ExperimentResult` (a run in memory, or one loaded).
     ``progress`` shows bars on stderr; ``median_run`` False leaves a study's median run out.
 
     Raises
@@ -266,10 +265,11 @@ def build_report(
         body = study_sections(study, tick, median_run)
     else:
         run = as_run(source)
-        _total(bar, _n_run_figures(run.summary))
-        root = run.path
-        title = f"morphq run report: {run.summary.get('name', 'run')}, seed {run.seed}"
-        body = run_sections(run, tick)
+        _total(bar, _n_run_figures(summary(run)))
+        where = None if isinstance(source, ExperimentResult) else Path(source)
+        root = Path("<in-memory result>") if where is None else where
+        title = f"morphq run report: {run.config.name}, seed {run.seed}"
+        body = run_sections(run, tick, where)
     if bar is not None:
         bar.close()
     links = ((("aggregate", "across seeds"), ("study-figures", "figures"), ("seeds", "every seed"),

@@ -1,10 +1,11 @@
 """The one place the figures read a run: :func:`as_run`.
 
-Every figure function takes a :data:`Run` (a run read back from its directory, see
-:func:`morphq.experiment.rundir.load_run`) and uses only its ``config``, ``summary``, ``history``, ``state``,
-``domain`` and ``levels`` (each level's ``nodes``, ``values``, ``neighbors``, ``q``, ``goal``,
-``region``, ``noted``, ``info`` and its greedy-policy helpers). Pointing the figures at another
-result type means changing this module only. Studies are read by :func:`read_study` (the
+Every figure function takes a :data:`Run`, the one result type
+:class:`~morphq.learn.records.ExperimentResult` (a run in memory, or a run directory read back
+by :func:`morphq.experiment.results.load_result`), and uses its ``config``, ``state``,
+``domain`` and ``levels`` (each a :class:`~morphq.learn.records.LevelResult` with its arrays,
+figures and greedy-policy helpers), with :func:`history` for the pauses as columns and
+:func:`summary` for the figures of summary.json. Studies are read by :func:`read_study` (the
 small per-seed files only).
 """
 
@@ -16,70 +17,68 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeAlias
 
+import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.rundir import LevelData, RunData, load_run
-from morphq.learn.records import ExperimentResult
+from morphq.experiment.results import load_result
+from morphq.learn.records import ExperimentResult, LevelResult
 
-__all__ = ["IN_MEMORY", "Level", "Run", "RunLike", "StudyRuns", "as_run", "is_study", "read_study"]
+__all__ = [
+    "Level",
+    "Run",
+    "RunLike",
+    "StudyRuns",
+    "as_run",
+    "history",
+    "is_study",
+    "read_study",
+    "summary",
+]
 
-#: A run as the figures read it.
-Run: TypeAlias = RunData
+#: A run as the figures read it: the one result type.
+Run: TypeAlias = ExperimentResult[Any]
 #: One level of a :data:`Run`.
-Level: TypeAlias = LevelData
-#: What the figure builders (``figure_*``, ``run_figures``) accept: a run read back, an
-#: in-memory :class:`~morphq.learn.records.ExperimentResult`, or a run directory's path.
-RunLike: TypeAlias = "RunData | ExperimentResult[Any] | str | Path"
+Level: TypeAlias = LevelResult
+#: What the figure builders (``figure_*``, ``run_figures``) accept: a result (in memory or
+#: loaded) or a run directory's path.
+RunLike: TypeAlias = "ExperimentResult[Any] | str | Path"
 
 
 def as_run(run: RunLike) -> Run:
-    """A run for the figures: a run read back, an in-memory result, or a run directory's path.
-
-    An :class:`~morphq.learn.records.ExperimentResult` (what ``run_experiment`` returns) is
-    converted in memory exactly as :func:`~morphq.experiment.rundir.write_run` would store it
-    (summary, history rows, level arrays), so its figures equal those of its run directory.
+    """A run for the figures: a result as it is, or a run directory read back as one.
 
     Raises
     ------
     FileNotFoundError, ValueError
-        From :func:`morphq.experiment.rundir.load_run`: not a finished run directory, or a
-        malformed file.
+        From :func:`morphq.experiment.results.load_result`: not a finished run directory, or
+        a malformed file.
     """
-    if isinstance(run, RunData):
-        return run
     if isinstance(run, ExperimentResult):
-        return _from_result(run)
-    return load_run(run)
+        return run
+    return load_result(run)
 
 
-#: The ``path`` of a run built from an in-memory result (no directory behind it).
-IN_MEMORY = Path("<in-memory result>")
+def history(run: Run) -> dict[str, NDArray[Any]]:
+    """The run's pauses as history.csv's columns (column name -> array, one entry per pause),
+    exactly as :func:`morphq.experiment.runsummary.history_rows` writes them."""
+    from morphq.experiment.runsummary import history_rows
 
-
-def _from_result(result: ExperimentResult[Any]) -> Run:
-    import numpy as np
-
-    from morphq.experiment.rundir import history_rows, summary_dict
-
-    summary = summary_dict(result)
-    records = [r for lv in result.levels for r in lv.history]
-    rows = history_rows(records, {int(lv.level): int(lv.episodes) for lv in result.levels})
+    records = [r for lv in run.levels for r in lv.history]
+    rows = history_rows(records, {int(lv.level): int(lv.episodes) for lv in run.levels})
     ints = {"level", "episode", "total_episode", "q_updates"}
     columns = list(rows[0]) if rows else ["level", "episode", "policy_change", "success"]
-    history = {c: np.array([r[c] for r in rows], dtype=np.int64 if c in ints else np.float64)
-               for c in columns}  # fmt: skip
-    levels = []
-    for lv, info in zip(result.levels, summary["levels"], strict=True):
-        neighbors = np.asarray(lv.neighbors, dtype=np.int64)
-        noted = getattr(lv, "noted", None)
-        levels.append(LevelData(
-            level=int(lv.level), nodes=np.asarray(lv.nodes, dtype=np.float64),
-            values=np.asarray(lv.values, dtype=np.float64), neighbors=neighbors,
-            q=np.asarray(lv.q, dtype=np.float64), goal=np.asarray(lv.goal, dtype=bool),
-            region=np.asarray(lv.region, dtype=np.float64),
-            noted=neighbors < 0 if noted is None else np.asarray(noted, dtype=bool),
-            info=dict(info)))  # fmt: skip
-    return RunData(IN_MEMORY, summary, result.config, history, tuple(levels))
+    return {
+        c: np.array([r[c] for r in rows], dtype=np.int64 if c in ints else np.float64)
+        for c in columns
+    }
+
+
+def summary(run: Run) -> dict[str, Any]:
+    """The run's summary.json figures, as :func:`morphq.experiment.runsummary.summary_dict`
+    writes them."""
+    from morphq.experiment.runsummary import summary_dict
+
+    return summary_dict(run)
 
 
 STUDY_NAME = "study.json"
