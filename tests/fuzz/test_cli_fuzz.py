@@ -112,7 +112,7 @@ def _interrupted_run(config_path: Path, out: Path) -> None:
     try:
         from morphq.experiment.store.write import RunWriter
     except ImportError:  # surveying a morphq from before the run store (ff43a03)
-        from morphq.experiment.runwriter import RunWriter  # type: ignore[no-redef]
+        from morphq.experiment.store.write import RunWriter
 
     config = load_config(str(config_path))
     writer = RunWriter(out, config, 0)
@@ -236,7 +236,7 @@ def _sign(data: bytes, edit: Callable[[dict[str, np.ndarray], dict[str, Any]], N
     try:
         from morphq.experiment.store.checkpoint import _digest
     except ImportError:  # surveying a morphq from before the run store (ff43a03)
-        from morphq.experiment.checkpoint import _digest  # type: ignore[no-redef]
+        from morphq.experiment.store.checkpoint import _digest
 
     arrays: dict[str, np.ndarray] = {}
 
@@ -805,7 +805,7 @@ def _busy_goal_set(ws: Path) -> list[str]:
     try:
         from morphq.experiment.store.lock import claim
     except ImportError:  # surveying a morphq from before the run store (ff43a03)
-        from morphq.experiment.runlock import claim  # type: ignore[no-redef]
+        from morphq.experiment.store.lock import claim
     _HELD.append(claim(ws / "gs"))  # as if another morphq were writing it
     return ["learn", "--config", "fuzz.toml", "--goals", GOALS, "--seed", "1", "--out", "gs",
             "-q"]  # fmt: skip

@@ -1,13 +1,15 @@
-"""Experiment configuration: the frozen, keyword-only dataclasses, loaded from TOML.
+"""Configurations read from and written to TOML: a :class:`~morphq.learn.config.LearnerConfig`
+(any objective) or an :class:`~morphq.airfoil.config.ExperimentConfig` (the airfoil).
 
-The dataclasses live with what they configure (:mod:`morphq.airfoil.config` for the problem,
-the goal and the whole experiment, :mod:`morphq.learn.config` for the learner,
-:mod:`morphq.aero.config` for the model) and are re-exported here, beside the TOML reading.
+The dataclasses live with what they configure (:mod:`morphq.learn.config` for the learning
+problem and its tables, :mod:`morphq.airfoil.config` for the airfoil's box and the whole
+experiment, :mod:`morphq.aero.config` for the model); this module reads and writes them,
+table by table and key by key, from their fields alone (so a new key needs no edit here).
 
 The paper's Table 3 (Lampton, Valasek & Kumar 2011) ships inside the package as
 ``morphq/configs/paper.toml`` and is what :func:`load_config` returns with no file. A TOML file
-has one table per dataclass below (``[problem]``, ``[goal]``, ``[grid]``,
-``[multiresolution]``, ``[learning]``, ``[stopping]``, ``[aero]``); a file may give any subset
+has one table per field of the configuration (``[problem]``, ``[goal]``, ``[grid]``,
+``[multiresolution]``, ``[learning]``, ``[stopping]``, ``[refine]``, ``[aero]``); a file may give any subset
 of keys, the rest keep the defaults of the configuration it is laid over (the paper's by
 default). Unknown tables or keys, and values of the wrong type, are errors.
 
@@ -27,6 +29,11 @@ or :func:`with_overrides`, so a configuration object is always valid, hashable a
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
+import io
+import textwrap
+import tokenize
 import tomllib
 import types
 import typing
@@ -34,49 +41,28 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
-from morphq.airfoil.config import ExperimentConfig, GoalConfig, ProblemConfig
-from morphq.learn.config import (
-    PER_LEVEL_LEARNING,
-    GridConfig,
-    LearningConfig,
-    LevelLearning,
-    MultiresConfig,
-    RefineConfig,
-    StoppingConfig,
-)
+from morphq.airfoil.config import ExperimentConfig
+from morphq.learn.config import LearnerConfig
 
 __all__ = [
-    "PARAMETERS",
-    "PARAMETER_LIMITS",
-    "PER_LEVEL_LEARNING",
-    "AeroConfig",
-    "ExperimentConfig",
-    "GoalConfig",
-    "GridConfig",
-    "LearningConfig",
-    "LevelLearning",
-    "MultiresConfig",
-    "ProblemConfig",
-    "RefineConfig",
-    "StoppingConfig",
     "config_from_dict",
     "config_to_dict",
+    "config_toml",
+    "key_meanings",
     "load_config",
+    "sections",
     "shipped_configs",
     "with_overrides",
 ]
 
-_SECTIONS: dict[str, type] = {
-    "problem": ProblemConfig,
-    "goal": GoalConfig,
-    "grid": GridConfig,
-    "multiresolution": MultiresConfig,
-    "learning": LearningConfig,
-    "stopping": StoppingConfig,
-    "aero": AeroConfig,
-    "refine": RefineConfig,
-}
+#: The class a configuration record without an ``[aero]`` table reads back as.
+AnyConfig = LearnerConfig | ExperimentConfig
+
+
+def sections(cls: type[LearnerConfig]) -> dict[str, type]:
+    """The tables of a configuration class, in order: ``{"problem": ProblemConfig, ...}``."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.name != "name"}
 
 
 def _coerce(section: str, key: str, hint: Any, value: Any) -> Any:
@@ -132,13 +118,17 @@ def _section_from_dict(section: str, cls: type, data: Any, base: Any) -> Any:
             f"unknown key(s) in [{section}]: {', '.join(unknown)}; allowed: {', '.join(sorted(names))}"
         )
     values = {k: _coerce(section, k, hints[k], v) for k, v in data.items()}
+    if base is None:
+        return cls(**values)
     return dataclasses.replace(base, **values)
 
 
-def config_from_dict(
-    data: dict[str, Any], base: ExperimentConfig | None = None
-) -> ExperimentConfig:
+def config_from_dict(data: dict[str, Any], base: AnyConfig | None = None) -> Any:
     """Build a configuration from nested dicts (as read from TOML), laid over ``base``.
+
+    With no ``base``, a record with an ``[aero]`` table is an airfoil experiment (laid over
+    :class:`ExperimentConfig`'s defaults) and one without is a :class:`LearnerConfig` (whose
+    ``[problem]`` box and ``[goal]`` target and range must then be given).
 
     Raises
     ------
@@ -147,46 +137,49 @@ def config_from_dict(
     TypeError
         For a value of the wrong type.
     """
-    base = ExperimentConfig() if base is None else base
-    unknown = sorted(set(data) - set(_SECTIONS) - {"name"})
+    if not isinstance(data, dict):
+        raise TypeError(f"a configuration must be a table, got {type(data).__name__}")
+    problem = data.get("problem")
+    if isinstance(problem, dict) and "kind" in problem:
+        # a record of schema 1 (summary.json "schema_version" 1) named the problem's kind; an
+        # objective's record carried an unused [aero] table
+        problem = dict(problem)
+        kind = problem.pop("kind")
+        data = {**data, "problem": problem}
+        if kind == "objective":
+            data.pop("aero", None)
+    start: LearnerConfig | None
+    if base is None:
+        cls: type[LearnerConfig] = ExperimentConfig if "aero" in data else LearnerConfig
+        start = ExperimentConfig() if cls is ExperimentConfig else None
+    else:
+        cls, start = type(base), base
+    tables = sections(cls)
+    unknown = sorted(set(data) - set(tables) - {"name"})
     if unknown:
         raise ValueError(
             f"unknown table(s) in configuration: {', '.join(unknown)}; "
-            f"allowed: name, {', '.join(_SECTIONS)}"
+            f"allowed: name, {', '.join(tables)}"
         )
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {} if start is None else {"name": start.name}
     if "name" in data:
         kwargs["name"] = _coerce("config", "name", str, data["name"])
-    for section, cls in _SECTIONS.items():
+    for section, table in tables.items():
+        old = None if start is None else getattr(start, section)
         if section in data:
-            kwargs[section] = _section_from_dict(
-                section, cls, data[section], getattr(base, section)
-            )
-    # ExperimentConfig checks cross-section consistency on construction
-    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-    fields.update(kwargs)
-    return ExperimentConfig(**fields)
+            kwargs[section] = _section_from_dict(section, table, data[section], old)
+        elif old is not None:
+            kwargs[section] = old
+        elif section in ("problem", "goal"):
+            raise ValueError(f"a configuration without [aero] must give its [{section}] table")
+    # the configuration checks cross-table consistency on construction
+    return cls(**kwargs)
 
 
-#: Keys left out of :func:`config_to_dict` while they hold their default (added after runs
-#: had been written; an older run's configuration reads back the same).
-_OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
-    ("grid.placement", "region"),
-    ("goal.second_coefficient", ""),
-    ("goal.second_target", 0.0),
-    ("goal.second_weight", 1.0),
-    ("goal.targets", []),
-    ("goal.second_targets", []),
-)
-
-
-def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
-    """The configuration as nested plain dicts and lists (TOML/JSON serialisable).
-
-    Every field is included except ``problem.kind`` when it has its default ``"airfoil"``,
-    ``aero.mach`` when it is 0, and the ``refine`` table when it is the default (refinement
-    off).
-    """
+def config_to_dict(config: LearnerConfig) -> dict[str, Any]:
+    """The configuration as nested plain dicts and lists (TOML/JSON serialisable): every key
+    of every table (an :class:`ExperimentConfig` has an ``[aero]`` table, a
+    :class:`LearnerConfig` none)."""
 
     def plain(value: Any) -> Any:
         if isinstance(value, tuple):
@@ -194,24 +187,93 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         return value
 
     out: dict[str, Any] = {"name": config.name}
-    for section in _SECTIONS:
+    for section in sections(type(config)):
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
-    for key, default in _OPTIONAL_DEFAULTS:
-        section, name = key.split(".")
-        if out[section][name] == default:
-            # new keys with their default are left out, so that the paper's configuration
-            # serialises exactly as before they existed
-            del out[section][name]
-    if config.problem.kind == "airfoil":
-        # the default is left out, so that an airfoil configuration serialises (config.toml,
-        # summary.json, checkpoints, study reuse checks) exactly as before the field existed
-        del out["problem"]["kind"]
-    if config.aero.mach == 0.0:
-        del out["aero"]["mach"]  # likewise: incompressible runs serialise as before
-    if config.refine == RefineConfig():
-        del out["refine"]  # likewise: runs without refinement serialise as before it existed
     return out
+
+
+@functools.cache
+def _class_comments(cls: type) -> dict[str, str]:
+    """``{field: comment}`` of the fields a class itself declares: the comment ending the
+    field's line, else the comment lines just above it."""
+    try:
+        source = inspect.getsource(cls)
+    except (OSError, TypeError):  # pragma: no cover - no source (a frozen build)
+        return {}
+    out: dict[str, str] = {}
+    above: list[str] = []
+    depth = 0
+    tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
+    for i, tok in enumerate(tokens):
+        if tok.type == tokenize.OP and tok.string in "([{":
+            depth += 1
+        elif tok.type == tokenize.OP and tok.string in ")]}":
+            depth -= 1
+        elif tok.type == tokenize.COMMENT:
+            text = tok.string.lstrip("#").strip()
+            if tok.line.strip().startswith("#"):
+                above.append(text)
+            else:  # a comment ending a line: the field it ends, if any
+                line = tok.line.strip()
+                name = line.split(":", 1)[0].strip()
+                if name.isidentifier() and ":" in line:
+                    out[name] = text  # wins over the lines above
+                above = []
+        elif tok.type == tokenize.NAME and depth == 0 and tok.start[1] == 4:
+            nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+            if nxt is not None and nxt.string == ":" and above:
+                out.setdefault(tok.string, " ".join(above))
+            above = []
+    return out
+
+
+def key_meanings(cls: type) -> dict[str, str]:
+    """The meaning and range of each field of a configuration table, from its comment in the
+    class that declares it (a subclass's own comment first): the one place a key is described.
+
+    Examples
+    --------
+    >>> from morphq.learn.config import StoppingConfig
+    >>> key_meanings(StoppingConfig)["pause_every"]
+    'episodes between pauses, >= 1'
+    """
+    out: dict[str, str] = {}
+    for klass in cls.__mro__:
+        if dataclasses.is_dataclass(klass):
+            for name, text in _class_comments(klass).items():
+                out.setdefault(name, text)
+    return {f.name: out.get(f.name, "") for f in dataclasses.fields(cls)}
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    import tomli_w
+
+    return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+
+
+def config_toml(config: LearnerConfig, *, title: str = "") -> str:
+    """The configuration as TOML a user can edit: every key with its value, and its meaning
+    and range as a comment (``morphq config show``); it reads back as ``config``."""
+    record = config_to_dict(config)
+    lines = [f"# {title}" if title else "# a morphq configuration", ""]
+    meanings = key_meanings(type(config))
+    lines.append(f"name = {_toml_value(record['name'])}  # {meanings['name']}")
+    for section, cls in sections(type(config)).items():
+        doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("``", "")
+        lines += ["", f"[{section}]", *textwrap.wrap(doc, 96, initial_indent="# ",
+                                                      subsequent_indent="# ")]  # fmt: skip
+        table = key_meanings(cls)
+        for key, value in record[section].items():
+            text, meaning = f"{key} = {_toml_value(value)}", table[key]
+            if len(text) + len(meaning) + 4 > 100:  # a long meaning goes above its key
+                lines += textwrap.wrap(meaning, 96, initial_indent="# ", subsequent_indent="# ")
+                lines.append(text)
+            else:
+                lines.append(f"{text}  # {meaning}" if meaning else text)
+    return "\n".join(lines) + "\n"
 
 
 def shipped_configs() -> dict[str, str]:
@@ -296,7 +358,10 @@ def _parse_value(text: str) -> Any:
         raise ValueError(f"--set value {text[:40]!r}... is nested too deeply") from None
 
 
-def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) -> ExperimentConfig:
+C = typing.TypeVar("C", bound=LearnerConfig)
+
+
+def with_overrides(config: C, overrides: typing.Sequence[str]) -> C:
     """Apply ``"section.key=value"`` overrides (see the module docstring).
 
     All overrides are applied together (a later one for the same key wins), so keys that must
@@ -315,10 +380,12 @@ def with_overrides(config: ExperimentConfig, overrides: typing.Sequence[str]) ->
         section, dot, sub = key.partition(".")
         if not dot or not sub or "." in sub:
             raise ValueError(
-                f"--set key must be section.key (sections: {', '.join(_SECTIONS)}), got {key!r}"
+                f"--set key must be section.key (sections: "
+                f"{', '.join(sections(type(config)))}), got {key!r}"
             )
         table = data.setdefault(section, {})
         if not isinstance(table, dict):
             raise ValueError(f"--set key must be section.key, got {key!r}")
         table[sub] = value
-    return config_from_dict(data, base=config) if data else config
+    out: C = config_from_dict(data, base=config) if data else config
+    return out

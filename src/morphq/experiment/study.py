@@ -26,8 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.experiment.config import config_to_dict
 from morphq.experiment.pool import process_pool
 from morphq.experiment.store.checkpoint import config_diff
 from morphq.experiment.store.layout import json_safe, summary_dict

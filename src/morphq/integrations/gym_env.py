@@ -30,8 +30,8 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
     ) from exc
 
 from morphq._validate import check_int
-from morphq.experiment.config import ExperimentConfig
-from morphq.experiment.store.read import load_run
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.results import load_result
 from morphq.integrations.gym_build import (
     RENDER_MODES,
     EnvLevel,
@@ -68,8 +68,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         The aerodynamic model (default ``morphq.aero.make_model(config.aero)``).
     objective : callable, optional
         An objective ``(n, N) -> (n,)`` replacing the aerodynamic model
-        (:func:`morphq.experiment.objective.evaluate_objective`); required when
-        ``config.problem.kind == "objective"``.
+        (:func:`morphq.learn.objective.evaluate_objective`); required for a
+        :class:`~morphq.learn.config.LearnerConfig` (no airfoil).
     render_mode : {None, "ansi", "rgb_array", "human"}
         ``"ansi"``: :meth:`render` returns a one-line text description of the state;
         ``"rgb_array"``: a (320, 720, 3) uint8 picture of the airfoil and the node graph;
@@ -157,7 +157,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     ) -> MorphingAirfoilEnv:
         """The environment of level ``level`` of a saved run (``level_<j>.npz``).
 
-        Reads the run with :func:`morphq.experiment.store.read.load_run`; the nodes, coefficients, neighbour
+        Reads the run with :func:`morphq.experiment.results.load_result`; the nodes, coefficients, neighbour
         table, region, learned ``q`` and ``noted`` are the stored ones, the goal range the one
         recorded in summary.json (the stored pseudogoal mask must agree with it).
 
@@ -168,9 +168,12 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         ValueError
             For a level the run does not have, or stored arrays that disagree.
         """
-        run = load_run(run_dir)
-        return cls._of_level(
-            learned_level(run.config, run.levels, level), render_mode, observe_node, reward_scale
+        return cls.from_result(
+            load_result(run_dir),
+            level,
+            render_mode=render_mode,
+            observe_node=observe_node,
+            reward_scale=reward_scale,
         )
 
     @classmethod

@@ -44,7 +44,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._version import __version__
-from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_from_dict, config_to_dict
 from morphq.experiment.store.npz import (
     ArchiveError,
     Header,
@@ -481,7 +482,7 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
         meta = _read_meta(rd, zf, headers, path)
         stored_sum = meta.get("sha256")
         try:
-            config = config_from_dict(rd.get(meta, "config", "meta"), base=ExperimentConfig())
+            config = config_from_dict(rd.get(meta, "config", "meta"))
         except CheckpointError:
             raise
         except (ValueError, TypeError, KeyError, RecursionError) as exc:

@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_from_dict, config_to_dict
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
 from morphq.experiment.store.npz import ArchiveError, Header, read_archive
@@ -168,7 +169,7 @@ def load_run(path: str | Path) -> RunData:
     if bad:
         raise ValueError(f"{str(summary_path)!r} is not a morphq summary: {bad}")
     try:
-        config = config_from_dict(summary["config"], base=ExperimentConfig())
+        config = config_from_dict(summary["config"])
     except (ValueError, TypeError, KeyError, RecursionError) as exc:
         raise ValueError(f"{str(summary_path)!r} holds an invalid configuration: {exc}") from None
     history_path = run / HISTORY_NAME

@@ -43,7 +43,8 @@ import numpy as np
 import tomli_w
 
 from morphq._version import __version__
-from morphq.experiment.config import ExperimentConfig, config_to_dict
+from morphq.airfoil.config import ExperimentConfig
+from morphq.experiment.config import config_to_dict
 from morphq.experiment.store.checkpoint import (
     CHECKPOINT_NAME,
     LEGACY_CHECKPOINT_NAME,
