@@ -9,8 +9,9 @@ morphs a start shape to a requirement exactly as ``morphq control`` does:
    final range of the learned goal (the hierarchical controller, METHOD.md section 7);
    where a greedy action fails (a boundary, the step limit), search the level breadth-first
    for the nearest pseudogoal and go on;
-3. from the end, search the finest level reached breadth-first for the nearest node within the
-   final range of the *commanded* requirement.
+3. from the end, search the finest level reached breadth-first for the nearest node that meets
+   the *commanded* requirement: every required coefficient within its tolerance (default: the
+   document's ``tolerance``, the run's final goal range, on each).
 
 "Nearest" is Euclidean in coordinates normalised by the domain, ties to the lower index.
 
@@ -61,6 +62,12 @@ def distance(cl, cm, requirement, first, weight):
     return math.sqrt(d1 * d1 + d2 * d2)
 
 
+def meets(cl, cm, requirement, tolerance):
+    """Whether (cl, cm) meets every required coefficient within its own tolerance."""
+    c = {"cl": cl, "cm": cm}
+    return all(abs(c[k] - requirement[k]) <= tolerance[k] for k in requirement)
+
+
 def bfs(neighbors, start, is_target):
     """Shortest route (moves, actions in index order) from ``start`` to a target node."""
     if is_target(start):
@@ -99,34 +106,37 @@ def candidate_goals(doc, requirement, k):
     return [i for _, i in sorted(dist)[:k]]
 
 
-def control(doc, start, requirement, start_cl=None, start_cm=None):
+def control(doc, start, requirement, start_cl=None, start_cm=None, tolerance=None):
     """The morph path: a list of (level, state, kind), the start first (level 1, "start").
 
-    ``start_cl`` and ``start_cm`` are the start shape's coefficients if known: a start already
-    within the final range of the requirement is not moved. The nearest learned goals are
+    ``start_cl`` and ``start_cm`` are the start shape's coefficients if known: a start that
+    already meets the requirement is not moved. ``tolerance`` maps each required coefficient
+    to its tolerance (default: ``doc["tolerance"]`` on each). The nearest learned goals are
     tried in turn; the first path that meets the requirement is returned, else the one that
     ends nearest to it.
     """
+    tol = {k: doc["tolerance"] for k in requirement}
+    tol.update(tolerance or {})
     best, best_d = None, math.inf
     for k in candidate_goals(doc, requirement, CANDIDATES):
-        path, d, final = plan(doc, doc["goals"][k], start, requirement, start_cl, start_cm)
-        if d <= final:
+        path, d, ok = plan(doc, doc["goals"][k], start, requirement, start_cl, start_cm, tol)
+        if ok:
             return path
         if d < best_d:
             best, best_d = path, d
     return best
 
 
-def plan(doc, goal, start, requirement, start_cl, start_cm):
-    """One learned goal's path; returns (path, final distance, final range)."""
+def plan(doc, goal, start, requirement, start_cl, start_cm, tol):
+    """One learned goal's path; returns (path, final distance, whether it meets the goal)."""
     lower, upper = doc["domain"]["lower"], doc["domain"]["upper"]
     first, weight = doc["first"], doc["weight"]
     levels, target, final = goal["levels"], goal["target"], goal["final_range"]
     path = [[1, list(start), "start"]]
     if start_cl is not None:
         d0 = distance(start_cl, start_cm, requirement, first, weight)
-        if d0 <= final:
-            return path, d0, final
+        if meets(start_cl, start_cm, requirement, tol):
+            return path, d0, True
     else:
         d0 = math.inf
     steps = []  # (level index, node, kind)
@@ -158,20 +168,20 @@ def plan(doc, goal, start, requirement, start_cl, start_cm):
     j, s, _ = steps[-1]
     lev = levels[j]
 
-    def meets(t, lev=lev):
-        return distance(lev["cl"][t], lev["cm"][t], requirement, first, weight) <= final
+    def node_meets(t, lev=lev):
+        return meets(lev["cl"][t], lev["cm"][t], requirement, tol)
 
-    if not meets(s) and j < len(levels) - 1:
+    if not node_meets(s) and j < len(levels) - 1:
         # stopped early on a coarser level: search the finest, from its node nearest here
         point, j = lev["nodes"][s], len(levels) - 1
         lev = levels[j]
         s = nearest(lev["nodes"], point, lower, upper)
         steps.append((j, s, "handover"))
 
-        def meets(t, lev=lev):
-            return distance(lev["cl"][t], lev["cm"][t], requirement, first, weight) <= final
+        def node_meets(t, lev=lev):
+            return meets(lev["cl"][t], lev["cm"][t], requirement, tol)
 
-    route = bfs(lev["neighbors"], s, meets)
+    route = bfs(lev["neighbors"], s, node_meets)
     steps.extend((j, t, "search") for t in route or [])
     for j, s, kind in steps:
         state = levels[j]["nodes"][s]
@@ -180,10 +190,11 @@ def plan(doc, goal, start, requirement, start_cl, start_cm):
             continue
         path.append([j + 1, state, kind])
     j, s, _ = steps[-1]
-    if len(path) == 1:
-        return path, d0, final
+    if len(path) == 1 and start_cl is not None:
+        return path, d0, False  # the start is not moved, and it does not meet the goal
     end = levels[j]
-    return path, distance(end["cl"][s], end["cm"][s], requirement, first, weight), final
+    d = distance(end["cl"][s], end["cm"][s], requirement, first, weight)
+    return path, d, meets(end["cl"][s], end["cm"][s], requirement, tol)
 
 
 def main(argv):

@@ -25,13 +25,13 @@ from morphq.cli import main
 from morphq.experiment.config import config_to_dict, load_config, with_overrides
 from morphq.experiment.control import (
     MorphController,
-    _bfs,
     control,
     fly,
     hierarchical_controller,
     parse_start,
     read_schedule,
 )
+from morphq.experiment.control_search import shortest_route
 from morphq.experiment.goalset import goal_set_config, learn_goals, parse_goal_range
 from morphq.grid.points import domain_nodes, sample_nodes
 from morphq.learn.controller import HierarchicalController
@@ -245,7 +245,7 @@ def test_bfs_is_a_shortest_route(goal_set: Path) -> None:
     for _ in range(30):
         target = rng.random(lev.nodes.shape[0]) < 0.05
         start = int(rng.integers(lev.nodes.shape[0]))
-        route = _bfs(lev.neighbors, start, target)
+        route = shortest_route(lev.neighbors, start, target)
         best = _brute_shortest(lev.neighbors, start, target)
         if best is None:
             assert route is None
@@ -323,11 +323,47 @@ def test_cli_control_json(goal_set: Path, capsys: pytest.CaptureFixture[str]) ->
     argv = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45", "--json"]
     assert main(argv) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert list(doc) == ["goal", "reached", "moves", "path"]
+    assert list(doc) == ["goal", "reached", "tolerance", "error", "learned", "moves", "path"]
     assert doc["goal"] == {"cl": 0.45} and doc["moves"] == len(doc["path"]) - 1
     assert doc["path"][0]["state"] == {"thickness": 12.0, "camber": 1.0}
     assert set(doc["path"][0]) == {"state", "cl", "cm", "level"}
+    assert doc["tolerance"] == {"cl": pytest.approx(0.025 * 0.2)}
+    assert doc["error"]["cl"] == pytest.approx(doc["path"][-1]["cl"] - 0.45, abs=1e-15)
     assert doc["reached"] == (abs(doc["path"][-1]["cl"] - 0.45) <= 0.025 * 0.2)
+
+
+def test_cli_control_exit_status_follows_reached(
+    goal_set: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """0 reached, 1 not reached (the JSON still printed), 2 bad input."""
+    base = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45", "--json"]
+    assert main(base) == 0
+    assert json.loads(capsys.readouterr().out)["reached"] is True
+    # a tolerance no node of the learned grid meets: not reached, exit 1, JSON written
+    assert main([*base, "--tol", "1e-9"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["reached"] is False and doc["tolerance"] == {"cl": 1e-9}
+    assert abs(doc["error"]["cl"]) > 1e-9
+    for bad in ("0", "-1", "nan", "cd=0.1", "cm=0.01"):
+        assert main([*base, "--tol", bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and ("--tol" in err or "tolerance" in err)
+
+
+def test_tolerance_per_coefficient_decides_reached(goal_set: Path) -> None:
+    """`reached` is every |error| within its own tolerance, checked on the final shape."""
+    ctl = MorphController.from_run(goal_set)
+    assert ctl.tolerance == pytest.approx(ctl.config.goal_ranges()[-1])
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        g = float(rng.uniform(0.35, 0.55))
+        tol = float(rng.choice([0.002, 0.005, 0.02]))
+        p = control(ctl, x, {"cl": g}, tolerance={"cl": tol})
+        cl, _ = ctl.coefficients(p.states[-1:])  # an evaluation of the final shape
+        assert p.errors["cl"] == pytest.approx(cl[0] - g, abs=1e-12)
+        assert p.reached == (abs(cl[0] - g) <= tol)
+        assert p.tolerances == {"cl": tol}
 
 
 @pytest.mark.parametrize(
@@ -373,6 +409,11 @@ def test_cli_fly_csv_toml_and_animation(
     toml = tmp_path / "flight.toml"
     toml.write_text('[[segment]]\nname = "a"\ncl = 0.5\n[[segment]]\ncl = 0.4\n')
     assert main(["fly", str(goal_set), "--schedule", str(toml), "-q"]) == 0
+    assert (tmp_path / "flight.path.csv").is_file()
+    # a requirement not met: exit 1, the path CSV still written
+    (tmp_path / "flight.path.csv").unlink()
+    assert main(["fly", str(goal_set), "--schedule", str(toml), "-q", "--tol", "1e-9"]) == 1
+    assert "0 of 2 requirements met within cl +-1e-09" in capsys.readouterr().out
     assert (tmp_path / "flight.path.csv").is_file()
 
 
@@ -513,7 +554,12 @@ def test_trim_goal_set_and_control(tiny_config: Path, tmp_path: Path) -> None:
     req = ctl.goals[0].requirement
     p = control(ctl, [12.0, 1.0], req)
     d = requirement_distance(p.cl[-1:], p.cm[-1:], req, weight=0.25)[0]
-    assert p.reached == (d <= ctl.tolerance) and p.distance == pytest.approx(d)
+    assert p.distance == pytest.approx(d)
+    # reached: each coefficient within its own tolerance (not the weighted distance)
+    tol = ctl.tolerance
+    within = all(abs(p.errors[k]) <= tol for k in ("cl", "cm"))
+    assert p.reached == within
+    assert p.errors["cm"] == pytest.approx(p.cm[-1] - req["cm"], abs=1e-15)
     with pytest.raises(ValueError, match="must give cl, cm"):
         control(ctl, [12.0, 1.0], {"cl": req["cl"]})
 

@@ -2,8 +2,10 @@
 
 Reads the run directory (one goal, or a goal set from ``morphq learn --goals``), runs
 :func:`morphq.experiment.control.control` and prints the morph path: every move (state, coefficients,
-level, how it was chosen), the final coefficients, reached or not. ``--json`` prints
-``{"goal", "reached", "moves", "path"}`` (docs/control.md).
+level, how it was chosen), the final coefficients and the error on each required coefficient against its tolerance.
+``--json`` prints ``{"goal", "reached", "tolerance", "error", "learned", "moves", "path"}``
+(docs/control.md). Exit status: 0 reached, 1 not reached (the path is still printed), 2 bad
+input.
 """
 
 from __future__ import annotations
@@ -13,7 +15,14 @@ import json
 import sys
 from typing import Any
 
-__all__ = ["format_path", "register", "run"]
+__all__ = [
+    "add_tolerance_option",
+    "format_path",
+    "format_verdict",
+    "parse_tolerance",
+    "register",
+    "run",
+]
 
 _EPILOG = """\
 examples:
@@ -23,6 +32,8 @@ examples:
 
 The start must lie in the run's domain D and give every state axis (t, m, p, alpha or the full
 names); the goal must name the coefficient(s) the run learned, within the learned range.
+--tol gives the tolerance on each required coefficient (default: the run's final goal range).
+Exit status: 0 reached, 1 not reached (the path and JSON are still printed), 2 bad input.
 """
 
 
@@ -42,6 +53,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("run_dir", metavar="RUN", help="a run directory (morphq learn [--goals])")
     p.add_argument("--start", required=True, help="start shape, e.g. t=12,m=1.0")
     p.add_argument("--goal", required=True, help="requirement, e.g. cl=0.45 or cl=0.5,cm=-0.05")
+    add_tolerance_option(p)
     p.add_argument(
         "--no-search",
         action="store_true",
@@ -49,6 +61,59 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the path as JSON")
     p.set_defaults(func=run)
+
+
+def add_tolerance_option(p: Any) -> None:
+    """The ``--tol`` option of ``control`` and ``fly``."""
+    p.add_argument(
+        "--tol",
+        default=None,
+        metavar="TOL",
+        help=(
+            "tolerance on each required coefficient: one number for all, or per coefficient, "
+            "e.g. cl=0.005,cm=0.01 (default: the run's final goal range on each)"
+        ),
+    )
+
+
+def parse_tolerance(text: str | None) -> float | dict[str, float] | None:
+    """``--tol``: ``None``, one number (``"0.005"``) or ``"cl=0.005,cm=0.01"``.
+
+    Raises
+    ------
+    ValueError
+        For a malformed item or a value that is not a finite number > 0.
+    """
+    from morphq._validate import parse_finite
+    from morphq.airfoil.requirements import parse_requirement
+
+    if text is None:
+        return None
+    given: float | dict[str, float]
+    given = (
+        parse_requirement(text, option="--tol")
+        if "=" in text
+        else parse_finite("--tol", "tolerance", text)
+    )
+    values = given.values() if isinstance(given, dict) else [given]
+    if any(v <= 0 for v in values):
+        raise ValueError(f"--tol takes tolerances > 0, got {text!r}")
+    return given
+
+
+def format_verdict(path: Any) -> str:
+    """One line: reached or not, the error on each coefficient against its tolerance."""
+    errs = ", ".join(
+        f"{k} = {path.requirement[k]:g}: error {path.errors[k]:+.2e} (tolerance +-{path.tolerances[k]:g})"
+        for k in path.requirement
+    )
+    learned = ", ".join(f"{k} = {v:g}" for k, v in path.learned.items())
+    verdict = "reached" if path.reached else "NOT reached"
+    return (
+        f"{verdict}: {errs}; {path.moves} moves ({path.policy_moves} by the policy, "
+        f"{path.search_moves} by the final search), following the controller learned for "
+        f"{learned}"
+    )
 
 
 def format_path(path: Any, title: str | None = None) -> str:
@@ -64,14 +129,7 @@ def format_path(path: Any, title: str | None = None) -> str:
             + " ".join(f"{v:>10.4f}" for v in path.states[i])
             + f" {path.cl[i]:>8.4f} {path.cm[i]:>8.4f}"
         )
-    req = ", ".join(f"{k} = {v:g}" for k, v in path.requirement.items())
-    learned = ", ".join(f"{k} = {v:g}" for k, v in path.learned.items())
-    verdict = "reached" if path.reached else "NOT reached"
-    lines.append(
-        f"{verdict}: {req} within +-{path.tolerance:g} (distance {path.distance:.2e}) in "
-        f"{path.moves} moves ({path.policy_moves} by the policy, {path.search_moves} by the "
-        f"final search), following the controller learned for {learned}"
-    )
+    lines.append(format_verdict(path))
     return "\n".join(lines)
 
 
@@ -81,11 +139,12 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.control import MorphController, control, parse_start
 
     goal = parse_requirement(args.goal)
+    tol = parse_tolerance(args.tol)
     ctl = MorphController.from_run(args.run_dir)
     start = parse_start(args.start, ctl.state_names)
-    path = control(ctl, start, goal, search=not args.no_search)
+    path = control(ctl, start, goal, search=not args.no_search, tolerance=tol)
     if args.json:
         sys.stdout.write(json.dumps(path.to_dict(), indent=2) + "\n")
     else:
         print(format_path(path))
-    return 0
+    return 0 if path.reached else 1

@@ -3,7 +3,8 @@
 Reads the schedule (CSV with header ``segment,cl[,cm]`` or TOML ``[[segment]]`` tables), morphs
 from each segment's end shape to the next requirement (:func:`morphq.experiment.control.fly`), prints a
 table per segment, writes the whole path as CSV (docs/control.md) and, with ``--animate``, an
-animation of the airfoil morphing (:mod:`morphq.plotting.morph`).
+animation of the airfoil morphing (:mod:`morphq.plotting.morph`). Exit status: 0 every
+requirement reached, 1 some not (the CSV is still written), 2 bad input.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ flight.csv:
 
 def register(subparsers: Any) -> None:
     """Add the ``fly`` subcommand."""
+    from morphq.commands.control import add_tolerance_option
+
     p = subparsers.add_parser(
         "fly",
         help="fly a schedule of requirements, morphing from each segment's end to the next",
@@ -68,6 +71,7 @@ def register(subparsers: Any) -> None:
         metavar="PNG",
         help="also save the animation's last frame as a PNG (to look at it)",
     )
+    add_tolerance_option(p)
     p.add_argument("--no-search", action="store_true", help="learned policies only")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-segment tables")
     p.set_defaults(func=run)
@@ -76,7 +80,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.commands.control import format_path
+    from morphq.commands.control import format_path, parse_tolerance
     from morphq.experiment.control import (
         MorphController,
         flight_rows,
@@ -104,10 +108,13 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"--animate: directory {str(anim_path.parent)!r} not found")
     if args.frame and anim_path is None:
         raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+    tol = parse_tolerance(args.tol)
     ctl = MorphController.from_run(args.run_dir)
     schedule = read_schedule(args.schedule, ctl.names)
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
-    flight = fly(ctl, [s["requirement"] for s in schedule], start, search=not args.no_search)
+    flight = fly(
+        ctl, [s["requirement"] for s in schedule], start, search=not args.no_search, tolerance=tol
+    )
     labels = [s["segment"] for s in schedule]
     if not args.quiet:
         for k, seg in enumerate(flight.segments):
@@ -115,9 +122,13 @@ def run(args: argparse.Namespace) -> int:
             print(format_path(seg, f"segment {labels[k]}: {req}"))
             print()
     reached = int(flight.reached.sum())
+    tols = ", ".join(f"{k} +-{v:g}" for k, v in flight.segments[0].tolerances.items())
+    worst = ", ".join(
+        f"{k} {max(abs(s.errors[k]) for s in flight.segments):.2e}" for k in ctl.names
+    )
     print(
-        f"{reached} of {len(flight.segments)} requirements met within +-{ctl.tolerance:g}; "
-        f"{int(flight.moves.sum())} moves in all"
+        f"{reached} of {len(flight.segments)} requirements met within {tols} (largest error: "
+        f"{worst}); {int(flight.moves.sum())} moves in all"
     )
     out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
     buf = io.StringIO()
@@ -134,4 +145,4 @@ def run(args: argparse.Namespace) -> int:
         if args.frame:
             anim.save_png(args.frame)
             print(f"wrote {args.frame}")
-    return 0
+    return 0 if reached == len(flight.segments) else 1

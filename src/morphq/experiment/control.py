@@ -75,9 +75,6 @@ from morphq.experiment.control_goals import _Level as _Level
 from morphq.experiment.control_goals import greedy_actions as greedy_actions
 from morphq.experiment.control_search import CANDIDATES as CANDIDATES
 from morphq.experiment.control_search import MorphPath, control, walk_steps
-from morphq.experiment.control_search import _bfs as _bfs
-from morphq.experiment.control_search import _control_from as _control_from
-from morphq.experiment.control_search import _plan as _plan
 from morphq.experiment.flights import PATH_COLUMNS_HEAD as PATH_COLUMNS_HEAD
 from morphq.experiment.flights import PATH_COLUMNS_TAIL as PATH_COLUMNS_TAIL
 from morphq.experiment.flights import Flight, fly
@@ -287,8 +284,67 @@ class MorphController:
 
     @property
     def tolerance(self) -> float:
-        """The final goal range gr_M (the same for every learned goal)."""
-        return float(self.goals[0].final_range)
+        """The default tolerance on each required coefficient: the run's final goal range.
+
+        That is gr_M of the configuration's last level (``summary.json``'s
+        ``final_goal_range``), whatever level each learned goal stopped at.
+        """
+        return float(self.config.goal_ranges()[-1])
+
+    def tolerances(self, tolerance: float | Mapping[str, float] | None = None) -> dict[str, float]:
+        """The tolerance on each required coefficient, e.g. ``{"cl": 0.005, "cm": 0.01}``.
+
+        Parameters
+        ----------
+        tolerance : float or mapping, optional
+            One tolerance for every coefficient, or some coefficients' own (the others keep
+            the default, :attr:`tolerance`).
+
+        Raises
+        ------
+        ValueError
+            For a coefficient the run did not learn, or a tolerance that is not a finite
+            number > 0.
+        """
+        out = {k: self.tolerance for k in self.names}
+        if tolerance is None:
+            return out
+        given = (
+            dict(tolerance)
+            if isinstance(tolerance, Mapping)
+            else dict.fromkeys(self.names, tolerance)
+        )
+        for k, v in given.items():
+            if k not in out:
+                raise ValueError(
+                    f"tolerance on {k!r}: this run learned requirements on "
+                    f"{', '.join(self.names)} only"
+                )
+            value = float(v)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"tolerance on {k} must be a finite number > 0, got {v!r}")
+            out[k] = value
+        return out
+
+    def errors(
+        self, cl: ArrayLike, cm: ArrayLike, requirement: Mapping[str, float]
+    ) -> dict[str, NDArray[np.float64]]:
+        """Coefficient minus required value, for each required coefficient."""
+        c = {"cl": np.asarray(cl, dtype=np.float64), "cm": np.asarray(cm, dtype=np.float64)}
+        return {k: c[k] - float(requirement[k]) for k in self.names}
+
+    def meets(
+        self,
+        cl: ArrayLike,
+        cm: ArrayLike,
+        requirement: Mapping[str, float],
+        tolerances: Mapping[str, float],
+    ) -> NDArray[np.bool_]:
+        """Whether each shape meets every required coefficient within its own tolerance."""
+        ok = np.ones(np.shape(cl), dtype=bool)
+        for k, e in self.errors(cl, cm, requirement).items():
+            ok &= np.abs(e) <= tolerances[k]
+        return ok
 
     def check_start(self, start: ArrayLike | Mapping[str, float]) -> NDArray[np.float64]:
         """The start shape as an (N,) array, checked to lie in D.

@@ -3,8 +3,8 @@
 :func:`control` morphs from a start shape to a commanded requirement (the design is the
 module docstring of :mod:`morphq.experiment.control`): :func:`walk_steps` follows a learned
 goal's greedy policies level by level and, where they fail or end outside the commanded
-requirement, the breadth-first search :func:`_bfs` over the level's neighbour graph finds the
-nearest node that meets it; :func:`_control_from` tries up to :data:`CANDIDATES` learned goals,
+requirement, the breadth-first search :func:`shortest_route` over the level's neighbour graph finds the
+nearest node that meets it; :func:`control_from` tries up to :data:`CANDIDATES` learned goals,
 each planned on the learned tables before the airfoil moves.
 """
 
@@ -23,7 +23,15 @@ from morphq.experiment.control_goals import GoalPolicy
 if TYPE_CHECKING:
     from morphq.experiment.control import MorphController
 
-__all__ = ["CANDIDATES", "MorphPath", "control", "walk_steps"]
+__all__ = [
+    "CANDIDATES",
+    "MorphPath",
+    "control",
+    "control_from",
+    "plan",
+    "shortest_route",
+    "walk_steps",
+]
 
 #: Learned goals tried, nearest first, before a commanded requirement is given up (module
 #: docstring); the path is planned on the learned tables, so a try costs no move.
@@ -51,13 +59,16 @@ class MorphPath:
     cl, cm : ndarray, shape (m,)
         The coefficients at each shape.
     reached : bool
-        Whether the final shape meets the requirement within ``tolerance``.
-    tolerance : float
-        The final goal range gr_M of the learned goal used.
+        Whether the final shape meets every required coefficient within its tolerance.
+    tolerances : dict
+        The tolerance on each required coefficient (default: the run's final goal range).
+    errors : dict
+        The final shape's coefficient minus the required value, per required coefficient.
     learned : dict
         The learned requirement whose controller was followed.
     distance : float
-        Distance of the final shape's coefficients to the requirement.
+        Distance of the final shape's coefficients to the requirement (eq. 10 generalised;
+        it ranks the candidate paths, ``reached`` is decided by ``errors``).
     """
 
     requirement: dict[str, float]
@@ -68,7 +79,8 @@ class MorphPath:
     cl: NDArray[np.float64]
     cm: NDArray[np.float64]
     reached: bool
-    tolerance: float
+    tolerances: dict[str, float]
+    errors: dict[str, float]
     learned: dict[str, float]
     distance: float
 
@@ -92,6 +104,9 @@ class MorphPath:
         return {
             "goal": dict(self.requirement),
             "reached": bool(self.reached),
+            "tolerance": dict(self.tolerances),
+            "error": dict(self.errors),
+            "learned": dict(self.learned),
             "moves": self.moves,
             "path": [
                 {
@@ -112,11 +127,15 @@ def walk_steps(
     requirement: Mapping[str, float],
     *,
     search: bool = True,
+    tolerances: Mapping[str, float] | None = None,
 ) -> list[tuple[int, int, str]]:
     """The (level 0-based, node, kind) steps from a level-1 node (:meth:`MorphController.walk`).
 
-    With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`.
+    With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`. The final
+    search goes to the nearest node meeting every coefficient of ``requirement`` within its
+    tolerance (``tolerances``, default :meth:`MorphController.tolerances`).
     """
+    tol = ctl.tolerances() if tolerances is None else dict(tolerances)
     steps: list[tuple[int, int, str]] = [(0, start_node, "handover")]
     s = start_node
     last = len(goal.levels) - 1
@@ -137,7 +156,7 @@ def walk_steps(
         if not lev.goal[s]:
             if not search:
                 return steps
-            route = _bfs(lev.neighbors, s, lev.goal)
+            route = shortest_route(lev.neighbors, s, lev.goal)
             if route is None:
                 break  # no pseudogoal connected: the final search below tries the finest
             for node in route:
@@ -150,7 +169,7 @@ def walk_steps(
     if search:
         j, s, _ = steps[-1]
         lev = goal.levels[j]
-        ok = ctl.distance(lev.cl, lev.cm, requirement) <= goal.final_range
+        ok = ctl.meets(lev.cl, lev.cm, requirement, tol)
         if not ok[s] and j < last:
             # stopped early (a coarser node within the learned goal's final range): the
             # search runs on the finest level, from its node nearest to this shape
@@ -158,15 +177,17 @@ def walk_steps(
             j, lev = last, goal.levels[last]
             s = int(goal.nearest(last, point)[0])
             steps.append((j, s, "handover"))
-            ok = ctl.distance(lev.cl, lev.cm, requirement) <= goal.final_range
+            ok = ctl.meets(lev.cl, lev.cm, requirement, tol)
         if not ok[s]:
-            route = _bfs(lev.neighbors, s, ok)
+            route = shortest_route(lev.neighbors, s, ok)
             for node in route or []:
                 steps.append((j, node, "search"))
     return steps
 
 
-def _bfs(neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]) -> list[int] | None:
+def shortest_route(
+    neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]
+) -> list[int] | None:
     """Shortest route (in moves) from ``start`` to a node where ``target`` holds.
 
     Breadth-first over the directional moves, actions tried in index order, so that among
@@ -200,6 +221,7 @@ def control(
     goal: Mapping[str, float] | float,
     *,
     search: bool = True,
+    tolerance: float | Mapping[str, float] | None = None,
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -213,6 +235,9 @@ def control(
         The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
     search : bool
         Use the final search (module docstring); False follows the learned policies only.
+    tolerance : float or mapping, optional
+        The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
+        the run's final goal range on each (:meth:`MorphController.tolerances`).
 
     Returns
     -------
@@ -221,8 +246,8 @@ def control(
     Raises
     ------
     ValueError
-        For a start outside D, an unknown goal coefficient, or a goal outside the learned
-        range.
+        For a start outside D, an unknown goal coefficient, a goal outside the learned
+        range, or a bad tolerance.
 
     Examples
     --------
@@ -234,24 +259,28 @@ def control(
     if not isinstance(goal, Mapping):
         goal = {controller.first: float(goal)}
     req = controller.check_requirement(goal)
+    tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
     cl0, cm0 = controller.coefficients(x[None, :])
-    return _control_from(controller, x, float(cl0[0]), float(cm0[0]), req, search=search)
+    return control_from(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search)
 
 
-def _control_from(
+def control_from(
     ctl: MorphController,
     x: NDArray[np.float64],
     cl0: float,
     cm0: float,
     req: dict[str, float],
+    tol: dict[str, float],
     *,
     search: bool,
 ) -> MorphPath:
-    d0 = float(ctl.distance(np.array([cl0]), np.array([cm0]), req)[0])
+    """:func:`control` from a checked start ``x`` whose coefficients are known (a flight's
+    segment): the nearest learned goals' plans, the first that meets ``req`` within ``tol``,
+    else the one that ends nearest."""
     best: MorphPath | None = None
     for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
-        path = _plan(ctl, ctl.goals[gi], x, cl0, cm0, d0, req, search=search)
+        path = plan(ctl, ctl.goals[gi], x, cl0, cm0, req, tol, search=search)
         if path.reached:
             return path
         if best is None or path.distance < best.distance:
@@ -260,26 +289,26 @@ def _control_from(
     return best
 
 
-def _plan(
+def plan(
     ctl: MorphController,
     goal: GoalPolicy,
     x: NDArray[np.float64],
     cl0: float,
     cm0: float,
-    d0: float,
     req: dict[str, float],
+    tol: dict[str, float],
     *,
     search: bool,
 ) -> MorphPath:
-    tol = goal.final_range
+    """The path one learned goal's controller takes from ``x`` (planned on its tables)."""
     states = [x]
     levels = [1]
     kinds = ["start"]
     cls = [cl0]
     cms = [cm0]
-    if d0 > tol:
+    if not ctl.meets(np.array([cl0]), np.array([cm0]), req, tol)[0]:
         s0 = int(goal.nearest(0, x[None, :])[0])
-        for j, node, kind in ctl.walk(goal, s0, req, search=search):
+        for j, node, kind in ctl.walk(goal, s0, req, search=search, tolerances=tol):
             lev = goal.levels[j]
             if np.array_equal(lev.nodes[node], states[-1]):
                 # the same shape (a hand-over to a node that coincides, or a start on a
@@ -291,7 +320,9 @@ def _plan(
             kinds.append(kind)
             cls.append(float(lev.cl[node]))
             cms.append(float(lev.cm[node]))
-    d = float(ctl.distance(np.array([cls[-1]]), np.array([cms[-1]]), req)[0])
+    end_cl, end_cm = np.array([cls[-1]]), np.array([cms[-1]])
+    d = float(ctl.distance(end_cl, end_cm, req)[0])
+    errors = {k: float(v[0]) for k, v in ctl.errors(end_cl, end_cm, req).items()}
     return MorphPath(
         requirement=dict(req),
         state_names=ctl.state_names,
@@ -300,8 +331,9 @@ def _plan(
         kinds=tuple(kinds),
         cl=np.array(cls),
         cm=np.array(cms),
-        reached=bool(d <= tol),
-        tolerance=tol,
+        reached=bool(ctl.meets(end_cl, end_cm, req, tol)[0]),
+        tolerances=dict(tol),
+        errors=errors,
         learned=dict(goal.requirement),
         distance=d,
     )

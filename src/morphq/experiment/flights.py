@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.airfoil.requirements import COEFFICIENTS
-from morphq.experiment.control_search import MorphPath, _control_from
+from morphq.experiment.control_search import MorphPath, control_from
 
 if TYPE_CHECKING:
     from morphq.experiment.control import MorphController
@@ -80,6 +80,7 @@ def fly(
     start: ArrayLike | Mapping[str, float] | None = None,
     *,
     search: bool = True,
+    tolerance: float | Mapping[str, float] | None = None,
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
@@ -92,6 +93,8 @@ def fly(
         The first segment's start (default: the centre of D).
     search : bool
         As for :func:`control`.
+    tolerance : float or mapping, optional
+        As for :func:`control` (every segment).
 
     Returns
     -------
@@ -108,6 +111,7 @@ def fly(
         controller.check_requirement(r if isinstance(r, Mapping) else {controller.first: float(r)})
         for r in schedule
     ]
+    tol = controller.tolerances(tolerance)
     if start is None:
         x = 0.5 * (controller.lower + controller.upper)
     else:
@@ -115,7 +119,7 @@ def fly(
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
     segments = []
     for req in reqs:
-        seg = _control_from(controller, x, cl0, cm0, req, search=search)
+        seg = control_from(controller, x, cl0, cm0, req, tol, search=search)
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
     rows: list[tuple[int, int, int, str]] = []  # (segment, index in segment, level, kind)

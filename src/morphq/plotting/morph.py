@@ -237,7 +237,7 @@ def _trace_panel(
     first = "cl" if required_cl or not required_cm else "cm"
     val = flight.cl if first == "cl" else flight.cm
     tgt = flight.target_cl if first == "cl" else flight.target_cm
-    tol = controller.tolerance
+    tol = flight.segments[0].tolerances.get(first, controller.tolerance)
     span = [np.nanmin([val.min(), np.nanmin(tgt)]), np.nanmax([val.max(), np.nanmax(tgt)])]
     pad = 0.08 * (span[1] - span[0] + 1e-3)
     ax.set_ylim(span[0] - pad, span[1] + pad)
