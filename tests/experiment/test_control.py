@@ -541,14 +541,20 @@ def test_trim_goal_set_and_control(tiny_config: Path, tmp_path: Path) -> None:
         load_config(tiny_config),
         ["goal.second_coefficient=cm", "goal.second_weight=0.25"],
     )
-    # a grid of pairs of which the 2-D box meets only some (cm follows camber, like cl)
-    pairs = [(a, b) for a in (0.3, 0.5) for b in (-0.03, -0.05, -0.3)]
+    # a grid of pairs of which the 2-D box meets only some (cm follows camber, like cl: about
+    # -0.015 at cl 0.3 and -0.058 at cl 0.5 on this box)
+    pairs = [(a, b) for a in (0.3, 0.5) for b in (-0.015, -0.058, -0.3)]
     config = goal_set_config(base, [a for a, _ in pairs], [b for _, b in pairs])
     with pytest.raises(ValueError, match="out of reach"):
         learn_goals(config, 0)
     result = learn_goals(config, 0, out=tmp_path / "trim", skip_unreachable=True)
     s = result.summary
-    assert s["requirement"] == ["cl", "cm"] and 0 < s["n_goals"] < len(pairs)
+    assert s["requirement"] == ["cl", "cm"]
+    kept = [(g["requirement"]["cl"], g["requirement"]["cm"]) for g in s["goals"]]
+    assert kept == [(0.3, -0.015), (0.5, -0.058)]
+    # (0.3, -0.058) is within gr_1 in the weighted distance (a cm error of 0.043 weighs
+    # 0.011) but no shape with cl near 0.3 has cm within the tolerance of -0.058: skipped
+    assert {"cl": 0.3, "cm": -0.058} in s["skipped"]
     assert len(s["skipped"]) == len(pairs) - s["n_goals"]
     ctl = MorphController.from_run(tmp_path / "trim")
     req = ctl.goals[0].requirement

@@ -142,23 +142,51 @@ def reachable_ranges(level1: dict[str, Any]) -> dict[str, list[float]]:
 def reachable_mask(
     config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
 ) -> list[bool]:
-    """Whether some level-1 node lies within gr_1 of each requirement (what learning needs)."""
+    """Whether the box can meet each requirement, judged on the level-1 nodes and D's corners.
+
+    A requirement is kept when (a) some level-1 node lies within gr_1 of it in the learner's
+    distance (what learning needs: a level-1 pseudogoal), and (b) for a requirement on two
+    coefficients, each coefficient's own range over the box holds it: among the level-1
+    nodes and corners whose *other* coefficient lies within gr_1 of its required value, the
+    coefficient spans the required value (widened by the final goal range, the default
+    tolerance of ``morphq control``). The weighted distance alone would admit a cm error of
+    gr_1 / w (0.1 for gr_1 = 0.025, w = 0.25), far outside the tolerance a pair is judged at.
+    """
     from morphq.airfoil.requirements import requirement_distance
 
     goal = config.goal
+    gr1 = float(goal.initial_range)
+    tol = float(config.goal_ranges()[-1])
     out = []
     for req in requirements:
         d = requirement_distance(
             level1["cl"], level1["cm"], req, first=goal.coefficient, weight=goal.second_weight
         )
-        out.append(bool(np.any(d <= goal.initial_range)))
+        ok = bool(np.any(d <= gr1))
+        if ok and len(req) > 1:
+            ok = all(_spans(level1, req, name, gr1, tol) for name in req)
+        out.append(ok)
     return out
+
+
+def _spans(
+    level1: dict[str, Any], req: dict[str, float], name: str, gr1: float, tol: float
+) -> bool:
+    """Whether coefficient ``name`` spans its required value where the others are met."""
+    near = np.ones(np.shape(level1[f"{name}_all"]), dtype=bool)
+    for other, value in req.items():
+        if other != name:
+            near &= np.abs(np.asarray(level1[f"{other}_all"]) - value) <= gr1
+    if not near.any():
+        return False
+    c = np.asarray(level1[f"{name}_all"])[near]
+    return bool(c.min() - tol <= req[name] <= c.max() + tol)
 
 
 def check_reachable(
     config: ExperimentConfig, requirements: Sequence[dict[str, float]], level1: dict[str, Any]
 ) -> None:
-    """Refuse a goal that no level-1 node reaches (before anything is learned).
+    """Refuse a goal that the box cannot meet (before anything is learned; :func:`reachable_mask`).
 
     Raises
     ------
@@ -174,10 +202,15 @@ def check_reachable(
         names = list(bad[0])
         what = ", ".join(f"{k} = {v:g}" for k, v in bad[0].items())
         spans = "; ".join(f"{k} spans [{ranges[k][0]:.3f}, {ranges[k][1]:.3f}]" for k in names)
+        pair = (
+            f", or no shape whose {names[0]} is within it has {names[1]} near the required value"
+            if len(names) > 1
+            else ""
+        )
         raise ValueError(
             f"{len(bad)} of {len(requirements)} goal(s) out of reach of the box, first: {what}: "
-            f"no level-1 node lies within goal.initial_range = {goal.initial_range:g} of it "
-            f"({spans} over D, from the level-1 nodes and D's corners)"
+            f"no level-1 node lies within goal.initial_range = {goal.initial_range:g} of it"
+            f"{pair} ({spans} over D, from the level-1 nodes and D's corners)"
         )
 
 
