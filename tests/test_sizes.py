@@ -25,7 +25,15 @@ MODULE_LIMIT = 400
 FUNCTION_LIMIT = 80
 
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
-MODULE_ALLOW: dict[str, str] = {}
+MODULE_ALLOW: dict[str, str] = {
+    "experiment/control.py": (
+        "the controller and its learning on demand (issue 19), one concept; moves into "
+        "morphq.learn with the controller (issue 18)"
+    ),
+    "experiment/goalset.py": (
+        "learning a goal set and one more goal into it (add_goal, issue 19): one run directory"
+    ),
+}
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {}
 

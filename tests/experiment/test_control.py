@@ -323,7 +323,10 @@ def test_cli_control_json(goal_set: Path, capsys: pytest.CaptureFixture[str]) ->
     argv = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45", "--json"]
     assert main(argv) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert list(doc) == ["goal", "reached", "tolerance", "error", "learned", "moves", "path"]
+    assert list(doc) == [
+        "goal", "reached", "tolerance", "error", "learned", "learned_on_demand", "moves", "path"
+    ]  # fmt: skip
+    assert doc["learned_on_demand"] is None
     assert doc["goal"] == {"cl": 0.45} and doc["moves"] == len(doc["path"]) - 1
     assert doc["path"][0]["state"] == {"thickness": 12.0, "camber": 1.0}
     assert set(doc["path"][0]) == {"state", "cl", "cm", "level"}

@@ -16,10 +16,9 @@ import sys
 from typing import Any
 
 __all__ = [
-    "add_tolerance_option",
+    "format_learned",
     "format_path",
     "format_verdict",
-    "parse_tolerance",
     "register",
     "run",
 ]
@@ -33,6 +32,8 @@ examples:
 The start must lie in the run's domain D and give every state axis (t, m, p, alpha or the full
 names); the goal must name the coefficient(s) the run learned, within the learned range.
 --tol gives the tolerance on each required coefficient (default: the run's final goal range).
+A value between learned goals that none of their controllers reaches is learned into the
+run directory (level 1 and the nodes already evaluated are shared), unless --no-learn.
 Exit status: 0 reached, 1 not reached (the path and JSON are still printed), 2 bad input.
 """
 
@@ -53,6 +54,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("run_dir", metavar="RUN", help="a run directory (morphq learn [--goals])")
     p.add_argument("--start", required=True, help="start shape, e.g. t=12,m=1.0")
     p.add_argument("--goal", required=True, help="requirement, e.g. cl=0.45 or cl=0.5,cm=-0.05")
+    from morphq.commands.control_args import add_tolerance_option
+
     add_tolerance_option(p)
     p.add_argument(
         "--no-search",
@@ -61,44 +64,6 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the path as JSON")
     p.set_defaults(func=run)
-
-
-def add_tolerance_option(p: Any) -> None:
-    """The ``--tol`` option of ``control`` and ``fly``."""
-    p.add_argument(
-        "--tol",
-        default=None,
-        metavar="TOL",
-        help=(
-            "tolerance on each required coefficient: one number for all, or per coefficient, "
-            "e.g. cl=0.005,cm=0.01 (default: the run's final goal range on each)"
-        ),
-    )
-
-
-def parse_tolerance(text: str | None) -> float | dict[str, float] | None:
-    """``--tol``: ``None``, one number (``"0.005"``) or ``"cl=0.005,cm=0.01"``.
-
-    Raises
-    ------
-    ValueError
-        For a malformed item or a value that is not a finite number > 0.
-    """
-    from morphq._validate import parse_finite
-    from morphq.airfoil.requirements import parse_requirement
-
-    if text is None:
-        return None
-    given: float | dict[str, float]
-    given = (
-        parse_requirement(text, option="--tol")
-        if "=" in text
-        else parse_finite("--tol", "tolerance", text)
-    )
-    values = given.values() if isinstance(given, dict) else [given]
-    if any(v <= 0 for v in values):
-        raise ValueError(f"--tol takes tolerances > 0, got {text!r}")
-    return given
 
 
 def format_verdict(path: Any) -> str:
@@ -113,6 +78,18 @@ def format_verdict(path: Any) -> str:
         f"{verdict}: {errs}; {path.moves} moves ({path.policy_moves} by the policy, "
         f"{path.search_moves} by the final search), following the controller learned for "
         f"{learned}"
+    )
+
+
+def format_learned(path: Any, run: Any) -> str | None:
+    """The line saying that a goal was learned into the run for this requirement, or None."""
+    entry = path.learned_on_demand
+    if entry is None:
+        return None
+    req = ", ".join(f"{k} = {v:g}" for k, v in path.requirement.items())
+    return (
+        f"learned {req} into {run}/{entry['dir']} (no learned goal's controller reached it): "
+        f"{entry['aero_evaluations']} aerodynamic evaluations, {entry['wall_time_s']:.1f} s"
     )
 
 
@@ -136,15 +113,21 @@ def format_path(path: Any, title: str | None = None) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
+    from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.control import MorphController, control, parse_start
 
     goal = parse_requirement(args.goal)
     tol = parse_tolerance(args.tol)
     ctl = MorphController.from_run(args.run_dir)
     start = parse_start(args.start, ctl.state_names)
-    path = control(ctl, start, goal, search=not args.no_search, tolerance=tol)
+    path = control(
+        ctl, start, goal, search=not args.no_search, tolerance=tol, learn=not args.no_learn
+    )
     if args.json:
         sys.stdout.write(json.dumps(path.to_dict(), indent=2) + "\n")
     else:
+        learned = format_learned(path, args.run_dir)
+        if learned:
+            print(learned)
         print(format_path(path))
     return 0 if path.reached else 1

@@ -32,7 +32,7 @@ flight.csv:
 
 def register(subparsers: Any) -> None:
     """Add the ``fly`` subcommand."""
-    from morphq.commands.control import add_tolerance_option
+    from morphq.commands.control_args import add_tolerance_option
 
     p = subparsers.add_parser(
         "fly",
@@ -80,7 +80,8 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.commands.control import format_path, parse_tolerance
+    from morphq.commands.control import format_learned, format_path
+    from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.control import (
         MorphController,
         flight_rows,
@@ -113,12 +114,24 @@ def run(args: argparse.Namespace) -> int:
     schedule = read_schedule(args.schedule, ctl.names)
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
     flight = fly(
-        ctl, [s["requirement"] for s in schedule], start, search=not args.no_search, tolerance=tol
+        ctl,
+        [s["requirement"] for s in schedule],
+        start,
+        search=not args.no_search,
+        tolerance=tol,
+        learn=not args.no_learn,
     )
     labels = [s["segment"] for s in schedule]
-    if not args.quiet:
+    learned_now = [s for s in flight.segments if s.learned_on_demand is not None]
+    if args.quiet:
+        for seg in learned_now:
+            print(format_learned(seg, args.run_dir))
+    else:
         for k, seg in enumerate(flight.segments):
             req = ", ".join(f"{c} = {v:g}" for c, v in seg.requirement.items())
+            learned = format_learned(seg, args.run_dir)
+            if learned:
+                print(learned)
             print(format_path(seg, f"segment {labels[k]}: {req}"))
             print()
     reached = int(flight.reached.sum())

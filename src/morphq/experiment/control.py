@@ -141,6 +141,69 @@ def parse_start(text: str, state: Sequence[str], *, option: str = "--start") -> 
     return {a: out[a] for a in state}
 
 
+def _goal_loader(goal_dir: Path, req: dict[str, float]) -> Any:
+    """A function reading one goal of a goal set (its levels and node coefficients)."""
+
+    def load() -> GoalPolicy:
+        from morphq.experiment.goalset import node_coefficients
+        from morphq.experiment.rundir import load_run
+
+        data = load_run(goal_dir)
+        try:
+            coeffs = node_coefficients(goal_dir, len(data.levels))
+        except (OSError, KeyError, ValueError) as exc:
+            raise ValueError(f"{str(goal_dir)!r}: unreadable coefficients.npz ({exc})") from None
+        return _goal_policy(data, coeffs, req, where=str(goal_dir))
+
+    return load
+
+
+class KnownCoefficients:
+    """An aerodynamic model that first looks up the coefficients already known at a shape.
+
+    Wraps the run's model (``coefficients(params) -> (.cl, .cm)``, ``evaluations``): the cl
+    and cm stored in a goal set's ``coefficients.npz`` at the nodes of its goals are served
+    without an evaluation, so a goal learned on demand evaluates only the shapes no learned
+    goal has. ``evaluations`` counts the shapes the wrapped model evaluated through it.
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        self._known: dict[tuple[float, ...], tuple[float, float]] = {}
+        self.evaluations = 0
+
+    @staticmethod
+    def _key(row: Sequence[float]) -> tuple[float, ...]:
+        return tuple(round(float(v), 9) + 0.0 for v in row)
+
+    def remember(self, params: ArrayLike, cl: ArrayLike, cm: ArrayLike) -> None:
+        """Record the coefficients at shapes ``params`` (n, 4)."""
+        rows = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        for row, a, b in zip(rows.tolist(), np.ravel(cl), np.ravel(cm), strict=True):
+            self._known.setdefault(self._key(row), (float(a), float(b)))
+
+    @property
+    def known(self) -> int:
+        """Number of shapes whose coefficients are known."""
+        return len(self._known)
+
+    def coefficients(self, params: ArrayLike) -> Any:
+        """cl and cm at shapes ``params`` (n, 4): known ones looked up, the rest evaluated."""
+        from types import SimpleNamespace
+
+        rows = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        keys = [self._key(r) for r in rows.tolist()]
+        missing = [i for i, k in enumerate(keys) if k not in self._known]
+        if missing:
+            before = int(self.model.evaluations)
+            c = self.model.coefficients(rows[missing])
+            self.evaluations += int(self.model.evaluations) - before
+            self.remember(rows[missing], c.cl, c.cm)
+        cl = np.array([self._known[k][0] for k in keys], dtype=np.float64)
+        cm = np.array([self._known[k][1] for k in keys], dtype=np.float64)
+        return SimpleNamespace(cl=cl, cm=cm)
+
+
 class MorphController:
     """What a run directory learned, ready to morph a shape to a requirement.
 
@@ -174,6 +237,8 @@ class MorphController:
             reqs = [dict(g.requirement) for g in self.goals]
         self.names: tuple[str, ...] = tuple(reqs[0])
         self._aero: Any = None
+        self._known: KnownCoefficients | None = None
+        self.goal_set = isinstance(goals, _LazyGoals)
         self._targets = np.array([[r[k] for k in self.names] for r in reqs], dtype=np.float64)
 
     # ---------------------------------------------------------------- construction
@@ -187,7 +252,7 @@ class MorphController:
         FileNotFoundError, ValueError
             If the directory is not a finished run (see :func:`morphq.experiment.rundir.load_run`).
         """
-        from morphq.experiment.goalset import GOAL_SET_KIND, node_coefficients
+        from morphq.experiment.goalset import GOAL_SET_KIND
         from morphq.experiment.rundir import SUMMARY_NAME, load_run
 
         run = Path(run_dir)
@@ -221,18 +286,7 @@ class MorphController:
                     )
                 req = {str(k): float(v) for k, v in dict(entry["requirement"]).items()}
                 reqs.append(req)
-
-                def load(goal_dir: Path = run / name, req: dict[str, float] = req) -> GoalPolicy:
-                    data = load_run(goal_dir)
-                    try:
-                        coeffs = node_coefficients(goal_dir, len(data.levels))
-                    except (OSError, KeyError, ValueError) as exc:
-                        raise ValueError(
-                            f"{str(goal_dir)!r}: unreadable coefficients.npz ({exc})"
-                        ) from None
-                    return _goal_policy(data, coeffs, req, where=str(goal_dir))
-
-                loaders.append(load)
+                loaders.append(_goal_loader(run / name, req))
             if not loaders:
                 raise ValueError(f"{str(summary_path)!r} lists no goal")
             return cls(config, _LazyGoals(loaders), path=run, requirements=reqs)
@@ -429,3 +483,54 @@ class MorphController:
 
     #: The (level 0-based, node, kind) steps from a level-1 node (:func:`walk_steps`).
     walk = walk_steps
+
+    # ---------------------------------------------------------------- learning on demand
+
+    def spacing(self) -> dict[str, float]:
+        """The smallest spacing between learned values of each required coefficient."""
+        out = {}
+        for i, k in enumerate(self.names):
+            values = np.unique(self._targets[:, i])
+            out[k] = float(np.min(np.diff(values))) if values.size > 1 else math.inf
+        return out
+
+    def learned(self, requirement: Mapping[str, float]) -> bool:
+        """Whether ``requirement`` is one of the learned goals (to 1e-9)."""
+        want = np.array([float(requirement[k]) for k in self.names])
+        return bool(np.any(np.all(np.abs(self._targets - want) <= 1e-9, axis=1)))
+
+    def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
+        """Learn ``requirement`` into this goal set's run directory and follow it from now on.
+
+        The level-1 nodes and every node of the nearest learned goals are known already
+        (:class:`KnownCoefficients`), so the goal evaluates only the shapes none of them has
+        (:func:`morphq.experiment.goalset.add_goal`, which records it in the directory).
+
+        Returns
+        -------
+        dict
+            The new goal's summary entry (``aero_evaluations``, ``wall_time_s``, ...).
+
+        Raises
+        ------
+        ValueError
+            For a run that is not a goal set, a directory in use or not writable, or a
+            requirement the box cannot meet.
+        """
+        from morphq.airfoil.problem import full_parameters
+        from morphq.experiment.goalset import add_goal
+
+        if not self.goal_set or self.path is None:
+            raise ValueError("only a goal set (morphq learn --goals) can learn a goal on demand")
+        if self._known is None:
+            self._known = KnownCoefficients(self._model())
+        for i in self.candidate_goals(requirement, 2 * CANDIDATES):
+            for lev in self.goals[i].levels:
+                params = full_parameters(lev.nodes, self.config.problem)
+                self._known.remember(params, lev.cl, lev.cm)
+        entry = add_goal(self.path, dict(requirement), aero=self._known)
+        req = {k: float(entry["requirement"][k]) for k in self.names}
+        assert isinstance(self.goals, _LazyGoals)
+        self.goals.append(_goal_loader(self.path / str(entry["dir"]), req))
+        self._targets = np.vstack([self._targets, [[req[k] for k in self.names]]])
+        return entry

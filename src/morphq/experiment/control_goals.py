@@ -139,6 +139,10 @@ class _LazyGoals(Sequence[GoalPolicy]):
     def __len__(self) -> int:
         return len(self._loaders)
 
+    def append(self, loader: Any) -> None:
+        """One more goal, read by ``loader()`` on first use."""
+        self._loaders.append(loader)
+
     def __getitem__(self, index: Any) -> Any:
         if isinstance(index, slice):
             return [self[i] for i in range(*index.indices(len(self)))]

@@ -10,6 +10,7 @@ each planned on the learned tables before the airfoil moves.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -26,9 +27,11 @@ if TYPE_CHECKING:
 __all__ = [
     "CANDIDATES",
     "MorphPath",
+    "NotCoveredError",
     "control",
     "control_from",
     "plan",
+    "reach",
     "shortest_route",
     "walk_steps",
 ]
@@ -69,6 +72,9 @@ class MorphPath:
     distance : float
         Distance of the final shape's coefficients to the requirement (eq. 10 generalised;
         it ranks the candidate paths, ``reached`` is decided by ``errors``).
+    learned_on_demand : dict or None
+        The summary entry of the goal learned into the run for this requirement (no learned
+        goal's controller reached it; ``aero_evaluations``, ``wall_time_s``, ``dir``), or None.
     """
 
     requirement: dict[str, float]
@@ -83,6 +89,7 @@ class MorphPath:
     errors: dict[str, float]
     learned: dict[str, float]
     distance: float
+    learned_on_demand: dict[str, Any] | None = None
 
     @property
     def moves(self) -> int:
@@ -107,6 +114,12 @@ class MorphPath:
             "tolerance": dict(self.tolerances),
             "error": dict(self.errors),
             "learned": dict(self.learned),
+            "learned_on_demand": None
+            if self.learned_on_demand is None
+            else {
+                k: self.learned_on_demand.get(k)
+                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s")
+            },
             "moves": self.moves,
             "path": [
                 {
@@ -222,6 +235,7 @@ def control(
     *,
     search: bool = True,
     tolerance: float | Mapping[str, float] | None = None,
+    learn: bool | None = None,
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -238,6 +252,12 @@ def control(
     tolerance : float or mapping, optional
         The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
         the run's final goal range on each (:meth:`MorphController.tolerances`).
+    learn : bool, optional
+        What to do where no learned goal's controller reaches the requirement (and it is not
+        a learned goal itself): True learns it into the goal set's run directory and follows
+        it (:meth:`MorphController.learn_goal`); False refuses (:class:`NotCoveredError`,
+        naming the spacing that would cover it); None (default) returns the path that ends
+        nearest, not reached.
 
     Returns
     -------
@@ -247,7 +267,7 @@ def control(
     ------
     ValueError
         For a start outside D, an unknown goal coefficient, a goal outside the learned
-        range, or a bad tolerance.
+        range, or a bad tolerance; :class:`NotCoveredError` (with ``learn=False``).
 
     Examples
     --------
@@ -262,7 +282,45 @@ def control(
     tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
     cl0, cm0 = controller.coefficients(x[None, :])
-    return control_from(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search)
+    return reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
+
+
+class NotCoveredError(ValueError):
+    """No learned goal's controller reaches a requirement, and learning it was not allowed."""
+
+
+def reach(
+    ctl: MorphController,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    req: dict[str, float],
+    tol: dict[str, float],
+    *,
+    search: bool,
+    learn: bool | None,
+) -> MorphPath:
+    """:func:`control_from`, and where no learned goal reaches ``req``, learn it (``learn``
+    True), refuse (False) or return the nearest path (None); see :func:`control`."""
+    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    if path.reached or learn is None or ctl.learned(req):
+        return path
+    if not learn or not ctl.goal_set:
+        if not ctl.goal_set:
+            return path
+        what = ", ".join(f"{k} = {v:g}" for k, v in req.items())
+        tols = ", ".join(f"+-{tol[k]:g}" for k in req)
+        spacing = ", ".join(f"{k} {v:g}" for k, v in ctl.spacing().items())
+        cover = ", ".join(f"{k} {2 * tol[k]:g}" for k in req)
+        raise NotCoveredError(
+            f"no learned goal's controller reaches {what} within {tols} from this start "
+            f"(the set is spaced {spacing}; goals spaced {cover} or closer, twice the "
+            f"tolerance, put every value within the tolerance of one); drop --no-learn to "
+            f"learn it into the run"
+        )
+    entry = ctl.learn_goal(req)
+    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    return dataclasses.replace(path, learned_on_demand=entry)
 
 
 def control_from(

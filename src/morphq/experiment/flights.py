@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.airfoil.requirements import COEFFICIENTS
-from morphq.experiment.control_search import MorphPath, control_from
+from morphq.experiment.control_search import MorphPath, reach
 
 if TYPE_CHECKING:
     from morphq.experiment.control import MorphController
@@ -81,6 +81,7 @@ def fly(
     *,
     search: bool = True,
     tolerance: float | Mapping[str, float] | None = None,
+    learn: bool | None = None,
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
@@ -95,6 +96,9 @@ def fly(
         As for :func:`control`.
     tolerance : float or mapping, optional
         As for :func:`control` (every segment).
+    learn : bool, optional
+        As for :func:`control`: a requirement no learned goal reaches is learned into the run
+        (True), refused (False) or flown to the nearest shape (None).
 
     Returns
     -------
@@ -119,7 +123,7 @@ def fly(
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
     segments = []
     for req in reqs:
-        seg = control_from(controller, x, cl0, cm0, req, tol, search=search)
+        seg = reach(controller, x, cl0, cm0, req, tol, search=search, learn=learn)
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
     rows: list[tuple[int, int, int, str]] = []  # (segment, index in segment, level, kind)

@@ -68,6 +68,7 @@ __all__ = [
     "COEFFICIENTS_NAME",
     "GOAL_SET_KIND",
     "GoalSetResult",
+    "add_goal",
     "check_reachable",
     "goal_config",
     "goal_dir_name",
@@ -323,3 +324,109 @@ def _run_chunks(
             futures = [pool.submit(run_goal_chunk, config, seed, c, model) for c in chunks]
             for fut in cf.as_completed(futures):
                 finish(fut.result())
+
+
+def add_goal(
+    run_dir: str | Path, requirement: dict[str, float], *, aero: Any = None
+) -> dict[str, Any]:
+    """Learn one more requirement into a goal-set run directory (``morphq control``'s on-demand
+    learning), and record it there.
+
+    The goal is learned with the set's configuration and seed, so it shares the set's level-1
+    nodes and, with ``grid.placement = "domain"``, the finer nodes of its neighbours' regions;
+    an ``aero`` model that already knows the coefficients at those nodes (e.g. read from the
+    set's ``coefficients.npz``) makes them cost nothing. Under the run directory's lock, the goal
+    is written as ``goal_<k>/`` (k = the number of goals so far) like the set's own, then
+    config.toml and summary.json are rewritten with it appended (its entry marked
+    ``"learned_on_demand": true``, with its evaluations and time).
+
+    Returns
+    -------
+    dict
+        The goal's entry in summary.json.
+
+    Raises
+    ------
+    ValueError
+        For a directory that is not a goal set, one in use by another process, or a
+        requirement the box cannot meet (:func:`check_reachable`).
+    """
+    import json
+
+    from morphq.aero import make_model
+    from morphq.experiment.config import config_from_dict, config_to_dict
+    from morphq.experiment.rundir import SUMMARY_NAME, write_config
+    from morphq.experiment.runlock import claim
+
+    run = Path(run_dir)
+    t0 = time.perf_counter()
+    with claim(run, "RUN"):
+        path = run / SUMMARY_NAME
+        summary = json.loads(path.read_text(encoding="utf-8"))
+        if summary.get("kind") != GOAL_SET_KIND:
+            raise ValueError(f"{str(run)!r} is not a goal set (morphq learn --goals)")
+        config = config_from_dict(summary["config"])
+        seed = int(summary["seed"])
+        req = {k: float(requirement[k]) for k in summary["requirement"]}
+        model = make_model(config.aero) if aero is None else aero
+        before = int(model.evaluations)
+        check_reachable(config, [req], _level1_coefficients(config, model, seed))
+        requirements = [dict(g["requirement"]) for g in summary["goals"]] + [req]
+        index = len(requirements) - 1
+        goal = config.goal
+        config = dataclasses.replace(
+            config,
+            goal=dataclasses.replace(
+                goal,
+                targets=tuple(r[goal.coefficient] for r in requirements),
+                second_targets=tuple(r[goal.second_coefficient] for r in requirements)
+                if goal.second_coefficient
+                else (),
+            ),
+        )
+        entries: dict[int, dict[str, Any]] = {}
+        _finish_chunk(
+            run_goal_chunk(config, seed, [(index, req)], model),
+            config,
+            requirements,
+            run,
+            entries,
+            None,
+        )
+        entry = entries[index]
+        entry["aero_evaluations"] = int(model.evaluations) - before
+        entry["learned_on_demand"] = True
+        entry["wall_time_s"] = time.perf_counter() - t0
+        _append_goal(summary, entry, requirements, config_to_dict(config))
+        write_config(run, config)
+        _write_summary(path, summary)
+    return entry
+
+
+def _append_goal(
+    summary: dict[str, Any],
+    entry: dict[str, Any],
+    requirements: Sequence[dict[str, float]],
+    config: dict[str, Any],
+) -> None:
+    """A goal set's summary with one more goal: its entry, counts, ranges and totals."""
+    summary["goals"].append(entry)
+    summary["n_goals"] = len(summary["goals"])
+    names = list(summary["requirement"])
+    summary["learned_range"] = {
+        k: [min(r[k] for r in requirements), max(r[k] for r in requirements)] for k in names
+    }
+    e2e = [g["end_to_end_success"] for g in summary["goals"]]
+    e2e = [v for v in e2e if v is not None]
+    summary["end_to_end_min"] = min(e2e) if e2e else None
+    summary["end_to_end_mean"] = float(np.mean(e2e)) if e2e else None
+    summary["goals_with_full_success"] = sum(1 for v in e2e if v >= 1.0)
+    summary["aero_evaluations"] = int(summary["aero_evaluations"]) + int(entry["aero_evaluations"])
+    summary["separate_runs_aero_evaluations"] = int(
+        summary["separate_runs_aero_evaluations"]
+    ) + int(entry["distinct_nodes"])
+    summary["config"] = config
+    summary.setdefault("files", {}).setdefault("goals", []).append(entry["dir"])
+    summary["learned_on_demand"] = [
+        g["index"] for g in summary["goals"] if g.get("learned_on_demand")
+    ]

@@ -1,0 +1,56 @@
+"""The options ``morphq control`` and ``morphq fly`` share: ``--tol`` and ``--no-learn``.
+
+A module of its own so that ``morphq fly --help`` does not load ``morphq control``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["add_tolerance_option", "parse_tolerance"]
+
+
+def add_tolerance_option(p: Any) -> None:
+    """The ``--tol`` and ``--no-learn`` options of ``control`` and ``fly``."""
+    p.add_argument(
+        "--no-learn",
+        action="store_true",
+        help=(
+            "refuse (exit 2) a requirement no learned goal's controller reaches, instead of "
+            "learning it into the goal set's run directory"
+        ),
+    )
+    p.add_argument(
+        "--tol",
+        default=None,
+        metavar="TOL",
+        help=(
+            "tolerance on each required coefficient: one number for all, or per coefficient, "
+            "e.g. cl=0.005,cm=0.01 (default: the run's final goal range on each)"
+        ),
+    )
+
+
+def parse_tolerance(text: str | None) -> float | dict[str, float] | None:
+    """``--tol``: ``None``, one number (``"0.005"``) or ``"cl=0.005,cm=0.01"``.
+
+    Raises
+    ------
+    ValueError
+        For a malformed item or a value that is not a finite number > 0.
+    """
+    from morphq._validate import parse_finite
+    from morphq.airfoil.requirements import parse_requirement
+
+    if text is None:
+        return None
+    given: float | dict[str, float]
+    given = (
+        parse_requirement(text, option="--tol")
+        if "=" in text
+        else parse_finite("--tol", "tolerance", text)
+    )
+    values = given.values() if isinstance(given, dict) else [given]
+    if any(v <= 0 for v in values):
+        raise ValueError(f"--tol takes tolerances > 0, got {text!r}")
+    return given
