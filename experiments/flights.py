@@ -2,7 +2,7 @@
 
 For ``--flights`` flights, each from a start shape drawn uniformly in D through ``--segments``
 requirements drawn uniformly from the learned range (continuous values, so almost all lie
-between learned goals), fly with :func:`morphq.experiment.control.fly` and count the requirements met
+between learned goals), fly with :func:`morphq.learn.control.flight.fly` and count the requirements met
 within the final goal range, with the final search (the controller of ``morphq control``) and
 with the learned policies alone (``search=False``, the same draws). Prints the table of
 docs/control.md and writes it as JSON with ``--out``.
@@ -28,14 +28,15 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.control import MorphController, fly
+from morphq.experiment.control import MorphController
+from morphq.learn.control.flight import fly
 
 
 def draw_requirements(
     ctl: MorphController, n: int, rng: np.random.Generator, learned_only: bool
 ) -> list[dict[str, float]]:
     """``n`` requirements from the learned range (pairs: near a learned pair)."""
-    targets = ctl._targets
+    targets = ctl.targets
     if learned_only:
         return [dict(ctl.goals[int(i)].requirement) for i in rng.integers(0, len(ctl.goals), n)]
     lo, hi = targets.min(axis=0), targets.max(axis=0)

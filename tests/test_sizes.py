@@ -26,9 +26,13 @@ FUNCTION_LIMIT = 80
 
 #: Modules allowed over the limit, with the reason (path relative to src/morphq).
 MODULE_ALLOW: dict[str, str] = {
+    "learn/control/morph.py": (
+        "the controller of a goal set, one concept (issue 18): the goal choice, the walk down "
+        "the hierarchy, the final search and learning on demand share the Controller"
+    ),
     "experiment/control.py": (
-        "the controller and its learning on demand (issue 19), one concept; moves into "
-        "morphq.learn with the controller (issue 18)"
+        "loading a run directory into the controller, one concept: the goals' tables checked, "
+        "the aero model, learning on demand into the directory (issue 19)"
     ),
     "experiment/goalset.py": (
         "learning a goal set and one more goal into it (add_goal, issue 19): one run directory"

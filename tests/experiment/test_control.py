@@ -23,17 +23,12 @@ import pytest
 from morphq.airfoil.requirements import parse_requirement, requirement_distance
 from morphq.cli import main
 from morphq.experiment.config import config_to_dict, load_config, with_overrides
-from morphq.experiment.control import (
-    MorphController,
-    control,
-    fly,
-    hierarchical_controller,
-    parse_start,
-    read_schedule,
-)
-from morphq.experiment.control_search import shortest_route
+from morphq.experiment.control import MorphController, hierarchical_controller, parse_start
+from morphq.experiment.flights import read_schedule
 from morphq.experiment.goalset import goal_set_config, learn_goals, parse_goal_range
 from morphq.grid.points import domain_nodes, sample_nodes
+from morphq.learn.control.flight import fly
+from morphq.learn.control.morph import control, shortest_route
 from morphq.learn.controller import HierarchicalController
 
 TINY = """\

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from morphq.cli import main
-from morphq.experiment.control import MorphController, control, fly
-from morphq.experiment.control_search import NotCoveredError
+from morphq.experiment.control import MorphController
 from morphq.experiment.rundir import load_run
+from morphq.learn.control.flight import fly
+from morphq.learn.control.morph import NotCoveredError, control
 
 TINY = """\
 name = "tiny_goals"

@@ -1,7 +1,7 @@
 """``morphq control RUN --start t=12,m=1.0 --goal cl=0.45``: morph a shape to a requirement.
 
 Reads the run directory (one goal, or a goal set from ``morphq learn --goals``), runs
-:func:`morphq.experiment.control.control` and prints the morph path: every move (state, coefficients,
+:func:`morphq.learn.control.morph.control` and prints the morph path: every move (state, coefficients,
 level, how it was chosen), the final coefficients and the error on each required coefficient against its tolerance.
 ``--json`` prints ``{"goal", "reached", "tolerance", "error", "learned", "moves", "path"}``
 (docs/control.md). Exit status: 0 reached, 1 not reached (the path is still printed), 2 bad
@@ -114,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
     from morphq.commands.control_args import parse_tolerance
-    from morphq.experiment.control import MorphController, control, parse_start
+    from morphq.experiment.control import MorphController, parse_start
+    from morphq.learn.control.morph import control
 
     goal = parse_requirement(args.goal)
     tol = parse_tolerance(args.tol)

@@ -1,7 +1,7 @@
 """``morphq fly RUN --schedule FILE``: fly a sequence of requirements with a learned controller.
 
 Reads the schedule (CSV with header ``segment,cl[,cm]`` or TOML ``[[segment]]`` tables), morphs
-from each segment's end shape to the next requirement (:func:`morphq.experiment.control.fly`), prints a
+from each segment's end shape to the next requirement (:func:`morphq.learn.control.flight.fly`), prints a
 table per segment, writes the whole path as CSV (docs/control.md) and, with ``--animate``, an
 animation of the airfoil morphing (:mod:`morphq.plotting.morph`). Exit status: 0 every
 requirement reached, 1 some not (the CSV is still written), 2 bad input.
@@ -82,14 +82,10 @@ def run(args: argparse.Namespace) -> int:
     from morphq._validate import check_int
     from morphq.commands.control import format_learned, format_path
     from morphq.commands.control_args import parse_tolerance
-    from morphq.experiment.control import (
-        MorphController,
-        flight_rows,
-        fly,
-        parse_start,
-        read_schedule,
-    )
+    from morphq.experiment.control import MorphController, parse_start
+    from morphq.experiment.flights import flight_rows, read_schedule
     from morphq.experiment.rundir import atomic_write
+    from morphq.learn.control.flight import fly
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)

@@ -62,7 +62,7 @@ def flight_animation(
     figsize: tuple[float, float] = (10.0, 6.0),
     dpi: int = 80,
 ) -> FlightAnimation:
-    """Build the animation of a :class:`morphq.experiment.control.Flight`.
+    """Build the animation of a :class:`morphq.learn.control.flight.Flight`.
 
     Parameters
     ----------

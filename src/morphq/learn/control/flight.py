@@ -1,0 +1,133 @@
+"""A flight: a schedule of requirements flown one after another.
+
+:func:`fly` morphs to each requirement of a schedule in turn, each segment starting where the
+previous one ended (:func:`morphq.learn.control.morph.reach` per segment), and gives the
+whole path as arrays (:class:`Flight`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq.learn.control.morph import Controller, MorphPath, reach
+
+__all__ = ["Flight", "fly"]
+
+
+@dataclass(frozen=True, eq=False)
+class Flight:
+    """A flight through a schedule of requirements: the segments and the whole path as arrays.
+
+    Attributes
+    ----------
+    segments : tuple of MorphPath
+        One per requirement; each starts at the previous one's final shape.
+    segment, level : ndarray of int, shape (m,)
+        Segment (0-based) and level of every shape of the whole path (the start is segment 0).
+    states : ndarray, shape (m, N)
+    cl, cm : ndarray, shape (m,)
+    kinds : tuple of str, length m
+    target_cl, target_cm : ndarray, shape (m,)
+        The requirement in force at each shape (NaN where a coefficient is not required).
+    """
+
+    state_names: tuple[str, ...]
+    segments: tuple[MorphPath, ...]
+    segment: NDArray[np.int64]
+    states: NDArray[np.float64]
+    level: NDArray[np.int64]
+    kinds: tuple[str, ...]
+    cl: NDArray[np.float64]
+    cm: NDArray[np.float64]
+    target_cl: NDArray[np.float64]
+    target_cm: NDArray[np.float64]
+
+    @property
+    def reached(self) -> NDArray[np.bool_]:
+        """Whether each segment met its requirement."""
+        return np.array([s.reached for s in self.segments], dtype=bool)
+
+    @property
+    def moves(self) -> NDArray[np.int64]:
+        """Moves of each segment."""
+        return np.array([s.moves for s in self.segments], dtype=np.int64)
+
+
+def fly(
+    controller: Controller,
+    schedule: Sequence[Mapping[str, float] | float],
+    start: ArrayLike | Mapping[str, float] | None = None,
+    *,
+    search: bool = True,
+    tolerance: float | Mapping[str, float] | None = None,
+    learn: bool | None = None,
+) -> Flight:
+    """Fly a schedule of requirements: morph to each in turn from the previous end shape.
+
+    Parameters
+    ----------
+    controller : Controller
+    schedule : sequence of requirements
+        ``[{"cl": 0.4}, {"cl": 0.7}, ...]`` (floats: values of the goal coefficient).
+    start : shape, optional
+        The first segment's start (default: the centre of D).
+    search : bool
+        As for :func:`control`.
+    tolerance : float or mapping, optional
+        As for :func:`control` (every segment).
+    learn : bool, optional
+        As for :func:`control`: a requirement no learned goal reaches is learned into the run
+        (True), refused (False) or flown to the nearest shape (None).
+
+    Returns
+    -------
+    Flight
+
+    Raises
+    ------
+    ValueError
+        For an empty schedule, or any bad requirement or start (checked before flying).
+    """
+    if len(schedule) == 0:
+        raise ValueError("schedule must hold at least one requirement, got none")
+    reqs = [
+        controller.check_requirement(r if isinstance(r, Mapping) else {controller.first: float(r)})
+        for r in schedule
+    ]
+    tol = controller.tolerances(tolerance)
+    if start is None:
+        x = 0.5 * (controller.lower + controller.upper)
+    else:
+        x = controller.check_start(start)
+    cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
+    segments = []
+    for req in reqs:
+        seg = reach(controller, x, cl0, cm0, req, tol, search=search, learn=learn)
+        segments.append(seg)
+        x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
+    rows: list[tuple[int, int, int, str]] = []  # (segment, index in segment, level, kind)
+    for k, seg in enumerate(segments):
+        for i in range(0 if k == 0 else 1, seg.states.shape[0]):
+            rows.append((k, i, int(seg.levels[i]), seg.kinds[i]))
+    states = np.array([segments[k].states[i] for k, i, _, _ in rows])
+    cl = np.array([segments[k].cl[i] for k, i, _, _ in rows])
+    cm = np.array([segments[k].cm[i] for k, i, _, _ in rows])
+    tcl = np.array([segments[k].requirement.get("cl", math.nan) for k, _, _, _ in rows])
+    tcm = np.array([segments[k].requirement.get("cm", math.nan) for k, _, _, _ in rows])
+    return Flight(
+        state_names=controller.state_names,
+        segments=tuple(segments),
+        segment=np.array([r[0] for r in rows], dtype=np.int64),
+        states=states,
+        level=np.array([r[2] for r in rows], dtype=np.int64),
+        kinds=tuple(r[3] for r in rows),
+        cl=cl,
+        cm=cm,
+        target_cl=tcl,
+        target_cm=tcm,
+    )

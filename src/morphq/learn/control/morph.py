@@ -1,0 +1,668 @@
+"""The controller of a learned goal set, and the morph: the goal choice, the walk, the search.
+
+:class:`Controller` holds the learned goals and chooses among them; :func:`control` morphs from
+a start shape to a commanded requirement, which need not be a learned one (docs/control.md):
+
+1. **Nearest learned goal.** Follow the controller of the learned requirement nearest to the
+   commanded one (:meth:`Controller.candidate_goals`, ties to the first learned):
+   :func:`walk_steps` goes to the nearest level-1 node and follows each level's greedy policy
+   (eq. 6) to a pseudogoal, hands over to the nearest node of the next level, and so on
+   (the hierarchical controller of METHOD.md section 7,
+   :class:`morphq.learn.controller.HierarchicalController`, whose trajectory it reproduces
+   node for node without the search). If the path it plans does not meet the requirement,
+   the next nearest are tried, up to :data:`CANDIDATES` in all (:func:`control_from`): the
+   path is planned on the learned tables before the airfoil moves, so a try costs no move.
+2. **Final search on the finest level.** From where the policy ends, a breadth-first search
+   (:func:`shortest_route`) over that level's neighbour graph to the nearest node, in moves,
+   that meets the *commanded* requirement: every required coefficient within its own
+   tolerance (:meth:`Controller.meets`). The same search rescues a learned goal's policy where
+   it fails (a greedy move into a boundary, or a return to a node already visited).
+3. **Learning on demand** (:func:`reach`): where no learned goal's controller reaches the
+   requirement, it is learned (:meth:`Controller.learn_goal`, supplied by the problem) or
+   refused (:class:`NotCoveredError`).
+
+A path records which moves came from the policy, from a hand-over, or from the search.
+
+References
+----------
+Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from morphq.learn.control.goals import GoalPolicy, LazyGoals
+
+__all__ = [
+    "CANDIDATES",
+    "Controller",
+    "MorphPath",
+    "NotCoveredError",
+    "control",
+    "control_from",
+    "plan",
+    "reach",
+    "shortest_route",
+    "walk_steps",
+]
+
+#: Learned goals tried, nearest first, before a commanded requirement is given up (module
+#: docstring); the path is planned on the learned tables, so a try costs no move.
+CANDIDATES = 3
+
+
+@dataclass(frozen=True, eq=False)
+class MorphPath:
+    """A morph from a start shape to a requirement.
+
+    Attributes
+    ----------
+    requirement : dict
+        The commanded requirement, e.g. ``{"cl": 0.45}``.
+    state_names : tuple of str
+        Names of the state axes.
+    states : ndarray, shape (m, N)
+        The shapes visited, the start first and the final shape last.
+    levels : ndarray of int, shape (m,)
+        The level (1-based) each shape belongs to (the start: 1).
+    kinds : tuple of str
+        How each shape was reached: "start", "policy" (a greedy move, eq. 6), "handover" (to
+        the nearest node of the next level, or from the start to level 1) or "search" (the
+        final search, module docstring).
+    cl, cm : ndarray, shape (m,)
+        The coefficients at each shape.
+    reached : bool
+        Whether the final shape meets every required coefficient within its tolerance.
+    tolerances : dict
+        The tolerance on each required coefficient (default: the run's final goal range).
+    errors : dict
+        The final shape's coefficient minus the required value, per required coefficient.
+    learned : dict
+        The learned requirement whose controller was followed.
+    distance : float
+        Distance of the final shape's coefficients to the requirement (eq. 10 generalised;
+        it ranks the candidate paths, ``reached`` is decided by ``errors``).
+    learned_on_demand : dict or None
+        The summary entry of the goal learned into the run for this requirement (no learned
+        goal's controller reached it; ``aero_evaluations``, ``wall_time_s``, ``dir``), or None.
+    """
+
+    requirement: dict[str, float]
+    state_names: tuple[str, ...]
+    states: NDArray[np.float64]
+    levels: NDArray[np.int64]
+    kinds: tuple[str, ...]
+    cl: NDArray[np.float64]
+    cm: NDArray[np.float64]
+    reached: bool
+    tolerances: dict[str, float]
+    errors: dict[str, float]
+    learned: dict[str, float]
+    distance: float
+    learned_on_demand: dict[str, Any] | None = None
+
+    @property
+    def moves(self) -> int:
+        """Number of shape changes (path entries after the start)."""
+        return int(self.states.shape[0]) - 1
+
+    @property
+    def policy_moves(self) -> int:
+        """Moves chosen by a learned greedy policy."""
+        return sum(1 for k in self.kinds if k == "policy")
+
+    @property
+    def search_moves(self) -> int:
+        """Moves chosen by the final search."""
+        return sum(1 for k in self.kinds if k == "search")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form printed by ``morphq control --json`` (docs/control.md)."""
+        return {
+            "goal": dict(self.requirement),
+            "reached": bool(self.reached),
+            "tolerance": dict(self.tolerances),
+            "error": dict(self.errors),
+            "learned": dict(self.learned),
+            "learned_on_demand": None
+            if self.learned_on_demand is None
+            else {
+                k: self.learned_on_demand.get(k)
+                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s")
+            },
+            "moves": self.moves,
+            "path": [
+                {
+                    "state": {n: float(v) for n, v in zip(self.state_names, row, strict=True)},
+                    "cl": float(cl),
+                    "cm": float(cm),
+                    "level": int(lv),
+                }
+                for row, cl, cm, lv in zip(self.states, self.cl, self.cm, self.levels, strict=True)
+            ],
+        }
+
+
+def walk_steps(
+    ctl: Controller,
+    goal: GoalPolicy,
+    start_node: int,
+    requirement: Mapping[str, float],
+    *,
+    search: bool = True,
+    tolerances: Mapping[str, float] | None = None,
+) -> list[tuple[int, int, str]]:
+    """The (level 0-based, node, kind) steps from a level-1 node (:meth:`Controller.walk`).
+
+    With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`. The final
+    search goes to the nearest node meeting every coefficient of ``requirement`` within its
+    tolerance (``tolerances``, default :meth:`Controller.tolerances`).
+    """
+    tol = ctl.tolerances() if tolerances is None else dict(tolerances)
+    steps: list[tuple[int, int, str]] = [(0, start_node, "handover")]
+    s = start_node
+    last = len(goal.levels) - 1
+    for j, lev in enumerate(goal.levels):
+        count = 0
+        seen = {s}
+        while not lev.goal[s] and count < goal.max_steps[j]:
+            a = int(lev.greedy[s])
+            if a < 0 or lev.neighbors[s, a] < 0:
+                break
+            nxt = int(lev.neighbors[s, a])
+            if search and nxt in seen:
+                break  # the greedy policy is deterministic: it would cycle until the limit
+            seen.add(nxt)
+            s = nxt
+            steps.append((j, s, "policy"))
+            count += 1
+        if not lev.goal[s]:
+            if not search:
+                return steps
+            route = shortest_route(lev.neighbors, s, lev.goal)
+            if route is None:
+                break  # no pseudogoal connected: the final search below tries the finest
+            for node in route:
+                steps.append((j, node, "search"))
+            s = route[-1] if route else s
+        if goal.within_final(j, s) or j == last:
+            break
+        s = goal.handover(j, s)
+        steps.append((j + 1, s, "handover"))
+    if search:
+        j, s, _ = steps[-1]
+        lev = goal.levels[j]
+        ok = ctl.meets(lev.cl, lev.cm, requirement, tol)
+        if not ok[s] and j < last:
+            # stopped early (a coarser node within the learned goal's final range): the
+            # search runs on the finest level, from its node nearest to this shape
+            point = lev.nodes[s][None, :]
+            j, lev = last, goal.levels[last]
+            s = int(goal.nearest(last, point)[0])
+            steps.append((j, s, "handover"))
+            ok = ctl.meets(lev.cl, lev.cm, requirement, tol)
+        if not ok[s]:
+            route = shortest_route(lev.neighbors, s, ok)
+            for node in route or []:
+                steps.append((j, node, "search"))
+    return steps
+
+
+def shortest_route(
+    neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]
+) -> list[int] | None:
+    """Shortest route (in moves) from ``start`` to a node where ``target`` holds.
+
+    Breadth-first over the directional moves, actions tried in index order, so that among
+    equally short routes the one whose moves have the lowest action indices, first move first,
+    is returned. The route excludes ``start``; [] if ``start`` itself is a target; None if no
+    target node is connected.
+    """
+    if target[start]:
+        return []
+    parent = {start: -1}
+    queue = deque([start])
+    nb = neighbors.tolist()
+    while queue:
+        s = queue.popleft()
+        for t in nb[s]:
+            if t < 0 or t in parent:
+                continue
+            parent[t] = s
+            if target[t]:
+                route = [t]
+                while parent[route[-1]] != start:
+                    route.append(parent[route[-1]])
+                return route[::-1]
+            queue.append(t)
+    return None
+
+
+def control(
+    controller: Controller,
+    start: ArrayLike | Mapping[str, float],
+    goal: Mapping[str, float] | float,
+    *,
+    search: bool = True,
+    tolerance: float | Mapping[str, float] | None = None,
+    learn: bool | None = None,
+) -> MorphPath:
+    """Morph from ``start`` to the requirement ``goal``.
+
+    Parameters
+    ----------
+    controller : Controller
+        From :meth:`Controller.from_run`.
+    start : array_like, shape (N,), or mapping
+        The start shape, in D (e.g. ``{"thickness": 12, "camber": 1}``).
+    goal : mapping or float
+        The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
+    search : bool
+        Use the final search (module docstring); False follows the learned policies only.
+    tolerance : float or mapping, optional
+        The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
+        the run's final goal range on each (:meth:`Controller.tolerances`).
+    learn : bool, optional
+        What to do where no learned goal's controller reaches the requirement (and it is not
+        a learned goal itself): True learns it into the goal set's run directory and follows
+        it (:meth:`Controller.learn_goal`); False refuses (:class:`NotCoveredError`,
+        naming the spacing that would cover it); None (default) returns the path that ends
+        nearest, not reached.
+
+    Returns
+    -------
+    MorphPath
+
+    Raises
+    ------
+    ValueError
+        For a start outside D, an unknown goal coefficient, a goal outside the learned
+        range, or a bad tolerance; :class:`NotCoveredError` (with ``learn=False``).
+
+    Examples
+    --------
+    >>> ctl = Controller.from_run("runs/goals")  # doctest: +SKIP
+    >>> path = control(ctl, {"thickness": 12, "camber": 1}, {"cl": 0.45})  # doctest: +SKIP
+    >>> path.reached, path.moves  # doctest: +SKIP
+    (True, 17)
+    """
+    if not isinstance(goal, Mapping):
+        goal = {controller.first: float(goal)}
+    req = controller.check_requirement(goal)
+    tol = controller.tolerances(tolerance)
+    x = controller.check_start(start)
+    cl0, cm0 = controller.coefficients(x[None, :])
+    return reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
+
+
+class NotCoveredError(ValueError):
+    """No learned goal's controller reaches a requirement, and learning it was not allowed."""
+
+
+def reach(
+    ctl: Controller,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    req: dict[str, float],
+    tol: dict[str, float],
+    *,
+    search: bool,
+    learn: bool | None,
+) -> MorphPath:
+    """:func:`control_from`, and where no learned goal reaches ``req``, learn it (``learn``
+    True), refuse (False) or return the nearest path (None); see :func:`control`."""
+    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    if path.reached or learn is None or ctl.learned(req):
+        return path
+    if not learn or not ctl.goal_set:
+        if not ctl.goal_set:
+            return path
+        what = ", ".join(f"{k} = {v:g}" for k, v in req.items())
+        tols = ", ".join(f"+-{tol[k]:g}" for k in req)
+        spacing = ", ".join(f"{k} {v:g}" for k, v in ctl.spacing().items())
+        cover = ", ".join(f"{k} {2 * tol[k]:g}" for k in req)
+        raise NotCoveredError(
+            f"no learned goal's controller reaches {what} within {tols} from this start "
+            f"(the set is spaced {spacing}; goals spaced {cover} or closer, twice the "
+            f"tolerance, put every value within the tolerance of one); drop --no-learn to "
+            f"learn it into the run"
+        )
+    entry = ctl.learn_goal(req)
+    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    return dataclasses.replace(path, learned_on_demand=entry)
+
+
+def control_from(
+    ctl: Controller,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    req: dict[str, float],
+    tol: dict[str, float],
+    *,
+    search: bool,
+) -> MorphPath:
+    """:func:`control` from a checked start ``x`` whose coefficients are known (a flight's
+    segment): the nearest learned goals' plans, the first that meets ``req`` within ``tol``,
+    else the one that ends nearest."""
+    best: MorphPath | None = None
+    for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
+        path = plan(ctl, ctl.goals[gi], x, cl0, cm0, req, tol, search=search)
+        if path.reached:
+            return path
+        if best is None or path.distance < best.distance:
+            best = path
+    assert best is not None
+    return best
+
+
+def plan(
+    ctl: Controller,
+    goal: GoalPolicy,
+    x: NDArray[np.float64],
+    cl0: float,
+    cm0: float,
+    req: dict[str, float],
+    tol: dict[str, float],
+    *,
+    search: bool,
+) -> MorphPath:
+    """The path one learned goal's controller takes from ``x`` (planned on its tables)."""
+    states = [x]
+    levels = [1]
+    kinds = ["start"]
+    cls = [cl0]
+    cms = [cm0]
+    if not ctl.meets(np.array([cl0]), np.array([cm0]), req, tol)[0]:
+        s0 = int(goal.nearest(0, x[None, :])[0])
+        for j, node, kind in ctl.walk(goal, s0, req, search=search, tolerances=tol):
+            lev = goal.levels[j]
+            if np.array_equal(lev.nodes[node], states[-1]):
+                # the same shape (a hand-over to a node that coincides, or a start on a
+                # node): no move; the entry now belongs to the finer level
+                levels[-1] = j + 1
+                continue
+            states.append(lev.nodes[node])
+            levels.append(j + 1)
+            kinds.append(kind)
+            cls.append(float(lev.cl[node]))
+            cms.append(float(lev.cm[node]))
+    end_cl, end_cm = np.array([cls[-1]]), np.array([cms[-1]])
+    d = float(ctl.distance(end_cl, end_cm, req)[0])
+    errors = {k: float(v[0]) for k, v in ctl.errors(end_cl, end_cm, req).items()}
+    return MorphPath(
+        requirement=dict(req),
+        state_names=ctl.state_names,
+        states=np.array(states, dtype=np.float64),
+        levels=np.array(levels, dtype=np.int64),
+        kinds=tuple(kinds),
+        cl=np.array(cls),
+        cm=np.array(cms),
+        reached=bool(ctl.meets(end_cl, end_cm, req, tol)[0]),
+        tolerances=dict(tol),
+        errors=errors,
+        learned=dict(goal.requirement),
+        distance=d,
+    )
+
+
+class Controller:
+    """The controller of a set of learned goals: which goal to follow, and the checks.
+
+    It holds one :class:`~morphq.learn.control.goals.GoalPolicy` per learned requirement and
+    knows the state axes, the domain D, the required coefficients and their default tolerance;
+    :func:`control` and :func:`morphq.learn.control.flight.fly` run it. Evaluating a shape
+    (:meth:`coefficients`) and learning a goal on demand (:meth:`learn_goal`) belong to the
+    problem: ``morphq.experiment.control.MorphController`` supplies both for a run directory.
+
+    Parameters
+    ----------
+    state_names : sequence of str
+        The state axes.
+    lower, upper : array_like, shape (N,)
+        The domain D.
+    goals : sequence of GoalPolicy
+        The learned goals (a :class:`~morphq.learn.control.goals.LazyGoals` reads them on first
+        use; ``requirements`` then gives what was learned without reading them).
+    first : str
+        The first required coefficient (the learner's goal coefficient).
+    weight : float
+        Scale of the second coefficient into the first's units (eq. 10 generalised).
+    tolerance : float
+        The default tolerance on each required coefficient.
+    requirements : sequence of mapping, optional
+        The learned requirements, in the order of ``goals``.
+    """
+
+    def __init__(
+        self,
+        state_names: Sequence[str],
+        lower: ArrayLike,
+        upper: ArrayLike,
+        goals: Sequence[GoalPolicy],
+        *,
+        first: str,
+        weight: float,
+        tolerance: float,
+        requirements: Sequence[Mapping[str, float]] | None = None,
+    ) -> None:
+        if len(goals) == 0:
+            raise ValueError("a controller needs at least one learned goal")
+        self.goals: Sequence[GoalPolicy] = goals if isinstance(goals, LazyGoals) else tuple(goals)
+        self.goal_set = isinstance(goals, LazyGoals)
+        self.state_names: tuple[str, ...] = tuple(state_names)
+        self.lower = np.asarray(lower, dtype=np.float64)
+        self.upper = np.asarray(upper, dtype=np.float64)
+        self.first = first
+        self.weight = float(weight)
+        self.tolerance = float(tolerance)
+        reqs = [dict(r) for r in (requirements or [g.requirement for g in self.goals])]
+        self.names: tuple[str, ...] = tuple(reqs[0])
+        self.targets = np.array([[r[k] for k in self.names] for r in reqs], dtype=np.float64)
+
+    def coefficients(self, states: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """cl and cm at shapes (m, N); the problem supplies them (this class has no model)."""
+        raise NotImplementedError("this controller has no model to evaluate a shape")
+
+    def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
+        """Learn ``requirement`` and follow it from now on; the problem supplies it.
+
+        Raises
+        ------
+        ValueError
+            Always here: a controller without a problem cannot learn.
+        """
+        raise ValueError("only a goal set (morphq learn --goals) can learn a goal on demand")
+
+    def add_goal(self, loader: Any, requirement: Mapping[str, float]) -> None:
+        """Follow one more learned goal (``loader()`` reads it on first use)."""
+        if not isinstance(self.goals, LazyGoals):
+            self.goals = LazyGoals([lambda g=g: g for g in self.goals])
+        self.goals.append(loader)
+        self.targets = np.vstack([self.targets, [[float(requirement[k]) for k in self.names]]])
+
+    @property
+    def learned_range(self) -> dict[str, tuple[float, float]]:
+        """Lowest and highest learned value of each required coefficient."""
+        return {
+            k: (float(self.targets[:, i].min()), float(self.targets[:, i].max()))
+            for i, k in enumerate(self.names)
+        }
+
+    def tolerances(self, tolerance: float | Mapping[str, float] | None = None) -> dict[str, float]:
+        """The tolerance on each required coefficient, e.g. ``{"cl": 0.005, "cm": 0.01}``.
+
+        Parameters
+        ----------
+        tolerance : float or mapping, optional
+            One tolerance for every coefficient, or some coefficients' own (the others keep
+            the default, :attr:`tolerance`).
+
+        Raises
+        ------
+        ValueError
+            For a coefficient the run did not learn, or a tolerance that is not a finite
+            number > 0.
+        """
+        out = {k: self.tolerance for k in self.names}
+        if tolerance is None:
+            return out
+        given = (
+            dict(tolerance)
+            if isinstance(tolerance, Mapping)
+            else dict.fromkeys(self.names, tolerance)
+        )
+        for k, v in given.items():
+            if k not in out:
+                raise ValueError(
+                    f"tolerance on {k!r}: this run learned requirements on "
+                    f"{', '.join(self.names)} only"
+                )
+            value = float(v)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"tolerance on {k} must be a finite number > 0, got {v!r}")
+            out[k] = value
+        return out
+
+    def errors(
+        self, cl: ArrayLike, cm: ArrayLike, requirement: Mapping[str, float]
+    ) -> dict[str, NDArray[np.float64]]:
+        """Coefficient minus required value, for each required coefficient."""
+        c = {"cl": np.asarray(cl, dtype=np.float64), "cm": np.asarray(cm, dtype=np.float64)}
+        return {k: c[k] - float(requirement[k]) for k in self.names}
+
+    def meets(
+        self,
+        cl: ArrayLike,
+        cm: ArrayLike,
+        requirement: Mapping[str, float],
+        tolerances: Mapping[str, float],
+    ) -> NDArray[np.bool_]:
+        """Whether each shape meets every required coefficient within its own tolerance."""
+        ok = np.ones(np.shape(cl), dtype=bool)
+        for k, e in self.errors(cl, cm, requirement).items():
+            ok &= np.abs(e) <= tolerances[k]
+        return ok
+
+    def check_start(self, start: ArrayLike | Mapping[str, float]) -> NDArray[np.float64]:
+        """The start shape as an (N,) array, checked to lie in D.
+
+        Raises
+        ------
+        ValueError
+            For a shape of the wrong length or outside D (naming the axis and D's bounds).
+        """
+        if isinstance(start, Mapping):
+            missing = [a for a in self.state_names if a not in start]
+            if missing:
+                raise ValueError(f"start must give every state axis; missing {missing}")
+            x = np.array([float(start[a]) for a in self.state_names])
+        else:
+            x = np.asarray(start, dtype=np.float64).reshape(-1)
+        if x.size != len(self.state_names):
+            raise ValueError(
+                f"start must have one value per state axis ({', '.join(self.state_names)}), "
+                f"got {x.size}"
+            )
+        for k, name in enumerate(self.state_names):
+            if not (math.isfinite(x[k]) and self.lower[k] <= x[k] <= self.upper[k]):
+                raise ValueError(
+                    f"start {name} = {x[k]:g} is outside the domain D of this run: {name} in "
+                    f"[{self.lower[k]:g}, {self.upper[k]:g}]"
+                )
+        return x
+
+    def check_requirement(self, requirement: Mapping[str, float]) -> dict[str, float]:
+        """A requirement checked against what was learned.
+
+        Raises
+        ------
+        ValueError
+            For a coefficient the run did not learn, a missing one, or a value outside the
+            learned range (widened by the final goal range).
+        """
+        req = {str(k): float(v) for k, v in requirement.items()}
+        unknown = [k for k in req if k not in self.names]
+        if unknown:
+            raise ValueError(
+                f"goal {unknown[0]!r} was not learned by this run; it learned requirements on "
+                f"{', '.join(self.names)}"
+            )
+        missing = [k for k in self.names if k not in req]
+        if missing:
+            raise ValueError(
+                f"goal must give {', '.join(self.names)} (this run learned requirements on "
+                f"them together); missing {', '.join(missing)}"
+            )
+        tol = self.tolerance
+        for k, (lo, hi) in self.learned_range.items():
+            if not (lo - tol <= req[k] <= hi + tol):
+                where = f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g}]"
+                raise ValueError(
+                    f"goal {k} = {req[k]:g} is outside the learned range: this run learned "
+                    f"{k} = {where} (+-{tol:g}); learn a goal set that covers it "
+                    f"(morphq learn --goals)"
+                )
+        return {k: req[k] for k in self.names}
+
+    def nearest_goal(self, requirement: Mapping[str, float]) -> int:
+        """Index of the learned requirement nearest to ``requirement`` (ties: the first)."""
+        return self.candidate_goals(requirement, 1)[0]
+
+    def candidate_goals(self, requirement: Mapping[str, float], k: int) -> list[int]:
+        """Indices of the ``k`` learned requirements nearest to ``requirement``, nearest first
+        (ties: the first learned)."""
+        t = self.targets
+        d = np.abs(t[:, 0] - float(requirement[self.names[0]]))
+        if len(self.names) > 1:
+            e = self.weight * (t[:, 1] - float(requirement[self.names[1]]))
+            d = np.sqrt(d * d + e * e)
+        return [int(i) for i in np.argsort(d, kind="stable")[:k]]
+
+    def distance(
+        self, cl: ArrayLike, cm: ArrayLike, requirement: Mapping[str, float]
+    ) -> NDArray[np.float64]:
+        """Distance of coefficients to a requirement (eq. 10 generalised): ``|c1 - g1|``, or
+        ``sqrt((c1 - g1)**2 + (w (c2 - g2))**2)`` for two, in the first coefficient's units."""
+        errors = self.errors(cl, cm, requirement)
+        total = np.zeros(np.shape(errors[self.names[0]]), dtype=np.float64)
+        for k, e in errors.items():
+            w = 1.0 if k == self.first else self.weight
+            total += (w * e) ** 2
+        out: NDArray[np.float64] = np.sqrt(total)
+        return out
+
+    def walk(
+        self,
+        goal: GoalPolicy,
+        start_node: int,
+        requirement: Mapping[str, float],
+        *,
+        search: bool = True,
+        tolerances: Mapping[str, float] | None = None,
+    ) -> list[tuple[int, int, str]]:
+        """The (level 0-based, node, kind) steps from a level-1 node (:func:`walk_steps`)."""
+        return walk_steps(self, goal, start_node, requirement, search=search, tolerances=tolerances)
+
+    def spacing(self) -> dict[str, float]:
+        """The smallest spacing between learned values of each required coefficient."""
+        out = {}
+        for i, k in enumerate(self.names):
+            values = np.unique(self.targets[:, i])
+            out[k] = float(np.min(np.diff(values))) if values.size > 1 else math.inf
+        return out
+
+    def learned(self, requirement: Mapping[str, float]) -> bool:
+        """Whether ``requirement`` is one of the learned goals (to 1e-9)."""
+        want = np.array([float(requirement[k]) for k in self.names])
+        return bool(np.any(np.all(np.abs(self.targets - want) <= 1e-9, axis=1)))
