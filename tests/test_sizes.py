@@ -31,6 +31,17 @@ MODULE_ALLOW: dict[str, str] = {
         "run directory's save/load; split only for this gate before (issue 17), with 16 "
         "private imports between the parts"
     ),
+    "learn/control/morph.py": (
+        "the controller of a goal set, one concept (issue 18): the goal choice, the walk down "
+        "the hierarchy, the final search and learning on demand share the Controller"
+    ),
+    "experiment/control.py": (
+        "loading a run directory into the controller, one concept: the goals' tables checked, "
+        "the aero model, learning on demand into the directory (issue 19)"
+    ),
+    "experiment/goalset.py": (
+        "learning a goal set and one more goal into it (add_goal, issue 19): one run directory"
+    ),
 }
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {}

@@ -1,9 +1,10 @@
 """``morphq fly RUN --schedule FILE``: fly a sequence of requirements with a learned controller.
 
 Reads the schedule (CSV with header ``segment,cl[,cm]`` or TOML ``[[segment]]`` tables), morphs
-from each segment's end shape to the next requirement (:func:`morphq.experiment.control.fly`), prints a
+from each segment's end shape to the next requirement (:func:`morphq.learn.control.flight.fly`), prints a
 table per segment, writes the whole path as CSV (docs/control.md) and, with ``--animate``, an
-animation of the airfoil morphing (:mod:`morphq.plotting.morph`).
+animation of the airfoil morphing (:mod:`morphq.plotting.morph`). Exit status: 0 every
+requirement reached, 1 some not (the CSV is still written), 2 bad input.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ flight.csv:
 
 def register(subparsers: Any) -> None:
     """Add the ``fly`` subcommand."""
+    from morphq.commands.control_args import add_tolerance_option
+
     p = subparsers.add_parser(
         "fly",
         help="fly a schedule of requirements, morphing from each segment's end to the next",
@@ -66,6 +69,7 @@ def register(subparsers: Any) -> None:
         metavar="PNG",
         help="also save the animation's last frame as a PNG (to look at it)",
     )
+    add_tolerance_option(p)
     p.add_argument("--no-search", action="store_true", help="learned policies only")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-segment tables")
     p.set_defaults(func=run)
@@ -74,15 +78,12 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.commands.control import format_path
-    from morphq.experiment.control import (
-        MorphController,
-        flight_rows,
-        fly,
-        parse_start,
-        read_schedule,
-    )
+    from morphq.commands.control import format_learned, format_path
+    from morphq.commands.control_args import parse_tolerance
+    from morphq.experiment.control import MorphController, parse_start
+    from morphq.experiment.flights import flight_rows, read_schedule
     from morphq.experiment.store.output import atomic_path, check_output, csv_text, write_text
+    from morphq.learn.control.flight import fly
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
@@ -106,20 +107,39 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.frame, "--frame", formats={"png": "PNG image"})
     if args.frame and anim_path is None:
         raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+    tol = parse_tolerance(args.tol)
     ctl = MorphController.from_run(args.run_dir)
     schedule = read_schedule(args.schedule, ctl.names)
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
-    flight = fly(ctl, [s["requirement"] for s in schedule], start, search=not args.no_search)
+    flight = fly(
+        ctl,
+        [s["requirement"] for s in schedule],
+        start,
+        search=not args.no_search,
+        tolerance=tol,
+        learn=not args.no_learn,
+    )
     labels = [s["segment"] for s in schedule]
-    if not args.quiet:
+    learned_now = [s for s in flight.segments if s.learned_on_demand is not None]
+    if args.quiet:
+        for seg in learned_now:
+            print(format_learned(seg, args.run_dir))
+    else:
         for k, seg in enumerate(flight.segments):
             req = ", ".join(f"{c} = {v:g}" for c, v in seg.requirement.items())
+            learned = format_learned(seg, args.run_dir)
+            if learned:
+                print(learned)
             print(format_path(seg, f"segment {labels[k]}: {req}"))
             print()
     reached = int(flight.reached.sum())
+    tols = ", ".join(f"{k} +-{v:g}" for k, v in flight.segments[0].tolerances.items())
+    worst = ", ".join(
+        f"{k} {max(abs(s.errors[k]) for s in flight.segments):.2e}" for k in ctl.names
+    )
     print(
-        f"{reached} of {len(flight.segments)} requirements met within +-{ctl.tolerance:g}; "
-        f"{int(flight.moves.sum())} moves in all"
+        f"{reached} of {len(flight.segments)} requirements met within {tols} (largest error: "
+        f"{worst}); {int(flight.moves.sum())} moves in all"
     )
     write_text(out, csv_text(flight_rows(flight, labels)))
     print(f"wrote {out}")
@@ -134,4 +154,4 @@ def run(args: argparse.Namespace) -> int:
             with atomic_path(args.frame) as staged:
                 anim.save_png(staged)
             print(f"wrote {args.frame}")
-    return 0
+    return 0 if reached == len(flight.segments) else 1

@@ -42,6 +42,7 @@ __all__ = [
     "goal_entry",
     "open_goal_set",
     "read_goal_set",
+    "record",
     "set_summary",
     "write_summary",
 ]
@@ -154,7 +155,7 @@ def distinct_from_summary(summary: dict[str, Any]) -> int:
     return int(sum(int(lv.get("nodes", 0)) for lv in summary.get("levels", [])))
 
 
-def _record(config: ExperimentConfig, seed: int) -> dict[str, Any]:
+def record(config: ExperimentConfig, seed: int) -> dict[str, Any]:
     return {"kind": GOAL_SET_KIND, "seed": int(seed), "config": config_to_dict(config)}
 
 
@@ -208,7 +209,7 @@ def open_goal_set(
     try:
         entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
         recorded = _recorded(p)
-        mine = _record(config, seed)
+        mine = record(config, seed)
         same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
         if entries and not same:
             if not force:
