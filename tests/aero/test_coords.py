@@ -64,13 +64,33 @@ def test_normalisation_undoes_a_similarity_transform(
     nodes = naca4_coordinates(12, 0, 40, panels=40)
     c, s = np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle))
     moved = scale * nodes @ np.array([[c, s], [-s, c]]) + [dx, dz]
-    back, normalised = normalise_contour(moved[::-1])
-    if not normalised:  # already unit chord within the tolerance (hypothesis: scale 0.99999)
+    rot = np.array([[c, s], [-s, c]])
+    chord = normalise_contour(moved[::-1], rotate=True)
+    if not chord.normalised:  # already unit chord within the tolerance (hypothesis: 0.99999)
         from morphq.aero.coords import _TOL
 
-        np.testing.assert_allclose(back, nodes, atol=2 * _TOL)
+        np.testing.assert_allclose(chord.nodes, nodes, atol=2 * _TOL)
     else:
-        np.testing.assert_allclose(back, nodes, atol=1e-9)
+        np.testing.assert_allclose(chord.nodes, nodes, atol=1e-9)
+    # the file's frame: translation and scale undone, the rotation kept and reported
+    own = normalise_contour(moved[::-1])
+    assert not own.rotated and own.chord_angle == pytest.approx(-angle, abs=1e-9)
+    np.testing.assert_allclose(own.nodes, nodes @ rot, atol=1e-9 if own.normalised else 3e-3)
+
+
+def test_the_file_frame_is_kept_as_xfoil_keeps_it() -> None:
+    # a unit-chord file whose chord line is not the x axis (the leading edge above it)
+    nodes = naca4_coordinates(12, 2, 40, panels=60)
+    tilted = nodes.copy()
+    tilted[:, 1] += 0.004 * (1.0 - tilted[:, 0])  # LE 0.004 up, TE unchanged
+    air = parse_coordinates(_selig_text(tilted), source="t.dat")
+    assert not air.normalised and not air.rotated
+    np.testing.assert_allclose(air.nodes, tilted, atol=1e-10, rtol=0)
+    assert air.chord_angle == pytest.approx(np.degrees(np.arctan2(0.004, 1.0)), rel=1e-3)
+    rot = parse_coordinates(_selig_text(tilted), source="t.dat", rotate=True)
+    assert rot.rotated and rot.normalised and rot.chord_angle == air.chord_angle
+    te = 0.5 * (rot.nodes[0] + rot.nodes[-1])
+    np.testing.assert_allclose(te, [1.0, 0.0], atol=1e-12)
 
 
 @pytest.mark.parametrize(

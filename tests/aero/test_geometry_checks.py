@@ -102,15 +102,15 @@ def test_scaled_file_is_refused_in_one_line(
 def test_moderate_scales_are_normalised() -> None:
     # a file in millimetres or in micrometres of chord is fine
     for scale in (1e-5, 1e3, 1e5):
-        nodes, normalised = normalise_contour(BASE[::-1] * scale)
-        assert normalised
-        np.testing.assert_allclose(nodes, BASE, atol=1e-12)
+        c = normalise_contour(BASE[::-1] * scale)
+        assert c.normalised
+        np.testing.assert_allclose(c.nodes, BASE, atol=1e-12)
 
 
 @pytest.mark.parametrize("panels", [100, 800, 2000])
 def test_cusped_trailing_edge_passes(panels: int) -> None:
     # the two surfaces of a cusp meet faster than the panels shrink: not "touching"
-    nodes, _ = normalise_contour(joukowski(panels))
+    nodes = normalise_contour(joukowski(panels)).nodes
     assert nodes.shape == (panels + 1, 2)
 
 

@@ -41,6 +41,7 @@ class AeroConfig:
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
     reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
     mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
+    rotate_to_chord: bool = False  # coordinate files: incidence from the chord line, not x axis
 
     def __post_init__(self) -> None:
         check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
@@ -63,3 +64,6 @@ class AeroConfig:
         check_range("aero.mach", self.mach, 0.0, 0.5)
         if self.mach > 0 and self.model != "neuralfoil":
             raise ValueError(f"aero.mach > 0 needs aero.model = 'neuralfoil', got {self.model!r}")
+        for key in ("rotate_to_chord",):
+            if not isinstance(getattr(self, key), bool):
+                raise TypeError(f"aero.{key} must be true or false, got {getattr(self, key)!r}")

@@ -26,11 +26,17 @@ What is done to the points
    no scale underflows or overflows them.
 3. It is put in morphq's order, clockwise from the lower trailing edge (the reverse of the
    Selig order), see :mod:`morphq.aero.naca`.
-4. Unless it already has unit chord along +x (a point at (0, 0) and the trailing-edge
-   midpoint at (1, 0), both within 1e-4, as in UIUC files), it is normalised: the leading edge
-   is the point farthest from the trailing-edge midpoint; the contour is translated, rotated
-   and scaled so that this chord runs from (0, 0) to (1, 0). Incidence is then measured from
-   that chord line.
+4. **The file's frame is kept**, as XFOIL keeps it: the angle of attack is measured from the
+   file's x axis and cm is taken about (0.25, 0). The leading edge is the point farthest from
+   the trailing-edge midpoint and the chord the distance between them; a contour whose chord
+   is 1 and whose trailing-edge midpoint is (1, 0), both within :data:`UNIT_TOL`, as in UIUC
+   files, is used exactly as written. Any other is translated and scaled (never
+   rotated) so that its leading edge is at (0, 0) and its chord is 1: XFOIL's reference
+   length is one unit and its moment point (0.25, 0), so a unit-chord file is what its
+   coefficients refer to. The chord line's angle to the x axis is kept
+   (:attr:`Airfoil.chord_angle`); ``rotate=True`` (``morphq aero --rotate-to-chord``,
+   ``aero.rotate_to_chord``) rotates the contour to put the chord line on the x axis instead,
+   so that incidence is measured from the chord line.
 """
 
 from __future__ import annotations
@@ -41,24 +47,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.aero.contour_checks import (
-    CHORD_RANGE,
-    MAX_TURN_DEG,
-    MIN_STEP,
-    SPIKE_RATIO,
-    TOUCH_TOL,
-    check_simple,
-)
-from morphq.aero.contour_checks import TE_REGION as TE_REGION  # re-exported
+from morphq.aero.contour_checks import CHORD_RANGE, MIN_STEP, check_simple
 from morphq.aero.naca import MAX_PANELS, MIN_PANELS
 
 __all__ = [
-    "CHORD_RANGE",
     "MAX_GAP",
-    "MAX_TURN_DEG",
-    "SPIKE_RATIO",
-    "TOUCH_TOL",
+    "UNIT_TOL",
     "Airfoil",
+    "Contour",
     "normalise_contour",
     "parse_coordinates",
     "read_coordinates",
@@ -67,7 +63,11 @@ __all__ = [
 #: Largest trailing-edge gap accepted, as a fraction of the chord.
 MAX_GAP = 0.02
 
-_TOL = 1e-4
+#: A contour whose chord is 1 and whose trailing-edge midpoint is (1, 0), both within this
+#: tolerance, is used exactly as written (UIUC files; AeroSandbox's E387 has a chord of 0.99956).
+UNIT_TOL = 1e-3
+
+_TOL = 1e-4  # the same test, for the chord frame (``rotate=True``), as before
 
 
 @dataclass(frozen=True)
@@ -83,9 +83,17 @@ class Airfoil:
     format : str
         "selig" or "lednicer".
     normalised : bool
-        Whether the points were translated/rotated/scaled to unit chord.
+        Whether the points were translated and scaled (and, with ``rotate``, rotated) to
+        unit chord.
     repanelled : bool
         Whether ``nodes`` are the file's points (False) or a respline (:meth:`repanel`).
+    chord_angle : float
+        Angle of the chord line (leading edge to trailing-edge midpoint) to the file's x axis,
+        degrees, positive when the trailing edge lies below the leading edge (nose up): the
+        incidence from the chord line is ``alpha + chord_angle``.
+    rotated : bool
+        Whether the contour was rotated to put the chord line on the x axis (``rotate=True``);
+        then incidence is measured from the chord line.
     """
 
     name: str
@@ -93,6 +101,8 @@ class Airfoil:
     format: str
     normalised: bool
     repanelled: bool = False
+    chord_angle: float = 0.0
+    rotated: bool = False
 
     @property
     def panels(self) -> int:
@@ -119,8 +129,10 @@ class Airfoil:
         return replace(self, nodes=repanel(self.nodes, panels), repanelled=True)
 
 
-def read_coordinates(path: str | Path) -> Airfoil:
+def read_coordinates(path: str | Path, *, rotate: bool = False) -> Airfoil:
     """Read a Selig or Lednicer coordinate file.
+
+    ``rotate`` puts the chord line on the x axis (module docstring, point 4).
 
     Raises
     ------
@@ -134,7 +146,7 @@ def read_coordinates(path: str | Path) -> Airfoil:
     if not p.is_file():
         raise FileNotFoundError(f"coordinate file {str(p)!r} not found")
     text = p.read_text(encoding="utf-8", errors="replace")
-    return parse_coordinates(text, source=str(p))
+    return parse_coordinates(text, source=str(p), rotate=rotate)
 
 
 def _numbers(line: str) -> list[float] | None:
@@ -146,7 +158,7 @@ def _numbers(line: str) -> list[float] | None:
     return values
 
 
-def parse_coordinates(text: str, source: str = "coordinates") -> Airfoil:
+def parse_coordinates(text: str, source: str = "coordinates", *, rotate: bool = False) -> Airfoil:
     """Parse the text of a Selig or Lednicer coordinate file (see the module docstring).
 
     Parameters
@@ -155,6 +167,8 @@ def parse_coordinates(text: str, source: str = "coordinates") -> Airfoil:
         The file's contents.
     source : str
         Name used in error messages.
+    rotate : bool
+        Rotate the chord line onto the x axis (module docstring, point 4).
 
     Returns
     -------
@@ -206,8 +220,15 @@ def parse_coordinates(text: str, source: str = "coordinates") -> Airfoil:
         pts = np.array([v for _, v in rows])
         line_of = [n for n, _ in rows]
         fmt = "selig"
-    nodes, normalised = normalise_contour(pts, source=source, lines=line_of)
-    return Airfoil(name=name or Path(source).name, nodes=nodes, format=fmt, normalised=normalised)
+    c = normalise_contour(pts, source=source, lines=line_of, rotate=rotate)
+    return Airfoil(
+        name=name or Path(source).name,
+        nodes=c.nodes,
+        format=fmt,
+        normalised=c.normalised,
+        chord_angle=c.chord_angle,
+        rotated=c.rotated,
+    )
 
 
 def _check_points(pts: NDArray[np.float64], source: str) -> None:
@@ -224,10 +245,36 @@ def _check_points(pts: NDArray[np.float64], source: str) -> None:
         raise ValueError(f"{source}: coordinates must be finite")
 
 
+@dataclass(frozen=True)
+class Contour:
+    """A checked contour in morphq's order (:func:`normalise_contour`).
+
+    Attributes
+    ----------
+    nodes : ndarray, shape (N, 2)
+        Clockwise from the lower trailing edge, unit chord.
+    normalised : bool
+        Whether it was translated and scaled (and rotated, with ``rotate``).
+    chord_angle : float
+        The chord line's angle to the file's x axis, degrees, nose up positive.
+    rotated : bool
+        Whether it was rotated to put the chord line on the x axis.
+    """
+
+    nodes: NDArray[np.float64]
+    normalised: bool
+    chord_angle: float
+    rotated: bool
+
+
 def normalise_contour(
-    points: ArrayLike, source: str = "coordinates", lines: list[int] | None = None
-) -> tuple[NDArray[np.float64], bool]:
-    """Check a contour and return it in morphq's order with unit chord.
+    points: ArrayLike,
+    source: str = "coordinates",
+    lines: list[int] | None = None,
+    *,
+    rotate: bool = False,
+) -> Contour:
+    """Check a contour and return it in morphq's order with unit chord, in its own frame.
 
     Parameters
     ----------
@@ -237,13 +284,14 @@ def normalise_contour(
         Name used in error messages.
     lines : list of int or None
         Line number of each point, for error messages.
+    rotate : bool
+        Rotate the chord line onto the x axis (incidence from the chord line); by default the
+        contour is only translated and scaled, and only when it is not at unit chord already
+        (module docstring, point 4).
 
     Returns
     -------
-    nodes : ndarray, shape (N, 2)
-        Clockwise from the lower trailing edge, unit chord along +x.
-    normalised : bool
-        Whether it had to be translated/rotated/scaled.
+    Contour
 
     Raises
     ------
@@ -293,11 +341,17 @@ def normalise_contour(
     if abs(area) < 1e-9:
         raise ValueError(f"{source} encloses no area ({abs(area):.2g} chords squared)")
     nodes = pts[::-1].copy() if area > 0 else pts.copy()  # clockwise
-    has_origin = np.min(np.hypot(*nodes.T)) < _TOL
-    if has_origin and np.allclose(0.5 * (pts[0] + pts[-1]), [1.0, 0.0], atol=_TOL, rtol=0):
-        return nodes, False
     su = sp[::-1] if area > 0 else sp
     lead = sp[le]
     axis = (te_mid - lead) / chord
-    rot = np.array([[axis[0], axis[1]], [-axis[1], axis[0]]])
-    return ((su - lead) @ rot.T) / chord, True
+    angle = float(np.degrees(np.arctan2(-axis[1], axis[0]))) + 0.0
+    if rotate:
+        has_origin = np.min(np.hypot(*nodes.T)) < _TOL
+        if has_origin and np.allclose(0.5 * (pts[0] + pts[-1]), [1.0, 0.0], atol=_TOL, rtol=0):
+            return Contour(nodes, False, angle, False)
+        rot = np.array([[axis[0], axis[1]], [-axis[1], axis[0]]])
+        return Contour(((su - lead) @ rot.T) / chord, True, angle, True)
+    te_file = te_mid * size
+    if abs(file_chord - 1.0) <= UNIT_TOL and np.hypot(te_file[0] - 1.0, te_file[1]) <= UNIT_TOL:
+        return Contour(nodes, False, angle, False)
+    return Contour((su - lead) / chord, True, angle, False)

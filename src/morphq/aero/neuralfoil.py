@@ -16,8 +16,9 @@ How morphq uses it
   (:class:`KulfanCache`), exactly as NeuralFoil's ``get_aero_from_coordinates`` does it
   (aerosandbox's normalisation, then its least-squares ``to_kulfan_airfoil``); the fit's
   largest deviation from the nodes is kept (:attr:`KulfanFit.fit_error`) and a warning is
-  given above :data:`FIT_WARN` of the chord. The results are in morphq's frame: the angle of
-  attack is measured from the chord line from (0, 0) to (1, 0), cm is about (0.25, 0).
+  given above :data:`FIT_WARN` of the chord. The results are in the frame of the nodes, as
+  NeuralFoil's own ``get_aero_from_airfoil`` gives them: the angle of attack is measured from
+  their x axis (a coordinate file's own, :mod:`morphq.aero.coords`), cm is about (0.25, 0).
 * **The network** is ``neuralfoil.get_aero_from_kulfan_parameters`` with the model size
   :data:`MODEL_SIZE`, batched over every requested state at once.
 * **Mach number.** NeuralFoil 0.3 is incompressible. A Mach number ``M`` in [0,

@@ -9,11 +9,11 @@ and places a chosen number of nodes on it, refined where the solution needs them
    ends) in the chord-length parameter s of the given points: the parametric spline of XFOIL
    (Drela 1989). The trailing-edge points are the two ends, so a blunt or cusped trailing
    edge is kept as it is.
-2. **Leading edge.** The contour is normalised first
-   (:func:`morphq.aero.coords.normalise_contour`: the point farthest from the trailing-edge
-   midpoint, XFOIL's leading edge, is at (0, 0), the trailing-edge midpoint at (1, 0)); the
-   surfaces are split at that point, which stays a node, and the frame is kept, so the angle
-   of attack is measured from the same chord line with or without repanelling.
+2. **Leading edge.** The leading edge is the point of the spline farthest from the
+   trailing-edge midpoint (XFOIL's leading edge, as in
+   :func:`morphq.aero.coords.normalise_contour`); the surfaces are split at that point,
+   which is a node, and the frame is kept, so the angle of attack is measured from the same
+   axis with or without repanelling.
 3. **Spacing.** Each surface gets the node count of :func:`morphq.aero.naca.naca4_nodes`
    (``panels // 2`` on the lower surface). Along each surface, from the leading edge to the
    trailing edge, the nodes are uniform in ``Phi = integral of (1 + w kappa_hat) d theta``
@@ -68,23 +68,24 @@ def _spline(nodes: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
 
 
 def _leading_edge(spline: Any, s: NDArray[np.float64], nodes: NDArray[np.float64]) -> float:
-    """Spline parameter of the leading edge: the point nearest the origin.
+    """Spline parameter of the leading edge: the point farthest from the trailing-edge midpoint.
 
-    The contours morphq repanels are normalised, with their leading edge at (0, 0) (a node of
-    the contour, see :func:`morphq.aero.coords.normalise_contour`), so this is that node.
+    For a normalised contour with a node at (0, 0) this is that node.
     """
     from scipy.optimize import minimize_scalar
 
-    k = int(np.argmin(np.hypot(*nodes.T)))
+    te_mid = 0.5 * (nodes[0] + nodes[-1])
+    dist = np.hypot(*(nodes - te_mid).T)
+    k = int(np.argmax(dist))
     if np.hypot(*nodes[k]) == 0.0:
         return float(s[k])
     lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
 
-    def distance(t: float) -> float:
-        return float(np.hypot(*spline(t)))
+    def closeness(t: float) -> float:
+        return -float(np.hypot(*(spline(t) - te_mid)))
 
     res = minimize_scalar(
-        distance, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13 * (s[-1] - s[0])}
+        closeness, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13 * (s[-1] - s[0])}
     )
     return float(res.x)
 

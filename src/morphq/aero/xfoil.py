@@ -36,7 +36,8 @@ compiler (``gcc`` or ``cc``) into the user cache directory (``$XDG_CACHE_HOME/mo
 ``~/.cache/morphq``, or ``$MORPHQ_CACHE_DIR``) and reused; nothing is fetched from the network.
 
 Coefficient conventions are XFOIL's, which match morphq's: angle of attack to the x axis of
-the coordinates (the chord line for normalised sections), cm about (0.25, 0), nose up positive.
+the coordinates (a coordinate file's own frame, :mod:`morphq.aero.coords`), cm about
+(0.25, 0), nose up positive.
 XFOIL's CL integrates its surface pressure (its vorticity is the surface speed), so it stands
 for both ``cl`` and ``cl_pressure``. Viscous points that do not converge are missing from
 XFOIL's polar and come back as NaN.

@@ -29,6 +29,7 @@ from typing import Any
 
 from morphq.commands.aero_args import add_parser, parse_alpha, parse_naca
 from morphq.commands.aero_output import (
+    SectionNotes,
     plot_target,
     polar_csv,
     polar_json,
@@ -123,11 +124,12 @@ def _config(args: argparse.Namespace) -> Any:
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
         mach=args.mach,
+        rotate_to_chord=args.rotate_to_chord,
     )
 
 
-def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, bool | None]:
-    """The polar and whether a ``--coords`` file was repanelled (None for NACA sections).
+def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, SectionNotes]:
+    """The polar and the notes on its section (repanelled, frame, geometry).
 
     The model's accuracy warnings become one line each on stderr.
     """
@@ -135,16 +137,29 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, bool 
     from morphq.aero.validity import AeroAccuracyWarning
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
-    repanelled: bool | None = None
+    notes = SectionNotes(mach=config.mach)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AeroAccuracyWarning)
         if args.coords is not None:
             from morphq.aero.coords import read_coordinates
 
-            airfoil = read_coordinates(args.coords)
+            airfoil = read_coordinates(args.coords, rotate=config.rotate_to_chord)
+            points = airfoil.panels
             if not args.no_repanel:
                 airfoil = airfoil.repanel(config.panels)
-            repanelled = airfoil.repanelled
+            how = (
+                f"the file's {points + 1} points resplined to {config.panels} panels"
+                if airfoil.repanelled
+                else f"the file's {points + 1} points"
+                + (" rotated onto the chord line" if airfoil.rotated else " as they are")
+            )
+            notes = SectionNotes(
+                repanelled=airfoil.repanelled,
+                chord_angle=airfoil.chord_angle,
+                rotated=airfoil.rotated,
+                geometry=how if config.model == "xfoil" else "",
+                mach=config.mach,
+            )
             polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
         elif five is not None:
             from morphq.aero.naca5 import naca5_coordinates
@@ -163,7 +178,7 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, bool 
             print(f"morphq aero: warning: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return polar, repanelled
+    return polar, notes
 
 
 def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | None) -> None:
@@ -199,11 +214,11 @@ def run(args: argparse.Namespace) -> int:
     five = _check_airfoil(args)
     outputs = _check_outputs(args)
     config = _config(args)
-    polar, repanelled = _solve(args, config, five)
+    polar, notes = _solve(args, config, five)
     text = None
     if args.json:
-        text = polar_json(polar, repanelled)
+        text = polar_json(polar, notes)
     elif args.csv != "-":
-        text = polar_table(polar, repanelled, config.mach)
+        text = polar_table(polar, notes)
     _write(args, outputs, polar, text)
     return 0

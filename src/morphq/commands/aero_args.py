@@ -147,6 +147,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="use the --coords file's points as the panel nodes instead of repanelling",
     )
+    g.add_argument(
+        "--rotate-to-chord",
+        action="store_true",
+        help="measure alpha from the --coords file's chord line (leading edge to trailing-edge "
+        "midpoint) instead of its x axis, which XFOIL and NeuralFoil use (the default)",
+    )
     p.add_argument(
         "--alpha",
         action="append",

@@ -3,10 +3,64 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["plot_target", "polar_csv", "polar_json", "polar_table", "save_figure"]
+__all__ = [
+    "CHORD_ANGLE_SHOWN",
+    "SectionNotes",
+    "plot_target",
+    "polar_csv",
+    "polar_json",
+    "polar_table",
+    "save_figure",
+]
+
+#: The chord line's angle to the x axis is stated when it exceeds this (degrees).
+CHORD_ANGLE_SHOWN = 0.01
+
+
+@dataclass(frozen=True)
+class SectionNotes:
+    """What the output says about the section besides its coefficients.
+
+    Attributes
+    ----------
+    repanelled : bool or None
+        A ``--coords`` file repanelled (True) or its own points (False); None for NACA.
+    chord_angle : float
+        The file's chord line's angle to its x axis, degrees, nose up positive (0 for NACA).
+    rotated : bool
+        Whether the file was rotated to its chord line (``--rotate-to-chord``).
+    geometry : str
+        Which geometry was solved (what XFOIL was given, with ``--model xfoil``).
+    mach : float
+        Mach number (0: incompressible).
+    """
+
+    repanelled: bool | None = None
+    chord_angle: float = 0.0
+    rotated: bool = False
+    geometry: str = ""
+    mach: float = 0.0
+
+    def frame(self) -> str | None:
+        """One line on the frame of a file whose chord line is not its x axis, else None."""
+        a = self.chord_angle
+        if abs(a) <= CHORD_ANGLE_SHOWN:
+            return None
+        way = "nose up" if a > 0 else "nose down"
+        if self.rotated:
+            return (
+                f"frame: rotated onto the chord line, which is at {a:+.3f} deg ({way}) to the "
+                "file's x axis; alpha is from the chord line (--rotate-to-chord)"
+            )
+        return (
+            f"frame: the file's, as in XFOIL: alpha is from its x axis; its chord line is at "
+            f"{a:+.3f} deg ({way}), so the incidence to the chord line is alpha {a:+.3f} deg "
+            "(--rotate-to-chord measures alpha from the chord line)"
+        )
 
 
 def _number(x: float) -> float | None:
@@ -18,8 +72,8 @@ def _fmt(x: float, width: int, decimals: int) -> str:
     return f"{round(float(x), decimals) + 0.0:{width}.{decimals}f}"
 
 
-def polar_json(polar: Any, repanelled: bool | None) -> str:
-    """The polar as JSON text: model, panels, whether repanelled (``--coords``), one row per angle."""
+def polar_json(polar: Any, notes: SectionNotes) -> str:
+    """The polar as JSON text: model, panels, geometry, frame (``--coords``), one row per angle."""
     import json
 
     results = []
@@ -36,18 +90,32 @@ def polar_json(polar: Any, repanelled: bool | None) -> str:
             row["confidence"] = _number(polar.confidence[k])
         results.append(row)
     out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
-    if repanelled is not None:
-        out["repanelled"] = repanelled
+    if notes.repanelled is not None:
+        out["repanelled"] = notes.repanelled
+        out["frame"] = "chord line" if notes.rotated else "file"
+    if abs(notes.chord_angle) > CHORD_ANGLE_SHOWN:
+        out["chord_angle"] = round(notes.chord_angle, 6)
+    if notes.geometry:
+        out["geometry"] = notes.geometry
+    if notes.mach > 0:
+        out["mach"] = notes.mach
     out["results"] = results
     return json.dumps(out, indent=2)
 
 
-def polar_table(polar: Any, repanelled: bool | None, mach: float) -> str:
-    """The polar as the table ``morphq aero`` prints: a title line, a header, one row per angle."""
+def polar_table(polar: Any, notes: SectionNotes) -> str:
+    """The polar as the table ``morphq aero`` prints: title and note lines, a header, the rows."""
     viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
-    viscous += f", M = {mach:g}" if mach > 0 else ""
-    how = {None: "", True: " (repanelled)", False: " (the file's points)"}[repanelled]
+    viscous += f", M = {notes.mach:g}" if notes.mach > 0 else ""
+    how = {None: "", True: " (repanelled)", False: " (the file's points)"}[notes.repanelled]
     lines = [f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}"]
+    if notes.geometry:
+        lines.append(
+            ("xfoil was given: " if polar.model == "xfoil" else "geometry: ") + notes.geometry
+        )
+    frame = notes.frame()
+    if frame is not None:
+        lines.append(frame)
     head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
     head += f" {'cd':>9}" if polar.cd is not None else ""
     lines.append(head + (f" {'confidence':>10}" if polar.confidence is not None else ""))

@@ -1,0 +1,118 @@
+"""``morphq aero --coords``: the file's frame is the frame, as in XFOIL and NeuralFoil (issue 20).
+
+E387 as AeroSandbox writes it has its chord line at 0.134 deg to the x axis. XFOIL's ``LOAD``
+measures alpha from the x axis (CL 0.8822 at 4 deg, stored in tests/data/README.md); morphq
+rotated the file onto its chord line before issue 20 and printed 0.8671.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphq.cli import main
+
+E387 = Path(__file__).resolve().parents[1] / "data" / "e387_aerosandbox.dat"
+
+#: XFOIL 6.99 LOAD of the file, inviscid (tests/data/README.md): alpha -> (CL, CM)
+XFOIL_E387 = {4.0: (0.8822, -0.0882), 0.0: (0.4157, -0.0837)}
+
+
+def _json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
+    assert main(["aero", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)  # type: ignore[no-any-return]
+
+
+def _rows(data: dict[str, object]) -> list[dict[str, float]]:
+    return data["results"]  # type: ignore[return-value]
+
+
+def test_e387_vortex_matches_xfoil_load_in_the_file_frame(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    data = _json(capsys, "--coords", str(E387), "--alpha", "4", "--alpha", "0", "--no-repanel")
+    for row in _rows(data):
+        cl, cm = XFOIL_E387[row["alpha"]]
+        # XFOIL's CL integrates Cp: cl_pressure is its counterpart (4 decimals printed)
+        assert row["cl_pressure"] == pytest.approx(cl, abs=2e-4)
+        assert row["cl"] == pytest.approx(cl, rel=2e-3)  # from the circulation
+        assert row["cm"] == pytest.approx(cm, abs=2e-4)
+    assert data["frame"] == "file"
+    assert data["chord_angle"] == pytest.approx(0.1341, abs=1e-3)
+
+
+def test_the_text_says_where_the_chord_line_is(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["aero", "--coords", str(E387), "--alpha", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "chord line is at +0.134 deg (nose up)" in out and "--rotate-to-chord" in out
+
+
+def test_rotate_to_chord_measures_alpha_from_the_chord_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    own = _json(capsys, "--coords", str(E387), "--alpha", "3.865869", "--no-repanel")
+    rot = _json(capsys, "--coords", str(E387), "--alpha", "4", "--no-repanel", "--rotate-to-chord")
+    assert rot["frame"] == "chord line"
+    # the same flow: 4 deg from the chord line (nose up 0.134 deg from the x axis) is
+    # 3.866 deg from the x axis
+    # (and scaled from the file's chord, 0.99956, to 1)
+    chord = 0.9995627390014096
+    assert _rows(rot)[0]["cl"] == pytest.approx(_rows(own)[0]["cl"] / chord, rel=1e-6)
+    assert _rows(rot)[0]["cl"] == pytest.approx(0.8671, abs=5e-4)  # what main printed
+
+
+def test_a_unit_chord_file_on_its_x_axis_says_nothing_of_a_frame(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    clarky = E387.parent / "airfoils" / "clarky.dat"
+    assert main(["aero", "--coords", str(clarky), "--alpha", "2"]) == 0
+    assert "frame:" not in capsys.readouterr().out
+    assert "chord_angle" not in _json(capsys, "--coords", str(clarky))
+
+
+def test_neuralfoil_model_agrees_with_neuralfoil_called_directly(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    nf = pytest.importorskip("neuralfoil")
+    asb = pytest.importorskip("aerosandbox")
+    coords = np.loadtxt(E387, skiprows=1)
+    ref = nf.get_aero_from_airfoil(
+        asb.Airfoil(name="e387", coordinates=coords), alpha=4.0, Re=5e5, model_size="xlarge"
+    )
+    row = _rows(
+        _json(
+            capsys, "--coords", str(E387), "--alpha", "4", "--no-repanel",
+            "--model", "neuralfoil", "--re", "5e5",
+        )
+    )[0]  # fmt: skip
+    assert row["cl"] == pytest.approx(float(np.ravel(ref["CL"])[0]), rel=1e-6)
+    assert row["cm"] == pytest.approx(float(np.ravel(ref["CM"])[0]), rel=1e-5, abs=1e-7)
+    assert row["cd"] == pytest.approx(float(np.ravel(ref["CD"])[0]), rel=1e-6)
+
+
+@pytest.mark.xfoil
+def test_xfoil_model_is_xfoil_loading_the_file_itself(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    import subprocess
+
+    from morphq.aero.xfoil import find_xfoil, nofpe_library
+
+    shutil.copy(E387, tmp_path / "e387.dat")
+    script = "PLOP\nG F\n\nLOAD e387.dat\nOPER\nPACC\np.txt\n\nALFA 4\n\nQUIT\n"
+    env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
+    subprocess.run(
+        [find_xfoil()], input=script, text=True, cwd=tmp_path, env=env,
+        capture_output=True, check=False, timeout=60,
+    )  # fmt: skip
+    last = (tmp_path / "p.txt").read_text().strip().splitlines()[-1].split()
+    cl, cm = float(last[1]), float(last[4])
+    assert (cl, cm) == XFOIL_E387[4.0]
+    row = _rows(
+        _json(capsys, "--coords", str(E387), "--alpha", "4", "--no-repanel", "--model", "xfoil")
+    )[0]
+    assert (row["cl"], row["cm"]) == pytest.approx((cl, cm), abs=1e-9)
