@@ -116,3 +116,36 @@ def test_xfoil_model_is_xfoil_loading_the_file_itself(
         _json(capsys, "--coords", str(E387), "--alpha", "4", "--no-repanel", "--model", "xfoil")
     )[0]
     assert (row["cl"], row["cm"]) == pytest.approx((cl, cm), abs=1e-9)
+
+
+def test_naca_style_xfoil_matches_xfoil_naca_pane(capsys: pytest.CaptureFixture[str]) -> None:
+    # XFOIL 6.99 `NACA 2412` + `PANE`, ALFA 4: CL 0.7376, CM -0.0616
+    # (tests/data/xfoil699_naca_pane_inviscid.csv); main's standard geometry gives 0.7439
+    data = _json(capsys, "--naca", "2412", "--naca-style", "xfoil", "--model", "vortex",
+                 "--alpha", "4")  # fmt: skip
+    row = _rows(data)[0]
+    assert row["cl"] == pytest.approx(0.7376, rel=1e-3)
+    assert row["cm"] == pytest.approx(-0.0616, abs=1e-3)
+    assert data["panels"] == 159 and "XFOIL's own NACA geometry" in str(data["geometry"])
+
+
+def test_xfoil_model_says_which_geometry_it_was_given(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    pytest.importorskip("morphq.aero.xfoil")
+    if shutil.which("xfoil") is None:
+        pytest.skip("xfoil is not installed")
+    assert main(["aero", "--naca", "2412", "--model", "xfoil", "--alpha", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "xfoil was given: morphq's NACA nodes (NACA's definition" in out
+    assert main(["aero", "--naca", "23012", "--naca-style", "xfoil", "--model", "xfoil"]) == 0
+    assert "xfoil was given: XFOIL's own NACA geometry" in capsys.readouterr().out
+
+
+def test_naca_style_xfoil_refuses_what_xfoil_does_not_build(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["aero", "--naca", "23112", "--naca-style", "xfoil"]) == 2
+    assert "XFOIL's NACA command builds" in capsys.readouterr().err
+    assert main(["aero", "--coords", str(E387), "--naca-style", "xfoil"]) == 2
+    assert "--naca-style applies to NACA sections" in capsys.readouterr().err

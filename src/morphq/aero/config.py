@@ -12,7 +12,7 @@ from typing import Literal
 
 from morphq._validate import check_choice, check_int, check_range
 
-__all__ = ["PARAMETERS", "PARAMETER_LIMITS", "AeroConfig", "AeroModelName"]
+__all__ = ["NACA_STYLES", "PARAMETERS", "PARAMETER_LIMITS", "AeroConfig", "AeroModelName"]
 
 #: The airfoil's four shape/flight parameters, in the canonical order of a full state
 #: ``(thickness %c, max camber %c, location of max camber %c, angle of attack deg)``.
@@ -31,6 +31,12 @@ PARAMETER_LIMITS: dict[str, tuple[float, float, bool]] = {
 
 AeroModelName = Literal["doublet", "vortex", "xfoil", "neuralfoil"]
 
+#: How a NACA section is built: "standard" (NACA's definition, thickness normal to the mean
+#: line, cosine-spaced nodes; :mod:`morphq.aero.naca`) or "xfoil" (XFOIL's ``NACA`` command:
+#: thickness added vertically, its buffer points and its ``PANE`` paneling;
+#: :mod:`morphq.aero.xfoil_naca`).
+NACA_STYLES: tuple[str, ...] = ("standard", "xfoil")
+
 
 @dataclass(frozen=True, kw_only=True)
 class AeroConfig:
@@ -41,6 +47,7 @@ class AeroConfig:
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
     reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
     mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
+    naca_style: str = "standard"  # "standard" (NACA's definition) or "xfoil" (XFOIL's NACA)
     rotate_to_chord: bool = False  # coordinate files: incidence from the chord line, not x axis
 
     def __post_init__(self) -> None:
@@ -64,6 +71,12 @@ class AeroConfig:
         check_range("aero.mach", self.mach, 0.0, 0.5)
         if self.mach > 0 and self.model != "neuralfoil":
             raise ValueError(f"aero.mach > 0 needs aero.model = 'neuralfoil', got {self.model!r}")
+        check_choice("aero.naca_style", self.naca_style, NACA_STYLES)
+        if self.naca_style == "xfoil" and self.closed_trailing_edge:
+            raise ValueError(
+                "aero.naca_style = 'xfoil' builds XFOIL's open trailing edge (-0.1015): "
+                "drop aero.closed_trailing_edge"
+            )
         for key in ("rotate_to_chord",):
             if not isinstance(getattr(self, key), bool):
                 raise TypeError(f"aero.{key} must be true or false, got {getattr(self, key)!r}")

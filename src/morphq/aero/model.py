@@ -243,6 +243,7 @@ class AeroModel:
                 cfg.mach,
                 closed_trailing_edge=cfg.closed_trailing_edge,
                 cache=self._kulfan,
+                naca_style=cfg.naca_style,
             )
         if cfg.model == "xfoil":
             from morphq.aero.xfoil import XfoilBudget, xfoil_coefficients
@@ -252,11 +253,17 @@ class AeroModel:
             four = xfoil_coefficients(rows, cfg, self._xfoil_budget)
         elif cfg.model == "vortex":
             four = vortex_coefficients(
-                rows, cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+                rows,
+                cfg.panels,
+                closed_trailing_edge=cfg.closed_trailing_edge,
+                naca_style=cfg.naca_style,
             )
         else:
             four = doublet_coefficients(
-                rows, cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+                rows,
+                cfg.panels,
+                closed_trailing_edge=cfg.closed_trailing_edge,
+                naca_style=cfg.naca_style,
             )
         return np.column_stack([four, np.full(four.shape[0], np.nan)])
 
@@ -267,6 +274,7 @@ def _panel_coefficients(
     closed_trailing_edge: bool,
     unit_batch: Callable[[NDArray[np.float64]], NDArray[np.float64]],
     loads: Callable[..., tuple[NDArray[np.float64], ...]],
+    naca_style: str = "standard",
 ) -> NDArray[np.float64]:
     """Coefficients (n, 4) of validated states by a panel method, grouped by geometry.
 
@@ -274,7 +282,7 @@ def _panel_coefficients(
     geometries (one factorisation each), ``loads(nodes, strengths, alpha)`` their cl,
     cl_pressure, cm and Cp; the fourth column (cd) is NaN.
     """
-    r, which, nodes = naca4_groups(rows, panels, closed_trailing_edge)
+    r, which, nodes = naca4_groups(rows, panels, closed_trailing_edge, naca_style)
     out = np.full((r.shape[0], 4), np.nan)
     if r.shape[0] == 0:
         return out
@@ -289,7 +297,11 @@ def _panel_coefficients(
 
 
 def doublet_coefficients(
-    rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
+    rows: ArrayLike,
+    panels: int = 160,
+    *,
+    closed_trailing_edge: bool = False,
+    naca_style: str = "standard",
 ) -> NDArray[np.float64]:
     """Doublet-method coefficients of validated states, grouped by geometry.
 
@@ -301,17 +313,25 @@ def doublet_coefficients(
         Panels per section.
     closed_trailing_edge : bool
         NACA trailing-edge coefficient -0.1036 instead of -0.1015.
+    naca_style : str
+        "standard" or "xfoil" (:data:`morphq.aero.config.NACA_STYLES`).
 
     Returns
     -------
     ndarray, shape (n, 4)
         Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
     """
-    return _panel_coefficients(rows, panels, closed_trailing_edge, solve_unit_batch, surface_loads)
+    return _panel_coefficients(
+        rows, panels, closed_trailing_edge, solve_unit_batch, surface_loads, naca_style
+    )
 
 
 def vortex_coefficients(
-    rows: ArrayLike, panels: int = 160, *, closed_trailing_edge: bool = False
+    rows: ArrayLike,
+    panels: int = 160,
+    *,
+    closed_trailing_edge: bool = False,
+    naca_style: str = "standard",
 ) -> NDArray[np.float64]:
     """Vortex-method coefficients of validated states, grouped by geometry.
 
@@ -321,7 +341,7 @@ def vortex_coefficients(
     from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
 
     return _panel_coefficients(
-        rows, panels, closed_trailing_edge, solve_vortex_unit_batch, vortex_loads
+        rows, panels, closed_trailing_edge, solve_vortex_unit_batch, vortex_loads, naca_style
     )
 
 

@@ -147,7 +147,7 @@ def naca4_nodes(
 
 
 def naca4_groups(
-    rows: ArrayLike, panels: int, closed_trailing_edge: bool = False
+    rows: ArrayLike, panels: int, closed_trailing_edge: bool = False, naca_style: str = "standard"
 ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
     """States grouped by geometry, for the models that solve each geometry once.
 
@@ -157,6 +157,9 @@ def naca4_groups(
         Validated states (thickness %, camber %, camber position %, incidence deg).
     panels : int
     closed_trailing_edge : bool
+    naca_style : str
+        "standard" (:func:`naca4_nodes`) or "xfoil" (XFOIL's NACA geometry and paneling,
+        :func:`morphq.aero.xfoil_naca.xfoil_naca4_nodes`; open trailing edge only).
 
     Returns
     -------
@@ -170,7 +173,12 @@ def naca4_groups(
     if r.shape[0] == 0:
         return r, np.zeros(0, dtype=np.intp), np.zeros((0, panels + 1, 2))
     geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
+    if naca_style == "xfoil":
+        from morphq.aero.xfoil_naca import xfoil_naca4_nodes
+
+        nodes = xfoil_naca4_nodes(geoms / 100.0, panels)
+    else:
+        nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
     return r, which.reshape(-1), nodes
 
 

@@ -298,6 +298,7 @@ def neuralfoil_coefficients(
     *,
     closed_trailing_edge: bool = False,
     cache: KulfanCache | None = None,
+    naca_style: str = "standard",
 ) -> NDArray[np.float64]:
     """NeuralFoil coefficients of validated NACA states, one Kulfan fit per geometry.
 
@@ -313,6 +314,8 @@ def neuralfoil_coefficients(
         NACA trailing-edge coefficient -0.1036 instead of -0.1015.
     cache : KulfanCache or None
         Fits kept between calls (:class:`morphq.aero.model.AeroModel` keeps one).
+    naca_style : str
+        "standard" or "xfoil" (:func:`morphq.aero.naca.naca4_groups`).
 
     Returns
     -------
@@ -325,13 +328,12 @@ def neuralfoil_coefficients(
     >>> round(float(out[0, 0]), 2)  # doctest: +SKIP
     0.46
     """
-    from morphq.aero.naca import naca4_nodes
+    from morphq.aero.naca import naca4_groups
 
     r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
     if r.shape[0] == 0:
         return np.full((0, 5), np.nan)
     store = KulfanCache() if cache is None else cache
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
-    fits = [store.get(nodes[g]) for g in range(geoms.shape[0])]
-    return neuralfoil_nodes(fits, which.reshape(-1), r[:, 3], reynolds, mach)
+    r, which, nodes = naca4_groups(r, panels, closed_trailing_edge, naca_style)
+    fits = [store.get(nodes[g]) for g in range(nodes.shape[0])]
+    return neuralfoil_nodes(fits, which, r[:, 3], reynolds, mach)

@@ -81,9 +81,10 @@ def section_polar(
     alphas : array_like, shape (k,)
         Angles of attack, degrees, in [-30, 30].
     config : AeroConfig or None
-        Model, panel count (NACA only), trailing edge (NACA only), Reynolds number.
+        Model, panel count (NACA only), trailing edge and NACA style (NACA only), Reynolds
+        number.
     section : (thickness %, camber %, camber position %) or None
-        A NACA 4-digit section; or give ``nodes``.
+        A NACA 4-digit section (built as ``config.naca_style`` says); or give ``nodes``.
     nodes : array_like, shape (n + 1, 2) or None
         Coordinates (e.g. :func:`morphq.aero.coords.read_coordinates`), clockwise from the
         lower trailing edge with unit chord; they are used as given. With the doublet model,
@@ -161,9 +162,15 @@ def _section_nodes(
         raise ValueError("give either a NACA section (thickness, camber, camber_pos) or nodes")
     if section is not None:
         t, m, p = check_section_pct(*section, PARAMETER_LIMITS)
-        xy: NDArray[np.float64] = naca4_coordinates(
-            t, m, p, panels=cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
-        )
+        xy: NDArray[np.float64]
+        if cfg.naca_style == "xfoil":
+            from morphq.aero.xfoil_naca import xfoil_naca4_nodes
+
+            xy = xfoil_naca4_nodes(np.array([[t, m, p]]) / 100.0, cfg.panels)[0]
+        else:
+            xy = naca4_coordinates(
+                t, m, p, panels=cfg.panels, closed_trailing_edge=cfg.closed_trailing_edge
+            )
         label = name or f"NACA 4-digit t={t:g}% m={m:g}%" + (f" p={p:g}%" if m > 0 else "")
     else:
         assert nodes is not None

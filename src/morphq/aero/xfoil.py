@@ -345,7 +345,9 @@ def xfoil_coefficients(
     ndarray, shape (n, 4)
         Columns cl, cl_pressure (= XFOIL's CL), cm, cd (NaN when inviscid).
     """
-    r, which, nodes = naca4_groups(rows, config.panels, config.closed_trailing_edge)
+    r, which, nodes = naca4_groups(
+        rows, config.panels, config.closed_trailing_edge, config.naca_style
+    )
     out = np.full((r.shape[0], 4), np.nan)
     if r.shape[0] == 0:
         return out

@@ -118,13 +118,32 @@ def _config(args: argparse.Namespace) -> Any:
         raise ValueError(f"--model neuralfoil is viscous: give --re RE > 0 (got {args.reynolds:g})")
     if model == "neuralfoil" and args.plot:
         raise ValueError("--plot draws Cp, which NeuralFoil does not give (use another --model)")
+    if args.naca_style == "xfoil" and args.coords is not None:
+        raise ValueError("--naca-style applies to NACA sections, not to --coords files")
+    default_panels = 159 if args.naca_style == "xfoil" else 160  # XFOIL's 160 nodes
     return AeroConfig(
         model=model,
-        panels=160 if args.panels is None else args.panels,
+        panels=default_panels if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
         mach=args.mach,
+        naca_style=args.naca_style,
         rotate_to_chord=args.rotate_to_chord,
+    )
+
+
+def _naca_geometry(config: Any) -> str:
+    """What the NACA section solved is (said with ``--model xfoil`` and ``--naca-style xfoil``)."""
+    if config.naca_style == "xfoil":
+        return (
+            f"XFOIL's own NACA geometry (thickness added vertically, its 245-point buffer, "
+            f"PANE paneling: {config.panels + 1} nodes), rebuilt by morphq"
+        )
+    te = "closed" if config.closed_trailing_edge else "open"
+    return (
+        f"morphq's NACA nodes (NACA's definition: thickness normal to the mean line, {te} "
+        f"trailing edge, {config.panels} cosine-spaced panels), not XFOIL's own NACA "
+        "geometry (--naca-style xfoil)"
     )
 
 
@@ -162,17 +181,24 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
             )
             polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
         elif five is not None:
-            from morphq.aero.naca5 import naca5_coordinates
+            if config.naca_style == "xfoil":
+                from morphq.aero.xfoil_naca import xfoil_naca_nodes
 
-            nodes = naca5_coordinates(
-                five.designation,
-                panels=config.panels,
-                closed_trailing_edge=config.closed_trailing_edge,
-            )
+                nodes = xfoil_naca_nodes(five.designation, config.panels)
+            else:
+                from morphq.aero.naca5 import naca5_coordinates
+
+                nodes = naca5_coordinates(
+                    five.designation,
+                    panels=config.panels,
+                    closed_trailing_edge=config.closed_trailing_edge,
+                )
             polar = section_polar(alphas, config, nodes=nodes, name=five.name)
         else:
             section = (args.thickness, args.camber, args.camber_pos)
             polar = section_polar(alphas, config, section=section)
+        if args.coords is None and (config.model == "xfoil" or config.naca_style == "xfoil"):
+            notes = SectionNotes(geometry=_naca_geometry(config), mach=config.mach)
     for w in caught:
         if issubclass(w.category, AeroAccuracyWarning):
             print(f"morphq aero: warning: {w.message}", file=sys.stderr)

@@ -24,6 +24,8 @@ examples:
   morphq aero --naca 2412 --alpha -4:10 --csv polar.csv --plot-polar cl.png
   morphq aero --naca 0012 --alpha -8:8:2 --csv                  the polar as CSV on stdout
   morphq aero --naca 23012 --alpha 4 --model vortex              NACA 5-digit (reflexed: 23112)
+  morphq aero --naca 2412 --naca-style xfoil --model vortex --alpha 4   as XFOIL's NACA + PANE
+  morphq aero --coords e387.dat --alpha 4          alpha from the file's x axis, as XFOIL's LOAD
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -114,6 +116,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p._negative_number_matcher = _NEGATIVE_VALUE  # let "--alpha -4:8:2" through
+    _add_airfoil(p)
+    _add_flow(p)
+    _add_outputs(p)
+    return p
+
+
+def _add_airfoil(p: argparse.ArgumentParser) -> None:
+    """The airfoil options: a NACA section or a coordinate file, and how it is built."""
     g = p.add_argument_group("airfoil")
     g.add_argument("--thickness", type=float, help="maximum thickness, %% chord, in [0.01, 40]")
     g.add_argument(
@@ -141,6 +151,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="a NACA section by its designation: 4 digits, e.g. 2412 (= --thickness 12 "
         "--camber 2 --camber-pos 40), or 5 digits LPQTT, e.g. 23012 (reflexed: 23112)",
     )
+    g.add_argument(
+        "--naca-style",
+        choices=("standard", "xfoil"),
+        default="standard",
+        help="standard: NACA's definition (thickness normal to the mean line; the default); "
+        "xfoil: XFOIL's NACA command (thickness added vertically, its paneling; 159 panels = "
+        "XFOIL's 160 nodes unless --panels), to compare with XFOIL's NACA + PANE",
+    )
     g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
     g.add_argument(
         "--no-repanel",
@@ -153,6 +171,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="measure alpha from the --coords file's chord line (leading edge to trailing-edge "
         "midpoint) instead of its x axis, which XFOIL and NeuralFoil use (the default)",
     )
+
+
+def _add_flow(p: argparse.ArgumentParser) -> None:
+    """The angles, the model and the flow's settings."""
     p.add_argument(
         "--alpha",
         action="append",
@@ -176,8 +198,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--mach", type=float, default=0.0, help="Mach number, NeuralFoil only, [0, 0.5] (0)"
     )
-    _add_outputs(p)
-    return p
 
 
 def _add_outputs(p: argparse.ArgumentParser) -> None:

@@ -177,6 +177,7 @@ _OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
     ("goal.second_weight", 1.0),
     ("goal.targets", []),
     ("goal.second_targets", []),
+    ("aero.naca_style", "standard"),
     ("aero.rotate_to_chord", False),
 )
 

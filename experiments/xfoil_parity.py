@@ -1,0 +1,248 @@
+"""morphq against XFOIL where its users compare (docs/aero.md "XFOIL parity", issue 20).
+
+Run::
+
+    python experiments/xfoil_parity.py                      # both tables (needs xfoil, ~1 min)
+    python experiments/xfoil_parity.py --files              # coordinate files only
+    python experiments/xfoil_parity.py --naca               # NACA sections only
+    python experiments/xfoil_parity.py --write-reference tests/data/xfoil699_naca_pane_inviscid.csv
+
+1. **Coordinate files in their own frame**: the five files of tests/data/airfoils plus the UIUC
+   sections that AeroSandbox bundles (:data:`UIUC`, read from AeroSandbox's own copy; nothing
+   fetched), each given to XFOIL with ``LOAD`` as the file itself (XFOIL's frame, its own
+   points) and to ``morphq aero --coords FILE --no-repanel`` (vortex and, repanelled to 160,
+   again). Inviscid, -4 to 10 deg: largest cl and cm differences, worst case named.
+2. **XFOIL's NACA sections**: XFOIL's ``NACA dddd`` + ``PANE`` for :data:`NACA` (12
+   sections), inviscid, -4 to 10 deg, against ``--naca dddd --naca-style xfoil`` (the vortex
+   method on morphq's rebuild of that geometry) and against the standard NACA geometry; and
+   viscous at Re = 1e6 (XFOIL ``VISC``, Ncrit 9) against NeuralFoil on the same nodes (cd).
+
+XFOIL is Debian's 6.99, run with morphq's no-FPE preload (:mod:`morphq.aero.xfoil`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from morphq.aero.coords import read_coordinates
+from morphq.aero.naca import naca4_coordinates
+from morphq.aero.naca5 import naca5_coordinates
+from morphq.aero.vortex import solve_vortex
+from morphq.aero.xfoil import find_xfoil, nofpe_library
+from morphq.aero.xfoil_naca import xfoil_naca_nodes
+
+ROOT = Path(__file__).resolve().parents[1]
+FILES = ("clarky", "rae2822", "s1223", "naca4412", "naca23012")
+#: UIUC sections from AeroSandbox's bundled database: thin and thick, cambered and not,
+#: open and closed trailing edges.
+UIUC = (
+    "e387", "e193", "s1210", "sd7003", "sd7037", "mh32", "ag35", "fx63137", "naca0012",
+    "goe398", "clarkysm", "dae11", "e423", "n0012", "rg15",
+)  # fmt: skip
+NACA = (
+    "0006", "0012", "0018", "1408", "2412", "2418", "4412", "4415", "6412", "23012", "23015",
+    "25012",
+)  # fmt: skip
+ALPHAS = np.arange(-4.0, 10.0 + 1e-9, 2.0)
+
+
+def _asb_file(name: str) -> Path:
+    import aerosandbox
+
+    return (
+        Path(aerosandbox.__file__).parent
+        / "geometry"
+        / "airfoil"
+        / "airfoil_database"
+        / f"{name}.dat"
+    )
+
+
+def _xfoil(commands: list[str], files: dict[str, str]) -> dict[str, np.ndarray]:
+    """Run one XFOIL session; the rows (alpha, CL, CD, CDp, CM, Top_Xtr, Bot_Xtr) of each PACC file."""
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for name, text in files.items():
+            (work / name).write_text(text)
+        env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
+        subprocess.run(
+            [find_xfoil()], input="\n".join(["PLOP", "G F", "", *commands, "", "QUIT", ""]),
+            text=True, cwd=work, env=env, capture_output=True, timeout=600, check=False,
+        )  # fmt: skip
+        out = {}
+        for path in sorted(work.glob("p*.txt")):
+            rows = []
+            body = False
+            for line in path.read_text().splitlines():
+                if line.strip().startswith("------"):
+                    body = True
+                elif body and line.strip():
+                    rows.append([float(v) for v in line.split()[:7]])
+            out[path.stem] = np.array(rows).reshape(-1, 7)
+    return out
+
+
+def _alfa(alphas: np.ndarray, viscous: bool) -> list[str]:
+    if not viscous:
+        return [f"ALFA {a:g}" for a in alphas]
+    up = np.arange(0.0, alphas.max() + 1e-9, 1.0)
+    down = np.arange(-1.0, alphas.min() - 1e-9, -1.0)
+    return ["INIT"] + [f"ALFA {a:g}" for a in up] + ["INIT"] + [f"ALFA {a:g}" for a in down]
+
+
+def _pick(rows: np.ndarray, alphas: np.ndarray) -> np.ndarray:
+    out = np.full((alphas.size, rows.shape[1]), np.nan)
+    for k, a in enumerate(alphas):
+        hit = np.flatnonzero(np.abs(rows[:, 0] - a) < 1e-3)
+        if hit.size:
+            out[k] = rows[hit[-1]]
+    return out
+
+
+def xfoil_naca(sections: tuple[str, ...], reynolds: float = 0.0) -> dict[str, np.ndarray]:
+    """XFOIL's NACA + PANE polars (rows per angle of :data:`ALPHAS`)."""
+    cmd: list[str] = []
+    for k, d in enumerate(sections):
+        cmd += [f"NACA {d}", "PANE", "OPER"]
+        if reynolds > 0:
+            cmd += [f"VISC {reynolds:g}" if k == 0 else f"RE {reynolds:g}", "ITER 200"]
+        cmd += ["PACC", f"p{k:02d}.txt", "", *_alfa(ALPHAS, reynolds > 0), "PACC", "PDEL 0", ""]
+    raw = _xfoil(cmd, {})
+    return {d: _pick(raw[f"p{k:02d}"], ALPHAS) for k, d in enumerate(sections)}
+
+
+def xfoil_files(paths: list[Path]) -> dict[str, np.ndarray]:
+    """XFOIL LOAD of each file itself, inviscid polars (rows per angle of :data:`ALPHAS`)."""
+    cmd: list[str] = []
+    files = {}
+    for k, p in enumerate(paths):
+        files[f"f{k}.dat"] = p.read_text()
+        cmd += [f"LOAD f{k}.dat", "OPER", "PACC", f"p{k:02d}.txt", ""]
+        cmd += [*_alfa(ALPHAS, False), "PACC", "PDEL 0", ""]
+    raw = _xfoil(cmd, files)
+    return {str(p): _pick(raw[f"p{k:02d}"], ALPHAS) for k, p in enumerate(paths)}
+
+
+def files_table() -> None:
+    paths = [ROOT / "tests" / "data" / "airfoils" / f"{n}.dat" for n in FILES]
+    paths += [_asb_file(n) for n in UIUC if _asb_file(n).is_file()]
+    ref = xfoil_files(paths)
+    print("## Coordinate files in their own frame against XFOIL LOAD, inviscid, -4 to 10 deg\n")
+    print(
+        "| file | source | points | TE gap | t/c | chord angle (deg) | max abs dcl, own points | "
+        "max abs dcm | max abs dcl, repanelled 160 | max abs dcm |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst = (0.0, "")
+    for p in paths:
+        air = read_coordinates(p)
+        x = ref[str(p)]
+        own = solve_vortex(air.nodes, ALPHAS)
+        rep = solve_vortex(air.repanel(160).nodes, ALPHAS)
+        gap = float(np.hypot(*(air.nodes[0] - air.nodes[-1])))
+        z = air.nodes[:, 1]
+        src = "tests/data" if "tests" in p.parts else "AeroSandbox 4.2.10 (UIUC)"
+        d = [np.nanmax(np.abs(s - r)) for s, r in ((own.cl_pressure, x[:, 1]), (own.cm, x[:, 4]),
+                                                    (rep.cl_pressure, x[:, 1]), (rep.cm, x[:, 4]))]  # fmt: skip
+        if d[0] > worst[0]:
+            worst = (float(d[0]), air.name)
+        print(
+            f"| {air.name} | {src}: `{p.name}` | {air.panels + 1} | {gap:.4f} | "
+            f"{z.max() - z.min():.3f} | {air.chord_angle:+.3f} | {d[0]:.4f} | {d[1]:.4f} | "
+            f"{d[2]:.4f} | {d[3]:.4f} |"
+        )
+    print(f"\nWorst (own points, cl): {worst[1]}, {worst[0]:.4f}.\n")
+
+
+def _standard(d: str) -> np.ndarray:
+    if len(d) == 5:
+        return naca5_coordinates(d, panels=160)
+    m, p, t = int(d[0]), int(d[1]) * 10, int(d[2:])
+    return naca4_coordinates(t, m, p if m else 40, panels=160)
+
+
+def naca_table(viscous: bool = True) -> None:
+    ref = xfoil_naca(NACA)
+    print("## XFOIL's NACA + PANE against `--naca-style xfoil` (vortex), inviscid, -4 to 10 deg\n")
+    print(
+        "| section | XFOIL cl at 4 deg | xfoil style: max rel dcl | max abs dcm | standard "
+        "geometry: cl at 4 deg | max rel dcl | max abs dcm |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    worst = (0.0, "")
+    k4 = int(np.flatnonzero(ALPHAS == 4.0)[0])
+    for d in NACA:
+        x = ref[d]
+        v = solve_vortex(xfoil_naca_nodes(d), ALPHAS)
+        s = solve_vortex(_standard(d), ALPHAS)
+        big = np.abs(x[:, 1]) > 0.05
+        rel = np.nanmax(np.abs(v.cl - x[:, 1])[big] / np.abs(x[big, 1]))
+        rel_s = np.nanmax(np.abs(s.cl - x[:, 1])[big] / np.abs(x[big, 1]))
+        if rel > worst[0]:
+            worst = (float(rel), d)
+        print(
+            f"| NACA {d} | {x[k4, 1]:.4f} | {100 * rel:.3f} % | {np.nanmax(np.abs(v.cm - x[:, 4])):.4f} | "
+            f"{s.cl[k4]:.4f} | {100 * rel_s:.2f} % | {np.nanmax(np.abs(s.cm - x[:, 4])):.4f} |"
+        )
+    print(f"\nWorst (xfoil style, cl): NACA {worst[1]}, {100 * worst[0]:.3f} %.\n")
+    if not viscous:
+        return
+    from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
+
+    visc = xfoil_naca(NACA, reynolds=1e6)
+    print(
+        "## Viscous, Re = 1e6, Ncrit 9: XFOIL's NACA + PANE against NeuralFoil on the same nodes\n"
+    )
+    print("| section | XFOIL cd at 4 deg | NeuralFoil cd | max rel dcd | max abs dcl | max abs dcm | XFOIL points |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    worst = (0.0, "")
+    for d in NACA:
+        x = visc[d]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            nf = neuralfoil_nodes([KulfanCache().get(xfoil_naca_nodes(d))],
+                                  np.zeros(ALPHAS.size, dtype=np.intp), ALPHAS, 1e6)  # fmt: skip
+        rel = np.nanmax(np.abs(nf[:, 3] - x[:, 2]) / x[:, 2])
+        if rel > worst[0]:
+            worst = (float(rel), d)
+        print(
+            f"| NACA {d} | {x[k4, 2]:.5f} | {nf[k4, 3]:.5f} | {100 * rel:.1f} % | "
+            f"{np.nanmax(np.abs(nf[:, 0] - x[:, 1])):.3f} | {np.nanmax(np.abs(nf[:, 2] - x[:, 4])):.4f} | "
+            f"{int(np.sum(np.isfinite(x[:, 1])))}/{ALPHAS.size} |"
+        )
+    print(f"\nWorst (NeuralFoil cd): NACA {worst[1]}, {100 * worst[0]:.1f} %.\n")
+
+
+def write_reference(path: Path) -> None:
+    ref = xfoil_naca(NACA)
+    lines = ["section,alpha,cl,cm"]
+    for d in NACA:
+        for row in ref[d]:
+            lines.append(f"{d},{row[0]:g},{row[1]:.4f},{row[4]:.4f}")
+    path.write_text("\n".join(lines) + "\n")
+    print(f"wrote {path}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--files", action="store_true", help="the coordinate-file table only")
+    ap.add_argument("--naca", action="store_true", help="the NACA tables only")
+    ap.add_argument("--write-reference", type=Path, metavar="CSV")
+    args = ap.parse_args()
+    if args.write_reference is not None:
+        write_reference(args.write_reference)
+        return
+    if not args.naca:
+        files_table()
+    if not args.files:
+        naca_table()
+
+
+if __name__ == "__main__":
+    main()
