@@ -145,8 +145,8 @@ def test_cli_bad_flow_conditions(
 def test_config_needs_a_reynolds_number() -> None:
     with pytest.raises(ValueError, match=r"neuralfoil' is viscous: it needs aero.reynolds > 0"):
         AeroConfig(model="neuralfoil")
-    with pytest.raises(ValueError, match=r"aero.mach > 0 needs aero.model = 'neuralfoil'"):
-        AeroConfig(model="xfoil", reynolds=1e6, mach=0.2)
+    with pytest.raises(ValueError, match=r"the doublet method is incompressible"):
+        AeroConfig(model="doublet", mach=0.2)
 
 
 def test_missing_package_is_one_line(

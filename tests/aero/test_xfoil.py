@@ -15,14 +15,9 @@ import pytest
 
 from morphq.aero import make_model
 from morphq.aero.naca import naca4_coordinates
-from morphq.aero.xfoil import (
-    _coordinate_file,
-    _read_polar,
-    _viscous_sequence,
-    find_xfoil,
-    nofpe_library,
-    run_xfoil,
-)
+from morphq.aero.xfoil import find_xfoil, nofpe_library, run_xfoil
+from morphq.aero.xfoil_output import read_polar
+from morphq.aero.xfoil_script import coordinate_file, viscous_sequence
 from morphq.experiment.config import AeroConfig
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "xfoil699_naca4_inviscid_160.csv"
@@ -50,7 +45,7 @@ def test_doublet_agrees_with_stored_xfoil_inviscid_grid() -> None:
 
 def test_coordinate_file_is_in_xfoil_order() -> None:
     nodes = naca4_coordinates(12, 2, 40, panels=40)
-    lines = _coordinate_file(nodes).splitlines()
+    lines = coordinate_file(nodes).splitlines()
     assert lines[0] == "morphq" and len(lines) == 42
     first = np.array(lines[1].split(), dtype=float)
     last = np.array(lines[-1].split(), dtype=float)
@@ -72,17 +67,17 @@ def test_read_polar_matches_requested_angles(tmp_path: Path) -> None:
 """
     path = tmp_path / "p.txt"
     path.write_text(text)
-    polar = _read_polar(path, np.array([-1.25, 2.0, 4.0]))
+    polar = read_polar(path, np.array([-1.25, 2.0, 4.0]))
     np.testing.assert_array_equal(polar.cl[:2], [0.1234, 0.5025])
     np.testing.assert_array_equal(polar.cd[:2], [0.005, 0.0])
     np.testing.assert_array_equal(polar.cm[:2], [-0.05, -0.0588])
     assert np.isnan(polar.cl[2])  # not converged / not in the file: NaN
-    assert np.isnan(_read_polar(tmp_path / "missing.txt", np.array([1.0])).cl).all()
+    assert np.isnan(read_polar(tmp_path / "missing.txt", np.array([1.0])).cl).all()
 
 
 @pytest.mark.parametrize("alphas", [[0.0, 2.0, 4.0], [-4.0, 8.0], [2.5], [-3.0]])
 def test_viscous_march_visits_every_angle_in_small_steps(alphas: list[float]) -> None:
-    cmd = _viscous_sequence(np.array(alphas))
+    cmd = viscous_sequence(np.array(alphas))
     path = np.array([float(c.split()[1]) for c in cmd])
     assert path[0] == 0.0
     assert np.abs(np.diff(path)).max() <= 1.0 + 1e-12

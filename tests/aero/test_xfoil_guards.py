@@ -22,7 +22,8 @@ import morphq.aero.xfoil as xfoil_module
 from morphq.aero.config import AeroConfig
 from morphq.aero.model import AeroModel
 from morphq.aero.naca import naca4_coordinates
-from morphq.aero.xfoil import XfoilBudget, XfoilError, run_xfoil
+from morphq.aero.xfoil import run_xfoil
+from morphq.aero.xfoil_budget import XfoilBudget, XfoilError
 
 FAKE = r"""#!{python}
 import math, os, sys, time

@@ -157,8 +157,9 @@ def test_xfoil_viscous_json_has_cd(capsys: pytest.CaptureFixture[str]) -> None:
     )
     assert data["model"] == "xfoil"
     (row,) = data["results"]  # type: ignore[misc]
-    assert set(row) == {"alpha", "cl", "cl_pressure", "cm", "cd"}
+    assert set(row) == {"alpha", "cl", "cl_pressure", "cm", "cd", "cdp", "top_xtr", "bot_xtr"}
     assert 0.004 < row["cd"] < 0.01 and 0.4 < row["cl"] < 0.5
+    assert 0 < row["cdp"] < row["cd"] and 0 < row["top_xtr"] <= 1 and 0 < row["bot_xtr"] <= 1
 
 
 def test_python_dash_m_subprocess() -> None:

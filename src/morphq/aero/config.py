@@ -46,9 +46,13 @@ class AeroConfig:
     panels: int = 160  # number of surface panels, >= 20
     closed_trailing_edge: bool = False  # NACA thickness with -0.1036 (closed) or -0.1015 (open)
     reynolds: float = 0.0  # Reynolds number for viscous XFOIL or NeuralFoil; 0 means inviscid
-    mach: float = 0.0  # Mach number, NeuralFoil only (Prandtl-Glauert), in [0, 0.5]
+    mach: float = 0.0  # Mach number in [0, 0.5]: Karman-Tsien (vortex, XFOIL), Prandtl-Glauert
+    # (NeuralFoil); not for the doublet method
     naca_style: str = "standard"  # "standard" (NACA's definition) or "xfoil" (XFOIL's NACA)
     rotate_to_chord: bool = False  # coordinate files: incidence from the chord line, not x axis
+    ncrit: float = 9.0  # viscous XFOIL: e^n transition amplification (VPAR N)
+    xtr_top: float = 1.0  # viscous XFOIL: forced transition x/c, upper surface (VPAR XTR)
+    xtr_bottom: float = 1.0  # viscous XFOIL: forced transition x/c, lower surface
 
     def __post_init__(self) -> None:
         check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
@@ -69,8 +73,11 @@ class AeroConfig:
                 f"got {self.reynolds:g}"
             )
         check_range("aero.mach", self.mach, 0.0, 0.5)
-        if self.mach > 0 and self.model != "neuralfoil":
-            raise ValueError(f"aero.mach > 0 needs aero.model = 'neuralfoil', got {self.model!r}")
+        if self.mach > 0 and self.model == "doublet":
+            raise ValueError(
+                "aero.mach > 0 needs aero.model = 'vortex', 'xfoil' (Karman-Tsien) or "
+                "'neuralfoil' (Prandtl-Glauert); the doublet method is incompressible"
+            )
         check_choice("aero.naca_style", self.naca_style, NACA_STYLES)
         if self.naca_style == "xfoil" and self.closed_trailing_edge:
             raise ValueError(
@@ -80,3 +87,13 @@ class AeroConfig:
         for key in ("rotate_to_chord",):
             if not isinstance(getattr(self, key), bool):
                 raise TypeError(f"aero.{key} must be true or false, got {getattr(self, key)!r}")
+        check_range("aero.ncrit", self.ncrit, 0.01, 30.0)
+        check_range("aero.xtr_top", self.xtr_top, 0.0, 1.0)
+        check_range("aero.xtr_bottom", self.xtr_bottom, 0.0, 1.0)
+        free = (self.ncrit, self.xtr_top, self.xtr_bottom) == (9.0, 1.0, 1.0)
+        if not free and not (self.model == "xfoil" and self.reynolds > 0):
+            raise ValueError(
+                "aero.ncrit and aero.xtr_top/xtr_bottom set XFOIL's transition: they need "
+                f"aero.model = 'xfoil' with aero.reynolds > 0, got {self.model!r} at "
+                f"Re = {self.reynolds:g}"
+            )

@@ -246,7 +246,8 @@ class AeroModel:
                 naca_style=cfg.naca_style,
             )
         if cfg.model == "xfoil":
-            from morphq.aero.xfoil import XfoilBudget, xfoil_coefficients
+            from morphq.aero.xfoil import xfoil_coefficients
+            from morphq.aero.xfoil_budget import XfoilBudget
 
             if self._xfoil_budget is None:  # one budget of timeouts for the model's lifetime
                 self._xfoil_budget = XfoilBudget()
@@ -257,6 +258,7 @@ class AeroModel:
                 cfg.panels,
                 closed_trailing_edge=cfg.closed_trailing_edge,
                 naca_style=cfg.naca_style,
+                mach=cfg.mach,
             )
         else:
             four = doublet_coefficients(
@@ -332,16 +334,23 @@ def vortex_coefficients(
     *,
     closed_trailing_edge: bool = False,
     naca_style: str = "standard",
+    mach: float = 0.0,
 ) -> NDArray[np.float64]:
     """Vortex-method coefficients of validated states, grouped by geometry.
 
     Parameters and result as :func:`doublet_coefficients` (columns cl from the circulation,
-    cl_pressure, cm about c/4, NaN for cd), by :mod:`morphq.aero.vortex`.
+    cl_pressure, cm about c/4, NaN for cd), by :mod:`morphq.aero.vortex`; ``mach`` > 0
+    corrects Cp by Karman-Tsien (:func:`morphq.aero.vortex.vortex_loads`).
     """
     from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
 
+    def loads(
+        x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        return vortex_loads(x, g, a, mach)
+
     return _panel_coefficients(
-        rows, panels, closed_trailing_edge, solve_vortex_unit_batch, vortex_loads, naca_style
+        rows, panels, closed_trailing_edge, solve_vortex_unit_batch, loads, naca_style
     )
 
 

@@ -49,6 +49,10 @@ class SectionPolar:
         gives none).
     confidence : ndarray, shape (k,) or None
         NeuralFoil's ``analysis_confidence``; None for the other models.
+    cdp : ndarray, shape (k,) or None
+        XFOIL's pressure drag CDp (viscous XFOIL only).
+    xtr_top, xtr_bottom : ndarray, shape (k,) or None
+        XFOIL's transition points x/c, upper and lower surface (viscous XFOIL only).
     """
 
     name: str
@@ -64,6 +68,9 @@ class SectionPolar:
     cp_x: NDArray[np.float64]
     cp: NDArray[np.float64]
     confidence: NDArray[np.float64] | None = None
+    cdp: NDArray[np.float64] | None = None
+    xtr_top: NDArray[np.float64] | None = None
+    xtr_bottom: NDArray[np.float64] | None = None
 
 
 def section_polar(
@@ -115,7 +122,7 @@ def section_polar(
     xy, label = _section_nodes(cfg, section, nodes, name)
     unique, back = np.unique(a, return_inverse=True)
     back = back.reshape(-1)
-    cl, cl_p, cm, cd, conf, cp_x, cp = _solve_section(cfg, xy, unique)
+    cl, cl_p, cm, cd, conf, cp_x, cp, extra = _solve_section(cfg, xy, unique)
     if cfg.model not in ("neuralfoil", "xfoil", "vortex") and nodes is not None:
         message = doublet_geometry_warning(xy, unique, cl)
         if message is not None:
@@ -134,6 +141,7 @@ def section_polar(
         cp_x=cp_x,
         cp=cp[back],
         confidence=None if conf is None else conf[back],
+        **{k: v[back] for k, v in extra.items()},
     )
 
 
@@ -184,9 +192,11 @@ _Arr = NDArray[np.float64]
 
 def _solve_section(
     cfg: AeroConfig, xy: _Arr, unique: _Arr
-) -> tuple[_Arr, _Arr, _Arr, _Arr | None, _Arr | None, _Arr, _Arr]:
-    """cl, cl_pressure, cm, cd, confidence, cp_x, cp of xy at the distinct angles, by cfg.model."""
+) -> tuple[_Arr, _Arr, _Arr, _Arr | None, _Arr | None, _Arr, _Arr, dict[str, _Arr]]:
+    """cl, cl_pressure, cm, cd, confidence, cp_x, cp and XFOIL's viscous extras (cdp, xtr_top,
+    xtr_bottom) of xy at the distinct angles, by cfg.model."""
     conf: _Arr | None = None
+    extra: dict[str, _Arr] = {}
     cd: _Arr | None
     if cfg.model == "neuralfoil":
         from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
@@ -203,15 +213,26 @@ def _solve_section(
     elif cfg.model == "xfoil":
         from morphq.aero.xfoil import run_xfoil
 
-        polar = run_xfoil([(xy, unique)], reynolds=cfg.reynolds, cp=True)[0]
+        polar = run_xfoil(
+            [(xy, unique)],
+            reynolds=cfg.reynolds,
+            mach=cfg.mach,
+            ncrit=cfg.ncrit,
+            xtr=(cfg.xtr_top, cfg.xtr_bottom),
+            cp=True,
+        )[0]
         assert polar.cp is not None
         cl, cl_p, cm = polar.cl, polar.cl, polar.cm
         cd = polar.cd if cfg.reynolds > 0 else None
+        if cfg.reynolds > 0:
+            extra = {
+                k: v for k, v in polar.columns().items() if k in ("cdp", "xtr_top", "xtr_bottom")
+            }
         cp_x, cp = xy[:, 0].copy(), polar.cp
     elif cfg.model == "vortex":
         from morphq.aero.vortex import solve_vortex
 
-        vsol = solve_vortex(xy, unique)
+        vsol = solve_vortex(xy, unique, mach=cfg.mach)
         cl, cl_p, cm, cd = vsol.cl, vsol.cl_pressure, vsol.cm, None
         cp_x, cp = xy[:, 0].copy(), vsol.cp
     else:
@@ -220,4 +241,4 @@ def _solve_section(
         sol = solve_doublet(xy, unique)
         cl, cl_p, cm, cd = sol.cl, sol.cl_pressure, sol.cm, None
         cp_x, cp = collocation_points(xy)[:, 0], sol.cp
-    return cl, cl_p, cm, cd, conf, cp_x, cp
+    return cl, cl_p, cm, cd, conf, cp_x, cp, extra

@@ -118,6 +118,7 @@ __all__ = [
     "SHARP_GAP",
     "VortexSolution",
     "close_sharp_edge",
+    "karman_tsien",
     "solve_vortex",
     "solve_vortex_unit_batch",
     "trailing_edge_angle_deg",
@@ -185,8 +186,25 @@ def solve_vortex_unit_batch(nodes: ArrayLike, kernel: Kernel = "numba") -> NDArr
     return _unknowns_to_gamma(run_compiled(x, x.shape[1], "morphq.aero.vortex_kernels"))
 
 
+def karman_tsien(cp: ArrayLike, mach: float) -> NDArray[np.float64]:
+    """The Karman-Tsien compressible Cp of an incompressible ``cp`` at free-stream ``mach``.
+
+    ``cp / (beta + M^2 / (2 (1 + beta)) cp)`` with ``beta = sqrt(1 - M^2)``, as XFOIL corrects
+    its inviscid Cp (``MACH``); the identity at M = 0.
+
+    Examples
+    --------
+    >>> float(karman_tsien(-1.0, 0.0)), round(float(karman_tsien(-1.0, 0.5)), 4)
+    (-1.0, -1.2345)
+    """
+    beta = math.sqrt(1.0 - mach * mach)
+    bfac = 0.5 * mach * mach / (1.0 + beta)
+    c = np.asarray(cp, dtype=np.float64)
+    return np.asarray(c / (beta + bfac * c))
+
+
 def vortex_loads(
-    nodes: ArrayLike, gamma: ArrayLike, incidence_rad: ArrayLike
+    nodes: ArrayLike, gamma: ArrayLike, incidence_rad: ArrayLike, mach: float = 0.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Lift (two ways), moment about c/4 and Cp from the node vorticity.
 
@@ -196,6 +214,10 @@ def vortex_loads(
     gamma : array_like, shape (..., n + 1)
         Node vorticity at the incidence (unit free stream).
     incidence_rad : array_like, shape (...)
+    mach : float
+        Free-stream Mach number: Cp is corrected by :func:`karman_tsien` (XFOIL's ``MACH``)
+        before it is integrated, and cl is then cl_pressure (the circulation of the
+        incompressible solution has no compressible counterpart).
 
     Returns
     -------
@@ -213,6 +235,8 @@ def vortex_loads(
     circulation = (length * 0.5 * (g[..., :-1] + g[..., 1:])).sum(-1) + te["gap"] * te["c_vor"] * q
     cl = -2.0 * circulation
     cp = 1.0 - g * g
+    if mach > 0:
+        cp = karman_tsien(cp, mach)
     # closed contour P_0 .. P_n, P_0 (the base panel, of zero length when sharp)
     c = np.concatenate([x, x[..., :1, :]], axis=-2)
     cpc = np.concatenate([cp, cp[..., :1]], axis=-1)
@@ -226,6 +250,8 @@ def vortex_loads(
     cross = rx * d[..., 0] + rz * d[..., 1]  # (A - ref) x (n l) with n l = (-dz, dx)
     l2 = (d * d).sum(-1)
     moment_ccw = -(cross * avg + l2 * (cpa / 6.0 + cpb / 3.0)).sum(-1)
+    if mach > 0:
+        cl = cl_p
     return cl, cl_p, -moment_ccw, cp
 
 
@@ -271,7 +297,7 @@ class VortexSolution(SectionSolution):
 
 
 def solve_vortex(
-    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "auto"
+    nodes: ArrayLike, incidence_deg: ArrayLike, kernel: Kernel = "auto", *, mach: float = 0.0
 ) -> VortexSolution:
     """Solve one geometry at several incidences with one factorisation.
 
@@ -284,6 +310,9 @@ def solve_vortex(
     kernel : {"auto", "numba", "numpy"}
         See :func:`solve_vortex_unit_batch`; "auto" is NumPy for one geometry, so that a
         single airfoil loads neither numba nor SciPy (within 1e-12 of "numba", tested).
+    mach : float
+        Free-stream Mach number in [0, 0.5]: the Karman-Tsien correction of Cp, as XFOIL's
+        ``MACH`` (:func:`vortex_loads`).
 
     Returns
     -------
@@ -300,7 +329,12 @@ def solve_vortex(
     def unit(x: NDArray[np.float64]) -> NDArray[np.float64]:
         return solve_vortex_unit_batch(x, kernel=kernel)
 
-    x, alpha_deg, g, (cl, cl_p, cm, cp) = solve_section(nodes, incidence_deg, unit, vortex_loads)
+    def loads(
+        x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        return vortex_loads(x, g, a, mach)
+
+    x, alpha_deg, g, (cl, cl_p, cm, cp) = solve_section(nodes, incidence_deg, unit, loads)
     return VortexSolution(
         nodes=x,
         incidence_deg=alpha_deg,

@@ -66,32 +66,15 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_int, check_range
 from morphq.aero.config import AeroConfig
 from morphq.aero.naca import naca4_groups
-from morphq.aero.xfoil_budget import (
-    DEFAULT_BUDGET,
-    XfoilBudget,
-    XfoilError,
-)
-from morphq.aero.xfoil_budget import TIMEOUT_BASE as TIMEOUT_BASE  # re-exported
-from morphq.aero.xfoil_budget import TIMEOUT_PER_POINT as TIMEOUT_PER_POINT  # re-exported
-from morphq.aero.xfoil_output import (
-    PLAUSIBLE,
-    XfoilPolar,
-    _merge,
-)
-from morphq.aero.xfoil_output import (
-    _read_polar as _read_polar,  # re-exported
-)
-from morphq.aero.xfoil_script import _coordinate_file as _coordinate_file  # re-exported
-from morphq.aero.xfoil_script import _viscous_sequence as _viscous_sequence  # re-exported
-from morphq.aero.xfoil_session import _session
+from morphq.aero.xfoil_budget import XfoilBudget, XfoilError
+from morphq.aero.xfoil_output import XfoilPolar, merge_polars
+from morphq.aero.xfoil_script import XfoilSettings
+from morphq.aero.xfoil_session import run_session
 
 __all__ = [
-    "DEFAULT_BUDGET",
     "NOFPE_SOURCE",
-    "PLAUSIBLE",
-    "XfoilBudget",
-    "XfoilError",
-    "XfoilPolar",
+    "SESSION_AIRFOILS",
+    "XFOIL_MAX_NODES",
     "find_xfoil",
     "nofpe_library",
     "run_xfoil",
@@ -205,8 +188,7 @@ class _Runner:
 
     xfoil: str
     library: Path
-    reynolds: float
-    iterations: int
+    settings: XfoilSettings
     timeout: float | None
     spend: XfoilBudget
     cp: bool
@@ -217,12 +199,11 @@ class _Runner:
         hung: set[int] = set()
         todo = list(range(len(batch)))
         while todo:
-            res = _session(
+            res = run_session(
                 self.xfoil,
                 self.library,
                 [batch[i] for i in todo],
-                self.reynolds,
-                self.iterations,
+                self.settings,
                 self.timeout,
                 self.spend,
                 retry,
@@ -239,13 +220,13 @@ class _Runner:
     def run(self, batch: list[_Job]) -> list[XfoilPolar]:
         """Polars of the batch; viscous points that did not converge retried once (not hung)."""
         polars, hung = self.attempt(batch)
-        if self.reynolds > 0:
+        if self.settings.reynolds > 0:
             missing = [k for k, p in enumerate(polars) if np.isnan(p.cl).any() and k not in hung]
             if missing:
                 again = [(batch[k][0], polars[k].alpha[np.isnan(polars[k].cl)]) for k in missing]
                 extras, _ = self.attempt(again, retry=True)
                 for k, extra in zip(missing, extras, strict=True):
-                    polars[k] = _merge(polars[k], extra)
+                    polars[k] = merge_polars(polars[k], extra)
         return polars
 
 
@@ -254,6 +235,9 @@ def run_xfoil(
     *,
     reynolds: float = 0.0,
     iterations: int = 200,
+    mach: float = 0.0,
+    ncrit: float = 9.0,
+    xtr: tuple[float, float] = (1.0, 1.0),
     timeout: float | None = None,
     workers: int | None = None,
     session_airfoils: int = SESSION_AIRFOILS,
@@ -272,6 +256,12 @@ def run_xfoil(
         Reynolds number for a viscous analysis; 0 for inviscid.
     iterations : int
         XFOIL's viscous iteration limit (``ITER``).
+    mach : float
+        Free-stream Mach number (``MACH``), in [0, 0.5]: Karman-Tsien on the inviscid Cp.
+    ncrit : float
+        e^n transition amplification of the viscous analysis (``VPAR N``), in (0, 30].
+    xtr : (float, float)
+        Forced transition x/c on the upper and lower surfaces (``VPAR XTR``; 1: free).
     timeout : float or None
         Seconds allowed per airfoil; None: :data:`TIMEOUT_BASE` + :data:`TIMEOUT_PER_POINT`
         per ALFA command (see the module docstring).
@@ -303,6 +293,11 @@ def run_xfoil(
     """
     check_range("reynolds", reynolds, 0.0, 1e9)
     check_int("iterations", iterations, 1, 100_000)
+    check_range("mach", mach, 0.0, 0.5)
+    check_range("ncrit", ncrit, 0.01, 30.0)
+    for name, value in zip(("xtr top", "xtr bottom"), xtr, strict=True):
+        check_range(name, value, 0.0, 1.0)
+    settings = XfoilSettings(reynolds, mach, ncrit, xtr[0], xtr[1], iterations)
     check_int("session_airfoils", session_airfoils, 1, 10_000)
     if timeout is not None:
         check_range("timeout", timeout, 0.0, 1e6, low_open=True)
@@ -315,7 +310,7 @@ def run_xfoil(
     batches = [
         prepared[i : i + session_airfoils] for i in range(0, len(prepared), session_airfoils)
     ]
-    run = _Runner(xfoil, library, reynolds, iterations, timeout, spend, cp).run
+    run = _Runner(xfoil, library, settings, timeout, spend, cp).run
 
     n_workers = min(len(batches), workers or os.cpu_count() or 1)
     if n_workers == 1:
@@ -355,6 +350,9 @@ def xfoil_coefficients(
     polars = run_xfoil(
         [(nodes[g], r[idx, 3]) for g, idx in enumerate(members)],
         reynolds=config.reynolds,
+        mach=config.mach,
+        ncrit=config.ncrit,
+        xtr=(config.xtr_top, config.xtr_bottom),
         budget=budget,
     )
     for idx, polar in zip(members, polars, strict=True):

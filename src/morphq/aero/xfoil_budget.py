@@ -6,6 +6,15 @@ import threading
 
 from morphq._validate import check_range
 
+__all__ = [
+    "DEFAULT_BUDGET",
+    "TIMEOUT_BASE",
+    "TIMEOUT_PER_POINT",
+    "XfoilBudget",
+    "XfoilError",
+    "allowance",
+]
+
 #: Seconds every airfoil of a session is allowed on top of its points.
 TIMEOUT_BASE = 2.0
 #: Seconds allowed per ALFA command: (viscous, inviscid).
@@ -79,7 +88,8 @@ class XfoilBudget:
                 )
 
 
-def _allowance(count: int, reynolds: float, timeout: float | None) -> float:
+def allowance(count: int, reynolds: float, timeout: float | None) -> float:
+    """Seconds one airfoil of ``count`` ALFA commands may take (``timeout`` overrides)."""
     if timeout is not None:
         return timeout
     return TIMEOUT_BASE + TIMEOUT_PER_POINT[0 if reynolds > 0 else 1] * count

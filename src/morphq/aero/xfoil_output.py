@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = ["PLAUSIBLE", "XfoilPolar", "implausible_points", "merge_polars", "read_cp", "read_polar"]
+
 #: Largest plausible |cl|, |cm| and viscous cd; anything beyond, or not finite, is a failure.
 PLAUSIBLE = {"cl": 10.0, "cm": 5.0, "cd": 1.0}
 
@@ -25,6 +27,10 @@ class XfoilPolar:
     cp : ndarray, shape (k, n + 1) or None
         Cp at the nodes, in morphq's order (clockwise from the lower trailing edge), when
         asked for (XFOIL's ``CPWR``); NaN rows where XFOIL gave no point.
+    cdp : ndarray, shape (k,) or None
+        XFOIL's pressure drag ``CDp`` (from the polar file; None when not read).
+    xtr_top, xtr_bottom : ndarray, shape (k,) or None
+        XFOIL's transition points x/c (``Top_Xtr``, ``Bot_Xtr``; 1 when inviscid).
     """
 
     alpha: NDArray[np.float64]
@@ -32,9 +38,28 @@ class XfoilPolar:
     cd: NDArray[np.float64]
     cm: NDArray[np.float64]
     cp: NDArray[np.float64] | None = None
+    cdp: NDArray[np.float64] | None = None
+    xtr_top: NDArray[np.float64] | None = None
+    xtr_bottom: NDArray[np.float64] | None = None
+
+    def columns(self) -> dict[str, NDArray[np.float64]]:
+        """The per-angle arrays by name (cp excluded): cl, cd, cm and those read."""
+        out = {"cl": self.cl, "cd": self.cd, "cm": self.cm}
+        for name in ("cdp", "xtr_top", "xtr_bottom"):
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = value
+        return out
+
+    def with_columns(self, **columns: NDArray[np.float64] | None) -> XfoilPolar:
+        """A copy with some arrays replaced."""
+        from dataclasses import replace
+
+        return replace(self, **columns)  # type: ignore[arg-type]
 
 
-def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
+def read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
+    """``polar`` with the Cp of its points from the files ``c{k}_{j}.txt`` in ``work``."""
     cp = np.full((polar.alpha.size, n_nodes), np.nan)
     for j in range(polar.alpha.size):
         path = work / f"c{k}_{j}.txt"
@@ -46,13 +71,15 @@ def _read_cp(work: Path, k: int, polar: XfoilPolar, n_nodes: int) -> XfoilPolar:
             continue
         if data.shape[0] == n_nodes and np.all(np.isfinite(data[:, -1])):
             cp[j] = data[::-1, -1]  # XFOIL's order is the reverse of morphq's
-    return XfoilPolar(alpha=polar.alpha, cl=polar.cl, cd=polar.cd, cm=polar.cm, cp=cp)
+    return polar.with_columns(cp=cp)
 
 
-def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
-    cl = np.full(alphas.shape, np.nan)
-    cd = np.full(alphas.shape, np.nan)
-    cm = np.full(alphas.shape, np.nan)
+def read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
+    """XFOIL's polar file at ``path``: the points at the requested ``alphas`` (NaN if absent).
+
+    Columns alpha, CL, CD, CDp, CM, Top_Xtr, Bot_Xtr, as XFOIL 6.99 writes them.
+    """
+    cols = {k: np.full(alphas.shape, np.nan) for k in ("cl", "cd", "cdp", "cm", "xt", "xb")}
     if path.is_file():
         rows = []
         body = False
@@ -62,31 +89,40 @@ def _read_polar(path: Path, alphas: NDArray[np.float64]) -> XfoilPolar:
                 continue
             if body and line.strip():
                 try:
-                    rows.append([float(v) + 0.0 for v in line.split()[:5]])
+                    values = [float(v) + 0.0 for v in line.split()[:7]]
                 except ValueError:
                     continue
-        for a, c_l, c_d, _cdp, c_m in rows:
+                if len(values) >= 5:  # older polar files stop after CM
+                    rows.append(values + [np.nan] * (7 - len(values)))
+        for a, *values in rows:
             # XFOIL prints alpha to 3 decimals: match the nearest requested angle
             k = int(np.argmin(np.abs(alphas - a)))
             if abs(alphas[k] - a) <= 6e-4:
-                cl[k], cd[k], cm[k] = c_l, c_d, c_m
-    return XfoilPolar(alpha=alphas.copy(), cl=cl, cd=cd, cm=cm)
+                for name, v in zip(cols, values, strict=True):
+                    cols[name][k] = v
+    return XfoilPolar(
+        alpha=alphas.copy(), cl=cols["cl"], cd=cols["cd"], cm=cols["cm"], cdp=cols["cdp"],
+        xtr_top=cols["xt"], xtr_bottom=cols["xb"],
+    )  # fmt: skip
 
 
-def _merge(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
+def merge_polars(first: XfoilPolar, extra: XfoilPolar) -> XfoilPolar:
     """``first`` with its NaN points filled from ``extra`` (same airfoil, fewer angles)."""
-    cl, cd, cm = first.cl.copy(), first.cd.copy(), first.cm.copy()
+    cols = {k: v.copy() for k, v in first.columns().items()}
+    more = extra.columns()
     cp = None if first.cp is None else first.cp.copy()
     for j, a in enumerate(extra.alpha):
         k = int(np.argmin(np.abs(first.alpha - a)))
-        if np.isnan(cl[k]):
-            cl[k], cd[k], cm[k] = extra.cl[j], extra.cd[j], extra.cm[j]
+        if np.isnan(cols["cl"][k]):
+            for name, arr in cols.items():
+                if name in more:
+                    arr[k] = more[name][j]
             if cp is not None and extra.cp is not None:
                 cp[k] = extra.cp[j]
-    return XfoilPolar(alpha=first.alpha, cl=cl, cd=cd, cm=cm, cp=cp)
+    return first.with_columns(cp=cp, **cols)
 
 
-def _implausible(polar: XfoilPolar, viscous: bool) -> tuple[XfoilPolar, list[str]]:
+def implausible_points(polar: XfoilPolar, viscous: bool) -> tuple[XfoilPolar, list[str]]:
     """``polar`` with non-finite or implausible points set to NaN, and a description of each."""
     cl, cd, cm = polar.cl.copy(), polar.cd.copy(), polar.cm.copy()
     given = ~np.isnan(cl)
@@ -102,8 +138,10 @@ def _implausible(polar: XfoilPolar, viscous: bool) -> tuple[XfoilPolar, list[str
         notes.append(f"{what} = {value:.4g} at alpha = {polar.alpha[j]:g} deg")
     if not notes:
         return polar, notes
-    cl[bad], cd[bad], cm[bad] = np.nan, np.nan, np.nan
+    cols = {k: v.copy() for k, v in polar.columns().items()}
+    for arr in cols.values():
+        arr[bad] = np.nan
     cp = None if polar.cp is None else polar.cp.copy()
     if cp is not None:
         cp[bad] = np.nan
-    return XfoilPolar(alpha=polar.alpha, cl=cl, cd=cd, cm=cm, cp=cp), notes
+    return polar.with_columns(cp=cp, **cols), notes

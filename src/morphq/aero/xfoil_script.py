@@ -1,20 +1,62 @@
-"""XFOIL's input: the coordinate file and the command script of one session."""
+"""XFOIL's input: the settings, the coordinate file and the command script of one session."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = ["XfoilSettings", "coordinate_file", "session_script", "viscous_sequence"]
 
-def _coordinate_file(nodes: NDArray[np.float64]) -> str:
+
+@dataclass(frozen=True)
+class XfoilSettings:
+    """What XFOIL is told besides the airfoil and the angles.
+
+    Attributes
+    ----------
+    reynolds : float
+        Reynolds number (``VISC``); 0 for inviscid.
+    mach : float
+        Free-stream Mach number (``MACH``: Karman-Tsien on the inviscid Cp), in [0, 0.5].
+    ncrit : float
+        e^n amplification for free transition (``VPAR N``; 9 is XFOIL's default).
+    xtr_top, xtr_bottom : float
+        Forced transition x/c on the upper and lower surfaces (``VPAR XTR``; 1: free).
+    iterations : int
+        The viscous iteration limit (``ITER``).
+    """
+
+    reynolds: float = 0.0
+    mach: float = 0.0
+    ncrit: float = 9.0
+    xtr_top: float = 1.0
+    xtr_bottom: float = 1.0
+    iterations: int = 200
+
+    def oper(self, first: bool) -> list[str]:
+        """The OPER commands that set these (``first``: the session's first airfoil)."""
+        cmd = [f"MACH {self.mach:.6g}"] if self.mach > 0 and first else []
+        if self.reynolds > 0:
+            # VISC toggles viscous mode on the first airfoil; later ones keep it and set Re
+            cmd += [f"VISC {self.reynolds:.6g}" if first else f"RE {self.reynolds:.6g}"]
+            if first and (self.ncrit, self.xtr_top, self.xtr_bottom) != (9.0, 1.0, 1.0):
+                cmd += ["VPAR", f"N {self.ncrit:.6g}"]
+                cmd += [f"XTR {self.xtr_top:.6g} {self.xtr_bottom:.6g}", ""]
+            cmd += [f"ITER {self.iterations}"]
+        return cmd
+
+
+def coordinate_file(nodes: NDArray[np.float64]) -> str:
+    """The text of XFOIL's coordinate file of ``nodes`` (morphq's order), labelled."""
     # XFOIL's order: counter-clockwise from the upper trailing edge (reverse of morphq's)
     lines = ["morphq"] + [f"{x:.12f} {z:.12f}" for x, z in nodes[::-1]]
     return "\n".join(lines) + "\n"
 
 
-def _viscous_sequence(
+def viscous_sequence(
     alphas: NDArray[np.float64], max_step: float = 1.0, round_trip: bool = False
 ) -> list[str]:
     """ALFA commands that march from 0 deg through every requested angle in small steps.
@@ -53,27 +95,23 @@ def _with_cp(k: int, alpha: NDArray[np.float64], commands: list[str]) -> list[st
     return out
 
 
-def _script(
+def session_script(
     alphas: Sequence[NDArray[np.float64]],
-    reynolds: float,
-    iterations: int,
+    settings: XfoilSettings,
     retry: bool,
     cp: bool = False,
 ) -> tuple[str, list[int]]:
     """XFOIL's input for one session, and the number of ALFA commands of each airfoil."""
     cmd = ["PLOP", "G F", ""]
     counts: list[int] = []
+    reynolds = settings.reynolds
     for k, alpha in enumerate(alphas):
-        cmd += [f"LOAD a{k}.dat", "OPER"]
-        if reynolds > 0:
-            # VISC toggles viscous mode on the first airfoil; later ones keep it and set Re
-            cmd += [f"VISC {reynolds:.6g}" if k == 0 else f"RE {reynolds:.6g}"]
-            cmd += [f"ITER {iterations}"]
+        cmd += [f"LOAD a{k}.dat", "OPER", *settings.oper(k == 0)]
         cmd += ["PACC", f"p{k}.txt", ""]
         if reynolds > 0 and not retry:
-            seq = _viscous_sequence(alpha)
+            seq = viscous_sequence(alpha)
         elif reynolds > 0:  # second chance: a finer march
-            seq = _viscous_sequence(alpha, max_step=0.25, round_trip=True)
+            seq = viscous_sequence(alpha, max_step=0.25, round_trip=True)
         else:
             seq = [f"ALFA {a:.6f}" for a in alpha]
         counts.append(len(seq))

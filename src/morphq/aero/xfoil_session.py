@@ -20,40 +20,48 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.aero.xfoil_budget import XfoilBudget, XfoilError, _allowance
-from morphq.aero.xfoil_output import PLAUSIBLE, XfoilPolar, _implausible, _read_cp, _read_polar
-from morphq.aero.xfoil_script import _coordinate_file, _script
+from morphq.aero.xfoil_budget import XfoilBudget, XfoilError, allowance
+from morphq.aero.xfoil_output import (
+    PLAUSIBLE,
+    XfoilPolar,
+    implausible_points,
+    read_cp,
+    read_polar,
+)
+from morphq.aero.xfoil_script import XfoilSettings, coordinate_file, session_script
+
+__all__ = ["SessionOutcome", "run_session"]
 
 _POLL = 0.02  # seconds between two looks at a running session
 
 
 @dataclass
-class _Outcome:
+class SessionOutcome:
     """One session: a polar per airfoil it finished or stopped (None: not reached)."""
 
     polars: list[XfoilPolar | None]
     hung: int | None = None  # the airfoil killed by the watchdog
 
 
-def _session(
+def run_session(
     xfoil: str,
     library: Path,
     jobs: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
-    reynolds: float,
-    iterations: int,
+    settings: XfoilSettings,
     timeout: float | None,
     budget: XfoilBudget,
     retry: bool = False,
     cp: bool = False,
-) -> _Outcome:
+) -> SessionOutcome:
     """Run one XFOIL process over ``jobs``, watching each airfoil's time (module docstring)."""
+    reynolds = settings.reynolds
     env = dict(os.environ)
     env["LD_PRELOAD"] = " ".join(filter(None, [str(library), env.get("LD_PRELOAD", "")]))
     with tempfile.TemporaryDirectory(prefix="morphq-xfoil-") as tmp:
         work = Path(tmp)
         for k, (nodes, _) in enumerate(jobs):
-            (work / f"a{k}.dat").write_text(_coordinate_file(nodes), encoding="ascii")
-        script, counts = _script([a for _, a in jobs], reynolds, iterations, retry, cp)
+            (work / f"a{k}.dat").write_text(coordinate_file(nodes), encoding="ascii")
+        script, counts = session_script([a for _, a in jobs], settings, retry, cp)
         (work / "input.txt").write_text(script, encoding="ascii")
         with (
             open(work / "input.txt", encoding="ascii") as stdin,
@@ -70,12 +78,12 @@ def _session(
                 proc.wait()
         reached = len(jobs) if hung is None else hung + 1
         polars: list[XfoilPolar | None] = [
-            _read_polar(work / f"p{k}.txt", a) if k < reached else None
+            read_polar(work / f"p{k}.txt", a) if k < reached else None
             for k, (_, a) in enumerate(jobs)
         ]
         if cp:
             polars = [
-                None if p is None else _read_cp(work, k, p, len(n))
+                None if p is None else read_cp(work, k, p, len(n))
                 for k, (p, (n, _)) in enumerate(zip(polars, jobs, strict=True))
             ]
         if hung is not None:
@@ -100,7 +108,7 @@ def _session(
         notes: list[str] = []
         for k, pol in enumerate(polars):
             if pol is not None:
-                polars[k], found = _implausible(pol, reynolds > 0)
+                polars[k], found = implausible_points(pol, reynolds > 0)
                 notes += [f"airfoil {k}: {n}" for n in found]
         if notes and reynolds == 0:
             raise XfoilError(
@@ -116,7 +124,7 @@ def _session(
             )
         if reynolds == 0:  # the inviscid solve does not fail on a sane airfoil: say so
             _check_inviscid_complete(polars)
-        return _Outcome(polars=polars, hung=hung)
+        return SessionOutcome(polars=polars, hung=hung)
 
 
 def _watch(
@@ -134,7 +142,7 @@ def _watch(
         # XFOIL creates p{k}.txt when it starts airfoil k
         while current + 1 < len(counts) and (work / f"p{current + 1}.txt").exists():
             current, since = current + 1, time.monotonic()
-        allowed = _allowance(counts[current], reynolds, timeout)
+        allowed = allowance(counts[current], reynolds, timeout)
         if time.monotonic() - since > allowed:
             hung = current
             break

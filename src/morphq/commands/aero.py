@@ -121,6 +121,7 @@ def _config(args: argparse.Namespace) -> Any:
     if args.naca_style == "xfoil" and args.coords is not None:
         raise ValueError("--naca-style applies to NACA sections, not to --coords files")
     default_panels = 159 if args.naca_style == "xfoil" else 160  # XFOIL's 160 nodes
+    xtr = _parse_xtr(args.xtr)
     return AeroConfig(
         model=model,
         panels=default_panels if args.panels is None else args.panels,
@@ -129,7 +130,23 @@ def _config(args: argparse.Namespace) -> Any:
         mach=args.mach,
         naca_style=args.naca_style,
         rotate_to_chord=args.rotate_to_chord,
+        ncrit=9.0 if args.ncrit is None else args.ncrit,
+        xtr_top=xtr[0],
+        xtr_bottom=xtr[1],
     )
+
+
+def _parse_xtr(text: str | None) -> tuple[float, float]:
+    """``--xtr TOP[,BOTTOM]``: forced transition x/c (one value for both surfaces)."""
+    if text is None:
+        return 1.0, 1.0
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 2) or not all(0.0 <= v <= 1.0 for v in values):
+        raise ValueError(f"--xtr takes TOP[,BOTTOM], x/c in [0, 1] (1: free), got {text!r}")
+    return values[0], values[-1]
 
 
 def _naca_geometry(config: Any) -> str:
@@ -218,7 +235,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
 
         save_figure(plot_polar(polar), *outputs.polar_plot, "--plot-polar")
     if args.csv is not None:
-        csv_text = polar_csv(polar)
+        csv_text = polar_csv(polar, args.csv_names)
         if outputs.csv is None:
             sys.stdout.write(csv_text)
         else:

@@ -196,7 +196,22 @@ def _add_flow(p: argparse.ArgumentParser) -> None:
         help="Reynolds number for viscous XFOIL (0: inviscid) or NeuralFoil (required)",
     )
     p.add_argument(
-        "--mach", type=float, default=0.0, help="Mach number, NeuralFoil only, [0, 0.5] (0)"
+        "--mach",
+        type=float,
+        default=0.0,
+        help="Mach number, [0, 0.5] (0): Karman-Tsien on Cp for vortex and xfoil (XFOIL's "
+        "MACH), Prandtl-Glauert for neuralfoil; not the doublet method",
+    )
+    p.add_argument(
+        "--ncrit",
+        type=float,
+        help="viscous xfoil: e^n transition amplification (XFOIL's VPAR N), (0, 30] (9)",
+    )
+    p.add_argument(
+        "--xtr",
+        metavar="TOP[,BOTTOM]",
+        help="viscous xfoil: forced transition x/c on the upper[,lower] surface (XFOIL's VPAR "
+        "XTR), [0, 1] (1: free)",
     )
 
 
@@ -209,7 +224,14 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
         nargs="?",
         const="-",
         metavar="FILE",
-        help="write the polar as CSV (alpha, cl, cl_pressure, cm[, cd]) to FILE, or on stdout "
-        "in place of the table when no FILE is given",
+        help="write the polar as CSV (alpha, cl, cl_pressure, cm[, cd, cdp, top_xtr, bot_xtr]) "
+        "to FILE, or on stdout in place of the table when no FILE is given",
+    )
+    p.add_argument(
+        "--csv-names",
+        choices=("morphq", "xfoil"),
+        default="morphq",
+        help="CSV column names: morphq's (alpha, cl, cl_pressure, cm, cd, cdp, top_xtr, "
+        "bot_xtr) or XFOIL's polar names (alpha, CL, CD, CDp, CM, Top_Xtr, Bot_Xtr)",
     )
     p.add_argument("--plot-polar", metavar="FILE", help="save the cl-alpha figure to FILE")

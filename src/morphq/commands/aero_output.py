@@ -88,6 +88,8 @@ def polar_json(polar: Any, notes: SectionNotes) -> str:
             row["cd"] = _number(polar.cd[k])
         if polar.confidence is not None:
             row["confidence"] = _number(polar.confidence[k])
+        for name, values in _xfoil_extras(polar):
+            row[name] = _number(values[k])
         results.append(row)
     out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
     if notes.repanelled is not None:
@@ -101,6 +103,20 @@ def polar_json(polar: Any, notes: SectionNotes) -> str:
         out["mach"] = notes.mach
     out["results"] = results
     return json.dumps(out, indent=2)
+
+
+def _xfoil_extras(polar: Any) -> list[tuple[str, Any]]:
+    """Viscous XFOIL's CDp and transition points, by morphq's column names."""
+    names = (("cdp", "cdp"), ("top_xtr", "xtr_top"), ("bot_xtr", "xtr_bottom"))
+    return [(n, getattr(polar, a)) for n, a in names if getattr(polar, a, None) is not None]
+
+
+#: ``--csv-names xfoil``: morphq's columns under the names of XFOIL's polar file (XFOIL's CL
+#: integrates Cp, so it is cl_pressure; XFOIL's own model gives both the same).
+XFOIL_NAMES = {
+    "alpha": "alpha", "cl_pressure": "CL", "cd": "CD", "cdp": "CDp", "cm": "CM",
+    "top_xtr": "Top_Xtr", "bot_xtr": "Bot_Xtr", "cl": "CL_circulation", "confidence": "confidence",
+}  # fmt: skip
 
 
 def polar_table(polar: Any, notes: SectionNotes) -> str:
@@ -118,6 +134,8 @@ def polar_table(polar: Any, notes: SectionNotes) -> str:
         lines.append(frame)
     head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
     head += f" {'cd':>9}" if polar.cd is not None else ""
+    extras = _xfoil_extras(polar)
+    head += "".join(f" {n:>9}" for n, _ in extras)
     lines.append(head + (f" {'confidence':>10}" if polar.confidence is not None else ""))
     for k, a in enumerate(polar.alpha):
         line = " ".join(
@@ -130,22 +148,35 @@ def polar_table(polar: Any, notes: SectionNotes) -> str:
         )
         if polar.cd is not None:
             line += " " + _fmt(polar.cd[k], 9, 5)
+        for name, values in extras:
+            line += " " + _fmt(values[k], 9, 5 if name == "cdp" else 4)
         if polar.confidence is not None:
             line += " " + _fmt(polar.confidence[k], 10, 3)
         lines.append(line)
     return "\n".join(lines)
 
 
-def polar_csv(polar: Any) -> str:
-    """The polar as CSV text: a header row, then one row per angle in the order given."""
+def polar_csv(polar: Any, names: str = "morphq") -> str:
+    """The polar as CSV text: a header row, then one row per angle in the order given.
+
+    ``names="xfoil"`` writes XFOIL's polar columns first, under its names (alpha, CL, CD, CDp,
+    CM, Top_Xtr, Bot_Xtr, those the model gives; :data:`XFOIL_NAMES`), then the others.
+    """
     cols = ["alpha", "cl", "cl_pressure", "cm"]
     data = [polar.alpha, polar.cl, polar.cl_pressure, polar.cm]
     if polar.cd is not None:
         cols.append("cd")
         data.append(polar.cd)
+    for name, values in _xfoil_extras(polar):
+        cols.append(name)
+        data.append(values)
     if polar.confidence is not None:
         cols.append("confidence")
         data.append(polar.confidence)
+    if names == "xfoil":
+        order = [c for c in XFOIL_NAMES if c in cols]
+        data = [data[cols.index(c)] for c in order]
+        cols = [XFOIL_NAMES[c] for c in order]
     rows = [",".join(cols)]
     for k in range(len(polar.alpha)):
         rows.append(",".join("" if math.isnan(float(c[k])) else repr(float(c[k])) for c in data))

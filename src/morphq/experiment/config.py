@@ -179,6 +179,9 @@ _OPTIONAL_DEFAULTS: tuple[tuple[str, Any], ...] = (
     ("goal.second_targets", []),
     ("aero.naca_style", "standard"),
     ("aero.rotate_to_chord", False),
+    ("aero.ncrit", 9.0),
+    ("aero.xtr_top", 1.0),
+    ("aero.xtr_bottom", 1.0),
 )
 
 
