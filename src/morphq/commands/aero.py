@@ -82,6 +82,13 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
 def _check_airfoil(args: argparse.Namespace) -> Any:
     """The NACA 5-digit section of ``--naca LPQTT`` (or None), the other flags checked."""
     five = None
+    if args.airfoil is not None:
+        if args.coords is not None:
+            raise ValueError("--airfoil and --coords both give the airfoil: give one")
+        from morphq.aero.exchange import uiuc_airfoil
+
+        uiuc_airfoil(args.airfoil)  # an unknown name is refused before any other work
+        args.coords = args.airfoil
     if args.naca is not None:
         if args.thickness is not None or args.coords is not None:
             raise ValueError("--naca cannot be used with --thickness or --coords")
@@ -177,9 +184,14 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AeroAccuracyWarning)
         if args.coords is not None:
-            from morphq.aero.coords import read_coordinates
+            if args.airfoil is not None:
+                from morphq.aero.exchange import uiuc_airfoil
 
-            airfoil = read_coordinates(args.coords, rotate=config.rotate_to_chord)
+                airfoil = uiuc_airfoil(args.airfoil, rotate=config.rotate_to_chord)
+            else:
+                from morphq.aero.coords import read_coordinates
+
+                airfoil = read_coordinates(args.coords, rotate=config.rotate_to_chord)
             points = airfoil.panels
             if not args.no_repanel:
                 airfoil = airfoil.repanel(config.panels)

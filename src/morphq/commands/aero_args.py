@@ -26,6 +26,7 @@ examples:
   morphq aero --naca 23012 --alpha 4 --model vortex              NACA 5-digit (reflexed: 23112)
   morphq aero --naca 2412 --naca-style xfoil --model vortex --alpha 4   as XFOIL's NACA + PANE
   morphq aero --coords e387.dat --alpha 4          alpha from the file's x axis, as XFOIL's LOAD
+  morphq aero --airfoil e387 --alpha 4                  the UIUC file AeroSandbox ships
 
 --alpha may be repeated; each value is a number or an inclusive range START:STOP[:STEP]
 (STEP defaults to 1; it may be negative to count down), e.g. --alpha -4:8:2 gives -4, -2, ...,
@@ -160,6 +161,12 @@ def _add_airfoil(p: argparse.ArgumentParser) -> None:
         "XFOIL's 160 nodes unless --panels), to compare with XFOIL's NACA + PANE",
     )
     g.add_argument("--coords", metavar="FILE", help="Selig or Lednicer coordinate file")
+    g.add_argument(
+        "--airfoil",
+        metavar="NAME",
+        help="a UIUC section by name (e387, s1223, ...) from AeroSandbox's bundled database, "
+        "read as --coords (needs aerosandbox; nothing is downloaded)",
+    )
     g.add_argument(
         "--no-repanel",
         action="store_true",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,8 @@ __all__ = [
     "polar_json",
     "polar_table",
     "save_figure",
+    "write_final_shape",
+    "write_learned_shapes",
 ]
 
 #: The chord line's angle to the x axis is stated when it exceeds this (degrees).
@@ -237,3 +240,43 @@ def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
                 fig.savefig(handle, format=fmt, dpi=150)
     except OSError as exc:
         raise ValueError(f"{option}: cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def write_learned_shapes(ctl: Any, directory: Path) -> list[Path]:
+    """``morphq export RUN --shapes DIR``: each goal's learned shapes as Selig files.
+
+    A goal's learned shapes are the nodes of its last level that meet its goal range (the
+    shapes its controller morphs to); ``index.csv`` lists each file with its goal, state, cl
+    and cm. Written with the run's aerodynamic model (panels, trailing edge, NACA style).
+    """
+    import numpy as np
+
+    from morphq.aero.exchange import write_shapes
+    from morphq.airfoil.problem import full_parameters
+
+    rows: list[Any] = []
+    stems: list[str] = []
+    table: dict[str, list[float]] = {"goal": [], "cl": [], "cm": []}
+    for k, goal in enumerate(ctl.goals):
+        last = goal.levels[-1]
+        for i in np.flatnonzero(last.goal):
+            rows.append(full_parameters(last.nodes[i : i + 1], ctl.config.problem)[0])
+            stems.append(f"goal_{k:03d}_node_{int(i):05d}")
+            table["goal"].append(float(k))
+            table["cl"].append(float(last.cl[i]))
+            table["cm"].append(float(last.cm[i]))
+    return write_shapes(directory, np.array(rows).reshape(-1, 4), ctl.config.aero, stems, table)
+
+
+def write_final_shape(ctl: Any, state: Any, path: str) -> Path:
+    """``morphq control ... --write-dat FILE``: the final shape of a morph as a Selig file."""
+    from morphq.aero.exchange import shape_name, shape_nodes, write_selig
+    from morphq.airfoil.problem import full_parameters
+
+    target = Path(path)
+    if target.is_dir() or not target.parent.is_dir():
+        raise ValueError(f"--write-dat: {path!r} must be a file name in an existing directory")
+    row = full_parameters([list(state)], ctl.config.problem)
+    written = write_selig(target, shape_nodes(row, ctl.config.aero)[0], shape_name(row[0]))
+    print(f"wrote {written}", file=sys.stderr)
+    return written

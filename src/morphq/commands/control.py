@@ -48,6 +48,7 @@ def register(subparsers: Any) -> None:
         help="follow the learned policies only (no final search)",
     )
     p.add_argument("--json", action="store_true", help="print the path as JSON")
+    p.add_argument("--write-dat", metavar="FILE", help="write the final shape as a Selig .dat file")
     p.set_defaults(func=run)
 
 
@@ -84,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
     ctl = MorphController.from_run(args.run_dir)
     start = parse_start(args.start, ctl.state_names)
     path = control(ctl, start, goal, search=not args.no_search)
+    if args.write_dat is not None:
+        from morphq.commands.aero_output import write_final_shape
+
+        write_final_shape(ctl, path.states[-1], args.write_dat)
     if args.json:
         sys.stdout.write(json.dumps(path.to_dict(), indent=2) + "\n")
     else:

@@ -33,6 +33,12 @@ def register(subparsers: Any) -> None:
         help="JSON file, or directory of the CSV tables (default: RUN/export/controller.json "
         "or RUN/export/)",
     )
+    p.add_argument(
+        "--shapes",
+        metavar="DIR",
+        help="also write each goal's learned shapes (its last level's goal nodes) as Selig .dat "
+        "files that XFOIL and AeroSandbox load, with an index.csv",
+    )
     p.set_defaults(func=run)
 
 
@@ -42,6 +48,11 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.export import write_csv, write_json
 
     ctl = MorphController.from_run(args.run_dir)
+    if args.shapes is not None:
+        from morphq.commands.aero_output import write_learned_shapes
+
+        paths = write_learned_shapes(ctl, Path(args.shapes))
+        print(f"wrote {len(paths)} shape(s) in {args.shapes} (index: index.csv)")
     if args.fmt == "json":
         out = Path(args.out) if args.out else Path(args.run_dir) / "export" / "controller.json"
         if out.is_dir():
