@@ -16,8 +16,9 @@ How morphq uses it
   (:class:`KulfanCache`), exactly as NeuralFoil's ``get_aero_from_coordinates`` does it
   (aerosandbox's normalisation, then its least-squares ``to_kulfan_airfoil``); the fit's
   largest deviation from the nodes is kept (:attr:`KulfanFit.fit_error`) and a warning is
-  given above :data:`FIT_WARN` of the chord. The results are in morphq's frame: the angle of
-  attack is measured from the chord line from (0, 0) to (1, 0), cm is about (0.25, 0).
+  given above :data:`FIT_WARN` of the chord. The results are in the frame of the nodes, as
+  NeuralFoil's own ``get_aero_from_airfoil`` gives them: the angle of attack is measured from
+  their x axis (a coordinate file's own, :mod:`morphq.aero.coords`), cm is about (0.25, 0).
 * **The network** is ``neuralfoil.get_aero_from_kulfan_parameters`` with the model size
   :data:`MODEL_SIZE`, batched over every requested state at once.
 * **Mach number.** NeuralFoil 0.3 is incompressible. A Mach number ``M`` in [0,
@@ -297,6 +298,7 @@ def neuralfoil_coefficients(
     *,
     closed_trailing_edge: bool = False,
     cache: KulfanCache | None = None,
+    naca_style: str = "standard",
 ) -> NDArray[np.float64]:
     """NeuralFoil coefficients of validated NACA states, one Kulfan fit per geometry.
 
@@ -312,6 +314,8 @@ def neuralfoil_coefficients(
         NACA trailing-edge coefficient -0.1036 instead of -0.1015.
     cache : KulfanCache or None
         Fits kept between calls (:class:`morphq.aero.model.AeroModel` keeps one).
+    naca_style : str
+        "standard" or "xfoil" (:func:`morphq.aero.naca.naca4_groups`).
 
     Returns
     -------
@@ -324,13 +328,12 @@ def neuralfoil_coefficients(
     >>> round(float(out[0, 0]), 2)  # doctest: +SKIP
     0.46
     """
-    from morphq.aero.naca import naca4_nodes
+    from morphq.aero.naca import naca4_groups
 
     r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
     if r.shape[0] == 0:
         return np.full((0, 5), np.nan)
     store = KulfanCache() if cache is None else cache
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
-    fits = [store.get(nodes[g]) for g in range(geoms.shape[0])]
-    return neuralfoil_nodes(fits, which.reshape(-1), r[:, 3], reynolds, mach)
+    r, which, nodes = naca4_groups(r, panels, closed_trailing_edge, naca_style)
+    fits = [store.get(nodes[g]) for g in range(nodes.shape[0])]
+    return neuralfoil_nodes(fits, which, r[:, 3], reynolds, mach)

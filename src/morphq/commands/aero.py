@@ -29,6 +29,7 @@ from typing import Any
 
 from morphq.commands.aero_args import add_parser, parse_alpha, parse_naca
 from morphq.commands.aero_output import (
+    SectionNotes,
     plot_target,
     polar_csv,
     polar_json,
@@ -79,6 +80,13 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
 def _check_airfoil(args: argparse.Namespace) -> Any:
     """The NACA 5-digit section of ``--naca LPQTT`` (or None), the other flags checked."""
     five = None
+    if args.airfoil is not None:
+        if args.coords is not None:
+            raise ValueError("--airfoil and --coords both give the airfoil: give one")
+        from morphq.aero.exchange import uiuc_airfoil
+
+        uiuc_airfoil(args.airfoil)  # an unknown name is refused before any other work
+        args.coords = args.airfoil
     if args.naca is not None:
         if args.thickness is not None or args.coords is not None:
             raise ValueError("--naca cannot be used with --thickness or --coords")
@@ -115,17 +123,54 @@ def _config(args: argparse.Namespace) -> Any:
         raise ValueError(f"--model neuralfoil is viscous: give --re RE > 0 (got {args.reynolds:g})")
     if model == "neuralfoil" and args.plot:
         raise ValueError("--plot draws Cp, which NeuralFoil does not give (use another --model)")
+    if args.naca_style == "xfoil" and args.coords is not None:
+        raise ValueError("--naca-style applies to NACA sections, not to --coords files")
+    default_panels = 159 if args.naca_style == "xfoil" else 160  # XFOIL's 160 nodes
+    xtr = _parse_xtr(args.xtr)
     return AeroConfig(
         model=model,
-        panels=160 if args.panels is None else args.panels,
+        panels=default_panels if args.panels is None else args.panels,
         closed_trailing_edge=args.closed_te,
         reynolds=args.reynolds,
         mach=args.mach,
+        naca_style=args.naca_style,
+        rotate_to_chord=args.rotate_to_chord,
+        ncrit=9.0 if args.ncrit is None else args.ncrit,
+        xtr_top=xtr[0],
+        xtr_bottom=xtr[1],
     )
 
 
-def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, bool | None]:
-    """The polar and whether a ``--coords`` file was repanelled (None for NACA sections).
+def _parse_xtr(text: str | None) -> tuple[float, float]:
+    """``--xtr TOP[,BOTTOM]``: forced transition x/c (one value for both surfaces)."""
+    if text is None:
+        return 1.0, 1.0
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 2) or not all(0.0 <= v <= 1.0 for v in values):
+        raise ValueError(f"--xtr takes TOP[,BOTTOM], x/c in [0, 1] (1: free), got {text!r}")
+    return values[0], values[-1]
+
+
+def _naca_geometry(config: Any) -> str:
+    """What the NACA section solved is (said with ``--model xfoil`` and ``--naca-style xfoil``)."""
+    if config.naca_style == "xfoil":
+        return (
+            f"XFOIL's own NACA geometry (thickness added vertically, its 245-point buffer, "
+            f"PANE paneling: {config.panels + 1} nodes), rebuilt by morphq"
+        )
+    te = "closed" if config.closed_trailing_edge else "open"
+    return (
+        f"morphq's NACA nodes (NACA's definition: thickness normal to the mean line, {te} "
+        f"trailing edge, {config.panels} cosine-spaced panels), not XFOIL's own NACA "
+        "geometry (--naca-style xfoil)"
+    )
+
+
+def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, SectionNotes]:
+    """The polar and the notes on its section (repanelled, frame, geometry).
 
     The model's accuracy warnings become one line each on stderr.
     """
@@ -133,35 +178,60 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, bool 
     from morphq.aero.validity import AeroAccuracyWarning
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]
-    repanelled: bool | None = None
+    notes = SectionNotes(mach=config.mach)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AeroAccuracyWarning)
         if args.coords is not None:
-            from morphq.aero.coords import read_coordinates
+            if args.airfoil is not None:
+                from morphq.aero.exchange import uiuc_airfoil
 
-            airfoil = read_coordinates(args.coords)
+                airfoil = uiuc_airfoil(args.airfoil, rotate=config.rotate_to_chord)
+            else:
+                from morphq.aero.coords import read_coordinates
+
+                airfoil = read_coordinates(args.coords, rotate=config.rotate_to_chord)
+            points = airfoil.panels
             if not args.no_repanel:
                 airfoil = airfoil.repanel(config.panels)
-            repanelled = airfoil.repanelled
+            how = (
+                f"the file's {points + 1} points resplined to {config.panels} panels"
+                if airfoil.repanelled
+                else f"the file's {points + 1} points"
+                + (" rotated onto the chord line" if airfoil.rotated else " as they are")
+            )
+            notes = SectionNotes(
+                repanelled=airfoil.repanelled,
+                chord_angle=airfoil.chord_angle,
+                rotated=airfoil.rotated,
+                geometry=how if config.model == "xfoil" else "",
+                mach=config.mach,
+            )
             polar = section_polar(alphas, config, nodes=airfoil.nodes, name=airfoil.name)
         elif five is not None:
-            from morphq.aero.naca5 import naca5_coordinates
+            if config.naca_style == "xfoil":
+                from morphq.aero.xfoil_naca import xfoil_naca_nodes
 
-            nodes = naca5_coordinates(
-                five.designation,
-                panels=config.panels,
-                closed_trailing_edge=config.closed_trailing_edge,
-            )
+                nodes = xfoil_naca_nodes(five.designation, config.panels)
+            else:
+                from morphq.aero.naca5 import naca5_coordinates
+
+                nodes = naca5_coordinates(
+                    five.designation,
+                    panels=config.panels,
+                    closed_trailing_edge=config.closed_trailing_edge,
+                )
             polar = section_polar(alphas, config, nodes=nodes, name=five.name)
         else:
             section = (args.thickness, args.camber, args.camber_pos)
             polar = section_polar(alphas, config, section=section)
+        if args.coords is None and (config.model == "xfoil" or config.naca_style == "xfoil"):
+            notes = SectionNotes(geometry=_naca_geometry(config), mach=config.mach)
     for w in caught:
         if issubclass(w.category, AeroAccuracyWarning):
             print(f"morphq aero: warning: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return polar, repanelled
+    return polar, notes
 
 
 def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | None) -> None:
@@ -175,7 +245,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
 
         save_figure(plot_polar(polar), *outputs.polar_plot, "--plot-polar")
     if args.csv is not None:
-        csv_text = polar_csv(polar)
+        csv_text = polar_csv(polar, args.csv_names)
         if outputs.csv is None:
             sys.stdout.write(csv_text)
         else:
@@ -196,11 +266,11 @@ def run(args: argparse.Namespace) -> int:
     five = _check_airfoil(args)
     outputs = _check_outputs(args)
     config = _config(args)
-    polar, repanelled = _solve(args, config, five)
+    polar, notes = _solve(args, config, five)
     text = None
     if args.json:
-        text = polar_json(polar, repanelled)
+        text = polar_json(polar, notes)
     elif args.csv != "-":
-        text = polar_table(polar, repanelled, config.mach)
+        text = polar_table(polar, notes)
     _write(args, outputs, polar, text)
     return 0

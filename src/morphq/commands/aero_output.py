@@ -4,10 +4,67 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["plot_target", "polar_csv", "polar_json", "polar_table", "save_figure"]
+__all__ = [
+    "CHORD_ANGLE_SHOWN",
+    "SectionNotes",
+    "plot_target",
+    "polar_csv",
+    "polar_json",
+    "polar_table",
+    "save_figure",
+    "write_final_shape",
+    "write_learned_shapes",
+]
+
+#: The chord line's angle to the x axis is stated when it exceeds this (degrees).
+CHORD_ANGLE_SHOWN = 0.01
+
+
+@dataclass(frozen=True)
+class SectionNotes:
+    """What the output says about the section besides its coefficients.
+
+    Attributes
+    ----------
+    repanelled : bool or None
+        A ``--coords`` file repanelled (True) or its own points (False); None for NACA.
+    chord_angle : float
+        The file's chord line's angle to its x axis, degrees, nose up positive (0 for NACA).
+    rotated : bool
+        Whether the file was rotated to its chord line (``--rotate-to-chord``).
+    geometry : str
+        Which geometry was solved (what XFOIL was given, with ``--model xfoil``).
+    mach : float
+        Mach number (0: incompressible).
+    """
+
+    repanelled: bool | None = None
+    chord_angle: float = 0.0
+    rotated: bool = False
+    geometry: str = ""
+    mach: float = 0.0
+
+    def frame(self) -> str | None:
+        """One line on the frame of a file whose chord line is not its x axis, else None."""
+        a = self.chord_angle
+        if abs(a) <= CHORD_ANGLE_SHOWN:
+            return None
+        way = "nose up" if a > 0 else "nose down"
+        if self.rotated:
+            return (
+                f"frame: rotated onto the chord line, which is at {a:+.3f} deg ({way}) to the "
+                "file's x axis; alpha is from the chord line (--rotate-to-chord)"
+            )
+        return (
+            f"frame: the file's, as in XFOIL: alpha is from its x axis; its chord line is at "
+            f"{a:+.3f} deg ({way}), so the incidence to the chord line is alpha {a:+.3f} deg "
+            "(--rotate-to-chord measures alpha from the chord line)"
+        )
 
 
 def _number(x: float) -> float | None:
@@ -19,8 +76,8 @@ def _fmt(x: float, width: int, decimals: int) -> str:
     return f"{round(float(x), decimals) + 0.0:{width}.{decimals}f}"
 
 
-def polar_json(polar: Any, repanelled: bool | None) -> str:
-    """The polar as JSON text: model, panels, whether repanelled (``--coords``), one row per angle."""
+def polar_json(polar: Any, notes: SectionNotes) -> str:
+    """The polar as JSON text: model, panels, geometry, frame (``--coords``), one row per angle."""
     import json
 
     results = []
@@ -35,22 +92,54 @@ def polar_json(polar: Any, repanelled: bool | None) -> str:
             row["cd"] = _number(polar.cd[k])
         if polar.confidence is not None:
             row["confidence"] = _number(polar.confidence[k])
+        for name, values in _xfoil_extras(polar):
+            row[name] = _number(values[k])
         results.append(row)
     out: dict[str, Any] = {"model": polar.model, "panels": polar.panels}
-    if repanelled is not None:
-        out["repanelled"] = repanelled
+    if notes.repanelled is not None:
+        out["repanelled"] = notes.repanelled
+        out["frame"] = "chord line" if notes.rotated else "file"
+    if abs(notes.chord_angle) > CHORD_ANGLE_SHOWN:
+        out["chord_angle"] = round(notes.chord_angle, 6)
+    if notes.geometry:
+        out["geometry"] = notes.geometry
+    if notes.mach > 0:
+        out["mach"] = notes.mach
     out["results"] = results
     return json.dumps(out, indent=2)
 
 
-def polar_table(polar: Any, repanelled: bool | None, mach: float) -> str:
-    """The polar as the table ``morphq aero`` prints: a title line, a header, one row per angle."""
+def _xfoil_extras(polar: Any) -> list[tuple[str, Any]]:
+    """Viscous XFOIL's CDp and transition points, by morphq's column names."""
+    names = (("cdp", "cdp"), ("top_xtr", "xtr_top"), ("bot_xtr", "xtr_bottom"))
+    return [(n, getattr(polar, a)) for n, a in names if getattr(polar, a, None) is not None]
+
+
+#: ``--csv-names xfoil``: morphq's columns under the names of XFOIL's polar file (XFOIL's CL
+#: integrates Cp, so it is cl_pressure; XFOIL's own model gives both the same).
+XFOIL_NAMES = {
+    "alpha": "alpha", "cl_pressure": "CL", "cd": "CD", "cdp": "CDp", "cm": "CM",
+    "top_xtr": "Top_Xtr", "bot_xtr": "Bot_Xtr", "cl": "CL_circulation", "confidence": "confidence",
+}  # fmt: skip
+
+
+def polar_table(polar: Any, notes: SectionNotes) -> str:
+    """The polar as the table ``morphq aero`` prints: title and note lines, a header, the rows."""
     viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
-    viscous += f", M = {mach:g}" if mach > 0 else ""
-    how = {None: "", True: " (repanelled)", False: " (the file's points)"}[repanelled]
+    viscous += f", M = {notes.mach:g}" if notes.mach > 0 else ""
+    how = {None: "", True: " (repanelled)", False: " (the file's points)"}[notes.repanelled]
     lines = [f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}"]
+    if notes.geometry:
+        lines.append(
+            ("xfoil was given: " if polar.model == "xfoil" else "geometry: ") + notes.geometry
+        )
+    frame = notes.frame()
+    if frame is not None:
+        lines.append(frame)
     head = f"{'alpha':>8} {'cl':>9} {'cl_pressure':>12} {'cm':>9}"
     head += f" {'cd':>9}" if polar.cd is not None else ""
+    extras = _xfoil_extras(polar)
+    head += "".join(f" {n:>9}" for n, _ in extras)
     lines.append(head + (f" {'confidence':>10}" if polar.confidence is not None else ""))
     for k, a in enumerate(polar.alpha):
         line = " ".join(
@@ -63,22 +152,35 @@ def polar_table(polar: Any, repanelled: bool | None, mach: float) -> str:
         )
         if polar.cd is not None:
             line += " " + _fmt(polar.cd[k], 9, 5)
+        for name, values in extras:
+            line += " " + _fmt(values[k], 9, 5 if name == "cdp" else 4)
         if polar.confidence is not None:
             line += " " + _fmt(polar.confidence[k], 10, 3)
         lines.append(line)
     return "\n".join(lines)
 
 
-def polar_csv(polar: Any) -> str:
-    """The polar as CSV text: a header row, then one row per angle in the order given."""
+def polar_csv(polar: Any, names: str = "morphq") -> str:
+    """The polar as CSV text: a header row, then one row per angle in the order given.
+
+    ``names="xfoil"`` writes XFOIL's polar columns first, under its names (alpha, CL, CD, CDp,
+    CM, Top_Xtr, Bot_Xtr, those the model gives; :data:`XFOIL_NAMES`), then the others.
+    """
     cols = ["alpha", "cl", "cl_pressure", "cm"]
     data = [polar.alpha, polar.cl, polar.cl_pressure, polar.cm]
     if polar.cd is not None:
         cols.append("cd")
         data.append(polar.cd)
+    for name, values in _xfoil_extras(polar):
+        cols.append(name)
+        data.append(values)
     if polar.confidence is not None:
         cols.append("confidence")
         data.append(polar.confidence)
+    if names == "xfoil":
+        order = [c for c in XFOIL_NAMES if c in cols]
+        data = [data[cols.index(c)] for c in order]
+        cols = [XFOIL_NAMES[c] for c in order]
     rows = [",".join(cols)]
     for k in range(len(polar.alpha)):
         rows.append(",".join("" if math.isnan(float(c[k])) else repr(float(c[k])) for c in data))
@@ -121,3 +223,43 @@ def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
             fig.savefig(handle, format=fmt, dpi=150)
     except OSError as exc:
         raise ValueError(f"{option}: cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def write_learned_shapes(ctl: Any, directory: Path) -> list[Path]:
+    """``morphq export RUN --shapes DIR``: each goal's learned shapes as Selig files.
+
+    A goal's learned shapes are the nodes of its last level that meet its goal range (the
+    shapes its controller morphs to); ``index.csv`` lists each file with its goal, state, cl
+    and cm. Written with the run's aerodynamic model (panels, trailing edge, NACA style).
+    """
+    import numpy as np
+
+    from morphq.aero.exchange import write_shapes
+    from morphq.airfoil.problem import full_parameters
+
+    rows: list[Any] = []
+    stems: list[str] = []
+    table: dict[str, list[float]] = {"goal": [], "cl": [], "cm": []}
+    for k, goal in enumerate(ctl.goals):
+        last = goal.levels[-1]
+        for i in np.flatnonzero(last.goal):
+            rows.append(full_parameters(last.nodes[i : i + 1], ctl.config.problem)[0])
+            stems.append(f"goal_{k:03d}_node_{int(i):05d}")
+            table["goal"].append(float(k))
+            table["cl"].append(float(last.cl[i]))
+            table["cm"].append(float(last.cm[i]))
+    return write_shapes(directory, np.array(rows).reshape(-1, 4), ctl.config.aero, stems, table)
+
+
+def write_final_shape(ctl: Any, state: Any, path: str) -> Path:
+    """``morphq control ... --write-dat FILE``: the final shape of a morph as a Selig file."""
+    from morphq.aero.exchange import shape_name, shape_nodes, write_selig
+    from morphq.airfoil.problem import full_parameters
+
+    target = Path(path)
+    if target.is_dir() or not target.parent.is_dir():
+        raise ValueError(f"--write-dat: {path!r} must be a file name in an existing directory")
+    row = full_parameters([list(state)], ctl.config.problem)
+    written = write_selig(target, shape_nodes(row, ctl.config.aero)[0], shape_name(row[0]))
+    print(f"wrote {written}", file=sys.stderr)
+    return written
