@@ -12,6 +12,12 @@ of the start-up cost, new process minus in-process, are measured in the same run
 Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s; ``morphq --help``
 < 0.2 s; ``morphq learn`` as a new process within 0.5 s of its in-process time.
 
+The cold-cache table (issue 21) runs ``morphq learn --config tuned`` with an empty
+``NUMBA_CACHE_DIR`` (every kernel compiled, :mod:`morphq.experiment.compiling`) and then again
+with that cache (warm), ``--cold-repeats`` times, each in a new cache directory: the time to
+the first line of output and to the end, medians. Targets: the first line within 1 s; cold
+within 3x of warm. ``--cold-only`` prints this table alone.
+
 The second table is the floor under any command that runs a compiled kernel, step by step, each
 row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
 loaded from numba's cache (numba then builds its typing and lowering registries, once per
@@ -76,6 +82,53 @@ for _ in range(2):
         main(sys.argv[1:])
 print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))
 """
+
+
+def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """Seconds to the first line of output and to the end of ``python -m morphq args``."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "morphq", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env=env,
+        text=True,
+    )
+    assert proc.stdout is not None
+    first = None
+    for _ in proc.stdout:
+        if first is None:
+            first = time.perf_counter() - t0
+    if proc.wait() != 0:
+        raise RuntimeError(f"morphq {' '.join(args)} exited {proc.returncode}")
+    end = time.perf_counter() - t0
+    return end if first is None else first, end
+
+
+def cold_and_warm(repeats: int) -> None:
+    """``morphq learn --config tuned`` with an empty numba cache, then warm; medians."""
+    rows: dict[str, list[tuple[float, float]]] = {"cold": [], "warm": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{r}")}
+            out = str(Path(tmp) / f"run-{r}")
+            cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
+            rows["cold"].append(timed_child(cmd, env))
+            rows["warm"].append(timed_child(cmd, env))
+    print("\n| `morphq learn --config tuned` | numba cache | first line | end |")
+    print("| --- | --- | --- | --- |")
+    med = {
+        k: (statistics.median(f for f, _ in v), statistics.median(e for _, e in v))
+        for k, v in rows.items()
+    }
+    for kind, (first, end) in med.items():
+        what = "empty (every kernel compiled)" if kind == "cold" else "warm"
+        print(f"| {kind} | {what} | {first:.2f} s | {end:.2f} s |")
+    print(
+        f"\ncold / warm = {med['cold'][1] / med['warm'][1]:.1f} (target <= 3); first line "
+        f"{max(med['cold'][0], med['warm'][0]):.2f} s at most (target <= 1 s); "
+        f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}"
+    )
 
 
 def run_child(
@@ -164,6 +217,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
+    ap.add_argument("--cold-repeats", type=int, default=3, help="cold/warm pairs (default 3)")
+    ap.add_argument("--cold-only", action="store_true", help="the cold-cache table alone")
     ap.add_argument(
         "--against",
         type=Path,
@@ -179,6 +234,9 @@ def main() -> int:
         f"morphq {morphq.__version__}, Python {platform.python_version()}, "
         f"{os.cpu_count()} cores, load average {load:.1f}, {args.repeats} repeats (medians)\n"
     )
+    if args.cold_only:
+        cold_and_warm(args.cold_repeats)
+        return 0
     print("| command | new process, wall | new process, CPU | target |")
     print("| --- | --- | --- | --- |")
     targets = {"help": 0.2, "aero": 0.3}
@@ -196,6 +254,7 @@ def main() -> int:
         f"\nlearn: new process - in-process = {wall - in_wall:+.3f} s wall, "
         f"{cpu - in_cpu:+.3f} s CPU (target <= 0.5 s)"
     )
+    cold_and_warm(args.cold_repeats)
     if not args.no_floor:
         print_floor(args.repeats)
     if args.against is not None:

@@ -12,8 +12,9 @@ stays fast and does not load numba, scipy or matplotlib until they are used.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from importlib import import_module as _import_module
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 from morphq._version import __version__
 
@@ -73,7 +74,7 @@ __all__ = [
     "write_run",
 ]
 
-if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
+if _TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.aero.model import AeroModel, Coefficients, make_model
     from morphq.airfoil.config import ExperimentConfig
     from morphq.airfoil.problem import run_experiment
@@ -97,15 +98,17 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
 assert set(__all__) == {"__version__", *_EXPORTS}, "keep __all__ and _EXPORTS in step"
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     try:
         module = _EXPORTS[name]
     except KeyError:
         raise AttributeError(f"module 'morphq' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(_import_module(module), name)
     globals()[name] = value
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    """The public names and the module's dunders (no helper imports, no loaded submodule)."""
+    dunders = {n for n in globals() if n.startswith("__") and n.endswith("__")}
+    return sorted(dunders | set(__all__))

@@ -133,3 +133,68 @@ def test_the_run_directory_names_agree() -> None:
     assert learn.CHECKPOINT_NAME == rundir.CHECKPOINT_NAME
     assert learn.LEGACY_CHECKPOINT_NAME == rundir.LEGACY_CHECKPOINT_NAME
     assert learn.SUMMARY_NAME == rundir.SUMMARY_NAME
+
+
+TINY = "'--set', 'grid.nodes=[60, 80, 120]', '--set', 'learning.episodes=200'"
+
+
+def test_learn_prints_its_first_line_before_numba_loads(tmp_path: Path) -> None:
+    """The first line comes before numba (and the kernels) load: within a second (issue 21)."""
+    code = (
+        "import sys, importlib.abc\n"
+        "class Watch(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path, target=None):\n"
+        "        if name == 'numba':\n"
+        "            print('<numba>', flush=True)\n"
+        "sys.meta_path.insert(0, Watch())\n"
+        "from morphq.cli import main\n"
+        f"assert main(['learn', '--out', {str(tmp_path / 'r')!r}, {TINY}]) == 0\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    assert out[0] == "learning the paper configuration, seed 0, 3 levels", out[:3]
+    assert "<numba>" in out[1:]
+
+
+def test_prepared_kernels_leave_the_run_nothing_to_compile(tmp_path: Path) -> None:
+    """An empty numba cache: one notice, the kernels compiled up front (in two processes),
+    then the run compiles nothing, so no compile is booked as a level's time; a second
+    prepare finds them all cached and says nothing."""
+    code = (
+        "import contextlib, io\n"
+        "from morphq.experiment.compiling import CompileClock, groups_for, prepare_kernels\n"
+        "notice = io.StringIO()\n"
+        "prepare_kernels(groups_for('doublet'), notice)\n"
+        "print(repr(notice.getvalue()))\n"
+        "from morphq.cli import main\n"
+        "with CompileClock() as clock, contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['learn', '--out', {str(tmp_path / 'r')!r}, '-q', {TINY}]) == 0\n"
+        "print(clock.compiles)\n"
+        "again = io.StringIO()\n"
+        "print(prepare_kernels(groups_for('doublet'), again), repr(again.getvalue()))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    assert out[0].startswith("\"compiling morphq's kernels for this machine, once, about ")
+    assert out[0].endswith(' s\\n"')
+    assert out[1] == "0"
+    assert out[2] == "0.0 ''"
+
+
+def test_the_compile_clock_counts_outermost_compiles_only() -> None:
+    import numba
+
+    from morphq.experiment.compiling import CompileClock
+
+    inner = numba.njit(lambda x: x + 1)
+    outer = numba.njit(lambda x: inner(x) * 2)
+    with CompileClock() as clock:
+        assert outer(1) == 4
+    assert clock.compiles == 1 and clock.seconds > 0
+    with CompileClock() as again:
+        outer(2)
+    assert again.compiles == 0 and again.seconds == 0

@@ -9,8 +9,10 @@ the two methods share in NumPy.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
-from typing import Any, Literal
+from concurrent.futures import ThreadPoolExecutor
+from typing import Literal
 
 import numba
 import numpy as np
@@ -43,17 +45,36 @@ def run_batched(
     x: NDArray[np.float64],
     width: int,
     serial: Callable[[NDArray[np.float64], int, int, NDArray[np.float64]], None],
-    parallel: Callable[[NDArray[np.float64], int], Any],
 ) -> NDArray[np.float64]:
     """Unit solutions (B, width, 2) of the geometries x (B, ., 2) by a compiled solver.
 
     Below :data:`PARALLEL_MIN` geometries ``serial(x, 0, B, out)`` fills them on the calling
-    thread; otherwise ``parallel(x, chunks)`` spreads chunks of them over the cores.
+    thread; otherwise chunks of them run on :func:`solver_threads`, ``serial`` releasing the
+    GIL (``nogil=True``). Threads rather than a ``prange`` loop: the same speed, and a
+    ``parallel=True`` kernel costs its own compile (about 5 s of an empty cache's 20, issue 21)
+    on top of the serial one it calls. Each geometry is solved by the same code either way, so
+    the result does not depend on the path.
     """
+    out = np.empty((x.shape[0], width, 2))
     if x.shape[0] < PARALLEL_MIN:
-        out = np.empty((x.shape[0], width, 2))
         serial(x, 0, x.shape[0], out)
         return out
-    # one compiled loop: each thread builds and factorises its own geometries
-    chunks = min(x.shape[0], 8 * numba.get_num_threads())
-    return np.asarray(parallel(x, chunks))
+    nb = x.shape[0]
+    chunks = min(nb, 8 * numba.get_num_threads())
+    bounds = [(c * nb // chunks, (c + 1) * nb // chunks) for c in range(chunks)]
+    list(solver_threads().map(lambda b: serial(x, b[0], b[1], out), bounds))
+    return out
+
+
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def solver_threads() -> ThreadPoolExecutor:
+    """The threads the compiled solvers run on: ``numba.get_num_threads()`` of them, made on
+    first use and again in a forked child (whose copy of the parent's pool has no threads)."""
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(numba.get_num_threads(), thread_name_prefix="morphq-solve"))
+    return _POOL[0]
+
+
+os.register_at_fork(after_in_child=_POOL.clear)

@@ -89,9 +89,8 @@ def lazy_names(module: str, names: dict[str, str]) -> Callable[[str], object]:
 def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np.float64]:
     """Unit solutions (B, width, 2) by the compiled solver of the module ``kernels``.
 
-    Imports it (numba, SciPy's LAPACK) on first use and runs its ``_solve_range`` /
-    ``_solve_kernel`` through :func:`morphq.aero.batch.run_batched`, OpenBLAS held to one
-    thread: the learner's path, unchanged.
+    Imports it (numba, SciPy's LAPACK) on first use and runs its ``_solve_range`` through
+    :func:`morphq.aero.batch.run_batched`, OpenBLAS held to one thread: the learner's path.
     """
     import importlib
 
@@ -100,7 +99,7 @@ def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np
 
     module = importlib.import_module(kernels)
     with single_threaded_blas():
-        return run_batched(x, width, module._solve_range, module._solve_kernel)
+        return run_batched(x, width, module._solve_range)
 
 
 def incidences(incidence_deg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -15,7 +15,7 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.cli import interrupt_in
 from morphq.commands import add_config_arguments
@@ -161,7 +161,7 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
-    from morphq.commands.learn_report import _table, low_success_note
+    from morphq.commands.learn_report import _table, budget_note, low_success_note
     from morphq.experiment.rundir import run_files
 
     summary_path = run_dir / SUMMARY_NAME
@@ -176,9 +176,9 @@ def _report(run_dir: Path, args: argparse.Namespace) -> None:
         if not args.quiet:
             print(_table(summary))
         print(paths)
-    note = low_success_note(summary)
-    if note is not None and not args.quiet:
-        print(note, file=sys.stderr if args.json else sys.stdout)
+    for note in (budget_note(summary), low_success_note(summary)):
+        if note is not None and not args.quiet:
+            print(note, file=sys.stderr if args.json else sys.stdout)
     sys.stdout.flush()
 
 
@@ -206,7 +206,10 @@ def _execute(
     try:
         writer.claim()  # a second run into the same directory exits 2 here, before any work
         from morphq.airfoil.problem import run_experiment  # loads numba kernels: interruptible
+        from morphq.experiment.compiling import groups_for, prepare_kernels
 
+        model = config.aero.model if config.problem.kind == "airfoil" else None
+        prepare_kernels(groups_for(model), _notes(args), quiet=args.quiet)
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
         completed = True
@@ -255,6 +258,12 @@ def _execute(
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _notes(args: argparse.Namespace) -> TextIO:
+    """Where the run's opening lines go: stdout, beside the results (stderr keeps one line
+    for an error, issue 21), or stderr with ``--json`` (stdout holds the JSON alone)."""
+    return sys.stderr if args.json else sys.stdout
 
 
 def _list_configs() -> int:
@@ -324,8 +333,6 @@ def _resume(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
-    from morphq.experiment.rundir import default_run_dir
-    from morphq.experiment.runwriter import RunWriter
 
     if args.list_configs:
         return _list_configs()
@@ -339,6 +346,13 @@ def run(args: argparse.Namespace) -> int:
         from morphq.commands.learn_goals import _learn_goals
 
         return _learn_goals(config, seed, args)
+    if not args.quiet:  # the first line, before numba loads (issue 21: within 1 s)
+        what = args.config if args.config is not None else "paper"
+        levels = config.multiresolution.levels
+        print(f"learning the {what} configuration, seed {seed}, {levels} levels", file=_notes(args))
+    from morphq.experiment.rundir import default_run_dir
+    from morphq.experiment.runwriter import RunWriter
+
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)

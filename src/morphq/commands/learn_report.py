@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["LOW_SUCCESS", "goal_set_table", "low_success_note"]
+__all__ = ["LOW_SUCCESS", "budget_note", "goal_set_table", "low_success_note"]
 
 
 def _fmt(x: Any, spec: str = ".1%") -> str:
@@ -119,6 +119,32 @@ def low_success_note(summary: dict[str, Any]) -> str | None:
         f"note: the controller reaches the goal from only {value:.2%} of D "
         f"(configuration {name!r}, below {LOW_SUCCESS:.0%}); {fix}"
     )
+
+
+def budget_note(summary: dict[str, Any]) -> str | None:
+    """One line when the last level stopped on its episode budget: why, and where to read more.
+
+    With the paper's settings (configuration ``paper``) that is expected, not a failure: a
+    step size of 0.01 updates each level-3 pair too few times in 5000 episodes
+    (docs/reproduction.md, "Why the paper's settings fall short here").
+    """
+    levels = summary.get("levels") or []
+    if not levels or levels[-1].get("stop_reason") != "budget":
+        return None
+    last = levels[-1]
+    head = (
+        f"note: level {last['level']} stopped on its budget ({last['episodes']} episodes, "
+        f"Monte Carlo success {_fmt(last.get('success'))})"
+    )
+    rate = ((summary.get("config") or {}).get("learning") or {}).get("learning_rate")
+    if summary.get("name") == "paper" and rate is not None and rate < 0.1:
+        return (
+            f"{head}, as it does with the paper's settings: step size {rate:g} updates each "
+            "pair too few times in the budget; the end-to-end success above is the whole "
+            "controller's, which enters the last level near the goal (docs/reproduction.md, "
+            '"Why the paper\'s settings fall short here"; --config tuned converges)'
+        )
+    return f"{head}: raise learning.episodes or see docs/reproduction.md on level budgets"
 
 
 def goal_set_table(summary: dict[str, Any]) -> str:

@@ -115,9 +115,13 @@ def run(args: argparse.Namespace) -> int:
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
     cov = coverage(points, lo, hi)
+    from morphq.experiment.compiling import CompileClock, prepare_kernels
+
+    prepare_kernels(["grid"])
     t0 = time.perf_counter()
-    table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
-    build_s = time.perf_counter() - t0
+    with CompileClock() as compiling:  # a kernel not prepared (the parallel one) compiles here
+        table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
+    build_s = time.perf_counter() - t0 - compiling.seconds
     directions = [f"{s}{a}" for a in axes for s in ("-", "+")]
     randomised = method in ("scrambled_halton", "sobol", "random")
     report: dict[str, Any] = {

@@ -1,0 +1,232 @@
+"""numba's kernels compiled once per machine, up front, in parallel, and said so.
+
+numba compiles a kernel the first time a process calls it and keeps the machine code in its
+on-disk cache (``cache=True``; ``NUMBA_CACHE_DIR``), so a command's first run on a machine
+pays every kernel's compile, 10 to 20 s, and later runs load them in milliseconds. Left to
+happen on first call, that compile is silent and is booked as the time of whatever called the
+kernel (a level, a neighbour table). :func:`prepare_kernels` does it before the work instead:
+
+- it looks in numba's cache for each kernel a command needs (:data:`KERNELS`, grouped by the
+  module that holds them) and returns at once when every one is there;
+- otherwise it prints one line, ``compiling morphq's kernels for this machine, once, about
+  N s``, and compiles the missing groups by calling each with a tiny input of the types the
+  real work passes (:func:`warm`): the largest group in a child process, the others in this
+  one, at the same time (numba compiles one function at a time per process);
+- the work then loads every kernel from the cache, so its reported times are the work's.
+
+``python -m morphq.experiment.compiling [GROUP ...]`` compiles the groups given (all of them
+by default) and prints the seconds each took.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterable
+from typing import Any, TextIO
+
+import numpy as np
+
+__all__ = ["KERNELS", "CompileClock", "cold_groups", "groups_for", "prepare_kernels", "warm"]
+
+#: group -> (module, the compiled kernels a command calls); callees compile with them
+KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "learn": (
+        "morphq.learn.qlearning_kernels",
+        ("_run_episodes", "_greedy_policy", "_rollout_outcomes", "_monte_carlo_successes"),
+    ),
+    "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial", "k_nearest_jit")),
+    "doublet": ("morphq.aero.panel_kernels", ("_solve_range",)),
+    "vortex": ("morphq.aero.vortex_kernels", ("_solve_range",)),
+}
+
+#: Seconds each group takes to compile on the 2-core machine the project is developed on, when
+#: it is quiet (``python -m morphq.experiment.compiling``): the estimate the notice prints.
+SECONDS: dict[str, float] = {"learn": 4.5, "grid": 2.0, "doublet": 2.5, "vortex": 3.0}
+
+
+def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
+    """The kernel groups a run with aerodynamic model ``model`` uses (None: no model's).
+
+    ``learning=False``: the node set's neighbour table only (``morphq nodes``).
+    """
+    groups = ["learn", "grid"] if learning else ["grid"]
+    if model in ("doublet", "vortex"):
+        groups.append(model)
+    return tuple(groups)
+
+
+def _cached(dispatcher: Any) -> bool | None:
+    """Whether numba's cache holds machine code of ``dispatcher`` for this source and numba
+    (None: its cache cannot be read, so nothing is claimed)."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # numba's internals differ: say nothing rather than guess
+        return None
+
+
+def cold_groups(groups: Iterable[str]) -> list[str]:
+    """The groups of ``groups`` with a kernel missing from numba's cache."""
+    import importlib
+
+    out = []
+    for group in groups:
+        module_name, names = KERNELS[group]
+        module = importlib.import_module(module_name)
+        if any(_cached(getattr(module, name)) is False for name in names):
+            out.append(group)
+    return out
+
+
+def _tiny_mdp() -> tuple[Any, ...]:
+    """A three-node chain with a goal at its end: q, noted, neighbours, rewards, goal, starts."""
+    neighbors = np.array([[-1, 1], [0, 2], [1, -1]], dtype=np.int64)
+    q = np.zeros((3, 2))
+    noted = np.zeros((3, 2), dtype=bool)
+    rewards = np.full((3, 2), -1.0)
+    goal = np.array([False, False, True])
+    starts = np.array([0, 1], dtype=np.int64)
+    return q, noted, neighbors, rewards, goal, starts
+
+
+def warm(group: str) -> None:
+    """Call every kernel of ``group`` once on a tiny input of the types the real work passes
+    (through the same wrappers), so that numba compiles and caches them."""
+    if group == "learn":
+        from morphq.learn import qlearning
+
+        q, noted, neighbors, rewards, goal, starts = _tiny_mdp()
+        rng = np.random.default_rng(0)
+        qlearning.run_episodes(q, noted, neighbors, rewards, goal, starts, 2, 0.5, 0.9, 0.5, 4, rng)
+        qlearning.greedy_policy(q, noted)
+        qlearning.rollout_outcomes(q, noted, neighbors, goal, starts, 4)
+        qlearning.monte_carlo_successes(q, noted, neighbors, goal, starts, 2, 4, rng)
+    elif group == "grid":
+        from morphq.grid.nearest import k_nearest
+        from morphq.grid.neighbors import directional_neighbors
+
+        nodes = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.7]])
+        directional_neighbors(nodes, np.zeros(2), np.ones(2))
+        k_nearest(nodes, nodes[:1], 1)
+    elif group in ("doublet", "vortex"):
+        from morphq.aero.naca import naca4_nodes
+
+        nodes = np.ascontiguousarray(naca4_nodes(np.array([[0.12, 0.02, 0.4]]), 16))
+        if group == "doublet":
+            from morphq.aero.panels import solve_unit_batch
+
+            solve_unit_batch(nodes, kernel="numba")
+        else:
+            from morphq.aero.vortex import solve_vortex_unit_batch
+
+            solve_vortex_unit_batch(nodes, kernel="numba")
+    else:
+        raise ValueError(f"unknown kernel group {group!r}; allowed: {', '.join(KERNELS)}")
+
+
+def prepare_kernels(
+    groups: Iterable[str], stream: TextIO | None = None, *, quiet: bool = False
+) -> float:
+    """Compile the kernels of ``groups`` that numba's cache lacks; return the seconds it took.
+
+    Prints the one-time notice on ``stream`` (stderr by default) first, unless ``quiet``.
+    The largest cold
+    group compiles in a child process (``python -m morphq.experiment.compiling GROUP``) while
+    this process compiles the others; a child that fails leaves its group to compile here.
+    """
+    cold = cold_groups(groups)
+    if not cold:
+        return 0.0
+    t0 = time.perf_counter()
+    cold.sort(key=lambda g: -SECONDS[g])
+    here, there = cold[1:], cold[:1]
+    if not here:  # one group: nothing to overlap, no child
+        here, there = there, []
+    # the quiet machine's seconds, stretched when the cores are shared with other work
+    processes = 1 + bool(there)
+    cores = os.cpu_count() or 1
+    stretch = max(1.0, (os.getloadavg()[0] + processes) / cores)
+    estimate = stretch * max(SECONDS[cold[0]], sum(SECONDS[g] for g in here))
+    if not quiet:
+        out = sys.stderr if stream is None else stream
+        print(
+            f"compiling morphq's kernels for this machine, once, about {estimate:.0f} s", file=out
+        )
+        out.flush()
+    child = None
+    if there:
+        child = subprocess.Popen(
+            [sys.executable, "-m", "morphq.experiment.compiling", *there],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    try:
+        for group in here:
+            warm(group)
+        if child is not None and child.wait() != 0:
+            for group in there:
+                warm(group)
+    finally:
+        if child is not None and child.poll() is None:
+            child.kill()
+            child.wait()
+    return time.perf_counter() - t0
+
+
+class CompileClock:
+    """Seconds numba spends compiling while the clock runs (a context manager).
+
+    ``with CompileClock() as clock: work()`` then ``clock.seconds`` is the part of ``work``'s
+    time that was numba compiling, to keep out of the time reported as the work's, and
+    ``clock.compiles`` the number of kernels compiled (outermost compiles only: a kernel's
+    callees compile inside it).
+    """
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self.compiles = 0
+        self._depth = 0
+        self._t0 = 0.0
+        self._listener: Any = None
+
+    def __enter__(self) -> CompileClock:
+        from numba.core import event
+
+        clock = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev: Any) -> None:
+                if clock._depth == 0:
+                    clock._t0 = time.perf_counter()
+                    clock.compiles += 1
+                clock._depth += 1
+
+            def on_end(self, ev: Any) -> None:
+                clock._depth -= 1
+                if clock._depth == 0:
+                    clock.seconds += time.perf_counter() - clock._t0
+
+        self._listener = _Listener()
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Compile the groups named in ``argv`` (all by default); print each one's seconds."""
+    names = argv if argv else list(KERNELS)
+    for group in names:
+        t0 = time.perf_counter()
+        warm(group)
+        print(f"{group}: {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover - the child of prepare_kernels
+    raise SystemExit(main(sys.argv[1:]))
