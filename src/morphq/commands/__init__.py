@@ -25,3 +25,32 @@ def add_config_arguments(
         metavar="KEY=VALUE",
         help=set_help,
     )
+
+
+def add_shared_flags(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup,
+    *,
+    quiet: str | None = None,
+    out: tuple[str, str] | None = None,
+    force: str | None = None,
+    jobs: str | None = None,
+) -> None:
+    """Add the flags that mean the same on every command that has them (issue 21).
+
+    - ``-q/--quiet`` (``args.quiet``): no progress and no tables on the terminal; the paths
+      written and errors are still printed. ``quiet`` says what it hides on this command.
+    - ``--out`` (``args.out``, default None: the command's own default): where to write;
+      ``out`` is ``(METAVAR, help)``.
+    - ``--force`` (``args.force``): replace what a previous run of the command wrote there.
+    - ``--jobs N`` (``args.jobs``, default 1): worker processes.
+
+    Each argument is the command's help text for that flag, or None to leave it out.
+    """
+    if quiet is not None:
+        p.add_argument("-q", "--quiet", action="store_true", help=quiet)
+    if out is not None:
+        p.add_argument("--out", metavar=out[0], default=None, help=out[1])
+    if force is not None:
+        p.add_argument("--force", action="store_true", help=force)
+    if jobs is not None:
+        p.add_argument("--jobs", type=int, default=1, metavar="N", help=jobs)

@@ -11,6 +11,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_shared_flags
+
 __all__ = ["register", "run"]
 
 
@@ -26,12 +28,13 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("run_dir", metavar="RUN", help="a run directory (morphq learn [--goals])")
     p.add_argument("--format", dest="fmt", choices=("json", "csv"), default="json")
-    p.add_argument(
-        "--out",
-        default=None,
-        metavar="PATH",
-        help="JSON file, or directory of the CSV tables (default: RUN/export/controller.json "
-        "or RUN/export/)",
+    add_shared_flags(
+        p,
+        out=(
+            "PATH",
+            "JSON file, or directory of the CSV tables (default: RUN/export/controller.json "
+            "or RUN/export/)",
+        ),
     )
     p.set_defaults(func=run)
 

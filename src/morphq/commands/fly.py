@@ -14,6 +14,8 @@ import io
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_shared_flags
+
 __all__ = ["register", "run"]
 
 _EPILOG = """\
@@ -69,7 +71,7 @@ def register(subparsers: Any) -> None:
         help="also save the animation's last frame as a PNG (to look at it)",
     )
     p.add_argument("--no-search", action="store_true", help="learned policies only")
-    p.add_argument("-q", "--quiet", action="store_true", help="no per-segment tables")
+    add_shared_flags(p, quiet="no per-segment tables")
     p.set_defaults(func=run)
 
 

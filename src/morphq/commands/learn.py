@@ -18,7 +18,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.cli import interrupt_in
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
     from morphq.experiment.config import ExperimentConfig
@@ -93,26 +93,25 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--seed", type=int, default=None, metavar="N", help="random seed, >= 0 (default: 0)"
     )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        help="run directory to create (default: runs/<config-name>-seed<N>); must not exist "
-        "or be empty unless --force",
+    add_shared_flags(
+        p,
+        out=(
+            "DIR",
+            "run directory to create (default: runs/<config-name>-seed<N>); must not exist "
+            "or be empty unless --force",
+        ),
     )
     p.add_argument(
         "--resume",
         metavar="DIR",
         help="continue the unfinished run in DIR from its last checkpoint",
     )
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="overwrite the run files of a previous run in --out (other files are kept)",
+    add_shared_flags(
+        p,
+        force="overwrite the run files of a previous run in --out (other files are kept)",
+        quiet="no progress display and no results table",
     )
     p.add_argument("--json", action="store_true", help="print summary.json on stdout at the end")
-    p.add_argument(
-        "-q", "--quiet", action="store_true", help="no progress display and no results table"
-    )
     p.add_argument(
         "--list-configs", action="store_true", help="list the shipped configurations and exit"
     )
@@ -126,9 +125,7 @@ def register(subparsers: Any) -> None:
         "goal.targets); for a requirement on cl and cm together give both, "
         "cl=0.4:0.6:0.1;cm=-0.1:-0.04:0.02 (every pair; goal.second_weight scales cm)",
     )
-    g.add_argument(
-        "--jobs", type=int, default=1, metavar="N", help="worker processes for --goals (default 1)"
-    )
+    add_shared_flags(g, jobs="worker processes for --goals (default 1)")
     g.add_argument(
         "--scheduler",
         default=None,

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.grid.points import Method
@@ -74,7 +74,7 @@ def register(subparsers: Any) -> None:
         config_help="configuration giving the defaults (default: paper)",
         set_help="override a configuration key, e.g. grid.method=sobol (repeatable)",
     )
-    p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
+    add_shared_flags(p, out=("FILE.npz", "save the node set here"))
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     p.add_argument(
         "--plot",

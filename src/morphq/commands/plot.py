@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_shared_flags
+
 __all__ = ["register", "run"]
 
 
@@ -31,7 +33,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
                    "directory (morphq study)")  # fmt: skip
-    p.add_argument("--out", metavar="DIR", help="where to write the figures (default: DIR/figures)")
+    add_shared_flags(
+        p,
+        out=("DIR", "where to write the figures (default: DIR/figures)"),
+        quiet="no progress line per figure",
+    )
     p.add_argument(
         "--format",
         dest="fmt",

@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_shared_flags
+
 __all__ = ["register", "run"]
 
 _EPILOG = """\
@@ -38,10 +40,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
                    "directory (morphq study)")  # fmt: skip
-    p.add_argument("--out", metavar="FILE.html", default=None,
-                   help="where to write the report (default: DIR/report.html)")  # fmt: skip
+    add_shared_flags(p, out=("FILE.html", "where to write the report (default: DIR/report.html)"),
+                     quiet="no progress bar")  # fmt: skip
     p.add_argument("--open", action="store_true", help="open the report in the web browser")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 

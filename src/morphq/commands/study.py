@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     add_config_arguments(p)
     p.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-9 or 1,3,5 (default: 0-9)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
+    add_shared_flags(p, jobs="worker processes (default: 1)")
     p.add_argument(
         "--scheduler",
         default=None,
@@ -35,15 +35,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="run on a Dask cluster at ADDRESS (e.g. tcp://host:8786; needs morphq[dask]); "
         "--out must then be on storage the workers share",
     )
-    p.add_argument("--out", default=None, help="study directory (default: runs/study-<name>)")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="use --out although it holds a study of another configuration (its runs are "
+    add_shared_flags(
+        p,
+        out=("DIR", "study directory (default: runs/study-<name>)"),
+        force="use --out although it holds a study of another configuration (its runs are "
         "replaced as the new ones finish)",
     )
     p.add_argument("--json", action="store_true", help="print the aggregate as JSON on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_shared_flags(p, quiet="no progress lines on stderr")
     p.set_defaults(func=run)
 
 

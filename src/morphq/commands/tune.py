@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 EXIT_NO_FEASIBLE = 1
 
@@ -67,7 +67,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         default=0.98,
         help="least end-to-end success of every seed (default: 0.98)",
     )
-    p.add_argument("--jobs", type=int, default=1, help="worker processes per trial (default: 1)")
+    add_shared_flags(p, jobs="worker processes per trial (default: 1)")
     p.add_argument("--sampler-seed", type=int, default=0, help="TPE sampler seed (default: 0)")
     p.add_argument(
         "--startup-trials",
@@ -83,8 +83,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "(default: in memory)",
     )
     p.add_argument("--study-name", default=None, help="study name (default: morphq-tune-<name>)")
-    p.add_argument("--out", default=None, help="output directory (default: runs/tune-<name>)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_shared_flags(
+        p,
+        out=("DIR", "output directory (default: runs/tune-<name>)"),
+        quiet="no progress lines on stderr",
+    )
     p.set_defaults(func=run)
 
 
