@@ -165,19 +165,27 @@ VECTOR_SCRIPT = textwrap.dedent(
     import morphq.integrations.gym  # selects the fork-safe threading layer
     import numba
     from morphq.aero.naca import naca4_nodes
-    from morphq.aero.panels import solve_unit_batch
+    from morphq.aero.panels import influence_matrix_numba
 
-    # the parent runs a parallel kernel before forking (as a study or a first env would)
+    # the parent runs a parallel kernel before forking, and so does each child below (the
+    # doublet solve runs on Python threads, but a neighbour table of 10000 nodes or more,
+    # or a user's own kernel, runs on numba's)
     rows = np.column_stack([np.linspace(0.10, 0.18, 16), np.full(16, 0.02), np.full(16, 0.4)])
-    solve_unit_batch(naca4_nodes(rows, 160, False))
+    nodes = naca4_nodes(rows, 40, False)
+    influence_matrix_numba(nodes)
     print("layer", numba.threading_layer(), flush=True)
+
+    def make(i):
+        influence_matrix_numba(nodes)
+        return gymnasium.make(i)
+
     successes = 0
     for ids in (
         ["morphq/MorphingAirfoil-v0", "morphq/Paper-L1-v0", "morphq/Paper-L1-v0"],
         ["morphq/Tuned-L2-v0", "morphq/Tuned-L2-v0"],  # learned in the parent, then forked
     ):
-        fns = [lambda i=i: gymnasium.make(i) for i in ids]
-        # each child builds its env: the doublet solve runs numba's parallel kernel there
+        fns = [lambda i=i: make(i) for i in ids]
+        # each child runs numba's parallel kernel, then builds its env
         venv = gymnasium.vector.AsyncVectorEnv(fns)  # default context: fork on Linux
         sync = gymnasium.vector.SyncVectorEnv(fns)
         a, _ = venv.reset(seed=7)

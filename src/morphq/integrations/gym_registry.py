@@ -13,6 +13,22 @@ configuration and seed, and vector envs forked after one was made, reuse it.
 (``gymnasium.make("morphq/Run-v0", run_dir="runs/paper", level=3)``,
 :meth:`~morphq.integrations.gym.MorphingAirfoilEnv.from_run`).
 
+Every id is registered with a finite ``max_episode_steps``, the level's
+``learning.max_steps`` (``gymnasium.make`` adds a ``TimeLimit`` of it; the env truncates at the
+same step itself), and returns its env inside :class:`~morphq.integrations.gym_env.ActionMasks`,
+so that ``gymnasium.make(...).action_masks()`` works as sb3-contrib's ``MaskablePPO`` expects.
+:data:`ENV_ID` and :data:`RUN_ID` take the configuration or the run as keyword arguments, so
+their registered limit is the paper's (200): with a configuration or run of another step limit
+pass ``max_episode_steps=`` to ``gymnasium.make``.
+
+Workers of a vector env find the ids when the spec travels with them:
+``gymnasium.make_vec(id, vectorization_mode="async")`` pickles the registered spec, so spawn and
+forkserver workers need no import. A worker that is given only the id string (SB3's
+``make_vec_env`` with ``SubprocVecEnv``) must import the module that registers it: give the id
+as ``"morphq.integrations.gym:morphq/Paper-L1-v0"`` (Gymnasium imports the module before the
+lookup). Gymnasium 1.0 removed the ``gymnasium.envs`` entry-point plugins that would let a bare
+id register itself in a fresh interpreter.
+
 Every id takes the keyword arguments ``seed`` (the experiment seed, default 0),
 ``render_mode``, ``observe_node`` and ``reward_scale``; ``aero`` (an aerodynamic model) where
 the level is built from the configuration.
@@ -35,7 +51,7 @@ from morphq._validate import check_int
 from morphq.experiment.config import ExperimentConfig, load_config, shipped_configs
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.integrations.gym_env import MorphingAirfoilEnv
     from morphq.learn.records import ExperimentResult
 
 __all__ = [
@@ -110,7 +126,7 @@ def make_level_env(
     render_mode, observe_node, reward_scale
         As :class:`~morphq.integrations.gym.MorphingAirfoilEnv`.
     """
-    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.integrations.gym_env import MorphingAirfoilEnv
 
     cfg = config if isinstance(config, ExperimentConfig) else load_config(config)
     level = check_int("level", level, 1, cfg.multiresolution.levels)
@@ -140,7 +156,7 @@ def make_run_env(
     reward_scale: float = 1.0,
 ) -> MorphingAirfoilEnv:
     """Level ``level`` of the run saved in ``run_dir`` (``morphq learn --out run_dir``)."""
-    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.integrations.gym_env import MorphingAirfoilEnv
 
     return MorphingAirfoilEnv.from_run(
         run_dir,
@@ -151,19 +167,38 @@ def make_run_env(
     )
 
 
+def _max_steps(name: str, level: int) -> int:
+    return int(load_config(name).level_learning(level).max_steps)
+
+
 def register_envs() -> None:
-    """Register :data:`ENV_ID`, :func:`shipped_ids` and :data:`RUN_ID` with Gymnasium (once)."""
+    """Register :data:`ENV_ID`, :func:`shipped_ids` and :data:`RUN_ID` with Gymnasium (once),
+    each with a finite ``max_episode_steps`` and the :class:`ActionMasks` wrapper outermost."""
     import gymnasium
+    from gymnasium.envs.registration import WrapperSpec
 
+    masks = (WrapperSpec("ActionMasks", "morphq.integrations.gym_env:ActionMasks", {}),)
+    paper_steps = _max_steps("paper", 1)
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="morphq.integrations.gym:MorphingAirfoilEnv")
-
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="morphq.integrations.gym:MorphingAirfoilEnv",
+            max_episode_steps=paper_steps,
+            additional_wrappers=masks,
+        )
     for gid, (name, level) in shipped_ids().items():
         if gid not in gymnasium.registry:
             gymnasium.register(
                 id=gid,
                 entry_point="morphq.integrations.gym_registry:make_level_env",
                 kwargs={"config": name, "level": level},
+                max_episode_steps=_max_steps(name, level),
+                additional_wrappers=masks,
             )
     if RUN_ID not in gymnasium.registry:
-        gymnasium.register(id=RUN_ID, entry_point="morphq.integrations.gym_registry:make_run_env")
+        gymnasium.register(
+            id=RUN_ID,
+            entry_point="morphq.integrations.gym_registry:make_run_env",
+            max_episode_steps=paper_steps,
+            additional_wrappers=masks,
+        )

@@ -27,7 +27,7 @@ from morphq.aero.naca import naca4_nodes
 from morphq.airfoil.problem import full_parameters
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.integrations.gym import MorphingAirfoilEnv
+    from morphq.integrations.gym_env import MorphingAirfoilEnv
 
 __all__ = ["Renderer", "ansi_text"]
 
