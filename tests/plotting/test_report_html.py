@@ -63,8 +63,8 @@ def test_exact_figure_and_failure_classes_rendered_when_present(run2: Path) -> N
         "optimum_misses": [0, 3],
     }  # fmt: skip
     text = _end_to_end(summary)
-    assert "exact, from every non-goal node" in text and "99.875 %" in text
-    assert "failure classes" in text and "dead_end" in text and "0.125 %" in text
+    assert "exact, from every non-goal node" in text and "99.875\u00a0%" in text
+    assert "failure classes" in text and "dead_end" in text and "0.125\u00a0%" in text
     assert "where the controller fails" in text and "(12.5, 1.25)" in text and ">17<" in text
     assert "misses the goal: 0, 3" in text
     del summary["verification"]

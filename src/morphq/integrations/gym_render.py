@@ -119,9 +119,11 @@ class Renderer:
         ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
         if lo.size > 1:
             ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
-        ax.legend(loc="upper right", fontsize=7, frameon=False)
+        # above the panel, beside the title: the nodes fill the panel
+        ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False,
+                  borderaxespad=0.1)  # fmt: skip
         ax.tick_params(labelsize=7)
-        self._title = ax.set_title("", fontsize=8)
+        self._title = ax.set_title("", fontsize=8, loc="left")
 
     def _build_foil(self) -> None:
         ax = self.ax_foil

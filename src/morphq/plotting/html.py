@@ -40,19 +40,28 @@ nav a { margin-right: 14px; } .scroll { max-height: 520px; overflow-y: auto; dis
 
 
 def cell(value: Any, digits: int = 4) -> str:
-    """A value as table text: ``-`` for None/nan, floats to ``digits`` significant digits."""
+    """A value as table text: ``-`` for None/nan, floats to ``digits`` significant digits.
+
+    A whole float (a count, or the median of counts) prints as an integer and a float of more
+    than ``digits`` integer digits to one decimal: ``10300``, ``10171.5``, never ``1.03e+04``.
+    """
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
     if isinstance(value, float):
+        if abs(value) < 1e15 and value.is_integer():
+            return str(int(value))
+        if 10**digits <= abs(value) < 1e15:
+            return f"{value:.1f}"
         return f"{value:.{digits}g}"
     return str(value)
 
 
 def pct(value: Any, digits: int = 2) -> str:
-    """A fraction as a percentage (``-`` if missing)."""
+    """A fraction as a percentage (``-`` if missing), its sign joined by a no-break space so
+    that a narrow table cell does not wrap it onto a line of its own."""
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
-    return f"{100 * float(value):.{digits}f} %"
+    return f"{100 * float(value):.{digits}f}\u00a0%"
 
 
 def table(header: Sequence[str], rows: Iterable[Sequence[Any]], css: str = "") -> str:

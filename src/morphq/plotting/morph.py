@@ -217,7 +217,16 @@ def _graph_drawer(ax: Any, controller: Any, i0: int, i1: int, *, two_axes: bool)
             artists.append(sc)
         req = ", ".join(f"{k} = {v:g}" for k, v in goal.requirement.items())
         artists.append(
-            ax.legend(loc="upper right", fontsize=7, title=f"learned {req}", title_fontsize=7)
+            # above the panel: the nodes fill it, so any corner inside covers some
+            ax.legend(
+                loc="lower left",
+                bbox_to_anchor=(0.0, 1.0),
+                ncols=2,
+                fontsize=7,
+                title=f"learned {req}",
+                title_fontsize=7,
+                borderaxespad=0.2,
+            )
         )
 
     return draw_graph

@@ -65,7 +65,9 @@ def _coarse_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     handles += _contours(ax, run, lv)
     _region(run, ax, nxt, handles)
     _limits(run, ax, lv.region)
-    ax.legend(handles=handles, fontsize="x-small", loc="upper right", framealpha=0.9)
+    # below the panel: the nodes fill the whole domain, so any corner inside covers some
+    ax.legend(handles=handles, fontsize="x-small", loc="upper center", ncols=3,
+              bbox_to_anchor=(0.5, -0.13))  # fmt: skip
     ax.set_title(f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals "
                  f"|c - g| ≤ {lv.goal_range:g}", fontsize="medium")  # fmt: skip
 
@@ -109,7 +111,9 @@ def _fine_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
                       label=f"level {lv.level} nodes here ({int(old.sum())})")]  # fmt: skip
     handles += _contours(ax, run, nxt)
     _limits(run, ax, nxt.region)
-    ax.legend(handles=handles, fontsize="x-small", loc="upper right", framealpha=0.9)
+    # below the panel: the nodes fill the whole domain, so any corner inside covers some
+    ax.legend(handles=handles, fontsize="x-small", loc="upper center", ncols=3,
+              bbox_to_anchor=(0.5, -0.13))  # fmt: skip
     ax.set_title(f"level {nxt.level}: the region rediscretised, pseudogoals "
                  f"|c - g| ≤ {nxt.goal_range:g}", fontsize="medium")  # fmt: skip
 
@@ -128,7 +132,7 @@ def figure_refinement(run: RunLike, level: int) -> Figure:
             f"no refinement after level {level}: the run has {len(run.levels)} level(s)"
         )
     lv, nxt = run.levels[level - 1], run.levels[level]
-    fig = Figure(figsize=(12, 5.0), layout="constrained")
+    fig = Figure(figsize=(12, 5.6), layout="constrained")
     a, b = fig.subplots(1, 2)
     _coarse_panel(run, a, lv, nxt)
     _fine_panel(run, b, lv, nxt)

@@ -138,12 +138,17 @@ def _per_level_box(study: StudyRuns, ax: Axes, key: str, paper: tuple[int, ...] 
     data = [_values(study, key, j) for j in range(1, m + 1)]
     shown = [d[np.isfinite(d)] for d in data]
     ax.boxplot(shown, positions=range(1, m + 1), widths=0.5, showfliers=False)
+    ax.margins(y=0.12)  # room above the data for the "k never" notes
     rng = np.random.default_rng(0)  # jitter only: the figure is the same every time
     for j, d in enumerate(shown, start=1):
         ax.scatter(j + rng.uniform(-0.18, 0.18, d.size), d, s=6, color=level_color(j),
                    alpha=0.5, lw=0, zorder=3)  # fmt: skip
         never = int(np.isnan(data[j - 1]).sum())
-        if never:  # runs that never reached the threshold (or the level): written at the top
+        if never and not d.size:  # no run reached it: say so where its box would be
+            ax.axvspan(j - 0.3, j + 0.3, color="0.92", zorder=0)
+            ax.annotate(f"never\n(all {never} runs)", (j, 0.5), xycoords=("data", "axes fraction"),
+                        ha="center", va="center", fontsize="small", color="0.3")  # fmt: skip
+        elif never:  # runs that never reached the threshold (or the level): written at the top
             ax.annotate(f"{never} never", (j, 0.97), xycoords=("data", "axes fraction"),
                         ha="center", va="top", fontsize="small")  # fmt: skip
     if paper is not None:

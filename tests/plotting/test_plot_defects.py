@@ -1,0 +1,84 @@
+"""The figure and report defects a newcomer met (issue 21): counts printed as ``1.03e+04``,
+percentages wrapping in narrow cells, legends on data, an empty panel for a level no run
+reached. Each figure is drawn and its artists' boxes compared on the canvas."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from morphq.plotting.html import cell, pct
+
+
+def test_counts_print_as_integers_and_percent_signs_do_not_wrap() -> None:
+    assert cell(10300.0) == "10300" and cell(10172.0) == "10172"
+    assert cell(10171.5) == "10171.5" and cell(0.12345) == "0.1235" and cell(7) == "7"
+    assert pct(1.0) == "100.00\u00a0%" and " " not in pct(0.99875, 3)
+
+
+def _drawn(fig: Figure) -> Any:
+    FigureCanvasAgg(fig)
+    fig.draw_without_rendering()
+    return fig.canvas.get_renderer()  # type: ignore[attr-defined]
+
+
+def _overlap(a: Any, b: Any) -> float:
+    w = min(a.x1, b.x1) - max(a.x0, b.x0)
+    h = min(a.y1, b.y1) - max(a.y0, b.y0)
+    return max(w, 0.0) * max(h, 0.0)
+
+
+def test_the_refinement_legends_sit_below_their_panels(run2: Path) -> None:
+    from morphq.plotting.refinement import figure_refinement
+
+    fig = figure_refinement(run2, 1)
+    renderer = _drawn(fig)
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        assert legend is not None
+        box = legend.get_window_extent(renderer)
+        assert _overlap(box, ax.get_window_extent(renderer)) == 0.0
+        assert box.y1 <= ax.get_window_extent(renderer).y0
+
+
+def test_the_render_legend_is_outside_the_graph_and_the_airfoil_at_equal_aspect() -> None:
+    pytest.importorskip("gymnasium")
+    from morphq.integrations.gym_env import MorphingAirfoilEnv
+    from morphq.integrations.gym_render import Renderer
+
+    env = MorphingAirfoilEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    renderer = Renderer(env)
+    renderer.rgb_array()
+    fig = renderer.fig
+    r = _drawn(fig)
+    graph = fig.axes[1]
+    legend = graph.get_legend()
+    assert legend is not None
+    assert _overlap(legend.get_window_extent(r), graph.get_window_extent(r)) == 0.0
+    foil = fig.axes[0]
+    (x0, y0), (x1, y1) = foil.transData.transform([(0.0, 0.0), (1.0, 0.2)])
+    assert abs((x1 - x0) / 1.0 - (y1 - y0) / 0.2) < 0.01 * (x1 - x0)
+
+
+def test_a_level_no_run_reached_says_so_instead_of_an_empty_slot() -> None:
+    from morphq.plotting.study import _per_level_box
+
+    study = SimpleNamespace(
+        seeds=[0, 1, 2],
+        summaries=[
+            {"levels": [{"first_success_episode": 100.0 + s}, {"first_success_episode": None}]}
+            for s in range(3)
+        ],
+    )
+    fig = Figure()
+    ax = fig.add_subplot()
+    _per_level_box(study, ax, "first_success_episode", None)  # type: ignore[arg-type]
+    texts = [t.get_text() for t in ax.texts]
+    assert "never\n(all 3 runs)" in texts
+    assert len(ax.patches) == 1  # the grey band where the box would be
