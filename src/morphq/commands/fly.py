@@ -13,6 +13,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import add_shared_flags
+
 __all__ = ["register", "run"]
 
 _EPILOG = """\
@@ -71,7 +73,7 @@ def register(subparsers: Any) -> None:
     )
     add_tolerance_option(p)
     p.add_argument("--no-search", action="store_true", help="learned policies only")
-    p.add_argument("-q", "--quiet", action="store_true", help="no per-segment tables")
+    add_shared_flags(p, quiet="no per-segment tables")
     p.set_defaults(func=run)
 
 

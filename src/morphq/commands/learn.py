@@ -15,10 +15,10 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.cli import interrupt_in
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
     from morphq.airfoil.config import ExperimentConfig
@@ -93,26 +93,25 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--seed", type=int, default=None, metavar="N", help="random seed, >= 0 (default: 0)"
     )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        help="run directory to create (default: runs/<config-name>-seed<N>); must not exist "
-        "or be empty unless --force",
+    add_shared_flags(
+        p,
+        out=(
+            "DIR",
+            "run directory to create (default: runs/<config-name>-seed<N>); must not exist "
+            "or be empty unless --force",
+        ),
     )
     p.add_argument(
         "--resume",
         metavar="DIR",
         help="continue the unfinished run in DIR from its last checkpoint",
     )
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="overwrite the run files of a previous run in --out (other files are kept)",
+    add_shared_flags(
+        p,
+        force="overwrite the run files of a previous run in --out (other files are kept)",
+        quiet="no progress display and no results table",
     )
     p.add_argument("--json", action="store_true", help="print summary.json on stdout at the end")
-    p.add_argument(
-        "-q", "--quiet", action="store_true", help="no progress display and no results table"
-    )
     p.add_argument(
         "--list-configs", action="store_true", help="list the shipped configurations and exit"
     )
@@ -126,9 +125,7 @@ def register(subparsers: Any) -> None:
         "goal.targets); for a requirement on cl and cm together give both, "
         "cl=0.4:0.6:0.1;cm=-0.1:-0.04:0.02 (every pair; goal.second_weight scales cm)",
     )
-    g.add_argument(
-        "--jobs", type=int, default=1, metavar="N", help="worker processes for --goals (default 1)"
-    )
+    add_shared_flags(g, jobs="worker processes for --goals (default 1)")
     g.add_argument(
         "--scheduler",
         default=None,
@@ -161,7 +158,7 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
-    from morphq.commands.learn_report import _table, low_success_note
+    from morphq.commands.learn_report import _table, budget_note, low_success_note
     from morphq.experiment.store.write import run_files
 
     summary_path = run_dir / SUMMARY_NAME
@@ -176,9 +173,9 @@ def _report(run_dir: Path, args: argparse.Namespace) -> None:
         if not args.quiet:
             print(_table(summary))
         print(paths)
-    note = low_success_note(summary)
-    if note is not None and not args.quiet:
-        print(note, file=sys.stderr if args.json else sys.stdout)
+    for note in (budget_note(summary), low_success_note(summary)):
+        if note is not None and not args.quiet:
+            print(note, file=sys.stderr if args.json else sys.stdout)
     sys.stdout.flush()
 
 
@@ -205,8 +202,12 @@ def _execute(
     completed = False  # the handler stays until the report is printed
     try:
         writer.claim()  # a second run into the same directory exits 2 here, before any work
+        from morphq.airfoil.config import ExperimentConfig
         from morphq.airfoil.problem import run_experiment  # loads numba kernels: interruptible
+        from morphq.experiment.compiling import groups_for, prepare_kernels
 
+        model = config.aero.model if isinstance(config, ExperimentConfig) else None
+        prepare_kernels(groups_for(model), _notes(args), quiet=args.quiet)
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
         completed = True
@@ -255,6 +256,12 @@ def _execute(
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _notes(args: argparse.Namespace) -> TextIO:
+    """Where the run's opening lines go: stdout, beside the results (stderr keeps one line
+    for an error, issue 21), or stderr with ``--json`` (stdout holds the JSON alone)."""
+    return sys.stderr if args.json else sys.stdout
 
 
 def _list_configs() -> int:
@@ -324,7 +331,6 @@ def _resume(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
-    from morphq.experiment.store.write import RunWriter, default_run_dir
 
     if args.list_configs:
         return _list_configs()
@@ -338,6 +344,12 @@ def run(args: argparse.Namespace) -> int:
         from morphq.commands.learn_goals import _learn_goals
 
         return _learn_goals(config, seed, args)
+    if not args.quiet:  # the first line, before numba loads (issue 21: within 1 s)
+        what = args.config if args.config is not None else "paper"
+        levels = config.multiresolution.levels
+        print(f"learning the {what} configuration, seed {seed}, {levels} levels", file=_notes(args))
+    from morphq.experiment.store.write import RunWriter, default_run_dir
+
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)

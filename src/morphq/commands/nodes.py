@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from morphq.commands import add_config_arguments
+from morphq.commands import add_config_arguments, add_shared_flags
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.grid.points import Method
@@ -73,7 +73,7 @@ def register(subparsers: Any) -> None:
         config_help="configuration giving the defaults (default: paper)",
         set_help="override a configuration key, e.g. grid.method=sobol (repeatable)",
     )
-    p.add_argument("--out", metavar="FILE.npz", default=None, help="save the node set here")
+    add_shared_flags(p, out=("FILE.npz", "save the node set here"))
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     p.add_argument(
         "--plot",
@@ -114,9 +114,13 @@ def run(args: argparse.Namespace) -> int:
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
     cov = coverage(points, lo, hi)
+    from morphq.experiment.compiling import CompileClock, prepare_kernels
+
+    prepare_kernels(["grid"])
     t0 = time.perf_counter()
-    table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
-    build_s = time.perf_counter() - t0
+    with CompileClock() as compiling:  # a kernel not prepared (the parallel one) compiles here
+        table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)
+    build_s = time.perf_counter() - t0 - compiling.seconds
     directions = [f"{s}{a}" for a in axes for s in ("-", "+")]
     randomised = method in ("scrambled_halton", "sobol", "random")
     report: dict[str, Any] = {
