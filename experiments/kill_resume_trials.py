@@ -6,10 +6,18 @@ the run is complete (each resume may be killed again), and compares the result w
 uninterrupted run of the same configuration and seed: every field of summary.json except
 wall times and versions, history.csv, and every array of every level_<j>.npz.
 
-Usage (the figures of issue 7's closing note)::
+With ``--goals RANGE`` a trial is a goal set (``morphq learn --goals RANGE --jobs N``), killed
+at random and resumed by running the same command again until its summary.json exists; it is
+compared with an uninterrupted set (``--jobs 1``): every field of the set's summary.json and of
+every goal's summary.json, every goal's history.csv and every array of its level files and
+coefficients.npz, except wall times, versions, whether a goal was reused and the aerodynamic
+evaluation counts (which depend on which worker's cache met a shape first, not on the result).
+
+Usage (the figures of issue 7's closing note, and issue 17's)::
 
     python experiments/kill_resume_trials.py --trials 20 --config tests-tiny
     python experiments/kill_resume_trials.py --trials 6 --config paper --at level-end
+    python experiments/kill_resume_trials.py --trials 10 --goals 0.3:0.6:0.02 --jobs 2
 
 ``--config tests-tiny`` is a two-level configuration of 30 nodes each that runs in seconds.
 """
@@ -46,21 +54,44 @@ policy_change = 0.001
 panels = 40
 """
 IGNORED = {"wall_time_s", "versions", "elapsed_s"}
+#: Also ignored for goal sets: how a goal was obtained, and the evaluation counts (module doc).
+GOAL_SET_IGNORED = {"reused", "aero_evaluations", "jobs"}
 
 
-def _strip(x: Any) -> Any:
+def _strip(x: Any, ignored: set[str] = IGNORED) -> Any:
     if isinstance(x, dict):
-        return {k: _strip(v) for k, v in x.items() if k not in IGNORED}
+        return {k: _strip(v, ignored) for k, v in x.items() if k not in ignored}
     if isinstance(x, list):
-        return [_strip(v) for v in x]
+        return [_strip(v, ignored) for v in x]
     return x
 
 
-def same_run(a: Path, b: Path) -> list[str]:
+def same_goal_set(a: Path, b: Path) -> list[str]:
+    """The differences between two complete goal-set directories (empty: identical)."""
+    ignored = IGNORED | GOAL_SET_IGNORED
+    out = []
+    sa = _strip(json.loads((a / "summary.json").read_text()), ignored)
+    sb = _strip(json.loads((b / "summary.json").read_text()), ignored)
+    for key in sorted(set(sa) | set(sb)):
+        if sa.get(key) != sb.get(key):
+            out.append(f"summary.{key}: {sa.get(key)!r:.60} != {sb.get(key)!r:.60}")
+    dirs = sorted(p.name for p in a.glob("goal_*") if p.is_dir())
+    if dirs != sorted(p.name for p in b.glob("goal_*") if p.is_dir()):
+        out.append("the goal directories differ")
+        return out
+    for d in dirs:
+        out += [f"{d}/{x}" for x in same_run(a / d, b / d, ignored)]
+        with np.load(a / d / "coefficients.npz") as za, np.load(b / d / "coefficients.npz") as zb:
+            out += [f"{d}/coefficients.npz:{k} differs" for k in za.files
+                    if not np.array_equal(za[k], zb[k], equal_nan=True)]  # fmt: skip
+    return out
+
+
+def same_run(a: Path, b: Path, ignored: set[str] = IGNORED) -> list[str]:
     """The differences between two complete run directories (empty: identical)."""
     out = []
-    sa = _strip(json.loads((a / "summary.json").read_text()))
-    sb = _strip(json.loads((b / "summary.json").read_text()))
+    sa = _strip(json.loads((a / "summary.json").read_text()), ignored)
+    sb = _strip(json.loads((b / "summary.json").read_text()), ignored)
     for key in sorted(set(sa) | set(sb)):
         if sa.get(key) != sb.get(key):
             out.append(f"summary.{key}: {sa.get(key)!r:.60} != {sb.get(key)!r:.60}")
@@ -105,6 +136,8 @@ def main() -> int:
     ap.add_argument("--again", type=float, default=0.3, help="chance that a resume is killed too")
     ap.add_argument("--workdir", default=None)
     ap.add_argument("--rng", type=int, default=0, help="seed of the kill times")
+    ap.add_argument("--goals", default=None, help="trials of a goal set (--goals of learn)")
+    ap.add_argument("--jobs", type=int, default=2, help="a goal set's workers (--goals)")
     args = ap.parse_args()
     work = Path(args.workdir or tempfile.mkdtemp(prefix="morphq-kill-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -117,6 +150,8 @@ def main() -> int:
         config = ["--config", str(Path(args.config).resolve())]
     sig = getattr(signal, f"SIG{args.signal}")
     rng = random.Random(args.rng)
+    if args.goals is not None:
+        return goal_set_trials(args, work, config, sig, rng)
     t0 = time.monotonic()
     rc, err = learn([*config, "--seed", str(args.seed), "--out", "ref"], work, None, None, sig)
     assert rc == 0, err
@@ -167,6 +202,51 @@ def main() -> int:
             flush=True,
         )
     print(f"{identical} of {args.trials} resumed runs identical to the uninterrupted run")
+    return 0 if identical == args.trials else 1
+
+
+def goal_set_trials(
+    args: argparse.Namespace, work: Path, config: list[str], sig: int, rng: random.Random
+) -> int:
+    """Kill ``learn --goals`` at random (again on a rerun with chance ``--again``), rerun the
+    same command until the set is complete, compare with an uninterrupted set (``--jobs 1``)."""
+    base = [*config, "--seed", str(args.seed), "--goals", args.goals]
+    t0 = time.monotonic()
+    rc, err = learn([*base, "--jobs", "1", "--out", "ref"], work, None, None, sig)
+    assert rc == 0, err
+    duration = time.monotonic() - t0
+    print(f"reference goal set: {duration:.1f} s (--jobs 1), in {work}", flush=True)
+    identical = 0
+    argv = [*base, "--jobs", str(args.jobs)]
+    for trial in range(args.trials):
+        out = f"t{trial}"
+        when = rng.uniform(0.2, 1.0) * duration
+        rc, err = learn([*argv, "--out", out], work, when, None, sig)
+        kills, codes, done = int(rc != 0), [rc], []
+        while not (work / out / "summary.json").exists():
+            done.append(len(list((work / out).glob("goal_*/summary.json"))))
+            again = rng.random() < args.again
+            rc, err = learn([*argv, "--out", out], work,
+                            rng.uniform(0.2, 1.0) * duration if again else None,
+                            None, sig)  # fmt: skip
+            kills += int(again and rc != 0)
+            codes.append(rc)
+            if rc not in (0, -sig, 128 + sig, 130, 143):
+                print(f"trial {trial}: unexpected exit {rc}: {err.strip()[-300:]}", flush=True)
+                break
+        diff = (
+            same_goal_set(work / "ref", work / out)
+            if (work / out / "summary.json").exists()
+            else ["incomplete"]
+        )
+        identical += not diff
+        print(
+            f"trial {trial}: killed at {when:.1f} s, {kills} kill(s), exits {codes}, goals "
+            f"complete at each restart {done}: "
+            f"{'identical' if not diff else 'DIFFERS: ' + '; '.join(diff[:3])}",
+            flush=True,
+        )
+    print(f"{identical} of {args.trials} resumed goal sets identical to the uninterrupted set")
     return 0 if identical == args.trials else 1
 
 

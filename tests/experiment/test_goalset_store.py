@@ -18,26 +18,12 @@ import time
 from pathlib import Path
 
 import pytest
+from test_control import TINY
+from test_pool import _alive as _alive_one
+from test_pool import _children
 
 from morphq.cli import main
 
-TINY = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
 SRC = Path(__file__).resolve().parents[2] / "src"
 
 
@@ -152,29 +138,8 @@ def test_a_summary_pointing_a_goal_at_another_directory_is_refused(
 # signals: the one pool's workers die with the command
 
 
-def _children(pid: int) -> set[int]:
-    out = set()
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-                out.add(int(entry.name))
-    return out
-
-
 def _alive(pids: set[int]) -> set[int]:
-    alive = set()
-    for pid in pids:
-        try:
-            stat = Path(f"/proc/{pid}/stat").read_text()
-        except OSError:
-            continue
-        if stat.rsplit(")", 1)[1].split()[0] != "Z":
-            alive.add(pid)
-    return alive
+    return {p for p in pids if _alive_one(p)}
 
 
 def _start(tiny: Path, out: Path) -> tuple[subprocess.Popen[str], set[int]]:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_goalset_store import TINY
+from test_control import TINY
 
 from morphq.cli import main
 
@@ -276,14 +276,15 @@ def test_numbers_are_ascii_digits_sign_point_exponent(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str
 ) -> None:
     """``--goals 1_0`` was 10 and Arabic-Indic digits parsed (Python's float accepts both)."""
-    from morphq._validate import parse_number
     from morphq.experiment.goalset import parse_goal_range
+
+    with pytest.raises(ValueError, match="--goals"):
+        parse_goal_range(text)
+    from morphq._validate import parse_number
 
     with pytest.raises(ValueError, match="not a number"):
         parse_number(text)
-    with pytest.raises(ValueError, match="--goals"):
-        parse_goal_range(text)
-    assert parse_number(" -1.5e-3 ") == -1.5e-3 and parse_goal_range("0.3,+.4") == (0.3, 0.4)
+    assert parse_number(" -1.5e-3 ") == -1.5e-3 and parse_goal_range("0.3,+.5") == (0.3, 0.5)
 
 
 def test_an_edited_goal_set_summary_gives_one_line_not_python_text(

@@ -271,14 +271,11 @@ def read_goal_set(
     """
     from morphq.experiment.config import config_from_dict
     from morphq.experiment.goalset_targets import COEFFICIENTS_NAME, goal_config
-    from morphq.experiment.store.read import reusable_summary
+    from morphq.experiment.store.read import read_summary, reusable_summary
 
     run = Path(run_dir)
     path = run / "summary.json"
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise ValueError(f"{str(path)!r} is not valid JSON ({type(exc).__name__})") from None
+    summary = read_summary(path)
     bad = _problem(summary)
     if bad:
         raise ValueError(f"{str(path)!r} is not a goal set's summary: {bad}")

@@ -168,17 +168,11 @@ def check_output(
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path, *, fsync: bool = False) -> Iterator[Path]:
-    """A temporary file name next to ``path`` (same suffix); moved over ``path`` on success.
-
-    For writers that take a file name (Pillow, ffmpeg). The target is refused if it exists and
-    is not a regular file (checked again just before the move).
-    """
+def _staged(path: str | Path, suffix: str, fsync: bool) -> Iterator[Path]:
+    """A temporary file next to ``path``, moved over it if the block succeeds, else removed."""
     target = Path(path)
     _refuse_non_regular(target, "output")
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent
-    )
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     try:
         yield Path(tmp)
@@ -186,12 +180,23 @@ def atomic_path(path: str | Path, *, fsync: bool = False) -> Iterator[Path]:
             with open(tmp, "rb") as handle:
                 os.fsync(handle.fileno())
         os.chmod(tmp, 0o644)
-        _refuse_non_regular(target, "output")
+        _refuse_non_regular(target, "output")  # again: nothing but a regular file is replaced
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def atomic_path(
+    path: str | Path, *, fsync: bool = False
+) -> contextlib.AbstractContextManager[Path]:
+    """A temporary file name next to ``path`` (same suffix); moved over ``path`` on success.
+
+    For writers that take a file name (Pillow, ffmpeg). The target is refused if it exists and
+    is not a regular file (checked again just before the move).
+    """
+    return _staged(path, f".tmp{Path(path).suffix}", fsync)
 
 
 @contextlib.contextmanager
@@ -220,22 +225,9 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
     rename on POSIX and Windows. If the block raises (including KeyboardInterrupt), the temporary
     file is removed and the target is left as it was.
     """
-    target = Path(path)
-    _refuse_non_regular(target, "output")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            yield handle
-            handle.flush()
-            if fsync:
-                os.fsync(handle.fileno())
-        os.chmod(tmp, 0o644)
-        _refuse_non_regular(target, "output")
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with _staged(path, ".tmp", fsync) as tmp, open(tmp, "wb") as handle:
+        yield handle
+        handle.flush()
 
 
 def write_text(path: str | Path, text: str, fsync: bool = False) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._validate import read_input_text
 from morphq.experiment.config import ExperimentConfig, config_from_dict, config_to_dict
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
@@ -30,12 +31,15 @@ from morphq.experiment.store.output import not_found
 from morphq.learn.controller import greedy_policy, value_function
 
 __all__ = [
+    "MAX_HISTORY_BYTES",
     "MAX_LEVEL_NODES",
+    "MAX_SUMMARY_BYTES",
     "LevelData",
     "RunData",
     "level_headers",
     "load_run",
     "read_history",
+    "read_summary",
     "reusable_summary",
 ]
 
@@ -114,9 +118,34 @@ class RunData:
         return np.array([self.config.problem.lower, self.config.problem.upper], dtype=np.float64)
 
 
+#: Largest summary.json and history.csv read back (a paper run's are a few kB and MB).
+MAX_SUMMARY_BYTES = 64 * 1024**2
+MAX_HISTORY_BYTES = 512 * 1024**2
+
+
+def read_summary(path: str | Path) -> Any:
+    """A summary.json (of a run, a study or a goal set) as JSON, its size checked first.
+
+    Raises
+    ------
+    FileNotFoundError
+        If it is missing.
+    ValueError
+        If it is not a regular file, is over :data:`MAX_SUMMARY_BYTES`, or is not UTF-8 JSON.
+    """
+    text = read_input_text(path, "summary", MAX_SUMMARY_BYTES)
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
+
+
 def read_history(path: str | Path) -> dict[str, NDArray[Any]]:
     """Read history.csv into column arrays (int64 for counts, float64 otherwise; ``nan`` kept)."""
     p = Path(path)
+    size = p.stat().st_size
+    if size > MAX_HISTORY_BYTES:
+        raise ValueError(f"it is {size} bytes; at most {MAX_HISTORY_BYTES} are read")
     with p.open(encoding="utf-8", newline="") as handle:
         reader = csv.DictReader(handle)
         rows = list(reader)
@@ -154,10 +183,7 @@ def load_run(path: str | Path) -> RunData:
             else ""
         )
         raise FileNotFoundError(f"{str(run)!r} holds no finished run: no {SUMMARY_NAME}{hint}")
-    try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+    summary = read_summary(summary_path)
     if isinstance(summary, dict) and summary.get("kind") == "goal_set":
         raise ValueError(
             f"{str(run)!r} holds a goal set (morphq learn --goals): each goal's run is one of "
