@@ -107,7 +107,8 @@ def same_run(a: Path, b: Path, ignored: set[str] = IGNORED) -> list[str]:
 
 def learn(argv: list[str], cwd: Path, kill_after: float | None, wait_for: str | None,
           sig: int) -> tuple[int, str]:  # fmt: skip
-    """Run ``morphq learn ARGV``; send ``sig`` after ``kill_after`` s or once ``wait_for`` exists."""
+    """Run ``morphq learn ARGV``; send ``sig`` after ``kill_after`` s or once a file matching
+    the pattern ``wait_for`` exists."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "morphq", "learn", *argv, "-q"],
         cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -115,7 +116,7 @@ def learn(argv: list[str], cwd: Path, kill_after: float | None, wait_for: str | 
     t0 = time.monotonic()
     if kill_after is not None or wait_for is not None:
         while proc.poll() is None:
-            if wait_for is not None and (cwd / wait_for).exists():
+            if wait_for is not None and list(cwd.glob(wait_for)):
                 break
             if kill_after is not None and time.monotonic() - t0 >= kill_after:
                 break
@@ -215,13 +216,18 @@ def goal_set_trials(
     rc, err = learn([*base, "--jobs", "1", "--out", "ref"], work, None, None, sig)
     assert rc == 0, err
     duration = time.monotonic() - t0
-    print(f"reference goal set: {duration:.1f} s (--jobs 1), in {work}", flush=True)
+    n_goals = len([p for p in (work / "ref").glob("goal_*") if p.is_dir()])
+    print(f"reference goal set: {n_goals} goals, {duration:.1f} s (--jobs 1), in {work}",
+          flush=True)  # fmt: skip
     identical = 0
     argv = [*base, "--jobs", str(args.jobs)]
     for trial in range(args.trials):
         out = f"t{trial}"
-        when = rng.uniform(0.2, 1.0) * duration
-        rc, err = learn([*argv, "--out", out], work, when, None, sig)
+        when, wait_for = rng.uniform(0.2, 1.0) * duration, None
+        if args.at == "level-end":  # for a goal set: right after the k-th goal is written
+            k = rng.randrange(n_goals - 1)
+            when, wait_for = None, f"{out}/goal_*{k % 10}/summary.json"
+        rc, err = learn([*argv, "--out", out], work, when, wait_for, sig)
         kills, codes, done = int(rc != 0), [rc], []
         while not (work / out / "summary.json").exists():
             done.append(len(list((work / out).glob("goal_*/summary.json"))))
@@ -240,8 +246,9 @@ def goal_set_trials(
             else ["incomplete"]
         )
         identical += not diff
+        where = wait_for or f"{when:.1f} s"
         print(
-            f"trial {trial}: killed at {when:.1f} s, {kills} kill(s), exits {codes}, goals "
+            f"trial {trial}: killed at {where}, {kills} kill(s), exits {codes}, goals "
             f"complete at each restart {done}: "
             f"{'identical' if not diff else 'DIFFERS: ' + '; '.join(diff[:3])}",
             flush=True,

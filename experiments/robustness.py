@@ -29,13 +29,22 @@ Usage (the commands behind the tables in docs/)::
         --goals 20 --jobs 2 --out runs/heldout/four_params
 
 Add ``--threshold 0.98`` (goals) or ``0.99`` (seeds, the default) for the pass count.
+
+The runs go to the one worker pool (:func:`morphq.experiment.pool.process_pool`: its workers
+die with this script, also on SIGKILL).
+
+``fuzz-table`` tabulates two reports of the fuzz suite's survey mode (docs/robustness.md)::
+
+    MORPHQ_FUZZ_SURVEY=1 MORPHQ_FUZZ_REPORT=before.jsonl PYTHONPATH=<old>/src:tests \
+        python -m pytest tests/fuzz -n 0
+    python experiments/robustness.py fuzz-table --before before.jsonl --after after.jsonl
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
-import multiprocessing
+import collections
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -43,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from morphq.experiment.config import ExperimentConfig, load_config, with_overrides
+from morphq.experiment.pool import process_pool
 from morphq.experiment.study import parse_seeds, run_study
 
 
@@ -132,10 +142,52 @@ def table(name: str, rows: list[dict[str, Any]], threshold: float) -> str:
     return "\n".join([head, line, *low])
 
 
+def _outcome(row: dict[str, Any]) -> str:
+    if row.get("kind") == "n/a":
+        return "n/a"
+    if row.get("problem"):
+        return "broken"
+    return "ok" if row.get("kind") == "ok" else "exit 2"
+
+
+def fuzz_table(before: Path, after: Path) -> str:
+    """Per command: cases, and ok / one-line exit 2 / broken (/ not applicable) before and after.
+
+    A case is broken when the outcome breaks the promise (a traceback, a hang, files changed on
+    exit 2) or is not the expected one (exit 0 where a refusal is due: a device written, a
+    symbolic link replaced, an edited summary followed).
+    """
+    rows = {}
+    for name, path in (("before", before), ("after", after)):
+        for line in path.read_text().splitlines():
+            r = json.loads(line)
+            rows.setdefault((r["command"], r["case"]), {})[name] = _outcome(r)
+    per: dict[str, dict[str, collections.Counter[str]]] = {}
+    for (command, _), got in rows.items():
+        c = per.setdefault(
+            command, {"before": collections.Counter(), "after": collections.Counter()}
+        )
+        for side in ("before", "after"):
+            c[side][got.get(side, "n/a")] += 1
+    out = ["| command | cases | before: ok / one-line exit 2 / broken / n/a | after: ok / one-line "
+           "exit 2 / broken |", "|---|---|---|---|"]  # fmt: skip
+    for command in sorted(per, key=lambda c: (c != "-", c)):
+        b, a = per[command]["before"], per[command]["after"]
+        n = sum(a.values())
+        name = "(no command, unknown command or option)" if command == "-" else f"`{command}`"
+        out.append(
+            f"| {name} | {n} | {b['ok']} / {b['exit 2']} / {b['broken']} / {b['n/a']} | "
+            f"{a['ok']} / {a['exit 2']} / {a['broken']} |"
+        )
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run (or re-read) a study and print its table."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("kind", choices=("seeds", "goals"))
+    p.add_argument("kind", choices=("seeds", "goals", "fuzz-table"))
+    p.add_argument("--before", help="fuzz-table: the survey report of the old morphq")
+    p.add_argument("--after", help="fuzz-table: the survey report of this morphq")
     p.add_argument("--config", default="tuned")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--seeds", default="10000-10009")
@@ -144,8 +196,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--high", type=float, default=0.9)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--threshold", type=float, default=None)
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", default=None)
     args = p.parse_args(argv)
+    if args.kind == "fuzz-table":
+        print(fuzz_table(Path(args.before), Path(args.after)))
+        return 0
+    if args.out is None:
+        p.error("--out is required for seeds and goals")
     try:
         seeds = parse_seeds(args.seeds)
         config: ExperimentConfig = load_config(args.config, args.set)
@@ -154,9 +211,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = Path(args.out)
     threshold = args.threshold or (0.99 if args.kind == "seeds" else 0.98)
-    ctx = multiprocessing.get_context("spawn")
     rows: list[dict[str, Any]] = []
-    with cf.ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
+    with process_pool(args.jobs) as pool:
         if args.kind == "seeds":
             res = run_study(config, seeds, out=out, executor=pool)
             rows = _cases(out, "", list(res.summaries))

@@ -89,6 +89,8 @@ def test_study_workers_end_with_the_study(tmp_path: Path, sig: signal.Signals) -
         assert "morphq study: terminated;" in err and "Traceback" not in err
     else:
         assert rc == -signal.SIGKILL
+    # the resource tracker removes the killed pool's semaphores without a warning (issue 17)
+    assert "leaked semaphore" not in err, err
     # no run directory is left half-written: each is complete or holds no run file
     # (a write cut short leaves at most write_run's hidden staging folder, which is no run file)
     from morphq.experiment.store.write import STAGING_NAME

@@ -189,7 +189,7 @@ def open_goal_set(
 
     A directory that holds this very set (same configuration and seed, finished or not) is
     kept: its finished goals are reused. One that holds another set, or other files, is refused
-    unless ``force``, which removes what the other left first.
+    unless ``force``, which removes what is there first (so that every goal is learned again).
 
     Raises
     ------
@@ -210,7 +210,7 @@ def open_goal_set(
         recorded = _recorded(p)
         mine = _record(config, seed)
         same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
-        if entries and not same:
+        if entries and (force or not same):
             if not force:
                 what = (
                     f"another goal set (seed {recorded['seed']}, another configuration or goals)"

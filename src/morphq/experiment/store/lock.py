@@ -158,8 +158,10 @@ class RunLock:
         self.release()
 
     def __del__(self) -> None:  # pragma: no cover - best effort
-        with contextlib.suppress(Exception):
+        try:  # noqa: SIM105 (at interpreter exit the contextlib module may be gone already)
             self.release()
+        except Exception:
+            pass
 
 
 def _owner(path: Path) -> str:
