@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import csv
-import io
 import json
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -32,7 +30,7 @@ from morphq.experiment.pool import process_pool
 from morphq.experiment.store.checkpoint import config_diff
 from morphq.experiment.store.layout import json_safe, summary_dict
 from morphq.experiment.store.lock import claim
-from morphq.experiment.store.output import atomic_write
+from morphq.experiment.store.output import atomic_write, csv_text, write_text
 from morphq.experiment.store.read import reusable_summary
 from morphq.experiment.store.write import interrupted_write, run_files, write_config, write_run
 from morphq.experiment.study_report import (
@@ -327,15 +325,12 @@ def _write_study(out: Path, study: StudyResult) -> None:
     for j in range(1, n_levels + 1):
         header += [f"l{j}_{key}" for key in (*LEVEL_FIGURES, "stop_reason")]
     header.append("failed")  # the error of a run that failed, else empty
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
+    rows: list[list[str]] = [header]
     for s in study.summaries:
         row = [str(s.get("seed"))] + [_cell(s.get(k)) for k in RUN_FIGURES]
         for j in range(n_levels):
             lv = s["levels"][j] if j < len(s["levels"]) else {}
             row += [_cell(lv.get(k)) for k in (*LEVEL_FIGURES, "stop_reason")]
         row.append(str(s.get("failed", "")))
-        writer.writerow(row)
-    with atomic_write(out / "study.csv") as fh:
-        fh.write(buf.getvalue().encode("utf-8"))
+        rows.append(row)
+    write_text(out / "study.csv", csv_text(rows))  # text cells neutralised for spreadsheets
