@@ -11,9 +11,10 @@ target), and shares the aerodynamic evaluations across goals:
   are the points of one sequence over D that fall in its region, so the regions of nearby goals,
   which overlap, share the points of their overlap; one cache (one
   :class:`~morphq.aero.AeroModel` per worker) evaluates each point once.
-- Goals run in parallel in contiguous chunks (neighbouring goals share most nodes), on a local
-  process pool (``jobs``) or any ``concurrent.futures`` executor (a Dask cluster's), like
-  :func:`morphq.experiment.study.run_study`.
+- Goals run in parallel, one goal per task of the one worker pool
+  (:func:`morphq.experiment.pool.run_tasks`: a local process pool of ``jobs`` workers that die
+  with this process, or any ``concurrent.futures`` executor, a Dask cluster's); each worker
+  keeps its model between goals, so that nearby goals share its cache.
 
 A goal that no level-1 node reaches is refused before anything is learned, with the range of
 the coefficient over the box (level-1 nodes and the corners of D).
@@ -22,9 +23,11 @@ Run directory (docs/results.md, "Goal sets"): ``config.toml`` (the set's configu
 ``summary.json`` (``"kind": "goal_set"``, one entry per goal, the evaluation totals), and one
 ordinary run directory per goal, ``goal_<k>/`` (readable by :func:`morphq.experiment.store.read.load_run`),
 each with ``coefficients.npz`` beside it: cl and cm at every node of every level
-(``cl_<j>``, ``cm_<j>``), which the controller reports along a path. A goal whose directory is
-complete for the same configuration and seed is read back, not learned again, so an interrupted
-set resumes.
+(``cl_<j>``, ``cm_<j>``), which the controller reports along a path. The directory is claimed
+and recorded by :func:`morphq.experiment.goalset_summary.open_goal_set` (another set is refused
+without ``force``); each goal's directory is written as soon as the goal finishes, and a goal
+whose directory is complete for the same configuration and seed is read back, not learned
+again, so an interrupted set (Ctrl-C, SIGTERM, SIGKILL) resumes where it stopped.
 """
 
 from __future__ import annotations
