@@ -136,7 +136,7 @@ def read_input_text(
         raise ValueError(f"{what} {str(p)!r} is {kind}, not a regular file")
     size = p.stat().st_size
     if size > max_bytes:
-        raise ValueError(f"{what} {str(p)!r} is {size} bytes; at most {max_bytes} are read")
+        raise ValueError(f"{what} {str(p)!r} is {size} bytes; at most {max_bytes} bytes are read")
     try:
         with p.open("rb") as handle:
             data = handle.read(max_bytes + 1)
@@ -144,7 +144,7 @@ def read_input_text(
         raise ValueError(f"{what} {str(p)!r} cannot be read: {exc.strerror}") from None
     if len(data) > max_bytes:
         raise ValueError(
-            f"{what} {str(p)!r} is over {max_bytes} bytes; at most {max_bytes} are read"
+            f"{what} {str(p)!r} is over {max_bytes} bytes; at most {max_bytes} bytes are read"
         )
     try:
         text = data.decode("utf-8-sig", errors=errors)
@@ -153,7 +153,9 @@ def read_input_text(
     if max_lines is not None:
         lines = text.count("\n") + (0 if text.endswith("\n") or not text else 1)
         if lines > max_lines:
-            raise ValueError(f"{what} {str(p)!r} has {lines} lines; at most {max_lines} are read")
+            raise ValueError(
+                f"{what} {str(p)!r} has {lines} lines; at most {max_lines} lines are read"
+            )
     return text
 
 

@@ -262,7 +262,7 @@ def test_a_schedule_with_a_byte_order_mark_is_read(
     assert main(["fly", str(goal_set), "--schedule", str(sched), "-q"]) == 0
 
 
-@pytest.mark.parametrize("start", ["t=12,m=1,t=13", "t=12,thickness=13"])
+@pytest.mark.parametrize("start", ["t=12,m=1,t=13", "t=12,m=1,thickness=13"])
 def test_a_repeated_start_axis_is_refused(
     goal_set: Path, capsys: pytest.CaptureFixture[str], start: str
 ) -> None:

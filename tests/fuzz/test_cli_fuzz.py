@@ -877,8 +877,8 @@ GOALSET_CASES: list[Case] = [
     ),
     Case(
         "control",
-        "--start t=12,thickness=13",
-        _argv("control", "gs", "--goal", "cl=0.35", "--start", "t=12,thickness=13"),
+        "--start t=12,m=1,thickness=13",
+        _argv("control", "gs", "--goal", "cl=0.35", "--start", "t=12,m=1,thickness=13"),
     ),
     Case(
         "control",
