@@ -190,7 +190,7 @@ def open_goal_set(
 
     A directory that holds this very set (same configuration and seed, finished or not) is
     kept: its finished goals are reused. One that holds another set, or other files, is refused
-    unless ``force``, which removes what the other left first.
+    unless ``force``, which removes what is there first (so that every goal is learned again).
 
     Raises
     ------
@@ -211,7 +211,7 @@ def open_goal_set(
         recorded = _recorded(p)
         mine = record(config, seed)
         same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
-        if entries and not same:
+        if entries and (force or not same):
             if not force:
                 what = (
                     f"another goal set (seed {recorded['seed']}, another configuration or goals)"
@@ -272,14 +272,11 @@ def read_goal_set(
     """
     from morphq.experiment.config import config_from_dict
     from morphq.experiment.goalset_targets import COEFFICIENTS_NAME, goal_config
-    from morphq.experiment.store.read import reusable_summary
+    from morphq.experiment.store.read import read_summary, reusable_summary
 
     run = Path(run_dir)
     path = run / "summary.json"
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise ValueError(f"{str(path)!r} is not valid JSON ({type(exc).__name__})") from None
+    summary = read_summary(path)
     bad = _problem(summary)
     if bad:
         raise ValueError(f"{str(path)!r} is not a goal set's summary: {bad}")
