@@ -1,7 +1,7 @@
 """Command-line plumbing of the experiments/beyond_*.py scripts (docs/beyond.md).
 
 The analysis itself (running the cases over seeds, the table rows, the pass test) is the
-tested library module :mod:`morphq.experiment.analysis`, re-exported here under the names the
+tested library module :mod:`morphq.experiment.studies.analysis`, re-exported here under the names the
 scripts use (``HEADER``, ``row``, ``passes``, ``run_cases``, ``spread``). Each case is one
 configuration run once per seed in a pool of spawned processes; a run that raises is recorded
 with its error message, so a failing case shows in the table rather than stopping the script.
@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
-from morphq.experiment.analysis import CASE_HEADER as HEADER
-from morphq.experiment.analysis import case_row as row
-from morphq.experiment.analysis import passes, run_case, run_cases, spread
 from morphq.experiment.config import config_to_dict
+from morphq.experiment.studies.analysis import CASE_HEADER as HEADER
+from morphq.experiment.studies.analysis import case_row as row
+from morphq.experiment.studies.analysis import passes, run_case, run_cases, spread
 
 __all__ = [
     "HEADER",

@@ -1,6 +1,6 @@
 """Three- and four-parameter states: the 10-seed studies behind docs/dimensions.md.
 
-Runs each named variant as a study (:func:`morphq.experiment.study.run_study`, one run per seed, run
+Runs each named variant as a study (:func:`morphq.experiment.studies.study.run_study`, one run per seed, run
 directories under ``<out>/<variant>/seed<N>``, reused when complete) and prints one Markdown
 table row per variant: nodes and pseudogoals per level, episodes per level as
 ``median [min, max]``, how many runs each level converged in, aerodynamic evaluations, final
@@ -27,7 +27,7 @@ import numpy as np
 import morphq
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.study import parse_seeds, run_study
+from morphq.experiment.studies.study import parse_seeds, run_study
 
 S3 = [
     'problem.state=["thickness", "camber", "incidence"]',

@@ -24,7 +24,7 @@ from morphq import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.study import parse_seeds
+from morphq.experiment.studies.study import parse_seeds
 from morphq.learn.records import ExperimentResult
 
 SCHEDULES: tuple[tuple[float, ...], ...] = ((0.97, 0.97, 0.97), (0.7, 0.7, 0.97), (0.9, 0.9, 0.97))

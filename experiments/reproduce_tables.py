@@ -1,6 +1,6 @@
 """Regenerate the tables of docs/reproduction.md: paper vs ours, the ablation, the physics.
 
-Runs (or reuses, see :func:`morphq.experiment.study.run_study`) one study per configuration under
+Runs (or reuses, see :func:`morphq.experiment.studies.study.run_study`) one study per configuration under
 ``--root`` and prints Markdown:
 
 - ``compare``: the paper's reported figures beside the shipped ``paper`` and ``tuned``
@@ -35,7 +35,7 @@ import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict, load_config, with_overrides
-from morphq.experiment.study import parse_seeds, run_study
+from morphq.experiment.studies.study import parse_seeds, run_study
 
 PAPER_REPORTED: dict[str, Any] = {
     "episodes": ["800", "within 800", "within 1400 (a)"],

@@ -3,7 +3,7 @@
 Convention: settings are chosen on seeds 0-99 ("tuning"); robustness claims come from seeds
 10000 and up ("held out"), never used to choose anything.
 
-Two kinds of study, both with :func:`morphq.experiment.study.run_study` (run directories under
+Two kinds of study, both with :func:`morphq.experiment.studies.study.run_study` (run directories under
 ``--out``, reused when complete, so an interrupted study resumes):
 
 - ``seeds``: one configuration over many seeds (e.g. ``tuned`` with scrambled Halton nodes,
@@ -44,7 +44,7 @@ import numpy as np
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.study import parse_seeds, run_study
+from morphq.experiment.studies.study import parse_seeds, run_study
 
 
 def _exact_of(summary: dict[str, Any], run_dir: Path) -> tuple[float, float]:

@@ -42,7 +42,7 @@ _EXPORTS: dict[str, str] = {
     "load_run": "morphq.experiment.runload",
     "load_result": "morphq.experiment.results",
     "write_run": "morphq.experiment.rundir",
-    "tune_nodes": "morphq.experiment.tuning",
+    "tune_nodes": "morphq.experiment.studies.tuning",
     # Gymnasium environment (morphq.integrations.gym needs gymnasium)
     "MorphingAirfoilEnv": "morphq.integrations.gym",
 }
@@ -79,7 +79,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.experiment.results import load_result
     from morphq.experiment.rundir import write_run
     from morphq.experiment.runload import load_run
-    from morphq.experiment.tuning import tune_nodes
+    from morphq.experiment.studies.tuning import tune_nodes
     from morphq.grid.nearest import nearest_nodes
     from morphq.grid.neighbors import directional_neighbors
     from morphq.grid.points import sample_nodes

@@ -11,9 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero, small_config
-from morphq.experiment import analysis
-from morphq.experiment.analysis import CASE_HEADER, case_row, passes, run_case, spread
 from morphq.experiment.config import load_config
+from morphq.experiment.studies import analysis
+from morphq.experiment.studies.analysis import CASE_HEADER, case_row, passes, run_case, spread
 
 
 def _run(seed: int, e2e: float | None, episodes: list[int], reasons: list[str]) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Tests of morphq.experiment.study: seed parsing, aggregation, and parallel runs equal serial ones."""
+"""Tests of morphq.experiment.studies.study: seed parsing, aggregation, and parallel runs equal serial ones."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from morphq.experiment.config import load_config
-from morphq.experiment.study import aggregate, format_table, parse_seeds, run_study
+from morphq.experiment.studies.study import aggregate, format_table, parse_seeds, run_study
 
 
 @pytest.mark.parametrize(

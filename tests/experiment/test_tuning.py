@@ -1,9 +1,9 @@
-"""Tests of morphq.experiment.tuning and ``morphq tune``: best trial, determinism, feasibility, resuming.
+"""Tests of morphq.experiment.studies.tuning and ``morphq tune``: best trial, determinism, feasibility, resuming.
 
 Every trial runs a tiny configuration (the tuned settings on two levels of a few tens of
 nodes, 40 panels, 300 episodes per level; ~10 ms a run), so a 4-trial study over two seeds
 takes well under a second. The references are independent of the tuner: costs are recomputed
-from :func:`morphq.experiment.study.run_one` summaries, feasibility from their stop reasons and
+from :func:`morphq.experiment.studies.study.run_one` summaries, feasibility from their stop reasons and
 end-to-end successes.
 """
 
@@ -22,12 +22,12 @@ pytest.importorskip("optuna")
 
 import optuna
 
-import morphq.experiment.tuning
+import morphq.experiment.studies.tuning
 from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import main
 from morphq.experiment.config import load_config, with_overrides
-from morphq.experiment.study import run_one
-from morphq.experiment.tuning import (
+from morphq.experiment.studies.study import run_one
+from morphq.experiment.studies.tuning import (
     COST_FIGURES,
     TuningResult,
     format_trials,
@@ -174,7 +174,7 @@ def test_interrupted_trial_is_failed_and_rerun(
             raise KeyboardInterrupt
         return run_one(config, seed, out)
 
-    monkeypatch.setattr(morphq.experiment.tuning, "run_one", interrupting)
+    monkeypatch.setattr(morphq.experiment.studies.tuning, "run_one", interrupting)
     with pytest.raises(KeyboardInterrupt):
         tune_nodes(tiny, seeds=SEEDS, trials=4, bounds=BOUNDS, storage=storage)
     monkeypatch.undo()
@@ -376,7 +376,7 @@ def test_process_pool_gives_the_same_trials(tiny: ExperimentConfig, study4: Tuni
 
 def test_a_failed_seed_makes_the_trial_infeasible_not_a_key_error() -> None:
     """One seed's run failing (run_one's {"failed": ...}) gives the worst cost and no success."""
-    from morphq.experiment.tuning import _ceiling, _evaluate
+    from morphq.experiment.studies.tuning import _ceiling, _evaluate
 
     ok = {
         "seed": 0,

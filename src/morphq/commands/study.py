@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the study described by ``args``."""
     from morphq.experiment.config import load_config
     from morphq.experiment.runlock import check_out_path, claim
-    from morphq.experiment.study import check_study_dir, parse_seeds, record_study_config
+    from morphq.experiment.studies.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)
     seeds = parse_seeds(args.seeds)
@@ -187,7 +187,7 @@ def _run(
     out: Path,
     client: Any,
 ) -> int:
-    from morphq.experiment.study import format_table, run_study
+    from morphq.experiment.studies.study import format_table, run_study
     from morphq.experiment.workers import sigterm_raises
 
     done = 0

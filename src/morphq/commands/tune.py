@@ -203,12 +203,12 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.config import config_to_dict, load_config
     from morphq.experiment.rundir import atomic_write, json_safe
     from morphq.experiment.runlock import check_out_path
-    from morphq.experiment.study import parse_seeds
+    from morphq.experiment.studies.study import parse_seeds
     from morphq.experiment.workers import Terminated, sigterm_raises
 
     try:
-        from morphq.experiment import tuning
-        from morphq.experiment.tuning import TrialRecord, TuningResult
+        from morphq.experiment.studies import tuning
+        from morphq.experiment.studies.tuning import TrialRecord, TuningResult
 
         tuning.require_optuna()
     except ImportError as exc:

@@ -13,7 +13,7 @@ target), and shares the aerodynamic evaluations across goals:
   :class:`~morphq.aero.AeroModel` per worker) evaluates each point once.
 - Goals run in parallel in contiguous chunks (neighbouring goals share most nodes), on a local
   process pool (``jobs``) or any ``concurrent.futures`` executor (a Dask cluster's), like
-  :func:`morphq.experiment.study.run_study`.
+  :func:`morphq.experiment.studies.study.run_study`.
 
 A goal that no level-1 node reaches is refused before anything is learned, with the range of
 the coefficient over the box (level-1 nodes and the corners of D).

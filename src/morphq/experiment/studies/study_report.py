@@ -68,7 +68,7 @@ def _isnan(v: Any) -> bool:
 def aggregate(results: Sequence[dict[str, Any] | ExperimentResult[Any]]) -> dict[str, Any]:
     """Median and spread over runs of every figure in :data:`LEVEL_FIGURES` and :data:`RUN_FIGURES`.
 
-    A run is its summary (summary.json's content, as :func:`morphq.experiment.study.run_one`
+    A run is its summary (summary.json's content, as :func:`morphq.experiment.studies.study.run_one`
     returns it) or its :class:`~morphq.learn.records.ExperimentResult`, in memory or loaded from
     its directory (:func:`morphq.experiment.results.load_result`). A level that some runs did
     not reach, or a first-success episode that never came, counts as missing (``missing`` in its

@@ -3,7 +3,7 @@
 :func:`tune_nodes` searches the node count of every level (``grid.nodes``) for the
 configuration that reaches the goal at the lowest cost. Each Optuna trial suggests one node
 count per level (an integer drawn log-uniformly within that level's bounds), runs the
-configuration once per seed with :func:`morphq.experiment.study.run_one` (in this process or a process
+configuration once per seed with :func:`morphq.experiment.studies.study.run_one` (in this process or a process
 pool; the runs are pure, so the pool changes nothing but the wall time), and scores the
 *median over seeds* of the per-seed cost
 
@@ -42,8 +42,8 @@ result is no longer reproducible. ``jobs`` parallelises the seeds *within* a tri
 determinism.
 
 What this asks of Optuna (the import, the seeded sampler, opening or resuming the study) is
-:mod:`morphq.experiment.tuning_study`; the trial records, costs and checks of the bounds and
-knobs are :mod:`morphq.experiment.trials`.
+:mod:`morphq.experiment.studies.tuning_study`; the trial records, costs and checks of the bounds and
+knobs are :mod:`morphq.experiment.studies.trials`.
 """
 
 from __future__ import annotations
@@ -60,8 +60,8 @@ import numpy as np
 from morphq._validate import check_int, check_range
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict, with_overrides
-from morphq.experiment.study import run_one
-from morphq.experiment.trials import (
+from morphq.experiment.studies.study import run_one
+from morphq.experiment.studies.trials import (
     COST_FIGURES,
     OBJECTIVES,
     TrialRecord,
@@ -75,7 +75,7 @@ from morphq.experiment.trials import (
     objective_weights,
     parse_bounds,
 )
-from morphq.experiment.tuning_study import (
+from morphq.experiment.studies.tuning_study import (
     complete_trials,
     has_set_constraint,
     open_study,

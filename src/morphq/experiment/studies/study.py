@@ -41,7 +41,7 @@ from morphq.experiment.rundir import (
 )
 from morphq.experiment.runload import reusable_summary
 from morphq.experiment.runlock import claim
-from morphq.experiment.study_report import (
+from morphq.experiment.studies.study_report import (
     LEVEL_FIGURES,
     RUN_FIGURES,
     _cell,

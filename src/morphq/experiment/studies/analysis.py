@@ -12,7 +12,7 @@ The ``experiments/beyond_*.py`` scripts are built on these functions.
 
 Examples
 --------
->>> from morphq.experiment.analysis import spread
+>>> from morphq.experiment.studies.analysis import spread
 >>> spread([3.0, 1.0, 2.0])
 '2 [1, 3]'
 >>> spread([0.981, 0.99], digits=1, scale=100.0)

@@ -1,6 +1,6 @@
 """Tuning trials as records: costs, feasibility, the result of a tuning run, its table.
 
-What :func:`morphq.experiment.tuning.tune_nodes` computes from each trial's summaries and
+What :func:`morphq.experiment.studies.tuning.tune_nodes` computes from each trial's summaries and
 stores with Optuna: the cost (:func:`objective_weights`, :data:`OBJECTIVES`), the per-seed
 figures and feasibility (a failed seed makes its trial infeasible), :class:`TrialRecord`,
 :class:`TuningResult` and :func:`format_trials`; the ``--bounds`` parser and the checks of the

@@ -1,6 +1,6 @@
 """The Optuna side of tuning: the optional import, the per-trial seeded sampler, the study.
 
-:func:`~morphq.experiment.tuning.tune_nodes` describes the method; this module holds what it
+:func:`~morphq.experiment.studies.tuning.tune_nodes` describes the method; this module holds what it
 asks of Optuna: :func:`require_optuna` (the optional dependency, with its install command),
 :func:`trial_sampler` (a fresh TPE sampler seeded from ``(sampler_seed, k)`` before each trial,
 which makes a resumed study suggest what an uninterrupted one would), :func:`open_study` (a new
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.trials import _constraints
+from morphq.experiment.studies.trials import _constraints
 
 __all__ = ["STUDY_ATTR", "complete_trials", "open_study", "require_optuna", "trial_sampler"]
 
