@@ -15,7 +15,7 @@ from doubles import LinearAero, small_config
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.results import load_result
 from morphq.experiment.rundir import write_run
-from morphq.experiment.studies.study import aggregate
+from morphq.experiment.studies.study_report import aggregate
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
 

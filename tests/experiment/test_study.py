@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from morphq.experiment.config import load_config
-from morphq.experiment.studies.study import aggregate, format_table, parse_seeds, run_study
+from morphq.experiment.studies.study import parse_seeds, run_study
+from morphq.experiment.studies.study_report import aggregate, format_table
 
 
 @pytest.mark.parametrize(

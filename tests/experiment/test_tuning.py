@@ -27,14 +27,14 @@ from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import main
 from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.studies.study import run_one
-from morphq.experiment.studies.tuning import (
+from morphq.experiment.studies.trials import (
     COST_FIGURES,
     TuningResult,
     format_trials,
     objective_weights,
     parse_bounds,
-    tune_nodes,
 )
+from morphq.experiment.studies.tuning import tune_nodes
 
 TINY_SET = [
     "grid.nodes=[20, 40]",
@@ -376,7 +376,7 @@ def test_process_pool_gives_the_same_trials(tiny: ExperimentConfig, study4: Tuni
 
 def test_a_failed_seed_makes_the_trial_infeasible_not_a_key_error() -> None:
     """One seed's run failing (run_one's {"failed": ...}) gives the worst cost and no success."""
-    from morphq.experiment.studies.tuning import _ceiling, _evaluate
+    from morphq.experiment.studies.trials import cost_ceiling, trial_cost
 
     ok = {
         "seed": 0,
@@ -387,11 +387,11 @@ def test_a_failed_seed_makes_the_trial_infeasible_not_a_key_error() -> None:
     }
     failed = {"seed": 1, "failed": "no level-1 node reaches the goal", "levels": []}
     weights = {"total_episodes": 1.0, "aero_evaluations": 1.0}
-    ev = _evaluate([ok, failed], 2, weights, ceiling=1e6)
+    ev = trial_cost([ok, failed], 2, weights, ceiling=1e6)
     assert ev["costs"] == [500.0, 500.0]
     assert ev["end_to_end"] == [1.0, 0.0] and ev["unconverged_fraction"] == 0.5
     assert ev["failed"] == [{"seed": 1, "error": "no level-1 node reaches the goal"}]
-    every = _evaluate([failed], 2, weights, ceiling=1e6)
+    every = trial_cost([failed], 2, weights, ceiling=1e6)
     assert every["costs"] == [1e6] and every["unconverged_fraction"] == 1.0
     config = load_config()
-    assert _ceiling(config, weights) == config.episode_budget() + sum(config.grid.nodes)
+    assert cost_ceiling(config, weights) == config.episode_budget() + sum(config.grid.nodes)

@@ -323,7 +323,7 @@ def test_driver_reports_exact_success_and_refines_where_it_fails() -> None:
 
 
 def test_learn_names_the_fix_when_success_is_low() -> None:
-    from morphq.commands.learn import _exact_lines, low_success_note
+    from morphq.commands.learn_report import exact_lines, low_success_note
 
     base = {"name": "paper", "state": ["thickness", "camber"], "goal": {"coefficient": "cl"},
             "config": {}, "end_to_end_success": 0.70}  # fmt: skip
@@ -340,7 +340,7 @@ def test_learn_names_the_fix_when_success_is_low() -> None:
         "refinement": {"stop_reason": "nodes"},
     }
     assert "refine.max_nodes" in (low_success_note(refined) or "")
-    lines = _exact_lines(
+    lines = exact_lines(
         {**low, "end_to_end_exact_last_level": 0.5,
          "verification": {"failure_share": {"straddling_cycle": 0.3, "cycle": 0.0},
                           "failures": [{"kind": "straddling_cycle", "level": 3, "nodes": [1, 2],

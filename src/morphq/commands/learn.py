@@ -33,28 +33,6 @@ SUMMARY_NAME = "summary.json"
 
 __all__ = ["register", "run"]
 
-#: Names of the split-off modules kept importable from here, loaded on first use so that
-#: ``morphq --help`` imports no library code.
-_MOVED = {
-    "_learn_goals": "morphq.commands.learn_goals",
-    "_parse_goals": "morphq.commands.learn_goals",
-    "LOW_SUCCESS": "morphq.commands.learn_report",
-    "_exact_lines": "morphq.commands.learn_report",
-    "_fmt": "morphq.commands.learn_report",
-    "_table": "morphq.commands.learn_report",
-    "goal_set_table": "morphq.commands.learn_report",
-    "low_success_note": "morphq.commands.learn_report",
-}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM
 
@@ -161,7 +139,7 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def _report(run_dir: Path, args: argparse.Namespace) -> None:
     """Print the results table (unless quiet), the summary (--json) and the output paths."""
-    from morphq.commands.learn_report import _table, low_success_note
+    from morphq.commands.learn_report import levels_table, low_success_note
     from morphq.experiment.rundir import run_files
 
     summary_path = run_dir / SUMMARY_NAME
@@ -170,11 +148,11 @@ def _report(run_dir: Path, args: argparse.Namespace) -> None:
     if args.json:
         sys.stdout.write(summary_path.read_text(encoding="utf-8"))
         if not args.quiet:
-            print(_table(summary), file=sys.stderr)
+            print(levels_table(summary), file=sys.stderr)
             print(paths, file=sys.stderr)
     else:
         if not args.quiet:
-            print(_table(summary))
+            print(levels_table(summary))
         print(paths)
     note = low_success_note(summary)
     if note is not None and not args.quiet:
@@ -336,9 +314,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {seed}")
     config = load_config(args.config, args.overrides)
     if args.goals is not None or config.goal.targets:
-        from morphq.commands.learn_goals import _learn_goals
+        from morphq.commands.learn_goals import learn_goals
 
-        return _learn_goals(config, seed, args)
+        return learn_goals(config, seed, args)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)

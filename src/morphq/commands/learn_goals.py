@@ -16,10 +16,10 @@ from typing import Any
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import EXIT_INTERRUPTED
-from morphq.commands.learn_report import _fmt, goal_set_table
+from morphq.commands.learn_report import fmt_share, goal_set_table
 from morphq.experiment.rundir import default_run_dir
 
-__all__: list[str] = []
+__all__ = ["learn_goals"]
 
 
 def _parse_goals(
@@ -58,7 +58,7 @@ def _parse_goals(
     return tuple(a for a, _ in pairs), tuple(b for _, b in pairs)
 
 
-def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
+def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
     from morphq._validate import check_int
     from morphq.experiment.goalset import goal_set_config
@@ -89,7 +89,7 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
             e2e = entry.get("end_to_end_success")
             print(
                 f"[{done}/{n}] {req}: {entry['total_episodes']} episodes, end-to-end "
-                f"{_fmt(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations",
+                f"{fmt_share(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations",
                 file=sys.stderr,
                 flush=True,
             )

@@ -9,16 +9,23 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["LOW_SUCCESS", "goal_set_table", "low_success_note"]
+__all__ = [
+    "LOW_SUCCESS",
+    "exact_lines",
+    "fmt_share",
+    "goal_set_table",
+    "levels_table",
+    "low_success_note",
+]
 
 
-def _fmt(x: Any, spec: str = ".1%") -> str:
+def fmt_share(x: Any, spec: str = ".1%") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
     return format(x, spec)
 
 
-def _table(summary: dict[str, Any]) -> str:
+def levels_table(summary: dict[str, Any]) -> str:
     """The per-level results table printed at the end of a run."""
     head = (
         f"{'level':>5} {'nodes':>6} {'goal range':>10} {'pseudo':>6} {'episodes':>8} "
@@ -30,34 +37,34 @@ def _table(summary: dict[str, Any]) -> str:
         lines.append(
             f"{lv['level']:>5} {lv['nodes']:>6} {lv['goal_range']:>10.4g} "
             f"{lv.get('pseudogoals', '-'):>6} {lv['episodes']:>8} "
-            f"{first if first is not None else '-':>10} {_fmt(lv['success']):>8} "
-            f"{_fmt(lv['policy_change'], '.2%'):>8}  {lv['stop_reason']}"
+            f"{first if first is not None else '-':>10} {fmt_share(lv['success']):>8} "
+            f"{fmt_share(lv['policy_change'], '.2%'):>8}  {lv['stop_reason']}"
         )
     lines.append(
         f"total: {summary['total_nodes']} nodes, "
         f"{summary.get('total_state_action_pairs', '-')} state-action pairs, "
         f"{summary['total_episodes']} of {summary['episode_budget']} episodes, "
         f"{summary.get('aero_evaluations', '-')} aerodynamic evaluations; "
-        f"end-to-end success {_fmt(summary['end_to_end_success'], '.2%')} "
-        f"(95 % interval [{_fmt(summary.get('end_to_end_low'), '.2%')}, "
-        f"{_fmt(summary.get('end_to_end_high'), '.2%')}] over "
+        f"end-to-end success {fmt_share(summary['end_to_end_success'], '.2%')} "
+        f"(95 % interval [{fmt_share(summary.get('end_to_end_low'), '.2%')}, "
+        f"{fmt_share(summary.get('end_to_end_high'), '.2%')}] over "
         f"{summary.get('end_to_end_trials', '-')} shapes, "
-        f"{_fmt(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
-        f"{_fmt(summary.get('wall_time_s'), '.2f')} s"
+        f"{fmt_share(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
+        f"{fmt_share(summary.get('wall_time_s'), '.2f')} s"
     )
-    lines.extend(_exact_lines(summary))
+    lines.extend(exact_lines(summary))
     return "\n".join(lines)
 
 
-def _exact_lines(summary: dict[str, Any]) -> list[str]:
+def exact_lines(summary: dict[str, Any]) -> list[str]:
     """The exact end-to-end figure, its failures and the refinement (summary.json keys)."""
     exact = summary.get("end_to_end_exact")
     if exact is None:
         return []
     ver = summary.get("verification") or {}
     lines = [
-        f"exact end-to-end success {_fmt(exact, '.2%')} (every level-1 start weighted by its "
-        f"share of D; {_fmt(summary.get('end_to_end_exact_last_level'), '.2%')} through the "
+        f"exact end-to-end success {fmt_share(exact, '.2%')} (every level-1 start weighted by its "
+        f"share of D; {fmt_share(summary.get('end_to_end_exact_last_level'), '.2%')} through the "
         f"last level's policy)"
     ]
     shares = {k: v for k, v in (ver.get("failure_share") or {}).items() if v}
@@ -67,11 +74,11 @@ def _exact_lines(summary: dict[str, Any]) -> list[str]:
             vals = ", ".join(f"{v:.4g}" for v in f.get("values", []))
             where.append(
                 f"level {f['level']} nodes {f['nodes']} ({summary['goal']['coefficient']} {vals}): "
-                f"{f['kind']} {_fmt(f['share'], '.2%')}"
+                f"{f['kind']} {fmt_share(f['share'], '.2%')}"
             )
         lines.append(
             "  fails: "
-            + ", ".join(f"{k} {_fmt(v, '.2%')}" for k, v in shares.items())
+            + ", ".join(f"{k} {fmt_share(v, '.2%')}" for k, v in shares.items())
             + ("; largest: " + "; ".join(where) if where else "")
         )
     misses = ver.get("optimum_misses") or []
@@ -88,7 +95,7 @@ def _exact_lines(summary: dict[str, Any]) -> list[str]:
         lines.append(
             f"  refinement: {ref['nodes_added']} nodes added in "
             f"{len({r['round'] for r in ref['rounds']})} rounds, {ref['episodes']} episodes, "
-            f"exact end to end {' -> '.join(_fmt(h, '.2%') for h in hist)} "
+            f"exact end to end {' -> '.join(fmt_share(h, '.2%') for h in hist)} "
             f"(stopped: {ref['stop_reason']})"
         )
     return lines
@@ -135,11 +142,11 @@ def goal_set_table(summary: dict[str, Any]) -> str:
             for j in range(n_levels)
         )
         lines.append(
-            f"{vals} {ep} {_fmt(g['end_to_end_success'], '.2%'):>10} {g['aero_evaluations']:>9}"
+            f"{vals} {ep} {fmt_share(g['end_to_end_success'], '.2%'):>10} {g['aero_evaluations']:>9}"
         )
     lines.append(
-        f"{summary['n_goals']} goals; end-to-end success min {_fmt(summary['end_to_end_min'], '.2%')}, "
-        f"mean {_fmt(summary['end_to_end_mean'], '.2%')}, 100 % for "
+        f"{summary['n_goals']} goals; end-to-end success min {fmt_share(summary['end_to_end_min'], '.2%')}, "
+        f"mean {fmt_share(summary['end_to_end_mean'], '.2%')}, 100 % for "
         f"{summary['goals_with_full_success']} goals; final goal range "
         f"+-{summary['final_goal_range']:g}"
     )

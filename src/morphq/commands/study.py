@@ -53,7 +53,17 @@ SCHEDULER_TIMEOUT_S = 4.0
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the study described by ``args``."""
+    """Run the study described by ``args``; a directory of another study or run is refused
+    with the remedy worded for the command line."""
+    from morphq.experiment.studies.study import RunDirectoryError
+
+    try:
+        return _study(args)
+    except RunDirectoryError as exc:
+        raise ValueError(f"{exc}; choose another --out, or pass --force to replace it") from None
+
+
+def _study(args: argparse.Namespace) -> int:
     from morphq.experiment.config import load_config
     from morphq.experiment.runlock import check_out_path, claim
     from morphq.experiment.studies.study import check_study_dir, parse_seeds, record_study_config
@@ -187,7 +197,8 @@ def _run(
     out: Path,
     client: Any,
 ) -> int:
-    from morphq.experiment.studies.study import format_table, run_study
+    from morphq.experiment.studies.study import run_study
+    from morphq.experiment.studies.study_report import format_table
     from morphq.experiment.workers import sigterm_raises
 
     done = 0

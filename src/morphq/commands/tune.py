@@ -208,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         from morphq.experiment.studies import tuning
-        from morphq.experiment.studies.tuning import TrialRecord, TuningResult
+        from morphq.experiment.studies.trials import TrialRecord, TuningResult
 
         tuning.require_optuna()
     except ImportError as exc:
@@ -253,7 +253,9 @@ def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int]
     """The node-count bounds per level: ``--bounds`` (one lo:hi per level) or the defaults."""
     if text is None:
         return default_bounds(config.grid.nodes)
-    bounds = tuning.parse_bounds(text)
+    from morphq.experiment.studies.trials import parse_bounds
+
+    bounds = parse_bounds(text)
     if len(bounds) != config.multiresolution.levels:
         raise ValueError(
             f"--bounds must give one lo:hi per level: the configuration has "
@@ -338,7 +340,9 @@ def _write(
     doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
     with atomic_write(out / "tuning.json") as fh:
         fh.write(json.dumps(json_safe(doc), indent=2).encode("utf-8") + b"\n")
-    print(tuning.format_trials(result))
+    from morphq.experiment.studies.trials import format_trials
+
+    print(format_trials(result))
     if result.best_config is None:
         print(
             f"\nno feasible trial among {len(result.trials)}; wrote {out / 'tuning.json'} "

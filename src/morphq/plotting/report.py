@@ -142,7 +142,7 @@ def _config_text(run: Run, root: Path | None) -> str:
 
 
 def _study_tables(study: StudyRuns) -> str:
-    from morphq.experiment.studies.study import format_table
+    from morphq.experiment.studies.study_report import format_table
 
     agg = study.aggregate
     text = format_table(agg)

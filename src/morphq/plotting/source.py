@@ -97,7 +97,7 @@ class StudyRuns:
 
     @property
     def aggregate(self) -> dict[str, Any]:
-        """The study's aggregate (see :func:`morphq.experiment.studies.study.aggregate`)."""
+        """The study's aggregate (see :func:`morphq.experiment.studies.study_report.aggregate`)."""
         return dict(self.doc.get("aggregate", {}))
 
 

@@ -44,9 +44,8 @@ from morphq.experiment.runlock import claim
 from morphq.experiment.studies.study_report import (
     LEVEL_FIGURES,
     RUN_FIGURES,
-    _cell,
     aggregate,
-    format_table,
+    table_cell,
 )
 from morphq.experiment.workers import process_pool
 
@@ -54,9 +53,7 @@ __all__ = [
     "MAX_SEEDS",
     "RunDirectoryError",
     "StudyResult",
-    "aggregate",
     "check_study_dir",
-    "format_table",
     "parse_seeds",
     "record_study_config",
     "run_one",
@@ -144,8 +141,7 @@ def run_one(
         replace = force or interrupted_write(run_dir)
         if run_files(run_dir) and not replace:
             raise RunDirectoryError(
-                f"{str(run_dir)!r} holds a run of another configuration or seed; choose another "
-                "--out, or pass --force to replace it"
+                f"{str(run_dir)!r} holds a run of another configuration or seed"
             )
         try:
             result = run_experiment(config, seed)
@@ -165,7 +161,8 @@ def run_one(
 
 
 class RunDirectoryError(ValueError):
-    """A study's run directory holds another run (refused, not overwritten)."""
+    """A study's directory, or one of its run directories, holds another study or run: refused,
+    not overwritten (``force=True`` replaces it; the command line words the remedy)."""
 
 
 #: File of a study directory recording the configuration its runs use.
@@ -180,8 +177,9 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
 
     Raises
     ------
-    ValueError
-        Naming the differing keys, if the recorded configuration differs and not ``force``.
+    RunDirectoryError
+        Naming the differing keys, if the recorded configuration differs (or is not valid) and
+        not ``force``.
     """
     from morphq.experiment.config import config_from_dict, load_config
 
@@ -192,9 +190,9 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
             recorded = config_to_dict(load_config(str(p / STUDY_CONFIG)))
         except (ValueError, TypeError, OSError) as exc:
             if not force:
-                raise ValueError(
+                raise RunDirectoryError(
                     f"{str(p / STUDY_CONFIG)!r} (the study's recorded configuration) is not a "
-                    f"valid configuration ({exc}); pass --force to replace it"
+                    f"valid configuration ({exc})"
                 ) from None
     elif (p / "study.json").is_file():
         try:
@@ -207,9 +205,8 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
     diff = config_diff(config_to_dict(config), recorded)
     if diff:
         shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
-        raise ValueError(
-            f"study directory {str(p)!r} holds a study of another configuration ({shown}); "
-            "choose another --out, or pass --force to replace its runs"
+        raise RunDirectoryError(
+            f"study directory {str(p)!r} holds a study of another configuration ({shown})"
         )
 
 
@@ -338,10 +335,10 @@ def _write_study(out: Path, study: StudyResult) -> None:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
     for s in study.summaries:
-        row = [str(s.get("seed"))] + [_cell(s.get(k)) for k in RUN_FIGURES]
+        row = [str(s.get("seed"))] + [table_cell(s.get(k)) for k in RUN_FIGURES]
         for j in range(n_levels):
             lv = s["levels"][j] if j < len(s["levels"]) else {}
-            row += [_cell(lv.get(k)) for k in (*LEVEL_FIGURES, "stop_reason")]
+            row += [table_cell(lv.get(k)) for k in (*LEVEL_FIGURES, "stop_reason")]
         row.append(str(s.get("failed", "")))
         writer.writerow(row)
     with atomic_write(out / "study.csv") as fh:

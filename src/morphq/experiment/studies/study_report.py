@@ -16,7 +16,7 @@ import numpy as np
 from morphq.experiment.runsummary import summary_dict
 from morphq.learn.records import ExperimentResult
 
-__all__ = ["LEVEL_FIGURES", "RUN_FIGURES", "aggregate", "format_table"]
+__all__ = ["LEVEL_FIGURES", "RUN_FIGURES", "aggregate", "format_table", "table_cell"]
 
 #: Figures per level that :func:`aggregate` summarises, with their summary.json keys.
 LEVEL_FIGURES: tuple[str, ...] = (
@@ -195,7 +195,7 @@ def _exact_lines(agg: dict[str, Any]) -> list[str]:
     ]
 
 
-def _cell(v: Any) -> str:
+def table_cell(v: Any) -> str:
     if v is None or _isnan(v):
         return ""
     if isinstance(v, float):

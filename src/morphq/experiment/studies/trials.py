@@ -29,9 +29,15 @@ __all__ = [
     "OBJECTIVES",
     "TrialRecord",
     "TuningResult",
+    "check_bounds",
+    "check_knobs",
+    "cost_ceiling",
     "format_trials",
     "objective_weights",
     "parse_bounds",
+    "trial_constraints",
+    "trial_cost",
+    "trial_record",
 ]
 
 #: Whole-run summary figures a cost may weigh (deterministic ones only: no wall time).
@@ -104,14 +110,14 @@ def parse_bounds(text: str) -> tuple[tuple[int, int], ...]:
                 f"(e.g. 50:400,100:800,200:3000), got {text!r}"
             ) from None
         out.append((lo, hi))
-    return _check_bounds(out)
+    return check_bounds(out)
 
 
 #: Settings that cannot be knobs: the nodes are tuned anyway, the level count fixes the bounds.
 _NOT_KNOBS = ("grid.nodes", "multiresolution.levels")
 
 
-def _check_knobs(
+def check_knobs(
     config: ExperimentConfig, knobs: Mapping[str, Sequence[float]] | None
 ) -> dict[str, tuple[float, float]]:
     """Validate ``{"section.key": (lo, hi)}``: scalar numeric settings, bounds valid for them."""
@@ -140,7 +146,7 @@ def _check_knobs(
     return out
 
 
-def _check_bounds(
+def check_bounds(
     bounds: Sequence[Sequence[int]], levels: int | None = None
 ) -> tuple[tuple[int, int], ...]:
     checked: list[tuple[int, int]] = []
@@ -250,7 +256,7 @@ class TuningResult:
         }
 
 
-def _evaluate(
+def trial_cost(
     summaries: Sequence[Mapping[str, Any]],
     levels: int,
     weights: Mapping[str, float],
@@ -302,7 +308,7 @@ def _evaluate(
     }
 
 
-def _ceiling(config: ExperimentConfig, weights: Mapping[str, float]) -> float:
+def cost_ceiling(config: ExperimentConfig, weights: Mapping[str, float]) -> float:
     """The cost of the largest figures a run of ``config`` can report (a failed seed's cost)."""
     nodes = float(sum(config.grid.nodes))
     budget = float(config.episode_budget())
@@ -317,7 +323,7 @@ def _ceiling(config: ExperimentConfig, weights: Mapping[str, float]) -> float:
     return float(sum(w * top.get(k, 0.0) for k, w in weights.items()))
 
 
-def _constraints(trial: optuna.trial.FrozenTrial) -> tuple[float, float]:
+def trial_constraints(trial: optuna.trial.FrozenTrial) -> tuple[float, float]:
     """Optuna constraint values of a trial (feasible when both are <= 0)."""
     return (
         float(trial.user_attrs["success_shortfall"]),
@@ -325,7 +331,7 @@ def _constraints(trial: optuna.trial.FrozenTrial) -> tuple[float, float]:
     )
 
 
-def _record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
+def trial_record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
     ua = trial.user_attrs
     shortfall = float(ua["success_shortfall"])
     unconverged = float(ua["unconverged_fraction"])

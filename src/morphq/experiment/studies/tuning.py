@@ -62,18 +62,14 @@ from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict, with_overrides
 from morphq.experiment.studies.study import run_one
 from morphq.experiment.studies.trials import (
-    COST_FIGURES,
-    OBJECTIVES,
     TrialRecord,
     TuningResult,
-    _ceiling,
-    _check_bounds,
-    _check_knobs,
-    _evaluate,
-    _record,
-    format_trials,
+    check_bounds,
+    check_knobs,
+    cost_ceiling,
     objective_weights,
-    parse_bounds,
+    trial_cost,
+    trial_record,
 )
 from morphq.experiment.studies.tuning_study import (
     complete_trials,
@@ -84,17 +80,7 @@ from morphq.experiment.studies.tuning_study import (
 )
 from morphq.experiment.workers import process_pool
 
-__all__ = [
-    "COST_FIGURES",
-    "OBJECTIVES",
-    "TrialRecord",
-    "TuningResult",
-    "format_trials",
-    "objective_weights",
-    "parse_bounds",
-    "require_optuna",
-    "tune_nodes",
-]
+__all__ = ["require_optuna", "tune_nodes"]
 
 
 def _trial_config(
@@ -211,7 +197,7 @@ def tune_nodes(
                 study.sampler = trial_sampler(optuna, st.sampler_seed, k, st.startup_trials)
                 frozen = _run_trial(optuna, study, st, pool)
                 if on_trial is not None:
-                    on_trial(_record(frozen), _result(st, complete_trials(study)))
+                    on_trial(trial_record(frozen), _result(st, complete_trials(study)))
             return _result(st, complete_trials(study))
     finally:
         optuna.logging.set_verbosity(verbosity)
@@ -263,8 +249,8 @@ def _settings(
     startup_trials: int,
 ) -> _Settings:
     """Check :func:`tune_nodes`'s arguments (its Raises: ValueError)."""
-    bounds_t = _check_bounds(bounds, config.multiresolution.levels)
-    knobs_t = _check_knobs(config, knobs)
+    bounds_t = check_bounds(bounds, config.multiresolution.levels)
+    knobs_t = check_knobs(config, knobs)
     seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
     if not seeds_t:
         raise ValueError("seeds must list at least one seed, got none")
@@ -292,7 +278,7 @@ def _settings(
 
 def _result(st: _Settings, complete: Sequence[Any]) -> TuningResult:
     """The tuning result of the complete trials: the best is the feasible one of least cost."""
-    records = tuple(_record(t) for t in sorted(complete, key=lambda t: t.number))
+    records = tuple(trial_record(t) for t in sorted(complete, key=lambda t: t.number))
     feasible = [r for r in records if r.feasible]
     best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
     return TuningResult(
@@ -376,7 +362,7 @@ def _trial_attrs(
         summaries = [run_one(cfg, s) for s in seeds]
     else:
         summaries = list(pool.map(run_one, [cfg] * len(seeds), seeds))
-    ev = _evaluate(summaries, levels, weights, _ceiling(cfg, weights))
+    ev = trial_cost(summaries, levels, weights, cost_ceiling(cfg, weights))
     e2e = [0.0 if v is None else v for v in ev["end_to_end"]]
     ev["nodes"] = [int(n) for n in nodes]
     ev["knobs"] = dict(knobs)

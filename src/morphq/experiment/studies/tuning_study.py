@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.studies.trials import _constraints
+from morphq.experiment.studies.trials import trial_constraints
 
 __all__ = ["STUDY_ATTR", "complete_trials", "open_study", "require_optuna", "trial_sampler"]
 
@@ -57,7 +57,7 @@ def trial_sampler(optuna: Any, sampler_seed: int, k: int, startup_trials: int) -
             constant_liar=False,  # a stale RUNNING trial must not change the suggestions
             # Optuna >= 5 takes constraints from Trial.set_constraint (constraints_func is
             # deprecated there); older versions only through constraints_func
-            constraints_func=None if has_set_constraint(optuna) else _constraints,
+            constraints_func=None if has_set_constraint(optuna) else trial_constraints,
         )
 
 
