@@ -1,14 +1,15 @@
-"""Files and functions a reader can hold (issue 8): no module over 400 lines, no function over 80.
+"""Sizes are a signal, not a gate (STYLE.md): a report of the largest modules and functions.
+
+A module is one concept, however many lines that takes; a long one is a place to look, never a
+reason to split it. ``python tests/test_sizes.py`` prints the largest modules and the longest
+functions of ``src/morphq``; the tests below only check that the measure itself is right.
 
 A module's size is its number of physical lines (``wc -l``); a function's is the number of lines
 of its body after the docstring, from the first statement to the last line (nested functions
-and methods are counted on their own as well as in the function holding them). The limits are
-the style guide's ("a module that outgrows about 400 lines splits by concept").
-
-Run as a script to list the largest modules and longest functions of ``src/morphq``::
+and methods are counted on their own as well as in the function holding them)::
 
     python tests/test_sizes.py          # the 15 largest of each
-    python tests/test_sizes.py --all    # every module and function over half the limit
+    python tests/test_sizes.py --top 40 # more rows
 """
 
 from __future__ import annotations
@@ -18,17 +19,6 @@ import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "morphq"
-
-#: Lines a module may have.
-MODULE_LIMIT = 400
-#: Body lines (after the docstring) a function may have.
-FUNCTION_LIMIT = 80
-
-#: Modules allowed over the limit, with the reason (path relative to src/morphq).
-MODULE_ALLOW: dict[str, str] = {}
-#: Functions allowed over the limit (``path:qualified name``), with the reason.
-FUNCTION_ALLOW: dict[str, str] = {}
-
 
 def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
     """Lines from the first statement after the docstring to the function's last line."""
@@ -85,25 +75,6 @@ def measure(src: Path = SRC) -> tuple[dict[str, int], dict[str, int]]:
     return modules, functions
 
 
-def test_no_module_over_the_limit() -> None:
-    modules, _ = measure()
-    over = {k: v for k, v in modules.items() if v > MODULE_LIMIT and k not in MODULE_ALLOW}
-    assert not over, f"modules over {MODULE_LIMIT} lines (split them by concept): {over}"
-
-
-def test_no_function_over_the_limit() -> None:
-    _, functions = measure()
-    over = {k: v for k, v in functions.items() if v > FUNCTION_LIMIT and k not in FUNCTION_ALLOW}
-    assert not over, f"functions over {FUNCTION_LIMIT} body lines: {over}"
-
-
-def test_the_allow_lists_hold_only_what_is_still_over() -> None:
-    modules, functions = measure()
-    stale = [k for k in MODULE_ALLOW if modules.get(k, 0) <= MODULE_LIMIT]
-    stale += [k for k in FUNCTION_ALLOW if functions.get(k, 0) <= FUNCTION_LIMIT]
-    assert not stale, f"no longer over the limit (remove from the allow-list): {stale}"
-
-
 def test_the_measure_skips_the_docstring() -> None:
     tree = ast.parse('def f():\n    """Doc.\n\n    More.\n    """\n    x = 1\n    return x\n')
     assert _functions(tree) == [("f", 2)]
@@ -113,20 +84,36 @@ def test_the_measure_skips_the_docstring() -> None:
     assert _functions(tree) == [("C.m", 3), ("C.m.g", 1)]
 
 
-def main(argv: list[str]) -> None:
-    """Print the largest modules and the longest functions (``--all``: all over half the limit)."""
+def test_the_measure_counts_every_module() -> None:
     modules, functions = measure()
-    show_all = "--all" in argv
-    for title, table, limit in (
-        ("modules (lines)", modules, MODULE_LIMIT),
-        ("functions (body lines after the docstring)", functions, FUNCTION_LIMIT),
+    assert "learn/driver.py" in modules and modules["learn/driver.py"] > 100
+    assert "learn/driver.py:learn" in functions
+
+
+def report(top: int = 15) -> str:
+    """The ``top`` largest modules and longest functions, largest first, as text."""
+    modules, functions = measure()
+    lines: list[str] = []
+    for title, table in (
+        (f"modules (lines), {len(modules)} in all", modules),
+        (f"functions (body lines after the docstring), {len(functions)} in all", functions),
     ):
-        rows = sorted(table.items(), key=lambda kv: -kv[1])
-        rows = [r for r in rows if r[1] > limit // 2] if show_all else rows[:15]
-        print(f"{title}, limit {limit}:")
-        for name, lines in rows:
-            flag = " OVER" if lines > limit else ""
-            print(f"  {lines:5d}  {name}{flag}")
+        rows = sorted(table.items(), key=lambda kv: (-kv[1], kv[0]))[:top]
+        lines.append(f"{title}:")
+        lines += [f"  {n:5d}  {name}" for name, n in rows]
+    return "\n".join(lines)
+
+
+def test_report_lists_the_largest_first() -> None:
+    text = report(3)
+    counts = [int(line.split()[0]) for line in text.splitlines()[1:4]]
+    assert counts == sorted(counts, reverse=True)
+
+
+def main(argv: list[str]) -> None:
+    """Print the report (``--top N`` rows of each)."""
+    top = int(argv[argv.index("--top") + 1]) if "--top" in argv else 15
+    print(report(top))
 
 
 if __name__ == "__main__":

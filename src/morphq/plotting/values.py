@@ -52,8 +52,10 @@ from morphq.plotting._common import (
     level_color,
     level_name,
     new_axes,
+    pairs,
 )
 from morphq.plotting.source import Level, Run, RunLike, as_run
+from morphq.plotting.values_nd import policy_other_dims
 
 __all__ = [
     "ARROW_MIN",
@@ -216,8 +218,6 @@ def plot_policy(
     """
     fig, ax = new_axes(ax)
     if len(run.state) != 2:
-        from morphq.plotting.values_nd import policy_other_dims
-
         policy_other_dims(run, level, ax, pair)
         which = "all levels" if level is None else level_name(run.levels[level - 1])
         ax.set_title(f"greedy policy, {which}")
@@ -332,9 +332,7 @@ def figure_values(run: RunLike) -> Figure:
     """
     run = as_run(run)
     if len(run.state) >= 3:
-        from morphq.plotting.values_nd import figure_values_nd
-
-        return figure_values_nd(run)
+        return _figure_values_nd(run)
     fig = Figure(figsize=(12, 11.5), layout="constrained")
     top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[5.8, 5.7]))
     a, b = top.subplots(1, 2)
@@ -352,6 +350,20 @@ def figure_values(run: RunLike) -> Figure:
         plot_policy(run, ax=b)
         plot_value_function(run, level=last, ax=c)
     letter_panels([a, b, c])
+    return fig
+
+
+def _figure_values_nd(run: Run) -> Figure:
+    """V and the policy of the final level in every pairwise projection (N >= 3)."""
+    proj = pairs(len(run.state))
+    last = len(run.levels)
+    fig = Figure(figsize=(4.3 * len(proj) + 1, 8.5), layout="constrained")
+    axes = fig.subplots(2, len(proj), squeeze=False)
+    for k, pair in enumerate(proj):
+        plot_value_function(run, level=last, ax=axes[0, k], pair=pair)
+        plot_policy(run, level=last, ax=axes[1, k], pair=pair)
+    fig.suptitle(f"final level {last}: projections of the state space")
+    letter_panels(list(axes.ravel()))
     return fig
 
 

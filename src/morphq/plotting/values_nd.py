@@ -1,4 +1,5 @@
-"""Fig. 6 for states of one axis or of three and more (no plane for arrows and contours).
+"""The greedy policy of Fig. 6 for states of one axis or of three and more (no plane for arrows
+and contours); :func:`morphq.plotting.values.figure_values` lays it out.
 
 One axis: the greedy action (left / right) of each node against its axis, a row per level.
 Three or more: each node coloured by its greedy action (one colour per axis and sign) in a
@@ -9,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from morphq.plotting._common import (
@@ -18,12 +18,10 @@ from morphq.plotting._common import (
     box_limits,
     finest_mask,
     label_axes,
-    letter_panels,
-    pairs,
 )
 from morphq.plotting.source import Run
 
-__all__ = ["figure_values_nd", "policy_other_dims"]
+__all__ = ["policy_other_dims"]
 
 
 def _squares(ax: Axes, x: np.ndarray, y: np.ndarray) -> None:
@@ -93,19 +91,3 @@ def policy_other_dims(run: Run, level: int | None, ax: Axes, pair: tuple[int, in
         _policy_1d(run, indices, ax)
     else:
         _policy_projection(run, level, indices, ax, pair)
-
-
-def figure_values_nd(run: Run) -> Figure:
-    """V and the policy of the final level in every pairwise projection (N >= 3)."""
-    from morphq.plotting.values import plot_policy, plot_value_function
-
-    proj = pairs(len(run.state))
-    last = len(run.levels)
-    fig = Figure(figsize=(4.3 * len(proj) + 1, 8.5), layout="constrained")
-    axes = fig.subplots(2, len(proj), squeeze=False)
-    for k, pair in enumerate(proj):
-        plot_value_function(run, level=last, ax=axes[0, k], pair=pair)
-        plot_policy(run, level=last, ax=axes[1, k], pair=pair)
-    fig.suptitle(f"final level {last}: projections of the state space")
-    letter_panels(list(axes.ravel()))
-    return fig
