@@ -1,4 +1,4 @@
 """Studies and tuning: a configuration over many seeds and its aggregate (:mod:`.study`,
 :mod:`.study_report`), the held-out analyses of docs/ (:mod:`.analysis`), and the Optuna tuning
-of the nodes per level (:mod:`.tuning`, with the sampler and study in :mod:`.tuning_study` and
-the trial records and checks in :mod:`.trials`). Nothing is imported here."""
+of the nodes per level (:mod:`.tuning`, with the trial records, costs and checks in
+:mod:`.trials`). Nothing is imported here."""
