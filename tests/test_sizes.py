@@ -20,6 +20,7 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "morphq"
 
+
 def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
     """Lines from the first statement after the docstring to the function's last line."""
     body = node.body

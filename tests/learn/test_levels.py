@@ -1,4 +1,4 @@
-"""morphq.learn.levels: level 1's nodes outside the driver are the driver's nodes."""
+"""morphq.learn.level: level 1's nodes outside the driver are the driver's nodes."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from morphq.learn import BoxConfig, GoalConfig, GridConfig, LearnerConfig, MultiresConfig, learn
 from morphq.learn.config import StoppingConfig
-from morphq.learn.levels import first_level_nodes, level_node_rng
+from morphq.learn.level import first_level_nodes, level_node_rng
 
 
 def _config(method: str) -> LearnerConfig:

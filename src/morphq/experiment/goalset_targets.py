@@ -114,7 +114,7 @@ def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> Expe
 def _level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:
     """cl and cm on the level-1 nodes and D's corners (the nodes are the same for every goal)."""
     from morphq.airfoil.problem import full_parameters
-    from morphq.learn.levels import first_level_nodes
+    from morphq.learn.level import first_level_nodes
 
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)

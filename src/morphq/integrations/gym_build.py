@@ -2,7 +2,7 @@
 
 - :func:`config_level`: level 1 of a configuration, built as
   :func:`morphq.airfoil.problem.run_experiment` builds it: the nodes of
-  :func:`morphq.learn.levels.first_level_nodes` (the same for the same ``node_seed``), the
+  :func:`morphq.learn.level.first_level_nodes` (the same for the same ``node_seed``), the
   airfoil's coefficient (or the objective) at them, the directional-neighbour table normalised
   by D (:func:`morphq.grid.neighbors.directional_neighbors`) and the region D;
 - :func:`learned_level`: a level of a learned run (an
@@ -28,7 +28,7 @@ from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import AirfoilObjective
 from morphq.grid.neighbors import directional_neighbors
 from morphq.learn.config import LearnerConfig
-from morphq.learn.levels import first_level_nodes
+from morphq.learn.level import first_level_nodes
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import check_objective, evaluate_objective
 

@@ -51,6 +51,7 @@ from morphq.learn.level import (
     evaluate_values,
     finish_level,
     level_mdp,
+    level_node_rng,
     new_level,
     pause,
     restore,
@@ -304,7 +305,7 @@ def learn(
     for level in range(1 if work is None else work.level, config.multiresolution.levels + 1):
         t_level = time.perf_counter()
         if work is None:
-            node_rng = np.random.default_rng(children[1 + level])
+            node_rng = level_node_rng(seed, config.multiresolution.levels, level)
             work = new_level(config, level, run.finished, objective, node_rng)
         result = _run_level(run, work, ranges[level - 1], objective, t_level)
         run.finished.append(result)

@@ -8,6 +8,12 @@ builds level j (region, nodes, objective values, neighbour table, carried-over Q
 episodes, :func:`snapshot` and :func:`restore` turn the working state into a resumable
 :class:`~morphq.learn.records.RunState` and back, :func:`finish_level` into a
 :class:`~morphq.learn.records.LevelResult`.
+
+Level 1 covers the whole box D, so its nodes depend only on the configuration and the seed:
+:func:`first_level_nodes` rebuilds them without learning (the Gymnasium environment of level 1,
+the goal-set targets), with :func:`level_node_rng`, the node generator the driver gives level j
+(child ``1 + j`` of ``np.random.SeedSequence(seed).spawn(2 + M)``; the driver's module
+docstring, "Randomness").
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._validate import check_int
 from morphq._version import __version__
 from morphq.grid.neighbors import directional_neighbors
 from morphq.grid.points import domain_nodes, sample_nodes
@@ -43,12 +50,72 @@ __all__ = [
     "describe_values",
     "evaluate_values",
     "finish_level",
+    "first_level_nodes",
     "level_mdp",
+    "level_node_rng",
     "new_level",
     "pause",
     "restore",
     "snapshot",
 ]
+
+
+def level_node_rng(seed: int, levels: int, level: int) -> np.random.Generator:
+    """The generator of level ``level``'s nodes in a run of ``levels`` levels and seed ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        The experiment seed (>= 0).
+    levels : int
+        M, the run's number of levels (``config.multiresolution.levels``).
+    level : int
+        j, 1 .. M.
+
+    Returns
+    -------
+    numpy.random.Generator
+        ``default_rng(SeedSequence(seed).spawn(2 + M)[1 + j])``, a fresh generator each call.
+    """
+    seed = check_int("seed", seed, 0, None)
+    levels = check_int("levels", levels, 1, None)
+    level = check_int("level", level, 1, levels)
+    children = np.random.SeedSequence(seed).spawn(2 + levels)
+    return np.random.default_rng(children[1 + level])
+
+
+def first_level_nodes(config: LearnerConfig, seed: int) -> NDArray[np.float64]:
+    """The ``grid.nodes[0]`` nodes of level 1 of ``learn(objective, config, seed)``.
+
+    Parameters
+    ----------
+    config : LearnerConfig
+        A :class:`~morphq.learn.config.LearnerConfig` or an experiment configuration: its box
+        ``problem.lower``/``upper``, ``grid.method``, ``grid.nodes[0]`` and
+        ``multiresolution.levels`` are read.
+    seed : int
+        The experiment seed; only the randomised generators (``scrambled_halton``, ``sobol``,
+        ``random``) depend on it.
+
+    Returns
+    -------
+    ndarray, shape (grid.nodes[0], N)
+        The nodes in D, in the units of the box, in the driver's order.
+
+    Examples
+    --------
+    >>> from morphq.learn.config import BoxConfig, GoalConfig, GridConfig, LearnerConfig
+    >>> from morphq.learn.config import MultiresConfig
+    >>> cfg = LearnerConfig(problem=BoxConfig(lower=(0.0, 0.0), upper=(1.0, 2.0)),
+    ...                     goal=GoalConfig(target=1.0, initial_range=0.1),
+    ...                     grid=GridConfig(nodes=(5, 9)), multiresolution=MultiresConfig(levels=2))
+    >>> first_level_nodes(cfg, seed=0).shape
+    (5, 2)
+    """
+    lower = np.asarray(config.problem.lower, dtype=np.float64)
+    upper = np.asarray(config.problem.upper, dtype=np.float64)
+    rng = level_node_rng(seed, config.multiresolution.levels, 1)
+    return sample_nodes(config.grid.method, config.grid.nodes[0], lower, upper, seed=rng)
 
 
 def evaluate_values(
