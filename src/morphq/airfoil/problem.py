@@ -26,7 +26,7 @@ from morphq.aero.model import make_model
 from morphq.airfoil.config import ExperimentConfig, ProblemConfig
 from morphq.learn.config import LearnerConfig
 from morphq.learn.driver import learn
-from morphq.learn.objective import Objective, check_objective
+from morphq.learn.objective import Objective, check_objective, load_objective
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -189,7 +189,8 @@ def run_experiment(
         Any objective function of the state, ``objective(points (n, N)) -> (n,)`` finite
         values, evaluated once per level on that level's nodes (in the units of D, columns in
         the order of ``problem.state``; it receives a copy). When given it replaces the
-        aerodynamic model as the level values c(x): pseudogoals, rewards (eq. 10),
+        aerodynamic model as the level values c(x) (default: the one ``config.objective``
+        names by its import path, if any): pseudogoals, rewards (eq. 10),
         carry-over, stopping, checkpoints and the result are as for the airfoil, and
         ``aero_evaluations`` counts the states it evaluated. Required for a
         :class:`~morphq.learn.config.LearnerConfig`; pass the same one again to resume. To run in
@@ -222,6 +223,8 @@ def run_experiment(
         raise TypeError(
             f"config must be an ExperimentConfig or a LearnerConfig, got {type(config).__name__}"
         )
+    if objective is None and config.objective:  # named by its import path (morphq learn)
+        objective = load_objective(config.objective)
     if objective is not None:
         check_objective(objective)
         if aero is not None:

@@ -43,6 +43,7 @@ examples:
   morphq learn --set learning.discount=0.9 --set learning.episodes=2000
   morphq learn --config my.toml --quiet --json > summary.json
   morphq learn --resume runs/paper-seed0       finish an interrupted run
+  morphq learn --objective mymodule:ridge --lower 0 0 --upper 1 1 --target 0.5 --config tuned
   morphq learn --list-configs
 
 The run directory holds config.toml, summary.json, history.csv, level_<j>.npz and, while the
@@ -93,6 +94,31 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--list-configs", action="store_true", help="list the shipped configurations and exit"
+    )
+    o = p.add_argument_group(
+        "your own objective instead of the airfoil (docs/extending.md)",
+        "the learning tables come from --config and --set as for the airfoil",
+    )
+    o.add_argument(
+        "--objective",
+        metavar="MODULE:FUNCTION",
+        default=None,
+        help="a function f(points (n, N)) -> (n,) values of your own code, e.g. "
+        "mymodule:ridge (imported with the current directory first on the path; the run "
+        "directory records it, so --resume imports it again)",
+    )
+    o.add_argument("--lower", type=float, nargs="+", metavar="X", help="lower bounds of the box D")
+    o.add_argument("--upper", type=float, nargs="+", metavar="X", help="upper bounds of the box D")
+    o.add_argument("--target", type=float, metavar="G", help="the goal value g of the objective")
+    o.add_argument(
+        "--initial-range",
+        type=float,
+        default=None,
+        metavar="R",
+        help="level 1's goal range gr_1 > 0 (default: the configuration's goal.initial_range)",
+    )
+    o.add_argument(
+        "--axes", nargs="+", metavar="NAME", help="names of the box's axes (default x0 x1 ...)"
     )
     g = p.add_argument_group("a range of requirements (one controller per goal, docs/control.md)")
     g.add_argument(
@@ -299,6 +325,44 @@ def _resume(args: argparse.Namespace) -> int:
     )
 
 
+#: The flags that describe an objective's problem (they need --objective).
+_OBJECTIVE_FLAGS = ("lower", "upper", "target", "initial_range", "axes")
+
+
+def _objective_config(args: argparse.Namespace) -> Any:
+    """The LearnerConfig of ``--objective``: its box and goal from the flags, every learning
+    table from ``--config`` (Table 3's by default), then ``--set``. The objective is imported
+    here, so that a path that does not import is refused before anything is written."""
+    from morphq.experiment.config import load_config, sections, with_overrides
+    from morphq.learn.config import BoxConfig, GoalConfig, LearnerConfig
+    from morphq.learn.objective import load_objective
+
+    load_objective(args.objective)  # ObjectiveImportError (a ValueError): one line, exit 2
+    missing = [f"--{n}" for n in ("lower", "upper", "target") if getattr(args, n) is None]
+    if missing:
+        raise ValueError(
+            f"--objective needs {', '.join(missing)} (the box D and the goal value g), e.g. "
+            "--lower 0 0 --upper 1 1 --target 0.5"
+        )
+    base = load_config(args.config)
+    tables = {
+        name: getattr(base, name)
+        for name in sections(LearnerConfig)
+        if name not in ("problem", "goal")
+    }
+    initial = base.goal.initial_range if args.initial_range is None else args.initial_range
+    config = LearnerConfig(
+        name=args.objective.rpartition(":")[2].replace(".", "_"),
+        objective=args.objective,
+        problem=BoxConfig(
+            state=tuple(args.axes or ()), lower=tuple(args.lower), upper=tuple(args.upper)
+        ),
+        goal=GoalConfig(target=args.target, initial_range=initial),
+        **tables,
+    )
+    return with_overrides(config, args.overrides)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
@@ -307,12 +371,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.list_configs:
         return _list_configs()
+    given = [f"--{n.replace('_', '-')}" for n in _OBJECTIVE_FLAGS if getattr(args, n) is not None]
+    if given and not args.objective:
+        raise ValueError(
+            f"{', '.join(given)} describe an objective's problem: give --objective too"
+        )
     if args.resume is not None:
         return _resume(args)
     seed = 0 if args.seed is None else args.seed
     if seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {seed}")
-    config = load_config(args.config, args.overrides)
+    config = _objective_config(args) if args.objective else load_config(args.config, args.overrides)
     if args.goals is not None or config.goal.targets:
         from morphq.commands.learn_goals import learn_goals
 

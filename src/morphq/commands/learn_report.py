@@ -32,6 +32,8 @@ def levels_table(summary: dict[str, Any]) -> str:
         f"{'first>=thr':>10} {'success':>8} {'delta_pi':>8}  stop reason"
     )
     lines = [head]
+    airfoil = "aero" in summary.get("config", {})  # else a user's objective over a box
+    evaluations, starts = ("aerodynamic", "shapes") if airfoil else ("objective", "states")
     for lv in summary["levels"]:
         first = lv.get("first_success_episode")
         lines.append(
@@ -44,11 +46,11 @@ def levels_table(summary: dict[str, Any]) -> str:
         f"total: {summary['total_nodes']} nodes, "
         f"{summary.get('total_state_action_pairs', '-')} state-action pairs, "
         f"{summary['total_episodes']} of {summary['episode_budget']} episodes, "
-        f"{summary.get('aero_evaluations', '-')} aerodynamic evaluations; "
+        f"{summary.get('aero_evaluations', '-')} {evaluations} evaluations; "
         f"end-to-end success {fmt_share(summary['end_to_end_success'], '.2%')} "
         f"(95 % interval [{fmt_share(summary.get('end_to_end_low'), '.2%')}, "
         f"{fmt_share(summary.get('end_to_end_high'), '.2%')}] over "
-        f"{summary.get('end_to_end_trials', '-')} shapes, "
+        f"{summary.get('end_to_end_trials', '-')} {starts}, "
         f"{fmt_share(summary.get('end_to_end_last_level'), '.2%')} through the last level's policy); "
         f"{fmt_share(summary.get('wall_time_s'), '.2f')} s"
     )

@@ -52,6 +52,7 @@ __all__ = [
     "load_config",
     "sections",
     "shipped_configs",
+    "top_keys",
     "with_overrides",
 ]
 
@@ -62,7 +63,21 @@ AnyConfig = LearnerConfig | ExperimentConfig
 def sections(cls: type[LearnerConfig]) -> dict[str, type]:
     """The tables of a configuration class, in order: ``{"problem": ProblemConfig, ...}``."""
     hints = typing.get_type_hints(cls)
-    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.name != "name"}
+    return {
+        f.name: hints[f.name]
+        for f in dataclasses.fields(cls)
+        if dataclasses.is_dataclass(hints[f.name])
+    }
+
+
+def top_keys(cls: type[LearnerConfig]) -> dict[str, type]:
+    """The keys of a configuration class outside its tables: ``{"name": str, "objective": str}``."""
+    hints = typing.get_type_hints(cls)
+    return {
+        f.name: hints[f.name]
+        for f in dataclasses.fields(cls)
+        if not dataclasses.is_dataclass(hints[f.name])
+    }
 
 
 def _coerce(section: str, key: str, hint: Any, value: Any) -> Any:
@@ -154,16 +169,19 @@ def config_from_dict(data: dict[str, Any], base: AnyConfig | None = None) -> Any
         start = ExperimentConfig() if cls is ExperimentConfig else None
     else:
         cls, start = type(base), base
-    tables = sections(cls)
-    unknown = sorted(set(data) - set(tables) - {"name"})
+    tables, keys = sections(cls), top_keys(cls)
+    unknown = sorted(set(data) - set(tables) - set(keys))
     if unknown:
         raise ValueError(
             f"unknown table(s) in configuration: {', '.join(unknown)}; "
-            f"allowed: name, {', '.join(tables)}"
+            f"allowed: {', '.join([*keys, *tables])}"
         )
-    kwargs: dict[str, Any] = {} if start is None else {"name": start.name}
-    if "name" in data:
-        kwargs["name"] = _coerce("config", "name", str, data["name"])
+    kwargs: dict[str, Any] = {}
+    for key, hint in keys.items():
+        if key in data:
+            kwargs[key] = _coerce("config", key, hint, data[key])
+        elif start is not None:
+            kwargs[key] = getattr(start, key)
     for section, table in tables.items():
         old = None if start is None else getattr(start, section)
         if section in data:
@@ -186,7 +204,7 @@ def config_to_dict(config: LearnerConfig) -> dict[str, Any]:
             return [plain(v) for v in value]
         return value
 
-    out: dict[str, Any] = {"name": config.name}
+    out: dict[str, Any] = {key: getattr(config, key) for key in top_keys(type(config))}
     for section in sections(type(config)):
         sub = getattr(config, section)
         out[section] = {f.name: plain(getattr(sub, f.name)) for f in dataclasses.fields(sub)}
@@ -260,7 +278,13 @@ def config_toml(config: LearnerConfig, *, title: str = "") -> str:
     record = config_to_dict(config)
     lines = [f"# {title}" if title else "# a morphq configuration", ""]
     meanings = key_meanings(type(config))
-    lines.append(f"name = {_toml_value(record['name'])}  # {meanings['name']}")
+    for key in top_keys(type(config)):
+        text, meaning = f"{key} = {_toml_value(record[key])}", meanings[key]
+        if len(text) + len(meaning) + 4 > 100:
+            lines += textwrap.wrap(meaning, 96, initial_indent="# ", subsequent_indent="# ")
+            lines.append(text)
+        else:
+            lines.append(f"{text}  # {meaning}")
     for section, cls in sections(type(config)).items():
         doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("``", "")
         lines += ["", f"[{section}]", *textwrap.wrap(doc, 96, initial_indent="# ",
@@ -299,10 +323,9 @@ def _read_toml(text: str, source: str) -> dict[str, Any]:
         raise ValueError(f"{source} is nested too deeply to be a configuration") from None
 
 
-def load_config(
-    path: str | Path | None = None, overrides: typing.Sequence[str] = ()
-) -> ExperimentConfig:
-    """Load a configuration.
+def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] = ()) -> Any:
+    """Load a configuration: an :class:`ExperimentConfig` laid over the paper's, or, for a file
+    with an ``objective`` key and no ``[aero]`` table, a :class:`LearnerConfig`.
 
     Parameters
     ----------
@@ -345,7 +368,12 @@ def load_config(
                 f"config file {str(path)!r} not found (shipped configurations: "
                 f"{', '.join(shipped_configs())})"
             )
-        config = config_from_dict(data, base=config)
+        if "aero" not in data and "objective" in data:
+            # a learning problem of an objective (a run of morphq learn --objective, or
+            # written by hand): a LearnerConfig, whose tables default to Table 3's values
+            config = config_from_dict(data)
+        else:
+            config = config_from_dict(data, base=config)
     return with_overrides(config, overrides)
 
 
@@ -374,8 +402,8 @@ def with_overrides(config: C, overrides: typing.Sequence[str]) -> C:
         if not sep or not key:
             raise ValueError(f"--set takes section.key=value, got {item!r}")
         value = _parse_value(raw.strip())
-        if key == "name":
-            data["name"] = value
+        if key in top_keys(type(config)):
+            data[key] = value
             continue
         section, dot, sub = key.partition(".")
         if not dot or not sub or "." in sub:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from morphq._validate import check_choice, check_int, check_range
+from morphq.learn.objective import check_objective_path
 
 __all__ = [
     "MAX_NODES",
@@ -404,6 +405,10 @@ class LearnerConfig:
     """
 
     name: str = "objective"  # a label recorded in the results
+    # the objective's import path, "pkg.module:function" (morphq learn --objective): imported
+    # by run_experiment when no objective is passed; "" when it is given in Python (or, for
+    # the airfoil, the aerodynamic model is the objective)
+    objective: str = ""
     problem: BoxConfig  # the box D: state axes and bounds
     goal: GoalConfig  # target and level-1 goal range
     grid: GridConfig = field(default_factory=GridConfig)
@@ -415,6 +420,8 @@ class LearnerConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise TypeError(f"name must be a string, got {self.name!r}")
+        if self.objective:
+            check_objective_path(self.objective)
         levels = self.multiresolution.levels
         if len(self.grid.nodes) != levels:
             raise ValueError(

@@ -2,12 +2,19 @@
 
 The learner (:func:`morphq.learn.learn`) drives any objective ``f(points (n, N)) -> (n,)`` to a
 target within a box; this module checks what an objective returns before it reaches the
-learning kernels, with messages that name it.
+learning kernels, with messages that name it, and imports one named by its path,
+``"pkg.module:function"`` (:func:`load_objective`; ``morphq learn --objective``, and a
+configuration's ``objective`` key, which the run directory records so that ``--resume`` finds it
+again).
 """
 
 from __future__ import annotations
 
 import functools
+import importlib
+import os
+import re
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -16,7 +23,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
 
-__all__ = ["Objective", "check_objective", "evaluate_objective", "objective_name"]
+__all__ = [
+    "Objective",
+    "ObjectiveImportError",
+    "check_objective",
+    "check_objective_path",
+    "evaluate_objective",
+    "load_objective",
+    "objective_name",
+]
 
 #: An objective function of the state: ``(n, N)`` states in, ``(n,)`` finite values out.
 Objective = Callable[[NDArray[np.float64]], ArrayLike]
@@ -99,3 +114,67 @@ def evaluate_objective(objective: Objective, points: ArrayLike) -> NDArray[np.fl
             f"value(s) (first: {values[i]} at state {x[i].tolist()})"
         )
     return values
+
+
+# --------------------------------------------------------------------------- by name
+
+_PATH = re.compile(r"^[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*$")
+
+
+class ObjectiveImportError(ValueError):
+    """An objective path that does not name an importable callable (the message says why)."""
+
+
+def check_objective_path(path: str) -> str:
+    """``path`` if it has the form ``pkg.module:function``, else raise ObjectiveImportError."""
+    if not isinstance(path, str) or not _PATH.match(path):
+        raise ObjectiveImportError(
+            f"an objective is named pkg.module:function (a module on the Python path and a "
+            f"callable in it), got {path!r}"
+        )
+    return path
+
+
+def load_objective(path: str) -> Objective:
+    """Import the objective ``"pkg.module:function"`` (``function`` may be dotted: ``Cls.method``).
+
+    The current working directory is searched first, as ``python -m`` does, so that a module
+    beside the user's files imports without installing it.
+
+    Raises
+    ------
+    ObjectiveImportError
+        If the path is malformed, the module does not import (the message names the
+        module's own error), the name is missing in it, or it is not callable.
+
+    Examples
+    --------
+    >>> load_objective("math:hypot")  # doctest: +ELLIPSIS
+    <built-in function hypot>
+    """
+    module_name, _, attr = check_objective_path(path).partition(":")
+    cwd = os.getcwd()
+    added = cwd not in sys.path
+    if added:
+        sys.path.insert(0, cwd)
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # any error of the user's module: report it in one line
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ObjectiveImportError(
+            f"objective {path!r}: module {module_name!r} does not import "
+            f"({type(exc).__name__}: {reason})"
+        ) from None
+    finally:
+        if added:
+            sys.path.remove(cwd)
+    value: object = module
+    for part in attr.split("."):
+        if not hasattr(value, part):
+            raise ObjectiveImportError(f"objective {path!r}: {module_name!r} has no {attr!r}")
+        value = getattr(value, part)
+    if not callable(value):
+        raise ObjectiveImportError(
+            f"objective {path!r} is a {type(value).__name__}, not a callable (n, N) -> (n,)"
+        )
+    return value

@@ -1,0 +1,108 @@
+"""``morphq learn --objective pkg.module:function``: a user's own objective from the command
+line, recorded in the run directory, resumable, plotted on its own axes; refused in one line
+(exit 2) when it does not import or is not callable."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+MODULE = """\
+import numpy as np
+
+
+def ridge(x):
+    return x[:, 1] + 0.1 * x[:, 0] ** 2
+
+
+not_callable = 3.0
+"""
+
+SMALL = ["--set", "grid.nodes=[60, 120]", "--set", "multiresolution.levels=2",
+         "--set", "learning.learning_rate=1.0", "--set", "learning.discount=0.97"]  # fmt: skip
+
+
+def morphq(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    return subprocess.run(
+        [sys.executable, "-m", "morphq", *args], cwd=cwd, env=env, capture_output=True, text=True
+    )
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("project")
+    (root / "mymodule.py").write_text(MODULE)
+    return root
+
+
+def test_learn_an_objective_from_the_command_line(project: Path) -> None:
+    out = morphq(
+        project, "learn", "--objective", "mymodule:ridge", "--lower", "0", "0", "--upper", "1",
+        "1", "--target", "0.5", "--initial-range", "0.05", "--axes", "span", "sweep",
+        "--out", "runs/ridge", *SMALL,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    run = project / "runs" / "ridge"
+    config = tomllib.loads((run / "config.toml").read_text())
+    assert config["objective"] == "mymodule:ridge" and "aero" not in config
+    assert config["problem"]["state"] == ["span", "sweep"]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["config"]["objective"] == "mymodule:ridge"
+    assert summary["state"] == ["span", "sweep"]
+    assert "objective evaluations" in out.stdout + out.stderr
+    plot = morphq(project, "plot", "runs/ridge")
+    assert plot.returncode == 0, plot.stderr
+    assert (run / "figures" / "coefficient.png").is_file()
+
+
+def test_the_same_objective_through_load_config_and_run_experiment(project: Path) -> None:
+    """The run directory's config.toml is a LearnerConfig naming its objective: it runs again."""
+    code = (
+        "import sys; sys.path.insert(0, '.');"
+        "from morphq.experiment.config import load_config;"
+        "from morphq.airfoil.problem import run_experiment;"
+        "c = load_config('runs/ridge/config.toml'); print(type(c).__name__);"
+        "r = run_experiment(c, 0); print(r.total_episodes)"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    out = subprocess.run([sys.executable, "-c", code], cwd=project, env=env, capture_output=True,
+                         text=True)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    kind, episodes = out.stdout.split()
+    summary = json.loads((project / "runs" / "ridge" / "summary.json").read_text())
+    assert kind == "LearnerConfig" and int(episodes) == summary["total_episodes"]
+
+
+@pytest.mark.parametrize(
+    ("path", "message"),
+    [
+        ("nosuchmodule:f", "module 'nosuchmodule' does not import (ModuleNotFoundError"),
+        ("mymodule:missing", "'mymodule' has no 'missing'"),
+        ("mymodule:not_callable", "is a float, not a callable"),
+        ("not a path", "an objective is named pkg.module:function"),
+    ],
+)
+def test_a_bad_objective_is_refused_in_one_line(project: Path, path: str, message: str) -> None:
+    out = morphq(
+        project, "learn", "--objective", path, "--lower", "0", "--upper", "1", "--target", "0.5",
+        "--out", "runs/bad",
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
+    assert not (project / "runs" / "bad").exists()
+
+
+def test_box_flags_need_an_objective(project: Path) -> None:
+    out = morphq(project, "learn", "--lower", "0", "--target", "1")
+    assert out.returncode == 2 and "give --objective too" in out.stderr
+    out = morphq(project, "learn", "--objective", "mymodule:ridge", "--lower", "0")
+    assert out.returncode == 2 and "--objective needs --upper, --target" in out.stderr
