@@ -437,3 +437,28 @@ def test_evaluate_objective_and_names() -> None:
     assert objective_name(LinearAero()) == "'LinearAero instance'"
     with pytest.raises(ValueError, match="points must be a 2-D array"):
         evaluate_objective(coordinate_sum, [1.0, 2.0])
+
+
+def two_coefficients(x: np.ndarray) -> np.ndarray:
+    """(c1, c2) = (x0 + x1, x0 - x1): a requirement on both reaches one point of the square."""
+    return np.column_stack((x[:, 0] + x[:, 1], x[:, 0] - x[:, 1]))
+
+
+def test_a_goal_of_two_coefficients_for_any_objective() -> None:
+    """goal.second_coefficient works for a LearnerConfig as for the airfoil: the objective
+    returns (n, 2) and the learner drives target + distance to the requirement (eq. (10))."""
+    base = objective_config([0, 0], [1, 1], 1.0, initial_range=0.2, nodes=(80, 160),
+                            learning=FAST, stopping=PAUSES)  # fmt: skip
+    goal = dataclasses.replace(
+        base.goal, coefficient="c1", second_coefficient="c2", second_target=0.2, second_weight=2.0
+    )
+    config = dataclasses.replace(base, goal=goal)
+    res = learn(two_coefficients, config, seed=0, end_to_end_trials=200)
+    lev = res.levels[0]
+    c = two_coefficients(lev.nodes)
+    expected = 1.0 + np.sqrt((c[:, 0] - 1.0) ** 2 + (2.0 * (c[:, 1] - 0.2)) ** 2)
+    np.testing.assert_allclose(lev.values, expected, rtol=0, atol=1e-15)
+    pseudo = lev.nodes[lev.goal]
+    assert pseudo.size and np.all(np.abs(pseudo[:, 0] - 0.6) < 0.2)  # near (0.6, 0.4)
+    with pytest.raises(ValueError, match=r"must return two values per state, \(80, 2\)"):
+        learn(coordinate_sum, config, seed=0)

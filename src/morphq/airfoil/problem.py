@@ -114,7 +114,9 @@ class AirfoilObjective:
             self._seen |= self._state_keys(np.asarray(points, dtype=np.float64))
 
     def __call__(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The goal's coefficient at the states ``points`` (n, N).
+        """The goal's coefficient at the states ``points`` (n, N): shape (n,), or (n, 2) with
+        the second coefficient beside it for a requirement vector (which the learner reduces,
+        :class:`morphq.learn.objective.RequirementObjective`).
 
         Raises
         ------
@@ -127,20 +129,19 @@ class AirfoilObjective:
         coeffs = self.aero.coefficients(params)
         name = config.goal.coefficient
         raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
-        if config.goal.second_coefficient:  # a requirement vector (morphq.airfoil.requirements)
-            from morphq.airfoil.requirements import requirement_values
-
-            raw = requirement_values(coeffs, config.goal)
-        bad = np.flatnonzero(~np.isfinite(raw))
+        if config.goal.second_coefficient:  # a requirement vector: both coefficients
+            second = np.asarray(getattr(coeffs, config.goal.second_coefficient), dtype=np.float64)
+            raw = np.column_stack((raw, second))
+        bad = np.flatnonzero(~np.isfinite(raw).reshape(raw.shape[0], -1).all(axis=1))
         if bad.size:  # e.g. viscous XFOIL points that did not converge
             i = int(bad[0])
             shape = ", ".join(f"{p} {v:g}" for p, v in zip(PARAMETERS, params[i], strict=True))
             raise ValueError(
                 f"the {config.aero.model} model gave no finite {name} at {bad.size} of "
-                f"{raw.size} nodes (first: node {i}, {shape}); the learner needs a value at "
+                f"{raw.shape[0]} nodes (first: node {i}, {shape}); the learner needs a value at "
                 f"every node"
             )
-        values = check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+        values = check_finite_array(f"aerodynamic {name}", raw, ndim=raw.ndim)
         if self._keys is not None:
             keys = self._state_keys(np.asarray(points, dtype=np.float64))
             self._count += len(keys - self._seen)

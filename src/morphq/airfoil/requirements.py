@@ -13,7 +13,8 @@ goal range gr keeps its meaning: a pseudogoal has d <= gr), and the reward is
 (docs/theory.md, "Requirement vectors").
 
 The learner (:mod:`morphq.learn.driver`) works on one value per node and a target g. A requirement
-vector is handed to it unchanged in form: the node value is ``g1 + d(s)``, so that
+vector is handed to it unchanged in form (:class:`morphq.learn.objective.RequirementObjective`,
+for the airfoil's (cl, cm) and any objective of two coefficients): the node value is ``g1 + d(s)``, so that
 ``|g1 - value| = d(s)``, the pseudogoals are ``d <= gr`` and eq. (10) on these values is the
 reward above. The paper's configuration (one coefficient) never takes this path: its node
 values are the coefficient itself, bit for bit.
@@ -22,7 +23,6 @@ values are the coefficient itself, bit for bit.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,7 +33,6 @@ __all__ = [
     "COEFFICIENTS",
     "parse_requirement",
     "requirement_distance",
-    "requirement_values",
 ]
 
 #: The coefficients a requirement may name.
@@ -78,28 +77,6 @@ def requirement_distance(
     # sqrt of the sum of squares, not hypot: plain Python (docs/reference_controller.py)
     # computes the same floats with math.sqrt
     out: NDArray[np.float64] = np.sqrt(d1 * d1 + d2 * d2)
-    return out
-
-
-def requirement_values(coeffs: Any, goal: Any) -> NDArray[np.float64]:
-    """Node values handed to the learner for a requirement vector: ``g1 + d`` (module docstring).
-
-    Parameters
-    ----------
-    coeffs : Coefficients
-        With ``.cl`` and ``.cm`` arrays, shape (n,).
-    goal : GoalConfig
-        With ``coefficient``, ``target``, ``second_coefficient``, ``second_target`` and
-        ``second_weight``.
-    """
-    d = requirement_distance(
-        coeffs.cl,
-        coeffs.cm,
-        goal.requirement,
-        first=goal.coefficient,
-        weight=goal.second_weight,
-    )
-    out: NDArray[np.float64] = float(goal.target) + d
     return out
 
 

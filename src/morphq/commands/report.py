@@ -36,10 +36,17 @@ def register(subparsers: Any) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
-                   "directory (morphq study)")  # fmt: skip
-    p.add_argument("--out", metavar="FILE.html", default=None,
-                   help="where to write the report (default: DIR/report.html)")  # fmt: skip
+    p.add_argument(
+        "run_dir",
+        metavar="DIR",
+        help="a run directory (morphq learn) or a study directory (morphq study)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE.html",
+        default=None,
+        help="where to write the report (default: DIR/report.html)",
+    )
     p.add_argument("--open", action="store_true", help="open the report in the web browser")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -287,8 +287,11 @@ def config_toml(config: LearnerConfig, *, title: str = "") -> str:
             lines.append(f"{text}  # {meaning}")
     for section, cls in sections(type(config)).items():
         doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("``", "")
-        lines += ["", f"[{section}]", *textwrap.wrap(doc, 96, initial_indent="# ",
-                                                      subsequent_indent="# ")]  # fmt: skip
+        lines += [
+            "",
+            f"[{section}]",
+            *textwrap.wrap(doc, 96, initial_indent="# ", subsequent_indent="# "),
+        ]
         table = key_meanings(cls)
         for key, value in record[section].items():
             text, meaning = f"{key} = {_toml_value(value)}", table[key]

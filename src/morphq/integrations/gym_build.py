@@ -30,7 +30,7 @@ from morphq.grid.neighbors import directional_neighbors
 from morphq.learn.config import LearnerConfig
 from morphq.learn.level import first_level_nodes
 from morphq.learn.mdp import GridMDP, make_mdp
-from morphq.learn.objective import check_objective, evaluate_objective
+from morphq.learn.objective import check_objective, evaluate_objective, goal_objective
 
 __all__ = [
     "RENDER_MODES",
@@ -110,12 +110,9 @@ def config_level(
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
     nodes = first_level_nodes(config, node_seed)
-    if objective is not None:
-        values = evaluate_objective(objective, nodes)
-    else:
-        if aero is None:
-            aero = make_model(config.aero)
-        values = AirfoilObjective(aero, config)(nodes)
+    if objective is None:
+        objective = AirfoilObjective(make_model(config.aero) if aero is None else aero, config)
+    values = evaluate_objective(goal_objective(objective, config.goal), nodes)
     return EnvLevel(
         config=config,
         level=1,

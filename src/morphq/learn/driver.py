@@ -57,7 +57,7 @@ from morphq.learn.level import (
     restore,
     snapshot,
 )
-from morphq.learn.objective import Objective, check_objective
+from morphq.learn.objective import Objective, check_objective, goal_objective
 from morphq.learn.qlearning import run_level_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
@@ -282,6 +282,7 @@ def learn(
     >>> result = learn(functools.partial(np.sum, axis=1), cfg, seed=0)  # doctest: +SKIP
     """
     check_objective(objective)
+    objective = goal_objective(objective, config.goal)  # two coefficients: their distance
     seed = check_int("seed", seed, 0, None)
     end_to_end_trials = check_int("end_to_end_trials", end_to_end_trials, 1, None)
     if resume is not None:

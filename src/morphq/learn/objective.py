@@ -26,9 +26,11 @@ from morphq._validate import check_finite_array
 __all__ = [
     "Objective",
     "ObjectiveImportError",
+    "RequirementObjective",
     "check_objective",
     "check_objective_path",
     "evaluate_objective",
+    "goal_objective",
     "load_objective",
     "objective_name",
 ]
@@ -178,3 +180,68 @@ def load_objective(path: str) -> Objective:
             f"objective {path!r} is a {type(value).__name__}, not a callable (n, N) -> (n,)"
         )
     return value
+
+
+# --------------------------------------------------------------------------- two coefficients
+
+
+class RequirementObjective:
+    """An objective of two coefficients reduced to the one value the learner drives.
+
+    For a goal with a second coefficient (``goal.second_coefficient``, docs/theory.md,
+    "Requirement vectors") the objective returns an (n, 2) array, the first and the second
+    coefficient at each state; this hands the learner ``target + d`` with
+    ``d = sqrt((c1 - target)**2 + (second_weight * (c2 - second_target))**2)``, so that
+    ``|target - value| = d``, the pseudogoals are ``d <= gr`` and eq. (10) on these values
+    rewards getting closer to the requirement. The airfoil's objective returns (cl, cm) so.
+
+    The wrapped objective's ``evaluations`` count and ``description`` are its own.
+    """
+
+    def __init__(self, objective: Objective, goal: Any) -> None:
+        check_objective(objective)
+        self.objective = objective
+        self.goal = goal
+
+    @property
+    def evaluations(self) -> int:
+        """The wrapped objective's count (AttributeError if it keeps none)."""
+        return int(self.objective.evaluations)  # type: ignore[attr-defined]
+
+    @property
+    def description(self) -> str:
+        """What the values are, for messages."""
+        inner = getattr(self.objective, "description", None) or objective_name(self.objective)
+        return f"distance to the requirement of {inner}"
+
+    def remember(self, points: ArrayLike) -> None:
+        """Passed to the wrapped objective (the airfoil's states of the levels before a resume)."""
+        remember = getattr(self.objective, "remember", None)
+        if remember is not None:
+            remember(points)
+
+    def __call__(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        name = objective_name(self.objective)
+        raw = np.asarray(self.objective(points))
+        if raw.dtype.kind not in "biuf":
+            raise TypeError(f"objective {name} must return real numbers, got dtype {raw.dtype}")
+        n = np.asarray(points).shape[0]
+        if raw.shape != (n, 2):
+            raise ValueError(
+                f"objective {name} must return two values per state, ({n}, 2): "
+                f"goal.second_coefficient = {self.goal.second_coefficient!r} asks for a "
+                f"requirement on two coefficients, got shape {raw.shape}"
+            )
+        c = raw.astype(np.float64)
+        d1 = np.abs(c[:, 0] - float(self.goal.target))
+        d2 = float(self.goal.second_weight) * (c[:, 1] - float(self.goal.second_target))
+        # sqrt of the sum of squares, not hypot: plain Python (docs/reference_controller.py)
+        # computes the same floats with math.sqrt
+        out: NDArray[np.float64] = float(self.goal.target) + np.sqrt(d1 * d1 + d2 * d2)
+        return out
+
+
+def goal_objective(objective: Objective, goal: Any) -> Objective:
+    """The objective the learner drives for ``goal``: itself for one coefficient, a
+    :class:`RequirementObjective` for two."""
+    return RequirementObjective(objective, goal) if goal.second_coefficient else objective
