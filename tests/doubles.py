@@ -118,3 +118,8 @@ def objective_config(
         learning=LearningConfig() if learning is None else learning,
         stopping=StoppingConfig() if stopping is None else stopping,
     )
+
+
+def plane(x: np.ndarray) -> np.ndarray:
+    """c(x) = x0 + x1, a module-level objective importable by its path ``doubles:plane``."""
+    return np.asarray(x, dtype=np.float64).sum(axis=1)

@@ -35,7 +35,7 @@ def _diff(a: dict, b: dict) -> dict[str, object]:
     return {
         f"{section}.{key}": value
         for section, table in a.items()
-        if section != "name"
+        if isinstance(table, dict)  # the tables, not the top-level name and objective
         for key, value in table.items()
         if b[section][key] != value
     }
@@ -53,8 +53,7 @@ def test_tuned_is_shipped_and_loads() -> None:
 
 def test_tuned_differs_from_paper_only_in_documented_keys() -> None:
     tuned, paper = config_to_dict(load_config("tuned")), config_to_dict(load_config("paper"))
-    # the paper serialises without its (default, off) [refine] table
-    paper.setdefault("refine", dataclasses.asdict(RefineConfig()))
+    assert paper["refine"] == dataclasses.asdict(RefineConfig())  # every table is written
     assert _diff(tuned, paper) == DOCUMENTED_CHANGES
 
 

@@ -462,3 +462,25 @@ def test_a_goal_of_two_coefficients_for_any_objective() -> None:
     assert pseudo.size and np.all(np.abs(pseudo[:, 0] - 0.6) < 0.2)  # near (0.6, 0.4)
     with pytest.raises(ValueError, match=r"must return two values per state, \(80, 2\)"):
         learn(coordinate_sum, config, seed=0)
+
+
+def test_an_objective_named_by_its_path_runs_and_resumes() -> None:
+    """config.objective = "doubles:plane": run_experiment imports it, also to resume from a
+    snapshot, and ends as the run given the function itself."""
+    from doubles import plane
+
+    named = dataclasses.replace(
+        objective_config([0, 0], [1, 1], 1.0, initial_range=0.1, nodes=(50, 80), learning=FAST,
+                         stopping=PAUSES),
+        objective="doubles:plane",
+    )  # fmt: skip
+    keep = _Keep()
+    full = run_experiment(named, 0, observer=keep, end_to_end_trials=300)
+    given = learn(plane, named, 0, end_to_end_trials=300)
+    middle = keep.states[len(keep.states) // 2]
+    resumed = run_experiment(named, 0, resume=middle, end_to_end_trials=300)
+    for a, b, c in zip(full.levels, given.levels, resumed.levels, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.q, c.q)
+    with pytest.raises(ValueError, match=r"an objective is named pkg\.module:function"):
+        dataclasses.replace(named, objective="plane")
