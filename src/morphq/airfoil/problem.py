@@ -26,7 +26,7 @@ from morphq.aero.model import make_model
 from morphq.airfoil.config import ExperimentConfig, ProblemConfig
 from morphq.learn.config import LearnerConfig
 from morphq.learn.driver import learn
-from morphq.learn.objective import Objective, check_objective
+from morphq.learn.objective import Objective, check_objective, load_objective
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -114,7 +114,9 @@ class AirfoilObjective:
             self._seen |= self._state_keys(np.asarray(points, dtype=np.float64))
 
     def __call__(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The goal's coefficient at the states ``points`` (n, N).
+        """The goal's coefficient at the states ``points`` (n, N): shape (n,), or (n, 2) with
+        the second coefficient beside it for a requirement vector (which the learner reduces,
+        :class:`morphq.learn.objective.RequirementObjective`).
 
         Raises
         ------
@@ -127,20 +129,19 @@ class AirfoilObjective:
         coeffs = self.aero.coefficients(params)
         name = config.goal.coefficient
         raw = np.asarray(getattr(coeffs, name), dtype=np.float64)
-        if config.goal.second_coefficient:  # a requirement vector (morphq.airfoil.requirements)
-            from morphq.airfoil.requirements import requirement_values
-
-            raw = requirement_values(coeffs, config.goal)
-        bad = np.flatnonzero(~np.isfinite(raw))
+        if config.goal.second_coefficient:  # a requirement vector: both coefficients
+            second = np.asarray(getattr(coeffs, config.goal.second_coefficient), dtype=np.float64)
+            raw = np.column_stack((raw, second))
+        bad = np.flatnonzero(~np.isfinite(raw).reshape(raw.shape[0], -1).all(axis=1))
         if bad.size:  # e.g. viscous XFOIL points that did not converge
             i = int(bad[0])
             shape = ", ".join(f"{p} {v:g}" for p, v in zip(PARAMETERS, params[i], strict=True))
             raise ValueError(
                 f"the {config.aero.model} model gave no finite {name} at {bad.size} of "
-                f"{raw.size} nodes (first: node {i}, {shape}); the learner needs a value at "
+                f"{raw.shape[0]} nodes (first: node {i}, {shape}); the learner needs a value at "
                 f"every node"
             )
-        values = check_finite_array(f"aerodynamic {name}", raw, ndim=1)
+        values = check_finite_array(f"aerodynamic {name}", raw, ndim=raw.ndim)
         if self._keys is not None:
             keys = self._state_keys(np.asarray(points, dtype=np.float64))
             self._count += len(keys - self._seen)
@@ -189,7 +190,8 @@ def run_experiment(
         Any objective function of the state, ``objective(points (n, N)) -> (n,)`` finite
         values, evaluated once per level on that level's nodes (in the units of D, columns in
         the order of ``problem.state``; it receives a copy). When given it replaces the
-        aerodynamic model as the level values c(x): pseudogoals, rewards (eq. 10),
+        aerodynamic model as the level values c(x) (default: the one ``config.objective``
+        names by its import path, if any): pseudogoals, rewards (eq. 10),
         carry-over, stopping, checkpoints and the result are as for the airfoil, and
         ``aero_evaluations`` counts the states it evaluated. Required for a
         :class:`~morphq.learn.config.LearnerConfig`; pass the same one again to resume. To run in
@@ -222,6 +224,8 @@ def run_experiment(
         raise TypeError(
             f"config must be an ExperimentConfig or a LearnerConfig, got {type(config).__name__}"
         )
+    if objective is None and config.objective:  # named by its import path (morphq learn)
+        objective = load_objective(config.objective)
     if objective is not None:
         check_objective(objective)
         if aero is not None:

@@ -208,11 +208,11 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.store.layout import json_safe
     from morphq.experiment.store.lock import check_out_path
     from morphq.experiment.store.output import atomic_write
-    from morphq.experiment.study import parse_seeds
+    from morphq.experiment.studies.study import parse_seeds
 
     try:
-        from morphq.experiment import tuning
-        from morphq.experiment.tuning import TrialRecord, TuningResult
+        from morphq.experiment.studies import tuning
+        from morphq.experiment.studies.trials import TrialRecord, TuningResult
 
         tuning.require_optuna()
     except ImportError as exc:
@@ -257,7 +257,9 @@ def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int]
     """The node-count bounds per level: ``--bounds`` (one lo:hi per level) or the defaults."""
     if text is None:
         return default_bounds(config.grid.nodes)
-    bounds = tuning.parse_bounds(text)
+    from morphq.experiment.studies.trials import parse_bounds
+
+    bounds = parse_bounds(text)
     if len(bounds) != config.multiresolution.levels:
         raise ValueError(
             f"--bounds must give one lo:hi per level: the configuration has "
@@ -342,7 +344,9 @@ def _write(
     doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
     with atomic_write(out / "tuning.json") as fh:
         fh.write(json.dumps(json_safe(doc), indent=2).encode("utf-8") + b"\n")
-    print(tuning.format_trials(result))
+    from morphq.experiment.studies.trials import format_trials
+
+    print(format_trials(result))
     if result.best_config is None:
         print(
             f"\nno feasible trial among {len(result.trials)}; wrote {out / 'tuning.json'} "

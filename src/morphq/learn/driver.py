@@ -51,12 +51,13 @@ from morphq.learn.level import (
     evaluate_values,
     finish_level,
     level_mdp,
+    level_node_rng,
     new_level,
     pause,
     restore,
     snapshot,
 )
-from morphq.learn.objective import Objective, check_objective
+from morphq.learn.objective import Objective, check_objective, goal_objective
 from morphq.learn.qlearning import run_level_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
@@ -281,6 +282,7 @@ def learn(
     >>> result = learn(functools.partial(np.sum, axis=1), cfg, seed=0)  # doctest: +SKIP
     """
     check_objective(objective)
+    objective = goal_objective(objective, config.goal)  # two coefficients: their distance
     seed = check_int("seed", seed, 0, None)
     end_to_end_trials = check_int("end_to_end_trials", end_to_end_trials, 1, None)
     if resume is not None:
@@ -304,7 +306,7 @@ def learn(
     for level in range(1 if work is None else work.level, config.multiresolution.levels + 1):
         t_level = time.perf_counter()
         if work is None:
-            node_rng = np.random.default_rng(children[1 + level])
+            node_rng = level_node_rng(seed, config.multiresolution.levels, level)
             work = new_level(config, level, run.finished, objective, node_rng)
         result = _run_level(run, work, ranges[level - 1], objective, t_level)
         run.finished.append(result)

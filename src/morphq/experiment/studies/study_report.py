@@ -16,7 +16,7 @@ import numpy as np
 from morphq.experiment.store.layout import summary_dict
 from morphq.learn.records import ExperimentResult
 
-__all__ = ["LEVEL_FIGURES", "RUN_FIGURES", "aggregate", "format_table"]
+__all__ = ["LEVEL_FIGURES", "RUN_FIGURES", "aggregate", "format_table", "table_cell"]
 
 #: Figures per level that :func:`aggregate` summarises, with their summary.json keys.
 LEVEL_FIGURES: tuple[str, ...] = (
@@ -68,7 +68,7 @@ def _isnan(v: Any) -> bool:
 def aggregate(results: Sequence[dict[str, Any] | ExperimentResult[Any]]) -> dict[str, Any]:
     """Median and spread over runs of every figure in :data:`LEVEL_FIGURES` and :data:`RUN_FIGURES`.
 
-    A run is its summary (summary.json's content, as :func:`morphq.experiment.study.run_one`
+    A run is its summary (summary.json's content, as :func:`morphq.experiment.studies.study.run_one`
     returns it) or its :class:`~morphq.learn.records.ExperimentResult`, in memory or loaded from
     its directory (:func:`morphq.experiment.results.load_result`). A level that some runs did
     not reach, or a first-success episode that never came, counts as missing (``missing`` in its
@@ -195,7 +195,7 @@ def _exact_lines(agg: dict[str, Any]) -> list[str]:
     ]
 
 
-def _cell(v: Any) -> str:
+def table_cell(v: Any) -> str:
     if v is None or _isnan(v):
         return ""
     if isinstance(v, float):

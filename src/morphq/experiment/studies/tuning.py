@@ -3,7 +3,7 @@
 :func:`tune_nodes` searches the node count of every level (``grid.nodes``) for the
 configuration that reaches the goal at the lowest cost. Each Optuna trial suggests one node
 count per level (an integer drawn log-uniformly within that level's bounds), runs the
-configuration once per seed with :func:`morphq.experiment.study.run_one` (in this process or a process
+configuration once per seed with :func:`morphq.experiment.studies.study.run_one` (in this process or a process
 pool; the runs are pure, so the pool changes nothing but the wall time), and scores the
 *median over seeds* of the per-seed cost
 
@@ -41,9 +41,12 @@ in parallel, and then each suggestion depends on which trials happened to finish
 result is no longer reproducible. ``jobs`` parallelises the seeds *within* a trial and keeps
 determinism.
 
-What this asks of Optuna (the import, the seeded sampler, opening or resuming the study) is
-:mod:`morphq.experiment.tuning_study`; the trial records, costs and checks of the bounds and
-knobs are :mod:`morphq.experiment.trials`.
+What this asks of Optuna is here too: :func:`require_optuna` (the optional dependency, with its
+install command), :func:`trial_sampler` (a fresh TPE sampler seeded from ``(sampler_seed, k)``
+before each trial, which makes a resumed study suggest what an uninterrupted one would),
+:func:`open_study` (a new study, or a stored one that must tune the same thing) and
+:func:`complete_trials`; the trial records, costs and checks of the bounds and knobs are
+:mod:`morphq.experiment.studies.trials`.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,40 +65,111 @@ from morphq._validate import check_int, check_range
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict, with_overrides
 from morphq.experiment.pool import process_pool
-from morphq.experiment.study import run_one
-from morphq.experiment.trials import (
-    COST_FIGURES,
-    OBJECTIVES,
+from morphq.experiment.studies.study import run_one
+from morphq.experiment.studies.trials import (
     TrialRecord,
     TuningResult,
-    _ceiling,
-    _check_bounds,
-    _check_knobs,
-    _evaluate,
-    _record,
-    format_trials,
+    check_bounds,
+    check_knobs,
+    cost_ceiling,
     objective_weights,
-    parse_bounds,
-)
-from morphq.experiment.tuning_study import (
-    complete_trials,
-    has_set_constraint,
-    open_study,
-    require_optuna,
-    trial_sampler,
+    trial_constraints,
+    trial_cost,
+    trial_record,
 )
 
 __all__ = [
-    "COST_FIGURES",
-    "OBJECTIVES",
-    "TrialRecord",
-    "TuningResult",
-    "format_trials",
-    "objective_weights",
-    "parse_bounds",
+    "STUDY_ATTR",
+    "complete_trials",
+    "open_study",
     "require_optuna",
+    "trial_sampler",
     "tune_nodes",
 ]
+
+
+#: Key of the study user attribute that records what a study tunes (checked on resume).
+STUDY_ATTR = "morphq_tuning"
+
+
+def require_optuna() -> Any:
+    """Import and return the ``optuna`` module.
+
+    Raises
+    ------
+    ImportError
+        If Optuna is not installed, naming the install command ``pip install 'morphq[tune]'``.
+    """
+    try:
+        import optuna
+    except ImportError:
+        raise ImportError(
+            "tuning needs Optuna, which is not installed: pip install 'morphq[tune]'"
+        ) from None
+    return optuna
+
+
+def has_set_constraint(optuna: Any) -> bool:
+    """Whether this Optuna takes constraints from ``Trial.set_constraint`` (Optuna >= 5)."""
+    return hasattr(optuna.trial.Trial, "set_constraint")
+
+
+def trial_sampler(optuna: Any, sampler_seed: int, k: int, startup_trials: int) -> Any:
+    """The TPE sampler of the trial after ``k`` complete ones, seeded from ``(sampler_seed, k)``."""
+    seed = int(np.random.SeedSequence([sampler_seed, k]).generate_state(1)[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.samplers.TPESampler(
+            seed=seed,
+            n_startup_trials=startup_trials,
+            multivariate=True,
+            constant_liar=False,  # a stale RUNNING trial must not change the suggestions
+            # Optuna >= 5 takes constraints from Trial.set_constraint (constraints_func is
+            # deprecated there); older versions only through constraints_func
+            constraints_func=None if has_set_constraint(optuna) else trial_constraints,
+        )
+
+
+def open_study(
+    optuna: Any, storage: str | None, name: str, spec: Mapping[str, Any], sampler: Any
+) -> Any:
+    """Create the study ``name`` in ``storage``, or load it if it tunes exactly ``spec``.
+
+    Raises
+    ------
+    ValueError
+        If the stored study holds trials not made by morphq, or tunes something else (the
+        message names the keys of ``spec`` that differ).
+    """
+    study = optuna.create_study(
+        storage=storage,
+        study_name=name,
+        direction="minimize",
+        sampler=sampler,
+        load_if_exists=True,
+    )
+    stored = study.user_attrs.get(STUDY_ATTR)
+    if stored is None:
+        if study.get_trials(deepcopy=False):
+            raise ValueError(
+                f"study {name!r} in {storage or 'memory'} holds trials not made by "
+                f"morphq tune; choose another study_name"
+            )
+        study.set_user_attr(STUDY_ATTR, dict(spec))
+    elif stored != spec:
+        diff = [k for k in spec if stored.get(k) != spec[k]]
+        raise ValueError(
+            f"study {name!r} in {storage or 'memory'} tunes a different {', '.join(diff)}; "
+            f"resume it with the same settings or choose another study_name"
+        )
+    return study
+
+
+def complete_trials(study: Any) -> list[Any]:
+    """The study's complete trials (not copied)."""
+    from optuna.trial import TrialState
+
+    return list(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
 
 
 def _trial_config(
@@ -211,7 +286,7 @@ def tune_nodes(
                 study.sampler = trial_sampler(optuna, st.sampler_seed, k, st.startup_trials)
                 frozen = _run_trial(optuna, study, st, pool)
                 if on_trial is not None:
-                    on_trial(_record(frozen), _result(st, complete_trials(study)))
+                    on_trial(trial_record(frozen), _result(st, complete_trials(study)))
             return _result(st, complete_trials(study))
     finally:
         optuna.logging.set_verbosity(verbosity)
@@ -263,8 +338,8 @@ def _settings(
     startup_trials: int,
 ) -> _Settings:
     """Check :func:`tune_nodes`'s arguments (its Raises: ValueError)."""
-    bounds_t = _check_bounds(bounds, config.multiresolution.levels)
-    knobs_t = _check_knobs(config, knobs)
+    bounds_t = check_bounds(bounds, config.multiresolution.levels)
+    knobs_t = check_knobs(config, knobs)
     seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
     if not seeds_t:
         raise ValueError("seeds must list at least one seed, got none")
@@ -292,7 +367,7 @@ def _settings(
 
 def _result(st: _Settings, complete: Sequence[Any]) -> TuningResult:
     """The tuning result of the complete trials: the best is the feasible one of least cost."""
-    records = tuple(_record(t) for t in sorted(complete, key=lambda t: t.number))
+    records = tuple(trial_record(t) for t in sorted(complete, key=lambda t: t.number))
     feasible = [r for r in records if r.feasible]
     best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
     return TuningResult(
@@ -376,7 +451,7 @@ def _trial_attrs(
         summaries = [run_one(cfg, s) for s in seeds]
     else:
         summaries = list(pool.map(run_one, [cfg] * len(seeds), seeds))
-    ev = _evaluate(summaries, levels, weights, _ceiling(cfg, weights))
+    ev = trial_cost(summaries, levels, weights, cost_ceiling(cfg, weights))
     e2e = [0.0 if v is None else v for v in ev["end_to_end"]]
     ev["nodes"] = [int(n) for n in nodes]
     ev["knobs"] = dict(knobs)
