@@ -47,14 +47,18 @@ def run_commands(
     seed: int,
     *,
     learn: bool,
-    tolerance: float | None = None,
+    tolerance: float | dict[str, float] | None = None,
 ) -> list[dict[str, Any]]:
     """The ``n`` commands, one record each (reached, errors, moves, learning cost)."""
     rng = np.random.default_rng(seed)
-    out = []
+    # every command drawn first, from the set as given (goals learned on demand would change
+    # the draw: a pair is drawn near a learned pair, within the learned pairs' spacing)
+    draws = []
     for _ in range(n):
         x = ctl.lower + rng.random(ctl.lower.size) * (ctl.upper - ctl.lower)
-        req = draw_requirements(ctl, 1, rng, False)[0]
+        draws.append((x, draw_requirements(ctl, 1, rng, False)[0]))
+    out = []
+    for x, req in draws:
         t0 = time.perf_counter()
         try:
             p = control(ctl, x, req, learn=True if learn else None, tolerance=tolerance)
@@ -178,7 +182,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=10000)
     p.add_argument("--learn", action="store_true", help="learn on demand (into --work)")
     p.add_argument("--work", default=None, help="copy the run here first (needed with --learn)")
-    p.add_argument("--tol", type=float, default=None, help="tolerance (default: the run's)")
+    p.add_argument(
+        "--tol",
+        default=None,
+        help="tolerance, e.g. 0.002 or cl=0.002,cm=0.008 (default: the run's)",
+    )
     p.add_argument("--verify", choices=("xfoil", "vortex"), default=None)
     p.add_argument("--out", default=None, help="write the figures and records as JSON")
     args = p.parse_args(argv)
@@ -194,7 +202,10 @@ def main(argv: list[str] | None = None) -> int:
     ctl = MorphController.from_run(run)
     goals_before = len(ctl.goals)
     t0 = time.perf_counter()
-    records = run_commands(ctl, args.commands, args.seed, learn=args.learn, tolerance=args.tol)
+    from morphq.commands.control_args import parse_tolerance
+
+    tol = parse_tolerance(args.tol)
+    records = run_commands(ctl, args.commands, args.seed, learn=args.learn, tolerance=tol)
     wall = time.perf_counter() - t0
     verify(ctl, records, args.verify)
     s = summarize(records, args.verify)

@@ -319,7 +319,8 @@ def test_cli_control_json(goal_set: Path, capsys: pytest.CaptureFixture[str]) ->
     assert main(argv) == 0
     doc = json.loads(capsys.readouterr().out)
     assert list(doc) == [
-        "goal", "reached", "tolerance", "error", "learned", "learned_on_demand", "moves", "path"
+        "goal", "reached", "tolerance", "error", "learned", "learned_on_demand", "preference",
+        "moves", "path",
     ]  # fmt: skip
     assert doc["learned_on_demand"] is None
     assert doc["goal"] == {"cl": 0.45} and doc["moves"] == len(doc["path"]) - 1

@@ -18,6 +18,7 @@ from typing import Any
 __all__ = [
     "format_learned",
     "format_path",
+    "format_preference",
     "format_verdict",
     "register",
     "run",
@@ -28,6 +29,7 @@ examples:
   morphq control runs/goals --start t=12,m=1.0 --goal cl=0.45
   morphq control runs/goals --start thickness=15,camber=3 --goal cl=0.62 --json
   morphq control runs/trim --start t=12,m=1,p=40,alpha=2 --goal cl=0.5,cm=-0.05
+  morphq control runs/goals --start t=12,m=1 --goal cl=0.45 --prefer min-cd --re 1e6
 
 The start must lie in the run's domain D and give every state axis (t, m, p, alpha or the full
 names); the goal must name the coefficient(s) the run learned, within the learned range.
@@ -93,6 +95,20 @@ def format_learned(path: Any, run: Any) -> str | None:
     )
 
 
+def format_preference(path: Any) -> str | None:
+    """The line comparing the preferred shape with where the plain controller stops, or None."""
+    pref = path.preference
+    if pref is None:
+        return None
+    what = {"min-cd": "cd", "min-abs-cm": "|cm|", "min-travel": "travel"}[pref["prefer"]]
+    return (
+        f"preferred {pref['prefer']} ({pref['model']}): {what} {pref['cost']:.5g} against "
+        f"{pref['plain_cost']:.5g} where the plain controller stops ({pref['plain_moves']} "
+        f"moves, travel {pref['plain_travel']:.3f}); {path.moves} moves, travel "
+        f"{pref['travel']:.3f}, among {pref['candidates']} shapes within tolerance"
+    )
+
+
 def format_path(path: Any, title: str | None = None) -> str:
     """A morph path as a table: one row per shape, then the outcome."""
     names = list(path.state_names)
@@ -107,6 +123,9 @@ def format_path(path: Any, title: str | None = None) -> str:
             + f" {path.cl[i]:>8.4f} {path.cm[i]:>8.4f}"
         )
     lines.append(format_verdict(path))
+    preferred = format_preference(path)
+    if preferred:
+        lines.append(preferred)
     return "\n".join(lines)
 
 
@@ -122,7 +141,14 @@ def run(args: argparse.Namespace) -> int:
     ctl = MorphController.from_run(args.run_dir)
     start = parse_start(args.start, ctl.state_names)
     path = control(
-        ctl, start, goal, search=not args.no_search, tolerance=tol, learn=not args.no_learn
+        ctl,
+        start,
+        goal,
+        search=not args.no_search,
+        tolerance=tol,
+        learn=not args.no_learn,
+        prefer=args.prefer,
+        reynolds=args.reynolds,
     )
     if args.json:
         sys.stdout.write(json.dumps(path.to_dict(), indent=2) + "\n")

@@ -1,4 +1,4 @@
-"""The options ``morphq control`` and ``morphq fly`` share: ``--tol`` and ``--no-learn``.
+"""The options ``morphq control`` and ``morphq fly`` share: ``--tol``, ``--no-learn``, ``--prefer``.
 
 A module of its own so that ``morphq fly --help`` does not load ``morphq control``.
 """
@@ -11,7 +11,7 @@ __all__ = ["add_tolerance_option", "parse_tolerance"]
 
 
 def add_tolerance_option(p: Any) -> None:
-    """The ``--tol`` and ``--no-learn`` options of ``control`` and ``fly``."""
+    """The ``--no-learn``, ``--prefer``, ``--re`` and ``--tol`` options of ``control`` and ``fly``."""
     p.add_argument(
         "--no-learn",
         action="store_true",
@@ -19,6 +19,23 @@ def add_tolerance_option(p: Any) -> None:
             "refuse (exit 2) a requirement no learned goal's controller reaches, instead of "
             "learning it into the goal set's run directory"
         ),
+    )
+    p.add_argument(
+        "--prefer",
+        choices=("min-cd", "min-abs-cm", "min-travel"),
+        default=None,
+        help=(
+            "once the requirement is met, move on to the shape within tolerance of least drag "
+            "(at --re), least |cm|, or the shortest path in the state"
+        ),
+    )
+    p.add_argument(
+        "--re",
+        dest="reynolds",
+        type=float,
+        default=None,
+        metavar="RE",
+        help="Reynolds number of --prefer min-cd on an inviscid run (NeuralFoil's drag)",
     )
     p.add_argument(
         "--tol",

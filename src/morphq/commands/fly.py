@@ -27,6 +27,9 @@ flight.csv:
   takeoff,0.85
   climb,0.6
   cruise,0.35
+
+an optional column prefer (min-cd, min-abs-cm, min-travel; empty: none) names a segment's
+preference among the shapes that meet it (--prefer: the default of every segment).
 """
 
 
@@ -116,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
         search=not args.no_search,
         tolerance=tol,
         learn=not args.no_learn,
+        prefer=[seg["prefer"] or args.prefer for seg in schedule],
+        reynolds=args.reynolds,
     )
     labels = [s["segment"] for s in schedule]
     learned_now = [s for s in flight.segments if s.learned_on_demand is not None]

@@ -397,6 +397,44 @@ class MorphController(Controller):
         c = self._model().coefficients(full_parameters(x, self.config.problem))
         return np.asarray(c.cl), np.asarray(c.cm)
 
+    def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
+        """The cost of a preference; ``"min-cd"``: the drag of the run's own model where it is
+        viscous, otherwise NeuralFoil's at ``reynolds`` (named in the second item).
+
+        Raises
+        ------
+        ValueError
+            For ``"min-cd"`` on an inviscid run without ``reynolds``, or a ``reynolds`` other
+            than a viscous run's own.
+        """
+        if prefer != "min-cd":
+            return super().preference_cost(prefer, reynolds)
+        from morphq.aero import make_model
+        from morphq.airfoil.problem import full_parameters
+
+        aero = self.config.aero
+        if aero.model in ("xfoil", "neuralfoil") and aero.reynolds > 0:
+            if reynolds is not None and float(reynolds) != float(aero.reynolds):
+                raise ValueError(
+                    f"--re {reynolds:g}: this run's {aero.model} model is viscous at Re "
+                    f"{aero.reynolds:g}; its drag is at that Reynolds number (omit --re)"
+                )
+            model, name = self._model(), f"the run's {aero.model} model at Re {aero.reynolds:g}"
+        else:
+            if reynolds is None or not (float(reynolds) > 0):
+                raise ValueError(
+                    f"prefer = min-cd: this run's {aero.model} model is inviscid (no drag); "
+                    "give a Reynolds number > 0 (--re 1e6) for NeuralFoil's drag"
+                )
+            cfg = dataclasses.replace(aero, model="neuralfoil", reynolds=float(reynolds))
+            model, name = make_model(cfg), f"NeuralFoil at Re {float(reynolds):g}"
+
+        def cost(states: Any, cl: Any, cm: Any) -> Any:
+            c = model.coefficients(full_parameters(np.atleast_2d(states), self.config.problem))
+            return np.asarray(c.cd, dtype=np.float64)
+
+        return cost, name
+
     def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
         """Learn ``requirement`` into this goal set's run directory and follow it from now on.
 

@@ -15,6 +15,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from morphq.airfoil.requirements import COEFFICIENTS
+from morphq.learn.control.prefer import PREFERENCES
+
+#: The optional schedule column (CSV) or key (TOML) naming a segment's preference.
+PREFER = "prefer"
 
 if TYPE_CHECKING:
     from morphq.learn.control.flight import Flight
@@ -25,8 +29,10 @@ __all__ = ["PATH_COLUMNS_HEAD", "PATH_COLUMNS_TAIL", "flight_rows", "read_schedu
 def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Read a flight schedule: a CSV with header ``segment,cl[,cm]`` or a TOML file.
 
-    CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique). TOML:
-    an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and an optional ``name``).
+    CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique); an
+    optional ``prefer`` column names a preference (``min-cd``, ``min-abs-cm``, ``min-travel``;
+    empty: none). TOML: an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and
+    optional ``name`` and ``prefer``).
 
     Parameters
     ----------
@@ -37,7 +43,7 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
     Returns
     -------
     list of dict
-        ``{"segment": label, "requirement": {"cl": ...}}`` per segment.
+        ``{"segment": label, "requirement": {"cl": ...}, "prefer": str or None}`` per segment.
 
     Raises
     ------
@@ -71,6 +77,14 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
             raise ValueError(f"schedule {str(p)!r} {where}: segment {label!r} repeats")
         seen.add(label)
         req: dict[str, float] = {}
+        prefer = values.pop(PREFER, None)
+        if isinstance(prefer, str):
+            prefer = prefer.strip() or None
+        if prefer is not None and prefer not in PREFERENCES:
+            raise ValueError(
+                f"schedule {str(p)!r} {where}: prefer must be empty or one of "
+                f"{', '.join(PREFERENCES)}, got {prefer!r}"
+            )
         for name, raw in values.items():
             try:
                 if isinstance(raw, bool):
@@ -88,7 +102,7 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
                 f"schedule {str(p)!r} {where}: the run learned requirements on "
                 f"{', '.join(names)}, the segment gives {', '.join(req) or 'none'}"
             )
-        out.append({"segment": label, "requirement": req})
+        out.append({"segment": label, "requirement": req, "prefer": prefer})
     return out
 
 
@@ -106,11 +120,11 @@ def _csv_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
             f"schedule {str(p)!r} must start with the header segment,cl (or segment,cl,cm, "
             f"segment,cm), got {','.join(header) or 'an empty file'}"
         )
-    bad = [h for h in header[1:] if h not in COEFFICIENTS]
+    bad = [h for h in header[1:] if h not in (*COEFFICIENTS, PREFER)]
     if bad or len(set(header)) != len(header):
         raise ValueError(
             f"schedule {str(p)!r}: header columns after segment must be distinct names of "
-            f"{', '.join(COEFFICIENTS)}, got {','.join(header[1:])}"
+            f"{', '.join(COEFFICIENTS)} (and {PREFER}), got {','.join(header[1:])}"
         )
     for line, cells in enumerate(reader, start=2):
         if not cells or all(not c.strip() for c in cells):
@@ -143,14 +157,15 @@ def _toml_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
     for k, seg in enumerate(segs, start=1):
         if not isinstance(seg, dict):
             raise ValueError(f"schedule {str(p)!r}: segment {k} is not a table")
-        extra = sorted(set(seg) - {"name", *COEFFICIENTS})
+        extra = sorted(set(seg) - {"name", PREFER, *COEFFICIENTS})
         if extra:
             raise ValueError(
                 f"schedule {str(p)!r} segment {k}: unknown key(s) {', '.join(extra)}; "
-                f"allowed: name, {', '.join(COEFFICIENTS)}"
+                f"allowed: name, {', '.join(COEFFICIENTS)}, {PREFER}"
             )
         label = str(seg.get("name", k))
-        rows.append((label, {c: seg[c] for c in COEFFICIENTS if c in seg}, f"segment {k}"))
+        keys = (*COEFFICIENTS, PREFER)
+        rows.append((label, {c: seg[c] for c in keys if c in seg}, f"segment {k}"))
     return rows
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.learn.control.morph import Controller, MorphPath, reach
+from morphq.learn.control.prefer import prefer_path
 
 __all__ = ["Flight", "fly"]
 
@@ -66,6 +67,8 @@ def fly(
     search: bool = True,
     tolerance: float | Mapping[str, float] | None = None,
     learn: bool | None = None,
+    prefer: str | Sequence[str | None] | None = None,
+    reynolds: float | None = None,
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
@@ -83,6 +86,11 @@ def fly(
     learn : bool, optional
         As for :func:`control`: a requirement no learned goal reaches is learned into the run
         (True), refused (False) or flown to the nearest shape (None).
+    prefer : str or sequence, optional
+        A preference for every segment, or one per segment (None: none), as for
+        :func:`control` (the ``prefer`` column of a schedule).
+    reynolds : float, optional
+        The Reynolds number of ``"min-cd"``.
 
     Returns
     -------
@@ -100,14 +108,20 @@ def fly(
         for r in schedule
     ]
     tol = controller.tolerances(tolerance)
+    prefs = [prefer] * len(reqs) if prefer is None or isinstance(prefer, str) else list(prefer)
+    if len(prefs) != len(reqs):
+        raise ValueError(f"prefer must give one entry per segment ({len(reqs)}), got {len(prefs)}")
+    costs = {k: controller.preference_cost(k, reynolds) for k in set(prefs) if k is not None}
     if start is None:
         x = 0.5 * (controller.lower + controller.upper)
     else:
         x = controller.check_start(start)
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
     segments = []
-    for req in reqs:
+    for req, pref in zip(reqs, prefs, strict=True):
         seg = reach(controller, x, cl0, cm0, req, tol, search=search, learn=learn)
+        if pref is not None:
+            seg = prefer_path(controller, seg, pref, *costs[pref])
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
     rows: list[tuple[int, int, int, str]] = []  # (segment, index in segment, level, kind)

@@ -94,6 +94,9 @@ class MorphPath:
     learned_on_demand : dict or None
         The summary entry of the goal learned into the run for this requirement (no learned
         goal's controller reached it; ``aero_evaluations``, ``wall_time_s``, ``dir``), or None.
+    preference : dict or None
+        With a preference (:func:`morphq.learn.control.prefer.prefer_path`): what was
+        preferred, the cost of the preferred shape and where the plain controller stopped.
     """
 
     requirement: dict[str, float]
@@ -109,6 +112,7 @@ class MorphPath:
     learned: dict[str, float]
     distance: float
     learned_on_demand: dict[str, Any] | None = None
+    preference: dict[str, Any] | None = None
 
     @property
     def moves(self) -> int:
@@ -139,6 +143,7 @@ class MorphPath:
                 k: self.learned_on_demand.get(k)
                 for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s")
             },
+            "preference": None if self.preference is None else dict(self.preference),
             "moves": self.moves,
             "path": [
                 {
@@ -255,6 +260,8 @@ def control(
     search: bool = True,
     tolerance: float | Mapping[str, float] | None = None,
     learn: bool | None = None,
+    prefer: str | None = None,
+    reynolds: float | None = None,
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -277,6 +284,11 @@ def control(
         it (:meth:`Controller.learn_goal`); False refuses (:class:`NotCoveredError`,
         naming the spacing that would cover it); None (default) returns the path that ends
         nearest, not reached.
+    prefer : {"min-cd", "min-abs-cm", "min-travel"}, optional
+        Once the requirement is met, move on to the best shape within tolerance that the
+        learned graph reaches (:func:`morphq.learn.control.prefer.prefer_path`).
+    reynolds : float, optional
+        The Reynolds number of ``"min-cd"`` (:meth:`Controller.preference_cost`).
 
     Returns
     -------
@@ -301,7 +313,13 @@ def control(
     tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
     cl0, cm0 = controller.coefficients(x[None, :])
-    return reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
+    path = reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
+    if prefer is None:
+        return path
+    from morphq.learn.control.prefer import prefer_path
+
+    cost, model = controller.preference_cost(prefer, reynolds)
+    return prefer_path(controller, path, prefer, cost, model)
 
 
 class NotCoveredError(ValueError):
@@ -483,6 +501,27 @@ class Controller:
             Always here: a controller without a problem cannot learn.
         """
         raise ValueError("only a goal set (morphq learn --goals) can learn a goal on demand")
+
+    def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
+        """The cost function of a preference and what computes it (``(cost, model)``).
+
+        ``"min-abs-cm"`` is |cm| from the tables, ``"min-travel"`` the path's length; the
+        drag of ``"min-cd"`` needs a model, which the problem supplies.
+
+        Raises
+        ------
+        ValueError
+            For an unknown preference, or ``"min-cd"`` here (no model).
+        """
+        from morphq.learn.control.prefer import PREFERENCES
+
+        if prefer == "min-abs-cm":
+            return (lambda states, cl, cm: np.abs(cm)), "cm of the learned tables"
+        if prefer == "min-travel":
+            return (lambda states, cl, cm: np.zeros(len(cl))), "path length in normalised D"
+        if prefer == "min-cd":
+            raise ValueError("prefer = min-cd needs a drag model; this controller has none")
+        raise ValueError(f"unknown preference {prefer!r}; allowed: {', '.join(PREFERENCES)}")
 
     def add_goal(self, loader: Any, requirement: Mapping[str, float]) -> None:
         """Follow one more learned goal (``loader()`` reads it on first use)."""

@@ -1,0 +1,212 @@
+"""A preference among the shapes that meet a requirement: least drag, least |cm|, least travel.
+
+Many shapes give cl = 0.45. :func:`prefer_path` takes the plain controller's path to a
+requirement (:func:`morphq.learn.control.morph.control`) and, once it has reached the band,
+moves on to the best shape within tolerance that the learned graph reaches: on the finest
+level of the goal it followed, among the nodes connected to where it stopped that meet every
+required coefficient within its tolerance, the one of least cost, by the shortest route
+(moves of kind ``"prefer"``). Every node's coefficients are known, so this is planning on
+the learned graph; only the cost may need a model (drag: the problem supplies it,
+:meth:`morphq.learn.control.morph.Controller.preference_cost`).
+
+- ``"min-cd"``: least drag coefficient at a Reynolds number;
+- ``"min-abs-cm"``: least |cm| (the tables' cm);
+- ``"min-travel"``: the shortest path in the state (D normalised to the unit box): from the
+  start to the finest level's nearest node, then the shortest route, in length, over its
+  neighbour graph to a node within tolerance (Dijkstra); taken where it is shorter than the
+  plain controller's path.
+
+The path's :attr:`~morphq.learn.control.morph.MorphPath.preference` reports the preferred
+shape's cost beside the cost where the plain controller stops.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from morphq.learn.control.morph import Controller, MorphPath
+
+__all__ = ["PREFERENCES", "CostFunction", "path_travel", "prefer_path"]
+
+#: The preferences a requirement may name.
+PREFERENCES: tuple[str, ...] = ("min-cd", "min-abs-cm", "min-travel")
+
+#: ``cost(states (m, N), cl (m,), cm (m,)) -> (m,)``: the cost of shapes (lower is better).
+CostFunction = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], Any]
+
+
+def path_travel(ctl: Controller, states: NDArray[np.float64]) -> float:
+    """Length of a path of shapes in D normalised to the unit box (each axis by its range)."""
+    u = (np.asarray(states, dtype=np.float64) - ctl.lower) / (ctl.upper - ctl.lower)
+    return float(np.sum(np.linalg.norm(np.diff(u, axis=0), axis=1)))
+
+
+def _parents(neighbors: NDArray[np.int64], start: int) -> dict[int, int]:
+    """Breadth-first parents of every node connected to ``start`` (actions in index order)."""
+    parent = {start: -1}
+    queue = deque([start])
+    nb = neighbors.tolist()
+    while queue:
+        s = queue.popleft()
+        for t in nb[s]:
+            if t >= 0 and t not in parent:
+                parent[t] = s
+                queue.append(t)
+    return parent
+
+
+def _route(parent: dict[int, int], node: int) -> list[int]:
+    """The route from the root of ``parent`` to ``node``, the root excluded."""
+    route = []
+    while parent[node] != -1:
+        route.append(node)
+        node = parent[node]
+    return route[::-1]
+
+
+def _dijkstra(
+    ctl: Controller, nodes: NDArray[np.float64], neighbors: NDArray[np.int64], start: int
+) -> tuple[NDArray[np.float64], dict[int, int]]:
+    """Shortest normalised lengths from ``start`` over the neighbour graph, and the parents."""
+    u = (nodes - ctl.lower) / (ctl.upper - ctl.lower)
+    dist = np.full(nodes.shape[0], np.inf)
+    dist[start] = 0.0
+    parent = {start: -1}
+    heap = [(0.0, start)]
+    nb = neighbors.tolist()
+    while heap:
+        d, s = heapq.heappop(heap)
+        if d > dist[s]:
+            continue
+        for t in nb[s]:
+            if t < 0:
+                continue
+            nd = d + float(np.linalg.norm(u[t] - u[s]))
+            if nd < dist[t]:
+                dist[t] = nd
+                parent[t] = s
+                heapq.heappush(heap, (nd, t))
+    return dist, parent
+
+
+def _with_steps(
+    ctl: Controller,
+    path: MorphPath,
+    lev: Any,
+    level: int,
+    route: list[int],
+    kind: str,
+    *,
+    keep: int | None = None,
+) -> MorphPath:
+    """``path`` (its first ``keep`` shapes; all by default) followed by the nodes ``route``."""
+    k = path.states.shape[0] if keep is None else keep
+    states = [*path.states[:k], *(lev.nodes[t] for t in route)]
+    cl = [*path.cl[:k], *(float(lev.cl[t]) for t in route)]
+    cm = [*path.cm[:k], *(float(lev.cm[t]) for t in route)]
+    levels = [*path.levels[:k], *([level] * len(route))]
+    kinds = [*path.kinds[:k], *([kind] * len(route))]
+    end_cl, end_cm = np.array(cl[-1:]), np.array(cm[-1:])
+    req = path.requirement
+    return dataclasses.replace(
+        path,
+        states=np.array(states, dtype=np.float64),
+        levels=np.array(levels, dtype=np.int64),
+        kinds=tuple(kinds),
+        cl=np.array(cl, dtype=np.float64),
+        cm=np.array(cm, dtype=np.float64),
+        reached=bool(ctl.meets(end_cl, end_cm, req, path.tolerances)[0]),
+        errors={k: float(v[0]) for k, v in ctl.errors(end_cl, end_cm, req).items()},
+        distance=float(ctl.distance(end_cl, end_cm, req)[0]),
+    )
+
+
+def prefer_path(
+    ctl: Controller, path: MorphPath, prefer: str, cost: CostFunction, model: str
+) -> MorphPath:
+    """The plain controller's ``path``, moved on to the preferred shape within tolerance.
+
+    Parameters
+    ----------
+    ctl : Controller
+    path : MorphPath
+        The plain controller's path (:func:`morphq.learn.control.morph.control`); a path that
+        did not reach its requirement is returned as it is.
+    prefer : {"min-cd", "min-abs-cm", "min-travel"}
+    cost : callable
+        ``cost(states, cl, cm)``: the cost of shapes (:data:`CostFunction`); for
+        ``"min-travel"`` it is not called (the cost is the path's length).
+    model : str
+        What computed the cost, for the report (e.g. ``"NeuralFoil at Re 1e+06"``).
+
+    Returns
+    -------
+    MorphPath
+        With ``preference`` set: ``prefer``, ``model``, ``cost`` (the preferred shape's),
+        ``plain_cost`` (where the plain controller stopped), ``plain_moves``, ``plain_travel``,
+        ``travel``, ``candidates`` (shapes within tolerance it chose among).
+
+    Raises
+    ------
+    ValueError
+        For an unknown preference.
+    """
+    if prefer not in PREFERENCES:
+        raise ValueError(f"unknown preference {prefer!r}; allowed: {', '.join(PREFERENCES)}")
+    if not path.reached:
+        return path
+    gi = ctl.candidate_goals(path.learned, 1)[0]
+    goal = ctl.goals[gi]
+    last = len(goal.levels) - 1
+    lev = goal.levels[last]
+    ok = ctl.meets(lev.cl, lev.cm, path.requirement, path.tolerances)
+    plain_travel = path_travel(ctl, path.states)
+    end = path.states[-1]
+    report: dict[str, Any] = {"prefer": prefer, "model": model, "plain_moves": path.moves}
+    report["plain_travel"] = plain_travel
+    if prefer == "min-travel":
+        x = path.states[0]
+        s0 = int(goal.nearest(last, x[None, :])[0])
+        dist, parent = _dijkstra(ctl, lev.nodes, lev.neighbors, s0)
+        u = (lev.nodes[s0] - ctl.lower) / (ctl.upper - ctl.lower)
+        jump = float(np.linalg.norm(u - (x - ctl.lower) / (ctl.upper - ctl.lower)))
+        total = np.where(ok, dist + jump, np.inf)
+        best = int(np.argmin(total))
+        report["candidates"] = int(np.sum(np.isfinite(total)))
+        out = path
+        if np.isfinite(total[best]) and total[best] < plain_travel - 1e-12:
+            first = [s0] if not np.array_equal(lev.nodes[s0], x) else []
+            out = _with_steps(
+                ctl, path, lev, last + 1, first + _route(parent, best), "prefer", keep=1
+            )
+        report["cost"] = report["travel"] = path_travel(ctl, out.states)
+        report["plain_cost"] = plain_travel
+        return dataclasses.replace(out, preference=report)
+    on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
+    s = int(on[0]) if on.size else int(goal.nearest(last, end[None, :])[0])
+    parent = _parents(lev.neighbors, s)
+    idx = np.array(sorted(t for t in parent if ok[t]), dtype=np.int64)
+    plain = float(np.asarray(cost(end[None, :], path.cl[-1:], path.cm[-1:]))[0])
+    report["plain_cost"] = plain
+    report["candidates"] = int(idx.size)
+    out = path
+    if idx.size:
+        c = np.asarray(cost(lev.nodes[idx], lev.cl[idx], lev.cm[idx]), dtype=np.float64)
+        c = np.where(np.isfinite(c), c, np.inf)
+        k = int(np.argmin(c))
+        if np.isfinite(c[k]) and c[k] < plain:
+            prefix = [] if on.size else [s]
+            out = _with_steps(
+                ctl, path, lev, last + 1, prefix + _route(parent, int(idx[k])), "prefer"
+            )
+            report["cost"] = float(c[k])
+    report.setdefault("cost", plain)
+    report["travel"] = path_travel(ctl, out.states)
+    return dataclasses.replace(out, preference=report)

@@ -1,0 +1,168 @@
+"""Preferences among the shapes that meet a requirement (issue 19): min-cd, min-abs-cm,
+min-travel, checked against brute force over the learned graph and an evaluation of the
+final shape."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from morphq.cli import main
+from morphq.experiment.control import MorphController
+from morphq.learn.control.flight import fly
+from morphq.learn.control.morph import control
+from morphq.learn.control.prefer import path_travel
+
+TINY = """\
+name = "tiny_goals"
+[grid]
+nodes = [40, 60]
+[multiresolution]
+levels = 2
+carry_over = "zero"
+[learning]
+learning_rate = 1.0
+discount = 0.97
+episodes = 400
+[stopping]
+pause_every = 50
+rollouts = 100
+[aero]
+panels = 40
+"""
+
+
+@pytest.fixture(scope="module")
+def goal_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("prefer")
+    cfg = root / "tiny.toml"
+    cfg.write_text(TINY)
+    out = root / "goals"
+    argv = ["learn", "--config", str(cfg), "--goals", "0.35:0.55:0.02", "--out", str(out), "-q"]
+    assert main(argv) == 0
+    return out
+
+
+def _connected(neighbors: np.ndarray, start: int) -> set[int]:
+    seen, todo = {start}, [start]
+    while todo:
+        s = todo.pop()
+        for t in neighbors[s]:
+            if t >= 0 and int(t) not in seen:
+                seen.add(int(t))
+                todo.append(int(t))
+    return seen
+
+
+def test_min_abs_cm_is_the_best_connected_shape_in_tolerance(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(11)
+    improved = 0
+    for _ in range(20):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        req = {"cl": float(rng.uniform(0.36, 0.54))}
+        plain = control(ctl, x, req)
+        p = control(ctl, x, req, prefer="min-abs-cm")
+        if not plain.reached:
+            assert p.preference is None
+            continue
+        np.testing.assert_array_equal(p.states[: plain.states.shape[0]], plain.states)
+        assert p.reached and p.preference is not None
+        assert abs(p.cm[-1]) <= abs(plain.cm[-1])
+        assert p.preference["plain_cost"] == pytest.approx(abs(plain.cm[-1]))
+        # brute force: every node of the followed goal's finest level, connected to where the
+        # plain path stopped, within tolerance
+        goal = ctl.goals[ctl.candidate_goals(plain.learned, 1)[0]]
+        lev = goal.levels[-1]
+        end = np.flatnonzero(np.all(lev.nodes == plain.states[-1], axis=1))
+        s = (
+            int(end[0])
+            if end.size
+            else int(goal.nearest(len(goal.levels) - 1, plain.states[-1:])[0])
+        )
+        ok = [
+            t for t in _connected(lev.neighbors, s) if abs(lev.cl[t] - req["cl"]) <= ctl.tolerance
+        ]
+        best = min(min(abs(lev.cm[t]) for t in ok), abs(plain.cm[-1]))
+        assert abs(p.cm[-1]) == pytest.approx(best, abs=1e-15)
+        # the coefficients reported are the model's at the final shape
+        cl, _ = ctl.coefficients(p.states[-1:])
+        assert (
+            cl[0] == pytest.approx(p.cl[-1], abs=1e-12) and abs(cl[0] - req["cl"]) <= ctl.tolerance
+        )
+        # every preferred move goes to a listed neighbour of the level
+        k = plain.states.shape[0] - (0 if end.size else 1)
+        nodes = [int(np.flatnonzero(np.all(lev.nodes == st, axis=1))[0]) for st in p.states[k:]]
+        for a, b in zip([s, *nodes], nodes, strict=False):
+            assert a == b or b in lev.neighbors[a]
+        improved += abs(p.cm[-1]) < abs(plain.cm[-1])
+    assert improved > 0
+
+
+def test_min_travel_is_not_longer(goal_set: Path) -> None:
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        req = {"cl": float(rng.uniform(0.36, 0.54))}
+        plain = control(ctl, x, req)
+        p = control(ctl, x, req, prefer="min-travel")
+        if plain.reached:
+            assert (
+                p.reached and path_travel(ctl, p.states) <= path_travel(ctl, plain.states) + 1e-12
+            )
+            assert p.preference is not None
+            assert p.preference["travel"] == pytest.approx(path_travel(ctl, p.states))
+
+
+def test_min_cd_with_neuralfoil(goal_set: Path) -> None:
+    pytest.importorskip("neuralfoil")
+    from morphq.aero import make_model
+    from morphq.aero.config import AeroConfig
+    from morphq.airfoil.problem import full_parameters
+
+    ctl = MorphController.from_run(goal_set)
+    with pytest.raises(ValueError, match="--re 1e6"):
+        control(ctl, [12.0, 1.0], {"cl": 0.45}, prefer="min-cd")
+    plain = control(ctl, [12.0, 1.0], {"cl": 0.45})
+    p = control(ctl, [12.0, 1.0], {"cl": 0.45}, prefer="min-cd", reynolds=1e6)
+    assert p.reached and p.preference is not None
+    assert p.preference["model"] == "NeuralFoil at Re 1e+06"
+    nf = make_model(AeroConfig(model="neuralfoil", panels=40, reynolds=1e6))
+    cd = nf.coefficients(
+        full_parameters(np.vstack([plain.states[-1], p.states[-1]]), ctl.config.problem)
+    ).cd
+    assert cd[1] <= cd[0]
+    assert p.preference["cost"] == pytest.approx(cd[1]) and p.preference[
+        "plain_cost"
+    ] == pytest.approx(cd[0])
+
+
+def test_cli_prefer_and_schedule_column(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["control", str(goal_set), "--start", "t=12,m=1", "--goal", "cl=0.45", "--no-learn"]
+    assert main([*argv, "--prefer", "min-abs-cm", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["preference"]["prefer"] == "min-abs-cm"
+    assert main([*argv, "--prefer", "min-cd"]) == 2
+    assert "--re" in capsys.readouterr().err
+    sched = tmp_path / "f.csv"
+    sched.write_text("segment,cl,prefer\na,0.45,min-abs-cm\nb,0.4,\nc,0.5,min-travel\n")
+    main(["fly", str(goal_set), "--schedule", str(sched), "--start", "t=12,m=1", "--no-learn"])
+    out = capsys.readouterr().out
+    assert "preferred min-abs-cm" in out and "preferred min-travel" in out
+    flight = fly(
+        MorphController.from_run(goal_set),
+        [0.45, 0.4, 0.5],
+        [12.0, 1.0],
+        prefer=["min-abs-cm", None, "min-travel"],
+    )
+    assert flight.segments[1].preference is None
+    bad = tmp_path / "bad.csv"
+    bad.write_text("segment,cl,prefer\na,0.45,max-lift\n")
+    assert main(["fly", str(goal_set), "--schedule", str(bad)]) == 2
+    assert "prefer must be empty or one of" in capsys.readouterr().err
