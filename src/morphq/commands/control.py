@@ -133,12 +133,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
     from morphq.commands.control_args import parse_tolerance
-    from morphq.experiment.control import MorphController, parse_start
+    from morphq.experiment.conditions import FlightConditions
+    from morphq.experiment.control import parse_start
     from morphq.learn.control.morph import control
 
     goal = parse_requirement(args.goal)
     tol = parse_tolerance(args.tol)
-    ctl = MorphController.from_run(args.run_dir)
+    ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     start = parse_start(args.start, ctl.state_names)
     path = control(
         ctl,

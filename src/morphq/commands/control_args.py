@@ -38,6 +38,14 @@ def add_tolerance_option(p: Any) -> None:
         help="Reynolds number of --prefer min-cd on an inviscid run (NeuralFoil's drag)",
     )
     p.add_argument(
+        "--alpha",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="the incidence whose goal set to use, of a run learned with --alpha (fly: the "
+        "default of a segment without an alpha column)",
+    )
+    p.add_argument(
         "--tol",
         default=None,
         metavar="TOL",

@@ -80,15 +80,9 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``morphq fly`` with parsed arguments; return the exit status."""
+def _animation_path(args: argparse.Namespace) -> Path | None:
+    """``--animate`` (and ``--fps``, ``--frames-per-move``, ``--frame``) checked before flying."""
     from morphq._validate import check_int
-    from morphq.commands.control import format_learned, format_path
-    from morphq.commands.control_args import parse_tolerance
-    from morphq.experiment.control import MorphController, parse_start
-    from morphq.experiment.flights import flight_rows, read_schedule
-    from morphq.experiment.rundir import atomic_write
-    from morphq.learn.control.flight import fly
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
@@ -108,19 +102,37 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"--animate: directory {str(anim_path.parent)!r} not found")
     if args.frame and anim_path is None:
         raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+    return anim_path
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``morphq fly`` with parsed arguments; return the exit status."""
+    from morphq.commands.control import format_learned, format_path
+    from morphq.commands.control_args import parse_tolerance
+    from morphq.experiment.conditions import FlightConditions
+    from morphq.experiment.control import parse_start
+    from morphq.experiment.flights import flight_rows, read_schedule
+    from morphq.experiment.rundir import atomic_write
+    from morphq.learn.control.flight import fly
+
+    anim_path = _animation_path(args)
     tol = parse_tolerance(args.tol)
-    ctl = MorphController.from_run(args.run_dir)
-    schedule = read_schedule(args.schedule, ctl.names)
+    conditions = FlightConditions.from_run(args.run_dir)
+    schedule = read_schedule(args.schedule, conditions.names)
+    ctls = [
+        conditions.at(seg["alpha"] if seg["alpha"] is not None else args.alpha) for seg in schedule
+    ]
+    ctl = ctls[0]
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
     flight = fly(
-        ctl,
+        ctls,
         [s["requirement"] for s in schedule],
         start,
         search=not args.no_search,
         tolerance=tol,
         learn=not args.no_learn,
         prefer=[seg["prefer"] or args.prefer for seg in schedule],
-        reynolds=args.reynolds,
+        reynolds=[seg["re"] if seg["re"] is not None else args.reynolds for seg in schedule],
     )
     labels = [s["segment"] for s in schedule]
     learned_now = [s for s in flight.segments if s.learned_on_demand is not None]
@@ -146,7 +158,13 @@ def run(args: argparse.Namespace) -> int:
     )
     out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(flight_rows(flight, labels))
+    csv.writer(buf, lineterminator="\n").writerows(
+        flight_rows(
+            flight,
+            labels,
+            [c.config.problem.incidence for c in ctls] if len(conditions.incidences) > 1 else None,
+        )
+    )
     with atomic_write(out) as handle:
         handle.write(buf.getvalue().encode("utf-8"))
     print(f"wrote {out}")

@@ -141,6 +141,8 @@ def register(subparsers: Any) -> None:
         help="leave out the goals the box cannot reach (e.g. of a grid of cl, cm pairs) "
         "instead of refusing the set",
     )
+    alpha_help = "learn the goal set at each fixed incidence (deg) of LIST, e.g. 0,2,4,6"
+    g.add_argument("--alpha", metavar="LIST", default=None, help=alpha_help)
     g.add_argument(
         "--placement",
         choices=("domain", "region"),

@@ -65,6 +65,8 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
 
     if args.resume is not None:
         raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
+    if getattr(args, "alpha", None):
+        return _learn_conditions(config, seed, args)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     if args.goals is not None:
         targets, second = _parse_goals(args.goals, config)
@@ -120,6 +122,36 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
     print(
         f"wrote {out}/summary.json, {out}/config.toml and {n} goal directories",
         file=sys.stderr if args.json else sys.stdout,
+    )
+    return 0
+
+
+def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
+    """``--alpha 0,2,4,6``: the goal set at each incidence, into ``alpha_<a>/`` of ``--out``."""
+    from morphq.experiment.goalset import (
+        condition_config,
+        condition_dir_name,
+        parse_goal_range,
+        write_conditions,
+    )
+    from morphq.experiment.rundir import write_config
+
+    alphas = parse_goal_range(args.alpha, option="--alpha")
+    configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
+    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
+    out.mkdir(parents=True, exist_ok=True)
+    for a, cfg in zip(alphas, configs, strict=True):
+        if not args.quiet:
+            print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
+        sub = argparse.Namespace(**{**vars(args), "alpha": None})
+        sub.out = str(out / condition_dir_name(a))
+        code = _learn_goals(cfg, seed, sub)
+        if code != 0:
+            return code
+    write_config(out, config)
+    write_conditions(out, config, alphas, seed)
+    print(
+        f"wrote {out}/summary.json: goal sets at incidences {', '.join(f'{a:g}' for a in alphas)}"
     )
     return 0
 

@@ -19,6 +19,8 @@ from morphq.learn.control.prefer import PREFERENCES
 
 #: The optional schedule column (CSV) or key (TOML) naming a segment's preference.
 PREFER = "prefer"
+#: The optional flight-condition columns (keys): a segment's incidence (deg), Reynolds number.
+CONDITIONS: tuple[str, ...] = ("alpha", "re")
 
 if TYPE_CHECKING:
     from morphq.learn.control.flight import Flight
@@ -31,8 +33,10 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
 
     CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique); an
     optional ``prefer`` column names a preference (``min-cd``, ``min-abs-cm``, ``min-travel``;
-    empty: none). TOML: an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and
-    optional ``name`` and ``prefer``).
+    empty: none), ``alpha`` the segment's incidence in degrees (a run of goal sets at several
+    incidences, ``morphq learn --alpha``) and ``re`` its Reynolds number (the drag of
+    ``min-cd``). TOML: an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and
+    optional ``name``, ``prefer``, ``alpha``, ``re``).
 
     Parameters
     ----------
@@ -43,7 +47,8 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
     Returns
     -------
     list of dict
-        ``{"segment": label, "requirement": {"cl": ...}, "prefer": str or None}`` per segment.
+        ``{"segment": label, "requirement": {"cl": ...}, "prefer": str or None, "alpha":
+        float or None, "re": float or None}`` per segment.
 
     Raises
     ------
@@ -85,6 +90,29 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
                 f"schedule {str(p)!r} {where}: prefer must be empty or one of "
                 f"{', '.join(PREFERENCES)}, got {prefer!r}"
             )
+        condition: dict[str, float | None] = {}
+        for name in CONDITIONS:
+            raw = values.pop(name, None)
+            if isinstance(raw, str):
+                raw = raw.strip() or None
+            if raw is None:
+                condition[name] = None
+                continue
+            try:
+                if isinstance(raw, bool):
+                    raise ValueError
+                value = float(raw)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"schedule {str(p)!r} {where}: {name} must be a number, got {raw!r}"
+                ) from None
+            if not math.isfinite(value) or (name == "re" and value <= 0):
+                raise ValueError(
+                    f"schedule {str(p)!r} {where}: {name} must be a finite number"
+                    + (" > 0" if name == "re" else "")
+                    + f", got {raw!r}"
+                )
+            condition[name] = value
         for name, raw in values.items():
             try:
                 if isinstance(raw, bool):
@@ -102,7 +130,7 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
                 f"schedule {str(p)!r} {where}: the run learned requirements on "
                 f"{', '.join(names)}, the segment gives {', '.join(req) or 'none'}"
             )
-        out.append({"segment": label, "requirement": req, "prefer": prefer})
+        out.append({"segment": label, "requirement": req, "prefer": prefer, **condition})
     return out
 
 
@@ -120,11 +148,12 @@ def _csv_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
             f"schedule {str(p)!r} must start with the header segment,cl (or segment,cl,cm, "
             f"segment,cm), got {','.join(header) or 'an empty file'}"
         )
-    bad = [h for h in header[1:] if h not in (*COEFFICIENTS, PREFER)]
+    bad = [h for h in header[1:] if h not in (*COEFFICIENTS, PREFER, *CONDITIONS)]
     if bad or len(set(header)) != len(header):
         raise ValueError(
             f"schedule {str(p)!r}: header columns after segment must be distinct names of "
-            f"{', '.join(COEFFICIENTS)} (and {PREFER}), got {','.join(header[1:])}"
+            f"{', '.join(COEFFICIENTS)} (and {PREFER}, {', '.join(CONDITIONS)}), got "
+            f"{','.join(header[1:])}"
         )
     for line, cells in enumerate(reader, start=2):
         if not cells or all(not c.strip() for c in cells):
@@ -157,14 +186,14 @@ def _toml_rows(p: Path) -> list[tuple[str, dict[str, Any], str]]:
     for k, seg in enumerate(segs, start=1):
         if not isinstance(seg, dict):
             raise ValueError(f"schedule {str(p)!r}: segment {k} is not a table")
-        extra = sorted(set(seg) - {"name", PREFER, *COEFFICIENTS})
+        extra = sorted(set(seg) - {"name", PREFER, *CONDITIONS, *COEFFICIENTS})
         if extra:
             raise ValueError(
                 f"schedule {str(p)!r} segment {k}: unknown key(s) {', '.join(extra)}; "
-                f"allowed: name, {', '.join(COEFFICIENTS)}, {PREFER}"
+                f"allowed: name, {', '.join(COEFFICIENTS)}, {PREFER}, {', '.join(CONDITIONS)}"
             )
         label = str(seg.get("name", k))
-        keys = (*COEFFICIENTS, PREFER)
+        keys = (*COEFFICIENTS, PREFER, *CONDITIONS)
         rows.append((label, {c: seg[c] for c in keys if c in seg}, f"segment {k}"))
     return rows
 
@@ -174,9 +203,19 @@ PATH_COLUMNS_HEAD: tuple[str, ...] = ("segment", "move", "level", "kind")
 PATH_COLUMNS_TAIL: tuple[str, ...] = ("cl", "cm", "target_cl", "target_cm", "reached")
 
 
-def flight_rows(flight: Flight, labels: Sequence[str] | None = None) -> list[list[Any]]:
-    """Rows of the path CSV (header first): one per shape of the whole flight."""
+def flight_rows(
+    flight: Flight,
+    labels: Sequence[str] | None = None,
+    alphas: Sequence[float] | None = None,
+) -> list[list[Any]]:
+    """Rows of the path CSV (header first): one per shape of the whole flight.
+
+    ``alphas``: each segment's incidence (flight conditions), written as a last column
+    ``alpha``.
+    """
     header = [*PATH_COLUMNS_HEAD, *flight.state_names, *PATH_COLUMNS_TAIL]
+    if alphas is not None:
+        header.append("alpha")
     rows: list[list[Any]] = [header]
     counts: dict[int, int] = {}
     for i in range(flight.states.shape[0]):
@@ -196,6 +235,7 @@ def flight_rows(flight: Flight, labels: Sequence[str] | None = None) -> list[lis
                 "" if math.isnan(flight.target_cl[i]) else f"{flight.target_cl[i]:.10g}",
                 "" if math.isnan(flight.target_cm[i]) else f"{flight.target_cm[i]:.10g}",
                 int(flight.segments[k].reached),
+                *([f"{alphas[k]:g}"] if alphas is not None else []),
             ]
         )
     return rows

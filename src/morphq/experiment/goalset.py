@@ -66,10 +66,13 @@ from morphq.experiment.runload import reusable_summary
 
 __all__ = [
     "COEFFICIENTS_NAME",
+    "CONDITIONS_KIND",
     "GOAL_SET_KIND",
     "GoalSetResult",
     "add_goal",
     "check_reachable",
+    "condition_config",
+    "condition_dir_name",
     "goal_config",
     "goal_dir_name",
     "goal_set_config",
@@ -79,6 +82,7 @@ __all__ = [
     "reachable_mask",
     "reachable_ranges",
     "run_goal_chunk",
+    "write_conditions",
 ]
 
 
@@ -430,3 +434,73 @@ def _append_goal(
     summary["learned_on_demand"] = [
         g["index"] for g in summary["goals"] if g.get("learned_on_demand")
     ]
+
+
+#: The ``kind`` of a run directory holding goal sets learned at several incidences.
+CONDITIONS_KIND = "flight_conditions"
+
+
+def condition_dir_name(alpha: float) -> str:
+    """Directory of the goal set learned at incidence ``alpha`` (degrees): ``alpha_<a>``."""
+    return f"alpha_{float(alpha):g}"
+
+
+def condition_config(config: ExperimentConfig, alpha: float) -> ExperimentConfig:
+    """``config`` at the fixed incidence ``alpha`` (degrees).
+
+    Raises
+    ------
+    ValueError
+        If the incidence is a state axis of ``config`` (the controller then moves it itself).
+    """
+    if "incidence" in config.problem.state:
+        raise ValueError(
+            "--alpha: incidence is a state axis of this configuration (the controller moves "
+            "it); --alpha learns goal sets at fixed incidences, for a state without it"
+        )
+    return dataclasses.replace(
+        config, problem=dataclasses.replace(config.problem, incidence=float(alpha))
+    )
+
+
+def write_conditions(
+    run_dir: str | Path, config: ExperimentConfig, alphas: Sequence[float], seed: int
+) -> dict[str, Any]:
+    """Write the summary.json of a run of goal sets at several incidences (``--alpha``).
+
+    Each goal set is ``alpha_<a>/`` (:func:`condition_dir_name`), learned by
+    :func:`learn_goals` with :func:`condition_config`; they share the configuration, the seed
+    and so their nodes (an evaluation is at one incidence, so no coefficient is shared).
+    """
+    import json
+
+    from morphq.experiment.config import config_to_dict
+    from morphq.experiment.rundir import SUMMARY_NAME
+
+    run = Path(run_dir)
+    conditions = []
+    for a in alphas:
+        name = condition_dir_name(a)
+        sub = json.loads((run / name / SUMMARY_NAME).read_text(encoding="utf-8"))
+        conditions.append(
+            {
+                "alpha": float(a),
+                "dir": name,
+                "n_goals": sub["n_goals"],
+                "aero_evaluations": sub["aero_evaluations"],
+                "end_to_end_min": sub.get("end_to_end_min"),
+            }
+        )
+    summary = {
+        "schema_version": 1,
+        "kind": CONDITIONS_KIND,
+        "name": config.name,
+        "seed": int(seed),
+        "state": list(config.problem.state),
+        "requirement": list(config.goal.requirements()[0]),
+        "conditions": conditions,
+        "aero_evaluations": sum(int(c["aero_evaluations"]) for c in conditions),
+        "config": config_to_dict(config),
+    }
+    _write_summary(run / SUMMARY_NAME, summary)
+    return summary

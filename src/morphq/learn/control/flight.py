@@ -60,7 +60,7 @@ class Flight:
 
 
 def fly(
-    controller: Controller,
+    controller: Controller | Sequence[Controller],
     schedule: Sequence[Mapping[str, float] | float],
     start: ArrayLike | Mapping[str, float] | None = None,
     *,
@@ -68,13 +68,16 @@ def fly(
     tolerance: float | Mapping[str, float] | None = None,
     learn: bool | None = None,
     prefer: str | Sequence[str | None] | None = None,
-    reynolds: float | None = None,
+    reynolds: float | Sequence[float | None] | None = None,
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
     Parameters
     ----------
-    controller : Controller
+    controller : Controller or sequence of Controller
+        The controller, or one per segment (flight conditions: the goal set learned at each
+        segment's incidence, with the same state axes); where it changes, the shape carries
+        over and its coefficients are those of the new segment's controller.
     schedule : sequence of requirements
         ``[{"cl": 0.4}, {"cl": 0.7}, ...]`` (floats: values of the goal coefficient).
     start : shape, optional
@@ -89,8 +92,8 @@ def fly(
     prefer : str or sequence, optional
         A preference for every segment, or one per segment (None: none), as for
         :func:`control` (the ``prefer`` column of a schedule).
-    reynolds : float, optional
-        The Reynolds number of ``"min-cd"``.
+    reynolds : float or sequence, optional
+        The Reynolds number of ``"min-cd"``, for every segment or one per segment.
 
     Returns
     -------
@@ -103,27 +106,45 @@ def fly(
     """
     if len(schedule) == 0:
         raise ValueError("schedule must hold at least one requirement, got none")
+    ctls = [controller] * len(schedule) if isinstance(controller, Controller) else list(controller)
+    if len(ctls) != len(schedule):
+        raise ValueError(f"give one controller per segment ({len(schedule)}), got {len(ctls)}")
+    if any(c.state_names != ctls[0].state_names for c in ctls):
+        raise ValueError("the controllers of a flight must share their state axes")
     reqs = [
-        controller.check_requirement(r if isinstance(r, Mapping) else {controller.first: float(r)})
-        for r in schedule
+        c.check_requirement(r if isinstance(r, Mapping) else {c.first: float(r)})
+        for c, r in zip(ctls, schedule, strict=True)
     ]
-    tol = controller.tolerances(tolerance)
     prefs = [prefer] * len(reqs) if prefer is None or isinstance(prefer, str) else list(prefer)
     if len(prefs) != len(reqs):
         raise ValueError(f"prefer must give one entry per segment ({len(reqs)}), got {len(prefs)}")
-    costs = {k: controller.preference_cost(k, reynolds) for k in set(prefs) if k is not None}
-    if start is None:
-        x = 0.5 * (controller.lower + controller.upper)
-    else:
-        x = controller.check_start(start)
-    cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
+    res = (
+        [reynolds] * len(reqs)
+        if reynolds is None or isinstance(reynolds, (int, float))
+        else list(reynolds)
+    )
+    if len(res) != len(reqs):
+        raise ValueError(f"reynolds must give one entry per segment ({len(reqs)}), got {len(res)}")
+    tols = {id(c): c.tolerances(tolerance) for c in ctls}
+    costs = {
+        (id(c), k, r): c.preference_cost(k, r)
+        for c, k, r in zip(ctls, prefs, res, strict=True)
+        if k is not None
+    }
+    first = ctls[0]
+    x = 0.5 * (first.lower + first.upper) if start is None else first.check_start(start)
     segments = []
-    for req, pref in zip(reqs, prefs, strict=True):
-        seg = reach(controller, x, cl0, cm0, req, tol, search=search, learn=learn)
+    previous: Controller | None = None
+    for ctl, req, pref, re in zip(ctls, reqs, prefs, res, strict=True):
+        if ctl is not previous:  # a new flight condition: the same shape, its coefficients
+            x = ctl.check_start(x)
+            cl0, cm0 = (float(v[0]) for v in ctl.coefficients(x[None, :]))
+        seg = reach(ctl, x, cl0, cm0, req, tols[id(ctl)], search=search, learn=learn)
         if pref is not None:
-            seg = prefer_path(controller, seg, pref, *costs[pref])
+            seg = prefer_path(ctl, seg, pref, *costs[(id(ctl), pref, re)])
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
+        previous = ctl
     rows: list[tuple[int, int, int, str]] = []  # (segment, index in segment, level, kind)
     for k, seg in enumerate(segments):
         for i in range(0 if k == 0 else 1, seg.states.shape[0]):
@@ -134,7 +155,7 @@ def fly(
     tcl = np.array([segments[k].requirement.get("cl", math.nan) for k, _, _, _ in rows])
     tcm = np.array([segments[k].requirement.get("cm", math.nan) for k, _, _, _ in rows])
     return Flight(
-        state_names=controller.state_names,
+        state_names=first.state_names,
         segments=tuple(segments),
         segment=np.array([r[0] for r in rows], dtype=np.int64),
         states=states,
