@@ -63,7 +63,7 @@ def run_morphq(ctl: MorphController, commands: list[Any]) -> dict[str, Any]:
         p = control(ctl, x, req, learn=True)
         learned = p.learned_on_demand["aero_evaluations"] if p.learned_on_demand else 0
         rows.append((p.reached, 1 + learned, p.moves, path_travel(ctl, p.states)))
-    return _figures(rows, time.perf_counter() - t0)
+    return figures(rows, time.perf_counter() - t0)
 
 
 def run_scipy(ctl: MorphController, commands: list[Any]) -> dict[str, Any]:
@@ -89,10 +89,11 @@ def run_scipy(ctl: MorphController, commands: list[Any]) -> dict[str, Any]:
         ok = bool(ctl.meets(cl, cm, req, ctl.tolerances())[0])
         travel = path_travel(ctl, np.vstack([x, end]))
         rows.append((ok, int(model.evaluations), 1, travel))
-    return _figures(rows, time.perf_counter() - t0)
+    return figures(rows, time.perf_counter() - t0)
 
 
-def _figures(rows: list[tuple[bool, int, int, float]], wall: float) -> dict[str, Any]:
+def figures(rows: list[tuple[bool, int, int, float]], wall: float) -> dict[str, Any]:
+    """Success, online evaluations, moves, travel and time of (met, online, moves, travel) rows."""
     a = np.array(rows, dtype=np.float64)
     return {
         "success": float(a[:, 0].mean()),

@@ -43,7 +43,7 @@ from morphq.learn.control.prefer import path_travel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from flights import draw_requirements
-from peers import draws
+from peers import draws, figures
 
 
 class GoalEnv(gymnasium.Env):  # type: ignore[misc]
@@ -139,19 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         online = 1 + len(states) - 1  # the start and every move (cache hits aside)
         rows.append((met, online, len(states) - 1, path_travel(ctl, np.array(states))))
     wall = time.perf_counter() - t1
-    a = np.array(rows, dtype=np.float64)
-    res = {
-        "budget": args.budget,
-        "offline_evaluations": offline,
-        "training_s": train,
-        "success": float(a[:, 0].mean()),
-        "online_evaluations_median": float(np.median(a[:, 1])),
-        "online_evaluations_mean": float(a[:, 1].mean()),
-        "online_evaluations_max": int(a[:, 1].max()),
-        "moves_median": float(np.median(a[:, 2])),
-        "travel_median": float(np.median(a[:, 3])),
-        "wall_time_per_requirement_ms": 1000 * wall / len(rows),
-    }
+    res = {"budget": args.budget, "offline_evaluations": offline, "training_s": train}
+    res.update(figures(rows, wall))
     print(json.dumps(res, indent=2))
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=2) + "\n")

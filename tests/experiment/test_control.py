@@ -31,24 +31,6 @@ from morphq.learn.control.flight import fly
 from morphq.learn.control.morph import control, shortest_route
 from morphq.learn.controller import HierarchicalController
 
-TINY = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
-
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -61,13 +43,6 @@ def _reference() -> Any:
     sys.modules["reference_controller"] = module
     spec.loader.exec_module(module)
     return module
-
-
-@pytest.fixture(scope="module")
-def tiny_config(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
-    path.write_text(TINY)
-    return path
 
 
 @pytest.fixture(scope="module")

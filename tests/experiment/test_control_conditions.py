@@ -17,31 +17,11 @@ from morphq.experiment.conditions import FlightConditions
 from morphq.experiment.flights import read_schedule
 from morphq.learn.control.flight import fly
 
-TINY = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
-
 
 @pytest.fixture(scope="module")
-def conditions(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("alpha")
-    cfg = root / "tiny.toml"
-    cfg.write_text(TINY)
-    out = root / "A"
+def conditions(tmp_path_factory: pytest.TempPathFactory, tiny_config: Path) -> Path:
+    cfg = tiny_config
+    out = tmp_path_factory.mktemp("alpha") / "A"
     argv = ["learn", "--config", str(cfg), "--goals", "0.5:0.8:0.05", "--alpha", "2,4"]
     assert main([*argv, "--out", str(out), "-q"]) == 0
     return out

@@ -17,32 +17,12 @@ from morphq.experiment.rundir import load_run
 from morphq.learn.control.flight import fly
 from morphq.learn.control.morph import NotCoveredError, control
 
-TINY = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
-
 
 @pytest.fixture(scope="module")
-def coarse(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+def coarse(tmp_path_factory: pytest.TempPathFactory, tiny_config: Path) -> tuple[Path, Path]:
     """A goal set spaced 0.1 (20 final ranges) and its configuration file."""
-    root = tmp_path_factory.mktemp("coarse")
-    cfg = root / "tiny.toml"
-    cfg.write_text(TINY)
-    out = root / "goals"
+    cfg = tiny_config
+    out = tmp_path_factory.mktemp("coarse") / "goals"
     argv = ["learn", "--config", str(cfg), "--goals", "0.3:0.6:0.1", "--out", str(out), "-q"]
     assert main(argv) == 0
     return out, cfg
@@ -139,9 +119,8 @@ def test_cli_no_learn_refuses_and_fly_learns(
     assert json.loads((run / "summary.json").read_text())["learned_on_demand"] == [4]
 
 
-def test_single_goal_run_is_not_learned_into(tmp_path: Path) -> None:
-    cfg = tmp_path / "tiny.toml"
-    cfg.write_text(TINY)
+def test_single_goal_run_is_not_learned_into(tmp_path: Path, tiny_config: Path) -> None:
+    cfg = tiny_config
     run = tmp_path / "one"
     assert main(["learn", "--config", str(cfg), "--out", str(run), "-q"]) == 0
     ctl = MorphController.from_run(run)

@@ -16,31 +16,11 @@ from morphq.learn.control.flight import fly
 from morphq.learn.control.morph import control
 from morphq.learn.control.prefer import path_travel
 
-TINY = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
-
 
 @pytest.fixture(scope="module")
-def goal_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("prefer")
-    cfg = root / "tiny.toml"
-    cfg.write_text(TINY)
-    out = root / "goals"
+def goal_set(tmp_path_factory: pytest.TempPathFactory, tiny_config: Path) -> Path:
+    cfg = tiny_config
+    out = tmp_path_factory.mktemp("prefer") / "goals"
     argv = ["learn", "--config", str(cfg), "--goals", "0.35:0.55:0.02", "--out", str(out), "-q"]
     assert main(argv) == 0
     return out

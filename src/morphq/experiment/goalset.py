@@ -82,6 +82,7 @@ __all__ = [
     "reachable_mask",
     "reachable_ranges",
     "run_goal_chunk",
+    "with_requirements",
     "write_conditions",
 ]
 
@@ -236,18 +237,23 @@ def _keep_reachable(
     if len(skipped) == len(requirements):
         check_reachable(config, requirements[:1], level1)  # raises, naming the ranges
     kept = [r for r, ok in zip(requirements, mask, strict=True) if ok]
+    return with_requirements(config, kept), tuple(kept), skipped
+
+
+def with_requirements(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]]
+) -> ExperimentConfig:
+    """``config`` whose goal set is ``requirements`` (``goal.targets``, ``second_targets``)."""
     goal = config.goal
-    config = dataclasses.replace(
+    second = goal.second_coefficient
+    return dataclasses.replace(
         config,
         goal=dataclasses.replace(
             goal,
-            targets=tuple(r[goal.coefficient] for r in kept),
-            second_targets=tuple(r[goal.second_coefficient] for r in kept)
-            if goal.second_coefficient
-            else (),
+            targets=tuple(r[goal.coefficient] for r in requirements),
+            second_targets=tuple(r[second] for r in requirements) if second else (),
         ),
     )
-    return config, tuple(kept), skipped
 
 
 def _reused_goals(
@@ -377,17 +383,7 @@ def add_goal(
         check_reachable(config, [req], _level1_coefficients(config, model, seed))
         requirements = [dict(g["requirement"]) for g in summary["goals"]] + [req]
         index = len(requirements) - 1
-        goal = config.goal
-        config = dataclasses.replace(
-            config,
-            goal=dataclasses.replace(
-                goal,
-                targets=tuple(r[goal.coefficient] for r in requirements),
-                second_targets=tuple(r[goal.second_coefficient] for r in requirements)
-                if goal.second_coefficient
-                else (),
-            ),
-        )
+        config = with_requirements(config, requirements)
         entries: dict[int, dict[str, Any]] = {}
         _finish_chunk(
             run_goal_chunk(config, seed, [(index, req)], model),

@@ -1,0 +1,34 @@
+"""A tiny goal-set configuration shared by the controller tests (two levels of 40 and 60
+nodes, 40 panels: a goal learns in a fraction of a second)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+TINY_GOALS = """\
+name = "tiny_goals"
+[grid]
+nodes = [40, 60]
+[multiresolution]
+levels = 2
+carry_over = "zero"
+[learning]
+learning_rate = 1.0
+discount = 0.97
+episodes = 400
+[stopping]
+pause_every = 50
+rollouts = 100
+[aero]
+panels = 40
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny configuration as a TOML file."""
+    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
+    path.write_text(TINY_GOALS)
+    return path
