@@ -38,6 +38,8 @@ def load(path):
 
 def nearest(nodes, point, lower, upper):
     """Index of the node nearest to ``point`` (normalised by the domain; ties: lower index)."""
+    if not nodes:
+        raise ValueError("a level without nodes: the document is damaged")
     span = [hi - lo for lo, hi in zip(lower, upper, strict=True)]
     q = [(x - lo) / s for x, lo, s in zip(point, lower, span, strict=True)]
     best, best_d = -1, math.inf
