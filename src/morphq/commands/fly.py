@@ -27,6 +27,9 @@ flight.csv:
   takeoff,0.85
   climb,0.6
   cruise,0.35
+
+an optional column prefer (min-cd, min-abs-cm, min-travel; empty: none) names a segment's
+preference among the shapes that meet it (--prefer: the default of every segment).
 """
 
 
@@ -77,15 +80,10 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``morphq fly`` with parsed arguments; return the exit status."""
+def _animation_path(args: argparse.Namespace) -> Path | None:
+    """``--animate`` (and ``--fps``, ``--frames-per-move``, ``--frame``) checked before flying."""
     from morphq._validate import check_int
-    from morphq.commands.control import format_learned, format_path
-    from morphq.commands.control_args import parse_tolerance
-    from morphq.experiment.control import MorphController, parse_start
-    from morphq.experiment.flights import flight_rows, read_schedule
-    from morphq.experiment.store.output import atomic_path, check_output, csv_text, write_text
-    from morphq.learn.control.flight import fly
+    from morphq.experiment.store.output import check_output
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
@@ -109,17 +107,37 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.frame, "--frame", formats={"png": "PNG image"})
     if args.frame and anim_path is None:
         raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+    return anim_path
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``morphq fly`` with parsed arguments; return the exit status."""
+    from morphq.commands.control import format_learned, format_path
+    from morphq.commands.control_args import parse_tolerance
+    from morphq.experiment.conditions import FlightConditions
+    from morphq.experiment.control import parse_start
+    from morphq.experiment.flights import flight_rows, read_schedule
+    from morphq.experiment.store.output import atomic_path, csv_text, write_text
+    from morphq.learn.control.flight import fly
+
+    anim_path = _animation_path(args)
     tol = parse_tolerance(args.tol)
-    ctl = MorphController.from_run(args.run_dir)
-    schedule = read_schedule(args.schedule, ctl.names)
+    conditions = FlightConditions.from_run(args.run_dir)
+    schedule = read_schedule(args.schedule, conditions.names)
+    ctls = [
+        conditions.at(seg["alpha"] if seg["alpha"] is not None else args.alpha) for seg in schedule
+    ]
+    ctl = ctls[0]
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
     flight = fly(
-        ctl,
+        ctls,
         [s["requirement"] for s in schedule],
         start,
         search=not args.no_search,
         tolerance=tol,
         learn=not args.no_learn,
+        prefer=[seg["prefer"] or args.prefer for seg in schedule],
+        reynolds=[seg["re"] if seg["re"] is not None else args.reynolds for seg in schedule],
     )
     labels = [s["segment"] for s in schedule]
     learned_now = [s for s in flight.segments if s.learned_on_demand is not None]
@@ -143,7 +161,10 @@ def run(args: argparse.Namespace) -> int:
         f"{reached} of {len(flight.segments)} requirements met within {tols} (largest error: "
         f"{worst}); {int(flight.moves.sum())} moves in all"
     )
-    write_text(out, csv_text(flight_rows(flight, labels)))
+    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
+    incidences = [c.config.problem.incidence for c in ctls]
+    rows = flight_rows(flight, labels, incidences if len(conditions.incidences) > 1 else None)
+    write_text(out, csv_text(rows))
     print(f"wrote {out}")
     if anim_path is not None:
         from morphq.plotting.morph import flight_animation, save_animation

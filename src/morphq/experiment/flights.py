@@ -16,6 +16,12 @@ from typing import TYPE_CHECKING, Any
 
 from morphq._validate import parse_number
 from morphq.airfoil.requirements import COEFFICIENTS
+from morphq.learn.control.prefer import PREFERENCES
+
+#: The optional schedule column (CSV) or key (TOML) naming a segment's preference.
+PREFER = "prefer"
+#: The optional flight-condition columns (keys): a segment's incidence (deg), Reynolds number.
+CONDITIONS: tuple[str, ...] = ("alpha", "re")
 
 if TYPE_CHECKING:
     from morphq.learn.control.flight import Flight
@@ -37,8 +43,12 @@ MAX_SCHEDULE_BYTES = 2 * 1024 * 1024
 def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Read a flight schedule: a CSV with header ``segment,cl[,cm]`` or a TOML file.
 
-    CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique). TOML:
-    an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and an optional ``name``).
+    CSV: one row per segment, in flight order; ``segment`` is a label (any text, unique); an
+    optional ``prefer`` column names a preference (``min-cd``, ``min-abs-cm``, ``min-travel``;
+    empty: none), ``alpha`` the segment's incidence in degrees (a run of goal sets at several
+    incidences, ``morphq learn --alpha``) and ``re`` its Reynolds number (the drag of
+    ``min-cd``). TOML: an array of tables ``[[segment]]`` with ``cl`` and/or ``cm`` (and
+    optional ``name``, ``prefer``, ``alpha``, ``re``).
 
     Parameters
     ----------
@@ -49,7 +59,8 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
     Returns
     -------
     list of dict
-        ``{"segment": label, "requirement": {"cl": ...}}`` per segment.
+        ``{"segment": label, "requirement": {"cl": ...}, "prefer": str or None, "alpha":
+        float or None, "re": float or None}`` per segment.
 
     Raises
     ------
@@ -86,6 +97,37 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
             raise ValueError(f"schedule {str(p)!r} {where}: segment {label!r} repeats")
         seen.add(label)
         req: dict[str, float] = {}
+        prefer = values.pop(PREFER, None)
+        if isinstance(prefer, str):
+            prefer = prefer.strip() or None
+        if prefer is not None and prefer not in PREFERENCES:
+            raise ValueError(
+                f"schedule {str(p)!r} {where}: prefer must be empty or one of "
+                f"{', '.join(PREFERENCES)}, got {prefer!r}"
+            )
+        condition: dict[str, float | None] = {}
+        for name in CONDITIONS:
+            raw = values.pop(name, None)
+            if isinstance(raw, str):
+                raw = raw.strip() or None
+            if raw is None:
+                condition[name] = None
+                continue
+            try:
+                if isinstance(raw, bool):
+                    raise ValueError
+                value = float(raw)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"schedule {str(p)!r} {where}: {name} must be a number, got {raw!r}"
+                ) from None
+            if not math.isfinite(value) or (name == "re" and value <= 0):
+                raise ValueError(
+                    f"schedule {str(p)!r} {where}: {name} must be a finite number"
+                    + (" > 0" if name == "re" else "")
+                    + f", got {raw!r}"
+                )
+            condition[name] = value
         for name, raw in values.items():
             try:
                 if isinstance(raw, bool) or not isinstance(raw, str | int | float):
@@ -104,7 +146,7 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
                 f"schedule {str(p)!r} {where}: the run learned requirements on "
                 f"{', '.join(names)}, the segment gives {', '.join(req) or 'none'}"
             )
-        out.append({"segment": label, "requirement": req})
+        out.append({"segment": label, "requirement": req, "prefer": prefer, **condition})
     return out
 
 
@@ -118,11 +160,12 @@ def _csv_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
             f"schedule {str(p)!r} must start with the header segment,cl (or segment,cl,cm, "
             f"segment,cm), got {','.join(header) or 'an empty file'}"
         )
-    bad = [h for h in header[1:] if h not in COEFFICIENTS]
+    bad = [h for h in header[1:] if h not in (*COEFFICIENTS, PREFER, *CONDITIONS)]
     if bad or len(set(header)) != len(header):
         raise ValueError(
             f"schedule {str(p)!r}: header columns after segment must be distinct names of "
-            f"{', '.join(COEFFICIENTS)}, got {','.join(header[1:])}"
+            f"{', '.join(COEFFICIENTS)} (and {PREFER}, {', '.join(CONDITIONS)}), got "
+            f"{','.join(header[1:])}"
         )
     for line, cells in enumerate(reader, start=2):
         if len(rows) > MAX_SEGMENTS:
@@ -157,14 +200,15 @@ def _toml_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
     for k, seg in enumerate(segs, start=1):
         if not isinstance(seg, dict):
             raise ValueError(f"schedule {str(p)!r}: segment {k} is not a table")
-        extra = sorted(set(seg) - {"name", *COEFFICIENTS})
+        extra = sorted(set(seg) - {"name", PREFER, *CONDITIONS, *COEFFICIENTS})
         if extra:
             raise ValueError(
                 f"schedule {str(p)!r} segment {k}: unknown key(s) {', '.join(extra)}; "
-                f"allowed: name, {', '.join(COEFFICIENTS)}"
+                f"allowed: name, {', '.join(COEFFICIENTS)}, {PREFER}, {', '.join(CONDITIONS)}"
             )
         label = str(seg.get("name", k))
-        rows.append((label, {c: seg[c] for c in COEFFICIENTS if c in seg}, f"segment {k}"))
+        keys = (*COEFFICIENTS, PREFER, *CONDITIONS)
+        rows.append((label, {c: seg[c] for c in keys if c in seg}, f"segment {k}"))
     return rows
 
 
@@ -173,9 +217,19 @@ PATH_COLUMNS_HEAD: tuple[str, ...] = ("segment", "move", "level", "kind")
 PATH_COLUMNS_TAIL: tuple[str, ...] = ("cl", "cm", "target_cl", "target_cm", "reached")
 
 
-def flight_rows(flight: Flight, labels: Sequence[str] | None = None) -> list[list[Any]]:
-    """Rows of the path CSV (header first): one per shape of the whole flight."""
+def flight_rows(
+    flight: Flight,
+    labels: Sequence[str] | None = None,
+    alphas: Sequence[float] | None = None,
+) -> list[list[Any]]:
+    """Rows of the path CSV (header first): one per shape of the whole flight.
+
+    ``alphas``: each segment's incidence (flight conditions), written as a last column
+    ``alpha``.
+    """
     header = [*PATH_COLUMNS_HEAD, *flight.state_names, *PATH_COLUMNS_TAIL]
+    if alphas is not None:
+        header.append("alpha")
     rows: list[list[Any]] = [header]
     counts: dict[int, int] = {}
     for i in range(flight.states.shape[0]):
@@ -195,6 +249,7 @@ def flight_rows(flight: Flight, labels: Sequence[str] | None = None) -> list[lis
                 "" if math.isnan(flight.target_cl[i]) else f"{flight.target_cl[i]:.10g}",
                 "" if math.isnan(flight.target_cm[i]) else f"{flight.target_cm[i]:.10g}",
                 int(flight.segments[k].reached),
+                *([f"{alphas[k]:g}"] if alphas is not None else []),
             ]
         )
     return rows

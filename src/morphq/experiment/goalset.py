@@ -71,10 +71,13 @@ from morphq.experiment.store.read import reusable_summary
 
 __all__ = [
     "COEFFICIENTS_NAME",
+    "CONDITIONS_KIND",
     "GOAL_SET_KIND",
     "GoalSetResult",
     "add_goal",
     "check_reachable",
+    "condition_config",
+    "condition_dir_name",
     "goal_config",
     "goal_dir_name",
     "goal_set_config",
@@ -84,6 +87,8 @@ __all__ = [
     "reachable_mask",
     "reachable_ranges",
     "run_goal",
+    "with_requirements",
+    "write_conditions",
 ]
 
 
@@ -260,18 +265,23 @@ def _keep_reachable(
     if len(skipped) == len(requirements):
         check_reachable(config, requirements[:1], level1)  # raises, naming the ranges
     kept = [r for r, ok in zip(requirements, mask, strict=True) if ok]
+    return with_requirements(config, kept), tuple(kept), skipped
+
+
+def with_requirements(
+    config: ExperimentConfig, requirements: Sequence[dict[str, float]]
+) -> ExperimentConfig:
+    """``config`` whose goal set is ``requirements`` (``goal.targets``, ``second_targets``)."""
     goal = config.goal
-    config = dataclasses.replace(
+    second = goal.second_coefficient
+    return dataclasses.replace(
         config,
         goal=dataclasses.replace(
             goal,
-            targets=tuple(r[goal.coefficient] for r in kept),
-            second_targets=tuple(r[goal.second_coefficient] for r in kept)
-            if goal.second_coefficient
-            else (),
+            targets=tuple(r[goal.coefficient] for r in requirements),
+            second_targets=tuple(r[second] for r in requirements) if second else (),
         ),
     )
-    return config, tuple(kept), skipped
 
 
 def _reused_goals(
@@ -369,17 +379,7 @@ def add_goal(
         check_reachable(config, [req], level1_coefficients(config, model, seed))
         requirements = [dict(g["requirement"]) for g in summary["goals"]] + [req]
         index = len(requirements) - 1
-        goal = config.goal
-        config = dataclasses.replace(
-            config,
-            goal=dataclasses.replace(
-                goal,
-                targets=tuple(r[goal.coefficient] for r in requirements),
-                second_targets=tuple(r[goal.second_coefficient] for r in requirements)
-                if goal.second_coefficient
-                else (),
-            ),
-        )
+        config = with_requirements(config, requirements)
         entry = _write_goal(run_goal(config, seed, index, req, model), config, req, run)
         entry["aero_evaluations"] = int(model.evaluations) - before
         entry["learned_on_demand"] = True
@@ -418,3 +418,73 @@ def _append_goal(
     summary["learned_on_demand"] = [
         g["index"] for g in summary["goals"] if g.get("learned_on_demand")
     ]
+
+
+#: The ``kind`` of a run directory holding goal sets learned at several incidences.
+CONDITIONS_KIND = "flight_conditions"
+
+
+def condition_dir_name(alpha: float) -> str:
+    """Directory of the goal set learned at incidence ``alpha`` (degrees): ``alpha_<a>``."""
+    return f"alpha_{float(alpha):g}"
+
+
+def condition_config(config: ExperimentConfig, alpha: float) -> ExperimentConfig:
+    """``config`` at the fixed incidence ``alpha`` (degrees).
+
+    Raises
+    ------
+    ValueError
+        If the incidence is a state axis of ``config`` (the controller then moves it itself).
+    """
+    if "incidence" in config.problem.state:
+        raise ValueError(
+            "--alpha: incidence is a state axis of this configuration (the controller moves "
+            "it); --alpha learns goal sets at fixed incidences, for a state without it"
+        )
+    return dataclasses.replace(
+        config, problem=dataclasses.replace(config.problem, incidence=float(alpha))
+    )
+
+
+def write_conditions(
+    run_dir: str | Path, config: ExperimentConfig, alphas: Sequence[float], seed: int
+) -> dict[str, Any]:
+    """Write the summary.json of a run of goal sets at several incidences (``--alpha``).
+
+    Each goal set is ``alpha_<a>/`` (:func:`condition_dir_name`), learned by
+    :func:`learn_goals` with :func:`condition_config`; they share the configuration, the seed
+    and so their nodes (an evaluation is at one incidence, so no coefficient is shared).
+    """
+    import json
+
+    from morphq.experiment.config import config_to_dict
+    from morphq.experiment.store.layout import SUMMARY_NAME
+
+    run = Path(run_dir)
+    conditions = []
+    for a in alphas:
+        name = condition_dir_name(a)
+        sub = json.loads((run / name / SUMMARY_NAME).read_text(encoding="utf-8"))
+        conditions.append(
+            {
+                "alpha": float(a),
+                "dir": name,
+                "n_goals": sub["n_goals"],
+                "aero_evaluations": sub["aero_evaluations"],
+                "end_to_end_min": sub.get("end_to_end_min"),
+            }
+        )
+    summary = {
+        "schema_version": 1,
+        "kind": CONDITIONS_KIND,
+        "name": config.name,
+        "seed": int(seed),
+        "state": list(config.problem.state),
+        "requirement": list(config.goal.requirements()[0]),
+        "conditions": conditions,
+        "aero_evaluations": sum(int(c["aero_evaluations"]) for c in conditions),
+        "config": config_to_dict(config),
+    }
+    write_summary(run / SUMMARY_NAME, summary)
+    return summary
