@@ -13,8 +13,9 @@ XFOIL (inviscid, the same coordinates, one process per core, 40 airfoils per pro
 first ``--xfoil-n`` of them. All are medians over ``--repeats`` runs (at most 3 for XFOIL),
 measured in one run, each printed with its CPU time per airfoil (user + system of all threads,
 which a shared machine's load affects less than the wall time) and the 1-minute load average
-at that moment. The targets (doublet >= 2000 airfoils/s and >= 10x XFOIL, vortex >= 5000
-airfoils/s) are checked on the wall-clock medians. The cl agreement of both panel methods on
+at that moment. The targets of issue 20 (vortex >= 20x XFOIL, doublet >= 25x XFOIL, the vortex
+unit solve within 1.5x of its own LU on one thread) are checked on the wall-clock medians and,
+beside them, on the CPU time per airfoil. The cl agreement of both panel methods on
 the XFOIL subset is printed beside the ratios, and a breakdown on one thread says where a
 vortex airfoil's time goes: the compiled matrix, the LU of the n x n system (LAPACK ``dgesv``,
 the same for both methods) and the rest.
@@ -196,10 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
-    targets = (
-        f"targets: doublet >= 2000 airfoils/s ({met(rate_doublet >= 2000)}); "
-        f"vortex >= 5000 airfoils/s ({met(rate_vortex >= 5000)})"
-    )
+    targets = f"target: vortex unit solve <= 1.5x its LU ({met(solve_us <= 1.5 * lu_us)})"
     if shutil.which("xfoil") is None:
         print("\nxfoil is not installed: no comparison (apt-get install xfoil)")
         print(targets)
@@ -231,10 +229,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{diff.max():.4f}, median |dcl| = {np.median(diff):.4f}, within max(1 %, 0.005): "
             f"{int(agree.sum())}/{int(ok.sum())}"
         )
+    cpu_x = c_xfoil / len(sub)
     print(
-        f"targets: doublet >= 2000 airfoils/s ({met(rate_doublet >= 2000)}), "
-        f">= 10x XFOIL ({met(ratio >= 10)}); vortex >= 5000 airfoils/s "
-        f"({met(rate_vortex >= 5000)}), >= 10x XFOIL ({met(rate_vortex / rate_xfoil >= 10)})"
+        f"CPU per airfoil: XFOIL / doublet {cpu_x / (c_doublet / args.n):.1f}x, XFOIL / vortex "
+        f"{cpu_x / (c_vortex / args.n):.1f}x"
+    )
+    print(
+        f"targets: doublet >= 25x XFOIL ({met(ratio >= 25)}), vortex >= 20x XFOIL "
+        f"({met(rate_vortex / rate_xfoil >= 20)}); {targets.removeprefix('target: ')}"
     )
     return 0
 

@@ -6,6 +6,7 @@ Run::
     python experiments/xfoil_parity.py --files              # coordinate files only
     python experiments/xfoil_parity.py --naca               # NACA sections only
     python experiments/xfoil_parity.py --write-reference tests/data/xfoil699_naca_pane_inviscid.csv
+    python experiments/xfoil_parity.py --figure docs/figures/naca_styles.png
 
 1. **Coordinate files in their own frame**: the five files of tests/data/airfoils plus the UIUC
    sections that AeroSandbox bundles (:data:`UIUC`, read from AeroSandbox's own copy; nothing
@@ -31,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from morphq.aero.coords import read_coordinates
+from morphq.aero.exchange import selig_text
 from morphq.aero.naca import naca4_coordinates
 from morphq.aero.naca5 import naca5_coordinates
 from morphq.aero.vortex import solve_vortex
@@ -122,7 +124,11 @@ def xfoil_files(paths: list[Path]) -> dict[str, np.ndarray]:
     cmd: list[str] = []
     files = {}
     for k, p in enumerate(paths):
-        files[f"f{k}.dat"] = p.read_text()
+        air = read_coordinates(p)
+        # XFOIL reads Selig files: a Lednicer file is given as the same points in Selig order
+        files[f"f{k}.dat"] = (
+            p.read_text() if air.format == "selig" else selig_text(air.nodes, air.name)
+        )
         cmd += [f"LOAD f{k}.dat", "OPER", "PACC", f"p{k:02d}.txt", ""]
         cmd += [*_alfa(ALPHAS, False), "PACC", "PDEL 0", ""]
     raw = _xfoil(cmd, files)
@@ -139,6 +145,7 @@ def files_table() -> None:
         "max abs dcm | max abs dcl, repanelled 160 | max abs dcm |"
     )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst_rep = (0.0, "")
     worst = (0.0, "")
     for p in paths:
         air = read_coordinates(p)
@@ -152,12 +159,15 @@ def files_table() -> None:
                                                     (rep.cl_pressure, x[:, 1]), (rep.cm, x[:, 4]))]  # fmt: skip
         if d[0] > worst[0]:
             worst = (float(d[0]), air.name)
+        if d[2] > worst_rep[0]:
+            worst_rep = (float(d[2]), f"{air.name} ({air.panels + 1} points)")
         print(
             f"| {air.name} | {src}: `{p.name}` | {air.panels + 1} | {gap:.4f} | "
             f"{z.max() - z.min():.3f} | {air.chord_angle:+.3f} | {d[0]:.4f} | {d[1]:.4f} | "
             f"{d[2]:.4f} | {d[3]:.4f} |"
         )
-    print(f"\nWorst (own points, cl): {worst[1]}, {worst[0]:.4f}.\n")
+    print(f"\nWorst (own points, cl): {worst[1]}, {worst[0]:.4f}; repanelled: {worst_rep[1]}, "
+          f"{worst_rep[0]:.4f}.\n")  # fmt: skip
 
 
 def _standard(d: str) -> np.ndarray:
@@ -219,6 +229,40 @@ def naca_table(viscous: bool = True) -> None:
     print(f"\nWorst (NeuralFoil cd): NACA {worst[1]}, {100 * worst[0]:.1f} %.\n")
 
 
+def figure(path: Path, section: str = "4415") -> None:
+    """The two geometries of one NACA section, and their difference (docs/aero.md)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xf, st = xfoil_naca_nodes(section), _standard(section)
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.5, 5.2), height_ratios=(1.2, 1))
+    ax.plot(st[:, 0], st[:, 1], lw=1.2, label="standard: thickness normal to the mean line")
+    ax.plot(xf[:, 0], xf[:, 1], "--", lw=1.2, label="xfoil: thickness added vertically")
+    ax.set_aspect("equal")
+    ax.set_title(f"NACA {section}: morphq's two geometries (--naca-style)")
+    ax.legend(loc="lower center", fontsize=8, frameon=False, bbox_to_anchor=(0.5, -0.55), ncol=2)
+    for nodes, style, lab in ((st, "-", "standard"), (xf, "--", "xfoil")):
+        le = int(np.argmin(nodes[:, 0]))
+        for part, name in ((nodes[le:], "upper"), (nodes[: le + 1][::-1], "lower")):
+            ref = (
+                st[int(np.argmin(st[:, 0])) :]
+                if name == "upper"
+                else st[: int(np.argmin(st[:, 0])) + 1][::-1]
+            )
+            dz = part[:, 1] - np.interp(part[:, 0], ref[:, 0], ref[:, 1])
+            if lab == "xfoil":
+                bx.plot(part[:, 0], 100 * dz, style, label=f"{name} surface")
+    bx.axhline(0, color="0.7", lw=0.8)
+    bx.set_xlabel("x / c")
+    bx.set_ylabel("z(xfoil) - z(standard), % c")
+    bx.legend(fontsize=8, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
+
+
 def write_reference(path: Path) -> None:
     ref = xfoil_naca(NACA)
     lines = ["section,alpha,cl,cm"]
@@ -234,7 +278,11 @@ def main() -> None:
     ap.add_argument("--files", action="store_true", help="the coordinate-file table only")
     ap.add_argument("--naca", action="store_true", help="the NACA tables only")
     ap.add_argument("--write-reference", type=Path, metavar="CSV")
+    ap.add_argument("--figure", type=Path, metavar="PNG", help="draw the two NACA geometries")
     args = ap.parse_args()
+    if args.figure is not None:
+        figure(args.figure)
+        return
     if args.write_reference is not None:
         write_reference(args.write_reference)
         return

@@ -21,9 +21,10 @@ nf = pytest.importorskip("neuralfoil")
 
 from morphq.aero.config import AeroConfig  # noqa: E402
 from morphq.aero.coords import read_coordinates  # noqa: E402
-from morphq.aero.model import make_model, section_polar  # noqa: E402
+from morphq.aero.model import make_model  # noqa: E402
 from morphq.aero.naca import naca4_coordinates  # noqa: E402
 from morphq.aero.neuralfoil import KulfanCache, NeuralFoilMissing, fit_kulfan  # noqa: E402
+from morphq.aero.polar import section_polar  # noqa: E402
 from morphq.cli import main  # noqa: E402
 
 DATA = Path(__file__).parent.parent / "data"

@@ -38,7 +38,7 @@ def test_numba_kernel_agrees_with_numpy_reference() -> None:
 
 
 def test_direct_lapack_kernel_agrees_with_numpy_solve_kernel() -> None:
-    from morphq.aero.panels import _solve_kernel_dgesv, _solve_kernel_np, _solve_range
+    from morphq.aero.panel_kernels import _solve_kernel_dgesv, _solve_kernel_np, _solve_range
 
     rng = np.random.default_rng(2)
     sections = rng.uniform([0.05, 0.0, 0.2], [0.3, 0.08, 0.8], size=(13, 3))
@@ -183,7 +183,7 @@ def test_karman_trefftz_exact_solution(alpha: float, y0: float) -> None:
 def test_compiled_atan2_matches_numpy() -> None:
     import numba
 
-    from morphq.aero.panels import _atan2
+    from morphq.aero.panel_kernels import _atan2
 
     @numba.njit
     def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -13,9 +13,10 @@ import pytest
 from conformal import karman_trefftz
 
 from morphq.aero.config import AeroConfig
-from morphq.aero.model import AeroModel, doublet_coefficients, section_polar, vortex_coefficients
+from morphq.aero.model import AeroModel, doublet_coefficients, vortex_coefficients
 from morphq.aero.naca import naca4_coordinates, naca4_nodes
 from morphq.aero.panels import solve_doublet, solve_unit_batch, surface_loads
+from morphq.aero.polar import section_polar
 from morphq.aero.solution import NUMPY_MAX_GEOMETRIES, choose_kernel
 from morphq.aero.vortex import solve_vortex, solve_vortex_unit_batch, vortex_loads
 

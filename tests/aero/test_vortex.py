@@ -23,7 +23,6 @@ from morphq.aero.naca import naca4_coordinates, naca4_nodes
 from morphq.aero.panels import solve_doublet
 from morphq.aero.vortex import (
     SHARP_GAP,
-    _half_log_into,
     solve_vortex,
     solve_vortex_unit_batch,
     trailing_edge_angle_deg,
@@ -68,6 +67,8 @@ def test_compiled_half_log_matches_numpy() -> None:
     r2 = np.exp(rng.uniform(-80, 10, 50_000))
     r2[:4] = [1.0, 2.0, np.sqrt(2.0), 0.5]  # the reduction's switch points
     out = np.empty_like(r2)
+    from morphq.aero.vortex_kernels import _half_log_into
+
     _half_log_into(r2, np.empty_like(r2), out, r2.size)
     np.testing.assert_allclose(out, 0.5 * np.log(r2), rtol=4e-16, atol=4e-16)
 

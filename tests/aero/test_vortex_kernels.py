@@ -9,7 +9,7 @@ import numpy as np
 
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.vortex_kernels import _tables_into, _te_tangents
-from morphq.aero.vortex_numpy import _te_frame
+from morphq.aero.vortex_numpy import te_frame
 
 
 @numba.njit(cache=False)
@@ -40,7 +40,7 @@ def test_node_pair_tables_match_numpy() -> None:
 def test_trailing_edge_tangents_match_numpy() -> None:
     nodes = naca4_nodes(np.array([[0.15, 0.04, 0.3]]), 60)[0]
     sx, sz, l0, ln_ = _te_tangents(nodes)
-    te = _te_frame(nodes)
+    te = te_frame(nodes)
     np.testing.assert_allclose(
         [sx / math.hypot(sx, sz), sz / math.hypot(sx, sz)], te["bis"], rtol=0, atol=1e-15
     )

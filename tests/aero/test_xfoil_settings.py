@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from morphq.aero.config import AeroConfig
-from morphq.aero.model import make_model, section_polar
+from morphq.aero.model import make_model
+from morphq.aero.polar import section_polar
 from morphq.aero.vortex import karman_tsien, solve_vortex
 from morphq.aero.xfoil_naca import xfoil_naca_nodes
 from morphq.aero.xfoil_output import read_polar

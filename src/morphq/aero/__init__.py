@@ -19,8 +19,8 @@ _EXPORTS: dict[str, str] = {
     "AeroAccuracyWarning": "morphq.aero.validity",
     "Coefficients": "morphq.aero.model",
     "make_model": "morphq.aero.model",
-    "section_polar": "morphq.aero.model",
-    "SectionPolar": "morphq.aero.model",
+    "section_polar": "morphq.aero.polar",
+    "SectionPolar": "morphq.aero.polar",
     "read_coordinates": "morphq.aero.coords",
     "repanel": "morphq.aero.repanel",
     "Airfoil": "morphq.aero.coords",
@@ -56,17 +56,11 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.aero.coords import Airfoil, read_coordinates
-    from morphq.aero.model import (
-        AeroModel,
-        Coefficients,
-        SectionPolar,
-        make_model,
-        section_polar,
-        validate_params,
-    )
+    from morphq.aero.model import AeroModel, Coefficients, make_model, validate_params
     from morphq.aero.naca import naca4_coordinates
     from morphq.aero.naca5 import naca5_coordinates
     from morphq.aero.panels import PanelSolution, solve_doublet
+    from morphq.aero.polar import SectionPolar, section_polar
     from morphq.aero.repanel import repanel
     from morphq.aero.solution import SectionSolution
     from morphq.aero.validity import AeroAccuracyWarning

@@ -1,8 +1,7 @@
 """The geometry checks of a coordinate contour: crossings, touching edges, spikes.
 
 Used by :func:`morphq.aero.coords.normalise_contour` on a contour scaled to unit chord
-(:func:`check_simple` raises the error naming the file lines); the limits are re-exported by
-:mod:`morphq.aero.coords`.
+(:func:`check_simple` raises the error naming the file lines).
 """
 
 from __future__ import annotations

@@ -19,10 +19,10 @@ What is done to the points
 2. The contour must be *closed*: it starts and ends at the trailing edge, whose gap may be at
    most :data:`MAX_GAP` of the chord; *simple*: no two of its edges (including the one
    across the trailing-edge gap) cross, and no two non-adjacent edges touch or overlap
-   (closer than :data:`TOUCH_TOL` of their length: a contour listed twice, a repeated point),
-   except the two surfaces within :data:`TE_REGION` of a cusped trailing edge; and free of
+   (closer than :data:`~morphq.aero.contour_checks.TOUCH_TOL` of their length: a contour listed twice, a repeated point),
+   except the two surfaces within :data:`~morphq.aero.contour_checks.TE_REGION` of a cusped trailing edge; and free of
    spikes (a point off the curve through its neighbours, or a fold-back). Its chord must be
-   in :data:`CHORD_RANGE` file units; every check is made after scaling to unit chord, so
+   in :data:`~morphq.aero.contour_checks.CHORD_RANGE` file units; every check is made after scaling to unit chord, so
    no scale underflows or overflows them.
 3. It is put in morphq's order, clockwise from the lower trailing edge (the reverse of the
    Selig order), see :mod:`morphq.aero.naca`.
@@ -64,8 +64,9 @@ __all__ = [
 MAX_GAP = 0.02
 
 #: A contour whose chord is 1 and whose trailing-edge midpoint is (1, 0), both within this
-#: tolerance, is used exactly as written (UIUC files; AeroSandbox's E387 has a chord of 0.99956).
-UNIT_TOL = 1e-3
+#: tolerance (chords), is used exactly as written, as XFOIL uses it (UIUC files: AeroSandbox's
+#: E387 has a chord of 0.99956, AG35 its trailing edge at (1, 0.00125)).
+UNIT_TOL = 0.01
 
 _TOL = 1e-4  # the same test, for the chord frame (``rotate=True``), as before
 
@@ -296,9 +297,9 @@ def normalise_contour(
     Raises
     ------
     ValueError
-        Too few or too many points; a chord outside :data:`CHORD_RANGE`; repeated
+        Too few or too many points; a chord outside :data:`~morphq.aero.contour_checks.CHORD_RANGE`; repeated
         consecutive points; an open contour (gap above :data:`MAX_GAP` chords); one that
-        crosses itself, touches itself (non-adjacent edges closer than :data:`TOUCH_TOL` of
+        crosses itself, touches itself (non-adjacent edges closer than :data:`~morphq.aero.contour_checks.TOUCH_TOL` of
         their length: a contour listed twice, a repeated point) or spikes (see
         :func:`_spike`); or one without area. All checks are made on
         the contour scaled to unit chord, so the file's scale cannot underflow or overflow

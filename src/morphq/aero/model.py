@@ -34,14 +34,11 @@ from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.naca import naca4_groups
 from morphq.aero.panels import solve_unit_batch, surface_loads
-from morphq.aero.polar import SectionPolar, section_polar
 
 __all__ = [
     "AeroModel",
     "Coefficients",
-    "SectionPolar",
     "make_model",
-    "section_polar",
     "validate_params",
     "vortex_coefficients",
 ]

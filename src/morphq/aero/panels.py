@@ -84,25 +84,9 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
-    lazy_names,
     run_compiled,
     solve_section,
 )
-
-#: the compiled kernels and the batching constant, loaded on first use (they import numba and
-#: SciPy's LAPACK): name -> module; re-exported for their tests
-_LAZY: dict[str, str] = {
-    "PARALLEL_MIN": "morphq.aero.batch",
-    "_atan2": "morphq.aero.panel_kernels",
-    "_influence_kernel": "morphq.aero.panel_kernels",
-    "_solve_kernel": "morphq.aero.panel_kernels",
-    "_solve_kernel_dgesv": "morphq.aero.panel_kernels",
-    "_solve_kernel_np": "morphq.aero.panel_kernels",
-    "_solve_range": "morphq.aero.panel_kernels",
-}
-
-__getattr__ = lazy_names(__name__, _LAZY)
-
 
 __all__ = [
     "PanelSolution",

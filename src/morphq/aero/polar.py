@@ -1,8 +1,7 @@
 """One airfoil at several angles of attack with its Cp distributions (what ``morphq aero`` shows).
 
 :func:`section_polar` solves a NACA section or given coordinates with any of the models
-(doublet, vortex, XFOIL, NeuralFoil); :class:`SectionPolar` holds the result. Re-exported by
-:mod:`morphq.aero.model`.
+(doublet, vortex, XFOIL, NeuralFoil); :class:`SectionPolar` holds the result.
 """
 
 from __future__ import annotations

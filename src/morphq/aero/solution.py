@@ -3,7 +3,7 @@
 :mod:`morphq.aero.panels` (doublet) and :mod:`morphq.aero.vortex` (vortex) each solve a batch
 of geometries for the two unit free streams, by a compiled numba kernel or by their NumPy
 reference. This module holds what is the same for both and needs neither numba nor SciPy, so
-that one airfoil through ``morphq aero`` (or :func:`morphq.aero.model.section_polar`) loads
+that one airfoil through ``morphq aero`` (or :func:`morphq.aero.polar.section_polar`) loads
 neither:
 
 * :data:`NUMPY_MAX_GEOMETRIES` and :func:`choose_kernel`, the rule of ``kernel="auto"``: fewer
@@ -36,7 +36,6 @@ __all__ = [
     "SectionSolution",
     "choose_kernel",
     "incidences",
-    "lazy_names",
     "run_compiled",
     "solve_section",
     "unit_combination",
@@ -67,23 +66,6 @@ def choose_kernel(kernel: str, count: int) -> Literal["numba", "numpy"]:
     if kernel not in ("numba", "numpy"):
         raise ValueError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
     return "numba" if kernel == "numba" else "numpy"
-
-
-def lazy_names(module: str, names: dict[str, str]) -> Callable[[str], object]:
-    """A module ``__getattr__`` (PEP 562) that imports ``names[name]``'s module on first use.
-
-    How :mod:`morphq.aero.panels` and :mod:`morphq.aero.vortex` re-export their compiled
-    kernels without importing numba when they are imported.
-    """
-
-    def module_getattr(name: str) -> object:
-        if name not in names:
-            raise AttributeError(f"module {module!r} has no attribute {name!r}")
-        import importlib
-
-        return getattr(importlib.import_module(names[name]), name)
-
-    return module_getattr
 
 
 def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np.float64]:

@@ -90,29 +90,15 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
-    lazy_names,
     run_compiled,
     solve_section,
 )
-from morphq.aero.vortex_numpy import BISECTOR_OFFSET as BISECTOR_OFFSET  # re-exported
 from morphq.aero.vortex_numpy import (
     SHARP_GAP,
-    _te_frame,
     close_sharp_edge,
+    te_frame,
     vortex_system,
 )
-
-#: the compiled kernels, loaded on first use (they import numba and SciPy's LAPACK); re-exported
-#: for their tests
-_LAZY: dict[str, str] = {
-    "_half_log_into": "morphq.aero.vortex_kernels",
-    "_solve_kernel": "morphq.aero.vortex_kernels",
-    "_solve_range": "morphq.aero.vortex_kernels",
-    "_system_kernel": "morphq.aero.vortex_kernels",
-}
-
-__getattr__ = lazy_names(__name__, _LAZY)
-
 
 __all__ = [
     "SHARP_GAP",
@@ -228,7 +214,7 @@ def vortex_loads(
     x = close_sharp_edge(nodes)
     g = np.asarray(gamma, dtype=np.float64)
     a = np.asarray(incidence_rad, dtype=np.float64)
-    te = _te_frame(x)
+    te = te_frame(x)
     seg = np.diff(x, axis=-2)
     length = np.hypot(seg[..., 0], seg[..., 1])
     q = 0.5 * (g[..., 0] - g[..., -1])
@@ -343,5 +329,5 @@ def solve_vortex(
         cl_pressure=cl_p,
         cm=cm,
         gamma=g,
-        sharp_trailing_edge=bool(_te_frame(x)["sharp"]),
+        sharp_trailing_edge=bool(te_frame(x)["sharp"]),
     )

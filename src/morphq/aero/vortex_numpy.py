@@ -33,7 +33,7 @@ def close_sharp_edge(nodes: ArrayLike) -> NDArray[np.float64]:
     return x
 
 
-def _te_frame(x: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+def te_frame(x: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
     """Trailing-edge quantities of nodes (..., n + 1, 2): gap, sharpness, s, base panel, bisector."""
     t0 = x[..., 1, :] - x[..., 0, :]
     l0 = np.hypot(t0[..., 0], t0[..., 1])
@@ -114,7 +114,7 @@ def vortex_system(nodes: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.flo
     full = np.zeros((*x.shape[:-2], n + 1, n + 1))
     full[..., :, :-1] += -(i0 - i1 / length) * _INV_2PI
     full[..., :, 1:] += -(i1 / length) * _INV_2PI
-    te = _te_frame(x)
+    te = te_frame(x)
     # base panel P_n -> P_0: uniform source c_src q and vortex c_vor q, q = (g_0 - g_n)/2
     # (a dummy unit panel where the edge is sharp: its coefficients are zero there)
     end = np.where(te["sharp"][..., None], x[..., -1, :] + [0.0, -1.0], x[..., 0, :])

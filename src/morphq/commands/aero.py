@@ -10,7 +10,7 @@ sections), the linear-strength vortex method (``--model vortex``; the default fo
 since it is right on arbitrary shapes), XFOIL (``--model xfoil``; ``--reynolds RE`` for a
 viscous analysis, which adds cd) or NeuralFoil (``--model neuralfoil --re RE [--mach M]``:
 viscous, adds cd and NeuralFoil's confidence). The result is
-:func:`morphq.aero.model.section_polar`, which solves one airfoil by NumPy (neither numba nor
+:func:`morphq.aero.polar.section_polar`, which solves one airfoil by NumPy (neither numba nor
 SciPy is loaded; :mod:`morphq.aero.solution`). A doublet answer on coordinates outside its
 validated range prints one warning line on stderr (:mod:`morphq.aero.validity`).
 
@@ -176,7 +176,7 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
 
     The model's accuracy warnings become one line each on stderr.
     """
-    from morphq.aero.model import section_polar
+    from morphq.aero.polar import section_polar
     from morphq.aero.validity import AeroAccuracyWarning
 
     alphas = [a for spec in (args.alpha or ["2"]) for a in parse_alpha(spec)]

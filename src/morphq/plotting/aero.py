@@ -10,7 +10,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from morphq.aero.model import SectionPolar
+    from morphq.aero.polar import SectionPolar
 
 __all__ = ["plot_polar", "plot_section"]
 
@@ -21,7 +21,7 @@ def plot_section(polar: SectionPolar, axes: tuple[Axes, Axes] | None = None) -> 
     Parameters
     ----------
     polar : SectionPolar
-        From :func:`morphq.aero.model.section_polar`; one Cp curve per angle of attack.
+        From :func:`morphq.aero.polar.section_polar`; one Cp curve per angle of attack.
     axes : (Axes, Axes) or None
         Where to draw the Cp curves and the geometry; None makes a new figure with both.
 
@@ -66,7 +66,7 @@ def plot_polar(polar: SectionPolar) -> Figure:
 
     Examples
     --------
-    >>> from morphq.aero.model import section_polar
+    >>> from morphq.aero.polar import section_polar
     >>> fig = plot_polar(section_polar([-4, 0, 4, 8], section=(12, 2, 40)))  # doctest: +SKIP
     """
     from matplotlib.figure import Figure
