@@ -130,3 +130,18 @@ def test_control_write_dat(
     assert "wrote" in capsys.readouterr().err
     text = dat.read_text()
     assert parse_coordinates(text, source="final.dat").name.startswith("morphq t=")
+
+
+def test_an_aerosandbox_airfoil_object_is_taken(capsys: pytest.CaptureFixture[str]) -> None:
+    asb = pytest.importorskip("aerosandbox")
+    from morphq.aero.config import AeroConfig
+    from morphq.aero.exchange import from_aerosandbox
+    from morphq.aero.polar import section_polar
+
+    air = from_aerosandbox(asb.Airfoil(name="e387", coordinates=np.loadtxt(E387, skiprows=1)))
+    np.testing.assert_array_equal(air.nodes, read_coordinates(E387).nodes)
+    assert air.chord_angle == pytest.approx(0.134, abs=1e-3)
+    polar = section_polar([4.0], AeroConfig(model="vortex"), nodes=air.nodes)
+    assert float(polar.cl[0]) > 0.5
+    with pytest.raises(ValueError, match="has no coordinates"):
+        from_aerosandbox(object())

@@ -35,6 +35,7 @@ from morphq.aero.config import AeroConfig
 from morphq.aero.coords import Airfoil, read_coordinates
 
 __all__ = [
+    "from_aerosandbox",
     "selig_text",
     "shape_name",
     "shape_nodes",
@@ -92,6 +93,28 @@ def uiuc_airfoil(name: str, *, rotate: bool = False) -> Airfoil:
             f"files in {folder}){hint}"
         )
     return read_coordinates(files[key], rotate=rotate)
+
+
+def from_aerosandbox(airfoil: object, *, rotate: bool = False) -> Airfoil:
+    """An ``aerosandbox.Airfoil`` as a checked morphq :class:`~morphq.aero.coords.Airfoil`.
+
+    Its ``coordinates`` (Selig order) go through the checks of a coordinate file, in their
+    own frame (:func:`morphq.aero.coords.normalise_contour`); the result's ``nodes`` are what
+    :func:`morphq.aero.polar.section_polar` takes.
+
+    Raises
+    ------
+    ValueError
+        If the object has no coordinates or they fail the checks.
+    """
+    from morphq.aero.coords import normalise_contour
+
+    coords = getattr(airfoil, "coordinates", None)
+    name = str(getattr(airfoil, "name", "") or "aerosandbox airfoil")
+    if coords is None:
+        raise ValueError(f"{name!r} has no coordinates (an aerosandbox.Airfoil is expected)")
+    c = normalise_contour(np.asarray(coords, dtype=np.float64), source=name, rotate=rotate)
+    return Airfoil(name, c.nodes, "selig", c.normalised, False, c.chord_angle, c.rotated)
 
 
 def selig_text(nodes: ArrayLike, name: str = "morphq") -> str:
