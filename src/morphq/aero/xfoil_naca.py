@@ -137,15 +137,16 @@ def _trisol(
     diag: NDArray[np.float64], low: NDArray[np.float64], up: NDArray[np.float64],
     rhs: NDArray[np.float64],
 ) -> NDArray[np.float64]:  # fmt: skip
-    """Solve the tridiagonal system low[k] x[k-1] + diag[k] x[k] + up[k] x[k+1] = rhs[k]."""
-    from scipy.linalg import solve_banded
+    """Solve the tridiagonal system low[k] x[k-1] + diag[k] x[k] + up[k] x[k+1] = rhs[k].
 
-    n = diag.shape[0]
-    ab = np.zeros((3, n))
-    ab[0, 1:] = up[:-1]
-    ab[1] = diag
-    ab[2, :-1] = low[1:]
-    return np.asarray(solve_banded((1, 1), ab, rhs))
+    LAPACK's ``dgtsv`` (Gaussian elimination with partial pivoting; XFOIL's TRISOL does none).
+    """
+    from scipy.linalg.lapack import dgtsv
+
+    *_, x, info = dgtsv(low[1:], diag, up[:-1], rhs)
+    if info != 0:
+        raise ValueError(f"PANE: a singular tridiagonal system (LAPACK info {info})")
+    return np.asarray(x)
 
 
 def _splind(x: NDArray[np.float64], s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -302,8 +303,9 @@ def pangen(
     snew[0], snew[-1] = sb[0], sb[-1]
     snew[1:-1] = sb[0] + dsavg * (np.arange(nn - 2) + rtf)
     for _ in range(20):
-        cv = _seval(snew, w5, w6, sb)
-        cvs = _deval(snew, w5, w6, sb)
+        t, ds, x0, x1, c1, c2 = _piece(snew, w5, w6, sb)
+        cv = t * x1 + (1 - t) * x0 + (t - t * t) * ((1 - t) * c1 - t * c2)
+        cvs = (x1 - x0 + (1 - 4 * t + 3 * t * t) * c1 + t * (3 * t - 2) * c2) / ds
         cav = np.hypot(cv[:-1], cv[1:])  # per interval
         with np.errstate(invalid="ignore", divide="ignore"):
             cav_l = np.where(cav == 0, 0.0, cvs[:-1] * cv[:-1] / cav)  # d cav / d s_left
