@@ -34,6 +34,7 @@ def add_shared_flags(
     out: tuple[str, str] | None = None,
     force: str | None = None,
     jobs: str | None = None,
+    jobs_default: int | None = 1,
 ) -> None:
     """Add the flags that mean the same on every command that has them (issue 21).
 
@@ -42,7 +43,8 @@ def add_shared_flags(
     - ``--out`` (``args.out``, default None: the command's own default): where to write;
       ``out`` is ``(METAVAR, help)``.
     - ``--force`` (``args.force``): replace what a previous run of the command wrote there.
-    - ``--jobs N`` (``args.jobs``, default 1): worker processes.
+    - ``--jobs N`` (``args.jobs``, default ``jobs_default``, 1; None: the command chooses from
+      the cores): worker processes.
 
     Each argument is the command's help text for that flag, or None to leave it out.
     """
@@ -53,4 +55,4 @@ def add_shared_flags(
     if force is not None:
         p.add_argument("--force", action="store_true", help=force)
     if jobs is not None:
-        p.add_argument("--jobs", type=int, default=1, metavar="N", help=jobs)
+        p.add_argument("--jobs", type=int, default=jobs_default, metavar="N", help=jobs)

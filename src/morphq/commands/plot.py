@@ -37,6 +37,8 @@ def register(subparsers: Any) -> None:
         p,
         out=("DIR", "where to write the figures (default: DIR/figures)"),
         quiet="no progress line per figure",
+        jobs="worker processes drawing the figures (default: the cores, at most 4)",
+        jobs_default=None,
     )
     p.add_argument(
         "--format",
@@ -54,26 +56,28 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
-    from morphq.experiment.rundir import atomic_write
     from morphq.plotting.source import as_run, is_study, read_study
 
     check_int("--dpi", args.dpi, 20, 1200)
+    from morphq.plotting.writing import default_jobs, write_figures
+
+    jobs = default_jobs() if args.jobs is None else check_int("--jobs", args.jobs, 1, 64)
     source = Path(args.run_dir)
     out = Path(args.out) if args.out is not None else source / "figures"
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
     if is_study(source):
-        from morphq.plotting.study import study_figures
+        from morphq.plotting.study import study_makers
 
-        figures = study_figures(read_study(source, progress=sys.stderr.isatty()))
+        makers = study_makers(read_study(source, progress=sys.stderr.isatty()))
     else:
-        from morphq.plotting.figures import run_figures
+        from morphq.plotting.figures import figure_makers
 
-        figures = run_figures(as_run(source))
-    out.mkdir(parents=True, exist_ok=True)
-    for stem, fig in figures.items():
-        path = out / f"{stem}.{args.fmt}"
-        with atomic_write(path) as handle:
-            fig.savefig(handle, format=args.fmt, dpi=args.dpi)
+        makers = figure_makers(as_run(source))
+    if not args.quiet:
+        print(f"drawing {len(makers)} figures into {out} ({jobs} process(es))", file=sys.stderr)
+    say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    paths = write_figures(makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say)
+    for path in paths:
         print(f"wrote {path}")
     return 0

@@ -8,7 +8,7 @@ from matplotlib.figure import Figure
 
 from morphq.plotting.source import Run, RunLike, as_run
 
-__all__ = ["FIGURES", "iter_run_figures", "run_figures"]
+__all__ = ["FIGURES", "figure_makers", "iter_run_figures", "run_figures"]
 
 #: Figure file stems written for a run, with what each shows (Fig. 3 has one per transition).
 FIGURES: dict[str, str] = {
@@ -41,16 +41,28 @@ def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) ->
 
 def iter_run_figures(run: RunLike) -> Iterator[tuple[str, Figure]]:
     """The figures of :func:`run_figures` one at a time, each drawn when asked for."""
+    for stem, make in figure_makers(run):
+        yield stem, make()
+
+
+def figure_makers(run: RunLike) -> list[tuple[str, Callable[[], Figure]]]:
+    """Each figure of a run as (file stem, a function that draws it), in :data:`FIGURES` order:
+    what :func:`iter_run_figures` draws, for a caller that draws them elsewhere (in parallel,
+    :func:`morphq.plotting.writing.write_figures`)."""
+    import functools
+
     from morphq.plotting.coefficient import figure_coefficient
     from morphq.plotting.learning import figure_convergence, figure_learning
     from morphq.plotting.refinement import figure_refinement
     from morphq.plotting.values import figure_levels, figure_paper_view, figure_values
 
     run = as_run(run)
-    yield "fig1_generators", figure_run_generators(run)
-    yield "fig2_neighbors", figure_run_neighbors(run)
+    out: list[tuple[str, Callable[[], Figure]]] = [
+        ("fig1_generators", functools.partial(figure_run_generators, run)),
+        ("fig2_neighbors", functools.partial(figure_run_neighbors, run)),
+    ]
     for j in range(1, len(run.levels)):
-        yield f"fig3_refinement_{j}to{j + 1}", figure_refinement(run, j)
+        out.append((f"fig3_refinement_{j}to{j + 1}", functools.partial(figure_refinement, run, j)))
     makers: list[tuple[str, Callable[[Run], Figure]]] = [
         ("fig5_learning", figure_learning),
         ("fig6_policy_value", figure_values),
@@ -59,8 +71,8 @@ def iter_run_figures(run: RunLike) -> Iterator[tuple[str, Figure]]:
         ("coefficient", figure_coefficient),
         ("convergence", figure_convergence),
     ]
-    for stem, make in makers:
-        yield stem, make(run)
+    out.extend((stem, functools.partial(make, run)) for stem, make in makers)
+    return out
 
 
 def figure_run_generators(run: RunLike) -> Figure:

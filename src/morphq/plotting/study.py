@@ -11,6 +11,9 @@
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -20,7 +23,13 @@ from morphq.plotting._common import REFERENCE, letter_panels, level_color
 from morphq.plotting.paper import PAPER_LEVEL_EPISODES
 from morphq.plotting.source import StudyRuns
 
-__all__ = ["figure_study_distributions", "figure_study_success", "study_figures", "success_grid"]
+__all__ = [
+    "figure_study_distributions",
+    "figure_study_success",
+    "study_figures",
+    "study_makers",
+    "success_grid",
+]
 
 
 def _n_levels(study: StudyRuns) -> int:
@@ -185,6 +194,12 @@ def figure_study_distributions(study: StudyRuns) -> Figure:
     _total_panel(study, d)
     letter_panels([*a, b, c, d])
     return fig
+
+
+def study_makers(study: StudyRuns) -> list[tuple[str, Callable[[], Figure]]]:
+    """The across-seed figures as (file stem, a function that draws it)."""
+    return [("study_success", functools.partial(figure_study_success, study)),
+            ("study_distributions", functools.partial(figure_study_distributions, study))]  # fmt: skip
 
 
 def study_figures(study: StudyRuns) -> dict[str, Figure]:
