@@ -18,6 +18,11 @@ with that cache (warm), ``--cold-repeats`` times, each in a new cache directory:
 the first line of output and to the end, medians. Targets: the first line within 1 s; cold
 within 3x of warm. ``--cold-only`` prints this table alone.
 
+``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
+in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
+numba and morphq caches (cold), then again (warm), and prints each command's time to its first
+line of output and to its end (docs/startup.md, "The README's tour from a fresh clone").
+
 The second table is the floor under any command that runs a compiled kernel, step by step, each
 row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
 loaded from numba's cache (numba then builds its typing and lowering registries, once per
@@ -103,6 +108,63 @@ def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
         raise RuntimeError(f"morphq {' '.join(args)} exited {proc.returncode}")
     end = time.perf_counter() - t0
     return end if first is None else first, end
+
+
+def tour_commands(readme: Path) -> list[str]:
+    """The shell lines of the README's tour (its first ``bash`` block after "## A tour")."""
+    text = readme.read_text(encoding="utf-8")
+    block = text.split("## A tour", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    return [line.split("   #", 1)[0].strip() for line in block.splitlines() if line.strip()]
+
+
+def run_tour(clone: Path) -> None:
+    """The tour in ``clone``, cold then warm: seconds to the first line and to the end."""
+    rows: list[tuple[str, list[str]]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {
+            **os.environ,
+            "PYTHONPATH": str(clone / "src"),
+            "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
+            "MORPHQ_CACHE_DIR": str(Path(tmp) / "morphq"),
+        }
+        commands = tour_commands(clone / "README.md")
+        for kind in ("cold", "warm"):
+            for k, line in enumerate(commands):
+                if not line.startswith("morphq "):  # a shell line (printf): run, not timed
+                    subprocess.run(line, shell=True, cwd=clone, env=env, check=True)
+                    continue
+                args = line.split()[1:]
+                if kind == "warm" and "--out" in args:  # the same run again: replace it
+                    args.append("--force")
+                t0 = time.perf_counter()
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "morphq", *args],
+                    cwd=clone,
+                    env=env,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT,
+                    text=True,
+                )
+                assert proc.stdout is not None
+                first = None
+                for _ in proc.stdout:
+                    if first is None:
+                        first = time.perf_counter() - t0
+                status = proc.wait()
+                end = time.perf_counter() - t0
+                cells = [f"{first if first is not None else end:.2f} s", f"{end:.2f} s"]
+                if status:
+                    cells[-1] += f" (exit {status})"
+                if kind == "cold":
+                    rows.append((line, cells))
+                else:
+                    rows[sum(1 for c in commands[:k] if c.startswith("morphq "))][1].extend(cells)
+                print(f"{kind} {end:7.2f} s  {line}", file=sys.stderr, flush=True)
+    print("\n| command | cold: first line | cold: end | warm: first line | warm: end |")
+    print("| --- | --- | --- | --- | --- |")
+    for line, cells in rows:
+        print(f"| `{line}` | " + " | ".join(cells) + " |")
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 
 def cold_and_warm(repeats: int) -> None:
@@ -219,6 +281,7 @@ def main() -> int:
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
     ap.add_argument("--cold-repeats", type=int, default=3, help="cold/warm pairs (default 3)")
     ap.add_argument("--cold-only", action="store_true", help="the cold-cache table alone")
+    ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
         type=Path,
@@ -234,6 +297,9 @@ def main() -> int:
         f"morphq {morphq.__version__}, Python {platform.python_version()}, "
         f"{os.cpu_count()} cores, load average {load:.1f}, {args.repeats} repeats (medians)\n"
     )
+    if args.tour is not None:
+        run_tour(args.tour.resolve())
+        return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats)
         return 0
