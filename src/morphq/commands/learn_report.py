@@ -153,8 +153,9 @@ def goal_set_table(summary: dict[str, Any]) -> str:
     head = " ".join(f"{k:>8}" for k in names)
     n_levels = max(len(g["levels"]) for g in summary["goals"])
     eps = " ".join(f"{'ep l' + str(j + 1):>6}" for j in range(n_levels))
-    lines = [f"{head} {eps} {'end-to-end':>10} {'new evals':>9}"]
+    lines = [f"{head} {eps} {'end-to-end':>10} {'new evals':>9}  flag"]
     for g in summary["goals"]:
+        budget = bool(g["levels"]) and g["levels"][-1].get("stop_reason") == "budget"
         vals = " ".join(f"{g['requirement'][k]:>8.4g}" for k in names)
         ep = " ".join(
             f"{g['levels'][j]['episodes'] if j < len(g['levels']) else '-':>6}"
@@ -162,6 +163,7 @@ def goal_set_table(summary: dict[str, Any]) -> str:
         )
         lines.append(
             f"{vals} {ep} {_fmt(g['end_to_end_success'], '.2%'):>10} {g['aero_evaluations']:>9}"
+            + ("  last level out of budget" if budget else "")
         )
     lines.append(
         f"{summary['n_goals']} goals; end-to-end success min {_fmt(summary['end_to_end_min'], '.2%')}, "

@@ -66,7 +66,11 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else source / "figures"
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
-    if is_study(source):
+    from morphq.plotting.goalset import goal_set_makers, is_goal_set
+
+    if is_goal_set(source):
+        makers = goal_set_makers(source)
+    elif is_study(source):
         from morphq.plotting.study import study_makers
 
         makers = study_makers(read_study(source, progress=sys.stderr.isatty()))

@@ -62,7 +62,12 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise FileNotFoundError(f"--out: directory {str(out.parent)!r} does not exist")
     t0 = time.perf_counter()
-    text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
+    from morphq.plotting.goalset import build_goal_set_report, is_goal_set
+
+    if is_goal_set(source):  # the set's page, and each goal's own report it links to
+        text = build_goal_set_report(source, lambda goal: _goal_report(goal, args.quiet))
+    else:
+        text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
     with atomic_write(out) as handle:
         handle.write(text.encode("utf-8"))
     size = out.stat().st_size / 1e6
@@ -70,6 +75,19 @@ def run(args: argparse.Namespace) -> int:
     if args.open:
         _open(out)
     return 0
+
+
+def _goal_report(goal: Path, quiet: bool) -> Path:
+    """Write one goal's report (``goal/report.html``) for the goal set's page to link."""
+    from morphq.experiment.rundir import atomic_write
+    from morphq.plotting.report import build_report
+
+    path = goal / "report.html"
+    with atomic_write(path) as handle:
+        handle.write(build_report(goal).encode("utf-8"))
+    if not quiet:
+        print(f"wrote {path}", file=sys.stderr, flush=True)
+    return path
 
 
 def _open(path: Path) -> None:

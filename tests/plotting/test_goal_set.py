@@ -1,0 +1,67 @@
+"""A goal set's figures and report (issue 21): ``morphq plot G`` and ``morphq report G`` accept a
+goal-set directory; the goals whose last level ran out of budget are flagged in the figure, the
+report and learn's ``--goals`` table; the report links each goal's own report."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from morphq.cli import main
+from morphq.commands.learn_report import goal_set_table
+from morphq.plotting.goalset import figure_goal_set, flagged_goals
+
+
+@pytest.fixture(scope="module")
+def goal_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("goals") / "g"
+    argv = ["learn", "--goals", "0.3:0.4:0.1", "--out", str(out), "-q",
+            "--set", "grid.nodes=[60, 80, 120]", "--set", "learning.episodes=200"]  # fmt: skip
+    assert main(argv) == 0
+    return out
+
+
+def _summary(goal_set: Path) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads((goal_set / "summary.json").read_text(encoding="utf-8"))
+    return doc
+
+
+def _with_flag(summary: dict[str, Any], stops: list[str]) -> dict[str, Any]:
+    doc = copy.deepcopy(summary)
+    for g, stop in zip(doc["goals"], stops, strict=True):
+        g["levels"][-1]["stop_reason"] = stop
+    return doc
+
+
+def test_budget_goals_are_flagged_in_the_figure_and_the_goals_table(goal_set: Path) -> None:
+    doc = _with_flag(_summary(goal_set), ["converged", "budget"])
+    assert flagged_goals(doc) == [1]
+    fig = figure_goal_set(doc)
+    for ax in fig.axes[:3]:
+        assert sum(p.get_gid() == "flagged" for p in ax.patches) == 1
+    lines = goal_set_table(doc).splitlines()
+    assert lines[0].endswith("flag")
+    assert not lines[1].endswith("last level out of budget")
+    assert lines[2].endswith("last level out of budget")
+    assert flagged_goals(_with_flag(doc, ["converged", "converged"])) == []
+
+
+def test_plot_and_report_accept_a_goal_set(goal_set: Path, tmp_path: Path) -> None:
+    assert main(["plot", str(goal_set), "--out", str(tmp_path / "fig"), "-q", "--jobs", "1"]) == 0
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == [
+        "goal_set.png",
+        "goal_set_nodes.png",
+    ]
+    assert main(["report", str(goal_set), "-q"]) == 0
+    text = (goal_set / "report.html").read_text(encoding="utf-8")
+    links = re.findall(r'<a href="(goal_\d+/report\.html)">report</a>', text)
+    goals = _summary(goal_set)["goals"]
+    assert links == [f"{g['dir']}/report.html" for g in goals]
+    for link in links:
+        assert "morphq run report" in (goal_set / link).read_text(encoding="utf-8")
+    assert text.count("<img") == 2
