@@ -89,14 +89,18 @@ print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))
 """
 
 
-def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
-    """Seconds to the first line of output and to the end of ``python -m morphq args``."""
+def timed_child(
+    args: list[str], env: dict[str, str], cwd: Path | None = None
+) -> tuple[float, float, int]:
+    """Seconds to the first line of output and to the end of ``python -m morphq args``, and
+    its exit status."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(
         [sys.executable, "-m", "morphq", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         env=env,
+        cwd=cwd,
         text=True,
     )
     assert proc.stdout is not None
@@ -104,10 +108,9 @@ def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     for _ in proc.stdout:
         if first is None:
             first = time.perf_counter() - t0
-    if proc.wait() != 0:
-        raise RuntimeError(f"morphq {' '.join(args)} exited {proc.returncode}")
+    status = proc.wait()
     end = time.perf_counter() - t0
-    return end if first is None else first, end
+    return end if first is None else first, end, status
 
 
 def tour_commands(readme: Path) -> list[str]:
@@ -136,23 +139,8 @@ def run_tour(clone: Path) -> None:
                 args = line.split()[1:]
                 if kind == "warm" and "--out" in args:  # the same run again: replace it
                     args.append("--force")
-                t0 = time.perf_counter()
-                proc = subprocess.Popen(
-                    [sys.executable, "-m", "morphq", *args],
-                    cwd=clone,
-                    env=env,
-                    stdout=subprocess.PIPE,
-                    stderr=subprocess.STDOUT,
-                    text=True,
-                )
-                assert proc.stdout is not None
-                first = None
-                for _ in proc.stdout:
-                    if first is None:
-                        first = time.perf_counter() - t0
-                status = proc.wait()
-                end = time.perf_counter() - t0
-                cells = [f"{first if first is not None else end:.2f} s", f"{end:.2f} s"]
+                first, end, status = timed_child(args, env, clone)
+                cells = [f"{first:.2f} s", f"{end:.2f} s"]
                 if status:
                     cells[-1] += f" (exit {status})"
                 if kind == "cold":
@@ -175,8 +163,11 @@ def cold_and_warm(repeats: int) -> None:
             env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{r}")}
             out = str(Path(tmp) / f"run-{r}")
             cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
-            rows["cold"].append(timed_child(cmd, env))
-            rows["warm"].append(timed_child(cmd, env))
+            for kind in ("cold", "warm"):
+                first, end, status = timed_child(cmd, env)
+                if status:
+                    raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
+                rows[kind].append((first, end))
     print("\n| `morphq learn --config tuned` | numba cache | first line | end |")
     print("| --- | --- | --- | --- |")
     med = {
