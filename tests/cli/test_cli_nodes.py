@@ -82,3 +82,22 @@ def test_bad_input_is_one_line_and_exit_2(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("morphq nodes: error: ")
     assert re.search(message, err)
+
+
+def test_the_neighbour_table_time_is_the_tables_own(tmp_path: Path) -> None:
+    """Compiling (an empty numba cache) or loading the kernel is not booked as the table's
+    time (issue 21: "neighbour table built in 9714 ms" for 181 nodes)."""
+    import os
+    import subprocess
+    import sys
+
+    src = Path(__file__).resolve().parents[2] / "src"
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    argv = ["nodes", "--method", "halton", "--n", "181", "--lower", "10", "0", "--upper", "18",
+            "5", "--json"]  # fmt: skip
+    for _ in range(2):  # cold, then warm
+        out = subprocess.run(
+            [sys.executable, "-m", "morphq", *argv], env=env, capture_output=True, text=True,
+            check=True,
+        ).stdout  # fmt: skip
+        assert json.loads(out)["neighbor_build_s"] < 0.5  # the table itself: about 1 ms

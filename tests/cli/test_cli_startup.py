@@ -161,7 +161,7 @@ def test_learn_prints_its_first_line_before_numba_loads(tmp_path: Path) -> None:
 def test_prepared_kernels_leave_the_run_nothing_to_compile(tmp_path: Path) -> None:
     """An empty numba cache: one notice, the kernels compiled up front (in two processes),
     then the run compiles nothing, so no compile is booked as a level's time; a second
-    prepare finds them all cached and says nothing."""
+    prepare finds them all cached, loads them and says nothing."""
     code = (
         "import contextlib, io\n"
         "from morphq.experiment.compiling import CompileClock, groups_for, prepare_kernels\n"
@@ -182,7 +182,8 @@ def test_prepared_kernels_leave_the_run_nothing_to_compile(tmp_path: Path) -> No
     assert out[0].startswith("\"compiling morphq's kernels for this machine, once, about ")
     assert out[0].endswith(' s\\n"')
     assert out[1] == "0"
-    assert out[2] == "0.0 ''"
+    seconds, notice = out[2].split(" ", 1)
+    assert notice == "''" and float(seconds) >= 0.0  # loaded, not compiled: no notice
 
 
 def test_the_compile_clock_counts_outermost_compiles_only() -> None:

@@ -12,7 +12,9 @@ kernel (a level, a neighbour table). :func:`prepare_kernels` does it before the 
   N s``, and compiles the missing groups by calling each with a tiny input of the types the
   real work passes (:func:`warm`): the largest group in a child process, the others in this
   one, at the same time (numba compiles one function at a time per process);
-- the work then loads every kernel from the cache, so its reported times are the work's.
+- the work then finds every kernel loaded (a cached group is loaded here too: numba's first
+  load in a process builds its registries, a few tenths of a second), so its reported times
+  are the work's.
 
 ``python -m morphq.experiment.compiling [GROUP ...]`` compiles the groups given (all of them
 by default) and prints the seconds each took.
@@ -129,17 +131,22 @@ def warm(group: str) -> None:
 def prepare_kernels(
     groups: Iterable[str], stream: TextIO | None = None, *, quiet: bool = False
 ) -> float:
-    """Compile the kernels of ``groups`` that numba's cache lacks; return the seconds it took.
+    """Compile the kernels of ``groups`` that numba's cache lacks, load the others; return the
+    seconds it took.
 
     Prints the one-time notice on ``stream`` (stderr by default) first, unless ``quiet``.
     The largest cold
     group compiles in a child process (``python -m morphq.experiment.compiling GROUP``) while
     this process compiles the others; a child that fails leaves its group to compile here.
     """
+    groups = list(groups)
     cold = cold_groups(groups)
-    if not cold:
-        return 0.0
     t0 = time.perf_counter()
+    for group in groups:  # the cached ones: loaded now, not inside the first timed call
+        if group not in cold:
+            warm(group)
+    if not cold:
+        return time.perf_counter() - t0
     cold.sort(key=lambda g: -SECONDS[g])
     here, there = cold[1:], cold[:1]
     if not here:  # one group: nothing to overlap, no child
