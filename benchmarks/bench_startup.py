@@ -132,13 +132,14 @@ def run_tour(clone: Path) -> None:
         }
         commands = tour_commands(clone / "README.md")
         for kind in ("cold", "warm"):
+            # the warm pass starts from a clean checkout too (the outputs of the cold one gone,
+            # numba's and morphq's caches kept): every command does the same work again
+            subprocess.run(["git", "clean", "-fdxq"], cwd=clone, check=True)
             for k, line in enumerate(commands):
                 if not line.startswith("morphq "):  # a shell line (printf): run, not timed
                     subprocess.run(line, shell=True, cwd=clone, env=env, check=True)
                     continue
                 args = line.split()[1:]
-                if kind == "warm" and "--out" in args:  # the same run again: replace it
-                    args.append("--force")
                 first, end, status = timed_child(args, env, clone)
                 cells = [f"{first:.2f} s", f"{end:.2f} s"]
                 if status:

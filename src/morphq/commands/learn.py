@@ -203,10 +203,9 @@ def _execute(
     try:
         writer.claim()  # a second run into the same directory exits 2 here, before any work
         from morphq.airfoil.problem import run_experiment  # loads numba kernels: interruptible
-        from morphq.experiment.compiling import groups_for, prepare_kernels
+        from morphq.experiment.compiling import prepare_for
 
-        model = config.aero.model if config.problem.kind == "airfoil" else None
-        prepare_kernels(groups_for(model), _notes(args), quiet=args.quiet)
+        prepare_for(config, quiet=args.quiet, stream=_notes(args))
         result = run_experiment(config, seed, observer=ObserverGroup(observers), resume=state)
         writer.finish(result)
         completed = True

@@ -94,6 +94,9 @@ def _learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) 
                 flush=True,
             )
 
+    from morphq.experiment.compiling import prepare_for
+
+    prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
     try:
         result = _run_goal_set(config, seed, jobs, out, args, on_done)
     except KeyboardInterrupt:

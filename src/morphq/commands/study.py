@@ -206,6 +206,9 @@ def _run(
                 flush=True,
             )
 
+    from morphq.experiment.compiling import prepare_for
+
+    prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
     with sigterm_raises():
         if client is not None:
             try:

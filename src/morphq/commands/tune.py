@@ -232,6 +232,9 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         with sigterm_raises():
+            from morphq.experiment.compiling import prepare_for
+
+            prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
             result = _tune(tuning, config, seeds, trials, bounds, jobs, storage, on_trial, args)
     except KeyboardInterrupt as exc:
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"

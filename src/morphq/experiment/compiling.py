@@ -31,7 +31,15 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["KERNELS", "CompileClock", "cold_groups", "groups_for", "prepare_kernels", "warm"]
+__all__ = [
+    "KERNELS",
+    "CompileClock",
+    "cold_groups",
+    "groups_for",
+    "prepare_for",
+    "prepare_kernels",
+    "warm",
+]
 
 #: group -> (module, the compiled kernels a command calls); callees compile with them
 KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -58,6 +66,12 @@ def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
     if model in ("doublet", "vortex"):
         groups.append(model)
     return tuple(groups)
+
+
+def prepare_for(config: Any, *, quiet: bool = False, stream: TextIO | None = None) -> float:
+    """:func:`prepare_kernels` for a run of the experiment ``config`` (its model's solver)."""
+    model = config.aero.model if config.problem.kind == "airfoil" else None
+    return prepare_kernels(groups_for(model), stream, quiet=quiet)
 
 
 def _cached(dispatcher: Any) -> bool | None:
