@@ -18,6 +18,11 @@ with that cache (warm), ``--cold-repeats`` times, each in a new cache directory:
 the first line of output and to the end, medians. Targets: the first line within 1 s; cold
 within 3x of warm. ``--cold-only`` prints this table alone.
 
+``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
+in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
+numba and morphq caches (cold), then again (warm), and prints each command's time to its first
+line of output and to its end (docs/startup.md, "The README's tour from a fresh clone").
+
 The second table is the floor under any command that runs a compiled kernel, step by step, each
 row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
 loaded from numba's cache (numba then builds its typing and lowering registries, once per
@@ -84,14 +89,18 @@ print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))
 """
 
 
-def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
-    """Seconds to the first line of output and to the end of ``python -m morphq args``."""
+def timed_child(
+    args: list[str], env: dict[str, str], cwd: Path | None = None
+) -> tuple[float, float, int]:
+    """Seconds to the first line of output and to the end of ``python -m morphq args``, and
+    its exit status."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(
         [sys.executable, "-m", "morphq", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         env=env,
+        cwd=cwd,
         text=True,
     )
     assert proc.stdout is not None
@@ -99,10 +108,52 @@ def timed_child(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     for _ in proc.stdout:
         if first is None:
             first = time.perf_counter() - t0
-    if proc.wait() != 0:
-        raise RuntimeError(f"morphq {' '.join(args)} exited {proc.returncode}")
+    status = proc.wait()
     end = time.perf_counter() - t0
-    return end if first is None else first, end
+    return end if first is None else first, end, status
+
+
+def tour_commands(readme: Path) -> list[str]:
+    """The shell lines of the README's tour (its first ``bash`` block after "## A tour")."""
+    text = readme.read_text(encoding="utf-8")
+    block = text.split("## A tour", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    return [line.split("   #", 1)[0].strip() for line in block.splitlines() if line.strip()]
+
+
+def run_tour(clone: Path) -> None:
+    """The tour in ``clone``, cold then warm: seconds to the first line and to the end."""
+    rows: list[tuple[str, list[str]]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {
+            **os.environ,
+            "PYTHONPATH": str(clone / "src"),
+            "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
+            "MORPHQ_CACHE_DIR": str(Path(tmp) / "morphq"),
+        }
+        commands = tour_commands(clone / "README.md")
+        for kind in ("cold", "warm"):
+            # the warm pass starts from a clean checkout too (the outputs of the cold one gone,
+            # numba's and morphq's caches kept): every command does the same work again
+            subprocess.run(["git", "clean", "-fdxq"], cwd=clone, check=True)
+            for k, line in enumerate(commands):
+                if not line.startswith("morphq "):  # a shell line (printf): run, not timed
+                    subprocess.run(line, shell=True, cwd=clone, env=env, check=True)
+                    continue
+                args = line.split()[1:]
+                first, end, status = timed_child(args, env, clone)
+                cells = [f"{first:.2f} s", f"{end:.2f} s"]
+                if status:
+                    cells[-1] += f" (exit {status})"
+                if kind == "cold":
+                    rows.append((line, cells))
+                else:
+                    rows[sum(1 for c in commands[:k] if c.startswith("morphq "))][1].extend(cells)
+                print(f"{kind} {end:7.2f} s  {line}", file=sys.stderr, flush=True)
+    print("\n| command | cold: first line | cold: end | warm: first line | warm: end |")
+    print("| --- | --- | --- | --- | --- |")
+    for line, cells in rows:
+        print(f"| `{line}` | " + " | ".join(cells) + " |")
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 
 def cold_and_warm(repeats: int) -> None:
@@ -113,8 +164,11 @@ def cold_and_warm(repeats: int) -> None:
             env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{r}")}
             out = str(Path(tmp) / f"run-{r}")
             cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
-            rows["cold"].append(timed_child(cmd, env))
-            rows["warm"].append(timed_child(cmd, env))
+            for kind in ("cold", "warm"):
+                first, end, status = timed_child(cmd, env)
+                if status:
+                    raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
+                rows[kind].append((first, end))
     print("\n| `morphq learn --config tuned` | numba cache | first line | end |")
     print("| --- | --- | --- | --- |")
     med = {
@@ -219,6 +273,7 @@ def main() -> int:
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
     ap.add_argument("--cold-repeats", type=int, default=3, help="cold/warm pairs (default 3)")
     ap.add_argument("--cold-only", action="store_true", help="the cold-cache table alone")
+    ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
         type=Path,
@@ -234,6 +289,9 @@ def main() -> int:
         f"morphq {morphq.__version__}, Python {platform.python_version()}, "
         f"{os.cpu_count()} cores, load average {load:.1f}, {args.repeats} repeats (medians)\n"
     )
+    if args.tour is not None:
+        run_tour(args.tour.resolve())
+        return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats)
         return 0

@@ -37,6 +37,8 @@ def register(subparsers: Any) -> None:
         p,
         out=("DIR", "where to write the figures (default: DIR/figures)"),
         quiet="no progress line per figure",
+        jobs="worker processes drawing the figures (default: the cores, at most 4)",
+        jobs_default=None,
     )
     p.add_argument(
         "--format",
@@ -55,26 +57,34 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
     from morphq._validate import check_int
     from morphq.experiment.store.lock import check_out_path
-    from morphq.experiment.store.output import atomic_write, check_output
+    from morphq.experiment.store.output import check_output
     from morphq.plotting.source import as_run, is_study, read_study
 
     check_int("--dpi", args.dpi, 20, 1200)
+    from morphq.plotting.writing import default_jobs, write_figures
+
+    jobs = default_jobs() if args.jobs is None else check_int("--jobs", args.jobs, 1, 64)
     source = Path(args.run_dir)
     out = Path(args.out) if args.out is not None else source / "figures"
     check_out_path(out, "--out")  # a directory, or one that can be made
-    if is_study(source):
-        from morphq.plotting.study import study_figures
+    from morphq.plotting.goalset import goal_set_makers, is_goal_set
 
-        figures = study_figures(read_study(source, progress=sys.stderr.isatty()))
+    if is_goal_set(source):
+        makers = goal_set_makers(source)
+    elif is_study(source):
+        from morphq.plotting.study import study_makers
+
+        makers = study_makers(read_study(source, progress=sys.stderr.isatty()))
     else:
-        from morphq.plotting.figures import run_figures
+        from morphq.plotting.figures import figure_makers
 
-        figures = run_figures(as_run(source))
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {stem: check_output(out / f"{stem}.{args.fmt}", "--out") for stem in figures}
-    for stem, fig in figures.items():
-        path = paths[stem]
-        with atomic_write(path) as handle:
-            fig.savefig(handle, format=args.fmt, dpi=args.dpi)
+        makers = figure_makers(as_run(source))
+    for stem, _ in makers:  # every file checked before any figure is drawn
+        check_output(out / f"{stem}.{args.fmt}", "--out")
+    if not args.quiet:
+        print(f"drawing {len(makers)} figures into {out} ({jobs} process(es))", file=sys.stderr)
+    say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    paths = write_figures(makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say)
+    for path in paths:
         print(f"wrote {path}")
     return 0

@@ -59,13 +59,31 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else source / "report.html"
     check_output(out, "--out", formats={"html": "HTML", "htm": "HTML"})
     t0 = time.perf_counter()
-    text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
+    from morphq.plotting.goalset import build_goal_set_report, is_goal_set
+
+    if is_goal_set(source):  # the set's page, and each goal's own report it links to
+        text = build_goal_set_report(source, lambda goal: _goal_report(goal, args.quiet))
+    else:
+        text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
     write_text(out, text)
     size = out.stat().st_size / 1e6
     print(f"wrote {out} ({size:.1f} MB in {time.perf_counter() - t0:.1f} s)")
     if args.open:
         _open(out)
     return 0
+
+
+def _goal_report(goal: Path, quiet: bool) -> Path:
+    """Write one goal's report (``goal/report.html``) for the goal set's page to link."""
+    from morphq.experiment.store.output import atomic_write
+    from morphq.plotting.report import build_report
+
+    path = goal / "report.html"
+    with atomic_write(path) as handle:
+        handle.write(build_report(goal).encode("utf-8"))
+    if not quiet:
+        print(f"wrote {path}", file=sys.stderr, flush=True)
+    return path
 
 
 def _open(path: Path) -> None:
