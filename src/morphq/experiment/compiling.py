@@ -70,7 +70,8 @@ def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
 
 def prepare_for(config: Any, *, quiet: bool = False, stream: TextIO | None = None) -> float:
     """:func:`prepare_kernels` for a run of the experiment ``config`` (its model's solver)."""
-    model = config.aero.model if config.problem.kind == "airfoil" else None
+    aero = getattr(config, "aero", None)  # an airfoil experiment's model; none for an objective
+    model = None if aero is None else aero.model
     return prepare_kernels(groups_for(model), stream, quiet=quiet)
 
 
