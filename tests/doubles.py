@@ -123,3 +123,23 @@ def objective_config(
 def plane(x: np.ndarray) -> np.ndarray:
     """c(x) = x0 + x1, a module-level objective importable by its path ``doubles:plane``."""
     return np.asarray(x, dtype=np.float64).sum(axis=1)
+
+
+#: A goal set's tiny configuration (TOML): two levels of 40 and 60 nodes, 400 episodes.
+TINY_GOALS = """\
+name = "tiny_goals"
+[grid]
+nodes = [40, 60]
+[multiresolution]
+levels = 2
+carry_over = "zero"
+[learning]
+learning_rate = 1.0
+discount = 0.97
+episodes = 400
+[stopping]
+pause_every = 50
+rollouts = 100
+[aero]
+panels = 40
+"""

@@ -7,23 +7,7 @@ from pathlib import Path
 
 import pytest
 
-TINY_GOALS = """\
-name = "tiny_goals"
-[grid]
-nodes = [40, 60]
-[multiresolution]
-levels = 2
-carry_over = "zero"
-[learning]
-learning_rate = 1.0
-discount = 0.97
-episodes = 400
-[stopping]
-pause_every = 50
-rollouts = 100
-[aero]
-panels = 40
-"""
+from doubles import TINY_GOALS
 
 
 @pytest.fixture(scope="module")

@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 import pytest
-from test_control import TINY
 from test_pool import _alive as _alive_one
 from test_pool import _children
 
+from doubles import TINY_GOALS as TINY
 from morphq.cli import main
 
 SRC = Path(__file__).resolve().parents[2] / "src"

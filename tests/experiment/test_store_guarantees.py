@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_control import TINY
 
+from doubles import TINY_GOALS as TINY
 from morphq.cli import main
 
 

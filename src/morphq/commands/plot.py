@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         from morphq.plotting.figures import figure_makers
 
         makers = figure_makers(as_run(source))
+    out.mkdir(parents=True, exist_ok=True)
     for stem, _ in makers:  # every file checked before any figure is drawn
         check_output(out / f"{stem}.{args.fmt}", "--out")
     if not args.quiet:
