@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import random
 import signal
 import subprocess
@@ -109,9 +110,11 @@ def learn(argv: list[str], cwd: Path, kill_after: float | None, wait_for: str | 
           sig: int) -> tuple[int, str]:  # fmt: skip
     """Run ``morphq learn ARGV``; send ``sig`` after ``kill_after`` s or once a file matching
     the pattern ``wait_for`` exists."""
+    path = [str(Path(p).resolve()) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}  # the same morphq in cwd
     proc = subprocess.Popen(
         [sys.executable, "-m", "morphq", "learn", *argv, "-q"],
-        cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     t0 = time.monotonic()
     if kill_after is not None or wait_for is not None:
@@ -125,6 +128,19 @@ def learn(argv: list[str], cwd: Path, kill_after: float | None, wait_for: str | 
             proc.send_signal(sig)
     rc = proc.wait()
     return rc, proc.stderr.read() if proc.stderr else ""
+
+
+def _compare(same: Any, ref: Path, out: Path) -> list[str]:
+    """``same(ref, out)`` if ``out`` is complete, else ``["incomplete"]``."""
+    return same(ref, out) if (out / "summary.json").exists() else ["incomplete"]
+
+
+def _unexpected(rc: int, sig: int, trial: int, err: str) -> bool:
+    """Whether ``rc`` is neither success nor the signal's own exit (and say so)."""
+    if rc in (0, -sig, 128 + sig, 130, 143):
+        return False
+    print(f"trial {trial}: unexpected exit {rc}: {err.strip()[-300:]}", flush=True)
+    return True
 
 
 def main() -> int:
@@ -182,14 +198,9 @@ def main() -> int:
                             rng.uniform(0.1, 0.8) * duration if again else None, None, sig)  # fmt: skip
             kills += int(again and rc != 0)
             codes.append(rc)
-            if rc not in (0, -sig, 128 + sig, 130, 143):
-                print(f"trial {trial}: unexpected exit {rc}: {err.strip()[-300:]}", flush=True)
+            if _unexpected(rc, sig, trial, err):
                 break
-        diff = (
-            same_run(work / "ref", work / out)
-            if (work / out / "summary.json").exists()
-            else ["incomplete"]
-        )
+        diff = _compare(same_run, work / "ref", work / out)
         identical += not diff
         evals = (
             json.loads((work / out / "summary.json").read_text()).get("aero_evaluations")
@@ -229,7 +240,7 @@ def goal_set_trials(
             when, wait_for = None, f"{out}/goal_*{k % 10}/summary.json"
         rc, err = learn([*argv, "--out", out], work, when, wait_for, sig)
         kills, codes, done = int(rc != 0), [rc], []
-        while not (work / out / "summary.json").exists():
+        while not (work / out / "summary.json").exists() and len(codes) < 30:
             done.append(len(list((work / out).glob("goal_*/summary.json"))))
             again = rng.random() < args.again
             rc, err = learn([*argv, "--out", out], work,
@@ -237,14 +248,9 @@ def goal_set_trials(
                             None, sig)  # fmt: skip
             kills += int(again and rc != 0)
             codes.append(rc)
-            if rc not in (0, -sig, 128 + sig, 130, 143):
-                print(f"trial {trial}: unexpected exit {rc}: {err.strip()[-300:]}", flush=True)
+            if _unexpected(rc, sig, trial, err):
                 break
-        diff = (
-            same_goal_set(work / "ref", work / out)
-            if (work / out / "summary.json").exists()
-            else ["incomplete"]
-        )
+        diff = _compare(same_goal_set, work / "ref", work / out)
         identical += not diff
         where = wait_for or f"{when:.1f} s"
         print(
