@@ -31,6 +31,10 @@ MODULE_ALLOW: dict[str, str] = {
         "run directory's save/load; split only for this gate before (issue 17), with 16 "
         "private imports between the parts"
     ),
+    "experiment/store/write.py": (
+        "one concept, a run directory written: the file writers, write_run's staging and the "
+        "RunWriter a command uses (rundir.py and runwriter.py were split only for this gate)"
+    ),
 }
 #: Functions allowed over the limit (``path:qualified name``), with the reason.
 FUNCTION_ALLOW: dict[str, str] = {}
