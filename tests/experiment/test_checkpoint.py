@@ -327,3 +327,13 @@ def test_a_resigned_goal_mask_that_contradicts_the_values_is_refused(reference: 
     meta["finished"][0]["pseudogoals"] = int(goal.size)
     with pytest.raises(CheckpointError, match="contradicts"):
         decode_checkpoint(repack(arrays, meta))
+
+
+def test_an_unsupported_zip_version_is_refused_in_one_line(reference: Any) -> None:
+    """A flipped bit in the central directory's "version needed" field made zipfile raise
+    NotImplementedError (found by the hypothesis test above): now one CheckpointError line."""
+    data = bytearray(encode(reference[1].states[2]))
+    central = data.find(b"PK\x01\x02")
+    data[central + 6] = 109  # "zip file version 10.9"
+    with pytest.raises(CheckpointError, match="not a NumPy archive"):
+        decode_checkpoint(bytes(data))

@@ -471,7 +471,7 @@ def decode_checkpoint(data: bytes, path: str = "checkpoint.npz") -> Checkpoint:
         )
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError) as exc:
         raise rd.fail(f"is not a NumPy archive (truncated or damaged: {exc})") from None
     with zf:
         try:

@@ -90,7 +90,14 @@ def member_headers(zf: zipfile.ZipFile, *, stored_only: bool = False) -> dict[st
                     shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
                 else:
                     raise ValueError(f"npy format version {version}")
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile, SyntaxError) as exc:
+        except (
+            ValueError,
+            OSError,
+            EOFError,
+            zipfile.BadZipFile,
+            SyntaxError,
+            NotImplementedError,
+        ) as exc:
             reason = " ".join(str(exc).split())
             raise ArchiveError(f"member {name!r} has no valid array header ({reason})") from None
         if fortran or dtype.hasobject or dtype.kind not in "biuf":
@@ -162,7 +169,7 @@ def read_member(zf: zipfile.ZipFile, key: str) -> NDArray[Any]:
         with zf.open(key + ".npy") as f:
             data = f.read()
         arr = np.load(io.BytesIO(data), allow_pickle=False)
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, NotImplementedError) as exc:
         raise ArchiveError(
             f"member {key!r} cannot be read ({' '.join(str(exc).split())})"
         ) from None
@@ -204,7 +211,7 @@ def read_archive(
         raise ArchiveError(f"it is {size} bytes, over the {max_bytes}-byte limit")
     try:
         zf = zipfile.ZipFile(p)
-    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
+    except (zipfile.BadZipFile, ValueError, EOFError, NotImplementedError) as exc:
         raise ArchiveError(f"it is not a NumPy archive ({' '.join(str(exc).split())})") from None
     with zf:
         headers = member_headers(zf)
