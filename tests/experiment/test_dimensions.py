@@ -51,7 +51,7 @@ def _diff(a: dict, b: dict) -> dict[str, object]:
     return {
         f"{section}.{key}": value
         for section, table in a.items()
-        if section != "name"
+        if isinstance(table, dict)  # the tables, not the top-level name and objective
         for key, value in table.items()
         if b[section][key] != value
     }
@@ -95,7 +95,7 @@ def test_goal_schedule_ends_at_the_papers_final_range(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(AXES))
 def test_differs_from_paper_only_in_documented_keys(name: str) -> None:
     paper = config_to_dict(load_config("paper"))
-    paper.setdefault("refine", dataclasses.asdict(RefineConfig()))  # paper omits its default
+    assert paper["refine"] == dataclasses.asdict(RefineConfig())  # every table is written
     diff = _diff(config_to_dict(load_config(name)), paper)
     assert {k: v for k, v in diff.items() if k not in _STATE_KEYS} == DOCUMENTED_CHANGES[name]
 
