@@ -80,6 +80,8 @@ def test_cli_incidence_errors(
     assert "learned: 2, 4" in capsys.readouterr().err
     assert main([*argv, "--alpha", "4", "--no-learn"]) in (0, 1)
     capsys.readouterr()
+    assert main(["export", str(conditions), "--out", str(tmp_path / "c.json")]) == 2
+    assert "several incidences" in capsys.readouterr().err
     bad = tmp_path / "b.csv"
     bad.write_text("segment,cl,alpha\na,0.6,x\n")
     assert main(["fly", str(conditions), "--schedule", str(bad)]) == 2

@@ -323,7 +323,7 @@ class MorphController(Controller):
         FileNotFoundError, ValueError
             If the directory is not a finished run (see :func:`morphq.experiment.rundir.load_run`).
         """
-        from morphq.experiment.goalset import GOAL_SET_KIND
+        from morphq.experiment.goalset import CONDITIONS_KIND, GOAL_SET_KIND, condition_dir_name
         from morphq.experiment.rundir import SUMMARY_NAME, load_run
 
         run = Path(run_dir)
@@ -336,6 +336,12 @@ class MorphController(Controller):
                 kind = json.loads(summary_path.read_text(encoding="utf-8")).get("kind")
             except json.JSONDecodeError as exc:
                 raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+        if kind == CONDITIONS_KIND:
+            raise ValueError(
+                f"{str(run)!r} holds goal sets at several incidences (morphq learn --alpha): "
+                f"give one of them, {str(run / condition_dir_name(0.0))[:-1]}<alpha>, or fly "
+                "it with morphq fly (an alpha column)"
+            )
         if kind == GOAL_SET_KIND:
             from morphq.experiment.config import config_from_dict
 
