@@ -5,7 +5,8 @@ requirement (:func:`morphq.learn.control.morph.control`) and, once it has reache
 moves on to the best shape within tolerance that the learned graph reaches: on the finest
 level of the goal it followed, among the nodes connected to where it stopped that meet every
 required coefficient within its tolerance, the one of least cost, by the shortest route
-(moves of kind ``"prefer"``). Every node's coefficients are known, so this is planning on
+(moves of kind ``"prefer"``; the shapes on the way need not meet the requirement, only the
+preferred one). Every node's coefficients are known, so this is planning on
 the learned graph; only the cost may need a model (drag: the problem supplies it,
 :meth:`morphq.learn.control.morph.Controller.preference_cost`).
 
