@@ -631,3 +631,29 @@ def test_commands_for_one_run_refuse_a_goal_set(
     assert "\n" not in err and "holds a goal set" in err
     assert main(["learn", "--resume", str(goal_set)]) == 2
     assert "holds a goal set" in capsys.readouterr().err
+
+
+def test_custom_objective_run_controls_on_its_own_axes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A custom objective's run: --start takes its own axes; the CLI cannot evaluate its
+    shapes (exit 2, one line), the library does with the objective."""
+    from morphq.experiment.objective import learn_objective
+    from morphq.experiment.rundir import write_run
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return x[:, 0] + 0.5 * x[:, 1]
+
+    r = learn_objective(
+        f, [0, 0], [1, 1], 0.8, initial_range=0.1, nodes=(40, 80), axis_names=("u", "v")
+    )
+    write_run(tmp_path / "obj", r)
+    assert parse_start("u=0.1,v=0.2", ("u", "v")) == {"u": 0.1, "v": 0.2}
+    argv = ["control", str(tmp_path / "obj"), "--start", "u=0.1,v=0.1", "--goal", "cl=0.8"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "custom objective" in err
+    ctl = MorphController.from_run(tmp_path / "obj", objective=f)
+    p = control(ctl, {"u": 0.1, "v": 0.1}, {"cl": 0.8})
+    assert p.reached == (abs(f(p.states[-1:])[0] - 0.8) <= ctl.tolerance)
+    np.testing.assert_allclose(p.cl, f(p.states), rtol=0, atol=1e-12)

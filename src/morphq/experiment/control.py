@@ -311,17 +311,29 @@ class MorphController(Controller):
         self.path = path
         self._aero: Any = None
         self._known: KnownCoefficients | None = None
+        self._objective: Any = None
 
     # ---------------------------------------------------------------- construction
 
     @classmethod
-    def from_run(cls, run_dir: str | Path) -> MorphController:
+    def from_run(cls, run_dir: str | Path, *, objective: Any = None) -> MorphController:
         """Read a run directory (one goal, or a goal set) into a controller.
+
+        Parameters
+        ----------
+        run_dir : str or Path
+        objective : callable, optional
+            For the run of a custom objective (:func:`morphq.experiment.objective.learn_objective`,
+            its own state axes): ``objective(points (n, N)) -> (n,)``, which evaluates a shape
+            in place of the aerodynamic model (its value is the required coefficient, named
+            ``goal.coefficient``). Without it such a run is refused: nothing else can evaluate
+            its start shape.
 
         Raises
         ------
         FileNotFoundError, ValueError
-            If the directory is not a finished run (see :func:`morphq.experiment.rundir.load_run`).
+            If the directory is not a finished run (see :func:`morphq.experiment.rundir.load_run`),
+            or a custom objective's run without ``objective``.
         """
         from morphq.experiment.goalset import CONDITIONS_KIND, GOAL_SET_KIND, condition_dir_name
         from morphq.experiment.rundir import SUMMARY_NAME, load_run
@@ -368,11 +380,20 @@ class MorphController(Controller):
                 raise ValueError(f"{str(summary_path)!r} lists no goal")
             return cls(config, LazyGoals(loaders), path=run, requirements=reqs)
         data = load_run(run)
+        own_axes = [a for a in data.config.problem.state if a not in PARAMETERS]
+        if own_axes and objective is None:
+            raise ValueError(
+                f"{str(run)!r} is a custom objective's run (state axes "
+                f"{', '.join(data.config.problem.state)}): its controller needs the objective "
+                "to evaluate a shape, MorphController.from_run(run, objective=f) in Python; "
+                "morphq control and fly evaluate airfoils only"
+            )
         ctl = cls(
             data.config,
             [goal_policy(data, None, data.config.goal.requirement, where=str(run))],
             path=run,
         )
+        ctl._objective = objective
         ctl._fill_coefficients()
         return ctl
 
@@ -396,10 +417,14 @@ class MorphController(Controller):
             g.levels = tuple(levels)
 
     def coefficients(self, states: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """cl and cm of shapes (m, N) from the run's aerodynamic model (``[aero]``)."""
+        """cl and cm of shapes (m, N) from the run's aerodynamic model (``[aero]``), or the
+        objective's value (and zeros) for a custom objective's run."""
         from morphq.airfoil.problem import full_parameters
 
         x = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        if self._objective is not None:  # a custom objective's run: its value, no cm
+            v = np.asarray(self._objective(x), dtype=np.float64).reshape(-1)
+            return v, np.zeros_like(v)
         c = self._model().coefficients(full_parameters(x, self.config.problem))
         return np.asarray(c.cl), np.asarray(c.cm)
 
