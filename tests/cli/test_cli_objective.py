@@ -106,3 +106,27 @@ def test_box_flags_need_an_objective(project: Path) -> None:
     assert out.returncode == 2 and "give --objective too" in out.stderr
     out = morphq(project, "learn", "--objective", "mymodule:ridge", "--lower", "0")
     assert out.returncode == 2 and "--objective needs --upper, --target" in out.stderr
+
+
+def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
+    """morphq control on a run of ``learn --objective``: the run's own axes, its function
+    imported from the path it recorded (issue 21); reached iff the final value, computed here
+    from the function itself, is within the printed tolerance."""
+    out = project / "runs" / "ctl"
+    learned = morphq(
+        project,
+        "learn", "--objective", "mymodule:ridge", "--lower", "0", "0", "--upper", "1", "1",
+        "--target", "0.5", "--initial-range", "0.05", "--axes", "u", "v", *SMALL,
+        "-q", "--out", str(out),
+    )  # fmt: skip
+    assert learned.returncode == 0, learned.stderr
+    done = morphq(
+        project, "control", str(out), "--start", "u=0.2,v=0.1", "--goal", "c=0.5", "--json"
+    )
+    assert done.returncode in (0, 1), done.stderr
+    path = json.loads(done.stdout)
+    u, v = path["states"][-1]
+    value = v + 0.1 * u**2
+    assert path["reached"] == (abs(value - 0.5) <= path["tolerance"]["c"]) and done.returncode == (
+        0 if path["reached"] else 1
+    )

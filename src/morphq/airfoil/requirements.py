@@ -22,7 +22,7 @@ values are the coefficient itself, bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -80,8 +80,13 @@ def requirement_distance(
     return out
 
 
-def parse_requirement(text: str, *, option: str = "--goal") -> dict[str, float]:
+def parse_requirement(
+    text: str, *, option: str = "--goal", names: Sequence[str] = COEFFICIENTS
+) -> dict[str, float]:
     """Parse ``"cl=0.45"`` or ``"cl=0.5,cm=-0.05"`` into a requirement.
+
+    ``names`` are the coefficients a requirement may name (default the airfoil's cl and cm; a
+    custom objective's run names its own, e.g. ``("c",)``).
 
     Raises
     ------
@@ -94,10 +99,8 @@ def parse_requirement(text: str, *, option: str = "--goal") -> dict[str, float]:
         key = key.strip().lower()
         if not sep or not key:
             raise ValueError(f"{option} takes NAME=VALUE items such as cl=0.45, got {text!r}")
-        if key not in COEFFICIENTS:
-            raise ValueError(
-                f"{option}: unknown coefficient {key!r}; allowed: {', '.join(COEFFICIENTS)}"
-            )
+        if key not in names:
+            raise ValueError(f"{option}: unknown coefficient {key!r}; allowed: {', '.join(names)}")
         if key in out:
             raise ValueError(f"{option}: {key} given twice in {text!r}")
         value = parse_finite(option, key, raw)

@@ -138,9 +138,9 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.control import parse_start
     from morphq.learn.control.morph import control
 
-    goal = parse_requirement(args.goal)
-    tol = parse_tolerance(args.tol)
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
+    goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
+    tol = parse_tolerance(args.tol, ctl.names)
     start = parse_start(args.start, ctl.state_names)
     path = control(
         ctl,

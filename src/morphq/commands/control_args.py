@@ -5,6 +5,7 @@ A module of its own so that ``morphq fly --help`` does not load ``morphq control
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 __all__ = ["add_tolerance_option", "parse_tolerance"]
@@ -56,8 +57,11 @@ def add_tolerance_option(p: Any) -> None:
     )
 
 
-def parse_tolerance(text: str | None) -> float | dict[str, float] | None:
-    """``--tol``: ``None``, one number (``"0.005"``) or ``"cl=0.005,cm=0.01"``.
+def parse_tolerance(
+    text: str | None, names: Sequence[str] = ("cl", "cm")
+) -> float | dict[str, float] | None:
+    """``--tol``: ``None``, one number (``"0.005"``) or ``"cl=0.005,cm=0.01"`` (coefficients
+    among ``names``: the run's own).
 
     Raises
     ------
@@ -71,7 +75,7 @@ def parse_tolerance(text: str | None) -> float | dict[str, float] | None:
         return None
     given: float | dict[str, float]
     given = (
-        parse_requirement(text, option="--tol")
+        parse_requirement(text, option="--tol", names=names)
         if "=" in text
         else parse_finite("--tol", "tolerance", text)
     )

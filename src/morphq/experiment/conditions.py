@@ -77,11 +77,12 @@ class FlightConditions:
         if path.is_file():
             try:
                 doc = json.loads(path.read_text(encoding="utf-8"))
-            except json.JSONDecodeError as exc:
+            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
                 raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
         if not isinstance(doc, dict) or doc.get("kind") != CONDITIONS_KIND:
             ctl = MorphController.from_run(run)
-            return cls({float(ctl.config.problem.incidence): ctl}, run)
+            # an objective's run has no incidence: one condition, at 0
+            return cls({float(getattr(ctl.config.problem, "incidence", 0.0)): ctl}, run)
         controllers = {}
         for entry in doc.get("conditions", []):
             alpha = float(entry["alpha"])

@@ -578,7 +578,8 @@ class Controller:
     ) -> dict[str, NDArray[np.float64]]:
         """Coefficient minus required value, for each required coefficient."""
         c = {"cl": np.asarray(cl, dtype=np.float64), "cm": np.asarray(cm, dtype=np.float64)}
-        return {k: c[k] - float(requirement[k]) for k in self.names}
+        # a custom objective's one coefficient (its own name, e.g. "c") rides in the cl slot
+        return {k: c.get(k, c["cl"]) - float(requirement[k]) for k in self.names}
 
     def meets(
         self,
