@@ -125,7 +125,8 @@ def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
     )
     assert done.returncode in (0, 1), done.stderr
     path = json.loads(done.stdout)
-    u, v = path["states"][-1]
+    final = path["path"][-1]["state"]
+    u, v = final["u"], final["v"]
     value = v + 0.1 * u**2
     assert path["reached"] == (abs(value - 0.5) <= path["tolerance"]["c"]) and done.returncode == (
         0 if path["reached"] else 1
