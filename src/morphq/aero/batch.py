@@ -22,17 +22,21 @@ from morphq._lapack import load_blas_lapack
 # OpenBLAS's threads are looked up (morphq.aero.blas_threads)
 load_blas_lapack()
 
+__all__ = ["HAVE_DGESV", "KIND_DOUBLE", "PARALLEL_MIN", "Kernel", "dgesv", "run_batched"]
+
 Kernel = Literal["numba", "numpy"]
 
 try:  # numba's own binding of LAPACK's dgesv (what np.linalg.solve uses inside numba)
     from numba.np.linalg import _LAPACK, ensure_lapack
 
     ensure_lapack()
-    _dgesv = _LAPACK().numba_xgesv(numba.float64)
-    _HAVE_DGESV = True
+    #: numba's binding of LAPACK's dgesv, called from the compiled solvers
+    dgesv = _LAPACK().numba_xgesv(numba.float64)
+    HAVE_DGESV = True
 except Exception:  # pragma: no cover - a numba without it: fall back to np.linalg.solve
-    _HAVE_DGESV = False
-_KIND_DOUBLE = ord("d")
+    HAVE_DGESV = False
+#: the kind argument of numba's LAPACK bindings for float64
+KIND_DOUBLE = ord("d")
 
 #: Below this many geometries the solve runs on the calling thread: waking the worker threads
 #: (which then spin-wait while Python carries on) costs more than it saves.

@@ -14,10 +14,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.aero.batch import _HAVE_DGESV, _KIND_DOUBLE
+from morphq.aero.batch import HAVE_DGESV, KIND_DOUBLE
 
-if _HAVE_DGESV:
-    from morphq.aero.batch import _dgesv
+if HAVE_DGESV:
+    from morphq.aero.batch import dgesv
 
 _INV_2PI = 1.0 / (2.0 * math.pi)
 
@@ -147,7 +147,7 @@ def _solve_range_dgesv(
             rhs[0, i] = -cx[i]
             rhs[1, i] = -cz[i]
         # at (C order) is A in Fortran order, and rhs (C order) is B (n x 2) likewise
-        _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
+        dgesv(KIND_DOUBLE, n, 2, at.ctypes, n, ipiv.ctypes, rhs.ctypes, n)
         for i in range(n):
             out[b, i, 0] = rhs[0, i]
             out[b, i, 1] = rhs[1, i]
@@ -170,7 +170,7 @@ def _solve_range_np(
         out[b] = np.linalg.solve(at.T, rhs)
 
 
-if not _HAVE_DGESV:  # pragma: no cover - a numba without the binding
+if not HAVE_DGESV:  # pragma: no cover - a numba without the binding
     _solve_range_dgesv = _solve_range_np
 
 
@@ -203,5 +203,5 @@ def _solve_kernel_np(nodes: NDArray[np.float64], chunks: int) -> NDArray[np.floa
     return np.asarray(_solve_chunks(nodes, chunks, False))
 
 
-_solve_kernel = _solve_kernel_dgesv if _HAVE_DGESV else _solve_kernel_np
-_solve_range = _solve_range_dgesv if _HAVE_DGESV else _solve_range_np
+_solve_kernel = _solve_kernel_dgesv if HAVE_DGESV else _solve_kernel_np
+_solve_range = _solve_range_dgesv if HAVE_DGESV else _solve_range_np

@@ -13,12 +13,12 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.aero.batch import _HAVE_DGESV, _KIND_DOUBLE
+from morphq.aero.batch import HAVE_DGESV, KIND_DOUBLE
 from morphq.aero.panel_kernels import _atan2
 from morphq.aero.vortex_numpy import BISECTOR_OFFSET, SHARP_GAP
 
-if _HAVE_DGESV:
-    from morphq.aero.batch import _dgesv
+if HAVE_DGESV:
+    from morphq.aero.batch import dgesv
 
 _INV_2PI = 1.0 / (2.0 * math.pi)
 _TWO_PI = 2.0 * math.pi
@@ -309,8 +309,8 @@ def _solve_range(
     for b in range(lo, hi):
         _system_t_into(nodes[b], lr, ang, at, rhs, work)
         _eliminate_psi0(at, rhs)
-        if _HAVE_DGESV:
-            _dgesv(_KIND_DOUBLE, n, 2, at.ctypes, m, ipiv.ctypes, rhs.ctypes, m)
+        if HAVE_DGESV:
+            dgesv(KIND_DOUBLE, n, 2, at.ctypes, m, ipiv.ctypes, rhs.ctypes, m)
             for i in range(n):
                 out[b, i, 0] = rhs[0, i]
                 out[b, i, 1] = rhs[1, i]
