@@ -46,7 +46,7 @@ from morphq.learn.mdp import GridMDP
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
 
-__all__ = ["RENDER_MODES", "ActionMasks", "MorphingAirfoilEnv", "Observation"]
+__all__ = ["RENDER_MODES", "MorphingAirfoilEnv", "Observation"]
 
 Observation = NDArray[np.float64] | dict[str, Any]
 
@@ -397,26 +397,3 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         from morphq.integrations.gym_render import ansi_text
 
         return ansi_text(self)
-
-
-class ActionMasks(
-    gymnasium.Wrapper[Observation, np.int64, Observation, np.int64],
-    gymnasium.utils.RecordConstructorArgs,
-):
-    """The outermost wrapper of every registered id: ``action_masks()`` on what
-    ``gymnasium.make`` returns.
-
-    Gymnasium 1.x wrappers do not forward attributes, so without it the mask of
-    :meth:`MorphingAirfoilEnv.action_masks` sits under ``PassiveEnvChecker``,
-    ``OrderEnforcing`` and ``TimeLimit``; sb3-contrib's ``MaskablePPO`` (and a user) calls
-    ``env.action_masks()`` on the env it is given.
-    """
-
-    def __init__(self, env: gymnasium.Env[Observation, np.int64]) -> None:
-        gymnasium.utils.RecordConstructorArgs.__init__(self)
-        gymnasium.Wrapper.__init__(self, env)
-
-    def action_masks(self) -> NDArray[np.bool_]:
-        """The wrapped env's :meth:`MorphingAirfoilEnv.action_masks`."""
-        masks: NDArray[np.bool_] = self.env.get_wrapper_attr("action_masks")()
-        return masks

@@ -15,7 +15,7 @@ configuration and seed, and vector envs forked after one was made, reuse it.
 
 Every id is registered with a finite ``max_episode_steps``, the level's
 ``learning.max_steps`` (``gymnasium.make`` adds a ``TimeLimit`` of it; the env truncates at the
-same step itself), and returns its env inside :class:`~morphq.integrations.gym_env.ActionMasks`,
+same step itself), and returns its env inside :class:`~morphq.integrations.gym_masks.ActionMasks`,
 so that ``gymnasium.make(...).action_masks()`` works as sb3-contrib's ``MaskablePPO`` expects.
 :data:`ENV_ID` and :data:`RUN_ID` take the configuration or the run as keyword arguments, so
 their registered limit is the paper's (200): with a configuration or run of another step limit
@@ -177,7 +177,7 @@ def register_envs() -> None:
     import gymnasium
     from gymnasium.envs.registration import WrapperSpec
 
-    masks = (WrapperSpec("ActionMasks", "morphq.integrations.gym_env:ActionMasks", {}),)
+    masks = (WrapperSpec("ActionMasks", "morphq.integrations.gym_masks:ActionMasks", {}),)
     paper_steps = _max_steps("paper", 1)
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
