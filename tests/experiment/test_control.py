@@ -600,8 +600,6 @@ def test_cli_goal_set_from_the_config_key(
 def test_commands_for_one_run_refuse_a_goal_set(
     goal_set: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["plot", str(goal_set)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "holds a goal set" in err
+    # morphq plot and report draw a goal set's own figures (tests/plotting/test_goal_set.py)
     assert main(["learn", "--resume", str(goal_set)]) == 2
     assert "holds a goal set" in capsys.readouterr().err
