@@ -78,8 +78,6 @@ def run(args: argparse.Namespace) -> int:
         from morphq.plotting.figures import figure_makers
 
         makers = figure_makers(as_run(source))
-    if not args.quiet:
-        print(f"drawing {len(makers)} figures into {out} ({jobs} process(es))", file=sys.stderr)
     say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     paths = write_figures(makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say)
     for path in paths:

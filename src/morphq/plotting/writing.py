@@ -54,10 +54,13 @@ def write_figures(
 ) -> list[Path]:
     """Draw and write every figure of ``makers`` into ``out``; return the paths in order.
 
-    ``progress(line)`` is called once per figure written: ``[k/n] STEM (s)``.
+    ``progress(line)`` is called with a first line, ``drawing n figures into OUT``, then once
+    per figure written, ``[k/n] STEM (s)``, and with the total time at the end.
     """
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)  # a bad --out fails here, before any line
     n = len(makers)
+    if progress is not None:
+        progress(f"drawing {n} figures into {out} ({max(1, min(jobs, n))} process(es))")
     paths: list[Path | None] = [None] * n
     _MAKERS[:] = list(makers)
     t0 = time.perf_counter()
