@@ -82,8 +82,6 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for stem, _ in makers:  # every file checked before any figure is drawn
         check_output(out / f"{stem}.{args.fmt}", "--out")
-    if not args.quiet:
-        print(f"drawing {len(makers)} figures into {out} ({jobs} process(es))", file=sys.stderr)
     say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     paths = write_figures(makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say)
     for path in paths:
