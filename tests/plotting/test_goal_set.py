@@ -65,3 +65,30 @@ def test_plot_and_report_accept_a_goal_set(goal_set: Path, tmp_path: Path) -> No
     for link in links:
         assert "morphq run report" in (goal_set / link).read_text(encoding="utf-8")
     assert text.count("<img") == 2
+
+
+def test_a_goal_learned_on_demand_is_drawn_in_its_place(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> None:
+    """A goal learned on demand (control) is appended to the set; the figures and the report
+    read the set in ascending order of the requirement, through the store's checked reader."""
+    import shutil
+
+    from morphq.experiment.goalset import add_goal
+    from morphq.plotting.goalset import read_goal_set
+
+    out = tmp_path_factory.mktemp("ondemand") / "g"
+    argv = ["learn", "--goals", "0.3:0.5:0.2", "--out", str(out), "-q",
+            "--set", "grid.nodes=[60, 80]", "--set", "multiresolution.levels=2",
+            "--set", "learning.episodes=200"]  # fmt: skip
+    assert main(argv) == 0
+    add_goal(out, {"cl": 0.4})
+    raw = [g["requirement"]["cl"] for g in _summary(out)["goals"]]
+    assert raw == [0.3, 0.5, 0.4]  # appended in the order they came
+    assert [g["requirement"]["cl"] for g in read_goal_set(out)["goals"]] == [0.3, 0.4, 0.5]
+    shutil.copytree(out, out.parent / "edited")
+    doc = _summary(out.parent / "edited")
+    doc["goals"][1]["dir"] = "goal_000"  # an edited summary is refused, not drawn
+    (out.parent / "edited" / "summary.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="goal_000"):
+        read_goal_set(out.parent / "edited")

@@ -52,10 +52,18 @@ def is_goal_set(path: str | Path) -> bool:
 
 
 def read_goal_set(path: str | Path) -> dict[str, Any]:
-    """The goal set's summary.json, checked to be one."""
+    """The goal set's summary.json, read by the run store's checked reader (every entry
+    cross-checked against its goal directory), its goals in ascending order of their
+    requirement (goals learned on demand are appended to the set in the order they came)."""
+    from morphq.experiment.goalset_summary import read_goal_set as read_checked
+
     if not is_goal_set(path):
         raise ValueError(f"{str(path)!r} is not a goal-set directory (morphq learn --goals)")
-    doc: dict[str, Any] = json.loads((Path(path) / "summary.json").read_text(encoding="utf-8"))
+    doc = dict(read_checked(path)[0])
+    names = list(doc["requirement"])
+    doc["goals"] = sorted(
+        doc["goals"], key=lambda g: tuple(float(g["requirement"][k]) for k in names)
+    )
     return doc
 
 
