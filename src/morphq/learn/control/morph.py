@@ -33,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,10 +47,12 @@ __all__ = [
     "Controller",
     "MorphPath",
     "NotCoveredError",
+    "breadth_first",
     "control",
     "control_from",
     "plan",
     "reach",
+    "route_to",
     "shortest_route",
     "walk_steps",
 ]
@@ -222,33 +224,52 @@ def walk_steps(
     return steps
 
 
-def shortest_route(
-    neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]
-) -> list[int] | None:
-    """Shortest route (in moves) from ``start`` to a node where ``target`` holds.
+def breadth_first(neighbors: NDArray[np.int64], start: int) -> Iterator[tuple[int, int]]:
+    """Every node connected to ``start``, with its parent, in breadth-first order.
 
-    Breadth-first over the directional moves, actions tried in index order, so that among
-    equally short routes the one whose moves have the lowest action indices, first move first,
-    is returned. The route excludes ``start``; [] if ``start`` itself is a target; None if no
-    target node is connected.
+    Over the directional moves of the neighbour table (-1: a boundary), actions tried in index
+    order, so that each node's parent lies on the shortest route (in moves) whose moves have the
+    lowest action indices, first move first. ``start`` itself is not yielded.
     """
-    if target[start]:
-        return []
-    parent = {start: -1}
+    seen = {start}
     queue = deque([start])
     nb = neighbors.tolist()
     while queue:
         s = queue.popleft()
         for t in nb[s]:
-            if t < 0 or t in parent:
-                continue
-            parent[t] = s
-            if target[t]:
-                route = [t]
-                while parent[route[-1]] != start:
-                    route.append(parent[route[-1]])
-                return route[::-1]
-            queue.append(t)
+            if t >= 0 and t not in seen:
+                seen.add(t)
+                yield t, s
+                queue.append(t)
+
+
+def route_to(parent: Mapping[int, int], node: int) -> list[int]:
+    """The route from the root of ``parent`` (the node whose parent is -1) to ``node``, the
+    root excluded."""
+    route = []
+    while parent[node] != -1:
+        route.append(node)
+        node = parent[node]
+    return route[::-1]
+
+
+def shortest_route(
+    neighbors: NDArray[np.int64], start: int, target: NDArray[np.bool_]
+) -> list[int] | None:
+    """Shortest route (in moves) from ``start`` to a node where ``target`` holds.
+
+    Breadth-first over the directional moves (:func:`breadth_first`), so that among equally
+    short routes the one whose moves have the lowest action indices, first move first, is
+    returned. The route excludes ``start``; [] if ``start`` itself is a target; None if no
+    target node is connected.
+    """
+    if target[start]:
+        return []
+    parent = {start: -1}
+    for t, s in breadth_first(neighbors, start):
+        parent[t] = s
+        if target[t]:
+            return route_to(parent, t)
     return None
 
 

@@ -25,14 +25,13 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.learn.control.morph import Controller, MorphPath
+from morphq.learn.control.morph import Controller, MorphPath, breadth_first, route_to
 
 __all__ = ["PREFERENCES", "CostFunction", "path_travel", "prefer_path"]
 
@@ -47,29 +46,6 @@ def path_travel(ctl: Controller, states: NDArray[np.float64]) -> float:
     """Length of a path of shapes in D normalised to the unit box (each axis by its range)."""
     u = (np.asarray(states, dtype=np.float64) - ctl.lower) / (ctl.upper - ctl.lower)
     return float(np.sum(np.linalg.norm(np.diff(u, axis=0), axis=1)))
-
-
-def _parents(neighbors: NDArray[np.int64], start: int) -> dict[int, int]:
-    """Breadth-first parents of every node connected to ``start`` (actions in index order)."""
-    parent = {start: -1}
-    queue = deque([start])
-    nb = neighbors.tolist()
-    while queue:
-        s = queue.popleft()
-        for t in nb[s]:
-            if t >= 0 and t not in parent:
-                parent[t] = s
-                queue.append(t)
-    return parent
-
-
-def _route(parent: dict[int, int], node: int) -> list[int]:
-    """The route from the root of ``parent`` to ``node``, the root excluded."""
-    route = []
-    while parent[node] != -1:
-        route.append(node)
-        node = parent[node]
-    return route[::-1]
 
 
 def _dijkstra(
@@ -185,14 +161,14 @@ def prefer_path(
         if np.isfinite(total[best]) and total[best] < plain_travel - 1e-12:
             first = [s0] if not np.array_equal(lev.nodes[s0], x) else []
             out = _with_steps(
-                ctl, path, lev, last + 1, first + _route(parent, best), "prefer", keep=1
+                ctl, path, lev, last + 1, first + route_to(parent, best), "prefer", keep=1
             )
         report["cost"] = report["travel"] = path_travel(ctl, out.states)
         report["plain_cost"] = plain_travel
         return dataclasses.replace(out, preference=report)
     on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
     s = int(on[0]) if on.size else int(goal.nearest(last, end[None, :])[0])
-    parent = _parents(lev.neighbors, s)
+    parent = {s: -1, **dict(breadth_first(lev.neighbors, s))}
     idx = np.array(sorted(t for t in parent if ok[t]), dtype=np.int64)
     plain = float(np.asarray(cost(end[None, :], path.cl[-1:], path.cm[-1:]))[0])
     report["plain_cost"] = plain
@@ -205,7 +181,7 @@ def prefer_path(
         if np.isfinite(c[k]) and c[k] < plain:
             prefix = [] if on.size else [s]
             out = _with_steps(
-                ctl, path, lev, last + 1, prefix + _route(parent, int(idx[k])), "prefer"
+                ctl, path, lev, last + 1, prefix + route_to(parent, int(idx[k])), "prefer"
             )
             report["cost"] = float(c[k])
     report.setdefault("cost", plain)
