@@ -9,7 +9,6 @@ reads it as one :class:`~morphq.experiment.control.MorphController` per incidenc
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -70,15 +69,11 @@ class FlightConditions:
         """
         from morphq.experiment.goalset import CONDITIONS_KIND, condition_dir_name
         from morphq.experiment.store.layout import SUMMARY_NAME
+        from morphq.experiment.store.read import read_summary
 
         run = Path(run_dir)
         path = run / SUMMARY_NAME
-        doc = None
-        if path.is_file():
-            try:
-                doc = json.loads(path.read_text(encoding="utf-8"))
-            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-                raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
+        doc = read_summary(path) if path.is_file() else None
         if not isinstance(doc, dict) or doc.get("kind") != CONDITIONS_KIND:
             ctl = MorphController.from_run(run)
             # an objective's run has no incidence: one condition, at 0
