@@ -94,3 +94,12 @@ def test_alpha_refused_where_incidence_is_a_state_axis(
     argv = ["learn", "--config", "four_params", "--goals", "0.4,0.5", "--alpha", "0,2"]
     assert main([*argv, "--out", str(tmp_path / "x"), "-q"]) == 2
     assert "incidence is a state axis" in capsys.readouterr().err
+
+
+def test_conditions_reject_a_summary_that_is_not_json(tmp_path: Path) -> None:
+    (tmp_path / "summary.json").write_text("{", encoding="utf-8")
+    with pytest.raises(ValueError, match="is not valid JSON"):
+        FlightConditions.from_run(tmp_path)
+    (tmp_path / "summary.json").write_bytes(b"\xff\xfe{")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        FlightConditions.from_run(tmp_path)
