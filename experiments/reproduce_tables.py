@@ -95,10 +95,10 @@ def stat(values: list[float | None], digits: int = 0, pct: bool = False) -> str:
 
 def exact_level_success(run_dir: Path) -> list[float]:
     """Exact greedy success from every non-goal node of each level (all boundaries noted)."""
-    from morphq.experiment.store.read import load_run
+    from morphq.experiment.results import load_result
     from morphq.learn.qlearning import rollout_outcomes
 
-    run = load_run(run_dir)
+    run = load_result(run_dir)
     out = []
     for lev in run.levels:
         ng = np.flatnonzero(~lev.goal).astype(np.int64)
@@ -313,12 +313,12 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
 
     ``gamma`` None takes each level's own discount from the run's configuration.
     """
-    from morphq.experiment.store.read import load_run
+    from morphq.experiment.results import load_result
     from morphq.learn.mdp import make_mdp
     from morphq.learn.qlearning import rollout_outcomes
     from morphq.learn.value_iteration import value_iteration
 
-    run = load_run(run_dir)
+    run = load_result(run_dir)
     worst = 1.0
     for lev in run.levels:
         mdp = make_mdp(lev.values, lev.neighbors, run.config.goal.target, lev.goal_range)

@@ -61,10 +61,10 @@ def _exact_of(summary: dict[str, Any], run_dir: Path) -> tuple[float, float]:
     """(exact end to end, exact share through the last level) of a run."""
     if summary.get("end_to_end_exact") is not None:
         return float(summary["end_to_end_exact"]), float(summary["end_to_end_exact_last_level"])
-    from morphq.experiment.store.read import load_run
+    from morphq.experiment.results import load_result
     from morphq.learn.verify import verify_controller
 
-    run = load_run(run_dir)
+    run = load_result(run_dir)
     cfg = run.config
     steps = [cfg.level_learning(j).max_steps for j in range(1, len(run.levels) + 1)]
     lo, hi = run.domain

@@ -40,7 +40,6 @@ _EXPORTS: dict[str, str] = {
     "run_experiment": "morphq.airfoil.problem",
     # configurations, run directories, tuning (morphq.experiment)
     "load_config": "morphq.experiment.config",
-    "load_run": "morphq.experiment.store.read",
     "load_result": "morphq.experiment.results",
     "write_run": "morphq.experiment.store.write",
     "tune_nodes": "morphq.experiment.studies.tuning",
@@ -62,7 +61,6 @@ __all__ = [
     "learn",
     "load_config",
     "load_result",
-    "load_run",
     "make_model",
     "nearest_nodes",
     "run_experiment",
@@ -78,7 +76,6 @@ if _TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from morphq.airfoil.problem import run_experiment
     from morphq.experiment.config import load_config
     from morphq.experiment.results import load_result
-    from morphq.experiment.store.read import load_run
     from morphq.experiment.store.write import write_run
     from morphq.experiment.studies.tuning import tune_nodes
     from morphq.grid.nearest import nearest_nodes

@@ -26,8 +26,8 @@ from morphq.airfoil.problem import run_experiment
 from morphq.cli import main
 from morphq.experiment.config import load_config
 from morphq.experiment.progress import PAUSE_DELAY_ENV, ProgressDisplay
+from morphq.experiment.results import load_result
 from morphq.experiment.store.checkpoint import load_checkpoint
-from morphq.experiment.store.read import load_run
 
 TINY = """\
 name = "tiny"
@@ -102,7 +102,7 @@ def test_run_writes_the_run_directory(
     assert summary["config"]["grid"]["nodes"] == [40, 40]
     assert [lv["nodes"] for lv in summary["levels"]] == [40, 40]
     assert summary["total_nodes"] == 80 and summary["total_state_action_pairs"] == 80 * 4
-    run = load_run(reference)
+    run = load_result(reference)
     assert run.config == load_config(tiny_config)
     # the same configuration and seed, run in-process without the CLI, gives the same figures
     result = run_experiment(load_config(tiny_config), 3)
@@ -114,8 +114,7 @@ def test_run_writes_the_run_directory(
         np.testing.assert_array_equal(got.goal, want.goal)
         assert entry["episodes"] == want.episodes and entry["stop_reason"] == want.stop_reason
         assert entry["success"] == want.success and entry["pseudogoals"] == want.pseudogoals
-        m = run.history["level"] == want.level
-        np.testing.assert_array_equal(run.history["episode"][m], [r.episode for r in want.history])
+        assert [r.episode for r in got.history] == [r.episode for r in want.history]
 
 
 def test_json_and_output_paths(
@@ -272,7 +271,7 @@ def test_interrupt_in_process_then_resume(
 ) -> None:
     out = tmp_path / "run"
     real = morphq.airfoil.problem.run_experiment
-    pauses_level_1 = int(np.sum(load_run(reference).history["level"] == 1))
+    pauses_level_1 = len(load_result(reference).levels[0].history)
     # stop at the first pause, or at the second pause of level 2
     stop_after = 1 if where == "level 1" else pauses_level_1 + 2
 
@@ -311,7 +310,7 @@ def test_interrupt_in_process_then_resume(
     assert main(["learn", "--resume", str(out), "-q"]) == 0
     assert_same_run(out, reference)
     # only the pauses after the interruption were run again
-    total = len(load_run(reference).history["level"])
+    total = sum(len(lev.history) for lev in load_result(reference).levels)
     assert len(seen) == total - stop_after
     # resuming a finished run is a no-op that reports it
     capsys.readouterr()

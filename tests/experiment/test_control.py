@@ -467,9 +467,9 @@ def test_single_goal_run_controls(tiny_config: Path, tmp_path: Path) -> None:
     ctl = MorphController.from_run(out)
     p = control(ctl, [12.0, 1.0], 0.3)
     assert p.learned == {"cl": 0.3}
-    from morphq.experiment.store.read import load_run
+    from morphq.experiment.results import load_result
 
-    hc = HierarchicalController.from_run(load_run(out))
+    hc = HierarchicalController.from_run(load_result(out))
     assert hc.trajectory(np.array([12.0, 1.0])) == hierarchical_controller(out).trajectory(
         np.array([12.0, 1.0])
     )

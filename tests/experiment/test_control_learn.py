@@ -13,7 +13,7 @@ import pytest
 
 from morphq.cli import main
 from morphq.experiment.control import MorphController
-from morphq.experiment.store.read import load_run
+from morphq.experiment.results import load_result
 from morphq.learn.control.flight import fly
 from morphq.learn.control.morph import NotCoveredError, control
 
@@ -84,8 +84,8 @@ def test_goal_learned_on_demand_is_the_goal_a_set_learns(
     alone = tmp_path / "alone"
     cfg = str(coarse[1])
     assert main(["learn", "--config", cfg, "--goals", "0.45", "--out", str(alone), "-q"]) == 0
-    a = load_run(run / entry["dir"])
-    b = load_run(alone / "goal_000")
+    a = load_result(run / entry["dir"])
+    b = load_result(alone / "goal_000")
     assert len(a.levels) == len(b.levels)
     for la, lb in zip(a.levels, b.levels, strict=True):
         np.testing.assert_array_equal(la.nodes, lb.nodes)

@@ -19,7 +19,7 @@ from doubles import LinearAero, linear_cl, objective_config, small_config
 from morphq.airfoil.config import ProblemConfig
 from morphq.airfoil.problem import full_parameters, run_experiment
 from morphq.experiment.config import config_from_dict, config_to_dict, load_config, with_overrides
-from morphq.experiment.store.read import load_run
+from morphq.experiment.results import load_result
 from morphq.experiment.store.write import write_run
 from morphq.learn.config import BoxConfig, LearnerConfig, LearningConfig, StoppingConfig
 from morphq.learn.driver import learn
@@ -241,7 +241,7 @@ def test_run_directory_round_trip(tmp_path) -> None:
         end_to_end_trials=500,
     )
     write_run(tmp_path / "run", res)
-    back = load_run(tmp_path / "run")
+    back = load_result(tmp_path / "run")
     assert back.config == res.config
     assert back.state == ("span", "sweep")
     np.testing.assert_array_equal(back.domain, [[-1, 0], [1, 2]])

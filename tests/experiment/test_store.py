@@ -1,4 +1,4 @@
-"""Tests of the run store (morphq.experiment.store): the run directory's files, atomic writes, checkpoints, load_run.
+"""Tests of the run store (morphq.experiment.store): the run directory's files, atomic writes, checkpoints, read_run.
 
 The results written here are hand-made LevelResult/ExperimentResult objects with known content,
 so every file can be checked against what was put in, independently of the learning core.
@@ -21,10 +21,11 @@ from hypothesis import strategies as st
 from morphq import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_from_dict, load_config, with_overrides
+from morphq.experiment.results import load_result
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_COLUMNS, history_rows, json_safe, summary_dict
 from morphq.experiment.store.output import atomic_write
-from morphq.experiment.store.read import load_run, read_history
+from morphq.experiment.store.read import read_history, read_run
 from morphq.experiment.store.write import (
     RunWriter,
     check_out_dir,
@@ -163,7 +164,7 @@ def test_summary_has_the_issue_keys_and_values() -> None:
     assert s["final_goal_range"] == pytest.approx(0.005)
 
 
-def test_write_run_then_load_run_round_trips(tmp_path: Path) -> None:
+def test_write_run_then_load_result_round_trips(tmp_path: Path) -> None:
     result = make_result()
     paths = write_run(tmp_path / "run", result)
     run_dir = tmp_path / "run"
@@ -175,7 +176,7 @@ def test_write_run_then_load_run_round_trips(tmp_path: Path) -> None:
         "summary.json",
     ]
     assert paths["summary"] == run_dir / "summary.json"
-    run = load_run(run_dir)
+    run = load_result(run_dir)
     assert run.config == CONFIG and run.seed == 0 and run.state == ("thickness", "camber")
     np.testing.assert_array_equal(run.domain, [[10.0, 0.0], [18.0, 5.0]])
     for got, want in zip(run.levels, result.levels, strict=True):
@@ -184,13 +185,12 @@ def test_write_run_then_load_run_round_trips(tmp_path: Path) -> None:
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
         assert got.neighbors.dtype == np.int64 and got.goal.dtype == bool
     # the history of both levels, the second offset by the first level's 300 episodes
-    np.testing.assert_array_equal(run.history["level"], [1, 1, 1, 2, 2])
-    np.testing.assert_array_equal(run.history["episode"], [100, 200, 300, 100, 200])
-    np.testing.assert_array_equal(run.history["total_episode"], [100, 200, 300, 400, 500])
-    assert math.isnan(run.history["policy_change"][0]) and math.isnan(
-        run.history["policy_change"][3]
-    )
-    np.testing.assert_allclose(run.history["success"], [0.4, 0.8, 1.0, 0.4, 0.8])
+    history = read_run(run_dir).history
+    np.testing.assert_array_equal(history["level"], [1, 1, 1, 2, 2])
+    np.testing.assert_array_equal(history["episode"], [100, 200, 300, 100, 200])
+    np.testing.assert_array_equal(history["total_episode"], [100, 200, 300, 400, 500])
+    assert math.isnan(history["policy_change"][0]) and math.isnan(history["policy_change"][3])
+    np.testing.assert_allclose(history["success"], [0.4, 0.8, 1.0, 0.4, 0.8])
 
 
 def test_summary_json_is_strict_json(tmp_path: Path) -> None:
@@ -237,16 +237,16 @@ def test_write_run_removes_checkpoint_and_stale_levels(tmp_path: Path) -> None:
     assert CHECKPOINT_NAME not in names and "level_3.npz" not in names and "notes.txt" in names
 
 
-def test_load_run_errors(tmp_path: Path) -> None:
+def test_read_run_errors(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="not found"):
-        load_run(tmp_path / "missing")
+        read_run(tmp_path / "missing")
     (tmp_path / CHECKPOINT_NAME).write_bytes(b"x")
     with pytest.raises(FileNotFoundError, match=r"no summary\.json.*--resume"):
-        load_run(tmp_path)
+        read_run(tmp_path)
     write_run(tmp_path, make_result())
     (tmp_path / "level_2.npz").unlink()
     with pytest.raises(FileNotFoundError, match=r"level_2\.npz"):
-        load_run(tmp_path)
+        read_run(tmp_path)
 
 
 def test_level_value_function_and_policy_skip_noted_moves(tmp_path: Path) -> None:
@@ -263,7 +263,7 @@ def test_level_value_function_and_policy_skip_noted_moves(tmp_path: Path) -> Non
         pseudogoals=0,
     )
     write_run(tmp_path, dataclasses.replace(result, levels=(level, result.levels[1])))
-    lv = load_run(tmp_path).levels[0]
+    lv = load_result(tmp_path).levels[0]
     np.testing.assert_array_equal(lv.noted, noted)
     # action 0 has the largest Q but is noted: V and pi come from actions 1 and 2 (node 1 may
     # also use its un-noted action 3, Q 0.5; node 4's action 3, Q 7, is noted)

@@ -36,6 +36,7 @@ from morphq.airfoil.config import ExperimentConfig
 from morphq.learn.control.goals import GoalPolicy, LazyGoals, Level
 from morphq.learn.control.morph import CANDIDATES, Controller
 from morphq.learn.controller import greedy_policy
+from morphq.learn.records import ExperimentResult, LevelResult
 
 __all__ = [
     "ALIASES",
@@ -119,8 +120,8 @@ def hierarchical_controller(
         goals do not include it (the message lists some of them).
     """
     from morphq.experiment.goalset import GOAL_SET_KIND
+    from morphq.experiment.results import load_result
     from morphq.experiment.store.layout import SUMMARY_NAME
-    from morphq.experiment.store.read import load_run
     from morphq.learn.controller import HierarchicalController
 
     run = Path(run_dir)
@@ -145,13 +146,13 @@ def hierarchical_controller(
                 if set(req) == set(want) and all(
                     abs(float(req[k]) - float(want[k])) <= 1e-9 for k in req
                 ):
-                    return HierarchicalController.from_run(load_run(run / str(entry["dir"])))
+                    return HierarchicalController.from_run(load_result(run / str(entry["dir"])))
             shown = ", ".join(str(e["requirement"]) for e in doc["goals"][:5])
             raise ValueError(
                 f"goal {want} was not learned in {str(run)!r} (learned: {shown}"
                 f"{', ...' if len(doc['goals']) > 5 else ''})"
             )
-    return HierarchicalController.from_run(load_run(run))
+    return HierarchicalController.from_run(load_result(run))
 
 
 #: The fields of a :class:`~morphq.learn.control.goals.Level` taken as they are from the run's
@@ -159,7 +160,7 @@ def hierarchical_controller(
 _LEVEL_FIELDS = ("nodes", "values", "neighbors", "q", "noted", "goal", "goal_range")
 
 
-def check_level(lev: Any, coeffs: dict[str, Any] | None, where: str, j: int) -> None:
+def check_level(lev: LevelResult, coeffs: dict[str, Any] | None, where: str, j: int) -> None:
     """Shapes and index ranges of one level's arrays, before any of them is followed."""
     n = lev.nodes.shape[0] if lev.nodes.ndim == 2 else -1
     ndim = lev.nodes.shape[1] if lev.nodes.ndim == 2 else -1
@@ -184,14 +185,15 @@ def check_level(lev: Any, coeffs: dict[str, Any] | None, where: str, j: int) -> 
 
 
 def goal_policy(
-    data: Any,
+    data: ExperimentResult[Any],
     coeffs: list[dict[str, NDArray[np.float64]]] | None,
     requirement: dict[str, float],
     *,
     where: str = "run",
 ) -> GoalPolicy:
-    """One learned goal's controller from its run (:class:`~morphq.experiment.store.read.RunData`)
-    and the coefficients at its nodes (None: filled in later from the model), arrays checked."""
+    """One learned goal's controller from its run (an :class:`~morphq.learn.records.ExperimentResult`,
+    :func:`morphq.experiment.results.load_result`) and the coefficients at its nodes (None:
+    filled in later from the model), arrays checked."""
     config = data.config
     levels = []
     for j, lev in enumerate(data.levels):
@@ -223,9 +225,9 @@ def _goal_loader(goal_dir: Path, req: dict[str, float]) -> Any:
 
     def load() -> GoalPolicy:
         from morphq.experiment.goalset import node_coefficients
-        from morphq.experiment.store.read import load_run
+        from morphq.experiment.results import load_result
 
-        data = load_run(goal_dir)
+        data = load_result(goal_dir)
         counts = [int(lev.nodes.shape[0]) for lev in data.levels]
         try:
             coeffs = node_coefficients(goal_dir, counts)
@@ -340,12 +342,12 @@ class MorphController(Controller):
         Raises
         ------
         FileNotFoundError, ValueError
-            If the directory is not a finished run (see :func:`morphq.experiment.store.read.load_run`),
+            If the directory is not a finished run (see :func:`morphq.experiment.results.load_result`),
             or a custom objective's run without ``objective``.
         """
         from morphq.experiment.goalset import CONDITIONS_KIND, GOAL_SET_KIND, condition_dir_name
+        from morphq.experiment.results import load_result
         from morphq.experiment.store.layout import SUMMARY_NAME
-        from morphq.experiment.store.read import load_run
 
         run = Path(run_dir)
         if not run.is_dir():
@@ -376,7 +378,7 @@ class MorphController(Controller):
             if not loaders:
                 raise ValueError(f"{str(summary_path)!r} lists no goal")
             return cls(config, LazyGoals(loaders), path=run, requirements=reqs)
-        data = load_run(run)
+        data = load_result(run)
         own_axes = [a for a in data.config.problem.state if a not in PARAMETERS]
         recorded = str(getattr(data.config, "objective", "") or "")
         if own_axes and objective is None and recorded:

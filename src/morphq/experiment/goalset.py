@@ -21,7 +21,7 @@ the coefficient over the box (level-1 nodes and the corners of D).
 
 Run directory (docs/results.md, "Goal sets"): ``config.toml`` (the set's configuration),
 ``summary.json`` (``"kind": "goal_set"``, one entry per goal, the evaluation totals), and one
-ordinary run directory per goal, ``goal_<k>/`` (readable by :func:`morphq.experiment.store.read.load_run`),
+ordinary run directory per goal, ``goal_<k>/`` (readable by :func:`morphq.experiment.results.load_result`),
 each with ``coefficients.npz`` beside it: cl and cm at every node of every level
 (``cl_<j>``, ``cm_<j>``), which the controller reports along a path. The directory is claimed
 and recorded by :func:`morphq.experiment.goalset_summary.open_goal_set` (another set is refused

@@ -263,7 +263,7 @@ def read_goal_set(
     configuration, and that directory must hold a finished run of exactly that goal (the set's
     configuration with the goal's target, the set's seed) with its ``coefficients.npz``. The
     goals' arrays are not read here (a controller reads each when it is first used, through the
-    checked reader :func:`morphq.experiment.store.read.load_run`).
+    checked reader :func:`morphq.experiment.store.read.read_run`).
 
     Raises
     ------

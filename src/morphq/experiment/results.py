@@ -2,8 +2,8 @@
 
 A run in memory (:func:`morphq.airfoil.run_experiment`, :func:`morphq.learn.learn`) and a run
 loaded from its directory are the same type, with the same fields: :func:`load_result` reads
-the directory with :func:`morphq.experiment.store.read.load_run` (which checks the files: headers
-before arrays, the summary against the configuration) and turns that checked data into an
+the directory's files with :func:`morphq.experiment.store.read.read_run` (which checks them:
+headers before arrays, the summary against the configuration) and turns them into an
 ``ExperimentResult`` whose levels are
 :class:`~morphq.learn.records.LevelResult` objects with their arrays, their summary figures
 and their pauses (``history``, rebuilt from history.csv). Writing a result with
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from morphq.experiment.store.read import LevelData, RunData, load_run
+from morphq.experiment.store.read import RunFiles, read_run
 from morphq.learn.records import ExperimentResult, LevelResult, PauseRecord
 
 __all__ = ["load_result"]
@@ -74,30 +74,37 @@ def _history(history: Mapping[str, np.ndarray], level: int) -> tuple[PauseRecord
     )
 
 
-def _level(data: LevelData, history: Mapping[str, np.ndarray], path: Path) -> LevelResult:
-    where = f"{str(path / 'summary.json')!r} (level {data.level})"
+def _level(
+    j: int,
+    arrays: Mapping[str, Any],
+    info: Mapping[str, Any],
+    history: Mapping[str, np.ndarray],
+    path: Path,
+) -> LevelResult:
+    """Level ``j`` from its checked arrays, its summary.json entry ``info`` and history.csv."""
+    where = f"{str(path / 'summary.json')!r} (level {j})"
     values: dict[str, Any] = {}
     for f in dataclasses.fields(LevelResult):
         if f.name in _LEVEL_ARRAYS:
-            values[f.name] = getattr(data, f.name)
+            values[f.name] = arrays[f.name]
         elif f.name == "history":
-            values[f.name] = _history(history, data.level)
+            values[f.name] = _history(history, j)
         elif f.name == "level":
-            values[f.name] = int(data.level)
-        elif f.name not in data.info and f.default is not dataclasses.MISSING:
+            values[f.name] = j
+        elif f.name not in info and f.default is not dataclasses.MISSING:
             continue  # a figure added after the run was written keeps its default
         else:
-            values[f.name] = _field_value(f.name, str(f.type), data.info, where)
+            values[f.name] = _field_value(f.name, str(f.type), info, where)
     return LevelResult(**values)
 
 
-def _result(run: RunData) -> ExperimentResult[Any]:
-    """The :class:`~morphq.learn.records.ExperimentResult` of the checked data ``load_run`` read.
+def _result(run: RunFiles) -> ExperimentResult[Any]:
+    """The :class:`~morphq.learn.records.ExperimentResult` of the checked files ``read_run`` read.
 
     Parameters
     ----------
-    run : RunData
-        A run directory read by :func:`morphq.experiment.store.read.load_run`.
+    run : RunFiles
+        A run directory's files read by :func:`morphq.experiment.store.read.read_run`.
 
     Returns
     -------
@@ -110,9 +117,13 @@ def _result(run: RunData) -> ExperimentResult[Any]:
     ValueError
         If summary.json or history.csv lacks a field of the result.
     """
-    levels = tuple(_level(level, run.history, run.path) for level in run.levels)
+    levels = tuple(
+        _level(j, arrays, info, run.history, run.path)
+        for j, (arrays, info) in enumerate(zip(run.arrays, run.summary["levels"], strict=True), 1)
+    )
     where = repr(str(run.path / "summary.json"))
-    values: dict[str, Any] = {"config": run.config, "seed": run.seed, "levels": levels}
+    values: dict[str, Any] = {"config": run.config, "seed": int(run.summary["seed"])}
+    values["levels"] = levels
     for f in dataclasses.fields(ExperimentResult):
         if f.name in values:
             continue
@@ -142,7 +153,7 @@ def load_result(path: str | Path) -> ExperimentResult[Any]:
     ------
     FileNotFoundError
         If ``path`` is not a run directory, or holds no finished run (see
-        :func:`~morphq.experiment.store.read.load_run`).
+        :func:`~morphq.experiment.store.read.read_run`).
     ValueError
         If a file is malformed or lacks a field of the result.
 
@@ -153,4 +164,4 @@ def load_result(path: str | Path) -> ExperimentResult[Any]:
     >>> [level.episodes for level in result.levels]  # doctest: +SKIP
     [1300, 3900, 1500]
     """
-    return _result(load_run(path))
+    return _result(read_run(path))

@@ -32,7 +32,7 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,31 +43,16 @@ from morphq.learn.qlearning import SUCCESS, rollout_outcomes
 from morphq.learn.qlearning import greedy_policy as _greedy_policy
 from morphq.learn.stopping import SuccessEstimate, exact_success, wilson_interval
 
+if TYPE_CHECKING:
+    from morphq.learn.records import ExperimentResult, LevelResult
+
 __all__ = [
     "HierarchicalController",
-    "LevelData",
     "end_to_end_success",
     "greedy_policy",
     "level_success",
     "value_function",
 ]
-
-
-class LevelData(Protocol):
-    """What the evaluation reads from a learned level (a :class:`morphq.learn.records.LevelResult`)."""
-
-    @property
-    def nodes(self) -> NDArray[np.float64]: ...  # (n, N) node coordinates
-    @property
-    def values(self) -> NDArray[np.float64]: ...  # (n,) goal coefficient
-    @property
-    def neighbors(self) -> NDArray[np.int64]: ...  # (n, 2N), -1 for a boundary
-    @property
-    def q(self) -> NDArray[np.float64]: ...  # (n, 2N) action values
-    @property
-    def noted(self) -> NDArray[np.bool_]: ...  # (n, 2N) boundaries noted while learning
-    @property
-    def goal(self) -> NDArray[np.bool_]: ...  # (n,) pseudogoal mask
 
 
 def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
@@ -117,7 +102,7 @@ def value_function(
     return v
 
 
-def level_success(level: LevelData, max_steps: int) -> SuccessEstimate:
+def level_success(level: LevelResult, max_steps: int) -> SuccessEstimate:
     """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.learn.stopping`)."""
     nongoal = np.flatnonzero(~level.goal).astype(np.int64)
     return exact_success(
@@ -135,8 +120,9 @@ class HierarchicalController:
 
     Parameters
     ----------
-    levels : sequence of LevelData
-        The learned levels, coarsest first (at least one).
+    levels : sequence of LevelResult
+        The learned levels, coarsest first (at least one): a run's
+        :attr:`~morphq.learn.records.ExperimentResult.levels`.
     lower, upper : array_like, shape (N,)
         The domain D (normalises the nearest-node metric).
     target : float
@@ -150,7 +136,7 @@ class HierarchicalController:
 
     def __init__(
         self,
-        levels: Sequence[LevelData],
+        levels: Sequence[LevelResult],
         lower: ArrayLike,
         upper: ArrayLike,
         target: float,
@@ -218,17 +204,14 @@ class HierarchicalController:
             self._deep[j] = deep
 
     @classmethod
-    def from_run(cls, run: Any) -> HierarchicalController:
+    def from_run(cls, run: ExperimentResult[Any]) -> HierarchicalController:
         """The controller a learning run learned, from its levels and configuration.
 
         Parameters
         ----------
-        run : a finished run
-            Anything with ``levels`` (each with the arrays of :class:`LevelData`) and
-            ``config`` (with ``problem.lower``, ``problem.upper``, ``goal.target``,
-            ``goal_ranges()`` and ``level_learning(j)``): an
-            :class:`~morphq.learn.records.ExperimentResult` in memory, or a run directory read
-            back (``morphq.experiment.store.read.load_run(path)``). For a path, or a goal set's
+        run : ExperimentResult
+            A finished run: in memory, or read back from its directory
+            (``morphq.experiment.results.load_result(path)``). For a path, or a goal set's
             directory, use ``morphq.experiment.control.hierarchical_controller(path, goal)``.
 
         Raises

@@ -260,7 +260,7 @@ def verify_controller(
     ----------
     levels : sequence of level data
         Objects with ``nodes``, ``values``, ``neighbors``, ``q``, ``noted`` and ``goal``
-        (:class:`morphq.learn.records.LevelResult`, :class:`morphq.experiment.store.read.LevelData`), coarsest first.
+        (:class:`morphq.learn.records.LevelResult`), coarsest first.
     lower, upper : array_like, shape (N,)
         The domain D.
     target, final_range : float

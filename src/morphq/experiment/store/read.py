@@ -1,19 +1,19 @@
-"""The checked reader: a complete run directory read back into plain data, every file checked.
+"""The checked reader: a complete run directory's files read back, every one checked.
 
-:func:`load_run` reads summary.json, history.csv and every level_<j>.npz, checks each against
+:func:`read_run` reads summary.json, history.csv and every level_<j>.npz, checks each against
 the schema and the recorded configuration, and refuses a damaged one with one line naming the
 file. Every ``.npy`` header of a level file is checked (dtype and shape, from the run's own
 configuration and the node count its summary states) before any array is loaded
 (:func:`morphq.experiment.store.npz.read_archive`, never with pickle), and what the summary says
 is cross-checked against the files it points to (file names, node and pseudogoal counts).
-No learning, no aerodynamics.
+No learning, no aerodynamics: :func:`morphq.experiment.results.load_result` builds the run's
+:class:`~morphq.learn.records.ExperimentResult` from these checked files.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,94 +29,35 @@ from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
 from morphq.experiment.store.npz import ArchiveError, Header, read_archive
 from morphq.experiment.store.output import not_found
-from morphq.learn.controller import greedy_policy, value_function
 
 __all__ = [
     "MAX_HISTORY_BYTES",
     "MAX_LEVEL_NODES",
     "MAX_SUMMARY_BYTES",
-    "LevelData",
-    "RunData",
+    "RunFiles",
     "level_headers",
-    "load_run",
     "read_history",
+    "read_run",
     "read_summary",
     "reusable_summary",
 ]
 
 
 @dataclass(frozen=True)
-class LevelData:
-    """One level's arrays from level_<j>.npz and its summary.json entry."""
+class RunFiles:
+    """The checked files of a run directory, as :func:`read_run` read them (not a result).
 
-    level: int  # 1-based
-    nodes: NDArray[np.float64]  # (n, N) node coordinates, in the state's units
-    values: NDArray[np.float64]  # (n,) the goal's coefficient at each node
-    neighbors: NDArray[np.int64]  # (n, 2N) neighbour index per action, -1 = boundary
-    q: NDArray[np.float64]  # (n, 2N) action values
-    goal: NDArray[np.bool_]  # (n,) pseudogoal mask
-    region: NDArray[np.float64]  # (2, N) lower and upper bounds of the level's region
-    noted: NDArray[np.bool_]  # (n, 2N) boundary moves noted while learning (never chosen again)
-    info: dict[str, Any]  # the level's entry of summary.json ({} if unknown)
-    # (n,) 0 for the level's own nodes, r for a node added in refinement round r (None: none)
-    added_round: NDArray[np.int64] | None = None
-
-    @property
-    def goal_range(self) -> float:
-        """The level's goal range (from summary.json)."""
-        return float(self.info.get("goal_range", math.nan))
-
-    def value_function(self) -> NDArray[np.float64]:
-        """V(s) = max of Q(s, a) over the moves not noted as boundaries (paper eq. (7)).
-
-        NaN where every move is noted. The stored Q rows of pseudogoals are returned as stored
-        (they are terminal and never updated; METHOD.md section 5). The learner's
-        :func:`morphq.learn.controller.value_function`.
-        """
-        return value_function(self.q, self.noted)
-
-    def greedy_action(self) -> NDArray[np.int64]:
-        """pi(s) = argmax of Q(s, a) over the moves not noted (paper eq. (6)); -1 if all are.
-
-        The same rule as the learning core's greedy policy (lowest index on ties): a move into
-        a boundary that was never tried while learning is not noted and can be greedy; such a
-        greedy rollout fails there (:meth:`greedy_into_boundary`). The learner's
-        :func:`morphq.learn.controller.greedy_policy`.
-        """
-        return greedy_policy(self.q, self.noted)
-
-    def greedy_into_boundary(self) -> NDArray[np.bool_]:
-        """Non-goal nodes whose greedy move has no neighbour (a greedy rollout fails there)."""
-        action = self.greedy_action()
-        rows = np.arange(action.size)
-        target = np.where(action >= 0, self.neighbors[rows, np.maximum(action, 0)], -1)
-        return (action >= 0) & (target < 0) & ~self.goal
-
-
-@dataclass(frozen=True)
-class RunData:
-    """A run directory read back by :func:`load_run`."""
+    :func:`morphq.experiment.results.load_result` turns them into the one result type,
+    :class:`~morphq.learn.records.ExperimentResult`.
+    """
 
     path: Path
-    summary: dict[str, Any]  # summary.json as loaded
+    summary: dict[str, Any]  # summary.json as loaded (``levels[j-1]``: level j's entry)
     config: ExperimentConfig  # the resolved configuration
     history: dict[str, NDArray[Any]]  # history.csv: column name -> array (one entry per pause)
-    levels: tuple[LevelData, ...]  # level_1.npz, level_2.npz, ...
-
-    @property
-    def seed(self) -> int:
-        """The run's seed."""
-        return int(self.summary["seed"])
-
-    @property
-    def state(self) -> tuple[str, ...]:
-        """Names of the state axes (a subset of morphq.experiment.config.PARAMETERS)."""
-        return self.config.problem.state
-
-    @property
-    def domain(self) -> NDArray[np.float64]:
-        """(2, N) lower and upper bounds of the domain D."""
-        return np.array([self.config.problem.lower, self.config.problem.upper], dtype=np.float64)
+    # level_<j>.npz of j = 1, 2, ...: nodes, values, neighbors, q, goal, region, noted and
+    # added_round (None when the file has none), checked and in their dtypes
+    arrays: tuple[dict[str, Any], ...]
 
 
 #: Largest summary.json and history.csv read back (a paper run's are a few kB and MB).
@@ -162,8 +103,8 @@ def read_history(path: str | Path) -> dict[str, NDArray[Any]]:
     return out
 
 
-def load_run(path: str | Path) -> RunData:
-    """Read a complete run directory back into plain objects (no learning, no aerodynamics).
+def read_run(path: str | Path) -> RunFiles:
+    """Read a complete run directory's files back, every one checked (no learning, no aerodynamics).
 
     Raises
     ------
@@ -217,7 +158,7 @@ def load_run(path: str | Path) -> RunData:
             reason = " ".join(str(exc).split()) or type(exc).__name__
             raise ValueError(f"{str(npz_path)!r} cannot be read: {reason}") from None
         levels.append(level)
-    return RunData(path=run, summary=summary, config=config, history=history, levels=tuple(levels))
+    return RunFiles(path=run, summary=summary, config=config, history=history, arrays=tuple(levels))
 
 
 def reusable_summary(
@@ -261,7 +202,7 @@ def reusable_summary(
 
 
 def _summary_problem(summary: Any) -> str:
-    """What makes ``summary`` unusable by :func:`load_run` ('' if nothing)."""
+    """What makes ``summary`` unusable by :func:`read_run` ('' if nothing)."""
     if not isinstance(summary, dict):
         return f"a JSON {type(summary).__name__}, not an object"
     for key, kind in (("config", dict), ("levels", list), ("seed", int)):
@@ -308,7 +249,7 @@ def level_headers(n: int, dim: int) -> tuple[dict[str, Header], dict[str, Header
 
 def _read_level(
     npz_path: Path, j: int, entry: dict[str, Any], config: ExperimentConfig
-) -> LevelData:
+) -> dict[str, Any]:
     """One level_<j>.npz: every header checked against the configuration and the summary's
     node count before any array is loaded, then the values against the summary."""
     dim = config.problem.ndim
@@ -337,19 +278,17 @@ def _read_level(
     pseudogoals = entry.get("pseudogoals")
     if isinstance(pseudogoals, int) and int(goal.sum()) != pseudogoals:
         raise ValueError(f"it has {int(goal.sum())} pseudogoals, {SUMMARY_NAME} says {pseudogoals}")
-    return LevelData(
-        level=j,
-        nodes=np.asarray(arrays["nodes"], dtype=np.float64),
-        values=np.asarray(arrays["values"], dtype=np.float64),
-        neighbors=np.asarray(nb, dtype=np.int64),
-        q=np.asarray(arrays["q"], dtype=np.float64),
-        goal=goal,
-        region=np.asarray(arrays["region"], dtype=np.float64),
-        noted=(
+    return {
+        "nodes": np.asarray(arrays["nodes"], dtype=np.float64),
+        "values": np.asarray(arrays["values"], dtype=np.float64),
+        "neighbors": np.asarray(nb, dtype=np.int64),
+        "q": np.asarray(arrays["q"], dtype=np.float64),
+        "goal": goal,
+        "region": np.asarray(arrays["region"], dtype=np.float64),
+        "noted": (
             np.asarray(arrays["noted"], dtype=bool) if "noted" in arrays else np.asarray(nb) < 0
         ),
-        info=dict(entry),
-        added_round=(
+        "added_round": (
             np.asarray(arrays["added_round"], dtype=np.int64) if "added_round" in arrays else None
         ),
-    )
+    }

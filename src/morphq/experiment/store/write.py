@@ -231,7 +231,7 @@ def interrupted_write(run_dir: str | Path) -> bool:
 
     :func:`write_run` writes summary.json last, so run files with neither summary.json nor a
     checkpoint are neither a finished run nor a resumable one: nothing in them can be read back
-    (:func:`morphq.experiment.store.read.load_run` refuses them), and writing the run again loses
+    (:func:`morphq.experiment.store.read.read_run` refuses them), and writing the run again loses
     nothing.
     """
     names = {p.name for p in run_files(run_dir)}
