@@ -66,7 +66,10 @@ def test_a_damaged_file_is_not_used_and_is_rewritten(cache: Path, damage: str) -
         np.savez(path, volumes=vols, checksum=check)  # the checksum no longer matches
     got = cell_shares(pts, lo, hi)
     assert got.tobytes() == want.tobytes()
-    assert cells._read_volumes(path, cells._shares_key(cells._unit(pts, lo, hi)), 40) is not None
+    assert (
+        cells._read_volumes(path, cells._shares_key(cells.unit_coordinates(pts, lo, hi)), 40)
+        is not None
+    )
 
 
 def test_an_unwritable_cache_directory_only_means_no_cache(
@@ -108,7 +111,7 @@ def test_the_cache_keeps_the_most_recently_used_files_only(
     kept = {p.name for p in cache.glob("*.npz")}
     assert len(kept) == 3
     key = cells._shares_key
-    names = [f"{key(cells._unit(pts, lo, hi))}.npz" for pts in sets]
+    names = [f"{key(cells.unit_coordinates(pts, lo, hi))}.npz" for pts in sets]
     assert names[0] in kept and names[3] in kept and names[4] in kept
     assert not list(cache.glob(".tmp-*"))
 

@@ -45,7 +45,12 @@ __all__ = [
 KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
     "learn": (
         "morphq.learn.qlearning_kernels",
-        ("_run_episodes", "_greedy_policy", "_rollout_outcomes", "_monte_carlo_successes"),
+        (
+            "run_episodes_jit",
+            "greedy_policy_jit",
+            "rollout_outcomes_jit",
+            "monte_carlo_successes_jit",
+        ),
     ),
     "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial", "k_nearest_jit")),
     "doublet": ("morphq.aero.panel_kernels", ("_solve_range",)),

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
 
-__all__ = ["MAX_NDIM", "check_box", "denormalize", "normalize"]
+__all__ = ["MAX_NDIM", "check_box", "check_points", "denormalize", "normalize"]
 
 #: Largest dimension accepted (scipy's Halton has bases for far more; this is a sanity bound).
 MAX_NDIM = 64
@@ -76,7 +76,7 @@ def check_box(
     return lo, hi
 
 
-def _check_points(name: str, points: ArrayLike, ndim: int | None = None) -> NDArray[np.float64]:
+def check_points(name: str, points: ArrayLike, ndim: int | None = None) -> NDArray[np.float64]:
     """Validate an (n, N) point array (a 1-D array is taken as n points of a 1-D box)."""
     arr = check_finite_array(name, points)
     if arr.ndim == 1 and ndim in (None, 1):
@@ -110,7 +110,7 @@ def normalize(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[
     ndarray, shape (n, N), float64
     """
     lo, hi = check_box(lower, upper)
-    x = _check_points("points", points, lo.size)
+    x = check_points("points", points, lo.size)
     return (x - lo) / (hi - lo)
 
 
@@ -122,5 +122,5 @@ def denormalize(unit: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[
     few ulps (it is not exact in floating point).
     """
     lo, hi = check_box(lower, upper)
-    u = _check_points("unit", unit, lo.size)
+    u = check_points("unit", unit, lo.size)
     return np.clip(lo + u * (hi - lo), lo, hi)

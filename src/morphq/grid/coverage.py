@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from morphq._validate import check_int
-from morphq.grid.points import _qmc, normalize
+from morphq.grid.points import normalize, scipy_qmc
 
 __all__ = ["Coverage", "coverage", "discrepancy", "min_spacing"]
 
@@ -31,7 +31,7 @@ def discrepancy(
     :func:`normalize`'s output, clipped to [0, 1] against rounding. Its cost is O(n**2 N).
     """
     z = np.clip(normalize(points, lower, upper), 0.0, 1.0)
-    return float(_qmc().discrepancy(z, method=method))
+    return float(scipy_qmc().discrepancy(z, method=method))
 
 
 def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
@@ -97,7 +97,9 @@ def coverage(
         raise ValueError(f"points must hold at least 2 nodes, got {n}")
     discrepancy_max_n = check_int("discrepancy_max_n", discrepancy_max_n, 0, None)
     nn = cKDTree(z).query(z, k=2)[0][:, 1]
-    disc = float(_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
+    disc = (
+        float(scipy_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
+    )
     dup = n - np.unique(z, axis=0).shape[0]
     return Coverage(
         n=int(n),

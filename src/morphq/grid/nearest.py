@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array
 from morphq.grid import neighbor_kernels as _kernels
-from morphq.grid.box import _check_points, check_box
+from morphq.grid.box import check_box, check_points
 
 __all__ = ["k_nearest", "nearest_nodes"]
 
@@ -55,15 +55,15 @@ def nearest_nodes(
         raise ValueError("nearest_nodes needs both lower and upper, or neither")
     if lower is not None and upper is not None:
         lo, hi = check_box(lower, upper)
-        x = _check_points("points", points, lo.size)
+        x = check_points("points", points, lo.size)
     else:
-        x = _check_points("points", points)
+        x = check_points("points", points)
     n, ndim = x.shape
     if n < 1:
         raise ValueError("points must hold at least 1 node, got none")
     q = check_finite_array("query", query)
     single = q.ndim == 1 and ndim > 1
-    qq = _check_points("query", q[None, :] if single else q, ndim)
+    qq = check_points("query", q[None, :] if single else q, ndim)
     if lower is not None and upper is not None:
         x = (x - lo) / (hi - lo)
         qq = (qq - lo) / (hi - lo)

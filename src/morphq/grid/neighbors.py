@@ -77,7 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.grid import neighbor_kernels as _kernels
-from morphq.grid.box import _check_points, check_box
+from morphq.grid.box import check_box, check_points
 from morphq.grid.nearest import k_nearest, nearest_nodes  # here too, where they were first
 
 __all__ = [
@@ -234,7 +234,7 @@ def directional_neighbors(
     """
     _check_engine(engine, algorithm)
     lo, hi = check_box(lower, upper)
-    x = _check_points("points", points, lo.size)
+    x = check_points("points", points, lo.size)
     if x.shape[0] < 2:
         raise ValueError(f"points must hold at least 2 nodes, got {x.shape[0]}")
     if not isinstance(allow_duplicates, bool):

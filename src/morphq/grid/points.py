@@ -75,6 +75,7 @@ __all__ = [
     "lattice_nodes",
     "normalize",
     "sample_nodes",
+    "scipy_qmc",
     "unit_nodes",
 ]
 
@@ -131,9 +132,9 @@ def unit_nodes(
     if method == "halton":
         return halton_unit(n, ndim, skip)
     if method == "scrambled_halton":
-        engine: Any = _qmc().Halton(ndim, scramble=True, rng=rng)
+        engine: Any = scipy_qmc().Halton(ndim, scramble=True, rng=rng)
     else:
-        engine = _qmc().Sobol(ndim, scramble=True, rng=rng)
+        engine = scipy_qmc().Sobol(ndim, scramble=True, rng=rng)
     if skip:
         engine.fast_forward(skip)
     with warnings.catch_warnings():
@@ -174,7 +175,8 @@ def halton_unit(n: int, ndim: int, skip: int = 0) -> NDArray[np.float64]:
     return out
 
 
-def _qmc() -> Any:
+def scipy_qmc() -> Any:
+    """:mod:`scipy.stats.qmc`, imported on first use (it takes a while to import)."""
     from scipy.stats import qmc
 
     return qmc

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
-from morphq.grid.box import _check_points, check_box
+from morphq.grid.box import check_box, check_points
 
 __all__ = ["equivalent_full_domain_nodes", "node_spacing", "region_around"]
 
@@ -67,7 +67,7 @@ def region_around(
     one node spacing and clipped to D (Lampton, Valasek & Kumar 2011, Sec. 4).
     """
     lo, hi = check_box(lower, upper)
-    x = _check_points("points", points, lo.size)
+    x = check_points("points", points, lo.size)
     if x.shape[0] == 0:
         raise ValueError("points must hold at least one point to bound, got none")
     outside = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))

@@ -37,12 +37,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
 
-__all__ = ["cell_shares", "cell_shares_sampled"]
+__all__ = ["cell_shares", "cell_shares_sampled", "unit_coordinates"]
 
 
-def _unit(
+def unit_coordinates(
     points: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]
 ) -> NDArray[np.float64]:
+    """``points`` (n, N) mapped to the unit box by the box [lower, upper] (no checks)."""
     out: NDArray[np.float64] = (points - lower) / (upper - lower)
     return out
 
@@ -258,7 +259,7 @@ def cell_shares(
             f"{pts.shape}, lower {lo.shape}, upper {hi.shape}"
         )
     n, ndim = pts.shape
-    u = _unit(pts, lo, hi)
+    u = unit_coordinates(pts, lo, hi)
     shares = np.zeros(n)
     if n == 0:
         return shares

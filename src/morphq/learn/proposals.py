@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int
-from morphq.learn.cells import _unit
+from morphq.learn.cells import unit_coordinates
 from morphq.learn.failures import Failure
 
 __all__ = ["Proposal", "propose_nodes"]
@@ -192,8 +192,8 @@ def propose_nodes(
     kept: dict[int, list[NDArray[np.float64]]] = {}
     for f in failures:
         lev = levels[f.level - 1]
-        u = _unit(np.asarray(lev.nodes, dtype=np.float64), lo, hi)
-        reg = _unit(np.asarray(regions[f.level - 1], dtype=np.float64), lo, hi)
+        u = unit_coordinates(np.asarray(lev.nodes, dtype=np.float64), lo, hi)
+        reg = unit_coordinates(np.asarray(regions[f.level - 1], dtype=np.float64), lo, hi)
         vals = np.asarray(lev.values, dtype=np.float64)
         cands = _candidates(f, u, vals, reg, target)
         out = per_level.setdefault(f.level, [])

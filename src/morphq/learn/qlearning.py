@@ -52,10 +52,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.learn.qlearning_kernels import (
-    _greedy_policy,
-    _monte_carlo_successes,
-    _rollout_outcomes,
-    _run_episodes,
+    greedy_policy_jit,
+    monte_carlo_successes_jit,
+    rollout_outcomes_jit,
+    run_episodes_jit,
 )
 from morphq.learn.qlearning_python import (
     BOUNDARY,
@@ -143,7 +143,7 @@ def run_episodes(
         Number of Q updates made (moves taken).
     """
     return int(
-        _run_episodes(
+        run_episodes_jit(
             q,
             noted,
             neighbors,
@@ -191,7 +191,7 @@ def run_level_episodes(
 
 def greedy_policy(q: NDArray[np.float64], noted: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Greedy action of every node (eq. 6), lowest index on ties, -1 if every move is noted."""
-    out: NDArray[np.int64] = _greedy_policy(q, noted)
+    out: NDArray[np.int64] = greedy_policy_jit(q, noted)
     return out
 
 
@@ -215,7 +215,7 @@ def rollout_outcomes(
     outcome, steps, end : ndarray of int64, shape (m,)
         Outcome code, moves made, and the node where the rollout stopped.
     """
-    o, k, e = _rollout_outcomes(q, noted, neighbors, goal, starts, int(max_steps))
+    o, k, e = rollout_outcomes_jit(q, noted, neighbors, goal, starts, int(max_steps))
     return o, k, e
 
 
@@ -239,7 +239,7 @@ def monte_carlo_successes(
     is the same, the twin walks every step.
     """
     return int(
-        _monte_carlo_successes(
+        monte_carlo_successes_jit(
             q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng
         )
     )

@@ -69,7 +69,7 @@ def _choose(
 
 
 @numba.njit(cache=True, nogil=True)
-def _run_episodes(
+def run_episodes_jit(
     q: NDArray,
     noted: NDArray,
     neighbors: NDArray,
@@ -111,7 +111,7 @@ def _run_episodes(
 
 
 @numba.njit(cache=True, nogil=True)
-def _greedy_policy(q: NDArray, noted: NDArray) -> NDArray:  # pragma: no cover - compiled
+def greedy_policy_jit(q: NDArray, noted: NDArray) -> NDArray:  # pragma: no cover - compiled
     out = np.empty(q.shape[0], dtype=np.int64)
     for s in range(q.shape[0]):
         out[s] = _greedy(q, noted, s)
@@ -138,7 +138,7 @@ def _rollout(
 
 
 @numba.njit(cache=True, nogil=True)
-def _rollout_outcomes(
+def rollout_outcomes_jit(
     q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, starts: NDArray, max_steps: int
 ) -> tuple[NDArray, NDArray, NDArray]:  # pragma: no cover - compiled
     m = starts.shape[0]
@@ -191,7 +191,7 @@ def _policy_successes(
 
 
 @numba.njit(cache=True, nogil=True)
-def _monte_carlo_successes(
+def monte_carlo_successes_jit(
     q: NDArray,
     noted: NDArray,
     neighbors: NDArray,
@@ -202,5 +202,5 @@ def _monte_carlo_successes(
     rng: np.random.Generator,
 ) -> int:  # pragma: no cover - compiled
     return _policy_successes(
-        _greedy_policy(q, noted), neighbors, goal, starts, rollouts, max_steps, rng
+        greedy_policy_jit(q, noted), neighbors, goal, starts, rollouts, max_steps, rng
     )
