@@ -7,7 +7,7 @@
   by D (:func:`morphq.grid.neighbors.directional_neighbors`) and the region D;
 - :func:`learned_level`: a level of a learned run (an
   :class:`~morphq.learn.records.ExperimentResult`'s ``LevelResult`` or a run directory's
-  ``LevelData``), with its learned ``q`` and ``noted`` tables;
+  ``LevelResult``), with its learned ``q`` and ``noted`` tables;
 - :func:`level_mdp`: the level's MDP (:func:`morphq.learn.mdp.make_mdp`), checked so that an
   episode can start (a non-goal node) and end (a pseudogoal);
 - :func:`check_env_options`: the render mode, ``observe_node`` and ``reward_scale``.
