@@ -88,7 +88,7 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
             e2e = entry.get("end_to_end_success")
             tag = " (reused)" if entry.get("reused") else ""
             print(
-                f"[{done}/{n}] {req}: {entry['total_episodes']} episodes, end-to-end "
+                f"[{done}/{max(n, done)}] {req}: {entry['total_episodes']} episodes, end-to-end "
                 f"{fmt_share(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations{tag}",
                 file=sys.stderr,
                 flush=True,
@@ -118,6 +118,12 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
             f"box cannot reach (listed in summary.json under skipped)",
             file=sys.stderr,
         )
+    if summary.get("learned_on_demand") and not args.quiet:
+        print(
+            f"morphq learn: kept {len(summary['learned_on_demand'])} goal(s) that control/fly "
+            "learned on demand into this set (listed after its own; --force drops them)",
+            file=sys.stderr,
+        )
     if args.json:
         sys.stdout.write(json.dumps(summary, indent=2) + "\n")
     if not args.quiet:
@@ -130,29 +136,41 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
 
 
 def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
-    """``--alpha 0,2,4,6``: the goal set at each incidence, into ``alpha_<a>/`` of ``--out``."""
+    """``--alpha 0,2,4,6``: the goal set at each incidence, into ``alpha_<a>/`` of ``--out``.
+
+    The directory is claimed and recorded for the whole run
+    (:func:`~morphq.experiment.goalset.open_conditions`: another run is refused without
+    ``--force``); each incidence's goal set is written goal by goal, and a rerun resumes.
+    """
     from morphq.experiment.goalset import (
         condition_config,
         condition_dir_name,
+        goal_set_config,
+        open_conditions,
         parse_goal_range,
         write_conditions,
     )
-    from morphq.experiment.store.write import write_config
+    from morphq.experiment.store.lock import check_out_path
 
     alphas = parse_goal_range(args.alpha, option="--alpha")
+    if args.goals is not None:
+        targets, second = _parse_goals(args.goals, config)
+    else:
+        targets, second = config.goal.targets, config.goal.second_targets
+    config = goal_set_config(config, targets, second, placement=args.placement)
     configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
-    out.mkdir(parents=True, exist_ok=True)
-    for a, cfg in zip(alphas, configs, strict=True):
-        if not args.quiet:
-            print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
-        sub = argparse.Namespace(**{**vars(args), "alpha": None})
-        sub.out = str(out / condition_dir_name(a))
-        code = learn_goals(cfg, seed, sub)
-        if code != 0:
-            return code
-    write_config(out, config)
-    write_conditions(out, config, alphas, seed)
+    check_out_path(out)
+    with open_conditions(out, config, alphas, seed, force=args.force):
+        for a, cfg in zip(alphas, configs, strict=True):
+            if not args.quiet:
+                print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
+            sub = argparse.Namespace(**{**vars(args), "alpha": None, "force": False})
+            sub.out = str(out / condition_dir_name(a))
+            code = learn_goals(cfg, seed, sub)
+            if code != 0:
+                return code
+        write_conditions(out, config, alphas, seed)
     print(
         f"wrote {out}/summary.json: goal sets at incidences {', '.join(f'{a:g}' for a in alphas)}"
     )

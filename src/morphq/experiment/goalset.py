@@ -50,12 +50,14 @@ from morphq.experiment.goalset_summary import (
     add_totals,
     distinct_from_summary,
     goal_entry,
+    on_demand_goals,
     open_goal_set,
     set_summary,
     write_summary,
 )
 from morphq.experiment.goalset_targets import (
     COEFFICIENTS_NAME,
+    CONDITIONS_KIND,
     GOAL_SET_KIND,
     check_reachable,
     goal_config,
@@ -83,6 +85,7 @@ __all__ = [
     "goal_set_config",
     "learn_goals",
     "node_coefficients",
+    "open_conditions",
     "parse_goal_range",
     "reachable_mask",
     "reachable_ranges",
@@ -230,6 +233,13 @@ def learn_goals(
     check_reachable(config, requirements, level1)
     level1_evals = int(model.evaluations)
     run_dir = None if out is None else Path(out)
+    own = len(requirements)
+    if run_dir is not None and run_dir.is_dir() and not force:
+        # goals `control`/`fly` learned on demand into this set: kept, listed after its own
+        extra = on_demand_goals(run_dir, config, seed)
+        if extra:
+            requirements = (*requirements, *extra)
+            config = with_requirements(config, requirements)
     with contextlib.ExitStack() as stack:
         if run_dir is not None:
             stack.enter_context(open_goal_set(run_dir, config, seed, force=force))
@@ -249,8 +259,12 @@ def learn_goals(
         tasks = [(config, seed, i, req, model, token) for i, req in todo]
         run_tasks(run_goal, tasks, finish, jobs=n_workers, executor=executor)
         goals = [entries[i] for i in range(len(requirements))]
+        for entry in goals[own:]:
+            entry["learned_on_demand"] = True
         summary = set_summary(config, seed, requirements, goals, level1, skipped)
         add_totals(summary, config, goals, level1_evals, n_workers, t0)
+        if len(requirements) > own:
+            summary["learned_on_demand"] = list(range(own, len(requirements)))
         if run_dir is not None:
             write_summary(run_dir / "summary.json", summary)
     return GoalSetResult(summary=summary, path=run_dir)
@@ -420,10 +434,6 @@ def _append_goal(
     ]
 
 
-#: The ``kind`` of a run directory holding goal sets learned at several incidences.
-CONDITIONS_KIND = "flight_conditions"
-
-
 def condition_dir_name(alpha: float) -> str:
     """Directory of the goal set learned at incidence ``alpha`` (degrees): ``alpha_<a>``."""
     return f"alpha_{float(alpha):g}"
@@ -447,6 +457,32 @@ def condition_config(config: ExperimentConfig, alpha: float) -> ExperimentConfig
     )
 
 
+def open_conditions(
+    run_dir: str | Path,
+    config: ExperimentConfig,
+    alphas: Sequence[float],
+    seed: int,
+    *,
+    force: bool = False,
+) -> Any:
+    """Claim ``run_dir`` for the goal sets of ``config`` at incidences ``alphas`` and record
+    them (:func:`~morphq.experiment.goalset_summary.open_recorded`); the lock, held to the end.
+
+    The same run (configuration, goals, seed, incidences) is resumed: each ``alpha_<a>`` goal
+    set reuses its finished goals. Another run, or other files, is refused unless ``force``,
+    which removes what it left.
+
+    Raises
+    ------
+    ValueError
+        For a directory another process holds, or one holding something else without ``force``.
+    """
+    from morphq.experiment.goalset_summary import conditions_record, open_recorded
+
+    mine = conditions_record(config, seed, alphas)
+    return open_recorded(run_dir, mine, config, force=force)
+
+
 def write_conditions(
     run_dir: str | Path, config: ExperimentConfig, alphas: Sequence[float], seed: int
 ) -> dict[str, Any]:
@@ -454,18 +490,18 @@ def write_conditions(
 
     Each goal set is ``alpha_<a>/`` (:func:`condition_dir_name`), learned by
     :func:`learn_goals` with :func:`condition_config`; they share the configuration, the seed
-    and so their nodes (an evaluation is at one incidence, so no coefficient is shared).
+    and so their nodes (an evaluation is at one incidence, so no coefficient is shared). Read
+    back, checked, by :meth:`morphq.experiment.conditions.FlightConditions.from_run`.
     """
-    import json
-
-    from morphq.experiment.config import config_to_dict
+    from morphq.experiment.goalset_summary import conditions_record
     from morphq.experiment.store.layout import SUMMARY_NAME
+    from morphq.experiment.store.read import read_summary
 
     run = Path(run_dir)
     conditions = []
     for a in alphas:
         name = condition_dir_name(a)
-        sub = json.loads((run / name / SUMMARY_NAME).read_text(encoding="utf-8"))
+        sub = read_summary(run / name / SUMMARY_NAME)
         conditions.append(
             {
                 "alpha": float(a),
@@ -477,14 +513,12 @@ def write_conditions(
         )
     summary = {
         "schema_version": 1,
-        "kind": CONDITIONS_KIND,
         "name": config.name,
-        "seed": int(seed),
         "state": list(config.problem.state),
         "requirement": list(config.goal.requirements()[0]),
         "conditions": conditions,
         "aero_evaluations": sum(int(c["aero_evaluations"]) for c in conditions),
-        "config": config_to_dict(config),
+        **conditions_record(config, seed, alphas),
     }
     write_summary(run / SUMMARY_NAME, summary)
     return summary

@@ -28,6 +28,7 @@ import numpy as np
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
 from morphq.experiment.goalset_targets import (
+    CONDITIONS_KIND,
     GOAL_SET_KIND,
     goal_dir_name,
     reachable_ranges,
@@ -38,9 +39,12 @@ __all__ = [
     "MAX_GOALS",
     "RECORD_NAME",
     "add_totals",
+    "conditions_record",
     "distinct_from_summary",
     "goal_entry",
+    "on_demand_goals",
     "open_goal_set",
+    "open_recorded",
     "read_goal_set",
     "record",
     "set_summary",
@@ -156,7 +160,25 @@ def distinct_from_summary(summary: dict[str, Any]) -> int:
 
 
 def record(config: ExperimentConfig, seed: int) -> dict[str, Any]:
+    """A goal set's record (``goal_set.json``): its kind, seed and configuration."""
     return {"kind": GOAL_SET_KIND, "seed": int(seed), "config": config_to_dict(config)}
+
+
+def conditions_record(
+    config: ExperimentConfig, seed: int, incidences: Sequence[float]
+) -> dict[str, Any]:
+    """The record of goal sets at several incidences (``--alpha``): the set's configuration,
+    seed and incidences (degrees)."""
+    return {
+        "kind": CONDITIONS_KIND,
+        "seed": int(seed),
+        "incidences": [float(a) for a in incidences],
+        "config": config_to_dict(config),
+    }
+
+
+#: What each kind of recorded directory is called in a refusal.
+_KIND_NAMES = {GOAL_SET_KIND: "goal set", CONDITIONS_KIND: "run of goal sets at incidences"}
 
 
 def _recorded(run_dir: Path) -> dict[str, Any] | None:
@@ -168,19 +190,64 @@ def _recorded(run_dir: Path) -> dict[str, Any] | None:
                 doc = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
                 continue
-            if isinstance(doc, dict) and doc.get("kind") == GOAL_SET_KIND:
-                return {"seed": doc.get("seed"), "config": doc.get("config")}
+            if isinstance(doc, dict) and doc.get("kind") in _KIND_NAMES:
+                keys = ("kind", "seed", "config", "incidences")
+                return {k: doc.get(k) for k in keys if k in doc or k != "incidences"}
     return None
 
 
 def _set_files(run_dir: Path) -> list[Path]:
-    """What a goal set (or a single run) left in ``run_dir``."""
+    """What a goal set, a run of goal sets at incidences, or a single run left in ``run_dir``."""
     from morphq.experiment.store.write import run_files
 
     names = {RECORD_NAME, "summary.json", "config.toml", "history.csv"}
     out = [p for p in run_dir.iterdir() if p.name in names and not p.is_dir()]
-    out += [p for p in run_dir.iterdir() if p.is_dir() and re.fullmatch(r"goal_\d{3,}", p.name)]
+    out += [
+        p
+        for p in run_dir.iterdir()
+        if p.is_dir() and re.fullmatch(r"goal_\d{3,}|alpha_[-+.\deE]+", p.name)
+    ]
     return sorted(set(out) | set(run_files(run_dir)))
+
+
+def on_demand_goals(
+    run_dir: str | Path, config: ExperimentConfig, seed: int
+) -> list[dict[str, float]]:
+    """The goals learned on demand into ``run_dir`` beyond the set ``config`` (else ``[]``).
+
+    ``morphq control``/``fly`` append a goal to a set's record (:func:`morphq.experiment.
+    goalset.add_goal`); a rerun of the set's own command finds its configuration there with
+    more goals after its own, which it keeps (instead of taking the set for another one).
+    """
+    recorded = _recorded(Path(run_dir))
+    mine = record(config, seed)
+    if recorded is None or recorded.get("kind") != GOAL_SET_KIND or recorded == mine:
+        return []
+    if recorded.get("seed") != mine["seed"] or not isinstance(recorded.get("config"), dict):
+        return []
+    theirs = json.loads(json.dumps(recorded["config"]))
+    goal, own = theirs.get("goal"), mine["config"]["goal"]
+    if not isinstance(goal, dict):
+        return []
+    n = len(own.get("targets", []))
+    firsts, seconds = list(goal.get("targets", [])), list(goal.get("second_targets", []))
+    if len(firsts) <= n or firsts[:n] != own.get("targets", []):
+        return []
+    if seconds[:n] != own.get("second_targets", []) or len(seconds) not in (0, len(firsts)):
+        return []
+    goal["targets"], goal["second_targets"] = firsts[:n], seconds[:n]
+    if theirs != mine["config"]:
+        return []  # another configuration besides its goals
+    names = [config.goal.coefficient] + (
+        [config.goal.second_coefficient] if config.goal.second_coefficient else []
+    )
+    extra = []
+    for k in range(n, len(firsts)):
+        values = [firsts[k]] + ([seconds[k]] if len(names) > 1 else [])
+        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in values):
+            return []
+        extra.append({c: float(v) for c, v in zip(names, values, strict=True)})
+    return extra
 
 
 def open_goal_set(
@@ -199,32 +266,40 @@ def open_goal_set(
         DirectoryBusyError`), or it holds something else and ``force`` is false (one line,
         naming what and how to proceed).
     """
+    return open_recorded(run_dir, record(config, seed), config, force=force)
+
+
+def open_recorded(
+    run_dir: str | Path,
+    mine: dict[str, Any],
+    config: ExperimentConfig,
+    *,
+    force: bool = False,
+    what: str = "--out",
+) -> RunLock:
+    """Claim ``run_dir`` for the set recorded as ``mine`` (:func:`record`,
+    :func:`conditions_record`), write its record and ``config.toml``, return the lock.
+
+    The one implementation behind :func:`open_goal_set` and a run of goal sets at several
+    incidences: a directory recording the same set is kept (resumed); another set, or other
+    files, is refused unless ``force``, which removes what the other left first.
+    """
     import shutil
 
     from morphq.experiment.store.lock import LOCK_NAME, claim
     from morphq.experiment.store.write import write_config
 
     p = Path(run_dir)
-    lock = claim(p, "--out")
+    lock = claim(p, what)
     try:
         entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
         recorded = _recorded(p)
-        mine = record(config, seed)
-        same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
+        same = recorded is not None and recorded == mine
         if entries and (force or not same):
             if not force:
-                what = (
-                    f"another goal set (seed {recorded['seed']}, another configuration or goals)"
-                    if recorded is not None and recorded.get("config") != mine["config"]
-                    else f"another goal set (seed {recorded['seed']})"
-                    if recorded is not None
-                    else "files that are not this goal set ("
-                    + ", ".join(sorted(e.name for e in entries)[:4])
-                    + ")"
-                )
                 raise ValueError(
-                    f"--out: {str(p)!r} holds {what}; choose another --out, or pass --force to "
-                    "replace it"
+                    f"{what}: {str(p)!r} holds {_other(recorded, mine, entries)}; choose another "
+                    f"{what}, or pass --force to replace it"
                 )
             for stale in _set_files(p):
                 if stale.is_dir() and not stale.is_symlink():
@@ -237,6 +312,21 @@ def open_goal_set(
         lock.release()
         raise
     return lock
+
+
+def _other(recorded: dict[str, Any] | None, mine: dict[str, Any], entries: list[Path]) -> str:
+    """What a directory holds instead of the set ``mine``, for a refusal."""
+    if recorded is None:
+        names = ", ".join(sorted(e.name for e in entries)[:4])
+        return f"files that are not this {_KIND_NAMES[mine['kind']]} ({names})"
+    kind = _KIND_NAMES.get(str(recorded.get("kind")), "set")
+    if recorded.get("kind") != mine["kind"]:
+        return f"a {kind} (seed {recorded.get('seed')}), not a {_KIND_NAMES[mine['kind']]}"
+    if recorded.get("config") != mine["config"]:
+        return f"another {kind} (seed {recorded.get('seed')}, another configuration or goals)"
+    if recorded.get("incidences") != mine.get("incidences"):
+        return f"another {kind} (seed {recorded.get('seed')}, other incidences)"
+    return f"another {kind} (seed {recorded.get('seed')})"
 
 
 def _problem(summary: Any) -> str:

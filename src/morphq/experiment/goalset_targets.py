@@ -23,6 +23,7 @@ from morphq.airfoil.config import ExperimentConfig
 
 __all__ = [
     "COEFFICIENTS_NAME",
+    "CONDITIONS_KIND",
     "GOAL_SET_KIND",
     "check_reachable",
     "goal_config",
@@ -36,6 +37,8 @@ __all__ = [
 ]
 
 GOAL_SET_KIND = "goal_set"
+#: The ``kind`` of a run directory holding goal sets learned at several incidences.
+CONDITIONS_KIND = "flight_conditions"
 COEFFICIENTS_NAME = "coefficients.npz"
 
 
