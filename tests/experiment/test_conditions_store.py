@@ -136,3 +136,34 @@ def test_rerun_of_a_set_keeps_the_goals_learned_on_demand(
     assert reqs == [{"cl": 0.5}, {"cl": 0.6}, {"cl": 0.7}, {"cl": 0.55}]
     assert summary["learned_on_demand"] == [3] and summary["goals"][3]["learned_on_demand"]
     assert summary["files"]["goals"][-1] == "goal_003"
+
+
+def test_a_skipped_pair_is_refused_as_skipped(
+    tmp_path: Path, tiny_config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A trim pair --skip-unreachable left out: control says it was skipped as unreachable at
+    learning time (not "outside the learned range"), in one line, exit 2."""
+    out = tmp_path / "T"
+    argv = ["learn", "--config", str(tiny_config), "--set", "goal.second_coefficient=cm",
+            "--set", "goal.second_weight=0.25", "--goals", "cl=0.3,0.5;cm=-0.015,-0.058,-0.3",
+            "--skip-unreachable", "--out", str(out), "-q"]  # fmt: skip
+    assert main(argv) == 0
+    skipped = json.loads((out / "summary.json").read_text())["skipped"]
+    assert {"cl": 0.5, "cm": -0.3} in skipped and {"cl": 0.3, "cm": -0.058} in skipped
+    capsys.readouterr()
+    for goal in ("cl=0.5,cm=-0.3", "cl=0.3,cm=-0.058"):  # outside the learned cm, and inside
+        code = main(["control", str(out), "--start", "t=12,m=1", "--goal", goal])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1, err
+        assert "skipped as unreachable when this set was learned" in err
+        assert "--skip-unreachable" in err and "the box reaches cl in [" in err
+    sched = tmp_path / "s.csv"
+    sched.write_text("segment,cl,cm\nup,0.5,-0.3\n")
+    assert main(["fly", str(out), "--schedule", str(sched), "-q"]) == 2
+    assert "skipped as unreachable" in capsys.readouterr().err
+    # an edited list of skipped goals is refused when the set is read
+    doc = json.loads((out / "summary.json").read_text())
+    doc["skipped"] = [{"cl": "x"}]
+    (out / "summary.json").write_text(json.dumps(doc))
+    assert main(["control", str(out), "--start", "t=12,m=1", "--goal", "cl=0.5,cm=-0.058"]) == 2
+    assert "skipped goals must be a list" in capsys.readouterr().err

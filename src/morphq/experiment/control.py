@@ -318,6 +318,8 @@ class MorphController(Controller):
         self._aero: Any = None
         self._known: KnownCoefficients | None = None
         self._objective: Any = None
+        self.skipped: list[dict[str, float]] = []  # left out by --skip-unreachable
+        self._reachable: Any = None
 
     # ---------------------------------------------------------------- construction
 
@@ -375,7 +377,9 @@ class MorphController(Controller):
                 loaders.append(_goal_loader(run / str(entry["dir"]), req))
             if not loaders:
                 raise ValueError(f"{str(summary_path)!r} lists no goal")
-            return cls(config, LazyGoals(loaders), path=run, requirements=reqs)
+            ctl = cls(config, LazyGoals(loaders), path=run, requirements=reqs)
+            ctl.skipped, ctl._reachable = summary["skipped"], summary.get("reachable")
+            return ctl
         data = load_run(run)
         own_axes = [a for a in data.config.problem.state if a not in PARAMETERS]
         recorded = str(getattr(data.config, "objective", "") or "")
@@ -398,6 +402,15 @@ class MorphController(Controller):
         ctl._objective = objective
         ctl._fill_coefficients()
         return ctl
+
+    def check_requirement(self, requirement: Mapping[str, float]) -> dict[str, float]:
+        """:meth:`Controller.check_requirement`, refusing a goal ``--skip-unreachable`` left out
+        of the set as that (:func:`~morphq.experiment.goalset_summary.refuse_skipped`)."""
+        from morphq.experiment.goalset_summary import refuse_skipped
+
+        req = {str(k): float(v) for k, v in requirement.items()}
+        refuse_skipped(self.skipped, req, self.tolerance, self._reachable)
+        return super().check_requirement(requirement)
 
     def _model(self) -> Any:
         if self._aero is None:

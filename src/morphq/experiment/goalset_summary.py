@@ -47,6 +47,7 @@ __all__ = [
     "open_recorded",
     "read_goal_set",
     "record",
+    "refuse_skipped",
     "set_summary",
     "write_summary",
 ]
@@ -427,4 +428,69 @@ def read_goal_set(
                 "or damaged"
             )
         reqs.append(dict(want))
+    summary["skipped"] = _checked_skipped(summary.get("skipped"), list(wanted[0]), path)
     return summary, config, reqs
+
+
+def _checked_skipped(skipped: Any, names: list[str], path: Path) -> list[dict[str, float]]:
+    """The requirements ``--skip-unreachable`` left out, as listed in a summary, checked."""
+    import math
+
+    if skipped is None:
+        return []
+    ok = isinstance(skipped, list) and len(skipped) <= MAX_GOALS
+    out: list[dict[str, float]] = []
+    for req in skipped if ok else []:
+        if (
+            not isinstance(req, dict)
+            or set(req) != set(names)
+            or any(
+                isinstance(req[c], bool)
+                or not isinstance(req[c], int | float)
+                or not math.isfinite(req[c])
+                for c in names
+            )
+        ):
+            ok = False
+            break
+        out.append({c: float(req[c]) for c in names})
+    if not ok:
+        raise ValueError(
+            f"{str(path)!r}: its skipped goals must be a list of requirements on "
+            f"{', '.join(names)}; the summary was edited or damaged"
+        )
+    return out
+
+
+def refuse_skipped(
+    skipped: Sequence[dict[str, float]],
+    requirement: dict[str, float],
+    tolerance: float,
+    reachable: Any = None,
+) -> None:
+    """Refuse a requirement that ``--skip-unreachable`` left out of the set when it was learned
+    (each coefficient within ``tolerance`` of a skipped goal), saying so.
+
+    Raises
+    ------
+    ValueError
+        One line: the skipped goal, why it was left out, and the box's range of each
+        coefficient (``reachable``, the summary's) where known.
+    """
+    for goal in skipped:
+        if set(goal) != set(requirement):
+            continue
+        if all(abs(float(requirement[c]) - goal[c]) <= tolerance for c in goal):
+            what = ", ".join(f"{c} = {v:g}" for c, v in goal.items())
+            ranges = ""
+            if isinstance(reachable, dict):
+                ranges = "; the box reaches " + ", ".join(
+                    f"{c} in [{float(reachable[c][0]):g}, {float(reachable[c][1]):g}]"
+                    for c in goal
+                    if isinstance(reachable.get(c), list) and len(reachable[c]) == 2
+                )
+            raise ValueError(
+                f"goal {what} was skipped as unreachable when this set was learned "
+                f"(--skip-unreachable: no shape of the box meets it within +-{tolerance:g} "
+                f"on each coefficient{ranges}); command a requirement the set learned"
+            )
