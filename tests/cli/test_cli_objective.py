@@ -131,3 +131,38 @@ def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
     assert path["reached"] == (abs(value - 0.5) <= path["tolerance"]["c"]) and done.returncode == (
         0 if path["reached"] else 1
     )
+
+
+def test_control_and_fly_name_the_objectives_own_coefficient(project: Path) -> None:
+    """control's table and JSON and fly's path CSV on an objective's run: its coefficient
+    under its own name, its value the function's (computed here), no cl or cm (issue 21)."""
+    import csv
+
+    out = project / "runs" / "named"
+    learned = morphq(
+        project,
+        "learn", "--objective", "mymodule:ridge", "--lower", "0", "0", "--upper", "1", "1",
+        "--target", "0.5", "--initial-range", "0.05", "--axes", "u", "v", *SMALL,
+        "-q", "--out", str(out),
+    )  # fmt: skip
+    assert learned.returncode == 0, learned.stderr
+    argv = ["control", str(out), "--start", "u=0.2,v=0.1", "--goal", "c=0.5"]
+    text = morphq(project, *argv)
+    assert text.returncode in (0, 1), text.stderr
+    header = text.stdout.splitlines()[0].split()
+    assert header == ["move", "level", "kind", "u", "v", "c"]
+    done = morphq(project, *argv, "--json")
+    for row in json.loads(done.stdout)["path"]:
+        assert set(row) == {"state", "c", "level"}
+        u, v = row["state"]["u"], row["state"]["v"]
+        assert row["c"] == pytest.approx(v + 0.1 * u**2, abs=1e-12)
+    (project / "s.csv").write_text("segment,c\nup,0.5\nhold,0.505\n")
+    flown = morphq(project, "fly", str(out), "--schedule", "s.csv", "--csv", "p.csv", "-q")
+    assert flown.returncode in (0, 1), flown.stderr
+    rows = list(csv.DictReader((project / "p.csv").open()))
+    assert list(rows[0]) == ["segment", "move", "level", "kind", "u", "v", "c", "target_c",
+                             "reached"]  # fmt: skip
+    for r in rows:
+        value = float(r["v"]) + 0.1 * float(r["u"]) ** 2
+        assert float(r["c"]) == pytest.approx(value, abs=1e-9)
+        assert float(r["target_c"]) == {"up": 0.5, "hold": 0.505}[r["segment"]]

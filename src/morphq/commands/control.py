@@ -113,15 +113,16 @@ def format_preference(path: Any) -> str | None:
 def format_path(path: Any, title: str | None = None) -> str:
     """A morph path as a table: one row per shape, then the outcome."""
     names = list(path.state_names)
+    coeffs = [(name, {"cl": path.cl, "cm": path.cm}[slot]) for name, slot in path.coefficient_slots]
     head = f"{'move':>4} {'level':>5} {'kind':<8} " + " ".join(f"{n:>10}" for n in names)
-    head += f" {'cl':>8} {'cm':>8}"
+    head += "".join(f" {name:>8}" for name, _ in coeffs)
     lines = [title] if title else []
     lines.append(head)
     for i in range(path.states.shape[0]):
         lines.append(
             f"{i:>4} {int(path.levels[i]):>5} {path.kinds[i]:<8} "
             + " ".join(f"{v:>10.4f}" for v in path.states[i])
-            + f" {path.cl[i]:>8.4f} {path.cm[i]:>8.4f}"
+            + "".join(f" {values[i]:>8.4f}" for _, values in coeffs)
         )
     lines.append(format_verdict(path))
     preferred = format_preference(path)

@@ -162,8 +162,9 @@ def run(args: argparse.Namespace) -> int:
         f"{worst}); {int(flight.moves.sum())} moves in all"
     )
     out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
-    incidences = [c.config.problem.incidence for c in ctls]
-    rows = flight_rows(flight, labels, incidences if len(conditions.incidences) > 1 else None)
+    several = len(conditions.incidences) > 1  # an objective's run has no incidence
+    incidences = [c.config.problem.incidence for c in ctls] if several else None
+    rows = flight_rows(flight, labels, incidences)
     write_text(out, csv_text(rows))
     print(f"wrote {out}")
     if anim_path is not None:

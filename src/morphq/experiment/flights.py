@@ -81,7 +81,11 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
         )
     # kind and size checked before anything is read or parsed
     text = read_input_text(p, "schedule file", MAX_SCHEDULE_BYTES)
-    rows = _csv_rows(p, text) if suffix == ".csv" else _toml_rows(p, text)
+    # a custom objective's run (morphq learn --objective) requires its own coefficient(s)
+    coefficients = (
+        tuple(names) if names is not None and set(names) - set(COEFFICIENTS) else COEFFICIENTS
+    )
+    rows = (_csv_rows if suffix == ".csv" else _toml_rows)(p, text, coefficients)
     if not rows:
         raise ValueError(f"schedule {str(p)!r} holds no segment")
     if len(rows) > MAX_SEGMENTS:
@@ -150,7 +154,9 @@ def read_schedule(path: str | Path, names: Sequence[str] | None = None) -> list[
     return out
 
 
-def _csv_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
+def _csv_rows(
+    p: Path, text: str, coefficients: Sequence[str] = COEFFICIENTS
+) -> list[tuple[str, dict[str, Any], str]]:
     """(label, values, where) of every segment of a CSV schedule, header checked."""
     rows: list[tuple[str, dict[str, Any], str]] = []
     reader = csv.reader(text.splitlines())
@@ -160,11 +166,11 @@ def _csv_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
             f"schedule {str(p)!r} must start with the header segment,cl (or segment,cl,cm, "
             f"segment,cm), got {','.join(header) or 'an empty file'}"
         )
-    bad = [h for h in header[1:] if h not in (*COEFFICIENTS, PREFER, *CONDITIONS)]
+    bad = [h for h in header[1:] if h not in (*coefficients, PREFER, *CONDITIONS)]
     if bad or len(set(header)) != len(header):
         raise ValueError(
             f"schedule {str(p)!r}: header columns after segment must be distinct names of "
-            f"{', '.join(COEFFICIENTS)} (and {PREFER}, {', '.join(CONDITIONS)}), got "
+            f"{', '.join(coefficients)} (and {PREFER}, {', '.join(CONDITIONS)}), got "
             f"{','.join(header[1:])}"
         )
     for line, cells in enumerate(reader, start=2):
@@ -183,7 +189,9 @@ def _csv_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
     return rows
 
 
-def _toml_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
+def _toml_rows(
+    p: Path, text: str, coefficients: Sequence[str] = COEFFICIENTS
+) -> list[tuple[str, dict[str, Any], str]]:
     """(label, values, where) of every ``[[segment]]`` of a TOML schedule."""
     rows: list[tuple[str, dict[str, Any], str]] = []
     try:
@@ -200,14 +208,14 @@ def _toml_rows(p: Path, text: str) -> list[tuple[str, dict[str, Any], str]]:
     for k, seg in enumerate(segs, start=1):
         if not isinstance(seg, dict):
             raise ValueError(f"schedule {str(p)!r}: segment {k} is not a table")
-        extra = sorted(set(seg) - {"name", PREFER, *CONDITIONS, *COEFFICIENTS})
+        extra = sorted(set(seg) - {"name", PREFER, *CONDITIONS, *coefficients})
         if extra:
             raise ValueError(
                 f"schedule {str(p)!r} segment {k}: unknown key(s) {', '.join(extra)}; "
-                f"allowed: name, {', '.join(COEFFICIENTS)}, {PREFER}, {', '.join(CONDITIONS)}"
+                f"allowed: name, {', '.join(coefficients)}, {PREFER}, {', '.join(CONDITIONS)}"
             )
         label = str(seg.get("name", k))
-        keys = (*COEFFICIENTS, PREFER, *CONDITIONS)
+        keys = (*coefficients, PREFER, *CONDITIONS)
         rows.append((label, {c: seg[c] for c in keys if c in seg}, f"segment {k}"))
     return rows
 
@@ -227,10 +235,18 @@ def flight_rows(
     ``alphas``: each segment's incidence (flight conditions), written as a last column
     ``alpha``.
     """
-    header = [*PATH_COLUMNS_HEAD, *flight.state_names, *PATH_COLUMNS_TAIL]
+    from morphq.learn.control.morph import coefficient_slots
+
+    slots = coefficient_slots(list(flight.segments[0].requirement))
+    if [name for name, _ in slots] == ["cl", "cm"]:
+        tail = list(PATH_COLUMNS_TAIL)
+    else:  # a custom objective's run: its own coefficient(s), by name
+        tail = [*(n for n, _ in slots), *(f"target_{n}" for n, _ in slots), "reached"]
+    header = [*PATH_COLUMNS_HEAD, *flight.state_names, *tail]
     if alphas is not None:
         header.append("alpha")
     rows: list[list[Any]] = [header]
+    values = {"cl": flight.cl, "cm": flight.cm}
     counts: dict[int, int] = {}
     for i in range(flight.states.shape[0]):
         k = int(flight.segment[i])
@@ -244,12 +260,15 @@ def flight_rows(
                 int(flight.level[i]),
                 flight.kinds[i],
                 *(f"{v:.10g}" for v in flight.states[i]),
-                f"{flight.cl[i]:.10g}",
-                f"{flight.cm[i]:.10g}",
-                "" if math.isnan(flight.target_cl[i]) else f"{flight.target_cl[i]:.10g}",
-                "" if math.isnan(flight.target_cm[i]) else f"{flight.target_cm[i]:.10g}",
+                *(f"{values[slot][i]:.10g}" for _, slot in slots),
+                *(_target(flight.segments[k].requirement.get(name)) for name, _ in slots),
                 int(flight.segments[k].reached),
                 *([f"{alphas[k]:g}"] if alphas is not None else []),
             ]
         )
     return rows
+
+
+def _target(value: float | None) -> str:
+    """A required value's cell: empty where the segment does not require the coefficient."""
+    return "" if value is None or math.isnan(value) else f"{value:.10g}"

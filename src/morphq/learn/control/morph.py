@@ -47,6 +47,7 @@ __all__ = [
     "Controller",
     "MorphPath",
     "NotCoveredError",
+    "coefficient_slots",
     "control",
     "control_from",
     "plan",
@@ -58,6 +59,29 @@ __all__ = [
 #: Learned goals tried, nearest first, before a commanded requirement is given up (module
 #: docstring); the path is planned on the learned tables, so a try costs no move.
 CANDIDATES = 3
+
+
+#: The coefficients of an airfoil's run, in the order of a path's ``cl`` and ``cm`` slots.
+AIRFOIL_COEFFICIENTS: tuple[str, ...] = ("cl", "cm")
+
+
+def coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
+    """The (name shown, slot) of each coefficient a path or flight reports.
+
+    An airfoil's run reports cl and cm (slots ``cl`` and ``cm``) whatever it requires; a custom
+    objective's run (``morphq learn --objective``) reports only its own coefficient(s), under
+    their names, from the ``cl`` (then ``cm``) slot, where they ride.
+
+    Examples
+    --------
+    >>> coefficient_slots(["cl"])
+    (('cl', 'cl'), ('cm', 'cm'))
+    >>> coefficient_slots(["c"])
+    (('c', 'cl'),)
+    """
+    if all(k in AIRFOIL_COEFFICIENTS for k in names):
+        return tuple((k, k) for k in AIRFOIL_COEFFICIENTS)
+    return tuple(zip(names, AIRFOIL_COEFFICIENTS, strict=False))
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,7 +154,12 @@ class MorphPath:
         return sum(1 for k in self.kinds if k == "search")
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form printed by ``morphq control --json`` (docs/control.md)."""
+        """The JSON form printed by ``morphq control --json`` (docs/control.md).
+
+        Each shape of the path gives its coefficients by name: ``cl`` and ``cm`` for an
+        airfoil's run, a custom objective's own coefficient(s) only for its run.
+        """
+        slots = {"cl": self.cl, "cm": self.cm}
         return {
             "goal": dict(self.requirement),
             "reached": bool(self.reached),
@@ -148,13 +177,17 @@ class MorphPath:
             "path": [
                 {
                     "state": {n: float(v) for n, v in zip(self.state_names, row, strict=True)},
-                    "cl": float(cl),
-                    "cm": float(cm),
-                    "level": int(lv),
+                    **{name: float(slots[slot][i]) for name, slot in self.coefficient_slots},
+                    "level": int(self.levels[i]),
                 }
-                for row, cl, cm, lv in zip(self.states, self.cl, self.cm, self.levels, strict=True)
+                for i, row in enumerate(self.states)
             ],
         }
+
+    @property
+    def coefficient_slots(self) -> tuple[tuple[str, str], ...]:
+        """The (name, slot) of each coefficient along the path (:func:`coefficient_slots`)."""
+        return coefficient_slots(list(self.requirement))
 
 
 def walk_steps(
