@@ -108,11 +108,8 @@ def test_box_flags_need_an_objective(project: Path) -> None:
     assert out.returncode == 2 and "--objective needs --upper, --target" in out.stderr
 
 
-def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
-    """morphq control on a run of ``learn --objective``: the run's own axes, its function
-    imported from the path it recorded (issue 21); reached iff the final value, computed here
-    from the function itself, is within the printed tolerance."""
-    out = project / "runs" / "ctl"
+def learn_uv(project: Path, out: Path) -> None:
+    """Learn ``ridge`` on the axes u, v into ``out``."""
     learned = morphq(
         project,
         "learn", "--objective", "mymodule:ridge", "--lower", "0", "0", "--upper", "1", "1",
@@ -120,6 +117,14 @@ def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
         "-q", "--out", str(out),
     )  # fmt: skip
     assert learned.returncode == 0, learned.stderr
+
+
+def test_control_reads_the_objective_a_run_recorded(project: Path) -> None:
+    """morphq control on a run of ``learn --objective``: the run's own axes, its function
+    imported from the path it recorded (issue 21); reached iff the final value, computed here
+    from the function itself, is within the printed tolerance."""
+    out = project / "runs" / "ctl"
+    learn_uv(project, out)
     done = morphq(
         project, "control", str(out), "--start", "u=0.2,v=0.1", "--goal", "c=0.5", "--json"
     )
@@ -139,13 +144,7 @@ def test_control_and_fly_name_the_objectives_own_coefficient(project: Path) -> N
     import csv
 
     out = project / "runs" / "named"
-    learned = morphq(
-        project,
-        "learn", "--objective", "mymodule:ridge", "--lower", "0", "0", "--upper", "1", "1",
-        "--target", "0.5", "--initial-range", "0.05", "--axes", "u", "v", *SMALL,
-        "-q", "--out", str(out),
-    )  # fmt: skip
-    assert learned.returncode == 0, learned.stderr
+    learn_uv(project, out)
     argv = ["control", str(out), "--start", "u=0.2,v=0.1", "--goal", "c=0.5"]
     text = morphq(project, *argv)
     assert text.returncode in (0, 1), text.stderr

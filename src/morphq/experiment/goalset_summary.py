@@ -397,16 +397,8 @@ def read_goal_set(
             )
         req = entry.get("requirement")
         want = wanted[k]
-        if (
-            not isinstance(req, dict)
-            or set(req) != set(want)
-            or any(
-                isinstance(req[c], bool)
-                or not isinstance(req[c], int | float)
-                or abs(float(req[c]) - want[c]) > 1e-12
-                for c in want
-            )
-        ):
+        got = _requirement(req, list(want))
+        if got is None or any(abs(got[c] - want[c]) > 1e-12 for c in want):
             raise ValueError(
                 f"{str(path)!r}: goal {k}'s requirement {req!r} is not the configuration's "
                 f"{want!r}; the summary was edited or damaged"
@@ -432,34 +424,30 @@ def read_goal_set(
     return summary, config, reqs
 
 
-def _checked_skipped(skipped: Any, names: list[str], path: Path) -> list[dict[str, float]]:
-    """The requirements ``--skip-unreachable`` left out, as listed in a summary, checked."""
+def _requirement(req: Any, names: Sequence[str]) -> dict[str, float] | None:
+    """``req`` read from a summary as a requirement on exactly ``names`` (finite numbers)."""
     import math
 
+    if not isinstance(req, dict) or set(req) != set(names):
+        return None
+    for c in names:
+        v = req[c]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            return None
+    return {c: float(req[c]) for c in names}
+
+
+def _checked_skipped(skipped: Any, names: list[str], path: Path) -> list[dict[str, float]]:
+    """The requirements ``--skip-unreachable`` left out, as listed in a summary, checked."""
     if skipped is None:
         return []
-    ok = isinstance(skipped, list) and len(skipped) <= MAX_GOALS
-    out: list[dict[str, float]] = []
-    for req in skipped if ok else []:
-        if (
-            not isinstance(req, dict)
-            or set(req) != set(names)
-            or any(
-                isinstance(req[c], bool)
-                or not isinstance(req[c], int | float)
-                or not math.isfinite(req[c])
-                for c in names
-            )
-        ):
-            ok = False
-            break
-        out.append({c: float(req[c]) for c in names})
-    if not ok:
+    out = [_requirement(req, names) for req in skipped] if isinstance(skipped, list) else [None]
+    if len(out) > MAX_GOALS or any(req is None for req in out):
         raise ValueError(
             f"{str(path)!r}: its skipped goals must be a list of requirements on "
             f"{', '.join(names)}; the summary was edited or damaged"
         )
-    return out
+    return [req for req in out if req is not None]
 
 
 def refuse_skipped(
