@@ -83,6 +83,8 @@ def test_rerun_resumes_the_finished_conditions(
     # as if killed while learning incidence 4: its set and the run's summary unfinished
     (out / "summary.json").unlink()
     (out / "alpha_4" / "summary.json").unlink()
+    with pytest.raises(FileNotFoundError, match="unfinished run of goal sets at incidences"):
+        FlightConditions.from_run(out)
     shutil.rmtree(out / "alpha_4" / "goal_001")
     kept = out / "alpha_2" / "goal_000" / "summary.json"
     stamp = kept.stat().st_mtime_ns
