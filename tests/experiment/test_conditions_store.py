@@ -169,3 +169,14 @@ def test_a_skipped_pair_is_refused_as_skipped(
     (out / "summary.json").write_text(json.dumps(doc))
     assert main(["control", str(out), "--start", "t=12,m=1", "--goal", "cl=0.5,cm=-0.058"]) == 2
     assert "skipped goals must be a list" in capsys.readouterr().err
+
+
+def test_a_refused_run_leaves_nothing_behind(
+    tmp_path: Path, tiny_config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "A"
+    argv = ["learn", "--config", str(tiny_config), "--goals", "0.5,3.0", "--alpha", "2,4"]
+    assert main([*argv, "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "out of reach of the box" in err
+    assert not out.exists()

@@ -150,6 +150,7 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
         parse_goal_range,
         write_conditions,
     )
+    from morphq.experiment.goalset_summary import discard_unstarted
     from morphq.experiment.store.lock import check_out_path
 
     alphas = parse_goal_range(args.alpha, option="--alpha")
@@ -161,7 +162,8 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
     configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     check_out_path(out)
-    with open_conditions(out, config, alphas, seed, force=args.force):
+    lock = open_conditions(out, config, alphas, seed, force=args.force)
+    try:
         for a, cfg in zip(alphas, configs, strict=True):
             if not args.quiet:
                 print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
@@ -169,8 +171,13 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
             sub.out = str(out / condition_dir_name(a))
             code = learn_goals(cfg, seed, sub)
             if code != 0:
+                discard_unstarted(lock)  # nothing learned: nothing left behind
                 return code
         write_conditions(out, config, alphas, seed)
+    except BaseException:
+        discard_unstarted(lock)
+        raise
+    lock.release()
     print(
         f"wrote {out}/summary.json: goal sets at incidences {', '.join(f'{a:g}' for a in alphas)}"
     )

@@ -40,6 +40,7 @@ __all__ = [
     "RECORD_NAME",
     "add_totals",
     "conditions_record",
+    "discard_unstarted",
     "distinct_from_summary",
     "goal_entry",
     "on_demand_goals",
@@ -313,6 +314,25 @@ def open_recorded(
         lock.release()
         raise
     return lock
+
+
+def discard_unstarted(lock: RunLock) -> None:
+    """After a failed start: remove the directory :func:`open_recorded` created, if it holds
+    nothing but its record and ``config.toml`` (nothing learned); release the lock."""
+    import contextlib
+
+    from morphq.experiment.store.lock import LOCK_NAME
+
+    p = lock.directory
+    made = {RECORD_NAME, "config.toml", LOCK_NAME}
+    if lock.created and lock.held and all(e.name in made for e in p.iterdir()):
+        for name in (RECORD_NAME, "config.toml"):
+            with contextlib.suppress(FileNotFoundError):
+                (p / name).unlink()
+        lock.release()
+        with contextlib.suppress(OSError):
+            p.rmdir()
+    lock.release()
 
 
 def _other(recorded: dict[str, Any] | None, mine: dict[str, Any], entries: list[Path]) -> str:
