@@ -9,7 +9,6 @@ reads it as one :class:`~morphq.experiment.control.MorphController` per incidenc
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -84,13 +83,13 @@ class FlightConditions:
         run = Path(run_dir)
         path = run / SUMMARY_NAME
         doc = read_summary(path) if path.is_file() else None
-        if doc is None and _unfinished(run):
-            raise FileNotFoundError(
-                f"{str(run)!r} is an unfinished run of goal sets at incidences (no "
-                f"{SUMMARY_NAME} yet): run the same morphq learn --goals ... --alpha command "
-                "again to resume it"
-            )
         if not isinstance(doc, dict) or doc.get("kind") != CONDITIONS_KIND:
+            if doc is None and _unfinished(run):
+                raise FileNotFoundError(
+                    f"{str(run)!r} is an unfinished run of goal sets at incidences (no "
+                    f"{SUMMARY_NAME} yet): run the same morphq learn --goals ... --alpha "
+                    "command again to resume it"
+                )
             ctl = MorphController.from_run(run)
             # an objective's run has no incidence: one condition, at 0
             return cls({float(getattr(ctl.config.problem, "incidence", 0.0)): ctl}, run)
@@ -122,6 +121,8 @@ MAX_CONDITIONS = 1000
 
 def _checked_summary(doc: dict[str, Any], path: Path) -> tuple[Any, int, list[float]]:
     """The configuration, seed and incidences of a conditions summary, its entries checked."""
+    import math
+
     from morphq.airfoil.config import ExperimentConfig
     from morphq.experiment.config import config_from_dict
     from morphq.experiment.goalset import condition_dir_name
