@@ -235,9 +235,7 @@ def flight_rows(
     ``alphas``: each segment's incidence (flight conditions), written as a last column
     ``alpha``.
     """
-    from morphq.learn.control.morph import coefficient_slots
-
-    slots = coefficient_slots(list(flight.segments[0].requirement))
+    slots = flight.segments[0].coefficient_slots
     if [name for name, _ in slots] == ["cl", "cm"]:
         tail = list(PATH_COLUMNS_TAIL)
     else:  # a custom objective's run: its own coefficient(s), by name

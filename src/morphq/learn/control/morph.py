@@ -47,7 +47,6 @@ __all__ = [
     "Controller",
     "MorphPath",
     "NotCoveredError",
-    "coefficient_slots",
     "control",
     "control_from",
     "plan",
@@ -65,7 +64,7 @@ CANDIDATES = 3
 AIRFOIL_COEFFICIENTS: tuple[str, ...] = ("cl", "cm")
 
 
-def coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
+def _coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
     """The (name shown, slot) of each coefficient a path or flight reports.
 
     An airfoil's run reports cl and cm (slots ``cl`` and ``cm``) whatever it requires; a custom
@@ -74,9 +73,9 @@ def coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
 
     Examples
     --------
-    >>> coefficient_slots(["cl"])
+    >>> _coefficient_slots(["cl"])
     (('cl', 'cl'), ('cm', 'cm'))
-    >>> coefficient_slots(["c"])
+    >>> _coefficient_slots(["c"])
     (('c', 'cl'),)
     """
     if all(k in AIRFOIL_COEFFICIENTS for k in names):
@@ -186,8 +185,10 @@ class MorphPath:
 
     @property
     def coefficient_slots(self) -> tuple[tuple[str, str], ...]:
-        """The (name, slot) of each coefficient along the path (:func:`coefficient_slots`)."""
-        return coefficient_slots(list(self.requirement))
+        """The (name shown, slot) of each coefficient the path reports: ``(("cl", "cl"),
+        ("cm", "cm"))`` for an airfoil's run, ``(("c", "cl"),)`` for a custom objective's
+        coefficient ``c`` (it rides in the ``cl`` slot)."""
+        return _coefficient_slots(list(self.requirement))
 
 
 def walk_steps(
