@@ -28,6 +28,7 @@ import numpy as np
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
 from morphq.experiment.goalset_targets import (
+    CONDITIONS_KIND,
     GOAL_SET_KIND,
     goal_dir_name,
     reachable_ranges,
@@ -38,11 +39,16 @@ __all__ = [
     "MAX_GOALS",
     "RECORD_NAME",
     "add_totals",
+    "conditions_record",
+    "discard_unstarted",
     "distinct_from_summary",
     "goal_entry",
+    "on_demand_goals",
     "open_goal_set",
+    "open_recorded",
     "read_goal_set",
     "record",
+    "refuse_skipped",
     "set_summary",
     "write_summary",
 ]
@@ -156,7 +162,25 @@ def distinct_from_summary(summary: dict[str, Any]) -> int:
 
 
 def record(config: ExperimentConfig, seed: int) -> dict[str, Any]:
+    """A goal set's record (``goal_set.json``): its kind, seed and configuration."""
     return {"kind": GOAL_SET_KIND, "seed": int(seed), "config": config_to_dict(config)}
+
+
+def conditions_record(
+    config: ExperimentConfig, seed: int, incidences: Sequence[float]
+) -> dict[str, Any]:
+    """The record of goal sets at several incidences (``--alpha``): the set's configuration,
+    seed and incidences (degrees)."""
+    return {
+        "kind": CONDITIONS_KIND,
+        "seed": int(seed),
+        "incidences": [float(a) for a in incidences],
+        "config": config_to_dict(config),
+    }
+
+
+#: What each kind of recorded directory is called in a refusal.
+_KIND_NAMES = {GOAL_SET_KIND: "goal set", CONDITIONS_KIND: "run of goal sets at incidences"}
 
 
 def _recorded(run_dir: Path) -> dict[str, Any] | None:
@@ -168,19 +192,64 @@ def _recorded(run_dir: Path) -> dict[str, Any] | None:
                 doc = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
                 continue
-            if isinstance(doc, dict) and doc.get("kind") == GOAL_SET_KIND:
-                return {"seed": doc.get("seed"), "config": doc.get("config")}
+            if isinstance(doc, dict) and doc.get("kind") in _KIND_NAMES:
+                keys = ("kind", "seed", "config", "incidences")
+                return {k: doc.get(k) for k in keys if k in doc or k != "incidences"}
     return None
 
 
 def _set_files(run_dir: Path) -> list[Path]:
-    """What a goal set (or a single run) left in ``run_dir``."""
+    """What a goal set, a run of goal sets at incidences, or a single run left in ``run_dir``."""
     from morphq.experiment.store.write import run_files
 
     names = {RECORD_NAME, "summary.json", "config.toml", "history.csv"}
     out = [p for p in run_dir.iterdir() if p.name in names and not p.is_dir()]
-    out += [p for p in run_dir.iterdir() if p.is_dir() and re.fullmatch(r"goal_\d{3,}", p.name)]
+    out += [
+        p
+        for p in run_dir.iterdir()
+        if p.is_dir() and re.fullmatch(r"goal_\d{3,}|alpha_[-+.\deE]+", p.name)
+    ]
     return sorted(set(out) | set(run_files(run_dir)))
+
+
+def on_demand_goals(
+    run_dir: str | Path, config: ExperimentConfig, seed: int
+) -> list[dict[str, float]]:
+    """The goals learned on demand into ``run_dir`` beyond the set ``config`` (else ``[]``).
+
+    ``morphq control``/``fly`` append a goal to a set's record (:func:`morphq.experiment.
+    goalset.add_goal`); a rerun of the set's own command finds its configuration there with
+    more goals after its own, which it keeps (instead of taking the set for another one).
+    """
+    recorded = _recorded(Path(run_dir))
+    mine = record(config, seed)
+    if recorded is None or recorded.get("kind") != GOAL_SET_KIND or recorded == mine:
+        return []
+    if recorded.get("seed") != mine["seed"] or not isinstance(recorded.get("config"), dict):
+        return []
+    theirs = json.loads(json.dumps(recorded["config"]))
+    goal, own = theirs.get("goal"), mine["config"]["goal"]
+    if not isinstance(goal, dict):
+        return []
+    n = len(own.get("targets", []))
+    firsts, seconds = list(goal.get("targets", [])), list(goal.get("second_targets", []))
+    if len(firsts) <= n or firsts[:n] != own.get("targets", []):
+        return []
+    if seconds[:n] != own.get("second_targets", []) or len(seconds) not in (0, len(firsts)):
+        return []
+    goal["targets"], goal["second_targets"] = firsts[:n], seconds[:n]
+    if theirs != mine["config"]:
+        return []  # another configuration besides its goals
+    names = [config.goal.coefficient] + (
+        [config.goal.second_coefficient] if config.goal.second_coefficient else []
+    )
+    extra = []
+    for k in range(n, len(firsts)):
+        values = [firsts[k]] + ([seconds[k]] if len(names) > 1 else [])
+        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in values):
+            return []
+        extra.append({c: float(v) for c, v in zip(names, values, strict=True)})
+    return extra
 
 
 def open_goal_set(
@@ -199,32 +268,40 @@ def open_goal_set(
         DirectoryBusyError`), or it holds something else and ``force`` is false (one line,
         naming what and how to proceed).
     """
+    return open_recorded(run_dir, record(config, seed), config, force=force)
+
+
+def open_recorded(
+    run_dir: str | Path,
+    mine: dict[str, Any],
+    config: ExperimentConfig,
+    *,
+    force: bool = False,
+    what: str = "--out",
+) -> RunLock:
+    """Claim ``run_dir`` for the set recorded as ``mine`` (:func:`record`,
+    :func:`conditions_record`), write its record and ``config.toml``, return the lock.
+
+    The one implementation behind :func:`open_goal_set` and a run of goal sets at several
+    incidences: a directory recording the same set is kept (resumed); another set, or other
+    files, is refused unless ``force``, which removes what the other left first.
+    """
     import shutil
 
     from morphq.experiment.store.lock import LOCK_NAME, claim
     from morphq.experiment.store.write import write_config
 
     p = Path(run_dir)
-    lock = claim(p, "--out")
+    lock = claim(p, what)
     try:
         entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
         recorded = _recorded(p)
-        mine = record(config, seed)
-        same = recorded is not None and recorded == {"seed": mine["seed"], "config": mine["config"]}
+        same = recorded is not None and recorded == mine
         if entries and (force or not same):
             if not force:
-                what = (
-                    f"another goal set (seed {recorded['seed']}, another configuration or goals)"
-                    if recorded is not None and recorded.get("config") != mine["config"]
-                    else f"another goal set (seed {recorded['seed']})"
-                    if recorded is not None
-                    else "files that are not this goal set ("
-                    + ", ".join(sorted(e.name for e in entries)[:4])
-                    + ")"
-                )
                 raise ValueError(
-                    f"--out: {str(p)!r} holds {what}; choose another --out, or pass --force to "
-                    "replace it"
+                    f"{what}: {str(p)!r} holds {_other(recorded, mine, entries)}; choose another "
+                    f"{what}, or pass --force to replace it"
                 )
             for stale in _set_files(p):
                 if stale.is_dir() and not stale.is_symlink():
@@ -237,6 +314,40 @@ def open_goal_set(
         lock.release()
         raise
     return lock
+
+
+def discard_unstarted(lock: RunLock) -> None:
+    """After a failed start: remove the directory :func:`open_recorded` created, if it holds
+    nothing but its record and ``config.toml`` (nothing learned); release the lock."""
+    import contextlib
+
+    from morphq.experiment.store.lock import LOCK_NAME
+
+    p = lock.directory
+    made = {RECORD_NAME, "config.toml", LOCK_NAME}
+    if lock.created and lock.held and all(e.name in made for e in p.iterdir()):
+        for name in (RECORD_NAME, "config.toml"):
+            with contextlib.suppress(FileNotFoundError):
+                (p / name).unlink()
+        lock.release()
+        with contextlib.suppress(OSError):
+            p.rmdir()
+    lock.release()
+
+
+def _other(recorded: dict[str, Any] | None, mine: dict[str, Any], entries: list[Path]) -> str:
+    """What a directory holds instead of the set ``mine``, for a refusal."""
+    if recorded is None:
+        names = ", ".join(sorted(e.name for e in entries)[:4])
+        return f"files that are not this {_KIND_NAMES[mine['kind']]} ({names})"
+    kind = _KIND_NAMES.get(str(recorded.get("kind")), "set")
+    if recorded.get("kind") != mine["kind"]:
+        return f"a {kind} (seed {recorded.get('seed')}), not a {_KIND_NAMES[mine['kind']]}"
+    if recorded.get("config") != mine["config"]:
+        return f"another {kind} (seed {recorded.get('seed')}, another configuration or goals)"
+    if recorded.get("incidences") != mine.get("incidences"):
+        return f"another {kind} (seed {recorded.get('seed')}, other incidences)"
+    return f"another {kind} (seed {recorded.get('seed')})"
 
 
 def _problem(summary: Any) -> str:
@@ -306,16 +417,8 @@ def read_goal_set(
             )
         req = entry.get("requirement")
         want = wanted[k]
-        if (
-            not isinstance(req, dict)
-            or set(req) != set(want)
-            or any(
-                isinstance(req[c], bool)
-                or not isinstance(req[c], int | float)
-                or abs(float(req[c]) - want[c]) > 1e-12
-                for c in want
-            )
-        ):
+        got = _requirement(req, list(want))
+        if got is None or any(abs(got[c] - want[c]) > 1e-12 for c in want):
             raise ValueError(
                 f"{str(path)!r}: goal {k}'s requirement {req!r} is not the configuration's "
                 f"{want!r}; the summary was edited or damaged"
@@ -337,4 +440,65 @@ def read_goal_set(
                 "or damaged"
             )
         reqs.append(dict(want))
+    summary["skipped"] = _checked_skipped(summary.get("skipped"), list(wanted[0]), path)
     return summary, config, reqs
+
+
+def _requirement(req: Any, names: Sequence[str]) -> dict[str, float] | None:
+    """``req`` read from a summary as a requirement on exactly ``names`` (finite numbers)."""
+    import math
+
+    if not isinstance(req, dict) or set(req) != set(names):
+        return None
+    for c in names:
+        v = req[c]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            return None
+    return {c: float(req[c]) for c in names}
+
+
+def _checked_skipped(skipped: Any, names: list[str], path: Path) -> list[dict[str, float]]:
+    """The requirements ``--skip-unreachable`` left out, as listed in a summary, checked."""
+    if skipped is None:
+        return []
+    out = [_requirement(req, names) for req in skipped] if isinstance(skipped, list) else [None]
+    if len(out) > MAX_GOALS or any(req is None for req in out):
+        raise ValueError(
+            f"{str(path)!r}: its skipped goals must be a list of requirements on "
+            f"{', '.join(names)}; the summary was edited or damaged"
+        )
+    return [req for req in out if req is not None]
+
+
+def refuse_skipped(
+    skipped: Sequence[dict[str, float]],
+    requirement: dict[str, float],
+    tolerance: float,
+    reachable: Any = None,
+) -> None:
+    """Refuse a requirement that ``--skip-unreachable`` left out of the set when it was learned
+    (each coefficient within ``tolerance`` of a skipped goal), saying so.
+
+    Raises
+    ------
+    ValueError
+        One line: the skipped goal, why it was left out, and the box's range of each
+        coefficient (``reachable``, the summary's) where known.
+    """
+    for goal in skipped:
+        if set(goal) != set(requirement):
+            continue
+        if all(abs(float(requirement[c]) - goal[c]) <= tolerance for c in goal):
+            what = ", ".join(f"{c} = {v:g}" for c, v in goal.items())
+            ranges = ""
+            if isinstance(reachable, dict):
+                ranges = "; the box reaches " + ", ".join(
+                    f"{c} in [{float(reachable[c][0]):g}, {float(reachable[c][1]):g}]"
+                    for c in goal
+                    if isinstance(reachable.get(c), list) and len(reachable[c]) == 2
+                )
+            raise ValueError(
+                f"goal {what} was skipped as unreachable when this set was learned "
+                f"(--skip-unreachable: no shape of the box meets it within +-{tolerance:g} "
+                f"on each coefficient{ranges}); command a requirement the set learned"
+            )
