@@ -26,6 +26,7 @@ from morphq.aero.vortex import (
     solve_vortex,
     solve_vortex_unit_batch,
     trailing_edge_angle_deg,
+    vortex_loads,
     vortex_system,
     vortex_system_numba,
 )
@@ -60,6 +61,21 @@ def test_numba_solve_matches_numpy_reference() -> None:
     np.testing.assert_allclose(
         solve_vortex_unit_batch(many), np.concatenate([ref] * 3), rtol=0, atol=1e-10
     )
+
+
+@pytest.mark.parametrize("mach", [0.0, 0.4])
+def test_compiled_loads_match_numpy_twin(mach: float) -> None:
+    nodes = np.concatenate([_mixed_batch()] * 6)  # open, closed and cusped, 24 rows
+    unit = solve_vortex_unit_batch(nodes)
+    alpha = np.deg2rad(np.linspace(-4.0, 10.0, nodes.shape[0]))
+    gamma = np.cos(alpha)[:, None] * unit[..., 0] + np.sin(alpha)[:, None] * unit[..., 1]
+    compiled = vortex_loads(nodes, gamma, alpha, mach, kernel="numba")
+    twin = vortex_loads(nodes, gamma, alpha, mach, kernel="numpy")
+    for got, want in zip(compiled, twin, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    # "auto" takes the compiled loop for this many rows, and a broken loop would show
+    np.testing.assert_array_equal(vortex_loads(nodes, gamma, alpha, mach)[0], compiled[0])
+    assert np.ptp(compiled[0]) > 1.0
 
 
 def test_compiled_half_log_matches_numpy() -> None:

@@ -190,7 +190,11 @@ def karman_tsien(cp: ArrayLike, mach: float) -> NDArray[np.float64]:
 
 
 def vortex_loads(
-    nodes: ArrayLike, gamma: ArrayLike, incidence_rad: ArrayLike, mach: float = 0.0
+    nodes: ArrayLike,
+    gamma: ArrayLike,
+    incidence_rad: ArrayLike,
+    mach: float = 0.0,
+    kernel: Kernel = "auto",
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Lift (two ways), moment about c/4 and Cp from the node vorticity.
 
@@ -204,6 +208,12 @@ def vortex_loads(
         Free-stream Mach number: Cp is corrected by :func:`karman_tsien` (XFOIL's ``MACH``)
         before it is integrated, and cl is then cl_pressure (the circulation of the
         incompressible solution has no compressible counterpart).
+    kernel : {"auto", "numba", "numpy"}
+        "numba": the compiled loop :func:`morphq.aero.vortex_kernels._loads_into`, for nodes
+        (B, n + 1, 2) with gamma (B, n + 1) and incidences (B,) (other shapes take NumPy);
+        "numpy": the array expressions below, its twin; "auto": "numba" from
+        :data:`morphq.aero.solution.NUMPY_MAX_GEOMETRIES` rows (the batched learner's path,
+        where NumPy's temporaries cost 10x more), "numpy" below.
 
     Returns
     -------
@@ -214,6 +224,19 @@ def vortex_loads(
     x = close_sharp_edge(nodes)
     g = np.asarray(gamma, dtype=np.float64)
     a = np.asarray(incidence_rad, dtype=np.float64)
+    rows = x.shape[0] if x.ndim == 3 else 0
+    if (
+        x.ndim == 3
+        and g.shape == x.shape[:2]
+        and a.shape == (rows,)
+        and choose_kernel(kernel, rows) == "numba"
+    ):
+        from morphq.aero.vortex_kernels import _loads_into
+
+        out = np.empty((rows, 3))
+        cp_out = np.empty(g.shape)
+        _loads_into(x, np.ascontiguousarray(g), a, float(mach), out, cp_out)
+        return out[:, 0], out[:, 1], out[:, 2], cp_out
     te = te_frame(x)
     seg = np.diff(x, axis=-2)
     length = np.hypot(seg[..., 0], seg[..., 1])

@@ -2,7 +2,9 @@
 
 A branch-free half-log (:func:`_half_log_into`), the transposed system of one geometry
 (:func:`_system_t_into`, the twin of :func:`morphq.aero.vortex_numpy.vortex_system`), and the
-solves of ranges of geometries by LAPACK's ``dgesv`` (numba's ``np.linalg.solve`` without it).
+solves of ranges of geometries by LAPACK's ``dgesv`` (numba's ``np.linalg.solve`` without it),
+and the loads (cl, cm, Cp) of a batch (:func:`_loads_into`, the twin of
+:func:`morphq.aero.vortex.vortex_loads`' NumPy path).
 """
 
 from __future__ import annotations
@@ -371,3 +373,59 @@ def _system_kernel(
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def _loads_into(
+    nodes: NDArray[np.float64],
+    gamma: NDArray[np.float64],
+    alpha: NDArray[np.float64],
+    mach: float,
+    out: NDArray[np.float64],
+    cp: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested against vortex_loads' NumPy path
+    """cl, cl_pressure, cm of rows b into out[b, :3] and Cp into cp[b], in place; returns None.
+
+    The twin of the NumPy path of :func:`morphq.aero.vortex.vortex_loads`, on nodes (B, m, 2)
+    whose sharp edges are already closed, gamma (B, m) and incidences alpha (B,) in radians.
+    """
+    nb, m = gamma.shape
+    n = m - 1
+    beta = math.sqrt(1.0 - mach * mach)
+    bfac = 0.5 * mach * mach / (1.0 + beta)
+    for b in range(nb):
+        x = nodes[b]
+        g = gamma[b]
+        c = cp[b]
+        t0x, t0z = x[1, 0] - x[0, 0], x[1, 1] - x[0, 1]
+        l0 = math.sqrt(t0x * t0x + t0z * t0z)
+        tnx, tnz = x[n, 0] - x[n - 1, 0], x[n, 1] - x[n - 1, 1]
+        ln_ = math.sqrt(tnx * tnx + tnz * tnz)
+        sx = 0.5 * (tnx / ln_ - t0x / l0)
+        sz = 0.5 * (tnz / ln_ - t0z / l0)
+        gx, gz = x[0, 0] - x[n, 0], x[0, 1] - x[n, 1]
+        gap = math.sqrt(gx * gx + gz * gz)
+        c_vor = 0.0 if gap < SHARP_GAP else -(sx * gx + sz * gz) / gap
+        circulation = gap * c_vor * 0.5 * (g[0] - g[n])
+        for j in range(n):
+            dx, dz = x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1]
+            circulation += math.sqrt(dx * dx + dz * dz) * 0.5 * (g[j] + g[j + 1])
+        for i in range(m):
+            v = 1.0 - g[i] * g[i]
+            c[i] = v / (beta + bfac * v) if mach > 0 else v
+        fx = 0.0
+        fz = 0.0
+        moment_ccw = 0.0
+        for j in range(m):  # the closed contour, the base panel P_n -> P_0 last
+            k = j + 1 if j < n else 0
+            dx, dz = x[k, 0] - x[j, 0], x[k, 1] - x[j, 1]
+            cpa, cpb = c[j], c[k]
+            avg = 0.5 * (cpa + cpb)
+            fx += avg * dz
+            fz -= avg * dx
+            cross = (x[j, 0] - 0.25) * dx + x[j, 1] * dz
+            moment_ccw -= cross * avg + (dx * dx + dz * dz) * (cpa / 6.0 + cpb / 3.0)
+        cl_p = fz * math.cos(alpha[b]) - fx * math.sin(alpha[b])
+        out[b, 0] = cl_p if mach > 0 else -2.0 * circulation
+        out[b, 1] = cl_p
+        out[b, 2] = -moment_ccw
