@@ -397,12 +397,7 @@ def _loads_into(
         x = nodes[b]
         g = gamma[b]
         c = cp[b]
-        t0x, t0z = x[1, 0] - x[0, 0], x[1, 1] - x[0, 1]
-        l0 = math.sqrt(t0x * t0x + t0z * t0z)
-        tnx, tnz = x[n, 0] - x[n - 1, 0], x[n, 1] - x[n - 1, 1]
-        ln_ = math.sqrt(tnx * tnx + tnz * tnz)
-        sx = 0.5 * (tnx / ln_ - t0x / l0)
-        sz = 0.5 * (tnz / ln_ - t0z / l0)
+        sx, sz = _te_tangents(x)[:2]
         gx, gz = x[0, 0] - x[n, 0], x[0, 1] - x[n, 1]
         gap = math.sqrt(gx * gx + gz * gz)
         c_vor = 0.0 if gap < SHARP_GAP else -(sx * gx + sz * gz) / gap
