@@ -657,3 +657,23 @@ def test_custom_objective_run_controls_on_its_own_axes(
     p = control(ctl, {"u": 0.1, "v": 0.1}, {"c": 0.8})
     assert p.reached == (abs(f(p.states[-1:])[0] - 0.8) <= ctl.tolerance)
     np.testing.assert_allclose(p.cl, f(p.states), rtol=0, atol=1e-12)
+
+
+def test_control_and_fly_prepare_the_kernels_first(
+    goal_set: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """control and fly compile their kernels up front, with the one-time notice, as learn
+    does (issue 21), after every input is checked and before the work."""
+    import morphq.experiment.compiling as compiling
+
+    seen: list[str] = []
+    monkeypatch.setattr(compiling, "prepare_for", lambda config, **_: seen.append(config.name))
+    base = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45", "--json"]
+    assert main(base) == 0
+    assert seen == ["tiny_goals"]
+    assert main([*base[:-1], "--write-dat", str(tmp_path / "x.jpg")]) == 2  # refused first
+    assert seen == ["tiny_goals"]
+    schedule = tmp_path / "s.csv"
+    schedule.write_text("segment,cl\na,0.4\nb,0.5\n")
+    assert main(["fly", str(goal_set), "--schedule", str(schedule), "-q"]) == 0
+    assert seen == ["tiny_goals", "tiny_goals"]

@@ -143,6 +143,13 @@ def run(args: argparse.Namespace) -> int:
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
     tol = parse_tolerance(args.tol, ctl.names)
     start = parse_start(args.start, ctl.state_names)
+    if args.write_dat is not None:  # the output checked before the work (issue 17)
+        from morphq.experiment.store.output import check_output
+
+        check_output(args.write_dat, "--write-dat", formats={"dat": "Selig coordinate file"})
+    from morphq.experiment.compiling import prepare_for
+
+    prepare_for(ctl.config)  # kernels compiled once, with the notice on stderr (issue 21)
     path = control(
         ctl,
         start,

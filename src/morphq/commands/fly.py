@@ -129,6 +129,9 @@ def run(args: argparse.Namespace) -> int:
     ]
     ctl = ctls[0]
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
+    from morphq.experiment.compiling import prepare_for
+
+    prepare_for(ctl.config, quiet=args.quiet)  # kernels compiled once, the notice on stderr
     flight = fly(
         ctls,
         [s["requirement"] for s in schedule],
