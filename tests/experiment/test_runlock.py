@@ -102,7 +102,10 @@ def test_two_learn_runs_into_one_out_one_exits_2_at_once(tmp_path: Path) -> None
     codes = sorted(rc for rc, _ in results)
     assert codes == [0, 2], results
     loser = next(err for rc, err in results if rc == 2)
-    assert loser.count("\n") == 1 and "is in use by another morphq run" in loser
+    # the loser finds the directory locked, or (on a loaded machine, where the winner can
+    # finish before the loser starts) holding the winner's finished run: one line either way
+    assert loser.count("\n") == 1
+    assert "is in use by another morphq run" in loser or "--force" in loser, loser
     assert time.monotonic() - t0 < 300
     assert (tmp_path / "r" / "summary.json").is_file()
     assert not (tmp_path / "r" / LOCK_NAME).exists()
