@@ -192,3 +192,31 @@ def test_sigkill_leaves_no_worker_and_no_semaphore_warning(tiny: Path, tmp_path:
     assert "leaked semaphore" not in err
     done = [d for d in goal_dirs(out) if (out / d / "summary.json").is_file()]
     assert done  # the goals finished before the kill are on disk
+
+
+def test_a_set_written_by_the_previous_version_is_read_and_resumed(
+    tiny: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A goal set of summary.json schema 1 (ff43a03: keys at their defaults left out, no
+    goal_set.json record) is controlled and, rerun with its own command, reused goal by goal
+    instead of being refused as another set or learned again."""
+    out = tmp_path / "old"
+    assert learn(tiny, out, "0.35:0.45:0.05") == 0
+    # the keys ff43a03 wrote only away from their defaults (or did not have yet)
+    dropped = {"aero": ("naca_style", "rotate_to_chord", "ncrit", "xtr_top", "xtr_bottom"),
+               "goal": ("second_targets", "second_coefficient", "second_weight")}  # fmt: skip
+    for path in [out / "summary.json", *sorted(out.glob("goal_*/summary.json"))]:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        for table, keys in dropped.items():
+            for key in keys:
+                doc["config"][table].pop(key, None)
+        doc["schema_version"] = 1
+        path.write_text(json.dumps(doc), encoding="utf-8")
+    (out / "goal_set.json").unlink()
+    capsys.readouterr()
+    argv = ["control", str(out), "--start", "t=12,m=1", "--goal", "cl=0.4", "--json"]
+    assert main(argv) in (0, 1), capsys.readouterr().err
+    assert json.loads(capsys.readouterr().out)["goal"] == {"cl": 0.4}
+    assert learn(tiny, out, "0.35:0.45:0.05") == 0
+    goals = json.loads((out / "summary.json").read_text(encoding="utf-8"))["goals"]
+    assert [g.get("reused") for g in goals] == [True, True, True]

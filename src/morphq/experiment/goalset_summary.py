@@ -194,8 +194,24 @@ def _recorded(run_dir: Path) -> dict[str, Any] | None:
                 continue
             if isinstance(doc, dict) and doc.get("kind") in _KIND_NAMES:
                 keys = ("kind", "seed", "config", "incidences")
-                return {k: doc.get(k) for k in keys if k in doc or k != "incidences"}
+                out = {k: doc.get(k) for k in keys if k in doc or k != "incidences"}
+                out["config"] = _current_form(out["config"])
+                return out
     return None
+
+
+def _current_form(config: Any) -> Any:
+    """A recorded configuration as this version writes it (every key): an older record
+    (schema 1 left keys at their defaults out) then compares equal to the same set; one that
+    does not read back is returned as it is."""
+    from morphq.experiment.config import config_from_dict
+
+    if not isinstance(config, dict):
+        return config
+    try:
+        return config_to_dict(config_from_dict(config))
+    except (ValueError, TypeError, KeyError, RecursionError):
+        return config
 
 
 def _set_files(run_dir: Path) -> list[Path]:

@@ -196,9 +196,23 @@ def reusable_summary(
         return None
     if not isinstance(summary, dict):
         return None
-    if summary.get("seed") != seed or summary.get("config") != config_to_dict(config):
+    if summary.get("seed") != seed or not _same_config(summary.get("config"), config):
         return None
     return dict(summary)
+
+
+def _same_config(recorded: Any, config: ExperimentConfig) -> bool:
+    """Whether a summary's recorded configuration is ``config``: the same keys and values, or,
+    for an older record (schema 1 left keys at their defaults out), the same once read back."""
+    want = config_to_dict(config)
+    if recorded == want:
+        return True
+    if not isinstance(recorded, dict):
+        return False
+    try:
+        return bool(config_to_dict(config_from_dict(recorded)) == want)
+    except (ValueError, TypeError, KeyError, RecursionError):
+        return False
 
 
 def _summary_problem(summary: Any) -> str:
