@@ -209,7 +209,7 @@ def vortex_loads(
         before it is integrated, and cl is then cl_pressure (the circulation of the
         incompressible solution has no compressible counterpart).
     kernel : {"auto", "numba", "numpy"}
-        "numba": the compiled loop :func:`morphq.aero.vortex_kernels._loads_into`, for nodes
+        "numba": the compiled loop :func:`morphq.aero.vortex_kernels.loads_into`, for nodes
         (B, n + 1, 2) with gamma (B, n + 1) and incidences (B,) (other shapes take NumPy);
         "numpy": the array expressions below, its twin; "auto": "numba" from
         :data:`morphq.aero.solution.NUMPY_MAX_GEOMETRIES` rows (the batched learner's path,
@@ -231,11 +231,11 @@ def vortex_loads(
         and a.shape == (rows,)
         and choose_kernel(kernel, rows) == "numba"
     ):
-        from morphq.aero.vortex_kernels import _loads_into
+        from morphq.aero.vortex_kernels import loads_into
 
         out = np.empty((rows, 3))
         cp_out = np.empty(g.shape)
-        _loads_into(x, np.ascontiguousarray(g), a, float(mach), out, cp_out)
+        loads_into(x, np.ascontiguousarray(g), a, float(mach), out, cp_out)
         return out[:, 0], out[:, 1], out[:, 2], cp_out
     te = te_frame(x)
     seg = np.diff(x, axis=-2)

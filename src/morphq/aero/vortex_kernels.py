@@ -3,7 +3,7 @@
 A branch-free half-log (:func:`_half_log_into`), the transposed system of one geometry
 (:func:`_system_t_into`, the twin of :func:`morphq.aero.vortex_numpy.vortex_system`), and the
 solves of ranges of geometries by LAPACK's ``dgesv`` (numba's ``np.linalg.solve`` without it),
-and the loads (cl, cm, Cp) of a batch (:func:`_loads_into`, the twin of
+and the loads (cl, cm, Cp) of a batch (:func:`loads_into`, the twin of
 :func:`morphq.aero.vortex.vortex_loads`' NumPy path).
 """
 
@@ -376,7 +376,7 @@ def _system_kernel(
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def _loads_into(
+def loads_into(
     nodes: NDArray[np.float64],
     gamma: NDArray[np.float64],
     alpha: NDArray[np.float64],
