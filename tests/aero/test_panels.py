@@ -183,13 +183,13 @@ def test_karman_trefftz_exact_solution(alpha: float, y0: float) -> None:
 def test_compiled_atan2_matches_numpy() -> None:
     import numba
 
-    from morphq.aero.panel_kernels import _atan2
+    from morphq.aero.panel_kernels import atan2_kernel
 
     @numba.njit
     def many(y: np.ndarray, x: np.ndarray) -> np.ndarray:
         out = np.empty(y.size)
         for i in range(y.size):
-            out[i] = _atan2(y[i], x[i])
+            out[i] = atan2_kernel(y[i], x[i])
         return out
 
     rng = np.random.default_rng(7)

@@ -1,6 +1,6 @@
 """The compiled kernels of the doublet panel method (:mod:`morphq.aero.panels` is the front).
 
-A branch-free ``atan2`` (:func:`_atan2`, so that the panel loops vectorise), the transposed
+A branch-free ``atan2`` (:func:`atan2_kernel`, so that the panel loops vectorise), the transposed
 influence matrix of one geometry (:func:`_influence_t_into`), and the solves of ranges of
 geometries by LAPACK's ``dgesv`` or, as its twin and fallback, numba's ``np.linalg.solve``.
 Each is tested against the NumPy reference in :mod:`morphq.aero.panels`.
@@ -42,7 +42,7 @@ _MOREBITS = 6.123233995736765886130e-17
 
 
 @numba.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
-def _atan2(y: float, x: float) -> float:  # pragma: no cover - compiled; tested against NumPy
+def atan2_kernel(y: float, x: float) -> float:  # pragma: no cover - compiled; tested against NumPy
     """atan2 without branches (so the panel loop vectorises), within 5e-16 of libm's.
 
     Reduction: a = min(|x|, |y|) / max(|x|, |y|) in [0, 1]; above 0.66 use
@@ -76,7 +76,7 @@ def _angle(
 ) -> float:  # pragma: no cover
     dax, daz = ax - px, az - pz
     dbx, dbz = bx - px, bz - pz
-    return _atan2(dax * dbz - daz * dbx, dax * dbx + daz * dbz)
+    return atan2_kernel(dax * dbz - daz * dbx, dax * dbx + daz * dbz)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -102,7 +102,7 @@ def _influence_t_into(
         for i in range(n):
             ax, az = x1 - cx[i], z1 - cz[i]
             bx, bz = x2 - cx[i], z2 - cz[i]
-            out[j, i] = -_atan2(ax * bz - az * bx, ax * bx + az * bz) * _INV_2PI
+            out[j, i] = -atan2_kernel(ax * bz - az * bx, ax * bx + az * bz) * _INV_2PI
         out[j, j] = 0.5
     wx = 0.5 * (nodes[0, 0] + nodes[n, 0])
     wz = 0.5 * (nodes[0, 1] + nodes[n, 1])
@@ -110,13 +110,13 @@ def _influence_t_into(
         # half-base segments w -> node 0 (panel 0) and node n -> w (panel n - 1), and the wake
         low = _angle(cx[i], cz[i], wx, wz, nodes[0, 0], nodes[0, 1])
         up = _angle(cx[i], cz[i], nodes[n, 0], nodes[n, 1], wx, wz)
-        aw = -_atan2(cz[i] - wz, wx - cx[i]) * _INV_2PI
+        aw = -atan2_kernel(cz[i] - wz, wx - cx[i]) * _INV_2PI
         out[0, i] -= low * _INV_2PI + aw
         out[n - 1, i] += aw - up * _INV_2PI
 
 
 @numba.njit(parallel=True, cache=True)
-def _influence_kernel(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
+def influence_kernel(nodes: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover
     nb = nodes.shape[0]
     n = nodes.shape[1] - 1
     out = np.empty((nb, n, n))

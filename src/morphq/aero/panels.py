@@ -58,7 +58,7 @@ Implementations (their agreement is tested): the NumPy reference :func:`influenc
 (``parallel=True`` over chunks of geometries, ``cache=True``) in which each thread fills a reused
 work matrix row by row with panel j's influence on all collocation points (the transpose, i.e.
 the matrix in LAPACK's Fortran order; the loop vectorises thanks to a branch-free ``atan2``,
-:func:`_atan2`) and factorises it with LAPACK's ``dgesv`` through numba's own binding (falling
+:func:`atan2_kernel`) and factorises it with LAPACK's ``dgesv`` through numba's own binding (falling
 back to numba's ``np.linalg.solve`` if that binding is missing). OpenBLAS is held to one thread
 during the call, since the geometries already occupy the cores. The compiled kernels (and
 numba, SciPy's LAPACK) are imported on first use: ``kernel="auto"`` (the default of
@@ -177,12 +177,12 @@ def influence_matrix_numba(nodes: ArrayLike) -> NDArray[np.float64]:
     -------
     ndarray, shape (B, n, n) or (n, n)
     """
-    from morphq.aero.panel_kernels import _influence_kernel
+    from morphq.aero.panel_kernels import influence_kernel
 
     x = np.ascontiguousarray(nodes, dtype=np.float64)
     if x.ndim == 2:
-        return np.asarray(_influence_kernel(x[None])[0])
-    return np.asarray(_influence_kernel(x))
+        return np.asarray(influence_kernel(x[None])[0])
+    return np.asarray(influence_kernel(x))
 
 
 def solve_unit_batch(

@@ -116,10 +116,10 @@ __all__ = [
 
 def vortex_system_numba(nodes: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The same system as :func:`vortex_system`, from the compiled kernel (shape (B, n + 1, 2))."""
-    from morphq.aero.vortex_kernels import _system_kernel
+    from morphq.aero.vortex_kernels import system_kernel
 
     x = np.ascontiguousarray(close_sharp_edge(nodes))
-    mat, rhs = _system_kernel(x)
+    mat, rhs = system_kernel(x)
     return np.asarray(mat), np.asarray(rhs)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.aero.batch import HAVE_DGESV, KIND_DOUBLE
-from morphq.aero.panel_kernels import _atan2
+from morphq.aero.panel_kernels import atan2_kernel
 from morphq.aero.vortex_numpy import BISECTOR_OFFSET, SHARP_GAP
 
 if HAVE_DGESV:
@@ -95,7 +95,7 @@ def _tables_into(
             dx = px[i] - px[i + 1 + k]
             dz = pz[i] - pz[i + 1 + k]
             r2[k] = dx * dx + dz * dz
-            theta[k] = _atan2(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
+            theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
         _half_log_into(r2, scratch, half, count)
         for k in range(count):
             lr[i, i + 1 + k] = half[k]
@@ -190,9 +190,9 @@ def _base_panel(
         x2 = x1 - gap
         lr1 = lrn[i]
         lr2 = lr0[i]
-        dth = _atan2(y * gap, x1 * x2 + y * y)
+        dth = atan2_kernel(y * gap, x1 * x2 + y * y)
         i0 = x1 * lr1 - x2 * lr2 - gap + y * dth
-        src = x1 * _atan2(x1, -y) - x2 * _atan2(x2, -y) + y * (lr1 - lr2)
+        src = x1 * atan2_kernel(x1, -y) - x2 * atan2_kernel(x2, -y) + y * (lr1 - lr2)
         base = (c_src * src - c_vor * i0) * _INV_2PI
         out[0, i] += 0.5 * base
         out[n, i] -= 0.5 * base
@@ -229,7 +229,7 @@ def _bisector_row(
         y = -dx * tz + dz * tx
         x2 = x1 - length
         dl = 0.5 * math.log(x1 * x1 + y * y) - 0.5 * math.log(x2 * x2 + y * y)
-        dth = _atan2(y * length, x1 * x2 + y * y)
+        dth = atan2_kernel(y * length, x1 * x2 + y * y)
         wt = tx * perx + tz * perz
         wn = -tz * perx + tx * perz
         d1x = x1 * dl - length + y * dth
@@ -360,7 +360,7 @@ def _solve_kernel(
 
 
 @numba.njit(parallel=True, cache=True)
-def _system_kernel(
+def system_kernel(
     nodes: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # pragma: no cover
     nb, m = nodes.shape[0], nodes.shape[1]
