@@ -44,7 +44,8 @@ import gymnasium
 import morphq.integrations.gym  # noqa: F401 - registers the ids, fork-safe numba first
 from morphq.experiment.config import load_config
 from morphq.integrations.gym_registry import _learned, env_id, make_level_env
-from morphq.learn.qlearning import SUCCESS, rollout_outcomes
+from morphq.learn.qlearning import rollout_outcomes
+from morphq.learn.qlearning_python import SUCCESS
 
 AGENTS = ("ppo", "maskable_ppo", "dqn")
 

@@ -25,9 +25,10 @@ from morphq.airfoil.problem import run_experiment  # noqa: E402
 from morphq.experiment.config import with_overrides  # noqa: E402
 from morphq.experiment.store.write import write_run  # noqa: E402
 from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
-from morphq.learn.controller import HierarchicalController, greedy_policy  # noqa: E402
+from morphq.learn.controller import HierarchicalController  # noqa: E402
 from morphq.learn.mdp import make_mdp  # noqa: E402
-from morphq.learn.qlearning import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS, rollout_outcomes  # noqa: E402
+from morphq.learn.qlearning import greedy_policy, rollout_outcomes  # noqa: E402
+from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS  # noqa: E402
 from morphq.learn.records import ExperimentResult  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)

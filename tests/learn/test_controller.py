@@ -1,5 +1,5 @@
-"""Tests of morphq.learn.controller: greedy policy, value function and the hierarchical controller on
-a hand-made two-level case (METHOD.md section 7)."""
+"""Tests of the greedy policy and value function (morphq.learn.qlearning) and of the
+hierarchical controller on a hand-made two-level case (METHOD.md section 7)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,8 @@ import numpy as np
 import pytest
 
 from doubles import Level, chain_level
-from morphq.learn.controller import (
-    HierarchicalController,
-    end_to_end_success,
-    greedy_policy,
-    level_success,
-    value_function,
-)
+from morphq.learn.controller import HierarchicalController, end_to_end_success, level_success
+from morphq.learn.qlearning import greedy_policy, value_function
 
 L, R = 0, 1  # the two actions of a 1-D state: left, right
 

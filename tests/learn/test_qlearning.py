@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphq.learn import qlearning as ql
+from morphq.learn import qlearning_python as qp
 from morphq.learn.mdp import make_mdp
 from morphq.learn.value_iteration import value_iteration
 
@@ -111,8 +112,8 @@ def test_greedy_ties_go_to_lowest_index_excluding_noted() -> None:
     q = np.array([[1.0, 1.0, 1.0, 0.0], [0.0, 2.0, 2.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
     noted = np.array([[True, False, False, False], [False] * 4, [True] * 4])
     assert ql.greedy_policy(q, noted).tolist() == [1, 1, -1]
-    assert ql.greedy_policy_py(q, noted).tolist() == [1, 1, -1]
-    assert ql.greedy_action(q[0], np.zeros(4, dtype=bool)) == 0
+    assert qp.greedy_policy_py(q, noted).tolist() == [1, 1, -1]
+    assert qp.greedy_action(q[0], np.zeros(4, dtype=bool)) == 0
 
 
 # --------------------------------------------------------------------------- invariants
@@ -122,7 +123,7 @@ def test_greedy_ties_go_to_lowest_index_excluding_noted() -> None:
     q=st.floats(-1e6, 1e6), target=st.floats(-1e6, 1e6), lr=st.floats(1e-6, 1.0, exclude_min=False)
 )
 def test_update_moves_toward_target_without_overshoot(q: float, target: float, lr: float) -> None:
-    new = ql.q_update(q, target, lr)
+    new = qp.q_update(q, target, lr)
     assert abs(new - target) <= abs(q - target) * (1 + 1e-12) + 1e-9
     assert min(q, target) - 1e-9 <= new <= max(q, target) + 1e-9
 
@@ -167,7 +168,7 @@ def test_boundary_moves_never_taken(epsilon: float) -> None:
     assert not np.any(noted[np.arange(len(pi))[pi >= 0], pi[pi >= 0]])
     # with every boundary noted, no greedy rollout can choose one
     o, _, _ = ql.rollout_outcomes(q, nb < 0, nb, mdp.goal, np.arange(40), 50)
-    assert not np.any(o == ql.BOUNDARY)
+    assert not np.any(o == qp.BOUNDARY)
 
 
 # --------------------------------------------------------------------------- twins
@@ -179,7 +180,7 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     mdp = make_mdp(values, nb, 0.5, 0.03)
     init = np.random.default_rng(seed).normal(scale=0.1, size=nb.shape)
     out = []
-    for fn in (ql.run_episodes, ql.run_episodes_py):
+    for fn in (ql.run_episodes, qp.run_episodes_py):
         q, noted = init.copy(), np.zeros(nb.shape, dtype=bool)
         rng = np.random.default_rng(100 + seed)
         n = fn(q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 60, 0.2, 0.8, epsilon, 25, rng)
@@ -188,17 +189,17 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     assert n1 == n2 and n1 > 0
     assert np.array_equal(q1, q2) and np.array_equal(m1, m2)
     assert s1 == s2  # the generator was consumed identically
-    assert np.array_equal(ql.greedy_policy(q1, m1), ql.greedy_policy_py(q1, m1))
+    assert np.array_equal(ql.greedy_policy(q1, m1), qp.greedy_policy_py(q1, m1))
     starts = np.arange(30, dtype=np.int64)
     for a, b in zip(
         ql.rollout_outcomes(q1, m1, nb, mdp.goal, starts, 40),
-        ql.rollout_outcomes_py(q1, m1, nb, mdp.goal, starts, 40),
+        qp.rollout_outcomes_py(q1, m1, nb, mdp.goal, starts, 40),
         strict=True,
     ):
         assert np.array_equal(a, b)
     r1, r2 = np.random.default_rng(5), np.random.default_rng(5)
     k1 = ql.monte_carlo_successes(q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r1)
-    k2 = ql.monte_carlo_successes_py(q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r2)
+    k2 = qp.monte_carlo_successes_py(q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r2)
     assert k1 == k2 and r1.bit_generator.state == r2.bit_generator.state
 
 
@@ -209,11 +210,11 @@ def test_cycle_aware_rollouts_agree_with_full_walks(seed: int) -> None:
     mdp = make_mdp(values, nb, float(np.median(values)), 0.03)
     q = np.random.default_rng(seed).normal(size=nb.shape)
     noted = (nb < 0) & (np.random.default_rng(seed + 1).random(nb.shape) < 0.9)
-    o, _, _ = ql.rollout_outcomes_py(q, noted, nb, mdp.goal, mdp.nongoal, 30)
-    assert np.any(o == ql.STEP_LIMIT) and np.any(o == ql.SUCCESS)  # both kinds occur
+    o, _, _ = qp.rollout_outcomes_py(q, noted, nb, mdp.goal, mdp.nongoal, 30)
+    assert np.any(o == qp.STEP_LIMIT) and np.any(o == qp.SUCCESS)  # both kinds occur
     r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
     k1 = ql.monte_carlo_successes(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r1)
-    k2 = ql.monte_carlo_successes_py(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r2)
+    k2 = qp.monte_carlo_successes_py(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r2)
     assert k1 == k2
 
 
@@ -222,13 +223,13 @@ def test_same_seed_same_result_and_rollout_outcomes_by_hand() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 1.0], [0.0, 1.0], [0.0, 0.0]])
     o, k, e = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0, 1, 2]), 5)
-    assert o.tolist() == [ql.SUCCESS] * 3 and k.tolist() == [2, 1, 0] and e.tolist() == [2, 2, 2]
+    assert o.tolist() == [qp.SUCCESS] * 3 and k.tolist() == [2, 1, 0] and e.tolist() == [2, 2, 2]
     q[1] = [1.0, 0.0]  # 0 -> 1 -> 0 -> ... oscillates
     o, k, _ = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5)
-    assert o.tolist() == [ql.STEP_LIMIT] and k.tolist() == [5]
+    assert o.tolist() == [qp.STEP_LIMIT] and k.tolist() == [5]
     q[0] = [1.0, 0.0]  # greedy picks the (un-noted) boundary at node 0
     o, k, _ = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5)
-    assert o.tolist() == [ql.BOUNDARY] and k.tolist() == [0]
+    assert o.tolist() == [qp.BOUNDARY] and k.tolist() == [0]
     runs = []
     for _ in range(2):
         v, g = lattice(6, 1)

@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from morphq.learn import qlearning as ql
+from morphq.learn import qlearning_python as qp
 from morphq.learn.config import StoppingConfig
 from morphq.learn.mdp import make_mdp
 from morphq.learn.stopping import (
@@ -109,7 +110,7 @@ def test_unnoted_boundary_fails_a_rollout() -> None:
     q[3] = [0, 1]
     mdp = make_mdp(values, nb, 1.0, 0.1)
     o, _, _ = ql.rollout_outcomes(q, np.zeros(q.shape, bool), nb, mdp.goal, np.array([0]), 20)
-    assert o[0] == ql.BOUNDARY
+    assert o[0] == qp.BOUNDARY
     noted = np.zeros(q.shape, bool)
     noted[0, 0] = True  # once noted, the greedy move is the other one
     assert exact_success(q, noted, nb, mdp.goal, mdp.nongoal, 20).success == 1.0

@@ -35,7 +35,7 @@ from morphq.aero.config import PARAMETERS
 from morphq.airfoil.config import ExperimentConfig
 from morphq.learn.control.goals import GoalPolicy, LazyGoals, Level
 from morphq.learn.control.morph import CANDIDATES, Controller
-from morphq.learn.controller import greedy_policy
+from morphq.learn.qlearning import greedy_policy
 from morphq.learn.records import ExperimentResult, LevelResult
 
 __all__ = [

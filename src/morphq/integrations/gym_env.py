@@ -40,6 +40,7 @@ from morphq.integrations.gym_build import (
     learned_level,
     level_mdp,
 )
+from morphq.integrations.gym_render import Renderer, ansi_text
 from morphq.integrations.gym_threading import fork_safe_threading
 from morphq.learn.mdp import GridMDP
 
@@ -363,8 +364,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         return self._observation(node), reward, terminated, truncated, self._info(node, boundary)
 
     def _render_human(self) -> None:
-        from morphq.integrations.gym_render import Renderer
-
         if self._renderer is None:
             self._renderer = Renderer(self, human=True)
         self._renderer.show()
@@ -387,8 +386,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             (``"human"`` draws at every reset and step).
         """
         if self.render_mode == "rgb_array":
-            from morphq.integrations.gym_render import Renderer
-
             if self._renderer is None:
                 self._renderer = Renderer(self)
             return self._renderer.rgb_array()
@@ -397,6 +394,4 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             return None
         if self.render_mode != "ansi":
             return None
-        from morphq.integrations.gym_render import ansi_text
-
         return ansi_text(self)

@@ -18,26 +18,53 @@ airfoil line, the path and the marker. This module is the only matplotlib user o
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from morphq.aero.naca import naca4_nodes
-from morphq.airfoil.config import ProblemConfig
+from morphq.airfoil.config import ExperimentConfig, ProblemConfig
 from morphq.airfoil.problem import full_parameters
+from morphq.learn.mdp import GridMDP
 
-if TYPE_CHECKING:  # pragma: no cover
-    from morphq.integrations.gym_env import MorphingAirfoilEnv
+__all__ = ["RenderedEnv", "Renderer", "ansi_text"]
 
-__all__ = ["Renderer", "ansi_text"]
+
+class RenderedEnv(Protocol):
+    """What a rendering reads of an environment (:class:`~morphq.integrations.gym_env.MorphingAirfoilEnv`
+    is one): its level, its graph and the episode so far."""
+
+    metadata: dict[str, Any]  # "render_fps": frames a second of the "human" mode
+
+    @property
+    def config(self) -> ExperimentConfig: ...
+    @property
+    def level(self) -> int: ...
+    @property
+    def mdp(self) -> GridMDP: ...
+    @property
+    def nodes(self) -> NDArray[np.float64]: ...
+    @property
+    def region(self) -> NDArray[np.float64]: ...
+    @property
+    def target(self) -> float: ...
+    @property
+    def goal_range(self) -> float: ...
+    @property
+    def node(self) -> int | None: ...
+    @property
+    def path(self) -> list[int]: ...
+    @property
+    def steps(self) -> int: ...
+
 
 #: Figure size in inches and resolution: frames are 720 x 320 pixels.
 FIGSIZE = (7.2, 3.2)
 DPI = 100
 
 
-def ansi_text(env: MorphingAirfoilEnv) -> str:
+def ansi_text(env: RenderedEnv) -> str:
     """The ``"ansi"`` rendering: one line naming the level, step, node, its state and value."""
     if env.node is None:
         return f"level {env.level}: not reset"
@@ -65,13 +92,13 @@ class Renderer:
 
     Parameters
     ----------
-    env : MorphingAirfoilEnv
+    env : RenderedEnv
         The environment to draw (its nodes, neighbour table, goals and configuration).
     human : bool
         Draw into a pyplot window (``render_mode="human"``) instead of an off-screen canvas.
     """
 
-    def __init__(self, env: MorphingAirfoilEnv, human: bool = False) -> None:
+    def __init__(self, env: RenderedEnv, human: bool = False) -> None:
         self.env = env
         self.human = human
         if human:

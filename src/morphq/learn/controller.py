@@ -1,9 +1,9 @@
-"""Using what was learned: greedy policy, value function, per-level success, and the
-hierarchical controller over all levels with its end-to-end success (METHOD.md section 7).
+"""Using what was learned: per-level success, and the hierarchical controller over all levels
+with its end-to-end success (METHOD.md section 7).
 
-- :func:`greedy_policy` and :func:`value_function` are eqs. (6) and (7) of Lampton, Valasek &
-  Kumar (2011): ``pi(s) = argmax_a Q(s, a)`` (lowest action index on ties, moves noted as
-  boundaries excluded) and ``V(s) = max_a Q(s, a)`` over the same moves (0 at a pseudogoal).
+- The greedy policy and value function, eqs. (6) and (7) of Lampton, Valasek & Kumar (2011),
+  are :func:`morphq.learn.qlearning.greedy_policy` and
+  :func:`~morphq.learn.qlearning.value_function` (the policy's kernel and its plain twin beside it).
 - :class:`HierarchicalController` is the controller METHOD.md section 7 defines: from a shape
   x in D, go to the nearest level-1 node and follow level 1's greedy policy to a level-1
   pseudogoal; hand over to the nearest level-2 node (that pseudogoal lies in R_2) and follow
@@ -32,74 +32,23 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
 from morphq.grid.neighbors import nearest_nodes
-from morphq.learn.qlearning import SUCCESS, rollout_outcomes
-from morphq.learn.qlearning import greedy_policy as _greedy_policy
+from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.qlearning_python import SUCCESS
+from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.stopping import SuccessEstimate, exact_success, wilson_interval
-
-if TYPE_CHECKING:
-    from morphq.learn.records import ExperimentResult, LevelResult
 
 __all__ = [
     "HierarchicalController",
     "end_to_end_success",
-    "greedy_policy",
     "level_success",
-    "value_function",
 ]
-
-
-def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
-    if noted is None:
-        return np.zeros(q.shape, dtype=np.bool_)
-    if noted.shape != q.shape:
-        raise ValueError(f"noted must have the shape of q {q.shape}, got {noted.shape}")
-    return np.ascontiguousarray(noted, dtype=np.bool_)
-
-
-def greedy_policy(
-    q: NDArray[np.float64], noted: NDArray[np.bool_] | None = None
-) -> NDArray[np.int64]:
-    """Greedy policy pi(s) = argmax_a Q(s, a), eq. (6).
-
-    Parameters
-    ----------
-    q : ndarray, shape (n, 2N)
-    noted : ndarray of bool, shape (n, 2N), optional
-        Moves excluded as noted boundaries (none when omitted).
-
-    Returns
-    -------
-    ndarray of int64, shape (n,)
-        The action of largest Q among the moves not noted, the lowest index on ties; -1 when
-        every move at a node is noted.
-    """
-    q = np.ascontiguousarray(check_finite_array("q", q, ndim=2))
-    return _greedy_policy(q, _noted_or_none(q, noted))
-
-
-def value_function(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_] | None = None,
-    goal: NDArray[np.bool_] | None = None,
-) -> NDArray[np.float64]:
-    """Value function V(s) = max_a Q(s, a), eq. (7), over the moves not noted; 0 at pseudogoals.
-
-    A node whose every move is noted gets NaN.
-    """
-    q = check_finite_array("q", q, ndim=2)
-    mask = _noted_or_none(q, noted)
-    v = np.where(mask, -np.inf, q).max(axis=1)
-    v = np.where(np.isfinite(v), v, np.nan)
-    if goal is not None:
-        v = np.where(goal, 0.0, v)
-    return v
 
 
 def level_success(level: LevelResult, max_steps: int) -> SuccessEstimate:
@@ -270,7 +219,7 @@ class HierarchicalController:
         s = int(self.start_nodes(x[None, :])[0])
         path: list[tuple[int, int]] = []
         for j, lev in enumerate(self.levels):
-            pi = _greedy_policy(np.ascontiguousarray(lev.q), np.ascontiguousarray(lev.noted))
+            pi = greedy_policy(lev.q, lev.noted)
             path.append((j + 1, s))
             steps = 0
             while not lev.goal[s] and steps < self.level_max_steps[j]:

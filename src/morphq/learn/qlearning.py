@@ -1,5 +1,8 @@
 """One-step Q-learning on a level's neighbour graph: the Q update (1), epsilon-greedy behaviour,
-episodes, greedy policies and greedy rollouts, as numba kernels with plain-Python twins.
+episodes, greedy policies and greedy rollouts: the typed public entries to the numba kernels
+(:mod:`morphq.learn.qlearning_kernels`), whose plain-Python twins, the scalar pieces of the update
+and the outcome codes (``SUCCESS``, ``STEP_LIMIT``, ``BOUNDARY``, ``NO_ACTION``) live in
+:mod:`morphq.learn.qlearning_python`.
 
 Conventions (METHOD.md section 5; Lampton, Valasek & Kumar 2011, Secs. 2, 5 and 7)
 ---------------------------------------------------------------------------------
@@ -51,24 +54,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._validate import check_finite_array
 from morphq.learn.qlearning_kernels import (
     greedy_policy_jit,
     monte_carlo_successes_jit,
     rollout_outcomes_jit,
     run_episodes_jit,
-)
-from morphq.learn.qlearning_python import (
-    BOUNDARY,
-    NO_ACTION,
-    STEP_LIMIT,
-    SUCCESS,
-    greedy_action,
-    greedy_policy_py,
-    monte_carlo_successes_py,
-    q_update,
-    rollout_outcomes_py,
-    run_episodes_py,
-    td_target,
 )
 
 if TYPE_CHECKING:
@@ -76,22 +67,12 @@ if TYPE_CHECKING:
     from morphq.learn.mdp import GridMDP
 
 __all__ = [
-    "BOUNDARY",
-    "NO_ACTION",
-    "STEP_LIMIT",
-    "SUCCESS",
-    "greedy_action",
     "greedy_policy",
-    "greedy_policy_py",
     "monte_carlo_successes",
-    "monte_carlo_successes_py",
-    "q_update",
     "rollout_outcomes",
-    "rollout_outcomes_py",
     "run_episodes",
-    "run_episodes_py",
     "run_level_episodes",
-    "td_target",
+    "value_function",
 ]
 
 
@@ -189,10 +170,67 @@ def run_level_episodes(
     )
 
 
-def greedy_policy(q: NDArray[np.float64], noted: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """Greedy action of every node (eq. 6), lowest index on ties, -1 if every move is noted."""
-    out: NDArray[np.int64] = greedy_policy_jit(q, noted)
+def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
+    if noted is None:
+        return np.zeros(q.shape, dtype=np.bool_)
+    if np.shape(noted) != q.shape:
+        raise ValueError(f"noted must have the shape of q {q.shape}, got {np.shape(noted)}")
+    return np.ascontiguousarray(noted, dtype=np.bool_)
+
+
+def greedy_policy(
+    q: NDArray[np.float64], noted: NDArray[np.bool_] | None = None
+) -> NDArray[np.int64]:
+    """Greedy policy pi(s) = argmax_a Q(s, a), eq. (6) (numba kernel).
+
+    The one greedy policy of the package: learning's pauses, the verification, the repair, the
+    controllers and a level's :meth:`~morphq.learn.records.LevelResult.greedy_action` call it.
+    Its kernel is :func:`~morphq.learn.qlearning_kernels.greedy_policy_jit`, its plain twin
+    :func:`~morphq.learn.qlearning_python.greedy_policy_py` (tested equal).
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 2N)
+        Action values (finite).
+    noted : ndarray of bool, shape (n, 2N), optional
+        Moves excluded as noted boundaries (none when omitted).
+
+    Returns
+    -------
+    ndarray of int64, shape (n,)
+        The action of largest Q among the moves not noted, the lowest index on ties; -1 when
+        every move at a node is noted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> q = np.array([[0.0, 2.0], [3.0, 3.0]])
+    >>> greedy_policy(q).tolist()
+    [1, 0]
+    >>> greedy_policy(q, np.array([[False, True], [True, True]])).tolist()
+    [0, -1]
+    """
+    q = np.ascontiguousarray(check_finite_array("q", q, ndim=2))
+    out: NDArray[np.int64] = greedy_policy_jit(q, _noted_or_none(q, noted))
     return out
+
+
+def value_function(
+    q: NDArray[np.float64],
+    noted: NDArray[np.bool_] | None = None,
+    goal: NDArray[np.bool_] | None = None,
+) -> NDArray[np.float64]:
+    """Value function V(s) = max_a Q(s, a), eq. (7), over the moves not noted; 0 at pseudogoals.
+
+    The moves are those :func:`greedy_policy` chooses among. A node whose every move is noted
+    gets NaN.
+    """
+    q = check_finite_array("q", q, ndim=2)
+    v = np.where(_noted_or_none(q, noted), -np.inf, q).max(axis=1)
+    v = np.where(np.isfinite(v), v, np.nan)
+    if goal is not None:
+        v = np.where(goal, 0.0, v)
+    return v
 
 
 def rollout_outcomes(

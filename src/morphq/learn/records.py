@@ -93,7 +93,7 @@ class LevelResult:
         NaN where every move is noted; the Q rows of pseudogoals as learned (they are terminal
         and never updated; METHOD.md section 5).
         """
-        from morphq.learn.controller import value_function
+        from morphq.learn.qlearning import value_function  # numba loads on first use
 
         return value_function(self.q, self.noted)
 
@@ -104,7 +104,7 @@ class LevelResult:
         while learning is not noted and can be greedy; a greedy rollout fails there
         (:meth:`greedy_into_boundary`).
         """
-        from morphq.learn.controller import greedy_policy
+        from morphq.learn.qlearning import greedy_policy  # numba loads on first use
 
         return greedy_policy(self.q, self.noted)
 

@@ -32,7 +32,8 @@ from numpy.typing import NDArray
 
 from morphq._validate import check_int, check_range
 from morphq.learn.config import StoppingConfig
-from morphq.learn.qlearning import SUCCESS, monte_carlo_successes, rollout_outcomes
+from morphq.learn.qlearning import monte_carlo_successes, rollout_outcomes
+from morphq.learn.qlearning_python import SUCCESS
 
 __all__ = [
     "SuccessEstimate",

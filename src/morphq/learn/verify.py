@@ -117,7 +117,7 @@ def _level_traces(
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], list[list[int]]]:
     from morphq.learn.qlearning import greedy_policy
 
-    policy = greedy_policy(np.ascontiguousarray(lev.q), np.ascontiguousarray(lev.noted))
+    policy = greedy_policy(lev.q, lev.noted)
     n = lev.nodes.shape[0]
     outcome = np.zeros(n, dtype=np.int64)
     end = np.zeros(n, dtype=np.int64)

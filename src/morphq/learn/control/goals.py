@@ -2,7 +2,7 @@
 
 :class:`GoalPolicy` holds the levels of one learned requirement (:class:`Level`: nodes,
 neighbours, Q, the pseudogoals, the required coefficients at the nodes and the greedy action of
-eq. 6 at every node, :func:`morphq.learn.controller.greedy_policy`) that
+eq. 6 at every node, :func:`morphq.learn.qlearning.greedy_policy`) that
 :class:`morphq.learn.control.morph.Controller` follows; :class:`LazyGoals` reads the goals of a
 goal set on first use.
 """
