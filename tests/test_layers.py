@@ -132,3 +132,91 @@ def test_the_parser_sees_every_kind_of_import(source: str, expected: tuple[str, 
 def test_a_wrong_arrow_is_caught() -> None:
     assert "learn" not in ALLOWED["aero"] and "experiment" not in ALLOWED["learn"]
     assert {"aero", "airfoil", "experiment"}.isdisjoint(ALLOWED["learn"])
+
+
+# ----------------------------------------------------------------------------- import circles
+
+#: Circles still being removed on other branches of issue 18 (aero/naca ~ xfoil_naca,
+#: learn/control/morph ~ prefer); empty this set once they are merged.
+KNOWN_CIRCLES: set[frozenset[str]] = {
+    frozenset({"aero.naca", "aero.xfoil_naca"}),
+    frozenset({"learn.control.morph", "learn.control.prefer"}),
+}
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the modules it imports, anywhere in it (package ``__init__``s left out).
+
+    ``from morphq.a import b`` points at ``a.b`` when that is a module, else at ``a``.
+    """
+    modules = {".".join(_module_parts(p)): p for p in SRC.rglob("*.py") if p.name != "__init__.py"}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        package = _module_parts(path)[:-1]
+        edges: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [a.name.removeprefix("morphq.") for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = ".".join(package[: len(package) - (node.level - 1)])
+                    mod = ".".join(x for x in (base, node.module or "") if x)
+                elif node.module and node.module.startswith("morphq."):
+                    mod = node.module.removeprefix("morphq.")
+                else:
+                    continue
+                targets = [
+                    f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names
+                ]
+            edges.update(t for t in targets if t in modules and t != name)
+        graph[name] = edges
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[frozenset[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(frozenset(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_module_imports_itself_through_others() -> None:
+    """No import circle, counting imports inside functions and under ``TYPE_CHECKING``."""
+    new = [sorted(c) for c in _circles(_module_graph()) if c not in KNOWN_CIRCLES]
+    assert not new, f"import circles: {new}"
+
+
+def test_a_circle_is_caught() -> None:
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert _circles(graph) == [frozenset({"a", "b", "c"})]
+    assert _circles({"a": {"b"}, "b": set()}) == []
+    assert "learn.records" in _module_graph()["learn.controller"]
