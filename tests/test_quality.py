@@ -1,7 +1,10 @@
 """The project's own hygiene as tests: ruff (lint and format) and mypy on the package.
 
 They run the installed tools on the source tree, so the README's single test command checks
-style and types too. Each fails with the tool's own report.
+style and types too. Each fails with the tool's own report. Ruff runs on the whole repository,
+as a developer's ``ruff check .`` and ``ruff format --check .`` do: the code folders, the
+scripts in ``docs/`` and (ruff >= 0.16, the version ``[test]`` requires) the Python blocks of
+the Markdown pages.
 """
 
 from __future__ import annotations
@@ -22,13 +25,13 @@ def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff not installed")
 def test_ruff_lint() -> None:
-    proc = _run("ruff", "check", "src", "tests", "benchmarks", "experiments")
+    proc = _run("ruff", "check", ".")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff not installed")
 def test_ruff_format() -> None:
-    proc = _run("ruff", "format", "--check", "src", "tests", "benchmarks", "experiments")
+    proc = _run("ruff", "format", "--check", ".")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -62,7 +61,7 @@ def test_claim_is_exclusive_and_released(tmp_path: Path) -> None:
 def _holder(d: Path) -> subprocess.Popen[str]:
     code = (
         "import sys, time; from morphq.experiment.store.lock import claim; "
-        f"lock = claim({str(d)!r}); print('held', flush=True); time.sleep(60)"
+        f"lock = claim({str(d)!r}); print('held', flush=True); time.sleep(3600)"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=_env()
@@ -85,20 +84,28 @@ def test_a_lock_held_by_another_process_and_dropped_when_it_is_killed(tmp_path: 
         pass
 
 
-def test_two_learn_runs_into_one_out_one_exits_2_at_once(tmp_path: Path) -> None:
+def _tiny_learn(tmp_path: Path) -> list[str]:
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(
         'name = "race"\n[grid]\nnodes = [30, 30]\n[multiresolution]\nlevels = 2\n'
         "[learning]\nepisodes = 100\nmax_steps = 40\n[stopping]\npause_every = 20\n"
         "rollouts = 50\n[aero]\npanels = 40\n"
     )
-    argv = [sys.executable, "-m", "morphq", "learn", "--config", str(cfg), "--out", "r", "-q"]
+    return [sys.executable, "-m", "morphq", "learn", "--config", str(cfg), "--out", "r", "-q"]
+
+
+def test_two_learn_runs_into_one_out_one_exits_2_at_once(tmp_path: Path) -> None:
+    """Two runs race for one directory: one finishes, the other exits 2 with one line.
+
+    No clock is read: on a loaded machine (or with the kernels compiling) the winner may take
+    minutes. "At once" is the next test's, against a lock that is certainly held.
+    """
+    argv = _tiny_learn(tmp_path)
     procs = [
         subprocess.Popen(argv, cwd=tmp_path, env=_env(), stderr=subprocess.PIPE, text=True)
         for _ in range(2)
     ]
-    t0 = time.monotonic()
-    results = [(p.wait(300), p.stderr.read() if p.stderr else "") for p in procs]
+    results = [(p.wait(1800), p.stderr.read() if p.stderr else "") for p in procs]
     codes = sorted(rc for rc, _ in results)
     assert codes == [0, 2], results
     loser = next(err for rc, err in results if rc == 2)
@@ -106,6 +113,24 @@ def test_two_learn_runs_into_one_out_one_exits_2_at_once(tmp_path: Path) -> None
     # finish before the loser starts) holding the winner's finished run: one line either way
     assert loser.count("\n") == 1
     assert "is in use by another morphq run" in loser or "--force" in loser, loser
-    assert time.monotonic() - t0 < 300
     assert (tmp_path / "r" / "summary.json").is_file()
     assert not (tmp_path / "r" / LOCK_NAME).exists()
+
+
+def test_a_learn_run_into_a_held_out_exits_2_without_waiting_for_it(tmp_path: Path) -> None:
+    """The lock's holder never lets go while the run is alive, so a run that waited for the
+    lock would hang here (until the holder is killed): it must exit 2 while the holder holds."""
+    holder = _holder(tmp_path / "r")
+    try:
+        proc = subprocess.run(
+            _tiny_learn(tmp_path), cwd=tmp_path, env=_env(), capture_output=True, text=True,
+            timeout=600, check=False,
+        )  # fmt: skip
+        assert holder.poll() is None  # still holding: the run did not outwait it
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(10)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1
+    assert f"is in use by another morphq run (pid {holder.pid})" in proc.stderr, proc.stderr
+    assert not (tmp_path / "r" / "summary.json").exists()
