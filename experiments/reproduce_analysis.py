@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.experiment.results import load_result
-from morphq.grid.neighbors import nearest_nodes
+from morphq.grid.nearest import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
 from morphq.learn.records import ExperimentResult, LevelResult

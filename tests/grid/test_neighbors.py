@@ -18,13 +18,14 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from morphq.grid import nearest, neighbors
+from morphq.grid.lattice import lattice_nodes
+from morphq.grid.nearest import nearest_nodes
 from morphq.grid.neighbors import (
     boundary_counts,
     directional_neighbors,
     find_duplicates,
-    nearest_nodes,
 )
-from morphq.grid.points import lattice_nodes, sample_nodes
+from morphq.grid.points import sample_nodes
 
 
 def reference_neighbors(

@@ -10,17 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from morphq.grid.box import check_box, denormalize, normalize
 from morphq.grid.coverage import coverage, discrepancy, min_spacing
-from morphq.grid.points import (
-    METHODS,
-    check_box,
-    denormalize,
-    lattice_counts,
-    lattice_nodes,
-    normalize,
-    sample_nodes,
-    unit_nodes,
-)
+from morphq.grid.lattice import lattice_counts, lattice_nodes
+from morphq.grid.points import METHODS, sample_nodes, unit_nodes
 from morphq.grid.regions import equivalent_full_domain_nodes, node_spacing, region_around
 
 

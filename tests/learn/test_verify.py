@@ -13,17 +13,12 @@ import pytest
 from doubles import Level, chain_level
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict, load_config
+from morphq.learn.cells import cell_shares, cell_shares_sampled
 from morphq.learn.config import BoxConfig, LearnerConfig, RefineConfig
 from morphq.learn.controller import HierarchicalController
-from morphq.learn.verify import (
-    FAILURE_KINDS,
-    cell_shares,
-    cell_shares_sampled,
-    greedy_trace,
-    optimal_misses,
-    propose_nodes,
-    verify_controller,
-)
+from morphq.learn.failures import FAILURE_KINDS
+from morphq.learn.proposals import propose_nodes
+from morphq.learn.verify import greedy_trace, optimal_misses, verify_controller
 
 L, R = 0, 1
 
@@ -245,7 +240,7 @@ def test_refine_config_defaults_and_serialisation() -> None:
 
 
 def test_propose_nodes_with_the_goal_puts_nodes_where_c_meets_it() -> None:
-    from morphq.learn.verify import Failure
+    from morphq.learn.failures import Failure
 
     # a linear c on 2-D nodes: the Newton step lands exactly on c = g
     rng = np.random.default_rng(3)

@@ -166,7 +166,7 @@ def _node_set(args: argparse.Namespace) -> tuple[Method, int, Any, Any, list[str
     """The generator, node count, box (checked) and axis names that ``args`` ask for."""
     from morphq._validate import check_int
     from morphq.experiment.config import load_config
-    from morphq.grid.points import check_box
+    from morphq.grid.box import check_box
     from morphq.learn.config import MAX_NODES
 
     config = load_config(args.config, args.overrides)

@@ -48,7 +48,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
-    from morphq.experiment.store.output import check_output, describe_path, write_text
+    from morphq._validate import describe_path
+    from morphq.experiment.store.output import check_output, write_text
     from morphq.plotting.report import build_report
 
     source = Path(args.run_dir)

@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from morphq._validate import check_int
-from morphq.grid.points import normalize, scipy_qmc
+from morphq.grid.box import normalize
+from morphq.grid.points import scipy_qmc
 
 __all__ = ["Coverage", "coverage", "discrepancy", "min_spacing"]
 
@@ -38,7 +39,7 @@ def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArra
     """Distance from each node to its nearest other node, in normalised coordinates.
 
     Euclidean distance in :func:`normalize`'s coordinates (the metric of
-    :func:`morphq.grid.neighbors.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
+    :func:`morphq.grid.nearest.nearest_nodes`), from a ``scipy.spatial.cKDTree``. Coincident nodes
     give 0.
 
     Returns

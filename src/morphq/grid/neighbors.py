@@ -4,7 +4,7 @@
 Definition (METHOD.md section 4; Lampton, Valasek & Kumar 2011, Eqs. (2)-(3))
 ------------------------------------------------------------------------------
 Work in coordinates normalised by the domain's extents, ``z = (x - lower) / (upper - lower)``
-(:func:`morphq.grid.points.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
+(:func:`morphq.grid.box.normalize`). For nodes i and q let ``u = z_q - z_i``. Node j is the
 neighbour of i **to the right along axis k** when, among all q != i with
 
 * ``u^k > 0`` and
@@ -78,14 +78,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq.grid import neighbor_kernels as _kernels
 from morphq.grid.box import check_box, check_points
-from morphq.grid.nearest import k_nearest, nearest_nodes  # here too, where they were first
 
 __all__ = [
     "boundary_counts",
     "directional_neighbors",
     "find_duplicates",
-    "k_nearest",
-    "nearest_nodes",
 ]
 
 #: Target mean number of nodes per cell of the grid used by the "cells" algorithm.

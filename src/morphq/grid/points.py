@@ -62,18 +62,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int
-from morphq.grid.box import MAX_NDIM, check_box, denormalize, normalize
+from morphq.grid.box import MAX_NDIM, check_box
 from morphq.grid.lattice import lattice_counts, lattice_nodes
 
 __all__ = [
     "METHODS",
     "Method",
-    "check_box",
-    "denormalize",
     "domain_nodes",
-    "lattice_counts",
-    "lattice_nodes",
-    "normalize",
     "sample_nodes",
     "scipy_qmc",
     "unit_nodes",

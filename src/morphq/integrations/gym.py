@@ -73,7 +73,7 @@ The code: :mod:`~morphq.integrations.gym_env` (the class and the Gymnasium API),
 :mod:`~morphq.integrations.gym_registry` (the ids) and
 :mod:`~morphq.integrations.gym_threading` (numba's fork-safe threading layer); this module
 re-exports the public names and registers the ids. The modules import one way
-(``gym_threading``, ``gym_build`` <- ``gym_env`` <- ``gym_render``, ``gym_masks``,
+(``gym_threading``, ``gym_build``, ``gym_render`` <- ``gym_env`` <- ``gym_masks``,
 ``gym_registry`` <- ``gym``):
 none imports this module.
 
@@ -87,7 +87,10 @@ from __future__ import annotations
 
 # gym_env first: it names the missing optional dependency, and selects numba's fork-safe
 # threading layer (gym_threading)
-from morphq.integrations.gym_env import RENDER_MODES, MorphingAirfoilEnv, Observation
+from morphq.integrations.gym_env import MorphingAirfoilEnv, Observation
+
+# isort: split
+from morphq.integrations.gym_build import RENDER_MODES
 from morphq.integrations.gym_masks import ActionMasks
 from morphq.integrations.gym_registry import ENV_ID, register_envs
 from morphq.integrations.gym_threading import fork_safe_threading

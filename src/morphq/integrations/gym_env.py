@@ -47,7 +47,7 @@ from morphq.learn.mdp import GridMDP
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
 
-__all__ = ["RENDER_MODES", "MorphingAirfoilEnv", "Observation"]
+__all__ = ["MorphingAirfoilEnv", "Observation"]
 
 Observation = NDArray[np.float64] | dict[str, Any]
 

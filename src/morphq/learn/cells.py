@@ -225,7 +225,7 @@ def cell_shares(
         Node coordinates in the units of D.
     lower, upper : array_like, shape (N,)
         The box D; distances are Euclidean in coordinates scaled to the unit cube, the metric
-        of :func:`morphq.grid.neighbors.nearest_nodes`.
+        of :func:`morphq.grid.nearest.nearest_nodes`.
     cache : bool
         Read and keep the Qhull volumes in the user cache directory (module docstring; also
         off when ``MORPHQ_NO_CACHE`` is set); the numbers are the same either way, bit for bit.
@@ -284,8 +284,8 @@ def cell_shares_sampled(
     nodes: ArrayLike, lower: ArrayLike, upper: ArrayLike, samples: int, rng: np.random.Generator
 ) -> NDArray[np.float64]:
     """Brute-force reference of :func:`cell_shares`: the fraction of ``samples`` uniform points
-    of D whose nearest node (:func:`morphq.grid.neighbors.nearest_nodes`) is each node."""
-    from morphq.grid.neighbors import nearest_nodes
+    of D whose nearest node (:func:`morphq.grid.nearest.nearest_nodes`) is each node."""
+    from morphq.grid.nearest import nearest_nodes
 
     lo = check_finite_array("lower", lower, ndim=1)
     hi = check_finite_array("upper", upper, ndim=1)

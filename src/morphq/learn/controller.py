@@ -16,7 +16,7 @@ with its end-to-end success (METHOD.md section 7).
 Details the method leaves open, settled here:
 
 - "Nearest" is Euclidean in coordinates normalised by D's extents
-  (:func:`morphq.grid.neighbors.nearest_nodes`, ties to the smaller index), like the neighbours.
+  (:func:`morphq.grid.nearest.nearest_nodes`, ties to the smaller index), like the neighbours.
 - A node already within the final range ends the run with success wherever it is met (every
   such node is a pseudogoal of every level, since ``gr_M <= gr_j``, so a level's rollout stops
   there). A hand-over to a node that is a pseudogoal of its level hands over again at once.
@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
-from morphq.grid.neighbors import nearest_nodes
+from morphq.grid.nearest import nearest_nodes
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
 from morphq.learn.qlearning_python import SUCCESS
 from morphq.learn.records import ExperimentResult, LevelResult

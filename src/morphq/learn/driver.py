@@ -46,6 +46,7 @@ from morphq._validate import check_int
 from morphq._version import __version__
 from morphq.learn.config import LearnerConfig
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
+from morphq.learn.failures import Verification
 from morphq.learn.level import (
     LevelWork,
     evaluate_values,
@@ -68,7 +69,7 @@ from morphq.learn.records import (
     RunState,
 )
 from morphq.learn.repair import refine_levels
-from morphq.learn.verify import Verification, optimal_misses, verify_controller
+from morphq.learn.verify import optimal_misses, verify_controller
 
 __all__ = ["learn"]
 

@@ -7,7 +7,7 @@ After the last level, :func:`refine_levels` verifies the whole hierarchical cont
 (:func:`morphq.learn.verify.verify_controller`). While its end-to-end success is below
 ``refine.target`` and budget remains, one round:
 
-1. takes the failures, largest D-share first, and asks :func:`morphq.learn.verify.propose_nodes` for
+1. takes the failures, largest D-share first, and asks :func:`morphq.learn.proposals.propose_nodes` for
    new nodes of the failing level (where c crosses the goal between the two nodes of a
    straddling cycle; a Newton step onto c = g from the nodes of another cycle, a dead end or
    a path that runs out of steps; then midpoints and points around a dead end), at most
@@ -45,12 +45,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.grid.neighbors import directional_neighbors
+from morphq.learn.failures import Verification
 from morphq.learn.mdp import GridMDP, make_mdp
-from morphq.learn.proposals import Proposal
+from morphq.learn.proposals import Proposal, propose_nodes
 from morphq.learn.qlearning import greedy_policy, run_level_episodes
 from morphq.learn.refine import carry_over
 from morphq.learn.stopping import policy_change
-from morphq.learn.verify import Verification, optimal_misses, propose_nodes, verify_controller
+from morphq.learn.verify import optimal_misses, verify_controller
 
 __all__ = ["RefineRound", "Refinement", "refine_levels"]
 
@@ -123,7 +124,7 @@ def _verify(
     cache: dict[int, NDArray[np.float64]],
 ) -> Verification:
     """Verify; the level-1 shares are kept in ``cache`` by node count (nodes are only added)."""
-    from morphq.learn.verify import cell_shares
+    from morphq.learn.cells import cell_shares
 
     ranges = config.goal_ranges()
     steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]

@@ -49,20 +49,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
-from morphq.learn.cells import cell_shares, cell_shares_sampled
-from morphq.learn.failures import FAILURE_KINDS, Failure, Verification
-from morphq.learn.proposals import Proposal, propose_nodes
+from morphq.learn.cells import cell_shares
+from morphq.learn.failures import Failure, Verification
 
 __all__ = [
-    "FAILURE_KINDS",
-    "Failure",
-    "Proposal",
-    "Verification",
-    "cell_shares",
-    "cell_shares_sampled",
     "greedy_trace",
     "optimal_misses",
-    "propose_nodes",
     "verify_controller",
 ]
 
@@ -280,7 +272,7 @@ def verify_controller(
         Its ``start_success`` equals :attr:`morphq.learn.controller.HierarchicalController.node_success`
         (the same controller, followed in plain Python with cycle detection).
     """
-    from morphq.grid.neighbors import nearest_nodes
+    from morphq.grid.nearest import nearest_nodes
 
     if len(levels) == 0:
         raise ValueError("levels must hold at least one learned level, got none")

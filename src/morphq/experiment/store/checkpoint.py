@@ -218,7 +218,7 @@ def _success(rd: _Reader, d: Any, where: str) -> Any:
 def _expected_nodes(config: ExperimentConfig, level: int) -> int:
     n = int(config.grid.nodes[level - 1])
     if config.grid.method == "lattice":
-        from morphq.grid.points import lattice_counts
+        from morphq.grid.lattice import lattice_counts
 
         lower, upper = config.problem.lower, config.problem.upper
         return int(np.prod(lattice_counts(n, lower, upper)))

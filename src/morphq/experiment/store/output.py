@@ -54,7 +54,6 @@ __all__ = [
     "check_output",
     "check_path_text",
     "csv_text",
-    "describe_path",
     "not_found",
     "safe_cell",
     "write_text",
@@ -89,7 +88,7 @@ def check_path_text(path: str | Path, what: str = "--out") -> Path:
 
 def not_found(path: str | Path, wanted: str = "a directory") -> str:
     """Why ``path`` is not ``wanted``, for a message: ``"not found"`` if it is missing, else
-    ``"is a FIFO (named pipe), not a directory"`` and the like (:func:`describe_path`)."""
+    ``"is a FIFO (named pipe), not a directory"`` and the like (:func:`morphq._validate.describe_path`)."""
     kind = describe_path(path)
     if kind.startswith("missing"):
         return "not found" + kind[len("missing") :]

@@ -50,7 +50,7 @@ class GoalPolicy:
 
     def nearest(self, level: int, points: NDArray[np.float64]) -> NDArray[np.int64]:
         """Nearest node of level ``level`` (0-based) to each point (m, N), in D's normalisation."""
-        from morphq.grid.neighbors import nearest_nodes
+        from morphq.grid.nearest import nearest_nodes
 
         out = nearest_nodes(self.levels[level].nodes, points, self.lower, self.upper)
         return np.asarray(out, dtype=np.int64).reshape(-1)
