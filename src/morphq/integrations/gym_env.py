@@ -103,8 +103,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     TypeError
         For a config that is not an ExperimentConfig or an objective that is not callable.
     ValueError
-        For ``level != 1``, both ``aero`` and ``objective``, a missing objective for a problem
-        of kind "objective", an unknown render mode, a reward scale that is not a positive
+        For ``level != 1``, both ``aero`` and ``objective``, a missing objective for a
+        LearnerConfig, an unknown render mode, a reward scale that is not a positive
         finite number, or a level whose nodes are all pseudogoals or hold none.
 
     Examples

@@ -180,26 +180,25 @@ def register_envs() -> None:
 
     masks = (WrapperSpec("ActionMasks", "morphq.integrations.gym_masks:ActionMasks", {}),)
     paper_steps = _max_steps("paper", 1)
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=ENV_ID,
-            entry_point="morphq.integrations.gym:MorphingAirfoilEnv",
-            max_episode_steps=paper_steps,
-            additional_wrappers=masks,
-        )
-    for gid, (name, level) in shipped_ids().items():
+    specs: list[tuple[str, str, dict[str, Any], int]] = [
+        (ENV_ID, "morphq.integrations.gym:MorphingAirfoilEnv", {}, paper_steps),
+        *(
+            (
+                gid,
+                "morphq.integrations.gym_registry:make_level_env",
+                {"config": name, "level": level},
+                _max_steps(name, level),
+            )
+            for gid, (name, level) in shipped_ids().items()
+        ),
+        (RUN_ID, "morphq.integrations.gym_registry:make_run_env", {}, paper_steps),
+    ]
+    for gid, entry_point, kwargs, steps in specs:
         if gid not in gymnasium.registry:
             gymnasium.register(
                 id=gid,
-                entry_point="morphq.integrations.gym_registry:make_level_env",
-                kwargs={"config": name, "level": level},
-                max_episode_steps=_max_steps(name, level),
+                entry_point=entry_point,
+                kwargs=kwargs,
+                max_episode_steps=steps,
                 additional_wrappers=masks,
             )
-    if RUN_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=RUN_ID,
-            entry_point="morphq.integrations.gym_registry:make_run_env",
-            max_episode_steps=paper_steps,
-            additional_wrappers=masks,
-        )

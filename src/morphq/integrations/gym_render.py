@@ -3,7 +3,7 @@
 :func:`ansi_text` is the ``"ansi"`` mode's one line of text; :class:`Renderer` draws the frames.
 
 One frame has two panels: on the left the current node's airfoil (the NACA 4-digit section of its
-thickness, camber and camber position, drawn at its incidence; the problem of kind "objective"
+thickness, camber and camber position, drawn at its incidence; a plain box, a LearnerConfig's,
 has no airfoil and gets a text panel instead), on the right the level's node graph in the first
 two state axes (edges of the directional-neighbour table in grey, pseudogoals green, the path of
 the episode so far in blue, the current node a red dot).

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_int, check_range
 from morphq.grid.nearest import nearest_nodes
+from morphq.learn.config import LearnerConfig
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
 from morphq.learn.qlearning_python import SUCCESS
 from morphq.learn.records import ExperimentResult, LevelResult
@@ -153,6 +154,28 @@ class HierarchicalController:
             self._deep[j] = deep
 
     @classmethod
+    def from_levels(
+        cls, levels: Sequence[LevelResult], config: LearnerConfig
+    ) -> HierarchicalController:
+        """The controller over ``levels`` learned with ``config``: its box D, goal, final range
+        gr_M and each level's step limit (the controller whose success a run reports).
+
+        Raises
+        ------
+        ValueError
+            If ``levels`` is empty.
+        """
+        steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
+        return cls(
+            levels,
+            config.problem.lower,
+            config.problem.upper,
+            config.goal.target,
+            config.goal_ranges()[-1],
+            steps[0] if len(set(steps)) == 1 else steps,
+        )
+
+    @classmethod
     def from_run(cls, run: ExperimentResult[Any]) -> HierarchicalController:
         """The controller a learning run learned, from its levels and configuration.
 
@@ -168,21 +191,9 @@ class HierarchicalController:
         ValueError
             If the run has no level.
         """
-        levels = tuple(run.levels)
-        if not levels:
+        if not run.levels:
             raise ValueError("the run holds no learned level")
-        config = run.config
-        ranges = config.goal_ranges()
-        m = len(levels)
-        steps = [config.level_learning(j).max_steps for j in range(1, m + 1)]
-        return cls(
-            levels,
-            config.problem.lower,
-            config.problem.upper,
-            config.goal.target,
-            ranges[m - 1],
-            steps[0] if len(set(steps)) == 1 else steps,
-        )
+        return cls.from_levels(run.levels, run.config)
 
     @property
     def node_success(self) -> NDArray[np.bool_]:

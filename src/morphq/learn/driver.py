@@ -189,15 +189,7 @@ def _summarise(
     levels, verification, refinement = _verify_or_refine(run, objective)
     verified = verification.to_dict(levels)
     verified["optimum_misses"] = _optimum_misses(levels, config)
-    steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
-    controller = HierarchicalController(
-        levels,
-        np.asarray(config.problem.lower, dtype=np.float64),
-        np.asarray(config.problem.upper, dtype=np.float64),
-        config.goal.target,
-        config.goal_ranges()[-1],
-        steps[0] if len(set(steps)) == 1 else steps,
-    )
+    controller = HierarchicalController.from_levels(levels, config)
     e2e, e2e_last = end_to_end_breakdown(controller, trials, eval_rng)
     total_nodes = sum(int(lev.nodes.shape[0]) for lev in levels)
     return ExperimentResult(

@@ -51,14 +51,18 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_finite_array, check_int, check_range
 from morphq.learn.cells import cell_shares
 from morphq.learn.failures import Failure, Verification
+from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS
 
 __all__ = [
+    "CYCLE",
     "greedy_trace",
     "optimal_misses",
     "verify_controller",
 ]
 
-_SUCCESS, _CYCLE, _DEAD_END, _NO_ACTION, _STEP_LIMIT = 1, 2, -1, -2, 0
+#: A greedy trace's outcome beside a rollout's four (:mod:`morphq.learn.qlearning_python`): it
+#: came back to a node before a pseudogoal, so it never reaches one.
+CYCLE = 2
 
 
 # --------------------------------------------------------------------------- greedy traces
@@ -76,9 +80,10 @@ def greedy_trace(
     Returns
     -------
     outcome : int
-        1 reached a pseudogoal within ``max_steps`` moves; 2 entered a cycle (it revisits a
-        node before a pseudogoal, so it never reaches one); -1 chose a move with no neighbour;
-        -2 every move noted (policy -1); 0 made ``max_steps`` moves on new nodes.
+        ``SUCCESS`` (1) reached a pseudogoal within ``max_steps`` moves; :data:`CYCLE` (2)
+        entered a cycle (it revisits a node before a pseudogoal, so it never reaches one);
+        ``BOUNDARY`` (-1) chose a move with no neighbour; ``NO_ACTION`` (-2) every move noted
+        (policy -1); ``STEP_LIMIT`` (0) made ``max_steps`` moves on new nodes.
     path : list of int
         The nodes visited, ``start`` first. For a cycle it ends with the first repeated node.
     """
@@ -88,20 +93,20 @@ def greedy_trace(
     steps = 0
     while not goal[s]:
         if steps >= max_steps:
-            return _STEP_LIMIT, path
+            return STEP_LIMIT, path
         a = int(policy[s])
         if a < 0:
-            return _NO_ACTION, path
+            return NO_ACTION, path
         t = int(neighbors[s, a])
         if t < 0:
-            return _DEAD_END, path
+            return BOUNDARY, path
         s = t
         path.append(s)
         steps += 1
         if s in seen and not goal[s]:
-            return _CYCLE, path
+            return CYCLE, path
         seen.add(s)
-    return _SUCCESS, path
+    return SUCCESS, path
 
 
 def _level_traces(
@@ -125,7 +130,7 @@ def _level_traces(
 def _classify(
     outcome: int, path: list[int], values: NDArray[np.float64], target: float, goal_range: float
 ) -> tuple[str, tuple[int, ...]]:
-    if outcome == _CYCLE:
+    if outcome == CYCLE:
         first = path.index(path[-1])
         cycle = tuple(path[first:-1])
         if len(cycle) == 2:
@@ -134,9 +139,9 @@ def _classify(
             if lo_side.any() and hi_side.any():
                 return "straddling_cycle", cycle
         return "cycle", cycle
-    if outcome == _DEAD_END:
+    if outcome == BOUNDARY:
         return "dead_end", (path[-1],)
-    if outcome == _NO_ACTION:
+    if outcome == NO_ACTION:
         return "no_action", (path[-1],)
     return "step_limit", (path[-1],)
 
@@ -179,7 +184,7 @@ def _entry_outcomes(
         deep = np.zeros(n, bool)
         where = np.full(n, -1, dtype=np.int64)
         for s in range(n):
-            if outcome[s] != _SUCCESS:
+            if outcome[s] != SUCCESS:
                 where[s] = j * big + s
                 continue
             e = int(end[s])
@@ -217,7 +222,7 @@ def _failures(
         where_nodes: tuple[int, ...]
         outcome, end, paths = traces[j]
         path = paths[entry]
-        if outcome[entry] == _SUCCESS:
+        if outcome[entry] == SUCCESS:
             kind, where_nodes = "short", (int(end[entry]),)
         else:
             kind, where_nodes = _classify(int(outcome[entry]), path, levels[j].values, g, ranges[j])
@@ -305,7 +310,7 @@ def verify_controller(
     level_succ = []
     for lev, (outcome, _, _) in zip(levels, traces, strict=True):
         nongoal = ~np.asarray(lev.goal, bool)
-        level_succ.append(float(np.mean(outcome[nongoal] == _SUCCESS)) if nongoal.any() else 1.0)
+        level_succ.append(float(np.mean(outcome[nongoal] == SUCCESS)) if nongoal.any() else 1.0)
     total = float(shares.sum())
     return Verification(
         end_to_end=float(np.clip(shares[ok_any[0]].sum() / total, 0.0, 1.0)),
@@ -347,6 +352,6 @@ def optimal_misses(
     out = []
     for s in np.flatnonzero(~goal):
         o, _ = greedy_trace(policy, neighbors, goal, int(s), max_steps)
-        if o != _SUCCESS:
+        if o != SUCCESS:
             out.append(int(s))
     return np.asarray(out, dtype=np.int64)
