@@ -220,3 +220,57 @@ def test_a_circle_is_caught() -> None:
     assert _circles(graph) == [frozenset({"a", "b", "c"})]
     assert _circles({"a": {"b"}, "b": set()}) == []
     assert "learn.records" in _module_graph()["learn.controller"]
+
+
+# ----------------------------------------------------------------------------- re-exports
+
+#: Modules that still list another module's names in ``__all__``: ``integrations/gym.py`` is
+#: the Gymnasium face (importing it registers the ids; its names are the public API of the
+#: gym_* family); the others are being cleared on other branches of issue 18.
+KNOWN_REEXPORTS = {
+    "integrations.gym",
+    "aero.coords",
+    "aero.vortex",
+    "commands.aero",
+    "commands.learn_goals",
+    "experiment.goalset",
+}
+
+
+def _reexports(source: str) -> list[str]:
+    """Names of a module's ``__all__`` that an import of a morphq module binds."""
+    tree = ast.parse(source)
+    listed: list[str] = []
+    for node in tree.body:
+        if (
+            isinstance(node, ast.Assign)
+            and any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets)
+            and isinstance(node.value, ast.List | ast.Tuple)
+        ):
+            listed = [str(e.value) for e in node.value.elts if isinstance(e, ast.Constant)]
+    imported = {
+        alias.asname or alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom)
+        and (node.level or (node.module or "").startswith("morphq"))
+        for alias in node.names
+    }
+    return [name for name in listed if name in imported]
+
+
+def test_a_name_is_exported_by_the_module_that_defines_it() -> None:
+    """Outside the package ``__init__``s, ``__all__`` lists only names the module defines:
+    callers import a name from its own module, not through another."""
+    found = {}
+    for path in sorted(SRC.rglob("*.py")):
+        name = ".".join(_module_parts(path))
+        if path.name != "__init__.py" and name not in KNOWN_REEXPORTS:
+            names = _reexports(path.read_text())
+            if names:
+                found[name] = names
+    assert not found, f"re-exported names: {found}"
+
+
+def test_a_reexport_is_caught() -> None:
+    source = 'from morphq.grid.box import check_box\n__all__ = ["check_box", "f"]\ndef f(): ...\n'
+    assert _reexports(source) == ["check_box"]
