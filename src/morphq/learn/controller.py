@@ -47,6 +47,7 @@ from morphq.learn.stopping import SuccessEstimate, exact_success, wilson_interva
 
 __all__ = [
     "HierarchicalController",
+    "end_to_end_breakdown",
     "end_to_end_success",
     "level_success",
 ]
@@ -253,7 +254,7 @@ def end_to_end_breakdown(
     """:func:`end_to_end_success`, and the share of the shapes whose success came through the
     last level's own policy (:meth:`HierarchicalController.succeeds_at_last_level`).
 
-    It draws the same shapes as :func:`end_to_end_success` with the same generator.
+    :func:`end_to_end_success` is its first item (the same shapes, drawn from ``rng`` once).
     """
     trials = check_int("trials", trials, 1, None)
     lo, hi = controller.lower, controller.upper
@@ -281,9 +282,4 @@ def end_to_end_success(
     SuccessEstimate
         With its 95 % Wilson interval, method ``"monte_carlo"``.
     """
-    trials = check_int("trials", trials, 1, None)
-    lo, hi = controller.lower, controller.upper
-    points = lo + rng.random((trials, lo.size)) * (hi - lo)
-    wins = int(np.count_nonzero(controller.succeeds(points)))
-    low, high = wilson_interval(wins, trials)
-    return SuccessEstimate(wins / trials, low, high, trials, "monte_carlo")
+    return end_to_end_breakdown(controller, trials, rng)[0]
