@@ -43,7 +43,7 @@ import gymnasium
 
 import morphq.integrations.gym  # noqa: F401 - registers the ids, fork-safe numba first
 from morphq.experiment.config import load_config
-from morphq.integrations.gym_registry import _learned, env_id, make_level_env
+from morphq.integrations.gym_registry import env_id, learned_run, make_level_env
 from morphq.learn.qlearning import rollout_outcomes
 from morphq.learn.qlearning_python import SUCCESS
 
@@ -89,7 +89,7 @@ def policy_table(model: Any, env: Any, masked: bool) -> np.ndarray:
 
 def morphq_score(config_name: str, seed: int, level: int) -> dict[str, Any]:
     cfg = load_config(config_name)
-    result = _learned(cfg, seed)
+    result = learned_run(cfg, seed)
     lev = result.levels[level - 1]
     starts = np.flatnonzero(~lev.goal).astype(np.int64)
     outcome, _, _ = rollout_outcomes(

@@ -59,6 +59,7 @@ __all__ = [
     "ENV_ID",
     "RUN_ID",
     "env_id",
+    "learned_run",
     "make_level_env",
     "make_run_env",
     "register_envs",
@@ -94,7 +95,9 @@ def shipped_ids() -> dict[str, tuple[str, int]]:
 
 
 @functools.lru_cache(maxsize=8)
-def _learned(config: ExperimentConfig, seed: int) -> ExperimentResult:
+def learned_run(config: ExperimentConfig, seed: int) -> ExperimentResult:
+    """``run_experiment(config, seed)``, learned once per process (the last 8 kept): the run
+    whose levels above 1 the shipped ids' environments are."""
     from morphq.airfoil.problem import run_experiment
 
     return run_experiment(config, seed)
@@ -144,7 +147,7 @@ def make_level_env(
 
         result = run_experiment(cfg, seed, aero=aero)
     else:
-        result = _learned(cfg, seed)
+        result = learned_run(cfg, seed)
     return MorphingAirfoilEnv.from_result(result, level, **kwargs)
 
 
