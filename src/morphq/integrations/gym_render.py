@@ -32,8 +32,11 @@ __all__ = ["RenderedEnv", "Renderer", "ansi_text"]
 
 
 class RenderedEnv(Protocol):
-    """What a rendering reads of an environment (:class:`~morphq.integrations.gym_env.MorphingAirfoilEnv`
-    is one): its level, its graph and the episode so far."""
+    """What a rendering reads of an environment: its level, its graph and the episode so far.
+
+    :class:`~morphq.integrations.gym_env.MorphingAirfoilEnv` is one; the renderer names this
+    protocol, not the class, so that the env can import the renderer.
+    """
 
     metadata: dict[str, Any]  # "render_fps": frames a second of the "human" mode
 
