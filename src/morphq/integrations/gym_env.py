@@ -40,13 +40,14 @@ from morphq.integrations.gym_build import (
     learned_level,
     level_mdp,
 )
+from morphq.integrations.gym_render import Renderer, ansi_text
 from morphq.integrations.gym_threading import fork_safe_threading
 from morphq.learn.mdp import GridMDP
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
 
-__all__ = ["RENDER_MODES", "MorphingAirfoilEnv", "Observation"]
+__all__ = ["MorphingAirfoilEnv", "Observation"]
 
 Observation = NDArray[np.float64] | dict[str, Any]
 
@@ -102,8 +103,8 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     TypeError
         For a config that is not an ExperimentConfig or an objective that is not callable.
     ValueError
-        For ``level != 1``, both ``aero`` and ``objective``, a missing objective for a problem
-        of kind "objective", an unknown render mode, a reward scale that is not a positive
+        For ``level != 1``, both ``aero`` and ``objective``, a missing objective for a
+        LearnerConfig, an unknown render mode, a reward scale that is not a positive
         finite number, or a level whose nodes are all pseudogoals or hold none.
 
     Examples
@@ -363,8 +364,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         return self._observation(node), reward, terminated, truncated, self._info(node, boundary)
 
     def _render_human(self) -> None:
-        from morphq.integrations.gym_render import Renderer
-
         if self._renderer is None:
             self._renderer = Renderer(self, human=True)
         self._renderer.show()
@@ -387,8 +386,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             (``"human"`` draws at every reset and step).
         """
         if self.render_mode == "rgb_array":
-            from morphq.integrations.gym_render import Renderer
-
             if self._renderer is None:
                 self._renderer = Renderer(self)
             return self._renderer.rgb_array()
@@ -397,6 +394,4 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
             return None
         if self.render_mode != "ansi":
             return None
-        from morphq.integrations.gym_render import ansi_text
-
         return ansi_text(self)

@@ -59,6 +59,7 @@ __all__ = [
     "ENV_ID",
     "RUN_ID",
     "env_id",
+    "learned_run",
     "make_level_env",
     "make_run_env",
     "register_envs",
@@ -94,7 +95,9 @@ def shipped_ids() -> dict[str, tuple[str, int]]:
 
 
 @functools.lru_cache(maxsize=8)
-def _learned(config: ExperimentConfig, seed: int) -> ExperimentResult:
+def learned_run(config: ExperimentConfig, seed: int) -> ExperimentResult:
+    """``run_experiment(config, seed)``, learned once per process (the last 8 kept): the run
+    whose levels above 1 the shipped ids' environments are."""
     from morphq.airfoil.problem import run_experiment
 
     return run_experiment(config, seed)
@@ -144,7 +147,7 @@ def make_level_env(
 
         result = run_experiment(cfg, seed, aero=aero)
     else:
-        result = _learned(cfg, seed)
+        result = learned_run(cfg, seed)
     return MorphingAirfoilEnv.from_result(result, level, **kwargs)
 
 
@@ -180,26 +183,25 @@ def register_envs() -> None:
 
     masks = (WrapperSpec("ActionMasks", "morphq.integrations.gym_masks:ActionMasks", {}),)
     paper_steps = _max_steps("paper", 1)
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=ENV_ID,
-            entry_point="morphq.integrations.gym:MorphingAirfoilEnv",
-            max_episode_steps=paper_steps,
-            additional_wrappers=masks,
-        )
-    for gid, (name, level) in shipped_ids().items():
+    specs: list[tuple[str, str, dict[str, Any], int]] = [
+        (ENV_ID, "morphq.integrations.gym:MorphingAirfoilEnv", {}, paper_steps),
+        *(
+            (
+                gid,
+                "morphq.integrations.gym_registry:make_level_env",
+                {"config": name, "level": level},
+                _max_steps(name, level),
+            )
+            for gid, (name, level) in shipped_ids().items()
+        ),
+        (RUN_ID, "morphq.integrations.gym_registry:make_run_env", {}, paper_steps),
+    ]
+    for gid, entry_point, kwargs, steps in specs:
         if gid not in gymnasium.registry:
             gymnasium.register(
                 id=gid,
-                entry_point="morphq.integrations.gym_registry:make_level_env",
-                kwargs={"config": name, "level": level},
-                max_episode_steps=_max_steps(name, level),
+                entry_point=entry_point,
+                kwargs=kwargs,
+                max_episode_steps=steps,
                 additional_wrappers=masks,
             )
-    if RUN_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=RUN_ID,
-            entry_point="morphq.integrations.gym_registry:make_run_env",
-            max_episode_steps=paper_steps,
-            additional_wrappers=masks,
-        )

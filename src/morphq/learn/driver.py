@@ -46,6 +46,7 @@ from morphq._validate import check_int
 from morphq._version import __version__
 from morphq.learn.config import LearnerConfig
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
+from morphq.learn.failures import Verification
 from morphq.learn.level import (
     LevelWork,
     evaluate_values,
@@ -68,7 +69,7 @@ from morphq.learn.records import (
     RunState,
 )
 from morphq.learn.repair import refine_levels
-from morphq.learn.verify import Verification, optimal_misses, verify_controller
+from morphq.learn.verify import optimal_misses, verify_controller
 
 __all__ = ["learn"]
 
@@ -188,15 +189,7 @@ def _summarise(
     levels, verification, refinement = _verify_or_refine(run, objective)
     verified = verification.to_dict(levels)
     verified["optimum_misses"] = _optimum_misses(levels, config)
-    steps = [config.level_learning(j).max_steps for j in range(1, len(levels) + 1)]
-    controller = HierarchicalController(
-        levels,
-        np.asarray(config.problem.lower, dtype=np.float64),
-        np.asarray(config.problem.upper, dtype=np.float64),
-        config.goal.target,
-        config.goal_ranges()[-1],
-        steps[0] if len(set(steps)) == 1 else steps,
-    )
+    controller = HierarchicalController.from_levels(levels, config)
     e2e, e2e_last = end_to_end_breakdown(controller, trials, eval_rng)
     total_nodes = sum(int(lev.nodes.shape[0]) for lev in levels)
     return ExperimentResult(

@@ -2,7 +2,7 @@
 
 :class:`GoalPolicy` holds the levels of one learned requirement (:class:`Level`: nodes,
 neighbours, Q, the pseudogoals, the required coefficients at the nodes and the greedy action of
-eq. 6 at every node, :func:`morphq.learn.controller.greedy_policy`) that
+eq. 6 at every node, :func:`morphq.learn.qlearning.greedy_policy`) that
 :class:`morphq.learn.control.morph.Controller` follows; :class:`LazyGoals` reads the goals of a
 goal set on first use.
 """
@@ -50,7 +50,7 @@ class GoalPolicy:
 
     def nearest(self, level: int, points: NDArray[np.float64]) -> NDArray[np.int64]:
         """Nearest node of level ``level`` (0-based) to each point (m, N), in D's normalisation."""
-        from morphq.grid.neighbors import nearest_nodes
+        from morphq.grid.nearest import nearest_nodes
 
         out = nearest_nodes(self.levels[level].nodes, points, self.lower, self.upper)
         return np.asarray(out, dtype=np.int64).reshape(-1)
