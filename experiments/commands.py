@@ -2,7 +2,7 @@
 
 For ``--commands`` commands, each from a start shape drawn uniformly in D to a requirement drawn
 from the learned range (a pair: near a learned pair, as experiments/flights.py draws them), run
-:func:`morphq.learn.control.morph.control` with its tolerance per coefficient and, with
+:func:`morphq.learn.control.flight.control` with its tolerance per coefficient and, with
 ``--learn``, learning on demand (a requirement no learned goal's controller reaches is learned
 into the run directory: give ``--work`` a scratch copy, the run given is copied there first).
 Every final shape is evaluated again, independently of the tables the controller planned on:
@@ -35,7 +35,7 @@ import numpy as np
 from morphq.aero import make_model
 from morphq.airfoil.problem import full_parameters
 from morphq.experiment.control import MorphController
-from morphq.learn.control.morph import control
+from morphq.learn.control.flight import control
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from flights import draw_requirements
@@ -127,6 +127,8 @@ def summarize(records: list[dict[str, Any]], solver: str | None) -> dict[str, An
         "median_learn_evaluations": float(np.median([e["aero_evaluations"] for e in learned]))
         if learned
         else None,
+        "max_learn_evaluations": max((e["aero_evaluations"] for e in learned), default=None),
+        "refined_on_demand": sum(1 for e in learned if e.get("refined")),
         "median_learn_goal_nodes": float(np.median([e["distinct_nodes"] for e in learned]))
         if learned
         else None,
@@ -159,9 +161,11 @@ def table(s: dict[str, Any], label: str) -> str:
         f"{label}: {s['commands']} commands, reached {s['reached']} "
         f"({100 * s['reached_share']:.2f} %), refused {s['refused']}, median moves "
         f"{s['median_moves']}, max {s['max_moves']}, median time {s['median_wall_time_s']:.3f} s",
-        f"learned on demand: {s['learned_on_demand']} values, median "
-        f"{s['median_learn_evaluations']} evaluations (of {s['median_learn_goal_nodes']} "
-        f"nodes a goal has), median {s['median_learn_time_s']} s each",
+        f"learned on demand: {s['learned_on_demand']} values ({s['refined_on_demand']} at a "
+        f"goal region refined to the stated tolerances), median "
+        f"{s['median_learn_evaluations']} evaluations (max {s['max_learn_evaluations']}; of "
+        f"{s['median_learn_goal_nodes']} nodes a goal has), median {s['median_learn_time_s']} s "
+        "each",
         f"largest |error| (tables): {s['max_abs_error']}",
     ]
     for name in ("fresh", "xfoil", "vortex"):
@@ -213,6 +217,13 @@ def main(argv: list[str] | None = None) -> int:
              goals_after=len(ctl.goals), wall_time_s=wall)  # fmt: skip
     print(table(s, str(args.run_dir)))
     print(f"goals {goals_before} -> {len(ctl.goals)}; {wall:.1f} s in all")
+    for r in records:  # each command not reached, and why (the final shape's errors)
+        if "refused" in r or not r["reached"]:
+            why = r.get("refused") or ", ".join(
+                f"{k} off by {v:+.4f} (tolerance {r['tolerances'][k]:g})"
+                for k, v in r["errors"].items()
+            )
+            print(f"not reached: {r['requirement']}: {why}")
     if args.out:
         Path(args.out).write_text(json.dumps({"summary": s, "records": records}, indent=1) + "\n")
         print(f"wrote {args.out}", file=sys.stderr)

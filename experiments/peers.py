@@ -4,7 +4,7 @@
 requirement) commands (the draws of experiments/commands.py, same seed), on the run's own
 aerodynamic model:
 
-- **morphq**: :func:`morphq.learn.control.morph.control` with learning on demand (into a
+- **morphq**: :func:`morphq.learn.control.flight.control` with learning on demand (into a
   scratch copy of the run, ``--work``); offline evaluations are the set's (summary.json),
   online evaluations per requirement are the start shape's coefficient plus what learning
   on demand evaluated;
@@ -39,7 +39,7 @@ from scipy.optimize import least_squares
 from morphq.aero import make_model
 from morphq.airfoil.problem import full_parameters
 from morphq.experiment.control import MorphController
-from morphq.learn.control.morph import control
+from morphq.learn.control.flight import control
 from morphq.learn.control.prefer import path_travel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

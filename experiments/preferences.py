@@ -30,7 +30,7 @@ import numpy as np
 from morphq.aero import make_model
 from morphq.airfoil.problem import full_parameters
 from morphq.experiment.control import MorphController
-from morphq.learn.control.morph import control
+from morphq.learn.control.flight import control
 from morphq.learn.control.prefer import path_travel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -180,3 +180,22 @@ def test_a_refused_run_leaves_nothing_behind(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "out of reach of the box" in err
     assert not out.exists()
+
+
+def test_export_of_an_unfinished_run_names_what_is_missing_and_the_resume_command(
+    finished: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "A"
+    shutil.copytree(finished, out)
+    (out / "summary.json").unlink()
+    (out / "alpha_4" / "summary.json").unlink()  # as if killed while learning incidence 4
+    capsys.readouterr()
+    assert main(["export", str(out), "--out", str(tmp_path / "c.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds no finished run" not in err
+    assert "1 of 2 finished, alpha 4 not" in err
+    resume = err.split("`")[1]  # the command it names finishes the run
+    assert resume == f"morphq learn --config {out / 'config.toml'} --seed 0 --alpha 2,4 --out {out}"
+    assert main([*resume.split()[1:], "-q"]) == 0
+    assert FlightConditions.from_run(out).incidences == (2.0, 4.0)
+    assert main(["export", str(out / "alpha_4"), "--out", str(tmp_path / "c.json")]) == 0

@@ -27,8 +27,8 @@ from morphq.experiment.control import MorphController, hierarchical_controller, 
 from morphq.experiment.flights import read_schedule
 from morphq.experiment.goalset import goal_set_config, learn_goals, parse_goal_range
 from morphq.grid.points import domain_nodes, sample_nodes
-from morphq.learn.control.flight import fly
-from morphq.learn.control.morph import control, shortest_route
+from morphq.learn.control.flight import control, fly
+from morphq.learn.control.morph import shortest_route
 from morphq.learn.controller import HierarchicalController
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,8 +14,8 @@ import pytest
 from morphq.cli import main
 from morphq.experiment.control import MorphController
 from morphq.experiment.results import load_result
-from morphq.learn.control.flight import fly
-from morphq.learn.control.morph import NotCoveredError, control
+from morphq.learn.control.flight import control, fly
+from morphq.learn.control.morph import NotCoveredError
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +58,7 @@ def test_learn_on_demand_reaches_and_records(coarse: tuple[Path, Path], tmp_path
     assert after["n_goals"] == before["n_goals"] + 1 == len(after["goals"])
     entry = after["goals"][-1]
     assert entry["requirement"] == {"cl": g} and entry["learned_on_demand"] is True
+    assert "refined" not in entry  # a cl set at its default tolerance: learned as before
     assert after["learned_on_demand"] == [before["n_goals"]]
     assert after["config"]["goal"]["targets"][-1] == g
     assert after["aero_evaluations"] == before["aero_evaluations"] + entry["aero_evaluations"]

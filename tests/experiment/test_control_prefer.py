@@ -12,8 +12,7 @@ import pytest
 
 from morphq.cli import main
 from morphq.experiment.control import MorphController
-from morphq.learn.control.flight import fly
-from morphq.learn.control.morph import control
+from morphq.learn.control.flight import control, fly
 from morphq.learn.control.prefer import path_travel
 
 

@@ -220,3 +220,37 @@ def test_a_set_written_by_the_previous_version_is_read_and_resumed(
     assert learn(tiny, out, "0.35:0.45:0.05") == 0
     goals = json.loads((out / "summary.json").read_text(encoding="utf-8"))["goals"]
     assert [g.get("reused") for g in goals] == [True, True, True]
+
+
+def test_fortran_ordered_level_arrays_are_read_back(tmp_path: Path) -> None:
+    """Scrambled Halton nodes in 4-D come out of SciPy in Fortran order; runs written so (every
+    4-D goal set before this version, e.g. docs/control.md's trim set) read back, C-ordered,
+    and a level is now written C-ordered."""
+    import dataclasses
+
+    import numpy as np
+
+    from morphq.experiment.store.npz import read_archive
+    from morphq.experiment.store.write import write_level
+    from morphq.learn.records import LevelResult
+
+    nodes = np.asfortranarray(np.random.default_rng(0).random((6, 4)))
+    old = tmp_path / "old.npz"
+    np.savez(old, nodes=nodes)
+    with np.load(old) as z:
+        assert not z["nodes"].flags["C_CONTIGUOUS"]  # as such runs hold it
+    got = read_archive(old, {"nodes": ("f8", (6, 4))})["nodes"]
+    np.testing.assert_array_equal(got, nodes)
+    assert got.flags["C_CONTIGUOUS"]
+    n, a = 6, 8
+    fields = {f.name: None for f in dataclasses.fields(LevelResult)}
+    fields.update(
+        level=1, region=np.zeros((2, 4)), nodes=nodes, values=np.zeros(n),
+        neighbors=np.zeros((n, a), dtype=np.int64), q=np.zeros((n, a)),
+        goal=np.zeros(n, dtype=bool), goal_range=0.1, noted=np.zeros((n, a), dtype=bool),
+        history=(),
+    )  # fmt: skip
+    path = write_level(tmp_path, LevelResult(**fields))
+    with np.load(path) as z:
+        assert z["nodes"].flags["C_CONTIGUOUS"]
+        np.testing.assert_array_equal(z["nodes"], nodes)

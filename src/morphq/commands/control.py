@@ -1,7 +1,7 @@
 """``morphq control RUN --start t=12,m=1.0 --goal cl=0.45``: morph a shape to a requirement.
 
 Reads the run directory (one goal, or a goal set from ``morphq learn --goals``), runs
-:func:`morphq.learn.control.morph.control` and prints the morph path: every move (state, coefficients,
+:func:`morphq.learn.control.flight.control` and prints the morph path: every move (state, coefficients,
 level, how it was chosen), the final coefficients and the error on each required coefficient against its tolerance.
 ``--json`` prints ``{"goal", "reached", "tolerance", "error", "learned", "moves", "path"}``
 (docs/control.md). Exit status: 0 reached, 1 not reached (the path is still printed), 2 bad
@@ -90,9 +90,15 @@ def format_learned(path: Any, run: Any) -> str | None:
     if entry is None:
         return None
     req = ", ".join(f"{k} = {v:g}" for k, v in path.requirement.items())
+    refined = entry.get("refined") or {}
+    how = (
+        f" at a goal region within every tolerance (second_weight {refined['second_weight']:g})"
+        if "second_weight" in refined
+        else ""
+    )
     return (
-        f"learned {req} into {run}/{entry['dir']} (no learned goal's controller reached it): "
-        f"{entry['aero_evaluations']} aerodynamic evaluations, {entry['wall_time_s']:.1f} s"
+        f"learned {req} into {run}/{entry['dir']}{how} (no learned goal's controller reached "
+        f"it): {entry['aero_evaluations']} aerodynamic evaluations, {entry['wall_time_s']:.1f} s"
     )
 
 
@@ -137,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
-    from morphq.learn.control.morph import control
+    from morphq.learn.control.flight import control
 
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names

@@ -84,12 +84,7 @@ class FlightConditions:
         path = run / SUMMARY_NAME
         doc = read_summary(path) if path.is_file() else None
         if not isinstance(doc, dict) or doc.get("kind") != CONDITIONS_KIND:
-            if doc is None and _unfinished(run):
-                raise FileNotFoundError(
-                    f"{str(run)!r} is an unfinished run of goal sets at incidences (no "
-                    f"{SUMMARY_NAME} yet): run the same morphq learn --goals ... --alpha "
-                    "command again to resume it"
-                )
+            # (an unfinished goal set or run at incidences: from_run says how to finish it)
             ctl = MorphController.from_run(run)
             # an objective's run has no incidence: one condition, at 0
             return cls({float(getattr(ctl.config.problem, "incidence", 0.0)): ctl}, run)
@@ -98,21 +93,6 @@ class FlightConditions:
         for alpha in alphas:
             controllers[alpha] = _condition(run, path, config, seed, alpha)
         return cls(controllers, run)
-
-
-def _unfinished(run: Path) -> bool:
-    """Whether ``run`` records a run of goal sets at incidences (its record, no summary yet)."""
-    from morphq.experiment.goalset import CONDITIONS_KIND
-    from morphq.experiment.goalset_summary import RECORD_NAME
-    from morphq.experiment.store.read import read_summary
-
-    if not (run / RECORD_NAME).is_file():
-        return False
-    try:
-        doc = read_summary(run / RECORD_NAME)
-    except (OSError, ValueError):
-        return False
-    return isinstance(doc, dict) and doc.get("kind") == CONDITIONS_KIND
 
 
 #: Most incidences in one run.

@@ -1,7 +1,7 @@
 """Loading a learned run into its controller, and learning a goal into a goal set on demand.
 
 The controller itself lives in the learner (:mod:`morphq.learn.control`: the goal choice, the
-hierarchy, the final search, :func:`~morphq.learn.control.morph.control`,
+hierarchy, the final search, :func:`~morphq.learn.control.flight.control`,
 :func:`~morphq.learn.control.flight.fly`; the design is in docs/control.md). This module reads
 a run directory into it: :class:`MorphController` is the
 :class:`~morphq.learn.control.morph.Controller` of a run (one goal, ``morphq learn``, or a
@@ -22,7 +22,6 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -122,15 +121,13 @@ def hierarchical_controller(
     from morphq.experiment.goalset import GOAL_SET_KIND
     from morphq.experiment.results import load_result
     from morphq.experiment.store.layout import SUMMARY_NAME
+    from morphq.experiment.store.read import read_summary
     from morphq.learn.controller import HierarchicalController
 
     run = Path(run_dir)
     summary = run / SUMMARY_NAME
     if summary.is_file():
-        try:
-            doc = json.loads(summary.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-            raise ValueError(f"{str(summary)!r} is not valid JSON: {exc}") from None
+        doc = read_summary(summary)
         if isinstance(doc, dict) and doc.get("kind") == GOAL_SET_KIND:
             from morphq.experiment.goalset_summary import read_goal_set
 
@@ -348,8 +345,10 @@ class MorphController(Controller):
             or a custom objective's run without ``objective``.
         """
         from morphq.experiment.goalset import CONDITIONS_KIND, GOAL_SET_KIND, condition_dir_name
+        from morphq.experiment.goalset_summary import unfinished
         from morphq.experiment.results import load_result
         from morphq.experiment.store.layout import SUMMARY_NAME
+        from morphq.experiment.store.read import read_summary
 
         run = Path(run_dir)
         if not run.is_dir():
@@ -359,11 +358,12 @@ class MorphController(Controller):
         summary_path = run / SUMMARY_NAME
         kind = None
         if summary_path.is_file():
-            try:
-                doc = json.loads(summary_path.read_text(encoding="utf-8"))
-            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-                raise ValueError(f"{str(summary_path)!r} is not valid JSON: {exc}") from None
+            doc = read_summary(summary_path)
             kind = doc.get("kind") if isinstance(doc, dict) else None
+        else:
+            why = unfinished(run)  # an interrupted goal set or --alpha run: how to finish it
+            if why is not None:
+                raise FileNotFoundError(why)
         if kind == CONDITIONS_KIND:
             raise ValueError(
                 f"{str(run)!r} holds goal sets at several incidences (morphq learn --alpha): "
@@ -483,17 +483,22 @@ class MorphController(Controller):
 
         return cost, name
 
-    def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
+    def learn_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float] | None = None
+    ) -> dict[str, Any]:
         """Learn ``requirement`` into this goal set's run directory and follow it from now on.
 
         The level-1 nodes and every node of the nearest learned goals are known already
         (:class:`KnownCoefficients`), so the goal evaluates only the shapes none of them has
-        (:func:`morphq.experiment.goalset.add_goal`, which records it in the directory).
+        (:func:`morphq.experiment.goalset.add_goal`, which records it in the directory). Where
+        the stated ``tolerances`` are tighter than the set's goal region
+        (:meth:`refinement`), the goal is learned at a region that honours them.
 
         Returns
         -------
         dict
-            The new goal's summary entry (``aero_evaluations``, ``wall_time_s``, ...).
+            The new goal's summary entry (``aero_evaluations``, ``wall_time_s``, ``refined``
+            where refined, ...).
 
         Raises
         ------
@@ -512,7 +517,39 @@ class MorphController(Controller):
             for lev in self.goals[i].levels:
                 params = full_parameters(lev.nodes, self.config.problem)
                 self._known.remember(params, lev.cl, lev.cm)
-        entry = add_goal(self.path, dict(requirement), aero=self._known)
+        refined = self.refinement(self.tolerances(tolerances))
+        entry = add_goal(self.path, dict(requirement), aero=self._known, refined=refined)
         req = {k: float(entry["requirement"][k]) for k in self.names}
         self.add_goal(_goal_loader(self.path / str(entry["dir"]), req), req)
         return entry
+
+    def refinement(self, tolerances: Mapping[str, float]) -> dict[str, Any] | None:
+        """What a goal learned on demand at ``tolerances`` changes of the set's configuration
+        (:func:`morphq.experiment.goalset_targets.goal_config`), or None: a goal region that
+        lies within every stated tolerance.
+
+        The learner's final goal region, ``sqrt((c1 - g1)**2 + (w (c2 - g2))**2) <= gr_M``,
+        holds the first coefficient within ``gr_M`` and the second within ``gr_M / w``. A
+        tolerance on the first tighter than ``gr_M`` scales ``goal.initial_range`` (so every
+        level's range) by ``tol / gr_M``; one on the second tighter than ``gr_M / w`` (cm
+        +-0.002 where w = 0.25 and gr_M = 0.002 allow 0.008) raises the goal's weight to
+        ``gr_M / tol``. Tolerances the set's region already honours (the default, the run's
+        final goal range on a cl set) change nothing.
+
+        Examples
+        --------
+        >>> ctl = MorphController.from_run("runs/trim4d")  # doctest: +SKIP
+        >>> ctl.refinement({"cl": 0.002, "cm": 0.002})  # doctest: +SKIP
+        {'second_weight': 1.0}
+        """
+        goal = self.config.goal
+        gr = float(self.config.goal_ranges()[-1])
+        out: dict[str, Any] = {}
+        first = min(gr, float(tolerances[self.names[0]]))
+        if first < gr * (1 - 1e-9):
+            out["initial_range"] = float(goal.initial_range) * first / gr
+        if len(self.names) > 1:
+            weight = first / float(tolerances[self.names[1]])
+            if weight > self.weight * (1 + 1e-9):
+                out["second_weight"] = weight
+        return out or None

@@ -5,7 +5,7 @@ morphq (schema ``morphq-controller`` version 1, documented in docs/control.md): 
 the domain D, the fixed parameters, and per learned goal and level the nodes, the neighbour
 table (eqs. 2-3), the greedy action of every node (eq. 6), the pseudogoal mask, the node value
 the learner compared with the goal, and cl and cm at every node. ``docs/reference_controller.py``
-runs it in plain Python (no numpy) and gives the same paths as :func:`morphq.learn.control.morph.control`
+runs it in plain Python (no numpy) and gives the same paths as :func:`morphq.learn.control.flight.control`
 (tested). ``--format csv`` writes one lookup table per goal and level, plus ``goals.csv``.
 """
 

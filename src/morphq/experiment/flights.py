@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from morphq._validate import parse_number
 from morphq.airfoil.requirements import COEFFICIENTS
-from morphq.learn.control.prefer import PREFERENCES
+from morphq.learn.control.morph import PREFERENCES
 
 #: The optional schedule column (CSV) or key (TOML) naming a segment's preference.
 PREFER = "prefer"

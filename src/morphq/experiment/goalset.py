@@ -52,6 +52,7 @@ from morphq.experiment.goalset_summary import (
     goal_entry,
     on_demand_goals,
     open_goal_set,
+    recorded_refinement,
     set_summary,
     write_summary,
 )
@@ -131,6 +132,7 @@ def run_goal(
     req: dict[str, float],
     aero: Any = None,
     token: str | None = None,
+    refined: dict[str, Any] | None = None,
 ) -> tuple[int, Any, dict[str, Any], int]:
     """Learn goal ``index`` (requirement ``req``) of a set: one unit of the worker pool.
 
@@ -138,7 +140,8 @@ def run_goal(
     process keeps the model ``aero`` (the first it receives for that token) for every further
     goal of the set, so that neighbouring goals share its cache. Returns the goal's index, its
     :class:`~morphq.learn.records.ExperimentResult`, cl and cm at its nodes, and the model's
-    cache misses during its run (its share of the set's aerodynamic evaluations).
+    cache misses during its run (its share of the set's aerodynamic evaluations). ``refined``:
+    a goal learned on demand at tighter tolerances (:func:`goal_config`).
     """
     from morphq.aero import make_model
     from morphq.airfoil.problem import run_experiment
@@ -147,7 +150,7 @@ def run_goal(
         aero = make_model(config.aero)
     model = aero if token is None else _worker_model(token, aero)
     before = int(model.evaluations)
-    cfg = goal_config(config, req)
+    cfg = goal_config(config, req, refined)
     result = run_experiment(cfg, seed, aero=model)
     coeffs = _node_coefficients(cfg, model, result)
     return index, result, coeffs, int(model.evaluations) - before
@@ -310,15 +313,19 @@ def _reused_goals(
     for i, req in enumerate(requirements):
         done = None
         if run_dir is not None:
+            goal_dir = run_dir / goal_dir_name(i)
             done = reusable_summary(
-                run_dir / goal_dir_name(i),
-                goal_config(config, req),
-                seed,
-                needs=[COEFFICIENTS_NAME],
+                goal_dir, goal_config(config, req), seed, needs=[COEFFICIENTS_NAME]
             )
+            refined = None if done is not None else recorded_refinement(goal_dir)
+            if refined:  # learned on demand at a tighter goal region: kept as it was
+                cfg = goal_config(config, req, refined)
+                done = reusable_summary(goal_dir, cfg, seed, needs=[COEFFICIENTS_NAME])
         if done is not None:
             entries[i] = goal_entry(i, req, done, 0, distinct_from_summary(done))
             entries[i]["reused"] = True
+            if done.get("refined"):
+                entries[i]["refined"] = done["refined"]
         else:
             todo.append((i, req))
     return entries, todo
@@ -329,28 +336,40 @@ def _write_goal(
     config: ExperimentConfig,
     requirement: dict[str, float],
     run_dir: Path | None,
+    refined: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Write one finished goal's directory (coefficients first, its summary last); its entry."""
+    """Write one finished goal's directory (coefficients first, its summary last); its entry
+    (with ``refined``, in both: what the goal changed of the set's configuration)."""
     from morphq.experiment.store.layout import summary_dict
     from morphq.experiment.store.output import atomic_write
     from morphq.experiment.store.write import write_run
 
     index, result, coeffs, evals = done
     distinct = _distinct_nodes(config, result)
+    extra: dict[str, Any] = {"distinct_nodes": distinct}
+    if refined:
+        extra["refined"] = dict(refined)
     if run_dir is not None:
         goal_dir = run_dir / goal_dir_name(index)
         goal_dir.mkdir(exist_ok=True)
         with atomic_write(goal_dir / COEFFICIENTS_NAME) as handle:
             np.savez(handle, **coeffs)
         # distinct nodes kept in the goal's summary for a resumed set's totals
-        write_run(goal_dir, result, extra={"distinct_nodes": distinct})
+        write_run(goal_dir, result, extra=extra)
     summary = summary_dict(result)
-    summary["distinct_nodes"] = distinct
-    return goal_entry(index, requirement, summary, evals, distinct)
+    summary.update(extra)
+    entry = goal_entry(index, requirement, summary, evals, distinct)
+    if refined:
+        entry["refined"] = dict(refined)
+    return entry
 
 
 def add_goal(
-    run_dir: str | Path, requirement: dict[str, float], *, aero: Any = None
+    run_dir: str | Path,
+    requirement: dict[str, float],
+    *,
+    aero: Any = None,
+    refined: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Learn one more requirement into a goal-set run directory (``morphq control``'s on-demand
     learning), and record it there.
@@ -361,7 +380,9 @@ def add_goal(
     set's ``coefficients.npz``) makes them cost nothing. Under the run directory's lock, the goal
     is written as ``goal_<k>/`` (k = the number of goals so far) like the set's own, then
     config.toml and summary.json are rewritten with it appended (its entry marked
-    ``"learned_on_demand": true``, with its evaluations and time).
+    ``"learned_on_demand": true``, with its evaluations and time). ``refined``
+    (:func:`goal_config`) learns it at a goal region tighter than the set's: its entry and its
+    directory record it (``"refined"``), and the set's cross-check and a rerun read it there.
 
     Returns
     -------
@@ -390,11 +411,15 @@ def add_goal(
         req = {k: float(requirement[k]) for k in summary["requirement"]}
         model = make_model(config.aero) if aero is None else aero
         before = int(model.evaluations)
-        check_reachable(config, [req], level1_coefficients(config, model, seed))
+        level1 = level1_coefficients(config, model, seed)
+        check_reachable(config, [req], level1)
+        if refined and not reachable_mask(goal_config(config, req, refined), [req], level1)[0]:
+            refined = None  # no level-1 node within its tighter region: learned as the set's
         requirements = [dict(g["requirement"]) for g in summary["goals"]] + [req]
         index = len(requirements) - 1
         config = with_requirements(config, requirements)
-        entry = _write_goal(run_goal(config, seed, index, req, model), config, req, run)
+        done = run_goal(config, seed, index, req, model, refined=refined)
+        entry = _write_goal(done, config, req, run, refined)
         entry["aero_evaluations"] = int(model.evaluations) - before
         entry["learned_on_demand"] = True
         entry["wall_time_s"] = time.perf_counter() - t0

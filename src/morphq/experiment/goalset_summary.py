@@ -48,8 +48,10 @@ __all__ = [
     "open_recorded",
     "read_goal_set",
     "record",
+    "recorded_refinement",
     "refuse_skipped",
     "set_summary",
+    "unfinished",
     "write_summary",
 ]
 
@@ -198,6 +200,42 @@ def _recorded(run_dir: Path) -> dict[str, Any] | None:
                 out["config"] = _current_form(out["config"])
                 return out
     return None
+
+
+def unfinished(run_dir: str | Path) -> str | None:
+    """Why ``run_dir`` holds no finished goal set (or run of goal sets at incidences), and how
+    to finish it; None if it holds no record of one (:func:`open_recorded`).
+
+    An interrupted ``morphq learn --goals ... [--alpha ...] --out DIR`` leaves its record
+    (``goal_set.json``) and ``config.toml`` but no summary.json; the same command resumes it,
+    and so does ``morphq learn --config DIR/config.toml`` with the recorded seed (and
+    incidences), which this names with what is finished.
+    """
+    run = Path(run_dir)
+    if (run / "summary.json").is_file():
+        return None
+    recorded = _recorded(run)
+    if recorded is None:
+        return None
+    seed = recorded.get("seed")
+    config = run / "config.toml"
+    command = f"morphq learn --config {config} --seed {seed}"
+    if recorded["kind"] == CONDITIONS_KIND:
+        alphas = [float(a) for a in recorded.get("incidences") or []]
+        done = [a for a in alphas if (run / f"alpha_{a:g}" / "summary.json").is_file()]
+        todo = [f"{a:g}" for a in alphas if a not in done]
+        what = (
+            f"an unfinished run of goal sets at incidences (morphq learn --alpha; "
+            f"{len(done)} of {len(alphas)} finished, alpha {', '.join(todo)} not)"
+        )
+        command += f" --alpha {','.join(f'{a:g}' for a in alphas)}"
+    else:
+        goals = [p for p in run.glob("goal_*") if (p / "summary.json").is_file()]
+        what = f"an unfinished goal set (morphq learn --goals; {len(goals)} goal(s) finished)"
+    return (
+        f"{str(run)!r} holds {what}, no summary.json: finish it with the command that "
+        f"started it (it resumes, keeping what is finished), or `{command} --out {run}`"
+    )
 
 
 def _current_form(config: Any) -> Any:
@@ -398,7 +436,7 @@ def read_goal_set(
         One line naming the summary and the first entry that does not match.
     """
     from morphq.experiment.config import config_from_dict
-    from morphq.experiment.goalset_targets import COEFFICIENTS_NAME, goal_config
+    from morphq.experiment.goalset_targets import COEFFICIENTS_NAME, check_refined, goal_config
     from morphq.experiment.store.read import read_summary, reusable_summary
 
     run = Path(run_dir)
@@ -444,12 +482,11 @@ def read_goal_set(
             raise FileNotFoundError(
                 f"{str(goal_dir)!r} (listed in {str(path)!r}) holds no finished run"
             )
-        if (
-            reusable_summary(
-                goal_dir, goal_config(config, want), summary["seed"], needs=[COEFFICIENTS_NAME]
-            )
-            is None
-        ):
+        try:  # a goal learned on demand at a tighter goal region records it (add_goal)
+            cfg = goal_config(config, want, check_refined(entry.get("refined")))
+        except ValueError as exc:
+            raise ValueError(f"{str(path)!r}: goal {k}: {exc}") from None
+        if reusable_summary(goal_dir, cfg, summary["seed"], needs=[COEFFICIENTS_NAME]) is None:
             raise ValueError(
                 f"{str(goal_dir)!r} does not hold goal {k} ({want}) of this set (another "
                 f"configuration, goal or seed, or no {COEFFICIENTS_NAME}); the set was edited "
@@ -458,6 +495,19 @@ def read_goal_set(
         reqs.append(dict(want))
     summary["skipped"] = _checked_skipped(summary.get("skipped"), list(wanted[0]), path)
     return summary, config, reqs
+
+
+def recorded_refinement(goal_dir: Path) -> dict[str, Any] | None:
+    """What a goal learned on demand changed of its set's configuration, as its own
+    summary.json records it (``"refined"``, checked); None if nothing (or nothing valid)."""
+    from morphq.experiment.goalset_targets import check_refined
+
+    try:
+        doc = json.loads((goal_dir / "summary.json").read_text(encoding="utf-8"))
+        refined = check_refined(doc.get("refined") if isinstance(doc, dict) else None)
+    except (OSError, ValueError, RecursionError):
+        return None
+    return refined or None
 
 
 def _requirement(req: Any, names: Sequence[str]) -> dict[str, float] | None:

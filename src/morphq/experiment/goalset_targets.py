@@ -25,7 +25,9 @@ __all__ = [
     "COEFFICIENTS_NAME",
     "CONDITIONS_KIND",
     "GOAL_SET_KIND",
+    "REFINED_KEYS",
     "check_reachable",
+    "check_refined",
     "goal_config",
     "goal_dir_name",
     "goal_set_config",
@@ -106,14 +108,67 @@ def goal_set_config(
     return dataclasses.replace(config, goal=goal, grid=grid)
 
 
-def goal_config(config: ExperimentConfig, requirement: dict[str, float]) -> ExperimentConfig:
-    """The single-goal configuration of one requirement of a goal set."""
+def goal_config(
+    config: ExperimentConfig,
+    requirement: dict[str, float],
+    refined: dict[str, Any] | None = None,
+) -> ExperimentConfig:
+    """The single-goal configuration of one requirement of a goal set.
+
+    ``refined`` (:func:`check_refined`) is what a goal learned on demand at tolerances tighter
+    than the set's goal region changes: ``initial_range`` (its gr_1, and so every level's goal
+    range), ``second_weight`` (its weight of the second coefficient) and ``last_nodes`` (the
+    node count of its finest level).
+    """
     goal = config.goal
     kwargs: dict[str, Any] = {"target": requirement[goal.coefficient], "targets": ()}
     kwargs["second_targets"] = ()
     if goal.second_coefficient:
         kwargs["second_target"] = requirement[goal.second_coefficient]
-    return dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
+    refined = check_refined(refined)
+    for key in ("initial_range", "second_weight"):
+        if key in refined:
+            kwargs[key] = refined[key]
+    out = dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
+    if "last_nodes" in refined:
+        nodes = (*out.grid.nodes[:-1], refined["last_nodes"])
+        out = dataclasses.replace(out, grid=dataclasses.replace(out.grid, nodes=nodes))
+    return out
+
+
+#: What a goal learned on demand may change of the set's configuration (:func:`goal_config`).
+REFINED_KEYS = ("initial_range", "second_weight", "last_nodes")
+
+
+def check_refined(refined: Any) -> dict[str, Any]:
+    """A goal's refinement (``{"initial_range": gr, "second_weight": w, "last_nodes": n}``,
+    any of them), checked: as recorded in summary.json it is read from disk.
+
+    Raises
+    ------
+    ValueError
+        For anything but a mapping of those keys to a number > 0 (``last_nodes``: an
+        integer >= 2).
+    """
+    if refined is None:
+        return {}
+    if not isinstance(refined, dict) or any(k not in REFINED_KEYS for k in refined):
+        raise ValueError(
+            f"a goal's refinement is a mapping of {', '.join(REFINED_KEYS)}, got {refined!r}"
+        )
+    out: dict[str, Any] = {}
+    for key in ("initial_range", "second_weight"):
+        if key in refined:
+            w = refined[key]
+            if isinstance(w, bool) or not isinstance(w, (int, float)) or not (0 < w < math.inf):
+                raise ValueError(f"refined {key} must be a number > 0, got {w!r}")
+            out[key] = float(w)
+    if "last_nodes" in refined:
+        n = refined["last_nodes"]
+        if isinstance(n, bool) or not isinstance(n, int) or not (2 <= n <= 10_000_000):
+            raise ValueError(f"refined last_nodes must be an integer in [2, 1e7], got {n!r}")
+        out["last_nodes"] = n
+    return out
 
 
 def level1_coefficients(config: ExperimentConfig, aero: Any, seed: int) -> dict[str, Any]:

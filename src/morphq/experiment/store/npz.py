@@ -85,9 +85,9 @@ def member_headers(zf: zipfile.ZipFile, *, stored_only: bool = False) -> dict[st
             with zf.open(info) as f:
                 version = np.lib.format.read_magic(f)
                 if version == (1, 0):
-                    shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(f)
                 elif version == (2, 0):
-                    shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(f)
                 else:
                     raise ValueError(f"npy format version {version}")
         except (
@@ -100,7 +100,8 @@ def member_headers(zf: zipfile.ZipFile, *, stored_only: bool = False) -> dict[st
         ) as exc:
             reason = " ".join(str(exc).split())
             raise ArchiveError(f"member {name!r} has no valid array header ({reason})") from None
-        if fortran or dtype.hasobject or dtype.kind not in "biuf":
+        # (Fortran order is read as it is, then made C-contiguous by read_member)
+        if dtype.hasobject or dtype.kind not in "biuf":
             raise ArchiveError(f"member {name!r} is not a plain numeric array (dtype {dtype.str})")
         if dtype.byteorder == ">":
             raise ArchiveError(f"member {name!r} is big-endian")

@@ -129,12 +129,12 @@ def write_level(run_dir: str | Path, result: LevelResult) -> Path:
     """Write level ``result.level``'s arrays to ``run_dir/level_<j>.npz`` (uncompressed)."""
     path = Path(run_dir) / level_name(int(result.level))
     arrays: dict[str, Any] = {
-        "nodes": np.asarray(result.nodes, dtype=np.float64),
-        "values": np.asarray(result.values, dtype=np.float64),
-        "neighbors": np.asarray(result.neighbors, dtype=np.int64),
-        "q": np.asarray(result.q, dtype=np.float64),
-        "goal": np.asarray(result.goal, dtype=bool),
-        "region": np.asarray(result.region, dtype=np.float64),
+        "nodes": np.ascontiguousarray(result.nodes, dtype=np.float64),
+        "values": np.ascontiguousarray(result.values, dtype=np.float64),
+        "neighbors": np.ascontiguousarray(result.neighbors, dtype=np.int64),
+        "q": np.ascontiguousarray(result.q, dtype=np.float64),
+        "goal": np.ascontiguousarray(result.goal, dtype=bool),
+        "region": np.ascontiguousarray(result.region, dtype=np.float64),
     }
     for name, value in result_fields(result).items():  # further arrays of the result, e.g. noted
         if isinstance(value, np.ndarray) and name not in arrays:

@@ -1,8 +1,11 @@
-"""A flight: a schedule of requirements flown one after another.
+"""Commanding the controller: one requirement (:func:`control`), or a schedule (:func:`fly`).
 
-:func:`fly` morphs to each requirement of a schedule in turn, each segment starting where the
-previous one ended (:func:`morphq.learn.control.morph.reach` per segment), and gives the
-whole path as arrays (:class:`Flight`).
+:func:`control` morphs from a start shape to one requirement
+(:func:`morphq.learn.control.morph.reach`: the nearest learned goals, the final search, learning
+on demand) and then, with a preference, on to the best shape within tolerance
+(:func:`morphq.learn.control.prefer.prefer_path`). :func:`fly` does the same for each
+requirement of a schedule in turn, each segment starting where the previous one ended, and
+gives the whole path as arrays (:class:`Flight`).
 """
 
 from __future__ import annotations
@@ -10,14 +13,99 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.learn.control.morph import Controller, MorphPath, reach
+from morphq.learn.control.morph import Command, Controller, MorphPath, reach
 from morphq.learn.control.prefer import prefer_path
 
-__all__ = ["Flight", "fly"]
+__all__ = ["Flight", "control", "fly"]
+
+
+def control(
+    controller: Controller,
+    start: ArrayLike | Mapping[str, float],
+    goal: Mapping[str, float] | float,
+    *,
+    search: bool = True,
+    tolerance: float | Mapping[str, float] | None = None,
+    learn: bool | None = None,
+    prefer: str | None = None,
+    reynolds: float | None = None,
+) -> MorphPath:
+    """Morph from ``start`` to the requirement ``goal``.
+
+    Parameters
+    ----------
+    controller : Controller
+        From ``morphq.experiment.control.MorphController.from_run``.
+    start : array_like, shape (N,), or mapping
+        The start shape, in D (e.g. ``{"thickness": 12, "camber": 1}``).
+    goal : mapping or float
+        The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
+    search : bool
+        Use the final search (module docstring); False follows the learned policies only.
+    tolerance : float or mapping, optional
+        The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
+        the run's final goal range on each (:meth:`Controller.tolerances`).
+    learn : bool, optional
+        What to do where no learned goal's controller reaches the requirement (and it is not
+        a learned goal itself): True learns it into the goal set's run directory and follows
+        it (:meth:`Controller.learn_goal`); False refuses
+        (:class:`~morphq.learn.control.morph.NotCoveredError`,
+        naming the spacing that would cover it); None (default) returns the path that ends
+        nearest, not reached.
+    prefer : {"min-cd", "min-abs-cm", "min-travel"}, optional
+        Once the requirement is met, move on to the best shape within tolerance that the
+        learned graph reaches (:func:`morphq.learn.control.prefer.prefer_path`).
+    reynolds : float, optional
+        The Reynolds number of ``"min-cd"`` (:meth:`Controller.preference_cost`).
+
+    Returns
+    -------
+    MorphPath
+
+    Raises
+    ------
+    ValueError
+        For a start outside D, an unknown goal coefficient, a goal outside the learned
+        range, or a bad tolerance;
+        :class:`~morphq.learn.control.morph.NotCoveredError` (with ``learn=False``).
+
+    Examples
+    --------
+    >>> ctl = MorphController.from_run("runs/goals")  # doctest: +SKIP
+    >>> path = control(ctl, {"thickness": 12, "camber": 1}, {"cl": 0.45})  # doctest: +SKIP
+    >>> path.reached, path.moves  # doctest: +SKIP
+    (True, 17)
+    """
+    if not isinstance(goal, Mapping):
+        goal = {controller.first: float(goal)}
+    req = controller.check_requirement(goal)
+    tol = controller.tolerances(tolerance)
+    x = controller.check_start(start)
+    cost = None if prefer is None else controller.preference_cost(prefer, reynolds)
+    cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
+    command = Command(x, cl0, cm0, req, tol)
+    return _segment(controller, command, search=search, learn=learn, prefer=prefer, cost=cost)
+
+
+def _segment(
+    ctl: Controller,
+    command: Command,
+    *,
+    search: bool,
+    learn: bool | None,
+    prefer: str | None,
+    cost: tuple[Any, str] | None,
+) -> MorphPath:
+    """One requirement: :func:`~morphq.learn.control.morph.reach`, then the preference."""
+    path = reach(ctl, command, search=search, learn=learn)
+    if prefer is None or cost is None:
+        return path
+    return prefer_path(ctl, path, prefer, *cost)
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,9 +227,9 @@ def fly(
         if ctl is not previous:  # a new flight condition: the same shape, its coefficients
             x = ctl.check_start(x)
             cl0, cm0 = (float(v[0]) for v in ctl.coefficients(x[None, :]))
-        seg = reach(ctl, x, cl0, cm0, req, tols[id(ctl)], search=search, learn=learn)
-        if pref is not None:
-            seg = prefer_path(ctl, seg, pref, *costs[(id(ctl), pref, re)])
+        command = Command(x, cl0, cm0, req, tols[id(ctl)])
+        cost = None if pref is None else costs[(id(ctl), pref, re)]
+        seg = _segment(ctl, command, search=search, learn=learn, prefer=pref, cost=cost)
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
         previous = ctl

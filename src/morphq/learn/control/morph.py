@@ -1,7 +1,9 @@
 """The controller of a learned goal set, and the morph: the goal choice, the walk, the search.
 
-:class:`Controller` holds the learned goals and chooses among them; :func:`control` morphs from
-a start shape to a commanded requirement, which need not be a learned one (docs/control.md):
+:class:`Controller` holds the learned goals and chooses among them; :func:`reach` morphs from
+a start shape to a commanded requirement (a :class:`Command`), which need not be a learned one
+(docs/control.md; :func:`morphq.learn.control.flight.control` checks a command and adds a
+preference):
 
 1. **Nearest learned goal.** Follow the controller of the learned requirement nearest to the
    commanded one (:meth:`Controller.candidate_goals`, ties to the first learned):
@@ -44,11 +46,12 @@ from morphq.learn.control.goals import GoalPolicy, LazyGoals
 
 __all__ = [
     "CANDIDATES",
+    "PREFERENCES",
+    "Command",
     "Controller",
     "MorphPath",
     "NotCoveredError",
     "breadth_first",
-    "control",
     "control_from",
     "plan",
     "reach",
@@ -171,7 +174,7 @@ class MorphPath:
             if self.learned_on_demand is None
             else {
                 k: self.learned_on_demand.get(k)
-                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s")
+                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
             },
             "preference": None if self.preference is None else dict(self.preference),
             "moves": self.moves,
@@ -191,6 +194,33 @@ class MorphPath:
         ("cm", "cm"))`` for an airfoil's run, ``(("c", "cl"),)`` for a custom objective's
         coefficient ``c`` (it rides in the ``cl`` slot)."""
         return _coefficient_slots(list(self.requirement))
+
+
+@dataclass(frozen=True, eq=False)
+class Command:
+    """A checked command: the start shape, its coefficients, the requirement and the tolerance
+    on each required coefficient (what :func:`reach`, :func:`control_from` and :func:`plan`
+    take; :func:`morphq.learn.control.flight.control` and ``fly`` build it).
+
+    Attributes
+    ----------
+    start : ndarray, shape (N,)
+        The start shape, in D.
+    cl, cm : float
+        Its coefficients.
+    requirement, tolerances : dict
+        The required value and the tolerance of each required coefficient.
+    """
+
+    start: NDArray[np.float64]
+    cl: float
+    cm: float
+    requirement: dict[str, float]
+    tolerances: dict[str, float]
+
+
+#: The preferences a requirement may name (:mod:`morphq.learn.control.prefer`).
+PREFERENCES: tuple[str, ...] = ("min-cd", "min-abs-cm", "min-travel")
 
 
 def walk_steps(
@@ -307,94 +337,16 @@ def shortest_route(
     return None
 
 
-def control(
-    controller: Controller,
-    start: ArrayLike | Mapping[str, float],
-    goal: Mapping[str, float] | float,
-    *,
-    search: bool = True,
-    tolerance: float | Mapping[str, float] | None = None,
-    learn: bool | None = None,
-    prefer: str | None = None,
-    reynolds: float | None = None,
-) -> MorphPath:
-    """Morph from ``start`` to the requirement ``goal``.
-
-    Parameters
-    ----------
-    controller : Controller
-        From :meth:`Controller.from_run`.
-    start : array_like, shape (N,), or mapping
-        The start shape, in D (e.g. ``{"thickness": 12, "camber": 1}``).
-    goal : mapping or float
-        The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
-    search : bool
-        Use the final search (module docstring); False follows the learned policies only.
-    tolerance : float or mapping, optional
-        The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
-        the run's final goal range on each (:meth:`Controller.tolerances`).
-    learn : bool, optional
-        What to do where no learned goal's controller reaches the requirement (and it is not
-        a learned goal itself): True learns it into the goal set's run directory and follows
-        it (:meth:`Controller.learn_goal`); False refuses (:class:`NotCoveredError`,
-        naming the spacing that would cover it); None (default) returns the path that ends
-        nearest, not reached.
-    prefer : {"min-cd", "min-abs-cm", "min-travel"}, optional
-        Once the requirement is met, move on to the best shape within tolerance that the
-        learned graph reaches (:func:`morphq.learn.control.prefer.prefer_path`).
-    reynolds : float, optional
-        The Reynolds number of ``"min-cd"`` (:meth:`Controller.preference_cost`).
-
-    Returns
-    -------
-    MorphPath
-
-    Raises
-    ------
-    ValueError
-        For a start outside D, an unknown goal coefficient, a goal outside the learned
-        range, or a bad tolerance; :class:`NotCoveredError` (with ``learn=False``).
-
-    Examples
-    --------
-    >>> ctl = Controller.from_run("runs/goals")  # doctest: +SKIP
-    >>> path = control(ctl, {"thickness": 12, "camber": 1}, {"cl": 0.45})  # doctest: +SKIP
-    >>> path.reached, path.moves  # doctest: +SKIP
-    (True, 17)
-    """
-    if not isinstance(goal, Mapping):
-        goal = {controller.first: float(goal)}
-    req = controller.check_requirement(goal)
-    tol = controller.tolerances(tolerance)
-    x = controller.check_start(start)
-    cl0, cm0 = controller.coefficients(x[None, :])
-    path = reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
-    if prefer is None:
-        return path
-    from morphq.learn.control.prefer import prefer_path
-
-    cost, model = controller.preference_cost(prefer, reynolds)
-    return prefer_path(controller, path, prefer, cost, model)
-
-
 class NotCoveredError(ValueError):
     """No learned goal's controller reaches a requirement, and learning it was not allowed."""
 
 
-def reach(
-    ctl: Controller,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-    learn: bool | None,
-) -> MorphPath:
-    """:func:`control_from`, and where no learned goal reaches ``req``, learn it (``learn``
-    True), refuse (False) or return the nearest path (None); see :func:`control`."""
-    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+def reach(ctl: Controller, command: Command, *, search: bool, learn: bool | None) -> MorphPath:
+    """:func:`control_from`, and where no learned goal reaches the command's requirement,
+    learn it (``learn`` True), refuse (False) or return the nearest path (None); see
+    :func:`morphq.learn.control.flight.control`."""
+    req, tol = command.requirement, command.tolerances
+    path = control_from(ctl, command, search=search)
     if path.reached or learn is None or ctl.learned(req):
         return path
     if not learn or not ctl.goal_set:
@@ -410,27 +362,18 @@ def reach(
             f"tolerance, put every value within the tolerance of one); drop --no-learn to "
             f"learn it into the run"
         )
-    entry = ctl.learn_goal(req)
-    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    entry = ctl.learn_goal(req, tol)
+    path = control_from(ctl, command, search=search)
     return dataclasses.replace(path, learned_on_demand=entry)
 
 
-def control_from(
-    ctl: Controller,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-) -> MorphPath:
-    """:func:`control` from a checked start ``x`` whose coefficients are known (a flight's
-    segment): the nearest learned goals' plans, the first that meets ``req`` within ``tol``,
-    else the one that ends nearest."""
+def control_from(ctl: Controller, command: Command, *, search: bool) -> MorphPath:
+    """The nearest learned goals' plans for ``command`` (a flight's segment starts where the
+    previous one ended, its coefficients known): the first that meets the requirement within
+    the tolerances, else the one that ends nearest."""
     best: MorphPath | None = None
-    for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
-        path = plan(ctl, ctl.goals[gi], x, cl0, cm0, req, tol, search=search)
+    for gi in ctl.candidate_goals(command.requirement, CANDIDATES if search else 1):
+        path = plan(ctl, ctl.goals[gi], command, search=search)
         if path.reached:
             return path
         if best is None or path.distance < best.distance:
@@ -439,18 +382,11 @@ def control_from(
     return best
 
 
-def plan(
-    ctl: Controller,
-    goal: GoalPolicy,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-) -> MorphPath:
-    """The path one learned goal's controller takes from ``x`` (planned on its tables)."""
+def plan(ctl: Controller, goal: GoalPolicy, command: Command, *, search: bool) -> MorphPath:
+    """The path one learned goal's controller takes from the command's start (planned on
+    its tables)."""
+    x, cl0, cm0 = command.start, command.cl, command.cm
+    req, tol = command.requirement, command.tolerances
     states = [x]
     levels = [1]
     kinds = ["start"]
@@ -494,7 +430,8 @@ class Controller:
 
     It holds one :class:`~morphq.learn.control.goals.GoalPolicy` per learned requirement and
     knows the state axes, the domain D, the required coefficients and their default tolerance;
-    :func:`control` and :func:`morphq.learn.control.flight.fly` run it. Evaluating a shape
+    :func:`morphq.learn.control.flight.control` and :func:`~morphq.learn.control.flight.fly`
+    run it. Evaluating a shape
     (:meth:`coefficients`) and learning a goal on demand (:meth:`learn_goal`) belong to the
     problem: ``morphq.experiment.control.MorphController`` supplies both for a run directory.
 
@@ -547,8 +484,11 @@ class Controller:
         """cl and cm at shapes (m, N); the problem supplies them (this class has no model)."""
         raise NotImplementedError("this controller has no model to evaluate a shape")
 
-    def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
-        """Learn ``requirement`` and follow it from now on; the problem supplies it.
+    def learn_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float] | None = None
+    ) -> dict[str, Any]:
+        """Learn ``requirement`` (to be met within ``tolerances``, default
+        :meth:`tolerances`) and follow it from now on; the problem supplies it.
 
         Raises
         ------
@@ -568,8 +508,6 @@ class Controller:
         ValueError
             For an unknown preference, or ``"min-cd"`` here (no model).
         """
-        from morphq.learn.control.prefer import PREFERENCES
-
         if prefer == "min-abs-cm":
             return (lambda states, cl, cm: np.abs(cm)), "cm of the learned tables"
         if prefer == "min-travel":

@@ -1,7 +1,7 @@
 """A preference among the shapes that meet a requirement: least drag, least |cm|, least travel.
 
 Many shapes give cl = 0.45. :func:`prefer_path` takes the plain controller's path to a
-requirement (:func:`morphq.learn.control.morph.control`) and, once it has reached the band,
+requirement (:func:`morphq.learn.control.flight.control`) and, once it has reached the band,
 moves on to the best shape within tolerance that the learned graph reaches: on the finest
 level of the goal it followed, among the nodes connected to where it stopped that meet every
 required coefficient within its tolerance, the one of least cost, by the shortest route
@@ -31,12 +31,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq.learn.control.morph import Controller, MorphPath, breadth_first, route_to
+from morphq.learn.control.morph import (
+    PREFERENCES,
+    Controller,
+    MorphPath,
+    breadth_first,
+    route_to,
+)
 
-__all__ = ["PREFERENCES", "CostFunction", "path_travel", "prefer_path"]
-
-#: The preferences a requirement may name.
-PREFERENCES: tuple[str, ...] = ("min-cd", "min-abs-cm", "min-travel")
+__all__ = ["CostFunction", "path_travel", "prefer_path"]
 
 #: ``cost(states (m, N), cl (m,), cm (m,)) -> (m,)``: the cost of shapes (lower is better).
 CostFunction = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], Any]
@@ -114,7 +117,7 @@ def prefer_path(
     ----------
     ctl : Controller
     path : MorphPath
-        The plain controller's path (:func:`morphq.learn.control.morph.control`); a path that
+        The plain controller's path (:func:`morphq.learn.control.flight.control`); a path that
         did not reach its requirement is returned as it is.
     prefer : {"min-cd", "min-abs-cm", "min-travel"}
     cost : callable
