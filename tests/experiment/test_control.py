@@ -28,7 +28,7 @@ from morphq.experiment.flights import read_schedule
 from morphq.experiment.goalset import goal_set_config, learn_goals, parse_goal_range
 from morphq.grid.points import domain_nodes, sample_nodes
 from morphq.learn.control.flight import control, fly
-from morphq.learn.control.morph import shortest_route
+from morphq.learn.control.morph import shortest_route, walk_steps
 from morphq.learn.controller import HierarchicalController
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -183,7 +183,7 @@ def test_walk_without_search_is_the_hierarchical_trajectory(goal_set: Path) -> N
         for _ in range(60):
             x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
             s0 = int(g.nearest(0, x[None, :])[0])
-            mine = [(j + 1, n) for j, n, _ in ctl.walk(g, s0, g.requirement, search=False)]
+            mine = [(j + 1, n) for j, n, _ in walk_steps(ctl, g, s0, g.requirement, search=False)]
             assert mine == hc.trajectory(x)
 
 
@@ -474,7 +474,7 @@ def test_single_goal_run_controls(tiny_config: Path, tmp_path: Path) -> None:
         np.array([12.0, 1.0])
     )
     s0 = int(ctl.goals[0].nearest(0, np.array([[12.0, 1.0]]))[0])
-    walk = [(j + 1, n) for j, n, _ in ctl.walk(ctl.goals[0], s0, {"cl": 0.3}, search=False)]
+    walk = [(j + 1, n) for j, n, _ in walk_steps(ctl, ctl.goals[0], s0, {"cl": 0.3}, search=False)]
     assert walk == hc.trajectory(np.array([12.0, 1.0]))
 
 

@@ -232,7 +232,7 @@ def walk_steps(
     search: bool = True,
     tolerances: Mapping[str, float] | None = None,
 ) -> list[tuple[int, int, str]]:
-    """The (level 0-based, node, kind) steps from a level-1 node (:meth:`Controller.walk`).
+    """The (level 0-based, node, kind) steps of ``ctl`` following ``goal`` from a level-1 node.
 
     With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`. The final
     search goes to the nearest node meeting every coefficient of ``requirement`` within its
@@ -394,7 +394,7 @@ def plan(ctl: Controller, goal: GoalPolicy, command: Command, *, search: bool) -
     cms = [cm0]
     if not ctl.meets(np.array([cl0]), np.array([cm0]), req, tol)[0]:
         s0 = int(goal.nearest(0, x[None, :])[0])
-        for j, node, kind in ctl.walk(goal, s0, req, search=search, tolerances=tol):
+        for j, node, kind in walk_steps(ctl, goal, s0, req, search=search, tolerances=tol):
             lev = goal.levels[j]
             if np.array_equal(lev.nodes[node], states[-1]):
                 # the same shape (a hand-over to a node that coincides, or a start on a
@@ -674,18 +674,6 @@ class Controller:
             total += (w * e) ** 2
         out: NDArray[np.float64] = np.sqrt(total)
         return out
-
-    def walk(
-        self,
-        goal: GoalPolicy,
-        start_node: int,
-        requirement: Mapping[str, float],
-        *,
-        search: bool = True,
-        tolerances: Mapping[str, float] | None = None,
-    ) -> list[tuple[int, int, str]]:
-        """The (level 0-based, node, kind) steps from a level-1 node (:func:`walk_steps`)."""
-        return walk_steps(self, goal, start_node, requirement, search=search, tolerances=tolerances)
 
     def spacing(self) -> dict[str, float]:
         """The smallest spacing between learned values of each required coefficient."""
