@@ -115,8 +115,8 @@ def test_an_edited_refinement_is_refused(trim: tuple[Path, object], tmp_path: Pa
 
 def test_check_refined() -> None:
     assert check_refined(None) == {}
-    assert check_refined({"last_nodes": 400}) == {"last_nodes": 400}
-    for bad in ([1], {"last_nodes": 1.5}, {"last_nodes": True}, {"initial_range": float("nan")}):
+    assert check_refined({"finer_nodes": 4}) == {"finer_nodes": 4}
+    for bad in ([1], {"finer_nodes": 1.5}, {"finer_nodes": True}, {"initial_range": float("nan")}):
         with pytest.raises(ValueError):
             check_refined(bad)
 
@@ -124,5 +124,23 @@ def test_check_refined() -> None:
 def test_cl_set_at_its_default_tolerance_is_not_refined(tiny_config: Path) -> None:
     config = goal_set_config(load_config(tiny_config), [0.3, 0.5])
     assert goal_config(config, {"cl": 0.4}, None) == goal_config(config, {"cl": 0.4})
-    refined = goal_config(config, {"cl": 0.4}, {"initial_range": 0.01, "last_nodes": 90})
-    assert refined.goal.initial_range == 0.01 and refined.grid.nodes == (40, 90)
+    refined = goal_config(config, {"cl": 0.4}, {"initial_range": 0.01, "finer_nodes": 4})
+    assert refined.goal.initial_range == 0.01 and refined.grid.nodes == (40, 240)
+
+
+def test_a_refined_goal_that_stops_short_gets_more_nodes_along_the_band(
+    trim: tuple[Path, object], tmp_path: Path
+) -> None:
+    run = tmp_path / "trim"
+    shutil.copytree(trim[0], run)
+    ctl = MorphController.from_run(run)
+    req = _pair_at(ctl, [12.0, 1.3])
+    # cm within 0.0005: weight 10, a region no node of level 2 lies in at 60 nodes (this
+    # seed); at 4 x 60 nodes, some do
+    entry = ctl.learn_goal(req, {"cl": 0.005, "cm": 0.0005})
+    assert entry["refined"] == {"second_weight": pytest.approx(10.0), "finer_nodes": 4}
+    data = load_result(run / entry["dir"])
+    assert data.config.grid.nodes == (40, 240)
+    assert [lev.nodes.shape[0] for lev in data.levels] == [40, 240]
+    assert data.levels[-1].goal.any()
+    MorphController.from_run(run)  # read back, cross-checked

@@ -383,6 +383,8 @@ def add_goal(
     ``"learned_on_demand": true``, with its evaluations and time). ``refined``
     (:func:`goal_config`) learns it at a goal region tighter than the set's: its entry and its
     directory record it (``"refined"``), and the set's cross-check and a rerun read it there.
+    Where such a goal's run stops short (no node of a finer level within its region), it is
+    learned again with :data:`FINER_NODES` times the nodes on every level after the first.
 
     Returns
     -------
@@ -419,6 +421,10 @@ def add_goal(
         index = len(requirements) - 1
         config = with_requirements(config, requirements)
         done = run_goal(config, seed, index, req, model, refined=refined)
+        if refined and _short(done[1], config):
+            # its region holds no node of a finer level: more nodes there (along the band)
+            refined = {**refined, "finer_nodes": FINER_NODES}
+            done = run_goal(config, seed, index, req, model, refined=refined)
         entry = _write_goal(done, config, req, run, refined)
         entry["aero_evaluations"] = int(model.evaluations) - before
         entry["learned_on_demand"] = True
@@ -428,6 +434,18 @@ def add_goal(
         write_summary(run / RECORD_NAME, record(config, seed))  # the set, as it now is
         write_summary(path, summary)
     return entry
+
+
+#: The factor on the node count of the levels after the first for a goal learned on demand
+#: whose tighter region (:func:`add_goal`) holds no node of a finer level.
+FINER_NODES = 4
+
+
+def _short(result: Any, config: ExperimentConfig) -> bool:
+    """Whether a goal's run stopped short: before its last level, or without a pseudogoal
+    there (no node of its finest level within its goal region)."""
+    levels = result.levels
+    return len(levels) < config.multiresolution.levels or not bool(np.any(levels[-1].goal))
 
 
 def _append_goal(

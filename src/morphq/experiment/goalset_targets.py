@@ -117,8 +117,8 @@ def goal_config(
 
     ``refined`` (:func:`check_refined`) is what a goal learned on demand at tolerances tighter
     than the set's goal region changes: ``initial_range`` (its gr_1, and so every level's goal
-    range), ``second_weight`` (its weight of the second coefficient) and ``last_nodes`` (the
-    node count of its finest level).
+    range), ``second_weight`` (its weight of the second coefficient) and ``finer_nodes`` (a
+    factor on the node count of every level after the first, which all goals share).
     """
     goal = config.goal
     kwargs: dict[str, Any] = {"target": requirement[goal.coefficient], "targets": ()}
@@ -130,25 +130,26 @@ def goal_config(
         if key in refined:
             kwargs[key] = refined[key]
     out = dataclasses.replace(config, goal=dataclasses.replace(goal, **kwargs))
-    if "last_nodes" in refined:
-        nodes = (*out.grid.nodes[:-1], refined["last_nodes"])
+    if "finer_nodes" in refined:
+        k = refined["finer_nodes"]
+        nodes = (out.grid.nodes[0], *(k * n for n in out.grid.nodes[1:]))
         out = dataclasses.replace(out, grid=dataclasses.replace(out.grid, nodes=nodes))
     return out
 
 
 #: What a goal learned on demand may change of the set's configuration (:func:`goal_config`).
-REFINED_KEYS = ("initial_range", "second_weight", "last_nodes")
+REFINED_KEYS = ("initial_range", "second_weight", "finer_nodes")
 
 
 def check_refined(refined: Any) -> dict[str, Any]:
-    """A goal's refinement (``{"initial_range": gr, "second_weight": w, "last_nodes": n}``,
+    """A goal's refinement (``{"initial_range": gr, "second_weight": w, "finer_nodes": k}``,
     any of them), checked: as recorded in summary.json it is read from disk.
 
     Raises
     ------
     ValueError
-        For anything but a mapping of those keys to a number > 0 (``last_nodes``: an
-        integer >= 2).
+        For anything but a mapping of those keys to a number > 0 (``finer_nodes``: an
+        integer from 2 to 64).
     """
     if refined is None:
         return {}
@@ -163,11 +164,11 @@ def check_refined(refined: Any) -> dict[str, Any]:
             if isinstance(w, bool) or not isinstance(w, (int, float)) or not (0 < w < math.inf):
                 raise ValueError(f"refined {key} must be a number > 0, got {w!r}")
             out[key] = float(w)
-    if "last_nodes" in refined:
-        n = refined["last_nodes"]
-        if isinstance(n, bool) or not isinstance(n, int) or not (2 <= n <= 10_000_000):
-            raise ValueError(f"refined last_nodes must be an integer in [2, 1e7], got {n!r}")
-        out["last_nodes"] = n
+    if "finer_nodes" in refined:
+        n = refined["finer_nodes"]
+        if isinstance(n, bool) or not isinstance(n, int) or not (2 <= n <= 64):
+            raise ValueError(f"refined finer_nodes must be an integer from 2 to 64, got {n!r}")
+        out["finer_nodes"] = n
     return out
 
 
