@@ -144,3 +144,26 @@ def test_a_refined_goal_that_stops_short_gets_more_nodes_along_the_band(
     assert [lev.nodes.shape[0] for lev in data.levels] == [40, 240]
     assert data.levels[-1].goal.any()
     MorphController.from_run(run)  # read back, cross-checked
+
+
+def test_cli_names_the_refinement(
+    trim: tuple[Path, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from morphq.cli import main
+
+    run = tmp_path / "trim"
+    shutil.copytree(trim[0], run)
+    req = _pair_at(MorphController.from_run(run), [11.0, 2.0])
+    argv = ["control", str(run), "--start", "t=12,m=1", "--goal"]
+    argv += [",".join(f"{k}={v!r}" for k, v in req.items()), "--tol", "cl=0.001,cm=0.001"]
+    capsys.readouterr()
+    assert main([*argv, "--no-learn"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    want = "at a goal region within each tolerance (initial_range 0.005, second_weight 1, as"
+    assert want in err
+    code = main(argv)
+    out = capsys.readouterr().out
+    # level 1 has no node within 0.005 of it: the cm tolerance at the set's own ranges
+    assert "at a goal region within each tolerance: second_weight 5" in out
+    assert code == (0 if "\nreached:" in out else 1)

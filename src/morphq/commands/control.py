@@ -91,14 +91,12 @@ def format_learned(path: Any, run: Any) -> str | None:
         return None
     req = ", ".join(f"{k} = {v:g}" for k, v in path.requirement.items())
     refined = entry.get("refined") or {}
-    how = (
-        f" at a goal region within every tolerance (second_weight {refined['second_weight']:g})"
-        if "second_weight" in refined
-        else ""
-    )
+    how = "; at a goal region within each tolerance: " if refined else ""
+    how += ", ".join(f"{k} {v:g}" for k, v in refined.items())
     return (
-        f"learned {req} into {run}/{entry['dir']}{how} (no learned goal's controller reached "
-        f"it): {entry['aero_evaluations']} aerodynamic evaluations, {entry['wall_time_s']:.1f} s"
+        f"learned {req} into {run}/{entry['dir']} (no learned goal's controller reached it"
+        f"{how}): {entry['aero_evaluations']} aerodynamic evaluations, "
+        f"{entry['wall_time_s']:.1f} s"
     )
 
 

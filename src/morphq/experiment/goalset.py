@@ -415,8 +415,7 @@ def add_goal(
         before = int(model.evaluations)
         level1 = level1_coefficients(config, model, seed)
         check_reachable(config, [req], level1)
-        if refined and not reachable_mask(goal_config(config, req, refined), [req], level1)[0]:
-            refined = None  # no level-1 node within its tighter region: learned as the set's
+        refined = _reachable_refinement(config, req, refined, level1)
         requirements = [dict(g["requirement"]) for g in summary["goals"]] + [req]
         index = len(requirements) - 1
         config = with_requirements(config, requirements)
@@ -439,6 +438,28 @@ def add_goal(
 #: The factor on the node count of the levels after the first for a goal learned on demand
 #: whose tighter region (:func:`add_goal`) holds no node of a finer level.
 FINER_NODES = 4
+
+
+def _reachable_refinement(
+    config: ExperimentConfig,
+    req: dict[str, float],
+    refined: dict[str, Any] | None,
+    level1: dict[str, Any],
+) -> dict[str, Any] | None:
+    """``refined`` where some level-1 node lies within its region (what learning needs); else
+    the same cm tolerance at the set's own ``initial_range`` (its weight scaled to match);
+    else None (learned as the set's goals are)."""
+    tries = [refined] if refined else []
+    if refined and "initial_range" in refined:
+        rest = {k: v for k, v in refined.items() if k != "initial_range"}
+        if "second_weight" in rest:
+            scale = float(config.goal.initial_range) / float(refined["initial_range"])
+            rest["second_weight"] = float(rest["second_weight"]) * scale
+        tries.append(rest)
+    for r in tries:
+        if r and reachable_mask(goal_config(config, req, r), [req], level1)[0]:
+            return r
+    return None
 
 
 def _short(result: Any, config: ExperimentConfig) -> bool:

@@ -356,11 +356,19 @@ def reach(ctl: Controller, command: Command, *, search: bool, learn: bool | None
         tols = ", ".join(f"+-{tol[k]:g}" for k in req)
         spacing = ", ".join(f"{k} {v:g}" for k, v in ctl.spacing().items())
         cover = ", ".join(f"{k} {2 * tol[k]:g}" for k in req)
+        refined = ctl.refinement(tol)
+        region = (
+            ", at a goal region within each tolerance ("
+            + ", ".join(f"{k} {v:g}" for k, v in refined.items())
+            + ", as far as the level-1 nodes allow)"
+            if refined
+            else ""
+        )
         raise NotCoveredError(
             f"no learned goal's controller reaches {what} within {tols} from this start "
             f"(the set is spaced {spacing}; goals spaced {cover} or closer, twice the "
             f"tolerance, put every value within the tolerance of one); drop --no-learn to "
-            f"learn it into the run"
+            f"learn it into the run{region}"
         )
     entry = ctl.learn_goal(req, tol)
     path = control_from(ctl, command, search=search)
@@ -496,6 +504,11 @@ class Controller:
             Always here: a controller without a problem cannot learn.
         """
         raise ValueError("only a goal set (morphq learn --goals) can learn a goal on demand")
+
+    def refinement(self, tolerances: Mapping[str, float]) -> dict[str, Any] | None:
+        """What a goal learned on demand at ``tolerances`` would change of the learned goals'
+        configuration to honour them (None: nothing); the problem supplies it."""
+        return None
 
     def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
         """The cost function of a preference and what computes it (``(cost, model)``).
