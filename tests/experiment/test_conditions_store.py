@@ -199,3 +199,20 @@ def test_export_of_an_unfinished_run_names_what_is_missing_and_the_resume_comman
     assert main([*resume.split()[1:], "-q"]) == 0
     assert FlightConditions.from_run(out).incidences == (2.0, 4.0)
     assert main(["export", str(out / "alpha_4"), "--out", str(tmp_path / "c.json")]) == 0
+
+
+def test_export_of_an_unfinished_goal_set_names_the_resume_command(
+    finished: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "G"
+    shutil.copytree(finished / "alpha_2", out)
+    (out / "summary.json").unlink()
+    shutil.rmtree(out / "goal_001")  # as if killed while learning its second goal
+    capsys.readouterr()
+    assert main(["export", str(out), "--out", str(tmp_path / "c.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unfinished goal set (morphq learn --goals; 2 goal(s)" in err
+    resume = err.split("`")[1]
+    assert resume == f"morphq learn --config {out / 'config.toml'} --seed 0 --out {out}"
+    assert main([*resume.split()[1:], "-q"]) == 0
+    assert main(["export", str(out), "--out", str(tmp_path / "c.json")]) == 0
