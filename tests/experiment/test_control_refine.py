@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -43,6 +44,18 @@ def _pair_at(ctl: MorphController, x: list[float]) -> dict[str, float]:
     return {"cl": round(float(cl[0]), 6), "cm": round(float(cm[0]), 6)}
 
 
+def _learn_into_copy(
+    trim: tuple[Path, object], tmp_path: Path, tol: dict[str, float]
+) -> tuple[Path, MorphController, dict[str, float], dict[str, Any]]:
+    """A copy of the set, the pair met at (12, 1.3) learned into it at ``tol``: the run, its
+    controller, the pair and the new goal's entry."""
+    run = tmp_path / "trim"
+    shutil.copytree(trim[0], run)
+    ctl = MorphController.from_run(run)
+    req = _pair_at(ctl, [12.0, 1.3])
+    return run, ctl, req, ctl.learn_goal(req, tol)
+
+
 def test_refinement_is_what_the_tolerances_ask(trim: tuple[Path, object]) -> None:
     ctl = MorphController.from_run(trim[0])
     gr = ctl.config.goal_ranges()[-1]
@@ -59,12 +72,8 @@ def test_refinement_is_what_the_tolerances_ask(trim: tuple[Path, object]) -> Non
 def test_goal_learned_at_the_stated_tolerances_is_recorded_and_read_back(
     trim: tuple[Path, object], tmp_path: Path
 ) -> None:
-    run = tmp_path / "trim"
-    shutil.copytree(trim[0], run)
-    ctl = MorphController.from_run(run)
-    req = _pair_at(ctl, [12.0, 1.3])
     tol = {"cl": 0.005, "cm": 0.005}
-    entry = ctl.learn_goal(req, tol)
+    run, ctl, req, entry = _learn_into_copy(trim, tmp_path, tol)
     assert entry["refined"] == {"second_weight": pytest.approx(1.0)}
     goal_dir = run / entry["dir"]
     mine = json.loads((goal_dir / "summary.json").read_text())
@@ -93,10 +102,7 @@ def test_goal_learned_at_the_stated_tolerances_is_recorded_and_read_back(
 
 
 def test_an_edited_refinement_is_refused(trim: tuple[Path, object], tmp_path: Path) -> None:
-    run = tmp_path / "trim"
-    shutil.copytree(trim[0], run)
-    ctl = MorphController.from_run(run)
-    ctl.learn_goal(_pair_at(ctl, [12.0, 1.3]), {"cl": 0.005, "cm": 0.005})
+    run = _learn_into_copy(trim, tmp_path, {"cl": 0.005, "cm": 0.005})[0]
     doc = json.loads((run / "summary.json").read_text())
     for bad, match in (
         ({"second_weight": 0.5}, "does not hold goal 2"),  # another region than its run's
@@ -131,13 +137,9 @@ def test_cl_set_at_its_default_tolerance_is_not_refined(tiny_config: Path) -> No
 def test_a_refined_goal_that_stops_short_gets_more_nodes_along_the_band(
     trim: tuple[Path, object], tmp_path: Path
 ) -> None:
-    run = tmp_path / "trim"
-    shutil.copytree(trim[0], run)
-    ctl = MorphController.from_run(run)
-    req = _pair_at(ctl, [12.0, 1.3])
     # cm within 0.0005: weight 10, a region no node of level 2 lies in at 60 nodes (this
     # seed); at 4 x 60 nodes, some do
-    entry = ctl.learn_goal(req, {"cl": 0.005, "cm": 0.0005})
+    run, _, _, entry = _learn_into_copy(trim, tmp_path, {"cl": 0.005, "cm": 0.0005})
     assert entry["refined"] == {"second_weight": pytest.approx(10.0), "finer_nodes": 4}
     data = load_result(run / entry["dir"])
     assert data.config.grid.nodes == (40, 240)
