@@ -75,6 +75,7 @@ from morphq.experiment.store.read import reusable_summary
 __all__ = [
     "COEFFICIENTS_NAME",
     "CONDITIONS_KIND",
+    "FINER_NODES",
     "GOAL_SET_KIND",
     "GoalSetResult",
     "add_goal",
