@@ -1,7 +1,9 @@
 """The controller of a learned goal set, and the morph: the goal choice, the walk, the search.
 
-:class:`Controller` holds the learned goals and chooses among them; :func:`control` morphs from
-a start shape to a commanded requirement, which need not be a learned one (docs/control.md):
+:class:`Controller` holds the learned goals and chooses among them; :func:`reach` morphs from
+a start shape to a commanded requirement (a :class:`Command`), which need not be a learned one
+(docs/control.md; :func:`morphq.learn.control.flight.control` checks a command and adds a
+preference):
 
 1. **Nearest learned goal.** Follow the controller of the learned requirement nearest to the
    commanded one (:meth:`Controller.candidate_goals`, ties to the first learned):
@@ -44,11 +46,12 @@ from morphq.learn.control.goals import GoalPolicy, LazyGoals
 
 __all__ = [
     "CANDIDATES",
+    "PREFERENCES",
+    "Command",
     "Controller",
     "MorphPath",
     "NotCoveredError",
     "breadth_first",
-    "control",
     "control_from",
     "plan",
     "reach",
@@ -171,7 +174,7 @@ class MorphPath:
             if self.learned_on_demand is None
             else {
                 k: self.learned_on_demand.get(k)
-                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s")
+                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
             },
             "preference": None if self.preference is None else dict(self.preference),
             "moves": self.moves,
@@ -193,6 +196,33 @@ class MorphPath:
         return _coefficient_slots(list(self.requirement))
 
 
+@dataclass(frozen=True, eq=False)
+class Command:
+    """A checked command: the start shape, its coefficients, the requirement and the tolerance
+    on each required coefficient (what :func:`reach`, :func:`control_from` and :func:`plan`
+    take; :func:`morphq.learn.control.flight.control` and ``fly`` build it).
+
+    Attributes
+    ----------
+    start : ndarray, shape (N,)
+        The start shape, in D.
+    cl, cm : float
+        Its coefficients.
+    requirement, tolerances : dict
+        The required value and the tolerance of each required coefficient.
+    """
+
+    start: NDArray[np.float64]
+    cl: float
+    cm: float
+    requirement: dict[str, float]
+    tolerances: dict[str, float]
+
+
+#: The preferences a requirement may name (:mod:`morphq.learn.control.prefer`).
+PREFERENCES: tuple[str, ...] = ("min-cd", "min-abs-cm", "min-travel")
+
+
 def walk_steps(
     ctl: Controller,
     goal: GoalPolicy,
@@ -202,7 +232,7 @@ def walk_steps(
     search: bool = True,
     tolerances: Mapping[str, float] | None = None,
 ) -> list[tuple[int, int, str]]:
-    """The (level 0-based, node, kind) steps from a level-1 node (:meth:`Controller.walk`).
+    """The (level 0-based, node, kind) steps of ``ctl`` following ``goal`` from a level-1 node.
 
     With ``search=False`` it is exactly :meth:`HierarchicalController.trajectory`. The final
     search goes to the nearest node meeting every coefficient of ``requirement`` within its
@@ -307,94 +337,16 @@ def shortest_route(
     return None
 
 
-def control(
-    controller: Controller,
-    start: ArrayLike | Mapping[str, float],
-    goal: Mapping[str, float] | float,
-    *,
-    search: bool = True,
-    tolerance: float | Mapping[str, float] | None = None,
-    learn: bool | None = None,
-    prefer: str | None = None,
-    reynolds: float | None = None,
-) -> MorphPath:
-    """Morph from ``start`` to the requirement ``goal``.
-
-    Parameters
-    ----------
-    controller : Controller
-        From :meth:`Controller.from_run`.
-    start : array_like, shape (N,), or mapping
-        The start shape, in D (e.g. ``{"thickness": 12, "camber": 1}``).
-    goal : mapping or float
-        The requirement (``{"cl": 0.45}``); a float is a value of the run's goal coefficient.
-    search : bool
-        Use the final search (module docstring); False follows the learned policies only.
-    tolerance : float or mapping, optional
-        The tolerance on each required coefficient (``{"cl": 0.005, "cm": 0.01}``); default
-        the run's final goal range on each (:meth:`Controller.tolerances`).
-    learn : bool, optional
-        What to do where no learned goal's controller reaches the requirement (and it is not
-        a learned goal itself): True learns it into the goal set's run directory and follows
-        it (:meth:`Controller.learn_goal`); False refuses (:class:`NotCoveredError`,
-        naming the spacing that would cover it); None (default) returns the path that ends
-        nearest, not reached.
-    prefer : {"min-cd", "min-abs-cm", "min-travel"}, optional
-        Once the requirement is met, move on to the best shape within tolerance that the
-        learned graph reaches (:func:`morphq.learn.control.prefer.prefer_path`).
-    reynolds : float, optional
-        The Reynolds number of ``"min-cd"`` (:meth:`Controller.preference_cost`).
-
-    Returns
-    -------
-    MorphPath
-
-    Raises
-    ------
-    ValueError
-        For a start outside D, an unknown goal coefficient, a goal outside the learned
-        range, or a bad tolerance; :class:`NotCoveredError` (with ``learn=False``).
-
-    Examples
-    --------
-    >>> ctl = Controller.from_run("runs/goals")  # doctest: +SKIP
-    >>> path = control(ctl, {"thickness": 12, "camber": 1}, {"cl": 0.45})  # doctest: +SKIP
-    >>> path.reached, path.moves  # doctest: +SKIP
-    (True, 17)
-    """
-    if not isinstance(goal, Mapping):
-        goal = {controller.first: float(goal)}
-    req = controller.check_requirement(goal)
-    tol = controller.tolerances(tolerance)
-    x = controller.check_start(start)
-    cl0, cm0 = controller.coefficients(x[None, :])
-    path = reach(controller, x, float(cl0[0]), float(cm0[0]), req, tol, search=search, learn=learn)
-    if prefer is None:
-        return path
-    from morphq.learn.control.prefer import prefer_path
-
-    cost, model = controller.preference_cost(prefer, reynolds)
-    return prefer_path(controller, path, prefer, cost, model)
-
-
 class NotCoveredError(ValueError):
     """No learned goal's controller reaches a requirement, and learning it was not allowed."""
 
 
-def reach(
-    ctl: Controller,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-    learn: bool | None,
-) -> MorphPath:
-    """:func:`control_from`, and where no learned goal reaches ``req``, learn it (``learn``
-    True), refuse (False) or return the nearest path (None); see :func:`control`."""
-    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+def reach(ctl: Controller, command: Command, *, search: bool, learn: bool | None) -> MorphPath:
+    """:func:`control_from`, and where no learned goal reaches the command's requirement,
+    learn it (``learn`` True), refuse (False) or return the nearest path (None); see
+    :func:`morphq.learn.control.flight.control`."""
+    req, tol = command.requirement, command.tolerances
+    path = control_from(ctl, command, search=search)
     if path.reached or learn is None or ctl.learned(req):
         return path
     if not learn or not ctl.goal_set:
@@ -404,33 +356,32 @@ def reach(
         tols = ", ".join(f"+-{tol[k]:g}" for k in req)
         spacing = ", ".join(f"{k} {v:g}" for k, v in ctl.spacing().items())
         cover = ", ".join(f"{k} {2 * tol[k]:g}" for k in req)
+        refined = ctl.refinement(tol)
+        region = (
+            ", at a goal region within each tolerance ("
+            + ", ".join(f"{k} {v:g}" for k, v in refined.items())
+            + ", as far as the level-1 nodes allow)"
+            if refined
+            else ""
+        )
         raise NotCoveredError(
             f"no learned goal's controller reaches {what} within {tols} from this start "
             f"(the set is spaced {spacing}; goals spaced {cover} or closer, twice the "
             f"tolerance, put every value within the tolerance of one); drop --no-learn to "
-            f"learn it into the run"
+            f"learn it into the run{region}"
         )
-    entry = ctl.learn_goal(req)
-    path = control_from(ctl, x, cl0, cm0, req, tol, search=search)
+    entry = ctl.learn_goal(req, tol)
+    path = control_from(ctl, command, search=search)
     return dataclasses.replace(path, learned_on_demand=entry)
 
 
-def control_from(
-    ctl: Controller,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-) -> MorphPath:
-    """:func:`control` from a checked start ``x`` whose coefficients are known (a flight's
-    segment): the nearest learned goals' plans, the first that meets ``req`` within ``tol``,
-    else the one that ends nearest."""
+def control_from(ctl: Controller, command: Command, *, search: bool) -> MorphPath:
+    """The nearest learned goals' plans for ``command`` (a flight's segment starts where the
+    previous one ended, its coefficients known): the first that meets the requirement within
+    the tolerances, else the one that ends nearest."""
     best: MorphPath | None = None
-    for gi in ctl.candidate_goals(req, CANDIDATES if search else 1):
-        path = plan(ctl, ctl.goals[gi], x, cl0, cm0, req, tol, search=search)
+    for gi in ctl.candidate_goals(command.requirement, CANDIDATES if search else 1):
+        path = plan(ctl, ctl.goals[gi], command, search=search)
         if path.reached:
             return path
         if best is None or path.distance < best.distance:
@@ -439,18 +390,11 @@ def control_from(
     return best
 
 
-def plan(
-    ctl: Controller,
-    goal: GoalPolicy,
-    x: NDArray[np.float64],
-    cl0: float,
-    cm0: float,
-    req: dict[str, float],
-    tol: dict[str, float],
-    *,
-    search: bool,
-) -> MorphPath:
-    """The path one learned goal's controller takes from ``x`` (planned on its tables)."""
+def plan(ctl: Controller, goal: GoalPolicy, command: Command, *, search: bool) -> MorphPath:
+    """The path one learned goal's controller takes from the command's start (planned on
+    its tables)."""
+    x, cl0, cm0 = command.start, command.cl, command.cm
+    req, tol = command.requirement, command.tolerances
     states = [x]
     levels = [1]
     kinds = ["start"]
@@ -458,7 +402,7 @@ def plan(
     cms = [cm0]
     if not ctl.meets(np.array([cl0]), np.array([cm0]), req, tol)[0]:
         s0 = int(goal.nearest(0, x[None, :])[0])
-        for j, node, kind in ctl.walk(goal, s0, req, search=search, tolerances=tol):
+        for j, node, kind in walk_steps(ctl, goal, s0, req, search=search, tolerances=tol):
             lev = goal.levels[j]
             if np.array_equal(lev.nodes[node], states[-1]):
                 # the same shape (a hand-over to a node that coincides, or a start on a
@@ -494,7 +438,8 @@ class Controller:
 
     It holds one :class:`~morphq.learn.control.goals.GoalPolicy` per learned requirement and
     knows the state axes, the domain D, the required coefficients and their default tolerance;
-    :func:`control` and :func:`morphq.learn.control.flight.fly` run it. Evaluating a shape
+    :func:`morphq.learn.control.flight.control` and :func:`~morphq.learn.control.flight.fly`
+    run it. Evaluating a shape
     (:meth:`coefficients`) and learning a goal on demand (:meth:`learn_goal`) belong to the
     problem: ``morphq.experiment.control.MorphController`` supplies both for a run directory.
 
@@ -547,8 +492,11 @@ class Controller:
         """cl and cm at shapes (m, N); the problem supplies them (this class has no model)."""
         raise NotImplementedError("this controller has no model to evaluate a shape")
 
-    def learn_goal(self, requirement: Mapping[str, float]) -> dict[str, Any]:
-        """Learn ``requirement`` and follow it from now on; the problem supplies it.
+    def learn_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float] | None = None
+    ) -> dict[str, Any]:
+        """Learn ``requirement`` (to be met within ``tolerances``, default
+        :meth:`tolerances`) and follow it from now on; the problem supplies it.
 
         Raises
         ------
@@ -556,6 +504,11 @@ class Controller:
             Always here: a controller without a problem cannot learn.
         """
         raise ValueError("only a goal set (morphq learn --goals) can learn a goal on demand")
+
+    def refinement(self, tolerances: Mapping[str, float]) -> dict[str, Any] | None:
+        """What a goal learned on demand at ``tolerances`` would change of the learned goals'
+        configuration to honour them (None: nothing); the problem supplies it."""
+        return None
 
     def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
         """The cost function of a preference and what computes it (``(cost, model)``).
@@ -568,8 +521,6 @@ class Controller:
         ValueError
             For an unknown preference, or ``"min-cd"`` here (no model).
         """
-        from morphq.learn.control.prefer import PREFERENCES
-
         if prefer == "min-abs-cm":
             return (lambda states, cl, cm: np.abs(cm)), "cm of the learned tables"
         if prefer == "min-travel":
@@ -736,18 +687,6 @@ class Controller:
             total += (w * e) ** 2
         out: NDArray[np.float64] = np.sqrt(total)
         return out
-
-    def walk(
-        self,
-        goal: GoalPolicy,
-        start_node: int,
-        requirement: Mapping[str, float],
-        *,
-        search: bool = True,
-        tolerances: Mapping[str, float] | None = None,
-    ) -> list[tuple[int, int, str]]:
-        """The (level 0-based, node, kind) steps from a level-1 node (:func:`walk_steps`)."""
-        return walk_steps(self, goal, start_node, requirement, search=search, tolerances=tolerances)
 
     def spacing(self) -> dict[str, float]:
         """The smallest spacing between learned values of each required coefficient."""
