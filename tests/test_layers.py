@@ -140,7 +140,6 @@ def test_a_wrong_arrow_is_caught() -> None:
 #: learn/control/morph ~ prefer); empty this set once they are merged.
 KNOWN_CIRCLES: set[frozenset[str]] = {
     frozenset({"aero.naca", "aero.xfoil_naca"}),
-    frozenset({"learn.control.morph", "learn.control.prefer"}),
 }
 
 
