@@ -2,6 +2,17 @@
 Carlo count of successes (conventions: :mod:`morphq.learn.qlearning`, which wraps them).
 
 Each kernel has a plain-Python twin in :mod:`morphq.learn.qlearning_python`, tested equal.
+
+Compile time (the first run on a machine compiles these, :mod:`morphq.experiment.compiling`):
+numba compiles every jitted function it reaches as a module of its own (its own passes, LLVM
+optimisation and machine code), and a kernel's first compile on a machine is part of the
+first command's wait. So the four kernels the wrappers call are the only functions compiled
+on their own; the helpers (``_draw``, ``_greedy``, ``_choose``, ``_rollout``,
+``_policy_successes``) are ``inline="always"``, spliced into their callers before type
+inference (the same operations, so the same bits), and the kernels avoid NumPy features that
+numba compiles as functions of their own where a loop does (``np.full``, ``int(float)``:
+:func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). This takes about a
+third off the group's compile (docs/startup.md) and nothing off its speed.
 """
 
 from __future__ import annotations
@@ -17,11 +28,12 @@ from morphq.learn.qlearning_python import draw_index
 #: package (a third of a second at each start; :mod:`morphq._lapack`)
 load_blas_lapack()
 
-#: The uniform index in [0, k) (:mod:`morphq.learn.qlearning`), compiled from its one definition.
-_draw = numba.njit(cache=True, nogil=True)(draw_index)
+#: The uniform index in [0, k) (:mod:`morphq.learn.qlearning`), compiled from its one definition
+#: (inlined into each caller, as the other helpers below).
+_draw = numba.njit(inline="always")(draw_index)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(inline="always")
 def _greedy(q: NDArray, noted: NDArray, s: int) -> int:  # pragma: no cover - compiled
     best = -1
     best_q = -np.inf
@@ -32,7 +44,7 @@ def _greedy(q: NDArray, noted: NDArray, s: int) -> int:  # pragma: no cover - co
     return best
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(inline="always")
 def _choose(
     q: NDArray, noted: NDArray, neighbors: NDArray, s: int, epsilon: float, rng: np.random.Generator
 ) -> int:  # pragma: no cover - compiled
@@ -118,7 +130,7 @@ def greedy_policy_jit(q: NDArray, noted: NDArray) -> NDArray:  # pragma: no cove
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(inline="always")
 def _rollout(
     q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, s: int, max_steps: int
 ) -> tuple[int, int, int]:  # pragma: no cover - compiled
@@ -153,7 +165,7 @@ def rollout_outcomes_jit(
     return outcome, steps, end
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(inline="always")
 def _policy_successes(
     policy: NDArray,
     neighbors: NDArray,
@@ -166,7 +178,9 @@ def _policy_successes(
     # Greedy rollouts of a fixed policy. A rollout that comes back to a node it has visited is
     # in a cycle without a pseudogoal (the policy is deterministic), so it would only end at
     # the step limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
-    stamp = np.full(policy.shape[0], -1, dtype=np.int64)
+    stamp = np.empty(policy.shape[0], dtype=np.int64)  # a loop, not np.full: one compile less
+    for node in range(policy.shape[0]):
+        stamp[node] = -1
     wins = 0
     for i in range(rollouts):
         s = starts[_draw(rng, starts.shape[0])]

@@ -89,11 +89,12 @@ def greedy_action(q_row: NDArray[np.float64], noted_row: NDArray[np.bool_]) -> i
 def draw_index(rng: np.random.Generator, k: int) -> int:
     """A uniform index in ``[0, k)``: ``floor(k * rng.random())`` clamped to k - 1; no draw for k <= 1.
 
-    The one definition of the draw (the kernels compile this function).
+    The one definition of the draw (the kernels compile this function; ``math.floor``, not
+    ``int``, which numba compiles as a function of its own: the same value for a product >= 0).
     """
     if k <= 1:
         return 0
-    j = int(rng.random() * k)
+    j = math.floor(rng.random() * k)
     return j if j < k else k - 1
 
 
