@@ -41,7 +41,7 @@ _ATAN_Q = (
 _MOREBITS = 6.123233995736765886130e-17
 
 
-@numba.njit(cache=True, inline="always", fastmath=True, error_model="numpy")
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
 def atan2_kernel(y: float, x: float) -> float:  # pragma: no cover - compiled; tested against NumPy
     """atan2 without branches (so the panel loop vectorises), within 5e-16 of libm's.
 
@@ -70,7 +70,7 @@ def atan2_kernel(y: float, x: float) -> float:  # pragma: no cover - compiled; t
     return -r if y < 0 else r
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _angle(
     px: float, pz: float, ax: float, az: float, bx: float, bz: float
 ) -> float:  # pragma: no cover
