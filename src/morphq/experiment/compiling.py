@@ -10,8 +10,8 @@ kernel (a level, a neighbour table). :func:`prepare_kernels` does it before the 
   module that holds them) and returns at once when every one is there;
 - otherwise it prints one line, ``compiling morphq's kernels for this machine, once, about
   N s``, and compiles the missing groups by calling each with a tiny input of the types the
-  real work passes (:func:`warm`): the largest group in a child process, the others in this
-  one, at the same time (numba compiles one function at a time per process);
+  real work passes (:func:`warm`), split between a child process and this one so that both
+  end about together (:func:`split`; numba compiles one function at a time per process);
 - the work then finds every kernel loaded (a cached group is loaded here too: numba's first
   load in a process builds its registries, a few tenths of a second), so its reported times
   are the work's.
@@ -38,6 +38,7 @@ __all__ = [
     "groups_for",
     "prepare_for",
     "prepare_kernels",
+    "split",
     "warm",
 ]
 
@@ -47,19 +48,34 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
         "morphq.learn.qlearning_kernels",
         (
             "run_episodes_jit",
-            "greedy_policy_jit",
-            "rollout_outcomes_jit",
-            "monte_carlo_successes_jit",
+            "greedy_policy_into",
+            "rollouts_into",
+            "policy_successes_into",
         ),
     ),
-    "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial", "k_nearest_jit")),
+    "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial",)),
+    "nearest": ("morphq.grid.neighbor_kernels", ("k_nearest_jit",)),
     "doublet": ("morphq.aero.panel_kernels", ("_solve_range",)),
     "vortex": ("morphq.aero.vortex_kernels", ("_solve_range",)),
 }
 
-#: Seconds each group takes to compile on the 2-core machine the project is developed on, when
-#: it is quiet (``python -m morphq.experiment.compiling``): the estimate the notice prints.
-SECONDS: dict[str, float] = {"learn": 4.5, "grid": 2.0, "doublet": 2.5, "vortex": 3.0}
+#: CPU seconds each group takes to compile on the 2-core machine the project is developed on
+#: (``python -m morphq.experiment.compiling``, after numba's set-up below; measured at load
+#: average 5, docs/startup.md): what the split between the two processes and the notice's
+#: estimate are computed from.
+SECONDS: dict[str, float] = {
+    "learn": 1.9,
+    "grid": 1.5,
+    "nearest": 0.35,
+    "doublet": 1.4,
+    "vortex": 4.4,
+}
+
+#: numba's set-up in a process, paid by its first compile (its typing and lowering registries)
+SETUP = 0.6
+
+#: A compile child's start before that: the interpreter, NumPy's and numba's imports
+CHILD_START = 0.5
 
 
 def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
@@ -67,7 +83,7 @@ def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
 
     ``learning=False``: the node set's neighbour table only (``morphq nodes``).
     """
-    groups = ["learn", "grid"] if learning else ["grid"]
+    groups = ["learn", "grid", "nearest"] if learning else ["grid"]
     if model in ("doublet", "vortex"):
         groups.append(model)
     return tuple(groups)
@@ -126,11 +142,14 @@ def warm(group: str) -> None:
         qlearning.rollout_outcomes(q, noted, neighbors, goal, starts, 4)
         qlearning.monte_carlo_successes(q, noted, neighbors, goal, starts, 2, 4, rng)
     elif group == "grid":
-        from morphq.grid.nearest import k_nearest
         from morphq.grid.neighbors import directional_neighbors
 
         nodes = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.7]])
         directional_neighbors(nodes, np.zeros(2), np.ones(2))
+    elif group == "nearest":
+        from morphq.grid.nearest import k_nearest
+
+        nodes = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.7]])
         k_nearest(nodes, nodes[:1], 1)
     elif group in ("doublet", "vortex"):
         from morphq.aero.naca import naca4_nodes
@@ -148,6 +167,31 @@ def warm(group: str) -> None:
         raise ValueError(f"unknown kernel group {group!r}; allowed: {', '.join(KERNELS)}")
 
 
+def split(cold: Iterable[str]) -> tuple[list[str], list[str]]:
+    """The cold groups ``cold`` as (here, there): those this process compiles and those a child
+    process compiles at the same time, the split whose longer side ends first.
+
+    Each side's seconds are its groups' :data:`SECONDS` plus numba's :data:`SETUP`, the child's
+    also its :data:`CHILD_START`; every split is tried (there are at most five groups). No
+    child when it would not end sooner (one small group).
+    """
+    cold = list(cold)
+    best: tuple[float, list[str], list[str]] | None = None
+    for mask in range(2 ** len(cold)):
+        there = [g for i, g in enumerate(cold) if mask >> i & 1]
+        here = [g for i, g in enumerate(cold) if not mask >> i & 1]
+        span = max(_side(here), _side(there, CHILD_START))
+        if best is None or span < best[0] - 1e-9:
+            best = (span, here, there)
+    assert best is not None
+    return best[1], best[2]
+
+
+def _side(groups: list[str], start: float = 0.0) -> float:
+    """Seconds a process takes to compile ``groups`` (none: nothing)."""
+    return start + SETUP + sum(SECONDS[g] for g in groups) if groups else 0.0
+
+
 def prepare_kernels(
     groups: Iterable[str], stream: TextIO | None = None, *, quiet: bool = False
 ) -> float:
@@ -155,41 +199,36 @@ def prepare_kernels(
     seconds it took.
 
     Prints the one-time notice on ``stream`` (stderr by default) first, unless ``quiet``.
-    The largest cold
-    group compiles in a child process (``python -m morphq.experiment.compiling GROUP``) while
-    this process compiles the others; a child that fails leaves its group to compile here.
+    The cold groups are split between this process and a child (``python -m
+    morphq.experiment.compiling GROUP ...``) that compile at the same time (:func:`split`); a
+    child that fails leaves its groups to compile here.
     """
     groups = list(groups)
     cold = cold_groups(groups)
     t0 = time.perf_counter()
-    for group in groups:  # the cached ones: loaded now, not inside the first timed call
-        if group not in cold:
-            warm(group)
-    if not cold:
-        return time.perf_counter() - t0
-    cold.sort(key=lambda g: -SECONDS[g])
-    here, there = cold[1:], cold[:1]
-    if not here:  # one group: nothing to overlap, no child
-        here, there = there, []
-    # the quiet machine's seconds, stretched when the cores are shared with other work
-    processes = 1 + bool(there)
-    cores = os.cpu_count() or 1
-    stretch = max(1.0, (os.getloadavg()[0] + processes) / cores)
-    estimate = stretch * max(SECONDS[cold[0]], sum(SECONDS[g] for g in here))
-    if not quiet:
-        out = sys.stderr if stream is None else stream
-        print(
-            f"compiling morphq's kernels for this machine, once, about {estimate:.0f} s", file=out
-        )
-        out.flush()
+    here, there = split(cold)
     child = None
-    if there:
+    if there:  # first, so that it starts while this process loads and compiles its share
         child = subprocess.Popen(
             [sys.executable, "-m", "morphq.experiment.compiling", *there],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
     try:
+        if cold and not quiet:
+            # the quiet machine's seconds, stretched when the cores are shared with other work
+            cores = os.cpu_count() or 1
+            stretch = max(1.0, (os.getloadavg()[0] + 1 + bool(there)) / cores)
+            estimate = stretch * max(_side(here), _side(there, CHILD_START))
+            out = sys.stderr if stream is None else stream
+            print(
+                f"compiling morphq's kernels for this machine, once, about {estimate:.0f} s",
+                file=out,
+            )
+            out.flush()
+        for group in groups:  # the cached ones: loaded now, not inside the first timed call
+            if group not in cold:
+                warm(group)
         for group in here:
             warm(group)
         if child is not None and child.wait() != 0:

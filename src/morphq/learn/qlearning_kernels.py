@@ -6,13 +6,16 @@ Each kernel has a plain-Python twin in :mod:`morphq.learn.qlearning_python`, tes
 Compile time (the first run on a machine compiles these, :mod:`morphq.experiment.compiling`):
 numba compiles every jitted function it reaches as a module of its own (its own passes, LLVM
 optimisation and machine code), and a kernel's first compile on a machine is part of the
-first command's wait. So the four kernels the wrappers call are the only functions compiled
-on their own; the helpers (``_draw``, ``_greedy``, ``_choose``, ``_rollout``,
-``_policy_successes``) are ``inline="always"``, spliced into their callers before type
-inference (the same operations, so the same bits), and the kernels avoid NumPy features that
-numba compiles as functions of their own where a loop does (``np.full``, ``int(float)``:
-:func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). This takes about a
-third off the group's compile (docs/startup.md) and nothing off its speed.
+first command's wait. So only four functions are compiled on their own: the kernels
+:func:`run_episodes_jit`, :func:`greedy_policy_into`, :func:`rollouts_into` and
+:func:`policy_successes_into`. The helpers (``_draw``, ``_greedy``, ``_choose``,
+``_rollout``) are ``inline="always"``, spliced into their callers before type inference (the
+same operations, so the same bits); the kernels allocate nothing and return no arrays (the
+plain-Python ``greedy_policy_jit``, ``rollout_outcomes_jit`` and ``monte_carlo_successes_jit``
+allocate their outputs and call them), and use no NumPy feature that numba compiles as a
+function of its own where a loop does (``np.full``, ``int(float)``:
+:func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). This takes about
+0.3 of the group's compile (docs/startup.md) and nothing off its speed.
 """
 
 from __future__ import annotations
@@ -123,10 +126,17 @@ def run_episodes_jit(
 
 
 @numba.njit(cache=True, nogil=True)
-def greedy_policy_jit(q: NDArray, noted: NDArray) -> NDArray:  # pragma: no cover - compiled
-    out = np.empty(q.shape[0], dtype=np.int64)
+def greedy_policy_into(
+    q: NDArray, noted: NDArray, out: NDArray
+) -> None:  # pragma: no cover - compiled
     for s in range(q.shape[0]):
         out[s] = _greedy(q, noted, s)
+
+
+def greedy_policy_jit(q: NDArray, noted: NDArray) -> NDArray:
+    """Greedy action of every node, (n,) int64 (the compiled :func:`greedy_policy_into`)."""
+    out = np.empty(q.shape[0], dtype=np.int64)
+    greedy_policy_into(q, noted, out)
     return out
 
 
@@ -150,37 +160,53 @@ def _rollout(
 
 
 @numba.njit(cache=True, nogil=True)
+def rollouts_into(
+    q: NDArray,
+    noted: NDArray,
+    neighbors: NDArray,
+    goal: NDArray,
+    starts: NDArray,
+    max_steps: int,
+    out: NDArray,
+) -> None:  # pragma: no cover - compiled
+    for i in range(starts.shape[0]):
+        o, k, e = _rollout(q, noted, neighbors, goal, starts[i], max_steps)
+        out[0, i] = o
+        out[1, i] = k
+        out[2, i] = e
+
+
 def rollout_outcomes_jit(
     q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, starts: NDArray, max_steps: int
-) -> tuple[NDArray, NDArray, NDArray]:  # pragma: no cover - compiled
-    m = starts.shape[0]
-    outcome = np.empty(m, dtype=np.int64)
-    steps = np.empty(m, dtype=np.int64)
-    end = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        o, k, e = _rollout(q, noted, neighbors, goal, starts[i], max_steps)
-        outcome[i] = o
-        steps[i] = k
-        end[i] = e
-    return outcome, steps, end
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Outcome, moves and end node of a greedy rollout from each start, three (m,) int64
+    arrays (the compiled :func:`rollouts_into`)."""
+    out = np.empty((3, starts.shape[0]), dtype=np.int64)
+    rollouts_into(q, noted, neighbors, goal, starts, max_steps, out)
+    return out[0], out[1], out[2]
 
 
-@numba.njit(inline="always")
-def _policy_successes(
-    policy: NDArray,
+@numba.njit(cache=True, nogil=True)
+def policy_successes_into(
+    q: NDArray,
+    noted: NDArray,
     neighbors: NDArray,
     goal: NDArray,
     starts: NDArray,
     rollouts: int,
     max_steps: int,
     rng: np.random.Generator,
+    work: NDArray,
 ) -> int:  # pragma: no cover - compiled
-    # Greedy rollouts of a fixed policy. A rollout that comes back to a node it has visited is
-    # in a cycle without a pseudogoal (the policy is deterministic), so it would only end at
-    # the step limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
-    stamp = np.empty(policy.shape[0], dtype=np.int64)  # a loop, not np.full: one compile less
-    for node in range(policy.shape[0]):
-        stamp[node] = -1
+    # The greedy policy into work[0], then greedy rollouts of it. A rollout that comes back to
+    # a node it has visited (work[1], the rollout that last visited each node) is in a cycle
+    # without a pseudogoal (the policy is deterministic), so it would only end at the step
+    # limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
+    policy = work[0]
+    stamp = work[1]
+    for s in range(q.shape[0]):
+        policy[s] = _greedy(q, noted, s)
+        stamp[s] = -1
     wins = 0
     for i in range(rollouts):
         s = starts[_draw(rng, starts.shape[0])]
@@ -204,7 +230,6 @@ def _policy_successes(
     return wins
 
 
-@numba.njit(cache=True, nogil=True)
 def monte_carlo_successes_jit(
     q: NDArray,
     noted: NDArray,
@@ -214,7 +239,10 @@ def monte_carlo_successes_jit(
     rollouts: int,
     max_steps: int,
     rng: np.random.Generator,
-) -> int:  # pragma: no cover - compiled
-    return _policy_successes(
-        greedy_policy_jit(q, noted), neighbors, goal, starts, rollouts, max_steps, rng
+) -> int:
+    """Successes of ``rollouts`` greedy rollouts from uniform starts (the compiled
+    :func:`policy_successes_into`)."""
+    work = np.empty((2, q.shape[0]), dtype=np.int64)
+    return int(
+        policy_successes_into(q, noted, neighbors, goal, starts, rollouts, max_steps, rng, work)
     )
