@@ -15,6 +15,7 @@ one direction of the cell search.
 
 from __future__ import annotations
 
+import math
 import types
 from typing import Any
 
@@ -180,16 +181,18 @@ def _cell_search(
         amax = c_hi - zk if side > 0 else zk - c_lo
         if layer > 0 and amin - _EXIT_SLACK > ba:
             return best
-        t = min(amax, ba) + _EXIT_SLACK
+        # min() and int(np.floor()) written out: numba compiles those as functions of their own
+        # (a first run's compile, issue 21); the same values (t and the floors are finite)
+        t = (ba if ba < amax else amax) + _EXIT_SLACK
         for m in range(ndim):  # the cells of the layer the cone can reach
             if m == k:
                 lo_c[m] = ck
                 hi_c[m] = ck
             else:
-                lo = np.floor((zc[p, m] - t - origin[m]) / width[m])
-                hi = np.floor((zc[p, m] + t - origin[m]) / width[m])
-                lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else int(lo))
-                hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else int(hi))
+                lo = math.floor((zc[p, m] - t - origin[m]) / width[m])
+                hi = math.floor((zc[p, m] + t - origin[m]) / width[m])
+                lo_c[m] = 0 if lo < 0 else (g - 1 if lo > g - 1 else lo)
+                hi_c[m] = 0 if hi < 0 else (g - 1 if hi > g - 1 else hi)
             cur[m] = lo_c[m]
         while True:  # cell rows: an odometer over axes 0..N-2, the last axis a span of rows
             base = 0
