@@ -15,8 +15,10 @@ Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s;
 The cold-cache table (issue 21) runs ``morphq learn --config tuned`` with an empty
 ``NUMBA_CACHE_DIR`` (every kernel compiled, :mod:`morphq.experiment.compiling`) and then again
 with that cache (warm), ``--cold-repeats`` times, each in a new cache directory: the time to
-the first line of output and to the end, medians. Targets: the first line within 1 s; cold
-within 3x of warm. ``--cold-only`` prints this table alone.
+the first line of output and to the end, and the CPU time of the command with its compile
+child, medians. Targets: the first line within 1 s; cold within 3x of warm. ``--cold-only``
+prints this table alone; with ``--against SRC`` it also runs another tree's ``src`` (say
+main's), alternating with this one, so that both are measured under the same load.
 
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
@@ -156,33 +158,54 @@ def run_tour(clone: Path) -> None:
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 
-def cold_and_warm(repeats: int) -> None:
-    """``morphq learn --config tuned`` with an empty numba cache, then warm; medians."""
-    rows: dict[str, list[tuple[float, float]]] = {"cold": [], "warm": []}
+def cold_and_warm(repeats: int, against: Path | None = None) -> None:
+    """``morphq learn --config tuned`` with an empty numba cache, then warm; medians of the
+    time to the first line, to the end, and of the CPU time (user + system of the command and
+    of its compile child). With ``against`` (another tree's ``src``), that tree too,
+    alternating with this one round by round, so that both see the same load."""
+    import morphq
+
+    trees: dict[str, Path | None] = {"this tree": None}
+    if against is not None:
+        trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(against): against}
+    rows: dict[tuple[str, str], list[tuple[float, float, float]]] = {
+        (t, k): [] for t in trees for k in ("cold", "warm")
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
-            env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{r}")}
-            out = str(Path(tmp) / f"run-{r}")
-            cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
-            for kind in ("cold", "warm"):
-                first, end, status = timed_child(cmd, env)
-                if status:
-                    raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
-                rows[kind].append((first, end))
-    print("\n| `morphq learn --config tuned` | numba cache | first line | end |")
-    print("| --- | --- | --- | --- |")
+            for i, (label, src) in enumerate(trees.items()):
+                env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{i}-{r}")}
+                if src is not None:
+                    env["PYTHONPATH"] = str(src)
+                out = str(Path(tmp) / f"run-{i}-{r}")
+                cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
+                for kind in ("cold", "warm"):
+                    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    first, end, status = timed_child(cmd, env)
+                    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    if status:
+                        raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
+                    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+                    rows[label, kind].append((first, end, cpu))
+    print("\n| `morphq learn --config tuned` | numba cache | first line | end | CPU |")
+    print("| --- | --- | --- | --- | --- |")
     med = {
-        k: (statistics.median(f for f, _ in v), statistics.median(e for _, e in v))
-        for k, v in rows.items()
+        key: tuple(statistics.median(x[j] for x in v) for j in range(3)) for key, v in rows.items()
     }
-    for kind, (first, end) in med.items():
+    for (label, kind), (first, end, cpu) in med.items():
         what = "empty (every kernel compiled)" if kind == "cold" else "warm"
-        print(f"| {kind} | {what} | {first:.2f} s | {end:.2f} s |")
-    print(
-        f"\ncold / warm = {med['cold'][1] / med['warm'][1]:.1f} (target <= 3); first line "
-        f"{max(med['cold'][0], med['warm'][0]):.2f} s at most (target <= 1 s); "
-        f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}"
-    )
+        name = kind if against is None else f"{label}: {kind}"
+        print(f"| {name} | {what} | {first:.2f} s | {end:.2f} s | {cpu:.2f} s |")
+    print()
+    for label in trees:
+        cold, warm = med[label, "cold"], med[label, "warm"]
+        head = "" if against is None else f"{label}: "
+        print(
+            f"{head}cold / warm = {cold[1] / warm[1]:.1f} (target <= 3); first line "
+            f"{max(cold[0], warm[0]):.2f} s at most (target <= 1 s); CPU cold - warm "
+            f"{cold[2] - warm[2]:+.2f} s"
+        )
+    print(f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
 
 
 def run_child(
@@ -293,7 +316,7 @@ def main() -> int:
         run_tour(args.tour.resolve())
         return 0
     if args.cold_only:
-        cold_and_warm(args.cold_repeats)
+        cold_and_warm(args.cold_repeats, args.against)
         return 0
     print("| command | new process, wall | new process, CPU | target |")
     print("| --- | --- | --- | --- |")

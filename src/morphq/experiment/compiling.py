@@ -65,7 +65,7 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
 #: estimate are computed from.
 SECONDS: dict[str, float] = {
     "learn": 1.9,
-    "grid": 1.5,
+    "grid": 1.45,
     "nearest": 0.35,
     "doublet": 1.4,
     "vortex": 4.4,

@@ -14,8 +14,9 @@ same operations, so the same bits); the kernels allocate nothing and return no a
 plain-Python ``greedy_policy_jit``, ``rollout_outcomes_jit`` and ``monte_carlo_successes_jit``
 allocate their outputs and call them), and use no NumPy feature that numba compiles as a
 function of its own where a loop does (``np.full``, ``int(float)``:
-:func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). This takes about
-0.3 of the group's compile (docs/startup.md) and nothing off its speed.
+:func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). The group compiles in
+about two thirds of the CPU time it took with every helper compiled on its own
+(docs/startup.md), with the same results and no loss of speed.
 """
 
 from __future__ import annotations
