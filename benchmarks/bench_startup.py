@@ -19,6 +19,9 @@ the first line of output and to the end, and the CPU time of the command with it
 child, medians. Targets: the first line within 1 s; cold within 3x of warm. ``--cold-only``
 prints this table alone; with ``--against SRC`` it also runs another tree's ``src`` (say
 main's), alternating with this one, so that both are measured under the same load.
+``--compile-groups`` prints what that compile is made of: the CPU time of each kernel group's
+compile alone (a new process and an empty cache each, numba's set-up excluded), medians of
+``--cold-repeats``, also for ``--against SRC``.
 
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
@@ -208,6 +211,61 @@ def cold_and_warm(repeats: int, against: Path | None = None) -> None:
     print(f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
 
 
+#: A child that compiles kernel groups (argv; those its tree has) after numba's set-up and
+#: prints the CPU seconds of the compile alone (``--compile-groups``).
+_GROUP_CPU = """
+import sys, time
+import numpy as np, numba
+numba.njit(lambda a: a[0])(np.zeros(1))  # numba's set-up (its registries), not counted
+from morphq.experiment import compiling
+c0 = time.process_time()
+for group in sys.argv[1:]:
+    if group in compiling.KERNELS:
+        compiling.warm(group)
+print(time.process_time() - c0)
+"""
+
+#: The rows of ``--compile-groups``: what ``morphq learn --config tuned`` compiles, by group
+#: (a tree without the ``nearest`` group compiles ``k_nearest`` with ``grid``).
+GROUP_ROWS: tuple[tuple[str, ...], ...] = (("learn",), ("grid", "nearest"), ("doublet",))
+
+
+def compile_groups(repeats: int, against: Path | None) -> None:
+    """CPU seconds of each kernel group's compile, each in a new process with an empty numba
+    cache, after numba's set-up; this tree and ``against`` alternately; medians."""
+    import morphq
+
+    trees = {"this tree": Path(morphq.__file__).resolve().parents[1]}
+    if against is not None:
+        trees[str(against)] = against
+    cpu: dict[tuple[str, tuple[str, ...]], list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for label, src in trees.items():
+                for row in GROUP_ROWS:
+                    cache = Path(tmp) / f"numba-{len(cpu)}-{r}"
+                    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
+                    proc = subprocess.run(
+                        [sys.executable, "-c", _GROUP_CPU, *row],
+                        env=env,
+                        capture_output=True,
+                        text=True,
+                        check=True,
+                    )
+                    cpu.setdefault((label, row), []).append(float(proc.stdout.split()[-1]))
+    print(
+        "\n| compile CPU (new process, empty cache, after numba's set-up) | "
+        + " | ".join(" + ".join(row) for row in GROUP_ROWS)
+        + " | sum |"
+    )
+    print("| --- " * (len(GROUP_ROWS) + 2) + "|")
+    for label in trees:
+        meds = [statistics.median(cpu[label, row]) for row in GROUP_ROWS]
+        cells = " | ".join(f"{m:.2f} s" for m in meds)
+        print(f"| {label} | {cells} | {sum(meds):.2f} s |")
+    print(f"\n{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
+
+
 def run_child(
     args: list[str], *, module: bool = True, src: Path | None = None
 ) -> tuple[float, float]:
@@ -296,6 +354,11 @@ def main() -> int:
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
     ap.add_argument("--cold-repeats", type=int, default=3, help="cold/warm pairs (default 3)")
     ap.add_argument("--cold-only", action="store_true", help="the cold-cache table alone")
+    ap.add_argument(
+        "--compile-groups",
+        action="store_true",
+        help="the compile CPU of each kernel group alone (with --against: both trees)",
+    )
     ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
@@ -314,6 +377,9 @@ def main() -> int:
     )
     if args.tour is not None:
         run_tour(args.tour.resolve())
+        return 0
+    if args.compile_groups:
+        compile_groups(args.cold_repeats, args.against)
         return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats, args.against)
