@@ -15,8 +15,13 @@ Targets (issue 13): ``morphq aero --thickness 12 --camber 2 --alpha 2`` < 0.3 s;
 The cold-cache table (issue 21) runs ``morphq learn --config tuned`` with an empty
 ``NUMBA_CACHE_DIR`` (every kernel compiled, :mod:`morphq.experiment.compiling`) and then again
 with that cache (warm), ``--cold-repeats`` times, each in a new cache directory: the time to
-the first line of output and to the end, medians. Targets: the first line within 1 s; cold
-within 3x of warm. ``--cold-only`` prints this table alone.
+the first line of output and to the end, and the CPU time of the command with its compile
+child, medians. Targets: the first line within 1 s; cold within 3x of warm. ``--cold-only``
+prints this table alone; with ``--against SRC`` it also runs another tree's ``src`` (say
+main's), alternating with this one, so that both are measured under the same load.
+``--compile-groups`` prints what that compile is made of: the CPU time of each kernel group's
+compile alone (a new process and an empty cache each, numba's set-up excluded), medians of
+``--cold-repeats``, also for ``--against SRC``.
 
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
@@ -156,33 +161,109 @@ def run_tour(clone: Path) -> None:
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 
-def cold_and_warm(repeats: int) -> None:
-    """``morphq learn --config tuned`` with an empty numba cache, then warm; medians."""
-    rows: dict[str, list[tuple[float, float]]] = {"cold": [], "warm": []}
+def cold_and_warm(repeats: int, against: Path | None = None) -> None:
+    """``morphq learn --config tuned`` with an empty numba cache, then warm; medians of the
+    time to the first line, to the end, and of the CPU time (user + system of the command and
+    of its compile child). With ``against`` (another tree's ``src``), that tree too,
+    alternating with this one round by round, so that both see the same load."""
+    import morphq
+
+    trees: dict[str, Path | None] = {"this tree": None}
+    if against is not None:
+        trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(against): against}
+    rows: dict[tuple[str, str], list[tuple[float, float, float]]] = {
+        (t, k): [] for t in trees for k in ("cold", "warm")
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
-            env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{r}")}
-            out = str(Path(tmp) / f"run-{r}")
-            cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
-            for kind in ("cold", "warm"):
-                first, end, status = timed_child(cmd, env)
-                if status:
-                    raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
-                rows[kind].append((first, end))
-    print("\n| `morphq learn --config tuned` | numba cache | first line | end |")
-    print("| --- | --- | --- | --- |")
+            for i, (label, src) in enumerate(trees.items()):
+                env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{i}-{r}")}
+                if src is not None:
+                    env["PYTHONPATH"] = str(src)
+                out = str(Path(tmp) / f"run-{i}-{r}")
+                cmd = ["learn", "--config", "tuned", "--out", out, "--force"]
+                for kind in ("cold", "warm"):
+                    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    first, end, status = timed_child(cmd, env)
+                    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    if status:
+                        raise RuntimeError(f"morphq {' '.join(cmd)} exited {status}")
+                    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+                    rows[label, kind].append((first, end, cpu))
+    print("\n| `morphq learn --config tuned` | numba cache | first line | end | CPU |")
+    print("| --- | --- | --- | --- | --- |")
     med = {
-        k: (statistics.median(f for f, _ in v), statistics.median(e for _, e in v))
-        for k, v in rows.items()
+        key: tuple(statistics.median(x[j] for x in v) for j in range(3)) for key, v in rows.items()
     }
-    for kind, (first, end) in med.items():
+    for (label, kind), (first, end, cpu) in med.items():
         what = "empty (every kernel compiled)" if kind == "cold" else "warm"
-        print(f"| {kind} | {what} | {first:.2f} s | {end:.2f} s |")
+        name = kind if against is None else f"{label}: {kind}"
+        print(f"| {name} | {what} | {first:.2f} s | {end:.2f} s | {cpu:.2f} s |")
+    print()
+    for label in trees:
+        cold, warm = med[label, "cold"], med[label, "warm"]
+        head = "" if against is None else f"{label}: "
+        print(
+            f"{head}cold / warm = {cold[1] / warm[1]:.1f} (target <= 3); first line "
+            f"{max(cold[0], warm[0]):.2f} s at most (target <= 1 s); CPU cold - warm "
+            f"{cold[2] - warm[2]:+.2f} s"
+        )
+    print(f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
+
+
+#: A child that compiles kernel groups (argv; those its tree has) after numba's set-up and
+#: prints the CPU seconds of the compile alone (``--compile-groups``).
+_GROUP_CPU = """
+import sys, time
+import numpy as np, numba
+numba.njit(lambda a: a[0])(np.zeros(1))  # numba's set-up (its registries), not counted
+from morphq.experiment import compiling
+c0 = time.process_time()
+for group in sys.argv[1:]:
+    if group in compiling.KERNELS:
+        compiling.warm(group)
+print(time.process_time() - c0)
+"""
+
+#: The rows of ``--compile-groups``: what ``morphq learn --config tuned`` compiles, by group
+#: (a tree without the ``nearest`` group compiles ``k_nearest`` with ``grid``).
+GROUP_ROWS: tuple[tuple[str, ...], ...] = (("learn",), ("grid", "nearest"), ("doublet",))
+
+
+def compile_groups(repeats: int, against: Path | None) -> None:
+    """CPU seconds of each kernel group's compile, each in a new process with an empty numba
+    cache, after numba's set-up; this tree and ``against`` alternately; medians."""
+    import morphq
+
+    trees = {"this tree": Path(morphq.__file__).resolve().parents[1]}
+    if against is not None:
+        trees[str(against)] = against
+    cpu: dict[tuple[str, tuple[str, ...]], list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for label, src in trees.items():
+                for row in GROUP_ROWS:
+                    cache = Path(tmp) / f"numba-{len(cpu)}-{r}"
+                    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
+                    proc = subprocess.run(
+                        [sys.executable, "-c", _GROUP_CPU, *row],
+                        env=env,
+                        capture_output=True,
+                        text=True,
+                        check=True,
+                    )
+                    cpu.setdefault((label, row), []).append(float(proc.stdout.split()[-1]))
     print(
-        f"\ncold / warm = {med['cold'][1] / med['warm'][1]:.1f} (target <= 3); first line "
-        f"{max(med['cold'][0], med['warm'][0]):.2f} s at most (target <= 1 s); "
-        f"{repeats} repeats, load average {os.getloadavg()[0]:.1f}"
+        "\n| compile CPU (new process, empty cache, after numba's set-up) | "
+        + " | ".join(" + ".join(row) for row in GROUP_ROWS)
+        + " | sum |"
     )
+    print("| --- " * (len(GROUP_ROWS) + 2) + "|")
+    for label in trees:
+        meds = [statistics.median(cpu[label, row]) for row in GROUP_ROWS]
+        cells = " | ".join(f"{m:.2f} s" for m in meds)
+        print(f"| {label} | {cells} | {sum(meds):.2f} s |")
+    print(f"\n{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
 
 
 def run_child(
@@ -273,6 +354,11 @@ def main() -> int:
     ap.add_argument("--no-floor", action="store_true", help="skip the table of the floor")
     ap.add_argument("--cold-repeats", type=int, default=3, help="cold/warm pairs (default 3)")
     ap.add_argument("--cold-only", action="store_true", help="the cold-cache table alone")
+    ap.add_argument(
+        "--compile-groups",
+        action="store_true",
+        help="the compile CPU of each kernel group alone (with --against: both trees)",
+    )
     ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
@@ -292,8 +378,11 @@ def main() -> int:
     if args.tour is not None:
         run_tour(args.tour.resolve())
         return 0
+    if args.compile_groups:
+        compile_groups(args.cold_repeats, args.against)
+        return 0
     if args.cold_only:
-        cold_and_warm(args.cold_repeats)
+        cold_and_warm(args.cold_repeats, args.against)
         return 0
     print("| command | new process, wall | new process, CPU | target |")
     print("| --- | --- | --- | --- |")
