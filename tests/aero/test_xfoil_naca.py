@@ -16,7 +16,8 @@ import pytest
 
 from morphq.aero.config import AeroConfig
 from morphq.aero.model import make_model
-from morphq.aero.naca import naca4_groups, naca4_nodes
+from morphq.aero.naca import naca4_nodes
+from morphq.aero.sections import naca4_groups
 from morphq.aero.vortex import solve_vortex
 from morphq.aero.xfoil_naca import xfoil_naca4_nodes, xfoil_naca_nodes
 

@@ -158,7 +158,7 @@ def shape_nodes(params: ArrayLike, aero: AeroConfig) -> NDArray[np.float64]:
     ndarray, shape (n, aero.panels + 1, 2)
         One contour per row, in morphq's order.
     """
-    from morphq.aero.naca import naca4_groups
+    from morphq.aero.sections import naca4_groups
 
     rows = np.asarray(params, dtype=np.float64).reshape(-1, 4)
     _, which, nodes = naca4_groups(rows, aero.panels, aero.closed_trailing_edge, aero.naca_style)

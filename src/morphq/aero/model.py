@@ -32,8 +32,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
-from morphq.aero.naca import naca4_groups
 from morphq.aero.panels import solve_unit_batch, surface_loads
+from morphq.aero.sections import naca4_groups
 
 __all__ = [
     "AeroModel",

@@ -40,7 +40,6 @@ __all__ = [
     "MIN_PANELS",
     "naca4_camber",
     "naca4_coordinates",
-    "naca4_groups",
     "naca4_nodes",
     "naca4_thickness",
     "section_nodes",
@@ -144,42 +143,6 @@ def naca4_nodes(
     m = sec[:, 1:2]
     p = sec[:, 2:3]
     return section_nodes(sec[:, 0:1], lambda x: naca4_camber(x, m, p), panels, closed_trailing_edge)
-
-
-def naca4_groups(
-    rows: ArrayLike, panels: int, closed_trailing_edge: bool = False, naca_style: str = "standard"
-) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
-    """States grouped by geometry, for the models that solve each geometry once.
-
-    Parameters
-    ----------
-    rows : array_like, shape (n, 4)
-        Validated states (thickness %, camber %, camber position %, incidence deg).
-    panels : int
-    closed_trailing_edge : bool
-    naca_style : str
-        "standard" (:func:`naca4_nodes`) or "xfoil" (XFOIL's NACA geometry and paneling,
-        :func:`morphq.aero.xfoil_naca.xfoil_naca4_nodes`; open trailing edge only).
-
-    Returns
-    -------
-    rows : ndarray, shape (n, 4)
-    which : ndarray, shape (n,)
-        The geometry of each row, an index into ``nodes``.
-    nodes : ndarray, shape (G, panels + 1, 2)
-        The distinct geometries' nodes (:func:`naca4_nodes`), in sorted order of (t, m, p).
-    """
-    r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
-    if r.shape[0] == 0:
-        return r, np.zeros(0, dtype=np.intp), np.zeros((0, panels + 1, 2))
-    geoms, which = np.unique(r[:, :3], axis=0, return_inverse=True)
-    if naca_style == "xfoil":
-        from morphq.aero.xfoil_naca import xfoil_naca4_nodes
-
-        nodes = xfoil_naca4_nodes(geoms / 100.0, panels)
-    else:
-        nodes = naca4_nodes(geoms / 100.0, panels, closed_trailing_edge)
-    return r, which.reshape(-1), nodes
 
 
 def section_nodes(

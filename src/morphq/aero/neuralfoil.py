@@ -315,7 +315,7 @@ def neuralfoil_coefficients(
     cache : KulfanCache or None
         Fits kept between calls (:class:`morphq.aero.model.AeroModel` keeps one).
     naca_style : str
-        "standard" or "xfoil" (:func:`morphq.aero.naca.naca4_groups`).
+        "standard" or "xfoil" (:func:`morphq.aero.sections.naca4_groups`).
 
     Returns
     -------
@@ -328,7 +328,7 @@ def neuralfoil_coefficients(
     >>> round(float(out[0, 0]), 2)  # doctest: +SKIP
     0.46
     """
-    from morphq.aero.naca import naca4_groups
+    from morphq.aero.sections import naca4_groups
 
     r = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
     if r.shape[0] == 0:

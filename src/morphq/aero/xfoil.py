@@ -65,7 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range
 from morphq.aero.config import AeroConfig
-from morphq.aero.naca import naca4_groups
+from morphq.aero.sections import naca4_groups
 from morphq.aero.xfoil_budget import XfoilBudget, XfoilError
 from morphq.aero.xfoil_output import XfoilPolar, merge_polars
 from morphq.aero.xfoil_script import XfoilSettings

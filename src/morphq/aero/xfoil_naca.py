@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from morphq.aero.naca import naca4_camber, naca4_thickness
+from morphq.aero.naca import check_panels, naca4_camber, naca4_thickness
 
 __all__ = [
     "CTERAT",
@@ -361,8 +361,6 @@ def xfoil_naca_nodes(designation: str, panels: int = NPAN - 1) -> NDArray[np.flo
     >>> xfoil_naca_nodes("0012").shape
     (160, 2)
     """
-    from morphq.aero.naca import check_panels
-
     return pangen(_naca_buffer(designation), check_panels(panels) + 1)[::-1].copy()
 
 
