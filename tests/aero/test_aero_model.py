@@ -199,3 +199,24 @@ def test_results_follow_rows_whatever_the_order(seed: int) -> None:
     b = AeroModel(AeroConfig(panels=40)).coefficients(rows[perm])
     np.testing.assert_array_equal(a.cl[perm], b.cl)
     np.testing.assert_array_equal(a.cm[perm], b.cm)
+
+
+@pytest.mark.parametrize("model", ["doublet", "vortex"])
+def test_pipelined_batch_is_the_serial_batch_to_the_bit(model: str) -> None:
+    # from PIPELINE_MIN geometries a batch runs in chunks on the solver threads: each
+    # state's numbers must be those of a small batch on the calling thread
+    from morphq.aero.model import PIPELINE_MIN
+
+    rng = np.random.default_rng(20)
+    k = 3 * PIPELINE_MIN
+    rows = np.column_stack(
+        [rng.uniform(8, 18, k), rng.uniform(0, 5, k), rng.uniform(20, 60, k), rng.uniform(-4, 8, k)]
+    )
+    rows[k // 2 :, :3] = rows[: k - k // 2, :3]  # geometries shared by two incidences
+    config = AeroConfig(model=model, panels=60)
+    whole = AeroModel(config).coefficients(rows)
+    small = [AeroModel(config).coefficients(rows[i : i + 7]) for i in range(0, k, 7)]
+    for name in ("cl", "cl_pressure", "cm"):
+        np.testing.assert_array_equal(
+            getattr(whole, name), np.concatenate([getattr(c, name) for c in small])
+        )

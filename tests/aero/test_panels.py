@@ -16,6 +16,7 @@ from morphq.aero.panels import (
     influence_matrix_numba,
     solve_doublet,
     solve_unit_batch,
+    surface_loads,
 )
 
 
@@ -214,3 +215,25 @@ if __name__ == "__main__":  # the convergence table of docs/aero.md: python test
                 f"| a={alpha:g}, y0={y0:g} | {panels} | {cl_exact:.5f} | {s.cl[0]:.5f} | "
                 f"{100 * (s.cl[0] / cl_exact - 1):+.3f} % | {s.cl_pressure[0]:.5f} | {rms:.4f} |"
             )
+
+
+@pytest.mark.parametrize("panels", [21, 40, 160, 300, 1200])
+def test_compiled_loads_are_the_numpy_loads_to_the_bit(panels: int) -> None:
+    # the paper configuration's loads: the compiled twin must not move a single bit
+    # (NumPy's pairwise sums, one and several levels of them above 128 terms)
+    rng = np.random.default_rng(panels)
+    k = 40 if panels <= 300 else 4
+    sec = np.column_stack(
+        [rng.uniform(0.06, 0.2, k), rng.uniform(0, 0.06, k), rng.uniform(0.2, 0.6, k)]
+    )
+    nodes = naca4_nodes(sec, panels, closed_trailing_edge=panels == 40)
+    alpha = np.deg2rad(rng.uniform(-8, 12, k))
+    unit = solve_unit_batch(nodes)
+    mu = np.cos(alpha)[:, None] * unit[..., 0] + np.sin(alpha)[:, None] * unit[..., 1]
+    ref = surface_loads(nodes, mu, alpha, kernel="numpy")
+    got = surface_loads(nodes, mu, alpha, kernel="numba")
+    for a, b in zip(ref, got, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # and below the "auto" threshold NumPy answers, with the same numbers
+    for a, b in zip(ref, surface_loads(nodes[:3], mu[:3], alpha[:3]), strict=True):
+        np.testing.assert_array_equal(a[:3], b)

@@ -85,7 +85,7 @@ def test_the_learners_model_stays_compiled_for_one_state(
     unit = unit_batch(x, kernel="numba")  # type: ignore[operator]
     a = np.deg2rad(row[:, 3])
     strength = np.cos(a)[:, None] * unit[:, :, 0] + np.sin(a)[:, None] * unit[:, :, 1]
-    cl, cl_p, cm, _ = loads(x, strength, a)  # type: ignore[operator]
+    cl, cl_p, cm, _ = loads(x, strength, a, kernel="numba")  # type: ignore[operator]
     np.testing.assert_array_equal(got[:, :3], np.column_stack([cl, cl_p, cm]))
     model = AeroModel(
         AeroConfig(model="vortex" if coefficients is vortex_coefficients else "doublet")

@@ -10,6 +10,7 @@ the two methods share in NumPy.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Literal
@@ -24,7 +25,15 @@ from morphq._lapack import load_blas_lapack
 # OpenBLAS's threads are looked up (morphq.aero.blas_threads)
 load_blas_lapack()
 
-__all__ = ["HAVE_DGESV", "KIND_DOUBLE", "PARALLEL_MIN", "Kernel", "dgesv", "run_batched"]
+__all__ = [
+    "HAVE_DGESV",
+    "KIND_DOUBLE",
+    "PARALLEL_MIN",
+    "Kernel",
+    "dgesv",
+    "map_chunks",
+    "run_batched",
+]
 
 Kernel = Literal["numba", "numpy"]
 
@@ -60,14 +69,43 @@ def run_batched(
     the result does not depend on the path.
     """
     out = np.empty((x.shape[0], width, 2))
-    if x.shape[0] < PARALLEL_MIN:
-        serial(x, 0, x.shape[0], out)
+    if x.shape[0] < PARALLEL_MIN or _ON_SOLVER_THREAD.flag:
+        serial(x, 0, x.shape[0], out)  # a small batch, or one chunk of map_chunks' work
         return out
     nb = x.shape[0]
     chunks = min(nb, 8 * numba.get_num_threads())
     bounds = [(c * nb // chunks, (c + 1) * nb // chunks) for c in range(chunks)]
     list(solver_threads().map(lambda b: serial(x, b[0], b[1], out), bounds))
     return out
+
+
+def map_chunks(count: int, work: Callable[[int, int], None], size: int = 128) -> None:
+    """``work(lo, hi)`` over chunks of ``range(count)`` (about ``size`` each) on the solver
+    threads, or ``work(0, count)`` on the calling thread below :data:`PARALLEL_MIN`.
+
+    For a whole pipeline per chunk (geometry, solve, loads), where :func:`run_batched`
+    parallelises the solve alone: a :func:`run_batched` inside ``work`` then solves its
+    chunk on the thread it runs on. ``work`` must give each index the same result whatever
+    chunk holds it, so that the outcome does not depend on the split; it returns None.
+    """
+    if count < PARALLEL_MIN or _ON_SOLVER_THREAD.flag:
+        work(0, count)
+        return
+    chunks = max(2 * numba.get_num_threads(), -(-count // size))
+    bounds = [(c * count // chunks, (c + 1) * count // chunks) for c in range(chunks)]
+    list(solver_threads().map(lambda b: work(b[0], b[1]), bounds))
+
+
+class _Flag(threading.local):
+    flag = False
+
+
+#: True on the solver threads (:func:`solver_threads`), False elsewhere.
+_ON_SOLVER_THREAD = _Flag()
+
+
+def _mark_solver_thread() -> None:
+    _ON_SOLVER_THREAD.flag = True
 
 
 _POOL: list[ThreadPoolExecutor] = []
@@ -77,7 +115,13 @@ def solver_threads() -> ThreadPoolExecutor:
     """The threads the compiled solvers run on: ``numba.get_num_threads()`` of them, made on
     first use and again in a forked child (whose copy of the parent's pool has no threads)."""
     if not _POOL:
-        _POOL.append(ThreadPoolExecutor(numba.get_num_threads(), thread_name_prefix="morphq-solve"))
+        _POOL.append(
+            ThreadPoolExecutor(
+                numba.get_num_threads(),
+                thread_name_prefix="morphq-solve",
+                initializer=_mark_solver_thread,
+            )
+        )
     return _POOL[0]
 
 

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.panels import solve_unit_batch, surface_loads
-from morphq.aero.sections import naca4_groups
+from morphq.aero.sections import naca4_geometries, section_nodes_of
 
 __all__ = [
     "AeroModel",
@@ -45,6 +45,9 @@ __all__ = [
 
 
 _Key = tuple[float, float, float, float]
+
+#: From this many distinct geometries a batch runs as a pipeline on the solver threads.
+PIPELINE_MIN = 64
 
 
 @dataclass(frozen=True)
@@ -279,19 +282,39 @@ def _panel_coefficients(
 
     ``unit_batch(nodes)`` gives the unit-free-stream strengths (G, ., 2) of the distinct
     geometries (one factorisation each), ``loads(nodes, strengths, alpha)`` their cl,
-    cl_pressure, cm and Cp; the fourth column (cd) is NaN.
+    cl_pressure, cm and Cp; the fourth column (cd) is NaN. A large batch runs as a pipeline
+    over chunks of geometries on the solver threads (:func:`morphq.aero.batch.map_chunks`:
+    the nodes, the solve and the loads of each chunk on one thread), so that the NumPy parts
+    use the cores too and their arrays stay in cache; every step is row by row, so each
+    state's numbers are those of the whole batch in one piece (tested to the bit).
     """
-    r, which, nodes = naca4_groups(rows, panels, closed_trailing_edge, naca_style)
+    r, which, geoms = naca4_geometries(rows)
     out = np.full((r.shape[0], 4), np.nan)
     if r.shape[0] == 0:
         return out
-    unit = unit_batch(nodes)  # (G, ., 2): one factorisation per geometry
     alpha = np.deg2rad(r[:, 3])
-    strength = (
-        np.cos(alpha)[:, None] * unit[which, :, 0] + np.sin(alpha)[:, None] * unit[which, :, 1]
-    )
-    cl, cl_p, cm, _ = loads(nodes[which], strength, alpha)
-    out[:, 0], out[:, 1], out[:, 2] = cl, cl_p, cm
+    cos_a, sin_a = np.cos(alpha), np.sin(alpha)
+    # the rows of geometry g are order[first[g]:first[g + 1]]
+    order = np.argsort(which, kind="stable")
+    first = np.searchsorted(which[order], np.arange(geoms.shape[0] + 1))
+
+    def part(g0: int, g1: int) -> None:
+        nodes = section_nodes_of(geoms[g0:g1] / 100.0, panels, closed_trailing_edge, naca_style)
+        unit = unit_batch(nodes)  # (g1 - g0, ., 2): one factorisation per geometry
+        idx = order[first[g0] : first[g1]]
+        w = which[idx] - g0
+        strength = cos_a[idx][:, None] * unit[w, :, 0] + sin_a[idx][:, None] * unit[w, :, 1]
+        cl, cl_p, cm, _ = loads(nodes[w], strength, alpha[idx])
+        out[idx, 0], out[idx, 1], out[idx, 2] = cl, cl_p, cm
+
+    if geoms.shape[0] < PIPELINE_MIN:
+        part(0, geoms.shape[0])
+        return out
+    from morphq.aero.batch import map_chunks
+    from morphq.aero.blas_threads import single_threaded_blas
+
+    with single_threaded_blas():
+        map_chunks(geoms.shape[0], part)
     return out
 
 
@@ -320,8 +343,14 @@ def doublet_coefficients(
     ndarray, shape (n, 4)
         Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
     """
+
+    def loads(
+        x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        return surface_loads(x, g, a, kernel="numba")  # NumPy's numbers to the bit, tested
+
     return _panel_coefficients(
-        rows, panels, closed_trailing_edge, solve_unit_batch, surface_loads, naca_style
+        rows, panels, closed_trailing_edge, solve_unit_batch, loads, naca_style
     )
 
 
@@ -344,7 +373,7 @@ def vortex_coefficients(
     def loads(
         x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        return vortex_loads(x, g, a, mach)
+        return vortex_loads(x, g, a, mach, kernel="numba")  # whatever the batch size
 
     return _panel_coefficients(
         rows, panels, closed_trailing_edge, solve_vortex_unit_batch, loads, naca_style

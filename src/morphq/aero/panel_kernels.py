@@ -205,3 +205,154 @@ def _solve_kernel_np(nodes: NDArray[np.float64], chunks: int) -> NDArray[np.floa
 
 _solve_kernel = _solve_kernel_dgesv if HAVE_DGESV else _solve_kernel_np
 _solve_range = _solve_range_dgesv if HAVE_DGESV else _solve_range_np
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _block_sum(a: NDArray[np.float64], lo: int, n: int) -> float:  # pragma: no cover
+    """NumPy's pairwise summation of a[lo:lo + n] for n <= 128: eight interleaved partial
+    sums (below 8 elements one), combined as a tree, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        k = lo + i
+        r0 += a[k]
+        r1 += a[k + 1]
+        r2 += a[k + 2]
+        r3 += a[k + 3]
+        r4 += a[k + 4]
+        r5 += a[k + 5]
+        r6 += a[k + 6]
+        r7 += a[k + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True, nogil=True)
+def _pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cover - compiled
+    """a[0] + ... + a[n - 1] in the order of NumPy's pairwise summation (its ``sum`` along a
+    contiguous axis): halves (rounded down to a multiple of 8) until a block holds at most
+    128, :func:`_block_sum` on each. NumPy's recursion, with an explicit stack."""
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    st_lo = np.empty(64, dtype=np.int64)
+    st_n = np.empty(64, dtype=np.int64)
+    st_state = np.zeros(64, dtype=np.int64)
+    left = np.empty(64)
+    sp = 0
+    st_lo[0], st_n[0] = 0, n
+    ret = 0.0
+    while sp >= 0:
+        lo, m = st_lo[sp], st_n[sp]
+        if m <= 128:
+            ret = _block_sum(a, lo, m)
+            sp -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if st_state[sp] == 0:  # the first half
+            st_state[sp] = 1
+            sp += 1
+            st_lo[sp], st_n[sp], st_state[sp] = lo, half, 0
+        elif st_state[sp] == 1:  # the second half
+            left[sp] = ret
+            st_state[sp] = 2
+            sp += 1
+            st_lo[sp], st_n[sp], st_state[sp] = lo + half, m - half, 0
+        else:
+            ret = left[sp] + ret
+            sp -= 1
+    return ret
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def loads_into(
+    nodes: NDArray[np.float64],
+    mu: NDArray[np.float64],
+    cos_a: NDArray[np.float64],
+    sin_a: NDArray[np.float64],
+    out: NDArray[np.float64],
+    cp: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; tested to the bit against surface_loads
+    """cl, cl_pressure, cm of rows b into out[b, :3] and Cp into cp[b], in place; returns None.
+
+    The twin of :func:`morphq.aero.panels.surface_loads` on nodes (B, n + 1, 2), strengths
+    mu (B, n) and the cosines and sines of the incidences (B,), operation for operation in
+    the same order (no ``fastmath``; NumPy's pairwise sums), so that the numbers are the
+    same to the bit: the paper configuration's loads.
+    """
+    nb, n = mu.shape
+    s = np.empty(n)
+    h = np.empty(n - 1)
+    fx = np.empty(n + 2)
+    fz = np.empty(n + 2)
+    mom = np.empty(n + 2)
+    cpa = np.empty(n + 2)
+    cx = np.empty(n + 3)
+    cz = np.empty(n + 3)
+    for b in range(nb):
+        x = nodes[b]
+        f = mu[b]
+        c = cp[b]
+        acc = 0.0
+        for j in range(n):  # arc length at the collocation points
+            length = math.hypot(x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1])
+            acc += length
+            s[j] = acc - 0.5 * length
+        for j in range(n - 1):
+            h[j] = s[j + 1] - s[j]
+        for j in range(1, n - 1):
+            h1, h2 = h[j - 1], h[j]
+            d = (
+                -h2 / (h1 * (h1 + h2)) * f[j - 1]
+                + (h2 - h1) / (h1 * h2) * f[j]
+                + h1 / (h2 * (h1 + h2)) * f[j + 1]
+            )
+            c[j] = 1.0 - d * d
+        ha, hb = h[0], h[1]
+        d = (
+            -(2 * ha + hb) / (ha * (ha + hb)) * f[0]
+            + (ha + hb) / (ha * hb) * f[1]
+            - ha / (hb * (ha + hb)) * f[2]
+        )
+        c[0] = 1.0 - d * d
+        ha, hb = h[n - 2], h[n - 3]
+        d = (
+            (2 * ha + hb) / (ha * (ha + hb)) * f[n - 1]
+            - (ha + hb) / (ha * hb) * f[n - 2]
+            + ha / (hb * (ha + hb)) * f[n - 3]
+        )
+        c[n - 1] = 1.0 - d * d
+        # contour w -> node 0 ... node n -> w, Cp extended onto the half-base segments
+        wx = 0.5 * (x[0, 0] + x[n, 0])
+        wz = 0.5 * (x[0, 1] + x[n, 1])
+        cx[0], cz[0] = wx, wz
+        for j in range(n + 1):
+            cx[j + 1] = x[j, 0]
+            cz[j + 1] = x[j, 1]
+        cx[n + 2], cz[n + 2] = wx, wz
+        cpa[0] = c[0]
+        for j in range(n):
+            cpa[j + 1] = c[j]
+        cpa[n + 1] = c[n - 1]
+        for j in range(n + 2):
+            fx[j] = cpa[j] * (cz[j + 1] - cz[j])
+            fz[j] = -cpa[j] * (cx[j + 1] - cx[j])
+        for j in range(n + 2):
+            colx = 0.5 * (cx[j] + cx[j + 1])
+            colz = 0.5 * (cz[j] + cz[j + 1])
+            mom[j] = (colx - 0.25) * fz[j] - colz * fx[j]
+        sx = _pairwise_sum(fx, n + 2)
+        sz = _pairwise_sum(fz, n + 2)
+        out[b, 0] = -2.0 * (f[n - 1] - f[0])
+        out[b, 1] = sz * cos_a[b] - sx * sin_a[b]
+        out[b, 2] = -_pairwise_sum(mom, n + 2)

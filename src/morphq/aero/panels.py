@@ -267,7 +267,7 @@ def surface_speed(nodes: ArrayLike, mu: ArrayLike) -> NDArray[np.float64]:
 
 
 def surface_loads(
-    nodes: ArrayLike, mu: ArrayLike, incidence_rad: ArrayLike
+    nodes: ArrayLike, mu: ArrayLike, incidence_rad: ArrayLike, kernel: Kernel = "auto"
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Lift (two ways), moment and Cp from the doublet strengths.
 
@@ -279,6 +279,13 @@ def surface_loads(
         Doublet strengths at the incidence (unit free stream).
     incidence_rad : array_like, shape (...)
         Incidence of the free stream to the chord line, radians.
+    kernel : {"auto", "numba", "numpy"}
+        "numba": the compiled loop :func:`morphq.aero.panel_kernels.loads_into`, for nodes
+        (B, n + 1, 2) with mu (B, n) and incidences (B,) (other shapes take NumPy), the
+        same numbers to the bit (tested; the paper configuration's loads); "numpy": the
+        array expressions below, its twin; "auto": "numba" from
+        :data:`morphq.aero.solution.NUMPY_MAX_GEOMETRIES` rows (the batched learner's path:
+        2 instead of 24 CPU us per airfoil at 160 panels), "numpy" below.
 
     Returns
     -------
@@ -294,6 +301,22 @@ def surface_loads(
     x = np.asarray(nodes, dtype=np.float64)
     m = np.asarray(mu, dtype=np.float64)
     a = np.asarray(incidence_rad, dtype=np.float64)
+    rows = x.shape[0] if x.ndim == 3 else 0
+    if (
+        x.ndim == 3
+        and m.shape == (rows, x.shape[1] - 1)
+        and m.shape[1] >= 3
+        and a.shape == (rows,)
+        and choose_kernel(kernel, rows) == "numba"
+    ):
+        from morphq.aero.panel_kernels import loads_into
+
+        out = np.empty((rows, 3))
+        cp_out = np.empty(m.shape)
+        loads_into(
+            np.ascontiguousarray(x), np.ascontiguousarray(m), np.cos(a), np.sin(a), out, cp_out
+        )
+        return out[:, 0], out[:, 1], out[:, 2], cp_out
     cl = -2.0 * (m[..., -1] - m[..., 0])
     cp = 1.0 - surface_speed(x, m) ** 2
     # contour w -> node 0 ... node n -> w, Cp extended onto the half-base segments
