@@ -23,6 +23,7 @@ environment); METHOD.md Sec. 2.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -343,12 +344,8 @@ def doublet_coefficients(
     ndarray, shape (n, 4)
         Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
     """
-
-    def loads(
-        x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        return surface_loads(x, g, a, kernel="numba")  # NumPy's numbers to the bit, tested
-
+    # the compiled loads are NumPy's to the bit (tested), and so whatever the batch size
+    loads = functools.partial(surface_loads, kernel="numba")
     return _panel_coefficients(
         rows, panels, closed_trailing_edge, solve_unit_batch, loads, naca_style
     )
@@ -370,11 +367,8 @@ def vortex_coefficients(
     """
     from morphq.aero.vortex import solve_vortex_unit_batch, vortex_loads
 
-    def loads(
-        x: NDArray[np.float64], g: NDArray[np.float64], a: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        return vortex_loads(x, g, a, mach, kernel="numba")  # whatever the batch size
-
+    # the compiled loads whatever the batch size, so that a state's numbers do not depend on it
+    loads = functools.partial(vortex_loads, mach=mach, kernel="numba")
     return _panel_coefficients(
         rows, panels, closed_trailing_edge, solve_vortex_unit_batch, loads, naca_style
     )

@@ -84,6 +84,7 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
+    compiled_loads,
     run_compiled,
     solve_section,
 )
@@ -301,17 +302,10 @@ def surface_loads(
     x = np.asarray(nodes, dtype=np.float64)
     m = np.asarray(mu, dtype=np.float64)
     a = np.asarray(incidence_rad, dtype=np.float64)
-    rows = x.shape[0] if x.ndim == 3 else 0
-    if (
-        x.ndim == 3
-        and m.shape == (rows, x.shape[1] - 1)
-        and m.shape[1] >= 3
-        and a.shape == (rows,)
-        and choose_kernel(kernel, rows) == "numba"
-    ):
+    if x.ndim == 3 and x.shape[1] >= 4 and compiled_loads(x, m, a, x.shape[1] - 1, kernel):
         from morphq.aero.panel_kernels import loads_into
 
-        out = np.empty((rows, 3))
+        out = np.empty((x.shape[0], 3))
         cp_out = np.empty(m.shape)
         loads_into(
             np.ascontiguousarray(x), np.ascontiguousarray(m), np.cos(a), np.sin(a), out, cp_out

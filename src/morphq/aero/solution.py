@@ -35,6 +35,7 @@ __all__ = [
     "Kernel",
     "SectionSolution",
     "choose_kernel",
+    "compiled_loads",
     "incidences",
     "run_compiled",
     "solve_section",
@@ -82,6 +83,25 @@ def run_compiled(x: NDArray[np.float64], width: int, kernels: str) -> NDArray[np
     module = importlib.import_module(kernels)
     with single_threaded_blas():
         return run_batched(x, width, module._solve_range)
+
+
+def compiled_loads(
+    nodes: NDArray[np.float64],
+    strengths: NDArray[np.float64],
+    alpha: NDArray[np.float64],
+    width: int,
+    kernel: str,
+) -> bool:
+    """Whether a method's loads go to its compiled loop: nodes (B, m, 2), ``strengths``
+    (B, ``width``) and incidences (B,), and ``kernel`` (or the rule of "auto" on B rows)
+    "numba"; any other shape takes the NumPy expressions."""
+    rows = nodes.shape[0] if nodes.ndim == 3 else 0
+    return (
+        nodes.ndim == 3
+        and strengths.shape == (rows, width)
+        and alpha.shape == (rows,)
+        and choose_kernel(kernel, rows) == "numba"
+    )
 
 
 def incidences(incidence_deg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -90,6 +90,7 @@ from morphq.aero.solution import (
     Kernel,
     SectionSolution,
     choose_kernel,
+    compiled_loads,
     run_compiled,
     solve_section,
 )
@@ -224,16 +225,10 @@ def vortex_loads(
     x = close_sharp_edge(nodes)
     g = np.asarray(gamma, dtype=np.float64)
     a = np.asarray(incidence_rad, dtype=np.float64)
-    rows = x.shape[0] if x.ndim == 3 else 0
-    if (
-        x.ndim == 3
-        and g.shape == x.shape[:2]
-        and a.shape == (rows,)
-        and choose_kernel(kernel, rows) == "numba"
-    ):
+    if x.ndim == 3 and compiled_loads(x, g, a, x.shape[1], kernel):
         from morphq.aero.vortex_kernels import loads_into
 
-        out = np.empty((rows, 3))
+        out = np.empty((x.shape[0], 3))
         cp_out = np.empty(g.shape)
         loads_into(x, np.ascontiguousarray(g), a, float(mach), out, cp_out)
         return out[:, 0], out[:, 1], out[:, 2], cp_out
