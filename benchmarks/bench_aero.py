@@ -18,7 +18,8 @@ unit solve within 1.5x of its own LU on one thread) are checked on the wall-cloc
 beside them, on the CPU time per airfoil. The cl agreement of both panel methods on
 the XFOIL subset is printed beside the ratios, and a breakdown on one thread says where a
 vortex airfoil's time goes: the compiled matrix, the LU of the n x n system (LAPACK ``dgesv``,
-the same for both methods) and the rest.
+the same for both methods) and the rest; and the doublet model's CPU time per airfoil beside
+that of its unit solve (matrix and LU), the difference being what it does around the solve.
 """
 
 from __future__ import annotations
@@ -110,6 +111,21 @@ def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]
     return 1e6 * solve / k, 1e6 * lu / k
 
 
+def doublet_breakdown(params: np.ndarray, config: AeroConfig, repeats: int) -> tuple[float, float]:
+    """CPU us per airfoil: the doublet model's whole batch, and the unit solve (matrix, LU) in it.
+
+    The difference is what the model does around the solve (the NACA nodes, the loads, the
+    cache), the part that the paper configuration's numbers do not pin to one formulation.
+    """
+    from morphq.aero.panels import solve_unit_batch
+
+    k = params.shape[0]
+    nodes = naca4_nodes(params[:, :3] / 100, config.panels, config.closed_trailing_edge)
+    total = min(timed(lambda: AeroModel(config).coefficients(params))[1] for _ in range(repeats))
+    unit = min(timed(lambda: solve_unit_batch(nodes))[1] for _ in range(repeats))
+    return 1e6 * total / k, 1e6 * unit / k
+
+
 def xfoil_version() -> str:
     exe = shutil.which("xfoil")
     if exe is None:
@@ -172,6 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     t_vnumba = median_time(lambda: vortex_system_numba(nodes), args.repeats)
     t_vnumpy = median_time(lambda: vortex_system(nodes), max(1, args.repeats // 2))
     solve_us, lu_us = one_thread_breakdown(nodes, args.repeats)
+    total_d, unit_d = doublet_breakdown(params, config, args.repeats)
 
     print(
         f"morphq {__version__}, Python {platform.python_version()}, NumPy {np.__version__}, "
@@ -194,6 +211,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (SciPy's dgesv, "
         f"n = {args.panels}, with a copy of the matrix) and {solve_us - lu_us:.0f} the system "
         "matrix and the rest"
+    )
+    print(
+        f"doublet: {total_d:.0f} CPU us per airfoil for the batch (minimum of {args.repeats}), of "
+        f"which {unit_d:.0f} the unit solve (influence matrix and LU) and {total_d - unit_d:.0f} "
+        "the rest (NACA nodes, loads, cache)"
     )
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
