@@ -220,3 +220,33 @@ def test_pipelined_batch_is_the_serial_batch_to_the_bit(model: str) -> None:
         np.testing.assert_array_equal(
             getattr(whole, name), np.concatenate([getattr(c, name) for c in small])
         )
+
+
+def test_map_chunks_covers_every_index_once_and_nests() -> None:
+    import threading
+
+    from morphq.aero.batch import map_chunks, run_batched
+
+    seen = np.zeros(1000, dtype=int)
+    threads: set[int] = set()
+    main = threading.get_ident()
+
+    def work(lo: int, hi: int) -> None:
+        seen[lo:hi] += 1
+        me = threading.get_ident()
+        threads.add(me)
+        where: set[int] = set()
+
+        def serial(x: object, a: int, b: int, out: np.ndarray) -> None:
+            where.add(threading.get_ident())
+            out[a:b] = 1.0
+
+        assert np.all(run_batched(np.zeros((20, 3, 2)), 3, serial) == 1.0)
+        if me != main:  # inside a chunk, run_batched solves on the chunk's thread (no deadlock)
+            assert where == {me}
+
+    map_chunks(1000, work, size=64)
+    np.testing.assert_array_equal(seen, 1)
+    assert main not in threads  # the chunks ran on the solver threads
+    map_chunks(3, work)  # below PARALLEL_MIN: on the calling thread
+    assert main in threads

@@ -91,7 +91,7 @@ def map_chunks(count: int, work: Callable[[int, int], None], size: int = 128) ->
     if count < PARALLEL_MIN or _ON_SOLVER_THREAD.flag:
         work(0, count)
         return
-    chunks = max(2 * numba.get_num_threads(), -(-count // size))
+    chunks = min(count, max(2 * numba.get_num_threads(), -(-count // size)))
     bounds = [(c * count // chunks, (c + 1) * count // chunks) for c in range(chunks)]
     list(solver_threads().map(lambda b: work(b[0], b[1]), bounds))
 
