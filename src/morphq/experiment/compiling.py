@@ -53,8 +53,8 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
         ),
     ),
     "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial", "k_nearest_jit")),
-    "doublet": ("morphq.aero.panel_kernels", ("_solve_range",)),
-    "vortex": ("morphq.aero.vortex_kernels", ("_solve_range",)),
+    "doublet": ("morphq.aero.panel_kernels", ("_solve_range", "loads_into")),
+    "vortex": ("morphq.aero.vortex_kernels", ("_solve_range", "loads_into")),
 }
 
 #: Seconds each group takes to compile on the 2-core machine the project is developed on, when
@@ -133,17 +133,11 @@ def warm(group: str) -> None:
         directional_neighbors(nodes, np.zeros(2), np.ones(2))
         k_nearest(nodes, nodes[:1], 1)
     elif group in ("doublet", "vortex"):
-        from morphq.aero.naca import naca4_nodes
+        from morphq.aero.model import doublet_coefficients, vortex_coefficients
 
-        nodes = np.ascontiguousarray(naca4_nodes(np.array([[0.12, 0.02, 0.4]]), 16))
-        if group == "doublet":
-            from morphq.aero.panels import solve_unit_batch
-
-            solve_unit_batch(nodes, kernel="numba")
-        else:
-            from morphq.aero.vortex import solve_vortex_unit_batch
-
-            solve_vortex_unit_batch(nodes, kernel="numba")
+        # the model's own path: the solve and the loads, as a run calls them
+        solve = doublet_coefficients if group == "doublet" else vortex_coefficients
+        solve(np.array([[12.0, 2.0, 40.0, 2.0]]), 16)
     else:
         raise ValueError(f"unknown kernel group {group!r}; allowed: {', '.join(KERNELS)}")
 
