@@ -4,6 +4,7 @@ Run::
 
     python benchmarks/bench_aero.py                 # 2000 airfoils, XFOIL on 200 of them (~1 min)
     python benchmarks/bench_aero.py --n 4000 --xfoil-n 1000 --repeats 7
+    python benchmarks/bench_aero.py --parts         # the pipeline on/off, the vortex matrix's parts
 
 The airfoils are NACA 4-digit sections drawn with a fixed seed (thickness 10-18 %, camber 0-5 %,
 camber position 20-60 %, one angle of attack each in -4..8 deg), 160 panels, open trailing
@@ -126,6 +127,116 @@ def doublet_breakdown(params: np.ndarray, config: AeroConfig, repeats: int) -> t
     return 1e6 * total / k, 1e6 * unit / k
 
 
+def pipeline_on_off(params: np.ndarray, repeats: int) -> None:
+    """Print each method's batch with the pipeline on and off (``PIPELINE_MIN`` above the
+    batch), interleaved in this process: wall and CPU us per airfoil, medians."""
+    from morphq.aero import model
+
+    saved = model.PIPELINE_MIN
+    runs: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
+    try:
+        for _ in range(repeats):
+            for name in ("doublet", "vortex"):
+                cfg = AeroConfig(model=name)
+                for mode, threshold in (("on", saved), ("off", 10**9)):
+                    model.PIPELINE_MIN = threshold
+                    runs.setdefault((name, mode), []).append(
+                        timed(lambda cfg=cfg: AeroModel(cfg).coefficients(params))
+                    )
+    finally:
+        model.PIPELINE_MIN = saved
+    k = params.shape[0]
+    print(f"\npipeline on / off, {k} airfoils, medians of {repeats} interleaved")
+    for (name, mode), r in runs.items():
+        wall, cpu, load = medians(r)
+        print(
+            f"{name:<8} pipeline {mode:<3} {1e6 * wall / k:7.0f} us wall {1e6 * cpu / k:7.0f} "
+            f"CPU us per airfoil, load {load:.1f}"
+        )
+
+
+def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
+    """Print the CPU us per geometry, one thread, of the vortex system matrix and its parts."""
+    import math
+
+    from morphq.aero import vortex_kernels as vk
+    from morphq.aero.panel_kernels import atan2_kernel
+
+    m = nodes.shape[1]
+    pairs = m * (m - 1) // 2
+    fm = {"fastmath": True, "error_model": "numpy"}
+
+    @numba.njit(**fm)
+    def tables(nodes: np.ndarray, transposed: bool) -> float:  # pragma: no cover
+        lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
+        px, pz = work[0], work[1]
+        for b in range(nodes.shape[0]):
+            px[:] = nodes[b, :, 0]
+            pz[:] = nodes[b, :, 1]
+            if transposed:
+                vk._tables_into(px, pz, lr, ang, work[3:7])
+                continue
+            r2, scratch, theta, half = work[3], work[4], work[5], work[6]
+            for i in range(m):  # the same, without the stores of the transposed half
+                count = m - 1 - i
+                for k in range(count):
+                    dx, dz = px[i] - px[i + 1 + k], pz[i] - pz[i + 1 + k]
+                    r2[k] = dx * dx + dz * dz
+                    theta[k] = atan2_kernel(dz, dx)
+                vk._half_log_into(r2, scratch, half, count)
+                for k in range(count):
+                    lr[i, i + 1 + k] = half[k]
+                    a = theta[k]
+                    ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi
+        return lr[1, 2] + ang[1, 2]
+
+    @numba.njit(**fm)
+    def system(nodes: np.ndarray) -> float:  # pragma: no cover
+        lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
+        at, rhs = np.empty((m, m)), np.empty((2, m))
+        for b in range(nodes.shape[0]):
+            vk._system_t_into(nodes[b], lr, ang, at, rhs, work)
+        return at[1, 2]
+
+    @numba.njit(**fm)
+    def logs(r2: np.ndarray, count: int) -> float:  # pragma: no cover
+        work, out = np.empty(r2.shape[0]), np.empty(r2.shape[0])
+        for _ in range(count):
+            vk._half_log_into(r2, work, out, r2.shape[0])
+        return out[1]
+
+    @numba.njit(**fm)
+    def atans(y: np.ndarray, x: np.ndarray, count: int) -> float:  # pragma: no cover
+        out = np.empty(y.shape[0])
+        for _ in range(count):
+            for k in range(y.shape[0]):
+                out[k] = atan2_kernel(y[k], x[k])
+        return out[1]
+
+    k = nodes.shape[0]
+    rng = np.random.default_rng(0)
+    r2 = rng.uniform(1e-4, 1.0, pairs)
+    y, x = rng.normal(size=pairs), rng.normal(size=pairs)
+    parts = {
+        "system matrix (_system_t_into)": lambda: system(nodes),
+        "  ln r and direction tables": lambda: tables(nodes, True),
+        "  the same without the transposed half's stores": lambda: tables(nodes, False),
+        f"  {pairs} half-logarithms": lambda: logs(r2, k),
+        f"  {pairs} atan2": lambda: atans(y, x, k),
+    }
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for fn in parts.values():
+            fn()  # compile
+        print(f"\nvortex system matrix on one thread, CPU us per geometry (minimum of {repeats})")
+        for label, fn in parts.items():
+            best = min(timed(fn)[1] for _ in range(repeats))
+            print(f"{label:<50} {1e6 * best / k:7.1f}   load {os.getloadavg()[0]:.1f}")
+    finally:
+        numba.set_num_threads(saved)
+
+
 def xfoil_version() -> str:
     exe = shutil.which("xfoil")
     if exe is None:
@@ -159,7 +270,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--xfoil-n", type=int, default=200, help="airfoils for XFOIL (<= --n)")
     parser.add_argument("--panels", type=int, default=160)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument(
+        "--parts",
+        action="store_true",
+        help="instead: the pipeline on and off, and the vortex system matrix's parts",
+    )
     args = parser.parse_args(argv)
+    if args.parts:
+        params = airfoils(args.n)
+        AeroModel(AeroConfig()).coefficients(params[:200])
+        AeroModel(AeroConfig(model="vortex")).coefficients(params[:200])
+        pipeline_on_off(params, max(args.repeats, 7))
+        nodes = naca4_nodes(params[:256, :3] / 100, args.panels)
+        vortex_matrix_parts(nodes, max(args.repeats, 7))
+        return 0
 
     params = airfoils(args.n)
     config = AeroConfig(panels=args.panels)
