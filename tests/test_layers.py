@@ -136,13 +136,6 @@ def test_a_wrong_arrow_is_caught() -> None:
 
 # ----------------------------------------------------------------------------- import circles
 
-#: Circles still being removed on other branches of issue 18 (aero/naca ~ xfoil_naca,
-#: learn/control/morph ~ prefer); empty this set once they are merged.
-KNOWN_CIRCLES: set[frozenset[str]] = {
-    frozenset({"aero.naca", "aero.xfoil_naca"}),
-}
-
-
 def _module_graph() -> dict[str, set[str]]:
     """Module -> the modules it imports, anywhere in it (package ``__init__``s left out).
 
@@ -210,8 +203,8 @@ def _circles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
 
 def test_no_module_imports_itself_through_others() -> None:
     """No import circle, counting imports inside functions and under ``TYPE_CHECKING``."""
-    new = [sorted(c) for c in _circles(_module_graph()) if c not in KNOWN_CIRCLES]
-    assert not new, f"import circles: {new}"
+    circles = [sorted(c) for c in _circles(_module_graph())]
+    assert not circles, f"import circles: {circles}"
 
 
 def test_a_circle_is_caught() -> None:

@@ -199,3 +199,54 @@ def test_results_follow_rows_whatever_the_order(seed: int) -> None:
     b = AeroModel(AeroConfig(panels=40)).coefficients(rows[perm])
     np.testing.assert_array_equal(a.cl[perm], b.cl)
     np.testing.assert_array_equal(a.cm[perm], b.cm)
+
+
+@pytest.mark.parametrize("model", ["doublet", "vortex"])
+def test_pipelined_batch_is_the_serial_batch_to_the_bit(model: str) -> None:
+    # from PIPELINE_MIN geometries a batch runs in chunks on the solver threads: each
+    # state's numbers must be those of a small batch on the calling thread
+    from morphq.aero.model import PIPELINE_MIN
+
+    rng = np.random.default_rng(20)
+    k = 3 * PIPELINE_MIN
+    rows = np.column_stack(
+        [rng.uniform(8, 18, k), rng.uniform(0, 5, k), rng.uniform(20, 60, k), rng.uniform(-4, 8, k)]
+    )
+    rows[k // 2 :, :3] = rows[: k - k // 2, :3]  # geometries shared by two incidences
+    config = AeroConfig(model=model, panels=60)
+    whole = AeroModel(config).coefficients(rows)
+    small = [AeroModel(config).coefficients(rows[i : i + 7]) for i in range(0, k, 7)]
+    for name in ("cl", "cl_pressure", "cm"):
+        np.testing.assert_array_equal(
+            getattr(whole, name), np.concatenate([getattr(c, name) for c in small])
+        )
+
+
+def test_map_chunks_covers_every_index_once_and_nests() -> None:
+    import threading
+
+    from morphq.aero.batch import map_chunks, run_batched
+
+    seen = np.zeros(1000, dtype=int)
+    threads: set[int] = set()
+    main = threading.get_ident()
+
+    def work(lo: int, hi: int) -> None:
+        seen[lo:hi] += 1
+        me = threading.get_ident()
+        threads.add(me)
+        where: set[int] = set()
+
+        def serial(x: object, a: int, b: int, out: np.ndarray) -> None:
+            where.add(threading.get_ident())
+            out[a:b] = 1.0
+
+        assert np.all(run_batched(np.zeros((20, 3, 2)), 3, serial) == 1.0)
+        if me != main:  # inside a chunk, run_batched solves on the chunk's thread (no deadlock)
+            assert where == {me}
+
+    map_chunks(1000, work, size=64)
+    np.testing.assert_array_equal(seen, 1)
+    assert main not in threads  # the chunks ran on the solver threads
+    map_chunks(3, work)  # below PARALLEL_MIN: on the calling thread
+    assert main in threads
