@@ -44,7 +44,8 @@ from morphq.aero.config import AeroConfig
 from morphq.aero.model import AeroModel, doublet_coefficients
 from morphq.aero.naca import naca4_nodes
 from morphq.aero.panels import influence_matrix, influence_matrix_numba
-from morphq.aero.vortex import vortex_system, vortex_system_numba
+from morphq.aero.vortex import vortex_system_numba
+from morphq.aero.vortex_numpy import vortex_system
 
 
 def airfoils(n: int, seed: int = 2011) -> np.ndarray:

@@ -136,6 +136,7 @@ def test_a_wrong_arrow_is_caught() -> None:
 
 # ----------------------------------------------------------------------------- import circles
 
+
 def _module_graph() -> dict[str, set[str]]:
     """Module -> the modules it imports, anywhere in it (package ``__init__``s left out).
 
@@ -216,17 +217,10 @@ def test_a_circle_is_caught() -> None:
 
 # ----------------------------------------------------------------------------- re-exports
 
-#: Modules that still list another module's names in ``__all__``: ``integrations/gym.py`` is
-#: the Gymnasium face (importing it registers the ids; its names are the public API of the
-#: gym_* family); the others are being cleared on other branches of issue 18.
-KNOWN_REEXPORTS = {
-    "integrations.gym",
-    "aero.coords",
-    "aero.vortex",
-    "commands.aero",
-    "commands.learn_goals",
-    "experiment.goalset",
-}
+#: The one module that lists another module's names in ``__all__``: ``integrations/gym.py``
+#: is the Gymnasium face (importing it registers the ids; its names are the public API of the
+#: gym_* family).
+KNOWN_REEXPORTS = {"integrations.gym"}
 
 
 def _reexports(source: str) -> list[str]:

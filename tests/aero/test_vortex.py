@@ -22,14 +22,13 @@ from morphq.aero.coords import read_coordinates
 from morphq.aero.naca import naca4_coordinates, naca4_nodes
 from morphq.aero.panels import solve_doublet
 from morphq.aero.vortex import (
-    SHARP_GAP,
     solve_vortex,
     solve_vortex_unit_batch,
     trailing_edge_angle_deg,
     vortex_loads,
-    vortex_system,
     vortex_system_numba,
 )
+from morphq.aero.vortex_numpy import SHARP_GAP, vortex_system
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 FILES = ("clarky", "rae2822", "s1223", "naca4412", "naca23012")

@@ -61,8 +61,9 @@ def _eliminated_numpy(mat: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def test_psi0_elimination_matches_numpy() -> None:
-    from morphq.aero.vortex import vortex_system, vortex_system_numba
+    from morphq.aero.vortex import vortex_system_numba
     from morphq.aero.vortex_kernels import _eliminate_psi0
+    from morphq.aero.vortex_numpy import vortex_system
 
     blunt = naca4_nodes(np.array([[0.12, 0.02, 0.4]]), 40)
     sharp = naca4_nodes(np.array([[0.09, 0.03, 0.3]]), 40, closed_trailing_edge=True)

@@ -14,7 +14,7 @@ from morphq.aero.naca import naca4_coordinates
 from morphq.aero.panels import solve_doublet
 from morphq.aero.vortex import solve_vortex
 from morphq.cli import main
-from morphq.commands.aero import parse_alpha
+from morphq.commands.aero_args import parse_alpha
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -196,7 +196,7 @@ def test_python_dash_m_subprocess() -> None:
 
 
 def test_naca_digits_are_the_section(capsys: pytest.CaptureFixture[str]) -> None:
-    from morphq.commands.aero import parse_naca
+    from morphq.commands.aero_args import parse_naca
 
     assert parse_naca("2412") == (12.0, 2.0, 40.0)
     assert parse_naca("NACA 4415") == (15.0, 4.0, 40.0)

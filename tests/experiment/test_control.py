@@ -25,7 +25,8 @@ from morphq.cli import main
 from morphq.experiment.config import config_to_dict, load_config, with_overrides
 from morphq.experiment.control import MorphController, hierarchical_controller, parse_start
 from morphq.experiment.flights import read_schedule
-from morphq.experiment.goalset import goal_set_config, learn_goals, parse_goal_range
+from morphq.experiment.goalset import learn_goals
+from morphq.experiment.goalset_targets import goal_set_config, parse_goal_range
 from morphq.grid.points import domain_nodes, sample_nodes
 from morphq.learn.control.flight import control, fly
 from morphq.learn.control.morph import shortest_route, walk_steps

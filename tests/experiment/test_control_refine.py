@@ -18,8 +18,8 @@ from morphq.aero import make_model
 from morphq.airfoil.problem import full_parameters
 from morphq.experiment.config import load_config, with_overrides
 from morphq.experiment.control import MorphController
-from morphq.experiment.goalset import goal_config, goal_set_config, learn_goals
-from morphq.experiment.goalset_targets import check_refined
+from morphq.experiment.goalset import learn_goals
+from morphq.experiment.goalset_targets import check_refined, goal_config, goal_set_config
 from morphq.experiment.results import load_result
 from morphq.learn.control.flight import control
 

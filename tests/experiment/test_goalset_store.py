@@ -83,8 +83,9 @@ def test_each_goal_is_written_when_it_finishes_and_reused(
     and ends equal to an uninterrupted set."""
     from morphq.experiment import goalset
     from morphq.experiment.config import load_config
+    from morphq.experiment.goalset_targets import goal_set_config
 
-    config = goalset.goal_set_config(load_config(str(tiny)), (0.35, 0.4, 0.45))
+    config = goal_set_config(load_config(str(tiny)), (0.35, 0.4, 0.45))
     calls: list[int] = []
 
     def stop(index: int, entry: dict[str, object]) -> None:

@@ -276,7 +276,7 @@ def test_numbers_are_ascii_digits_sign_point_exponent(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str
 ) -> None:
     """``--goals 1_0`` was 10 and Arabic-Indic digits parsed (Python's float accepts both)."""
-    from morphq.experiment.goalset import parse_goal_range
+    from morphq.experiment.goalset_targets import parse_goal_range
 
     with pytest.raises(ValueError, match="--goals"):
         parse_goal_range(text)

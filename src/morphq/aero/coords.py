@@ -51,7 +51,6 @@ from morphq.aero.contour_checks import CHORD_RANGE, MIN_STEP, check_simple
 from morphq.aero.naca import MAX_PANELS, MIN_PANELS
 
 __all__ = [
-    "CHORD_RANGE",
     "COORDS_MAX_BYTES",
     "COORDS_MAX_LINES",
     "MAX_GAP",

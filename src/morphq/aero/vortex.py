@@ -95,22 +95,18 @@ from morphq.aero.solution import (
     solve_section,
 )
 from morphq.aero.vortex_numpy import (
-    SHARP_GAP,
     close_sharp_edge,
     te_frame,
     vortex_system,
 )
 
 __all__ = [
-    "SHARP_GAP",
     "VortexSolution",
-    "close_sharp_edge",
     "karman_tsien",
     "solve_vortex",
     "solve_vortex_unit_batch",
     "trailing_edge_angle_deg",
     "vortex_loads",
-    "vortex_system",
     "vortex_system_numba",
 ]
 

@@ -38,13 +38,8 @@ from morphq.commands.aero_output import (
 )
 
 __all__ = [
-    "parse_alpha",
-    "parse_naca",
-    "plot_target",
-    "polar_csv",
     "register",
     "run",
-    "save_figure",
 ]
 
 

@@ -27,7 +27,7 @@ def _parse_goals(
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """``--goals``: a range of the goal coefficient, or ``cl=...;cm=...`` (every pair)."""
     from morphq.airfoil.requirements import COEFFICIENTS
-    from morphq.experiment.goalset import parse_goal_range
+    from morphq.experiment.goalset_targets import parse_goal_range
 
     if "=" not in text:
         return parse_goal_range(text), ()
@@ -61,7 +61,7 @@ def _parse_goals(
 def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
     from morphq._validate import check_int
-    from morphq.experiment.goalset import goal_set_config
+    from morphq.experiment.goalset_targets import goal_set_config
     from morphq.experiment.pool import Terminated, sigterm_raises
     from morphq.experiment.store.lock import check_out_path
 
@@ -145,12 +145,11 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
     from morphq.experiment.goalset import (
         condition_config,
         condition_dir_name,
-        goal_set_config,
         open_conditions,
-        parse_goal_range,
         write_conditions,
     )
     from morphq.experiment.goalset_summary import discard_unstarted
+    from morphq.experiment.goalset_targets import goal_set_config, parse_goal_range
     from morphq.experiment.store.lock import check_out_path
 
     alphas = parse_goal_range(args.alpha, option="--alpha")
@@ -193,10 +192,10 @@ def _run_goal_set(
     on_done: Callable[[int, dict[str, Any]], None],
 ) -> Any:
     """:func:`~morphq.experiment.goalset.learn_goals` here, or on ``--scheduler``'s cluster."""
-    from morphq.experiment.goalset import learn_goals
+    from morphq.experiment import goalset
 
     if not args.scheduler:
-        return learn_goals(
+        return goalset.learn_goals(
             config,
             seed,
             jobs=jobs,
@@ -212,7 +211,7 @@ def _run_goal_set(
             "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
         ) from None
     with Client(args.scheduler) as client:
-        return learn_goals(
+        return goalset.learn_goals(
             config,
             seed,
             jobs=jobs,

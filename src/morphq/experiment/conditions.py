@@ -76,7 +76,7 @@ class FlightConditions:
             If the directory is not a finished run, or lists a goal set that is not one (one
             line, naming the summary and the entry).
         """
-        from morphq.experiment.goalset import CONDITIONS_KIND
+        from morphq.experiment.goalset_targets import CONDITIONS_KIND
         from morphq.experiment.store.layout import SUMMARY_NAME
         from morphq.experiment.store.read import read_summary
 

@@ -118,7 +118,7 @@ def hierarchical_controller(
         For a directory that is not a finished run, or a goal set without ``goal`` or whose
         goals do not include it (the message lists some of them).
     """
-    from morphq.experiment.goalset import GOAL_SET_KIND
+    from morphq.experiment.goalset_targets import GOAL_SET_KIND
     from morphq.experiment.results import load_result
     from morphq.experiment.store.layout import SUMMARY_NAME
     from morphq.experiment.store.read import read_summary
@@ -221,7 +221,7 @@ def _goal_loader(goal_dir: Path, req: dict[str, float]) -> Any:
     """A function reading one goal of a goal set (its levels and node coefficients)."""
 
     def load() -> GoalPolicy:
-        from morphq.experiment.goalset import node_coefficients
+        from morphq.experiment.goalset_targets import node_coefficients
         from morphq.experiment.results import load_result
 
         data = load_result(goal_dir)
@@ -344,8 +344,9 @@ class MorphController(Controller):
             If the directory is not a finished run (see :func:`morphq.experiment.results.load_result`),
             or a custom objective's run without ``objective``.
         """
-        from morphq.experiment.goalset import CONDITIONS_KIND, GOAL_SET_KIND, condition_dir_name
+        from morphq.experiment.goalset import condition_dir_name
         from morphq.experiment.goalset_summary import unfinished
+        from morphq.experiment.goalset_targets import CONDITIONS_KIND, GOAL_SET_KIND
         from morphq.experiment.results import load_result
         from morphq.experiment.store.layout import SUMMARY_NAME
         from morphq.experiment.store.read import read_summary
