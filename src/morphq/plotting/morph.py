@@ -32,6 +32,8 @@ from numpy.typing import NDArray
 __all__ = ["FlightAnimation", "flight_animation", "save_animation", "section_outline"]
 
 _LEVEL_COLOURS = ("#b0b0b0", "#5b8cc9", "#1f3f7a", "#0b1f3f")
+#: The section's parameters an airfoil's problem holds (a user's objective's problem has none).
+_SECTION_PARAMETERS = ("thickness", "camber", "camber_pos", "incidence")
 
 
 def section_outline(
@@ -83,22 +85,31 @@ def flight_animation(
     """
     names = list(flight.state_names)
     problem = controller.config.problem
-    fixed = {
-        k: float(getattr(problem, k)) for k in ("thickness", "camber", "camber_pos", "incidence")
-    }
+    airfoil = all(hasattr(problem, k) for k in _SECTION_PARAMETERS)
     m = flight.states.shape[0]
     labels = (
         list(labels) if labels is not None else [str(k + 1) for k in range(len(flight.segments))]
     )
     seg_goal = [controller.nearest_goal(s.requirement) for s in flight.segments]
-    outlines = [section_outline(dict(zip(names, row, strict=True)), fixed) for row in flight.states]
+    if airfoil:
+        fixed = {k: float(getattr(problem, k)) for k in _SECTION_PARAMETERS}
+        outlines = [
+            section_outline(dict(zip(names, row, strict=True)), fixed) for row in flight.states
+        ]
+    else:  # a user's objective on its own axes: no section to draw, its state instead
+        outlines = [np.zeros((1, 2))] * m
 
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
     grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.0], width_ratios=[1.3, 1.0])
     ax_sec = fig.add_subplot(grid[0, 0])
     ax_graph = fig.add_subplot(grid[:, 1])
     ax_tr = fig.add_subplot(grid[1, 0])
-    prev_line, sec_line, sec_fill, title = _section_panel(ax_sec)
+    if airfoil:
+        prev_line, sec_line, sec_fill, title = _section_panel(ax_sec)
+        state_lines: list[Any] = []
+    else:
+        title, state_lines = _state_panel(ax_sec, names, controller)
+        ax_sec.set_xlim(0, max(1, m - 1))
     i0, i1 = _graph_axes(ax_graph, names, controller)
     draw_graph = _graph_drawer(ax_graph, controller, i0, i1, two_axes=len(names) > 1)
     xs = flight.states[:, i0]
@@ -110,7 +121,13 @@ def flight_animation(
 
     fpm = max(1, int(frames_per_move))
     frames = [(0, 1.0)] + [(i, f / fpm) for i in range(1, m) for f in range(1, fpm + 1)]
-    dynamic = [prev_line, sec_line, sec_fill, path_line, cur_pt, tr_line, title]
+    scaled = (flight.states - controller.lower) / np.maximum(
+        controller.upper - controller.lower, 1e-300
+    )
+    if airfoil:
+        dynamic = [prev_line, sec_line, sec_fill, path_line, cur_pt, tr_line, title]
+    else:
+        dynamic = [*state_lines, path_line, cur_pt, tr_line, title]
     if tr2_line is not None:
         dynamic.append(tr2_line)
     for a in dynamic:
@@ -120,11 +137,14 @@ def flight_animation(
         """Set the dynamic artists for ``frame``; return the learned goal shown on the graph."""
         i, frac = frames[frame]
         k = int(flight.segment[i])
-        prev = outlines[i - 1] if i > 0 else outlines[i]
-        shape = prev + frac * (outlines[i] - prev)
-        prev_line.set_data(prev[:, 0], prev[:, 1])
-        sec_line.set_data(shape[:, 0], shape[:, 1])
-        sec_fill.set_xy(shape)
+        if airfoil:
+            prev = outlines[i - 1] if i > 0 else outlines[i]
+            shape = prev + frac * (outlines[i] - prev)
+            prev_line.set_data(prev[:, 0], prev[:, 1])
+            sec_line.set_data(shape[:, 0], shape[:, 1])
+            sec_fill.set_xy(shape)
+        for a, line in enumerate(state_lines):
+            line.set_data(idx[: i + 1], scaled[: i + 1, a])
         done = i if frac >= 1.0 else i - 1
         px = np.append(xs[: done + 1], xs[done] + frac * (xs[i] - xs[done]) if frac < 1 else [])
         py = np.append(ys[: done + 1], ys[done] + frac * (ys[i] - ys[done]) if frac < 1 else [])
@@ -147,10 +167,37 @@ def _frame_title(flight: Any, names: Sequence[str], labels: Sequence[str], i: in
     mark = ""
     if i == m - 1 or (i + 1 < m and flight.segment[i + 1] != k):
         mark = "  reached" if flight.segments[k].reached else "  NOT reached"
+    values = ", ".join(
+        f"{name} {getattr(flight, slot)[i]:.4f}" for name, slot in _coefficients(flight)
+    )
     return (
         f"segment {labels[k]}: {req}   level {flight.level[i]} ({flight.kinds[i]}){mark}\n"
-        f"{st}   cl {flight.cl[i]:.4f}, cm {flight.cm[i]:.4f}"
+        f"{st}   {values}"
     )
+
+
+def _coefficients(flight: Any) -> tuple[tuple[str, str], ...]:
+    """(name shown, slot) of the flight's coefficients: ``cl`` and ``cm`` for an airfoil's run,
+    a user's objective's own name(s) for its run (riding in the ``cl`` slot)."""
+    return tuple(flight.segments[0].coefficient_slots)
+
+
+def _state_panel(ax: Any, names: Sequence[str], controller: Any) -> tuple[Any, list[Any]]:
+    """The top-left panel of a run with no airfoil section (a user's objective): each state
+    axis against the move, scaled to the domain; its title and one line per axis."""
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("move (whole flight)")
+    ax.set_ylabel("state, scaled to the domain")
+    lines = []
+    for a, name in enumerate(names):
+        lo, hi = float(controller.lower[a]), float(controller.upper[a])
+        (line,) = ax.plot(
+            [], [], "-o", color=f"C{a}", ms=2.5, lw=1.2, label=f"{name} ({lo:g} to {hi:g})"
+        )
+        lines.append(line)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, borderaxespad=0.2)
+    title = ax.set_title("", fontsize=9, loc="left")
+    return title, lines
 
 
 def _section_panel(ax: Any) -> tuple[Any, Any, Any, Any]:
@@ -178,9 +225,11 @@ def _graph_axes(ax: Any, names: Sequence[str], controller: Any) -> tuple[int, in
     ax.set_xlim(lo[i0], hi[i0])
     if len(names) > 1:
         ax.set_ylim(lo[i1], hi[i1])
-    ax.set_xlabel(f"{names[i0]} (% chord)" if names[i0] != "incidence" else "incidence (deg)")
+    from morphq.plotting._common import axis_label
+
+    ax.set_xlabel(axis_label(names[i0]))  # units for an airfoil's axes, a user's own names
     if len(names) > 1:
-        ax.set_ylabel(f"{names[i1]} (% chord)" if names[i1] != "incidence" else "incidence (deg)")
+        ax.set_ylabel(axis_label(names[i1]))
     return i0, i1
 
 
@@ -239,38 +288,45 @@ def _trace_panel(
 
     cl is traced (with cm on a second axis when cm is required too), or cm alone.
     """
-    required_cm = bool(np.any(np.isfinite(flight.target_cm)))
-    required_cl = bool(np.any(np.isfinite(flight.target_cl)))
+    shown = {slot: name for name, slot in _coefficients(flight)}  # cl, cm or an objective's
+    target = {  # the requirement in force at each shape, by slot (NaN: not required)
+        slot: np.array([flight.segments[k].requirement.get(name, np.nan) for k in flight.segment])
+        for slot, name in shown.items()
+    }
+    required_cm = bool(np.any(np.isfinite(target.get("cm", np.nan))))
+    required_cl = bool(np.any(np.isfinite(target.get("cl", np.nan))))
     ax.set_xlim(0, max(1, idx.size - 1))
     ax.set_xlabel("move (whole flight)")
-    first = "cl" if required_cl or not required_cm else "cm"
-    val = flight.cl if first == "cl" else flight.cm
-    tgt = flight.target_cl if first == "cl" else flight.target_cm
+    slot = "cl" if required_cl or not required_cm else "cm"
+    first = shown.get(slot, slot)
+    val = flight.cl if slot == "cl" else flight.cm
+    tgt = target[slot]
     tol = flight.segments[0].tolerances.get(first, controller.tolerance)
     span = [np.nanmin([val.min(), np.nanmin(tgt)]), np.nanmax([val.max(), np.nanmax(tgt)])]
     pad = 0.08 * (span[1] - span[0] + 1e-3)
     ax.set_ylim(span[0] - pad, span[1] + pad)
-    ax.set_ylabel(first)
+    ax.set_ylabel(first if first in ("cl", "cm") else f"objective value {first}")
     ax.step(idx, tgt, where="post", color="k", lw=1.0, ls="--", label=f"required {first}")
     ax.fill_between(idx, tgt - tol, tgt + tol, step="post", color="k", alpha=0.12, lw=0)
     (tr_line,) = ax.plot([], [], "-o", color="#1f3f7a", ms=2.5, lw=1.2, label=first)
     tr2_line = None
-    if required_cm and first == "cl":
+    if required_cm and slot == "cl":
+        second = shown.get("cm", "cm")
         ax_cm = ax.twinx()
         w = controller.weight
-        ax_cm.set_ylabel("cm")
+        ax_cm.set_ylabel(second)
         cm_span = [
-            min(flight.cm.min(), np.nanmin(flight.target_cm)),
-            max(flight.cm.max(), np.nanmax(flight.target_cm)),
+            min(flight.cm.min(), np.nanmin(target["cm"])),
+            max(flight.cm.max(), np.nanmax(target["cm"])),
         ]
         cpad = 0.08 * (cm_span[1] - cm_span[0] + 1e-3)
         ax_cm.set_ylim(cm_span[0] - cpad, cm_span[1] + cpad)
-        ax_cm.step(idx, flight.target_cm, where="post", color="#d9480f", lw=1.0, ls="--")
+        ax_cm.step(idx, target["cm"], where="post", color="#d9480f", lw=1.0, ls="--")
         ax_cm.fill_between(
-            idx, flight.target_cm - tol / w, flight.target_cm + tol / w, step="post",
+            idx, target["cm"] - tol / w, target["cm"] + tol / w, step="post",
             color="#d9480f", alpha=0.10, lw=0,
         )  # fmt: skip
-        (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label="cm")
+        (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label=second)
     ax.legend(loc="lower right", fontsize=7)
     return val, tr_line, tr2_line
 
