@@ -92,3 +92,41 @@ def test_a_goal_learned_on_demand_is_drawn_in_its_place(
     (out.parent / "edited" / "summary.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="goal_000"):
         read_goal_set(out.parent / "edited")
+
+
+def test_report_writes_each_goal_report_once_and_again_when_stale(
+    goal_set: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """morphq report G writes the goals' own reports that are missing or older than their run
+    (two processes, a line each), keeps those up to date, and --force writes them all again."""
+    import os
+
+    goals = [goal_set / g["dir"] for g in _summary(goal_set)["goals"]]
+    for goal in goals:
+        (goal / "report.html").unlink(missing_ok=True)
+    assert main(["report", str(goal_set), "--jobs", "2"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == f"writing {len(goals)} of {len(goals)} goals' own reports with 2 processes"
+    wrote = sorted(line.split()[2] for line in err if line.startswith("["))
+    assert wrote == sorted(str(g / "report.html") for g in goals)
+    stamp = {g: (g / "report.html").stat().st_mtime_ns for g in goals}
+    summary = goals[0] / "summary.json"
+    later = (goals[0] / "report.html").stat().st_mtime + 5
+    os.utime(summary, (later, later))  # the first goal's run is newer than its report
+    assert main(["report", str(goal_set)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert (
+        err[0]
+        == f"writing 1 of {len(goals)} goals' own reports ({len(goals) - 1} up to date, kept)"
+    )
+    assert [line.split()[2] for line in err if line.startswith("[")] == [
+        str(goals[0] / "report.html")
+    ]
+    assert all((g / "report.html").stat().st_mtime_ns == stamp[g] for g in goals[1:])
+    assert main(["report", str(goal_set), "--force", "--jobs", "1", "-q"]) == 0
+    assert capsys.readouterr().err == ""
+    assert all((g / "report.html").stat().st_mtime_ns != stamp[g] for g in goals[1:])
+    text = (goal_set / "report.html").read_text(encoding="utf-8")
+    assert re.findall(r'<a href="(goal_\d+/report\.html)">report</a>', text) == [
+        f"{g.name}/report.html" for g in goals
+    ]

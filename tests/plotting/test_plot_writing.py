@@ -36,3 +36,82 @@ def test_parallel_and_serial_plots_write_the_same_files(
     assert two == sorted(p.name for p in (tmp_path / "one").iterdir()) and len(two) == n
     for name in two:
         assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+
+
+def _count_draws(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    from matplotlib.figure import Figure
+
+    draws = [0]
+    original = Figure.draw
+
+    def counting(self: Figure, renderer: object) -> None:
+        draws[0] += 1
+        original(self, renderer)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Figure, "draw", counting)
+    return draws
+
+
+@pytest.mark.parametrize("stem", ["convergence", "fig5_learning"])
+def test_a_png_is_drawn_once_with_the_pixels_of_savefig(
+    run2: Path, stem: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """save_figure lays out and draws a figure once (savefig draws one with a layout engine
+    twice) and writes the pixels Matplotlib's own savefig writes, as RGB."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from morphq.plotting.writing import save_figure
+
+    make = dict(figure_makers(run2))[stem]
+    draws = _count_draws(monkeypatch)
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    save_figure(make(), ours, "png", 80)
+    assert draws[0] == 1
+    make().savefig(theirs, format="png", dpi=80)
+    assert draws[0] == 3  # savefig: the dry run that lays it out, then the drawing
+    a, b = Image.open(ours), Image.open(theirs)
+    assert a.mode == "RGB" and b.mode == "RGBA" and a.size == b.size
+    assert np.array_equal(np.asarray(a), np.asarray(b.convert("RGB")))
+    assert round(a.info["dpi"][0]) == 80
+
+
+def test_morphq_plot_draws_each_figure_once(
+    run2: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One draw per figure written, the figures laid out before their arrows included."""
+    draws = _count_draws(monkeypatch)
+    assert main(["plot", str(run2), "--out", str(tmp_path), "--jobs", "1", "-q"]) == 0
+    assert draws[0] == len(figure_makers(run2)) == len(list(tmp_path.glob("*.png")))
+
+
+def test_the_dearest_figures_are_drawn_first(tmp_path: Path) -> None:
+    """With a cost, the work goes out longest first; the paths come back in the given order."""
+    from matplotlib.figure import Figure
+
+    from morphq.plotting.figures import figure_cost
+    from morphq.plotting.writing import write_figures
+
+    drawn: list[str] = []
+
+    def maker(stem: str):  # type: ignore[no-untyped-def]
+        def make() -> Figure:
+            drawn.append(stem)
+            return Figure(figsize=(1, 1))
+
+        return make
+
+    stems = ["fig2_neighbors", "coefficient", "fig3_refinement_1to2", "levels_policy_value"]
+    makers = [(s, maker(s)) for s in stems]
+    lines: list[str] = []
+    paths = write_figures(makers, tmp_path, jobs=1, progress=lines.append, cost=figure_cost)
+    assert [p.stem for p in paths] == stems and drawn == stems  # one process: in order
+    assert lines[0] == f"drawing 4 figures into {tmp_path} with 1 process"
+    assert [ln.split()[1] for ln in lines[1:-1]] == stems
+    assert figure_cost("levels_policy_value") > figure_cost("fig3_refinement_2to3")
+    assert figure_cost("fig3_refinement_2to3") > figure_cost("fig2_neighbors")
+    from morphq.plotting import writing
+
+    assert writing._work_order(makers, figure_cost) == [3, 2, 1, 0]

@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     check_out_path(out, "--out")  # a directory, or one that can be made
     from morphq.plotting.goalset import goal_set_makers, is_goal_set
 
+    cost = None
     if is_goal_set(source):
         makers = goal_set_makers(source)
     elif is_study(source):
@@ -76,14 +77,19 @@ def run(args: argparse.Namespace) -> int:
 
         makers = study_makers(read_study(source, progress=sys.stderr.isatty()))
     else:
-        from morphq.plotting.figures import figure_makers
+        from morphq.plotting.figures import figure_cost, figure_makers, warm_up
 
-        makers = figure_makers(as_run(source))
+        run = as_run(source)
+        makers, cost = figure_makers(run), figure_cost
+        if jobs > 1:
+            warm_up(run)
     out.mkdir(parents=True, exist_ok=True)
     for stem, _ in makers:  # every file checked before any figure is drawn
         check_output(out / f"{stem}.{args.fmt}", "--out")
     say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    paths = write_figures(makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say)
+    paths = write_figures(
+        makers, out, fmt=args.fmt, dpi=args.dpi, jobs=jobs, progress=say, cost=cost
+    )
     for path in paths:
         print(f"wrote {path}")
     return 0

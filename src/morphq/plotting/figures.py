@@ -8,7 +8,14 @@ from matplotlib.figure import Figure
 
 from morphq.plotting.source import Run, RunLike, as_run
 
-__all__ = ["FIGURES", "figure_makers", "iter_run_figures", "run_figures"]
+__all__ = [
+    "FIGURES",
+    "figure_cost",
+    "figure_makers",
+    "iter_run_figures",
+    "run_figures",
+    "warm_up",
+]
 
 #: Figure file stems written for a run, with what each shows (Fig. 3 has one per transition).
 FIGURES: dict[str, str] = {
@@ -24,6 +31,38 @@ FIGURES: dict[str, str] = {
     "coefficient": "the goal's coefficient over the domain from the nodes' values",
     "convergence": "both stopping tests (success and delta_pi) at each pause, per level",
 }
+
+
+#: Seconds each figure of a paper run takes to draw and write (dpi 150, one core, measured
+#: with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares them out
+#: (:func:`figure_cost`), so rough is enough.
+_SECONDS = {
+    "levels_policy_value": 1.2,
+    "fig1_generators": 1.1,  # with scipy.stats's import, for the discrepancies
+    "fig6_policy_value": 0.9,
+    "convergence": 0.8,
+    "fig5_learning": 0.6,
+    "fig6_paper_view": 0.5,
+    "fig3_refinement": 0.4,
+    "coefficient": 0.35,
+    "fig2_neighbors": 0.3,
+}
+
+
+def figure_cost(stem: str) -> float:
+    """The expected seconds of the run figure ``stem`` (the dearest are drawn first)."""
+    key = stem.rsplit("_", 1)[0] if stem.startswith("fig3_") else stem
+    return _SECONDS.get(key, 0.5)
+
+
+def warm_up(run: RunLike) -> None:
+    """Load once what most of a run's figures need before they are shared out over forked
+    workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: the
+    compiled greedy-policy and value kernels (numba's first load in a process, about 0.25 s)."""
+    run = as_run(run)
+    level = run.levels[0]
+    level.greedy_action()
+    level.value_function()
 
 
 def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:

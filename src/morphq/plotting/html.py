@@ -76,8 +76,10 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]], css: str = "") -
 
 def figure_html(fig: Figure, stem: str, caption: str, command: str) -> str:
     """``fig`` as an embedded PNG (at :data:`DPI`) with its caption and the command that made it."""
+    from morphq.plotting.writing import save_figure
+
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
+    save_figure(fig, buf, "png", DPI)
     width, height = (round(x * DPI) for x in fig.get_size_inches())
     data = base64.b64encode(buf.getvalue()).decode("ascii")
     return (

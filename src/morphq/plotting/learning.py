@@ -26,6 +26,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import LogLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
 
@@ -136,6 +137,7 @@ def plot_level_policy_change(
     ax.plot(x[zero], np.full(int(zero.sum()), floor), "v", color=c, ms=5, label="no change (0 %)")
     ax.axhline(limit, color=REFERENCE, ls="--", lw=1.1, zorder=5, label=f"threshold {limit:g} %")
     ax.set_yscale("log")
+    ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
     ax.set_ylim(0.8 * floor, 150)
     used = int(level.episodes)
     ax.set_xlim(0, max(used, 1) * 1.04)

@@ -323,13 +323,20 @@ def _direction_colorbar(run: Run, fig: Figure, axes: list[Axes]) -> None:
                            f"270 ({names[2]})", "360"])  # fmt: skip
 
 
-def _page_sizes(axes: list[Axes]) -> list[tuple[float, float]]:
-    """Width and height in inches of each of ``axes`` (one figure), once it is laid out."""
+def _page_sizes(axes: list[Axes], freeze: bool = False) -> list[tuple[float, float]]:
+    """Width and height in inches of each of ``axes`` (one figure), once it is laid out.
+
+    ``freeze`` keeps that layout for good (the figure's layout engine is switched off): for a
+    figure whose every label, title and legend is in place, so that what is added after (the
+    arrows, sized for this layout, inside their axes) is drawn without laying it out again.
+    """
     fig = axes[0].get_figure(root=True)
     assert isinstance(fig, Figure)
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)
+        if freeze:
+            fig.set_layout_engine("none")
     return [(float(ax.bbox.width / fig.dpi), float(ax.bbox.height / fig.dpi)) for ax in axes]
 
 
@@ -416,7 +423,8 @@ def figure_values(run: RunLike) -> Figure:
         for ax, lv in ((b, None), (c, last)):  # what shapes the layout first, then measure
             _prepare_policy(run, ax, lv)
             _direction_colorbar(run, ax.get_figure(), [ax])
-        sb, sc = _page_sizes([b, c])
+        letter_panels([a, b, c])  # the titles as drawn, laid out once and for all
+        sb, sc = _page_sizes([b, c], freeze=True)
         plot_policy(run, ax=b, colorbar=False, size=sb)
         plot_policy(run, level=last, ax=c, colorbar=False, size=sc)
     else:
@@ -453,7 +461,8 @@ def figure_levels(run: RunLike) -> Figure:
         _direction_colorbar(run, fig, list(axes[1]))
         for ax, lv in zip(axes[1], run.levels, strict=True):
             _prepare_policy(run, ax, lv.level)
-        sizes = list(_page_sizes(list(axes[1])))
+        letter_panels(list(axes.ravel()))  # the titles as drawn, laid out once and for all
+        sizes = list(_page_sizes(list(axes[1]), freeze=True))
     for k, lv in enumerate(run.levels):  # last: arrows are sized for the final layout
         plot_policy(run, level=lv.level, ax=axes[1, k], colorbar=False, size=sizes[k])
     letter_panels(list(axes.ravel()))

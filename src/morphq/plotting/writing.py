@@ -2,9 +2,15 @@
 
 :func:`write_figures` draws each figure of a list of (file stem, drawing function) and writes
 it atomically to ``out/<stem>.<fmt>``. With ``jobs > 1`` the figures are shared out over that
-many forked worker processes (Matplotlib draws one figure at a time per process, and a run's
-ten figures take 1 to 2 s each to draw and encode), each worker inheriting the run already read;
-the files are the same either way. ``progress`` gets one line per figure as it is written.
+many forked worker processes (Matplotlib draws one figure at a time per process), each worker
+inheriting the run already read, the most expensive figures first (``cost``) so that the
+workers finish together; the files are the same either way. ``progress`` gets one line per
+figure as it is written.
+
+:func:`save_figure` writes one figure. A PNG is drawn once: ``Figure.savefig`` draws a figure
+with a layout engine twice (a dry run to lay it out, then the drawing), which is a third to
+half of a figure's time here; the canvas is drawn once instead (laid out as it is drawn) and
+its pixels encoded (RGB when opaque, zlib level 3), the same pixels as ``savefig`` writes.
 """
 
 from __future__ import annotations
@@ -15,10 +21,15 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import IO
 
 from matplotlib.figure import Figure
 
-__all__ = ["default_jobs", "write_figures"]
+__all__ = ["default_jobs", "save_figure", "write_figures"]
+
+#: zlib level of the PNGs written: level 3 encodes in about half the time of the default 6, and
+#: an RGB image at level 3 is no larger than the RGBA one at 6 that ``savefig`` writes.
+PNG_COMPRESSION = 3
 
 Maker = tuple[str, Callable[[], Figure]]
 
@@ -31,6 +42,36 @@ def default_jobs() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
+def save_figure(
+    fig: Figure, target: str | Path | IO[bytes], fmt: str = "png", dpi: int = 150
+) -> None:
+    """Write ``fig`` to ``target`` (a path or a binary file) as ``fmt`` at ``dpi``.
+
+    A PNG is laid out and drawn once (see the module docstring); pdf and svg go through
+    ``savefig``. The figure is left drawn at ``dpi``.
+    """
+    if fmt != "png":
+        fig.savefig(target, format=fmt, dpi=dpi)
+        return
+    import matplotlib
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image, PngImagePlugin
+
+    fig.set_dpi(dpi)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()  # executes the layout engine, then draws: once
+    rgba = np.asarray(canvas.buffer_rgba())
+    image = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
+    if bool((rgba[..., 3] == 255).all()):  # opaque: the same pixels in three bytes, not four
+        image = image.convert("RGB")
+    info = PngImagePlugin.PngInfo()
+    info.add_text(
+        "Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    )
+    image.save(target, format="png", compress_level=PNG_COMPRESSION, dpi=(dpi, dpi), pnginfo=info)
+
+
 def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
     from morphq.experiment.store.output import atomic_write
 
@@ -39,7 +80,7 @@ def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float
     fig = make()
     path = Path(out) / f"{stem}.{fmt}"
     with atomic_write(path) as handle:
-        fig.savefig(handle, format=fmt, dpi=dpi)
+        save_figure(fig, handle, fmt, dpi)
     return index, str(path), time.perf_counter() - t0
 
 
@@ -51,16 +92,25 @@ def write_figures(
     dpi: int = 150,
     jobs: int = 1,
     progress: Callable[[str], None] | None = None,
+    cost: Callable[[str], float] | None = None,
 ) -> list[Path]:
     """Draw and write every figure of ``makers`` into ``out``; return the paths in order.
 
-    ``progress(line)`` is called with a first line, ``drawing n figures into OUT``, then once
-    per figure written, ``[k/n] STEM (s)``, and with the total time at the end.
+    ``progress(line)`` is called with a first line, ``drawing n figures into OUT with P
+    processes``, then once per figure written, ``[k/n] STEM (s)`` (k counts the figures
+    written so far, s is the seconds that figure took to draw and write), and with the total
+    time at the end. ``cost(stem)``, the expected seconds of a figure, orders the work: the
+    dearest first (longest-processing-time-first), so that no worker is left drawing a big
+    figure alone at the end.
     """
     out.mkdir(parents=True, exist_ok=True)  # a bad --out fails here, before any line
     n = len(makers)
+    workers = max(1, min(jobs, n))
     if progress is not None:
-        progress(f"drawing {n} figures into {out} ({max(1, min(jobs, n))} process(es))")
+        progress(
+            f"drawing {n} figures into {out} with "
+            + (f"{workers} processes" if workers > 1 else "1 process")
+        )
     paths: list[Path | None] = [None] * n
     _MAKERS[:] = list(makers)
     t0 = time.perf_counter()
@@ -74,17 +124,50 @@ def write_figures(
             progress(f"[{done}/{n}] {makers[index][0]} ({seconds:.1f} s)")
 
     try:
-        if jobs <= 1 or n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
             for i in range(n):
                 report(*_draw_one(i, str(out), fmt, dpi))
         else:
+            _prepare_fork()
             context = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(min(jobs, n), mp_context=context) as pool:
-                futures = [pool.submit(_draw_one, i, str(out), fmt, dpi) for i in range(n)]
+            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+                futures = [
+                    pool.submit(_draw_one, i, str(out), fmt, dpi) for i in _work_order(makers, cost)
+                ]
                 for future in as_completed(futures):
                     report(*future.result())
     finally:
         _MAKERS.clear()
+        import gc
+
+        gc.unfreeze()
     if progress is not None:
         progress(f"{n} figures in {time.perf_counter() - t0:.1f} s")
     return [p for p in paths if p is not None]
+
+
+def _work_order(makers: Sequence[Maker], cost: Callable[[str], float] | None) -> list[int]:
+    """Indices of ``makers`` in the order the workers get them: the dearest first (ties and
+    no ``cost``: as given)."""
+    order = list(range(len(makers)))
+    if cost is not None:
+        order.sort(key=lambda i: -cost(makers[i][0]))  # a stable sort
+    return order
+
+
+def _prepare_fork() -> None:
+    """What every worker needs, done once before forking rather than once per worker: the
+    canvas, the fonts and the mathtext parser loaded (a tiny figure drawn and encoded: about
+    0.15 s per process), and the parent's objects moved out of the garbage collector's reach
+    (``gc.freeze``), so that a worker's collections neither scan them nor copy their pages."""
+    import gc
+    import io
+
+    fig = Figure(figsize=(1.0, 1.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_yscale("log")
+    ax.plot([1.0, 2.0], [1.0, 10.0], label="$c_l$ δπ ±")
+    ax.legend(fontsize="small")
+    ax.set_title("x", fontsize="medium")
+    save_figure(fig, io.BytesIO(), "png", 20)
+    gc.freeze()
