@@ -37,15 +37,15 @@ FIGURES: dict[str, str] = {
 #: with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares them out
 #: (:func:`figure_cost`), so rough is enough.
 _SECONDS = {
+    "fig1_generators": 1.4,  # with scipy.stats's import (0.6 s), for the discrepancies
     "levels_policy_value": 1.2,
-    "fig1_generators": 1.1,  # with scipy.stats's import, for the discrepancies
     "fig6_policy_value": 0.9,
     "convergence": 0.8,
-    "fig5_learning": 0.6,
-    "fig6_paper_view": 0.5,
-    "fig3_refinement": 0.4,
+    "fig5_learning": 0.65,
+    "fig6_paper_view": 0.6,
+    "fig3_refinement": 0.42,
     "coefficient": 0.35,
-    "fig2_neighbors": 0.3,
+    "fig2_neighbors": 0.27,
 }
 
 
