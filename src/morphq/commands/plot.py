@@ -31,8 +31,11 @@ def register(subparsers: Any) -> None:
             "study's across-seed figures, from its directory alone."
         ),
     )
-    p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
-                   "directory (morphq study)")  # fmt: skip
+    p.add_argument(
+        "run_dir",
+        metavar="DIR",
+        help="a run directory (morphq learn) or a study directory (morphq study)",
+    )
     add_shared_flags(
         p,
         out=("DIR", "where to write the figures (default: DIR/figures)"),

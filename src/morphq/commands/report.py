@@ -39,8 +39,11 @@ def register(subparsers: Any) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("run_dir", metavar="DIR", help="a run directory (morphq learn) or a study "
-                   "directory (morphq study)")  # fmt: skip
+    p.add_argument(
+        "run_dir",
+        metavar="DIR",
+        help="a run directory (morphq learn) or a study directory (morphq study)",
+    )
     add_shared_flags(
         p,
         out=("FILE.html", "where to write the report (default: DIR/report.html)"),

@@ -45,10 +45,11 @@ def _goal_lines(ax: Axes, run: Run, tri: Triangulation, vals: np.ndarray) -> lis
         band = [v for v in (target - gr, target + gr) if vals.min() < v < vals.max()]
         if band:
             ax.tricontour(tri, vals, levels=sorted(band), colors="k", linewidths=0.9, linestyles=ls)
-    return [Line2D([], [], color="k", lw=2, label=f"goal {symbol} = {target:g}"),
-            Line2D([], [], color="k", ls="--", lw=0.9, label=f"±{gr1:g} (level 1)"),
-            Line2D([], [], color="k", ls=":", lw=0.9,
-                   label=f"±{grm:g} (level {len(run.levels)})")]  # fmt: skip
+    return [
+        Line2D([], [], color="k", lw=2, label=f"goal {symbol} = {target:g}"),
+        Line2D([], [], color="k", ls="--", lw=0.9, label=f"±{gr1:g} (level 1)"),
+        Line2D([], [], color="k", ls=":", lw=0.9, label=f"±{grm:g} (level {len(run.levels)})"),
+    ]
 
 
 def plot_coefficient(run: Run, ax: Axes | None = None, pair: tuple[int, int] = (0, 1)) -> Figure:

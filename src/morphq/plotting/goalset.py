@@ -89,8 +89,10 @@ def figure_goal_set(summary: dict[str, Any]) -> Figure:
     flagged = flagged_goals(summary)
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     a, b, c = fig.subplots(3, 1, sharex=True)
-    e2e = 100 * np.array([np.nan if g["end_to_end_success"] is None else g["end_to_end_success"]
-                          for g in goals], dtype=np.float64)  # fmt: skip
+    e2e = 100 * np.array(
+        [np.nan if g["end_to_end_success"] is None else g["end_to_end_success"] for g in goals],
+        dtype=np.float64,
+    )
     a.plot(x, e2e, "o-", color="C0", ms=4, label="end to end")
     last = 100 * np.array([g.get("end_to_end_last_level") or np.nan for g in goals])
     a.plot(x, last, "s--", color="C2", ms=3, lw=0.8, label="by the last level's own policy")
@@ -105,15 +107,21 @@ def figure_goal_set(summary: dict[str, Any]) -> Figure:
         bottom += eps
     b.set_ylabel("episodes")
     b.set_title("episodes per level")
-    c.bar(x, [g["aero_evaluations"] for g in goals], width=width, color="0.5",
-          label="new aerodynamic evaluations")  # fmt: skip
+    c.bar(
+        x,
+        [g["aero_evaluations"] for g in goals],
+        width=width,
+        color="0.5",
+        label="new aerodynamic evaluations",
+    )
     c.set_ylabel("evaluations")
     c.set_title("aerodynamic evaluations each goal added (the rest shared)")
     c.set_xlabel(f"goal {name}")
     for ax in (a, b, c):
         for k in flagged:
-            ax.axvspan(x[k] - width / 2, x[k] + width / 2, color=REFERENCE, alpha=0.15, lw=0,
-                       gid="flagged")  # fmt: skip
+            ax.axvspan(
+                x[k] - width / 2, x[k] + width / 2, color=REFERENCE, alpha=0.15, lw=0, gid="flagged"
+            )
         ax.grid(True, alpha=0.3)
     if flagged:
         a.plot([], [], "s", color=REFERENCE, alpha=0.3, label="last level out of budget")
@@ -185,9 +193,17 @@ def _goal_rows(root: Path, summary: dict[str, Any], reports: dict[str, str]) -> 
         req = ", ".join(f"{n} = {v:g}" for n, v in g["requirement"].items())
         episodes = " + ".join(str(lv["episodes"]) for lv in g["levels"])
         stop = g["levels"][-1]["stop_reason"] if g["levels"] else "-"
-        rows.append([req, "last level out of budget" if k in flagged else "", pct(
-            g["end_to_end_success"]), f"{episodes} = {g['total_episodes']}", stop,
-            cell(g["aero_evaluations"]), reports.get(g["dir"], "")])  # fmt: skip
+        rows.append(
+            [
+                req,
+                "last level out of budget" if k in flagged else "",
+                pct(g["end_to_end_success"]),
+                f"{episodes} = {g['total_episodes']}",
+                stop,
+                cell(g["aero_evaluations"]),
+                reports.get(g["dir"], ""),
+            ]
+        )
     return rows
 
 
@@ -223,8 +239,15 @@ def build_goal_set_report(
         )
     )
     rows = _goal_rows(root, summary, reports)
-    head = ("goal", "flag", "end to end", "episodes per level = total", "last level stop",
-            "new evaluations", "report")  # fmt: skip
+    head = (
+        "goal",
+        "flag",
+        "end to end",
+        "episodes per level = total",
+        "last level stop",
+        "new evaluations",
+        "report",
+    )
     body = table(head, rows)
     for link in reports.values():  # the report column as links
         quoted = html.escape(link)

@@ -78,28 +78,48 @@ def plot_level_success(
     h = history(run)
     m, x = _pauses(run, level)
     c = level_color(level.level)
-    ax.fill_between(x, 100 * h["success_low"][m], 100 * h["success_high"][m], color=c, alpha=0.25,
-                    lw=0, label="95 % interval")  # fmt: skip
-    ax.plot(x, 100 * h["success"][m], "-", color=c, lw=1.4, marker="o", ms=2.5,
-            label="greedy success")  # fmt: skip
+    ax.fill_between(
+        x,
+        100 * h["success_low"][m],
+        100 * h["success_high"][m],
+        color=c,
+        alpha=0.25,
+        lw=0,
+        label="95 % interval",
+    )
+    ax.plot(
+        x, 100 * h["success"][m], "-", color=c, lw=1.4, marker="o", ms=2.5, label="greedy success"
+    )
     first = level.first_success_episode
     k = np.flatnonzero(x == first) if first is not None else np.array([], dtype=int)
     star = None
     if k.size:
-        (star,) = ax.plot(x[k[0]], 100 * h["success"][m][k[0]], "*", color=c, ms=11, mec="k", mew=0.6,
-                zorder=4, label=f"first at threshold ({first})")  # fmt: skip
+        (star,) = ax.plot(
+            x[k[0]],
+            100 * h["success"][m][k[0]],
+            "*",
+            color=c,
+            ms=11,
+            mec="k",
+            mew=0.6,
+            zorder=4,
+            label=f"first at threshold ({first})",
+        )
     threshold = 100 * run.config.stopping.success
-    ax.axhline(threshold, color=REFERENCE, ls="--", lw=1.1, zorder=5,
-               label=f"threshold {threshold:g} %")  # fmt: skip
+    ax.axhline(
+        threshold, color=REFERENCE, ls="--", lw=1.1, zorder=5, label=f"threshold {threshold:g} %"
+    )
     used = int(level.episodes)
     ax.set_xlim(0, max(used, 1) * 1.04)
     ax.set_ylim(-2, 103)
     ax.set_xlabel("episodes of this level")
     ax.grid(True, alpha=0.3)
     stop = _STOPS.get(str(level.stop_reason), "")
-    ax.set_title(f"level {level.level}: {level.nodes.shape[0]} nodes, "
-                 f"gr ±{level.goal_range:g}" + (f"\n{stop}" if stop else ""),
-                 fontsize="medium")  # fmt: skip
+    ax.set_title(
+        f"level {level.level}: {level.nodes.shape[0]} nodes, "
+        f"gr ±{level.goal_range:g}" + (f"\n{stop}" if stop else ""),
+        fontsize="medium",
+    )
     if legend:
         ax.legend(loc="lower right", fontsize="small")
     elif star is not None:
@@ -180,24 +200,45 @@ def plot_nodes(
         ax.scatter(p[:, a], p[:, b], s=s, color=c, lw=0, zorder=2 + j)
         ax.scatter(p[g, a], p[g, b], s=3 * s + 8, color=c, edgecolors="k", lw=0.6, zorder=10 + j)
         lo, hi = lv.region
-        ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False, ec=c,
-                               ls="--", lw=1))  # fmt: skip
-        handles.append(Line2D([], [], ls="", marker="o", color=c, ms=5,
-                              label=f"level {j}: {p.shape[0]} nodes, {int(g.sum())} pseudogoals "
-                                    f"(|{symbol} - {target:g}| ≤ {lv.goal_range:g})"))  # fmt: skip
+        ax.add_patch(
+            Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False, ec=c, ls="--", lw=1)
+        )
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="",
+                marker="o",
+                color=c,
+                ms=5,
+                label=f"level {j}: {p.shape[0]} nodes, {int(g.sum())} pseudogoals "
+                f"(|{symbol} - {target:g}| ≤ {lv.goal_range:g})",
+            )
+        )
     handles.append(Line2D([], [], ls="", marker="o", mfc="0.7", mec="k", ms=6, label="pseudogoals"))
     handles.append(Line2D([], [], ls="--", color="0.3", label="level regions"))
     if len(run.state) == 2:
         pts, vals = all_nodes(run)
         if len(pts) >= 3 and vals.min() < target < vals.max():
-            ax.tricontour(Triangulation(pts[:, 0], pts[:, 1]), vals, levels=[target],
-                          colors="k", linewidths=1.0, zorder=1)  # fmt: skip
+            ax.tricontour(
+                Triangulation(pts[:, 0], pts[:, 1]),
+                vals,
+                levels=[target],
+                colors="k",
+                linewidths=1.0,
+                zorder=1,
+            )
             handles.append(Line2D([], [], color="k", lw=1, label=f"{symbol} = {target:g}"))
     box_limits(ax, run.domain, pair)
     label_axes(ax, run, pair)
     if legend:
-        ax.legend(handles=handles, fontsize="small", loc="upper center",
-                  bbox_to_anchor=(0.5, -0.13), ncols=2)  # fmt: skip
+        ax.legend(
+            handles=handles,
+            fontsize="small",
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.13),
+            ncols=2,
+        )
     total = sum(lv.nodes.shape[0] for lv in run.levels)
     ax.set_title(f"final distribution of nodes ({total} in all)")
     ax._morphq_handles = handles  # type: ignore[attr-defined]  # for a shared figure legend
@@ -257,8 +298,9 @@ def figure_learning(run: RunLike) -> Figure:
         ax.set_title("nodes by level")
     for ax in grid[len(proj) :]:
         ax.set_axis_off()
-    bottom.legend(handles=grid[0]._morphq_handles, loc="outside lower center", ncols=2,
-                  fontsize="small")  # fmt: skip
+    bottom.legend(
+        handles=grid[0]._morphq_handles, loc="outside lower center", ncols=2, fontsize="small"
+    )
     letter_panels([*axes, *grid[: len(proj)]])
     return fig
 
@@ -271,8 +313,9 @@ def figure_convergence(run: RunLike) -> Figure:
     a = _level_row(run, top, plot_level_success, f"greedy success (%), {_method(run)}")
     b = _level_row(run, bottom, plot_level_policy_change, "policy change δπ (% of nodes)")
     for ax in b:
-        ax.set_title(f"level {run.levels[b.index(ax)].level}: direct policy comparison",
-                     fontsize="medium")  # fmt: skip
+        ax.set_title(
+            f"level {run.levels[b.index(ax)].level}: direct policy comparison", fontsize="medium"
+        )
     letter_panels([*a, *b])
     return fig
 

@@ -323,9 +323,14 @@ def _trace_panel(
         ax_cm.set_ylim(cm_span[0] - cpad, cm_span[1] + cpad)
         ax_cm.step(idx, target["cm"], where="post", color="#d9480f", lw=1.0, ls="--")
         ax_cm.fill_between(
-            idx, target["cm"] - tol / w, target["cm"] + tol / w, step="post",
-            color="#d9480f", alpha=0.10, lw=0,
-        )  # fmt: skip
+            idx,
+            target["cm"] - tol / w,
+            target["cm"] + tol / w,
+            step="post",
+            color="#d9480f",
+            alpha=0.10,
+            lw=0,
+        )
         (tr2_line,) = ax_cm.plot([], [], "-s", color="#d9480f", ms=2.5, lw=1.0, label=second)
     ax.legend(loc="lower right", fontsize=7)
     return val, tr_line, tr2_line
@@ -339,9 +344,13 @@ class FlightAnimation:
     """
 
     def __init__(
-        self, fig: Figure, frames: list[tuple[int, float]], update: Any, draw_graph: Any,
+        self,
+        fig: Figure,
+        frames: list[tuple[int, float]],
+        update: Any,
+        draw_graph: Any,
         dynamic: list[Any],
-    ) -> None:  # fmt: skip
+    ) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
         self.fig = fig

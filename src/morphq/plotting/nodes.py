@@ -27,12 +27,18 @@ __all__ = ["DIRECTION_COLORS", "figure_generators", "figure_neighbors", "plot_ne
 #: Colours of the moves -x1, +x1, -x2, +x2, ... (column order of the neighbour table).
 DIRECTION_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
 _GENERATORS = ("lattice", "random", "halton")
-_NAMES = {"lattice": "lattice", "random": "pseudo-random (Monte Carlo)", "halton": "Halton",
-          "scrambled_halton": "scrambled Halton", "sobol": "Sobol"}  # fmt: skip
+_NAMES = {
+    "lattice": "lattice",
+    "random": "pseudo-random (Monte Carlo)",
+    "halton": "Halton",
+    "scrambled_halton": "scrambled Halton",
+    "sobol": "Sobol",
+}
 
 
-def _title(method: str, points: NDArray[np.float64], lo: NDArray[np.float64],
-           hi: NDArray[np.float64]) -> str:  # fmt: skip
+def _title(
+    method: str, points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> str:
     from morphq.grid.coverage import coverage
 
     d = coverage(points, lo, hi).discrepancy
@@ -87,8 +93,9 @@ def figure_generators(
     return fig
 
 
-def _cone(z0: NDArray[np.float64], k: int, side: int, lo: NDArray[np.float64],
-          ext: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+def _cone(
+    z0: NDArray[np.float64], k: int, side: int, lo: NDArray[np.float64], ext: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """The cone of move (k, side) from z0, as a triangle reaching past the unit square (data)."""
     other = 1 - k
     far = 3.0
@@ -140,19 +147,45 @@ def plot_neighbors(
         color = DIRECTION_COLORS[col % len(DIRECTION_COLORS)]
         name = f"{'+' if side > 0 else '-'}{SHORT.get(names[k], names[k])}"
         if k < 2 and lo.size == 2:
-            ax.add_patch(Polygon(_cone(z0, k, side, lo[:2], ext[:2]), closed=True, fc=color,
-                                 alpha=0.10, ec=color, lw=0.6, zorder=1))  # fmt: skip
+            ax.add_patch(
+                Polygon(
+                    _cone(z0, k, side, lo[:2], ext[:2]),
+                    closed=True,
+                    fc=color,
+                    alpha=0.10,
+                    ec=color,
+                    lw=0.6,
+                    zorder=1,
+                )
+            )
         j = int(table[node, col])
         if j < 0:
-            handles.append(Line2D([], [], color=color, lw=6, alpha=0.3,
-                                  label=f"{name}: none (boundary)"))  # fmt: skip
+            handles.append(
+                Line2D([], [], color=color, lw=6, alpha=0.3, label=f"{name}: none (boundary)")
+            )
             continue
         _mark(ax, p, node, j, k, color, lo.size == 2, lo, hi)
-        handles.append(Line2D([], [], color=color, marker="o", mfc="none", ms=9, mew=1.8,
-                              label=f"{name}: node {j}"))  # fmt: skip
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=color,
+                marker="o",
+                mfc="none",
+                ms=9,
+                mew=1.8,
+                label=f"{name}: node {j}",
+            )
+        )
     ax.scatter(p[node, 0], p[node, 1], s=90, color="k", zorder=6)
-    ax.annotate(f"node {node}", (p[node, 0], p[node, 1]), xytext=(6, 6), textcoords="offset points",
-                fontsize="small", zorder=7)  # fmt: skip
+    ax.annotate(
+        f"node {node}",
+        (p[node, 0], p[node, 1]),
+        xytext=(6, 6),
+        textcoords="offset points",
+        fontsize="small",
+        zorder=7,
+    )
     box_limits(ax, np.array([lo[:2], hi[:2]]), (0, 1))
     ax.set_xlabel(axis_label(names[0]))
     ax.set_ylabel(axis_label(names[1]))
@@ -162,12 +195,26 @@ def plot_neighbors(
     return fig
 
 
-def _mark(ax: Axes, p: NDArray[np.float64], i: int, j: int, k: int, color: str, plane: bool,
-          lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:  # fmt: skip
+def _mark(
+    ax: Axes,
+    p: NDArray[np.float64],
+    i: int,
+    j: int,
+    k: int,
+    color: str,
+    plane: bool,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+) -> None:
     """Ring neighbour j of i, an arrow to it, and (in a plane) its closeness line."""
     ax.scatter(p[j, 0], p[j, 1], s=120, facecolors="none", edgecolors=color, lw=1.8, zorder=5)
-    ax.annotate("", (p[j, 0], p[j, 1]), xytext=(p[i, 0], p[i, 1]), zorder=4,
-                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.4})  # fmt: skip
+    ax.annotate(
+        "",
+        (p[j, 0], p[j, 1]),
+        xytext=(p[i, 0], p[i, 1]),
+        zorder=4,
+        arrowprops={"arrowstyle": "->", "color": color, "lw": 1.4},
+    )
     if plane:  # the cone's cross-section |u^n| <= |u^k| at the neighbour's u^k
         ext = hi - lo
         u = abs(p[j, k] - p[i, k]) / ext[k]

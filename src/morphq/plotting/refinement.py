@@ -43,8 +43,10 @@ def _contours(ax: Axes, run: Run, lv: Level) -> list[Line2D]:
     band = sorted(x for x in (target - gr, target + gr) if v.min() < x < v.max())
     if band:
         ax.tricontour(tri, v, levels=band, colors="k", linewidths=0.8, linestyles="--", zorder=2)
-    return [Line2D([], [], color="k", lw=1.3, label=f"{symbol} = {target:g}"),
-            Line2D([], [], color="k", ls="--", lw=0.8, label=f"{symbol} = {target:g} ± {gr:g}")]  # fmt: skip
+    return [
+        Line2D([], [], color="k", lw=1.3, label=f"{symbol} = {target:g}"),
+        Line2D([], [], color="k", ls="--", lw=0.8, label=f"{symbol} = {target:g} ± {gr:g}"),
+    ]
 
 
 def _xy(run: Run, lv: Level) -> tuple[np.ndarray, np.ndarray]:
@@ -59,17 +61,27 @@ def _coarse_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     g = lv.goal
     ax.scatter(x[~g], y[~g], s=14, color=c, lw=0, zorder=3)
     ax.scatter(x[g], y[g], s=46, color=c, edgecolors="k", lw=0.8, zorder=4)
-    handles = [Line2D([], [], ls="", marker="o", color=c, ms=4, label=f"level {lv.level} nodes"),
-               Line2D([], [], ls="", marker="o", color=c, mec="k", ms=7,
-                      label=f"pseudogoals ({int(g.sum())})")]  # fmt: skip
+    handles = [
+        Line2D([], [], ls="", marker="o", color=c, ms=4, label=f"level {lv.level} nodes"),
+        Line2D(
+            [], [], ls="", marker="o", color=c, mec="k", ms=7, label=f"pseudogoals ({int(g.sum())})"
+        ),
+    ]
     handles += _contours(ax, run, lv)
     _region(run, ax, nxt, handles)
     _limits(run, ax, lv.region)
     # below the panel: the nodes fill the whole domain, so any corner inside covers some
-    ax.legend(handles=handles, fontsize="x-small", loc="upper center", ncols=3,
-              bbox_to_anchor=(0.5, -0.13))  # fmt: skip
-    ax.set_title(f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals "
-                 f"|c - g| ≤ {lv.goal_range:g}", fontsize="medium")  # fmt: skip
+    ax.legend(
+        handles=handles,
+        fontsize="x-small",
+        loc="upper center",
+        ncols=3,
+        bbox_to_anchor=(0.5, -0.13),
+    )
+    ax.set_title(
+        f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals |c - g| ≤ {lv.goal_range:g}",
+        fontsize="medium",
+    )
 
 
 def _region(run: Run, ax: Axes, nxt: Level, handles: list[Line2D]) -> None:
@@ -78,8 +90,19 @@ def _region(run: Run, ax: Axes, nxt: Level, handles: list[Line2D]) -> None:
     if len(run.state) == 1:
         ax.axvspan(lo[0], hi[0], color=c, alpha=0.12, zorder=1)
     else:
-        ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fc=c, alpha=0.12,
-                               ec=c, lw=1.5, ls="-", zorder=1))  # fmt: skip
+        ax.add_patch(
+            Rectangle(
+                (lo[0], lo[1]),
+                hi[0] - lo[0],
+                hi[1] - lo[1],
+                fc=c,
+                alpha=0.12,
+                ec=c,
+                lw=1.5,
+                ls="-",
+                zorder=1,
+            )
+        )
     handles.append(Line2D([], [], color=c, lw=6, alpha=0.3, label=f"level {nxt.level} region"))
 
 
@@ -103,19 +126,45 @@ def _fine_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     old = inside(lv.nodes, nxt.region)
     ox, oy = _xy(run, lv)
     ax.scatter(ox[old], oy[old], s=70, facecolors="none", edgecolors=cc, lw=1.3, zorder=5)
-    handles = [Line2D([], [], ls="", marker="o", color=c, ms=3,
-                      label=f"level {nxt.level} nodes ({nxt.nodes.shape[0]})"),
-               Line2D([], [], ls="", marker="o", color=c, mec="k", ms=6,
-                      label=f"pseudogoals ({int(g.sum())})"),
-               Line2D([], [], ls="", marker="o", mfc="none", mec=cc, ms=8, mew=1.3,
-                      label=f"level {lv.level} nodes here ({int(old.sum())})")]  # fmt: skip
+    handles = [
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="o",
+            color=c,
+            ms=3,
+            label=f"level {nxt.level} nodes ({nxt.nodes.shape[0]})",
+        ),
+        Line2D(
+            [], [], ls="", marker="o", color=c, mec="k", ms=6, label=f"pseudogoals ({int(g.sum())})"
+        ),
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="o",
+            mfc="none",
+            mec=cc,
+            ms=8,
+            mew=1.3,
+            label=f"level {lv.level} nodes here ({int(old.sum())})",
+        ),
+    ]
     handles += _contours(ax, run, nxt)
     _limits(run, ax, nxt.region)
     # below the panel: the nodes fill the whole domain, so any corner inside covers some
-    ax.legend(handles=handles, fontsize="x-small", loc="upper center", ncols=3,
-              bbox_to_anchor=(0.5, -0.13))  # fmt: skip
-    ax.set_title(f"level {nxt.level}: the region rediscretised, pseudogoals "
-                 f"|c - g| ≤ {nxt.goal_range:g}", fontsize="medium")  # fmt: skip
+    ax.legend(
+        handles=handles,
+        fontsize="x-small",
+        loc="upper center",
+        ncols=3,
+        bbox_to_anchor=(0.5, -0.13),
+    )
+    ax.set_title(
+        f"level {nxt.level}: the region rediscretised, pseudogoals |c - g| ≤ {nxt.goal_range:g}",
+        fontsize="medium",
+    )
 
 
 def figure_refinement(run: RunLike, level: int) -> Figure:
@@ -144,5 +193,7 @@ def figure_refinement(run: RunLike, level: int) -> Figure:
 def refinement_figures(run: RunLike) -> dict[str, Figure]:
     """Fig. 3 for every level transition, keyed ``fig3_refinement_<j>to<j+1>``."""
     run = as_run(run)
-    return {f"fig3_refinement_{j}to{j + 1}": figure_refinement(run, j)
-            for j in range(1, len(run.levels))}  # fmt: skip
+    return {
+        f"fig3_refinement_{j}to{j + 1}": figure_refinement(run, j)
+        for j in range(1, len(run.levels))
+    }

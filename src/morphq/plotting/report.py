@@ -34,15 +34,27 @@ def _h(text: str) -> str:
 
 
 def _end_to_end(summary: dict[str, Any]) -> str:
-    rows = [("greedy, from sampled non-goal shapes", pct(summary.get("end_to_end_success")),
-             f"[{pct(summary.get('end_to_end_low'))}, {pct(summary.get('end_to_end_high'))}]",
-             cell(summary.get("end_to_end_trials")))]  # fmt: skip
+    rows = [
+        (
+            "greedy, from sampled non-goal shapes",
+            pct(summary.get("end_to_end_success")),
+            f"[{pct(summary.get('end_to_end_low'))}, {pct(summary.get('end_to_end_high'))}]",
+            cell(summary.get("end_to_end_trials")),
+        )
+    ]
     if summary.get("end_to_end_exact") is not None:
-        rows.append(("exact, from every non-goal node", pct(summary["end_to_end_exact"], 3),
-                     "exact", "all"))  # fmt: skip
+        rows.append(
+            ("exact, from every non-goal node", pct(summary["end_to_end_exact"], 3), "exact", "all")
+        )
     if summary.get("end_to_end_last_level") is not None:
-        rows.append(("reached through the last level's own policy",
-                     pct(summary["end_to_end_last_level"]), "-", "-"))  # fmt: skip
+        rows.append(
+            (
+                "reached through the last level's own policy",
+                pct(summary["end_to_end_last_level"]),
+                "-",
+                "-",
+            )
+        )
     out = table(("end-to-end success", "value", "95 % interval", "trials"), rows)
     return out + _failures(summary.get("verification"))
 
@@ -57,11 +69,20 @@ def _failures(verification: Any) -> str:
     )
     failures = verification.get("failures") or []
     if failures:
-        rows = [(f.get("kind"), f.get("level"), cell(f.get("entry")), _failure_value(f.get("share")),
-                 cell(f.get("starts")), "; ".join("(" + ", ".join(cell(x, 4) for x in c) + ")"
-                                                  for c in f.get("coords") or []),
-                 ", ".join(cell(x, 4) for x in f.get("values") or []))
-                for f in failures]  # fmt: skip
+        rows = [
+            (
+                f.get("kind"),
+                f.get("level"),
+                cell(f.get("entry")),
+                _failure_value(f.get("share")),
+                cell(f.get("starts")),
+                "; ".join(
+                    "(" + ", ".join(cell(x, 4) for x in c) + ")" for c in f.get("coords") or []
+                ),
+                ", ".join(cell(x, 4) for x in f.get("values") or []),
+            )
+            for f in failures
+        ]
         out += "<h3>where the controller fails</h3>" + table(
             ("class", "level", "entry node", "share of D", "level-1 starts", "shapes", "values"),
             rows,
@@ -84,24 +105,53 @@ def _failure_value(v: Any) -> str:
 
 
 def _levels(summary: dict[str, Any]) -> str:
-    header = ("level", "nodes", "pseudogoals", "goal range", "episodes", "first at threshold",
-              "success", "95 % interval", "method", "δπ", "stop", "aero evals", "time (s)")  # fmt: skip
-    rows = [(lv.get("level"), cell(lv.get("nodes")), cell(lv.get("pseudogoals")),
-             f"±{cell(lv.get('goal_range'))}", cell(lv.get("episodes")),
-             cell(lv.get("first_success_episode")) if lv.get("first_success_episode") is not None
-             else "never", pct(lv.get("success")),
-             f"[{pct(lv.get('success_low'))}, {pct(lv.get('success_high'))}]",
-             lv.get("success_method", "-"), pct(lv.get("policy_change")),
-             lv.get("stop_reason", "-"), cell(lv.get("aero_evaluations")),
-             cell(lv.get("wall_time_s"), 3)) for lv in summary.get("levels", [])]  # fmt: skip
+    header = (
+        "level",
+        "nodes",
+        "pseudogoals",
+        "goal range",
+        "episodes",
+        "first at threshold",
+        "success",
+        "95 % interval",
+        "method",
+        "δπ",
+        "stop",
+        "aero evals",
+        "time (s)",
+    )
+    rows = [
+        (
+            lv.get("level"),
+            cell(lv.get("nodes")),
+            cell(lv.get("pseudogoals")),
+            f"±{cell(lv.get('goal_range'))}",
+            cell(lv.get("episodes")),
+            cell(lv.get("first_success_episode"))
+            if lv.get("first_success_episode") is not None
+            else "never",
+            pct(lv.get("success")),
+            f"[{pct(lv.get('success_low'))}, {pct(lv.get('success_high'))}]",
+            lv.get("success_method", "-"),
+            pct(lv.get("policy_change")),
+            lv.get("stop_reason", "-"),
+            cell(lv.get("aero_evaluations")),
+            cell(lv.get("wall_time_s"), 3),
+        )
+        for lv in summary.get("levels", [])
+    ]
     return table(header, rows)
 
 
 def _paper(summary: dict[str, Any], config: dict[str, Any]) -> str:
     t3 = table(("Table 3 parameter", "paper", "this run"), table3_rows(config))
-    figs = table(("Fig. 5 figure (section 7.1)", "paper", "this run"),
-                 [(what, paper, cell(lookup(summary, key)) if key else "-")
-                  for what, paper, key in PAPER_FIGURES])  # fmt: skip
+    figs = table(
+        ("Fig. 5 figure (section 7.1)", "paper", "this run"),
+        [
+            (what, paper, cell(lookup(summary, key)) if key else "-")
+            for what, paper, key in PAPER_FIGURES
+        ],
+    )
     return t3 + figs
 
 
@@ -113,15 +163,28 @@ def run_sections(
 
     s = summary(run)
     config = dict(s.get("config", {}))
-    parts = [f"<h2 id=e2e>End-to-end success</h2>{_end_to_end(s)}",
-             f"<h2 id=levels>Levels</h2>{_levels(s)}",
-             "<p class=meta>Totals: " + ", ".join(f"{k.replace('_', ' ')} {cell(s.get(k))}" for k in
-             ("total_nodes", "total_state_action_pairs", "total_episodes", "aero_evaluations",
-              "q_updates", "wall_time_s")) + ".</p>",
-             f"<h2 id=paper>The paper beside this run</h2>{_paper(s, config)}",
-             "<h2 id=figures>Figures</h2>"]  # fmt: skip
-    command = (f"morphq plot {path}" if path is not None
-               else "morphq.plotting.figures.run_figures(result)")  # fmt: skip
+    parts = [
+        f"<h2 id=e2e>End-to-end success</h2>{_end_to_end(s)}",
+        f"<h2 id=levels>Levels</h2>{_levels(s)}",
+        "<p class=meta>Totals: "
+        + ", ".join(
+            f"{k.replace('_', ' ')} {cell(s.get(k))}"
+            for k in (
+                "total_nodes",
+                "total_state_action_pairs",
+                "total_episodes",
+                "aero_evaluations",
+                "q_updates",
+                "wall_time_s",
+            )
+        )
+        + ".</p>",
+        f"<h2 id=paper>The paper beside this run</h2>{_paper(s, config)}",
+        "<h2 id=figures>Figures</h2>",
+    ]
+    command = (
+        f"morphq plot {path}" if path is not None else "morphq.plotting.figures.run_figures(result)"
+    )
     for stem, fig in iter_run_figures(run):  # one at a time: drawn, embedded, let go
         key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
         parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
@@ -164,8 +227,10 @@ def _study_tables(study: StudyRuns) -> str:
         rows.append((what, paper, _stat(st)))
     parts.append(table(("Fig. 5 figure", "paper", "median [min, max] over seeds"), rows))
     if study.missing:
-        parts.append(f"<p class=bad>No finished run directory for seeds "
-                     f"{_h(', '.join(map(str, study.missing)))}.</p>")  # fmt: skip
+        parts.append(
+            f"<p class=bad>No finished run directory for seeds "
+            f"{_h(', '.join(map(str, study.missing)))}.</p>"
+        )
     return "".join(parts)
 
 
@@ -180,30 +245,45 @@ def _stat(st: Any) -> str:
         if st.get("median") is None:
             return f"never ({st.get('missing', 0)} runs)"
         return f"{cell(st['median'])} [{cell(st['min'])}, {cell(st['max'])}]" + (
-            f" ({st['missing']} never)" if st.get("missing") else "")  # fmt: skip
+            f" ({st['missing']} never)" if st.get("missing") else ""
+        )
     return cell(st)
 
 
 def _seed_rows(study: StudyRuns) -> str:
     m = max((len(s.get("levels", [])) for s in study.summaries), default=0)
-    header = ["seed", "end to end", "exact", "last level", "total episodes",
-              *[f"l{j} episodes" for j in range(1, m + 1)],
-              *[f"l{j} stop" for j in range(1, m + 1)]]  # fmt: skip
+    header = [
+        "seed",
+        "end to end",
+        "exact",
+        "last level",
+        "total episodes",
+        *[f"l{j} episodes" for j in range(1, m + 1)],
+        *[f"l{j} stop" for j in range(1, m + 1)],
+    ]
     rows = []
     for seed, s in zip(study.seeds, study.summaries, strict=True):
         lv = s.get("levels", [])
-        rows.append([seed, pct(s.get("end_to_end_success")), pct(s.get("end_to_end_exact")),
-                     pct(s.get("end_to_end_last_level")), cell(s.get("total_episodes")),
-                     *[cell(lv[j].get("episodes")) if j < len(lv) else "-" for j in range(m)],
-                     *[lv[j].get("stop_reason", "-") if j < len(lv) else "-"
-                       for j in range(m)]])  # fmt: skip
+        rows.append(
+            [
+                seed,
+                pct(s.get("end_to_end_success")),
+                pct(s.get("end_to_end_exact")),
+                pct(s.get("end_to_end_last_level")),
+                cell(s.get("total_episodes")),
+                *[cell(lv[j].get("episodes")) if j < len(lv) else "-" for j in range(m)],
+                *[lv[j].get("stop_reason", "-") if j < len(lv) else "-" for j in range(m)],
+            ]
+        )
     return f"<div class=scroll>{table(header, rows)}</div>"
 
 
 def median_seed(study: StudyRuns) -> int | None:
     """The seed whose total episodes is the median (lower median; ties: smallest seed)."""
-    pairs = sorted((float(s.get("total_episodes") or 0), seed)
-                   for seed, s in zip(study.seeds, study.summaries, strict=True))  # fmt: skip
+    pairs = sorted(
+        (float(s.get("total_episodes") or 0), seed)
+        for seed, s in zip(study.seeds, study.summaries, strict=True)
+    )
     return pairs[(len(pairs) - 1) // 2][1] if pairs else None
 
 
@@ -213,13 +293,17 @@ def study_sections(
     """The report body of a study (HTML); ``median_run`` adds every figure of its median run."""
     from morphq.plotting.study import study_figures
 
-    parts = [f"<h2 id=aggregate>Across {len(study.seeds)} seeds</h2>{_study_tables(study)}",
-             "<h2 id=study-figures>Across-seed figures</h2>"]  # fmt: skip
+    parts = [
+        f"<h2 id=aggregate>Across {len(study.seeds)} seeds</h2>{_study_tables(study)}",
+        "<h2 id=study-figures>Across-seed figures</h2>",
+    ]
     command = f"morphq plot {study.path}"
-    captions = {"study_success": "greedy success per level over seeds: median, interquartile "
-                "and min-max bands, share of runs still learning",
-                "study_distributions": "distributions over seeds: end-to-end success, episodes "
-                "per level (paper's as diamonds), first pause at the threshold, total episodes"}  # fmt: skip
+    captions = {
+        "study_success": "greedy success per level over seeds: median, interquartile "
+        "and min-max bands, share of runs still learning",
+        "study_distributions": "distributions over seeds: end-to-end success, episodes "
+        "per level (paper's as diamonds), first pause at the threshold, total episodes",
+    }
     for stem, fig in study_figures(study).items():
         parts.append(figure_html(fig, stem, captions[stem], command))
         if on_figure is not None:
@@ -228,8 +312,10 @@ def study_sections(
     seed = median_seed(study)
     if seed is not None and median_run:
         run = as_run(study.path / f"seed{seed}")
-        parts.append(f"<h2 id=median-run>The median run: seed {seed}</h2>"
-                     "<p class=meta>The run whose total episodes is the median of the study.</p>")  # fmt: skip
+        parts.append(
+            f"<h2 id=median-run>The median run: seed {seed}</h2>"
+            "<p class=meta>The run whose total episodes is the median of the study.</p>"
+        )
         parts.append(run_sections(run, on_figure, study.path / f"seed{seed}"))
     return "".join(parts)
 
@@ -272,13 +358,27 @@ def build_report(
         body = run_sections(run, tick, where)
     if bar is not None:
         bar.close()
-    links = ((("aggregate", "across seeds"), ("study-figures", "figures"), ("seeds", "every seed"),
-              ("median-run", "median run")) if "id=aggregate" in body else
-             (("e2e", "end to end"), ("levels", "levels"), ("paper", "paper"),
-              ("figures", "figures"), ("config", "configuration")))  # fmt: skip
+    links = (
+        (
+            ("aggregate", "across seeds"),
+            ("study-figures", "figures"),
+            ("seeds", "every seed"),
+            ("median-run", "median run"),
+        )
+        if "id=aggregate" in body
+        else (
+            ("e2e", "end to end"),
+            ("levels", "levels"),
+            ("paper", "paper"),
+            ("figures", "figures"),
+            ("config", "configuration"),
+        )
+    )
     nav = "<nav>" + "".join(f'<a href="#{a}">{t}</a>' for a, t in links) + "</nav>"
-    head = (f"<h1>{_h(title)}</h1><p class=meta>{_h(str(root))}; morphq {_h(__version__)}; "
-            f"generated {now}</p>{nav}")  # fmt: skip
+    head = (
+        f"<h1>{_h(title)}</h1><p class=meta>{_h(str(root))}; morphq {_h(__version__)}; "
+        f"generated {now}</p>{nav}"
+    )
     return page(title, head + body)
 
 
@@ -302,8 +402,14 @@ def _progress(show: bool) -> tuple[Any, Callable[[str], None] | None]:
     from tqdm import tqdm
 
     size = shutil.get_terminal_size((100, 24))  # a 0 x 0 pty would make tqdm hide the bar
-    bar = tqdm(desc="figures drawn and embedded", unit="fig", file=sys.stderr, leave=False,
-               ncols=max(size.columns, 60), nrows=max(size.lines, 3))  # fmt: skip
+    bar = tqdm(
+        desc="figures drawn and embedded",
+        unit="fig",
+        file=sys.stderr,
+        leave=False,
+        ncols=max(size.columns, 60),
+        nrows=max(size.lines, 3),
+    )
 
     def tick(stem: str) -> None:
         bar.set_postfix_str(stem)

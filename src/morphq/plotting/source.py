@@ -155,5 +155,12 @@ def _bar(items: list[int], show: bool, what: str) -> Any:
 
     # a pty reporting a 0 x 0 size would make tqdm hide the bar: 100 columns then
     size = shutil.get_terminal_size((100, 24))
-    return tqdm(items, desc=what, unit="run", file=sys.stderr, leave=False,
-                ncols=max(size.columns, 60), nrows=max(size.lines, 3))  # fmt: skip
+    return tqdm(
+        items,
+        desc=what,
+        unit="run",
+        file=sys.stderr,
+        leave=False,
+        ncols=max(size.columns, 60),
+        nrows=max(size.lines, 3),
+    )

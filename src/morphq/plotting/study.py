@@ -36,8 +36,9 @@ def _n_levels(study: StudyRuns) -> int:
     return max((len(s.get("levels", [])) for s in study.summaries), default=0)
 
 
-def success_grid(study: StudyRuns, level: int) -> tuple[NDArray[np.int64], NDArray[np.float64],
-                                                        NDArray[np.bool_]]:  # fmt: skip
+def success_grid(
+    study: StudyRuns, level: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
     """Pause episodes of ``level`` (1-based) and each run's success there, carried forward.
 
     Returns
@@ -76,10 +77,23 @@ def _success_panel(study: StudyRuns, level: int, ax: Axes, threshold: float) -> 
         ax.fill_between(x, lo, hi, color=c, alpha=0.15, lw=0, label="min-max over seeds")
         ax.fill_between(x, q1, q3, color=c, alpha=0.4, lw=0, label="interquartile range")
         ax.plot(x, med, "-", color=c, lw=1.8, label="median")
-        ax.step(x, 100 * learning.mean(axis=0), where="post", color="0.35", lw=1.0, ls="-.",
-                label="runs still learning (%)")  # fmt: skip
-    ax.axhline(100 * threshold, color=REFERENCE, ls="--", lw=1.1, zorder=5,
-               label=f"threshold {100 * threshold:g} %")  # fmt: skip
+        ax.step(
+            x,
+            100 * learning.mean(axis=0),
+            where="post",
+            color="0.35",
+            lw=1.0,
+            ls="-.",
+            label="runs still learning (%)",
+        )
+    ax.axhline(
+        100 * threshold,
+        color=REFERENCE,
+        ls="--",
+        lw=1.1,
+        zorder=5,
+        label=f"threshold {100 * threshold:g} %",
+    )
     ax.set_ylim(-2, 103)
     ax.set_xlim(left=0)
     ax.set_xlabel("episodes of this level")
@@ -99,23 +113,30 @@ def figure_study_success(study: StudyRuns) -> Figure:
     axes[0].set_ylabel("greedy success (%)")
     axes[0].legend(fontsize="small", loc="lower right")
     letter_panels(axes)
-    fig.suptitle(f"success of the greedy policy across {len(study.seeds)} seeds "
-                 "(a stopped run keeps its last value)")  # fmt: skip
+    fig.suptitle(
+        f"success of the greedy policy across {len(study.seeds)} seeds "
+        "(a stopped run keeps its last value)"
+    )
     return fig
 
 
 def _values(study: StudyRuns, key: str, level: int | None = None) -> NDArray[np.float64]:
     out = []
     for s in study.summaries:
-        src = s.get(key) if level is None else (
-            s["levels"][level - 1].get(key) if level <= len(s.get("levels", [])) else None)  # fmt: skip
+        src = (
+            s.get(key)
+            if level is None
+            else (s["levels"][level - 1].get(key) if level <= len(s.get("levels", [])) else None)
+        )
         out.append(np.nan if src is None else float(src))
     return np.asarray(out, dtype=np.float64)
 
 
-_E2E = (("end_to_end_success", "end to end", "C0"),
-        ("end_to_end_exact", "end to end, exact", "C3"),
-        ("end_to_end_last_level", "by the last level's own policy", "C2"))  # fmt: skip
+_E2E = (
+    ("end_to_end_success", "end to end", "C0"),
+    ("end_to_end_exact", "end to end, exact", "C3"),
+    ("end_to_end_last_level", "by the last level's own policy", "C2"),
+)
 
 
 def _e2e_panels(study: StudyRuns, sub: Figure) -> list[Axes]:
@@ -134,8 +155,10 @@ def _e2e_panels(study: StudyRuns, sub: Figure) -> list[Axes]:
         bins = np.linspace(lo - 1e-9, 100, 31) if lo < 100 else np.array([99.9, 100.0])
         ax.hist(v[ok], bins=bins, color=color, alpha=0.75)
         ax.set_xlim(min(lo, 99.9) - 0.02 * (100 - min(lo, 99.9)), 100.0 + 0.02 * (100 - lo + 0.1))
-        ax.set_title(f"{label}\nmedian {np.nanmedian(v):.2f} %, worst {lo:.2f} % (seed {seed})",
-                     fontsize="small")  # fmt: skip
+        ax.set_title(
+            f"{label}\nmedian {np.nanmedian(v):.2f} %, worst {lo:.2f} % (seed {seed})",
+            fontsize="small",
+        )
         ax.set_ylabel("runs")
     axes[-1].set_xlabel("success (%)")
     sub.suptitle("end-to-end success over seeds", fontsize="medium")
@@ -150,16 +173,36 @@ def _per_level_box(study: StudyRuns, ax: Axes, key: str, paper: tuple[int, ...] 
     ax.margins(y=0.12)  # room above the data for the "k never" notes
     rng = np.random.default_rng(0)  # jitter only: the figure is the same every time
     for j, d in enumerate(shown, start=1):
-        ax.scatter(j + rng.uniform(-0.18, 0.18, d.size), d, s=6, color=level_color(j),
-                   alpha=0.5, lw=0, zorder=3)  # fmt: skip
+        ax.scatter(
+            j + rng.uniform(-0.18, 0.18, d.size),
+            d,
+            s=6,
+            color=level_color(j),
+            alpha=0.5,
+            lw=0,
+            zorder=3,
+        )
         never = int(np.isnan(data[j - 1]).sum())
         if never and not d.size:  # no run reached it: say so where its box would be
             ax.axvspan(j - 0.3, j + 0.3, color="0.92", zorder=0)
-            ax.annotate(f"never\n(all {never} runs)", (j, 0.5), xycoords=("data", "axes fraction"),
-                        ha="center", va="center", fontsize="small", color="0.3")  # fmt: skip
+            ax.annotate(
+                f"never\n(all {never} runs)",
+                (j, 0.5),
+                xycoords=("data", "axes fraction"),
+                ha="center",
+                va="center",
+                fontsize="small",
+                color="0.3",
+            )
         elif never:  # runs that never reached the threshold (or the level): written at the top
-            ax.annotate(f"{never} never", (j, 0.97), xycoords=("data", "axes fraction"),
-                        ha="center", va="top", fontsize="small")  # fmt: skip
+            ax.annotate(
+                f"{never} never",
+                (j, 0.97),
+                xycoords=("data", "axes fraction"),
+                ha="center",
+                va="top",
+                fontsize="small",
+            )
     if paper is not None:
         k = min(m, len(paper))
         ax.plot(range(1, k + 1), paper[:k], "D", color=REFERENCE, ms=7, label="paper (Fig. 5)")
@@ -198,11 +241,15 @@ def figure_study_distributions(study: StudyRuns) -> Figure:
 
 def study_makers(study: StudyRuns) -> list[tuple[str, Callable[[], Figure]]]:
     """The across-seed figures as (file stem, a function that draws it)."""
-    return [("study_success", functools.partial(figure_study_success, study)),
-            ("study_distributions", functools.partial(figure_study_distributions, study))]  # fmt: skip
+    return [
+        ("study_success", functools.partial(figure_study_success, study)),
+        ("study_distributions", functools.partial(figure_study_distributions, study)),
+    ]
 
 
 def study_figures(study: StudyRuns) -> dict[str, Figure]:
     """The across-seed figures, keyed by file stem."""
-    return {"study_success": figure_study_success(study),
-            "study_distributions": figure_study_distributions(study)}  # fmt: skip
+    return {
+        "study_success": figure_study_success(study),
+        "study_distributions": figure_study_distributions(study),
+    }

@@ -99,15 +99,20 @@ def _policy_1d(run: Run, indices: list[int], ax: Axes) -> int:
     ax.set_ylabel("level")
     ax.set_xlabel(axis_label(run.state[0]))
     names = action_names(run.state)
-    ax.legend(handles=[Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
-                       Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
-                       Line2D([], [], ls="", marker="x", color="k", label="pseudogoals")],
-              fontsize="small")  # fmt: skip
+    ax.legend(
+        handles=[
+            Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
+            Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
+            Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"),
+        ],
+        fontsize="small",
+    )
     return boundary
 
 
-def _policy_projection(run: Run, level: int | None, indices: list[int], ax: Axes,
-                       pair: tuple[int, int]) -> None:  # fmt: skip
+def _policy_projection(
+    run: Run, level: int | None, indices: list[int], ax: Axes, pair: tuple[int, int]
+) -> None:
     a, b = pair
     ndim = len(run.state)
     colors = [f"C{k}" for k in range(2 * ndim)]
@@ -127,8 +132,10 @@ def _policy_projection(run: Run, level: int | None, indices: list[int], ax: Axes
     box = run.domain if level is None else run.levels[level - 1].region
     box_limits(ax, box, pair)
     names = action_names(run.state)
-    handles = [Line2D([], [], ls="", marker="o", color=colors[k], label=f"move {names[k]}")
-               for k in range(2 * ndim)]  # fmt: skip
+    handles = [
+        Line2D([], [], ls="", marker="o", color=colors[k], label=f"move {names[k]}")
+        for k in range(2 * ndim)
+    ]
     handles.append(Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"))
     ax.legend(handles=handles, fontsize="x-small", ncols=2)
 
@@ -209,8 +216,14 @@ def plot_value_function(
     if len(run.state) == 1:
         for lv in chosen:
             order = np.argsort(lv.nodes[:, 0])
-            ax.plot(lv.nodes[order, 0], sign * values_at(lv)[order], ".-",
-                    color=level_color(lv.level), ms=4, label=f"level {lv.level}")  # fmt: skip
+            ax.plot(
+                lv.nodes[order, 0],
+                sign * values_at(lv)[order],
+                ".-",
+                color=level_color(lv.level),
+                ms=4,
+                label=f"level {lv.level}",
+            )
         ax.set_xlabel(axis_label(run.state[0]))
         ax.set_ylabel(name)
         ax.legend(fontsize="small")
@@ -229,8 +242,9 @@ def plot_value_function(
     return fig
 
 
-def _value_panel(run: Run, ax: Axes, chosen: list[Level], pair: tuple[int, int], sign: float,
-                 framed: bool) -> Any:  # fmt: skip
+def _value_panel(
+    run: Run, ax: Axes, chosen: list[Level], pair: tuple[int, int], sign: float, framed: bool
+) -> Any:
     norm = _value_norm(chosen)
     if sign < 0:
         norm = Normalize(-float(norm.vmax), -float(norm.vmin))  # type: ignore[arg-type]
@@ -243,22 +257,43 @@ def _value_panel(run: Run, ax: Axes, chosen: list[Level], pair: tuple[int, int],
         keep = np.isfinite(v)
         if len(run.state) == 2 and keep.sum() >= 3:
             tri = Triangulation(lv.nodes[keep, a], lv.nodes[keep, b])
-            mappable = ax.tricontourf(tri, v[keep], levels=levels, cmap=cmap, norm=norm,
-                                      zorder=lv.level)  # fmt: skip
+            mappable = ax.tricontourf(
+                tri, v[keep], levels=levels, cmap=cmap, norm=norm, zorder=lv.level
+            )
         else:
-            mappable = ax.scatter(lv.nodes[keep, a], lv.nodes[keep, b], c=v[keep], s=12,
-                                  cmap=cmap, norm=norm, lw=0, zorder=lv.level)  # fmt: skip
+            mappable = ax.scatter(
+                lv.nodes[keep, a],
+                lv.nodes[keep, b],
+                c=v[keep],
+                s=12,
+                cmap=cmap,
+                norm=norm,
+                lw=0,
+                zorder=lv.level,
+            )
         g = lv.goal
         ax.scatter(lv.nodes[g, a], lv.nodes[g, b], s=10, marker="x", color="r", lw=0.8, zorder=20)
         if framed:
             lo, hi = lv.region
-            ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False,
-                                   ec="w", ls="--", lw=0.8, zorder=19))  # fmt: skip
+            ax.add_patch(
+                Rectangle(
+                    (lo[a], lo[b]),
+                    hi[a] - lo[a],
+                    hi[b] - lo[b],
+                    fill=False,
+                    ec="w",
+                    ls="--",
+                    lw=0.8,
+                    zorder=19,
+                )
+            )
     label_axes(ax, run, pair)
     return mappable
 
 
-def _drawn_moves(run: Run, level: int | None) -> list[tuple[Level, NDArray[np.int64], NDArray[np.float64]]]:  # fmt: skip
+def _drawn_moves(
+    run: Run, level: int | None
+) -> list[tuple[Level, NDArray[np.int64], NDArray[np.float64]]]:
     out = []
     for i in range(len(run.levels)) if level is None else [level - 1]:
         lv = run.levels[i]
@@ -316,11 +351,13 @@ def _prepare_policy(run: Run, ax: Axes, level: int | None) -> None:
 
 def _direction_colorbar(run: Run, fig: Figure, axes: list[Axes]) -> None:
     names = action_names(run.state)
-    cb = fig.colorbar(ScalarMappable(Normalize(0, 360), "hsv"), ax=axes,
-                      ticks=[0, 90, 180, 270, 360])  # fmt: skip
+    cb = fig.colorbar(
+        ScalarMappable(Normalize(0, 360), "hsv"), ax=axes, ticks=[0, 90, 180, 270, 360]
+    )
     cb.set_label("direction of the greedy move (deg)")
-    cb.ax.set_yticklabels([f"0 ({names[1]})", f"90 ({names[3]})", f"180 ({names[0]})",
-                           f"270 ({names[2]})", "360"])  # fmt: skip
+    cb.ax.set_yticklabels(
+        [f"0 ({names[1]})", f"90 ({names[3]})", f"180 ({names[0]})", f"270 ({names[2]})", "360"]
+    )
 
 
 def _page_sizes(axes: list[Axes], freeze: bool = False) -> list[tuple[float, float]]:
@@ -362,13 +399,36 @@ def _arrows(run: Run, ax: Axes, moves: list[Any], size: tuple[float, float]) -> 
         if big.any():
             shaft = float(np.clip(0.1 * np.median(ln[big]), 0.012, 0.03))  # inches
             width = shaft / size[0]  # quiver widths are fractions of the axes' width
-            ax.quiver(xy[:, 0], xy[:, 1], u, w, angle[big], cmap="hsv", norm=norm, angles="xy",
-                      scale_units="xy", scale=1, pivot="middle", width=width, headwidth=3.5,
-                      headlength=4, headaxislength=3.5, zorder=3 + lv.level)  # fmt: skip
+            ax.quiver(
+                xy[:, 0],
+                xy[:, 1],
+                u,
+                w,
+                angle[big],
+                cmap="hsv",
+                norm=norm,
+                angles="xy",
+                scale_units="xy",
+                scale=1,
+                pivot="middle",
+                width=width,
+                headwidth=3.5,
+                headlength=4,
+                headaxislength=3.5,
+                zorder=3 + lv.level,
+            )
         if (~big).any():
             small = lv.nodes[idx[~big]]
-            ax.scatter(small[:, 0], small[:, 1], c=angle[~big], cmap="hsv", norm=norm, s=4, lw=0,
-                       zorder=3 + lv.level)  # fmt: skip
+            ax.scatter(
+                small[:, 0],
+                small[:, 1],
+                c=angle[~big],
+                cmap="hsv",
+                norm=norm,
+                s=4,
+                lw=0,
+                zorder=3 + lv.level,
+            )
             dots += int((~big).sum())
         boundary += _extras(run, ax, lv, moves)
     return dots, boundary
@@ -381,12 +441,30 @@ def _extras(run: Run, ax: Axes, lv: Level, moves: list[Any]) -> int:
     shown = finest_mask(run, lv.level - 1) if len(moves) > 1 else np.ones(g.shape, dtype=bool)
     bad = lv.greedy_into_boundary() & shown
     if bad.any():
-        ax.scatter(lv.nodes[bad, 0], lv.nodes[bad, 1], s=30, marker="s", facecolors="none",
-                   edgecolors="r", lw=0.9, zorder=21)  # fmt: skip
+        ax.scatter(
+            lv.nodes[bad, 0],
+            lv.nodes[bad, 1],
+            s=30,
+            marker="s",
+            facecolors="none",
+            edgecolors="r",
+            lw=0.9,
+            zorder=21,
+        )
     if len(moves) > 1:
         lo, hi = lv.region
-        ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False,
-                               ec="0.3", ls="--", lw=0.8, zorder=19))  # fmt: skip
+        ax.add_patch(
+            Rectangle(
+                (lo[0], lo[1]),
+                hi[0] - lo[0],
+                hi[1] - lo[1],
+                fill=False,
+                ec="0.3",
+                ls="--",
+                lw=0.8,
+                zorder=19,
+            )
+        )
     return int(bad.sum())
 
 
@@ -395,13 +473,33 @@ def _policy_legend(ax: Axes, dots: int, boundary: int) -> None:
     with a placeholder (:func:`_prepare_policy`) is the final one."""
     handles = [
         Line2D([], [], ls="", marker="o", color="k", ms=3, label="pseudogoals"),
-        Line2D([], [], ls="", marker="o", color="0.5", ms=3,
-               label=f"dots: {dots} nodes too dense here for arrows"),
-        Line2D([], [], ls="", marker="s", mfc="none", mec="r",
-               label=f"{boundary} greedy moves into a boundary"),
-    ]  # fmt: skip
-    ax.legend(handles=handles, fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12),
-              ncols=1, frameon=False)  # fmt: skip
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="o",
+            color="0.5",
+            ms=3,
+            label=f"dots: {dots} nodes too dense here for arrows",
+        ),
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="s",
+            mfc="none",
+            mec="r",
+            label=f"{boundary} greedy moves into a boundary",
+        ),
+    ]
+    ax.legend(
+        handles=handles,
+        fontsize="small",
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        ncols=1,
+        frameon=False,
+    )
 
 
 def figure_values(run: RunLike) -> Figure:
