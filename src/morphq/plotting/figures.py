@@ -58,7 +58,10 @@ def figure_cost(stem: str) -> float:
 def warm_up(run: RunLike) -> None:
     """Load once what most of a run's figures need before they are shared out over forked
     workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: the
-    compiled greedy-policy and value kernels (numba's first load in a process, about 0.25 s)."""
+    compiled greedy-policy and value kernels (numba's first load in a process, about 0.25 s).
+
+    Only serial kernels: a forked child cannot run OpenMP threads its parent started, so the
+    parallel neighbour kernels (Fig. 2) are left to the worker that needs them."""
     run = as_run(run)
     level = run.levels[0]
     level.greedy_action()
