@@ -70,17 +70,22 @@ def _coarse_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     handles += _contours(ax, run, lv)
     _region(run, ax, nxt, handles)
     _limits(run, ax, lv.region)
-    # below the panel: the nodes fill the whole domain, so any corner inside covers some
+    _legend_below(ax, handles)
+    ax.set_title(
+        f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals |c - g| ≤ {lv.goal_range:g}",
+        fontsize="medium",
+    )
+
+
+def _legend_below(ax: Axes, handles: list[Line2D]) -> None:
+    """The panel's legend below it: the nodes fill the whole domain, so any corner inside
+    covers some."""
     ax.legend(
         handles=handles,
         fontsize="x-small",
         loc="upper center",
         ncols=3,
         bbox_to_anchor=(0.5, -0.13),
-    )
-    ax.set_title(
-        f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals |c - g| ≤ {lv.goal_range:g}",
-        fontsize="medium",
     )
 
 
@@ -153,14 +158,7 @@ def _fine_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     ]
     handles += _contours(ax, run, nxt)
     _limits(run, ax, nxt.region)
-    # below the panel: the nodes fill the whole domain, so any corner inside covers some
-    ax.legend(
-        handles=handles,
-        fontsize="x-small",
-        loc="upper center",
-        ncols=3,
-        bbox_to_anchor=(0.5, -0.13),
-    )
+    _legend_below(ax, handles)
     ax.set_title(
         f"level {nxt.level}: the region rediscretised, pseudogoals |c - g| ≤ {nxt.goal_range:g}",
         fontsize="medium",
