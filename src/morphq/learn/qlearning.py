@@ -56,9 +56,9 @@ from numpy.typing import NDArray
 
 from morphq._validate import check_finite_array
 from morphq.learn.qlearning_kernels import (
-    greedy_policy_jit,
-    monte_carlo_successes_jit,
-    rollout_outcomes_jit,
+    greedy_policy_into,
+    policy_successes_into,
+    rollouts_into,
     run_episodes_jit,
 )
 
@@ -185,7 +185,7 @@ def greedy_policy(
 
     The one greedy policy of the package: learning's pauses, the verification, the repair, the
     controllers and a level's :meth:`~morphq.learn.records.LevelResult.greedy_action` call it.
-    Its kernel is :func:`~morphq.learn.qlearning_kernels.greedy_policy_jit`, its plain twin
+    Its kernel is :func:`~morphq.learn.qlearning_kernels.greedy_policy_into`, its plain twin
     :func:`~morphq.learn.qlearning_python.greedy_policy_py` (tested equal).
 
     Parameters
@@ -211,7 +211,8 @@ def greedy_policy(
     [0, -1]
     """
     q = np.ascontiguousarray(check_finite_array("q", q, ndim=2))
-    out: NDArray[np.int64] = greedy_policy_jit(q, _noted_or_none(q, noted))
+    out = np.empty(q.shape[0], dtype=np.int64)
+    greedy_policy_into(q, _noted_or_none(q, noted), out)
     return out
 
 
@@ -253,8 +254,9 @@ def rollout_outcomes(
     outcome, steps, end : ndarray of int64, shape (m,)
         Outcome code, moves made, and the node where the rollout stopped.
     """
-    o, k, e = rollout_outcomes_jit(q, noted, neighbors, goal, starts, int(max_steps))
-    return o, k, e
+    out = np.empty((3, starts.shape[0]), dtype=np.int64)
+    rollouts_into(q, noted, neighbors, goal, starts, int(max_steps), out)
+    return out[0], out[1], out[2]
 
 
 def monte_carlo_successes(
@@ -276,8 +278,6 @@ def monte_carlo_successes(
     policy never reaches a pseudogoal) instead of walking it to the step limit: the outcome
     is the same, the twin walks every step.
     """
-    return int(
-        monte_carlo_successes_jit(
-            q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng
-        )
-    )
+    work = np.empty((2, q.shape[0]), dtype=np.int64)  # the policy, each node's last visit
+    args = (q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng, work)
+    return int(policy_successes_into(*args))

@@ -11,8 +11,7 @@ first command's wait. So only four functions are compiled on their own: the kern
 :func:`policy_successes_into`. The helpers (``_draw``, ``_greedy``, ``_choose``,
 ``_rollout``) are ``inline="always"``, spliced into their callers before type inference (the
 same operations, so the same bits); the kernels allocate nothing and return no arrays (the
-plain-Python ``greedy_policy_jit``, ``rollout_outcomes_jit`` and ``monte_carlo_successes_jit``
-allocate their outputs and call them), and use no NumPy feature that numba compiles as a
+typed entries of :mod:`morphq.learn.qlearning` allocate their outputs and call them), and use no NumPy feature that numba compiles as a
 function of its own where a loop does (``np.full``, ``int(float)``:
 :func:`~morphq.learn.qlearning_python.draw_index` uses ``math.floor``). The group compiles in
 about two thirds of the CPU time it took with every helper compiled on its own
@@ -134,13 +133,6 @@ def greedy_policy_into(
         out[s] = _greedy(q, noted, s)
 
 
-def greedy_policy_jit(q: NDArray, noted: NDArray) -> NDArray:
-    """Greedy action of every node, (n,) int64 (the compiled :func:`greedy_policy_into`)."""
-    out = np.empty(q.shape[0], dtype=np.int64)
-    greedy_policy_into(q, noted, out)
-    return out
-
-
 @numba.njit(inline="always")
 def _rollout(
     q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, s: int, max_steps: int
@@ -175,16 +167,6 @@ def rollouts_into(
         out[0, i] = o
         out[1, i] = k
         out[2, i] = e
-
-
-def rollout_outcomes_jit(
-    q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, starts: NDArray, max_steps: int
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Outcome, moves and end node of a greedy rollout from each start, three (m,) int64
-    arrays (the compiled :func:`rollouts_into`)."""
-    out = np.empty((3, starts.shape[0]), dtype=np.int64)
-    rollouts_into(q, noted, neighbors, goal, starts, max_steps, out)
-    return out[0], out[1], out[2]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -229,21 +211,3 @@ def policy_successes_into(
             if stamp[s] == i:
                 break
     return wins
-
-
-def monte_carlo_successes_jit(
-    q: NDArray,
-    noted: NDArray,
-    neighbors: NDArray,
-    goal: NDArray,
-    starts: NDArray,
-    rollouts: int,
-    max_steps: int,
-    rng: np.random.Generator,
-) -> int:
-    """Successes of ``rollouts`` greedy rollouts from uniform starts (the compiled
-    :func:`policy_successes_into`)."""
-    work = np.empty((2, q.shape[0]), dtype=np.int64)
-    return int(
-        policy_successes_into(q, noted, neighbors, goal, starts, rollouts, max_steps, rng, work)
-    )
