@@ -9,10 +9,17 @@ median and worst (largest) cd, |cm| and travel of the preferred shape beside the
 cd is evaluated again on the final shapes by a fresh NeuralFoil model (not the controller's
 cost cache). Prints the table of docs/control.md ("Preferences") and writes it as JSON.
 
+``--prefer-refine min-cd[,min-abs-cm,...]`` adds a row per preference named, with
+``prefer_refine=True`` (a goal with 4x the nodes along the band learned into the run where none
+is near yet), flown on a second scratch copy (``--work`` + ``.refine``) so that the rows above
+are those without it; it prints the refined copy's plain controller, the moves, the evaluations
+added and the wall and CPU time of each refined command, and how often the refined preferred
+shape is better, as good or worse than the unrefined one of the same command.
+
 Usage::
 
     python experiments/preferences.py runs/coarse0.1 --commands 200 --seed 10000 \\
-        --work /tmp/prefer --re 1e6
+        --work /tmp/prefer --re 1e6 [--prefer-refine min-cd]
 """
 
 from __future__ import annotations
@@ -20,8 +27,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import shutil
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -45,14 +54,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", required=True)
     p.add_argument("--re", type=float, default=1e6)
     p.add_argument("--out", default=None)
+    p.add_argument("--prefer-refine", default="", metavar="PREFS")
     args = p.parse_args(argv)
+    refine = [k for k in args.prefer_refine.split(",") if k]
     work = Path(args.work)
-    if work.exists():
-        shutil.rmtree(work)
-    shutil.copytree(args.run_dir, work)
-    ctl = MorphController.from_run(work)
+    ctl = _copy(args.run_dir, work)
+    ctl2 = _copy(args.run_dir, Path(f"{work}.refine")) if refine else None
     nf = make_model(dataclasses.replace(ctl.config.aero, model="neuralfoil", reynolds=args.re))
     rows: dict[str, list[Any]] = {"plain": [], "min-cd": [], "min-abs-cm": [], "min-travel": []}
+    if refine:
+        rows["plain (refine copy)"] = []
+        rows.update({f"{k} refined": [] for k in refine})
+    costs: dict[str, list[tuple[int, float, float]]] = {k: [] for k in refine}
+    versus = {k: [0, 0, 0] for k in refine}  # better, as good, worse than unrefined
     for x, req in draws(ctl, args.commands, args.seed):
         plain = control(ctl, x, req, learn=True)
         if not plain.reached:
@@ -60,17 +74,34 @@ def main(argv: list[str] | None = None) -> int:
         paths = {"plain": plain}
         for pref in ("min-cd", "min-abs-cm", "min-travel"):
             paths[pref] = control(ctl, x, req, learn=True, prefer=pref, reynolds=args.re)
+        if ctl2 is not None:
+            paths["plain (refine copy)"] = control(ctl2, x, req, learn=True)
+            for pref in refine:
+                t0, c0 = time.perf_counter(), time.process_time()
+                q = control(ctl2, x, req, learn=True, prefer=pref, reynolds=args.re,
+                            prefer_refine=True)  # fmt: skip
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                band = (q.preference or {}).get("refined") or {}
+                entry = band.get("learned_on_demand") or {}
+                costs[pref].append((int(entry.get("aero_evaluations", 0)), wall, cpu))
+                paths[f"{pref} refined"] = q
         ends = np.array([q.states[-1] for q in paths.values()])
         cd = nf.coefficients(full_parameters(ends, ctl.config.problem)).cd
+        got = {}
         for (name, q), c in zip(paths.items(), cd, strict=True):
             assert q.reached
-            rows[name].append((float(c), abs(float(q.cm[-1])), path_travel(ctl, q.states), q.moves))
+            got[name] = (float(c), abs(float(q.cm[-1])), path_travel(ctl, q.states), q.moves)
+            rows[name].append(got[name])
+        metric = {"min-cd": 0, "min-abs-cm": 1, "min-travel": 2}
+        for pref in refine:
+            a, b = got[f"{pref} refined"][metric[pref]], got[pref][metric[pref]]
+            versus[pref][0 if a < b - 1e-12 else 1 if a <= b + 1e-12 else 2] += 1
     out: dict[str, Any] = {"commands": args.commands, "reached": len(rows["plain"]), "re": args.re}
     print(
         f"{args.run_dir}: {len(rows['plain'])} of {args.commands} commands reached "
         f"(seed {args.seed}); cd from NeuralFoil at Re {args.re:g}"
     )
-    print(f"{'shape':<11} {'cd median':>10} {'cd worst':>9} {'|cm| med':>9} {'|cm| worst':>10} "
+    print(f"{'shape':<19} {'cd median':>10} {'cd worst':>9} {'|cm| med':>9} {'|cm| worst':>10} "
           f"{'travel med':>10} {'travel worst':>12} {'moves med':>9}")  # fmt: skip
     for name, r in rows.items():
         a = np.array(r)
@@ -82,13 +113,45 @@ def main(argv: list[str] | None = None) -> int:
         }  # fmt: skip
         s = out[name]
         print(
-            f"{name:<11} {s['cd_median']:>10.5f} {s['cd_worst']:>9.5f} {s['abs_cm_median']:>9.4f} "
+            f"{name:<19} {s['cd_median']:>10.5f} {s['cd_worst']:>9.5f} {s['abs_cm_median']:>9.4f} "
             f"{s['abs_cm_worst']:>10.4f} {s['travel_median']:>10.3f} {s['travel_worst']:>12.3f} "
             f"{s['moves_median']:>9.0f}"
         )
+    for pref in refine:
+        c = np.array(costs[pref])
+        learned = c[c[:, 0] > 0]
+        out[f"{pref} refined"].update(
+            learned=len(learned),
+            evaluations_median=float(np.median(c[:, 0])),
+            evaluations_median_learned=float(np.median(learned[:, 0])) if len(learned) else 0.0,
+            evaluations_total=int(c[:, 0].sum()),
+            wall_median_s=float(np.median(c[:, 1])),
+            wall_max_s=float(c[:, 1].max()),
+            cpu_median_s=float(np.median(c[:, 2])),
+            against_unrefined=dict(zip(("better", "as good", "worse"), versus[pref], strict=True)),
+        )
+        s = out[f"{pref} refined"]
+        print(
+            f"{pref} refined: {s['learned']} goals learned along the band; added evaluations "
+            f"per command median {s['evaluations_median']:.0f} (per learned goal "
+            f"{s['evaluations_median_learned']:.0f}, total {s['evaluations_total']}); wall per "
+            f"command median {s['wall_median_s']:.2f} s (max {s['wall_max_s']:.1f} s), CPU "
+            f"median {s['cpu_median_s']:.2f} s; against the unrefined {pref}: "
+            + ", ".join(f"{k} {v}" for k, v in s["against_unrefined"].items())
+        )
+    out["load_average"] = os.getloadavg()
+    print(f"load average {' '.join(f'{v:.2f}' for v in out['load_average'])}")
     if args.out:
         Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
     return 0
+
+
+def _copy(run_dir: str, work: Path) -> MorphController:
+    """A scratch copy of the goal set (learning on demand writes into it), read."""
+    if work.exists():
+        shutil.rmtree(work)
+    shutil.copytree(run_dir, work)
+    return MorphController.from_run(work)
 
 
 if __name__ == "__main__":

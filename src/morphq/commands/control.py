@@ -19,6 +19,7 @@ __all__ = [
     "format_learned",
     "format_path",
     "format_preference",
+    "format_refined",
     "format_verdict",
     "register",
     "run",
@@ -30,6 +31,7 @@ examples:
   morphq control runs/goals --start thickness=15,camber=3 --goal cl=0.62 --json
   morphq control runs/trim --start t=12,m=1,p=40,alpha=2 --goal cl=0.5,cm=-0.05
   morphq control runs/goals --start t=12,m=1 --goal cl=0.45 --prefer min-cd --re 1e6
+  morphq control runs/goals --start t=12,m=1 --goal cl=0.45 --prefer min-cd --re 1e6 --prefer-refine
 
 The start must lie in the run's domain D and give every state axis (t, m, p, alpha or the full
 names); the goal must name the coefficient(s) the run learned, within the learned range.
@@ -106,11 +108,34 @@ def format_preference(path: Any) -> str | None:
     if pref is None:
         return None
     what = {"min-cd": "cd", "min-abs-cm": "|cm|", "min-travel": "travel"}[pref["prefer"]]
-    return (
+    line = (
         f"preferred {pref['prefer']} ({pref['model']}): {what} {pref['cost']:.5g} against "
         f"{pref['plain_cost']:.5g} where the plain controller stops ({pref['plain_moves']} "
         f"moves, travel {pref['plain_travel']:.3f}); {path.moves} moves, travel "
         f"{pref['travel']:.3f}, among {pref['candidates']} shapes within tolerance"
+    )
+    band = pref.get("refined")
+    if band:
+        req = ", ".join(f"{k} = {v:g}" for k, v in band["learned"].items())
+        line += (
+            f" ({band['candidates']} of them on the band of the goal learned for {req} with "
+            f"more nodes; the preferred shape {'is' if band['chosen'] else 'is not'} one of them)"
+        )
+    return line
+
+
+def format_refined(path: Any, run: Any) -> str | None:
+    """The line saying that a goal with more nodes along the band was learned into the run
+    for this preference (``--prefer-refine``), or None."""
+    band = (path.preference or {}).get("refined") or {}
+    entry = band.get("learned_on_demand")
+    if entry is None:
+        return None
+    req = ", ".join(f"{k} = {v:g}" for k, v in band["learned"].items())
+    how = ", ".join(f"{k} {v:g}" for k, v in (entry.get("refined") or {}).items())
+    return (
+        f"learned {req} into {run}/{entry['dir']} along the band for --prefer-refine ({how}): "
+        f"{entry['aero_evaluations']} aerodynamic evaluations, {entry['wall_time_s']:.1f} s"
     )
 
 
@@ -141,8 +166,9 @@ def run(args: argparse.Namespace) -> int:
     from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
-    from morphq.learn.control.flight import control
+    from morphq.learn.control.flight import check_refine, control
 
+    check_refine(args.prefer_refine, [args.prefer], not args.no_learn)
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
     tol = parse_tolerance(args.tol, ctl.names)
@@ -163,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
         learn=not args.no_learn,
         prefer=args.prefer,
         reynolds=args.reynolds,
+        prefer_refine=args.prefer_refine,
     )
     if args.write_dat is not None:
         from morphq.commands.aero_output import write_final_shape
@@ -171,8 +198,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(path.to_dict(), indent=2) + "\n")
     else:
-        learned = format_learned(path, args.run_dir)
-        if learned:
-            print(learned)
+        for line in (format_learned(path, args.run_dir), format_refined(path, args.run_dir)):
+            if line:
+                print(line)
         print(format_path(path))
     return 0 if path.reached else 1

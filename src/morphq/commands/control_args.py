@@ -12,7 +12,7 @@ __all__ = ["add_tolerance_option", "parse_tolerance"]
 
 
 def add_tolerance_option(p: Any) -> None:
-    """The ``--no-learn``, ``--prefer``, ``--re`` and ``--tol`` options of ``control`` and ``fly``."""
+    """The ``--no-learn``, ``--prefer``, ``--prefer-refine``, ``--re`` and ``--tol`` options of ``control`` and ``fly``."""
     p.add_argument(
         "--no-learn",
         action="store_true",
@@ -28,6 +28,15 @@ def add_tolerance_option(p: Any) -> None:
         help=(
             "once the requirement is met, move on to the shape within tolerance of least drag "
             "(at --re), least |cm|, or the shortest path in the state"
+        ),
+    )
+    p.add_argument(
+        "--prefer-refine",
+        action="store_true",
+        help=(
+            "with --prefer: choose also among the shapes within tolerance of a goal learned with "
+            "4x the nodes along the band (learned into the run where none is near yet, reused "
+            "after)"
         ),
     )
     p.add_argument(

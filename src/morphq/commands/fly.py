@@ -29,7 +29,9 @@ flight.csv:
   cruise,0.35
 
 an optional column prefer (min-cd, min-abs-cm, min-travel; empty: none) names a segment's
-preference among the shapes that meet it (--prefer: the default of every segment).
+preference among the shapes that meet it (--prefer: the default of every segment);
+--prefer-refine lets every segment with a preference choose also along a goal learned with
+more nodes on its band.
 """
 
 
@@ -112,7 +114,7 @@ def _animation_path(args: argparse.Namespace) -> Path | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
-    from morphq.commands.control import format_learned, format_path
+    from morphq.commands.control import format_learned, format_path, format_refined
     from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
@@ -141,18 +143,15 @@ def run(args: argparse.Namespace) -> int:
         learn=not args.no_learn,
         prefer=[seg["prefer"] or args.prefer for seg in schedule],
         reynolds=[seg["re"] if seg["re"] is not None else args.reynolds for seg in schedule],
+        prefer_refine=args.prefer_refine,
     )
     labels = [s["segment"] for s in schedule]
-    learned_now = [s for s in flight.segments if s.learned_on_demand is not None]
-    if args.quiet:
-        for seg in learned_now:
-            print(format_learned(seg, args.run_dir))
-    else:
-        for k, seg in enumerate(flight.segments):
+    for k, seg in enumerate(flight.segments):
+        for line in (format_learned(seg, args.run_dir), format_refined(seg, args.run_dir)):
+            if line:
+                print(line)
+        if not args.quiet:
             req = ", ".join(f"{c} = {v:g}" for c, v in seg.requirement.items())
-            learned = format_learned(seg, args.run_dir)
-            if learned:
-                print(learned)
             print(format_path(seg, f"segment {labels[k]}: {req}"))
             print()
     reached = int(flight.reached.sum())

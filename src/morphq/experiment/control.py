@@ -319,6 +319,9 @@ class MorphController(Controller):
         self._objective: Any = None
         self.skipped: list[dict[str, float]] = []  # left out by --skip-unreachable
         self._reachable: Any = None
+        # each goal's recorded refinement (summary.json's "refined"; {}: none), for
+        # refined_goal
+        self.refinements: list[dict[str, Any]] = [{} for _ in range(len(self.targets))]
 
     # ---------------------------------------------------------------- construction
 
@@ -381,6 +384,7 @@ class MorphController(Controller):
                 raise ValueError(f"{str(summary_path)!r} lists no goal")
             ctl = cls(config, LazyGoals(loaders), path=run, requirements=reqs)
             ctl.skipped, ctl._reachable = summary["skipped"], summary.get("reachable")
+            ctl.refinements = [dict(e.get("refined") or {}) for e in summary["goals"]]
             return ctl
         data = load_result(run)
         own_axes = [a for a in data.config.problem.state if a not in PARAMETERS]
@@ -484,7 +488,11 @@ class MorphController(Controller):
         return cost, name
 
     def learn_goal(
-        self, requirement: Mapping[str, float], tolerances: Mapping[str, float] | None = None
+        self,
+        requirement: Mapping[str, float],
+        tolerances: Mapping[str, float] | None = None,
+        *,
+        refined: dict[str, Any] | None = None,
     ) -> dict[str, Any]:
         """Learn ``requirement`` into this goal set's run directory and follow it from now on.
 
@@ -492,7 +500,8 @@ class MorphController(Controller):
         (:class:`KnownCoefficients`), so the goal evaluates only the shapes none of them has
         (:func:`morphq.experiment.goalset.add_goal`, which records it in the directory). Where
         the stated ``tolerances`` are tighter than the set's goal region
-        (:meth:`refinement`), the goal is learned at a region that honours them.
+        (:meth:`refinement`), the goal is learned at a region that honours them; ``refined``
+        gives the refinement instead (:meth:`refined_goal`: more nodes along the band).
 
         Returns
         -------
@@ -517,11 +526,56 @@ class MorphController(Controller):
             for lev in self.goals[i].levels:
                 params = full_parameters(lev.nodes, self.config.problem)
                 self._known.remember(params, lev.cl, lev.cm)
-        refined = self.refinement(self.tolerances(tolerances))
+        if refined is None:
+            refined = self.refinement(self.tolerances(tolerances))
         entry = add_goal(self.path, dict(requirement), aero=self._known, refined=refined)
         req = {k: float(entry["requirement"][k]) for k in self.names}
         self.add_goal(_goal_loader(self.path / str(entry["dir"]), req), req)
+        self.refinements.append(dict(entry.get("refined") or {}))
         return entry
+
+    def refined_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float]
+    ) -> tuple[int, dict[str, Any] | None]:
+        """A goal with more nodes along the band of ``requirement``, learned into the run
+        where none exists yet (``morphq control --prefer-refine``).
+
+        A goal of the set whose recorded refinement has ``finer_nodes`` (learned here, or on
+        demand at a tighter region that stopped short) and whose requirement lies within
+        ``tolerances`` of this one on every coefficient is reused; else the requirement is
+        learned (:meth:`learn_goal`) at the region its tolerances ask (:meth:`refinement`)
+        with :data:`~morphq.experiment.goalset.FINER_NODES` times the nodes on every level
+        after the first, and recorded like any goal learned on demand, so that the next
+        command near it reuses it. A requirement the set already holds unrefined (a set
+        cannot repeat one) is learned at its first coefficient plus a thousandth of its
+        tolerance.
+
+        Returns
+        -------
+        (int, dict or None)
+            The goal's index, and its summary entry if it was learned now.
+
+        Raises
+        ------
+        ValueError
+            For a run that is not a goal set, or a directory in use or not writable.
+        """
+        from morphq.experiment.goalset import FINER_NODES
+
+        tol = self.tolerances(tolerances)
+        want = np.array([float(requirement[k]) for k in self.names])
+        limit = np.array([tol[k] for k in self.names])
+        for i in self.candidate_goals(requirement, len(self.targets)):  # nearest first
+            if self.refinements[i].get("finer_nodes") and bool(
+                np.all(np.abs(self.targets[i] - want) <= limit)
+            ):
+                return i, None
+        req = {k: float(requirement[k]) for k in self.names}
+        if self.learned(req):
+            req[self.names[0]] += 1e-3 * tol[self.names[0]]
+        refined = {**(self.refinement(tol) or {}), "finer_nodes": FINER_NODES}
+        entry = self.learn_goal(req, tol, refined=refined)
+        return len(self.targets) - 1, entry
 
     def refinement(self, tolerances: Mapping[str, float]) -> dict[str, Any] | None:
         """What a goal learned on demand at ``tolerances`` changes of the set's configuration

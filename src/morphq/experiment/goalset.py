@@ -421,7 +421,7 @@ def add_goal(
         index = len(requirements) - 1
         config = with_requirements(config, requirements)
         done = run_goal(config, seed, index, req, model, refined=refined)
-        if refined and _short(done[1], config):
+        if refined and "finer_nodes" not in refined and _short(done[1], config):
             # its region holds no node of a finer level: more nodes there (along the band)
             refined = {**refined, "finer_nodes": FINER_NODES}
             done = run_goal(config, seed, index, req, model, refined=refined)

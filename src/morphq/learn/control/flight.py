@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from morphq.learn.control.morph import Command, Controller, MorphPath, reach
 from morphq.learn.control.prefer import prefer_path
 
-__all__ = ["Flight", "control", "fly"]
+__all__ = ["Flight", "check_refine", "control", "fly"]
 
 
 def control(
@@ -34,6 +34,7 @@ def control(
     learn: bool | None = None,
     prefer: str | None = None,
     reynolds: float | None = None,
+    prefer_refine: bool = False,
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -62,6 +63,11 @@ def control(
         learned graph reaches (:func:`morphq.learn.control.prefer.prefer_path`).
     reynolds : float, optional
         The Reynolds number of ``"min-cd"`` (:meth:`Controller.preference_cost`).
+    prefer_refine : bool
+        With ``prefer``: once the requirement is met, choose also among the nodes within
+        tolerance of a goal learned with more nodes along the band
+        (:meth:`Controller.refined_goal`: learned into the run where none is near yet,
+        reused after), so the preferred shape is at least as good as without it.
 
     Returns
     -------
@@ -71,7 +77,8 @@ def control(
     ------
     ValueError
         For a start outside D, an unknown goal coefficient, a goal outside the learned
-        range, or a bad tolerance;
+        range, or a bad tolerance; ``prefer_refine`` without ``prefer`` or with
+        ``learn=False``;
         :class:`~morphq.learn.control.morph.NotCoveredError` (with ``learn=False``).
 
     Examples
@@ -86,10 +93,35 @@ def control(
     req = controller.check_requirement(goal)
     tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
+    check_refine(prefer_refine, [prefer], learn)
     cost = None if prefer is None else controller.preference_cost(prefer, reynolds)
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
     command = Command(x, cl0, cm0, req, tol)
-    return _segment(controller, command, search=search, learn=learn, prefer=prefer, cost=cost)
+    return _segment(
+        controller,
+        command,
+        search=search,
+        learn=learn,
+        prefer=prefer,
+        cost=cost,
+        refine=prefer_refine,
+    )
+
+
+def check_refine(refine: bool, prefer: Sequence[str | None], learn: bool | None) -> None:
+    """Refuse ``prefer_refine`` without any preference, or with ``learn=False``."""
+    if not refine:
+        return
+    if all(p is None for p in prefer):
+        raise ValueError(
+            "--prefer-refine needs --prefer (or a prefer column): it refines the band a "
+            "preference chooses along"
+        )
+    if learn is False:
+        raise ValueError(
+            "--prefer-refine learns a goal with more nodes along the band into the run; "
+            "drop --no-learn to use it"
+        )
 
 
 def _segment(
@@ -100,12 +132,17 @@ def _segment(
     learn: bool | None,
     prefer: str | None,
     cost: tuple[Any, str] | None,
+    refine: bool = False,
 ) -> MorphPath:
-    """One requirement: :func:`~morphq.learn.control.morph.reach`, then the preference."""
+    """One requirement: :func:`~morphq.learn.control.morph.reach`, then the preference
+    (with ``refine``, also along a goal with more nodes on the band)."""
     path = reach(ctl, command, search=search, learn=learn)
     if prefer is None or cost is None:
         return path
-    return prefer_path(ctl, path, prefer, *cost)
+    refined = None
+    if refine and path.reached:
+        refined = ctl.refined_goal(command.requirement, command.tolerances)
+    return prefer_path(ctl, path, prefer, *cost, refined=refined)
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,6 +194,7 @@ def fly(
     learn: bool | None = None,
     prefer: str | Sequence[str | None] | None = None,
     reynolds: float | Sequence[float | None] | None = None,
+    prefer_refine: bool = False,
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
@@ -182,6 +220,8 @@ def fly(
         :func:`control` (the ``prefer`` column of a schedule).
     reynolds : float or sequence, optional
         The Reynolds number of ``"min-cd"``, for every segment or one per segment.
+    prefer_refine : bool
+        As for :func:`control`, for every segment with a preference.
 
     Returns
     -------
@@ -213,6 +253,7 @@ def fly(
     )
     if len(res) != len(reqs):
         raise ValueError(f"reynolds must give one entry per segment ({len(reqs)}), got {len(res)}")
+    check_refine(prefer_refine, prefs, learn)
     tols = {id(c): c.tolerances(tolerance) for c in ctls}
     costs = {
         (id(c), k, r): c.preference_cost(k, r)
@@ -229,7 +270,15 @@ def fly(
             cl0, cm0 = (float(v[0]) for v in ctl.coefficients(x[None, :]))
         command = Command(x, cl0, cm0, req, tols[id(ctl)])
         cost = None if pref is None else costs[(id(ctl), pref, re)]
-        seg = _segment(ctl, command, search=search, learn=learn, prefer=pref, cost=cost)
+        seg = _segment(
+            ctl,
+            command,
+            search=search,
+            learn=learn,
+            prefer=pref,
+            cost=cost,
+            refine=prefer_refine,
+        )
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])
         previous = ctl

@@ -510,6 +510,20 @@ class Controller:
         configuration to honour them (None: nothing); the problem supplies it."""
         return None
 
+    def refined_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float]
+    ) -> tuple[int, dict[str, Any] | None]:
+        """A goal learned with more nodes along the band of ``requirement`` (for a preference
+        to choose among): its index, and its summary entry if it was learned now (None: one
+        learned before was reused); the problem supplies it.
+
+        Raises
+        ------
+        ValueError
+            Always here: a controller without a problem cannot learn.
+        """
+        raise ValueError("only a goal set (morphq learn --goals) can refine a preference's band")
+
     def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
         """The cost function of a preference and what computes it (``(cost, model)``).
 

@@ -17,6 +17,10 @@ the learned graph; only the cost may need a model (drag: the problem supplies it
   neighbour graph to a node within tolerance (Dijkstra); taken where it is shorter than the
   plain controller's path.
 
+With ``refined`` (``control(..., prefer_refine=True)``), the finest level of a goal learned
+with more nodes along the band (:meth:`~morphq.learn.control.morph.Controller.refined_goal`)
+adds its nodes within tolerance to the candidates.
+
 The path's :attr:`~morphq.learn.control.morph.MorphPath.preference` reports the preferred
 shape's cost beside the cost where the plain controller stops.
 """
@@ -108,8 +112,32 @@ def _with_steps(
     )
 
 
+def _option(
+    ctl: Controller, path: MorphPath, gi: int, ok_of: Callable[[Any], Any]
+) -> tuple[Any, int, int, dict[int, int], NDArray[np.int64], bool]:
+    """On goal ``gi``'s finest level: (level, its index, the node where the plain path stopped
+    or its nearest, the breadth-first parents from it, the connected nodes within tolerance,
+    whether the plain end is that node)."""
+    goal = ctl.goals[gi]
+    last = len(goal.levels) - 1
+    lev = goal.levels[last]
+    end = path.states[-1]
+    on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
+    s = int(on[0]) if on.size else int(goal.nearest(last, end[None, :])[0])
+    parent = {s: -1, **dict(breadth_first(lev.neighbors, s))}
+    ok = ok_of(lev)
+    idx = np.array(sorted(t for t in parent if ok[t]), dtype=np.int64)
+    return lev, last, s, parent, idx, bool(on.size)
+
+
 def prefer_path(
-    ctl: Controller, path: MorphPath, prefer: str, cost: CostFunction, model: str
+    ctl: Controller,
+    path: MorphPath,
+    prefer: str,
+    cost: CostFunction,
+    model: str,
+    *,
+    refined: tuple[int, dict[str, Any] | None] | None = None,
 ) -> MorphPath:
     """The plain controller's ``path``, moved on to the preferred shape within tolerance.
 
@@ -125,13 +153,22 @@ def prefer_path(
         ``"min-travel"`` it is not called (the cost is the path's length).
     model : str
         What computed the cost, for the report (e.g. ``"NeuralFoil at Re 1e+06"``).
+    refined : (int, dict or None), optional
+        A goal learned with more nodes along the band (:meth:`Controller.refined_goal`: its
+        index and, if it was learned for this command, its summary entry): its finest level's
+        nodes within tolerance are candidates too, beside the followed goal's (reached from
+        where the plain path stopped by a hand-over to that level's nearest node), so the
+        preferred shape is never worse than without it.
 
     Returns
     -------
     MorphPath
         With ``preference`` set: ``prefer``, ``model``, ``cost`` (the preferred shape's),
         ``plain_cost`` (where the plain controller stopped), ``plain_moves``, ``plain_travel``,
-        ``travel``, ``candidates`` (shapes within tolerance it chose among).
+        ``travel``, ``candidates`` (shapes within tolerance it chose among) and, with
+        ``refined``, ``refined`` (``learned``: the refined goal's requirement,
+        ``learned_on_demand``: its entry if learned now, ``candidates``: its shapes among
+        them, ``chosen``: whether the preferred shape is one of its nodes).
 
     Raises
     ------
@@ -142,51 +179,68 @@ def prefer_path(
         raise ValueError(f"unknown preference {prefer!r}; allowed: {', '.join(PREFERENCES)}")
     if not path.reached:
         return path
-    gi = ctl.candidate_goals(path.learned, 1)[0]
-    goal = ctl.goals[gi]
-    last = len(goal.levels) - 1
-    lev = goal.levels[last]
-    ok = ctl.meets(lev.cl, lev.cm, path.requirement, path.tolerances)
+    goals = [ctl.candidate_goals(path.learned, 1)[0]]
+    if refined is not None and refined[0] != goals[0]:
+        goals.append(int(refined[0]))
+
+    def ok_of(lev: Any) -> Any:
+        return ctl.meets(lev.cl, lev.cm, path.requirement, path.tolerances)
+
     plain_travel = path_travel(ctl, path.states)
     end = path.states[-1]
     report: dict[str, Any] = {"prefer": prefer, "model": model, "plain_moves": path.moves}
     report["plain_travel"] = plain_travel
+    counts: list[int] = []
+    chosen = -1  # the option (index into goals) the preferred shape comes from
+    out = path
     if prefer == "min-travel":
         x = path.states[0]
-        s0 = int(goal.nearest(last, x[None, :])[0])
-        dist, parent = _dijkstra(ctl, lev.nodes, lev.neighbors, s0)
-        u = (lev.nodes[s0] - ctl.lower) / (ctl.upper - ctl.lower)
-        jump = float(np.linalg.norm(u - (x - ctl.lower) / (ctl.upper - ctl.lower)))
-        total = np.where(ok, dist + jump, np.inf)
-        best = int(np.argmin(total))
-        report["candidates"] = int(np.sum(np.isfinite(total)))
-        out = path
-        if np.isfinite(total[best]) and total[best] < plain_travel - 1e-12:
-            first = [s0] if not np.array_equal(lev.nodes[s0], x) else []
-            out = _with_steps(
-                ctl, path, lev, last + 1, first + route_to(parent, best), "prefer", keep=1
-            )
+        best_total = plain_travel - 1e-12
+        for k, gi in enumerate(goals):
+            goal = ctl.goals[gi]
+            last = len(goal.levels) - 1
+            lev = goal.levels[last]
+            s0 = int(goal.nearest(last, x[None, :])[0])
+            dist, parent = _dijkstra(ctl, lev.nodes, lev.neighbors, s0)
+            u = (lev.nodes[s0] - ctl.lower) / (ctl.upper - ctl.lower)
+            jump = float(np.linalg.norm(u - (x - ctl.lower) / (ctl.upper - ctl.lower)))
+            total = np.where(ok_of(lev), dist + jump, np.inf)
+            best = int(np.argmin(total))
+            counts.append(int(np.sum(np.isfinite(total))))
+            if np.isfinite(total[best]) and total[best] < best_total:
+                best_total, chosen = float(total[best]), k
+                first = [s0] if not np.array_equal(lev.nodes[s0], x) else []
+                out = _with_steps(
+                    ctl, path, lev, last + 1, first + route_to(parent, best), "prefer", keep=1
+                )
         report["cost"] = report["travel"] = path_travel(ctl, out.states)
         report["plain_cost"] = plain_travel
-        return dataclasses.replace(out, preference=report)
-    on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
-    s = int(on[0]) if on.size else int(goal.nearest(last, end[None, :])[0])
-    parent = {s: -1, **dict(breadth_first(lev.neighbors, s))}
-    idx = np.array(sorted(t for t in parent if ok[t]), dtype=np.int64)
-    plain = float(np.asarray(cost(end[None, :], path.cl[-1:], path.cm[-1:]))[0])
-    report["plain_cost"] = plain
-    report["candidates"] = int(idx.size)
-    out = path
-    if idx.size:
-        c = np.asarray(cost(lev.nodes[idx], lev.cl[idx], lev.cm[idx]), dtype=np.float64)
-        c = np.where(np.isfinite(c), c, np.inf)
-        k = int(np.argmin(c))
-        if np.isfinite(c[k]) and c[k] < plain:
-            prefix = [] if on.size else [s]
-            out = _with_steps(
-                ctl, path, lev, last + 1, prefix + route_to(parent, int(idx[k])), "prefer"
-            )
-            report["cost"] = float(c[k])
-    report.setdefault("cost", plain)
-    report["travel"] = path_travel(ctl, out.states)
+    else:
+        plain = float(np.asarray(cost(end[None, :], path.cl[-1:], path.cm[-1:]))[0])
+        report["plain_cost"] = plain
+        best_cost = plain
+        for k, gi in enumerate(goals):
+            lev, last, s, parent, idx, on = _option(ctl, path, gi, ok_of)
+            counts.append(int(idx.size))
+            if not idx.size:
+                continue
+            c = np.asarray(cost(lev.nodes[idx], lev.cl[idx], lev.cm[idx]), dtype=np.float64)
+            c = np.where(np.isfinite(c), c, np.inf)
+            j = int(np.argmin(c))
+            if np.isfinite(c[j]) and c[j] < best_cost:
+                best_cost, chosen = float(c[j]), k
+                prefix = [] if on else [s]
+                route = prefix + route_to(parent, int(idx[j]))
+                out = _with_steps(ctl, path, lev, last + 1, route, "prefer")
+        report["cost"] = best_cost
+        report["travel"] = path_travel(ctl, out.states)
+    report["candidates"] = int(sum(counts))
+    if refined is not None:
+        gi = int(refined[0])
+        report["refined"] = {
+            "learned": {k: float(v) for k, v in zip(ctl.names, ctl.targets[gi], strict=True)},
+            "learned_on_demand": refined[1],
+            "candidates": counts[-1] if len(goals) > 1 else counts[0],
+            "chosen": chosen == len(goals) - 1 and chosen >= 0 and goals[chosen] == gi,
+        }
     return dataclasses.replace(out, preference=report)
