@@ -12,9 +12,11 @@ cost cache). Prints the table of docs/control.md ("Preferences") and writes it a
 ``--prefer-refine min-cd[,min-abs-cm,...]`` adds a row per preference named, with
 ``prefer_refine=True`` (a goal with 4x the nodes along the band learned into the run where none
 is near yet), flown on a second scratch copy (``--work`` + ``.refine``) so that the rows above
-are those without it; it prints the refined copy's plain controller, the moves, the evaluations
-added and the wall and CPU time of each refined command, and how often the refined preferred
-shape is better, as good or worse than the unrefined one of the same command.
+are those without it; it prints the refined copy's plain controller and unrefined preference (the same plain paths as
+the refined one's: refined goals learned earlier serve later plain commands too), the moves,
+the evaluations added and the wall and CPU time of each refined command, and how often the
+refined preferred shape is better, as good or worse than the unrefined one of the same command
+on the same copy and on the first.
 
 Usage::
 
@@ -64,9 +66,12 @@ def main(argv: list[str] | None = None) -> int:
     rows: dict[str, list[Any]] = {"plain": [], "min-cd": [], "min-abs-cm": [], "min-travel": []}
     if refine:
         rows["plain (refine copy)"] = []
-        rows.update({f"{k} refined": [] for k in refine})
+        for k in refine:
+            rows[f"{k} (refine copy)"] = []
+            rows[f"{k} refined"] = []
     costs: dict[str, list[tuple[int, float, float]]] = {k: [] for k in refine}
-    versus = {k: [0, 0, 0] for k in refine}  # better, as good, worse than unrefined
+    # better, as good, worse than unrefined: on the same copy, and against the first copy's
+    versus = {(k, w): [0, 0, 0] for k in refine for w in ("same", "first")}
     for x, req in draws(ctl, args.commands, args.seed):
         plain = control(ctl, x, req, learn=True)
         if not plain.reached:
@@ -77,13 +82,17 @@ def main(argv: list[str] | None = None) -> int:
         if ctl2 is not None:
             paths["plain (refine copy)"] = control(ctl2, x, req, learn=True)
             for pref in refine:
+                # the same command unrefined on the same copy (the same plain path)
+                same = control(ctl2, x, req, learn=True, prefer=pref, reynolds=args.re)
+                paths[f"{pref} (refine copy)"] = same
                 t0, c0 = time.perf_counter(), time.process_time()
                 q = control(ctl2, x, req, learn=True, prefer=pref, reynolds=args.re,
                             prefer_refine=True)  # fmt: skip
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 band = (q.preference or {}).get("refined") or {}
-                entry = band.get("learned_on_demand") or {}
-                costs[pref].append((int(entry.get("aero_evaluations", 0)), wall, cpu))
+                entry = band.get("learned_on_demand")
+                evals = -1 if entry is None else int(entry["aero_evaluations"])
+                costs[pref].append((evals, wall, cpu))
                 paths[f"{pref} refined"] = q
         ends = np.array([q.states[-1] for q in paths.values()])
         cd = nf.coefficients(full_parameters(ends, ctl.config.problem)).cd
@@ -94,14 +103,16 @@ def main(argv: list[str] | None = None) -> int:
             rows[name].append(got[name])
         metric = {"min-cd": 0, "min-abs-cm": 1, "min-travel": 2}
         for pref in refine:
-            a, b = got[f"{pref} refined"][metric[pref]], got[pref][metric[pref]]
-            versus[pref][0 if a < b - 1e-12 else 1 if a <= b + 1e-12 else 2] += 1
+            a = got[f"{pref} refined"][metric[pref]]
+            for w, name in (("same", f"{pref} (refine copy)"), ("first", pref)):
+                b = got[name][metric[pref]]
+                versus[pref, w][0 if a < b - 1e-12 else 1 if a <= b + 1e-12 else 2] += 1
     out: dict[str, Any] = {"commands": args.commands, "reached": len(rows["plain"]), "re": args.re}
     print(
         f"{args.run_dir}: {len(rows['plain'])} of {args.commands} commands reached "
         f"(seed {args.seed}); cd from NeuralFoil at Re {args.re:g}"
     )
-    print(f"{'shape':<19} {'cd median':>10} {'cd worst':>9} {'|cm| med':>9} {'|cm| worst':>10} "
+    print(f"{'shape':<24} {'cd median':>10} {'cd worst':>9} {'|cm| med':>9} {'|cm| worst':>10} "
           f"{'travel med':>10} {'travel worst':>12} {'moves med':>9}")  # fmt: skip
     for name, r in rows.items():
         a = np.array(r)
@@ -113,32 +124,46 @@ def main(argv: list[str] | None = None) -> int:
         }  # fmt: skip
         s = out[name]
         print(
-            f"{name:<19} {s['cd_median']:>10.5f} {s['cd_worst']:>9.5f} {s['abs_cm_median']:>9.4f} "
+            f"{name:<24} {s['cd_median']:>10.5f} {s['cd_worst']:>9.5f} {s['abs_cm_median']:>9.4f} "
             f"{s['abs_cm_worst']:>10.4f} {s['travel_median']:>10.3f} {s['travel_worst']:>12.3f} "
             f"{s['moves_median']:>9.0f}"
         )
     for pref in refine:
         c = np.array(costs[pref])
-        learned = c[c[:, 0] > 0]
+        learned = c[c[:, 0] >= 0]
+        tally = ("better", "as good", "worse")
         out[f"{pref} refined"].update(
             learned=len(learned),
-            evaluations_median=float(np.median(c[:, 0])),
-            evaluations_median_learned=float(np.median(learned[:, 0])) if len(learned) else 0.0,
-            evaluations_total=int(c[:, 0].sum()),
-            wall_median_s=float(np.median(c[:, 1])),
-            wall_max_s=float(c[:, 1].max()),
-            cpu_median_s=float(np.median(c[:, 2])),
-            against_unrefined=dict(zip(("better", "as good", "worse"), versus[pref], strict=True)),
-        )
+            evaluations_per_command_median=float(np.median(np.maximum(c[:, 0], 0))),
+            evaluations_per_learned=[
+                float(np.median(learned[:, 0])), float(np.mean(learned[:, 0])),
+                float(learned[:, 0].max()),
+            ] if len(learned) else [0.0, 0.0, 0.0],
+            evaluations_total=int(learned[:, 0].sum()),
+            wall_per_command_s=[float(np.median(c[:, 1])), float(c[:, 1].max())],
+            wall_per_learned_s=float(np.median(learned[:, 1])) if len(learned) else 0.0,
+            cpu_per_command_s=float(np.median(c[:, 2])),
+            cpu_per_learned_s=float(np.median(learned[:, 2])) if len(learned) else 0.0,
+            against_unrefined_same_copy=dict(zip(tally, versus[pref, "same"], strict=True)),
+            against_unrefined_first_copy=dict(zip(tally, versus[pref, "first"], strict=True)),
+        )  # fmt: skip
         s = out[f"{pref} refined"]
+        e = s["evaluations_per_learned"]
         print(
-            f"{pref} refined: {s['learned']} goals learned along the band; added evaluations "
-            f"per command median {s['evaluations_median']:.0f} (per learned goal "
-            f"{s['evaluations_median_learned']:.0f}, total {s['evaluations_total']}); wall per "
-            f"command median {s['wall_median_s']:.2f} s (max {s['wall_max_s']:.1f} s), CPU "
-            f"median {s['cpu_median_s']:.2f} s; against the unrefined {pref}: "
-            + ", ".join(f"{k} {v}" for k, v in s["against_unrefined"].items())
+            f"{pref} refined: {s['learned']} goals learned along the band, evaluations per "
+            f"learned goal median {e[0]:.0f}, mean {e[1]:.0f}, max {e[2]:.0f} (total "
+            f"{s['evaluations_total']}; per command median "
+            f"{s['evaluations_per_command_median']:.0f}); wall per command median "
+            f"{s['wall_per_command_s'][0]:.2f} s (max {s['wall_per_command_s'][1]:.1f} s; per "
+            f"learned goal {s['wall_per_learned_s']:.2f} s), CPU per command median "
+            f"{s['cpu_per_command_s']:.2f} s (per learned goal {s['cpu_per_learned_s']:.2f} s)"
         )
+        for w in ("same", "first"):
+            what = "the same copy's" if w == "same" else "the first copy's"
+            print(
+                f"  against {what} unrefined {pref}: "
+                + ", ".join(f"{k} {v}" for k, v in zip(tally, versus[pref, w], strict=True))
+            )
     out["load_average"] = os.getloadavg()
     print(f"load average {' '.join(f'{v:.2f}' for v in out['load_average'])}")
     if args.out:
