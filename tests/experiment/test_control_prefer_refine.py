@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_control_prefer import _connected
 
 from morphq.cli import main
 from morphq.experiment.control import MorphController
@@ -29,17 +30,6 @@ def coarse(tmp_path_factory: pytest.TempPathFactory, tiny_config: Path) -> Path:
 def _copy(src: Path, dst: Path) -> Path:
     shutil.copytree(src, dst)
     return dst
-
-
-def _connected(neighbors: np.ndarray, start: int) -> set[int]:
-    seen, todo = {start}, [start]
-    while todo:
-        s = todo.pop()
-        for t in neighbors[s]:
-            if t >= 0 and int(t) not in seen:
-                seen.add(int(t))
-                todo.append(int(t))
-    return seen
 
 
 def _best_abs_cm(ctl: MorphController, gi: int, end: np.ndarray, cl: float) -> float:
@@ -180,3 +170,15 @@ def test_cli_prefer_refine_prints_the_learned_band(
                  prefer=["min-abs-cm", None], learn=True, prefer_refine=True)  # fmt: skip
     assert flight.segments[0].preference["refined"]["learned_on_demand"] is None
     assert flight.segments[1].preference is None
+
+
+def test_a_single_goal_run_refuses_prefer_refine(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "one"
+    assert main(["learn", "--config", str(tiny_config), "--out", str(run), "-q"]) == 0
+    capsys.readouterr()
+    argv = ["control", str(run), "--start", "t=12,m=1", "--goal", "cl=0.3"]
+    assert main([*argv, "--prefer", "min-abs-cm", "--prefer-refine"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a single goal's" in err[0]

@@ -93,7 +93,7 @@ def control(
     req = controller.check_requirement(goal)
     tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
-    check_refine(prefer_refine, [prefer], learn)
+    check_refine(prefer_refine, [prefer], learn, [controller])
     cost = None if prefer is None else controller.preference_cost(prefer, reynolds)
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
     command = Command(x, cl0, cm0, req, tol)
@@ -108,10 +108,21 @@ def control(
     )
 
 
-def check_refine(refine: bool, prefer: Sequence[str | None], learn: bool | None) -> None:
-    """Refuse ``prefer_refine`` without any preference, or with ``learn=False``."""
+def check_refine(
+    refine: bool,
+    prefer: Sequence[str | None],
+    learn: bool | None,
+    controllers: Sequence[Controller] = (),
+) -> None:
+    """Refuse ``prefer_refine`` without any preference, with ``learn=False``, or on a
+    controller that is not a goal set's (it cannot learn)."""
     if not refine:
         return
+    if any(not c.goal_set for c in controllers):
+        raise ValueError(
+            "--prefer-refine learns a goal along the band into a goal set's run directory; "
+            "this run is a single goal's (learn a set with morphq learn --goals)"
+        )
     if all(p is None for p in prefer):
         raise ValueError(
             "--prefer-refine needs --prefer (or a prefer column): it refines the band a "
@@ -253,7 +264,7 @@ def fly(
     )
     if len(res) != len(reqs):
         raise ValueError(f"reynolds must give one entry per segment ({len(reqs)}), got {len(res)}")
-    check_refine(prefer_refine, prefs, learn)
+    check_refine(prefer_refine, prefs, learn, ctls)
     tols = {id(c): c.tolerances(tolerance) for c in ctls}
     costs = {
         (id(c), k, r): c.preference_cost(k, r)
