@@ -118,15 +118,13 @@ def test_refined_goal_is_recorded_and_reused(coarse: Path, tmp_path: Path) -> No
     assert len(json.loads((run / "summary.json").read_text())["goals"]) == len(doc["goals"])
     # a command outside its tolerance learns its own
     r = control(again, x, {"cl": 0.4637}, learn=True, prefer="min-abs-cm", prefer_refine=True)
-    if r.reached:
-        assert r.preference["refined"]["learned_on_demand"] is not None
+    assert r.reached and r.preference["refined"]["learned_on_demand"] is not None
 
 
 def test_a_learned_requirement_is_refined_beside_it(coarse: Path, tmp_path: Path) -> None:
     ctl = MorphController.from_run(_copy(coarse, tmp_path / "g"))
     p = control(ctl, [12.0, 1.0], {"cl": 0.45}, learn=True, prefer="min-abs-cm", prefer_refine=True)
-    if not p.reached:
-        pytest.skip("the plain controller does not reach cl 0.45 from this start")
+    assert p.reached
     got = p.preference["refined"]["learned"]["cl"]
     assert got == pytest.approx(0.45 + 1e-3 * ctl.tolerance, abs=1e-12)
 
@@ -157,8 +155,7 @@ def test_cli_prefer_refine_prints_the_learned_band(
     argv = ["control", str(run), "--start", "t=12,m=1", "--goal", "cl=0.4437"]
     code = main([*argv, "--prefer", "min-abs-cm", "--prefer-refine"])
     out = capsys.readouterr().out
-    if code != 0:
-        pytest.skip("the plain controller does not reach cl 0.4437 from this start")
+    assert code == 0
     assert "along the band for --prefer-refine (finer_nodes 4)" in out
     assert "on the band of the goal learned for cl = 0.4437 with more nodes" in out
     assert main([*argv, "--prefer", "min-abs-cm", "--prefer-refine", "--json"]) == 0
@@ -170,6 +167,13 @@ def test_cli_prefer_refine_prints_the_learned_band(
                  prefer=["min-abs-cm", None], learn=True, prefer_refine=True)  # fmt: skip
     assert flight.segments[0].preference["refined"]["learned_on_demand"] is None
     assert flight.segments[1].preference is None
+    fly_argv = ["fly", str(run), "--schedule", str(sched), "--start", "t=12,m=1", "-q"]
+    assert main([*fly_argv, "--csv", str(tmp_path / "p.csv"), "--prefer-refine"]) == 0
+    assert "along the band" not in capsys.readouterr().out  # reused: nothing learned
+    sched.write_text("segment,cl,prefer\na,0.4137,min-abs-cm\n")
+    code = main([*fly_argv, "--csv", str(tmp_path / "q.csv"), "--prefer-refine"])
+    out = capsys.readouterr().out
+    assert code == 0 and "learned cl = 0.4137 into" in out and "along the band" in out
 
 
 def test_a_single_goal_run_refuses_prefer_refine(
