@@ -53,6 +53,7 @@ __all__ = [
     "NotCoveredError",
     "breadth_first",
     "control_from",
+    "on_demand_report",
     "plan",
     "reach",
     "route_to",
@@ -86,6 +87,15 @@ def _coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
     if all(k in AIRFOIL_COEFFICIENTS for k in names):
         return tuple((k, k) for k in AIRFOIL_COEFFICIENTS)
     return tuple(zip(names, AIRFOIL_COEFFICIENTS, strict=False))
+
+
+def on_demand_report(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """What a path reports of a goal learned on demand: its summary entry's ``dir``,
+    ``aero_evaluations``, ``distinct_nodes``, ``wall_time_s`` and ``refined``."""
+    return {
+        k: entry.get(k)
+        for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
+    }
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,10 +182,7 @@ class MorphPath:
             "learned": dict(self.learned),
             "learned_on_demand": None
             if self.learned_on_demand is None
-            else {
-                k: self.learned_on_demand.get(k)
-                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
-            },
+            else on_demand_report(self.learned_on_demand),
             "preference": None if self.preference is None else dict(self.preference),
             "moves": self.moves,
             "path": [

@@ -40,6 +40,7 @@ from morphq.learn.control.morph import (
     Controller,
     MorphPath,
     breadth_first,
+    on_demand_report,
     route_to,
 )
 
@@ -239,7 +240,7 @@ def prefer_path(
         gi = int(refined[0])
         report["refined"] = {
             "learned": {k: float(v) for k, v in zip(ctl.names, ctl.targets[gi], strict=True)},
-            "learned_on_demand": refined[1],
+            "learned_on_demand": None if refined[1] is None else on_demand_report(refined[1]),
             "candidates": counts[-1] if len(goals) > 1 else counts[0],
             "chosen": chosen == len(goals) - 1 and chosen >= 0 and goals[chosen] == gi,
         }
