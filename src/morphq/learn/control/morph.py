@@ -53,6 +53,7 @@ __all__ = [
     "NotCoveredError",
     "breadth_first",
     "control_from",
+    "on_demand_report",
     "plan",
     "reach",
     "route_to",
@@ -86,6 +87,15 @@ def _coefficient_slots(names: Sequence[str]) -> tuple[tuple[str, str], ...]:
     if all(k in AIRFOIL_COEFFICIENTS for k in names):
         return tuple((k, k) for k in AIRFOIL_COEFFICIENTS)
     return tuple(zip(names, AIRFOIL_COEFFICIENTS, strict=False))
+
+
+def on_demand_report(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """What a path reports of a goal learned on demand: its summary entry's ``dir``,
+    ``aero_evaluations``, ``distinct_nodes``, ``wall_time_s`` and ``refined``."""
+    return {
+        k: entry.get(k)
+        for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
+    }
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,10 +182,7 @@ class MorphPath:
             "learned": dict(self.learned),
             "learned_on_demand": None
             if self.learned_on_demand is None
-            else {
-                k: self.learned_on_demand.get(k)
-                for k in ("dir", "aero_evaluations", "distinct_nodes", "wall_time_s", "refined")
-            },
+            else on_demand_report(self.learned_on_demand),
             "preference": None if self.preference is None else dict(self.preference),
             "moves": self.moves,
             "path": [
@@ -509,6 +516,20 @@ class Controller:
         """What a goal learned on demand at ``tolerances`` would change of the learned goals'
         configuration to honour them (None: nothing); the problem supplies it."""
         return None
+
+    def refined_goal(
+        self, requirement: Mapping[str, float], tolerances: Mapping[str, float]
+    ) -> tuple[int, dict[str, Any] | None]:
+        """A goal learned with more nodes along the band of ``requirement`` (for a preference
+        to choose among): its index, and its summary entry if it was learned now (None: one
+        learned before was reused); the problem supplies it.
+
+        Raises
+        ------
+        ValueError
+            Always here: a controller without a problem cannot learn.
+        """
+        raise ValueError("only a goal set (morphq learn --goals) can refine a preference's band")
 
     def preference_cost(self, prefer: str, reynolds: float | None = None) -> tuple[Any, str]:
         """The cost function of a preference and what computes it (``(cost, model)``).
