@@ -61,14 +61,15 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
 
 #: CPU seconds each group takes to compile on the 2-core machine the project is developed on
 #: (``python -m morphq.experiment.compiling``, after numba's set-up below; measured at load
-#: average 5, docs/startup.md): what the split between the two processes and the notice's
+#: average 5, docs/startup.md; doublet and vortex with their compiled loads, re-measured at
+#: load 1 against learn): what the split between the two processes and the notice's
 #: estimate are computed from.
 SECONDS: dict[str, float] = {
     "learn": 1.9,
     "grid": 1.45,
     "nearest": 0.35,
     "doublet": 1.4,
-    "vortex": 4.4,
+    "vortex": 4.9,
 }
 
 #: numba's set-up in a process, paid by its first compile (its typing and lowering registries)
