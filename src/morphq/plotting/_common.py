@@ -1,4 +1,5 @@
-"""Helpers shared by the figure modules: labels, colours, axes, panel letters, limits.
+"""Helpers shared by the figure modules: labels, colours, axes, panel letters, limits, a
+level's region drawn on a panel, a legend below a panel.
 
 Nothing here calls ``pyplot``: figures are plain :class:`matplotlib.figure.Figure` objects,
 built without a display and without global state.
@@ -8,12 +9,14 @@ from __future__ import annotations
 
 import itertools
 import string
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -113,3 +116,27 @@ def letter_panels(axes: Iterable[Axes], start: int = 0) -> None:
         if len(title) >= 3 and title[0] == "(" and title[2] == ")":
             title = title[3:].lstrip()
         ax.set_title(f"({string.ascii_lowercase[(start + k) % 26]}) {title}")
+
+
+def region_patch(
+    ax: Axes, region: NDArray[np.float64], pair: tuple[int, int] = (0, 1), **style: object
+) -> None:
+    """Draw the box ``region`` (rows lower, upper) of axes ``pair`` on ``ax`` as a rectangle
+    in ``style`` (Matplotlib's patch keywords: ``fill``, ``ec``, ``ls``, ``zorder`` ...)."""
+    a, b = pair
+    lo, hi = region
+    ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], **style))  # type: ignore[arg-type]
+
+
+def legend_below(
+    ax: Axes, handles: Sequence[Artist], *, ncols: int, y: float, **style: object
+) -> None:
+    """The panel's legend centred below it (its top at axes fraction ``y`` < 0): where the
+    data fill the panel, so that any corner inside would cover some."""
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, y),
+        ncols=ncols,
+        **style,
+    )

@@ -25,7 +25,6 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Rectangle
 from matplotlib.ticker import LogLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
@@ -36,10 +35,12 @@ from morphq.plotting._common import (
     box_limits,
     coefficient_names,
     label_axes,
+    legend_below,
     letter_panels,
     level_color,
     new_axes,
     pairs,
+    region_patch,
 )
 from morphq.plotting.source import Level, Run, RunLike, as_run, history
 
@@ -199,10 +200,7 @@ def plot_nodes(
         s = (24.0, 8.0, 2.5, 1.5)[min(j - 1, 3)]
         ax.scatter(p[:, a], p[:, b], s=s, color=c, lw=0, zorder=2 + j)
         ax.scatter(p[g, a], p[g, b], s=3 * s + 8, color=c, edgecolors="k", lw=0.6, zorder=10 + j)
-        lo, hi = lv.region
-        ax.add_patch(
-            Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False, ec=c, ls="--", lw=1)
-        )
+        region_patch(ax, lv.region, (a, b), fill=False, ec=c, ls="--", lw=1)
         handles.append(
             Line2D(
                 [],
@@ -232,13 +230,7 @@ def plot_nodes(
     box_limits(ax, run.domain, pair)
     label_axes(ax, run, pair)
     if legend:
-        ax.legend(
-            handles=handles,
-            fontsize="small",
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.13),
-            ncols=2,
-        )
+        legend_below(ax, handles, ncols=2, y=-0.13, fontsize="small")
     total = sum(lv.nodes.shape[0] for lv in run.levels)
     ax.set_title(f"final distribution of nodes ({total} in all)")
     ax._morphq_handles = handles  # type: ignore[attr-defined]  # for a shared figure legend

@@ -15,7 +15,6 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Rectangle
 from matplotlib.tri import Triangulation
 
 from morphq.plotting._common import (
@@ -24,8 +23,10 @@ from morphq.plotting._common import (
     coefficient_names,
     inside,
     label_axes,
+    legend_below,
     letter_panels,
     level_color,
+    region_patch,
 )
 from morphq.plotting.source import Level, Run, RunLike, as_run
 
@@ -70,22 +71,10 @@ def _coarse_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     handles += _contours(ax, run, lv)
     _region(run, ax, nxt, handles)
     _limits(run, ax, lv.region)
-    _legend_below(ax, handles)
+    legend_below(ax, handles, ncols=3, y=-0.13, fontsize="x-small")  # nodes fill the panel
     ax.set_title(
         f"level {lv.level}: {lv.nodes.shape[0]} nodes, pseudogoals |c - g| ≤ {lv.goal_range:g}",
         fontsize="medium",
-    )
-
-
-def _legend_below(ax: Axes, handles: list[Line2D]) -> None:
-    """The panel's legend below it: the nodes fill the whole domain, so any corner inside
-    covers some."""
-    ax.legend(
-        handles=handles,
-        fontsize="x-small",
-        loc="upper center",
-        ncols=3,
-        bbox_to_anchor=(0.5, -0.13),
     )
 
 
@@ -95,19 +84,7 @@ def _region(run: Run, ax: Axes, nxt: Level, handles: list[Line2D]) -> None:
     if len(run.state) == 1:
         ax.axvspan(lo[0], hi[0], color=c, alpha=0.12, zorder=1)
     else:
-        ax.add_patch(
-            Rectangle(
-                (lo[0], lo[1]),
-                hi[0] - lo[0],
-                hi[1] - lo[1],
-                fc=c,
-                alpha=0.12,
-                ec=c,
-                lw=1.5,
-                ls="-",
-                zorder=1,
-            )
-        )
+        region_patch(ax, nxt.region, fc=c, alpha=0.12, ec=c, lw=1.5, ls="-", zorder=1)
     handles.append(Line2D([], [], color=c, lw=6, alpha=0.3, label=f"level {nxt.level} region"))
 
 
@@ -158,7 +135,7 @@ def _fine_panel(run: Run, ax: Axes, lv: Level, nxt: Level) -> None:
     ]
     handles += _contours(ax, run, nxt)
     _limits(run, ax, nxt.region)
-    _legend_below(ax, handles)
+    legend_below(ax, handles, ncols=3, y=-0.13, fontsize="x-small")  # nodes fill the panel
     ax.set_title(
         f"level {nxt.level}: the region rediscretised, pseudogoals |c - g| ≤ {nxt.goal_range:g}",
         fontsize="medium",

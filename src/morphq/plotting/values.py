@@ -39,7 +39,6 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
@@ -51,11 +50,13 @@ from morphq.plotting._common import (
     box_limits,
     finest_mask,
     label_axes,
+    legend_below,
     letter_panels,
     level_color,
     level_name,
     new_axes,
     pairs,
+    region_patch,
 )
 from morphq.plotting.source import Level, Run, RunLike, as_run
 
@@ -274,19 +275,7 @@ def _value_panel(
         g = lv.goal
         ax.scatter(lv.nodes[g, a], lv.nodes[g, b], s=10, marker="x", color="r", lw=0.8, zorder=20)
         if framed:
-            lo, hi = lv.region
-            ax.add_patch(
-                Rectangle(
-                    (lo[a], lo[b]),
-                    hi[a] - lo[a],
-                    hi[b] - lo[b],
-                    fill=False,
-                    ec="w",
-                    ls="--",
-                    lw=0.8,
-                    zorder=19,
-                )
-            )
+            region_patch(ax, lv.region, (a, b), fill=False, ec="w", ls="--", lw=0.8, zorder=19)
     label_axes(ax, run, pair)
     return mappable
 
@@ -452,19 +441,7 @@ def _extras(run: Run, ax: Axes, lv: Level, moves: list[Any]) -> int:
             zorder=21,
         )
     if len(moves) > 1:
-        lo, hi = lv.region
-        ax.add_patch(
-            Rectangle(
-                (lo[0], lo[1]),
-                hi[0] - lo[0],
-                hi[1] - lo[1],
-                fill=False,
-                ec="0.3",
-                ls="--",
-                lw=0.8,
-                zorder=19,
-            )
-        )
+        region_patch(ax, lv.region, fill=False, ec="0.3", ls="--", lw=0.8, zorder=19)
     return int(bad.sum())
 
 
@@ -492,14 +469,7 @@ def _policy_legend(ax: Axes, dots: int, boundary: int) -> None:
             label=f"{boundary} greedy moves into a boundary",
         ),
     ]
-    ax.legend(
-        handles=handles,
-        fontsize="small",
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.12),
-        ncols=1,
-        frameon=False,
-    )
+    legend_below(ax, handles, ncols=1, y=-0.12, fontsize="small", frameon=False)
 
 
 def figure_values(run: RunLike) -> Figure:
