@@ -200,6 +200,21 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
         return at[1, 2]
 
     @numba.njit(**fm)
+    def panel_rows(nodes: np.ndarray) -> float:  # pragma: no cover
+        lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
+        px, pz, prev = work[0], work[1], work[2]
+        at = np.empty((m, m))
+        for b in range(nodes.shape[0]):
+            px[:] = nodes[b, :, 0]
+            pz[:] = nodes[b, :, 1]
+            prev[:] = 0.0
+            if b == 0:  # the tables of the first geometry: the rows' arithmetic is the same
+                vk._tables_into(px, pz, lr, ang, work[3:7])
+            for j in range(m - 1):
+                vk._panel_row(px, pz, j, lr, ang, prev, at[j])
+        return at[1, 2]
+
+    @numba.njit(**fm)
     def logs(r2: np.ndarray, count: int) -> float:  # pragma: no cover
         work, out = np.empty(r2.shape[0]), np.empty(r2.shape[0])
         for _ in range(count):
@@ -223,6 +238,7 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
         "  ln r and direction tables": lambda: tables(nodes, True),
         "  the same without the transposed half's stores": lambda: tables(nodes, False),
         f"  {pairs} half-logarithms": lambda: logs(r2, k),
+        f"  panel rows, {(m - 1) * m} panel-node pairs": lambda: panel_rows(nodes),
         f"  {pairs} atan2": lambda: atans(y, x, k),
     }
     saved = numba.get_num_threads()
