@@ -237,3 +237,16 @@ def test_compiled_loads_are_the_numpy_loads_to_the_bit(panels: int) -> None:
     # and below the "auto" threshold NumPy answers, with the same numbers
     for a, b in zip(ref, surface_loads(nodes[:3], mu[:3], alpha[:3]), strict=True):
         np.testing.assert_array_equal(a[:3], b)
+
+
+def test_compiled_pairwise_sum_is_numpys_sum_for_every_length() -> None:
+    # the recursion must split where NumPy's does: every length up to 4200 (the loads sum
+    # n + 2 terms; the widest split tree there is 6 deep), magnitudes over six decades so
+    # that a different order shows in the last bits
+    from morphq.aero.panel_kernels import _pairwise_sum
+
+    rng = np.random.default_rng(11)
+    for n in range(1, 4201):
+        a = rng.standard_normal(n) * 10.0 ** rng.uniform(-3, 3, n)
+        got, want = _pairwise_sum(a, n), a.sum()
+        assert np.float64(got).view(np.uint64) == np.float64(want).view(np.uint64), n

@@ -207,71 +207,46 @@ _solve_kernel = _solve_kernel_dgesv if HAVE_DGESV else _solve_kernel_np
 _solve_range = _solve_range_dgesv if HAVE_DGESV else _solve_range_np
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _block_sum(a: NDArray[np.float64], lo: int, n: int) -> float:  # pragma: no cover
-    """NumPy's pairwise summation of a[lo:lo + n] for n <= 128: eight interleaved partial
+@numba.njit(cache=True, nogil=True)
+def _block_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cover
+    """NumPy's pairwise summation of a[:n] for n <= 128: eight interleaved partial
     sums (below 8 elements one), combined as a tree, then the rest in order."""
     if n < 8:
         res = 0.0
-        for i in range(lo, lo + n):
+        for i in range(n):
             res += a[i]
         return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
     i = 8
     while i < n - n % 8:
-        k = lo + i
-        r0 += a[k]
-        r1 += a[k + 1]
-        r2 += a[k + 2]
-        r3 += a[k + 3]
-        r4 += a[k + 4]
-        r5 += a[k + 5]
-        r6 += a[k + 6]
-        r7 += a[k + 7]
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
         i += 8
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     while i < n:
-        res += a[lo + i]
+        res += a[i]
         i += 1
     return res
 
 
 @numba.njit(cache=True, nogil=True)
-def _pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cover - compiled
-    """a[0] + ... + a[n - 1] in the order of NumPy's pairwise summation (its ``sum`` along a
-    contiguous axis): halves (rounded down to a multiple of 8) until a block holds at most
-    128, :func:`_block_sum` on each. NumPy's recursion, with an explicit stack."""
+def _pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cover
+    """a[0] + ... + a[n - 1] in the order of NumPy's pairwise summation (its ``sum``
+    along a contiguous axis): halves (the first rounded down to a multiple of 8) until a block
+    holds at most 128, :func:`_block_sum` on each. NumPy's recursion as a recursion on the
+    array's tail (no offset argument, so that numba compiles it for one signature only): 0.4 s
+    of compile against 1.0-1.5 s for an explicit stack (docs/startup.md); 6 deep at 4000."""
     if n <= 128:
-        return _block_sum(a, 0, n)
-    st_lo = np.empty(64, dtype=np.int64)
-    st_n = np.empty(64, dtype=np.int64)
-    st_state = np.zeros(64, dtype=np.int64)
-    left = np.empty(64)
-    sp = 0
-    st_lo[0], st_n[0] = 0, n
-    ret = 0.0
-    while sp >= 0:
-        lo, m = st_lo[sp], st_n[sp]
-        if m <= 128:
-            ret = _block_sum(a, lo, m)
-            sp -= 1
-            continue
-        half = m // 2
-        half -= half % 8
-        if st_state[sp] == 0:  # the first half
-            st_state[sp] = 1
-            sp += 1
-            st_lo[sp], st_n[sp], st_state[sp] = lo, half, 0
-        elif st_state[sp] == 1:  # the second half
-            left[sp] = ret
-            st_state[sp] = 2
-            sp += 1
-            st_lo[sp], st_n[sp], st_state[sp] = lo + half, m - half, 0
-        else:
-            ret = left[sp] + ret
-            sp -= 1
-    return ret
+        return _block_sum(a, n)
+    half = n // 2
+    half -= half % 8
+    return _pairwise_sum(a, half) + _pairwise_sum(a[half:], n - half)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
