@@ -271,9 +271,6 @@ def loads_into(
     fx = np.empty(n + 2)
     fz = np.empty(n + 2)
     mom = np.empty(n + 2)
-    cpa = np.empty(n + 2)
-    cx = np.empty(n + 3)
-    cz = np.empty(n + 3)
     for b in range(nb):
         x = nodes[b]
         f = mu[b]
@@ -310,22 +307,16 @@ def loads_into(
         # contour w -> node 0 ... node n -> w, Cp extended onto the half-base segments
         wx = 0.5 * (x[0, 0] + x[n, 0])
         wz = 0.5 * (x[0, 1] + x[n, 1])
-        cx[0], cz[0] = wx, wz
-        for j in range(n + 1):
-            cx[j + 1] = x[j, 0]
-            cz[j + 1] = x[j, 1]
-        cx[n + 2], cz[n + 2] = wx, wz
-        cpa[0] = c[0]
-        for j in range(n):
-            cpa[j + 1] = c[j]
-        cpa[n + 1] = c[n - 1]
+        ax, az = wx, wz  # segment j runs from contour point j (a) to j + 1 (b)
         for j in range(n + 2):
-            fx[j] = cpa[j] * (cz[j + 1] - cz[j])
-            fz[j] = -cpa[j] * (cx[j + 1] - cx[j])
-        for j in range(n + 2):
-            colx = 0.5 * (cx[j] + cx[j + 1])
-            colz = 0.5 * (cz[j] + cz[j + 1])
-            mom[j] = (colx - 0.25) * fz[j] - colz * fx[j]
+            bx, bz = (x[j, 0], x[j, 1]) if j <= n else (wx, wz)
+            p = c[max(j - 1, 0)] if j <= n else c[n - 1]
+            px = p * (bz - az)
+            pz = -p * (bx - ax)
+            fx[j] = px
+            fz[j] = pz
+            mom[j] = (0.5 * (ax + bx) - 0.25) * pz - 0.5 * (az + bz) * px
+            ax, az = bx, bz
         sx = _pairwise_sum(fx, n + 2)
         sz = _pairwise_sum(fz, n + 2)
         out[b, 0] = -2.0 * (f[n - 1] - f[0])
