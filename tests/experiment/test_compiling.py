@@ -54,7 +54,7 @@ def test_the_split_ends_as_early_as_any_split(cold: list[str]) -> None:
 
 def test_learn_tuned_compiles_in_both_processes_and_one_group_in_one() -> None:
     here, there = split(groups_for("doublet"))
-    assert here and there and "learn" in there
+    assert here and there and {"learn", "doublet"} & set(there)  # a big group in the child
     assert split(["grid"]) == (["grid"], [])  # a child would only add its start
     assert split([]) == ([], [])
 

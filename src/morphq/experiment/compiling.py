@@ -62,13 +62,14 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
 #: CPU seconds each group takes to compile on the 2-core machine the project is developed on
 #: (``python -m morphq.experiment.compiling``, after numba's set-up below; measured at load
 #: average 5, docs/startup.md; doublet and vortex with their compiled loads, re-measured at
-#: load 1 against learn): what the split between the two processes and the notice's
+#: load 1 against learn; doublet again with the recursive pairwise sum, ``bench_startup.py
+#: --compile-groups``, load 1.6): what the split between the two processes and the notice's
 #: estimate are computed from.
 SECONDS: dict[str, float] = {
     "learn": 1.9,
     "grid": 1.45,
     "nearest": 0.35,
-    "doublet": 1.4,
+    "doublet": 2.8,
     "vortex": 4.9,
 }
 
