@@ -260,3 +260,45 @@ def test_a_name_is_exported_by_the_module_that_defines_it() -> None:
 def test_a_reexport_is_caught() -> None:
     source = 'from morphq.grid.box import check_box\n__all__ = ["check_box", "f"]\ndef f(): ...\n'
     assert _reexports(source) == ["check_box"]
+
+
+def _defined_at_top(path: Path) -> set[str]:
+    """Names a package ``__init__`` binds itself at its top level (not those it forwards)."""
+    names: set[str] = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.FunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names |= {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            names |= {(a.asname or a.name).split(".")[0] for a in node.names}
+    return names
+
+
+def test_the_library_imports_names_from_their_modules_not_through_a_package() -> None:
+    """The package ``__init__``s load their public names lazily for users (``morphq.aero.
+    make_model``); the library itself imports each name from its defining module, so that no
+    call inside morphq goes through those forwarders."""
+    found = []
+    for path in sorted(SRC.rglob("*.py")):
+        if path.name == "__init__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom) or not (node.module or "").startswith("morphq"):
+                continue
+            package = SRC.parent.joinpath(*(node.module or "").split("."))
+            if not (package / "__init__.py").is_file():
+                continue
+            own = _defined_at_top(package / "__init__.py")
+            for alias in node.names:
+                if alias.name in own:
+                    continue
+                is_module = (package / f"{alias.name}.py").is_file() or (
+                    package / alias.name / "__init__.py"
+                ).is_file()
+                if not is_module:
+                    found.append(
+                        f"{path.relative_to(SRC)}:{node.lineno} {node.module}.{alias.name}"
+                    )
+    assert not found, found

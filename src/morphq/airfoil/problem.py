@@ -30,7 +30,7 @@ from morphq.learn.objective import Objective, check_objective, load_objective
 from morphq.learn.records import END_TO_END_TRIALS, ExperimentResult, Observer, RunState
 
 if TYPE_CHECKING:  # pragma: no cover
-    from morphq.aero import AeroModel
+    from morphq.aero.model import AeroModel
 
 __all__ = ["AirfoilObjective", "full_parameters", "run_experiment"]
 

@@ -421,7 +421,7 @@ class MorphController(Controller):
 
     def _model(self) -> Any:
         if self._aero is None:
-            from morphq.aero import make_model
+            from morphq.aero.model import make_model
 
             self._aero = make_model(self.config.aero)
         return self._aero
@@ -462,7 +462,7 @@ class MorphController(Controller):
         """
         if prefer != "min-cd":
             return super().preference_cost(prefer, reynolds)
-        from morphq.aero import make_model
+        from morphq.aero.model import make_model
         from morphq.airfoil.problem import full_parameters
 
         aero = self.config.aero

@@ -127,7 +127,7 @@ def run_goal(
     cache misses during its run (its share of the set's aerodynamic evaluations). ``refined``:
     a goal learned on demand at tighter tolerances (:func:`goal_config`).
     """
-    from morphq.aero import make_model
+    from morphq.aero.model import make_model
     from morphq.airfoil.problem import run_experiment
 
     if aero is None:
@@ -201,7 +201,7 @@ def learn_goals(
         On Ctrl-C (:class:`~morphq.experiment.pool.Terminated` on SIGTERM): the goals finished
         so far are in ``out``; the same call resumes.
     """
-    from morphq.aero import make_model
+    from morphq.aero.model import make_model
     from morphq.experiment.pool import run_tasks
 
     if not isinstance(config, ExperimentConfig):
@@ -381,7 +381,7 @@ def add_goal(
         For a directory that is not a goal set, one in use by another process, or a
         requirement the box cannot meet (:func:`check_reachable`).
     """
-    from morphq.aero import make_model
+    from morphq.aero.model import make_model
     from morphq.experiment.config import config_to_dict
     from morphq.experiment.goalset_summary import RECORD_NAME, read_goal_set, record
     from morphq.experiment.store.layout import SUMMARY_NAME
