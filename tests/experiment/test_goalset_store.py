@@ -166,7 +166,7 @@ def test_sigterm_and_sigint_stop_the_set_keeping_the_finished_goals(
     out = tmp_path / "G"
     proc, children = _start(tiny, out)
     assert len(children) >= 3  # two workers and the resource tracker
-    time.sleep(1.0)
+    time.sleep(0.1)  # mid-set: on a quiet machine the 40 tiny goals end about 1 s after the first
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == status, err
