@@ -12,14 +12,16 @@ import math
 import os
 import re
 import stat
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "check_choice",
+    "check_distinct",
     "check_finite",
     "check_finite_array",
     "check_int",
@@ -30,6 +32,8 @@ __all__ = [
     "parse_number",
     "read_input_text",
 ]
+
+_T = TypeVar("_T")
 
 #: A number as a person types it: ASCII digits, an optional sign, point and exponent (no
 #: ``1_0``, no Arabic-Indic or full-width digits, which :func:`float` would accept), or the
@@ -242,6 +246,17 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
         hi = "inf" if high is None else str(high)
         raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v}")
     return v
+
+
+def check_distinct(values: Iterable[_T], message: str) -> tuple[_T, ...]:
+    """Return ``values`` as a tuple if none of them repeats, else raise ValueError(message).
+
+    ``message`` is the caller's whole line, e.g. ``"seeds must not repeat, got '1,1'"``.
+    """
+    items = tuple(values)
+    if len(set(items)) != len(items):
+        raise ValueError(message)
+    return items
 
 
 def check_finite_array(name: str, value: ArrayLike, ndim: int | None = None) -> NDArray[np.float64]:

@@ -63,6 +63,7 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
     from morphq._validate import check_int
     from morphq.experiment.goalset_targets import goal_set_config
     from morphq.experiment.pool import Terminated, sigterm_raises
+    from morphq.experiment.progress import SetProgress
     from morphq.experiment.store.lock import check_out_path
 
     if args.resume is not None:
@@ -78,29 +79,16 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     check_out_path(out)  # the directory is claimed and checked by learn_goals
     n = len(targets)
-    done = 0
-
-    def on_done(index: int, entry: dict[str, Any]) -> None:
-        nonlocal done
-        done += 1
-        if not args.quiet:
-            req = ", ".join(f"{k} = {v:g}" for k, v in entry["requirement"].items())
-            e2e = entry.get("end_to_end_success")
-            tag = " (reused)" if entry.get("reused") else ""
-            print(
-                f"[{done}/{max(n, done)}] {req}: {entry['total_episodes']} episodes, end-to-end "
-                f"{fmt_share(e2e, '.1%')}, {entry['aero_evaluations']} new evaluations{tag}",
-                file=sys.stderr,
-                flush=True,
-            )
+    progress = SetProgress(n, _goal_line, quiet=args.quiet)
 
     from morphq.experiment.compiling import prepare_for
 
     prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
     try:
         with sigterm_raises():
-            result = _run_goal_set(config, seed, jobs, out, args, on_done)
+            result = _run_goal_set(config, seed, jobs, out, args, progress)
     except KeyboardInterrupt as exc:
+        done = progress.done
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
         hint = (
             f"run the same command again to resume (the {done} finished goal(s) in {out} are "
@@ -133,6 +121,17 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
         file=sys.stderr if args.json else sys.stdout,
     )
     return 0
+
+
+def _goal_line(index: int, entry: dict[str, Any]) -> str:
+    """The progress line of a finished (or reused) goal of a set."""
+    req = ", ".join(f"{k} = {v:g}" for k, v in entry["requirement"].items())
+    tag = " (reused)" if entry.get("reused") else ""
+    return (
+        f"{req}: {entry['total_episodes']} episodes, end-to-end "
+        f"{fmt_share(entry.get('end_to_end_success'), '.1%')}, {entry['aero_evaluations']} new "
+        f"evaluations{tag}"
+    )
 
 
 def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:

@@ -13,9 +13,9 @@ from typing import Any
 from morphq.commands import add_config_arguments, add_shared_flags
 
 
-def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def register(subparsers: Any) -> None:
     """Add the ``study`` subcommand."""
-    p = sub.add_parser(
+    p = subparsers.add_parser(
         "study",
         help="run a configuration over many seeds and aggregate the results",
         description=(
@@ -197,25 +197,22 @@ def _run(
     client: Any,
 ) -> int:
     from morphq.experiment.pool import sigterm_raises
+    from morphq.experiment.progress import SetProgress
     from morphq.experiment.studies.study import run_study
     from morphq.experiment.studies.study_report import format_table
 
-    done = 0
     reused: set[int] = set()
 
-    def on_done(seed: int, summary: dict[str, object]) -> None:
-        nonlocal done
-        done += 1
-        if not args.quiet:
-            e2e = summary.get("end_to_end_success")
-            e2e_s = f"{100 * float(e2e):.1f} %" if isinstance(e2e, int | float) else "-"
-            tag = f" (reused {out / f'seed{seed}'})" if seed in reused else ""
-            print(
-                f"[{done}/{len(seeds)}] seed {seed}: episodes {summary.get('total_episodes')}, "
-                f"end-to-end success {e2e_s}{tag}",
-                file=sys.stderr,
-                flush=True,
-            )
+    def seed_line(seed: int, summary: dict[str, object]) -> str:
+        e2e = summary.get("end_to_end_success")
+        e2e_s = f"{100 * float(e2e):.1f} %" if isinstance(e2e, int | float) else "-"
+        tag = f" (reused {out / f'seed{seed}'})" if seed in reused else ""
+        return (
+            f"seed {seed}: episodes {summary.get('total_episodes')}, end-to-end success "
+            f"{e2e_s}{tag}"
+        )
+
+    on_done = SetProgress(len(seeds), seed_line, quiet=args.quiet)
 
     from morphq.experiment.compiling import prepare_for
 

@@ -16,9 +16,9 @@ from morphq.commands import add_config_arguments, add_shared_flags
 EXIT_NO_FEASIBLE = 1
 
 
-def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def register(subparsers: Any) -> None:
     """Add the ``tune`` subcommand."""
-    p = sub.add_parser(
+    p = subparsers.add_parser(
         "tune",
         help="tune the nodes per level with Optuna (needs morphq[tune])",
         description=(

@@ -13,10 +13,6 @@ coefficients already known at the set's nodes served without evaluation
 (:class:`KnownCoefficients`). :func:`hierarchical_controller` builds the learner's own
 :class:`~morphq.learn.controller.HierarchicalController` of a run, :func:`parse_start` reads
 ``--start``.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from morphq._validate import parse_number
+from morphq._validate import check_distinct, parse_number
 from morphq.airfoil.config import ExperimentConfig
 
 __all__ = [
@@ -86,9 +86,7 @@ def parse_goal_range(text: str, *, option: str = "--goals") -> tuple[float, ...]
                 f"{option} takes start:stop:step (stop included, step > 0) or values separated "
                 f"by commas, e.g. 0.3:0.9:0.01, got {text!r}"
             ) from None
-    if len(set(out)) != len(out):
-        raise ValueError(f"{option} must not repeat a goal, got {text!r}")
-    return tuple(out)
+    return check_distinct(out, f"{option} must not repeat a goal, got {text!r}")
 
 
 def goal_set_config(

@@ -10,7 +10,9 @@ implement it for the command line:
 - :class:`CheckpointObserver` saves the learning state atomically at every pause through a
   :class:`~morphq.experiment.store.write.RunWriter`, and each finished level's arrays, so an interrupted run loses
   at most the work since its last pause;
-- :class:`ObserverGroup` forwards every call to several observers in order.
+- :class:`ObserverGroup` forwards every call to several observers in order;
+- :class:`SetProgress` counts the finished runs of a set (the goals of a goal set, the seeds
+  of a study) and prints a line for each.
 
 They hold no numerics and never change the learning: a run gives the same result with or without
 them.
@@ -23,7 +25,7 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.airfoil.config import ExperimentConfig
@@ -38,6 +40,7 @@ __all__ = [
     "NullObserver",
     "ObserverGroup",
     "ProgressDisplay",
+    "SetProgress",
 ]
 
 #: Environment variable: seconds to sleep after each checkpoint (a testing aid that makes a run
@@ -258,3 +261,48 @@ class CheckpointObserver(NullObserver):
         """Write the level's arrays (level_<j>.npz) and history.csv so far."""
         self.level_episodes[int(result.level)] = int(result.episodes)
         self.writer.level(result, self.records, self.level_episodes)
+
+
+class SetProgress:
+    """A line per finished run of a set on ``stream``: ``[k/n] <describe(key, entry)>``.
+
+    Call it as the set's ``on_done(key, entry)`` (a goal's index and summary entry, a study's
+    seed and summary). It counts every call in :attr:`done` and prints nothing when ``quiet``;
+    ``n`` grows to :attr:`done` when the set holds more runs than it was told (goals learned
+    on demand).
+
+    Parameters
+    ----------
+    total : int
+        The runs the set holds.
+    describe : callable
+        ``describe(key, entry)``: the line's text after ``[k/n] ``.
+    quiet : bool
+        Count only.
+    stream : text file or None
+        Where to print; ``sys.stderr`` (looked up at each line) by default.
+    """
+
+    def __init__(
+        self,
+        total: int,
+        describe: Callable[[Any, Any], str],
+        *,
+        quiet: bool = False,
+        stream: TextIO | None = None,
+    ) -> None:
+        self.total = total
+        self.describe = describe
+        self.quiet = quiet
+        self.stream = stream
+        self.done = 0
+
+    def __call__(self, key: Any, entry: Any) -> None:
+        """Count a finished run and print its line."""
+        self.done += 1
+        if not self.quiet:
+            print(
+                f"[{self.done}/{max(self.total, self.done)}] {self.describe(key, entry)}",
+                file=sys.stderr if self.stream is None else self.stream,
+                flush=True,
+            )

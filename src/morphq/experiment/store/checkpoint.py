@@ -85,7 +85,8 @@ _META = "meta.json"
 _MAX_META_BYTES = 256 * 1024 * 1024
 
 
-#: Arrays of the level in progress: name -> (dtype, shape in terms of n nodes, N dims).
+#: Arrays of the level in progress: field of RunState -> dtype (the shapes: _expected_members).
+#: They are stored and read back under their field names.
 _CURRENT: dict[str, str] = {
     "region": "f8",
     "nodes": "f8",
@@ -95,7 +96,7 @@ _CURRENT: dict[str, str] = {
     "noted": "b1",
     "policy": "i8",
 }
-#: Arrays of a finished level.
+#: Arrays of a finished level: field of LevelResult -> dtype, stored likewise.
 _FINISHED: dict[str, str] = {
     "region": "f8",
     "nodes": "f8",
@@ -611,7 +612,7 @@ def finished_level(
     w = f"finished[{j - 1}]"
     if rd.integer(f, "level", w, 1, levels) != j:
         raise rd.fail(f"{w}.level is not {j}")
-    a = {name: arrays[f"level{j}.{name}"] for name in _FINISHED}
+    a: dict[str, Any] = {name: arrays[f"level{j}.{name}"] for name in _FINISHED}
     _check_arrays(rd, f"level{j}", a, config)
     budget = config.level_learning(j).episodes
     history = _records(rd, rd.items(f, "history", w), f"{w}.history", levels)
@@ -626,12 +627,7 @@ def finished_level(
         raise rd.fail(f"level {j} stopped with no pseudogoals, yet level {level} is stored")
     return LevelResult(
         level=j,
-        region=a["region"],
-        nodes=a["nodes"],
-        values=a["values"],
-        neighbors=a["neighbors"],
-        q=a["q"],
-        goal=a["goal"],
+        **a,  # the arrays of _FINISHED, stored under their field names
         goal_range=goal_range,
         pseudogoals=rd.integer(f, "pseudogoals", w, 0, int(a["goal"].size)),
         episodes=rd.integer(f, "episodes", w, 0, budget),
@@ -646,7 +642,6 @@ def finished_level(
         aero_evaluations=rd.integer(f, "aero_evaluations", w, 0),
         wall_time_s=rd.number(f, "wall_time_s", w, 0.0),
         history=history,
-        noted=a["noted"],
     )
 
 
@@ -661,7 +656,7 @@ def current_state(
 ) -> RunState:
     """The level in progress (``meta["state"]`` and the ``current.*`` arrays) as a RunState."""
     levels = config.multiresolution.levels
-    cur = {name: arrays[f"current.{name}"] for name in _CURRENT}
+    cur: dict[str, Any] = {name: arrays[f"current.{name}"] for name in _CURRENT}
     _check_arrays(rd, "current", cur, config)
     budget = config.level_learning(level).episodes
     history = _records(rd, rd.items(st, "history", "state"), "state.history", levels)
@@ -678,13 +673,7 @@ def current_state(
         seed=seed,
         level=level,
         finished=tuple(finished),
-        region=cur["region"],
-        nodes=cur["nodes"],
-        values=cur["values"],
-        neighbors=cur["neighbors"],
-        q=cur["q"],
-        noted=cur["noted"],
-        policy=cur["policy"],
+        **cur,  # the arrays of _CURRENT, stored under their field names
         episodes=episodes,
         q_updates=rd.integer(st, "q_updates", "state", 0),
         history=history,

@@ -64,7 +64,7 @@ def check_out_path(path: str | Path, what: str = "--out") -> Path:
     Returns
     -------
     Path
-        ``path`` as a Path.
+        The directory, as a Path; it may not exist yet (:func:`claim` creates it).
 
     Raises
     ------

@@ -131,7 +131,7 @@ def check_output(
     Returns
     -------
     Path
-        ``path`` as a Path.
+        The file, as a Path (nothing is written to it here).
 
     Raises
     ------

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from morphq._validate import check_distinct
 from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import config_to_dict
@@ -93,9 +94,7 @@ def parse_seeds(text: str) -> tuple[int, ...]:
                 f"seeds must be non-negative integers or ranges like 0-9, separated by commas, "
                 f"got {shown}"
             ) from None
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must not repeat, got {shown}")
-    return tuple(seeds)
+    return check_distinct(seeds, f"seeds must not repeat, got {shown}")
 
 
 def run_one(

@@ -3,12 +3,13 @@
 What :func:`morphq.experiment.studies.tuning.tune_nodes` computes from each trial's summaries and
 stores with Optuna: the cost (:func:`objective_weights`, :data:`OBJECTIVES`), the per-seed
 figures and feasibility (a failed seed makes its trial infeasible), :class:`TrialRecord`,
-:class:`TuningResult` and :func:`format_trials`; the ``--bounds`` parser and the checks of the
+:class:`TuningSettings`, :class:`TuningResult` and :func:`format_trials`; the ``--bounds`` parser and the checks of the
 bounds and knobs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -29,6 +30,7 @@ __all__ = [
     "OBJECTIVES",
     "TrialRecord",
     "TuningResult",
+    "TuningSettings",
     "check_bounds",
     "check_knobs",
     "cost_ceiling",
@@ -208,12 +210,13 @@ class TrialRecord:
 
 
 @dataclass(frozen=True)
-class TuningResult:
-    """The outcome of :func:`tune_nodes`.
+class TuningSettings:
+    """What a tuning study searches and how it judges a trial (checked by :func:`tune_nodes`).
 
-    ``trials`` holds every complete trial of the study (including those of earlier sessions
-    on the same storage), in trial-number order. ``best_*`` are None when no trial is
-    feasible.
+    The configuration tuned, the seeds every trial runs, the node bounds per level, the knobs
+    searched beside the nodes, the cost's weights on :data:`COST_FIGURES`, the least end-to-end
+    success of a feasible trial, the sampler's seed, and the study's name and storage. A
+    :class:`TuningResult` records the settings it ran with.
     """
 
     config: ExperimentConfig
@@ -225,6 +228,33 @@ class TuningResult:
     sampler_seed: int
     study_name: str
     storage: str | None
+
+    def settings(self) -> dict[str, Any]:
+        """The fields of :class:`TuningSettings`, by name (not copied)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(TuningSettings)}
+
+    def spec(self) -> dict[str, Any]:
+        """What the study tunes, stored with it and checked on resume."""
+        return {
+            "config": config_to_dict(self.config),
+            "seeds": list(self.seeds),
+            "bounds": [list(b) for b in self.bounds],
+            "knobs": {k: list(v) for k, v in self.knobs.items()},
+            "objective": self.weights,
+            "min_success": self.min_success,
+            "sampler_seed": self.sampler_seed,
+        }
+
+
+@dataclass(frozen=True)
+class TuningResult(TuningSettings):
+    """The outcome of :func:`tune_nodes`: its settings, every trial, and the best one.
+
+    ``trials`` holds every complete trial of the study (including those of earlier sessions
+    on the same storage), in trial-number order. ``best_*`` are None when no trial is
+    feasible.
+    """
+
     trials: tuple[TrialRecord, ...]
     best_number: int | None
     best_nodes: tuple[int, ...] | None

@@ -61,14 +61,15 @@ from typing import Any
 
 import numpy as np
 
-from morphq._validate import check_int, check_range
+from morphq._validate import check_distinct, check_int, check_range
 from morphq.airfoil.config import ExperimentConfig
-from morphq.experiment.config import config_to_dict, with_overrides
+from morphq.experiment.config import with_overrides
 from morphq.experiment.pool import process_pool
 from morphq.experiment.studies.study import run_one
 from morphq.experiment.studies.trials import (
     TrialRecord,
     TuningResult,
+    TuningSettings,
     check_bounds,
     check_knobs,
     cost_ceiling,
@@ -293,33 +294,13 @@ def tune_nodes(
 
 
 @dataclass(frozen=True)
-class _Settings:
-    """The checked arguments of one :func:`tune_nodes` call."""
+class _Settings(TuningSettings):
+    """The checked arguments of one :func:`tune_nodes` call: the study's settings, and how
+    many trials, workers and random start-up trials this call runs."""
 
-    config: ExperimentConfig
-    seeds: tuple[int, ...]
     n_trials: int
-    bounds: tuple[tuple[int, int], ...]
-    knobs: dict[str, tuple[float, float]]
-    weights: dict[str, float]
-    min_success: float
     jobs: int
-    sampler_seed: int
-    storage: str | None
-    study_name: str
     startup_trials: int
-
-    def spec(self) -> dict[str, Any]:
-        """What the study tunes, stored with it and checked on resume."""
-        return {
-            "config": config_to_dict(self.config),
-            "seeds": list(self.seeds),
-            "bounds": [list(b) for b in self.bounds],
-            "knobs": {k: list(v) for k, v in self.knobs.items()},
-            "objective": self.weights,
-            "min_success": self.min_success,
-            "sampler_seed": self.sampler_seed,
-        }
 
 
 def _settings(
@@ -343,8 +324,7 @@ def _settings(
     seeds_t = tuple(check_int("seeds entries", s, 0, None) for s in seeds)
     if not seeds_t:
         raise ValueError("seeds must list at least one seed, got none")
-    if len(set(seeds_t)) != len(seeds_t):
-        raise ValueError(f"seeds must not repeat, got {list(seeds_t)}")
+    check_distinct(seeds_t, f"seeds must not repeat, got {list(seeds_t)}")
     name = study_name if study_name is not None else f"morphq-tune-{config.name}"
     settings = _Settings(
         config=config,
@@ -371,15 +351,7 @@ def _result(st: _Settings, complete: Sequence[Any]) -> TuningResult:
     feasible = [r for r in records if r.feasible]
     best = min(feasible, key=lambda r: (r.cost, r.number)) if feasible else None
     return TuningResult(
-        config=st.config,
-        seeds=st.seeds,
-        bounds=st.bounds,
-        knobs=st.knobs,
-        weights=st.weights,
-        min_success=st.min_success,
-        sampler_seed=st.sampler_seed,
-        study_name=st.study_name,
-        storage=st.storage,
+        **st.settings(),
         trials=records,
         best_number=None if best is None else best.number,
         best_nodes=None if best is None else best.nodes,
