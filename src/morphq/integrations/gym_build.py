@@ -45,6 +45,11 @@ __all__ = [
 RENDER_MODES = ("ansi", "rgb_array", "human")
 
 
+#: The arrays an environment takes from a learned level: the fields of the same names of its
+#: :class:`~morphq.learn.records.LevelResult` (whose ``goal`` is :attr:`EnvLevel.stored_goal`).
+_LEARNED_ARRAYS = ("nodes", "values", "neighbors", "region", "q", "noted")
+
+
 @dataclass(frozen=True, eq=False)
 class EnvLevel:
     """One level's arrays, as the environment is built from them.
@@ -135,18 +140,8 @@ def learned_level(config: ExperimentConfig, levels: Sequence[Any], level: int) -
     goal_range = lev.goal_range
     if not np.isfinite(goal_range):  # a run directory whose summary lacks it
         goal_range = config.goal_ranges()[level - 1]
-    return EnvLevel(
-        config=config,
-        level=level,
-        nodes=lev.nodes,
-        values=lev.values,
-        neighbors=lev.neighbors,
-        region=lev.region,
-        goal_range=goal_range,
-        q=lev.q,
-        noted=lev.noted,
-        stored_goal=lev.goal,
-    )
+    arrays = {name: getattr(lev, name) for name in _LEARNED_ARRAYS}
+    return EnvLevel(config, level, goal_range=goal_range, stored_goal=lev.goal, **arrays)
 
 
 def check_env_options(render_mode: str | None, observe_node: bool, reward_scale: float) -> float:

@@ -42,7 +42,6 @@ from morphq.integrations.gym_build import (
 )
 from morphq.integrations.gym_render import Renderer, ansi_text
 from morphq.integrations.gym_threading import fork_safe_threading
-from morphq.learn.mdp import GridMDP
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult
@@ -117,17 +116,6 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
     """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012
-
-    mdp: GridMDP
-    nodes: NDArray[np.float64]
-    region: NDArray[np.float64]
-    level: int
-    target: float
-    goal_range: float
-    max_steps: int
-    q: NDArray[np.float64] | None
-    noted: NDArray[np.bool_] | None
-    node: int | None
 
     def __init__(
         self,
@@ -224,7 +212,7 @@ class MorphingAirfoilEnv(gymnasium.Env[Observation, np.int64]):
         self.render_mode = render_mode
         self.observe_node = observe_node
         self.reward_scale = reward_scale
-        self.node = None
+        self.node: int | None = None
         self.path: list[int] = []
         self._steps = 0
         self._done = True
