@@ -8,6 +8,7 @@ finished goal, and prints the goal-set table. Re-exported by :mod:`morphq.comman
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from collections.abc import Callable
@@ -193,16 +194,17 @@ def _run_goal_set(
     """:func:`~morphq.experiment.goalset.learn_goals` here, or on ``--scheduler``'s cluster."""
     from morphq.experiment import goalset
 
+    learn = functools.partial(
+        goalset.learn_goals,
+        config,
+        seed,
+        jobs=jobs,
+        on_done=on_done,
+        skip_unreachable=args.skip_unreachable,
+        force=args.force,
+    )
     if not args.scheduler:
-        return goalset.learn_goals(
-            config,
-            seed,
-            jobs=jobs,
-            out=out,
-            on_done=on_done,
-            skip_unreachable=args.skip_unreachable,
-            force=args.force,
-        )
+        return learn(out=out)
     try:
         from distributed import Client
     except ImportError:
@@ -210,13 +212,4 @@ def _run_goal_set(
             "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
         ) from None
     with Client(args.scheduler) as client:
-        return goalset.learn_goals(
-            config,
-            seed,
-            jobs=jobs,
-            executor=client.get_executor(),
-            out=out.resolve(),
-            on_done=on_done,
-            skip_unreachable=args.skip_unreachable,
-            force=args.force,
-        )
+        return learn(executor=client.get_executor(), out=out.resolve())

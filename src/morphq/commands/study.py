@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import contextlib
+import functools
 import json
 import sys
 from pathlib import Path
@@ -217,18 +218,13 @@ def _run(
     from morphq.experiment.compiling import prepare_for
 
     prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
+    study_of = functools.partial(
+        run_study, config, seeds, on_done=on_done, force=args.force, on_reused=reused.add
+    )
     with sigterm_raises():
         if client is not None:
             try:
-                study = run_study(
-                    config,
-                    seeds,
-                    out=out.resolve(),
-                    on_done=on_done,
-                    executor=client.get_executor(),
-                    force=args.force,
-                    on_reused=reused.add,
-                )
+                study = study_of(out=out.resolve(), executor=client.get_executor())
             except (OSError, cf.CancelledError, TimeoutError) as exc:
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
                 raise ValueError(
@@ -237,15 +233,7 @@ def _run(
                     "the same command again to resume"
                 ) from None
         else:
-            study = run_study(
-                config,
-                seeds,
-                jobs=jobs,
-                out=out,
-                on_done=on_done,
-                force=args.force,
-                on_reused=reused.add,
-            )
+            study = study_of(jobs=jobs, out=out)
     if args.json:
         print(json.dumps(study.aggregate, indent=2))
     else:
