@@ -3,8 +3,9 @@
 What :func:`morphq.experiment.studies.tuning.tune_nodes` computes from each trial's summaries and
 stores with Optuna: the cost (:func:`objective_weights`, :data:`OBJECTIVES`), the per-seed
 figures and feasibility (a failed seed makes its trial infeasible), :class:`TrialRecord`,
-:class:`TuningSettings`, :class:`TuningResult` and :func:`format_trials`; the ``--bounds`` parser and the checks of the
-bounds and knobs.
+:class:`TuningSettings` (what a study searches), :class:`TuningResult` (those settings with
+the trials and the best) and :func:`format_trials`; the ``--bounds`` parser and the checks of
+the bounds and knobs.
 """
 
 from __future__ import annotations
@@ -230,7 +231,8 @@ class TuningSettings:
     storage: str | None
 
     def settings(self) -> dict[str, Any]:
-        """The fields of :class:`TuningSettings`, by name (not copied)."""
+        """This record's :class:`TuningSettings` fields by name, the values themselves (not
+        copies): ``TuningResult(**settings.settings(), trials=..., ...)``."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(TuningSettings)}
 
     def spec(self) -> dict[str, Any]:
