@@ -74,17 +74,12 @@ def numba_level(mdp, q0, cfg, seed, level):  # type: ignore[no-untyped-def]
     done, updates, policy, history = 0, 0, None, []
     while done < lc.episodes:
         batch = min(st.pause_every, lc.episodes - done)
-        updates += run_episodes(
-            q, noted, mdp.neighbors, mdp.rewards, mdp.goal, mdp.nongoal, batch,
-            lc.learning_rate, lc.discount, lc.epsilon, lc.max_steps, rng,
-        )  # fmt: skip
+        updates += run_episodes(mdp.agent(q, noted), mdp.episodes(batch, lc), rng)
         done += batch
         new = greedy_policy(q, noted)
         delta = float("nan") if policy is None else policy_change(policy, new, mdp.nongoal)
         policy = new
-        est = monte_carlo_success(
-            q, noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
-        )
+        est = monte_carlo_success(mdp.agent(q, noted), mdp.nongoal, st.rollouts, lc.max_steps, rng)
         history.append((done, delta, est.success))
         if level_converged(delta, est.success, st):
             break
@@ -167,10 +162,7 @@ def main() -> None:
         noted = np.zeros(q.shape, dtype=bool)
         rng = np.random.default_rng(r)
         t = time.perf_counter()
-        n = run_episodes(
-            q, noted, mdp3.neighbors, mdp3.rewards, mdp3.goal, mdp3.nongoal, 5000,
-            lc.learning_rate, lc.discount, lc.epsilon, lc.max_steps, rng,
-        )  # fmt: skip
+        n = run_episodes(mdp3.agent(q, noted), mdp3.episodes(5000, lc), rng)
         rates.append(n / (time.perf_counter() - t))
     print(f"\n3. run_episodes on level 3 ({mdp3.n} nodes), 5000 episodes, epsilon = 1")
     print(f"   {n} Q updates per call; {statistics.median(rates) / 1e6:6.1f} M updates/s (median)")

@@ -42,6 +42,7 @@ from morphq.experiment.results import load_result
 from morphq.grid.nearest import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import rollout_outcomes
+from morphq.learn.qlearning_python import Agent
 from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.value_iteration import value_iteration
 
@@ -73,7 +74,7 @@ def exact_success(
         return float("nan")
     noted = np.ascontiguousarray(level.neighbors < 0)
     q = np.ascontiguousarray(np.where(np.isfinite(q), q, -1e300))
-    out, _, _ = rollout_outcomes(q, noted, level.neighbors, level.goal, starts, steps)
+    out, _, _ = rollout_outcomes(Agent(q, noted, level.neighbors, level.goal), starts, steps)
     return float(np.mean(out == 1))
 
 
@@ -89,10 +90,12 @@ def entry_nodes(run: ExperimentResult) -> list[NDArray[np.int64]]:
     entries = [np.arange(run.levels[0].nodes.shape[0], dtype=np.int64)]
     for a, b in zip(run.levels[:-1], run.levels[1:], strict=True):
         out, _, end = rollout_outcomes(
-            np.ascontiguousarray(a.q),
-            np.ascontiguousarray(a.neighbors < 0),
-            a.neighbors,
-            a.goal,
+            Agent(
+                np.ascontiguousarray(a.q),
+                np.ascontiguousarray(a.neighbors < 0),
+                a.neighbors,
+                a.goal,
+            ),
             entries[-1],
             run.config.level_learning(a.level).max_steps,
         )

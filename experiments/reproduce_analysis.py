@@ -41,6 +41,7 @@ from morphq.experiment.results import load_result
 from morphq.grid.nearest import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.qlearning_python import Agent
 from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.refine import carry_over, spacing_ratio
 from morphq.learn.value_iteration import value_iteration
@@ -104,7 +105,7 @@ def success(
         return float("nan")
     noted = np.ascontiguousarray(level.neighbors < 0)
     q = np.ascontiguousarray(np.where(np.isfinite(q), q, -1e300))
-    out, _, _ = rollout_outcomes(q, noted, level.neighbors, level.goal, starts, steps)
+    out, _, _ = rollout_outcomes(Agent(q, noted, level.neighbors, level.goal), starts, steps)
     return float(np.mean(out == 1))
 
 
@@ -120,10 +121,7 @@ def entry_nodes(run: ExperimentResult) -> list[NDArray[np.int64]]:
     for a, b in zip(run.levels[:-1], run.levels[1:], strict=True):
         noted = np.ascontiguousarray(a.neighbors < 0)
         out, _, end = rollout_outcomes(
-            np.ascontiguousarray(a.q),
-            noted,
-            a.neighbors,
-            a.goal,
+            Agent(np.ascontiguousarray(a.q), noted, a.neighbors, a.goal),
             entries[-1],
             run.config.level_learning(a.level).max_steps,
         )
@@ -272,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     nongoal = np.flatnonzero(~lev.goal).astype(np.int64)
     noted = np.ascontiguousarray(lev.neighbors < 0)
     out, _, _ = rollout_outcomes(
-        np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal, nongoal, steps_of(lev.level)
+        Agent(np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal),
+        nongoal,
+        steps_of(lev.level),
     )
     fail = nongoal[out != 1]
     d = np.abs(lev.values - g)

@@ -34,6 +34,7 @@ def vi_success(result: ExperimentResult, config: ExperimentConfig) -> list[float
     """Greedy success of Q* at each level's discount, from every non-goal node of the level."""
     from morphq.learn.mdp import make_mdp
     from morphq.learn.qlearning import rollout_outcomes
+    from morphq.learn.qlearning_python import Agent
     from morphq.learn.value_iteration import value_iteration
 
     out = []
@@ -48,10 +49,7 @@ def vi_success(result: ExperimentResult, config: ExperimentConfig) -> list[float
         )
         q = np.ascontiguousarray(np.where(lev.neighbors < 0, -1e300, q))
         o, _, _ = rollout_outcomes(
-            q,
-            np.ascontiguousarray(lev.neighbors < 0),
-            mdp.neighbors,
-            mdp.goal,
+            Agent(q, np.ascontiguousarray(lev.neighbors < 0), mdp.neighbors, mdp.goal),
             mdp.nongoal,
             ll.max_steps,
         )

@@ -97,6 +97,7 @@ def exact_level_success(run_dir: Path) -> list[float]:
     """Exact greedy success from every non-goal node of each level (all boundaries noted)."""
     from morphq.experiment.results import load_result
     from morphq.learn.qlearning import rollout_outcomes
+    from morphq.learn.qlearning_python import Agent
 
     run = load_result(run_dir)
     out = []
@@ -106,10 +107,12 @@ def exact_level_success(run_dir: Path) -> list[float]:
             out.append(1.0)
             continue
         o, _, _ = rollout_outcomes(
-            np.ascontiguousarray(lev.q),
-            np.ascontiguousarray(lev.neighbors < 0),
-            lev.neighbors,
-            lev.goal,
+            Agent(
+                np.ascontiguousarray(lev.q),
+                np.ascontiguousarray(lev.neighbors < 0),
+                lev.neighbors,
+                lev.goal,
+            ),
             ng,
             run.config.level_learning(lev.level).max_steps,
         )
@@ -316,6 +319,7 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
     from morphq.experiment.results import load_result
     from morphq.learn.mdp import make_mdp
     from morphq.learn.qlearning import rollout_outcomes
+    from morphq.learn.qlearning_python import Agent
     from morphq.learn.value_iteration import value_iteration
 
     run = load_result(run_dir)
@@ -328,10 +332,7 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
         q = np.ascontiguousarray(np.where(lev.neighbors < 0, -1e300, q))
         if mdp.nongoal.size:
             o, _, _ = rollout_outcomes(
-                q,
-                np.ascontiguousarray(lev.neighbors < 0),
-                mdp.neighbors,
-                mdp.goal,
+                Agent(q, np.ascontiguousarray(lev.neighbors < 0), mdp.neighbors, mdp.goal),
                 mdp.nongoal,
                 ll.max_steps,
             )

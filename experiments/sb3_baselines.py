@@ -45,7 +45,7 @@ import morphq.integrations.gym  # noqa: F401 - registers the ids, fork-safe numb
 from morphq.experiment.config import load_config
 from morphq.integrations.gym_registry import env_id, learned_run, make_level_env
 from morphq.learn.qlearning import rollout_outcomes
-from morphq.learn.qlearning_python import SUCCESS
+from morphq.learn.qlearning_python import SUCCESS, Agent
 
 AGENTS = ("ppo", "maskable_ppo", "dqn")
 
@@ -93,7 +93,9 @@ def morphq_score(config_name: str, seed: int, level: int) -> dict[str, Any]:
     lev = result.levels[level - 1]
     starts = np.flatnonzero(~lev.goal).astype(np.int64)
     outcome, _, _ = rollout_outcomes(
-        lev.q, lev.noted, lev.neighbors, lev.goal, starts, cfg.level_learning(level).max_steps
+        Agent(lev.q, lev.noted, lev.neighbors, lev.goal),
+        starts,
+        cfg.level_learning(level).max_steps,
     )
     return {
         "steps": int(lev.q_updates),

@@ -28,7 +28,13 @@ from morphq.integrations.gym import ENV_ID, MorphingAirfoilEnv  # noqa: E402
 from morphq.learn.controller import HierarchicalController  # noqa: E402
 from morphq.learn.mdp import make_mdp  # noqa: E402
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes  # noqa: E402
-from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS  # noqa: E402
+from morphq.learn.qlearning_python import (  # noqa: E402
+    BOUNDARY,
+    NO_ACTION,
+    STEP_LIMIT,
+    SUCCESS,
+    Agent,
+)
 from morphq.learn.records import ExperimentResult  # noqa: E402
 
 coordinate_sum = functools.partial(np.sum, axis=1)
@@ -141,9 +147,8 @@ def test_greedy_rollouts_through_the_env_match_evaluation(learned: ExperimentRes
         assert env.q is not None and env.noted is not None
         pi = greedy_policy(env.q, env.noted)
         starts = np.flatnonzero(~lev.goal).astype(np.int64)
-        ref_out, ref_steps, ref_end = rollout_outcomes(
-            lev.q, lev.noted, lev.neighbors, lev.goal, starts, 60
-        )
+        agent = Agent(lev.q, lev.noted, lev.neighbors, lev.goal)
+        ref_out, ref_steps, ref_end = rollout_outcomes(agent, starts, 60)
         for s, o_ref, k_ref, e_ref in zip(starts, ref_out, ref_steps, ref_end, strict=True):
             env.reset(options={"node": int(s)})
             node, moves, outcome = int(s), 0, None

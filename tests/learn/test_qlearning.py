@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 
 from morphq.learn import qlearning as ql
 from morphq.learn import qlearning_python as qp
+from morphq.learn.config import LevelLearning
 from morphq.learn.mdp import make_mdp
+from morphq.learn.qlearning_python import Agent, Episodes
 from morphq.learn.value_iteration import value_iteration
 
 
@@ -47,6 +49,20 @@ def random_graph(n: int, n_act: int, seed: int) -> tuple[np.ndarray, np.ndarray]
     return rng.random(n), nb.astype(np.int64)
 
 
+def _run(fn, q, noted, nb, rewards, goal, starts, count, lr, gamma, eps, steps, rng) -> int:
+    """``fn`` (the entry or its twin) on flat arguments, packed as the entries take them."""
+    lc = LevelLearning(learning_rate=lr, discount=gamma, epsilon=eps, max_steps=steps, episodes=0)
+    return int(fn(Agent(q, noted, nb, goal), Episodes(rewards, starts, count, lc), rng))
+
+
+def _rollouts(fn, q, noted, nb, goal, starts, steps):
+    return fn(Agent(q, noted, nb, goal), starts, steps)
+
+
+def _mc(fn, q, noted, nb, goal, starts, rollouts, steps, rng) -> int:
+    return int(fn(Agent(q, noted, nb, goal), starts, rollouts, steps, rng))
+
+
 # --------------------------------------------------------------------------- hand computations
 
 
@@ -55,7 +71,8 @@ def test_one_update_matches_hand_computation() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 0.2], [0.3, 0.7], [0.0, 0.0]])
     noted = np.zeros(q.shape, dtype=bool)
-    n = ql.run_episodes(
+    n = _run(
+        ql.run_episodes,
         q, noted, nb, mdp.rewards, mdp.goal, np.array([0]), 1, 0.5, 0.9, 0.0, 1,
         np.random.default_rng(0),
     )  # fmt: skip
@@ -71,7 +88,8 @@ def test_boundary_is_noted_costs_no_step_and_greedy_picks_another() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[5.0, 0.2], [0.3, 0.7], [0.0, 0.0]])  # greedy would pick the boundary
     noted = np.zeros(q.shape, dtype=bool)
-    n = ql.run_episodes(
+    n = _run(
+        ql.run_episodes,
         q, noted, nb, mdp.rewards, mdp.goal, np.array([0]), 1, 0.5, 0.9, 0.0, 1,
         np.random.default_rng(0),
     )  # fmt: skip
@@ -86,7 +104,8 @@ def test_terminal_update_uses_reward_only() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 0.0], [0.0, 0.4], [9.0, 9.0]])  # values at the goal must be ignored
     noted = np.zeros(q.shape, dtype=bool)
-    ql.run_episodes(
+    _run(
+        ql.run_episodes,
         q, noted, nb, mdp.rewards, mdp.goal, np.array([1]), 1, 0.25, 0.9, 0.0, 5,
         np.random.default_rng(0),
     )  # fmt: skip
@@ -100,12 +119,23 @@ def test_target_maximises_over_existing_moves_only() -> None:
     # node 0's left move does not exist; its large Q must not enter the target from node 1
     q = np.array([[100.0, 0.3], [0.6, 0.0], [0.0, 0.0]])
     noted = np.zeros(q.shape, dtype=bool)
-    ql.run_episodes(
+    _run(
+        ql.run_episodes,
         q, noted, nb, mdp.rewards, mdp.goal, np.array([1]), 1, 1.0, 0.5, 0.0, 1,
         np.random.default_rng(0),
     )  # fmt: skip
     # greedy at 1 is left (0.6); r = 0.5 - 1.0 = -0.5; target = -0.5 + 0.5 * 0.3 = -0.35
     assert q[1, 0] == pytest.approx(-0.35, abs=1e-15)
+
+
+def test_exploration_coin_draws_only_strictly_between_0_and_1() -> None:
+    cases = [(1.0, True, 0), (0.0, False, 0), (0.95, True, 1), (0.9, False, 1)]
+    for epsilon, expected, draws in cases:
+        rng, ref = np.random.default_rng(4), np.random.default_rng(4)  # seed 4 draws 0.943...
+        assert qp.explores(rng, epsilon) is expected
+        for _ in range(draws):
+            ref.random()
+        assert rng.bit_generator.state == ref.bit_generator.state
 
 
 def test_greedy_ties_go_to_lowest_index_excluding_noted() -> None:
@@ -141,7 +171,7 @@ def test_kernel_update_never_overshoots(seed: int, lr: float) -> None:
     before = q.copy()
     # one step from one start: exactly one entry moves, toward its target
     start = mdp.nongoal[:1]
-    ql.run_episodes(q, noted, nb, mdp.rewards, mdp.goal, start, 1, lr, 0.7, 1.0, 1, rng)
+    _run(ql.run_episodes, q, noted, nb, mdp.rewards, mdp.goal, start, 1, lr, 0.7, 1.0, 1, rng)
     changed = np.argwhere(q != before)
     assert len(changed) <= 1
     for s, a in changed:
@@ -159,15 +189,27 @@ def test_boundary_moves_never_taken(epsilon: float) -> None:
     q0 = rng.normal(size=nb.shape)  # random initial Q, also at boundaries
     q = q0.copy()
     noted = np.zeros(nb.shape, dtype=bool)
-    ql.run_episodes(
-        q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 300, 0.3, 0.7, epsilon, 30, rng
+    _run(
+        ql.run_episodes,
+        q,
+        noted,
+        nb,
+        mdp.rewards,
+        mdp.goal,
+        mdp.nongoal,
+        300,
+        0.3,
+        0.7,
+        epsilon,
+        30,
+        rng,
     )
     assert np.all(nb[noted] < 0)  # only boundaries are noted
     assert np.array_equal(q[nb < 0], q0[nb < 0])  # a boundary's Q never changes
     pi = ql.greedy_policy(q, noted)
     assert not np.any(noted[np.arange(len(pi))[pi >= 0], pi[pi >= 0]])
     # with every boundary noted, no greedy rollout can choose one
-    o, _, _ = ql.rollout_outcomes(q, nb < 0, nb, mdp.goal, np.arange(40), 50)
+    o, _, _ = _rollouts(ql.rollout_outcomes, q, nb < 0, nb, mdp.goal, np.arange(40), 50)
     assert not np.any(o == qp.BOUNDARY)
 
 
@@ -183,7 +225,9 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     for fn in (ql.run_episodes, qp.run_episodes_py):
         q, noted = init.copy(), np.zeros(nb.shape, dtype=bool)
         rng = np.random.default_rng(100 + seed)
-        n = fn(q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 60, 0.2, 0.8, epsilon, 25, rng)
+        n = _run(
+            fn, q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 60, 0.2, 0.8, epsilon, 25, rng
+        )
         out.append((q, noted, n, rng.bit_generator.state))
     (q1, m1, n1, s1), (q2, m2, n2, s2) = out
     assert n1 == n2 and n1 > 0
@@ -192,14 +236,14 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     assert np.array_equal(ql.greedy_policy(q1, m1), qp.greedy_policy_py(q1, m1))
     starts = np.arange(30, dtype=np.int64)
     for a, b in zip(
-        ql.rollout_outcomes(q1, m1, nb, mdp.goal, starts, 40),
-        qp.rollout_outcomes_py(q1, m1, nb, mdp.goal, starts, 40),
+        _rollouts(ql.rollout_outcomes, q1, m1, nb, mdp.goal, starts, 40),
+        _rollouts(qp.rollout_outcomes_py, q1, m1, nb, mdp.goal, starts, 40),
         strict=True,
     ):
         assert np.array_equal(a, b)
     r1, r2 = np.random.default_rng(5), np.random.default_rng(5)
-    k1 = ql.monte_carlo_successes(q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r1)
-    k2 = qp.monte_carlo_successes_py(q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r2)
+    k1 = _mc(ql.monte_carlo_successes, q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r1)
+    k2 = _mc(qp.monte_carlo_successes_py, q1, m1, nb, mdp.goal, mdp.nongoal, 200, 40, r2)
     assert k1 == k2 and r1.bit_generator.state == r2.bit_generator.state
 
 
@@ -210,11 +254,11 @@ def test_cycle_aware_rollouts_agree_with_full_walks(seed: int) -> None:
     mdp = make_mdp(values, nb, float(np.median(values)), 0.03)
     q = np.random.default_rng(seed).normal(size=nb.shape)
     noted = (nb < 0) & (np.random.default_rng(seed + 1).random(nb.shape) < 0.9)
-    o, _, _ = qp.rollout_outcomes_py(q, noted, nb, mdp.goal, mdp.nongoal, 30)
+    o, _, _ = _rollouts(qp.rollout_outcomes_py, q, noted, nb, mdp.goal, mdp.nongoal, 30)
     assert np.any(o == qp.STEP_LIMIT) and np.any(o == qp.SUCCESS)  # both kinds occur
     r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
-    k1 = ql.monte_carlo_successes(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r1)
-    k2 = qp.monte_carlo_successes_py(q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r2)
+    k1 = _mc(ql.monte_carlo_successes, q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r1)
+    k2 = _mc(qp.monte_carlo_successes_py, q, noted, nb, mdp.goal, mdp.nongoal, 1000, 30, r2)
     assert k1 == k2
 
 
@@ -222,20 +266,26 @@ def test_same_seed_same_result_and_rollout_outcomes_by_hand() -> None:
     values, nb = chain3()
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 1.0], [0.0, 1.0], [0.0, 0.0]])
-    o, k, e = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0, 1, 2]), 5)
+    o, k, e = _rollouts(
+        ql.rollout_outcomes, q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0, 1, 2]), 5
+    )
     assert o.tolist() == [qp.SUCCESS] * 3 and k.tolist() == [2, 1, 0] and e.tolist() == [2, 2, 2]
     q[1] = [1.0, 0.0]  # 0 -> 1 -> 0 -> ... oscillates
-    o, k, _ = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5)
+    o, k, _ = _rollouts(
+        ql.rollout_outcomes, q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5
+    )
     assert o.tolist() == [qp.STEP_LIMIT] and k.tolist() == [5]
     q[0] = [1.0, 0.0]  # greedy picks the (un-noted) boundary at node 0
-    o, k, _ = ql.rollout_outcomes(q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5)
+    o, k, _ = _rollouts(
+        ql.rollout_outcomes, q, np.zeros((3, 2), bool), nb, mdp.goal, np.array([0]), 5
+    )
     assert o.tolist() == [qp.BOUNDARY] and k.tolist() == [0]
     runs = []
     for _ in range(2):
         v, g = lattice(6, 1)
         m = make_mdp(v, g, 0.5, 0.05)
         qq, nn = np.zeros(g.shape), np.zeros(g.shape, bool)
-        ql.run_episodes(qq, nn, g, m.rewards, m.goal, m.nongoal, 50, 0.1, 0.7, 1.0, 50,
+        _run(ql.run_episodes, qq, nn, g, m.rewards, m.goal, m.nongoal, 50, 0.1, 0.7, 1.0, 50,
                         np.random.default_rng(11))  # fmt: skip
         runs.append(qq)
     assert np.array_equal(runs[0], runs[1])
@@ -255,8 +305,20 @@ def test_q_learning_converges_to_value_iteration(
     q = np.zeros(nb.shape)
     noted = np.zeros(nb.shape, dtype=bool)
     rng = np.random.default_rng(seed)
-    n = ql.run_episodes(
-        q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 20000, lr, gamma, 1.0, 60, rng
+    n = _run(
+        ql.run_episodes,
+        q,
+        noted,
+        nb,
+        mdp.rewards,
+        mdp.goal,
+        mdp.nongoal,
+        20000,
+        lr,
+        gamma,
+        1.0,
+        60,
+        rng,
     )
     mask = (nb >= 0) & ~mdp.goal[:, None]
     # The MDP and rewards are deterministic, so the targets carry no noise: with a constant

@@ -13,6 +13,7 @@ from morphq.learn import qlearning as ql
 from morphq.learn import qlearning_python as qp
 from morphq.learn.config import StoppingConfig
 from morphq.learn.mdp import make_mdp
+from morphq.learn.qlearning_python import Agent
 from morphq.learn.stopping import (
     exact_success,
     level_converged,
@@ -74,13 +75,13 @@ def test_exact_success_by_hand() -> None:
     values, nb, q = graph()
     mdp = make_mdp(values, nb, 1.0, 0.1)
     # 2 -> 3 -> 2 -> ... loops: every start fails
-    est = exact_success(q, np.zeros(q.shape, bool), nb, mdp.goal, mdp.nongoal, 20)
+    est = exact_success(Agent(q, np.zeros(q.shape, bool), nb, mdp.goal), mdp.nongoal, 20)
     assert est.success == 0.0 and est.method == "exact" and est.trials == 4
     q[3] = [0, 1]
-    est = exact_success(q, np.zeros(q.shape, bool), nb, mdp.goal, mdp.nongoal, 20)
+    est = exact_success(Agent(q, np.zeros(q.shape, bool), nb, mdp.goal), mdp.nongoal, 20)
     assert (est.success, est.low, est.high) == (1.0, 1.0, 1.0)
     # a step limit of 3 moves: only starts 1, 2, 3 reach node 4
-    est = exact_success(q, np.zeros(q.shape, bool), nb, mdp.goal, mdp.nongoal, 3)
+    est = exact_success(Agent(q, np.zeros(q.shape, bool), nb, mdp.goal), mdp.nongoal, 3)
     assert est.success == 0.75
 
 
@@ -91,7 +92,7 @@ def test_monte_carlo_equals_mean_of_exact_outcomes_at_drawn_starts() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     noted = np.zeros(q.shape, bool)
     est = monte_carlo_success(
-        q, noted, nb, mdp.goal, mdp.nongoal, 400, 20, np.random.default_rng(9)
+        Agent(q, noted, nb, mdp.goal), mdp.nongoal, 400, 20, np.random.default_rng(9)
     )
     # replay the draws: start index floor(4 u), u = rng.random()
     u = np.random.default_rng(9).random(400)
@@ -99,7 +100,7 @@ def test_monte_carlo_equals_mean_of_exact_outcomes_at_drawn_starts() -> None:
     ok = np.isin(starts, [2, 3])
     assert est.success == ok.mean() and est.trials == 400 and est.method == "monte_carlo"
     assert (est.low, est.high) == wilson_interval(int(ok.sum()), 400)
-    exact = exact_success(q, noted, nb, mdp.goal, mdp.nongoal, 20)
+    exact = exact_success(Agent(q, noted, nb, mdp.goal), mdp.nongoal, 20)
     assert exact.success == 0.5
     assert est.low <= exact.success <= est.high
 
@@ -109,11 +110,13 @@ def test_unnoted_boundary_fails_a_rollout() -> None:
     q[0] = [1, 0]  # the greedy move at 0 is the boundary, not yet noted
     q[3] = [0, 1]
     mdp = make_mdp(values, nb, 1.0, 0.1)
-    o, _, _ = ql.rollout_outcomes(q, np.zeros(q.shape, bool), nb, mdp.goal, np.array([0]), 20)
+    o, _, _ = ql.rollout_outcomes(
+        Agent(q, np.zeros(q.shape, bool), nb, mdp.goal), np.array([0]), 20
+    )
     assert o[0] == qp.BOUNDARY
     noted = np.zeros(q.shape, bool)
     noted[0, 0] = True  # once noted, the greedy move is the other one
-    assert exact_success(q, noted, nb, mdp.goal, mdp.nongoal, 20).success == 1.0
+    assert exact_success(Agent(q, noted, nb, mdp.goal), mdp.nongoal, 20).success == 1.0
 
 
 def test_criteria_as_defined() -> None:

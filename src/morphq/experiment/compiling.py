@@ -136,13 +136,17 @@ def warm(group: str) -> None:
     (through the same wrappers), so that numba compiles and caches them."""
     if group == "learn":
         from morphq.learn import qlearning
+        from morphq.learn.config import LevelLearning
+        from morphq.learn.qlearning_python import Agent, Episodes
 
         q, noted, neighbors, rewards, goal, starts = _tiny_mdp()
         rng = np.random.default_rng(0)
-        qlearning.run_episodes(q, noted, neighbors, rewards, goal, starts, 2, 0.5, 0.9, 0.5, 4, rng)
+        agent = Agent(q, noted, neighbors, goal)
+        lc = LevelLearning(learning_rate=0.5, discount=0.9, epsilon=0.5, max_steps=4, episodes=2)
+        qlearning.run_episodes(agent, Episodes(rewards, starts, 2, lc), rng)
         qlearning.greedy_policy(q, noted)
-        qlearning.rollout_outcomes(q, noted, neighbors, goal, starts, 4)
-        qlearning.monte_carlo_successes(q, noted, neighbors, goal, starts, 2, 4, rng)
+        qlearning.rollout_outcomes(agent, starts, 4)
+        qlearning.monte_carlo_successes(agent, starts, 2, 4, rng)
     elif group == "grid":
         from morphq.grid.neighbors import directional_neighbors
 

@@ -12,7 +12,7 @@ meaning and range in its comment, which ``morphq config show`` prints.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from morphq._validate import check_choice, check_int, check_range
 from morphq.learn.objective import check_objective_path
@@ -94,9 +94,12 @@ class MultiresConfig:
 PER_LEVEL_LEARNING: tuple[str, ...] = ("learning_rate", "discount", "max_steps", "episodes")
 
 
-@dataclass(frozen=True, kw_only=True)
-class LevelLearning:
-    """The learning settings of one level, every value a scalar (:meth:`LearningConfig.at`)."""
+class LevelLearning(NamedTuple):
+    """The learning settings of one level, every value a scalar (:meth:`LearningConfig.at`).
+
+    A named tuple, so that the Q-learning kernel takes it as it is
+    (:class:`morphq.learn.qlearning_python.Episodes`).
+    """
 
     learning_rate: float  # step size of the Q update
     discount: float  # discount factor gamma
@@ -175,7 +178,10 @@ class LearningConfig:
                     )
                 value = value[level - 1]
             values[name] = value
-        return LevelLearning(**values)
+        # floats and ints, the one typing the kernel is compiled for (TOML ``epsilon = 1`` is an int)
+        kinds = {"max_steps": int, "episodes": int}
+        typed: dict[str, Any] = {k: kinds.get(k, float)(v) for k, v in values.items()}
+        return LevelLearning(**typed)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -41,7 +41,7 @@ from morphq._validate import check_finite_array, check_int, check_range
 from morphq.grid.nearest import nearest_nodes
 from morphq.learn.config import LearnerConfig
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
-from morphq.learn.qlearning_python import SUCCESS
+from morphq.learn.qlearning_python import SUCCESS, Agent
 from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.stopping import SuccessEstimate, exact_success, wilson_interval
 
@@ -56,14 +56,8 @@ __all__ = [
 def level_success(level: LevelResult, max_steps: int) -> SuccessEstimate:
     """Exact greedy success of one level over all its non-goal nodes (see :mod:`morphq.learn.stopping`)."""
     nongoal = np.flatnonzero(~level.goal).astype(np.int64)
-    return exact_success(
-        level.q,
-        level.noted,
-        level.neighbors,
-        level.goal,
-        nongoal,
-        check_int("max_steps", max_steps, 1),
-    )
+    agent = Agent(level.q, level.noted, level.neighbors, level.goal)
+    return exact_success(agent, nongoal, check_int("max_steps", max_steps, 1))
 
 
 class HierarchicalController:
@@ -120,14 +114,9 @@ class HierarchicalController:
         self._ok: list[NDArray[np.bool_]] = []
         for lev, limit in zip(self.levels, self.level_max_steps, strict=True):
             starts = np.arange(lev.nodes.shape[0], dtype=np.int64)
-            outcome, _, end = rollout_outcomes(
-                np.ascontiguousarray(lev.q),
-                np.ascontiguousarray(lev.noted),
-                lev.neighbors,
-                lev.goal,
-                starts,
-                limit,
-            )
+            tables = (np.ascontiguousarray(lev.q), np.ascontiguousarray(lev.noted))
+            agent = Agent(*tables, lev.neighbors, lev.goal)
+            outcome, _, end = rollout_outcomes(agent, starts, limit)
             self._ok.append(outcome == SUCCESS)
             self._ends.append(end)
         # hand-over maps: level j node -> nearest level j+1 node

@@ -59,7 +59,7 @@ from morphq.learn.level import (
     snapshot,
 )
 from morphq.learn.objective import Objective, check_objective, goal_objective
-from morphq.learn.qlearning import run_level_episodes
+from morphq.learn.qlearning import run_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
@@ -117,7 +117,9 @@ def _run_level(
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
         batch = min(st.pause_every, lc.episodes - work.episodes)
-        work.q_updates += run_level_episodes(work.q, work.noted, mdp, lc, batch, run.rng)
+        work.q_updates += run_episodes(
+            mdp.agent(work.q, work.noted), mdp.episodes(batch, lc), run.rng
+        )
         work.episodes += batch
         record = pause(work, mdp, config, run.rng)
         work.wall_time_s = base_wall + time.perf_counter() - t_level

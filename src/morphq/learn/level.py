@@ -300,11 +300,10 @@ def pause(
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
     work.policy = policy  # the first pause only stores pi_1
     if st.exact:
-        est = exact_success(work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, lc.max_steps)
+        est = exact_success(mdp.agent(work.q, work.noted), mdp.nongoal, lc.max_steps)
     else:
-        est = monte_carlo_success(
-            work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
-        )
+        agent = mdp.agent(work.q, work.noted)
+        est = monte_carlo_success(agent, mdp.nongoal, st.rollouts, lc.max_steps, rng)
     work.last_success = est
     if work.first_success_episode is None and success_met(est.success, st.success):
         work.first_success_episode = work.episodes

@@ -24,11 +24,16 @@ Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_range
+from morphq.learn.qlearning_python import Agent, Episodes
+
+if TYPE_CHECKING:
+    from morphq.learn.config import LevelLearning
 
 __all__ = [
     "GridMDP",
@@ -137,6 +142,14 @@ class GridMDP:
     def n_actions(self) -> int:
         """Number of actions 2N."""
         return int(self.neighbors.shape[1])
+
+    def agent(self, q: NDArray[np.float64], noted: NDArray[np.bool_]) -> Agent:
+        """The learner with tables ``q`` and ``noted`` on this level's graph, as the kernels take it."""
+        return Agent(q, noted, self.neighbors, self.goal)
+
+    def episodes(self, size: int, learning: LevelLearning) -> Episodes:
+        """``size`` episodes on this level, from its non-goal nodes, with the settings ``learning``."""
+        return Episodes(self.rewards, self.nongoal, int(size), learning)
 
 
 def make_mdp(values: ArrayLike, neighbors: ArrayLike, target: float, goal_range: float) -> GridMDP:

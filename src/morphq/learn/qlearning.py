@@ -38,7 +38,11 @@ Conventions (METHOD.md section 5; Lampton, Valasek & Kumar 2011, Secs. 2, 5 and 
   draws exactly the stream NumPy draws, so the kernel and its twin consume the generator
   identically (tested), and the generator's state after a call is the same either way.
 
-The kernels update ``q`` and ``noted`` in place and return counts, as said in each docstring.
+The kernels, their twins and these entries take a level's tables as one
+:class:`~morphq.learn.qlearning_python.Agent` (``q``, ``noted``, ``neighbors``, ``goal``) and a
+batch of episodes as one :class:`~morphq.learn.qlearning_python.Episodes` (the rewards, the
+starts, the number of episodes and the level's settings). The kernels update ``q`` and ``noted`` in place
+and return counts, as said in each docstring.
 
 References
 ----------
@@ -48,8 +52,6 @@ Introduction*, 1998, Sec. 6.5.
 """
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,17 +63,13 @@ from morphq.learn.qlearning_kernels import (
     rollouts_into,
     run_episodes_jit,
 )
-
-if TYPE_CHECKING:
-    from morphq.learn.config import LevelLearning
-    from morphq.learn.mdp import GridMDP
+from morphq.learn.qlearning_python import Agent, Episodes
 
 __all__ = [
     "greedy_policy",
     "monte_carlo_successes",
     "rollout_outcomes",
     "run_episodes",
-    "run_level_episodes",
     "value_function",
 ]
 
@@ -79,42 +77,21 @@ __all__ = [
 # --------------------------------------------------------------------------- public wrappers
 
 
-def run_episodes(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rng: np.random.Generator,
-) -> int:
-    """Run ``episodes`` episodes of one-step Q-learning (numba kernel); update ``q``, ``noted``.
+def run_episodes(agent: Agent, batch: Episodes, rng: np.random.Generator) -> int:
+    """Run ``batch.size`` episodes of one-step Q-learning (numba kernel); update ``agent.q`` and
+    ``agent.noted`` in place.
 
     Parameters
     ----------
-    q : ndarray, shape (n, 2N), float64, C-contiguous
-        Action values, **updated in place**.
-    noted : ndarray, shape (n, 2N), bool
-        Noted boundaries, **updated in place** (see the module docstring).
-    neighbors : ndarray, shape (n, 2N), int64
-        Neighbour table, -1 for a boundary.
-    rewards : ndarray, shape (n, 2N), float64
-        Eq. (10) for each existing move (:func:`morphq.learn.mdp.reward_table`).
-    goal : ndarray, shape (n,), bool
-        Pseudogoal mask.
-    starts : ndarray, shape (m,), int64, m >= 1
-        Start nodes, drawn uniformly per episode (the level's non-goal nodes).
-    episodes : int
-        Number of episodes, >= 0.
-    learning_rate, discount, epsilon : float
-        Step size in (0, 1], gamma in [0, 1), exploration probability in [0, 1].
-    max_steps : int
-        Step limit of an episode, >= 1.
+    agent : Agent
+        ``q`` ((n, 2N) float64, C-contiguous) and ``noted`` ((n, 2N) bool) **updated in place**
+        (see the module docstring), the neighbour table and the pseudogoal mask.
+    batch : Episodes
+        The rewards (eq. 10, :func:`morphq.learn.mdp.reward_table`), the start nodes (m >= 1,
+        drawn uniformly per episode: the level's non-goal nodes), the number of episodes (>= 0)
+        and the level's settings (:meth:`morphq.learn.config.LearnerConfig.level_learning`:
+        learning rate in (0, 1], discount in [0, 1), epsilon in [0, 1], step limit >= 1; the
+        episode budget is not read).
     rng : numpy.random.Generator
         Consumed in the order given in the module docstring.
 
@@ -123,51 +100,7 @@ def run_episodes(
     int
         Number of Q updates made (moves taken).
     """
-    return int(
-        run_episodes_jit(
-            q,
-            noted,
-            neighbors,
-            rewards,
-            goal,
-            starts,
-            int(episodes),
-            float(learning_rate),
-            float(discount),
-            float(epsilon),
-            int(max_steps),
-            rng,
-        )
-    )
-
-
-def run_level_episodes(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    mdp: GridMDP,
-    lc: LevelLearning,
-    episodes: int,
-    rng: np.random.Generator,
-) -> int:
-    """:func:`run_episodes` on one level's MDP with its learning settings, from every non-goal node.
-
-    ``lc`` gives the learning rate, discount, epsilon and step limit
-    (:meth:`morphq.learn.config.LearnerConfig.level_learning`); returns the Q updates made.
-    """
-    return run_episodes(
-        q,
-        noted,
-        mdp.neighbors,
-        mdp.rewards,
-        mdp.goal,
-        mdp.nongoal,
-        episodes,
-        lc.learning_rate,
-        lc.discount,
-        lc.epsilon,
-        lc.max_steps,
-        rng,
-    )
+    return int(run_episodes_jit(agent, batch._replace(size=int(batch.size)), rng))
 
 
 def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
@@ -235,12 +168,7 @@ def value_function(
 
 
 def rollout_outcomes(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    max_steps: int,
+    agent: Agent, starts: NDArray[np.int64], max_steps: int
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """Greedy rollouts from given start nodes (numba kernel).
 
@@ -255,19 +183,12 @@ def rollout_outcomes(
         Outcome code, moves made, and the node where the rollout stopped.
     """
     out = np.empty((3, starts.shape[0]), dtype=np.int64)
-    rollouts_into(q, noted, neighbors, goal, starts, int(max_steps), out)
+    rollouts_into(agent, starts, int(max_steps), out)
     return out[0], out[1], out[2]
 
 
 def monte_carlo_successes(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    rollouts: int,
-    max_steps: int,
-    rng: np.random.Generator,
+    agent: Agent, starts: NDArray[np.int64], rollouts: int, max_steps: int, rng: np.random.Generator
 ) -> int:
     """Successes of ``rollouts`` greedy rollouts from start nodes drawn uniformly (numba kernel).
 
@@ -278,6 +199,5 @@ def monte_carlo_successes(
     policy never reaches a pseudogoal) instead of walking it to the step limit: the outcome
     is the same, the twin walks every step.
     """
-    work = np.empty((2, q.shape[0]), dtype=np.int64)  # the policy, each node's last visit
-    args = (q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng, work)
-    return int(policy_successes_into(*args))
+    work = np.empty((2, agent.q.shape[0]), dtype=np.int64)  # the policy, each node's last visit
+    return int(policy_successes_into(agent, starts, int(rollouts), int(max_steps), rng, work))

@@ -8,7 +8,7 @@ numba compiles every jitted function it reaches as a module of its own (its own 
 optimisation and machine code), and a kernel's first compile on a machine is part of the
 first command's wait. So only four functions are compiled on their own: the kernels
 :func:`run_episodes_jit`, :func:`greedy_policy_into`, :func:`rollouts_into` and
-:func:`policy_successes_into`. The helpers (``_draw``, ``_greedy``, ``_choose``,
+:func:`policy_successes_into`. The helpers (``_draw``, ``_explores``, ``_greedy``, ``_choose``,
 ``_rollout``) are ``inline="always"``, spliced into their callers before type inference (the
 same operations, so the same bits); the kernels allocate nothing and return no arrays (the
 typed entries of :mod:`morphq.learn.qlearning` allocate their outputs and call them), and use no NumPy feature that numba compiles as a
@@ -25,15 +25,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq._lapack import load_blas_lapack
-from morphq.learn.qlearning_python import draw_index
+from morphq.learn.qlearning_python import Agent, Episodes, draw_index, explores
 
 #: numba's first kernel load imports SciPy's Cython BLAS: load it without ``scipy.linalg``'s
 #: package (a third of a second at each start; :mod:`morphq._lapack`)
 load_blas_lapack()
 
-#: The uniform index in [0, k) (:mod:`morphq.learn.qlearning`), compiled from its one definition
-#: (inlined into each caller, as the other helpers below).
+#: The uniform index in [0, k) and the exploration coin (:mod:`morphq.learn.qlearning`),
+#: compiled from their one definitions (inlined into each caller, as the other helpers below).
 _draw = numba.njit(inline="always")(draw_index)
+_explores = numba.njit(inline="always")(explores)
 
 
 @numba.njit(inline="always")
@@ -49,17 +50,12 @@ def _greedy(q: NDArray, noted: NDArray, s: int) -> int:  # pragma: no cover - co
 
 @numba.njit(inline="always")
 def _choose(
-    q: NDArray, noted: NDArray, neighbors: NDArray, s: int, epsilon: float, rng: np.random.Generator
+    agent: Agent, s: int, epsilon: float, rng: np.random.Generator
 ) -> int:  # pragma: no cover - compiled
+    q, noted, neighbors, _ = agent
     n_act = q.shape[1]
     while True:
-        if epsilon >= 1.0:
-            explore = True
-        elif epsilon <= 0.0:
-            explore = False
-        else:
-            explore = rng.random() < epsilon
-        if explore:
+        if _explores(rng, epsilon):
             k = 0
             for b in range(n_act):
                 if not noted[s, b]:
@@ -85,25 +81,17 @@ def _choose(
 
 @numba.njit(cache=True, nogil=True)
 def run_episodes_jit(
-    q: NDArray,
-    noted: NDArray,
-    neighbors: NDArray,
-    rewards: NDArray,
-    goal: NDArray,
-    starts: NDArray,
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rng: np.random.Generator,
+    agent: Agent, batch: Episodes, rng: np.random.Generator
 ) -> int:  # pragma: no cover - compiled
+    q, _, neighbors, goal = agent
+    rewards, starts, episodes, lc = batch
+    learning_rate, discount, epsilon, max_steps, _ = lc
     n_act = q.shape[1]
     updates = 0
     for _ in range(episodes):
         s = starts[_draw(rng, starts.shape[0])]
         for _step in range(max_steps):
-            a = _choose(q, noted, neighbors, s, epsilon, rng)
+            a = _choose(agent, s, epsilon, rng)
             if a < 0:
                 break
             s2 = neighbors[s, a]
@@ -134,9 +122,8 @@ def greedy_policy_into(
 
 
 @numba.njit(inline="always")
-def _rollout(
-    q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, s: int, max_steps: int
-) -> tuple[int, int, int]:  # pragma: no cover - compiled
+def _rollout(agent: Agent, s: int, max_steps: int) -> tuple[int, int, int]:  # pragma: no cover
+    q, noted, neighbors, goal = agent
     if goal[s]:
         return 1, 0, s
     for step in range(max_steps):
@@ -154,16 +141,10 @@ def _rollout(
 
 @numba.njit(cache=True, nogil=True)
 def rollouts_into(
-    q: NDArray,
-    noted: NDArray,
-    neighbors: NDArray,
-    goal: NDArray,
-    starts: NDArray,
-    max_steps: int,
-    out: NDArray,
+    agent: Agent, starts: NDArray, max_steps: int, out: NDArray
 ) -> None:  # pragma: no cover - compiled
     for i in range(starts.shape[0]):
-        o, k, e = _rollout(q, noted, neighbors, goal, starts[i], max_steps)
+        o, k, e = _rollout(agent, starts[i], max_steps)
         out[0, i] = o
         out[1, i] = k
         out[2, i] = e
@@ -171,10 +152,7 @@ def rollouts_into(
 
 @numba.njit(cache=True, nogil=True)
 def policy_successes_into(
-    q: NDArray,
-    noted: NDArray,
-    neighbors: NDArray,
-    goal: NDArray,
+    agent: Agent,
     starts: NDArray,
     rollouts: int,
     max_steps: int,
@@ -185,6 +163,7 @@ def policy_successes_into(
     # a node it has visited (work[1], the rollout that last visited each node) is in a cycle
     # without a pseudogoal (the policy is deterministic), so it would only end at the step
     # limit: it is stopped there as a failure. Same outcomes as _rollout, fewer steps.
+    q, noted, neighbors, goal = agent
     policy = work[0]
     stamp = work[1]
     for s in range(q.shape[0]):

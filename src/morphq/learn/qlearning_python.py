@@ -9,16 +9,23 @@ agree exactly, and consume the random generator identically.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from morphq.learn.config import LevelLearning
 
 __all__ = [
     "BOUNDARY",
     "NO_ACTION",
     "STEP_LIMIT",
     "SUCCESS",
+    "Agent",
+    "Episodes",
     "draw_index",
+    "explores",
     "greedy_action",
     "greedy_policy_py",
     "monte_carlo_successes_py",
@@ -33,6 +40,33 @@ SUCCESS = 1  #: reached a pseudogoal within the step limit
 STEP_LIMIT = 0  #: still wandering after max_steps moves ("lost")
 BOUNDARY = -1  #: the greedy move has no neighbour (leaves the level's region or D)
 NO_ACTION = -2  #: every move at the node is a noted boundary
+
+
+class Agent(NamedTuple):
+    """A learner on one level, as the kernels and their twins take it: what it has learned and
+    the graph it walks (a named tuple of arrays, which numba takes as one argument).
+
+    ``q`` is the (n, 2N) float64 action-value table and ``noted`` the (n, 2N) boolean table of
+    noted boundaries, both C-contiguous and **updated in place** by learning; ``neighbors`` is
+    the (n, 2N) int64 neighbour table (-1: a boundary) and ``goal`` the (n,) pseudogoal mask
+    (conventions: :mod:`morphq.learn.qlearning`).
+    """
+
+    q: NDArray[np.float64]
+    noted: NDArray[np.bool_]
+    neighbors: NDArray[np.int64]
+    goal: NDArray[np.bool_]
+
+
+class Episodes(NamedTuple):
+    """A batch of Q-learning episodes: ``size`` episodes from ``starts`` (int64, drawn uniformly
+    per episode, the level's non-goal nodes), rewarded by ``rewards`` ((n, 2N), eq. 10), with
+    the level's learning rate, discount, epsilon and step limit ``learning``."""
+
+    rewards: NDArray[np.float64]
+    starts: NDArray[np.int64]
+    size: int
+    learning: LevelLearning
 
 
 # --------------------------------------------------------------------------- scalar pieces
@@ -98,16 +132,23 @@ def draw_index(rng: np.random.Generator, k: int) -> int:
     return j if j < k else k - 1
 
 
-def _choose_py(
-    q: NDArray, noted: NDArray, neighbors: NDArray, s: int, epsilon: float, rng: np.random.Generator
-) -> int:
+def explores(rng: np.random.Generator, epsilon: float) -> bool:
+    """Whether an epsilon-greedy choice explores: always at ``epsilon >= 1`` and never at
+    ``epsilon <= 0``, with no draw; otherwise ``rng.random() < epsilon``, one draw.
+
+    The one definition of the coin (the kernels compile this function, as :func:`draw_index`).
+    """
+    if epsilon >= 1.0:
+        return True
+    if epsilon <= 0.0:
+        return False
+    return rng.random() < epsilon
+
+
+def _choose_py(agent: Agent, s: int, epsilon: float, rng: np.random.Generator) -> int:
+    q, noted, neighbors, _ = agent
     while True:
-        if epsilon >= 1.0:
-            explore = True
-        elif epsilon <= 0.0:
-            explore = False
-        else:
-            explore = bool(rng.random() < epsilon)
+        explore = explores(rng, epsilon)
         allowed = [a for a in range(q.shape[1]) if not noted[s, a]]
         if not allowed:
             return -1
@@ -117,33 +158,23 @@ def _choose_py(
         noted[s, a] = True
 
 
-def run_episodes_py(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    episodes: int,
-    learning_rate: float,
-    discount: float,
-    epsilon: float,
-    max_steps: int,
-    rng: np.random.Generator,
-) -> int:
+def run_episodes_py(agent: Agent, batch: Episodes, rng: np.random.Generator) -> int:
     """Plain-Python twin of :func:`run_episodes` (same results, same draws)."""
+    q, _, neighbors, goal = agent
+    lc = batch.learning
     updates = 0
-    for _ in range(episodes):
-        s = int(starts[draw_index(rng, len(starts))])
-        for _step in range(max_steps):
-            a = _choose_py(q, noted, neighbors, s, epsilon, rng)
+    for _ in range(batch.size):
+        s = int(batch.starts[draw_index(rng, len(batch.starts))])
+        for _step in range(lc.max_steps):
+            a = _choose_py(agent, s, lc.epsilon, rng)
             if a < 0:
                 break
             s2 = int(neighbors[s, a])
             existing = [float(q[s2, b]) for b in range(q.shape[1]) if neighbors[s2, b] >= 0]
             next_value = max(existing) if existing else 0.0
-            target = td_target(float(rewards[s, a]), next_value, bool(goal[s2]), discount)
-            q[s, a] = q_update(float(q[s, a]), target, learning_rate)
+            reward = float(batch.rewards[s, a])
+            target = td_target(reward, next_value, bool(goal[s2]), lc.discount)
+            q[s, a] = q_update(float(q[s, a]), target, lc.learning_rate)
             updates += 1
             s = s2
             if goal[s]:
@@ -156,9 +187,8 @@ def greedy_policy_py(q: NDArray[np.float64], noted: NDArray[np.bool_]) -> NDArra
     return np.array([greedy_action(q[s], noted[s]) for s in range(q.shape[0])], dtype=np.int64)
 
 
-def _rollout_py(
-    q: NDArray, noted: NDArray, neighbors: NDArray, goal: NDArray, s: int, max_steps: int
-) -> tuple[int, int, int]:
+def _rollout_py(agent: Agent, s: int, max_steps: int) -> tuple[int, int, int]:
+    q, noted, neighbors, goal = agent
     if goal[s]:
         return SUCCESS, 0, s
     for step in range(max_steps):
@@ -174,32 +204,20 @@ def _rollout_py(
 
 
 def rollout_outcomes_py(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    max_steps: int,
+    agent: Agent, starts: NDArray[np.int64], max_steps: int
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """Plain-Python twin of :func:`rollout_outcomes`."""
-    rows = [_rollout_py(q, noted, neighbors, goal, int(s), max_steps) for s in starts]
+    rows = [_rollout_py(agent, int(s), max_steps) for s in starts]
     arr = np.array(rows, dtype=np.int64).reshape(-1, 3)
     return arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy()
 
 
 def monte_carlo_successes_py(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    starts: NDArray[np.int64],
-    rollouts: int,
-    max_steps: int,
-    rng: np.random.Generator,
+    agent: Agent, starts: NDArray[np.int64], rollouts: int, max_steps: int, rng: np.random.Generator
 ) -> int:
     """Plain-Python twin of :func:`monte_carlo_successes`."""
     wins = 0
     for _ in range(rollouts):
         s = int(starts[draw_index(rng, len(starts))])
-        wins += _rollout_py(q, noted, neighbors, goal, s, max_steps)[0] == SUCCESS
+        wins += _rollout_py(agent, s, max_steps)[0] == SUCCESS
     return wins

@@ -48,7 +48,7 @@ from morphq.grid.neighbors import directional_neighbors
 from morphq.learn.failures import Verification
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.proposals import Proposal, propose_nodes
-from morphq.learn.qlearning import greedy_policy, run_level_episodes
+from morphq.learn.qlearning import greedy_policy, run_episodes
 from morphq.learn.refine import carry_over
 from morphq.learn.stopping import policy_change
 from morphq.learn.verify import optimal_misses, verify_controller
@@ -149,7 +149,7 @@ def _exact_level_success(
 ) -> float:
     from morphq.learn.stopping import exact_success
 
-    return exact_success(q, noted, mdp.neighbors, mdp.goal, mdp.nongoal, max_steps).success
+    return exact_success(mdp.agent(q, noted), mdp.nongoal, max_steps).success
 
 
 def _grown_arrays(
@@ -209,7 +209,7 @@ def _relearn(
     if mdp.nongoal.size:
         while episodes < rc.episodes and spent + episodes < rc.max_episodes:
             batch = min(st.pause_every, rc.episodes - episodes)
-            run_level_episodes(q, noted, mdp, lc, batch, rng)
+            run_episodes(mdp.agent(q, noted), mdp.episodes(batch, lc), rng)
             new_policy = greedy_policy(q, noted)
             episodes += batch
             delta = policy_change(policy, new_policy, mdp.nongoal)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from morphq._validate import check_int, check_range
 from morphq.learn.config import StoppingConfig
 from morphq.learn.qlearning import monte_carlo_successes, rollout_outcomes
-from morphq.learn.qlearning_python import SUCCESS
+from morphq.learn.qlearning_python import SUCCESS, Agent
 
 __all__ = [
     "SuccessEstimate",
@@ -113,10 +113,7 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
 
 
 def monte_carlo_success(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
+    agent: Agent,
     nongoal: NDArray[np.int64],
     rollouts: int,
     max_steps: int,
@@ -131,7 +128,7 @@ def monte_carlo_success(
     rollouts = check_int("rollouts", rollouts, 1, None)
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "monte_carlo")
-    wins = monte_carlo_successes(q, noted, neighbors, goal, nongoal, rollouts, max_steps, rng)
+    wins = monte_carlo_successes(agent, nongoal, rollouts, max_steps, rng)
     return success_from_wins(wins, rollouts)
 
 
@@ -141,14 +138,7 @@ def success_from_wins(wins: int, rollouts: int) -> SuccessEstimate:
     return SuccessEstimate(wins / rollouts, low, high, rollouts, "monte_carlo")
 
 
-def exact_success(
-    q: NDArray[np.float64],
-    noted: NDArray[np.bool_],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    nongoal: NDArray[np.int64],
-    max_steps: int,
-) -> SuccessEstimate:
+def exact_success(agent: Agent, nongoal: NDArray[np.int64], max_steps: int) -> SuccessEstimate:
     """The success rate of the greedy policy over every non-goal node (the exact value).
 
     A greedy rollout is deterministic given its start, so this is the expectation of the
@@ -156,7 +146,7 @@ def exact_success(
     """
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
-    outcome, _, _ = rollout_outcomes(q, noted, neighbors, goal, nongoal, max_steps)
+    outcome, _, _ = rollout_outcomes(agent, nongoal, max_steps)
     s = float(np.count_nonzero(outcome == SUCCESS) / nongoal.size)
     return SuccessEstimate(s, s, s, int(nongoal.size), "exact")
 
