@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import types
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -33,6 +33,24 @@ load_blas_lapack()
 #: and of the cone test is below 1e-15 for normalised coordinates in [0, 1]; a larger slack only
 #: lets a scan run a little longer, never changes the result.
 _EXIT_SLACK = 1e-12
+
+
+class CellGrid(NamedTuple):
+    """Nodes bucketed into a grid of ``g`` cells per axis: what the cell search reads.
+
+    ``zc[s]`` is node ``idx[s]``'s normalised position, the rows sorted by linear cell id (C
+    order, last axis fastest); ``cells[s]`` is its integer cell coordinates, cell c spanning
+    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
+    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``.
+    """
+
+    zc: NDArray[np.float64]
+    idx: NDArray[np.int64]
+    cells: NDArray[np.int64]
+    start: NDArray[np.int64]
+    g: int
+    origin: NDArray[np.float64]
+    width: NDArray[np.float64]
 
 
 def _consider(
@@ -69,21 +87,17 @@ def _consider(
 
 
 def _scan_side(
-    zs: NDArray[np.float64],
-    order: NDArray[np.int64],
-    k: int,
-    p: int,
-    side: int,
-    ext_a: NDArray[np.float64],
-    ext_b: NDArray[np.float64],
+    zs: NDArray, order: NDArray, k: int, p: int, side: int, ext: NDArray
 ) -> int:  # pragma: no cover - run compiled by numba
     """Neighbour of sorted row ``p`` along axis k to the ``side`` (+1 right, -1 left), or -1.
 
-    The scan walks the rows sorted by coordinate k away from ``p``. To the right ``ext_a`` and
-    ``ext_b`` are the suffix maxima of the rotated coordinates ``zs[:, k] -/+ zs[:, m]``, to the
-    left their prefix minima; every 32 rows without a candidate the scan ends when no later row
-    can lie in the cone (the comparison multiplied by ``side``, which is exact).
+    The scan walks the rows sorted by coordinate k away from ``p``. To the right ``ext[0]`` and
+    ``ext[1]`` are the suffix maxima of the rotated coordinates ``zs[:, k] -/+ zs[:, m]``, to the
+    left ``ext[2]`` and ``ext[3]`` their prefix minima; every 32 rows without a candidate the
+    scan ends when no later row can lie in the cone (the comparison multiplied by ``side``, which
+    is exact).
     """
+    ia = 0 if side > 0 else 2  # ext[ia]: zs[:, k] - zs[:, m], ext[ia + 1]: zs[:, k] + zs[:, m]
     n, ndim = zs.shape
     zk = zs[p, k]
     best = -1
@@ -101,9 +115,9 @@ def _scan_side(
             for m in range(ndim):
                 if m == k:
                     continue
-                if side * ext_a[s, c] < side * (zk - zs[p, m]) - _EXIT_SLACK:
+                if side * ext[ia, s, c] < side * (zk - zs[p, m]) - _EXIT_SLACK:
                     stop = True
-                if side * ext_b[s, c] < side * (zk + zs[p, m]) - _EXIT_SLACK:
+                if side * ext[ia + 1, s, c] < side * (zk + zs[p, m]) - _EXIT_SLACK:
                     stop = True
                 c += 1
             if stop:
@@ -120,50 +134,33 @@ def _scan_side(
 
 
 def _scan_axis(
-    zs: NDArray[np.float64],
-    order: NDArray[np.int64],
-    k: int,
-    smax_a: NDArray[np.float64],
-    smax_b: NDArray[np.float64],
-    pmin_a: NDArray[np.float64],
-    pmin_b: NDArray[np.float64],
-    out: NDArray[np.int64],
+    zs: NDArray, order: NDArray, k: int, ext: NDArray, out: NDArray
 ) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
     """Fill columns 2k, 2k+1 of ``out`` (in place) for nodes sorted along axis k.
 
-    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``smax_a[p, c]``
-    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``smax_b`` the same for
-    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``pmin_a``/``pmin_b`` are the
-    minima over positions <= p. Returns None.
+    ``zs[p]`` is node ``order[p]``'s normalised position, sorted by coordinate k. ``ext[0, p, c]``
+    is the max over positions >= p of ``zs[:, k] - zs[:, m_c]``, ``ext[1]`` the same for
+    ``zs[:, k] + zs[:, m_c]`` (m_c the c-th axis other than k); ``ext[2]`` and ``ext[3]`` are
+    their minima over positions <= p. Returns None.
     """
     n = zs.shape[0]
     for p in prange(n):
-        out[order[p], 2 * k + 1] = _scan_side(zs, order, k, p, 1, smax_a, smax_b)
-        out[order[p], 2 * k] = _scan_side(zs, order, k, p, -1, pmin_a, pmin_b)
+        out[order[p], 2 * k + 1] = _scan_side(zs, order, k, p, 1, ext)
+        out[order[p], 2 * k] = _scan_side(zs, order, k, p, -1, ext)
 
 
 def _cell_search(
-    zc: NDArray[np.float64],
-    idx: NDArray[np.int64],
-    cells: NDArray[np.int64],
-    start: NDArray[np.int64],
-    g: int,
-    origin: NDArray[np.float64],
-    width: NDArray[np.float64],
-    p: int,
-    k: int,
-    side: int,
-    lo_c: NDArray[np.int64],
-    hi_c: NDArray[np.int64],
-    cur: NDArray[np.int64],
+    grid: CellGrid, p: int, k: int, side: int, work: NDArray
 ) -> int:  # pragma: no cover - run compiled by numba
-    """Neighbour of row ``p`` along axis k to the ``side`` (+1 right, -1 left), or -1.
+    """Neighbour of row ``p`` of ``grid`` along axis k to the ``side`` (+1 right, -1 left), or -1.
 
     Layer L holds the cells whose coordinate k is shifted by L to the side; each is restricted
     on the other axes to the cells the cone can reach with ``along`` below the best so far, and
     the search ends when a layer cannot hold a node as near as the best (or leaves the grid).
-    ``lo_c``, ``hi_c`` and ``cur`` are (N,) int64 work arrays.
+    ``work`` is a (3, N) int64 work array: the cells' lower and upper bounds and the odometer.
     """
+    zc, idx, cells, start, g, origin, width = grid
+    lo_c, hi_c, cur = work[0], work[1], work[2]
     ndim = zc.shape[1]
     last = ndim - 1
     zk = zc[p, k]
@@ -218,33 +215,20 @@ def _cell_search(
 
 
 def _cell_kernel(
-    zc: NDArray[np.float64],
-    idx: NDArray[np.int64],
-    cells: NDArray[np.int64],
-    start: NDArray[np.int64],
-    g: int,
-    origin: NDArray[np.float64],
-    width: NDArray[np.float64],
-    out: NDArray[np.int64],
+    grid: CellGrid, out: NDArray
 ) -> None:  # pragma: no cover - run compiled by numba; the Python run is tested via engine
-    """Fill ``out`` (in place) from nodes bucketed into a g**N grid of cells; returns None.
+    """Fill ``out`` (in place) from the nodes of ``grid`` (:class:`CellGrid`); returns None.
 
-    ``zc[s]`` is node ``idx[s]``'s normalised position, rows sorted by linear cell id (C order,
-    last axis fastest); ``cells[s]`` its integer cell coordinates, cell c spanning
-    ``origin + c * width`` to ``origin + (c + 1) * width`` (the nodes' bounding box cut into g
-    cells per axis); the nodes of cell c are rows ``start[c]:start[c + 1]``. Every node examined
-    is compared by the full key (along, squared distance, index), so the visiting order of
-    :func:`_cell_search` is irrelevant to the result.
+    Every node examined is compared by the full key (along, squared distance, index), so the
+    visiting order of :func:`_cell_search` is irrelevant to the result.
     """
-    n, ndim = zc.shape
+    n, ndim = grid.zc.shape
     for p in prange(n):
-        lo_c = np.empty(ndim, dtype=np.int64)
-        hi_c = np.empty(ndim, dtype=np.int64)
-        cur = np.empty(ndim, dtype=np.int64)
+        work = np.empty((3, ndim), dtype=np.int64)
         for k in range(ndim):
             for side in (-1, 1):
-                out[idx[p], 2 * k + (1 if side > 0 else 0)] = _cell_search(
-                    zc, idx, cells, start, g, origin, width, p, k, side, lo_c, hi_c, cur
+                out[grid.idx[p], 2 * k + (1 if side > 0 else 0)] = _cell_search(
+                    grid, p, k, side, work
                 )
 
 

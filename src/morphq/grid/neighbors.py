@@ -128,16 +128,8 @@ def _table_cells(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
         kernel = _kernels.cell_kernel_jit
     else:
         kernel = _kernels.cell_kernel_serial
-    kernel(
-        np.ascontiguousarray(z[order]),
-        order,
-        np.ascontiguousarray(cells[order]),
-        start,
-        g,
-        origin,
-        width,
-        out,
-    )
+    zc, cells = np.ascontiguousarray(z[order]), np.ascontiguousarray(cells[order])
+    kernel(_kernels.CellGrid(zc, order, cells, start, g, origin, width), out)
     return out
 
 
@@ -177,11 +169,16 @@ def _table_scan(z: NDArray[np.float64], engine: str) -> NDArray[np.int64]:
         else:
             a = np.zeros((n, 1))
             b = np.zeros((n, 1))
-        smax_a = np.ascontiguousarray(np.maximum.accumulate(a[::-1], axis=0)[::-1])
-        smax_b = np.ascontiguousarray(np.maximum.accumulate(b[::-1], axis=0)[::-1])
-        pmin_a = np.minimum.accumulate(a, axis=0)
-        pmin_b = np.minimum.accumulate(b, axis=0)
-        kernel(zs, order, k, smax_a, smax_b, pmin_a, pmin_b, out)
+        # the suffix maxima and prefix minima of the rotated coordinates (_scan_side)
+        ext = np.stack(
+            [
+                np.maximum.accumulate(a[::-1], axis=0)[::-1],
+                np.maximum.accumulate(b[::-1], axis=0)[::-1],
+                np.minimum.accumulate(a, axis=0),
+                np.minimum.accumulate(b, axis=0),
+            ]
+        )
+        kernel(zs, order, k, ext, out)
     return out
 
 
