@@ -30,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections import Counter
 from pathlib import Path
@@ -319,10 +320,7 @@ def main(argv: list[str] | None = None) -> int:
         for scheme in ("idw", "scaled", "zero"):
             q0 = carry_over(
                 scheme,
-                a.nodes,
-                a.q,
-                a.neighbors,
-                a.goal,
+                a,
                 b.nodes,
                 lo,
                 hi,
@@ -349,10 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             for scheme in ("idw", "scaled", "zero"):
                 q0 = carry_over(
                     scheme,
-                    a.nodes,
-                    qa,
-                    a.neighbors,
-                    a.goal,
+                    dataclasses.replace(a, q=qa),
                     b.nodes,
                     lo,
                     hi,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pickle
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -72,8 +73,11 @@ def test_next_region_inside_domain_and_contains_pseudogoals(
     rng = np.random.default_rng(seed)
     lower, upper = np.array([10.0, 0.0]), np.array([18.0, 5.0])
     region = np.stack([lower + rng.random(2) * 2, upper - rng.random(2) * 2])
-    pts = region[0] + rng.random((rng.integers(1, 20), 2)) * (region[1] - region[0])
-    r = next_region(pts, n, region, lower, upper, margin)
+    nodes = region[0] + rng.random((n, 2)) * (region[1] - region[0])
+    goal = np.zeros(n, dtype=bool)
+    goal[rng.choice(n, size=rng.integers(1, 5), replace=False)] = True
+    pts = nodes[goal]
+    r = next_region(SimpleNamespace(nodes=nodes, goal=goal, region=region), lower, upper, margin)
     assert np.all(r[0] >= lower) and np.all(r[1] <= upper)
     assert np.all(pts >= r[0]) and np.all(pts <= r[1])
     # the widening is margin node spacings of the level, unless D clips it
@@ -125,20 +129,19 @@ def test_carry_over_schemes() -> None:
     goal = np.zeros(40, bool)
     goal[5] = True
     new = np.vstack([old[[0, 5, 7]], lower + rng.random((10, 2)) * (upper - lower)])
-    idw = carry_over("idw", old, q, nb, goal, new, lower, upper, k=4)
+    level = SimpleNamespace(nodes=old, q=q, neighbors=nb, goal=goal)  # what carry_over reads
+    idw = carry_over("idw", level, new, lower, upper, k=4)
     for row, s in enumerate([0, 5, 7]):
         for a in range(4):
             if goal[s]:
                 assert idw[row, a] == 0.0  # a pseudogoal's value is 0
             elif nb[s, a] >= 0:
                 assert idw[row, a] == q[s, a]  # reproduced at an old node
-    assert np.array_equal(
-        carry_over("zero", old, q, nb, goal, new, lower, upper), np.zeros((13, 4))
-    )
-    scaled = carry_over("scaled", old, q, nb, goal, new, lower, upper, k=4, ratio=0.25)
+    assert np.array_equal(carry_over("zero", level, new, lower, upper), np.zeros((13, 4)))
+    scaled = carry_over("scaled", level, new, lower, upper, k=4, ratio=0.25)
     assert np.allclose(scaled, 0.25 * idw, rtol=0, atol=1e-15)
     with pytest.raises(ValueError, match="scheme must be one of"):
-        carry_over("cubic", old, q, nb, goal, new, lower, upper)
+        carry_over("cubic", level, new, lower, upper)
 
 
 # --------------------------------------------------------------------------- the driver

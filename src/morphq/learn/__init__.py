@@ -15,6 +15,14 @@
 This layer imports only :mod:`morphq.grid` and :mod:`morphq._validate`: never the aerodynamic
 model, the airfoil problem or the experiment layer (``tests/test_layers.py``). Names are
 imported lazily, so that reading a configuration does not compile the kernels.
+
+The equations, sections and tables that the modules cite ("eq. (10)", "Sec. 5.2") are the
+paper's; a module names only the other works it draws on.
+
+References
+----------
+Lampton, Valasek & Kumar, "Multiresolution state-space discretization for Q-Learning with
+pseudorandomized discretization", J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations

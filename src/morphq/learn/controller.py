@@ -23,10 +23,6 @@ Details the method leaves open, settled here:
 - The whole controller is deterministic given the start's nearest level-1 node, so its outcome
   is computed once per level-1 node (backwards from the last level) and a drawn shape looks
   its nearest level-1 node up.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations

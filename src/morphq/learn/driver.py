@@ -28,10 +28,6 @@ pause continues the same stream and ends with the same result as an uninterrupte
 
 :func:`learn` is pure apart from its observer and the objective: it prints nothing and writes
 no file.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations

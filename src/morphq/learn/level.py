@@ -187,10 +187,7 @@ def build_level(
         mr = config.multiresolution
         q = carry_over(
             mr.carry_over,
-            previous.nodes,
-            previous.q,
-            previous.neighbors,
-            previous.goal,
+            previous,
             nodes,
             lower,
             upper,
@@ -347,14 +344,7 @@ def new_level(
     if previous is None:
         region = np.stack([lower, upper])
     else:
-        region = next_region(
-            previous.nodes[previous.goal],
-            previous.nodes.shape[0],
-            previous.region,
-            lower,
-            upper,
-            config.multiresolution.margin,
-        )
+        region = next_region(previous, lower, upper, config.multiresolution.margin)
     return build_level(config, level, region, objective, node_rng, previous)
 
 

@@ -13,12 +13,8 @@ A level of the multiresolution learner is a finite, deterministic MDP (Lampton, 
 - nodes with ``|c - g| <= gr`` are *pseudogoals*, terminal states.
 
 This module holds the pure functions that build those arrays (the reward table and the
-pseudogoal mask) and a small frozen container,
-:class:`GridMDP`, that the learning kernels read. It contains no learning.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
+pseudogoal mask) and a small frozen container, :class:`GridMDP`, whose arrays the learning
+kernels read (:meth:`GridMDP.agent`, :meth:`GridMDP.episodes`). It contains no learning.
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ Shepard, "A two-dimensional interpolation function for irregularly-spaced data",
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -21,27 +23,22 @@ from morphq._validate import check_int
 from morphq.grid.nearest import k_nearest
 from morphq.grid.regions import node_spacing, region_around
 
+if TYPE_CHECKING:
+    from morphq.learn.records import LevelResult
+
 __all__ = ["carry_over", "idw_interpolate", "next_region", "spacing_ratio"]
 
 
 def next_region(
-    pseudogoal_nodes: NDArray[np.float64],
-    n_nodes: int,
-    region: NDArray[np.float64],
-    lower: NDArray[np.float64],
-    upper: NDArray[np.float64],
-    margin: float,
+    level: LevelResult, lower: NDArray[np.float64], upper: NDArray[np.float64], margin: float
 ) -> NDArray[np.float64]:
     """R_{j+1}: the bounding box of level j's pseudogoals, widened, clipped to D.
 
     Parameters
     ----------
-    pseudogoal_nodes : ndarray, shape (m, N), m >= 1
-        Level j's pseudogoal coordinates.
-    n_nodes : int
-        v_j, the number of level-j nodes.
-    region : ndarray, shape (2, N)
-        R_j.
+    level : LevelResult
+        Level j (what is read: its ``nodes``, v_j of them, its pseudogoal mask ``goal``, at
+        least one pseudogoal, and its region R_j, ``region`` (2, N)).
     lower, upper : ndarray, shape (N,)
         The domain D.
     margin : float
@@ -57,8 +54,8 @@ def next_region(
     one node spacing of level j, clipped to D").
     """
 
-    spacing = node_spacing(n_nodes, region[0], region[1])
-    return region_around(pseudogoal_nodes, lower, upper, margin * spacing)
+    spacing = node_spacing(level.nodes.shape[0], level.region[0], level.region[1])
+    return region_around(level.nodes[level.goal], lower, upper, margin * spacing)
 
 
 def spacing_ratio(
@@ -130,10 +127,7 @@ def idw_interpolate(
 
 def carry_over(
     scheme: str,
-    old_nodes: NDArray[np.float64],
-    old_q: NDArray[np.float64],
-    old_neighbors: NDArray[np.int64],
-    old_goal: NDArray[np.bool_],
+    old: LevelResult,
     new_nodes: NDArray[np.float64],
     lower: NDArray[np.float64],
     upper: NDArray[np.float64],
@@ -149,7 +143,8 @@ def carry_over(
         ``"idw"``: inverse-distance weighting (power 2) over the ``k`` nearest level-j nodes in
         coordinates normalised by D; ``"zero"``: start from Q = 0 (no carry-over);
         ``"scaled"``: idw times ``ratio`` (:func:`spacing_ratio`, new over old).
-    old_nodes, old_q, old_neighbors, old_goal : level j's nodes, Q, neighbours, pseudogoals.
+    old : LevelResult
+        Level j (what is read: its ``nodes``, ``q``, ``neighbors`` and pseudogoal mask ``goal``).
     new_nodes : ndarray, shape (m, N)
     lower, upper : ndarray, shape (N,)
         The domain D.
@@ -170,15 +165,15 @@ def carry_over(
     and takes no part. The paper (Sec. 7.1) says only that "the action-values for the new
     states are interpolated from the previous discretization".
     """
-    m, n_act = new_nodes.shape[0], old_q.shape[1]
+    m, n_act = new_nodes.shape[0], old.q.shape[1]
     if scheme == "zero":
         return np.zeros((m, n_act))
     if scheme not in ("idw", "scaled"):
         raise ValueError(f"scheme must be one of 'idw', 'zero', 'scaled', got {scheme!r}")
     span = upper - lower
-    learned = np.where(old_goal[:, None], 0.0, old_q)
-    known = (old_neighbors >= 0) | old_goal[:, None]
-    out = idw_interpolate((old_nodes - lower) / span, learned, known, (new_nodes - lower) / span, k)
+    learned = np.where(old.goal[:, None], 0.0, old.q)
+    known = (old.neighbors >= 0) | old.goal[:, None]
+    out = idw_interpolate((old.nodes - lower) / span, learned, known, (new_nodes - lower) / span, k)
     if scheme == "scaled":
         out = out * ratio
     return np.ascontiguousarray(out)

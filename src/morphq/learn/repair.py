@@ -173,10 +173,7 @@ def _grown_arrays(
     neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
     q_new = carry_over(
         config.multiresolution.carry_over,
-        lev.nodes,
-        lev.q,
-        lev.neighbors,
-        lev.goal,
+        lev,
         pts,
         lower,
         upper,

@@ -24,10 +24,6 @@ preference):
    refused (:class:`NotCoveredError`).
 
 A path records which moves came from the policy, from a hand-over, or from the search.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations
