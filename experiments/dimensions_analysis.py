@@ -80,7 +80,7 @@ def exact_success(
 
 def q_star(level: LevelResult, target: float, gamma: float) -> NDArray[np.float64]:
     mdp = make_mdp(level.values, level.neighbors, target, level.goal_range)
-    q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-12, max_iter=10**6)
+    q = value_iteration(mdp, gamma, tol=1e-12, max_iter=10**6)
     return np.where(level.neighbors < 0, -np.inf, q)
 
 

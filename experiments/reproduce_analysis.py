@@ -95,7 +95,7 @@ def classify(
 
 def q_star(level: LevelResult, target: float, gamma: float) -> NDArray[np.float64]:
     mdp = make_mdp(level.values, level.neighbors, target, level.goal_range)
-    q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-13, max_iter=10**6)
+    q = value_iteration(mdp, gamma, tol=1e-13, max_iter=10**6)
     return np.ascontiguousarray(np.where(level.neighbors < 0, -np.inf, q))
 
 

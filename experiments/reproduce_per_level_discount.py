@@ -44,9 +44,7 @@ def vi_success(result: ExperimentResult, config: ExperimentConfig) -> list[float
         if mdp.nongoal.size == 0:
             out.append(1.0)
             continue
-        q = value_iteration(
-            mdp.neighbors, mdp.rewards, mdp.goal, ll.discount, tol=1e-13, max_iter=10**6
-        )
+        q = value_iteration(mdp, ll.discount, tol=1e-13, max_iter=10**6)
         q = np.ascontiguousarray(np.where(lev.neighbors < 0, -1e300, q))
         o, _, _ = rollout_outcomes(
             Agent(q, np.ascontiguousarray(lev.neighbors < 0), mdp.neighbors, mdp.goal),

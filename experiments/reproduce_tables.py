@@ -328,7 +328,7 @@ def worst_vi_success(run_dir: Path, gamma: float | None = None) -> float:
         mdp = make_mdp(lev.values, lev.neighbors, run.config.goal.target, lev.goal_range)
         ll = run.config.level_learning(lev.level)
         gm = ll.discount if gamma is None else gamma
-        q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gm, tol=1e-13, max_iter=10**6)
+        q = value_iteration(mdp, gm, tol=1e-13, max_iter=10**6)
         q = np.ascontiguousarray(np.where(lev.neighbors < 0, -1e300, q))
         if mdp.nongoal.size:
             o, _, _ = rollout_outcomes(

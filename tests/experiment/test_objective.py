@@ -9,6 +9,7 @@ import dataclasses
 import functools
 import math
 import multiprocessing
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -126,7 +127,10 @@ def test_q_learning_matches_value_iteration_on_the_objective_graph() -> None:
     lev = res.levels[0]
     assert lev.stop_reason == "budget" and lev.episodes == 20000
     rewards = eq10_rewards(lev.values, lev.neighbors, 1.0)
-    q_star = value_iteration(lev.neighbors, rewards, lev.goal, gamma, tol=1e-14)
+    graph = SimpleNamespace(
+        neighbors=lev.neighbors, rewards=rewards, goal=lev.goal
+    )  # eq. (10) here
+    q_star = value_iteration(graph, gamma, tol=1e-14)
     mask = (lev.neighbors >= 0) & ~lev.goal[:, None]
     # deterministic MDP, constant step size: the error contracts by (1 - lr (1 - gamma)) per
     # update of a pair, and > 500 updates per pair leave it far below 1e-9 (rounding only)

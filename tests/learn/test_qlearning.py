@@ -301,7 +301,7 @@ def test_q_learning_converges_to_value_iteration(
     values, nb = lattice(side, seed)
     mdp = make_mdp(values, nb, 0.5, 0.08)
     assert 0 < mdp.goal.sum() < side * side
-    q_star = value_iteration(nb, mdp.rewards, mdp.goal, gamma, tol=1e-14)
+    q_star = value_iteration(mdp, gamma, tol=1e-14)
     q = np.zeros(nb.shape)
     noted = np.zeros(nb.shape, dtype=bool)
     rng = np.random.default_rng(seed)

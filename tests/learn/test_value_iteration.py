@@ -19,7 +19,7 @@ def chain4() -> tuple[np.ndarray, np.ndarray]:
 def test_chain_solved_by_hand(gamma: float) -> None:
     values, nb = chain4()
     mdp = make_mdp(values, nb, 0.3, 0.01)
-    q = value_iteration(nb, mdp.rewards, mdp.goal, gamma, tol=1e-15)
+    q = value_iteration(mdp, gamma, tol=1e-15)
     # moving right earns 0.1 per move; from node s the best is to walk right to the goal
     v2 = 0.1
     v1 = 0.1 + gamma * v2
@@ -44,8 +44,8 @@ def test_solution_is_a_fixed_point_of_the_backup() -> None:
     nb[rng.random((n, 4)) < 0.3] = -1
     nb[np.all(nb < 0, axis=1), 0] = (np.flatnonzero(np.all(nb < 0, axis=1)) + 1) % n
     mdp = make_mdp(rng.random(n), nb, 0.5, 0.05)
-    q = value_iteration(nb, mdp.rewards, mdp.goal, 0.8, tol=1e-14)
-    back = bellman_backup(q, nb, mdp.rewards, mdp.goal, 0.8)
+    q = value_iteration(mdp, 0.8, tol=1e-14)
+    back = bellman_backup(q, mdp, 0.8)
     assert np.max(np.abs(back - q)) < 1e-13
     # an independent loop of the Bellman equation at every existing move
     for s in range(n):
@@ -63,6 +63,6 @@ def test_value_iteration_rejects_bad_input() -> None:
     values, nb = chain4()
     mdp = make_mdp(values, nb, 0.3, 0.01)
     with pytest.raises(ValueError, match=r"discount must be in \[0, 1\)"):
-        value_iteration(nb, mdp.rewards, mdp.goal, 1.0)
+        value_iteration(mdp, 1.0)
     with pytest.raises(ValueError, match="did not converge"):
-        value_iteration(nb, mdp.rewards, mdp.goal, 0.9, tol=1e-15, max_iter=2)
+        value_iteration(mdp, 0.9, tol=1e-15, max_iter=2)

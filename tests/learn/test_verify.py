@@ -17,6 +17,7 @@ from morphq.learn.cells import cell_shares, cell_shares_sampled
 from morphq.learn.config import BoxConfig, LearnerConfig, RefineConfig
 from morphq.learn.controller import HierarchicalController
 from morphq.learn.failures import FAILURE_KINDS
+from morphq.learn.mdp import make_mdp
 from morphq.learn.proposals import propose_nodes
 from morphq.learn.verify import greedy_trace, optimal_misses, verify_controller
 
@@ -135,10 +136,10 @@ def test_verify_agrees_with_the_controller_and_with_sampling() -> None:
 def test_optimal_misses_by_hand() -> None:
     # the METHOD.md section 9 case in 1-D: 0.45 and 0.55 around an empty band: Q* cycles
     lev = chain_level([0.35, 0.45, 0.55, 0.65], [R, R, L, L], 0.01, 0.5)
-    misses = optimal_misses(lev.values, lev.neighbors, lev.goal, 0.5, 0.9, 50)
+    misses = optimal_misses(make_mdp(lev.values, lev.neighbors, 0.5, 0.01), 0.9, 50)
     assert misses.tolist() == [0, 1, 2, 3]
     lev = chain_level([0.35, 0.45, 0.5, 0.55, 0.65], [R, R, L, L, L], 0.01, 0.5)
-    assert optimal_misses(lev.values, lev.neighbors, lev.goal, 0.5, 0.9, 50).size == 0
+    assert optimal_misses(make_mdp(lev.values, lev.neighbors, 0.5, 0.01), 0.9, 50).size == 0
 
 
 def test_propose_nodes_bisects_cycles_and_surrounds_dead_ends() -> None:
@@ -169,7 +170,7 @@ def _learned_level(xs: list[float], target: float, goal_range: float) -> object:
     values = np.array(xs)
     nb = np.array([[i - 1 if i else -1, i + 1 if i < len(xs) - 1 else -1] for i in range(len(xs))])
     mdp = make_mdp(values, nb, target, goal_range)
-    q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, 0.9)  # as if learned to Q*
+    q = value_iteration(mdp, 0.9)  # as if learned to Q*
     return LevelResult(
         level=1, region=np.array([[0.0], [1.0]]), nodes=nodes, values=values,
         neighbors=nb.astype(np.int64), q=q, goal=mdp.goal,

@@ -54,6 +54,7 @@ from morphq.learn.level import (
     restore,
     snapshot,
 )
+from morphq.learn.mdp import make_mdp
 from morphq.learn.objective import Objective, check_objective, goal_objective
 from morphq.learn.qlearning import run_episodes
 from morphq.learn.records import (
@@ -137,9 +138,8 @@ def _optimum_misses(levels: tuple[LevelResult, ...], config: Any) -> list[int]:
         if not lev.goal.any():
             out.append(int(np.count_nonzero(~lev.goal)))
             continue
-        misses = optimal_misses(
-            lev.values, lev.neighbors, lev.goal, config.goal.target, lc.discount, lc.max_steps
-        )
+        mdp = make_mdp(lev.values, lev.neighbors, config.goal.target, lev.goal_range)
+        misses = optimal_misses(mdp, lc.discount, lc.max_steps)
         out.append(int(misses.size))
     return out
 

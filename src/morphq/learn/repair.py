@@ -239,7 +239,7 @@ def _grow_level(
     n_old = lev.nodes.shape[0]
     nodes, values, neighbors, q, noted = _grown_arrays(lev, pts, values_new, config, lower, upper)
     mdp = make_mdp(values, neighbors, target, lev.goal_range)
-    misses = optimal_misses(values, neighbors, mdp.goal, target, lc.discount, lc.max_steps)
+    misses = optimal_misses(mdp, lc.discount, lc.max_steps)
     optimum = 1.0 - misses.size / max(int(mdp.nongoal.size), 1)
     episodes, success = _relearn(q, noted, mdp, lc, config, optimum, spent, rng)
     prev_round = getattr(lev, "added_round", None)

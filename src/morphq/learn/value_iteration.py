@@ -22,29 +22,28 @@ Introduction*, 1998, Sec. 4.4. Watkins & Dayan, Machine Learning 8:279-292, 1992
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
 from morphq._validate import check_int, check_range
 
+if TYPE_CHECKING:
+    from morphq.learn.mdp import GridMDP
+
 __all__ = ["bellman_backup", "value_iteration"]
 
 
-def bellman_backup(
-    q: NDArray[np.float64],
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    discount: float,
-) -> NDArray[np.float64]:
+def bellman_backup(q: NDArray[np.float64], mdp: GridMDP, discount: float) -> NDArray[np.float64]:
     """One synchronous Bellman optimality backup of the whole table (a new array).
 
     Parameters
     ----------
     q : ndarray, shape (n, 2N)
-    neighbors : ndarray of int64, shape (n, 2N), -1 for a boundary
-    rewards : ndarray, shape (n, 2N), eq. (10)
-    goal : ndarray of bool, shape (n,)
+    mdp : GridMDP
+        The level's MDP; what is read: ``neighbors`` ((n, 2N) int64, -1 for a boundary),
+        ``rewards`` ((n, 2N), eq. (10)) and ``goal`` ((n,) bool).
     discount : float in [0, 1)
 
     Returns
@@ -53,27 +52,23 @@ def bellman_backup(
         ``r + gamma * V(s')`` at existing moves of non-goal nodes, 0 elsewhere, where
         ``V(s') = max`` of ``q[s']`` over the moves that exist at s', and 0 at a pseudogoal.
     """
+    neighbors, goal = mdp.neighbors, mdp.goal
     valid = neighbors >= 0
     v = np.where(valid, q, -np.inf).max(axis=1)
     v = np.where(np.isfinite(v) & ~goal, v, 0.0)
-    target = rewards + discount * v[np.where(valid, neighbors, 0)]
+    target = mdp.rewards + discount * v[np.where(valid, neighbors, 0)]
     return np.where(valid & ~goal[:, None], target, 0.0)
 
 
 def value_iteration(
-    neighbors: NDArray[np.int64],
-    rewards: NDArray[np.float64],
-    goal: NDArray[np.bool_],
-    discount: float,
-    *,
-    tol: float = 1e-12,
-    max_iter: int = 100_000,
+    mdp: GridMDP, discount: float, *, tol: float = 1e-12, max_iter: int = 100_000
 ) -> NDArray[np.float64]:
     """Optimal action values Q* of a level's MDP by value iteration.
 
     Parameters
     ----------
-    neighbors, rewards, goal : see :func:`bellman_backup`
+    mdp : GridMDP
+        The level's MDP (what is read: see :func:`bellman_backup`).
     discount : float
         gamma in [0, 1).
     tol : float
@@ -95,9 +90,9 @@ def value_iteration(
     gamma = check_range("discount", discount, 0.0, 1.0, high_open=True)
     check_range("tol", tol, 0.0, None, low_open=True)
     check_int("max_iter", max_iter, 1, None)
-    q = np.zeros(rewards.shape)
+    q = np.zeros(mdp.rewards.shape)
     for _ in range(max_iter):
-        new = bellman_backup(q, neighbors, rewards, goal, gamma)
+        new = bellman_backup(q, mdp, gamma)
         change = float(np.max(np.abs(new - q))) if q.size else 0.0
         q = new
         if change <= tol:

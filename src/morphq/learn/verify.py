@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import pairwise
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,6 +52,9 @@ from morphq._validate import check_finite_array, check_int, check_range
 from morphq.learn.cells import cell_shares
 from morphq.learn.failures import Failure, Verification
 from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS
+
+if TYPE_CHECKING:
+    from morphq.learn.mdp import GridMDP
 
 __all__ = [
     "CYCLE",
@@ -327,25 +330,17 @@ def verify_controller(
 # --------------------------------------------------------------------------- the optimum
 
 
-def optimal_misses(
-    values: NDArray[np.float64],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    target: float,
-    discount: float,
-    max_steps: int,
-) -> NDArray[np.int64]:
-    """Non-goal nodes from which the greedy policy of Q* (value iteration) fails.
+def optimal_misses(mdp: GridMDP, discount: float, max_steps: int) -> NDArray[np.int64]:
+    """Non-goal nodes of a level's MDP from which the greedy policy of Q* (value iteration) fails.
 
     Q* is computed with the level's rewards (eq. 10) and discount (:func:`morphq.learn.value_iteration.value_iteration`);
     its greedy policy over the moves that exist (nothing noted) is followed from every non-goal
     node for at most ``max_steps`` moves.
     """
-    from morphq.learn.mdp import reward_table
     from morphq.learn.value_iteration import value_iteration
 
-    rewards = reward_table(values, neighbors, target)
-    qstar = value_iteration(neighbors, rewards, goal, discount, tol=1e-10)
+    neighbors, goal = mdp.neighbors, mdp.goal
+    qstar = value_iteration(mdp, discount, tol=1e-10)
     masked = np.where(neighbors >= 0, qstar, -np.inf)
     policy = np.argmax(masked, axis=1).astype(np.int64)
     policy = np.where((neighbors >= 0).any(axis=1), policy, -1)
