@@ -193,10 +193,10 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
 
     @numba.njit(**fm)
     def system(nodes: np.ndarray) -> float:  # pragma: no cover
-        lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
+        scratch = vk.Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
         at, rhs = np.empty((m, m)), np.empty((2, m))
         for b in range(nodes.shape[0]):
-            vk._system_t_into(nodes[b], lr, ang, at, rhs, work)
+            vk._system_t_into(nodes[b], at, rhs, scratch)
         return at[1, 2]
 
     @numba.njit(**fm)

@@ -10,6 +10,7 @@ and the loads (cl, cm, Cp) of a batch (:func:`loads_into`, the twin of
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -26,6 +27,16 @@ _INV_2PI = 1.0 / (2.0 * math.pi)
 _TWO_PI = 2.0 * math.pi
 _LN2 = 0.6931471805599453
 _SQRT2 = 1.4142135623730951
+
+
+class Scratch(NamedTuple):
+    """The work space of :func:`_system_t_into` for m nodes, allocated once for a range of
+    geometries: ``lr`` and ``ang`` (m, m), ln |P_i - P_k| and the direction of P_i - P_k
+    (:func:`_tables_into`), and ``work`` (7, m), the rows the fill and the tables use."""
+
+    lr: NDArray[np.float64]
+    ang: NDArray[np.float64]
+    work: NDArray[np.float64]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -248,21 +259,16 @@ def _bisector_row(
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _system_t_into(
-    nodes: NDArray[np.float64],
-    lr: NDArray[np.float64],
-    ang: NDArray[np.float64],
-    out: NDArray[np.float64],
-    rhs: NDArray[np.float64],
-    work: NDArray[np.float64],
+    nodes: NDArray[np.float64], out: NDArray[np.float64], rhs: NDArray[np.float64], scratch: Scratch
 ) -> None:  # pragma: no cover - compiled; tested against vortex_system
     """Write the *transpose* of vortex_system(nodes)[0] into ``out`` (n + 1, n + 1), in place.
 
-    ``rhs`` (2, n + 1) receives the right-hand sides; ``lr`` and ``ang`` (n + 1, n + 1) are
-    work space for ln |P_i - P_k| and the direction of P_i - P_k (:func:`_tables_into`),
-    ``work`` (7, n + 1) more. Row j of ``out`` is column j of the matrix (Fortran order),
+    ``rhs`` (2, n + 1) receives the right-hand sides; ``scratch`` is the work space
+    (:class:`Scratch`, m = n + 1). Row j of ``out`` is column j of the matrix (Fortran order),
     filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j part), so that every
     inner loop writes one row and vectorises (:func:`_panel_row`). Returns None.
     """
+    lr, ang, work = scratch
     m = nodes.shape[0]
     n = m - 1
     px, pz, prev = work[0], work[1], work[2]
@@ -303,13 +309,11 @@ def _solve_range(
     m = nodes.shape[1]
     n = m - 1
     at = np.empty((m, m))
-    lr = np.empty((m, m))
-    ang = np.empty((m, m))
     rhs = np.empty((2, m))
-    work = np.empty((7, m))
+    scratch = Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
     ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
-        _system_t_into(nodes[b], lr, ang, at, rhs, work)
+        _system_t_into(nodes[b], at, rhs, scratch)
         _eliminate_psi0(at, rhs)
         if HAVE_DGESV:
             dgesv(KIND_DOUBLE, n, 2, at.ctypes, m, ipiv.ctypes, rhs.ctypes, m)
@@ -369,7 +373,9 @@ def system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], np.empty((m, m)), np.empty((m, m)), at, r, np.empty((7, m)))
+        _system_t_into(
+            nodes[b], at, r, Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+        )
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
