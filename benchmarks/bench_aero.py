@@ -170,12 +170,13 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
     @numba.njit(**fm)
     def tables(nodes: np.ndarray, transposed: bool) -> float:  # pragma: no cover
         lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
+        scratch = vk.Scratch(lr, ang, work)
         px, pz = work[0], work[1]
         for b in range(nodes.shape[0]):
             px[:] = nodes[b, :, 0]
             pz[:] = nodes[b, :, 1]
             if transposed:
-                vk._tables_into(px, pz, lr, ang, work[3:7])
+                vk._tables_into(scratch)
                 continue
             r2, scratch, theta, half = work[3], work[4], work[5], work[6]
             for i in range(m):  # the same, without the stores of the transposed half
@@ -201,17 +202,17 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
 
     @numba.njit(**fm)
     def panel_rows(nodes: np.ndarray) -> float:  # pragma: no cover
-        lr, ang, work = np.empty((m, m)), np.empty((m, m)), np.empty((7, m))
-        px, pz, prev = work[0], work[1], work[2]
+        scratch = vk.Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+        px, pz, prev = scratch.work[0], scratch.work[1], scratch.work[2]
         at = np.empty((m, m))
         for b in range(nodes.shape[0]):
             px[:] = nodes[b, :, 0]
             pz[:] = nodes[b, :, 1]
             prev[:] = 0.0
             if b == 0:  # the tables of the first geometry: the rows' arithmetic is the same
-                vk._tables_into(px, pz, lr, ang, work[3:7])
+                vk._tables_into(scratch)
             for j in range(m - 1):
-                vk._panel_row(px, pz, j, lr, ang, prev, at[j])
+                vk._panel_row(scratch, j, at[j])
         return at[1, 2]
 
     @numba.njit(**fm)

@@ -8,19 +8,18 @@ import numba
 import numpy as np
 
 from morphq.aero.naca import naca4_nodes
-from morphq.aero.vortex_kernels import _tables_into, _te_tangents
+from morphq.aero.vortex_kernels import Scratch, _tables_into, _te_tangents
 from morphq.aero.vortex_numpy import te_frame
 
 
 @numba.njit(cache=False)
 def _tables(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     m = nodes.shape[0]
-    lr = np.empty((m, m))
-    ang = np.empty((m, m))
-    px = nodes[:, 0].copy()
-    pz = nodes[:, 1].copy()
-    _tables_into(px, pz, lr, ang, np.empty((4, m)))
-    return lr, ang
+    scratch = Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+    scratch.work[0] = nodes[:, 0]
+    scratch.work[1] = nodes[:, 1]
+    _tables_into(scratch)
+    return scratch.lr, scratch.ang
 
 
 def test_node_pair_tables_match_numpy() -> None:

@@ -32,7 +32,8 @@ _SQRT2 = 1.4142135623730951
 class Scratch(NamedTuple):
     """The work space of :func:`_system_t_into` for m nodes, allocated once for a range of
     geometries: ``lr`` and ``ang`` (m, m), ln |P_i - P_k| and the direction of P_i - P_k
-    (:func:`_tables_into`), and ``work`` (7, m), the rows the fill and the tables use."""
+    (:func:`_tables_into`), and ``work`` (7, m): the nodes' x and z, panel j - 1's part
+    (:func:`_panel_row`) and four rows of the tables' scratch."""
 
     lr: NDArray[np.float64]
     ang: NDArray[np.float64]
@@ -84,20 +85,19 @@ def _half_log_into(
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
 def _tables_into(
-    px: NDArray[np.float64],
-    pz: NDArray[np.float64],
-    lr: NDArray[np.float64],
-    ang: NDArray[np.float64],
-    work: NDArray[np.float64],
+    scratch: Scratch,
 ) -> None:  # pragma: no cover - compiled; tested through vortex_system
     """lr[k, i] = ln |P_i - P_k| and ang[k, i] = the direction of P_i - P_k (row k: seen from P_k).
 
-    Each node pair once (ln r is symmetric, the opposite direction differs by pi): half the
-    logarithms and ``atan2`` calls of a panel-by-panel fill. ``work`` (4, m) is scratch
-    space. Returns None.
+    The nodes' x and z are rows 0 and 1 of ``scratch.work``, rows 3 to 6 its scratch space;
+    ``lr`` and ``ang`` are those of ``scratch``. Each node pair once (ln r is symmetric, the
+    opposite direction differs by pi): half the logarithms and ``atan2`` calls of a
+    panel-by-panel fill. Returns None.
     """
+    lr, ang, work = scratch
+    px, pz = work[0], work[1]
     m = px.shape[0]
-    r2, scratch, theta, half = work[0], work[1], work[2], work[3]
+    r2, tmp, theta, half = work[3], work[4], work[5], work[6]
     for i in range(m):  # one row at a time, contiguous and vectorised
         lr[i, i] = 0.0
         ang[i, i] = 0.0
@@ -107,7 +107,7 @@ def _tables_into(
             dz = pz[i] - pz[i + 1 + k]
             r2[k] = dx * dx + dz * dz
             theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
-        _half_log_into(r2, scratch, half, count)
+        _half_log_into(r2, tmp, half, count)
         for k in range(count):
             lr[i, i + 1 + k] = half[k]
             lr[i + 1 + k, i] = half[k]
@@ -118,19 +118,16 @@ def _tables_into(
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
 def _panel_row(
-    px: NDArray[np.float64],
-    pz: NDArray[np.float64],
-    j: int,
-    lr: NDArray[np.float64],
-    ang: NDArray[np.float64],
-    prev: NDArray[np.float64],
-    row: NDArray[np.float64],
+    scratch: Scratch, j: int, row: NDArray[np.float64]
 ) -> None:  # pragma: no cover - compiled; tested through vortex_system
     """Panel j's influence on every node: its gamma_j part plus ``prev`` (panel j - 1's
     gamma_j part) into ``row``, its gamma_j+1 part into ``prev``; returns None.
 
-    ``lr``, ``ang``: the tables of :func:`_tables_into`.
+    ``px``, ``pz`` and ``prev`` are rows 0 to 2 of ``scratch.work``; ``lr``, ``ang`` the tables
+    of :func:`_tables_into`.
     """
+    lr, ang, work = scratch
+    px, pz, prev = work[0], work[1], work[2]
     ax, az = px[j], pz[j]
     bx, bz = px[j + 1], pz[j + 1]
     length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
@@ -268,7 +265,7 @@ def _system_t_into(
     filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j part), so that every
     inner loop writes one row and vectorises (:func:`_panel_row`). Returns None.
     """
-    lr, ang, work = scratch
+    lr, work = scratch.lr, scratch.work
     m = nodes.shape[0]
     n = m - 1
     px, pz, prev = work[0], work[1], work[2]
@@ -276,9 +273,9 @@ def _system_t_into(
         px[i] = nodes[i, 0]
         pz[i] = nodes[i, 1]
         prev[i] = 0.0
-    _tables_into(px, pz, lr, ang, work[3:7])
+    _tables_into(scratch)
     for j in range(n):
-        _panel_row(px, pz, j, lr, ang, prev, out[j])
+        _panel_row(scratch, j, out[j])
     for i in range(m):
         out[n, i] = prev[i]
     sx, sz, l0, ln_ = _te_tangents(nodes)
