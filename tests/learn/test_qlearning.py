@@ -49,10 +49,12 @@ def random_graph(n: int, n_act: int, seed: int) -> tuple[np.ndarray, np.ndarray]
     return rng.random(n), nb.astype(np.int64)
 
 
-def _run(fn, q, noted, nb, rewards, goal, starts, count, lr, gamma, eps, steps, rng) -> int:
-    """``fn`` (the entry or its twin) on flat arguments, packed as the entries take them."""
+def _run(fn, q, noted, mdp, starts, count, settings, rng) -> int:
+    """``fn`` (the entry or its twin) on ``mdp`` from ``starts``; ``settings``: (learning rate,
+    discount, epsilon, step limit)."""
+    lr, gamma, eps, steps = settings
     lc = LevelLearning(learning_rate=lr, discount=gamma, epsilon=eps, max_steps=steps, episodes=0)
-    return int(fn(Agent(q, noted, nb, goal), Episodes(rewards, starts, count, lc), rng))
+    return int(fn(mdp.agent(q, noted), Episodes(mdp.rewards, starts, count, lc), rng))
 
 
 def _rollouts(fn, q, noted, nb, goal, starts, steps):
@@ -71,11 +73,8 @@ def test_one_update_matches_hand_computation() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 0.2], [0.3, 0.7], [0.0, 0.0]])
     noted = np.zeros(q.shape, dtype=bool)
-    n = _run(
-        ql.run_episodes,
-        q, noted, nb, mdp.rewards, mdp.goal, np.array([0]), 1, 0.5, 0.9, 0.0, 1,
-        np.random.default_rng(0),
-    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    n = _run(ql.run_episodes, q, noted, mdp, np.array([0]), 1, (0.5, 0.9, 0.0, 1), rng)
     # greedy at node 0 is "right" (0.2 > 0); r = |1 - 0| - |1 - 0.5| = 0.5;
     # target = 0.5 + 0.9 * max(0.3, 0.7) = 1.13; Q = 0.2 + 0.5 * (1.13 - 0.2) = 0.665
     assert n == 1
@@ -88,11 +87,8 @@ def test_boundary_is_noted_costs_no_step_and_greedy_picks_another() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[5.0, 0.2], [0.3, 0.7], [0.0, 0.0]])  # greedy would pick the boundary
     noted = np.zeros(q.shape, dtype=bool)
-    n = _run(
-        ql.run_episodes,
-        q, noted, nb, mdp.rewards, mdp.goal, np.array([0]), 1, 0.5, 0.9, 0.0, 1,
-        np.random.default_rng(0),
-    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    n = _run(ql.run_episodes, q, noted, mdp, np.array([0]), 1, (0.5, 0.9, 0.0, 1), rng)
     assert noted[0, 0] and noted.sum() == 1
     assert n == 1  # the one allowed step was still taken
     assert q[0, 0] == 5.0  # a boundary's Q is never updated
@@ -104,11 +100,8 @@ def test_terminal_update_uses_reward_only() -> None:
     mdp = make_mdp(values, nb, 1.0, 0.1)
     q = np.array([[0.0, 0.0], [0.0, 0.4], [9.0, 9.0]])  # values at the goal must be ignored
     noted = np.zeros(q.shape, dtype=bool)
-    _run(
-        ql.run_episodes,
-        q, noted, nb, mdp.rewards, mdp.goal, np.array([1]), 1, 0.25, 0.9, 0.0, 5,
-        np.random.default_rng(0),
-    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    _run(ql.run_episodes, q, noted, mdp, np.array([1]), 1, (0.25, 0.9, 0.0, 5), rng)
     # r = |1 - 0.5| - |1 - 1| = 0.5, terminal: Q = 0.4 + 0.25 * (0.5 - 0.4) = 0.425
     assert q[1, 1] == pytest.approx(0.425, abs=1e-15)
 
@@ -119,11 +112,8 @@ def test_target_maximises_over_existing_moves_only() -> None:
     # node 0's left move does not exist; its large Q must not enter the target from node 1
     q = np.array([[100.0, 0.3], [0.6, 0.0], [0.0, 0.0]])
     noted = np.zeros(q.shape, dtype=bool)
-    _run(
-        ql.run_episodes,
-        q, noted, nb, mdp.rewards, mdp.goal, np.array([1]), 1, 1.0, 0.5, 0.0, 1,
-        np.random.default_rng(0),
-    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    _run(ql.run_episodes, q, noted, mdp, np.array([1]), 1, (1.0, 0.5, 0.0, 1), rng)
     # greedy at 1 is left (0.6); r = 0.5 - 1.0 = -0.5; target = -0.5 + 0.5 * 0.3 = -0.35
     assert q[1, 0] == pytest.approx(-0.35, abs=1e-15)
 
@@ -171,7 +161,7 @@ def test_kernel_update_never_overshoots(seed: int, lr: float) -> None:
     before = q.copy()
     # one step from one start: exactly one entry moves, toward its target
     start = mdp.nongoal[:1]
-    _run(ql.run_episodes, q, noted, nb, mdp.rewards, mdp.goal, start, 1, lr, 0.7, 1.0, 1, rng)
+    _run(ql.run_episodes, q, noted, mdp, start, 1, (lr, 0.7, 1.0, 1), rng)
     changed = np.argwhere(q != before)
     assert len(changed) <= 1
     for s, a in changed:
@@ -189,21 +179,7 @@ def test_boundary_moves_never_taken(epsilon: float) -> None:
     q0 = rng.normal(size=nb.shape)  # random initial Q, also at boundaries
     q = q0.copy()
     noted = np.zeros(nb.shape, dtype=bool)
-    _run(
-        ql.run_episodes,
-        q,
-        noted,
-        nb,
-        mdp.rewards,
-        mdp.goal,
-        mdp.nongoal,
-        300,
-        0.3,
-        0.7,
-        epsilon,
-        30,
-        rng,
-    )
+    _run(ql.run_episodes, q, noted, mdp, mdp.nongoal, 300, (0.3, 0.7, epsilon, 30), rng)
     assert np.all(nb[noted] < 0)  # only boundaries are noted
     assert np.array_equal(q[nb < 0], q0[nb < 0])  # a boundary's Q never changes
     pi = ql.greedy_policy(q, noted)
@@ -225,9 +201,7 @@ def test_kernel_and_twin_agree(epsilon: float, seed: int) -> None:
     for fn in (ql.run_episodes, qp.run_episodes_py):
         q, noted = init.copy(), np.zeros(nb.shape, dtype=bool)
         rng = np.random.default_rng(100 + seed)
-        n = _run(
-            fn, q, noted, nb, mdp.rewards, mdp.goal, mdp.nongoal, 60, 0.2, 0.8, epsilon, 25, rng
-        )
+        n = _run(fn, q, noted, mdp, mdp.nongoal, 60, (0.2, 0.8, epsilon, 25), rng)
         out.append((q, noted, n, rng.bit_generator.state))
     (q1, m1, n1, s1), (q2, m2, n2, s2) = out
     assert n1 == n2 and n1 > 0
@@ -285,8 +259,8 @@ def test_same_seed_same_result_and_rollout_outcomes_by_hand() -> None:
         v, g = lattice(6, 1)
         m = make_mdp(v, g, 0.5, 0.05)
         qq, nn = np.zeros(g.shape), np.zeros(g.shape, bool)
-        _run(ql.run_episodes, qq, nn, g, m.rewards, m.goal, m.nongoal, 50, 0.1, 0.7, 1.0, 50,
-                        np.random.default_rng(11))  # fmt: skip
+        rng = np.random.default_rng(11)
+        _run(ql.run_episodes, qq, nn, m, m.nongoal, 50, (0.1, 0.7, 1.0, 50), rng)
         runs.append(qq)
     assert np.array_equal(runs[0], runs[1])
 
@@ -305,21 +279,7 @@ def test_q_learning_converges_to_value_iteration(
     q = np.zeros(nb.shape)
     noted = np.zeros(nb.shape, dtype=bool)
     rng = np.random.default_rng(seed)
-    n = _run(
-        ql.run_episodes,
-        q,
-        noted,
-        nb,
-        mdp.rewards,
-        mdp.goal,
-        mdp.nongoal,
-        20000,
-        lr,
-        gamma,
-        1.0,
-        60,
-        rng,
-    )
+    n = _run(ql.run_episodes, q, noted, mdp, mdp.nongoal, 20000, (lr, gamma, 1.0, 60), rng)
     mask = (nb >= 0) & ~mdp.goal[:, None]
     # The MDP and rewards are deterministic, so the targets carry no noise: with a constant
     # step size the error contracts by at least (1 - lr (1 - gamma)) each time a pair is
