@@ -69,15 +69,15 @@ def test_greedy_trace_outcomes() -> None:
     lev = chain_level([0.0, 0.2, 0.4, 0.6, 0.8], [R, R, L, L, R], 0.01, 0.5)
     policy = np.argmax(lev.q, axis=1)
     # 0 -> 1 -> 2 -> 1: a cycle (1, 2)
-    outcome, path = greedy_trace(policy, lev.neighbors, lev.goal, 0, 50)
+    outcome, path = greedy_trace(policy, lev, 0, 50)
     assert outcome == 2 and path == [0, 1, 2, 1]
     # 4 moves right into nothing: a dead end
-    outcome, path = greedy_trace(policy, lev.neighbors, lev.goal, 4, 50)
+    outcome, path = greedy_trace(policy, lev, 4, 50)
     assert outcome == -1 and path == [4]
     # a step limit before the cycle closes
-    outcome, path = greedy_trace(policy, lev.neighbors, lev.goal, 0, 1)
+    outcome, path = greedy_trace(policy, lev, 0, 1)
     assert outcome == 0 and path == [0, 1]
-    assert greedy_trace(np.full(5, -1), lev.neighbors, lev.goal, 3, 5)[0] == -2
+    assert greedy_trace(np.full(5, -1), lev, 3, 5)[0] == -2
 
 
 # --------------------------------------------------------------------------- verification

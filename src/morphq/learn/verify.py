@@ -55,6 +55,7 @@ from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCE
 
 if TYPE_CHECKING:
     from morphq.learn.mdp import GridMDP
+    from morphq.learn.records import LevelResult
 
 __all__ = [
     "CYCLE",
@@ -72,13 +73,12 @@ CYCLE = 2
 
 
 def greedy_trace(
-    policy: NDArray[np.int64],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    start: int,
-    max_steps: int,
+    policy: NDArray[np.int64], level: LevelResult | GridMDP, start: int, max_steps: int
 ) -> tuple[int, list[int]]:
-    """Follow a greedy policy from ``start``: the outcome and the nodes visited.
+    """Follow a greedy policy on a level from ``start``: the outcome and the nodes visited.
+
+    What is read of ``level`` is its neighbour table and pseudogoal mask (``neighbors``,
+    ``goal``).
 
     Returns
     -------
@@ -90,6 +90,7 @@ def greedy_trace(
     path : list of int
         The nodes visited, ``start`` first. For a cycle it ends with the first repeated node.
     """
+    neighbors, goal = level.neighbors, level.goal
     s = int(start)
     path = [s]
     seen = {s}
@@ -123,7 +124,7 @@ def _level_traces(
     end = np.zeros(n, dtype=np.int64)
     paths: list[list[int]] = []
     for s in range(n):
-        o, path = greedy_trace(policy, lev.neighbors, lev.goal, s, max_steps)
+        o, path = greedy_trace(policy, lev, s, max_steps)
         outcome[s] = o
         end[s] = path[-1]
         paths.append(path)
@@ -346,7 +347,7 @@ def optimal_misses(mdp: GridMDP, discount: float, max_steps: int) -> NDArray[np.
     policy = np.where((neighbors >= 0).any(axis=1), policy, -1)
     out = []
     for s in np.flatnonzero(~goal):
-        o, _ = greedy_trace(policy, neighbors, goal, int(s), max_steps)
+        o, _ = greedy_trace(policy, mdp, int(s), max_steps)
         if o != SUCCESS:
             out.append(int(s))
     return np.asarray(out, dtype=np.int64)
