@@ -1,5 +1,6 @@
-"""Plain-Python twins of the Q-learning kernels (:mod:`morphq.learn.qlearning_kernels`), and
-the scalar pieces of the method they are written with.
+"""Plain-Python twins of the Q-learning kernels (:mod:`morphq.learn.qlearning_kernels`), the
+scalar pieces of the method they are written with, and the two records the kernels, the twins
+and the typed entries take: :class:`Agent` (a level's tables) and :class:`Episodes` (a batch).
 
 Written for reading: the same semantics and the same order of random draws as the kernels
 (conventions: :mod:`morphq.learn.qlearning`); the tests check that each twin and its kernel
