@@ -30,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections import Counter
 from pathlib import Path
@@ -41,6 +42,7 @@ from morphq.experiment.results import load_result
 from morphq.grid.nearest import nearest_nodes
 from morphq.learn.mdp import make_mdp
 from morphq.learn.qlearning import greedy_policy, rollout_outcomes
+from morphq.learn.qlearning_python import Agent
 from morphq.learn.records import ExperimentResult, LevelResult
 from morphq.learn.refine import carry_over, spacing_ratio
 from morphq.learn.value_iteration import value_iteration
@@ -93,7 +95,7 @@ def classify(
 
 def q_star(level: LevelResult, target: float, gamma: float) -> NDArray[np.float64]:
     mdp = make_mdp(level.values, level.neighbors, target, level.goal_range)
-    q = value_iteration(mdp.neighbors, mdp.rewards, mdp.goal, gamma, tol=1e-13, max_iter=10**6)
+    q = value_iteration(mdp, gamma, tol=1e-13, max_iter=10**6)
     return np.ascontiguousarray(np.where(level.neighbors < 0, -np.inf, q))
 
 
@@ -104,7 +106,7 @@ def success(
         return float("nan")
     noted = np.ascontiguousarray(level.neighbors < 0)
     q = np.ascontiguousarray(np.where(np.isfinite(q), q, -1e300))
-    out, _, _ = rollout_outcomes(q, noted, level.neighbors, level.goal, starts, steps)
+    out, _, _ = rollout_outcomes(Agent(q, noted, level.neighbors, level.goal), starts, steps)
     return float(np.mean(out == 1))
 
 
@@ -120,10 +122,7 @@ def entry_nodes(run: ExperimentResult) -> list[NDArray[np.int64]]:
     for a, b in zip(run.levels[:-1], run.levels[1:], strict=True):
         noted = np.ascontiguousarray(a.neighbors < 0)
         out, _, end = rollout_outcomes(
-            np.ascontiguousarray(a.q),
-            noted,
-            a.neighbors,
-            a.goal,
+            Agent(np.ascontiguousarray(a.q), noted, a.neighbors, a.goal),
             entries[-1],
             run.config.level_learning(a.level).max_steps,
         )
@@ -272,7 +271,9 @@ def main(argv: list[str] | None = None) -> int:
     nongoal = np.flatnonzero(~lev.goal).astype(np.int64)
     noted = np.ascontiguousarray(lev.neighbors < 0)
     out, _, _ = rollout_outcomes(
-        np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal, nongoal, steps_of(lev.level)
+        Agent(np.ascontiguousarray(lev.q), noted, lev.neighbors, lev.goal),
+        nongoal,
+        steps_of(lev.level),
     )
     fail = nongoal[out != 1]
     d = np.abs(lev.values - g)
@@ -319,10 +320,7 @@ def main(argv: list[str] | None = None) -> int:
         for scheme in ("idw", "scaled", "zero"):
             q0 = carry_over(
                 scheme,
-                a.nodes,
-                a.q,
-                a.neighbors,
-                a.goal,
+                a,
                 b.nodes,
                 lo,
                 hi,
@@ -349,10 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             for scheme in ("idw", "scaled", "zero"):
                 q0 = carry_over(
                     scheme,
-                    a.nodes,
-                    qa,
-                    a.neighbors,
-                    a.goal,
+                    dataclasses.replace(a, q=qa),
                     b.nodes,
                     lo,
                     hi,

@@ -28,10 +28,6 @@ pause continues the same stream and ends with the same result as an uninterrupte
 
 :func:`learn` is pure apart from its observer and the objective: it prints nothing and writes
 no file.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
 """
 
 from __future__ import annotations
@@ -58,8 +54,9 @@ from morphq.learn.level import (
     restore,
     snapshot,
 )
+from morphq.learn.mdp import make_mdp
 from morphq.learn.objective import Objective, check_objective, goal_objective
-from morphq.learn.qlearning import run_level_episodes
+from morphq.learn.qlearning import run_episodes
 from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
@@ -117,7 +114,9 @@ def _run_level(
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
         batch = min(st.pause_every, lc.episodes - work.episodes)
-        work.q_updates += run_level_episodes(work.q, work.noted, mdp, lc, batch, run.rng)
+        work.q_updates += run_episodes(
+            mdp.agent(work.q, work.noted), mdp.episodes(batch, lc), run.rng
+        )
         work.episodes += batch
         record = pause(work, mdp, config, run.rng)
         work.wall_time_s = base_wall + time.perf_counter() - t_level
@@ -139,9 +138,8 @@ def _optimum_misses(levels: tuple[LevelResult, ...], config: Any) -> list[int]:
         if not lev.goal.any():
             out.append(int(np.count_nonzero(~lev.goal)))
             continue
-        misses = optimal_misses(
-            lev.values, lev.neighbors, lev.goal, config.goal.target, lc.discount, lc.max_steps
-        )
+        mdp = make_mdp(lev.values, lev.neighbors, config.goal.target, lev.goal_range)
+        misses = optimal_misses(mdp, lc.discount, lc.max_steps)
         out.append(int(misses.size))
     return out
 

@@ -187,10 +187,7 @@ def build_level(
         mr = config.multiresolution
         q = carry_over(
             mr.carry_over,
-            previous.nodes,
-            previous.q,
-            previous.neighbors,
-            previous.goal,
+            previous,
             nodes,
             lower,
             upper,
@@ -300,11 +297,10 @@ def pause(
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
     work.policy = policy  # the first pause only stores pi_1
     if st.exact:
-        est = exact_success(work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, lc.max_steps)
+        est = exact_success(mdp.agent(work.q, work.noted), mdp.nongoal, lc.max_steps)
     else:
-        est = monte_carlo_success(
-            work.q, work.noted, mdp.neighbors, mdp.goal, mdp.nongoal, st.rollouts, lc.max_steps, rng
-        )
+        agent = mdp.agent(work.q, work.noted)
+        est = monte_carlo_success(agent, mdp.nongoal, st.rollouts, lc.max_steps, rng)
     work.last_success = est
     if work.first_success_episode is None and success_met(est.success, st.success):
         work.first_success_episode = work.episodes
@@ -348,14 +344,7 @@ def new_level(
     if previous is None:
         region = np.stack([lower, upper])
     else:
-        region = next_region(
-            previous.nodes[previous.goal],
-            previous.nodes.shape[0],
-            previous.region,
-            lower,
-            upper,
-            config.multiresolution.margin,
-        )
+        region = next_region(previous, lower, upper, config.multiresolution.margin)
     return build_level(config, level, region, objective, node_rng, previous)
 
 

@@ -13,22 +13,23 @@ A level of the multiresolution learner is a finite, deterministic MDP (Lampton, 
 - nodes with ``|c - g| <= gr`` are *pseudogoals*, terminal states.
 
 This module holds the pure functions that build those arrays (the reward table and the
-pseudogoal mask) and a small frozen container,
-:class:`GridMDP`, that the learning kernels read. It contains no learning.
-
-References
-----------
-Lampton, Valasek & Kumar, J. Control Theory Appl. 9(3):431-439, 2011.
+pseudogoal mask) and a small frozen container, :class:`GridMDP`, whose arrays the learning
+kernels read (:meth:`GridMDP.agent`, :meth:`GridMDP.episodes`). It contains no learning.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_finite_array, check_range
+from morphq.learn.qlearning_python import Agent, Episodes
+
+if TYPE_CHECKING:
+    from morphq.learn.config import LevelLearning
 
 __all__ = [
     "GridMDP",
@@ -137,6 +138,14 @@ class GridMDP:
     def n_actions(self) -> int:
         """Number of actions 2N."""
         return int(self.neighbors.shape[1])
+
+    def agent(self, q: NDArray[np.float64], noted: NDArray[np.bool_]) -> Agent:
+        """The learner with tables ``q`` and ``noted`` on this level's graph, as the kernels take it."""
+        return Agent(q, noted, self.neighbors, self.goal)
+
+    def episodes(self, size: int, learning: LevelLearning) -> Episodes:
+        """``size`` episodes on this level, from its non-goal nodes, with the settings ``learning``."""
+        return Episodes(self.rewards, self.nongoal, int(size), learning)
 
 
 def make_mdp(values: ArrayLike, neighbors: ArrayLike, target: float, goal_range: float) -> GridMDP:

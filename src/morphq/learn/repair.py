@@ -48,7 +48,7 @@ from morphq.grid.neighbors import directional_neighbors
 from morphq.learn.failures import Verification
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.proposals import Proposal, propose_nodes
-from morphq.learn.qlearning import greedy_policy, run_level_episodes
+from morphq.learn.qlearning import greedy_policy, run_episodes
 from morphq.learn.refine import carry_over
 from morphq.learn.stopping import policy_change
 from morphq.learn.verify import optimal_misses, verify_controller
@@ -149,7 +149,7 @@ def _exact_level_success(
 ) -> float:
     from morphq.learn.stopping import exact_success
 
-    return exact_success(q, noted, mdp.neighbors, mdp.goal, mdp.nongoal, max_steps).success
+    return exact_success(mdp.agent(q, noted), mdp.nongoal, max_steps).success
 
 
 def _grown_arrays(
@@ -173,10 +173,7 @@ def _grown_arrays(
     neighbors = np.ascontiguousarray(directional_neighbors(nodes, lower, upper), dtype=np.int64)
     q_new = carry_over(
         config.multiresolution.carry_over,
-        lev.nodes,
-        lev.q,
-        lev.neighbors,
-        lev.goal,
+        lev,
         pts,
         lower,
         upper,
@@ -209,7 +206,7 @@ def _relearn(
     if mdp.nongoal.size:
         while episodes < rc.episodes and spent + episodes < rc.max_episodes:
             batch = min(st.pause_every, rc.episodes - episodes)
-            run_level_episodes(q, noted, mdp, lc, batch, rng)
+            run_episodes(mdp.agent(q, noted), mdp.episodes(batch, lc), rng)
             new_policy = greedy_policy(q, noted)
             episodes += batch
             delta = policy_change(policy, new_policy, mdp.nongoal)
@@ -242,7 +239,7 @@ def _grow_level(
     n_old = lev.nodes.shape[0]
     nodes, values, neighbors, q, noted = _grown_arrays(lev, pts, values_new, config, lower, upper)
     mdp = make_mdp(values, neighbors, target, lev.goal_range)
-    misses = optimal_misses(values, neighbors, mdp.goal, target, lc.discount, lc.max_steps)
+    misses = optimal_misses(mdp, lc.discount, lc.max_steps)
     optimum = 1.0 - misses.size / max(int(mdp.nongoal.size), 1)
     episodes, success = _relearn(q, noted, mdp, lc, config, optimum, spent, rng)
     prev_round = getattr(lev, "added_round", None)

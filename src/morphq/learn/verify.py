@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import pairwise
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,6 +52,10 @@ from morphq._validate import check_finite_array, check_int, check_range
 from morphq.learn.cells import cell_shares
 from morphq.learn.failures import Failure, Verification
 from morphq.learn.qlearning_python import BOUNDARY, NO_ACTION, STEP_LIMIT, SUCCESS
+
+if TYPE_CHECKING:
+    from morphq.learn.mdp import GridMDP
+    from morphq.learn.records import LevelResult
 
 __all__ = [
     "CYCLE",
@@ -69,13 +73,12 @@ CYCLE = 2
 
 
 def greedy_trace(
-    policy: NDArray[np.int64],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    start: int,
-    max_steps: int,
+    policy: NDArray[np.int64], level: LevelResult | GridMDP, start: int, max_steps: int
 ) -> tuple[int, list[int]]:
-    """Follow a greedy policy from ``start``: the outcome and the nodes visited.
+    """Follow a greedy policy on a level from ``start``: the outcome and the nodes visited.
+
+    What is read of ``level`` is its neighbour table and pseudogoal mask (``neighbors``,
+    ``goal``).
 
     Returns
     -------
@@ -87,6 +90,7 @@ def greedy_trace(
     path : list of int
         The nodes visited, ``start`` first. For a cycle it ends with the first repeated node.
     """
+    neighbors, goal = level.neighbors, level.goal
     s = int(start)
     path = [s]
     seen = {s}
@@ -120,7 +124,7 @@ def _level_traces(
     end = np.zeros(n, dtype=np.int64)
     paths: list[list[int]] = []
     for s in range(n):
-        o, path = greedy_trace(policy, lev.neighbors, lev.goal, s, max_steps)
+        o, path = greedy_trace(policy, lev, s, max_steps)
         outcome[s] = o
         end[s] = path[-1]
         paths.append(path)
@@ -327,31 +331,23 @@ def verify_controller(
 # --------------------------------------------------------------------------- the optimum
 
 
-def optimal_misses(
-    values: NDArray[np.float64],
-    neighbors: NDArray[np.int64],
-    goal: NDArray[np.bool_],
-    target: float,
-    discount: float,
-    max_steps: int,
-) -> NDArray[np.int64]:
-    """Non-goal nodes from which the greedy policy of Q* (value iteration) fails.
+def optimal_misses(mdp: GridMDP, discount: float, max_steps: int) -> NDArray[np.int64]:
+    """Non-goal nodes of a level's MDP from which the greedy policy of Q* (value iteration) fails.
 
     Q* is computed with the level's rewards (eq. 10) and discount (:func:`morphq.learn.value_iteration.value_iteration`);
     its greedy policy over the moves that exist (nothing noted) is followed from every non-goal
     node for at most ``max_steps`` moves.
     """
-    from morphq.learn.mdp import reward_table
     from morphq.learn.value_iteration import value_iteration
 
-    rewards = reward_table(values, neighbors, target)
-    qstar = value_iteration(neighbors, rewards, goal, discount, tol=1e-10)
+    neighbors, goal = mdp.neighbors, mdp.goal
+    qstar = value_iteration(mdp, discount, tol=1e-10)
     masked = np.where(neighbors >= 0, qstar, -np.inf)
     policy = np.argmax(masked, axis=1).astype(np.int64)
     policy = np.where((neighbors >= 0).any(axis=1), policy, -1)
     out = []
     for s in np.flatnonzero(~goal):
-        o, _ = greedy_trace(policy, neighbors, goal, int(s), max_steps)
+        o, _ = greedy_trace(policy, mdp, int(s), max_steps)
         if o != SUCCESS:
             out.append(int(s))
     return np.asarray(out, dtype=np.int64)
