@@ -35,10 +35,13 @@ from morphq._validate import check_int, check_range, fmt_interval
 from morphq.aero.config import PARAMETER_LIMITS, PARAMETERS, AeroConfig
 from morphq.aero.panels import solve_unit_batch, surface_loads
 from morphq.aero.sections import naca4_geometries, section_nodes_of
+from morphq.aero.solution import Kernel
 
 __all__ = [
+    "NUMPY_MAX_LOADS",
     "AeroModel",
     "Coefficients",
+    "compiled_doublet_loads",
     "make_model",
     "validate_params",
     "vortex_coefficients",
@@ -49,6 +52,20 @@ _Key = tuple[float, float, float, float]
 
 #: From this many distinct geometries a batch runs as a pipeline on the solver threads.
 PIPELINE_MIN = 64
+
+#: :func:`doublet_coefficients` computes the loads of up to this many states in one call with
+#: NumPy's array expressions (:func:`morphq.aero.panels.surface_loads`, ``kernel="numpy"``),
+#: of more with their compiled twin (``kernel="numba"``): the same numbers to the bit
+#: (tested), about 21 against 2 us per state at 160 panels, so a call of 1000 states loses
+#: about 20 ms, and a first run on a machine need not compile the loads (about 1.1 s of CPU,
+#: issue 21) for a run whose levels hold fewer (the tuned configuration's 100-800 nodes).
+NUMPY_MAX_LOADS = 1000
+
+
+def compiled_doublet_loads(states: int) -> bool:
+    """Whether :func:`doublet_coefficients` of ``states`` states computes their loads with the
+    compiled kernel (:data:`NUMPY_MAX_LOADS`)."""
+    return states > NUMPY_MAX_LOADS
 
 
 @dataclass(frozen=True)
@@ -325,6 +342,7 @@ def doublet_coefficients(
     *,
     closed_trailing_edge: bool = False,
     naca_style: str = "standard",
+    loads_kernel: Kernel = "auto",
 ) -> NDArray[np.float64]:
     """Doublet-method coefficients of validated states, grouped by geometry.
 
@@ -338,14 +356,20 @@ def doublet_coefficients(
         NACA trailing-edge coefficient -0.1036 instead of -0.1015.
     naca_style : str
         "standard" or "xfoil" (:data:`morphq.aero.config.NACA_STYLES`).
+    loads_kernel : {"auto", "numba", "numpy"}
+        Who computes the loads: "auto" NumPy for up to :data:`NUMPY_MAX_LOADS` states, the
+        compiled kernel for more; the same numbers to the bit either way (tested).
 
     Returns
     -------
     ndarray, shape (n, 4)
         Columns cl (circulation), cl_pressure, cm (c/4), and NaN for cd.
     """
-    # the compiled loads are NumPy's to the bit (tested), and so whatever the batch size
-    loads = functools.partial(surface_loads, kernel="numba")
+    # the compiled loads are NumPy's to the bit (tested): a state's numbers do not depend on
+    # the batch size that chooses between them
+    if loads_kernel == "auto":
+        loads_kernel = "numba" if compiled_doublet_loads(int(np.shape(rows)[0])) else "numpy"
+    loads = functools.partial(surface_loads, kernel=loads_kernel)
     return _panel_coefficients(
         rows, panels, closed_trailing_edge, solve_unit_batch, loads, naca_style
     )

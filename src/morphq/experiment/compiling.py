@@ -7,7 +7,11 @@ happen on first call, that compile is silent and is booked as the time of whatev
 kernel (a level, a neighbour table). :func:`prepare_kernels` does it before the work instead:
 
 - it looks in numba's cache for each kernel a command needs (:data:`KERNELS`, grouped by the
-  module that holds them) and returns at once when every one is there;
+  module that holds them) and returns at once when every one is there; which kernels a run
+  needs depends on its size (:func:`groups_for`, :func:`run_size`): a small level's neighbour
+  table, nearest nodes, greedy policy, rollouts and loads are NumPy array operations, as fast
+  there as the kernels and with the same results, so a run of the tuned configuration
+  compiles only the episodes and the panel solve;
 - otherwise it prints one line, ``compiling morphq's kernels for this machine, once, about
   N s``, and compiles the missing groups by calling each with a tiny input of the types the
   real work passes (:func:`warm`), split between a child process and this one so that both
@@ -38,24 +42,22 @@ __all__ = [
     "groups_for",
     "prepare_for",
     "prepare_kernels",
+    "run_size",
     "split",
     "warm",
 ]
 
 #: group -> (module, the compiled kernels a command calls); callees compile with them
 KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "learn": (
+    "learn": ("morphq.learn.qlearning_kernels", ("run_episodes_jit",)),
+    "policy": (
         "morphq.learn.qlearning_kernels",
-        (
-            "run_episodes_jit",
-            "greedy_policy_into",
-            "rollouts_into",
-            "policy_successes_into",
-        ),
+        ("greedy_policy_into", "rollouts_into", "policy_successes_into"),
     ),
     "grid": ("morphq.grid.neighbor_kernels", ("cell_kernel_serial",)),
     "nearest": ("morphq.grid.neighbor_kernels", ("k_nearest_jit",)),
-    "doublet": ("morphq.aero.panel_kernels", ("_solve_range", "loads_into")),
+    "doublet": ("morphq.aero.panel_kernels", ("_solve_range",)),
+    "doublet_loads": ("morphq.aero.panel_kernels", ("loads_into",)),
     "vortex": ("morphq.aero.vortex_kernels", ("_solve_range", "loads_into")),
 }
 
@@ -80,22 +82,69 @@ SETUP = 0.6
 CHILD_START = 0.5
 
 
-def groups_for(model: str | None, *, learning: bool = True) -> tuple[str, ...]:
+def groups_for(
+    model: str | None,
+    *,
+    learning: bool = True,
+    nodes: int | None = None,
+    neighbors: int = 2,
+) -> tuple[str, ...]:
     """The kernel groups a run with aerodynamic model ``model`` uses (None: no model's).
 
-    ``learning=False``: the node set's neighbour table only (``morphq nodes``).
+    ``nodes``: the most nodes a level of the run can have (None: any number, every kernel
+    the run may call); the neighbour table, the greedy policy and rollouts and the doublet
+    loads of a level of that size may be NumPy's and need no kernel
+    (:func:`morphq.grid.neighbors.compiled_table`,
+    :func:`morphq.learn.qlearning.compiled_policy`,
+    :func:`morphq.aero.model.compiled_doublet_loads`; chosen by the size of each call, so
+    the groups here are those the run's calls choose). ``neighbors``: the old nodes the Q of
+    a new node is interpolated from (1 or 0: the nearest-node search is NumPy's,
+    :func:`morphq.grid.nearest.compiled_search`). ``learning=False``: the node set's
+    neighbour table only (``morphq nodes``).
     """
-    groups = ["learn", "grid", "nearest"] if learning else ["grid"]
+    from morphq.grid.neighbors import compiled_table
+
+    large = nodes is None
+    groups = []
+    if learning:
+        from morphq.learn.qlearning import compiled_policy
+
+        groups.append("learn")
+        if large or compiled_policy(nodes or 0):
+            groups.append("policy")
+    if large or compiled_table(nodes or 0):
+        groups.append("grid")
+    if learning and neighbors > 1:
+        groups.append("nearest")
     if model in ("doublet", "vortex"):
         groups.append(model)
+    if model == "doublet":
+        from morphq.aero.model import compiled_doublet_loads
+
+        if large or compiled_doublet_loads(nodes or 0):
+            groups.append("doublet_loads")
     return tuple(groups)
 
 
+def run_size(config: Any) -> tuple[int, int]:
+    """(nodes, neighbors) of a run of the learner ``config`` for :func:`groups_for`: the most
+    nodes a level can have (the largest ``grid.nodes``, plus ``refine.max_nodes`` when the
+    refinement may add them) and the old nodes a carried-over Q is interpolated from (0 for
+    ``carry_over = "zero"``). A level's model calls evaluate at most its nodes."""
+    nodes = max(config.grid.nodes)
+    if config.refine.enabled:
+        nodes += config.refine.max_nodes
+    mr = config.multiresolution
+    return nodes, 0 if mr.carry_over == "zero" else mr.idw_neighbors
+
+
 def prepare_for(config: Any, *, quiet: bool = False, stream: TextIO | None = None) -> float:
-    """:func:`prepare_kernels` for a run of the experiment ``config`` (its model's solver)."""
+    """:func:`prepare_kernels` for a run of the experiment ``config``: the kernels its size
+    needs (:func:`run_size`) and its model's solver."""
     aero = getattr(config, "aero", None)  # an airfoil experiment's model; none for an objective
     model = None if aero is None else aero.model
-    return prepare_kernels(groups_for(model), stream, quiet=quiet)
+    nodes, neighbors = run_size(config)
+    return prepare_kernels(groups_for(model, nodes=nodes, neighbors=neighbors), stream, quiet=quiet)
 
 
 def _cached(dispatcher: Any) -> bool | None:
@@ -134,31 +183,46 @@ def _tiny_mdp() -> tuple[Any, ...]:
 def warm(group: str) -> None:
     """Call every kernel of ``group`` once on a tiny input of the types the real work passes
     (through the same wrappers), so that numba compiles and caches them."""
-    if group == "learn":
-        from morphq.learn import qlearning
+    if group in ("learn", "policy"):
+        from morphq.learn import qlearning_kernels as kernels
 
         q, noted, neighbors, rewards, goal, starts = _tiny_mdp()
         rng = np.random.default_rng(0)
-        qlearning.run_episodes(q, noted, neighbors, rewards, goal, starts, 2, 0.5, 0.9, 0.5, 4, rng)
-        qlearning.greedy_policy(q, noted)
-        qlearning.rollout_outcomes(q, noted, neighbors, goal, starts, 4)
-        qlearning.monte_carlo_successes(q, noted, neighbors, goal, starts, 2, 4, rng)
+        if group == "learn":  # through the typed entry, as a run calls it
+            from morphq.learn.qlearning import run_episodes
+
+            run_episodes(q, noted, neighbors, rewards, goal, starts, 2, 0.5, 0.9, 0.5, 4, rng)
+        else:  # the kernels themselves: the entries take NumPy's path for a tiny level
+            work = np.empty((3, 3), dtype=np.int64)
+            kernels.greedy_policy_into(q, noted, work[0])
+            kernels.rollouts_into(q, noted, neighbors, goal, starts, 4, work[:, :2])
+            kernels.policy_successes_into(q, noted, neighbors, goal, starts, 2, 4, rng, work[:2])
     elif group == "grid":
         from morphq.grid.neighbors import directional_neighbors
 
         nodes = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.7]])
-        directional_neighbors(nodes, np.zeros(2), np.ones(2))
+        directional_neighbors(nodes, np.zeros(2), np.ones(2), engine="numba")
     elif group == "nearest":
         from morphq.grid.nearest import k_nearest
 
         nodes = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.7]])
-        k_nearest(nodes, nodes[:1], 1)
-    elif group in ("doublet", "vortex"):
-        from morphq.aero.model import doublet_coefficients, vortex_coefficients
+        k_nearest(nodes, nodes[:1], 2)  # k > 1: the compiled brute force
+    elif group == "doublet":
+        from morphq.aero.model import doublet_coefficients
 
-        # the model's own path: the solve and the loads, as a run calls them
-        solve = doublet_coefficients if group == "doublet" else vortex_coefficients
-        solve(np.array([[12.0, 2.0, 40.0, 2.0]]), 16)
+        # the model's own path, as a run calls it (a small call: NumPy's loads)
+        doublet_coefficients(np.array([[12.0, 2.0, 40.0, 2.0]]), 16)
+    elif group == "doublet_loads":  # the loads alone (the solve may compile in the other process)
+        from morphq.aero.panels import surface_loads
+        from morphq.aero.sections import naca4_geometries, section_nodes_of
+
+        _, _, geoms = naca4_geometries(np.array([[12.0, 2.0, 40.0, 2.0]]))
+        nodes = section_nodes_of(geoms / 100.0, 16, False, "standard")
+        surface_loads(nodes, np.full((1, 16), 0.1), np.zeros(1), kernel="numba")
+    elif group == "vortex":
+        from morphq.aero.model import vortex_coefficients
+
+        vortex_coefficients(np.array([[12.0, 2.0, 40.0, 2.0]]), 16)  # the solve and the loads
     else:
         raise ValueError(f"unknown kernel group {group!r}; allowed: {', '.join(KERNELS)}")
 

@@ -2,10 +2,12 @@
 node) and :func:`k_nearest` (the carry-over of Q between levels, :mod:`morphq.learn.refine`).
 
 Metric: Euclidean, the squared distance summed over the axes in order; ties go to the smaller
-node index. Both are exact: a compiled brute force
-(:func:`morphq.grid.neighbor_kernels._k_nearest_kernel`) up to :data:`_BRUTE_FORCE_PAIRS`
-(query, node) pairs, a ``scipy.spatial.cKDTree`` for the candidates above, with the final
-comparison exact either way. Also importable from :mod:`morphq.grid.neighbors`.
+node index. Both are exact: a brute force up to :data:`_BRUTE_FORCE_PAIRS` (query, node)
+pairs, in NumPy for the nearest node alone (:func:`morphq.grid.brute_force.k_nearest_one`, as
+fast as compiled there and no compile on a first run) and compiled for k > 1
+(:func:`morphq.grid.neighbor_kernels._k_nearest_kernel`), a ``scipy.spatial.cKDTree`` for the
+candidates above, with the final comparison exact either way. Also importable from
+:mod:`morphq.grid.neighbors`.
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ from numpy.typing import ArrayLike, NDArray
 from morphq._validate import check_finite_array
 from morphq.grid import neighbor_kernels as _kernels
 from morphq.grid.box import check_box, check_points
+from morphq.grid.brute_force import k_nearest_one
 
-__all__ = ["k_nearest", "nearest_nodes"]
+__all__ = ["compiled_search", "k_nearest", "nearest_nodes"]
 
 
 def nearest_nodes(
@@ -80,6 +83,14 @@ def nearest_nodes(
 _BRUTE_FORCE_PAIRS = 2_000_000
 
 
+def compiled_search(points: int, queries: int, k: int) -> bool:
+    """Whether :func:`k_nearest` of ``queries`` points among ``points`` nodes runs the compiled
+    brute force: k > 1 (k = 1 takes NumPy's, which is within 1 ms of it up to the threshold:
+    1M pairs in 3-4 ms against 2.7 ms compiled, docs/startup.md) and at most
+    :data:`_BRUTE_FORCE_PAIRS` pairs (above: the tree)."""
+    return min(k, points) > 1 and points * queries <= _BRUTE_FORCE_PAIRS
+
+
 def k_nearest(
     points: NDArray[np.float64], query: NDArray[np.float64], k: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -107,8 +118,9 @@ def k_nearest(
     The squared distance is ``sum((x[m] - q[m])**2 for m in 0..N-1)`` in axis order and the
     distance its square root: the same floating-point numbers ``scipy.spatial.cKDTree.query``
     returns (tested), so :func:`morphq.learn.refine.idw_interpolate` weights as it did with
-    the tree. Up to :data:`_BRUTE_FORCE_PAIRS` pairs every pair is compared (compiled);
-    above, a ``cKDTree`` gives the candidates and the comparison stays exact.
+    the tree. Up to :data:`_BRUTE_FORCE_PAIRS` pairs every pair is compared (in NumPy for
+    k = 1, compiled for k > 1: :func:`compiled_search`); above, a ``cKDTree`` gives the
+    candidates and the comparison stays exact.
 
     Examples
     --------
@@ -128,6 +140,9 @@ def k_nearest(
         raise ValueError(f"points have {points.shape[1]} columns, query {query.shape[1]}")
     if m * n > _BRUTE_FORCE_PAIRS:
         return _k_nearest_tree(points, query, k)
+    if not compiled_search(n, m, k):
+        idx, d2 = k_nearest_one(points, query)
+        return idx, np.sqrt(d2)
     idx = np.empty((m, k), dtype=np.int64)
     d2 = np.empty((m, k))
     _kernels.k_nearest_jit(points, query, idx, d2)

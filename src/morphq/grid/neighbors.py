@@ -62,7 +62,10 @@ O(n log n + n s N) per axis, s the nodes passed over, about n**(1 - 1/N) for eve
 
 Both kernels (:mod:`morphq.grid.neighbor_kernels`) are compiled with numba (``cache=True``, parallel over nodes; the cell kernel runs
 on one thread below 10,000 nodes); the same source runs as plain Python (``numba.prange`` is
-``range`` there) with ``engine="python"``.
+``range`` there) with ``engine="python"``. Sets of up to :data:`NUMPY_MAX_NODES` nodes take
+a third way by default (``engine="auto"``): every pair compared in NumPy
+(:func:`morphq.grid.brute_force.neighbor_table`, the same table), a few milliseconds for a
+few hundred nodes and no compile on a machine's first run (issue 21).
 
 References
 ----------
@@ -78,9 +81,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq.grid import neighbor_kernels as _kernels
 from morphq.grid.box import check_box, check_points
+from morphq.grid.brute_force import neighbor_table
 
 __all__ = [
+    "NUMPY_MAX_NODES",
     "boundary_counts",
+    "compiled_table",
     "directional_neighbors",
     "find_duplicates",
 ]
@@ -93,9 +99,22 @@ _NODES_PER_CELL = 1.0
 _PARALLEL_MIN_NODES = 10_000
 
 
+#: ``engine="auto"`` builds the tables of up to this many nodes in NumPy, every pair compared
+#: (:func:`morphq.grid.brute_force.neighbor_table`): 0.4, 2.5, 6.6 and 29 ms for 100, 200,
+#: 400 and 1000 Halton nodes in 2-D against 0.15-1.1 ms compiled (the 2-core test machine,
+#: docs/startup.md), and no compile of the cell kernel (about 1 s of CPU) on a first run.
+#: The work grows as n**2, so larger sets take the compiled kernel.
+NUMPY_MAX_NODES = 1000
+
+
+def compiled_table(n: int) -> bool:
+    """Whether ``engine="auto"`` builds the table of ``n`` nodes with the compiled kernel."""
+    return n > NUMPY_MAX_NODES
+
+
 def _check_engine(engine: str, algorithm: str) -> None:
-    if engine not in ("numba", "python"):
-        raise ValueError(f"engine must be 'numba' or 'python', got {engine!r}")
+    if engine not in ("auto", "numba", "numpy", "python"):
+        raise ValueError(f"engine must be 'auto', 'numba', 'numpy' or 'python', got {engine!r}")
     if algorithm not in ("cells", "scan"):
         raise ValueError(f"algorithm must be 'cells' or 'scan', got {algorithm!r}")
 
@@ -191,7 +210,7 @@ def directional_neighbors(
     upper: ArrayLike,
     *,
     allow_duplicates: bool = False,
-    engine: Literal["numba", "python"] = "numba",
+    engine: Literal["auto", "numba", "numpy", "python"] = "auto",
     algorithm: Literal["cells", "scan"] = "cells",
 ) -> NDArray[np.int64]:
     """The directional-neighbour table of a node set (the learner's 2N actions per node).
@@ -206,11 +225,13 @@ def directional_neighbors(
     allow_duplicates : bool
         If False (default), coincident nodes are an error. If True, the definition is applied
         as is (see the module docstring).
-    engine : {"numba", "python"}
-        The compiled kernel or the same code run by the Python interpreter (slow; for tests).
+    engine : {"auto", "numba", "numpy", "python"}
+        The compiled kernel, every pair compared in NumPy, or the kernel's code run by the
+        Python interpreter (slow; for tests); "auto" (default): "numpy" up to
+        :data:`NUMPY_MAX_NODES` nodes, "numba" above. The same table whichever runs.
     algorithm : {"cells", "scan"}
         Cell-grid search (default, fastest) or per-axis sorted scan; both give the same table
-        (module docstring).
+        (module docstring). The "numpy" engine compares every pair either way.
 
     Returns
     -------
@@ -253,6 +274,10 @@ def directional_neighbors(
                 "or pass allow_duplicates=True"
             )
     z = np.ascontiguousarray(z)
+    if engine == "auto":
+        engine = "numba" if compiled_table(z.shape[0]) else "numpy"
+    if engine == "numpy":
+        return neighbor_table(z)
     return _table_cells(z, engine) if algorithm == "cells" else _table_scan(z, engine)
 
 

@@ -2,7 +2,10 @@
 episodes, greedy policies and greedy rollouts: the typed public entries to the numba kernels
 (:mod:`morphq.learn.qlearning_kernels`), whose plain-Python twins, the scalar pieces of the update
 and the outcome codes (``SUCCESS``, ``STEP_LIMIT``, ``BOUNDARY``, ``NO_ACTION``) live in
-:mod:`morphq.learn.qlearning_python`.
+:mod:`morphq.learn.qlearning_python`. The greedy policy, the rollouts and the Monte Carlo count
+of a level of up to :data:`NUMPY_MAX_NODES` nodes run as NumPy array operations instead
+(:mod:`morphq.learn.qlearning_numpy`, the same results and random draws), so that a first
+run on a machine compiles only the episodes' kernel for them (issue 21).
 
 Conventions (METHOD.md section 5; Lampton, Valasek & Kumar 2011, Secs. 2, 5 and 7)
 ---------------------------------------------------------------------------------
@@ -61,12 +64,19 @@ from morphq.learn.qlearning_kernels import (
     rollouts_into,
     run_episodes_jit,
 )
+from morphq.learn.qlearning_numpy import (
+    greedy_policy_np,
+    monte_carlo_successes_np,
+    rollout_outcomes_np,
+)
 
 if TYPE_CHECKING:
     from morphq.learn.config import LevelLearning
     from morphq.learn.mdp import GridMDP
 
 __all__ = [
+    "NUMPY_MAX_NODES",
+    "compiled_policy",
     "greedy_policy",
     "monte_carlo_successes",
     "rollout_outcomes",
@@ -74,6 +84,22 @@ __all__ = [
     "run_level_episodes",
     "value_function",
 ]
+
+
+#: The greedy policy, rollouts and Monte Carlo successes of a level of up to this many nodes
+#: are NumPy array operations (:mod:`morphq.learn.qlearning_numpy`, the same results and
+#: draws), above it the compiled kernels. Per call on the 2-core test machine (docs/startup.md),
+#: NumPy against compiled: 8-16 against 8-10 us for a greedy policy of 100-400 nodes, 80-100
+#: against 80 us for 500 rollouts, 0.3 against 1.6 ms for 2003 rollouts of 200 steps; at
+#: 20,000 nodes 0.8 against 0.34 ms and 1.3 against 0.44 ms (policy, 500 rollouts). So a
+#: first run compiles these three kernels (about 0.8 s of CPU) only for levels above this.
+NUMPY_MAX_NODES = 10_000
+
+
+def compiled_policy(n: int) -> bool:
+    """Whether the greedy policy, rollouts and Monte Carlo count of a level of ``n`` nodes run
+    the compiled kernels (:data:`NUMPY_MAX_NODES`)."""
+    return n > NUMPY_MAX_NODES
 
 
 # --------------------------------------------------------------------------- public wrappers
@@ -181,12 +207,14 @@ def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> N
 def greedy_policy(
     q: NDArray[np.float64], noted: NDArray[np.bool_] | None = None
 ) -> NDArray[np.int64]:
-    """Greedy policy pi(s) = argmax_a Q(s, a), eq. (6) (numba kernel).
+    """Greedy policy pi(s) = argmax_a Q(s, a), eq. (6) (NumPy, or the numba kernel above
+    :data:`NUMPY_MAX_NODES` nodes).
 
     The one greedy policy of the package: learning's pauses, the verification, the repair, the
     controllers and a level's :meth:`~morphq.learn.records.LevelResult.greedy_action` call it.
-    Its kernel is :func:`~morphq.learn.qlearning_kernels.greedy_policy_into`, its plain twin
-    :func:`~morphq.learn.qlearning_python.greedy_policy_py` (tested equal).
+    Its kernel is :func:`~morphq.learn.qlearning_kernels.greedy_policy_into`, its NumPy path
+    :func:`~morphq.learn.qlearning_numpy.greedy_policy_np`, its plain twin
+    :func:`~morphq.learn.qlearning_python.greedy_policy_py` (all three tested equal).
 
     Parameters
     ----------
@@ -211,6 +239,8 @@ def greedy_policy(
     [0, -1]
     """
     q = np.ascontiguousarray(check_finite_array("q", q, ndim=2))
+    if not compiled_policy(q.shape[0]):
+        return greedy_policy_np(q, _noted_or_none(q, noted))
     out = np.empty(q.shape[0], dtype=np.int64)
     greedy_policy_into(q, _noted_or_none(q, noted), out)
     return out
@@ -242,7 +272,8 @@ def rollout_outcomes(
     starts: NDArray[np.int64],
     max_steps: int,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """Greedy rollouts from given start nodes (numba kernel).
+    """Greedy rollouts from given start nodes (NumPy, or the numba kernel above
+    :data:`NUMPY_MAX_NODES` nodes).
 
     A rollout follows the greedy action (eq. 6) until it reaches a pseudogoal (``SUCCESS``),
     chooses a move with no neighbour (``BOUNDARY``), finds every move noted (``NO_ACTION``) or
@@ -254,6 +285,8 @@ def rollout_outcomes(
     outcome, steps, end : ndarray of int64, shape (m,)
         Outcome code, moves made, and the node where the rollout stopped.
     """
+    if not compiled_policy(q.shape[0]):
+        return rollout_outcomes_np(q, noted, neighbors, goal, starts, int(max_steps))
     out = np.empty((3, starts.shape[0]), dtype=np.int64)
     rollouts_into(q, noted, neighbors, goal, starts, int(max_steps), out)
     return out[0], out[1], out[2]
@@ -269,7 +302,8 @@ def monte_carlo_successes(
     max_steps: int,
     rng: np.random.Generator,
 ) -> int:
-    """Successes of ``rollouts`` greedy rollouts from start nodes drawn uniformly (numba kernel).
+    """Successes of ``rollouts`` greedy rollouts from start nodes drawn uniformly (NumPy, or
+    the numba kernel above :data:`NUMPY_MAX_NODES` nodes).
 
     Each rollout draws its start uniformly from ``starts`` (one ``rng.random()``, none for
     one start) and counts as a success when :func:`rollout_outcomes` gives ``SUCCESS``
@@ -278,6 +312,9 @@ def monte_carlo_successes(
     policy never reaches a pseudogoal) instead of walking it to the step limit: the outcome
     is the same, the twin walks every step.
     """
+    if not compiled_policy(q.shape[0]):
+        args_np = (q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng)
+        return monte_carlo_successes_np(*args_np)
     work = np.empty((2, q.shape[0]), dtype=np.int64)  # the policy, each node's last visit
     args = (q, noted, neighbors, goal, starts, int(rollouts), int(max_steps), rng, work)
     return int(policy_successes_into(*args))
