@@ -20,8 +20,9 @@ child, medians. Targets: the first line within 1 s; cold within 3x of warm. ``--
 prints this table alone; with ``--against SRC`` it also runs another tree's ``src`` (say
 main's), alternating with this one, so that both are measured under the same load.
 ``--compile-groups`` prints what that compile is made of: the CPU time of each kernel group's
-compile alone (a new process and an empty cache each, numba's set-up excluded), medians of
-``--cold-repeats``, also for ``--against SRC``.
+compile alone (a new process and an empty cache each, numba's set-up excluded), and of the
+groups ``learn --config tuned`` compiles (chosen by its size), medians of ``--cold-repeats``,
+also for ``--against SRC``.
 
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
@@ -212,22 +213,39 @@ def cold_and_warm(repeats: int, against: Path | None = None) -> None:
 
 
 #: A child that compiles kernel groups (argv; those its tree has) after numba's set-up and
-#: prints the CPU seconds of the compile alone (``--compile-groups``).
+#: prints the CPU seconds of the compile alone (``--compile-groups``). ``@tuned``: the groups
+#: ``morphq learn --config tuned`` compiles in that tree (its size's, where the tree chooses
+#: them by size: ``compiling.run_size``).
 _GROUP_CPU = """
 import sys, time
 import numpy as np, numba
 numba.njit(lambda a: a[0])(np.zeros(1))  # numba's set-up (its registries), not counted
 from morphq.experiment import compiling
+groups = sys.argv[1:]
+if groups == ["@tuned"]:
+    from morphq.experiment.config import load_config
+    config = load_config("tuned")
+    if hasattr(compiling, "run_size"):
+        nodes, neighbors = compiling.run_size(config)
+        groups = compiling.groups_for(config.aero.model, nodes=nodes, neighbors=neighbors)
+    else:
+        groups = compiling.groups_for(config.aero.model)
 c0 = time.process_time()
-for group in sys.argv[1:]:
+for group in groups:
     if group in compiling.KERNELS:
         compiling.warm(group)
-print(time.process_time() - c0)
+print(time.process_time() - c0, "+".join(groups))
 """
 
-#: The rows of ``--compile-groups``: what ``morphq learn --config tuned`` compiles, by group
-#: (a tree without the ``nearest`` group compiles ``k_nearest`` with ``grid``).
-GROUP_ROWS: tuple[tuple[str, ...], ...] = (("learn",), ("grid", "nearest"), ("doublet",))
+#: The rows of ``--compile-groups``: every kernel ``morphq learn`` may compile, by group (a tree
+#: without the ``policy`` or ``doublet_loads`` group compiles those kernels with ``learn`` and
+#: ``doublet``), then what ``morphq learn --config tuned`` compiles (``@tuned``).
+GROUP_ROWS: tuple[tuple[str, ...], ...] = (
+    ("learn", "policy"),
+    ("grid", "nearest"),
+    ("doublet", "doublet_loads"),
+    ("@tuned",),
+)
 
 
 def compile_groups(repeats: int, against: Path | None) -> None:
@@ -239,6 +257,7 @@ def compile_groups(repeats: int, against: Path | None) -> None:
     if against is not None:
         trees[str(against)] = against
     cpu: dict[tuple[str, tuple[str, ...]], list[float]] = {}
+    tuned: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
             for label, src in trees.items():
@@ -252,17 +271,21 @@ def compile_groups(repeats: int, against: Path | None) -> None:
                         text=True,
                         check=True,
                     )
-                    cpu.setdefault((label, row), []).append(float(proc.stdout.split()[-1]))
+                    seconds, names = proc.stdout.split()[-2:]
+                    cpu.setdefault((label, row), []).append(float(seconds))
+                    tuned[label] = names
+    rows = GROUP_ROWS[:-1]
     print(
         "\n| compile CPU (new process, empty cache, after numba's set-up) | "
-        + " | ".join(" + ".join(row) for row in GROUP_ROWS)
-        + " | sum |"
+        + " | ".join(" + ".join(row) for row in rows)
+        + " | sum | `learn --config tuned` compiles | CPU |"
     )
-    print("| --- " * (len(GROUP_ROWS) + 2) + "|")
+    print("| --- " * (len(rows) + 4) + "|")
     for label in trees:
-        meds = [statistics.median(cpu[label, row]) for row in GROUP_ROWS]
+        meds = [statistics.median(cpu[label, row]) for row in rows]
         cells = " | ".join(f"{m:.2f} s" for m in meds)
-        print(f"| {label} | {cells} | {sum(meds):.2f} s |")
+        used = statistics.median(cpu[label, GROUP_ROWS[-1]])
+        print(f"| {label} | {cells} | {sum(meds):.2f} s | {tuned[label]} | {used:.2f} s |")
     print(f"\n{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
 
 

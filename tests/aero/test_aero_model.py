@@ -250,3 +250,39 @@ def test_map_chunks_covers_every_index_once_and_nests() -> None:
     assert main not in threads  # the chunks ran on the solver threads
     map_chunks(3, work)  # below PARALLEL_MIN: on the calling thread
     assert main in threads
+
+
+def test_doublet_loads_by_call_size_are_the_same_bits_either_way(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # up to NUMPY_MAX_LOADS states a call's loads are NumPy's, above it the compiled loop's
+    # (issue 21: a first run need not compile them); a state's numbers are the same bits
+    from morphq.aero import model as aero_model
+    from morphq.aero import panels
+
+    assert not aero_model.compiled_doublet_loads(aero_model.NUMPY_MAX_LOADS)
+    assert aero_model.compiled_doublet_loads(aero_model.NUMPY_MAX_LOADS + 1)
+    rng = np.random.default_rng(21)
+    k = 3 * aero_model.PIPELINE_MIN  # the pipelined path too
+    rows = np.column_stack(
+        [rng.uniform(8, 18, k), rng.uniform(0, 5, k), rng.uniform(20, 60, k), rng.uniform(-4, 8, k)]
+    )
+    seen: list[str] = []
+    loads = panels.surface_loads
+
+    def spy(*args: object, kernel: str = "auto") -> object:
+        seen.append(kernel)
+        return loads(*args, kernel=kernel)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(aero_model, "surface_loads", spy)
+    auto = aero_model.doublet_coefficients(rows, 60)
+    assert set(seen) == {"numpy"}
+    for kernel in ("numba", "numpy"):
+        seen.clear()
+        got = aero_model.doublet_coefficients(rows, 60, loads_kernel=kernel)  # type: ignore[arg-type]
+        assert set(seen) == {kernel}
+        np.testing.assert_array_equal(got, auto)
+    monkeypatch.setattr(aero_model, "NUMPY_MAX_LOADS", k - 1)
+    seen.clear()
+    np.testing.assert_array_equal(aero_model.doublet_coefficients(rows, 60), auto)
+    assert set(seen) == {"numba"}

@@ -59,11 +59,15 @@ def reference_neighbors(
 
 
 def both_algorithms(points: NDArray[np.float64], *args: Any, **kw: Any) -> NDArray[np.int64]:
-    """The table from the "cells" algorithm, after checking that "scan" gives the same."""
-    cells = directional_neighbors(points, *args, algorithm="cells", **kw)
-    np.testing.assert_array_equal(
-        directional_neighbors(points, *args, algorithm="scan", **kw), cells
-    )
+    """The table from the compiled "cells" algorithm, after checking that the compiled "scan"
+    and the NumPy brute force (and "auto", whichever it picks) give the same."""
+    cells = directional_neighbors(points, *args, algorithm="cells", engine="numba", **kw)
+    for other in (
+        directional_neighbors(points, *args, algorithm="scan", engine="numba", **kw),
+        directional_neighbors(points, *args, engine="numpy", **kw),
+        directional_neighbors(points, *args, **kw),
+    ):
+        np.testing.assert_array_equal(other, cells)
     return cells
 
 
@@ -225,10 +229,50 @@ def test_numba_and_python_engines_agree(ndim: int, algorithm: str) -> None:
     side = 3 if ndim < 5 else 2
     pts = np.concatenate([pts, lattice_nodes((side,) * ndim, np.zeros(ndim), np.ones(ndim))[1:]])
     kw: dict[str, Any] = {"algorithm": algorithm, "allow_duplicates": True}
-    fast = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), **kw)
+    fast = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="numba", **kw)
     slow = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="python", **kw)
+    brute = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), engine="numpy", **kw)
     np.testing.assert_array_equal(fast, slow)
+    np.testing.assert_array_equal(fast, brute)
     np.testing.assert_array_equal(fast, reference_neighbors(pts, np.zeros(ndim), np.ones(ndim)))
+
+
+@pytest.mark.parametrize(("n", "ndim"), [(1000, 2), (700, 3), (300, 6)])
+def test_the_numpy_table_is_the_kernels_on_run_sized_sets(n: int, ndim: int) -> None:
+    # the NumPy brute force against the compiled cell kernel up to NUMPY_MAX_NODES: Halton
+    # nodes, a lattice (exact ties, cone boundaries), a clustered set with duplicates, a tiny
+    # region of D
+    lower, upper = np.zeros(ndim), np.ones(ndim)
+    rng = np.random.default_rng(n)
+    clustered = np.clip(0.5 + 0.05 * rng.standard_normal((n, ndim)), 0, 1)
+    sets = [
+        sample_nodes("halton", n, lower, upper),
+        lattice_nodes((int(round(n ** (1 / ndim))),) * ndim, lower, upper),
+        np.vstack([clustered, clustered[:20]]),
+        sample_nodes("halton", n, lower + 0.2, lower + 0.2 + 1e-3),
+    ]
+    for pts in sets:
+        kw: dict[str, Any] = {"allow_duplicates": True}
+        want = directional_neighbors(pts, lower, upper, engine="numba", **kw)
+        np.testing.assert_array_equal(
+            directional_neighbors(pts, lower, upper, engine="numpy", **kw), want
+        )
+
+
+def test_auto_takes_numpy_up_to_its_threshold_and_the_kernel_above(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    assert not neighbors.compiled_table(neighbors.NUMPY_MAX_NODES)
+    assert neighbors.compiled_table(neighbors.NUMPY_MAX_NODES + 1)
+    seen: list[int] = []
+    kernel = neighbors._kernels.cell_kernel_serial
+    monkeypatch.setattr(
+        neighbors._kernels, "cell_kernel_serial", lambda z, *a: seen.append(len(z)) or kernel(z, *a)
+    )
+    for n in (50, neighbors.NUMPY_MAX_NODES, neighbors.NUMPY_MAX_NODES + 1):
+        pts = sample_nodes("halton", n, np.zeros(2), np.ones(2))
+        directional_neighbors(pts, np.zeros(2), np.ones(2))
+    assert seen == [neighbors.NUMPY_MAX_NODES + 1]
 
 
 @pytest.mark.parametrize("parallel", [False, True])
@@ -253,8 +297,10 @@ def test_cells_and_scan_agree_on_larger_sets(
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("algorithm", ["cells", "scan"])
-def test_larger_set_against_vectorised_reference(algorithm: str) -> None:
+@pytest.mark.parametrize(
+    ("algorithm", "engine"), [("cells", "numba"), ("scan", "numba"), ("cells", "numpy")]
+)
+def test_larger_set_against_vectorised_reference(algorithm: str, engine: str) -> None:
     # A vectorised form of the same definition, for n = 1500 in 2-D and 600 in 4-D.
     for n, ndim in ((1500, 2), (600, 4)):
         pts = sample_nodes("random", n, np.zeros(ndim), np.ones(ndim), seed=5)
@@ -272,7 +318,9 @@ def test_larger_set_against_vectorised_reference(algorithm: str) -> None:
                     q = np.flatnonzero(ok)
                     if q.size:
                         want[i, col] = q[np.lexsort((q, d2[q], along[q]))[0]]
-        got = directional_neighbors(pts, np.zeros(ndim), np.ones(ndim), algorithm=algorithm)  # type: ignore[arg-type]
+        got = directional_neighbors(
+            pts, np.zeros(ndim), np.ones(ndim), algorithm=algorithm, engine=engine
+        )  # type: ignore[arg-type]
         np.testing.assert_array_equal(got, want)
 
 
@@ -406,14 +454,42 @@ def k_nearest_both_ways(
         nearest._BRUTE_FORCE_PAIRS = saved
     np.testing.assert_array_equal(idx_tree, idx)
     np.testing.assert_array_equal(dist_tree, dist)
-    from morphq.grid import neighbor_kernels
+    from morphq.grid import brute_force, neighbor_kernels
 
     kk = idx.shape[1]
-    idx_py, d2_py = np.empty((query.shape[0], kk), np.int64), np.empty((query.shape[0], kk))
-    neighbor_kernels.k_nearest_python(points, query, idx_py, d2_py)
-    np.testing.assert_array_equal(idx_py, idx)
-    np.testing.assert_array_equal(np.sqrt(d2_py), dist)
+    for kernel in (neighbor_kernels.k_nearest_python, neighbor_kernels.k_nearest_jit):
+        idx_k, d2_k = np.empty((query.shape[0], kk), np.int64), np.empty((query.shape[0], kk))
+        kernel(points, query, idx_k, d2_k)  # the twin and the compiled kernel, whatever k
+        np.testing.assert_array_equal(idx_k, idx)
+        np.testing.assert_array_equal(np.sqrt(d2_k), dist)
+    if kk == 1:  # NumPy's nearest node (k_nearest's path for k = 1)
+        idx_np, d2_np = brute_force.k_nearest_one(points, query)
+        np.testing.assert_array_equal(idx_np, idx)
+        np.testing.assert_array_equal(np.sqrt(d2_np), dist)
     return idx, dist
+
+
+def test_k_nearest_takes_numpy_for_the_nearest_node_and_the_kernel_for_more(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from morphq.grid import neighbor_kernels
+
+    seen: list[int] = []
+    kernel = neighbor_kernels.k_nearest_jit
+    monkeypatch.setattr(
+        neighbor_kernels,
+        "k_nearest_jit",
+        lambda p, q, i, d: seen.append(i.shape[1]) or kernel(p, q, i, d),
+    )
+    rng = np.random.default_rng(3)
+    pts, query = rng.random((100, 2)), rng.random((10_000, 2))  # the tuned run's level 1
+    for k in (1, 2, 4):
+        nearest.k_nearest(pts, query, k)
+    assert seen == [2, 4]
+    assert not nearest.compiled_search(100, 10_000, 1) and nearest.compiled_search(100, 10_000, 4)
+    assert not nearest.compiled_search(1, 10, 4)  # one node: k is 1
+    # a large set: the tree, not the brute force
+    assert not nearest.compiled_search(2000, 2000, 4)
 
 
 @pytest.mark.parametrize("ndim", [1, 2, 3, 4])

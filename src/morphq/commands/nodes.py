@@ -114,9 +114,9 @@ def run(args: argparse.Namespace) -> int:
 
     points = sample_nodes(method, n, lo, hi, seed=args.seed, skip=args.skip)
     cov = coverage(points, lo, hi)
-    from morphq.experiment.compiling import CompileClock, prepare_kernels
+    from morphq.experiment.compiling import CompileClock, groups_for, prepare_kernels
 
-    prepare_kernels(["grid"])
+    prepare_kernels(groups_for(None, learning=False, nodes=points.shape[0]))  # none: NumPy's
     t0 = time.perf_counter()
     with CompileClock() as compiling:  # a kernel not prepared (the parallel one) compiles here
         table = directional_neighbors(points, lo, hi, allow_duplicates=cov.duplicates > 0)

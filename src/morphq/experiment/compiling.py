@@ -65,13 +65,17 @@ KERNELS: dict[str, tuple[str, tuple[str, ...]]] = {
 #: (``python -m morphq.experiment.compiling``, after numba's set-up below; measured at load
 #: average 5, docs/startup.md; doublet and vortex with their compiled loads, re-measured at
 #: load 1 against learn; doublet again with the recursive pairwise sum, ``bench_startup.py
-#: --compile-groups``, load 1.6): what the split between the two processes and the notice's
-#: estimate are computed from.
+#: --compile-groups``, load 1.6; the learn and doublet groups split into learn + policy and
+#: doublet + doublet_loads, each group alone in a new process, medians of 3 at load 7-8, the
+#: earlier groups' figures within 0.15 s of these): what the split between the two processes
+#: and the notice's estimate are computed from.
 SECONDS: dict[str, float] = {
-    "learn": 1.9,
+    "learn": 0.9,
+    "policy": 1.1,
     "grid": 1.45,
     "nearest": 0.35,
-    "doublet": 2.8,
+    "doublet": 1.5,
+    "doublet_loads": 1.3,
     "vortex": 4.9,
 }
 
