@@ -247,7 +247,7 @@ def test_the_numpy_table_is_the_kernels_on_run_sized_sets(n: int, ndim: int) -> 
     clustered = np.clip(0.5 + 0.05 * rng.standard_normal((n, ndim)), 0, 1)
     sets = [
         sample_nodes("halton", n, lower, upper),
-        lattice_nodes((int(round(n ** (1 / ndim))),) * ndim, lower, upper),
+        lattice_nodes((round(n ** (1 / ndim)),) * ndim, lower, upper),
         np.vstack([clustered, clustered[:20]]),
         sample_nodes("halton", n, lower + 0.2, lower + 0.2 + 1e-3),
     ]
