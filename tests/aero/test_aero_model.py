@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+from typing import Any
 
 import numpy as np
 import pytest
@@ -270,16 +271,16 @@ def test_doublet_loads_by_call_size_are_the_same_bits_either_way(
     seen: list[str] = []
     loads = panels.surface_loads
 
-    def spy(*args: object, kernel: str = "auto") -> object:
+    def spy(*args: Any, kernel: Any = "auto") -> Any:
         seen.append(kernel)
-        return loads(*args, kernel=kernel)  # type: ignore[arg-type]
+        return loads(*args, kernel=kernel)
 
     monkeypatch.setattr(aero_model, "surface_loads", spy)
     auto = aero_model.doublet_coefficients(rows, 60)
     assert set(seen) == {"numpy"}
     for kernel in ("numba", "numpy"):
         seen.clear()
-        got = aero_model.doublet_coefficients(rows, 60, loads_kernel=kernel)  # type: ignore[arg-type]
+        got = aero_model.doublet_coefficients(rows, 60, loads_kernel=kernel)
         assert set(seen) == {kernel}
         np.testing.assert_array_equal(got, auto)
     monkeypatch.setattr(aero_model, "NUMPY_MAX_LOADS", k - 1)
