@@ -30,14 +30,17 @@ BLOCK = 1 << 16
 
 def _first_best(key: NDArray[np.float64], tie: NDArray[np.float64], out: NDArray[np.int64]) -> None:
     """Per row of ``key`` (inf: not a candidate) the column of the smallest key, ties to the
-    smaller ``tie`` and then the smaller column, into ``out`` (-1 for a row of no candidate)."""
-    j = key.argmin(axis=1)
+    smaller ``tie`` and then the smaller column, into ``out`` (-1 for a row of no candidate).
+    ``key`` is overwritten."""
     rows = np.arange(key.shape[0])
+    j = key.argmin(axis=1)
     best = key[rows, j]
     found = np.isfinite(best)
     out[:] = np.where(found, j, -1)
-    many = np.flatnonzero(found & (np.count_nonzero(key == best[:, None], axis=1) > 1))
+    key[rows, j] = np.inf  # is the smallest key there twice?
+    many = np.flatnonzero(found & (key.min(axis=1) == best))
     if many.size:  # equal keys (a lattice): the smaller tie, then the smaller column
+        key[many, j[many]] = best[many]
         same = key[many] == best[many, None]
         t = np.where(same, tie[many], np.inf)
         out[many] = (same & (t == t.min(axis=1)[:, None])).argmax(axis=1)
@@ -58,12 +61,10 @@ def neighbor_table(z: NDArray[np.float64]) -> NDArray[np.int64]:
             d += u[m] * u[m]
         dist = np.abs(u).max(axis=0)
         dist[dist == 0.0] = np.inf  # the node itself and its copies: in no cone
-        key = np.empty_like(dist)
+        neg = -dist
         for k in range(ndim):
             for side, col in ((-1, 2 * k), (1, 2 * k + 1)):
-                member = u[k] == (dist if side > 0 else -dist)
-                key.fill(np.inf)
-                np.copyto(key, dist, where=member)
+                key = np.where(u[k] == (dist if side > 0 else neg), dist, np.inf)
                 _first_best(key, d, out[p0 : p0 + rows, col])
     return out
 
