@@ -145,3 +145,21 @@ def test_a_tuned_run_compiles_its_groups_up_front_and_nothing_else(tmp_path: Pat
     kernels = {n.split(".")[1] for n in names}
     assert "run_episodes_jit" in kernels and "_solve_range_dgesv" in kernels
     assert not kernels & {"_cell_kernel", "_k_nearest_kernel", "loads_into", "greedy_policy_into"}
+
+
+def test_a_busy_machine_compiles_in_this_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a child pays off only on a free core: on two busy cores it adds its start and numba's
+    # set-up to the same queue (docs/startup.md)
+    from morphq.experiment import compiling
+
+    monkeypatch.setattr(compiling.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(compiling.os, "getloadavg", lambda: (0.3, 0.3, 0.3))
+    assert compiling._idle_core()
+    monkeypatch.setattr(compiling.os, "getloadavg", lambda: (2.5, 2.0, 1.0))
+    assert not compiling._idle_core()
+    spawned: list[object] = []
+    monkeypatch.setattr(compiling.subprocess, "Popen", lambda *a, **k: spawned.append(a))
+    monkeypatch.setattr(compiling, "cold_groups", lambda groups: list(groups))
+    monkeypatch.setattr(compiling, "warm", lambda group: None)
+    compiling.prepare_kernels(["learn", "doublet"], quiet=True)
+    assert spawned == []

@@ -251,6 +251,17 @@ def split(cold: Iterable[str]) -> tuple[list[str], list[str]]:
     return best[1], best[2]
 
 
+def _idle_core() -> bool:
+    """Whether a core is free for a compile child: the load average (the other work) at most
+    the cores less one (this process's). On a busy machine a child only adds its start and
+    numba's set-up (about 1.1 s of CPU) to the same cores' queue, so the groups compile here."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average (Windows): assume a free core
+        return True
+    return load <= (os.cpu_count() or 1) - 1
+
+
 def _side(groups: list[str], start: float = 0.0) -> float:
     """Seconds a process takes to compile ``groups`` (none: nothing)."""
     return start + SETUP + sum(SECONDS[g] for g in groups) if groups else 0.0
@@ -270,7 +281,7 @@ def prepare_kernels(
     groups = list(groups)
     cold = cold_groups(groups)
     t0 = time.perf_counter()
-    here, there = split(cold)
+    here, there = split(cold) if _idle_core() else (cold, [])
     child = None
     if there:  # first, so that it starts while this process loads and compiles its share
         child = subprocess.Popen(
