@@ -261,8 +261,8 @@ def compile_groups(repeats: int, against: Path | None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
             for label, src in trees.items():
-                for row in GROUP_ROWS:
-                    cache = Path(tmp) / f"numba-{len(cpu)}-{r}"
+                for j, row in enumerate(GROUP_ROWS):
+                    cache = Path(tmp) / f"numba-{label.replace('/', '_')}-{j}-{r}"  # each empty
                     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
                     proc = subprocess.run(
                         [sys.executable, "-c", _GROUP_CPU, *row],
