@@ -24,6 +24,11 @@ compile alone (a new process and an empty cache each, numba's set-up excluded), 
 groups ``learn --config tuned`` compiles (chosen by its size), medians of ``--cold-repeats``,
 also for ``--against SRC``.
 
+``--paths`` times each NumPy path a small run takes instead of a compiled kernel (the neighbour
+table, the nearest node, the greedy policy, rollouts and Monte Carlo count, the doublet loads;
+``morphq.experiment.compiling``) against that kernel at the sizes runs call them with,
+alternating in this process, medians of ``--repeats``: what the size thresholds are set from.
+
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
 numba and morphq caches (cold), then again (warm), and prints each command's time to its first
@@ -55,6 +60,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 COMMANDS: dict[str, list[str]] = {
     "help": ["--help"],
@@ -289,6 +295,119 @@ def compile_groups(repeats: int, against: Path | None) -> None:
     print(f"\n{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
 
 
+def _path_cases() -> list[tuple[str, Any, Any]]:
+    """(what, NumPy's path, the compiled kernel) at the sizes a run calls them with."""
+    import numpy as np
+
+    from morphq.aero.panels import solve_unit_batch, surface_loads
+    from morphq.aero.sections import naca4_geometries, section_nodes_of
+    from morphq.grid import neighbor_kernels
+    from morphq.grid.brute_force import k_nearest_one
+    from morphq.grid.neighbors import directional_neighbors
+    from morphq.grid.points import sample_nodes
+    from morphq.learn import qlearning_kernels as qk
+    from morphq.learn import qlearning_numpy as qn
+    from morphq.learn.mdp import make_mdp
+
+    rng = np.random.default_rng(0)
+    box = (np.zeros(2), np.ones(2))
+    cases: list[tuple[str, Any, Any]] = []
+    for n in (100, 200, 400, 800, 1000, 2003):
+        x = sample_nodes("halton", n, *box)
+        cases.append(
+            (
+                f"neighbour table, {n} Halton nodes (2-D)",
+                lambda x=x: directional_neighbors(x, *box, engine="numpy"),
+                lambda x=x: directional_neighbors(x, *box, engine="numba"),
+            )
+        )
+    for n, m, k in ((100, 10_000, 1), (181, 10_000, 1), (2003, 359, 1), (359, 2003, 4)):
+        p, q = rng.random((n, 2)), rng.random((m, 2))
+        numpy_way = (lambda p=p, q=q: k_nearest_one(p, q)) if k == 1 else None
+        idx, d2 = np.empty((m, k), dtype=np.int64), np.empty((m, k))
+        compiled = lambda p=p, q=q, i=idx, d=d2: neighbor_kernels.k_nearest_jit(p, q, i, d)  # noqa: E731
+        cases.append((f"nearest {k} of {n} nodes, {m} queries", numpy_way, compiled))
+    for n in (400, 2003, 20_000):
+        x = sample_nodes("halton", n, *box)
+        nb = directional_neighbors(x, *box)
+        mdp = make_mdp(x[:, 0] + 0.3 * x[:, 1], nb, 0.6, 0.02)
+        qv = np.round(rng.normal(size=nb.shape), 1)
+        noted = rng.random(nb.shape) < 0.1
+        out, out3 = np.empty(n, dtype=np.int64), np.empty((3, n), dtype=np.int64)
+        work, starts = np.empty((2, n), dtype=np.int64), np.arange(n, dtype=np.int64)
+        g = mdp.goal
+        cases += [
+            (
+                f"greedy policy, {n} nodes",
+                lambda q=qv, m=noted: qn.greedy_policy_np(q, m),
+                lambda q=qv, m=noted, o=out: qk.greedy_policy_into(q, m, o),
+            ),
+            (
+                f"{n} rollouts of 200 steps",
+                lambda q=qv, m=noted, b=nb, g=g, s=starts: qn.rollout_outcomes_np(
+                    q, m, b, g, s, 200
+                ),
+                lambda q=qv, m=noted, b=nb, g=g, s=starts, o=out3: qk.rollouts_into(
+                    q, m, b, g, s, 200, o
+                ),
+            ),
+            (
+                f"Monte Carlo, 500 rollouts, {n} nodes",
+                lambda q=qv, m=noted, b=nb, g=g, s=starts: qn.monte_carlo_successes_np(
+                    q, m, b, g, s, 500, 200, np.random.default_rng(1)
+                ),
+                lambda q=qv, m=noted, b=nb, g=g, s=starts, w=work: qk.policy_successes_into(
+                    q, m, b, g, s, 500, 200, np.random.default_rng(1), w
+                ),
+            ),
+        ]
+    for rows in (100, 400, 1000):
+        sec = np.column_stack(
+            [rng.uniform(8, 18, rows), rng.uniform(0, 5, rows), rng.uniform(20, 60, rows)]
+        )
+        _, _, geoms = naca4_geometries(np.column_stack([sec, np.zeros(rows)]))
+        nodes = section_nodes_of(geoms / 100.0, 160, False, "standard")
+        alpha = np.deg2rad(rng.uniform(-4, 8, geoms.shape[0]))
+        unit = solve_unit_batch(nodes)
+        mu = np.cos(alpha)[:, None] * unit[..., 0] + np.sin(alpha)[:, None] * unit[..., 1]
+        cases.append(
+            (
+                f"doublet loads, {geoms.shape[0]} states, 160 panels",
+                lambda x=nodes, m=mu, a=alpha: surface_loads(x, m, a, kernel="numpy"),
+                lambda x=nodes, m=mu, a=alpha: surface_loads(x, m, a, kernel="numba"),
+            )
+        )
+    return cases
+
+
+def compare_paths(repeats: int) -> None:
+    """Each NumPy path against its compiled kernel at a run's sizes, alternating call by call
+    in this process (the kernels loaded first), medians of ``repeats`` rounds."""
+    cases = _path_cases()
+    for _, numpy_way, compiled in cases:  # load (or compile) the kernels, warm NumPy's path
+        compiled()
+        if numpy_way is not None:
+            numpy_way()
+    print("\n| call | NumPy | compiled | NumPy / compiled |")
+    print("| --- | --- | --- | --- |")
+    for what, numpy_way, compiled in cases:
+        times: dict[str, list[float]] = {"numpy": [], "compiled": []}
+        for _ in range(repeats):
+            for name, fn in (("numpy", numpy_way), ("compiled", compiled)):
+                if fn is None:
+                    continue
+                t0 = time.perf_counter()
+                fn()
+                times[name].append(time.perf_counter() - t0)
+        c = statistics.median(times["compiled"])
+        if times["numpy"]:
+            n = statistics.median(times["numpy"])
+            print(f"| {what} | {n * 1e3:.2f} ms | {c * 1e3:.2f} ms | {n / c:.1f} |")
+        else:
+            print(f"| {what} | (compiled: k > 1) | {c * 1e3:.2f} ms | |")
+    print(f"\n{repeats} rounds, load average {os.getloadavg()[0]:.1f}")
+
+
 def run_child(
     args: list[str], *, module: bool = True, src: Path | None = None
 ) -> tuple[float, float]:
@@ -382,6 +501,11 @@ def main() -> int:
         action="store_true",
         help="the compile CPU of each kernel group alone (with --against: both trees)",
     )
+    ap.add_argument(
+        "--paths",
+        action="store_true",
+        help="each NumPy path against its compiled kernel at a run's sizes (--repeats rounds)",
+    )
     ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
@@ -403,6 +527,9 @@ def main() -> int:
         return 0
     if args.compile_groups:
         compile_groups(args.cold_repeats, args.against)
+        return 0
+    if args.paths:
+        compare_paths(args.repeats)
         return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats, args.against)
