@@ -33,6 +33,8 @@ alternating in this process, medians of ``--repeats``: what the size thresholds 
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
 numba and morphq caches (cold), then again (warm), and prints each command's time to its first
 line of output and to its end (docs/startup.md, "The README's tour from a fresh clone").
+``--learn-only CONFIG --against SRC`` prints only the alternating table of learn's two sides
+(below) for that configuration.
 
 The second table is the floor under any command that runs a compiled kernel, step by step, each
 row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
@@ -441,9 +443,9 @@ def print_floor(repeats: int) -> None:
         last = cpu
 
 
-def compare_learn(other: Path, repeats: int) -> None:
-    """``morphq learn``'s two sides for this tree and ``other``, alternating round by round
-    (so both see the same load), each side a child process; medians."""
+def compare_learn(other: Path, repeats: int, config: str = "paper") -> None:
+    """``morphq learn --config config``'s two sides for this tree and ``other``, alternating
+    round by round (so both see the same load), each side a child process; medians."""
     import morphq
 
     trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(other): other}
@@ -453,6 +455,7 @@ def compare_learn(other: Path, repeats: int) -> None:
             for i, (label, src) in enumerate(trees.items()):
                 out = str(Path(tmp) / f"run-{i}-{r}")
                 cmd = ["learn", "--seed", "0", "--out", out, "--force", "--quiet"]
+                cmd += ["--config", config]
                 wall, cpu = run_child(cmd, src=src)
                 env = {**os.environ, "PYTHONPATH": str(src)}
                 proc = subprocess.run(
@@ -465,7 +468,9 @@ def compare_learn(other: Path, repeats: int) -> None:
                 in_wall, in_cpu = json.loads(proc.stdout.strip().splitlines()[-1])
                 if r:
                     results[label].append((wall, cpu, in_wall, in_cpu))
-    print("\n| `morphq learn --seed 0 -q`, alternating | new process: wall | CPU |", end="")
+    print(
+        f"\n| `morphq learn --config {config} -q`, alternating | new process: wall | CPU |", end=""
+    )
     print(" in-process: wall | CPU | new - in, CPU |")
     print("| --- | --- | --- | --- | --- | --- |")
     for label, rows in results.items():
@@ -502,6 +507,12 @@ def main() -> int:
         help="the compile CPU of each kernel group alone (with --against: both trees)",
     )
     ap.add_argument(
+        "--learn-only",
+        metavar="CONFIG",
+        help="only learn's two sides for the configuration CONFIG (e.g. tuned), this tree and "
+        "--against SRC alternately",
+    )
+    ap.add_argument(
         "--paths",
         action="store_true",
         help="each NumPy path against its compiled kernel at a run's sizes (--repeats rounds)",
@@ -530,6 +541,12 @@ def main() -> int:
         return 0
     if args.paths:
         compare_paths(args.repeats)
+        return 0
+    if args.learn_only:
+        if args.against is None:
+            ap.error("--learn-only needs --against SRC")
+        compare_learn(args.against.resolve(), args.repeats, args.learn_only)
+        print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
         return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats, args.against)
