@@ -163,3 +163,15 @@ def test_a_busy_machine_compiles_in_this_process(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(compiling, "warm", lambda group: None)
     compiling.prepare_kernels(["learn", "doublet"], quiet=True)
     assert spawned == []
+
+
+def test_tune_prepares_for_any_size(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a tune's trials draw their node counts: every kernel a run may call, not the base's
+    from morphq.experiment import compiling
+
+    seen: list[tuple[str, ...]] = []
+    monkeypatch.setattr(compiling, "prepare_kernels", lambda g, *a, **k: seen.append(tuple(g)))
+    config = load_config("tuned")
+    compiling.prepare_for(config, quiet=True)
+    compiling.prepare_for(config, quiet=True, any_size=True)
+    assert seen == [("learn", "doublet"), groups_for("doublet")]

@@ -235,7 +235,8 @@ def run(args: argparse.Namespace) -> int:
         with sigterm_raises():
             from morphq.experiment.compiling import prepare_for
 
-            prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
+            # once, here, not in every worker at once; for any size: the trials choose the nodes
+            prepare_for(config, quiet=args.quiet, any_size=True)
             result = _tune(tuning, config, seeds, trials, bounds, jobs, storage, on_trial, args)
     except KeyboardInterrupt as exc:
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"

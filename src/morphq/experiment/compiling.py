@@ -142,11 +142,16 @@ def run_size(config: Any) -> tuple[int, int]:
     return nodes, 0 if mr.carry_over == "zero" else mr.idw_neighbors
 
 
-def prepare_for(config: Any, *, quiet: bool = False, stream: TextIO | None = None) -> float:
+def prepare_for(
+    config: Any, *, quiet: bool = False, stream: TextIO | None = None, any_size: bool = False
+) -> float:
     """:func:`prepare_kernels` for a run of the experiment ``config``: the kernels its size
-    needs (:func:`run_size`) and its model's solver."""
+    needs (:func:`run_size`) and its model's solver; ``any_size``: every kernel a run of the
+    configuration at any size may call (``morphq tune``, whose trials choose the sizes)."""
     aero = getattr(config, "aero", None)  # an airfoil experiment's model; none for an objective
     model = None if aero is None else aero.model
+    if any_size:
+        return prepare_kernels(groups_for(model), stream, quiet=quiet)
     nodes, neighbors = run_size(config)
     return prepare_kernels(groups_for(model, nodes=nodes, neighbors=neighbors), stream, quiet=quiet)
 
