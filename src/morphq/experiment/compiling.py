@@ -257,14 +257,18 @@ def split(cold: Iterable[str]) -> tuple[list[str], list[str]]:
 
 
 def _idle_core() -> bool:
-    """Whether a core is free for a compile child: the load average (the other work) at most
-    the cores less one (this process's). On a busy machine a child only adds its start and
-    numba's set-up (about 1.1 s of CPU) to the same cores' queue, so the groups compile here."""
+    """Whether a core is likely free for a compile child: the load average below the cores.
+
+    On cores busy with other work a child only adds its start and numba's set-up (about 1.1 s
+    of CPU) to the same queue, so the groups compile here. The bar is the cores, not the cores
+    less one, because the load average also counts the command's own recent work (a
+    benchmark's earlier runs: about 1 on a quiet machine), which is not competing now.
+    """
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average (Windows): assume a free core
         return True
-    return load <= (os.cpu_count() or 1) - 1
+    return load < (os.cpu_count() or 1)
 
 
 def _side(groups: list[str], start: float = 0.0) -> float:
