@@ -372,6 +372,14 @@ def _path_cases() -> list[tuple[str, Any, Any]]:
         alpha = np.deg2rad(rng.uniform(-4, 8, geoms.shape[0]))
         unit = solve_unit_batch(nodes)
         mu = np.cos(alpha)[:, None] * unit[..., 0] + np.sin(alpha)[:, None] * unit[..., 1]
+        if rows == 100:  # the solve, which stays compiled
+            cases.append(
+                (
+                    f"doublet solve, {geoms.shape[0]} geometries, 160 panels",
+                    lambda x=nodes: solve_unit_batch(x, kernel="numpy"),
+                    lambda x=nodes: solve_unit_batch(x, kernel="numba"),
+                )
+            )
         cases.append(
             (
                 f"doublet loads, {geoms.shape[0]} states, 160 panels",
