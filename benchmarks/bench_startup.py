@@ -20,13 +20,21 @@ child, medians. Targets: the first line within 1 s; cold within 3x of warm. ``--
 prints this table alone; with ``--against SRC`` it also runs another tree's ``src`` (say
 main's), alternating with this one, so that both are measured under the same load.
 ``--compile-groups`` prints what that compile is made of: the CPU time of each kernel group's
-compile alone (a new process and an empty cache each, numba's set-up excluded), medians of
-``--cold-repeats``, also for ``--against SRC``.
+compile alone (a new process and an empty cache each, numba's set-up excluded), and of the
+groups ``learn --config tuned`` compiles (chosen by its size), medians of ``--cold-repeats``,
+also for ``--against SRC``.
+
+``--paths`` times each NumPy path a small run takes instead of a compiled kernel (the neighbour
+table, the nearest node, the greedy policy, rollouts and Monte Carlo count, the doublet loads;
+``morphq.experiment.compiling``) against that kernel at the sizes runs call them with,
+alternating in this process, medians of ``--repeats``: what the size thresholds are set from.
 
 ``--tour CLONE`` runs the README's tour (its ``bash`` block after "## A tour", line by line)
 in the checkout CLONE (``git clone . /tmp/x``; its ``src`` on PYTHONPATH), twice: with empty
 numba and morphq caches (cold), then again (warm), and prints each command's time to its first
 line of output and to its end (docs/startup.md, "The README's tour from a fresh clone").
+``--learn-only CONFIG --against SRC`` prints only the alternating table of learn's two sides
+(below) for that configuration.
 
 The second table is the floor under any command that runs a compiled kernel, step by step, each
 row a new process (``python -c CODE``, medians): the interpreter, NumPy, numba, the first kernel
@@ -54,6 +62,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 COMMANDS: dict[str, list[str]] = {
     "help": ["--help"],
@@ -212,22 +221,39 @@ def cold_and_warm(repeats: int, against: Path | None = None) -> None:
 
 
 #: A child that compiles kernel groups (argv; those its tree has) after numba's set-up and
-#: prints the CPU seconds of the compile alone (``--compile-groups``).
+#: prints the CPU seconds of the compile alone (``--compile-groups``). ``@tuned``: the groups
+#: ``morphq learn --config tuned`` compiles in that tree (its size's, where the tree chooses
+#: them by size: ``compiling.run_size``).
 _GROUP_CPU = """
 import sys, time
 import numpy as np, numba
 numba.njit(lambda a: a[0])(np.zeros(1))  # numba's set-up (its registries), not counted
 from morphq.experiment import compiling
+groups = sys.argv[1:]
+if groups == ["@tuned"]:
+    from morphq.experiment.config import load_config
+    config = load_config("tuned")
+    if hasattr(compiling, "run_size"):
+        nodes, neighbors = compiling.run_size(config)
+        groups = compiling.groups_for(config.aero.model, nodes=nodes, neighbors=neighbors)
+    else:
+        groups = compiling.groups_for(config.aero.model)
 c0 = time.process_time()
-for group in sys.argv[1:]:
+for group in groups:
     if group in compiling.KERNELS:
         compiling.warm(group)
-print(time.process_time() - c0)
+print(time.process_time() - c0, "+".join(groups))
 """
 
-#: The rows of ``--compile-groups``: what ``morphq learn --config tuned`` compiles, by group
-#: (a tree without the ``nearest`` group compiles ``k_nearest`` with ``grid``).
-GROUP_ROWS: tuple[tuple[str, ...], ...] = (("learn",), ("grid", "nearest"), ("doublet",))
+#: The rows of ``--compile-groups``: every kernel ``morphq learn`` may compile, by group (a tree
+#: without the ``policy`` or ``doublet_loads`` group compiles those kernels with ``learn`` and
+#: ``doublet``), then what ``morphq learn --config tuned`` compiles (``@tuned``).
+GROUP_ROWS: tuple[tuple[str, ...], ...] = (
+    ("learn", "policy"),
+    ("grid", "nearest"),
+    ("doublet", "doublet_loads"),
+    ("@tuned",),
+)
 
 
 def compile_groups(repeats: int, against: Path | None) -> None:
@@ -239,11 +265,12 @@ def compile_groups(repeats: int, against: Path | None) -> None:
     if against is not None:
         trees[str(against)] = against
     cpu: dict[tuple[str, tuple[str, ...]], list[float]] = {}
+    tuned: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
             for label, src in trees.items():
-                for row in GROUP_ROWS:
-                    cache = Path(tmp) / f"numba-{len(cpu)}-{r}"
+                for j, row in enumerate(GROUP_ROWS):
+                    cache = Path(tmp) / f"numba-{label.replace('/', '_')}-{j}-{r}"  # each empty
                     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
                     proc = subprocess.run(
                         [sys.executable, "-c", _GROUP_CPU, *row],
@@ -252,18 +279,139 @@ def compile_groups(repeats: int, against: Path | None) -> None:
                         text=True,
                         check=True,
                     )
-                    cpu.setdefault((label, row), []).append(float(proc.stdout.split()[-1]))
+                    seconds, names = proc.stdout.split()[-2:]
+                    cpu.setdefault((label, row), []).append(float(seconds))
+                    tuned[label] = names
+    rows = GROUP_ROWS[:-1]
     print(
         "\n| compile CPU (new process, empty cache, after numba's set-up) | "
-        + " | ".join(" + ".join(row) for row in GROUP_ROWS)
-        + " | sum |"
+        + " | ".join(" + ".join(row) for row in rows)
+        + " | sum | `learn --config tuned` compiles | CPU |"
     )
-    print("| --- " * (len(GROUP_ROWS) + 2) + "|")
+    print("| --- " * (len(rows) + 4) + "|")
     for label in trees:
-        meds = [statistics.median(cpu[label, row]) for row in GROUP_ROWS]
+        meds = [statistics.median(cpu[label, row]) for row in rows]
         cells = " | ".join(f"{m:.2f} s" for m in meds)
-        print(f"| {label} | {cells} | {sum(meds):.2f} s |")
+        used = statistics.median(cpu[label, GROUP_ROWS[-1]])
+        print(f"| {label} | {cells} | {sum(meds):.2f} s | {tuned[label]} | {used:.2f} s |")
     print(f"\n{repeats} repeats, load average {os.getloadavg()[0]:.1f}")
+
+
+def _path_cases() -> list[tuple[str, Any, Any]]:
+    """(what, NumPy's path, the compiled kernel) at the sizes a run calls them with."""
+    import numpy as np
+
+    from morphq.aero.panels import solve_unit_batch, surface_loads
+    from morphq.aero.sections import naca4_geometries, section_nodes_of
+    from morphq.grid import neighbor_kernels
+    from morphq.grid.brute_force import k_nearest_one
+    from morphq.grid.neighbors import directional_neighbors
+    from morphq.grid.points import sample_nodes
+    from morphq.learn import qlearning_kernels as qk
+    from morphq.learn import qlearning_numpy as qn
+    from morphq.learn.mdp import make_mdp
+
+    rng = np.random.default_rng(0)
+    box = (np.zeros(2), np.ones(2))
+    cases: list[tuple[str, Any, Any]] = []
+    for n in (100, 200, 400, 800, 1000, 2003):
+        x = sample_nodes("halton", n, *box)
+        cases.append(
+            (
+                f"neighbour table, {n} Halton nodes (2-D)",
+                lambda x=x: directional_neighbors(x, *box, engine="numpy"),
+                lambda x=x: directional_neighbors(x, *box, engine="numba"),
+            )
+        )
+    for n, m, k in ((100, 10_000, 1), (181, 10_000, 1), (2003, 359, 1), (359, 2003, 4)):
+        p, q = rng.random((n, 2)), rng.random((m, 2))
+        numpy_way = (lambda p=p, q=q: k_nearest_one(p, q)) if k == 1 else None
+        idx, d2 = np.empty((m, k), dtype=np.int64), np.empty((m, k))
+        compiled = lambda p=p, q=q, i=idx, d=d2: neighbor_kernels.k_nearest_jit(p, q, i, d)  # noqa: E731
+        cases.append((f"nearest {k} of {n} nodes, {m} queries", numpy_way, compiled))
+    for n in (400, 2003, 20_000):
+        x = sample_nodes("halton", n, *box)
+        nb = directional_neighbors(x, *box)
+        mdp = make_mdp(x[:, 0] + 0.3 * x[:, 1], nb, 0.6, 0.02)
+        qv = np.round(rng.normal(size=nb.shape), 1)
+        noted = rng.random(nb.shape) < 0.1
+        out, out3 = np.empty(n, dtype=np.int64), np.empty((3, n), dtype=np.int64)
+        work, starts = np.empty((2, n), dtype=np.int64), np.arange(n, dtype=np.int64)
+        agent = mdp.agent(qv, noted)
+        cases += [
+            (
+                f"greedy policy, {n} nodes",
+                lambda q=qv, m=noted: qn.greedy_policy_np(q, m),
+                lambda q=qv, m=noted, o=out: qk.greedy_policy_into(q, m, o),
+            ),
+            (
+                f"{n} rollouts of 200 steps",
+                lambda a=agent, s=starts: qn.rollout_outcomes_np(a, s, 200),
+                lambda a=agent, s=starts, o=out3: qk.rollouts_into(a, s, 200, o),
+            ),
+            (
+                f"Monte Carlo, 500 rollouts, {n} nodes",
+                lambda a=agent, s=starts: qn.monte_carlo_successes_np(
+                    a, s, 500, 200, np.random.default_rng(1)
+                ),
+                lambda a=agent, s=starts, w=work: qk.policy_successes_into(
+                    a, s, 500, 200, np.random.default_rng(1), w
+                ),
+            ),
+        ]
+    for rows in (100, 400, 1000):
+        sec = np.column_stack(
+            [rng.uniform(8, 18, rows), rng.uniform(0, 5, rows), rng.uniform(20, 60, rows)]
+        )
+        _, _, geoms = naca4_geometries(np.column_stack([sec, np.zeros(rows)]))
+        nodes = section_nodes_of(geoms / 100.0, 160, False, "standard")
+        alpha = np.deg2rad(rng.uniform(-4, 8, geoms.shape[0]))
+        unit = solve_unit_batch(nodes)
+        mu = np.cos(alpha)[:, None] * unit[..., 0] + np.sin(alpha)[:, None] * unit[..., 1]
+        if rows == 100:  # the solve, which stays compiled
+            cases.append(
+                (
+                    f"doublet solve, {geoms.shape[0]} geometries, 160 panels",
+                    lambda x=nodes: solve_unit_batch(x, kernel="numpy"),
+                    lambda x=nodes: solve_unit_batch(x, kernel="numba"),
+                )
+            )
+        cases.append(
+            (
+                f"doublet loads, {geoms.shape[0]} states, 160 panels",
+                lambda x=nodes, m=mu, a=alpha: surface_loads(x, m, a, kernel="numpy"),
+                lambda x=nodes, m=mu, a=alpha: surface_loads(x, m, a, kernel="numba"),
+            )
+        )
+    return cases
+
+
+def compare_paths(repeats: int) -> None:
+    """Each NumPy path against its compiled kernel at a run's sizes, alternating call by call
+    in this process (the kernels loaded first), medians of ``repeats`` rounds."""
+    cases = _path_cases()
+    for _, numpy_way, compiled in cases:  # load (or compile) the kernels, warm NumPy's path
+        compiled()
+        if numpy_way is not None:
+            numpy_way()
+    print("\n| call | NumPy | compiled | NumPy / compiled |")
+    print("| --- | --- | --- | --- |")
+    for what, numpy_way, compiled in cases:
+        times: dict[str, list[float]] = {"numpy": [], "compiled": []}
+        for _ in range(repeats):
+            for name, fn in (("numpy", numpy_way), ("compiled", compiled)):
+                if fn is None:
+                    continue
+                t0 = time.perf_counter()
+                fn()
+                times[name].append(time.perf_counter() - t0)
+        c = statistics.median(times["compiled"])
+        if times["numpy"]:
+            n = statistics.median(times["numpy"])
+            print(f"| {what} | {n * 1e3:.2f} ms | {c * 1e3:.2f} ms | {n / c:.1f} |")
+        else:
+            print(f"| {what} | (compiled: k > 1) | {c * 1e3:.2f} ms | |")
+    print(f"\n{repeats} rounds, load average {os.getloadavg()[0]:.1f}")
 
 
 def run_child(
@@ -299,9 +447,9 @@ def print_floor(repeats: int) -> None:
         last = cpu
 
 
-def compare_learn(other: Path, repeats: int) -> None:
-    """``morphq learn``'s two sides for this tree and ``other``, alternating round by round
-    (so both see the same load), each side a child process; medians."""
+def compare_learn(other: Path, repeats: int, config: str = "paper") -> None:
+    """``morphq learn --config config``'s two sides for this tree and ``other``, alternating
+    round by round (so both see the same load), each side a child process; medians."""
     import morphq
 
     trees = {"this tree": Path(morphq.__file__).resolve().parents[1], str(other): other}
@@ -311,6 +459,7 @@ def compare_learn(other: Path, repeats: int) -> None:
             for i, (label, src) in enumerate(trees.items()):
                 out = str(Path(tmp) / f"run-{i}-{r}")
                 cmd = ["learn", "--seed", "0", "--out", out, "--force", "--quiet"]
+                cmd += ["--config", config]
                 wall, cpu = run_child(cmd, src=src)
                 env = {**os.environ, "PYTHONPATH": str(src)}
                 proc = subprocess.run(
@@ -323,7 +472,9 @@ def compare_learn(other: Path, repeats: int) -> None:
                 in_wall, in_cpu = json.loads(proc.stdout.strip().splitlines()[-1])
                 if r:
                     results[label].append((wall, cpu, in_wall, in_cpu))
-    print("\n| `morphq learn --seed 0 -q`, alternating | new process: wall | CPU |", end="")
+    print(
+        f"\n| `morphq learn --config {config} -q`, alternating | new process: wall | CPU |", end=""
+    )
     print(" in-process: wall | CPU | new - in, CPU |")
     print("| --- | --- | --- | --- | --- | --- |")
     for label, rows in results.items():
@@ -359,6 +510,17 @@ def main() -> int:
         action="store_true",
         help="the compile CPU of each kernel group alone (with --against: both trees)",
     )
+    ap.add_argument(
+        "--learn-only",
+        metavar="CONFIG",
+        help="only learn's two sides for the configuration CONFIG (e.g. tuned), this tree and "
+        "--against SRC alternately",
+    )
+    ap.add_argument(
+        "--paths",
+        action="store_true",
+        help="each NumPy path against its compiled kernel at a run's sizes (--repeats rounds)",
+    )
     ap.add_argument("--tour", type=Path, metavar="CLONE", help="time the README's tour in CLONE")
     ap.add_argument(
         "--against",
@@ -380,6 +542,15 @@ def main() -> int:
         return 0
     if args.compile_groups:
         compile_groups(args.cold_repeats, args.against)
+        return 0
+    if args.paths:
+        compare_paths(args.repeats)
+        return 0
+    if args.learn_only:
+        if args.against is None:
+            ap.error("--learn-only needs --against SRC")
+        compare_learn(args.against.resolve(), args.repeats, args.learn_only)
+        print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
         return 0
     if args.cold_only:
         cold_and_warm(args.cold_repeats, args.against)
