@@ -33,7 +33,7 @@ no file.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -44,7 +44,6 @@ from morphq.learn.config import LearnerConfig
 from morphq.learn.controller import HierarchicalController, end_to_end_breakdown
 from morphq.learn.failures import Verification
 from morphq.learn.level import (
-    LevelWork,
     evaluate_values,
     finish_level,
     level_mdp,
@@ -61,6 +60,7 @@ from morphq.learn.records import (
     END_TO_END_TRIALS,
     ExperimentResult,
     LevelResult,
+    LevelState,
     NullObserver,
     Observer,
     RunState,
@@ -103,27 +103,25 @@ class _Run:
 
 
 def _run_level(
-    run: _Run, work: LevelWork, goal_range: float, objective: Objective, t_level: float
+    run: _Run, work: LevelState, goal_range: float, objective: Objective, t_level: float
 ) -> LevelResult:
     """Learn one level in batches of ``pause_every`` episodes until it stops (the level's wall
     time counts from ``t_level``, on top of what a resumed level had spent)."""
     config, st = run.config, run.config.stopping
     base_wall = work.wall_time_s
-    mdp = level_mdp(work, config, goal_range, objective)
+    mdp, work = level_mdp(work, config, goal_range, objective)
     lc = config.level_learning(work.level)  # this level's learning rate, discount, limits
     run.notify("level_started", work.level, mdp.n, lc.episodes, goal_range)
     while work.stop_reason is None:
         batch = min(st.pause_every, lc.episodes - work.episodes)
-        work.q_updates += run_episodes(
-            mdp.agent(work.q, work.noted), mdp.episodes(batch, lc), run.rng
-        )
-        work.episodes += batch
-        record = pause(work, mdp, config, run.rng)
-        work.wall_time_s = base_wall + time.perf_counter() - t_level
+        updates = run_episodes(mdp.agent(work.q, work.noted), mdp.episodes(batch, lc), run.rng)
+        work = replace(work, episodes=work.episodes + batch, q_updates=work.q_updates + updates)
+        work = pause(work, mdp, config, run.rng)
+        work = replace(work, wall_time_s=base_wall + time.perf_counter() - t_level)
         elapsed = run.elapsed0 + time.perf_counter() - run.t_start
         state = snapshot(work, config, run.seed, run.finished, run.rng, elapsed)
-        run.notify("paused", state, record)
-    work.wall_time_s = base_wall + time.perf_counter() - t_level
+        run.notify("paused", state, work.history[-1])
+    work = replace(work, wall_time_s=base_wall + time.perf_counter() - t_level)
     result = finish_level(work, mdp.goal, goal_range)
     run.notify("level_finished", result)
     return result
@@ -287,7 +285,7 @@ def learn(
         t_start=time.perf_counter(),
         elapsed0=0.0,
     )
-    work: LevelWork | None = None
+    work: LevelState | None = None
     if resume is not None:
         run.finished = list(resume.finished)
         work = restore(resume)

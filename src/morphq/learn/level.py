@@ -19,7 +19,7 @@ docstring, "Randomness").
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,7 @@ from morphq.learn.config import LearnerConfig
 from morphq.learn.mdp import GridMDP, make_mdp
 from morphq.learn.objective import Objective, evaluate_objective, objective_name
 from morphq.learn.qlearning import greedy_policy
-from morphq.learn.records import LevelResult, PauseRecord, RunState
+from morphq.learn.records import LevelResult, LevelState, PauseRecord, RunState
 from morphq.learn.refine import carry_over, next_region, spacing_ratio
 from morphq.learn.stopping import (
     SuccessEstimate,
@@ -45,7 +45,6 @@ from morphq.learn.stopping import (
 )
 
 __all__ = [
-    "LevelWork",
     "build_level",
     "describe_values",
     "evaluate_values",
@@ -136,30 +135,6 @@ def evaluate_values(
 # --------------------------------------------------------------------------- the driver
 
 
-@dataclass
-class LevelWork:
-    """Mutable working state of the level in progress."""
-
-    level: int
-    region: NDArray[np.float64]
-    nodes: NDArray[np.float64]
-    values: NDArray[np.float64]
-    neighbors: NDArray[np.int64]
-    q: NDArray[np.float64]
-    noted: NDArray[np.bool_]
-    policy: NDArray[np.int64] | None
-    episodes: int = 0
-    q_updates: int = 0
-    history: list[PauseRecord] = field(default_factory=list)
-    first_success_episode: int | None = None
-    last_success: SuccessEstimate = field(
-        default_factory=lambda: SuccessEstimate(math.nan, math.nan, math.nan, 0, "none")
-    )
-    stop_reason: str | None = None
-    aero_evaluations: int = 0
-    wall_time_s: float = 0.0
-
-
 def build_level(
     config: LearnerConfig,
     level: int,
@@ -167,7 +142,7 @@ def build_level(
     objective: Objective,
     node_rng: np.random.Generator,
     previous: LevelResult | None,
-) -> LevelWork:
+) -> LevelState:
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
     if config.grid.placement == "domain" and level > 1:
@@ -194,7 +169,7 @@ def build_level(
             k=mr.idw_neighbors,
             ratio=spacing_ratio(previous.nodes.shape[0], previous.region, nodes.shape[0], region),
         )
-    return LevelWork(
+    return LevelState(
         level=level,
         region=region,
         nodes=nodes,
@@ -207,21 +182,14 @@ def build_level(
     )
 
 
-#: LevelWork field -> RunState field where the names differ (the rest are the same)
-_RENAMED = {"wall_time_s": "level_wall_time_s"}
-
-
-def _copied(value: Any) -> Any:
-    """Arrays copied (C-contiguous), histories as tuples, everything else as it is."""
-    if isinstance(value, np.ndarray):
-        return value.copy()
-    if isinstance(value, list):
-        return tuple(value)
-    return value
+def _copies(state: LevelState) -> dict[str, Any]:
+    """The :class:`LevelState` fields of ``state`` (a RunState too), arrays copied."""
+    out = {f.name: getattr(state, f.name) for f in fields(LevelState)}
+    return {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in out.items()}
 
 
 def snapshot(
-    work: LevelWork,
+    work: LevelState,
     config: Any,
     seed: int,
     finished: list[LevelResult],
@@ -230,28 +198,23 @@ def snapshot(
 ) -> RunState[Any]:
     """A :class:`RunState` of the level in progress; its arrays are copies."""
     assert work.policy is not None
-    shared = {_RENAMED.get(f.name, f.name): _copied(getattr(work, f.name)) for f in fields(work)}
     return RunState(
+        **_copies(work),
         config=config,
         seed=seed,
         finished=tuple(finished),
         elapsed_s=elapsed,
         rng_state=dict(rng.bit_generator.state),
         version=__version__,
-        **shared,
     )
 
 
-def restore(state: RunState[Any]) -> LevelWork:
+def restore(state: RunState[Any]) -> LevelState:
     """The working state of the level a snapshot was taken in (arrays copied)."""
-    shared = {
-        f.name: _copied(getattr(state, _RENAMED.get(f.name, f.name))) for f in fields(LevelWork)
-    }
-    shared["history"] = list(state.history)
-    return LevelWork(**shared)
+    return LevelState(**_copies(state))
 
 
-def finish_level(work: LevelWork, goal: NDArray[np.bool_], goal_range: float) -> LevelResult:
+def finish_level(work: LevelState, goal: NDArray[np.bool_], goal_range: float) -> LevelResult:
     last_delta = work.history[-1].policy_change if work.history else math.nan
     q = work.q.copy()
     return LevelResult(
@@ -275,18 +238,19 @@ def finish_level(work: LevelWork, goal: NDArray[np.bool_], goal_range: float) ->
         q_updates=work.q_updates,
         aero_evaluations=work.aero_evaluations,
         wall_time_s=work.wall_time_s,
-        history=tuple(work.history),
+        history=work.history,
         noted=work.noted.copy(),
     )
 
 
 def pause(
-    work: LevelWork,
+    work: LevelState,
     mdp: GridMDP,
     config: LearnerConfig,
     rng: np.random.Generator,
-) -> PauseRecord:
-    """The two stopping tests (METHOD.md section 5) at a pause; updates ``work``.
+) -> LevelState:
+    """The two stopping tests (METHOD.md section 5) at a pause: the state after it, whose
+    ``history`` ends with this pause's record.
 
     The greedy policy (eq. 6) after the batch is compared with the previous pause's; the
     success is :func:`morphq.learn.stopping.monte_carlo_success` (rollouts drawn from the
@@ -295,15 +259,14 @@ def pause(
     policy = greedy_policy(work.q, work.noted)
     st, lc = config.stopping, config.level_learning(work.level)
     delta = math.nan if work.policy is None else policy_change(work.policy, policy, mdp.nongoal)
-    work.policy = policy  # the first pause only stores pi_1
     if st.exact:
         est = exact_success(mdp.agent(work.q, work.noted), mdp.nongoal, lc.max_steps)
     else:
         agent = mdp.agent(work.q, work.noted)
         est = monte_carlo_success(agent, mdp.nongoal, st.rollouts, lc.max_steps, rng)
-    work.last_success = est
-    if work.first_success_episode is None and success_met(est.success, st.success):
-        work.first_success_episode = work.episodes
+    first = work.first_success_episode
+    if first is None and success_met(est.success, st.success):
+        first = work.episodes
     record = PauseRecord(
         level=work.level,
         episode=work.episodes,
@@ -313,12 +276,19 @@ def pause(
         success_high=est.high,
         q_updates=work.q_updates,
     )
-    work.history.append(record)
+    stop = work.stop_reason
     if level_converged(delta, est.success, st):
-        work.stop_reason = "converged"
+        stop = "converged"
     elif work.episodes >= lc.episodes:
-        work.stop_reason = "budget"
-    return record
+        stop = "budget"
+    return replace(
+        work,
+        policy=policy,  # the first pause only stores pi_1
+        last_success=est,
+        first_success_episode=first,
+        history=(*work.history, record),
+        stop_reason=stop,
+    )
 
 
 def describe_values(objective: Objective) -> str:
@@ -336,7 +306,7 @@ def new_level(
     finished: list[LevelResult],
     objective: Objective,
     node_rng: np.random.Generator,
-) -> LevelWork:
+) -> LevelState:
     """Build level ``level``: its region from the previous level (D for level 1), its nodes."""
     lower = np.asarray(config.problem.lower, dtype=np.float64)
     upper = np.asarray(config.problem.upper, dtype=np.float64)
@@ -349,9 +319,10 @@ def new_level(
 
 
 def level_mdp(
-    work: LevelWork, config: LearnerConfig, goal_range: float, objective: Objective
-) -> GridMDP:
-    """The level's MDP; marks a level without pseudogoals or without non-goal nodes stopped."""
+    work: LevelState, config: LearnerConfig, goal_range: float, objective: Objective
+) -> tuple[GridMDP, LevelState]:
+    """The level's MDP, and the state with a level without pseudogoals or without non-goal
+    nodes marked stopped."""
     mdp = make_mdp(work.values, work.neighbors, config.goal.target, goal_range)
     if not mdp.goal.any():
         if work.level == 1:
@@ -361,9 +332,9 @@ def level_mdp(
                 f"{describe_values(objective)} on the {mdp.n} level-1 nodes spans "
                 f"[{work.values.min():.6g}, {work.values.max():.6g}]"
             )
-        work.stop_reason = "no_pseudogoals"
-        work.last_success = SuccessEstimate(0.0, 0.0, 0.0, 0, "none")
-    elif mdp.nongoal.size == 0:
-        work.stop_reason = "all_goal"
-        work.last_success = SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
-    return mdp
+        none = SuccessEstimate(0.0, 0.0, 0.0, 0, "none")
+        return mdp, replace(work, stop_reason="no_pseudogoals", last_success=none)
+    if mdp.nongoal.size == 0:
+        every = SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
+        return mdp, replace(work, stop_reason="all_goal", last_success=every)
+    return mdp, work

@@ -24,6 +24,7 @@ __all__ = [
     "END_TO_END_TRIALS",
     "ExperimentResult",
     "LevelResult",
+    "LevelState",
     "NullObserver",
     "Observer",
     "PauseRecord",
@@ -157,8 +158,38 @@ class ExperimentResult(Generic[C]):
 
 
 @dataclass(frozen=True, eq=False)
-class RunState(Generic[C]):
-    """Picklable snapshot of a run at a pause, from which :func:`run_experiment` resumes.
+class LevelState:
+    """A level in progress: its nodes and values, what it has learned and how far it has gone.
+
+    The driver's working state between pauses (replaced at every step with
+    :func:`dataclasses.replace`; the Q-learning kernel updates ``q`` and ``noted`` in place) and
+    the part of a :class:`RunState` from which the level resumes.
+    """
+
+    level: int  # 1-based
+    region: NDArray[np.float64]  # (2, N): lower, upper of R_j
+    nodes: NDArray[np.float64]  # (n, N)
+    values: NDArray[np.float64]  # (n,) objective value at each node
+    neighbors: NDArray[np.int64]  # (n, 2N), -1 for a boundary
+    q: NDArray[np.float64]  # (n, 2N)
+    noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning
+    policy: NDArray[np.int64] | None  # greedy policy of the last pause (None before the first)
+    episodes: int = 0  # episodes done in this level
+    q_updates: int = 0  # Q updates in this level
+    history: tuple[PauseRecord, ...] = ()  # this level's pauses
+    first_success_episode: int | None = None  # first pause episode whose success >= threshold
+    last_success: SuccessEstimate = field(  # at the last pause (none before the first)
+        default_factory=lambda: SuccessEstimate(math.nan, math.nan, math.nan, 0, "none")
+    )
+    stop_reason: str | None = None  # set by the pause (or the MDP) that stopped the level
+    aero_evaluations: int = 0  # objective evaluations of this level so far
+    wall_time_s: float = 0.0  # of this level so far
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class RunState(LevelState, Generic[C]):
+    """Picklable snapshot of a run at a pause, from which :func:`run_experiment` resumes: the
+    level in progress (the :class:`LevelState` fields; ``policy`` is set) and the run around it.
 
     ``stop_reason`` is set when the pause stopped the level (the next call finishes it and
     goes on with the next level). Arrays are copies owned by the snapshot.
@@ -166,23 +197,7 @@ class RunState(Generic[C]):
 
     config: C
     seed: int
-    level: int  # 1-based level in progress
     finished: tuple[LevelResult, ...]  # levels already finished
-    region: NDArray[np.float64]
-    nodes: NDArray[np.float64]
-    values: NDArray[np.float64]
-    neighbors: NDArray[np.int64]
-    q: NDArray[np.float64]
-    noted: NDArray[np.bool_]
-    policy: NDArray[np.int64]  # greedy policy stored at this pause
-    episodes: int
-    q_updates: int
-    history: tuple[PauseRecord, ...]
-    first_success_episode: int | None
-    last_success: SuccessEstimate
-    stop_reason: str | None
-    aero_evaluations: int  # of this level so far
-    level_wall_time_s: float  # of this level so far
     elapsed_s: float  # of the whole run so far
     rng_state: dict[str, Any] = field(repr=False)  # learning generator's bit_generator.state
     version: str = ""

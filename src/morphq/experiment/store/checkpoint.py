@@ -441,7 +441,7 @@ def encode_checkpoint(
             "last_success": _success_json(state.last_success),
             "stop_reason": None if state.stop_reason is None else str(state.stop_reason),
             "aero_evaluations": int(state.aero_evaluations),
-            "level_wall_time_s": _num(state.level_wall_time_s),
+            "level_wall_time_s": _num(state.wall_time_s),  # the level's own, so far
             "elapsed_s": _num(state.elapsed_s),
             "rng_state": rng_state,
             "version": str(state.version),
@@ -681,7 +681,7 @@ def current_state(
         last_success=_success(rd, rd.get(st, "last_success", "state"), "state.last_success"),
         stop_reason=stop,
         aero_evaluations=rd.integer(st, "aero_evaluations", "state", 0),
-        level_wall_time_s=rd.number(st, "level_wall_time_s", "state", 0.0),
+        wall_time_s=rd.number(st, "level_wall_time_s", "state", 0.0),
         elapsed_s=rd.number(st, "elapsed_s", "state", 0.0),
         rng_state=_rng_state(rd, st),
         version=rd.text(st, "version", "state"),
