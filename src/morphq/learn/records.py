@@ -23,6 +23,7 @@ from morphq.learn.stopping import SuccessEstimate
 __all__ = [
     "END_TO_END_TRIALS",
     "ExperimentResult",
+    "LevelGrid",
     "LevelResult",
     "LevelState",
     "NullObserver",
@@ -58,15 +59,26 @@ class PauseRecord:
 
 
 @dataclass(frozen=True, eq=False)
-class LevelResult:
-    """What one level learned and how it stopped."""
+class LevelGrid:
+    """Level j's state space and Q table: the region R_j, its nodes, the objective's value at
+    each node, the directional-neighbour table and Q (METHOD.md sections 3-4).
+
+    The first fields of a level in progress (:class:`LevelState`) and of a finished one
+    (:class:`LevelResult`).
+    """
 
     level: int  # 1-based
     region: NDArray[np.float64]  # (2, N): lower, upper of R_j
     nodes: NDArray[np.float64]  # (n, N)
-    values: NDArray[np.float64]  # (n,) goal coefficient at each node
+    values: NDArray[np.float64]  # (n,) objective value (the airfoil's: goal coefficient)
     neighbors: NDArray[np.int64]  # (n, 2N), -1 for a boundary
     q: NDArray[np.float64]  # (n, 2N)
+
+
+@dataclass(frozen=True, eq=False)
+class LevelResult(LevelGrid):
+    """What one level learned and how it stopped (the :class:`LevelGrid` fields first)."""
+
     goal: NDArray[np.bool_]  # (n,) pseudogoal mask
     goal_range: float  # gr_j
     pseudogoals: int  # number of pseudogoals
@@ -158,20 +170,14 @@ class ExperimentResult(Generic[C]):
 
 
 @dataclass(frozen=True, eq=False)
-class LevelState:
-    """A level in progress: its nodes and values, what it has learned and how far it has gone.
+class LevelState(LevelGrid):
+    """A level in progress: its :class:`LevelGrid`, what it has learned and how far it has gone.
 
     The driver's working state between pauses (replaced at every step with
     :func:`dataclasses.replace`; the Q-learning kernel updates ``q`` and ``noted`` in place) and
     the part of a :class:`RunState` from which the level resumes.
     """
 
-    level: int  # 1-based
-    region: NDArray[np.float64]  # (2, N): lower, upper of R_j
-    nodes: NDArray[np.float64]  # (n, N)
-    values: NDArray[np.float64]  # (n,) objective value at each node
-    neighbors: NDArray[np.int64]  # (n, 2N), -1 for a boundary
-    q: NDArray[np.float64]  # (n, 2N)
     noted: NDArray[np.bool_]  # (n, 2N) boundaries noted while learning
     policy: NDArray[np.int64] | None  # greedy policy of the last pause (None before the first)
     episodes: int = 0  # episodes done in this level
