@@ -10,7 +10,8 @@ figure as it is written.
 :func:`save_figure` writes one figure. A PNG is drawn once: ``Figure.savefig`` draws a figure
 with a layout engine twice (a dry run to lay it out, then the drawing), which is a third to
 half of a figure's time here; the canvas is drawn once instead (laid out as it is drawn) and
-its pixels encoded (RGB when opaque, zlib level 3), the same pixels as ``savefig`` writes.
+its pixels encoded by :func:`png_bytes` (RGB when opaque, rows unfiltered, zlib level 3), the
+same pixels as ``savefig`` writes.
 """
 
 from __future__ import annotations
@@ -21,14 +22,13 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["default_jobs", "save_figure", "write_figures"]
+__all__ = ["default_jobs", "png_bytes", "save_figure", "write_figures"]
 
-#: zlib level of the PNGs written: level 3 encodes in about half the time of the default 6, and
-#: an RGB image at level 3 is no larger than the RGBA one at 6 that ``savefig`` writes.
+#: zlib level of the PNGs written: level 3 encodes in about half the time of the default 6.
 PNG_COMPRESSION = 3
 
 Maker = tuple[str, Callable[[], Figure]]
@@ -53,23 +53,56 @@ def save_figure(
     if fmt != "png":
         fig.savefig(target, format=fmt, dpi=dpi)
         return
-    import matplotlib
-    import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image, PngImagePlugin
 
     fig.set_dpi(dpi)
     canvas = FigureCanvasAgg(fig)
     canvas.draw()  # executes the layout engine, then draws: once
-    rgba = np.asarray(canvas.buffer_rgba())
-    image = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
-    if bool((rgba[..., 3] == 255).all()):  # opaque: the same pixels in three bytes, not four
-        image = image.convert("RGB")
-    info = PngImagePlugin.PngInfo()
-    info.add_text(
-        "Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    data = png_bytes(canvas.buffer_rgba(), dpi)
+    if isinstance(target, (str, Path)):
+        Path(target).write_bytes(data)
+    else:
+        target.write(data)
+
+
+def png_bytes(rgba: Any, dpi: float) -> bytes:
+    """A PNG file of the pixels ``rgba`` (rows, columns, 4 bytes), ``dpi`` in its pHYs chunk.
+
+    RGB when every pixel is opaque (the same pixels in three bytes, not four), else RGBA; the
+    rows unfiltered (filter type 0) and zlib level :data:`PNG_COMPRESSION`: Pillow's encoder
+    tries every filter on every row, which took two thirds of a figure's encoding time and made
+    the files about 8 % larger. Software is named as Matplotlib's ``savefig`` names it.
+    """
+    import struct
+    import zlib
+
+    import matplotlib
+    import numpy as np
+
+    pixels = np.asarray(rgba, dtype=np.uint8)
+    height, width = pixels.shape[:2]
+    opaque = bool((pixels[..., 3] == 255).all())
+    if opaque:
+        pixels = pixels[..., :3]
+    rows = np.zeros((height, 1 + width * pixels.shape[2]), dtype=np.uint8)  # column 0: filter 0
+    rows[:, 1:] = pixels.reshape(height, -1)
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        crc = zlib.crc32(body, zlib.crc32(kind))
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
+
+    per_metre = round(dpi / 0.0254)
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    return b"".join(
+        [
+            b"\x89PNG\r\n\x1a\n",
+            chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)),
+            chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+            chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
+            chunk(b"IDAT", zlib.compress(rows.data, PNG_COMPRESSION)),
+            chunk(b"IEND", b""),
+        ]
     )
-    image.save(target, format="png", compress_level=PNG_COMPRESSION, dpi=(dpi, dpi), pnginfo=info)
 
 
 def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
