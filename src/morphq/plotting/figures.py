@@ -134,7 +134,9 @@ def figure_run_generators(run: RunLike) -> Figure:
 
 
 def figure_run_neighbors(run: RunLike) -> Figure:
-    """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre."""
+    """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre, with the
+    neighbour table level 1 learned on (saved with the run: the table of its nodes in the
+    domain, not computed again)."""
     run = as_run(run)
     import numpy as np
 
@@ -148,4 +150,4 @@ def figure_run_neighbors(run: RunLike) -> Figure:
         return fig
     z = (nodes - lo) / (hi - lo)
     node = int(np.argmin(((z - 0.5) ** 2).sum(axis=1)))
-    return figure_neighbors(nodes, lo, hi, node, axes=run.state)
+    return figure_neighbors(nodes, lo, hi, node, axes=run.state, table=run.levels[0].neighbors)

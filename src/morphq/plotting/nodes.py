@@ -2,7 +2,7 @@
 
 - :func:`figure_generators`: a lattice, pseudo-random (Monte Carlo) points and the Halton
   sequence side by side, in two dimensions and in three, each titled with its centred L2
-  discrepancy (:func:`morphq.grid.coverage.coverage`; lower is more even).
+  discrepancy (:func:`centred_l2_discrepancy`; lower is more even).
 - :func:`figure_neighbors`: one node's directional neighbours (eqs. (2)-(3)): the 2N cones
   ``|u^n| <= |u^k|`` (in coordinates normalised by the box's extents) that define a move along
   axis k, the neighbour chosen in each (the smallest ``|u^k|`` in the cone), and the line
@@ -22,7 +22,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from morphq.plotting._common import SHORT, axis_label, box_limits, letter_panels
 
-__all__ = ["DIRECTION_COLORS", "figure_generators", "figure_neighbors", "plot_neighbors"]
+__all__ = [
+    "DIRECTION_COLORS",
+    "centred_l2_discrepancy",
+    "figure_generators",
+    "figure_neighbors",
+    "plot_neighbors",
+]
 
 #: Colours of the moves -x1, +x1, -x2, +x2, ... (column order of the neighbour table).
 DIRECTION_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
@@ -39,10 +45,27 @@ _NAMES = {
 def _title(
     method: str, points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
 ) -> str:
-    from morphq.grid.coverage import coverage
-
-    d = coverage(points, lo, hi).discrepancy
+    d = centred_l2_discrepancy(points, lo, hi)
     return f"{_NAMES.get(method, method)}: {points.shape[0]} nodes\ncentred L2 discrepancy {d:.2e}"
+
+
+def centred_l2_discrepancy(
+    points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> float:
+    """The centred L2 discrepancy (squared, Hickernell 1998) of ``points`` scaled from the box
+    ``[lo, hi]`` to the unit cube: the value of :func:`morphq.grid.coverage.discrepancy` (SciPy's
+    ``qmc.discrepancy``, to rounding; tested), in NumPy, so that Fig. 1 does not import
+    ``scipy.stats`` (0.5 to 1 s, most of a worker's time for this figure). O(n**2 N) memory:
+    for the few hundred nodes of a figure."""
+    from morphq.grid.box import normalize
+
+    z = np.clip(normalize(points, lo, hi), 0.0, 1.0)
+    n, dim = z.shape
+    a = np.abs(z - 0.5)
+    single = np.prod(1.0 + 0.5 * a - 0.5 * a**2, axis=1).sum()
+    gap = np.abs(z[:, None, :] - z[None, :, :])
+    pair = np.prod(1.0 + 0.5 * a[:, None, :] + 0.5 * a[None, :, :] - 0.5 * gap, axis=2).sum()
+    return float((13.0 / 12.0) ** dim - 2.0 / n * single + pair / n**2)
 
 
 def figure_generators(
@@ -114,20 +137,21 @@ def plot_neighbors(
     *,
     ax: Axes | None = None,
     axes: Sequence[str] | None = None,
+    table: ArrayLike | None = None,
 ) -> Figure:
     """Fig. 2: node ``node``'s directional neighbours, the cones that define them, and the
     closeness lines ``u^k = const`` through each neighbour (two axes; more: the projection on
     the first two, without cones, since they are not planar). The dotted segment through
     each neighbour is the cone's cross-section at its ``|u^k|``: no node of the cone lies
-    between it and node ``node``.
+    between it and node ``node``. ``table`` is the points' directional-neighbour table
+    (:func:`morphq.grid.neighbors.directional_neighbors` in the box), computed when omitted; a
+    run's level 1 has saved its own.
 
     Raises
     ------
     ValueError
         If ``node`` is not an index of ``points``.
     """
-    from morphq.grid.neighbors import directional_neighbors
-
     p = np.asarray(points, dtype=np.float64)
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     if not 0 <= node < p.shape[0]:
@@ -135,7 +159,11 @@ def plot_neighbors(
     if ax is None:
         ax = Figure(figsize=(8.0, 6.6), layout="constrained").add_subplot()
     fig = ax.get_figure(root=True)
-    table = directional_neighbors(p, lo, hi)
+    if table is None:
+        from morphq.grid.neighbors import directional_neighbors
+
+        table = directional_neighbors(p, lo, hi)
+    table = np.asarray(table)
     names = list(axes) if axes is not None else [f"x{k + 1}" for k in range(lo.size)]
     ext = hi - lo
     z0 = (p[node] - lo) / ext
@@ -232,6 +260,7 @@ def figure_neighbors(
     node: int,
     *,
     axes: Sequence[str] | None = None,
+    table: ArrayLike | None = None,
 ) -> Figure:
     """Fig. 2 as a figure of its own (see :func:`plot_neighbors`)."""
-    return plot_neighbors(points, lower, upper, node, axes=axes)
+    return plot_neighbors(points, lower, upper, node, axes=axes, table=table)
