@@ -32,7 +32,6 @@ from numpy.typing import NDArray
 
 from morphq._validate import check_int, check_range
 from morphq.learn.config import StoppingConfig
-from morphq.learn.qlearning import monte_carlo_successes, rollout_outcomes
 from morphq.learn.qlearning_python import SUCCESS
 
 __all__ = [
@@ -128,6 +127,8 @@ def monte_carlo_success(
     nodes drawn uniformly with ``rng``; a success reaches a pseudogoal within ``max_steps``
     without choosing a move that has no neighbour.
     """
+    from morphq.learn.qlearning import monte_carlo_successes  # numba: not for reading a run
+
     rollouts = check_int("rollouts", rollouts, 1, None)
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "monte_carlo")
@@ -154,6 +155,8 @@ def exact_success(
     A greedy rollout is deterministic given its start, so this is the expectation of the
     Monte Carlo test's estimate. No random numbers are drawn.
     """
+    from morphq.learn.qlearning import rollout_outcomes  # numba: not for reading a run
+
     if nongoal.size == 0:
         return SuccessEstimate(1.0, 1.0, 1.0, 0, "exact")
     outcome, _, _ = rollout_outcomes(q, noted, neighbors, goal, nongoal, max_steps)

@@ -6,7 +6,7 @@ from collections.abc import Callable, Iterator
 
 from matplotlib.figure import Figure
 
-from morphq.plotting.source import Run, RunLike, as_run
+from morphq.plotting.source import Run, RunLike, as_run, greedy
 
 __all__ = [
     "FIGURES",
@@ -56,16 +56,11 @@ def figure_cost(stem: str) -> float:
 
 
 def warm_up(run: RunLike) -> None:
-    """Load once what most of a run's figures need before they are shared out over forked
-    workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: the
-    compiled greedy-policy and value kernels (numba's first load in a process, about 0.25 s).
-
-    Only serial kernels: a forked child cannot run OpenMP threads its parent started, so the
-    parallel neighbour kernels (Fig. 2) are left to the worker that needs them."""
-    run = as_run(run)
-    level = run.levels[0]
-    level.greedy_action()
-    level.value_function()
+    """Compute once what most of a run's figures need before they are shared out over forked
+    workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: each
+    level's greedy policy (:func:`morphq.plotting.source.greedy`)."""
+    for level in as_run(run).levels:
+        greedy(level)
 
 
 def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:

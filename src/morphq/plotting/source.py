@@ -3,9 +3,9 @@
 Every figure function takes a :data:`Run`, the one result type
 :class:`~morphq.learn.records.ExperimentResult` (a run in memory, or a run directory read back
 by :func:`morphq.experiment.results.load_result`), and uses its ``config``, ``state``,
-``domain`` and ``levels`` (each a :class:`~morphq.learn.records.LevelResult` with its arrays,
-figures and greedy-policy helpers), with :func:`history` for the pauses as columns and
-:func:`summary` for the figures of summary.json. Studies are read by :func:`read_study` (the
+``domain`` and ``levels`` (each a :class:`~morphq.learn.records.LevelResult` with its arrays
+and figures), with :func:`greedy` for a level's greedy policy, :func:`history` for the pauses as
+columns and :func:`summary` for the figures of summary.json. Studies are read by :func:`read_study` (the
 small per-seed files only).
 """
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeAlias
@@ -21,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from morphq.experiment.results import load_result
+from morphq.learn.qlearning_python import greedy_policy_py
 from morphq.learn.records import ExperimentResult, LevelResult
 
 __all__ = [
@@ -29,6 +31,7 @@ __all__ = [
     "RunLike",
     "StudyRuns",
     "as_run",
+    "greedy",
     "history",
     "is_study",
     "read_study",
@@ -56,6 +59,27 @@ def as_run(run: RunLike) -> Run:
     if isinstance(run, ExperimentResult):
         return run
     return load_result(run)
+
+
+#: each level's greedy policy, computed once per process (a forked worker inherits them)
+_GREEDY: weakref.WeakKeyDictionary[LevelResult, NDArray[np.int64]] = weakref.WeakKeyDictionary()
+
+
+def greedy(level: Level) -> NDArray[np.int64]:
+    """The level's greedy policy pi(s) (eq. (6)): the actions of
+    :meth:`~morphq.learn.records.LevelResult.greedy_action`, -1 where every move is noted.
+
+    From the kernel's plain twin, :func:`morphq.learn.qlearning_python.greedy_policy_py` (tested
+    equal; a few milliseconds for a level of 2003 nodes), so that drawing a saved run never
+    loads numba (its import and the kernel's load: about 0.5 s before the first figure).
+    Computed once per level and process; the array returned is read-only.
+    """
+    action = _GREEDY.get(level)
+    if action is None:
+        action = greedy_policy_py(level.q, level.noted)
+        action.flags.writeable = False
+        _GREEDY[level] = action
+    return action
 
 
 def history(run: Run) -> dict[str, NDArray[Any]]:

@@ -58,7 +58,7 @@ from morphq.plotting._common import (
     pairs,
     region_patch,
 )
-from morphq.plotting.source import Level, Run, RunLike, as_run
+from morphq.plotting.source import Level, Run, RunLike, as_run, greedy
 
 __all__ = [
     "ARROW_MIN",
@@ -66,6 +66,7 @@ __all__ = [
     "figure_levels",
     "figure_paper_view",
     "figure_values",
+    "into_boundary",
     "move_angles",
     "plot_policy",
     "plot_value_function",
@@ -83,7 +84,7 @@ def _policy_1d(run: Run, indices: list[int], ax: Axes) -> int:
     boundary = 0
     for i in indices:
         lv = run.levels[i]
-        act = lv.greedy_action()
+        act = greedy(lv)
         ok = (act >= 0) & ~lv.goal
         x = lv.nodes[ok, 0]
         right = act[ok] % 2 == 1
@@ -91,7 +92,7 @@ def _policy_1d(run: Run, indices: list[int], ax: Axes) -> int:
         ax.scatter(x[right], y[right], marker=">", color="C3", s=30, lw=0)
         ax.scatter(x[~right], y[~right], marker="<", color="C0", s=30, lw=0)
         ax.plot(lv.nodes[lv.goal, 0], np.full(lv.goal.sum(), lv.level), "x", color="k")
-        bad = lv.greedy_into_boundary()
+        bad = into_boundary(lv)
         _squares(ax, lv.nodes[bad, 0], np.full(int(bad.sum()), float(lv.level)))
         boundary += int(bad.sum())
     ax.set_yticks([run.levels[i].level for i in indices])
@@ -119,7 +120,7 @@ def _policy_projection(
     colors = [f"C{k}" for k in range(2 * ndim)]
     for i in indices:
         lv = run.levels[i]
-        act = lv.greedy_action()
+        act = greedy(lv)
         ok = (act >= 0) & ~lv.goal
         if level is None:
             ok &= finest_mask(run, i)
@@ -127,7 +128,7 @@ def _policy_projection(
             sel = ok & (act == k)
             ax.scatter(lv.nodes[sel, a], lv.nodes[sel, b], s=8, color=colors[k], lw=0)
         ax.scatter(lv.nodes[lv.goal, a], lv.nodes[lv.goal, b], s=10, marker="x", color="k")
-        bad = lv.greedy_into_boundary() & (finest_mask(run, i) if level is None else True)
+        bad = into_boundary(lv) & (finest_mask(run, i) if level is None else True)
         _squares(ax, lv.nodes[bad, a], lv.nodes[bad, b])
     label_axes(ax, run, pair)
     box = run.domain if level is None else run.levels[level - 1].region
@@ -155,8 +156,23 @@ ARROW_MIN = 0.06
 
 
 def values_at(level: Level) -> NDArray[np.float64]:
-    """V at the level's nodes, 0 at pseudogoals (terminal)."""
-    return np.where(level.goal, 0.0, level.value_function())
+    """V at the level's nodes, 0 at pseudogoals (terminal), NaN where every move is noted.
+
+    V(s) = Q(s, pi(s)), the greedy move's value: the maximum of eq. (7) over the moves not
+    noted (:meth:`~morphq.learn.records.LevelResult.value_function`, tested equal).
+    """
+    action = greedy(level)
+    v = np.where(action >= 0, level.q[np.arange(action.size), np.maximum(action, 0)], np.nan)
+    return np.where(level.goal, 0.0, v)
+
+
+def into_boundary(level: Level) -> NDArray[np.bool_]:
+    """Non-goal nodes whose greedy move has no neighbour, where a greedy rollout fails
+    (:meth:`~morphq.learn.records.LevelResult.greedy_into_boundary`, from :func:`greedy`)."""
+    action = greedy(level)
+    target = level.neighbors[np.arange(action.size), np.maximum(action, 0)]
+    out: NDArray[np.bool_] = (action >= 0) & (target < 0) & ~level.goal
+    return out
 
 
 def move_angles(run: Run, level: Level) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -167,7 +183,7 @@ def move_angles(run: Run, level: Level) -> tuple[NDArray[np.int64], NDArray[np.f
     colouring). Pseudogoals, nodes whose moves are all noted, and nodes whose greedy move has
     no neighbour are left out.
     """
-    action = level.greedy_action()
+    action = greedy(level)
     index = np.flatnonzero((action >= 0) & ~level.goal)
     target = level.neighbors[index, action[index]]
     index, target = index[target >= 0], target[target >= 0]
@@ -379,7 +395,7 @@ def _arrows(run: Run, ax: Axes, moves: list[Any], size: tuple[float, float]) -> 
         d = cKDTree(p).query(p, k=2)[0][:, 1] if n >= 2 else np.full(n, 0.5)
         ln = np.minimum(lengths[start : start + n], 0.8 * float(np.median(d)) if n else 0.0)
         start += n
-        target = lv.neighbors[idx, lv.greedy_action()[idx]]
+        target = lv.neighbors[idx, greedy(lv)[idx]]
         step = (lv.nodes[target] - lv.nodes[idx]) / [sx, sy]
         unit = step / np.maximum(np.linalg.norm(step, axis=1), 1e-300)[:, None]
         big = ln >= ARROW_MIN
@@ -428,7 +444,7 @@ def _extras(run: Run, ax: Axes, lv: Level, moves: list[Any]) -> int:
     g = lv.goal
     ax.scatter(lv.nodes[g, 0], lv.nodes[g, 1], s=8, color="k", zorder=20)
     shown = finest_mask(run, lv.level - 1) if len(moves) > 1 else np.ones(g.shape, dtype=bool)
-    bad = lv.greedy_into_boundary() & shown
+    bad = into_boundary(lv) & shown
     if bad.any():
         ax.scatter(
             lv.nodes[bad, 0],
