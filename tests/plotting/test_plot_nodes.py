@@ -67,3 +67,35 @@ def test_bad_node_index() -> None:
     p = sample_nodes("halton", 10, LO, HI)
     with pytest.raises(ValueError, match=r"node index in 0\.\.9"):
         figure_neighbors(p, LO, HI, 10)
+
+
+@pytest.mark.parametrize(("n", "dim"), [(2, 1), (37, 2), (181, 2), (216, 3), (64, 4)])
+def test_the_titles_discrepancy_is_scipys(n: int, dim: int) -> None:
+    """Fig. 1's centred L2 discrepancy (NumPy) against SciPy's ``qmc.discrepancy``, in a box."""
+    from scipy.stats import qmc
+
+    from morphq.plotting.nodes import centred_l2_discrepancy
+
+    rng = np.random.default_rng(n)
+    lo, hi = -rng.random(dim), 1.0 + rng.random(dim)
+    p = lo + rng.random((n, dim)) * (hi - lo)
+    want = qmc.discrepancy((p - lo) / (hi - lo))
+    assert centred_l2_discrepancy(p, lo, hi) == pytest.approx(want, rel=1e-9, abs=0.0)
+
+
+def test_run_fig2_marks_the_neighbours_of_the_table_computed_again(run2) -> None:  # type: ignore[no-untyped-def]
+    """Fig. 2 of a run draws with level 1's saved table: the rings are those of the table
+    computed from level 1's nodes in the domain."""
+    from morphq.plotting.figures import figure_run_neighbors
+    from morphq.plotting.source import as_run
+
+    run = as_run(run2)
+    p = run.levels[0].nodes
+    lo, hi = run.domain
+    fig = figure_run_neighbors(run)
+    node = int(fig.axes[0].texts[-1].get_text().split()[1])  # "node 94"
+    table = directional_neighbors(p, lo, hi)
+    rings = [c for c in fig.axes[0].collections if isinstance(c, PathCollection)][1:-1]
+    assert [tuple(r.get_offsets()[0]) for r in rings] == [
+        tuple(p[j]) for j in table[node] if j >= 0
+    ]

@@ -134,3 +134,29 @@ def test_move_angles_by_hand() -> None:
     np.testing.assert_array_equal(index, [0, 1])
     np.testing.assert_allclose(angle, [math.degrees(math.atan2(1.0, 0.25)), 180.0])
     assert isinstance(plot_policy(run, level=1), Figure)
+
+
+def test_greedy_and_values_are_the_learning_cores(run2: Path) -> None:
+    """The figures' greedy policy and V (NumPy, no numba) are the level's own methods' (the
+    numba kernel's), also where moves are noted, Q ties and every move of a node is noted."""
+    from dataclasses import replace
+
+    from morphq.plotting.source import greedy
+    from morphq.plotting.values import into_boundary
+
+    levels = list(as_run(run2).levels)
+    lv = levels[0]
+    q, noted = lv.q.copy(), lv.noted.copy()
+    q[0], noted[0] = 1.5, False  # a four-way tie: the lowest index
+    q[1, :2] = q[1, 2:].max() + 1.0
+    noted[1] = [True, False, False, False]  # the best move noted: the second best
+    noted[2] = True  # every move noted: -1 and NaN
+    levels.append(replace(lv, q=q, noted=noted))
+    for level in levels:
+        want = level.greedy_action()
+        assert np.array_equal(greedy(level), want)
+        assert not greedy(level).flags.writeable
+        v = np.where(level.goal, 0.0, level.value_function())
+        assert np.array_equal(values_at(level), v, equal_nan=True)
+        assert np.array_equal(into_boundary(level), level.greedy_into_boundary())
+    assert greedy(levels[-1])[:3].tolist() == [0, 1, -1] and np.isnan(values_at(levels[-1])[2])

@@ -115,3 +115,47 @@ def test_the_dearest_figures_are_drawn_first(tmp_path: Path) -> None:
     from morphq.plotting import writing
 
     assert writing._work_order(makers, figure_cost) == [3, 2, 1, 0]
+
+
+def test_a_transparent_png_keeps_its_alpha() -> None:
+    """A figure that is not opaque is written as RGBA, with savefig's pixels."""
+    import io
+
+    import numpy as np
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from morphq.plotting.writing import save_figure
+
+    fig = Figure(figsize=(2, 1))
+    fig.patch.set_alpha(0.0)
+    fig.add_subplot().plot([0, 1], [1, 0])
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    save_figure(fig, ours, "png", 60)
+    fig.savefig(theirs, format="png", dpi=60)
+    a, b = Image.open(ours), Image.open(theirs)
+    assert a.mode == b.mode == "RGBA"
+    assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_drawing_a_run_imports_neither_numba_nor_scipy_stats(run2: Path) -> None:
+    """Every figure of a saved run is drawn without numba (its import and kernels: 0.5 s of
+    ``morphq plot``'s start) and without scipy.stats (Fig. 1's discrepancy: 0.5-1 s)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import io, sys\n"
+        "from morphq.plotting.figures import figure_makers, warm_up\n"
+        "from morphq.plotting.writing import save_figure\n"
+        f"makers = figure_makers({str(run2)!r})\n"
+        f"warm_up({str(run2)!r})\n"
+        "for stem, make in makers:\n"
+        "    save_figure(make(), io.BytesIO(), 'png', 30)\n"
+        "print(sorted(m for m in ('numba', 'scipy.stats') if m in sys.modules))\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(__file__).parents[2] / "src")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "[]"
