@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -185,30 +186,22 @@ def _per_level_box(study: StudyRuns, ax: Axes, key: str, paper: tuple[int, ...] 
         never = int(np.isnan(data[j - 1]).sum())
         if never and not d.size:  # no run reached it: say so where its box would be
             ax.axvspan(j - 0.3, j + 0.3, color="0.92", zorder=0)
-            ax.annotate(
-                f"never\n(all {never} runs)",
-                (j, 0.5),
-                xycoords=("data", "axes fraction"),
-                ha="center",
-                va="center",
-                fontsize="small",
-                color="0.3",
-            )
+            _never_note(ax, j, f"never\n(all {never} runs)", 0.5, va="center", color="0.3")
         elif never:  # runs that never reached the threshold (or the level): written at the top
-            ax.annotate(
-                f"{never} never",
-                (j, 0.97),
-                xycoords=("data", "axes fraction"),
-                ha="center",
-                va="top",
-                fontsize="small",
-            )
+            _never_note(ax, j, f"{never} never", 0.97, va="top")
     if paper is not None:
         k = min(m, len(paper))
         ax.plot(range(1, k + 1), paper[:k], "D", color=REFERENCE, ms=7, label="paper (Fig. 5)")
         ax.legend(fontsize="small")
     ax.set_xticks(range(1, m + 1), [f"level {j}" for j in range(1, m + 1)])
     ax.set_ylabel("episodes")
+
+
+def _never_note(ax: Axes, j: int, text: str, y: float, **style: Any) -> None:
+    """A note centred on level ``j``'s box at height ``y`` (a fraction of the panel's)."""
+    ax.annotate(
+        text, (j, y), xycoords=("data", "axes fraction"), ha="center", fontsize="small", **style
+    )
 
 
 def _total_panel(study: StudyRuns, ax: Axes) -> None:
