@@ -27,6 +27,17 @@ def add_config_arguments(
     )
 
 
+def add_run_or_study_dir(p: argparse.ArgumentParser) -> None:
+    """Add the positional ``DIR`` (``args.run_dir``) of the commands that read a finished run
+    directory (``morphq learn``), a study directory (``morphq study``) or a goal set: ``plot``
+    and ``report``."""
+    p.add_argument(
+        "run_dir",
+        metavar="DIR",
+        help="a run directory (morphq learn) or a study directory (morphq study)",
+    )
+
+
 def add_shared_flags(
     p: argparse.ArgumentParser | argparse._ArgumentGroup,
     *,

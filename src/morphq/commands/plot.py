@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from morphq.commands import add_shared_flags
+from morphq.commands import add_run_or_study_dir, add_shared_flags
 
 __all__ = ["register", "run"]
 
@@ -31,11 +31,7 @@ def register(subparsers: Any) -> None:
             "study's across-seed figures, from its directory alone."
         ),
     )
-    p.add_argument(
-        "run_dir",
-        metavar="DIR",
-        help="a run directory (morphq learn) or a study directory (morphq study)",
-    )
+    add_run_or_study_dir(p)
     add_shared_flags(
         p,
         out=("DIR", "where to write the figures (default: DIR/figures)"),
