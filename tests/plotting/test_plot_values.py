@@ -19,6 +19,7 @@ from morphq.plotting.values import (
     figure_paper_view,
     figure_values,
     move_angles,
+    nearest_distances,
     plot_policy,
     values_at,
 )
@@ -79,6 +80,25 @@ def test_arrows_never_overlap_on_the_page(run2: Path) -> None:
 def test_arrow_lengths_by_hand() -> None:
     page = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
     np.testing.assert_allclose(arrow_lengths(page, 2.0), [0.9, 0.9, 2.0])
+
+
+def test_nearest_distances_are_scipys() -> None:
+    """The sweep's nearest distances are cKDTree's, bit for bit: random points in a flat box,
+    in 3-D, a lattice (ties along the sweep axis), a repeated point, points on one line."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(3)
+    lattice = np.stack(np.meshgrid(np.arange(30.0), np.arange(20.0)), -1).reshape(-1, 2)
+    for points in (
+        rng.random((2003, 2)) * [8.0, 0.3],
+        rng.random((200, 3)),
+        lattice,
+        np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]),
+        np.c_[np.zeros(300), rng.random(300)],
+        rng.random((2, 2)),
+    ):
+        want = cKDTree(points).query(points, k=2)[0][:, 1]
+        assert np.array_equal(nearest_distances(points), want)
 
 
 def test_value_is_a_trough_at_the_goal(run2: Path) -> None:

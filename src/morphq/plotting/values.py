@@ -42,7 +42,6 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from morphq.plotting._common import (
     action_names,
@@ -68,6 +67,7 @@ __all__ = [
     "figure_values",
     "into_boundary",
     "move_angles",
+    "nearest_distances",
     "plot_policy",
     "plot_value_function",
     "policy_other_dims",
@@ -201,8 +201,44 @@ def arrow_lengths(page: NDArray[np.float64], typical: float) -> NDArray[np.float
     """
     if page.shape[0] < 2:
         return np.full(page.shape[0], typical)
-    d = cKDTree(page).query(page, k=2)[0][:, 1]
-    return np.minimum(typical, 0.9 * d)
+    return np.minimum(typical, 0.9 * nearest_distances(page))
+
+
+def nearest_distances(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each point's Euclidean distance to its nearest other point (0 for a repeated point).
+
+    Exact, by a sweep along the axis of widest spread: the points sorted on it, each compared
+    with its sorted neighbours at offsets 1, 2, ... until the gap on that axis alone exceeds
+    the nearest distance found. A few milliseconds for the 2000 nodes of a policy panel, and
+    no ``scipy.spatial`` (a quarter of a second to import, before the first figure).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, N), n >= 2
+    """
+    n = points.shape[0]
+    if n < 2:
+        raise ValueError(f"points must hold at least 2 points, got {n}")
+    axis = int(np.argmax(np.ptp(points, axis=0)))
+    order = np.argsort(points[:, axis], kind="stable")
+    p = points[order]
+    x = p[:, axis]
+    best = np.full(n, np.inf)
+    todo = np.arange(n)  # sorted positions whose nearest point may lie further out
+    step = 1
+    while todo.size:
+        for other in (todo - step, todo + step):
+            ok = (other >= 0) & (other < n)
+            i, j = todo[ok], other[ok]
+            best[i] = np.minimum(best[i], np.sqrt(((p[i] - p[j]) ** 2).sum(axis=1)))
+        step += 1
+        lower, upper = todo - step, todo + step
+        gap_low = np.where(lower >= 0, x[todo] - x[np.maximum(lower, 0)], np.inf)
+        gap_high = np.where(upper < n, x[np.minimum(upper, n - 1)] - x[todo], np.inf)
+        todo = todo[(gap_low < best[todo]) | (gap_high < best[todo])]
+    out = np.empty(n)
+    out[order] = best
+    return out
 
 
 def _value_norm(levels: Sequence[Level]) -> Normalize:
@@ -392,7 +428,7 @@ def _arrows(run: Run, ax: Axes, moves: list[Any], size: tuple[float, float]) -> 
     norm, dots, boundary, start = Normalize(0, 360), 0, 0, 0
     for (lv, idx, angle), p in zip(moves, page, strict=True):
         n = idx.size
-        d = cKDTree(p).query(p, k=2)[0][:, 1] if n >= 2 else np.full(n, 0.5)
+        d = nearest_distances(p) if n >= 2 else np.full(n, 0.5)
         ln = np.minimum(lengths[start : start + n], 0.8 * float(np.median(d)) if n else 0.0)
         start += n
         target = lv.neighbors[idx, greedy(lv)[idx]]
