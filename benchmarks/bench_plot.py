@@ -1,6 +1,7 @@
 """Benchmark of ``morphq plot RUN``: a paper run's ten figures, against the 4 s target.
 
     python benchmarks/bench_plot.py [--repeats 5] [--run DIR] [--jobs N] [--no-figures]
+                                    [--against SRC]
 
 A fresh paper run is learned first (``python -m morphq learn --out TMP -q``, seed 0), unless
 ``--run`` names one. ``morphq plot RUN -q`` then runs ``--repeats`` times as a new process
@@ -8,6 +9,10 @@ A fresh paper run is learned first (``python -m morphq learn --out TMP -q``, see
 cores, at most 4), one untimed run first; the medians of its wall time and of its CPU time
 (user + system of the process and its workers) are printed beside the target (issue 21): the
 ten figures in <= 4 s of wall time on a quiet 2-core machine, hence well under 8 s of CPU.
+
+``--against SRC`` measures another source tree's ``morphq plot`` on the same run in the same
+loop, one run of each in turn (``PYTHONPATH=SRC``; e.g. ``git archive main src | tar -x -C
+/tmp/main``, then ``--against /tmp/main/src``): both sides of the comparison at one load.
 
 The per-figure table (skipped by ``--no-figures``) draws each figure in this process, twice
 per repeat, both sides of the ratio in one run: CPU seconds to build the figure, to write it
@@ -32,13 +37,17 @@ from pathlib import Path
 TARGET_WALL = 4.0  # seconds, a quiet 2-core machine (issue 21)
 
 
-def plot_child(run: Path, out: Path, jobs: int | None) -> tuple[float, float]:
-    """Wall and CPU seconds of ``python -m morphq plot RUN --out OUT -q`` as a new process."""
+def plot_child(
+    run: Path, out: Path, jobs: int | None, src: Path | None = None
+) -> tuple[float, float]:
+    """Wall and CPU seconds of ``python -m morphq plot RUN --out OUT -q`` as a new process
+    (with ``PYTHONPATH=src`` when given)."""
     extra = [] if jobs is None else ["--jobs", str(jobs)]
+    env = None if src is None else {**os.environ, "PYTHONPATH": str(src)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "morphq", "plot", str(run), "--out", str(out), "-q", *extra]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -110,6 +119,9 @@ def main() -> int:
     parser.add_argument("--run", type=Path, help="an existing run (default: learn a fresh one)")
     parser.add_argument("--jobs", type=int, help="morphq plot --jobs (default: its own)")
     parser.add_argument("--no-figures", action="store_true", help="skip the per-figure table")
+    parser.add_argument(
+        "--against", type=Path, metavar="SRC", help="another source tree, measured in turn"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         run = args.run
@@ -117,18 +129,28 @@ def main() -> int:
             run = Path(tmp) / "run"
             cmd = [sys.executable, "-m", "morphq", "learn", "--out", str(run), "-q"]
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        plot_child(run, Path(tmp) / "warm", args.jobs)  # OS file cache, numba's cache
-        runs = [plot_child(run, Path(tmp) / f"f{k}", args.jobs) for k in range(args.repeats)]
-        wall = statistics.median(w for w, _ in runs)
-        cpu = statistics.median(c for _, c in runs)
+        sides: dict[str, Path | None] = {"this tree": None}
+        if args.against is not None:
+            sides[str(args.against)] = args.against
+        for i, src in enumerate(sides.values()):  # OS file cache, numba's cache
+            plot_child(run, Path(tmp) / f"warm{i}", args.jobs, src)
+        runs: dict[str, list[tuple[float, float]]] = {name: [] for name in sides}
+        for k in range(args.repeats):  # one run of each side in turn
+            for i, (name, src) in enumerate(sides.items()):
+                runs[name].append(plot_child(run, Path(tmp) / f"f{k}-{i}", args.jobs, src))
         load = os.getloadavg()
         print(
             f"morphq plot RUN (a paper run, {os.cpu_count()} cores, load average "
             f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}), medians of {args.repeats}:"
         )
-        print(f"  wall {wall:.2f} s   (target <= {TARGET_WALL:g} s on a quiet 2-core machine)")
-        print(f"  CPU  {cpu:.2f} s   (user + system, the process and its workers)")
-        print("  every run: " + ", ".join(f"{w:.2f} s wall / {c:.2f} s CPU" for w, c in runs))
+        for name, timed in runs.items():
+            wall = statistics.median(w for w, _ in timed)
+            cpu = statistics.median(c for _, c in timed)
+            if len(runs) > 1:
+                print(f" {name}:")
+            print(f"  wall {wall:.2f} s   (target <= {TARGET_WALL:g} s on a quiet 2-core machine)")
+            print(f"  CPU  {cpu:.2f} s   (user + system, the process and its workers)")
+            print("  every run: " + ", ".join(f"{w:.2f} s wall / {c:.2f} s CPU" for w, c in timed))
         if not args.no_figures:
             per_figure(run, max(1, min(args.repeats, 3)))
     return 0
