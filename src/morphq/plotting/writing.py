@@ -163,7 +163,7 @@ def write_figures(
         else:
             _prepare_fork()
             context = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker) as pool:
                 futures = [
                     pool.submit(_draw_one, i, str(out), fmt, dpi) for i in _work_order(makers, cost)
                 ]
@@ -186,6 +186,18 @@ def _work_order(makers: Sequence[Maker], cost: Callable[[str], float] | None) ->
     if cost is not None:
         order.sort(key=lambda i: -cost(makers[i][0]))  # a stable sort
     return order
+
+
+#: a worker's garbage-collector thresholds (``gc.set_threshold``): a figure allocates some
+#: 40 000 objects, kept until it is written, for which the default (700, 10, 10) runs about 60
+#: collections, a full one every other figure, that find little; about 3 % of the figures' time
+WORKER_GC = (20_000, 20, 100)
+
+
+def _worker() -> None:
+    import gc
+
+    gc.set_threshold(*WORKER_GC)
 
 
 def _prepare_fork() -> None:
