@@ -33,19 +33,19 @@ FIGURES: dict[str, str] = {
 }
 
 
-#: Seconds each figure of a paper run takes to draw and write (dpi 150, one core, measured
-#: with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares them out
-#: (:func:`figure_cost`), so rough is enough.
+#: CPU seconds each figure of a paper run takes to draw and write in a worker (dpi 150,
+#: measured with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares
+#: them out (:func:`figure_cost`), so rough is enough.
 _SECONDS = {
-    "fig1_generators": 1.4,  # with scipy.stats's import (0.6 s), for the discrepancies
-    "levels_policy_value": 1.2,
-    "fig6_policy_value": 0.9,
-    "convergence": 0.8,
-    "fig5_learning": 0.65,
-    "fig6_paper_view": 0.6,
-    "fig3_refinement": 0.42,
-    "coefficient": 0.35,
-    "fig2_neighbors": 0.27,
+    "levels_policy_value": 1.0,
+    "fig6_policy_value": 0.75,
+    "fig1_generators": 0.7,
+    "convergence": 0.65,
+    "fig5_learning": 0.5,
+    "fig6_paper_view": 0.45,
+    "fig3_refinement": 0.33,
+    "coefficient": 0.3,
+    "fig2_neighbors": 0.2,
 }
 
 
