@@ -48,8 +48,8 @@ def test_the_numpy_path_is_chosen_by_size_and_the_kernels_above(
     starts = np.arange(50, dtype=np.int64)
     calls: list[str] = []
     for name in ("greedy_policy_into", "rollouts_into", "policy_successes_into"):
-        kernel = getattr(ql, name)
-        monkeypatch.setattr(ql, name, lambda *a, _k=kernel, _n=name: calls.append(_n) or _k(*a))
+        kernel = getattr(qk, name)
+        monkeypatch.setattr(qk, name, lambda *a, _k=kernel, _n=name: calls.append(_n) or _k(*a))
     ql.greedy_policy(q, noted)
     ql.rollout_outcomes(qp.Agent(q, noted, nb, goal), starts, 20)
     ql.monte_carlo_successes(qp.Agent(q, noted, nb, goal), starts, 20, 20, np.random.default_rng(0))

@@ -67,3 +67,21 @@ def test_bad_node_index() -> None:
     p = sample_nodes("halton", 10, LO, HI)
     with pytest.raises(ValueError, match=r"node index in 0\.\.9"):
         figure_neighbors(p, LO, HI, 10)
+
+
+def test_run_fig2_marks_the_neighbours_of_the_table_computed_again(run2) -> None:  # type: ignore[no-untyped-def]
+    """Fig. 2 of a run draws with level 1's saved table: the rings are those of the table
+    computed from level 1's nodes in the domain."""
+    from morphq.plotting.figures import figure_run_neighbors
+    from morphq.plotting.source import as_run
+
+    run = as_run(run2)
+    p = run.levels[0].nodes
+    lo, hi = run.domain
+    fig = figure_run_neighbors(run)
+    node = int(fig.axes[0].texts[-1].get_text().split()[1])  # "node 94"
+    table = directional_neighbors(p, lo, hi)
+    rings = [c for c in fig.axes[0].collections if isinstance(c, PathCollection)][1:-1]
+    assert [tuple(r.get_offsets()[0]) for r in rings] == [
+        tuple(p[j]) for j in table[node] if j >= 0
+    ]

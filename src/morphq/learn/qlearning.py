@@ -56,16 +56,12 @@ Introduction*, 1998, Sec. 6.5.
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import NDArray
 
 from morphq._validate import check_finite_array
-from morphq.learn.qlearning_kernels import (
-    greedy_policy_into,
-    policy_successes_into,
-    rollouts_into,
-    run_episodes_jit,
-)
 from morphq.learn.qlearning_numpy import (
     greedy_policy_np,
     monte_carlo_successes_np,
@@ -82,6 +78,14 @@ __all__ = [
     "run_episodes",
     "value_function",
 ]
+
+
+def _kernels() -> ModuleType:
+    """The compiled kernels' module, imported on first use: a level small enough for the NumPy
+    paths (and reading a run, drawing its figures) never imports numba."""
+    from morphq.learn import qlearning_kernels
+
+    return qlearning_kernels
 
 
 #: The greedy policy, rollouts and Monte Carlo successes of a level of up to this many nodes
@@ -126,7 +130,7 @@ def run_episodes(agent: Agent, batch: Episodes, rng: np.random.Generator) -> int
     int
         Number of Q updates made (moves taken).
     """
-    return int(run_episodes_jit(agent, batch._replace(size=int(batch.size)), rng))
+    return int(_kernels().run_episodes_jit(agent, batch._replace(size=int(batch.size)), rng))
 
 
 def _noted_or_none(q: NDArray[np.float64], noted: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
@@ -175,7 +179,7 @@ def greedy_policy(
     if not compiled_policy(q.shape[0]):
         return greedy_policy_np(q, _noted_or_none(q, noted))
     out = np.empty(q.shape[0], dtype=np.int64)
-    greedy_policy_into(q, _noted_or_none(q, noted), out)
+    _kernels().greedy_policy_into(q, _noted_or_none(q, noted), out)
     return out
 
 
@@ -216,7 +220,7 @@ def rollout_outcomes(
     if not compiled_policy(agent.q.shape[0]):
         return rollout_outcomes_np(agent, starts, int(max_steps))
     out = np.empty((3, starts.shape[0]), dtype=np.int64)
-    rollouts_into(agent, starts, int(max_steps), out)
+    _kernels().rollouts_into(agent, starts, int(max_steps), out)
     return out[0], out[1], out[2]
 
 
@@ -236,4 +240,5 @@ def monte_carlo_successes(
     if not compiled_policy(agent.q.shape[0]):
         return monte_carlo_successes_np(agent, starts, int(rollouts), int(max_steps), rng)
     work = np.empty((2, agent.q.shape[0]), dtype=np.int64)  # the policy, each node's last visit
-    return int(policy_successes_into(agent, starts, int(rollouts), int(max_steps), rng, work))
+    kernel = _kernels().policy_successes_into
+    return int(kernel(agent, starts, int(rollouts), int(max_steps), rng, work))

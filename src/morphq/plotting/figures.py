@@ -6,7 +6,7 @@ from collections.abc import Callable, Iterator
 
 from matplotlib.figure import Figure
 
-from morphq.plotting.source import Run, RunLike, as_run
+from morphq.plotting.source import Run, RunLike, as_run, greedy
 
 __all__ = [
     "FIGURES",
@@ -33,19 +33,19 @@ FIGURES: dict[str, str] = {
 }
 
 
-#: Seconds each figure of a paper run takes to draw and write (dpi 150, one core, measured
-#: with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares them out
-#: (:func:`figure_cost`), so rough is enough.
+#: CPU seconds each figure of a paper run takes to draw and write in a worker (dpi 150,
+#: measured with ``benchmarks/bench_plot.py``): only the order in which ``morphq plot`` shares
+#: them out (:func:`figure_cost`), so rough is enough.
 _SECONDS = {
-    "fig1_generators": 1.4,  # with scipy.stats's import (0.6 s), for the discrepancies
-    "levels_policy_value": 1.2,
-    "fig6_policy_value": 0.9,
-    "convergence": 0.8,
-    "fig5_learning": 0.65,
-    "fig6_paper_view": 0.6,
-    "fig3_refinement": 0.42,
-    "coefficient": 0.35,
-    "fig2_neighbors": 0.27,
+    "levels_policy_value": 1.0,
+    "fig6_policy_value": 0.75,
+    "fig1_generators": 0.7,
+    "convergence": 0.65,
+    "fig5_learning": 0.5,
+    "fig6_paper_view": 0.45,
+    "fig3_refinement": 0.33,
+    "coefficient": 0.3,
+    "fig2_neighbors": 0.2,
 }
 
 
@@ -56,16 +56,11 @@ def figure_cost(stem: str) -> float:
 
 
 def warm_up(run: RunLike) -> None:
-    """Load once what most of a run's figures need before they are shared out over forked
-    workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: the
-    compiled greedy-policy and value kernels (numba's first load in a process, about 0.25 s).
-
-    Only serial kernels: a forked child cannot run OpenMP threads its parent started, so the
-    parallel neighbour kernels (Fig. 2) are left to the worker that needs them."""
-    run = as_run(run)
-    level = run.levels[0]
-    level.greedy_action()
-    level.value_function()
+    """Compute once what most of a run's figures need before they are shared out over forked
+    workers (:func:`morphq.plotting.writing.write_figures`), rather than once per worker: each
+    level's greedy policy (:func:`morphq.plotting.source.greedy`)."""
+    for level in as_run(run).levels:
+        greedy(level)
 
 
 def run_figures(run: RunLike, on_figure: Callable[[str], None] | None = None) -> dict[str, Figure]:
@@ -134,7 +129,9 @@ def figure_run_generators(run: RunLike) -> Figure:
 
 
 def figure_run_neighbors(run: RunLike) -> Figure:
-    """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre."""
+    """Fig. 2 on the run's level-1 nodes, for the node nearest the domain's centre, with the
+    neighbour table level 1 learned on (saved with the run: the table of its nodes in the
+    domain, not computed again)."""
     run = as_run(run)
     import numpy as np
 
@@ -148,4 +145,4 @@ def figure_run_neighbors(run: RunLike) -> Figure:
         return fig
     z = (nodes - lo) / (hi - lo)
     node = int(np.argmin(((z - 0.5) ** 2).sum(axis=1)))
-    return figure_neighbors(nodes, lo, hi, node, axes=run.state)
+    return figure_neighbors(nodes, lo, hi, node, axes=run.state, table=run.levels[0].neighbors)

@@ -2,7 +2,7 @@
 
 - :func:`figure_generators`: a lattice, pseudo-random (Monte Carlo) points and the Halton
   sequence side by side, in two dimensions and in three, each titled with its centred L2
-  discrepancy (:func:`morphq.grid.coverage.coverage`; lower is more even).
+  discrepancy (:func:`morphq.grid.coverage.discrepancy`, SciPy's; lower is more even).
 - :func:`figure_neighbors`: one node's directional neighbours (eqs. (2)-(3)): the 2N cones
   ``|u^n| <= |u^k|`` (in coordinates normalised by the box's extents) that define a move along
   axis k, the neighbour chosen in each (the smallest ``|u^k|`` in the cone), and the line
@@ -39,9 +39,9 @@ _NAMES = {
 def _title(
     method: str, points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
 ) -> str:
-    from morphq.grid.coverage import coverage
+    from morphq.grid.coverage import discrepancy  # scipy.stats: in the worker drawing Fig. 1
 
-    d = coverage(points, lo, hi).discrepancy
+    d = discrepancy(points, lo, hi)
     return f"{_NAMES.get(method, method)}: {points.shape[0]} nodes\ncentred L2 discrepancy {d:.2e}"
 
 
@@ -114,20 +114,21 @@ def plot_neighbors(
     *,
     ax: Axes | None = None,
     axes: Sequence[str] | None = None,
+    table: ArrayLike | None = None,
 ) -> Figure:
     """Fig. 2: node ``node``'s directional neighbours, the cones that define them, and the
     closeness lines ``u^k = const`` through each neighbour (two axes; more: the projection on
     the first two, without cones, since they are not planar). The dotted segment through
     each neighbour is the cone's cross-section at its ``|u^k|``: no node of the cone lies
-    between it and node ``node``.
+    between it and node ``node``. ``table`` is the points' directional-neighbour table
+    (:func:`morphq.grid.neighbors.directional_neighbors` in the box), computed when omitted; a
+    run's level 1 has saved its own.
 
     Raises
     ------
     ValueError
         If ``node`` is not an index of ``points``.
     """
-    from morphq.grid.neighbors import directional_neighbors
-
     p = np.asarray(points, dtype=np.float64)
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     if not 0 <= node < p.shape[0]:
@@ -135,7 +136,11 @@ def plot_neighbors(
     if ax is None:
         ax = Figure(figsize=(8.0, 6.6), layout="constrained").add_subplot()
     fig = ax.get_figure(root=True)
-    table = directional_neighbors(p, lo, hi)
+    if table is None:
+        from morphq.grid.neighbors import directional_neighbors
+
+        table = directional_neighbors(p, lo, hi)
+    table = np.asarray(table)
     names = list(axes) if axes is not None else [f"x{k + 1}" for k in range(lo.size)]
     ext = hi - lo
     z0 = (p[node] - lo) / ext
@@ -232,6 +237,7 @@ def figure_neighbors(
     node: int,
     *,
     axes: Sequence[str] | None = None,
+    table: ArrayLike | None = None,
 ) -> Figure:
     """Fig. 2 as a figure of its own (see :func:`plot_neighbors`)."""
-    return plot_neighbors(points, lower, upper, node, axes=axes)
+    return plot_neighbors(points, lower, upper, node, axes=axes, table=table)

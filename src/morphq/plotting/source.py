@@ -3,9 +3,9 @@
 Every figure function takes a :data:`Run`, the one result type
 :class:`~morphq.learn.records.ExperimentResult` (a run in memory, or a run directory read back
 by :func:`morphq.experiment.results.load_result`), and uses its ``config``, ``state``,
-``domain`` and ``levels`` (each a :class:`~morphq.learn.records.LevelResult` with its arrays,
-figures and greedy-policy helpers), with :func:`history` for the pauses as columns and
-:func:`summary` for the figures of summary.json. Studies are read by :func:`read_study` (the
+``domain`` and ``levels`` (each a :class:`~morphq.learn.records.LevelResult` with its arrays
+and figures), with :func:`greedy` for a level's greedy policy, :func:`history` for the pauses as
+columns and :func:`summary` for the figures of summary.json. Studies are read by :func:`read_study` (the
 small per-seed files only).
 """
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeAlias
@@ -29,6 +30,7 @@ __all__ = [
     "RunLike",
     "StudyRuns",
     "as_run",
+    "greedy",
     "history",
     "is_study",
     "read_study",
@@ -56,6 +58,26 @@ def as_run(run: RunLike) -> Run:
     if isinstance(run, ExperimentResult):
         return run
     return load_result(run)
+
+
+#: each level's greedy policy, computed once per process (a forked worker inherits them)
+_GREEDY: weakref.WeakKeyDictionary[LevelResult, NDArray[np.int64]] = weakref.WeakKeyDictionary()
+
+
+def greedy(level: Level) -> NDArray[np.int64]:
+    """The level's greedy policy pi(s) (eq. (6)): the actions of
+    :meth:`~morphq.learn.records.LevelResult.greedy_action`, -1 where every move is noted.
+
+    Computed once per level and process (a figure asks for it several times); the array
+    returned is read-only. A level of a saved run is small enough for the NumPy path of
+    :func:`morphq.learn.qlearning.greedy_policy`, so drawing a run never loads numba.
+    """
+    action = _GREEDY.get(level)
+    if action is None:
+        action = level.greedy_action()
+        action.flags.writeable = False
+        _GREEDY[level] = action
+    return action
 
 
 def history(run: Run) -> dict[str, NDArray[Any]]:

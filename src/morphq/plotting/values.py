@@ -42,7 +42,6 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from morphq.plotting._common import (
     action_names,
@@ -58,7 +57,7 @@ from morphq.plotting._common import (
     pairs,
     region_patch,
 )
-from morphq.plotting.source import Level, Run, RunLike, as_run
+from morphq.plotting.source import Level, Run, RunLike, as_run, greedy
 
 __all__ = [
     "ARROW_MIN",
@@ -83,7 +82,7 @@ def _policy_1d(run: Run, indices: list[int], ax: Axes) -> int:
     boundary = 0
     for i in indices:
         lv = run.levels[i]
-        act = lv.greedy_action()
+        act = greedy(lv)
         ok = (act >= 0) & ~lv.goal
         x = lv.nodes[ok, 0]
         right = act[ok] % 2 == 1
@@ -119,7 +118,7 @@ def _policy_projection(
     colors = [f"C{k}" for k in range(2 * ndim)]
     for i in indices:
         lv = run.levels[i]
-        act = lv.greedy_action()
+        act = greedy(lv)
         ok = (act >= 0) & ~lv.goal
         if level is None:
             ok &= finest_mask(run, i)
@@ -167,7 +166,7 @@ def move_angles(run: Run, level: Level) -> tuple[NDArray[np.int64], NDArray[np.f
     colouring). Pseudogoals, nodes whose moves are all noted, and nodes whose greedy move has
     no neighbour are left out.
     """
-    action = level.greedy_action()
+    action = greedy(level)
     index = np.flatnonzero((action >= 0) & ~level.goal)
     target = level.neighbors[index, action[index]]
     index, target = index[target >= 0], target[target >= 0]
@@ -185,8 +184,16 @@ def arrow_lengths(page: NDArray[np.float64], typical: float) -> NDArray[np.float
     """
     if page.shape[0] < 2:
         return np.full(page.shape[0], typical)
-    d = cKDTree(page).query(page, k=2)[0][:, 1]
-    return np.minimum(typical, 0.9 * d)
+    return np.minimum(typical, 0.9 * _nearest_distances(page))
+
+
+def _nearest_distances(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each point's distance to its nearest other point (``cKDTree``, imported here: in the
+    worker that draws the policy, not before the first figure)."""
+    from scipy.spatial import cKDTree
+
+    out: NDArray[np.float64] = cKDTree(points).query(points, k=2)[0][:, 1]
+    return out
 
 
 def _value_norm(levels: Sequence[Level]) -> Normalize:
@@ -376,10 +383,10 @@ def _arrows(run: Run, ax: Axes, moves: list[Any], size: tuple[float, float]) -> 
     norm, dots, boundary, start = Normalize(0, 360), 0, 0, 0
     for (lv, idx, angle), p in zip(moves, page, strict=True):
         n = idx.size
-        d = cKDTree(p).query(p, k=2)[0][:, 1] if n >= 2 else np.full(n, 0.5)
+        d = _nearest_distances(p) if n >= 2 else np.full(n, 0.5)
         ln = np.minimum(lengths[start : start + n], 0.8 * float(np.median(d)) if n else 0.0)
         start += n
-        target = lv.neighbors[idx, lv.greedy_action()[idx]]
+        target = lv.neighbors[idx, greedy(lv)[idx]]
         step = (lv.nodes[target] - lv.nodes[idx]) / [sx, sy]
         unit = step / np.maximum(np.linalg.norm(step, axis=1), 1e-300)[:, None]
         big = ln >= ARROW_MIN
