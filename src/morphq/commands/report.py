@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from morphq.commands import add_shared_flags
+from morphq.commands import add_run_or_study_dir, add_shared_flags
 
 __all__ = ["register", "run", "write_goal_reports"]
 
@@ -39,11 +39,7 @@ def register(subparsers: Any) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "run_dir",
-        metavar="DIR",
-        help="a run directory (morphq learn) or a study directory (morphq study)",
-    )
+    add_run_or_study_dir(p)
     add_shared_flags(
         p,
         out=("FILE.html", "where to write the report (default: DIR/report.html)"),
