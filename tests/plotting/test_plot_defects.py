@@ -46,6 +46,28 @@ def test_the_refinement_legends_sit_below_their_panels(run2: Path) -> None:
         assert box.y1 <= ax.get_window_extent(renderer).y0
 
 
+def test_the_value_panels_legends_sit_below_their_panels_and_labels(run2: Path) -> None:
+    from morphq.plotting.values import figure_levels, figure_paper_view, figure_values
+
+    for make in (figure_values, figure_levels, figure_paper_view):
+        fig = make(run2)
+        renderer = _drawn(fig)
+        page = fig.bbox
+        found = 0
+        for ax in fig.axes:
+            legend = ax.get_legend()
+            if legend is None or "V = 0" not in legend.get_texts()[0].get_text():
+                continue
+            found += 1
+            box = legend.get_window_extent(renderer)
+            panel = ax.get_window_extent(renderer)
+            label = ax.xaxis.label.get_window_extent(renderer)
+            assert _overlap(box, panel) == 0.0 and box.y1 <= panel.y0, make.__name__
+            assert _overlap(box, label) == 0.0, make.__name__  # below the axis label
+            assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0, make.__name__
+        assert found == (2 if make is figure_levels else 1), make.__name__
+
+
 def test_the_render_legend_is_outside_the_graph_and_the_airfoil_at_equal_aspect() -> None:
     pytest.importorskip("gymnasium")
     from morphq.integrations.gym_env import MorphingAirfoilEnv

@@ -243,8 +243,8 @@ def plot_value_function(
             box_limits(ax, chosen[0].region, pair)
         if colorbar and mappable is not None:
             fig.colorbar(mappable, ax=ax, label=name)
-        ax.plot([], [], "x", color="r", label="pseudogoals (V = 0)")
-        ax.legend(fontsize="small", loc="upper right", framealpha=0.85)
+        goals = Line2D([], [], ls="", marker="x", color="r", label="pseudogoals (V = 0)")
+        legend_below(ax, [goals], ncols=1, y=-0.12, fontsize="small", frameon=False)
     which = "all levels" if level is None else level_name(chosen[0])
     ax.set_title(("value function" if sign > 0 else "-V") + f", {which}")
     return fig
