@@ -4,11 +4,12 @@ Every ``import`` of a ``morphq`` module anywhere in ``src/morphq`` (at module le
 functions, under ``TYPE_CHECKING``) is an arrow from the importing layer to the imported one;
 each layer may import only the layers below it:
 
-    _validate, _version, _lapack  <-  aero, grid  <-  learn  <-  airfoil  <-  experiment
+    _validate, _version, _lapack, _output  <-  aero, grid  <-  learn  <-  airfoil  <-  experiment
         <-  integrations, plotting  <-  commands, cli
 
 ``learn`` never imports ``aero``, ``airfoil`` or ``experiment``; ``aero`` and ``grid`` import
-nothing of morphq but ``_validate`` (and ``_lapack``, numba's BLAS without ``scipy.linalg``).
+nothing of morphq but ``_validate`` (and ``_lapack``, numba's BLAS without ``scipy.linalg``;
+``_output``, the one output writer, above ``_validate`` only).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "morphq"
 
-BASE = {"_validate", "_version", "_lapack"}
+BASE = {"_validate", "_version", "_lapack", "_output"}
 ALLOWED: dict[str, set[str]] = {
     "_validate": set(),
+    "_output": {"_validate"},
     "_version": set(),
     "_lapack": set(),
     "aero": BASE | {"aero"},

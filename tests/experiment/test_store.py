@@ -19,12 +19,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphq import __version__
+from morphq._output import atomic_write
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_from_dict, load_config, with_overrides
 from morphq.experiment.results import load_result
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_COLUMNS, history_rows, json_safe, summary_dict
-from morphq.experiment.store.output import atomic_write
 from morphq.experiment.store.read import read_history, read_run
 from morphq.experiment.store.write import (
     RunWriter,

@@ -132,7 +132,7 @@ def test_csv_text_cells_cannot_run_as_formulas(
     assert main(["fly", str(goal_set), "--schedule", str(sched), "-q", "--csv", str(out)]) == 0
     cells = [line.split(",")[0] for line in out.read_text().splitlines()[1:]]
     assert cells and all(c.startswith("'") for c in cells), cells[:3]
-    from morphq.experiment.store.output import safe_cell
+    from morphq._output import safe_cell
 
     assert safe_cell("-0.5") == "-0.5" and safe_cell("@x") == "'@x" and safe_cell(3) == 3
 

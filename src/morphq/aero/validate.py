@@ -13,6 +13,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -126,8 +127,19 @@ def compare_with_xfoil(
     )
 
 
+def _write_csv(path: Path, header: str, data: NDArray[np.float64]) -> None:
+    """``data`` as CSV under ``header`` (six significant digits), written atomically."""
+    from morphq._output import atomic_write
+
+    with atomic_write(path) as handle:
+        np.savetxt(handle, data, delimiter=",", header=header, comments="", fmt="%.6g")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the comparison table; exit status 1 if any point disagrees."""
+    """Print the comparison table; exit status 1 if any point disagrees, 2 if an output path
+    cannot be written (one line on stderr, checked before any work)."""
+    from morphq._output import check_output
+
     parser = argparse.ArgumentParser(prog="python -m morphq.aero.validate", description=__doc__)
     parser.add_argument("--panels", type=int, default=160)
     parser.add_argument("--closed-te", action="store_true", help="closed trailing edge (-0.1036)")
@@ -138,22 +150,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="write XFOIL's cl and cm on the grid to FILE (how tests/data was made) and stop",
     )
     args = parser.parse_args(argv)
-    if args.reference:
+    try:
+        reference = check_output(args.reference, "--reference") if args.reference else None
+        csv = check_output(args.csv, "--csv") if args.csv else None
+    except ValueError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    if reference is not None:
         from morphq.aero.xfoil import xfoil_coefficients
 
         rows = validation_grid()
         cfg = AeroConfig(model="xfoil", panels=args.panels, closed_trailing_edge=args.closed_te)
         out = xfoil_coefficients(rows, cfg)
         header = "thickness,camber,camber_pos,incidence,cl,cm"
-        data = np.column_stack([rows, out[:, 0], out[:, 2]])
-        np.savetxt(args.reference, data, delimiter=",", header=header, comments="", fmt="%.6g")
+        _write_csv(reference, header, np.column_stack([rows, out[:, 0], out[:, 2]]))
         return 0
     comp = compare_with_xfoil(panels=args.panels, closed_trailing_edge=args.closed_te)
     print(comp.markdown())
-    if args.csv:
+    if csv is not None:
         header = "thickness,camber,camber_pos,incidence,cl_doublet,cl_xfoil"
-        data = np.column_stack([comp.params, comp.cl_doublet, comp.cl_xfoil])
-        np.savetxt(args.csv, data, delimiter=",", header=header, comments="", fmt="%.6g")
+        _write_csv(csv, header, np.column_stack([comp.params, comp.cl_doublet, comp.cl_xfoil]))
     bad = int((~comp.agrees).sum())
     print(f"\n{len(comp.params) - bad}/{len(comp.params)} points agree", file=sys.stderr)
     return 0 if bad == 0 else 1

@@ -62,7 +62,7 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
         raise ValueError("--csv and --json both choose the output: give one")
     csv_path = None
     if args.csv not in (None, "-"):
-        from morphq.experiment.store.output import check_output
+        from morphq._output import check_output
 
         csv_path = check_output(args.csv, "--csv")
     return _Outputs(
@@ -244,7 +244,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
         if outputs.csv is None:
             sys.stdout.write(csv_text)
         else:
-            from morphq.experiment.store.output import write_text
+            from morphq._output import write_text
 
             write_text(outputs.csv, csv_text)
     if text is not None:

@@ -193,11 +193,11 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     A name without a suffix gets ``.png`` (what matplotlib would write, now also what is
     reported); a suffix matplotlib cannot write, a path that is not a regular file (device,
     FIFO, directory, link), or a parent that is not a writable directory is refused with one
-    line (:func:`morphq.experiment.store.output.check_output`).
+    line (:func:`morphq._output.check_output`).
     """
     from matplotlib.figure import Figure
 
-    from morphq.experiment.store.output import check_output
+    from morphq._output import check_output
 
     path = Path(text)
     formats = Figure().canvas.get_supported_filetypes()
@@ -208,7 +208,7 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
 
 
 def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
-    """Write ``fig`` to ``path`` atomically (:func:`morphq.experiment.store.output.atomic_write`).
+    """Write ``fig`` to ``path`` atomically (:func:`morphq._output.atomic_write`).
 
     Raises
     ------
@@ -216,7 +216,7 @@ def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
         One line if the write fails (a full device, no permission, ...); nothing is left half
         written in place of a regular file.
     """
-    from morphq.experiment.store.output import atomic_write
+    from morphq._output import atomic_write
 
     try:
         with atomic_write(path) as handle:

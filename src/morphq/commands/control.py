@@ -174,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
     tol = parse_tolerance(args.tol, ctl.names)
     start = parse_start(args.start, ctl.state_names)
     if args.write_dat is not None:  # the output checked before the work (issue 17)
-        from morphq.experiment.store.output import check_output
+        from morphq._output import check_output
 
         check_output(args.write_dat, "--write-dat", formats={"dat": "Selig coordinate file"})
     from morphq.experiment.compiling import prepare_for

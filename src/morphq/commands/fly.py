@@ -84,8 +84,8 @@ def register(subparsers: Any) -> None:
 
 def _animation_path(args: argparse.Namespace) -> Path | None:
     """``--animate`` (and ``--fps``, ``--frames-per-move``, ``--frame``) checked before flying."""
+    from morphq._output import check_output
     from morphq._validate import check_int
-    from morphq.experiment.store.output import check_output
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
@@ -114,12 +114,12 @@ def _animation_path(args: argparse.Namespace) -> Path | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
+    from morphq._output import atomic_path, csv_text, write_text
     from morphq.commands.control import format_learned, format_path, format_refined
     from morphq.commands.control_args import parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.experiment.flights import flight_rows, read_schedule
-    from morphq.experiment.store.output import atomic_path, csv_text, write_text
     from morphq.learn.control.flight import fly
 
     anim_path = _animation_path(args)

@@ -189,8 +189,8 @@ def _node_set(args: argparse.Namespace) -> tuple[Method, int, Any, Any, list[str
 
 def _check_out(name: str | None) -> Path | None:
     """The ``--out`` file, checked before the work (a .npz file name that can be written)."""
+    from morphq._output import check_output
     from morphq.experiment.store.lock import check_out_path
-    from morphq.experiment.store.output import check_output
 
     if name is None:
         return None
@@ -205,7 +205,7 @@ def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str
     """Write the nodes, box, neighbour table and provenance to ``out`` (.npz), atomically."""
     import numpy as np
 
-    from morphq.experiment.store.output import atomic_write
+    from morphq._output import atomic_write
 
     out.parent.mkdir(parents=True, exist_ok=True)
     provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
@@ -234,14 +234,14 @@ def _check_plot(args: argparse.Namespace) -> Path | None:
         if args.neighbors is not None:
             raise ValueError("--neighbors I needs --plot FILE (the figure to draw it in)")
         return None
-    from morphq.experiment.store.output import check_output
+    from morphq._output import check_output
 
     return check_output(args.plot, "--plot", formats={"png": "PNG", "pdf": "PDF", "svg": "SVG"})
 
 
 def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: Any, hi: Any,
           axes: list[str]) -> None:  # fmt: skip
-    from morphq.experiment.store.output import atomic_write
+    from morphq._output import atomic_write
 
     if args.neighbors is not None:
         from morphq.plotting.nodes import figure_neighbors

@@ -55,8 +55,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
+    from morphq._output import check_output, write_text
     from morphq._validate import describe_path
-    from morphq.experiment.store.output import check_output, write_text
     from morphq.plotting.report import build_report
 
     source = Path(args.run_dir)
@@ -155,7 +155,7 @@ def _stale(goal: Path) -> bool:
 
 def _goal_report(goal: str) -> tuple[str, float]:
     """Write one goal's report (``goal/report.html``); its path and the seconds it took."""
-    from morphq.experiment.store.output import atomic_write
+    from morphq._output import atomic_write
     from morphq.plotting.report import build_report
 
     t0 = time.perf_counter()

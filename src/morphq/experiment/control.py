@@ -352,7 +352,7 @@ class MorphController(Controller):
 
         run = Path(run_dir)
         if not run.is_dir():
-            from morphq.experiment.store.output import not_found
+            from morphq._output import not_found
 
             raise FileNotFoundError(f"run directory {str(run)!r} {not_found(run)}")
         summary_path = run / SUMMARY_NAME

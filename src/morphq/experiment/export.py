@@ -91,8 +91,8 @@ def controller_document(ctl: MorphController) -> dict[str, Any]:
 
 def write_json(ctl: MorphController, path: str | Path) -> Path:
     """Write :func:`controller_document` to ``path`` atomically."""
+    from morphq._output import write_text
     from morphq.experiment.store.layout import json_safe
-    from morphq.experiment.store.output import write_text
 
     p = Path(path)
     write_text(p, json.dumps(json_safe(controller_document(ctl)), allow_nan=False))
@@ -107,7 +107,7 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
     node it leads to, -1 at a boundary or a pseudogoal), and one column per action with the
     neighbour's node index (-1: none).
     """
-    from morphq.experiment.store.output import check_output, csv_text, write_text
+    from morphq._output import check_output, csv_text, write_text
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

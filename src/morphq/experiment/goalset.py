@@ -324,8 +324,8 @@ def _write_goal(
 ) -> dict[str, Any]:
     """Write one finished goal's directory (coefficients first, its summary last); its entry
     (with ``refined``, in both: what the goal changed of the set's configuration)."""
+    from morphq._output import atomic_write
     from morphq.experiment.store.layout import summary_dict
-    from morphq.experiment.store.output import atomic_write
     from morphq.experiment.store.write import write_run
 
     index, result, coeffs, evals = done

@@ -116,8 +116,8 @@ def _version() -> str:
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
     """Write a summary (NaN as null) atomically."""
+    from morphq._output import atomic_write
     from morphq.experiment.store.layout import json_safe
-    from morphq.experiment.store.output import atomic_write
 
     with atomic_write(path) as handle:
         handle.write((json.dumps(json_safe(summary), indent=2) + "\n").encode("utf-8"))

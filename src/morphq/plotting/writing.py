@@ -106,7 +106,7 @@ def png_bytes(rgba: Any, dpi: float) -> bytes:
 
 
 def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
-    from morphq.experiment.store.output import atomic_write
+    from morphq._output import atomic_write
 
     t0 = time.perf_counter()
     stem, make = _MAKERS[index]

@@ -1,8 +1,8 @@
 """The run store: every run-like directory morphq writes or reads goes through these modules.
 
-- :mod:`~morphq.experiment.store.output`: every file a command writes (atomic, never over a
-  device, FIFO, directory or symbolic link, its format checked before the work, CSV cells
-  neutralised);
+- every file, this store's and any command's, is written through :mod:`morphq._output`
+  (atomic, never over a device, FIFO, directory or symbolic link, its format checked before
+  the work, CSV cells neutralised), below every layer so that ``aero`` writes through it too;
 - :mod:`~morphq.experiment.store.lock`: a directory claimed by one process;
 - :mod:`~morphq.experiment.store.layout`: the file names and the results as plain data;
 - :mod:`~morphq.experiment.store.write`: a learning run's directory written (staged, renamed);

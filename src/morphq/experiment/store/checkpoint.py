@@ -43,6 +43,7 @@ from typing import IO, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._output import atomic_write
 from morphq._version import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_from_dict, config_to_dict
@@ -54,7 +55,6 @@ from morphq.experiment.store.npz import (
     member_headers,
     read_member,
 )
-from morphq.experiment.store.output import atomic_write
 from morphq.learn.records import LevelResult, PauseRecord, RunState
 from morphq.learn.stopping import SuccessEstimate
 

@@ -28,7 +28,7 @@ import os
 from pathlib import Path
 from types import TracebackType
 
-from morphq.experiment.store.output import check_path_text
+from morphq._output import check_path_text
 
 __all__ = [
     "LOCK_NAME",

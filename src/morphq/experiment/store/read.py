@@ -22,13 +22,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from morphq._output import not_found
 from morphq._validate import read_input_text
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_from_dict, config_to_dict
 from morphq.experiment.store.checkpoint import CHECKPOINT_NAME
 from morphq.experiment.store.layout import HISTORY_NAME, SUMMARY_NAME, level_name
 from morphq.experiment.store.npz import ArchiveError, Header, read_archive
-from morphq.experiment.store.output import not_found
 
 __all__ = [
     "MAX_HISTORY_BYTES",

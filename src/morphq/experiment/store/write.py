@@ -15,7 +15,7 @@ A run directory (schema: ``docs/results.md``) holds
     the learning state at the last pause (:mod:`morphq.experiment.store.checkpoint`), present
     while the run is unfinished (it is removed once ``summary.json`` is written).
 
-Every file is written atomically (:func:`morphq.experiment.store.output.atomic_write`), so a
+Every file is written atomically (:func:`morphq._output.atomic_write`), so a
 reader (or a resumed run after a kill) sees either the old or the new file, never a torn one. A
 run directory is therefore always either complete (``summary.json``) or resumable
 (``checkpoint.npz``), or holds nothing but ``config.toml``.
@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import tomli_w
 
+from morphq._output import atomic_write, write_text
 from morphq._version import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
@@ -64,7 +65,6 @@ from morphq.experiment.store.layout import (
     summary_dict,
 )
 from morphq.experiment.store.lock import LOCK_NAME, RunLock, check_out_path, claim
-from morphq.experiment.store.output import atomic_write, write_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult, LevelResult, RunState

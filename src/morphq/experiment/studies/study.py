@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from morphq._output import atomic_write, csv_text, write_text
 from morphq._validate import check_distinct
 from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
@@ -32,7 +33,6 @@ from morphq.experiment.pool import process_pool
 from morphq.experiment.store.checkpoint import config_diff
 from morphq.experiment.store.layout import json_safe, summary_dict
 from morphq.experiment.store.lock import claim
-from morphq.experiment.store.output import atomic_write, csv_text, write_text
 from morphq.experiment.store.read import reusable_summary
 from morphq.experiment.store.write import interrupted_write, run_files, write_config, write_run
 from morphq.experiment.studies.study_report import LEVEL_FIGURES, RUN_FIGURES, aggregate, table_cell

@@ -3,8 +3,9 @@ atomically.
 
 Every command that writes a file (``fly --csv/--animate/--frame``, ``export --out``, ``report
 --out``, ``nodes --out/--plot``, ``plot``, ``aero --csv/--plot``, the run directories of
-``learn``, ``study`` and ``tune``) goes through this module, so that a command added later
-inherits its guarantees:
+``learn``, ``study`` and ``tune``, ``python -m morphq.aero.validate --csv/--reference``) goes
+through this module, so that a command added later inherits its guarantees. It sits below every
+layer (it needs only :mod:`morphq._validate`), so that ``aero`` writes through it too:
 
 - :func:`check_output` runs **before any work**: it refuses, with one line naming what the path
   really is, an existing path that is not a regular file (a device such as ``/dev/full`` or
