@@ -8,6 +8,7 @@ finished goal, and prints the goal-set table. Re-exported by :mod:`morphq.comman
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
 import sys
@@ -79,15 +80,19 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
     config = goal_set_config(config, targets, second, placement=args.placement)
     out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
     check_out_path(out)  # the directory is claimed and checked by learn_goals
+    client = None
+    if args.scheduler:
+        from morphq.commands.scheduler import connect_scheduler
+
+        client = connect_scheduler(args.scheduler)  # within 10 s, before any work
     n = len(targets)
     progress = SetProgress(n, _goal_line, quiet=args.quiet)
-
-    from morphq.experiment.compiling import prepare_for
-
-    prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
     try:
+        from morphq.experiment.compiling import prepare_for
+
+        prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
         with sigterm_raises():
-            result = _run_goal_set(config, seed, jobs, out, args, progress)
+            result = _run_goal_set(config, seed, jobs, out, args, progress, client)
     except KeyboardInterrupt as exc:
         done = progress.done
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
@@ -99,6 +104,10 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
         )
         print(f"morphq learn: {what} after {done} of {n} goals; {hint}", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+    finally:
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
     summary = result.summary
     n = summary["n_goals"]
     if summary.get("skipped") and not args.quiet:
@@ -190,8 +199,10 @@ def _run_goal_set(
     out: Path,
     args: argparse.Namespace,
     on_done: Callable[[int, dict[str, Any]], None],
+    client: Any,
 ) -> Any:
-    """:func:`~morphq.experiment.goalset.learn_goals` here, or on ``--scheduler``'s cluster."""
+    """:func:`~morphq.experiment.goalset.learn_goals` here, or on the Dask ``client``'s
+    cluster (``--scheduler``, connected by :func:`morphq.commands.scheduler.connect_scheduler`)."""
     from morphq.experiment import goalset
 
     learn = functools.partial(
@@ -203,13 +214,6 @@ def _run_goal_set(
         skip_unreachable=args.skip_unreachable,
         force=args.force,
     )
-    if not args.scheduler:
+    if client is None:
         return learn(out=out)
-    try:
-        from distributed import Client
-    except ImportError:
-        raise ValueError(
-            "--scheduler needs Dask's distributed package: pip install 'morphq[dask]'"
-        ) from None
-    with Client(args.scheduler) as client:
-        return learn(executor=client.get_executor(), out=out.resolve())
+    return learn(executor=client.get_executor(), out=out.resolve())
