@@ -138,11 +138,12 @@ def test_a_transparent_png_keeps_its_alpha() -> None:
     assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
-def test_drawing_a_run_needs_no_numba_and_scipy_waits_for_its_figures(run2: Path) -> None:
+def test_drawing_a_run_needs_no_numba_nor_scipy_stats_and_scipy_waits_for_its_figures(run2: Path) -> None:
     """Every figure of a saved run is drawn without numba (its import and kernels: 0.5 s of
-    ``morphq plot``'s start), and what runs before the first figure (reading the run, the
-    workers' warm-up) imports no SciPy: Fig. 1's discrepancy (scipy.stats.qmc) and the policy
-    arrows' nearest distances (scipy.spatial) import it in the worker that draws them."""
+    ``morphq plot``'s start) and without the scipy.stats package (0.8 s: Fig. 1's discrepancy
+    is SciPy's compiled function, loaded alone), and what runs before the first figure
+    (reading the run, the workers' warm-up) imports no SciPy: the policy arrows' nearest
+    distances import scipy.spatial in the worker that draws them."""
     import subprocess
     import sys
 
@@ -161,4 +162,4 @@ def test_drawing_a_run_needs_no_numba_and_scipy_waits_for_its_figures(run2: Path
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
-    assert out.stdout.split("\n")[:2] == ["[]", "['scipy.stats']"]
+    assert out.stdout.split("\n")[:2] == ["[]", "[]"]

@@ -1,22 +1,39 @@
 """How well a node set covers its box: discrepancy, nearest-neighbour spacing, and a summary
 (:class:`Coverage`) printed by ``morphq nodes`` and tabled in docs/grids.md.
+
+The discrepancy is SciPy's (``scipy.stats.qmc.discrepancy``): its compiled module
+``scipy.stats._qmc_cy`` is loaded from SciPy's own file without the ``scipy.stats`` package,
+whose import (its distributions) takes about 0.8 s of CPU, most of what drawing Fig. 1 cost;
+where SciPy is laid out differently, ``qmc.discrepancy`` itself is called.
 """
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
 import math
+import sys
 from dataclasses import asdict, dataclass
-from typing import Literal
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from morphq._validate import check_int
 from morphq.grid.box import normalize
 from morphq.grid.points import scipy_qmc
 
 __all__ = ["Coverage", "coverage", "discrepancy", "min_spacing"]
+
+
+#: ``qmc.discrepancy``'s methods and the functions of SciPy's compiled module that compute them
+_KERNELS = {
+    "CD": "_cy_wrapper_centered_discrepancy",
+    "WD": "_cy_wrapper_wrap_around_discrepancy",
+    "MD": "_cy_wrapper_mixture_discrepancy",
+    "L2-star": "_cy_wrapper_l2_star_discrepancy",
+}
 
 
 def discrepancy(
@@ -29,10 +46,40 @@ def discrepancy(
     """Discrepancy of the points after scaling the box to the unit cube (lower is more uniform).
 
     ``scipy.stats.qmc.discrepancy`` (centred L2 discrepancy by default) of
-    :func:`normalize`'s output, clipped to [0, 1] against rounding. Its cost is O(n**2 N).
+    :func:`normalize`'s output, clipped to [0, 1] against rounding: the function it calls,
+    from SciPy's compiled module (see the module docstring), with its defaults (not iterative,
+    one worker). Its cost is O(n**2 N).
     """
-    z = np.clip(normalize(points, lower, upper), 0.0, 1.0)
+    z = np.ascontiguousarray(np.clip(normalize(points, lower, upper), 0.0, 1.0), dtype=np.float64)
+    kernel = getattr(_qmc_kernels(), _KERNELS.get(method, ""), None)
+    if kernel is not None:
+        return float(kernel(z, False, workers=1))
     return float(scipy_qmc().discrepancy(z, method=method))
+
+
+def _qmc_kernels() -> Any:
+    """SciPy's ``scipy.stats._qmc_cy``: the imported module if ``scipy.stats`` is loaded, else
+    loaded from its file under its own name (``sys.modules``, where a later ``import
+    scipy.stats`` finds it); None where it is not found or does not load."""
+    name = "scipy.stats._qmc_cy"
+    if name in sys.modules or "scipy.stats" in sys.modules:
+        return sys.modules.get(name)
+    try:
+        import scipy
+
+        folder = Path(scipy.__file__).parent / "stats"
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            if (folder / f"_qmc_cy{suffix}").is_file():
+                spec = importlib.util.spec_from_file_location(name, folder / f"_qmc_cy{suffix}")
+                if spec is None or spec.loader is None:
+                    return None
+                module = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(module)
+                sys.modules[name] = module
+                return module
+    except Exception:  # SciPy absent or laid out differently: qmc.discrepancy is called
+        return None
+    return None
 
 
 def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
@@ -49,6 +96,8 @@ def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArra
     z = normalize(points, lower, upper)
     if z.shape[0] < 2:
         raise ValueError(f"points must hold at least 2 nodes, got {z.shape[0]}")
+    from scipy.spatial import cKDTree  # imported where it is used (a quarter of a second)
+
     dist, _ = cKDTree(z).query(z, k=2)
     out: NDArray[np.float64] = dist[:, 1]
     return out
@@ -97,10 +146,8 @@ def coverage(
     if n < 2:
         raise ValueError(f"points must hold at least 2 nodes, got {n}")
     discrepancy_max_n = check_int("discrepancy_max_n", discrepancy_max_n, 0, None)
-    nn = cKDTree(z).query(z, k=2)[0][:, 1]
-    disc = (
-        float(scipy_qmc().discrepancy(np.clip(z, 0.0, 1.0))) if n <= discrepancy_max_n else math.nan
-    )
+    nn = min_spacing(points, lower, upper)
+    disc = discrepancy(points, lower, upper) if n <= discrepancy_max_n else math.nan
     dup = n - np.unique(z, axis=0).shape[0]
     return Coverage(
         n=int(n),
