@@ -138,7 +138,9 @@ def test_a_transparent_png_keeps_its_alpha() -> None:
     assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
-def test_drawing_a_run_needs_no_numba_nor_scipy_stats_and_scipy_waits_for_its_figures(run2: Path) -> None:
+def test_drawing_a_run_needs_no_numba_nor_scipy_stats_and_scipy_waits_for_its_figures(
+    run2: Path,
+) -> None:
     """Every figure of a saved run is drawn without numba (its import and kernels: 0.5 s of
     ``morphq plot``'s start) and without the scipy.stats package (0.8 s: Fig. 1's discrepancy
     is SciPy's compiled function, loaded alone), and what runs before the first figure
