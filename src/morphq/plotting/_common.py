@@ -100,10 +100,11 @@ def box_limits(ax: Axes, box: NDArray[np.float64], pair: tuple[int, int]) -> Non
 
 
 def level_name(level: Level) -> str:
-    """``level 2``, with a note when the level was not learned."""
+    """``level 2``, with a note on a line of its own when the level was not learned (so that
+    a panel's title stays as narrow as its panel)."""
     reason = level.stop_reason
     unlearned = {"no_pseudogoals": "no pseudogoals, not learned", "all_goal": "all pseudogoals"}
-    return f"level {level.level}" + (f" ({unlearned[reason]})" if reason in unlearned else "")
+    return f"level {level.level}" + (f"\n({unlearned[reason]})" if reason in unlearned else "")
 
 
 def letter_panels(axes: Iterable[Axes], start: int = 0) -> None:

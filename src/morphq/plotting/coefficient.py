@@ -20,6 +20,7 @@ from morphq.plotting._common import (
     box_limits,
     coefficient_names,
     label_axes,
+    legend_below,
     letter_panels,
     new_axes,
     pairs,
@@ -79,7 +80,7 @@ def plot_coefficient(run: Run, ax: Axes | None = None, pair: tuple[int, int] = (
         handles = _goal_lines(ax, run, tri, vals)
         ax.plot(pts[:, 0], pts[:, 1], ".", color="k", ms=0.8, alpha=0.4)
         handles.append(Line2D([], [], ls="", marker=".", color="k", ms=3, label="nodes"))
-        ax.legend(handles=handles, fontsize="small", loc="upper right", framealpha=0.9)
+        legend_below(ax, handles, ncols=len(handles), y=-0.1, fontsize="small", frameon=False)
         box_limits(ax, run.domain, pair)
         label_axes(ax, run, pair)
     else:

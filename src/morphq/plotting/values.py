@@ -137,7 +137,8 @@ def _policy_projection(
         for k in range(2 * ndim)
     ]
     handles.append(Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"))
-    ax.legend(handles=handles, fontsize="x-small", ncols=2)
+    style = {"fontsize": "x-small", "frameon": False, "columnspacing": 1.0, "handletextpad": 0.3}
+    legend_below(ax, handles, ncols=4, y=-0.15, **style)  # on the panel it would cover dots
 
 
 def policy_other_dims(run: Run, level: int | None, ax: Axes, pair: tuple[int, int]) -> None:
@@ -513,7 +514,7 @@ def _figure_values_nd(run: Run) -> Figure:
     """V and the policy of the final level in every pairwise projection (N >= 3)."""
     proj = pairs(len(run.state))
     last = len(run.levels)
-    fig = Figure(figsize=(4.3 * len(proj) + 1, 8.5), layout="constrained")
+    fig = Figure(figsize=(4.3 * len(proj) + 1, 9.4), layout="constrained")
     axes = fig.subplots(2, len(proj), squeeze=False)
     for k, pair in enumerate(proj):
         plot_value_function(run, level=last, ax=axes[0, k], pair=pair)
