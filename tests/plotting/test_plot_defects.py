@@ -104,3 +104,74 @@ def test_a_level_no_run_reached_says_so_instead_of_an_empty_slot() -> None:
     texts = [t.get_text() for t in ax.texts]
     assert "never\n(all 3 runs)" in texts
     assert len(ax.patches) == 1  # the grey band where the box would be
+
+
+@pytest.fixture(scope="module")
+def run3(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A two-level run of three shape parameters (thickness, camber, incidence)."""
+    from plotting_runs import make_run
+
+    problem = '[problem]\nstate = ["thickness", "camber", "incidence"]\n'
+    problem += "lower = [10.0, 0.0, 0.0]\nupper = [18.0, 5.0, 4.0]\n"
+    return make_run(tmp_path_factory.mktemp("plot3"), "three", problem)
+
+
+def _unlearned(run: Path) -> Any:
+    """The run read back with its last level marked as not learned (no pseudogoals), the
+    longest title a level panel gets."""
+    import dataclasses
+
+    from morphq.plotting.source import as_run
+
+    r = as_run(run)
+    last = dataclasses.replace(r.levels[-1], stop_reason="no_pseudogoals")
+    return dataclasses.replace(r, levels=(*r.levels[:-1], last))
+
+
+def _assert_titles_apart_and_on_the_page(fig: Figure, renderer: Any) -> None:
+    boxes = [ax.title.get_window_extent(renderer) for ax in fig.axes if ax.get_title()]
+    assert len(boxes) >= 2
+    page = fig.bbox
+    for k, a in enumerate(boxes):  # the panel letter is the title's first characters
+        assert page.x0 <= a.x0 and a.x1 <= page.x1 and a.y1 <= page.y1, (a, page)
+        for b in boxes[k + 1 :]:
+            assert _overlap(a, b) == 0.0, (a, b)
+
+
+def _assert_legends_off_the_data(fig: Figure, renderer: Any) -> int:
+    found = 0
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        found += 1
+        box = legend.get_window_extent(renderer)
+        assert _overlap(box, ax.get_window_extent(renderer)) == 0.0, ax.get_title()
+        assert _overlap(box, ax.xaxis.label.get_window_extent(renderer)) == 0.0, ax.get_title()
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and fig.bbox.y0 <= box.y0
+    return found
+
+
+@pytest.mark.parametrize("unlearned", [False, True], ids=["learned", "not-learned"])
+def test_the_3d_value_and_policy_panels_keep_legends_and_titles_apart(
+    run3: Path, unlearned: bool
+) -> None:
+    from morphq.plotting.values import figure_levels, figure_values
+
+    run = _unlearned(run3) if unlearned else run3
+    for make in (figure_values, figure_levels):
+        fig = make(run)
+        renderer = _drawn(fig)
+        _assert_titles_apart_and_on_the_page(fig, renderer)
+        panels = 6 if make is figure_values else 4  # 3 projections, or 2 levels, x V and pi
+        assert _assert_legends_off_the_data(fig, renderer) == panels, make.__name__
+        titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+        assert all(t[:4] in {f"({c}) " for c in "abcdef"} for t in titles), titles
+
+
+def test_the_coefficient_legend_sits_below_its_panel(run2: Path) -> None:
+    from morphq.plotting.coefficient import figure_coefficient
+
+    fig = figure_coefficient(run2)
+    renderer = _drawn(fig)
+    assert _assert_legends_off_the_data(fig, renderer) == 1

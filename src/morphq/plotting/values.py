@@ -528,7 +528,8 @@ def figure_levels(run: RunLike) -> Figure:
     """V (top row) and the greedy policy (bottom row) of each level in its own region."""
     run = as_run(run)
     m = len(run.levels)
-    fig = Figure(figsize=(max(4.0 * m, 9.0), 8.8), layout="constrained")
+    height = 8.8 if len(run.state) <= 2 else 9.6  # N >= 3: the policy's legend rows below
+    fig = Figure(figsize=(max(4.0 * m, 9.0), height), layout="constrained")
     axes = fig.subplots(2, m, squeeze=False)
     for k, lv in enumerate(run.levels):
         plot_value_function(run, level=lv.level, ax=axes[0, k])
