@@ -31,7 +31,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["load_blas_lapack"]
+__all__ = ["load_blas_lapack", "load_extension"]
 
 #: The extension modules of ``scipy.linalg`` that numba imports.
 NAMES = ("cython_blas", "cython_lapack")
@@ -91,6 +91,41 @@ def _extension_file(folder: Path, name: str) -> Path | None:
     return None
 
 
+def _load_file(full: str, path: Path) -> ModuleType | None:
+    """The extension module at ``path`` executed as ``full`` and entered in ``sys.modules``
+    (where a later import of that name finds it); None, and nothing entered, if it fails."""
+    spec = importlib.util.spec_from_file_location(full, path)
+    if spec is None or spec.loader is None:  # pragma: no cover - an extension file
+        return None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[full] = module
+    try:
+        spec.loader.exec_module(module)
+    except Exception:  # a SciPy whose module needs its package
+        del sys.modules[full]
+        return None
+    return module
+
+
+def load_extension(package: str, name: str) -> ModuleType | None:
+    """SciPy's extension module ``package.name`` (e.g. ``scipy.stats._qmc_cy``) loaded from its
+    own file without importing ``package``: the module already imported if it is, else loaded
+    and entered in ``sys.modules`` under its own name; None where SciPy is absent, laid out
+    otherwise, ``package`` is imported already (its own import is then the one to use), or the
+    module does not load alone.
+    """
+    full = f"{package}.{name}"
+    if full in sys.modules or package in sys.modules:
+        return sys.modules.get(full)
+    try:
+        import scipy
+    except ImportError:
+        return None
+    folder = Path(scipy.__file__).parent.joinpath(*package.split(".")[1:])
+    path = _extension_file(folder, name)
+    return None if path is None else _load_file(full, path)
+
+
 def load_blas_lapack() -> bool:
     """Load SciPy's ``cython_blas`` and ``cython_lapack`` without the ``scipy.linalg`` package.
 
@@ -119,16 +154,8 @@ def load_blas_lapack() -> bool:
         return False
     loaded: dict[str, ModuleType] = {}
     for name, path in files.items():
-        full = f"{PACKAGE}.{name}"
-        spec = importlib.util.spec_from_file_location(full, path)
-        if spec is None or spec.loader is None:  # pragma: no cover - an extension file
-            break
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[full] = module
-        try:
-            spec.loader.exec_module(module)
-        except Exception:  # pragma: no cover - a SciPy whose module needs its package
-            del sys.modules[full]
+        module = _load_file(f"{PACKAGE}.{name}", path)  # type: ignore[arg-type]
+        if module is None:  # pragma: no cover - a SciPy whose module needs its package
             break
         loaded[name] = module
     if loaded:

@@ -9,17 +9,14 @@ where SciPy is laid out differently, ``qmc.discrepancy`` itself is called.
 
 from __future__ import annotations
 
-import importlib.machinery
-import importlib.util
 import math
-import sys
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from morphq._lapack import load_extension
 from morphq._validate import check_int
 from morphq.grid.box import normalize
 from morphq.grid.points import scipy_qmc
@@ -58,28 +55,9 @@ def discrepancy(
 
 
 def _qmc_kernels() -> Any:
-    """SciPy's ``scipy.stats._qmc_cy``: the imported module if ``scipy.stats`` is loaded, else
-    loaded from its file under its own name (``sys.modules``, where a later ``import
-    scipy.stats`` finds it); None where it is not found or does not load."""
-    name = "scipy.stats._qmc_cy"
-    if name in sys.modules or "scipy.stats" in sys.modules:
-        return sys.modules.get(name)
-    try:
-        import scipy
-
-        folder = Path(scipy.__file__).parent / "stats"
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            if (folder / f"_qmc_cy{suffix}").is_file():
-                spec = importlib.util.spec_from_file_location(name, folder / f"_qmc_cy{suffix}")
-                if spec is None or spec.loader is None:
-                    return None
-                module = importlib.util.module_from_spec(spec)
-                spec.loader.exec_module(module)
-                sys.modules[name] = module
-                return module
-    except Exception:  # SciPy absent or laid out differently: qmc.discrepancy is called
-        return None
-    return None
+    """SciPy's ``scipy.stats._qmc_cy``, without the ``scipy.stats`` package where that is not
+    imported yet (:func:`morphq._lapack.load_extension`); None where it does not load."""
+    return load_extension("scipy.stats", "_qmc_cy")
 
 
 def min_spacing(points: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.float64]:
