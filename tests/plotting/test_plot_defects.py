@@ -175,3 +175,44 @@ def test_the_coefficient_legend_sits_below_its_panel(run2: Path) -> None:
     fig = figure_coefficient(run2)
     renderer = _drawn(fig)
     assert _assert_legends_off_the_data(fig, renderer) == 1
+
+
+@pytest.fixture(scope="module")
+def run1(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A two-level run of one shape parameter (camber)."""
+    from plotting_runs import make_run
+
+    problem = '[problem]\nstate = ["camber"]\nlower = [0.0]\nupper = [5.0]\n'
+    return make_run(tmp_path_factory.mktemp("plot1"), "one", problem)
+
+
+def _assert_legends_clear_of_every_panel_and_title(fig: Figure, renderer: Any) -> None:
+    """No legend covers any panel or any title of the figure (not only its own panel)."""
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in fig.axes:
+            assert _overlap(box, ax.get_window_extent(renderer)) == 0.0, ax.get_title()
+            if ax.get_title():
+                assert _overlap(box, ax.title.get_window_extent(renderer)) == 0.0, ax.get_title()
+
+
+@pytest.mark.parametrize(
+    ("name", "legends"),
+    # fig6: V of all levels and the policy of all levels ((c), one level, is named by its
+    # title); levels: each level's policy; paper view: -V of all levels; coefficient: one
+    [("figure_values", 2), ("figure_levels", 2), ("figure_paper_view", 1), ("coefficient", 1)],
+)
+def test_the_1d_legends_sit_below_their_panels(run1: Path, name: str, legends: int) -> None:
+    from morphq.plotting import values
+    from morphq.plotting.coefficient import figure_coefficient
+
+    make = figure_coefficient if name == "coefficient" else getattr(values, name)
+    fig = make(run1)
+    renderer = _drawn(fig)
+    assert _assert_legends_off_the_data(fig, renderer) == legends
+    _assert_legends_clear_of_every_panel_and_title(fig, renderer)
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is not None:  # below the panel, not beside it
+            assert legend.get_window_extent(renderer).y1 <= ax.get_window_extent(renderer).y0

@@ -65,12 +65,18 @@ def plot_coefficient(run: Run, ax: Axes | None = None, pair: tuple[int, int] = (
     if len(run.state) == 1:
         gr1 = run.levels[0].goal_range
         order = np.argsort(pts[:, 0])
-        ax.plot(pts[order, 0], vals[order], ".-", color="C0", ms=3, label=f"{symbol} at the nodes")
-        ax.axhspan(target - gr1, target + gr1, color="C2", alpha=0.2, label=f"±{gr1:g} (level 1)")
-        ax.axhline(target, color="k", lw=1.2, label=f"goal {symbol} = {target:g}")
+        handles = [
+            *ax.plot(
+                pts[order, 0], vals[order], ".-", color="C0", ms=3, label=f"{symbol} at the nodes"
+            ),
+            ax.axhspan(
+                target - gr1, target + gr1, color="C2", alpha=0.2, label=f"±{gr1:g} (level 1)"
+            ),
+            ax.axhline(target, color="k", lw=1.2, label=f"goal {symbol} = {target:g}"),
+        ]
         ax.set_xlabel(axis_label(run.state[0]))
         ax.set_ylabel(name)
-        ax.legend(fontsize="small")
+        legend_below(ax, handles, ncols=3, y=-0.1, fontsize="small", frameon=False)
     elif len(run.state) == 2:
         tri = Triangulation(pts[:, 0], pts[:, 1])
         cf = ax.tricontourf(tri, vals, levels=24, cmap="RdBu_r")

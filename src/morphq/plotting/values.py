@@ -73,6 +73,10 @@ __all__ = [
 ]
 
 
+#: Top of a one-axis panel's legend below it, axes fraction: under the axis label.
+LEGEND_Y_1D = -0.12
+
+
 def _squares(ax: Axes, x: np.ndarray, y: np.ndarray) -> None:
     if x.size:
         ax.scatter(x, y, s=30, marker="s", facecolors="none", edgecolors="r", lw=0.9, zorder=21)
@@ -99,14 +103,12 @@ def _policy_1d(run: Run, indices: list[int], ax: Axes) -> int:
     ax.set_ylabel("level")
     ax.set_xlabel(axis_label(run.state[0]))
     names = action_names(run.state)
-    ax.legend(
-        handles=[
-            Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
-            Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
-            Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"),
-        ],
-        fontsize="small",
-    )
+    handles = [
+        Line2D([], [], ls="", marker="<", color="C0", label=f"move {names[0]}"),
+        Line2D([], [], ls="", marker=">", color="C3", label=f"move {names[1]}"),
+        Line2D([], [], ls="", marker="x", color="k", label="pseudogoals"),
+    ]
+    legend_below(ax, handles, ncols=3, y=LEGEND_Y_1D, fontsize="small", frameon=False)
     return boundary
 
 
@@ -223,9 +225,10 @@ def plot_value_function(
     chosen = list(run.levels) if level is None else [run.levels[level - 1]]
     name = "value V = max_a Q(s, a)" if sign > 0 else "-V (sign flipped: goal as a ridge)"
     if len(run.state) == 1:
+        lines = []
         for lv in chosen:
             order = np.argsort(lv.nodes[:, 0])
-            ax.plot(
+            lines += ax.plot(
                 lv.nodes[order, 0],
                 sign * values_at(lv)[order],
                 ".-",
@@ -235,7 +238,10 @@ def plot_value_function(
             )
         ax.set_xlabel(axis_label(run.state[0]))
         ax.set_ylabel(name)
-        ax.legend(fontsize="small")
+        if len(lines) > 1:  # one level: its title names it
+            legend_below(
+                ax, lines, ncols=len(lines), y=LEGEND_Y_1D, fontsize="small", frameon=False
+            )
     else:
         mappable = _value_panel(run, ax, chosen, pair, sign, framed=level is None)
         if level is None:
