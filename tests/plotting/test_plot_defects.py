@@ -216,3 +216,60 @@ def test_the_1d_legends_sit_below_their_panels(run1: Path, name: str, legends: i
         legend = ax.get_legend()
         if legend is not None:  # below the panel, not beside it
             assert legend.get_window_extent(renderer).y1 <= ax.get_window_extent(renderer).y0
+
+
+def _white_edged(ax: Any) -> bool:
+    import numpy as np
+
+    return any(
+        len(c.get_edgecolor()) and np.allclose(c.get_edgecolor()[:, :3], 1.0)
+        for c in ax.collections
+    )
+
+
+def _rings(ax: Any) -> list[Any]:
+    """The hollow, black-edged markers of a panel, as their centres."""
+    import numpy as np
+
+    return [
+        c.get_offsets()
+        for c in ax.collections
+        if len(c.get_facecolor()) == 0
+        and len(c.get_edgecolor())
+        and np.allclose(c.get_edgecolor()[:, :3], 0.0)
+    ]
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3])
+def test_the_paper_view_ridge_title_names_what_is_drawn(
+    ndim: int, run1: Path, run2: Path, run3: Path
+) -> None:
+    """Panel (b) says "white" only where a white ridge line is drawn, "ringed" only where the
+    nodes on the ridge (within the last level's goal range) are ringed, all of them."""
+    import numpy as np
+
+    from morphq.plotting.source import as_run
+    from morphq.plotting.values import figure_paper_view
+
+    run = as_run({1: run1, 2: run2, 3: run3}[ndim])
+    fig = figure_paper_view(run)
+    renderer = _drawn(fig)
+    assert _assert_legends_off_the_data(fig, renderer) == (1 if ndim <= 2 else 2)
+    _assert_titles_apart_and_on_the_page(fig, renderer)
+    (b,) = [ax for ax in fig.axes if ax.get_title().startswith("(b)")]
+    title = b.get_title()
+    assert ("white" in title) == _white_edged(b) == (ndim == 2), title
+    rings = _rings(b)
+    assert ("ringed" in title) == bool(rings) == (ndim >= 3), title
+    if ndim >= 3:  # every node within the final range once, from the levels' stored values
+        gr = run.levels[-1].goal_range
+        on = {
+            tuple(p)
+            for lv in run.levels
+            for p, c in zip(lv.nodes, lv.values, strict=True)
+            if abs(c - run.config.goal.target) <= gr
+        }
+        drawn = {tuple(p) for p in np.concatenate(rings)}
+        assert on and drawn == {p[:2] for p in on} and len(np.concatenate(rings)) == len(on)
+        legend = b.get_legend()
+        assert legend is not None and legend.get_texts()[0].get_text().startswith(f"{len(on)} ")

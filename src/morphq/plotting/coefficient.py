@@ -109,6 +109,7 @@ def plot_potential(run: Run, ax: Axes | None = None) -> Figure:
     pts, vals = all_nodes(run)
     phi = -np.abs(target - vals)
     label = f"potential -|g - {symbol}|  (reward = its increase)"
+    ridge = f"ridge (white) at {symbol} = {target:g}"
     if len(run.state) == 2:
         tri = Triangulation(pts[:, 0], pts[:, 1])
         cf = ax.tricontourf(tri, phi, levels=24, cmap="viridis")
@@ -117,11 +118,24 @@ def plot_potential(run: Run, ax: Axes | None = None) -> Figure:
             ax.tricontour(tri, vals, levels=[target], colors="w", linewidths=1.2)
         box_limits(ax, run.domain, (0, 1))
         label_axes(ax, run, (0, 1))
-    else:
-        sc = ax.scatter(pts[:, 0], phi if len(run.state) == 1 else pts[:, 1], c=phi, s=6, lw=0)
+    elif len(run.state) == 1:
+        sc = ax.scatter(pts[:, 0], phi, c=phi, s=6, lw=0)
         fig.colorbar(sc, ax=ax, label=label)
         ax.set_xlabel(axis_label(run.state[0]))
-    ax.set_title(f"-|g - {symbol}| from the nodes' values; ridge (white) at {symbol} = {target:g}")
+        ax.set_ylabel(f"-|g - {symbol}|")
+        ridge = f"ridge (the peak, 0) at {symbol} = {target:g}"
+    else:  # the ridge is a surface: its nodes ringed in the projection
+        sc = ax.scatter(pts[:, 0], pts[:, 1], c=phi, s=6, lw=0)
+        fig.colorbar(sc, ax=ax, label=label)
+        label_axes(ax, run, (0, 1))
+        gr = run.levels[-1].goal_range
+        on = np.abs(target - vals) <= gr
+        ax.scatter(pts[on, 0], pts[on, 1], s=30, facecolors="none", edgecolors="k", lw=0.9)
+        ring = Line2D([], [], ls="", marker="o", mfc="none", mec="k", ms=6)
+        ring.set_label(f"{int(on.sum())} nodes on the ridge: |g - {symbol}| ≤ {gr:g}")
+        legend_below(ax, [ring], ncols=1, y=-0.12, fontsize="small", frameon=False)
+        ridge = f"ridge (ringed) at {symbol} = {target:g}"
+    ax.set_title(f"-|g - {symbol}| from the nodes' values; {ridge}")
     return fig
 
 
