@@ -273,3 +273,11 @@ def test_the_paper_view_ridge_title_names_what_is_drawn(
         assert on and drawn == {p[:2] for p in on} and len(np.concatenate(rings)) == len(on)
         legend = b.get_legend()
         assert legend is not None and legend.get_texts()[0].get_text().startswith(f"{len(on)} ")
+
+
+def test_the_3d_coefficient_titles_stay_apart_and_on_the_page(run3: Path) -> None:
+    from morphq.plotting.coefficient import figure_coefficient
+
+    fig = figure_coefficient(run3)
+    _assert_titles_apart_and_on_the_page(fig, _drawn(fig))
+    assert fig.get_suptitle().startswith("lift coefficient")

@@ -153,5 +153,10 @@ def figure_coefficient(run: RunLike) -> Figure:
     axes = [fig.add_subplot(rows, cols, k + 1) for k in range(len(proj))]
     for ax, pair in zip(axes, proj, strict=True):
         plot_coefficient(run, ax=ax, pair=pair)
+        names = ", ".join(SHORT.get(run.state[k], run.state[k]) for k in pair)
+        ax.set_title(f"projection ({names})")  # the long title once, above: it fits there
+    name = coefficient_names(run)[0]
+    where = _fixed(run)
+    fig.suptitle(f"{name} from the nodes' values" + (f" ({where})" if where else ""))
     letter_panels(axes)
     return fig
