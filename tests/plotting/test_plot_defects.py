@@ -281,3 +281,17 @@ def test_the_3d_coefficient_titles_stay_apart_and_on_the_page(run3: Path) -> Non
     fig = figure_coefficient(run3)
     _assert_titles_apart_and_on_the_page(fig, _drawn(fig))
     assert fig.get_suptitle().startswith("lift coefficient")
+
+
+def test_the_3d_pseudogoal_crosses_are_larger_than_the_value_dots_they_sit_on(run3: Path) -> None:
+    import numpy as np
+
+    from morphq.plotting.values import figure_values
+
+    for ax in figure_values(run3).axes[:3]:  # the V panels; the policy's crosses are black
+        crosses = [c for c in ax.collections if np.allclose(c.get_edgecolor()[:, :3], (1, 0, 0))]
+        dots = [c for c in ax.collections if c.get_array() is not None]
+        assert crosses and dots
+        assert min(c.get_sizes().min() for c in crosses) > 2 * max(
+            d.get_sizes().max() for d in dots
+        )
