@@ -65,7 +65,7 @@ def plot_coefficient(run: Run, ax: Axes | None = None, pair: tuple[int, int] = (
     if len(run.state) == 1:
         gr1 = run.levels[0].goal_range
         order = np.argsort(pts[:, 0])
-        handles = [
+        drawn = [
             *ax.plot(
                 pts[order, 0], vals[order], ".-", color="C0", ms=3, label=f"{symbol} at the nodes"
             ),
@@ -76,7 +76,7 @@ def plot_coefficient(run: Run, ax: Axes | None = None, pair: tuple[int, int] = (
         ]
         ax.set_xlabel(axis_label(run.state[0]))
         ax.set_ylabel(name)
-        legend_below(ax, handles, ncols=3, y=-0.1, fontsize="small", frameon=False)
+        legend_below(ax, drawn, ncols=3, y=-0.1, fontsize="small", frameon=False)
     elif len(run.state) == 2:
         tri = Triangulation(pts[:, 0], pts[:, 1])
         cf = ax.tricontourf(tri, vals, levels=24, cmap="RdBu_r")

@@ -287,8 +287,8 @@ def _value_panel(
                 zorder=lv.level,
             )
         g = lv.goal
-        x = {"s": 10, "lw": 0.8} if len(run.state) == 2 else {"s": 36, "lw": 1.3}  # over dots
-        ax.scatter(lv.nodes[g, a], lv.nodes[g, b], marker="x", color="r", zorder=20, **x)
+        size, lw = (10, 0.8) if len(run.state) == 2 else (36, 1.3)  # N >= 3: over the dots
+        ax.scatter(lv.nodes[g, a], lv.nodes[g, b], s=size, marker="x", color="r", lw=lw, zorder=20)
         if framed:
             region_patch(ax, lv.region, (a, b), fill=False, ec="w", ls="--", lw=0.8, zorder=19)
     label_axes(ax, run, pair)
