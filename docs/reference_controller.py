@@ -11,7 +11,9 @@ morphs a start shape to a requirement exactly as ``morphq control`` does:
    for the nearest pseudogoal and go on;
 3. from the end, search the finest level reached breadth-first for the nearest node that meets
    the *commanded* requirement: every required coefficient within its tolerance (default: the
-   document's ``tolerance``, the run's final goal range, on each).
+   document's ``tolerance``, the run's final goal range, on each);
+4. the path stops at its first shape that meets the commanded requirement (the learned goal
+   it follows may be another value, whose walk would go on).
 
 "Nearest" is Euclidean in coordinates normalised by the domain, ties to the lower index.
 
@@ -210,7 +212,8 @@ def plan(doc, goal, start, requirement, start_cl, start_cm, tol):
             path[-1][0] = j + 1  # the same shape: no move, now on the finer level
             continue
         path.append([j + 1, state, kind])
-    j, s, _ = steps[-1]
+        if meets(levels[j]["cl"][s], levels[j]["cm"][s], requirement, tol):
+            break  # the commanded requirement is met: stop, whatever the goal followed
     if len(path) == 1 and start_cl is not None:
         return path, d0, False  # the start is not moved, and it does not meet the goal
     end = levels[j]

@@ -188,6 +188,25 @@ def test_walk_without_search_is_the_hierarchical_trajectory(goal_set: Path) -> N
             assert mine == hc.trajectory(x)
 
 
+def test_path_stops_at_the_first_shape_that_meets_the_requirement(goal_set: Path) -> None:
+    """A commanded value between learned goals: the walk of the nearest learned goal can pass
+    through the band and out again; the path stops where it first meets the requirement
+    (without the search, the learned walk alone, which here does pass through)."""
+    ctl = MorphController.from_run(goal_set)
+    rng = np.random.default_rng(5)
+    passed_through = 0
+    for _ in range(150):
+        x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
+        req = {"cl": float(rng.uniform(0.36, 0.54))}
+        p = control(ctl, x, req)
+        met = np.abs(p.cl - req["cl"]) <= ctl.tolerance
+        assert not met[:-1].any()  # no shape before the last meets it
+        walked = control(ctl, x, req, search=False)
+        met = np.abs(walked.cl - req["cl"]) <= ctl.tolerance
+        passed_through += bool(met[:-1].any())
+    assert passed_through > 0  # the case the stop is for does occur
+
+
 def test_from_run_goal_set_needs_a_learned_goal(goal_set: Path) -> None:
     with pytest.raises(ValueError, match="holds a goal set"):
         hierarchical_controller(goal_set)

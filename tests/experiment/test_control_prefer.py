@@ -25,26 +25,30 @@ def goal_set(tmp_path_factory: pytest.TempPathFactory, tiny_config: Path) -> Pat
     return out
 
 
-def _connected(neighbors: np.ndarray, start: int) -> set[int]:
+def _connected(neighbors: np.ndarray, start: int, allowed: np.ndarray | None = None) -> set[int]:
+    """Depth-first: every node connected to ``start`` (through ``allowed`` nodes only)."""
+    if allowed is not None and not allowed[start]:
+        return set()
     seen, todo = {start}, [start]
     while todo:
         s = todo.pop()
         for t in neighbors[s]:
-            if t >= 0 and int(t) not in seen:
+            if t >= 0 and int(t) not in seen and (allowed is None or allowed[t]):
                 seen.add(int(t))
                 todo.append(int(t))
     return seen
 
 
-def test_min_abs_cm_is_the_best_connected_shape_in_tolerance(goal_set: Path) -> None:
+@pytest.mark.parametrize("route", ["band", "any"])
+def test_min_abs_cm_is_the_best_connected_shape_in_tolerance(goal_set: Path, route: str) -> None:
     ctl = MorphController.from_run(goal_set)
     rng = np.random.default_rng(11)
-    improved = 0
+    improved = left = 0
     for _ in range(20):
         x = ctl.lower + rng.random(2) * (ctl.upper - ctl.lower)
         req = {"cl": float(rng.uniform(0.36, 0.54))}
         plain = control(ctl, x, req)
-        p = control(ctl, x, req, prefer="min-abs-cm")
+        p = control(ctl, x, req, prefer="min-abs-cm", prefer_route=route)
         if not plain.reached:
             assert p.preference is None
             continue
@@ -62,10 +66,10 @@ def test_min_abs_cm_is_the_best_connected_shape_in_tolerance(goal_set: Path) -> 
             if end.size
             else int(goal.nearest(len(goal.levels) - 1, plain.states[-1:])[0])
         )
-        ok = [
-            t for t in _connected(lev.neighbors, s) if abs(lev.cl[t] - req["cl"]) <= ctl.tolerance
-        ]
-        best = min(min(abs(lev.cm[t]) for t in ok), abs(plain.cm[-1]))
+        within = np.abs(lev.cl - req["cl"]) <= ctl.tolerance
+        reach = _connected(lev.neighbors, s, within if route == "band" else None)
+        ok = [t for t in reach if within[t]]
+        best = min([abs(lev.cm[t]) for t in ok] + [abs(plain.cm[-1])])
         assert abs(p.cm[-1]) == pytest.approx(best, abs=1e-15)
         # the coefficients reported are the model's at the final shape
         cl, _ = ctl.coefficients(p.states[-1:])
@@ -78,7 +82,17 @@ def test_min_abs_cm_is_the_best_connected_shape_in_tolerance(goal_set: Path) -> 
         for a, b in zip([s, *nodes], nodes, strict=False):
             assert a == b or b in lev.neighbors[a]
         improved += abs(p.cm[-1]) < abs(plain.cm[-1])
+        # the shapes after the band is first reached: all within it on the band route
+        met = np.abs(p.cl - req["cl"]) <= ctl.tolerance
+        after = met[int(np.argmax(met)) :]
+        assert p.preference["off_band"] == int(np.sum(~after))
+        assert p.preference["route"] == route
+        if route == "band":
+            assert after.all()
+        left += p.preference["off_band"] > 0
     assert improved > 0
+    if route == "any":  # the check above can fail: some routes do leave the band
+        assert left > 0
 
 
 def test_min_travel_is_not_longer(goal_set: Path) -> None:
@@ -127,6 +141,14 @@ def test_cli_prefer_and_schedule_column(
     assert main([*argv, "--prefer", "min-abs-cm", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["preference"]["prefer"] == "min-abs-cm"
+    assert doc["preference"]["route"] == "band" and doc["preference"]["off_band"] == 0
+    assert main([*argv, "--prefer", "min-abs-cm"]) == 0
+    assert "the way stays within tolerance" in capsys.readouterr().out
+    assert main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "any", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["preference"]["route"] == "any"
+    with pytest.raises(SystemExit) as bad_route:  # argparse's choices: one line, exit 2
+        main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "never"])
+    assert bad_route.value.code == 2 and "--prefer-route" in capsys.readouterr().err
     assert main([*argv, "--prefer", "min-cd"]) == 2
     assert "--re" in capsys.readouterr().err
     sched = tmp_path / "f.csv"

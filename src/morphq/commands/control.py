@@ -114,6 +114,13 @@ def format_preference(path: Any) -> str | None:
         f"moves, travel {pref['plain_travel']:.3f}); {path.moves} moves, travel "
         f"{pref['travel']:.3f}, among {pref['candidates']} shapes within tolerance"
     )
+    if pref["off_band"]:
+        line += (
+            f"; {pref['off_band']} shapes on the way after the band was reached do not meet the "
+            "requirement (--prefer-route band keeps it)"
+        )
+    elif pref["prefer"] != "min-travel":
+        line += "; the way stays within tolerance"
     band = pref.get("refined")
     if band:
         req = ", ".join(f"{k} = {v:g}" for k, v in band["learned"].items())
@@ -190,6 +197,7 @@ def run(args: argparse.Namespace) -> int:
         prefer=args.prefer,
         reynolds=args.reynolds,
         prefer_refine=args.prefer_refine,
+        prefer_route=args.prefer_route,
     )
     if args.write_dat is not None:
         from morphq.commands.aero_output import write_final_shape

@@ -12,7 +12,8 @@ __all__ = ["add_tolerance_option", "parse_tolerance"]
 
 
 def add_tolerance_option(p: Any) -> None:
-    """The ``--no-learn``, ``--prefer``, ``--prefer-refine``, ``--re`` and ``--tol`` options of ``control`` and ``fly``."""
+    """The ``--no-learn``, ``--prefer``, ``--prefer-refine``, ``--prefer-route``, ``--re`` and
+    ``--tol`` options of ``control`` and ``fly``."""
     p.add_argument(
         "--no-learn",
         action="store_true",
@@ -37,6 +38,16 @@ def add_tolerance_option(p: Any) -> None:
             "with --prefer: choose also among the shapes within tolerance of a goal learned with "
             "4x the nodes along the band (learned into the run where none is near yet, reused "
             "after)"
+        ),
+    )
+    p.add_argument(
+        "--prefer-route",
+        choices=("band", "any"),
+        default="band",
+        help=(
+            "with --prefer: band (default) moves on through shapes within tolerance only, so "
+            "the requirement once met is kept on the way; any lets the way leave the band "
+            "(more shapes to choose among)"
         ),
     )
     p.add_argument(

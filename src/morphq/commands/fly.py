@@ -144,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         prefer=[seg["prefer"] or args.prefer for seg in schedule],
         reynolds=[seg["re"] if seg["re"] is not None else args.reynolds for seg in schedule],
         prefer_refine=args.prefer_refine,
+        prefer_route=args.prefer_route,
     )
     labels = [s["segment"] for s in schedule]
     for k, seg in enumerate(flight.segments):

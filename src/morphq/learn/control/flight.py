@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.learn.control.morph import Command, Controller, MorphPath, reach
-from morphq.learn.control.prefer import prefer_path
+from morphq.learn.control.prefer import ROUTES, prefer_path
 
-__all__ = ["Flight", "check_refine", "control", "fly"]
+__all__ = ["Flight", "check_refine", "check_route", "control", "fly"]
 
 
 def control(
@@ -35,6 +35,7 @@ def control(
     prefer: str | None = None,
     reynolds: float | None = None,
     prefer_refine: bool = False,
+    prefer_route: str = "band",
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -68,6 +69,10 @@ def control(
         tolerance of a goal learned with more nodes along the band
         (:meth:`Controller.refined_goal`: learned into the run where none is near yet,
         reused after), so the preferred shape is at least as good as without it.
+    prefer_route : {"band", "any"}
+        With ``prefer``: ``"band"`` (default) moves on through shapes within tolerance only,
+        so the requirement once met is kept; ``"any"`` lets the way leave the band
+        (:func:`morphq.learn.control.prefer.prefer_path`).
 
     Returns
     -------
@@ -78,7 +83,7 @@ def control(
     ValueError
         For a start outside D, an unknown goal coefficient, a goal outside the learned
         range, or a bad tolerance; ``prefer_refine`` without ``prefer`` or with
-        ``learn=False``;
+        ``learn=False``; an unknown ``prefer_route``;
         :class:`~morphq.learn.control.morph.NotCoveredError` (with ``learn=False``).
 
     Examples
@@ -93,6 +98,7 @@ def control(
     req = controller.check_requirement(goal)
     tol = controller.tolerances(tolerance)
     x = controller.check_start(start)
+    check_route(prefer_route)
     check_refine(prefer_refine, [prefer], learn, [controller])
     cost = None if prefer is None else controller.preference_cost(prefer, reynolds)
     cl0, cm0 = (float(v[0]) for v in controller.coefficients(x[None, :]))
@@ -105,7 +111,20 @@ def control(
         prefer=prefer,
         cost=cost,
         refine=prefer_refine,
+        route=prefer_route,
     )
+
+
+def check_route(route: str) -> None:
+    """Refuse a ``prefer_route`` other than those of :data:`~morphq.learn.control.prefer.ROUTES`.
+
+    Raises
+    ------
+    ValueError
+        Naming the routes allowed.
+    """
+    if route not in ROUTES:
+        raise ValueError(f"prefer_route must be one of {', '.join(ROUTES)}, got {route!r}")
 
 
 def check_refine(
@@ -144,6 +163,7 @@ def _segment(
     prefer: str | None,
     cost: tuple[Any, str] | None,
     refine: bool = False,
+    route: str = "band",
 ) -> MorphPath:
     """One requirement: :func:`~morphq.learn.control.morph.reach`, then the preference
     (with ``refine``, also along a goal with more nodes on the band)."""
@@ -153,7 +173,7 @@ def _segment(
     refined = None
     if refine and path.reached:
         refined = ctl.refined_goal(command.requirement, command.tolerances)
-    return prefer_path(ctl, path, prefer, *cost, refined=refined)
+    return prefer_path(ctl, path, prefer, *cost, refined=refined, route=route)
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,6 +226,7 @@ def fly(
     prefer: str | Sequence[str | None] | None = None,
     reynolds: float | Sequence[float | None] | None = None,
     prefer_refine: bool = False,
+    prefer_route: str = "band",
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 
@@ -232,6 +253,8 @@ def fly(
     reynolds : float or sequence, optional
         The Reynolds number of ``"min-cd"``, for every segment or one per segment.
     prefer_refine : bool
+        As for :func:`control`, for every segment with a preference.
+    prefer_route : {"band", "any"}
         As for :func:`control`, for every segment with a preference.
 
     Returns
@@ -264,6 +287,7 @@ def fly(
     )
     if len(res) != len(reqs):
         raise ValueError(f"reynolds must give one entry per segment ({len(reqs)}), got {len(res)}")
+    check_route(prefer_route)
     check_refine(prefer_refine, prefs, learn, ctls)
     tols = {id(c): c.tolerances(tolerance) for c in ctls}
     costs = {
@@ -289,6 +313,7 @@ def fly(
             prefer=pref,
             cost=cost,
             refine=prefer_refine,
+            route=prefer_route,
         )
         segments.append(seg)
         x, cl0, cm0 = seg.states[-1], float(seg.cl[-1]), float(seg.cm[-1])

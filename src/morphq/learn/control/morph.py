@@ -19,6 +19,10 @@ preference):
    that meets the *commanded* requirement: every required coefficient within its own
    tolerance (:meth:`Controller.meets`). The same search rescues a learned goal's policy where
    it fails (a greedy move into a boundary, or a return to a node already visited).
+   With the search on, the path also stops at its first shape that meets the commanded
+   requirement: the learned goal it follows may be another value, whose walk would pass
+   through the band and out of it again (``search=False`` is the learned policies' walk
+   alone).
 3. **Learning on demand** (:func:`reach`): where no learned goal's controller reaches the
    requirement, it is learned (:meth:`Controller.learn_goal`, supplied by the problem) or
    refused (:class:`NotCoveredError`).
@@ -417,6 +421,10 @@ def plan(ctl: Controller, goal: GoalPolicy, command: Command, *, search: bool) -
             kinds.append(kind)
             cls.append(float(lev.cl[node]))
             cms.append(float(lev.cm[node]))
+            if search and ctl.meets(lev.cl[node : node + 1], lev.cm[node : node + 1], req, tol)[0]:
+                # the commanded requirement is met: the shape stops here, even where the
+                # learned goal it follows (another value) would walk on
+                break
     end_cl, end_cm = np.array([cls[-1]]), np.array([cms[-1]])
     d = float(ctl.distance(end_cl, end_cm, req)[0])
     errors = {k: float(v[0]) for k, v in ctl.errors(end_cl, end_cm, req).items()}

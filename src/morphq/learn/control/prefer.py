@@ -5,8 +5,12 @@ requirement (:func:`morphq.learn.control.flight.control`) and, once it has reach
 moves on to the best shape within tolerance that the learned graph reaches: on the finest
 level of the goal it followed, among the nodes connected to where it stopped that meet every
 required coefficient within its tolerance, the one of least cost, by the shortest route
-(moves of kind ``"prefer"``; the shapes on the way need not meet the requirement, only the
-preferred one). Every node's coefficients are known, so this is planning on
+(moves of kind ``"prefer"``). With ``route="band"`` (the default) every shape on the way
+meets the requirement too, so that a requirement once met is kept while the shape moves on:
+the nodes are those connected to where it stopped through nodes within tolerance; with
+``route="any"`` the route may leave the band and come back (more candidates, and shapes on
+the way that do not meet the requirement: ``preference["off_band"]`` counts them). Every
+node's coefficients are known, so this is planning on
 the learned graph; only the cost may need a model (drag: the problem supplies it,
 :meth:`morphq.learn.control.morph.Controller.preference_cost`).
 
@@ -15,7 +19,8 @@ the learned graph; only the cost may need a model (drag: the problem supplies it
 - ``"min-travel"``: the shortest path in the state (D normalised to the unit box): from the
   start to the finest level's nearest node, then the shortest route, in length, over its
   neighbour graph to a node within tolerance (Dijkstra); taken where it is shorter than the
-  plain controller's path.
+  plain controller's path. It ends at the first shape within tolerance on its way, so it
+  never leaves the band once in it, whatever ``route``.
 
 With ``refined`` (``control(..., prefer_refine=True)``), the finest level of a goal learned
 with more nodes along the band (:meth:`~morphq.learn.control.morph.Controller.refined_goal`)
@@ -44,7 +49,11 @@ from morphq.learn.control.morph import (
     route_to,
 )
 
-__all__ = ["CostFunction", "path_travel", "prefer_path"]
+__all__ = ["ROUTES", "CostFunction", "off_band", "path_travel", "prefer_path"]
+
+#: How a preference may move once the requirement is met: ``"band"`` only through shapes within
+#: tolerance, ``"any"`` through any shape (:func:`prefer_path`).
+ROUTES = ("band", "any")
 
 #: ``cost(states (m, N), cl (m,), cm (m,)) -> (m,)``: the cost of shapes (lower is better).
 CostFunction = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], Any]
@@ -54,6 +63,29 @@ def path_travel(ctl: Controller, states: NDArray[np.float64]) -> float:
     """Length of a path of shapes in D normalised to the unit box (each axis by its range)."""
     u = (np.asarray(states, dtype=np.float64) - ctl.lower) / (ctl.upper - ctl.lower)
     return float(np.sum(np.linalg.norm(np.diff(u, axis=0), axis=1)))
+
+
+def off_band(met: NDArray[np.bool_]) -> int:
+    """How many shapes of a path do not meet the requirement after the first that does.
+
+    ``met`` (m,): whether each shape of the path meets every required coefficient within its
+    tolerance. A path that keeps a requirement once met gives 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> off_band(np.array([False, True, True, False, True]))
+    1
+    """
+    met = np.asarray(met, dtype=bool)
+    first = np.flatnonzero(met)
+    return 0 if not first.size else int(np.sum(~met[first[0] :]))
+
+
+def _within(neighbors: NDArray[np.int64], ok: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """The neighbour table with every move into a node outside the band made a boundary (-1)."""
+    safe = np.where(neighbors >= 0, neighbors, 0)
+    return np.where((neighbors >= 0) & ok[safe], neighbors, -1)
 
 
 def _dijkstra(
@@ -114,19 +146,23 @@ def _with_steps(
 
 
 def _option(
-    ctl: Controller, path: MorphPath, gi: int, ok_of: Callable[[Any], Any]
+    ctl: Controller, path: MorphPath, gi: int, ok_of: Callable[[Any], Any], band: bool
 ) -> tuple[Any, int, int, dict[int, int], NDArray[np.int64], bool]:
     """On goal ``gi``'s finest level: (level, its index, the node where the plain path stopped
     or its nearest, the breadth-first parents from it, the connected nodes within tolerance,
-    whether the plain end is that node)."""
+    whether the plain end is that node). With ``band``, connected through nodes within
+    tolerance only (none if the hand-over node itself is outside it)."""
     goal = ctl.goals[gi]
     last = len(goal.levels) - 1
     lev = goal.levels[last]
     end = path.states[-1]
     on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
     s = int(on[0]) if on.size else int(goal.nearest(last, end[None, :])[0])
-    parent = {s: -1, **dict(breadth_first(lev.neighbors, s))}
     ok = ok_of(lev)
+    if band and not ok[s]:
+        return lev, last, s, {s: -1}, np.zeros(0, dtype=np.int64), bool(on.size)
+    neighbors = _within(lev.neighbors, ok) if band else lev.neighbors
+    parent = {s: -1, **dict(breadth_first(neighbors, s))}
     idx = np.array(sorted(t for t in parent if ok[t]), dtype=np.int64)
     return lev, last, s, parent, idx, bool(on.size)
 
@@ -139,6 +175,7 @@ def prefer_path(
     model: str,
     *,
     refined: tuple[int, dict[str, Any] | None] | None = None,
+    route: str = "band",
 ) -> MorphPath:
     """The plain controller's ``path``, moved on to the preferred shape within tolerance.
 
@@ -160,13 +197,20 @@ def prefer_path(
         nodes within tolerance are candidates too, beside the followed goal's (reached from
         where the plain path stopped by a hand-over to that level's nearest node), so the
         preferred shape is never worse than without it.
+    route : {"band", "any"}
+        ``"band"``: every shape on the way to the preferred one meets the requirement too
+        (the candidates are the shapes within tolerance connected to where the plain path
+        stopped through shapes within tolerance); ``"any"``: the way may leave the band
+        (:data:`ROUTES`).
 
     Returns
     -------
     MorphPath
         With ``preference`` set: ``prefer``, ``model``, ``cost`` (the preferred shape's),
         ``plain_cost`` (where the plain controller stopped), ``plain_moves``, ``plain_travel``,
-        ``travel``, ``candidates`` (shapes within tolerance it chose among) and, with
+        ``travel``, ``candidates`` (shapes within tolerance it chose among), ``route``,
+        ``off_band`` (shapes of the path outside the tolerance after the first within it,
+        :func:`off_band`: 0 with ``route="band"``) and, with
         ``refined``, ``refined`` (``learned``: the refined goal's requirement,
         ``learned_on_demand``: its entry if learned now, ``candidates``: its shapes among
         them, ``chosen``: whether the preferred shape is one of its nodes).
@@ -174,10 +218,12 @@ def prefer_path(
     Raises
     ------
     ValueError
-        For an unknown preference.
+        For an unknown preference or route.
     """
     if prefer not in PREFERENCES:
         raise ValueError(f"unknown preference {prefer!r}; allowed: {', '.join(PREFERENCES)}")
+    if route not in ROUTES:
+        raise ValueError(f"unknown route {route!r}; allowed: {', '.join(ROUTES)}")
     if not path.reached:
         return path
     goals = [ctl.candidate_goals(path.learned, 1)[0]]
@@ -190,6 +236,7 @@ def prefer_path(
     plain_travel = path_travel(ctl, path.states)
     end = path.states[-1]
     report: dict[str, Any] = {"prefer": prefer, "model": model, "plain_moves": path.moves}
+    report["route"] = route
     report["plain_travel"] = plain_travel
     counts: list[int] = []
     chosen = -1  # the option (index into goals) the preferred shape comes from
@@ -221,7 +268,7 @@ def prefer_path(
         report["plain_cost"] = plain
         best_cost = plain
         for k, gi in enumerate(goals):
-            lev, last, s, parent, idx, on = _option(ctl, path, gi, ok_of)
+            lev, last, s, parent, idx, on = _option(ctl, path, gi, ok_of, route == "band")
             counts.append(int(idx.size))
             if not idx.size:
                 continue
@@ -236,6 +283,8 @@ def prefer_path(
         report["cost"] = best_cost
         report["travel"] = path_travel(ctl, out.states)
     report["candidates"] = int(sum(counts))
+    met = ctl.meets(out.cl, out.cm, path.requirement, path.tolerances)
+    report["off_band"] = off_band(met)
     if refined is not None:
         gi = int(refined[0])
         report["refined"] = {
