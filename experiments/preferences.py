@@ -4,7 +4,8 @@ controller's.
 For ``--commands`` random (start, requirement) commands (the draws of experiments/commands.py),
 morph with the plain controller (learning on demand, into a scratch copy ``--work``) and with
 each preference (``min-cd`` at ``--re`` from NeuralFoil on an inviscid run, ``min-abs-cm``,
-``min-travel``); report, over the commands whose plain path reached its requirement, the
+``min-travel``; ``min-cd`` and ``min-abs-cm`` also with ``prefer_route="band"``); report, over
+the commands whose plain path reached its requirement, the
 median and worst (largest) cd, |cm| and travel of the preferred shape beside the plain one's.
 cd is evaluated again on the final shapes by a fresh NeuralFoil model (not the controller's
 cost cache). Prints the table of docs/control.md ("Preferences") and writes it as JSON.
@@ -42,10 +43,13 @@ from morphq.aero import make_model
 from morphq.airfoil.problem import full_parameters
 from morphq.experiment.control import MorphController
 from morphq.learn.control.flight import control
-from morphq.learn.control.prefer import path_travel
+from morphq.learn.control.prefer import off_band, path_travel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from peers import draws
+
+#: The preferences also flown with ``prefer_route="band"`` (min-travel never leaves the band).
+BAND_ROUTE = ("min-cd", "min-abs-cm")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     ctl2 = _copy(args.run_dir, Path(f"{work}.refine")) if refine else None
     nf = make_model(dataclasses.replace(ctl.config.aero, model="neuralfoil", reynolds=args.re))
     rows: dict[str, list[Any]] = {"plain": [], "min-cd": [], "min-abs-cm": [], "min-travel": []}
+    for pref in BAND_ROUTE:
+        rows[f"{pref} (route band)"] = []
     if refine:
         rows["plain (refine copy)"] = []
         for k in refine:
@@ -79,6 +85,10 @@ def main(argv: list[str] | None = None) -> int:
         paths = {"plain": plain}
         for pref in ("min-cd", "min-abs-cm", "min-travel"):
             paths[pref] = control(ctl, x, req, learn=True, prefer=pref, reynolds=args.re)
+        for pref in BAND_ROUTE:  # the way within the band (--prefer-route band)
+            paths[f"{pref} (route band)"] = control(
+                ctl, x, req, learn=True, prefer=pref, reynolds=args.re, prefer_route="band"
+            )
         if ctl2 is not None:
             paths["plain (refine copy)"] = control(ctl2, x, req, learn=True)
             for pref in refine:
@@ -99,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         got = {}
         for (name, q), c in zip(paths.items(), cd, strict=True):
             assert q.reached
-            got[name] = (float(c), abs(float(q.cm[-1])), path_travel(ctl, q.states), q.moves)
+            left = off_band(ctl.meets(q.cl, q.cm, q.requirement, q.tolerances))
+            got[name] = (float(c), abs(float(q.cm[-1])), path_travel(ctl, q.states), q.moves, left)
             rows[name].append(got[name])
         metric = {"min-cd": 0, "min-abs-cm": 1, "min-travel": 2}
         for pref in refine:
@@ -113,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
         f"(seed {args.seed}); cd from NeuralFoil at Re {args.re:g}"
     )
     print(f"{'shape':<24} {'cd median':>10} {'cd worst':>9} {'|cm| med':>9} {'|cm| worst':>10} "
-          f"{'travel med':>10} {'travel worst':>12} {'moves med':>9}")  # fmt: skip
+          f"{'travel med':>10} {'travel worst':>12} {'moves med':>9} {'leave band':>10} "
+          f"{'most off':>8}")  # fmt: skip
     for name, r in rows.items():
         a = np.array(r)
         out[name] = {
@@ -121,12 +133,13 @@ def main(argv: list[str] | None = None) -> int:
             "abs_cm_median": float(np.median(a[:, 1])), "abs_cm_worst": float(a[:, 1].max()),
             "travel_median": float(np.median(a[:, 2])), "travel_worst": float(a[:, 2].max()),
             "moves_median": float(np.median(a[:, 3])),
+            "off_band_paths": int(np.sum(a[:, 4] > 0)), "off_band_worst": int(a[:, 4].max()),
         }  # fmt: skip
         s = out[name]
         print(
             f"{name:<24} {s['cd_median']:>10.5f} {s['cd_worst']:>9.5f} {s['abs_cm_median']:>9.4f} "
             f"{s['abs_cm_worst']:>10.4f} {s['travel_median']:>10.3f} {s['travel_worst']:>12.3f} "
-            f"{s['moves_median']:>9.0f}"
+            f"{s['moves_median']:>9.0f} {s['off_band_paths']:>10d} {s['off_band_worst']:>8d}"
         )
     for pref in refine:
         c = np.array(costs[pref])

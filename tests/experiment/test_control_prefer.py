@@ -141,11 +141,16 @@ def test_cli_prefer_and_schedule_column(
     assert main([*argv, "--prefer", "min-abs-cm", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["preference"]["prefer"] == "min-abs-cm"
-    assert doc["preference"]["route"] == "band" and doc["preference"]["off_band"] == 0
+    assert doc["preference"]["route"] == "any"
+    off = doc["preference"]["off_band"]
     assert main([*argv, "--prefer", "min-abs-cm"]) == 0
+    line = "the way leaves the band" if off else "the way stays within tolerance"
+    assert line in capsys.readouterr().out
+    assert main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "band", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["preference"]["route"] == "band" and doc["preference"]["off_band"] == 0
+    assert main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "band"]) == 0
     assert "the way stays within tolerance" in capsys.readouterr().out
-    assert main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "any", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["preference"]["route"] == "any"
     with pytest.raises(SystemExit) as bad_route:  # argparse's choices: one line, exit 2
         main([*argv, "--prefer", "min-abs-cm", "--prefer-route", "never"])
     assert bad_route.value.code == 2 and "--prefer-route" in capsys.readouterr().err
@@ -163,6 +168,19 @@ def test_cli_prefer_and_schedule_column(
         prefer=["min-abs-cm", None, "min-travel"],
     )
     assert flight.segments[1].preference is None
+    kept = fly(
+        MorphController.from_run(goal_set),
+        [0.45, 0.4, 0.5],
+        [12.0, 1.0],
+        prefer="min-abs-cm",
+        prefer_route="band",
+    )
+    for seg in kept.segments:
+        assert seg.preference is not None and seg.preference["route"] == "band"
+        met = np.abs(seg.cl - seg.requirement["cl"]) <= seg.tolerances["cl"]
+        assert met[int(np.argmax(met)) :].all()
+    with pytest.raises(ValueError, match="prefer_route must be one of any, band"):
+        fly(MorphController.from_run(goal_set), [0.45], prefer="min-abs-cm", prefer_route="x")
     bad = tmp_path / "bad.csv"
     bad.write_text("segment,cl,prefer\na,0.45,max-lift\n")
     assert main(["fly", str(goal_set), "--schedule", str(bad)]) == 2

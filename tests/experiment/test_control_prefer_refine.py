@@ -34,13 +34,12 @@ def _copy(src: Path, dst: Path) -> Path:
 
 def _best_abs_cm(ctl: MorphController, gi: int, end: np.ndarray, cl: float) -> float:
     """Brute force: least |cm| among goal ``gi``'s finest nodes within tolerance connected to
-    the node at ``end`` (or its nearest) through nodes within tolerance."""
+    the node at ``end`` (or its nearest)."""
     goal = ctl.goals[gi]
     lev = goal.levels[-1]
     on = np.flatnonzero(np.all(lev.nodes == end, axis=1))
     s = int(on[0]) if on.size else int(goal.nearest(len(goal.levels) - 1, end[None, :])[0])
-    within = np.abs(lev.cl - cl) <= ctl.tolerance  # the band route: through the band only
-    ok = [t for t in _connected(lev.neighbors, s, within) if within[t]]
+    ok = [t for t in _connected(lev.neighbors, s) if abs(lev.cl[t] - cl) <= ctl.tolerance]
     return min((abs(float(lev.cm[t])) for t in ok), default=np.inf)
 
 

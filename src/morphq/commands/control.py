@@ -108,19 +108,13 @@ def format_preference(path: Any) -> str | None:
     if pref is None:
         return None
     what = {"min-cd": "cd", "min-abs-cm": "|cm|", "min-travel": "travel"}[pref["prefer"]]
+    shapes = "shape" if pref["candidates"] == 1 else "shapes"
     line = (
         f"preferred {pref['prefer']} ({pref['model']}): {what} {pref['cost']:.5g} against "
         f"{pref['plain_cost']:.5g} where the plain controller stops ({pref['plain_moves']} "
         f"moves, travel {pref['plain_travel']:.3f}); {path.moves} moves, travel "
-        f"{pref['travel']:.3f}, among {pref['candidates']} shapes within tolerance"
+        f"{pref['travel']:.3f}, among {pref['candidates']} {shapes} within tolerance"
     )
-    if pref["off_band"]:
-        line += (
-            f"; {pref['off_band']} shapes on the way after the band was reached do not meet the "
-            "requirement (--prefer-route band keeps it)"
-        )
-    elif pref["prefer"] != "min-travel":
-        line += "; the way stays within tolerance"
     band = pref.get("refined")
     if band:
         req = ", ".join(f"{k} = {v:g}" for k, v in band["learned"].items())
@@ -128,6 +122,15 @@ def format_preference(path: Any) -> str | None:
             f" ({band['candidates']} of them on the band of the goal learned for {req} with "
             f"more nodes; the preferred shape {'is' if band['chosen'] else 'is not'} one of them)"
         )
+    if pref["off_band"]:
+        off = pref["off_band"]
+        line += (
+            f"; the way leaves the band: {off} {'shape' if off == 1 else 'shapes'} after the "
+            "requirement was first met "
+            f"{'does' if off == 1 else 'do'} not meet it (--prefer-route band keeps it)"
+        )
+    else:
+        line += "; the way stays within tolerance"
     return line
 
 

@@ -42,12 +42,12 @@ def add_tolerance_option(p: Any) -> None:
     )
     p.add_argument(
         "--prefer-route",
-        choices=("band", "any"),
-        default="band",
+        choices=("any", "band"),
+        default="any",
         help=(
-            "with --prefer: band (default) moves on through shapes within tolerance only, so "
-            "the requirement once met is kept on the way; any lets the way leave the band "
-            "(more shapes to choose among)"
+            "with --prefer: any (default) lets the way to the preferred shape leave the band "
+            "(the line says how many shapes on it miss the requirement); band moves on through "
+            "shapes within tolerance only, so the requirement once met is kept"
         ),
     )
     p.add_argument(

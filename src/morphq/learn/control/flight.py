@@ -35,7 +35,7 @@ def control(
     prefer: str | None = None,
     reynolds: float | None = None,
     prefer_refine: bool = False,
-    prefer_route: str = "band",
+    prefer_route: str = "any",
 ) -> MorphPath:
     """Morph from ``start`` to the requirement ``goal``.
 
@@ -70,9 +70,9 @@ def control(
         (:meth:`Controller.refined_goal`: learned into the run where none is near yet,
         reused after), so the preferred shape is at least as good as without it.
     prefer_route : {"band", "any"}
-        With ``prefer``: ``"band"`` (default) moves on through shapes within tolerance only,
-        so the requirement once met is kept; ``"any"`` lets the way leave the band
-        (:func:`morphq.learn.control.prefer.prefer_path`).
+        With ``prefer``: ``"any"`` (default) lets the way to the preferred shape leave the
+        band and come back; ``"band"`` moves on through shapes within tolerance only, so the
+        requirement once met is kept (:func:`morphq.learn.control.prefer.prefer_path`).
 
     Returns
     -------
@@ -163,7 +163,7 @@ def _segment(
     prefer: str | None,
     cost: tuple[Any, str] | None,
     refine: bool = False,
-    route: str = "band",
+    route: str = "any",
 ) -> MorphPath:
     """One requirement: :func:`~morphq.learn.control.morph.reach`, then the preference
     (with ``refine``, also along a goal with more nodes on the band)."""
@@ -226,7 +226,7 @@ def fly(
     prefer: str | Sequence[str | None] | None = None,
     reynolds: float | Sequence[float | None] | None = None,
     prefer_refine: bool = False,
-    prefer_route: str = "band",
+    prefer_route: str = "any",
 ) -> Flight:
     """Fly a schedule of requirements: morph to each in turn from the previous end shape.
 

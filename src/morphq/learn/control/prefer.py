@@ -5,11 +5,13 @@ requirement (:func:`morphq.learn.control.flight.control`) and, once it has reach
 moves on to the best shape within tolerance that the learned graph reaches: on the finest
 level of the goal it followed, among the nodes connected to where it stopped that meet every
 required coefficient within its tolerance, the one of least cost, by the shortest route
-(moves of kind ``"prefer"``). With ``route="band"`` (the default) every shape on the way
-meets the requirement too, so that a requirement once met is kept while the shape moves on:
-the nodes are those connected to where it stopped through nodes within tolerance; with
-``route="any"`` the route may leave the band and come back (more candidates, and shapes on
-the way that do not meet the requirement: ``preference["off_band"]`` counts them). Every
+(moves of kind ``"prefer"``). With ``route="any"`` (the default) the way may leave the band
+and come back: shapes on it need not meet the requirement, only the preferred one
+(``preference["off_band"]`` counts those that do not). With ``route="band"`` every shape on
+the way meets the requirement too, so that a requirement once met is kept while the shape
+moves on: the candidates are the nodes connected to where it stopped through nodes within
+tolerance. On a thin band these are few: the finest level's directional neighbours cross a
++-0.001 band of cl rather than run along it (docs/control.md, "Preferences"). Every
 node's coefficients are known, so this is planning on
 the learned graph; only the cost may need a model (drag: the problem supplies it,
 :meth:`morphq.learn.control.morph.Controller.preference_cost`).
@@ -51,9 +53,9 @@ from morphq.learn.control.morph import (
 
 __all__ = ["ROUTES", "CostFunction", "off_band", "path_travel", "prefer_path"]
 
-#: How a preference may move once the requirement is met: ``"band"`` only through shapes within
-#: tolerance, ``"any"`` through any shape (:func:`prefer_path`).
-ROUTES = ("band", "any")
+#: How a preference may move once the requirement is met: ``"any"`` through any shape (the
+#: default), ``"band"`` only through shapes within tolerance (:func:`prefer_path`).
+ROUTES = ("any", "band")
 
 #: ``cost(states (m, N), cl (m,), cm (m,)) -> (m,)``: the cost of shapes (lower is better).
 CostFunction = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], Any]
@@ -175,7 +177,7 @@ def prefer_path(
     model: str,
     *,
     refined: tuple[int, dict[str, Any] | None] | None = None,
-    route: str = "band",
+    route: str = "any",
 ) -> MorphPath:
     """The plain controller's ``path``, moved on to the preferred shape within tolerance.
 
@@ -197,10 +199,10 @@ def prefer_path(
         nodes within tolerance are candidates too, beside the followed goal's (reached from
         where the plain path stopped by a hand-over to that level's nearest node), so the
         preferred shape is never worse than without it.
-    route : {"band", "any"}
-        ``"band"``: every shape on the way to the preferred one meets the requirement too
-        (the candidates are the shapes within tolerance connected to where the plain path
-        stopped through shapes within tolerance); ``"any"``: the way may leave the band
+    route : {"any", "band"}
+        ``"any"`` (default): the way may leave the band; ``"band"``: every shape on the way to
+        the preferred one meets the requirement too (the candidates are the shapes within
+        tolerance connected to where the plain path stopped through shapes within tolerance)
         (:data:`ROUTES`).
 
     Returns
