@@ -280,8 +280,8 @@ def prefer_path(
             if np.isfinite(c[j]) and c[j] < best_cost:
                 best_cost, chosen = float(c[j]), k
                 prefix = [] if on else [s]
-                route = prefix + route_to(parent, int(idx[j]))
-                out = _with_steps(ctl, path, lev, last + 1, route, "prefer")
+                way = prefix + route_to(parent, int(idx[j]))
+                out = _with_steps(ctl, path, lev, last + 1, way, "prefer")
         report["cost"] = best_cost
         report["travel"] = path_travel(ctl, out.states)
     report["candidates"] = int(sum(counts))
