@@ -2,9 +2,10 @@
 
 Run::
 
-    python experiments/xfoil_parity.py                      # both tables (needs xfoil, ~1 min)
-    python experiments/xfoil_parity.py --files              # coordinate files only
+    python experiments/xfoil_parity.py                      # every table (needs xfoil, ~2 min)
+    python experiments/xfoil_parity.py --files              # coordinate files only (both)
     python experiments/xfoil_parity.py --naca               # NACA sections only
+    python experiments/xfoil_parity.py --inviscid           # no viscous tables (no NeuralFoil)
     python experiments/xfoil_parity.py --write-reference tests/data/xfoil699_naca_pane_inviscid.csv
     python experiments/xfoil_parity.py --figure docs/figures/naca_styles.png
 
@@ -12,7 +13,10 @@ Run::
    sections that AeroSandbox bundles (:data:`UIUC`, read from AeroSandbox's own copy; nothing
    fetched), each given to XFOIL with ``LOAD`` as the file itself (XFOIL's frame, its own
    points) and to ``morphq aero --coords FILE --no-repanel`` (vortex and, repanelled to 160,
-   again). Inviscid, -4 to 10 deg: largest cl and cm differences, worst case named.
+   again). Inviscid, -4 to 10 deg: largest cl and cm differences, worst case named. Then
+   viscous at Re = 1e6 (XFOIL ``VISC`` on the file ``LOAD``ed itself, Ncrit 9) against
+   morphq's viscous model NeuralFoil on the same coordinates (cl, cm, cd; XFOIL's
+   non-converged points counted).
 2. **XFOIL's NACA sections**: XFOIL's ``NACA dddd`` + ``PANE`` for :data:`NACA` (12
    sections), inviscid, -4 to 10 deg, against ``--naca dddd --naca-style xfoil`` (the vortex
    method on morphq's rebuild of that geometry) and against the standard NACA geometry; and
@@ -27,6 +31,7 @@ import argparse
 import subprocess
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,17 +71,28 @@ def _asb_file(name: str) -> Path:
     )
 
 
-def _xfoil(commands: list[str], files: dict[str, str]) -> dict[str, np.ndarray]:
-    """Run one XFOIL session; the rows (alpha, CL, CD, CDp, CM, Top_Xtr, Bot_Xtr) of each PACC file."""
+def _xfoil(
+    commands: list[str], files: dict[str, str], timeout: float = 600.0
+) -> dict[str, np.ndarray]:
+    """Run one XFOIL session; the rows (alpha, CL, CD, CDp, CM, Top_Xtr, Bot_Xtr) of each PACC file.
+
+    A session still running after ``timeout`` seconds is killed; the points its polar files
+    hold by then are kept (XFOIL appends each converged point as it goes).
+    """
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for name, text in files.items():
             (work / name).write_text(text)
         env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
-        subprocess.run(
-            [find_xfoil()], input="\n".join(["PLOP", "G F", "", *commands, "", "QUIT", ""]),
-            text=True, cwd=work, env=env, capture_output=True, timeout=600, check=False,
-        )  # fmt: skip
+        try:
+            subprocess.run(
+                [find_xfoil()], input="\n".join(["PLOP", "G F", "", *commands, "", "QUIT", ""]),
+                text=True, cwd=work, env=env, capture_output=True, timeout=timeout, check=False,
+            )  # fmt: skip
+        except subprocess.TimeoutExpired:
+            print(
+                f"(an XFOIL session ran over {timeout:g} s and was stopped; its points so far kept)"
+            )
         out = {}
         for path in sorted(work.glob("p*.txt")):
             rows = []
@@ -93,9 +109,12 @@ def _xfoil(commands: list[str], files: dict[str, str]) -> dict[str, np.ndarray]:
 def _alfa(alphas: np.ndarray, viscous: bool) -> list[str]:
     if not viscous:
         return [f"ALFA {a:g}" for a in alphas]
+    # from 0 deg up in 1 deg steps, then back down past 0 to the lowest angle, never INIT:
+    # XFOIL 6.99's INIT is a toggle, and before a first solution it marks the boundary layers
+    # initialised when they are not (every point NaN, or a session that never ends)
     up = np.arange(0.0, alphas.max() + 1e-9, 1.0)
-    down = np.arange(-1.0, alphas.min() - 1e-9, -1.0)
-    return ["INIT"] + [f"ALFA {a:g}" for a in up] + ["INIT"] + [f"ALFA {a:g}" for a in down]
+    down = np.arange(up[-1] - 1.0, alphas.min() - 1e-9, -1.0)
+    return [f"ALFA {a:g}" for a in (*up, *down)]
 
 
 def _pick(rows: np.ndarray, alphas: np.ndarray) -> np.ndarray:
@@ -103,7 +122,7 @@ def _pick(rows: np.ndarray, alphas: np.ndarray) -> np.ndarray:
     for k, a in enumerate(alphas):
         hit = np.flatnonzero(np.abs(rows[:, 0] - a) < 1e-3)
         if hit.size:
-            out[k] = rows[hit[-1]]
+            out[k] = rows[hit[0]]  # a viscous march's first pass (angle rising from 0)
     return out
 
 
@@ -119,25 +138,43 @@ def xfoil_naca(sections: tuple[str, ...], reynolds: float = 0.0) -> dict[str, np
     return {d: _pick(raw[f"p{k:02d}"], ALPHAS) for k, d in enumerate(sections)}
 
 
-def xfoil_files(paths: list[Path]) -> dict[str, np.ndarray]:
-    """XFOIL LOAD of each file itself, inviscid polars (rows per angle of :data:`ALPHAS`)."""
-    cmd: list[str] = []
-    files = {}
+def xfoil_files(
+    paths: list[Path], reynolds: float = 0.0, pane: bool = False
+) -> dict[str, np.ndarray]:
+    """XFOIL LOAD of each file itself (then ``PANE`` with ``pane``), polars per :data:`ALPHAS`.
+
+    Inviscid at ``reynolds`` 0, else ``VISC reynolds`` (Ncrit 9, free transition, 200
+    iterations), marched from 0 deg up in 1 deg steps and back down; a NaN row is a point XFOIL did
+    not converge (it writes only converged points to its polar file).
+    """
+    viscous = reynolds > 0
+    sessions: list[tuple[list[str], dict[str, str]]] = []
     for k, p in enumerate(paths):
         air = read_coordinates(p)
         # XFOIL reads Selig files: a Lednicer file is given as the same points in Selig order
-        files[f"f{k}.dat"] = (
-            p.read_text() if air.format == "selig" else selig_text(air.nodes, air.name)
-        )
-        cmd += [f"LOAD f{k}.dat", "OPER", "PACC", f"p{k:02d}.txt", ""]
-        cmd += [*_alfa(ALPHAS, False), "PACC", "PDEL 0", ""]
-    raw = _xfoil(cmd, files)
-    return {str(p): _pick(raw[f"p{k:02d}"], ALPHAS) for k, p in enumerate(paths)}
+        text = p.read_text() if air.format == "selig" else selig_text(air.nodes, air.name)
+        cmd = [f"LOAD f{k}.dat", *(["PANE"] if pane else []), "OPER"]
+        if viscous:  # one session per file: a viscous XFOIL that hangs loses one file only
+            cmd += [f"VISC {reynolds:g}", "ITER 200"]
+        cmd += ["PACC", f"p{k:02d}.txt", "", *_alfa(ALPHAS, viscous), "PACC", "PDEL 0", ""]
+        if viscous or not sessions:
+            sessions.append(([], {}))
+        sessions[-1][0].extend(cmd)
+        sessions[-1][1][f"f{k}.dat"] = text
+    raw: dict[str, np.ndarray] = {}
+    for cmd, files in sessions:
+        raw.update(_xfoil(cmd, files, timeout=120.0 if viscous else 600.0))
+    empty = np.zeros((0, 7))
+    return {str(p): _pick(raw.get(f"p{k:02d}", empty), ALPHAS) for k, p in enumerate(paths)}
+
+
+def _file_paths() -> list[Path]:
+    paths = [ROOT / "tests" / "data" / "airfoils" / f"{n}.dat" for n in FILES]
+    return paths + [_asb_file(n) for n in UIUC if _asb_file(n).is_file()]
 
 
 def files_table() -> None:
-    paths = [ROOT / "tests" / "data" / "airfoils" / f"{n}.dat" for n in FILES]
-    paths += [_asb_file(n) for n in UIUC if _asb_file(n).is_file()]
+    paths = _file_paths()
     ref = xfoil_files(paths)
     print("## Coordinate files in their own frame against XFOIL LOAD, inviscid, -4 to 10 deg\n")
     print(
@@ -203,30 +240,115 @@ def naca_table(viscous: bool = True) -> None:
     print(f"\nWorst (xfoil style, cl): NACA {worst[1]}, {100 * worst[0]:.3f} %.\n")
     if not viscous:
         return
-    from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
-
     visc = xfoil_naca(NACA, reynolds=1e6)
     print(
         "## Viscous, Re = 1e6, Ncrit 9: XFOIL's NACA + PANE against NeuralFoil on the same nodes\n"
     )
-    print("| section | XFOIL cd at 4 deg | NeuralFoil cd | max rel dcd | max abs dcl | max abs dcm | XFOIL points |")  # fmt: skip
+    print("| section | XFOIL cd at 4 deg | NeuralFoil cd | max rel dcd (at deg) | max abs dcl | max abs dcm | XFOIL points |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|")
     worst = (0.0, "")
     for d in NACA:
         x = visc[d]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            nf = neuralfoil_nodes([KulfanCache().get(xfoil_naca_nodes(d))],
-                                  np.zeros(ALPHAS.size, dtype=np.intp), ALPHAS, 1e6)  # fmt: skip
-        rel = np.nanmax(np.abs(nf[:, 3] - x[:, 2]) / x[:, 2])
-        if rel > worst[0]:
-            worst = (float(rel), d)
+        v = _viscous(xfoil_naca_nodes(d), x)
+        if v.rel_cd > worst[0]:
+            worst = (v.rel_cd, d)
         print(
-            f"| NACA {d} | {x[k4, 2]:.5f} | {nf[k4, 3]:.5f} | {100 * rel:.1f} % | "
-            f"{np.nanmax(np.abs(nf[:, 0] - x[:, 1])):.3f} | {np.nanmax(np.abs(nf[:, 2] - x[:, 4])):.4f} | "
-            f"{int(np.sum(np.isfinite(x[:, 1])))}/{ALPHAS.size} |"
+            f"| NACA {d} | {x[k4, 2]:.5f} | {v.nf[k4, 3]:.5f} | {100 * v.rel_cd:.1f} % "
+            f"({v.worst_alpha:g}) | "
+            f"{v.dcl:.3f} | {v.dcm:.4f} | {v.converged}/{ALPHAS.size} |"
         )
     print(f"\nWorst (NeuralFoil cd): NACA {worst[1]}, {100 * worst[0]:.1f} %.\n")
+
+
+@dataclass(frozen=True)
+class _Viscous:
+    """NeuralFoil on some nodes against XFOIL's viscous rows at :data:`ALPHAS`."""
+
+    nf: np.ndarray  # (angles, 5): cl, cl, cm, cd, confidence
+    rel_cd: float  # largest relative cd difference over XFOIL's converged points
+    worst_alpha: float  # where it is
+    dcl: float
+    dcm: float
+    converged: int  # XFOIL's converged points of ALPHAS.size
+    fit_error: float  # the Kulfan fit's largest deviation from the nodes, chords
+
+
+def _viscous(nodes: np.ndarray, x: np.ndarray, reynolds: float = 1e6) -> _Viscous:
+    from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = KulfanCache().get(nodes)
+        nf = neuralfoil_nodes([fit], np.zeros(ALPHAS.size, dtype=np.intp), ALPHAS, reynolds)
+    ok = np.isfinite(x[:, 2])
+    if not ok.any():
+        return _Viscous(nf, np.nan, np.nan, np.nan, np.nan, 0, fit.fit_error)
+    rel = np.where(ok, np.abs(nf[:, 3] - x[:, 2]) / np.where(ok, x[:, 2], 1.0), -1.0)
+    k = int(np.argmax(rel))
+    return _Viscous(
+        nf,
+        float(rel[k]),
+        float(ALPHAS[k]),
+        float(np.max(np.abs(nf[ok, 0] - x[ok, 1]))),
+        float(np.max(np.abs(nf[ok, 2] - x[ok, 4]))),
+        int(ok.sum()),
+        fit.fit_error,
+    )
+
+
+def viscous_files_table(reynolds: float = 1e6) -> None:
+    """The coordinate files viscous: XFOIL LOAD + VISC against NeuralFoil on the same points.
+
+    XFOIL again after ``PANE`` (its own 160 nodes on the file's spline), the way an XFOIL user
+    runs a viscous polar, to tell NeuralFoil's error from XFOIL's on a file's few points.
+    """
+    paths = _file_paths()
+    ref = xfoil_files(paths, reynolds)
+    pane = xfoil_files(paths, reynolds, pane=True)
+    k4 = int(np.flatnonzero(ALPHAS == 4.0)[0])
+    print(
+        f"## Coordinate files viscous, Re = {reynolds:g}, Ncrit 9: XFOIL LOAD + VISC against "
+        "NeuralFoil (morphq's viscous model) on the same points, -4 to 10 deg\n"
+    )
+    print(
+        "| file | points | XFOIL points | XFOIL cd at 4 deg | NeuralFoil cd | max rel dcd (at deg) "
+        "| max abs dcl | max abs dcm | XFOIL + PANE points | cd at 4 deg | max rel dcd (at deg) "
+        "| max abs dcl | Kulfan fit error |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst = {"cd": (0.0, ""), "cl": (0.0, ""), "cm": (0.0, ""), "pane": (0.0, "")}
+    missing = [0, 0]
+    for p in paths:
+        air = read_coordinates(p)
+        x, xp = ref[str(p)], pane[str(p)]
+        v = _viscous(air.nodes, x, reynolds)
+        vp = _viscous(air.nodes, xp, reynolds)
+        missing[0] += ALPHAS.size - v.converged
+        missing[1] += ALPHAS.size - vp.converged
+        for key, val, at in (
+            ("cd", v.rel_cd, f" at {v.worst_alpha:g} deg"),
+            ("cl", v.dcl, ""),
+            ("cm", v.dcm, ""),
+            ("pane", vp.rel_cd, f" at {vp.worst_alpha:g} deg"),
+        ):
+            if val > worst[key][0]:
+                worst[key] = (val, f"{air.name} ({air.panels + 1} points){at}")
+        print(
+            f"| {air.name} (`{p.name}`) | {air.panels + 1} | {v.converged}/{ALPHAS.size} | "
+            f"{x[k4, 2]:.5f} | {v.nf[k4, 3]:.5f} | {100 * v.rel_cd:.1f} % "
+            f"({v.worst_alpha:g}) | {v.dcl:.3f} | {v.dcm:.4f} | {vp.converged}/{ALPHAS.size} | "
+            f"{xp[k4, 2]:.5f} | {100 * vp.rel_cd:.1f} % ({vp.worst_alpha:g}) | {vp.dcl:.3f} | "
+            f"{v.fit_error:.1e} |"
+        )
+    total = len(paths) * ALPHAS.size
+    print(
+        f"\nWorst, against XFOIL on the file's points: cd {worst['cd'][1]}, "
+        f"{100 * worst['cd'][0]:.1f} %; cl {worst['cl'][1]}, {worst['cl'][0]:.3f}; cm "
+        f"{worst['cm'][1]}, {worst['cm'][0]:.4f}. Against XFOIL after PANE: cd "
+        f"{worst['pane'][1]}, {100 * worst['pane'][0]:.1f} %. XFOIL did not converge at "
+        f"{missing[0]} of {total} points on the files' points and {missing[1]} of {total} "
+        "after PANE (left out of the differences).\n"
+    )
 
 
 def figure(path: Path, section: str = "4415") -> None:
@@ -275,7 +397,10 @@ def write_reference(path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--files", action="store_true", help="the coordinate-file table only")
+    ap.add_argument("--files", action="store_true", help="the coordinate-file tables only")
+    ap.add_argument(
+        "--inviscid", action="store_true", help="leave out the viscous tables (no NeuralFoil)"
+    )
     ap.add_argument("--naca", action="store_true", help="the NACA tables only")
     ap.add_argument("--write-reference", type=Path, metavar="CSV")
     ap.add_argument("--figure", type=Path, metavar="PNG", help="draw the two NACA geometries")
@@ -288,8 +413,10 @@ def main() -> None:
         return
     if not args.naca:
         files_table()
+        if not args.inviscid:
+            viscous_files_table()
     if not args.files:
-        naca_table()
+        naca_table(viscous=not args.inviscid)
 
 
 if __name__ == "__main__":

@@ -23,12 +23,13 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from morphq.commands.aero_args import add_parser, parse_alpha, parse_naca
 from morphq.commands.aero_output import (
+    COMPRESSIBILITY,
     SectionNotes,
     plot_target,
     polar_csv,
@@ -221,6 +222,15 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
             polar = section_polar(alphas, config, section=section)
         if args.coords is None and (config.model == "xfoil" or config.naca_style == "xfoil"):
             notes = SectionNotes(geometry=_naca_geometry(config), mach=config.mach)
+    notes = replace(
+        notes,
+        compressibility=COMPRESSIBILITY.get(config.model, "") if config.mach > 0 else "",
+        transition=(
+            (config.ncrit, config.xtr_top, config.xtr_bottom)
+            if config.model == "xfoil" and config.reynolds > 0
+            else None
+        ),
+    )
     for w in caught:
         if issubclass(w.category, AeroAccuracyWarning):
             print(f"morphq aero: warning: {w.message}", file=sys.stderr)

@@ -11,6 +11,7 @@ from typing import Any
 
 __all__ = [
     "CHORD_ANGLE_SHOWN",
+    "COMPRESSIBILITY",
     "SectionNotes",
     "plot_target",
     "polar_csv",
@@ -23,6 +24,17 @@ __all__ = [
 
 #: The chord line's angle to the x axis is stated when it exceeds this (degrees).
 CHORD_ANGLE_SHOWN = 0.01
+#: How each model applies ``--mach`` (the JSON's "compressibility").
+COMPRESSIBILITY = {
+    "vortex": "karman-tsien",
+    "xfoil": "karman-tsien",
+    "neuralfoil": "prandtl-glauert",
+}
+COMPRESSIBILITY_TEXT = {
+    "karman-tsien": "Karman-Tsien, as XFOIL's MACH",
+    "prandtl-glauert": "Prandtl-Glauert on NeuralFoil's cl and cm by morphq: NeuralFoil "
+    "itself takes no Mach number",
+}
 
 
 @dataclass(frozen=True)
@@ -41,6 +53,10 @@ class SectionNotes:
         Which geometry was solved (what XFOIL was given, with ``--model xfoil``).
     mach : float
         Mach number (0: incompressible).
+    compressibility : str
+        The rule ``mach`` was applied by (:data:`COMPRESSIBILITY`, by model), or "".
+    transition : tuple of float or None
+        Viscous XFOIL's (Ncrit, top, bottom forced transition x/c), else None.
     """
 
     repanelled: bool | None = None
@@ -48,6 +64,23 @@ class SectionNotes:
     rotated: bool = False
     geometry: str = ""
     mach: float = 0.0
+    compressibility: str = ""
+    transition: tuple[float, float, float] | None = None
+
+    def flow(self) -> str:
+        """The Mach number and the transition settings for the title line ("" when default)."""
+        out = ""
+        if self.mach > 0:
+            out += f", M = {self.mach:g}"
+            if self.compressibility:
+                out += f" ({COMPRESSIBILITY_TEXT[self.compressibility]})"
+        if self.transition is not None:
+            ncrit, top, bottom = self.transition
+            if ncrit != 9.0:
+                out += f", Ncrit = {ncrit:g}"
+            if (top, bottom) != (1.0, 1.0):
+                out += f", forced transition x/c {top:g} (top) {bottom:g} (bottom)"
+        return out
 
     def frame(self) -> str | None:
         """One line on the frame of a file whose chord line is not its x axis, else None."""
@@ -105,6 +138,10 @@ def polar_json(polar: Any, notes: SectionNotes) -> str:
         out["geometry"] = notes.geometry
     if notes.mach > 0:
         out["mach"] = notes.mach
+        if notes.compressibility:
+            out["compressibility"] = notes.compressibility
+    if notes.transition is not None:
+        out["ncrit"], out["xtr_top"], out["xtr_bottom"] = notes.transition
     out["results"] = results
     return json.dumps(out, indent=2)
 
@@ -126,7 +163,7 @@ XFOIL_NAMES = {
 def polar_table(polar: Any, notes: SectionNotes) -> str:
     """The polar as the table ``morphq aero`` prints: title and note lines, a header, the rows."""
     viscous = f", Re = {polar.reynolds:.4g}" if polar.reynolds > 0 else ", inviscid"
-    viscous += f", M = {notes.mach:g}" if notes.mach > 0 else ""
+    viscous += notes.flow()
     how = {None: "", True: " (repanelled)", False: " (the file's points)"}[notes.repanelled]
     lines = [f"{polar.name}: {polar.model}, {polar.panels} panels{how}{viscous}"]
     if notes.geometry:
