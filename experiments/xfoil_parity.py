@@ -106,15 +106,19 @@ def _xfoil(
     return out
 
 
-def _alfa(alphas: np.ndarray, viscous: bool) -> list[str]:
+def _marches(alphas: np.ndarray, viscous: bool) -> list[list[str]]:
+    """The ALFA commands: inviscid, the angles; viscous, two marches from 0 deg, up and down.
+
+    Each viscous march is its own XFOIL session, starting cold at 0 deg and stepping 1 deg,
+    as a user's ``ASEQ 0 10 1`` then ``ASEQ 0 -4 -1`` after reloading; never ``INIT``: XFOIL
+    6.99's INIT is a toggle, and before a first solution it marks the boundary layers
+    initialised when they are not (every point NaN, or a session that never ends).
+    """
     if not viscous:
-        return [f"ALFA {a:g}" for a in alphas]
-    # from 0 deg up in 1 deg steps, then back down past 0 to the lowest angle, never INIT:
-    # XFOIL 6.99's INIT is a toggle, and before a first solution it marks the boundary layers
-    # initialised when they are not (every point NaN, or a session that never ends)
+        return [[f"ALFA {a:g}" for a in alphas]]
     up = np.arange(0.0, alphas.max() + 1e-9, 1.0)
-    down = np.arange(up[-1] - 1.0, alphas.min() - 1e-9, -1.0)
-    return [f"ALFA {a:g}" for a in (*up, *down)]
+    down = np.arange(0.0, alphas.min() - 1e-9, -1.0)
+    return [[f"ALFA {a:g}" for a in march] for march in (up, down)]
 
 
 def _pick(rows: np.ndarray, alphas: np.ndarray) -> np.ndarray:
@@ -122,50 +126,55 @@ def _pick(rows: np.ndarray, alphas: np.ndarray) -> np.ndarray:
     for k, a in enumerate(alphas):
         hit = np.flatnonzero(np.abs(rows[:, 0] - a) < 1e-3)
         if hit.size:
-            out[k] = rows[hit[0]]  # a viscous march's first pass (angle rising from 0)
+            out[k] = rows[hit[0]]  # 0 deg: the upward march's
     return out
 
 
+def _polars(airfoils: list[tuple[list[str], dict[str, str]]], reynolds: float) -> list[np.ndarray]:
+    """XFOIL polars (rows per angle of :data:`ALPHAS`) of airfoils given by their load commands.
+
+    Inviscid: one session for all. Viscous (``VISC reynolds``, Ncrit 9, free transition, 200
+    iterations): one session per march and airfoil, stopped after 60 s, so that an XFOIL that
+    hangs (it does, on some sections near stall) loses one march only; a NaN row is a point
+    XFOIL did not converge (it writes only converged points to its polar file).
+    """
+    viscous = reynolds > 0
+    sessions: list[tuple[list[str], dict[str, str]]] = []
+    for k, (load, files) in enumerate(airfoils):
+        for j, march in enumerate(_marches(ALPHAS, viscous)):
+            cmd = [*load, "OPER", *([f"VISC {reynolds:g}", "ITER 200"] if viscous else [])]
+            cmd += ["PACC", f"p{k:02d}_{j}.txt", "", *march, "PACC", "PDEL 0", ""]
+            if viscous or not sessions:
+                sessions.append(([], {}))
+            sessions[-1][0].extend(cmd)
+            sessions[-1][1].update(files)
+    raw: dict[str, np.ndarray] = {}
+    for cmd, files in sessions:
+        raw.update(_xfoil(cmd, files, timeout=60.0 if viscous else 600.0))
+    empty = np.zeros((0, 7))
+    return [
+        _pick(np.vstack([raw.get(f"p{k:02d}_{j}", empty) for j in (0, 1)]), ALPHAS)
+        for k in range(len(airfoils))
+    ]
+
+
 def xfoil_naca(sections: tuple[str, ...], reynolds: float = 0.0) -> dict[str, np.ndarray]:
-    """XFOIL's NACA + PANE polars (rows per angle of :data:`ALPHAS`)."""
-    cmd: list[str] = []
-    for k, d in enumerate(sections):
-        cmd += [f"NACA {d}", "PANE", "OPER"]
-        if reynolds > 0:
-            cmd += [f"VISC {reynolds:g}" if k == 0 else f"RE {reynolds:g}", "ITER 200"]
-        cmd += ["PACC", f"p{k:02d}.txt", "", *_alfa(ALPHAS, reynolds > 0), "PACC", "PDEL 0", ""]
-    raw = _xfoil(cmd, {})
-    return {d: _pick(raw[f"p{k:02d}"], ALPHAS) for k, d in enumerate(sections)}
+    """XFOIL's NACA + PANE polars (rows per angle of :data:`ALPHAS`; :func:`_polars`)."""
+    polars = _polars([([f"NACA {d}", "PANE"], {}) for d in sections], reynolds)
+    return dict(zip(sections, polars, strict=True))
 
 
 def xfoil_files(
     paths: list[Path], reynolds: float = 0.0, pane: bool = False
 ) -> dict[str, np.ndarray]:
-    """XFOIL LOAD of each file itself (then ``PANE`` with ``pane``), polars per :data:`ALPHAS`.
-
-    Inviscid at ``reynolds`` 0, else ``VISC reynolds`` (Ncrit 9, free transition, 200
-    iterations), marched from 0 deg up in 1 deg steps and back down; a NaN row is a point XFOIL did
-    not converge (it writes only converged points to its polar file).
-    """
-    viscous = reynolds > 0
-    sessions: list[tuple[list[str], dict[str, str]]] = []
+    """XFOIL LOAD of each file itself (then ``PANE`` with ``pane``), polars (:func:`_polars`)."""
+    airfoils = []
     for k, p in enumerate(paths):
         air = read_coordinates(p)
         # XFOIL reads Selig files: a Lednicer file is given as the same points in Selig order
         text = p.read_text() if air.format == "selig" else selig_text(air.nodes, air.name)
-        cmd = [f"LOAD f{k}.dat", *(["PANE"] if pane else []), "OPER"]
-        if viscous:  # one session per file: a viscous XFOIL that hangs loses one file only
-            cmd += [f"VISC {reynolds:g}", "ITER 200"]
-        cmd += ["PACC", f"p{k:02d}.txt", "", *_alfa(ALPHAS, viscous), "PACC", "PDEL 0", ""]
-        if viscous or not sessions:
-            sessions.append(([], {}))
-        sessions[-1][0].extend(cmd)
-        sessions[-1][1][f"f{k}.dat"] = text
-    raw: dict[str, np.ndarray] = {}
-    for cmd, files in sessions:
-        raw.update(_xfoil(cmd, files, timeout=120.0 if viscous else 600.0))
-    empty = np.zeros((0, 7))
-    return {str(p): _pick(raw.get(f"p{k:02d}", empty), ALPHAS) for k, p in enumerate(paths)}
+        airfoils.append(([f"LOAD f{k}.dat", *(["PANE"] if pane else [])], {f"f{k}.dat": text}))
+    return dict(zip(map(str, paths), _polars(airfoils, reynolds), strict=True))
 
 
 def _file_paths() -> list[Path]:

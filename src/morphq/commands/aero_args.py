@@ -207,7 +207,8 @@ def _add_flow(p: argparse.ArgumentParser) -> None:
         type=float,
         default=0.0,
         help="Mach number, [0, 0.5] (0): Karman-Tsien on Cp for vortex and xfoil (XFOIL's "
-        "MACH), Prandtl-Glauert for neuralfoil; not the doublet method",
+        "MACH); for neuralfoil, which takes no Mach number, morphq's Prandtl-Glauert on its cl "
+        "and cm; not the doublet method",
     )
     p.add_argument(
         "--ncrit",
