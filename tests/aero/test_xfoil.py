@@ -75,14 +75,49 @@ def test_read_polar_matches_requested_angles(tmp_path: Path) -> None:
     assert np.isnan(read_polar(tmp_path / "missing.txt", np.array([1.0])).cl).all()
 
 
-@pytest.mark.parametrize("alphas", [[0.0, 2.0, 4.0], [-4.0, 8.0], [2.5], [-3.0]])
-def test_viscous_march_visits_every_angle_in_small_steps(alphas: list[float]) -> None:
-    cmd = viscous_sequence(np.array(alphas))
-    path = np.array([float(c.split()[1]) for c in cmd])
-    assert path[0] == 0.0
-    assert np.abs(np.diff(path)).max() <= 1.0 + 1e-12
+@pytest.mark.parametrize("alphas", [[0.0, 2.0, 4.0], [-4.0, 8.0], [2.5], [-3.0], [-2.0, 0.0]])
+@pytest.mark.parametrize("round_trip", [False, True])
+def test_viscous_march_visits_every_angle_in_small_steps(
+    alphas: list[float], round_trip: bool
+) -> None:
+    cmd = viscous_sequence(np.array(alphas), round_trip=round_trip)
+    legs = " ".join(cmd).split("INIT")  # INIT: the next point starts cold
+    assert len(legs) <= 2 and cmd[0] != "INIT" and cmd[-1] != "INIT"
+    seen = []
+    for leg in legs:
+        path = np.array([float(v) for v in leg.split() if v != "ALFA"])
+        assert path[0] == 0.0  # each leg starts at 0 deg
+        assert path.size == 1 or np.abs(np.diff(path)).max() <= 1.0 + 1e-12
+        seen += list(path)
     for a in alphas:
-        assert np.min(np.abs(path - a)) < 1e-9
+        assert np.min(np.abs(np.array(seen) - a)) < 1e-9
+
+
+def test_viscous_march_goes_down_then_restarts_at_zero() -> None:
+    # 0 down to -4, then INIT (after a solution: "initialise on the next point"), 0 up to 8
+    cmd = viscous_sequence(np.array([-4.0, 8.0]))
+    k = cmd.index("INIT")
+    assert [float(c.split()[1]) for c in cmd[:k]] == [0.0, -1.0, -2.0, -3.0, -4.0]
+    assert [float(c.split()[1]) for c in cmd[k + 1 :]] == [float(a) for a in range(9)]
+    # nothing above 0: no restart, straight down; the second chance goes back through 0 warm
+    assert "INIT" not in viscous_sequence(np.array([-2.0]))
+    assert "INIT" not in viscous_sequence(np.array([-4.0, 8.0]), max_step=0.25, round_trip=True)
+
+
+@pytest.mark.xfoil
+def test_negative_angles_survive_an_unconverged_top() -> None:
+    # NACA 0006 (XFOIL's geometry) at Re 1e6 converges up to 7 deg, then spends 200 slow
+    # iterations on each point above; XFOIL by hand (NACA 0006, PANE, OPER, VISC 1e6, ITER
+    # 200, ALFA 0 .. -4) gives at -4 and -2 deg CL -0.4443, -0.2406 and CD 0.00845, 0.00532.
+    # Main marched up to 10 deg first and down from there: both NaN when the session ran out.
+    from morphq.aero.xfoil_naca import xfoil_naca_nodes
+
+    with pytest.warns(UserWarning, match="did not finish an airfoil within the timeout"):
+        (polar,) = run_xfoil(
+            [(xfoil_naca_nodes("0006"), np.array([-4.0, -2.0, 10.0]))], reynolds=1e6, timeout=8.0
+        )
+    np.testing.assert_allclose(polar.cl[:2], [-0.4443, -0.2406], atol=1e-9)
+    np.testing.assert_allclose(polar.cd[:2], [0.00845, 0.00532], atol=1e-9)
 
 
 def test_missing_xfoil_is_a_clear_error() -> None:

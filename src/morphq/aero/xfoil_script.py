@@ -59,26 +59,40 @@ def coordinate_file(nodes: NDArray[np.float64]) -> str:
 def viscous_sequence(
     alphas: NDArray[np.float64], max_step: float = 1.0, round_trip: bool = False
 ) -> list[str]:
-    """ALFA commands that march from 0 deg through every requested angle in small steps.
+    """XFOIL commands that march from 0 deg through every requested angle in small steps.
 
     XFOIL's viscous Newton iteration converges far more reliably from a nearby solution
-    than from a cold start, so the march goes from 0 deg up to the largest requested angle,
-    then back down to the smallest, in steps of at most ``max_step``; the points in between
-    are computed but ignored. With ``round_trip`` the march always comes back down to 0 deg
-    (the second chance for a cold start at 0 deg that failed). (``INIT`` before the first
-    solution makes XFOIL 6.99 loop on NaNs, so the march never re-initialises.)
+    than from a cold start, so each march starts at 0 deg and steps by at most ``max_step``:
+    down to the smallest requested angle, then, started again cold at 0 deg (``INIT``, then
+    ``ALFA 0``), up to the largest, as an XFOIL user runs ``ASEQ 0 -4 -1``, ``INIT``, ``ASEQ 0
+    10 1``; the points in between are computed but ignored. The negative angles come first
+    because near stall the up march can spend the session's time on points that do not
+    converge (NACA 0006 at Re 1e6 above 6 deg: 200 slow iterations each), and a march down
+    from there starts from boundary layers that did not converge (every negative point lost).
+    ``INIT`` is a toggle in XFOIL 6.99, so it is given only after a solution, when it means
+    "initialise on the next point"; before the first it makes XFOIL loop on NaNs. With
+    ``round_trip`` (the second chance for the points that failed) the march goes up to at
+    least 1 deg and comes back down through 0 deg to the smallest angle without ``INIT``: a
+    cold start at 0 deg that failed gets a warm one.
     """
-    path = [0.0]
     top, bottom = float(max(alphas.max(), 0.0)), float(min(alphas.min(), 0.0))
-    if round_trip:
-        top = max(top, 1.0)
-    for target in [top] + ([bottom] if bottom < 0 or round_trip else []):
-        start = path[-1]
+
+    def leg(start: float, target: float) -> list[float]:
         if target == start:
-            continue
+            return []
         steps = max(1, int(np.ceil(abs(target - start) / max_step - 1e-9)))
-        path += list(np.linspace(start, target, steps + 1)[1:])
-    return [f"ALFA {a:.6f}" for a in path]
+        return list(np.linspace(start, target, steps + 1)[1:])
+
+    if round_trip:
+        up = [0.0, *leg(0.0, max(top, 1.0))]
+        path = [up + leg(up[-1], bottom)]
+    else:
+        down, up = [0.0, *leg(0.0, bottom)], [0.0, *leg(0.0, top)]
+        path = [down, up] if bottom < 0 and top > 0 else [down if bottom < 0 else up]
+    out: list[str] = []
+    for k, march in enumerate(path):
+        out += (["INIT"] if k else []) + [f"ALFA {a:.6f}" for a in march]
+    return out
 
 
 def _with_cp(k: int, alpha: NDArray[np.float64], commands: list[str]) -> list[str]:
@@ -87,6 +101,8 @@ def _with_cp(k: int, alpha: NDArray[np.float64], commands: list[str]) -> list[st
     done: set[int] = set()
     for c in commands:
         out.append(c)
+        if not c.startswith("ALFA "):
+            continue
         a = float(c.split()[1])
         j = int(np.argmin(np.abs(alpha - a)))
         if abs(alpha[j] - a) < 1e-6 and j not in done:
@@ -114,7 +130,7 @@ def session_script(
             seq = viscous_sequence(alpha, max_step=0.25, round_trip=True)
         else:
             seq = [f"ALFA {a:.6f}" for a in alpha]
-        counts.append(len(seq))
+        counts.append(sum(c.startswith("ALFA ") for c in seq))
         cmd += _with_cp(k, alpha, seq) if cp else seq
         # XFOIL holds at most a dozen polars in memory: delete them all before the next airfoil
         cmd += ["PACC", "PDEL 0", ""]
