@@ -22,6 +22,20 @@ E387 = Path(__file__).resolve().parents[1] / "data" / "e387_aerosandbox.dat"
 XFOIL_E387 = {4.0: (0.8822, -0.0882), 0.0: (0.4157, -0.0837)}
 
 
+def xfoil_polar_lines(commands: str, work: Path) -> list[str]:
+    """XFOIL run by hand in ``work`` (graphics off, the no-FPE preload): its ``p.txt`` lines."""
+    import subprocess
+
+    from morphq.aero.xfoil import find_xfoil, nofpe_library
+
+    env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
+    subprocess.run(
+        [find_xfoil()], input=f"PLOP\nG F\n\n{commands}\nQUIT\n", text=True, cwd=work,
+        env=env, capture_output=True, check=False, timeout=60,
+    )  # fmt: skip
+    return (work / "p.txt").read_text().strip().splitlines()
+
+
 def _json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
     assert main(["aero", *args, "--json"]) == 0
     return json.loads(capsys.readouterr().out)  # type: ignore[no-any-return]
@@ -98,18 +112,8 @@ def test_neuralfoil_model_agrees_with_neuralfoil_called_directly(
 def test_xfoil_model_is_xfoil_loading_the_file_itself(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    import subprocess
-
-    from morphq.aero.xfoil import find_xfoil, nofpe_library
-
     shutil.copy(E387, tmp_path / "e387.dat")
-    script = "PLOP\nG F\n\nLOAD e387.dat\nOPER\nPACC\np.txt\n\nALFA 4\n\nQUIT\n"
-    env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
-    subprocess.run(
-        [find_xfoil()], input=script, text=True, cwd=tmp_path, env=env,
-        capture_output=True, check=False, timeout=60,
-    )  # fmt: skip
-    last = (tmp_path / "p.txt").read_text().strip().splitlines()[-1].split()
+    last = xfoil_polar_lines("LOAD e387.dat\nOPER\nPACC\np.txt\n\nALFA 4\n", tmp_path)[-1].split()
     cl, cm = float(last[1]), float(last[4])
     assert (cl, cm) == XFOIL_E387[4.0]
     row = _rows(

@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -49,15 +48,9 @@ def test_xfoil_csv_is_xfoils_polar_file(capsys: pytest.CaptureFixture[str]) -> N
 def test_csv_names_are_those_of_the_installed_xfoils_polar_file(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    from morphq.aero.xfoil import find_xfoil, nofpe_library
+    from test_cli_aero_frame import xfoil_polar_lines
 
-    script = "PLOP\nG F\n\nNACA 0012\nOPER\nPACC\np.txt\n\nALFA 2\n\nQUIT\n"
-    env = {"LD_PRELOAD": str(nofpe_library()), "PATH": "/usr/bin:/bin"}
-    subprocess.run(
-        [find_xfoil()], input=script, text=True, cwd=tmp_path, env=env,
-        capture_output=True, check=False, timeout=60,
-    )  # fmt: skip
-    lines = (tmp_path / "p.txt").read_text().splitlines()
+    lines = xfoil_polar_lines("NACA 0012\nOPER\nPACC\np.txt\n\nALFA 2\n", tmp_path)
     names = next(ln.split() for ln in lines if ln.split()[:1] == ["alpha"])
     header = _run(capsys, *FORCED, "--alpha", "2", "--csv", "--csv-names", "xfoil").splitlines()[0]
     assert header.split(",")[:7] == names[:7]  # alpha CL CD CDp CM Top_Xtr Bot_Xtr
