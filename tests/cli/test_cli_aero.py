@@ -236,7 +236,7 @@ def test_csv_polar_on_stdout_and_to_a_file(
     argv = ["aero", "--naca", "2412", "--alpha", "-4:8:4", "--csv", str(out)]
     assert main([*argv, "--plot-polar", str(png)]) == 0
     captured = capsys.readouterr()
-    assert captured.out.startswith("NACA 4-digit t=12% m=2% p=40%")  # the table still prints
+    assert captured.out.startswith("NACA 2412: doublet")  # the table still prints, named
     assert f"wrote {out}" in captured.err and f"wrote {png}" in captured.err
     assert out.read_text().splitlines() == lines
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -219,7 +219,10 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
             polar = section_polar(alphas, config, nodes=nodes, name=five.name)
         else:
             section = (args.thickness, args.camber, args.camber_pos)
-            polar = section_polar(alphas, config, section=section)
+            name = None  # --thickness/--camber: the label gives the parameters
+            if args.naca is not None:  # --naca 2412: the label is the designation
+                name = "NACA " + args.naca.strip().upper().removeprefix("NACA").strip()
+            polar = section_polar(alphas, config, section=section, name=name)
         if args.coords is None and (config.model == "xfoil" or config.naca_style == "xfoil"):
             notes = SectionNotes(geometry=_naca_geometry(config), mach=config.mach)
     notes = replace(
