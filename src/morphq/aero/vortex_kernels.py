@@ -29,26 +29,15 @@ _LN2 = 0.6931471805599453
 _SQRT2 = 1.4142135623730951
 
 
-# the rows of Scratch.work
-_PX, _PZ, _LEN, _TX, _TZ, _INVL = 0, 1, 2, 3, 4, 5  # the nodes; the panels' length, tangent, 1/L
-_XPREV, _XA, _BA, _LRN, _R2, _TMP = 6, 7, 8, 9, 10, 11
-_HALF = 12
-_HL, _TH, _FL = 13, 15, 17  # two rows each: triangle rows j (slot j % 2) and j + 1
-_WORK_ROWS = 19
-
-
 class Scratch(NamedTuple):
     """The work space of :func:`_system_t_into` for m nodes, allocated once for a range of
-    geometries: ``work`` (18, m), small enough to stay in the L1 cache: the nodes' x and z,
-    the panels' lengths and tangents, and two triangle rows of the node pairs' ln r and
-    directions (:func:`_triangle_row`) with the rows of panel parts made from them."""
+    geometries: ``lr`` and ``ang`` (m, m), ln |P_i - P_k| and the direction of P_i - P_k
+    (:func:`_tables_into`), and ``work`` (7, m): the nodes' x and z, panel j - 1's part
+    (:func:`_panel_row`) and four rows of the tables' scratch."""
 
+    lr: NDArray[np.float64]
+    ang: NDArray[np.float64]
     work: NDArray[np.float64]
-
-
-def new_scratch(m: int) -> Scratch:
-    """A :class:`Scratch` for geometries of m nodes."""
-    return Scratch(np.empty((_WORK_ROWS, m)))
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -95,105 +84,78 @@ def _half_log_into(
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
-def _triangle_row(
-    work: NDArray[np.float64],
-    j: int,
-    hl: NDArray[np.float64],
-    th: NDArray[np.float64],
-    fl: NDArray[np.float64],
+def _tables_into(
+    scratch: Scratch,
 ) -> None:  # pragma: no cover - compiled; tested through vortex_system
-    """Triangle row j of the node pairs (j, k), k > j: hl[k] = ln |P_k - P_j|, th[k] = the
-    direction of P_j - P_k (seen from P_k) and fl[k] = that of P_k - P_j (seen from P_j),
-    indexed by k; hl[j] = fl[j] = 0 (the node itself). Returns None.
+    """lr[k, i] = ln |P_i - P_k| and ang[k, i] = the direction of P_i - P_k (row k: seen from P_k).
 
-    Each node pair once (ln r is symmetric, the opposite direction differs by pi): half the
-    logarithms and ``atan2`` calls of a panel-by-panel fill.
+    The nodes' x and z are rows 0 and 1 of ``scratch.work``, rows 3 to 6 its scratch space;
+    ``lr`` and ``ang`` are those of ``scratch``. Each node pair once (ln r is symmetric, the
+    opposite direction differs by pi): half the logarithms and ``atan2`` calls of a
+    panel-by-panel fill. Returns None.
     """
-    # every inner loop runs on views from j on: an index from 0 needs no negative-index
-    # check, which keeps a loop inside a descending j from vectorising
-    r2, tmp = work[_R2], work[_TMP]
-    qx, qz = work[_PX, j + 1 :], work[_PZ, j + 1 :]
-    hls, ths, fls = hl[j + 1 :], th[j + 1 :], fl[j + 1 :]
-    x0, z0 = work[_PX, j], work[_PZ, j]
-    count = qx.shape[0]
-    for k in range(count):
-        dx = x0 - qx[k]
-        dz = z0 - qz[k]
-        r2[k] = dx * dx + dz * dz
-        a = atan2_kernel(dz, dx)
-        ths[k] = a
-        fls[k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
-    _half_log_into(r2, tmp, hls, count)
-    hl[j] = 0.0
-    fl[j] = 0.0
+    lr, ang, work = scratch
+    px, pz = work[0], work[1]
+    m = px.shape[0]
+    r2, tmp, theta, half = work[3], work[4], work[5], work[6]
+    for i in range(m):  # one row at a time, contiguous and vectorised
+        lr[i, i] = 0.0
+        ang[i, i] = 0.0
+        count = m - 1 - i
+        for k in range(count):
+            dx = px[i] - px[i + 1 + k]
+            dz = pz[i] - pz[i + 1 + k]
+            r2[k] = dx * dx + dz * dz
+            theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
+        _half_log_into(r2, tmp, half, count)
+        for k in range(count):
+            lr[i, i + 1 + k] = half[k]
+            lr[i + 1 + k, i] = half[k]
+            a = theta[k]
+            ang[i + 1 + k, i] = a
+            ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
-def _panel_parts(
-    x1: float, y: float, length: float, inv_l: float, lr1: float, lr2: float, dth: float
-) -> tuple[float, float]:  # pragma: no cover - compiled; tested through vortex_system
-    """(minus the gamma_j part, the gamma_j+1 part) of panel j (length L, P_j -> P_j+1) at a
-    node at (x1, y) in the panel's frame, given ln r to both ends and the subtended angle."""
-    x2 = x1 - length
-    dth = dth - _TWO_PI if dth > math.pi else dth
-    dth = dth + _TWO_PI if dth < -math.pi else dth
-    yy = y * y
-    r1s = x1 * x1 + yy
-    r2s = x2 * x2 + yy
-    i0 = x1 * lr1 - x2 * lr2 - length + y * dth
-    i1 = x1 * i0 - 0.5 * (r1s * lr1 - r2s * lr2) + 0.25 * (r1s - r2s)
-    return (i0 - i1 * inv_l) * _INV_2PI, -i1 * inv_l * _INV_2PI
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
-def _node_panels(
-    work: NDArray[np.float64], j: int, hl: NDArray[np.float64], th: NDArray[np.float64]
+def _panel_row(
+    scratch: Scratch, j: int, row: NDArray[np.float64]
 ) -> None:  # pragma: no cover - compiled; tested through vortex_system
-    """Node j seen by the panels p > j (from triangle row j): minus their gamma_p parts into
-    ``work[_XA, p]``, their gamma_p+1 parts into ``work[_BA, p]``; returns None."""
-    s = j + 1  # views from panel j + 1 on
-    px, pz = work[_PX, s:], work[_PZ, s:]
-    lens, txs, tzs, invs = work[_LEN, s:], work[_TX, s:], work[_TZ, s:], work[_INVL, s:]
-    xa, ba = work[_XA, s:], work[_BA, s:]
-    hl1, hl2, th1, th2 = hl[s:], hl[s + 1 :], th[s:], th[s + 1 :]
-    qx, qz = work[_PX, j], work[_PZ, j]
-    for p in range(hl2.shape[0]):
-        dx = qx - px[p]
-        dz = qz - pz[p]
-        tx, tz = txs[p], tzs[p]
-        x1 = dx * tx + dz * tz
-        y = -dx * tz + dz * tx
-        xa[p], ba[p] = _panel_parts(x1, y, lens[p], invs[p], hl1[p], hl2[p], th2[p] - th1[p])
+    """Panel j's influence on every node: its gamma_j part plus ``prev`` (panel j - 1's
+    gamma_j part) into ``row``, its gamma_j+1 part into ``prev``; returns None.
 
-
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
-def _panel_nodes(
-    work: NDArray[np.float64],
-    j: int,
-    hla: NDArray[np.float64],
-    fla: NDArray[np.float64],
-    hlb: NDArray[np.float64],
-    flb: NDArray[np.float64],
-    row: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled; tested through vortex_system
-    """Panel j seen by the nodes i >= j (from triangle rows j and j + 1: ``hla``, ``fla`` and
-    ``hlb``, ``flb``, filled at i >= j): its gamma_j+1 part less ``work[_XPREV, i]`` (minus
-    panel j + 1's gamma_j+1 part) into ``row[i]`` (row j + 1 of the transposed matrix), and
-    minus its gamma_j part into ``work[_XPREV, i]``; returns None."""
-    px, pz, xprev = work[_PX, j:], work[_PZ, j:], work[_XPREV, j:]  # views from node j on
-    hl1, fl1, hl2, fl2, out = hla[j:], fla[j:], hlb[j:], flb[j:], row[j:]
-    ax, az = work[_PX, j], work[_PZ, j]
-    length, inv_l = work[_LEN, j], work[_INVL, j]
-    tx, tz = work[_TX, j], work[_TZ, j]
+    ``px``, ``pz`` and ``prev`` are rows 0 to 2 of ``scratch.work``; ``lr``, ``ang`` the tables
+    of :func:`_tables_into`.
+    """
+    lr, ang, work = scratch
+    px, pz, prev = work[0], work[1], work[2]
+    ax, az = px[j], pz[j]
+    bx, bz = px[j + 1], pz[j + 1]
+    length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
+    tx, tz = (bx - ax) / length, (bz - az) / length
+    inv_l = 1.0 / length
+    lra = lr[j]
+    lrb = lr[j + 1]
+    anga = ang[j]
+    angb = ang[j + 1]
     for i in range(px.shape[0]):
         dx = px[i] - ax
         dz = pz[i] - az
         x1 = dx * tx + dz * tz
         y = -dx * tz + dz * tx
+        x2 = x1 - length
+        lr1 = lra[i]
+        lr2 = lrb[i]
         # the angle the panel subtends: the difference of the directions to its two ends
-        xj, bj = _panel_parts(x1, y, length, inv_l, hl1[i], hl2[i], fl2[i] - fl1[i])
-        out[i] = bj - xprev[i]
-        xprev[i] = xj
+        dth = angb[i] - anga[i]
+        dth = dth - _TWO_PI if dth > math.pi else dth
+        dth = dth + _TWO_PI if dth < -math.pi else dth
+        yy = y * y
+        r1s = x1 * x1 + yy
+        r2s = x2 * x2 + yy
+        i0 = x1 * lr1 - x2 * lr2 - length + y * dth
+        i1 = x1 * i0 - 0.5 * (r1s * lr1 - r2s * lr2) + 0.25 * (r1s - r2s)
+        row[i] = prev[i] - (i0 - i1 * inv_l) * _INV_2PI
+        prev[i] = -i1 * inv_l * _INV_2PI
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
@@ -299,63 +261,28 @@ def _system_t_into(
     """Write the *transpose* of vortex_system(nodes)[0] into ``out`` (n + 1, n + 1), in place.
 
     ``rhs`` (2, n + 1) receives the right-hand sides; ``scratch`` is the work space
-    (:class:`Scratch`, m = n + 1). Row j of ``out`` is column j of the matrix (Fortran order).
-    The node pairs' triangle rows are made one at a time, j = n - 1 down to 0, and used at
-    once, while they are in the L1 cache: panel j's influence on the nodes i >= j from rows j
-    and j + 1 (:func:`_panel_nodes`, row j + 1 of ``out`` from i = j on, contiguous), node j's
-    from the panels p > j from row j (:func:`_node_panels`, column j of ``out`` below its
-    diagonal). No table of all pairs is stored. Returns None.
+    (:class:`Scratch`, m = n + 1). Row j of ``out`` is column j of the matrix (Fortran order),
+    filled from panel j (its gamma_j part) and panel j - 1 (its gamma_j part), so that every
+    inner loop writes one row and vectorises (:func:`_panel_row`). Returns None.
     """
-    work = scratch.work
+    lr, work = scratch.lr, scratch.work
     m = nodes.shape[0]
     n = m - 1
-    px, pz, xprev, xa, ba, lrn = (
-        work[_PX],
-        work[_PZ],
-        work[_XPREV],
-        work[_XA],
-        work[_BA],
-        work[_LRN],
-    )
+    px, pz, prev = work[0], work[1], work[2]
     for i in range(m):
         px[i] = nodes[i, 0]
         pz[i] = nodes[i, 1]
-        xprev[i] = 0.0
-    for p in range(n):
-        ax, az = px[p], pz[p]
-        bx, bz = px[p + 1], pz[p + 1]
-        length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
-        work[_LEN, p] = length
-        work[_TX, p] = (bx - ax) / length
-        work[_TZ, p] = (bz - az) / length
-        work[_INVL, p] = 1.0 / length
-    xa[n] = 0.0  # no panel n: node j's last entry, gamma_n's, is panel n - 1's part alone
-    lrn[n] = 0.0
-    b = n % 2  # the slot of triangle row n (no pairs: only its node's zeros)
-    work[_HL + b, n] = 0.0
-    work[_FL + b, n] = 0.0
-    for j in range(n - 1, -1, -1):
-        a = j % 2
-        b = 1 - a
-        hla, tha, fla = work[_HL + a], work[_TH + a], work[_FL + a]
-        hlb, flb = work[_HL + b], work[_FL + b]
-        _triangle_row(work, j, hla, tha, fla)
-        lrn[j] = hla[n]
-        _node_panels(work, j, hla, tha)
-        col, bas, xas = out[j + 2 :, j], ba[j + 1 :], xa[j + 2 :]
-        for p in range(col.shape[0]):  # out[j + 2 + p, j]
-            col[p] = bas[p] - xas[p]
-        xprev[j] = xa[j + 1]  # minus panel j + 1's gamma_j+1 part at node j
-        hlb[j] = hla[j + 1]  # row j + 1 at node j: the pair (j, j + 1) seen from P_j+1
-        flb[j] = tha[j + 1]
-        _panel_nodes(work, j, hla, fla, hlb, flb, out[j + 1])
+        prev[i] = 0.0
+    _tables_into(scratch)
+    for j in range(n):
+        _panel_row(scratch, j, out[j])
     for i in range(m):
-        out[0, i] = 0.0 - xprev[i]
+        out[n, i] = prev[i]
     sx, sz, l0, ln_ = _te_tangents(nodes)
     gx, gz = nodes[0, 0] - nodes[n, 0], nodes[0, 1] - nodes[n, 1]
     sharp = math.sqrt(gx * gx + gz * gz) < SHARP_GAP
     if not sharp:
-        _base_panel(nodes, sx, sz, work[_HL], lrn, out)  # slot 0 holds triangle row 0
+        _base_panel(nodes, sx, sz, lr[0], lr[n], out)
     for i in range(m):
         out[0, i] -= out[n, i]  # Kutta: gamma_n = -gamma_0
         out[n, i] = -1.0  # Psi_0
@@ -380,7 +307,7 @@ def _solve_range(
     n = m - 1
     at = np.empty((m, m))
     rhs = np.empty((2, m))
-    scratch = Scratch(np.empty((_WORK_ROWS, m)))
+    scratch = Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
     ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
         _system_t_into(nodes[b], at, rhs, scratch)
@@ -443,7 +370,9 @@ def system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], at, r, Scratch(np.empty((_WORK_ROWS, m))))
+        _system_t_into(
+            nodes[b], at, r, Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+        )
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
