@@ -27,6 +27,17 @@ _INV_2PI = 1.0 / (2.0 * math.pi)
 _TWO_PI = 2.0 * math.pi
 _LN2 = 0.6931471805599453
 _SQRT2 = 1.4142135623730951
+# atanh(f) = f + f z P(z), z = f^2 <= 0.0296 (|f| <= (sqrt 2 - 1)/(sqrt 2 + 1) = 0.1716): a
+# least-squares fit at Chebyshev nodes in 40-digit arithmetic, relative error below 5e-18
+_ATANH_P = (
+    0.3333333333333335,
+    0.19999999999947776,
+    0.14285714313866574,
+    0.11111105426222011,
+    0.09091454710332601,
+    0.07665527400213447,
+    0.07312303868710124,
+)
 
 
 class Scratch(NamedTuple):
@@ -48,9 +59,9 @@ def _half_log_into(
 
     Branch-free so that the loops vectorise (numba has no vector ``log`` without Intel's
     SVML): r2 = 2^e m with m in [1, 2) read from the bits, m halved above sqrt(2), and
-    ln m = 2 atanh(f), f = (m - 1)/(m + 1), |f| <= 0.172, by its series to f^21 (error below
-    1e-17). Within 2 ulp of libm's; r2 = 0 gives a finite value, which the callers multiply
-    by zero.
+    ln m = 2 atanh(f), f = (m - 1)/(m + 1), |f| <= 0.172, atanh(f) = f + f z P(z), z = f^2,
+    P the 7-term fit ``_ATANH_P`` (error below 5e-18, where the series needs 11 terms).
+    Within 2 ulp of libm's; r2 = 0 gives a finite value, which the callers multiply by zero.
     """
     bits = r2.view(np.int64)
     mbits = work.view(np.int64)
@@ -69,18 +80,9 @@ def _half_log_into(
         e = e + 1.0 if big else e
         f = (mant - 1.0) / (mant + 1.0)
         z = f * f
-        p = 1.0 / 21.0
-        p = p * z + 1.0 / 19.0
-        p = p * z + 1.0 / 17.0
-        p = p * z + 1.0 / 15.0
-        p = p * z + 1.0 / 13.0
-        p = p * z + 1.0 / 11.0
-        p = p * z + 1.0 / 9.0
-        p = p * z + 1.0 / 7.0
-        p = p * z + 1.0 / 5.0
-        p = p * z + 1.0 / 3.0
-        p = p * z + 1.0
-        out[k] = 0.5 * e * _LN2 + f * p
+        c0, c1, c2, c3, c4, c5, c6 = _ATANH_P
+        p = (((((c6 * z + c5) * z + c4) * z + c3) * z + c2) * z + c1) * z + c0
+        out[k] = 0.5 * e * _LN2 + (f + f * (z * p))
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
