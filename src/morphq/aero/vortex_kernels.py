@@ -110,12 +110,13 @@ def _tables_into(
             r2[k] = dx * dx + dz * dz
             theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
         _half_log_into(r2, tmp, half, count)
-        for k in range(count):
+        for k in range(count):  # row i: contiguous, vectorised
             lr[i, i + 1 + k] = half[k]
-            lr[i + 1 + k, i] = half[k]
             a = theta[k]
-            ang[i + 1 + k, i] = a
             ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
+        for k in range(count):  # column i: strided
+            lr[i + 1 + k, i] = half[k]
+            ang[i + 1 + k, i] = theta[k]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
