@@ -178,14 +178,14 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
             if transposed:
                 vk._tables_into(scratch)
                 continue
-            r2, scratch, theta, half = work[3], work[4], work[5], work[6]
-            for i in range(m):  # the same, without the stores of the transposed half
+            r2, tmp, theta, half = work[3], work[4], work[5], work[6]
+            for i in range(m):  # the same, without the strided stores of the column
                 count = m - 1 - i
                 for k in range(count):
                     dx, dz = px[i] - px[i + 1 + k], pz[i] - pz[i + 1 + k]
                     r2[k] = dx * dx + dz * dz
                     theta[k] = atan2_kernel(dz, dx)
-                vk._half_log_into(r2, scratch, half, count)
+                vk._half_log_into(r2, tmp, half, count)
                 for k in range(count):
                     lr[i, i + 1 + k] = half[k]
                     a = theta[k]
@@ -237,7 +237,7 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
     parts = {
         "system matrix (_system_t_into)": lambda: system(nodes),
         "  ln r and direction tables": lambda: tables(nodes, True),
-        "  the same without the transposed half's stores": lambda: tables(nodes, False),
+        "  the same without the strided stores of the column": lambda: tables(nodes, False),
         f"  {pairs} half-logarithms": lambda: logs(r2, k),
         f"  panel rows, {(m - 1) * m} panel-node pairs": lambda: panel_rows(nodes),
         f"  {pairs} atan2": lambda: atans(y, x, k),

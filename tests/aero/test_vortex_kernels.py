@@ -36,6 +36,22 @@ def test_node_pair_tables_match_numpy() -> None:
     assert np.all(np.abs(ang) <= math.pi)
 
 
+def test_half_log_within_two_ulp_of_numpy() -> None:
+    # the 7-term fit of atanh: near the reduction's switch points (m = 1, sqrt 2) and far apart
+    from morphq.aero.vortex_kernels import _half_log_into
+
+    rng = np.random.default_rng(11)
+    wide = np.exp(rng.uniform(-80, 10, 200_000))
+    near = np.concatenate([v * (1 + rng.uniform(-1e-6, 1e-6, 20_000)) for v in (1, 2**0.5, 2)])
+    r2 = np.concatenate([wide, near, [1.0, 2.0, 0.5, 2**0.5]])
+    out = np.empty_like(r2)
+    _half_log_into(r2, np.empty_like(r2), out, r2.size)
+    want = 0.5 * np.log(r2)
+    ulps = np.abs(out - want) / np.spacing(np.maximum(np.abs(want), 1e-300))
+    assert ulps.max() <= 2.0
+    assert np.all(out[r2 == 1.0] == 0.0)
+
+
 def test_trailing_edge_tangents_match_numpy() -> None:
     nodes = naca4_nodes(np.array([[0.15, 0.04, 0.3]]), 60)[0]
     sx, sz, l0, ln_ = _te_tangents(nodes)
