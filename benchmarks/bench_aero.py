@@ -5,6 +5,7 @@ Run::
     python benchmarks/bench_aero.py                 # 2000 airfoils, XFOIL on 200 of them (~1 min)
     python benchmarks/bench_aero.py --n 4000 --xfoil-n 1000 --repeats 7
     python benchmarks/bench_aero.py --parts         # the pipeline on/off, the vortex matrix's parts
+    python benchmarks/bench_aero.py --against /work/main/src   # vortex unit solve A/B, one process
 
 The airfoils are NACA 4-digit sections drawn with a fixed seed (thickness 10-18 %, camber 0-5 %,
 camber position 20-60 %, one angle of attack each in -4..8 deg), 160 panels, open trailing
@@ -86,10 +87,22 @@ def medians(runs: list[tuple[float, float, float]]) -> tuple[float, float, float
     )
 
 
-def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]:
-    """CPU us per geometry on one thread: the vortex unit solve, and one n x n dgesv in it."""
+def lu_of(nodes: np.ndarray) -> Callable[[], object]:
+    """One SciPy ``dgesv`` (n x n, with a copy) per geometry of ``nodes``, on the reduced
+    system of the first: Psi_0 eliminated and node n's equation first, as in the kernel."""
     from scipy.linalg import lapack
 
+    mat, rhs = vortex_system_numba(nodes[:1])
+    n = mat.shape[1] - 1
+    order = [n, *range(1, n)]
+    a = np.asfortranarray((mat[0, :, :-1] - mat[0, :1, :-1])[order])
+    r = np.asfortranarray((rhs[0] - rhs[0, :1])[order])
+    k = nodes.shape[0]
+    return lambda: [lapack.dgesv(a, r) for _ in range(k)]
+
+
+def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]:
+    """CPU us per geometry on one thread: the vortex unit solve, and one n x n dgesv in it."""
     from morphq.aero.blas_threads import single_threaded_blas
     from morphq.aero.vortex import solve_vortex_unit_batch
 
@@ -98,19 +111,61 @@ def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]
     try:
         k = nodes.shape[0]
         solve = min(timed(lambda: solve_vortex_unit_batch(nodes))[1] for _ in range(repeats))
-        mat, rhs = vortex_system_numba(nodes[:1])
-        # Psi_0 eliminated and node n's equation first, as in the kernel (open trailing edge)
-        n = mat.shape[1] - 1
-        order = [n, *range(1, n)]
-        a = np.asfortranarray((mat[0, :, :-1] - mat[0, :1, :-1])[order])
-        r = np.asfortranarray((rhs[0] - rhs[0, :1])[order])
+        lu = lu_of(nodes)
         with single_threaded_blas():
-            lu = min(
-                timed(lambda: [lapack.dgesv(a, r) for _ in range(k)])[1] for _ in range(repeats)
-            )
+            lu_cpu = min(timed(lu)[1] for _ in range(repeats))
     finally:
         numba.set_num_threads(saved)
-    return 1e6 * solve / k, 1e6 * lu / k
+    return 1e6 * solve / k, 1e6 * lu_cpu / k
+
+
+def vortex_against(src: str, nodes: np.ndarray, repeats: int) -> None:
+    """Print the vortex unit solve (``_solve_range``: matrix, Psi_0 out, dgesv) of this
+    checkout and of the vortex kernels under ``src`` (another checkout's ``src``), and the LU
+    alone, interleaved in this process on one thread: CPU us per geometry, min and median."""
+    import importlib.util
+
+    from morphq.aero import vortex_kernels
+    from morphq.aero.blas_threads import single_threaded_blas
+
+    path = os.path.join(src, "morphq", "aero", "vortex_kernels.py")
+    spec = importlib.util.spec_from_file_location("other_vortex_kernels", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--against: no {path}")
+    other = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(other)
+    k = nodes.shape[0]
+    out = np.empty((k, nodes.shape[1], 2))
+    parts: dict[str, Callable[[], object]] = {
+        "unit solve, this checkout": lambda: vortex_kernels._solve_range(nodes, 0, k, out),
+        f"unit solve, {src}": lambda: other._solve_range(nodes, 0, k, out),
+        "LU (SciPy dgesv, n x n)": lu_of(nodes),
+    }
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    runs: dict[str, list[tuple[float, float, float]]] = {label: [] for label in parts}
+    try:
+        with single_threaded_blas():
+            for fn in parts.values():
+                fn()  # compile
+            for _ in range(repeats):
+                for label, fn in parts.items():
+                    runs[label].append(timed(fn))
+    finally:
+        numba.set_num_threads(saved)
+    cpu = {label: [1e6 * r[1] / k for r in rs] for label, rs in runs.items()}
+    loads = [r[2] for rs in runs.values() for r in rs]
+    print(
+        f"\nvortex unit solve on one thread, {k} geometries, {repeats} interleaved passes, "
+        f"load {min(loads):.1f}-{max(loads):.1f}: CPU us per geometry (min, median; / LU)"
+    )
+    lu_min, lu_med = (
+        min(cpu["LU (SciPy dgesv, n x n)"]),
+        statistics.median(cpu["LU (SciPy dgesv, n x n)"]),
+    )
+    for label, c in cpu.items():
+        lo, med = min(c), statistics.median(c)
+        print(f"{label:<50} {lo:7.1f} {med:7.1f}   {lo / lu_min:.2f}x {med / lu_med:.2f}x")
 
 
 def doublet_breakdown(params: np.ndarray, config: AeroConfig, repeats: int) -> tuple[float, float]:
@@ -293,7 +348,17 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="instead: the pipeline on and off, and the vortex system matrix's parts",
     )
+    parser.add_argument(
+        "--against",
+        metavar="SRC",
+        help="instead: the vortex unit solve of this checkout and of SRC's (another "
+        "checkout's src directory), interleaved in one process on one thread",
+    )
     args = parser.parse_args(argv)
+    if args.against:
+        nodes = naca4_nodes(airfoils(args.n)[:256, :3] / 100, args.panels)  # as --parts
+        vortex_against(args.against, nodes, max(args.repeats, 15))
+        return 0
     if args.parts:
         params = airfoils(args.n)
         AeroModel(AeroConfig()).coefficients(params[:200])
