@@ -12,6 +12,9 @@ layer (it needs only :mod:`morphq._validate`), so that ``aero`` writes through i
   ``/dev/null``, a FIFO, a directory, a symbolic link, even one to a regular file), a parent
   that is missing, not a directory or not writable, an over-long name, and a suffix whose format
   the command cannot write (``fly --frame f.jpg``: the frame is PNG), naming the formats allowed.
+  A directory "writable" means one in which a file could just be created (``root`` passes
+  :func:`os.access` on ``/proc`` too). :func:`check_out_path` is the same check for an output
+  directory (the run directories, ``export --shapes``), which may not exist yet.
 - :func:`atomic_write` writes to a temporary file in the target's directory and moves it over
   the target with :func:`os.replace` (a reader sees the old file or the new one, never a torn
   one); it checks the target again just before the move, so that nothing but a regular file is
@@ -52,6 +55,7 @@ __all__ = [
     "PATH_MAX",
     "atomic_path",
     "atomic_write",
+    "check_out_path",
     "check_output",
     "check_path_text",
     "csv_text",
@@ -98,6 +102,8 @@ def not_found(path: str | Path, wanted: str = "a directory") -> str:
 
 def _refuse_non_regular(p: Path, what: str) -> None:
     kind = describe_path(p)
+    if kind.startswith("missing"):
+        return  # (under a file: the check of its directory says so)
     if kind == "a directory":
         raise ValueError(f"{what}: {str(p)!r} is a directory; give a file name")
     if kind not in ("missing", "a regular file"):
@@ -127,7 +133,7 @@ def check_output(
         another suffix (or none) is refused, naming them.
     parent_made : bool
         The caller creates a missing parent directory (having checked that it can, with
-        :func:`morphq.experiment.store.lock.check_out_path`): a missing parent is accepted.
+        :func:`check_out_path`): a missing parent is accepted.
 
     Returns
     -------
@@ -139,8 +145,8 @@ def check_output(
     ValueError
         One line: an empty path or one holding NUL, a name over 255 bytes, an existing path that
         is not a regular file (device, FIFO, socket, directory, symbolic link, link loop), a
-        parent directory that is missing, a file, or not writable, or a suffix not in
-        ``formats``.
+        parent directory that is missing, a file, or in which no file can be created, or a
+        suffix not in ``formats``.
     """
     p = check_path_text(path, what)
     _refuse_non_regular(p, what)
@@ -162,8 +168,82 @@ def check_output(
         raise ValueError(
             f"{what}: cannot write {str(p)!r}: its directory {str(parent)!r} is {kind}"
         )
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"{what}: cannot write {str(p)!r}: the directory is not writable")
+    refused = _unwritable(parent)
+    if refused:
+        raise ValueError(f"{what}: cannot write {str(p)!r}: the directory {refused}")
+    return p
+
+
+def _unwritable(directory: Path) -> str | None:
+    """Why no new file can be made in the existing ``directory`` (None: one can).
+
+    :func:`os.access` first, then a probe: an empty file created and removed at once, since
+    ``root`` passes :func:`os.access` everywhere and ``/proc``, ``/sys`` or a read-only mount
+    refuse only the creation itself (after the work, were it not tried now).
+    """
+    if not os.access(directory, os.W_OK | os.X_OK):
+        return "is not writable"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".morphq-probe-", dir=directory)
+    except OSError as exc:
+        return f"takes no new files ({exc.strerror})"
+    os.close(fd)
+    os.unlink(probe)
+    return None
+
+
+def check_out_path(path: str | Path, what: str = "--out") -> Path:
+    """Check that ``path`` is, or can be created as, a directory this process can write into.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output directory.
+    what : str
+        How the message names the path (the option it came from).
+
+    Returns
+    -------
+    Path
+        The directory, as a Path; it may not exist yet (nothing is created here;
+        :func:`morphq.experiment.store.lock.claim` creates a run directory).
+
+    Raises
+    ------
+    ValueError
+        One line naming the problem: an empty path, a name longer than 255 bytes, a dangling
+        symbolic link, a file (device, FIFO) where a directory is needed (the path or one of
+        its parents), or a directory in which no file can be created.
+    """
+    p = check_path_text(path, what)
+    text = str(p)
+    if p.is_symlink() and not p.exists():
+        raise ValueError(f"{what}: {text!r} is a dangling symbolic link")
+    if p.exists():
+        if not p.is_dir():
+            raise ValueError(f"{what}: {text!r} exists and is not a directory")
+        refused = _unwritable(p)
+        if refused:
+            raise ValueError(f"{what}: the directory {text!r} {refused}")
+        return p
+    ancestor = p.parent
+    while True:
+        if ancestor.is_symlink() and not ancestor.exists():
+            raise ValueError(f"{what}: {str(ancestor)!r} is a dangling symbolic link")
+        if ancestor.exists():
+            break
+        if ancestor == ancestor.parent:
+            break
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(
+            f"{what}: {str(ancestor)!r} is a file, so {text!r} cannot be created under it"
+        )
+    refused = _unwritable(ancestor)
+    if refused:
+        raise ValueError(
+            f"{what}: cannot create {text!r}: the directory {str(ancestor)!r} {refused}"
+        )
     return p
 
 
@@ -172,9 +252,10 @@ def _staged(path: str | Path, suffix: str, fsync: bool) -> Iterator[Path]:
     """A temporary file next to ``path``, moved over it if the block succeeds, else removed."""
     target = Path(path)
     _refuse_non_regular(target, "output")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
-    os.close(fd)
+    tmp = ""
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+        os.close(fd)
         yield Path(tmp)
         if fsync:
             with open(tmp, "rb") as handle:
@@ -182,9 +263,12 @@ def _staged(path: str | Path, suffix: str, fsync: bool) -> Iterator[Path]:
         os.chmod(tmp, 0o644)
         _refuse_non_regular(target, "output")  # again: nothing but a regular file is replaced
         os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+    except BaseException as exc:
+        if tmp:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:  # named by the target, not tmp
+            raise OSError(exc.errno, f"cannot write {str(target)!r}: {exc.strerror}") from None
         raise
 
 
@@ -217,7 +301,8 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
         If the target exists and is not a regular file (a device, FIFO, directory or symbolic
         link), before anything is written and again just before the move.
     OSError
-        If the write fails (a full disk): the target is left as it was.
+        If the write fails (a full disk): the target is left as it was; the message names the
+        target (not the temporary file).
 
     Notes
     -----

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from morphq.experiment.store.lock import LOCK_NAME, DirectoryBusyError, check_out_path, claim
+from morphq._output import check_out_path
+from morphq.experiment.store.lock import LOCK_NAME, DirectoryBusyError, claim
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 

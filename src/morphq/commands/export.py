@@ -47,10 +47,9 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq export`` with parsed arguments; return the exit status."""
-    from morphq._output import check_output
+    from morphq._output import check_out_path, check_output
     from morphq.experiment.control import MorphController
     from morphq.experiment.export import write_csv, write_json
-    from morphq.experiment.store.lock import check_out_path
 
     if args.fmt == "json":  # the output checked before the run is read
         out = Path(args.out) if args.out else Path(args.run_dir) / "export" / "controller.json"

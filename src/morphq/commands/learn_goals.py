@@ -62,11 +62,11 @@ def _parse_goals(
 
 def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
     """``morphq learn --goals``: a controller per requirement, into one run directory."""
+    from morphq._output import check_out_path
     from morphq._validate import check_int
     from morphq.experiment.goalset_targets import goal_set_config
     from morphq.experiment.pool import Terminated, sigterm_raises
     from morphq.experiment.progress import SetProgress
-    from morphq.experiment.store.lock import check_out_path
 
     if args.resume is not None:
         raise ValueError("--resume is for one goal's run; rerun --goals with the same --out")
@@ -151,6 +151,7 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
     (:func:`~morphq.experiment.goalset.open_conditions`: another run is refused without
     ``--force``); each incidence's goal set is written goal by goal, and a rerun resumes.
     """
+    from morphq._output import check_out_path
     from morphq.experiment.goalset import (
         condition_config,
         condition_dir_name,
@@ -159,7 +160,6 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
     )
     from morphq.experiment.goalset_summary import discard_unstarted
     from morphq.experiment.goalset_targets import goal_set_config, parse_goal_range
-    from morphq.experiment.store.lock import check_out_path
 
     alphas = parse_goal_range(args.alpha, option="--alpha")
     if args.goals is not None:

@@ -189,8 +189,7 @@ def _node_set(args: argparse.Namespace) -> tuple[Method, int, Any, Any, list[str
 
 def _check_out(name: str | None) -> Path | None:
     """The ``--out`` file, checked before the work (a .npz file name that can be written)."""
-    from morphq._output import check_output
-    from morphq.experiment.store.lock import check_out_path
+    from morphq._output import check_out_path, check_output
 
     if name is None:
         return None

@@ -54,9 +54,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
-    from morphq._output import check_output
+    from morphq._output import check_out_path, check_output
     from morphq._validate import check_int
-    from morphq.experiment.store.lock import check_out_path
     from morphq.plotting.source import as_run, is_study, read_study
 
     check_int("--dpi", args.dpi, 20, 1200)

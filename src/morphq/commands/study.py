@@ -59,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
+    from morphq._output import check_out_path
     from morphq.experiment.config import load_config
-    from morphq.experiment.store.lock import check_out_path, claim
+    from morphq.experiment.store.lock import claim
     from morphq.experiment.studies.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)

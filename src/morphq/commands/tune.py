@@ -202,12 +202,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
-    from morphq._output import atomic_write
+    from morphq._output import atomic_write, check_out_path
     from morphq._validate import check_int
     from morphq.experiment.config import config_to_dict, load_config
     from morphq.experiment.pool import Terminated, sigterm_raises
     from morphq.experiment.store.layout import json_safe
-    from morphq.experiment.store.lock import check_out_path
     from morphq.experiment.studies.study import parse_seeds
 
     try:

@@ -1,11 +1,11 @@
 """Output paths checked before the work starts, and run directories owned by one process.
 
-:func:`check_out_path` refuses, with one line, an output path that cannot become a directory
-(under a file, a name over the file system's limit, a dangling link, no permission), so that
-a run fails before its work rather than after it. :func:`claim` makes the directory and takes
-an exclusive lock on it (``fcntl.flock`` on ``<dir>/.morphq.lock``, released by the kernel
-when the process ends, however it ends), so that a second run into the same directory exits at
-once instead of racing the first and losing one of the results.
+:func:`morphq._output.check_out_path` refuses, with one line, an output path that cannot
+become a directory (under a file, a name over the file system's limit, a dangling link, no
+permission), so that a run fails before its work rather than after it. :func:`claim` makes
+the directory and takes an exclusive lock on it (``fcntl.flock`` on ``<dir>/.morphq.lock``,
+released by the kernel when the process ends, however it ends), so that a second run into the
+same directory exits at once instead of racing the first and losing one of the results.
 
 Examples
 --------
@@ -28,13 +28,12 @@ import os
 from pathlib import Path
 from types import TracebackType
 
-from morphq._output import check_path_text
+from morphq._output import check_out_path
 
 __all__ = [
     "LOCK_NAME",
     "DirectoryBusyError",
     "RunLock",
-    "check_out_path",
     "claim",
 ]
 
@@ -49,58 +48,6 @@ except ImportError:  # pragma: no cover - Windows: an atomic O_EXCL claim instea
 
 class DirectoryBusyError(ValueError):
     """The directory is claimed by another running morphq process."""
-
-
-def check_out_path(path: str | Path, what: str = "--out") -> Path:
-    """Check that ``path`` is, or can be created as, a directory this process can write into.
-
-    Parameters
-    ----------
-    path : str or Path
-        The output directory.
-    what : str
-        How the message names the path (the option it came from).
-
-    Returns
-    -------
-    Path
-        The directory, as a Path; it may not exist yet (:func:`claim` creates it).
-
-    Raises
-    ------
-    ValueError
-        One line naming the problem: an empty path, a name longer than 255 bytes, a dangling
-        symbolic link, a file where a directory is needed (the path or one of its parents),
-        or a directory that cannot be written.
-    """
-    p = check_path_text(path, what)
-    text = str(p)
-    if p.is_symlink() and not p.exists():
-        raise ValueError(f"{what}: {text!r} is a dangling symbolic link")
-    if p.exists():
-        if not p.is_dir():
-            raise ValueError(f"{what}: {text!r} exists and is not a directory")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise ValueError(f"{what}: the directory {text!r} is not writable")
-        return p
-    ancestor = p.parent
-    while True:
-        if ancestor.is_symlink() and not ancestor.exists():
-            raise ValueError(f"{what}: {str(ancestor)!r} is a dangling symbolic link")
-        if ancestor.exists():
-            break
-        if ancestor == ancestor.parent:
-            break
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise ValueError(
-            f"{what}: {str(ancestor)!r} is a file, so {text!r} cannot be created under it"
-        )
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise ValueError(
-            f"{what}: cannot create {text!r}: the directory {str(ancestor)!r} is not writable"
-        )
-    return p
 
 
 def _make_dir(p: Path, what: str) -> bool:
@@ -191,7 +138,7 @@ def claim(directory: str | Path, what: str = "--out") -> RunLock:
     DirectoryBusyError
         If another process holds the directory (a ValueError, naming its process id).
     ValueError
-        If the path cannot be a directory (see :func:`check_out_path`).
+        If the path cannot be a directory (see :func:`morphq._output.check_out_path`).
     """
     p = check_out_path(directory, what)
     created = _make_dir(p, what)

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import tomli_w
 
-from morphq._output import atomic_write, write_text
+from morphq._output import atomic_write, check_out_path, write_text
 from morphq._version import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
@@ -64,7 +64,7 @@ from morphq.experiment.store.layout import (
     result_fields,
     summary_dict,
 )
-from morphq.experiment.store.lock import LOCK_NAME, RunLock, check_out_path, claim
+from morphq.experiment.store.lock import LOCK_NAME, RunLock, claim
 
 if TYPE_CHECKING:  # pragma: no cover
     from morphq.learn.records import ExperimentResult, LevelResult, RunState
