@@ -71,7 +71,10 @@ def test_lattice_reports_the_count_made(capsys: pytest.CaptureFixture[str]) -> N
         (["--lower", "0", "1", "--upper", "1", "1"], r"--lower\[1\] = 1 >= --upper\[1\] = 1"),
         (["--lower", "0"], "--lower and --upper must be given together"),
         (["--lower", "0", "0", "--upper", "1"], "same length"),
-        (["--out", "x.txt"], "--out must be a .npz file"),
+        (
+            ["--out", "x.txt"],
+            r"--out: 'x.txt' has unknown format '.txt'; the formats written are .npz",
+        ),
         (["--method", "lattice", "--skip", "2"], "skip must be 0 for the lattice"),
     ],
 )

@@ -22,9 +22,8 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -136,18 +135,13 @@ def selig_text(nodes: ArrayLike, name: str = "morphq") -> str:
 
 
 def write_selig(path: str | Path, nodes: ArrayLike, name: str = "morphq") -> Path:
-    """Write a Selig ``.dat`` file atomically (nothing half-written on failure); its path."""
-    target = Path(path)
+    """Write a Selig ``.dat`` file atomically (:func:`morphq._output.write_text`: nothing
+    half-written on failure, and nothing but a regular file replaced); its path."""
+    from morphq._output import write_text
+
     text = selig_text(nodes, name)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".dat", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="ascii") as fh:
-            fh.write(text)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
+    write_text(path, text)
+    return Path(path)
 
 
 def shape_nodes(params: ArrayLike, aero: AeroConfig) -> NDArray[np.float64]:
@@ -183,7 +177,7 @@ def write_shapes(
     Parameters
     ----------
     directory : str or Path
-        Created if missing (its parent must exist).
+        Created if missing (with its missing parents).
     params : array_like, shape (n, 4)
         States (t %, m %, p %, incidence deg), the nodes built by :func:`shape_nodes`.
     aero : AeroConfig
@@ -196,31 +190,40 @@ def write_shapes(
     Raises
     ------
     ValueError
-        If ``directory`` is a file or its parent does not exist.
+        Before anything is written, if ``directory`` cannot be one
+        (:func:`morphq._output.check_out_path`: a file, under a file, no file can be created).
+    OSError
+        If a write fails (a full disk): no file is replaced, and a directory this call created
+        is removed (every file is staged first, then all are moved into place).
     """
-    out = Path(directory)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--shapes: {str(out)!r} exists and is not a directory")
-    if not out.parent.is_dir():
-        raise ValueError(f"--shapes: the directory {str(out.parent)!r} does not exist")
+    from morphq._output import atomic_path, check_out_path
+
+    out = check_out_path(directory, "--shapes")
     rows = np.asarray(params, dtype=np.float64).reshape(-1, 4)
     if len(stems) != rows.shape[0]:
         raise ValueError(f"{len(stems)} file names for {rows.shape[0]} shapes")
-    out.mkdir(exist_ok=True)
     nodes = shape_nodes(rows, aero)
-    paths = [
-        write_selig(out / f"{stem}.dat", n, shape_name(r))
+    texts = {
+        out / f"{stem}.dat": selig_text(n, shape_name(r))
         for stem, n, r in zip(stems, nodes, rows, strict=True)
-    ]
+    }
+    paths = list(texts)
     extra = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in (table or {}).items()}
     head = ["file", "thickness", "camber", "camber_pos", "incidence", *extra]
     lines = [",".join(head)]
     for k, (p, r) in enumerate(zip(paths, rows, strict=True)):
         values = [*r.tolist(), *(float(v[k]) for v in extra.values())]
         lines.append(",".join([p.name, *(repr(v) for v in values)]))
-    index = out / "index.csv"
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=out)
-    with os.fdopen(fd, "w", encoding="ascii") as fh:
-        fh.write("\n".join(lines) + "\n")
-    os.replace(tmp, index)
+    texts[out / "index.csv"] = "\n".join(lines) + "\n"
+    created = not out.is_dir()
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        with contextlib.ExitStack() as stack:  # all staged, then all moved into place
+            for path, text in texts.items():
+                stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     return paths

@@ -66,8 +66,10 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
 
         csv_path = check_output(args.csv, "--csv")
     return _Outputs(
-        plot=plot_target(args.plot) if args.plot else None,
-        polar_plot=plot_target(args.plot_polar, "--plot-polar") if args.plot_polar else None,
+        plot=plot_target(args.plot) if args.plot is not None else None,
+        polar_plot=(
+            plot_target(args.plot_polar, "--plot-polar") if args.plot_polar is not None else None
+        ),
         csv=csv_path,
     )
 
@@ -238,7 +240,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
     if outputs.polar_plot is not None:
         from morphq.plotting.aero import plot_polar
 
-        save_figure(plot_polar(polar), *outputs.polar_plot, "--plot-polar")
+        save_figure(plot_polar(polar), *outputs.polar_plot)
     if args.csv is not None:
         csv_text = polar_csv(polar, args.csv_names)
         if outputs.csv is None:

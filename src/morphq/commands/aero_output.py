@@ -197,9 +197,9 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     """
     from matplotlib.figure import Figure
 
-    from morphq._output import check_output
+    from morphq._output import check_output, check_path_text
 
-    path = Path(text)
+    path = check_path_text(text, option)  # "" is refused, not read as "."
     formats = Figure().canvas.get_supported_filetypes()
     if not path.suffix and not os.path.lexists(path):
         path = path.with_name(path.name + ".png")
@@ -207,25 +207,16 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     return path, path.suffix.lower().lstrip(".")
 
 
-def save_figure(fig: Any, path: Path, fmt: str, option: str = "--plot") -> None:
-    """Write ``fig`` to ``path`` atomically (:func:`morphq._output.atomic_write`).
-
-    Raises
-    ------
-    ValueError
-        One line if the write fails (a full device, no permission, ...); nothing is left half
-        written in place of a regular file.
-    """
+def save_figure(fig: Any, path: Path, fmt: str) -> None:
+    """Write ``fig`` to ``path`` atomically (:func:`morphq._output.atomic_write`: a failed
+    write, a full device, leaves nothing half written in place of a regular file)."""
     from morphq._output import atomic_write
 
-    try:
-        with atomic_write(path) as handle:
-            fig.savefig(handle, format=fmt, dpi=150)
-    except OSError as exc:
-        raise ValueError(f"{option}: cannot write {str(path)!r}: {exc.strerror or exc}") from None
+    with atomic_write(path) as handle:
+        fig.savefig(handle, format=fmt, dpi=150)
 
 
-def write_learned_shapes(ctl: Any, directory: Path) -> list[Path]:
+def write_learned_shapes(ctl: Any, directory: str | Path) -> list[Path]:
     """``morphq export RUN --shapes DIR``: each goal's learned shapes as Selig files.
 
     A goal's learned shapes are the nodes of its last level that meet its goal range (the
@@ -252,14 +243,12 @@ def write_learned_shapes(ctl: Any, directory: Path) -> list[Path]:
 
 
 def write_final_shape(ctl: Any, state: Any, path: str) -> Path:
-    """``morphq control ... --write-dat FILE``: the final shape of a morph as a Selig file."""
+    """``morphq control ... --write-dat FILE``: the final shape of a morph as a Selig file
+    (``FILE`` checked before the morph, :func:`morphq._output.check_output`)."""
     from morphq.aero.exchange import shape_name, shape_nodes, write_selig
     from morphq.airfoil.problem import full_parameters
 
-    target = Path(path)
-    if target.is_dir() or not target.parent.is_dir():
-        raise ValueError(f"--write-dat: {path!r} must be a file name in an existing directory")
     row = full_parameters([list(state)], ctl.config.problem)
-    written = write_selig(target, shape_nodes(row, ctl.config.aero)[0], shape_name(row[0]))
+    written = write_selig(path, shape_nodes(row, ctl.config.aero)[0], shape_name(row[0]))
     print(f"wrote {written}", file=sys.stderr)
     return written

@@ -51,18 +51,20 @@ def run(args: argparse.Namespace) -> int:
     from morphq.experiment.control import MorphController
     from morphq.experiment.export import write_csv, write_json
 
-    if args.fmt == "json":  # the output checked before the run is read
-        out = Path(args.out) if args.out else Path(args.run_dir) / "export" / "controller.json"
+    if args.fmt == "json":  # the outputs checked before the run is read ("" refused)
+        default = Path(args.run_dir) / "export" / "controller.json"
+        raw = default if args.out is None else args.out
+        out = check_output(raw, "--out", formats={"json": "JSON"}, parent_made=True)
         check_out_path(out.parent, "--out")
-        check_output(out, "--out", formats={"json": "JSON"}, parent_made=True)
     else:
-        out = Path(args.out) if args.out else Path(args.run_dir) / "export"
-        check_out_path(out, "--out")
+        out = check_out_path(Path(args.run_dir) / "export" if args.out is None else args.out)
+    if args.shapes is not None:
+        check_out_path(args.shapes, "--shapes")
     ctl = MorphController.from_run(args.run_dir)
     if args.shapes is not None:
         from morphq.commands.aero_output import write_learned_shapes
 
-        paths = write_learned_shapes(ctl, Path(args.shapes))
+        paths = write_learned_shapes(ctl, args.shapes)
         print(f"wrote {len(paths)} shape(s) in {args.shapes} (index: index.csv)")
     if args.fmt == "json":
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -89,11 +89,10 @@ def _animation_path(args: argparse.Namespace) -> Path | None:
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
-    # every output checked before the flight (path kind, directory, format)
-    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
-    check_output(out, "--csv")
+    # every output checked before the flight (path kind, directory, format; "" refused)
+    check_output(_csv_path(args), "--csv")
     anim_path = None
-    if args.animate:
+    if args.animate is not None:
         anim_path = check_output(
             args.animate, "--animate", formats={"gif": "GIF", "mp4": "MP4 video, needs ffmpeg"}
         )
@@ -105,11 +104,19 @@ def _animation_path(args: argparse.Namespace) -> Path | None:
                     f"--animate {args.animate!r}: writing .mp4 needs ffmpeg on the PATH, which "
                     "is not installed; write a .gif instead (needs nothing extra)"
                 )
-    if args.frame:
+    if args.frame is not None:
         check_output(args.frame, "--frame", formats={"png": "PNG image"})
-    if args.frame and anim_path is None:
-        raise ValueError("--frame needs --animate (it saves the animation's last frame)")
+        if anim_path is None:
+            raise ValueError("--frame needs --animate (it saves the animation's last frame)")
     return anim_path
+
+
+def _csv_path(args: argparse.Namespace) -> str | Path:
+    """``--csv OUT`` (as given: "" is refused), by default the schedule's name with the
+    suffix ``.path.csv``."""
+    if args.csv_out is not None:
+        return str(args.csv_out)
+    return Path(args.schedule).with_suffix(".path.csv")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -163,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         f"{reached} of {len(flight.segments)} requirements met within {tols} (largest error: "
         f"{worst}); {int(flight.moves.sum())} moves in all"
     )
-    out = Path(args.csv_out) if args.csv_out else Path(args.schedule).with_suffix(".path.csv")
+    out = _csv_path(args)
     several = len(conditions.incidences) > 1  # an objective's run has no incidence
     incidences = [c.config.problem.incidence for c in ctls] if several else None
     rows = flight_rows(flight, labels, incidences)
@@ -176,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
         with atomic_path(anim_path) as staged:
             save_animation(anim, staged, fps=args.fps)
         print(f"wrote {anim_path} ({len(anim)} frames)")
-        if args.frame:
+        if args.frame is not None:
             with atomic_path(args.frame) as staged:
                 anim.save_png(staged)
             print(f"wrote {args.frame}")

@@ -395,8 +395,9 @@ def run(args: argparse.Namespace) -> int:
         what = args.config if args.config is not None else "paper"
         levels = config.multiresolution.levels
         print(f"learning the {what} configuration, seed {seed}, {levels} levels", file=_notes(args))
+    from morphq._output import check_out_path
     from morphq.experiment.store.write import RunWriter, default_run_dir
 
-    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
+    out = check_out_path(args.out) if args.out is not None else default_run_dir(config, seed)
     writer = RunWriter(out, config, seed, force=args.force)
     return _execute(config, seed, writer, args)

@@ -12,7 +12,7 @@ import contextlib
 import functools
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -60,8 +60,14 @@ def _parse_goals(
     return tuple(a for a, _ in pairs), tuple(b for _, b in pairs)
 
 
-def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -> int:
-    """``morphq learn --goals``: a controller per requirement, into one run directory."""
+def learn_goals(
+    config: ExperimentConfig, seed: int, args: argparse.Namespace, client: Any = None
+) -> int:
+    """``morphq learn --goals``: a controller per requirement, into one run directory.
+
+    ``client``: the Dask client of ``--scheduler`` when the caller connected it (the goal sets
+    at several incidences share one); else this call connects it, before any work.
+    """
     from morphq._output import check_out_path
     from morphq._validate import check_int
     from morphq.experiment.goalset_targets import goal_set_config
@@ -78,21 +84,17 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
     else:
         targets, second = config.goal.targets, config.goal.second_targets
     config = goal_set_config(config, targets, second, placement=args.placement)
-    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
-    check_out_path(out)  # the directory is claimed and checked by learn_goals
-    client = None
-    if args.scheduler:
-        from morphq.commands.scheduler import connect_scheduler
-
-        client = connect_scheduler(args.scheduler)  # within 10 s, before any work
+    out = check_out_path(default_run_dir(config, seed) if args.out is None else args.out)
     n = len(targets)
     progress = SetProgress(n, _goal_line, quiet=args.quiet)
+    scheduler = _scheduler(args.scheduler) if client is None else contextlib.nullcontext(client)
     try:
-        from morphq.experiment.compiling import prepare_for
+        with scheduler as client:
+            from morphq.experiment.compiling import prepare_for
 
-        prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
-        with sigterm_raises():
-            result = _run_goal_set(config, seed, jobs, out, args, progress, client)
+            prepare_for(config, quiet=args.quiet)  # once, here, not in every worker at once
+            with sigterm_raises():
+                result = _run_goal_set(config, seed, jobs, out, args, progress, client)
     except KeyboardInterrupt as exc:
         done = progress.done
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
@@ -104,10 +106,6 @@ def learn_goals(config: ExperimentConfig, seed: int, args: argparse.Namespace) -
         )
         print(f"morphq learn: {what} after {done} of {n} goals; {hint}", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else EXIT_INTERRUPTED
-    finally:
-        if client is not None:
-            with contextlib.suppress(Exception):
-                client.close(timeout=2)
     summary = result.summary
     n = summary["n_goals"]
     if summary.get("skipped") and not args.quiet:
@@ -168,28 +166,45 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
         targets, second = config.goal.targets, config.goal.second_targets
     config = goal_set_config(config, targets, second, placement=args.placement)
     configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
-    out = Path(args.out) if args.out is not None else default_run_dir(config, seed)
-    check_out_path(out)
-    lock = open_conditions(out, config, alphas, seed, force=args.force)
-    try:
-        for a, cfg in zip(alphas, configs, strict=True):
-            if not args.quiet:
-                print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
-            sub = argparse.Namespace(**{**vars(args), "alpha": None, "force": False})
-            sub.out = str(out / condition_dir_name(a))
-            code = learn_goals(cfg, seed, sub)
-            if code != 0:
-                discard_unstarted(lock)  # nothing learned: nothing left behind
-                return code
-        write_conditions(out, config, alphas, seed)
-    except BaseException:
-        discard_unstarted(lock)
-        raise
+    out = check_out_path(default_run_dir(config, seed) if args.out is None else args.out)
+    with _scheduler(args.scheduler) as client:  # once, before the directory is claimed
+        lock = open_conditions(out, config, alphas, seed, force=args.force)
+        try:
+            for a, cfg in zip(alphas, configs, strict=True):
+                if not args.quiet:
+                    print(f"morphq learn: incidence {a:g} deg", file=sys.stderr, flush=True)
+                sub = argparse.Namespace(**{**vars(args), "alpha": None, "force": False})
+                sub.out = str(out / condition_dir_name(a))
+                code = learn_goals(cfg, seed, sub, client)
+                if code != 0:
+                    discard_unstarted(lock)  # nothing learned: nothing left behind
+                    return code
+            write_conditions(out, config, alphas, seed)
+        except BaseException:
+            discard_unstarted(lock)
+            raise
     lock.release()
     print(
         f"wrote {out}/summary.json: goal sets at incidences {', '.join(f'{a:g}' for a in alphas)}"
     )
     return 0
+
+
+@contextlib.contextmanager
+def _scheduler(address: str | None) -> Iterator[Any]:
+    """The Dask client of ``--scheduler ADDRESS`` (None without one): connected within 10 s
+    (:func:`morphq.commands.scheduler.connect_scheduler`), closed at the end."""
+    if not address:
+        yield None
+        return
+    from morphq.commands.scheduler import connect_scheduler
+
+    client = connect_scheduler(address)
+    try:
+        yield client
+    finally:
+        with contextlib.suppress(Exception):
+            client.close(timeout=2)
 
 
 def _run_goal_set(

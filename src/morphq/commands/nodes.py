@@ -193,11 +193,9 @@ def _check_out(name: str | None) -> Path | None:
 
     if name is None:
         return None
-    out = Path(name)
-    if out.suffix != ".npz":
-        raise ValueError(f"--out must be a .npz file, got {str(out)!r}")
-    check_out_path(out.parent, "--out")  # before the work: a file where a directory is, ...
-    return check_output(out, "--out", formats={"npz": "NumPy archive"}, parent_made=True)
+    out = check_output(name, "--out", formats={"npz": "NumPy archive"}, parent_made=True)
+    check_out_path(out.parent, "--out")  # a missing directory: one that can be made
+    return out
 
 
 def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str, Any]) -> None:

@@ -69,8 +69,7 @@ def _study(args: argparse.Namespace) -> int:
     from morphq._validate import check_int
 
     jobs = check_int("--jobs", args.jobs, 1, 256)
-    out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
-    check_out_path(out)
+    out = check_out_path(Path("runs") / f"study-{config.name}" if args.out is None else args.out)
     check_study_dir(out, config, force=args.force)
     client = None
     if args.scheduler:

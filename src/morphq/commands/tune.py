@@ -222,8 +222,8 @@ def run(args: argparse.Namespace) -> int:
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     bounds = _bounds(tuning, args.bounds, config)
-    out = Path(args.out) if args.out else Path("runs") / f"tune-{config.name}"
-    check_out_path(out)  # a bad --out fails now, not after the trials
+    default = Path("runs") / f"tune-{config.name}"
+    out = check_out_path(default if args.out is None else args.out)  # now, not after the trials
     storage = None if args.storage is None else check_storage(args.storage)
 
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
