@@ -86,3 +86,58 @@ def test_learn_goals_gives_up_on_a_silent_peer_within_10_s(
     assert code == 2 and seconds < 10.0
     assert line.startswith(f"--scheduler: no Dask scheduler answered at {address!r} within")
     assert not (tmp_path / "l").exists()
+
+
+@pytest.mark.parametrize("address", ["localhost", None])
+@pytest.mark.parametrize("existing", [False, True], ids=["new --out", "empty --out"])
+def test_learn_at_incidences_probes_the_scheduler_before_claiming_the_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], address: str | None, existing: bool
+) -> None:
+    """``--alpha A --alpha B --scheduler ADDRESS`` claimed --out (writing its record and
+    config.toml), printed the first incidence's line, then probed the address: a bad address
+    left an existing --out holding files, and two lines on stderr."""
+    address = address or _closed_port()
+    out = tmp_path / "l"
+    if existing:
+        out.mkdir()
+    argv = ["learn", "--goals", "0.3,0.4", "--alpha", "0,2", "--scheduler", address]
+    code, line, seconds = _refusal([*argv, "--out", str(out)], capsys)
+    assert code == 2 and line.startswith("--scheduler") and seconds < 10.0
+    assert (list(out.iterdir()) == []) if existing else not out.exists()
+
+
+class _Client:
+    """A stand-in for a Dask client: its executor is a thread pool."""
+
+    closed = 0
+
+    def get_executor(self) -> object:
+        import concurrent.futures
+
+        return concurrent.futures.ThreadPoolExecutor(1)
+
+    def close(self, timeout: float = 0) -> None:
+        type(self).closed += 1
+
+
+def test_learn_at_incidences_connects_to_the_scheduler_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The address was probed (and a client made) once per incidence."""
+    import morphq.commands.scheduler
+    from doubles import TINY_GOALS
+
+    calls: list[str] = []
+    monkeypatch.setattr(_Client, "closed", 0)
+
+    def connect(address: str) -> _Client:
+        calls.append(address)
+        return _Client()
+
+    monkeypatch.setattr(morphq.commands.scheduler, "connect_scheduler", connect)
+    (tmp_path / "tiny.toml").write_text(TINY_GOALS)
+    out = tmp_path / "c"
+    argv = ["learn", "--config", str(tmp_path / "tiny.toml"), "--goals", "0.35", "--alpha", "0,2"]
+    assert main([*argv, "--scheduler", "tcp://x:1", "--out", str(out), "-q"]) == 0
+    assert calls == ["tcp://x:1"] and _Client.closed == 1
+    assert (out / "alpha_0" / "summary.json").is_file() and (out / "alpha_2").is_dir()

@@ -1,0 +1,154 @@
+"""Every option that writes a file or a directory, tried as an adversary would: the core's
+guarantees (:mod:`morphq._output`) hold on each surface.
+
+An empty name, a FIFO, a path under a regular file, a directory of ``/proc`` (which ``root``
+passes :func:`os.access` on, and which refuses only the creation of a file), a directory where
+a file is wanted and a file where a directory is: one line on stderr naming the option and the
+problem, exit 2, before any work, and nothing written (not into the working directory either:
+``export --shapes ''`` wrote its shapes there, ``fly --csv ''`` fell back to the default).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from morphq.cli import main
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from plotting_runs import make_run
+
+    root = tmp_path_factory.mktemp("outputs")
+    run = make_run(root, "out")
+    (root / "flight.csv").write_text("segment,cl\ncruise,0.3\n")
+    return run
+
+
+def _fly(r: Path, *extra: str) -> list[str]:
+    return ["fly", str(r), "--schedule", str(r.parent / "flight.csv"), "-q", *extra]
+
+
+def _config(r: Path) -> str:
+    return str(r.parent / "out.toml")
+
+
+#: (option, kind, ext, argv of (run, path)): every writing option of the commands
+SURFACES: list[tuple[str, str, str, Callable[[Path, str], list[str]]]] = [
+    ("--csv", "file", ".csv", lambda r, p: ["aero", "--naca", "2412", "--alpha", "2", "--csv", p]),
+    ("--plot", "file", ".png", lambda r, p: ["aero", "--naca", "2412", "--plot", p]),
+    ("--plot-polar", "file", ".png", lambda r, p: ["aero", "--naca", "2412", "--plot-polar", p]),
+    ("--out", "file", ".npz", lambda r, p: ["nodes", "--n", "20", "--out", p]),
+    ("--plot", "file", ".png", lambda r, p: ["nodes", "--n", "20", "--plot", p]),
+    ("--csv", "file", ".csv", lambda r, p: _fly(r, "--csv", p)),
+    ("--animate", "file", ".gif", lambda r, p: _fly(r, "--animate", p)),
+    ("--frame", "file", ".png", lambda r, p: _fly(r, "--animate", "a.gif", "--frame", p)),
+    ("--out", "file", ".json", lambda r, p: ["export", str(r), "--out", p]),
+    ("--out", "dir", "", lambda r, p: ["export", str(r), "--format", "csv", "--out", p]),
+    ("--shapes", "dir", "", lambda r, p: ["export", str(r), "--out", "c.json", "--shapes", p]),
+    (
+        "--write-dat",
+        "file",
+        ".dat",
+        lambda r, p: [
+            "control",
+            str(r),
+            "--start",
+            "t=12,m=2",
+            "--goal",
+            "cl=0.3",
+            "--write-dat",
+            p,
+        ],
+    ),
+    ("--out", "dir", "", lambda r, p: ["learn", "--config", _config(r), "-q", "--out", p]),
+    ("--out", "dir", "", lambda r, p: ["learn", "--goals", "0.3,0.4", "-q", "--out", p]),
+    ("--out", "dir", "", lambda r, p: ["study", "--seeds", "0", "-q", "--out", p]),
+    ("--out", "dir", "", lambda r, p: ["tune", "--trials", "1", "-q", "--out", p]),
+]
+IDS = [
+    "aero --csv", "aero --plot", "aero --plot-polar", "nodes --out", "nodes --plot", "fly --csv",
+    "fly --animate", "fly --frame", "export --out (json)", "export --out (csv)", "export --shapes",
+    "control --write-dat", "learn --out", "learn --goals --out", "study --out", "tune --out",
+]  # fmt: skip
+
+
+def _inputs(tmp: Path, kind: str, ext: str) -> dict[str, tuple[str, str]]:
+    """name -> (path, what the one line must say)."""
+    os.mkfifo(tmp / "fifo")
+    (tmp / "afile").write_text("GOOD\n")
+    (tmp / f"adir{ext}").mkdir()
+    cases = {
+        "empty": ("", "the path is empty"),
+        "FIFO": (str(tmp / "fifo"), "is a FIFO" if kind == "file" else "is not a directory"),
+        "under a file": (
+            str(tmp / "afile" / f"x{ext}"),
+            "is a file" if kind == "dir" else "is a regular file",
+        ),
+        "existing": (
+            (str(tmp / f"adir{ext}"), "is a directory; give a file name")
+            if kind == "file"
+            else (str(tmp / "afile"), "exists and is not a directory")
+        ),
+    }
+    if sys.platform.startswith("linux") and os.path.isdir("/proc/self"):
+        cases["/proc"] = (f"/proc/morphq-test{ext}", "takes no new files")
+    return cases
+
+
+@pytest.mark.parametrize("case", ["empty", "FIFO", "under a file", "existing", "/proc"])
+@pytest.mark.parametrize(("option", "kind", "ext", "argv"), SURFACES, ids=IDS)
+def test_a_bad_output_is_one_line_before_the_work_with_nothing_written(
+    run_dir: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    option: str,
+    kind: str,
+    ext: str,
+    argv: Callable[[Path, str], list[str]],
+    case: str,
+) -> None:
+    if argv(run_dir, "P")[0] == "tune":
+        pytest.importorskip("optuna")
+    cases = _inputs(tmp_path, kind, ext)
+    if case not in cases:
+        pytest.skip("no /proc here")
+    path, message = cases[case]
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)  # "" must not fall back to the working directory, nor a default
+    before = sorted(p.name for p in tmp_path.iterdir())
+    capsys.readouterr()
+    args = argv(run_dir, path)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"morphq {args[0]}: error: {option}"), err
+    assert message in err, err
+    assert list(work.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "fifo").is_fifo() and (tmp_path / "afile").read_text() == "GOOD\n"
+    assert not os.path.lexists(f"/proc/morphq-test{ext}")
+
+
+def test_a_failed_write_names_its_target_and_keeps_the_old_file(tmp_path: Path) -> None:
+    """A write that fails (here: a full disk, raised mid-write) leaves the old file and no
+    temporary file, and the one line names the target: it named the temporary file."""
+    import errno
+
+    from morphq._output import atomic_write
+
+    good = tmp_path / "good.csv"
+    good.write_text("GOOD\n")
+    with pytest.raises(OSError) as err, atomic_write(good) as handle:
+        handle.write(b"half")
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / ".good.csv.x.tmp"))
+    assert err.value.errno == errno.ENOSPC
+    assert str(good) in str(err.value) and ".tmp" not in str(err.value)
+    assert good.read_text() == "GOOD\n" and os.listdir(tmp_path) == ["good.csv"]
