@@ -70,11 +70,18 @@ SURFACES: list[tuple[str, str, str, Callable[[Path, str], list[str]]]] = [
     ("--out", "dir", "", lambda r, p: ["learn", "--goals", "0.3,0.4", "-q", "--out", p]),
     ("--out", "dir", "", lambda r, p: ["study", "--seeds", "0", "-q", "--out", p]),
     ("--out", "dir", "", lambda r, p: ["tune", "--trials", "1", "-q", "--out", p]),
+    (
+        "--storage",
+        "file",
+        ".db",
+        lambda r, p: ["tune", "--trials", "1", "--storage", f"sqlite:///{p}"],
+    ),
 ]
 IDS = [
     "aero --csv", "aero --plot", "aero --plot-polar", "nodes --out", "nodes --plot", "fly --csv",
     "fly --animate", "fly --frame", "export --out (json)", "export --out (csv)", "export --shapes",
     "control --write-dat", "learn --out", "learn --goals --out", "study --out", "tune --out",
+    "tune --storage",
 ]  # fmt: skip
 
 
@@ -119,6 +126,8 @@ def test_a_bad_output_is_one_line_before_the_work_with_nothing_written(
     cases = _inputs(tmp_path, kind, ext)
     if case not in cases:
         pytest.skip("no /proc here")
+    if case == "empty" and option == "--storage":
+        pytest.skip("sqlite:/// is an in-memory database")
     path, message = cases[case]
     work = tmp_path / "cwd"
     work.mkdir()

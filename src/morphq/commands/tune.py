@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -138,13 +137,15 @@ def check_storage(url: str) -> str:
     """Check an Optuna storage URL before any work: one line saying what is wrong, else ``url``.
 
     Parses it as an SQLAlchemy URL, loads its dialect and database driver, and for SQLite
-    checks that the file's directory exists and that an existing file is an SQLite database.
+    checks that an existing file is an SQLite database, else that the file can be created
+    (:func:`morphq._output.check_output`).
 
     Raises
     ------
     ValueError
-        For a malformed URL, an unknown dialect, a missing driver, a missing directory, or a
-        file that is not an SQLite database.
+        For a malformed URL, an unknown dialect, a missing driver, a path that is not a
+        regular file or whose directory cannot take a new file, or a file that is not an SQLite
+        database.
     """
     try:
         from sqlalchemy.engine import make_url
@@ -176,11 +177,7 @@ def check_storage(url: str) -> str:
         ) from None
     if backend == "sqlite" and parsed.database not in (None, "", ":memory:"):
         db = Path(str(parsed.database))
-        if not db.parent.is_dir():
-            raise ValueError(f"--storage: the directory {str(db.parent)!r} does not exist")
-        if db.exists():
-            if not db.is_file():
-                raise ValueError(f"--storage: {str(db)!r} is not a file")
+        if db.is_file():  # (also through a link: SQLite writes it in place, replacing nothing)
             try:
                 with db.open("rb") as fh:
                     head = fh.read(len(_SQLITE_MAGIC))
@@ -188,8 +185,10 @@ def check_storage(url: str) -> str:
                 raise ValueError(f"--storage: cannot read {str(db)!r}: {exc.strerror}") from None
             if head and head != _SQLITE_MAGIC:
                 raise ValueError(f"--storage: {str(db)!r} is not an SQLite database")
-        elif not os.access(db.parent, os.W_OK):
-            raise ValueError(f"--storage: the directory {str(db.parent)!r} is not writable")
+        else:  # a device, FIFO or directory refused; a new file's directory must take it
+            from morphq._output import check_output
+
+            check_output(db, "--storage")
     return url
 
 
