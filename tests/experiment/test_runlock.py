@@ -135,3 +135,25 @@ def test_a_learn_run_into_a_held_out_exits_2_without_waiting_for_it(tmp_path: Pa
     assert proc.stderr.count("\n") == 1
     assert f"is in use by another morphq run (pid {holder.pid})" in proc.stderr, proc.stderr
     assert not (tmp_path / "r" / "summary.json").exists()
+
+
+def test_a_lock_that_cannot_be_written_leaves_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a full disk the lock file's pid could not be written: the claim failed with the
+    lock file (and the directory it made) left behind."""
+    import errno
+
+    import morphq.experiment.store.lock as lock_module
+
+    def full(fd: int, length: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(lock_module.os, "ftruncate", full)
+    with pytest.raises(ValueError, match=r"--out: cannot lock .*: No space left on device"):
+        claim(tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "kept").mkdir()
+    with pytest.raises(ValueError, match="cannot lock"):
+        claim(tmp_path / "kept")
+    assert list((tmp_path / "kept").iterdir()) == []  # a directory it did not make is kept

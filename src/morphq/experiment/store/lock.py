@@ -177,6 +177,14 @@ def claim(directory: str | Path, what: str = "--out") -> RunLock:
         os.close(fd)  # the previous owner unlinked the file we locked: lock the new one
     else:  # pragma: no cover - pathological contention
         raise DirectoryBusyError(f"{what}: {str(p)!r} is contended by other processes")
-    os.ftruncate(fd, 0)
-    os.write(fd, f"{os.getpid()}\n".encode("ascii"))
-    return RunLock(p, fd, created)
+    lock = RunLock(p, fd, created)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+    except OSError as exc:  # a full disk: no lock file, no directory left behind
+        lock.release()
+        if created:
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        raise ValueError(f"{what}: cannot lock {str(p)!r}: {exc.strerror}") from None
+    return lock
