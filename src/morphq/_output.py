@@ -19,7 +19,8 @@ layer (it needs only :mod:`morphq._validate`), so that ``aero`` writes through i
   the target with :func:`os.replace` (a reader sees the old file or the new one, never a torn
   one); it checks the target again just before the move, so that nothing but a regular file is
   ever replaced (renaming over ``/dev/null`` as root would replace the system's device).
-  :func:`atomic_path` is the same for a library that wants a file name rather than a handle.
+  :func:`atomic_path` is the same for a library that wants a file name rather than a handle;
+  :func:`write_files` writes a set of files into a directory, all of them or none.
 - :func:`csv_text` makes CSV text whose text cells cannot run as spreadsheet formulas
   (:func:`safe_cell`: a cell starting with ``=``, ``+``, ``-``, ``@``, a tab or a carriage
   return that is not a number gets a leading ``'``, as OWASP recommends).
@@ -61,6 +62,7 @@ __all__ = [
     "csv_text",
     "not_found",
     "safe_cell",
+    "write_files",
     "write_text",
 ]
 
@@ -319,6 +321,35 @@ def write_text(path: str | Path, text: str, fsync: bool = False) -> None:
     """Write ``text`` as UTF-8 to ``path`` atomically (:func:`atomic_write`)."""
     with atomic_write(path, fsync=fsync) as handle:
         handle.write(text.encode("utf-8"))
+
+
+def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--out") -> list[Path]:
+    """Write a set of text files (name -> UTF-8 text) into ``directory``: all of them or none.
+
+    The directory is checked first (:func:`check_out_path`) and made if missing; every file is
+    staged next to its target (:func:`atomic_path`), then all are moved into place. If a write
+    fails (a full disk), no file is replaced, no temporary file is left, and the directories
+    this call made are removed.
+
+    Returns
+    -------
+    list of Path
+        The files, in the order of ``texts``.
+    """
+    out = check_out_path(directory, what)
+    made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / name for name in texts]
+    try:
+        with contextlib.ExitStack() as stack:  # all staged, then all moved into place
+            for path, text in zip(paths, texts.values(), strict=True):
+                stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
+    except BaseException:
+        for d in made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
+    return paths
 
 
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")

@@ -57,12 +57,12 @@ def test_write_shapes_removes_the_directory_it_made_on_failure(tmp_path: Path) -
     def fail(*args: object, **kwargs: object) -> str:
         raise OSError(28, "No space left on device")
 
-    out = tmp_path / "shapes"
+    out = tmp_path / "made" / "shapes"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(Path, "write_text", fail)
         with pytest.raises(OSError, match="No space left on device"):
             write_shapes(out, STATES, AeroConfig(panels=40), ["s0", "s1"])
-    assert not out.exists()
+    assert os.listdir(tmp_path) == []  # both directories it made removed
 
 
 @pytest.mark.parametrize(

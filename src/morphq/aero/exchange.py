@@ -22,7 +22,6 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 from collections.abc import Mapping
 from pathlib import Path
@@ -194,36 +193,24 @@ def write_shapes(
         (:func:`morphq._output.check_out_path`: a file, under a file, no file can be created).
     OSError
         If a write fails (a full disk): no file is replaced, and a directory this call created
-        is removed (every file is staged first, then all are moved into place).
+        is removed (:func:`morphq._output.write_files`).
     """
-    from morphq._output import atomic_path, check_out_path
+    from morphq._output import check_out_path, write_files
 
-    out = check_out_path(directory, "--shapes")
+    check_out_path(directory, "--shapes")  # before the shapes are built
     rows = np.asarray(params, dtype=np.float64).reshape(-1, 4)
     if len(stems) != rows.shape[0]:
         raise ValueError(f"{len(stems)} file names for {rows.shape[0]} shapes")
     nodes = shape_nodes(rows, aero)
     texts = {
-        out / f"{stem}.dat": selig_text(n, shape_name(r))
+        f"{stem}.dat": selig_text(n, shape_name(r))
         for stem, n, r in zip(stems, nodes, rows, strict=True)
     }
-    paths = list(texts)
     extra = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in (table or {}).items()}
     head = ["file", "thickness", "camber", "camber_pos", "incidence", *extra]
     lines = [",".join(head)]
-    for k, (p, r) in enumerate(zip(paths, rows, strict=True)):
+    for k, (name, r) in enumerate(zip(list(texts), rows, strict=True)):
         values = [*r.tolist(), *(float(v[k]) for v in extra.values())]
-        lines.append(",".join([p.name, *(repr(v) for v in values)]))
-    texts[out / "index.csv"] = "\n".join(lines) + "\n"
-    created = not out.is_dir()
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        with contextlib.ExitStack() as stack:  # all staged, then all moved into place
-            for path, text in texts.items():
-                stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
-    except BaseException:
-        if created:
-            with contextlib.suppress(OSError):
-                out.rmdir()
-        raise
-    return paths
+        lines.append(",".join([name, *(repr(v) for v in values)]))
+    texts["index.csv"] = "\n".join(lines) + "\n"
+    return write_files(directory, texts, "--shapes")[:-1]

@@ -201,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
-    from morphq._output import atomic_write, check_out_path
+    from morphq._output import check_out_path
     from morphq._validate import check_int
     from morphq.experiment.config import config_to_dict, load_config
     from morphq.experiment.pool import Terminated, sigterm_raises
@@ -252,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
         result = dataclasses.replace(
             result, best_config=dataclasses.replace(result.best_config, name=name)
         )
-    return _write(result, out, tomli_w, config_to_dict, atomic_write, json_safe, tuning)
+    return _write(result, out, tomli_w, config_to_dict, json_safe)
 
 
 def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int], ...]:
@@ -334,20 +334,26 @@ def _write(
     out: Path,
     tomli_w: Any,
     config_to_dict: Any,
-    atomic_write: Any,
     json_safe: Any,
-    tuning: Any,
 ) -> int:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--out: cannot create {str(out)!r}: {exc.strerror}") from None
-    doc: dict[str, Any] = result.as_dict()
-    doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
-    with atomic_write(out / "tuning.json") as fh:
-        fh.write(json.dumps(json_safe(doc), indent=2).encode("utf-8") + b"\n")
+    """``tuning.json`` and (a feasible trial) ``best.toml`` into ``out``, both or neither
+    (:func:`morphq._output.write_files`); the trials table and what was written."""
+    from morphq._output import write_files
     from morphq.experiment.studies.trials import format_trials
 
+    doc: dict[str, Any] = result.as_dict()
+    doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
+    texts = {"tuning.json": json.dumps(json_safe(doc), indent=2) + "\n"}
+    if result.best_config is not None:
+        header = (
+            f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
+            f"nodes {list(result.best_nodes or ())}"
+            + "".join(f", {k} = {v!r}" for k, v in (result.best_knobs or {}).items())
+            + f", median cost {result.best_cost:g} over seeds "
+            f"{list(result.seeds)}.\n"
+        )
+        texts["best.toml"] = header + tomli_w.dumps(config_to_dict(result.best_config))
+    write_files(out, texts)
     print(format_trials(result))
     if result.best_config is None:
         print(
@@ -355,15 +361,6 @@ def _write(
             f"(no best.toml)"
         )
         return EXIT_NO_FEASIBLE
-    header = (
-        f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
-        f"nodes {list(result.best_nodes or ())}"
-        + "".join(f", {k} = {v!r}" for k, v in (result.best_knobs or {}).items())
-        + f", median cost {result.best_cost:g} over seeds "
-        f"{list(result.seeds)}.\n"
-    )
-    with atomic_write(out / "best.toml") as fh:
-        fh.write((header + tomli_w.dumps(config_to_dict(result.best_config))).encode("utf-8"))
     print(
         f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
         + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())

@@ -105,18 +105,13 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
     A level's table has one row per node: ``node``, the state, ``pseudogoal`` (0/1),
     ``value``, ``cl``, ``cm``, ``greedy_action`` (its name, or empty), ``greedy_next`` (the
     node it leads to, -1 at a boundary or a pseudogoal), and one column per action with the
-    neighbour's node index (-1: none).
+    neighbour's node index (-1: none). The files are written all or none
+    (:func:`morphq._output.write_files`).
     """
-    from morphq._output import check_output, csv_text, write_text
+    from morphq._output import csv_text, write_files
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     names = action_names(ctl.state_names)
-    written = []
-
-    def put(path: Path, rows: list[list[Any]]) -> None:
-        write_text(check_output(path, "--out"), csv_text(rows))
-        written.append(path)
+    texts: dict[str, str] = {}
 
     index: list[list[Any]] = [["goal", *ctl.names, "final_range", "levels", "files"]]
     for k, g in enumerate(ctl.goals):
@@ -143,11 +138,11 @@ def write_csv(ctl: MorphController, out_dir: str | Path) -> list[Path]:
                     ]
                 )
             name = f"goal_{k:03d}_level_{j + 1}.csv"
-            put(out / name, rows)
+            texts[name] = csv_text(rows)
             files.append(name)
         index.append(
             [k, *(g.requirement[n] for n in ctl.names), g.final_range, len(g.levels),
              " ".join(files)]
         )  # fmt: skip
-    put(out / "goals.csv", index)
-    return written
+    texts["goals.csv"] = csv_text(index)
+    return write_files(out_dir, texts)  # all or none
