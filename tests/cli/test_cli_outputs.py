@@ -1,9 +1,9 @@
 """Every option that writes a file or a directory, tried as an adversary would: the core's
 guarantees (:mod:`morphq._output`) hold on each surface.
 
-An empty name, a FIFO, a path under a regular file, a directory of ``/proc`` (which ``root``
-passes :func:`os.access` on, and which refuses only the creation of a file), a directory where
-a file is wanted and a file where a directory is: one line on stderr naming the option and the
+An empty name, a FIFO, a path under a regular file, a name over 255 bytes, a directory of
+``/proc`` (which ``root`` passes :func:`os.access` on, and which refuses only the creation of
+a file), a directory where a file is wanted and a file where a directory is: one line on stderr naming the option and the
 problem, exit 2, before any work, and nothing written (not into the working directory either:
 ``export --shapes ''`` wrote its shapes there, ``fly --csv ''`` fell back to the default).
 """
@@ -103,12 +103,15 @@ def _inputs(tmp: Path, kind: str, ext: str) -> dict[str, tuple[str, str]]:
             else (str(tmp / "afile"), "exists and is not a directory")
         ),
     }
+    cases["long name"] = (str(tmp / ("x" * 300 + ext)), "a file name is at most 255 bytes")
     if sys.platform.startswith("linux") and os.path.isdir("/proc/self"):
         cases["/proc"] = (f"/proc/morphq-test{ext}", "takes no new files")
     return cases
 
 
-@pytest.mark.parametrize("case", ["empty", "FIFO", "under a file", "existing", "/proc"])
+@pytest.mark.parametrize(
+    "case", ["empty", "FIFO", "under a file", "existing", "long name", "/proc"]
+)
 @pytest.mark.parametrize(("option", "kind", "ext", "argv"), SURFACES, ids=IDS)
 def test_a_bad_output_is_one_line_before_the_work_with_nothing_written(
     run_dir: Path,

@@ -176,7 +176,9 @@ def check_storage(url: str) -> str:
             "sqlite:///FILE)"
         ) from None
     if backend == "sqlite" and parsed.database not in (None, "", ":memory:"):
-        db = Path(str(parsed.database))
+        from morphq._output import check_output, check_path_text
+
+        db = check_path_text(str(parsed.database), "--storage")  # a name over 255 bytes
         if db.is_file():  # (also through a link: SQLite writes it in place, replacing nothing)
             try:
                 with db.open("rb") as fh:
@@ -186,8 +188,6 @@ def check_storage(url: str) -> str:
             if head and head != _SQLITE_MAGIC:
                 raise ValueError(f"--storage: {str(db)!r} is not an SQLite database")
         else:  # a device, FIFO or directory refused; a new file's directory must take it
-            from morphq._output import check_output
-
             check_output(db, "--storage")
     return url
 
