@@ -164,3 +164,27 @@ def test_a_failed_write_names_its_target_and_keeps_the_old_file(tmp_path: Path) 
     assert err.value.errno == errno.ENOSPC
     assert str(good) in str(err.value) and ".tmp" not in str(err.value)
     assert good.read_text() == "GOOD\n" and os.listdir(tmp_path) == ["good.csv"]
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("", "--resume: the path is empty"),
+        ("fifo", "is a FIFO (named pipe), not a directory"),
+        ("afile", "is a regular file, not a directory"),
+    ],
+)
+def test_resume_names_what_the_path_is(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    name: str,
+    message: str,
+) -> None:
+    """``--resume`` (a run written in place) said "not found" of a FIFO or a file, and read
+    ``''`` as the working directory."""
+    _inputs(tmp_path, "dir", "")
+    monkeypatch.chdir(tmp_path)
+    assert main(["learn", "--resume", name, "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err

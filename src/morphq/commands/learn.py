@@ -279,13 +279,14 @@ def _list_configs() -> int:
 
 
 def _resume(args: argparse.Namespace) -> int:
+    from morphq._output import check_path_text, not_found
     from morphq.experiment.config import load_config
     from morphq.experiment.store.checkpoint import load_checkpoint
     from morphq.experiment.store.write import RunWriter
 
-    run_dir = Path(args.resume)
+    run_dir = check_path_text(args.resume, "--resume")  # "" is not "."
     if not run_dir.is_dir():
-        raise FileNotFoundError(f"--resume: run directory {str(run_dir)!r} not found")
+        raise FileNotFoundError(f"--resume: run directory {str(run_dir)!r} {not_found(run_dir)}")
     if args.out is not None and Path(args.out).resolve() != run_dir.resolve():
         raise ValueError(
             f"--out {args.out!r} differs from --resume {str(run_dir)!r}: a run is resumed in place"
