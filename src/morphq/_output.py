@@ -1,10 +1,12 @@
 """The one output writer: every file a command writes is checked before the work, then written
 atomically.
 
-Every command that writes a file (``fly --csv/--animate/--frame``, ``export --out``, ``report
---out``, ``nodes --out/--plot``, ``plot``, ``aero --csv/--plot``, the run directories of
-``learn``, ``study`` and ``tune``, ``python -m morphq.aero.validate --csv/--reference``) goes
-through this module, so that a command added later inherits its guarantees. It sits below every
+Every command that writes a file (``fly --csv/--animate/--frame``, ``export --out/--shapes``,
+``control --write-dat``, ``report --out``, ``nodes --out/--plot``, ``plot``, ``aero
+--csv/--plot/--plot-polar``, ``tune --storage``, the run directories of ``learn``, ``study``
+and ``tune``, ``python -m morphq.aero.validate --csv/--reference``) goes through this module,
+so that a command added later inherits its guarantees (``tests/cli/test_cli_outputs.py`` tries
+each against an empty name, a FIFO, a path under a file, ``/proc``...). It sits below every
 layer (it needs only :mod:`morphq._validate`), so that ``aero`` writes through it too:
 
 - :func:`check_output` runs **before any work**: it refuses, with one line naming what the path
