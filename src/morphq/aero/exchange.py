@@ -195,9 +195,8 @@ def write_shapes(
         If a write fails (a full disk): no file is replaced, and a directory this call created
         is removed (:func:`morphq._output.write_files`).
     """
-    from morphq._output import check_out_path, write_files
+    from morphq._output import write_files
 
-    check_out_path(directory, "--shapes")  # before the shapes are built
     rows = np.asarray(params, dtype=np.float64).reshape(-1, 4)
     if len(stems) != rows.shape[0]:
         raise ValueError(f"{len(stems)} file names for {rows.shape[0]} shapes")
