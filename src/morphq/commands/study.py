@@ -59,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
+    from morphq._output import check_out_path
     from morphq.experiment.config import load_config
-    from morphq.experiment.store.lock import check_out_path, claim
+    from morphq.experiment.store.lock import claim
     from morphq.experiment.studies.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)
@@ -68,8 +69,7 @@ def _study(args: argparse.Namespace) -> int:
     from morphq._validate import check_int
 
     jobs = check_int("--jobs", args.jobs, 1, 256)
-    out = Path(args.out) if args.out else Path("runs") / f"study-{config.name}"
-    check_out_path(out)
+    out = check_out_path(Path("runs") / f"study-{config.name}" if args.out is None else args.out)
     check_study_dir(out, config, force=args.force)
     client = None
     if args.scheduler:

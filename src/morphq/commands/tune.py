@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -138,13 +137,15 @@ def check_storage(url: str) -> str:
     """Check an Optuna storage URL before any work: one line saying what is wrong, else ``url``.
 
     Parses it as an SQLAlchemy URL, loads its dialect and database driver, and for SQLite
-    checks that the file's directory exists and that an existing file is an SQLite database.
+    checks that an existing file is an SQLite database, else that the file can be created
+    (:func:`morphq._output.check_output`).
 
     Raises
     ------
     ValueError
-        For a malformed URL, an unknown dialect, a missing driver, a missing directory, or a
-        file that is not an SQLite database.
+        For a malformed URL, an unknown dialect, a missing driver, a path that is not a
+        regular file or whose directory cannot take a new file, or a file that is not an SQLite
+        database.
     """
     try:
         from sqlalchemy.engine import make_url
@@ -175,12 +176,10 @@ def check_storage(url: str) -> str:
             "sqlite:///FILE)"
         ) from None
     if backend == "sqlite" and parsed.database not in (None, "", ":memory:"):
-        db = Path(str(parsed.database))
-        if not db.parent.is_dir():
-            raise ValueError(f"--storage: the directory {str(db.parent)!r} does not exist")
-        if db.exists():
-            if not db.is_file():
-                raise ValueError(f"--storage: {str(db)!r} is not a file")
+        from morphq._output import check_output, check_path_text
+
+        db = check_path_text(str(parsed.database), "--storage")  # a name over 255 bytes
+        if db.is_file():  # (also through a link: SQLite writes it in place, replacing nothing)
             try:
                 with db.open("rb") as fh:
                     head = fh.read(len(_SQLITE_MAGIC))
@@ -188,8 +187,8 @@ def check_storage(url: str) -> str:
                 raise ValueError(f"--storage: cannot read {str(db)!r}: {exc.strerror}") from None
             if head and head != _SQLITE_MAGIC:
                 raise ValueError(f"--storage: {str(db)!r} is not an SQLite database")
-        elif not os.access(db.parent, os.W_OK):
-            raise ValueError(f"--storage: the directory {str(db.parent)!r} is not writable")
+        else:  # a device, FIFO or directory refused; a new file's directory must take it
+            check_output(db, "--storage")
     return url
 
 
@@ -202,12 +201,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuning study described by ``args``."""
     import tomli_w
 
-    from morphq._output import atomic_write
+    from morphq._output import check_out_path
     from morphq._validate import check_int
     from morphq.experiment.config import config_to_dict, load_config
     from morphq.experiment.pool import Terminated, sigterm_raises
     from morphq.experiment.store.layout import json_safe
-    from morphq.experiment.store.lock import check_out_path
     from morphq.experiment.studies.study import parse_seeds
 
     try:
@@ -223,8 +221,8 @@ def run(args: argparse.Namespace) -> int:
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     bounds = _bounds(tuning, args.bounds, config)
-    out = Path(args.out) if args.out else Path("runs") / f"tune-{config.name}"
-    check_out_path(out)  # a bad --out fails now, not after the trials
+    default = Path("runs") / f"tune-{config.name}"
+    out = check_out_path(default if args.out is None else args.out)  # now, not after the trials
     storage = None if args.storage is None else check_storage(args.storage)
 
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
@@ -254,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
         result = dataclasses.replace(
             result, best_config=dataclasses.replace(result.best_config, name=name)
         )
-    return _write(result, out, tomli_w, config_to_dict, atomic_write, json_safe, tuning)
+    return _write(result, out, tomli_w, config_to_dict, json_safe)
 
 
 def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int], ...]:
@@ -336,20 +334,26 @@ def _write(
     out: Path,
     tomli_w: Any,
     config_to_dict: Any,
-    atomic_write: Any,
     json_safe: Any,
-    tuning: Any,
 ) -> int:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--out: cannot create {str(out)!r}: {exc.strerror}") from None
-    doc: dict[str, Any] = result.as_dict()
-    doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
-    with atomic_write(out / "tuning.json") as fh:
-        fh.write(json.dumps(json_safe(doc), indent=2).encode("utf-8") + b"\n")
+    """``tuning.json`` and (a feasible trial) ``best.toml`` into ``out``, both or neither
+    (:func:`morphq._output.write_files`); the trials table and what was written."""
+    from morphq._output import write_files
     from morphq.experiment.studies.trials import format_trials
 
+    doc: dict[str, Any] = result.as_dict()
+    doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
+    texts = {"tuning.json": json.dumps(json_safe(doc), indent=2) + "\n"}
+    if result.best_config is not None:
+        header = (
+            f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
+            f"nodes {list(result.best_nodes or ())}"
+            + "".join(f", {k} = {v!r}" for k, v in (result.best_knobs or {}).items())
+            + f", median cost {result.best_cost:g} over seeds "
+            f"{list(result.seeds)}.\n"
+        )
+        texts["best.toml"] = header + tomli_w.dumps(config_to_dict(result.best_config))
+    write_files(out, texts)
     print(format_trials(result))
     if result.best_config is None:
         print(
@@ -357,15 +361,6 @@ def _write(
             f"(no best.toml)"
         )
         return EXIT_NO_FEASIBLE
-    header = (
-        f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
-        f"nodes {list(result.best_nodes or ())}"
-        + "".join(f", {k} = {v!r}" for k, v in (result.best_knobs or {}).items())
-        + f", median cost {result.best_cost:g} over seeds "
-        f"{list(result.seeds)}.\n"
-    )
-    with atomic_write(out / "best.toml") as fh:
-        fh.write((header + tomli_w.dumps(config_to_dict(result.best_config))).encode("utf-8"))
     print(
         f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
         + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())
