@@ -66,6 +66,8 @@ SURFACES: list[tuple[str, str, str, Callable[[Path, str], list[str]]]] = [
             p,
         ],
     ),
+    ("--out", "dir", "", lambda r, p: ["plot", str(r), "-q", "--out", p]),
+    ("--out", "file", ".html", lambda r, p: ["report", str(r), "-q", "--out", p]),
     ("--out", "dir", "", lambda r, p: ["learn", "--config", _config(r), "-q", "--out", p]),
     ("--out", "dir", "", lambda r, p: ["learn", "--goals", "0.3,0.4", "-q", "--out", p]),
     ("--out", "dir", "", lambda r, p: ["study", "--seeds", "0", "-q", "--out", p]),
@@ -80,7 +82,7 @@ SURFACES: list[tuple[str, str, str, Callable[[Path, str], list[str]]]] = [
 IDS = [
     "aero --csv", "aero --plot", "aero --plot-polar", "nodes --out", "nodes --plot", "fly --csv",
     "fly --animate", "fly --frame", "export --out (json)", "export --out (csv)", "export --shapes",
-    "control --write-dat", "learn --out", "learn --goals --out", "study --out", "tune --out",
+    "control --write-dat", "plot --out", "report --out", "learn --out", "learn --goals --out", "study --out", "tune --out",
     "tune --storage",
 ]  # fmt: skip
 

@@ -54,7 +54,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq plot`` with parsed arguments; return the exit status."""
-    from morphq._output import check_out_path, check_output
+    from morphq._output import check_out_path, check_output, check_path_text
     from morphq._validate import check_int
     from morphq.plotting.source import as_run, is_study, read_study
 
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
 
     jobs = default_jobs() if args.jobs is None else check_int("--jobs", args.jobs, 1, 64)
     source = Path(args.run_dir)
-    out = Path(args.out) if args.out is not None else source / "figures"
+    out = check_path_text(args.out, "--out") if args.out is not None else source / "figures"
     check_out_path(out, "--out")  # a directory, or one that can be made
     from morphq.plotting.goalset import goal_set_makers, is_goal_set
 

@@ -55,7 +55,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq report`` with parsed arguments; return the exit status."""
-    from morphq._output import check_output, write_text
+    from morphq._output import check_output, check_path_text, write_text
     from morphq._validate import describe_path
     from morphq.plotting.report import build_report
 
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         raise FileNotFoundError(
             f"{str(source)!r} is {describe_path(source)}, not a run or study directory"
         )
-    out = Path(args.out) if args.out is not None else source / "report.html"
+    out = check_path_text(args.out, "--out") if args.out is not None else source / "report.html"
     check_output(out, "--out", formats={"html": "HTML", "htm": "HTML"})
     from morphq._validate import check_int
     from morphq.plotting.writing import default_jobs
