@@ -395,3 +395,33 @@ def test_a_failed_seed_makes_the_trial_infeasible_not_a_key_error() -> None:
     assert every["costs"] == [1e6] and every["unconverged_fraction"] == 1.0
     config = load_config()
     assert cost_ceiling(config, weights) == config.episode_budget() + sum(config.grid.nodes)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--knob", "zzz"],
+        ["--knob", "learning.zzz=0:1"],
+        ["--knob", "learning.discount=0.99:0.9"],
+        ["--knob", "learning.max_steps=1.5:3"],
+        ["--objective", "a=b"],
+        ["--objective", "nosuch"],
+    ],
+)
+def test_a_bad_knob_or_objective_is_refused_before_the_kernels_compile(
+    argv: list[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """On a cold cache the compile notice came first: two lines on stderr, not one."""
+    import morphq.experiment.compiling
+
+    def compile_first(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the kernels were prepared before the arguments were checked")
+
+    monkeypatch.setattr(morphq.experiment.compiling, "prepare_for", compile_first)
+    assert main(["tune", *argv, "--trials", "1", "--out", str(tmp_path / "t")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("morphq tune: error: "), err
+    assert not (tmp_path / "t").exists()

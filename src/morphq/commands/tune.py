@@ -210,7 +210,12 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         from morphq.experiment.studies import tuning
-        from morphq.experiment.studies.trials import TrialRecord, TuningResult
+        from morphq.experiment.studies.trials import (
+            TrialRecord,
+            TuningResult,
+            check_knobs,
+            objective_weights,
+        )
 
         tuning.require_optuna()
     except ImportError as exc:
@@ -224,6 +229,13 @@ def run(args: argparse.Namespace) -> int:
     default = Path("runs") / f"tune-{config.name}"
     out = check_out_path(default if args.out is None else args.out)  # now, not after the trials
     storage = None if args.storage is None else check_storage(args.storage)
+    # checked before the kernels compile, so that a bad one is one line and nothing else
+    searched: dict[str, Any] = {
+        "knobs": parse_knobs(args.knobs),
+        "objective": parse_objective(args.objective),
+    }
+    check_knobs(config, searched["knobs"])
+    objective_weights(searched["objective"])
 
     def on_trial(rec: TrialRecord, res: TuningResult) -> None:
         if not args.quiet:
@@ -235,7 +247,9 @@ def run(args: argparse.Namespace) -> int:
 
             # once, here, not in every worker at once; for any size: the trials choose the nodes
             prepare_for(config, quiet=args.quiet, any_size=True)
-            result = _tune(tuning, config, seeds, trials, bounds, jobs, storage, on_trial, args)
+            result = _tune(
+                tuning, config, seeds, trials, bounds, jobs, storage, on_trial, args, searched
+            )
     except KeyboardInterrupt as exc:
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
         hint = (
@@ -305,6 +319,7 @@ def _tune(
     storage: str | None,
     on_trial: Any,
     args: argparse.Namespace,
+    searched: dict[str, Any],
 ) -> Any:
     from sqlalchemy.exc import SQLAlchemyError  # an Optuna dependency
 
@@ -314,8 +329,8 @@ def _tune(
             seeds=seeds,
             trials=trials,
             bounds=bounds,
-            knobs=parse_knobs(args.knobs),
-            objective=parse_objective(args.objective),
+            knobs=searched["knobs"],
+            objective=searched["objective"],
             min_success=args.min_success,
             jobs=jobs,
             sampler_seed=args.sampler_seed,
