@@ -50,9 +50,9 @@ class AeroConfig:
     # (NeuralFoil); not for the doublet method
     naca_style: str = "standard"  # "standard" (NACA's definition) or "xfoil" (XFOIL's NACA)
     rotate_to_chord: bool = False  # coordinate files: incidence from the chord line, not x axis
-    ncrit: float = 9.0  # viscous XFOIL: e^n transition amplification (VPAR N)
-    xtr_top: float = 1.0  # viscous XFOIL: forced transition x/c, upper surface (VPAR XTR)
-    xtr_bottom: float = 1.0  # viscous XFOIL: forced transition x/c, lower surface
+    ncrit: float = 9.0  # viscous XFOIL, NeuralFoil: e^n transition amplification (VPAR N)
+    xtr_top: float = 1.0  # viscous XFOIL, NeuralFoil: forced transition x/c, upper (VPAR XTR)
+    xtr_bottom: float = 1.0  # viscous XFOIL, NeuralFoil: forced transition x/c, lower surface
 
     def __post_init__(self) -> None:
         check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
@@ -91,9 +91,9 @@ class AeroConfig:
         check_range("aero.xtr_top", self.xtr_top, 0.0, 1.0)
         check_range("aero.xtr_bottom", self.xtr_bottom, 0.0, 1.0)
         free = (self.ncrit, self.xtr_top, self.xtr_bottom) == (9.0, 1.0, 1.0)
-        if not free and not (self.model == "xfoil" and self.reynolds > 0):
+        if not free and not (self.model in ("xfoil", "neuralfoil") and self.reynolds > 0):
             raise ValueError(
-                "aero.ncrit and aero.xtr_top/xtr_bottom set XFOIL's transition: they need "
-                f"aero.model = 'xfoil' with aero.reynolds > 0, got {self.model!r} at "
-                f"Re = {self.reynolds:g}"
+                "aero.ncrit and aero.xtr_top/xtr_bottom (--ncrit, --xtr) set the transition of "
+                "a viscous analysis: they need aero.model = 'xfoil' or 'neuralfoil' with "
+                f"aero.reynolds > 0, got {self.model!r} at Re = {self.reynolds:g}"
             )

@@ -262,6 +262,9 @@ class AeroModel:
                 closed_trailing_edge=cfg.closed_trailing_edge,
                 cache=self._kulfan,
                 naca_style=cfg.naca_style,
+                ncrit=cfg.ncrit,
+                xtr_top=cfg.xtr_top,
+                xtr_bottom=cfg.xtr_bottom,
             )
         if cfg.model == "xfoil":
             from morphq.aero.xfoil import xfoil_coefficients

@@ -4,8 +4,9 @@ NeuralFoil (Sharpe & Hansman 2025; the ``neuralfoil`` package, pure NumPy, insta
 ``pip install 'morphq[neuralfoil]'``) is a set of neural networks trained on tens of millions of
 XFOIL runs. Its input is the airfoil's Kulfan (CST) parameterisation, 8 weights per surface, a
 leading-edge weight and the trailing-edge thickness, with the angle of attack, the Reynolds
-number and the transition settings (here NeuralFoil's defaults: free transition,
-N_crit = 9); its output the viscous coefficients and an ``analysis_confidence`` in [0, 1].
+number and the transition settings (N_crit, default 9, and forced transition x/c on each
+surface, default 1: free); its output the viscous coefficients, the transition points and an
+``analysis_confidence`` in [0, 1].
 
 How morphq uses it
 ------------------
@@ -21,6 +22,13 @@ How morphq uses it
   their x axis (a coordinate file's own, :mod:`morphq.aero.coords`), cm is about (0.25, 0).
 * **The network** is ``neuralfoil.get_aero_from_kulfan_parameters`` with the model size
   :data:`MODEL_SIZE`, batched over every requested state at once.
+* **Transition.** ``ncrit``, ``xtr_top`` and ``xtr_bottom`` (``aero.ncrit``, ``aero.xtr_top``,
+  ``aero.xtr_bottom``; XFOIL's ``VPAR N`` and ``XTR``) are passed to the network unchanged as
+  its ``n_crit``, ``xtr_upper`` and ``xtr_lower``, exactly as ``get_aero_from_coordinates``
+  passes them; its ``Top_Xtr`` and ``Bot_Xtr`` (x/c of the upper and lower transition points)
+  are returned unchanged beside the coefficients. Both are in the chord of NeuralFoil's
+  normalised shape (the same as morphq's for a NACA section or a file with its leading edge at
+  (0, 0) and unit chord).
 * **Mach number.** NeuralFoil 0.3 is incompressible. A Mach number ``M`` in [0,
   :data:`MAX_MACH`] applies the Prandtl-Glauert rule to its lift and moment (cl and cm divided
   by sqrt(1 - M^2)); drag is left as it is. Beyond 0.5 the drag rise and the shock-induced
@@ -233,6 +241,10 @@ def neuralfoil_nodes(
     alpha: NDArray[np.float64],
     reynolds: float,
     mach: float = 0.0,
+    *,
+    ncrit: float = 9.0,
+    xtr_top: float = 1.0,
+    xtr_bottom: float = 1.0,
 ) -> NDArray[np.float64]:
     """NeuralFoil on many (shape, angle) cases in one batched call.
 
@@ -248,17 +260,26 @@ def neuralfoil_nodes(
         Reynolds number, > 0.
     mach : float
         Mach number in [0, :data:`MAX_MACH`] (Prandtl-Glauert on cl and cm).
+    ncrit : float
+        e^n amplification ratio of free transition, in [0.01, 30] (NeuralFoil's ``n_crit``).
+    xtr_top, xtr_bottom : float
+        Forced transition x/c of the upper and lower surface, in [0, 1], 1: free (NeuralFoil's
+        ``xtr_upper``, ``xtr_lower``).
 
     Returns
     -------
-    ndarray, shape (n, 5)
-        Columns cl, cl (again, for cl_pressure), cm (c/4), cd, confidence.
+    ndarray, shape (n, 7)
+        Columns cl, cl (again, for cl_pressure), cm (c/4), cd, confidence, and NeuralFoil's
+        transition points x/c: top (``Top_Xtr``), bottom (``Bot_Xtr``).
     """
     nf = _neuralfoil()
     check_range("reynolds", reynolds, 0.0, 1e9, low_open=True)
     check_range("mach", mach, 0.0, MAX_MACH)
+    check_range("ncrit", ncrit, 0.01, 30.0)
+    check_range("xtr_top", xtr_top, 0.0, 1.0)
+    check_range("xtr_bottom", xtr_bottom, 0.0, 1.0)
     n = int(alpha.shape[0])
-    out = np.full((n, 5), np.nan)
+    out = np.full((n, 7), np.nan)
     if n == 0:
         return out
     kp = {
@@ -277,6 +298,9 @@ def neuralfoil_nodes(
             kp,
             alpha=np.asarray(alpha, dtype=np.float64) + delta,
             Re=float(reynolds) / scale,
+            n_crit=float(ncrit),
+            xtr_upper=float(xtr_top),
+            xtr_lower=float(xtr_bottom),
             model_size=MODEL_SIZE,
         )
     cl = np.asarray(res["CL"], dtype=np.float64).reshape(-1)
@@ -286,6 +310,8 @@ def neuralfoil_nodes(
     cl, cm = cl / beta, cm / beta
     conf = np.asarray(res["analysis_confidence"], dtype=np.float64).reshape(-1)
     out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] = cl, cl, cm, cd, conf
+    out[:, 5] = np.asarray(res["Top_Xtr"], dtype=np.float64).reshape(-1)
+    out[:, 6] = np.asarray(res["Bot_Xtr"], dtype=np.float64).reshape(-1)
     out[~np.all(np.isfinite(out), axis=1)] = np.nan  # never pass a non-finite value on
     return out
 
@@ -299,6 +325,9 @@ def neuralfoil_coefficients(
     closed_trailing_edge: bool = False,
     cache: KulfanCache | None = None,
     naca_style: str = "standard",
+    ncrit: float = 9.0,
+    xtr_top: float = 1.0,
+    xtr_bottom: float = 1.0,
 ) -> NDArray[np.float64]:
     """NeuralFoil coefficients of validated NACA states, one Kulfan fit per geometry.
 
@@ -316,6 +345,8 @@ def neuralfoil_coefficients(
         Fits kept between calls (:class:`morphq.aero.model.AeroModel` keeps one).
     naca_style : str
         "standard" or "xfoil" (:func:`morphq.aero.sections.naca4_groups`).
+    ncrit, xtr_top, xtr_bottom : float
+        Transition settings (see :func:`neuralfoil_nodes`).
 
     Returns
     -------
@@ -336,4 +367,7 @@ def neuralfoil_coefficients(
     store = KulfanCache() if cache is None else cache
     r, which, nodes = naca4_groups(r, panels, closed_trailing_edge, naca_style)
     fits = [store.get(nodes[g]) for g in range(nodes.shape[0])]
-    return neuralfoil_nodes(fits, which, r[:, 3], reynolds, mach)
+    out = neuralfoil_nodes(
+        fits, which, r[:, 3], reynolds, mach, ncrit=ncrit, xtr_top=xtr_top, xtr_bottom=xtr_bottom
+    )
+    return out[:, :5]

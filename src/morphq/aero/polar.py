@@ -51,7 +51,7 @@ class SectionPolar:
     cdp : ndarray, shape (k,) or None
         XFOIL's pressure drag CDp (viscous XFOIL only).
     xtr_top, xtr_bottom : ndarray, shape (k,) or None
-        XFOIL's transition points x/c, upper and lower surface (viscous XFOIL only).
+        Transition points x/c, upper and lower surface (viscous XFOIL and NeuralFoil only).
     """
 
     name: str
@@ -192,8 +192,8 @@ _Arr = NDArray[np.float64]
 def _solve_section(
     cfg: AeroConfig, xy: _Arr, unique: _Arr
 ) -> tuple[_Arr, _Arr, _Arr, _Arr | None, _Arr | None, _Arr, _Arr, dict[str, _Arr]]:
-    """cl, cl_pressure, cm, cd, confidence, cp_x, cp and XFOIL's viscous extras (cdp, xtr_top,
-    xtr_bottom) of xy at the distinct angles, by cfg.model."""
+    """cl, cl_pressure, cm, cd, confidence, cp_x, cp and the viscous extras (XFOIL's cdp,
+    xtr_top, xtr_bottom; NeuralFoil's xtr_top, xtr_bottom) of xy at the distinct angles."""
     conf: _Arr | None = None
     extra: dict[str, _Arr] = {}
     cd: _Arr | None
@@ -206,8 +206,12 @@ def _solve_section(
             unique,
             cfg.reynolds,
             cfg.mach,
+            ncrit=cfg.ncrit,
+            xtr_top=cfg.xtr_top,
+            xtr_bottom=cfg.xtr_bottom,
         )
         cl, cl_p, cm, cd, conf = nf[:, 0], nf[:, 1], nf[:, 2], nf[:, 3], nf[:, 4]
+        extra = {"xtr_top": nf[:, 5], "xtr_bottom": nf[:, 6]}
         cp_x, cp = np.zeros(0), np.zeros((unique.size, 0))
     elif cfg.model == "xfoil":
         from morphq.aero.xfoil import run_xfoil

@@ -125,6 +125,7 @@ def _config(args: argparse.Namespace) -> Any:
         raise ValueError("--naca-style applies to NACA sections, not to --coords files")
     default_panels = 159 if args.naca_style == "xfoil" else 160  # XFOIL's 160 nodes
     xtr = _parse_xtr(args.xtr)
+    _check_transition(args, model, xtr)
     return AeroConfig(
         model=model,
         panels=default_panels if args.panels is None else args.panels,
@@ -137,6 +138,28 @@ def _config(args: argparse.Namespace) -> Any:
         xtr_top=xtr[0],
         xtr_bottom=xtr[1],
     )
+
+
+def _check_transition(args: argparse.Namespace, model: str, xtr: tuple[float, float]) -> None:
+    """``--ncrit``/``--xtr`` away from free transition need a viscous model (named by flag)."""
+    from morphq._validate import check_range
+
+    if args.ncrit is not None:
+        check_range("--ncrit", args.ncrit, 0.01, 30.0)
+    given = [
+        flag
+        for flag, away in (
+            ("--ncrit", args.ncrit is not None and args.ncrit != 9.0),
+            ("--xtr", xtr != (1.0, 1.0)),
+        )
+        if away
+    ]
+    if given and not (model in ("xfoil", "neuralfoil") and args.reynolds > 0):
+        raise ValueError(
+            f"{' and '.join(given)} set{'s' if len(given) == 1 else ''} the transition of a "
+            f"viscous analysis: use --model xfoil or neuralfoil with --re RE > 0 (got --model "
+            f"{model}" + (f" --re {args.reynolds:g})" if args.reynolds > 0 else ", inviscid)")
+        )
 
 
 def _parse_xtr(text: str | None) -> tuple[float, float]:
@@ -232,7 +255,7 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
         compressibility=COMPRESSIBILITY.get(config.model, "") if config.mach > 0 else "",
         transition=(
             (config.ncrit, config.xtr_top, config.xtr_bottom)
-            if config.model == "xfoil" and config.reynolds > 0
+            if config.model in ("xfoil", "neuralfoil") and config.reynolds > 0
             else None
         ),
     )

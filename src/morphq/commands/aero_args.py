@@ -213,13 +213,14 @@ def _add_flow(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--ncrit",
         type=float,
-        help="viscous xfoil: e^n transition amplification (XFOIL's VPAR N), (0, 30] (9)",
+        help="viscous xfoil and neuralfoil: e^n transition amplification (XFOIL's VPAR N, "
+        "NeuralFoil's n_crit), [0.01, 30] (9)",
     )
     p.add_argument(
         "--xtr",
         metavar="TOP[,BOTTOM]",
-        help="viscous xfoil: forced transition x/c on the upper[,lower] surface (XFOIL's VPAR "
-        "XTR), [0, 1] (1: free)",
+        help="viscous xfoil and neuralfoil: forced transition x/c on the upper[,lower] surface "
+        "(XFOIL's VPAR XTR, NeuralFoil's xtr_upper, xtr_lower), [0, 1] (1: free)",
     )
 
 

@@ -56,7 +56,7 @@ class SectionNotes:
     compressibility : str
         The rule ``mach`` was applied by (:data:`COMPRESSIBILITY`, by model), or "".
     transition : tuple of float or None
-        Viscous XFOIL's (Ncrit, top, bottom forced transition x/c), else None.
+        Viscous XFOIL's or NeuralFoil's (Ncrit, top, bottom forced transition x/c), else None.
     """
 
     repanelled: bool | None = None
@@ -147,7 +147,8 @@ def polar_json(polar: Any, notes: SectionNotes) -> str:
 
 
 def _xfoil_extras(polar: Any) -> list[tuple[str, Any]]:
-    """Viscous XFOIL's CDp and transition points, by morphq's column names."""
+    """Viscous XFOIL's CDp and transition points (NeuralFoil's transition points), by morphq's
+    column names."""
     names = (("cdp", "cdp"), ("top_xtr", "xtr_top"), ("bot_xtr", "xtr_bottom"))
     return [(n, getattr(polar, a)) for n, a in names if getattr(polar, a, None) is not None]
 
