@@ -50,6 +50,62 @@ def test_same_as_the_package_on_the_same_coordinates() -> None:
         np.testing.assert_allclose(ours.confidence, ref["analysis_confidence"], rtol=1e-10)
 
 
+#: --ncrit 5 --xtr 0.1,0.2: the XFOIL user's transition settings (tests/cli/test_cli_aero_xfoil_user)
+FORCED = AeroConfig(model="neuralfoil", reynolds=1e6, ncrit=5.0, xtr_top=0.1, xtr_bottom=0.2)
+
+
+@pytest.mark.parametrize(
+    ("ncrit", "top", "bottom"), [(5.0, 0.1, 0.2), (12.0, 1.0, 0.35), (9.0, 0.05, 1.0)]
+)
+def test_transition_settings_are_neuralfoils_own(ncrit: float, top: float, bottom: float) -> None:
+    alphas = np.array([-2.0, 0.0, 3.0, 6.0])
+    cfg = AeroConfig(model="neuralfoil", reynolds=1e6, ncrit=ncrit, xtr_top=top, xtr_bottom=bottom)
+    for section in [(12, 2, 40), (16, 4, 30)]:
+        ref = nf.get_aero_from_coordinates(
+            naca4_coordinates(*section)[::-1],
+            alpha=alphas,
+            Re=1e6,
+            n_crit=ncrit,
+            xtr_upper=top,
+            xtr_lower=bottom,
+            model_size="xlarge",
+        )
+        ours = make_model(cfg).coefficients([[*section, a] for a in alphas])
+        assert ours.cd is not None
+        np.testing.assert_allclose(ours.cl, ref["CL"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.cd, ref["CD"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.cm, ref["CM"], rtol=0, atol=1e-9)
+        polar = section_polar(alphas, cfg, section=section)
+        assert polar.xtr_top is not None and polar.xtr_bottom is not None
+        np.testing.assert_allclose(polar.cl, ref["CL"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(polar.xtr_top, ref["Top_Xtr"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(polar.xtr_bottom, ref["Bot_Xtr"], rtol=0, atol=1e-9)
+        free = make_model(NF).coefficients([[*section, a] for a in alphas])
+        assert np.max(np.abs(free.cl - ours.cl)) > 1e-3  # the settings reached the network
+
+
+def test_forced_transition_moves_the_transition_points() -> None:
+    free = section_polar([0.0, 2.0], NF, section=(12, 2, 40))
+    forced = section_polar([0.0, 2.0], FORCED, section=(12, 2, 40))
+    assert free.xtr_top is not None and forced.xtr_top is not None
+    assert free.xtr_bottom is not None and forced.xtr_bottom is not None
+    assert np.all(free.xtr_top > 0.5) and np.all(free.xtr_bottom > 0.6)  # laminar, NACA 2412
+    np.testing.assert_allclose(forced.xtr_top, 0.1, atol=0.015)  # NeuralFoil's estimate of 0.1
+    np.testing.assert_allclose(forced.xtr_bottom, 0.2, atol=0.015)
+    assert forced.cd is not None and free.cd is not None and np.all(forced.cd > 1.5 * free.cd)
+
+
+def test_other_transition_settings_are_another_evaluation() -> None:
+    row = [12, 2, 40, 2.0]
+    free, forced = make_model(NF), make_model(FORCED)
+    a, b = free.coefficients(row), forced.coefficients(row)
+    assert free.evaluations == forced.evaluations == 1 and a.cl[0] != b.cl[0]
+    lower = make_model(AeroConfig(model="neuralfoil", reynolds=1e6, ncrit=5.0))
+    assert lower.coefficients(row).cl[0] not in (a.cl[0], b.cl[0])
+    forced.coefficients(row)  # the same settings again: cached
+    assert forced.evaluations == 1
+
+
 def test_stored_reference_values() -> None:
     # neuralfoil 0.3.3, xlarge, NACA 2412 (morphq's 160 nodes), Re 1e6, alpha 2 deg
     c = make_model(NF).coefficients([12, 2, 40, 2.0])
@@ -116,10 +172,34 @@ def test_coordinate_file_through_the_cli(capsys: pytest.CaptureFixture[str]) -> 
     assert main([*args, "--alpha", "2"]) == 0
     data = json.loads(capsys.readouterr().out)
     row = data["results"][0]
-    assert set(row) == {"alpha", "cl", "cl_pressure", "cm", "cd", "confidence"}
+    assert set(row) == {"alpha", "cl", "cl_pressure", "cm", "cd", "confidence"} | {
+        "top_xtr",
+        "bot_xtr",
+    }
     nodes = read_coordinates(path).repanel(160).nodes
     ref = nf.get_aero_from_coordinates(nodes[::-1], alpha=2.0, Re=1e6, model_size="xlarge")
     assert row["cl"] == pytest.approx(float(ref["CL"][0]), rel=1e-10)
+    assert row["top_xtr"] == pytest.approx(float(ref["Top_Xtr"][0]), abs=1e-9)
+    assert "ncrit" in data and (data["ncrit"], data["xtr_top"], data["xtr_bottom"]) == (9, 1, 1)
+    forced = [*args, "--alpha", "-2:4:2", "--ncrit", "5", "--xtr", "0.1,0.2"]
+    assert main(forced) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert (data["ncrit"], data["xtr_top"], data["xtr_bottom"]) == (5.0, 0.1, 0.2)
+    ref = nf.get_aero_from_coordinates(
+        nodes[::-1],
+        alpha=np.array([-2.0, 0.0, 2.0, 4.0]),
+        Re=1e6,
+        n_crit=5.0,
+        xtr_upper=0.1,
+        xtr_lower=0.2,
+        model_size="xlarge",
+    )
+    for key, name in [("cl", "CL"), ("cd", "CD"), ("cm", "CM")] + [
+        ("top_xtr", "Top_Xtr"),
+        ("bot_xtr", "Bot_Xtr"),
+    ]:
+        got = [r[key] for r in data["results"]]
+        np.testing.assert_allclose(got, ref[name], rtol=0, atol=1e-9, err_msg=key)
     polar = section_polar([2.0], NF, nodes=nodes)
     assert polar.confidence is not None and polar.cp.shape == (1, 0)
 

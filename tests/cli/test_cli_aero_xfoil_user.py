@@ -101,3 +101,64 @@ def test_neuralfoil_mach_is_said_to_be_morphqs_prandtl_glauert(
     assert row["cl"] == pytest.approx(float(np.ravel(ref["CL"])[0]) / beta, rel=1e-6)
     assert row["cm"] == pytest.approx(float(np.ravel(ref["CM"])[0]) / beta, rel=1e-5)
     assert row["cd"] == pytest.approx(float(np.ravel(ref["CD"])[0]), rel=1e-6)
+
+
+def test_neuralfoil_takes_xfoils_transition_settings_and_says_so(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    nf = pytest.importorskip("neuralfoil")
+    args = ["--naca", "2412", "--alpha", "0:4:2", "--model", "neuralfoil", "--re", "1e6"]
+    args += ["--ncrit", "5", "--xtr", "0.1,0.2"]
+    title = _run(capsys, *args).splitlines()[0]
+    assert title == (
+        "NACA 2412: neuralfoil, 160 panels, Re = 1e+06, Ncrit = 5, "
+        "forced transition x/c 0.1 (top) 0.2 (bottom)"
+    )
+    rows = list(csv.reader(io.StringIO(_run(capsys, *args, "--csv", "--csv-names", "xfoil"))))
+    assert rows[0] == ["alpha", "CL", "CD", "CM", "Top_Xtr", "Bot_Xtr", "CL_circulation"] + [
+        "confidence"
+    ]
+    from morphq.aero.naca import naca4_coordinates
+
+    ref = nf.get_aero_from_coordinates(
+        naca4_coordinates(12, 2, 40)[::-1],
+        alpha=np.array([0.0, 2.0, 4.0]),
+        Re=1e6,
+        n_crit=5.0,
+        xtr_upper=0.1,
+        xtr_lower=0.2,
+        model_size="xlarge",
+    )
+    got = np.array([[float(v) for v in r] for r in rows[1:]])
+    want = [ref[k] for k in ("CL", "CD", "CM", "Top_Xtr", "Bot_Xtr")]
+    np.testing.assert_allclose(got[:, 1:6], np.column_stack(want), rtol=0, atol=1e-9)
+    free = _run(capsys, *args[:-4]).splitlines()[0]
+    assert free == "NACA 2412: neuralfoil, 160 panels, Re = 1e+06"  # defaults are not said
+
+
+@pytest.mark.parametrize(
+    ("extra", "flags"),
+    [
+        (["--model", "vortex", "--ncrit", "5"], "--ncrit sets"),
+        (["--model", "doublet", "--xtr", "0.1,0.2"], "--xtr sets"),
+        (["--ncrit", "5", "--xtr", "0.3"], "--ncrit and --xtr set"),
+        (["--model", "xfoil", "--ncrit", "5"], "--ncrit sets"),
+    ],
+)
+def test_transition_settings_on_an_inviscid_model_name_the_flag(
+    extra: list[str], flags: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["aero", "--naca", "2412", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"morphq aero: error: {flags} the transition of a viscous")
+    assert "use --model xfoil or neuralfoil with --re RE > 0" in err[0]
+    assert "(got --model " in err[0] and "inviscid)" in err[0]
+
+
+def test_ncrit_out_of_range_names_the_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["aero", "--naca", "2412", "--model", "xfoil", "--re", "1e6", "--ncrit", "0"]
+    assert main(argv) == 2
+    assert capsys.readouterr().err.strip() == (
+        "morphq aero: error: --ncrit must be in [0.01, 30], got 0"
+    )
