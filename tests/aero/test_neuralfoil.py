@@ -51,7 +51,7 @@ def test_same_as_the_package_on_the_same_coordinates() -> None:
 
 
 #: --ncrit 5 --xtr 0.1,0.2: the XFOIL user's transition settings (tests/cli/test_cli_aero_xfoil_user)
-FORCED = AeroConfig(model="neuralfoil", reynolds=1e6, ncrit=5.0, xtr_top=0.1, xtr_bottom=0.2)
+FORCED = {"ncrit": 5.0, "xtr_top": 0.1, "xtr_bottom": 0.2}  # (an AeroConfig per test)
 
 
 @pytest.mark.parametrize(
@@ -86,7 +86,9 @@ def test_transition_settings_are_neuralfoils_own(ncrit: float, top: float, botto
 
 def test_forced_transition_moves_the_transition_points() -> None:
     free = section_polar([0.0, 2.0], NF, section=(12, 2, 40))
-    forced = section_polar([0.0, 2.0], FORCED, section=(12, 2, 40))
+    forced = section_polar(
+        [0.0, 2.0], AeroConfig(model="neuralfoil", reynolds=1e6, **FORCED), section=(12, 2, 40)
+    )
     assert free.xtr_top is not None and forced.xtr_top is not None
     assert free.xtr_bottom is not None and forced.xtr_bottom is not None
     assert np.all(free.xtr_top > 0.5) and np.all(free.xtr_bottom > 0.6)  # laminar, NACA 2412
@@ -97,7 +99,8 @@ def test_forced_transition_moves_the_transition_points() -> None:
 
 def test_other_transition_settings_are_another_evaluation() -> None:
     row = [12, 2, 40, 2.0]
-    free, forced = make_model(NF), make_model(FORCED)
+    free = make_model(NF)
+    forced = make_model(AeroConfig(model="neuralfoil", reynolds=1e6, **FORCED))
     a, b = free.coefficients(row), forced.coefficients(row)
     assert free.evaluations == forced.evaluations == 1 and a.cl[0] != b.cl[0]
     lower = make_model(AeroConfig(model="neuralfoil", reynolds=1e6, ncrit=5.0))
@@ -194,10 +197,8 @@ def test_coordinate_file_through_the_cli(capsys: pytest.CaptureFixture[str]) -> 
         xtr_lower=0.2,
         model_size="xlarge",
     )
-    for key, name in [("cl", "CL"), ("cd", "CD"), ("cm", "CM")] + [
-        ("top_xtr", "Top_Xtr"),
-        ("bot_xtr", "Bot_Xtr"),
-    ]:
+    names = {"cl": "CL", "cd": "CD", "cm": "CM", "top_xtr": "Top_Xtr", "bot_xtr": "Bot_Xtr"}
+    for key, name in names.items():
         got = [r[key] for r in data["results"]]
         np.testing.assert_allclose(got, ref[name], rtol=0, atol=1e-9, err_msg=key)
     polar = section_polar([2.0], NF, nodes=nodes)

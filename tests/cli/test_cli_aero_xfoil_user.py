@@ -115,9 +115,8 @@ def test_neuralfoil_takes_xfoils_transition_settings_and_says_so(
         "forced transition x/c 0.1 (top) 0.2 (bottom)"
     )
     rows = list(csv.reader(io.StringIO(_run(capsys, *args, "--csv", "--csv-names", "xfoil"))))
-    assert rows[0] == ["alpha", "CL", "CD", "CM", "Top_Xtr", "Bot_Xtr", "CL_circulation"] + [
-        "confidence"
-    ]
+    head = "alpha,CL,CD,CM,Top_Xtr,Bot_Xtr,CL_circulation,confidence"
+    assert rows[0] == head.split(",")  # XFOIL's names and order (no CDp), then morphq's
     from morphq.aero.naca import naca4_coordinates
 
     ref = nf.get_aero_from_coordinates(
