@@ -78,9 +78,13 @@ def test_read_polar_reads_cdp_and_transition(tmp_path: Path) -> None:
 
 
 def test_transition_settings_need_viscous_xfoil() -> None:
-    with pytest.raises(ValueError, match=r"need aero.model = 'xfoil' with aero.reynolds > 0"):
+    with pytest.raises(
+        ValueError, match=r"need aero.model = 'xfoil' or 'neuralfoil' with aero.reynolds > 0"
+    ):
         AeroConfig(model="vortex", ncrit=5.0)
-    with pytest.raises(ValueError, match=r"need aero.model = 'xfoil' with aero.reynolds > 0"):
+    with pytest.raises(
+        ValueError, match=r"need aero.model = 'xfoil' or 'neuralfoil' with aero.reynolds > 0"
+    ):
         AeroConfig(model="xfoil", xtr_top=0.2)
     with pytest.raises(ValueError, match=r"aero.xtr_bottom must be in \[0, 1\]"):
         AeroConfig(model="xfoil", reynolds=1e6, xtr_bottom=1.5)
