@@ -22,10 +22,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import LogLocator
+from matplotlib.transforms import ScaledTranslation
 from matplotlib.tri import Triangulation
 from numpy.typing import NDArray
 
@@ -122,9 +124,10 @@ def plot_level_success(
         fontsize="medium",
     )
     if legend:
-        ax.legend(loc="lower right", fontsize="small")
+        handles, _ = ax.get_legend_handles_labels()
+        _legend_under_label(ax, handles, ncols=2)
     elif star is not None:
-        ax.legend(handles=[star], loc="lower right", fontsize="small")
+        _legend_under_label(ax, [star], ncols=1)
     return fig
 
 
@@ -165,8 +168,34 @@ def plot_level_policy_change(
     ax.set_xlabel("episodes of this level")
     ax.grid(True, which="both", alpha=0.3)
     if legend:
-        ax.legend(fontsize="small", loc="upper right")
+        handles, _ = ax.get_legend_handles_labels()
+        _legend_under_label(ax, handles, ncols=3)
     return fig
+
+
+#: Height (inches) a figure grows by for the two lines of the success legend below its row.
+_LEGEND_ROWS = 0.6
+
+#: Gap (points) from a row panel's lower edge to the top of its legend: below the tick labels
+#: and the axis label, whatever the panel's height.
+_UNDER_LABEL = 34.0
+
+
+def _legend_under_label(ax: Axes, handles: Sequence[Artist], ncols: int) -> None:
+    """The legend of a stopping-test panel centred below its axis label: a curve may run
+    through any corner inside (a level whose success stays low, a delta_pi that stays high)."""
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    drop = ScaledTranslation(0.0, -_UNDER_LABEL / 72.0, fig.dpi_scale_trans)
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        bbox_transform=ax.transAxes + drop,
+        ncols=ncols,
+        fontsize="small",
+        frameon=False,
+    )
 
 
 def _level_row(run: Run, fig: Any, draw: Any, ylabel: str) -> list[Axes]:
@@ -271,10 +300,11 @@ def figure_learning(run: RunLike) -> Figure:
     cols = min(len(proj), 3)
     rows = -(-len(proj) // cols)
     width = max(11.0, 3.6 * cols)
+    success = 3.6 + _LEGEND_ROWS  # the success panels and their legend below
     fig = Figure(
-        figsize=(width, 3.6 + 5.2 * rows + (0.8 if ndim >= 2 else 0)), layout="constrained"
+        figsize=(width, success + 5.2 * rows + (0.8 if ndim >= 2 else 0)), layout="constrained"
     )
-    top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[3.6, 5.2 * rows + 0.8]))
+    top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[success, 5.2 * rows + 0.8]))
     axes = _level_row(run, top, plot_level_success, f"greedy success (%), {_method(run)}")
     top.suptitle("success of the greedy policy at each pause, per level")
     if ndim < 3:
@@ -300,8 +330,9 @@ def figure_learning(run: RunLike) -> Figure:
 def figure_convergence(run: RunLike) -> Figure:
     """Both stopping tests at every pause, per level: success (top row), delta_pi (bottom row)."""
     run = as_run(run)
-    fig = Figure(figsize=(max(11.0, 3.6 * len(run.levels)), 6.8), layout="constrained")
-    top, bottom = np.asarray(fig.subfigures(2, 1))
+    height = 6.8 + _LEGEND_ROWS + 0.3  # both rows' legends below (success two lines, delta_pi one)
+    fig = Figure(figsize=(max(11.0, 3.6 * len(run.levels)), height), layout="constrained")
+    top, bottom = np.asarray(fig.subfigures(2, 1, height_ratios=[3.4 + _LEGEND_ROWS, 3.7]))
     a = _level_row(run, top, plot_level_success, f"greedy success (%), {_method(run)}")
     b = _level_row(run, bottom, plot_level_policy_change, "policy change δπ (% of nodes)")
     for ax in b:
