@@ -74,10 +74,11 @@ def plot_level_success(
     """Fig. 5 (a) for one level: greedy success (%) at each pause against the level's episodes.
 
     The 95 % interval is shaded; a star marks the first pause at the threshold, and the
-    threshold (dashed red) is drawn above the data so markers never hide it. ``legend``
-    False keeps only the star's entry (the other panels of a row share the first's legend).
+    threshold (dashed red) is drawn above the data so markers never hide it. The legend is
+    below the axis label; ``legend`` False keeps only the star's entry (the other panels of a
+    row share the first's legend).
     """
-    fig, ax = new_axes(ax, (4.0, 3.2))
+    fig, ax = new_axes(ax, (4.0, 3.2 + _LEGEND_ROWS))
     h = history(run)
     m, x = _pauses(run, level)
     c = level_color(level.level)
@@ -146,7 +147,7 @@ def plot_level_policy_change(
 
     Log axis; a change of 0 (not drawable on it) is a triangle at the bottom of the panel.
     """
-    fig, ax = new_axes(ax, (4.0, 3.2))
+    fig, ax = new_axes(ax, (4.0, 3.5))
     m, x = _pauses(run, level)
     limit = 100 * run.config.stopping.policy_change
     change = 100 * history(run)["policy_change"]
