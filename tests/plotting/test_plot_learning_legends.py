@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.legend import Legend
+from test_plot_defects import _drawn, _overlap
 
 from morphq.cli import main
 from morphq.plotting.learning import figure_convergence, figure_learning, level_lines
@@ -60,18 +60,6 @@ def low(tmp_path_factory: pytest.TempPathFactory) -> Path:
     text += "episodes = 40\nmax_steps = 5\n[stopping]\npause_every = 4\nrollouts = 100\n"
     text += "[aero]\npanels = 40\n"
     return _learn(tmp_path_factory.mktemp("low"), "low", text)
-
-
-def _drawn(fig: Figure) -> Any:
-    FigureCanvasAgg(fig)
-    fig.draw_without_rendering()
-    return fig.canvas.get_renderer()  # type: ignore[attr-defined]
-
-
-def _overlap(a: Any, b: Any) -> float:
-    w = min(a.x1, b.x1) - max(a.x0, b.x0)
-    h = min(a.y1, b.y1) - max(a.y0, b.y0)
-    return max(w, 0.0) * max(h, 0.0)
 
 
 def _legends(fig: Figure) -> list[Legend]:
