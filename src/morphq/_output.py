@@ -252,10 +252,16 @@ def check_out_path(path: str | Path, what: str = "--out") -> Path:
 
 
 @contextlib.contextmanager
-def _staged(path: str | Path, suffix: str, fsync: bool) -> Iterator[Path]:
-    """A temporary file next to ``path``, moved over it if the block succeeds, else removed."""
+def _staged(path: str | Path, suffix: str, fsync: bool, what: str | None) -> Iterator[Path]:
+    """A temporary file next to ``path``, moved over it if the block succeeds, else removed.
+
+    A failed write is re-raised as one OSError (same errno) whose message names the target,
+    prefixed with ``what`` (the option) if given; only once, however many are nested
+    (:func:`write_files` stages its files inside one another).
+    """
     target = Path(path)
-    _refuse_non_regular(target, "output")
+    label = "output" if what is None else what
+    _refuse_non_regular(target, label)
     tmp = ""
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
@@ -265,30 +271,44 @@ def _staged(path: str | Path, suffix: str, fsync: bool) -> Iterator[Path]:
             with open(tmp, "rb") as handle:
                 os.fsync(handle.fileno())
         os.chmod(tmp, 0o644)
-        _refuse_non_regular(target, "output")  # again: nothing but a regular file is replaced
+        _refuse_non_regular(target, label)  # again: nothing but a regular file is replaced
         os.replace(tmp, target)
     except BaseException as exc:
         if tmp:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
-        if isinstance(exc, OSError) and exc.errno is not None:  # named by the target, not tmp
-            raise OSError(exc.errno, f"cannot write {str(target)!r}: {exc.strerror}") from None
+        if isinstance(exc, OSError) and exc.errno is not None and not hasattr(exc, _NAMED):
+            raise _write_error(exc, target, what) from None
         raise
 
 
+#: Attribute marking an OSError whose message already names its target (not named twice).
+_NAMED = "_morphq_target"
+
+
+def _write_error(exc: OSError, target: Path, what: str | None, verb: str = "write") -> OSError:
+    """``exc`` (a failed write) as one line naming ``target``, and the option ``what`` if given."""
+    prefix = "" if what is None else f"{what}: "
+    err = OSError(exc.errno, f"{prefix}cannot {verb} {str(target)!r}: {exc.strerror}")
+    setattr(err, _NAMED, str(target))
+    return err
+
+
 def atomic_path(
-    path: str | Path, *, fsync: bool = False
+    path: str | Path, *, fsync: bool = False, what: str | None = None
 ) -> contextlib.AbstractContextManager[Path]:
     """A temporary file name next to ``path`` (same suffix); moved over ``path`` on success.
 
     For writers that take a file name (Pillow, ffmpeg). The target is refused if it exists and
-    is not a regular file (checked again just before the move).
+    is not a regular file (checked again just before the move); ``what`` as in :func:`atomic_write`.
     """
-    return _staged(path, f".tmp{Path(path).suffix}", fsync)
+    return _staged(path, f".tmp{Path(path).suffix}", fsync, what)
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]]:
+def atomic_write(
+    path: str | Path, *, fsync: bool = False, what: str | None = None
+) -> Iterator[IO[bytes]]:
     """Open a temporary file next to ``path`` for binary writing; move it over ``path`` on success.
 
     Parameters
@@ -298,6 +318,9 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
     fsync : bool
         Flush the file to the disk before the move (survives a power loss, not only a killed
         process; slower).
+    what : str, optional
+        The option the path came from: a failed write's message starts with it
+        (``"--plot: cannot write 'x.png': No space left on device"``).
 
     Raises
     ------
@@ -306,7 +329,7 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
         link), before anything is written and again just before the move.
     OSError
         If the write fails (a full disk): the target is left as it was; the message names the
-        target (not the temporary file).
+        target (not the temporary file), after ``what``.
 
     Notes
     -----
@@ -314,14 +337,14 @@ def atomic_write(path: str | Path, *, fsync: bool = False) -> Iterator[IO[bytes]
     rename on POSIX and Windows. If the block raises (including KeyboardInterrupt), the temporary
     file is removed and the target is left as it was.
     """
-    with _staged(path, ".tmp", fsync) as tmp, open(tmp, "wb") as handle:
+    with _staged(path, ".tmp", fsync, what) as tmp, open(tmp, "wb") as handle:
         yield handle
         handle.flush()
 
 
-def write_text(path: str | Path, text: str, fsync: bool = False) -> None:
+def write_text(path: str | Path, text: str, fsync: bool = False, what: str | None = None) -> None:
     """Write ``text`` as UTF-8 to ``path`` atomically (:func:`atomic_write`)."""
-    with atomic_write(path, fsync=fsync) as handle:
+    with atomic_write(path, fsync=fsync, what=what) as handle:
         handle.write(text.encode("utf-8"))
 
 
@@ -330,8 +353,8 @@ def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--
 
     The directory is checked first (:func:`check_out_path`) and made if missing; every file is
     staged next to its target (:func:`atomic_path`), then all are moved into place. If a write
-    fails (a full disk), no file is replaced, no temporary file is left, and the directories
-    this call made are removed.
+    fails (a full disk), no file is replaced, no temporary file is left, the directories this
+    call made are removed, and the one OSError names ``what`` and the file.
 
     Returns
     -------
@@ -340,12 +363,16 @@ def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--
     """
     out = check_out_path(directory, what)
     made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
-    out.mkdir(parents=True, exist_ok=True)
     paths = [out / name for name in texts]
     try:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _write_error(exc, out, what, "create") from None
         with contextlib.ExitStack() as stack:  # all staged, then all moved into place
             for path, text in zip(paths, texts.values(), strict=True):
-                stack.enter_context(atomic_path(path)).write_text(text, encoding="utf-8")
+                staged = stack.enter_context(atomic_path(path, what=what))
+                staged.write_text(text, encoding="utf-8")
     except BaseException:
         for d in made:
             with contextlib.suppress(OSError):

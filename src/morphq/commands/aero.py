@@ -253,7 +253,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
     if outputs.polar_plot is not None:
         from morphq.plotting.aero import plot_polar
 
-        save_figure(plot_polar(polar), *outputs.polar_plot)
+        save_figure(plot_polar(polar), *outputs.polar_plot, "--plot-polar")
     if args.csv is not None:
         csv_text = polar_csv(polar, args.csv_names)
         if outputs.csv is None:
@@ -261,7 +261,7 @@ def _write(args: argparse.Namespace, outputs: _Outputs, polar: Any, text: str | 
         else:
             from morphq._output import write_text
 
-            write_text(outputs.csv, csv_text)
+            write_text(outputs.csv, csv_text, what="--csv")
     if text is not None:
         print(text)
     for written in (outputs.plot, outputs.polar_plot, (outputs.csv,)):

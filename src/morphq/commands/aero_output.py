@@ -244,12 +244,13 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     return path, path.suffix.lower().lstrip(".")
 
 
-def save_figure(fig: Any, path: Path, fmt: str) -> None:
+def save_figure(fig: Any, path: Path, fmt: str, what: str = "--plot") -> None:
     """Write ``fig`` to ``path`` atomically (:func:`morphq._output.atomic_write`: a failed
-    write, a full device, leaves nothing half written in place of a regular file)."""
+    write, a full device, leaves nothing half written in place of a regular file, and its one
+    line names the option ``what`` and the path)."""
     from morphq._output import atomic_write
 
-    with atomic_write(path) as handle:
+    with atomic_write(path, what=what) as handle:
         fig.savefig(handle, format=fmt, dpi=150)
 
 

@@ -67,8 +67,7 @@ def run(args: argparse.Namespace) -> int:
         paths = write_learned_shapes(ctl, args.shapes)
         print(f"wrote {len(paths)} shape(s) in {args.shapes} (index: index.csv)")
     if args.fmt == "json":
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_json(ctl, out)
+        write_json(ctl, out)  # its directory made, and removed if the write fails
         print(f"wrote {out} ({len(ctl.goals)} goal(s))")
     else:
         paths = write_csv(ctl, out)

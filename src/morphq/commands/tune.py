@@ -266,7 +266,7 @@ def run(args: argparse.Namespace) -> int:
         result = dataclasses.replace(
             result, best_config=dataclasses.replace(result.best_config, name=name)
         )
-    return _write(result, out, tomli_w, config_to_dict, json_safe)
+    return _write(result, out, tomli_w, config_to_dict, json_safe, storage)
 
 
 def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int], ...]:
@@ -350,16 +350,27 @@ def _write(
     tomli_w: Any,
     config_to_dict: Any,
     json_safe: Any,
+    storage: str | None = None,
 ) -> int:
-    """``tuning.json`` and (a feasible trial) ``best.toml`` into ``out``, both or neither
-    (:func:`morphq._output.write_files`); the trials table and what was written."""
+    """The trials table and the best on stdout, then ``tuning.json`` and (a feasible trial)
+    ``best.toml`` into ``out``, both or neither (:func:`morphq._output.write_files`).
+
+    The results are printed before the write, so that a write that fails at the end (a full
+    disk) loses none of them: it is one line naming the file and the errno, and where the
+    trials are kept (``storage``), exit 2.
+    """
+    import errno
+
     from morphq._output import write_files
     from morphq.experiment.studies.trials import format_trials
 
     doc: dict[str, Any] = result.as_dict()
     doc["best_config"] = None if result.best_config is None else config_to_dict(result.best_config)
     texts = {"tuning.json": json.dumps(json_safe(doc), indent=2) + "\n"}
-    if result.best_config is not None:
+    print(format_trials(result))
+    if result.best_config is None:
+        print(f"\nno feasible trial among {len(result.trials)}", flush=True)
+    else:
         header = (
             f"# morphq tune: best of {len(result.trials)} trials (trial {result.best_number}), "
             f"nodes {list(result.best_nodes or ())}"
@@ -368,18 +379,28 @@ def _write(
             f"{list(result.seeds)}.\n"
         )
         texts["best.toml"] = header + tomli_w.dumps(config_to_dict(result.best_config))
-    write_files(out, texts)
-    print(format_trials(result))
-    if result.best_config is None:
         print(
-            f"\nno feasible trial among {len(result.trials)}; wrote {out / 'tuning.json'} "
-            f"(no best.toml)"
+            f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
+            + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())
+            + f", cost {result.best_cost:g}",
+            flush=True,
         )
+    try:
+        write_files(out, texts, "--out")
+    except OSError as exc:
+        code = errno.errorcode.get(exc.errno or 0, str(exc.errno))
+        kept = (
+            f"the trials are kept in {storage}: rerun the same command (same --storage) to "
+            "read them back and write them, without running them again"
+            if storage is not None
+            else "the table above is the trials' only copy (--storage keeps them)"
+        )
+        raise ValueError(f"{exc.strerror} [{code}]; {kept}") from None
+    if result.best_config is None:
+        print(f"wrote {out / 'tuning.json'} (no best.toml)")
         return EXIT_NO_FEASIBLE
     print(
-        f"\nbest: trial {result.best_number}, nodes {list(result.best_nodes or ())}"
-        + "".join(f", {k} {v:.6g}" for k, v in (result.best_knobs or {}).items())
-        + f", cost {result.best_cost:g}\nwrote {out / 'tuning.json'} and {out / 'best.toml'} "
+        f"wrote {out / 'tuning.json'} and {out / 'best.toml'} "
         f"(morphq learn --config {out / 'best.toml'})"
     )
     return 0

@@ -89,13 +89,16 @@ def controller_document(ctl: MorphController) -> dict[str, Any]:
     }
 
 
-def write_json(ctl: MorphController, path: str | Path) -> Path:
-    """Write :func:`controller_document` to ``path`` atomically."""
-    from morphq._output import write_text
+def write_json(ctl: MorphController, path: str | Path, what: str = "--out") -> Path:
+    """Write :func:`controller_document` to ``path`` atomically, making its directory if
+    missing; if the write fails (a full disk), the directories it made are removed and the
+    one OSError names ``what`` and ``path`` (:func:`morphq._output.write_files`)."""
+    from morphq._output import write_files
     from morphq.experiment.store.layout import json_safe
 
     p = Path(path)
-    write_text(p, json.dumps(json_safe(controller_document(ctl)), allow_nan=False))
+    text = json.dumps(json_safe(controller_document(ctl)), allow_nan=False)
+    write_files(p.parent, {p.name: text}, what)
     return p
 
 
