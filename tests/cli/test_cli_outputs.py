@@ -190,3 +190,76 @@ def test_resume_names_what_the_path_is(
     assert main(["learn", "--resume", name, "-q"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def _full_disk_under(monkeypatch: pytest.MonkeyPatch, root: Path) -> None:
+    """Make every file moved into place under ``root`` fail as on a full disk (the last step
+    of :mod:`morphq._output`'s writes; numba's cache, elsewhere, still writes)."""
+    import errno
+
+    real = os.replace
+
+    def full(src: str, dst: str, *args: object, **kwargs: object) -> None:
+        if Path(dst).is_relative_to(root):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", full)
+
+
+#: (option, argv of (run, tmp dir), the file the line names): writes that fail at the end
+FULL_DISK: list[tuple[str, Callable[[Path, Path], list[str]], str]] = [
+    ("--plot", lambda r, t: ["aero", "--naca", "2412", "--plot", str(t / "x.png")], "x.png"),
+    (
+        "--plot-polar",
+        lambda r, t: ["aero", "--naca", "2412", "--plot-polar", str(t / "x.png")],
+        "x.png",
+    ),
+    (
+        "--csv",
+        lambda r, t: ["aero", "--naca", "2412", "--alpha", "2", "--csv", str(t / "x.csv")],
+        "x.csv",
+    ),
+    ("--out", lambda r, t: ["export", str(r)], "run/export/controller.json"),
+    ("--out", lambda r, t: ["export", str(r), "--out", str(t / "new" / "c.json")], "new/c.json"),
+    ("--out", lambda r, t: ["export", str(r), "--format", "csv", "--out", str(t / "csv")], "csv/"),
+    (
+        "--shapes",
+        lambda r, t: ["export", str(r), "--out", str(t / "c.json"), "--shapes", str(t / "sh")],
+        "sh/",
+    ),
+]
+FULL_IDS = [
+    "aero --plot", "aero --plot-polar", "aero --csv", "export (json, default path)",
+    "export --out (json, new directory)", "export --out (csv)", "export --shapes",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("option", "argv", "named"), FULL_DISK, ids=FULL_IDS)
+def test_a_full_disk_at_the_end_is_one_line_naming_the_option_with_nothing_left(
+    run_dir: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    option: str,
+    argv: Callable[[Path, Path], list[str]],
+    named: str,
+) -> None:
+    """The disk fills during the write, after the work: one line naming the option and the
+    file once, exit 2, and nothing left, not even a directory the command made (``export``
+    left an empty ``RUN/export/``; ``aero --plot`` named only the path; a set of files named
+    every staged file, ``cannot write 'a': cannot write 'b': ...``)."""
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(run_dir, run)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    _full_disk_under(monkeypatch, tmp_path)
+    capsys.readouterr()
+    args = argv(run, tmp_path)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
+    assert err.count("\n") == 1 and err.count("cannot write") == 1, err
+    assert err.startswith(f"morphq {args[0]}: error: {option}: cannot write '{tmp_path}/{named}")
+    assert err.endswith(": No space left on device\n"), err

@@ -425,3 +425,56 @@ def test_a_bad_knob_or_objective_is_refused_before_the_kernels_compile(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("morphq tune: error: "), err
     assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("storage", [False, True], ids=["in memory", "--storage"])
+def test_cli_a_full_disk_at_the_end_keeps_the_results(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    storage: bool,
+) -> None:
+    """The disk fills when tuning.json is written, after the trials: the table and the best
+    are on stdout already (they were printed only after the write, so an hour of trials was
+    lost), then one line naming the file and the errno, exit 2, nothing in --out; with
+    --storage the line says where the trials are, and rerunning reads them back without
+    running one again."""
+    import errno
+    import os
+
+    db = tmp_path / "tune.db"
+    argv = [*_cli(tmp_path, "--trials", "2"), *(["--storage", f"sqlite:///{db}"] * storage)]
+    out_dir = tmp_path / "out"
+    real = os.replace
+
+    def full(src: str, dst: str, *args: object, **kwargs: object) -> None:
+        if Path(dst).is_relative_to(out_dir):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", full)
+    assert main(argv) == 2
+    failed = capsys.readouterr()
+    assert "best: trial " in failed.out, failed  # printed before the write
+    assert not out_dir.exists()
+    lines = failed.err.splitlines()
+    assert len([ln for ln in lines if ln.startswith("[")]) == 2  # the trials ran
+    err = [ln for ln in lines if not ln.startswith("[")]
+    assert len(err) == 1, failed.err
+    assert re.match(
+        rf"morphq tune: error: --out: cannot write '{re.escape(str(out_dir))}/"
+        r"(tuning\.json|best\.toml)': No space left on device \[ENOSPC\]; ",
+        err[0],
+    ), err
+    assert (f"kept in sqlite:///{db}: rerun" in err[0]) == storage, err
+    if not storage:
+        return
+    monkeypatch.undo()
+    assert main(argv) == 0
+    again = capsys.readouterr()
+    assert not [ln for ln in again.err.splitlines() if ln.startswith("[")]  # no trial rerun
+    assert again.out.startswith(failed.out) and again.out[len(failed.out) :].startswith("wrote ")
+    doc = json.loads((out_dir / "tuning.json").read_text())
+    rows = [re.match(r"\s*(\d+)\*?\s+\[", ln) for ln in failed.out.splitlines()]
+    printed = [int(m.group(1)) for m in rows if m]
+    assert [t["number"] for t in doc["trials"]] == printed == [0, 1]
