@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import errno
+import os
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -143,3 +147,17 @@ rollouts = 100
 [aero]
 panels = 40
 """
+
+
+def full_disk_under(monkeypatch: Any, root: Path) -> None:
+    """Make every file moved into place under ``root`` fail as on a full disk
+    (``os.replace`` raises ENOSPC: the last step of :mod:`morphq._output`'s writes; numba's
+    cache and SQLite, elsewhere, still write)."""
+    real = os.replace
+
+    def full(src: Any, dst: Any, *args: Any, **kwargs: Any) -> None:
+        if Path(dst).is_relative_to(root):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(os, "replace", full)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from doubles import full_disk_under
 from morphq.cli import main
 
 
@@ -192,21 +193,6 @@ def test_resume_names_what_the_path_is(
     assert err.count("\n") == 1 and message in err, err
 
 
-def _full_disk_under(monkeypatch: pytest.MonkeyPatch, root: Path) -> None:
-    """Make every file moved into place under ``root`` fail as on a full disk (the last step
-    of :mod:`morphq._output`'s writes; numba's cache, elsewhere, still writes)."""
-    import errno
-
-    real = os.replace
-
-    def full(src: str, dst: str, *args: object, **kwargs: object) -> None:
-        if Path(dst).is_relative_to(root):
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real(src, dst)
-
-    monkeypatch.setattr(os, "replace", full)
-
-
 #: (option, argv of (run, tmp dir), the file the line names): writes that fail at the end
 FULL_DISK: list[tuple[str, Callable[[Path, Path], list[str]], str]] = [
     ("--plot", lambda r, t: ["aero", "--naca", "2412", "--plot", str(t / "x.png")], "x.png"),
@@ -254,7 +240,7 @@ def test_a_full_disk_at_the_end_is_one_line_naming_the_option_with_nothing_left(
     run = tmp_path / "run"
     shutil.copytree(run_dir, run)
     before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
-    _full_disk_under(monkeypatch, tmp_path)
+    full_disk_under(monkeypatch, tmp_path)
     capsys.readouterr()
     args = argv(run, tmp_path)
     assert main(args) == 2

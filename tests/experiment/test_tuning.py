@@ -439,20 +439,12 @@ def test_cli_a_full_disk_at_the_end_keeps_the_results(
     lost), then one line naming the file and the errno, exit 2, nothing in --out; with
     --storage the line says where the trials are, and rerunning reads them back without
     running one again."""
-    import errno
-    import os
+    from doubles import full_disk_under
 
     db = tmp_path / "tune.db"
     argv = [*_cli(tmp_path, "--trials", "2"), *(["--storage", f"sqlite:///{db}"] * storage)]
     out_dir = tmp_path / "out"
-    real = os.replace
-
-    def full(src: str, dst: str, *args: object, **kwargs: object) -> None:
-        if Path(dst).is_relative_to(out_dir):
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real(src, dst)
-
-    monkeypatch.setattr(os, "replace", full)
+    full_disk_under(monkeypatch, out_dir)
     assert main(argv) == 2
     failed = capsys.readouterr()
     assert "best: trial " in failed.out, failed  # printed before the write
