@@ -427,22 +427,23 @@ def test_a_bad_knob_or_objective_is_refused_before_the_kernels_compile(
     assert not (tmp_path / "t").exists()
 
 
-@pytest.mark.parametrize("storage", [False, True], ids=["in memory", "--storage"])
+@pytest.mark.parametrize("storage", ["", "sqlite://", "file"])
 def test_cli_a_full_disk_at_the_end_keeps_the_results(
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
-    storage: bool,
+    storage: str,
 ) -> None:
     """The disk fills when tuning.json is written, after the trials: the table and the best
     are on stdout already (they were printed only after the write, so an hour of trials was
     lost), then one line naming the file and the errno, exit 2, nothing in --out; with
     --storage the line says where the trials are, and rerunning reads them back without
-    running one again."""
+    running one again (an in-memory sqlite:// keeps nothing: not said to)."""
     from doubles import full_disk_under
 
     db = tmp_path / "tune.db"
-    argv = [*_cli(tmp_path, "--trials", "2"), *(["--storage", f"sqlite:///{db}"] * storage)]
+    url = f"sqlite:///{db}" if storage == "file" else storage
+    argv = [*_cli(tmp_path, "--trials", "2"), *(["--storage", url] if url else [])]
     out_dir = tmp_path / "out"
     full_disk_under(monkeypatch, out_dir)
     assert main(argv) == 2
@@ -458,8 +459,9 @@ def test_cli_a_full_disk_at_the_end_keeps_the_results(
         r"(tuning\.json|best\.toml)': No space left on device \[ENOSPC\]; ",
         err[0],
     ), err
-    assert (f"kept in sqlite:///{db}: rerun" in err[0]) == storage, err
-    if not storage:
+    assert (f"kept in {url}: rerun" in err[0]) == (storage == "file"), err
+    assert ("only copy" in err[0]) == (storage != "file"), err
+    if storage != "file":
         return
     monkeypatch.undo()
     assert main(argv) == 0

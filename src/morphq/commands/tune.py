@@ -192,6 +192,14 @@ def check_storage(url: str) -> str:
     return url
 
 
+def _in_memory(url: str) -> bool:
+    """An SQLite storage that keeps nothing (``sqlite://``, ``sqlite:///:memory:``)."""
+    from sqlalchemy.engine import make_url
+
+    parsed = make_url(url)
+    return parsed.get_backend_name() == "sqlite" and parsed.database in (None, "", ":memory:")
+
+
 def default_bounds(nodes: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
     """A quarter to twice each level's nodes (at least 2)."""
     return tuple((max(2, math.ceil(n / 4)), max(2, 2 * n)) for n in nodes)
@@ -392,7 +400,7 @@ def _write(
         kept = (
             f"the trials are kept in {storage}: rerun the same command (same --storage) to "
             "read them back and write them, without running them again"
-            if storage is not None
+            if storage is not None and not _in_memory(storage)
             else "the table above is the trials' only copy (--storage keeps them)"
         )
         raise ValueError(f"{exc.strerror} [{code}]; {kept}") from None
