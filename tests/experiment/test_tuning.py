@@ -427,7 +427,7 @@ def test_a_bad_knob_or_objective_is_refused_before_the_kernels_compile(
     assert not (tmp_path / "t").exists()
 
 
-@pytest.mark.parametrize("storage", ["", "sqlite://", "file"])
+@pytest.mark.parametrize("storage", ["", "sqlite://", "file"], ids=["none", "memory", "file"])
 def test_cli_a_full_disk_at_the_end_keeps_the_results(
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
