@@ -214,10 +214,27 @@ FULL_DISK: list[tuple[str, Callable[[Path, Path], list[str]], str]] = [
         lambda r, t: ["export", str(r), "--out", str(t / "c.json"), "--shapes", str(t / "sh")],
         "sh/",
     ),
+    ("--out", lambda r, t: ["nodes", "--n", "20", "--out", str(t / "n.npz")], "n.npz"),
+    ("--plot", lambda r, t: ["nodes", "--n", "20", "--plot", str(t / "n.png")], "n.png"),
+    ("--out", lambda r, t: ["report", str(r), "-q", "--out", str(t / "r.html")], "r.html"),
+    (
+        "--csv",
+        lambda r, t: [
+            "fly",
+            str(r),
+            "--schedule",
+            str(t / "flight.csv"),
+            "-q",
+            "--csv",
+            str(t / "f.csv"),
+        ],
+        "f.csv",
+    ),
 ]
 FULL_IDS = [
     "aero --plot", "aero --plot-polar", "aero --csv", "export (json, default path)",
     "export --out (json, new directory)", "export --out (csv)", "export --shapes",
+    "nodes --out", "nodes --plot", "report --out", "fly --csv",
 ]  # fmt: skip
 
 
@@ -239,6 +256,7 @@ def test_a_full_disk_at_the_end_is_one_line_naming_the_option_with_nothing_left(
 
     run = tmp_path / "run"
     shutil.copytree(run_dir, run)
+    shutil.copy(run_dir.parent / "flight.csv", tmp_path / "flight.csv")  # fly's schedule
     before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
     full_disk_under(monkeypatch, tmp_path)
     capsys.readouterr()

@@ -175,17 +175,17 @@ def run(args: argparse.Namespace) -> int:
     several = len(conditions.incidences) > 1  # an objective's run has no incidence
     incidences = [c.config.problem.incidence for c in ctls] if several else None
     rows = flight_rows(flight, labels, incidences)
-    write_text(out, csv_text(rows))
+    write_text(out, csv_text(rows), what="--csv")
     print(f"wrote {out}")
     if anim_path is not None:
         from morphq.plotting.morph import flight_animation, save_animation
 
         anim = flight_animation(flight, ctl, labels=labels, frames_per_move=args.frames_per_move)
-        with atomic_path(anim_path) as staged:
+        with atomic_path(anim_path, what="--animate") as staged:
             save_animation(anim, staged, fps=args.fps)
         print(f"wrote {anim_path} ({len(anim)} frames)")
         if args.frame is not None:
-            with atomic_path(args.frame) as staged:
+            with atomic_path(args.frame, what="--frame") as staged:
                 anim.save_png(staged)
             print(f"wrote {args.frame}")
     return 0 if reached == len(flight.segments) else 1

@@ -206,7 +206,7 @@ def _save(out: Path, points: Any, lo: Any, hi: Any, table: Any, report: dict[str
 
     out.parent.mkdir(parents=True, exist_ok=True)
     provenance = {k: report[k] for k in ("method", "n_requested", "seed", "skip", "version")}
-    with atomic_write(out) as handle:
+    with atomic_write(out, what="--out") as handle:
         np.savez(
             handle,
             points=points,
@@ -256,7 +256,7 @@ def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: An
             methods.append(method)
         fig = figure_generators(points.shape[0], lo, hi, methods=methods, seed=args.seed,
                                 axes=axes)  # fmt: skip
-    with atomic_write(plot) as handle:
+    with atomic_write(plot, what="--plot") as handle:
         fig.savefig(handle, format=plot.suffix[1:].lower(), dpi=120)
 
 

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         text = build_goal_set_report(source)
     else:
         text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
-    write_text(out, text)
+    write_text(out, text, what="--out")
     size = out.stat().st_size / 1e6
     print(f"wrote {out} ({size:.1f} MB in {time.perf_counter() - t0:.1f} s)")
     if args.open:
