@@ -123,17 +123,22 @@ def vortex_against(src: str, nodes: np.ndarray, repeats: int) -> None:
     """Print the vortex unit solve (``_solve_range``: matrix, Psi_0 out, dgesv) of this
     checkout and of the vortex kernels under ``src`` (another checkout's ``src``), and the LU
     alone, interleaved in this process on one thread: CPU us per geometry, min and median."""
-    import importlib.util
+    import types
 
     from morphq.aero import vortex_kernels
     from morphq.aero.blas_threads import single_threaded_blas
 
     path = os.path.join(src, "morphq", "aero", "vortex_kernels.py")
-    spec = importlib.util.spec_from_file_location("other_vortex_kernels", path)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"--against: no {path}")
-    other = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(other)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise SystemExit(f"--against: cannot read {path}: {exc.strerror}") from None
+    # compiled without numba's cache: cached under another module's name, the kernels would
+    # be loaded back by that checkout's own import, which cannot rebuild them (it crashed)
+    other = types.ModuleType("other_vortex_kernels")
+    other.__file__ = path
+    exec(compile(text.replace("cache=True", "cache=False"), path, "exec"), other.__dict__)
     k = nodes.shape[0]
     out = np.empty((k, nodes.shape[1], 2))
     parts: dict[str, Callable[[], object]] = {
