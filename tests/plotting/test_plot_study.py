@@ -55,3 +55,19 @@ def test_missing_seed_is_reported(study3: Path, tmp_path: Path) -> None:
     assert study.seeds == (0, 2) and study.missing == (1,)
     with pytest.raises(FileNotFoundError, match="not a study directory"):
         read_study(tmp_path)
+
+
+def test_the_success_legend_lies_off_every_panel(study3: Path) -> None:
+    """In panel (a)'s lower right corner it covered the runs still learning, which fall to 0."""
+    from test_plot_defects import _drawn, _overlap
+
+    fig = figure_study_success(read_study(study3))
+    renderer = _drawn(fig)
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (legend,) = fig.legends
+    box = legend.get_window_extent(renderer)
+    page = fig.bbox
+    assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1
+    assert {t.get_text() for t in legend.get_texts()} >= {"median", "runs still learning (%)"}
+    for ax in fig.axes:
+        assert _overlap(box, ax.get_tightbbox(renderer)) == 0.0

@@ -107,12 +107,16 @@ def figure_study_success(study: StudyRuns) -> Figure:
     """Greedy success against the level's episodes across seeds, one panel per level."""
     m = _n_levels(study)
     threshold = float(study.doc.get("config", {}).get("stopping", {}).get("success", 0.98))
-    fig = Figure(figsize=(max(11.0, 3.7 * m), 4.2), layout="constrained")
+    fig = Figure(figsize=(max(11.0, 3.7 * m), 4.8), layout="constrained")
     axes = list(fig.subplots(1, max(m, 1), sharey=True, squeeze=False)[0])
     for j, ax in enumerate(axes, start=1):
         _success_panel(study, j, ax, threshold)
     axes[0].set_ylabel("greedy success (%)")
-    axes[0].legend(fontsize="small", loc="lower right")
+    # below the panels: in a corner it covered the runs still learning, which fall to 0
+    handles, _ = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles=handles, loc="outside lower center", ncols=5, fontsize="small", frameon=False
+    )
     letter_panels(axes)
     fig.suptitle(
         f"success of the greedy policy across {len(study.seeds)} seeds "
