@@ -254,18 +254,7 @@ class AeroModel:
 
             if self._kulfan is None:
                 self._kulfan = KulfanCache()
-            return neuralfoil_coefficients(
-                rows,
-                cfg.panels,
-                cfg.reynolds,
-                cfg.mach,
-                closed_trailing_edge=cfg.closed_trailing_edge,
-                cache=self._kulfan,
-                naca_style=cfg.naca_style,
-                ncrit=cfg.ncrit,
-                xtr_top=cfg.xtr_top,
-                xtr_bottom=cfg.xtr_bottom,
-            )
+            return neuralfoil_coefficients(rows, cfg, cache=self._kulfan)
         if cfg.model == "xfoil":
             from morphq.aero.xfoil import xfoil_coefficients
             from morphq.aero.xfoil_budget import XfoilBudget

@@ -55,6 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_range
+from morphq.aero.config import AeroConfig
 
 __all__ = [
     "FIT_WARN",
@@ -239,12 +240,7 @@ def neuralfoil_nodes(
     fits: list[KulfanFit],
     which: NDArray[np.intp],
     alpha: NDArray[np.float64],
-    reynolds: float,
-    mach: float = 0.0,
-    *,
-    ncrit: float = 9.0,
-    xtr_top: float = 1.0,
-    xtr_bottom: float = 1.0,
+    flow: AeroConfig,
 ) -> NDArray[np.float64]:
     """NeuralFoil on many (shape, angle) cases in one batched call.
 
@@ -256,15 +252,11 @@ def neuralfoil_nodes(
         The shape of each case.
     alpha : ndarray, shape (n,)
         Angles of attack, degrees.
-    reynolds : float
-        Reynolds number, > 0.
-    mach : float
-        Mach number in [0, :data:`MAX_MACH`] (Prandtl-Glauert on cl and cm).
-    ncrit : float
-        e^n amplification ratio of free transition, in [0.01, 30] (NeuralFoil's ``n_crit``).
-    xtr_top, xtr_bottom : float
-        Forced transition x/c of the upper and lower surface, in [0, 1], 1: free (NeuralFoil's
-        ``xtr_upper``, ``xtr_lower``).
+    flow : AeroConfig
+        Its ``reynolds`` (> 0), ``mach`` (in [0, :data:`MAX_MACH`]: Prandtl-Glauert on cl and
+        cm), ``ncrit`` (e^n amplification ratio of free transition, NeuralFoil's ``n_crit``)
+        and ``xtr_top``, ``xtr_bottom`` (forced transition x/c of the upper and lower surface,
+        1: free; NeuralFoil's ``xtr_upper``, ``xtr_lower``), checked by the configuration.
 
     Returns
     -------
@@ -273,11 +265,8 @@ def neuralfoil_nodes(
         transition points x/c: top (``Top_Xtr``), bottom (``Bot_Xtr``).
     """
     nf = _neuralfoil()
-    check_range("reynolds", reynolds, 0.0, 1e9, low_open=True)
-    check_range("mach", mach, 0.0, MAX_MACH)
-    check_range("ncrit", ncrit, 0.01, 30.0)
-    check_range("xtr_top", xtr_top, 0.0, 1.0)
-    check_range("xtr_bottom", xtr_bottom, 0.0, 1.0)
+    check_range("reynolds", flow.reynolds, 0.0, 1e9, low_open=True)
+    check_range("mach", flow.mach, 0.0, MAX_MACH)
     n = int(alpha.shape[0])
     out = np.full((n, 7), np.nan)
     if n == 0:
@@ -297,16 +286,16 @@ def neuralfoil_nodes(
         res = nf.get_aero_from_kulfan_parameters(
             kp,
             alpha=np.asarray(alpha, dtype=np.float64) + delta,
-            Re=float(reynolds) / scale,
-            n_crit=float(ncrit),
-            xtr_upper=float(xtr_top),
-            xtr_lower=float(xtr_bottom),
+            Re=float(flow.reynolds) / scale,
+            n_crit=float(flow.ncrit),
+            xtr_upper=float(flow.xtr_top),
+            xtr_lower=float(flow.xtr_bottom),
             model_size=MODEL_SIZE,
         )
     cl = np.asarray(res["CL"], dtype=np.float64).reshape(-1)
     cd = np.asarray(res["CD"], dtype=np.float64).reshape(-1)
     cm = np.asarray(res["CM"], dtype=np.float64).reshape(-1) - cl * x_qc + cd * y_qc
-    beta = np.sqrt(1.0 - mach**2)  # Prandtl-Glauert
+    beta = np.sqrt(1.0 - flow.mach**2)  # Prandtl-Glauert
     cl, cm = cl / beta, cm / beta
     conf = np.asarray(res["analysis_confidence"], dtype=np.float64).reshape(-1)
     out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] = cl, cl, cm, cd, conf
@@ -317,17 +306,7 @@ def neuralfoil_nodes(
 
 
 def neuralfoil_coefficients(
-    rows: ArrayLike,
-    panels: int,
-    reynolds: float,
-    mach: float = 0.0,
-    *,
-    closed_trailing_edge: bool = False,
-    cache: KulfanCache | None = None,
-    naca_style: str = "standard",
-    ncrit: float = 9.0,
-    xtr_top: float = 1.0,
-    xtr_bottom: float = 1.0,
+    rows: ArrayLike, config: AeroConfig, *, cache: KulfanCache | None = None
 ) -> NDArray[np.float64]:
     """NeuralFoil coefficients of validated NACA states, one Kulfan fit per geometry.
 
@@ -335,18 +314,12 @@ def neuralfoil_coefficients(
     ----------
     rows : array_like, shape (n, 4)
         Validated states (thickness %, camber %, camber position %, incidence deg).
-    panels : int
-        Panels of the NACA nodes the Kulfan parameters are fitted to.
-    reynolds, mach : float
-        Flow conditions (see :func:`neuralfoil_nodes`).
-    closed_trailing_edge : bool
-        NACA trailing-edge coefficient -0.1036 instead of -0.1015.
+    config : AeroConfig
+        Its ``panels`` (of the NACA nodes the Kulfan parameters are fitted to),
+        ``closed_trailing_edge``, ``naca_style`` (:func:`morphq.aero.sections.naca4_groups`)
+        and the flow (:func:`neuralfoil_nodes`).
     cache : KulfanCache or None
         Fits kept between calls (:class:`morphq.aero.model.AeroModel` keeps one).
-    naca_style : str
-        "standard" or "xfoil" (:func:`morphq.aero.sections.naca4_groups`).
-    ncrit, xtr_top, xtr_bottom : float
-        Transition settings (see :func:`neuralfoil_nodes`).
 
     Returns
     -------
@@ -355,7 +328,8 @@ def neuralfoil_coefficients(
 
     Examples
     --------
-    >>> out = neuralfoil_coefficients([[12, 2, 40, 2.0]], 160, 1e6)  # doctest: +SKIP
+    >>> cfg = AeroConfig(model="neuralfoil", reynolds=1e6)
+    >>> out = neuralfoil_coefficients([[12, 2, 40, 2.0]], cfg)  # doctest: +SKIP
     >>> round(float(out[0, 0]), 2)  # doctest: +SKIP
     0.46
     """
@@ -365,9 +339,6 @@ def neuralfoil_coefficients(
     if r.shape[0] == 0:
         return np.full((0, 5), np.nan)
     store = KulfanCache() if cache is None else cache
-    r, which, nodes = naca4_groups(r, panels, closed_trailing_edge, naca_style)
+    r, which, nodes = naca4_groups(r, config.panels, config.closed_trailing_edge, config.naca_style)
     fits = [store.get(nodes[g]) for g in range(nodes.shape[0])]
-    out = neuralfoil_nodes(
-        fits, which, r[:, 3], reynolds, mach, ncrit=ncrit, xtr_top=xtr_top, xtr_bottom=xtr_bottom
-    )
-    return out[:, :5]
+    return neuralfoil_nodes(fits, which, r[:, 3], config)[:, :5]

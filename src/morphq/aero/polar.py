@@ -201,14 +201,7 @@ def _solve_section(
         from morphq.aero.neuralfoil import KulfanCache, neuralfoil_nodes
 
         nf = neuralfoil_nodes(
-            [KulfanCache().get(xy)],
-            np.zeros(unique.size, dtype=np.intp),
-            unique,
-            cfg.reynolds,
-            cfg.mach,
-            ncrit=cfg.ncrit,
-            xtr_top=cfg.xtr_top,
-            xtr_bottom=cfg.xtr_bottom,
+            [KulfanCache().get(xy)], np.zeros(unique.size, dtype=np.intp), unique, cfg
         )
         cl, cl_p, cm, cd, conf = nf[:, 0], nf[:, 1], nf[:, 2], nf[:, 3], nf[:, 4]
         extra = {"xtr_top": nf[:, 5], "xtr_bottom": nf[:, 6]}
