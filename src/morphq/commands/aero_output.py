@@ -12,6 +12,7 @@ from typing import Any
 __all__ = [
     "CHORD_ANGLE_SHOWN",
     "COMPRESSIBILITY",
+    "PLOT_DPI",
     "SectionNotes",
     "plot_target",
     "polar_csv",
@@ -245,14 +246,18 @@ def plot_target(text: str, option: str = "--plot") -> tuple[Path, str]:
     return path, path.suffix.lower().lstrip(".")
 
 
-def save_figure(fig: Any, path: Path, fmt: str, what: str = "--plot") -> None:
-    """Write ``fig`` to ``path`` atomically (:func:`morphq._output.atomic_write`: a failed
-    write, a full device, leaves nothing half written in place of a regular file, and its one
-    line names the option ``what`` and the path)."""
-    from morphq._output import atomic_write
+#: The resolution of ``--plot`` and ``--plot-polar`` figures (dots per inch).
+PLOT_DPI = 150
 
-    with atomic_write(path, what=what) as handle:
-        fig.savefig(handle, format=fmt, dpi=150)
+
+def save_figure(fig: Any, path: Path, fmt: str, what: str = "--plot") -> None:
+    """Write ``fig`` to ``path`` as ``fmt`` at :data:`PLOT_DPI`, atomically, by morphq's figure
+    writer (:func:`morphq.plotting.writing.write_figure`: a failed write, a full device, leaves
+    nothing half written in place of a regular file, and its one line names the option ``what``
+    and the path)."""
+    from morphq.plotting.writing import write_figure
+
+    write_figure(fig, path, fmt, PLOT_DPI, what=what)
 
 
 def write_learned_shapes(ctl: Any, directory: str | Path) -> list[Path]:

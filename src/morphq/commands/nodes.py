@@ -93,6 +93,8 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+#: The resolution of the ``--plot`` figure (dots per inch).
+PLOT_DPI = 120
 #: Most leading sequence points ``--skip`` drops (they are generated, then dropped).
 MAX_SKIP = 10_000_000
 
@@ -238,7 +240,7 @@ def _check_plot(args: argparse.Namespace) -> Path | None:
 
 def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: Any, hi: Any,
           axes: list[str]) -> None:  # fmt: skip
-    from morphq._output import atomic_write
+    from morphq.plotting.writing import write_figure
 
     if args.neighbors is not None:
         from morphq.plotting.nodes import figure_neighbors
@@ -256,8 +258,7 @@ def _plot(plot: Path, args: argparse.Namespace, method: str, points: Any, lo: An
             methods.append(method)
         fig = figure_generators(points.shape[0], lo, hi, methods=methods, seed=args.seed,
                                 axes=axes)  # fmt: skip
-    with atomic_write(plot, what="--plot") as handle:
-        fig.savefig(handle, format=plot.suffix[1:].lower(), dpi=120)
+    write_figure(fig, plot, dpi=PLOT_DPI, what="--plot")
 
 
 def _text(r: dict[str, Any]) -> str:

@@ -11,7 +11,8 @@ figure as it is written.
 with a layout engine twice (a dry run to lay it out, then the drawing), which is a third to
 half of a figure's time here; the canvas is drawn once instead (laid out as it is drawn) and
 its pixels encoded by :func:`png_bytes` (RGB when opaque, rows unfiltered, zlib level 3), the
-same pixels as ``savefig`` writes.
+same pixels as ``savefig`` writes. :func:`write_figure` writes one to a file atomically: the
+writer of every figure file morphq writes (``morphq plot``, ``aero --plot``, ``nodes --plot``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import IO, Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["default_jobs", "png_bytes", "save_figure", "write_figures"]
+__all__ = ["default_jobs", "png_bytes", "save_figure", "write_figure", "write_figures"]
 
 #: zlib level of the PNGs written: level 3 encodes in about half the time of the default 6.
 PNG_COMPRESSION = 3
@@ -63,6 +64,30 @@ def save_figure(
         Path(target).write_bytes(data)
     else:
         target.write(data)
+
+
+def write_figure(
+    fig: Figure,
+    path: str | Path,
+    fmt: str | None = None,
+    dpi: int = 150,
+    *,
+    what: str | None = None,
+) -> Path:
+    """Write ``fig`` to the file ``path`` as ``fmt`` at ``dpi`` (:func:`save_figure`), atomically.
+
+    ``fmt`` defaults to the path's suffix (lower case, without the dot). A failed write (a full
+    device) leaves the file as it was (:func:`morphq._output.atomic_write`); its one line starts
+    with the option ``what`` the path came from, if given, and names the path. Returns the path.
+    """
+    from morphq._output import atomic_write
+
+    path = Path(path)
+    if fmt is None:
+        fmt = path.suffix[1:].lower()
+    with atomic_write(path, what=what) as handle:
+        save_figure(fig, handle, fmt, dpi)
+    return path
 
 
 def png_bytes(rgba: Any, dpi: float) -> bytes:
@@ -106,14 +131,9 @@ def png_bytes(rgba: Any, dpi: float) -> bytes:
 
 
 def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
-    from morphq._output import atomic_write
-
     t0 = time.perf_counter()
     stem, make = _MAKERS[index]
-    fig = make()
-    path = Path(out) / f"{stem}.{fmt}"
-    with atomic_write(path) as handle:
-        save_figure(fig, handle, fmt, dpi)
+    path = write_figure(make(), Path(out) / f"{stem}.{fmt}", fmt, dpi)
     return index, str(path), time.perf_counter() - t0
 
 
