@@ -165,3 +165,37 @@ def test_drawing_a_run_needs_no_numba_nor_scipy_stats_and_scipy_waits_for_its_fi
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
     assert out.stdout.split("\n")[:2] == ["[]", "[]"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "dpi"),
+    [
+        (["aero", "--naca", "2412", "--alpha", "0", "--alpha", "4", "--plot"], 150),
+        (["aero", "--naca", "2412", "--alpha", "0", "--alpha", "4", "--plot-polar"], 150),
+        (["nodes", "--n", "20", "--plot"], 120),
+        (["nodes", "--n", "20", "--neighbors", "3", "--plot"], 120),
+    ],
+)
+def test_the_commands_figures_are_written_by_the_figure_writer(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], dpi: int
+) -> None:
+    """``aero --plot``/``--plot-polar`` and ``nodes --plot`` write their PNGs through
+    :func:`morphq.plotting.writing.write_figure`, at their own dpi: the file is byte for byte
+    :func:`png_bytes`'s encoding of its pixels (``savefig``'s encoder filters the rows and
+    writes RGBA: other bytes), and its svg still goes through ``savefig``."""
+    import numpy as np
+    from PIL import Image
+
+    from morphq.plotting.writing import png_bytes
+
+    png = tmp_path / "f.png"
+    assert main([*argv, str(png)]) == 0
+    captured = capsys.readouterr()
+    assert f"wrote {png}" in captured.err + captured.out  # aero: stderr; nodes: stdout
+    image = Image.open(png)
+    rgba = np.asarray(image.convert("RGBA"))
+    assert png.read_bytes() == png_bytes(rgba, dpi)
+    assert image.info["dpi"] == pytest.approx((dpi, dpi), abs=0.05)
+    svg = tmp_path / "f.svg"
+    assert main([*argv, str(svg)]) == 0
+    assert svg.read_text().startswith("<?xml") and "<svg" in svg.read_text()
