@@ -155,9 +155,9 @@ def test_a_busy_machine_compiles_in_this_process(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(compiling.os, "cpu_count", lambda: 2)
     for quiet in (0.3, 1.4):  # 1.4: a benchmark's own earlier runs on a quiet machine
         monkeypatch.setattr(compiling.os, "getloadavg", lambda q=quiet: (q, q, q))
-        assert compiling._idle_core()
+        assert compiling.idle_core()
     monkeypatch.setattr(compiling.os, "getloadavg", lambda: (2.5, 2.0, 1.0))
-    assert not compiling._idle_core()
+    assert not compiling.idle_core()
     spawned: list[object] = []
     monkeypatch.setattr(compiling.subprocess, "Popen", lambda *a, **k: spawned.append(a))
     monkeypatch.setattr(compiling, "cold_groups", lambda groups: list(groups))

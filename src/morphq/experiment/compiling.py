@@ -40,6 +40,7 @@ __all__ = [
     "CompileClock",
     "cold_groups",
     "groups_for",
+    "idle_core",
     "prepare_for",
     "prepare_kernels",
     "run_size",
@@ -262,11 +263,13 @@ def split(cold: Iterable[str]) -> tuple[list[str], list[str]]:
     return best[1], best[2]
 
 
-def _idle_core() -> bool:
-    """Whether a core is likely free for a compile child: the load average below the cores.
+def idle_core() -> bool:
+    """Whether a core is likely free for another process: the load average below the cores.
 
-    On cores busy with other work a child only adds its start and numba's set-up (about 1.1 s
-    of CPU) to the same queue, so the groups compile here. The bar is the cores, not the cores
+    For a compile child, and for ``morphq plot``'s drawing workers
+    (:func:`morphq.plotting.writing.default_jobs`). On cores busy with other work a child only
+    adds its start (a compile child also numba's set-up, about 1.1 s of CPU) to the same
+    queue, so the work runs here. The bar is the cores, not the cores
     less one, because the load average also counts the command's own recent work (a
     benchmark's earlier runs: about 1 on a quiet machine), which is not competing now.
     """
@@ -296,7 +299,7 @@ def prepare_kernels(
     groups = list(groups)
     cold = cold_groups(groups)
     t0 = time.perf_counter()
-    here, there = split(cold) if _idle_core() else (cold, [])
+    here, there = split(cold) if idle_core() else (cold, [])
     child = None
     if there:  # first, so that it starts while this process loads and compiles its share
         child = subprocess.Popen(

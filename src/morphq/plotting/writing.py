@@ -39,8 +39,15 @@ _MAKERS: list[Maker] = []
 
 
 def default_jobs() -> int:
-    """Worker processes ``morphq plot`` uses by default: the cores, at most 4."""
-    return max(1, min(4, os.cpu_count() or 1))
+    """Worker processes ``morphq plot`` uses by default: the cores, at most 4, or one where
+    the cores are busy (:func:`morphq.experiment.compiling.idle_core`).
+
+    On a quiet 2-core machine two workers draw a paper run's ten figures in 3.6-3.9 s against
+    5.9-6.2 s for one; on cores busy with other work they were slower than one (docs/cli.md).
+    """
+    from morphq.experiment.compiling import idle_core
+
+    return max(1, min(4, os.cpu_count() or 1)) if idle_core() else 1
 
 
 def save_figure(
