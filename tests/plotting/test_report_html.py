@@ -7,6 +7,7 @@ import html
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 from morphq.plotting.figures import run_figures
 from morphq.plotting.report import build_report, median_seed
@@ -83,3 +84,39 @@ def test_study_report(study3: Path) -> None:
     )
     assert median_seed(study) == totals[(len(totals) - 1) // 2][1]
     assert "The median run" not in text
+
+
+def _undated(text: str) -> str:
+    return re.sub(r"generated \d{4}-\d\d-\d\d \d\d:\d\d UTC", "generated", text)
+
+
+def test_a_report_drawn_in_two_processes_is_the_serial_one_with_plots_pixels(
+    run2: Path, run_report: str, tmp_path: Path
+) -> None:
+    """``jobs`` 2 draws the figures in forked workers, as ``morphq plot`` does: the same page
+    as the serial report, each figure the file ``morphq plot --dpi 100`` writes."""
+    from morphq.cli import main
+
+    text = build_report(run2, jobs=2)
+    assert _undated(text) == _undated(run_report)
+    assert main(["plot", str(run2), "--out", str(tmp_path), "--dpi", "100", "-q"]) == 0
+    embedded = [base64.b64decode(data) for _, _, data in IMG.findall(text)]
+    stems = re.findall(r'<figure id="([^"]+)">', text)
+    assert [(tmp_path / f"{s}.png").read_bytes() for s in stems] == embedded
+
+
+def test_morphq_report_passes_jobs_on(run2: Path, tmp_path: Path, monkeypatch: Any) -> None:
+    import morphq.plotting.report
+    from morphq.cli import main
+
+    seen: list[int] = []
+
+    def fake(source: Any, progress: bool = False, median_run: bool = True, jobs: int = 1) -> str:
+        seen.append(jobs)
+        return "<p>r</p>"
+
+    monkeypatch.setattr(morphq.plotting.report, "build_report", fake)
+    out = str(tmp_path / "r.html")
+    assert main(["report", str(run2), "--out", out, "--jobs", "2", "-q"]) == 0
+    assert main(["report", str(run2), "--out", out, "--jobs", "1", "-q"]) == 0
+    assert seen == [2, 1]

@@ -45,8 +45,8 @@ def register(subparsers: Any) -> None:
         out=("FILE.html", "where to write the report (default: DIR/report.html)"),
         quiet="no progress bar or lines",
         force="a goal set: write every goal's own report again, even those up to date",
-        jobs="a goal set: worker processes writing the goals' own reports (default: the cores, "
-        "at most 4)",
+        jobs="worker processes drawing the figures, or for a goal set writing the goals' own "
+        "reports (default: the cores, at most 4)",
         jobs_default=None,
     )
     p.add_argument("--open", action="store_true", help="open the report in the web browser")
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         write_goal_reports(source, jobs=jobs, force=args.force, progress=say)
         text = build_goal_set_report(source)
     else:
-        text = build_report(source, progress=not args.quiet and sys.stderr.isatty())
+        text = build_report(source, progress=not args.quiet and sys.stderr.isatty(), jobs=jobs)
     write_text(out, text, what="--out")
     size = out.stat().st_size / 1e6
     print(f"wrote {out} ({size:.1f} MB in {time.perf_counter() - t0:.1f} s)")

@@ -15,7 +15,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["cell", "figure_html", "page", "pct", "table"]
+__all__ = ["cell", "figure_html", "page", "pct", "png_html", "table"]
 
 #: Resolution of the embedded PNGs: the figures are laid out to be read at 100 px per inch.
 DPI = 100
@@ -80,8 +80,15 @@ def figure_html(fig: Figure, stem: str, caption: str, command: str) -> str:
 
     buf = io.BytesIO()
     save_figure(fig, buf, "png", DPI)
-    width, height = (round(x * DPI) for x in fig.get_size_inches())
-    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    w, h = (float(x) for x in fig.get_size_inches())
+    return png_html(buf.getvalue(), (w, h), stem, caption, command)
+
+
+def png_html(png: bytes, size: tuple[float, float], stem: str, caption: str, command: str) -> str:
+    """A figure already drawn at :data:`DPI` (``png``, the file's bytes; ``size``, the
+    figure's inches), embedded as :func:`figure_html` embeds a figure."""
+    width, height = (round(x * DPI) for x in size)
+    data = base64.b64encode(png).decode("ascii")
     return (
         f'<figure id="{html.escape(stem)}"><img alt="{html.escape(caption)}" '
         f'width="{width}" height="{height}" src="data:image/png;base64,{data}">'

@@ -22,9 +22,10 @@ from pathlib import Path
 from typing import Any
 
 from morphq.learn.records import ExperimentResult
-from morphq.plotting.html import cell, figure_html, page, pct, table
+from morphq.plotting.html import DPI, cell, figure_html, page, pct, png_html, table
 from morphq.plotting.paper import PAPER_FIGURES, lookup, table3_rows
 from morphq.plotting.source import Run, StudyRuns, as_run, is_study, read_study, summary
+from morphq.plotting.writing import render_figures
 
 __all__ = ["build_report", "run_sections", "study_sections"]
 
@@ -156,10 +157,16 @@ def _paper(summary: dict[str, Any], config: dict[str, Any]) -> str:
 
 
 def run_sections(
-    run: Run, on_figure: Callable[[str], None] | None = None, path: Path | None = None
+    run: Run,
+    on_figure: Callable[[str], None] | None = None,
+    path: Path | None = None,
+    jobs: int = 1,
 ) -> str:
-    """The report body of a run (HTML); ``path`` is its run directory (None: in memory)."""
-    from morphq.plotting.figures import FIGURES, iter_run_figures
+    """The report body of a run (HTML); ``path`` is its run directory (None: in memory).
+
+    The figures are drawn over ``jobs`` forked processes, as ``morphq plot`` draws them.
+    """
+    from morphq.plotting.figures import FIGURES, figure_cost, figure_makers, warm_up
 
     s = summary(run)
     config = dict(s.get("config", {}))
@@ -185,11 +192,13 @@ def run_sections(
     command = (
         f"morphq plot {path}" if path is not None else "morphq.plotting.figures.run_figures(result)"
     )
-    for stem, fig in iter_run_figures(run):  # one at a time: drawn, embedded, let go
+    makers = figure_makers(run)
+    if jobs > 1:
+        warm_up(run)
+    drawn = render_figures(makers, dpi=DPI, jobs=jobs, on_figure=on_figure, cost=figure_cost)
+    for (stem, _), (png, size) in zip(makers, drawn, strict=True):
         key = "fig3_refinement_<j>to<j+1>" if stem.startswith("fig3_") else stem
-        parts.append(figure_html(fig, stem, FIGURES.get(key, stem), command))
-        if on_figure is not None:  # drawn and embedded
-            on_figure(stem)
+        parts.append(png_html(png, size, stem, FIGURES.get(key, stem), command))
     parts.append(f"<h2 id=config>Configuration</h2><pre>{_h(_config_text(run, path))}</pre>")
     return "".join(parts)
 
@@ -288,9 +297,13 @@ def median_seed(study: StudyRuns) -> int | None:
 
 
 def study_sections(
-    study: StudyRuns, on_figure: Callable[[str], None] | None = None, median_run: bool = True
+    study: StudyRuns,
+    on_figure: Callable[[str], None] | None = None,
+    median_run: bool = True,
+    jobs: int = 1,
 ) -> str:
-    """The report body of a study (HTML); ``median_run`` adds every figure of its median run."""
+    """The report body of a study (HTML); ``median_run`` adds every figure of its median run,
+    drawn over ``jobs`` processes (:func:`run_sections`)."""
     from morphq.plotting.study import study_figures
 
     parts = [
@@ -316,7 +329,7 @@ def study_sections(
             f"<h2 id=median-run>The median run: seed {seed}</h2>"
             "<p class=meta>The run whose total episodes is the median of the study.</p>"
         )
-        parts.append(run_sections(run, on_figure, study.path / f"seed{seed}"))
+        parts.append(run_sections(run, on_figure, study.path / f"seed{seed}", jobs))
     return "".join(parts)
 
 
@@ -324,12 +337,14 @@ def build_report(
     source: str | Path | ExperimentResult[Any],
     progress: bool = False,
     median_run: bool = True,
+    jobs: int = 1,
 ) -> str:
     """The report of a run or study directory, or of a run in memory, as one HTML page.
 
     ``source`` is a run or study directory's path, or an
     :class:`~morphq.learn.records.ExperimentResult` (a run in memory, or one loaded).
-    ``progress`` shows bars on stderr; ``median_run`` False leaves a study's median run out.
+    ``progress`` shows bars on stderr; ``median_run`` False leaves a study's median run out;
+    ``jobs`` forked processes draw a run's figures (:func:`run_sections`): the same page.
 
     Raises
     ------
@@ -348,14 +363,14 @@ def build_report(
         _total(bar, 2 + (_n_run_figures(median) if median else 0))
         name = study.doc.get("config", {}).get("name", "study")
         title = f"morphq study report: {name}, {len(study.seeds)} seeds"
-        body = study_sections(study, tick, median_run)
+        body = study_sections(study, tick, median_run, jobs)
     else:
         run = as_run(source)
         _total(bar, _n_run_figures(summary(run)))
         where = None if isinstance(source, ExperimentResult) else Path(source)
         root = Path("<in-memory result>") if where is None else where
         title = f"morphq run report: {run.config.name}, seed {run.seed}"
-        body = run_sections(run, tick, where)
+        body = run_sections(run, tick, where, jobs)
     if bar is not None:
         bar.close()
     links = (

@@ -5,7 +5,8 @@ it atomically to ``out/<stem>.<fmt>``. With ``jobs > 1`` the figures are shared 
 many forked worker processes (Matplotlib draws one figure at a time per process), each worker
 inheriting the run already read, the most expensive figures first (``cost``) so that the
 workers finish together; the files are the same either way. ``progress`` gets one line per
-figure as it is written.
+figure as it is written. :func:`render_figures` draws the same way into memory, PNG bytes for
+a page that embeds them (``morphq report``).
 
 :func:`save_figure` writes one figure. A PNG is drawn once: ``Figure.savefig`` draws a figure
 with a layout engine twice (a dry run to lay it out, then the drawing), which is a third to
@@ -17,6 +18,7 @@ writer of every figure file morphq writes (``morphq plot``, ``aero --plot``, ``n
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import time
@@ -27,7 +29,14 @@ from typing import IO, Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["default_jobs", "png_bytes", "save_figure", "write_figure", "write_figures"]
+__all__ = [
+    "default_jobs",
+    "png_bytes",
+    "render_figures",
+    "save_figure",
+    "write_figure",
+    "write_figures",
+]
 
 #: zlib level of the PNGs written: level 3 encodes in about half the time of the default 6.
 PNG_COMPRESSION = 3
@@ -137,11 +146,22 @@ def png_bytes(rgba: Any, dpi: float) -> bytes:
     )
 
 
-def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
+def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, tuple[str], float]:
     t0 = time.perf_counter()
     stem, make = _MAKERS[index]
     path = write_figure(make(), Path(out) / f"{stem}.{fmt}", fmt, dpi)
-    return index, str(path), time.perf_counter() - t0
+    return index, (str(path),), time.perf_counter() - t0
+
+
+def _render_one(index: int, dpi: int) -> tuple[int, tuple[bytes, tuple[float, float]], float]:
+    import io
+
+    t0 = time.perf_counter()
+    fig = _MAKERS[index][1]()
+    buf = io.BytesIO()
+    save_figure(fig, buf, "png", dpi)
+    width, height = (float(x) for x in fig.get_size_inches())
+    return index, (buf.getvalue(), (width, height)), time.perf_counter() - t0
 
 
 def write_figures(
@@ -171,39 +191,81 @@ def write_figures(
             f"drawing {n} figures into {out} with "
             + (f"{workers} processes" if workers > 1 else "1 process")
         )
-    paths: list[Path | None] = [None] * n
-    _MAKERS[:] = list(makers)
     t0 = time.perf_counter()
     done = 0
 
-    def report(index: int, path: str, seconds: float) -> None:
+    def report(index: int, seconds: float) -> None:
         nonlocal done
         done += 1
-        paths[index] = Path(path)
         if progress is not None:
             progress(f"[{done}/{n}] {makers[index][0]} ({seconds:.1f} s)")
 
+    task = functools.partial(_draw_one, out=str(out), fmt=fmt, dpi=dpi)
+    paths = [Path(p) for (p,) in _share_out(makers, task, workers, cost, report)]
+    if progress is not None:
+        progress(f"{n} figures in {time.perf_counter() - t0:.1f} s")
+    return paths
+
+
+def render_figures(
+    makers: Sequence[Maker],
+    *,
+    dpi: int = 150,
+    jobs: int = 1,
+    on_figure: Callable[[str], None] | None = None,
+    cost: Callable[[str], float] | None = None,
+) -> list[tuple[bytes, tuple[float, float]]]:
+    """Draw every figure of ``makers`` as PNG bytes at ``dpi``, in memory (for a page that
+    embeds them): (the PNG file's bytes, the figure's width and height in inches), in the
+    order of ``makers``.
+
+    The same pixels as :func:`write_figures` writes, and drawn the same way: over ``jobs``
+    forked workers, the dearest first by ``cost``. ``on_figure(stem)`` is called as each
+    figure is done.
+    """
+
+    def report(index: int, seconds: float) -> None:
+        if on_figure is not None:
+            on_figure(makers[index][0])
+
+    task = functools.partial(_render_one, dpi=dpi)
+    return _share_out(makers, task, max(1, min(jobs, len(makers))), cost, report)
+
+
+def _share_out(
+    makers: Sequence[Maker],
+    task: Callable[[int], tuple[int, Any, float]],
+    workers: int,
+    cost: Callable[[str], float] | None,
+    report: Callable[[int, float], None],
+) -> list[Any]:
+    """``task(i)`` of every figure ``i`` of ``makers``, in this process or over ``workers``
+    forked ones (they find the makers in :data:`_MAKERS`); each result in the order of
+    ``makers``, and ``report(i, seconds)`` as each is done."""
+    results: list[Any] = [None] * len(makers)
+
+    def done(index: int, result: Any, seconds: float) -> None:
+        results[index] = result
+        report(index, seconds)
+
+    _MAKERS[:] = list(makers)
     try:
         if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-            for i in range(n):
-                report(*_draw_one(i, str(out), fmt, dpi))
+            for i in range(len(makers)):
+                done(*task(i))
         else:
             _prepare_fork()
             context = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker) as pool:
-                futures = [
-                    pool.submit(_draw_one, i, str(out), fmt, dpi) for i in _work_order(makers, cost)
-                ]
+                futures = [pool.submit(task, i) for i in _work_order(makers, cost)]
                 for future in as_completed(futures):
-                    report(*future.result())
+                    done(*future.result())
     finally:
         _MAKERS.clear()
         import gc
 
         gc.unfreeze()
-    if progress is not None:
-        progress(f"{n} figures in {time.perf_counter() - t0:.1f} s")
-    return [p for p in paths if p is not None]
+    return results
 
 
 def _work_order(makers: Sequence[Maker], cost: Callable[[str], float] | None) -> list[int]:
