@@ -12,7 +12,22 @@ from typing import Literal
 
 from morphq._validate import check_choice, check_int, check_range
 
-__all__ = ["NACA_STYLES", "PARAMETERS", "PARAMETER_LIMITS", "AeroConfig", "AeroModelName"]
+__all__ = [
+    "NACA_STYLES",
+    "NCRIT_RANGE",
+    "PARAMETERS",
+    "PARAMETER_LIMITS",
+    "VISCOUS_MODELS",
+    "AeroConfig",
+    "AeroModelName",
+]
+
+#: The models that run a viscous analysis (``reynolds > 0``), and so take Ncrit and forced
+#: transition.
+VISCOUS_MODELS = ("xfoil", "neuralfoil")
+
+#: The e^n amplification ratio's allowed range (XFOIL's ``VPAR N``, NeuralFoil's ``n_crit``).
+NCRIT_RANGE = (0.01, 30.0)
 
 #: The airfoil's four shape/flight parameters, in the canonical order of a full state
 #: ``(thickness %c, max camber %c, location of max camber %c, angle of attack deg)``.
@@ -54,6 +69,12 @@ class AeroConfig:
     xtr_top: float = 1.0  # viscous XFOIL, NeuralFoil: forced transition x/c, upper (VPAR XTR)
     xtr_bottom: float = 1.0  # viscous XFOIL, NeuralFoil: forced transition x/c, lower surface
 
+    @property
+    def viscous(self) -> bool:
+        """Whether this is a viscous analysis: ``reynolds > 0``, which only the
+        :data:`VISCOUS_MODELS` accept."""
+        return self.reynolds > 0
+
     def __post_init__(self) -> None:
         check_choice("aero.model", self.model, ("doublet", "vortex", "xfoil", "neuralfoil"))
         check_int("aero.panels", self.panels, 20, 2000)
@@ -62,7 +83,7 @@ class AeroConfig:
                 f"aero.closed_trailing_edge must be true or false, got {self.closed_trailing_edge!r}"
             )
         check_range("aero.reynolds", self.reynolds, 0.0, 1e9)
-        if self.reynolds > 0 and self.model not in ("xfoil", "neuralfoil"):
+        if self.reynolds > 0 and self.model not in VISCOUS_MODELS:
             raise ValueError(
                 "aero.reynolds > 0 (viscous) needs aero.model = 'xfoil' or 'neuralfoil', "
                 f"got {self.model!r}"
@@ -87,11 +108,11 @@ class AeroConfig:
         for key in ("rotate_to_chord",):
             if not isinstance(getattr(self, key), bool):
                 raise TypeError(f"aero.{key} must be true or false, got {getattr(self, key)!r}")
-        check_range("aero.ncrit", self.ncrit, 0.01, 30.0)
+        check_range("aero.ncrit", self.ncrit, *NCRIT_RANGE)
         check_range("aero.xtr_top", self.xtr_top, 0.0, 1.0)
         check_range("aero.xtr_bottom", self.xtr_bottom, 0.0, 1.0)
         free = (self.ncrit, self.xtr_top, self.xtr_bottom) == (9.0, 1.0, 1.0)
-        if not free and not (self.model in ("xfoil", "neuralfoil") and self.reynolds > 0):
+        if not free and not self.viscous:
             raise ValueError(
                 "aero.ncrit and aero.xtr_top/xtr_bottom (--ncrit, --xtr) set the transition of "
                 "a viscous analysis: they need aero.model = 'xfoil' or 'neuralfoil' with "

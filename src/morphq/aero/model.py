@@ -237,7 +237,7 @@ class AeroModel:
                 self._cache[key] = tuple(value)
             self.evaluations += len(missing)
         out = np.array([self._cache[k] for k in tuples], dtype=np.float64).reshape(-1, 5)
-        viscous = self.config.model in ("xfoil", "neuralfoil") and self.config.reynolds > 0
+        viscous = self.config.viscous
         return Coefficients(
             cl=out[:, 0].copy(),
             cl_pressure=out[:, 1].copy(),

@@ -64,7 +64,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq._validate import check_int, check_range
-from morphq.aero.config import AeroConfig
+from morphq.aero.config import NCRIT_RANGE, AeroConfig
 from morphq.aero.sections import naca4_groups
 from morphq.aero.xfoil_budget import XfoilBudget, XfoilError
 from morphq.aero.xfoil_output import XfoilPolar, merge_polars
@@ -294,7 +294,7 @@ def run_xfoil(
     check_range("reynolds", reynolds, 0.0, 1e9)
     check_int("iterations", iterations, 1, 100_000)
     check_range("mach", mach, 0.0, 0.5)
-    check_range("ncrit", ncrit, 0.01, 30.0)
+    check_range("ncrit", ncrit, *NCRIT_RANGE)
     for name, value in zip(("xtr top", "xtr bottom"), xtr, strict=True):
         check_range(name, value, 0.0, 1.0)
     settings = XfoilSettings(reynolds, mach, ncrit, xtr[0], xtr[1], iterations)

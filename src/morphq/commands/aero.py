@@ -143,9 +143,10 @@ def _config(args: argparse.Namespace) -> Any:
 def _check_transition(args: argparse.Namespace, model: str, xtr: tuple[float, float]) -> None:
     """``--ncrit``/``--xtr`` away from free transition need a viscous model (named by flag)."""
     from morphq._validate import check_range
+    from morphq.aero.config import NCRIT_RANGE, VISCOUS_MODELS
 
     if args.ncrit is not None:
-        check_range("--ncrit", args.ncrit, 0.01, 30.0)
+        check_range("--ncrit", args.ncrit, *NCRIT_RANGE)
     given = [
         flag
         for flag, away in (
@@ -154,7 +155,7 @@ def _check_transition(args: argparse.Namespace, model: str, xtr: tuple[float, fl
         )
         if away
     ]
-    if given and not (model in ("xfoil", "neuralfoil") and args.reynolds > 0):
+    if given and not (model in VISCOUS_MODELS and args.reynolds > 0):
         raise ValueError(
             f"{' and '.join(given)} set{'s' if len(given) == 1 else ''} the transition of a "
             f"viscous analysis: use --model xfoil or neuralfoil with --re RE > 0 (got --model "
@@ -253,11 +254,7 @@ def _solve(args: argparse.Namespace, config: Any, five: Any) -> tuple[Any, Secti
     notes = replace(
         notes,
         compressibility=COMPRESSIBILITY.get(config.model, "") if config.mach > 0 else "",
-        transition=(
-            (config.ncrit, config.xtr_top, config.xtr_bottom)
-            if config.model in ("xfoil", "neuralfoil") and config.reynolds > 0
-            else None
-        ),
+        transition=((config.ncrit, config.xtr_top, config.xtr_bottom) if config.viscous else None),
     )
     for w in caught:
         if issubclass(w.category, AeroAccuracyWarning):

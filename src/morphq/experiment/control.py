@@ -462,7 +462,7 @@ class MorphController(Controller):
         from morphq.airfoil.problem import full_parameters
 
         aero = self.config.aero
-        if aero.model in ("xfoil", "neuralfoil") and aero.reynolds > 0:
+        if aero.viscous:
             if reynolds is not None and float(reynolds) != float(aero.reynolds):
                 raise ValueError(
                     f"--re {reynolds:g}: this run's {aero.model} model is viscous at Re "
