@@ -175,7 +175,7 @@ def check_storage(url: str) -> str:
             f"--storage: the {backend} driver {name!r} is not installed (pip install it, or use "
             "sqlite:///FILE)"
         ) from None
-    if backend == "sqlite" and parsed.database not in (None, "", ":memory:"):
+    if backend == "sqlite" and not _in_memory(url):
         from morphq._output import check_output, check_path_text
 
         db = check_path_text(str(parsed.database), "--storage")  # a name over 255 bytes
@@ -193,7 +193,8 @@ def check_storage(url: str) -> str:
 
 
 def _in_memory(url: str) -> bool:
-    """An SQLite storage that keeps nothing (``sqlite://``, ``sqlite:///:memory:``)."""
+    """An SQLite storage that keeps nothing (``sqlite://``, ``sqlite:///:memory:``); a URL
+    already checked by :func:`check_storage`."""
     from sqlalchemy.engine import make_url
 
     parsed = make_url(url)
