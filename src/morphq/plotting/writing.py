@@ -146,11 +146,11 @@ def png_bytes(rgba: Any, dpi: float) -> bytes:
     )
 
 
-def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, tuple[str], float]:
+def _draw_one(index: int, out: str, fmt: str, dpi: int) -> tuple[int, str, float]:
     t0 = time.perf_counter()
     stem, make = _MAKERS[index]
     path = write_figure(make(), Path(out) / f"{stem}.{fmt}", fmt, dpi)
-    return index, (str(path),), time.perf_counter() - t0
+    return index, str(path), time.perf_counter() - t0
 
 
 def _render_one(index: int, dpi: int) -> tuple[int, tuple[bytes, tuple[float, float]], float]:
@@ -201,7 +201,7 @@ def write_figures(
             progress(f"[{done}/{n}] {makers[index][0]} ({seconds:.1f} s)")
 
     task = functools.partial(_draw_one, out=str(out), fmt=fmt, dpi=dpi)
-    paths = [Path(p) for (p,) in _share_out(makers, task, workers, cost, report)]
+    paths = [Path(p) for p in _share_out(makers, task, workers, cost, report)]
     if progress is not None:
         progress(f"{n} figures in {time.perf_counter() - t0:.1f} s")
     return paths
