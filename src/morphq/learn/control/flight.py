@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from morphq.learn.control.morph import Command, Controller, MorphPath, reach
-from morphq.learn.control.prefer import ROUTES, prefer_path
+from morphq.learn.control.prefer import check_route, prefer_path
 
-__all__ = ["Flight", "check_refine", "check_route", "control", "fly"]
+__all__ = ["Flight", "check_refine", "control", "fly"]
 
 
 def control(
@@ -113,18 +113,6 @@ def control(
         refine=prefer_refine,
         route=prefer_route,
     )
-
-
-def check_route(route: str) -> None:
-    """Refuse a ``prefer_route`` other than those of :data:`~morphq.learn.control.prefer.ROUTES`.
-
-    Raises
-    ------
-    ValueError
-        Naming the routes allowed.
-    """
-    if route not in ROUTES:
-        raise ValueError(f"prefer_route must be one of {', '.join(ROUTES)}, got {route!r}")
 
 
 def check_refine(

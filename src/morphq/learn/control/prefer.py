@@ -51,7 +51,7 @@ from morphq.learn.control.morph import (
     route_to,
 )
 
-__all__ = ["ROUTES", "CostFunction", "off_band", "path_travel", "prefer_path"]
+__all__ = ["ROUTES", "CostFunction", "check_route", "off_band", "path_travel", "prefer_path"]
 
 #: How a preference may move once the requirement is met: ``"any"`` through any shape (the
 #: default), ``"band"`` only through shapes within tolerance (:func:`prefer_path`).
@@ -65,6 +65,18 @@ def path_travel(ctl: Controller, states: NDArray[np.float64]) -> float:
     """Length of a path of shapes in D normalised to the unit box (each axis by its range)."""
     u = (np.asarray(states, dtype=np.float64) - ctl.lower) / (ctl.upper - ctl.lower)
     return float(np.sum(np.linalg.norm(np.diff(u, axis=0), axis=1)))
+
+
+def check_route(route: str) -> None:
+    """Refuse a ``prefer_route`` other than those of :data:`ROUTES`.
+
+    Raises
+    ------
+    ValueError
+        Naming the routes allowed.
+    """
+    if route not in ROUTES:
+        raise ValueError(f"prefer_route must be one of {', '.join(ROUTES)}, got {route!r}")
 
 
 def off_band(met: NDArray[np.bool_]) -> int:
@@ -224,8 +236,7 @@ def prefer_path(
     """
     if prefer not in PREFERENCES:
         raise ValueError(f"unknown preference {prefer!r}; allowed: {', '.join(PREFERENCES)}")
-    if route not in ROUTES:
-        raise ValueError(f"unknown route {route!r}; allowed: {', '.join(ROUTES)}")
+    check_route(route)
     if not path.reached:
         return path
     goals = [ctl.candidate_goals(path.learned, 1)[0]]
