@@ -101,22 +101,29 @@ def lu_of(nodes: np.ndarray) -> Callable[[], object]:
     return lambda: [lapack.dgesv(a, r) for _ in range(k)]
 
 
-def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float]:
-    """CPU us per geometry on one thread: the vortex unit solve, and one n x n dgesv in it."""
+def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float, float]:
+    """CPU us per geometry on one thread: the vortex unit solve and one n x n dgesv in it, the
+    minimum of each over ``repeats`` passes that alternate them, and the median over the passes
+    of the ratio within each (solve / LU: a pass slowed by the shared machine slows both)."""
     from morphq.aero.blas_threads import single_threaded_blas
     from morphq.aero.vortex import solve_vortex_unit_batch
 
     saved = numba.get_num_threads()
     numba.set_num_threads(1)
+    solves, lus = [], []
     try:
         k = nodes.shape[0]
-        solve = min(timed(lambda: solve_vortex_unit_batch(nodes))[1] for _ in range(repeats))
         lu = lu_of(nodes)
+        solve_vortex_unit_batch(nodes)
         with single_threaded_blas():
-            lu_cpu = min(timed(lu)[1] for _ in range(repeats))
+            lu()
+            for _ in range(repeats):
+                solves.append(timed(lambda: solve_vortex_unit_batch(nodes))[1])
+                lus.append(timed(lu)[1])
     finally:
         numba.set_num_threads(saved)
-    return 1e6 * solve / k, 1e6 * lu_cpu / k
+    ratio = statistics.median(s / lu_ for s, lu_ in zip(solves, lus, strict=True))
+    return 1e6 * min(solves) / k, 1e6 * min(lus) / k, ratio
 
 
 def vortex_against(src: str, nodes: np.ndarray, repeats: int) -> None:
@@ -399,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     t_numpy = median_time(lambda: influence_matrix(nodes), max(1, args.repeats // 2))
     t_vnumba = median_time(lambda: vortex_system_numba(nodes), args.repeats)
     t_vnumpy = median_time(lambda: vortex_system(nodes), max(1, args.repeats // 2))
-    solve_us, lu_us = one_thread_breakdown(nodes, args.repeats)
+    solve_us, lu_us, lu_ratio = one_thread_breakdown(nodes, max(args.repeats, 9))
     total_d, unit_d = doublet_breakdown(params, config, args.repeats)
 
     print(
@@ -422,7 +429,8 @@ def main(argv: list[str] | None = None) -> int:
         f"\nvortex on one thread: {solve_us:.0f} CPU us per airfoil for the unit solve, of which "
         f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (SciPy's dgesv, "
         f"n = {args.panels}, with a copy of the matrix) and {solve_us - lu_us:.0f} the system "
-        "matrix and the rest"
+        f"matrix and the rest (minima of {max(args.repeats, 9)} alternating passes); unit solve / "
+        f"LU {lu_ratio:.2f}x (median of the passes' ratios), {solve_us / lu_us:.2f}x (minima)"
     )
     print(
         f"doublet: {total_d:.0f} CPU us per airfoil for the batch (minimum of {args.repeats}), of "
@@ -431,7 +439,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
-    targets = f"target: vortex unit solve <= 1.5x its LU ({met(solve_us <= 1.5 * lu_us)})"
+    targets = f"target: vortex unit solve <= 1.5x its LU ({met(lu_ratio <= 1.5)})"
     if shutil.which("xfoil") is None:
         print("\nxfoil is not installed: no comparison (apt-get install xfoil)")
         print(targets)
