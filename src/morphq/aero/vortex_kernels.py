@@ -40,11 +40,6 @@ _ATANH_P = (
 )
 
 
-# the tables' rows run over a multiple of _PAD pairs (the nodes' x and z padded with a far
-# point), so that their vector loops have no scalar remainder (LLVM's step: 4 lanes x 4)
-_PAD = 16
-
-
 class Scratch(NamedTuple):
     """The work space of :func:`_system_t_into` for m nodes, allocated once for a range of
     geometries: ``lr`` and ``ang`` (m, m), ln |P_i - P_k| and the direction of P_i - P_k
@@ -53,14 +48,7 @@ class Scratch(NamedTuple):
 
     lr: NDArray[np.float64]
     ang: NDArray[np.float64]
-    hh: NDArray[np.float64]
     work: NDArray[np.float64]
-
-
-@numba.njit(cache=True, nogil=True)
-def scratch_for(m: int) -> Scratch:  # pragma: no cover - compiled
-    """The work space of :func:`_system_t_into` for m nodes (``work`` padded by ``_PAD``)."""
-    return Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((m, m)), np.empty((7, m + _PAD)))
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -108,36 +96,27 @@ def _tables_into(
     opposite direction differs by pi): half the logarithms and ``atan2`` calls of a
     panel-by-panel fill. Returns None.
     """
-    lr, ang, hh, work = scratch
+    lr, ang, work = scratch
     px, pz = work[0], work[1]
-    m = lr.shape[0]
+    m = px.shape[0]
     r2, tmp, theta, half = work[3], work[4], work[5], work[6]
-    for i in range(m, m + _PAD):  # the padding: a far point, r2 > 0
-        px[i] = 4.0
-        pz[i] = 0.0
     for i in range(m):  # one row at a time, contiguous and vectorised
         lr[i, i] = 0.0
         ang[i, i] = 0.0
-        hh[i, i] = 0.0
         count = m - 1 - i
-        padded = (count + _PAD - 1) // _PAD * _PAD
-        for k in range(padded):
+        for k in range(count):
             dx = px[i] - px[i + 1 + k]
             dz = pz[i] - pz[i + 1 + k]
             r2[k] = dx * dx + dz * dz
             theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
-        _half_log_into(r2, tmp, half, padded)
+        _half_log_into(r2, tmp, half, count)
         for k in range(count):  # row i: contiguous, vectorised
             lr[i, i + 1 + k] = half[k]
-            hk = 0.5 * r2[k] * (half[k] - 0.5)
-            tmp[k] = hk
-            hh[i, i + 1 + k] = hk
             a = theta[k]
             ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
         for k in range(count):  # column i: strided
             lr[i + 1 + k, i] = half[k]
             ang[i + 1 + k, i] = theta[k]
-            hh[i + 1 + k, i] = tmp[k]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
@@ -150,33 +129,36 @@ def _panel_row(
     ``px``, ``pz`` and ``prev`` are rows 0 to 2 of ``scratch.work``; ``lr``, ``ang`` the tables
     of :func:`_tables_into`.
     """
-    lr, ang, hh, work = scratch
+    lr, ang, work = scratch
     px, pz, prev = work[0], work[1], work[2]
     ax, az = px[j], pz[j]
     bx, bz = px[j + 1], pz[j + 1]
     length = math.sqrt((bx - ax) ** 2 + (bz - az) ** 2)
     tx, tz = (bx - ax) / length, (bz - az) / length
-    c1 = ax * tx + az * tz
-    c2 = az * tx - ax * tz
-    ca = _INV_2PI / length
+    inv_l = 1.0 / length
     lra = lr[j]
     lrb = lr[j + 1]
     anga = ang[j]
     angb = ang[j + 1]
-    ha = hh[j]
-    hb = hh[j + 1]
-    for i in range(lra.shape[0]):
-        x1 = px[i] * tx + pz[i] * tz - c1
-        y = pz[i] * tx - px[i] * tz - c2
+    for i in range(px.shape[0]):
+        dx = px[i] - ax
+        dz = pz[i] - az
+        x1 = dx * tx + dz * tz
+        y = -dx * tz + dz * tx
+        x2 = x1 - length
         lr1 = lra[i]
         lr2 = lrb[i]
         # the angle the panel subtends: the difference of the directions to its two ends
         dth = angb[i] - anga[i]
-        dth = dth - _TWO_PI * np.floor(dth * _INV_2PI + 0.5)
-        i0 = x1 * (lr1 - lr2) + length * (lr2 - 1.0) + y * dth
-        i1 = x1 * i0 - (ha[i] - hb[i])
-        row[i] = prev[i] - i0 * _INV_2PI + i1 * ca
-        prev[i] = -i1 * ca
+        dth = dth - _TWO_PI if dth > math.pi else dth
+        dth = dth + _TWO_PI if dth < -math.pi else dth
+        yy = y * y
+        r1s = x1 * x1 + yy
+        r2s = x2 * x2 + yy
+        i0 = x1 * lr1 - x2 * lr2 - length + y * dth
+        i1 = x1 * i0 - 0.5 * (r1s * lr1 - r2s * lr2) + 0.25 * (r1s - r2s)
+        row[i] = prev[i] - (i0 - i1 * inv_l) * _INV_2PI
+        prev[i] = -i1 * inv_l * _INV_2PI
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
@@ -328,7 +310,7 @@ def _solve_range(
     n = m - 1
     at = np.empty((m, m))
     rhs = np.empty((2, m))
-    scratch = scratch_for(m)
+    scratch = Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
     ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
         _system_t_into(nodes[b], at, rhs, scratch)
@@ -391,7 +373,9 @@ def system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], at, r, scratch_for(m))
+        _system_t_into(
+            nodes[b], at, r, Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+        )
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
