@@ -14,9 +14,6 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from llvmlite import ir
-from numba.core import types
-from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from morphq.aero.batch import HAVE_DGESV, KIND_DOUBLE
@@ -43,49 +40,6 @@ _ATANH_P = (
 )
 
 
-# the tables' rows run over a multiple of _PAD pairs (the nodes' x and z padded with a far
-# point, the tables' rows _PAD longer), so that their vector loops have no scalar remainder
-_PAD = 16
-_BLOCK = 8  # the tables' lower triangle is filled by a transpose in blocks of this size
-
-
-@intrinsic
-def _split(typingctx, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """(m, 2^52 + e_biased) as doubles from the bits of x = 2^e m, m in [1, 2): the mantissa
-    with a zero exponent, and the exponent bits in a double's mantissa (no int-to-float
-    conversion, which AVX2 lacks for int64)."""
-    if x != types.float64:
-        return None
-
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-        i64 = ir.IntType(64)
-        b = builder.bitcast(args[0], i64)
-        mant = builder.or_(
-            builder.and_(b, ir.Constant(i64, 0x000FFFFFFFFFFFFF)),
-            ir.Constant(i64, 0x3FF0000000000000),
-        )
-        ebits = builder.or_(builder.lshr(b, ir.Constant(i64, 52)), ir.Constant(i64, 0x4330000000000000))
-        out = [builder.bitcast(mant, ir.DoubleType()), builder.bitcast(ebits, ir.DoubleType())]
-        return context.make_tuple(builder, sig.return_type, out)
-
-    return types.UniTuple(types.float64, 2)(types.float64), codegen
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
-def _half_log(r2: float) -> float:  # pragma: no cover - compiled
-    """ln(r2) / 2 for positive finite r2, branch-free (as :func:`_half_log_into`)."""
-    mant, ebits = _split(r2)
-    big = mant > _SQRT2
-    mant = 0.5 * mant if big else mant
-    e = ebits - 4503599627371519.0  # 2^52 + 1023
-    e = e + 1.0 if big else e
-    f = (mant - 1.0) / (mant + 1.0)
-    z = f * f
-    c0, c1, c2, c3, c4, c5, c6 = _ATANH_P
-    p = (((((c6 * z + c5) * z + c4) * z + c3) * z + c2) * z + c1) * z + c0
-    return 0.5 * e * _LN2 + (f + f * (z * p))
-
-
 class Scratch(NamedTuple):
     """The work space of :func:`_system_t_into` for m nodes, allocated once for a range of
     geometries: ``lr`` and ``ang`` (m, m), ln |P_i - P_k| and the direction of P_i - P_k
@@ -95,12 +49,6 @@ class Scratch(NamedTuple):
     lr: NDArray[np.float64]
     ang: NDArray[np.float64]
     work: NDArray[np.float64]
-
-
-@numba.njit(cache=True, nogil=True)
-def scratch_for(m: int) -> Scratch:  # pragma: no cover - compiled
-    """The work space of :func:`_system_t_into` for m nodes (rows padded by ``_PAD``)."""
-    return Scratch(np.empty((m, m + _PAD)), np.empty((m, m + _PAD)), np.empty((7, m + _PAD)))
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -150,43 +98,25 @@ def _tables_into(
     """
     lr, ang, work = scratch
     px, pz = work[0], work[1]
-    m = lr.shape[0]
-    for i in range(m, m + _PAD):  # the padding: a far point, r2 > 0
-        px[i] = 4.0
-        pz[i] = 0.0
-    for i in range(m):  # row i, pairs k > i: contiguous and vectorised
+    m = px.shape[0]
+    r2, tmp, theta, half = work[3], work[4], work[5], work[6]
+    for i in range(m):  # one row at a time, contiguous and vectorised
         lr[i, i] = 0.0
         ang[i, i] = 0.0
-        lri = lr[i, i + 1 :]
-        angi = ang[i, i + 1 :]
-        xi = px[i]
-        zi = pz[i]
-        xs = px[i + 1 :]
-        zs = pz[i + 1 :]
-        for k in range((m - 1 - i + _PAD - 1) // _PAD * _PAD):
-            dx = xi - xs[k]
-            dz = zi - zs[k]
-            lri[k] = _half_log(dx * dx + dz * dz)
-            angi[k] = atan2_kernel(dz, dx)  # the direction of P_i - P_k
-    full = m // _BLOCK * _BLOCK
-    for i0 in range(0, full, _BLOCK):  # the lower triangle: whole blocks off the diagonal
-        for k0 in range(i0 + _BLOCK, full, _BLOCK):
-            for kk in range(_BLOCK):
-                for ii in range(_BLOCK):
-                    lr[k0 + kk, i0 + ii] = lr[i0 + ii, k0 + kk]
-                    t = ang[i0 + ii, k0 + kk]
-                    ang[k0 + kk, i0 + ii] = t - math.pi if t > 0.0 else t + math.pi
-    for i in range(m):  # the rest: the diagonal blocks and the last rows, strided
-        k_lo = (i // _BLOCK + 1) * _BLOCK
-        k_lo = i + 1 if i >= full else k_lo
-        for k in range(i + 1, min(k_lo, m)):
-            lr[k, i] = lr[i, k]
-            t = ang[i, k]
-            ang[k, i] = t - math.pi if t > 0.0 else t + math.pi
-        for k in range(max(full, k_lo), m):
-            lr[k, i] = lr[i, k]
-            t = ang[i, k]
-            ang[k, i] = t - math.pi if t > 0.0 else t + math.pi
+        count = m - 1 - i
+        for k in range(count):
+            dx = px[i] - px[i + 1 + k]
+            dz = pz[i] - pz[i + 1 + k]
+            r2[k] = dx * dx + dz * dz
+            theta[k] = atan2_kernel(dz, dx)  # ang[k', i], k' = i + 1 + k: direction of P_i - P_k'
+        _half_log_into(r2, tmp, half, count)
+        for k in range(count):  # row i: contiguous, vectorised
+            lr[i, i + 1 + k] = half[k]
+            a = theta[k]
+            ang[i, i + 1 + k] = a - math.pi if a > 0.0 else a + math.pi  # the opposite
+        for k in range(count):  # column i: strided
+            lr[i + 1 + k, i] = half[k]
+            ang[i + 1 + k, i] = theta[k]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
@@ -210,7 +140,7 @@ def _panel_row(
     lrb = lr[j + 1]
     anga = ang[j]
     angb = ang[j + 1]
-    for i in range(lr.shape[0]):
+    for i in range(px.shape[0]):
         dx = px[i] - ax
         dz = pz[i] - az
         x1 = dx * tx + dz * tz
@@ -380,7 +310,7 @@ def _solve_range(
     n = m - 1
     at = np.empty((m, m))
     rhs = np.empty((2, m))
-    scratch = scratch_for(m)
+    scratch = Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
     ipiv = np.empty(n, dtype=np.int32)
     for b in range(lo, hi):
         _system_t_into(nodes[b], at, rhs, scratch)
@@ -443,7 +373,9 @@ def system_kernel(
     for b in numba.prange(nb):
         at = np.empty((m, m))
         r = np.empty((2, m))
-        _system_t_into(nodes[b], at, r, scratch_for(m))
+        _system_t_into(
+            nodes[b], at, r, Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+        )
         mat[b] = at.T
         rhs[b] = r.T
     return mat, rhs
