@@ -6,6 +6,7 @@ Run::
     python benchmarks/bench_aero.py --n 4000 --xfoil-n 1000 --repeats 7
     python benchmarks/bench_aero.py --parts         # the pipeline on/off, the vortex matrix's parts
     python benchmarks/bench_aero.py --against /work/main/src   # vortex unit solve A/B, one process
+    python benchmarks/bench_aero.py --against git:61f33db --against git:876ac52   # kernels tried
 
 The airfoils are NACA 4-digit sections drawn with a fixed seed (thickness 10-18 %, camber 0-5 %,
 camber position 20-60 %, one angle of attack each in -4..8 deg), 160 panels, open trailing
@@ -35,7 +36,9 @@ import statistics
 import subprocess
 import sys
 import time
+import types
 from collections.abc import Callable
+from typing import Any
 
 import numba
 import numpy as np
@@ -88,71 +91,132 @@ def medians(runs: list[tuple[float, float, float]]) -> tuple[float, float, float
 
 
 def lu_of(nodes: np.ndarray) -> Callable[[], object]:
-    """One SciPy ``dgesv`` (n x n, with a copy) per geometry of ``nodes``, on the reduced
-    system of the first: Psi_0 eliminated and node n's equation first, as in the kernel."""
-    from scipy.linalg import lapack
+    """One n x n ``dgesv`` per geometry of ``nodes``, on the reduced system of the first (Psi_0
+    eliminated and node n's equation first, as in the kernel), through numba's binding, the one
+    the kernel calls, into a work matrix allocated once (the matrix copied in first, ~8 us).
+    (SciPy's
+    ``lapack.dgesv`` allocates its copy each call, and page faults made that 160-330 us.)"""
+    from morphq.aero.batch import HAVE_DGESV, KIND_DOUBLE
 
     mat, rhs = vortex_system_numba(nodes[:1])
     n = mat.shape[1] - 1
     order = [n, *range(1, n)]
-    a = np.asfortranarray((mat[0, :, :-1] - mat[0, :1, :-1])[order])
-    r = np.asfortranarray((rhs[0] - rhs[0, :1])[order])
+    a = np.ascontiguousarray((mat[0, :, :-1] - mat[0, :1, :-1])[order].T)  # Fortran order
+    r = np.ascontiguousarray((rhs[0] - rhs[0, :1])[order].T)
     k = nodes.shape[0]
-    return lambda: [lapack.dgesv(a, r) for _ in range(k)]
+    if not HAVE_DGESV:  # pragma: no cover - a numba without the binding
+        from scipy.linalg import lapack
+
+        af, rf = a.T, r.T
+        return lambda: [lapack.dgesv(af, rf) for _ in range(k)]
+    from morphq.aero.batch import dgesv
+
+    @numba.njit
+    def lus(a: np.ndarray, r: np.ndarray, count: int) -> float:  # pragma: no cover - compiled
+        w, b = np.empty_like(a), np.empty_like(r)
+        ipiv = np.empty(n, dtype=np.int32)
+        for _ in range(count):
+            w[:] = a
+            b[:] = r
+            dgesv(KIND_DOUBLE, n, 2, w.ctypes, n, ipiv.ctypes, b.ctypes, n)
+        return b[0, 0]
+
+    return lambda: lus(a, r, k)
 
 
 def one_thread_breakdown(nodes: np.ndarray, repeats: int) -> tuple[float, float, float]:
-    """CPU us per geometry on one thread: the vortex unit solve and one n x n dgesv in it, the
-    minimum of each over ``repeats`` passes that alternate them, and the median over the passes
-    of the ratio within each (solve / LU: a pass slowed by the shared machine slows both)."""
-    from morphq.aero.blas_threads import single_threaded_blas
-    from morphq.aero.vortex import solve_vortex_unit_batch
+    """CPU us per geometry on one thread: the vortex unit solve (the kernel's ``_solve_range``
+    on this thread: matrix, Psi_0 out, dgesv) and one n x n dgesv in it, the minimum of each
+    over ``repeats`` passes that alternate them, and the median over the passes of the ratio
+    within each (solve / LU: a pass slowed by the shared machine slows both).
 
-    saved = numba.get_num_threads()
-    numba.set_num_threads(1)
+    (``solve_vortex_unit_batch`` would add its checks and hand 8 chunks to the solver threads,
+    made with as many threads as numba had when they were first used: two here, not one.)"""
+    from morphq.aero import vortex_kernels
+    from morphq.aero.blas_threads import single_threaded_blas
+
+    k = nodes.shape[0]
+    out = np.empty((k, nodes.shape[1], 2))
+    lu = lu_of(nodes)
     solves, lus = [], []
-    try:
-        k = nodes.shape[0]
-        lu = lu_of(nodes)
-        solve_vortex_unit_batch(nodes)
-        with single_threaded_blas():
-            lu()
-            for _ in range(repeats):
-                solves.append(timed(lambda: solve_vortex_unit_batch(nodes))[1])
-                lus.append(timed(lu)[1])
-    finally:
-        numba.set_num_threads(saved)
+    with single_threaded_blas():
+        vortex_kernels._solve_range(nodes, 0, k, out)
+        lu()
+        for _ in range(repeats):
+            solves.append(timed(lambda: vortex_kernels._solve_range(nodes, 0, k, out))[1])
+            lus.append(timed(lu)[1])
     ratio = statistics.median(s / lu_ for s, lu_ in zip(solves, lus, strict=True))
     return 1e6 * min(solves) / k, 1e6 * min(lus) / k, ratio
 
 
-def vortex_against(src: str, nodes: np.ndarray, repeats: int) -> None:
-    """Print the vortex unit solve (``_solve_range``: matrix, Psi_0 out, dgesv) of this
-    checkout and of the vortex kernels under ``src`` (another checkout's ``src``), and the LU
-    alone, interleaved in this process on one thread: CPU us per geometry, min and median."""
-    import types
+def kernel_module(spec: str) -> types.ModuleType:
+    """The vortex kernels of ``spec``: another checkout's ``src``, a ``vortex_kernels.py`` file, or
+    ``git:REV`` (that revision's file in this repository), compiled without numba's cache (cached
+    under another module's name, the kernels would be loaded back by that checkout's own import,
+    which cannot rebuild them: it crashed)."""
+    if spec.startswith("git:"):
+        rev = f"{spec[4:]}:src/morphq/aero/vortex_kernels.py"
+        done = subprocess.run(
+            ["git", "show", rev], capture_output=True, text=True, cwd=os.path.dirname(__file__)
+        )
+        if done.returncode != 0:
+            raise SystemExit(f"--against: git show {rev}: {done.stderr.strip()}")
+        path, text = rev, done.stdout
+    else:
+        path = (
+            spec
+            if spec.endswith(".py")
+            else os.path.join(spec, "morphq", "aero", "vortex_kernels.py")
+        )
+        try:
+            with open(path, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as exc:
+            raise SystemExit(f"--against: cannot read {path}: {exc.strerror}") from None
+    module = types.ModuleType(f"vortex_kernels_{abs(hash(spec))}")
+    module.__file__ = path
+    exec(compile(text.replace("cache=True", "cache=False"), path, "exec"), module.__dict__)
+    return module
 
+
+def kernel_parts(module: types.ModuleType, nodes: np.ndarray) -> tuple[Callable[[], object], ...]:
+    """(system matrix, unit solve) of every geometry of ``nodes`` with ``module``'s kernels."""
+    k, m = nodes.shape[0], nodes.shape[1]
+    system_t_into = module._system_t_into
+    if hasattr(module, "scratch_for"):
+        scratch = module.scratch_for(m)
+    else:
+        scratch = module.Scratch(np.empty((m, m)), np.empty((m, m)), np.empty((7, m)))
+    at, rhs, out = np.empty((m, m)), np.empty((2, m)), np.empty((k, m, 2))
+
+    @numba.njit
+    def matrices(nodes: np.ndarray, at: np.ndarray, rhs: np.ndarray, scratch: Any) -> float:
+        for b in range(nodes.shape[0]):  # pragma: no cover - compiled
+            system_t_into(nodes[b], at, rhs, scratch)
+        return at[1, 2]
+
+    return (
+        lambda: matrices(nodes, at, rhs, scratch),
+        lambda: module._solve_range(nodes, 0, k, out),
+    )
+
+
+def vortex_against(specs: list[str], nodes: np.ndarray, repeats: int) -> None:
+    """Print the vortex system matrix and unit solve (``_solve_range``: matrix, Psi_0 out,
+    dgesv) of this checkout and of each of ``specs`` (:func:`kernel_module`), and the LU alone,
+    interleaved in this process on one thread: CPU us per geometry, min and median."""
     from morphq.aero import vortex_kernels
     from morphq.aero.blas_threads import single_threaded_blas
 
-    path = os.path.join(src, "morphq", "aero", "vortex_kernels.py")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise SystemExit(f"--against: cannot read {path}: {exc.strerror}") from None
-    # compiled without numba's cache: cached under another module's name, the kernels would
-    # be loaded back by that checkout's own import, which cannot rebuild them (it crashed)
-    other = types.ModuleType("other_vortex_kernels")
-    other.__file__ = path
-    exec(compile(text.replace("cache=True", "cache=False"), path, "exec"), other.__dict__)
     k = nodes.shape[0]
-    out = np.empty((k, nodes.shape[1], 2))
-    parts: dict[str, Callable[[], object]] = {
-        "unit solve, this checkout": lambda: vortex_kernels._solve_range(nodes, 0, k, out),
-        f"unit solve, {src}": lambda: other._solve_range(nodes, 0, k, out),
-        "LU (SciPy dgesv, n x n)": lu_of(nodes),
-    }
+    parts: dict[str, Callable[[], object]] = {}
+    for label, module in [("this checkout", vortex_kernels)] + [
+        (spec, kernel_module(spec)) for spec in specs
+    ]:
+        matrix, solve = kernel_parts(module, nodes)
+        parts[f"matrix, {label}"] = matrix
+        parts[f"unit solve, {label}"] = solve
+    parts["LU (dgesv, n x n)"] = lu_of(nodes)
     saved = numba.get_num_threads()
     numba.set_num_threads(1)
     runs: dict[str, list[tuple[float, float, float]]] = {label: [] for label in parts}
@@ -168,12 +232,12 @@ def vortex_against(src: str, nodes: np.ndarray, repeats: int) -> None:
     cpu = {label: [1e6 * r[1] / k for r in rs] for label, rs in runs.items()}
     loads = [r[2] for rs in runs.values() for r in rs]
     print(
-        f"\nvortex unit solve on one thread, {k} geometries, {repeats} interleaved passes, "
+        f"\nvortex kernels on one thread, {k} geometries, {repeats} interleaved passes, "
         f"load {min(loads):.1f}-{max(loads):.1f}: CPU us per geometry (min, median; / LU)"
     )
     lu_min, lu_med = (
-        min(cpu["LU (SciPy dgesv, n x n)"]),
-        statistics.median(cpu["LU (SciPy dgesv, n x n)"]),
+        min(cpu["LU (dgesv, n x n)"]),
+        statistics.median(cpu["LU (dgesv, n x n)"]),
     )
     for label, c in cpu.items():
         lo, med = min(c), statistics.median(c)
@@ -363,8 +427,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--against",
         metavar="SRC",
-        help="instead: the vortex unit solve of this checkout and of SRC's (another "
-        "checkout's src directory), interleaved in one process on one thread",
+        action="append",
+        help="instead: the vortex system matrix and unit solve of this checkout and of SRC's "
+        "(another checkout's src directory, a vortex_kernels.py file, or git:REV), interleaved "
+        "in one process on one thread; repeatable",
     )
     args = parser.parse_args(argv)
     if args.against:
@@ -427,7 +493,7 @@ def main(argv: list[str] | None = None) -> int:
     print(row("  system matrix, NumPy reference", 64, t_vnumpy))
     print(
         f"\nvortex on one thread: {solve_us:.0f} CPU us per airfoil for the unit solve, of which "
-        f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (SciPy's dgesv, "
+        f"{lu_us:.0f} ({100 * lu_us / solve_us:.0f} %) are the LU (dgesv, "
         f"n = {args.panels}, with a copy of the matrix) and {solve_us - lu_us:.0f} the system "
         f"matrix and the rest (minima of {max(args.repeats, 9)} alternating passes); unit solve / "
         f"LU {lu_ratio:.2f}x (median of the passes' ratios), {solve_us / lu_us:.2f}x (minima)"
