@@ -384,6 +384,92 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
             print(f"{label:<50} {1e6 * best / k:7.1f}   load {os.getloadavg()[0]:.1f}")
     finally:
         numba.set_num_threads(saved)
+    glibc = libmvec_parts(y, x, r2, repeats)
+    if glibc is None:
+        print("(no C compiler or libmvec: glibc's vector atan2 and log not measured)")
+    else:
+        print(
+            f"  {pairs} atan2, glibc's libmvec{'':<23} {glibc[0]:7.1f}   load {os.getloadavg()[0]:.1f}"
+        )
+        print(f"  {pairs} half-logarithms, glibc's libmvec{'':<13} {glibc[1]:7.1f}")
+
+
+_LIBMVEC_C = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+__attribute__((noinline)) static void atans(int n, double *y, double *x, double *o) {
+#pragma omp simd
+    for (int i = 0; i < n; i++) o[i] = atan2(y[i], x[i]);
+}
+__attribute__((noinline)) static void logs(int n, double *r2, double *o) {
+#pragma omp simd
+    for (int i = 0; i < n; i++) o[i] = 0.5 * log(r2[i]);
+}
+int main(int argc, char **argv) {
+    int n = atoi(argv[1]), reps = atoi(argv[2]), count = atoi(argv[3]);
+    double *y = malloc(n * sizeof *y), *x = malloc(n * sizeof *x), *r2 = malloc(n * sizeof *r2);
+    double *o = malloc(n * sizeof *o);
+    FILE *f = fopen(argv[4], "rb"); /* y, x and r2 as the numba parts have them */
+    if (!f || fread(y, sizeof *y, n, f) != (size_t)n || fread(x, sizeof *x, n, f) != (size_t)n
+        || fread(r2, sizeof *r2, n, f) != (size_t)n)
+        return 1;
+    fclose(f);
+    double best_a = 1e9, best_l = 1e9;
+    for (int r = 0; r < reps; r++) {
+        double t0 = now();
+        for (int k = 0; k < count; k++) atans(n, y, x, o);
+        double t1 = now();
+        for (int k = 0; k < count; k++) logs(n, r2, o);
+        double t2 = now();
+        if (t1 - t0 < best_a) best_a = t1 - t0;
+        if (t2 - t1 < best_l) best_l = t2 - t1;
+    }
+    printf("%.9f %.9f\n", best_a / count, best_l / count);
+    return 0;
+}
+"""
+
+
+def libmvec_parts(
+    y: np.ndarray, x: np.ndarray, r2: np.ndarray, repeats: int
+) -> tuple[float, float] | None:
+    """CPU us of atan2(y, x) and of ln(r2) / 2 over the arrays by glibc's vector library
+    (libmvec: ``cc -O2 -mavx2 -mfma -ffast-math -fopenmp-simd`` makes the loops call
+    ``_ZGVdN4vv_atan2`` and ``_ZGVdN4v_log``), minimum of ``repeats``; None without a C
+    compiler or libmvec (not x86-64 Linux)."""
+    import tempfile
+
+    cc = shutil.which("cc")
+    if cc is None or platform.machine() != "x86_64" or not sys.platform.startswith("linux"):
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        src, exe = os.path.join(tmp, "mv.c"), os.path.join(tmp, "mv")
+        with open(src, "w", encoding="utf-8") as fh:
+            fh.write(_LIBMVEC_C)
+        flags = ["-O2", "-mavx2", "-mfma", "-ffast-math", "-fopenmp-simd"]
+        built = subprocess.run([cc, *flags, src, "-o", exe, "-lm"], capture_output=True)
+        if built.returncode != 0:
+            return None
+        with open(exe, "rb") as fh:
+            if b"_ZGVdN4vv_atan2" not in fh.read():  # the loops did not call libmvec
+                return None
+        data = os.path.join(tmp, "data")
+        np.concatenate([y, x, r2]).astype(np.float64).tofile(data)
+        done = subprocess.run(
+            [exe, str(y.shape[0]), str(repeats), "200", data],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    atan_s, log_s = (float(v) for v in done.stdout.split())
+    return 1e6 * atan_s, 1e6 * log_s
 
 
 def xfoil_version() -> str:
