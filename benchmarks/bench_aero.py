@@ -388,10 +388,8 @@ def vortex_matrix_parts(nodes: np.ndarray, repeats: int) -> None:
     if glibc is None:
         print("(no C compiler or libmvec: glibc's vector atan2 and log not measured)")
     else:
-        print(
-            f"  {pairs} atan2, glibc's libmvec{'':<23} {glibc[0]:7.1f}   load {os.getloadavg()[0]:.1f}"
-        )
-        print(f"  {pairs} half-logarithms, glibc's libmvec{'':<13} {glibc[1]:7.1f}")
+        for label, us in ((f"  {pairs} atan2", glibc[0]), (f"  {pairs} half-logarithms", glibc[1])):
+            print(f"{label + ', glibc libmvec':<50} {us:7.1f}")
 
 
 _LIBMVEC_C = r"""
