@@ -130,3 +130,24 @@ def test_report_writes_each_goal_report_once_and_again_when_stale(
     assert re.findall(r'<a href="(goal_\d+/report\.html)">report</a>', text) == [
         f"{g.name}/report.html" for g in goals
     ]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "remove"])
+def test_plot_refuses_a_damaged_goal_level_in_one_line_before_drawing(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str
+) -> None:
+    import shutil
+
+    copy_of = tmp_path / "g"
+    shutil.copytree(goal_set, copy_of)
+    level = copy_of / "goal_001" / "level_2.npz"
+    if damage == "truncate":
+        level.write_bytes(level.read_bytes()[: level.stat().st_size // 2])
+    else:
+        level.unlink()
+    capsys.readouterr()
+    out = tmp_path / "fig"
+    assert main(["plot", str(copy_of), "--out", str(out), "-q", "--jobs", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "goal_001" in err and "level_2.npz" in err, err
+    assert not out.exists()  # refused before any figure (or the directory) was written

@@ -7,7 +7,7 @@ and a summary.json of ``kind = "goal_set"``. From it alone:
   aerodynamic evaluations each goal added, across the range of goals; a goal whose last level
   ran out of its episode budget (:func:`flagged_goals`) is marked in every panel;
 - :func:`figure_goal_set_nodes` -- the shared level-1 graph with each goal's finer nodes,
-  coloured by its requirement;
+  coloured by its requirement (the nodes read through the run store, :func:`goal_level_nodes`);
 - :func:`build_goal_set_report` -- one HTML page with both figures, a table of the goals
   (flags, success, episodes, evaluations) and a link to each goal's own report.
 """
@@ -33,6 +33,7 @@ __all__ = [
     "build_goal_set_report",
     "figure_goal_set",
     "figure_goal_set_nodes",
+    "goal_level_nodes",
     "flagged_goals",
     "goal_set_makers",
     "is_goal_set",
@@ -131,37 +132,51 @@ def figure_goal_set(summary: dict[str, Any]) -> Figure:
     return fig
 
 
-def _goal_nodes(root: Path, goal: dict[str, Any], level: int) -> NDArray[np.float64] | None:
-    path = root / goal["dir"] / f"level_{level}.npz"
-    if not path.is_file():
-        return None
-    with np.load(path, allow_pickle=False) as data:
-        return np.asarray(data["nodes"], dtype=np.float64)
+def goal_level_nodes(root: str | Path, summary: dict[str, Any]) -> list[list[NDArray[np.float64]]]:
+    """Each goal's nodes, level by level (in the order of ``summary["goals"]``), read through
+    the run store (:func:`morphq.experiment.store.read.read_run`: every file checked).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        A goal directory or one of its files is missing or damaged (one line naming it).
+    """
+    from morphq.experiment.store.read import read_run
+
+    return [
+        [
+            np.asarray(level["nodes"], dtype=np.float64)
+            for level in read_run(Path(root) / g["dir"]).arrays
+        ]
+        for g in summary["goals"]
+    ]
 
 
-def figure_goal_set_nodes(root: str | Path, summary: dict[str, Any]) -> Figure:
-    """The shared level-1 graph (grey) and each goal's finer nodes, coloured by its goal."""
+def figure_goal_set_nodes(
+    root: str | Path,
+    summary: dict[str, Any],
+    nodes: list[list[NDArray[np.float64]]] | None = None,
+) -> Figure:
+    """The shared level-1 graph (grey) and each goal's finer nodes, coloured by its goal.
+
+    ``nodes``: :func:`goal_level_nodes` of the set, read here when not given."""
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
 
-    root = Path(root)
+    levels = goal_level_nodes(root, summary) if nodes is None else nodes
     name, x = _axis(summary)
-    goals = summary["goals"]
     state = summary["state"]
     fig = Figure(figsize=(8, 6), layout="constrained")
     ax = fig.add_subplot()
-    first = _goal_nodes(root, goals[0], 1)
-    if first is not None:
+    if levels and levels[0]:
+        first = levels[0][0]
         y0 = first[:, 1] if first.shape[1] > 1 else np.zeros(first.shape[0])
         ax.scatter(first[:, 0], y0, s=14, color="0.55", label="level 1 (shared)", zorder=3)
     cmap, norm = colormaps["viridis"], Normalize(float(x.min()), float(x.max()) or 1.0)
-    for g, value in zip(goals, x, strict=True):
-        for j in range(2, len(g["levels"]) + 1):
-            nodes = _goal_nodes(root, g, j)
-            if nodes is None:
-                continue
-            y = nodes[:, 1] if nodes.shape[1] > 1 else np.zeros(nodes.shape[0])
-            ax.scatter(nodes[:, 0], y, s=4 / (j - 1), color=cmap(norm(value)), lw=0, zorder=2)
+    for goal_levels, value in zip(levels, x, strict=True):
+        for j, level in enumerate(goal_levels[1:], start=2):
+            y = level[:, 1] if level.shape[1] > 1 else np.zeros(level.shape[0])
+            ax.scatter(level[:, 0], y, s=4 / (j - 1), color=cmap(norm(value)), lw=0, zorder=2)
     fig.colorbar(cmap_mappable(cmap, norm), ax=ax, label=f"goal {name} (levels 2 and up)")
     ax.set_xlabel(state[0])
     ax.set_ylabel(state[1] if len(state) > 1 else "")
@@ -178,11 +193,13 @@ def cmap_mappable(cmap: Any, norm: Any) -> Any:
 
 
 def goal_set_makers(root: str | Path) -> list[tuple[str, Callable[[], Figure]]]:
-    """The goal set's figures as (file stem, a function that draws it)."""
+    """The goal set's figures as (file stem, a function that draws it); every file they draw
+    from is read (and checked) here, before any is drawn."""
     summary = read_goal_set(root)
+    nodes = goal_level_nodes(root, summary)
     return [
         ("goal_set", functools.partial(figure_goal_set, summary)),
-        ("goal_set_nodes", functools.partial(figure_goal_set_nodes, root, summary)),
+        ("goal_set_nodes", functools.partial(figure_goal_set_nodes, root, summary, nodes)),
     ]
 
 
