@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from doubles import LinearAero
@@ -38,6 +38,7 @@ from morphq.experiment.store.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
+from morphq.experiment.store.npz import ArchiveError, read_archive
 from morphq.learn.records import NullObserver, PauseRecord, RunState
 
 
@@ -211,12 +212,25 @@ def test_truncation_is_refused(reference: Any) -> None:
             decode_checkpoint(data[:cut], "c.npz")
 
 
+def timed_out(state: RunState) -> RunState:
+    """``state`` with fixed wall times, so that its checkpoint has the same length in every run
+    (the measured times' decimal digits moved every byte after them by one or two, and a
+    failing ``pos`` of one run named another byte in the next)."""
+    return dataclasses.replace(state, wall_time_s=0.25, elapsed_s=0.5)
+
+
+#: Offset of the flag bits of the first central-directory entry in ``timed_out(states[2])``'s
+#: checkpoint; bit 0 marks the member encrypted (checked in the test after the next one).
+ENCRYPTED_FLAG_AT = 6956
+
+
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(pos=st.integers(0, 10**9), bit=st.integers(0, 7))
+@example(pos=ENCRYPTED_FLAG_AT, bit=0)  # RuntimeError from zipfile (found by this test)
 def test_a_flipped_bit_is_refused_or_harmless(reference: Any, pos: int, bit: int) -> None:
-    state = reference[1].states[2]
+    state = timed_out(reference[1].states[2])
     data = bytearray(encode(state))
     pos %= len(data)
     data[pos] ^= 1 << bit
@@ -229,6 +243,30 @@ def test_a_flipped_bit_is_refused_or_harmless(reference: Any, pos: int, bit: int
     for name in ("q", "nodes", "neighbors", "noted", "policy", "values", "region"):
         np.testing.assert_array_equal(getattr(ck.state, name), getattr(state, name))
     assert ck.state.rng_state == state.rng_state and ck.state.episodes == state.episodes
+
+
+def test_a_member_marked_encrypted_is_refused_in_one_line(reference: Any, tmp_path: Path) -> None:
+    """Bit 0 of a zip entry's flags (encrypted) made zipfile raise RuntimeError asking for a
+    password: 8 of the 60024 single-bit flips of this checkpoint, one per central-directory
+    entry (found by the hypothesis test above). Now one CheckpointError line naming it."""
+    data = encode(timed_out(reference[1].states[2]))
+    assert data[ENCRYPTED_FLAG_AT - 8 : ENCRYPTED_FLAG_AT - 4] == b"PK\x01\x02"  # the pin holds
+    entries = [i for i in range(len(data)) if data.startswith(b"PK\x01\x02", i)]
+    assert len(entries) == 8 and entries[0] + 8 == ENCRYPTED_FLAG_AT
+    for at in entries:
+        damaged = bytearray(data)
+        damaged[at + 8] ^= 1
+        with pytest.raises(CheckpointError, match=r"'c\.npz'.*is marked encrypted") as err:
+            decode_checkpoint(bytes(damaged), "c.npz")
+        assert "\n" not in str(err.value)
+    # the other readers of run directories share the check (a level's arrays, coefficients)
+    buf = io.BytesIO()
+    np.savez(buf, a=np.zeros(3))
+    damaged = bytearray(buf.getvalue())
+    damaged[damaged.find(b"PK\x01\x02") + 8] ^= 1
+    (tmp_path / "level_1.npz").write_bytes(bytes(damaged))
+    with pytest.raises(ArchiveError, match=r"member 'a\.npy' is marked encrypted"):
+        read_archive(tmp_path / "level_1.npz")
 
 
 def test_a_changed_byte_of_any_array_fails_the_checksum(reference: Any) -> None:

@@ -43,6 +43,8 @@ __all__ = [
 Header = tuple[str, tuple[int, ...]]
 #: Largest archive read back (a run of the paper's size is a few MB; a checkpoint too).
 MAX_ARCHIVE_BYTES = 4 * 1024**3
+#: General-purpose flag bit 0 of a zip entry: the member is encrypted.
+_ENCRYPTED = 0x1
 
 
 class ArchiveError(ValueError):
@@ -67,9 +69,9 @@ def member_headers(zf: zipfile.ZipFile, *, stored_only: bool = False) -> dict[st
     Raises
     ------
     ArchiveError
-        A member that is not ``.npy``, appears twice, has no valid header, is not a plain
-        little-endian numeric array (no objects: nothing is unpickled), or is compressed when
-        ``stored_only``.
+        A member that is not ``.npy``, appears twice, is marked encrypted, has no valid header,
+        is not a plain little-endian numeric array (no objects: nothing is unpickled), or is
+        compressed when ``stored_only``.
     """
     out: dict[str, Header] = {}
     for info in zf.infolist():
@@ -81,6 +83,8 @@ def member_headers(zf: zipfile.ZipFile, *, stored_only: bool = False) -> dict[st
             raise ArchiveError(f"member {name!r} appears twice")
         if stored_only and info.compress_type != zipfile.ZIP_STORED:
             raise ArchiveError(f"member {name!r} is compressed (morphq writes it uncompressed)")
+        if info.flag_bits & _ENCRYPTED:  # zipfile would raise RuntimeError asking for a password
+            raise ArchiveError(f"member {name!r} is marked encrypted (morphq writes plain members)")
         try:
             with zf.open(info) as f:
                 version = np.lib.format.read_magic(f)
