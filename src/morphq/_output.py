@@ -47,7 +47,7 @@ import csv
 import io
 import os
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -348,13 +348,33 @@ def write_text(path: str | Path, text: str, fsync: bool = False, what: str | Non
         handle.write(text.encode("utf-8"))
 
 
-def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--out") -> list[Path]:
+def write_files(
+    directory: str | Path,
+    texts: Mapping[str, str],
+    what: str = "--out",
+    *,
+    before_move: Callable[[], object] | None = None,
+) -> list[Path]:
     """Write a set of text files (name -> UTF-8 text) into ``directory``: all of them or none.
 
     The directory is checked first (:func:`check_out_path`) and made if missing; every file is
     staged next to its target (:func:`atomic_path`), then all are moved into place. If a write
-    fails (a full disk), no file is replaced, no temporary file is left, the directories this
-    call made are removed, and the one OSError names ``what`` and the file.
+    fails (a full disk), no file is replaced, no temporary file is left, the files this call
+    had already moved in where there was none are removed, the directories it made are removed,
+    and the one OSError names ``what`` and the file.
+
+    Parameters
+    ----------
+    directory : str or Path
+        Made if missing (with its missing parents).
+    texts : mapping of str to str
+        File name -> its text.
+    what : str
+        The option the directory came from (named in the messages).
+    before_move : callable, optional
+        Called once every file is staged, before any is moved into place (a command's other
+        output: ``export --shapes`` writes the controller there); if it raises, nothing of
+        ``texts`` is written.
 
     Returns
     -------
@@ -364,6 +384,7 @@ def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--
     out = check_out_path(directory, what)
     made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
     paths = [out / name for name in texts]
+    fresh = [p for p in paths if not os.path.lexists(p)]
     try:
         try:
             out.mkdir(parents=True, exist_ok=True)
@@ -373,7 +394,12 @@ def write_files(directory: str | Path, texts: Mapping[str, str], what: str = "--
             for path, text in zip(paths, texts.values(), strict=True):
                 staged = stack.enter_context(atomic_path(path, what=what))
                 staged.write_text(text, encoding="utf-8")
+            if before_move is not None:
+                before_move()
     except BaseException:
+        for p in fresh:  # moved in before a later move failed
+            with contextlib.suppress(OSError):
+                p.unlink()
         for d in made:
             with contextlib.suppress(OSError):
                 d.rmdir()

@@ -23,7 +23,7 @@ Examples
 from __future__ import annotations
 
 import importlib.util
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -170,6 +170,8 @@ def write_shapes(
     aero: AeroConfig,
     stems: list[str],
     table: Mapping[str, ArrayLike] | None = None,
+    *,
+    before_move: Callable[[], object] | None = None,
 ) -> list[Path]:
     """Write one Selig file per state, ``<stem>.dat``, and ``index.csv`` listing them.
 
@@ -185,6 +187,9 @@ def write_shapes(
         File names without ``.dat``, one per state.
     table : dict or None
         More columns of ``index.csv`` (e.g. the coefficients), each of length n.
+    before_move : callable, optional
+        Called once every file is staged, before any is moved into place; if it raises,
+        nothing is written (:func:`morphq._output.write_files`).
 
     Raises
     ------
@@ -212,4 +217,4 @@ def write_shapes(
         values = [*r.tolist(), *(float(v[k]) for v in extra.values())]
         lines.append(",".join([name, *(repr(v) for v in values)]))
     texts["index.csv"] = "\n".join(lines) + "\n"
-    return write_files(directory, texts, "--shapes")[:-1]
+    return write_files(directory, texts, "--shapes", before_move=before_move)[:-1]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -260,12 +261,16 @@ def save_figure(fig: Any, path: Path, fmt: str, what: str = "--plot") -> None:
     write_figure(fig, path, fmt, PLOT_DPI, what=what)
 
 
-def write_learned_shapes(ctl: Any, directory: str | Path) -> list[Path]:
+def write_learned_shapes(
+    ctl: Any, directory: str | Path, before_move: Callable[[], object] | None = None
+) -> list[Path]:
     """``morphq export RUN --shapes DIR``: each goal's learned shapes as Selig files.
 
     A goal's learned shapes are the nodes of its last level that meet its goal range (the
     shapes its controller morphs to); ``index.csv`` lists each file with its goal, state, cl
-    and cm. Written with the run's aerodynamic model (panels, trailing edge, NACA style).
+    and cm. Written with the run's aerodynamic model (panels, trailing edge, NACA style), all
+    or none; ``before_move`` is called once they are staged, before they are moved into place
+    (the controller the command also writes: if it fails, no shape is written).
     """
     import numpy as np
 
@@ -283,7 +288,8 @@ def write_learned_shapes(ctl: Any, directory: str | Path) -> list[Path]:
             table["goal"].append(float(k))
             table["cl"].append(float(last.cl[i]))
             table["cm"].append(float(last.cm[i]))
-    return write_shapes(directory, np.array(rows).reshape(-1, 4), ctl.config.aero, stems, table)
+    params = np.array(rows).reshape(-1, 4)
+    return write_shapes(directory, params, ctl.config.aero, stems, table, before_move=before_move)
 
 
 def write_final_shape(ctl: Any, state: Any, path: str) -> Path:

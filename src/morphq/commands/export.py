@@ -8,6 +8,7 @@ per goal and level (:func:`morphq.experiment.export.write_csv`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -61,15 +62,43 @@ def run(args: argparse.Namespace) -> int:
     if args.shapes is not None:
         check_out_path(args.shapes, "--shapes")
     ctl = MorphController.from_run(args.run_dir)
-    if args.shapes is not None:
+    written: list[Path] = []
+
+    def write_controller() -> None:  # its files made, or removed if the write fails
+        written.extend([write_json(ctl, out)] if args.fmt == "json" else write_csv(ctl, out))
+
+    if args.shapes is None:
+        write_controller()
+    else:  # all or none: the shapes staged, the controller written, then the shapes moved in
         from morphq.commands.aero_output import write_learned_shapes
 
-        paths = write_learned_shapes(ctl, args.shapes)
-        print(f"wrote {len(paths)} shape(s) in {args.shapes} (index: index.csv)")
+        undo = _Undo(out.parent if args.fmt == "json" else out)
+        try:
+            shapes = write_learned_shapes(ctl, args.shapes, before_move=write_controller)
+        except BaseException:
+            undo(written)  # a shape could not be moved in after the controller was written
+            raise
+        print(f"wrote {len(shapes)} shape(s) in {args.shapes} (index: index.csv)")
     if args.fmt == "json":
-        write_json(ctl, out)  # its directory made, and removed if the write fails
         print(f"wrote {out} ({len(ctl.goals)} goal(s))")
     else:
-        paths = write_csv(ctl, out)
-        print(f"wrote {len(paths)} tables in {out} (index: {out / 'goals.csv'})")
+        print(f"wrote {len(written)} tables in {out} (index: {out / 'goals.csv'})")
     return 0
+
+
+class _Undo:
+    """Removes what a write into ``directory`` added: the files that were not there and the
+    directories that did not exist when this was made (a file it replaced stays replaced)."""
+
+    def __init__(self, directory: Path) -> None:
+        self.made = [d for d in (directory, *directory.parents) if not d.exists()]  # deepest first
+        self.names = {p.name for p in directory.iterdir()} if directory.is_dir() else set()
+
+    def __call__(self, written: list[Path]) -> None:
+        for p in written:
+            if p.name not in self.names:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+        for d in self.made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
