@@ -209,10 +209,11 @@ FULL_DISK: list[tuple[str, Callable[[Path, Path], list[str]], str]] = [
     ("--out", lambda r, t: ["export", str(r)], "run/export/controller.json"),
     ("--out", lambda r, t: ["export", str(r), "--out", str(t / "new" / "c.json")], "new/c.json"),
     ("--out", lambda r, t: ["export", str(r), "--format", "csv", "--out", str(t / "csv")], "csv/"),
-    (
-        "--shapes",
+    (  # the controller is written before the shapes are moved in, so it fails first (the
+        # shapes failing alone: tests/cli/test_export_all_or_none.py)
+        "--out",
         lambda r, t: ["export", str(r), "--out", str(t / "c.json"), "--shapes", str(t / "sh")],
-        "sh/",
+        "c.json",
     ),
     ("--out", lambda r, t: ["nodes", "--n", "20", "--out", str(t / "n.npz")], "n.npz"),
     ("--plot", lambda r, t: ["nodes", "--n", "20", "--plot", str(t / "n.png")], "n.png"),
