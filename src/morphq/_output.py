@@ -385,6 +385,7 @@ def write_files(
     made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
     paths = [out / name for name in texts]
     fresh = [p for p in paths if not os.path.lexists(p)]
+    moving = False
     try:
         try:
             out.mkdir(parents=True, exist_ok=True)
@@ -396,8 +397,9 @@ def write_files(
                 staged.write_text(text, encoding="utf-8")
             if before_move is not None:
                 before_move()
+            moving = True  # (the moves: as the stack unwinds)
     except BaseException:
-        for p in fresh:  # moved in before a later move failed
+        for p in fresh if moving else ():  # moved in before a later move failed
             with contextlib.suppress(OSError):
                 p.unlink()
         for d in made:
