@@ -1,4 +1,5 @@
-"""Tests of morphq.experiment.store.checkpoint: plain-data checkpoints that never unpickle and are checked whole.
+"""Tests of morphq.experiment.store.checkpoint: plain-data checkpoints, never unpickled, checked
+whole.
 
 The states come from a real small run (a linear stand-in for the aerodynamic model); each test
 either resumes from a decoded state and compares with the uninterrupted run field by field, or
