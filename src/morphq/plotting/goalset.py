@@ -133,20 +133,20 @@ def figure_goal_set(summary: dict[str, Any]) -> Figure:
 
 
 def goal_level_nodes(root: str | Path, summary: dict[str, Any]) -> list[list[NDArray[np.float64]]]:
-    """Each goal's nodes, level by level (in the order of ``summary["goals"]``), read through
-    the run store (:func:`morphq.experiment.store.read.read_run`: every file checked).
+    """Each goal's nodes, level by level (in the order of ``summary["goals"]``), each goal's
+    run read back by :func:`morphq.plotting.source.as_run` (every file checked).
 
     Raises
     ------
     FileNotFoundError, ValueError
         A goal directory or one of its files is missing or damaged (one line naming it).
     """
-    from morphq.experiment.store.read import read_run
+    from morphq.plotting.source import as_run
 
     return [
         [
-            np.asarray(level["nodes"], dtype=np.float64)
-            for level in read_run(Path(root) / g["dir"]).arrays
+            np.asarray(level.nodes, dtype=np.float64)
+            for level in as_run(Path(root) / g["dir"]).levels
         ]
         for g in summary["goals"]
     ]
