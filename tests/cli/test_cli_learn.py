@@ -368,6 +368,36 @@ def test_resume_refusals(
     assert (out / "checkpoint.npz").is_file()  # none of the refusals touched the run
 
 
+def test_resume_of_a_complete_run_checks_it_and_writes_nothing(
+    tiny_config: Path, reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import shutil
+
+    out = tmp_path / "done"
+    shutil.copytree(reference, out)
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    capsys.readouterr()
+    assert main(["learn", "--resume", str(out), "-q"]) == 0
+    captured = capsys.readouterr()
+    assert "already complete" in captured.err
+    assert "wrote" not in captured.out + captured.err  # nothing was written
+    # another seed or other settings than the run's: refused, not "complete"
+    assert main(["learn", "--resume", str(out), "--seed", "4"]) == 2
+    assert "complete run of seed 3, not --seed 4" in capsys.readouterr().err
+    argv = ["learn", "--resume", str(out), "--config", str(tiny_config)]
+    assert main([*argv, "--set", "learning.discount=0.9"]) == 2
+    assert "learning.discount = 0.7 in the run, 0.9 requested" in capsys.readouterr().err
+    assert main([*argv, "--seed", "3"]) == 0  # the run's own: reported
+    capsys.readouterr()
+    # a damaged summary.json: one line naming it, exit 2, never a traceback
+    for text in ('{"schema', "[1, 2]", "{}"):
+        (out / "summary.json").write_text(text)
+        assert main(["learn", "--resume", str(out), "-q"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "summary.json" in err, err
+    assert {p.name for p in out.iterdir()} == set(before)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_killed_subprocess_resumes_to_the_same_result(
     tiny_config: Path, reference: Path, tmp_path: Path, sig: signal.Signals

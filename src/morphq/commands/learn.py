@@ -162,23 +162,26 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
     raise _Terminated()
 
 
-def _report(run_dir: Path, args: argparse.Namespace) -> None:
-    """Print the results table (unless quiet), the summary (--json) and the output paths."""
+def _report(run_dir: Path, args: argparse.Namespace, *, written: bool = True) -> None:
+    """Print the results table (unless quiet), the summary (--json) and the output paths
+    (``wrote PATH`` lines, only when this command wrote them: ``written``)."""
     from morphq.commands.learn_report import budget_note, levels_table, low_success_note
     from morphq.experiment.store.write import run_files
 
     summary_path = run_dir / SUMMARY_NAME
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    paths = "\n".join(f"wrote {p}" for p in run_files(run_dir))
+    paths = "\n".join(f"wrote {p}" for p in run_files(run_dir)) if written else ""
     if args.json:
         sys.stdout.write(summary_path.read_text(encoding="utf-8"))
         if not args.quiet:
             print(levels_table(summary), file=sys.stderr)
-            print(paths, file=sys.stderr)
+            if paths:
+                print(paths, file=sys.stderr)
     else:
         if not args.quiet:
             print(levels_table(summary))
-        print(paths)
+        if paths:
+            print(paths)
     for note in (budget_note(summary), low_success_note(summary)):
         if note is not None and not args.quiet:
             print(note, file=sys.stderr if args.json else sys.stdout)
@@ -278,6 +281,38 @@ def _list_configs() -> int:
     return 0
 
 
+def _check_complete(run_dir: Path, args: argparse.Namespace) -> None:
+    """Refuse a complete ``--resume DIR`` that is a goal set, whose files are damaged, or
+    whose run is not the ``--config``/``--set``/``--seed`` given (one line each, exit 2)."""
+    from morphq.experiment.config import config_to_dict, load_config
+    from morphq.experiment.store.checkpoint import config_diff
+    from morphq.experiment.store.read import read_run, read_summary
+
+    summary = read_summary(run_dir / SUMMARY_NAME)  # not JSON: one line naming the file
+    if isinstance(summary, dict) and summary.get("kind") == "goal_set":
+        raise ValueError(
+            f"--resume: {str(run_dir)!r} holds a goal set; continue one by running the "
+            "same `morphq learn --goals ... --out` again (finished goals are reused)"
+        )
+    files = read_run(run_dir)  # every file of the finished run checked, a damaged one named
+    if args.seed is not None and args.seed != files.summary["seed"]:
+        raise ValueError(
+            f"--resume: {str(run_dir)!r} holds the complete run of seed "
+            f"{files.summary['seed']}, not --seed {args.seed} (left alone)"
+        )
+    if args.config is not None or args.overrides:
+        diff = config_diff(
+            config_to_dict(load_config(args.config, args.overrides)), config_to_dict(files.config)
+        )
+        if diff:
+            shown = "; ".join(d.replace(" in the checkpoint,", " in the run,") for d in diff[:3])
+            more = f"; and {len(diff) - 3} more" if len(diff) > 3 else ""
+            raise ValueError(
+                f"--resume: {str(run_dir)!r} holds a complete run of another configuration "
+                f"({shown}{more}; left alone)"
+            )
+
+
 def _resume(args: argparse.Namespace) -> int:
     from morphq._output import check_path_text, not_found
     from morphq.experiment.config import load_config
@@ -294,17 +329,9 @@ def _resume(args: argparse.Namespace) -> int:
     if args.force:
         raise ValueError("--force cannot be combined with --resume (a resume keeps the run)")
     if (run_dir / SUMMARY_NAME).is_file():
-        try:
-            kind = json.loads((run_dir / SUMMARY_NAME).read_text(encoding="utf-8")).get("kind")
-        except (json.JSONDecodeError, AttributeError):
-            kind = None
-        if kind == "goal_set":
-            raise ValueError(
-                f"--resume: {str(run_dir)!r} holds a goal set; continue one by running the "
-                "same `morphq learn --goals ... --out` again (finished goals are reused)"
-            )
+        _check_complete(run_dir, args)
         print(f"morphq learn: {run_dir} is already complete; nothing to resume", file=sys.stderr)
-        _report(run_dir, args)
+        _report(run_dir, args, written=False)
         return 0
     if not any((run_dir / name).is_file() for name in (CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME)):
         raise FileNotFoundError(
