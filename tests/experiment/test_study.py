@@ -142,6 +142,32 @@ def test_cli_study(tmp_path, capsys) -> None:
     assert "one node count per level" in capsys.readouterr().err
 
 
+def test_cli_study_refuses_a_run_directory_of_learn(tmp_path, capsys) -> None:
+    """A run directory of ``morphq learn`` (its summary.json) is not a study: refused with or
+    without --force, and left as it was (issue: the study wrote seed<N>/ and study.json into
+    it, and ``morphq plot`` then drew the study instead of the run)."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    run = tmp_path / "run"
+    assert main(["learn", "--out", str(run), "-q", *sets]) == 0
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    capsys.readouterr()
+    for force in ([], ["--force"]):
+        assert main(["study", "--seeds", "0", "--out", str(run), "--quiet", *sets, *force]) == 2
+        err = capsys.readouterr().err
+        assert "holds a run or goal set of morphq learn" in err and err.count("\n") == 1
+        assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+        assert not (run / "seed0").exists()
+    # another study's configuration is named as the study's, not a checkpoint's
+    study = tmp_path / "study"
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *sets]) == 0
+    capsys.readouterr()
+    other = [*sets, "--set", "learning.discount=0.5"]
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *other]) == 2
+    assert "learning.discount = 0.7 in the study, 0.5 requested" in capsys.readouterr().err
+
+
 def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     """A seed whose node set misses the goal is listed as failed; the other seeds go on."""
     import csv

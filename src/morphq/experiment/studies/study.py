@@ -31,7 +31,7 @@ from morphq.airfoil.problem import run_experiment
 from morphq.experiment.config import config_to_dict
 from morphq.experiment.pool import process_pool
 from morphq.experiment.store.checkpoint import config_diff
-from morphq.experiment.store.layout import json_safe, summary_dict
+from morphq.experiment.store.layout import SUMMARY_NAME, json_safe, summary_dict
 from morphq.experiment.store.lock import claim
 from morphq.experiment.store.read import reusable_summary
 from morphq.experiment.store.write import interrupted_write, run_files, write_config, write_run
@@ -166,10 +166,18 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
     RunDirectoryError
         Naming the differing keys, if the recorded configuration differs (or is not valid) and
         not ``force``.
+    ValueError
+        If ``out`` holds a run or a goal set of ``morphq learn`` (its ``summary.json``), with
+        or without ``force``: a study never writes into another command's directory.
     """
     from morphq.experiment.config import config_from_dict, load_config
 
     p = Path(out)
+    if (p / SUMMARY_NAME).is_file():
+        raise ValueError(
+            f"--out {str(p)!r} holds a run or goal set of morphq learn (its {SUMMARY_NAME}), not a study; "
+            "a study writes study.json and seed<N>/ run directories: choose another --out"
+        )
     recorded: dict[str, Any] | None = None
     if (p / STUDY_CONFIG).is_file():
         try:
@@ -190,7 +198,8 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
         return
     diff = config_diff(config_to_dict(config), recorded)
     if diff:
-        shown = "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
+        shown = "; ".join(d.replace(" in the checkpoint,", " in the study,") for d in diff[:3])
+        shown += f"; and {len(diff) - 3} more" if len(diff) > 3 else ""
         raise RunDirectoryError(
             f"study directory {str(p)!r} holds a study of another configuration ({shown})"
         )
