@@ -51,6 +51,10 @@ def test_plot_and_report_errors(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert not (tmp_path / "report.html").exists()
     assert main(["report", str(tmp_path / "nope")]) == 2
     assert "not a run or study directory" in capsys.readouterr().err
+    # a file given as DIR is named as DIR, not as the default --out DIR/figures under it
+    assert main(["plot", str(tmp_path / "checkpoint.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint.npz' is a regular file, not a directory" in err and "--out" not in err
 
 
 def test_report_out_checks(

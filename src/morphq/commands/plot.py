@@ -63,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
 
     jobs = default_jobs() if args.jobs is None else check_int("--jobs", args.jobs, 1, 64)
     source = Path(args.run_dir)
+    if source.exists() and not source.is_dir():  # named as DIR, not as DIR/figures (--out)
+        from morphq._output import not_found
+
+        raise ValueError(f"run directory {str(source)!r} {not_found(source)}")
     out = check_path_text(args.out, "--out") if args.out is not None else source / "figures"
     check_out_path(out, "--out")  # a directory, or one that can be made
     from morphq.plotting.goalset import goal_set_makers, is_goal_set
