@@ -156,6 +156,18 @@ def test_cli_prefer_and_schedule_column(
     assert bad_route.value.code == 2 and "--prefer-route" in capsys.readouterr().err
     assert main([*argv, "--prefer", "min-cd"]) == 2
     assert "--re" in capsys.readouterr().err
+    # --re: a Reynolds number in (0, 1e9], named as --re, and only where min-cd uses it
+    for bad, why in (("nan", "finite"), ("-5", "(0, 1e+09]"), ("1e30", "(0, 1e+09]")):
+        assert main([*argv, "--prefer", "min-cd", "--re", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("morphq control: error: --re must") and why in err, err
+    assert main([*argv, "--re", "1e6"]) == 2  # without --prefer min-cd it did nothing
+    assert "does nothing with no --prefer" in capsys.readouterr().err
+    assert main([*argv, "--prefer", "min-abs-cm", "--re", "1e6"]) == 2
+    assert "does nothing with --prefer min-abs-cm" in capsys.readouterr().err
+    fly_argv = ["fly", str(goal_set), "--schedule", str(tmp_path / "none.csv"), "--re", "-1"]
+    assert main(fly_argv) == 2
+    assert "--re must be in (0, 1e+09], got -1" in capsys.readouterr().err
     sched = tmp_path / "f.csv"
     sched.write_text("segment,cl,prefer\na,0.45,min-abs-cm\nb,0.4,\nc,0.5,min-travel\n")
     main(["fly", str(goal_set), "--schedule", str(sched), "--start", "t=12,m=1", "--no-learn"])

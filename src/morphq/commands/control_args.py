@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["add_tolerance_option", "parse_tolerance"]
+__all__ = ["add_tolerance_option", "check_reynolds", "parse_tolerance"]
 
 
 def add_tolerance_option(p: Any) -> None:
@@ -56,7 +56,8 @@ def add_tolerance_option(p: Any) -> None:
         type=float,
         default=None,
         metavar="RE",
-        help="Reynolds number of --prefer min-cd on an inviscid run (NeuralFoil's drag)",
+        help="Reynolds number in (0, 1e9] of --prefer min-cd on an inviscid run (NeuralFoil's "
+        "drag); control refuses it without --prefer min-cd",
     )
     p.add_argument(
         "--alpha",
@@ -103,3 +104,26 @@ def parse_tolerance(
     if any(v <= 0 for v in values):
         raise ValueError(f"--tol takes tolerances > 0, got {text!r}")
     return given
+
+
+def check_reynolds(reynolds: float | None, prefer: Sequence[str | None] | None = None) -> None:
+    """``--re``: None, or a finite Reynolds number in (0, 1e9] (NeuralFoil's range); with
+    ``prefer`` (``control``'s one preference), only beside ``--prefer min-cd``, whose drag
+    it sets.
+
+    Raises
+    ------
+    ValueError
+        For a value that is not such a number, or ``--re`` with another preference.
+    """
+    if reynolds is None:
+        return
+    from morphq._validate import check_range
+
+    check_range("--re", reynolds, 0.0, 1e9, low_open=True)
+    if prefer is not None and "min-cd" not in prefer:
+        given = ", ".join(f"--prefer {p}" for p in prefer if p) or "no --prefer"
+        raise ValueError(
+            f"--re sets the Reynolds number of --prefer min-cd's drag; it does nothing with "
+            f"{given} (drop --re, or use --prefer min-cd)"
+        )
