@@ -330,6 +330,13 @@ def test_cli_no_feasible_trial(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "no feasible trial among 2" in out.out and out.err == ""
     assert (tmp_path / "out" / "tuning.json").is_file()
     assert not (tmp_path / "out" / "best.toml").exists()
+    # an earlier tuning's best.toml in --out is not this tuning's best: removed, and said so
+    (tmp_path / "out" / "best.toml").write_text('name = "earlier"\n')
+    code = main([*_cli(tmp_path, "--quiet"), "--set", "learning.episodes=100", "--trials", "2"])
+    assert code == 1
+    assert "removed the earlier one" in capsys.readouterr().out
+    assert json.loads((tmp_path / "out" / "tuning.json").read_text())["best"] is None
+    assert not (tmp_path / "out" / "best.toml").exists()
 
 
 @pytest.mark.parametrize(

@@ -406,7 +406,12 @@ def _write(
         )
         raise ValueError(f"{exc.strerror} [{code}]; {kept}") from None
     if result.best_config is None:
-        print(f"wrote {out / 'tuning.json'} (no best.toml)")
+        stale = out / "best.toml"  # an earlier tuning's best: not this tuning.json's
+        if stale.is_file():
+            stale.unlink()
+            print(f"wrote {out / 'tuning.json'} (no best.toml: removed the earlier one)")
+        else:
+            print(f"wrote {out / 'tuning.json'} (no best.toml)")
         return EXIT_NO_FEASIBLE
     print(
         f"wrote {out / 'tuning.json'} and {out / 'best.toml'} "
