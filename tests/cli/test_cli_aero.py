@@ -295,3 +295,33 @@ def test_a_bad_figure_target_names_its_own_option(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith(f"morphq aero: error: {option}: ")
     assert says in err
+
+
+def test_angles_without_an_answer_exit_1_naming_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A model that gives no cl at some angles (viscous XFOIL that did not converge: NaN) ran
+    but did not give what was asked: exit 1 and one line naming the angles, the polar still
+    printed and written (it was exit 0 with a silent nan row)."""
+    import dataclasses
+
+    import morphq.aero.polar
+
+    real = morphq.aero.polar.section_polar
+
+    def unconverged(*args: object, **kwargs: object) -> object:
+        polar = real(*args, **kwargs)  # type: ignore[arg-type]
+        cl = polar.cl.copy()
+        cl[polar.alpha == 4.0] = np.nan  # as XFOIL's session reports such a point
+        return dataclasses.replace(polar, cl=cl)
+
+    monkeypatch.setattr(morphq.aero.polar, "section_polar", unconverged)
+    out = tmp_path / "polar.csv"
+    assert main(["aero", "--naca", "2412", "--alpha", "0:8:4", "--csv", str(out)]) == 1
+    captured = capsys.readouterr()
+    said = [ln for ln in captured.err.splitlines() if not ln.startswith("wrote ")]
+    assert len(said) == 1 and "no answer at 1 of 3 angle(s) (alpha 4;" in said[0], said
+    assert "nan" in captured.out and len(out.read_text().splitlines()) == 4
+    monkeypatch.setattr(morphq.aero.polar, "section_polar", real)
+    assert main(["aero", "--naca", "2412", "--alpha", "0:8:4"]) == 0
+    assert capsys.readouterr().err == ""

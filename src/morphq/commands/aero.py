@@ -303,4 +303,21 @@ def run(args: argparse.Namespace) -> int:
     elif args.csv != "-":
         text = polar_table(polar, notes)
     _write(args, outputs, polar, text)
-    return 0
+    return _unanswered(polar)
+
+
+def _unanswered(polar: Any) -> int:
+    """1, with one line on stderr naming the angles, if the model gave no cl at some of them
+    (viscous XFOIL that did not converge: NaN in the table and CSV, null in JSON); else 0."""
+    import math
+
+    missing = [float(a) for a, c in zip(polar.alpha, polar.cl, strict=True) if not math.isfinite(c)]
+    if not missing:
+        return 0
+    angles = ", ".join(f"{a:g}" for a in missing)
+    print(
+        f"morphq aero: {polar.model} gave no answer at {len(missing)} of {len(polar.alpha)} "
+        f"angle(s) (alpha {angles}; nan in the table and CSV, null in JSON): exit status 1",
+        file=sys.stderr,
+    )
+    return 1
