@@ -203,6 +203,34 @@ def test_bad_input_exits_2_and_writes_nothing(
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--jobs", "2"], "--jobs applies"),
+        (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler applies"),
+        (["--skip-unreachable"], "--skip-unreachable applies"),
+        (["--alpha", "2,4", "--placement", "domain"], "--alpha, --placement apply"),
+    ],
+)
+def test_goal_set_flags_without_goals_are_refused(
+    tiny_config: Path,
+    reference: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    flags: list[str],
+    named: str,
+) -> None:
+    """A single run ignored the goal set's flags (a --scheduler that answered nothing, an
+    --alpha list, --jobs): refused in one line, before anything is written."""
+    out = tmp_path / "run"
+    assert main(["learn", "--config", str(tiny_config), "--out", str(out), *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{named} to a goal set only: give --goals" in err, err
+    assert not out.exists()
+    assert main(["learn", "--resume", str(reference), *flags]) == 2
+    assert "a --resume continues one run" in capsys.readouterr().err
+
+
 def test_bad_input_keeps_a_previous_run_under_force(
     tiny_config: Path, reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

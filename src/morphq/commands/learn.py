@@ -147,7 +147,7 @@ def register(subparsers: Any) -> None:
     g.add_argument(
         "--placement",
         choices=("domain", "region"),
-        default="domain",
+        default=None,
         help="node placement of a goal set's finer levels: domain (default; nearby goals "
         "share nodes and evaluations) or region (the paper's, each goal its own nodes)",
     )
@@ -398,6 +398,24 @@ def _objective_config(args: argparse.Namespace) -> Any:
     return with_overrides(config, args.overrides)
 
 
+def _refuse_goal_set_flags(args: argparse.Namespace, remedy: str) -> None:
+    """Refuse the goal set's flags on a single run, which would ignore them (one line)."""
+    given = [
+        flag
+        for flag, present in (
+            ("--jobs", args.jobs != 1),
+            ("--scheduler", args.scheduler is not None),
+            ("--skip-unreachable", args.skip_unreachable),
+            ("--alpha", args.alpha is not None),
+            ("--placement", args.placement is not None),
+        )
+        if present
+    ]
+    if given:
+        verb = "applies" if len(given) == 1 else "apply"
+        raise ValueError(f"{', '.join(given)} {verb} to a goal set only: {remedy}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq learn`` with parsed arguments; return the exit status."""
     from morphq.experiment.config import load_config
@@ -410,11 +428,14 @@ def run(args: argparse.Namespace) -> int:
             f"{', '.join(given)} describe an objective's problem: give --objective too"
         )
     if args.resume is not None:
+        _refuse_goal_set_flags(args, "a --resume continues one run")
         return _resume(args)
     seed = 0 if args.seed is None else args.seed
     if seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {seed}")
     config = _objective_config(args) if args.objective else load_config(args.config, args.overrides)
+    if args.goals is None and not config.goal.targets:
+        _refuse_goal_set_flags(args, "give --goals RANGE (or goal.targets in the configuration)")
     if args.goals is not None or config.goal.targets:
         from morphq.commands.learn_goals import learn_goals
 

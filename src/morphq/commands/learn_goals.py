@@ -83,7 +83,7 @@ def learn_goals(
         targets, second = _parse_goals(args.goals, config)
     else:
         targets, second = config.goal.targets, config.goal.second_targets
-    config = goal_set_config(config, targets, second, placement=args.placement)
+    config = goal_set_config(config, targets, second, placement=args.placement or "domain")
     out = check_out_path(default_run_dir(config, seed) if args.out is None else args.out)
     n = len(targets)
     progress = SetProgress(n, _goal_line, quiet=args.quiet)
@@ -164,7 +164,7 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
         targets, second = _parse_goals(args.goals, config)
     else:
         targets, second = config.goal.targets, config.goal.second_targets
-    config = goal_set_config(config, targets, second, placement=args.placement)
+    config = goal_set_config(config, targets, second, placement=args.placement or "domain")
     configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
     out = check_out_path(default_run_dir(config, seed) if args.out is None else args.out)
     with _scheduler(args.scheduler) as client:  # once, before the directory is claimed
