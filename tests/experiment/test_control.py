@@ -574,6 +574,10 @@ def test_goal_set_rerun_reuses_finished_goals(goal_set: Path, tiny_config: Path)
     for a, b in zip(before["goals"], again["goals"], strict=True):
         assert a["end_to_end_success"] == b["end_to_end_success"]
         assert a["distinct_nodes"] == b["distinct_nodes"]
+        # the evaluations each goal cost the set, as recorded when it was learned (they were
+        # 0 for every reused goal, and the set's total only level 1's)
+        assert a["aero_evaluations"] == b["aero_evaluations"] > 0
+    assert again["aero_evaluations"] == before["aero_evaluations"]
 
 
 def test_damaged_goal_set_is_refused(goal_set: Path, tmp_path: Path) -> None:

@@ -305,8 +305,10 @@ def _reused_goals(
             if refined:  # learned on demand at a tighter goal region: kept as it was
                 cfg = goal_config(config, req, refined)
                 done = reusable_summary(goal_dir, cfg, seed, needs=[COEFFICIENTS_NAME])
-        if done is not None:
-            entries[i] = goal_entry(i, req, done, 0, distinct_from_summary(done))
+        if done is not None:  # its evaluations in the set, as recorded when it was learned
+            evals = done.get("set_aero_evaluations", 0)
+            evals = evals if isinstance(evals, int) and not isinstance(evals, bool) else 0
+            entries[i] = goal_entry(i, req, done, max(evals, 0), distinct_from_summary(done))
             entries[i]["reused"] = True
             if done.get("refined"):
                 entries[i]["refined"] = done["refined"]
@@ -330,7 +332,8 @@ def _write_goal(
 
     index, result, coeffs, evals = done
     distinct = _distinct_nodes(config, result)
-    extra: dict[str, Any] = {"distinct_nodes": distinct}
+    # both kept in the goal's summary for a resumed set's totals
+    extra: dict[str, Any] = {"distinct_nodes": distinct, "set_aero_evaluations": int(evals)}
     if refined:
         extra["refined"] = dict(refined)
     if run_dir is not None:
@@ -338,7 +341,6 @@ def _write_goal(
         goal_dir.mkdir(exist_ok=True)
         with atomic_write(goal_dir / COEFFICIENTS_NAME) as handle:
             np.savez(handle, **coeffs)
-        # distinct nodes kept in the goal's summary for a resumed set's totals
         write_run(goal_dir, result, extra=extra)
     summary = summary_dict(result)
     summary.update(extra)
