@@ -443,6 +443,21 @@ def test_cli_fly_bad_schedules(
     assert not (tmp_path / "s.path.csv").exists()
 
 
+def test_cli_fly_refuses_a_csv_that_is_the_schedule(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--csv`` naming the schedule itself overwrote it with the path CSV (the schedule lost)."""
+    sched = tmp_path / "s.csv"
+    text = "segment,cl\na,0.45\n"
+    sched.write_text(text)
+    for given in (str(sched), str(tmp_path / "." / "s.csv")):
+        assert main(["fly", str(goal_set), "--schedule", str(sched), "--csv", given]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is the schedule itself" in err, err
+    assert sched.read_text() == text
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.csv"]
+
+
 def test_read_schedule_missing_file(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="not found"):
         read_schedule(tmp_path / "none.csv")
