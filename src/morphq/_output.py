@@ -58,6 +58,7 @@ __all__ = [
     "PATH_MAX",
     "atomic_path",
     "atomic_write",
+    "check_not_input",
     "check_out_path",
     "check_output",
     "check_path_text",
@@ -114,6 +115,22 @@ def _refuse_non_regular(p: Path, what: str) -> None:
         raise ValueError(
             f"{what}: {str(p)!r} is {kind}; morphq writes only regular files (it never replaces "
             "a device, pipe, link or directory): give the path of a new or regular file"
+        )
+
+
+def check_not_input(out: str | Path, source: str | Path, what: str, source_name: str) -> None:
+    """Refuse an output ``out`` that is the file the command reads, ``source`` (the same file
+    by any path): writing it would replace the input (one line naming both).
+
+    Examples
+    --------
+    >>> check_not_input("a.csv", "/nonexistent/b.csv", "--csv", "the schedule")
+    """
+    o, s = Path(out), Path(source)
+    if o.is_file() and s.is_file() and o.samefile(s):
+        raise ValueError(
+            f"{what} {str(o)!r} is {source_name} itself: writing it would replace it "
+            f"(choose another {what})"
         )
 
 

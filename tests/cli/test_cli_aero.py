@@ -325,3 +325,25 @@ def test_angles_without_an_answer_exit_1_naming_them(
     monkeypatch.setattr(morphq.aero.polar, "section_polar", real)
     assert main(["aero", "--naca", "2412", "--alpha", "0:8:4"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_an_output_that_is_the_coords_file_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--csv FILE`` (or a figure) naming the ``--coords`` file replaced the coordinates
+    with the polar: refused in one line, the file kept."""
+    src = Path(__file__).resolve().parents[1] / "data" / "airfoils" / "clarky.dat"
+    coords = tmp_path / "clarky.dat"
+    coords.write_bytes(src.read_bytes())
+    same_png = tmp_path / "clarky.png"
+    same_png.write_bytes(src.read_bytes())  # a coordinate file may have any name
+    for argv in (
+        ["--coords", str(coords), "--csv", str(coords)],
+        ["--coords", str(coords), "--csv", str(tmp_path / "." / "clarky.dat")],
+        ["--coords", str(same_png), "--plot", str(same_png)],
+        ["--coords", str(same_png), "--plot-polar", str(same_png)],
+    ):
+        assert main(["aero", *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is the --coords file itself" in err, err
+    assert coords.read_bytes() == src.read_bytes() == same_png.read_bytes()

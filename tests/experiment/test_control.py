@@ -453,7 +453,7 @@ def test_cli_fly_refuses_a_csv_that_is_the_schedule(
     for given in (str(sched), str(tmp_path / "." / "s.csv")):
         assert main(["fly", str(goal_set), "--schedule", str(sched), "--csv", given]) == 2
         err = capsys.readouterr().err
-        assert err.count("\n") == 1 and "is the schedule itself" in err, err
+        assert err.count("\n") == 1 and "is the schedule itself: writing it" in err, err
     assert sched.read_text() == text
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.csv"]
 

@@ -66,13 +66,24 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
         from morphq._output import check_output
 
         csv_path = check_output(args.csv, "--csv")
-    return _Outputs(
+    outputs = _Outputs(
         plot=plot_target(args.plot) if args.plot is not None else None,
         polar_plot=(
             plot_target(args.plot_polar, "--plot-polar") if args.plot_polar is not None else None
         ),
         csv=csv_path,
     )
+    if args.coords is not None and args.airfoil is None:  # the file read is never written
+        from morphq._output import check_not_input
+
+        for what, target in (
+            ("--csv", outputs.csv),
+            ("--plot", outputs.plot and outputs.plot[0]),
+            ("--plot-polar", outputs.polar_plot and outputs.polar_plot[0]),
+        ):
+            if target is not None:
+                check_not_input(target, args.coords, what, "the --coords file")
+    return outputs
 
 
 def _check_airfoil(args: argparse.Namespace) -> Any:

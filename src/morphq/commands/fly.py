@@ -84,19 +84,13 @@ def register(subparsers: Any) -> None:
 
 def _animation_path(args: argparse.Namespace) -> Path | None:
     """``--animate`` (and ``--fps``, ``--frames-per-move``, ``--frame``) checked before flying."""
-    from morphq._output import check_output
+    from morphq._output import check_not_input, check_output
     from morphq._validate import check_int
 
     check_int("--fps", args.fps, 1, 60)
     check_int("--frames-per-move", args.frames_per_move, 1, 30)
     # every output checked before the flight (path kind, directory, format; "" refused)
-    csv_path = check_output(_csv_path(args), "--csv")
-    schedule = Path(args.schedule)
-    if schedule.is_file() and csv_path.exists() and csv_path.samefile(schedule):
-        raise ValueError(
-            f"--csv {str(csv_path)!r} is the schedule itself: the path CSV would overwrite it "
-            "(choose another --csv, or leave it out for SCHEDULE.path.csv)"
-        )
+    check_not_input(check_output(_csv_path(args), "--csv"), args.schedule, "--csv", "the schedule")
     anim_path = None
     if args.animate is not None:
         anim_path = check_output(
