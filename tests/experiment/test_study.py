@@ -168,6 +168,34 @@ def test_cli_study_refuses_a_run_directory_of_learn(tmp_path, capsys) -> None:
     assert "learning.discount = 0.7 in the study, 0.5 requested" in capsys.readouterr().err
 
 
+def test_cli_learn_refuses_a_study_directory_and_a_goal_set(tmp_path, capsys) -> None:
+    """``morphq learn [--goals] --force`` into a study wrote the run (or the set, over the
+    study's config.toml) beside study.json, which ``morphq plot`` then drew instead; a single
+    run into a goal set likewise. Refused with or without --force, nothing touched."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    study, goals = tmp_path / "study", tmp_path / "goals"
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *sets]) == 0
+    assert main(["learn", "--goals", "0.3,0.35", "--out", str(goals), "-q", *sets]) == 0
+
+    def files(d):
+        return {p: p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+    before = {d: files(d) for d in (study, goals)}
+    capsys.readouterr()
+    for argv, said in (
+        (["learn", "--out", str(study)], "holds a study (study.json), not a run"),
+        (["learn", "--goals", "0.3", "--out", str(study)], "holds a study (study.json), not a"),
+        (["learn", "--out", str(goals)], "holds a goal set (goal_set.json), not a run"),
+    ):
+        for force in ([], ["--force"]):
+            assert main([*argv, "-q", *sets, *force]) == 2
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1 and said in err, err
+    assert {d: files(d) for d in (study, goals)} == before
+
+
 def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     """A seed whose node set misses the goal is listed as failed; the other seeds go on."""
     import csv

@@ -348,6 +348,11 @@ def open_recorded(
     p = Path(run_dir)
     lock = claim(p, what)
     try:
+        if (p / "study.json").is_file():  # --force would keep it: a study with a set beside
+            raise ValueError(
+                f"{what}: {str(p)!r} holds a study (study.json), not a goal set; a goal set is "
+                f"not written into it, with or without --force: choose another {what}"
+            )
         entries = [e for e in p.iterdir() if e.name != LOCK_NAME]
         recorded = _recorded(p)
         same = recorded is not None and recorded == mine

@@ -244,11 +244,20 @@ def check_out_dir(path: str | Path, *, force: bool = False) -> None:
     Raises
     ------
     ValueError
-        If ``path`` is a file, or a directory that is not empty and ``force`` is false.
+        If ``path`` is a file, a directory holding a study or a goal set (with or without
+        ``force``), or a directory that is not empty and ``force`` is false.
     """
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ValueError(f"output directory {str(p)!r} exists and is not a directory")
+    # another command's directory, which --force (a previous run's files) would not clear:
+    # the run beside it would be read as that study or goal set (morphq plot, report, control)
+    for record, what in (("study.json", "a study"), ("goal_set.json", "a goal set")):
+        if p.is_dir() and (p / record).is_file():
+            raise ValueError(
+                f"output directory {str(p)!r} holds {what} ({record}), not a run; a run is "
+                "not written into it, with or without --force: choose another --out"
+            )
     if force or not p.is_dir():
         return
     entries = sorted(e.name for e in p.iterdir() if e.name != LOCK_NAME)
