@@ -197,3 +197,20 @@ def test_cli_prefer_and_schedule_column(
     bad.write_text("segment,cl,prefer\na,0.45,max-lift\n")
     assert main(["fly", str(goal_set), "--schedule", str(bad)]) == 2
     assert "prefer must be empty or one of" in capsys.readouterr().err
+
+
+def test_the_verdict_counts_every_move(goal_set: Path) -> None:
+    """The verdict's parts add up to its moves (hand-overs and the preference's moves were
+    left out: "27 moves (6 by the policy, 1 by the final search)")."""
+    import re
+
+    from morphq.commands.control import format_verdict
+
+    ctl = MorphController.from_run(goal_set)
+    for prefer in (None, "min-abs-cm"):
+        p = control(ctl, [12.0, 1.0], {"cl": 0.45}, prefer=prefer)
+        line = format_verdict(p)
+        total, parts = re.search(r"; (\d+) moves \(([^)]*)\)", line).groups()  # type: ignore[union-attr]
+        counts = [int(part.split()[0]) for part in parts.split(", ")]
+        assert int(total) == p.moves == sum(counts), line
+        assert ("toward the preference" in line) == (prefer is not None and "prefer" in p.kinds)

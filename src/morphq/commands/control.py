@@ -79,10 +79,20 @@ def format_verdict(path: Any) -> str:
     )
     learned = ", ".join(f"{k} = {v:g}" for k, v in path.learned.items())
     verdict = "reached" if path.reached else "NOT reached"
+    handovers = sum(1 for k in path.kinds if k == "handover")
+    preferred = sum(1 for k in path.kinds if k == "prefer")
+    others = "".join(  # every move counted, so that the parts add up to the moves
+        f", {n} {what}"
+        for n, what in (
+            (handovers, "hand-over" if handovers == 1 else "hand-overs"),
+            (preferred, "toward the preference"),
+        )
+        if n
+    )
     return (
         f"{verdict}: {errs}; {path.moves} moves ({path.policy_moves} by the policy, "
-        f"{path.search_moves} by the final search), following the controller learned for "
-        f"{learned}"
+        f"{path.search_moves} by the final search{others}), following the controller learned "
+        f"for {learned}"
     )
 
 
