@@ -85,3 +85,18 @@ def test_run_fig2_marks_the_neighbours_of_the_table_computed_again(run2) -> None
     assert [tuple(r.get_offsets()[0]) for r in rings] == [
         tuple(p[j]) for j in table[node] if j >= 0
     ]
+
+
+def test_neighbors_of_more_than_two_axes_say_they_are_a_projection() -> None:
+    """On three axes no cone is shaded (they are not planar): the title said "shaded: the
+    cones" over a plot with none."""
+    from matplotlib.patches import Polygon
+
+    p = sample_nodes("halton", 50, [0, 0, 0], [1, 1, 1])
+    fig = figure_neighbors(p, [0, 0, 0], [1, 1, 1], 3, axes=["a", "b", "c"])
+    ax = fig.axes[0]
+    assert not [q for q in ax.patches if isinstance(q, Polygon)]
+    assert "projected on a, b: the cones of 3 axes are not drawn" in ax.get_title()
+    assert "shaded" not in ax.get_title()
+    flat = figure_neighbors(p[:, :2], [0, 0], [1, 1], 3)
+    assert flat.axes[0].get_title().endswith("shaded: the cones")

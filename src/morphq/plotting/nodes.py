@@ -195,7 +195,12 @@ def plot_neighbors(
     ax.set_xlabel(axis_label(names[0]))
     ax.set_ylabel(axis_label(names[1]))
     ax.legend(handles=handles, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.set_title(f"directional neighbours of node {node} (eqs. 2-3); shaded: the cones")
+    shown = (
+        "shaded: the cones"
+        if lo.size == 2
+        else f"\nprojected on {names[0]}, {names[1]}: the cones of {lo.size} axes are not drawn"
+    )
+    ax.set_title(f"directional neighbours of node {node} (eqs. 2-3); {shown}")
     assert isinstance(fig, Figure)
     return fig
 
