@@ -196,6 +196,25 @@ def test_cli_learn_refuses_a_study_directory_and_a_goal_set(tmp_path, capsys) ->
     assert {d: files(d) for d in (study, goals)} == before
 
 
+def test_cli_study_and_tune_refuse_a_goal_set_configuration(tmp_path, capsys) -> None:
+    """A configuration with goal.targets (a goal set's config.toml) ran one goal per seed,
+    goal.target alone, and tune's best.toml kept the targets (so `learn --config best.toml`
+    learned a set the tuning never ran): refused in one line, nothing written."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    for argv in (
+        ["study", "--seeds", "0", "--quiet"],
+        ["tune", "--seeds", "0", "--trials", "1", "--quiet"],
+    ):
+        out = tmp_path / argv[0]
+        argv = [*argv, *sets, "--set", "goal.targets=[0.3, 0.35]", "--out", str(out)]
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "goal.targets (2 goals) describe a goal set" in err, err
+        assert not out.exists()
+
+
 def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     """A seed whose node set misses the goal is listed as failed; the other seeds go on."""
     import csv

@@ -27,6 +27,20 @@ def add_config_arguments(
     )
 
 
+def refuse_goal_targets(config: object, command: str) -> None:
+    """Refuse a configuration with ``goal.targets`` (a goal set's) on a command that runs one
+    goal per run (``study``, ``tune``): it would learn ``goal.target`` alone (one line)."""
+    goal = getattr(config, "goal", None)
+    targets = tuple(getattr(goal, "targets", ()) or ())
+    if targets:
+        raise ValueError(
+            f"the configuration's goal.targets ({len(targets)} goals) describe a goal set, which "
+            f"morphq {command} does not run (it would learn goal.target = "
+            f"{getattr(goal, 'target', None)!r} alone): learn the set with morphq learn "
+            "--goals, or --set goal.targets=[]"
+        )
+
+
 def add_run_or_study_dir(p: argparse.ArgumentParser) -> None:
     """Add the positional ``DIR`` (``args.run_dir``) of the commands that read a finished run
     directory (``morphq learn``), a study directory (``morphq study``) or a goal set: ``plot``

@@ -65,6 +65,9 @@ def _study(args: argparse.Namespace) -> int:
     from morphq.experiment.studies.study import check_study_dir, parse_seeds, record_study_config
 
     config = load_config(args.config, args.overrides)
+    from morphq.commands import refuse_goal_targets
+
+    refuse_goal_targets(config, "study")
     seeds = parse_seeds(args.seeds)
     from morphq._validate import check_int
 

@@ -231,6 +231,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(str(exc)) from None
 
     config = load_config(args.config, args.overrides)
+    from morphq.commands import refuse_goal_targets
+
+    refuse_goal_targets(config, "tune")
     seeds = parse_seeds(args.seeds)
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
