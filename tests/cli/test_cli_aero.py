@@ -295,3 +295,55 @@ def test_a_bad_figure_target_names_its_own_option(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith(f"morphq aero: error: {option}: ")
     assert says in err
+
+
+def test_angles_without_an_answer_exit_1_naming_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A model that gives no cl at some angles (viscous XFOIL that did not converge: NaN) ran
+    but did not give what was asked: exit 1 and one line naming the angles, the polar still
+    printed and written (it was exit 0 with a silent nan row)."""
+    import dataclasses
+
+    import morphq.aero.polar
+
+    real = morphq.aero.polar.section_polar
+
+    def unconverged(*args: object, **kwargs: object) -> object:
+        polar = real(*args, **kwargs)  # type: ignore[arg-type]
+        cl = polar.cl.copy()
+        cl[polar.alpha == 4.0] = np.nan  # as XFOIL's session reports such a point
+        return dataclasses.replace(polar, cl=cl)
+
+    monkeypatch.setattr(morphq.aero.polar, "section_polar", unconverged)
+    out = tmp_path / "polar.csv"
+    assert main(["aero", "--naca", "2412", "--alpha", "0:8:4", "--csv", str(out)]) == 1
+    captured = capsys.readouterr()
+    said = [ln for ln in captured.err.splitlines() if not ln.startswith("wrote ")]
+    assert len(said) == 1 and "no answer at 1 of 3 angle(s) (alpha 4;" in said[0], said
+    assert "nan" in captured.out and len(out.read_text().splitlines()) == 4
+    monkeypatch.setattr(morphq.aero.polar, "section_polar", real)
+    assert main(["aero", "--naca", "2412", "--alpha", "0:8:4"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_an_output_that_is_the_coords_file_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--csv FILE`` (or a figure) naming the ``--coords`` file replaced the coordinates
+    with the polar: refused in one line, the file kept."""
+    src = Path(__file__).resolve().parents[1] / "data" / "airfoils" / "clarky.dat"
+    coords = tmp_path / "clarky.dat"
+    coords.write_bytes(src.read_bytes())
+    same_png = tmp_path / "clarky.png"
+    same_png.write_bytes(src.read_bytes())  # a coordinate file may have any name
+    for argv in (
+        ["--coords", str(coords), "--csv", str(coords)],
+        ["--coords", str(coords), "--csv", str(tmp_path / "." / "clarky.dat")],
+        ["--coords", str(same_png), "--plot", str(same_png)],
+        ["--coords", str(same_png), "--plot-polar", str(same_png)],
+    ):
+        assert main(["aero", *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is the --coords file itself" in err, err
+    assert coords.read_bytes() == src.read_bytes() == same_png.read_bytes()

@@ -142,6 +142,79 @@ def test_cli_study(tmp_path, capsys) -> None:
     assert "one node count per level" in capsys.readouterr().err
 
 
+def test_cli_study_refuses_a_run_directory_of_learn(tmp_path, capsys) -> None:
+    """A run directory of ``morphq learn`` (its summary.json) is not a study: refused with or
+    without --force, and left as it was (issue: the study wrote seed<N>/ and study.json into
+    it, and ``morphq plot`` then drew the study instead of the run)."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    run = tmp_path / "run"
+    assert main(["learn", "--out", str(run), "-q", *sets]) == 0
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    capsys.readouterr()
+    for force in ([], ["--force"]):
+        assert main(["study", "--seeds", "0", "--out", str(run), "--quiet", *sets, *force]) == 2
+        err = capsys.readouterr().err
+        assert "holds a run or goal set of morphq learn" in err and err.count("\n") == 1
+        assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+        assert not (run / "seed0").exists()
+    # another study's configuration is named as the study's, not a checkpoint's
+    study = tmp_path / "study"
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *sets]) == 0
+    capsys.readouterr()
+    other = [*sets, "--set", "learning.discount=0.5"]
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *other]) == 2
+    assert "learning.discount = 0.7 in the study, 0.5 requested" in capsys.readouterr().err
+
+
+def test_cli_learn_refuses_a_study_directory_and_a_goal_set(tmp_path, capsys) -> None:
+    """``morphq learn [--goals] --force`` into a study wrote the run (or the set, over the
+    study's config.toml) beside study.json, which ``morphq plot`` then drew instead; a single
+    run into a goal set likewise. Refused with or without --force, nothing touched."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    study, goals = tmp_path / "study", tmp_path / "goals"
+    assert main(["study", "--seeds", "0", "--out", str(study), "--quiet", *sets]) == 0
+    assert main(["learn", "--goals", "0.3,0.35", "--out", str(goals), "-q", *sets]) == 0
+
+    def files(d):
+        return {p: p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+    before = {d: files(d) for d in (study, goals)}
+    capsys.readouterr()
+    for argv, said in (
+        (["learn", "--out", str(study)], "holds a study (study.json), not a run"),
+        (["learn", "--goals", "0.3", "--out", str(study)], "holds a study (study.json), not a"),
+        (["learn", "--out", str(goals)], "holds a goal set (goal_set.json), not a run"),
+    ):
+        for force in ([], ["--force"]):
+            assert main([*argv, "-q", *sets, *force]) == 2
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1 and said in err, err
+    assert {d: files(d) for d in (study, goals)} == before
+
+
+def test_cli_study_and_tune_refuse_a_goal_set_configuration(tmp_path, capsys) -> None:
+    """A configuration with goal.targets (a goal set's config.toml) ran one goal per seed,
+    goal.target alone, and tune's best.toml kept the targets (so `learn --config best.toml`
+    learned a set the tuning never ran): refused in one line, nothing written."""
+    from morphq.cli import main
+
+    sets = [a for item in TINY for a in ("--set", item)]
+    for argv in (
+        ["study", "--seeds", "0", "--quiet"],
+        ["tune", "--seeds", "0", "--trials", "1", "--quiet"],
+    ):
+        out = tmp_path / argv[0]
+        argv = [*argv, *sets, "--set", "goal.targets=[0.3, 0.35]", "--out", str(out)]
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "goal.targets (2 goals) describe a goal set" in err, err
+        assert not out.exists()
+
+
 def test_a_failing_seed_is_recorded_not_fatal(tmp_path) -> None:
     """A seed whose node set misses the goal is listed as failed; the other seeds go on."""
     import csv

@@ -66,13 +66,24 @@ def _check_outputs(args: argparse.Namespace) -> _Outputs:
         from morphq._output import check_output
 
         csv_path = check_output(args.csv, "--csv")
-    return _Outputs(
+    outputs = _Outputs(
         plot=plot_target(args.plot) if args.plot is not None else None,
         polar_plot=(
             plot_target(args.plot_polar, "--plot-polar") if args.plot_polar is not None else None
         ),
         csv=csv_path,
     )
+    if args.coords is not None and args.airfoil is None:  # the file read is never written
+        from morphq._output import check_not_input
+
+        for what, target in (
+            ("--csv", outputs.csv),
+            ("--plot", outputs.plot and outputs.plot[0]),
+            ("--plot-polar", outputs.polar_plot and outputs.polar_plot[0]),
+        ):
+            if target is not None:
+                check_not_input(target, args.coords, what, "the --coords file")
+    return outputs
 
 
 def _check_airfoil(args: argparse.Namespace) -> Any:
@@ -303,4 +314,21 @@ def run(args: argparse.Namespace) -> int:
     elif args.csv != "-":
         text = polar_table(polar, notes)
     _write(args, outputs, polar, text)
-    return 0
+    return _unanswered(polar)
+
+
+def _unanswered(polar: Any) -> int:
+    """1, with one line on stderr naming the angles, if the model gave no cl at some of them
+    (viscous XFOIL that did not converge: NaN in the table and CSV, null in JSON); else 0."""
+    import math
+
+    missing = [float(a) for a, c in zip(polar.alpha, polar.cl, strict=True) if not math.isfinite(c)]
+    if not missing:
+        return 0
+    angles = ", ".join(f"{a:g}" for a in missing)
+    print(
+        f"morphq aero: {polar.model} gave no answer at {len(missing)} of {len(polar.alpha)} "
+        f"angle(s) (alpha {angles}; nan in the table and CSV, null in JSON): exit status 1",
+        file=sys.stderr,
+    )
+    return 1

@@ -79,10 +79,20 @@ def format_verdict(path: Any) -> str:
     )
     learned = ", ".join(f"{k} = {v:g}" for k, v in path.learned.items())
     verdict = "reached" if path.reached else "NOT reached"
+    handovers = sum(1 for k in path.kinds if k == "handover")
+    preferred = sum(1 for k in path.kinds if k == "prefer")
+    others = "".join(  # every move counted, so that the parts add up to the moves
+        f", {n} {what}"
+        for n, what in (
+            (handovers, "hand-over" if handovers == 1 else "hand-overs"),
+            (preferred, "toward the preference"),
+        )
+        if n
+    )
     return (
         f"{verdict}: {errs}; {path.moves} moves ({path.policy_moves} by the policy, "
-        f"{path.search_moves} by the final search), following the controller learned for "
-        f"{learned}"
+        f"{path.search_moves} by the final search{others}), following the controller learned "
+        f"for {learned}"
     )
 
 
@@ -173,12 +183,13 @@ def format_path(path: Any, title: str | None = None) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
-    from morphq.commands.control_args import parse_tolerance
+    from morphq.commands.control_args import check_reynolds, parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.learn.control.flight import check_refine, control
 
     check_refine(args.prefer_refine, [args.prefer], not args.no_learn)
+    check_reynolds(args.reynolds, [args.prefer])
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
     tol = parse_tolerance(args.tol, ctl.names)

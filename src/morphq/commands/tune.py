@@ -231,6 +231,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(str(exc)) from None
 
     config = load_config(args.config, args.overrides)
+    from morphq.commands import refuse_goal_targets
+
+    refuse_goal_targets(config, "tune")
     seeds = parse_seeds(args.seeds)
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
@@ -406,7 +409,12 @@ def _write(
         )
         raise ValueError(f"{exc.strerror} [{code}]; {kept}") from None
     if result.best_config is None:
-        print(f"wrote {out / 'tuning.json'} (no best.toml)")
+        stale = out / "best.toml"  # an earlier tuning's best: not this tuning.json's
+        if stale.is_file():
+            stale.unlink()
+            print(f"wrote {out / 'tuning.json'} (no best.toml: removed the earlier one)")
+        else:
+            print(f"wrote {out / 'tuning.json'} (no best.toml)")
         return EXIT_NO_FEASIBLE
     print(
         f"wrote {out / 'tuning.json'} and {out / 'best.toml'} "
