@@ -12,7 +12,8 @@ layer (it needs only :mod:`morphq._validate`), so that ``aero`` writes through i
 - :func:`check_output` runs **before any work**: it refuses, with one line naming what the path
   really is, an existing path that is not a regular file (a device such as ``/dev/full`` or
   ``/dev/null``, a FIFO, a directory, a symbolic link, even one to a regular file), a parent
-  that is missing, not a directory or not writable, an over-long name, and a suffix whose format
+  that is missing, not a directory or not writable, an over-long name, one of the files a morphq
+  run directory is made of (``fly RUN --csv RUN/history.csv``), and a suffix whose format
   the command cannot write (``fly --frame f.jpg``: the frame is PNG), naming the formats allowed.
   A directory "writable" means one in which a file could just be created (``root`` passes
   :func:`os.access` on ``/proc`` too). :func:`check_out_path` is the same check for an output
@@ -46,6 +47,7 @@ import contextlib
 import csv
 import io
 import os
+import re
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -56,6 +58,7 @@ from morphq._validate import describe_path
 __all__ = [
     "NAME_MAX",
     "PATH_MAX",
+    "RUN_FILE",
     "atomic_path",
     "atomic_write",
     "check_not_input",
@@ -134,6 +137,28 @@ def check_not_input(out: str | Path, source: str | Path, what: str, source_name:
         )
 
 
+#: The files a morphq run, goal set or study directory is made of (``morphq.experiment.store``,
+#: ``goalset_summary``, ``goalset_targets``, ``studies``; tests/cli/test_cli_outputs.py checks
+#: that every such name matches): no output is written over one of them.
+RUN_FILE = re.compile(
+    r"^(summary\.json|history\.csv|config\.toml|checkpoint\.(npz|pkl)|goal_set\.json|study\.json"
+    r"|coefficients\.npz|level_\d+\.npz|\.morphq\.lock)$"
+)
+#: Any of these in a directory makes it a morphq run, goal set or study directory.
+_RUN_MARKERS = ("summary.json", "checkpoint.npz", "checkpoint.pkl", "goal_set.json", "study.json")
+
+
+def _refuse_run_file(p: Path, what: str) -> None:
+    """Refuse ``p`` if it is one of the files of a morphq run (goal set, study) directory:
+    ``fly RUN --csv RUN/history.csv`` replaced the run's history, ``export G --out
+    G/summary.json`` the goal set's summary."""
+    if RUN_FILE.match(p.name) and any((p.parent / m).is_file() for m in _RUN_MARKERS):
+        raise ValueError(
+            f"{what}: {str(p)!r} is one of the files of the morphq run in {str(p.parent)!r}: "
+            "writing it would destroy the run (choose another name or directory)"
+        )
+
+
 def check_output(
     path: str | Path,
     what: str = "--out",
@@ -165,12 +190,13 @@ def check_output(
     ------
     ValueError
         One line: an empty path or one holding NUL, a name over 255 bytes, an existing path that
-        is not a regular file (device, FIFO, socket, directory, symbolic link, link loop), a
-        parent directory that is missing, a file, or in which no file can be created, or a
-        suffix not in ``formats``.
+        is not a regular file (device, FIFO, socket, directory, symbolic link, link loop), one
+        of the files of a morphq run directory (:data:`RUN_FILE`), a parent directory that is
+        missing, a file, or in which no file can be created, or a suffix not in ``formats``.
     """
     p = check_path_text(path, what)
     _refuse_non_regular(p, what)
+    _refuse_run_file(p, what)
     if formats is not None:
         suffix = p.suffix.lower().lstrip(".")
         if suffix not in formats:
@@ -401,6 +427,8 @@ def write_files(
     out = check_out_path(directory, what)
     made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
     paths = [out / name for name in texts]
+    for path in paths:
+        _refuse_run_file(path, what)
     fresh = [p for p in paths if not os.path.lexists(p)]
     moving = False
     try:

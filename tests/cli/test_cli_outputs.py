@@ -268,3 +268,55 @@ def test_a_full_disk_at_the_end_is_one_line_naming_the_option_with_nothing_left(
     assert err.count("\n") == 1 and err.count("cannot write") == 1, err
     assert err.startswith(f"morphq {args[0]}: error: {option}: cannot write '{tmp_path}/{named}")
     assert err.endswith(": No space left on device\n"), err
+
+
+#: (option, the run's file it names, argv of (run, path)): file outputs pointed at a run's files
+RUN_FILE_CASES: list[tuple[str, str, Callable[[Path, str], list[str]]]] = [
+    ("--csv", "history.csv", lambda r, p: _fly(r, "--csv", p)),
+    ("--out", "summary.json", lambda r, p: ["export", str(r), "--out", p]),
+    ("--csv", "config.toml", lambda r, p: ["aero", "--naca", "2412", "--csv", p]),
+    ("--out", "level_1.npz", lambda r, p: ["nodes", "--n", "20", "--out", p]),
+]
+
+
+@pytest.mark.parametrize(("option", "name", "argv"), RUN_FILE_CASES)
+def test_no_output_is_written_over_a_file_of_a_run(
+    run_dir: Path,
+    capsys: pytest.CaptureFixture[str],
+    option: str,
+    name: str,
+    argv: Callable[[Path, str], list[str]],
+) -> None:
+    """``fly RUN --csv RUN/history.csv`` replaced the run's history (and broke the run);
+    ``export G --out G/summary.json`` a goal set's summary."""
+    target = run_dir / name
+    before = target.read_bytes()
+    capsys.readouterr()
+    assert main(argv(run_dir, str(target))) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and option in err and "files of the morphq run" in err, err
+    assert target.read_bytes() == before
+
+
+def test_every_file_name_of_the_run_store_is_protected() -> None:
+    """:data:`morphq._output.RUN_FILE` names every file the run store, goal sets and studies
+    write into their directories (the names defined where they are written)."""
+    from morphq._output import RUN_FILE
+    from morphq.experiment.goalset_summary import RECORD_NAME
+    from morphq.experiment.goalset_targets import COEFFICIENTS_NAME
+    from morphq.experiment.store.checkpoint import CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME
+    from morphq.experiment.store.layout import CONFIG_NAME, HISTORY_NAME, SUMMARY_NAME, level_name
+    from morphq.experiment.store.lock import LOCK_NAME
+    from morphq.plotting.source import STUDY_NAME
+
+    names = [SUMMARY_NAME, HISTORY_NAME, CONFIG_NAME, level_name(1), level_name(12)]
+    names += [CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME, RECORD_NAME, COEFFICIENTS_NAME]
+    names += [LOCK_NAME, STUDY_NAME]
+    assert [n for n in names if not RUN_FILE.match(n)] == []
+    assert not RUN_FILE.match("path.csv") and not RUN_FILE.match("level_1.npz.bak")
+
+
+def test_a_file_of_that_name_outside_a_run_is_written(tmp_path: Path) -> None:
+    out = tmp_path / "history.csv"  # no run here: an ordinary name
+    assert main(["aero", "--naca", "2412", "--alpha", "2", "--csv", str(out)]) == 0
+    assert out.read_text().startswith("alpha")
