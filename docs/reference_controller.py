@@ -221,16 +221,54 @@ def plan(doc, goal, start, requirement, start_cl, start_cm, tol):
     return path, d, meets(end["cl"][s], end["cm"][s], requirement, tol)
 
 
+USAGE = (
+    "usage: python docs/reference_controller.py CONTROLLER.json START REQUIREMENT\n"
+    "  e.g. python docs/reference_controller.py controller.json 12,1.0 cl=0.45"
+)
+
+
 def main(argv):
-    doc = load(argv[1])
-    start = [float(v) for v in argv[2].split(",")]
-    requirement = {}
-    for item in argv[3].split(","):
-        key, _, value = item.partition("=")
-        requirement[key.strip()] = float(value)
-    for level, state, kind in control(doc, start, requirement):
+    """Print the path of START to REQUIREMENT, one shape a line; 0 done, 2 bad input."""
+    if len(argv) == 2 and argv[1] in ("-h", "--help"):
+        print(__doc__.strip() + "\n\n" + USAGE)
+        return 0
+    if len(argv) != 4:
+        print(USAGE, file=sys.stderr)
+        return 2
+    try:
+        doc = load(argv[1])
+        try:
+            start = [float(v) for v in argv[2].split(",")]
+        except ValueError:
+            raise ValueError(f"START must be numbers such as 12,1.0, got {argv[2]!r}") from None
+        requirement = {}
+        for item in argv[3].split(","):
+            key, _, value = item.partition("=")
+            try:
+                requirement[key.strip()] = float(value)
+            except ValueError:
+                raise ValueError(
+                    f"REQUIREMENT must be NAME=VALUE items such as cl=0.45, got {argv[3]!r}"
+                ) from None
+        if len(start) != len(doc["state"]):
+            raise ValueError(
+                f"START gives {len(start)} values; this controller's state is "
+                f"{len(doc['state'])}: {', '.join(doc['state'])}"
+            )
+        unknown = sorted(set(requirement) - set(doc["requirement"]))
+        if unknown:
+            raise ValueError(
+                f"REQUIREMENT names {', '.join(unknown)}; this controller learned "
+                f"{', '.join(doc['requirement'])}"
+            )
+        path = control(doc, start, requirement)
+    except (OSError, ValueError, KeyError, IndexError) as exc:
+        print(f"reference_controller: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    for level, state, kind in path:
         print(level, kind, " ".join(f"{v:.4f}" for v in state))
+    return 0
 
 
 if __name__ == "__main__":
-    main(sys.argv)
+    sys.exit(main(sys.argv))

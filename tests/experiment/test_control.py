@@ -294,6 +294,34 @@ def test_reference_controller_gives_the_same_paths(goal_set: Path, tmp_path: Pat
         assert mine == [(lv, list(s), k) for lv, s, k in r]
 
 
+def test_reference_controller_command_line(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``python docs/reference_controller.py`` as a user runs it: --help, and bad input in one
+    line with exit 2 (``--help`` was a traceback: it was read as the controller file)."""
+    ref = _reference()
+    out = tmp_path / "ctl.json"
+    assert main(["export", str(goal_set), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert ref.main(["rc", "--help"]) == 0
+    assert "usage:" in capsys.readouterr().out
+    bad = {
+        (): "usage:",
+        ("/nonexistent.json", "12,1", "cl=0.4"): "No such file",
+        (str(out), "12,x", "cl=0.4"): "START must be numbers",
+        (str(out), "12,1,3", "cl=0.4"): "START gives 3 values",
+        (str(out), "12,1", "cl0.4"): "REQUIREMENT must be NAME=VALUE",
+        (str(out), "12,1", "cd=0.01"): "REQUIREMENT names cd",
+    }
+    for args, message in bad.items():
+        assert ref.main(["rc", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) <= 2 and message in err, (args, err)
+    assert ref.main(["rc", str(out), "12,1", "cl=0.45"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:2] == ["1", "start"]
+
+
 def test_fly_arrays(goal_set: Path) -> None:
     ctl = MorphController.from_run(goal_set)
     f = fly(ctl, [0.4, {"cl": 0.52}, 0.37], {"thickness": 12.0, "camber": 1.0})
