@@ -522,3 +522,23 @@ def test_a_signal_after_the_results_keeps_the_complete_run(
     err = capsys.readouterr().err
     assert err == f"morphq learn: terminated; the run is complete in {out}\n"
     assert (out / "summary.json").is_file() and not (out / "checkpoint.npz").exists()
+
+
+def test_a_rerun_goal_set_says_what_it_reused(
+    tiny_config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Rerunning a finished goal set printed 'wrote ... and 2 goal directories' though it wrote
+    none of them, and its time as if the set had been learned in it."""
+    import shutil
+
+    out = tmp_path / "g"
+    argv = ["learn", "--config", str(tiny_config), "--goals", "0.3,0.4", "--out", str(out)]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().endswith("and 2 goal directories")
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert text.strip().endswith("its 2 goal directories reused as they were (nothing to learn)")
+    assert "s this time (2 goal(s) reused)" in text
+    shutil.rmtree(out / "goal_001")
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().endswith("and 1 goal directory; 1 reused as it was")

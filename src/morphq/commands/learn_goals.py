@@ -124,8 +124,20 @@ def learn_goals(
         sys.stdout.write(json.dumps(summary, indent=2) + "\n")
     if not args.quiet:
         print(goal_set_table(summary), file=sys.stderr if args.json else sys.stdout)
+    reused = sum(1 for g in summary["goals"] if g.get("reused"))
+    learned = n - reused
+
+    def dirs(k: int) -> str:
+        return f"{k} goal director{'y' if k == 1 else 'ies'}"
+
+    as_it = "as it was" if reused == 1 else "as they were"
+    goals = (
+        f" and {dirs(learned)}" + (f"; {reused} reused {as_it}" if reused else "")
+        if learned
+        else f"; its {dirs(n)} reused {as_it} (nothing to learn)"
+    )
     print(
-        f"wrote {out}/summary.json, {out}/config.toml and {n} goal directories",
+        f"wrote {out}/summary.json, {out}/config.toml{goals}",
         file=sys.stderr if args.json else sys.stdout,
     )
     return 0

@@ -181,11 +181,13 @@ def goal_set_table(summary: dict[str, Any]) -> str:
         f"{summary['goals_with_full_success']} goals; final goal range "
         f"+-{summary['final_goal_range']:g}"
     )
+    reused = sum(1 for g in summary["goals"] if g.get("reused"))
     lines.append(
         f"aerodynamic evaluations: {summary['aero_evaluations']} for the set (shared cache), "
         f"{summary['separate_runs_aero_evaluations']} for {summary['n_goals']} separate runs "
         f"of the same nodes, {summary['region_placement_aero_evaluations']} for separate runs "
-        f"with the paper's node placement; {summary['wall_time_s']:.1f} s, "
+        f"with the paper's node placement; {summary['wall_time_s']:.1f} s"
+        f"{' this time (' + str(reused) + ' goal(s) reused)' if reused else ''}, "
         f"{summary['jobs']} worker(s)"
     )
     return "\n".join(lines)
