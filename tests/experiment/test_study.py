@@ -76,6 +76,18 @@ def test_aggregate_matches_numpy() -> None:
     assert "(1 never)" in table and "end-to-end success" in table
 
 
+def test_the_exact_line_names_the_worst_seed_only_below_100_percent() -> None:
+    """'worst seed 0' was printed when every seed reached 100 % (the first one, not a worst)."""
+    sums = [_summary(i, [300, 400], [10, 20], 1.0) for i in range(3)]
+    for s, exact in zip(sums, [1.0, 1.0, 1.0], strict=True):
+        s["end_to_end_exact"] = exact
+    line = next(ln for ln in format_table(aggregate(sums)).splitlines() if "exact" in ln)
+    assert "every seed at 100 % (3 runs)" in line and "worst seed" not in line
+    sums[2]["end_to_end_exact"] = 0.9912
+    line = next(ln for ln in format_table(aggregate(sums)).splitlines() if "exact" in ln)
+    assert "worst seed 2 (99.12 %)" in line
+
+
 TINY = [
     "grid.nodes=[40, 40]",
     "multiresolution.levels=2",

@@ -187,9 +187,14 @@ def _exact_lines(agg: dict[str, Any]) -> list[str]:
         f"{k} in {v['runs']} (up to {100 * v['max_share']:.2f}%)"
         for k, v in sorted(ex["failure_kinds"].items())
     )
+    worst = (
+        f"every seed at 100 % ({ex['runs']} runs)"
+        if ex["min"] is not None and ex["min"] >= 1.0
+        else f"worst seed {ex['worst_seed']} ({100 * ex['min']:.2f} %)"
+    )
     return [
-        f"exact end to end       {_fmt(t['end_to_end_exact'], 2, pct=True)}; worst seed "
-        f"{ex['worst_seed']}; {ex['below_99']} runs below 99 %, {ex['below_98']} below 98 %",
+        f"exact end to end       {_fmt(t['end_to_end_exact'], 2, pct=True)}; {worst}; "
+        f"{ex['below_99']} runs below 99 %, {ex['below_98']} below 98 %",
         f"  by the last level    {_fmt(t['end_to_end_exact_last_level'], 1, pct=True)}",
         f"  failures             {kinds or 'none'}; {ex['refined_runs']} runs refined",
     ]
