@@ -479,3 +479,30 @@ def test_cli_a_full_disk_at_the_end_keeps_the_results(
     rows = [re.match(r"\s*(\d+)\*?\s+\[", ln) for ln in failed.out.splitlines()]
     printed = [int(m.group(1)) for m in rows if m]
     assert [t["number"] for t in doc["trials"]] == printed == [0, 1]
+
+
+def test_cli_keeps_another_tunings_results_unless_forced(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A second tuning into the same --out replaced the first one's tuning.json without a word;
+    a tuning into a run directory wrote beside the run's files. The same study (rerun, or
+    resumed from --storage) still writes over its own results."""
+    out = tmp_path / "out"
+    assert main(_cli(tmp_path, "--trials", "1", "-q")) == 0
+    first = (out / "tuning.json").read_bytes()
+    assert main(_cli(tmp_path, "--trials", "1", "-q")) == 0  # the same study: rerun
+    capsys.readouterr()
+    assert main(_cli(tmp_path, "--trials", "1", "-q", "--study-name", "other")) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "another tuning" in err and "--force" in err, err
+    assert (out / "tuning.json").read_bytes() == first
+    assert main(_cli(tmp_path, "--trials", "1", "-q", "--study-name", "other", "--force")) == 0
+    assert json.loads((out / "tuning.json").read_text())["study_name"] == "other"
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text("{}")
+    argv = _cli(tmp_path, "--trials", "1", "-q", "--force")
+    argv[argv.index("--out") + 1] = str(run)
+    assert main(argv) == 2
+    assert "holds a run, goal set or study" in capsys.readouterr().err
+    assert sorted(p.name for p in run.iterdir()) == ["summary.json"]

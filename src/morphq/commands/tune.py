@@ -86,6 +86,8 @@ def register(subparsers: Any) -> None:
         p,
         out=("DIR", "output directory (default: runs/tune-<name>)"),
         quiet="no progress lines on stderr",
+        force="replace the tuning.json and best.toml of another tuning in --out (the same "
+        "study, with the same --study-name and --storage, replaces them without it)",
     )
     p.set_defaults(func=run)
 
@@ -241,6 +243,8 @@ def run(args: argparse.Namespace) -> int:
     default = Path("runs") / f"tune-{config.name}"
     out = check_out_path(default if args.out is None else args.out)  # now, not after the trials
     storage = None if args.storage is None else check_storage(args.storage)
+    name = args.study_name if args.study_name is not None else f"morphq-tune-{config.name}"
+    check_tuning_out(out, name, storage, args.force)
     # checked before the kernels compile, so that a bad one is one line and nothing else
     searched: dict[str, Any] = {
         "knobs": parse_knobs(args.knobs),
@@ -279,6 +283,40 @@ def run(args: argparse.Namespace) -> int:
             result, best_config=dataclasses.replace(result.best_config, name=name)
         )
     return _write(result, out, tomli_w, config_to_dict, json_safe, storage)
+
+
+def check_tuning_out(out: Path, name: str, storage: str | None, force: bool) -> None:
+    """Refuse an ``--out`` that holds another command's directory (a run, goal set or study:
+    its summary.json, study.json or checkpoint), or the tuning.json of another tuning (another
+    study name or storage) unless ``force``: its trials and best would be replaced. The same
+    study (rerun, or resumed from ``storage``) writes over its own files.
+
+    Raises
+    ------
+    ValueError
+        One line naming what ``out`` holds and what to do.
+    """
+    for marker in ("summary.json", "study.json", "checkpoint.npz"):
+        if (out / marker).is_file():
+            raise ValueError(
+                f"--out {str(out)!r} holds a run, goal set or study of another morphq command "
+                f"(its {marker}); a tuning writes tuning.json and best.toml: choose another --out"
+            )
+    previous = out / "tuning.json"
+    if force or not previous.is_file():
+        return
+    try:
+        doc = json.loads(previous.read_text(encoding="utf-8"))
+        before = (doc["study_name"], doc["storage"])
+    except (OSError, ValueError, TypeError, KeyError):
+        before = None
+    if before != (name, storage):
+        what = "unreadable" if before is None else f"of study {before[0]!r}, storage {before[1]}"
+        raise ValueError(
+            f"--out {str(out)!r} holds the tuning.json of another tuning ({what}); choose "
+            f"another --out, or pass --force to replace it (this one: study {name!r}, "
+            f"storage {storage})"
+        )
 
 
 def _bounds(tuning: Any, text: str | None, config: Any) -> tuple[tuple[int, int], ...]:
