@@ -100,3 +100,15 @@ def test_neighbors_of_more_than_two_axes_say_they_are_a_projection() -> None:
     assert "shaded" not in ax.get_title()
     flat = figure_neighbors(p[:, :2], [0, 0], [1, 1], 3)
     assert flat.axes[0].get_title().endswith("shaded: the cones")
+
+
+def test_unnamed_axes_are_named_as_the_learner_names_them() -> None:
+    """Fig. 1 labelled an unnamed box x1, x2, x3 where `morphq nodes` and the generic learner
+    (``BoxConfig``) say x0, x1, x2."""
+    from morphq.learn.config import BoxConfig
+    from morphq.plotting.nodes import figure_generators
+
+    fig = figure_generators(30, [0.0, 0.0, 0.0], [1.0, 2.0, 3.0], methods=["halton"])
+    labels = {ax.get_xlabel() for ax in fig.axes} | {ax.get_ylabel() for ax in fig.axes}
+    assert {"x0", "x1"} <= labels and "x3" not in labels
+    assert BoxConfig(lower=(0.0, 0.0, 0.0), upper=(1.0, 1.0, 1.0)).state == ("x0", "x1", "x2")

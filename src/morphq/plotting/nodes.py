@@ -64,10 +64,10 @@ def figure_generators(
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     if lo.size < 2:
         raise ValueError(f"Fig. 1 needs a box of two axes or more, got {lo.size}")
-    names = list(axes) if axes is not None else [f"x{k + 1}" for k in range(lo.size)]
+    names = list(axes) if axes is not None else [f"x{k}" for k in range(lo.size)]
     lo3 = lo[:3] if lo.size >= 3 else np.zeros(3)
     hi3 = hi[:3] if hi.size >= 3 else np.ones(3)
-    names3 = names[:3] if lo.size >= 3 else ["x1 (unit cube)", "x2", "x3"]
+    names3 = names[:3] if lo.size >= 3 else ["x0 (unit cube)", "x1", "x2"]
     cols = len(methods)
     fig = Figure(figsize=(4.0 * cols, 8.6), layout="constrained")
     flat: list[Axes] = []
@@ -141,7 +141,7 @@ def plot_neighbors(
 
         table = directional_neighbors(p, lo, hi)
     table = np.asarray(table)
-    names = list(axes) if axes is not None else [f"x{k + 1}" for k in range(lo.size)]
+    names = list(axes) if axes is not None else [f"x{k}" for k in range(lo.size)]
     ext = hi - lo
     z0 = (p[node] - lo) / ext
     ax.scatter(p[:, 0], p[:, 1], s=14, color="0.55", lw=0, zorder=2)
