@@ -3,6 +3,68 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import re
+from collections.abc import Iterable, Iterator
+
+#: The flag that sets each configuration key (or airfoil parameter), where a command builds
+#: the value from its flags: ``aero``'s :class:`~morphq.aero.config.AeroConfig` and NACA
+#: section, ``learn --objective``'s box and goal, ``learn --alpha``'s incidence. Within
+#: :func:`flags_named`, a refusal of such a value names the flag the user typed; a value that
+#: came from a TOML file or ``--set`` keeps its key.
+FLAGS: dict[str, str] = {
+    "aero.model": "--model",
+    "aero.panels": "--panels",
+    "aero.closed_trailing_edge": "--closed-te",
+    "aero.reynolds": "--re",
+    "aero.mach": "--mach",
+    "aero.naca_style": "--naca-style",
+    "aero.rotate_to_chord": "--rotate-to-chord",
+    "aero.ncrit": "--ncrit",
+    "aero.xtr_top": "--xtr",
+    "aero.xtr_bottom": "--xtr",
+    "thickness": "--thickness",
+    "camber": "--camber",
+    "camber_pos": "--camber-pos",
+    "problem.state": "--axes",
+    "problem.lower": "--lower",
+    "problem.upper": "--upper",
+    "problem.incidence": "--alpha",
+    "goal.target": "--target",
+    "goal.initial_range": "--initial-range",
+}
+
+
+def name_flags(text: str, flags: Iterable[str]) -> str:
+    """``text`` with each :data:`FLAGS` key whose flag is in ``flags`` replaced by the flag
+    (``KEY = VALUE`` becoming ``FLAG VALUE``).
+
+    Examples
+    --------
+    >>> name_flags("aero.panels must be an integer in [20, 2000], got 10", ["--panels"])
+    '--panels must be an integer in [20, 2000], got 10'
+    >>> name_flags("aero.mach > 0 needs aero.model = 'vortex'", ["--mach", "--model"])
+    "--mach > 0 needs --model 'vortex'"
+    """
+    given = set(flags)
+    for key, flag in FLAGS.items():
+        if flag in given:
+            pattern = rf"(?<![\w.-]){re.escape(key)}(?![\w])( = )?"
+            text = re.sub(pattern, lambda m, f=flag: f + (" " if m.group(1) else ""), text)
+    return text
+
+
+@contextlib.contextmanager
+def flags_named(flags: Iterable[str]) -> Iterator[None]:
+    """Within: a ``ValueError`` or ``TypeError`` names the ``flags`` (given on the command
+    line) in place of the configuration keys they set (:func:`name_flags`); same type, same
+    traceback."""
+    try:
+        yield
+    except (ValueError, TypeError) as exc:
+        if exc.args and isinstance(exc.args[0], str):
+            exc.args = (name_flags(exc.args[0], flags), *exc.args[1:])
+        raise
 
 
 def add_config_arguments(

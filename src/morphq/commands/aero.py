@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from morphq.commands import FLAGS, flags_named
 from morphq.commands.aero_args import add_parser, parse_alpha, parse_naca
 from morphq.commands.aero_output import (
     COMPRESSIBILITY,
@@ -137,18 +138,38 @@ def _config(args: argparse.Namespace) -> Any:
     default_panels = 159 if args.naca_style == "xfoil" else 160  # XFOIL's 160 nodes
     xtr = _parse_xtr(args.xtr)
     _check_transition(args, model, xtr)
-    return AeroConfig(
-        model=model,
-        panels=default_panels if args.panels is None else args.panels,
-        closed_trailing_edge=args.closed_te,
-        reynolds=args.reynolds,
-        mach=args.mach,
-        naca_style=args.naca_style,
-        rotate_to_chord=args.rotate_to_chord,
-        ncrit=9.0 if args.ncrit is None else args.ncrit,
-        xtr_top=xtr[0],
-        xtr_bottom=xtr[1],
-    )
+    with flags_named(FLAGS.values()):  # every value is a flag's (or its default)
+        return AeroConfig(
+            model=model,
+            panels=default_panels if args.panels is None else args.panels,
+            closed_trailing_edge=args.closed_te,
+            reynolds=args.reynolds,
+            mach=args.mach,
+            naca_style=args.naca_style,
+            rotate_to_chord=args.rotate_to_chord,
+            ncrit=9.0 if args.ncrit is None else args.ncrit,
+            xtr_top=xtr[0],
+            xtr_bottom=xtr[1],
+        )
+
+
+def _check_section(args: argparse.Namespace) -> None:
+    """A NACA 4-digit section's thickness, camber and camber position, in range (named by
+    their flags, or by ``--naca`` when its digits gave them), before any other work."""
+    if args.thickness is None or args.coords is not None:
+        return
+    from morphq.aero.config import PARAMETER_LIMITS
+    from morphq.aero.naca import check_section_pct
+
+    section = (args.thickness, args.camber, args.camber_pos)
+    if args.naca is None:
+        with flags_named(FLAGS.values()):
+            check_section_pct(*section, PARAMETER_LIMITS)
+        return
+    try:
+        check_section_pct(*section, PARAMETER_LIMITS)
+    except ValueError as exc:
+        raise ValueError(f"--naca {args.naca!r}: {exc}") from None
 
 
 def _check_transition(args: argparse.Namespace, model: str, xtr: tuple[float, float]) -> None:
@@ -305,6 +326,7 @@ def run(args: argparse.Namespace) -> int:
     for spec in args.alpha or []:
         parse_alpha(spec)  # a bad angle is refused before any other work
     five = _check_airfoil(args)
+    _check_section(args)
     outputs = _check_outputs(args)
     config = _config(args)
     polar, notes = _solve(args, config, five)

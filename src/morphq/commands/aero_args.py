@@ -45,7 +45,8 @@ def parse_alpha(spec: str) -> list[float]:
     Raises
     ------
     ValueError
-        For text that is neither, a zero step, a step of the wrong sign or over 1000 angles.
+        For text that is neither, an angle outside [-30, 30] degrees, a zero step, a step of
+        the wrong sign or over 1000 angles.
     """
     if not isinstance(spec, str) or not spec.strip() or spec.strip() == "--":
         raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}")
@@ -56,6 +57,12 @@ def parse_alpha(spec: str) -> list[float]:
         raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}") from None
     if not all(math.isfinite(v) for v in values) or len(values) > 3:
         raise ValueError(f"--alpha takes a number or START:STOP[:STEP], got {spec!r}")
+    from morphq._validate import check_range
+    from morphq.aero.config import PARAMETER_LIMITS
+
+    low, high, _ = PARAMETER_LIMITS["incidence"]
+    for value in values[:2]:  # START and STOP: every angle between them is in range too
+        check_range("--alpha", value, low, high)
     if len(values) == 1:
         return values
     start, stop = values[0], values[1]
