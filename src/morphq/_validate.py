@@ -230,6 +230,10 @@ def check_range(
         high is not None and (x > high or (high_open and x == high))
     )
     if bad:
+        if high is None or low is None:  # one bound: "> 0", as check_int's ">= 0"
+            bound = f"{'>' if low_open else '>='} {low:g}" if high is None else ""
+            bound = bound or f"{'<' if high_open else '<='} {high:g}"
+            raise ValueError(f"{name} must be {bound}, got {x:g}")
         raise ValueError(
             f"{name} must be in {fmt_interval(low, high, low_open, high_open)}, got {x:g}"
         )
@@ -237,14 +241,19 @@ def check_range(
 
 
 def check_int(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
-    """Return ``value`` as an int if it is an integer within ``[low, high]``, else raise."""
+    """Return ``value`` as an int if it is an integer within ``[low, high]``, else raise.
+
+    A bound of None is none on that side; with one bound the message says ``>= low`` (or
+    ``<= high``), e.g. ``"--seed must be an integer >= 0, got -1"``.
+    """
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
     v = int(value)
     if (low is not None and v < low) or (high is not None and v > high):
-        lo = "-inf" if low is None else str(low)
-        hi = "inf" if high is None else str(high)
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v}")
+        if low is None or high is None:  # one bound: ">= 0", as every command's --seed says
+            bound = f">= {low}" if high is None else f"<= {high}"
+            raise ValueError(f"{name} must be an integer {bound}, got {v}")
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {v}")
     return v
 
 

@@ -18,7 +18,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
 from morphq.cli import interrupt_in
-from morphq.commands import add_config_arguments, add_shared_flags
+from morphq.commands import add_config_arguments, add_shared_flags, flags_named
 
 if TYPE_CHECKING:  # pragma: no cover - the library is imported when a command runs
     from morphq.airfoil.config import ExperimentConfig
@@ -379,6 +379,13 @@ def _objective_config(args: argparse.Namespace) -> Any:
             f"--objective needs {', '.join(missing)} (the box D and the goal value g), e.g. "
             "--lower 0 0 --upper 1 1 --target 0.5"
         )
+    counts = {"--lower": len(args.lower), "--upper": len(args.upper)}
+    if args.axes is not None:
+        counts["--axes"] = len(args.axes)
+    if len(set(counts.values())) > 1:
+        flags = " and ".join(counts).replace(" and ", ", ", len(counts) - 2)
+        given = ", ".join(f"{flag} {n}" for flag, n in counts.items())
+        raise ValueError(f"{flags} must give one value per axis of the box each, got {given}")
     base = load_config(args.config)
     tables = {
         name: getattr(base, name)
@@ -386,13 +393,17 @@ def _objective_config(args: argparse.Namespace) -> Any:
         if name not in ("problem", "goal")
     }
     initial = base.goal.initial_range if args.initial_range is None else args.initial_range
+    flags = [f"--{n.replace('_', '-')}" for n in _OBJECTIVE_FLAGS if getattr(args, n) is not None]
+    with flags_named(flags):  # the box and goal are the flags' (goal.initial_range: maybe not)
+        problem = BoxConfig(
+            state=tuple(args.axes or ()), lower=tuple(args.lower), upper=tuple(args.upper)
+        )
+        goal = GoalConfig(target=args.target, initial_range=initial)
     config = LearnerConfig(
         name=args.objective.rpartition(":")[2].replace(".", "_"),
         objective=args.objective,
-        problem=BoxConfig(
-            state=tuple(args.axes or ()), lower=tuple(args.lower), upper=tuple(args.upper)
-        ),
-        goal=GoalConfig(target=args.target, initial_range=initial),
+        problem=problem,
+        goal=goal,
         **tables,
     )
     return with_overrides(config, args.overrides)

@@ -18,6 +18,7 @@ from typing import Any
 
 from morphq.airfoil.config import ExperimentConfig
 from morphq.cli import EXIT_INTERRUPTED
+from morphq.commands import flags_named
 from morphq.commands.learn_report import fmt_share, goal_set_table
 from morphq.experiment.store.write import default_run_dir
 
@@ -165,7 +166,8 @@ def _learn_conditions(config: ExperimentConfig, seed: int, args: argparse.Namesp
     else:
         targets, second = config.goal.targets, config.goal.second_targets
     config = goal_set_config(config, targets, second, placement=args.placement or "domain")
-    configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
+    with flags_named(["--alpha"]):  # problem.incidence is --alpha's
+        configs = [condition_config(config, a) for a in alphas]  # checked before anything runs
     out = check_out_path(default_run_dir(config, seed) if args.out is None else args.out)
     with _scheduler(args.scheduler) as client:  # once, before the directory is claimed
         lock = open_conditions(out, config, alphas, seed, force=args.force)

@@ -41,6 +41,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from morphq._validate import describe_path
 from morphq.airfoil.config import ExperimentConfig
 from morphq.learn.config import LearnerConfig
 
@@ -343,7 +344,8 @@ def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] 
     FileNotFoundError
         If ``path`` is neither a file nor a shipped name.
     ValueError, TypeError
-        For malformed TOML, unknown keys, wrong types or out-of-range values.
+        For a ``path`` that is there but not a file (a directory: named), malformed TOML,
+        unknown keys, wrong types or out-of-range values.
     """
     paper = resources.files("morphq.configs").joinpath("paper.toml").read_text(encoding="utf-8")
     config = config_from_dict(_read_toml(paper, "the shipped paper configuration"))
@@ -367,9 +369,15 @@ def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] 
             text = resources.files("morphq.configs").joinpath(f"{path}.toml").read_text("utf-8")
             data = _read_toml(text, f"the shipped configuration {path!r}")
         else:
+            shipped = ", ".join(shipped_configs())
+            kind = describe_path(p)
+            if not kind.startswith("missing") and kind != "a dangling symbolic link":
+                raise ValueError(
+                    f"config file {str(path)!r} is {kind}: give a TOML file or the name of a "
+                    f"shipped configuration ({shipped})"
+                )
             raise FileNotFoundError(
-                f"config file {str(path)!r} not found (shipped configurations: "
-                f"{', '.join(shipped_configs())})"
+                f"config file {str(path)!r} not found (shipped configurations: {shipped})"
             )
         if "aero" not in data and "objective" in data:
             # a learning problem of an objective (a run of morphq learn --objective, or
