@@ -211,7 +211,7 @@ def test_coordinate_file_through_the_cli(capsys: pytest.CaptureFixture[str]) -> 
         ([], r"--model neuralfoil is viscous: give --re RE > 0 \(got 0\)"),
         (["--re", "0"], r"give --re RE > 0 \(got 0\)"),
         (["--re", "-1e6"], r"give --re RE > 0 \(got -1e\+06\)"),
-        (["--re", "1e6", "--mach", "0.8"], r"aero.mach must be in \[0, 0.5\], got 0.8"),
+        (["--re", "1e6", "--mach", "0.8"], r"--mach must be in \[0, 0.5\], got 0.8"),
         (["--re", "1e6", "--plot", "x.png"], "--plot draws Cp, which NeuralFoil does not give"),
     ],
 )

@@ -23,7 +23,7 @@ def test_too_thin_is_refused(t: float, capsys: pytest.CaptureFixture[str]) -> No
         naca4_coordinates(t)
     assert main(["aero", "--thickness", str(t)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"morphq aero: error: thickness must be in [0.01, 40], got {t:g}"]
+    assert err == [f"morphq aero: error: --thickness must be in [0.01, 40], got {t:g}"]
 
 
 @pytest.mark.parametrize("panels", [20, 160, 2000])

@@ -76,14 +76,14 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--thickness", "45"], "thickness must be in [0.01, 40], got 45"),
-        (["--thickness", "12", "--camber", "10"], "camber must be in [0, 9.5], got 10"),
+        (["--thickness", "45"], "--thickness must be in [0.01, 40], got 45"),
+        (["--thickness", "12", "--camber", "10"], "--camber must be in [0, 9.5], got 10"),
         (
             ["--thickness", "12", "--camber", "2", "--camber-pos", "95"],
-            "camber_pos must be in [10, 90], got 95",
+            "--camber-pos must be in [10, 90], got 95",
         ),
-        (["--thickness", "nan"], "thickness must be a finite number in [0.01, 40], got nan"),
-        (["--thickness", "12", "--alpha", "45"], "alpha must be in [-30, 30], got 45"),
+        (["--thickness", "nan"], "--thickness must be a finite number in [0.01, 40], got nan"),
+        (["--thickness", "12", "--alpha", "45"], "--alpha must be in [-30, 30], got 45"),
         (
             ["--thickness", "12", "--alpha", "2:x"],
             "--alpha takes a number or START:STOP[:STEP], got '2:x'",
@@ -94,9 +94,9 @@ def test_plot_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         ),
         (
             ["--thickness", "12", "--panels", "10"],
-            "aero.panels must be an integer in [20, 2000], got 10",
+            "--panels must be an integer in [20, 2000], got 10",
         ),
-        (["--thickness", "12", "--reynolds", "1e6"], "needs aero.model = 'xfoil'"),
+        (["--thickness", "12", "--reynolds", "1e6"], "needs --model 'xfoil'"),
         (["--camber", "2"], "give --thickness or --naca DIGITS (a NACA section) or --coords FILE"),
         (["--coords", "nope.dat"], "coordinate file 'nope.dat' not found"),
         (["--coords", "x.dat", "--thickness", "12"], "--thickness cannot be used with --coords"),
@@ -192,7 +192,7 @@ def test_python_dash_m_subprocess() -> None:
         timeout=120,
     )
     assert bad.returncode == 2
-    assert bad.stderr == "morphq aero: error: thickness must be in [0.01, 40], got 0\n"
+    assert bad.stderr == "morphq aero: error: --thickness must be in [0.01, 40], got 0\n"
 
 
 def test_naca_digits_are_the_section(capsys: pytest.CaptureFixture[str]) -> None:

@@ -396,7 +396,7 @@ def test_unreachable_goal_names_the_objective() -> None:
         (dict(lower=[0, 1]), ValueError, r"problem.lower must be below problem.upper for x1"),
         (dict(upper=[1, np.inf]), ValueError, "problem.upper for x1 must be a finite number"),
         (dict(target=math.nan), ValueError, "goal.target must be a finite number"),
-        (dict(initial_range=0.0), ValueError, r"goal.initial_range must be in \(0, inf\), got 0"),
+        (dict(initial_range=0.0), ValueError, r"goal.initial_range must be > 0, got 0"),
         (dict(shrink=1.0), ValueError, r"multiresolution.shrink must be in \(0, 1\), got 1"),
         (dict(nodes=()), ValueError, r"grid.nodes must list the node count of every level"),
         (dict(nodes=(50, 1)), ValueError, r"grid.nodes entries must be an integer in \[2, "),
@@ -406,7 +406,7 @@ def test_unreachable_goal_names_the_objective() -> None:
         (dict(axis_names=("a", 1)), ValueError, "problem.state entries must be a non-empty name"),
         (dict(axis_names=("a", "a")), ValueError, "problem.state must not repeat an axis"),
         (dict(axis_names=("a", " ")), ValueError, "problem.state entries must be a non-empty"),
-        (dict(seed=-1), ValueError, r"seed must be an integer in \[0, inf\], got -1"),
+        (dict(seed=-1), ValueError, r"seed must be an integer >= 0, got -1"),
     ],
 )
 def test_bad_arguments(kwargs: dict[str, object], exc: type, match: str) -> None:

@@ -347,7 +347,7 @@ def test_cli_no_feasible_trial(tmp_path: Path, capsys: pytest.CaptureFixture[str
         (["--bounds", "40:8,10:80"], "lo <= hi, got 40:8"),
         (["--trials", "0"], r"--trials must be an integer in \[1"),
         (["--objective", "total_episodes=x"], "--objective weights must be figure=number"),
-        (["--seeds", "x"], "seeds must be non-negative integers"),
+        (["--seeds", "x"], "--seeds must be integers >= 0"),
     ],
 )
 def test_cli_errors(

@@ -170,7 +170,7 @@ def test_lattice_nodes_spacing_and_faces() -> None:
     np.testing.assert_array_equal(via_sample, lattice_nodes((13, 13), [10, 0], [18, 5]))
     with pytest.raises(ValueError, match="skip must be 0 for the lattice"):
         sample_nodes("lattice", 10, [0], [1], skip=3)
-    with pytest.raises(ValueError, match=r"counts\[1\] must be an integer in \[2, inf\], got 1"):
+    with pytest.raises(ValueError, match=r"counts\[1\] must be an integer >= 2, got 1"):
         lattice_nodes((3, 1), [0, 0], [1, 1])
 
 
@@ -253,7 +253,7 @@ def test_min_spacing_and_coverage_against_distance_matrix() -> None:
 def test_bad_input_messages() -> None:
     with pytest.raises(ValueError, match="method must be one of"):
         sample_nodes("grid", 10, [0], [1])  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"n must be an integer in \[2, inf\], got 1"):
+    with pytest.raises(ValueError, match=r"n must be an integer >= 2, got 1"):
         sample_nodes("halton", 1, [0], [1])
     with pytest.raises(TypeError, match="n must be an integer"):
         sample_nodes("halton", 2.5, [0], [1])  # type: ignore[arg-type]

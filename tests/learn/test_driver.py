@@ -282,7 +282,7 @@ def test_bad_arguments() -> None:
     cfg = small_config()
     with pytest.raises(TypeError, match="config must be an ExperimentConfig"):
         run_experiment({"a": 1}, 0, aero=LinearAero())  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"seed must be an integer in \[0, inf\]"):
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0"):
         run_experiment(cfg, -1, aero=LinearAero())
     rec = Recorder()
     run_experiment(

@@ -90,5 +90,5 @@ def test_make_mdp_rejects_bad_values_and_range() -> None:
     nb = np.array([[1, -1], [-1, 0]])
     with pytest.raises(ValueError, match="values must contain only finite"):
         make_mdp([0.0, np.nan], nb, 0.5, 0.1)
-    with pytest.raises(ValueError, match=r"goal_range must be in \(0, inf\)"):
+    with pytest.raises(ValueError, match=r"goal_range must be > 0"):
         make_mdp([0.0, 1.0], nb, 0.5, 0.0)

@@ -68,7 +68,7 @@ def _study(args: argparse.Namespace) -> int:
     from morphq.commands import refuse_goal_targets
 
     refuse_goal_targets(config, "study")
-    seeds = parse_seeds(args.seeds)
+    seeds = parse_seeds(args.seeds, "--seeds")
     from morphq._validate import check_int
 
     jobs = check_int("--jobs", args.jobs, 1, 256)

@@ -234,7 +234,7 @@ def run(args: argparse.Namespace) -> int:
     from morphq.commands import refuse_goal_targets
 
     refuse_goal_targets(config, "tune")
-    seeds = parse_seeds(args.seeds)
+    seeds = parse_seeds(args.seeds, "--seeds")
     trials = check_int("--trials", args.trials, 1, 1_000_000)
     jobs = check_int("--jobs", args.jobs, 1, 256)
     bounds = _bounds(tuning, args.bounds, config)

@@ -52,8 +52,9 @@ __all__ = [
 MAX_SEEDS = 100_000
 
 
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """Parse a seed list such as ``"0-9"``, ``"1,5,7"`` or ``"0-4,10"``.
+def parse_seeds(text: str, option: str = "seeds") -> tuple[int, ...]:
+    """Parse a seed list such as ``"0-9"``, ``"1,5,7"`` or ``"0-4,10"``; ``option`` names it
+    in the messages (the command line's ``"--seeds"``).
 
     Raises
     ------
@@ -86,15 +87,15 @@ def parse_seeds(text: str) -> tuple[int, ...]:
             seeds.extend(range(a, b + 1))
         except OverflowError:
             raise ValueError(
-                f"seeds {shown} make more than {MAX_SEEDS} runs; a study takes at most "
+                f"{option} {shown} make more than {MAX_SEEDS} runs; a study takes at most "
                 f"{MAX_SEEDS} seeds"
             ) from None
         except ValueError:
             raise ValueError(
-                f"seeds must be non-negative integers or ranges like 0-9, separated by commas, "
+                f"{option} must be integers >= 0 or ranges like 0-9, separated by commas, "
                 f"got {shown}"
             ) from None
-    return check_distinct(seeds, f"seeds must not repeat, got {shown}")
+    return check_distinct(seeds, f"{option} must not repeat, got {shown}")
 
 
 def run_one(
