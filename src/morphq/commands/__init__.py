@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import re
 from collections.abc import Iterable, Iterator
 
@@ -50,8 +51,13 @@ def name_flags(text: str, flags: Iterable[str]) -> str:
     for key, flag in FLAGS.items():
         if flag in given:
             pattern = rf"(?<![\w.-]){re.escape(key)}(?![\w])( = )?"
-            text = re.sub(pattern, lambda m, f=flag: f + (" " if m.group(1) else ""), text)
+            text = re.sub(pattern, functools.partial(_flag_for, flag), text)
     return text
+
+
+def _flag_for(flag: str, match: re.Match[str]) -> str:
+    """The text that replaces a key's ``match``: the flag, and a space for ``KEY = ``."""
+    return flag + (" " if match.group(1) else "")
 
 
 @contextlib.contextmanager

@@ -383,9 +383,9 @@ def _objective_config(args: argparse.Namespace) -> Any:
     if args.axes is not None:
         counts["--axes"] = len(args.axes)
     if len(set(counts.values())) > 1:
-        flags = " and ".join(counts).replace(" and ", ", ", len(counts) - 2)
+        named = " and ".join(counts).replace(" and ", ", ", len(counts) - 2)
         given = ", ".join(f"{flag} {n}" for flag, n in counts.items())
-        raise ValueError(f"{flags} must give one value per axis of the box each, got {given}")
+        raise ValueError(f"{named} must give one value per axis of the box each, got {given}")
     base = load_config(args.config)
     tables = {
         name: getattr(base, name)
