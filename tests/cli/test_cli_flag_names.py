@@ -224,3 +224,19 @@ def test_one_sided_bounds_are_worded_as_inequalities() -> None:
         check_range("r", 1.0, None, 1.0, high_open=True)
     with pytest.raises(ValueError, match=r"^n must be an integer in \[2, 5\], got 6$"):
         check_int("n", 6, 2, 5)
+
+
+@pytest.mark.parametrize("command", ["control", "fly"])
+@pytest.mark.parametrize("alpha", ["nan", "inf"])
+def test_control_and_fly_alpha_must_be_finite(
+    command: str, alpha: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Refused before the run directory is read (it does not exist here)."""
+    argv = [command, str(tmp_path / "run"), "--start", "t=12", "--alpha", alpha]
+    argv += ["--goal", "cl=0.4"] if command == "control" else ["--schedule", "s.csv"]
+    assert _refusal(argv, capsys) == f"--alpha must be a finite number, got {alpha}"
+
+
+def test_one_objective_flag_is_singular(capsys: pytest.CaptureFixture[str]) -> None:
+    message = _refusal(["learn", "--initial-range", "1"], capsys)
+    assert message == "--initial-range describes an objective's problem: give --objective too"

@@ -183,13 +183,14 @@ def format_path(path: Any, title: str | None = None) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
-    from morphq.commands.control_args import check_reynolds, parse_tolerance
+    from morphq.commands.control_args import check_alpha, check_reynolds, parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.learn.control.flight import check_refine, control
 
     check_refine(args.prefer_refine, [args.prefer], not args.no_learn)
     check_reynolds(args.reynolds, [args.prefer])
+    check_alpha(args.alpha)
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
     tol = parse_tolerance(args.tol, ctl.names)

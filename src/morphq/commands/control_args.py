@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["add_tolerance_option", "check_reynolds", "parse_tolerance"]
+__all__ = ["add_tolerance_option", "check_alpha", "check_reynolds", "parse_tolerance"]
 
 
 def add_tolerance_option(p: Any) -> None:
@@ -127,3 +127,18 @@ def check_reynolds(reynolds: float | None, prefer: Sequence[str | None] | None =
             f"--re sets the Reynolds number of --prefer min-cd's drag; it does nothing with "
             f"{given} (drop --re, or use --prefer min-cd)"
         )
+
+
+def check_alpha(alpha: float | None) -> None:
+    """``--alpha``: None or a finite incidence (one the run did not learn is refused with the
+    incidences it did, by :meth:`~morphq.experiment.conditions.FlightConditions.at`).
+
+    Raises
+    ------
+    ValueError
+        For NaN or an infinity.
+    """
+    if alpha is not None:
+        from morphq._validate import check_finite
+
+        check_finite("--alpha", alpha)

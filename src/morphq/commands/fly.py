@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
     from morphq._output import atomic_path, csv_text, write_text
     from morphq.commands.control import format_learned, format_path, format_refined
-    from morphq.commands.control_args import check_reynolds, parse_tolerance
+    from morphq.commands.control_args import check_alpha, check_reynolds, parse_tolerance
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.experiment.flights import flight_rows, read_schedule
@@ -132,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
     anim_path = _animation_path(args)
     tol = parse_tolerance(args.tol)
     check_reynolds(args.reynolds)  # the default of the segments that prefer min-cd
+    check_alpha(args.alpha)
     conditions = FlightConditions.from_run(args.run_dir)
     schedule = read_schedule(args.schedule, conditions.names)
     ctls = [

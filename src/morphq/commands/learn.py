@@ -435,9 +435,8 @@ def run(args: argparse.Namespace) -> int:
         return _list_configs()
     given = [f"--{n.replace('_', '-')}" for n in _OBJECTIVE_FLAGS if getattr(args, n) is not None]
     if given and not args.objective:
-        raise ValueError(
-            f"{', '.join(given)} describe an objective's problem: give --objective too"
-        )
+        verb = "describes" if len(given) == 1 else "describe"
+        raise ValueError(f"{', '.join(given)} {verb} an objective's problem: give --objective too")
     if args.resume is not None:
         _refuse_goal_set_flags(args, "a --resume continues one run")
         return _resume(args)
