@@ -263,7 +263,7 @@ def test_bad_input_messages() -> None:
         sample_nodes("halton", 10, [np.nan, 0], [1, 1])
     with pytest.raises(ValueError, match="same length, got 2 and 3"):
         sample_nodes("halton", 10, [0, 0], [1, 1, 1])
-    with pytest.raises(ValueError, match="skip must be an integer in"):
+    with pytest.raises(ValueError, match="skip must be an integer >= 0, got -1"):
         sample_nodes("halton", 10, [0], [1], skip=-1)
     with pytest.raises(TypeError, match="seed must be an int"):
         sample_nodes("random", 10, [0], [1], seed="x")  # type: ignore[arg-type]
