@@ -245,18 +245,24 @@ def vortex_against(specs: list[str], nodes: np.ndarray, repeats: int) -> None:
 
 
 def doublet_breakdown(params: np.ndarray, config: AeroConfig, repeats: int) -> tuple[float, float]:
-    """CPU us per airfoil: the doublet model's whole batch, and the unit solve (matrix, LU) in it.
+    """CPU us per airfoil: the doublet model's whole batch, and its unit solve (matrix, LU)
+    alone on the same nodes, alternating, from the pass of the fastest batch.
 
-    The difference is what the model does around the solve (the NACA nodes, the loads, the
-    cache), the part that the paper configuration's numbers do not pin to one formulation.
+    The unit solve is the part the paper configuration pins bit for bit. The batch runs it in
+    chunks of its own pipeline (geometry, solve, loads per chunk), so the two figures do not
+    subtract to what the batch does around the solve: the alone figure came out larger.
     """
     from morphq.aero.panels import solve_unit_batch
 
     k = params.shape[0]
     nodes = naca4_nodes(params[:, :3] / 100, config.panels, config.closed_trailing_edge)
-    total = min(timed(lambda: AeroModel(config).coefficients(params))[1] for _ in range(repeats))
-    unit = min(timed(lambda: solve_unit_batch(nodes))[1] for _ in range(repeats))
-    return 1e6 * total / k, 1e6 * unit / k
+    totals, units = [], []
+    for _ in range(repeats):  # alternating, so that a slow moment slows both (and the
+        # difference, taken within each pass, cannot come out negative from two moments)
+        totals.append(timed(lambda: AeroModel(config).coefficients(params))[1])
+        units.append(timed(lambda: solve_unit_batch(nodes))[1])
+    best = min(range(repeats), key=lambda r: totals[r])
+    return 1e6 * totals[best] / k, 1e6 * units[best] / k
 
 
 def pipeline_on_off(params: np.ndarray, repeats: int) -> None:
@@ -583,9 +589,10 @@ def main(argv: list[str] | None = None) -> int:
         f"LU {lu_ratio:.2f}x (median of the passes' ratios), {solve_us / lu_us:.2f}x (minima)"
     )
     print(
-        f"doublet: {total_d:.0f} CPU us per airfoil for the batch (minimum of {args.repeats}), of "
-        f"which {unit_d:.0f} the unit solve (influence matrix and LU) and {total_d - unit_d:.0f} "
-        "the rest (NACA nodes, loads, cache)"
+        f"doublet: {total_d:.0f} CPU us per airfoil for the batch (the fastest of {args.repeats} "
+        f"passes); its unit solve alone (influence matrix and LU, solve_unit_batch on the same "
+        f"nodes, in the same pass) {unit_d:.0f}: the batch runs the solve in its own chunks, so "
+        "the two do not subtract to what the batch does around the solve"
     )
     print(f"vortex / doublet throughput: {rate_vortex / rate_doublet:.2f}")
 
