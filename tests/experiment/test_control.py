@@ -744,3 +744,23 @@ def test_control_and_fly_prepare_the_kernels_first(
     schedule.write_text("segment,cl\na,0.4\nb,0.5\n")
     assert main(["fly", str(goal_set), "--schedule", str(schedule), "-q"]) == 0
     assert seen == ["tiny_goals", "tiny_goals"]
+
+
+def test_a_tolerance_as_wide_as_the_coefficients_spread_is_refused(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--tol 5`` (perhaps meant as 5 %) reported every command "reached" after 0 moves:
+    every learned shape meets a tolerance as wide as the coefficient's spread."""
+    ctl = MorphController.from_run(goal_set)
+    cl = ctl.goals[0].levels[0].cl
+    spread = float(cl.max() - cl.min())
+    base = ["control", str(goal_set), "--start", "t=12,m=1.0", "--goal", "cl=0.45"]
+    schedule = tmp_path / "f.csv"
+    schedule.write_text("segment,cl\na,0.4\n")
+    capsys.readouterr()
+    for tol in ("5", f"cl={spread:.6f}"):
+        for argv in (base, ["fly", str(goal_set), "--schedule", str(schedule)]):
+            assert main([*argv, "--tol", tol]) == 2
+            err = capsys.readouterr().err.strip()
+            assert len(err.splitlines()) == 1 and "whole spread" in err, err
+    assert main([*base, "--tol", f"{0.9 * spread:.6f}"]) == 0

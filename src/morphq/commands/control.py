@@ -183,7 +183,12 @@ def format_path(path: Any, title: str | None = None) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq control`` with parsed arguments; return the exit status."""
     from morphq.airfoil.requirements import parse_requirement
-    from morphq.commands.control_args import check_alpha, check_reynolds, parse_tolerance
+    from morphq.commands.control_args import (
+        check_alpha,
+        check_reynolds,
+        check_tolerance_spread,
+        parse_tolerance,
+    )
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.learn.control.flight import check_refine, control
@@ -194,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
     ctl = FlightConditions.from_run(args.run_dir).at(args.alpha)
     goal = parse_requirement(args.goal, names=ctl.names)  # the run's own coefficient names
     tol = parse_tolerance(args.tol, ctl.names)
+    check_tolerance_spread(tol, ctl, list(goal))
     start = parse_start(args.start, ctl.state_names)
     if args.write_dat is not None:  # the output checked before the work (issue 17)
         from morphq._output import check_output

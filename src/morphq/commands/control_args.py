@@ -8,7 +8,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["add_tolerance_option", "check_alpha", "check_reynolds", "parse_tolerance"]
+__all__ = [
+    "add_tolerance_option",
+    "check_alpha",
+    "check_reynolds",
+    "check_tolerance_spread",
+    "parse_tolerance",
+]
 
 
 def add_tolerance_option(p: Any) -> None:
@@ -104,6 +110,37 @@ def parse_tolerance(
     if any(v <= 0 for v in values):
         raise ValueError(f"--tol takes tolerances > 0, got {text!r}")
     return given
+
+
+def check_tolerance_spread(
+    tol: float | dict[str, float] | None, ctl: Any, required: Sequence[str]
+) -> None:
+    """Refuse a ``--tol`` on a ``required`` coefficient at least as wide as that coefficient's
+    whole spread over the run's level-1 shapes: every learned shape would meet it, so any
+    start is "reached" (``--tol 5``, perhaps meant as 5 %, reported success after 0 moves).
+
+    Raises
+    ------
+    ValueError
+        One line naming the coefficient, its spread and the largest tolerance allowed.
+    """
+    if tol is None:
+        return
+    import numpy as np
+
+    level = ctl.goals[0].levels[0]
+    for name in (n for n in ctl.names if n in required):
+        value = tol.get(name) if isinstance(tol, dict) else tol
+        values = np.asarray(getattr(level, name, ()), dtype=np.float64)
+        if value is None or values.size < 2:
+            continue
+        lo, hi = float(values.min()), float(values.max())
+        if value >= hi - lo:
+            raise ValueError(
+                f"--tol {name}={value:g} is as wide as {name}'s whole spread over the run's "
+                f"level-1 shapes ({lo:.4g} to {hi:.4g}): every shape would meet it (allowed: "
+                f"below {hi - lo:.4g})"
+            )
 
 
 def check_reynolds(reynolds: float | None, prefer: Sequence[str | None] | None = None) -> None:

@@ -123,7 +123,12 @@ def run(args: argparse.Namespace) -> int:
     """Run ``morphq fly`` with parsed arguments; return the exit status."""
     from morphq._output import atomic_path, csv_text, write_text
     from morphq.commands.control import format_learned, format_path, format_refined
-    from morphq.commands.control_args import check_alpha, check_reynolds, parse_tolerance
+    from morphq.commands.control_args import (
+        check_alpha,
+        check_reynolds,
+        check_tolerance_spread,
+        parse_tolerance,
+    )
     from morphq.experiment.conditions import FlightConditions
     from morphq.experiment.control import parse_start
     from morphq.experiment.flights import flight_rows, read_schedule
@@ -139,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         conditions.at(seg["alpha"] if seg["alpha"] is not None else args.alpha) for seg in schedule
     ]
     ctl = ctls[0]
+    check_tolerance_spread(tol, ctl, sorted({k for seg in schedule for k in seg["requirement"]}))
     start = None if args.start is None else parse_start(args.start, ctl.state_names)
     from morphq.experiment.compiling import prepare_for
 
