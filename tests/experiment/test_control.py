@@ -764,3 +764,28 @@ def test_a_tolerance_as_wide_as_the_coefficients_spread_is_refused(
             err = capsys.readouterr().err.strip()
             assert len(err.splitlines()) == 1 and "whole spread" in err, err
     assert main([*base, "--tol", f"{0.9 * spread:.6f}"]) == 0
+
+
+def test_segment_names_no_font_has_are_one_note_not_a_warning_each(
+    goal_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """CJK segment names printed one Matplotlib 'Glyph ... missing' warning per character
+    (with a source line each) while `fly --animate` drew them as boxes."""
+    import warnings
+
+    from morphq.plotting._common import missing_glyphs
+
+    assert missing_glyphs(["cruise", "climb", "x0 = 1.5"]) == ""
+    if not missing_glyphs(["巡航"]):
+        pytest.skip("an installed font has these characters")
+    sched = tmp_path / "f.csv"
+    sched.write_text("segment,cl\n巡航,0.4\n爬升,0.5\n", encoding="utf-8")
+    gif = tmp_path / "a.gif"
+    capsys.readouterr()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        main(["fly", str(goal_set), "--schedule", str(sched), "--animate", str(gif)])
+    assert not [w for w in caught if "Glyph" in str(w.message)]
+    notes = [ln for ln in capsys.readouterr().err.splitlines() if "no installed font" in ln]
+    assert len(notes) == 1 and "'巡航爬升'" in notes[0], notes
+    assert gif.stat().st_size > 0

@@ -10,6 +10,7 @@ requirement reached, 1 some not (the CSV is still written), 2 bad input.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -186,14 +187,29 @@ def run(args: argparse.Namespace) -> int:
     write_text(out, csv_text(rows), what="--csv")
     print(f"wrote {out}")
     if anim_path is not None:
+        import warnings
+
+        from morphq.plotting._common import missing_glyphs
         from morphq.plotting.morph import flight_animation, save_animation
 
-        anim = flight_animation(flight, ctl, labels=labels, frames_per_move=args.frames_per_move)
-        with atomic_path(anim_path, what="--animate") as staged:
-            save_animation(anim, staged, fps=args.fps)
-        print(f"wrote {anim_path} ({len(anim)} frames)")
-        if args.frame is not None:
-            with atomic_path(args.frame, what="--frame") as staged:
-                anim.save_png(staged)
-            print(f"wrote {args.frame}")
+        missing = missing_glyphs(labels)
+        if missing:  # one line, instead of matplotlib's warning per character
+            print(
+                f"morphq fly: note: no installed font has the characters {missing!r} of the "
+                "segment names: the animation draws them as boxes (install a font that has "
+                "them, e.g. Noto Sans CJK for Chinese, Japanese or Korean)",
+                file=sys.stderr,
+            )
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"Glyph \d+ .* missing from font")
+            anim = flight_animation(
+                flight, ctl, labels=labels, frames_per_move=args.frames_per_move
+            )
+            with atomic_path(anim_path, what="--animate") as staged:
+                save_animation(anim, staged, fps=args.fps)
+            print(f"wrote {anim_path} ({len(anim)} frames)")
+            if args.frame is not None:
+                with atomic_path(args.frame, what="--frame") as staged:
+                    anim.save_png(staged)
+                print(f"wrote {args.frame}")
     return 0 if reached == len(flight.segments) else 1

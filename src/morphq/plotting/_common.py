@@ -141,3 +141,28 @@ def legend_below(
         ncols=ncols,
         **style,
     )
+
+
+def missing_glyphs(texts: Iterable[str]) -> str:
+    """The characters of ``texts`` that no font matplotlib draws text with has (in order,
+    once each): matplotlib draws them as boxes, with a warning per character.
+
+    Examples
+    --------
+    >>> missing_glyphs(["cruise", "climb 2"])
+    ''
+    """
+    from matplotlib.font_manager import FontProperties, fontManager
+    from matplotlib.ft2font import FT2Font
+
+    try:  # the fonts of the default family with matplotlib's fallback (matplotlib >= 3.6)
+        paths = [str(p) for p in fontManager._find_fonts_by_props(FontProperties())]
+    except AttributeError:  # pragma: no cover - an older matplotlib
+        from matplotlib.font_manager import findfont
+
+        paths = [findfont(FontProperties())]
+    covered: set[int] = set()
+    for path in paths:
+        covered.update(FT2Font(path).get_charmap())
+    chars = dict.fromkeys(c for text in texts for c in text if c.isprintable() and c != " ")
+    return "".join(c for c in chars if ord(c) not in covered)
