@@ -56,9 +56,11 @@ from typing import IO, Any
 from morphq._validate import describe_path
 
 __all__ = [
+    "DIRECTORY_RECORDS",
     "NAME_MAX",
     "PATH_MAX",
     "RUN_FILE",
+    "Additions",
     "atomic_path",
     "atomic_write",
     "check_not_input",
@@ -66,6 +68,7 @@ __all__ = [
     "check_output",
     "check_path_text",
     "csv_text",
+    "directory_records",
     "not_found",
     "safe_cell",
     "write_files",
@@ -144,15 +147,39 @@ RUN_FILE = re.compile(
     r"^(summary\.json|history\.csv|config\.toml|checkpoint\.(npz|pkl)|goal_set\.json|study\.json"
     r"|coefficients\.npz|level_\d+\.npz|\.morphq\.lock)$"
 )
-#: Any of these in a directory makes it a morphq run, goal set or study directory.
-_RUN_MARKERS = ("summary.json", "checkpoint.npz", "checkpoint.pkl", "goal_set.json", "study.json")
+#: The record files that make a directory a morphq study, goal set (which also holds a
+#: summary.json), run or unfinished run: the one list every command consults before it writes
+#: into a directory that may be another's (:func:`directory_records`).
+DIRECTORY_RECORDS = (
+    "study.json",
+    "goal_set.json",
+    "summary.json",
+    "checkpoint.npz",
+    "checkpoint.pkl",
+)
+
+
+def directory_records(directory: str | Path) -> list[str]:
+    """The :data:`DIRECTORY_RECORDS` that ``directory`` holds (as regular files), in that order:
+    empty for a directory that is not a morphq study, goal set or run.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "summary.json").write_text("{}")
+    >>> directory_records(d)
+    ['summary.json']
+    """
+    d = Path(directory)
+    return [name for name in DIRECTORY_RECORDS if (d / name).is_file()]
 
 
 def _refuse_run_file(p: Path, what: str) -> None:
     """Refuse ``p`` if it is one of the files of a morphq run (goal set, study) directory:
     ``fly RUN --csv RUN/history.csv`` replaced the run's history, ``export G --out
     G/summary.json`` the goal set's summary."""
-    if RUN_FILE.match(p.name) and any((p.parent / m).is_file() for m in _RUN_MARKERS):
+    if RUN_FILE.match(p.name) and directory_records(p.parent):
         raise ValueError(
             f"{what}: {str(p)!r} is one of the files of the morphq run in {str(p.parent)!r}: "
             "writing it would destroy the run (choose another name or directory)"
@@ -391,6 +418,37 @@ def write_text(path: str | Path, text: str, fsync: bool = False, what: str | Non
         handle.write(text.encode("utf-8"))
 
 
+class Additions:
+    """What a write into ``directory`` adds, to take back if it fails: the directories (it and
+    its missing parents) that do not exist yet, and the files it writes where there were none
+    (a file it replaced stays replaced). Made before the write.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp()) / "new"
+    >>> added = Additions(d)
+    >>> d.mkdir(); _ = (d / "a.txt").write_text("a")
+    >>> added.undo([d / "a.txt"]); d.exists()
+    False
+    """
+
+    def __init__(self, directory: str | Path) -> None:
+        d = Path(directory)
+        self.made = [p for p in (d, *d.parents) if not p.exists()]  # deepest first
+        self.there = {p.name for p in d.iterdir()} if d.is_dir() else set()
+
+    def undo(self, files: Iterable[Path]) -> None:
+        """Remove those of ``files`` that were not there, then the directories made."""
+        for p in files:
+            if p.name not in self.there:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+        for d in self.made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
+
+
 def write_files(
     directory: str | Path,
     texts: Mapping[str, str],
@@ -425,11 +483,10 @@ def write_files(
         The files, in the order of ``texts``.
     """
     out = check_out_path(directory, what)
-    made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first
     paths = [out / name for name in texts]
     for path in paths:
         _refuse_run_file(path, what)
-    fresh = [p for p in paths if not os.path.lexists(p)]
+    added = Additions(out)
     moving = False
     try:
         try:
@@ -444,12 +501,7 @@ def write_files(
                 before_move()
             moving = True  # (the moves: as the stack unwinds)
     except BaseException:
-        for p in fresh if moving else ():  # moved in before a later move failed
-            with contextlib.suppress(OSError):
-                p.unlink()
-        for d in made:
-            with contextlib.suppress(OSError):
-                d.rmdir()
+        added.undo(paths if moving else ())  # the files moved in before a later move failed
         raise
     return paths
 

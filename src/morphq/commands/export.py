@@ -8,7 +8,6 @@ per goal and level (:func:`morphq.experiment.export.write_csv`).
 from __future__ import annotations
 
 import argparse
-import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +47,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``morphq export`` with parsed arguments; return the exit status."""
-    from morphq._output import check_out_path, check_output
+    from morphq._output import Additions, check_out_path, check_output
     from morphq.experiment.control import MorphController
     from morphq.experiment.export import write_csv, write_json
 
@@ -72,11 +71,11 @@ def run(args: argparse.Namespace) -> int:
     else:  # all or none: the shapes staged, the controller written, then the shapes moved in
         from morphq.commands.aero_output import write_learned_shapes
 
-        undo = _Undo(out.parent if args.fmt == "json" else out)
+        added = Additions(out.parent if args.fmt == "json" else out)
         try:
             shapes = write_learned_shapes(ctl, args.shapes, before_move=write_controller)
         except BaseException:
-            undo(written)  # a shape could not be moved in after the controller was written
+            added.undo(written)  # a shape could not be moved in after the controller was written
             raise
         print(f"wrote {len(shapes)} shape(s) in {args.shapes} (index: index.csv)")
     if args.fmt == "json":
@@ -84,21 +83,3 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"wrote {len(written)} tables in {out} (index: {out / 'goals.csv'})")
     return 0
-
-
-class _Undo:
-    """Removes what a write into ``directory`` added: the files that were not there and the
-    directories that did not exist when this was made (a file it replaced stays replaced)."""
-
-    def __init__(self, directory: Path) -> None:
-        self.made = [d for d in (directory, *directory.parents) if not d.exists()]  # deepest first
-        self.names = {p.name for p in directory.iterdir()} if directory.is_dir() else set()
-
-    def __call__(self, written: list[Path]) -> None:
-        for p in written:
-            if p.name not in self.names:
-                with contextlib.suppress(OSError):
-                    p.unlink()
-        for d in self.made:
-            with contextlib.suppress(OSError):
-                d.rmdir()

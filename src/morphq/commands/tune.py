@@ -296,8 +296,10 @@ def check_tuning_out(out: Path, name: str, storage: str | None, force: bool) -> 
     ValueError
         One line naming what ``out`` holds and what to do.
     """
-    for marker in ("summary.json", "study.json", "checkpoint.npz"):
-        if (out / marker).is_file():
+    from morphq._output import directory_records
+
+    for marker in directory_records(out):
+        if marker in ("summary.json", "study.json", "checkpoint.npz"):
             raise ValueError(
                 f"--out {str(out)!r} holds a run, goal set or study of another morphq command "
                 f"(its {marker}); a tuning writes tuning.json and best.toml: choose another --out"

@@ -342,13 +342,14 @@ def open_recorded(
     """
     import shutil
 
+    from morphq._output import directory_records
     from morphq.experiment.store.lock import LOCK_NAME, claim
     from morphq.experiment.store.write import write_config
 
     p = Path(run_dir)
     lock = claim(p, what)
     try:
-        if (p / "study.json").is_file():  # --force would keep it: a study with a set beside
+        if "study.json" in directory_records(p):  # --force would keep it: a study and a set
             raise ValueError(
                 f"{what}: {str(p)!r} holds a study (study.json), not a goal set; a goal set is "
                 f"not written into it, with or without --force: choose another {what}"

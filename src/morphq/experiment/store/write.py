@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import tomli_w
 
-from morphq._output import atomic_write, check_out_path, write_text
+from morphq._output import atomic_write, check_out_path, directory_records, write_text
 from morphq._version import __version__
 from morphq.airfoil.config import ExperimentConfig
 from morphq.experiment.config import config_to_dict
@@ -252,8 +252,9 @@ def check_out_dir(path: str | Path, *, force: bool = False) -> None:
         raise ValueError(f"output directory {str(p)!r} exists and is not a directory")
     # another command's directory, which --force (a previous run's files) would not clear:
     # the run beside it would be read as that study or goal set (morphq plot, report, control)
+    held = directory_records(p) if p.is_dir() else []
     for record, what in (("study.json", "a study"), ("goal_set.json", "a goal set")):
-        if p.is_dir() and (p / record).is_file():
+        if record in held:
             raise ValueError(
                 f"output directory {str(p)!r} holds {what} ({record}), not a run; a run is "
                 "not written into it, with or without --force: choose another --out"

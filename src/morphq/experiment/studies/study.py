@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from morphq._output import atomic_write, csv_text, write_text
+from morphq._output import atomic_write, csv_text, directory_records, write_text
 from morphq._validate import check_distinct
 from morphq.airfoil.config import ExperimentConfig
 from morphq.airfoil.problem import run_experiment
@@ -174,7 +174,7 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
     from morphq.experiment.config import config_from_dict, load_config
 
     p = Path(out)
-    if (p / SUMMARY_NAME).is_file():
+    if SUMMARY_NAME in directory_records(p):
         raise ValueError(
             f"--out {str(p)!r} holds a run or goal set of morphq learn (its {SUMMARY_NAME}), not a study; "
             "a study writes study.json and seed<N>/ run directories: choose another --out"
