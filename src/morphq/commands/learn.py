@@ -302,10 +302,12 @@ def _check_complete(run_dir: Path, args: argparse.Namespace) -> None:
         )
     if args.config is not None or args.overrides:
         diff = config_diff(
-            config_to_dict(load_config(args.config, args.overrides)), config_to_dict(files.config)
+            config_to_dict(load_config(args.config, args.overrides)),
+            config_to_dict(files.config),
+            recorded_in="the run",
         )
         if diff:
-            shown = "; ".join(d.replace(" in the checkpoint,", " in the run,") for d in diff[:3])
+            shown = "; ".join(diff[:3])
             more = f"; and {len(diff) - 3} more" if len(diff) > 3 else ""
             raise ValueError(
                 f"--resume: {str(run_dir)!r} holds a complete run of another configuration "

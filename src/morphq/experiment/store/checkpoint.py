@@ -751,8 +751,11 @@ def save_checkpoint(
     return path
 
 
-def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
-    """The keys where the configuration dicts ``a`` (requested) and ``b`` (recorded) differ.
+def config_diff(
+    a: dict[str, Any], b: dict[str, Any], prefix: str = "", recorded_in: str = "the checkpoint"
+) -> list[str]:
+    """The keys where the configuration dicts ``a`` (requested) and ``b`` (recorded in
+    ``recorded_in``) differ.
 
     One line per differing leaf, dotted (``"learning.discount = 0.9 in the checkpoint, 0.8
     requested"``), sorted by key.
@@ -763,9 +766,9 @@ def config_diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[
         name = f"{prefix}{key}"
         va, vb = a.get(key), b.get(key)
         if isinstance(va, dict) and isinstance(vb, dict):
-            out.extend(config_diff(va, vb, f"{name}."))
+            out.extend(config_diff(va, vb, f"{name}.", recorded_in))
         elif va != vb:
-            out.append(f"{name} = {vb!r} in the checkpoint, {va!r} requested")
+            out.append(f"{name} = {vb!r} in {recorded_in}, {va!r} requested")
     return out
 
 

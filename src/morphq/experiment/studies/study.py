@@ -197,9 +197,9 @@ def check_study_dir(out: str | Path, config: ExperimentConfig, *, force: bool = 
             recorded = None
     if recorded is None or force:
         return
-    diff = config_diff(config_to_dict(config), recorded)
+    diff = config_diff(config_to_dict(config), recorded, recorded_in="the study")
     if diff:
-        shown = "; ".join(d.replace(" in the checkpoint,", " in the study,") for d in diff[:3])
+        shown = "; ".join(diff[:3])
         shown += f"; and {len(diff) - 3} more" if len(diff) > 3 else ""
         raise RunDirectoryError(
             f"study directory {str(p)!r} holds a study of another configuration ({shown})"
