@@ -138,7 +138,8 @@ def check_tolerance_spread(
         if value >= hi - lo:
             raise ValueError(
                 f"--tol {name}={value:g} is as wide as {name}'s whole spread over the run's "
-                f"level-1 shapes ({lo:.4g} to {hi:.4g}): every shape would meet it (allowed: "
+                f"level-1 shapes ({lo:.4g} to {hi:.4g}): each of them would meet a requirement in that "
+                f"range (allowed: "
                 f"below {hi - lo:.4g})"
             )
 
