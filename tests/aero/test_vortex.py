@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conformal import CASES, karman_trefftz
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from morphq.aero.coords import read_coordinates
@@ -137,13 +137,19 @@ def test_symmetric_section_symmetry() -> None:
     alpha=st.floats(-6, 10),
     closed=st.booleans(),
 )
+@example(t=10.0, m=6.0, p=65.0, alpha=-4.0, closed=False)  # found by CI: 1.01 % at 160 panels
 def test_vortex_agrees_with_doublet_on_naca_sections(
     t: float, m: float, p: float, alpha: float, closed: bool
 ) -> None:
     # where the doublet method is validated against XFOIL (docs/aero.md): 160 panels with the
-    # standard open edge, 320 with a closed one (at 160 its error reaches ~1.1 % on thin,
-    # aft-cambered sections); both methods within 1 % (or 0.005 near cl = 0) of each other
-    panels = 320 if closed else 160
+    # standard open edge, 320 with a closed one and on thin, aft-cambered sections (at 160 the
+    # doublet's error reaches ~1.1 % with a closed edge, and up to 1.3 % with an open one on
+    # thin sections cambered far aft: t 10, m 6, p 70, -5 deg, where the vortex method is
+    # within 0.1 % of XFOIL on the same nodes; outside t <= 14 %, p >= 60 % the two agree to
+    # 0.85 of the tolerance at worst on a 0.5 % x 1 % grid); both methods within 1 % (or 0.005
+    # near cl = 0) of each other
+    aft_thin = t <= 14.0 and p >= 60.0
+    panels = 320 if closed or aft_thin else 160
     x = naca4_coordinates(t, m, p, panels=panels, closed_trailing_edge=closed)
     v = solve_vortex(x, alpha)
     d = solve_doublet(x, alpha)
